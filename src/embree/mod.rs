@@ -1,0 +1,482 @@
+//! The one safe wrapper around Embree, and the only module with `unsafe`.
+//!
+//! `Device` owns an Embree device and turns its error callback into `Result`s. A `SceneBuilder`
+//! copies validated geometry into Embree-owned buffers; `commit` yields an immutable `Scene` that is
+//! `Send + Sync` and answers `intersect` / `occluded` for single rays. Only those two calls differ
+//! between Embree 3 and 4 (`cfg(embree3)` / `cfg(embree4)`, emitted by `build.rs`).
+
+pub mod sys;
+
+use glam::{Affine3A, Vec3, Vec4};
+use std::ffi::{c_char, c_void, CStr, CString};
+use std::ptr::null_mut;
+use std::sync::{Arc, Mutex};
+
+/// Errors from Embree or from geometry rejected before it reaches Embree.
+#[derive(Debug, thiserror::Error)]
+pub enum EmbreeError {
+    #[error("Embree device could not be created: {0}")]
+    DeviceCreation(String),
+    #[error("Embree runtime version {runtime} does not match the header the bindings came from ({header})")]
+    VersionMismatch { runtime: String, header: String },
+    #[error("Embree error: {0}")]
+    Runtime(String),
+    #[error("invalid geometry: {0}")]
+    InvalidGeometry(String),
+}
+
+/// The Embree version the bindings were generated from, as "major.minor.patch".
+pub fn header_version() -> String {
+    format!("{}.{}.{}", sys::RTC_VERSION_MAJOR, sys::RTC_VERSION_MINOR, sys::RTC_VERSION_PATCH)
+}
+
+/// Size in bytes of `RTCRayHit` as Rust sees it (the header's layout, whatever the version).
+pub fn ray_hit_size() -> usize {
+    std::mem::size_of::<sys::RTCRayHit>()
+}
+
+/// Sets flush-to-zero and denormals-are-zero in the calling thread, as Embree asks of every
+/// rendering thread (denormals make traversal slow).
+pub fn enable_flush_to_zero() {
+    #[cfg(target_arch = "x86_64")]
+    #[allow(deprecated)]
+    // SAFETY: reading and writing MXCSR only changes this thread's floating-point modes; bits
+    // 0x8040 are FTZ and DAZ, which do not raise exceptions.
+    unsafe {
+        use std::arch::x86_64::{_mm_getcsr, _mm_setcsr};
+        _mm_setcsr(_mm_getcsr() | 0x8040);
+    }
+}
+
+/// Where Embree's error callback leaves the first error it reports.
+struct ErrorSlot(Mutex<Option<String>>);
+
+struct DeviceInner {
+    raw: sys::RTCDevice,
+    errors: Box<ErrorSlot>,
+}
+
+// SAFETY: Embree devices are thread-safe; the error slot is behind a Mutex.
+unsafe impl Send for DeviceInner {}
+// SAFETY: as above.
+unsafe impl Sync for DeviceInner {}
+
+impl Drop for DeviceInner {
+    fn drop(&mut self) {
+        // SAFETY: `raw` came from rtcNewDevice and is released exactly once, here.
+        unsafe { sys::rtcReleaseDevice(self.raw) };
+    }
+}
+
+impl DeviceInner {
+    /// Takes the error the callback stored since the last check.
+    fn check(&self) -> Result<(), EmbreeError> {
+        match self.errors.0.lock().map(|mut e| e.take()) {
+            Ok(Some(msg)) => Err(EmbreeError::Runtime(msg)),
+            _ => Ok(()),
+        }
+    }
+}
+
+extern "C" fn on_error(user: *mut c_void, code: sys::RTCError, msg: *const c_char) {
+    if user.is_null() {
+        return;
+    }
+    // SAFETY: `user` is the `ErrorSlot` boxed in `DeviceInner`, which outlives the device.
+    let slot = unsafe { &*(user as *const ErrorSlot) };
+    let text = if msg.is_null() {
+        String::from("(no message)")
+    } else {
+        // SAFETY: Embree passes a NUL-terminated string valid for this call.
+        unsafe { CStr::from_ptr(msg) }.to_string_lossy().into_owned()
+    };
+    if let Ok(mut e) = slot.0.lock() {
+        e.get_or_insert(format!("{text} (code {code})"));
+    }
+}
+
+/// An Embree device. Cheap to clone; scenes keep it alive.
+#[derive(Clone)]
+pub struct Device {
+    inner: Arc<DeviceInner>,
+}
+
+impl Device {
+    /// Creates a device with Embree's configuration string (e.g. `""` or `"threads=1"`), and checks
+    /// that the runtime library is the version the bindings were generated from.
+    pub fn new(config: &str) -> Result<Device, EmbreeError> {
+        let cfg = CString::new(config).map_err(|_| EmbreeError::DeviceCreation("NUL in config".into()))?;
+        // SAFETY: `cfg` is a valid C string for the duration of the call.
+        let raw = unsafe { sys::rtcNewDevice(cfg.as_ptr()) };
+        if raw.is_null() {
+            // SAFETY: querying the error of a null device is allowed and returns the last error.
+            let code = unsafe { sys::rtcGetDeviceError(null_mut()) };
+            return Err(EmbreeError::DeviceCreation(format!("rtcNewDevice failed (code {code})")));
+        }
+        let errors = Box::new(ErrorSlot(Mutex::new(None)));
+        let user = &*errors as *const ErrorSlot as *mut c_void;
+        // SAFETY: `raw` is a live device; `user` points into a Box owned by the same DeviceInner,
+        // so it outlives every callback.
+        unsafe { sys::rtcSetDeviceErrorFunction(raw, Some(on_error), user) };
+        let device = Device { inner: Arc::new(DeviceInner { raw, errors }) };
+        let runtime = device.version();
+        let (major, minor) = (runtime / 10000, (runtime / 100) % 100);
+        if major != sys::RTC_VERSION_MAJOR as i64 || minor != sys::RTC_VERSION_MINOR as i64 {
+            return Err(EmbreeError::VersionMismatch {
+                runtime: format!("{}.{}.{}", major, minor, runtime % 100),
+                header: header_version(),
+            });
+        }
+        Ok(device)
+    }
+
+    /// The runtime library's version as Embree encodes it (e.g. 31305 for 3.13.5).
+    pub fn version(&self) -> i64 {
+        // SAFETY: the device is live; the property query has no other preconditions.
+        unsafe { sys::rtcGetDeviceProperty(self.inner.raw, sys::RTC_DEVICE_PROPERTY_VERSION) as i64 }
+    }
+
+    /// The runtime version as "major.minor.patch".
+    pub fn version_string(&self) -> String {
+        let v = self.version();
+        format!("{}.{}.{}", v / 10000, (v / 100) % 100, v % 100)
+    }
+}
+
+/// `RTC_INVALID_GEOMETRY_ID` (a cast macro bindgen cannot translate).
+const INVALID_ID: u32 = u32::MAX;
+
+/// Identifies a geometry inside one scene (Embree's geomID).
+pub type GeomId = u32;
+
+/// A ray: origin, direction (need not be normalised) and the parametric interval [tnear, tfar].
+#[derive(Clone, Copy, Debug)]
+pub struct Ray {
+    pub origin: Vec3,
+    pub direction: Vec3,
+    pub tnear: f32,
+    pub tfar: f32,
+}
+
+impl Ray {
+    pub fn new(origin: Vec3, direction: Vec3) -> Ray {
+        Ray { origin, direction, tnear: 0.0, tfar: f32::INFINITY }
+    }
+    pub fn segment(origin: Vec3, direction: Vec3, tnear: f32, tfar: f32) -> Ray {
+        Ray { origin, direction, tnear, tfar }
+    }
+}
+
+/// The closest hit along a ray. `ng` is Embree's unnormalised geometric normal in the space of the
+/// hit geometry (object space for instanced geometry).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    pub u: f32,
+    pub v: f32,
+    pub ng: Vec3,
+    pub geom: GeomId,
+    pub prim: u32,
+    /// The instance geometry in the top-level scene, when the hit is inside an instance.
+    pub instance: Option<GeomId>,
+}
+
+/// Whether a batch of rays is coherent (camera rays) or not (bounces), a traversal hint only.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Coherence {
+    Incoherent,
+    Coherent,
+}
+
+/// BVH build quality.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BuildQuality {
+    Low,
+    Medium,
+    High,
+}
+
+/// An uncommitted scene. Geometry is copied into Embree-owned buffers as it is added.
+pub struct SceneBuilder {
+    device: Device,
+    raw: sys::RTCScene,
+    children: Vec<Arc<Scene>>,
+}
+
+impl SceneBuilder {
+    pub fn new(device: &Device, quality: BuildQuality) -> Result<SceneBuilder, EmbreeError> {
+        // SAFETY: the device is live.
+        let raw = unsafe { sys::rtcNewScene(device.inner.raw) };
+        device.inner.check()?;
+        if raw.is_null() {
+            return Err(EmbreeError::Runtime("rtcNewScene returned null".into()));
+        }
+        let q = match quality {
+            BuildQuality::Low => sys::RTC_BUILD_QUALITY_LOW,
+            BuildQuality::Medium => sys::RTC_BUILD_QUALITY_MEDIUM,
+            BuildQuality::High => sys::RTC_BUILD_QUALITY_HIGH,
+        };
+        // SAFETY: `raw` is a live, uncommitted scene.
+        unsafe {
+            sys::rtcSetSceneBuildQuality(raw, q);
+            sys::rtcSetSceneFlags(raw, sys::RTC_SCENE_FLAG_ROBUST);
+        }
+        Ok(SceneBuilder { device: device.clone(), raw, children: Vec::new() })
+    }
+
+    /// Adds a triangle mesh. Rejects empty meshes, non-finite vertices and out-of-range indices.
+    pub fn add_triangles(&mut self, positions: &[Vec3], indices: &[[u32; 3]]) -> Result<GeomId, EmbreeError> {
+        if positions.is_empty() || indices.is_empty() {
+            return Err(EmbreeError::InvalidGeometry("empty triangle mesh".into()));
+        }
+        if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(EmbreeError::InvalidGeometry(format!("vertex {i} is not finite: {}", positions[i])));
+        }
+        let n = positions.len() as u32;
+        if let Some(t) = indices.iter().position(|tri| tri.iter().any(|&i| i >= n)) {
+            return Err(EmbreeError::InvalidGeometry(format!(
+                "triangle {t} indexes vertex {:?}, but the mesh has {n} vertices",
+                indices[t]
+            )));
+        }
+        // SAFETY: the device and scene are live; each buffer is allocated by Embree with exactly
+        // the element count and stride we then write (Embree pads the allocation itself).
+        unsafe {
+            let geom = sys::rtcNewGeometry(self.device.inner.raw, sys::RTC_GEOMETRY_TYPE_TRIANGLE);
+            let vb = sys::rtcSetNewGeometryBuffer(
+                geom, sys::RTC_BUFFER_TYPE_VERTEX, 0, sys::RTC_FORMAT_FLOAT3, 12, positions.len(),
+            ) as *mut [f32; 3];
+            let ib = sys::rtcSetNewGeometryBuffer(
+                geom, sys::RTC_BUFFER_TYPE_INDEX, 0, sys::RTC_FORMAT_UINT3, 12, indices.len(),
+            ) as *mut [u32; 3];
+            if vb.is_null() || ib.is_null() {
+                sys::rtcReleaseGeometry(geom);
+                self.device.inner.check()?;
+                return Err(EmbreeError::Runtime("buffer allocation failed".into()));
+            }
+            for (i, p) in positions.iter().enumerate() {
+                *vb.add(i) = p.to_array();
+            }
+            std::ptr::copy_nonoverlapping(indices.as_ptr(), ib, indices.len());
+            self.attach(geom)
+        }
+    }
+
+    /// Adds spheres (Embree `SPHERE_POINT`), each as (centre, radius).
+    pub fn add_spheres(&mut self, spheres: &[Vec4]) -> Result<GeomId, EmbreeError> {
+        if spheres.is_empty() {
+            return Err(EmbreeError::InvalidGeometry("empty sphere set".into()));
+        }
+        if let Some(i) = spheres.iter().position(|s| !s.is_finite() || s.w <= 0.0) {
+            return Err(EmbreeError::InvalidGeometry(format!("sphere {i} is invalid: {}", spheres[i])));
+        }
+        // SAFETY: as in `add_triangles`; FLOAT4 with stride 16 matches `[f32; 4]`.
+        unsafe {
+            let geom = sys::rtcNewGeometry(self.device.inner.raw, sys::RTC_GEOMETRY_TYPE_SPHERE_POINT);
+            let vb = sys::rtcSetNewGeometryBuffer(
+                geom, sys::RTC_BUFFER_TYPE_VERTEX, 0, sys::RTC_FORMAT_FLOAT4, 16, spheres.len(),
+            ) as *mut [f32; 4];
+            if vb.is_null() {
+                sys::rtcReleaseGeometry(geom);
+                self.device.inner.check()?;
+                return Err(EmbreeError::Runtime("buffer allocation failed".into()));
+            }
+            for (i, s) in spheres.iter().enumerate() {
+                *vb.add(i) = s.to_array();
+            }
+            self.attach(geom)
+        }
+    }
+
+    /// Adds a single-level instance of a committed scene under an object-to-world transform.
+    pub fn add_instance(&mut self, child: &Arc<Scene>, object_to_world: Affine3A) -> Result<GeomId, EmbreeError> {
+        let cols = object_to_world.to_cols_array(); // 12 floats, column-major 3x4
+        if cols.iter().any(|c| !c.is_finite()) {
+            return Err(EmbreeError::InvalidGeometry("instance transform is not finite".into()));
+        }
+        // SAFETY: the child scene is committed and kept alive in `children` for as long as this
+        // scene; the transform pointer is valid for 12 floats during the call.
+        unsafe {
+            let geom = sys::rtcNewGeometry(self.device.inner.raw, sys::RTC_GEOMETRY_TYPE_INSTANCE);
+            sys::rtcSetGeometryInstancedScene(geom, child.raw);
+            sys::rtcSetGeometryTransform(
+                geom, 0, sys::RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, cols.as_ptr() as *const c_void,
+            );
+            self.children.push(child.clone());
+            self.attach(geom)
+        }
+    }
+
+    /// Commits, attaches and releases our handle of a geometry; returns its id.
+    ///
+    /// # Safety
+    /// `geom` must be a live geometry created on this builder's device.
+    unsafe fn attach(&mut self, geom: sys::RTCGeometry) -> Result<GeomId, EmbreeError> {
+        // SAFETY: guaranteed by the caller; the scene holds its own reference after attaching.
+        let id = unsafe {
+            sys::rtcCommitGeometry(geom);
+            let id = sys::rtcAttachGeometry(self.raw, geom);
+            sys::rtcReleaseGeometry(geom);
+            id
+        };
+        self.device.inner.check()?;
+        Ok(id)
+    }
+
+    /// Builds the BVH. The returned scene is immutable.
+    pub fn commit(self) -> Result<Scene, EmbreeError> {
+        // SAFETY: the scene is live and no other thread can reach it yet.
+        unsafe { sys::rtcCommitScene(self.raw) };
+        self.device.inner.check()?;
+        let me = std::mem::ManuallyDrop::new(self);
+        // SAFETY: moving fields out of a ManuallyDrop that is never used or dropped again.
+        let (device, children) = unsafe { (std::ptr::read(&me.device), std::ptr::read(&me.children)) };
+        Ok(Scene { device, raw: me.raw, _children: children })
+    }
+}
+
+impl Drop for SceneBuilder {
+    fn drop(&mut self) {
+        // SAFETY: the scene was created by rtcNewScene and is released once.
+        unsafe { sys::rtcReleaseScene(self.raw) };
+    }
+}
+
+/// A committed, immutable Embree scene.
+pub struct Scene {
+    device: Device,
+    raw: sys::RTCScene,
+    _children: Vec<Arc<Scene>>,
+}
+
+// SAFETY: a committed scene is only read (rtcIntersect1/rtcOccluded1), which Embree allows from
+// any number of threads at once.
+unsafe impl Send for Scene {}
+// SAFETY: as above.
+unsafe impl Sync for Scene {}
+
+impl Drop for Scene {
+    fn drop(&mut self) {
+        // SAFETY: the handle is owned by this value and released once.
+        unsafe { sys::rtcReleaseScene(self.raw) };
+    }
+}
+
+fn to_rtc_ray(r: &Ray) -> sys::RTCRay {
+    sys::RTCRay {
+        org_x: r.origin.x,
+        org_y: r.origin.y,
+        org_z: r.origin.z,
+        tnear: r.tnear,
+        dir_x: r.direction.x,
+        dir_y: r.direction.y,
+        dir_z: r.direction.z,
+        time: 0.0,
+        tfar: r.tfar,
+        mask: u32::MAX,
+        id: 0,
+        flags: 0,
+    }
+}
+
+#[cfg(embree3)]
+fn context(coherence: Coherence) -> sys::RTCIntersectContext {
+    // Rust copy of the header's inline rtcInitIntersectContext.
+    let mut ctx = sys::RTCIntersectContext::default();
+    ctx.flags = match coherence {
+        Coherence::Coherent => sys::RTC_INTERSECT_CONTEXT_FLAG_COHERENT,
+        Coherence::Incoherent => sys::RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT,
+    };
+    ctx.filter = None;
+    ctx.instID.iter_mut().for_each(|id| *id = INVALID_ID);
+    ctx
+}
+
+#[cfg(embree4)]
+fn intersect_arguments(coherence: Coherence) -> sys::RTCIntersectArguments {
+    // Rust copy of the header's inline rtcInitIntersectArguments.
+    let mut args = sys::RTCIntersectArguments::default();
+    args.flags = match coherence {
+        Coherence::Coherent => sys::RTC_RAY_QUERY_FLAG_COHERENT,
+        Coherence::Incoherent => sys::RTC_RAY_QUERY_FLAG_INCOHERENT,
+    };
+    args.feature_mask = sys::RTC_FEATURE_FLAG_ALL;
+    args
+}
+
+#[cfg(embree4)]
+fn occluded_arguments(coherence: Coherence) -> sys::RTCOccludedArguments {
+    let mut args = sys::RTCOccludedArguments::default();
+    args.flags = match coherence {
+        Coherence::Coherent => sys::RTC_RAY_QUERY_FLAG_COHERENT,
+        Coherence::Incoherent => sys::RTC_RAY_QUERY_FLAG_INCOHERENT,
+    };
+    args.feature_mask = sys::RTC_FEATURE_FLAG_ALL;
+    args
+}
+
+impl Scene {
+    /// The closest hit in (tnear, tfar), if any.
+    pub fn intersect(&self, ray: &Ray, coherence: Coherence) -> Option<Hit> {
+        let mut rh = sys::RTCRayHit { ray: to_rtc_ray(ray), hit: sys::RTCHit::default() };
+        rh.hit.geomID = INVALID_ID;
+        rh.hit.instID.iter_mut().for_each(|id| *id = INVALID_ID);
+        #[cfg(embree3)]
+        // SAFETY: the scene is committed; `ctx` and `rh` are valid, initialised and live for the
+        // call; `RTCRayHit` has the installed header's layout (bindgen), so Embree writes in bounds.
+        unsafe {
+            let mut ctx = context(coherence);
+            sys::rtcIntersect1(self.raw, &mut ctx, &mut rh);
+        }
+        #[cfg(embree4)]
+        // SAFETY: as above, with Embree 4's argument order.
+        unsafe {
+            let mut args = intersect_arguments(coherence);
+            sys::rtcIntersect1(self.raw, &mut rh, &mut args);
+        }
+        if rh.hit.geomID == INVALID_ID {
+            return None;
+        }
+        let inst = rh.hit.instID[0];
+        Some(Hit {
+            t: rh.ray.tfar,
+            u: rh.hit.u,
+            v: rh.hit.v,
+            ng: Vec3::new(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z),
+            geom: rh.hit.geomID,
+            prim: rh.hit.primID,
+            instance: (inst != INVALID_ID).then_some(inst),
+        })
+    }
+
+    /// Whether anything lies on the ray in (tnear, tfar).
+    pub fn occluded(&self, ray: &Ray, coherence: Coherence) -> bool {
+        let mut r = to_rtc_ray(ray);
+        #[cfg(embree3)]
+        // SAFETY: the scene is committed; `ctx` and `r` are valid and live for the call.
+        unsafe {
+            let mut ctx = context(coherence);
+            sys::rtcOccluded1(self.raw, &mut ctx, &mut r);
+        }
+        #[cfg(embree4)]
+        // SAFETY: as above, with Embree 4's argument order.
+        unsafe {
+            let mut args = occluded_arguments(coherence);
+            sys::rtcOccluded1(self.raw, &mut r, &mut args);
+        }
+        r.tfar == f32::NEG_INFINITY
+    }
+
+    /// The world-space bounding box (min, max) of everything in the scene.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let mut b = sys::RTCBounds::default();
+        // SAFETY: the scene is committed; `b` is a valid, aligned RTCBounds.
+        unsafe { sys::rtcGetSceneBounds(self.raw, &mut b) };
+        (Vec3::new(b.lower_x, b.lower_y, b.lower_z), Vec3::new(b.upper_x, b.upper_y, b.upper_z))
+    }
+
+    /// The device this scene was built on.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+}

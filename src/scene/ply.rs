@@ -1,0 +1,7 @@
+//! PLY meshes (stub; being written).
+use super::{SceneError, TriangleMesh};
+use std::path::Path;
+
+pub fn load(path: &Path) -> Result<TriangleMesh, SceneError> {
+    Err(SceneError::Mesh { path: path.display().to_string(), message: "PLY loader not yet written".into() })
+}
