@@ -2,6 +2,14 @@
 //!
 //! Data flows one way: scene file → [`scene::SceneDescription`] → [`world::World`] (Embree scene
 //! + materials + lights) → integrator (+ irradiance cache) → [`film::Film`] → EXR/PNG.
+pub mod cache;
+pub mod camera;
 pub mod embree;
+pub mod film;
+pub mod integrator;
+pub mod light;
+pub mod render;
+pub mod sampler;
 pub mod scene;
 pub mod transform;
+pub mod world;

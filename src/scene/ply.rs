@@ -1,7 +1,378 @@
-//! PLY meshes (stub; being written).
+//! PLY meshes: ascii, binary little and big endian, optionally gzipped.
+//!
+//! Reads vertex x/y/z (+ nx/ny/nz), `face` lists (fan-triangulated) and `tristrips` (-1 restarts a
+//! strip). Other elements and properties are skipped. The file is read whole; binary vertex
+//! records are decoded with a fixed stride.
 use super::{SceneError, TriangleMesh};
+use glam::Vec3;
+use std::io::Read;
 use std::path::Path;
 
+/// Reads a file, gunzipping it when it starts with the gzip magic bytes (1f 8b).
+pub fn read_file_bytes(path: &Path) -> Result<Vec<u8>, SceneError> {
+    let raw = std::fs::read(path).map_err(|e| SceneError::io(path, e))?;
+    if raw.starts_with(&[0x1f, 0x8b]) {
+        let mut out = Vec::with_capacity(raw.len() * 4);
+        flate2::read::MultiGzDecoder::new(&raw[..]).read_to_end(&mut out).map_err(|e| SceneError::io(path, e))?;
+        Ok(out)
+    } else {
+        Ok(raw)
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Ty {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    F32,
+    F64,
+}
+
+impl Ty {
+    fn parse(s: &str) -> Option<Ty> {
+        Some(match s {
+            "char" | "int8" => Ty::I8,
+            "uchar" | "uint8" => Ty::U8,
+            "short" | "int16" => Ty::I16,
+            "ushort" | "uint16" => Ty::U16,
+            "int" | "int32" => Ty::I32,
+            "uint" | "uint32" => Ty::U32,
+            "float" | "float32" => Ty::F32,
+            "double" | "float64" => Ty::F64,
+            _ => return None,
+        })
+    }
+    fn size(self) -> usize {
+        match self {
+            Ty::I8 | Ty::U8 => 1,
+            Ty::I16 | Ty::U16 => 2,
+            Ty::I32 | Ty::U32 | Ty::F32 => 4,
+            Ty::F64 => 8,
+        }
+    }
+    /// Decodes one value from the start of `b` (which holds at least `size()` bytes).
+    #[inline]
+    fn get(self, b: &[u8], big: bool) -> f64 {
+        macro_rules! rd {
+            ($t:ty, $n:expr) => {{
+                let a: [u8; $n] = b[..$n].try_into().unwrap();
+                (if big { <$t>::from_be_bytes(a) } else { <$t>::from_le_bytes(a) }) as f64
+            }};
+        }
+        match self {
+            Ty::I8 => b[0] as i8 as f64,
+            Ty::U8 => b[0] as f64,
+            Ty::I16 => rd!(i16, 2),
+            Ty::U16 => rd!(u16, 2),
+            Ty::I32 => rd!(i32, 4),
+            Ty::U32 => rd!(u32, 4),
+            Ty::F32 => rd!(f32, 4),
+            Ty::F64 => rd!(f64, 8),
+        }
+    }
+}
+
+#[derive(Debug)]
+enum Prop {
+    Scalar { ty: Ty, name: String },
+    List { count: Ty, item: Ty, name: String },
+}
+
+#[derive(Debug)]
+struct Element {
+    name: String,
+    count: usize,
+    props: Vec<Prop>,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Format {
+    Ascii,
+    Binary { big: bool },
+}
+
+/// Loads a PLY file (see the module doc) as an object-space mesh.
 pub fn load(path: &Path) -> Result<TriangleMesh, SceneError> {
-    Err(SceneError::Mesh { path: path.display().to_string(), message: "PLY loader not yet written".into() })
+    let bytes = read_file_bytes(path)?;
+    parse(&bytes).map_err(|message| SceneError::Mesh { path: path.display().to_string(), message })
+}
+
+/// Reads the header; returns the elements, the format and where the body starts.
+fn header(bytes: &[u8]) -> Result<(Vec<Element>, Format, usize), String> {
+    if !bytes.starts_with(b"ply") {
+        return Err("not a PLY file (no 'ply' magic)".into());
+    }
+    let end = bytes.windows(10).position(|w| w == b"end_header").ok_or("no end_header in the PLY header")?;
+    let mut body = end + 10;
+    while body < bytes.len() && bytes[body] != b'\n' {
+        body += 1;
+    }
+    body += 1; // past the newline
+    let text = std::str::from_utf8(&bytes[..end]).map_err(|_| "non-UTF-8 PLY header")?;
+    let mut format = None;
+    let mut elements: Vec<Element> = Vec::new();
+    for line in text.lines().skip(1) {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        match w.as_slice() {
+            ["format", f, ..] => {
+                format = Some(match *f {
+                    "ascii" => Format::Ascii,
+                    "binary_little_endian" => Format::Binary { big: false },
+                    "binary_big_endian" => Format::Binary { big: true },
+                    other => return Err(format!("unknown PLY format '{other}'")),
+                })
+            }
+            ["element", name, count] => elements.push(Element {
+                name: name.to_string(),
+                count: count.parse().map_err(|_| format!("bad element count '{count}'"))?,
+                props: Vec::new(),
+            }),
+            ["property", "list", c, i, name] => {
+                let e = elements.last_mut().ok_or("property before any element")?;
+                let bad = || format!("unknown list type in '{line}'");
+                e.props.push(Prop::List {
+                    count: Ty::parse(c).ok_or_else(bad)?,
+                    item: Ty::parse(i).ok_or_else(bad)?,
+                    name: name.to_string(),
+                });
+            }
+            ["property", ty, name] => {
+                let e = elements.last_mut().ok_or("property before any element")?;
+                let ty = Ty::parse(ty).ok_or_else(|| format!("unknown property type in '{line}'"))?;
+                e.props.push(Prop::Scalar { ty, name: name.to_string() });
+            }
+            ["comment", ..] | ["obj_info", ..] | [] => {}
+            _ => return Err(format!("unexpected header line '{line}'")),
+        }
+    }
+    Ok((elements, format.ok_or("no format line in the PLY header")?, body.min(bytes.len())))
+}
+
+/// The mesh being assembled, with checks on indices.
+struct Builder {
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    has_normals: bool,
+    indices: Vec<[u32; 3]>,
+    nverts: usize,
+}
+
+impl Builder {
+    fn check(&self, i: f64) -> Result<u32, String> {
+        if i < 0.0 || i >= self.nverts as f64 || i.fract() != 0.0 {
+            return Err(format!("vertex index {i} out of range (0..{})", self.nverts));
+        }
+        Ok(i as u32)
+    }
+    /// Fan-triangulates one polygon.
+    fn face(&mut self, poly: &[f64]) -> Result<(), String> {
+        if poly.len() < 3 {
+            return Ok(());
+        }
+        let a = self.check(poly[0])?;
+        for k in 1..poly.len() - 1 {
+            let (b, c) = (self.check(poly[k])?, self.check(poly[k + 1])?);
+            self.indices.push([a, b, c]);
+        }
+        Ok(())
+    }
+    /// One triangle strip; -1 restarts it, odd triangles swap winding, degenerate ones drop.
+    fn strip(&mut self, list: &[f64]) -> Result<(), String> {
+        let mut run: Vec<u32> = Vec::new();
+        for &v in list {
+            if v < 0.0 {
+                run.clear();
+                continue;
+            }
+            run.push(self.check(v)?);
+            let n = run.len();
+            if n >= 3 {
+                let (a, b, c) = (run[n - 3], run[n - 2], run[n - 1]);
+                if a != b && b != c && a != c {
+                    self.indices.push(if (n - 3) % 2 == 0 { [a, b, c] } else { [b, a, c] });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn is_index_list(name: &str) -> bool {
+    name == "vertex_indices" || name == "vertex_index"
+}
+
+/// Parses a whole PLY file held in memory.
+fn parse(bytes: &[u8]) -> Result<TriangleMesh, String> {
+    let (elements, format, body) = header(bytes)?;
+    let nverts = elements.iter().find(|e| e.name == "vertex").map_or(0, |e| e.count);
+    let mut b = Builder { positions: Vec::new(), normals: Vec::new(), has_normals: false, indices: Vec::new(), nverts };
+    let mut src = Body { bytes, pos: body, format };
+    for e in &elements {
+        match e.name.as_str() {
+            "vertex" => vertices(&mut src, e, &mut b)?,
+            "face" | "tristrips" => {
+                let strips = e.name == "tristrips";
+                let mut list = Vec::new();
+                for r in 0..e.count {
+                    for p in &e.props {
+                        match p {
+                            Prop::List { count, item, name } => {
+                                list.clear();
+                                src.list(*count, *item, &mut list).map_err(|m| format!("{} {r}: {m}", e.name))?;
+                                if is_index_list(name) {
+                                    if strips { b.strip(&list)? } else { b.face(&list)? }
+                                }
+                            }
+                            Prop::Scalar { ty, .. } => {
+                                src.scalar(*ty).map_err(|m| format!("{} {r}: {m}", e.name))?;
+                            }
+                        }
+                    }
+                }
+            }
+            _ => src.skip_element(e)?,
+        }
+    }
+    if b.positions.iter().any(|p| !p.is_finite()) {
+        return Err("non-finite vertex position".into());
+    }
+    let normals = if b.has_normals && b.normals.iter().all(|n| n.is_finite()) { Some(b.normals) } else { None };
+    Ok(TriangleMesh { positions: b.positions, indices: b.indices, normals, flip_orientation: false })
+}
+
+/// A cursor over the body, ascii or binary.
+struct Body<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    format: Format,
+}
+
+impl Body<'_> {
+    fn ascii_word(&mut self) -> Result<&[u8], String> {
+        let b = self.bytes;
+        while self.pos < b.len() && b[self.pos].is_ascii_whitespace() {
+            self.pos += 1;
+        }
+        let start = self.pos;
+        while self.pos < b.len() && !b[self.pos].is_ascii_whitespace() {
+            self.pos += 1;
+        }
+        if start == self.pos {
+            return Err("truncated file (more values expected)".into());
+        }
+        Ok(&b[start..self.pos])
+    }
+
+    fn scalar(&mut self, ty: Ty) -> Result<f64, String> {
+        match self.format {
+            Format::Ascii => {
+                let w = self.ascii_word()?;
+                // Integers are the common case (indices, counts): parse them without float work.
+                if w.iter().all(|c| c.is_ascii_digit()) && w.len() < 10 {
+                    return Ok(w.iter().fold(0u32, |a, c| a * 10 + (c - b'0') as u32) as f64);
+                }
+                std::str::from_utf8(w)
+                    .ok()
+                    .and_then(|s| s.parse::<f64>().ok())
+                    .ok_or_else(|| format!("bad number '{}'", String::from_utf8_lossy(w)))
+            }
+            Format::Binary { big } => {
+                let n = ty.size();
+                let s = self.bytes.get(self.pos..self.pos + n).ok_or("truncated file (more data expected)")?;
+                self.pos += n;
+                Ok(ty.get(s, big))
+            }
+        }
+    }
+
+    fn list(&mut self, count: Ty, item: Ty, out: &mut Vec<f64>) -> Result<(), String> {
+        let n = self.scalar(count)?;
+        if !(0.0..=1e7).contains(&n) {
+            return Err(format!("bad list length {n}"));
+        }
+        for _ in 0..n as usize {
+            out.push(self.scalar(item)?);
+        }
+        Ok(())
+    }
+
+    fn skip_element(&mut self, e: &Element) -> Result<(), String> {
+        let mut scratch = Vec::new();
+        for _ in 0..e.count {
+            for p in &e.props {
+                match p {
+                    Prop::Scalar { ty, .. } => {
+                        self.scalar(*ty).map_err(|m| format!("{}: {m}", e.name))?;
+                    }
+                    Prop::List { count, item, .. } => {
+                        scratch.clear();
+                        self.list(*count, *item, &mut scratch).map_err(|m| format!("{}: {m}", e.name))?;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Reads the vertex element; binary records with only scalars use a fixed-stride loop.
+fn vertices(src: &mut Body, e: &Element, b: &mut Builder) -> Result<(), String> {
+    let find = |n: &str| e.props.iter().position(|p| matches!(p, Prop::Scalar { name, .. } if name == n));
+    let (Some(x), Some(y), Some(z)) = (find("x"), find("y"), find("z")) else {
+        return Err("vertex element without x, y, z".into());
+    };
+    let normal = match (find("nx"), find("ny"), find("nz")) {
+        (Some(a), Some(c), Some(d)) => Some([a, c, d]),
+        _ => None,
+    };
+    b.has_normals = normal.is_some();
+    b.positions.reserve(e.count);
+    let all_scalar = e.props.iter().all(|p| matches!(p, Prop::Scalar { .. }));
+    if let (Format::Binary { big }, true) = (src.format, all_scalar) {
+        let mut offsets = Vec::new();
+        let mut types = Vec::new();
+        let mut stride = 0;
+        for p in &e.props {
+            if let Prop::Scalar { ty, .. } = p {
+                offsets.push(stride);
+                types.push(*ty);
+                stride += ty.size();
+            }
+        }
+        let data = src
+            .bytes
+            .get(src.pos..src.pos + stride * e.count)
+            .ok_or_else(|| format!("truncated file: {} vertex records of {stride} bytes expected", e.count))?;
+        src.pos += stride * e.count;
+        let get = |rec: &[u8], k: usize| types[k].get(&rec[offsets[k]..], big) as f32;
+        for rec in data.chunks_exact(stride) {
+            b.positions.push(Vec3::new(get(rec, x), get(rec, y), get(rec, z)));
+            if let Some([a, c, d]) = normal {
+                b.normals.push(Vec3::new(get(rec, a), get(rec, c), get(rec, d)));
+            }
+        }
+        return Ok(());
+    }
+    let mut vals = vec![0.0f64; e.props.len()];
+    let mut scratch = Vec::new();
+    for r in 0..e.count {
+        for (k, p) in e.props.iter().enumerate() {
+            match p {
+                Prop::Scalar { ty, .. } => vals[k] = src.scalar(*ty).map_err(|m| format!("vertex {r}: {m}"))?,
+                Prop::List { count, item, .. } => {
+                    scratch.clear();
+                    src.list(*count, *item, &mut scratch).map_err(|m| format!("vertex {r}: {m}"))?;
+                }
+            }
+        }
+        b.positions.push(Vec3::new(vals[x] as f32, vals[y] as f32, vals[z] as f32));
+        if let Some([a, c, d]) = normal {
+            b.normals.push(Vec3::new(vals[a] as f32, vals[c] as f32, vals[d] as f32));
+        }
+    }
+    Ok(())
 }

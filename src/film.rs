@@ -1,0 +1,148 @@
+//! The image being made: an RGB framebuffer plus optional named layers (AOVs), and the EXR/PNG
+//! writers. Files are written to a temporary name beside the target and renamed, so a failure
+//! never leaves a half-written output.
+use glam::Vec3;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Errors while writing images.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    #[error("cannot write {path}: {message}")]
+    Write { path: String, message: String },
+}
+
+/// An extra image layer written beside RGB in the EXR (`name.R`, `name.G`, `name.B` or `name.Y`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Aov {
+    Rgb(Vec<Vec3>),
+    Scalar(Vec<f32>),
+}
+
+/// A width × height RGB image, row-major from the top-left, with optional layers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Film {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<Vec3>,
+    pub layers: Vec<(String, Aov)>,
+}
+
+impl Film {
+    pub fn new(width: u32, height: u32) -> Film {
+        Film { width, height, pixels: vec![Vec3::ZERO; (width * height) as usize], layers: Vec::new() }
+    }
+
+    pub fn from_pixels(width: u32, height: u32, pixels: Vec<Vec3>) -> Film {
+        assert_eq!(pixels.len(), (width * height) as usize);
+        Film { width, height, pixels, layers: Vec::new() }
+    }
+
+    pub fn pixel(&self, x: u32, y: u32) -> Vec3 {
+        self.pixels[(y * self.width + x) as usize]
+    }
+
+    /// Writes float RGB (plus layers) as a scanline, ZIP-compressed OpenEXR file.
+    pub fn write_exr(&self, path: &Path) -> Result<(), OutputError> {
+        use exr::prelude::*;
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mut channels: Vec<AnyChannel<FlatSamples>> = Vec::new();
+        let mut rgb = |prefix: &str, data: &[Vec3]| {
+            for (i, c) in ["R", "G", "B"].iter().enumerate() {
+                let name = if prefix.is_empty() { c.to_string() } else { format!("{prefix}.{c}") };
+                channels.push(AnyChannel::new(name.as_str(), FlatSamples::F32(data.iter().map(|p| p[i]).collect())));
+            }
+        };
+        rgb("", &self.pixels);
+        let mut scalars = Vec::new();
+        for (name, layer) in &self.layers {
+            match layer {
+                Aov::Rgb(data) => rgb(name, data),
+                Aov::Scalar(data) => scalars.push((format!("{name}.Y"), data.clone())),
+            }
+        }
+        for (name, data) in scalars {
+            channels.push(AnyChannel::new(name.as_str(), FlatSamples::F32(data)));
+        }
+        let layer = Layer::new(
+            (w, h),
+            LayerAttributes::default(),
+            Encoding::SMALL_LOSSLESS,
+            AnyChannels::sort(SmallVec::from_vec(channels)),
+        );
+        let image = Image::from_layer(layer);
+        write_atomically(path, |tmp| image.write().to_file(tmp).map_err(|e| e.to_string()))
+    }
+
+    /// Writes an 8-bit sRGB PNG preview (values clamped to [0, 1]).
+    pub fn write_png(&self, path: &Path) -> Result<(), OutputError> {
+        let bytes: Vec<u8> = self.pixels.iter().flat_map(|p| p.to_array().map(srgb_encode)).collect();
+        write_png_rgb(path, self.width, self.height, &bytes)
+    }
+}
+
+/// Linear [0,1] → 8-bit sRGB.
+pub fn srgb_encode(linear: f32) -> u8 {
+    let c = linear.clamp(0.0, 1.0);
+    let s = if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
+    (s * 255.0 + 0.5) as u8
+}
+
+/// Writes 8-bit RGB bytes as a PNG file, atomically.
+pub fn write_png_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<(), OutputError> {
+    write_atomically(path, |tmp| {
+        let file = std::fs::File::create(tmp).map_err(|e| e.to_string())?;
+        let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
+        writer.write_image_data(rgb).map_err(|e| e.to_string())?;
+        writer.finish().map_err(|e| e.to_string())
+    })
+}
+
+/// Writes bytes to a file atomically.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    write_atomically(path, |tmp| {
+        let mut f = std::fs::File::create(tmp).map_err(|e| e.to_string())?;
+        f.write_all(bytes).and_then(|_| f.sync_all()).map_err(|e| e.to_string())
+    })
+}
+
+/// Runs `write` on a temporary file beside `path`, then renames it into place. On failure the
+/// temporary file is removed and `path` is left as it was.
+pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), OutputError> {
+    let err = |message: String| OutputError::Write { path: path.display().to_string(), message };
+    let name = path.file_name().ok_or_else(|| err("not a file name".into()))?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if !dir.is_dir() {
+        return Err(err(format!("folder {} does not exist", dir.display())));
+    }
+    let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
+    match write(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(|e| e.to_string())) {
+        Ok(()) => Ok(()),
+        Err(message) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(err(message))
+        }
+    }
+}
+
+/// Reads the RGB channels of an EXR file (as written by [`Film::write_exr`] or any RGB EXR).
+pub fn read_exr_rgb(path: &Path) -> Result<Film, OutputError> {
+    use exr::prelude::*;
+    let err = |message: String| OutputError::Write { path: path.display().to_string(), message };
+    let image = read_first_rgba_layer_from_file(
+        path,
+        |resolution, _| (resolution.width(), vec![Vec3::ZERO; resolution.width() * resolution.height()]),
+        |(w, pixels), pos, (r, g, b, _a): (f32, f32, f32, f32)| pixels[pos.y() * *w + pos.x()] = Vec3::new(r, g, b),
+    )
+    .map_err(|e| err(format!("cannot read: {e}")))?;
+    let size = image.layer_data.size;
+    let (_, pixels) = image.layer_data.channel_data.pixels;
+    Ok(Film::from_pixels(size.width() as u32, size.height() as u32, pixels))
+}

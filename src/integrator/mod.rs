@@ -1,0 +1,90 @@
+//! Light transport shared by every integrator.
+//!
+//! The split of light used everywhere: *direct* light is next-event estimation of the sampled
+//! lights (point, spot, distant, area); the constant *environment* reaches a surface through one
+//! cosine-weighted ray; emission seen by a bounce ray is never added (NEE counted it), so no light
+//! is counted twice. The path tracer and the irradiance cache's gather rays share
+//! [`incident_radiance`], so both compute the same transport (direct + N diffuse bounces).
+pub mod irradiance;
+pub mod path;
+
+use crate::embree::{Coherence, Ray};
+use crate::sampler::{cosine_hemisphere, Frame, Stream};
+use crate::world::{SurfaceHit, Tracer};
+use glam::Vec3;
+use std::f32::consts::FRAC_1_PI;
+
+/// Radiance reflected towards the viewer from one next-event sample of the lights:
+/// ρ/π · L_i cos θ / (pdf_ω · P(light)).
+pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let (u_pick, u_point) = (stream.next(), stream.next2());
+    if hit.reflectance == Vec3::ZERO {
+        return Vec3::ZERO;
+    }
+    let Some((light, probability)) = tracer.world.lights.choose(u_pick) else { return Vec3::ZERO };
+    let Some(sample) = light.sample(hit.position, u_point) else { return Vec3::ZERO };
+    let cos = sample.direction.dot(hit.normal);
+    if cos <= 0.0 || sample.direction.dot(hit.geometric_normal) <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let origin = hit.spawn(sample.direction);
+    if tracer.occluded(origin, sample.direction, sample.distance) {
+        return Vec3::ZERO;
+    }
+    hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability)
+}
+
+/// Radiance reflected towards the viewer from the constant environment, by one cosine-weighted
+/// ray (its pdf cancels the cosine and 1/π): ρ · L_env if the ray escapes.
+pub fn environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let u = stream.next2();
+    let env = tracer.world.environment;
+    if env == Vec3::ZERO || hit.reflectance == Vec3::ZERO {
+        return Vec3::ZERO;
+    }
+    let w = Frame::new(hit.normal).to_world(cosine_hemisphere(u));
+    if w.dot(hit.geometric_normal) <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let mut ray = Ray::new(hit.spawn(w), w);
+    ray.tfar = f32::INFINITY;
+    if tracer.occluded(ray.origin, w, f32::INFINITY) {
+        Vec3::ZERO
+    } else {
+        hit.reflectance * env
+    }
+}
+
+/// Radiance leaving `hit` by direct and environment light plus `bounces` further diffuse bounces.
+pub fn reflected_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
+    let mut radiance = direct_lighting(tracer, hit, stream) + environment_lighting(tracer, hit, stream);
+    let u = stream.next2();
+    if bounces > 0 && hit.reflectance != Vec3::ZERO {
+        let w = Frame::new(hit.normal).to_world(cosine_hemisphere(u));
+        if w.dot(hit.geometric_normal) > 0.0 {
+            let ray = Ray::new(hit.spawn(w), w);
+            // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L.
+            radiance += hit.reflectance * incident_radiance(tracer, &ray, bounces - 1, false, stream).0;
+        }
+    }
+    radiance
+}
+
+/// Radiance arriving along `ray` (towards its origin) and the hit distance (∞ on a miss).
+///
+/// A hit contributes what its surface reflects from direct light, environment light and
+/// `bounces` more diffuse bounces — not its emission, which next-event estimation already counts.
+/// A miss returns the environment only when `environment_on_miss` (the irradiance cache's gather
+/// rays: the cache's camera hits take no environment sample of their own).
+pub fn incident_radiance(
+    tracer: &mut Tracer,
+    ray: &Ray,
+    bounces: u32,
+    environment_on_miss: bool,
+    stream: &mut Stream,
+) -> (Vec3, f32) {
+    match tracer.intersect(ray, Coherence::Incoherent) {
+        None => (if environment_on_miss { tracer.world.environment } else { Vec3::ZERO }, f32::INFINITY),
+        Some(hit) => (reflected_radiance(tracer, &hit, bounces, stream), hit.distance),
+    }
+}

@@ -1,0 +1,204 @@
+//! Lights that next-event estimation samples: point, spot, distant and diffuse area emitters.
+//! The constant environment is not sampled here: rays that escape the scene receive it.
+use crate::sampler::{uniform_sphere, uniform_triangle};
+use crate::scene::SpotFalloff;
+use glam::{Vec2, Vec3};
+use std::f32::consts::PI;
+
+/// A diffuse emitter's surface, in world space, sampled uniformly by area.
+#[derive(Clone, Debug)]
+pub enum EmitterShape {
+    Triangles {
+        /// World-space corners of each triangle.
+        corners: Vec<[Vec3; 3]>,
+        /// Unit normal of the emitting side of each triangle.
+        normals: Vec<Vec3>,
+        /// Cumulative areas, last = total area.
+        cumulative_area: Vec<f32>,
+    },
+    Sphere { center: Vec3, radius: f32, inward: bool },
+}
+
+/// A diffuse area light: constant radiance on one or both sides of its surface.
+#[derive(Clone, Debug)]
+pub struct AreaLight {
+    pub shape: EmitterShape,
+    pub radiance: Vec3,
+    pub two_sided: bool,
+}
+
+impl AreaLight {
+    pub fn triangles(corners: Vec<[Vec3; 3]>, normals: Vec<Vec3>, radiance: Vec3, two_sided: bool) -> AreaLight {
+        let mut total = 0.0;
+        let cumulative_area = corners
+            .iter()
+            .map(|[a, b, c]| {
+                total += 0.5 * (*b - *a).cross(*c - *a).length();
+                total
+            })
+            .collect();
+        AreaLight { shape: EmitterShape::Triangles { corners, normals, cumulative_area }, radiance, two_sided }
+    }
+
+    pub fn area(&self) -> f32 {
+        match &self.shape {
+            EmitterShape::Triangles { cumulative_area, .. } => cumulative_area.last().copied().unwrap_or(0.0),
+            EmitterShape::Sphere { radius, .. } => 4.0 * PI * radius * radius,
+        }
+    }
+
+    /// A uniformly distributed point on the surface and the unit normal of its emitting side.
+    fn sample_point(&self, u: Vec2) -> (Vec3, Vec3) {
+        match &self.shape {
+            EmitterShape::Triangles { corners, normals, cumulative_area } => {
+                let total = *cumulative_area.last().unwrap_or(&0.0);
+                let target = u.x * total;
+                let i = cumulative_area.partition_point(|&c| c <= target).min(corners.len() - 1);
+                let lo = if i == 0 { 0.0 } else { cumulative_area[i - 1] };
+                let width = cumulative_area[i] - lo;
+                let reused = if width > 0.0 { ((target - lo) / width).clamp(0.0, 0.999_999_9) } else { 0.5 };
+                let (b1, b2) = uniform_triangle(Vec2::new(reused, u.y));
+                let [a, b, c] = corners[i];
+                (a + (b - a) * b1 + (c - a) * b2, normals[i])
+            }
+            EmitterShape::Sphere { center, radius, inward } => {
+                let d = uniform_sphere(u);
+                (*center + d * *radius, if *inward { -d } else { d })
+            }
+        }
+    }
+
+    /// The radiance this light emits from a point with emitting-side normal `n` towards `w`.
+    pub fn emitted(&self, n: Vec3, w: Vec3) -> Vec3 {
+        if self.two_sided || n.dot(w) > 0.0 {
+            self.radiance
+        } else {
+            Vec3::ZERO
+        }
+    }
+}
+
+/// A light that next-event estimation samples.
+#[derive(Clone, Debug)]
+pub enum Light {
+    Point { position: Vec3, intensity: Vec3 },
+    Spot { position: Vec3, direction: Vec3, intensity: Vec3, cos_total: f32, cos_falloff_start: f32, falloff: SpotFalloff },
+    Distant { direction: Vec3, irradiance: Vec3 },
+    Area(AreaLight),
+}
+
+/// One light sample as seen from a receiving point.
+#[derive(Clone, Copy, Debug)]
+pub struct LightSample {
+    /// Unit direction from the receiver towards the light.
+    pub direction: Vec3,
+    /// Distance to the sampled point (infinite for distant lights): the shadow ray's extent.
+    pub distance: f32,
+    /// Incident radiance divided by the solid-angle pdf: multiplying by cos θ at the receiver
+    /// gives an unbiased estimate of this light's irradiance there.
+    pub weighted_radiance: Vec3,
+}
+
+fn spot_falloff(cos_theta: f32, cos_total: f32, cos_start: f32, kind: SpotFalloff) -> f32 {
+    if cos_theta < cos_total {
+        return 0.0;
+    }
+    if cos_theta >= cos_start {
+        return 1.0;
+    }
+    let x = ((cos_theta - cos_total) / (cos_start - cos_total)).clamp(0.0, 1.0);
+    match kind {
+        SpotFalloff::Quartic => x * x * x * x,
+        SpotFalloff::Smoothstep => x * x * (3.0 - 2.0 * x),
+    }
+}
+
+impl Light {
+    /// Samples the light from `receiver`. `None` when it sends no light there.
+    pub fn sample(&self, receiver: Vec3, u: Vec2) -> Option<LightSample> {
+        match self {
+            Light::Point { position, intensity } => {
+                let to = *position - receiver;
+                let d2 = to.length_squared();
+                let d = d2.sqrt();
+                Some(LightSample { direction: to / d, distance: d, weighted_radiance: *intensity / d2 })
+            }
+            Light::Spot { position, direction, intensity, cos_total, cos_falloff_start, falloff } => {
+                let to = *position - receiver;
+                let d2 = to.length_squared();
+                let d = d2.sqrt();
+                let w = to / d;
+                let f = spot_falloff((-w).dot(*direction), *cos_total, *cos_falloff_start, *falloff);
+                (f > 0.0).then(|| LightSample { direction: w, distance: d, weighted_radiance: *intensity * (f / d2) })
+            }
+            Light::Distant { direction, irradiance } => {
+                Some(LightSample { direction: -*direction, distance: f32::INFINITY, weighted_radiance: *irradiance })
+            }
+            Light::Area(area) => {
+                let (p, n) = area.sample_point(u);
+                let to = p - receiver;
+                let d2 = to.length_squared();
+                if d2 <= 0.0 {
+                    return None;
+                }
+                let d = d2.sqrt();
+                let w = to / d;
+                let cos_light = n.dot(-w);
+                let le = area.emitted(n, -w);
+                if le == Vec3::ZERO || cos_light == 0.0 {
+                    return None;
+                }
+                // pdf_ω = d² / (A |cos θ_l|)  ⇒  L / pdf_ω = L A |cos θ_l| / d².
+                let weight = area.area() * cos_light.abs() / d2;
+                Some(LightSample { direction: w, distance: d, weighted_radiance: le * weight })
+            }
+        }
+    }
+
+    /// Emitted power (luminance-weighted), for choosing lights in proportion to it.
+    /// `scene_radius` sizes the distant light's footprint.
+    pub fn power(&self, scene_radius: f32) -> f32 {
+        let lum = |c: &Vec3| (0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z).max(0.0);
+        match self {
+            Light::Point { intensity, .. } => 4.0 * PI * lum(intensity),
+            Light::Spot { intensity, cos_total, cos_falloff_start, .. } => {
+                2.0 * PI * lum(intensity) * (1.0 - 0.5 * (cos_total + cos_falloff_start))
+            }
+            Light::Distant { irradiance, .. } => PI * scene_radius * scene_radius * lum(irradiance),
+            Light::Area(a) => PI * a.area() * lum(&a.radiance) * if a.two_sided { 2.0 } else { 1.0 },
+        }
+    }
+}
+
+/// All sampled lights and a power-proportional choice among them.
+#[derive(Clone, Debug, Default)]
+pub struct LightSet {
+    pub lights: Vec<Light>,
+    cumulative: Vec<f32>,
+}
+
+impl LightSet {
+    pub fn new(lights: Vec<Light>, scene_radius: f32) -> LightSet {
+        let mut total = 0.0;
+        let mut cumulative: Vec<f32> = lights
+            .iter()
+            .map(|l| {
+                total += l.power(scene_radius).max(1e-12);
+                total
+            })
+            .collect();
+        cumulative.iter_mut().for_each(|c| *c /= total);
+        LightSet { lights, cumulative }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.lights.is_empty()
+    }
+
+    /// Picks a light with probability proportional to its power: (light, probability).
+    pub fn choose(&self, u: f32) -> Option<(&Light, f32)> {
+        let i = self.cumulative.partition_point(|&c| c <= u).min(self.lights.len().checked_sub(1)?);
+        let lo = if i == 0 { 0.0 } else { self.cumulative[i - 1] };
+        Some((&self.lights[i], self.cumulative[i] - lo))
+    }
+}

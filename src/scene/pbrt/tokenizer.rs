@@ -1,0 +1,146 @@
+//! Byte-level tokenizer for pbrt scene text: no allocation per token, line numbers tracked.
+
+/// One lexical token. Slices borrow the file's bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tok<'a> {
+    /// A bare word: a directive name, a number or `true`/`false`.
+    Word(&'a [u8]),
+    /// A quoted string, without its quotes.
+    Str(&'a [u8]),
+    Open,
+    Close,
+}
+
+/// A token and the 1-based line it starts on.
+#[derive(Clone, Copy, Debug)]
+pub struct Token<'a> {
+    pub tok: Tok<'a>,
+    pub line: u32,
+}
+
+/// Splits pbrt text into tokens; `#` comments run to the end of the line.
+pub struct Tokenizer<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    line: u32,
+    peeked: Option<Result<Option<Token<'a>>, (u32, String)>>,
+}
+
+impl<'a> Tokenizer<'a> {
+    pub fn new(bytes: &'a [u8]) -> Self {
+        Tokenizer { bytes, pos: 0, line: 1, peeked: None }
+    }
+
+    /// The current line (of the last token read, or where reading stopped).
+    pub fn line(&self) -> u32 {
+        self.line
+    }
+
+    /// Looks at the next token without consuming it.
+    pub fn peek(&mut self) -> Result<Option<Token<'a>>, (u32, String)> {
+        if self.peeked.is_none() {
+            self.peeked = Some(self.scan());
+        }
+        self.peeked.clone().unwrap()
+    }
+
+    /// Consumes the next token; `Ok(None)` at the end of the text. Errors carry their line.
+    #[allow(clippy::should_implement_trait)]
+    pub fn next(&mut self) -> Result<Option<Token<'a>>, (u32, String)> {
+        match self.peeked.take() {
+            Some(t) => t,
+            None => self.scan(),
+        }
+    }
+
+    fn scan(&mut self) -> Result<Option<Token<'a>>, (u32, String)> {
+        let b = self.bytes;
+        loop {
+            while self.pos < b.len() {
+                match b[self.pos] {
+                    b'\n' => self.line += 1,
+                    b' ' | b'\t' | b'\r' | 0x0c | 0x0b => {}
+                    _ => break,
+                }
+                self.pos += 1;
+            }
+            if self.pos >= b.len() {
+                return Ok(None);
+            }
+            if b[self.pos] == b'#' {
+                while self.pos < b.len() && b[self.pos] != b'\n' {
+                    self.pos += 1;
+                }
+                continue;
+            }
+            break;
+        }
+        let line = self.line;
+        let c = b[self.pos];
+        let tok = match c {
+            b'[' => {
+                self.pos += 1;
+                Tok::Open
+            }
+            b']' => {
+                self.pos += 1;
+                Tok::Close
+            }
+            b'"' | b'\'' => {
+                let start = self.pos + 1;
+                let mut i = start;
+                while i < b.len() && b[i] != c {
+                    if b[i] == b'\n' {
+                        return Err((line, "unterminated string (a closing quote expected before the end of the line)".into()));
+                    }
+                    i += 1;
+                }
+                if i >= b.len() {
+                    return Err((line, "unterminated string (a closing quote expected)".into()));
+                }
+                self.pos = i + 1;
+                Tok::Str(&b[start..i])
+            }
+            _ => {
+                let start = self.pos;
+                let mut i = start;
+                while i < b.len() && !matches!(b[i], b' ' | b'\t' | b'\r' | b'\n' | b'[' | b']' | b'"' | b'\'' | b'#') {
+                    i += 1;
+                }
+                self.pos = i;
+                Tok::Word(&b[start..i])
+            }
+        };
+        Ok(Some(Token { tok, line }))
+    }
+}
+
+/// Parses a bare word as a number (ASCII only; `from_utf8` validates it).
+pub fn parse_number(w: &[u8]) -> Option<f64> {
+    let first = *w.first()?;
+    if !(first.is_ascii_digit() || matches!(first, b'-' | b'+' | b'.')) {
+        // f64's parser also accepts "inf"/"nan"; those are caught by the caller as non-finite.
+        if !matches!(first, b'i' | b'I' | b'n' | b'N') {
+            return None;
+        }
+    }
+    std::str::from_utf8(w).ok()?.parse::<f64>().ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tokens_and_lines() {
+        let mut t = Tokenizer::new(b"Shape \"sphere\" # c\n [ 1 'a b' ]\n");
+        assert_eq!(t.next().unwrap().unwrap().tok, Tok::Word(b"Shape"));
+        assert_eq!(t.next().unwrap().unwrap().tok, Tok::Str(b"sphere"));
+        let open = t.next().unwrap().unwrap();
+        assert_eq!((open.tok, open.line), (Tok::Open, 2));
+        assert_eq!(t.next().unwrap().unwrap().tok, Tok::Word(b"1"));
+        assert_eq!(t.next().unwrap().unwrap().tok, Tok::Str(b"a b"));
+        assert_eq!(t.next().unwrap().unwrap().tok, Tok::Close);
+        assert!(t.next().unwrap().is_none());
+    }
+}

@@ -1,0 +1,297 @@
+//! The renderable world: the committed Embree scene plus, per geometry, what shading needs
+//! (reflectance, emission, the mesh for normals), the lights, the environment and the camera.
+use crate::camera::Camera;
+use crate::embree::{self, BuildQuality, Coherence, Device, EmbreeError, Hit, Ray, SceneBuilder};
+use crate::light::{AreaLight, EmitterShape, Light, LightSet};
+use crate::scene::{AreaEmission, Geometry, LightDesc, SceneDescription, Shape, TriangleMesh};
+use glam::{Mat3, Mat4, Vec3, Vec4};
+use std::sync::Arc;
+
+/// What a hit surface is made of and how to find its normal.
+#[derive(Debug)]
+struct Surface {
+    reflectance: Vec3,
+    emission: Option<AreaEmission>,
+    shape: SurfaceShape,
+}
+
+#[derive(Debug)]
+enum SurfaceShape {
+    Mesh(TriangleMesh),
+    Sphere { center: Vec3, flip: bool },
+}
+
+/// A top-level Embree geometry: a surface, or an instance of an object.
+#[derive(Debug)]
+enum TopLevel {
+    Surface(Surface),
+    Instance { object: usize, world_from_object: Mat4, normal_matrix: Mat3 },
+}
+
+/// A shading point.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceHit {
+    pub position: Vec3,
+    /// Unit geometric normal on the side the ray came from.
+    pub geometric_normal: Vec3,
+    /// Unit shading normal, on the same side as `geometric_normal`.
+    pub normal: Vec3,
+    pub reflectance: Vec3,
+    /// Radiance emitted back along the ray (zero for non-emitters).
+    pub emitted: Vec3,
+    pub distance: f32,
+}
+
+impl SurfaceHit {
+    /// A ray origin just off the surface on the side of `direction`.
+    pub fn spawn(&self, direction: Vec3) -> Vec3 {
+        let n = if direction.dot(self.geometric_normal) >= 0.0 { self.geometric_normal } else { -self.geometric_normal };
+        self.position + n * offset_scale(self.position)
+    }
+}
+
+/// How far rays start off a surface: relative to the coordinates' magnitude (float precision).
+pub fn offset_scale(p: Vec3) -> f32 {
+    1e-4 * (1.0 + p.abs().max_element()) * 1e-1
+}
+
+/// Errors while turning a description into a world.
+#[derive(Debug, thiserror::Error)]
+pub enum WorldError {
+    #[error(transparent)]
+    Embree(#[from] EmbreeError),
+    #[error("shape {index}: {source}")]
+    Shape { index: usize, source: EmbreeError },
+    #[error("the scene has no geometry")]
+    Empty,
+}
+
+/// The world integrators trace against. `Send + Sync`.
+pub struct World {
+    scene: embree::Scene,
+    top: Vec<TopLevel>,
+    objects: Vec<Vec<Surface>>,
+    pub lights: LightSet,
+    /// Constant radiance of rays that leave the scene (sum of `infinite` lights).
+    pub environment: Vec3,
+    pub camera: Camera,
+    pub bounds: (Vec3, Vec3),
+}
+
+fn add_shape(builder: &mut SceneBuilder, shape: &Shape) -> Result<Surface, EmbreeError> {
+    let surface_shape = match &shape.geometry {
+        Geometry::Triangles(mesh) => {
+            builder.add_triangles(&mesh.positions, &mesh.indices)?;
+            SurfaceShape::Mesh(mesh.clone())
+        }
+        Geometry::Sphere { center, radius, flip_orientation } => {
+            builder.add_spheres(&[Vec4::new(center.x, center.y, center.z, *radius)])?;
+            SurfaceShape::Sphere { center: *center, flip: *flip_orientation }
+        }
+    };
+    Ok(Surface { reflectance: Vec3::ZERO, emission: shape.emission, shape: surface_shape })
+}
+
+/// The unit normal of triangle `prim` on its outward (emitting) side.
+fn mesh_outward_normal(mesh: &TriangleMesh, prim: usize) -> Vec3 {
+    let [i0, i1, i2] = mesh.indices[prim].map(|i| i as usize);
+    let (p0, p1, p2) = (mesh.positions[i0], mesh.positions[i1], mesh.positions[i2]);
+    let mut n = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+    if let Some(ns) = &mesh.normals {
+        if n.dot(ns[i0] + ns[i1] + ns[i2]) < 0.0 {
+            n = -n;
+        }
+    } else if mesh.flip_orientation {
+        n = -n;
+    }
+    n
+}
+
+/// A world-space emitter for each emitting shape, transformed by `world_from_object`.
+fn area_light(shape: &Shape, emission: AreaEmission, m: &Mat4) -> AreaLight {
+    match &shape.geometry {
+        Geometry::Triangles(mesh) => {
+            let normal_matrix = Mat3::from_mat4(*m).inverse().transpose();
+            let corners = mesh
+                .indices
+                .iter()
+                .map(|t| t.map(|i| m.transform_point3(mesh.positions[i as usize])))
+                .collect();
+            let normals = (0..mesh.indices.len())
+                .map(|i| (normal_matrix * mesh_outward_normal(mesh, i)).normalize_or_zero())
+                .collect();
+            AreaLight::triangles(corners, normals, emission.radiance, emission.two_sided)
+        }
+        Geometry::Sphere { center, radius, flip_orientation } => {
+            let scale = Mat3::from_mat4(*m).determinant().abs().cbrt();
+            AreaLight {
+                shape: EmitterShape::Sphere {
+                    center: m.transform_point3(*center),
+                    radius: radius * scale,
+                    inward: *flip_orientation,
+                },
+                radiance: emission.radiance,
+                two_sided: emission.two_sided,
+            }
+        }
+    }
+}
+
+impl World {
+    /// Builds the Embree scene and the shading data. `width`/`height` size the camera.
+    pub fn build(device: &Device, desc: &SceneDescription, width: u32, height: u32) -> Result<World, WorldError> {
+        let reflectance = |s: &Shape| desc.materials.get(s.material).map(|m| m.reflectance).unwrap_or(Vec3::splat(0.5));
+        let mut lights = Vec::new();
+
+        let mut objects = Vec::with_capacity(desc.objects.len());
+        let mut object_scenes = Vec::with_capacity(desc.objects.len());
+        for object in &desc.objects {
+            let mut builder = SceneBuilder::new(device, BuildQuality::High)?;
+            let mut surfaces = Vec::new();
+            for (index, shape) in object.shapes.iter().enumerate() {
+                let mut s = add_shape(&mut builder, shape).map_err(|source| WorldError::Shape { index, source })?;
+                s.reflectance = reflectance(shape);
+                surfaces.push(s);
+            }
+            objects.push(surfaces);
+            object_scenes.push(if object.shapes.is_empty() { None } else { Some(Arc::new(builder.commit()?)) });
+        }
+
+        let mut builder = SceneBuilder::new(device, BuildQuality::High)?;
+        let mut top = Vec::new();
+        for (index, shape) in desc.shapes.iter().enumerate() {
+            let mut s = add_shape(&mut builder, shape).map_err(|source| WorldError::Shape { index, source })?;
+            s.reflectance = reflectance(shape);
+            if let Some(e) = shape.emission {
+                lights.push(Light::Area(area_light(shape, e, &Mat4::IDENTITY)));
+            }
+            top.push(TopLevel::Surface(s));
+        }
+        for inst in &desc.instances {
+            let Some(child) = &object_scenes[inst.object] else { continue };
+            let m = inst.world_from_object;
+            builder.add_instance(child, glam::Affine3A::from_mat4(m))?;
+            for shape in &desc.objects[inst.object].shapes {
+                if let Some(e) = shape.emission {
+                    lights.push(Light::Area(area_light(shape, e, &m)));
+                }
+            }
+            top.push(TopLevel::Instance {
+                object: inst.object,
+                world_from_object: m,
+                normal_matrix: Mat3::from_mat4(m).inverse().transpose(),
+            });
+        }
+        if top.is_empty() {
+            return Err(WorldError::Empty);
+        }
+        let scene = builder.commit()?;
+        let bounds = scene.bounds();
+        let radius = ((bounds.1 - bounds.0).length() * 0.5).max(1e-3);
+
+        let mut environment = Vec3::ZERO;
+        for l in &desc.lights {
+            match *l {
+                LightDesc::Point { position, intensity } => lights.push(Light::Point { position, intensity }),
+                LightDesc::Spot { position, direction, intensity, cos_total, cos_falloff_start, falloff } => {
+                    lights.push(Light::Spot { position, direction, intensity, cos_total, cos_falloff_start, falloff })
+                }
+                LightDesc::Distant { direction, irradiance } => lights.push(Light::Distant { direction, irradiance }),
+                LightDesc::Infinite { radiance } => environment += radiance,
+            }
+        }
+        Ok(World {
+            scene,
+            top,
+            objects,
+            lights: LightSet::new(lights, radius),
+            environment,
+            camera: Camera::new(&desc.camera, width, height),
+            bounds,
+        })
+    }
+
+    /// A tracer that counts the rays one task traces (no shared counter on the hot path).
+    pub fn tracer(&self) -> Tracer<'_> {
+        Tracer { world: self, rays: 0 }
+    }
+
+    fn shade(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
+        let position = ray.origin + ray.direction * hit.t;
+        let top = &self.top[hit.instance.unwrap_or(hit.geom) as usize];
+        let (surface, to_world) = match (hit.instance, top) {
+            (Some(_), TopLevel::Instance { object, world_from_object, normal_matrix }) => {
+                (&self.objects[*object][hit.geom as usize], Some((world_from_object, normal_matrix)))
+            }
+            (_, TopLevel::Surface(s)) => (s, None),
+            (None, TopLevel::Instance { object, .. }) => (&self.objects[*object][0], None),
+        };
+        // Outward normal (pbrt's orientation rule) and shading normal, in object space.
+        let (outward, shading) = match &surface.shape {
+            SurfaceShape::Mesh(mesh) => {
+                let prim = hit.prim as usize;
+                let outward = mesh_outward_normal(mesh, prim);
+                let shading = mesh.normals.as_ref().map(|ns| {
+                    let [i0, i1, i2] = mesh.indices[prim].map(|i| i as usize);
+                    (ns[i0] * (1.0 - hit.u - hit.v) + ns[i1] * hit.u + ns[i2] * hit.v).normalize_or_zero()
+                });
+                (outward, shading)
+            }
+            SurfaceShape::Sphere { center, flip, .. } => {
+                let local = match to_world {
+                    Some((m, _)) => m.inverse().transform_point3(position),
+                    None => position,
+                };
+                let n = (local - *center).normalize_or_zero();
+                (if *flip { -n } else { n }, None)
+            }
+        };
+        let (outward, shading) = match to_world {
+            Some((_, nm)) => ((*nm * outward).normalize_or_zero(), shading.map(|s| (*nm * s).normalize_or_zero())),
+            None => (outward, shading),
+        };
+        let towards_viewer = -ray.direction;
+        let geometric_normal = if outward.dot(towards_viewer) >= 0.0 { outward } else { -outward };
+        let normal = match shading {
+            Some(s) if s != Vec3::ZERO => {
+                if s.dot(geometric_normal) >= 0.0 { s } else { -s }
+            }
+            _ => geometric_normal,
+        };
+        let emitted = match surface.emission {
+            Some(e) if e.two_sided || outward.dot(towards_viewer) > 0.0 => e.radiance,
+            _ => Vec3::ZERO,
+        };
+        SurfaceHit { position, geometric_normal, normal, reflectance: surface.reflectance, emitted, distance: hit.t }
+    }
+
+    /// Number of top-level geometries (meshes, spheres and instances).
+    pub fn geometry_count(&self) -> usize {
+        self.top.len()
+    }
+}
+
+/// Traces rays against a world and counts them; one per task, summed afterwards.
+pub struct Tracer<'w> {
+    pub world: &'w World,
+    pub rays: u64,
+}
+
+impl Tracer<'_> {
+    /// The closest surface along the ray, shaded.
+    pub fn intersect(&mut self, ray: &Ray, coherence: Coherence) -> Option<SurfaceHit> {
+        self.rays += 1;
+        let hit = self.world.scene.intersect(ray, coherence)?;
+        Some(self.world.shade(ray, &hit))
+    }
+
+    /// Whether the segment from `origin` along unit `direction` is blocked before `distance`.
+    pub fn occluded(&mut self, origin: Vec3, direction: Vec3, distance: f32) -> bool {
+        self.rays += 1;
+        let tfar = if distance.is_finite() { distance * (1.0 - 1e-4) - offset_scale(origin) } else { f32::INFINITY };
+        if tfar <= 0.0 {
+            return false;
+        }
+        self.world.scene.occluded(&Ray::segment(origin, direction, 0.0, tfar), Coherence::Incoherent)
+    }
+}
