@@ -6,6 +6,7 @@
 pub mod obj;
 pub mod pbrt;
 pub mod ply;
+pub mod tessellate;
 
 use glam::{Mat4, Vec3};
 use std::path::{Path, PathBuf};

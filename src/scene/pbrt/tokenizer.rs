@@ -31,11 +31,6 @@ impl<'a> Tokenizer<'a> {
         Tokenizer { bytes, pos: 0, line: 1, peeked: None }
     }
 
-    /// The current line (of the last token read, or where reading stopped).
-    pub fn line(&self) -> u32 {
-        self.line
-    }
-
     /// Looks at the next token without consuming it.
     pub fn peek(&mut self) -> Result<Option<Token<'a>>, (u32, String)> {
         if self.peeked.is_none() {

@@ -1,0 +1,290 @@
+//! Turns parsed directives into scene descriptions: materials, textures, lights and shapes.
+use super::params::{self, color, ColorCtx};
+use super::{FileCtx, Loader};
+use crate::scene::{tessellate, AreaEmission, Geometry, LightDesc, Material, ParamList, SceneError, Shape, SpotFalloff, TriangleMesh};
+use crate::transform;
+use glam::{Mat3, Mat4, Vec3};
+
+impl Loader {
+    fn cx<'a>(&'a mut self, loc: &'a str) -> ColorCtx<'a> {
+        ColorCtx { textures: &self.textures, location: loc, warnings: &mut self.scene.warnings }
+    }
+
+    fn warn_once(&mut self, kind: &str, loc: &str, msg: &str) {
+        if self.warned.insert(kind.to_string()) {
+            self.scene.warnings.push(format!("{loc}: material \"{kind}\" {msg}"));
+        }
+    }
+
+    fn named_reflectance(&mut self, p: &ParamList, name: &str, loc: &str) -> Vec3 {
+        match p.string(name).and_then(|n| self.named_materials.get(n)) {
+            Some(&i) => self.scene.materials[i].reflectance,
+            None => {
+                self.scene.warnings.push(format!("{loc}: mix: missing named material \"{name}\"; using 0.5"));
+                Vec3::splat(0.5)
+            }
+        }
+    }
+
+    /// A material reduced to a Lambertian reflectance. Diffuse types read their diffuse colour
+    /// (`Kd`, v4 `reflectance`); specular ones (metal, conductor, mirror) use `Kd` if given,
+    /// else 0.5; glass/dielectric use `Kd` if given, else 0 (they reflect little diffusely);
+    /// `mix` blends its two named materials. Approximated types are warned about once each.
+    pub(super) fn material(&mut self, kind: &str, p: &ParamList, loc: &str) -> Material {
+        self.v4 |= matches!(kind, "diffuse" | "coateddiffuse" | "conductor" | "dielectric" | "coatedconductor" | "diffusetransmission" | "thindielectric");
+        let (default, exact) = match kind {
+            "matte" | "diffuse" => (0.5, true),
+            "plastic" | "uber" | "translucent" => (0.25, kind == "plastic"),
+            "substrate" | "coateddiffuse" | "diffusetransmission" => (0.5, false),
+            "metal" | "conductor" | "coatedconductor" | "mirror" => (0.5, false),
+            "glass" | "dielectric" | "thindielectric" => (0.0, false),
+            "" | "none" | "interface" => (0.0, false),
+            "mix" => {
+                self.warn_once(kind, loc, "approximated as a blend of its two materials' diffuse colours");
+                let amount = p.float("amount").unwrap_or(0.5) as f32;
+                let r = if p.get("materials").is_some() {
+                    // v4: "string materials" [a b]; amount = probability of the second.
+                    let names: Vec<String> = match &p.get("materials").unwrap().value {
+                        crate::scene::ParamValue::Strings(s) => s.clone(),
+                        _ => Vec::new(),
+                    };
+                    let get = |l: &Loader, i: usize| {
+                        names.get(i).and_then(|n| l.named_materials.get(n)).map_or(Vec3::splat(0.5), |&k| l.scene.materials[k].reflectance)
+                    };
+                    get(self, 0).lerp(get(self, 1), amount)
+                } else {
+                    // v3: amount weights namedmaterial1.
+                    let (a, b) = (self.named_reflectance(p, "namedmaterial1", loc), self.named_reflectance(p, "namedmaterial2", loc));
+                    b.lerp(a, amount)
+                };
+                return Material { kind: kind.into(), reflectance: r };
+            }
+            _ => {
+                self.warn_once(kind, loc, "not supported; using matte 0.5");
+                (0.5, false)
+            }
+        };
+        if !exact && !matches!(kind, "matte" | "diffuse") {
+            self.warn_once(kind, loc, "approximated as Lambertian (its diffuse colour, or a default)");
+        }
+        let mut cx = self.cx(loc);
+        let r = color(p, "Kd", &mut cx).or_else(|| color(p, "reflectance", &mut cx)).unwrap_or(Vec3::splat(default));
+        Material { kind: kind.into(), reflectance: r }
+    }
+
+    /// A texture's single colour: constant `value`, `scale` and `mix` of constants; image and
+    /// procedural textures are warned about and read as 0.5 grey.
+    pub(super) fn texture(&mut self, class: &str, p: &ParamList, loc: &str) -> Vec3 {
+        let mut cx = self.cx(loc);
+        let mut get = |name: &str, d: f32| color(p, name, &mut cx).unwrap_or(Vec3::splat(d));
+        match class {
+            "constant" => get("value", 1.0),
+            "scale" if p.get("tex1").is_some() || p.get("tex2").is_some() => get("tex1", 1.0) * get("tex2", 1.0),
+            "scale" => get("tex", 1.0) * get("scale", 1.0),
+            "mix" => {
+                let amount = p.float("amount").unwrap_or(0.5) as f32;
+                get("tex1", 0.0).lerp(get("tex2", 1.0), amount)
+            }
+            _ => {
+                self.scene.warnings.push(format!("{loc}: texture \"{class}\" not supported (no image or procedural textures); using 0.5 grey"));
+                Vec3::splat(0.5)
+            }
+        }
+    }
+
+    /// `LightSource`: point, spot, distant, infinite; positions and directions through the CTM.
+    pub(super) fn light(&mut self, kind: &str, p: &ParamList, loc: &str) {
+        let ctm = self.gs.ctm;
+        let mut cx = self.cx(loc);
+        let scale = color(p, "scale", &mut cx).unwrap_or(Vec3::ONE);
+        let point = |name: &str, d: Vec3| p.numbers(name).filter(|v| v.len() >= 3).map_or(d, super::v3);
+        let (from, to) = (point("from", Vec3::ZERO), point("to", Vec3::Z));
+        let light = match kind {
+            "point" => {
+                let i = color(p, "I", &mut cx).unwrap_or(Vec3::ONE) * scale;
+                params::warn_unused(p, &["I", "from", "scale"], "point light", loc, cx.warnings);
+                LightDesc::Point { position: ctm.transform_point3(from), intensity: i }
+            }
+            "spot" => {
+                let i = color(p, "I", &mut cx).unwrap_or(Vec3::ONE) * scale;
+                let cone = p.float("coneangle").unwrap_or(30.0);
+                let delta = p.float("conedeltaangle").unwrap_or(5.0);
+                params::warn_unused(p, &["I", "from", "to", "scale", "coneangle", "conedeltaangle"], "spot light", loc, cx.warnings);
+                LightDesc::Spot {
+                    position: ctm.transform_point3(from),
+                    direction: ctm.transform_vector3(to - from).normalize_or(Vec3::Z),
+                    intensity: i,
+                    cos_total: cone.to_radians().cos() as f32,
+                    cos_falloff_start: (cone - delta).to_radians().cos() as f32,
+                    falloff: SpotFalloff::Quartic,
+                }
+            }
+            "distant" => {
+                let l = color(p, "L", &mut cx).unwrap_or(Vec3::ONE) * scale;
+                params::warn_unused(p, &["L", "from", "to", "scale"], "distant light", loc, cx.warnings);
+                LightDesc::Distant { direction: ctm.transform_vector3(to - from).normalize_or(Vec3::Z), irradiance: l }
+            }
+            "infinite" => {
+                let l = color(p, "L", &mut cx).unwrap_or(Vec3::ONE) * scale;
+                if let Some(map) = p.string("mapname").or_else(|| p.string("filename")) {
+                    cx.warnings.push(format!("{loc}: infinite light map \"{map}\" not read; using constant L"));
+                }
+                params::warn_unused(p, &["L", "scale", "mapname", "filename", "samples", "nsamples"], "infinite light", loc, cx.warnings);
+                LightDesc::Infinite { radiance: l }
+            }
+            _ => {
+                cx.warnings.push(format!("{loc}: LightSource \"{kind}\" not supported, ignored"));
+                return;
+            }
+        };
+        self.scene.lights.push(light);
+    }
+
+    /// `AreaLightSource "diffuse"` (v2 `"area"`): emission for the shapes that follow.
+    pub(super) fn area_light(&mut self, kind: &str, p: &ParamList, loc: &str) {
+        if kind != "diffuse" && kind != "area" {
+            self.scene.warnings.push(format!("{loc}: AreaLightSource \"{kind}\" not supported, ignored"));
+            self.gs.area = None;
+            return;
+        }
+        let mut cx = self.cx(loc);
+        let scale = color(p, "scale", &mut cx).unwrap_or(Vec3::ONE);
+        let radiance = color(p, "L", &mut cx).unwrap_or(Vec3::ONE) * scale;
+        params::warn_unused(p, &["L", "twosided", "scale", "nsamples", "samples"], "area light", loc, cx.warnings);
+        self.gs.area = Some(AreaEmission { radiance, two_sided: p.bool("twosided").unwrap_or(false) });
+    }
+
+    /// `Shape`: meshes and quadrics, moved to world space (or the object's space) by the CTM.
+    pub(super) fn shape(&mut self, kind: &str, p: &ParamList, f: &FileCtx, line: u32) -> Result<(), SceneError> {
+        let loc = f.loc(line);
+        let ctm = self.gs.ctm;
+        let flip = self.gs.reverse ^ transform::swaps_handedness(&ctm);
+        let known: &[&str];
+        let geometry = match kind {
+            "trianglemesh" | "loopsubdiv" | "bilinearmesh" => {
+                known = &["P", "indices", "N", "uv", "st", "S", "levels", "alpha", "shadowalpha", "faceIndices"];
+                if kind == "loopsubdiv" {
+                    self.scene.warnings.push(format!("{loc}: loopsubdiv: rendering the control mesh unsubdivided"));
+                }
+                let Some(mesh) = inline_mesh(p, kind == "bilinearmesh", f, line)? else {
+                    self.scene.warnings.push(format!("{loc}: {kind} without \"indices\" (and not 3 vertices) skipped"));
+                    return Ok(());
+                };
+                Geometry::Triangles(to_world(mesh, &ctm, flip))
+            }
+            "plymesh" => {
+                known = &["filename", "alpha", "shadowalpha", "displacement", "edgelength"];
+                let Some(name) = p.string("filename") else {
+                    return Err(f.err(line, "plymesh: \"string filename\" expected"));
+                };
+                let mesh = crate::scene::ply::load(&f.dir.join(name)).map_err(|e| f.err(line, format!("plymesh \"{name}\": {e}")))?;
+                Geometry::Triangles(to_world(mesh, &ctm, flip))
+            }
+            "sphere" => {
+                known = &["radius", "zmin", "zmax", "phimax"];
+                let r = p.float("radius").unwrap_or(1.0);
+                let (zmin, zmax, phimax) = (p.float("zmin").unwrap_or(-r), p.float("zmax").unwrap_or(r), p.float("phimax").unwrap_or(360.0));
+                let full = zmin <= -r.abs() && zmax >= r.abs() && phimax >= 360.0;
+                match similarity_scale(&ctm) {
+                    Some(s) if full => Geometry::Sphere { center: ctm.transform_point3(Vec3::ZERO), radius: (r.abs() as f32) * s, flip_orientation: flip },
+                    _ => Geometry::Triangles(to_world(tessellate::sphere(r, zmin, zmax, phimax), &ctm, flip)),
+                }
+            }
+            "disk" => {
+                known = &["height", "radius", "innerradius", "phimax"];
+                let m = tessellate::disk(
+                    p.float("height").unwrap_or(0.0),
+                    p.float("radius").unwrap_or(1.0),
+                    p.float("innerradius").unwrap_or(0.0),
+                    p.float("phimax").unwrap_or(360.0),
+                );
+                Geometry::Triangles(to_world(m, &ctm, flip))
+            }
+            "cylinder" => {
+                known = &["radius", "zmin", "zmax", "phimax"];
+                let m = tessellate::cylinder(
+                    p.float("radius").unwrap_or(1.0),
+                    p.float("zmin").unwrap_or(-1.0),
+                    p.float("zmax").unwrap_or(1.0),
+                    p.float("phimax").unwrap_or(360.0),
+                );
+                Geometry::Triangles(to_world(m, &ctm, flip))
+            }
+            _ => {
+                self.scene.warnings.push(format!("{loc}: Shape \"{kind}\" not supported, skipped"));
+                return Ok(());
+            }
+        };
+        params::warn_unused(p, known, &format!("Shape \"{kind}\""), &loc, &mut self.scene.warnings);
+        let shape = Shape { geometry, material: self.gs.material, emission: self.gs.area };
+        match &mut self.object {
+            Some(o) => o.shapes.push(shape),
+            None => self.scene.shapes.push(shape),
+        }
+        Ok(())
+    }
+}
+
+/// The uniform scale of a similarity transform (rotation × uniform scale × translation), or
+/// `None` when it shears or scales unevenly (then a sphere must be tessellated).
+fn similarity_scale(m: &Mat4) -> Option<f32> {
+    let a = Mat3::from_mat4(*m);
+    let (c0, c1, c2) = (a.x_axis, a.y_axis, a.z_axis);
+    let (l0, l1, l2) = (c0.length(), c1.length(), c2.length());
+    let tol = 1e-4 * l0 * l0;
+    let even = (l0 * l0 - l1 * l1).abs() <= tol && (l0 * l0 - l2 * l2).abs() <= tol;
+    let orthogonal = c0.dot(c1).abs() <= tol && c0.dot(c2).abs() <= tol && c1.dot(c2).abs() <= tol;
+    (l0 > 0.0 && even && orthogonal).then_some(l0)
+}
+
+/// Builds an object-space mesh from `P`, `indices` (optional for exactly 3 vertices) and `N`.
+/// `quads` reads v4 bilinear patches (4 indices each: p00 p10 p01 p11) as two triangles.
+fn inline_mesh(p: &ParamList, quads: bool, f: &FileCtx, line: u32) -> Result<Option<TriangleMesh>, SceneError> {
+    let pos = p.numbers("P").ok_or_else(|| f.err(line, "a mesh needs \"point P\""))?;
+    if pos.len() % 3 != 0 {
+        return Err(f.err(line, format!("\"point P\" needs a multiple of 3 numbers, found {}", pos.len())));
+    }
+    let positions: Vec<Vec3> = pos.chunks_exact(3).map(super::v3).collect();
+    let nv = positions.len();
+    let raw: Vec<f64> = match p.numbers("indices") {
+        Some(i) => i.to_vec(),
+        None if nv == 3 && !quads => vec![0.0, 1.0, 2.0],
+        None if nv == 4 && quads => vec![0.0, 1.0, 2.0, 3.0],
+        None => return Ok(None),
+    };
+    let per = if quads { 4 } else { 3 };
+    if raw.len() % per != 0 {
+        return Err(f.err(line, format!("\"integer indices\" needs a multiple of {per} values, found {}", raw.len())));
+    }
+    let mut idx = Vec::with_capacity(raw.len());
+    for &i in &raw {
+        if i < 0.0 || i >= nv as f64 || i.fract() != 0.0 {
+            return Err(f.err(line, format!("vertex index {i} out of range (0..{nv})")));
+        }
+        idx.push(i as u32);
+    }
+    let indices = if quads {
+        idx.chunks_exact(4).flat_map(|q| [[q[0], q[1], q[3]], [q[0], q[3], q[2]]]).collect()
+    } else {
+        idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
+    };
+    let normals = p.numbers("N").filter(|n| n.len() == pos.len()).map(|n| n.chunks_exact(3).map(super::v3).collect());
+    Ok(Some(TriangleMesh { positions, indices, normals, flip_orientation: false }))
+}
+
+/// Moves an object-space mesh by `m` (normals by its inverse transpose) and sets its orientation.
+fn to_world(mut mesh: TriangleMesh, m: &Mat4, flip: bool) -> TriangleMesh {
+    if *m != Mat4::IDENTITY {
+        for v in &mut mesh.positions {
+            *v = m.transform_point3(*v);
+        }
+        if let Some(ns) = &mut mesh.normals {
+            let nm = Mat3::from_mat4(*m).inverse().transpose();
+            for n in ns.iter_mut() {
+                *n = (nm * *n).normalize_or_zero();
+            }
+        }
+    }
+    mesh.flip_orientation = flip ^ mesh.flip_orientation;
+    mesh
+}
