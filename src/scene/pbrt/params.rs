@@ -1,5 +1,5 @@
 //! Parameter lists (`"type name" [ values ]`) and the colour values they carry.
-use super::tokenizer::{parse_number, Tok, Tokenizer};
+use super::tokenizer::{parse_number, Tok, Token, Tokenizer};
 use crate::scene::{Param, ParamList, ParamValue};
 use glam::Vec3;
 use std::collections::HashMap;
@@ -80,6 +80,10 @@ fn parse_value(t: &mut Tokenizer, ty: &str, decl_line: u32) -> Result<ParamValue
             match t.next()? {
                 None => return Err((first.line, "unbalanced brackets: ']' expected before the end of the file".into())),
                 Some(tok) if tok.tok == Tok::Close => break,
+                // A directive name inside brackets means the list was never closed.
+                Some(Token { tok: Tok::Word(w), line }) if w[0].is_ascii_uppercase() && parse_number(w).is_none() => {
+                    return Err((first.line, format!("unbalanced brackets: ']' expected before '{}' on line {line}", lossy(w))));
+                }
                 Some(tok) => push(tok.tok, tok.line)?,
             }
         },

@@ -1,0 +1,545 @@
+//! Scene loaders: pbrt directives on small inline scenes, PLY/OBJ round trips written to a temp
+//! dir, and counts on the real scenes in ../shared/scenes (skipped with a note when absent).
+use glam::{Mat4, Vec3, Vec4};
+use irrgrad::scene::{self, pbrt, ply, Dialect, Geometry, LightDesc, SceneDescription, SceneError, Shape, TriangleMesh};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+fn parse(text: &str) -> SceneDescription {
+    pbrt::parse_str(text, Path::new("/virtual/test.pbrt")).unwrap_or_else(|e| panic!("parse failed: {e}"))
+}
+
+fn parse_err(text: &str) -> String {
+    match pbrt::parse_str(text, Path::new("/virtual/test.pbrt")) {
+        Ok(_) => panic!("expected an error for {text:?}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn mesh(s: &Shape) -> &TriangleMesh {
+    match &s.geometry {
+        Geometry::Triangles(m) => m,
+        g => panic!("expected triangles, got {g:?}"),
+    }
+}
+
+fn close(a: Vec3, b: Vec3) -> bool {
+    (a - b).length() < 1e-5
+}
+
+fn assert_mat(a: Mat4, b: Mat4) {
+    assert!(a.abs_diff_eq(b, 1e-5), "{a:?}\n!=\n{b:?}");
+}
+
+const TRI: &str = r#"Shape "trianglemesh" "point P" [1 0 0  0 1 0  0 0 1] "integer indices" [0 1 2]"#;
+
+#[test]
+fn look_at_gives_world_from_camera() {
+    let s = parse(r#"LookAt 1 2 3  1 2 4  0 1 0 Camera "perspective" "float fov" [45] WorldBegin WorldEnd"#);
+    assert_mat(s.camera.world_from_camera, Mat4::from_translation(Vec3::new(1.0, 2.0, 3.0)));
+    assert_eq!(s.camera.fov_degrees, 45.0);
+    // Looking down +x with +y up: camera +z → world +x, camera +x (right) → world -z.
+    let s = parse(r#"LookAt 0 0 0  1 0 0  0 1 0 Camera "perspective" "float screenwindow" [-1 1 -0.5 0.5]"#);
+    let m = s.camera.world_from_camera;
+    assert!(close((m * Vec4::Z).truncate(), Vec3::X));
+    assert!(close((m * Vec4::X).truncate(), -Vec3::Z));
+    assert!(close((m * Vec4::Y).truncate(), Vec3::Y));
+    assert_eq!(s.camera.screen_window, Some([-1.0, 1.0, -0.5, 0.5]));
+}
+
+#[test]
+fn transforms_post_multiply_in_pbrt_order() {
+    let s = parse(&format!("WorldBegin Translate 1 0 0 Scale 2 2 2 {TRI}"));
+    assert!(close(mesh(&s.shapes[0]).positions[0], Vec3::new(3.0, 0.0, 0.0)));
+    assert!(close(mesh(&s.shapes[0]).positions[1], Vec3::new(1.0, 2.0, 0.0)));
+    let s = parse(&format!("WorldBegin Rotate 90 0 0 1 {TRI}"));
+    assert!(close(mesh(&s.shapes[0]).positions[0], Vec3::Y));
+    // The camera's transform does not leak into the world block.
+    let s = parse(&format!("Translate 5 5 5 Camera \"perspective\" WorldBegin {TRI}"));
+    assert!(close(mesh(&s.shapes[0]).positions[0], Vec3::X));
+    assert_mat(s.camera.world_from_camera, Mat4::from_translation(Vec3::splat(-5.0)));
+}
+
+#[test]
+fn transform_reads_column_major() {
+    let s = parse(&format!("WorldBegin Transform [1 0 0 0  0 1 0 0  0 0 1 0  5 6 7 1] {TRI}"));
+    assert!(close(mesh(&s.shapes[0]).positions[0], Vec3::new(6.0, 6.0, 7.0)));
+    let s = parse(&format!("WorldBegin Scale 2 2 2 ConcatTransform [1 0 0 0  0 1 0 0  0 0 1 0  5 6 7 1] {TRI}"));
+    assert!(close(mesh(&s.shapes[0]).positions[0], Vec3::new(12.0, 12.0, 14.0)));
+}
+
+#[test]
+fn reverse_orientation_and_mirroring_flip() {
+    let flips = |pre: &str| {
+        let s = parse(&format!("WorldBegin {pre} {TRI} Shape \"sphere\""));
+        let sphere_flip = match s.shapes[1].geometry {
+            Geometry::Sphere { flip_orientation, .. } => flip_orientation,
+            _ => panic!("full sphere under a similarity should stay a sphere"),
+        };
+        (mesh(&s.shapes[0]).flip_orientation, sphere_flip)
+    };
+    assert_eq!(flips(""), (false, false));
+    assert_eq!(flips("ReverseOrientation"), (true, true));
+    assert_eq!(flips("Scale -1 1 1"), (true, true));
+    assert_eq!(flips("Scale -1 1 1 ReverseOrientation"), (false, false));
+}
+
+#[test]
+fn attribute_end_restores_state() {
+    let s = parse(&format!(
+        r#"WorldBegin
+        AttributeBegin
+          Material "matte" "rgb Kd" [0.1 0.2 0.3]
+          AreaLightSource "diffuse" "rgb L" [4 5 6] "bool twosided" true
+          Translate 0 0 10
+          {TRI}
+        AttributeEnd
+        {TRI}
+        TransformBegin Translate 1 0 0 TransformEnd
+        {TRI}"#
+    ));
+    assert_eq!(s.shapes.len(), 3);
+    let (a, b) = (&s.shapes[0], &s.shapes[1]);
+    assert_eq!(s.materials[a.material].reflectance, Vec3::new(0.1, 0.2, 0.3));
+    let e = a.emission.expect("first shape emits");
+    assert_eq!((e.radiance, e.two_sided), (Vec3::new(4.0, 5.0, 6.0), true));
+    assert!(close(mesh(a).positions[0], Vec3::new(1.0, 0.0, 10.0)));
+    assert_eq!(b.material, 0);
+    assert_eq!(s.materials[0].reflectance, Vec3::splat(0.5));
+    assert!(b.emission.is_none());
+    assert!(close(mesh(b).positions[0], Vec3::X));
+    assert!(close(mesh(&s.shapes[2]).positions[0], Vec3::X));
+    assert_eq!(s.area_light_count(), 1);
+}
+
+#[test]
+fn object_instances() {
+    let s = parse(&format!(
+        r#"WorldBegin ObjectBegin "tri" {TRI} ObjectEnd
+        ObjectInstance "tri" Translate 1 0 0 ObjectInstance "tri" ObjectInstance "nope""#
+    ));
+    assert_eq!((s.objects.len(), s.instances.len(), s.shapes.len()), (1, 2, 0));
+    assert_eq!(s.objects[0].shapes.len(), 1);
+    assert_mat(s.instances[1].world_from_object, Mat4::from_translation(Vec3::X));
+    assert_eq!(s.triangle_count(), 2);
+    assert!(s.warnings.iter().any(|w| w.contains("test.pbrt:2") && w.contains("nope")), "{:?}", s.warnings);
+}
+
+fn ascii_ply(verts: &[[f32; 3]], faces: &[&[u32]]) -> String {
+    let mut s = format!(
+        "ply\nformat ascii 1.0\ncomment test\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nelement face {}\nproperty list uchar int vertex_indices\nproperty float quality\nelement extra 1\nproperty list uchar float stuff\nend_header\n",
+        verts.len(),
+        faces.len()
+    );
+    for v in verts {
+        s += &format!("{} {} {} 255\n", v[0], v[1], v[2]);
+    }
+    for f in faces {
+        s += &format!("{} {} 0.5\n", f.len(), f.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" "));
+    }
+    s + "2 1.5 2.5\n"
+}
+
+const QUAD: [[f32; 3]; 4] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+
+#[test]
+fn include_and_plymesh_resolve_relative_to_their_file() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("parts")).unwrap();
+    std::fs::write(dir.path().join("parts/quad.ply"), ascii_ply(&QUAD, &[&[0, 1, 2, 3]])).unwrap();
+    std::fs::write(dir.path().join("parts/geo.pbrt"), "Shape \"plymesh\" \"string filename\" \"quad.ply\"\n").unwrap();
+    let main = dir.path().join("main.pbrt");
+    std::fs::write(&main, "WorldBegin\nTranslate 0 0 2\nInclude \"parts/geo.pbrt\"\nWorldEnd\n").unwrap();
+    let s = pbrt::load(&main).unwrap();
+    assert_eq!(s.shapes.len(), 1);
+    assert_eq!(mesh(&s.shapes[0]).indices, vec![[0, 1, 2], [0, 2, 3]]);
+    assert!(close(mesh(&s.shapes[0]).positions[2], Vec3::new(1.0, 1.0, 2.0)));
+    // A gzipped scene reads the same.
+    let gz = dir.path().join("main.pbrt.gz");
+    let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+    std::io::Write::write_all(&mut enc, &std::fs::read(&main).unwrap()).unwrap();
+    std::fs::write(&gz, enc.finish().unwrap()).unwrap();
+    assert_eq!(pbrt::load(&gz).unwrap().triangle_count(), 2);
+    // Missing files are errors with the including line.
+    std::fs::write(&main, "WorldBegin\n\nInclude \"missing.pbrt\"\n").unwrap();
+    let e = pbrt::load(&main).unwrap_err().to_string();
+    assert!(e.contains("main.pbrt:3") && e.contains("missing.pbrt"), "{e}");
+    std::fs::write(&main, "WorldBegin\nShape \"plymesh\" \"string filename\" \"none.ply\"\n").unwrap();
+    let e = pbrt::load(&main).unwrap_err().to_string();
+    assert!(e.contains("main.pbrt:2") && e.contains("none.ply"), "{e}");
+}
+
+#[test]
+fn materials_named_and_approximated() {
+    let s = parse(&format!(
+        r#"WorldBegin
+        MakeNamedMaterial "red" "string type" "matte" "rgb Kd" [1 0 0]
+        MakeNamedMaterial "blue" "string type" "matte" "color Kd" [0 0 1]
+        MakeNamedMaterial "half" "string type" "mix" "string namedmaterial1" "red" "string namedmaterial2" "blue" "float amount" 0.25
+        NamedMaterial "red" {TRI}
+        Material "plastic" {TRI}
+        Material "diffuse" "rgb reflectance" [0.3 0.3 0.3] {TRI}
+        Material "glass" {TRI}
+        Material "glass" "float index" 1.5 {TRI}
+        NamedMaterial "half" {TRI}
+        Material "metal" {TRI}"#
+    ));
+    let refl: Vec<Vec3> = s.shapes.iter().map(|sh| s.materials[sh.material].reflectance).collect();
+    assert_eq!(refl[0], Vec3::X);
+    assert_eq!(refl[1], Vec3::splat(0.25));
+    assert_eq!(refl[2], Vec3::splat(0.3));
+    assert_eq!(refl[3], Vec3::ZERO);
+    assert!(close(refl[5], Vec3::new(0.25, 0.0, 0.75)));
+    assert_eq!(refl[6], Vec3::splat(0.5));
+    assert_eq!(s.materials[s.shapes[3].material].kind, "glass");
+    assert_eq!(s.warnings.iter().filter(|w| w.contains("\"glass\"")).count(), 1, "{:?}", s.warnings);
+    assert_eq!(s.warnings.iter().filter(|w| w.contains("\"metal\"")).count(), 1);
+}
+
+#[test]
+fn spectrum_blackbody_and_texture_colours() {
+    let s = parse(&format!(
+        r#"WorldBegin
+        Material "matte" "spectrum Kd" [400 0.2 500 0.4 600 0.6] {TRI}
+        Texture "t" "spectrum" "constant" "rgb value" [0.1 0.2 0.3]
+        Material "matte" "texture Kd" "t" {TRI}
+        Texture "img" "spectrum" "imagemap" "string filename" "x.png"
+        Material "matte" "texture Kd" "img" {TRI}
+        AreaLightSource "area" "blackbody L" [6500 2] {TRI}
+        Material "matte" "spectrum Kd" "file.spd" {TRI}"#
+    ));
+    let refl: Vec<Vec3> = s.shapes.iter().map(|sh| s.materials[sh.material].reflectance).collect();
+    assert!(close(refl[0], Vec3::splat(0.4)));
+    assert!(close(refl[1], Vec3::new(0.1, 0.2, 0.3)));
+    assert_eq!(refl[2], Vec3::splat(0.5));
+    assert_eq!(s.shapes[3].emission.unwrap().radiance, Vec3::splat(2.0));
+    assert_eq!(refl[4], Vec3::splat(0.5));
+    for what in ["imagemap", "blackbody", "file.spd"] {
+        assert!(s.warnings.iter().any(|w| w.contains(what)), "no warning about {what}: {:?}", s.warnings);
+    }
+}
+
+#[test]
+fn unknown_directives_and_parameters_warn_and_continue() {
+    let s = parse(&format!(
+        "WorldBegin\nFrobnicate \"x\" 1 2 [ 3 'a' ] \"float y\" [1]\nMakeNamedMedium \"m\" \"string type\" \"homogeneous\"\n{TRI} \"float wibble\" 3\nShape \"curve\" \"point P\" [0 0 0]\n{TRI}"
+    ));
+    assert_eq!(s.shapes.len(), 2);
+    for needle in ["test.pbrt:2", "Frobnicate", "test.pbrt:3", "test.pbrt:4", "wibble", "test.pbrt:5", "curve"] {
+        assert!(s.warnings.iter().any(|w| w.contains(needle)), "no warning with {needle}: {:?}", s.warnings);
+    }
+}
+
+#[test]
+fn syntax_errors_name_file_and_line() {
+    let e = parse_err("WorldBegin\n\nShape \"sphere\" \"float radius\" [1\nAttributeBegin");
+    assert!(e.contains("test.pbrt:3") && e.contains("']'"), "{e}");
+    let e = parse_err("WorldBegin\nShape \"sphere\n");
+    assert!(e.contains("test.pbrt:2") && e.contains("unterminated"), "{e}");
+    let e = parse_err("\nTranslate 1 x 2");
+    assert!(e.contains("test.pbrt:2") && e.contains("number expected"), "{e}");
+    let e = parse_err("WorldBegin\n]\n");
+    assert!(e.contains("test.pbrt:2") && e.contains("unbalanced"), "{e}");
+    let e = parse_err("WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 5]");
+    assert!(e.contains("test.pbrt:2") && e.contains("out of range"), "{e}");
+    assert!(matches!(pbrt::parse_str("Scale 1 1", Path::new("a.pbrt")), Err(SceneError::Syntax { .. })));
+}
+
+#[test]
+fn non_finite_vertex_is_an_error() {
+    let e = parse_err("WorldBegin\nShape \"trianglemesh\"\n \"point P\" [0 0 0 1 0 0\n nan 1 0]");
+    assert!(e.contains("test.pbrt:4") && e.contains("non-finite"), "{e}");
+    let e = parse_err("WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 0 0 1e999 1 0]");
+    assert!(e.contains("test.pbrt:2"), "{e}");
+}
+
+#[test]
+fn lights_through_the_ctm() {
+    let s = parse(
+        r#"WorldBegin Translate 1 0 0
+        LightSource "point" "rgb I" [1 2 3] "point from" [0 1 0] "float scale" 2
+        LightSource "spot" "point from" [0 0 0] "point to" [0 0 -1] "float coneangle" 30 "float conedeltaangle" 10
+        Rotate 90 0 1 0
+        LightSource "distant" "point from" [0 0 0] "point to" [0 0 1] "rgb L" [3 3 3]
+        LightSource "infinite" "string mapname" "sky.exr"
+        LightSource "goniometric""#,
+    );
+    assert_eq!(s.lights.len(), 4);
+    assert_eq!(s.lights[0], LightDesc::Point { position: Vec3::new(1.0, 1.0, 0.0), intensity: Vec3::new(2.0, 4.0, 6.0) });
+    match s.lights[1] {
+        LightDesc::Spot { position, direction, cos_total, cos_falloff_start, falloff, .. } => {
+            assert!(close(position, Vec3::X) && close(direction, -Vec3::Z));
+            assert!((cos_total - 30f32.to_radians().cos()).abs() < 1e-6);
+            assert!((cos_falloff_start - 20f32.to_radians().cos()).abs() < 1e-6);
+            assert_eq!(falloff, scene::SpotFalloff::Quartic);
+        }
+        ref l => panic!("{l:?}"),
+    }
+    match s.lights[2] {
+        LightDesc::Distant { direction, irradiance } => {
+            assert!(close(direction, Vec3::X), "{direction}");
+            assert_eq!(irradiance, Vec3::splat(3.0));
+        }
+        ref l => panic!("{l:?}"),
+    }
+    assert_eq!(s.lights[3], LightDesc::Infinite { radiance: Vec3::ONE });
+    assert!(s.warnings.iter().any(|w| w.contains("sky.exr")) && s.warnings.iter().any(|w| w.contains("goniometric")));
+}
+
+#[test]
+fn options_integrator_and_coordinate_systems() {
+    let s = parse(
+        r#"Film "image" "integer xresolution" 320 "integer yresolution" [200] "string filename" "out.exr"
+        Sampler "halton" "integer pixelsamples" 16
+        PixelFilter "box"
+        SurfaceIntegrator "path" "integer maxdepth" [3]
+        Translate 0 0 -4 Camera "perspective"
+        WorldBegin CoordSysTransform "camera" Shape "sphere" "float radius" 2"#,
+    );
+    assert_eq!((s.film.width, s.film.height, s.film.filename.as_deref()), (320, 200, Some("out.exr")));
+    assert_eq!(s.pixel_samples, Some(16));
+    assert_eq!((s.integrator.name.as_str(), s.integrator.dialect), ("path", Dialect::V2));
+    assert_eq!(s.integrator.params.float("maxdepth"), Some(3.0));
+    match s.shapes[0].geometry {
+        Geometry::Sphere { center, radius, .. } => assert!(close(center, Vec3::new(0.0, 0.0, 4.0)) && radius == 2.0),
+        ref g => panic!("{g:?}"),
+    }
+    let s = parse(r#"Integrator "path" "integer maxdepth" 5"#);
+    assert_eq!(s.integrator.dialect, Dialect::V3);
+}
+
+/// Every triangle's (p1 − p0) × (p2 − p0) must point away from the axis (or up for a disk).
+fn assert_outward(m: &TriangleMesh, outward: impl Fn(Vec3) -> Vec3) {
+    assert!(!m.indices.is_empty());
+    for t in &m.indices {
+        let [a, b, c] = t.map(|i| m.positions[i as usize]);
+        let n = (b - a).cross(c - a);
+        assert!(n.dot(outward((a + b + c) / 3.0)) > 0.0, "inward triangle {a} {b} {c}");
+    }
+}
+
+#[test]
+fn quadrics_tessellate_outward_in_world_space() {
+    let s = parse(
+        r#"WorldBegin Translate 0 0 5
+        Shape "disk" "float height" 1 "float radius" 2 "float innerradius" 0.5
+        Shape "disk" "float phimax" 90
+        Shape "cylinder" "float radius" 0.5 "float zmin" -1 "float zmax" 2 "float phimax" 180
+        Shape "sphere" "float zmin" -0.5 "float zmax" 0.8
+        Scale 1 1 3 Shape "sphere""#,
+    );
+    assert_eq!(s.shapes.len(), 5);
+    let d = mesh(&s.shapes[0]);
+    assert_outward(d, |_| Vec3::Z);
+    assert!(d.positions.iter().all(|p| (p.z - 6.0).abs() < 1e-5 && p.truncate().length() > 0.49));
+    assert_outward(mesh(&s.shapes[1]), |_| Vec3::Z);
+    assert!(mesh(&s.shapes[1]).positions.iter().all(|p| p.x >= -1e-6 && p.y >= -1e-6));
+    let c = mesh(&s.shapes[2]);
+    assert_outward(c, |p| Vec3::new(p.x, p.y, 0.0));
+    assert!(c.positions.iter().all(|p| p.y >= -1e-6 && (4.0 - 1e-5..=7.0 + 1e-5).contains(&p.z)));
+    let sp = mesh(&s.shapes[3]);
+    assert_outward(sp, |p| p - Vec3::new(0.0, 0.0, 5.0));
+    assert!(sp.positions.iter().all(|p| (4.5 - 1e-5..=5.8 + 1e-5).contains(&p.z)));
+    // A non-uniformly scaled full sphere is tessellated, outward in world space.
+    let e = mesh(&s.shapes[4]);
+    assert_outward(e, |p| (p - Vec3::new(0.0, 0.0, 5.0)) * Vec3::new(1.0, 1.0, 1.0 / 9.0));
+    assert!(!e.flip_orientation);
+    let s = parse(r#"WorldBegin Scale -1 1 1 Shape "cylinder""#);
+    assert!(mesh(&s.shapes[0]).flip_orientation);
+}
+
+fn ply_header(format: &str, double: bool, faces: usize) -> Vec<u8> {
+    let t = if double { "double" } else { "float" };
+    format!(
+        "ply\nformat {format} 1.0\nelement vertex 4\nproperty {t} x\nproperty {t} y\nproperty {t} z\nproperty float nx\nproperty float ny\nproperty float nz\nproperty short flags\nelement face {faces}\nproperty uchar junk\nproperty list uint8 uint16 vertex_index\nelement extra 2\nproperty int a\nproperty list uchar int b\nend_header\n"
+    )
+    .into_bytes()
+}
+
+/// A binary PLY of the unit quad (one 4-gon face + one triangle), with unknown properties and
+/// elements in the way.
+fn binary_ply(big: bool, double: bool) -> Vec<u8> {
+    let mut b = ply_header(if big { "binary_big_endian" } else { "binary_little_endian" }, double, 2);
+    macro_rules! put {
+        ($v:expr) => {
+            if big { b.extend_from_slice(&$v.to_be_bytes()) } else { b.extend_from_slice(&$v.to_le_bytes()) }
+        };
+    }
+    for v in QUAD {
+        for c in v {
+            if double { put!(c as f64) } else { put!(c) }
+        }
+        for c in [0f32, 0.0, 1.0] {
+            put!(c);
+        }
+        put!(7i16);
+    }
+    b.push(9);
+    b.push(4);
+    for i in [0u16, 1, 2, 3] {
+        put!(i);
+    }
+    b.push(9);
+    b.push(3);
+    for i in [3u16, 2, 1] {
+        put!(i);
+    }
+    for _ in 0..2 {
+        put!(1i32);
+        b.push(1);
+        put!(5i32);
+    }
+    b
+}
+
+#[test]
+fn ply_ascii_and_binary_round_trips() {
+    let dir = tempfile::tempdir().unwrap();
+    let expect = vec![[0, 1, 2], [0, 2, 3], [3, 2, 1]];
+    for (name, bytes) in [
+        ("le.ply", binary_ply(false, false)),
+        ("be.ply", binary_ply(true, false)),
+        ("le64.ply", binary_ply(false, true)),
+        ("be64.ply", binary_ply(true, true)),
+    ] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, &bytes).unwrap();
+        let m = ply::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(m.positions, QUAD.map(Vec3::from).to_vec(), "{name}");
+        assert_eq!(m.indices, expect, "{name}");
+        assert_eq!(m.normals, Some(vec![Vec3::Z; 4]), "{name}");
+        // Truncated: every prefix that cuts the body must fail with the path in the message.
+        let cut = dir.path().join(format!("cut-{name}"));
+        std::fs::write(&cut, &bytes[..bytes.len() - 6]).unwrap();
+        match ply::load(&cut) {
+            Err(SceneError::Mesh { path, message }) => assert!(path.contains("cut-") && message.contains("truncated"), "{message}"),
+            r => panic!("{name}: truncated file accepted: {r:?}"),
+        }
+    }
+    let path = dir.path().join("a.ply");
+    std::fs::write(&path, ascii_ply(&QUAD, &[&[0, 1, 2, 3], &[3, 2, 1]])).unwrap();
+    let m = ply::load(&path).unwrap();
+    assert_eq!((m.positions.len(), m.indices.clone(), m.normals.is_none()), (4, expect, true));
+    std::fs::write(&path, ascii_ply(&QUAD, &[&[0, 1, 4]])).unwrap();
+    let e = ply::load(&path).unwrap_err().to_string();
+    assert!(e.contains("a.ply") && e.contains("out of range"), "{e}");
+    let text = ascii_ply(&QUAD, &[&[0, 1, 2, 3]]);
+    std::fs::write(&path, &text[..text.len() - 12]).unwrap();
+    let e = ply::load(&path).unwrap_err().to_string();
+    assert!(e.contains("truncated"), "{e}");
+}
+
+#[test]
+fn ply_tristrips() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("strip.ply");
+    let mut text = String::from("ply\nformat ascii 1.0\nelement vertex 6\nproperty float x\nproperty float y\nproperty float z\nelement tristrips 1\nproperty list int int vertex_indices\nend_header\n");
+    for i in 0..6 {
+        text += &format!("{} {} 0\n", i / 2, i % 2);
+    }
+    // Strip 0 1 2 3, restart, strip 2 3 4 5 ending in a repeated vertex (degenerate, dropped).
+    text += "10 0 1 2 3 -1 2 3 4 5 5\n";
+    std::fs::write(&path, text).unwrap();
+    let m = ply::load(&path).unwrap();
+    assert_eq!(m.indices, vec![[0, 1, 2], [2, 1, 3], [2, 3, 4], [4, 3, 5]]);
+}
+
+#[test]
+fn obj_loads_triangulated() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("q.obj");
+    std::fs::write(&path, "mtllib nothere.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\no second\nv 0 0 1\nv 1 0 1\nv 0 1 1\nf 5 6 7\n").unwrap();
+    let m = irrgrad::scene::obj::load(&path).unwrap();
+    assert_eq!(m.positions.len(), 7);
+    assert_eq!(m.indices.len(), 3);
+    assert!(m.indices.iter().flatten().all(|&i| (i as usize) < m.positions.len()));
+    assert_eq!(m.positions[m.indices[2][0] as usize], Vec3::new(0.0, 0.0, 1.0));
+    assert!(irrgrad::scene::obj::load(&dir.path().join("missing.obj")).is_err());
+}
+
+fn shared() -> Option<PathBuf> {
+    let p = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/scenes"));
+    if p.is_dir() {
+        Some(p)
+    } else {
+        eprintln!("note: {} absent; skipping the real-scene test", p.display());
+        None
+    }
+}
+
+#[test]
+fn shared_meshes() {
+    let Some(dir) = shared() else { return };
+    for (file, tris) in [
+        ("stanford-bunny/bunny.ply", 69_451),
+        ("stanford-bunny/stanford-bunny.obj", 69_451),
+        ("utah-teapot/teapot.ply", 2_256),
+        ("utah-teapot/teapot.obj", 6_320),
+        ("spot/spot.obj", 5_856),
+        ("stanford-dragon/dragon_vrip.ply.gz", 871_414),
+    ] {
+        let t = Instant::now();
+        let s = scene::load(&dir.join(file)).unwrap_or_else(|e| panic!("{e}"));
+        eprintln!("{file}: {} triangles in {:.3} s", s.triangle_count(), t.elapsed().as_secs_f64());
+        assert_eq!(s.triangle_count(), tris, "{file}");
+    }
+}
+
+#[test]
+fn shared_pbrt_scenes() {
+    let Some(dir) = shared() else { return };
+    let s = pbrt::load(&dir.join("pbrt-v3-cornell-box/cornell_box.pbrt")).unwrap();
+    // 6 inline meshes: the 2-triangle light quad, two 12-triangle boxes and three room meshes.
+    assert_eq!((s.shapes.len(), s.triangle_count(), s.area_light_count()), (6, 36, 1));
+    assert_eq!((s.film.width, s.film.height, s.pixel_samples), (500, 500, Some(128)));
+    assert!(s.shapes.iter().all(|sh| !mesh(sh).flip_orientation));
+
+    let s = pbrt::load(&dir.join("pbrt-v3-veach-mis/mis.pbrt")).unwrap();
+    let spheres = s.shapes.iter().filter(|sh| matches!(sh.geometry, Geometry::Sphere { .. })).count();
+    let plys = s.shapes.iter().filter(|sh| matches!(sh.geometry, Geometry::Triangles(_))).count();
+    assert_eq!((spheres, plys, s.area_light_count()), (5, 5, 5));
+    assert!(s.shapes.iter().all(|sh| sh.emission.is_some() == matches!(sh.geometry, Geometry::Sphere { .. })));
+    assert_eq!(s.integrator.params.float("maxdepth"), Some(1.0));
+    assert_eq!((s.film.width, s.film.height), (1152, 864));
+
+    let t = Instant::now();
+    let s = pbrt::load(&dir.join("pbrt-v3-conference-room/conference_room.pbrt.gz")).unwrap();
+    eprintln!("conference room: parsed in {:.3} s", t.elapsed().as_secs_f64());
+    let mut meshes = (0, 0);
+    let (mut spheres, mut cylinders, mut disks, mut other) = (0, 0, 0, 0);
+    for sh in &s.shapes {
+        match &sh.geometry {
+            Geometry::Sphere { .. } => spheres += 1,
+            // Tessellated quadrics lie on a circle: all points share their distance from the
+            // axis (cylinder) or lie in one plane (disk); mesh triangles are counted separately.
+            Geometry::Triangles(m) => match quadric_kind(m) {
+                Some("disk") => disks += 1,
+                Some("cylinder") => cylinders += 1,
+                _ => {
+                    meshes.0 += 1;
+                    meshes.1 += m.indices.len();
+                }
+            },
+        }
+        other += usize::from(sh.material >= s.materials.len());
+    }
+    assert_eq!(meshes, (2_188, 122_292));
+    assert_eq!((spheres, cylinders, disks, other), (536, 761, 62, 0));
+    // All 32 area lights are inline triangle meshes (the glowing letters and ceiling panels).
+    let lit: Vec<&Shape> = s.shapes.iter().filter(|sh| sh.emission.is_some()).collect();
+    assert_eq!(s.area_light_count(), 32);
+    assert!(lit.iter().all(|sh| matches!(&sh.geometry, Geometry::Triangles(m) if quadric_kind(m).is_none())));
+    assert_eq!(s.materials.len(), 49);
+}
+
+/// Tells our tessellated full disks and cylinders (a 64-segment ring grid: 130 points, 64 or 128
+/// triangles, no normals) apart from scene meshes; a disk's points lie in one plane.
+fn quadric_kind(m: &TriangleMesh) -> Option<&'static str> {
+    if m.positions.len() != 130 || m.normals.is_some() || !matches!(m.indices.len(), 64 | 128) {
+        return None;
+    }
+    let [a, b, c] = m.indices[0].map(|i| m.positions[i as usize]);
+    let n = (b - a).cross(c - a).normalize();
+    let planar = m.positions.iter().all(|p| (*p - a).dot(n).abs() < 1e-4 * (*p - a).length().max(1e-6));
+    Some(if planar { "disk" } else { "cylinder" })
+}
