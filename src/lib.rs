@@ -2,6 +2,8 @@
 //!
 //! Data flows one way: scene file → [`scene::SceneDescription`] → [`world::World`] (Embree scene
 //! + materials + lights) → integrator (+ irradiance cache) → [`film::Film`] → EXR/PNG.
+pub mod app;
+pub mod bench;
 pub mod cache;
 pub mod camera;
 pub mod embree;

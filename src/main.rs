@@ -1,1 +1,123 @@
-fn main() {}
+//! `irrgrad`: the command line. Parses arguments and calls the library.
+use clap::{Parser, Subcommand, ValueEnum};
+use irrgrad::app::{self, RenderRequest};
+use irrgrad::render::IntegratorKind;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "irrgrad", version, about = "Offline renderer on Embree for irradiance-caching studies")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Integrator {
+    /// Direct light only.
+    Direct,
+    /// Reference path tracer (next-event estimation, --max-bounces diffuse bounces).
+    Path,
+    /// Ward's irradiance cache with gradients.
+    Irradiancecache,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene (pbrt, OBJ or PLY) to OpenEXR, with an optional PNG preview.
+    Render(RenderArgs),
+    /// Print what a scene contains: shapes, triangles, lights, materials, bounds, warnings.
+    Info { scene: PathBuf },
+    /// Print a benchmark table (parse, BVH build, ray throughput, path-tracer samples/s).
+    Bench(BenchArgs),
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// Scene file: .pbrt (pbrt-v2/v3/v4 subset), .obj or .ply; .gz is read transparently.
+    scene: PathBuf,
+    /// OpenEXR output (float RGB, ZIP). Default: the scene's Film filename, or SCENE.exr.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Also write an sRGB PNG preview.
+    #[arg(long)]
+    png: Option<PathBuf>,
+    /// Samples per pixel (default: the scene's pixelsamples, else 16).
+    #[arg(long)]
+    spp: Option<u32>,
+    /// Integrator (default: the scene's).
+    #[arg(long, value_enum)]
+    integrator: Option<Integrator>,
+    /// Diffuse bounces after the first hit for `path` (default: from the scene's maxdepth).
+    #[arg(long)]
+    max_bounces: Option<u32>,
+    /// Image size WxH (default: the scene's Film).
+    #[arg(long, value_parser = parse_resolution)]
+    resolution: Option<(u32, u32)>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Write timings and counters as JSON.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    /// No progress bar, warnings or summary.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// Smaller images and fewer rays (for a quick check).
+    #[arg(long)]
+    quick: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or("expected WxH, e.g. 512x512")?;
+    let parse = |v: &str| v.trim().parse::<u32>().map_err(|_| format!("'{v}' is not a whole number"));
+    let (w, h) = (parse(w)?, parse(h)?);
+    if w == 0 || h == 0 {
+        return Err("width and height must be at least 1".into());
+    }
+    Ok((w, h))
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Render(a) => {
+            if a.threads == Some(0) {
+                anyhow::bail!("--threads must be at least 1");
+            }
+            let request = RenderRequest {
+                scene: a.scene,
+                output: a.output,
+                png: a.png,
+                spp: a.spp,
+                integrator: a.integrator.map(|i| match i {
+                    Integrator::Direct => IntegratorKind::Direct,
+                    Integrator::Path => IntegratorKind::Path,
+                    Integrator::Irradiancecache => IntegratorKind::IrradianceCache,
+                }),
+                max_bounces: a.max_bounces,
+                resolution: a.resolution,
+                threads: a.threads,
+                stats: a.stats,
+                quiet: a.quiet,
+                cache: None,
+            };
+            app::render(&request)?;
+        }
+        Command::Info { scene } => print!("{}", app::info(&scene)?),
+        Command::Bench(b) => print!("{}", irrgrad::bench::run(b.quick, b.threads.unwrap_or(0))?),
+    }
+    Ok(())
+}
+
+fn main() {
+    if let Err(e) = run(Cli::parse()) {
+        eprintln!("irrgrad: error: {e:#}");
+        std::process::exit(1);
+    }
+}

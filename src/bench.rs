@@ -1,0 +1,122 @@
+//! `irrgrad bench`: parse and BVH-build times, primary and incoherent ray throughput, and
+//! path-tracer samples per second, printed as a table. Speed targets live here, never in tests.
+use crate::app::Error;
+use crate::embree::{Coherence, Device, Ray};
+use crate::render::{thread_pool, IntegratorKind, RenderOptions};
+use crate::sampler::{uniform_sphere, Stream};
+use crate::scene;
+use crate::world::World;
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// One row of the table.
+pub struct Row {
+    pub scene: String,
+    pub metric: String,
+    pub value: f64,
+    pub unit: &'static str,
+}
+
+/// The scenes benchmarked: the write-up scene (ours) and the conference room (shared/).
+pub fn bench_scenes() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    vec![
+        root.join("scenes/writeup.pbrt"),
+        root.join("../shared/scenes/pbrt-v3-conference-room/conference_room.pbrt.gz"),
+    ]
+}
+
+/// Traces `count` rays made by `make_ray(i)` on the pool; returns (Mrays/s, hits).
+fn throughput(pool: &rayon::ThreadPool, world: &World, count: u64, coherence: Coherence, make_ray: impl Fn(u64) -> Ray + Sync) -> (f64, u64) {
+    let start = Instant::now();
+    const CHUNK: u64 = 4096;
+    let hits: u64 = pool.install(|| {
+        (0..count.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|chunk| {
+                let mut tracer = world.tracer();
+                (chunk * CHUNK..((chunk + 1) * CHUNK).min(count))
+                    .filter(|&i| tracer.intersect(&make_ray(i), coherence).is_some())
+                    .count() as u64
+            })
+            .sum()
+    });
+    (count as f64 / start.elapsed().as_secs_f64() / 1e6, hits)
+}
+
+/// Measures one scene.
+pub fn bench_scene(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Error> {
+    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    let row = |metric: &str, value: f64, unit: &'static str| Row { scene: name.clone(), metric: metric.into(), value, unit };
+    let t0 = Instant::now();
+    let desc = scene::load(path)?;
+    let parse = t0.elapsed().as_secs_f64();
+    let device = Device::new("")?;
+    let (w, h) = if quick { (128, 128) } else { (512, 512) };
+    let t1 = Instant::now();
+    let world = World::build(&device, &desc, w, h).map_err(|source| Error::World { scene: name.clone(), source })?;
+    let build = t1.elapsed().as_secs_f64();
+    let pool = thread_pool(threads).map_err(Error::Render)?;
+
+    let n = if quick { 200_000 } else { 2_000_000 };
+    let cam = &world.camera;
+    let (primary, _) = throughput(&pool, &world, n, Coherence::Coherent, |i| {
+        let p = i % (w as u64 * h as u64);
+        cam.ray(Vec2::new((p % w as u64) as f32 + 0.5, (p / w as u64) as f32 + 0.5))
+    });
+    let (lo, hi) = world.bounds;
+    let (incoherent, _) = throughput(&pool, &world, n, Coherence::Incoherent, |i| {
+        let mut s = Stream::new(0xbe4c, i);
+        let origin = lo + (hi - lo) * Vec3::new(s.next(), s.next(), s.next());
+        Ray::new(origin, uniform_sphere(s.next2()))
+    });
+
+    let opts = RenderOptions {
+        integrator: IntegratorKind::Path,
+        spp: if quick { 4 } else { 16 },
+        max_bounces: 1,
+        threads,
+        ..Default::default()
+    };
+    let small = World::build(&device, &desc, w / 4, h / 4).map_err(|source| Error::World { scene: name.clone(), source })?;
+    let out = crate::render::render(&small, &opts)?;
+    let samples = (w / 4) as f64 * (h / 4) as f64 * opts.spp as f64;
+
+    Ok(vec![
+        row("parse", parse, "s"),
+        row("BVH build", build, "s"),
+        row("parse + build", parse + build, "s"),
+        row("primary rays", primary, "Mrays/s"),
+        row("incoherent rays", incoherent, "Mrays/s"),
+        row("path tracer (1 bounce)", samples / out.seconds, "samples/s"),
+        row("path tracer rays", out.rays as f64 / out.seconds / 1e6, "Mrays/s"),
+    ])
+}
+
+/// Formats rows as a fixed-width table.
+pub fn table(rows: &[Row]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{:<28} {:<34} {:>14} {}", "scene", "metric", "value", "unit");
+    for r in rows {
+        let _ = writeln!(s, "{:<28} {:<34} {:>14.3} {}", r.scene, r.metric, r.value, r.unit);
+    }
+    s
+}
+
+/// Runs every benchmark and returns the table. Scenes that are absent are noted and skipped.
+pub fn run(quick: bool, threads: usize) -> Result<String, Error> {
+    let mut rows = Vec::new();
+    let mut notes = String::new();
+    for path in bench_scenes() {
+        if path.exists() {
+            rows.extend(bench_scene(&path, quick, threads)?);
+        } else {
+            let _ = writeln!(notes, "skipped (not found): {}", path.display());
+        }
+    }
+    let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
+    Ok(format!("irrgrad bench ({} threads{})\n{}{}", threads, if quick { ", quick" } else { "" }, table(&rows), notes))
+}

@@ -1,0 +1,77 @@
+//! Scene-building helpers shared by the integration tests.
+#![allow(dead_code)]
+use glam::{Mat4, Vec3};
+use irrgrad::embree::Device;
+use irrgrad::scene::{
+    AreaEmission, CameraDesc, FilmDesc, Geometry, LightDesc, Material, SceneDescription, Shape, TriangleMesh,
+};
+use irrgrad::world::World;
+
+/// A quad with corners a, b, c, d (in order), outward normal (b − a) × (c − a).
+pub fn quad(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> TriangleMesh {
+    TriangleMesh { positions: vec![a, b, c, d], indices: vec![[0, 1, 2], [0, 2, 3]], ..Default::default() }
+}
+
+/// A shape from a mesh with material index `material`.
+pub fn shape(mesh: TriangleMesh, material: usize, emission: Option<AreaEmission>) -> Shape {
+    Shape { geometry: Geometry::Triangles(mesh), material, emission }
+}
+
+/// A camera at `eye` looking at `target` (pbrt's LookAt, so camera space is left-handed).
+pub fn camera(eye: Vec3, target: Vec3, up: Vec3, fov_degrees: f32) -> CameraDesc {
+    CameraDesc { world_from_camera: irrgrad::transform::look_at(eye, target, up).inverse(), fov_degrees, screen_window: None }
+}
+
+/// A scene description with the given materials (reflectances), shapes and lights.
+pub fn scene(camera: CameraDesc, size: (u32, u32), albedos: &[Vec3], shapes: Vec<Shape>, lights: Vec<LightDesc>) -> SceneDescription {
+    SceneDescription {
+        camera,
+        film: FilmDesc { width: size.0, height: size.1, filename: None },
+        materials: albedos.iter().map(|&r| Material { kind: "matte".into(), reflectance: r }).collect(),
+        shapes,
+        lights,
+        ..Default::default()
+    }
+}
+
+/// Builds the world at the scene's film size.
+pub fn world(desc: &SceneDescription) -> World {
+    let device = Device::new("").expect("Embree device");
+    World::build(&device, desc, desc.film.width, desc.film.height).expect("world")
+}
+
+/// A large floor at y = 0 (normal +y), half-size `s`.
+pub fn floor(s: f32) -> TriangleMesh {
+    quad(Vec3::new(-s, 0.0, -s), Vec3::new(-s, 0.0, s), Vec3::new(s, 0.0, s), Vec3::new(s, 0.0, -s))
+}
+
+/// The write-up scene built in code (same numbers as scenes/writeup.pbrt), at `size`.
+pub fn writeup_scene(size: (u32, u32)) -> SceneDescription {
+    let mirror = Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0));
+    let cam = irrgrad::transform::look_at(Vec3::new(0.0, 1.0, 3.88), Vec3::new(0.0, 1.0, 0.0), Vec3::Y);
+    let camera = CameraDesc { world_from_camera: (mirror * cam).inverse(), fov_degrees: 39.3, screen_window: None };
+    let v = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    let walls = vec![
+        quad(v(-1., 0., -1.), v(1., 0., -1.), v(1., 0., 1.), v(-1., 0., 1.)),
+        quad(v(-1., 2., -1.), v(1., 2., -1.), v(1., 2., 1.), v(-1., 2., 1.)),
+        quad(v(-1., 0., -1.), v(1., 0., -1.), v(1., 2., -1.), v(-1., 2., -1.)),
+        quad(v(-1., 0., -1.), v(-1., 0., 1.), v(-1., 2., 1.), v(-1., 2., -1.)),
+        quad(v(1., 0., -1.), v(1., 0., 1.), v(1., 2., 1.), v(1., 2., -1.)),
+        quad(v(-0.25, 1.3, -0.25), v(0.25, 1.3, -0.25), v(0.25, 1.3, 0.25), v(-0.25, 1.3, 0.25)),
+    ];
+    let mut shapes: Vec<Shape> = walls.into_iter().map(|m| shape(m, 0, None)).collect();
+    shapes.push(Shape {
+        geometry: Geometry::Sphere { center: v(0.0, 0.4, 0.0), radius: 0.4, flip_orientation: false },
+        material: 1,
+        emission: None,
+    });
+    let spot = LightDesc::Spot {
+        position: v(0.0, 1.95, 0.0),
+        direction: -Vec3::Y,
+        intensity: Vec3::splat(20.0),
+        cos_total: 45f32.to_radians().cos(),
+        cos_falloff_start: 44f32.to_radians().cos(),
+        falloff: irrgrad::scene::SpotFalloff::Quartic,
+    };
+    scene(camera, size, &[Vec3::splat(0.75), Vec3::splat(0.5)], shapes, vec![spot])
+}

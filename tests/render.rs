@@ -1,0 +1,99 @@
+//! Whole renders: thread-count determinism, EXR output that reads back, and the CLI's handling
+//! of bad input (one line, non-zero exit, no output file).
+mod common;
+use common::*;
+use irrgrad::film::read_exr_rgb;
+use irrgrad::render::{render, IntegratorKind, RenderOptions};
+use std::path::Path;
+use std::process::Command;
+
+#[test]
+fn one_and_two_threads_give_identical_images() {
+    let world = world(&writeup_scene((40, 40)));
+    for integrator in [IntegratorKind::Direct, IntegratorKind::Path] {
+        let opts = RenderOptions { integrator, spp: 4, max_bounces: 2, threads: 1, ..Default::default() };
+        let one = render(&world, &opts).unwrap();
+        let two = render(&world, &RenderOptions { threads: 2, ..opts.clone() }).unwrap();
+        assert_eq!(one.threads, 1);
+        assert_eq!(two.threads, 2);
+        let bits = |f: &irrgrad::film::Film| f.pixels.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        assert_eq!(bits(&one.film), bits(&two.film), "{integrator:?}");
+        assert_eq!(one.rays, two.rays);
+        assert!(one.film.pixels.iter().any(|p| p.x > 0.0), "image is black");
+    }
+}
+
+#[test]
+fn exr_round_trips_size_and_values() {
+    let world = world(&writeup_scene((24, 16)));
+    let out = render(&world, &RenderOptions { spp: 2, threads: 2, ..Default::default() }).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("image.exr");
+    out.film.write_exr(&path).unwrap();
+    let back = read_exr_rgb(&path).unwrap();
+    assert_eq!((back.width, back.height), (24, 16));
+    assert_eq!(back.pixels, out.film.pixels, "float EXR must be lossless");
+    // Only the final file is left: no temporary beside it.
+    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+}
+
+fn irrgrad(args: &[&str]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_irrgrad")).args(args).env("CI", "1").output().unwrap();
+    (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+fn scene_path(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name).display().to_string()
+}
+
+#[test]
+fn cli_renders_the_writeup_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let exr = dir.path().join("w.exr");
+    let png = dir.path().join("w.png");
+    let stats = dir.path().join("stats.json");
+    let (ok, err) = irrgrad(&[
+        "render", &scene_path("writeup.pbrt"), "-o", exr.to_str().unwrap(), "--png", png.to_str().unwrap(),
+        "--spp", "2", "--resolution", "32x24", "--threads", "2", "--stats", stats.to_str().unwrap(), "--quiet",
+    ]);
+    assert!(ok, "{err}");
+    let film = read_exr_rgb(&exr).unwrap();
+    assert_eq!((film.width, film.height), (32, 24));
+    assert!(std::fs::metadata(&png).unwrap().len() > 100);
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+    assert_eq!(json["resolution"], serde_json::json!([32, 24]));
+    assert_eq!(json["threads"], 2);
+    assert!(json["rays"].as_u64().unwrap() > 32 * 24 * 2);
+    for phase in ["parse_s", "bvh_build_s", "render_s"] {
+        assert!(json["phases"][phase].as_f64().is_some(), "{phase}");
+    }
+}
+
+#[test]
+fn bad_input_gives_one_line_and_no_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let exr = dir.path().join("out.exr");
+    let exr_s = exr.to_str().unwrap();
+    let broken = dir.path().join("broken.pbrt");
+    std::fs::write(&broken, "WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 0 0\n").unwrap();
+    let nan = dir.path().join("nan.pbrt");
+    std::fs::write(&nan, "WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 0 0 nan 1 0] \"integer indices\" [0 1 2]\n").unwrap();
+    let writeup = scene_path("writeup.pbrt");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["render", "/no/such/scene.pbrt", "-o", exr_s], "no such file"),
+        (vec!["render", &writeup, "-o", exr_s, "--spp", "0"], "samples"),
+        (vec!["render", &writeup, "-o", "/no/such/dir/out.exr"], "does not exist"),
+        (vec!["render", &writeup, "-o", exr_s, "--threads", "0"], "threads"),
+        (vec!["render", broken.to_str().unwrap(), "-o", exr_s], "broken.pbrt:"),
+        (vec!["render", nan.to_str().unwrap(), "-o", exr_s], "nan.pbrt:2"),
+    ];
+    for (args, needle) in cases {
+        let (ok, err) = irrgrad(&args);
+        assert!(!ok, "{args:?} should fail");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: one line expected, got {err:?}");
+        assert!(err.contains(needle), "{args:?}: {err:?} lacks {needle:?}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!exr.exists(), "{args:?} left an output file");
+    }
+}

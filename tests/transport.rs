@@ -1,0 +1,121 @@
+//! Light transport against analytic answers: a point light over a plane, a small area light's
+//! form factor, and the furnace test for the path tracer.
+mod common;
+use common::*;
+use glam::{Vec2, Vec3};
+use irrgrad::embree::Ray;
+use irrgrad::integrator::{direct_lighting, path};
+use irrgrad::render::{render, IntegratorKind, RenderOptions};
+use irrgrad::sampler::Stream;
+use irrgrad::scene::{AreaEmission, LightDesc};
+use std::f32::consts::PI;
+
+/// Point light of intensity I at height h over a diffuse plane of albedo ρ: the radiance at a
+/// pixel is ρ/π · I cos θ / d², for every pixel whose ray hits the plane.
+#[test]
+fn point_light_over_a_plane_is_analytic() {
+    let (albedo, intensity, h) = (0.6, 5.0, 1.5);
+    let light = Vec3::new(0.3, h, -0.2);
+    let desc = scene(
+        camera(Vec3::new(0.0, 3.0, 3.0), Vec3::ZERO, Vec3::Y, 60.0),
+        (32, 32),
+        &[Vec3::splat(albedo)],
+        vec![shape(floor(50.0), 0, None)],
+        vec![LightDesc::Point { position: light, intensity: Vec3::splat(intensity) }],
+    );
+    let world = world(&desc);
+    let mut tracer = world.tracer();
+    let mut checked = 0;
+    for y in 0..32 {
+        for x in 0..32 {
+            let ray = world.camera.ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+            let t = -ray.origin.y / ray.direction.y;
+            if !(t > 0.0) {
+                continue;
+            }
+            let p = ray.origin + ray.direction * t;
+            let to = light - p;
+            let expected = albedo / PI * intensity * (to.normalize().y) / to.length_squared();
+            let got = path::camera_radiance(&mut tracer, &ray, 0, &mut Stream::new(x + 32 * y, 0)).x;
+            assert!((got - expected).abs() <= 0.01 * expected, "pixel ({x},{y}): {got} vs {expected}");
+            checked += 1;
+        }
+    }
+    assert!(checked > 500, "only {checked} pixels saw the plane");
+}
+
+/// Irradiance at a point under the centre of a parallel a × b rectangle at height h with
+/// radiance L: π L F, F the differential-area-to-rectangle form factor (four corner pieces).
+fn rectangle_irradiance(a: f32, b: f32, h: f32, radiance: f32) -> f32 {
+    let corner = |a: f32, b: f32| {
+        let (x, y) = (a / h, b / h);
+        let (sx, sy) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
+        (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / (2.0 * PI)
+    };
+    PI * radiance * 4.0 * corner(a / 2.0, b / 2.0)
+}
+
+#[test]
+fn small_area_light_matches_its_form_factor() {
+    let (a, b, h, le, albedo) = (0.4f32, 0.25f32, 1.0f32, 3.0f32, 0.8f32);
+    let emitter = quad(
+        Vec3::new(-a / 2.0, h, -b / 2.0),
+        Vec3::new(a / 2.0, h, -b / 2.0),
+        Vec3::new(a / 2.0, h, b / 2.0),
+        Vec3::new(-a / 2.0, h, b / 2.0),
+    ); // (b−a)×(c−a) points down, towards the receiver
+    let desc = scene(
+        camera(Vec3::new(0.0, 0.5, 3.0), Vec3::ZERO, Vec3::Y, 40.0),
+        (8, 8),
+        &[Vec3::splat(albedo), Vec3::ZERO],
+        vec![shape(floor(5.0), 0, None), shape(emitter, 1, Some(AreaEmission { radiance: Vec3::splat(le), two_sided: false }))],
+        vec![],
+    );
+    let world = world(&desc);
+    let mut tracer = world.tracer();
+    let hit = tracer.intersect(&Ray::new(Vec3::new(0.0, 0.5, 0.0), -Vec3::Y), irrgrad::embree::Coherence::Incoherent).unwrap();
+    let n = 40_000;
+    let sum: f32 = (0..n).map(|i| direct_lighting(&mut tracer, &hit, &mut Stream::new(99, i)).x).sum();
+    let got = sum / n as f32;
+    let expected = albedo / PI * rectangle_irradiance(a, b, h, le);
+    assert!((got - expected).abs() < 0.01 * expected, "{got} vs analytic {expected}");
+
+    // The emitter is one-sided: from above it sends nothing.
+    let above = tracer.intersect(&Ray::new(Vec3::new(0.0, 3.0, 0.0), -Vec3::Y), irrgrad::embree::Coherence::Incoherent).unwrap();
+    assert_eq!(above.emitted, Vec3::ZERO, "back of a one-sided emitter");
+    assert!((above.distance - (3.0 - h)).abs() < 1e-4);
+}
+
+/// A closed diffuse box that emits Le everywhere with albedo ρ: L = Le / (1 − ρ).
+#[test]
+fn furnace_converges_to_le_over_one_minus_rho() {
+    let (le, rho) = (0.5f32, 0.6f32);
+    let v = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    let faces = [
+        quad(v(-1., -1., -1.), v(1., -1., -1.), v(1., -1., 1.), v(-1., -1., 1.)),
+        quad(v(-1., 1., -1.), v(1., 1., -1.), v(1., 1., 1.), v(-1., 1., 1.)),
+        quad(v(-1., -1., -1.), v(1., -1., -1.), v(1., 1., -1.), v(-1., 1., -1.)),
+        quad(v(-1., -1., 1.), v(1., -1., 1.), v(1., 1., 1.), v(-1., 1., 1.)),
+        quad(v(-1., -1., -1.), v(-1., -1., 1.), v(-1., 1., 1.), v(-1., 1., -1.)),
+        quad(v(1., -1., -1.), v(1., -1., 1.), v(1., 1., 1.), v(1., 1., -1.)),
+    ];
+    let emission = Some(AreaEmission { radiance: Vec3::splat(le), two_sided: true });
+    let desc = scene(
+        camera(Vec3::new(0.1, 0.2, 0.3), Vec3::new(0.5, -0.3, -1.0), Vec3::Y, 90.0),
+        (12, 12),
+        &[Vec3::splat(rho)],
+        faces.into_iter().map(|f| shape(f, 0, emission)).collect(),
+        vec![],
+    );
+    let world = world(&desc);
+    let opts = RenderOptions { integrator: IntegratorKind::Path, spp: 64, max_bounces: 30, threads: 2, ..Default::default() };
+    let film = render(&world, &opts).unwrap().film;
+    let mean = film.pixels.iter().map(|p| p.x).sum::<f32>() / film.pixels.len() as f32;
+    let expected = le / (1.0 - rho);
+    assert!((mean - expected).abs() < 0.02 * expected, "furnace: {mean} vs {expected}");
+    // With one bounce it must be visibly lower: Le (1 + ρ + ρ²).
+    let one = render(&world, &RenderOptions { max_bounces: 1, ..opts.clone() }).unwrap().film;
+    let mean1 = one.pixels.iter().map(|p| p.x).sum::<f32>() / one.pixels.len() as f32;
+    let expected1 = le * (1.0 + rho + rho * rho);
+    assert!((mean1 - expected1).abs() < 0.02 * expected1, "1 bounce: {mean1} vs {expected1}");
+}
