@@ -9,6 +9,7 @@ use glam::{Affine3A, Vec3, Vec4};
 use irrgrad::embree::{header_version, ray_hit_size, BuildQuality, Coherence, Device, Ray, Scene, SceneBuilder};
 use std::path::PathBuf;
 use std::process::Command;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 /// The header build.rs picked: (include dir, "embree4" or "embree3").
@@ -27,8 +28,10 @@ fn installed_header() -> (PathBuf, &'static str) {
 
 /// What the C compiler sees in the installed header, as `key value` lines.
 fn c_probe() -> Vec<(String, u64)> {
+    static CALLS: AtomicUsize = AtomicUsize::new(0);
     let (include, dir) = installed_header();
-    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("embree_abi_probe_{}", std::process::id()));
+    let n = CALLS.fetch_add(1, Ordering::Relaxed);
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("embree_abi_probe_{}_{n}", std::process::id()));
     std::fs::create_dir_all(&tmp).unwrap();
     let src = tmp.join("probe.c");
     let exe = tmp.join("probe");
@@ -40,9 +43,9 @@ fn c_probe() -> Vec<(String, u64)> {
 int main(void) {{
     printf("major %u\n", (unsigned)RTC_VERSION_MAJOR);
     printf("minor %u\n", (unsigned)RTC_VERSION_MINOR);
-    printf("RTCRay %zu\n", sizeof(RTCRay));
-    printf("RTCHit %zu\n", sizeof(RTCHit));
-    printf("RTCRayHit %zu\n", sizeof(RTCRayHit));
+    printf("RTCRay %zu\n", sizeof(struct RTCRay));
+    printf("RTCHit %zu\n", sizeof(struct RTCHit));
+    printf("RTCRayHit %zu\n", sizeof(struct RTCRayHit));
     return 0;
 }}
 "#
