@@ -38,6 +38,8 @@ pub struct RenderRequest {
     pub threads: Option<usize>,
     pub stats: Option<PathBuf>,
     pub quiet: bool,
+    /// Add AOV layers (direct, indirect, ...) to the EXR.
+    pub aov: bool,
     /// Irradiance-cache settings, already merged with the scene's parameters.
     pub cache: Option<crate::cache::CacheSettings>,
 }
@@ -136,6 +138,7 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, Error> {
         max_bounces: req.max_bounces.unwrap_or(scene_bounces),
         threads,
         progress: !req.quiet,
+        aov: req.aov,
         cache: req.cache.clone().unwrap_or_default(),
     };
     let output = crate::render::render(&world, &opts)?;

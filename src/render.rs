@@ -2,7 +2,7 @@
 //! Each pixel's value depends only on its index and the sample index (counter-based random
 //! numbers), so the image is the same for any thread count.
 use crate::embree::enable_flush_to_zero;
-use crate::film::Film;
+use crate::film::{Aov, Film};
 use crate::integrator::path;
 use crate::sampler::{pixel_sample, Stream};
 use crate::world::{Tracer, World};
@@ -34,6 +34,9 @@ pub struct RenderOptions {
     pub threads: usize,
     /// Draw a progress bar on stderr.
     pub progress: bool,
+    /// Add AOV layers to the film (path/direct: `direct` = emission + direct light at the first
+    /// hit, `indirect` = everything else, the buffer the irradiance cache approximates).
+    pub aov: bool,
     /// Irradiance-cache settings (used by `IntegratorKind::IrradianceCache`).
     pub cache: crate::cache::CacheSettings,
 }
@@ -46,6 +49,7 @@ impl Default for RenderOptions {
             max_bounces: 1,
             threads: 0,
             progress: false,
+            aov: false,
             cache: Default::default(),
         }
     }
@@ -108,6 +112,20 @@ pub fn render_pixels<F>(world: &World, opts: &RenderOptions, radiance: F) -> Res
 where
     F: Fn(&mut Tracer, Vec2, &mut Stream) -> Vec3 + Sync,
 {
+    let (output, _) = render_pixel_layers(world, opts, |tracer, raster, stream| [radiance(tracer, raster, stream)])?;
+    Ok(output)
+}
+
+/// Like [`render_pixels`] for `N` quantities per sample: the first is the image, all `N` are
+/// returned as box-filtered buffers (for AOVs such as the indirect-only buffer).
+pub fn render_pixel_layers<const N: usize, F>(
+    world: &World,
+    opts: &RenderOptions,
+    radiance: F,
+) -> Result<(RenderOutput, [Vec<Vec3>; N]), RenderError>
+where
+    F: Fn(&mut Tracer, Vec2, &mut Stream) -> [Vec3; N] + Sync,
+{
     if opts.spp == 0 {
         return Err(RenderError::Setting("samples per pixel must be at least 1".into()));
     }
@@ -115,19 +133,20 @@ where
     let pool = thread_pool(opts.threads)?;
     let bar = progress_bar(h as u64, opts.progress, "render");
     let start = Instant::now();
-    let rows: Vec<(Vec<Vec3>, u64)> = pool.install(|| {
+    let rows: Vec<(Vec<[Vec3; N]>, u64)> = pool.install(|| {
         (0..h)
             .into_par_iter()
             .map(|y| {
                 let mut tracer = world.tracer();
                 let row = (0..w)
                     .map(|x| {
-                        let mut sum = Vec3::ZERO;
+                        let mut sum = [Vec3::ZERO; N];
                         for s in 0..opts.spp {
                             let (raster, mut stream) = camera_sample(world, x, y, s, opts.spp);
-                            sum += radiance(&mut tracer, raster, &mut stream);
+                            let values = radiance(&mut tracer, raster, &mut stream);
+                            sum.iter_mut().zip(values).for_each(|(acc, v)| *acc += v);
                         }
-                        sum / opts.spp as f32
+                        sum.map(|v| v / opts.spp as f32)
                     })
                     .collect();
                 bar.inc(1);
@@ -137,14 +156,16 @@ where
     });
     bar.finish_and_clear();
     let rays = rows.iter().map(|(_, r)| r).sum();
-    let pixels = rows.into_iter().flat_map(|(row, _)| row).collect();
-    Ok(RenderOutput {
-        film: Film::from_pixels(w, h, pixels),
+    let layers: [Vec<Vec3>; N] =
+        std::array::from_fn(|i| rows.iter().flat_map(|(row, _)| row.iter().map(move |v| v[i])).collect());
+    let output = RenderOutput {
+        film: Film::from_pixels(w, h, layers[0].clone()),
         rays,
         seconds: start.elapsed().as_secs_f64(),
         threads: pool.current_num_threads(),
         extra: Default::default(),
-    })
+    };
+    Ok((output, layers))
 }
 
 /// Renders the image with the direct-lighting integrator or the path tracer.
@@ -154,7 +175,16 @@ pub fn render(world: &World, opts: &RenderOptions) -> Result<RenderOutput, Rende
         IntegratorKind::Path => opts.max_bounces,
         IntegratorKind::IrradianceCache => return crate::integrator::irradiance::render(world, opts),
     };
-    render_pixels(world, opts, |tracer, raster, stream| {
-        path::camera_radiance(tracer, &world.camera.ray(raster), bounces, stream)
-    })
+    if !opts.aov {
+        return render_pixels(world, opts, |tracer, raster, stream| {
+            path::camera_radiance(tracer, &world.camera.ray(raster), bounces, stream)
+        });
+    }
+    let (mut output, [_, direct, indirect]) = render_pixel_layers(world, opts, |tracer, raster, stream| {
+        let split = path::camera_radiance_split(tracer, &world.camera.ray(raster), bounces, stream);
+        [split.direct + split.indirect, split.direct, split.indirect]
+    })?;
+    output.film.layers.push(("direct".into(), Aov::Rgb(direct)));
+    output.film.layers.push(("indirect".into(), Aov::Rgb(indirect)));
+    Ok(output)
 }

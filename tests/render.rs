@@ -97,3 +97,24 @@ fn bad_input_gives_one_line_and_no_output() {
         assert!(!exr.exists(), "{args:?} left an output file");
     }
 }
+
+#[test]
+fn aov_split_adds_up_to_the_image() {
+    let world = world(&writeup_scene((24, 24)));
+    let opts = RenderOptions { spp: 2, max_bounces: 1, threads: 2, ..Default::default() };
+    let plain = render(&world, &opts).unwrap().film;
+    let split = render(&world, &RenderOptions { aov: true, ..opts }).unwrap().film;
+    let layer = |name: &str| match &split.layers.iter().find(|(n, _)| n == name).expect(name).1 {
+        irrgrad::film::Aov::Rgb(v) => v.clone(),
+        _ => panic!("{name} is not RGB"),
+    };
+    let (direct, indirect) = (layer("direct"), layer("indirect"));
+    for i in 0..plain.pixels.len() {
+        let sum = direct[i] + indirect[i];
+        assert!((sum - plain.pixels[i]).abs().max_element() <= 1e-5 * (1.0 + plain.pixels[i].max_element()), "pixel {i}");
+    }
+    // The sphere (centre of the image, lower half) is lit only indirectly: its direct part is 0.
+    let centre = (16 * 24 + 12) as usize;
+    assert_eq!(direct[centre], glam::Vec3::ZERO, "sphere gets no direct light");
+    assert!(indirect[centre].x > 0.0);
+}

@@ -57,17 +57,25 @@ pub fn environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut 
 
 /// Radiance leaving `hit` by direct and environment light plus `bounces` further diffuse bounces.
 pub fn reflected_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
-    let mut radiance = direct_lighting(tracer, hit, stream) + environment_lighting(tracer, hit, stream);
+    direct_lighting(tracer, hit, stream)
+        + environment_lighting(tracer, hit, stream)
+        + bounce_radiance(tracer, hit, bounces, stream)
+}
+
+/// Radiance leaving `hit` by light that arrives over one cosine-weighted diffuse bounce (which
+/// itself carries `bounces - 1` more); zero when `bounces` is 0. Always draws two numbers.
+pub fn bounce_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
     let u = stream.next2();
-    if bounces > 0 && hit.reflectance != Vec3::ZERO {
-        let w = Frame::new(hit.normal).to_world(cosine_hemisphere(u));
-        if w.dot(hit.geometric_normal) > 0.0 {
-            let ray = Ray::new(hit.spawn(w), w);
-            // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L.
-            radiance += hit.reflectance * incident_radiance(tracer, &ray, bounces - 1, false, stream).0;
-        }
+    if bounces == 0 || hit.reflectance == Vec3::ZERO {
+        return Vec3::ZERO;
     }
-    radiance
+    let w = Frame::new(hit.normal).to_world(cosine_hemisphere(u));
+    if w.dot(hit.geometric_normal) <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let ray = Ray::new(hit.spawn(w), w);
+    // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L.
+    hit.reflectance * incident_radiance(tracer, &ray, bounces - 1, false, stream).0
 }
 
 /// Radiance arriving along `ray` (towards its origin) and the hit distance (∞ on a miss).
