@@ -543,3 +543,18 @@ fn quadric_kind(m: &TriangleMesh) -> Option<&'static str> {
     let planar = m.positions.iter().all(|p| (*p - a).dot(n).abs() < 1e-4 * (*p - a).length().max(1e-6));
     Some(if planar { "disk" } else { "cylinder" })
 }
+
+#[test]
+fn pbrt_v4_spellings() {
+    let s = parse(
+        r#"WorldBegin LightSource "spot" "point3 from" [0 0 0] "point3 to" [0 1 0]
+        Material "diffuse" "rgb reflectance" [0.2 0.3 0.4]
+        Shape "trianglemesh" "point3 P" [0 0 0 1 0 0 0 1 0] "normal3 N" [0 0 1 0 0 1 0 0 1]"#,
+    );
+    assert!(matches!(s.lights[0], LightDesc::Spot { falloff: scene::SpotFalloff::Smoothstep, direction, .. } if close(direction, Vec3::Y)));
+    assert_eq!(s.materials[s.shapes[0].material].reflectance, Vec3::new(0.2, 0.3, 0.4));
+    assert_eq!(mesh(&s.shapes[0]).indices, vec![[0, 1, 2]]);
+    assert_eq!(mesh(&s.shapes[0]).normals, Some(vec![Vec3::Z; 3]));
+    let e = parse_err("WorldBegin\nShape \"trianglemesh\" \"point3 P\" [0 0 0 1 0 0 0 1 0] \"normal N\" [0 0 1]");
+    assert!(e.contains("test.pbrt:2") && e.contains("normal N"), "{e}");
+}

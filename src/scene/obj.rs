@@ -8,8 +8,7 @@ use std::path::Path;
 pub fn load(path: &Path) -> Result<TriangleMesh, SceneError> {
     let bytes = super::ply::read_file_bytes(path)?;
     let mesh_err = |message: String| SceneError::Mesh { path: path.display().to_string(), message };
-    let options = tobj::LoadOptions { single_index: true, triangulate: true, ignore_points: true, ignore_lines: true, ..Default::default() };
-    let (models, _) = tobj::load_obj_buf(&mut &bytes[..], &options, |_| Ok(Default::default()))
+    let (models, _) = tobj::load_obj_buf(&mut &bytes[..], &tobj::GPU_LOAD_OPTIONS, |_| Ok(Default::default()))
         .map_err(|e| mesh_err(format!("OBJ: {e}")))?;
     let mut mesh = TriangleMesh::default();
     let mut normals = Vec::new();

@@ -268,7 +268,11 @@ fn inline_mesh(p: &ParamList, quads: bool, f: &FileCtx, line: u32) -> Result<Opt
     } else {
         idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
     };
-    let normals = p.numbers("N").filter(|n| n.len() == pos.len()).map(|n| n.chunks_exact(3).map(super::v3).collect());
+    let normals = match p.numbers("N") {
+        Some(n) if n.len() == pos.len() => Some(n.chunks_exact(3).map(super::v3).collect()),
+        Some(n) => return Err(f.err(line, format!("\"normal N\" needs {} numbers (one per vertex), found {}", pos.len(), n.len()))),
+        None => None,
+    };
     Ok(Some(TriangleMesh { positions, indices, normals, flip_orientation: false }))
 }
 
@@ -285,6 +289,6 @@ fn to_world(mut mesh: TriangleMesh, m: &Mat4, flip: bool) -> TriangleMesh {
             }
         }
     }
-    mesh.flip_orientation = flip ^ mesh.flip_orientation;
+    mesh.flip_orientation ^= flip;
     mesh
 }

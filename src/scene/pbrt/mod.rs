@@ -357,7 +357,7 @@ impl Loader {
                     self.scene.warnings.push(format!("{loc}: MakeNamedMaterial \"{s}\" without \"string type\"; using matte"));
                     "matte"
                 });
-                let m = self.material(&kind.to_string(), &p, &loc);
+                let m = self.material(kind, &p, &loc);
                 self.named_materials.insert(s, self.scene.materials.len());
                 self.scene.materials.push(m);
             }
