@@ -113,8 +113,8 @@ fn aov_split_adds_up_to_the_image() {
         let sum = direct[i] + indirect[i];
         assert!((sum - plain.pixels[i]).abs().max_element() <= 1e-5 * (1.0 + plain.pixels[i].max_element()), "pixel {i}");
     }
-    // The sphere (centre of the image, lower half) is lit only indirectly: its direct part is 0.
-    let centre = (16 * 24 + 12) as usize;
-    assert_eq!(direct[centre], glam::Vec3::ZERO, "sphere gets no direct light");
-    assert!(indirect[centre].x > 0.0);
+    // The sphere (image centre, lower half) is lit only indirectly: no direct part, some indirect.
+    let sphere: Vec<usize> = (15..19).flat_map(|y| (10..14).map(move |x| y * 24 + x)).collect();
+    assert!(sphere.iter().all(|&i| direct[i] == glam::Vec3::ZERO), "sphere gets no direct light");
+    assert!(sphere.iter().map(|&i| indirect[i].x).sum::<f32>() > 0.0, "sphere gets indirect light");
 }
