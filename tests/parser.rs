@@ -529,6 +529,10 @@ fn shared_pbrt_scenes() {
     let lit: Vec<&Shape> = s.shapes.iter().filter(|sh| sh.emission.is_some()).collect();
     assert_eq!(s.area_light_count(), 32);
     assert!(lit.iter().all(|sh| matches!(&sh.geometry, Geometry::Triangles(m) if quadric_kind(m).is_none())));
+    // 24 "luminaire" panels (lum_bright, L 1.55) and the 8 meshes of the "EXIT" letters (alpha_mat).
+    let bright = lit.iter().filter(|sh| sh.emission.unwrap().radiance == Vec3::splat(1.55)).count();
+    let letters = lit.iter().filter(|sh| sh.emission.unwrap().radiance == Vec3::new(1.0, 0.05, 0.025)).count();
+    assert_eq!((bright, letters), (24, 8));
     assert_eq!(s.materials.len(), 49);
 }
 
