@@ -1,5 +1,369 @@
-//! Ward's irradiance cache with Ward & Heckbert gradients (stub; being written).
+//! Ward's irradiance cache with Ward & Heckbert rotational and translational gradients.
+//!
+//! Formulas cite sections of `irradiance-caching.md` (the project's algorithm reference).
+//! Pieces: [`gather`] (stratified / cosine hemisphere gather), [`gradients`] (irradiance,
+//! gradients, record radius), [`record`] (a record and its radius clamps), [`octree`] (spatial
+//! index), [`Cache`] (records + index + interpolation, §2.1/§3.1), [`order`] (the order in which
+//! pixels fill the cache), [`file`] (cache files), [`args`] (CLI flags), [`bench`].
+pub mod args;
+pub mod bench;
+pub mod file;
+pub mod gather;
+pub mod gradients;
+pub mod octree;
+pub mod order;
+pub mod record;
 
-/// Settings of the irradiance cache (stub).
-#[derive(Clone, Debug, Default)]
-pub struct CacheSettings {}
+pub use record::Record;
+
+use glam::Vec3;
+use octree::Octree;
+use std::path::PathBuf;
+
+/// How gather directions are chosen (§1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Hemisphere {
+    /// Ward & Heckbert's M×N cosine-weighted strata (needed for gradients).
+    Stratified,
+    /// Unstratified cosine-weighted directions (comparison arm; no gradients).
+    Cosine,
+}
+
+/// Which gradient terms the interpolation uses (§2.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Gradients {
+    None,
+    Rotation,
+    Translation,
+    Both,
+}
+
+impl Gradients {
+    pub fn rotation(self) -> bool {
+        matches!(self, Gradients::Rotation | Gradients::Both)
+    }
+    pub fn translation(self) -> bool {
+        matches!(self, Gradients::Translation | Gradients::Both)
+    }
+}
+
+/// The raw record radius R_i before clamping (§1.3, §3.2.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum RadiusMode {
+    /// Harmonic mean of the gather distances (Ward 1988).
+    Harmonic,
+    /// Minimum distance over rays more than 10° above the tangent plane (TL04 / Mitsuba).
+    MinDistance,
+}
+
+/// Settings of the irradiance cache. Defaults are documented per field and in [`args::CacheArgs`].
+#[derive(Clone, Debug)]
+pub struct CacheSettings {
+    /// Ward's error threshold a: record i is used where w_i > 1/a (§3.1). Default 0.1.
+    pub max_error: f32,
+    /// Gather rays per record (M·N ≈ this with N ≈ πM, §1.1). Default 512.
+    pub gather_rays: u32,
+    /// Default stratified.
+    pub hemisphere: Hemisphere,
+    /// Gradient terms used at lookup. Default both. Forced to none with a cosine hemisphere.
+    pub gradients: Gradients,
+    /// Minimum validity radius a·R_i in pixel footprints (pbrt-v2 `minpixelspacing`). Default 2.5.
+    pub min_pixel_spacing: f32,
+    /// Maximum validity radius a·R_i in pixel footprints (pbrt-v2 `maxpixelspacing`). Default 15.
+    pub max_pixel_spacing: f32,
+    /// Minimum record radius R_i in world units. Default 0 (off).
+    pub min_radius: f32,
+    /// Maximum record radius R_i in world units. Default ∞; R_i never exceeds the scene diagonal.
+    pub max_radius: f32,
+    /// Křivánek's neighbour clamping (§3.2.5). Default on.
+    pub neighbour_clamp: bool,
+    /// Gradient limit R_i ≤ E/|∇_t E| per channel (§3.2.2). Default on.
+    pub gradient_limit: bool,
+    /// Scale ∇_t by R_raw/R when a minimum clamp enlarged R (§3.2.6). Default on.
+    pub gradient_cap: bool,
+    /// Default harmonic.
+    pub radius: RadiusMode,
+    /// Diffuse bounces the cache's irradiance carries (gather rays see bounces − 1 more). Default 1.
+    pub bounces: u32,
+    /// Order in which pixels fill the cache. Default scanline.
+    pub order: order::OrderKind,
+    /// Records to start from (a file written with `cache_out`).
+    pub cache_in: Option<PathBuf>,
+    /// Where to write every record at the end.
+    pub cache_out: Option<PathBuf>,
+    /// Writes the image with each record drawn as a dot.
+    pub show_records: Option<PathBuf>,
+    /// Adds the `direct`, `irradiance` and `records` layers to the film.
+    pub aov: bool,
+    /// Identifies the scene for cache files (see [`file::scene_fingerprint`]); combined with a
+    /// fingerprint of the world (bounds, geometry count, lights, environment).
+    pub scene_fingerprint: Option<u64>,
+    /// Non-fatal notes about the settings (e.g. gradients turned off); printed once by the render.
+    pub warnings: Vec<String>,
+}
+
+impl Default for CacheSettings {
+    fn default() -> Self {
+        CacheSettings {
+            max_error: 0.1,
+            gather_rays: 512,
+            hemisphere: Hemisphere::Stratified,
+            gradients: Gradients::Both,
+            min_pixel_spacing: 2.5,
+            max_pixel_spacing: 15.0,
+            min_radius: 0.0,
+            max_radius: f32::INFINITY,
+            neighbour_clamp: true,
+            gradient_limit: true,
+            gradient_cap: true,
+            radius: RadiusMode::Harmonic,
+            bounces: 1,
+            order: order::OrderKind::Scanline,
+            cache_in: None,
+            cache_out: None,
+            show_records: None,
+            aov: false,
+            scene_fingerprint: None,
+            warnings: Vec::new(),
+        }
+    }
+}
+
+impl CacheSettings {
+    /// Checks ranges; the message names the offending setting.
+    pub fn validate(&self) -> Result<(), String> {
+        let a = self.max_error;
+        if !(a > 0.0 && a <= 10.0) {
+            return Err(format!("error threshold must be in (0, 10], got {a}"));
+        }
+        if self.gather_rays < 4 {
+            return Err(format!("gather rays must be at least 4, got {}", self.gather_rays));
+        }
+        if self.gather_rays > 1 << 24 {
+            return Err(format!("gather rays must be at most {}, got {}", 1 << 24, self.gather_rays));
+        }
+        let (p0, p1) = (self.min_pixel_spacing, self.max_pixel_spacing);
+        if p0.is_nan() || p1.is_nan() || p0 < 0.0 || p1 <= 0.0 || p0 > p1 {
+            return Err(format!("pixel spacing must satisfy 0 <= min <= max, max > 0; got {p0}, {p1}"));
+        }
+        let (r0, r1) = (self.min_radius, self.max_radius);
+        if r0.is_nan() || r1.is_nan() || r0 < 0.0 || r1 <= 0.0 || r0 > r1 || r0.is_infinite() {
+            return Err(format!("record radius must satisfy 0 <= min <= max, max > 0; got {r0}, {r1}"));
+        }
+        if self.bounces < 1 || self.bounces > 64 {
+            return Err(format!("bounces must be in 1..=64, got {}", self.bounces));
+        }
+        Ok(())
+    }
+
+    /// The gradient terms actually used (none with a cosine hemisphere).
+    pub fn effective_gradients(&self) -> Gradients {
+        match self.hemisphere {
+            Hemisphere::Cosine => Gradients::None,
+            Hemisphere::Stratified => self.gradients,
+        }
+    }
+}
+
+/// Errors of the cache (files, settings).
+#[derive(Debug, thiserror::Error)]
+pub enum CacheError {
+    #[error("{path}: {message}")]
+    Io { path: String, message: String },
+    #[error("{path}: not an irrgrad cache file")]
+    NotACacheFile { path: String },
+    #[error("{path}: cache file version {found}, this build reads version {expected}")]
+    Version { path: String, found: u32, expected: u32 },
+    #[error("{path}: truncated or oversized cache file ({found} bytes, expected {expected})")]
+    Truncated { path: String, found: u64, expected: u64 },
+    #[error("{path}: checksum mismatch (corrupt cache file)")]
+    Checksum { path: String },
+    #[error("{path}: the cache file was made for a different scene")]
+    SceneMismatch { path: String },
+    #[error("{path}: the cache file was made with different settings ({what})")]
+    SettingsMismatch { path: String, what: String },
+    #[error("{path}: record {index} is invalid: {message}")]
+    BadRecord { path: String, index: usize, message: String },
+    #[error("invalid cache setting: {0}")]
+    Setting(String),
+}
+
+/// The result of interpolating the cache at a point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interpolation {
+    /// Interpolated irradiance (RGB), each channel ≥ 0.
+    pub irradiance: Vec3,
+    /// Records that contributed (weight > 1/a).
+    pub records: u32,
+}
+
+/// What the interpolation needs from the settings, copied once.
+#[derive(Clone, Copy, Debug)]
+pub struct LookupParams {
+    pub max_error: f32,
+    pub rotation: bool,
+    pub translation: bool,
+    pub gradient_cap: bool,
+}
+
+impl LookupParams {
+    pub fn new(s: &CacheSettings) -> LookupParams {
+        let g = s.effective_gradients();
+        LookupParams { max_error: s.max_error, rotation: g.rotation(), translation: g.translation(), gradient_cap: s.gradient_cap }
+    }
+}
+
+/// Reusable buffer of one lookup's contributions (no allocation per lookup).
+#[derive(Default)]
+pub struct LookupScratch {
+    contributions: Vec<(u32, f32, Vec3)>,
+    stack: Vec<u32>,
+}
+
+/// The records plus their octree. Records are only added through [`Cache::insert`] /
+/// [`Cache::merge`] (which assign ids in insertion order), so a `&Cache` is a read-only snapshot
+/// that many threads may interpolate from at once.
+#[derive(Clone, Debug)]
+pub struct Cache {
+    records: Vec<Record>,
+    octree: Octree,
+    max_error: f32,
+    neighbour_clamp: bool,
+}
+
+impl Cache {
+    /// An empty cache over the scene bounds `bounds`, for threshold `max_error`.
+    pub fn new(bounds: (Vec3, Vec3), max_error: f32, neighbour_clamp: bool) -> Cache {
+        Cache { records: Vec::new(), octree: Octree::new(bounds), max_error, neighbour_clamp }
+    }
+
+    /// A cache holding `records` as they are (already clamped, e.g. read from a file); ids are
+    /// reassigned in order.
+    pub fn from_records(bounds: (Vec3, Vec3), max_error: f32, neighbour_clamp: bool, records: Vec<Record>) -> Cache {
+        let mut cache = Cache::new(bounds, max_error, neighbour_clamp);
+        for (i, mut r) in records.into_iter().enumerate() {
+            r.id = i as u32;
+            cache.octree.insert(r.id, r.position, max_error * r.radius);
+            cache.records.push(r);
+        }
+        cache
+    }
+
+    pub fn records(&self) -> &[Record] {
+        &self.records
+    }
+
+    pub fn len(&self) -> usize {
+        self.records.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.records.is_empty()
+    }
+
+    /// Adds a record: neighbour clamping against the records already here (§3.2.5, §7.2),
+    /// final clamp of R to [min, max], then octree insertion. Returns its id.
+    pub fn insert(&mut self, mut record: Record) -> u32 {
+        let id = self.records.len() as u32;
+        record.id = id;
+        if self.neighbour_clamp {
+            self.clamp_neighbours(&mut record);
+        }
+        record.radius = record.raw_radius.clamp(record.min_radius, record.max_radius);
+        self.octree.insert(id, record.position, self.max_error * record.radius);
+        self.records.push(record);
+        id
+    }
+
+    /// Adds records created against a frozen snapshot, in canonical order: sorted by `key`
+    /// (e.g. pixel index then sample index), ties kept in the given order (§4.4 merge).
+    pub fn merge(&mut self, mut pending: Vec<(u64, Record)>) {
+        pending.sort_by_key(|(k, _)| *k);
+        for (_, r) in pending {
+            self.insert(r);
+        }
+    }
+
+    /// Křivánek's neighbour clamping on raw radii: R_q ≤ R_j + |P_q − P_j| and vice versa for
+    /// every existing record j whose influence overlaps q's (§3.2.5).
+    fn clamp_neighbours(&mut self, q: &mut Record) {
+        let reach = self.max_error * q.raw_radius.min(q.max_radius);
+        let mut ids = Vec::new();
+        self.octree.query_ball(q.position, reach, |id| ids.push(id));
+        ids.sort_unstable();
+        for &j in &ids {
+            let rj = &self.records[j as usize];
+            let d = (q.position - rj.position).length();
+            if d >= self.max_error * (q.raw_radius.min(q.max_radius) + rj.radius) || q.normal.dot(rj.normal) <= 0.0 {
+                continue;
+            }
+            q.raw_radius = q.raw_radius.min(rj.raw_radius + d);
+        }
+        for &j in &ids {
+            let rj = &mut self.records[j as usize];
+            let d = (q.position - rj.position).length();
+            if d >= self.max_error * (q.raw_radius.min(q.max_radius) + rj.radius) || q.normal.dot(rj.normal) <= 0.0 {
+                continue;
+            }
+            let shrunk = rj.raw_radius.min(q.raw_radius + d);
+            if shrunk < rj.raw_radius {
+                rj.raw_radius = shrunk;
+                // Shrinking keeps the octree valid (the record stays in a node big enough).
+                rj.radius = rj.raw_radius.clamp(rj.min_radius, rj.max_radius);
+            }
+        }
+    }
+
+    /// First-order interpolation at (p, n) (§2.1, §3.1, §7.3): Ward weight
+    /// w = 1/(|P−P_i|/R_i + √(1−n·n_i)), records with w > 1/a, behind test with ε = 0.05·a·R_i,
+    /// per-channel value E_i + (n_i × n)·∇_r E_i + (P−P_i)·∇_t E_i clamped at 0. Contributions are
+    /// summed in record-id order, so the result does not depend on the octree's layout.
+    /// A query exactly at a record (zero error) returns that record's E (the weight's limit).
+    pub fn interpolate(&self, p: Vec3, n: Vec3, params: &LookupParams, scratch: &mut LookupScratch) -> Option<Interpolation> {
+        let a = params.max_error;
+        scratch.contributions.clear();
+        let records = &self.records;
+        let contributions = &mut scratch.contributions;
+        self.octree.for_each_near(p, &mut scratch.stack, |id| {
+            let r = &records[id as usize];
+            let cos_n = n.dot(r.normal);
+            if cos_n <= 0.0 {
+                return;
+            }
+            let d = p - r.position;
+            // §3.1 behind test: reject records lying in front of P.
+            if d.dot(n + r.normal) * 0.5 < -0.05 * a * r.radius {
+                return;
+            }
+            let error = d.length() / r.radius + (1.0 - cos_n).max(0.0).sqrt();
+            if error >= a {
+                return;
+            }
+            let mut e = r.irradiance;
+            if params.rotation {
+                let axis = r.normal.cross(n); // n_i × n (§2.1)
+                e += Vec3::new(r.rotational_gradient[0].dot(axis), r.rotational_gradient[1].dot(axis), r.rotational_gradient[2].dot(axis));
+            }
+            if params.translation {
+                let s = if params.gradient_cap { r.translation_scale() } else { 1.0 };
+                e += s * Vec3::new(r.translational_gradient[0].dot(d), r.translational_gradient[1].dot(d), r.translational_gradient[2].dot(d));
+            }
+            let w = if error > 0.0 { 1.0 / error } else { f32::INFINITY };
+            contributions.push((id, w, e.max(Vec3::ZERO)));
+        });
+        if contributions.is_empty() {
+            return None;
+        }
+        contributions.sort_unstable_by_key(|c| c.0);
+        let count = contributions.len() as u32;
+        if let Some(exact) = contributions.iter().find(|c| c.1.is_infinite()) {
+            return Some(Interpolation { irradiance: records[exact.0 as usize].irradiance, records: count });
+        }
+        let (mut sw, mut se) = (0.0f32, Vec3::ZERO);
+        for &(_, w, e) in contributions.iter() {
+            sw += w;
+            se += w * e;
+        }
+        Some(Interpolation { irradiance: se / sw, records: count })
+    }
+}

@@ -1,7 +1,337 @@
-//! The `irradiancecache` integrator (stub; being written).
-use crate::render::{RenderError, RenderOptions, RenderOutput};
-use crate::world::World;
+//! The `irradiancecache` integrator: Ward's irradiance cache with Ward & Heckbert gradients
+//! for the first diffuse bounce (see [`crate::cache`]).
+//!
+//! Light split (integrator/mod.rs): at a camera hit x0 the radiance is
+//! emitted + direct_lighting(x0) + ρ/π·E(x0), with no environment sample at x0 — the
+//! environment arrives through gather rays that miss. A gather ray carries
+//! `incident_radiance(.., bounces − 1, environment_on_miss = true)`, so the cache converges to the
+//! path tracer with `max_bounces = bounces`.
+//!
+//! Work is split in two phases so the sequential part stays small: (1) every camera sample's
+//! hit and direct light, in parallel (they do not depend on the cache); (2) the cache passes of
+//! the fill order ([`crate::cache::order`]): lookups in order, each miss gathering its record
+//! with the strata spread over the thread pool. Every random number comes from a hash of
+//! logical indices, so images and records are the same for any thread count.
+use crate::cache::gather::{self, gather_key, Parallelism};
+use crate::cache::order::PassKind;
+use crate::cache::record::{make_record, Footprint};
+use crate::cache::{file, Cache, CacheSettings, LookupParams, LookupScratch, Record};
+use crate::camera::Camera;
+use crate::embree::Coherence;
+use crate::film::{srgb_encode, write_png_rgb, Aov, Film};
+use crate::integrator::direct_lighting;
+use crate::render::{camera_sample, progress_bar, thread_pool, RenderError, RenderOptions, RenderOutput};
+use crate::world::{SurfaceHit, World};
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use serde_json::json;
+use std::f32::consts::FRAC_1_PI;
+use std::time::Instant;
 
-pub fn render(_world: &World, _opts: &RenderOptions) -> Result<RenderOutput, RenderError> {
-    Err(RenderError::Setting("irradiancecache is not written yet".into()))
+/// A camera sample after phase 1.
+#[derive(Clone, Copy, Debug)]
+struct CameraHit {
+    raster: Vec2,
+    hit: Option<SurfaceHit>,
+    /// emitted + direct light at the hit, or the environment for a miss.
+    base: Vec3,
+}
+
+/// The per-sample outcome of the cache passes.
+#[derive(Clone, Copy, Debug, Default)]
+struct Shaded {
+    irradiance: Vec3,
+    records: u32,
+}
+
+/// Running totals for `RenderOutput::extra`.
+#[derive(Clone, Copy, Debug, Default)]
+struct Stats {
+    lookups: u64,
+    hits: u64,
+    gathers: u64,
+    gather_rays: u64,
+    gather_traced: u64,
+    gather_seconds: f64,
+    lookup_seconds: f64,
+}
+
+impl Stats {
+    fn add(&mut self, o: &Stats) {
+        self.lookups += o.lookups;
+        self.hits += o.hits;
+        self.gathers += o.gathers;
+        self.gather_rays += o.gather_rays;
+        self.gather_traced += o.gather_traced;
+        self.gather_seconds += o.gather_seconds;
+        self.lookup_seconds += o.lookup_seconds;
+    }
+}
+
+/// World-space size of one pixel on the tangent plane at `hit` (TL04: neighbouring pixel rays
+/// intersected with the tangent plane, √|Δx × Δy|; §3.2.4), capped at 16× the frontal footprint
+/// for grazing views.
+pub fn pixel_footprint(camera: &Camera, raster: Vec2, hit: &SurfaceHit) -> Option<Footprint> {
+    let (p, n) = (hit.position, hit.geometric_normal);
+    let frontal = camera.pixel_footprint(hit.distance);
+    let offset = |d: Vec2| -> Option<Vec3> {
+        let r = camera.ray(raster + d);
+        let denom = r.direction.dot(n);
+        if denom.abs() < 1e-6 {
+            return None;
+        }
+        let t = (p - r.origin).dot(n) / denom;
+        (t > 0.0).then(|| r.origin + r.direction * t - p)
+    };
+    let s = match (offset(Vec2::X), offset(Vec2::Y)) {
+        (Some(dx), Some(dy)) => dx.cross(dy).length().sqrt(),
+        _ => f32::INFINITY,
+    };
+    let s = s.min(16.0 * frontal);
+    (s.is_finite() && s > 0.0).then_some(Footprint(s))
+}
+
+/// Everything record creation needs, shared by the passes.
+struct Context<'a> {
+    world: &'a World,
+    settings: &'a CacheSettings,
+    diagonal: f32,
+}
+
+impl Context<'_> {
+    /// Gathers a new record at a camera sample's hit.
+    fn create(&self, s: &CameraHit, hit: &SurfaceHit, pixel: u32, sample: u32, parallelism: Parallelism, stats: &mut Stats) -> Record {
+        let t0 = Instant::now();
+        let key = gather_key(pixel as u64, sample as u64);
+        let cs = self.settings;
+        let samples = gather::gather(self.world, hit, cs.hemisphere, cs.gather_rays, cs.bounces, key, parallelism);
+        let footprint = pixel_footprint(&self.world.camera, s.raster, hit);
+        let record = make_record(&samples, hit.position, hit.normal, cs, footprint, self.diagonal);
+        stats.gathers += 1;
+        stats.gather_rays += samples.len() as u64;
+        stats.gather_traced += samples.rays_traced;
+        stats.gather_seconds += t0.elapsed().as_secs_f64();
+        record
+    }
+
+    /// Lookup for one sample; `None` when the sample needs no irradiance (miss, black surface).
+    fn lookup(&self, cache: &Cache, params: &LookupParams, hit: &SurfaceHit, scratch: &mut LookupScratch, stats: &mut Stats) -> Option<crate::cache::Interpolation> {
+        let t0 = Instant::now();
+        let r = cache.interpolate(hit.position, hit.normal, params, scratch);
+        stats.lookups += 1;
+        stats.hits += r.is_some() as u64;
+        stats.lookup_seconds += t0.elapsed().as_secs_f64();
+        r
+    }
+}
+
+/// Renders with the irradiance cache (settings in `opts.cache`).
+pub fn render(world: &World, opts: &RenderOptions) -> Result<RenderOutput, RenderError> {
+    let settings = &opts.cache;
+    settings.validate().map_err(RenderError::Setting)?;
+    if opts.spp == 0 {
+        return Err(RenderError::Setting("samples per pixel must be at least 1".into()));
+    }
+    for w in &settings.warnings {
+        eprintln!("warning: {w}");
+    }
+    let pool = thread_pool(opts.threads)?;
+    let threads = pool.current_num_threads();
+    pool.install(|| render_in_pool(world, opts, threads))
+}
+
+fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result<RenderOutput, RenderError> {
+    let settings = &opts.cache;
+    let start = Instant::now();
+    let (w, h, spp) = (world.camera.width(), world.camera.height(), opts.spp);
+    let diagonal = (world.bounds.1 - world.bounds.0).length();
+    let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
+    let scene_fp = file::world_fingerprint(world, settings);
+    let settings_fp = file::settings_fingerprint(settings, world);
+
+    let mut cache = match &settings.cache_in {
+        Some(path) => {
+            let records = file::read(path, scene_fp, settings_fp).map_err(|e| RenderError::Setting(e.to_string()))?;
+            Cache::from_records(world.bounds, settings.max_error, settings.neighbour_clamp, records)
+        }
+        None => Cache::new(world.bounds, settings.max_error, settings.neighbour_clamp),
+    };
+    let loaded = cache.len();
+
+    // Phase 1: camera hits and direct light, in parallel (independent of the cache).
+    let t_camera = Instant::now();
+    let rows: Vec<(Vec<CameraHit>, u64)> = (0..h)
+        .into_par_iter()
+        .map(|y| {
+            let mut tracer = world.tracer();
+            let mut row = Vec::with_capacity((w * spp) as usize);
+            for x in 0..w {
+                for s in 0..spp {
+                    let (raster, mut stream) = camera_sample(world, x, y, s, spp);
+                    let ray = world.camera.ray(raster);
+                    let hit = tracer.intersect(&ray, Coherence::Coherent);
+                    let base = match &hit {
+                        None => world.environment,
+                        Some(hit) => hit.emitted + direct_lighting(&mut tracer, hit, &mut stream),
+                    };
+                    row.push(CameraHit { raster, hit, base });
+                }
+            }
+            (row, tracer.rays)
+        })
+        .collect();
+    let mut rays: u64 = rows.iter().map(|r| r.1).sum();
+    let samples: Vec<CameraHit> = rows.into_iter().flat_map(|r| r.0).collect();
+    let camera_seconds = t_camera.elapsed().as_secs_f64();
+
+    // Phase 2: the cache passes.
+    let ctx = Context { world, settings, diagonal };
+    let params = LookupParams::new(settings);
+    let order = settings.order.order();
+    let passes = order.passes(w, h);
+    let mut shaded = vec![Shaded::default(); samples.len()];
+    let mut stats = Stats::default();
+    let gather_parallelism = if threads > 1 { Parallelism::Rayon } else { Parallelism::Serial };
+    let needs_irradiance = |s: &CameraHit| s.hit.filter(|h| h.reflectance != Vec3::ZERO);
+    let bar = progress_bar(passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64, opts.progress, "irradiance cache");
+    for pass in &passes {
+        if let Some(&bad) = pass.pixels.iter().find(|&&p| p >= w * h) {
+            return Err(RenderError::Setting(format!("fill order {} lists pixel {bad} outside the image", order.name())));
+        }
+        match pass.kind {
+            PassKind::Sequential => {
+                let mut scratch = LookupScratch::default();
+                for (n, &pixel) in pass.pixels.iter().enumerate() {
+                    for s in 0..spp {
+                        let i = (pixel * spp + s) as usize;
+                        let Some(hit) = needs_irradiance(&samples[i]) else { continue };
+                        let result = match ctx.lookup(&cache, &params, &hit, &mut scratch, &mut stats) {
+                            Some(r) => Shaded { irradiance: r.irradiance, records: r.records },
+                            None => {
+                                let record = ctx.create(&samples[i], &hit, pixel, s, gather_parallelism, &mut stats);
+                                let e = record.irradiance;
+                                cache.insert(record);
+                                Shaded { irradiance: e, records: 1 }
+                            }
+                        };
+                        if pass.shade {
+                            shaded[i] = result;
+                        }
+                    }
+                    if (n + 1) % w as usize == 0 {
+                        bar.inc(1);
+                    }
+                }
+            }
+            PassKind::Snapshot => {
+                let snapshot = &cache;
+                let results: Vec<(u32, Vec<(u32, Shaded, Option<Record>)>, Stats)> = pass
+                    .pixels
+                    .par_iter()
+                    .map_init(LookupScratch::default, |scratch, &pixel| {
+                        let mut st = Stats::default();
+                        let mut out = Vec::new();
+                        for s in 0..spp {
+                            let i = (pixel * spp + s) as usize;
+                            let Some(hit) = needs_irradiance(&samples[i]) else { continue };
+                            match ctx.lookup(snapshot, &params, &hit, scratch, &mut st) {
+                                Some(r) => out.push((s, Shaded { irradiance: r.irradiance, records: r.records }, None)),
+                                None => {
+                                    let record = ctx.create(&samples[i], &hit, pixel, s, Parallelism::Serial, &mut st);
+                                    out.push((s, Shaded { irradiance: record.irradiance, records: 1 }, Some(record)));
+                                }
+                            }
+                        }
+                        (pixel, out, st)
+                    })
+                    .collect();
+                let mut pending = Vec::new();
+                for (pixel, out, st) in results {
+                    stats.add(&st);
+                    for (s, sh, record) in out {
+                        let i = pixel as u64 * spp as u64 + s as u64;
+                        if pass.shade {
+                            shaded[i as usize] = sh;
+                        }
+                        if let Some(r) = record {
+                            pending.push((i, r));
+                        }
+                    }
+                }
+                cache.merge(pending);
+                bar.inc(pass.pixels.len() as u64 / w.max(1) as u64);
+            }
+        }
+    }
+    bar.finish_and_clear();
+    rays += stats.gather_traced;
+
+    // Compose: emitted + direct + ρ/π·E, box filter over the samples.
+    let n = (w * h) as usize;
+    let (mut pixels, mut direct, mut irradiance, mut counts) =
+        (vec![Vec3::ZERO; n], vec![Vec3::ZERO; n], vec![Vec3::ZERO; n], vec![0.0f32; n]);
+    let inv_spp = 1.0 / spp as f32;
+    for (i, (s, sh)) in samples.iter().zip(&shaded).enumerate() {
+        let p = i / spp as usize;
+        let reflected = s.hit.map(|h| h.reflectance * FRAC_1_PI * sh.irradiance).unwrap_or(Vec3::ZERO);
+        pixels[p] += (s.base + reflected) * inv_spp;
+        direct[p] += s.base * inv_spp;
+        irradiance[p] += sh.irradiance * inv_spp;
+        counts[p] += sh.records as f32 * inv_spp;
+    }
+    let mut film = Film::from_pixels(w, h, pixels);
+    if settings.aov {
+        film.layers.push(("direct".into(), Aov::Rgb(direct)));
+        film.layers.push(("irradiance".into(), Aov::Rgb(irradiance)));
+        film.layers.push(("records".into(), Aov::Scalar(counts)));
+    }
+    let seconds = start.elapsed().as_secs_f64();
+
+    if let Some(path) = &settings.cache_out {
+        file::write(path, cache.records(), scene_fp, settings_fp).map_err(|e| RenderError::Setting(e.to_string()))?;
+    }
+    if let Some(path) = &settings.show_records {
+        let bytes = show_records(&film, &world.camera, cache.records());
+        write_png_rgb(path, w, h, &bytes).map_err(|e| RenderError::Setting(e.to_string()))?;
+    }
+
+    let mut extra = serde_json::Map::new();
+    let created = cache.len() - loaded;
+    extra.insert("order".into(), json!(order.name()));
+    extra.insert("records".into(), json!(cache.len()));
+    extra.insert("records_created".into(), json!(created));
+    extra.insert("records_loaded".into(), json!(loaded));
+    let (m, nn) = match settings.hemisphere {
+        crate::cache::Hemisphere::Stratified => gather::strata(settings.gather_rays),
+        crate::cache::Hemisphere::Cosine => (0, settings.gather_rays as usize),
+    };
+    extra.insert("strata".into(), json!(format!("{m}x{nn}")));
+    extra.insert("gather_rays".into(), json!(stats.gather_rays));
+    extra.insert("gather_rays_traced".into(), json!(stats.gather_traced));
+    extra.insert("gather_seconds".into(), json!(stats.gather_seconds));
+    let rate = if stats.gather_seconds > 0.0 { stats.gather_rays as f64 / stats.gather_seconds / 1e6 } else { 0.0 };
+    extra.insert("gather_mrays_per_second".into(), json!(rate));
+    extra.insert("lookups".into(), json!(stats.lookups));
+    let hit_rate = if stats.lookups > 0 { stats.hits as f64 / stats.lookups as f64 } else { 0.0 };
+    extra.insert("lookup_hit_rate".into(), json!(hit_rate));
+    extra.insert("lookup_seconds".into(), json!(stats.lookup_seconds));
+    extra.insert("camera_seconds".into(), json!(camera_seconds));
+    let mean_radius = if cache.is_empty() { 0.0 } else { cache.records().iter().map(|r| r.radius as f64).sum::<f64>() / cache.len() as f64 };
+    extra.insert("mean_record_radius".into(), json!(mean_radius));
+    Ok(RenderOutput { film, rays, seconds, threads, extra })
+}
+
+/// The image as 8-bit sRGB (clamped, as `Film::write_png`) with each record's projected
+/// position drawn as a red pixel.
+pub fn show_records(film: &Film, camera: &Camera, records: &[Record]) -> Vec<u8> {
+    let mut bytes: Vec<u8> = film.pixels.iter().flat_map(|p| p.to_array().map(srgb_encode)).collect();
+    for r in records {
+        let Some(q) = camera.project(r.position) else { continue };
+        if q.x < 0.0 || q.y < 0.0 || q.x >= film.width as f32 || q.y >= film.height as f32 {
+            continue;
+        }
+        let i = 3 * (q.y as usize * film.width as usize + q.x as usize);
+        bytes[i..i + 3].copy_from_slice(&[255, 0, 0]);
+    }
+    bytes
 }

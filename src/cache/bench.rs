@@ -1,0 +1,164 @@
+//! The irradiance-cache benchmark and the write-up test scene built in code.
+//!
+//! The scene (as the write-up's): an open-front box x∈[−1,1], y∈[0,2], z∈[−1,1] (red left wall,
+//! green right wall, grey elsewhere), a grey sphere at (0, 0.4, 0) of radius 0.4, a grey blocker
+//! quad at y = 1.3 that shades the sphere from the spot light at (0, 1.95, 0) pointing down.
+use crate::embree::Device;
+use crate::film::Film;
+use crate::render::{self, IntegratorKind, RenderOptions, RenderOutput};
+use crate::scene::{
+    CameraDesc, FilmDesc, Geometry, IntegratorDesc, LightDesc, Material, SceneDescription, Shape, SpotFalloff, TriangleMesh,
+};
+use crate::world::World;
+use glam::Vec3;
+use std::time::Instant;
+
+/// A quad p0, p0+e1, p0+e1+e2, p0+e2 as two triangles.
+pub fn quad(p0: Vec3, e1: Vec3, e2: Vec3) -> TriangleMesh {
+    TriangleMesh {
+        positions: vec![p0, p0 + e1, p0 + e1 + e2, p0 + e2],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+        normals: None,
+        flip_orientation: false,
+    }
+}
+
+fn material(r: Vec3) -> Material {
+    Material { kind: "matte".into(), reflectance: r }
+}
+
+fn shape(mesh: TriangleMesh, material: usize) -> Shape {
+    Shape { geometry: Geometry::Triangles(mesh), material, emission: None }
+}
+
+/// The write-up scene at `width` × `height`.
+pub fn writeup_scene(width: u32, height: u32) -> SceneDescription {
+    let grey = 0;
+    let materials = vec![material(Vec3::splat(0.6)), material(Vec3::new(0.6, 0.15, 0.15)), material(Vec3::new(0.15, 0.6, 0.15)), material(Vec3::splat(0.5))];
+    let shapes = vec![
+        shape(quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0)), grey), // floor
+        shape(quad(Vec3::new(-1.0, 2.0, -1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0)), grey), // ceiling
+        shape(quad(Vec3::new(-1.0, 0.0, 1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0)), grey),  // back
+        shape(quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 2.0), Vec3::new(0.0, 2.0, 0.0)), 1),    // left
+        shape(quad(Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 2.0), Vec3::new(0.0, 2.0, 0.0)), 2),     // right
+        shape(quad(Vec3::new(-0.3, 1.3, -0.3), Vec3::new(0.6, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.6)), grey), // blocker
+        Shape { geometry: Geometry::Sphere { center: Vec3::new(0.0, 0.4, 0.0), radius: 0.4, flip_orientation: false }, material: 3, emission: None },
+    ];
+    let eye = Vec3::new(0.0, 1.0, -3.4);
+    let world_from_camera = crate::transform::look_at(eye, Vec3::new(0.0, 0.9, 0.0), Vec3::Y).inverse();
+    SceneDescription {
+        camera: CameraDesc { world_from_camera, fov_degrees: 38.0, screen_window: None },
+        film: FilmDesc { width, height, filename: None },
+        integrator: IntegratorDesc { name: "irradiancecache".into(), ..Default::default() },
+        materials,
+        shapes,
+        lights: vec![LightDesc::Spot {
+            position: Vec3::new(0.0, 1.95, 0.0),
+            direction: Vec3::new(0.0, -1.0, 0.0),
+            intensity: Vec3::splat(6.0),
+            cos_total: 65f32.to_radians().cos(),
+            cos_falloff_start: 60f32.to_radians().cos(),
+            falloff: SpotFalloff::Quartic,
+        }],
+        ..Default::default()
+    }
+}
+
+/// Image-error figures of `image` against `reference`, over pixels, on luminance.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ImageError {
+    /// mean |x − r| / (r + 0.01).
+    pub mean_relative: f64,
+    /// √mean (x − r)².
+    pub rmse: f64,
+    /// Σ|x − r| / Σ r.
+    pub relative_l1: f64,
+}
+
+fn luminance(c: Vec3) -> f64 {
+    (0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z) as f64
+}
+
+/// Errors of `image` against `reference` over the pixels where `mask` is true (all if `None`).
+pub fn image_error(image: &[Vec3], reference: &[Vec3], mask: Option<&[bool]>) -> ImageError {
+    let (mut rel, mut sq, mut abs, mut sum, mut count) = (0.0, 0.0, 0.0, 0.0, 0usize);
+    for (i, (x, r)) in image.iter().zip(reference).enumerate() {
+        if mask.is_some_and(|m| !m[i]) {
+            continue;
+        }
+        let (x, r) = (luminance(*x), luminance(*r));
+        rel += (x - r).abs() / (r.abs() + 0.01);
+        sq += (x - r) * (x - r);
+        abs += (x - r).abs();
+        sum += r.abs();
+        count += 1;
+    }
+    let c = count.max(1) as f64;
+    ImageError { mean_relative: rel / c, rmse: (sq / c).sqrt(), relative_l1: abs / sum.max(1e-12) }
+}
+
+/// Indirect light of an irradiance-cache render: the image minus its `direct` layer.
+pub fn indirect_of(out: &RenderOutput) -> Option<Vec<Vec3>> {
+    out.film.layers.iter().find(|(n, _)| n == "direct").and_then(|(_, l)| match l {
+        crate::film::Aov::Rgb(d) => Some(out.film.pixels.iter().zip(d).map(|(p, d)| *p - *d).collect()),
+        _ => None,
+    })
+}
+
+/// One benchmark row: (name, value, unit).
+pub type BenchRow = (String, f64, String);
+
+/// The irradiance-cache benchmark on the write-up scene: `size`², `gather_rays` per record,
+/// a = `max_error`, direct + 1 bounce, `threads` threads, against a path-traced reference with
+/// `reference_spp` samples (rendered, not timed; reused from `reference_cache` when that EXR
+/// exists with the right size). Returns timing, throughput and error rows.
+pub fn irradiance_cache_bench(
+    size: u32,
+    gather_rays: u32,
+    max_error: f32,
+    threads: usize,
+    reference_spp: u32,
+    reference_cache: Option<&std::path::Path>,
+) -> Result<Vec<BenchRow>, String> {
+    let device = Device::new("").map_err(|e| e.to_string())?;
+    let desc = writeup_scene(size, size);
+    let world = World::build(&device, &desc, size, size).map_err(|e| e.to_string())?;
+    let mut opts = RenderOptions { integrator: IntegratorKind::IrradianceCache, spp: 1, max_bounces: 1, threads, ..Default::default() };
+    opts.cache.gather_rays = gather_rays;
+    opts.cache.max_error = max_error;
+    opts.cache.aov = true;
+    let t0 = Instant::now();
+    let ic = render::render(&world, &opts).map_err(|e| e.to_string())?;
+    let total = t0.elapsed().as_secs_f64();
+
+    let cached = reference_cache.and_then(|p| crate::film::read_exr_rgb(p).ok()).filter(|f| f.width == size && f.height == size);
+    let reference: Film = match cached {
+        Some(f) => f,
+        None => {
+            let ref_opts = RenderOptions { integrator: IntegratorKind::Path, spp: reference_spp, max_bounces: 1, threads, ..Default::default() };
+            let r = render::render(&world, &ref_opts).map_err(|e| e.to_string())?;
+            if let Some(p) = reference_cache {
+                let _ = r.film.write_exr(p);
+            }
+            r.film
+        }
+    };
+    let err = image_error(&ic.film.pixels, &reference.pixels, None);
+    let g = |k: &str| ic.extra.get(k).and_then(|v| v.as_f64()).unwrap_or(0.0);
+    let row = |n: &str, v: f64, u: &str| (format!("ic/{n}"), v, u.to_string());
+    Ok(vec![
+        row("total_seconds", total, "s"),
+        row("render_seconds", ic.seconds, "s"),
+        row("records", g("records"), "records"),
+        row("gather_rays", g("gather_rays"), "rays"),
+        row("gather_seconds", g("gather_seconds"), "s"),
+        row("gather_throughput", g("gather_mrays_per_second"), "Mrays/s"),
+        row("all_rays_throughput", ic.rays as f64 / ic.seconds / 1e6, "Mrays/s"),
+        row("lookups", g("lookups"), "lookups"),
+        row("lookup_seconds", g("lookup_seconds"), "s"),
+        row("camera_seconds", g("camera_seconds"), "s"),
+        row("mean_abs_relative_error", err.mean_relative, "ratio"),
+        row("relative_l1_error", err.relative_l1, "ratio"),
+        row("rmse", err.rmse, "radiance"),
+    ])
+}

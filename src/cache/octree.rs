@@ -1,0 +1,116 @@
+//! Single-reference, size-sorted octree of records (Ward/Radiance, §3.4): each record lives in
+//! exactly one node — the deepest whose children would be no larger than its influence radius
+//! a·R — and a lookup visits a node when the query point lies in the node's cube expanded by the
+//! node's size on every side. Traversal order is fixed (children 0..8, records in insertion
+//! order); lookups additionally sort contributions by record id.
+use glam::Vec3;
+
+const MAX_DEPTH: u32 = 24;
+const NONE: u32 = u32::MAX;
+
+#[derive(Clone, Debug)]
+struct Node {
+    min: Vec3,
+    size: f32,
+    children: [u32; 8],
+    records: Vec<u32>,
+}
+
+impl Node {
+    fn new(min: Vec3, size: f32) -> Node {
+        Node { min, size, children: [NONE; 8], records: Vec::new() }
+    }
+    /// Whether `p` lies in this cube expanded by `size + margin` on every side.
+    #[inline]
+    fn near(&self, p: Vec3, margin: f32) -> bool {
+        let lo = self.min - Vec3::splat(self.size + margin);
+        let hi = self.min + Vec3::splat(2.0 * self.size + margin);
+        p.cmpge(lo).all() && p.cmple(hi).all()
+    }
+}
+
+/// The spatial index: record ids by position and influence radius.
+#[derive(Clone, Debug)]
+pub struct Octree {
+    nodes: Vec<Node>,
+}
+
+impl Octree {
+    /// An empty octree whose root cube contains `bounds` (with a small margin).
+    pub fn new(bounds: (Vec3, Vec3)) -> Octree {
+        let (lo, hi) = bounds;
+        let (min, size) = if lo.is_finite() && hi.is_finite() && hi.cmpge(lo).all() {
+            let extent = (hi - lo).max_element();
+            let size = extent * 1.02 + 1e-3;
+            let center = (lo + hi) * 0.5;
+            (center - Vec3::splat(size * 0.5), size)
+        } else {
+            (Vec3::splat(-0.5), 1.0)
+        };
+        Octree { nodes: vec![Node::new(min, size)] }
+    }
+
+    /// Files record `id` at `position` with influence radius `influence` (= a·R).
+    pub fn insert(&mut self, id: u32, position: Vec3, influence: f32) {
+        let mut node = 0usize;
+        let root = &self.nodes[0];
+        let inside = position.cmpge(root.min).all() && position.cmple(root.min + Vec3::splat(root.size)).all();
+        if inside {
+            for _ in 0..MAX_DEPTH {
+                let half = self.nodes[node].size * 0.5;
+                if !(half > influence) {
+                    break;
+                }
+                let mid = self.nodes[node].min + Vec3::splat(half);
+                let octant =
+                    (position.x >= mid.x) as usize | ((position.y >= mid.y) as usize) << 1 | ((position.z >= mid.z) as usize) << 2;
+                let child = self.nodes[node].children[octant];
+                node = if child == NONE {
+                    let off = Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32) * half;
+                    let new = Node::new(self.nodes[node].min + off, half);
+                    self.nodes.push(new);
+                    let index = self.nodes.len() - 1;
+                    self.nodes[node].children[octant] = index as u32;
+                    index
+                } else {
+                    child as usize
+                };
+            }
+        }
+        self.nodes[node].records.push(id);
+    }
+
+    /// Calls `f` with every record whose influence may cover `p` (a superset), in a fixed order.
+    #[inline]
+    pub fn for_each_near(&self, p: Vec3, stack: &mut Vec<u32>, f: impl FnMut(u32)) {
+        self.visit(p, 0.0, stack, f)
+    }
+
+    /// Calls `f` with every record whose influence may come within `radius` of `p`.
+    pub fn query_ball(&self, p: Vec3, radius: f32, f: impl FnMut(u32)) {
+        let mut stack = Vec::new();
+        self.visit(p, radius.max(0.0), &mut stack, f)
+    }
+
+    fn visit(&self, p: Vec3, margin: f32, stack: &mut Vec<u32>, mut f: impl FnMut(u32)) {
+        stack.clear();
+        stack.push(0);
+        while let Some(i) = stack.pop() {
+            let node = &self.nodes[i as usize];
+            for &r in &node.records {
+                f(r);
+            }
+            // Reverse push so children pop in octant order 0..8.
+            for &c in node.children.iter().rev() {
+                if c != NONE && self.nodes[c as usize].near(p, margin) {
+                    stack.push(c);
+                }
+            }
+        }
+    }
+
+    /// Number of nodes (for statistics).
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+}

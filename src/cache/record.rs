@@ -1,0 +1,104 @@
+//! An irradiance record and the radius clamps made when it is created (§3.2, §7.1–7.2).
+use super::gather::GatherSamples;
+use super::gradients;
+use super::{CacheSettings, RadiusMode};
+use glam::Vec3;
+
+/// One cached irradiance value with its gradients, in world space (§7.1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Record {
+    /// Insertion order in the cache: the canonical order lookups sum in.
+    pub id: u32,
+    pub position: Vec3,
+    /// Unit (shading) normal of the surface the record was made on.
+    pub normal: Vec3,
+    /// Irradiance E (RGB), from the gather (§1.2).
+    pub irradiance: Vec3,
+    /// Rotational gradient per channel, tangent to `normal`, contracted with n_i × n (§2.2).
+    pub rotational_gradient: [Vec3; 3],
+    /// Translational gradient ∂E/∂P per channel, tangent to `normal` (§2.3).
+    pub translational_gradient: [Vec3; 3],
+    /// Radius R_i the weight uses: `raw_radius` clamped to [min_radius, max_radius].
+    pub radius: f32,
+    /// R before the min/max clamps (after the gradient limit and neighbour clamping).
+    pub raw_radius: f32,
+    /// Lower clamp: max(world minimum, screen minimum).
+    pub min_radius: f32,
+    /// Upper clamp: min(world maximum, screen maximum, scene diagonal).
+    pub max_radius: f32,
+}
+
+impl Record {
+    /// Factor on ∇_t when the minimum clamp enlarged R: R_raw/R, at most 1 (§3.2.6).
+    pub fn translation_scale(&self) -> f32 {
+        if self.radius > self.raw_radius && self.radius > 0.0 {
+            (self.raw_radius / self.radius).clamp(0.0, 1.0)
+        } else {
+            1.0
+        }
+    }
+}
+
+/// Pixel footprint sizing the screen-space clamps: world-space size of one pixel on the tangent
+/// plane at the record (TL04's √|Δx × Δy|, §3.2.4). `None` for records without a camera.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Footprint(pub f32);
+
+/// Builds a record from a gather: irradiance, gradients, raw radius (§1.3), gradient limit
+/// (§3.2.2) and the clamp bounds (§3.2.3–4). The final clamp (after neighbour clamping) happens
+/// in [`super::Cache::insert`]; `radius` is set here as if no neighbours existed.
+pub fn make_record(
+    samples: &GatherSamples,
+    position: Vec3,
+    normal: Vec3,
+    settings: &CacheSettings,
+    footprint: Option<Footprint>,
+    scene_diagonal: f32,
+) -> Record {
+    let irradiance = gradients::irradiance(samples);
+    let stratified = samples.is_stratified();
+    let (rotational_gradient, translational_gradient) = if stratified {
+        (gradients::rotational_gradient(samples), gradients::translational_gradient(samples))
+    } else {
+        ([Vec3::ZERO; 3], [Vec3::ZERO; 3])
+    };
+    let mut raw = match settings.radius {
+        RadiusMode::Harmonic => gradients::harmonic_mean_distance(samples),
+        RadiusMode::MinDistance => gradients::restricted_min_distance(samples),
+    };
+    if settings.gradient_limit && stratified {
+        raw = raw.min(gradients::gradient_limit(irradiance, &translational_gradient));
+    }
+    let (min_radius, max_radius) = radius_bounds(settings, footprint, scene_diagonal);
+    let raw_radius = if raw.is_nan() { max_radius } else { raw };
+    Record {
+        id: 0,
+        position,
+        normal,
+        irradiance,
+        rotational_gradient,
+        translational_gradient,
+        radius: raw_radius.clamp(min_radius, max_radius),
+        raw_radius,
+        min_radius,
+        max_radius,
+    }
+}
+
+/// [min, max] for R: world clamps on R, screen clamps on the validity radius a·R measured in
+/// pixel footprints (pbrt-v2's pixel spacing), and R ≤ scene diagonal so an unoccluded record
+/// (R = ∞) gets a finite radius (§3.2.3–4).
+pub fn radius_bounds(settings: &CacheSettings, footprint: Option<Footprint>, scene_diagonal: f32) -> (f32, f32) {
+    let a = settings.max_error;
+    let mut lo = settings.min_radius;
+    let mut hi = settings.max_radius.min(scene_diagonal.max(1e-6));
+    if let Some(Footprint(f)) = footprint {
+        if f.is_finite() && f > 0.0 {
+            lo = lo.max(settings.min_pixel_spacing * f / a);
+            hi = hi.min(settings.max_pixel_spacing * f / a);
+        }
+    }
+    // Keep R > 0 so the weight |P−P_i|/R_i is defined.
+    let floor = 1e-7 * scene_diagonal.max(1e-6);
+    (lo.min(hi).max(floor), hi.max(floor))
+}
