@@ -1,0 +1,232 @@
+//! Finite-difference checks of the Ward & Heckbert gradients on real Embree
+//! (the Rust port of `gradient_sign_check.py`, irradiance-caching.md §2.4–2.5).
+//!
+//! Scene: a receiver at z = 0 facing +z under a black ceiling at z = 2 with a rectangular hole
+//! through which a constant white environment (L = 1) shines — the script's emitting rectangle
+//! (x ∈ [−0.3, 1.5], y ∈ [−0.8, 0.9]); optionally a black occluder at z = 1
+//! (x ∈ [0.2, 2], y ∈ [−2, 0.1]). The cache's irradiance is gathered light only, so the
+//! "emitter" must reach the receiver through gather rays: a hole to the sky does exactly that.
+//! Central differences use brute-force gathers of 262k rays with the same strata jitter at the
+//! ± positions; the analytic irradiance (Lambert's polygon formula) cross-checks them.
+use glam::Vec3;
+use irrgrad::cache::bench::quad;
+use irrgrad::cache::gather::{gather, GatherSamples, Parallelism};
+use irrgrad::cache::gradients::{irradiance, ring_mean_tangent, rotational_gradient, rotational_gradient_with, translational_gradient};
+use irrgrad::cache::Hemisphere;
+use irrgrad::embree::Device;
+use irrgrad::scene::{Geometry, LightDesc, Material, SceneDescription, Shape};
+use irrgrad::world::{SurfaceHit, World};
+
+const HOLE: [f32; 4] = [-0.3, 1.5, -0.8, 0.9]; // x0 x1 y0 y1 at z = 2
+const OCC: [f32; 4] = [0.2, 2.0, -2.0, 0.1]; // at z = 1
+const BRUTE_RAYS: u32 = 524_288;
+const KEY: u64 = 0x5eed;
+
+fn rect(x0: f32, x1: f32, y0: f32, y1: f32, z: f32) -> Shape {
+    let mesh = quad(Vec3::new(x0, y0, z), Vec3::new(x1 - x0, 0.0, 0.0), Vec3::new(0.0, y1 - y0, 0.0));
+    Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }
+}
+
+fn scene(occluder: bool) -> SceneDescription {
+    let [x0, x1, y0, y1] = HOLE;
+    let big = 400.0;
+    let mut shapes = vec![
+        rect(-big, x0, -big, big, 2.0),
+        rect(x1, big, -big, big, 2.0),
+        rect(x0, x1, -big, y0, 2.0),
+        rect(x0, x1, y1, big, 2.0),
+        rect(-big, big, -big, big, -0.01), // the receiver's floor (below the gather points)
+    ];
+    if occluder {
+        shapes.push(rect(OCC[0], OCC[1], OCC[2], OCC[3], 1.0));
+    }
+    SceneDescription {
+        materials: vec![Material { kind: "matte".into(), reflectance: Vec3::ZERO }],
+        shapes,
+        lights: vec![LightDesc::Infinite { radiance: Vec3::ONE }],
+        ..Default::default()
+    }
+}
+
+fn receiver(p: Vec3, n: Vec3) -> SurfaceHit {
+    SurfaceHit { position: p, geometric_normal: n, normal: n, reflectance: Vec3::splat(0.5), emitted: Vec3::ZERO, distance: 1.0 }
+}
+
+fn brute(world: &World, p: Vec3, n: Vec3, rays: u32) -> GatherSamples {
+    gather(world, &receiver(p, n), Hemisphere::Stratified, rays, 1, KEY, Parallelism::Rayon)
+}
+
+fn rotate(v: Vec3, axis: Vec3, angle: f32) -> Vec3 {
+    glam::Quat::from_axis_angle(axis, angle) * v
+}
+
+// ---- analytic irradiance (Lambert's polygon formula), as in the Python script ----
+fn poly_e(p: glam::DVec3, n: glam::DVec3, verts: &[glam::DVec3]) -> f64 {
+    let mut s = 0.0;
+    for i in 0..verts.len() {
+        let a = (verts[i] - p).normalize();
+        let b = (verts[(i + 1) % verts.len()] - p).normalize();
+        let c = a.cross(b);
+        let lc = c.length();
+        if lc < 1e-15 {
+            continue;
+        }
+        s += lc.atan2(a.dot(b)) * n.dot(c / lc);
+    }
+    (0.5 * s).abs()
+}
+
+fn exact_e(p: Vec3, n: Vec3, occluder: bool) -> f64 {
+    let (p, n) = (p.as_dvec3(), n.as_dvec3());
+    let h = HOLE.map(|v| v as f64);
+    let mut rects = vec![(h[0], h[1], h[2], h[3])];
+    if occluder {
+        let s = (2.0 - p.z) / (1.0 - p.z);
+        let o = OCC.map(|v| v as f64);
+        let (px0, px1) = (p.x + (o[0] - p.x) * s, p.x + (o[1] - p.x) * s);
+        let (py0, py1) = (p.y + (o[2] - p.y) * s, p.y + (o[3] - p.y) * s);
+        let mut out = Vec::new();
+        for (a0, a1, b0, b1) in rects {
+            let (ix0, ix1, iy0, iy1) = (a0.max(px0), a1.min(px1), b0.max(py0), b1.min(py1));
+            if ix0 >= ix1 || iy0 >= iy1 {
+                out.push((a0, a1, b0, b1));
+                continue;
+            }
+            if a0 < ix0 {
+                out.push((a0, ix0, b0, b1));
+            }
+            if ix1 < a1 {
+                out.push((ix1, a1, b0, b1));
+            }
+            if b0 < iy0 {
+                out.push((ix0, ix1, b0, iy0));
+            }
+            if iy1 < b1 {
+                out.push((ix0, ix1, iy1, b1));
+            }
+        }
+        rects = out;
+    }
+    let v = |x: f64, y: f64| glam::DVec3::new(x, y, 2.0);
+    rects.iter().map(|&(a0, a1, b0, b1)| poly_e(p, n, &[v(a0, b0), v(a1, b0), v(a1, b1), v(a0, b1)])).sum()
+}
+
+/// One position's gradients (x, y components of channel 0) and their central differences.
+struct Check {
+    label: String,
+    rot: [f64; 2],
+    rot_per_ray: [f64; 2],
+    trans: [f64; 2],
+    fd_rot: [f64; 2],
+    fd_trans: [f64; 2],
+    exact_rot: [f64; 2],
+    exact_trans: [f64; 2],
+}
+
+const H_T: f32 = 0.08;
+const H_R: f32 = 0.06;
+
+fn check(world: &World, p: Vec3, occluder: bool) -> Check {
+    let n = Vec3::Z;
+    let s = brute(world, p, n, BRUTE_RAYS);
+    let (gr, gr_ray, gt) = (rotational_gradient(&s)[0], rotational_gradient_with(&s, true)[0], translational_gradient(&s)[0]);
+    let e = |p: Vec3, n: Vec3| irradiance(&brute(world, p, n, BRUTE_RAYS)).x as f64;
+    let mut fd_t = [0.0; 2];
+    let mut fd_r = [0.0; 2];
+    let mut ex_t = [0.0; 2];
+    let mut ex_r = [0.0; 2];
+    for (i, axis) in [Vec3::X, Vec3::Y].into_iter().enumerate() {
+        fd_t[i] = (e(p + axis * H_T, n) - e(p - axis * H_T, n)) / (2.0 * H_T as f64);
+        // Rotating n by +h about `axis` gives n_i × n = h·axis, so dE/dh = ∇_r · axis (§2.1).
+        fd_r[i] = (e(p, rotate(n, axis, H_R)) - e(p, rotate(n, axis, -H_R))) / (2.0 * H_R as f64);
+        let h = 1e-4;
+        ex_t[i] = (exact_e(p + axis * h, n, occluder) - exact_e(p - axis * h, n, occluder)) / (2.0 * h as f64);
+        ex_r[i] = (exact_e(p, rotate(n, axis, h), occluder) - exact_e(p, rotate(n, axis, -h), occluder)) / (2.0 * h as f64);
+    }
+    Check {
+        label: format!("P=({:.1},{:.1}) occluder={occluder} E={:.4} exact {:.4}", p.x, p.y, irradiance(&s).x, exact_e(p, n, occluder)),
+        rot: [gr.x as f64, gr.y as f64],
+        rot_per_ray: [gr_ray.x as f64, gr_ray.y as f64],
+        trans: [gt.x as f64, gt.y as f64],
+        fd_rot: fd_r,
+        fd_trans: fd_t,
+        exact_rot: ex_r,
+        exact_trans: ex_t,
+    }
+}
+
+/// Largest component error relative to the reference gradient's magnitude.
+fn relative_error(g: [f64; 2], reference: [f64; 2]) -> f64 {
+    let mag = (reference[0].powi(2) + reference[1].powi(2)).sqrt();
+    (g[0] - reference[0]).abs().max((g[1] - reference[1]).abs()) / mag
+}
+
+/// The check the tests apply: both components within 5 % of |FD|.
+fn agrees(g: [f64; 2], fd: [f64; 2]) -> bool {
+    relative_error(g, fd) <= 0.05
+}
+
+fn run(occluder: bool) {
+    let device = Device::new("").expect("embree device");
+    let world = World::build(&device, &scene(occluder), 64, 64).expect("world");
+    let positions = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.5, -0.3, 0.0), Vec3::new(-0.4, 0.5, 0.0)];
+    let mut failures = Vec::new();
+    for p in positions {
+        let c = check(&world, p, occluder);
+        println!("{}", c.label);
+        println!(
+            "  rot   W&H ({:+.5}, {:+.5})  per-ray tan ({:+.5}, {:+.5})  FD ({:+.5}, {:+.5})  exact ({:+.5}, {:+.5})  err {:.2}% (per-ray {:.2}%)",
+            c.rot[0], c.rot[1], c.rot_per_ray[0], c.rot_per_ray[1], c.fd_rot[0], c.fd_rot[1], c.exact_rot[0], c.exact_rot[1],
+            100.0 * relative_error(c.rot, c.fd_rot), 100.0 * relative_error(c.rot_per_ray, c.fd_rot)
+        );
+        println!(
+            "  trans W&H ({:+.5}, {:+.5})  FD ({:+.5}, {:+.5})  exact ({:+.5}, {:+.5})  err {:.2}%  (FD vs exact {:.2}%)",
+            c.trans[0], c.trans[1], c.fd_trans[0], c.fd_trans[1], c.exact_trans[0], c.exact_trans[1],
+            100.0 * relative_error(c.trans, c.fd_trans), 100.0 * relative_error(c.fd_trans, c.exact_trans)
+        );
+        // The finite differences themselves must match the analytic ones (checks the check).
+        // The brute-force differences must match the analytic ones (checks the check itself).
+        assert!(relative_error(c.fd_trans, c.exact_trans) < 0.05, "{}: brute-force FD off the analytic value", c.label);
+        assert!(relative_error(c.fd_rot, c.exact_rot) < 0.05, "{}: brute-force FD off the analytic value", c.label);
+
+        if !agrees(c.rot, c.fd_rot) {
+            failures.push(format!("{}: rotational", c.label));
+        }
+        if !agrees(c.trans, c.fd_trans) {
+            failures.push(format!("{}: translational", c.label));
+        }
+        // A deliberately flipped sign must fail the same check.
+        assert!(!agrees(c.rot.map(|v| -v), c.fd_rot), "{}: negated rotational gradient passed", c.label);
+        assert!(!agrees(c.trans.map(|v| -v), c.fd_trans), "{}: negated translational gradient passed", c.label);
+        // So must a gradient turned by 90° about n (e.g. v_k at φ instead of φ + π/2).
+        assert!(!agrees([c.rot[1], -c.rot[0]], c.fd_rot), "{}: rotational gradient turned 90° passed", c.label);
+    }
+    assert!(failures.is_empty(), "gradients disagree with finite differences: {failures:#?}");
+}
+
+#[test]
+fn gradients_match_finite_differences_without_occluder() {
+    run(false);
+}
+
+#[test]
+fn gradients_match_finite_differences_with_occluder() {
+    run(true);
+}
+
+#[test]
+fn ring_mean_tangent_matches_numeric_mean() {
+    let m = 13;
+    for j in [0, 5, 12] {
+        let steps = 200_000;
+        let mean: f64 = (0..steps)
+            .map(|i| {
+                let s = (j as f64 + (i as f64 + 0.5) / steps as f64) / m as f64;
+                (s / (1.0 - s)).sqrt()
+            })
+            .sum::<f64>()
+            / steps as f64;
+        let t = ring_mean_tangent(j, m) as f64;
+        assert!((t - mean).abs() < 2e-3 * mean.max(1.0), "ring {j}: {t} vs {mean}");
+    }
+}

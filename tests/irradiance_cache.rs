@@ -1,0 +1,402 @@
+//! Integration tests of the irradiance cache on real Embree: constant environment, exact lookup
+//! at a record, interpolation terms, the write-up scene against the path tracer, cache files,
+//! determinism, and the settings merge.
+use glam::{Vec2, Vec3};
+use irrgrad::cache::args::{CacheArgs, Switch};
+use irrgrad::cache::bench::{image_error, indirect_of, quad, writeup_scene};
+use irrgrad::cache::gather::{gather, Parallelism};
+use irrgrad::cache::gradients::{irradiance, rotational_gradient, translational_gradient};
+use irrgrad::cache::record::{make_record, Footprint};
+use irrgrad::cache::{file, Cache, CacheError, CacheSettings, Gradients, Hemisphere, LookupParams, LookupScratch, Record};
+use irrgrad::embree::Device;
+use irrgrad::film::Aov;
+use irrgrad::render::{render, IntegratorKind, RenderOptions, RenderOutput};
+use irrgrad::scene::{CameraDesc, Geometry, IntegratorDesc, LightDesc, Material, Param, ParamList, ParamValue, SceneDescription, Shape};
+use irrgrad::world::{SurfaceHit, World};
+use std::f32::consts::PI;
+
+fn device() -> Device {
+    Device::new("").expect("embree device")
+}
+
+/// A 20×20 receiver quad at y = 0 facing +y under a constant environment; camera looking down.
+fn environment_scene(radiance: Vec3) -> SceneDescription {
+    let mesh = quad(Vec3::new(-10.0, 0.0, -10.0), Vec3::new(0.0, 0.0, 20.0), Vec3::new(20.0, 0.0, 0.0));
+    let eye = Vec3::new(0.0, 3.0, 0.0);
+    let world_from_camera = irrgrad::transform::look_at(eye, Vec3::ZERO, Vec3::Z).inverse();
+    SceneDescription {
+        camera: CameraDesc { world_from_camera, fov_degrees: 60.0, screen_window: None },
+        materials: vec![Material { kind: "matte".into(), reflectance: Vec3::splat(0.5) }],
+        shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }],
+        lights: vec![LightDesc::Infinite { radiance }],
+        ..Default::default()
+    }
+}
+
+fn ic_options(threads: usize) -> RenderOptions {
+    RenderOptions { integrator: IntegratorKind::IrradianceCache, spp: 1, max_bounces: 1, threads, ..Default::default() }
+}
+
+#[test]
+fn constant_environment_gives_pi_l_and_no_gradients() {
+    let l = Vec3::new(1.0, 0.5, 0.25);
+    let world = World::build(&device(), &environment_scene(l), 32, 32).unwrap();
+    let hit = SurfaceHit { position: Vec3::ZERO, geometric_normal: Vec3::Y, normal: Vec3::Y, reflectance: Vec3::splat(0.5), emitted: Vec3::ZERO, distance: 3.0 };
+    let s = gather(&world, &hit, Hemisphere::Stratified, 512, 1, 42, Parallelism::Serial);
+    let e = irradiance(&s);
+    assert!((e - PI * l).abs().max_element() < 1e-5, "E = {e}, πL = {}", PI * l);
+    let gt = translational_gradient(&s);
+    assert!(gt.iter().all(|g| *g == Vec3::ZERO), "translational gradient {gt:?}");
+    let gr = rotational_gradient(&s);
+    for c in 0..3 {
+        assert!(gr[c].length() < 0.02 * e[c], "rotational gradient {} vs E {}", gr[c].length(), e[c]);
+    }
+    println!("constant environment: E = {e}, |grad_r| / E = {:.4}", gr[0].length() / e[0]);
+
+    // Every ray misses: R = ∞ must come out finite — the scene diagonal, or the world maximum.
+    let settings = CacheSettings::default();
+    let diag = (world.bounds.1 - world.bounds.0).length();
+    let r = make_record(&s, hit.position, hit.normal, &settings, None, diag);
+    assert!(r.raw_radius.is_infinite() && r.radius == diag, "R = {} raw {}", r.radius, r.raw_radius);
+    let r = make_record(&s, hit.position, hit.normal, &CacheSettings { max_radius: 5.0, ..Default::default() }, None, diag);
+    assert_eq!(r.radius, 5.0);
+    // With a pixel footprint the screen maximum applies: a·R ≤ 15 px.
+    let r = make_record(&s, hit.position, hit.normal, &settings, Some(Footprint(0.01)), diag);
+    assert!((r.radius - 15.0 * 0.01 / 0.1).abs() < 1e-4, "R = {}", r.radius);
+
+    // The whole integrator: every pixel sees the receiver, so the image is ρ/π·πL = ρL.
+    let out = render(&world, &ic_options(2)).unwrap();
+    for p in &out.film.pixels {
+        assert!((*p - 0.5 * l).abs().max_element() < 1e-4, "pixel {p}");
+    }
+}
+
+fn record(p: Vec3, n: Vec3, e: f32, radius: f32) -> Record {
+    Record {
+        id: 0,
+        position: p,
+        normal: n,
+        irradiance: Vec3::splat(e),
+        rotational_gradient: [Vec3::ZERO; 3],
+        translational_gradient: [Vec3::ZERO; 3],
+        radius,
+        raw_radius: radius,
+        min_radius: 0.0,
+        max_radius: f32::INFINITY,
+    }
+}
+
+fn params(a: f32, g: Gradients) -> LookupParams {
+    LookupParams { max_error: a, rotation: g.rotation(), translation: g.translation(), gradient_cap: true }
+}
+
+#[test]
+fn lookup_exactly_at_a_record_returns_its_irradiance() {
+    let bounds = (Vec3::splat(-2.0), Vec3::splat(2.0));
+    let mut cache = Cache::new(bounds, 0.3, false);
+    let mut scratch = LookupScratch::default();
+    let recs = [
+        record(Vec3::ZERO, Vec3::Y, 1.0, 1.0),
+        record(Vec3::new(0.1, 0.0, 0.0), Vec3::Y, 2.0, 1.0),
+        record(Vec3::new(0.0, 0.0, 0.12), Vec3::Y, 3.0, 0.8),
+    ];
+    for mut r in recs {
+        r.translational_gradient = [Vec3::new(0.5, 0.0, 0.2); 3];
+        r.rotational_gradient = [Vec3::new(0.1, 0.0, -0.3); 3];
+        cache.insert(r);
+    }
+    let p = params(0.3, Gradients::Both);
+    for r in cache.records() {
+        let got = cache.interpolate(r.position, r.normal, &p, &mut scratch).unwrap();
+        assert_eq!(got.irradiance, r.irradiance);
+        assert_eq!(got.records, 3);
+    }
+    // Half-way between the first two: a blend, strictly inside.
+    let mid = cache.interpolate(Vec3::new(0.05, 0.0, 0.0), Vec3::Y, &params(0.3, Gradients::None), &mut scratch).unwrap();
+    assert!(mid.irradiance.x > 1.0 && mid.irradiance.x < 3.0);
+}
+
+#[test]
+fn interpolation_uses_each_gradient_term_with_its_sign() {
+    let bounds = (Vec3::splat(-2.0), Vec3::splat(2.0));
+    let mut cache = Cache::new(bounds, 0.5, false);
+    let mut r = record(Vec3::ZERO, Vec3::Y, 1.0, 1.0);
+    r.translational_gradient = [Vec3::new(1.0, 0.0, 0.0), Vec3::new(-1.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0)];
+    r.rotational_gradient = [Vec3::new(0.0, 0.0, 1.0); 3];
+    cache.insert(r);
+    let mut scratch = LookupScratch::default();
+    // Translation: E + (P − P_i)·∇_t per channel; one record, so the weights cancel.
+    let p = Vec3::new(0.1, 0.0, 0.05);
+    let t = cache.interpolate(p, Vec3::Y, &params(0.5, Gradients::Translation), &mut scratch).unwrap();
+    assert!((t.irradiance - Vec3::new(1.1, 0.9, 1.1)).abs().max_element() < 1e-6, "{}", t.irradiance);
+    let none = cache.interpolate(p, Vec3::Y, &params(0.5, Gradients::None), &mut scratch).unwrap();
+    assert_eq!(none.irradiance, Vec3::ONE);
+    // Rotation: tilt n about +z by ε: n_i × n = ε z, so E + ε·(∇_r · z).
+    let eps = 0.05f32;
+    let n = glam::Quat::from_rotation_z(eps) * Vec3::Y;
+    let rot = cache.interpolate(Vec3::ZERO, n, &params(0.5, Gradients::Rotation), &mut scratch).unwrap();
+    assert!((rot.irradiance.x - (1.0 + eps.sin())).abs() < 1e-5, "{}", rot.irradiance);
+    // Negative extrapolation is clamped per channel.
+    let far = Vec3::new(-0.45, 0.0, -0.0);
+    let c = cache.interpolate(far, Vec3::Y, &params(0.5, Gradients::Translation), &mut scratch).unwrap();
+    assert!(c.irradiance.min_element() >= 0.0);
+    // A record in front of the query point (above its tangent plane) is rejected.
+    let below = cache.interpolate(Vec3::new(0.0, -0.2, 0.0), Vec3::Y, &params(0.5, Gradients::None), &mut scratch);
+    assert!(below.is_none());
+    // Outside the validity radius a·R: no record.
+    assert!(cache.interpolate(Vec3::new(0.6, 0.0, 0.0), Vec3::Y, &params(0.5, Gradients::None), &mut scratch).is_none());
+}
+
+/// Pixels whose centre ray hits the write-up sphere first (analytic; the sphere is unoccluded).
+fn sphere_mask(world: &World) -> Vec<bool> {
+    let (w, h) = (world.camera.width(), world.camera.height());
+    let (c, r) = (Vec3::new(0.0, 0.4, 0.0), 0.4f32);
+    (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let ray = world.camera.ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+            let oc = ray.origin - c;
+            let b = oc.dot(ray.direction);
+            b * b - (oc.length_squared() - r * r) > 0.0
+        })
+        .collect()
+}
+
+fn indirect_path(world: &World, spp: u32) -> Vec<Vec3> {
+    let path = render(world, &RenderOptions { integrator: IntegratorKind::Path, spp, max_bounces: 1, threads: 0, ..Default::default() }).unwrap();
+    let direct = render(world, &RenderOptions { integrator: IntegratorKind::Direct, spp, max_bounces: 0, threads: 0, ..Default::default() }).unwrap();
+    path.film.pixels.iter().zip(&direct.film.pixels).map(|(p, d)| *p - *d).collect()
+}
+
+/// Converged indirect light at the same camera samples as a `spp` render: at each sample's hit,
+/// ρ/π·E with E from `rays` stratified directions traced by the path tracer's transport
+/// (`incident_radiance`), jittered independently of the cache's gathers. No interpolation.
+fn indirect_reference(world: &World, spp: u32, rays: u32) -> Vec<Vec3> {
+    let opts = RenderOptions { integrator: IntegratorKind::Path, spp, max_bounces: 1, threads: 0, ..Default::default() };
+    let out = irrgrad::render::render_pixels(world, &opts, |tracer, raster, _stream| {
+        let Some(hit) = tracer.intersect(&world.camera.ray(raster), irrgrad::embree::Coherence::Coherent) else { return Vec3::ZERO };
+        let key = irrgrad::sampler::hash3(0xbeef, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
+        let s = gather(world, &hit, Hemisphere::Stratified, rays, 1, key, Parallelism::Serial);
+        hit.reflectance / PI * irradiance(&s)
+    })
+    .unwrap();
+    out.film.pixels
+}
+
+fn mean(v: &[Vec3]) -> f64 {
+    v.iter().map(|c| (c.x + c.y + c.z) as f64).sum::<f64>() / v.len() as f64
+}
+
+#[test]
+fn writeup_scene_gradients_reduce_error_against_the_path_tracer() {
+    let size = 96;
+    let world = World::build(&device(), &writeup_scene(size, size), size, size).unwrap();
+    // Same camera samples (1 spp): the reference is the path tracer's transport, converged by
+    // 1024 stratified directions per sample; the cache's indirect light is image − direct layer.
+    let reference = indirect_reference(&world, 1, 1024);
+    // The reference agrees with the path tracer itself (max_bounces 1) on the image mean.
+    let path = indirect_path(&world, 64);
+    let (mr, mp) = (mean(&reference), mean(&path));
+    println!("mean indirect: reference {mr:.5}, path tracer {mp:.5}");
+    assert!((mr - mp).abs() < 0.02 * mr, "reference {mr} vs path tracer {mp}");
+    let sphere = sphere_mask(&world);
+    let rest: Vec<bool> = sphere.iter().map(|s| !s).collect();
+    let mut rows = Vec::new();
+    for g in [Gradients::None, Gradients::Rotation, Gradients::Translation, Gradients::Both] {
+        let mut opts = ic_options(0);
+        opts.cache.gradients = g;
+        opts.cache.aov = true;
+        let out = render(&world, &opts).unwrap();
+        let ind = indirect_of(&out).unwrap();
+        let all = image_error(&ind, &reference, None);
+        let sph = image_error(&ind, &reference, Some(&sphere));
+        let oth = image_error(&ind, &reference, Some(&rest));
+        println!(
+            "gradients {g:?}: records {} | indirect rmse all {:.5} sphere {:.5} elsewhere {:.5} | rel-L1 all {:.4} sphere {:.4} elsewhere {:.4}",
+            out.extra["records"], all.rmse, sph.rmse, oth.rmse, all.relative_l1, sph.relative_l1, oth.relative_l1
+        );
+        rows.push((g, all, sph, oth));
+    }
+    let none = rows[0].1;
+    let both = rows[3].1;
+    assert!(both.rmse < none.rmse, "both {both:?} vs none {none:?}");
+    assert!(both.relative_l1 < none.relative_l1, "both {both:?} vs none {none:?}");
+}
+
+fn small_world() -> World {
+    World::build(&device(), &writeup_scene(40, 40), 40, 40).unwrap()
+}
+
+fn super_render_with(world: &World, f: impl FnOnce(&mut CacheSettings)) -> Result<RenderOutput, String> {
+    render_with(world, f)
+}
+
+fn render_with(world: &World, f: impl FnOnce(&mut CacheSettings)) -> Result<RenderOutput, String> {
+    let mut opts = ic_options(2);
+    f(&mut opts.cache);
+    render(world, &opts).map_err(|e| e.to_string())
+}
+
+#[test]
+fn cache_files_round_trip_and_reject_bad_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cache.irc");
+    let desc = writeup_scene(40, 40);
+    let world = World::build(&device(), &desc, 40, 40).unwrap();
+    // The caller binds files to the scene description (the CLI does the same).
+    let fingerprint = Some(file::scene_fingerprint(&desc));
+    let render_with = |world: &World, f: &dyn Fn(&mut CacheSettings)| {
+        render_with(world, |c| {
+            c.scene_fingerprint = fingerprint;
+            f(c)
+        })
+    };
+    let first = render_with(&world, &|c| c.cache_out = Some(path.clone())).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let base = CacheSettings { scene_fingerprint: fingerprint, ..Default::default() };
+    let scene = file::world_fingerprint(&world, &base);
+    let settings = file::settings_fingerprint(&base, &world);
+    let records = file::decode(&bytes, "cache", scene, settings).unwrap();
+    assert_eq!(records.len() as u64, first.extra["records"].as_u64().unwrap());
+    assert_eq!(file::encode(&records, scene, settings), bytes, "re-encoding is not bit-exact");
+
+    // Reusing it: the records load and the image renders.
+    let again = render_with(&world, &|c| c.cache_in = Some(path.clone())).unwrap();
+    assert_eq!(again.extra["records_loaded"].as_u64().unwrap(), records.len() as u64);
+
+    // Corrupt (a flipped byte in a record), truncated, and foreign files are rejected.
+    let mut corrupt = bytes.clone();
+    let mid = bytes.len() / 2;
+    corrupt[mid] ^= 0x10;
+    assert!(matches!(file::decode(&corrupt, "c", scene, settings), Err(CacheError::Checksum { .. })));
+    for cut in [bytes.len() - 1, bytes.len() - 128, 20, 0] {
+        let r = file::decode(&bytes[..cut], "c", scene, settings);
+        assert!(matches!(r, Err(CacheError::Truncated { .. }) | Err(CacheError::NotACacheFile { .. })), "cut {cut}: {r:?}");
+    }
+    assert!(matches!(file::decode(b"not a cache file at all", "c", scene, settings), Err(CacheError::NotACacheFile { .. })));
+    assert!(matches!(file::decode(&bytes, "c", scene ^ 1, settings), Err(CacheError::SceneMismatch { .. })));
+    assert!(matches!(file::decode(&bytes, "c", scene, settings ^ 1), Err(CacheError::SettingsMismatch { .. })));
+
+    // Through the renderer: different parameters, a corrupt file, a truncated file.
+    let e = render_with(&world, &|c| {
+        c.cache_in = Some(path.clone());
+        c.gather_rays = 256;
+    })
+    .unwrap_err();
+    assert!(e.contains("different settings"), "{e}");
+    let bad = dir.path().join("bad.irc");
+    std::fs::write(&bad, &corrupt).unwrap();
+    let e = render_with(&world, &|c| c.cache_in = Some(bad.clone())).unwrap_err();
+    assert!(e.contains("checksum"), "{e}");
+    std::fs::write(&bad, &bytes[..bytes.len() - 3]).unwrap();
+    let e = render_with(&world, &|c| c.cache_in = Some(bad.clone())).unwrap_err();
+    assert!(e.contains("truncated"), "{e}");
+    // A different scene: the sphere's radius changed (seen by the description's fingerprint).
+    let other_desc = writeup_scene(40, 40).tap_sphere(0.3);
+    let other = World::build(&device(), &other_desc, 40, 40).unwrap();
+    let other_fp = Some(file::scene_fingerprint(&other_desc));
+    let e = super_render_with(&other, |c| {
+        c.scene_fingerprint = other_fp;
+        c.cache_in = Some(path.clone());
+    })
+    .unwrap_err();
+    assert!(e.contains("different scene"), "{e}");
+}
+
+trait TapSphere {
+    fn tap_sphere(self, radius: f32) -> Self;
+}
+
+impl TapSphere for SceneDescription {
+    /// The same scene with the sphere's radius changed.
+    fn tap_sphere(mut self, radius: f32) -> Self {
+        for s in &mut self.shapes {
+            if let Geometry::Sphere { radius: r, .. } = &mut s.geometry {
+                *r = radius;
+            }
+        }
+        self
+    }
+}
+
+#[test]
+fn images_and_records_do_not_depend_on_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let world = small_world();
+    let mut outs = Vec::new();
+    for threads in [1, 2, 3] {
+        let path = dir.path().join(format!("c{threads}.irc"));
+        let mut opts = ic_options(threads);
+        opts.cache.cache_out = Some(path.clone());
+        opts.cache.aov = true;
+        let out = render(&world, &opts).unwrap();
+        outs.push((out.film, std::fs::read(&path).unwrap()));
+    }
+    for o in &outs[1..] {
+        assert!(o.0 == outs[0].0, "images differ between thread counts");
+        assert!(o.1 == outs[0].1, "records differ between thread counts");
+    }
+    // The AOV layers are there and consistent: image = direct + ρ/π E on hits.
+    let layer = |n: &str| outs[0].0.layers.iter().find(|(name, _)| name == n).map(|(_, l)| l.clone());
+    assert!(matches!(layer("direct"), Some(Aov::Rgb(_))));
+    assert!(matches!(layer("irradiance"), Some(Aov::Rgb(_))));
+    match layer("records") {
+        Some(Aov::Scalar(c)) => assert!(c.iter().all(|&v| v >= 1.0), "every pixel of the closed box uses a record"),
+        other => panic!("records layer: {other:?}"),
+    }
+}
+
+#[test]
+fn show_records_writes_a_png_with_dots() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("records.png");
+    let world = small_world();
+    let out = render_with(&world, |c| c.show_records = Some(path.clone())).unwrap();
+    let data = std::fs::read(&path).unwrap();
+    assert_eq!(&data[1..4], b"PNG");
+    assert!(out.extra["records"].as_u64().unwrap() > 0);
+    for key in ["records", "gather_rays", "lookups", "lookup_hit_rate", "gather_seconds", "lookup_seconds"] {
+        assert!(out.extra.contains_key(key), "missing stat {key}");
+    }
+}
+
+fn scene_params(params: Vec<(&str, &str, ParamValue)>) -> IntegratorDesc {
+    IntegratorDesc {
+        name: "irradiancecache".into(),
+        params: ParamList(params.into_iter().map(|(ty, name, value)| Param { ty: ty.into(), name: name.into(), value }).collect()),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn settings_merge_scene_parameters_and_flags() {
+    let desc = scene_params(vec![
+        ("float", "maxerror", ParamValue::Numbers(vec![0.2])),
+        ("integer", "nsamples", ParamValue::Numbers(vec![1024.0])),
+        ("float", "minpixelspacing", ParamValue::Numbers(vec![1.0])),
+        ("float", "maxpixelspacing", ParamValue::Numbers(vec![30.0])),
+        ("string", "gradients", ParamValue::Strings(vec!["rotation".into()])),
+    ]);
+    let s = CacheArgs::default().settings(&desc).unwrap();
+    assert_eq!((s.max_error, s.gather_rays, s.min_pixel_spacing, s.max_pixel_spacing), (0.2, 1024, 1.0, 30.0));
+    assert_eq!(s.gradients, Gradients::Rotation);
+    let flags = CacheArgs { error: Some(0.05), gather_rays: Some(256), neighbour_clamp: Some(Switch::Off), ..Default::default() };
+    let s = flags.settings(&desc).unwrap();
+    assert_eq!((s.max_error, s.gather_rays, s.neighbour_clamp), (0.05, 256, false));
+    // Defaults with no parameters; other integrators' parameters are not read.
+    let d = CacheArgs::default().settings(&IntegratorDesc::default()).unwrap();
+    assert_eq!((d.max_error, d.gather_rays, d.gradients, d.bounces), (0.1, 512, Gradients::Both, 1));
+    let mut path = desc.clone();
+    path.name = "path".into();
+    assert_eq!(CacheArgs::default().settings(&path).unwrap().max_error, 0.1);
+    // Cosine sampling turns gradients off and says so.
+    let c = CacheArgs { hemisphere: Some(Hemisphere::Cosine), ..Default::default() }.settings(&desc).unwrap();
+    assert_eq!(c.gradients, Gradients::None);
+    assert_eq!(c.warnings.len(), 1);
+    // Bad values are errors, not panics.
+    assert!(CacheArgs { error: Some(-1.0), ..Default::default() }.settings(&desc).is_err());
+    assert!(CacheArgs { gather_rays: Some(1), ..Default::default() }.settings(&desc).is_err());
+    assert!(CacheArgs { bounces: Some(0), ..Default::default() }.settings(&desc).is_err());
+    let bad = scene_params(vec![("string", "hemisphere", ParamValue::Strings(vec!["spiral".into()]))]);
+    assert!(CacheArgs::default().settings(&bad).unwrap_err().contains("spiral"));
+}
