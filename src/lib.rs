@@ -6,6 +6,7 @@ pub mod app;
 pub mod bench;
 pub mod cache;
 pub mod camera;
+pub mod compare;
 pub mod embree;
 pub mod film;
 pub mod integrator;

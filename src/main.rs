@@ -29,6 +29,59 @@ enum Command {
     Info { scene: PathBuf },
     /// Print a benchmark table (parse, BVH build, ray throughput, path-tracer samples/s).
     Bench(BenchArgs),
+    /// Render every fill order × gradients × error threshold with the irradiance cache, compare
+    /// each with a path-traced reference, and write DIR/report.html, report.md, results.csv/json.
+    Compare(CompareArgs),
+}
+
+/// `compare`: the list flags replace the cache's single `--error` / `--gradients` (renamed
+/// away from the flattened cache flags, which keep every other irradiance-cache option).
+#[derive(clap::Args)]
+#[command(
+    mut_arg("error", |a| a.long("cache-error").hide(true)),
+    mut_arg("gradients", |a| a.long("cache-gradients").hide(true))
+)]
+struct CompareArgs {
+    /// Scene file (.pbrt, .obj or .ply).
+    scene: PathBuf,
+    /// Output folder (created if missing): report.html, report.md, results.csv, results.json,
+    /// PNGs and the cached reference (reference.exr + reference.json).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Fill orders, comma-separated (default: every order).
+    #[arg(long, value_name = "LIST")]
+    orders: Option<String>,
+    /// Gradient terms, comma-separated: none, rotation, translation, both (default: none,both).
+    #[arg(long = "gradients", id = "gradient_list", value_name = "LIST")]
+    gradient_list: Option<String>,
+    /// Error thresholds a, comma-separated (default: the scene's or 0.1; with --sweep
+    /// 0.05,0.1,0.2,0.4).
+    #[arg(long = "error", id = "error_list", value_name = "LIST")]
+    error_list: Option<String>,
+    /// Sweep the error threshold and draw error-vs-records curves per order × gradients.
+    #[arg(long)]
+    sweep: bool,
+    /// Reference EXR instead of rendering one (its `indirect` layer, if any, gives the
+    /// indirect-only comparison; `irrgrad render --aov` writes it).
+    #[arg(long, value_name = "REF.exr", conflicts_with = "reference_spp")]
+    reference: Option<PathBuf>,
+    /// Samples per pixel of the path-traced reference [default: 256].
+    #[arg(long, value_name = "N")]
+    reference_spp: Option<u32>,
+    /// Samples per pixel of the arms (default: the scene's pixelsamples, else 16).
+    #[arg(long)]
+    spp: Option<u32>,
+    /// Image size WxH (default: the reference file's, else the scene's Film).
+    #[arg(long, value_parser = parse_resolution)]
+    resolution: Option<(u32, u32)>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress lines, bars or warnings.
+    #[arg(long, short)]
+    quiet: bool,
+    #[command(flatten)]
+    cache: irrgrad::cache::args::CacheArgs,
 }
 
 #[derive(clap::Args)]
@@ -115,6 +168,24 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Info { scene } => print!("{}", app::info(&scene)?),
         Command::Bench(b) => print!("{}", irrgrad::bench::run(b.quick, b.threads.unwrap_or(0))?),
+        Command::Compare(c) => {
+            use irrgrad::compare::{self, CompareRequest, ReferenceSource};
+            let mut req = CompareRequest::new(c.scene, c.out);
+            if let Some(list) = &c.orders {
+                req.orders = compare::parse_orders(list)?;
+            }
+            if let Some(list) = &c.gradient_list {
+                req.gradients = compare::parse_gradients(list)?;
+            }
+            req.errors = c.error_list.as_deref().map(compare::parse_errors).transpose()?;
+            req.sweep = c.sweep;
+            req.reference = match c.reference {
+                Some(path) => ReferenceSource::File(path),
+                None => ReferenceSource::Render { spp: c.reference_spp.unwrap_or(compare::DEFAULT_REFERENCE_SPP) },
+            };
+            (req.spp, req.resolution, req.threads, req.quiet, req.cache) = (c.spp, c.resolution, c.threads, c.quiet, c.cache);
+            compare::run(&req)?;
+        }
     }
     Ok(())
 }

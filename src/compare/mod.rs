@@ -1,0 +1,549 @@
+//! `irrgrad compare`: renders every arm (fill order × gradient terms × error threshold a) with
+//! the irradiance cache, compares each with a path-traced reference on the full image and on
+//! the indirect-only buffer ρ/π·E (the part the cache approximates, §6.3 item 2), and writes a
+//! self-contained report (HTML with PNGs and an inline SVG chart, Markdown, CSV, JSON).
+//!
+//! The reference is the path tracer at the arms' resolution and camera with
+//! `max_bounces` = the cache's `bounces` (so both estimate the same light transport), AOVs on,
+//! and [`DEFAULT_REFERENCE_SPP`] samples per pixel unless told otherwise. It is cached in the
+//! output folder ([`reference`]), so a second run only renders the arms.
+pub mod chart;
+pub mod lists;
+pub mod reference;
+pub mod report;
+
+use crate::app::{self, Error};
+use crate::cache::args::CacheArgs;
+use crate::cache::order::OrderKind;
+use crate::cache::Gradients;
+use crate::embree::Device;
+use crate::film::Film;
+use crate::metrics::{self, ErrorMetrics};
+use crate::render::{IntegratorKind, RenderOptions, RenderOutput};
+use crate::world::World;
+use glam::Vec3;
+pub use lists::{all_values, parse_errors, parse_gradients, parse_names, parse_orders, value_name};
+use reference::{rgb_layer, scalar_layer, Reference, ReferenceOrigin};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Reference samples per pixel when none are given: 256 stratified samples bring the
+/// path tracer's per-pixel noise well below the cache's interpolation error at a = 0.1 on the
+/// shipped scenes (a 512² write-up scene takes about a minute on 8 cores).
+pub const DEFAULT_REFERENCE_SPP: u32 = 256;
+/// Error thresholds of `--sweep` when `--error` is not given.
+pub const SWEEP_ERRORS: [f32; 4] = [0.05, 0.1, 0.2, 0.4];
+
+/// Where the reference comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ReferenceSource {
+    /// Path-trace it with this many samples per pixel (cached in the output folder).
+    Render { spp: u32 },
+    /// Read this EXR (its `indirect` layer, when present, gives the indirect-only comparison).
+    File(PathBuf),
+}
+
+/// What the user asked of `compare`.
+#[derive(Clone, Debug)]
+pub struct CompareRequest {
+    pub scene: PathBuf,
+    /// Output folder; created if missing.
+    pub out: PathBuf,
+    pub orders: Vec<OrderKind>,
+    pub gradients: Vec<Gradients>,
+    /// Error thresholds a; `None` = the cache's setting (scene / `CacheArgs`), or
+    /// [`SWEEP_ERRORS`] with `sweep`.
+    pub errors: Option<Vec<f32>>,
+    /// Draw error-vs-records curves over the thresholds.
+    pub sweep: bool,
+    pub reference: ReferenceSource,
+    /// Camera samples per pixel of the arms (default: the scene's, else 16).
+    pub spp: Option<u32>,
+    /// Image size (default: the reference file's, else the scene's Film).
+    pub resolution: Option<(u32, u32)>,
+    /// Worker threads (default: all cores).
+    pub threads: Option<usize>,
+    /// No progress lines, bars or warnings.
+    pub quiet: bool,
+    /// The other cache flags, shared by every arm (`error` and `gradients` are set per arm).
+    pub cache: CacheArgs,
+}
+
+impl CompareRequest {
+    /// Every known order, gradients none and both, the cache's threshold, a rendered reference.
+    pub fn new(scene: impl Into<PathBuf>, out: impl Into<PathBuf>) -> CompareRequest {
+        CompareRequest {
+            scene: scene.into(),
+            out: out.into(),
+            orders: all_values::<OrderKind>(),
+            gradients: vec![Gradients::None, Gradients::Both],
+            errors: None,
+            sweep: false,
+            reference: ReferenceSource::Render { spp: DEFAULT_REFERENCE_SPP },
+            spp: None,
+            resolution: None,
+            threads: None,
+            quiet: false,
+            cache: CacheArgs::default(),
+        }
+    }
+}
+
+/// One configuration of the irradiance cache.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Arm {
+    pub order: OrderKind,
+    pub gradients: Gradients,
+    pub error: f32,
+}
+
+impl Arm {
+    /// Human-readable name, e.g. `psr / both / a=0.1`.
+    pub fn label(&self) -> String {
+        format!("{} / {} / a={}", value_name(&self.order), value_name(&self.gradients), self.error)
+    }
+    /// File-name stem, e.g. `psr-both-a0.1`.
+    pub fn slug(&self) -> String {
+        format!("{}-{}-a{}", value_name(&self.order), value_name(&self.gradients), self.error)
+    }
+    /// The chart series it belongs to (order × gradients).
+    pub fn series(&self) -> String {
+        format!("{} / {}", value_name(&self.order), value_name(&self.gradients))
+    }
+}
+
+/// Where an arm's indirect-only buffer came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IndirectSource {
+    /// The film's `indirect` layer.
+    Layer,
+    /// Image − `direct` layer (integrators that have a direct layer but no indirect one).
+    ImageMinusDirect,
+    /// Neither layer (or the reference has no indirect buffer): no indirect metrics.
+    Absent,
+}
+
+/// PNGs written for an arm, as file names inside the output folder.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ArmImages {
+    pub preview: String,
+    /// The integrator's record overlay (`show_records`), when it wrote one.
+    pub records: Option<String>,
+    /// Heat map of the relative error of the heat-map buffer (see [`CompareSummary::heat_buffer`]).
+    pub heat: String,
+    /// The per-pixel one-sidedness index (scale 0..1), when the film has that layer.
+    pub one_sidedness: Option<String>,
+}
+
+/// Metrics and costs of one arm. Absent statistics are `None` (JSON null, "n/a" in tables).
+#[derive(Clone, Debug, Serialize)]
+pub struct ArmResult {
+    pub label: String,
+    pub slug: String,
+    pub series: String,
+    pub order: String,
+    pub gradients: String,
+    pub error: f32,
+    pub records: Option<u64>,
+    pub gather_rays: Option<u64>,
+    pub lookups: Option<u64>,
+    pub lookup_hit_rate: Option<f64>,
+    /// §6.3 item 4: mean one-sidedness index (0 = interpolation, 1 = extrapolation).
+    pub mean_one_sidedness: Option<f64>,
+    /// Render wall time (the world is built once for all arms).
+    pub seconds: f64,
+    pub rays: u64,
+    pub full: ErrorMetrics,
+    pub indirect: Option<ErrorMetrics>,
+    pub indirect_source: IndirectSource,
+    pub images: ArmImages,
+}
+
+/// The reference as the report describes it.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReferenceInfo {
+    pub origin: ReferenceOrigin,
+    /// True when this run reused the cached reference.
+    pub cached: bool,
+    pub path: String,
+    pub spp: Option<u32>,
+    pub max_bounces: Option<u32>,
+    pub seconds: Option<f64>,
+    pub has_indirect: bool,
+    pub preview: String,
+    pub indirect_preview: Option<String>,
+}
+
+/// Everything `compare` produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct CompareSummary {
+    pub scene: String,
+    pub resolution: [u32; 2],
+    pub spp: u32,
+    pub bounces: u32,
+    pub gather_rays: u32,
+    pub threads: usize,
+    pub sweep: bool,
+    pub world_build_seconds: f64,
+    pub reference: ReferenceInfo,
+    /// `indirect` or `full`: which buffer the heat maps and the chart use.
+    pub heat_buffer: String,
+    /// Relative error shown as white in every heat map (99th percentile over all arms).
+    pub heat_scale: f32,
+    pub arms: Vec<ArmResult>,
+    pub notes: Vec<String>,
+    #[serde(skip)]
+    pub files: ReportFiles,
+}
+
+/// The report files written.
+#[derive(Clone, Debug, Default)]
+pub struct ReportFiles {
+    pub html: PathBuf,
+    pub markdown: PathBuf,
+    pub csv: PathBuf,
+    pub json: PathBuf,
+}
+
+/// Creates the output folder if missing and checks that files can be written in it.
+pub fn prepare_dir(dir: &Path) -> Result<(), Error> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::Usage(format!("--out {}: exists and is not a folder", dir.display())));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::Usage(format!("--out {}: cannot create folder: {e}", dir.display())))?;
+    let probe = dir.join(format!(".irrgrad-compare-probe-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| Error::Usage(format!("--out {}: cannot write in folder: {e}", dir.display())))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}
+
+fn stat_u64(out: &RenderOutput, key: &str) -> Option<u64> {
+    let v = out.extra.get(key)?;
+    v.as_u64().or_else(|| v.as_f64().filter(|f| f.is_finite() && *f >= 0.0).map(|f| f as u64))
+}
+
+fn stat_f64(out: &RenderOutput, key: &str) -> Option<f64> {
+    out.extra.get(key)?.as_f64().filter(|f| f.is_finite())
+}
+
+/// The arm's indirect-only buffer (see [`IndirectSource`]).
+pub fn indirect_of(film: &Film) -> (Option<Vec<Vec3>>, IndirectSource) {
+    if let Some(v) = rgb_layer(film, "indirect") {
+        return (Some(v.to_vec()), IndirectSource::Layer);
+    }
+    if let Some(d) = rgb_layer(film, "direct") {
+        return (Some(film.pixels.iter().zip(d).map(|(p, d)| *p - *d).collect()), IndirectSource::ImageMinusDirect);
+    }
+    (None, IndirectSource::Absent)
+}
+
+/// Linear RGB → 8-bit sRGB bytes (clamped), for previews of buffers that are not a film's pixels.
+fn srgb_bytes(pixels: &[Vec3]) -> Vec<u8> {
+    pixels.iter().flat_map(|p| p.to_array().map(crate::film::srgb_encode)).collect()
+}
+
+/// The `q`-quantile of the finite values (0 for none).
+fn quantile(values: &[f32], q: f64) -> f32 {
+    let mut v: Vec<f32> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f32::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// `irrgrad compare`: renders the reference (or reuses / reads it) and every arm, then writes
+/// the report files into `req.out`.
+pub fn run(req: &CompareRequest) -> Result<CompareSummary, Error> {
+    if req.orders.is_empty() {
+        return Err(Error::Usage("--orders: empty list".into()));
+    }
+    if req.gradients.is_empty() {
+        return Err(Error::Usage("--gradients: empty list".into()));
+    }
+    let errors = match &req.errors {
+        Some(e) if e.is_empty() => return Err(Error::Usage("--error: empty list".into())),
+        Some(e) => Some(e.clone()),
+        None if req.sweep => Some(SWEEP_ERRORS.to_vec()),
+        None => None,
+    };
+    if req.spp == Some(0) {
+        return Err(Error::Usage("--spp must be at least 1".into()));
+    }
+    if req.threads == Some(0) {
+        return Err(Error::Usage("--threads must be at least 1".into()));
+    }
+    if req.reference == (ReferenceSource::Render { spp: 0 }) {
+        return Err(Error::Usage("--reference-spp must be at least 1".into()));
+    }
+    let desc = app::load_scene(&req.scene, req.quiet)?;
+    prepare_dir(&req.out)?;
+    let mut notes = Vec::new();
+
+    // Settings shared by the arms; a per-arm threshold and gradients override these.
+    let base = req.cache.settings(&desc.integrator).map_err(|e| Error::Usage(format!("cache settings: {e}")))?;
+    let errors = errors.unwrap_or_else(|| vec![base.max_error]);
+    if !req.quiet {
+        for w in &base.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
+    if req.cache.cache_out.is_some() {
+        notes.push("--cache-out is ignored by compare (every arm would overwrite it)".into());
+    }
+    if req.cache.show_records.is_some() {
+        notes.push("--show-records is ignored: compare writes one record overlay per arm".into());
+    }
+
+    let user_reference = match &req.reference {
+        ReferenceSource::File(path) => Some(reference::from_file(path)?),
+        ReferenceSource::Render { .. } => None,
+    };
+    let (width, height) = match (req.resolution, &user_reference) {
+        (Some(r), _) => r,
+        (None, Some(r)) => (r.film.width, r.film.height),
+        (None, None) => (desc.film.width, desc.film.height),
+    };
+    if width == 0 || height == 0 {
+        return Err(Error::Usage(format!("resolution must be at least 1x1, got {width}x{height}")));
+    }
+    if let Some(r) = &user_reference {
+        if (r.film.width, r.film.height) != (width, height) {
+            return Err(Error::Usage(format!(
+                "--reference {} is {}x{}, the arms render at {width}x{height} (pass --resolution {}x{})",
+                r.path.display(),
+                r.film.width,
+                r.film.height,
+                r.film.width,
+                r.film.height
+            )));
+        }
+    }
+    let spp = req.spp.or(desc.pixel_samples).unwrap_or(16).max(1);
+    let threads = req.threads.unwrap_or(0);
+
+    let t0 = Instant::now();
+    let device = Device::new("")?;
+    let world = World::build(&device, &desc, width, height)
+        .map_err(|source| Error::World { scene: req.scene.display().to_string(), source })?;
+    let world_build_seconds = t0.elapsed().as_secs_f64();
+
+    let base_opts = RenderOptions {
+        integrator: IntegratorKind::IrradianceCache,
+        spp,
+        max_bounces: base.bounces,
+        threads,
+        progress: !req.quiet,
+        aov: true,
+        cache: Default::default(),
+    };
+    let reference = match (user_reference, &req.reference) {
+        (Some(r), _) => r,
+        (None, ReferenceSource::Render { spp: ref_spp }) => {
+            let opts = RenderOptions { integrator: IntegratorKind::Path, spp: *ref_spp, ..base_opts.clone() };
+            let r = reference::render_or_reuse(&req.out, &req.scene, &desc, &world, &opts)?;
+            if !req.quiet {
+                let how = match r.origin {
+                    ReferenceOrigin::Cached => "cached".to_string(),
+                    _ => format!("{:.2} s", r.seconds.unwrap_or(0.0)),
+                };
+                eprintln!("reference: path tracer, {ref_spp} spp, {} bounces ({how}) -> {}", base.bounces, r.path.display());
+            }
+            r
+        }
+        (None, ReferenceSource::File(_)) => unreachable!("a file reference was read above"),
+    };
+    let ref_indirect = reference.indirect().map(|v| v.to_vec());
+    if ref_indirect.is_none() {
+        notes.push(format!(
+            "the reference {} has no indirect layer: only full images are compared (write it with `irrgrad render --aov`)",
+            reference.path.display()
+        ));
+    }
+
+    let mut arms = Vec::new();
+    for &order in &req.orders {
+        for &gradients in &req.gradients {
+            arms.extend(errors.iter().map(|&error| Arm { order, gradients, error }));
+        }
+    }
+    let mut results = Vec::with_capacity(arms.len());
+    let mut heat_values: Vec<Vec<f32>> = Vec::with_capacity(arms.len());
+    for (k, arm) in arms.iter().enumerate() {
+        let (result, heat) = run_arm(req, &desc, &world, &base_opts, arm, &reference, ref_indirect.as_deref(), &mut notes)?;
+        if !req.quiet {
+            let show = |v: Option<f64>| v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "n/a".into());
+            eprintln!(
+                "[{}/{}] {}: {} records, {:.2} s, relMSE full {:.4}, indirect {}",
+                k + 1,
+                arms.len(),
+                result.label,
+                result.records.map(|r| r.to_string()).unwrap_or_else(|| "n/a".into()),
+                result.seconds,
+                result.full.rel_mse,
+                show(result.indirect.map(|m| m.rel_mse)),
+            );
+        }
+        results.push(result);
+        heat_values.push(heat);
+    }
+
+    // One heat-map scale for every arm, so their maps compare at a glance.
+    let pooled: Vec<f32> = heat_values.iter().flatten().copied().collect();
+    let heat_scale = quantile(&pooled, 0.99).max(1e-3);
+    for (result, values) in results.iter().zip(&heat_values) {
+        let bytes = metrics::heat_map(values, heat_scale);
+        crate::film::write_png_rgb(&req.out.join(&result.images.heat), width, height, &bytes)?;
+    }
+
+    let preview = "reference.png".to_string();
+    crate::film::write_png_rgb(&req.out.join(&preview), width, height, &metrics::preview(&reference.film))?;
+    let indirect_preview = match &ref_indirect {
+        Some(v) => {
+            let name = "reference-indirect.png".to_string();
+            crate::film::write_png_rgb(&req.out.join(&name), width, height, &srgb_bytes(v))?;
+            Some(name)
+        }
+        None => None,
+    };
+    let reference_info = ReferenceInfo {
+        origin: reference.origin,
+        cached: reference.origin == ReferenceOrigin::Cached,
+        path: reference.path.display().to_string(),
+        spp: reference.spp,
+        max_bounces: (reference.origin != ReferenceOrigin::File).then_some(base.bounces),
+        seconds: reference.seconds,
+        has_indirect: ref_indirect.is_some(),
+        preview,
+        indirect_preview,
+    };
+    let all_indirect = results.iter().all(|r| r.indirect.is_some());
+    notes.dedup();
+    let mut summary = CompareSummary {
+        scene: req.scene.display().to_string(),
+        resolution: [width, height],
+        spp,
+        bounces: base.bounces,
+        gather_rays: base.gather_rays,
+        threads: if threads == 0 { rayon::current_num_threads() } else { threads },
+        sweep: req.sweep,
+        world_build_seconds,
+        reference: reference_info,
+        heat_buffer: if all_indirect { "indirect" } else { "full" }.into(),
+        heat_scale,
+        arms: results,
+        notes,
+        files: ReportFiles::default(),
+    };
+    summary.files = report::write_all(&req.out, &summary)?;
+    if !req.quiet {
+        eprintln!("compare: {} arms -> {}", summary.arms.len(), summary.files.html.display());
+    }
+    Ok(summary)
+}
+
+/// Renders one arm and measures it; returns its result and its per-pixel relative error
+/// (of the indirect buffer when both sides have one, else of the full image) for the heat map.
+#[allow(clippy::too_many_arguments)]
+fn run_arm(
+    req: &CompareRequest,
+    desc: &crate::scene::SceneDescription,
+    world: &World,
+    base_opts: &RenderOptions,
+    arm: &Arm,
+    reference: &Reference,
+    ref_indirect: Option<&[Vec3]>,
+    notes: &mut Vec<String>,
+) -> Result<(ArmResult, Vec<f32>), Error> {
+    let slug = arm.slug();
+    let records_png = format!("{slug}-records.png");
+    let mut args = req.cache.clone();
+    args.error = Some(arm.error);
+    args.gradients = Some(arm.gradients);
+    args.cache_out = None;
+    args.show_records = Some(req.out.join(&records_png));
+    args.aov = true;
+    let mut settings = args.settings(&desc.integrator).map_err(|e| Error::Usage(format!("{}: {e}", arm.label())))?;
+    settings.order = arm.order;
+    settings.warnings.clear(); // printed once by `run`
+    let _ = std::fs::remove_file(req.out.join(&records_png)); // a stale overlay must not pass as this run's
+    let opts = RenderOptions { cache: settings, ..base_opts.clone() };
+    let output = crate::render::render(world, &opts)?;
+    let film = &output.film;
+
+    let full = metrics::compare(&film.pixels, &reference.film.pixels, None);
+    let (indirect, mut source) = indirect_of(film);
+    let indirect_metrics = match (&indirect, ref_indirect) {
+        (Some(x), Some(r)) => Some(metrics::compare(x, r, None)),
+        _ => None,
+    };
+    if indirect_metrics.is_none() {
+        source = IndirectSource::Absent;
+    }
+    if indirect.is_none() {
+        notes.push(format!("{}: the film has neither an indirect nor a direct layer", arm.label()));
+    }
+    let heat = match (&indirect, ref_indirect) {
+        (Some(x), Some(r)) => metrics::relative_error_map(x, r),
+        _ => metrics::relative_error_map(&film.pixels, &reference.film.pixels),
+    };
+
+    let preview = format!("{slug}.png");
+    crate::film::write_png_rgb(&req.out.join(&preview), film.width, film.height, &metrics::preview(film))?;
+    let one_sidedness = match scalar_layer(film, "one_sidedness") {
+        Some(v) => {
+            let name = format!("{slug}-one-sidedness.png");
+            crate::film::write_png_rgb(&req.out.join(&name), film.width, film.height, &metrics::heat_map(v, 1.0))?;
+            Some(name)
+        }
+        None => None,
+    };
+    let images = ArmImages {
+        preview,
+        records: req.out.join(&records_png).is_file().then_some(records_png),
+        heat: format!("{slug}-heat.png"),
+        one_sidedness,
+    };
+    let result = ArmResult {
+        label: arm.label(),
+        slug,
+        series: arm.series(),
+        order: value_name(&arm.order),
+        gradients: value_name(&arm.gradients),
+        error: arm.error,
+        records: stat_u64(&output, "records"),
+        gather_rays: stat_u64(&output, "gather_rays"),
+        lookups: stat_u64(&output, "lookups"),
+        lookup_hit_rate: stat_f64(&output, "lookup_hit_rate"),
+        mean_one_sidedness: stat_f64(&output, "mean_one_sidedness"),
+        seconds: output.seconds,
+        rays: output.rays,
+        full,
+        indirect: indirect_metrics,
+        indirect_source: source,
+        images,
+    };
+    Ok((result, heat))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn indirect_falls_back_to_image_minus_direct() {
+        let mut film = Film::from_pixels(1, 1, vec![Vec3::splat(1.0)]);
+        assert_eq!(indirect_of(&film).1, IndirectSource::Absent);
+        film.layers.push(("direct".into(), crate::film::Aov::Rgb(vec![Vec3::splat(0.25)])));
+        let (v, s) = indirect_of(&film);
+        assert_eq!((v.unwrap()[0], s), (Vec3::splat(0.75), IndirectSource::ImageMinusDirect));
+    }
+
+    #[test]
+    fn quantile_ignores_nan() {
+        assert_eq!(quantile(&[f32::NAN, 1.0, 2.0, 3.0], 1.0), 3.0);
+        assert_eq!(quantile(&[], 0.5), 0.0);
+    }
+}

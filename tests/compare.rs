@@ -1,0 +1,225 @@
+//! `irrgrad compare` on a tiny pbrt scene (16×16 box with an area light, few gather rays and
+//! reference samples): report files, HTML links, CSV shape, finite metrics, reference caching,
+//! a user reference without AOVs, bad input, and the CLI.
+use irrgrad::cache::Gradients;
+use irrgrad::compare::{self, report::CSV_COLUMNS, CompareRequest, ReferenceSource};
+use irrgrad::film::Film;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+const SCENE: &str = r#"
+LookAt 0 1 3.2   0 1 0   0 1 0
+Camera "perspective" "float fov" [50]
+Film "image" "integer xresolution" [16] "integer yresolution" [16]
+Sampler "stratified" "integer pixelsamples" [1]
+Integrator "irradiancecache" "integer nsamples" [16]
+WorldBegin
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [6 6 6]
+  Material "matte" "rgb Kd" [0.7 0.7 0.7]
+  Shape "trianglemesh" "point P" [-0.4 1.99 -0.4  0.4 1.99 -0.4  0.4 1.99 0.4  -0.4 1.99 0.4] "integer indices" [0 1 2  0 2 3]
+AttributeEnd
+Material "matte" "rgb Kd" [0.7 0.7 0.7]
+Shape "trianglemesh" "point P" [-1 0 -1  1 0 -1  1 0 1  -1 0 1] "integer indices" [0 2 1  0 3 2]
+Shape "trianglemesh" "point P" [-1 2 -1  1 2 -1  1 2 1  -1 2 1] "integer indices" [0 1 2  0 2 3]
+Shape "trianglemesh" "point P" [-1 0 -1  1 0 -1  1 2 -1  -1 2 -1] "integer indices" [0 1 2  0 2 3]
+Material "matte" "rgb Kd" [0.7 0.2 0.2]
+Shape "trianglemesh" "point P" [-1 0 -1  -1 0 1  -1 2 1  -1 2 -1] "integer indices" [0 1 2  0 2 3]
+Material "matte" "rgb Kd" [0.2 0.7 0.2]
+Shape "trianglemesh" "point P" [1 0 -1  1 0 1  1 2 1  1 2 -1] "integer indices" [0 2 1  0 3 2]
+WorldEnd
+"#;
+
+fn scene(dir: &Path) -> PathBuf {
+    let path = dir.join("box.pbrt");
+    std::fs::write(&path, SCENE).unwrap();
+    path
+}
+
+/// A fast request: 1 spp arms, 4 spp reference, two threads, quiet.
+fn request(scene: &Path, out: &Path) -> CompareRequest {
+    let mut req = CompareRequest::new(scene, out);
+    req.gradients = vec![Gradients::None, Gradients::Both];
+    req.errors = Some(vec![0.3]);
+    req.reference = ReferenceSource::Render { spp: 4 };
+    req.spp = Some(1);
+    req.threads = Some(2);
+    req.quiet = true;
+    req.cache.gather_rays = Some(16);
+    req
+}
+
+fn json(out: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap()
+}
+
+/// Every `src="..."` / `href="..."` value of an HTML document.
+fn linked_files(html: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for attr in ["src=\"", "href=\""] {
+        let mut rest = html;
+        while let Some(i) = rest.find(attr) {
+            rest = &rest[i + attr.len()..];
+            let end = rest.find('"').expect("unterminated attribute");
+            out.push(rest[..end].to_string());
+            rest = &rest[end..];
+        }
+    }
+    out
+}
+
+fn assert_finite_metrics(arm: &Value, group: &str) {
+    for m in ["rmse", "rel_mse", "mean_abs_rel", "max_abs"] {
+        let v = arm[group][m].as_f64();
+        assert!(v.is_some_and(f64::is_finite), "{group}.{m} of {} is {:?}", arm["label"], arm[group][m]);
+    }
+}
+
+#[test]
+fn compare_writes_reports_and_caches_the_reference() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = scene(tmp.path());
+    let out = tmp.path().join("report").join("nested"); // created by compare
+    let req = request(&scene, &out);
+    let summary = compare::run(&req).expect("compare");
+    let arms = req.orders.len() * req.gradients.len();
+    assert_eq!(summary.arms.len(), arms);
+
+    for f in ["report.html", "report.md", "results.csv", "results.json", "reference.exr", "reference.json", "reference.png"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+
+    // The HTML links only files that exist in DIR.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let links = linked_files(&html);
+    assert!(links.iter().any(|l| l.ends_with("-heat.png")), "{links:?}");
+    assert!(links.iter().any(|l| l.ends_with("-records.png")), "no record overlay linked: {links:?}");
+    for l in &links {
+        assert!(out.join(l).is_file(), "report.html links {l}, which is not in {}", out.display());
+    }
+    assert!(html.contains("<svg"), "no inline chart");
+
+    // CSV: the header, then one row per arm with every column.
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0].split(',').collect::<Vec<_>>(), CSV_COLUMNS.to_vec());
+    assert_eq!(lines.len(), 1 + arms, "{csv}");
+    for row in &lines[1..] {
+        assert_eq!(row.split(',').count(), CSV_COLUMNS.len(), "{row}");
+    }
+
+    // JSON: finite metrics on the full image and the indirect-only buffer for every arm.
+    let j = json(&out);
+    assert_eq!(j["reference"]["cached"], false);
+    assert_eq!(j["arms"].as_array().unwrap().len(), arms);
+    for arm in j["arms"].as_array().unwrap() {
+        assert_finite_metrics(arm, "full");
+        assert_finite_metrics(arm, "indirect");
+        assert!(arm["records"].as_u64().is_some_and(|r| r > 0), "{arm}");
+        assert!(arm["seconds"].as_f64().is_some_and(f64::is_finite));
+    }
+
+    // Second run: the reference is reused, not re-rendered.
+    let mtime = |p: PathBuf| std::fs::metadata(p).unwrap().modified().unwrap();
+    let before = mtime(out.join("reference.exr"));
+    let again = compare::run(&req).expect("second compare");
+    assert!(again.reference.cached);
+    assert_eq!(json(&out)["reference"]["origin"], "cached");
+    assert_eq!(mtime(out.join("reference.exr")), before);
+    assert_eq!(again.arms[0].full.rmse, summary.arms[0].full.rmse, "same reference, same arm");
+
+    // A changed key (reference spp) renders it again.
+    let mut changed = req.clone();
+    changed.reference = ReferenceSource::Render { spp: 1 };
+    changed.orders.truncate(1);
+    changed.gradients.truncate(1);
+    let third = compare::run(&changed).expect("third compare");
+    assert!(!third.reference.cached);
+    assert_eq!(json(&out)["reference"]["origin"], "rendered");
+}
+
+#[test]
+fn reference_file_without_aovs_compares_full_images_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = scene(tmp.path());
+    let reference = tmp.path().join("ref.exr");
+    Film::from_pixels(16, 16, vec![glam::Vec3::splat(0.2); 256]).write_exr(&reference).unwrap();
+    let out = tmp.path().join("out");
+    let mut req = request(&scene, &out);
+    req.reference = ReferenceSource::File(reference);
+    req.gradients = vec![Gradients::Both];
+    let summary = compare::run(&req).expect("compare");
+    assert!(summary.arms.iter().all(|a| a.indirect.is_none() && a.full.rmse.is_finite()));
+    assert!(summary.notes.iter().any(|n| n.contains("no indirect layer")), "{:?}", summary.notes);
+    let j = json(&out);
+    assert_eq!(j["reference"]["origin"], "file");
+    assert!(j["arms"][0]["indirect"].is_null());
+    assert!(!out.join("reference.exr").exists(), "a user reference is not copied");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    for l in linked_files(&html) {
+        assert!(out.join(&l).is_file(), "report.html links missing {l}");
+    }
+
+    // A reference of another size is a clear error.
+    let small = tmp.path().join("small.exr");
+    Film::new(8, 8).write_exr(&small).unwrap();
+    req.reference = ReferenceSource::File(small);
+    req.resolution = Some((16, 16));
+    let e = compare::run(&req).expect_err("size mismatch").to_string();
+    assert!(e.contains("8x8") && !e.contains('\n'), "{e}");
+}
+
+#[test]
+fn bad_input_gives_one_line_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = scene(tmp.path());
+    let one_line = |e: irrgrad::app::Error| {
+        let s = e.to_string();
+        assert!(!s.is_empty() && !s.contains('\n'), "{s:?}");
+        s
+    };
+    assert!(one_line(compare::parse_orders("scanline,zigzag").unwrap_err()).contains("zigzag"));
+    assert!(one_line(compare::parse_gradients("").unwrap_err()).contains("empty"));
+    assert!(one_line(compare::parse_errors("0.1,-1").unwrap_err()).contains("-1"));
+
+    let mut req = request(&scene, &tmp.path().join("out"));
+    req.orders.clear();
+    assert!(one_line(compare::run(&req).unwrap_err()).contains("--orders"));
+
+    // DIR below a regular file cannot be created.
+    let file = tmp.path().join("file");
+    std::fs::write(&file, "x").unwrap();
+    let req = request(&scene, &file.join("sub"));
+    assert!(one_line(compare::run(&req).unwrap_err()).contains("cannot create"));
+    let req = request(&scene, &file);
+    assert!(one_line(compare::run(&req).unwrap_err()).contains("not a folder"));
+
+    let req = request(&tmp.path().join("missing.pbrt"), &tmp.path().join("out2"));
+    assert!(one_line(compare::run(&req).unwrap_err()).contains("no such file"));
+}
+
+#[test]
+fn cli_sweep_and_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = scene(tmp.path());
+    let out = tmp.path().join("cli");
+    let bin = env!("CARGO_BIN_EXE_irrgrad");
+    let run = |args: &[&str]| std::process::Command::new(bin).args(args).output().expect("run irrgrad");
+    let o = run(&[
+        "compare", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--orders", "scanline", "--gradients", "none,both",
+        "--error", "0.2,0.4", "--sweep", "--reference-spp", "2", "--spp", "1", "--gather-rays", "16", "--threads", "2",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert_eq!(stderr.lines().filter(|l| l.starts_with('[')).count(), 4, "one progress line per arm: {stderr}");
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4);
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.matches("<polyline").count() >= 2, "sweep curves per order × gradients");
+
+    let o = run(&["compare", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--orders", "zigzag"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("unknown value \"zigzag\""), "{stderr}");
+}
