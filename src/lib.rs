@@ -11,6 +11,7 @@ pub mod embree;
 pub mod film;
 pub mod integrator;
 pub mod light;
+pub mod metrics;
 pub mod render;
 pub mod sampler;
 pub mod scene;
