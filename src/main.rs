@@ -65,7 +65,7 @@ struct CompareArgs {
     /// indirect-only comparison; `irrgrad render --aov` writes it).
     #[arg(long, value_name = "REF.exr", conflicts_with = "reference_spp")]
     reference: Option<PathBuf>,
-    /// Samples per pixel of the path-traced reference [default: 256].
+    /// Samples per pixel of the path-traced reference [default: 1024].
     #[arg(long, value_name = "N")]
     reference_spp: Option<u32>,
     /// Samples per pixel of the arms (default: the scene's pixelsamples, else 16).

@@ -28,10 +28,11 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Reference samples per pixel when none are given: 256 stratified samples bring the
-/// path tracer's per-pixel noise well below the cache's interpolation error at a = 0.1 on the
-/// shipped scenes (a 512² write-up scene takes about a minute on 8 cores).
-pub const DEFAULT_REFERENCE_SPP: u32 = 256;
+/// Reference samples per pixel when none are given. On the write-up scene (spot light, ceiling
+/// lit only indirectly) 64 spp leaves reference noise that dominates the metrics (indirect
+/// relMSE ≈ 0.2 for every arm), 1024 spp brings it well below the cache's error at a = 0.1
+/// (≈ 0.015); 512² × 1024 spp with one bounce is about a minute on 2 cores, and it is cached.
+pub const DEFAULT_REFERENCE_SPP: u32 = 1024;
 /// Error thresholds of `--sweep` when `--error` is not given.
 pub const SWEEP_ERRORS: [f32; 4] = [0.05, 0.1, 0.2, 0.4];
 
@@ -128,6 +129,8 @@ pub enum IndirectSource {
 /// PNGs written for an arm, as file names inside the output folder.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct ArmImages {
+    /// The arm's film with its layers (for scripts).
+    pub exr: String,
     pub preview: String,
     /// The integrator's record overlay (`show_records`), when it wrote one.
     pub records: Option<String>,
@@ -490,6 +493,8 @@ fn run_arm(
         _ => metrics::relative_error_map(&film.pixels, &reference.film.pixels),
     };
 
+    let exr = format!("{slug}.exr");
+    film.write_exr(&req.out.join(&exr))?;
     let preview = format!("{slug}.png");
     crate::film::write_png_rgb(&req.out.join(&preview), film.width, film.height, &metrics::preview(film))?;
     let one_sidedness = match scalar_layer(film, "one_sidedness") {
@@ -501,6 +506,7 @@ fn run_arm(
         None => None,
     };
     let images = ArmImages {
+        exr,
         preview,
         records: req.out.join(&records_png).is_file().then_some(records_png),
         heat: format!("{slug}-heat.png"),

@@ -94,7 +94,7 @@ pub fn csv(summary: &CompareSummary) -> String {
         row.push(a.rays.to_string());
         row.extend(metric_values(Some(&a.full)).map(csv_num));
         row.extend(metric_values(a.indirect.as_ref()).map(csv_num));
-        row.push(format!("{:?}", a.indirect_source).to_lowercase());
+        row.push(serde_json::to_value(a.indirect_source).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default());
         row.push(origin_name(summary).into());
         out += &row.join(",");
         out.push('\n');
@@ -285,7 +285,7 @@ pub fn html(s: &CompareSummary) -> String {
     }
     h += "</div>";
     for a in &s.arms {
-        let _ = write!(h, "<h3>{}</h3><div class=\"row\">", escape(&a.label));
+        let _ = write!(h, "<h3>{} <small><a href=\"{}\">EXR</a></small></h3><div class=\"row\">", escape(&a.label), escape(&a.images.exr));
         h += &figure(&a.images.preview, "image");
         h += &figure(&a.images.heat, &format!("relative error ({})", s.heat_buffer));
         if let Some(p) = &a.images.records {
