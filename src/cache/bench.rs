@@ -1,8 +1,10 @@
 //! The irradiance-cache benchmark and the write-up test scene built in code.
 //!
-//! The scene (as the write-up's): an open-front box x∈[−1,1], y∈[0,2], z∈[−1,1] (red left wall,
-//! green right wall, grey elsewhere), a grey sphere at (0, 0.4, 0) of radius 0.4, a grey blocker
-//! quad at y = 1.3 that shades the sphere from the spot light at (0, 1.95, 0) pointing down.
+//! The scene mirrors `scenes/writeup.pbrt` (the write-up's published dimensions): an
+//! open-front white box x∈[−1,1], y∈[0,2], z∈[−1,1] (back wall at z = −1), a grey sphere at
+//! (0, 0.4, 0) of radius 0.4, a blocker quad x,z∈[−0.25,0.25] at y = 1.3 hiding the sphere from
+//! the spot light at (0, 1.95, 0) pointing down (I = 20, cone 45°, delta 1°); camera at
+//! (0, 1, 3.88) looking at (0, 1, 0), fov 39.3°, x mirrored as in the file.
 use crate::embree::Device;
 use crate::film::Film;
 use crate::render::{self, IntegratorKind, RenderOptions, RenderOutput};
@@ -10,7 +12,7 @@ use crate::scene::{
     CameraDesc, FilmDesc, Geometry, IntegratorDesc, LightDesc, Material, SceneDescription, Shape, SpotFalloff, TriangleMesh,
 };
 use crate::world::World;
-use glam::Vec3;
+use glam::{Mat4, Vec3};
 use std::time::Instant;
 
 /// A quad p0, p0+e1, p0+e1+e2, p0+e2 as two triangles.
@@ -31,23 +33,23 @@ fn shape(mesh: TriangleMesh, material: usize) -> Shape {
     Shape { geometry: Geometry::Triangles(mesh), material, emission: None }
 }
 
-/// The write-up scene at `width` × `height`.
+/// The write-up scene (`scenes/writeup.pbrt`) at `width` × `height`.
 pub fn writeup_scene(width: u32, height: u32) -> SceneDescription {
-    let grey = 0;
-    let materials = vec![material(Vec3::splat(0.6)), material(Vec3::new(0.6, 0.15, 0.15)), material(Vec3::new(0.15, 0.6, 0.15)), material(Vec3::splat(0.5))];
+    let (white, grey) = (0, 1);
+    let materials = vec![material(Vec3::splat(0.75)), material(Vec3::splat(0.5))];
     let shapes = vec![
-        shape(quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0)), grey), // floor
-        shape(quad(Vec3::new(-1.0, 2.0, -1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0)), grey), // ceiling
-        shape(quad(Vec3::new(-1.0, 0.0, 1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0)), grey),  // back
-        shape(quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 2.0), Vec3::new(0.0, 2.0, 0.0)), 1),    // left
-        shape(quad(Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 2.0), Vec3::new(0.0, 2.0, 0.0)), 2),     // right
-        shape(quad(Vec3::new(-0.3, 1.3, -0.3), Vec3::new(0.6, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.6)), grey), // blocker
-        Shape { geometry: Geometry::Sphere { center: Vec3::new(0.0, 0.4, 0.0), radius: 0.4, flip_orientation: false }, material: 3, emission: None },
+        shape(quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0)), white), // floor
+        shape(quad(Vec3::new(-1.0, 2.0, -1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0)), white), // ceiling
+        shape(quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0)), white), // back
+        shape(quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 2.0), Vec3::new(0.0, 2.0, 0.0)), white), // left
+        shape(quad(Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 2.0), Vec3::new(0.0, 2.0, 0.0)), white),  // right
+        shape(quad(Vec3::new(-0.25, 1.3, -0.25), Vec3::new(0.5, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.5)), white), // blocker
+        Shape { geometry: Geometry::Sphere { center: Vec3::new(0.0, 0.4, 0.0), radius: 0.4, flip_orientation: false }, material: grey, emission: None },
     ];
-    let eye = Vec3::new(0.0, 1.0, -3.4);
-    let world_from_camera = crate::transform::look_at(eye, Vec3::new(0.0, 0.9, 0.0), Vec3::Y).inverse();
+    let camera_from_world = Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0))
+        * crate::transform::look_at(Vec3::new(0.0, 1.0, 3.88), Vec3::new(0.0, 1.0, 0.0), Vec3::Y);
     SceneDescription {
-        camera: CameraDesc { world_from_camera, fov_degrees: 38.0, screen_window: None },
+        camera: CameraDesc { world_from_camera: camera_from_world.inverse(), fov_degrees: 39.3, screen_window: None },
         film: FilmDesc { width, height, filename: None },
         integrator: IntegratorDesc { name: "irradiancecache".into(), ..Default::default() },
         materials,
@@ -55,9 +57,9 @@ pub fn writeup_scene(width: u32, height: u32) -> SceneDescription {
         lights: vec![LightDesc::Spot {
             position: Vec3::new(0.0, 1.95, 0.0),
             direction: Vec3::new(0.0, -1.0, 0.0),
-            intensity: Vec3::splat(6.0),
-            cos_total: 65f32.to_radians().cos(),
-            cos_falloff_start: 60f32.to_radians().cos(),
+            intensity: Vec3::splat(20.0),
+            cos_total: 45f32.to_radians().cos(),
+            cos_falloff_start: 44f32.to_radians().cos(),
             falloff: SpotFalloff::Quartic,
         }],
         ..Default::default()
@@ -103,6 +105,45 @@ pub fn indirect_of(out: &RenderOutput) -> Option<Vec<Vec3>> {
         crate::film::Aov::Rgb(d) => Some(out.film.pixels.iter().zip(d).map(|(p, d)| *p - *d).collect()),
         _ => None,
     })
+}
+
+/// A path-traced reference at the same camera samples as a `spp` render: per camera sample,
+/// emitted + direct light (the same next-event sample as every integrator draws) plus the
+/// first bounce estimated with `paths` cosine-distributed bounce rays on a jittered √paths × √paths
+/// grid, each traced by the path tracer's transport (`incident_radiance`, `bounces − 1` more
+/// bounces, environment on a miss). Converges to `IntegratorKind::Path` with
+/// `max_bounces = bounces` while sharing the cache's camera samples (no pixel-filter mismatch).
+pub fn same_sample_reference(world: &World, spp: u32, paths: u32, bounces: u32, threads: usize) -> Result<RenderOutput, String> {
+    use crate::integrator::{direct_lighting, incident_radiance};
+    use crate::sampler::{cosine_hemisphere, hash3, Frame, Stream};
+    let opts = RenderOptions { integrator: IntegratorKind::Path, spp, max_bounces: bounces, threads, ..Default::default() };
+    let side = (paths as f32).sqrt().ceil().max(1.0) as u32;
+    render::render_pixels(world, &opts, |tracer, raster, stream| {
+        let Some(hit) = tracer.intersect(&world.camera.ray(raster), crate::embree::Coherence::Coherent) else {
+            return world.environment;
+        };
+        let direct = hit.emitted + direct_lighting(tracer, &hit, stream);
+        if hit.reflectance == Vec3::ZERO {
+            return direct;
+        }
+        let frame = Frame::new(hit.normal);
+        let key = hash3(0x5eed_0f_7e5f, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
+        let mut sum = Vec3::ZERO;
+        for k in 0..side * side {
+            let mut s = Stream::new(key, k as u64);
+            let j = s.next2();
+            let u = glam::Vec2::new(((k % side) as f32 + j.x) / side as f32, ((k / side) as f32 + j.y) / side as f32);
+            let w = frame.to_world(cosine_hemisphere(u));
+            if w.dot(hit.geometric_normal) <= 0.0 {
+                continue;
+            }
+            let ray = crate::embree::Ray::new(hit.spawn(w), w);
+            sum += incident_radiance(tracer, &ray, bounces.saturating_sub(1), true, &mut s).0;
+        }
+        // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L per path.
+        direct + hit.reflectance * sum / (side * side) as f32
+    })
+    .map_err(|e| e.to_string())
 }
 
 /// One benchmark row: (name, value, unit).

@@ -6,7 +6,7 @@ use super::Hemisphere;
 use crate::embree::Ray;
 use crate::integrator::incident_radiance;
 use crate::sampler::{cosine_hemisphere, hash3, Frame, Stream};
-use crate::world::{SurfaceHit, World};
+use crate::world::{SurfaceHit, Tracer, World};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::f32::consts::TAU;
@@ -89,6 +89,85 @@ fn direction(hemisphere: Hemisphere, m: usize, n: usize, frame: &Frame, key: u64
     (frame.to_world(local), stream)
 }
 
+/// One stratum's result: (L, 1/r, ω, rays traced).
+pub type StratumResult = (Vec3, f32, Vec3, u64);
+
+/// Everything that decides a gather's rays: the stratum results are a pure function of this
+/// and the stratum index, whichever thread traces them.
+#[derive(Clone, Copy, Debug)]
+pub struct GatherJob {
+    pub hit: SurfaceHit,
+    pub hemisphere: Hemisphere,
+    pub m: usize,
+    pub n: usize,
+    pub bounces: u32,
+    pub key: u64,
+    frame: Frame,
+}
+
+impl GatherJob {
+    /// A gather of `rays` directions at `hit` carrying `bounces` bounces, jitter seeded by `key`.
+    pub fn new(hit: &SurfaceHit, hemisphere: Hemisphere, rays: u32, bounces: u32, key: u64) -> GatherJob {
+        let (m, n) = match hemisphere {
+            Hemisphere::Stratified => strata(rays),
+            Hemisphere::Cosine => (0, rays.max(1) as usize),
+        };
+        GatherJob { hit: *hit, hemisphere, m, n, bounces, key, frame: Frame::new(hit.normal) }
+    }
+
+    /// Number of directions.
+    pub fn count(&self) -> usize {
+        match self.hemisphere {
+            Hemisphere::Stratified => self.m * self.n,
+            Hemisphere::Cosine => self.n,
+        }
+    }
+
+    /// Traces stratum `index`: incident radiance with `bounces − 1` further bounces and the
+    /// environment on a miss (`incident_radiance`).
+    pub fn trace(&self, tracer: &mut Tracer, index: usize) -> StratumResult {
+        let before = tracer.rays;
+        let (w, mut stream) = direction(self.hemisphere, self.m.max(1), self.n, &self.frame, self.key, index);
+        if w.dot(self.hit.geometric_normal) <= 0.0 {
+            // Below the geometric surface (shading normals): no light, as in the path tracer.
+            return (Vec3::ZERO, 0.0, w, 0);
+        }
+        let ray = Ray::new(self.hit.spawn(w), w);
+        let (l, dist) = incident_radiance(tracer, &ray, self.bounces.saturating_sub(1), true, &mut stream);
+        let inv = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
+        (l, inv, w, tracer.rays - before)
+    }
+
+    /// Traces strata `range` in order.
+    pub fn trace_range(&self, world: &World, range: std::ops::Range<usize>, out: &mut Vec<StratumResult>) {
+        let mut tracer = world.tracer();
+        out.extend(range.map(|i| self.trace(&mut tracer, i)));
+    }
+
+    /// Collects the stratum results (in stratum order) into samples.
+    pub fn assemble(&self, results: impl IntoIterator<Item = StratumResult>) -> GatherSamples {
+        let count = self.count();
+        let mut out = GatherSamples {
+            m: if self.hemisphere == Hemisphere::Stratified { self.m } else { 0 },
+            n: self.n,
+            frame_s: self.frame.s,
+            frame_t: self.frame.t,
+            normal: self.hit.normal,
+            radiance: Vec::with_capacity(count),
+            inv_distance: Vec::with_capacity(count),
+            direction: Vec::with_capacity(count),
+            rays_traced: 0,
+        };
+        for (l, inv, w, r) in results {
+            out.radiance.push(l);
+            out.inv_distance.push(inv);
+            out.direction.push(w);
+            out.rays_traced += r;
+        }
+        out
+    }
+}
+
 /// Gathers incident radiance over the hemisphere of `hit.normal`: `rays` directions, each
 /// traced with [`incident_radiance`] carrying `bounces − 1` further bounces and the
 /// environment on a miss. `key` seeds the jitter (see [`gather_key`]).
@@ -101,55 +180,26 @@ pub fn gather(
     key: u64,
     parallelism: Parallelism,
 ) -> GatherSamples {
-    let (m, n) = match hemisphere {
-        Hemisphere::Stratified => strata(rays),
-        Hemisphere::Cosine => (0, rays.max(1) as usize),
-    };
-    let count = match hemisphere {
-        Hemisphere::Stratified => m * n,
-        Hemisphere::Cosine => n,
-    };
-    let frame = Frame::new(hit.normal);
-    let deeper = bounces.saturating_sub(1);
-    let trace = |tracer: &mut crate::world::Tracer, index: usize| -> (Vec3, f32, Vec3, u64) {
-        let before = tracer.rays;
-        let (w, mut stream) = direction(hemisphere, m.max(1), n, &frame, key, index);
-        if w.dot(hit.geometric_normal) <= 0.0 {
-            // Below the geometric surface (shading normals): no light, as in the path tracer.
-            return (Vec3::ZERO, 0.0, w, 0);
+    let job = GatherJob::new(hit, hemisphere, rays, bounces, key);
+    let count = job.count();
+    let mut results = Vec::with_capacity(count);
+    match parallelism {
+        Parallelism::Serial => job.trace_range(world, 0..count, &mut results),
+        Parallelism::Rayon => {
+            // One contiguous block of strata per thread.
+            let blocks = rayon::current_num_threads().clamp(1, count.max(1));
+            let per = count.div_ceil(blocks);
+            let parts: Vec<Vec<StratumResult>> = (0..blocks)
+                .into_par_iter()
+                .with_max_len(1)
+                .map(|b| {
+                    let mut part = Vec::with_capacity(per);
+                    job.trace_range(world, b * per..((b + 1) * per).min(count), &mut part);
+                    part
+                })
+                .collect();
+            results.extend(parts.into_iter().flatten());
         }
-        let ray = Ray::new(hit.spawn(w), w);
-        let (l, dist) = incident_radiance(tracer, &ray, deeper, true, &mut stream);
-        let inv = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
-        (l, inv, w, tracer.rays - before)
-    };
-    let results: Vec<(Vec3, f32, Vec3, u64)> = match parallelism {
-        Parallelism::Serial => {
-            let mut tracer = world.tracer();
-            (0..count).map(|i| trace(&mut tracer, i)).collect()
-        }
-        Parallelism::Rayon => (0..count)
-            .into_par_iter()
-            .with_min_len(64)
-            .map_init(|| world.tracer(), |tracer, i| trace(tracer, i))
-            .collect(),
-    };
-    let mut out = GatherSamples {
-        m: if hemisphere == Hemisphere::Stratified { m } else { 0 },
-        n,
-        frame_s: frame.s,
-        frame_t: frame.t,
-        normal: hit.normal,
-        radiance: Vec::with_capacity(count),
-        inv_distance: Vec::with_capacity(count),
-        direction: Vec::with_capacity(count),
-        rays_traced: 0,
-    };
-    for (l, inv, w, r) in results {
-        out.radiance.push(l);
-        out.inv_distance.push(inv);
-        out.direction.push(w);
-        out.rays_traced += r;
     }
-    out
+    job.assemble(results)
 }

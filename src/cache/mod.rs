@@ -7,6 +7,7 @@
 //! pixels fill the cache), [`file`] (cache files), [`args`] (CLI flags), [`bench`].
 pub mod args;
 pub mod bench;
+pub mod crew;
 pub mod file;
 pub mod gather;
 pub mod gradients;
@@ -226,6 +227,8 @@ pub struct LookupScratch {
 #[derive(Clone, Debug)]
 pub struct Cache {
     records: Vec<Record>,
+    /// Per record (position, a·radius): the hot data of the lookup's first rejection test.
+    reach: Vec<glam::Vec4>,
     octree: Octree,
     max_error: f32,
     neighbour_clamp: bool,
@@ -234,7 +237,7 @@ pub struct Cache {
 impl Cache {
     /// An empty cache over the scene bounds `bounds`, for threshold `max_error`.
     pub fn new(bounds: (Vec3, Vec3), max_error: f32, neighbour_clamp: bool) -> Cache {
-        Cache { records: Vec::new(), octree: Octree::new(bounds), max_error, neighbour_clamp }
+        Cache { records: Vec::new(), reach: Vec::new(), octree: Octree::new(bounds), max_error, neighbour_clamp }
     }
 
     /// A cache holding `records` as they are (already clamped, e.g. read from a file); ids are
@@ -244,6 +247,7 @@ impl Cache {
         for (i, mut r) in records.into_iter().enumerate() {
             r.id = i as u32;
             cache.octree.insert(r.id, r.position, max_error * r.radius);
+            cache.reach.push(r.position.extend(max_error * r.radius));
             cache.records.push(r);
         }
         cache
@@ -271,6 +275,7 @@ impl Cache {
         }
         record.radius = record.raw_radius.clamp(record.min_radius, record.max_radius);
         self.octree.insert(id, record.position, self.max_error * record.radius);
+        self.reach.push(record.position.extend(self.max_error * record.radius));
         self.records.push(record);
         id
     }
@@ -310,6 +315,7 @@ impl Cache {
                 rj.raw_radius = shrunk;
                 // Shrinking keeps the octree valid (the record stays in a node big enough).
                 rj.radius = rj.raw_radius.clamp(rj.min_radius, rj.max_radius);
+                self.reach[j as usize].w = self.max_error * rj.radius;
             }
         }
     }
@@ -323,8 +329,14 @@ impl Cache {
         let a = params.max_error;
         scratch.contributions.clear();
         let records = &self.records;
+        let reach = &self.reach;
         let contributions = &mut scratch.contributions;
         self.octree.for_each_near(p, &mut scratch.stack, |id| {
+            // Cheap rejection first: |P − P_i| ≥ a·R_i means error ≥ a.
+            let k = reach[id as usize];
+            if (p - k.truncate()).length_squared() >= k.w * k.w {
+                return;
+            }
             let r = &records[id as usize];
             let cos_n = n.dot(r.normal);
             if cos_n <= 0.0 {

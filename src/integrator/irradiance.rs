@@ -12,7 +12,8 @@
 //! the fill order ([`crate::cache::order`]): lookups in order, each miss gathering its record
 //! with the strata spread over the thread pool. Every random number comes from a hash of
 //! logical indices, so images and records are the same for any thread count.
-use crate::cache::gather::{self, gather_key, Parallelism};
+use crate::cache::crew::{with_crew, Crew};
+use crate::cache::gather::{self, gather_key, GatherJob, Parallelism};
 use crate::cache::order::PassKind;
 use crate::cache::record::{make_record, Footprint};
 use crate::cache::{file, Cache, CacheSettings, LookupParams, LookupScratch, Record};
@@ -100,11 +101,16 @@ struct Context<'a> {
 
 impl Context<'_> {
     /// Gathers a new record at a camera sample's hit.
-    fn create(&self, s: &CameraHit, hit: &SurfaceHit, pixel: u32, sample: u32, parallelism: Parallelism, stats: &mut Stats) -> Record {
+    /// `crew`: the helper threads splitting the gather, or `None` to gather on this thread.
+    fn create(&self, s: &CameraHit, hit: &SurfaceHit, pixel: u32, sample: u32, crew: Option<&Crew>, stats: &mut Stats) -> Record {
         let t0 = Instant::now();
         let key = gather_key(pixel as u64, sample as u64);
         let cs = self.settings;
-        let samples = gather::gather(self.world, hit, cs.hemisphere, cs.gather_rays, cs.bounces, key, parallelism);
+        let job = GatherJob::new(hit, cs.hemisphere, cs.gather_rays, cs.bounces, key);
+        let samples = match crew {
+            Some(crew) => crew.gather(&job),
+            None => gather::gather(self.world, hit, cs.hemisphere, cs.gather_rays, cs.bounces, key, Parallelism::Serial),
+        };
         let footprint = pixel_footprint(&self.world.camera, s.raster, hit);
         let record = make_record(&samples, hit.position, hit.normal, cs, footprint, self.diagonal);
         stats.gathers += 1;
@@ -191,7 +197,6 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
     let passes = order.passes(w, h);
     let mut shaded = vec![Shaded::default(); samples.len()];
     let mut stats = Stats::default();
-    let gather_parallelism = if threads > 1 { Parallelism::Rayon } else { Parallelism::Serial };
     let needs_irradiance = |s: &CameraHit| s.hit.filter(|h| h.reflectance != Vec3::ZERO);
     let bar = progress_bar(passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64, opts.progress, "irradiance cache");
     for pass in &passes {
@@ -199,7 +204,7 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
             return Err(RenderError::Setting(format!("fill order {} lists pixel {bad} outside the image", order.name())));
         }
         match pass.kind {
-            PassKind::Sequential => {
+            PassKind::Sequential => with_crew(world, threads, |crew| {
                 let mut scratch = LookupScratch::default();
                 for (n, &pixel) in pass.pixels.iter().enumerate() {
                     for s in 0..spp {
@@ -208,7 +213,7 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                         let result = match ctx.lookup(&cache, &params, &hit, &mut scratch, &mut stats) {
                             Some(r) => Shaded { irradiance: r.irradiance, records: r.records },
                             None => {
-                                let record = ctx.create(&samples[i], &hit, pixel, s, gather_parallelism, &mut stats);
+                                let record = ctx.create(&samples[i], &hit, pixel, s, Some(crew), &mut stats);
                                 let e = record.irradiance;
                                 cache.insert(record);
                                 Shaded { irradiance: e, records: 1 }
@@ -222,7 +227,7 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                         bar.inc(1);
                     }
                 }
-            }
+            }),
             PassKind::Snapshot => {
                 let snapshot = &cache;
                 let results: Vec<(u32, Vec<(u32, Shaded, Option<Record>)>, Stats)> = pass
@@ -237,7 +242,7 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                             match ctx.lookup(snapshot, &params, &hit, scratch, &mut st) {
                                 Some(r) => out.push((s, Shaded { irradiance: r.irradiance, records: r.records }, None)),
                                 None => {
-                                    let record = ctx.create(&samples[i], &hit, pixel, s, Parallelism::Serial, &mut st);
+                                    let record = ctx.create(&samples[i], &hit, pixel, s, None, &mut st);
                                     out.push((s, Shaded { irradiance: record.irradiance, records: 1 }, Some(record)));
                                 }
                             }
