@@ -32,7 +32,7 @@ pub struct CacheArgs {
     /// Gradient terms used in interpolation [scene: gradients; default both]
     #[arg(long, value_enum)]
     pub gradients: Option<Gradients>,
-    /// Minimum validity radius a·R in pixels [scene: minpixelspacing; default 2.5]
+    /// Minimum validity radius a·R in pixels [scene: minpixelspacing; default 4]
     #[arg(long, value_name = "PIXELS")]
     pub min_pixel_spacing: Option<f32>,
     /// Maximum validity radius a·R in pixels (inf = off) [scene: maxpixelspacing; default 15]

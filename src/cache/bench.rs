@@ -149,57 +149,114 @@ pub fn same_sample_reference(world: &World, spp: u32, paths: u32, bounces: u32, 
 /// One benchmark row: (name, value, unit).
 pub type BenchRow = (String, f64, String);
 
-/// The irradiance-cache benchmark on the write-up scene: `size`², `gather_rays` per record,
-/// a = `max_error`, direct + 1 bounce, `threads` threads, against a path-traced reference with
-/// `reference_spp` samples (rendered, not timed; reused from `reference_cache` when that EXR
-/// exists with the right size). Returns timing, throughput and error rows.
-pub fn irradiance_cache_bench(
-    size: u32,
-    gather_rays: u32,
-    max_error: f32,
-    threads: usize,
-    reference_spp: u32,
-    reference_cache: Option<&std::path::Path>,
-) -> Result<Vec<BenchRow>, String> {
-    let device = Device::new("").map_err(|e| e.to_string())?;
-    let desc = writeup_scene(size, size);
-    let world = World::build(&device, &desc, size, size).map_err(|e| e.to_string())?;
-    let mut opts = RenderOptions { integrator: IntegratorKind::IrradianceCache, spp: 1, max_bounces: 1, threads, ..Default::default() };
-    opts.cache.gather_rays = gather_rays;
-    opts.cache.max_error = max_error;
-    opts.cache.aov = true;
-    let t0 = Instant::now();
-    let ic = render::render(&world, &opts).map_err(|e| e.to_string())?;
-    let total = t0.elapsed().as_secs_f64();
+/// What the irradiance-cache benchmark renders.
+#[derive(Clone, Debug)]
+pub struct BenchSettings {
+    /// Image side in pixels (square). Default 512.
+    pub size: u32,
+    /// Cache settings (default: `CacheSettings::default()`: 512 gather rays, a = 0.1, 1 bounce).
+    pub cache: crate::cache::CacheSettings,
+    /// Camera samples per pixel of the cache render. Default 1.
+    pub spp: u32,
+    /// Worker threads. Default 2.
+    pub threads: usize,
+    /// Timed repetitions; the fastest is reported. Default 3.
+    pub repeats: u32,
+    /// Bounce rays per camera sample of the same-sample path-traced reference. Default 1024.
+    pub reference_paths: u32,
+    /// Samples per pixel of the plain path-traced reference (`IntegratorKind::Path`); 0 = skip.
+    /// Default 0.
+    pub path_spp: u32,
+    /// Folder where references are kept as EXR between runs (`None`: render every time).
+    pub reference_dir: Option<std::path::PathBuf>,
+}
 
-    let cached = reference_cache.and_then(|p| crate::film::read_exr_rgb(p).ok()).filter(|f| f.width == size && f.height == size);
-    let reference: Film = match cached {
-        Some(f) => f,
-        None => {
-            let ref_opts = RenderOptions { integrator: IntegratorKind::Path, spp: reference_spp, max_bounces: 1, threads, ..Default::default() };
-            let r = render::render(&world, &ref_opts).map_err(|e| e.to_string())?;
-            if let Some(p) = reference_cache {
-                let _ = r.film.write_exr(p);
-            }
-            r.film
+impl Default for BenchSettings {
+    fn default() -> Self {
+        BenchSettings {
+            size: 512,
+            cache: Default::default(),
+            spp: 1,
+            threads: 2,
+            repeats: 3,
+            reference_paths: 1024,
+            path_spp: 0,
+            reference_dir: None,
         }
-    };
-    let err = image_error(&ic.film.pixels, &reference.pixels, None);
+    }
+}
+
+/// Renders with `render` unless `dir/name` holds an EXR of the right size.
+fn cached_reference(dir: Option<&std::path::Path>, name: &str, size: u32, render: impl FnOnce() -> Result<Film, String>) -> Result<Film, String> {
+    let path = dir.map(|d| d.join(name));
+    if let Some(f) = path.as_deref().and_then(|p| crate::film::read_exr_rgb(p).ok()).filter(|f| f.width == size && f.height == size) {
+        return Ok(f);
+    }
+    let film = render()?;
+    if let Some(p) = &path {
+        if let Some(d) = p.parent() {
+            let _ = std::fs::create_dir_all(d);
+        }
+        let _ = film.write_exr(p);
+    }
+    Ok(film)
+}
+
+/// The irradiance-cache benchmark on the write-up scene: times the cache render (fastest of
+/// `repeats`) and compares it with path-traced references. Rows are (name, value, unit):
+/// `total_seconds` (render call, wall), the cache's own stats (records, gather rays and
+/// throughput, lookups), and errors on luminance: `mare` = mean |x − r|/(r + 0.01) and
+/// `relative_l1` = Σ|x − r|/Σr against the same-sample reference (isolates the cache: same
+/// camera samples, same direct light) and, with `path_spp` > 0, against `IntegratorKind::Path`
+/// (`*_vs_path`: also counts the pixel-filter difference of 1 spp against many).
+pub fn irradiance_cache_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, String> {
+    let device = Device::new("").map_err(|e| e.to_string())?;
+    let desc = writeup_scene(b.size, b.size);
+    let world = World::build(&device, &desc, b.size, b.size).map_err(|e| e.to_string())?;
+    let mut opts = RenderOptions { integrator: IntegratorKind::IrradianceCache, spp: b.spp, max_bounces: b.cache.bounces, threads: b.threads, ..Default::default() };
+    opts.cache = b.cache.clone();
+    let mut best: Option<(f64, RenderOutput)> = None;
+    for _ in 0..b.repeats.max(1) {
+        let t0 = Instant::now();
+        let out = render::render(&world, &opts).map_err(|e| e.to_string())?;
+        let t = t0.elapsed().as_secs_f64();
+        if best.as_ref().is_none_or(|(bt, _)| t < *bt) {
+            best = Some((t, out));
+        }
+    }
+    let Some((total, ic)) = best else { return Err("no render".into()) };
+    let dir = b.reference_dir.as_deref();
+    let name = format!("writeup{}_same{}x{}_b{}.exr", b.size, b.spp, b.reference_paths, b.cache.bounces);
+    let same = cached_reference(dir, &name, b.size, || {
+        same_sample_reference(&world, b.spp, b.reference_paths, b.cache.bounces, b.threads).map(|o| o.film)
+    })?;
+    let err = image_error(&ic.film.pixels, &same.pixels, None);
     let g = |k: &str| ic.extra.get(k).and_then(|v| v.as_f64()).unwrap_or(0.0);
     let row = |n: &str, v: f64, u: &str| (format!("ic/{n}"), v, u.to_string());
-    Ok(vec![
+    let mut rows = vec![
         row("total_seconds", total, "s"),
-        row("render_seconds", ic.seconds, "s"),
         row("records", g("records"), "records"),
         row("gather_rays", g("gather_rays"), "rays"),
         row("gather_seconds", g("gather_seconds"), "s"),
         row("gather_throughput", g("gather_mrays_per_second"), "Mrays/s"),
         row("all_rays_throughput", ic.rays as f64 / ic.seconds / 1e6, "Mrays/s"),
         row("lookups", g("lookups"), "lookups"),
+        row("lookup_hit_rate", g("lookup_hit_rate"), "ratio"),
         row("lookup_seconds", g("lookup_seconds"), "s"),
         row("camera_seconds", g("camera_seconds"), "s"),
-        row("mean_abs_relative_error", err.mean_relative, "ratio"),
-        row("relative_l1_error", err.relative_l1, "ratio"),
+        row("mare", err.mean_relative, "ratio"),
+        row("relative_l1", err.relative_l1, "ratio"),
         row("rmse", err.rmse, "radiance"),
-    ])
+    ];
+    if b.path_spp > 0 {
+        let name = format!("writeup{}_path{}_b{}.exr", b.size, b.path_spp, b.cache.bounces);
+        let path = cached_reference(dir, &name, b.size, || {
+            let o = RenderOptions { integrator: IntegratorKind::Path, spp: b.path_spp, max_bounces: b.cache.bounces, threads: b.threads, ..Default::default() };
+            render::render(&world, &o).map(|o| o.film).map_err(|e| e.to_string())
+        })?;
+        let e = image_error(&ic.film.pixels, &path.pixels, None);
+        rows.push(row("mare_vs_path", e.mean_relative, "ratio"));
+        rows.push(row("relative_l1_vs_path", e.relative_l1, "ratio"));
+    }
+    Ok(rows)
 }

@@ -68,7 +68,9 @@ pub struct CacheSettings {
     pub hemisphere: Hemisphere,
     /// Gradient terms used at lookup. Default both. Forced to none with a cosine hemisphere.
     pub gradients: Gradients,
-    /// Minimum validity radius a·R_i in pixel footprints (pbrt-v2 `minpixelspacing`). Default 2.5.
+    /// Minimum validity radius a·R_i in pixel footprints (pbrt-v2 `minpixelspacing`). Default 4
+    /// (pbrt-v2: 2.5; on the write-up scene at 512², 2.5 px made 1.5× the records and time at
+    /// the same error against a path-traced reference: gather noise dominates there).
     pub min_pixel_spacing: f32,
     /// Maximum validity radius a·R_i in pixel footprints (pbrt-v2 `maxpixelspacing`). Default 15.
     pub max_pixel_spacing: f32,
@@ -110,7 +112,7 @@ impl Default for CacheSettings {
             gather_rays: 512,
             hemisphere: Hemisphere::Stratified,
             gradients: Gradients::Both,
-            min_pixel_spacing: 2.5,
+            min_pixel_spacing: 4.0,
             max_pixel_spacing: 15.0,
             min_radius: 0.0,
             max_radius: f32::INFINITY,
