@@ -404,3 +404,42 @@ fn settings_merge_scene_parameters_and_flags() {
     let bad = scene_params(vec![("string", "hemisphere", ParamValue::Strings(vec!["spiral".into()]))]);
     assert!(CacheArgs::default().settings(&bad).unwrap_err().contains("spiral"));
 }
+
+#[test]
+fn snapshot_passes_merge_in_canonical_order_for_any_thread_count() {
+    // The row-synchronous order runs each row as a snapshot pass (parallel lookups and gathers,
+    // records merged after the row in pixel order).
+    let dir = tempfile::tempdir().unwrap();
+    let world = small_world();
+    let mut outs = Vec::new();
+    for threads in [1, 2, 3] {
+        let path = dir.path().join(format!("rows{threads}.irc"));
+        let mut opts = ic_options(threads);
+        opts.cache.order = irrgrad::cache::order::OrderKind::Rows;
+        opts.cache.cache_out = Some(path.clone());
+        let out = render(&world, &opts).unwrap();
+        assert_eq!(out.extra["order"], "rows");
+        outs.push((out.film.pixels, std::fs::read(&path).unwrap()));
+    }
+    for o in &outs[1..] {
+        assert!(o.0 == outs[0].0, "images differ between thread counts");
+        assert!(o.1 == outs[0].1, "records differ between thread counts");
+    }
+    // Same scene in scanline order: similar light (both interpolate the same cache physics).
+    let scan = render(&world, &ic_options(2)).unwrap();
+    let (a, b) = (mean(&outs[0].0), mean(&scan.film.pixels));
+    assert!((a - b).abs() < 0.05 * b, "rows {a} vs scanline {b}");
+}
+
+#[test]
+fn every_camera_sample_does_its_own_lookup_and_records_are_shared() {
+    let world = small_world();
+    let one = render(&world, &ic_options(2)).unwrap();
+    let mut opts = ic_options(2);
+    opts.spp = 4;
+    let four = render(&world, &opts).unwrap();
+    let n = |o: &RenderOutput, k: &str| o.extra[k].as_f64().unwrap();
+    let (l1, l4) = (n(&one, "lookups"), n(&four, "lookups"));
+    assert!((l4 / l1 - 4.0).abs() < 0.2, "lookups {l1} at 1 spp, {l4} at 4 spp");
+    assert!(n(&four, "records") < 2.0 * n(&one, "records"), "records are not shared between samples");
+}

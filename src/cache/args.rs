@@ -59,6 +59,9 @@ pub struct CacheArgs {
     /// Diffuse bounces carried by the cached irradiance [scene: bounces; default 1]
     #[arg(long, value_name = "N")]
     pub bounces: Option<u32>,
+    /// Order in which pixels fill the cache [scene: order; default scanline]
+    #[arg(long, value_enum)]
+    pub order: Option<super::order::OrderKind>,
     /// Start from the records in this cache file
     #[arg(long, value_name = "FILE")]
     pub cache_in: Option<PathBuf>,
@@ -133,6 +136,9 @@ impl CacheArgs {
             if let Some(v) = p.string("radius") {
                 s.radius = parse_enum("radius", v)?;
             }
+            if let Some(v) = p.string("order") {
+                s.order = parse_enum("order", v)?;
+            }
             if let Some(v) = p.float("bounces") {
                 s.bounces = positive_integer("bounces", v)?;
             }
@@ -176,6 +182,9 @@ impl CacheArgs {
         }
         if let Some(v) = self.bounces {
             s.bounces = v;
+        }
+        if let Some(v) = self.order {
+            s.order = v;
         }
         s.cache_in = self.cache_in.clone();
         s.cache_out = self.cache_out.clone();

@@ -52,17 +52,39 @@ impl FillOrder for Scanline {
     }
 }
 
+/// Row-synchronous order: one snapshot pass per row, top to bottom. Rows are looked up in
+/// parallel against the records of the rows above; a row's misses are merged after it in
+/// pixel order. (A simple parallel, thread-count-independent order; it exercises the
+/// snapshot machinery the prepass/PSR orders build on.)
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Rows;
+
+impl FillOrder for Rows {
+    fn name(&self) -> &'static str {
+        "rows"
+    }
+    fn passes(&self, width: u32, height: u32) -> Vec<Pass> {
+        (0..height)
+            .map(|y| Pass { pixels: (y * width..(y + 1) * width).collect(), kind: PassKind::Snapshot, shade: true })
+            .collect()
+    }
+}
+
 /// The orders the integrator knows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum OrderKind {
+    /// Lazy scanline order (sequential).
     #[default]
     Scanline,
+    /// One snapshot pass per row (parallel within a row).
+    Rows,
 }
 
 impl OrderKind {
     pub fn order(self) -> Box<dyn FillOrder> {
         match self {
             OrderKind::Scanline => Box::new(Scanline),
+            OrderKind::Rows => Box::new(Rows),
         }
     }
 }
