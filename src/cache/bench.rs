@@ -127,7 +127,7 @@ pub fn same_sample_reference(world: &World, spp: u32, paths: u32, bounces: u32, 
             return direct;
         }
         let frame = Frame::new(hit.normal);
-        let key = hash3(0x5eed_0f_7e5f, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
+        let key = hash3(0x5eed_0f7e_5f00, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
         let mut sum = Vec3::ZERO;
         for k in 0..side * side {
             let mut s = Stream::new(key, k as u64);

@@ -233,7 +233,7 @@ pub fn decode(data: &[u8], path: &str, scene: u64, settings: u64) -> Result<Vec<
         if !finite || (normal.length() - 1.0).abs() > 1e-3 {
             return Err(bad("non-finite values or a non-unit normal"));
         }
-        if !(radius > 0.0 && radius.is_finite()) || raw_radius.is_nan() || !(min_radius <= max_radius) {
+        if !(radius > 0.0 && radius.is_finite()) || raw_radius.is_nan() || min_radius.is_nan() || max_radius.is_nan() || min_radius > max_radius {
             return Err(bad("invalid radius"));
         }
         records.push(super::Record {

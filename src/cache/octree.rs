@@ -58,7 +58,8 @@ impl Octree {
         if inside {
             for _ in 0..MAX_DEPTH {
                 let half = self.nodes[node].size * 0.5;
-                if !(half > influence) {
+                // Descend while the child is larger than the influence (NaN: stay here).
+                if half.partial_cmp(&influence) != Some(std::cmp::Ordering::Greater) {
                     break;
                 }
                 let mid = self.nodes[node].min + Vec3::splat(half);

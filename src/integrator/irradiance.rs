@@ -7,11 +7,13 @@
 //! `incident_radiance(.., bounces − 1, environment_on_miss = true)`, so the cache converges to the
 //! path tracer with `max_bounces = bounces`.
 //!
-//! Work is split in two phases so the sequential part stays small: (1) every camera sample's
-//! hit and direct light, in parallel (they do not depend on the cache); (2) the cache passes of
-//! the fill order ([`crate::cache::order`]): lookups in order, each miss gathering its record
-//! with the strata spread over the thread pool. Every random number comes from a hash of
-//! logical indices, so images and records are the same for any thread count.
+//! Each pass of the fill order ([`crate::cache::order`]) is processed in chunks of pixels:
+//! (1) the chunk's camera hits and direct light, in parallel (they do not depend on the cache);
+//! (2) its lookups — in order for a sequential pass, each miss gathering its record with the
+//! strata split over a spinning helper crew ([`crate::cache::crew`]); in parallel against the
+//! frozen cache for a snapshot pass. Pixels accumulate as they are shaded, so memory is
+//! O(pixels) whatever the samples per pixel. Every random number comes from a hash of logical
+//! indices, so images and records are the same for any thread count.
 use crate::cache::crew::{with_crew, Crew};
 use crate::cache::gather::{self, gather_key, GatherJob, Parallelism};
 use crate::cache::order::PassKind;
@@ -29,7 +31,7 @@ use serde_json::json;
 use std::f32::consts::FRAC_1_PI;
 use std::time::Instant;
 
-/// A camera sample after phase 1.
+/// A camera sample: where it hits and its direct light.
 #[derive(Clone, Copy, Debug)]
 struct CameraHit {
     raster: Vec2,
@@ -44,6 +46,9 @@ struct Shaded {
     irradiance: Vec3,
     records: u32,
 }
+
+/// A snapshot pass's result for one pixel: (pixel, per sample (sample, value, new record), stats).
+type PixelOutcome = (u32, Vec<(u32, Shaded, Option<Record>)>, Stats);
 
 /// Running totals for `RenderOutput::extra`.
 #[derive(Clone, Copy, Debug, Default)]
@@ -146,6 +151,64 @@ pub fn render(world: &World, opts: &RenderOptions) -> Result<RenderOutput, Rende
     pool.install(|| render_in_pool(world, opts, threads))
 }
 
+/// Camera samples traced per chunk of a pass: memory stays O(pixels), not O(samples).
+const CHUNK_SAMPLES: usize = 1 << 20;
+
+/// Per-pixel sums of the shaded samples (already divided by spp).
+#[derive(Clone, Copy, Debug, Default)]
+struct PixelSum {
+    color: Vec3,
+    direct: Vec3,
+    irradiance: Vec3,
+    records: f32,
+}
+
+/// Traces the camera samples of `pixels` in parallel, in order; direct light only if `shade`.
+fn trace_camera(world: &World, pixels: &[u32], spp: u32, shade: bool) -> (Vec<CameraHit>, u64) {
+    let w = world.camera.width();
+    let parts: Vec<(Vec<CameraHit>, u64)> = pixels
+        .par_chunks(64)
+        .map(|chunk| {
+            let mut tracer = world.tracer();
+            let mut out = Vec::with_capacity(chunk.len() * spp as usize);
+            for &pixel in chunk {
+                for s in 0..spp {
+                    let (raster, mut stream) = camera_sample(world, pixel % w, pixel / w, s, spp);
+                    let hit = tracer.intersect(&world.camera.ray(raster), Coherence::Coherent);
+                    let base = match &hit {
+                        None => world.environment,
+                        Some(hit) if shade => hit.emitted + direct_lighting(&mut tracer, hit, &mut stream),
+                        Some(_) => Vec3::ZERO,
+                    };
+                    out.push(CameraHit { raster, hit, base });
+                }
+            }
+            (out, tracer.rays)
+        })
+        .collect();
+    let rays = parts.iter().map(|p| p.1).sum();
+    (parts.into_iter().flat_map(|p| p.0).collect(), rays)
+}
+
+/// Checks that every pixel is inside the image and shaded by exactly one pass.
+fn check_passes(passes: &[crate::cache::order::Pass], w: u32, h: u32, name: &str) -> Result<(), RenderError> {
+    let mut shaded = vec![0u8; (w * h) as usize];
+    for pass in passes {
+        for &p in &pass.pixels {
+            let Some(count) = shaded.get_mut(p as usize) else {
+                return Err(RenderError::Setting(format!("fill order {name} lists pixel {p} outside the image")));
+            };
+            if pass.shade {
+                *count = count.saturating_add(1);
+            }
+        }
+    }
+    match shaded.iter().position(|&c| c != 1) {
+        Some(p) => Err(RenderError::Setting(format!("fill order {name} shades pixel {p} {} times (must be once)", shaded[p]))),
+        None => Ok(()),
+    }
+}
+
 fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result<RenderOutput, RenderError> {
     let settings = &opts.cache;
     let start = Instant::now();
@@ -154,6 +217,9 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
     let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
     let scene_fp = file::world_fingerprint(world, settings);
     let settings_fp = file::settings_fingerprint(settings, world);
+    let order = settings.order.order();
+    let passes = order.passes(w, h);
+    check_passes(&passes, w, h, order.name())?;
 
     let mut cache = match &settings.cache_in {
         Some(path) => {
@@ -164,126 +230,107 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
     };
     let loaded = cache.len();
 
-    // Phase 1: camera hits and direct light, in parallel (independent of the cache).
-    let t_camera = Instant::now();
-    let rows: Vec<(Vec<CameraHit>, u64)> = (0..h)
-        .into_par_iter()
-        .map(|y| {
-            let mut tracer = world.tracer();
-            let mut row = Vec::with_capacity((w * spp) as usize);
-            for x in 0..w {
-                for s in 0..spp {
-                    let (raster, mut stream) = camera_sample(world, x, y, s, spp);
-                    let ray = world.camera.ray(raster);
-                    let hit = tracer.intersect(&ray, Coherence::Coherent);
-                    let base = match &hit {
-                        None => world.environment,
-                        Some(hit) => hit.emitted + direct_lighting(&mut tracer, hit, &mut stream),
-                    };
-                    row.push(CameraHit { raster, hit, base });
-                }
-            }
-            (row, tracer.rays)
-        })
-        .collect();
-    let mut rays: u64 = rows.iter().map(|r| r.1).sum();
-    let samples: Vec<CameraHit> = rows.into_iter().flat_map(|r| r.0).collect();
-    let camera_seconds = t_camera.elapsed().as_secs_f64();
-
-    // Phase 2: the cache passes.
     let ctx = Context { world, settings, diagonal };
     let params = LookupParams::new(settings);
-    let order = settings.order.order();
-    let passes = order.passes(w, h);
-    let mut shaded = vec![Shaded::default(); samples.len()];
+    let mut sums = vec![PixelSum::default(); (w * h) as usize];
     let mut stats = Stats::default();
+    let mut rays = 0u64;
+    let mut camera_seconds = 0.0;
+    let inv_spp = 1.0 / spp as f32;
     let needs_irradiance = |s: &CameraHit| s.hit.filter(|h| h.reflectance != Vec3::ZERO);
+    // Adds one shaded sample to its pixel.
+    let accumulate = |sums: &mut [PixelSum], pixel: u32, s: &CameraHit, sh: Shaded| {
+        let reflected = s.hit.map(|h| h.reflectance * FRAC_1_PI * sh.irradiance).unwrap_or(Vec3::ZERO);
+        let sum = &mut sums[pixel as usize];
+        sum.color += (s.base + reflected) * inv_spp;
+        sum.direct += s.base * inv_spp;
+        sum.irradiance += sh.irradiance * inv_spp;
+        sum.records += sh.records as f32 * inv_spp;
+    };
+    let chunk_pixels = (CHUNK_SAMPLES / spp as usize).max(1);
     let bar = progress_bar(passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64, opts.progress, "irradiance cache");
     for pass in &passes {
-        if let Some(&bad) = pass.pixels.iter().find(|&&p| p >= w * h) {
-            return Err(RenderError::Setting(format!("fill order {} lists pixel {bad} outside the image", order.name())));
-        }
-        match pass.kind {
-            PassKind::Sequential => with_crew(world, threads, |crew| {
-                let mut scratch = LookupScratch::default();
-                for (n, &pixel) in pass.pixels.iter().enumerate() {
-                    for s in 0..spp {
-                        let i = (pixel * spp + s) as usize;
-                        let Some(hit) = needs_irradiance(&samples[i]) else { continue };
-                        let result = match ctx.lookup(&cache, &params, &hit, &mut scratch, &mut stats) {
-                            Some(r) => Shaded { irradiance: r.irradiance, records: r.records },
-                            None => {
-                                let record = ctx.create(&samples[i], &hit, pixel, s, Some(crew), &mut stats);
-                                let e = record.irradiance;
-                                cache.insert(record);
-                                Shaded { irradiance: e, records: 1 }
-                            }
-                        };
-                        if pass.shade {
-                            shaded[i] = result;
-                        }
-                    }
-                    if (n + 1) % w as usize == 0 {
-                        bar.inc(1);
-                    }
-                }
-            }),
-            PassKind::Snapshot => {
-                let snapshot = &cache;
-                let results: Vec<(u32, Vec<(u32, Shaded, Option<Record>)>, Stats)> = pass
-                    .pixels
-                    .par_iter()
-                    .map_init(LookupScratch::default, |scratch, &pixel| {
-                        let mut st = Stats::default();
-                        let mut out = Vec::new();
+        let mut pending = Vec::new();
+        for chunk in pass.pixels.chunks(chunk_pixels) {
+            // Camera hits and direct light of the chunk, in parallel (independent of the cache).
+            let t_camera = Instant::now();
+            let (samples, camera_rays) = trace_camera(world, chunk, spp, pass.shade);
+            rays += camera_rays;
+            camera_seconds += t_camera.elapsed().as_secs_f64();
+            match pass.kind {
+                PassKind::Sequential => with_crew(world, threads, |crew| {
+                    let mut scratch = LookupScratch::default();
+                    for (c, &pixel) in chunk.iter().enumerate() {
                         for s in 0..spp {
-                            let i = (pixel * spp + s) as usize;
-                            let Some(hit) = needs_irradiance(&samples[i]) else { continue };
-                            match ctx.lookup(snapshot, &params, &hit, scratch, &mut st) {
-                                Some(r) => out.push((s, Shaded { irradiance: r.irradiance, records: r.records }, None)),
-                                None => {
-                                    let record = ctx.create(&samples[i], &hit, pixel, s, None, &mut st);
-                                    out.push((s, Shaded { irradiance: record.irradiance, records: 1 }, Some(record)));
-                                }
+                            let sample = &samples[c * spp as usize + s as usize];
+                            let result = match needs_irradiance(sample) {
+                                None => Shaded::default(),
+                                Some(hit) => match ctx.lookup(&cache, &params, &hit, &mut scratch, &mut stats) {
+                                    Some(r) => Shaded { irradiance: r.irradiance, records: r.records },
+                                    None => {
+                                        let record = ctx.create(sample, &hit, pixel, s, Some(crew), &mut stats);
+                                        let e = record.irradiance;
+                                        cache.insert(record);
+                                        Shaded { irradiance: e, records: 1 }
+                                    }
+                                },
+                            };
+                            if pass.shade {
+                                accumulate(&mut sums, pixel, sample, result);
                             }
                         }
-                        (pixel, out, st)
-                    })
-                    .collect();
-                let mut pending = Vec::new();
-                for (pixel, out, st) in results {
-                    stats.add(&st);
-                    for (s, sh, record) in out {
-                        let i = pixel as u64 * spp as u64 + s as u64;
-                        if pass.shade {
-                            shaded[i as usize] = sh;
-                        }
-                        if let Some(r) = record {
-                            pending.push((i, r));
+                    }
+                }),
+                PassKind::Snapshot => {
+                    let snapshot = &cache;
+                    let results: Vec<PixelOutcome> = chunk
+                        .par_iter()
+                        .enumerate()
+                        .map_init(LookupScratch::default, |scratch, (c, &pixel)| {
+                            let mut st = Stats::default();
+                            let mut out = Vec::with_capacity(spp as usize);
+                            for s in 0..spp {
+                                let sample = &samples[c * spp as usize + s as usize];
+                                let outcome = match needs_irradiance(sample) {
+                                    None => (Shaded::default(), None),
+                                    Some(hit) => match ctx.lookup(snapshot, &params, &hit, scratch, &mut st) {
+                                        Some(r) => (Shaded { irradiance: r.irradiance, records: r.records }, None),
+                                        None => {
+                                            let record = ctx.create(sample, &hit, pixel, s, None, &mut st);
+                                            (Shaded { irradiance: record.irradiance, records: 1 }, Some(record))
+                                        }
+                                    },
+                                };
+                                out.push((s, outcome.0, outcome.1));
+                            }
+                            (pixel, out, st)
+                        })
+                        .collect();
+                    for (c, (pixel, out, st)) in results.into_iter().enumerate() {
+                        stats.add(&st);
+                        for (s, sh, record) in out {
+                            if pass.shade {
+                                accumulate(&mut sums, pixel, &samples[c * spp as usize + s as usize], sh);
+                            }
+                            if let Some(r) = record {
+                                pending.push((pixel as u64 * spp as u64 + s as u64, r));
+                            }
                         }
                     }
                 }
-                cache.merge(pending);
-                bar.inc(pass.pixels.len() as u64 / w.max(1) as u64);
             }
+            bar.inc(chunk.len() as u64 / w.max(1) as u64);
         }
+        // Snapshot passes: the pass's new records become visible now, in canonical order.
+        cache.merge(pending);
     }
     bar.finish_and_clear();
     rays += stats.gather_traced;
 
-    // Compose: emitted + direct + ρ/π·E, box filter over the samples.
-    let n = (w * h) as usize;
-    let (mut pixels, mut direct, mut irradiance, mut counts) =
-        (vec![Vec3::ZERO; n], vec![Vec3::ZERO; n], vec![Vec3::ZERO; n], vec![0.0f32; n]);
-    let inv_spp = 1.0 / spp as f32;
-    for (i, (s, sh)) in samples.iter().zip(&shaded).enumerate() {
-        let p = i / spp as usize;
-        let reflected = s.hit.map(|h| h.reflectance * FRAC_1_PI * sh.irradiance).unwrap_or(Vec3::ZERO);
-        pixels[p] += (s.base + reflected) * inv_spp;
-        direct[p] += s.base * inv_spp;
-        irradiance[p] += sh.irradiance * inv_spp;
-        counts[p] += sh.records as f32 * inv_spp;
-    }
+    let pixels = sums.iter().map(|s| s.color).collect();
+    let direct = sums.iter().map(|s| s.direct).collect();
+    let irradiance = sums.iter().map(|s| s.irradiance).collect();
+    let counts = sums.iter().map(|s| s.records).collect();
     let mut film = Film::from_pixels(w, h, pixels);
     if settings.aov {
         film.layers.push(("direct".into(), Aov::Rgb(direct)));
