@@ -443,3 +443,30 @@ fn every_camera_sample_does_its_own_lookup_and_records_are_shared() {
     assert!((l4 / l1 - 4.0).abs() < 0.2, "lookups {l1} at 1 spp, {l4} at 4 spp");
     assert!(n(&four, "records") < 2.0 * n(&one, "records"), "records are not shared between samples");
 }
+
+#[test]
+fn cache_flags_parse_with_clap() {
+    use clap::Parser;
+    #[derive(Parser, Debug)]
+    struct Cli {
+        #[command(flatten)]
+        cache: CacheArgs,
+    }
+    let cli = Cli::try_parse_from([
+        "irrgrad", "--error", "0.2", "--gather-rays", "1024", "--hemisphere", "stratified", "--gradients", "rotation",
+        "--min-pixel-spacing", "1.5", "--max-pixel-spacing", "inf", "--min-radius", "0.01", "--max-radius", "3",
+        "--neighbour-clamp", "off", "--radius", "min-distance", "--bounces", "2", "--order", "rows", "--aov",
+        "--cache-out", "c.irc", "--show-records", "r.png",
+    ])
+    .unwrap();
+    let s = cli.cache.settings(&IntegratorDesc::default()).unwrap();
+    assert_eq!((s.max_error, s.gather_rays, s.gradients, s.bounces), (0.2, 1024, Gradients::Rotation, 2));
+    assert!(s.max_pixel_spacing.is_infinite() && !s.neighbour_clamp && s.aov);
+    assert_eq!(s.radius, irrgrad::cache::RadiusMode::MinDistance);
+    assert_eq!(s.order, irrgrad::cache::order::OrderKind::Rows);
+    assert!(Cli::try_parse_from(["irrgrad", "--hemisphere", "spiral"]).is_err());
+    // The cosine arm turns gradients off and says so.
+    let cos = Cli::try_parse_from(["irrgrad", "--hemisphere", "cosine"]).unwrap().cache.settings(&IntegratorDesc::default()).unwrap();
+    assert_eq!(cos.effective_gradients(), Gradients::None);
+    assert!(cos.warnings[0].contains("cosine"), "{:?}", cos.warnings);
+}
