@@ -125,7 +125,7 @@ impl Context<'_> {
         record
     }
 
-    /// Lookup for one sample; `None` when the sample needs no irradiance (miss, black surface).
+    /// Interpolates the cache at a sample's hit; `None` on a cache miss.
     fn lookup(&self, cache: &Cache, params: &LookupParams, hit: &SurfaceHit, scratch: &mut LookupScratch, stats: &mut Stats) -> Option<crate::cache::Interpolation> {
         let t0 = Instant::now();
         let r = cache.interpolate(hit.position, hit.normal, params, scratch);
