@@ -38,10 +38,8 @@ pub struct RenderRequest {
     pub threads: Option<usize>,
     pub stats: Option<PathBuf>,
     pub quiet: bool,
-    /// Add AOV layers (direct, indirect, ...) to the EXR.
-    pub aov: bool,
-    /// Irradiance-cache settings, already merged with the scene's parameters.
-    pub cache: Option<crate::cache::CacheSettings>,
+    /// Irradiance-cache flags (and `--aov`), merged with the scene's parameters at load time.
+    pub cache: crate::cache::args::CacheArgs,
 }
 
 /// The integrator and bounce count the scene file asks for (pbrt semantics per dialect).
@@ -119,6 +117,13 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, Error> {
     if spp == 0 {
         return Err(Error::Usage("samples per pixel must be at least 1".into()));
     }
+    let mut cache = req.cache.settings(&desc.integrator).map_err(|e| Error::Usage(format!("{}: {e}", req.scene.display())))?;
+    cache.scene_fingerprint = Some(crate::cache::file::scene_fingerprint(&desc));
+    if integrator == IntegratorKind::IrradianceCache && !req.quiet {
+        for w in &cache.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
     let threads = req.threads.unwrap_or(0);
     let exr = req.output.clone().unwrap_or_else(|| default_output(&req.scene, &desc));
     check_writable(&exr)?;
@@ -138,8 +143,8 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, Error> {
         max_bounces: req.max_bounces.unwrap_or(scene_bounces),
         threads,
         progress: !req.quiet,
-        aov: req.aov,
-        cache: req.cache.clone().unwrap_or_default(),
+        aov: cache.aov,
+        cache,
     };
     let output = crate::render::render(&world, &opts)?;
 

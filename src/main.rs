@@ -112,12 +112,11 @@ struct RenderArgs {
     /// Write timings and counters as JSON.
     #[arg(long)]
     stats: Option<PathBuf>,
-    /// Add AOV layers to the EXR: direct, indirect (and the cache's irradiance and record counts).
-    #[arg(long)]
-    aov: bool,
     /// No progress bar, warnings or summary.
     #[arg(long, short)]
     quiet: bool,
+    #[command(flatten)]
+    cache: irrgrad::cache::args::CacheArgs,
 }
 
 #[derive(clap::Args)]
@@ -161,8 +160,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 threads: a.threads,
                 stats: a.stats,
                 quiet: a.quiet,
-                aov: a.aov,
-                cache: None,
+                cache: a.cache,
             };
             app::render(&request)?;
         }
