@@ -101,7 +101,7 @@ pub struct CacheSettings {
     /// Identifies the scene for cache files (see [`file::scene_fingerprint`]); combined with a
     /// fingerprint of the world (bounds, geometry count, lights, environment).
     pub scene_fingerprint: Option<u64>,
-    /// Non-fatal notes about the settings (e.g. gradients turned off); printed once by the render.
+    /// Non-fatal notes about the settings (e.g. gradients turned off), for the caller to print.
     pub warnings: Vec<String>,
 }
 

@@ -143,9 +143,6 @@ pub fn render(world: &World, opts: &RenderOptions) -> Result<RenderOutput, Rende
     if opts.spp == 0 {
         return Err(RenderError::Setting("samples per pixel must be at least 1".into()));
     }
-    for w in &settings.warnings {
-        eprintln!("warning: {w}");
-    }
     let pool = thread_pool(opts.threads)?;
     let threads = pool.current_num_threads();
     pool.install(|| render_in_pool(world, opts, threads))
