@@ -186,6 +186,13 @@ impl Default for BenchSettings {
     }
 }
 
+impl BenchSettings {
+    /// A quick check: 128², 256 reference paths, one timed run.
+    pub fn quick() -> BenchSettings {
+        BenchSettings { size: 128, repeats: 1, reference_paths: 256, ..Default::default() }
+    }
+}
+
 /// Renders with `render` unless `dir/name` holds an EXR of the right size.
 fn cached_reference(dir: Option<&std::path::Path>, name: &str, size: u32, render: impl FnOnce() -> Result<Film, String>) -> Result<Film, String> {
     let path = dir.map(|d| d.join(name));

@@ -3,7 +3,7 @@
 //! In scanline order records are made one at a time, and one gather (≈500 rays) is only about
 //! 100 µs of work: a thread pool's sleep/wake-up per record costs as much as it saves (measured:
 //! rayon fork-join gave no speed-up at 2 threads). The crew's helpers instead wait for work by
-//! spinning on an atomic job counter (yielding after a short spin), so a gather starts on every
+//! spinning on an atomic job counter (yielding after a short spin, napping when idle), so a gather starts on every
 //! thread within a microsecond. Threads take chunks of strata from a shared counter (dynamic
 //! load balance); chunks are put back in stratum order, so results equal a serial gather bit
 //! for bit.
@@ -31,7 +31,8 @@ struct Shared {
     stop: AtomicBool,
 }
 
-/// Spins, then yields, until `ready()`; returns false if `abandon()` first.
+/// Spins, then yields, then naps (after ~1 ms idle, so an idle crew leaves the cores to others),
+/// until `ready()`; returns false if `abandon()` first.
 fn wait(ready: impl Fn() -> bool, abandon: impl Fn() -> bool) -> bool {
     let mut spins = 0u32;
     while !ready() {
@@ -40,10 +41,12 @@ fn wait(ready: impl Fn() -> bool, abandon: impl Fn() -> bool) -> bool {
         }
         if spins < 4096 {
             std::hint::spin_loop();
-            spins += 1;
-        } else {
+        } else if spins < 4096 + 2048 {
             std::thread::yield_now();
+        } else {
+            std::thread::sleep(std::time::Duration::from_micros(50));
         }
+        spins = spins.saturating_add(1);
     }
     true
 }
