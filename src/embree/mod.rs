@@ -393,26 +393,23 @@ fn context(coherence: Coherence) -> sys::RTCIntersectContext {
 }
 
 #[cfg(embree4)]
-fn intersect_arguments(coherence: Coherence) -> sys::RTCIntersectArguments {
-    // Rust copy of the header's inline rtcInitIntersectArguments.
-    let mut args = sys::RTCIntersectArguments::default();
-    args.flags = match coherence {
+fn query_flags(coherence: Coherence) -> sys::RTCRayQueryFlags {
+    match coherence {
         Coherence::Coherent => sys::RTC_RAY_QUERY_FLAG_COHERENT,
         Coherence::Incoherent => sys::RTC_RAY_QUERY_FLAG_INCOHERENT,
-    };
-    args.feature_mask = sys::RTC_FEATURE_FLAG_ALL;
-    args
+    }
+}
+
+#[cfg(embree4)]
+fn intersect_arguments(coherence: Coherence) -> sys::RTCIntersectArguments {
+    // Rust copy of the header's inline rtcInitIntersectArguments.
+    sys::RTCIntersectArguments { flags: query_flags(coherence), feature_mask: sys::RTC_FEATURE_FLAG_ALL, ..Default::default() }
 }
 
 #[cfg(embree4)]
 fn occluded_arguments(coherence: Coherence) -> sys::RTCOccludedArguments {
-    let mut args = sys::RTCOccludedArguments::default();
-    args.flags = match coherence {
-        Coherence::Coherent => sys::RTC_RAY_QUERY_FLAG_COHERENT,
-        Coherence::Incoherent => sys::RTC_RAY_QUERY_FLAG_INCOHERENT,
-    };
-    args.feature_mask = sys::RTC_FEATURE_FLAG_ALL;
-    args
+    // Rust copy of the header's inline rtcInitOccludedArguments.
+    sys::RTCOccludedArguments { flags: query_flags(coherence), feature_mask: sys::RTC_FEATURE_FLAG_ALL, ..Default::default() }
 }
 
 impl Scene {
