@@ -113,6 +113,29 @@ fn spot_falloff(cos_theta: f32, cos_total: f32, cos_start: f32, kind: SpotFallof
     }
 }
 
+/// Samples the cone of directions in which an outward-emitting sphere is seen from outside:
+/// uniform in solid angle, pdf = 1 / (2π (1 − cos θ_max)), so no sample is wasted on the far
+/// side (uniform area sampling would waste half of them).
+fn sample_sphere_cone(receiver: Vec3, center: Vec3, radius: f32, radiance: Vec3, u: Vec2) -> Option<LightSample> {
+    let to_center = center - receiver;
+    let d2 = to_center.length_squared();
+    let d = d2.sqrt();
+    let axis = to_center / d;
+    let sin2_max = (radius * radius / d2).min(1.0);
+    let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+    // 1 − cos θ_max without cancellation for small spheres.
+    let one_minus_cos_max = sin2_max / (1.0 + cos_max);
+    let cos_theta = 1.0 - u.x * one_minus_cos_max;
+    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    let frame = crate::sampler::Frame::new(axis);
+    let direction = frame.to_world(Vec3::new(sin_theta * phi.cos(), sin_theta * phi.sin(), cos_theta));
+    // Nearest intersection of the ray with the sphere: t = d cos θ − √(r² − d² sin² θ).
+    let distance = d * cos_theta - (radius * radius - d2 * sin_theta * sin_theta).max(0.0).sqrt();
+    let solid_angle = 2.0 * PI * one_minus_cos_max;
+    (solid_angle > 0.0).then(|| LightSample { direction, distance, weighted_radiance: radiance * solid_angle })
+}
+
 impl Light {
     /// Samples the light from `receiver`. `None` when it sends no light there.
     pub fn sample(&self, receiver: Vec3, u: Vec2) -> Option<LightSample> {
@@ -133,6 +156,11 @@ impl Light {
             }
             Light::Distant { direction, irradiance } => {
                 Some(LightSample { direction: -*direction, distance: f32::INFINITY, weighted_radiance: *irradiance })
+            }
+            Light::Area(AreaLight { shape: EmitterShape::Sphere { center, radius, inward: false }, radiance, .. })
+                if (*center - receiver).length_squared() > radius * radius * 1.0001 =>
+            {
+                sample_sphere_cone(receiver, *center, *radius, *radiance, u)
             }
             Light::Area(area) => {
                 let (p, n) = area.sample_point(u);

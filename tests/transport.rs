@@ -119,3 +119,59 @@ fn furnace_converges_to_le_over_one_minus_rho() {
     let expected1 = le * (1.0 + rho + rho * rho);
     assert!((mean1 - expected1).abs() < 0.02 * expected1, "1 bounce: {mean1} vs {expected1}");
 }
+
+/// A sphere light of radius r and radiance L seen from distance d straight above the receiver's
+/// normal: E = π L (r/d)² (the sphere is fully above the horizon).
+#[test]
+fn sphere_light_irradiance_is_analytic() {
+    let (r, d, le, albedo) = (0.3f32, 1.7f32, 4.0f32, 0.5f32);
+    let light = irrgrad::scene::Shape {
+        geometry: irrgrad::scene::Geometry::Sphere { center: Vec3::new(0.0, d, 0.0), radius: r, flip_orientation: false },
+        material: 1,
+        emission: Some(AreaEmission { radiance: Vec3::splat(le), two_sided: false }),
+    };
+    let desc = scene(
+        camera(Vec3::new(0.0, 0.5, 3.0), Vec3::ZERO, Vec3::Y, 40.0),
+        (8, 8),
+        &[Vec3::splat(albedo), Vec3::ZERO],
+        vec![shape(floor(5.0), 0, None), light],
+        vec![],
+    );
+    let world = world(&desc);
+    let mut tracer = world.tracer();
+    let hit = tracer.intersect(&Ray::new(Vec3::new(0.0, 0.5, 0.0), -Vec3::Y), irrgrad::embree::Coherence::Incoherent).unwrap();
+    let n = 20_000;
+    let got = (0..n).map(|i| direct_lighting(&mut tracer, &hit, &mut Stream::new(5, i)).x).sum::<f32>() / n as f32;
+    let expected = albedo / PI * PI * le * (r / d) * (r / d);
+    assert!((got - expected).abs() < 0.01 * expected, "{got} vs {expected}");
+}
+
+/// More lights than are sampled one by one: the power-proportional choice stays unbiased.
+#[test]
+fn many_point_lights_sum_up() {
+    let albedo = 0.7;
+    let lights: Vec<LightDesc> = (0..12)
+        .map(|i| LightDesc::Point {
+            position: Vec3::new(-2.0 + 0.4 * i as f32, 1.0 + 0.1 * i as f32, 0.3),
+            intensity: Vec3::splat(0.5 + i as f32),
+        })
+        .collect();
+    assert!(lights.len() > irrgrad::integrator::SAMPLE_ALL_LIGHTS_UP_TO);
+    let desc = scene(camera(Vec3::new(0.0, 3.0, 3.0), Vec3::ZERO, Vec3::Y, 60.0), (8, 8), &[Vec3::splat(albedo)], vec![shape(floor(50.0), 0, None)], lights.clone());
+    let world = world(&desc);
+    let mut tracer = world.tracer();
+    let hit = tracer.intersect(&Ray::new(Vec3::new(0.2, 1.0, 0.1), -Vec3::Y), irrgrad::embree::Coherence::Incoherent).unwrap();
+    let expected: f32 = lights
+        .iter()
+        .map(|l| match l {
+            LightDesc::Point { position, intensity } => {
+                let to = *position - hit.position;
+                albedo / PI * intensity.x * to.normalize().y / to.length_squared()
+            }
+            _ => 0.0,
+        })
+        .sum();
+    let n = 40_000;
+    let got = (0..n).map(|i| direct_lighting(&mut tracer, &hit, &mut Stream::new(8, i)).x).sum::<f32>() / n as f32;
+    assert!((got - expected).abs() < 0.01 * expected, "{got} vs {expected}");
+}

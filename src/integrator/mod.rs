@@ -11,18 +11,40 @@ pub mod path;
 use crate::embree::{Coherence, Ray};
 use crate::sampler::{cosine_hemisphere, Frame, Stream};
 use crate::world::{SurfaceHit, Tracer};
-use glam::Vec3;
+use crate::light::Light;
+use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
-/// Radiance reflected towards the viewer from one next-event sample of the lights:
-/// ρ/π · L_i cos θ / (pdf_ω · P(light)).
+/// Scenes with at most this many lights sample every light at every vertex; larger ones pick
+/// one light in proportion to its power (few lights of very different power, as in Veach's MIS
+/// scene, would otherwise leave the weak ones to rare, heavily weighted samples).
+pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
+
+/// Radiance reflected towards the viewer by next-event estimation: ρ/π · L_i cos θ / pdf,
+/// one sample of every light, or of one light chosen by power (divided by its probability).
 pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let lights = &tracer.world.lights;
+    if lights.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO {
+        let mut sum = Vec3::ZERO;
+        for light in &lights.lights {
+            let u = stream.next2();
+            sum += light_sample_radiance(tracer, hit, light, 1.0, u);
+        }
+        return sum;
+    }
     let (u_pick, u_point) = (stream.next(), stream.next2());
+    match lights.choose(u_pick) {
+        Some((light, probability)) => light_sample_radiance(tracer, hit, light, probability, u_point),
+        None => Vec3::ZERO,
+    }
+}
+
+/// One shadow-tested sample of `light` chosen with `probability`, as reflected radiance.
+fn light_sample_radiance(tracer: &mut Tracer, hit: &SurfaceHit, light: &Light, probability: f32, u: Vec2) -> Vec3 {
     if hit.reflectance == Vec3::ZERO {
         return Vec3::ZERO;
     }
-    let Some((light, probability)) = tracer.world.lights.choose(u_pick) else { return Vec3::ZERO };
-    let Some(sample) = light.sample(hit.position, u_point) else { return Vec3::ZERO };
+    let Some(sample) = light.sample(hit.position, u) else { return Vec3::ZERO };
     let cos = sample.direction.dot(hit.normal);
     if cos <= 0.0 || sample.direction.dot(hit.geometric_normal) <= 0.0 {
         return Vec3::ZERO;
