@@ -27,6 +27,14 @@ enum Command {
     Render(RenderArgs),
     /// Print what a scene contains: shapes, triangles, lights, materials, bounds, warnings.
     Info { scene: PathBuf },
+    /// Write a procedural terrain mesh of about N triangles as binary PLY (for large-mesh tests).
+    Generate {
+        /// Output PLY file.
+        output: PathBuf,
+        /// Approximate triangle count.
+        #[arg(long, default_value_t = 2_000_000)]
+        triangles: usize,
+    },
     /// Print a benchmark table (parse, BVH build, ray throughput, path-tracer samples/s).
     Bench(BenchArgs),
     /// Render every fill order × gradients × error threshold with the irradiance cache, compare
@@ -163,6 +171,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 cache: a.cache,
             };
             app::render(&request)?;
+        }
+        Command::Generate { output, triangles } => {
+            irrgrad::procedural::write_ply(&irrgrad::procedural::terrain(triangles), &output)?;
         }
         Command::Info { scene } => print!("{}", app::info(&scene)?),
         Command::Bench(b) => print!("{}", irrgrad::bench::run(b.quick, b.threads.unwrap_or(0))?),
