@@ -118,5 +118,19 @@ pub fn run(quick: bool, threads: usize) -> Result<String, Error> {
         }
     }
     let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
+
+    // Irradiance cache on the write-up scene: the issue-3 figures (one scanline render) and the
+    // issue-4 fill orders (1 vs `threads` threads, indirect error, snapshot overhead).
+    // References are kept under target/bench-references/.
+    let mut ic = if quick { crate::cache::bench::BenchSettings::quick() } else { crate::cache::bench::BenchSettings::default() };
+    ic.threads = threads;
+    ic.reference_dir = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references"));
+    let ic_rows = crate::cache::bench::irradiance_cache_bench(&ic).map_err(|e| Error::Usage(format!("irradiance-cache bench: {e}")))?;
+    ic.repeats = if quick { 1 } else { 2 };
+    let (orders, overhead) = crate::cache::bench::orders_bench(&ic).map_err(|e| Error::Usage(format!("orders bench: {e}")))?;
+    let order_rows = crate::cache::bench::orders_rows(&orders, &overhead, threads);
+    let scene = format!("writeup.pbrt {}²", ic.size);
+    rows.extend(ic_rows.into_iter().chain(order_rows).map(|(metric, value, unit)| Row { scene: scene.clone(), metric, value, unit }));
+    let _ = write!(notes, "\n{}", crate::cache::bench::orders_markdown(&orders, threads));
     Ok(format!("irrgrad bench ({} threads{})\n{}{}", threads, if quick { ", quick" } else { "" }, table(&rows), notes))
 }

@@ -3,7 +3,8 @@
 //! determinism, and the settings merge.
 use glam::{Vec2, Vec3};
 use irrgrad::cache::args::{CacheArgs, Switch};
-use irrgrad::cache::bench::{image_error, indirect_of, quad, writeup_scene};
+use irrgrad::cache::bench::{indirect_of, quad, writeup_scene};
+use irrgrad::metrics::compare as image_error;
 use irrgrad::cache::gather::{gather, Parallelism};
 use irrgrad::cache::gradients::{irradiance, rotational_gradient, translational_gradient};
 use irrgrad::cache::record::{make_record, Footprint};
@@ -190,7 +191,7 @@ fn mean(v: &[Vec3]) -> f64 {
 #[test]
 fn writeup_scene_gradients_reduce_error_against_the_path_tracer() {
     let size = 96;
-    let world = World::build(&device(), &writeup_scene(size, size), size, size).unwrap();
+    let world = World::build(&device(), &writeup_scene().unwrap(), size, size).unwrap();
     // Same camera samples (1 spp): the reference is the path tracer's transport, converged by
     // 1024 stratified directions per sample; the cache's indirect light is image − direct layer.
     let reference = indirect_reference(&world, 1, 1024);
@@ -212,19 +213,19 @@ fn writeup_scene_gradients_reduce_error_against_the_path_tracer() {
         let sph = image_error(&ind, &reference, Some(&sphere));
         let oth = image_error(&ind, &reference, Some(&rest));
         println!(
-            "gradients {g:?}: records {} | indirect rmse all {:.5} sphere {:.5} elsewhere {:.5} | rel-L1 all {:.4} sphere {:.4} elsewhere {:.4}",
-            out.extra["records"], all.rmse, sph.rmse, oth.rmse, all.relative_l1, sph.relative_l1, oth.relative_l1
+            "gradients {g:?}: records {} | indirect rmse all {:.5} sphere {:.5} elsewhere {:.5} | MARE all {:.4} sphere {:.4} elsewhere {:.4}",
+            out.extra["records"], all.rmse, sph.rmse, oth.rmse, all.mean_abs_rel, sph.mean_abs_rel, oth.mean_abs_rel
         );
         rows.push((g, all, sph, oth));
     }
     let none = rows[0].1;
     let both = rows[3].1;
     assert!(both.rmse < none.rmse, "both {both:?} vs none {none:?}");
-    assert!(both.relative_l1 < none.relative_l1, "both {both:?} vs none {none:?}");
+    assert!(both.mean_abs_rel < none.mean_abs_rel, "both {both:?} vs none {none:?}");
 }
 
 fn small_world() -> World {
-    World::build(&device(), &writeup_scene(40, 40), 40, 40).unwrap()
+    World::build(&device(), &writeup_scene().unwrap(), 40, 40).unwrap()
 }
 
 fn super_render_with(world: &World, f: impl FnOnce(&mut CacheSettings)) -> Result<RenderOutput, String> {
@@ -241,7 +242,7 @@ fn render_with(world: &World, f: impl FnOnce(&mut CacheSettings)) -> Result<Rend
 fn cache_files_round_trip_and_reject_bad_files() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cache.irc");
-    let desc = writeup_scene(40, 40);
+    let desc = writeup_scene().unwrap();
     let world = World::build(&device(), &desc, 40, 40).unwrap();
     // The caller binds files to the scene description (the CLI does the same).
     let fingerprint = Some(file::scene_fingerprint(&desc));
@@ -292,7 +293,7 @@ fn cache_files_round_trip_and_reject_bad_files() {
     let e = render_with(&world, &|c| c.cache_in = Some(bad.clone())).unwrap_err();
     assert!(e.contains("truncated"), "{e}");
     // A different scene: the sphere's radius changed (seen by the description's fingerprint).
-    let other_desc = writeup_scene(40, 40).tap_sphere(0.3);
+    let other_desc = writeup_scene().unwrap().tap_sphere(0.3);
     let other = World::build(&device(), &other_desc, 40, 40).unwrap();
     let other_fp = Some(file::scene_fingerprint(&other_desc));
     let e = super_render_with(&other, |c| {
@@ -407,18 +408,18 @@ fn settings_merge_scene_parameters_and_flags() {
 
 #[test]
 fn snapshot_passes_merge_in_canonical_order_for_any_thread_count() {
-    // The row-synchronous order runs each row as a snapshot pass (parallel lookups and gathers,
-    // records merged after the row in pixel order).
+    // The hierarchical order runs each level as a snapshot pass (parallel lookups and gathers,
+    // records merged after the level in pixel order).
     let dir = tempfile::tempdir().unwrap();
     let world = small_world();
     let mut outs = Vec::new();
     for threads in [1, 2, 3] {
-        let path = dir.path().join(format!("rows{threads}.irc"));
+        let path = dir.path().join(format!("psr{threads}.irc"));
         let mut opts = ic_options(threads);
-        opts.cache.order = irrgrad::cache::order::OrderKind::Rows;
+        opts.cache.order = irrgrad::cache::order::OrderKind::Psr;
         opts.cache.cache_out = Some(path.clone());
         let out = render(&world, &opts).unwrap();
-        assert_eq!(out.extra["order"], "rows");
+        assert_eq!(out.extra["order"], "psr");
         outs.push((out.film.pixels, std::fs::read(&path).unwrap()));
     }
     for o in &outs[1..] {
@@ -428,7 +429,7 @@ fn snapshot_passes_merge_in_canonical_order_for_any_thread_count() {
     // Same scene in scanline order: similar light (both interpolate the same cache physics).
     let scan = render(&world, &ic_options(2)).unwrap();
     let (a, b) = (mean(&outs[0].0), mean(&scan.film.pixels));
-    assert!((a - b).abs() < 0.05 * b, "rows {a} vs scanline {b}");
+    assert!((a - b).abs() < 0.05 * b, "psr {a} vs scanline {b}");
 }
 
 #[test]
@@ -455,7 +456,7 @@ fn cache_flags_parse_with_clap() {
     let cli = Cli::try_parse_from([
         "irrgrad", "--error", "0.2", "--gather-rays", "1024", "--hemisphere", "stratified", "--gradients", "rotation",
         "--min-pixel-spacing", "1.5", "--max-pixel-spacing", "inf", "--min-radius", "0.01", "--max-radius", "3",
-        "--neighbour-clamp", "off", "--radius", "min-distance", "--bounces", "2", "--order", "rows", "--aov",
+        "--neighbour-clamp", "off", "--radius", "min-distance", "--bounces", "2", "--order", "psr", "--aov",
         "--cache-out", "c.irc", "--show-records", "r.png",
     ])
     .unwrap();
@@ -463,7 +464,7 @@ fn cache_flags_parse_with_clap() {
     assert_eq!((s.max_error, s.gather_rays, s.gradients, s.bounces), (0.2, 1024, Gradients::Rotation, 2));
     assert!(s.max_pixel_spacing.is_infinite() && !s.neighbour_clamp && s.aov);
     assert_eq!(s.radius, irrgrad::cache::RadiusMode::MinDistance);
-    assert_eq!(s.order, irrgrad::cache::order::OrderKind::Rows);
+    assert_eq!(s.order, irrgrad::cache::order::OrderKind::Psr);
     assert!(Cli::try_parse_from(["irrgrad", "--hemisphere", "spiral"]).is_err());
     // The cosine arm turns gradients off and says so.
     let cos = Cli::try_parse_from(["irrgrad", "--hemisphere", "cosine"]).unwrap().cache.settings(&IntegratorDesc::default()).unwrap();

@@ -59,9 +59,20 @@ pub struct CacheArgs {
     /// Diffuse bounces carried by the cached irradiance [scene: bounces; default 1]
     #[arg(long, value_name = "N")]
     pub bounces: Option<u32>,
-    /// Order in which pixels fill the cache [scene: order; default scanline]
+    /// Order in which pixels fill the cache; scanline looks up on one thread (its gathers use all
+    /// threads), prepass/psr/random use all threads; all give the same image for any thread count
+    /// [scene: order; default scanline]
     #[arg(long, value_enum)]
     pub order: Option<super::order::OrderKind>,
+    /// Pixel order of the prepass of --order prepass [scene: prepassorder; default coarse-to-fine]
+    #[arg(long, value_enum)]
+    pub prepass_order: Option<super::order::PrepassOrder>,
+    /// Threshold factor of the prepass, a_prepass = factor·a [default 0.75]
+    #[arg(long, value_name = "FACTOR")]
+    pub prepass_error_scale: Option<f32>,
+    /// Do not interpolate: every camera sample gathers its own record (slow; a reference)
+    #[arg(long)]
+    pub no_interpolation: bool,
     /// Start from the records in this cache file
     #[arg(long, value_name = "FILE")]
     pub cache_in: Option<PathBuf>,
@@ -71,7 +82,7 @@ pub struct CacheArgs {
     /// Write a PNG of the image with each record drawn as a red dot
     #[arg(long, value_name = "OUT.png")]
     pub show_records: Option<PathBuf>,
-    /// Add the direct, irradiance and records layers to the EXR
+    /// Add the direct, indirect, irradiance, records and one_sidedness layers to the EXR
     #[arg(long)]
     pub aov: bool,
 }
@@ -139,6 +150,9 @@ impl CacheArgs {
             if let Some(v) = p.string("order") {
                 s.order = parse_enum("order", v)?;
             }
+            if let Some(v) = p.string("prepassorder") {
+                s.prepass_order = parse_enum("prepassorder", v)?;
+            }
             if let Some(v) = p.float("bounces") {
                 s.bounces = positive_integer("bounces", v)?;
             }
@@ -185,6 +199,15 @@ impl CacheArgs {
         }
         if let Some(v) = self.order {
             s.order = v;
+        }
+        if let Some(v) = self.prepass_order {
+            s.prepass_order = v;
+        }
+        if let Some(v) = self.prepass_error_scale {
+            s.prepass_error_scale = v;
+        }
+        if self.no_interpolation {
+            s.interpolate = false;
         }
         s.cache_in = self.cache_in.clone();
         s.cache_out = self.cache_out.clone();

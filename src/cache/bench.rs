@@ -1,21 +1,20 @@
-//! The irradiance-cache benchmark and the write-up test scene built in code.
-//!
-//! The scene mirrors `scenes/writeup.pbrt` (the write-up's published dimensions): an
-//! open-front white box x∈[−1,1], y∈[0,2], z∈[−1,1] (back wall at z = −1), a grey sphere at
-//! (0, 0.4, 0) of radius 0.4, a blocker quad x,z∈[−0.25,0.25] at y = 1.3 hiding the sphere from
-//! the spot light at (0, 1.95, 0) pointing down (I = 20, cone 45°, delta 1°); camera at
-//! (0, 1, 3.88) looking at (0, 1, 0), fov 39.3°, x mirrored as in the file.
+//! The irradiance-cache benchmarks on the write-up scene (`scenes/writeup.pbrt`): the issue-3
+//! figures of one cache render ([`irradiance_cache_bench`]) and the fill-order comparison
+//! ([`orders_bench`]: time at 1 and 2 threads, records, indirect-buffer error, one-sidedness, and
+//! the cost of the snapshot/merge scheme against an unsynchronised shared cache). Errors use
+//! [`crate::metrics::compare`] (per channel; the scene is grey, so it equals luminance there).
+use crate::cache::order::OrderKind;
 use crate::embree::Device;
-use crate::film::Film;
+use crate::film::{Aov, Film};
+use crate::metrics::{compare, ErrorMetrics};
 use crate::render::{self, IntegratorKind, RenderOptions, RenderOutput};
-use crate::scene::{
-    CameraDesc, FilmDesc, Geometry, IntegratorDesc, LightDesc, Material, SceneDescription, Shape, SpotFalloff, TriangleMesh,
-};
+use crate::scene::{SceneDescription, SceneError, TriangleMesh};
 use crate::world::World;
-use glam::{Mat4, Vec3};
+use glam::Vec3;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// A quad p0, p0+e1, p0+e1+e2, p0+e2 as two triangles.
+/// A quad p0, p0+e1, p0+e1+e2, p0+e2 as two triangles (test scenes build receivers with it).
 pub fn quad(p0: Vec3, e1: Vec3, e2: Vec3) -> TriangleMesh {
     TriangleMesh {
         positions: vec![p0, p0 + e1, p0 + e1 + e2, p0 + e2],
@@ -25,86 +24,27 @@ pub fn quad(p0: Vec3, e1: Vec3, e2: Vec3) -> TriangleMesh {
     }
 }
 
-fn material(r: Vec3) -> Material {
-    Material { kind: "matte".into(), reflectance: r }
+/// `scenes/writeup.pbrt`: the write-up's box, grey sphere, blocker and spot light.
+pub fn writeup_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/writeup.pbrt")
 }
 
-fn shape(mesh: TriangleMesh, material: usize) -> Shape {
-    Shape { geometry: Geometry::Triangles(mesh), material, emission: None }
+/// The write-up scene, loaded from [`writeup_path`] (the film size comes from `World::build`).
+pub fn writeup_scene() -> Result<SceneDescription, SceneError> {
+    crate::scene::load(&writeup_path())
 }
 
-/// The write-up scene (`scenes/writeup.pbrt`) at `width` × `height`.
-pub fn writeup_scene(width: u32, height: u32) -> SceneDescription {
-    let (white, grey) = (0, 1);
-    let materials = vec![material(Vec3::splat(0.75)), material(Vec3::splat(0.5))];
-    let shapes = vec![
-        shape(quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0)), white), // floor
-        shape(quad(Vec3::new(-1.0, 2.0, -1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0)), white), // ceiling
-        shape(quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0)), white), // back
-        shape(quad(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 2.0), Vec3::new(0.0, 2.0, 0.0)), white), // left
-        shape(quad(Vec3::new(1.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 2.0), Vec3::new(0.0, 2.0, 0.0)), white),  // right
-        shape(quad(Vec3::new(-0.25, 1.3, -0.25), Vec3::new(0.5, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.5)), white), // blocker
-        Shape { geometry: Geometry::Sphere { center: Vec3::new(0.0, 0.4, 0.0), radius: 0.4, flip_orientation: false }, material: grey, emission: None },
-    ];
-    let camera_from_world = Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0))
-        * crate::transform::look_at(Vec3::new(0.0, 1.0, 3.88), Vec3::new(0.0, 1.0, 0.0), Vec3::Y);
-    SceneDescription {
-        camera: CameraDesc { world_from_camera: camera_from_world.inverse(), fov_degrees: 39.3, screen_window: None },
-        film: FilmDesc { width, height, filename: None },
-        integrator: IntegratorDesc { name: "irradiancecache".into(), ..Default::default() },
-        materials,
-        shapes,
-        lights: vec![LightDesc::Spot {
-            position: Vec3::new(0.0, 1.95, 0.0),
-            direction: Vec3::new(0.0, -1.0, 0.0),
-            intensity: Vec3::splat(20.0),
-            cos_total: 45f32.to_radians().cos(),
-            cos_falloff_start: 44f32.to_radians().cos(),
-            falloff: SpotFalloff::Quartic,
-        }],
-        ..Default::default()
-    }
-}
-
-/// Image-error figures of `image` against `reference`, over pixels, on luminance.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct ImageError {
-    /// mean |x − r| / (r + 0.01).
-    pub mean_relative: f64,
-    /// √mean (x − r)².
-    pub rmse: f64,
-    /// Σ|x − r| / Σ r.
-    pub relative_l1: f64,
-}
-
-fn luminance(c: Vec3) -> f64 {
-    (0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z) as f64
-}
-
-/// Errors of `image` against `reference` over the pixels where `mask` is true (all if `None`).
-pub fn image_error(image: &[Vec3], reference: &[Vec3], mask: Option<&[bool]>) -> ImageError {
-    let (mut rel, mut sq, mut abs, mut sum, mut count) = (0.0, 0.0, 0.0, 0.0, 0usize);
-    for (i, (x, r)) in image.iter().zip(reference).enumerate() {
-        if mask.is_some_and(|m| !m[i]) {
-            continue;
-        }
-        let (x, r) = (luminance(*x), luminance(*r));
-        rel += (x - r).abs() / (r.abs() + 0.01);
-        sq += (x - r) * (x - r);
-        abs += (x - r).abs();
-        sum += r.abs();
-        count += 1;
-    }
-    let c = count.max(1) as f64;
-    ImageError { mean_relative: rel / c, rmse: (sq / c).sqrt(), relative_l1: abs / sum.max(1e-12) }
-}
-
-/// Indirect light of an irradiance-cache render: the image minus its `direct` layer.
-pub fn indirect_of(out: &RenderOutput) -> Option<Vec<Vec3>> {
-    out.film.layers.iter().find(|(n, _)| n == "direct").and_then(|(_, l)| match l {
-        crate::film::Aov::Rgb(d) => Some(out.film.pixels.iter().zip(d).map(|(p, d)| *p - *d).collect()),
+/// A render's RGB layer `name`.
+pub fn rgb_layer<'a>(film: &'a Film, name: &str) -> Option<&'a [Vec3]> {
+    film.layers.iter().find(|(n, _)| n == name).and_then(|(_, l)| match l {
+        Aov::Rgb(v) => Some(v.as_slice()),
         _ => None,
     })
+}
+
+/// The indirect-light buffer (ρ/π·E at the first hit) of a render made with `aov` on.
+pub fn indirect_of(out: &RenderOutput) -> Option<Vec<Vec3>> {
+    rgb_layer(&out.film, "indirect").map(<[Vec3]>::to_vec)
 }
 
 /// A path-traced reference at the same camera samples as a `spp` render: per camera sample,
@@ -113,18 +53,19 @@ pub fn indirect_of(out: &RenderOutput) -> Option<Vec<Vec3>> {
 /// grid, each traced by the path tracer's transport (`incident_radiance`, `bounces − 1` more
 /// bounces, environment on a miss). Converges to `IntegratorKind::Path` with
 /// `max_bounces = bounces` while sharing the cache's camera samples (no pixel-filter mismatch).
+/// The film has the `direct` and `indirect` layers (as `--aov`).
 pub fn same_sample_reference(world: &World, spp: u32, paths: u32, bounces: u32, threads: usize) -> Result<RenderOutput, String> {
     use crate::integrator::{direct_lighting, incident_radiance};
     use crate::sampler::{cosine_hemisphere, hash3, Frame, Stream};
     let opts = RenderOptions { integrator: IntegratorKind::Path, spp, max_bounces: bounces, threads, ..Default::default() };
     let side = (paths as f32).sqrt().ceil().max(1.0) as u32;
-    render::render_pixels(world, &opts, |tracer, raster, stream| {
+    let (mut out, [_, direct, indirect]) = render::render_pixel_layers(world, &opts, |tracer, raster, stream| {
         let Some(hit) = tracer.intersect(&world.camera.ray(raster), crate::embree::Coherence::Coherent) else {
-            return world.environment;
+            return [world.environment, world.environment, Vec3::ZERO];
         };
         let direct = hit.emitted + direct_lighting(tracer, &hit, stream);
         if hit.reflectance == Vec3::ZERO {
-            return direct;
+            return [direct, direct, Vec3::ZERO];
         }
         let frame = Frame::new(hit.normal);
         let key = hash3(0x5eed_0f7e_5f00, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
@@ -141,15 +82,19 @@ pub fn same_sample_reference(world: &World, spp: u32, paths: u32, bounces: u32, 
             sum += incident_radiance(tracer, &ray, bounces.saturating_sub(1), true, &mut s).0;
         }
         // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L per path.
-        direct + hit.reflectance * sum / (side * side) as f32
+        let indirect = hit.reflectance * sum / (side * side) as f32;
+        [direct + indirect, direct, indirect]
     })
-    .map_err(|e| e.to_string())
+    .map_err(|e| e.to_string())?;
+    out.film.layers.push(("direct".into(), Aov::Rgb(direct)));
+    out.film.layers.push(("indirect".into(), Aov::Rgb(indirect)));
+    Ok(out)
 }
 
 /// One benchmark row: (name, value, unit).
-pub type BenchRow = (String, f64, String);
+pub type BenchRow = (String, f64, &'static str);
 
-/// What the irradiance-cache benchmark renders.
+/// What the irradiance-cache benchmarks render.
 #[derive(Clone, Debug)]
 pub struct BenchSettings {
     /// Image side in pixels (square). Default 512.
@@ -168,7 +113,7 @@ pub struct BenchSettings {
     /// Default 0.
     pub path_spp: u32,
     /// Folder where references are kept as EXR between runs (`None`: render every time).
-    pub reference_dir: Option<std::path::PathBuf>,
+    pub reference_dir: Option<PathBuf>,
 }
 
 impl Default for BenchSettings {
@@ -191,10 +136,41 @@ impl BenchSettings {
     pub fn quick() -> BenchSettings {
         BenchSettings { size: 128, repeats: 1, reference_paths: 256, ..Default::default() }
     }
+
+    fn world(&self, device: &Device) -> Result<World, String> {
+        let desc = writeup_scene().map_err(|e| e.to_string())?;
+        World::build(device, &desc, self.size, self.size).map_err(|e| e.to_string())
+    }
+
+    fn options(&self, order: OrderKind, threads: usize) -> RenderOptions {
+        let mut opts =
+            RenderOptions { integrator: IntegratorKind::IrradianceCache, spp: self.spp, max_bounces: self.cache.bounces, threads, ..Default::default() };
+        opts.cache = self.cache.clone();
+        opts.cache.order = order;
+        opts.cache.aov = true;
+        opts
+    }
+
+    /// The same-sample reference (image, indirect buffer), from `reference_dir` when there.
+    pub fn same_sample(&self, world: &World) -> Result<(Vec<Vec3>, Vec<Vec3>), String> {
+        let stem = format!("writeup{}_same{}x{}_b{}", self.size, self.spp, self.reference_paths, self.cache.bounces);
+        let mut rendered = None;
+        let mut get = |which: &str| {
+            cached_reference(self.reference_dir.as_deref(), &format!("{stem}_{which}.exr"), self.size, || {
+                if rendered.is_none() {
+                    rendered = Some(same_sample_reference(world, self.spp, self.reference_paths, self.cache.bounces, self.threads)?.film);
+                }
+                let film = rendered.as_ref().ok_or("no reference")?;
+                let pixels = if which == "image" { film.pixels.clone() } else { rgb_layer(film, which).ok_or("no layer")?.to_vec() };
+                Ok(Film::from_pixels(self.size, self.size, pixels))
+            })
+        };
+        Ok((get("image")?.pixels, get("indirect")?.pixels))
+    }
 }
 
 /// Renders with `render` unless `dir/name` holds an EXR of the right size.
-fn cached_reference(dir: Option<&std::path::Path>, name: &str, size: u32, render: impl FnOnce() -> Result<Film, String>) -> Result<Film, String> {
+fn cached_reference(dir: Option<&Path>, name: &str, size: u32, render: impl FnOnce() -> Result<Film, String>) -> Result<Film, String> {
     let path = dir.map(|d| d.join(name));
     if let Some(f) = path.as_deref().and_then(|p| crate::film::read_exr_rgb(p).ok()).filter(|f| f.width == size && f.height == size) {
         return Ok(f);
@@ -209,37 +185,39 @@ fn cached_reference(dir: Option<&std::path::Path>, name: &str, size: u32, render
     Ok(film)
 }
 
-/// The irradiance-cache benchmark on the write-up scene: times the cache render (fastest of
-/// `repeats`) and compares it with path-traced references. Rows are (name, value, unit):
-/// `total_seconds` (render call, wall), the cache's own stats (records, gather rays and
-/// throughput, lookups), and errors on luminance: `mare` = mean |x − r|/(r + 0.01) and
-/// `relative_l1` = Σ|x − r|/Σr against the same-sample reference (isolates the cache: same
-/// camera samples, same direct light) and, with `path_spp` > 0, against `IntegratorKind::Path`
-/// (`*_vs_path`: also counts the pixel-filter difference of 1 spp against many).
-pub fn irradiance_cache_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, String> {
-    let device = Device::new("").map_err(|e| e.to_string())?;
-    let desc = writeup_scene(b.size, b.size);
-    let world = World::build(&device, &desc, b.size, b.size).map_err(|e| e.to_string())?;
-    let mut opts = RenderOptions { integrator: IntegratorKind::IrradianceCache, spp: b.spp, max_bounces: b.cache.bounces, threads: b.threads, ..Default::default() };
-    opts.cache = b.cache.clone();
+/// The fastest of `repeats` renders: (wall seconds of the render call, its output).
+fn timed(world: &World, opts: &RenderOptions, repeats: u32) -> Result<(f64, RenderOutput), String> {
     let mut best: Option<(f64, RenderOutput)> = None;
-    for _ in 0..b.repeats.max(1) {
+    for _ in 0..repeats.max(1) {
         let t0 = Instant::now();
-        let out = render::render(&world, &opts).map_err(|e| e.to_string())?;
+        let out = render::render(world, opts).map_err(|e| e.to_string())?;
         let t = t0.elapsed().as_secs_f64();
         if best.as_ref().is_none_or(|(bt, _)| t < *bt) {
             best = Some((t, out));
         }
     }
-    let Some((total, ic)) = best else { return Err("no render".into()) };
-    let dir = b.reference_dir.as_deref();
-    let name = format!("writeup{}_same{}x{}_b{}.exr", b.size, b.spp, b.reference_paths, b.cache.bounces);
-    let same = cached_reference(dir, &name, b.size, || {
-        same_sample_reference(&world, b.spp, b.reference_paths, b.cache.bounces, b.threads).map(|o| o.film)
-    })?;
-    let err = image_error(&ic.film.pixels, &same.pixels, None);
-    let g = |k: &str| ic.extra.get(k).and_then(|v| v.as_f64()).unwrap_or(0.0);
-    let row = |n: &str, v: f64, u: &str| (format!("ic/{n}"), v, u.to_string());
+    best.ok_or_else(|| "no render".into())
+}
+
+fn stat(out: &RenderOutput, key: &str) -> f64 {
+    out.extra.get(key).and_then(|v| v.as_f64()).unwrap_or(0.0)
+}
+
+/// The issue-3 benchmark: times one cache render (fastest of `repeats`, order of `b.cache`) and
+/// compares it with path-traced references. Rows: `ic/total_seconds` (render call, wall; target
+/// ≤ 1 s at 512²), the cache's stats (records, gather rays and throughput — target ≥ 3 Mrays/s —,
+/// lookups), and `mare` = mean |x − r|/(r + 0.01) (target ≤ 0.05), `rel_mse`, `rmse` of the
+/// image against the same-sample reference (isolates the cache: same camera samples, same direct
+/// light) and, with `path_spp` > 0, against `IntegratorKind::Path` (`*_vs_path`: also counts
+/// the pixel-filter difference of 1 spp against many).
+pub fn irradiance_cache_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, String> {
+    let device = Device::new("").map_err(|e| e.to_string())?;
+    let world = b.world(&device)?;
+    let (total, ic) = timed(&world, &b.options(b.cache.order, b.threads), b.repeats)?;
+    let (same, _) = b.same_sample(&world)?;
+    let err = compare(&ic.film.pixels, &same, None);
+    let g = |k: &str| stat(&ic, k);
+    let row = |n: &str, v: f64, u: &'static str| (format!("ic/{n}"), v, u);
     let mut rows = vec![
         row("total_seconds", total, "s"),
         row("records", g("records"), "records"),
@@ -251,19 +229,126 @@ pub fn irradiance_cache_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, String
         row("lookup_hit_rate", g("lookup_hit_rate"), "ratio"),
         row("lookup_seconds", g("lookup_seconds"), "s"),
         row("camera_seconds", g("camera_seconds"), "s"),
-        row("mare", err.mean_relative, "ratio"),
-        row("relative_l1", err.relative_l1, "ratio"),
+        row("mare", err.mean_abs_rel, "ratio"),
+        row("rel_mse", err.rel_mse, "ratio"),
         row("rmse", err.rmse, "radiance"),
     ];
     if b.path_spp > 0 {
         let name = format!("writeup{}_path{}_b{}.exr", b.size, b.path_spp, b.cache.bounces);
-        let path = cached_reference(dir, &name, b.size, || {
+        let path = cached_reference(b.reference_dir.as_deref(), &name, b.size, || {
             let o = RenderOptions { integrator: IntegratorKind::Path, spp: b.path_spp, max_bounces: b.cache.bounces, threads: b.threads, ..Default::default() };
             render::render(&world, &o).map(|o| o.film).map_err(|e| e.to_string())
         })?;
-        let e = image_error(&ic.film.pixels, &path.pixels, None);
-        rows.push(row("mare_vs_path", e.mean_relative, "ratio"));
-        rows.push(row("relative_l1_vs_path", e.relative_l1, "ratio"));
+        let e = compare(&ic.film.pixels, &path.pixels, None);
+        rows.push(row("mare_vs_path", e.mean_abs_rel, "ratio"));
+        rows.push(row("rel_mse_vs_path", e.rel_mse, "ratio"));
     }
     Ok(rows)
+}
+
+/// One order's figures in [`orders_bench`].
+#[derive(Clone, Debug)]
+pub struct OrderResult {
+    pub order: OrderKind,
+    pub records: u64,
+    pub gather_rays: u64,
+    pub passes: u64,
+    /// Fastest render at 1 thread and at `BenchSettings::threads`.
+    pub seconds_1: f64,
+    pub seconds_n: f64,
+    /// Indirect buffer (ρ/π·E) against the same-sample reference's.
+    pub indirect: ErrorMetrics,
+    pub mean_one_sidedness: f64,
+    /// Prepass: shading-pass misses and re-shaded pixels.
+    pub shading_misses: u64,
+    pub reshaded_pixels: u64,
+}
+
+/// The fill-order benchmark (§6.3 items 2–3): every user order at 1 and `b.threads` threads,
+/// and the overhead of the snapshot/merge scheme: (psr, shared-psr) and (prepass, shared-prepass)
+/// times at `b.threads`, where the shared arms insert into one locked cache at once (§4.5).
+pub fn orders_bench(b: &BenchSettings) -> Result<(Vec<OrderResult>, Vec<(OrderKind, f64, f64)>), String> {
+    let device = Device::new("").map_err(|e| e.to_string())?;
+    let world = b.world(&device)?;
+    let (_, reference) = b.same_sample(&world)?;
+    let mut results = Vec::new();
+    for order in crate::compare::lists::all_values::<OrderKind>() {
+        let (seconds_1, _) = timed(&world, &b.options(order, 1), b.repeats)?;
+        let (seconds_n, out) = timed(&world, &b.options(order, b.threads), b.repeats)?;
+        let indirect = indirect_of(&out).ok_or("no indirect layer")?;
+        let g = |k: &str| stat(&out, k) as u64;
+        results.push(OrderResult {
+            order,
+            records: g("records"),
+            gather_rays: g("gather_rays"),
+            passes: g("passes"),
+            seconds_1,
+            seconds_n,
+            indirect: compare(&indirect, &reference, None),
+            mean_one_sidedness: stat(&out, "mean_one_sidedness"),
+            shading_misses: g("shading_misses"),
+            reshaded_pixels: g("reshaded_pixels"),
+        });
+    }
+    let mut overhead = Vec::new();
+    for (order, shared) in [(OrderKind::Psr, OrderKind::SharedPsr), (OrderKind::Prepass, OrderKind::SharedPrepass)] {
+        // Interleaved repeats, fastest of each, so both arms see the same machine state.
+        let (mut t_snap, mut t_shared) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..b.repeats.max(1) {
+            t_snap = t_snap.min(timed(&world, &b.options(order, b.threads), 1)?.0);
+            t_shared = t_shared.min(timed(&world, &b.options(shared, b.threads), 1)?.0);
+        }
+        overhead.push((order, t_snap, t_shared));
+    }
+    Ok((results, overhead))
+}
+
+/// [`orders_bench`] as rows `orders/<order>/<metric>` and `orders/<order>/snapshot_overhead`.
+pub fn orders_rows(results: &[OrderResult], overhead: &[(OrderKind, f64, f64)], threads: usize) -> Vec<BenchRow> {
+    let name = |o: OrderKind| crate::compare::lists::value_name(&o);
+    let mut rows = Vec::new();
+    for r in results {
+        let row = |m: &str, v: f64, u: &'static str| (format!("orders/{}/{m}", name(r.order)), v, u);
+        rows.extend([
+            row("seconds_1_thread", r.seconds_1, "s"),
+            row(&format!("seconds_{threads}_threads"), r.seconds_n, "s"),
+            row("speed_up", r.seconds_1 / r.seconds_n, "x"),
+            row("records", r.records as f64, "records"),
+            row("passes", r.passes as f64, "passes"),
+            row("indirect_mare", r.indirect.mean_abs_rel, "ratio"),
+            row("indirect_rel_mse", r.indirect.rel_mse, "ratio"),
+            row("mean_one_sidedness", r.mean_one_sidedness, "ratio"),
+        ]);
+        if r.order == OrderKind::Prepass {
+            rows.push(row("shading_misses", r.shading_misses as f64, "samples"));
+            rows.push(row("reshaded_pixels", r.reshaded_pixels as f64, "pixels"));
+        }
+    }
+    for &(o, snap, shared) in overhead {
+        rows.push((format!("orders/{}/snapshot_seconds", name(o)), snap, "s"));
+        rows.push((format!("orders/{}/shared_cache_seconds", name(o)), shared, "s"));
+        rows.push((format!("orders/{}/snapshot_overhead", name(o)), 100.0 * (snap / shared - 1.0), "%"));
+    }
+    rows
+}
+
+/// [`orders_bench`]'s results as a markdown table (for the README).
+pub fn orders_markdown(results: &[OrderResult], threads: usize) -> String {
+    let mut s = format!(
+        "| order | records | time 1 thread (s) | time {threads} threads (s) | speed-up | indirect MARE | indirect relMSE | mean one-sidedness |\n|---|---|---|---|---|---|---|---|\n"
+    );
+    for r in results {
+        s += &format!(
+            "| {} | {} | {:.3} | {:.3} | {:.2}× | {:.4} | {:.5} | {:.3} |\n",
+            crate::compare::lists::value_name(&r.order),
+            r.records,
+            r.seconds_1,
+            r.seconds_n,
+            r.seconds_1 / r.seconds_n,
+            r.indirect.mean_abs_rel,
+            r.indirect.rel_mse,
+            r.mean_one_sidedness
+        );
+    }
+    s
 }

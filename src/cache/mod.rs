@@ -88,15 +88,25 @@ pub struct CacheSettings {
     pub radius: RadiusMode,
     /// Diffuse bounces the cache's irradiance carries (gather rays see bounces − 1 more). Default 1.
     pub bounces: u32,
-    /// Order in which pixels fill the cache. Default scanline.
+    /// Order in which pixels fill the cache (§4). Default scanline.
     pub order: order::OrderKind,
+    /// Pixel order of the prepass (order prepass only). Default coarse-to-fine.
+    pub prepass_order: order::PrepassOrder,
+    /// Threshold factor of the prepass's lookups (order prepass only): a_prepass = factor·a.
+    /// Default [`order::PREPASS_ERROR_SCALE`] (0.75).
+    pub prepass_error_scale: f32,
+    /// Interpolate between records (default on). Off: every lookup misses and each camera
+    /// sample gathers its own record, used for that sample only — the no-interpolation
+    /// reference of §6.3 item 1, and the setting under which every order gives the same image
+    /// (each sample's value is its own gather, keyed by (pixel, sample), whatever the order).
+    pub interpolate: bool,
     /// Records to start from (a file written with `cache_out`).
     pub cache_in: Option<PathBuf>,
     /// Where to write every record at the end.
     pub cache_out: Option<PathBuf>,
     /// Writes the image with each record drawn as a dot.
     pub show_records: Option<PathBuf>,
-    /// Adds the `direct`, `irradiance` and `records` layers to the film.
+    /// Adds the `direct`, `indirect`, `irradiance`, `records` and `one_sidedness` layers to the film.
     pub aov: bool,
     /// Identifies the scene for cache files (see [`file::scene_fingerprint`]); combined with a
     /// fingerprint of the world (bounds, geometry count, lights, environment).
@@ -122,6 +132,9 @@ impl Default for CacheSettings {
             radius: RadiusMode::Harmonic,
             bounces: 1,
             order: order::OrderKind::Scanline,
+            prepass_order: order::PrepassOrder::CoarseToFine,
+            prepass_error_scale: order::PREPASS_ERROR_SCALE,
+            interpolate: true,
             cache_in: None,
             cache_out: None,
             show_records: None,
@@ -153,10 +166,19 @@ impl CacheSettings {
         if r0.is_nan() || r1.is_nan() || r0 < 0.0 || r1 <= 0.0 || r0 > r1 || r0.is_infinite() {
             return Err(format!("record radius must satisfy 0 <= min <= max, max > 0; got {r0}, {r1}"));
         }
+        let f = self.prepass_error_scale;
+        if !(f > 0.0 && f <= 4.0) {
+            return Err(format!("prepass error scale must be in (0, 4], got {f}"));
+        }
         if self.bounces < 1 || self.bounces > 64 {
             return Err(format!("bounces must be in 1..=64, got {}", self.bounces));
         }
         Ok(())
+    }
+
+    /// The fill order these settings select ([`order::OrderKind::with_prepass`]).
+    pub fn fill_order(&self) -> Box<dyn order::FillOrder> {
+        self.order.with_prepass(self.prepass_order, self.prepass_error_scale)
     }
 
     /// The gradient terms actually used (none with a cosine hemisphere).
@@ -198,6 +220,11 @@ pub struct Interpolation {
     pub irradiance: Vec3,
     /// Records that contributed (weight > 1/a).
     pub records: u32,
+    /// One-sidedness of the contributing records (§6.3 item 4, unit-vector form):
+    /// |Σ w_i t_i| / Σ w_i with t_i the unit direction from the lookup point to record i projected
+    /// onto the tangent plane; 0 = records surround the point (interpolation), 1 = all on one side
+    /// (extrapolation). 0 when the point is exactly at a record.
+    pub one_sidedness: f32,
 }
 
 /// What the interpolation needs from the settings, copied once.
@@ -207,12 +234,25 @@ pub struct LookupParams {
     pub rotation: bool,
     pub translation: bool,
     pub gradient_cap: bool,
+    /// `false`: every lookup misses ([`CacheSettings::interpolate`]).
+    pub interpolate: bool,
 }
 
 impl LookupParams {
     pub fn new(s: &CacheSettings) -> LookupParams {
         let g = s.effective_gradients();
-        LookupParams { max_error: s.max_error, rotation: g.rotation(), translation: g.translation(), gradient_cap: s.gradient_cap }
+        LookupParams {
+            max_error: s.max_error,
+            rotation: g.rotation(),
+            translation: g.translation(),
+            gradient_cap: s.gradient_cap,
+            interpolate: s.interpolate,
+        }
+    }
+
+    /// The same lookup with the threshold scaled by `factor` (a stricter prepass, §4.3).
+    pub fn scaled(&self, factor: f32) -> LookupParams {
+        LookupParams { max_error: self.max_error * factor, ..*self }
     }
 }
 
@@ -330,6 +370,9 @@ impl Cache {
     pub fn interpolate(&self, p: Vec3, n: Vec3, params: &LookupParams, scratch: &mut LookupScratch) -> Option<Interpolation> {
         let a = params.max_error;
         scratch.contributions.clear();
+        if !params.interpolate {
+            return None;
+        }
         let records = &self.records;
         let reach = &self.reach;
         let contributions = &mut scratch.contributions;
@@ -371,13 +414,16 @@ impl Cache {
         contributions.sort_unstable_by_key(|c| c.0);
         let count = contributions.len() as u32;
         if let Some(exact) = contributions.iter().find(|c| c.1.is_infinite()) {
-            return Some(Interpolation { irradiance: records[exact.0 as usize].irradiance, records: count });
+            return Some(Interpolation { irradiance: records[exact.0 as usize].irradiance, records: count, one_sidedness: 0.0 });
         }
-        let (mut sw, mut se) = (0.0f32, Vec3::ZERO);
-        for &(_, w, e) in contributions.iter() {
+        let (mut sw, mut se, mut st) = (0.0f32, Vec3::ZERO, Vec3::ZERO);
+        for &(id, w, e) in contributions.iter() {
             sw += w;
             se += w * e;
+            // §6.3 item 4: unit tangent-plane direction to the record.
+            let d = records[id as usize].position - p;
+            st += w * (d - n * d.dot(n)).normalize_or_zero();
         }
-        Some(Interpolation { irradiance: se / sw, records: count })
+        Some(Interpolation { irradiance: se / sw, records: count, one_sidedness: (st.length() / sw).min(1.0) })
     }
 }

@@ -1,4 +1,4 @@
-//! The order in which camera samples fill and read the cache (§4).
+//! The order in which camera samples fill and read the cache (§4 of `irradiance-caching.md`).
 //!
 //! An order is a list of [`Pass`]es over pixel indices (y·width + x). Each pass says how new
 //! records become visible:
@@ -6,29 +6,51 @@
 //!   every miss inserts its record at once, so later samples see it (classic lazy scanline; one
 //!   thread for lookups, the gathers themselves are parallel).
 //! - [`PassKind::Snapshot`]: the cache is frozen for the pass (a `&Cache` shared by all threads),
-//!   samples are processed in parallel, each miss makes a pending record, and after the pass the
-//!   pending records are merged in canonical (pixel, sample) order ([`super::Cache::merge`]), so
-//!   the result does not depend on thread count (§4.4, §4.6).
+//!   samples are processed in parallel, each miss makes a pending record (used for its own
+//!   sample), and after the pass the pending records are merged in canonical order, key
+//!   pixel·spp + sample ([`super::Cache::merge`]; neighbour clamping happens there), so the result
+//!   does not depend on thread count (§4.4, §4.6).
+//! - [`PassKind::Reshade`]: a snapshot pass; after its merge, every sample of the pass is looked
+//!   up again in the merged cache and the samples whose value changed (the misses' neighbours)
+//!   are re-shaded, so the pass's pixels are exactly what the final cache gives (the prepass's
+//!   shading pass, §4.4 "Prepass flavour"; one iteration: a re-shade cannot miss).
+//! - [`PassKind::Shared`]: benchmark arm only (hidden orders): all threads look up and insert into
+//!   one cache behind a `RwLock` at once, no pass barrier — the unsynchronised design of
+//!   pbrt-v2 / Mitsuba (§4.5). Not deterministic.
 //!
-//! `shade` says whether a pass produces the pixels' values (a prepass only creates records).
-//! Every pixel must be shaded by exactly one pass (the last shading pass that lists it wins).
-//! To add an order: implement [`FillOrder`] and add an [`OrderKind`] variant.
+//! `shade` says whether a pass produces the pixels' values (a prepass only creates records);
+//! `error_scale` multiplies the threshold a for the pass's lookups (a stricter prepass, §4.3).
+//! Every pixel must be shaded by exactly one pass. To add an order: implement [`FillOrder`] and
+//! add an [`OrderKind`] variant.
+use crate::sampler::permute;
 
 /// How new records of a pass become visible (see the module doc).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PassKind {
     Sequential,
     Snapshot,
+    Reshade,
+    Shared,
 }
 
 /// One pass over a set of pixels.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Pass {
-    /// Pixel indices y·width + x, in processing order (Sequential) or any order (Snapshot).
+    /// Pixel indices y·width + x, in processing order (Sequential, Shared) or raster order
+    /// (snapshot kinds: the order is irrelevant there, raster keeps the merge canonical).
     pub pixels: Vec<u32>,
     pub kind: PassKind,
     /// Whether this pass's lookups give the pixels' final values.
     pub shade: bool,
+    /// Factor on the error threshold a of this pass's lookups (1 except in a prepass).
+    pub error_scale: f32,
+}
+
+impl Pass {
+    /// A pass with `error_scale` 1.
+    pub fn new(pixels: Vec<u32>, kind: PassKind, shade: bool) -> Pass {
+        Pass { pixels, kind, shade, error_scale: 1.0 }
+    }
 }
 
 /// A cache-filling order.
@@ -48,43 +70,203 @@ impl FillOrder for Scanline {
         "scanline"
     }
     fn passes(&self, width: u32, height: u32) -> Vec<Pass> {
-        vec![Pass { pixels: (0..width * height).collect(), kind: PassKind::Sequential, shade: true }]
+        vec![Pass::new((0..width * height).collect(), PassKind::Sequential, true)]
     }
 }
 
-/// Row-synchronous order: one snapshot pass per row, top to bottom. Rows are looked up in
-/// parallel against the records of the rows above; a row's misses are merged after it in
-/// pixel order. (A simple parallel, thread-count-independent order; it exercises the
-/// snapshot machinery the prepass/PSR orders build on.)
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Rows;
+/// Base stride S of the hierarchical order: the coarse lattice is every 16th pixel in x and y
+/// (§4.4 suggests 16–32 ≈ the record spacing; the default `max_pixel_spacing` is 15 px).
+pub const PSR_STRIDE: u32 = 16;
 
-impl FillOrder for Rows {
+/// The hierarchical coarse-to-fine levels of §4.4 (diamond–square / ICPS progression): the
+/// lattice {x ≡ 0, y ≡ 0 (mod S)}, then for s = S/2 … 1 the centres {x ≡ s, y ≡ s (mod 2s)} and
+/// the edges {x ≡ s, y ≡ 0} ∪ {x ≡ 0, y ≡ s (mod 2s)}: 1 + 2·log2 S pixel sets in raster order,
+/// each pixel of any image size in exactly one. `stride` must be a power of two.
+pub fn hierarchical_levels(width: u32, height: u32, stride: u32) -> Vec<Vec<u32>> {
+    assert!(stride.is_power_of_two(), "stride must be a power of two");
+    let select = |f: &dyn Fn(u32, u32) -> bool| -> Vec<u32> {
+        (0..height).flat_map(|y| (0..width).map(move |x| (x, y))).filter(|&(x, y)| f(x, y)).map(|(x, y)| y * width + x).collect()
+    };
+    let mut levels = vec![select(&|x, y| x % stride == 0 && y % stride == 0)];
+    let mut s = stride / 2;
+    while s >= 1 {
+        let m = 2 * s;
+        levels.push(select(&|x, y| x % m == s && y % m == s));
+        levels.push(select(&|x, y| (x % m == s && y % m == 0) || (x % m == 0 && y % m == s)));
+        s /= 2;
+    }
+    levels.retain(|l| !l.is_empty());
+    levels
+}
+
+/// Hierarchical pass-synchronous order (§4.4, PSR/ICPS-like): one snapshot pass per level of
+/// [`hierarchical_levels`] with stride [`PSR_STRIDE`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Psr;
+
+impl FillOrder for Psr {
     fn name(&self) -> &'static str {
-        "rows"
+        "psr"
     }
     fn passes(&self, width: u32, height: u32) -> Vec<Pass> {
-        (0..height)
-            .map(|y| Pass { pixels: (y * width..(y + 1) * width).collect(), kind: PassKind::Snapshot, shade: true })
-            .collect()
+        hierarchical_levels(width, height, PSR_STRIDE).into_iter().map(|p| Pass::new(p, PassKind::Snapshot, true)).collect()
     }
 }
 
-/// The orders the integrator knows.
+/// Seed of the random order's permutation ([`crate::sampler::permute`]).
+pub const RANDOM_SEED: u32 = 0x1c0f_fee5;
+/// Pixels per snapshot batch of the random order.
+pub const RANDOM_BATCH: usize = 256;
+
+/// The pixels in a seeded random permutation, cut into batches of [`RANDOM_BATCH`], each batch
+/// sorted to raster order (its merge order).
+fn random_batches(width: u32, height: u32) -> Vec<Vec<u32>> {
+    let n = width * height;
+    let order: Vec<u32> = (0..n).map(|i| permute(i, n, RANDOM_SEED)).collect();
+    order
+        .chunks(RANDOM_BATCH)
+        .map(|c| {
+            let mut c = c.to_vec();
+            c.sort_unstable();
+            c
+        })
+        .collect()
+}
+
+/// Uniform random order (§4.3, §4.4 "Random-permutation order"): a seeded permutation of the
+/// pixels processed in snapshot batches of [`RANDOM_BATCH`] pixels.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Random;
+
+impl FillOrder for Random {
+    fn name(&self) -> &'static str {
+        "random"
+    }
+    fn passes(&self, width: u32, height: u32) -> Vec<Pass> {
+        random_batches(width, height).into_iter().map(|p| Pass::new(p, PassKind::Snapshot, true)).collect()
+    }
+}
+
+/// The pixel order of the prepass (`--prepass-order`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum PrepassOrder {
+    /// The hierarchical levels of the psr order.
+    #[default]
+    CoarseToFine,
+    /// One snapshot pass per row, top to bottom.
+    Scanline,
+    /// The random order's batches.
+    Random,
+}
+
+/// Threshold factor of the prepass: a_prepass = 0.75·a (§4.4; pbrt-v2 uses 1/1.5 on its weight
+/// threshold). Measured on the write-up scene at 128², a = 0.1: 0.75 left 2 % of the shading
+/// pass's samples to miss (tests/orders.rs prints the figures).
+pub const PREPASS_ERROR_SCALE: f32 = 0.75;
+
+/// Prepass then shade (§4.3, §4.4 "Prepass flavour"): cache-filling passes over every pixel in
+/// `order` (no shading, lookups at `error_scale`·a), then one [`PassKind::Reshade`] pass over
+/// the whole image at a. Each pixel is visited twice (once per phase) and shaded once.
+#[derive(Clone, Copy, Debug)]
+pub struct Prepass {
+    pub order: PrepassOrder,
+    pub error_scale: f32,
+}
+
+impl Default for Prepass {
+    fn default() -> Self {
+        Prepass { order: PrepassOrder::CoarseToFine, error_scale: PREPASS_ERROR_SCALE }
+    }
+}
+
+impl FillOrder for Prepass {
+    fn name(&self) -> &'static str {
+        "prepass"
+    }
+    fn passes(&self, width: u32, height: u32) -> Vec<Pass> {
+        let sets = match self.order {
+            PrepassOrder::CoarseToFine => hierarchical_levels(width, height, PSR_STRIDE),
+            PrepassOrder::Scanline => (0..height).map(|y| (y * width..(y + 1) * width).collect()).collect(),
+            PrepassOrder::Random => random_batches(width, height),
+        };
+        let mut passes: Vec<Pass> =
+            sets.into_iter().map(|p| Pass { pixels: p, kind: PassKind::Snapshot, shade: false, error_scale: self.error_scale }).collect();
+        passes.push(Pass::new((0..width * height).collect(), PassKind::Reshade, true));
+        passes
+    }
+}
+
+/// Benchmark arm: the psr order's pixel sequence as one [`PassKind::Shared`] pass (threads take
+/// pixels in that sequence and insert records into one locked cache at once).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SharedPsr;
+
+impl FillOrder for SharedPsr {
+    fn name(&self) -> &'static str {
+        "shared-psr"
+    }
+    fn passes(&self, width: u32, height: u32) -> Vec<Pass> {
+        vec![Pass::new(hierarchical_levels(width, height, PSR_STRIDE).concat(), PassKind::Shared, true)]
+    }
+}
+
+/// Benchmark arm: the prepass order with its prepass as one [`PassKind::Shared`] pass.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SharedPrepass(pub Prepass);
+
+impl FillOrder for SharedPrepass {
+    fn name(&self) -> &'static str {
+        "shared-prepass"
+    }
+    fn passes(&self, width: u32, height: u32) -> Vec<Pass> {
+        let mut passes = self.0.passes(width, height);
+        let last = passes.pop();
+        let pixels = passes.into_iter().flat_map(|p| p.pixels).collect();
+        let pre = Pass { pixels, kind: PassKind::Shared, shade: false, error_scale: self.0.error_scale };
+        std::iter::once(pre).chain(last).collect()
+    }
+}
+
+/// The orders the integrator knows (`--order`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum OrderKind {
-    /// Lazy scanline order (sequential).
+    /// Lazy scanline (the write-up's order): sequential, each miss's record is visible at once;
+    /// lookups run on one thread (gathers use all threads); deterministic.
     #[default]
     Scanline,
-    /// One snapshot pass per row (parallel within a row).
-    Rows,
+    /// Cache-filling prepass at 0.75·a (pixel order: --prepass-order), then a parallel shading
+    /// pass with the cache frozen; misses are gathered, merged and re-shaded; deterministic.
+    Prepass,
+    /// Hierarchical coarse-to-fine (stride 16 lattice, then centres and edges down to 1), one
+    /// parallel snapshot pass per level, records merged in pixel order; deterministic.
+    Psr,
+    /// Seeded random permutation in parallel snapshot batches of 256 pixels; deterministic.
+    Random,
+    /// Benchmark arm: psr's sequence on one shared locked cache (not deterministic).
+    #[value(skip)]
+    SharedPsr,
+    /// Benchmark arm: prepass with its prepass on one shared locked cache (not deterministic).
+    #[value(skip)]
+    SharedPrepass,
 }
 
 impl OrderKind {
+    /// The order with its default parameters.
     pub fn order(self) -> Box<dyn FillOrder> {
+        self.with_prepass(PrepassOrder::default(), PREPASS_ERROR_SCALE)
+    }
+
+    /// The order; `prepass` and `error_scale` are the prepass's pixel order and threshold factor
+    /// (prepass orders only).
+    pub fn with_prepass(self, prepass: PrepassOrder, error_scale: f32) -> Box<dyn FillOrder> {
+        let pre = Prepass { order: prepass, error_scale };
         match self {
             OrderKind::Scanline => Box::new(Scanline),
-            OrderKind::Rows => Box::new(Rows),
+            OrderKind::Prepass => Box::new(pre),
+            OrderKind::Psr => Box::new(Psr),
+            OrderKind::Random => Box::new(Random),
+            OrderKind::SharedPsr => Box::new(SharedPsr),
+            OrderKind::SharedPrepass => Box::new(SharedPrepass(pre)),
         }
     }
 }

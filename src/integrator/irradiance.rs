@@ -29,6 +29,8 @@ use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use serde_json::json;
 use std::f32::consts::FRAC_1_PI;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::RwLock;
 use std::time::Instant;
 
 /// A camera sample: where it hits and its direct light.
@@ -41,10 +43,22 @@ struct CameraHit {
 }
 
 /// The per-sample outcome of the cache passes.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct Shaded {
     irradiance: Vec3,
     records: u32,
+    /// One-sidedness of the contributing records (`None`: no record of the cache contributed:
+    /// no irradiance needed, or a miss using its own new record).
+    one_sided: Option<f32>,
+}
+
+impl Shaded {
+    fn from_lookup(r: crate::cache::Interpolation) -> Shaded {
+        Shaded { irradiance: r.irradiance, records: r.records, one_sided: Some(r.one_sidedness) }
+    }
+    fn own(record: &Record) -> Shaded {
+        Shaded { irradiance: record.irradiance, records: 1, one_sided: None }
+    }
 }
 
 /// A snapshot pass's result for one pixel: (pixel, per sample (sample, value, new record), stats).
@@ -156,8 +170,28 @@ const CHUNK_SAMPLES: usize = 1 << 20;
 struct PixelSum {
     color: Vec3,
     direct: Vec3,
+    /// ρ/π·E at the first hit: the counterpart of the path tracer's `indirect` AOV.
+    indirect: Vec3,
     irradiance: Vec3,
     records: f32,
+    /// Sum and count of the samples' one-sidedness (samples with ≥ 1 contributing record).
+    one_sided: f32,
+    one_sided_samples: u32,
+}
+
+impl PixelSum {
+    /// Adds (`w` = 1/spp) or removes (`w` = −1/spp) a sample's interpolated part.
+    fn add(&mut self, reflectance: Vec3, sh: &Shaded, w: f32) {
+        let reflected = reflectance * FRAC_1_PI * sh.irradiance * w;
+        self.color += reflected;
+        self.indirect += reflected;
+        self.irradiance += sh.irradiance * w;
+        self.records += sh.records as f32 * w;
+        if let Some(o) = sh.one_sided {
+            self.one_sided += o * w.signum();
+            self.one_sided_samples = self.one_sided_samples.wrapping_add_signed(w.signum() as i32);
+        }
+    }
 }
 
 /// Traces the camera samples of `pixels` in parallel, in order; direct light only if `shade`.
@@ -214,7 +248,7 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
     let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
     let scene_fp = file::world_fingerprint(world, settings);
     let settings_fp = file::settings_fingerprint(settings, world);
-    let order = settings.order.order();
+    let order = settings.fill_order();
     let passes = order.passes(w, h);
     check_passes(&passes, w, h, order.name())?;
 
@@ -228,7 +262,7 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
     let loaded = cache.len();
 
     let ctx = Context { world, settings, diagonal };
-    let params = LookupParams::new(settings);
+    let base_params = LookupParams::new(settings);
     let mut sums = vec![PixelSum::default(); (w * h) as usize];
     let mut stats = Stats::default();
     let mut rays = 0u64;
@@ -237,17 +271,21 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
     let needs_irradiance = |s: &CameraHit| s.hit.filter(|h| h.reflectance != Vec3::ZERO);
     // Adds one shaded sample to its pixel.
     let accumulate = |sums: &mut [PixelSum], pixel: u32, s: &CameraHit, sh: Shaded| {
-        let reflected = s.hit.map(|h| h.reflectance * FRAC_1_PI * sh.irradiance).unwrap_or(Vec3::ZERO);
         let sum = &mut sums[pixel as usize];
-        sum.color += (s.base + reflected) * inv_spp;
+        sum.color += s.base * inv_spp;
         sum.direct += s.base * inv_spp;
-        sum.irradiance += sh.irradiance * inv_spp;
-        sum.records += sh.records as f32 * inv_spp;
+        sum.add(s.hit.map_or(Vec3::ZERO, |h| h.reflectance), &sh, inv_spp);
     };
     let chunk_pixels = (CHUNK_SAMPLES / spp as usize).max(1);
     let bar = progress_bar(passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64, opts.progress, "irradiance cache");
+    let mut per_pass = Vec::with_capacity(passes.len());
+    let (mut prepass_visits, mut shading_visits, mut reshaded_pixels, mut shading_misses) = (0u64, 0u64, 0u64, 0u64);
     for pass in &passes {
+        let params = base_params.scaled(pass.error_scale);
+        let (len_before, gathers_before) = (cache.len(), stats.gathers);
         let mut pending = Vec::new();
+        // Reshade passes: every sample needing irradiance, to look up again after the merge.
+        let mut revisit: Vec<(u32, SurfaceHit, Shaded)> = Vec::new();
         for chunk in pass.pixels.chunks(chunk_pixels) {
             // Camera hits and direct light of the chunk, in parallel (independent of the cache).
             let t_camera = Instant::now();
@@ -263,12 +301,12 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                             let result = match needs_irradiance(sample) {
                                 None => Shaded::default(),
                                 Some(hit) => match ctx.lookup(&cache, &params, &hit, &mut scratch, &mut stats) {
-                                    Some(r) => Shaded { irradiance: r.irradiance, records: r.records },
+                                    Some(r) => Shaded::from_lookup(r),
                                     None => {
                                         let record = ctx.create(sample, &hit, pixel, s, Some(crew), &mut stats);
-                                        let e = record.irradiance;
+                                        let sh = Shaded::own(&record);
                                         cache.insert(record);
-                                        Shaded { irradiance: e, records: 1 }
+                                        sh
                                     }
                                 },
                             };
@@ -278,7 +316,7 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                         }
                     }
                 }),
-                PassKind::Snapshot => {
+                PassKind::Snapshot | PassKind::Reshade => {
                     let snapshot = &cache;
                     let results: Vec<PixelOutcome> = chunk
                         .par_iter()
@@ -291,10 +329,10 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                                 let outcome = match needs_irradiance(sample) {
                                     None => (Shaded::default(), None),
                                     Some(hit) => match ctx.lookup(snapshot, &params, &hit, scratch, &mut st) {
-                                        Some(r) => (Shaded { irradiance: r.irradiance, records: r.records }, None),
+                                        Some(r) => (Shaded::from_lookup(r), None),
                                         None => {
                                             let record = ctx.create(sample, &hit, pixel, s, None, &mut st);
-                                            (Shaded { irradiance: record.irradiance, records: 1 }, Some(record))
+                                            (Shaded::own(&record), Some(record))
                                         }
                                     },
                                 };
@@ -306,8 +344,12 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                     for (c, (pixel, out, st)) in results.into_iter().enumerate() {
                         stats.add(&st);
                         for (s, sh, record) in out {
+                            let sample = &samples[c * spp as usize + s as usize];
                             if pass.shade {
-                                accumulate(&mut sums, pixel, &samples[c * spp as usize + s as usize], sh);
+                                accumulate(&mut sums, pixel, sample, sh);
+                            }
+                            if let (PassKind::Reshade, Some(hit)) = (pass.kind, needs_irradiance(sample)) {
+                                revisit.push((pixel, hit, sh));
                             }
                             if let Some(r) = record {
                                 pending.push((pixel as u64 * spp as u64 + s as u64, r));
@@ -315,24 +357,54 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                         }
                     }
                 }
+                PassKind::Shared => {
+                    let shared = std::sync::RwLock::new(std::mem::replace(&mut cache, Cache::new(world.bounds, settings.max_error, settings.neighbour_clamp)));
+                    let (results, st) = shared_pass(&ctx, &shared, &params, chunk, &samples, spp, &needs_irradiance);
+                    cache = shared.into_inner().unwrap_or_else(|e| e.into_inner());
+                    stats.add(&st);
+                    for (i, sh) in results {
+                        if pass.shade {
+                            accumulate(&mut sums, chunk[i / spp as usize], &samples[i], sh);
+                        }
+                    }
+                }
             }
             bar.inc(chunk.len() as u64 / w.max(1) as u64);
         }
         // Snapshot passes: the pass's new records become visible now, in canonical order.
+        let misses = pending.len() as u64;
         cache.merge(pending);
+        if pass.kind == PassKind::Reshade {
+            shading_misses += misses;
+            if misses > 0 {
+                reshaded_pixels += reshade(&ctx, &cache, &base_params, &revisit, &mut sums, inv_spp, &mut stats);
+            }
+        }
+        if pass.shade {
+            shading_visits += pass.pixels.len() as u64;
+        } else {
+            prepass_visits += pass.pixels.len() as u64;
+        }
+        per_pass.push(json!({ "pixels": pass.pixels.len(), "shade": pass.shade, "gathers": stats.gathers - gathers_before, "records": cache.len() - len_before }));
     }
     bar.finish_and_clear();
     rays += stats.gather_traced;
 
     let pixels = sums.iter().map(|s| s.color).collect();
     let direct = sums.iter().map(|s| s.direct).collect();
+    let indirect = sums.iter().map(|s| s.indirect).collect();
     let irradiance = sums.iter().map(|s| s.irradiance).collect();
     let counts = sums.iter().map(|s| s.records).collect();
+    let one_sided: Vec<f32> = sums.iter().map(|s| if s.one_sided_samples > 0 { s.one_sided / s.one_sided_samples as f32 } else { 0.0 }).collect();
+    let covered = sums.iter().filter(|s| s.one_sided_samples > 0).count();
+    let mean_one_sidedness = if covered > 0 { one_sided.iter().map(|&v| v as f64).sum::<f64>() / covered as f64 } else { 0.0 };
     let mut film = Film::from_pixels(w, h, pixels);
     if settings.aov {
         film.layers.push(("direct".into(), Aov::Rgb(direct)));
+        film.layers.push(("indirect".into(), Aov::Rgb(indirect)));
         film.layers.push(("irradiance".into(), Aov::Rgb(irradiance)));
         film.layers.push(("records".into(), Aov::Scalar(counts)));
+        film.layers.push(("one_sidedness".into(), Aov::Scalar(one_sided)));
     }
     let seconds = start.elapsed().as_secs_f64();
 
@@ -347,6 +419,17 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
     let mut extra = serde_json::Map::new();
     let created = cache.len() - loaded;
     extra.insert("order".into(), json!(order.name()));
+    if settings.order == crate::cache::order::OrderKind::Prepass {
+        extra.insert("prepass_order".into(), json!(format!("{:?}", settings.prepass_order)));
+    }
+    extra.insert("interpolate".into(), json!(settings.interpolate));
+    extra.insert("passes".into(), json!(passes.len()));
+    extra.insert("records_per_pass".into(), serde_json::Value::Array(per_pass));
+    extra.insert("prepass_visits".into(), json!(prepass_visits));
+    extra.insert("shading_visits".into(), json!(shading_visits));
+    extra.insert("shading_misses".into(), json!(shading_misses));
+    extra.insert("reshaded_pixels".into(), json!(reshaded_pixels));
+    extra.insert("mean_one_sidedness".into(), json!(mean_one_sidedness));
     extra.insert("records".into(), json!(cache.len()));
     extra.insert("records_created".into(), json!(created));
     extra.insert("records_loaded".into(), json!(loaded));
@@ -368,6 +451,92 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
     let mean_radius = if cache.is_empty() { 0.0 } else { cache.records().iter().map(|r| r.radius as f64).sum::<f64>() / cache.len() as f64 };
     extra.insert("mean_record_radius".into(), json!(mean_radius));
     Ok(RenderOutput { film, rays, seconds, threads, extra })
+}
+
+/// Pixels a thread claims at a time in a [`PassKind::Shared`] pass.
+const SHARED_BLOCK: usize = 16;
+
+/// The benchmark arm [`PassKind::Shared`] (§4.5, pbrt-v2's reader–writer lock): threads claim
+/// pixels of `chunk` in list order and look up in / insert into one locked cache at once.
+/// Not deterministic. Returns (index into `samples`, value) per sample, and the stats.
+fn shared_pass(
+    ctx: &Context,
+    shared: &RwLock<Cache>,
+    params: &LookupParams,
+    chunk: &[u32],
+    samples: &[CameraHit],
+    spp: u32,
+    needs_irradiance: &(dyn Fn(&CameraHit) -> Option<SurfaceHit> + Sync),
+) -> (Vec<(usize, Shaded)>, Stats) {
+    let next = AtomicUsize::new(0);
+    let parts: Vec<(Vec<(usize, Shaded)>, Stats)> = rayon::broadcast(|_| {
+        let (mut out, mut st, mut scratch) = (Vec::new(), Stats::default(), LookupScratch::default());
+        loop {
+            let start = next.fetch_add(SHARED_BLOCK, Ordering::Relaxed);
+            if start >= chunk.len() {
+                break (out, st);
+            }
+            for (c, &pixel) in chunk.iter().enumerate().skip(start).take(SHARED_BLOCK) {
+                for s in 0..spp {
+                    let i = c * spp as usize + s as usize;
+                    let sh = match needs_irradiance(&samples[i]) {
+                        None => Shaded::default(),
+                        Some(hit) => {
+                            let found = ctx.lookup(&shared.read().unwrap_or_else(|e| e.into_inner()), params, &hit, &mut scratch, &mut st);
+                            match found {
+                                Some(r) => Shaded::from_lookup(r),
+                                None => {
+                                    let record = ctx.create(&samples[i], &hit, pixel, s, None, &mut st);
+                                    let sh = Shaded::own(&record);
+                                    shared.write().unwrap_or_else(|e| e.into_inner()).insert(record);
+                                    sh
+                                }
+                            }
+                        }
+                    };
+                    out.push((i, sh));
+                }
+            }
+        }
+    });
+    let mut stats = Stats::default();
+    let mut all = Vec::new();
+    for (out, st) in parts {
+        stats.add(&st);
+        all.extend(out);
+    }
+    all.sort_unstable_by_key(|p| p.0);
+    (all, stats)
+}
+
+/// After a [`PassKind::Reshade`] pass's merge: looks its samples (pixel, hit, value) up again in
+/// the merged cache, in parallel, and replaces the values that changed, in sample order (so the
+/// sums are the same for any thread count). Returns the number of pixels re-shaded.
+fn reshade(ctx: &Context, cache: &Cache, params: &LookupParams, revisit: &[(u32, SurfaceHit, Shaded)], sums: &mut [PixelSum], inv_spp: f32, stats: &mut Stats) -> u64 {
+    let again: Vec<(Option<Shaded>, Stats)> = revisit
+        .par_iter()
+        .map_init(LookupScratch::default, |scratch, (_, hit, _)| {
+            let mut st = Stats::default();
+            (ctx.lookup(cache, params, hit, scratch, &mut st).map(Shaded::from_lookup), st)
+        })
+        .collect();
+    let (mut last, mut count) = (None, 0);
+    for ((pixel, hit, old), (new, st)) in revisit.iter().zip(again) {
+        stats.add(&st);
+        match new {
+            Some(new) if new != *old => {
+                let sum = &mut sums[*pixel as usize];
+                sum.add(hit.reflectance, old, -inv_spp);
+                sum.add(hit.reflectance, &new, inv_spp);
+                if last != Some(*pixel) {
+                    count += 1;
+                    last = Some(*pixel);
+                }
+            }
+            _ => {}
+        }
+    }
+    count
 }
 
 /// The image as 8-bit sRGB (clamped, as `Film::write_png`) with each record's projected

@@ -1,0 +1,201 @@
+//! The cache-filling orders (issue 4, §4 of irradiance-caching.md): pixel coverage of every
+//! order, the integrator's shading count, equal images without interpolation, thread-count
+//! determinism, and the measured error of each order on the write-up scene (§6.3).
+use irrgrad::cache::bench::{indirect_of, writeup_scene, BenchSettings};
+use irrgrad::cache::order::{hierarchical_levels, OrderKind, PassKind, PrepassOrder, PSR_STRIDE};
+use irrgrad::embree::Device;
+use irrgrad::film::Aov;
+use irrgrad::metrics::compare;
+use irrgrad::render::{render, IntegratorKind, RenderOptions, RenderOutput};
+use irrgrad::world::World;
+use std::path::Path;
+
+fn world(w: u32, h: u32) -> World {
+    World::build(&Device::new("").unwrap(), &writeup_scene().unwrap(), w, h).unwrap()
+}
+
+/// The user orders (what `--order` accepts) with each prepass order.
+fn user_orders() -> Vec<(OrderKind, PrepassOrder)> {
+    let mut v = Vec::new();
+    for &o in <OrderKind as clap::ValueEnum>::value_variants() {
+        if o == OrderKind::Prepass {
+            v.extend(<PrepassOrder as clap::ValueEnum>::value_variants().iter().map(|&p| (o, p)));
+        } else {
+            v.push((o, PrepassOrder::default()));
+        }
+    }
+    v
+}
+
+fn render_order(world: &World, order: OrderKind, prepass: PrepassOrder, threads: usize, f: impl Fn(&mut RenderOptions)) -> RenderOutput {
+    let mut opts = RenderOptions { integrator: IntegratorKind::IrradianceCache, spp: 1, max_bounces: 1, threads, ..Default::default() };
+    opts.cache.order = order;
+    opts.cache.prepass_order = prepass;
+    opts.cache.aov = true;
+    f(&mut opts);
+    render(world, &opts).unwrap()
+}
+
+#[test]
+fn every_order_visits_each_pixel_exactly_once_for_shading() {
+    let mut all = user_orders();
+    all.push((OrderKind::SharedPsr, PrepassOrder::default()));
+    all.push((OrderKind::SharedPrepass, PrepassOrder::default()));
+    for (w, h) in [(1, 1), (37, 23), (64, 64), (16, 1), (3, 50), (130, 17)] {
+        for &(kind, pre) in &all {
+            let passes = kind.with_prepass(pre, 0.75).passes(w, h);
+            let (mut shaded, mut filled) = (vec![0u32; (w * h) as usize], vec![0u32; (w * h) as usize]);
+            for p in &passes {
+                for &i in &p.pixels {
+                    let counts = if p.shade { &mut shaded } else { &mut filled };
+                    counts[i as usize] += 1;
+                }
+                if matches!(p.kind, PassKind::Snapshot | PassKind::Reshade) {
+                    assert!(p.pixels.windows(2).all(|w| w[0] < w[1]), "{kind:?}: snapshot pass not in raster order");
+                }
+            }
+            assert!(shaded.iter().all(|&c| c == 1), "{kind:?} {pre:?} {w}x{h}: a pixel is not shaded exactly once");
+            // The prepass visits every pixel once more before shading; other orders never.
+            let prepass = matches!(kind, OrderKind::Prepass | OrderKind::SharedPrepass);
+            assert!(filled.iter().all(|&c| c == prepass as u32), "{kind:?} {pre:?} {w}x{h}: prepass visits");
+        }
+    }
+    // The hierarchy has 1 + 2·log2 S levels when the image is large enough; the lattice first.
+    let levels = hierarchical_levels(64, 64, PSR_STRIDE);
+    assert_eq!(levels.len(), 1 + 2 * PSR_STRIDE.trailing_zeros() as usize);
+    assert_eq!(levels[0], vec![0, 16, 32, 48, 1024, 1040, 1056, 1072, 2048, 2064, 2080, 2096, 3072, 3088, 3104, 3120]);
+    assert_eq!(levels[1].len(), 16, "centres of the stride-16 cells");
+    assert_eq!(levels.last().unwrap().len(), 64 * 64 / 2, "the finest edges are half the pixels");
+}
+
+#[test]
+fn the_integrator_shades_each_pixel_once() {
+    let (w, h) = (37, 23);
+    let world = world(w, h);
+    for (order, pre) in user_orders() {
+        let out = render_order(&world, order, pre, 2, |o| o.cache.gather_rays = 64);
+        let n = |k: &str| out.extra[k].as_u64().unwrap();
+        assert_eq!(n("shading_visits"), (w * h) as u64, "{order:?}");
+        assert_eq!(n("prepass_visits"), if order == OrderKind::Prepass { (w * h) as u64 } else { 0 }, "{order:?}");
+        assert_eq!(out.extra["records_per_pass"].as_array().unwrap().len() as u64, n("passes"));
+    }
+}
+
+fn layer<'a>(out: &'a RenderOutput, name: &str) -> &'a Aov {
+    &out.film.layers.iter().find(|(n, _)| n == name).unwrap_or_else(|| panic!("no layer {name}")).1
+}
+
+#[test]
+fn without_interpolation_every_order_gives_the_same_image() {
+    // Every sample gathers its own record (keyed by pixel and sample) and uses only it, so the
+    // order cannot matter: images are bit-identical.
+    let world = world(37, 23);
+    let off = |o: &mut RenderOptions| {
+        o.cache.interpolate = false;
+        o.cache.gather_rays = 64;
+        o.spp = 2;
+    };
+    let base = render_order(&world, OrderKind::Scanline, PrepassOrder::default(), 2, off);
+    assert_eq!(base.extra["lookup_hit_rate"].as_f64().unwrap(), 0.0);
+    for (order, pre) in user_orders() {
+        let out = render_order(&world, order, pre, 2, off);
+        assert!(out.film.pixels == base.film.pixels, "{order:?} {pre:?}: image differs");
+        assert!(layer(&out, "indirect") == layer(&base, "indirect"), "{order:?} {pre:?}: indirect differs");
+    }
+    // With interpolation the orders do differ (the test above can fail).
+    let psr = render_order(&world, OrderKind::Psr, PrepassOrder::default(), 2, |o| o.cache.gather_rays = 64);
+    let scan = render_order(&world, OrderKind::Scanline, PrepassOrder::default(), 2, |o| o.cache.gather_rays = 64);
+    assert!(psr.film.pixels != scan.film.pixels);
+}
+
+#[test]
+fn parallel_orders_do_not_depend_on_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let world = world(48, 40);
+    // The last case: a laxer prepass (1.25·a) makes the shading pass miss and re-shade.
+    let orders = user_orders().into_iter().filter(|(o, _)| *o != OrderKind::Scanline).map(|(o, p)| (o, p, 0.75));
+    for (order, pre, scale) in orders.chain([(OrderKind::Prepass, PrepassOrder::CoarseToFine, 1.25)]) {
+        let mut outs = Vec::new();
+        for threads in [1, 2, 7] {
+            let path = dir.path().join(format!("{order:?}{pre:?}{scale}{threads}.irc"));
+            let out = render_order(&world, order, pre, threads, |o| {
+                o.cache.gather_rays = 128;
+                o.cache.prepass_error_scale = scale;
+                o.cache.cache_out = Some(path.clone());
+            });
+            if scale > 1.0 {
+                assert!(out.extra["reshaded_pixels"].as_u64().unwrap() > 0, "no pixel re-shaded");
+            }
+            assert_eq!(out.threads, threads);
+            outs.push((out.film, std::fs::read(&path).unwrap(), out.extra["records"].clone()));
+        }
+        for o in &outs[1..] {
+            assert!(o.0 == outs[0].0, "{order:?} {pre:?}: images (or layers) differ between thread counts");
+            assert!(o.1 == outs[0].1, "{order:?} {pre:?}: record lists differ between thread counts");
+        }
+        assert!(outs[0].2.as_u64().unwrap() > 0);
+    }
+}
+
+/// §6.3: each order at equal settings on the write-up scene at 128², indirect buffer against
+/// the same-sample reference (1024 bounce rays per camera sample; cached under target/).
+#[test]
+fn orders_on_the_writeup_scene() {
+    let size = 128;
+    let world = world(size, size);
+    let bench = BenchSettings {
+        size,
+        reference_paths: 1024,
+        reference_dir: Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references")),
+        ..Default::default()
+    };
+    let (_, reference) = bench.same_sample(&world).unwrap();
+    let mut rows = Vec::new();
+    eprintln!("order            records  passes  seconds  indirect MARE  relMSE    one-sidedness  shading misses  re-shaded px");
+    for (order, pre) in user_orders() {
+        let out = render_order(&world, order, pre, 2, |_| {});
+        let e = compare(&indirect_of(&out).unwrap(), &reference, None);
+        let n = |k: &str| out.extra[k].as_f64().unwrap();
+        let name = if order == OrderKind::Prepass { format!("prepass/{pre:?}") } else { format!("{order:?}") };
+        eprintln!(
+            "{name:<16} {:>7} {:>7} {:>8.3} {:>14.4} {:>9.5} {:>13.3} {:>15} {:>13}",
+            n("records"),
+            n("passes"),
+            out.seconds,
+            e.mean_abs_rel,
+            e.rel_mse,
+            n("mean_one_sidedness"),
+            n("shading_misses"),
+            n("reshaded_pixels")
+        );
+        rows.push((order, pre, e, n("records"), n("mean_one_sidedness"), n("shading_misses") / n("lookups")));
+    }
+    // The prepass threshold factor (a_prepass = f·a): records against shading-pass misses.
+    eprintln!("prepass factor   records  shading misses (of lookups)  re-shaded px  indirect MARE  seconds");
+    for f in [0.5, 0.75, 0.9, 1.0, 1.25] {
+        let out = render_order(&world, OrderKind::Prepass, PrepassOrder::CoarseToFine, 2, |o| o.cache.prepass_error_scale = f);
+        let n = |k: &str| out.extra[k].as_f64().unwrap();
+        let e = compare(&indirect_of(&out).unwrap(), &reference, None);
+        eprintln!(
+            "{f:<16} {:>7} {:>8} ({:.4}) {:>17} {:>14.4} {:>8.3}",
+            n("records"),
+            n("shading_misses"),
+            n("shading_misses") / (size * size) as f64,
+            n("reshaded_pixels"),
+            e.mean_abs_rel,
+            out.seconds
+        );
+    }
+    let get = |o: OrderKind| rows.iter().find(|r| r.0 == o && r.1 == PrepassOrder::default()).unwrap();
+    let (scan, psr, pre, rnd) = (get(OrderKind::Scanline), get(OrderKind::Psr), get(OrderKind::Prepass), get(OrderKind::Random));
+    // Coarse-to-fine orders interpolate between records on several sides (§4.4): lower
+    // one-sidedness than scanline's extrapolation from above and the left.
+    assert!(psr.4 < scan.4, "psr one-sidedness {} vs scanline {}", psr.4, scan.4);
+    assert!(pre.4 < scan.4, "prepass one-sidedness {} vs scanline {}", pre.4, scan.4);
+    assert!(rnd.4 < scan.4, "random one-sidedness {} vs scanline {}", rnd.4, scan.4);
+    // The stricter prepass leaves few misses to the shading pass.
+    assert!(pre.5 < 0.05, "prepass: {:.3} of the shading lookups missed", pre.5);
+    for r in &rows {
+        assert!(r.2.mean_abs_rel < 0.2, "{:?}: indirect MARE {}", r.0, r.2.mean_abs_rel);
+    }
+}
