@@ -88,7 +88,7 @@ fn record(p: Vec3, n: Vec3, e: f32, radius: f32) -> Record {
 }
 
 fn params(a: f32, g: Gradients) -> LookupParams {
-    LookupParams { max_error: a, rotation: g.rotation(), translation: g.translation(), gradient_cap: true }
+    LookupParams { max_error: a, rotation: g.rotation(), translation: g.translation(), gradient_cap: true, interpolate: true }
 }
 
 #[test]
