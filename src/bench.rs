@@ -131,6 +131,7 @@ pub fn run(quick: bool, threads: usize) -> Result<String, Error> {
     let order_rows = crate::cache::bench::orders_rows(&orders, &overhead, threads);
     let scene = format!("writeup.pbrt {}²", ic.size);
     rows.extend(ic_rows.into_iter().chain(order_rows).map(|(metric, value, unit)| Row { scene: scene.clone(), metric, value, unit }));
-    let _ = write!(notes, "\n{}", crate::cache::bench::orders_markdown(&orders, threads));
+    notes.push('\n');
+    notes.push_str(&crate::cache::bench::orders_markdown(&orders, threads));
     Ok(format!("irrgrad bench ({} threads{})\n{}{}", threads, if quick { ", quick" } else { "" }, table(&rows), notes))
 }

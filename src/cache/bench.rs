@@ -246,6 +246,9 @@ pub fn irradiance_cache_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, String
     Ok(rows)
 }
 
+/// (order, seconds with snapshot passes, seconds of its shared-cache arm) at the same threads.
+pub type Overhead = (OrderKind, f64, f64);
+
 /// One order's figures in [`orders_bench`].
 #[derive(Clone, Debug)]
 pub struct OrderResult {
@@ -267,7 +270,7 @@ pub struct OrderResult {
 /// The fill-order benchmark (§6.3 items 2–3): every user order at 1 and `b.threads` threads,
 /// and the overhead of the snapshot/merge scheme: (psr, shared-psr) and (prepass, shared-prepass)
 /// times at `b.threads`, where the shared arms insert into one locked cache at once (§4.5).
-pub fn orders_bench(b: &BenchSettings) -> Result<(Vec<OrderResult>, Vec<(OrderKind, f64, f64)>), String> {
+pub fn orders_bench(b: &BenchSettings) -> Result<(Vec<OrderResult>, Vec<Overhead>), String> {
     let device = Device::new("").map_err(|e| e.to_string())?;
     let world = b.world(&device)?;
     let (_, reference) = b.same_sample(&world)?;
@@ -304,7 +307,7 @@ pub fn orders_bench(b: &BenchSettings) -> Result<(Vec<OrderResult>, Vec<(OrderKi
 }
 
 /// [`orders_bench`] as rows `orders/<order>/<metric>` and `orders/<order>/snapshot_overhead`.
-pub fn orders_rows(results: &[OrderResult], overhead: &[(OrderKind, f64, f64)], threads: usize) -> Vec<BenchRow> {
+pub fn orders_rows(results: &[OrderResult], overhead: &[Overhead], threads: usize) -> Vec<BenchRow> {
     let name = |o: OrderKind| crate::compare::lists::value_name(&o);
     let mut rows = Vec::new();
     for r in results {

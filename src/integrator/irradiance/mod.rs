@@ -12,8 +12,19 @@
 //! (2) its lookups — in order for a sequential pass, each miss gathering its record with the
 //! strata split over a spinning helper crew ([`crate::cache::crew`]); in parallel against the
 //! frozen cache for a snapshot pass. Pixels accumulate as they are shaded, so memory is
-//! O(pixels) whatever the samples per pixel. Every random number comes from a hash of logical
-//! indices, so images and records are the same for any thread count.
+//! O(pixels) whatever the samples per pixel. A reshade pass (the prepass's shading pass) then
+//! looks its samples up again after its merge and re-shades those that changed; a shared pass
+//! (benchmark arm only) inserts into one locked cache at once. Every random number comes from a
+//! hash of logical indices, so images and records are the same for any thread count (except the
+//! shared arm).
+//!
+//! With `aov`, the film gets `direct`, `indirect` (ρ/π·E at the first hit: the path tracer's
+//! `indirect` AOV, since here the environment arrives through E), `irradiance`, `records` and
+//! `one_sidedness` (per pixel, the mean over its samples with ≥ 1 contributing cache record of
+//! [`crate::cache::Interpolation::one_sidedness`], §6.3 item 4; 0 where none). Stats add
+//! `mean_one_sidedness` (over pixels with such samples), `passes`, `records_per_pass` (per pass:
+//! pixels, shade, gathers, records added), `prepass_visits`, `shading_visits`,
+//! `shading_misses` and `reshaded_pixels`.
 use crate::cache::crew::{with_crew, Crew};
 use crate::cache::gather::{self, gather_key, GatherJob, Parallelism};
 use crate::cache::order::PassKind;
@@ -29,9 +40,10 @@ use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use serde_json::json;
 use std::f32::consts::FRAC_1_PI;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::RwLock;
 use std::time::Instant;
+
+mod passes;
+use passes::{reshade, shared_pass};
 
 /// A camera sample: where it hits and its direct light.
 #[derive(Clone, Copy, Debug)]
@@ -451,92 +463,6 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
     let mean_radius = if cache.is_empty() { 0.0 } else { cache.records().iter().map(|r| r.radius as f64).sum::<f64>() / cache.len() as f64 };
     extra.insert("mean_record_radius".into(), json!(mean_radius));
     Ok(RenderOutput { film, rays, seconds, threads, extra })
-}
-
-/// Pixels a thread claims at a time in a [`PassKind::Shared`] pass.
-const SHARED_BLOCK: usize = 16;
-
-/// The benchmark arm [`PassKind::Shared`] (§4.5, pbrt-v2's reader–writer lock): threads claim
-/// pixels of `chunk` in list order and look up in / insert into one locked cache at once.
-/// Not deterministic. Returns (index into `samples`, value) per sample, and the stats.
-fn shared_pass(
-    ctx: &Context,
-    shared: &RwLock<Cache>,
-    params: &LookupParams,
-    chunk: &[u32],
-    samples: &[CameraHit],
-    spp: u32,
-    needs_irradiance: &(dyn Fn(&CameraHit) -> Option<SurfaceHit> + Sync),
-) -> (Vec<(usize, Shaded)>, Stats) {
-    let next = AtomicUsize::new(0);
-    let parts: Vec<(Vec<(usize, Shaded)>, Stats)> = rayon::broadcast(|_| {
-        let (mut out, mut st, mut scratch) = (Vec::new(), Stats::default(), LookupScratch::default());
-        loop {
-            let start = next.fetch_add(SHARED_BLOCK, Ordering::Relaxed);
-            if start >= chunk.len() {
-                break (out, st);
-            }
-            for (c, &pixel) in chunk.iter().enumerate().skip(start).take(SHARED_BLOCK) {
-                for s in 0..spp {
-                    let i = c * spp as usize + s as usize;
-                    let sh = match needs_irradiance(&samples[i]) {
-                        None => Shaded::default(),
-                        Some(hit) => {
-                            let found = ctx.lookup(&shared.read().unwrap_or_else(|e| e.into_inner()), params, &hit, &mut scratch, &mut st);
-                            match found {
-                                Some(r) => Shaded::from_lookup(r),
-                                None => {
-                                    let record = ctx.create(&samples[i], &hit, pixel, s, None, &mut st);
-                                    let sh = Shaded::own(&record);
-                                    shared.write().unwrap_or_else(|e| e.into_inner()).insert(record);
-                                    sh
-                                }
-                            }
-                        }
-                    };
-                    out.push((i, sh));
-                }
-            }
-        }
-    });
-    let mut stats = Stats::default();
-    let mut all = Vec::new();
-    for (out, st) in parts {
-        stats.add(&st);
-        all.extend(out);
-    }
-    all.sort_unstable_by_key(|p| p.0);
-    (all, stats)
-}
-
-/// After a [`PassKind::Reshade`] pass's merge: looks its samples (pixel, hit, value) up again in
-/// the merged cache, in parallel, and replaces the values that changed, in sample order (so the
-/// sums are the same for any thread count). Returns the number of pixels re-shaded.
-fn reshade(ctx: &Context, cache: &Cache, params: &LookupParams, revisit: &[(u32, SurfaceHit, Shaded)], sums: &mut [PixelSum], inv_spp: f32, stats: &mut Stats) -> u64 {
-    let again: Vec<(Option<Shaded>, Stats)> = revisit
-        .par_iter()
-        .map_init(LookupScratch::default, |scratch, (_, hit, _)| {
-            let mut st = Stats::default();
-            (ctx.lookup(cache, params, hit, scratch, &mut st).map(Shaded::from_lookup), st)
-        })
-        .collect();
-    let (mut last, mut count) = (None, 0);
-    for ((pixel, hit, old), (new, st)) in revisit.iter().zip(again) {
-        stats.add(&st);
-        match new {
-            Some(new) if new != *old => {
-                let sum = &mut sums[*pixel as usize];
-                sum.add(hit.reflectance, old, -inv_spp);
-                sum.add(hit.reflectance, &new, inv_spp);
-                if last != Some(*pixel) {
-                    count += 1;
-                    last = Some(*pixel);
-                }
-            }
-            _ => {}
-        }
-    }
-    count
 }
 
 /// The image as 8-bit sRGB (clamped, as `Film::write_png`) with each record's projected
