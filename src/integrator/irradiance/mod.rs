@@ -43,7 +43,7 @@ use std::f32::consts::FRAC_1_PI;
 use std::time::Instant;
 
 mod passes;
-use passes::{reshade, shared_pass};
+use passes::{reshade, shared_pass, snapshot_rounds};
 
 /// A camera sample: where it hits and its direct light.
 #[derive(Clone, Copy, Debug)]
@@ -73,8 +73,7 @@ impl Shaded {
     }
 }
 
-/// A snapshot pass's result for one pixel: (pixel, per sample (sample, value, new record), stats).
-type PixelOutcome = (u32, Vec<(u32, Shaded, Option<Record>)>, Stats);
+
 
 /// Running totals for `RenderOutput::extra`.
 #[derive(Clone, Copy, Debug, Default)]
@@ -123,6 +122,17 @@ pub fn pixel_footprint(camera: &Camera, raster: Vec2, hit: &SurfaceHit) -> Optio
     (s.is_finite() && s > 0.0).then_some(Footprint(s))
 }
 
+/// Which threads trace one record's gather.
+#[derive(Clone, Copy)]
+enum GatherMode<'a> {
+    /// The spinning helper crew of a sequential pass.
+    Crew(&'a Crew<'a>),
+    /// The calling thread alone (many gathers run side by side).
+    Serial,
+    /// Strata split over the rayon pool (few gathers at a time).
+    Rayon,
+}
+
 /// Everything record creation needs, shared by the passes.
 struct Context<'a> {
     world: &'a World,
@@ -131,16 +141,17 @@ struct Context<'a> {
 }
 
 impl Context<'_> {
-    /// Gathers a new record at a camera sample's hit.
-    /// `crew`: the helper threads splitting the gather, or `None` to gather on this thread.
-    fn create(&self, s: &CameraHit, hit: &SurfaceHit, pixel: u32, sample: u32, crew: Option<&Crew>, stats: &mut Stats) -> Record {
+    /// Gathers a new record at a camera sample's hit; `mode` says which threads trace it (the
+    /// result is the same for every mode).
+    fn create(&self, s: &CameraHit, hit: &SurfaceHit, pixel: u32, sample: u32, mode: GatherMode, stats: &mut Stats) -> Record {
         let t0 = Instant::now();
         let key = gather_key(pixel as u64, sample as u64);
         let cs = self.settings;
         let job = GatherJob::new(hit, cs.hemisphere, cs.gather_rays, cs.bounces, key);
-        let samples = match crew {
-            Some(crew) => crew.gather(&job),
-            None => gather::gather(self.world, hit, cs.hemisphere, cs.gather_rays, cs.bounces, key, Parallelism::Serial),
+        let samples = match mode {
+            GatherMode::Crew(crew) => crew.gather(&job),
+            GatherMode::Serial => gather::gather(self.world, hit, cs.hemisphere, cs.gather_rays, cs.bounces, key, Parallelism::Serial),
+            GatherMode::Rayon => gather::gather(self.world, hit, cs.hemisphere, cs.gather_rays, cs.bounces, key, Parallelism::Rayon),
         };
         let footprint = pixel_footprint(&self.world.camera, s.raster, hit);
         let record = make_record(&samples, hit.position, hit.normal, cs, footprint, self.diagonal);
@@ -295,7 +306,7 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
     for pass in &passes {
         let params = base_params.scaled(pass.error_scale);
         let (len_before, gathers_before) = (cache.len(), stats.gathers);
-        let mut pending = Vec::new();
+        let mut pass_misses = 0u64;
         // Reshade passes: every sample needing irradiance, to look up again after the merge.
         let mut revisit: Vec<(u32, SurfaceHit, Shaded)> = Vec::new();
         for chunk in pass.pixels.chunks(chunk_pixels) {
@@ -315,7 +326,7 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                                 Some(hit) => match ctx.lookup(&cache, &params, &hit, &mut scratch, &mut stats) {
                                     Some(r) => Shaded::from_lookup(r),
                                     None => {
-                                        let record = ctx.create(sample, &hit, pixel, s, Some(crew), &mut stats);
+                                        let record = ctx.create(sample, &hit, pixel, s, GatherMode::Crew(crew), &mut stats);
                                         let sh = Shaded::own(&record);
                                         cache.insert(record);
                                         sh
@@ -329,43 +340,16 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                     }
                 }),
                 PassKind::Snapshot | PassKind::Reshade => {
-                    let snapshot = &cache;
-                    let results: Vec<PixelOutcome> = chunk
-                        .par_iter()
-                        .enumerate()
-                        .map_init(LookupScratch::default, |scratch, (c, &pixel)| {
-                            let mut st = Stats::default();
-                            let mut out = Vec::with_capacity(spp as usize);
-                            for s in 0..spp {
-                                let sample = &samples[c * spp as usize + s as usize];
-                                let outcome = match needs_irradiance(sample) {
-                                    None => (Shaded::default(), None),
-                                    Some(hit) => match ctx.lookup(snapshot, &params, &hit, scratch, &mut st) {
-                                        Some(r) => (Shaded::from_lookup(r), None),
-                                        None => {
-                                            let record = ctx.create(sample, &hit, pixel, s, None, &mut st);
-                                            (Shaded::own(&record), Some(record))
-                                        }
-                                    },
-                                };
-                                out.push((s, outcome.0, outcome.1));
-                            }
-                            (pixel, out, st)
-                        })
-                        .collect();
-                    for (c, (pixel, out, st)) in results.into_iter().enumerate() {
-                        stats.add(&st);
-                        for (s, sh, record) in out {
-                            let sample = &samples[c * spp as usize + s as usize];
-                            if pass.shade {
-                                accumulate(&mut sums, pixel, sample, sh);
-                            }
-                            if let (PassKind::Reshade, Some(hit)) = (pass.kind, needs_irradiance(sample)) {
-                                revisit.push((pixel, hit, sh));
-                            }
-                            if let Some(r) = record {
-                                pending.push((pixel as u64 * spp as u64 + s as u64, r));
-                            }
+                    let spacing = settings.min_pixel_spacing.max(1.0);
+                    let (shaded, created) = snapshot_rounds(&ctx, &mut cache, &params, chunk, &samples, spp, spacing, &needs_irradiance, &mut stats);
+                    pass_misses += created;
+                    for (i, sh) in shaded.into_iter().enumerate() {
+                        let (pixel, sample) = (chunk[i / spp as usize], &samples[i]);
+                        if pass.shade {
+                            accumulate(&mut sums, pixel, sample, sh);
+                        }
+                        if let (PassKind::Reshade, Some(hit)) = (pass.kind, needs_irradiance(sample)) {
+                            revisit.push((pixel, hit, sh));
                         }
                     }
                 }
@@ -383,9 +367,7 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
             }
             bar.inc(chunk.len() as u64 / w.max(1) as u64);
         }
-        // Snapshot passes: the pass's new records become visible now, in canonical order.
-        let misses = pending.len() as u64;
-        cache.merge(pending);
+        let misses = pass_misses;
         if pass.kind == PassKind::Reshade {
             shading_misses += misses;
             if misses > 0 {

@@ -1,6 +1,6 @@
 //! The two pass kinds beyond plain snapshot passes (see [`crate::cache::order::PassKind`]):
 //! the prepass's re-shade after the merge, and the shared-cache benchmark arm.
-use super::{CameraHit, Context, PixelSum, Shaded, Stats};
+use super::{CameraHit, Context, GatherMode, PixelSum, Shaded, Stats};
 use crate::cache::{Cache, LookupParams, LookupScratch};
 use crate::world::SurfaceHit;
 use rayon::prelude::*;
@@ -40,7 +40,7 @@ pub(super) fn shared_pass(
                             match found {
                                 Some(r) => Shaded::from_lookup(r),
                                 None => {
-                                    let record = ctx.create(&samples[i], &hit, pixel, s, None, &mut st);
+                                    let record = ctx.create(&samples[i], &hit, pixel, s, GatherMode::Serial, &mut st);
                                     let sh = Shaded::own(&record);
                                     shared.write().unwrap_or_else(|e| e.into_inner()).insert(record);
                                     sh
@@ -93,3 +93,104 @@ pub(super) fn reshade(ctx: &Context, cache: &Cache, params: &LookupParams, revis
     count
 }
 
+
+/// Rounds after which every remaining miss gathers (bounds the work of
+/// [`snapshot_rounds`] where records fail to cover their neighbours, e.g. at silhouettes).
+const MAX_DEFERRAL_ROUNDS: usize = 4;
+
+/// Runs the lookups of a snapshot pass's chunk in deterministic rounds, so that neighbouring
+/// misses of one pass do not each gather a record (§4.4, §4.6).
+///
+/// Each round: all pending samples look up in parallel in the frozen cache; the misses, in
+/// canonical (sample-index) order, are split greedily into *leaders* — at least `spacing` pixels
+/// from every earlier leader of the round — and *followers*; leaders gather in parallel and
+/// their records are merged in canonical order; followers try again in the next round against
+/// the cache with the leaders' records (a leader's validity radius is at least the minimum
+/// pixel spacing, so it usually covers them). The outcome depends only on the chunk, never on
+/// the thread count. Returns each sample's value and the records it created.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn snapshot_rounds(
+    ctx: &Context,
+    cache: &mut Cache,
+    params: &LookupParams,
+    chunk: &[u32],
+    samples: &[CameraHit],
+    spp: u32,
+    spacing: f32,
+    needs_irradiance: &(dyn Fn(&CameraHit) -> Option<SurfaceHit> + Sync),
+    stats: &mut Stats,
+) -> (Vec<Shaded>, u64) {
+    let mut shaded = vec![Shaded::default(); samples.len()];
+    let mut todo: Vec<usize> = (0..samples.len()).filter(|&i| needs_irradiance(&samples[i]).is_some()).collect();
+    let mut created = 0u64;
+    let mut round = 0;
+    while !todo.is_empty() {
+        let snapshot = &*cache;
+        let looked: Vec<(usize, Option<Shaded>, Stats)> = todo
+            .par_iter()
+            .map_init(LookupScratch::default, |scratch, &i| {
+                let mut st = Stats::default();
+                let hit = needs_irradiance(&samples[i]).expect("filtered above");
+                let found = ctx.lookup(snapshot, params, &hit, scratch, &mut st).map(Shaded::from_lookup);
+                (i, found, st)
+            })
+            .collect();
+        let mut misses = Vec::new();
+        for (i, found, st) in looked {
+            stats.add(&st);
+            match found {
+                Some(sh) => shaded[i] = sh,
+                None => misses.push(i),
+            }
+        }
+        round += 1;
+        let (leaders, followers) = if round > MAX_DEFERRAL_ROUNDS { (misses, Vec::new()) } else { split_leaders(&misses, samples, spacing) };
+        let gather = |i: usize, mode: GatherMode| {
+            let mut st = Stats::default();
+            let hit = needs_irradiance(&samples[i]).expect("filtered above");
+            let (pixel, s) = (chunk[i / spp as usize], (i % spp as usize) as u32);
+            (i, ctx.create(&samples[i], &hit, pixel, s, mode, &mut st), st)
+        };
+        // Many leaders: one gather per thread at a time; few: each gather's strata split over
+        // the pool, so a round with a handful of leaders still keeps every thread busy.
+        let records: Vec<(usize, crate::cache::Record, Stats)> = if leaders.len() >= 4 * rayon::current_num_threads() {
+            leaders.par_iter().map(|&i| gather(i, GatherMode::Serial)).collect()
+        } else {
+            leaders.iter().map(|&i| gather(i, GatherMode::Rayon)).collect()
+        };
+        let mut pending = Vec::with_capacity(records.len());
+        for (i, record, st) in records {
+            stats.add(&st);
+            shaded[i] = Shaded::own(&record);
+            let (pixel, s) = (chunk[i / spp as usize], i % spp as usize);
+            pending.push((pixel as u64 * spp as u64 + s as u64, record));
+        }
+        created += pending.len() as u64;
+        cache.merge(pending);
+        todo = followers;
+    }
+    (shaded, created)
+}
+
+/// Splits misses (sample indices in canonical order) into leaders, each at least `spacing`
+/// pixels from every earlier leader, and the followers that are not.
+fn split_leaders(misses: &[usize], samples: &[CameraHit], spacing: f32) -> (Vec<usize>, Vec<usize>) {
+    use std::collections::HashMap;
+    let cell = |r: glam::Vec2| ((r.x / spacing).floor() as i64, (r.y / spacing).floor() as i64);
+    let mut grid: HashMap<(i64, i64), Vec<glam::Vec2>> = HashMap::new();
+    let (mut leaders, mut followers) = (Vec::new(), Vec::new());
+    for &i in misses {
+        let r = samples[i].raster;
+        let (cx, cy) = cell(r);
+        let near = (cx - 1..=cx + 1).any(|x| {
+            (cy - 1..=cy + 1).any(|y| grid.get(&(x, y)).is_some_and(|v| v.iter().any(|l| l.distance(r) < spacing)))
+        });
+        if near {
+            followers.push(i);
+        } else {
+            grid.entry((cx, cy)).or_default().push(r);
+            leaders.push(i);
+        }
+    }
+    (leaders, followers)
+}
