@@ -193,6 +193,11 @@ fn orders_on_the_writeup_scene() {
     assert!(psr.4 < scan.4, "psr one-sidedness {} vs scanline {}", psr.4, scan.4);
     assert!(pre.4 < scan.4, "prepass one-sidedness {} vs scanline {}", pre.4, scan.4);
     assert!(rnd.4 < scan.4, "random one-sidedness {} vs scanline {}", rnd.4, scan.4);
+    // Measured (README table, 128² here and 512² in the benchmark): each order's indirect error
+    // is below scanline's at the same threshold.
+    for r in [psr, pre, rnd] {
+        assert!(r.2.mean_abs_rel < scan.2.mean_abs_rel, "{:?}: indirect MARE {} vs scanline {}", r.0, r.2.mean_abs_rel, scan.2.mean_abs_rel);
+    }
     // The stricter prepass leaves few misses to the shading pass.
     assert!(pre.5 < 0.05, "prepass: {:.3} of the shading lookups missed", pre.5);
     for r in &rows {
