@@ -47,17 +47,32 @@ fn throughput(pool: &rayon::ThreadPool, world: &World, count: u64, coherence: Co
     (count as f64 / start.elapsed().as_secs_f64() / 1e6, hits)
 }
 
-/// Measures one scene.
+/// Measures one scene file.
 pub fn bench_scene(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Error> {
     let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-    let row = |metric: &str, value: f64, unit: &'static str| Row { scene: name.clone(), metric: metric.into(), value, unit };
     let t0 = Instant::now();
     let desc = scene::load(path)?;
-    let parse = t0.elapsed().as_secs_f64();
+    measure(&name, "parse", t0.elapsed().as_secs_f64(), &desc, quick, threads)
+}
+
+/// Measures a procedural terrain of 2M triangles (200k with `quick`), made in memory.
+pub fn bench_terrain(quick: bool, threads: usize) -> Result<Vec<Row>, Error> {
+    let triangles = if quick { 200_000 } else { 2_000_000 };
+    let t0 = Instant::now();
+    let mesh = crate::procedural::terrain(triangles);
+    let desc = scene::mesh_scene(Path::new("terrain"), mesh);
+    measure(&format!("terrain {}k tris", triangles / 1000), "generate", t0.elapsed().as_secs_f64(), &desc, quick, threads)
+}
+
+/// BVH build, ray throughput and path-tracer speed of a loaded scene; `load` names the first
+/// row (how the description was made) and `load_seconds` is its time.
+fn measure(name: &str, load: &str, load_seconds: f64, desc: &scene::SceneDescription, quick: bool, threads: usize) -> Result<Vec<Row>, Error> {
+    let row = |metric: &str, value: f64, unit: &'static str| Row { scene: name.to_string(), metric: metric.into(), value, unit: unit.into() };
+    let parse = load_seconds;
     let device = Device::new("")?;
     let (w, h) = if quick { (128, 128) } else { (512, 512) };
     let t1 = Instant::now();
-    let world = World::build(&device, &desc, w, h).map_err(|source| Error::World { scene: name.clone(), source })?;
+    let world = World::build(&device, desc, w, h).map_err(|source| Error::World { scene: name.to_string(), source })?;
     let build = t1.elapsed().as_secs_f64();
     let pool = thread_pool(threads).map_err(Error::Render)?;
 
@@ -81,14 +96,14 @@ pub fn bench_scene(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>,
         threads,
         ..Default::default()
     };
-    let small = World::build(&device, &desc, w / 4, h / 4).map_err(|source| Error::World { scene: name.clone(), source })?;
+    let small = World::build(&device, desc, w / 4, h / 4).map_err(|source| Error::World { scene: name.to_string(), source })?;
     let out = crate::render::render(&small, &opts)?;
     let samples = (w / 4) as f64 * (h / 4) as f64 * opts.spp as f64;
 
     Ok(vec![
-        row("parse", parse, "s"),
+        row(load, parse, "s"),
         row("BVH build", build, "s"),
-        row("parse + build", parse + build, "s"),
+        row(&format!("{load} + build"), parse + build, "s"),
         row("primary rays", primary, "Mrays/s"),
         row("incoherent rays", incoherent, "Mrays/s"),
         row("path tracer (1 bounce)", samples / out.seconds, "samples/s"),
@@ -101,7 +116,8 @@ pub fn table(rows: &[Row]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "{:<28} {:<34} {:>14} {}", "scene", "metric", "value", "unit");
     for r in rows {
-        let _ = writeln!(s, "{:<28} {:<34} {:>14.3} {}", r.scene, r.metric, r.value, r.unit);
+        let value = if r.value.abs() >= 1e4 { format!("{:.0}", r.value) } else { format!("{:.3}", r.value) };
+        let _ = writeln!(s, "{:<28} {:<34} {:>14} {}", r.scene, r.metric, value, r.unit);
     }
     s
 }
@@ -117,6 +133,7 @@ pub fn run(quick: bool, threads: usize) -> Result<String, Error> {
             let _ = writeln!(notes, "skipped (not found): {}", path.display());
         }
     }
+    rows.extend(bench_terrain(quick, threads)?);
     let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
 
     // Irradiance cache on the write-up scene: the issue-3 figures (one scanline render) and the

@@ -277,7 +277,7 @@ pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
 }
 
 /// Wraps a bare mesh in a scene: camera in front of its bounds, a headlight and a dim sky.
-fn mesh_scene(path: &Path, mesh: TriangleMesh) -> SceneDescription {
+pub fn mesh_scene(path: &Path, mesh: TriangleMesh) -> SceneDescription {
     let (lo, hi) = mesh
         .positions
         .iter()
