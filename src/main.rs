@@ -24,6 +24,7 @@ enum Integrator {
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene (pbrt, OBJ or PLY) to OpenEXR, with an optional PNG preview.
+    #[command(allow_negative_numbers = true)]
     Render(RenderArgs),
     /// Print what a scene contains: shapes, triangles, lights, materials, bounds, warnings.
     Info { scene: PathBuf },
@@ -39,6 +40,7 @@ enum Command {
     Bench(BenchArgs),
     /// Render every fill order × gradients × error threshold with the irradiance cache, compare
     /// each with a path-traced reference, and write DIR/report.html, report.md, results.csv/json.
+    #[command(allow_negative_numbers = true)]
     Compare(CompareArgs),
 }
 
