@@ -75,3 +75,30 @@ pub fn writeup_scene(size: (u32, u32)) -> SceneDescription {
     };
     scene(camera, size, &[Vec3::splat(0.75), Vec3::splat(0.5)], shapes, vec![spot])
 }
+
+/// An ascii PLY with extra properties and an extra element the loader must skip.
+pub fn ascii_ply(verts: &[[f32; 3]], faces: &[&[u32]]) -> String {
+    let mut s = format!(
+        "ply\nformat ascii 1.0\ncomment test\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nelement face {}\nproperty list uchar int vertex_indices\nproperty float quality\nelement extra 1\nproperty list uchar float stuff\nend_header\n",
+        verts.len(),
+        faces.len()
+    );
+    for v in verts {
+        s += &format!("{} {} {} 255\n", v[0], v[1], v[2]);
+    }
+    for f in faces {
+        s += &format!("{} {} 0.5\n", f.len(), f.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" "));
+    }
+    s + "2 1.5 2.5\n"
+}
+
+/// ../shared/scenes, or `None` (with a note) where it is absent.
+pub fn shared_scenes() -> Option<std::path::PathBuf> {
+    let p = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/scenes"));
+    if p.is_dir() {
+        Some(p)
+    } else {
+        eprintln!("note: {} absent; skipping the real-scene test", p.display());
+        None
+    }
+}
