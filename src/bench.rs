@@ -67,7 +67,7 @@ pub fn bench_terrain(quick: bool, threads: usize) -> Result<Vec<Row>, Error> {
 /// BVH build, ray throughput and path-tracer speed of a loaded scene; `load` names the first
 /// row (how the description was made) and `load_seconds` is its time.
 fn measure(name: &str, load: &str, load_seconds: f64, desc: &scene::SceneDescription, quick: bool, threads: usize) -> Result<Vec<Row>, Error> {
-    let row = |metric: &str, value: f64, unit: &'static str| Row { scene: name.to_string(), metric: metric.into(), value, unit: unit.into() };
+    let row = |metric: &str, value: f64, unit: &'static str| Row { scene: name.to_string(), metric: metric.into(), value, unit };
     let parse = load_seconds;
     let device = Device::new("")?;
     let (w, h) = if quick { (128, 128) } else { (512, 512) };
@@ -114,7 +114,7 @@ fn measure(name: &str, load: &str, load_seconds: f64, desc: &scene::SceneDescrip
 /// Formats rows as a fixed-width table.
 pub fn table(rows: &[Row]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "{:<28} {:<34} {:>14} {}", "scene", "metric", "value", "unit");
+    let _ = writeln!(s, "{:<28} {:<34} {:>14} unit", "scene", "metric", "value");
     for r in rows {
         let value = if r.value.abs() >= 1e4 { format!("{:.0}", r.value) } else { format!("{:.3}", r.value) };
         let _ = writeln!(s, "{:<28} {:<34} {:>14} {}", r.scene, r.metric, value, r.unit);

@@ -40,6 +40,8 @@ impl Stream {
     pub fn child(&self, index: u64) -> Stream {
         Stream { key: hash3(self.key, self.sample, self.dimension ^ 0xa5a5_0000_0000), sample: index, dimension: 0 }
     }
+    /// The next uniform number in [0, 1). (A stream is endless, so it is not an `Iterator`.)
+    #[allow(clippy::should_implement_trait)]
     #[inline]
     pub fn next(&mut self) -> f32 {
         let u = to_unit(hash3(self.key, self.sample, self.dimension));

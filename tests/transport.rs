@@ -30,7 +30,7 @@ fn point_light_over_a_plane_is_analytic() {
         for x in 0..32 {
             let ray = world.camera.ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
             let t = -ray.origin.y / ray.direction.y;
-            if !(t > 0.0) {
+            if t.is_nan() || t <= 0.0 {
                 continue;
             }
             let p = ray.origin + ray.direction * t;

@@ -382,12 +382,11 @@ fn to_rtc_ray(r: &Ray) -> sys::RTCRay {
 #[cfg(embree3)]
 fn context(coherence: Coherence) -> sys::RTCIntersectContext {
     // Rust copy of the header's inline rtcInitIntersectContext.
-    let mut ctx = sys::RTCIntersectContext::default();
-    ctx.flags = match coherence {
+    let flags = match coherence {
         Coherence::Coherent => sys::RTC_INTERSECT_CONTEXT_FLAG_COHERENT,
         Coherence::Incoherent => sys::RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT,
     };
-    ctx.filter = None;
+    let mut ctx = sys::RTCIntersectContext { flags, filter: None, ..Default::default() };
     ctx.instID.iter_mut().for_each(|id| *id = INVALID_ID);
     ctx
 }
