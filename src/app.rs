@@ -63,6 +63,14 @@ pub fn scene_integrator(desc: &SceneDescription) -> (IntegratorKind, u32, Option
     }
 }
 
+/// Creates the Embree device and builds the world for `desc` at `width` × `height`;
+/// `scene` names the scene in errors.
+pub fn build_world(desc: &SceneDescription, scene: &str, width: u32, height: u32) -> Result<(Device, World), Error> {
+    let device = Device::new("")?;
+    let world = World::build(&device, desc, width, height).map_err(|source| Error::World { scene: scene.to_string(), source })?;
+    Ok((device, world))
+}
+
 /// Loads a scene and reports its warnings on stderr unless quiet.
 pub fn load_scene(path: &Path, quiet: bool) -> Result<SceneDescription, Error> {
     if !path.exists() {
@@ -132,9 +140,7 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, Error> {
     }
 
     let t1 = Instant::now();
-    let device = Device::new("")?;
-    let world = World::build(&device, &desc, width, height)
-        .map_err(|source| Error::World { scene: req.scene.display().to_string(), source })?;
+    let (device, world) = build_world(&desc, &req.scene.display().to_string(), width, height)?;
     let build_s = t1.elapsed().as_secs_f64();
 
     let opts = RenderOptions {
@@ -217,9 +223,7 @@ pub fn info(scene: &Path) -> Result<String, Error> {
     for i in &desc.instances {
         count(&desc.objects[i.object].shapes);
     }
-    let device = Device::new("")?;
-    let world = World::build(&device, &desc, desc.film.width, desc.film.height)
-        .map_err(|source| Error::World { scene: scene.display().to_string(), source })?;
+    let (device, world) = build_world(&desc, &scene.display().to_string(), desc.film.width, desc.film.height)?;
     let (lo, hi) = world.bounds;
     let (kind, bounces, _) = scene_integrator(&desc);
     let mut kinds: Vec<&str> = desc.materials.iter().map(|m| m.kind.as_str()).collect();

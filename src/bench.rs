@@ -1,7 +1,7 @@
 //! `irrgrad bench`: parse and BVH-build times, primary and incoherent ray throughput, and
 //! path-tracer samples per second, printed as a table. Speed targets live here, never in tests.
-use crate::app::Error;
-use crate::embree::{Coherence, Device, Ray};
+use crate::app::{build_world, Error};
+use crate::embree::{Coherence, Ray};
 use crate::render::{thread_pool, IntegratorKind, RenderOptions};
 use crate::sampler::{uniform_sphere, Stream};
 use crate::scene;
@@ -69,10 +69,9 @@ pub fn bench_terrain(quick: bool, threads: usize) -> Result<Vec<Row>, Error> {
 fn measure(name: &str, load: &str, load_seconds: f64, desc: &scene::SceneDescription, quick: bool, threads: usize) -> Result<Vec<Row>, Error> {
     let row = |metric: &str, value: f64, unit: &'static str| Row { scene: name.to_string(), metric: metric.into(), value, unit };
     let parse = load_seconds;
-    let device = Device::new("")?;
     let (w, h) = if quick { (128, 128) } else { (512, 512) };
     let t1 = Instant::now();
-    let world = World::build(&device, desc, w, h).map_err(|source| Error::World { scene: name.to_string(), source })?;
+    let (_device, world) = build_world(desc, name, w, h)?;
     let build = t1.elapsed().as_secs_f64();
     let pool = thread_pool(threads).map_err(Error::Render)?;
 
@@ -96,7 +95,7 @@ fn measure(name: &str, load: &str, load_seconds: f64, desc: &scene::SceneDescrip
         threads,
         ..Default::default()
     };
-    let small = World::build(&device, desc, w / 4, h / 4).map_err(|source| Error::World { scene: name.to_string(), source })?;
+    let (_small_device, small) = build_world(desc, name, w / 4, h / 4)?;
     let out = crate::render::render(&small, &opts)?;
     let samples = (w / 4) as f64 * (h / 4) as f64 * opts.spp as f64;
 

@@ -42,6 +42,22 @@ impl Film {
         self.pixels[(y * self.width + x) as usize]
     }
 
+    /// The RGB layer `name`, if present and of the film's size.
+    pub fn rgb_layer(&self, name: &str) -> Option<&[Vec3]> {
+        self.layers.iter().find_map(|(n, layer)| match layer {
+            Aov::Rgb(v) if n == name && v.len() == self.pixels.len() => Some(v.as_slice()),
+            _ => None,
+        })
+    }
+
+    /// The scalar layer `name`, if present and of the film's size.
+    pub fn scalar_layer(&self, name: &str) -> Option<&[f32]> {
+        self.layers.iter().find_map(|(n, layer)| match layer {
+            Aov::Scalar(v) if n == name && v.len() == self.pixels.len() => Some(v.as_slice()),
+            _ => None,
+        })
+    }
+
     /// Writes float RGB (plus layers) as a scanline, ZIP-compressed OpenEXR file.
     pub fn write_exr(&self, path: &Path) -> Result<(), OutputError> {
         use exr::prelude::*;

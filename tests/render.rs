@@ -104,11 +104,7 @@ fn aov_split_adds_up_to_the_image() {
     let opts = RenderOptions { spp: 2, max_bounces: 1, threads: 2, ..Default::default() };
     let plain = render(&world, &opts).unwrap().film;
     let split = render(&world, &RenderOptions { aov: true, ..opts }).unwrap().film;
-    let layer = |name: &str| match &split.layers.iter().find(|(n, _)| n == name).expect(name).1 {
-        irrgrad::film::Aov::Rgb(v) => v.clone(),
-        _ => panic!("{name} is not RGB"),
-    };
-    let (direct, indirect) = (layer("direct"), layer("indirect"));
+    let (direct, indirect) = (split.rgb_layer("direct").expect("direct"), split.rgb_layer("indirect").expect("indirect"));
     for i in 0..plain.pixels.len() {
         let sum = direct[i] + indirect[i];
         assert!((sum - plain.pixels[i]).abs().max_element() <= 1e-5 * (1.0 + plain.pixels[i].max_element()), "pixel {i}");

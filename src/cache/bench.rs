@@ -34,17 +34,9 @@ pub fn writeup_scene() -> Result<SceneDescription, SceneError> {
     crate::scene::load(&writeup_path())
 }
 
-/// A render's RGB layer `name`.
-pub fn rgb_layer<'a>(film: &'a Film, name: &str) -> Option<&'a [Vec3]> {
-    film.layers.iter().find(|(n, _)| n == name).and_then(|(_, l)| match l {
-        Aov::Rgb(v) => Some(v.as_slice()),
-        _ => None,
-    })
-}
-
 /// The indirect-light buffer (ρ/π·E at the first hit) of a render made with `aov` on.
 pub fn indirect_of(out: &RenderOutput) -> Option<Vec<Vec3>> {
-    rgb_layer(&out.film, "indirect").map(<[Vec3]>::to_vec)
+    out.film.rgb_layer("indirect").map(<[Vec3]>::to_vec)
 }
 
 /// A path-traced reference at the same camera samples as a `spp` render: per camera sample,
@@ -161,7 +153,7 @@ impl BenchSettings {
                     rendered = Some(same_sample_reference(world, self.spp, self.reference_paths, self.cache.bounces, self.threads)?.film);
                 }
                 let film = rendered.as_ref().ok_or("no reference")?;
-                let pixels = if which == "image" { film.pixels.clone() } else { rgb_layer(film, which).ok_or("no layer")?.to_vec() };
+                let pixels = if which == "image" { film.pixels.clone() } else { film.rgb_layer(which).ok_or("no layer")?.to_vec() };
                 Ok(Film::from_pixels(self.size, self.size, pixels))
             })
         };

@@ -16,14 +16,13 @@ use crate::app::{self, Error};
 use crate::cache::args::CacheArgs;
 use crate::cache::order::OrderKind;
 use crate::cache::Gradients;
-use crate::embree::Device;
 use crate::film::Film;
 use crate::metrics::{self, ErrorMetrics};
 use crate::render::{IntegratorKind, RenderOptions, RenderOutput};
 use crate::world::World;
 use glam::Vec3;
 pub use lists::{all_values, parse_errors, parse_gradients, parse_names, parse_orders, value_name};
-use reference::{rgb_layer, scalar_layer, Reference, ReferenceOrigin};
+use reference::{Reference, ReferenceOrigin};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -233,10 +232,10 @@ fn stat_f64(out: &RenderOutput, key: &str) -> Option<f64> {
 
 /// The arm's indirect-only buffer (see [`IndirectSource`]).
 pub fn indirect_of(film: &Film) -> (Option<Vec<Vec3>>, IndirectSource) {
-    if let Some(v) = rgb_layer(film, "indirect") {
+    if let Some(v) = film.rgb_layer("indirect") {
         return (Some(v.to_vec()), IndirectSource::Layer);
     }
-    if let Some(d) = rgb_layer(film, "direct") {
+    if let Some(d) = film.rgb_layer("direct") {
         return (Some(film.pixels.iter().zip(d).map(|(p, d)| *p - *d).collect()), IndirectSource::ImageMinusDirect);
     }
     (None, IndirectSource::Absent)
@@ -328,9 +327,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, Error> {
     let threads = req.threads.unwrap_or(0);
 
     let t0 = Instant::now();
-    let device = Device::new("")?;
-    let world = World::build(&device, &desc, width, height)
-        .map_err(|source| Error::World { scene: req.scene.display().to_string(), source })?;
+    let (_device, world) = crate::app::build_world(&desc, &req.scene.display().to_string(), width, height)?;
     let world_build_seconds = t0.elapsed().as_secs_f64();
 
     let base_opts = RenderOptions {
@@ -497,7 +494,7 @@ fn run_arm(
     film.write_exr(&req.out.join(&exr))?;
     let preview = format!("{slug}.png");
     crate::film::write_png_rgb(&req.out.join(&preview), film.width, film.height, &metrics::preview(film))?;
-    let one_sidedness = match scalar_layer(film, "one_sidedness") {
+    let one_sidedness = match film.scalar_layer("one_sidedness") {
         Some(v) => {
             let name = format!("{slug}-one-sidedness.png");
             crate::film::write_png_rgb(&req.out.join(&name), film.width, film.height, &metrics::heat_map(v, 1.0))?;

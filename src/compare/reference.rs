@@ -48,24 +48,8 @@ pub struct Reference {
 impl Reference {
     /// The reference's indirect-only buffer, when it has one.
     pub fn indirect(&self) -> Option<&[Vec3]> {
-        rgb_layer(&self.film, "indirect")
+        self.film.rgb_layer("indirect")
     }
-}
-
-/// A film's RGB layer `name`, if present and of the film's size.
-pub fn rgb_layer<'a>(film: &'a Film, name: &str) -> Option<&'a [Vec3]> {
-    film.layers.iter().find_map(|(n, layer)| match layer {
-        Aov::Rgb(v) if n == name && v.len() == film.pixels.len() => Some(v.as_slice()),
-        _ => None,
-    })
-}
-
-/// A film's scalar layer `name`, if present and of the film's size.
-pub fn scalar_layer<'a>(film: &'a Film, name: &str) -> Option<&'a [f32]> {
-    film.layers.iter().find_map(|(n, layer)| match layer {
-        Aov::Scalar(v) if n == name && v.len() == film.pixels.len() => Some(v.as_slice()),
-        _ => None,
-    })
 }
 
 /// Reads an EXR's first layer with every channel: `R`, `G`, `B` become the pixels (a lone `Y`
@@ -152,7 +136,7 @@ fn cached(dir: &Path, key: &Value) -> Option<Film> {
     }
     let film = read_exr_layers(&dir.join(REFERENCE_EXR)).ok()?;
     let (w, h) = (key["resolution"][0].as_u64()?, key["resolution"][1].as_u64()?);
-    (film.width as u64 == w && film.height as u64 == h && rgb_layer(&film, "indirect").is_some()).then_some(film)
+    (film.width as u64 == w && film.height as u64 == h && film.rgb_layer("indirect").is_some()).then_some(film)
 }
 
 /// The path-traced reference for `world` with `opts` (path tracer, AOVs on): reused from `dir`
@@ -197,8 +181,8 @@ mod tests {
         film.write_exr(&path).unwrap();
         let back = read_exr_layers(&path).unwrap();
         assert_eq!(back.pixels, film.pixels);
-        assert_eq!(rgb_layer(&back, "indirect"), rgb_layer(&film, "indirect"));
-        assert_eq!(scalar_layer(&back, "records"), Some(&[3.0f32, 4.0][..]));
-        assert!(rgb_layer(&back, "direct").is_none());
+        assert_eq!(back.rgb_layer("indirect"), film.rgb_layer("indirect"));
+        assert_eq!(back.scalar_layer("records"), Some(&[3.0f32, 4.0][..]));
+        assert!(back.rgb_layer("direct").is_none());
     }
 }
