@@ -67,7 +67,8 @@ pub fn scene_integrator(desc: &SceneDescription) -> (IntegratorKind, u32, Option
 /// `scene` names the scene in errors.
 pub fn build_world(desc: &SceneDescription, scene: &str, width: u32, height: u32) -> Result<(Device, World), Error> {
     let device = Device::new("")?;
-    let world = World::build(&device, desc, width, height).map_err(|source| Error::World { scene: scene.to_string(), source })?;
+    let world = World::build(&device, desc, width, height)
+        .map_err(|source| Error::World { scene: scene.to_string(), source })?;
     Ok((device, world))
 }
 
@@ -125,7 +126,8 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, Error> {
     if spp == 0 {
         return Err(Error::Usage("samples per pixel must be at least 1".into()));
     }
-    let mut cache = req.cache.settings(&desc.integrator).map_err(|e| Error::Usage(format!("{}: {e}", req.scene.display())))?;
+    let mut cache =
+        req.cache.settings(&desc.integrator).map_err(|e| Error::Usage(format!("{}: {e}", req.scene.display())))?;
     cache.scene_fingerprint = Some(crate::cache::file::scene_fingerprint(&desc));
     if integrator == IntegratorKind::IrradianceCache && !req.quiet {
         for w in &cache.warnings {
@@ -231,13 +233,21 @@ pub fn info(scene: &Path) -> Result<String, Error> {
     kinds.dedup();
     let mut out = String::new();
     out += &format!("scene:        {}\n", scene.display());
-    out += &format!("film:         {}x{}, {} spp\n", desc.film.width, desc.film.height, desc.pixel_samples.unwrap_or(16));
+    out +=
+        &format!("film:         {}x{}, {} spp\n", desc.film.width, desc.film.height, desc.pixel_samples.unwrap_or(16));
     out += &format!("integrator:   {:?}, {} bounces\n", kind, bounces);
-    out += &format!("shapes:       {} meshes, {} spheres, {} instances of {} objects\n", shapes[0], shapes[1], desc.instances.len(), desc.objects.len());
+    out += &format!(
+        "shapes:       {} meshes, {} spheres, {} instances of {} objects\n",
+        shapes[0],
+        shapes[1],
+        desc.instances.len(),
+        desc.objects.len()
+    );
     out += &format!("triangles:    {}\n", desc.triangle_count());
     out += &format!("lights:       {} area, {} other\n", desc.area_light_count(), desc.lights.len());
     out += &format!("materials:    {} ({})\n", desc.materials.len(), kinds.join(", "));
-    out += &format!("bounds:       ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4})\n", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
+    out +=
+        &format!("bounds:       ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4})\n", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
     out += &format!("embree:       {}\n", device.version_string());
     out += &format!("warnings:     {}\n", desc.warnings.len());
     for w in &desc.warnings {

@@ -30,7 +30,13 @@ pub fn bench_scenes() -> Vec<PathBuf> {
 }
 
 /// Traces `count` rays made by `make_ray(i)` on the pool; returns (Mrays/s, hits).
-fn throughput(pool: &rayon::ThreadPool, world: &World, count: u64, coherence: Coherence, make_ray: impl Fn(u64) -> Ray + Sync) -> (f64, u64) {
+fn throughput(
+    pool: &rayon::ThreadPool,
+    world: &World,
+    count: u64,
+    coherence: Coherence,
+    make_ray: impl Fn(u64) -> Ray + Sync,
+) -> (f64, u64) {
     let start = Instant::now();
     const CHUNK: u64 = 4096;
     let hits: u64 = pool.install(|| {
@@ -61,13 +67,32 @@ pub fn bench_terrain(quick: bool, threads: usize) -> Result<Vec<Row>, Error> {
     let t0 = Instant::now();
     let mesh = crate::procedural::terrain(triangles);
     let desc = scene::mesh_scene(Path::new("terrain"), mesh);
-    measure(&format!("terrain {}k tris", triangles / 1000), "generate", t0.elapsed().as_secs_f64(), &desc, quick, threads)
+    measure(
+        &format!("terrain {}k tris", triangles / 1000),
+        "generate",
+        t0.elapsed().as_secs_f64(),
+        &desc,
+        quick,
+        threads,
+    )
 }
 
 /// BVH build, ray throughput and path-tracer speed of a loaded scene; `load` names the first
 /// row (how the description was made) and `load_seconds` is its time.
-fn measure(name: &str, load: &str, load_seconds: f64, desc: &scene::SceneDescription, quick: bool, threads: usize) -> Result<Vec<Row>, Error> {
-    let row = |metric: &str, value: f64, unit: &'static str| Row { scene: name.to_string(), metric: metric.into(), value, unit };
+fn measure(
+    name: &str,
+    load: &str,
+    load_seconds: f64,
+    desc: &scene::SceneDescription,
+    quick: bool,
+    threads: usize,
+) -> Result<Vec<Row>, Error> {
+    let row = |metric: &str, value: f64, unit: &'static str| Row {
+        scene: name.to_string(),
+        metric: metric.into(),
+        value,
+        unit,
+    };
     let parse = load_seconds;
     let (w, h) = if quick { (128, 128) } else { (512, 512) };
     let t1 = Instant::now();
@@ -138,15 +163,23 @@ pub fn run(quick: bool, threads: usize) -> Result<String, Error> {
     // Irradiance cache on the write-up scene: the issue-3 figures (one scanline render) and the
     // issue-4 fill orders (1 vs `threads` threads, indirect error, snapshot overhead).
     // References are kept under target/bench-references/.
-    let mut ic = if quick { crate::cache::bench::BenchSettings::quick() } else { crate::cache::bench::BenchSettings::default() };
+    let mut ic =
+        if quick { crate::cache::bench::BenchSettings::quick() } else { crate::cache::bench::BenchSettings::default() };
     ic.threads = threads;
     ic.reference_dir = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references"));
-    let ic_rows = crate::cache::bench::irradiance_cache_bench(&ic).map_err(|e| Error::Usage(format!("irradiance-cache bench: {e}")))?;
+    let ic_rows = crate::cache::bench::irradiance_cache_bench(&ic)
+        .map_err(|e| Error::Usage(format!("irradiance-cache bench: {e}")))?;
     ic.repeats = if quick { 1 } else { 2 };
-    let (orders, overhead) = crate::cache::bench::orders_bench(&ic).map_err(|e| Error::Usage(format!("orders bench: {e}")))?;
+    let (orders, overhead) =
+        crate::cache::bench::orders_bench(&ic).map_err(|e| Error::Usage(format!("orders bench: {e}")))?;
     let order_rows = crate::cache::bench::orders_rows(&orders, &overhead, threads);
     let scene = format!("writeup.pbrt {}²", ic.size);
-    rows.extend(ic_rows.into_iter().chain(order_rows).map(|(metric, value, unit)| Row { scene: scene.clone(), metric, value, unit }));
+    rows.extend(ic_rows.into_iter().chain(order_rows).map(|(metric, value, unit)| Row {
+        scene: scene.clone(),
+        metric,
+        value,
+        unit,
+    }));
     notes.push('\n');
     notes.push_str(&crate::cache::bench::orders_markdown(&orders, threads));
     Ok(format!("irrgrad bench ({} threads{})\n{}{}", threads, if quick { ", quick" } else { "" }, table(&rows), notes))

@@ -16,7 +16,11 @@ pub enum EmitterShape {
         /// Cumulative areas, last = total area.
         cumulative_area: Vec<f32>,
     },
-    Sphere { center: Vec3, radius: f32, inward: bool },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+        inward: bool,
+    },
 }
 
 /// A diffuse area light: constant radiance on one or both sides of its surface.
@@ -81,9 +85,22 @@ impl AreaLight {
 /// A light that next-event estimation samples.
 #[derive(Clone, Debug)]
 pub enum Light {
-    Point { position: Vec3, intensity: Vec3 },
-    Spot { position: Vec3, direction: Vec3, intensity: Vec3, cos_total: f32, cos_falloff_start: f32, falloff: SpotFalloff },
-    Distant { direction: Vec3, irradiance: Vec3 },
+    Point {
+        position: Vec3,
+        intensity: Vec3,
+    },
+    Spot {
+        position: Vec3,
+        direction: Vec3,
+        intensity: Vec3,
+        cos_total: f32,
+        cos_falloff_start: f32,
+        falloff: SpotFalloff,
+    },
+    Distant {
+        direction: Vec3,
+        irradiance: Vec3,
+    },
     Area(AreaLight),
 }
 
@@ -157,9 +174,9 @@ impl Light {
             Light::Distant { direction, irradiance } => {
                 Some(LightSample { direction: -*direction, distance: f32::INFINITY, weighted_radiance: *irradiance })
             }
-            Light::Area(AreaLight { shape: EmitterShape::Sphere { center, radius, inward: false }, radiance, .. })
-                if (*center - receiver).length_squared() > radius * radius * 1.0001 =>
-            {
+            Light::Area(AreaLight {
+                shape: EmitterShape::Sphere { center, radius, inward: false }, radiance, ..
+            }) if (*center - receiver).length_squared() > radius * radius * 1.0001 => {
                 sample_sphere_cone(receiver, *center, *radius, *radiance, u)
             }
             Light::Area(area) => {

@@ -194,7 +194,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 Some(path) => ReferenceSource::File(path),
                 None => ReferenceSource::Render { spp: c.reference_spp.unwrap_or(compare::DEFAULT_REFERENCE_SPP) },
             };
-            (req.spp, req.resolution, req.threads, req.quiet, req.cache) = (c.spp, c.resolution, c.threads, c.quiet, c.cache);
+            (req.spp, req.resolution, req.threads, req.quiet, req.cache) =
+                (c.spp, c.resolution, c.threads, c.quiet, c.cache);
             compare::run(&req)?;
         }
     }

@@ -45,7 +45,8 @@ pub struct SurfaceHit {
 impl SurfaceHit {
     /// A ray origin just off the surface on the side of `direction`.
     pub fn spawn(&self, direction: Vec3) -> Vec3 {
-        let n = if direction.dot(self.geometric_normal) >= 0.0 { self.geometric_normal } else { -self.geometric_normal };
+        let n =
+            if direction.dot(self.geometric_normal) >= 0.0 { self.geometric_normal } else { -self.geometric_normal };
         self.position + n * offset_scale(self.position)
     }
 }
@@ -112,11 +113,8 @@ fn area_light(shape: &Shape, emission: AreaEmission, m: &Mat4) -> AreaLight {
     match &shape.geometry {
         Geometry::Triangles(mesh) => {
             let normal_matrix = Mat3::from_mat4(*m).inverse().transpose();
-            let corners = mesh
-                .indices
-                .iter()
-                .map(|t| t.map(|i| m.transform_point3(mesh.positions[i as usize])))
-                .collect();
+            let corners =
+                mesh.indices.iter().map(|t| t.map(|i| m.transform_point3(mesh.positions[i as usize]))).collect();
             let normals = (0..mesh.indices.len())
                 .map(|i| (normal_matrix * mesh_outward_normal(mesh, i)).normalize_or_zero())
                 .collect();
@@ -254,7 +252,11 @@ impl World {
         let geometric_normal = if outward.dot(towards_viewer) >= 0.0 { outward } else { -outward };
         let normal = match shading {
             Some(s) if s != Vec3::ZERO => {
-                if s.dot(geometric_normal) >= 0.0 { s } else { -s }
+                if s.dot(geometric_normal) >= 0.0 {
+                    s
+                } else {
+                    -s
+                }
             }
             _ => geometric_normal,
         };

@@ -85,7 +85,9 @@ fn compare_writes_reports_and_caches_the_reference() {
     let arms = req.orders.len() * req.gradients.len();
     assert_eq!(summary.arms.len(), arms);
 
-    for f in ["report.html", "report.md", "results.csv", "results.json", "reference.exr", "reference.json", "reference.png"] {
+    for f in
+        ["report.html", "report.md", "results.csv", "results.json", "reference.exr", "reference.json", "reference.png"]
+    {
         assert!(out.join(f).is_file(), "{f} missing");
     }
 
@@ -206,8 +208,25 @@ fn cli_sweep_and_errors() {
     let bin = env!("CARGO_BIN_EXE_irrgrad");
     let run = |args: &[&str]| std::process::Command::new(bin).args(args).output().expect("run irrgrad");
     let o = run(&[
-        "compare", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--orders", "scanline", "--gradients", "none,both",
-        "--error", "0.2,0.4", "--sweep", "--reference-spp", "2", "--spp", "1", "--gather-rays", "16", "--threads", "2",
+        "compare",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--orders",
+        "scanline",
+        "--gradients",
+        "none,both",
+        "--error",
+        "0.2,0.4",
+        "--sweep",
+        "--reference-spp",
+        "2",
+        "--spp",
+        "1",
+        "--gather-rays",
+        "16",
+        "--threads",
+        "2",
     ]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{stderr}");

@@ -122,12 +122,7 @@ fn ray_hit_size_matches_c_header() {
 /// A 2x2 quad in the plane z = `z`, facing -z (towards the origin), as two triangles:
 /// triangle 0 covers x + y < 0, triangle 1 covers x + y > 0.
 fn quad(z: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
-    let p = vec![
-        Vec3::new(-1.0, -1.0, z),
-        Vec3::new(1.0, -1.0, z),
-        Vec3::new(1.0, 1.0, z),
-        Vec3::new(-1.0, 1.0, z),
-    ];
+    let p = vec![Vec3::new(-1.0, -1.0, z), Vec3::new(1.0, -1.0, z), Vec3::new(1.0, 1.0, z), Vec3::new(-1.0, 1.0, z)];
     // Clockwise seen from the origin (below), so the right-hand normal (v1-v0)x(v2-v0) is -z.
     (p, vec![[0, 3, 1], [1, 3, 2]])
 }

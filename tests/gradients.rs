@@ -11,7 +11,9 @@
 use glam::Vec3;
 use irrgrad::cache::bench::quad;
 use irrgrad::cache::gather::{gather, GatherSamples, Parallelism};
-use irrgrad::cache::gradients::{irradiance, ring_mean_tangent, rotational_gradient, rotational_gradient_with, translational_gradient};
+use irrgrad::cache::gradients::{
+    irradiance, ring_mean_tangent, rotational_gradient, rotational_gradient_with, translational_gradient,
+};
 use irrgrad::cache::Hemisphere;
 use irrgrad::embree::Device;
 use irrgrad::scene::{Geometry, LightDesc, Material, SceneDescription, Shape};
@@ -49,7 +51,14 @@ fn scene(occluder: bool) -> SceneDescription {
 }
 
 fn receiver(p: Vec3, n: Vec3) -> SurfaceHit {
-    SurfaceHit { position: p, geometric_normal: n, normal: n, reflectance: Vec3::splat(0.5), emitted: Vec3::ZERO, distance: 1.0 }
+    SurfaceHit {
+        position: p,
+        geometric_normal: n,
+        normal: n,
+        reflectance: Vec3::splat(0.5),
+        emitted: Vec3::ZERO,
+        distance: 1.0,
+    }
 }
 
 fn brute(world: &World, p: Vec3, n: Vec3, rays: u32) -> GatherSamples {
@@ -129,7 +138,8 @@ const H_R: f32 = 0.06;
 fn check(world: &World, p: Vec3, occluder: bool) -> Check {
     let n = Vec3::Z;
     let s = brute(world, p, n, BRUTE_RAYS);
-    let (gr, gr_ray, gt) = (rotational_gradient(&s)[0], rotational_gradient_with(&s, true)[0], translational_gradient(&s)[0]);
+    let (gr, gr_ray, gt) =
+        (rotational_gradient(&s)[0], rotational_gradient_with(&s, true)[0], translational_gradient(&s)[0]);
     let e = |p: Vec3, n: Vec3| irradiance(&brute(world, p, n, BRUTE_RAYS)).x as f64;
     let mut fd_t = [0.0; 2];
     let mut fd_r = [0.0; 2];
@@ -141,10 +151,17 @@ fn check(world: &World, p: Vec3, occluder: bool) -> Check {
         fd_r[i] = (e(p, rotate(n, axis, H_R)) - e(p, rotate(n, axis, -H_R))) / (2.0 * H_R as f64);
         let h = 1e-4;
         ex_t[i] = (exact_e(p + axis * h, n, occluder) - exact_e(p - axis * h, n, occluder)) / (2.0 * h as f64);
-        ex_r[i] = (exact_e(p, rotate(n, axis, h), occluder) - exact_e(p, rotate(n, axis, -h), occluder)) / (2.0 * h as f64);
+        ex_r[i] =
+            (exact_e(p, rotate(n, axis, h), occluder) - exact_e(p, rotate(n, axis, -h), occluder)) / (2.0 * h as f64);
     }
     Check {
-        label: format!("P=({:.1},{:.1}) occluder={occluder} E={:.4} exact {:.4}", p.x, p.y, irradiance(&s).x, exact_e(p, n, occluder)),
+        label: format!(
+            "P=({:.1},{:.1}) occluder={occluder} E={:.4} exact {:.4}",
+            p.x,
+            p.y,
+            irradiance(&s).x,
+            exact_e(p, n, occluder)
+        ),
         rot: [gr.x as f64, gr.y as f64],
         rot_per_ray: [gr_ray.x as f64, gr_ray.y as f64],
         trans: [gt.x as f64, gt.y as f64],

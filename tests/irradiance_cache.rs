@@ -4,15 +4,19 @@
 use glam::{Vec2, Vec3};
 use irrgrad::cache::args::{CacheArgs, Switch};
 use irrgrad::cache::bench::{indirect_of, quad, writeup_scene};
-use irrgrad::metrics::compare as image_error;
 use irrgrad::cache::gather::{gather, Parallelism};
 use irrgrad::cache::gradients::{irradiance, rotational_gradient, translational_gradient};
 use irrgrad::cache::record::{make_record, Footprint};
-use irrgrad::cache::{file, Cache, CacheError, CacheSettings, Gradients, Hemisphere, LookupParams, LookupScratch, Record};
+use irrgrad::cache::{
+    file, Cache, CacheError, CacheSettings, Gradients, Hemisphere, LookupParams, LookupScratch, Record,
+};
 use irrgrad::embree::Device;
 use irrgrad::film::Aov;
+use irrgrad::metrics::compare as image_error;
 use irrgrad::render::{render, IntegratorKind, RenderOptions, RenderOutput};
-use irrgrad::scene::{CameraDesc, Geometry, IntegratorDesc, LightDesc, Material, Param, ParamList, ParamValue, SceneDescription, Shape};
+use irrgrad::scene::{
+    CameraDesc, Geometry, IntegratorDesc, LightDesc, Material, Param, ParamList, ParamValue, SceneDescription, Shape,
+};
 use irrgrad::world::{SurfaceHit, World};
 use std::f32::consts::PI;
 
@@ -42,7 +46,14 @@ fn ic_options(threads: usize) -> RenderOptions {
 fn constant_environment_gives_pi_l_and_no_gradients() {
     let l = Vec3::new(1.0, 0.5, 0.25);
     let world = World::build(&device(), &environment_scene(l), 32, 32).unwrap();
-    let hit = SurfaceHit { position: Vec3::ZERO, geometric_normal: Vec3::Y, normal: Vec3::Y, reflectance: Vec3::splat(0.5), emitted: Vec3::ZERO, distance: 3.0 };
+    let hit = SurfaceHit {
+        position: Vec3::ZERO,
+        geometric_normal: Vec3::Y,
+        normal: Vec3::Y,
+        reflectance: Vec3::splat(0.5),
+        emitted: Vec3::ZERO,
+        distance: 3.0,
+    };
     let s = gather(&world, &hit, Hemisphere::Stratified, 512, 1, 42, Parallelism::Serial);
     let e = irradiance(&s);
     assert!((e - PI * l).abs().max_element() < 1e-5, "E = {e}, πL = {}", PI * l);
@@ -59,7 +70,8 @@ fn constant_environment_gives_pi_l_and_no_gradients() {
     let diag = (world.bounds.1 - world.bounds.0).length();
     let r = make_record(&s, hit.position, hit.normal, &settings, None, diag);
     assert!(r.raw_radius.is_infinite() && r.radius == diag, "R = {} raw {}", r.radius, r.raw_radius);
-    let r = make_record(&s, hit.position, hit.normal, &CacheSettings { max_radius: 5.0, ..Default::default() }, None, diag);
+    let r =
+        make_record(&s, hit.position, hit.normal, &CacheSettings { max_radius: 5.0, ..Default::default() }, None, diag);
     assert_eq!(r.radius, 5.0);
     // With a pixel footprint the screen maximum applies: a·R ≤ 15 px.
     let r = make_record(&s, hit.position, hit.normal, &settings, Some(Footprint(0.01)), diag);
@@ -88,7 +100,13 @@ fn record(p: Vec3, n: Vec3, e: f32, radius: f32) -> Record {
 }
 
 fn params(a: f32, g: Gradients) -> LookupParams {
-    LookupParams { max_error: a, rotation: g.rotation(), translation: g.translation(), gradient_cap: true, interpolate: true }
+    LookupParams {
+        max_error: a,
+        rotation: g.rotation(),
+        translation: g.translation(),
+        gradient_cap: true,
+        interpolate: true,
+    }
 }
 
 #[test]
@@ -113,7 +131,8 @@ fn lookup_exactly_at_a_record_returns_its_irradiance() {
         assert_eq!(got.records, 3);
     }
     // Half-way between the first two: a blend, strictly inside.
-    let mid = cache.interpolate(Vec3::new(0.05, 0.0, 0.0), Vec3::Y, &params(0.3, Gradients::None), &mut scratch).unwrap();
+    let mid =
+        cache.interpolate(Vec3::new(0.05, 0.0, 0.0), Vec3::Y, &params(0.3, Gradients::None), &mut scratch).unwrap();
     assert!(mid.irradiance.x > 1.0 && mid.irradiance.x < 3.0);
 }
 
@@ -145,7 +164,9 @@ fn interpolation_uses_each_gradient_term_with_its_sign() {
     let below = cache.interpolate(Vec3::new(0.0, -0.2, 0.0), Vec3::Y, &params(0.5, Gradients::None), &mut scratch);
     assert!(below.is_none());
     // Outside the validity radius a·R: no record.
-    assert!(cache.interpolate(Vec3::new(0.6, 0.0, 0.0), Vec3::Y, &params(0.5, Gradients::None), &mut scratch).is_none());
+    assert!(cache
+        .interpolate(Vec3::new(0.6, 0.0, 0.0), Vec3::Y, &params(0.5, Gradients::None), &mut scratch)
+        .is_none());
 }
 
 /// Pixels whose centre ray hits the write-up sphere first (analytic; the sphere is unoccluded).
@@ -164,8 +185,16 @@ fn sphere_mask(world: &World) -> Vec<bool> {
 }
 
 fn indirect_path(world: &World, spp: u32) -> Vec<Vec3> {
-    let path = render(world, &RenderOptions { integrator: IntegratorKind::Path, spp, max_bounces: 1, threads: 0, ..Default::default() }).unwrap();
-    let direct = render(world, &RenderOptions { integrator: IntegratorKind::Direct, spp, max_bounces: 0, threads: 0, ..Default::default() }).unwrap();
+    let path = render(
+        world,
+        &RenderOptions { integrator: IntegratorKind::Path, spp, max_bounces: 1, threads: 0, ..Default::default() },
+    )
+    .unwrap();
+    let direct = render(
+        world,
+        &RenderOptions { integrator: IntegratorKind::Direct, spp, max_bounces: 0, threads: 0, ..Default::default() },
+    )
+    .unwrap();
     path.film.pixels.iter().zip(&direct.film.pixels).map(|(p, d)| *p - *d).collect()
 }
 
@@ -173,9 +202,12 @@ fn indirect_path(world: &World, spp: u32) -> Vec<Vec3> {
 /// ρ/π·E with E from `rays` stratified directions traced by the path tracer's transport
 /// (`incident_radiance`), jittered independently of the cache's gathers. No interpolation.
 fn indirect_reference(world: &World, spp: u32, rays: u32) -> Vec<Vec3> {
-    let opts = RenderOptions { integrator: IntegratorKind::Path, spp, max_bounces: 1, threads: 0, ..Default::default() };
+    let opts =
+        RenderOptions { integrator: IntegratorKind::Path, spp, max_bounces: 1, threads: 0, ..Default::default() };
     let out = irrgrad::render::render_pixels(world, &opts, |tracer, raster, _stream| {
-        let Some(hit) = tracer.intersect(&world.camera.ray(raster), irrgrad::embree::Coherence::Coherent) else { return Vec3::ZERO };
+        let Some(hit) = tracer.intersect(&world.camera.ray(raster), irrgrad::embree::Coherence::Coherent) else {
+            return Vec3::ZERO;
+        };
         let key = irrgrad::sampler::hash3(0xbeef, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
         let s = gather(world, &hit, Hemisphere::Stratified, rays, 1, key, Parallelism::Serial);
         hit.reflectance / PI * irradiance(&s)
@@ -272,9 +304,15 @@ fn cache_files_round_trip_and_reject_bad_files() {
     assert!(matches!(file::decode(&corrupt, "c", scene, settings), Err(CacheError::Checksum { .. })));
     for cut in [bytes.len() - 1, bytes.len() - 128, 20, 0] {
         let r = file::decode(&bytes[..cut], "c", scene, settings);
-        assert!(matches!(r, Err(CacheError::Truncated { .. }) | Err(CacheError::NotACacheFile { .. })), "cut {cut}: {r:?}");
+        assert!(
+            matches!(r, Err(CacheError::Truncated { .. }) | Err(CacheError::NotACacheFile { .. })),
+            "cut {cut}: {r:?}"
+        );
     }
-    assert!(matches!(file::decode(b"not a cache file at all", "c", scene, settings), Err(CacheError::NotACacheFile { .. })));
+    assert!(matches!(
+        file::decode(b"not a cache file at all", "c", scene, settings),
+        Err(CacheError::NotACacheFile { .. })
+    ));
     assert!(matches!(file::decode(&bytes, "c", scene ^ 1, settings), Err(CacheError::SceneMismatch { .. })));
     assert!(matches!(file::decode(&bytes, "c", scene, settings ^ 1), Err(CacheError::SettingsMismatch { .. })));
 
@@ -368,7 +406,9 @@ fn show_records_writes_a_png_with_dots() {
 fn scene_params(params: Vec<(&str, &str, ParamValue)>) -> IntegratorDesc {
     IntegratorDesc {
         name: "irradiancecache".into(),
-        params: ParamList(params.into_iter().map(|(ty, name, value)| Param { ty: ty.into(), name: name.into(), value }).collect()),
+        params: ParamList(
+            params.into_iter().map(|(ty, name, value)| Param { ty: ty.into(), name: name.into(), value }).collect(),
+        ),
         ..Default::default()
     }
 }
@@ -385,7 +425,12 @@ fn settings_merge_scene_parameters_and_flags() {
     let s = CacheArgs::default().settings(&desc).unwrap();
     assert_eq!((s.max_error, s.gather_rays, s.min_pixel_spacing, s.max_pixel_spacing), (0.2, 1024, 1.0, 30.0));
     assert_eq!(s.gradients, Gradients::Rotation);
-    let flags = CacheArgs { error: Some(0.05), gather_rays: Some(256), neighbour_clamp: Some(Switch::Off), ..Default::default() };
+    let flags = CacheArgs {
+        error: Some(0.05),
+        gather_rays: Some(256),
+        neighbour_clamp: Some(Switch::Off),
+        ..Default::default()
+    };
     let s = flags.settings(&desc).unwrap();
     assert_eq!((s.max_error, s.gather_rays, s.neighbour_clamp), (0.05, 256, false));
     // Defaults with no parameters; other integrators' parameters are not read.
@@ -454,10 +499,36 @@ fn cache_flags_parse_with_clap() {
         cache: CacheArgs,
     }
     let cli = Cli::try_parse_from([
-        "irrgrad", "--error", "0.2", "--gather-rays", "1024", "--hemisphere", "stratified", "--gradients", "rotation",
-        "--min-pixel-spacing", "1.5", "--max-pixel-spacing", "inf", "--min-radius", "0.01", "--max-radius", "3",
-        "--neighbour-clamp", "off", "--radius", "min-distance", "--bounces", "2", "--order", "psr", "--aov",
-        "--cache-out", "c.irc", "--show-records", "r.png",
+        "irrgrad",
+        "--error",
+        "0.2",
+        "--gather-rays",
+        "1024",
+        "--hemisphere",
+        "stratified",
+        "--gradients",
+        "rotation",
+        "--min-pixel-spacing",
+        "1.5",
+        "--max-pixel-spacing",
+        "inf",
+        "--min-radius",
+        "0.01",
+        "--max-radius",
+        "3",
+        "--neighbour-clamp",
+        "off",
+        "--radius",
+        "min-distance",
+        "--bounces",
+        "2",
+        "--order",
+        "psr",
+        "--aov",
+        "--cache-out",
+        "c.irc",
+        "--show-records",
+        "r.png",
     ])
     .unwrap();
     let s = cli.cache.settings(&IntegratorDesc::default()).unwrap();
@@ -467,7 +538,11 @@ fn cache_flags_parse_with_clap() {
     assert_eq!(s.order, irrgrad::cache::order::OrderKind::Psr);
     assert!(Cli::try_parse_from(["irrgrad", "--hemisphere", "spiral"]).is_err());
     // The cosine arm turns gradients off and says so.
-    let cos = Cli::try_parse_from(["irrgrad", "--hemisphere", "cosine"]).unwrap().cache.settings(&IntegratorDesc::default()).unwrap();
+    let cos = Cli::try_parse_from(["irrgrad", "--hemisphere", "cosine"])
+        .unwrap()
+        .cache
+        .settings(&IntegratorDesc::default())
+        .unwrap();
     assert_eq!(cos.effective_gradients(), Gradients::None);
     assert!(cos.warnings[0].contains("cosine"), "{:?}", cos.warnings);
 }

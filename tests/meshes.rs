@@ -23,12 +23,20 @@ fn binary_ply(big: bool, double: bool) -> Vec<u8> {
     let mut b = ply_header(if big { "binary_big_endian" } else { "binary_little_endian" }, double, 2);
     macro_rules! put {
         ($v:expr) => {
-            if big { b.extend_from_slice(&$v.to_be_bytes()) } else { b.extend_from_slice(&$v.to_le_bytes()) }
+            if big {
+                b.extend_from_slice(&$v.to_be_bytes())
+            } else {
+                b.extend_from_slice(&$v.to_le_bytes())
+            }
         };
     }
     for v in QUAD {
         for c in v {
-            if double { put!(c as f64) } else { put!(c) }
+            if double {
+                put!(c as f64)
+            } else {
+                put!(c)
+            }
         }
         for c in [0f32, 0.0, 1.0] {
             put!(c);
@@ -73,7 +81,9 @@ fn ply_ascii_and_binary_round_trips() {
         let cut = dir.path().join(format!("cut-{name}"));
         std::fs::write(&cut, &bytes[..bytes.len() - 6]).unwrap();
         match ply::load(&cut) {
-            Err(SceneError::Mesh { path, message }) => assert!(path.contains("cut-") && message.contains("truncated"), "{message}"),
+            Err(SceneError::Mesh { path, message }) => {
+                assert!(path.contains("cut-") && message.contains("truncated"), "{message}")
+            }
             r => panic!("{name}: truncated file accepted: {r:?}"),
         }
     }
@@ -135,4 +145,3 @@ fn shared_meshes() {
         assert_eq!(s.triangle_count(), tris, "{file}");
     }
 }
-

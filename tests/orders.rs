@@ -27,8 +27,20 @@ fn user_orders() -> Vec<(OrderKind, PrepassOrder)> {
     v
 }
 
-fn render_order(world: &World, order: OrderKind, prepass: PrepassOrder, threads: usize, f: impl Fn(&mut RenderOptions)) -> RenderOutput {
-    let mut opts = RenderOptions { integrator: IntegratorKind::IrradianceCache, spp: 1, max_bounces: 1, threads, ..Default::default() };
+fn render_order(
+    world: &World,
+    order: OrderKind,
+    prepass: PrepassOrder,
+    threads: usize,
+    f: impl Fn(&mut RenderOptions),
+) -> RenderOutput {
+    let mut opts = RenderOptions {
+        integrator: IntegratorKind::IrradianceCache,
+        spp: 1,
+        max_bounces: 1,
+        threads,
+        ..Default::default()
+    };
     opts.cache.order = order;
     opts.cache.prepass_order = prepass;
     opts.cache.aov = true;
@@ -173,7 +185,9 @@ fn orders_on_the_writeup_scene() {
     // The prepass threshold factor (a_prepass = f·a): records against shading-pass misses.
     eprintln!("prepass factor   records  shading misses (of lookups)  re-shaded px  indirect MARE  seconds");
     for f in [0.5, 0.75, 0.9, 1.0, 1.25] {
-        let out = render_order(&world, OrderKind::Prepass, PrepassOrder::CoarseToFine, 2, |o| o.cache.prepass_error_scale = f);
+        let out = render_order(&world, OrderKind::Prepass, PrepassOrder::CoarseToFine, 2, |o| {
+            o.cache.prepass_error_scale = f
+        });
         let n = |k: &str| out.extra[k].as_f64().unwrap();
         let e = compare(&indirect_of(&out).unwrap(), &reference, None);
         eprintln!(
@@ -187,7 +201,8 @@ fn orders_on_the_writeup_scene() {
         );
     }
     let get = |o: OrderKind| rows.iter().find(|r| r.0 == o && r.1 == PrepassOrder::default()).unwrap();
-    let (scan, psr, pre, rnd) = (get(OrderKind::Scanline), get(OrderKind::Psr), get(OrderKind::Prepass), get(OrderKind::Random));
+    let (scan, psr, pre, rnd) =
+        (get(OrderKind::Scanline), get(OrderKind::Psr), get(OrderKind::Prepass), get(OrderKind::Random));
     // Coarse-to-fine orders interpolate between records on several sides (§4.4): lower
     // one-sidedness than scanline's extrapolation from above and the left.
     assert!(psr.4 < scan.4, "psr one-sidedness {} vs scanline {}", psr.4, scan.4);
@@ -196,7 +211,13 @@ fn orders_on_the_writeup_scene() {
     // Measured (README table, 128² here and 512² in the benchmark): each order's indirect error
     // is below scanline's at the same threshold.
     for r in [psr, pre, rnd] {
-        assert!(r.2.mean_abs_rel < scan.2.mean_abs_rel, "{:?}: indirect MARE {} vs scanline {}", r.0, r.2.mean_abs_rel, scan.2.mean_abs_rel);
+        assert!(
+            r.2.mean_abs_rel < scan.2.mean_abs_rel,
+            "{:?}: indirect MARE {} vs scanline {}",
+            r.0,
+            r.2.mean_abs_rel,
+            scan.2.mean_abs_rel
+        );
     }
     // The stricter prepass leaves few misses to the shading pass.
     assert!(pre.5 < 0.05, "prepass: {:.3} of the shading lookups missed", pre.5);

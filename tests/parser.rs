@@ -253,7 +253,10 @@ fn lights_through_the_ctm() {
         LightSource "goniometric""#,
     );
     assert_eq!(s.lights.len(), 4);
-    assert_eq!(s.lights[0], LightDesc::Point { position: Vec3::new(1.0, 1.0, 0.0), intensity: Vec3::new(2.0, 4.0, 6.0) });
+    assert_eq!(
+        s.lights[0],
+        LightDesc::Point { position: Vec3::new(1.0, 1.0, 0.0), intensity: Vec3::new(2.0, 4.0, 6.0) }
+    );
     match s.lights[1] {
         LightDesc::Spot { position, direction, cos_total, cos_falloff_start, falloff, .. } => {
             assert!(close(position, Vec3::X) && close(direction, -Vec3::Z));
@@ -406,7 +409,9 @@ fn pbrt_v4_spellings() {
         Material "diffuse" "rgb reflectance" [0.2 0.3 0.4]
         Shape "trianglemesh" "point3 P" [0 0 0 1 0 0 0 1 0] "normal3 N" [0 0 1 0 0 1 0 0 1]"#,
     );
-    assert!(matches!(s.lights[0], LightDesc::Spot { falloff: scene::SpotFalloff::Smoothstep, direction, .. } if close(direction, Vec3::Y)));
+    assert!(
+        matches!(s.lights[0], LightDesc::Spot { falloff: scene::SpotFalloff::Smoothstep, direction, .. } if close(direction, Vec3::Y))
+    );
     assert_eq!(s.materials[s.shapes[0].material].reflectance, Vec3::new(0.2, 0.3, 0.4));
     assert_eq!(mesh(&s.shapes[0]).indices, vec![[0, 1, 2]]);
     assert_eq!(mesh(&s.shapes[0]).normals, Some(vec![Vec3::Z; 3]));

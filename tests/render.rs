@@ -16,7 +16,8 @@ fn one_and_two_threads_give_identical_images() {
         let two = render(&world, &RenderOptions { threads: 2, ..opts.clone() }).unwrap();
         assert_eq!(one.threads, 1);
         assert_eq!(two.threads, 2);
-        let bits = |f: &irrgrad::film::Film| f.pixels.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        let bits =
+            |f: &irrgrad::film::Film| f.pixels.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
         assert_eq!(bits(&one.film), bits(&two.film), "{integrator:?}");
         assert_eq!(one.rays, two.rays);
         assert!(one.film.pixels.iter().any(|p| p.x > 0.0), "image is black");
@@ -54,8 +55,21 @@ fn cli_renders_the_writeup_scene() {
     let png = dir.path().join("w.png");
     let stats = dir.path().join("stats.json");
     let (ok, err) = irrgrad(&[
-        "render", &scene_path("writeup.pbrt"), "-o", exr.to_str().unwrap(), "--png", png.to_str().unwrap(),
-        "--spp", "2", "--resolution", "32x24", "--threads", "2", "--stats", stats.to_str().unwrap(), "--quiet",
+        "render",
+        &scene_path("writeup.pbrt"),
+        "-o",
+        exr.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+        "--spp",
+        "2",
+        "--resolution",
+        "32x24",
+        "--threads",
+        "2",
+        "--stats",
+        stats.to_str().unwrap(),
+        "--quiet",
     ]);
     assert!(ok, "{err}");
     let film = read_exr_rgb(&exr).unwrap();
@@ -78,7 +92,11 @@ fn bad_input_gives_one_line_and_no_output() {
     let broken = dir.path().join("broken.pbrt");
     std::fs::write(&broken, "WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 0 0\n").unwrap();
     let nan = dir.path().join("nan.pbrt");
-    std::fs::write(&nan, "WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 0 0 nan 1 0] \"integer indices\" [0 1 2]\n").unwrap();
+    std::fs::write(
+        &nan,
+        "WorldBegin\nShape \"trianglemesh\" \"point P\" [0 0 0 1 0 0 nan 1 0] \"integer indices\" [0 1 2]\n",
+    )
+    .unwrap();
     let writeup = scene_path("writeup.pbrt");
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["render", "/no/such/scene.pbrt", "-o", exr_s], "no such file"),
@@ -104,10 +122,14 @@ fn aov_split_adds_up_to_the_image() {
     let opts = RenderOptions { spp: 2, max_bounces: 1, threads: 2, ..Default::default() };
     let plain = render(&world, &opts).unwrap().film;
     let split = render(&world, &RenderOptions { aov: true, ..opts }).unwrap().film;
-    let (direct, indirect) = (split.rgb_layer("direct").expect("direct"), split.rgb_layer("indirect").expect("indirect"));
+    let (direct, indirect) =
+        (split.rgb_layer("direct").expect("direct"), split.rgb_layer("indirect").expect("indirect"));
     for i in 0..plain.pixels.len() {
         let sum = direct[i] + indirect[i];
-        assert!((sum - plain.pixels[i]).abs().max_element() <= 1e-5 * (1.0 + plain.pixels[i].max_element()), "pixel {i}");
+        assert!(
+            (sum - plain.pixels[i]).abs().max_element() <= 1e-5 * (1.0 + plain.pixels[i].max_element()),
+            "pixel {i}"
+        );
     }
     // The sphere (image centre, lower half) is lit only indirectly: no direct part, some indirect.
     let sphere: Vec<usize> = (15..19).flat_map(|y| (10..14).map(move |x| y * 24 + x)).collect();

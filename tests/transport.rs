@@ -68,12 +68,17 @@ fn small_area_light_matches_its_form_factor() {
         camera(Vec3::new(0.0, 0.5, 3.0), Vec3::ZERO, Vec3::Y, 40.0),
         (8, 8),
         &[Vec3::splat(albedo), Vec3::ZERO],
-        vec![shape(floor(5.0), 0, None), shape(emitter, 1, Some(AreaEmission { radiance: Vec3::splat(le), two_sided: false }))],
+        vec![
+            shape(floor(5.0), 0, None),
+            shape(emitter, 1, Some(AreaEmission { radiance: Vec3::splat(le), two_sided: false })),
+        ],
         vec![],
     );
     let world = world(&desc);
     let mut tracer = world.tracer();
-    let hit = tracer.intersect(&Ray::new(Vec3::new(0.0, 0.5, 0.0), -Vec3::Y), irrgrad::embree::Coherence::Incoherent).unwrap();
+    let hit = tracer
+        .intersect(&Ray::new(Vec3::new(0.0, 0.5, 0.0), -Vec3::Y), irrgrad::embree::Coherence::Incoherent)
+        .unwrap();
     let n = 40_000;
     let sum: f32 = (0..n).map(|i| direct_lighting(&mut tracer, &hit, &mut Stream::new(99, i)).x).sum();
     let got = sum / n as f32;
@@ -81,7 +86,9 @@ fn small_area_light_matches_its_form_factor() {
     assert!((got - expected).abs() < 0.01 * expected, "{got} vs analytic {expected}");
 
     // The emitter is one-sided: from above it sends nothing.
-    let above = tracer.intersect(&Ray::new(Vec3::new(0.0, 3.0, 0.0), -Vec3::Y), irrgrad::embree::Coherence::Incoherent).unwrap();
+    let above = tracer
+        .intersect(&Ray::new(Vec3::new(0.0, 3.0, 0.0), -Vec3::Y), irrgrad::embree::Coherence::Incoherent)
+        .unwrap();
     assert_eq!(above.emitted, Vec3::ZERO, "back of a one-sided emitter");
     assert!((above.distance - (3.0 - h)).abs() < 1e-4);
 }
@@ -108,7 +115,8 @@ fn furnace_converges_to_le_over_one_minus_rho() {
         vec![],
     );
     let world = world(&desc);
-    let opts = RenderOptions { integrator: IntegratorKind::Path, spp: 64, max_bounces: 30, threads: 2, ..Default::default() };
+    let opts =
+        RenderOptions { integrator: IntegratorKind::Path, spp: 64, max_bounces: 30, threads: 2, ..Default::default() };
     let film = render(&world, &opts).unwrap().film;
     let mean = film.pixels.iter().map(|p| p.x).sum::<f32>() / film.pixels.len() as f32;
     let expected = le / (1.0 - rho);
@@ -126,7 +134,11 @@ fn furnace_converges_to_le_over_one_minus_rho() {
 fn sphere_light_irradiance_is_analytic() {
     let (r, d, le, albedo) = (0.3f32, 1.7f32, 4.0f32, 0.5f32);
     let light = irrgrad::scene::Shape {
-        geometry: irrgrad::scene::Geometry::Sphere { center: Vec3::new(0.0, d, 0.0), radius: r, flip_orientation: false },
+        geometry: irrgrad::scene::Geometry::Sphere {
+            center: Vec3::new(0.0, d, 0.0),
+            radius: r,
+            flip_orientation: false,
+        },
         material: 1,
         emission: Some(AreaEmission { radiance: Vec3::splat(le), two_sided: false }),
     };
@@ -139,7 +151,9 @@ fn sphere_light_irradiance_is_analytic() {
     );
     let world = world(&desc);
     let mut tracer = world.tracer();
-    let hit = tracer.intersect(&Ray::new(Vec3::new(0.0, 0.5, 0.0), -Vec3::Y), irrgrad::embree::Coherence::Incoherent).unwrap();
+    let hit = tracer
+        .intersect(&Ray::new(Vec3::new(0.0, 0.5, 0.0), -Vec3::Y), irrgrad::embree::Coherence::Incoherent)
+        .unwrap();
     let n = 20_000;
     let got = (0..n).map(|i| direct_lighting(&mut tracer, &hit, &mut Stream::new(5, i)).x).sum::<f32>() / n as f32;
     let expected = albedo / PI * PI * le * (r / d) * (r / d);
@@ -157,10 +171,18 @@ fn many_point_lights_sum_up() {
         })
         .collect();
     assert!(lights.len() > irrgrad::integrator::SAMPLE_ALL_LIGHTS_UP_TO);
-    let desc = scene(camera(Vec3::new(0.0, 3.0, 3.0), Vec3::ZERO, Vec3::Y, 60.0), (8, 8), &[Vec3::splat(albedo)], vec![shape(floor(50.0), 0, None)], lights.clone());
+    let desc = scene(
+        camera(Vec3::new(0.0, 3.0, 3.0), Vec3::ZERO, Vec3::Y, 60.0),
+        (8, 8),
+        &[Vec3::splat(albedo)],
+        vec![shape(floor(50.0), 0, None)],
+        lights.clone(),
+    );
     let world = world(&desc);
     let mut tracer = world.tracer();
-    let hit = tracer.intersect(&Ray::new(Vec3::new(0.2, 1.0, 0.1), -Vec3::Y), irrgrad::embree::Coherence::Incoherent).unwrap();
+    let hit = tracer
+        .intersect(&Ray::new(Vec3::new(0.2, 1.0, 0.1), -Vec3::Y), irrgrad::embree::Coherence::Incoherent)
+        .unwrap();
     let expected: f32 = lights
         .iter()
         .map(|l| match l {

@@ -37,7 +37,10 @@ fn hit_distance_primitive_and_normal() {
     assert!(scene.intersect(&Ray::new(Vec3::ZERO, -Vec3::Z), Coherence::Incoherent).is_none());
     assert!(scene.intersect(&Ray::segment(Vec3::ZERO, Vec3::Z, 0.0, 2.9), Coherence::Incoherent).is_none());
     let (lo, hi) = scene.bounds();
-    assert!(lo.abs_diff_eq(Vec3::new(-1.0, -1.0, -0.5), 1e-4) && hi.abs_diff_eq(Vec3::new(5.5, 1.0, 3.0), 1e-4), "{lo} {hi}");
+    assert!(
+        lo.abs_diff_eq(Vec3::new(-1.0, -1.0, -0.5), 1e-4) && hi.abs_diff_eq(Vec3::new(5.5, 1.0, 3.0), 1e-4),
+        "{lo} {hi}"
+    );
 }
 
 #[test]
@@ -100,5 +103,9 @@ fn invalid_geometry_is_an_error_not_undefined_behaviour() {
 fn device_reports_a_matching_version() {
     let device = Device::new("").unwrap();
     let header = irrgrad::embree::header_version();
-    assert!(device.version_string().starts_with(header.rsplit_once('.').unwrap().0), "{} vs {header}", device.version_string());
+    assert!(
+        device.version_string().starts_with(header.rsplit_once('.').unwrap().0),
+        "{} vs {header}",
+        device.version_string()
+    );
 }

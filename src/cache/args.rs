@@ -89,8 +89,11 @@ pub struct CacheArgs {
 
 fn parse_enum<T: clap::ValueEnum>(what: &str, value: &str) -> Result<T, String> {
     T::from_str(value, true).map_err(|_| {
-        let names: Vec<String> =
-            T::value_variants().iter().filter_map(|v| v.to_possible_value()).map(|p| p.get_name().to_string()).collect();
+        let names: Vec<String> = T::value_variants()
+            .iter()
+            .filter_map(|v| v.to_possible_value())
+            .map(|p| p.get_name().to_string())
+            .collect();
         format!("{what}: unknown value \"{value}\" (expected one of {})", names.join(", "))
     })
 }
@@ -215,7 +218,8 @@ impl CacheArgs {
         s.aov = self.aov;
         if s.hemisphere == Hemisphere::Cosine && s.gradients != Gradients::None {
             let how = if gradients_asked { "--gradients is ignored" } else { "gradients are off" };
-            s.warnings.push(format!("cosine hemisphere sampling has no strata: {how}, interpolating without gradients"));
+            s.warnings
+                .push(format!("cosine hemisphere sampling has no strata: {how}, interpolating without gradients"));
             s.gradients = Gradients::None;
         }
         s.validate()?;

@@ -46,10 +46,17 @@ pub fn indirect_of(out: &RenderOutput) -> Option<Vec<Vec3>> {
 /// bounces, environment on a miss). Converges to `IntegratorKind::Path` with
 /// `max_bounces = bounces` while sharing the cache's camera samples (no pixel-filter mismatch).
 /// The film has the `direct` and `indirect` layers (as `--aov`).
-pub fn same_sample_reference(world: &World, spp: u32, paths: u32, bounces: u32, threads: usize) -> Result<RenderOutput, String> {
+pub fn same_sample_reference(
+    world: &World,
+    spp: u32,
+    paths: u32,
+    bounces: u32,
+    threads: usize,
+) -> Result<RenderOutput, String> {
     use crate::integrator::{direct_lighting, incident_radiance};
     use crate::sampler::{cosine_hemisphere, hash3, Frame, Stream};
-    let opts = RenderOptions { integrator: IntegratorKind::Path, spp, max_bounces: bounces, threads, ..Default::default() };
+    let opts =
+        RenderOptions { integrator: IntegratorKind::Path, spp, max_bounces: bounces, threads, ..Default::default() };
     let side = (paths as f32).sqrt().ceil().max(1.0) as u32;
     let (mut out, [_, direct, indirect]) = render::render_pixel_layers(world, &opts, |tracer, raster, stream| {
         let Some(hit) = tracer.intersect(&world.camera.ray(raster), crate::embree::Coherence::Coherent) else {
@@ -135,8 +142,13 @@ impl BenchSettings {
     }
 
     fn options(&self, order: OrderKind, threads: usize) -> RenderOptions {
-        let mut opts =
-            RenderOptions { integrator: IntegratorKind::IrradianceCache, spp: self.spp, max_bounces: self.cache.bounces, threads, ..Default::default() };
+        let mut opts = RenderOptions {
+            integrator: IntegratorKind::IrradianceCache,
+            spp: self.spp,
+            max_bounces: self.cache.bounces,
+            threads,
+            ..Default::default()
+        };
         opts.cache = self.cache.clone();
         opts.cache.order = order;
         opts.cache.aov = true;
@@ -150,10 +162,17 @@ impl BenchSettings {
         let mut get = |which: &str| {
             cached_reference(self.reference_dir.as_deref(), &format!("{stem}_{which}.exr"), self.size, || {
                 if rendered.is_none() {
-                    rendered = Some(same_sample_reference(world, self.spp, self.reference_paths, self.cache.bounces, self.threads)?.film);
+                    rendered = Some(
+                        same_sample_reference(world, self.spp, self.reference_paths, self.cache.bounces, self.threads)?
+                            .film,
+                    );
                 }
                 let film = rendered.as_ref().ok_or("no reference")?;
-                let pixels = if which == "image" { film.pixels.clone() } else { film.rgb_layer(which).ok_or("no layer")?.to_vec() };
+                let pixels = if which == "image" {
+                    film.pixels.clone()
+                } else {
+                    film.rgb_layer(which).ok_or("no layer")?.to_vec()
+                };
                 Ok(Film::from_pixels(self.size, self.size, pixels))
             })
         };
@@ -162,9 +181,16 @@ impl BenchSettings {
 }
 
 /// Renders with `render` unless `dir/name` holds an EXR of the right size.
-fn cached_reference(dir: Option<&Path>, name: &str, size: u32, render: impl FnOnce() -> Result<Film, String>) -> Result<Film, String> {
+fn cached_reference(
+    dir: Option<&Path>,
+    name: &str,
+    size: u32,
+    render: impl FnOnce() -> Result<Film, String>,
+) -> Result<Film, String> {
     let path = dir.map(|d| d.join(name));
-    if let Some(f) = path.as_deref().and_then(|p| crate::film::read_exr_rgb(p).ok()).filter(|f| f.width == size && f.height == size) {
+    if let Some(f) =
+        path.as_deref().and_then(|p| crate::film::read_exr_rgb(p).ok()).filter(|f| f.width == size && f.height == size)
+    {
         return Ok(f);
     }
     let film = render()?;
@@ -228,7 +254,13 @@ pub fn irradiance_cache_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, String
     if b.path_spp > 0 {
         let name = format!("writeup{}_path{}_b{}.exr", b.size, b.path_spp, b.cache.bounces);
         let path = cached_reference(b.reference_dir.as_deref(), &name, b.size, || {
-            let o = RenderOptions { integrator: IntegratorKind::Path, spp: b.path_spp, max_bounces: b.cache.bounces, threads: b.threads, ..Default::default() };
+            let o = RenderOptions {
+                integrator: IntegratorKind::Path,
+                spp: b.path_spp,
+                max_bounces: b.cache.bounces,
+                threads: b.threads,
+                ..Default::default()
+            };
             render::render(&world, &o).map(|o| o.film).map_err(|e| e.to_string())
         })?;
         let e = compare(&ic.film.pixels, &path.pixels, None);

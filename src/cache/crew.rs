@@ -169,7 +169,9 @@ pub fn with_crew<R>(world: &World, threads: usize, f: impl FnOnce(&Crew) -> R) -
         let _stop = StopOnDrop(&shared.stop);
         for h in 0..helpers {
             let shared = &shared;
-            let spawned = std::thread::Builder::new().name(format!("gather-{h}")).spawn_scoped(scope, move || helper(world, shared, h));
+            let spawned = std::thread::Builder::new()
+                .name(format!("gather-{h}"))
+                .spawn_scoped(scope, move || helper(world, shared, h));
             if spawned.is_err() {
                 shared.gone[h].store(true, Ordering::Release);
             }

@@ -198,7 +198,11 @@ pub fn decode(data: &[u8], path: &str, scene: u64, settings: u64) -> Result<Vec<
     let (file_scene, file_settings, count) = (r.u64(), r.u64(), r.u64());
     let expected = (count as u128) * RECORD_BYTES as u128 + (HEADER_BYTES + 8) as u128;
     if expected != data.len() as u128 {
-        return Err(CacheError::Truncated { path, found: data.len() as u64, expected: expected.min(u64::MAX as u128) as u64 });
+        return Err(CacheError::Truncated {
+            path,
+            found: data.len() as u64,
+            expected: expected.min(u64::MAX as u128) as u64,
+        });
     }
     let body = data.len() - 8;
     let stored = u64::from_le_bytes(data[body..].try_into().map_err(|_| CacheError::Checksum { path: path.clone() })?);
@@ -233,7 +237,12 @@ pub fn decode(data: &[u8], path: &str, scene: u64, settings: u64) -> Result<Vec<
         if !finite || (normal.length() - 1.0).abs() > 1e-3 {
             return Err(bad("non-finite values or a non-unit normal"));
         }
-        if !(radius > 0.0 && radius.is_finite()) || raw_radius.is_nan() || min_radius.is_nan() || max_radius.is_nan() || min_radius > max_radius {
+        if !(radius > 0.0 && radius.is_finite())
+            || raw_radius.is_nan()
+            || min_radius.is_nan()
+            || max_radius.is_nan()
+            || min_radius > max_radius
+        {
             return Err(bad("invalid radius"));
         }
         records.push(super::Record {

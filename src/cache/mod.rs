@@ -367,7 +367,13 @@ impl Cache {
     /// per-channel value E_i + (n_i × n)·∇_r E_i + (P−P_i)·∇_t E_i clamped at 0. Contributions are
     /// summed in record-id order, so the result does not depend on the octree's layout.
     /// A query exactly at a record (zero error) returns that record's E (the weight's limit).
-    pub fn interpolate(&self, p: Vec3, n: Vec3, params: &LookupParams, scratch: &mut LookupScratch) -> Option<Interpolation> {
+    pub fn interpolate(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        params: &LookupParams,
+        scratch: &mut LookupScratch,
+    ) -> Option<Interpolation> {
         let a = params.max_error;
         scratch.contributions.clear();
         if !params.interpolate {
@@ -399,11 +405,19 @@ impl Cache {
             let mut e = r.irradiance;
             if params.rotation {
                 let axis = r.normal.cross(n); // n_i × n (§2.1)
-                e += Vec3::new(r.rotational_gradient[0].dot(axis), r.rotational_gradient[1].dot(axis), r.rotational_gradient[2].dot(axis));
+                e += Vec3::new(
+                    r.rotational_gradient[0].dot(axis),
+                    r.rotational_gradient[1].dot(axis),
+                    r.rotational_gradient[2].dot(axis),
+                );
             }
             if params.translation {
                 let s = if params.gradient_cap { r.translation_scale() } else { 1.0 };
-                e += s * Vec3::new(r.translational_gradient[0].dot(d), r.translational_gradient[1].dot(d), r.translational_gradient[2].dot(d));
+                e += s * Vec3::new(
+                    r.translational_gradient[0].dot(d),
+                    r.translational_gradient[1].dot(d),
+                    r.translational_gradient[2].dot(d),
+                );
             }
             let w = if error > 0.0 { 1.0 / error } else { f32::INFINITY };
             contributions.push((id, w, e.max(Vec3::ZERO)));
@@ -414,7 +428,11 @@ impl Cache {
         contributions.sort_unstable_by_key(|c| c.0);
         let count = contributions.len() as u32;
         if let Some(exact) = contributions.iter().find(|c| c.1.is_infinite()) {
-            return Some(Interpolation { irradiance: records[exact.0 as usize].irradiance, records: count, one_sidedness: 0.0 });
+            return Some(Interpolation {
+                irradiance: records[exact.0 as usize].irradiance,
+                records: count,
+                one_sidedness: 0.0,
+            });
         }
         let (mut sw, mut se, mut st) = (0.0f32, Vec3::ZERO, Vec3::ZERO);
         for &(id, w, e) in contributions.iter() {

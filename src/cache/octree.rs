@@ -63,11 +63,13 @@ impl Octree {
                     break;
                 }
                 let mid = self.nodes[node].min + Vec3::splat(half);
-                let octant =
-                    (position.x >= mid.x) as usize | ((position.y >= mid.y) as usize) << 1 | ((position.z >= mid.z) as usize) << 2;
+                let octant = (position.x >= mid.x) as usize
+                    | ((position.y >= mid.y) as usize) << 1
+                    | ((position.z >= mid.z) as usize) << 2;
                 let child = self.nodes[node].children[octant];
                 node = if child == NONE {
-                    let off = Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32) * half;
+                    let off =
+                        Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32) * half;
                     let new = Node::new(self.nodes[node].min + off, half);
                     self.nodes.push(new);
                     let index = self.nodes.len() - 1;

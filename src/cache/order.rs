@@ -85,7 +85,11 @@ pub const PSR_STRIDE: u32 = 16;
 pub fn hierarchical_levels(width: u32, height: u32, stride: u32) -> Vec<Vec<u32>> {
     assert!(stride.is_power_of_two(), "stride must be a power of two");
     let select = |f: &dyn Fn(u32, u32) -> bool| -> Vec<u32> {
-        (0..height).flat_map(|y| (0..width).map(move |x| (x, y))).filter(|&(x, y)| f(x, y)).map(|(x, y)| y * width + x).collect()
+        (0..height)
+            .flat_map(|y| (0..width).map(move |x| (x, y)))
+            .filter(|&(x, y)| f(x, y))
+            .map(|(x, y)| y * width + x)
+            .collect()
     };
     let mut levels = vec![select(&|x, y| x % stride == 0 && y % stride == 0)];
     let mut s = stride / 2;
@@ -109,7 +113,10 @@ impl FillOrder for Psr {
         "psr"
     }
     fn passes(&self, width: u32, height: u32) -> Vec<Pass> {
-        hierarchical_levels(width, height, PSR_STRIDE).into_iter().map(|p| Pass::new(p, PassKind::Snapshot, true)).collect()
+        hierarchical_levels(width, height, PSR_STRIDE)
+            .into_iter()
+            .map(|p| Pass::new(p, PassKind::Snapshot, true))
+            .collect()
     }
 }
 
@@ -189,8 +196,10 @@ impl FillOrder for Prepass {
             PrepassOrder::Scanline => (0..height).map(|y| (y * width..(y + 1) * width).collect()).collect(),
             PrepassOrder::Random => random_batches(width, height),
         };
-        let mut passes: Vec<Pass> =
-            sets.into_iter().map(|p| Pass { pixels: p, kind: PassKind::Snapshot, shade: false, error_scale: self.error_scale }).collect();
+        let mut passes: Vec<Pass> = sets
+            .into_iter()
+            .map(|p| Pass { pixels: p, kind: PassKind::Snapshot, shade: false, error_scale: self.error_scale })
+            .collect();
         passes.push(Pass::new((0..width * height).collect(), PassKind::Reshade, true));
         passes
     }

@@ -16,7 +16,8 @@ const LEFT: f64 = 70.0;
 const RIGHT: f64 = 190.0;
 const TOP: f64 = 20.0;
 const BOTTOM: f64 = 50.0;
-const PALETTE: [&str; 10] = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22"];
+const PALETTE: [&str; 10] =
+    ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22"];
 
 /// Escapes text for HTML/SVG content and attribute values.
 pub fn escape(s: &str) -> String {
@@ -40,7 +41,13 @@ impl Axis {
         let log = min > 0.0 && max / min >= 10.0;
         let (a, b) = if log { (min.log10(), max.log10()) } else { (min, max) };
         let span = b - a;
-        let pad = if span > 0.0 { 0.06 * span } else if log { 0.5 } else { (a.abs() * 0.1).max(1e-12) };
+        let pad = if span > 0.0 {
+            0.06 * span
+        } else if log {
+            0.5
+        } else {
+            (a.abs() * 0.1).max(1e-12)
+        };
         let (mut lo, hi) = (a - pad, b + pad);
         if !log && min >= 0.0 && lo < 0.0 {
             lo = 0.0;
@@ -126,15 +133,33 @@ pub fn line_chart(title: &str, series: &[Series], x_label: &str, y_label: &str) 
     for t in xa.ticks() {
         let x = px(t);
         let _ = write!(s, r##"<line x1="{x:.1}" y1="{TOP}" x2="{x:.1}" y2="{:.1}" stroke="#ddd"/>"##, TOP + ph);
-        let _ = write!(s, r#"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"#, TOP + ph + 15.0, format_number(t));
+        let _ = write!(
+            s,
+            r#"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+            TOP + ph + 15.0,
+            format_number(t)
+        );
     }
     for t in ya.ticks() {
         let y = py(t);
         let _ = write!(s, r##"<line x1="{LEFT}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#ddd"/>"##, LEFT + pw);
-        let _ = write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#, LEFT - 5.0, y + 4.0, format_number(t));
+        let _ = write!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#,
+            LEFT - 5.0,
+            y + 4.0,
+            format_number(t)
+        );
     }
     let log_note = |a: &Axis| if a.log { " (log)" } else { "" };
-    let _ = write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}{}</text>"#, LEFT + pw / 2.0, H - 12.0, escape(x_label), log_note(&xa));
+    let _ = write!(
+        s,
+        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}{}</text>"#,
+        LEFT + pw / 2.0,
+        H - 12.0,
+        escape(x_label),
+        log_note(&xa)
+    );
     let _ = write!(
         s,
         r#"<text transform="translate(16 {:.1}) rotate(-90)" text-anchor="middle">{}{}</text>"#,
@@ -145,12 +170,17 @@ pub fn line_chart(title: &str, series: &[Series], x_label: &str, y_label: &str) 
     let mut skipped = 0;
     for (i, se) in series.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
-        let mut pts: Vec<&(f64, f64, String)> = se.points.iter().filter(|p| xa.plottable(p.0) && ya.plottable(p.1)).collect();
+        let mut pts: Vec<&(f64, f64, String)> =
+            se.points.iter().filter(|p| xa.plottable(p.0) && ya.plottable(p.1)).collect();
         skipped += se.points.len() - pts.len();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         if pts.len() >= 2 {
             let line: Vec<String> = pts.iter().map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1))).collect();
-            let _ = write!(s, r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.8"/>"#, line.join(" "));
+            let _ = write!(
+                s,
+                r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.8"/>"#,
+                line.join(" ")
+            );
         }
         for p in &pts {
             let _ = write!(
@@ -163,12 +193,17 @@ pub fn line_chart(title: &str, series: &[Series], x_label: &str, y_label: &str) 
         }
         let ly = TOP + 8.0 + 16.0 * i as f64;
         let lx = LEFT + pw + 12.0;
-        let _ = write!(s, r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{colour}" stroke-width="2"/>"#, lx + 18.0);
+        let _ =
+            write!(s, r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{colour}" stroke-width="2"/>"#, lx + 18.0);
         let _ = write!(s, r#"<circle cx="{}" cy="{ly}" r="3.5" fill="{colour}"/>"#, lx + 9.0);
         let _ = write!(s, r#"<text x="{}" y="{}">{}</text>"#, lx + 24.0, ly + 4.0, escape(&se.name));
     }
     if skipped > 0 {
-        let _ = write!(s, r##"<text x="{LEFT}" y="{:.1}" fill="#a00">{skipped} point(s) not drawn (missing or non-positive)</text>"##, H - 28.0);
+        let _ = write!(
+            s,
+            r##"<text x="{LEFT}" y="{:.1}" fill="#a00">{skipped} point(s) not drawn (missing or non-positive)</text>"##,
+            H - 28.0
+        );
     }
     s.push_str("</svg>");
     s
@@ -180,7 +215,10 @@ mod tests {
 
     #[test]
     fn chart_draws_curves_and_skips_nan() {
-        let s = Series { name: "psr / both".into(), points: vec![(100.0, 0.01, "a".into()), (4000.0, 0.001, "b".into()), (f64::NAN, 1.0, "c".into())] };
+        let s = Series {
+            name: "psr / both".into(),
+            points: vec![(100.0, 0.01, "a".into()), (4000.0, 0.001, "b".into()), (f64::NAN, 1.0, "c".into())],
+        };
         let svg = line_chart("t", &[s], "records", "relMSE");
         assert!(svg.starts_with("<svg") && svg.ends_with("</svg>"));
         assert_eq!(svg.matches("<polyline").count(), 1);

@@ -71,7 +71,9 @@ mod tests {
         assert_eq!(parse_gradients("none, BOTH,none").unwrap(), vec![Gradients::None, Gradients::Both]);
         assert_eq!(parse_errors("0.1,0.2").unwrap(), vec![0.1, 0.2]);
         assert!(parse_orders("scanline").is_ok());
-        for bad in [parse_orders("zigzag").err(), parse_orders(" , ").err(), parse_errors("0").err(), parse_errors("x").err()] {
+        for bad in
+            [parse_orders("zigzag").err(), parse_orders(" , ").err(), parse_errors("0").err(), parse_errors("x").err()]
+        {
             let msg = bad.expect("must fail").to_string();
             assert!(!msg.contains('\n') && msg.starts_with("--"), "{msg}");
         }

@@ -214,9 +214,11 @@ pub fn prepare_dir(dir: &Path) -> Result<(), Error> {
     if dir.exists() && !dir.is_dir() {
         return Err(Error::Usage(format!("--out {}: exists and is not a folder", dir.display())));
     }
-    std::fs::create_dir_all(dir).map_err(|e| Error::Usage(format!("--out {}: cannot create folder: {e}", dir.display())))?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Error::Usage(format!("--out {}: cannot create folder: {e}", dir.display())))?;
     let probe = dir.join(format!(".irrgrad-compare-probe-{}", std::process::id()));
-    std::fs::write(&probe, b"").map_err(|e| Error::Usage(format!("--out {}: cannot write in folder: {e}", dir.display())))?;
+    std::fs::write(&probe, b"")
+        .map_err(|e| Error::Usage(format!("--out {}: cannot write in folder: {e}", dir.display())))?;
     let _ = std::fs::remove_file(probe);
     Ok(())
 }
@@ -349,7 +351,11 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, Error> {
                     ReferenceOrigin::Cached => "cached".to_string(),
                     _ => format!("{:.2} s", r.seconds.unwrap_or(0.0)),
                 };
-                eprintln!("reference: path tracer, {ref_spp} spp, {} bounces ({how}) -> {}", base.bounces, r.path.display());
+                eprintln!(
+                    "reference: path tracer, {ref_spp} spp, {} bounces ({how}) -> {}",
+                    base.bounces,
+                    r.path.display()
+                );
             }
             r
         }
@@ -372,7 +378,8 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, Error> {
     let mut results = Vec::with_capacity(arms.len());
     let mut heat_values: Vec<Vec<f32>> = Vec::with_capacity(arms.len());
     for (k, arm) in arms.iter().enumerate() {
-        let (result, heat) = run_arm(req, &desc, &world, &base_opts, arm, &reference, ref_indirect.as_deref(), &mut notes)?;
+        let (result, heat) =
+            run_arm(req, &desc, &world, &base_opts, arm, &reference, ref_indirect.as_deref(), &mut notes)?;
         if !req.quiet {
             let show = |v: Option<f64>| v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "n/a".into());
             eprintln!(

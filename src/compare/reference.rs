@@ -142,7 +142,13 @@ fn cached(dir: &Path, key: &Value) -> Option<Film> {
 /// The path-traced reference for `world` with `opts` (path tracer, AOVs on): reused from `dir`
 /// when its key matches, else rendered and written with its key (EXR first, key last, so an
 /// interrupted write never leaves a key that vouches for a missing image).
-pub fn render_or_reuse(dir: &Path, scene: &Path, desc: &SceneDescription, world: &World, opts: &RenderOptions) -> Result<Reference, Error> {
+pub fn render_or_reuse(
+    dir: &Path,
+    scene: &Path,
+    desc: &SceneDescription,
+    world: &World,
+    opts: &RenderOptions,
+) -> Result<Reference, Error> {
     let (spp, bounces) = (opts.spp, opts.max_bounces);
     let key = cache_key(scene, desc, world, spp, bounces);
     let path = dir.join(REFERENCE_EXR);
@@ -155,7 +161,13 @@ pub fn render_or_reuse(dir: &Path, scene: &Path, desc: &SceneDescription, world:
     output.film.write_exr(&path)?;
     let text = serde_json::to_string_pretty(&key).unwrap_or_default();
     crate::film::write_bytes(&dir.join(REFERENCE_KEY), text.as_bytes())?;
-    Ok(Reference { film: output.film, origin: ReferenceOrigin::Rendered, path, spp: Some(spp), seconds: Some(output.seconds) })
+    Ok(Reference {
+        film: output.film,
+        origin: ReferenceOrigin::Rendered,
+        path,
+        spp: Some(spp),
+        seconds: Some(output.seconds),
+    })
 }
 
 /// The user's reference EXR (all layers).

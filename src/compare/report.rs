@@ -41,7 +41,8 @@ pub fn write_all(dir: &Path, summary: &CompareSummary) -> Result<ReportFiles, Er
         csv: dir.join("results.csv"),
         json: dir.join("results.json"),
     };
-    let json = serde_json::to_string_pretty(summary).map_err(|e| Error::Usage(format!("cannot encode results.json: {e}")))?;
+    let json =
+        serde_json::to_string_pretty(summary).map_err(|e| Error::Usage(format!("cannot encode results.json: {e}")))?;
     crate::film::write_bytes(&files.json, json.as_bytes())?;
     crate::film::write_bytes(&files.csv, csv(summary).as_bytes())?;
     crate::film::write_bytes(&files.markdown, markdown(summary).as_bytes())?;
@@ -89,12 +90,16 @@ pub fn csv(summary: &CompareSummary) -> String {
     let mut out = CSV_COLUMNS.join(",") + "\n";
     for a in &summary.arms {
         let mut row = vec![csv_field(&a.label), csv_field(&a.order), csv_field(&a.gradients), format!("{}", a.error)];
-        row.extend([a.records, a.gather_rays, a.lookups].map(|v| v.map(|v| v.to_string()).unwrap_or_else(|| "NaN".into())));
+        row.extend(
+            [a.records, a.gather_rays, a.lookups].map(|v| v.map(|v| v.to_string()).unwrap_or_else(|| "NaN".into())),
+        );
         row.extend([a.lookup_hit_rate, a.mean_one_sidedness, Some(a.seconds)].map(csv_num));
         row.push(a.rays.to_string());
         row.extend(metric_values(Some(&a.full)).map(csv_num));
         row.extend(metric_values(a.indirect.as_ref()).map(csv_num));
-        row.push(serde_json::to_value(a.indirect_source).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default());
+        row.push(
+            serde_json::to_value(a.indirect_source).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default(),
+        );
         row.push(origin_name(summary).into());
         out += &row.join(",");
         out.push('\n');
@@ -105,14 +110,31 @@ pub fn csv(summary: &CompareSummary) -> String {
 /// The table's header and one row of text cells per arm (shared by HTML and Markdown).
 fn table(summary: &CompareSummary) -> (Vec<&'static str>, Vec<Vec<String>>) {
     let header = vec![
-        "arm", "records", "gather rays", "time (s)", "one-sidedness", "RMSE", "relMSE", "mean |rel|", "max", "ind. RMSE", "ind. relMSE",
-        "ind. mean |rel|", "ind. max",
+        "arm",
+        "records",
+        "gather rays",
+        "time (s)",
+        "one-sidedness",
+        "RMSE",
+        "relMSE",
+        "mean |rel|",
+        "max",
+        "ind. RMSE",
+        "ind. relMSE",
+        "ind. mean |rel|",
+        "ind. max",
     ];
     let rows = summary
         .arms
         .iter()
         .map(|a| {
-            let mut r = vec![a.label.clone(), opt_u64(a.records), opt_u64(a.gather_rays), format!("{:.3}", a.seconds), opt_f64(a.mean_one_sidedness)];
+            let mut r = vec![
+                a.label.clone(),
+                opt_u64(a.records),
+                opt_u64(a.gather_rays),
+                format!("{:.3}", a.seconds),
+                opt_f64(a.mean_one_sidedness),
+            ];
             r.extend(metric_values(Some(&a.full)).map(opt_f64));
             r.extend(metric_values(a.indirect.as_ref()).map(opt_f64));
             r
@@ -125,7 +147,13 @@ fn table(summary: &CompareSummary) -> (Vec<&'static str>, Vec<Vec<String>>) {
 fn best_rows(summary: &CompareSummary) -> Vec<Option<usize>> {
     (0..8)
         .map(|c| {
-            let v = |a: &ArmResult| if c < 4 { metric_values(Some(&a.full))[c] } else { metric_values(a.indirect.as_ref())[c - 4] };
+            let v = |a: &ArmResult| {
+                if c < 4 {
+                    metric_values(Some(&a.full))[c]
+                } else {
+                    metric_values(a.indirect.as_ref())[c - 4]
+                }
+            };
             summary
                 .arms
                 .iter()
@@ -154,7 +182,11 @@ fn series(summary: &CompareSummary, x: impl Fn(&ArmResult) -> f64) -> Vec<Series
     let (_, y) = chart_metric(summary);
     let mut out: Vec<Series> = Vec::new();
     for a in &summary.arms {
-        let point = (x(a), y(a), format!("{}: {} records, {:.3} s, {}", a.label, opt_u64(a.records), a.seconds, opt_f64(Some(y(a)))));
+        let point = (
+            x(a),
+            y(a),
+            format!("{}: {} records, {:.3} s, {}", a.label, opt_u64(a.records), a.seconds, opt_f64(Some(y(a)))),
+        );
         match out.iter_mut().find(|s| s.name == a.series) {
             Some(s) => s.points.push(point),
             None => out.push(Series { name: a.series.clone(), points: vec![point] }),
@@ -181,16 +213,27 @@ fn settings_lines(s: &CompareSummary) -> Vec<String> {
             "path tracer, {} spp, {} bounces, {} ({})",
             r.spp.map(|v| v.to_string()).unwrap_or_else(|| "?".into()),
             r.max_bounces.map(|v| v.to_string()).unwrap_or_else(|| "?".into()),
-            if r.cached { "cached from an earlier run".to_string() } else { format!("rendered in {:.2} s", r.seconds.unwrap_or(0.0)) },
+            if r.cached {
+                "cached from an earlier run".to_string()
+            } else {
+                format!("rendered in {:.2} s", r.seconds.unwrap_or(0.0))
+            },
             r.path
         ),
     };
     vec![
         format!("scene: {}", s.scene),
-        format!("resolution {}x{}, {} spp, cache bounces {}, {} gather rays per record, {} threads", s.resolution[0], s.resolution[1], s.spp, s.bounces, s.gather_rays, s.threads),
+        format!(
+            "resolution {}x{}, {} spp, cache bounces {}, {} gather rays per record, {} threads",
+            s.resolution[0], s.resolution[1], s.spp, s.bounces, s.gather_rays, s.threads
+        ),
         format!("reference: {reference}"),
         format!("reference has an indirect buffer: {}", if r.has_indirect { "yes" } else { "no (full images only)" }),
-        format!("heat maps: relative error |x − r| / (r + 0.01) of the {} buffer; white = {}", s.heat_buffer, format_number(s.heat_scale as f64)),
+        format!(
+            "heat maps: relative error |x − r| / (r + 0.01) of the {} buffer; white = {}",
+            s.heat_buffer,
+            format_number(s.heat_scale as f64)
+        ),
         format!("world build {:.2} s (once for all arms); time = render time per arm", s.world_build_seconds),
     ]
 }
@@ -236,7 +279,11 @@ figure{margin:0}figcaption{font-size:12px;color:#555}img{width:256px;image-rende
 .notes{color:#a05000}";
 
 fn figure(src: &str, caption: &str) -> String {
-    format!(r#"<figure><a href="{0}"><img src="{0}" alt="{1}"></a><figcaption>{1}</figcaption></figure>"#, escape(src), escape(caption))
+    format!(
+        r#"<figure><a href="{0}"><img src="{0}" alt="{1}"></a><figcaption>{1}</figcaption></figure>"#,
+        escape(src),
+        escape(caption)
+    )
 }
 
 /// `report.html`: settings, notes, the table (best value per metric in bold), the charts, and
@@ -285,7 +332,12 @@ pub fn html(s: &CompareSummary) -> String {
     }
     h += "</div>";
     for a in &s.arms {
-        let _ = write!(h, "<h3>{} <small><a href=\"{}\">EXR</a></small></h3><div class=\"row\">", escape(&a.label), escape(&a.images.exr));
+        let _ = write!(
+            h,
+            "<h3>{} <small><a href=\"{}\">EXR</a></small></h3><div class=\"row\">",
+            escape(&a.label),
+            escape(&a.images.exr)
+        );
         h += &figure(&a.images.preview, "image");
         h += &figure(&a.images.heat, &format!("relative error ({})", s.heat_buffer));
         if let Some(p) = &a.images.records {

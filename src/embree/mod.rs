@@ -244,10 +244,20 @@ impl SceneBuilder {
         unsafe {
             let geom = sys::rtcNewGeometry(self.device.inner.raw, sys::RTC_GEOMETRY_TYPE_TRIANGLE);
             let vb = sys::rtcSetNewGeometryBuffer(
-                geom, sys::RTC_BUFFER_TYPE_VERTEX, 0, sys::RTC_FORMAT_FLOAT3, 12, positions.len(),
+                geom,
+                sys::RTC_BUFFER_TYPE_VERTEX,
+                0,
+                sys::RTC_FORMAT_FLOAT3,
+                12,
+                positions.len(),
             ) as *mut [f32; 3];
             let ib = sys::rtcSetNewGeometryBuffer(
-                geom, sys::RTC_BUFFER_TYPE_INDEX, 0, sys::RTC_FORMAT_UINT3, 12, indices.len(),
+                geom,
+                sys::RTC_BUFFER_TYPE_INDEX,
+                0,
+                sys::RTC_FORMAT_UINT3,
+                12,
+                indices.len(),
             ) as *mut [u32; 3];
             if vb.is_null() || ib.is_null() {
                 sys::rtcReleaseGeometry(geom);
@@ -274,7 +284,12 @@ impl SceneBuilder {
         unsafe {
             let geom = sys::rtcNewGeometry(self.device.inner.raw, sys::RTC_GEOMETRY_TYPE_SPHERE_POINT);
             let vb = sys::rtcSetNewGeometryBuffer(
-                geom, sys::RTC_BUFFER_TYPE_VERTEX, 0, sys::RTC_FORMAT_FLOAT4, 16, spheres.len(),
+                geom,
+                sys::RTC_BUFFER_TYPE_VERTEX,
+                0,
+                sys::RTC_FORMAT_FLOAT4,
+                16,
+                spheres.len(),
             ) as *mut [f32; 4];
             if vb.is_null() {
                 sys::rtcReleaseGeometry(geom);
@@ -300,7 +315,10 @@ impl SceneBuilder {
             let geom = sys::rtcNewGeometry(self.device.inner.raw, sys::RTC_GEOMETRY_TYPE_INSTANCE);
             sys::rtcSetGeometryInstancedScene(geom, child.raw);
             sys::rtcSetGeometryTransform(
-                geom, 0, sys::RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, cols.as_ptr() as *const c_void,
+                geom,
+                0,
+                sys::RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR,
+                cols.as_ptr() as *const c_void,
             );
             self.children.push(child.clone());
             self.attach(geom)
@@ -402,13 +420,21 @@ fn query_flags(coherence: Coherence) -> sys::RTCRayQueryFlags {
 #[cfg(embree4)]
 fn intersect_arguments(coherence: Coherence) -> sys::RTCIntersectArguments {
     // Rust copy of the header's inline rtcInitIntersectArguments.
-    sys::RTCIntersectArguments { flags: query_flags(coherence), feature_mask: sys::RTC_FEATURE_FLAG_ALL, ..Default::default() }
+    sys::RTCIntersectArguments {
+        flags: query_flags(coherence),
+        feature_mask: sys::RTC_FEATURE_FLAG_ALL,
+        ..Default::default()
+    }
 }
 
 #[cfg(embree4)]
 fn occluded_arguments(coherence: Coherence) -> sys::RTCOccludedArguments {
     // Rust copy of the header's inline rtcInitOccludedArguments.
-    sys::RTCOccludedArguments { flags: query_flags(coherence), feature_mask: sys::RTC_FEATURE_FLAG_ALL, ..Default::default() }
+    sys::RTCOccludedArguments {
+        flags: query_flags(coherence),
+        feature_mask: sys::RTC_FEATURE_FLAG_ALL,
+        ..Default::default()
+    }
 }
 
 impl Scene {

@@ -9,9 +9,9 @@ pub mod irradiance;
 pub mod path;
 
 use crate::embree::{Coherence, Ray};
+use crate::light::Light;
 use crate::sampler::{cosine_hemisphere, Frame, Stream};
 use crate::world::{SurfaceHit, Tracer};
-use crate::light::Light;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 

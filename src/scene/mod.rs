@@ -123,6 +123,9 @@ pub struct IntegratorDesc {
     pub name: String,
     pub params: ParamList,
     pub dialect: Dialect,
+    /// "file:line" of the `Integrator` directive (empty when the scene has none), for warnings
+    /// about parameters the integrator does not use.
+    pub location: String,
 }
 
 /// A material reduced to what irrgrad renders: a Lambertian reflectance.
@@ -164,7 +167,11 @@ pub struct TriangleMesh {
 pub enum Geometry {
     Triangles(TriangleMesh),
     /// A full sphere; partial spheres, disks and cylinders are tessellated into `Triangles`.
-    Sphere { center: Vec3, radius: f32, flip_orientation: bool },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+        flip_orientation: bool,
+    },
 }
 
 /// A shape with its material (index into `SceneDescription::materials`) and optional emission.
@@ -258,8 +265,7 @@ impl SceneDescription {
     /// Shapes that emit light (world shapes and instanced ones).
     pub fn area_light_count(&self) -> usize {
         let emitting = |shapes: &[Shape]| shapes.iter().filter(|s| s.emission.is_some()).count();
-        emitting(&self.shapes)
-            + self.instances.iter().map(|i| emitting(&self.objects[i.object].shapes)).sum::<usize>()
+        emitting(&self.shapes) + self.instances.iter().map(|i| emitting(&self.objects[i.object].shapes)).sum::<usize>()
     }
 }
 

@@ -224,7 +224,11 @@ fn parse(bytes: &[u8]) -> Result<TriangleMesh, String> {
                                 list.clear();
                                 src.list(*count, *item, &mut list).map_err(|m| format!("{} {r}: {m}", e.name))?;
                                 if is_index_list(name) {
-                                    if strips { b.strip(&list)? } else { b.face(&list)? }
+                                    if strips {
+                                        b.strip(&list)?
+                                    } else {
+                                        b.face(&list)?
+                                    }
                                 }
                             }
                             Prop::Scalar { ty, .. } => {

@@ -19,11 +19,21 @@ pub fn shape(mesh: TriangleMesh, material: usize, emission: Option<AreaEmission>
 
 /// A camera at `eye` looking at `target` (pbrt's LookAt, so camera space is left-handed).
 pub fn camera(eye: Vec3, target: Vec3, up: Vec3, fov_degrees: f32) -> CameraDesc {
-    CameraDesc { world_from_camera: irrgrad::transform::look_at(eye, target, up).inverse(), fov_degrees, screen_window: None }
+    CameraDesc {
+        world_from_camera: irrgrad::transform::look_at(eye, target, up).inverse(),
+        fov_degrees,
+        screen_window: None,
+    }
 }
 
 /// A scene description with the given materials (reflectances), shapes and lights.
-pub fn scene(camera: CameraDesc, size: (u32, u32), albedos: &[Vec3], shapes: Vec<Shape>, lights: Vec<LightDesc>) -> SceneDescription {
+pub fn scene(
+    camera: CameraDesc,
+    size: (u32, u32),
+    albedos: &[Vec3],
+    shapes: Vec<Shape>,
+    lights: Vec<LightDesc>,
+) -> SceneDescription {
     SceneDescription {
         camera,
         film: FilmDesc { width: size.0, height: size.1, filename: None },

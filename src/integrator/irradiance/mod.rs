@@ -73,8 +73,6 @@ impl Shaded {
     }
 }
 
-
-
 /// Running totals for `RenderOutput::extra`.
 #[derive(Clone, Copy, Debug, Default)]
 struct Stats {
@@ -143,15 +141,27 @@ struct Context<'a> {
 impl Context<'_> {
     /// Gathers a new record at a camera sample's hit; `mode` says which threads trace it (the
     /// result is the same for every mode).
-    fn create(&self, s: &CameraHit, hit: &SurfaceHit, pixel: u32, sample: u32, mode: GatherMode, stats: &mut Stats) -> Record {
+    fn create(
+        &self,
+        s: &CameraHit,
+        hit: &SurfaceHit,
+        pixel: u32,
+        sample: u32,
+        mode: GatherMode,
+        stats: &mut Stats,
+    ) -> Record {
         let t0 = Instant::now();
         let key = gather_key(pixel as u64, sample as u64);
         let cs = self.settings;
         let job = GatherJob::new(hit, cs.hemisphere, cs.gather_rays, cs.bounces, key);
         let samples = match mode {
             GatherMode::Crew(crew) => crew.gather(&job),
-            GatherMode::Serial => gather::gather(self.world, hit, cs.hemisphere, cs.gather_rays, cs.bounces, key, Parallelism::Serial),
-            GatherMode::Rayon => gather::gather(self.world, hit, cs.hemisphere, cs.gather_rays, cs.bounces, key, Parallelism::Rayon),
+            GatherMode::Serial => {
+                gather::gather(self.world, hit, cs.hemisphere, cs.gather_rays, cs.bounces, key, Parallelism::Serial)
+            }
+            GatherMode::Rayon => {
+                gather::gather(self.world, hit, cs.hemisphere, cs.gather_rays, cs.bounces, key, Parallelism::Rayon)
+            }
         };
         let footprint = pixel_footprint(&self.world.camera, s.raster, hit);
         let record = make_record(&samples, hit.position, hit.normal, cs, footprint, self.diagonal);
@@ -163,7 +173,14 @@ impl Context<'_> {
     }
 
     /// Interpolates the cache at a sample's hit; `None` on a cache miss.
-    fn lookup(&self, cache: &Cache, params: &LookupParams, hit: &SurfaceHit, scratch: &mut LookupScratch, stats: &mut Stats) -> Option<crate::cache::Interpolation> {
+    fn lookup(
+        &self,
+        cache: &Cache,
+        params: &LookupParams,
+        hit: &SurfaceHit,
+        scratch: &mut LookupScratch,
+        stats: &mut Stats,
+    ) -> Option<crate::cache::Interpolation> {
         let t0 = Instant::now();
         let r = cache.interpolate(hit.position, hit.normal, params, scratch);
         stats.lookups += 1;
@@ -258,7 +275,9 @@ fn check_passes(passes: &[crate::cache::order::Pass], w: u32, h: u32, name: &str
         }
     }
     match shaded.iter().position(|&c| c != 1) {
-        Some(p) => Err(RenderError::Setting(format!("fill order {name} shades pixel {p} {} times (must be once)", shaded[p]))),
+        Some(p) => {
+            Err(RenderError::Setting(format!("fill order {name} shades pixel {p} {} times (must be once)", shaded[p])))
+        }
         None => Ok(()),
     }
 }
@@ -300,7 +319,11 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
         sum.add(s.hit.map_or(Vec3::ZERO, |h| h.reflectance), &sh, inv_spp);
     };
     let chunk_pixels = (CHUNK_SAMPLES / spp as usize).max(1);
-    let bar = progress_bar(passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64, opts.progress, "irradiance cache");
+    let bar = progress_bar(
+        passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64,
+        opts.progress,
+        "irradiance cache",
+    );
     let mut per_pass = Vec::with_capacity(passes.len());
     let (mut prepass_visits, mut shading_visits, mut reshaded_pixels, mut shading_misses) = (0u64, 0u64, 0u64, 0u64);
     for pass in &passes {
@@ -326,7 +349,8 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                                 Some(hit) => match ctx.lookup(&cache, &params, &hit, &mut scratch, &mut stats) {
                                     Some(r) => Shaded::from_lookup(r),
                                     None => {
-                                        let record = ctx.create(sample, &hit, pixel, s, GatherMode::Crew(crew), &mut stats);
+                                        let record =
+                                            ctx.create(sample, &hit, pixel, s, GatherMode::Crew(crew), &mut stats);
                                         let sh = Shaded::own(&record);
                                         cache.insert(record);
                                         sh
@@ -341,7 +365,17 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                 }),
                 PassKind::Snapshot | PassKind::Reshade => {
                     let spacing = settings.min_pixel_spacing.max(1.0);
-                    let (shaded, created) = snapshot_rounds(&ctx, &mut cache, &params, chunk, &samples, spp, spacing, &needs_irradiance, &mut stats);
+                    let (shaded, created) = snapshot_rounds(
+                        &ctx,
+                        &mut cache,
+                        &params,
+                        chunk,
+                        &samples,
+                        spp,
+                        spacing,
+                        &needs_irradiance,
+                        &mut stats,
+                    );
                     pass_misses += created;
                     for (i, sh) in shaded.into_iter().enumerate() {
                         let (pixel, sample) = (chunk[i / spp as usize], &samples[i]);
@@ -354,7 +388,10 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
                     }
                 }
                 PassKind::Shared => {
-                    let shared = std::sync::RwLock::new(std::mem::replace(&mut cache, Cache::new(world.bounds, settings.max_error, settings.neighbour_clamp)));
+                    let shared = std::sync::RwLock::new(std::mem::replace(
+                        &mut cache,
+                        Cache::new(world.bounds, settings.max_error, settings.neighbour_clamp),
+                    ));
                     let (results, st) = shared_pass(&ctx, &shared, &params, chunk, &samples, spp, &needs_irradiance);
                     cache = shared.into_inner().unwrap_or_else(|e| e.into_inner());
                     stats.add(&st);
@@ -389,9 +426,13 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
     let indirect = sums.iter().map(|s| s.indirect).collect();
     let irradiance = sums.iter().map(|s| s.irradiance).collect();
     let counts = sums.iter().map(|s| s.records).collect();
-    let one_sided: Vec<f32> = sums.iter().map(|s| if s.one_sided_samples > 0 { s.one_sided / s.one_sided_samples as f32 } else { 0.0 }).collect();
+    let one_sided: Vec<f32> = sums
+        .iter()
+        .map(|s| if s.one_sided_samples > 0 { s.one_sided / s.one_sided_samples as f32 } else { 0.0 })
+        .collect();
     let covered = sums.iter().filter(|s| s.one_sided_samples > 0).count();
-    let mean_one_sidedness = if covered > 0 { one_sided.iter().map(|&v| v as f64).sum::<f64>() / covered as f64 } else { 0.0 };
+    let mean_one_sidedness =
+        if covered > 0 { one_sided.iter().map(|&v| v as f64).sum::<f64>() / covered as f64 } else { 0.0 };
     let mut film = Film::from_pixels(w, h, pixels);
     if settings.aov {
         film.layers.push(("direct".into(), Aov::Rgb(direct)));
@@ -442,7 +483,11 @@ fn render_in_pool(world: &World, opts: &RenderOptions, threads: usize) -> Result
     extra.insert("lookup_hit_rate".into(), json!(hit_rate));
     extra.insert("lookup_seconds".into(), json!(stats.lookup_seconds));
     extra.insert("camera_seconds".into(), json!(camera_seconds));
-    let mean_radius = if cache.is_empty() { 0.0 } else { cache.records().iter().map(|r| r.radius as f64).sum::<f64>() / cache.len() as f64 };
+    let mean_radius = if cache.is_empty() {
+        0.0
+    } else {
+        cache.records().iter().map(|r| r.radius as f64).sum::<f64>() / cache.len() as f64
+    };
     extra.insert("mean_record_radius".into(), json!(mean_radius));
     Ok(RenderOutput { film, rays, seconds, threads, extra })
 }

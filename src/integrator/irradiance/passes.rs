@@ -36,7 +36,13 @@ pub(super) fn shared_pass(
                     let sh = match needs_irradiance(&samples[i]) {
                         None => Shaded::default(),
                         Some(hit) => {
-                            let found = ctx.lookup(&shared.read().unwrap_or_else(|e| e.into_inner()), params, &hit, &mut scratch, &mut st);
+                            let found = ctx.lookup(
+                                &shared.read().unwrap_or_else(|e| e.into_inner()),
+                                params,
+                                &hit,
+                                &mut scratch,
+                                &mut st,
+                            );
                             match found {
                                 Some(r) => Shaded::from_lookup(r),
                                 None => {
@@ -66,7 +72,15 @@ pub(super) fn shared_pass(
 /// After a [`PassKind::Reshade`] pass's merge: looks its samples (pixel, hit, value) up again in
 /// the merged cache, in parallel, and replaces the values that changed, in sample order (so the
 /// sums are the same for any thread count). Returns the number of pixels re-shaded.
-pub(super) fn reshade(ctx: &Context, cache: &Cache, params: &LookupParams, revisit: &[(u32, SurfaceHit, Shaded)], sums: &mut [PixelSum], inv_spp: f32, stats: &mut Stats) -> u64 {
+pub(super) fn reshade(
+    ctx: &Context,
+    cache: &Cache,
+    params: &LookupParams,
+    revisit: &[(u32, SurfaceHit, Shaded)],
+    sums: &mut [PixelSum],
+    inv_spp: f32,
+    stats: &mut Stats,
+) -> u64 {
     let again: Vec<(Option<Shaded>, Stats)> = revisit
         .par_iter()
         .map_init(LookupScratch::default, |scratch, (_, hit, _)| {
@@ -92,7 +106,6 @@ pub(super) fn reshade(ctx: &Context, cache: &Cache, params: &LookupParams, revis
     }
     count
 }
-
 
 /// Rounds after which every remaining miss gathers (bounds the work of
 /// [`snapshot_rounds`] where records fail to cover their neighbours, e.g. at silhouettes).
@@ -144,7 +157,8 @@ pub(super) fn snapshot_rounds(
             }
         }
         round += 1;
-        let (leaders, followers) = if round > MAX_DEFERRAL_ROUNDS { (misses, Vec::new()) } else { split_leaders(&misses, samples, spacing) };
+        let (leaders, followers) =
+            if round > MAX_DEFERRAL_ROUNDS { (misses, Vec::new()) } else { split_leaders(&misses, samples, spacing) };
         let gather = |i: usize, mode: GatherMode| {
             let mut st = Stats::default();
             let hit = needs_irradiance(&samples[i]).expect("filtered above");

@@ -1,7 +1,9 @@
 //! Turns parsed directives into scene descriptions: materials, textures, lights and shapes.
 use super::params::{self, color, ColorCtx};
 use super::{FileCtx, Loader};
-use crate::scene::{tessellate, AreaEmission, Geometry, LightDesc, Material, ParamList, SceneError, Shape, SpotFalloff, TriangleMesh};
+use crate::scene::{
+    tessellate, AreaEmission, Geometry, LightDesc, Material, ParamList, SceneError, Shape, SpotFalloff, TriangleMesh,
+};
 use crate::transform;
 use glam::{Mat3, Mat4, Vec3};
 
@@ -31,7 +33,16 @@ impl Loader {
     /// else 0.5; glass/dielectric use `Kd` if given, else 0 (they reflect little diffusely);
     /// `mix` blends its two named materials. Approximated types are warned about once each.
     pub(super) fn material(&mut self, kind: &str, p: &ParamList, loc: &str) -> Material {
-        self.v4 |= matches!(kind, "diffuse" | "coateddiffuse" | "conductor" | "dielectric" | "coatedconductor" | "diffusetransmission" | "thindielectric");
+        self.v4 |= matches!(
+            kind,
+            "diffuse"
+                | "coateddiffuse"
+                | "conductor"
+                | "dielectric"
+                | "coatedconductor"
+                | "diffusetransmission"
+                | "thindielectric"
+        );
         let (default, exact) = match kind {
             "matte" | "diffuse" => (0.5, true),
             "plastic" | "uber" | "translucent" => (0.25, kind == "plastic"),
@@ -49,12 +60,18 @@ impl Loader {
                         _ => Vec::new(),
                     };
                     let get = |l: &Loader, i: usize| {
-                        names.get(i).and_then(|n| l.named_materials.get(n)).map_or(Vec3::splat(0.5), |&k| l.scene.materials[k].reflectance)
+                        names
+                            .get(i)
+                            .and_then(|n| l.named_materials.get(n))
+                            .map_or(Vec3::splat(0.5), |&k| l.scene.materials[k].reflectance)
                     };
                     get(self, 0).lerp(get(self, 1), amount)
                 } else {
                     // v3: amount weights namedmaterial1.
-                    let (a, b) = (self.named_reflectance(p, "namedmaterial1", loc), self.named_reflectance(p, "namedmaterial2", loc));
+                    let (a, b) = (
+                        self.named_reflectance(p, "namedmaterial1", loc),
+                        self.named_reflectance(p, "namedmaterial2", loc),
+                    );
                     b.lerp(a, amount)
                 };
                 return Material { kind: kind.into(), reflectance: r };
@@ -86,7 +103,9 @@ impl Loader {
                 get("tex1", 0.0).lerp(get("tex2", 1.0), amount)
             }
             _ => {
-                self.scene.warnings.push(format!("{loc}: texture \"{class}\" not supported (no image or procedural textures); using 0.5 grey"));
+                self.scene.warnings.push(format!(
+                    "{loc}: texture \"{class}\" not supported (no image or procedural textures); using 0.5 grey"
+                ));
                 Vec3::splat(0.5)
             }
         }
@@ -109,7 +128,13 @@ impl Loader {
                 let i = color(p, "I", &mut cx).unwrap_or(Vec3::ONE) * scale;
                 let cone = p.float("coneangle").unwrap_or(30.0);
                 let delta = p.float("conedeltaangle").unwrap_or(5.0);
-                params::warn_unused(p, &["I", "from", "to", "scale", "coneangle", "conedeltaangle"], "spot light", loc, cx.warnings);
+                params::warn_unused(
+                    p,
+                    &["I", "from", "to", "scale", "coneangle", "conedeltaangle"],
+                    "spot light",
+                    loc,
+                    cx.warnings,
+                );
                 LightDesc::Spot {
                     position: ctm.transform_point3(from),
                     direction: ctm.transform_vector3(to - from).normalize_or(Vec3::Z),
@@ -129,7 +154,13 @@ impl Loader {
                 if let Some(map) = p.string("mapname").or_else(|| p.string("filename")) {
                     cx.warnings.push(format!("{loc}: infinite light map \"{map}\" not read; using constant L"));
                 }
-                params::warn_unused(p, &["L", "scale", "mapname", "filename", "samples", "nsamples"], "infinite light", loc, cx.warnings);
+                params::warn_unused(
+                    p,
+                    &["L", "scale", "mapname", "filename", "samples", "nsamples"],
+                    "infinite light",
+                    loc,
+                    cx.warnings,
+                );
                 LightDesc::Infinite { radiance: l }
             }
             _ => {
@@ -177,16 +208,22 @@ impl Loader {
                 let Some(name) = p.string("filename") else {
                     return Err(f.err(line, "plymesh: \"string filename\" expected"));
                 };
-                let mesh = crate::scene::ply::load(&f.dir.join(name)).map_err(|e| f.err(line, format!("plymesh \"{name}\": {e}")))?;
+                let mesh = crate::scene::ply::load(&f.dir.join(name))
+                    .map_err(|e| f.err(line, format!("plymesh \"{name}\": {e}")))?;
                 Geometry::Triangles(to_world(mesh, &ctm, flip))
             }
             "sphere" => {
                 known = &["radius", "zmin", "zmax", "phimax"];
                 let r = p.float("radius").unwrap_or(1.0);
-                let (zmin, zmax, phimax) = (p.float("zmin").unwrap_or(-r), p.float("zmax").unwrap_or(r), p.float("phimax").unwrap_or(360.0));
+                let (zmin, zmax, phimax) =
+                    (p.float("zmin").unwrap_or(-r), p.float("zmax").unwrap_or(r), p.float("phimax").unwrap_or(360.0));
                 let full = zmin <= -r.abs() && zmax >= r.abs() && phimax >= 360.0;
                 match similarity_scale(&ctm) {
-                    Some(s) if full => Geometry::Sphere { center: ctm.transform_point3(Vec3::ZERO), radius: (r.abs() as f32) * s, flip_orientation: flip },
+                    Some(s) if full => Geometry::Sphere {
+                        center: ctm.transform_point3(Vec3::ZERO),
+                        radius: (r.abs() as f32) * s,
+                        flip_orientation: flip,
+                    },
                     _ => Geometry::Triangles(to_world(tessellate::sphere(r, zmin, zmax, phimax), &ctm, flip)),
                 }
             }
@@ -270,7 +307,11 @@ fn inline_mesh(p: &ParamList, quads: bool, f: &FileCtx, line: u32) -> Result<Opt
     };
     let normals = match p.numbers("N") {
         Some(n) if n.len() == pos.len() => Some(n.chunks_exact(3).map(super::v3).collect()),
-        Some(n) => return Err(f.err(line, format!("\"normal N\" needs {} numbers (one per vertex), found {}", pos.len(), n.len()))),
+        Some(n) => {
+            return Err(
+                f.err(line, format!("\"normal N\" needs {} numbers (one per vertex), found {}", pos.len(), n.len()))
+            )
+        }
         None => None,
     };
     Ok(Some(TriangleMesh { positions, indices, normals, flip_orientation: false }))

@@ -8,7 +8,10 @@ mod build;
 mod params;
 mod tokenizer;
 
-use super::{AreaEmission, Dialect, IntegratorDesc, LightDesc, Material, ObjectDesc, ParamList, SceneDescription, SceneError, SpotFalloff};
+use super::{
+    AreaEmission, Dialect, IntegratorDesc, LightDesc, Material, ObjectDesc, ParamList, SceneDescription, SceneError,
+    SpotFalloff,
+};
 use crate::transform;
 use glam::{Mat4, Vec3};
 use params::LineError;
@@ -105,7 +108,10 @@ impl<'a> FileCtx<'a> {
             let t = self.next()?;
             match t {
                 Some(Token { tok: Tok::Word(w), line: l }) => {
-                    out.push(params::number(w, l).map_err(|e| SceneError::Syntax { location: format!("{}:{}", self.name, e.0), message: format!("{what}: {}", e.1) })?)
+                    out.push(params::number(w, l).map_err(|e| SceneError::Syntax {
+                        location: format!("{}:{}", self.name, e.0),
+                        message: format!("{what}: {}", e.1),
+                    })?)
                 }
                 _ => return Err(self.err(line, format!("{what}: {n} numbers expected, found {}", out.len()))),
             }
@@ -138,7 +144,11 @@ impl<'a> FileCtx<'a> {
                     self.next()?;
                     loop {
                         match self.next()?.map(|t| t.tok) {
-                            None => return Err(self.err(line, "unbalanced brackets: ']' expected before the end of the file")),
+                            None => {
+                                return Err(
+                                    self.err(line, "unbalanced brackets: ']' expected before the end of the file")
+                                )
+                            }
                             Some(Tok::Close) => break,
                             Some(Tok::Open) => return Err(self.err(line, "unbalanced brackets: '[' inside a list")),
                             _ => {}
@@ -160,7 +170,11 @@ fn v3(n: &[f64]) -> Vec3 {
 
 impl Loader {
     fn new(source: &Path) -> Loader {
-        let scene = SceneDescription { source: source.to_path_buf(), materials: vec![Material::default()], ..Default::default() };
+        let scene = SceneDescription {
+            source: source.to_path_buf(),
+            materials: vec![Material::default()],
+            ..Default::default()
+        };
         Loader {
             scene,
             gs: GState { ctm: Mat4::IDENTITY, reverse: false, material: 0, area: None },
@@ -187,11 +201,14 @@ impl Loader {
             let Some(t) = f.next()? else { return Ok(()) };
             let line = t.line;
             let Tok::Word(w) = t.tok else {
-                return Err(f.err(line, match t.tok {
-                    Tok::Str(s) => format!("a directive expected, found \"{}\"", String::from_utf8_lossy(s)),
-                    Tok::Close => "unbalanced brackets: unexpected ']'".into(),
-                    _ => "a directive expected, found '['".into(),
-                }));
+                return Err(f.err(
+                    line,
+                    match t.tok {
+                        Tok::Str(s) => format!("a directive expected, found \"{}\"", String::from_utf8_lossy(s)),
+                        Tok::Close => "unbalanced brackets: unexpected ']'".into(),
+                        _ => "a directive expected, found '['".into(),
+                    },
+                ));
             };
             let name = String::from_utf8_lossy(w).into_owned();
             self.directive(&name, line, &mut f, depth)?;
@@ -235,7 +252,11 @@ impl Loader {
                 let n = f.numbers(16, line, name)?;
                 let a: [f32; 16] = std::array::from_fn(|i| n[i] as f32);
                 let m = transform::from_pbrt_numbers(&a);
-                if name == "Transform" { self.gs.ctm = m } else { self.post(m) }
+                if name == "Transform" {
+                    self.gs.ctm = m
+                } else {
+                    self.post(m)
+                }
             }
             "CoordinateSystem" => {
                 let s = f.string(line, name)?;
@@ -282,7 +303,9 @@ impl Loader {
             "ObjectInstance" => {
                 let s = f.string(line, name)?;
                 match self.object_index.get(&s) {
-                    Some(&object) => self.scene.instances.push(super::InstanceDesc { object, world_from_object: self.gs.ctm }),
+                    Some(&object) => {
+                        self.scene.instances.push(super::InstanceDesc { object, world_from_object: self.gs.ctm })
+                    }
                     None => self.warnings_push(format!("{loc}: ObjectInstance: unknown object \"{s}\" ignored")),
                 }
             }
@@ -292,7 +315,8 @@ impl Loader {
                 if depth > 32 {
                     return Err(f.err(line, format!("{name} \"{s}\": includes nested too deeply")));
                 }
-                let bytes = super::ply::read_file_bytes(&path).map_err(|e| f.err(line, format!("{name}: cannot read \"{s}\": {e}")))?;
+                let bytes = super::ply::read_file_bytes(&path)
+                    .map_err(|e| f.err(line, format!("{name}: cannot read \"{s}\": {e}")))?;
                 self.parse_file(&bytes, &path, depth + 1)?;
             }
             "WorldBegin" => {
@@ -314,8 +338,17 @@ impl Loader {
                 let cam = &mut self.scene.camera;
                 cam.world_from_camera = world_from_camera;
                 cam.fov_degrees = p.float("fov").unwrap_or(90.0) as f32;
-                cam.screen_window = p.numbers("screenwindow").filter(|v| v.len() >= 4).map(|v| std::array::from_fn(|i| v[i] as f32));
-                let known = ["fov", "screenwindow", "lensradius", "focaldistance", "frameaspectratio", "shutteropen", "shutterclose"];
+                cam.screen_window =
+                    p.numbers("screenwindow").filter(|v| v.len() >= 4).map(|v| std::array::from_fn(|i| v[i] as f32));
+                let known = [
+                    "fov",
+                    "screenwindow",
+                    "lensradius",
+                    "focaldistance",
+                    "frameaspectratio",
+                    "shutteropen",
+                    "shutterclose",
+                ];
                 params::warn_unused(&p, &known, "Camera", &loc, &mut self.scene.warnings);
             }
             "Film" => {
@@ -326,7 +359,13 @@ impl Loader {
                 film.width = p.float("xresolution").map_or(640, |v| v as u32);
                 film.height = p.float("yresolution").map_or(480, |v| v as u32);
                 film.filename = p.string("filename").map(str::to_string);
-                params::warn_unused(&p, &["xresolution", "yresolution", "filename"], "Film", &loc, &mut self.scene.warnings);
+                params::warn_unused(
+                    &p,
+                    &["xresolution", "yresolution", "filename"],
+                    "Film",
+                    &loc,
+                    &mut self.scene.warnings,
+                );
             }
             "Sampler" => {
                 let _ = f.string(line, name)?;
@@ -341,7 +380,7 @@ impl Loader {
                 let kind = f.string(line, name)?;
                 let params = f.params(&mut self.v4)?;
                 let dialect = if name == "SurfaceIntegrator" { Dialect::V2 } else { Dialect::V3 };
-                self.scene.integrator = IntegratorDesc { name: kind, params, dialect };
+                self.scene.integrator = IntegratorDesc { name: kind, params, dialect, location: loc.clone() };
             }
             "Material" => {
                 let kind = f.string(line, name)?;
@@ -354,7 +393,9 @@ impl Loader {
                 let s = f.string(line, name)?;
                 let p = f.params(&mut self.v4)?;
                 let kind = p.string("type").unwrap_or_else(|| {
-                    self.scene.warnings.push(format!("{loc}: MakeNamedMaterial \"{s}\" without \"string type\"; using matte"));
+                    self.scene
+                        .warnings
+                        .push(format!("{loc}: MakeNamedMaterial \"{s}\" without \"string type\"; using matte"));
                     "matte"
                 });
                 let m = self.material(kind, &p, &loc);
@@ -365,7 +406,9 @@ impl Loader {
                 let s = f.string(line, name)?;
                 match self.named_materials.get(&s) {
                     Some(&i) => self.gs.material = i,
-                    None => self.warnings_push(format!("{loc}: NamedMaterial: unknown material \"{s}\"; keeping the current one")),
+                    None => self.warnings_push(format!(
+                        "{loc}: NamedMaterial: unknown material \"{s}\"; keeping the current one"
+                    )),
                 }
             }
             "Texture" => {

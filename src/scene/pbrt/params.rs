@@ -78,11 +78,16 @@ fn parse_value(t: &mut Tokenizer, ty: &str, decl_line: u32) -> Result<ParamValue
     match first.tok {
         Tok::Open => loop {
             match t.next()? {
-                None => return Err((first.line, "unbalanced brackets: ']' expected before the end of the file".into())),
+                None => {
+                    return Err((first.line, "unbalanced brackets: ']' expected before the end of the file".into()))
+                }
                 Some(tok) if tok.tok == Tok::Close => break,
                 // A directive name inside brackets means the list was never closed.
                 Some(Token { tok: Tok::Word(w), line }) if w[0].is_ascii_uppercase() && parse_number(w).is_none() => {
-                    return Err((first.line, format!("unbalanced brackets: ']' expected before '{}' on line {line}", lossy(w))));
+                    return Err((
+                        first.line,
+                        format!("unbalanced brackets: ']' expected before '{}' on line {line}", lossy(w)),
+                    ));
                 }
                 Some(tok) => push(tok.tok, tok.line)?,
             }

@@ -86,7 +86,10 @@ impl<'a> Tokenizer<'a> {
                 let mut i = start;
                 while i < b.len() && b[i] != c {
                     if b[i] == b'\n' {
-                        return Err((line, "unterminated string (a closing quote expected before the end of the line)".into()));
+                        return Err((
+                            line,
+                            "unterminated string (a closing quote expected before the end of the line)".into(),
+                        ));
                     }
                     i += 1;
                 }
