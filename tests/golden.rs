@@ -53,24 +53,26 @@ fn stable_stats(path: &Path) -> serde_json::Value {
     v
 }
 
-fn render_digest(order: &str, dir: &Path) -> serde_json::Value {
+/// Renders the write-up scene at 64², 2 spp, with AOVs; `order` selects the cache, else `integrator`.
+fn render_digest(integrator: &str, order: Option<&str>, dir: &Path) -> serde_json::Value {
+    let name = order.unwrap_or(integrator);
     let (exr, cache, stats) =
-        (dir.join(format!("{order}.exr")), dir.join(format!("{order}.cache")), dir.join(format!("{order}.json")));
-    let out = Command::new(env!("CARGO_BIN_EXE_irrgrad"))
-        .args(["render", "scenes/writeup.pbrt", "--integrator", "irradiancecache", "--order", order])
-        .args(["--resolution", "64x64", "--spp", "2", "--aov", "--quiet", "--threads", "2"])
-        .arg("-o")
-        .arg(&exr)
-        .arg("--cache-out")
-        .arg(&cache)
-        .arg("--stats")
-        .arg(&stats)
-        .output()
-        .expect("run irrgrad");
-    assert!(out.status.success(), "{order}: {}", String::from_utf8_lossy(&out.stderr));
-    let bytes = std::fs::read(&cache).expect("cache file");
-    let records = &bytes[CACHE_HEADER_BYTES..bytes.len() - 8];
-    serde_json::json!({ "image": exr_digests(&exr), "records": fnv(records), "stats": stable_stats(&stats) })
+        (dir.join(format!("{name}.exr")), dir.join(format!("{name}.cache")), dir.join(format!("{name}.json")));
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_irrgrad"));
+    cmd.args(["render", "scenes/writeup.pbrt", "--integrator", integrator]);
+    cmd.args(["--resolution", "64x64", "--spp", "2", "--aov", "--quiet", "--threads", "2"]);
+    cmd.arg("-o").arg(&exr).arg("--stats").arg(&stats);
+    if let Some(order) = order {
+        cmd.args(["--order", order]).arg("--cache-out").arg(&cache);
+    }
+    let out = cmd.output().expect("run irrgrad");
+    assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+    let mut digest = serde_json::json!({ "image": exr_digests(&exr), "stats": stable_stats(&stats) });
+    if order.is_some() {
+        let bytes = std::fs::read(&cache).expect("cache file");
+        digest["records"] = fnv(&bytes[CACHE_HEADER_BYTES..bytes.len() - 8]).into();
+    }
+    digest
 }
 
 #[test]
