@@ -1,16 +1,19 @@
-//! The commands behind the CLI: `render`, `info` and `bench`. `main.rs` only parses arguments.
+//! The commands behind the CLI: `render` and `info` (`compare` and `bench` have their own
+//! modules). `main.rs` parses arguments into these requests; everything else happens here.
 use crate::embree::{Device, EmbreeError};
 use crate::film::OutputError;
-use crate::render::{IntegratorKind, RenderError, RenderOptions, RenderOutput};
-use crate::scene::{self, Dialect, Geometry, SceneDescription, SceneError};
+use crate::integrator::irradiance_cache::CacheStats;
+use crate::integrator::{self, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
+use crate::scene::{self, Geometry, SceneDescription, SceneError};
+use crate::settings::Choice;
 use crate::world::{World, WorldError};
-use serde_json::json;
+use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Any error a command can end with; `main` prints it as one line.
+/// Any error `render` or `info` can end with; `main` prints it as one line.
 #[derive(Debug, thiserror::Error)]
-pub enum Error {
+pub enum CommandError {
     #[error(transparent)]
     Scene(#[from] SceneError),
     #[error(transparent)]
@@ -18,7 +21,7 @@ pub enum Error {
     #[error("{scene}: {source}")]
     World { scene: String, source: WorldError },
     #[error(transparent)]
-    Render(#[from] RenderError),
+    Integrator(#[from] IntegratorError),
     #[error(transparent)]
     Output(#[from] OutputError),
     #[error("{0}")]
@@ -33,108 +36,135 @@ pub struct RenderRequest {
     pub png: Option<PathBuf>,
     pub spp: Option<u32>,
     pub integrator: Option<IntegratorKind>,
-    pub max_bounces: Option<u32>,
     pub resolution: Option<(u32, u32)>,
     pub threads: Option<usize>,
     pub stats: Option<PathBuf>,
+    pub aov: bool,
     pub quiet: bool,
-    /// Irradiance-cache flags (and `--aov`), merged with the scene's parameters at load time.
-    pub cache: crate::cache::args::CacheArgs,
-}
-
-/// The integrator and bounce count the scene file asks for (pbrt semantics per dialect).
-pub fn scene_integrator(desc: &SceneDescription) -> (IntegratorKind, u32, Option<String>) {
-    let params = &desc.integrator.params;
-    let maxdepth = params.float("maxdepth").map(|d| d.max(0.0) as u32);
-    // pbrt-v2: maxdepth N = N indirect bounces; v3/v4: N segments = N - 1 bounces.
-    let bounces = |default_depth: u32| match desc.integrator.dialect {
-        Dialect::V2 => maxdepth.unwrap_or(default_depth),
-        Dialect::V3 => maxdepth.unwrap_or(default_depth).saturating_sub(1),
-    };
-    match desc.integrator.name.as_str() {
-        "" | "path" | "volpath" => (IntegratorKind::Path, bounces(5), None),
-        "directlighting" | "direct" => (IntegratorKind::Direct, 0, None),
-        "irradiancecache" => (IntegratorKind::IrradianceCache, 1, None),
-        other => (
-            IntegratorKind::Path,
-            bounces(5),
-            Some(format!("integrator \"{other}\" is not supported; rendering with the path tracer")),
-        ),
-    }
+    /// Integrator settings from the command line, by setting name
+    /// ([`integrator::all_settings`]), merged over the scene's parameters.
+    pub settings: Vec<(String, String)>,
 }
 
 /// Creates the Embree device and builds the world for `desc` at `width` × `height`;
 /// `scene` names the scene in errors.
-pub fn build_world(desc: &SceneDescription, scene: &str, width: u32, height: u32) -> Result<(Device, World), Error> {
+pub fn build_world(
+    desc: &SceneDescription,
+    scene: &str,
+    width: u32,
+    height: u32,
+) -> Result<(Device, World), CommandError> {
     let device = Device::new("")?;
     let world = World::build(&device, desc, width, height)
-        .map_err(|source| Error::World { scene: scene.to_string(), source })?;
+        .map_err(|source| CommandError::World { scene: scene.into(), source })?;
     Ok((device, world))
 }
 
+/// Prints a warning on stderr unless `quiet` (a failed write to stderr is not an error).
+pub fn warn(quiet: bool, message: &str) {
+    if !quiet {
+        use std::io::Write;
+        let _ = writeln!(std::io::stderr(), "warning: {message}");
+    }
+}
+
 /// Loads a scene and reports its warnings on stderr unless quiet.
-pub fn load_scene(path: &Path, quiet: bool) -> Result<SceneDescription, Error> {
+pub fn load_scene(path: &Path, quiet: bool) -> Result<SceneDescription, CommandError> {
     if !path.exists() {
-        return Err(Error::Usage(format!("{}: no such file", path.display())));
+        return Err(CommandError::Usage(format!("{}: no such file", path.display())));
     }
     let desc = scene::load(path)?;
-    if !quiet {
-        for w in &desc.warnings {
-            eprintln!("warning: {w}");
-        }
+    for w in &desc.warnings {
+        warn(quiet, w);
     }
     Ok(desc)
 }
 
-fn check_writable(path: &Path) -> Result<(), Error> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    if !dir.is_dir() {
-        return Err(Error::Usage(format!("cannot write {}: folder {} does not exist", path.display(), dir.display())));
+/// The integrator a request selects, made by the factory, with its warnings printed.
+pub fn make_integrator(
+    desc: &SceneDescription,
+    kind: Option<IntegratorKind>,
+    settings: &[(String, String)],
+    quiet: bool,
+) -> Result<integrator::Created, CommandError> {
+    let (scene_kind, note) = IntegratorKind::for_scene(&desc.integrator);
+    if kind.is_none() {
+        if let Some(note) = note {
+            warn(quiet, &note);
+        }
     }
-    let meta = std::fs::metadata(dir).map_err(|e| Error::Usage(format!("cannot write {}: {e}", path.display())))?;
+    let created = integrator::create(kind.unwrap_or(scene_kind), &desc.integrator, settings)?;
+    for w in &created.warnings {
+        warn(quiet, w);
+    }
+    Ok(created)
+}
+
+fn check_writable(path: &Path) -> Result<(), CommandError> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let cannot = |why: String| CommandError::Usage(format!("cannot write {}: {why}", path.display()));
+    if !dir.is_dir() {
+        return Err(cannot(format!("folder {} does not exist", dir.display())));
+    }
+    let meta = std::fs::metadata(dir).map_err(|e| cannot(e.to_string()))?;
     if meta.permissions().readonly() {
-        return Err(Error::Usage(format!("cannot write {}: folder is read-only", path.display())));
+        return Err(cannot("folder is read-only".into()));
     }
     Ok(())
+}
+
+/// Seconds spent in each phase of `render`.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Phases {
+    pub parse_s: f64,
+    pub bvh_build_s: f64,
+    pub render_s: f64,
+    pub write_s: f64,
+}
+
+/// What `render --stats` writes (keys as documented in the README).
+#[derive(Clone, Debug, Serialize)]
+pub struct RenderStats {
+    pub scene: String,
+    pub integrator: &'static str,
+    pub resolution: [u32; 2],
+    pub spp: u32,
+    /// Diffuse bounces of indirect light the integrator computes.
+    pub max_bounces: u32,
+    pub samples: u64,
+    pub threads: usize,
+    pub embree_version: String,
+    pub triangles: usize,
+    pub phases: Phases,
+    pub rays: u64,
+    pub rays_per_second: f64,
+    /// The irradiance cache's figures (cache renders only), as top-level keys.
+    #[serde(flatten)]
+    pub cache: Option<CacheStats>,
 }
 
 /// Everything `render` produced, for callers that want more than the files.
 pub struct RenderReport {
     pub output: RenderOutput,
-    pub stats: serde_json::Value,
+    pub stats: RenderStats,
     pub exr: PathBuf,
 }
 
 /// `irrgrad render`: loads, builds, renders and writes the EXR (+ PNG, + stats JSON).
-pub fn render(req: &RenderRequest) -> Result<RenderReport, Error> {
+pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
     let t0 = Instant::now();
     let desc = load_scene(&req.scene, req.quiet)?;
     let parse_s = t0.elapsed().as_secs_f64();
 
-    let (scene_kind, scene_bounces, note) = scene_integrator(&desc);
-    let integrator = req.integrator.unwrap_or(scene_kind);
-    if req.integrator.is_none() && !req.quiet {
-        if let Some(n) = note {
-            eprintln!("warning: {n}");
-        }
-    }
+    let created = make_integrator(&desc, req.integrator, &req.settings, req.quiet)?;
     let (width, height) = req.resolution.unwrap_or((desc.film.width, desc.film.height));
     if width == 0 || height == 0 {
-        return Err(Error::Usage(format!("resolution must be at least 1x1, got {width}x{height}")));
+        return Err(CommandError::Usage(format!("resolution must be at least 1x1, got {width}x{height}")));
     }
     let spp = req.spp.or(desc.pixel_samples).unwrap_or(16);
     if spp == 0 {
-        return Err(Error::Usage("samples per pixel must be at least 1".into()));
+        return Err(CommandError::Usage("samples per pixel must be at least 1".into()));
     }
-    let mut cache =
-        req.cache.settings(&desc.integrator).map_err(|e| Error::Usage(format!("{}: {e}", req.scene.display())))?;
-    cache.scene_fingerprint = Some(crate::cache::file::scene_fingerprint(&desc));
-    if integrator == IntegratorKind::IrradianceCache && !req.quiet {
-        for w in &cache.warnings {
-            eprintln!("warning: {w}");
-        }
-    }
-    let threads = req.threads.unwrap_or(0);
     let exr = req.output.clone().unwrap_or_else(|| default_output(&req.scene, &desc));
     check_writable(&exr)?;
     for p in req.png.iter().chain(req.stats.iter()) {
@@ -143,18 +173,10 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, Error> {
 
     let t1 = Instant::now();
     let (device, world) = build_world(&desc, &req.scene.display().to_string(), width, height)?;
-    let build_s = t1.elapsed().as_secs_f64();
+    let bvh_build_s = t1.elapsed().as_secs_f64();
 
-    let opts = RenderOptions {
-        integrator,
-        spp,
-        max_bounces: req.max_bounces.unwrap_or(scene_bounces),
-        threads,
-        progress: !req.quiet,
-        aov: cache.aov,
-        cache,
-    };
-    let output = crate::render::render(&world, &opts)?;
+    let opts = RenderOptions { spp, threads: req.threads.unwrap_or(0), progress: !req.quiet, aov: req.aov };
+    let output = created.integrator.render(&world, &opts)?;
 
     let t2 = Instant::now();
     output.film.write_exr(&exr)?;
@@ -163,23 +185,21 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, Error> {
     }
     let write_s = t2.elapsed().as_secs_f64();
 
-    let mut stats = json!({
-        "scene": req.scene.display().to_string(),
-        "integrator": format!("{:?}", opts.integrator).to_lowercase(),
-        "resolution": [width, height],
-        "spp": spp,
-        "max_bounces": opts.max_bounces,
-        "samples": width as u64 * height as u64 * spp as u64,
-        "threads": output.threads,
-        "embree_version": device.version_string(),
-        "triangles": desc.triangle_count(),
-        "phases": { "parse_s": parse_s, "bvh_build_s": build_s, "render_s": output.seconds, "write_s": write_s },
-        "rays": output.rays,
-        "rays_per_second": output.rays as f64 / output.seconds.max(1e-9),
-    });
-    if let Some(map) = stats.as_object_mut() {
-        map.extend(output.extra.clone());
-    }
+    let stats = RenderStats {
+        scene: req.scene.display().to_string(),
+        integrator: created.integrator.name(),
+        resolution: [width, height],
+        spp,
+        max_bounces: created.integrator.bounces(),
+        samples: width as u64 * height as u64 * spp as u64,
+        threads: output.threads,
+        embree_version: device.version_string(),
+        triangles: desc.triangle_count(),
+        phases: Phases { parse_s, bvh_build_s, render_s: output.seconds, write_s },
+        rays: output.rays,
+        rays_per_second: output.rays as f64 / output.seconds.max(1e-9),
+        cache: output.cache.clone(),
+    };
     if let Some(path) = &req.stats {
         let text = serde_json::to_string_pretty(&stats).unwrap_or_default();
         crate::film::write_bytes(path, text.as_bytes())?;
@@ -189,7 +209,7 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, Error> {
             "{}: {width}x{height}, {spp} spp, {:.2} s render, {:.1} Mrays/s -> {}",
             req.scene.display(),
             output.seconds,
-            output.rays as f64 / output.seconds.max(1e-9) / 1e6,
+            stats.rays_per_second / 1e6,
             exr.display()
         );
     }
@@ -210,7 +230,7 @@ fn default_output(scene: &Path, desc: &SceneDescription) -> PathBuf {
 }
 
 /// `irrgrad info`: what the scene contains, as lines of text.
-pub fn info(scene: &Path) -> Result<String, Error> {
+pub fn info(scene: &Path) -> Result<String, CommandError> {
     let desc = load_scene(scene, true)?;
     let mut shapes = [0usize; 2];
     let mut count = |s: &[scene::Shape]| {
@@ -227,7 +247,11 @@ pub fn info(scene: &Path) -> Result<String, Error> {
     }
     let (device, world) = build_world(&desc, &scene.display().to_string(), desc.film.width, desc.film.height)?;
     let (lo, hi) = world.bounds;
-    let (kind, bounces, _) = scene_integrator(&desc);
+    let (kind, note) = IntegratorKind::for_scene(&desc.integrator);
+    let created = integrator::create(kind, &desc.integrator, &[])?;
+    let mut warnings = desc.warnings.clone();
+    warnings.extend(note);
+    warnings.extend(created.warnings.iter().cloned());
     let mut kinds: Vec<&str> = desc.materials.iter().map(|m| m.kind.as_str()).collect();
     kinds.sort();
     kinds.dedup();
@@ -235,7 +259,7 @@ pub fn info(scene: &Path) -> Result<String, Error> {
     out += &format!("scene:        {}\n", scene.display());
     out +=
         &format!("film:         {}x{}, {} spp\n", desc.film.width, desc.film.height, desc.pixel_samples.unwrap_or(16));
-    out += &format!("integrator:   {:?}, {} bounces\n", kind, bounces);
+    out += &format!("integrator:   {}, {} bounces\n", kind.name(), created.integrator.bounces());
     out += &format!(
         "shapes:       {} meshes, {} spheres, {} instances of {} objects\n",
         shapes[0],
@@ -249,8 +273,8 @@ pub fn info(scene: &Path) -> Result<String, Error> {
     out +=
         &format!("bounds:       ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4})\n", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
     out += &format!("embree:       {}\n", device.version_string());
-    out += &format!("warnings:     {}\n", desc.warnings.len());
-    for w in &desc.warnings {
+    out += &format!("warnings:     {}\n", warnings.len());
+    for w in &warnings {
         out += &format!("  {w}\n");
     }
     Ok(out)

@@ -2,6 +2,7 @@
 //! writers. Files are written to a temporary name beside the target and renamed, so a failure
 //! never leaves a half-written output.
 use glam::Vec3;
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -10,6 +11,8 @@ use std::path::{Path, PathBuf};
 pub enum OutputError {
     #[error("cannot write {path}: {message}")]
     Write { path: String, message: String },
+    #[error("cannot read {path}: {message}")]
+    Read { path: String, message: String },
 }
 
 /// An extra image layer written beside RGB in the EXR (`name.R`, `name.G`, `name.B` or `name.Y`).
@@ -92,13 +95,66 @@ impl Film {
 
     /// Writes an 8-bit sRGB PNG preview (values clamped to [0, 1]).
     pub fn write_png(&self, path: &Path) -> Result<(), OutputError> {
-        let bytes: Vec<u8> = self.pixels.iter().flat_map(|p| p.to_array().map(srgb_encode)).collect();
-        write_png_rgb(path, self.width, self.height, &bytes)
+        write_png_rgb(path, self.width, self.height, &srgb_bytes(&self.pixels))
+    }
+
+    /// Reads an EXR's first layer with every channel: `R`, `G`, `B` become the pixels (a lone `Y`
+    /// becomes grey), `name.R/G/B` an RGB layer and `name.Y` a scalar layer (as
+    /// [`Film::write_exr`] writes them). Other channels are ignored.
+    pub fn read_exr(path: &Path) -> Result<Film, OutputError> {
+        use exr::prelude::*;
+        let err = |message: String| OutputError::Read { path: path.display().to_string(), message };
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .first_valid_layer()
+            .all_attributes()
+            .from_file(path)
+            .map_err(|e| err(e.to_string()))?;
+        let layer = image.layer_data;
+        let (w, h) = (layer.size.width(), layer.size.height());
+        let n = w * h;
+        // prefix -> channel suffix -> values
+        let mut groups: BTreeMap<String, BTreeMap<String, Vec<f32>>> = BTreeMap::new();
+        for ch in layer.channel_data.list.iter() {
+            let name = ch.name.to_string();
+            let (prefix, suffix) = match name.rsplit_once('.') {
+                Some((p, s)) => (p.to_string(), s.to_string()),
+                None => (String::new(), name.clone()),
+            };
+            let values: Vec<f32> = ch.sample_data.values_as_f32().collect();
+            if values.len() == n {
+                groups.entry(prefix).or_default().insert(suffix, values);
+            }
+        }
+        let rgb = |g: &BTreeMap<String, Vec<f32>>| -> Option<Vec<Vec3>> {
+            let (r, gr, b) = (g.get("R")?, g.get("G")?, g.get("B")?);
+            Some((0..n).map(|i| Vec3::new(r[i], gr[i], b[i])).collect())
+        };
+        let base = groups.remove("").unwrap_or_default();
+        let pixels = rgb(&base)
+            .or_else(|| base.get("Y").map(|y| y.iter().map(|&v| Vec3::splat(v)).collect()))
+            .ok_or_else(|| err("no R, G, B (or Y) channels".into()))?;
+        let mut film = Film::from_pixels(w as u32, h as u32, pixels);
+        for (prefix, g) in &groups {
+            if let Some(v) = rgb(g) {
+                film.layers.push((prefix.clone(), Aov::Rgb(v)));
+            } else if let Some(y) = g.get("Y") {
+                film.layers.push((prefix.clone(), Aov::Scalar(y.clone())));
+            }
+        }
+        Ok(film)
     }
 }
 
-/// Linear [0,1] → 8-bit sRGB.
-pub fn srgb_encode(linear: f32) -> u8 {
+/// Linear RGB pixels → 8-bit sRGB bytes (clamped to [0, 1]), three per pixel.
+pub fn srgb_bytes(pixels: &[Vec3]) -> Vec<u8> {
+    pixels.iter().flat_map(|p| p.to_array().map(srgb_encode)).collect()
+}
+
+/// Linear [0,1] → 8-bit sRGB (the sRGB transfer curve).
+fn srgb_encode(linear: f32) -> u8 {
     let c = linear.clamp(0.0, 1.0);
     let s = if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
     (s * 255.0 + 0.5) as u8
@@ -146,19 +202,4 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), Str
             Err(err(message))
         }
     }
-}
-
-/// Reads the RGB channels of an EXR file (as written by [`Film::write_exr`] or any RGB EXR).
-pub fn read_exr_rgb(path: &Path) -> Result<Film, OutputError> {
-    use exr::prelude::*;
-    let err = |message: String| OutputError::Write { path: path.display().to_string(), message };
-    let image = read_first_rgba_layer_from_file(
-        path,
-        |resolution, _| (resolution.width(), vec![Vec3::ZERO; resolution.width() * resolution.height()]),
-        |(w, pixels), pos, (r, g, b, _a): (f32, f32, f32, f32)| pixels[pos.y() * *w + pos.x()] = Vec3::new(r, g, b),
-    )
-    .map_err(|e| err(format!("cannot read: {e}")))?;
-    let size = image.layer_data.size;
-    let (_, pixels) = image.layer_data.channel_data.pixels;
-    Ok(Film::from_pixels(size.width() as u32, size.height() as u32, pixels))
 }

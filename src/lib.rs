@@ -1,20 +1,28 @@
 //! irrgrad: an offline renderer on Embree for large mesh scenes and irradiance-caching studies.
 //!
 //! Data flows one way: scene file → [`scene::SceneDescription`] → [`world::World`] (Embree scene
-//! + materials + lights) → integrator (+ irradiance cache) → [`film::Film`] → EXR/PNG.
+//! + materials + lights) → [`integrator`] (+ the [`cache`]) → [`film::Film`] → EXR/PNG. Pixel
+//! scheduling lives in [`exec`], apart from what is integrated; settings are declared once in
+//! [`settings`]. [`app`] holds the commands the binary calls; [`compare`] and [`bench`] are
+//! the side-by-side studies.
+#![deny(unsafe_code)]
+
 pub mod app;
 pub mod bench;
 pub mod cache;
 pub mod camera;
 pub mod compare;
+#[allow(unsafe_code)]
 pub mod embree;
+pub mod exec;
 pub mod film;
+pub mod fingerprint;
 pub mod integrator;
 pub mod light;
 pub mod metrics;
 pub mod procedural;
-pub mod render;
 pub mod sampler;
 pub mod scene;
+pub mod settings;
 pub mod transform;
 pub mod world;

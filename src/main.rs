@@ -1,7 +1,12 @@
-//! `irrgrad`: the command line. Parses arguments and calls the library.
-use clap::{Parser, Subcommand, ValueEnum};
+//! `irrgrad`: the command line. Parses arguments (clap lives only here) and calls the library.
+//! The integrator-setting flags are made from the library's setting declarations
+//! ([`irrgrad::integrator::all_settings`]), so each setting's flag, help, default and range are
+//! written once.
+use clap::builder::PossibleValuesParser;
+use clap::{Arg, ArgMatches, Parser, Subcommand};
 use irrgrad::app::{self, RenderRequest};
-use irrgrad::render::IntegratorKind;
+use irrgrad::integrator::{all_settings, IntegratorKind};
+use irrgrad::settings::{Choice, Kind, Spec};
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -9,16 +14,6 @@ use std::path::PathBuf;
 struct Cli {
     #[command(subcommand)]
     command: Command,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum Integrator {
-    /// Direct light only.
-    Direct,
-    /// Reference path tracer (next-event estimation, --max-bounces diffuse bounces).
-    Path,
-    /// Ward's irradiance cache with gradients.
-    Irradiancecache,
 }
 
 #[derive(Subcommand)]
@@ -44,13 +39,59 @@ enum Command {
     Compare(CompareArgs),
 }
 
-/// `compare`: the list flags replace the cache's single `--error` / `--gradients` (renamed
-/// away from the flattened cache flags, which keep every other irradiance-cache option).
+/// The integrator-setting flags, one per declared setting except `SKIP` (by name).
+#[derive(Clone, Debug, Default)]
+struct SettingFlags<const COMPARE: bool> {
+    /// (setting name, value as typed); switches without a value are "on".
+    values: Vec<(String, String)>,
+}
+
+impl<const COMPARE: bool> SettingFlags<COMPARE> {
+    /// `compare` has its own list flags for these settings.
+    fn offered(spec: &Spec) -> bool {
+        !(COMPARE && matches!(spec.name, "error" | "gradients" | "order"))
+    }
+}
+
+impl<const COMPARE: bool> clap::FromArgMatches for SettingFlags<COMPARE> {
+    fn from_arg_matches(m: &ArgMatches) -> Result<Self, clap::Error> {
+        let values = all_settings()
+            .into_iter()
+            .filter(|s| Self::offered(s))
+            .filter_map(|s| m.get_one::<String>(s.name).map(|v| (s.name.to_string(), v.clone())))
+            .collect();
+        Ok(SettingFlags { values })
+    }
+    fn update_from_arg_matches(&mut self, m: &ArgMatches) -> Result<(), clap::Error> {
+        *self = Self::from_arg_matches(m)?;
+        Ok(())
+    }
+}
+
+impl<const COMPARE: bool> clap::Args for SettingFlags<COMPARE> {
+    fn augment_args(mut cmd: clap::Command) -> clap::Command {
+        for spec in all_settings().into_iter().filter(|s| Self::offered(s)) {
+            let mut arg = Arg::new(spec.name)
+                .long(spec.name)
+                .value_name(spec.value_name)
+                .help(spec.long_help())
+                .help_heading("Integrator settings");
+            arg = match spec.kind {
+                Kind::Choice(names) => arg.value_parser(PossibleValuesParser::new(names.iter().copied())),
+                Kind::Switch => arg.value_parser(PossibleValuesParser::new(["on", "off"])),
+                _ => arg,
+            };
+            cmd = cmd.arg(arg);
+        }
+        cmd
+    }
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_args(cmd)
+    }
+}
+
+/// `compare`: the list flags replace the single `--error` / `--gradients` / `--order`.
 #[derive(clap::Args)]
-#[command(
-    mut_arg("error", |a| a.long("cache-error").hide(true)),
-    mut_arg("gradients", |a| a.long("cache-gradients").hide(true))
-)]
 struct CompareArgs {
     /// Scene file (.pbrt, .obj or .ply).
     scene: PathBuf,
@@ -58,7 +99,7 @@ struct CompareArgs {
     /// PNGs and the cached reference (reference.exr + reference.json).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
-    /// Fill orders, comma-separated (default: every order).
+    /// Fill orders, comma-separated (default: every deterministic order).
     #[arg(long, value_name = "LIST")]
     orders: Option<String>,
     /// Gradient terms, comma-separated: none, rotation, translation, both (default: none,both).
@@ -91,7 +132,7 @@ struct CompareArgs {
     #[arg(long, short)]
     quiet: bool,
     #[command(flatten)]
-    cache: irrgrad::cache::args::CacheArgs,
+    settings: SettingFlags<true>,
 }
 
 #[derive(clap::Args)]
@@ -108,11 +149,8 @@ struct RenderArgs {
     #[arg(long)]
     spp: Option<u32>,
     /// Integrator (default: the scene's).
-    #[arg(long, value_enum)]
-    integrator: Option<Integrator>,
-    /// Diffuse bounces after the first hit for `path` (default: from the scene's maxdepth).
-    #[arg(long)]
-    max_bounces: Option<u32>,
+    #[arg(long, value_parser = PossibleValuesParser::new(IntegratorKind::NAMES.iter().copied()))]
+    integrator: Option<String>,
     /// Image size WxH (default: the scene's Film).
     #[arg(long, value_parser = parse_resolution)]
     resolution: Option<(u32, u32)>,
@@ -122,11 +160,15 @@ struct RenderArgs {
     /// Write timings and counters as JSON.
     #[arg(long)]
     stats: Option<PathBuf>,
+    /// Add the integrator's AOV layers to the EXR (path/direct/bruteforce: direct, indirect;
+    /// irradiancecache: also irradiance, records, one_sidedness).
+    #[arg(long)]
+    aov: bool,
     /// No progress bar, warnings or summary.
     #[arg(long, short)]
     quiet: bool,
     #[command(flatten)]
-    cache: irrgrad::cache::args::CacheArgs,
+    settings: SettingFlags<false>,
 }
 
 #[derive(clap::Args)]
@@ -160,17 +202,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 output: a.output,
                 png: a.png,
                 spp: a.spp,
-                integrator: a.integrator.map(|i| match i {
-                    Integrator::Direct => IntegratorKind::Direct,
-                    Integrator::Path => IntegratorKind::Path,
-                    Integrator::Irradiancecache => IntegratorKind::IrradianceCache,
-                }),
-                max_bounces: a.max_bounces,
+                integrator: a.integrator.as_deref().and_then(IntegratorKind::from_name),
                 resolution: a.resolution,
                 threads: a.threads,
                 stats: a.stats,
+                aov: a.aov,
                 quiet: a.quiet,
-                cache: a.cache,
+                settings: a.settings.values,
             };
             app::render(&request)?;
         }
@@ -194,8 +232,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 Some(path) => ReferenceSource::File(path),
                 None => ReferenceSource::Render { spp: c.reference_spp.unwrap_or(compare::DEFAULT_REFERENCE_SPP) },
             };
-            (req.spp, req.resolution, req.threads, req.quiet, req.cache) =
-                (c.spp, c.resolution, c.threads, c.quiet, c.cache);
+            (req.spp, req.resolution, req.threads, req.quiet) = (c.spp, c.resolution, c.threads, c.quiet);
+            req.settings = c.settings.values;
             compare::run(&req)?;
         }
     }

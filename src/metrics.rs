@@ -3,7 +3,6 @@
 //! All metrics average over pixels and the three channels. The relative ones add `EPSILON` to
 //! the reference in the denominator, so black reference pixels do not dominate (the usual
 //! choice in rendering papers: relMSE = mean((x − r)² / (r² + ε)), ε = 0.01).
-use crate::film::Film;
 use glam::Vec3;
 use serde::Serialize;
 
@@ -69,11 +68,6 @@ pub fn heat_map(values: &[f32], scale: f32) -> Vec<u8> {
             [0, 1, 2].map(|c| ((a[c] + (b[c] - a[c]) * f) * 255.0 + 0.5) as u8)
         })
         .collect()
-}
-
-/// An sRGB preview of a film's pixels (8-bit RGB), for reports.
-pub fn preview(film: &Film) -> Vec<u8> {
-    film.pixels.iter().flat_map(|p| p.to_array().map(crate::film::srgb_encode)).collect()
 }
 
 #[cfg(test)]

@@ -77,6 +77,9 @@ pub struct World {
     pub environment: Vec3,
     pub camera: Camera,
     pub bounds: (Vec3, Vec3),
+    /// [`crate::fingerprint::scene_fingerprint`] of the description this world was built from
+    /// (binds cache files and cached references to the scene).
+    pub scene_fingerprint: u64,
 }
 
 fn add_shape(builder: &mut SceneBuilder, shape: &Shape) -> Result<Surface, EmbreeError> {
@@ -206,6 +209,7 @@ impl World {
             environment,
             camera: Camera::new(&desc.camera, width, height),
             bounds,
+            scene_fingerprint: crate::fingerprint::scene_fingerprint(desc),
         })
     }
 

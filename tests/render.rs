@@ -2,7 +2,7 @@
 //! of bad input (one line, non-zero exit, no output file).
 mod common;
 use common::*;
-use irrgrad::film::read_exr_rgb;
+use irrgrad::film::Film;
 use irrgrad::render::{render, IntegratorKind, RenderOptions};
 use std::path::Path;
 use std::process::Command;
@@ -31,7 +31,7 @@ fn exr_round_trips_size_and_values() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("image.exr");
     out.film.write_exr(&path).unwrap();
-    let back = read_exr_rgb(&path).unwrap();
+    let back = Film::read_exr(&path).unwrap();
     assert_eq!((back.width, back.height), (24, 16));
     assert_eq!(back.pixels, out.film.pixels, "float EXR must be lossless");
     // Only the final file is left: no temporary beside it.
@@ -72,7 +72,7 @@ fn cli_renders_the_writeup_scene() {
         "--quiet",
     ]);
     assert!(ok, "{err}");
-    let film = read_exr_rgb(&exr).unwrap();
+    let film = Film::read_exr(&exr).unwrap();
     assert_eq!((film.width, film.height), (32, 24));
     assert!(std::fs::metadata(&png).unwrap().len() > 100);
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();

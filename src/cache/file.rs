@@ -9,118 +9,20 @@
 //! A record is id u32, position, normal, irradiance (3 f32 each), rotational and translational
 //! gradients (9 f32 each), radius, raw radius, min radius, max radius (f32).
 //!
-//! The *scene fingerprint* is a hash of what the world looks like to the cache: the world's
-//! bounds, geometry count, lights and environment, plus the caller's optional
-//! [`scene_fingerprint`] of the `SceneDescription` (shape and triangle counts, per-shape bounds,
-//! materials, emission, lights, instances). The *settings fingerprint* covers everything that
-//! changes records: hemisphere, strata, bounces, radius mode, error threshold, radius and pixel
-//! clamps, gradient limit, neighbour clamping, image size and camera (screen clamps). Gradient
-//! use at lookup, samples per pixel and threads do not change records and are not bound.
-//! Files are written atomically and read whole: any mismatch rejects the file before a single
-//! record is used.
-use super::{CacheError, CacheSettings, Record};
-use crate::scene::{Geometry, SceneDescription};
-use crate::world::World;
+//! The two fingerprints are the caller's: the integrator binds a file to the scene (the world's
+//! [`crate::fingerprint::scene_fingerprint`], bounds, lights) and to the settings that change
+//! records (those whose spec `binds_cache`, plus the image size and camera). [`decode`] checks
+//! everything — magic, version, exact length, checksum, fingerprints, record sanity — before a
+//! single record is returned.
+use super::{CacheError, Record};
+use crate::fingerprint::Fnv64;
 use glam::Vec3;
-use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"IRRGRADC";
 /// Current file version.
 pub const VERSION: u32 = 1;
 const HEADER_BYTES: usize = 8 + 4 + 4 + 8 + 8 + 8;
 const RECORD_BYTES: usize = 4 + 4 * (3 + 3 + 3 + 9 + 9 + 4);
-
-/// 64-bit FNV-1a over bytes: the checksum and fingerprint hash.
-#[derive(Clone, Copy, Debug)]
-pub struct Fnv64(u64);
-
-impl Default for Fnv64 {
-    fn default() -> Self {
-        Fnv64(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Fnv64 {
-    pub fn bytes(&mut self, data: &[u8]) -> &mut Self {
-        for &b in data {
-            self.0 ^= b as u64;
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-        self
-    }
-    pub fn u64(&mut self, v: u64) -> &mut Self {
-        self.bytes(&v.to_le_bytes())
-    }
-    pub fn f32(&mut self, v: f32) -> &mut Self {
-        self.bytes(&v.to_bits().to_le_bytes())
-    }
-    pub fn vec3(&mut self, v: Vec3) -> &mut Self {
-        self.f32(v.x).f32(v.y).f32(v.z)
-    }
-    pub fn str(&mut self, s: &str) -> &mut Self {
-        self.u64(s.len() as u64).bytes(s.as_bytes())
-    }
-    pub fn finish(&self) -> u64 {
-        self.0
-    }
-}
-
-/// Fingerprint of a scene description: counts, per-shape bounds, materials, emission, lights
-/// and instance transforms (not every vertex: cheap for huge meshes, and a cache made for a
-/// scene whose geometry changed without changing any of these is not detected).
-pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
-    let mut h = Fnv64::default();
-    let shapes = |h: &mut Fnv64, shapes: &[crate::scene::Shape]| {
-        h.u64(shapes.len() as u64);
-        for s in shapes {
-            match &s.geometry {
-                Geometry::Triangles(m) => {
-                    let (lo, hi) = m
-                        .positions
-                        .iter()
-                        .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
-                    h.u64(1).u64(m.positions.len() as u64).u64(m.indices.len() as u64).vec3(lo).vec3(hi);
-                    h.u64(m.flip_orientation as u64).u64(m.normals.is_some() as u64);
-                }
-                Geometry::Sphere { center, radius, flip_orientation } => {
-                    h.u64(2).vec3(*center).f32(*radius).u64(*flip_orientation as u64);
-                }
-            }
-            h.u64(s.material as u64).str(&format!("{:?}", s.emission));
-        }
-    };
-    shapes(&mut h, &desc.shapes);
-    h.u64(desc.objects.len() as u64);
-    for o in &desc.objects {
-        shapes(&mut h, &o.shapes);
-    }
-    h.str(&format!("{:?}", desc.instances));
-    h.str(&format!("{:?}", desc.materials.iter().map(|m| m.reflectance).collect::<Vec<_>>()));
-    h.str(&format!("{:?}", desc.lights));
-    h.finish()
-}
-
-/// The scene fingerprint a render binds its cache files to (see the module doc).
-pub fn world_fingerprint(world: &World, settings: &CacheSettings) -> u64 {
-    let mut h = Fnv64::default();
-    h.vec3(world.bounds.0).vec3(world.bounds.1).u64(world.geometry_count() as u64);
-    h.str(&format!("{:?}", world.lights.lights)).vec3(world.environment);
-    h.u64(settings.scene_fingerprint.unwrap_or(0));
-    h.finish()
-}
-
-/// The settings fingerprint (see the module doc).
-pub fn settings_fingerprint(settings: &CacheSettings, world: &World) -> u64 {
-    let s = settings;
-    let mut h = Fnv64::default();
-    h.str(&format!("{:?}|{:?}|{:?}", s.hemisphere, s.radius, s.order));
-    h.u64(s.gather_rays as u64).u64(s.bounces as u64).f32(s.max_error);
-    h.f32(s.min_pixel_spacing).f32(s.max_pixel_spacing).f32(s.min_radius).f32(s.max_radius);
-    h.u64(s.gradient_limit as u64).u64(s.neighbour_clamp as u64);
-    h.u64(world.camera.width() as u64).u64(world.camera.height() as u64);
-    h.str(&format!("{:?}", world.camera));
-    h.finish()
-}
 
 fn put_vec3(out: &mut Vec<u8>, v: Vec3) {
     for c in v.to_array() {
@@ -259,17 +161,4 @@ pub fn decode(data: &[u8], path: &str, scene: u64, settings: u64) -> Result<Vec<
         });
     }
     Ok(records)
-}
-
-/// Writes records to `path` atomically.
-pub fn write(path: &Path, records: &[Record], scene: u64, settings: u64) -> Result<(), CacheError> {
-    crate::film::write_bytes(path, &encode(records, scene, settings))
-        .map_err(|e| CacheError::Io { path: path.display().to_string(), message: e.to_string() })
-}
-
-/// Reads and checks a whole cache file.
-pub fn read(path: &Path, scene: u64, settings: u64) -> Result<Vec<Record>, CacheError> {
-    let name = path.display().to_string();
-    let data = std::fs::read(path).map_err(|e| CacheError::Io { path: name.clone(), message: e.to_string() })?;
-    decode(&data, &name, scene, settings)
 }

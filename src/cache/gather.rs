@@ -1,14 +1,11 @@
-//! The hemisphere gather of one record (§1): stratified M×N cosine-weighted strata (Ward &
-//! Heckbert) or unstratified cosine-weighted directions. Each stratum's ray depends only on
-//! (record key, stratum index), so the gather may be split across threads and still give the
-//! same numbers; sums are always taken afterwards in stratum order.
+//! The hemisphere of one record (§1): stratified M×N cosine-weighted strata (Ward & Heckbert)
+//! or unstratified cosine-weighted directions. A [`GatherPlan`] makes each stratum's direction
+//! from (record key, stratum index) alone — the caller traces them, on any thread — and
+//! collects the caller's per-direction radiance and distance, in stratum order, into
+//! [`GatherSamples`], from which [`super::gradients`] computes the record.
 use super::Hemisphere;
-use crate::embree::Ray;
-use crate::integrator::incident_radiance;
 use crate::sampler::{cosine_hemisphere, hash3, Frame, Stream};
-use crate::world::{SurfaceHit, Tracer, World};
 use glam::Vec3;
-use rayon::prelude::*;
 use std::f32::consts::TAU;
 
 /// Domain constant separating gather streams from pixel streams.
@@ -61,15 +58,6 @@ impl GatherSamples {
     }
 }
 
-/// How a gather spends threads.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Parallelism {
-    /// All strata on the calling thread.
-    Serial,
-    /// Strata split over the current rayon pool (results identical to `Serial`).
-    Rayon,
-}
-
 /// Direction of stratum `index` and the stream its ray continues with (§1.1 jitter).
 #[inline]
 fn direction(hemisphere: Hemisphere, m: usize, n: usize, frame: &Frame, key: u64, index: usize) -> (Vec3, Stream) {
@@ -89,30 +77,36 @@ fn direction(hemisphere: Hemisphere, m: usize, n: usize, frame: &Frame, key: u64
     (frame.to_world(local), stream)
 }
 
-/// One stratum's result: (L, 1/r, ω, rays traced).
-pub type StratumResult = (Vec3, f32, Vec3, u64);
+/// What one traced direction gave: incident radiance L, 1/r (0 for a miss), the direction
+/// (from [`GatherPlan::direction`]) and the rays it cost (the gather ray plus the shadow and
+/// bounce rays behind it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StratumResult {
+    pub radiance: Vec3,
+    pub inv_distance: f32,
+    pub direction: Vec3,
+    pub rays: u64,
+}
 
-/// Everything that decides a gather's rays: the stratum results are a pure function of this
-/// and the stratum index, whichever thread traces them.
+/// The directions of one record's gather: a pure function of (normal, hemisphere, rays, key).
 #[derive(Clone, Copy, Debug)]
-pub struct GatherJob {
-    pub hit: SurfaceHit,
+pub struct GatherPlan {
     pub hemisphere: Hemisphere,
+    /// Rings M (stratified) and sectors N (for an unstratified gather: N = the ray count).
     pub m: usize,
     pub n: usize,
-    pub bounces: u32,
     pub key: u64,
     frame: Frame,
 }
 
-impl GatherJob {
-    /// A gather of `rays` directions at `hit` carrying `bounces` bounces, jitter seeded by `key`.
-    pub fn new(hit: &SurfaceHit, hemisphere: Hemisphere, rays: u32, bounces: u32, key: u64) -> GatherJob {
+impl GatherPlan {
+    /// `rays` directions around `normal`, jitter seeded by `key` (see [`gather_key`]).
+    pub fn new(normal: Vec3, hemisphere: Hemisphere, rays: u32, key: u64) -> GatherPlan {
         let (m, n) = match hemisphere {
             Hemisphere::Stratified => strata(rays),
             Hemisphere::Cosine => (0, rays.max(1) as usize),
         };
-        GatherJob { hit: *hit, hemisphere, m, n, bounces, key, frame: Frame::new(hit.normal) }
+        GatherPlan { hemisphere, m, n, key, frame: Frame::new(normal) }
     }
 
     /// Number of directions.
@@ -123,28 +117,12 @@ impl GatherJob {
         }
     }
 
-    /// Traces stratum `index`: incident radiance with `bounces − 1` further bounces and the
-    /// environment on a miss (`incident_radiance`).
-    pub fn trace(&self, tracer: &mut Tracer, index: usize) -> StratumResult {
-        let before = tracer.rays;
-        let (w, mut stream) = direction(self.hemisphere, self.m.max(1), self.n, &self.frame, self.key, index);
-        if w.dot(self.hit.geometric_normal) <= 0.0 {
-            // Below the geometric surface (shading normals): no light, as in the path tracer.
-            return (Vec3::ZERO, 0.0, w, 0);
-        }
-        let ray = Ray::new(self.hit.spawn(w), w);
-        let (l, dist) = incident_radiance(tracer, &ray, self.bounces.saturating_sub(1), true, &mut stream);
-        let inv = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
-        (l, inv, w, tracer.rays - before)
+    /// Stratum `index`'s direction (world space) and the random stream its path continues with.
+    pub fn direction(&self, index: usize) -> (Vec3, Stream) {
+        direction(self.hemisphere, self.m.max(1), self.n, &self.frame, self.key, index)
     }
 
-    /// Traces strata `range` in order.
-    pub fn trace_range(&self, world: &World, range: std::ops::Range<usize>, out: &mut Vec<StratumResult>) {
-        let mut tracer = world.tracer();
-        out.extend(range.map(|i| self.trace(&mut tracer, i)));
-    }
-
-    /// Collects the stratum results (in stratum order) into samples.
+    /// Collects the per-stratum results (in stratum order) into samples.
     pub fn assemble(&self, results: impl IntoIterator<Item = StratumResult>) -> GatherSamples {
         let count = self.count();
         let mut out = GatherSamples {
@@ -152,54 +130,18 @@ impl GatherJob {
             n: self.n,
             frame_s: self.frame.s,
             frame_t: self.frame.t,
-            normal: self.hit.normal,
+            normal: self.frame.n,
             radiance: Vec::with_capacity(count),
             inv_distance: Vec::with_capacity(count),
             direction: Vec::with_capacity(count),
             rays_traced: 0,
         };
-        for (l, inv, w, r) in results {
-            out.radiance.push(l);
-            out.inv_distance.push(inv);
-            out.direction.push(w);
-            out.rays_traced += r;
+        for r in results {
+            out.radiance.push(r.radiance);
+            out.inv_distance.push(r.inv_distance);
+            out.direction.push(r.direction);
+            out.rays_traced += r.rays;
         }
         out
     }
-}
-
-/// Gathers incident radiance over the hemisphere of `hit.normal`: `rays` directions, each
-/// traced with [`incident_radiance`] carrying `bounces − 1` further bounces and the
-/// environment on a miss. `key` seeds the jitter (see [`gather_key`]).
-pub fn gather(
-    world: &World,
-    hit: &SurfaceHit,
-    hemisphere: Hemisphere,
-    rays: u32,
-    bounces: u32,
-    key: u64,
-    parallelism: Parallelism,
-) -> GatherSamples {
-    let job = GatherJob::new(hit, hemisphere, rays, bounces, key);
-    let count = job.count();
-    let mut results = Vec::with_capacity(count);
-    match parallelism {
-        Parallelism::Serial => job.trace_range(world, 0..count, &mut results),
-        Parallelism::Rayon => {
-            // One contiguous block of strata per thread.
-            let blocks = rayon::current_num_threads().clamp(1, count.max(1));
-            let per = count.div_ceil(blocks);
-            let parts: Vec<Vec<StratumResult>> = (0..blocks)
-                .into_par_iter()
-                .with_max_len(1)
-                .map(|b| {
-                    let mut part = Vec::with_capacity(per);
-                    job.trace_range(world, b * per..((b + 1) * per).min(count), &mut part);
-                    part
-                })
-                .collect();
-            results.extend(parts.into_iter().flatten());
-        }
-    }
-    job.assemble(results)
 }

@@ -1,196 +1,28 @@
-//! Ward's irradiance cache with Ward & Heckbert rotational and translational gradients.
+//! Ward's irradiance cache with Ward & Heckbert rotational and translational gradients: data
+//! and maths only. Nothing here traces a ray, spawns a thread or parses a command line (as
+//! Mitsuba's irradiance cache, the records' gradients are computed from radiance the caller
+//! hands in); the `irradiancecache` integrator does the tracing and the pass scheduling.
 //!
-//! Formulas cite sections of `irradiance-caching.md` (the project's algorithm reference).
-//! Pieces: [`gather`] (stratified / cosine hemisphere gather), [`gradients`] (irradiance,
-//! gradients, record radius), [`record`] (a record and its radius clamps), [`octree`] (spatial
-//! index), [`Cache`] (records + index + interpolation, §2.1/§3.1), [`order`] (the order in which
-//! pixels fill the cache), [`file`] (cache files), [`args`] (CLI flags), [`bench`].
-pub mod args;
-pub mod bench;
-pub mod crew;
+//! Formulas cite sections (§) of `docs/irradiance-caching.md`. Pieces: [`gather`] (the
+//! hemisphere's directions and the per-direction results), [`gradients`] (irradiance, gradients,
+//! record radius), [`record`] (a record and its radius clamps), [`octree`] (spatial index),
+//! [`Cache`] (records + index + interpolation, §2.1/§3.1), [`order`] (the pixel sequences that
+//! fill the cache), [`file`] (the cache-file format), [`settings`] (the declared settings).
 pub mod file;
 pub mod gather;
 pub mod gradients;
 pub mod octree;
 pub mod order;
 pub mod record;
+pub mod settings;
 
 pub use record::Record;
+pub use settings::{CacheSettings, Gradients, Hemisphere, RadiusMode};
 
 use glam::Vec3;
 use octree::Octree;
-use std::path::PathBuf;
 
-/// How gather directions are chosen (§1).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Hemisphere {
-    /// Ward & Heckbert's M×N cosine-weighted strata (needed for gradients).
-    Stratified,
-    /// Unstratified cosine-weighted directions (comparison arm; no gradients).
-    Cosine,
-}
-
-/// Which gradient terms the interpolation uses (§2.1).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Gradients {
-    None,
-    Rotation,
-    Translation,
-    Both,
-}
-
-impl Gradients {
-    pub fn rotation(self) -> bool {
-        matches!(self, Gradients::Rotation | Gradients::Both)
-    }
-    pub fn translation(self) -> bool {
-        matches!(self, Gradients::Translation | Gradients::Both)
-    }
-}
-
-/// The raw record radius R_i before clamping (§1.3, §3.2.1).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum RadiusMode {
-    /// Harmonic mean of the gather distances (Ward 1988).
-    Harmonic,
-    /// Minimum distance over rays more than 10° above the tangent plane (TL04 / Mitsuba).
-    MinDistance,
-}
-
-/// Settings of the irradiance cache. Defaults are documented per field and in [`args::CacheArgs`].
-#[derive(Clone, Debug)]
-pub struct CacheSettings {
-    /// Ward's error threshold a: record i is used where w_i > 1/a (§3.1). Default 0.1.
-    pub max_error: f32,
-    /// Gather rays per record (M·N ≈ this with N ≈ πM, §1.1). Default 512.
-    pub gather_rays: u32,
-    /// Default stratified.
-    pub hemisphere: Hemisphere,
-    /// Gradient terms used at lookup. Default both. Forced to none with a cosine hemisphere.
-    pub gradients: Gradients,
-    /// Minimum validity radius a·R_i in pixel footprints (pbrt-v2 `minpixelspacing`). Default 4
-    /// (pbrt-v2: 2.5; on the write-up scene at 512², 2.5 px made 1.5× the records and time at
-    /// the same error against a path-traced reference: gather noise dominates there).
-    pub min_pixel_spacing: f32,
-    /// Maximum validity radius a·R_i in pixel footprints (pbrt-v2 `maxpixelspacing`). Default 15.
-    pub max_pixel_spacing: f32,
-    /// Minimum record radius R_i in world units. Default 0 (off).
-    pub min_radius: f32,
-    /// Maximum record radius R_i in world units. Default ∞; R_i never exceeds the scene diagonal.
-    pub max_radius: f32,
-    /// Křivánek's neighbour clamping (§3.2.5). Default on.
-    pub neighbour_clamp: bool,
-    /// Gradient limit R_i ≤ E/|∇_t E| per channel (§3.2.2). Default on.
-    pub gradient_limit: bool,
-    /// Scale ∇_t by R_raw/R when a minimum clamp enlarged R (§3.2.6). Default on.
-    pub gradient_cap: bool,
-    /// Default harmonic.
-    pub radius: RadiusMode,
-    /// Diffuse bounces the cache's irradiance carries (gather rays see bounces − 1 more). Default 1.
-    pub bounces: u32,
-    /// Order in which pixels fill the cache (§4). Default scanline.
-    pub order: order::OrderKind,
-    /// Pixel order of the prepass (order prepass only). Default coarse-to-fine.
-    pub prepass_order: order::PrepassOrder,
-    /// Threshold factor of the prepass's lookups (order prepass only): a_prepass = factor·a.
-    /// Default [`order::PREPASS_ERROR_SCALE`] (0.75).
-    pub prepass_error_scale: f32,
-    /// Interpolate between records (default on). Off: every lookup misses and each camera
-    /// sample gathers its own record, used for that sample only — the no-interpolation
-    /// reference of §6.3 item 1, and the setting under which every order gives the same image
-    /// (each sample's value is its own gather, keyed by (pixel, sample), whatever the order).
-    pub interpolate: bool,
-    /// Records to start from (a file written with `cache_out`).
-    pub cache_in: Option<PathBuf>,
-    /// Where to write every record at the end.
-    pub cache_out: Option<PathBuf>,
-    /// Writes the image with each record drawn as a dot.
-    pub show_records: Option<PathBuf>,
-    /// Adds the `direct`, `indirect`, `irradiance`, `records` and `one_sidedness` layers to the film.
-    pub aov: bool,
-    /// Identifies the scene for cache files (see [`file::scene_fingerprint`]); combined with a
-    /// fingerprint of the world (bounds, geometry count, lights, environment).
-    pub scene_fingerprint: Option<u64>,
-    /// Non-fatal notes about the settings (e.g. gradients turned off), for the caller to print.
-    pub warnings: Vec<String>,
-}
-
-impl Default for CacheSettings {
-    fn default() -> Self {
-        CacheSettings {
-            max_error: 0.1,
-            gather_rays: 512,
-            hemisphere: Hemisphere::Stratified,
-            gradients: Gradients::Both,
-            min_pixel_spacing: 4.0,
-            max_pixel_spacing: 15.0,
-            min_radius: 0.0,
-            max_radius: f32::INFINITY,
-            neighbour_clamp: true,
-            gradient_limit: true,
-            gradient_cap: true,
-            radius: RadiusMode::Harmonic,
-            bounces: 1,
-            order: order::OrderKind::Scanline,
-            prepass_order: order::PrepassOrder::CoarseToFine,
-            prepass_error_scale: order::PREPASS_ERROR_SCALE,
-            interpolate: true,
-            cache_in: None,
-            cache_out: None,
-            show_records: None,
-            aov: false,
-            scene_fingerprint: None,
-            warnings: Vec::new(),
-        }
-    }
-}
-
-impl CacheSettings {
-    /// Checks ranges; the message names the offending setting.
-    pub fn validate(&self) -> Result<(), String> {
-        let a = self.max_error;
-        if !(a > 0.0 && a <= 10.0) {
-            return Err(format!("error threshold must be in (0, 10], got {a}"));
-        }
-        if self.gather_rays < 4 {
-            return Err(format!("gather rays must be at least 4, got {}", self.gather_rays));
-        }
-        if self.gather_rays > 1 << 24 {
-            return Err(format!("gather rays must be at most {}, got {}", 1 << 24, self.gather_rays));
-        }
-        let (p0, p1) = (self.min_pixel_spacing, self.max_pixel_spacing);
-        if p0.is_nan() || p1.is_nan() || p0 < 0.0 || p1 <= 0.0 || p0 > p1 {
-            return Err(format!("pixel spacing must satisfy 0 <= min <= max, max > 0; got {p0}, {p1}"));
-        }
-        let (r0, r1) = (self.min_radius, self.max_radius);
-        if r0.is_nan() || r1.is_nan() || r0 < 0.0 || r1 <= 0.0 || r0 > r1 || r0.is_infinite() {
-            return Err(format!("record radius must satisfy 0 <= min <= max, max > 0; got {r0}, {r1}"));
-        }
-        let f = self.prepass_error_scale;
-        if !(f > 0.0 && f <= 4.0) {
-            return Err(format!("prepass error scale must be in (0, 4], got {f}"));
-        }
-        if self.bounces < 1 || self.bounces > 64 {
-            return Err(format!("bounces must be in 1..=64, got {}", self.bounces));
-        }
-        Ok(())
-    }
-
-    /// The fill order these settings select ([`order::OrderKind::with_prepass`]).
-    pub fn fill_order(&self) -> Box<dyn order::FillOrder> {
-        self.order.with_prepass(self.prepass_order, self.prepass_error_scale)
-    }
-
-    /// The gradient terms actually used (none with a cosine hemisphere).
-    pub fn effective_gradients(&self) -> Gradients {
-        match self.hemisphere {
-            Hemisphere::Cosine => Gradients::None,
-            Hemisphere::Stratified => self.gradients,
-        }
-    }
-}
-
-/// Errors of the cache (files, settings).
+/// Errors reading or writing a cache file.
 #[derive(Debug, thiserror::Error)]
 pub enum CacheError {
     #[error("{path}: {message}")]
@@ -209,8 +41,6 @@ pub enum CacheError {
     SettingsMismatch { path: String, what: String },
     #[error("{path}: record {index} is invalid: {message}")]
     BadRecord { path: String, index: usize, message: String },
-    #[error("invalid cache setting: {0}")]
-    Setting(String),
 }
 
 /// The result of interpolating the cache at a point.

@@ -1,4 +1,4 @@
-//! The order in which camera samples fill and read the cache (§4 of `irradiance-caching.md`).
+//! The order in which camera samples fill and read the cache (§4 of `docs/irradiance-caching.md`).
 //!
 //! An order is a list of [`Pass`]es over pixel indices (y·width + x). Each pass says how new
 //! records become visible:
@@ -23,6 +23,7 @@
 //! Every pixel must be shaded by exactly one pass. To add an order: implement [`FillOrder`] and
 //! add an [`OrderKind`] variant.
 use crate::sampler::permute;
+use crate::settings::Choice;
 
 /// How new records of a pass become visible (see the module doc).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -155,7 +156,7 @@ impl FillOrder for Random {
 }
 
 /// The pixel order of the prepass (`--prepass-order`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum PrepassOrder {
     /// The hierarchical levels of the psr order.
     #[default]
@@ -237,7 +238,7 @@ impl FillOrder for SharedPrepass {
 }
 
 /// The orders the integrator knows (`--order`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum OrderKind {
     /// Lazy scanline (the write-up's order): sequential, each miss's record is visible at once;
     /// lookups run on one thread (gathers use all threads); deterministic.
@@ -252,11 +253,32 @@ pub enum OrderKind {
     /// Seeded random permutation in parallel snapshot batches of 256 pixels; deterministic.
     Random,
     /// Benchmark arm: psr's sequence on one shared locked cache (not deterministic).
-    #[value(skip)]
     SharedPsr,
     /// Benchmark arm: prepass with its prepass on one shared locked cache (not deterministic).
-    #[value(skip)]
     SharedPrepass,
+}
+
+impl Choice for OrderKind {
+    const NAMES: &'static [&'static str] = &["scanline", "prepass", "psr", "random", "shared-psr", "shared-prepass"];
+    const VARIANTS: &'static [Self] = &[
+        OrderKind::Scanline,
+        OrderKind::Prepass,
+        OrderKind::Psr,
+        OrderKind::Random,
+        OrderKind::SharedPsr,
+        OrderKind::SharedPrepass,
+    ];
+}
+
+impl OrderKind {
+    /// The deterministic orders (every order but the shared-cache benchmark arms).
+    pub const DETERMINISTIC: [OrderKind; 4] =
+        [OrderKind::Scanline, OrderKind::Prepass, OrderKind::Psr, OrderKind::Random];
+}
+
+impl Choice for PrepassOrder {
+    const NAMES: &'static [&'static str] = &["coarse-to-fine", "scanline", "random"];
+    const VARIANTS: &'static [Self] = &[PrepassOrder::CoarseToFine, PrepassOrder::Scanline, PrepassOrder::Random];
 }
 
 impl OrderKind {

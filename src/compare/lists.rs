@@ -1,18 +1,9 @@
 //! The comma-separated list flags of `compare` (`--orders`, `--gradients`, `--error`), parsed
 //! in the library so the CLI and tests share the one-line error messages.
-use crate::app::Error;
+use super::CompareError as Error;
 use crate::cache::order::OrderKind;
 use crate::cache::Gradients;
-
-/// Every value of a clap enum, in declaration order.
-pub fn all_values<T: clap::ValueEnum + Clone>() -> Vec<T> {
-    T::value_variants().to_vec()
-}
-
-/// A clap enum value's command-line name.
-pub fn value_name<T: clap::ValueEnum>(v: &T) -> String {
-    v.to_possible_value().map(|p| p.get_name().to_string()).unwrap_or_else(|| "?".into())
-}
+use crate::settings::Choice;
 
 fn split_list<'a>(flag: &str, list: &'a str) -> Result<Vec<&'a str>, Error> {
     let items: Vec<&str> = list.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
@@ -22,13 +13,12 @@ fn split_list<'a>(flag: &str, list: &'a str) -> Result<Vec<&'a str>, Error> {
     Ok(items)
 }
 
-/// Parses a comma-separated list of clap enum names (case-insensitive, duplicates dropped).
-pub fn parse_names<T: clap::ValueEnum + PartialEq + Clone>(flag: &str, list: &str) -> Result<Vec<T>, Error> {
+/// Parses a comma-separated list of names (case-insensitive, duplicates dropped).
+pub fn parse_names<T: Choice>(flag: &str, list: &str) -> Result<Vec<T>, Error> {
     let mut out: Vec<T> = Vec::new();
     for item in split_list(flag, list)? {
-        let v = T::from_str(item, true).map_err(|_| {
-            let names: Vec<String> = T::value_variants().iter().map(value_name).collect();
-            Error::Usage(format!("{flag}: unknown value \"{item}\" (expected one of {})", names.join(", ")))
+        let v = T::from_name(item).ok_or_else(|| {
+            Error::Usage(format!("{flag}: unknown value \"{item}\" (expected one of {})", T::NAMES.join(", ")))
         })?;
         if !out.contains(&v) {
             out.push(v);

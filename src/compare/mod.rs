@@ -12,20 +12,36 @@ pub mod lists;
 pub mod reference;
 pub mod report;
 
-use crate::app::{self, Error};
-use crate::cache::args::CacheArgs;
+use crate::app;
 use crate::cache::order::OrderKind;
 use crate::cache::Gradients;
 use crate::film::Film;
+use crate::integrator::irradiance_cache::IrradianceCacheIntegrator;
+use crate::integrator::path::PathIntegrator;
+use crate::integrator::{Integrator, IntegratorError, RenderOptions};
 use crate::metrics::{self, ErrorMetrics};
-use crate::render::{IntegratorKind, RenderOptions, RenderOutput};
+use crate::settings::Choice;
 use crate::world::World;
 use glam::Vec3;
-pub use lists::{all_values, parse_errors, parse_gradients, parse_names, parse_orders, value_name};
+pub use lists::{parse_errors, parse_gradients, parse_names, parse_orders};
 use reference::{Reference, ReferenceOrigin};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// Why `compare` stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    /// A flag's value cannot be used (the message names the flag).
+    #[error("{0}")]
+    Usage(String),
+    #[error(transparent)]
+    Command(#[from] app::CommandError),
+    #[error(transparent)]
+    Integrator(#[from] IntegratorError),
+    #[error(transparent)]
+    Output(#[from] crate::film::OutputError),
+}
 
 /// Reference samples per pixel when none are given. On the write-up scene (spot light, ceiling
 /// lit only indirectly) 64 spp leaves reference noise that dominates the metrics (indirect
@@ -66,8 +82,9 @@ pub struct CompareRequest {
     pub threads: Option<usize>,
     /// No progress lines, bars or warnings.
     pub quiet: bool,
-    /// The other cache flags, shared by every arm (`error` and `gradients` are set per arm).
-    pub cache: CacheArgs,
+    /// The other integrator settings by name (as `render` takes them), shared by every arm;
+    /// `order`, `error` and `gradients` are set per arm.
+    pub settings: Vec<(String, String)>,
 }
 
 impl CompareRequest {
@@ -76,7 +93,7 @@ impl CompareRequest {
         CompareRequest {
             scene: scene.into(),
             out: out.into(),
-            orders: all_values::<OrderKind>(),
+            orders: OrderKind::DETERMINISTIC.to_vec(),
             gradients: vec![Gradients::None, Gradients::Both],
             errors: None,
             sweep: false,
@@ -85,7 +102,7 @@ impl CompareRequest {
             resolution: None,
             threads: None,
             quiet: false,
-            cache: CacheArgs::default(),
+            settings: Vec::new(),
         }
     }
 }
@@ -101,15 +118,15 @@ pub struct Arm {
 impl Arm {
     /// Human-readable name, e.g. `psr / both / a=0.1`.
     pub fn label(&self) -> String {
-        format!("{} / {} / a={}", value_name(&self.order), value_name(&self.gradients), self.error)
+        format!("{} / {} / a={}", self.order.name(), self.gradients.name(), self.error)
     }
     /// File-name stem, e.g. `psr-both-a0.1`.
     pub fn slug(&self) -> String {
-        format!("{}-{}-a{}", value_name(&self.order), value_name(&self.gradients), self.error)
+        format!("{}-{}-a{}", self.order.name(), self.gradients.name(), self.error)
     }
     /// The chart series it belongs to (order × gradients).
     pub fn series(&self) -> String {
-        format!("{} / {}", value_name(&self.order), value_name(&self.gradients))
+        format!("{} / {}", self.order.name(), self.gradients.name())
     }
 }
 
@@ -210,26 +227,17 @@ pub struct ReportFiles {
 }
 
 /// Creates the output folder if missing and checks that files can be written in it.
-pub fn prepare_dir(dir: &Path) -> Result<(), Error> {
+pub fn prepare_dir(dir: &Path) -> Result<(), CompareError> {
     if dir.exists() && !dir.is_dir() {
-        return Err(Error::Usage(format!("--out {}: exists and is not a folder", dir.display())));
+        return Err(CompareError::Usage(format!("--out {}: exists and is not a folder", dir.display())));
     }
     std::fs::create_dir_all(dir)
-        .map_err(|e| Error::Usage(format!("--out {}: cannot create folder: {e}", dir.display())))?;
+        .map_err(|e| CompareError::Usage(format!("--out {}: cannot create folder: {e}", dir.display())))?;
     let probe = dir.join(format!(".irrgrad-compare-probe-{}", std::process::id()));
     std::fs::write(&probe, b"")
-        .map_err(|e| Error::Usage(format!("--out {}: cannot write in folder: {e}", dir.display())))?;
+        .map_err(|e| CompareError::Usage(format!("--out {}: cannot write in folder: {e}", dir.display())))?;
     let _ = std::fs::remove_file(probe);
     Ok(())
-}
-
-fn stat_u64(out: &RenderOutput, key: &str) -> Option<u64> {
-    let v = out.extra.get(key)?;
-    v.as_u64().or_else(|| v.as_f64().filter(|f| f.is_finite() && *f >= 0.0).map(|f| f as u64))
-}
-
-fn stat_f64(out: &RenderOutput, key: &str) -> Option<f64> {
-    out.extra.get(key)?.as_f64().filter(|f| f.is_finite())
 }
 
 /// The arm's indirect-only buffer (see [`IndirectSource`]).
@@ -241,11 +249,6 @@ pub fn indirect_of(film: &Film) -> (Option<Vec<Vec3>>, IndirectSource) {
         return (Some(film.pixels.iter().zip(d).map(|(p, d)| *p - *d).collect()), IndirectSource::ImageMinusDirect);
     }
     (None, IndirectSource::Absent)
-}
-
-/// Linear RGB → 8-bit sRGB bytes (clamped), for previews of buffers that are not a film's pixels.
-fn srgb_bytes(pixels: &[Vec3]) -> Vec<u8> {
-    pixels.iter().flat_map(|p| p.to_array().map(crate::film::srgb_encode)).collect()
 }
 
 /// The `q`-quantile of the finite values (0 for none).
@@ -260,44 +263,43 @@ fn quantile(values: &[f32], q: f64) -> f32 {
 
 /// `irrgrad compare`: renders the reference (or reuses / reads it) and every arm, then writes
 /// the report files into `req.out`.
-pub fn run(req: &CompareRequest) -> Result<CompareSummary, Error> {
+pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     if req.orders.is_empty() {
-        return Err(Error::Usage("--orders: empty list".into()));
+        return Err(CompareError::Usage("--orders: empty list".into()));
     }
     if req.gradients.is_empty() {
-        return Err(Error::Usage("--gradients: empty list".into()));
+        return Err(CompareError::Usage("--gradients: empty list".into()));
     }
     let errors = match &req.errors {
-        Some(e) if e.is_empty() => return Err(Error::Usage("--error: empty list".into())),
+        Some(e) if e.is_empty() => return Err(CompareError::Usage("--error: empty list".into())),
         Some(e) => Some(e.clone()),
         None if req.sweep => Some(SWEEP_ERRORS.to_vec()),
         None => None,
     };
     if req.spp == Some(0) {
-        return Err(Error::Usage("--spp must be at least 1".into()));
+        return Err(CompareError::Usage("--spp must be at least 1".into()));
     }
     if req.threads == Some(0) {
-        return Err(Error::Usage("--threads must be at least 1".into()));
+        return Err(CompareError::Usage("--threads must be at least 1".into()));
     }
     if req.reference == (ReferenceSource::Render { spp: 0 }) {
-        return Err(Error::Usage("--reference-spp must be at least 1".into()));
+        return Err(CompareError::Usage("--reference-spp must be at least 1".into()));
     }
     let desc = app::load_scene(&req.scene, req.quiet)?;
     prepare_dir(&req.out)?;
     let mut notes = Vec::new();
 
     // Settings shared by the arms; a per-arm threshold and gradients override these.
-    let base = req.cache.settings(&desc.integrator).map_err(|e| Error::Usage(format!("cache settings: {e}")))?;
-    let errors = errors.unwrap_or_else(|| vec![base.max_error]);
-    if !req.quiet {
-        for w in &base.warnings {
-            eprintln!("warning: {w}");
-        }
+    let (cache, warnings) = IrradianceCacheIntegrator::from_scene(&desc.integrator, &req.settings)?;
+    for w in &warnings {
+        app::warn(req.quiet, w);
     }
-    if req.cache.cache_out.is_some() {
+    let base = cache.settings;
+    let errors = errors.unwrap_or_else(|| vec![base.max_error]);
+    if cache.files.cache_out.is_some() {
         notes.push("--cache-out is ignored by compare (every arm would overwrite it)".into());
     }
-    if req.cache.show_records.is_some() {
+    if cache.files.show_records.is_some() {
         notes.push("--show-records is ignored: compare writes one record overlay per arm".into());
     }
 
@@ -311,11 +313,11 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, Error> {
         (None, None) => (desc.film.width, desc.film.height),
     };
     if width == 0 || height == 0 {
-        return Err(Error::Usage(format!("resolution must be at least 1x1, got {width}x{height}")));
+        return Err(CompareError::Usage(format!("resolution must be at least 1x1, got {width}x{height}")));
     }
     if let Some(r) = &user_reference {
         if (r.film.width, r.film.height) != (width, height) {
-            return Err(Error::Usage(format!(
+            return Err(CompareError::Usage(format!(
                 "--reference {} is {}x{}, the arms render at {width}x{height} (pass --resolution {}x{})",
                 r.path.display(),
                 r.film.width,
@@ -332,20 +334,13 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, Error> {
     let (_device, world) = crate::app::build_world(&desc, &req.scene.display().to_string(), width, height)?;
     let world_build_seconds = t0.elapsed().as_secs_f64();
 
-    let base_opts = RenderOptions {
-        integrator: IntegratorKind::IrradianceCache,
-        spp,
-        max_bounces: base.bounces,
-        threads,
-        progress: !req.quiet,
-        aov: true,
-        cache: Default::default(),
-    };
+    let base_opts = RenderOptions { spp, threads, progress: !req.quiet, aov: true };
     let reference = match (user_reference, &req.reference) {
         (Some(r), _) => r,
         (None, ReferenceSource::Render { spp: ref_spp }) => {
-            let opts = RenderOptions { integrator: IntegratorKind::Path, spp: *ref_spp, ..base_opts.clone() };
-            let r = reference::render_or_reuse(&req.out, &req.scene, &desc, &world, &opts)?;
+            let opts = RenderOptions { spp: *ref_spp, ..base_opts.clone() };
+            let path = PathIntegrator { max_bounces: base.bounces };
+            let r = reference::render_or_reuse(&req.out, &req.scene, &world, &path, &opts)?;
             if !req.quiet {
                 let how = match r.origin {
                     ReferenceOrigin::Cached => "cached".to_string(),
@@ -406,11 +401,16 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, Error> {
     }
 
     let preview = "reference.png".to_string();
-    crate::film::write_png_rgb(&req.out.join(&preview), width, height, &metrics::preview(&reference.film))?;
+    crate::film::write_png_rgb(
+        &req.out.join(&preview),
+        width,
+        height,
+        &crate::film::srgb_bytes(&reference.film.pixels),
+    )?;
     let indirect_preview = match &ref_indirect {
         Some(v) => {
             let name = "reference-indirect.png".to_string();
-            crate::film::write_png_rgb(&req.out.join(&name), width, height, &srgb_bytes(v))?;
+            crate::film::write_png_rgb(&req.out.join(&name), width, height, &crate::film::srgb_bytes(v))?;
             Some(name)
         }
         None => None,
@@ -463,21 +463,19 @@ fn run_arm(
     reference: &Reference,
     ref_indirect: Option<&[Vec3]>,
     notes: &mut Vec<String>,
-) -> Result<(ArmResult, Vec<f32>), Error> {
+) -> Result<(ArmResult, Vec<f32>), CompareError> {
     let slug = arm.slug();
     let records_png = format!("{slug}-records.png");
-    let mut args = req.cache.clone();
-    args.error = Some(arm.error);
-    args.gradients = Some(arm.gradients);
-    args.cache_out = None;
-    args.show_records = Some(req.out.join(&records_png));
-    args.aov = true;
-    let mut settings = args.settings(&desc.integrator).map_err(|e| Error::Usage(format!("{}: {e}", arm.label())))?;
-    settings.order = arm.order;
-    settings.warnings.clear(); // printed once by `run`
+    let mut flags: Vec<(String, String)> = req.settings.iter().filter(|(k, _)| k != "cache-out").cloned().collect();
+    flags.push(("order".into(), arm.order.name().into()));
+    flags.push(("error".into(), arm.error.to_string()));
+    flags.push(("gradients".into(), arm.gradients.name().into()));
+    flags.push(("show-records".into(), req.out.join(&records_png).display().to_string()));
+    // Warnings were printed once by `run`.
+    let (cache, _) = IrradianceCacheIntegrator::from_scene(&desc.integrator, &flags)?;
     let _ = std::fs::remove_file(req.out.join(&records_png)); // a stale overlay must not pass as this run's
-    let opts = RenderOptions { cache: settings, ..base_opts.clone() };
-    let output = crate::render::render(world, &opts)?;
+    let output = cache.render(world, base_opts)?;
+    let stats = output.cache.as_ref();
     let film = &output.film;
 
     let full = metrics::compare(&film.pixels, &reference.film.pixels, None);
@@ -500,7 +498,12 @@ fn run_arm(
     let exr = format!("{slug}.exr");
     film.write_exr(&req.out.join(&exr))?;
     let preview = format!("{slug}.png");
-    crate::film::write_png_rgb(&req.out.join(&preview), film.width, film.height, &metrics::preview(film))?;
+    crate::film::write_png_rgb(
+        &req.out.join(&preview),
+        film.width,
+        film.height,
+        &crate::film::srgb_bytes(&film.pixels),
+    )?;
     let one_sidedness = match film.scalar_layer("one_sidedness") {
         Some(v) => {
             let name = format!("{slug}-one-sidedness.png");
@@ -520,14 +523,14 @@ fn run_arm(
         label: arm.label(),
         slug,
         series: arm.series(),
-        order: value_name(&arm.order),
-        gradients: value_name(&arm.gradients),
+        order: arm.order.name().to_string(),
+        gradients: arm.gradients.name().to_string(),
         error: arm.error,
-        records: stat_u64(&output, "records"),
-        gather_rays: stat_u64(&output, "gather_rays"),
-        lookups: stat_u64(&output, "lookups"),
-        lookup_hit_rate: stat_f64(&output, "lookup_hit_rate"),
-        mean_one_sidedness: stat_f64(&output, "mean_one_sidedness"),
+        records: stats.map(|s| s.records as u64),
+        gather_rays: stats.map(|s| s.gather_rays),
+        lookups: stats.map(|s| s.lookups),
+        lookup_hit_rate: stats.map(|s| s.lookup_hit_rate),
+        mean_one_sidedness: stats.map(|s| s.mean_one_sidedness),
         seconds: output.seconds,
         rays: output.rays,
         full,

@@ -2,8 +2,8 @@
 //! disk in any browser), `report.md`, `results.csv` and `results.json`. Missing statistics are
 //! "n/a" in the tables, `NaN` in the CSV and `null` in the JSON.
 use super::chart::{self, escape, format_number, Series};
+use super::CompareError as Error;
 use super::{ArmResult, CompareSummary, ReportFiles};
-use crate::app::Error;
 use crate::metrics::ErrorMetrics;
 use std::fmt::Write;
 use std::path::Path;

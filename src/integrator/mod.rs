@@ -1,120 +1,230 @@
-//! Light transport shared by every integrator.
+//! Integrators: what turns a world into an image.
 //!
-//! The split of light used everywhere: *direct* light is next-event estimation of the sampled
-//! lights (point, spot, distant, area); the constant *environment* reaches a surface through one
-//! cosine-weighted ray; emission seen by a bounce ray is never added (NEE counted it), so no light
-//! is counted twice. The path tracer and the irradiance cache's gather rays share
-//! [`incident_radiance`], so both compute the same transport (direct + N diffuse bounces).
-pub mod irradiance;
+//! The shape is pbrt-v4's: [`Integrator`] renders a world into a film; a per-pixel integrator
+//! implements [`PixelIntegrator::li`] (pbrt's `RayIntegrator::Li`) and gets the shared pixel
+//! driver ([`crate::exec::render_pixels`]: threads, camera samples, box filter, progress) for
+//! free; a multi-pass integrator (the irradiance cache) implements [`Integrator::render`]
+//! itself. [`create`] is the one factory (pbrt's `Integrator::Create`): it maps a kind plus the
+//! scene's parameters and the command line's values to an integrator, and names every
+//! parameter the integrator did not read (pbrt's `ReportUnused`).
+//!
+//! Adding a per-pixel integrator is one file with a `PixelIntegrator` and a `create`, plus one
+//! line in [`create`] (and a name in [`IntegratorKind`]); `brute_force.rs` was added that way.
+pub mod brute_force;
+pub mod direct;
+pub mod irradiance_cache;
 pub mod path;
+pub mod transport;
 
-use crate::embree::{Coherence, Ray};
-use crate::light::Light;
-use crate::sampler::{cosine_hemisphere, Frame, Stream};
-use crate::world::{SurfaceHit, Tracer};
+use crate::cache::CacheError;
+use crate::embree::Ray;
+use crate::exec::{self, ThreadError};
+use crate::film::{Aov, Film, OutputError};
+use crate::sampler::Stream;
+use crate::scene::IntegratorDesc;
+use crate::settings::{Choice, Parameters, SettingError, Spec};
+use crate::world::{Tracer, World};
 use glam::{Vec2, Vec3};
-use std::f32::consts::FRAC_1_PI;
 
-/// Scenes with at most this many lights sample every light at every vertex; larger ones pick
-/// one light in proportion to its power (few lights of very different power, as in Veach's MIS
-/// scene, would otherwise leave the weak ones to rare, heavily weighted samples).
-pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
+/// The integrators there are, by the name the command line and scene files use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IntegratorKind {
+    /// The reference path tracer (next-event estimation, `max-bounces` diffuse bounces).
+    Path,
+    /// Direct light only.
+    Direct,
+    /// Ward's irradiance cache with gradients for the first diffuse bounce.
+    IrradianceCache,
+    /// The cache's light transport without a cache: a full gather at every camera sample.
+    BruteForce,
+}
 
-/// Radiance reflected towards the viewer by next-event estimation: ρ/π · L_i cos θ / pdf,
-/// one sample of every light, or of one light chosen by power (divided by its probability).
-pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    let lights = &tracer.world.lights;
-    if lights.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO {
-        let mut sum = Vec3::ZERO;
-        for light in &lights.lights {
-            let u = stream.next2();
-            sum += light_sample_radiance(tracer, hit, light, 1.0, u);
+impl Choice for IntegratorKind {
+    const NAMES: &'static [&'static str] = &["path", "direct", "irradiancecache", "bruteforce"];
+    const VARIANTS: &'static [Self] =
+        &[IntegratorKind::Path, IntegratorKind::Direct, IntegratorKind::IrradianceCache, IntegratorKind::BruteForce];
+}
+
+impl IntegratorKind {
+    /// The kind a scene file's integrator name selects (pbrt names included: `volpath`,
+    /// `directlighting`); an unknown name renders with the path tracer and says so.
+    pub fn for_scene(desc: &IntegratorDesc) -> (IntegratorKind, Option<String>) {
+        match desc.name.as_str() {
+            "" | "path" | "volpath" => (IntegratorKind::Path, None),
+            "directlighting" => (IntegratorKind::Direct, None),
+            name => match IntegratorKind::from_name(name) {
+                Some(kind) => (kind, None),
+                None => (
+                    IntegratorKind::Path,
+                    Some(format!(
+                        "{}integrator \"{name}\" is not supported; rendering with the path tracer",
+                        location_prefix(desc)
+                    )),
+                ),
+            },
         }
-        return sum;
-    }
-    let (u_pick, u_point) = (stream.next(), stream.next2());
-    match lights.choose(u_pick) {
-        Some((light, probability)) => light_sample_radiance(tracer, hit, light, probability, u_point),
-        None => Vec3::ZERO,
     }
 }
 
-/// One shadow-tested sample of `light` chosen with `probability`, as reflected radiance.
-fn light_sample_radiance(tracer: &mut Tracer, hit: &SurfaceHit, light: &Light, probability: f32, u: Vec2) -> Vec3 {
-    if hit.reflectance == Vec3::ZERO {
-        return Vec3::ZERO;
-    }
-    let Some(sample) = light.sample(hit.position, u) else { return Vec3::ZERO };
-    let cos = sample.direction.dot(hit.normal);
-    if cos <= 0.0 || sample.direction.dot(hit.geometric_normal) <= 0.0 {
-        return Vec3::ZERO;
-    }
-    let origin = hit.spawn(sample.direction);
-    if tracer.occluded(origin, sample.direction, sample.distance) {
-        return Vec3::ZERO;
-    }
-    hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability)
-}
-
-/// Radiance reflected towards the viewer from the constant environment, by one cosine-weighted
-/// ray (its pdf cancels the cosine and 1/π): ρ · L_env if the ray escapes.
-pub fn environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    let u = stream.next2();
-    let env = tracer.world.environment;
-    if env == Vec3::ZERO || hit.reflectance == Vec3::ZERO {
-        return Vec3::ZERO;
-    }
-    let w = Frame::new(hit.normal).to_world(cosine_hemisphere(u));
-    if w.dot(hit.geometric_normal) <= 0.0 {
-        return Vec3::ZERO;
-    }
-    let mut ray = Ray::new(hit.spawn(w), w);
-    ray.tfar = f32::INFINITY;
-    if tracer.occluded(ray.origin, w, f32::INFINITY) {
-        Vec3::ZERO
+fn location_prefix(desc: &IntegratorDesc) -> String {
+    if desc.location.is_empty() {
+        String::new()
     } else {
-        hit.reflectance * env
+        format!("{}: ", desc.location)
     }
 }
 
-/// Radiance leaving `hit` by direct and environment light plus `bounces` further diffuse bounces.
-pub fn reflected_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
-    direct_lighting(tracer, hit, stream)
-        + environment_lighting(tracer, hit, stream)
-        + bounce_radiance(tracer, hit, bounces, stream)
+/// Settings of the pixel driver, shared by every integrator.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    /// Camera samples per pixel (stratified, box filter).
+    pub spp: u32,
+    /// Worker threads (0 = all cores).
+    pub threads: usize,
+    /// Draw a progress bar on stderr.
+    pub progress: bool,
+    /// Add the integrator's AOV layers to the film (e.g. `direct` and `indirect`).
+    pub aov: bool,
 }
 
-/// Radiance leaving `hit` by light that arrives over one cosine-weighted diffuse bounce (which
-/// itself carries `bounces - 1` more); zero when `bounces` is 0. Always draws two numbers.
-pub fn bounce_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
-    let u = stream.next2();
-    if bounces == 0 || hit.reflectance == Vec3::ZERO {
-        return Vec3::ZERO;
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions { spp: 16, threads: 0, progress: false, aov: false }
     }
-    let w = Frame::new(hit.normal).to_world(cosine_hemisphere(u));
-    if w.dot(hit.geometric_normal) <= 0.0 {
-        return Vec3::ZERO;
-    }
-    let ray = Ray::new(hit.spawn(w), w);
-    // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L.
-    hit.reflectance * incident_radiance(tracer, &ray, bounces - 1, false, stream).0
 }
 
-/// Radiance arriving along `ray` (towards its origin) and the hit distance (∞ on a miss).
-///
-/// A hit contributes what its surface reflects from direct light, environment light and
-/// `bounces` more diffuse bounces — not its emission, which next-event estimation already counts.
-/// A miss returns the environment only when `environment_on_miss` (the irradiance cache's gather
-/// rays: the cache's camera hits take no environment sample of their own).
-pub fn incident_radiance(
-    tracer: &mut Tracer,
-    ray: &Ray,
-    bounces: u32,
-    environment_on_miss: bool,
-    stream: &mut Stream,
-) -> (Vec3, f32) {
-    match tracer.intersect(ray, Coherence::Incoherent) {
-        None => (if environment_on_miss { tracer.world.environment } else { Vec3::ZERO }, f32::INFINITY),
-        Some(hit) => (reflected_radiance(tracer, &hit, bounces, stream), hit.distance),
+/// A rendered image and what it cost.
+#[derive(Clone, Debug)]
+pub struct RenderOutput {
+    pub film: Film,
+    pub rays: u64,
+    pub seconds: f64,
+    pub threads: usize,
+    /// The irradiance cache's figures (records, lookups, passes, ...), for that integrator.
+    pub cache: Option<irradiance_cache::CacheStats>,
+}
+
+/// Why an integrator could not be made or could not render.
+#[derive(Debug, thiserror::Error)]
+pub enum IntegratorError {
+    #[error(transparent)]
+    Setting(#[from] SettingError),
+    #[error("samples per pixel must be at least 1")]
+    NoSamples,
+    #[error(transparent)]
+    Threads(#[from] ThreadError),
+    #[error(transparent)]
+    CacheFile(#[from] CacheError),
+    #[error("{path}: cannot read the cache file: {source}")]
+    CacheRead { path: String, source: std::io::Error },
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error("fill order {order}: {message}")]
+    FillOrder { order: &'static str, message: String },
+}
+
+/// Renders a world into a film.
+pub trait Integrator: Send + Sync {
+    /// The kind's name (`path`, `irradiancecache`, ...).
+    fn name(&self) -> &'static str;
+    /// Diffuse bounces of indirect light it computes (0 = direct light only).
+    fn bounces(&self) -> u32;
+    fn render(&self, world: &World, opts: &RenderOptions) -> Result<RenderOutput, IntegratorError>;
+}
+
+/// The camera sample a [`PixelIntegrator`] estimates: its raster position and its ray.
+#[derive(Clone, Copy, Debug)]
+pub struct CameraSample {
+    pub raster: Vec2,
+    pub ray: Ray,
+}
+
+/// An integrator that estimates each camera sample on its own (pbrt-v4's `RayIntegrator`).
+pub trait PixelIntegrator: Send + Sync {
+    fn name(&self) -> &'static str;
+    /// Diffuse bounces of indirect light it computes.
+    fn bounces(&self) -> u32;
+    /// The layers besides the image this integrator writes when AOVs are asked for.
+    fn aov_layers(&self) -> &'static [&'static str] {
+        &[]
     }
+    /// Radiance along the sample's ray into `values[0]`; with AOVs, `values[1..]` are the
+    /// [`aov_layers`](Self::aov_layers) (otherwise `values` has length 1). `values` is zeroed.
+    fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]);
+}
+
+impl<T: PixelIntegrator> Integrator for T {
+    fn name(&self) -> &'static str {
+        PixelIntegrator::name(self)
+    }
+    fn bounces(&self) -> u32 {
+        PixelIntegrator::bounces(self)
+    }
+
+    fn render(&self, world: &World, opts: &RenderOptions) -> Result<RenderOutput, IntegratorError> {
+        if opts.spp == 0 {
+            return Err(IntegratorError::NoSamples);
+        }
+        let names: &[&str] = if opts.aov { self.aov_layers() } else { &[] };
+        let run =
+            exec::render_pixels(world, opts.spp, opts.threads, 1 + names.len(), opts.progress, |t, raster, s, v| {
+                self.li(t, &CameraSample { raster, ray: world.camera.ray(raster) }, s, v)
+            })?;
+        let mut layers = run.layers.into_iter();
+        let image = layers.next().unwrap_or_default();
+        let mut film = Film::from_pixels(world.camera.width(), world.camera.height(), image);
+        film.layers.extend(names.iter().zip(layers).map(|(name, l)| (name.to_string(), Aov::Rgb(l))));
+        Ok(RenderOutput { film, rays: run.rays, seconds: run.seconds, threads: run.threads, cache: None })
+    }
+}
+
+/// An integrator made by [`create`] and the warnings about its parameters.
+pub struct Created {
+    pub integrator: Box<dyn Integrator>,
+    /// Unused scene parameters (with file:line) and ignored command-line values, and notes.
+    pub warnings: Vec<String>,
+}
+
+/// Makes the integrator `kind`. Its parameters are the scene's integrator directive (only when
+/// the directive names this kind) overridden by `flags`, the command line's values by setting
+/// name (see [`all_settings`]).
+pub fn create(
+    kind: IntegratorKind,
+    scene: &IntegratorDesc,
+    flags: &[(String, String)],
+) -> Result<Created, IntegratorError> {
+    let what = format!("integrator \"{}\"", kind.name());
+    let params = parameters(kind, scene, flags, &what);
+    let mut notes = Vec::new();
+    let integrator: Box<dyn Integrator> = match kind {
+        IntegratorKind::Path => Box::new(path::PathIntegrator::create(&params, scene.dialect)?),
+        IntegratorKind::Direct => Box::new(direct::DirectIntegrator),
+        IntegratorKind::IrradianceCache => {
+            Box::new(irradiance_cache::IrradianceCacheIntegrator::create(&params, &mut notes)?)
+        }
+        IntegratorKind::BruteForce => Box::new(brute_force::BruteForceIntegrator::create(&params)?),
+    };
+    let mut warnings = params.unused();
+    warnings.extend(notes);
+    Ok(Created { integrator, warnings })
+}
+
+/// The parameters integrator `kind` (called `what` in warnings) reads: the scene's directive
+/// when it names `kind`, overridden by `flags`.
+fn parameters<'a>(
+    kind: IntegratorKind,
+    scene: &'a IntegratorDesc,
+    flags: &'a [(String, String)],
+    what: &'a str,
+) -> Parameters<'a> {
+    let own = IntegratorKind::for_scene(scene).0 == kind && !scene.name.is_empty();
+    Parameters::new(own.then_some((&scene.params, scene.location.as_str(), what)), flags)
+}
+
+/// Every setting any integrator reads, once each: the command line offers one flag per entry.
+pub fn all_settings() -> Vec<&'static Spec> {
+    let mut all: Vec<&'static Spec> = vec![&path::MAX_BOUNCES];
+    all.extend(crate::cache::CacheSettings::SPECS);
+    all.extend(irradiance_cache::CacheFiles::SPECS);
+    all
 }

@@ -1,11 +1,79 @@
 //! The reference path tracer (next-event estimation, cosine-weighted diffuse bounces, a fixed
-//! number of bounces): the ground truth the irradiance cache is compared with. `direct` is the
-//! same estimator with zero bounces.
-use super::{bounce_radiance, direct_lighting, environment_lighting, reflected_radiance};
+//! number of bounces): the ground truth the irradiance cache is compared with.
+use super::transport::{bounce_radiance, direct_lighting, environment_lighting, reflected_radiance};
+use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::embree::{Coherence, Ray};
 use crate::sampler::Stream;
+use crate::scene::{Dialect, ParamValue};
+use crate::settings::{Kind, Parameters, SettingError, SettingValue, Spec};
 use crate::world::Tracer;
 use glam::Vec3;
+
+/// `--max-bounces`: diffuse bounces after the first hit. Scene files say `maxdepth`, whose
+/// meaning depends on the pbrt version (see [`PathIntegrator::create`]).
+pub const MAX_BOUNCES: Spec = Spec {
+    name: "max-bounces",
+    scene_keys: &[],
+    kind: Kind::Count { min: 0, max: 1024 },
+    default: "",
+    value_name: "N",
+    help: "Diffuse bounces after the first hit for `path` (0 = direct light) [scene: maxdepth, pbrt's meaning]",
+    binds_cache: false,
+};
+
+/// pbrt's default `maxdepth`.
+const DEFAULT_MAX_DEPTH: u32 = 5;
+
+/// The path tracer with a fixed number of diffuse bounces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PathIntegrator {
+    pub max_bounces: u32,
+}
+
+impl PathIntegrator {
+    /// `--max-bounces`, else the scene's `maxdepth` N: pbrt-v2 (`SurfaceIntegrator`) means N
+    /// bounces, pbrt-v3/v4 N path segments (N − 1 bounces); pbrt's default depth is 5.
+    pub fn create(params: &Parameters, dialect: Dialect) -> Result<PathIntegrator, IntegratorError> {
+        let depth = match params.scene_value("maxdepth") {
+            Some((ParamValue::Numbers(v), _)) if v.len() == 1 && v[0] >= 0.0 && v[0].fract() == 0.0 => {
+                v[0].min(u32::MAX as f64) as u32
+            }
+            Some((_, origin)) => {
+                return Err(SettingError { origin, message: "expected one non-negative whole number".into() }.into())
+            }
+            None => DEFAULT_MAX_DEPTH,
+        };
+        let scene_bounces = match dialect {
+            Dialect::V2 => depth,
+            Dialect::V3 => depth.saturating_sub(1),
+        };
+        let max_bounces = match params.raw(&MAX_BOUNCES) {
+            Some((raw, origin)) => u32::parse(&MAX_BOUNCES, raw, &origin)?,
+            None => scene_bounces,
+        };
+        Ok(PathIntegrator { max_bounces })
+    }
+}
+
+impl PixelIntegrator for PathIntegrator {
+    fn name(&self) -> &'static str {
+        "path"
+    }
+    fn bounces(&self) -> u32 {
+        self.max_bounces
+    }
+    fn aov_layers(&self) -> &'static [&'static str] {
+        &["direct", "indirect"]
+    }
+    fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]) {
+        if values.len() == 1 {
+            values[0] = camera_radiance(tracer, &sample.ray, self.max_bounces, stream);
+        } else {
+            let split = camera_radiance_split(tracer, &sample.ray, self.max_bounces, stream);
+            values.copy_from_slice(&[split.direct + split.indirect, split.direct, split.indirect]);
+        }
+    }
+}
 
 /// Radiance along a camera ray: emission seen directly, plus light reflected with up to
 /// `bounces` diffuse bounces. Rays that miss see the environment.

@@ -1,4 +1,4 @@
-//! Helper threads that split each gather's strata with the calling thread.
+//! Helper threads that split each job's items (a gather's strata) with the calling thread.
 //!
 //! In scanline order records are made one at a time, and one gather (≈500 rays) is only about
 //! 100 µs of work: a thread pool's sleep/wake-up per record costs as much as it saves (measured:
@@ -7,8 +7,7 @@
 //! thread within a microsecond. Threads take chunks of strata from a shared counter (dynamic
 //! load balance); chunks are put back in stratum order, so results equal a serial gather bit
 //! for bit.
-use super::gather::{GatherJob, GatherSamples, StratumResult};
-use crate::world::World;
+use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Mutex, MutexGuard};
 
@@ -16,8 +15,18 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
-struct Shared {
-    job: Mutex<Option<GatherJob>>,
+/// Work a crew splits: `count()` items, traced by ranges on any thread; a range's results
+/// must not depend on which thread traces it.
+pub trait CrewJob: Clone + Send + Sync {
+    type Item: Send;
+    /// Number of items.
+    fn count(&self) -> usize;
+    /// Traces items `range` in order, appending their results to `out`.
+    fn trace_range(&self, range: Range<usize>, out: &mut Vec<Self::Item>);
+}
+
+struct Shared<J: CrewJob> {
+    job: Mutex<Option<J>>,
     /// Incremented once per job.
     epoch: AtomicU64,
     /// Per helper: the last epoch it finished.
@@ -25,7 +34,7 @@ struct Shared {
     /// Next chunk of the current job to take.
     next: AtomicUsize,
     /// Per helper: the chunks it traced for the current epoch.
-    results: Vec<Mutex<Vec<Chunk>>>,
+    results: Vec<Mutex<Vec<Chunk<J::Item>>>>,
     /// Per helper: it has stopped (finished or panicked); its blocks are traced by the caller.
     gone: Vec<AtomicBool>,
     stop: AtomicBool,
@@ -73,10 +82,10 @@ impl Drop for StopOnDrop<'_> {
 const CHUNK: usize = 32;
 
 /// A traced chunk: its index and results.
-type Chunk = (usize, Vec<StratumResult>);
+type Chunk<T> = (usize, Vec<T>);
 
 /// Takes chunks from `next` until none are left.
-fn take_chunks(world: &World, job: &GatherJob, next: &AtomicUsize, out: &mut Vec<Chunk>) {
+fn take_chunks<J: CrewJob>(job: &J, next: &AtomicUsize, out: &mut Vec<Chunk<J::Item>>) {
     let count = job.count();
     loop {
         let c = next.fetch_add(1, Ordering::AcqRel);
@@ -85,12 +94,12 @@ fn take_chunks(world: &World, job: &GatherJob, next: &AtomicUsize, out: &mut Vec
             return;
         }
         let mut part = Vec::with_capacity(CHUNK);
-        job.trace_range(world, start..(start + CHUNK).min(count), &mut part);
+        job.trace_range(start..(start + CHUNK).min(count), &mut part);
         out.push((c, part));
     }
 }
 
-fn helper(world: &World, shared: &Shared, h: usize) {
+fn helper<J: CrewJob>(shared: &Shared<J>, h: usize) {
     crate::embree::enable_flush_to_zero();
     let _gone = GoneOnDrop(&shared.gone[h]);
     let mut seen = 0u64;
@@ -99,35 +108,34 @@ fn helper(world: &World, shared: &Shared, h: usize) {
             return;
         }
         seen = shared.epoch.load(Ordering::Acquire);
-        let Some(job) = *lock(&shared.job) else { continue };
+        let Some(job) = lock(&shared.job).clone() else { continue };
         let mut out = lock(&shared.results[h]);
         out.clear();
-        take_chunks(world, &job, &shared.next, &mut out);
+        take_chunks(&job, &shared.next, &mut out);
         drop(out);
         shared.done[h].store(seen, Ordering::Release);
     }
 }
 
 /// A caller thread plus `threads − 1` helpers, alive for one [`with_crew`] scope.
-pub struct Crew<'a> {
-    world: &'a World,
-    shared: &'a Shared,
+pub struct Crew<'a, J: CrewJob> {
+    shared: &'a Shared<J>,
 }
 
-impl Crew<'_> {
+impl<J: CrewJob> Crew<'_, J> {
     /// Number of threads tracing each gather (caller included).
     pub fn threads(&self) -> usize {
         self.shared.done.len() + 1
     }
 
-    /// Traces `job` on every thread; identical to a serial gather.
-    pub fn gather(&self, job: &GatherJob) -> GatherSamples {
+    /// Traces `job` on every thread; the results, in item order, equal a serial trace.
+    pub fn run(&self, job: &J) -> Vec<J::Item> {
         let helpers = self.shared.done.len();
-        *lock(&self.shared.job) = Some(*job);
+        *lock(&self.shared.job) = Some(job.clone());
         self.shared.next.store(0, Ordering::Release);
         let epoch = self.shared.epoch.fetch_add(1, Ordering::AcqRel) + 1;
         let mut chunks = Vec::new();
-        take_chunks(self.world, job, &self.shared.next, &mut chunks);
+        take_chunks(job, &self.shared.next, &mut chunks);
         for h in 0..helpers {
             let finished = wait(
                 || self.shared.done[h].load(Ordering::Acquire) == epoch,
@@ -144,17 +152,17 @@ impl Crew<'_> {
             let have: Vec<usize> = chunks.iter().map(|c| c.0).collect();
             for c in (0..total).filter(|c| have.binary_search(c).is_err()) {
                 let mut part = Vec::new();
-                job.trace_range(self.world, c * CHUNK..((c + 1) * CHUNK).min(job.count()), &mut part);
+                job.trace_range(c * CHUNK..((c + 1) * CHUNK).min(job.count()), &mut part);
                 chunks.push((c, part));
             }
             chunks.sort_unstable_by_key(|c| c.0);
         }
-        job.assemble(chunks.into_iter().flat_map(|c| c.1))
+        chunks.into_iter().flat_map(|c| c.1).collect()
     }
 }
 
 /// Runs `f` with a crew of `threads` threads in total (the caller and `threads − 1` helpers).
-pub fn with_crew<R>(world: &World, threads: usize, f: impl FnOnce(&Crew) -> R) -> R {
+pub fn with_crew<J: CrewJob, R>(threads: usize, f: impl FnOnce(&Crew<J>) -> R) -> R {
     let helpers = threads.max(1) - 1;
     let shared = Shared {
         job: Mutex::new(None),
@@ -169,13 +177,12 @@ pub fn with_crew<R>(world: &World, threads: usize, f: impl FnOnce(&Crew) -> R) -
         let _stop = StopOnDrop(&shared.stop);
         for h in 0..helpers {
             let shared = &shared;
-            let spawned = std::thread::Builder::new()
-                .name(format!("gather-{h}"))
-                .spawn_scoped(scope, move || helper(world, shared, h));
+            let spawned =
+                std::thread::Builder::new().name(format!("gather-{h}")).spawn_scoped(scope, move || helper(shared, h));
             if spawned.is_err() {
                 shared.gone[h].store(true, Ordering::Release);
             }
         }
-        f(&Crew { world, shared: &shared })
+        f(&Crew { shared: &shared })
     })
 }

@@ -1,16 +1,41 @@
 //! `irrgrad bench`: parse and BVH-build times, primary and incoherent ray throughput, and
 //! path-tracer samples per second, printed as a table. Speed targets live here, never in tests.
-use crate::app::{build_world, Error};
-use crate::embree::{Coherence, Ray};
-use crate::render::{thread_pool, IntegratorKind, RenderOptions};
+pub mod cache;
+
+use crate::app::{build_world, CommandError};
+use crate::embree::{Coherence, EmbreeError, Ray};
+use crate::exec::{thread_pool, ThreadError};
+use crate::integrator::path::PathIntegrator;
+use crate::integrator::{Integrator, IntegratorError, RenderOptions};
 use crate::sampler::{uniform_sphere, Stream};
 use crate::scene;
+use crate::scene::SceneError;
 use crate::world::World;
+use crate::world::WorldError;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// Why a benchmark could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error(transparent)]
+    Embree(#[from] EmbreeError),
+    #[error(transparent)]
+    World(#[from] WorldError),
+    #[error(transparent)]
+    Command(#[from] CommandError),
+    #[error(transparent)]
+    Integrator(#[from] IntegratorError),
+    #[error(transparent)]
+    Threads(#[from] ThreadError),
+    #[error("benchmark: no {0}")]
+    Missing(&'static str),
+}
 
 /// One row of the table.
 pub struct Row {
@@ -54,7 +79,7 @@ fn throughput(
 }
 
 /// Measures one scene file.
-pub fn bench_scene(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Error> {
+pub fn bench_scene(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, BenchError> {
     let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
     let t0 = Instant::now();
     let desc = scene::load(path)?;
@@ -62,7 +87,7 @@ pub fn bench_scene(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>,
 }
 
 /// Measures a procedural terrain of 2M triangles (200k with `quick`), made in memory.
-pub fn bench_terrain(quick: bool, threads: usize) -> Result<Vec<Row>, Error> {
+pub fn bench_terrain(quick: bool, threads: usize) -> Result<Vec<Row>, BenchError> {
     let triangles = if quick { 200_000 } else { 2_000_000 };
     let t0 = Instant::now();
     let mesh = crate::procedural::terrain(triangles);
@@ -86,7 +111,7 @@ fn measure(
     desc: &scene::SceneDescription,
     quick: bool,
     threads: usize,
-) -> Result<Vec<Row>, Error> {
+) -> Result<Vec<Row>, BenchError> {
     let row = |metric: &str, value: f64, unit: &'static str| Row {
         scene: name.to_string(),
         metric: metric.into(),
@@ -98,7 +123,7 @@ fn measure(
     let t1 = Instant::now();
     let (_device, world) = build_world(desc, name, w, h)?;
     let build = t1.elapsed().as_secs_f64();
-    let pool = thread_pool(threads).map_err(Error::Render)?;
+    let pool = thread_pool(threads)?;
 
     let n = if quick { 200_000 } else { 2_000_000 };
     let cam = &world.camera;
@@ -113,15 +138,9 @@ fn measure(
         Ray::new(origin, uniform_sphere(s.next2()))
     });
 
-    let opts = RenderOptions {
-        integrator: IntegratorKind::Path,
-        spp: if quick { 4 } else { 16 },
-        max_bounces: 1,
-        threads,
-        ..Default::default()
-    };
+    let opts = RenderOptions { spp: if quick { 4 } else { 16 }, threads, ..Default::default() };
     let (_small_device, small) = build_world(desc, name, w / 4, h / 4)?;
-    let out = crate::render::render(&small, &opts)?;
+    let out = PathIntegrator { max_bounces: 1 }.render(&small, &opts)?;
     let samples = (w / 4) as f64 * (h / 4) as f64 * opts.spp as f64;
 
     Ok(vec![
@@ -147,7 +166,7 @@ pub fn table(rows: &[Row]) -> String {
 }
 
 /// Runs every benchmark and returns the table. Scenes that are absent are noted and skipped.
-pub fn run(quick: bool, threads: usize) -> Result<String, Error> {
+pub fn run(quick: bool, threads: usize) -> Result<String, BenchError> {
     let mut rows = Vec::new();
     let mut notes = String::new();
     for path in bench_scenes() {
@@ -160,19 +179,16 @@ pub fn run(quick: bool, threads: usize) -> Result<String, Error> {
     rows.extend(bench_terrain(quick, threads)?);
     let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
 
-    // Irradiance cache on the write-up scene: the issue-3 figures (one scanline render) and the
-    // issue-4 fill orders (1 vs `threads` threads, indirect error, snapshot overhead).
+    // Irradiance cache on the write-up scene: one scanline render and the fill orders (1 vs
+    // `threads` threads, indirect error, snapshot overhead).
     // References are kept under target/bench-references/.
-    let mut ic =
-        if quick { crate::cache::bench::BenchSettings::quick() } else { crate::cache::bench::BenchSettings::default() };
+    let mut ic = if quick { cache::BenchSettings::quick() } else { cache::BenchSettings::default() };
     ic.threads = threads;
     ic.reference_dir = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references"));
-    let ic_rows = crate::cache::bench::irradiance_cache_bench(&ic)
-        .map_err(|e| Error::Usage(format!("irradiance-cache bench: {e}")))?;
+    let ic_rows = cache::irradiance_cache_bench(&ic)?;
     ic.repeats = if quick { 1 } else { 2 };
-    let (orders, overhead) =
-        crate::cache::bench::orders_bench(&ic).map_err(|e| Error::Usage(format!("orders bench: {e}")))?;
-    let order_rows = crate::cache::bench::orders_rows(&orders, &overhead, threads);
+    let (orders, overhead) = cache::orders_bench(&ic)?;
+    let order_rows = cache::orders_rows(&orders, &overhead, threads);
     let scene = format!("writeup.pbrt {}²", ic.size);
     rows.extend(ic_rows.into_iter().chain(order_rows).map(|(metric, value, unit)| Row {
         scene: scene.clone(),
@@ -181,6 +197,6 @@ pub fn run(quick: bool, threads: usize) -> Result<String, Error> {
         unit,
     }));
     notes.push('\n');
-    notes.push_str(&crate::cache::bench::orders_markdown(&orders, threads));
+    notes.push_str(&cache::orders_markdown(&orders, threads));
     Ok(format!("irrgrad bench ({} threads{})\n{}{}", threads, if quick { ", quick" } else { "" }, table(&rows), notes))
 }

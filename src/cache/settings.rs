@@ -1,0 +1,273 @@
+//! The irradiance cache's settings, each declared once with its flag, scene key, default and
+//! range (see [`crate::settings`]). Sections (§) refer to `docs/irradiance-caching.md`.
+use super::order::{OrderKind, PrepassOrder};
+use crate::declare_settings;
+use crate::settings::{Choice, Kind, Parameters, SettingError, Spec};
+
+/// How gather directions are chosen (§1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Hemisphere {
+    /// Ward & Heckbert's M×N cosine-weighted strata (needed for gradients).
+    Stratified,
+    /// Unstratified cosine-weighted directions (comparison arm; no gradients).
+    Cosine,
+}
+
+impl Choice for Hemisphere {
+    const NAMES: &'static [&'static str] = &["stratified", "cosine"];
+    const VARIANTS: &'static [Self] = &[Hemisphere::Stratified, Hemisphere::Cosine];
+}
+
+/// Which gradient terms the interpolation uses (§2.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gradients {
+    None,
+    Rotation,
+    Translation,
+    Both,
+}
+
+impl Choice for Gradients {
+    const NAMES: &'static [&'static str] = &["none", "rotation", "translation", "both"];
+    const VARIANTS: &'static [Self] = &[Gradients::None, Gradients::Rotation, Gradients::Translation, Gradients::Both];
+}
+
+impl Gradients {
+    pub fn rotation(self) -> bool {
+        matches!(self, Gradients::Rotation | Gradients::Both)
+    }
+    pub fn translation(self) -> bool {
+        matches!(self, Gradients::Translation | Gradients::Both)
+    }
+}
+
+/// The raw record radius R_i before clamping (§1.3, §3.2.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RadiusMode {
+    /// Harmonic mean of the gather distances (Ward 1988).
+    Harmonic,
+    /// Minimum distance over rays more than 10° above the tangent plane (Tabellion & Lamorlette 2004).
+    MinDistance,
+}
+
+impl Choice for RadiusMode {
+    const NAMES: &'static [&'static str] = &["harmonic", "min-distance"];
+    const VARIANTS: &'static [Self] = &[RadiusMode::Harmonic, RadiusMode::MinDistance];
+}
+
+const fn float(min: f64, max: f64, min_open: bool) -> Kind {
+    Kind::Float { min, max, min_open }
+}
+
+declare_settings! {
+    /// Settings of the irradiance cache: what the records are and how lookups use them.
+    pub struct CacheSettings {
+        /// Ward's error threshold a: record i is used where w_i > 1/a (§3.1).
+        max_error: f32 = Spec {
+            name: "error", scene_keys: &["maxerror"], kind: float(0.0, 10.0, true), default: "0.1",
+            value_name: "A", help: "Error threshold a: record i is used where its Ward weight exceeds 1/a",
+            binds_cache: true,
+        },
+        /// Gather rays per record (M·N ≈ this with N ≈ πM, §1.1).
+        gather_rays: u32 = Spec {
+            name: "gather-rays", scene_keys: &["nsamples"], kind: Kind::Count { min: 4, max: 1 << 24 },
+            default: "512", value_name: "N", help: "Gather rays per record, M·N with N ≈ πM", binds_cache: true,
+        },
+        hemisphere: Hemisphere = Spec {
+            name: "hemisphere", scene_keys: &["hemisphere"], kind: Kind::Choice(Hemisphere::NAMES),
+            default: "stratified", value_name: "KIND",
+            help: "Hemisphere sampling; cosine has no strata and turns gradients off", binds_cache: true,
+        },
+        /// Gradient terms used at lookup; none with a cosine hemisphere.
+        gradients: Gradients = Spec {
+            name: "gradients", scene_keys: &["gradients"], kind: Kind::Choice(Gradients::NAMES), default: "both",
+            value_name: "TERMS", help: "Gradient terms used in interpolation", binds_cache: false,
+        },
+        /// Minimum validity radius a·R_i in pixel footprints (pbrt-v2 `minpixelspacing`; 4 rather
+        /// than 2.5: on the write-up scene at 512², 2.5 px made 1.5× the records and time at the
+        /// same error, since gather noise dominates there).
+        min_pixel_spacing: f32 = Spec {
+            name: "min-pixel-spacing", scene_keys: &["minpixelspacing"], kind: float(0.0, f64::INFINITY, false),
+            default: "4", value_name: "PIXELS", help: "Minimum validity radius a·R in pixels", binds_cache: true,
+        },
+        /// Maximum validity radius a·R_i in pixel footprints (pbrt-v2 `maxpixelspacing`).
+        max_pixel_spacing: f32 = Spec {
+            name: "max-pixel-spacing", scene_keys: &["maxpixelspacing"], kind: float(0.0, f64::INFINITY, true),
+            default: "15", value_name: "PIXELS", help: "Maximum validity radius a·R in pixels (inf = off)",
+            binds_cache: true,
+        },
+        /// Minimum record radius R_i in world units (0 = off).
+        min_radius: f32 = Spec {
+            name: "min-radius", scene_keys: &["minradius"], kind: float(0.0, f64::MAX, false), default: "0",
+            value_name: "WORLD", help: "Minimum record radius R in world units", binds_cache: true,
+        },
+        /// Maximum record radius R_i in world units; R_i never exceeds the scene diagonal.
+        max_radius: f32 = Spec {
+            name: "max-radius", scene_keys: &["maxradius"], kind: float(0.0, f64::INFINITY, true), default: "inf",
+            value_name: "WORLD", help: "Maximum record radius R in world units; R never exceeds the scene diagonal",
+            binds_cache: true,
+        },
+        /// Křivánek's neighbour clamping (§3.2.5).
+        neighbour_clamp: bool = Spec {
+            name: "neighbour-clamp", scene_keys: &["neighbourclamp", "neighborclamp"], kind: Kind::Switch,
+            default: "on", value_name: "on|off", help: "Neighbour clamping of record radii", binds_cache: true,
+        },
+        /// Gradient limit R_i ≤ E/|∇_t E| per channel (§3.2.2).
+        gradient_limit: bool = Spec {
+            name: "gradient-limit", scene_keys: &["gradientlimit"], kind: Kind::Switch, default: "on",
+            value_name: "on|off", help: "Limit R to E/|translational gradient|", binds_cache: true,
+        },
+        /// Scale ∇_t by R_raw/R when a minimum clamp enlarged R (§3.2.6).
+        gradient_cap: bool = Spec {
+            name: "gradient-cap", scene_keys: &["gradientcap"], kind: Kind::Switch, default: "on",
+            value_name: "on|off", help: "Scale the translational gradient down when a minimum clamp enlarged R",
+            binds_cache: false,
+        },
+        radius: RadiusMode = Spec {
+            name: "radius", scene_keys: &["radius"], kind: Kind::Choice(RadiusMode::NAMES), default: "harmonic",
+            value_name: "MODE", help: "Record radius before clamping", binds_cache: true,
+        },
+        /// Diffuse bounces the cache's irradiance carries (gather rays see bounces − 1 more).
+        bounces: u32 = Spec {
+            name: "bounces", scene_keys: &["bounces"], kind: Kind::Count { min: 1, max: 64 }, default: "1",
+            value_name: "N", help: "Diffuse bounces carried by the cached irradiance (Radiance's -ab)",
+            binds_cache: true,
+        },
+        /// Order in which pixels fill the cache (§4).
+        order: OrderKind = Spec {
+            name: "order", scene_keys: &["order"], kind: Kind::Choice(OrderKind::NAMES), default: "scanline",
+            value_name: "ORDER",
+            help: "Order in which pixels fill the cache; every order gives the same image for any thread count \
+                   (shared-* are unsynchronised benchmark arms)",
+            binds_cache: true,
+        },
+        /// Pixel order of the prepass (order prepass only).
+        prepass_order: PrepassOrder = Spec {
+            name: "prepass-order", scene_keys: &["prepassorder"], kind: Kind::Choice(PrepassOrder::NAMES),
+            default: "coarse-to-fine", value_name: "ORDER", help: "Pixel order of the prepass of --order prepass",
+            binds_cache: false,
+        },
+        /// Threshold factor of the prepass's lookups: a_prepass = factor·a (§4.4).
+        prepass_error_scale: f32 = Spec {
+            name: "prepass-error-scale", scene_keys: &["prepasserrorscale"], kind: float(0.0, 4.0, true),
+            default: "0.75", value_name: "FACTOR", help: "Threshold factor of the prepass, a_prepass = factor·a",
+            binds_cache: false,
+        },
+        /// Interpolate between records. Off: every lookup misses and each camera sample gathers
+        /// its own record, used for that sample only (the no-interpolation reference of §6.3 item 1,
+        /// under which every order gives the same image).
+        interpolate: bool = Spec {
+            name: "interpolate", scene_keys: &["interpolate"], kind: Kind::Switch, default: "on",
+            value_name: "on|off", help: "Interpolate between records (off: every camera sample gathers its own)",
+            binds_cache: false,
+        },
+    }
+}
+
+impl CacheSettings {
+    /// The spec of the setting called `name` (a name from [`CacheSettings::SPECS`]).
+    pub fn spec(name: &str) -> &'static Spec {
+        Self::SPECS.iter().find(|s| s.name == name).expect("a cache setting of that name")
+    }
+
+    /// Settings from `params`, checked; with a cosine hemisphere the gradients are turned off
+    /// and the returned warning says so.
+    pub fn read(params: &Parameters) -> Result<(CacheSettings, Option<String>), SettingError> {
+        let mut s = CacheSettings::from_parameters(params)?;
+        s.validate()?;
+        let mut warning = None;
+        if s.hemisphere == Hemisphere::Cosine && s.gradients != Gradients::None {
+            warning = Some("cosine hemisphere sampling has no strata: interpolating without gradients".to_string());
+            s.gradients = Gradients::None;
+        }
+        Ok((s, warning))
+    }
+
+    /// Checks each setting's range and the pairs that must be ordered; the message names the
+    /// offending setting.
+    pub fn validate(&self) -> Result<(), SettingError> {
+        let mut result = Ok(());
+        self.for_each_setting(|spec, text| {
+            if result.is_ok() {
+                let flags = [(spec.name.to_string(), text)];
+                result = CacheSettings::from_parameters(&Parameters::flags(&flags)).map(|_| ());
+            }
+        });
+        result?;
+        let pair = |name: &str, lo: f32, hi: f32| {
+            if lo > hi {
+                return Err(SettingError {
+                    origin: format!("--min-{name}"),
+                    message: format!("must not exceed --max-{name} ({lo} > {hi})"),
+                });
+            }
+            Ok(())
+        };
+        pair("pixel-spacing", self.min_pixel_spacing, self.max_pixel_spacing)?;
+        pair("radius", self.min_radius, self.max_radius)
+    }
+
+    /// The fill order these settings select.
+    pub fn fill_order(&self) -> Box<dyn super::order::FillOrder> {
+        self.order.with_prepass(self.prepass_order, self.prepass_error_scale)
+    }
+
+    /// The gradient terms actually used (none with a cosine hemisphere).
+    pub fn effective_gradients(&self) -> Gradients {
+        match self.hemisphere {
+            Hemisphere::Cosine => Gradients::None,
+            Hemisphere::Stratified => self.gradients,
+        }
+    }
+
+    /// "name=value" of every setting that changes the records, for cache-file fingerprints.
+    pub fn binding_text(&self) -> String {
+        let mut out = String::new();
+        self.for_each_setting(|spec, text| {
+            if spec.binds_cache {
+                out += &format!("{}={text};", spec.name);
+            }
+        });
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_match_their_specs_and_validate() {
+        let s = CacheSettings::default();
+        assert_eq!((s.max_error, s.gather_rays, s.bounces), (0.1, 512, 1));
+        assert_eq!((s.min_pixel_spacing, s.max_pixel_spacing, s.max_radius), (4.0, 15.0, f32::INFINITY));
+        assert_eq!((s.order, s.prepass_error_scale), (OrderKind::Scanline, 0.75));
+        assert!(s.validate().is_ok());
+        s.for_each_setting(|spec, text| {
+            let parsed = CacheSettings::from_parameters(&Parameters::flags(&[(spec.name.into(), text.clone())]));
+            assert_eq!(parsed.as_ref(), Ok(&s), "{} = {text} does not read back", spec.name);
+        });
+    }
+
+    #[test]
+    fn out_of_range_and_unordered_settings_are_refused() {
+        let mut s = CacheSettings { gather_rays: 2, ..Default::default() };
+        assert!(s.validate().unwrap_err().to_string().starts_with("--gather-rays"));
+        s.gather_rays = 512;
+        s.min_radius = 2.0;
+        s.max_radius = 1.0;
+        assert!(s.validate().unwrap_err().to_string().starts_with("--min-radius"));
+        let flags = [("hemisphere".to_string(), "cosine".to_string())];
+        let (s, warning) = CacheSettings::read(&Parameters::flags(&flags)).unwrap();
+        assert_eq!((s.gradients, warning.is_some()), (Gradients::None, true));
+    }
+
+    #[test]
+    fn the_binding_text_changes_with_binding_settings_only() {
+        let a = CacheSettings::default();
+        let b = CacheSettings { gradients: Gradients::None, interpolate: false, ..a.clone() };
+        let c = CacheSettings { gather_rays: 256, ..a.clone() };
+        assert_eq!(a.binding_text(), b.binding_text());
+        assert_ne!(a.binding_text(), c.binding_text());
+    }
+}

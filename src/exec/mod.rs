@@ -1,0 +1,103 @@
+//! How pixels are scheduled, apart from what is integrated (tray_rust's `exec`): the thread
+//! pool, camera samples, the box-filtered pixel driver, the progress bar, and the spinning
+//! helper [`crew`] that splits one small job over every thread.
+//!
+//! Each camera sample's random numbers come from a counter-based hash of (pixel, sample), so
+//! the image is the same for any thread count.
+pub mod crew;
+
+use crate::embree::enable_flush_to_zero;
+use crate::sampler::{pixel_sample, Stream};
+use crate::world::{Tracer, World};
+use glam::{Vec2, Vec3};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// The worker threads could not be started.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot start worker threads: {0}")]
+pub struct ThreadError(#[from] rayon::ThreadPoolBuildError);
+
+/// A rayon pool whose threads all run with flush-to-zero (Embree's request); 0 = all cores.
+pub fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, ThreadError> {
+    Ok(rayon::ThreadPoolBuilder::new().num_threads(threads).start_handler(|_| enable_flush_to_zero()).build()?)
+}
+
+/// A progress bar over `len` steps, drawn only when asked and stderr is a terminal (not in CI).
+pub fn progress_bar(len: u64, enabled: bool, message: &str) -> ProgressBar {
+    use std::io::IsTerminal;
+    if !enabled || !std::io::stderr().is_terminal() || std::env::var_os("CI").is_some() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len);
+    if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} rows {elapsed_precise} eta {eta}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(message.to_string());
+    bar
+}
+
+/// Camera sample `sample` of pixel (x, y): its raster position and its random stream.
+pub fn camera_sample(world: &World, x: u32, y: u32, sample: u32, spp: u32) -> (Vec2, Stream) {
+    let index = (y * world.camera.width() + x) as u64;
+    let mut stream = Stream::new(index, sample as u64);
+    let offset = pixel_sample(sample, spp, index, &mut stream);
+    (Vec2::new(x as f32, y as f32) + offset, stream)
+}
+
+/// Box-filtered buffers of a pixel run: `layers[0]` is the image.
+#[derive(Clone, Debug)]
+pub struct PixelRun {
+    pub layers: Vec<Vec<Vec3>>,
+    pub rays: u64,
+    pub seconds: f64,
+    pub threads: usize,
+}
+
+/// Evaluates `sample` for every camera sample of every pixel, in parallel over rows on
+/// `threads` threads, and averages each pixel's samples in sample order (box filter).
+/// `sample` writes `layers` values per sample (the first is the image).
+pub fn render_pixels<F>(
+    world: &World,
+    spp: u32,
+    threads: usize,
+    layers: usize,
+    progress: bool,
+    sample: F,
+) -> Result<PixelRun, ThreadError>
+where
+    F: Fn(&mut Tracer, Vec2, &mut Stream, &mut [Vec3]) + Sync,
+{
+    let (w, h) = (world.camera.width(), world.camera.height());
+    let pool = thread_pool(threads)?;
+    let bar = progress_bar(h as u64, progress, "render");
+    let start = Instant::now();
+    let rows: Vec<(Vec<Vec3>, u64)> = pool.install(|| {
+        (0..h)
+            .into_par_iter()
+            .map(|y| {
+                let mut tracer = world.tracer();
+                let mut row = vec![Vec3::ZERO; w as usize * layers];
+                let mut values = vec![Vec3::ZERO; layers];
+                for (x, sum) in row.chunks_exact_mut(layers).enumerate() {
+                    for s in 0..spp {
+                        let (raster, mut stream) = camera_sample(world, x as u32, y, s, spp);
+                        values.fill(Vec3::ZERO);
+                        sample(&mut tracer, raster, &mut stream, &mut values);
+                        sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);
+                    }
+                    sum.iter_mut().for_each(|v| *v /= spp as f32);
+                }
+                bar.inc(1);
+                (row, tracer.rays)
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let rays = rows.iter().map(|(_, r)| r).sum();
+    let layers = (0..layers)
+        .map(|i| rows.iter().flat_map(|(row, _)| row.chunks_exact(layers).map(move |v| v[i])).collect())
+        .collect();
+    Ok(PixelRun { layers, rays, seconds: start.elapsed().as_secs_f64(), threads: pool.current_num_threads() })
+}

@@ -1,0 +1,74 @@
+//! Fingerprints: 64-bit FNV-1a hashes that bind cache files and cached references to the scene
+//! they were made for.
+use crate::scene::{Geometry, SceneDescription, Shape};
+use glam::Vec3;
+
+/// 64-bit FNV-1a over bytes: the checksum and fingerprint hash.
+#[derive(Clone, Copy, Debug)]
+pub struct Fnv64(u64);
+
+impl Default for Fnv64 {
+    fn default() -> Self {
+        Fnv64(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv64 {
+    pub fn bytes(&mut self, data: &[u8]) -> &mut Self {
+        for &b in data {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        self
+    }
+    pub fn u64(&mut self, v: u64) -> &mut Self {
+        self.bytes(&v.to_le_bytes())
+    }
+    pub fn f32(&mut self, v: f32) -> &mut Self {
+        self.bytes(&v.to_bits().to_le_bytes())
+    }
+    pub fn vec3(&mut self, v: Vec3) -> &mut Self {
+        self.f32(v.x).f32(v.y).f32(v.z)
+    }
+    pub fn str(&mut self, s: &str) -> &mut Self {
+        self.u64(s.len() as u64).bytes(s.as_bytes())
+    }
+    pub fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+/// Fingerprint of a scene description: counts, per-shape bounds, materials, emission, lights
+/// and instance transforms (not every vertex: cheap for huge meshes, and a cache made for a
+/// scene whose geometry changed without changing any of these is not detected).
+pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
+    let mut h = Fnv64::default();
+    let shapes = |h: &mut Fnv64, shapes: &[Shape]| {
+        h.u64(shapes.len() as u64);
+        for s in shapes {
+            match &s.geometry {
+                Geometry::Triangles(m) => {
+                    let (lo, hi) = m
+                        .positions
+                        .iter()
+                        .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+                    h.u64(1).u64(m.positions.len() as u64).u64(m.indices.len() as u64).vec3(lo).vec3(hi);
+                    h.u64(m.flip_orientation as u64).u64(m.normals.is_some() as u64);
+                }
+                Geometry::Sphere { center, radius, flip_orientation } => {
+                    h.u64(2).vec3(*center).f32(*radius).u64(*flip_orientation as u64);
+                }
+            }
+            h.u64(s.material as u64).str(&format!("{:?}", s.emission));
+        }
+    };
+    shapes(&mut h, &desc.shapes);
+    h.u64(desc.objects.len() as u64);
+    for o in &desc.objects {
+        shapes(&mut h, &o.shapes);
+    }
+    h.str(&format!("{:?}", desc.instances));
+    h.str(&format!("{:?}", desc.materials.iter().map(|m| m.reflectance).collect::<Vec<_>>()));
+    h.str(&format!("{:?}", desc.lights));
+    h.finish()
+}

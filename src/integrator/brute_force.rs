@@ -1,0 +1,83 @@
+//! The brute-force same-sample reference: at every camera sample, emission plus the same
+//! next-event direct light as every integrator draws, plus the first bounce estimated with
+//! `gather-rays` cosine-distributed rays on a jittered √N × √N grid, each carrying `bounces − 1`
+//! further bounces and the environment on a miss (the path tracer's transport). It is the
+//! irradiance cache's estimate without the cache — what Radiance's `-aa 0` computes — so it
+//! grades the cache at the cache's own camera samples, with no pixel-filter mismatch.
+use super::transport::{direct_lighting, incident_radiance};
+use super::{CameraSample, IntegratorError, PixelIntegrator};
+use crate::cache::CacheSettings;
+use crate::embree::{Coherence, Ray};
+use crate::sampler::{cosine_hemisphere, hash3, Frame, Stream};
+use crate::settings::{Parameters, SettingValue};
+use crate::world::Tracer;
+use glam::{Vec2, Vec3};
+
+/// Domain constant of the reference's bounce streams (apart from pixel and gather streams).
+const BRUTE_FORCE_DOMAIN: u64 = 0x5eed_0f7e_5f00;
+
+/// Same-sample brute-force reference (reads the cache's `gather-rays` and `bounces`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BruteForceIntegrator {
+    /// Bounce rays per camera sample (rounded up to a square grid).
+    pub rays: u32,
+    /// Diffuse bounces, as the cache's `bounces`.
+    pub bounces: u32,
+}
+
+impl BruteForceIntegrator {
+    pub fn create(params: &Parameters) -> Result<BruteForceIntegrator, IntegratorError> {
+        let rays = u32::read(CacheSettings::spec("gather-rays"), params)?;
+        let bounces = u32::read(CacheSettings::spec("bounces"), params)?;
+        Ok(BruteForceIntegrator { rays, bounces })
+    }
+}
+
+impl PixelIntegrator for BruteForceIntegrator {
+    fn name(&self) -> &'static str {
+        "bruteforce"
+    }
+    fn bounces(&self) -> u32 {
+        self.bounces
+    }
+    fn aov_layers(&self) -> &'static [&'static str] {
+        &["direct", "indirect"]
+    }
+    fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]) {
+        let environment = tracer.world.environment;
+        let (direct, indirect) = match tracer.intersect(&sample.ray, Coherence::Coherent) {
+            None => (environment, Vec3::ZERO),
+            Some(hit) => {
+                let direct = hit.emitted + direct_lighting(tracer, &hit, stream);
+                if hit.reflectance == Vec3::ZERO {
+                    (direct, Vec3::ZERO)
+                } else {
+                    let side = (self.rays as f32).sqrt().ceil().max(1.0) as u32;
+                    let frame = Frame::new(hit.normal);
+                    let (x, y) = (sample.raster.x.to_bits() as u64, sample.raster.y.to_bits() as u64);
+                    let key = hash3(BRUTE_FORCE_DOMAIN, x, y);
+                    let mut sum = Vec3::ZERO;
+                    for k in 0..side * side {
+                        let mut s = Stream::new(key, k as u64);
+                        let j = s.next2();
+                        let u =
+                            Vec2::new(((k % side) as f32 + j.x) / side as f32, ((k / side) as f32 + j.y) / side as f32);
+                        let w = frame.to_world(cosine_hemisphere(u));
+                        if w.dot(hit.geometric_normal) <= 0.0 {
+                            continue;
+                        }
+                        let ray = Ray::new(hit.spawn(w), w);
+                        sum += incident_radiance(tracer, &ray, self.bounces.saturating_sub(1), true, &mut s).0;
+                    }
+                    // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L per ray.
+                    (direct, hit.reflectance * sum / (side * side) as f32)
+                }
+            }
+        };
+        values[0] = direct + indirect;
+        if values.len() == 3 {
+            values[1] = direct;
+            values[2] = indirect;
+        }
+    }
+}

@@ -1,0 +1,26 @@
+//! Direct light only: the path tracer with no bounces (next-event estimation and one
+//! environment ray at the first hit).
+use super::path::PathIntegrator;
+use super::{CameraSample, PixelIntegrator};
+use crate::sampler::Stream;
+use crate::world::Tracer;
+use glam::Vec3;
+
+/// The direct-lighting integrator.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct DirectIntegrator;
+
+impl PixelIntegrator for DirectIntegrator {
+    fn name(&self) -> &'static str {
+        "direct"
+    }
+    fn bounces(&self) -> u32 {
+        0
+    }
+    fn aov_layers(&self) -> &'static [&'static str] {
+        &["direct", "indirect"]
+    }
+    fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]) {
+        PathIntegrator { max_bounces: 0 }.li(tracer, sample, stream, values)
+    }
+}

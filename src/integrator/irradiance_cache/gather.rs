@@ -1,0 +1,167 @@
+//! Tracing a record's gather: the cache's [`GatherPlan`] makes the directions, this traces
+//! them with the path tracer's transport and hands the radiance back to the cache.
+use crate::cache::gather::{gather_key, GatherPlan, GatherSamples, StratumResult};
+use crate::cache::record::{make_record, Footprint};
+use crate::cache::{CacheSettings, Record};
+use crate::camera::Camera;
+use crate::embree::Ray;
+use crate::exec::crew::{Crew, CrewJob};
+use crate::integrator::transport::incident_radiance;
+use crate::world::{SurfaceHit, Tracer, World};
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use std::ops::Range;
+use std::time::Instant;
+
+/// One record's gather at a hit: a pure function of the plan and the stratum index, whichever
+/// thread traces it.
+#[derive(Clone, Copy)]
+pub struct GatherJob<'a> {
+    pub world: &'a World,
+    pub plan: GatherPlan,
+    pub hit: SurfaceHit,
+    /// Bounces the irradiance carries (gather rays see `bounces − 1` more).
+    pub bounces: u32,
+}
+
+impl GatherJob<'_> {
+    /// Traces stratum `index`: incident radiance with `bounces − 1` further bounces and the
+    /// environment on a miss.
+    fn trace(&self, tracer: &mut Tracer, index: usize) -> StratumResult {
+        let before = tracer.rays;
+        let (w, mut stream) = self.plan.direction(index);
+        if w.dot(self.hit.geometric_normal) <= 0.0 {
+            // Below the geometric surface (shading normals): no light, as in the path tracer.
+            return StratumResult { radiance: Vec3::ZERO, inv_distance: 0.0, direction: w, rays: 0 };
+        }
+        let ray = Ray::new(self.hit.spawn(w), w);
+        let (l, dist) = incident_radiance(tracer, &ray, self.bounces.saturating_sub(1), true, &mut stream);
+        let inv_distance = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
+        StratumResult { radiance: l, inv_distance, direction: w, rays: tracer.rays - before }
+    }
+}
+
+impl CrewJob for GatherJob<'_> {
+    type Item = StratumResult;
+    fn count(&self) -> usize {
+        self.plan.count()
+    }
+    fn trace_range(&self, range: Range<usize>, out: &mut Vec<StratumResult>) {
+        let mut tracer = self.world.tracer();
+        out.extend(range.map(|i| self.trace(&mut tracer, i)));
+    }
+}
+
+/// Which threads trace one record's gather (the result is the same for every choice).
+#[derive(Clone, Copy)]
+pub enum GatherThreads<'c, 'w> {
+    /// The spinning helper crew of a sequential pass.
+    Crew(&'c Crew<'c, GatherJob<'w>>),
+    /// The calling thread alone (many gathers run side by side).
+    Serial,
+    /// Strata split over the current rayon pool, a block per thread (few gathers at a time).
+    Rayon,
+}
+
+/// Traces every stratum of `job` on `threads` and returns them in stratum order.
+pub fn trace_gather<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> GatherSamples {
+    let count = job.count();
+    let results = match threads {
+        GatherThreads::Crew(crew) => crew.run(job),
+        GatherThreads::Serial => {
+            let mut out = Vec::with_capacity(count);
+            job.trace_range(0..count, &mut out);
+            out
+        }
+        GatherThreads::Rayon => {
+            let blocks = rayon::current_num_threads().clamp(1, count.max(1));
+            let per = count.div_ceil(blocks);
+            let parts: Vec<Vec<StratumResult>> = (0..blocks)
+                .into_par_iter()
+                .with_max_len(1)
+                .map(|b| {
+                    let mut part = Vec::with_capacity(per);
+                    job.trace_range(b * per..((b + 1) * per).min(count), &mut part);
+                    part
+                })
+                .collect();
+            parts.into_iter().flatten().collect()
+        }
+    };
+    job.plan.assemble(results)
+}
+
+/// World-space size of one pixel on the tangent plane at `hit` (Tabellion & Lamorlette 2004:
+/// neighbouring pixel rays intersected with the tangent plane, √|Δx × Δy|; §3.2.4 of
+/// `docs/irradiance-caching.md`), capped at 16× the frontal footprint for grazing views.
+pub fn pixel_footprint(camera: &Camera, raster: Vec2, hit: &SurfaceHit) -> Option<Footprint> {
+    let (p, n) = (hit.position, hit.geometric_normal);
+    let frontal = camera.pixel_footprint(hit.distance);
+    let offset = |d: Vec2| -> Option<Vec3> {
+        let r = camera.ray(raster + d);
+        let denom = r.direction.dot(n);
+        if denom.abs() < 1e-6 {
+            return None;
+        }
+        let t = (p - r.origin).dot(n) / denom;
+        (t > 0.0).then(|| r.origin + r.direction * t - p)
+    };
+    let s = match (offset(Vec2::X), offset(Vec2::Y)) {
+        (Some(dx), Some(dy)) => dx.cross(dy).length().sqrt(),
+        _ => f32::INFINITY,
+    };
+    let s = s.min(16.0 * frontal);
+    (s.is_finite() && s > 0.0).then_some(Footprint(s))
+}
+
+/// Counters of the lookups and gathers of a render (summed over threads).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Counters {
+    pub lookups: u64,
+    pub hits: u64,
+    pub gathers: u64,
+    pub gather_rays: u64,
+    pub gather_traced: u64,
+    pub gather_seconds: f64,
+    pub lookup_seconds: f64,
+}
+
+impl Counters {
+    pub fn add(&mut self, o: &Counters) {
+        self.lookups += o.lookups;
+        self.hits += o.hits;
+        self.gathers += o.gathers;
+        self.gather_rays += o.gather_rays;
+        self.gather_traced += o.gather_traced;
+        self.gather_seconds += o.gather_seconds;
+        self.lookup_seconds += o.lookup_seconds;
+    }
+}
+
+/// Makes a new record at the hit of camera sample `sample` of `pixel` (seen at `raster`):
+/// gathers with `threads`, then the cache's [`make_record`].
+#[allow(clippy::too_many_arguments)]
+pub fn create_record<'w>(
+    world: &'w World,
+    settings: &CacheSettings,
+    diagonal: f32,
+    raster: Vec2,
+    hit: &SurfaceHit,
+    pixel: u32,
+    sample: u32,
+    threads: GatherThreads<'_, 'w>,
+    counters: &mut Counters,
+) -> Record {
+    let t0 = Instant::now();
+    let key = gather_key(pixel as u64, sample as u64);
+    let plan = GatherPlan::new(hit.normal, settings.hemisphere, settings.gather_rays, key);
+    let job = GatherJob { world, plan, hit: *hit, bounces: settings.bounces };
+    let samples = trace_gather(&job, threads);
+    let footprint = pixel_footprint(&world.camera, raster, hit);
+    let record = make_record(&samples, hit.position, hit.normal, settings, footprint, diagonal);
+    counters.gathers += 1;
+    counters.gather_rays += samples.len() as u64;
+    counters.gather_traced += samples.rays_traced;
+    counters.gather_seconds += t0.elapsed().as_secs_f64();
+    record
+}

@@ -1,0 +1,475 @@
+//! The `irradiancecache` integrator: Ward's irradiance cache with Ward & Heckbert gradients
+//! for the first diffuse bounce (the data structure is [`crate::cache`]; sections (§) refer to
+//! `docs/irradiance-caching.md`).
+//!
+//! Light split (see [`crate::integrator::transport`]): at a camera hit x0 the radiance is
+//! emitted + direct_lighting(x0) + ρ/π·E(x0), with no environment sample at x0 — the
+//! environment arrives through gather rays that miss. A gather ray carries
+//! `incident_radiance(.., bounces − 1, environment_on_miss = true)`, so the cache converges to the
+//! path tracer with `max_bounces = bounces`.
+//!
+//! Each pass of the fill order ([`crate::cache::order`]) is processed in chunks of pixels:
+//! (1) the chunk's camera hits and direct light, in parallel (they do not depend on the cache);
+//! (2) its lookups by the pass's runner ([`passes`]). Pixels accumulate as they are shaded, so
+//! memory is O(pixels) whatever the samples per pixel. A reshade pass (the prepass's shading
+//! pass) looks its samples up again after its merge and re-shades those that changed. Every
+//! random number comes from a hash of logical indices, so images and records are the same for
+//! any thread count (except the shared-cache benchmark arms).
+//!
+//! With AOVs the film gets `direct`, `indirect` (ρ/π·E at the first hit: the path tracer's
+//! `indirect` AOV, since here the environment arrives through E), `irradiance`, `records` and
+//! `one_sidedness` (per pixel, the mean over its samples with ≥ 1 contributing record of
+//! [`crate::cache::Interpolation::one_sidedness`], §6.3 item 4; 0 where none).
+mod gather;
+mod passes;
+
+pub use gather::pixel_footprint;
+
+use super::transport::direct_lighting;
+use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
+use crate::cache::order::{OrderKind, Pass, PassKind};
+use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
+use crate::camera::Camera;
+use crate::declare_settings;
+use crate::embree::Coherence;
+use crate::exec::{camera_sample, progress_bar, thread_pool};
+use crate::film::{srgb_bytes, write_bytes, write_png_rgb, Aov, Film};
+use crate::fingerprint::Fnv64;
+use crate::scene::IntegratorDesc;
+use crate::settings::{Kind, Parameters, Spec};
+use crate::world::World;
+use gather::Counters;
+use glam::Vec3;
+use passes::{reshade, CameraHit, Chunk, Context, Shaded};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::f32::consts::FRAC_1_PI;
+use std::time::Instant;
+
+const fn path_setting(name: &'static str, help: &'static str) -> Spec {
+    Spec { name, scene_keys: &[], kind: Kind::Path, default: "", value_name: "FILE", help, binds_cache: false }
+}
+
+declare_settings! {
+    /// The cache integrator's files.
+    pub struct CacheFiles {
+        /// Records to start from (a file written with `cache_out` for this scene and settings).
+        cache_in: Option<std::path::PathBuf> = path_setting("cache-in", "Start from the records in this cache file"),
+        /// Where to write every record at the end.
+        cache_out: Option<std::path::PathBuf> = path_setting("cache-out", "Write every record to this cache file"),
+        /// A PNG of the image with each record drawn as a red dot.
+        show_records: Option<std::path::PathBuf> =
+            path_setting("show-records", "Write a PNG of the image with each record drawn as a red dot"),
+    }
+}
+
+/// Ward's irradiance cache as an integrator.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IrradianceCacheIntegrator {
+    pub settings: CacheSettings,
+    pub files: CacheFiles,
+}
+
+impl IrradianceCacheIntegrator {
+    /// Reads the cache settings and files from `params`; notes about the settings (gradients
+    /// turned off) go to `notes`.
+    pub fn create(params: &Parameters, notes: &mut Vec<String>) -> Result<IrradianceCacheIntegrator, IntegratorError> {
+        let (settings, note) = CacheSettings::read(params)?;
+        notes.extend(note);
+        Ok(IrradianceCacheIntegrator { settings, files: CacheFiles::from_parameters(params)? })
+    }
+
+    /// The cache as the scene's integrator directive (when it names `irradiancecache`) and the
+    /// command line's `flags` set it, with the warnings [`crate::integrator::create`] gives.
+    pub fn from_scene(
+        scene: &IntegratorDesc,
+        flags: &[(String, String)],
+    ) -> Result<(IrradianceCacheIntegrator, Vec<String>), IntegratorError> {
+        let what = "integrator \"irradiancecache\"";
+        let params = super::parameters(IntegratorKind::IrradianceCache, scene, flags, what);
+        let mut notes = Vec::new();
+        let integrator = IrradianceCacheIntegrator::create(&params, &mut notes)?;
+        let mut warnings = params.unused();
+        warnings.extend(notes);
+        Ok((integrator, warnings))
+    }
+
+    /// The cache without files, with these settings.
+    pub fn new(settings: CacheSettings) -> IrradianceCacheIntegrator {
+        IrradianceCacheIntegrator { settings, files: CacheFiles::default() }
+    }
+}
+
+impl Integrator for IrradianceCacheIntegrator {
+    fn name(&self) -> &'static str {
+        "irradiancecache"
+    }
+    fn bounces(&self) -> u32 {
+        self.settings.bounces
+    }
+
+    fn render(&self, world: &World, opts: &RenderOptions) -> Result<RenderOutput, IntegratorError> {
+        self.settings.validate()?;
+        if opts.spp == 0 {
+            return Err(IntegratorError::NoSamples);
+        }
+        let pool = thread_pool(opts.threads)?;
+        let threads = pool.current_num_threads();
+        pool.install(|| self.render_in_pool(world, opts, threads))
+    }
+}
+
+/// Per pass: pixels visited, whether it shades, gathers made and records added.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PassStats {
+    pub pixels: usize,
+    pub shade: bool,
+    pub gathers: u64,
+    pub records: usize,
+}
+
+/// What a cache render did (the `--stats` keys of the README).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct CacheStats {
+    pub order: &'static str,
+    /// The prepass's pixel order (order prepass only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prepass_order: Option<String>,
+    pub interpolate: bool,
+    pub passes: usize,
+    pub records_per_pass: Vec<PassStats>,
+    pub prepass_visits: u64,
+    pub shading_visits: u64,
+    /// Samples of a reshade pass that missed the frozen cache.
+    pub shading_misses: u64,
+    pub reshaded_pixels: u64,
+    /// Mean one-sidedness over pixels with contributing records (§6.3 item 4).
+    pub mean_one_sidedness: f64,
+    pub records: usize,
+    pub records_created: usize,
+    pub records_loaded: usize,
+    /// M×N of the gather (0×N unstratified).
+    pub strata: String,
+    pub gather_rays: u64,
+    pub gather_rays_traced: u64,
+    pub gather_seconds: f64,
+    pub gather_mrays_per_second: f64,
+    pub lookups: u64,
+    pub lookup_hit_rate: f64,
+    pub lookup_seconds: f64,
+    pub camera_seconds: f64,
+    pub mean_record_radius: f64,
+}
+
+/// Camera samples traced per chunk of a pass: memory stays O(pixels), not O(samples).
+const CHUNK_SAMPLES: usize = 1 << 20;
+
+/// Per-pixel sums of the shaded samples (already divided by spp).
+#[derive(Clone, Copy, Debug, Default)]
+struct PixelSum {
+    color: Vec3,
+    direct: Vec3,
+    /// ρ/π·E at the first hit: the counterpart of the path tracer's `indirect` AOV.
+    indirect: Vec3,
+    irradiance: Vec3,
+    records: f32,
+    /// Sum and count of the samples' one-sidedness (samples with ≥ 1 contributing record).
+    one_sided: f32,
+    one_sided_samples: u32,
+}
+
+impl PixelSum {
+    /// Adds a sample's direct part (`w` = 1/spp).
+    fn add_base(&mut self, s: &CameraHit, w: f32) {
+        self.color += s.base * w;
+        self.direct += s.base * w;
+    }
+
+    /// Adds (`w` = 1/spp) or removes (`w` = −1/spp) a sample's interpolated part.
+    fn add(&mut self, reflectance: Vec3, sh: &Shaded, w: f32) {
+        let reflected = reflectance * FRAC_1_PI * sh.irradiance * w;
+        self.color += reflected;
+        self.indirect += reflected;
+        self.irradiance += sh.irradiance * w;
+        self.records += sh.records as f32 * w;
+        if let Some(o) = sh.one_sided {
+            self.one_sided += o * w.signum();
+            self.one_sided_samples = self.one_sided_samples.wrapping_add_signed(w.signum() as i32);
+        }
+    }
+}
+
+/// Traces the camera samples of `pixels` in parallel, in order; direct light only if `shade`.
+fn trace_camera(world: &World, pixels: &[u32], spp: u32, shade: bool) -> (Vec<CameraHit>, u64) {
+    let w = world.camera.width();
+    let parts: Vec<(Vec<CameraHit>, u64)> = pixels
+        .par_chunks(64)
+        .map(|chunk| {
+            let mut tracer = world.tracer();
+            let mut out = Vec::with_capacity(chunk.len() * spp as usize);
+            for &pixel in chunk {
+                for s in 0..spp {
+                    let (raster, mut stream) = camera_sample(world, pixel % w, pixel / w, s, spp);
+                    let hit = tracer.intersect(&world.camera.ray(raster), Coherence::Coherent);
+                    let base = match &hit {
+                        None => world.environment,
+                        Some(hit) if shade => hit.emitted + direct_lighting(&mut tracer, hit, &mut stream),
+                        Some(_) => Vec3::ZERO,
+                    };
+                    out.push(CameraHit { raster, hit, base });
+                }
+            }
+            (out, tracer.rays)
+        })
+        .collect();
+    let rays = parts.iter().map(|p| p.1).sum();
+    (parts.into_iter().flat_map(|p| p.0).collect(), rays)
+}
+
+/// Checks that every pixel is inside the image and shaded by exactly one pass.
+fn check_passes(passes: &[Pass], w: u32, h: u32, order: &'static str) -> Result<(), IntegratorError> {
+    let mut shaded = vec![0u8; (w * h) as usize];
+    for pass in passes {
+        for &p in &pass.pixels {
+            let Some(count) = shaded.get_mut(p as usize) else {
+                return Err(IntegratorError::FillOrder {
+                    order,
+                    message: format!("lists pixel {p} outside the image"),
+                });
+            };
+            if pass.shade {
+                *count = count.saturating_add(1);
+            }
+        }
+    }
+    match shaded.iter().position(|&c| c != 1) {
+        Some(p) => Err(IntegratorError::FillOrder {
+            order,
+            message: format!("shades pixel {p} {} times (must be once)", shaded[p]),
+        }),
+        None => Ok(()),
+    }
+}
+
+/// The scene fingerprint cache files are bound to: the description's fingerprint, the world's
+/// bounds, geometry count, lights and environment.
+pub fn scene_fingerprint(world: &World) -> u64 {
+    let mut h = Fnv64::default();
+    h.vec3(world.bounds.0).vec3(world.bounds.1).u64(world.geometry_count() as u64);
+    h.str(&format!("{:?}", world.lights.lights)).vec3(world.environment);
+    h.u64(world.scene_fingerprint);
+    h.finish()
+}
+
+/// The settings fingerprint cache files are bound to: every setting that changes records, the
+/// image size and the camera (the screen-space clamps depend on them).
+pub fn settings_fingerprint(settings: &CacheSettings, world: &World) -> u64 {
+    let mut h = Fnv64::default();
+    h.str(&settings.binding_text());
+    h.u64(world.camera.width() as u64).u64(world.camera.height() as u64);
+    h.str(&format!("{:?}", world.camera));
+    h.finish()
+}
+
+impl IrradianceCacheIntegrator {
+    /// The records to start from: `cache_in`'s, else none.
+    fn initial_cache(&self, world: &World) -> Result<Cache, IntegratorError> {
+        let s = &self.settings;
+        let Some(path) = &self.files.cache_in else {
+            return Ok(Cache::new(world.bounds, s.max_error, s.neighbour_clamp));
+        };
+        let name = path.display().to_string();
+        let data = std::fs::read(path).map_err(|source| IntegratorError::CacheRead { path: name.clone(), source })?;
+        let records = file::decode(&data, &name, scene_fingerprint(world), settings_fingerprint(s, world))?;
+        Ok(Cache::from_records(world.bounds, s.max_error, s.neighbour_clamp, records))
+    }
+
+    fn render_in_pool(
+        &self,
+        world: &World,
+        opts: &RenderOptions,
+        threads: usize,
+    ) -> Result<RenderOutput, IntegratorError> {
+        let settings = &self.settings;
+        let start = Instant::now();
+        let (w, h, spp) = (world.camera.width(), world.camera.height(), opts.spp);
+        let diagonal = (world.bounds.1 - world.bounds.0).length();
+        let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
+        let order = settings.fill_order();
+        let passes = order.passes(w, h);
+        check_passes(&passes, w, h, order.name())?;
+
+        let mut cache = self.initial_cache(world)?;
+        let loaded = cache.len();
+        let ctx = Context { world, settings, diagonal };
+        let base_params = LookupParams::new(settings);
+        let mut sums = vec![PixelSum::default(); (w * h) as usize];
+        let mut counters = Counters::default();
+        let mut stats = CacheStats { order: order.name(), ..Default::default() };
+        let mut rays = 0u64;
+        let inv_spp = 1.0 / spp as f32;
+        let chunk_pixels = (CHUNK_SAMPLES / spp as usize).max(1);
+        let rows = passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64;
+        let bar = progress_bar(rows, opts.progress, "irradiance cache");
+        for pass in &passes {
+            let params = base_params.scaled(pass.error_scale);
+            let (len_before, gathers_before) = (cache.len(), counters.gathers);
+            let mut pass_misses = 0u64;
+            // Reshade passes: every sample needing irradiance, to look up again after the merge.
+            let mut revisit: Vec<(u32, CameraHit, Shaded)> = Vec::new();
+            for pixels in pass.pixels.chunks(chunk_pixels) {
+                // Camera hits and direct light of the chunk, in parallel (independent of the cache).
+                let t_camera = Instant::now();
+                let (samples, camera_rays) = trace_camera(world, pixels, spp, pass.shade);
+                rays += camera_rays;
+                stats.camera_seconds += t_camera.elapsed().as_secs_f64();
+                let chunk = Chunk { pixels, samples: &samples, spp };
+                let (shaded, created) = ctx.run_chunk(pass.kind, &mut cache, &params, &chunk, threads, &mut counters);
+                if matches!(pass.kind, PassKind::Snapshot | PassKind::Reshade) {
+                    pass_misses += created;
+                }
+                for (i, sh) in shaded.into_iter().enumerate() {
+                    let (pixel, sample) = (pixels[i / spp as usize], &samples[i]);
+                    if pass.shade {
+                        let sum = &mut sums[pixel as usize];
+                        sum.add_base(sample, inv_spp);
+                        sum.add(sample.hit.map_or(Vec3::ZERO, |h| h.reflectance), &sh, inv_spp);
+                    }
+                    if pass.kind == PassKind::Reshade && sample.hit.is_some_and(|h| h.reflectance != Vec3::ZERO) {
+                        revisit.push((pixel, *sample, sh));
+                    }
+                }
+                bar.inc(pixels.len() as u64 / w.max(1) as u64);
+            }
+            if pass.kind == PassKind::Reshade {
+                stats.shading_misses += pass_misses;
+                if pass_misses > 0 {
+                    stats.reshaded_pixels +=
+                        self.reshade(&ctx, &cache, &base_params, &revisit, &mut sums, &mut counters, inv_spp);
+                }
+            }
+            if pass.shade {
+                stats.shading_visits += pass.pixels.len() as u64;
+            } else {
+                stats.prepass_visits += pass.pixels.len() as u64;
+            }
+            stats.records_per_pass.push(PassStats {
+                pixels: pass.pixels.len(),
+                shade: pass.shade,
+                gathers: counters.gathers - gathers_before,
+                records: cache.len() - len_before,
+            });
+        }
+        bar.finish_and_clear();
+        rays += counters.gather_traced;
+
+        let (film, mean_one_sidedness) = film_of(&sums, w, h, opts.aov);
+        let seconds = start.elapsed().as_secs_f64();
+        self.write_files(world, &film, cache.records())?;
+
+        stats.prepass_order = (settings.order == OrderKind::Prepass).then(|| format!("{:?}", settings.prepass_order));
+        stats.interpolate = settings.interpolate;
+        stats.passes = passes.len();
+        stats.mean_one_sidedness = mean_one_sidedness;
+        stats.records = cache.len();
+        stats.records_created = cache.len() - loaded;
+        stats.records_loaded = loaded;
+        let (m, n) = match settings.hemisphere {
+            Hemisphere::Stratified => crate::cache::gather::strata(settings.gather_rays),
+            Hemisphere::Cosine => (0, settings.gather_rays as usize),
+        };
+        stats.strata = format!("{m}x{n}");
+        stats.gather_rays = counters.gather_rays;
+        stats.gather_rays_traced = counters.gather_traced;
+        stats.gather_seconds = counters.gather_seconds;
+        stats.gather_mrays_per_second = if counters.gather_seconds > 0.0 {
+            counters.gather_rays as f64 / counters.gather_seconds / 1e6
+        } else {
+            0.0
+        };
+        stats.lookups = counters.lookups;
+        stats.lookup_hit_rate = if counters.lookups > 0 { counters.hits as f64 / counters.lookups as f64 } else { 0.0 };
+        stats.lookup_seconds = counters.lookup_seconds;
+        stats.mean_record_radius = if cache.is_empty() {
+            0.0
+        } else {
+            cache.records().iter().map(|r| r.radius as f64).sum::<f64>() / cache.len() as f64
+        };
+        Ok(RenderOutput { film, rays, seconds, threads, cache: Some(stats) })
+    }
+
+    /// Re-shades the samples of a reshade pass whose value changed after its merge, in sample
+    /// order (so the sums are the same for any thread count); returns the pixels re-shaded.
+    #[allow(clippy::too_many_arguments)]
+    fn reshade(
+        &self,
+        ctx: &Context,
+        cache: &Cache,
+        params: &LookupParams,
+        revisit: &[(u32, CameraHit, Shaded)],
+        sums: &mut [PixelSum],
+        counters: &mut Counters,
+        inv_spp: f32,
+    ) -> u64 {
+        let (mut last, mut count) = (None, 0);
+        for (k, new) in reshade(ctx, cache, params, revisit, counters) {
+            let (pixel, sample, old) = &revisit[k];
+            let reflectance = sample.hit.map_or(Vec3::ZERO, |h| h.reflectance);
+            let sum = &mut sums[*pixel as usize];
+            sum.add(reflectance, old, -inv_spp);
+            sum.add(reflectance, &new, inv_spp);
+            if last != Some(*pixel) {
+                count += 1;
+                last = Some(*pixel);
+            }
+        }
+        count
+    }
+
+    /// Writes `cache_out` and `show_records` when asked.
+    fn write_files(&self, world: &World, film: &Film, records: &[Record]) -> Result<(), IntegratorError> {
+        if let Some(path) = &self.files.cache_out {
+            let (scene, settings) = (scene_fingerprint(world), settings_fingerprint(&self.settings, world));
+            write_bytes(path, &file::encode(records, scene, settings))?;
+        }
+        if let Some(path) = &self.files.show_records {
+            write_png_rgb(path, film.width, film.height, &show_records(film, &world.camera, records))?;
+        }
+        Ok(())
+    }
+}
+
+/// The film of the pixel sums (with the AOV layers when asked) and the mean one-sidedness.
+fn film_of(sums: &[PixelSum], w: u32, h: u32, aov: bool) -> (Film, f64) {
+    let one_sided: Vec<f32> = sums
+        .iter()
+        .map(|s| if s.one_sided_samples > 0 { s.one_sided / s.one_sided_samples as f32 } else { 0.0 })
+        .collect();
+    let covered = sums.iter().filter(|s| s.one_sided_samples > 0).count();
+    let mean_one_sidedness =
+        if covered > 0 { one_sided.iter().map(|&v| v as f64).sum::<f64>() / covered as f64 } else { 0.0 };
+    let mut film = Film::from_pixels(w, h, sums.iter().map(|s| s.color).collect());
+    if aov {
+        film.layers.push(("direct".into(), Aov::Rgb(sums.iter().map(|s| s.direct).collect())));
+        film.layers.push(("indirect".into(), Aov::Rgb(sums.iter().map(|s| s.indirect).collect())));
+        film.layers.push(("irradiance".into(), Aov::Rgb(sums.iter().map(|s| s.irradiance).collect())));
+        film.layers.push(("records".into(), Aov::Scalar(sums.iter().map(|s| s.records).collect())));
+        film.layers.push(("one_sidedness".into(), Aov::Scalar(one_sided)));
+    }
+    (film, mean_one_sidedness)
+}
+
+/// The image as 8-bit sRGB (clamped, as `Film::write_png`) with each record's projected
+/// position drawn as a red pixel.
+pub fn show_records(film: &Film, camera: &Camera, records: &[Record]) -> Vec<u8> {
+    let mut bytes = srgb_bytes(&film.pixels);
+    for r in records {
+        let Some(q) = camera.project(r.position) else { continue };
+        if q.x < 0.0 || q.y < 0.0 || q.x >= film.width as f32 || q.y >= film.height as f32 {
+            continue;
+        }
+        let i = 3 * (q.y as usize * film.width as usize + q.x as usize);
+        bytes[i..i + 3].copy_from_slice(&[255, 0, 0]);
+    }
+    bytes
+}

@@ -1,0 +1,376 @@
+//! The pass runners: how one chunk of a pass's camera samples is looked up and how its misses
+//! become records ([`PassKind`]). Every runner shares [`Context::look_up`]; the sequential and
+//! shared runners gather on a miss at once (the sequential one through
+//! [`Context::lookup_or_gather`]), the snapshot runner
+//! defers neighbouring misses in deterministic rounds. Sections (§) refer to
+//! `docs/irradiance-caching.md`.
+use super::gather::{create_record, Counters, GatherThreads};
+use crate::cache::order::PassKind;
+use crate::cache::{Cache, CacheSettings, Interpolation, LookupParams, LookupScratch, Record};
+use crate::exec::crew::with_crew;
+use crate::world::{SurfaceHit, World};
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::RwLock;
+use std::time::Instant;
+
+/// A camera sample: where it hits and its direct light.
+#[derive(Clone, Copy, Debug)]
+pub struct CameraHit {
+    pub raster: Vec2,
+    pub hit: Option<SurfaceHit>,
+    /// emitted + direct light at the hit, or the environment for a miss.
+    pub base: Vec3,
+}
+
+impl CameraHit {
+    /// The hit, when the sample needs irradiance (it hit a surface that reflects).
+    fn needs_irradiance(&self) -> Option<SurfaceHit> {
+        self.hit.filter(|h| h.reflectance != Vec3::ZERO)
+    }
+}
+
+/// The per-sample outcome of the cache passes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Shaded {
+    pub irradiance: Vec3,
+    pub records: u32,
+    /// One-sidedness of the contributing records (`None`: no record of the cache contributed:
+    /// no irradiance needed, or a miss using its own new record).
+    pub one_sided: Option<f32>,
+}
+
+impl Shaded {
+    fn from_lookup(r: Interpolation) -> Shaded {
+        Shaded { irradiance: r.irradiance, records: r.records, one_sided: Some(r.one_sidedness) }
+    }
+    fn own(record: &Record) -> Shaded {
+        Shaded { irradiance: record.irradiance, records: 1, one_sided: None }
+    }
+}
+
+/// What a lookup found.
+enum Lookup {
+    /// The sample needs no irradiance (it missed the scene or hit a black surface).
+    None,
+    Found(Shaded),
+    Miss(SurfaceHit),
+}
+
+/// Everything the runners share.
+pub struct Context<'a> {
+    pub world: &'a World,
+    pub settings: &'a CacheSettings,
+    /// Scene diagonal: the largest record radius.
+    pub diagonal: f32,
+}
+
+/// One chunk of a pass: its pixels and their camera samples (`spp` per pixel, in order).
+pub struct Chunk<'a> {
+    pub pixels: &'a [u32],
+    pub samples: &'a [CameraHit],
+    pub spp: u32,
+}
+
+impl Chunk<'_> {
+    /// (pixel, sample index within the pixel) of sample `i`.
+    fn pixel_sample(&self, i: usize) -> (u32, u32) {
+        (self.pixels[i / self.spp as usize], (i % self.spp as usize) as u32)
+    }
+}
+
+impl<'a> Context<'a> {
+    /// Interpolates the cache at sample `s`.
+    fn look_up(
+        &self,
+        cache: &Cache,
+        params: &LookupParams,
+        s: &CameraHit,
+        scratch: &mut LookupScratch,
+        counters: &mut Counters,
+    ) -> Lookup {
+        let Some(hit) = s.needs_irradiance() else { return Lookup::None };
+        let t0 = Instant::now();
+        let found = cache.interpolate(hit.position, hit.normal, params, scratch);
+        counters.lookups += 1;
+        counters.hits += found.is_some() as u64;
+        counters.lookup_seconds += t0.elapsed().as_secs_f64();
+        match found {
+            Some(r) => Lookup::Found(Shaded::from_lookup(r)),
+            None => Lookup::Miss(hit),
+        }
+    }
+
+    /// Looks sample `i` of `chunk` up and, on a miss, gathers its record with `threads`;
+    /// returns the value and the new record for the caller to insert.
+    #[allow(clippy::too_many_arguments)]
+    fn lookup_or_gather(
+        &self,
+        cache: &Cache,
+        params: &LookupParams,
+        chunk: &Chunk,
+        i: usize,
+        threads: GatherThreads<'_, 'a>,
+        scratch: &mut LookupScratch,
+        counters: &mut Counters,
+    ) -> (Shaded, Option<Record>) {
+        let s = &chunk.samples[i];
+        match self.look_up(cache, params, s, scratch, counters) {
+            Lookup::None => (Shaded::default(), None),
+            Lookup::Found(shaded) => (shaded, None),
+            Lookup::Miss(hit) => {
+                let record = self.create(chunk, i, &hit, threads, counters);
+                (Shaded::own(&record), Some(record))
+            }
+        }
+    }
+
+    fn create(
+        &self,
+        chunk: &Chunk,
+        i: usize,
+        hit: &SurfaceHit,
+        threads: GatherThreads<'_, 'a>,
+        c: &mut Counters,
+    ) -> Record {
+        let (pixel, sample) = chunk.pixel_sample(i);
+        create_record(self.world, self.settings, self.diagonal, chunk.samples[i].raster, hit, pixel, sample, threads, c)
+    }
+
+    /// Runs one chunk of a pass of `kind`; returns each sample's value and the records made.
+    pub fn run_chunk(
+        &self,
+        kind: PassKind,
+        cache: &mut Cache,
+        params: &LookupParams,
+        chunk: &Chunk,
+        threads: usize,
+        counters: &mut Counters,
+    ) -> (Vec<Shaded>, u64) {
+        match kind {
+            PassKind::Sequential => self.sequential(cache, params, chunk, threads, counters),
+            PassKind::Snapshot | PassKind::Reshade => self.snapshot_rounds(cache, params, chunk, counters),
+            PassKind::Shared => {
+                let empty = Cache::new(self.world.bounds, self.settings.max_error, self.settings.neighbour_clamp);
+                let shared = RwLock::new(std::mem::replace(cache, empty));
+                let out = self.shared(&shared, params, chunk, counters);
+                *cache = shared.into_inner().unwrap_or_else(|e| e.into_inner());
+                out
+            }
+        }
+    }
+
+    /// [`PassKind::Sequential`]: samples in order, each miss's record inserted at once; the
+    /// strata of each gather are split over a spinning helper crew.
+    fn sequential(
+        &self,
+        cache: &mut Cache,
+        params: &LookupParams,
+        chunk: &Chunk,
+        threads: usize,
+        counters: &mut Counters,
+    ) -> (Vec<Shaded>, u64) {
+        with_crew(threads, |crew| {
+            let mut scratch = LookupScratch::default();
+            let mut created = 0;
+            let shaded = (0..chunk.samples.len())
+                .map(|i| {
+                    let threads = GatherThreads::Crew(crew);
+                    let (shaded, record) =
+                        self.lookup_or_gather(cache, params, chunk, i, threads, &mut scratch, counters);
+                    if let Some(record) = record {
+                        cache.insert(record);
+                        created += 1;
+                    }
+                    shaded
+                })
+                .collect();
+            (shaded, created)
+        })
+    }
+
+    /// [`PassKind::Shared`] (benchmark arm only, §4.5, pbrt-v2's reader–writer lock): threads
+    /// claim pixels in list order and look up in / insert into one locked cache at once. Not
+    /// deterministic.
+    fn shared(
+        &self,
+        shared: &RwLock<Cache>,
+        params: &LookupParams,
+        chunk: &Chunk,
+        counters: &mut Counters,
+    ) -> (Vec<Shaded>, u64) {
+        /// Pixels a thread claims at a time.
+        const BLOCK: usize = 16;
+        let next = AtomicUsize::new(0);
+        let spp = chunk.spp as usize;
+        let parts: Vec<(Vec<(usize, Shaded)>, Counters, u64)> = rayon::broadcast(|_| {
+            let (mut out, mut c, mut created, mut scratch) =
+                (Vec::new(), Counters::default(), 0, LookupScratch::default());
+            loop {
+                let start = next.fetch_add(BLOCK, Ordering::Relaxed);
+                if start >= chunk.pixels.len() {
+                    break (out, c, created);
+                }
+                let end = (start + BLOCK).min(chunk.pixels.len());
+                for i in start * spp..end * spp {
+                    let found = {
+                        let snapshot = shared.read().unwrap_or_else(|e| e.into_inner());
+                        self.look_up(&snapshot, params, &chunk.samples[i], &mut scratch, &mut c)
+                    };
+                    let shaded = match found {
+                        Lookup::None => Shaded::default(),
+                        Lookup::Found(shaded) => shaded,
+                        Lookup::Miss(hit) => {
+                            let record = self.create(chunk, i, &hit, GatherThreads::Serial, &mut c);
+                            let shaded = Shaded::own(&record);
+                            shared.write().unwrap_or_else(|e| e.into_inner()).insert(record);
+                            created += 1;
+                            shaded
+                        }
+                    };
+                    out.push((i, shaded));
+                }
+            }
+        });
+        let mut all = Vec::new();
+        let mut created = 0;
+        for (out, c, n) in parts {
+            counters.add(&c);
+            all.extend(out);
+            created += n;
+        }
+        all.sort_unstable_by_key(|p| p.0);
+        (all.into_iter().map(|p| p.1).collect(), created)
+    }
+
+    /// [`PassKind::Snapshot`]: the chunk's lookups in deterministic rounds, so that
+    /// neighbouring misses of one pass do not each gather a record (§4.4, §4.6).
+    ///
+    /// Each round: all pending samples look up in parallel in the frozen cache; the misses, in
+    /// canonical (sample-index) order, are split greedily into *leaders* — at least the minimum
+    /// pixel spacing from every earlier leader of the round — and *followers*; leaders gather in
+    /// parallel and their records are merged in canonical order; followers try again in the
+    /// next round against the cache with the leaders' records. The outcome depends only on the
+    /// chunk, never on the thread count.
+    fn snapshot_rounds(
+        &self,
+        cache: &mut Cache,
+        params: &LookupParams,
+        chunk: &Chunk,
+        counters: &mut Counters,
+    ) -> (Vec<Shaded>, u64) {
+        /// Rounds after which every remaining miss gathers (bounds the work where records fail
+        /// to cover their neighbours, e.g. at silhouettes).
+        const MAX_DEFERRAL_ROUNDS: usize = 4;
+        let spacing = self.settings.min_pixel_spacing.max(1.0);
+        let samples = chunk.samples;
+        let mut shaded = vec![Shaded::default(); samples.len()];
+        let mut todo: Vec<usize> = (0..samples.len()).filter(|&i| samples[i].needs_irradiance().is_some()).collect();
+        let mut created = 0u64;
+        let mut round = 0;
+        while !todo.is_empty() {
+            let snapshot = &*cache;
+            let looked: Vec<(usize, Lookup, Counters)> = todo
+                .par_iter()
+                .map_init(LookupScratch::default, |scratch, &i| {
+                    let mut c = Counters::default();
+                    let found = self.look_up(snapshot, params, &samples[i], scratch, &mut c);
+                    (i, found, c)
+                })
+                .collect();
+            let mut misses = Vec::new();
+            for (i, found, c) in looked {
+                counters.add(&c);
+                match found {
+                    Lookup::Found(sh) => shaded[i] = sh,
+                    Lookup::Miss(hit) => misses.push((i, hit)),
+                    Lookup::None => {}
+                }
+            }
+            round += 1;
+            let (leaders, followers) = if round > MAX_DEFERRAL_ROUNDS {
+                (misses, Vec::new())
+            } else {
+                split_leaders(misses, samples, spacing)
+            };
+            // Many leaders: one gather per thread at a time; few: each gather's strata split over
+            // the pool, so a round with a handful of leaders still keeps every thread busy.
+            let gather = |&(i, hit): &(usize, SurfaceHit), threads: GatherThreads<'_, 'a>| {
+                let mut c = Counters::default();
+                (i, self.create(chunk, i, &hit, threads, &mut c), c)
+            };
+            let records: Vec<(usize, Record, Counters)> = if leaders.len() >= 4 * rayon::current_num_threads() {
+                leaders.par_iter().map(|l| gather(l, GatherThreads::Serial)).collect()
+            } else {
+                leaders.iter().map(|l| gather(l, GatherThreads::Rayon)).collect()
+            };
+            let mut pending = Vec::with_capacity(records.len());
+            for (i, record, c) in records {
+                counters.add(&c);
+                shaded[i] = Shaded::own(&record);
+                let (pixel, s) = chunk.pixel_sample(i);
+                pending.push((pixel as u64 * chunk.spp as u64 + s as u64, record));
+            }
+            created += pending.len() as u64;
+            cache.merge(pending);
+            todo = followers.into_iter().map(|(i, _)| i).collect();
+        }
+        (shaded, created)
+    }
+}
+
+/// Splits misses (in canonical order) into leaders, each at least `spacing` pixels from every
+/// earlier leader, and the followers that are not.
+type Miss = (usize, SurfaceHit);
+fn split_leaders(misses: Vec<Miss>, samples: &[CameraHit], spacing: f32) -> (Vec<Miss>, Vec<Miss>) {
+    use std::collections::HashMap;
+    let cell = |r: Vec2| ((r.x / spacing).floor() as i64, (r.y / spacing).floor() as i64);
+    let mut grid: HashMap<(i64, i64), Vec<Vec2>> = HashMap::new();
+    let (mut leaders, mut followers) = (Vec::new(), Vec::new());
+    for miss in misses {
+        let r = samples[miss.0].raster;
+        let (cx, cy) = cell(r);
+        let near = (cx - 1..=cx + 1).any(|x| {
+            (cy - 1..=cy + 1).any(|y| grid.get(&(x, y)).is_some_and(|v| v.iter().any(|l| l.distance(r) < spacing)))
+        });
+        if near {
+            followers.push(miss);
+        } else {
+            grid.entry((cx, cy)).or_default().push(r);
+            leaders.push(miss);
+        }
+    }
+    (leaders, followers)
+}
+
+/// After a [`PassKind::Reshade`] pass's merge: looks the samples that needed irradiance up
+/// again in the merged cache, in parallel; returns (sample, new value) for those whose value
+/// changed, in sample order.
+pub fn reshade(
+    ctx: &Context,
+    cache: &Cache,
+    params: &LookupParams,
+    revisit: &[(u32, CameraHit, Shaded)],
+    counters: &mut Counters,
+) -> Vec<(usize, Shaded)> {
+    let again: Vec<(Option<Shaded>, Counters)> = revisit
+        .par_iter()
+        .map_init(LookupScratch::default, |scratch, (_, s, _)| {
+            let mut c = Counters::default();
+            let found = match ctx.look_up(cache, params, s, scratch, &mut c) {
+                Lookup::Found(sh) => Some(sh),
+                _ => None,
+            };
+            (found, c)
+        })
+        .collect();
+    let mut changed = Vec::new();
+    for (k, ((_, _, old), (new, c))) in revisit.iter().zip(again).enumerate() {
+        counters.add(&c);
+        if let Some(new) = new.filter(|n| n != old) {
+            changed.push((k, new));
+        }
+    }
+    changed
+}

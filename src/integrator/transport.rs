@@ -1,0 +1,117 @@
+//! Light transport shared by every integrator.
+//!
+//! The split of light used everywhere: *direct* light is next-event estimation of the sampled
+//! lights (point, spot, distant, area); the constant *environment* reaches a surface through one
+//! cosine-weighted ray; emission seen by a bounce ray is never added (NEE counted it), so no light
+//! is counted twice. The path tracer and the irradiance cache's gather rays share
+//! [`incident_radiance`], so both compute the same transport (direct + N diffuse bounces).
+use crate::embree::{Coherence, Ray};
+use crate::light::Light;
+use crate::sampler::{cosine_hemisphere, Frame, Stream};
+use crate::world::{SurfaceHit, Tracer};
+use glam::{Vec2, Vec3};
+use std::f32::consts::FRAC_1_PI;
+
+/// Scenes with at most this many lights sample every light at every vertex; larger ones pick
+/// one light in proportion to its power (few lights of very different power, as in Veach's MIS
+/// scene, would otherwise leave the weak ones to rare, heavily weighted samples).
+pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
+
+/// Radiance reflected towards the viewer by next-event estimation: ρ/π · L_i cos θ / pdf,
+/// one sample of every light, or of one light chosen by power (divided by its probability).
+pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let lights = &tracer.world.lights;
+    if lights.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO {
+        let mut sum = Vec3::ZERO;
+        for light in &lights.lights {
+            let u = stream.next2();
+            sum += light_sample_radiance(tracer, hit, light, 1.0, u);
+        }
+        return sum;
+    }
+    let (u_pick, u_point) = (stream.next(), stream.next2());
+    match lights.choose(u_pick) {
+        Some((light, probability)) => light_sample_radiance(tracer, hit, light, probability, u_point),
+        None => Vec3::ZERO,
+    }
+}
+
+/// One shadow-tested sample of `light` chosen with `probability`, as reflected radiance.
+fn light_sample_radiance(tracer: &mut Tracer, hit: &SurfaceHit, light: &Light, probability: f32, u: Vec2) -> Vec3 {
+    if hit.reflectance == Vec3::ZERO {
+        return Vec3::ZERO;
+    }
+    let Some(sample) = light.sample(hit.position, u) else { return Vec3::ZERO };
+    let cos = sample.direction.dot(hit.normal);
+    if cos <= 0.0 || sample.direction.dot(hit.geometric_normal) <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let origin = hit.spawn(sample.direction);
+    if tracer.occluded(origin, sample.direction, sample.distance) {
+        return Vec3::ZERO;
+    }
+    hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability)
+}
+
+/// Radiance reflected towards the viewer from the constant environment, by one cosine-weighted
+/// ray (its pdf cancels the cosine and 1/π): ρ · L_env if the ray escapes.
+pub fn environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let u = stream.next2();
+    let env = tracer.world.environment;
+    if env == Vec3::ZERO || hit.reflectance == Vec3::ZERO {
+        return Vec3::ZERO;
+    }
+    let w = Frame::new(hit.normal).to_world(cosine_hemisphere(u));
+    if w.dot(hit.geometric_normal) <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let mut ray = Ray::new(hit.spawn(w), w);
+    ray.tfar = f32::INFINITY;
+    if tracer.occluded(ray.origin, w, f32::INFINITY) {
+        Vec3::ZERO
+    } else {
+        hit.reflectance * env
+    }
+}
+
+/// Radiance leaving `hit` by direct and environment light plus `bounces` further diffuse bounces.
+pub fn reflected_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
+    direct_lighting(tracer, hit, stream)
+        + environment_lighting(tracer, hit, stream)
+        + bounce_radiance(tracer, hit, bounces, stream)
+}
+
+/// Radiance leaving `hit` by light that arrives over one cosine-weighted diffuse bounce (which
+/// itself carries `bounces - 1` more); zero when `bounces` is 0. Always draws two numbers.
+pub fn bounce_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
+    let u = stream.next2();
+    if bounces == 0 || hit.reflectance == Vec3::ZERO {
+        return Vec3::ZERO;
+    }
+    let w = Frame::new(hit.normal).to_world(cosine_hemisphere(u));
+    if w.dot(hit.geometric_normal) <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let ray = Ray::new(hit.spawn(w), w);
+    // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L.
+    hit.reflectance * incident_radiance(tracer, &ray, bounces - 1, false, stream).0
+}
+
+/// Radiance arriving along `ray` (towards its origin) and the hit distance (∞ on a miss).
+///
+/// A hit contributes what its surface reflects from direct light, environment light and
+/// `bounces` more diffuse bounces — not its emission, which next-event estimation already counts.
+/// A miss returns the environment only when `environment_on_miss` (the irradiance cache's gather
+/// rays: the cache's camera hits take no environment sample of their own).
+pub fn incident_radiance(
+    tracer: &mut Tracer,
+    ray: &Ray,
+    bounces: u32,
+    environment_on_miss: bool,
+    stream: &mut Stream,
+) -> (Vec3, f32) {
+    match tracer.intersect(ray, Coherence::Incoherent) {
+        None => (if environment_on_miss { tracer.world.environment } else { Vec3::ZERO }, f32::INFINITY),
+        Some(hit) => (reflected_radiance(tracer, &hit, bounces, stream), hit.distance),
+    }
+}
