@@ -25,6 +25,21 @@ mod passes;
 
 pub use gather::pixel_footprint;
 
+/// The gather of a record at `hit` — `rays` directions of `hemisphere` jittered by `key`,
+/// carrying `bounces` bounces — traced on the calling thread (for tests and studies; renders
+/// split it over threads with the same result).
+pub fn gather_at(
+    world: &World,
+    hit: &crate::world::SurfaceHit,
+    hemisphere: Hemisphere,
+    rays: u32,
+    bounces: u32,
+    key: u64,
+) -> crate::cache::gather::GatherSamples {
+    let plan = crate::cache::gather::GatherPlan::new(hit.normal, hemisphere, rays, key);
+    gather::trace_gather(&gather::GatherJob { world, plan, hit: *hit, bounces }, gather::GatherThreads::Serial)
+}
+
 use super::transport::direct_lighting;
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{OrderKind, Pass, PassKind};
