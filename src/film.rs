@@ -1,16 +1,12 @@
 //! The image being made: an RGB framebuffer plus optional named layers (AOVs), and the EXR/PNG
-//! writers. Files are written to a temporary name beside the target and renamed, so a failure
-//! never leaves a half-written output.
+//! writers. Files are written through [`crate::outfile`]: a temporary name beside the target,
+//! renamed into place (devices and FIFOs written directly), so a failure never leaves a
+//! half-written output.
 use glam::Vec3;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// Errors while writing images.
-#[derive(Debug, thiserror::Error)]
-pub enum OutputError {
-    #[error("cannot write {path}: {message}")]
-    Write { path: String, message: String },
-}
+pub use crate::outfile::OutputError;
 
 /// An extra image layer written beside RGB in the EXR (`name.R`, `name.G`, `name.B` or `name.Y`).
 #[derive(Clone, Debug, PartialEq)]
@@ -87,7 +83,17 @@ impl Film {
             AnyChannels::sort(SmallVec::from_vec(channels)),
         );
         let image = Image::from_layer(layer);
-        write_atomically(path, |tmp| image.write().to_file(tmp).map_err(|e| e.to_string()))
+        write_atomically(path, |file| {
+            // A regular (temporary) file is written in place; a device or FIFO cannot seek back
+            // to fill in the offset table, so the file is encoded in memory first.
+            if file.metadata().is_ok_and(|m| m.is_file()) {
+                image.write().to_buffered(file).map_err(|e| e.to_string())
+            } else {
+                let mut bytes = std::io::Cursor::new(Vec::new());
+                image.write().to_buffered(&mut bytes).map_err(|e| e.to_string())?;
+                file.write_all(bytes.get_ref()).map_err(|e| e.to_string())
+            }
+        })
     }
 
     /// Writes an 8-bit sRGB PNG preview (values clamped to [0, 1]).
@@ -106,46 +112,31 @@ pub fn srgb_encode(linear: f32) -> u8 {
 
 /// Writes 8-bit RGB bytes as a PNG file, atomically.
 pub fn write_png_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<(), OutputError> {
-    write_atomically(path, |tmp| {
-        let file = std::fs::File::create(tmp).map_err(|e| e.to_string())?;
+    write_atomically(path, |file| {
         let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Eight);
         encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
         let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
         writer.write_image_data(rgb).map_err(|e| e.to_string())?;
+        // `finish` flushes the buffer, so a full disk is reported here, not lost on drop.
         writer.finish().map_err(|e| e.to_string())
     })
 }
 
 /// Writes bytes to a file atomically.
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    write_atomically(path, |tmp| {
-        let mut f = std::fs::File::create(tmp).map_err(|e| e.to_string())?;
-        f.write_all(bytes).and_then(|_| f.sync_all()).map_err(|e| e.to_string())
-    })
+    crate::outfile::write_bytes(path, bytes)
 }
 
-/// Runs `write` on a temporary file beside `path`, then renames it into place. On failure the
-/// temporary file is removed and `path` is left as it was.
-pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), OutputError> {
-    let err = |message: String| OutputError::Write { path: path.display().to_string(), message };
-    let name = path.file_name().ok_or_else(|| err("not a file name".into()))?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    if !dir.is_dir() {
-        return Err(err(format!("folder {} does not exist", dir.display())));
-    }
-    let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
-    match write(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(|e| e.to_string())) {
-        Ok(()) => Ok(()),
-        Err(message) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(err(message))
-        }
-    }
+/// Runs `write` on an open output file and puts it in place: a temporary file beside `path`
+/// renamed over it, or for a device or FIFO the path itself (see [`crate::outfile::write_with`]).
+/// On failure `path` is left as it was.
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> Result<(), String>,
+) -> Result<(), OutputError> {
+    crate::outfile::write_with(path, write)
 }
 
 /// Reads the RGB channels of an EXR file (as written by [`Film::write_exr`] or any RGB EXR).

@@ -12,6 +12,7 @@ pub mod film;
 pub mod integrator;
 pub mod light;
 pub mod metrics;
+pub mod outfile;
 pub mod procedural;
 pub mod render;
 pub mod sampler;

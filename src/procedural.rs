@@ -55,8 +55,7 @@ pub fn terrain(triangles: usize) -> TriangleMesh {
 
 /// Writes a mesh as binary little-endian PLY (float x y z; uchar/uint vertex_indices).
 pub fn write_ply(mesh: &TriangleMesh, path: &Path) -> Result<(), OutputError> {
-    write_atomically(path, |tmp| {
-        let file = std::fs::File::create(tmp).map_err(|e| e.to_string())?;
+    write_atomically(path, |file| {
         let mut out = std::io::BufWriter::new(file);
         let header = format!(
             "ply\nformat binary_little_endian 1.0\ncomment irrgrad procedural mesh\nelement vertex {}\n\
