@@ -80,22 +80,10 @@ pub fn load_scene(path: &Path, quiet: bool) -> Result<SceneDescription, Error> {
     let desc = scene::load(path)?;
     if !quiet {
         for w in &desc.warnings {
-            eprintln!("warning: {w}");
+            crate::outfile::warn(&format!("warning: {w}")); // output-safety: no panic on stderr errors
         }
     }
     Ok(desc)
-}
-
-fn check_writable(path: &Path) -> Result<(), Error> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    if !dir.is_dir() {
-        return Err(Error::Usage(format!("cannot write {}: folder {} does not exist", path.display(), dir.display())));
-    }
-    let meta = std::fs::metadata(dir).map_err(|e| Error::Usage(format!("cannot write {}: {e}", path.display())))?;
-    if meta.permissions().readonly() {
-        return Err(Error::Usage(format!("cannot write {}: folder is read-only", path.display())));
-    }
-    Ok(())
 }
 
 /// Everything `render` produced, for callers that want more than the files.
@@ -115,7 +103,7 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, Error> {
     let integrator = req.integrator.unwrap_or(scene_kind);
     if req.integrator.is_none() && !req.quiet {
         if let Some(n) = note {
-            eprintln!("warning: {n}");
+            crate::outfile::warn(&format!("warning: {n}")); // output-safety
         }
     }
     let (width, height) = req.resolution.unwrap_or((desc.film.width, desc.film.height));
@@ -131,14 +119,27 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, Error> {
     cache.scene_fingerprint = Some(crate::cache::file::scene_fingerprint(&desc));
     if integrator == IntegratorKind::IrradianceCache && !req.quiet {
         for w in &cache.warnings {
-            eprintln!("warning: {w}");
+            crate::outfile::warn(&format!("warning: {w}")); // output-safety
         }
     }
     let threads = req.threads.unwrap_or(0);
     let exr = req.output.clone().unwrap_or_else(|| default_output(&req.scene, &desc));
-    check_writable(&exr)?;
-    for p in req.png.iter().chain(req.stats.iter()) {
-        check_writable(p)?;
+    // output-safety: every output checked before rendering (writable, not an input, no two alike).
+    let outputs: Vec<(&str, &Path)> = [
+        ("-o", Some(exr.as_path())),
+        ("--png", req.png.as_deref()),
+        ("--stats", req.stats.as_deref()),
+        ("--cache-out", req.cache.cache_out.as_deref()),
+        ("--show-records", req.cache.show_records.as_deref()),
+    ]
+    .into_iter()
+    .filter_map(|(flag, path)| Some((flag, path?)))
+    .collect();
+    let inputs: Vec<PathBuf> = std::iter::once(req.scene.clone()).chain(req.cache.cache_in.clone()).collect();
+    crate::outfile::check_outputs(&outputs, &inputs)?;
+    crate::outfile::check_extension("-o", &exr, "exr", "OpenEXR", "use --png for a PNG")?;
+    if let Some(png) = &req.png {
+        crate::outfile::check_extension("--png", png, "png", "PNG", "")?;
     }
 
     let t1 = Instant::now();
@@ -185,13 +186,13 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, Error> {
         crate::film::write_bytes(path, text.as_bytes())?;
     }
     if !req.quiet {
-        eprintln!(
+        crate::outfile::warn(&format!(
             "{}: {width}x{height}, {spp} spp, {:.2} s render, {:.1} Mrays/s -> {}",
             req.scene.display(),
             output.seconds,
             output.rays as f64 / output.seconds.max(1e-9) / 1e6,
             exr.display()
-        );
+        )); // output-safety
     }
     Ok(RenderReport { output, stats, exr })
 }

@@ -175,10 +175,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             app::render(&request)?;
         }
         Command::Generate { output, triangles } => {
+            // output-safety: bounded triangle count, a .ply name, a writable output.
+            irrgrad::procedural::check_triangle_count(triangles)?;
+            irrgrad::outfile::check_extension("generate", &output, "ply", "binary PLY", "")?;
+            irrgrad::outfile::check_outputs(&[("generate OUTPUT", &output)], &[])?;
             irrgrad::procedural::write_ply(&irrgrad::procedural::terrain(triangles), &output)?;
         }
-        Command::Info { scene } => print!("{}", app::info(&scene)?),
-        Command::Bench(b) => print!("{}", irrgrad::bench::run(b.quick, b.threads.unwrap_or(0))?),
+        // output-safety: stdout errors are returned, not panics.
+        Command::Info { scene } => irrgrad::outfile::print_stdout(&app::info(&scene)?)?,
+        Command::Bench(b) => irrgrad::outfile::print_stdout(&irrgrad::bench::run(b.quick, b.threads.unwrap_or(0))?)?,
         Command::Compare(c) => {
             use irrgrad::compare::{self, CompareRequest, ReferenceSource};
             let mut req = CompareRequest::new(c.scene, c.out);
@@ -203,8 +208,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 }
 
 fn main() {
+    // output-safety: SIGINT/SIGTERM remove temporary output files, exit 130/143.
+    if let Err(e) = irrgrad::outfile::install_signal_cleanup() {
+        irrgrad::outfile::warn(&format!("irrgrad: warning: no signal handling: {e}"));
+    }
     if let Err(e) = run(Cli::parse()) {
-        eprintln!("irrgrad: error: {e:#}");
+        // output-safety: a closed stdout pipe ends quietly; stderr write errors never panic.
+        if irrgrad::outfile::is_broken_pipe(e.as_ref()) {
+            std::process::exit(irrgrad::outfile::BROKEN_PIPE_EXIT);
+        }
+        irrgrad::outfile::warn(&format!("irrgrad: error: {e:#}"));
         std::process::exit(1);
     }
 }

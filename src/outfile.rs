@@ -36,14 +36,11 @@ pub enum OutputError {
     OutputIsInput { flag: String, path: String },
     #[error("{first} and {second} name the same file {path}")]
     SameFile { first: String, second: String, path: String },
-    #[error("{flag} writes {format}; name a .{ext} file{hint}")]
-    Extension { flag: String, format: String, ext: String, hint: String },
+    #[error("{flag} writes {format}; name {article} .{ext} file{hint}")]
+    Extension { flag: String, format: String, article: &'static str, ext: String, hint: String },
+    /// `error` is kept (not as a source, so the message says it once) for [`is_broken_pipe`].
     #[error("cannot write to standard output: {message}")]
-    Stdout {
-        message: String,
-        #[source]
-        source: io::Error,
-    },
+    Stdout { message: String, error: io::Error },
 }
 
 impl OutputError {
@@ -103,9 +100,6 @@ enum Plan {
 fn plan(path: &Path) -> Result<Plan, OutputError> {
     let err = |m: String| OutputError::write(path, m);
     let target = resolve(path).map_err(|e| err(io_message(&e)))?;
-    if target.file_name().is_none() {
-        return Err(err("not a file name".into()));
-    }
     let existing = match fs::metadata(&target) {
         Ok(m) => Some(m),
         Err(e) if e.kind() == io::ErrorKind::NotFound => None,
@@ -128,6 +122,9 @@ fn plan(path: &Path) -> Result<Plan, OutputError> {
         if m.permissions().mode() & 0o222 == 0 {
             return Err(err("the file is read-only".into()));
         }
+    }
+    if target.file_name().is_none() {
+        return Err(err("not a file name".into()));
     }
     let dir = parent_dir(&target);
     match fs::metadata(&dir) {
@@ -320,6 +317,7 @@ pub fn check_extension(flag: &str, path: &Path, ext: &str, format: &str, hint: &
     Err(OutputError::Extension {
         flag: flag.to_string(),
         format: format.to_string(),
+        article: if ext.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" },
         ext: ext.to_string(),
         hint: if hint.is_empty() { String::new() } else { format!(" ({hint})") },
     })
@@ -331,7 +329,7 @@ pub fn print_stdout(text: &str) -> Result<(), OutputError> {
     let mut out = io::stdout().lock();
     out.write_all(text.as_bytes())
         .and_then(|_| out.flush())
-        .map_err(|source| OutputError::Stdout { message: io_message(&source), source })
+        .map_err(|error| OutputError::Stdout { message: io_message(&error), error })
 }
 
 /// Whether `e` (or any error in its chain) is a closed standard output pipe: the reader stopped
@@ -339,7 +337,11 @@ pub fn print_stdout(text: &str) -> Result<(), OutputError> {
 pub fn is_broken_pipe(e: &(dyn std::error::Error + 'static)) -> bool {
     let mut next = Some(e);
     while let Some(e) = next {
-        if e.downcast_ref::<io::Error>().is_some_and(|io| io.kind() == io::ErrorKind::BrokenPipe) {
+        let io = match e.downcast_ref::<OutputError>() {
+            Some(OutputError::Stdout { error, .. }) => Some(error),
+            _ => e.downcast_ref::<io::Error>(),
+        };
+        if io.is_some_and(|io| io.kind() == io::ErrorKind::BrokenPipe) {
             return true;
         }
         next = e.source();

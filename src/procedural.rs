@@ -53,6 +53,42 @@ pub fn terrain(triangles: usize) -> TriangleMesh {
     TriangleMesh { positions, indices, normals: None, flip_orientation: false }
 }
 
+/// The most triangles `generate` makes: about 3.8 GB of PLY and 3.6 GB of memory, which fits
+/// the machines this runs on; more is almost surely a typo (`--triangles 1000000000000`).
+pub const MAX_TRIANGLES: usize = 200_000_000;
+
+/// Why a requested terrain size is refused.
+#[derive(Debug, thiserror::Error)]
+pub enum GenerateError {
+    #[error("--triangles must be at least 1")]
+    Zero,
+    #[error("--triangles {requested} is above the limit of {limit} (the PLY file would be about {size})")]
+    TooMany { requested: usize, limit: usize, size: String },
+}
+
+/// The size in bytes of the binary PLY that [`terrain`]`(triangles)` + [`write_ply`] make.
+pub fn ply_size(triangles: usize) -> f64 {
+    let cells = ((triangles.max(2) / 2) as f64).sqrt().ceil();
+    let vertices = (cells + 1.0) * (cells + 1.0);
+    200.0 + vertices * 12.0 + 2.0 * cells * cells * 13.0
+}
+
+/// Checks a `generate --triangles` count: at least 1, at most [`MAX_TRIANGLES`].
+pub fn check_triangle_count(triangles: usize) -> Result<(), GenerateError> {
+    if triangles == 0 {
+        return Err(GenerateError::Zero);
+    }
+    if triangles > MAX_TRIANGLES {
+        let bytes = ply_size(triangles);
+        let size = match bytes {
+            b if b >= 1e12 => format!("{:.1} TB", b / 1e12),
+            b => format!("{:.1} GB", b / 1e9),
+        };
+        return Err(GenerateError::TooMany { requested: triangles, limit: MAX_TRIANGLES, size });
+    }
+    Ok(())
+}
+
 /// Writes a mesh as binary little-endian PLY (float x y z; uchar/uint vertex_indices).
 pub fn write_ply(mesh: &TriangleMesh, path: &Path) -> Result<(), OutputError> {
     write_atomically(path, |file| {
