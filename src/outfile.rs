@@ -70,6 +70,12 @@ fn parent_dir(path: &Path) -> PathBuf {
     }
 }
 
+/// Whether `e` says the path is not there (also "not a directory": a file where a folder is
+/// expected, which the folder check then names).
+fn missing(e: &io::Error) -> bool {
+    matches!(e.kind(), io::ErrorKind::NotFound | io::ErrorKind::NotADirectory)
+}
+
 /// Where a write to `path` lands: symbolic links followed, dangling ones too (so writing through
 /// a dangling link creates its target, as a shell redirection would).
 fn resolve(path: &Path) -> io::Result<PathBuf> {
@@ -81,7 +87,7 @@ fn resolve(path: &Path) -> io::Result<PathBuf> {
                 p = if target.is_absolute() { target } else { parent_dir(&p).join(target) };
             }
             Ok(_) => return Ok(p),
-            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(p),
+            Err(e) if missing(&e) => return Ok(p),
             Err(e) => return Err(e),
         }
     }
@@ -102,7 +108,7 @@ fn plan(path: &Path) -> Result<Plan, OutputError> {
     let target = resolve(path).map_err(|e| err(io_message(&e)))?;
     let existing = match fs::metadata(&target) {
         Ok(m) => Some(m),
-        Err(e) if e.kind() == io::ErrorKind::NotFound => None,
+        Err(e) if missing(&e) => None,
         Err(e) => return Err(err(io_message(&e))),
     };
     if let Some(m) = &existing {
