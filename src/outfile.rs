@@ -251,7 +251,8 @@ pub fn install_signal_cleanup() -> io::Result<()> {
             for tmp in temps.iter() {
                 let _ = fs::remove_file(tmp);
             }
-            std::process::exit(128 + signal);
+            // A bare `_exit`: no C++ static destructors (Embree's) while render threads still run.
+            signal_hook::low_level::exit(128 + signal);
         }
     })?;
     Ok(())
