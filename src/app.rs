@@ -63,8 +63,7 @@ pub fn build_world(
 /// Prints a warning on stderr unless `quiet` (a failed write to stderr is not an error).
 pub fn warn(quiet: bool, message: &str) {
     if !quiet {
-        use std::io::Write;
-        let _ = writeln!(std::io::stderr(), "warning: {message}");
+        crate::outfile::warn(&format!("warning: {message}"));
     }
 }
 
@@ -98,19 +97,6 @@ pub fn make_integrator(
         warn(quiet, w);
     }
     Ok(created)
-}
-
-fn check_writable(path: &Path) -> Result<(), CommandError> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let cannot = |why: String| CommandError::Usage(format!("cannot write {}: {why}", path.display()));
-    if !dir.is_dir() {
-        return Err(cannot(format!("folder {} does not exist", dir.display())));
-    }
-    let meta = std::fs::metadata(dir).map_err(|e| cannot(e.to_string()))?;
-    if meta.permissions().readonly() {
-        return Err(cannot("folder is read-only".into()));
-    }
-    Ok(())
 }
 
 /// Seconds spent in each phase of `render`.
@@ -166,10 +152,7 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
         return Err(CommandError::Usage("samples per pixel must be at least 1".into()));
     }
     let exr = req.output.clone().unwrap_or_else(|| default_output(&req.scene, &desc));
-    check_writable(&exr)?;
-    for p in req.png.iter().chain(req.stats.iter()) {
-        check_writable(p)?;
-    }
+    check_outputs(req, &exr, &desc)?;
 
     let t1 = Instant::now();
     let (device, world) = build_world(&desc, &req.scene.display().to_string(), width, height)?;
@@ -205,15 +188,41 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
         crate::film::write_bytes(path, text.as_bytes())?;
     }
     if !req.quiet {
-        eprintln!(
+        crate::outfile::warn(&format!(
             "{}: {width}x{height}, {spp} spp, {:.2} s render, {:.1} Mrays/s -> {}",
             req.scene.display(),
             output.seconds,
             stats.rays_per_second / 1e6,
             exr.display()
-        );
+        ));
     }
     Ok(RenderReport { output, stats, exr })
+}
+
+/// Refuses, before anything is rendered, outputs that cannot be written, that are an input
+/// (the scene, a file it reads, `--cache-in`) or that name one file twice, and an `-o` or
+/// `--png` whose extension says another format.
+fn check_outputs(req: &RenderRequest, exr: &Path, desc: &SceneDescription) -> Result<(), CommandError> {
+    let setting = |name: &str| req.settings.iter().rev().find(|(k, _)| k == name).map(|(_, v)| PathBuf::from(v));
+    let (cache_out, show_records, cache_in) = (setting("cache-out"), setting("show-records"), setting("cache-in"));
+    let outputs: Vec<(&str, &Path)> = [
+        ("-o", Some(exr)),
+        ("--png", req.png.as_deref()),
+        ("--stats", req.stats.as_deref()),
+        ("--cache-out", cache_out.as_deref()),
+        ("--show-records", show_records.as_deref()),
+    ]
+    .into_iter()
+    .filter_map(|(flag, path)| Some((flag, path?)))
+    .collect();
+    let inputs: Vec<PathBuf> = std::iter::once(req.scene.clone()).chain(cache_in).collect();
+    let _ = desc; // MERGE: desc.inputs
+    crate::outfile::check_outputs(&outputs, &inputs)?;
+    crate::outfile::check_extension("-o", exr, "exr", "OpenEXR", "use --png for a PNG")?;
+    if let Some(png) = &req.png {
+        crate::outfile::check_extension("--png", png, "png", "PNG", "")?;
+    }
+    Ok(())
 }
 
 /// The EXR name when `-o` is not given: the scene's `Film "filename"` with an `.exr`

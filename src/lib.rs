@@ -20,6 +20,7 @@ pub mod fingerprint;
 pub mod integrator;
 pub mod light;
 pub mod metrics;
+pub mod outfile;
 pub mod procedural;
 pub mod sampler;
 pub mod scene;

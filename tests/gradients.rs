@@ -8,14 +8,16 @@
 //! "emitter" must reach the receiver through gather rays: a hole to the sky does exactly that.
 //! Central differences use brute-force gathers of 262k rays with the same strata jitter at the
 //! ± positions; the analytic irradiance (Lambert's polygon formula) cross-checks them.
+mod common;
+use common::parallelogram;
 use glam::Vec3;
-use irrgrad::cache::bench::quad;
-use irrgrad::cache::gather::{gather, GatherSamples, Parallelism};
+use irrgrad::cache::gather::GatherSamples;
 use irrgrad::cache::gradients::{
     irradiance, ring_mean_tangent, rotational_gradient, rotational_gradient_with, translational_gradient,
 };
 use irrgrad::cache::Hemisphere;
 use irrgrad::embree::Device;
+use irrgrad::integrator::irradiance_cache::gather_at;
 use irrgrad::scene::{Geometry, LightDesc, Material, SceneDescription, Shape};
 use irrgrad::world::{SurfaceHit, World};
 
@@ -25,7 +27,7 @@ const BRUTE_RAYS: u32 = 524_288;
 const KEY: u64 = 0x5eed;
 
 fn rect(x0: f32, x1: f32, y0: f32, y1: f32, z: f32) -> Shape {
-    let mesh = quad(Vec3::new(x0, y0, z), Vec3::new(x1 - x0, 0.0, 0.0), Vec3::new(0.0, y1 - y0, 0.0));
+    let mesh = parallelogram(Vec3::new(x0, y0, z), Vec3::new(x1 - x0, 0.0, 0.0), Vec3::new(0.0, y1 - y0, 0.0));
     Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }
 }
 
@@ -62,7 +64,7 @@ fn receiver(p: Vec3, n: Vec3) -> SurfaceHit {
 }
 
 fn brute(world: &World, p: Vec3, n: Vec3, rays: u32) -> GatherSamples {
-    gather(world, &receiver(p, n), Hemisphere::Stratified, rays, 1, KEY, Parallelism::Rayon)
+    gather_at(world, &receiver(p, n), Hemisphere::Stratified, rays, 1, KEY)
 }
 
 fn rotate(v: Vec3, axis: Vec3, angle: f32) -> Vec3 {

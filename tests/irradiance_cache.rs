@@ -1,19 +1,23 @@
 //! Integration tests of the irradiance cache on real Embree: constant environment, exact lookup
 //! at a record, interpolation terms, the write-up scene against the path tracer, cache files,
 //! determinism, and the settings merge.
+mod common;
+use common::{indirect_of, load_writeup, parallelogram};
 use glam::{Vec2, Vec3};
-use irrgrad::cache::args::{CacheArgs, Switch};
-use irrgrad::cache::bench::{indirect_of, quad, writeup_scene};
-use irrgrad::cache::gather::{gather, Parallelism};
 use irrgrad::cache::gradients::{irradiance, rotational_gradient, translational_gradient};
 use irrgrad::cache::record::{make_record, Footprint};
 use irrgrad::cache::{
     file, Cache, CacheError, CacheSettings, Gradients, Hemisphere, LookupParams, LookupScratch, Record,
 };
 use irrgrad::embree::Device;
-use irrgrad::film::Aov;
+use irrgrad::film::{Aov, Film};
+use irrgrad::integrator::direct::DirectIntegrator;
+use irrgrad::integrator::irradiance_cache::{
+    gather_at, scene_fingerprint, settings_fingerprint, CacheStats, IrradianceCacheIntegrator,
+};
+use irrgrad::integrator::path::PathIntegrator;
+use irrgrad::integrator::{Integrator, RenderOptions, RenderOutput};
 use irrgrad::metrics::compare as image_error;
-use irrgrad::render::{render, IntegratorKind, RenderOptions, RenderOutput};
 use irrgrad::scene::{
     CameraDesc, Geometry, IntegratorDesc, LightDesc, Material, Param, ParamList, ParamValue, SceneDescription, Shape,
 };
@@ -26,7 +30,7 @@ fn device() -> Device {
 
 /// A 20×20 receiver quad at y = 0 facing +y under a constant environment; camera looking down.
 fn environment_scene(radiance: Vec3) -> SceneDescription {
-    let mesh = quad(Vec3::new(-10.0, 0.0, -10.0), Vec3::new(0.0, 0.0, 20.0), Vec3::new(20.0, 0.0, 0.0));
+    let mesh = parallelogram(Vec3::new(-10.0, 0.0, -10.0), Vec3::new(0.0, 0.0, 20.0), Vec3::new(20.0, 0.0, 0.0));
     let eye = Vec3::new(0.0, 3.0, 0.0);
     let world_from_camera = irrgrad::transform::look_at(eye, Vec3::ZERO, Vec3::Z).inverse();
     SceneDescription {
@@ -39,7 +43,17 @@ fn environment_scene(radiance: Vec3) -> SceneDescription {
 }
 
 fn ic_options(threads: usize) -> RenderOptions {
-    RenderOptions { integrator: IntegratorKind::IrradianceCache, spp: 1, max_bounces: 1, threads, ..Default::default() }
+    RenderOptions { spp: 1, threads, ..Default::default() }
+}
+
+/// The cache with default settings and no files.
+fn ic() -> IrradianceCacheIntegrator {
+    IrradianceCacheIntegrator::new(CacheSettings::default())
+}
+
+/// The cache's figures of a cache render.
+fn stats(out: &RenderOutput) -> &CacheStats {
+    out.cache.as_ref().expect("a cache render has cache stats")
 }
 
 #[test]
@@ -54,7 +68,7 @@ fn constant_environment_gives_pi_l_and_no_gradients() {
         emitted: Vec3::ZERO,
         distance: 3.0,
     };
-    let s = gather(&world, &hit, Hemisphere::Stratified, 512, 1, 42, Parallelism::Serial);
+    let s = gather_at(&world, &hit, Hemisphere::Stratified, 512, 1, 42);
     let e = irradiance(&s);
     assert!((e - PI * l).abs().max_element() < 1e-5, "E = {e}, πL = {}", PI * l);
     let gt = translational_gradient(&s);
@@ -78,7 +92,7 @@ fn constant_environment_gives_pi_l_and_no_gradients() {
     assert!((r.radius - 15.0 * 0.01 / 0.1).abs() < 1e-4, "R = {}", r.radius);
 
     // The whole integrator: every pixel sees the receiver, so the image is ρ/π·πL = ρL.
-    let out = render(&world, &ic_options(2)).unwrap();
+    let out = ic().render(&world, &ic_options(2)).unwrap();
     for p in &out.film.pixels {
         assert!((*p - 0.5 * l).abs().max_element() < 1e-4, "pixel {p}");
     }
@@ -185,16 +199,9 @@ fn sphere_mask(world: &World) -> Vec<bool> {
 }
 
 fn indirect_path(world: &World, spp: u32) -> Vec<Vec3> {
-    let path = render(
-        world,
-        &RenderOptions { integrator: IntegratorKind::Path, spp, max_bounces: 1, threads: 0, ..Default::default() },
-    )
-    .unwrap();
-    let direct = render(
-        world,
-        &RenderOptions { integrator: IntegratorKind::Direct, spp, max_bounces: 0, threads: 0, ..Default::default() },
-    )
-    .unwrap();
+    let opts = RenderOptions { spp, threads: 0, ..Default::default() };
+    let path = PathIntegrator { max_bounces: 1 }.render(world, &opts).unwrap();
+    let direct = DirectIntegrator.render(world, &opts).unwrap();
     path.film.pixels.iter().zip(&direct.film.pixels).map(|(p, d)| *p - *d).collect()
 }
 
@@ -202,18 +209,16 @@ fn indirect_path(world: &World, spp: u32) -> Vec<Vec3> {
 /// ρ/π·E with E from `rays` stratified directions traced by the path tracer's transport
 /// (`incident_radiance`), jittered independently of the cache's gathers. No interpolation.
 fn indirect_reference(world: &World, spp: u32, rays: u32) -> Vec<Vec3> {
-    let opts =
-        RenderOptions { integrator: IntegratorKind::Path, spp, max_bounces: 1, threads: 0, ..Default::default() };
-    let out = irrgrad::render::render_pixels(world, &opts, |tracer, raster, _stream| {
+    let out = irrgrad::exec::render_pixels(world, spp, 0, 1, false, |tracer, raster, _stream, values| {
         let Some(hit) = tracer.intersect(&world.camera.ray(raster), irrgrad::embree::Coherence::Coherent) else {
-            return Vec3::ZERO;
+            return; // values[0] stays zero
         };
         let key = irrgrad::sampler::hash3(0xbeef, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
-        let s = gather(world, &hit, Hemisphere::Stratified, rays, 1, key, Parallelism::Serial);
-        hit.reflectance / PI * irradiance(&s)
+        let s = gather_at(world, &hit, Hemisphere::Stratified, rays, 1, key);
+        values[0] = hit.reflectance / PI * irradiance(&s);
     })
     .unwrap();
-    out.film.pixels
+    out.layers.into_iter().next().unwrap()
 }
 
 fn mean(v: &[Vec3]) -> f64 {
@@ -223,7 +228,7 @@ fn mean(v: &[Vec3]) -> f64 {
 #[test]
 fn writeup_scene_gradients_reduce_error_against_the_path_tracer() {
     let size = 96;
-    let world = World::build(&device(), &writeup_scene().unwrap(), size, size).unwrap();
+    let world = World::build(&device(), &load_writeup(), size, size).unwrap();
     // Same camera samples (1 spp): the reference is the path tracer's transport, converged by
     // 1024 stratified directions per sample; the cache's indirect light is image − direct layer.
     let reference = indirect_reference(&world, 1, 1024);
@@ -236,17 +241,15 @@ fn writeup_scene_gradients_reduce_error_against_the_path_tracer() {
     let rest: Vec<bool> = sphere.iter().map(|s| !s).collect();
     let mut rows = Vec::new();
     for g in [Gradients::None, Gradients::Rotation, Gradients::Translation, Gradients::Both] {
-        let mut opts = ic_options(0);
-        opts.cache.gradients = g;
-        opts.cache.aov = true;
-        let out = render(&world, &opts).unwrap();
-        let ind = indirect_of(&out).unwrap();
+        let cache = IrradianceCacheIntegrator::new(CacheSettings { gradients: g, ..Default::default() });
+        let out = cache.render(&world, &RenderOptions { aov: true, ..ic_options(0) }).unwrap();
+        let ind = indirect_of(&out);
         let all = image_error(&ind, &reference, None);
         let sph = image_error(&ind, &reference, Some(&sphere));
         let oth = image_error(&ind, &reference, Some(&rest));
         println!(
             "gradients {g:?}: records {} | indirect rmse all {:.5} sphere {:.5} elsewhere {:.5} | MARE all {:.4} sphere {:.4} elsewhere {:.4}",
-            out.extra["records"], all.rmse, sph.rmse, oth.rmse, all.mean_abs_rel, sph.mean_abs_rel, oth.mean_abs_rel
+            stats(&out).records, all.rmse, sph.rmse, oth.rmse, all.mean_abs_rel, sph.mean_abs_rel, oth.mean_abs_rel
         );
         rows.push((g, all, sph, oth));
     }
@@ -257,45 +260,34 @@ fn writeup_scene_gradients_reduce_error_against_the_path_tracer() {
 }
 
 fn small_world() -> World {
-    World::build(&device(), &writeup_scene().unwrap(), 40, 40).unwrap()
+    World::build(&device(), &load_writeup(), 40, 40).unwrap()
 }
 
-fn super_render_with(world: &World, f: impl FnOnce(&mut CacheSettings)) -> Result<RenderOutput, String> {
-    render_with(world, f)
-}
-
-fn render_with(world: &World, f: impl FnOnce(&mut CacheSettings)) -> Result<RenderOutput, String> {
-    let mut opts = ic_options(2);
-    f(&mut opts.cache);
-    render(world, &opts).map_err(|e| e.to_string())
+/// A 2-thread, 1 spp cache render with the settings and files `f` sets; errors as text.
+fn render_with(world: &World, f: impl FnOnce(&mut IrradianceCacheIntegrator)) -> Result<RenderOutput, String> {
+    let mut cache = ic();
+    f(&mut cache);
+    cache.render(world, &ic_options(2)).map_err(|e| e.to_string())
 }
 
 #[test]
 fn cache_files_round_trip_and_reject_bad_files() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cache.irc");
-    let desc = writeup_scene().unwrap();
+    let desc = load_writeup();
+    // The world binds files to the scene description (its fingerprint, from World::build).
     let world = World::build(&device(), &desc, 40, 40).unwrap();
-    // The caller binds files to the scene description (the CLI does the same).
-    let fingerprint = Some(file::scene_fingerprint(&desc));
-    let render_with = |world: &World, f: &dyn Fn(&mut CacheSettings)| {
-        render_with(world, |c| {
-            c.scene_fingerprint = fingerprint;
-            f(c)
-        })
-    };
-    let first = render_with(&world, &|c| c.cache_out = Some(path.clone())).unwrap();
+    let first = render_with(&world, |c| c.files.cache_out = Some(path.clone())).unwrap();
     let bytes = std::fs::read(&path).unwrap();
-    let base = CacheSettings { scene_fingerprint: fingerprint, ..Default::default() };
-    let scene = file::world_fingerprint(&world, &base);
-    let settings = file::settings_fingerprint(&base, &world);
+    let scene = scene_fingerprint(&world);
+    let settings = settings_fingerprint(&CacheSettings::default(), &world);
     let records = file::decode(&bytes, "cache", scene, settings).unwrap();
-    assert_eq!(records.len() as u64, first.extra["records"].as_u64().unwrap());
+    assert_eq!(records.len(), stats(&first).records);
     assert_eq!(file::encode(&records, scene, settings), bytes, "re-encoding is not bit-exact");
 
     // Reusing it: the records load and the image renders.
-    let again = render_with(&world, &|c| c.cache_in = Some(path.clone())).unwrap();
-    assert_eq!(again.extra["records_loaded"].as_u64().unwrap(), records.len() as u64);
+    let again = render_with(&world, |c| c.files.cache_in = Some(path.clone())).unwrap();
+    assert_eq!(stats(&again).records_loaded, records.len());
 
     // Corrupt (a flipped byte in a record), truncated, and foreign files are rejected.
     let mut corrupt = bytes.clone();
@@ -317,28 +309,24 @@ fn cache_files_round_trip_and_reject_bad_files() {
     assert!(matches!(file::decode(&bytes, "c", scene, settings ^ 1), Err(CacheError::SettingsMismatch { .. })));
 
     // Through the renderer: different parameters, a corrupt file, a truncated file.
-    let e = render_with(&world, &|c| {
-        c.cache_in = Some(path.clone());
-        c.gather_rays = 256;
+    let e = render_with(&world, |c| {
+        c.files.cache_in = Some(path.clone());
+        c.settings.gather_rays = 256;
     })
     .unwrap_err();
     assert!(e.contains("different settings"), "{e}");
     let bad = dir.path().join("bad.irc");
     std::fs::write(&bad, &corrupt).unwrap();
-    let e = render_with(&world, &|c| c.cache_in = Some(bad.clone())).unwrap_err();
+    let e = render_with(&world, |c| c.files.cache_in = Some(bad.clone())).unwrap_err();
     assert!(e.contains("checksum"), "{e}");
     std::fs::write(&bad, &bytes[..bytes.len() - 3]).unwrap();
-    let e = render_with(&world, &|c| c.cache_in = Some(bad.clone())).unwrap_err();
+    let e = render_with(&world, |c| c.files.cache_in = Some(bad.clone())).unwrap_err();
     assert!(e.contains("truncated"), "{e}");
-    // A different scene: the sphere's radius changed (seen by the description's fingerprint).
-    let other_desc = writeup_scene().unwrap().tap_sphere(0.3);
-    let other = World::build(&device(), &other_desc, 40, 40).unwrap();
-    let other_fp = Some(file::scene_fingerprint(&other_desc));
-    let e = super_render_with(&other, |c| {
-        c.scene_fingerprint = other_fp;
-        c.cache_in = Some(path.clone());
-    })
-    .unwrap_err();
+    // A different scene: the sphere's radius changed (seen by the description's fingerprint,
+    // which the second world computes from its own description).
+    let other = World::build(&device(), &load_writeup().tap_sphere(0.3), 40, 40).unwrap();
+    assert_ne!(other.scene_fingerprint, world.scene_fingerprint, "the description's fingerprint missed the change");
+    let e = render_with(&other, |c| c.files.cache_in = Some(path.clone())).unwrap_err();
     assert!(e.contains("different scene"), "{e}");
 }
 
@@ -365,10 +353,9 @@ fn images_and_records_do_not_depend_on_thread_count() {
     let mut outs = Vec::new();
     for threads in [1, 2, 3] {
         let path = dir.path().join(format!("c{threads}.irc"));
-        let mut opts = ic_options(threads);
-        opts.cache.cache_out = Some(path.clone());
-        opts.cache.aov = true;
-        let out = render(&world, &opts).unwrap();
+        let mut cache = ic();
+        cache.files.cache_out = Some(path.clone());
+        let out = cache.render(&world, &RenderOptions { aov: true, ..ic_options(threads) }).unwrap();
         outs.push((out.film, std::fs::read(&path).unwrap()));
     }
     for o in &outs[1..] {
@@ -394,12 +381,14 @@ fn show_records_writes_a_png_with_dots() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("records.png");
     let world = small_world();
-    let out = render_with(&world, |c| c.show_records = Some(path.clone())).unwrap();
+    let out = render_with(&world, |c| c.files.show_records = Some(path.clone())).unwrap();
     let data = std::fs::read(&path).unwrap();
     assert_eq!(&data[1..4], b"PNG");
-    assert!(out.extra["records"].as_u64().unwrap() > 0);
+    assert!(stats(&out).records > 0);
+    // The `--stats` keys the README documents (the typed stats, serialised as `render` writes them).
+    let json = serde_json::to_value(stats(&out)).unwrap();
     for key in ["records", "gather_rays", "lookups", "lookup_hit_rate", "gather_seconds", "lookup_seconds"] {
-        assert!(out.extra.contains_key(key), "missing stat {key}");
+        assert!(json.get(key).is_some(), "missing stat {key}");
     }
 }
 

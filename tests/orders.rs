@@ -1,25 +1,30 @@
 //! The cache-filling orders (issue 4, §4 of irradiance-caching.md): pixel coverage of every
 //! order, the integrator's shading count, equal images without interpolation, thread-count
 //! determinism, and the measured error of each order on the write-up scene (§6.3).
-use irrgrad::cache::bench::{indirect_of, writeup_scene, BenchSettings};
+mod common;
+use common::{indirect_of, load_writeup};
+use irrgrad::bench::cache::BenchSettings;
 use irrgrad::cache::order::{hierarchical_levels, OrderKind, PassKind, PrepassOrder, PSR_STRIDE};
+use irrgrad::cache::CacheSettings;
 use irrgrad::embree::Device;
 use irrgrad::film::Aov;
+use irrgrad::integrator::irradiance_cache::{CacheStats, IrradianceCacheIntegrator};
+use irrgrad::integrator::{Integrator, RenderOptions, RenderOutput};
 use irrgrad::metrics::compare;
-use irrgrad::render::{render, IntegratorKind, RenderOptions, RenderOutput};
+use irrgrad::settings::Choice;
 use irrgrad::world::World;
 use std::path::Path;
 
 fn world(w: u32, h: u32) -> World {
-    World::build(&Device::new("").unwrap(), &writeup_scene().unwrap(), w, h).unwrap()
+    World::build(&Device::new("").unwrap(), &load_writeup(), w, h).unwrap()
 }
 
-/// The user orders (what `--order` accepts) with each prepass order.
+/// The user orders (the deterministic ones; shared-* are benchmark arms) with each prepass order.
 fn user_orders() -> Vec<(OrderKind, PrepassOrder)> {
     let mut v = Vec::new();
-    for &o in <OrderKind as clap::ValueEnum>::value_variants() {
+    for o in OrderKind::DETERMINISTIC {
         if o == OrderKind::Prepass {
-            v.extend(<PrepassOrder as clap::ValueEnum>::value_variants().iter().map(|&p| (o, p)));
+            v.extend(PrepassOrder::VARIANTS.iter().map(|&p| (o, p)));
         } else {
             v.push((o, PrepassOrder::default()));
         }
@@ -27,25 +32,24 @@ fn user_orders() -> Vec<(OrderKind, PrepassOrder)> {
     v
 }
 
+/// The cache in `order` (1 spp, AOVs on), changed by `f`, rendered on `threads` threads.
 fn render_order(
     world: &World,
     order: OrderKind,
     prepass: PrepassOrder,
     threads: usize,
-    f: impl Fn(&mut RenderOptions),
+    f: impl Fn(&mut IrradianceCacheIntegrator, &mut RenderOptions),
 ) -> RenderOutput {
-    let mut opts = RenderOptions {
-        integrator: IntegratorKind::IrradianceCache,
-        spp: 1,
-        max_bounces: 1,
-        threads,
-        ..Default::default()
-    };
-    opts.cache.order = order;
-    opts.cache.prepass_order = prepass;
-    opts.cache.aov = true;
-    f(&mut opts);
-    render(world, &opts).unwrap()
+    let mut cache =
+        IrradianceCacheIntegrator::new(CacheSettings { order, prepass_order: prepass, ..Default::default() });
+    let mut opts = RenderOptions { spp: 1, threads, aov: true, ..Default::default() };
+    f(&mut cache, &mut opts);
+    cache.render(world, &opts).unwrap()
+}
+
+/// The cache's figures of a cache render.
+fn stats(out: &RenderOutput) -> &CacheStats {
+    out.cache.as_ref().expect("a cache render has cache stats")
 }
 
 #[test]
@@ -85,11 +89,11 @@ fn the_integrator_shades_each_pixel_once() {
     let (w, h) = (37, 23);
     let world = world(w, h);
     for (order, pre) in user_orders() {
-        let out = render_order(&world, order, pre, 2, |o| o.cache.gather_rays = 64);
-        let n = |k: &str| out.extra[k].as_u64().unwrap();
-        assert_eq!(n("shading_visits"), (w * h) as u64, "{order:?}");
-        assert_eq!(n("prepass_visits"), if order == OrderKind::Prepass { (w * h) as u64 } else { 0 }, "{order:?}");
-        assert_eq!(out.extra["records_per_pass"].as_array().unwrap().len() as u64, n("passes"));
+        let out = render_order(&world, order, pre, 2, |c, _| c.settings.gather_rays = 64);
+        let st = stats(&out);
+        assert_eq!(st.shading_visits, (w * h) as u64, "{order:?}");
+        assert_eq!(st.prepass_visits, if order == OrderKind::Prepass { (w * h) as u64 } else { 0 }, "{order:?}");
+        assert_eq!(st.records_per_pass.len(), st.passes);
     }
 }
 
@@ -102,21 +106,22 @@ fn without_interpolation_every_order_gives_the_same_image() {
     // Every sample gathers its own record (keyed by pixel and sample) and uses only it, so the
     // order cannot matter: images are bit-identical.
     let world = world(37, 23);
-    let off = |o: &mut RenderOptions| {
-        o.cache.interpolate = false;
-        o.cache.gather_rays = 64;
+    let off = |c: &mut IrradianceCacheIntegrator, o: &mut RenderOptions| {
+        c.settings.interpolate = false;
+        c.settings.gather_rays = 64;
         o.spp = 2;
     };
     let base = render_order(&world, OrderKind::Scanline, PrepassOrder::default(), 2, off);
-    assert_eq!(base.extra["lookup_hit_rate"].as_f64().unwrap(), 0.0);
+    assert_eq!(stats(&base).lookup_hit_rate, 0.0);
     for (order, pre) in user_orders() {
         let out = render_order(&world, order, pre, 2, off);
         assert!(out.film.pixels == base.film.pixels, "{order:?} {pre:?}: image differs");
         assert!(layer(&out, "indirect") == layer(&base, "indirect"), "{order:?} {pre:?}: indirect differs");
     }
     // With interpolation the orders do differ (the test above can fail).
-    let psr = render_order(&world, OrderKind::Psr, PrepassOrder::default(), 2, |o| o.cache.gather_rays = 64);
-    let scan = render_order(&world, OrderKind::Scanline, PrepassOrder::default(), 2, |o| o.cache.gather_rays = 64);
+    let psr = render_order(&world, OrderKind::Psr, PrepassOrder::default(), 2, |c, _| c.settings.gather_rays = 64);
+    let scan =
+        render_order(&world, OrderKind::Scanline, PrepassOrder::default(), 2, |c, _| c.settings.gather_rays = 64);
     assert!(psr.film.pixels != scan.film.pixels);
 }
 
@@ -130,22 +135,36 @@ fn parallel_orders_do_not_depend_on_thread_count() {
         let mut outs = Vec::new();
         for threads in [1, 2, 7] {
             let path = dir.path().join(format!("{order:?}{pre:?}{scale}{threads}.irc"));
-            let out = render_order(&world, order, pre, threads, |o| {
-                o.cache.gather_rays = 128;
-                o.cache.prepass_error_scale = scale;
-                o.cache.cache_out = Some(path.clone());
+            let out = render_order(&world, order, pre, threads, |c, _| {
+                c.settings.gather_rays = 128;
+                c.settings.prepass_error_scale = scale;
+                c.files.cache_out = Some(path.clone());
             });
             if scale > 1.0 {
-                assert!(out.extra["reshaded_pixels"].as_u64().unwrap() > 0, "no pixel re-shaded");
+                assert!(stats(&out).reshaded_pixels > 0, "no pixel re-shaded");
             }
             assert_eq!(out.threads, threads);
-            outs.push((out.film, std::fs::read(&path).unwrap(), out.extra["records"].clone()));
+            let records = stats(&out).records;
+            outs.push((out.film, std::fs::read(&path).unwrap(), records));
         }
         for o in &outs[1..] {
             assert!(o.0 == outs[0].0, "{order:?} {pre:?}: images (or layers) differ between thread counts");
             assert!(o.1 == outs[0].1, "{order:?} {pre:?}: record lists differ between thread counts");
         }
-        assert!(outs[0].2.as_u64().unwrap() > 0);
+        assert!(outs[0].2 > 0);
+    }
+}
+
+/// A cache figure by its `--stats` name, as a number.
+fn stat(s: &CacheStats, key: &str) -> f64 {
+    match key {
+        "records" => s.records as f64,
+        "passes" => s.passes as f64,
+        "mean_one_sidedness" => s.mean_one_sidedness,
+        "shading_misses" => s.shading_misses as f64,
+        "reshaded_pixels" => s.reshaded_pixels as f64,
+        "lookups" => s.lookups as f64,
+        _ => panic!("no cache stat {key}"),
     }
 }
 
@@ -165,9 +184,9 @@ fn orders_on_the_writeup_scene() {
     let mut rows = Vec::new();
     eprintln!("order            records  passes  seconds  indirect MARE  relMSE    one-sidedness  shading misses  re-shaded px");
     for (order, pre) in user_orders() {
-        let out = render_order(&world, order, pre, 2, |_| {});
-        let e = compare(&indirect_of(&out).unwrap(), &reference, None);
-        let n = |k: &str| out.extra[k].as_f64().unwrap();
+        let out = render_order(&world, order, pre, 2, |_, _| {});
+        let e = compare(&indirect_of(&out), &reference, None);
+        let n = |k: &str| stat(stats(&out), k);
         let name = if order == OrderKind::Prepass { format!("prepass/{pre:?}") } else { format!("{order:?}") };
         eprintln!(
             "{name:<16} {:>7} {:>7} {:>8.3} {:>14.4} {:>9.5} {:>13.3} {:>15} {:>13}",
@@ -185,11 +204,11 @@ fn orders_on_the_writeup_scene() {
     // The prepass threshold factor (a_prepass = f·a): records against shading-pass misses.
     eprintln!("prepass factor   records  shading misses (of lookups)  re-shaded px  indirect MARE  seconds");
     for f in [0.5, 0.75, 0.9, 1.0, 1.25] {
-        let out = render_order(&world, OrderKind::Prepass, PrepassOrder::CoarseToFine, 2, |o| {
-            o.cache.prepass_error_scale = f
+        let out = render_order(&world, OrderKind::Prepass, PrepassOrder::CoarseToFine, 2, |c, _| {
+            c.settings.prepass_error_scale = f
         });
-        let n = |k: &str| out.extra[k].as_f64().unwrap();
-        let e = compare(&indirect_of(&out).unwrap(), &reference, None);
+        let n = |k: &str| stat(stats(&out), k);
+        let e = compare(&indirect_of(&out), &reference, None);
         eprintln!(
             "{f:<16} {:>7} {:>8} ({:.4}) {:>17} {:>14.4} {:>8.3}",
             n("records"),

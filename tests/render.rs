@@ -3,22 +3,26 @@
 mod common;
 use common::*;
 use irrgrad::film::Film;
-use irrgrad::render::{render, IntegratorKind, RenderOptions};
+use irrgrad::integrator::direct::DirectIntegrator;
+use irrgrad::integrator::path::PathIntegrator;
+use irrgrad::integrator::{Integrator, RenderOptions};
 use std::path::Path;
 use std::process::Command;
 
 #[test]
 fn one_and_two_threads_give_identical_images() {
     let world = world(&writeup_scene((40, 40)));
-    for integrator in [IntegratorKind::Direct, IntegratorKind::Path] {
-        let opts = RenderOptions { integrator, spp: 4, max_bounces: 2, threads: 1, ..Default::default() };
-        let one = render(&world, &opts).unwrap();
-        let two = render(&world, &RenderOptions { threads: 2, ..opts.clone() }).unwrap();
+    let integrators: [Box<dyn Integrator>; 2] =
+        [Box::new(DirectIntegrator), Box::new(PathIntegrator { max_bounces: 2 })];
+    for integrator in &integrators {
+        let opts = RenderOptions { spp: 4, threads: 1, ..Default::default() };
+        let one = integrator.render(&world, &opts).unwrap();
+        let two = integrator.render(&world, &RenderOptions { threads: 2, ..opts.clone() }).unwrap();
         assert_eq!(one.threads, 1);
         assert_eq!(two.threads, 2);
         let bits =
             |f: &irrgrad::film::Film| f.pixels.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
-        assert_eq!(bits(&one.film), bits(&two.film), "{integrator:?}");
+        assert_eq!(bits(&one.film), bits(&two.film), "{}", integrator.name());
         assert_eq!(one.rays, two.rays);
         assert!(one.film.pixels.iter().any(|p| p.x > 0.0), "image is black");
     }
@@ -27,7 +31,9 @@ fn one_and_two_threads_give_identical_images() {
 #[test]
 fn exr_round_trips_size_and_values() {
     let world = world(&writeup_scene((24, 16)));
-    let out = render(&world, &RenderOptions { spp: 2, threads: 2, ..Default::default() }).unwrap();
+    let out = PathIntegrator { max_bounces: 1 }
+        .render(&world, &RenderOptions { spp: 2, threads: 2, ..Default::default() })
+        .unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("image.exr");
     out.film.write_exr(&path).unwrap();
@@ -119,9 +125,10 @@ fn bad_input_gives_one_line_and_no_output() {
 #[test]
 fn aov_split_adds_up_to_the_image() {
     let world = world(&writeup_scene((24, 24)));
-    let opts = RenderOptions { spp: 2, max_bounces: 1, threads: 2, ..Default::default() };
-    let plain = render(&world, &opts).unwrap().film;
-    let split = render(&world, &RenderOptions { aov: true, ..opts }).unwrap().film;
+    let path = PathIntegrator { max_bounces: 1 };
+    let opts = RenderOptions { spp: 2, threads: 2, ..Default::default() };
+    let plain = path.render(&world, &opts).unwrap().film;
+    let split = path.render(&world, &RenderOptions { aov: true, ..opts }).unwrap().film;
     let (direct, indirect) =
         (split.rgb_layer("direct").expect("direct"), split.rgb_layer("indirect").expect("indirect"));
     for i in 0..plain.pixels.len() {

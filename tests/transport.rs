@@ -4,8 +4,9 @@ mod common;
 use common::*;
 use glam::{Vec2, Vec3};
 use irrgrad::embree::Ray;
-use irrgrad::integrator::{direct_lighting, path};
-use irrgrad::render::{render, IntegratorKind, RenderOptions};
+use irrgrad::integrator::path::{self, PathIntegrator};
+use irrgrad::integrator::transport::direct_lighting;
+use irrgrad::integrator::{Integrator, RenderOptions};
 use irrgrad::sampler::Stream;
 use irrgrad::scene::{AreaEmission, LightDesc};
 use std::f32::consts::PI;
@@ -115,14 +116,13 @@ fn furnace_converges_to_le_over_one_minus_rho() {
         vec![],
     );
     let world = world(&desc);
-    let opts =
-        RenderOptions { integrator: IntegratorKind::Path, spp: 64, max_bounces: 30, threads: 2, ..Default::default() };
-    let film = render(&world, &opts).unwrap().film;
+    let opts = RenderOptions { spp: 64, threads: 2, ..Default::default() };
+    let film = PathIntegrator { max_bounces: 30 }.render(&world, &opts).unwrap().film;
     let mean = film.pixels.iter().map(|p| p.x).sum::<f32>() / film.pixels.len() as f32;
     let expected = le / (1.0 - rho);
     assert!((mean - expected).abs() < 0.02 * expected, "furnace: {mean} vs {expected}");
     // With one bounce it must be visibly lower: Le (1 + ρ + ρ²).
-    let one = render(&world, &RenderOptions { max_bounces: 1, ..opts.clone() }).unwrap().film;
+    let one = PathIntegrator { max_bounces: 1 }.render(&world, &opts).unwrap().film;
     let mean1 = one.pixels.iter().map(|p| p.x).sum::<f32>() / one.pixels.len() as f32;
     let expected1 = le * (1.0 + rho + rho * rho);
     assert!((mean1 - expected1).abs() < 0.02 * expected1, "1 bounce: {mean1} vs {expected1}");
@@ -170,7 +170,7 @@ fn many_point_lights_sum_up() {
             intensity: Vec3::splat(0.5 + i as f32),
         })
         .collect();
-    assert!(lights.len() > irrgrad::integrator::SAMPLE_ALL_LIGHTS_UP_TO);
+    assert!(lights.len() > irrgrad::integrator::transport::SAMPLE_ALL_LIGHTS_UP_TO);
     let desc = scene(
         camera(Vec3::new(0.0, 3.0, 3.0), Vec3::ZERO, Vec3::Y, 60.0),
         (8, 8),

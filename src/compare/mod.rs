@@ -346,11 +346,11 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
                     ReferenceOrigin::Cached => "cached".to_string(),
                     _ => format!("{:.2} s", r.seconds.unwrap_or(0.0)),
                 };
-                eprintln!(
+                crate::outfile::warn(&format!(
                     "reference: path tracer, {ref_spp} spp, {} bounces ({how}) -> {}",
                     base.bounces,
                     r.path.display()
-                );
+                ));
             }
             r
         }
@@ -377,7 +377,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
             run_arm(req, &desc, &world, &base_opts, arm, &reference, ref_indirect.as_deref(), &mut notes)?;
         if !req.quiet {
             let show = |v: Option<f64>| v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "n/a".into());
-            eprintln!(
+            crate::outfile::warn(&format!(
                 "[{}/{}] {}: {} records, {:.2} s, relMSE full {:.4}, indirect {}",
                 k + 1,
                 arms.len(),
@@ -386,7 +386,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
                 result.seconds,
                 result.full.rel_mse,
                 show(result.indirect.map(|m| m.rel_mse)),
-            );
+            ));
         }
         results.push(result);
         heat_values.push(heat);
@@ -446,7 +446,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     };
     summary.files = report::write_all(&req.out, &summary)?;
     if !req.quiet {
-        eprintln!("compare: {} arms -> {}", summary.arms.len(), summary.files.html.display());
+        crate::outfile::warn(&format!("compare: {} arms -> {}", summary.arms.len(), summary.files.html.display()));
     }
     Ok(summary)
 }

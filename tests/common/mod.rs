@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 use glam::{Mat4, Vec3};
 use irrgrad::embree::Device;
+use irrgrad::integrator::RenderOutput;
 use irrgrad::scene::{
     AreaEmission, CameraDesc, FilmDesc, Geometry, LightDesc, Material, SceneDescription, Shape, TriangleMesh,
 };
@@ -10,6 +11,16 @@ use irrgrad::world::World;
 /// A quad with corners a, b, c, d (in order), outward normal (b − a) × (c − a).
 pub fn quad(a: Vec3, b: Vec3, c: Vec3, d: Vec3) -> TriangleMesh {
     TriangleMesh { positions: vec![a, b, c, d], indices: vec![[0, 1, 2], [0, 2, 3]], ..Default::default() }
+}
+
+/// The parallelogram with corner `p0` and edges `e1`, `e2`: corners p0, p0 + e1, p0 + e1 + e2,
+/// p0 + e2, outward normal e1 × e2 (unlike [`quad`], which takes the four corners).
+pub fn parallelogram(p0: Vec3, e1: Vec3, e2: Vec3) -> TriangleMesh {
+    TriangleMesh {
+        positions: vec![p0, p0 + e1, p0 + e1 + e2, p0 + e2],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+        ..Default::default()
+    }
 }
 
 /// A shape from a mesh with material index `material`.
@@ -84,6 +95,18 @@ pub fn writeup_scene(size: (u32, u32)) -> SceneDescription {
         falloff: irrgrad::scene::SpotFalloff::Quartic,
     };
     scene(camera, size, &[Vec3::splat(0.75), Vec3::splat(0.5)], shapes, vec![spot])
+}
+
+/// `scenes/writeup.pbrt` loaded from the file (its film size is whatever `World::build` is
+/// given); [`writeup_scene`] is the same scene built in code at a chosen size.
+pub fn load_writeup() -> SceneDescription {
+    irrgrad::scene::load(&irrgrad::bench::cache::writeup_path()).expect("scenes/writeup.pbrt")
+}
+
+/// The indirect-light buffer (ρ/π·E at the first hit) of a render made with AOVs on; panics
+/// when the film has no `indirect` layer.
+pub fn indirect_of(out: &RenderOutput) -> Vec<Vec3> {
+    out.film.rgb_layer("indirect").expect("the film has no indirect layer (render with aov: true)").to_vec()
 }
 
 /// An ascii PLY with extra properties and an extra element the loader must skip.
