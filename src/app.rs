@@ -4,6 +4,7 @@ use crate::embree::{Device, EmbreeError};
 use crate::film::OutputError;
 use crate::integrator::irradiance_cache::CacheStats;
 use crate::integrator::{self, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
+use crate::memory::{self, MemoryEstimate};
 use crate::scene::{self, Geometry, SceneDescription, SceneError};
 use crate::settings::Choice;
 use crate::world::{World, WorldError};
@@ -24,8 +25,46 @@ pub enum CommandError {
     Integrator(#[from] IntegratorError),
     #[error(transparent)]
     Output(#[from] OutputError),
+    #[error(
+        "this render needs about {needed} (film {film}, cache {cache}, geometry {geometry}) but only {available} \
+         is available; lower --resolution, or pass --ignore-memory-limit to try anyway"
+    )]
+    Memory { needed: String, film: String, cache: String, geometry: String, available: String },
     #[error("{0}")]
     Usage(String),
+}
+
+/// Most worker threads a render starts: more than this many per core only costs memory.
+const THREADS_PER_CORE: usize = 4;
+
+/// The thread count to use for `asked` (0 = all cores), capped at [`THREADS_PER_CORE`] per core
+/// with a warning.
+pub fn thread_count(asked: Option<usize>, quiet: bool) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    match asked {
+        Some(n) if n > THREADS_PER_CORE * cores => {
+            let cap = THREADS_PER_CORE * cores;
+            warn(quiet, &format!("--threads {n} is more than {THREADS_PER_CORE} per core; using {cap}"));
+            cap
+        }
+        Some(n) => n,
+        None => 0,
+    }
+}
+
+/// Refuses a render whose [`MemoryEstimate`] exceeds the memory available (unless `insist`).
+pub fn check_memory(estimate: &MemoryEstimate, insist: bool) -> Result<(), CommandError> {
+    let Some(available) = memory::available() else { return Ok(()) };
+    if insist || estimate.total() <= available {
+        return Ok(());
+    }
+    Err(CommandError::Memory {
+        needed: memory::human(estimate.total()),
+        film: memory::human(estimate.film),
+        cache: memory::human(estimate.cache),
+        geometry: memory::human(estimate.geometry),
+        available: memory::human(available),
+    })
 }
 
 /// What the user asked of `render`; `None` means "as the scene file says".
@@ -41,6 +80,8 @@ pub struct RenderRequest {
     pub stats: Option<PathBuf>,
     pub aov: bool,
     pub quiet: bool,
+    /// Render even when the memory estimate exceeds what the machine has available.
+    pub ignore_memory_limit: bool,
     /// Integrator settings from the command line, by setting name
     /// ([`integrator::all_settings`]), merged over the scene's parameters.
     pub settings: Vec<(String, String)>,
@@ -153,12 +194,15 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
     }
     let exr = req.output.clone().unwrap_or_else(|| default_output(&req.scene, &desc));
     check_outputs(req, &exr, &desc)?;
+    let cache = created.integrator.name() == IntegratorKind::IrradianceCache.name();
+    check_memory(&MemoryEstimate::of(&desc, width, height, cache), req.ignore_memory_limit)?;
+    let threads = thread_count(req.threads, req.quiet);
 
     let t1 = Instant::now();
     let (device, world) = build_world(&desc, &req.scene.display().to_string(), width, height)?;
     let bvh_build_s = t1.elapsed().as_secs_f64();
 
-    let opts = RenderOptions { spp, threads: req.threads.unwrap_or(0), progress: !req.quiet, aov: req.aov };
+    let opts = RenderOptions { spp, threads, progress: !req.quiet, aov: req.aov };
     let output = created.integrator.render(&world, &opts)?;
 
     let t2 = Instant::now();
@@ -281,6 +325,16 @@ pub fn info(scene: &Path) -> Result<String, CommandError> {
     out += &format!("materials:    {} ({})\n", desc.materials.len(), kinds.join(", "));
     out +=
         &format!("bounds:       ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4})\n", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
+    let estimate =
+        MemoryEstimate::of(&desc, desc.film.width, desc.film.height, kind == IntegratorKind::IrradianceCache);
+    out += &format!(
+        "memory:       about {} at the film's size (film {}, cache {}, geometry {}); available {}\n",
+        memory::human(estimate.total()),
+        memory::human(estimate.film),
+        memory::human(estimate.cache),
+        memory::human(estimate.geometry),
+        memory::available().map_or("unknown".into(), memory::human)
+    );
     out += &format!("embree:       {}\n", device.version_string());
     out += &format!("warnings:     {}\n", warnings.len());
     for w in &warnings {

@@ -19,6 +19,7 @@ pub mod film;
 pub mod fingerprint;
 pub mod integrator;
 pub mod light;
+pub mod memory;
 pub mod metrics;
 pub mod outfile;
 pub mod procedural;

@@ -167,6 +167,9 @@ struct RenderArgs {
     /// No progress bar, warnings or summary.
     #[arg(long, short)]
     quiet: bool,
+    /// Render even when the memory estimate (see `irrgrad info`) exceeds the available memory.
+    #[arg(long)]
+    ignore_memory_limit: bool,
     #[command(flatten)]
     settings: SettingFlags<false>,
 }
@@ -208,6 +211,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 stats: a.stats,
                 aov: a.aov,
                 quiet: a.quiet,
+                ignore_memory_limit: a.ignore_memory_limit,
                 settings: a.settings.values,
             };
             app::render(&request)?;

@@ -45,7 +45,7 @@ fn request(scene: &Path, out: &Path) -> CompareRequest {
     req.spp = Some(1);
     req.threads = Some(2);
     req.quiet = true;
-    req.cache.gather_rays = Some(16);
+    req.settings = vec![("gather-rays".into(), "16".into())];
     req
 }
 
@@ -175,7 +175,7 @@ fn reference_file_without_aovs_compares_full_images_only() {
 fn bad_input_gives_one_line_errors() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = scene(tmp.path());
-    let one_line = |e: irrgrad::app::Error| {
+    let one_line = |e: compare::CompareError| {
         let s = e.to_string();
         assert!(!s.is_empty() && !s.contains('\n'), "{s:?}");
         s
@@ -241,4 +241,63 @@ fn cli_sweep_and_errors() {
     assert!(!o.status.success());
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
     assert!(stderr.contains("unknown value \"zigzag\""), "{stderr}");
+}
+
+/// `compare --cache-in`: every arm starts from the records of a file `render --cache-out` made
+/// for this scene and these settings; a file made for another scene is refused in one line.
+#[test]
+fn cli_compare_starts_from_a_cache_file_of_the_same_scene_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_irrgrad");
+    let run = |args: &[&str]| std::process::Command::new(bin).args(args).env("CI", "1").output().expect("run irrgrad");
+    let writeup = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/writeup.pbrt");
+    let writeup = writeup.to_str().unwrap();
+    let common = ["--resolution", "32x32", "--spp", "1", "--gather-rays", "32", "--threads", "2"];
+    let render_cache = |scene: &str, file: &Path| {
+        let exr = file.with_extension("exr");
+        let mut args = vec!["render", scene, "--integrator", "irradiancecache", "--quiet"];
+        args.extend(common);
+        args.extend(["-o", exr.to_str().unwrap(), "--cache-out", file.to_str().unwrap()]);
+        let o = run(&args);
+        assert!(o.status.success(), "render {scene}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(file.is_file(), "no cache file from {scene}");
+    };
+    let compare_with = |file: &Path, out: &str| {
+        let out = tmp.path().join(out);
+        let mut args = vec!["compare", writeup, "--out", out.to_str().unwrap()];
+        args.extend(common);
+        args.extend(["--orders", "scanline", "--gradients", "both", "--reference-spp", "4"]);
+        args.extend(["--cache-in", file.to_str().unwrap()]);
+        (run(&args), out)
+    };
+
+    // The same scene: the comparison runs, and its arm used the loaded records.
+    let same = tmp.path().join("writeup.irc");
+    render_cache(writeup, &same);
+    let (o, out) = compare_with(&same, "same");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    let j = json(&out);
+    assert_eq!(j["arms"].as_array().unwrap().len(), 1);
+    assert!(j["arms"][0]["records"].as_u64().is_some_and(|r| r > 0), "{}", j["arms"][0]);
+    assert!(out.join("report.html").is_file());
+
+    // Another scene: the write-up with a smaller sphere (same camera, size and settings, so only
+    // the scene tells the files apart).
+    let room = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/writeup-room.pbrt")).unwrap();
+    assert!(room.contains("\"float radius\" [0.4]"));
+    std::fs::write(tmp.path().join("room.pbrt"), room.replace("\"float radius\" [0.4]", "\"float radius\" [0.3]"))
+        .unwrap();
+    let main = std::fs::read_to_string(writeup).unwrap();
+    assert!(main.contains("Include \"writeup-room.pbrt\""));
+    let other_scene = tmp.path().join("other.pbrt");
+    std::fs::write(&other_scene, main.replace("Include \"writeup-room.pbrt\"", "Include \"room.pbrt\"")).unwrap();
+    let other = tmp.path().join("other.irc");
+    render_cache(other_scene.to_str().unwrap(), &other);
+    let (o, _) = compare_with(&other, "other");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a cache file of another scene was accepted: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line expected: {stderr:?}");
+    assert!(stderr.contains("different scene"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
 }

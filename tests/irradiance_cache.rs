@@ -402,6 +402,24 @@ fn scene_params(params: Vec<(&str, &str, ParamValue)>) -> IntegratorDesc {
     }
 }
 
+/// The command line's values by setting name, as `render` hands them to the integrator.
+fn flags(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
+    pairs.iter().map(|&(k, v)| (k.to_string(), v.to_string())).collect()
+}
+
+/// The cache as the scene directive `desc` and the command line's `pairs` set it, with the
+/// warnings; errors as text.
+fn from_scene(
+    desc: &IntegratorDesc,
+    pairs: &[(&str, &str)],
+) -> Result<(IrradianceCacheIntegrator, Vec<String>), String> {
+    IrradianceCacheIntegrator::from_scene(desc, &flags(pairs)).map_err(|e| e.to_string())
+}
+
+fn settings(desc: &IntegratorDesc, pairs: &[(&str, &str)]) -> Result<CacheSettings, String> {
+    from_scene(desc, pairs).map(|(c, _)| c.settings)
+}
+
 #[test]
 fn settings_merge_scene_parameters_and_flags() {
     let desc = scene_params(vec![
@@ -411,33 +429,28 @@ fn settings_merge_scene_parameters_and_flags() {
         ("float", "maxpixelspacing", ParamValue::Numbers(vec![30.0])),
         ("string", "gradients", ParamValue::Strings(vec!["rotation".into()])),
     ]);
-    let s = CacheArgs::default().settings(&desc).unwrap();
+    let s = settings(&desc, &[]).unwrap();
     assert_eq!((s.max_error, s.gather_rays, s.min_pixel_spacing, s.max_pixel_spacing), (0.2, 1024, 1.0, 30.0));
     assert_eq!(s.gradients, Gradients::Rotation);
-    let flags = CacheArgs {
-        error: Some(0.05),
-        gather_rays: Some(256),
-        neighbour_clamp: Some(Switch::Off),
-        ..Default::default()
-    };
-    let s = flags.settings(&desc).unwrap();
+    // Flags win over the scene's parameters.
+    let s = settings(&desc, &[("error", "0.05"), ("gather-rays", "256"), ("neighbour-clamp", "off")]).unwrap();
     assert_eq!((s.max_error, s.gather_rays, s.neighbour_clamp), (0.05, 256, false));
     // Defaults with no parameters; other integrators' parameters are not read.
-    let d = CacheArgs::default().settings(&IntegratorDesc::default()).unwrap();
+    let d = settings(&IntegratorDesc::default(), &[]).unwrap();
     assert_eq!((d.max_error, d.gather_rays, d.gradients, d.bounces), (0.1, 512, Gradients::Both, 1));
     let mut path = desc.clone();
     path.name = "path".into();
-    assert_eq!(CacheArgs::default().settings(&path).unwrap().max_error, 0.1);
-    // Cosine sampling turns gradients off and says so.
-    let c = CacheArgs { hemisphere: Some(Hemisphere::Cosine), ..Default::default() }.settings(&desc).unwrap();
-    assert_eq!(c.gradients, Gradients::None);
-    assert_eq!(c.warnings.len(), 1);
+    assert_eq!(settings(&path, &[]).unwrap().max_error, 0.1);
+    // Cosine sampling turns gradients off and says so (every scene parameter is used: one warning).
+    let (c, warnings) = from_scene(&desc, &[("hemisphere", "cosine")]).unwrap();
+    assert_eq!(c.settings.gradients, Gradients::None);
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
     // Bad values are errors, not panics.
-    assert!(CacheArgs { error: Some(-1.0), ..Default::default() }.settings(&desc).is_err());
-    assert!(CacheArgs { gather_rays: Some(1), ..Default::default() }.settings(&desc).is_err());
-    assert!(CacheArgs { bounces: Some(0), ..Default::default() }.settings(&desc).is_err());
+    assert!(settings(&desc, &[("error", "-1")]).is_err());
+    assert!(settings(&desc, &[("gather-rays", "1")]).is_err());
+    assert!(settings(&desc, &[("bounces", "0")]).is_err());
     let bad = scene_params(vec![("string", "hemisphere", ParamValue::Strings(vec!["spiral".into()]))]);
-    assert!(CacheArgs::default().settings(&bad).unwrap_err().contains("spiral"));
+    assert!(settings(&bad, &[]).unwrap_err().contains("spiral"));
 }
 
 #[test]
@@ -449,11 +462,11 @@ fn snapshot_passes_merge_in_canonical_order_for_any_thread_count() {
     let mut outs = Vec::new();
     for threads in [1, 2, 3] {
         let path = dir.path().join(format!("psr{threads}.irc"));
-        let mut opts = ic_options(threads);
-        opts.cache.order = irrgrad::cache::order::OrderKind::Psr;
-        opts.cache.cache_out = Some(path.clone());
-        let out = render(&world, &opts).unwrap();
-        assert_eq!(out.extra["order"], "psr");
+        let mut cache = ic();
+        cache.settings.order = irrgrad::cache::order::OrderKind::Psr;
+        cache.files.cache_out = Some(path.clone());
+        let out = cache.render(&world, &ic_options(threads)).unwrap();
+        assert_eq!(stats(&out).order, "psr");
         outs.push((out.film.pixels, std::fs::read(&path).unwrap()));
     }
     for o in &outs[1..] {
@@ -461,7 +474,7 @@ fn snapshot_passes_merge_in_canonical_order_for_any_thread_count() {
         assert!(o.1 == outs[0].1, "records differ between thread counts");
     }
     // Same scene in scanline order: similar light (both interpolate the same cache physics).
-    let scan = render(&world, &ic_options(2)).unwrap();
+    let scan = ic().render(&world, &ic_options(2)).unwrap();
     let (a, b) = (mean(&outs[0].0), mean(&scan.film.pixels));
     assert!((a - b).abs() < 0.05 * b, "psr {a} vs scanline {b}");
 }
@@ -469,69 +482,98 @@ fn snapshot_passes_merge_in_canonical_order_for_any_thread_count() {
 #[test]
 fn every_camera_sample_does_its_own_lookup_and_records_are_shared() {
     let world = small_world();
-    let one = render(&world, &ic_options(2)).unwrap();
-    let mut opts = ic_options(2);
-    opts.spp = 4;
-    let four = render(&world, &opts).unwrap();
-    let n = |o: &RenderOutput, k: &str| o.extra[k].as_f64().unwrap();
-    let (l1, l4) = (n(&one, "lookups"), n(&four, "lookups"));
+    let one = ic().render(&world, &ic_options(2)).unwrap();
+    let four = ic().render(&world, &RenderOptions { spp: 4, ..ic_options(2) }).unwrap();
+    let (l1, l4) = (stats(&one).lookups as f64, stats(&four).lookups as f64);
     assert!((l4 / l1 - 4.0).abs() < 0.2, "lookups {l1} at 1 spp, {l4} at 4 spp");
-    assert!(n(&four, "records") < 2.0 * n(&one, "records"), "records are not shared between samples");
+    assert!((stats(&four).records as f64) < 2.0 * stats(&one).records as f64, "records are not shared between samples");
 }
 
+/// Every cache flag the old clap test parsed, by setting name (`--aov` is a render option now).
+const CACHE_FLAGS: [(&str, &str); 15] = [
+    ("error", "0.2"),
+    ("gather-rays", "1024"),
+    ("hemisphere", "stratified"),
+    ("gradients", "rotation"),
+    ("min-pixel-spacing", "1.5"),
+    ("max-pixel-spacing", "inf"),
+    ("min-radius", "0.01"),
+    ("max-radius", "3"),
+    ("neighbour-clamp", "off"),
+    ("radius", "min-distance"),
+    ("bounces", "2"),
+    ("order", "psr"),
+    ("interpolate", "on"),
+    ("cache-out", "c.irc"),
+    ("show-records", "r.png"),
+];
+
 #[test]
-fn cache_flags_parse_with_clap() {
-    use clap::Parser;
-    #[derive(Parser, Debug)]
-    struct Cli {
-        #[command(flatten)]
-        cache: CacheArgs,
-    }
-    let cli = Cli::try_parse_from([
-        "irrgrad",
-        "--error",
-        "0.2",
-        "--gather-rays",
-        "1024",
-        "--hemisphere",
-        "stratified",
-        "--gradients",
-        "rotation",
-        "--min-pixel-spacing",
-        "1.5",
-        "--max-pixel-spacing",
-        "inf",
-        "--min-radius",
-        "0.01",
-        "--max-radius",
-        "3",
-        "--neighbour-clamp",
-        "off",
-        "--radius",
-        "min-distance",
-        "--bounces",
-        "2",
-        "--order",
-        "psr",
-        "--aov",
-        "--cache-out",
-        "c.irc",
-        "--show-records",
-        "r.png",
-    ])
-    .unwrap();
-    let s = cli.cache.settings(&IntegratorDesc::default()).unwrap();
+fn cache_flags_parse_into_settings() {
+    let (c, warnings) = from_scene(&IntegratorDesc::default(), &CACHE_FLAGS).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    let s = &c.settings;
     assert_eq!((s.max_error, s.gather_rays, s.gradients, s.bounces), (0.2, 1024, Gradients::Rotation, 2));
-    assert!(s.max_pixel_spacing.is_infinite() && !s.neighbour_clamp && s.aov);
+    assert_eq!((s.min_pixel_spacing, s.min_radius, s.max_radius), (1.5, 0.01, 3.0));
+    assert!(s.max_pixel_spacing.is_infinite() && !s.neighbour_clamp && s.interpolate);
     assert_eq!(s.radius, irrgrad::cache::RadiusMode::MinDistance);
     assert_eq!(s.order, irrgrad::cache::order::OrderKind::Psr);
-    assert!(Cli::try_parse_from(["irrgrad", "--hemisphere", "spiral"]).is_err());
+    assert_eq!(c.files.cache_out.as_deref(), Some(std::path::Path::new("c.irc")));
+    assert_eq!(c.files.show_records.as_deref(), Some(std::path::Path::new("r.png")));
+    assert_eq!(c.files.cache_in, None);
+    assert!(from_scene(&IntegratorDesc::default(), &[("hemisphere", "spiral")]).unwrap_err().contains("spiral"));
+    assert!(from_scene(&IntegratorDesc::default(), &[("interpolate", "maybe")]).is_err());
     // The cosine arm turns gradients off and says so.
-    let cos = Cli::try_parse_from(["irrgrad", "--hemisphere", "cosine"])
-        .unwrap()
-        .cache
-        .settings(&IntegratorDesc::default())
+    let (cos, warnings) = from_scene(&IntegratorDesc::default(), &[("hemisphere", "cosine")]).unwrap();
+    assert_eq!(cos.settings.effective_gradients(), Gradients::None);
+    assert!(warnings.first().is_some_and(|w| w.contains("cosine")), "{warnings:?}");
+    // The same through CacheSettings::read on command-line values alone.
+    let only = flags(&[("hemisphere", "cosine")]);
+    let (s, warning) = CacheSettings::read(&irrgrad::settings::Parameters::flags(&only)).unwrap();
+    assert_eq!(s.gradients, Gradients::None);
+    assert!(warning.is_some_and(|w| w.contains("cosine")));
+}
+
+/// The command line: every cache flag reaches the render (stats, layers and files show it), and
+/// a bad value is refused with a message naming it.
+#[test]
+fn cache_flags_parse_on_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let (exr, stats_json) = (dir.path().join("o.exr"), dir.path().join("stats.json"));
+    let mut args: Vec<String> =
+        ["render", common::WRITEUP_PBRT, "--integrator", "irradiancecache"].iter().map(|s| s.to_string()).collect();
+    for (name, value) in CACHE_FLAGS {
+        args.push(format!("--{name}"));
+        args.push(match name {
+            "cache-out" | "show-records" => dir.path().join(value).display().to_string(),
+            _ => value.to_string(),
+        });
+    }
+    args.extend(["--aov", "--quiet", "--threads", "2", "--spp", "1", "--resolution", "16x16"].map(String::from));
+    args.extend(["-o".into(), exr.display().to_string(), "--stats".into(), stats_json.display().to_string()]);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_irrgrad")).args(&args).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats_json).unwrap()).unwrap();
+    assert_eq!(json["integrator"], "irradiancecache");
+    assert_eq!(json["order"], "psr");
+    assert_eq!(json["max_bounces"], 2, "--bounces");
+    assert_eq!(json["interpolate"], true);
+    let (m, n) = irrgrad::cache::gather::strata(1024);
+    assert_eq!(json["strata"], format!("{m}x{n}"), "--gather-rays");
+    assert!(json["records"].as_u64().is_some_and(|r| r > 0), "{json}");
+    let film = Film::read_exr(&exr).unwrap();
+    assert!(film.rgb_layer("indirect").is_some() && film.scalar_layer("records").is_some(), "--aov");
+    assert!(dir.path().join("c.irc").is_file(), "--cache-out");
+    assert_eq!(&std::fs::read(dir.path().join("r.png")).unwrap()[1..4], b"PNG", "--show-records");
+
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_irrgrad"))
+        .args(["render", common::WRITEUP_PBRT, "--integrator", "irradiancecache", "--hemisphere", "spiral"])
+        .arg("-o")
+        .arg(dir.path().join("bad.exr"))
+        .output()
         .unwrap();
-    assert_eq!(cos.effective_gradients(), Gradients::None);
-    assert!(cos.warnings[0].contains("cosine"), "{:?}", cos.warnings);
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success(), "--hemisphere spiral was accepted");
+    assert!(err.contains("spiral") && !err.contains("panicked"), "{err}");
+    assert!(!dir.path().join("bad.exr").exists());
 }

@@ -97,6 +97,9 @@ pub fn writeup_scene(size: (u32, u32)) -> SceneDescription {
     scene(camera, size, &[Vec3::splat(0.75), Vec3::splat(0.5)], shapes, vec![spot])
 }
 
+/// The path of `scenes/writeup.pbrt`.
+pub const WRITEUP_PBRT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/writeup.pbrt");
+
 /// `scenes/writeup.pbrt` loaded from the file (its film size is whatever `World::build` is
 /// given); [`writeup_scene`] is the same scene built in code at a chosen size.
 pub fn load_writeup() -> SceneDescription {

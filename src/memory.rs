@@ -1,0 +1,82 @@
+//! What a render will need in memory, estimated before anything is allocated, so a request
+//! the machine cannot hold is refused with a number instead of ending in an allocation abort.
+use crate::scene::{Geometry, SceneDescription, Shape};
+
+/// Bytes per pixel of the film and its accumulation buffers, with AOVs (RGB image, five AOV
+/// layers, the per-pixel sums of the cache integrator and the row buffers of the pixel driver).
+const FILM_BYTES_PER_PIXEL: u64 = 12 * 6 + 4 * 2 + 64 + 12 * 3;
+/// Bytes per record (the record, its octree entry and lookup data); the estimate assumes up
+/// to one record per pixel, the worst case of a minimum spacing of one pixel.
+const RECORD_BYTES: u64 = 128 + 16 + 32;
+/// Bytes per triangle as loaded and as Embree holds it (positions, indices, normals, BVH).
+const TRIANGLE_BYTES: u64 = 36 + 12 + 36 + 64;
+/// Camera samples the cache integrator holds at once per chunk.
+const CHUNK_SAMPLE_BYTES: u64 = (1 << 20) * 96;
+
+/// Estimated peak memory of a render, by part.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MemoryEstimate {
+    pub film: u64,
+    pub cache: u64,
+    pub geometry: u64,
+}
+
+impl MemoryEstimate {
+    /// The estimate for `desc` rendered at `width` × `height`; `cache` adds the records and
+    /// the chunk of camera samples of the irradiance cache.
+    pub fn of(desc: &SceneDescription, width: u32, height: u32, cache: bool) -> MemoryEstimate {
+        let pixels = width as u64 * height as u64;
+        let triangles = |shapes: &[Shape]| -> u64 {
+            shapes
+                .iter()
+                .map(|s| match &s.geometry {
+                    Geometry::Triangles(m) => m.indices.len() as u64 * TRIANGLE_BYTES,
+                    Geometry::Sphere { .. } => 64,
+                })
+                .sum()
+        };
+        let geometry = triangles(&desc.shapes) + desc.objects.iter().map(|o| triangles(&o.shapes)).sum::<u64>();
+        MemoryEstimate {
+            film: pixels.saturating_mul(FILM_BYTES_PER_PIXEL),
+            cache: if cache { pixels.saturating_mul(RECORD_BYTES).saturating_add(CHUNK_SAMPLE_BYTES) } else { 0 },
+            geometry: geometry + desc.instances.len() as u64 * 128,
+        }
+    }
+
+    pub fn total(&self) -> u64 {
+        self.film.saturating_add(self.cache).saturating_add(self.geometry)
+    }
+}
+
+/// Memory the system can give this process now (`MemAvailable` of /proc/meminfo), if known.
+pub fn available() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// Bytes as a short human-readable figure ("1.4 GiB").
+pub fn human(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b >= (1u64 << 30) as f64 {
+        format!("{:.1} GiB", b / (1u64 << 30) as f64)
+    } else {
+        format!("{:.1} MiB", b / (1u64 << 20) as f64)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_estimate_grows_with_pixels_and_the_cache() {
+        let desc = SceneDescription::default();
+        let small = MemoryEstimate::of(&desc, 64, 64, false);
+        let big = MemoryEstimate::of(&desc, 100_000, 100_000, true);
+        assert_eq!(small.cache, 0);
+        assert!(big.total() > 1 << 40, "{}", human(big.total()));
+        assert_eq!(human(3 << 29), "1.5 GiB");
+    }
+}
