@@ -1,7 +1,7 @@
 //! irrgrad: an offline renderer on Embree for large mesh scenes and irradiance-caching studies.
 //!
-//! Data flows one way: scene file → [`scene::SceneDescription`] → [`world::World`] (Embree scene
-//! + materials + lights) → [`integrator`] (+ the [`cache`]) → [`film::Film`] → EXR/PNG. Pixel
+//! Data flows one way: scene file → [`scene::SceneDescription`] → [`world::World`] (Embree
+//! scene, materials, lights) → [`integrator`] (with the [`cache`]) → [`film::Film`] → EXR/PNG. Pixel
 //! scheduling lives in [`exec`], apart from what is integrated; settings are declared once in
 //! [`settings`]. [`app`] holds the commands the binary calls; [`compare`] and [`bench`] are
 //! the side-by-side studies.

@@ -131,6 +131,7 @@ pub fn from_file(path: &Path) -> Result<Reference, Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::film::Aov;
 
     #[test]
     fn layers_round_trip_through_exr() {

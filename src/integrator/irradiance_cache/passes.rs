@@ -204,7 +204,9 @@ impl<'a> Context<'a> {
         const BLOCK: usize = 16;
         let next = AtomicUsize::new(0);
         let spp = chunk.spp as usize;
-        let parts: Vec<(Vec<(usize, Shaded)>, Counters, u64)> = rayon::broadcast(|_| {
+        // Per thread: (sample index, value) pairs, counters, records created.
+        type Part = (Vec<(usize, Shaded)>, Counters, u64);
+        let parts: Vec<Part> = rayon::broadcast(|_| {
             let (mut out, mut c, mut created, mut scratch) =
                 (Vec::new(), Counters::default(), 0, LookupScratch::default());
             loop {
