@@ -266,7 +266,7 @@ fn cli_compare_starts_from_a_cache_file_of_the_same_scene_only() {
         let out = tmp.path().join(out);
         let mut args = vec!["compare", writeup, "--out", out.to_str().unwrap()];
         args.extend(common);
-        args.extend(["--orders", "scanline", "--gradients", "both", "--reference-spp", "4"]);
+        args.extend(["--orders", "scanline", "--gradients", "both", "--reference-spp", "4", "--quiet"]);
         args.extend(["--cache-in", file.to_str().unwrap()]);
         (run(&args), out)
     };

@@ -9,6 +9,7 @@ use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::cache::CacheSettings;
 use crate::embree::{Coherence, Ray};
 use crate::sampler::{cosine_hemisphere, hash3, Frame, Stream};
+use crate::scene::IntegratorDesc;
 use crate::settings::{Parameters, SettingValue};
 use crate::world::Tracer;
 use glam::{Vec2, Vec3};
@@ -26,7 +27,7 @@ pub struct BruteForceIntegrator {
 }
 
 impl BruteForceIntegrator {
-    pub fn create(params: &Parameters) -> Result<BruteForceIntegrator, IntegratorError> {
+    pub fn create(params: &Parameters, _: &IntegratorDesc, _: &mut Vec<String>) -> Result<Self, IntegratorError> {
         let rays = u32::read(CacheSettings::spec("gather-rays"), params)?;
         let bounces = u32::read(CacheSettings::spec("bounces"), params)?;
         Ok(BruteForceIntegrator { rays, bounces })

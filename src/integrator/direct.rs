@@ -1,14 +1,23 @@
 //! Direct light only: the path tracer with no bounces (next-event estimation and one
 //! environment ray at the first hit).
 use super::path::PathIntegrator;
-use super::{CameraSample, PixelIntegrator};
+use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::sampler::Stream;
+use crate::scene::IntegratorDesc;
+use crate::settings::Parameters;
 use crate::world::Tracer;
 use glam::Vec3;
 
 /// The direct-lighting integrator.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct DirectIntegrator;
+
+impl DirectIntegrator {
+    /// It has no parameters.
+    pub fn create(_: &Parameters, _: &IntegratorDesc, _: &mut Vec<String>) -> Result<Self, IntegratorError> {
+        Ok(DirectIntegrator)
+    }
+}
 
 impl PixelIntegrator for DirectIntegrator {
     fn name(&self) -> &'static str {

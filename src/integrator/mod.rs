@@ -8,8 +8,8 @@
 //! scene's parameters and the command line's values to an integrator, and names every
 //! parameter the integrator did not read (pbrt's `ReportUnused`).
 //!
-//! Adding a per-pixel integrator is one file with a `PixelIntegrator` and a `create`, plus one
-//! line in [`create`] (and a name in [`IntegratorKind`]); `brute_force.rs` was added that way.
+//! Adding a per-pixel integrator is one file with a `PixelIntegrator` and a `create`, plus its
+//! `mod` line and one line in the `integrators!` table; `brute_force.rs` was added that way.
 pub mod brute_force;
 pub mod direct;
 pub mod irradiance_cache;
@@ -26,23 +26,41 @@ use crate::settings::{Choice, Parameters, SettingError, Spec};
 use crate::world::{Tracer, World};
 use glam::{Vec2, Vec3};
 
-/// The integrators there are, by the name the command line and scene files use.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum IntegratorKind {
-    /// The reference path tracer (next-event estimation, `max-bounces` diffuse bounces).
-    Path,
-    /// Direct light only.
-    Direct,
-    /// Ward's irradiance cache with gradients for the first diffuse bounce.
-    IrradianceCache,
-    /// The cache's light transport without a cache: a full gather at every camera sample.
-    BruteForce,
+/// Declares the integrators, one line each: kind, name (command line and scene files), and the
+/// function that makes it from its parameters. Generates [`IntegratorKind`], its names and the
+/// dispatch of [`create`].
+macro_rules! integrators {
+    ($( $(#[$doc:meta])* $kind:ident = $name:literal => $create:path ),* $(,)?) => {
+        /// The integrators there are, by the name the command line and scene files use.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum IntegratorKind { $( $(#[$doc])* $kind ),* }
+
+        impl Choice for IntegratorKind {
+            const NAMES: &'static [&'static str] = &[$($name),*];
+            const VARIANTS: &'static [Self] = &[$(IntegratorKind::$kind),*];
+        }
+
+        /// Makes the integrator of `kind` from its parameters.
+        fn make(
+            kind: IntegratorKind,
+            params: &Parameters,
+            scene: &IntegratorDesc,
+            notes: &mut Vec<String>,
+        ) -> Result<Box<dyn Integrator>, IntegratorError> {
+            match kind { $( IntegratorKind::$kind => Ok(Box::new($create(params, scene, notes)?)) ),* }
+        }
+    };
 }
 
-impl Choice for IntegratorKind {
-    const NAMES: &'static [&'static str] = &["path", "direct", "irradiancecache", "bruteforce"];
-    const VARIANTS: &'static [Self] =
-        &[IntegratorKind::Path, IntegratorKind::Direct, IntegratorKind::IrradianceCache, IntegratorKind::BruteForce];
+integrators! {
+    /// The reference path tracer (next-event estimation, `max-bounces` diffuse bounces).
+    Path = "path" => path::PathIntegrator::create,
+    /// Direct light only.
+    Direct = "direct" => direct::DirectIntegrator::create,
+    /// Ward's irradiance cache with gradients for the first diffuse bounce.
+    IrradianceCache = "irradiancecache" => irradiance_cache::IrradianceCacheIntegrator::create,
+    /// The cache's light transport without a cache: a full gather at every camera sample.
+    BruteForce = "bruteforce" => brute_force::BruteForceIntegrator::create,
 }
 
 impl IntegratorKind {
@@ -196,14 +214,7 @@ pub fn create(
     let what = format!("integrator \"{}\"", kind.name());
     let params = parameters(kind, scene, flags, &what);
     let mut notes = Vec::new();
-    let integrator: Box<dyn Integrator> = match kind {
-        IntegratorKind::Path => Box::new(path::PathIntegrator::create(&params, scene.dialect)?),
-        IntegratorKind::Direct => Box::new(direct::DirectIntegrator),
-        IntegratorKind::IrradianceCache => {
-            Box::new(irradiance_cache::IrradianceCacheIntegrator::create(&params, &mut notes)?)
-        }
-        IntegratorKind::BruteForce => Box::new(brute_force::BruteForceIntegrator::create(&params)?),
-    };
+    let integrator = make(kind, &params, scene, &mut notes)?;
     let mut warnings = params.unused();
     warnings.extend(notes);
     Ok(Created { integrator, warnings })

@@ -4,7 +4,7 @@ use super::transport::{bounce_radiance, direct_lighting, environment_lighting, r
 use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::embree::{Coherence, Ray};
 use crate::sampler::Stream;
-use crate::scene::{Dialect, ParamValue};
+use crate::scene::{Dialect, IntegratorDesc, ParamValue};
 use crate::settings::{Kind, Parameters, SettingError, SettingValue, Spec};
 use crate::world::Tracer;
 use glam::Vec3;
@@ -33,7 +33,7 @@ pub struct PathIntegrator {
 impl PathIntegrator {
     /// `--max-bounces`, else the scene's `maxdepth` N: pbrt-v2 (`SurfaceIntegrator`) means N
     /// bounces, pbrt-v3/v4 N path segments (N − 1 bounces); pbrt's default depth is 5.
-    pub fn create(params: &Parameters, dialect: Dialect) -> Result<PathIntegrator, IntegratorError> {
+    pub fn create(params: &Parameters, scene: &IntegratorDesc, _: &mut Vec<String>) -> Result<Self, IntegratorError> {
         let depth = match params.scene_value("maxdepth") {
             Some((ParamValue::Numbers(v), _)) if v.len() == 1 && v[0] >= 0.0 && v[0].fract() == 0.0 => {
                 v[0].min(u32::MAX as f64) as u32
@@ -43,7 +43,7 @@ impl PathIntegrator {
             }
             None => DEFAULT_MAX_DEPTH,
         };
-        let scene_bounces = match dialect {
+        let scene_bounces = match scene.dialect {
             Dialect::V2 => depth,
             Dialect::V3 => depth.saturating_sub(1),
         };

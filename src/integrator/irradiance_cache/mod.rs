@@ -88,7 +88,7 @@ pub struct IrradianceCacheIntegrator {
 impl IrradianceCacheIntegrator {
     /// Reads the cache settings and files from `params`; notes about the settings (gradients
     /// turned off) go to `notes`.
-    pub fn create(params: &Parameters, notes: &mut Vec<String>) -> Result<IrradianceCacheIntegrator, IntegratorError> {
+    pub fn create(params: &Parameters, _: &IntegratorDesc, notes: &mut Vec<String>) -> Result<Self, IntegratorError> {
         let (settings, note) = CacheSettings::read(params)?;
         notes.extend(note);
         Ok(IrradianceCacheIntegrator { settings, files: CacheFiles::from_parameters(params)? })
@@ -103,7 +103,7 @@ impl IrradianceCacheIntegrator {
         let what = "integrator \"irradiancecache\"";
         let params = super::parameters(IntegratorKind::IrradianceCache, scene, flags, what);
         let mut notes = Vec::new();
-        let integrator = IrradianceCacheIntegrator::create(&params, &mut notes)?;
+        let integrator = IrradianceCacheIntegrator::create(&params, scene, &mut notes)?;
         let mut warnings = params.unused();
         warnings.extend(notes);
         Ok((integrator, warnings))
