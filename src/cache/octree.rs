@@ -111,9 +111,4 @@ impl Octree {
             }
         }
     }
-
-    /// Number of nodes (for statistics).
-    pub fn node_count(&self) -> usize {
-        self.nodes.len()
-    }
 }
