@@ -259,7 +259,7 @@ fn main() {
         if irrgrad::outfile::is_broken_pipe(e.as_ref()) {
             std::process::exit(irrgrad::outfile::BROKEN_PIPE_EXIT);
         }
-        irrgrad::outfile::warn(&format!("irrgrad: error: {e:#}"));
+        irrgrad::outfile::warn(&format!("irrgrad: error: {e}"));
         std::process::exit(1);
     }
 }

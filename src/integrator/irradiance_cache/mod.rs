@@ -286,6 +286,25 @@ pub fn settings_fingerprint(settings: &CacheSettings, world: &World) -> u64 {
     h.finish()
 }
 
+/// Largest cache file read (16 M records): a bigger one is refused before it is read.
+const MAX_CACHE_FILE_BYTES: u64 = 16 << 20 << 7;
+
+/// Reads a cache file whole, refusing what is not a regular file or is larger than any cache
+/// file this build writes (so `/dev/zero` or a FIFO cannot exhaust memory).
+fn read_cache_file(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
+    use std::io::{Error, ErrorKind, Read};
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(Error::new(ErrorKind::InvalidInput, "not a regular file"));
+    }
+    if meta.len() > MAX_CACHE_FILE_BYTES {
+        return Err(Error::new(ErrorKind::InvalidData, format!("{} bytes is larger than any cache file", meta.len())));
+    }
+    let mut data = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(path)?.take(MAX_CACHE_FILE_BYTES + 1).read_to_end(&mut data)?;
+    Ok(data)
+}
+
 impl IrradianceCacheIntegrator {
     /// The records to start from: `cache_in`'s, else none.
     fn initial_cache(&self, world: &World) -> Result<Cache, IntegratorError> {
@@ -294,7 +313,7 @@ impl IrradianceCacheIntegrator {
             return Ok(Cache::new(world.bounds, s.max_error, s.neighbour_clamp));
         };
         let name = path.display().to_string();
-        let data = std::fs::read(path).map_err(|source| IntegratorError::CacheRead { path: name.clone(), source })?;
+        let data = read_cache_file(path).map_err(|source| IntegratorError::CacheRead { path: name.clone(), source })?;
         let records = file::decode(&data, &name, scene_fingerprint(world), settings_fingerprint(s, world))?;
         Ok(Cache::from_records(world.bounds, s.max_error, s.neighbour_clamp, records))
     }
