@@ -40,6 +40,9 @@ pub struct SurfaceHit {
     /// Radiance emitted back along the ray (zero for non-emitters).
     pub emitted: Vec3,
     pub distance: f32,
+    /// Which surface was hit: the top-level geometry and, inside an instance, the geometry
+    /// of its object. Equal ids mean the same object (pixel selection compares them).
+    pub surface_id: u64,
 }
 
 impl SurfaceHit {
@@ -268,7 +271,19 @@ impl World {
             Some(e) if e.two_sided || outward.dot(towards_viewer) > 0.0 => e.radiance,
             _ => Vec3::ZERO,
         };
-        SurfaceHit { position, geometric_normal, normal, reflectance: surface.reflectance, emitted, distance: hit.t }
+        let surface_id = match hit.instance {
+            Some(instance) => ((instance as u64) << 32) | (hit.geom as u64 + 1),
+            None => (hit.geom as u64) << 32,
+        };
+        SurfaceHit {
+            position,
+            geometric_normal,
+            normal,
+            reflectance: surface.reflectance,
+            emitted,
+            distance: hit.t,
+            surface_id,
+        }
     }
 
     /// Number of top-level geometries (meshes, spheres and instances).

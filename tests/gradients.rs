@@ -60,6 +60,7 @@ fn receiver(p: Vec3, n: Vec3) -> SurfaceHit {
         reflectance: Vec3::splat(0.5),
         emitted: Vec3::ZERO,
         distance: 1.0,
+        surface_id: 0,
     }
 }
 

@@ -67,6 +67,7 @@ fn constant_environment_gives_pi_l_and_no_gradients() {
         reflectance: Vec3::splat(0.5),
         emitted: Vec3::ZERO,
         distance: 3.0,
+        surface_id: 0,
     };
     let s = gather_at(&world, &hit, Hemisphere::Stratified, 512, 1, 42);
     let e = irradiance(&s);

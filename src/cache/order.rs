@@ -104,6 +104,29 @@ pub fn hierarchical_levels(width: u32, height: u32, stride: u32) -> Vec<Vec<u32>
     levels
 }
 
+/// The neighbours a pixel of [`hierarchical_levels`] may be interpolated from under pixel
+/// selection (Akimoto, Mase & Suenaga 1991: a pixel whose surrounding samples agree is not
+/// traced): at the pixel's step s, a centre pixel's four corners (x ± s, y ± s), an edge pixel's
+/// four diamond neighbours (x ± s, y), (x, y ± s) — all shaded by earlier levels — clipped to
+/// the image. Empty for lattice pixels (they are always traced).
+pub fn selection_neighbours(x: u32, y: u32, width: u32, height: u32, stride: u32) -> Vec<(u32, u32)> {
+    let low = |v: u32| if v % stride == 0 { stride } else { 1 << v.trailing_zeros() };
+    let (lx, ly) = (low(x), low(y));
+    let s = lx.min(ly);
+    if s == stride {
+        return Vec::new();
+    }
+    let (x, y, s) = (x as i64, y as i64, s as i64);
+    let offsets: [(i64, i64); 4] =
+        if lx == ly { [(-s, -s), (s, -s), (-s, s), (s, s)] } else { [(-s, 0), (s, 0), (0, -s), (0, s)] };
+    offsets
+        .iter()
+        .map(|(dx, dy)| (x + dx, y + dy))
+        .filter(|&(nx, ny)| nx >= 0 && ny >= 0 && nx < width as i64 && ny < height as i64)
+        .map(|(nx, ny)| (nx as u32, ny as u32))
+        .collect()
+}
+
 /// Hierarchical pass-synchronous order (§4.4, PSR/ICPS-like): one snapshot pass per level of
 /// [`hierarchical_levels`] with stride [`PSR_STRIDE`].
 #[derive(Clone, Copy, Debug, Default)]
@@ -299,5 +322,34 @@ impl OrderKind {
             OrderKind::SharedPsr => Box::new(SharedPsr),
             OrderKind::SharedPrepass => Box::new(SharedPrepass(pre)),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn selection_neighbours_come_from_earlier_levels() {
+        let (w, h, stride) = (37, 29, 8);
+        let levels = hierarchical_levels(w, h, stride);
+        let mut level_of = vec![usize::MAX; (w * h) as usize];
+        for (l, pixels) in levels.iter().enumerate() {
+            for &p in pixels {
+                level_of[p as usize] = l;
+            }
+        }
+        for (l, pixels) in levels.iter().enumerate() {
+            for &p in pixels {
+                let ns = selection_neighbours(p % w, p / w, w, h, stride);
+                assert_eq!(ns.is_empty(), l == 0, "pixel {p} of level {l}");
+                for (nx, ny) in ns {
+                    assert!(level_of[(ny * w + nx) as usize] < l, "pixel {p} (level {l}) uses ({nx}, {ny})");
+                }
+            }
+        }
+        // Interior centre and edge pixels have four neighbours at their step.
+        assert_eq!(selection_neighbours(4, 4, w, h, stride), vec![(0, 0), (8, 0), (0, 8), (8, 8)]);
+        assert_eq!(selection_neighbours(4, 8, w, h, stride), vec![(0, 8), (8, 8), (4, 4), (4, 12)]);
     }
 }

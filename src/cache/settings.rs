@@ -153,6 +153,22 @@ declare_settings! {
             default: "0.75", value_name: "FACTOR", help: "Threshold factor of the prepass, a_prepass = factor·a",
             binds_cache: false,
         },
+        /// Pixel selection for the psr order (Akimoto, Mase & Suenaga 1991): a pixel whose
+        /// already-shaded neighbours at its level hit the same surface, agree within
+        /// `pixel-tolerance` and whose own primary ray hits that surface too is interpolated
+        /// from them instead of shaded.
+        pixel_selection: bool = Spec {
+            name: "pixel-selection", scene_keys: &["pixelselection"], kind: Kind::Switch, default: "off",
+            value_name: "on|off",
+            help: "psr order: interpolate pixels whose coarser neighbours agree (pixel-selected ray tracing)",
+            binds_cache: false,
+        },
+        /// Largest relative luminance deviation of the neighbours from their mean for pixel
+        /// selection (Radiance's `rpict -pt` plays the same role).
+        pixel_tolerance: f32 = Spec {
+            name: "pixel-tolerance", scene_keys: &["pixeltolerance"], kind: float(0.0, 1.0, false), default: "0.05",
+            value_name: "T", help: "Pixel selection: relative luminance tolerance of the neighbours", binds_cache: false,
+        },
         /// Interpolate between records. Off: every lookup misses and each camera sample gathers
         /// its own record, used for that sample only (the no-interpolation reference of §6.3 item 1,
         /// under which every order gives the same image).

@@ -42,7 +42,7 @@ pub fn gather_at(
 
 use super::transport::direct_lighting;
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
-use crate::cache::order::{OrderKind, Pass, PassKind};
+use crate::cache::order::{selection_neighbours, OrderKind, Pass, PassKind, PSR_STRIDE};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
 use crate::camera::Camera;
 use crate::declare_settings;
@@ -174,6 +174,9 @@ pub struct CacheStats {
     pub lookup_seconds: f64,
     pub camera_seconds: f64,
     pub mean_record_radius: f64,
+    /// Pixels interpolated by pixel selection instead of shaded (psr with selection only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub selected_pixels: Option<u64>,
 }
 
 /// Camera samples traced per chunk of a pass: memory stays O(pixels), not O(samples).
@@ -212,6 +215,112 @@ impl PixelSum {
             self.one_sided_samples = self.one_sided_samples.wrapping_add_signed(w.signum() as i32);
         }
     }
+}
+
+/// What surface a pixel's samples hit, for pixel selection.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum PixelSurface {
+    /// Not shaded yet.
+    Pending,
+    /// Every sample missed the scene.
+    Miss,
+    /// Every sample hit this surface ([`crate::world::SurfaceHit::surface_id`]).
+    Surface(u64),
+    /// The samples hit different surfaces (an edge pixel): never interpolated from.
+    Mixed,
+}
+
+impl PixelSurface {
+    fn of_hit(hit: &Option<crate::world::SurfaceHit>) -> PixelSurface {
+        hit.map_or(PixelSurface::Miss, |h| PixelSurface::Surface(h.surface_id))
+    }
+    /// The surface of a pixel after adding one more sample's.
+    fn with(self, sample: PixelSurface) -> PixelSurface {
+        match self {
+            PixelSurface::Pending => sample,
+            s if s == sample => s,
+            _ => PixelSurface::Mixed,
+        }
+    }
+}
+
+/// Pixel selection (Akimoto, Mase & Suenaga 1991, "Pixel-selected ray tracing"): splits the
+/// pixels of a psr level into those interpolated from their already-shaded neighbours and
+/// those to shade. A pixel is interpolated when its neighbours ([`selection_neighbours`]) hit one
+/// surface (or all missed), their luminances lie within `tolerance` of their mean, and its own
+/// first primary ray hits that surface too — the check that keeps thin objects between lattice
+/// points from being interpolated away. Returns (interpolated pixel with its neighbours, pixels
+/// to shade) and the primary rays traced.
+#[allow(clippy::type_complexity)]
+fn select_pixels(
+    world: &World,
+    pixels: &[u32],
+    spp: u32,
+    surfaces: &[PixelSurface],
+    sums: &[PixelSum],
+    tolerance: f32,
+) -> (Vec<(u32, Vec<u32>)>, Vec<u32>, u64) {
+    let w = world.camera.width();
+    let h = world.camera.height();
+    let decided: Vec<(u32, Option<Vec<u32>>, u64)> = pixels
+        .par_iter()
+        .map(|&p| {
+            let ns: Vec<u32> =
+                selection_neighbours(p % w, p / w, w, h, PSR_STRIDE).into_iter().map(|(x, y)| y * w + x).collect();
+            let surface = ns.first().map(|&n| surfaces[n as usize]);
+            let agree = ns.len() >= 2
+                && matches!(surface, Some(PixelSurface::Miss | PixelSurface::Surface(_)))
+                && ns.iter().all(|&n| Some(surfaces[n as usize]) == surface);
+            if !agree {
+                return (p, None, 0);
+            }
+            let lum: Vec<f32> = ns.iter().map(|&n| luminance(sums[n as usize].color)).collect();
+            let mean = lum.iter().sum::<f32>() / lum.len() as f32;
+            if lum.iter().any(|l| (l - mean).abs() > tolerance * mean.max(1e-4)) {
+                return (p, None, 0);
+            }
+            let (raster, _) = camera_sample(world, p % w, p / w, 0, spp);
+            let mut tracer = world.tracer();
+            let own = PixelSurface::of_hit(&tracer.intersect(&world.camera.ray(raster), Coherence::Coherent));
+            (p, (Some(own) == surface).then_some(ns), tracer.rays)
+        })
+        .collect();
+    let rays = decided.iter().map(|d| d.2).sum();
+    let (mut selected, mut shade) = (Vec::new(), Vec::new());
+    for (p, ns, _) in decided {
+        match ns {
+            Some(ns) => selected.push((p, ns)),
+            None => shade.push(p),
+        }
+    }
+    (selected, shade, rays)
+}
+
+/// Rec. 709 luminance.
+fn luminance(c: Vec3) -> f32 {
+    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
+}
+
+/// A pixel's sums as the mean of its neighbours' (pixel selection).
+fn interpolate_pixel(sums: &[PixelSum], neighbours: &[u32]) -> PixelSum {
+    let k = 1.0 / neighbours.len() as f32;
+    let mut out = PixelSum::default();
+    let mut sided = (0.0, 0u32);
+    for &n in neighbours {
+        let s = &sums[n as usize];
+        out.color += s.color * k;
+        out.direct += s.direct * k;
+        out.indirect += s.indirect * k;
+        out.irradiance += s.irradiance * k;
+        out.records += s.records * k;
+        if s.one_sided_samples > 0 {
+            sided = (sided.0 + s.one_sided / s.one_sided_samples as f32, sided.1 + 1);
+        }
+    }
+    if sided.1 > 0 {
+        (out.one_sided, out.one_sided_samples) = (sided.0 / sided.1 as f32, 1);
+    }
+    out
 }
 
 /// Traces the camera samples of `pixels` in parallel, in order; direct light only if `shade`.
@@ -345,15 +454,33 @@ impl IrradianceCacheIntegrator {
         let chunk_pixels = (CHUNK_SAMPLES / spp as usize).max(1);
         let rows = passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64;
         let bar = progress_bar(rows, opts.progress, "irradiance cache");
+        let selection = settings.pixel_selection && settings.order == OrderKind::Psr;
+        let mut surfaces = vec![PixelSurface::Pending; if selection { (w * h) as usize } else { 0 }];
+        let mut selected_pixels = 0u64;
         for pass in &passes {
             let params = base_params.scaled(pass.error_scale);
             let (len_before, gathers_before) = (cache.len(), counters.gathers);
             let mut pass_misses = 0u64;
             // Reshade passes: every sample needing irradiance, to look up again after the merge.
             let mut revisit: Vec<(u32, CameraHit, Shaded)> = Vec::new();
-            for pixels in pass.pixels.chunks(chunk_pixels) {
-                // Camera hits and direct light of the chunk, in parallel (independent of the cache).
+            for chunk_of_pass in pass.pixels.chunks(chunk_pixels) {
                 let t_camera = Instant::now();
+                let shaded_pixels;
+                let pixels = if selection && pass.shade {
+                    let (selected, shade, rays_traced) =
+                        select_pixels(world, chunk_of_pass, spp, &surfaces, &sums, settings.pixel_tolerance);
+                    rays += rays_traced;
+                    selected_pixels += selected.len() as u64;
+                    for (p, ns) in &selected {
+                        sums[*p as usize] = interpolate_pixel(&sums, ns);
+                        surfaces[*p as usize] = surfaces[ns[0] as usize];
+                    }
+                    shaded_pixels = shade;
+                    &shaded_pixels[..]
+                } else {
+                    chunk_of_pass
+                };
+                // Camera hits and direct light of the chunk, in parallel (independent of the cache).
                 let (samples, camera_rays) = trace_camera(world, pixels, spp, pass.shade);
                 rays += camera_rays;
                 stats.camera_seconds += t_camera.elapsed().as_secs_f64();
@@ -368,12 +495,16 @@ impl IrradianceCacheIntegrator {
                         let sum = &mut sums[pixel as usize];
                         sum.add_base(sample, inv_spp);
                         sum.add(sample.hit.map_or(Vec3::ZERO, |h| h.reflectance), &sh, inv_spp);
+                        if selection {
+                            let s = &mut surfaces[pixel as usize];
+                            *s = s.with(PixelSurface::of_hit(&sample.hit));
+                        }
                     }
                     if pass.kind == PassKind::Reshade && sample.hit.is_some_and(|h| h.reflectance != Vec3::ZERO) {
                         revisit.push((pixel, *sample, sh));
                     }
                 }
-                bar.inc(pixels.len() as u64 / w.max(1) as u64);
+                bar.inc(chunk_of_pass.len() as u64 / w.max(1) as u64);
             }
             if pass.kind == PassKind::Reshade {
                 stats.shading_misses += pass_misses;
@@ -424,6 +555,7 @@ impl IrradianceCacheIntegrator {
         stats.lookups = counters.lookups;
         stats.lookup_hit_rate = if counters.lookups > 0 { counters.hits as f64 / counters.lookups as f64 } else { 0.0 };
         stats.lookup_seconds = counters.lookup_seconds;
+        stats.selected_pixels = selection.then_some(selected_pixels);
         stats.mean_record_radius = if cache.is_empty() {
             0.0
         } else {
