@@ -244,3 +244,63 @@ fn orders_on_the_writeup_scene() {
         assert!(r.2.mean_abs_rel < 0.2, "{:?}: indirect MARE {}", r.0, r.2.mean_abs_rel);
     }
 }
+
+/// Pixel selection on the psr order: it interpolates a good share of the write-up scene's
+/// pixels, stays close to the image that shades every pixel, and never interpolates away a
+/// thin object lying between lattice points (each pixel's own primary ray is checked).
+#[test]
+fn pixel_selection_interpolates_smooth_regions_and_keeps_thin_objects() {
+    use glam::Vec3;
+    let render = |world: &World, selection: bool| {
+        let settings =
+            CacheSettings { order: OrderKind::Psr, pixel_selection: selection, gather_rays: 64, ..Default::default() };
+        let opts = RenderOptions { spp: 1, threads: 2, ..Default::default() };
+        IrradianceCacheIntegrator::new(settings).render(world, &opts).unwrap()
+    };
+    let w = world(128, 128);
+    let (on, off) = (render(&w, true), render(&w, false));
+    let selected = on.cache.as_ref().unwrap().selected_pixels.unwrap();
+    assert!(selected > 128 * 128 / 5, "only {selected} pixels selected");
+    let e = compare(&on.film.pixels, &off.film.pixels, None);
+    assert!(e.mean_abs_rel < 0.05, "selection changed the image by MARE {}", e.mean_abs_rel);
+
+    // A white wall facing the camera with an emissive strip one pixel wide at column 5, between
+    // the lattice columns 0 and 16: every strip pixel must keep the strip's radiance.
+    let (size, fov) = (64u32, 40.0f32);
+    // Pixel size at the strip's depth (4.5 from the camera): the strip covers column 5 whole.
+    let half = (fov.to_radians() / 2.0).tan() * 4.5;
+    let px = 2.0 * half / size as f32;
+    let x0 = -half + 4.9 * px;
+    let wall = common::quad(
+        Vec3::new(-3.0, -3.0, 0.0),
+        Vec3::new(3.0, -3.0, 0.0),
+        Vec3::new(3.0, 3.0, 0.0),
+        Vec3::new(-3.0, 3.0, 0.0),
+    );
+    let strip = common::quad(
+        Vec3::new(x0, -3.0, 0.5),
+        Vec3::new(x0 + 1.2 * px, -3.0, 0.5),
+        Vec3::new(x0 + 1.2 * px, 3.0, 0.5),
+        Vec3::new(x0, 3.0, 0.5),
+    );
+    let glow = irrgrad::scene::AreaEmission { radiance: Vec3::splat(50.0), two_sided: true };
+    let desc = common::scene(
+        common::camera(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y, fov),
+        (size, size),
+        &[Vec3::splat(0.8)],
+        vec![common::shape(wall, 0, None), common::shape(strip, 0, Some(glow))],
+        vec![irrgrad::scene::LightDesc::Point { position: Vec3::new(0.0, 0.0, 4.0), intensity: Vec3::splat(5.0) }],
+    );
+    let w = common::world(&desc);
+    let (on, off) = (render(&w, true), render(&w, false));
+    let strip_column: Vec<usize> = (0..size as usize)
+        .map(|y| y * size as usize)
+        .filter_map(|row| {
+            (0..size as usize).map(|x| row + x).max_by(|&a, &b| off.film.pixels[a].x.total_cmp(&off.film.pixels[b].x))
+        })
+        .collect();
+    for &p in &strip_column {
+        assert!(off.film.pixels[p].x > 5.0, "pixel {p} is not on the strip: {}", off.film.pixels[p]);
+        assert_eq!(on.film.pixels[p], off.film.pixels[p], "strip pixel {p} was interpolated");
+    }
+}
