@@ -188,7 +188,14 @@ pub enum PrepassOrder {
     Scanline,
     /// The random order's batches.
     Random,
+    /// An overture (Radiance's `rad` renders a low-resolution image first to fill the ambient
+    /// file): the coarse-to-fine levels restricted to every [`OVERTURE_STRIDE`]-th pixel in x
+    /// and y, i.e. a 1/16-resolution image, so the shading pass starts from a sparse cache.
+    Overture,
 }
+
+/// Pixel stride of the overture's low-resolution image.
+pub const OVERTURE_STRIDE: u32 = 4;
 
 /// Threshold factor of the prepass: a_prepass = 0.75·a (§4.4; pbrt-v2 uses 1/1.5 on its weight
 /// threshold). Measured on the write-up scene at 128², a = 0.1: 0.75 left 2 % of the shading
@@ -219,6 +226,14 @@ impl FillOrder for Prepass {
             PrepassOrder::CoarseToFine => hierarchical_levels(width, height, PSR_STRIDE),
             PrepassOrder::Scanline => (0..height).map(|y| (y * width..(y + 1) * width).collect()).collect(),
             PrepassOrder::Random => random_batches(width, height),
+            PrepassOrder::Overture => {
+                let on_lattice = |&p: &u32| (p % width) % OVERTURE_STRIDE == 0 && (p / width) % OVERTURE_STRIDE == 0;
+                let levels = hierarchical_levels(width, height, PSR_STRIDE).into_iter();
+                levels
+                    .map(|l| l.into_iter().filter(on_lattice).collect::<Vec<u32>>())
+                    .filter(|l| !l.is_empty())
+                    .collect()
+            }
         };
         let mut passes: Vec<Pass> = sets
             .into_iter()
@@ -300,8 +315,9 @@ impl OrderKind {
 }
 
 impl Choice for PrepassOrder {
-    const NAMES: &'static [&'static str] = &["coarse-to-fine", "scanline", "random"];
-    const VARIANTS: &'static [Self] = &[PrepassOrder::CoarseToFine, PrepassOrder::Scanline, PrepassOrder::Random];
+    const NAMES: &'static [&'static str] = &["coarse-to-fine", "scanline", "random", "overture"];
+    const VARIANTS: &'static [Self] =
+        &[PrepassOrder::CoarseToFine, PrepassOrder::Scanline, PrepassOrder::Random, PrepassOrder::Overture];
 }
 
 impl OrderKind {
