@@ -4,7 +4,7 @@
 mod common;
 use common::{indirect_of, load_writeup};
 use irrgrad::bench::cache::BenchSettings;
-use irrgrad::cache::order::{hierarchical_levels, OrderKind, PassKind, PrepassOrder, PSR_STRIDE};
+use irrgrad::cache::order::{hierarchical_levels, OrderKind, PassKind, PrepassOrder, OVERTURE_STRIDE, PSR_STRIDE};
 use irrgrad::cache::CacheSettings;
 use irrgrad::embree::Device;
 use irrgrad::film::Aov;
@@ -71,9 +71,17 @@ fn every_order_visits_each_pixel_exactly_once_for_shading() {
                 }
             }
             assert!(shaded.iter().all(|&c| c == 1), "{kind:?} {pre:?} {w}x{h}: a pixel is not shaded exactly once");
-            // The prepass visits every pixel once more before shading; other orders never.
+            // The prepass visits every pixel once more before shading (the overture only its
+            // low-resolution lattice); other orders never.
             let prepass = matches!(kind, OrderKind::Prepass | OrderKind::SharedPrepass);
-            assert!(filled.iter().all(|&c| c == prepass as u32), "{kind:?} {pre:?} {w}x{h}: prepass visits");
+            let visits = |i: u32| match pre {
+                PrepassOrder::Overture => (i % w) % OVERTURE_STRIDE == 0 && (i / w) % OVERTURE_STRIDE == 0,
+                _ => true,
+            };
+            assert!(
+                (0..w * h).all(|i| filled[i as usize] == (prepass && visits(i)) as u32),
+                "{kind:?} {pre:?} {w}x{h}: prepass visits"
+            );
         }
     }
     // The hierarchy has 1 + 2·log2 S levels when the image is large enough; the lattice first.
@@ -92,7 +100,13 @@ fn the_integrator_shades_each_pixel_once() {
         let out = render_order(&world, order, pre, 2, |c, _| c.settings.gather_rays = 64);
         let st = stats(&out);
         assert_eq!(st.shading_visits, (w * h) as u64, "{order:?}");
-        assert_eq!(st.prepass_visits, if order == OrderKind::Prepass { (w * h) as u64 } else { 0 }, "{order:?}");
+        let lattice = (w.div_ceil(OVERTURE_STRIDE) * h.div_ceil(OVERTURE_STRIDE)) as u64;
+        let prepass_visits = match (order, pre) {
+            (OrderKind::Prepass, PrepassOrder::Overture) => lattice,
+            (OrderKind::Prepass, _) => (w * h) as u64,
+            _ => 0,
+        };
+        assert_eq!(st.prepass_visits, prepass_visits, "{order:?} {pre:?}");
         assert_eq!(st.records_per_pass.len(), st.passes);
     }
 }
