@@ -286,6 +286,11 @@ impl World {
         }
     }
 
+    /// The Embree scene (for the benchmark's raw-Embree baseline).
+    pub fn embree_scene(&self) -> &embree::Scene {
+        &self.scene
+    }
+
     /// Number of top-level geometries (meshes, spheres and instances).
     pub fn geometry_count(&self) -> usize {
         self.top.len()

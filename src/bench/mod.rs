@@ -54,24 +54,42 @@ pub fn bench_scenes() -> Vec<PathBuf> {
     ]
 }
 
-/// Traces `count` rays made by `make_ray(i)` on the pool; returns (Mrays/s, hits).
+/// How a throughput row traces its rays.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Tracing {
+    /// Bare `rtcIntersect1` calls ([`crate::embree::Scene::count_hits_raw`]).
+    RawEmbree,
+    /// The safe wrapper, [`crate::embree::Scene::intersect`].
+    Wrapper,
+    /// The integrators' path: the wrapper plus shading the hit ([`crate::world::Tracer`]).
+    Tracer,
+}
+
+/// Traces `count` rays made by `make_ray(i)` (made before the clock starts) on the pool, in
+/// chunks; returns (Mrays/s, hits).
 fn throughput(
     pool: &rayon::ThreadPool,
     world: &World,
     count: u64,
     coherence: Coherence,
+    tracing: Tracing,
     make_ray: impl Fn(u64) -> Ray + Sync,
 ) -> (f64, u64) {
-    let start = Instant::now();
     const CHUNK: u64 = 4096;
+    let rays: Vec<Ray> = pool.install(|| (0..count).into_par_iter().map(&make_ray).collect());
+    let start = Instant::now();
     let hits: u64 = pool.install(|| {
-        (0..count.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|chunk| {
-                let mut tracer = world.tracer();
-                (chunk * CHUNK..((chunk + 1) * CHUNK).min(count))
-                    .filter(|&i| tracer.intersect(&make_ray(i), coherence).is_some())
-                    .count() as u64
+        rays.par_chunks(CHUNK as usize)
+            .map(|chunk| match tracing {
+                Tracing::RawEmbree => world.embree_scene().count_hits_raw(chunk, coherence),
+                Tracing::Wrapper => {
+                    let scene = world.embree_scene();
+                    chunk.iter().filter(|r| scene.intersect(r, coherence).is_some()).count() as u64
+                }
+                Tracing::Tracer => {
+                    let mut tracer = world.tracer();
+                    chunk.iter().filter(|r| tracer.intersect(r, coherence).is_some()).count() as u64
+                }
             })
             .sum()
     });
@@ -127,16 +145,20 @@ fn measure(
 
     let n = if quick { 200_000 } else { 2_000_000 };
     let cam = &world.camera;
-    let (primary, _) = throughput(&pool, &world, n, Coherence::Coherent, |i| {
+    let (primary, _) = throughput(&pool, &world, n, Coherence::Coherent, Tracing::Tracer, |i| {
         let p = i % (w as u64 * h as u64);
         cam.ray(Vec2::new((p % w as u64) as f32 + 0.5, (p / w as u64) as f32 + 0.5))
     });
+    // Origins uniform in the bounds, directions uniform on the sphere.
     let (lo, hi) = world.bounds;
-    let (incoherent, _) = throughput(&pool, &world, n, Coherence::Incoherent, |i| {
+    let random_ray = |i: u64| {
         let mut s = Stream::new(0xbe4c, i);
         let origin = lo + (hi - lo) * Vec3::new(s.next(), s.next(), s.next());
         Ray::new(origin, uniform_sphere(s.next2()))
-    });
+    };
+    let incoherent = |tracing| throughput(&pool, &world, n, Coherence::Incoherent, tracing, random_ray).0;
+    let (raw, wrapper, incoherent) =
+        (incoherent(Tracing::RawEmbree), incoherent(Tracing::Wrapper), incoherent(Tracing::Tracer));
 
     let opts = RenderOptions { spp: if quick { 4 } else { 16 }, threads, ..Default::default() };
     let (_small_device, small) = build_world(desc, name, w / 4, h / 4)?;
@@ -148,6 +170,9 @@ fn measure(
         row("BVH build", build, "s"),
         row(&format!("{load} + build"), parse + build, "s"),
         row("primary rays", primary, "Mrays/s"),
+        row("incoherent rays, raw rtcIntersect1", raw, "Mrays/s"),
+        row("incoherent rays, wrapper", wrapper, "Mrays/s"),
+        row("wrapper / raw", wrapper / raw, "ratio"),
         row("incoherent rays", incoherent, "Mrays/s"),
         row("path tracer (1 bounce)", samples / out.seconds, "samples/s"),
         row("path tracer rays", out.rays as f64 / out.seconds / 1e6, "Mrays/s"),

@@ -471,6 +471,33 @@ impl Scene {
         })
     }
 
+    /// The benchmark's baseline: traces `rays` with bare `rtcIntersect1` calls (one context,
+    /// the ray-hit structure filled in place, no [`Hit`] made) and counts the hits, so the bench
+    /// can put [`Scene::intersect`] next to raw Embree on the same rays.
+    pub fn count_hits_raw(&self, rays: &[Ray], coherence: Coherence) -> u64 {
+        let mut hits = 0;
+        #[cfg(embree3)]
+        let mut ctx = context(coherence);
+        #[cfg(embree4)]
+        let mut args = intersect_arguments(coherence);
+        for ray in rays {
+            let mut rh = sys::RTCRayHit { ray: to_rtc_ray(ray), hit: sys::RTCHit::default() };
+            rh.hit.geomID = INVALID_ID;
+            #[cfg(embree3)]
+            // SAFETY: as in `intersect`: committed scene, valid and live `ctx` and `rh`.
+            unsafe {
+                sys::rtcIntersect1(self.raw, &mut ctx, &mut rh)
+            };
+            #[cfg(embree4)]
+            // SAFETY: as in `intersect`, with Embree 4's argument order.
+            unsafe {
+                sys::rtcIntersect1(self.raw, &mut rh, &mut args)
+            };
+            hits += (rh.hit.geomID != INVALID_ID) as u64;
+        }
+        hits
+    }
+
     /// Whether anything lies on the ray in (tnear, tfar).
     pub fn occluded(&self, ray: &Ray, coherence: Coherence) -> bool {
         let mut r = to_rtc_ray(ray);
