@@ -1,5 +1,5 @@
 //! Finite-difference checks of the Ward & Heckbert gradients on real Embree
-//! (the Rust port of `gradient_sign_check.py`, irradiance-caching.md §2.4–2.5).
+//! (checked as in docs/irradiance-caching.md §2.4–2.5).
 //!
 //! Scene: a receiver at z = 0 facing +z under a black ceiling at z = 2 with a rectangular hole
 //! through which a constant white environment (L = 1) shines — the script's emitting rectangle

@@ -1,4 +1,4 @@
-//! The cache-filling orders (issue 4, §4 of irradiance-caching.md): pixel coverage of every
+//! The cache-filling orders (§4 of docs/irradiance-caching.md): pixel coverage of every
 //! order, the integrator's shading count, equal images without interpolation, thread-count
 //! determinism, and the measured error of each order on the write-up scene (§6.3).
 mod common;

@@ -62,7 +62,7 @@ pub trait FillOrder: Send + Sync {
     fn passes(&self, width: u32, height: u32) -> Vec<Pass>;
 }
 
-/// Lazy scanline order (PBRT1 / the write-up): one sequential pass, row-major.
+/// Lazy scanline order (pbrt-v1's irradiance cache and the write-up): one sequential pass, row-major.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Scanline;
 

@@ -40,7 +40,7 @@ impl Record {
 }
 
 /// Pixel footprint sizing the screen-space clamps: world-space size of one pixel on the tangent
-/// plane at the record (TL04's √|Δx × Δy|, §3.2.4). `None` for records without a camera.
+/// plane at the record (Tabellion & Lamorlette 2004: √|Δx × Δy|, §3.2.4). `None` for records without a camera.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Footprint(pub f32);
 
