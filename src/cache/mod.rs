@@ -212,10 +212,14 @@ impl Cache {
         let records = &self.records;
         let reach = &self.reach;
         let contributions = &mut scratch.contributions;
-        self.octree.for_each_near(p, &mut scratch.stack, |id| {
+        // `reach` and the octree hold the cache's own a·R_i; a lookup at another threshold
+        // (a scaled prepass, §4.3) scales both by a_lookup / a_cache (§3.1).
+        let scale = if self.max_error > 0.0 { a / self.max_error } else { 1.0 };
+        self.octree.for_each_near(p, scale, &mut scratch.stack, |id| {
             // Cheap rejection first: |P − P_i| ≥ a·R_i means error ≥ a.
             let k = reach[id as usize];
-            if (p - k.truncate()).length_squared() >= k.w * k.w {
+            let w = k.w * scale;
+            if (p - k.truncate()).length_squared() >= w * w {
                 return;
             }
             let r = &records[id as usize];
@@ -273,5 +277,52 @@ impl Cache {
             st += w * (d - n * d.dot(n)).normalize_or_zero();
         }
         Some(Interpolation { irradiance: se / sw, records: count, one_sidedness: (st.length() / sw).min(1.0) })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A flat record at `p` facing +z with radius `r` and no gradients.
+    fn flat_record(p: Vec3, r: f32) -> Record {
+        Record {
+            id: 0,
+            position: p,
+            normal: Vec3::Z,
+            irradiance: Vec3::ONE,
+            rotational_gradient: [Vec3::ZERO; 3],
+            translational_gradient: [Vec3::ZERO; 3],
+            radius: r,
+            raw_radius: r,
+            min_radius: 0.0,
+            max_radius: f32::INFINITY,
+        }
+    }
+
+    #[test]
+    fn a_scaled_lookup_reaches_the_scaled_radius() {
+        let (a, r) = (0.1, 0.5);
+        let bounds = (Vec3::splat(-10.0), Vec3::splat(10.0));
+        let mut cache = Cache::new(bounds, a, false);
+        cache.insert(flat_record(Vec3::new(0.3, -0.2, 0.0), r));
+        let params =
+            LookupParams { max_error: a, rotation: true, translation: true, gradient_cap: true, interpolate: true };
+        let mut scratch = LookupScratch::default();
+        // On a flat surface the error is |d|/R: found iff |d| < f·a·R.
+        for (t, expect_1, expect_15) in
+            [(0.5, true, true), (1.2, false, true), (1.45, false, true), (1.55, false, false)]
+        {
+            for dir in [Vec3::X, Vec3::Y, -Vec3::X, Vec3::new(0.6, 0.8, 0.0)] {
+                let p = Vec3::new(0.3, -0.2, 0.0) + dir * (t * a * r);
+                let at_1 = cache.interpolate(p, Vec3::Z, &params, &mut scratch).is_some();
+                let at_15 = cache.interpolate(p, Vec3::Z, &params.scaled(1.5), &mut scratch).is_some();
+                assert_eq!((at_1, at_15), (expect_1, expect_15), "|d| = {t}·a·R along {dir}");
+            }
+        }
+        // A stricter lookup (the prepass's 0.75) stops at 0.75·a·R.
+        let p = Vec3::new(0.3 + 0.8 * a * r, -0.2, 0.0);
+        assert!(cache.interpolate(p, Vec3::Z, &params.scaled(0.75), &mut scratch).is_none());
+        assert!(cache.interpolate(p, Vec3::Z, &params, &mut scratch).is_some());
     }
 }

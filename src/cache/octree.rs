@@ -20,11 +20,12 @@ impl Node {
     fn new(min: Vec3, size: f32) -> Node {
         Node { min, size, children: [NONE; 8], records: Vec::new() }
     }
-    /// Whether `p` lies in this cube expanded by `size + margin` on every side.
+    /// Whether `p` lies in this cube expanded by `scale·size + margin` on every side.
     #[inline]
-    fn near(&self, p: Vec3, margin: f32) -> bool {
-        let lo = self.min - Vec3::splat(self.size + margin);
-        let hi = self.min + Vec3::splat(2.0 * self.size + margin);
+    fn near(&self, p: Vec3, scale: f32, margin: f32) -> bool {
+        let grow = self.size * scale + margin;
+        let lo = self.min - Vec3::splat(grow);
+        let hi = self.min + Vec3::splat(self.size + grow);
         p.cmpge(lo).all() && p.cmple(hi).all()
     }
 }
@@ -83,19 +84,22 @@ impl Octree {
         self.nodes[node].records.push(id);
     }
 
-    /// Calls `f` with every record whose influence may cover `p` (a superset), in a fixed order.
+    /// Calls `f` with every record whose influence, scaled by `scale`, may cover `p` (a superset),
+    /// in a fixed order. A record filed in a node of size s has influence < s, so the node's cube
+    /// expanded by `scale`·s holds every point its scaled influence reaches (a lookup at a
+    /// threshold f·a passes `scale` = f, §3.4).
     #[inline]
-    pub fn for_each_near(&self, p: Vec3, stack: &mut Vec<u32>, f: impl FnMut(u32)) {
-        self.visit(p, 0.0, stack, f)
+    pub fn for_each_near(&self, p: Vec3, scale: f32, stack: &mut Vec<u32>, f: impl FnMut(u32)) {
+        self.visit(p, scale.max(0.0), 0.0, stack, f)
     }
 
     /// Calls `f` with every record whose influence may come within `radius` of `p`.
     pub fn query_ball(&self, p: Vec3, radius: f32, f: impl FnMut(u32)) {
         let mut stack = Vec::new();
-        self.visit(p, radius.max(0.0), &mut stack, f)
+        self.visit(p, 1.0, radius.max(0.0), &mut stack, f)
     }
 
-    fn visit(&self, p: Vec3, margin: f32, stack: &mut Vec<u32>, mut f: impl FnMut(u32)) {
+    fn visit(&self, p: Vec3, scale: f32, margin: f32, stack: &mut Vec<u32>, mut f: impl FnMut(u32)) {
         stack.clear();
         stack.push(0);
         while let Some(i) = stack.pop() {
@@ -105,10 +109,48 @@ impl Octree {
             }
             // Reverse push so children pop in octant order 0..8.
             for &c in node.children.iter().rev() {
-                if c != NONE && self.nodes[c as usize].near(p, margin) {
+                if c != NONE && self.nodes[c as usize].near(p, scale, margin) {
                     stack.push(c);
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points at up to `reach`·influence from records filed at many positions: (visited with
+    /// `scale`, all such points).
+    fn visits(scale: f32, reach: f32) -> (usize, usize) {
+        let influence = 0.05;
+        let (mut seen, mut all) = (0, 0);
+        let mut stack = Vec::new();
+        for i in 0..200 {
+            let mut tree = Octree::new((Vec3::splat(-1.0), Vec3::splat(1.0)));
+            let p = Vec3::new((i as f32 * 0.6180339).fract(), (i as f32 * 0.4142136).fract(), 0.0) * 1.6 - 0.8;
+            tree.insert(0, p, influence);
+            for k in 0..16 {
+                let phi = std::f32::consts::TAU * k as f32 / 16.0;
+                let q = p + Vec3::new(phi.cos(), phi.sin(), 0.0) * (reach * influence * 0.999);
+                let mut found = false;
+                tree.for_each_near(q, scale, &mut stack, |_| found = true);
+                seen += found as usize;
+                all += 1;
+            }
+        }
+        (seen, all)
+    }
+
+    #[test]
+    fn a_scaled_query_visits_every_node_the_scaled_influence_reaches() {
+        let (seen, all) = visits(1.5, 1.5);
+        assert_eq!(seen, all);
+        let (seen, all) = visits(1.0, 1.0);
+        assert_eq!(seen, all);
+        // Unscaled, the octree alone misses some points of the larger reach (so the test can fail).
+        let (seen, all) = visits(1.0, 1.5);
+        assert!(seen < all, "{seen} of {all}");
     }
 }
