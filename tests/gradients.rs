@@ -12,12 +12,13 @@ mod common;
 use common::parallelogram;
 use glam::Vec3;
 use irrgrad::cache::gather::GatherSamples;
+use irrgrad::cache::gradients::harmonic_mean_distance;
 use irrgrad::cache::gradients::{
     irradiance, ring_mean_tangent, rotational_gradient, rotational_gradient_with, translational_gradient,
 };
 use irrgrad::cache::Hemisphere;
 use irrgrad::embree::Device;
-use irrgrad::integrator::irradiance_cache::gather_at;
+use irrgrad::integrator::irradiance_cache::{gather_adaptive_at, gather_at};
 use irrgrad::scene::{Geometry, LightDesc, Material, SceneDescription, Shape};
 use irrgrad::world::{SurfaceHit, World};
 
@@ -125,6 +126,13 @@ fn exact_e(p: Vec3, n: Vec3, occluder: bool) -> f64 {
 /// One position's gradients (x, y components of channel 0) and their central differences.
 struct Check {
     label: String,
+    /// The same gradients from a gather of half the rays plus as many adaptive extras (§1.4).
+    adaptive_rot: [f64; 2],
+    adaptive_trans: [f64; 2],
+    /// The adaptive gather's translational gradient with each stratum's samples summed rather
+    /// than averaged (a wrong way to handle unequal sampling; must fail).
+    summed_trans: [f64; 2],
+    adaptive_e: f64,
     rot: [f64; 2],
     rot_per_ray: [f64; 2],
     trans: [f64; 2],
@@ -142,6 +150,16 @@ fn check(world: &World, p: Vec3, occluder: bool) -> Check {
     let s = brute(world, p, n, BRUTE_RAYS);
     let (gr, gr_ray, gt) =
         (rotational_gradient(&s)[0], rotational_gradient_with(&s, true)[0], translational_gradient(&s)[0]);
+    let half = BRUTE_RAYS / 2;
+    let a = gather_adaptive_at(world, &receiver(p, n), Hemisphere::Stratified, half, half, 1, KEY);
+    assert_eq!(a.gather_rays, (a.m * a.n) as u64 + half as u64, "the extras are all taken");
+    assert!(a.samples.iter().any(|&c| c > 4), "the extras concentrate where the hemisphere varies");
+    let (ar, at) = (rotational_gradient(&a)[0], translational_gradient(&a)[0]);
+    let mut summed = a.clone();
+    for (l, &c) in summed.radiance.iter_mut().zip(&a.samples) {
+        *l *= c as f32;
+    }
+    let st = translational_gradient(&summed)[0];
     let e = |p: Vec3, n: Vec3| irradiance(&brute(world, p, n, BRUTE_RAYS)).x as f64;
     let mut fd_t = [0.0; 2];
     let mut fd_r = [0.0; 2];
@@ -157,6 +175,10 @@ fn check(world: &World, p: Vec3, occluder: bool) -> Check {
             (exact_e(p, rotate(n, axis, h), occluder) - exact_e(p, rotate(n, axis, -h), occluder)) / (2.0 * h as f64);
     }
     Check {
+        adaptive_rot: [ar.x as f64, ar.y as f64],
+        adaptive_trans: [at.x as f64, at.y as f64],
+        summed_trans: [st.x as f64, st.y as f64],
+        adaptive_e: irradiance(&a).x as f64,
         label: format!(
             "P=({:.1},{:.1}) occluder={occluder} E={:.4} exact {:.4}",
             p.x,
@@ -208,6 +230,26 @@ fn run(occluder: bool) {
         assert!(relative_error(c.fd_trans, c.exact_trans) < 0.05, "{}: brute-force FD off the analytic value", c.label);
         assert!(relative_error(c.fd_rot, c.exact_rot) < 0.05, "{}: brute-force FD off the analytic value", c.label);
 
+        println!(
+            "  adaptive: E {:.4}  rot ({:+.5}, {:+.5}) err {:.2}%  trans ({:+.5}, {:+.5}) err {:.2}%  (summed strata {:.1}%)",
+            c.adaptive_e, c.adaptive_rot[0], c.adaptive_rot[1], 100.0 * relative_error(c.adaptive_rot, c.fd_rot),
+            c.adaptive_trans[0], c.adaptive_trans[1], 100.0 * relative_error(c.adaptive_trans, c.fd_trans),
+            100.0 * relative_error(c.summed_trans, c.fd_trans)
+        );
+        let exact = exact_e(p, Vec3::Z, occluder);
+        assert!(
+            (c.adaptive_e - exact).abs() < 0.01 * exact,
+            "{}: adaptive E {} vs exact {exact}",
+            c.label,
+            c.adaptive_e
+        );
+        if !agrees(c.adaptive_rot, c.fd_rot) {
+            failures.push(format!("{}: adaptive rotational", c.label));
+        }
+        if !agrees(c.adaptive_trans, c.fd_trans) {
+            failures.push(format!("{}: adaptive translational", c.label));
+        }
+        assert!(!agrees(c.summed_trans, c.fd_trans), "{}: summing unequal strata passed", c.label);
         if !agrees(c.rot, c.fd_rot) {
             failures.push(format!("{}: rotational", c.label));
         }
@@ -248,4 +290,82 @@ fn ring_mean_tangent_matches_numeric_mean() {
         let t = ring_mean_tangent(j, m) as f64;
         assert!((t - mean).abs() < 2e-3 * mean.max(1.0), "ring {j}: {t} vs {mean}");
     }
+}
+
+/// Bent normals (§1.1): a receiver at the origin whose shading normal is +z but whose geometric
+/// normal is tilted 30° towards +x, so the low strata towards −x leave below the geometric
+/// surface. There a white wall (x = −1, facing +x, z up to 1.5) straddles the geometric
+/// horizon under a constant white sky, above a black floor. The below-surface strata must not
+/// count as misses in the radius, and ∇_t must match central differences of the brute-force E
+/// (translation moves P with the same normals; the below-surface region does not move).
+#[test]
+fn bent_normals_keep_the_radius_and_the_translational_gradient() {
+    let big = 400.0;
+    let wall = parallelogram(Vec3::new(-1.0, -1.5, -0.01), Vec3::new(0.0, 0.0, 1.51), Vec3::new(0.0, 3.0, 0.0));
+    let desc = SceneDescription {
+        materials: vec![
+            Material { kind: "matte".into(), reflectance: Vec3::ZERO },
+            Material { kind: "matte".into(), reflectance: Vec3::splat(0.8) },
+        ],
+        shapes: vec![
+            rect(-big, big, -big, big, -0.01),
+            Shape { geometry: Geometry::Triangles(wall), material: 1, emission: None },
+        ],
+        lights: vec![LightDesc::Infinite { radiance: Vec3::ONE }],
+        ..Default::default()
+    };
+    let device = Device::new("").expect("embree device");
+    let world = World::build(&device, &desc, 64, 64).expect("world");
+    let n = Vec3::Z;
+    let g = rotate(n, Vec3::Y, 30f32.to_radians());
+    let bent = |p: Vec3| SurfaceHit { geometric_normal: g, ..receiver(p, n) };
+    let rays = BRUTE_RAYS / 2;
+    let e = |p: Vec3| irradiance(&gather_at(&world, &bent(p), Hemisphere::Stratified, rays, 1, KEY)).x as f64;
+    let mut failures = Vec::new();
+    for p in [Vec3::ZERO, Vec3::new(0.3, 0.4, 0.0)] {
+        for adaptive in [0, rays / 2] {
+            let s = gather_adaptive_at(&world, &bent(p), Hemisphere::Stratified, rays, adaptive, 1, KEY);
+            // Radius: the harmonic mean over the strata above the geometric surface only.
+            let above: Vec<usize> = (0..s.len()).filter(|&i| s.direction[i].dot(g) > 0.0).collect();
+            assert!(above.len() < s.len() * 95 / 100, "the tilt must put strata below the surface");
+            let f = |i: usize| s.above_fraction[i] as f64;
+            let inv: f64 = (0..s.len()).map(|i| f(i) * s.inv_distance[i] as f64).sum();
+            let expected = (0..s.len()).map(f).sum::<f64>() / inv;
+            if adaptive == 0 {
+                assert_eq!((0..s.len()).map(f).sum::<f64>(), above.len() as f64);
+            }
+            let r = harmonic_mean_distance(&s) as f64;
+            let as_misses = s.len() as f64 / inv;
+            println!("P={p} adaptive={adaptive}: R {r:.4} (above-surface harmonic mean {expected:.4}, as misses {as_misses:.4})");
+            assert!((r - expected).abs() < 1e-3 * expected, "radius {r} vs {expected}");
+            // ∇_t against central differences of E (same jitter at ±h).
+            let gt = translational_gradient(&s)[0];
+            let mut fd = [0.0; 2];
+            for (i, axis) in [Vec3::X, Vec3::Y].into_iter().enumerate() {
+                fd[i] = (e(p + axis * H_T) - e(p - axis * H_T)) / (2.0 * H_T as f64);
+            }
+            let gt = [gt.x as f64, gt.y as f64];
+            // The former treatment (below-surface strata as misses) must fail the same check.
+            let mut misses = s.clone();
+            misses.above_fraction.iter_mut().for_each(|f| *f = 1.0);
+            let gm = translational_gradient(&misses)[0];
+            let gm = [gm.x as f64, gm.y as f64];
+            println!(
+                "  trans ({:+.5}, {:+.5}) FD ({:+.5}, {:+.5}) err {:.2}%; as misses ({:+.5}, {:+.5}) err {:.1}%",
+                gt[0],
+                gt[1],
+                fd[0],
+                fd[1],
+                100.0 * relative_error(gt, fd),
+                gm[0],
+                gm[1],
+                100.0 * relative_error(gm, fd)
+            );
+            if !agrees(gt, fd) {
+                failures.push(format!("P={p} adaptive={adaptive}: translational"));
+            }
+            assert!(!agrees(gm, fd), "P={p}: below-surface strata as misses passed");
+        }
+    }
+    assert!(failures.is_empty(), "gradients disagree with finite differences: {failures:#?}");
 }

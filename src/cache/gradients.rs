@@ -79,6 +79,9 @@ pub fn rotational_gradient_with(s: &GatherSamples, per_ray_tangent: bool) -> [Ve
 /// with u_k at the sector centre, v_{k−} = direction of increasing φ at the sector start
 /// (φ_{k−} + π/2), k − 1 taken mod N, the ring sum from j = 1, and u, v built from the same
 /// frame (s × t = n) that generated the directions. 1/min(r, r') = max(1/r, 1/r').
+/// L_jk is the stratum's mean radiance, 1/r_jk the nearest hit among its samples (§1.4). An
+/// edge of a stratum with samples below the geometric surface is skipped: that region of the
+/// hemisphere is fixed by the surface and does not slide when P moves (§1.1).
 pub fn translational_gradient(s: &GatherSamples) -> [Vec3; 3] {
     let mut g = [Vec3::ZERO; 3];
     if !s.is_stratified() {
@@ -98,14 +101,20 @@ pub fn translational_gradient(s: &GatherSamples) -> [Vec3; 3] {
             let sin_lo = (j as f32 / mf).sqrt();
             let sin_hi = ((j + 1) as f32 / mf).sqrt();
             let i = j * n + k;
-            if j >= 1 {
+            if s.touches_surface(i) {
+                continue;
+            }
+            if j >= 1 && !s.touches_surface((j - 1) * n + k) {
                 let i_prev = (j - 1) * n + k;
-                let inv = s.inv_distance[i].max(s.inv_distance[i_prev]);
+                let inv = s.inv_nearest[i].max(s.inv_nearest[i_prev]);
                 let cos2_lo = 1.0 - j as f32 / mf;
                 a0 += (s.radiance[i] - s.radiance[i_prev]) * (sin_lo * cos2_lo * inv);
             }
             let i_left = j * n + km;
-            let inv = s.inv_distance[i].max(s.inv_distance[i_left]);
+            if s.touches_surface(i_left) {
+                continue;
+            }
+            let inv = s.inv_nearest[i].max(s.inv_nearest[i_left]);
             a1 += (s.radiance[i] - s.radiance[i_left]) * ((sin_hi - sin_lo) * inv);
         }
         let a0 = a0 * (TAU / nf);
@@ -116,11 +125,19 @@ pub fn translational_gradient(s: &GatherSamples) -> [Vec3; 3] {
     g
 }
 
-/// R = (#rays)/Σ 1/r_jk (Ward 1988); ∞ if every ray missed (§1.3).
+/// R = Σ f_jk / Σ f_jk/r_jk (Ward 1988), f_jk the stratum's fraction above the geometric
+/// surface (1 without shading normals: R = #strata/Σ 1/r_jk); ∞ if every ray missed (§1.3). A
+/// below-surface sample is not a miss: it says nothing about the distance to the surroundings,
+/// so it is left out of both sums (§1.1).
 pub fn harmonic_mean_distance(s: &GatherSamples) -> f32 {
-    let sum: f32 = s.inv_distance.iter().sum();
+    let (mut sum, mut above) = (0.0f32, 0.0f32);
+    for (i, inv) in s.inv_distance.iter().enumerate() {
+        let f = s.above(i);
+        sum += if f == 1.0 { *inv } else { f * inv };
+        above += f;
+    }
     if sum > 0.0 {
-        s.len() as f32 / sum
+        above / sum
     } else {
         f32::INFINITY
     }

@@ -73,6 +73,14 @@ declare_settings! {
             name: "gather-rays", scene_keys: &["nsamples"], kind: Kind::Count { min: 4, max: 1 << 24 },
             default: "512", value_name: "N", help: "Gather rays per record, M·N with N ≈ πM", binds_cache: true,
         },
+        /// Adaptive extra samples per record after the first M×N pass, spread over the strata whose
+        /// neighbours differ most (Radiance's `-as`, §1.4); 0 = off.
+        adaptive_rays: u32 = Spec {
+            name: "adaptive-rays", scene_keys: &["adaptivesamples"], kind: Kind::Count { min: 0, max: 1 << 24 },
+            default: "0", value_name: "N",
+            help: "Extra gather rays per record for the strata whose neighbours differ most (Radiance's -as)",
+            binds_cache: true,
+        },
         hemisphere: Hemisphere = Spec {
             name: "hemisphere", scene_keys: &["hemisphere"], kind: Kind::Choice(Hemisphere::NAMES),
             default: "stratified", value_name: "KIND",

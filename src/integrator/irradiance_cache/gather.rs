@@ -1,54 +1,72 @@
 //! Tracing a record's gather: the cache's [`GatherPlan`] makes the directions, this traces
 //! them with the path tracer's transport and hands the radiance back to the cache.
-use crate::cache::gather::{gather_key, GatherPlan, GatherSamples, StratumResult};
+use crate::cache::gather::{gather_key, ExtraSample, GatherPlan, GatherSamples, StratumResult};
 use crate::cache::record::{make_record, Footprint};
 use crate::cache::{CacheSettings, Record};
 use crate::camera::Camera;
 use crate::embree::Ray;
 use crate::exec::crew::{Crew, CrewJob};
 use crate::integrator::transport::incident_radiance;
+use crate::sampler::Stream;
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::ops::Range;
+use std::sync::Arc;
 use std::time::Instant;
 
-/// One record's gather at a hit: a pure function of the plan and the stratum index, whichever
-/// thread traces it.
-#[derive(Clone, Copy)]
+/// One record's gather at a hit: a pure function of the plan and the stratum index (and, for
+/// the adaptive extras, of the extra's key), whichever thread traces it.
+#[derive(Clone)]
 pub struct GatherJob<'a> {
     pub world: &'a World,
     pub plan: GatherPlan,
     pub hit: SurfaceHit,
     /// Bounces the irradiance carries (gather rays see `bounces − 1` more).
     pub bounces: u32,
+    /// `None`: the first pass (one sample per stratum); else the adaptive extras (§1.4).
+    pub extras: Option<Arc<[ExtraSample]>>,
 }
 
 impl GatherJob<'_> {
-    /// Traces stratum `index`: incident radiance with `bounces − 1` further bounces and the
-    /// environment on a miss.
-    fn trace(&self, tracer: &mut Tracer, index: usize) -> StratumResult {
+    /// Traces direction `w` with `stream`: incident radiance with `bounces − 1` further bounces
+    /// and the environment on a miss.
+    fn trace(&self, tracer: &mut Tracer, (w, mut stream): (Vec3, Stream)) -> StratumResult {
         let before = tracer.rays;
-        let (w, mut stream) = self.plan.direction(index);
         if w.dot(self.hit.geometric_normal) <= 0.0 {
-            // Below the geometric surface (shading normals): no light, as in the path tracer.
-            return StratumResult { radiance: Vec3::ZERO, inv_distance: 0.0, direction: w, rays: 0 };
+            // Below the geometric surface (shading normals): no light, as in the path tracer;
+            // the stratum is left out of the radius and ∇_t (§1.1).
+            return StratumResult {
+                radiance: Vec3::ZERO,
+                inv_distance: 0.0,
+                direction: w,
+                rays: 0,
+                below_surface: true,
+            };
         }
         let ray = Ray::new(self.hit.spawn(w), w);
         let (l, dist) = incident_radiance(tracer, &ray, self.bounces.saturating_sub(1), true, &mut stream);
         let inv_distance = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
-        StratumResult { radiance: l, inv_distance, direction: w, rays: tracer.rays - before }
+        StratumResult { radiance: l, inv_distance, direction: w, rays: tracer.rays - before, below_surface: false }
+    }
+
+    /// Item `i`'s direction and stream: stratum `i`, or the `i`-th extra.
+    fn item(&self, i: usize) -> (Vec3, Stream) {
+        match &self.extras {
+            None => self.plan.direction(i),
+            Some(extras) => self.plan.extra_direction(extras[i]),
+        }
     }
 }
 
 impl CrewJob for GatherJob<'_> {
     type Item = StratumResult;
     fn count(&self) -> usize {
-        self.plan.count()
+        self.extras.as_ref().map_or(self.plan.count(), |e| e.len())
     }
     fn trace_range(&self, range: Range<usize>, out: &mut Vec<StratumResult>) {
         let mut tracer = self.world.tracer();
-        out.extend(range.map(|i| self.trace(&mut tracer, i)));
+        out.extend(range.map(|i| self.trace(&mut tracer, self.item(i))));
     }
 }
 
@@ -63,10 +81,10 @@ pub enum GatherThreads<'c, 'w> {
     Rayon,
 }
 
-/// Traces every stratum of `job` on `threads` and returns them in stratum order.
-pub fn trace_gather<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> GatherSamples {
+/// Traces every item of `job` on `threads`, in order.
+fn trace_items<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> Vec<StratumResult> {
     let count = job.count();
-    let results = match threads {
+    match threads {
         GatherThreads::Crew(crew) => crew.run(job),
         GatherThreads::Serial => {
             let mut out = Vec::with_capacity(count);
@@ -87,8 +105,21 @@ pub fn trace_gather<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> 
                 .collect();
             parts.into_iter().flatten().collect()
         }
-    };
-    job.plan.assemble(results)
+    }
+}
+
+/// Traces every stratum of `job` on `threads`, then the adaptive extras the plan picks from
+/// those results (§1.4), and returns the per-stratum means in stratum order.
+pub fn trace_gather<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> GatherSamples {
+    let first = trace_items(job, threads);
+    let extras: Arc<[ExtraSample]> = job.plan.extra_samples(&first).into();
+    if extras.is_empty() {
+        return job.plan.assemble(first, &[]);
+    }
+    let extra_job = GatherJob { extras: Some(extras.clone()), ..job.clone() };
+    let results = trace_items(&extra_job, threads);
+    let paired: Vec<(ExtraSample, StratumResult)> = extras.iter().copied().zip(results).collect();
+    job.plan.assemble(first, &paired)
 }
 
 /// World-space size of one pixel on the tangent plane at `hit` (Tabellion & Lamorlette 2004:
@@ -154,13 +185,14 @@ pub fn create_record<'w>(
 ) -> Record {
     let t0 = Instant::now();
     let key = gather_key(pixel as u64, sample as u64);
-    let plan = GatherPlan::new(hit.normal, settings.hemisphere, settings.gather_rays, key);
-    let job = GatherJob { world, plan, hit: *hit, bounces: settings.bounces };
+    let plan = GatherPlan::new(hit.normal, settings.hemisphere, settings.gather_rays, key)
+        .with_adaptive_rays(settings.adaptive_rays);
+    let job = GatherJob { world, plan, hit: *hit, bounces: settings.bounces, extras: None };
     let samples = trace_gather(&job, threads);
     let footprint = pixel_footprint(&world.camera, raster, hit);
     let record = make_record(&samples, hit.position, hit.normal, settings, footprint, diagonal);
     counters.gathers += 1;
-    counters.gather_rays += samples.len() as u64;
+    counters.gather_rays += samples.gather_rays;
     counters.gather_traced += samples.rays_traced;
     counters.gather_seconds += t0.elapsed().as_secs_f64();
     record

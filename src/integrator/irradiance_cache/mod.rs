@@ -36,8 +36,23 @@ pub fn gather_at(
     bounces: u32,
     key: u64,
 ) -> crate::cache::gather::GatherSamples {
-    let plan = crate::cache::gather::GatherPlan::new(hit.normal, hemisphere, rays, key);
-    gather::trace_gather(&gather::GatherJob { world, plan, hit: *hit, bounces }, gather::GatherThreads::Serial)
+    gather_adaptive_at(world, hit, hemisphere, rays, 0, bounces, key)
+}
+
+/// [`gather_at`] with `adaptive_rays` extra samples spread over the strata (§1.4).
+pub fn gather_adaptive_at(
+    world: &World,
+    hit: &crate::world::SurfaceHit,
+    hemisphere: Hemisphere,
+    rays: u32,
+    adaptive_rays: u32,
+    bounces: u32,
+    key: u64,
+) -> crate::cache::gather::GatherSamples {
+    let plan =
+        crate::cache::gather::GatherPlan::new(hit.normal, hemisphere, rays, key).with_adaptive_rays(adaptive_rays);
+    let job = gather::GatherJob { world, plan, hit: *hit, bounces, extras: None };
+    gather::trace_gather(&job, gather::GatherThreads::Serial)
 }
 
 use super::transport::direct_lighting;
