@@ -308,3 +308,111 @@ pub fn orders_markdown(results: &[OrderResult], threads: usize) -> String {
     }
     s
 }
+
+/// Adaptive rays of the ablation's "on" arm when the settings have none.
+pub const ABLATION_ADAPTIVE_RAYS: u32 = 256;
+
+/// One arm of [`ablation_bench`]: a change (`name`) on or off, the rest as `BenchSettings::cache`.
+#[derive(Clone, Debug)]
+pub struct AblationResult {
+    pub name: &'static str,
+    pub arm: String,
+    pub records: u64,
+    pub gather_rays: u64,
+    /// Fastest render at `BenchSettings::threads` (arms interleaved, so they see the same machine).
+    pub seconds: f64,
+    /// Indirect buffer against the same-sample reference's.
+    pub indirect: ErrorMetrics,
+}
+
+/// The arms of the ablation: (change, arm label, settings), each change with its off arm first.
+pub fn ablation_arms(base: &CacheSettings, adaptive_rays: u32) -> Vec<(&'static str, String, CacheSettings)> {
+    let with = |f: &dyn Fn(&mut CacheSettings)| {
+        let mut s = base.clone();
+        f(&mut s);
+        s
+    };
+    let on = if base.adaptive_rays > 0 { base.adaptive_rays } else { adaptive_rays };
+    vec![
+        ("adaptive_gathers", "off".into(), with(&|s| s.adaptive_rays = 0)),
+        ("adaptive_gathers", format!("on ({on} rays)"), with(&|s| s.adaptive_rays = on)),
+        // The same extra rays spent as more strata instead (equal gather cost).
+        ("adaptive_gathers", format!("off, {} strata rays", base.gather_rays + on), {
+            with(&|s| {
+                s.adaptive_rays = 0;
+                s.gather_rays = base.gather_rays + on;
+            })
+        }),
+        ("gradient_limit_floor", "off".into(), with(&|s| s.gradient_limit_floor = false)),
+        ("gradient_limit_floor", "on".into(), with(&|s| s.gradient_limit_floor = true)),
+        ("gradient_limit_floor", "limit off".into(), with(&|s| s.gradient_limit = false)),
+    ]
+}
+
+/// The ablation benchmark (issue 10's rows): each change on and off in `order`, same scene,
+/// indirect error against the same-sample reference and time (fastest of `repeats`, interleaved).
+pub fn ablation_bench(
+    b: &BenchSettings,
+    order: OrderKind,
+    adaptive_rays: u32,
+) -> Result<Vec<AblationResult>, BenchError> {
+    let device = Device::new("")?;
+    let world = b.world(&device)?;
+    let (_, reference) = b.same_sample(&world)?;
+    let arms = ablation_arms(&CacheSettings { order, ..b.cache.clone() }, adaptive_rays);
+    let opts = RenderOptions { spp: b.spp, threads: b.threads, aov: true, ..Default::default() };
+    let mut best: Vec<Option<(f64, RenderOutput)>> = vec![None; arms.len()];
+    for _ in 0..b.repeats.max(1) {
+        for (slot, (_, _, settings)) in best.iter_mut().zip(&arms) {
+            let (t, out) = timed(&world, &(IrradianceCacheIntegrator::new(settings.clone()), opts.clone()), 1)?;
+            if slot.as_ref().is_none_or(|(bt, _)| t < *bt) {
+                *slot = Some((t, out));
+            }
+        }
+    }
+    let mut results = Vec::new();
+    for ((name, arm, _), slot) in arms.into_iter().zip(best) {
+        let (seconds, out) = slot.ok_or(BenchError::Missing("a render"))?;
+        let st = cache_stats(&out)?;
+        results.push(AblationResult {
+            name,
+            arm,
+            records: st.records as u64,
+            gather_rays: st.gather_rays,
+            seconds,
+            indirect: compare(indirect_of(&out)?, &reference, None),
+        });
+    }
+    Ok(results)
+}
+
+/// [`ablation_bench`] as rows `ablation/<change>/<arm>/<metric>`.
+pub fn ablation_rows(results: &[AblationResult]) -> Vec<BenchRow> {
+    let mut rows = Vec::new();
+    for r in results {
+        let arm = r.arm.replace([' ', ',', '(', ')'], "_");
+        let row = |m: &str, v: f64, u: &'static str| (format!("ablation/{}/{arm}/{m}", r.name), v, u);
+        rows.extend([
+            row("seconds", r.seconds, "s"),
+            row("records", r.records as f64, "records"),
+            row("gather_rays", r.gather_rays as f64, "rays"),
+            row("indirect_mare", r.indirect.mean_abs_rel, "ratio"),
+            row("indirect_rel_mse", r.indirect.rel_mse, "ratio"),
+        ]);
+    }
+    rows
+}
+
+/// [`ablation_bench`]'s results as a markdown table (for the README).
+pub fn ablation_markdown(results: &[AblationResult], threads: usize) -> String {
+    let mut s = format!(
+        "| change | arm | records | gather rays | time {threads} threads (s) | indirect MARE | indirect relMSE |\n|---|---|---|---|---|---|---|\n"
+    );
+    for r in results {
+        s += &format!(
+            "| {} | {} | {} | {} | {:.3} | {:.4} | {:.5} |\n",
+            r.name, r.arm, r.records, r.gather_rays, r.seconds, r.indirect.mean_abs_rel, r.indirect.rel_mse
+        );
+    }
+    s
+}

@@ -189,6 +189,9 @@ pub fn run(quick: bool, threads: usize) -> Result<String, BenchError> {
     ic.repeats = if quick { 1 } else { 2 };
     let (orders, overhead) = cache::orders_bench(&ic)?;
     let order_rows = cache::orders_rows(&orders, &overhead, threads);
+    // Ablation (issue 10): adaptive gathers and the gradient-limit floor on/off, psr order.
+    let ablation = cache::ablation_bench(&ic, crate::cache::order::OrderKind::Psr, cache::ABLATION_ADAPTIVE_RAYS)?;
+    let order_rows = order_rows.into_iter().chain(cache::ablation_rows(&ablation));
     let scene = format!("writeup.pbrt {}²", ic.size);
     rows.extend(ic_rows.into_iter().chain(order_rows).map(|(metric, value, unit)| Row {
         scene: scene.clone(),
@@ -198,5 +201,7 @@ pub fn run(quick: bool, threads: usize) -> Result<String, BenchError> {
     }));
     notes.push('\n');
     notes.push_str(&cache::orders_markdown(&orders, threads));
+    notes.push('\n');
+    notes.push_str(&cache::ablation_markdown(&ablation, threads));
     Ok(format!("irrgrad bench ({} threads{})\n{}{}", threads, if quick { ", quick" } else { "" }, table(&rows), notes))
 }

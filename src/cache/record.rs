@@ -66,10 +66,15 @@ pub fn make_record(
         RadiusMode::Harmonic => gradients::harmonic_mean_distance(samples),
         RadiusMode::MinDistance => gradients::restricted_min_distance(samples),
     };
-    if settings.gradient_limit && stratified {
-        raw = raw.min(gradients::gradient_limit(irradiance, &translational_gradient));
-    }
     let (min_radius, max_radius) = radius_bounds(settings, footprint, scene_diagonal);
+    if settings.gradient_limit && stratified {
+        let mut limit = gradients::gradient_limit(irradiance, &translational_gradient);
+        if settings.gradient_limit_floor {
+            // §3.2.2: below R_min the limit cannot shrink R, only ∇_t through the cap (§3.2.6).
+            limit = limit.max(min_radius);
+        }
+        raw = raw.min(limit);
+    }
     let raw_radius = if raw.is_nan() { max_radius } else { raw };
     Record {
         id: 0,
@@ -101,4 +106,52 @@ pub fn radius_bounds(settings: &CacheSettings, footprint: Option<Footprint>, sce
     // Keep R > 0 so the weight |P−P_i|/R_i is defined.
     let floor = 1e-7 * scene_diagonal.max(1e-6);
     (lo.min(hi).max(floor), hi.max(floor))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cache::gather::GatherSamples;
+
+    /// A 1×3 gather seeing a wall at distance 1 whose radiance steps across the sectors: a
+    /// strong ∇_t, so E/|∇_t E| is small.
+    fn steep_gather() -> GatherSamples {
+        let n = 3;
+        GatherSamples {
+            m: 1,
+            n,
+            frame_s: Vec3::X,
+            frame_t: Vec3::Y,
+            normal: Vec3::Z,
+            radiance: vec![Vec3::splat(0.01), Vec3::splat(1.0), Vec3::splat(0.01)],
+            inv_distance: vec![1.0; n],
+            inv_nearest: vec![1.0; n],
+            direction: vec![Vec3::new(0.6, 0.0, 0.8), Vec3::new(-0.3, 0.52, 0.8), Vec3::new(-0.3, -0.52, 0.8)],
+            above_fraction: vec![1.0; n],
+            samples: vec![1; n],
+            gather_rays: n as u64,
+            rays_traced: n as u64,
+        }
+    }
+
+    #[test]
+    fn the_gradient_limit_stops_at_the_minimum_clamp() {
+        let s = steep_gather();
+        let e = gradients::irradiance(&s);
+        let limit = gradients::gradient_limit(e, &gradients::translational_gradient(&s));
+        assert!(limit < 0.8, "the case needs a binding limit ({limit})");
+        // The minimum clamp R_min = 0.8 binds above the limit (R_harm = 1).
+        let settings = CacheSettings { min_radius: 0.8, ..Default::default() };
+        let r = make_record(&s, Vec3::ZERO, Vec3::Z, &settings, None, 100.0);
+        assert_eq!((r.radius, r.raw_radius, r.translation_scale()), (0.8, 0.8, 1.0));
+        // Without the floor the limit only damps ∇_t through the cap (§3.2.2, §3.2.6).
+        let off = CacheSettings { gradient_limit_floor: false, ..settings };
+        let r = make_record(&s, Vec3::ZERO, Vec3::Z, &off, None, 100.0);
+        assert_eq!(r.radius, 0.8);
+        assert!(r.translation_scale() < 1.0 && (r.raw_radius - limit).abs() < 1e-6);
+        // Where the limit is above R_min it still bounds the radius.
+        let low = CacheSettings { min_radius: 0.01, ..Default::default() };
+        let r = make_record(&s, Vec3::ZERO, Vec3::Z, &low, None, 100.0);
+        assert!((r.raw_radius - limit).abs() < 1e-6 && r.radius == r.raw_radius);
+    }
 }

@@ -125,6 +125,13 @@ declare_settings! {
             name: "gradient-limit", scene_keys: &["gradientlimit"], kind: Kind::Switch, default: "on",
             value_name: "on|off", help: "Limit R to E/|translational gradient|", binds_cache: true,
         },
+        /// The gradient limit never takes R_raw below the minimum clamp (§3.2.2): where the clamp
+        /// binds, the limit cannot shrink R and would only shrink ∇_t through the cap (§3.2.6).
+        gradient_limit_floor: bool = Spec {
+            name: "gradient-limit-floor", scene_keys: &["gradientlimitfloor"], kind: Kind::Switch, default: "on",
+            value_name: "on|off", help: "The gradient limit never takes R below the minimum clamp",
+            binds_cache: true,
+        },
         /// Scale ∇_t by R_raw/R when a minimum clamp enlarged R (§3.2.6).
         gradient_cap: bool = Spec {
             name: "gradient-cap", scene_keys: &["gradientcap"], kind: Kind::Switch, default: "on",

@@ -117,6 +117,13 @@ pub fn trace_gather<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> 
         return job.plan.assemble(first, &[]);
     }
     let extra_job = GatherJob { extras: Some(extras.clone()), ..job.clone() };
+    // A crew's second rendezvous waits for every helper to wake up, which on a loaded machine
+    // costs more than a few extras (measured: scanline 1.7× slower with 128 of them through the
+    // crew); the calling thread traces a small batch itself (same results either way).
+    let threads = match threads {
+        GatherThreads::Crew(_) if 2 * extras.len() < first.len() => GatherThreads::Serial,
+        t => t,
+    };
     let results = trace_items(&extra_job, threads);
     let paired: Vec<(ExtraSample, StratumResult)> = extras.iter().copied().zip(results).collect();
     job.plan.assemble(first, &paired)
