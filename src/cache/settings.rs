@@ -74,10 +74,12 @@ declare_settings! {
             default: "512", value_name: "N", help: "Gather rays per record, M·N with N ≈ πM", binds_cache: true,
         },
         /// Adaptive extra samples per record after the first M×N pass, spread over the strata whose
-        /// neighbours differ most (Radiance's `-as`, §1.4); 0 = off.
+        /// neighbours differ most (Radiance's `-as`, §1.4); 0 = off. 128 is the knee of the
+        /// error–time curve on the write-up scene at 512² (§3.2.7): psr's relMSE −35 % for
+        /// +26 % gather rays, better than spending them on more strata.
         adaptive_rays: u32 = Spec {
             name: "adaptive-rays", scene_keys: &["adaptivesamples"], kind: Kind::Count { min: 0, max: 1 << 24 },
-            default: "0", value_name: "N",
+            default: "128", value_name: "N",
             help: "Extra gather rays per record for the strata whose neighbours differ most (Radiance's -as)",
             binds_cache: true,
         },
@@ -254,7 +256,7 @@ mod tests {
     #[test]
     fn defaults_match_their_specs_and_validate() {
         let s = CacheSettings::default();
-        assert_eq!((s.max_error, s.gather_rays, s.bounces), (0.1, 512, 1));
+        assert_eq!((s.max_error, s.gather_rays, s.bounces, s.adaptive_rays), (0.1, 512, 1, 128));
         assert_eq!((s.min_pixel_spacing, s.max_pixel_spacing, s.max_radius), (4.0, 15.0, f32::INFINITY));
         assert_eq!((s.order, s.prepass_error_scale), (OrderKind::Scanline, 0.75));
         assert!(s.validate().is_ok());
