@@ -73,6 +73,16 @@ declare_settings! {
             name: "gather-rays", scene_keys: &["nsamples"], kind: Kind::Count { min: 4, max: 1 << 24 },
             default: "512", value_name: "N", help: "Gather rays per record, M·N with N ≈ πM", binds_cache: true,
         },
+        /// Adaptive extra samples per record after the first M×N pass, spread over the strata whose
+        /// neighbours differ most (Radiance's `-as`, §1.4); 0 = off. 128 is the knee of the
+        /// error–time curve on the write-up scene at 512² (§3.2.7): psr's relMSE −35 % for
+        /// +26 % gather rays, better than spending them on more strata.
+        adaptive_rays: u32 = Spec {
+            name: "adaptive-rays", scene_keys: &["adaptivesamples"], kind: Kind::Count { min: 0, max: 1 << 24 },
+            default: "128", value_name: "N",
+            help: "Extra gather rays per record for the strata whose neighbours differ most (Radiance's -as)",
+            binds_cache: true,
+        },
         hemisphere: Hemisphere = Spec {
             name: "hemisphere", scene_keys: &["hemisphere"], kind: Kind::Choice(Hemisphere::NAMES),
             default: "stratified", value_name: "KIND",
@@ -116,6 +126,13 @@ declare_settings! {
         gradient_limit: bool = Spec {
             name: "gradient-limit", scene_keys: &["gradientlimit"], kind: Kind::Switch, default: "on",
             value_name: "on|off", help: "Limit R to E/|translational gradient|", binds_cache: true,
+        },
+        /// The gradient limit never takes R_raw below the minimum clamp (§3.2.2): where the clamp
+        /// binds, the limit cannot shrink R and would only shrink ∇_t through the cap (§3.2.6).
+        gradient_limit_floor: bool = Spec {
+            name: "gradient-limit-floor", scene_keys: &["gradientlimitfloor"], kind: Kind::Switch, default: "on",
+            value_name: "on|off", help: "The gradient limit never takes R below the minimum clamp",
+            binds_cache: true,
         },
         /// Scale ∇_t by R_raw/R when a minimum clamp enlarged R (§3.2.6).
         gradient_cap: bool = Spec {
@@ -255,7 +272,7 @@ mod tests {
     #[test]
     fn defaults_match_their_specs_and_validate() {
         let s = CacheSettings::default();
-        assert_eq!((s.max_error, s.gather_rays, s.bounces), (0.1, 512, 1));
+        assert_eq!((s.max_error, s.gather_rays, s.bounces, s.adaptive_rays), (0.1, 512, 1, 128));
         assert_eq!((s.min_pixel_spacing, s.max_pixel_spacing, s.max_radius), (4.0, 15.0, f32::INFINITY));
         assert_eq!((s.order, s.prepass_error_scale), (OrderKind::Scanline, 0.75));
         assert!(s.validate().is_ok());
