@@ -20,11 +20,99 @@ pub enum SceneError {
     Io { path: String, source: std::io::Error },
     #[error("{path}: {message}")]
     Mesh { path: String, message: String },
+    /// The file itself is unusable: not a regular file, not UTF-8 text, a gzip bomb.
+    #[error("{path}: {message}")]
+    Input { path: String, message: String },
 }
 
 impl SceneError {
     pub fn io(path: &Path, source: std::io::Error) -> SceneError {
         SceneError::Io { path: path.display().to_string(), source }
+    }
+
+    /// The cause alone, without the file or location prefix, for callers that name the file
+    /// themselves (so a message never says the path twice).
+    pub fn cause(&self) -> String {
+        match self {
+            SceneError::Syntax { message, .. }
+            | SceneError::Mesh { message, .. }
+            | SceneError::Input { message, .. } => message.clone(),
+            SceneError::Io { source, .. } => source.to_string(),
+        }
+    }
+}
+
+/// Longest token or value echoed back in a message, in characters.
+pub const ECHO_MAX_CHARS: usize = 80;
+
+/// A token for a message: lossy UTF-8, cut at [`ECHO_MAX_CHARS`] with "..." so a 10 MB token
+/// does not end up in stderr.
+pub fn clip(bytes: &[u8]) -> String {
+    let s = String::from_utf8_lossy(&bytes[..bytes.len().min(ECHO_MAX_CHARS * 4)]);
+    let mut out: String = s.chars().take(ECHO_MAX_CHARS).collect();
+    if out.len() < bytes.len() {
+        out.push_str("...");
+    }
+    out
+}
+
+/// Decompressed gzip data may be at most this many times the compressed size ...
+pub const GZIP_MAX_RATIO: u64 = 64;
+/// ... but always at least this much (small files that compress very well) ...
+pub const GZIP_MIN_LIMIT: u64 = 64 << 20;
+/// ... and never more than this (4 GiB).
+pub const GZIP_MAX_LIMIT: u64 = 4 << 30;
+
+/// The most bytes a gzip stream of `compressed` bytes may decompress to.
+pub fn gunzip_limit(compressed: usize) -> u64 {
+    (compressed as u64).saturating_mul(GZIP_MAX_RATIO).clamp(GZIP_MIN_LIMIT, GZIP_MAX_LIMIT)
+}
+
+/// The bytes of a file as the loaders see them: gunzipped when they start with the gzip magic
+/// (1f 8b), refusing output beyond [`gunzip_limit`] (a gzip bomb), else unchanged. `path`
+/// names the file in errors.
+pub fn read_bounded<'a>(raw: &'a [u8], path: &Path) -> Result<std::borrow::Cow<'a, [u8]>, SceneError> {
+    use std::io::Read;
+    if !raw.starts_with(&[0x1f, 0x8b]) {
+        return Ok(std::borrow::Cow::Borrowed(raw));
+    }
+    let limit = gunzip_limit(raw.len());
+    let mut out = Vec::with_capacity(raw.len().saturating_mul(4).min(limit as usize));
+    let decoder = flate2::read::MultiGzDecoder::new(raw);
+    decoder.take(limit + 1).read_to_end(&mut out).map_err(|e| SceneError::Input {
+        path: path.display().to_string(),
+        message: format!("not valid gzip data ({e})"),
+    })?;
+    if out.len() as u64 > limit {
+        return Err(SceneError::Input {
+            path: path.display().to_string(),
+            message: format!(
+                "gzip data decompresses to more than {limit} bytes ({GZIP_MAX_RATIO}x its {} compressed bytes, \
+                 at least {} MiB, at most {} GiB); refusing it as a likely gzip bomb",
+                raw.len(),
+                GZIP_MIN_LIMIT >> 20,
+                GZIP_MAX_LIMIT >> 30
+            ),
+        });
+    }
+    Ok(std::borrow::Cow::Owned(out))
+}
+
+/// Reads an input file whole: only regular files (not `/dev/zero`, a FIFO or a folder), then
+/// [`read_bounded`].
+pub fn read_input(path: &Path) -> Result<Vec<u8>, SceneError> {
+    let meta = std::fs::metadata(path).map_err(|e| SceneError::io(path, e))?;
+    if !meta.is_file() {
+        let what = if meta.is_dir() { "a folder" } else { "a device, FIFO or socket" };
+        return Err(SceneError::Input {
+            path: path.display().to_string(),
+            message: format!("not a regular file ({what}); scene and mesh inputs must be regular files"),
+        });
+    }
+    let raw = std::fs::read(path).map_err(|e| SceneError::io(path, e))?;
+    match read_bounded(&raw, path)? {
+        std::borrow::Cow::Borrowed(_) => Ok(raw),
+        std::borrow::Cow::Owned(v) => Ok(v),
     }
 }
 
@@ -243,6 +331,9 @@ pub struct SceneDescription {
     pub lights: Vec<LightDesc>,
     /// Non-fatal problems (unknown directives, approximated materials), each with file:line.
     pub warnings: Vec<String>,
+    /// Every file the loader read: the scene, each Include/Import, each mesh file (so a command
+    /// can refuse an output path that is one of its inputs).
+    pub inputs: Vec<PathBuf>,
 }
 
 impl SceneDescription {
@@ -275,11 +366,40 @@ pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
     let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
     let stem = name.strip_suffix(".gz").unwrap_or(&name);
     if stem.ends_with(".obj") || stem.ends_with(".ply") {
-        let mesh = if stem.ends_with(".obj") { obj::load(path)? } else { ply::load(path)? };
-        Ok(mesh_scene(path, mesh))
+        let (mesh, warnings) =
+            if stem.ends_with(".obj") { obj::load_with_warnings(path)? } else { ply::load_with_warnings(path)? };
+        check_triangles(path, &mesh)?;
+        let mut desc = mesh_scene(path, mesh);
+        desc.warnings = warnings;
+        Ok(desc)
     } else {
-        pbrt::load(path)
+        let desc = pbrt::load(path)?;
+        pbrt::check_renderable(&desc)?;
+        Ok(desc)
     }
+}
+
+/// Twice the area of triangle `t` of `m` (0 for a degenerate one).
+fn triangle_area2(m: &TriangleMesh, t: &[u32; 3]) -> f32 {
+    let [a, b, c] = t.map(|i| m.positions[i as usize]);
+    (b - a).cross(c - a).length()
+}
+
+/// Total area of a mesh's triangles.
+pub fn mesh_area(m: &TriangleMesh) -> f32 {
+    m.indices.iter().map(|t| triangle_area2(m, t)).sum::<f32>() * 0.5
+}
+
+/// A bare mesh must have at least one triangle with a non-zero area, or nothing can be drawn.
+fn check_triangles(path: &Path, mesh: &TriangleMesh) -> Result<(), SceneError> {
+    let message = if mesh.indices.is_empty() {
+        "the mesh has no triangles; nothing to render".to_string()
+    } else if mesh_area(mesh) == 0.0 {
+        format!("all {} triangles are degenerate (zero area); nothing to render", mesh.indices.len())
+    } else {
+        return Ok(());
+    };
+    Err(SceneError::Mesh { path: path.display().to_string(), message })
 }
 
 /// Wraps a bare mesh in a scene: camera in front of its bounds, a headlight and a dim sky.
@@ -302,6 +422,7 @@ pub fn mesh_scene(path: &Path, mesh: TriangleMesh) -> SceneDescription {
             LightDesc::Point { position: eye + Vec3::Y * radius, intensity: Vec3::splat(radius * radius * 4.0) },
             LightDesc::Infinite { radiance: Vec3::splat(0.2) },
         ],
+        inputs: vec![path.to_path_buf()],
         ..Default::default()
     }
 }

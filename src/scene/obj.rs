@@ -1,15 +1,44 @@
 //! OBJ meshes via `tobj` (triangulated, one index per vertex), all models merged into one mesh.
-//! Materials (`mtllib`) are ignored; `.obj.gz` is read transparently.
+//! Materials (`mtllib`) are ignored (a missing one is warned about); `.obj.gz` is read
+//! transparently.
 use super::{SceneError, TriangleMesh};
 use glam::Vec3;
 use std::path::Path;
 
 /// Loads an OBJ file as one object-space mesh; normals are kept only if every model has them.
 pub fn load(path: &Path) -> Result<TriangleMesh, SceneError> {
-    let bytes = super::ply::read_file_bytes(path)?;
-    let mesh_err = |message: String| SceneError::Mesh { path: path.display().to_string(), message };
-    let (models, _) = tobj::load_obj_buf(&mut &bytes[..], &tobj::GPU_LOAD_OPTIONS, |_| Ok(Default::default()))
-        .map_err(|e| mesh_err(format!("OBJ: {e}")))?;
+    load_with_warnings(path).map(|(mesh, _)| mesh)
+}
+
+/// Loads an OBJ file and the warnings about it, each naming the file.
+pub fn load_with_warnings(path: &Path) -> Result<(TriangleMesh, Vec<String>), SceneError> {
+    let bytes = super::read_input(path)?;
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let (mesh, notes) = parse_with_warnings(&bytes, Some(dir))
+        .map_err(|message| SceneError::Mesh { path: path.display().to_string(), message })?;
+    Ok((mesh, notes.into_iter().map(|n| format!("{}: {n}", path.display())).collect()))
+}
+
+/// Parses OBJ text held in memory (the fuzzing entry point); touches no files.
+pub fn parse(bytes: &[u8]) -> Result<TriangleMesh, String> {
+    parse_with_warnings(bytes, None).map(|(mesh, _)| mesh)
+}
+
+/// Parses OBJ text; `mtllib` names are checked for existence against `dir` when given.
+pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(TriangleMesh, Vec<String>), String> {
+    let notes = std::cell::RefCell::new(Vec::new());
+    let (models, _) = tobj::load_obj_buf(&mut &bytes[..], &tobj::GPU_LOAD_OPTIONS, |lib| {
+        if let Some(dir) = dir {
+            if !dir.join(lib).is_file() {
+                notes.borrow_mut().push(format!(
+                    "mtllib \"{}\" not found (materials are not read anyway; every face is matte)",
+                    super::clip(lib.to_string_lossy().as_bytes())
+                ));
+            }
+        }
+        Ok(Default::default())
+    })
+    .map_err(|e| format!("OBJ: {e}"))?;
     let mut mesh = TriangleMesh::default();
     let mut normals = Vec::new();
     let mut all_normals = true;
@@ -25,16 +54,16 @@ pub fn load(path: &Path) -> Result<TriangleMesh, SceneError> {
         }
         for t in m.indices.chunks_exact(3) {
             if t.iter().any(|&i| i as usize >= nv) {
-                return Err(mesh_err(format!("vertex index out of range (0..{nv})")));
+                return Err(format!("vertex index out of range (0..{nv})"));
             }
             mesh.indices.push([base + t[0], base + t[1], base + t[2]]);
         }
     }
     if mesh.positions.iter().any(|p| !p.is_finite()) {
-        return Err(mesh_err("non-finite vertex position".into()));
+        return Err("non-finite vertex position".into());
     }
     if all_normals && !normals.is_empty() {
         mesh.normals = Some(normals);
     }
-    Ok(mesh)
+    Ok((mesh, notes.into_inner()))
 }

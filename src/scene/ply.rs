@@ -3,21 +3,16 @@
 //! Reads vertex x/y/z (+ nx/ny/nz), `face` lists (fan-triangulated) and `tristrips` (-1 restarts a
 //! strip). Other elements and properties are skipped. The file is read whole; binary vertex
 //! records are decoded with a fixed stride.
+//!
+//! Counts in the header are checked against the bytes present before anything is allocated,
+//! so `element vertex 4294967295` in a small file is an error, not a 51 GB allocation.
 use super::{SceneError, TriangleMesh};
 use glam::Vec3;
-use std::io::Read;
 use std::path::Path;
 
-/// Reads a file, gunzipping it when it starts with the gzip magic bytes (1f 8b).
+/// Reads an input file (regular files only, gzip bounded): see [`super::read_input`].
 pub fn read_file_bytes(path: &Path) -> Result<Vec<u8>, SceneError> {
-    let raw = std::fs::read(path).map_err(|e| SceneError::io(path, e))?;
-    if raw.starts_with(&[0x1f, 0x8b]) {
-        let mut out = Vec::with_capacity(raw.len() * 4);
-        flate2::read::MultiGzDecoder::new(&raw[..]).read_to_end(&mut out).map_err(|e| SceneError::io(path, e))?;
-        Ok(out)
-    } else {
-        Ok(raw)
-    }
+    super::read_input(path)
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -76,6 +71,12 @@ impl Ty {
     }
 }
 
+impl Ty {
+    fn is_integer(self) -> bool {
+        !matches!(self, Ty::F32 | Ty::F64)
+    }
+}
+
 #[derive(Debug)]
 enum Prop {
     Scalar { ty: Ty, name: String },
@@ -97,8 +98,15 @@ enum Format {
 
 /// Loads a PLY file (see the module doc) as an object-space mesh.
 pub fn load(path: &Path) -> Result<TriangleMesh, SceneError> {
+    load_with_warnings(path).map(|(mesh, _)| mesh)
+}
+
+/// Loads a PLY file and the warnings about what it dropped, each naming the file.
+pub fn load_with_warnings(path: &Path) -> Result<(TriangleMesh, Vec<String>), SceneError> {
     let bytes = read_file_bytes(path)?;
-    parse(&bytes).map_err(|message| SceneError::Mesh { path: path.display().to_string(), message })
+    let (mesh, notes) = parse_with_warnings(&bytes)
+        .map_err(|message| SceneError::Mesh { path: path.display().to_string(), message })?;
+    Ok((mesh, notes.into_iter().map(|n| format!("{}: {n}", path.display())).collect()))
 }
 
 /// Reads the header; returns the elements, the format and where the body starts.
@@ -127,13 +135,15 @@ fn header(bytes: &[u8]) -> Result<(Vec<Element>, Format, usize), String> {
                 })
             }
             ["element", name, count] => elements.push(Element {
-                name: name.to_string(),
-                count: count.parse().map_err(|_| format!("bad element count '{count}'"))?,
+                name: super::clip(name.as_bytes()),
+                count: count.parse().map_err(|_| {
+                    format!("bad element count '{}' (a whole number >= 0 expected)", super::clip(count.as_bytes()))
+                })?,
                 props: Vec::new(),
             }),
             ["property", "list", c, i, name] => {
                 let e = elements.last_mut().ok_or("property before any element")?;
-                let bad = || format!("unknown list type in '{line}'");
+                let bad = || format!("unknown list type in '{}'", super::clip(line.as_bytes()));
                 e.props.push(Prop::List {
                     count: Ty::parse(c).ok_or_else(bad)?,
                     item: Ty::parse(i).ok_or_else(bad)?,
@@ -142,14 +152,46 @@ fn header(bytes: &[u8]) -> Result<(Vec<Element>, Format, usize), String> {
             }
             ["property", ty, name] => {
                 let e = elements.last_mut().ok_or("property before any element")?;
-                let ty = Ty::parse(ty).ok_or_else(|| format!("unknown property type in '{line}'"))?;
+                let ty = Ty::parse(ty)
+                    .ok_or_else(|| format!("unknown property type in '{}'", super::clip(line.as_bytes())))?;
                 e.props.push(Prop::Scalar { ty, name: name.to_string() });
             }
             ["comment", ..] | ["obj_info", ..] | [] => {}
-            _ => return Err(format!("unexpected header line '{line}'")),
+            _ => return Err(format!("unexpected header line '{}'", super::clip(line.as_bytes()))),
         }
     }
-    Ok((elements, format.ok_or("no format line in the PLY header")?, body.min(bytes.len())))
+    let format = format.ok_or("no format line in the PLY header")?;
+    let body = body.min(bytes.len());
+    check_sizes(&elements, format, bytes.len() - body)?;
+    Ok((elements, format, body))
+}
+
+/// Refuses element counts that the bytes after the header cannot hold: each binary record needs
+/// its scalars and list counts, each ascii value at least one byte.
+fn check_sizes(elements: &[Element], format: Format, available: usize) -> Result<(), String> {
+    let mut needed: u128 = 0;
+    for e in elements {
+        let per_record: u128 = match format {
+            Format::Ascii => e.props.len() as u128,
+            Format::Binary { .. } => e
+                .props
+                .iter()
+                .map(|p| match p {
+                    Prop::Scalar { ty, .. } => ty.size() as u128,
+                    Prop::List { count, .. } => count.size() as u128,
+                })
+                .sum(),
+        };
+        needed += per_record * e.count as u128;
+        if needed > available as u128 {
+            return Err(format!(
+                "element {} declares {} records, needing at least {needed} bytes, but only {available} bytes follow \
+                 the header",
+                e.name, e.count
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The mesh being assembled, with checks on indices.
@@ -159,6 +201,8 @@ struct Builder {
     has_normals: bool,
     indices: Vec<[u32; 3]>,
     nverts: usize,
+    /// Faces with fewer than 3 indices, dropped (reported once).
+    short_faces: usize,
 }
 
 impl Builder {
@@ -171,6 +215,7 @@ impl Builder {
     /// Fan-triangulates one polygon.
     fn face(&mut self, poly: &[f64]) -> Result<(), String> {
         if poly.len() < 3 {
+            self.short_faces += 1;
             return Ok(());
         }
         let a = self.check(poly[0])?;
@@ -205,13 +250,41 @@ fn is_index_list(name: &str) -> bool {
     name == "vertex_indices" || name == "vertex_index"
 }
 
-/// Parses a whole PLY file held in memory.
-fn parse(bytes: &[u8]) -> Result<TriangleMesh, String> {
+/// Parses a whole PLY file held in memory (the fuzzing entry point); warnings are dropped.
+pub fn parse(bytes: &[u8]) -> Result<TriangleMesh, String> {
+    parse_with_warnings(bytes).map(|(mesh, _)| mesh)
+}
+
+/// Parses a whole PLY file held in memory; also returns what was dropped or doubtful.
+pub fn parse_with_warnings(bytes: &[u8]) -> Result<(TriangleMesh, Vec<String>), String> {
     let (elements, format, body) = header(bytes)?;
+    let mut notes = Vec::new();
+    for e in &elements {
+        for p in &e.props {
+            if let Prop::List { count, name, .. } = p {
+                if !count.is_integer() {
+                    notes.push(format!(
+                        "element {} property list {name}: the count type is a float type; counts must be whole numbers",
+                        e.name
+                    ));
+                }
+            }
+        }
+    }
     let nverts = elements.iter().find(|e| e.name == "vertex").map_or(0, |e| e.count);
-    let mut b = Builder { positions: Vec::new(), normals: Vec::new(), has_normals: false, indices: Vec::new(), nverts };
+    let mut b = Builder {
+        positions: Vec::new(),
+        normals: Vec::new(),
+        has_normals: false,
+        indices: Vec::new(),
+        nverts,
+        short_faces: 0,
+    };
     let mut src = Body { bytes, pos: body, format };
     for e in &elements {
+        if e.props.is_empty() && e.name != "vertex" {
+            continue;
+        }
         match e.name.as_str() {
             "vertex" => vertices(&mut src, e, &mut b)?,
             "face" | "tristrips" => {
@@ -244,8 +317,14 @@ fn parse(bytes: &[u8]) -> Result<TriangleMesh, String> {
     if b.positions.iter().any(|p| !p.is_finite()) {
         return Err("non-finite vertex position".into());
     }
+    if b.indices.iter().flatten().any(|&i| i as usize >= b.positions.len()) {
+        return Err(format!("vertex index out of range (the file has {} vertices)", b.positions.len()));
+    }
+    if b.short_faces > 0 {
+        notes.push(format!("{} faces with fewer than 3 vertex indices dropped", b.short_faces));
+    }
     let normals = if b.has_normals && b.normals.iter().all(|n| n.is_finite()) { Some(b.normals) } else { None };
-    Ok(TriangleMesh { positions: b.positions, indices: b.indices, normals, flip_orientation: false })
+    Ok((TriangleMesh { positions: b.positions, indices: b.indices, normals, flip_orientation: false }, notes))
 }
 
 /// A cursor over the body, ascii or binary.
@@ -282,7 +361,7 @@ impl Body<'_> {
                 std::str::from_utf8(w)
                     .ok()
                     .and_then(|s| s.parse::<f64>().ok())
-                    .ok_or_else(|| format!("bad number '{}'", String::from_utf8_lossy(w)))
+                    .ok_or_else(|| format!("bad number '{}'", super::clip(w)))
             }
             Format::Binary { big } => {
                 let n = ty.size();
@@ -295,7 +374,7 @@ impl Body<'_> {
 
     fn list(&mut self, count: Ty, item: Ty, out: &mut Vec<f64>) -> Result<(), String> {
         let n = self.scalar(count)?;
-        if !(0.0..=1e7).contains(&n) {
+        if !(0.0..=1e7).contains(&n) || n.fract() != 0.0 {
             return Err(format!("bad list length {n}"));
         }
         for _ in 0..n as usize {
@@ -347,11 +426,12 @@ fn vertices(src: &mut Body, e: &Element, b: &mut Builder) -> Result<(), String> 
                 stride += ty.size();
             }
         }
+        let len = stride.checked_mul(e.count).ok_or("vertex element too large")?;
         let data = src
             .bytes
-            .get(src.pos..src.pos + stride * e.count)
+            .get(src.pos..src.pos.saturating_add(len))
             .ok_or_else(|| format!("truncated file: {} vertex records of {stride} bytes expected", e.count))?;
-        src.pos += stride * e.count;
+        src.pos += len;
         let get = |rec: &[u8], k: usize| types[k].get(&rec[offsets[k]..], big) as f32;
         for rec in data.chunks_exact(stride) {
             b.positions.push(Vec3::new(get(rec, x), get(rec, y), get(rec, z)));

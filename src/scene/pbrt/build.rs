@@ -1,5 +1,5 @@
 //! Turns parsed directives into scene descriptions: materials, textures, lights and shapes.
-use super::params::{self, color, ColorCtx};
+use super::params::{self, color, non_negative, ColorCtx, Want};
 use super::{FileCtx, Loader};
 use crate::scene::{
     tessellate, AreaEmission, Geometry, LightDesc, Material, ParamList, SceneError, Shape, SpotFalloff, TriangleMesh,
@@ -112,29 +112,54 @@ impl Loader {
     }
 
     /// `LightSource`: point, spot, distant, infinite; positions and directions through the CTM.
-    pub(super) fn light(&mut self, kind: &str, p: &ParamList, loc: &str) {
+    /// Negative intensities and parameters of the wrong type are errors.
+    pub(super) fn light(&mut self, kind: &str, p: &ParamList, loc: &str) -> Result<(), String> {
         let ctm = self.gs.ctm;
+        let what = format!("LightSource \"{}\"", crate::scene::clip(kind.as_bytes()));
         let mut cx = self.cx(loc);
-        let scale = color(p, "scale", &mut cx).unwrap_or(Vec3::ONE);
-        let point = |name: &str, d: Vec3| p.numbers(name).filter(|v| v.len() >= 3).map_or(d, super::v3);
-        let (from, to) = (point("from", Vec3::ZERO), point("to", Vec3::Z));
+        let scale = non_negative(color(p, "scale", &mut cx).unwrap_or(Vec3::ONE), &what, "scale")?;
+        let emitted = |cx: &mut ColorCtx, name: &str| -> Result<Vec3, String> {
+            Ok(non_negative(color(p, name, cx).unwrap_or(Vec3::ONE), &what, name)? * scale)
+        };
+        let point = |name: &str, d: Vec3| -> Result<Vec3, String> {
+            match p.numbers(name) {
+                None => Ok(d),
+                Some(v) if v.len() == 3 => Ok(super::v3(v)),
+                Some(v) => Err(format!("{what}: \"point3 {name}\" needs 3 numbers, found {}", v.len())),
+            }
+        };
+        let (from, to) = (point("from", Vec3::ZERO)?, point("to", Vec3::Z)?);
+        use Want::*;
         let light = match kind {
             "point" => {
-                let i = color(p, "I", &mut cx).unwrap_or(Vec3::ONE) * scale;
-                params::warn_unused(p, &["I", "from", "scale"], "point light", loc, cx.warnings);
+                let i = emitted(&mut cx, "I")?;
+                params::check(p, &[("I", Color), ("from", Nums), ("scale", Color)], &what, loc, cx.warnings)?;
                 LightDesc::Point { position: ctm.transform_point3(from), intensity: i }
             }
             "spot" => {
-                let i = color(p, "I", &mut cx).unwrap_or(Vec3::ONE) * scale;
-                let cone = p.float("coneangle").unwrap_or(30.0);
-                let delta = p.float("conedeltaangle").unwrap_or(5.0);
-                params::warn_unused(
+                let i = emitted(&mut cx, "I")?;
+                params::check(
                     p,
-                    &["I", "from", "to", "scale", "coneangle", "conedeltaangle"],
-                    "spot light",
+                    &[
+                        ("I", Color),
+                        ("from", Nums),
+                        ("to", Nums),
+                        ("scale", Color),
+                        ("coneangle", Num),
+                        ("conedeltaangle", Num),
+                    ],
+                    &what,
                     loc,
                     cx.warnings,
-                );
+                )?;
+                let cone = p.float("coneangle").unwrap_or(30.0);
+                let delta = p.float("conedeltaangle").unwrap_or(5.0);
+                if !(cone > 0.0 && cone <= 180.0) {
+                    return Err(format!("{what}: coneangle {cone} must be in (0, 180] degrees"));
+                }
+                if from == to {
+                    return Err(format!("{what}: \"from\" and \"to\" are the same point; no direction"));
+                }
                 LightDesc::Spot {
                     position: ctm.transform_point3(from),
                     direction: ctm.transform_vector3(to - from).normalize_or(Vec3::Z),
@@ -145,44 +170,66 @@ impl Loader {
                 }
             }
             "distant" => {
-                let l = color(p, "L", &mut cx).unwrap_or(Vec3::ONE) * scale;
-                params::warn_unused(p, &["L", "from", "to", "scale"], "distant light", loc, cx.warnings);
+                let l = emitted(&mut cx, "L")?;
+                params::check(
+                    p,
+                    &[("L", Color), ("from", Nums), ("to", Nums), ("scale", Color)],
+                    &what,
+                    loc,
+                    cx.warnings,
+                )?;
+                if from == to {
+                    return Err(format!("{what}: \"from\" and \"to\" are the same point; no direction"));
+                }
                 LightDesc::Distant { direction: ctm.transform_vector3(to - from).normalize_or(Vec3::Z), irradiance: l }
             }
             "infinite" => {
-                let l = color(p, "L", &mut cx).unwrap_or(Vec3::ONE) * scale;
-                if let Some(map) = p.string("mapname").or_else(|| p.string("filename")) {
-                    cx.warnings.push(format!("{loc}: infinite light map \"{map}\" not read; using constant L"));
-                }
-                params::warn_unused(
+                let l = emitted(&mut cx, "L")?;
+                params::check(
                     p,
-                    &["L", "scale", "mapname", "filename", "samples", "nsamples"],
-                    "infinite light",
+                    &[
+                        ("L", Color),
+                        ("scale", Color),
+                        ("mapname", Str),
+                        ("filename", Str),
+                        ("samples", Num),
+                        ("nsamples", Num),
+                    ],
+                    &what,
                     loc,
                     cx.warnings,
-                );
+                )?;
+                if let Some(map) = p.string("mapname").or_else(|| p.string("filename")) {
+                    let map = crate::scene::clip(map.as_bytes());
+                    cx.warnings.push(format!("{loc}: infinite light map \"{map}\" not read; using constant L"));
+                }
                 LightDesc::Infinite { radiance: l }
             }
             _ => {
-                cx.warnings.push(format!("{loc}: LightSource \"{kind}\" not supported, ignored"));
-                return;
+                cx.warnings.push(format!("{loc}: {what} not supported, ignored"));
+                return Ok(());
             }
         };
         self.scene.lights.push(light);
+        Ok(())
     }
 
     /// `AreaLightSource "diffuse"` (v2 `"area"`): emission for the shapes that follow.
-    pub(super) fn area_light(&mut self, kind: &str, p: &ParamList, loc: &str) {
+    pub(super) fn area_light(&mut self, kind: &str, p: &ParamList, loc: &str) -> Result<(), String> {
+        let what = format!("AreaLightSource \"{}\"", crate::scene::clip(kind.as_bytes()));
         if kind != "diffuse" && kind != "area" {
-            self.scene.warnings.push(format!("{loc}: AreaLightSource \"{kind}\" not supported, ignored"));
+            self.scene.warnings.push(format!("{loc}: {what} not supported, ignored"));
             self.gs.area = None;
-            return;
+            return Ok(());
         }
         let mut cx = self.cx(loc);
-        let scale = color(p, "scale", &mut cx).unwrap_or(Vec3::ONE);
-        let radiance = color(p, "L", &mut cx).unwrap_or(Vec3::ONE) * scale;
-        params::warn_unused(p, &["L", "twosided", "scale", "nsamples", "samples"], "area light", loc, cx.warnings);
+        let scale = non_negative(color(p, "scale", &mut cx).unwrap_or(Vec3::ONE), &what, "scale")?;
+        let radiance = non_negative(color(p, "L", &mut cx).unwrap_or(Vec3::ONE), &what, "L")? * scale;
+        use Want::*;
+        let spec = [("L", Color), ("twosided", Bool), ("scale", Color), ("nsamples", Num), ("samples", Num)];
+        params::check(p, &spec, &what, loc, cx.warnings)?;
         self.gs.area = Some(AreaEmission { radiance, two_sided: p.bool("twosided").unwrap_or(false) });
+        Ok(())
     }
 
     /// `Shape`: meshes and quadrics, moved to world space (or the object's space) by the CTM.
@@ -190,10 +237,57 @@ impl Loader {
         let loc = f.loc(line);
         let ctm = self.gs.ctm;
         let flip = self.gs.reverse ^ transform::swaps_handedness(&ctm);
-        let known: &[&str];
+        let what = format!("Shape \"{}\"", crate::scene::clip(kind.as_bytes()));
+        let err = |m: String| f.err(line, m);
+        use Want::*;
+        let spec: &[(&str, Want)] = match kind {
+            "trianglemesh" | "loopsubdiv" | "bilinearmesh" => &[
+                ("P", Nums),
+                ("indices", Nums),
+                ("N", Nums),
+                ("uv", Nums),
+                ("st", Nums),
+                ("S", Nums),
+                ("levels", Num),
+                ("alpha", Any),
+                ("shadowalpha", Any),
+                ("faceIndices", Nums),
+            ],
+            "plymesh" => {
+                &[("filename", Str), ("alpha", Any), ("shadowalpha", Any), ("displacement", Any), ("edgelength", Num)]
+            }
+            "sphere" | "cylinder" => &[("radius", Num), ("zmin", Num), ("zmax", Num), ("phimax", Num)],
+            "disk" => &[("height", Num), ("radius", Num), ("innerradius", Num), ("phimax", Num)],
+            _ => {
+                self.scene.warnings.push(format!("{loc}: {what} not supported, skipped"));
+                return Ok(());
+            }
+        };
+        params::check(p, spec, &what, &loc, &mut self.scene.warnings).map_err(err)?;
+        let det = Mat3::from_mat4(ctm).determinant();
+        if det == 0.0 || !det.is_finite() {
+            self.scene.warnings.push(format!(
+                "{loc}: {what}: the current transform is singular (e.g. Scale 0 0 0); the shape is flat or empty, skipped"
+            ));
+            return Ok(());
+        }
+        let phimax = p.float("phimax").unwrap_or(360.0);
+        if matches!(kind, "sphere" | "disk" | "cylinder") && phimax <= 0.0 {
+            self.scene.warnings.push(format!("{loc}: {what}: phimax {phimax} <= 0 leaves nothing, skipped"));
+            return Ok(());
+        }
+        let radius = p.float("radius").unwrap_or(1.0);
+        if matches!(kind, "sphere" | "disk" | "cylinder") {
+            if radius < 0.0 {
+                return Err(err(format!("{what}: radius {radius} is negative")));
+            }
+            if radius == 0.0 {
+                self.scene.warnings.push(format!("{loc}: {what}: radius 0 leaves nothing, skipped"));
+                return Ok(());
+            }
+        }
         let geometry = match kind {
             "trianglemesh" | "loopsubdiv" | "bilinearmesh" => {
-                known = &["P", "indices", "N", "uv", "st", "S", "levels", "alpha", "shadowalpha", "faceIndices"];
                 if kind == "loopsubdiv" {
                     self.scene.warnings.push(format!("{loc}: loopsubdiv: rendering the control mesh unsubdivided"));
                 }
@@ -204,17 +298,22 @@ impl Loader {
                 Geometry::Triangles(to_world(mesh, &ctm, flip))
             }
             "plymesh" => {
-                known = &["filename", "alpha", "shadowalpha", "displacement", "edgelength"];
                 let Some(name) = p.string("filename") else {
                     return Err(f.err(line, "plymesh: \"string filename\" expected"));
                 };
-                let mesh = crate::scene::ply::load(&f.dir.join(name))
-                    .map_err(|e| f.err(line, format!("plymesh \"{name}\": {e}")))?;
+                let shown = crate::scene::clip(name.as_bytes());
+                if !self.files {
+                    return Err(err(format!("plymesh \"{shown}\": file access is disabled")));
+                }
+                let path = f.dir.join(name);
+                self.scene.inputs.push(path.clone());
+                let (mesh, notes) = crate::scene::ply::load_with_warnings(&path)
+                    .map_err(|e| err(format!("plymesh \"{shown}\": {}", e.cause())))?;
+                self.scene.warnings.extend(notes.into_iter().map(|n| format!("{loc}: {n}")));
                 Geometry::Triangles(to_world(mesh, &ctm, flip))
             }
             "sphere" => {
-                known = &["radius", "zmin", "zmax", "phimax"];
-                let r = p.float("radius").unwrap_or(1.0);
+                let r = radius;
                 let (zmin, zmax, phimax) =
                     (p.float("zmin").unwrap_or(-r), p.float("zmax").unwrap_or(r), p.float("phimax").unwrap_or(360.0));
                 let full = zmin <= -r.abs() && zmax >= r.abs() && phimax >= 360.0;
@@ -228,31 +327,35 @@ impl Loader {
                 }
             }
             "disk" => {
-                known = &["height", "radius", "innerradius", "phimax"];
-                let m = tessellate::disk(
-                    p.float("height").unwrap_or(0.0),
-                    p.float("radius").unwrap_or(1.0),
-                    p.float("innerradius").unwrap_or(0.0),
-                    p.float("phimax").unwrap_or(360.0),
-                );
-                Geometry::Triangles(to_world(m, &ctm, flip))
-            }
-            "cylinder" => {
-                known = &["radius", "zmin", "zmax", "phimax"];
-                let m = tessellate::cylinder(
-                    p.float("radius").unwrap_or(1.0),
-                    p.float("zmin").unwrap_or(-1.0),
-                    p.float("zmax").unwrap_or(1.0),
-                    p.float("phimax").unwrap_or(360.0),
-                );
+                let inner = p.float("innerradius").unwrap_or(0.0);
+                if inner < 0.0 || inner >= radius {
+                    return Err(err(format!("{what}: innerradius {inner} must be >= 0 and below the radius {radius}")));
+                }
+                let m = tessellate::disk(p.float("height").unwrap_or(0.0), radius, inner, phimax);
                 Geometry::Triangles(to_world(m, &ctm, flip))
             }
             _ => {
-                self.scene.warnings.push(format!("{loc}: Shape \"{kind}\" not supported, skipped"));
-                return Ok(());
+                let (zmin, zmax) = (p.float("zmin").unwrap_or(-1.0), p.float("zmax").unwrap_or(1.0));
+                if zmin == zmax {
+                    self.scene.warnings.push(format!("{loc}: {what}: zmin = zmax = {zmin} leaves nothing, skipped"));
+                    return Ok(());
+                }
+                let m = tessellate::cylinder(radius, zmin, zmax, phimax);
+                Geometry::Triangles(to_world(m, &ctm, flip))
             }
         };
-        params::warn_unused(p, known, &format!("Shape \"{kind}\""), &loc, &mut self.scene.warnings);
+        let area = match &geometry {
+            Geometry::Triangles(m) => crate::scene::mesh_area(m),
+            Geometry::Sphere { radius, .. } => *radius,
+        };
+        if area == 0.0 {
+            let n = match &geometry {
+                Geometry::Triangles(m) => m.indices.len(),
+                Geometry::Sphere { .. } => 0,
+            };
+            let light = if self.gs.area.is_some() { " (an area light: it emits nothing)" } else { "" };
+            self.scene.warnings.push(format!("{loc}: {what}: zero area, all {n} triangles degenerate{light}"));
+        }
         let shape = Shape { geometry, material: self.gs.material, emission: self.gs.area };
         match &mut self.object {
             Some(o) => o.shapes.push(shape),

@@ -4,6 +4,11 @@
 //! lists and colours, `build` turns shapes, lights, materials and textures into descriptions.
 //! Unknown directives and parameters become warnings ("file:line: ..."); malformed text is a
 //! [`SceneError::Syntax`] with "file:line".
+//!
+//! Block structure follows pbrt-v4: options (Camera, Film, Sampler, Integrator, ...) before
+//! `WorldBegin`, shapes, lights and materials after it; a second `WorldBegin`, an options
+//! directive inside the world, a world directive before `WorldBegin` or after `WorldEnd` and
+//! an `AttributeBegin` never closed are errors. Files must be UTF-8 (a BOM is skipped).
 mod build;
 mod params;
 mod tokenizer;
@@ -19,10 +24,13 @@ use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use tokenizer::{parse_number, Tok, Token, Tokenizer};
 
-/// Loads a pbrt scene file (gzipped or not).
+/// Loads a pbrt scene file (gzipped or not); [`crate::scene::load`] also applies
+/// [`check_renderable`].
 pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
-    let bytes = super::ply::read_file_bytes(path)?;
-    parse_bytes(&bytes, path)
+    let bytes = super::read_input(path)?;
+    let mut desc = parse_bytes(&bytes, path)?;
+    desc.inputs.insert(0, path.to_path_buf());
+    Ok(desc)
 }
 
 /// Parses scene text as if it were the file `source` (relative paths resolve against its folder).
@@ -30,11 +38,69 @@ pub fn parse_str(text: &str, source: &Path) -> Result<SceneDescription, SceneErr
     parse_bytes(text.as_bytes(), source)
 }
 
-fn parse_bytes(bytes: &[u8], source: &Path) -> Result<SceneDescription, SceneError> {
+/// Parses scene bytes as if they were the file `source`: UTF-8 is checked here.
+pub fn parse_bytes(bytes: &[u8], source: &Path) -> Result<SceneDescription, SceneError> {
+    parse_with(bytes, source, true)
+}
+
+/// Parses scene bytes without touching any file: `Include`, `Import` and `plymesh` are errors
+/// (the fuzzing entry point).
+pub fn parse_bytes_no_files(bytes: &[u8], source: &Path) -> Result<SceneDescription, SceneError> {
+    parse_with(bytes, source, false)
+}
+
+/// The checks a whole scene must pass to be worth rendering (applied by
+/// [`crate::scene::load`], not to fragments): a light, and geometry not all degenerate.
+pub fn check_renderable(desc: &SceneDescription) -> Result<(), SceneError> {
+    let path = desc.source.display().to_string();
+    let fail = |message: String| Err(SceneError::Input { path: path.clone(), message });
+    if desc.lights.is_empty() && desc.area_light_count() == 0 {
+        return fail("the scene has no lights (no LightSource, no AreaLightSource); the image would be black".into());
+    }
+    let mut spheres = 0;
+    let mut area = 0.0f32;
+    let mut tris = 0;
+    let mut visit = |shapes: &[super::Shape]| {
+        for s in shapes {
+            match &s.geometry {
+                super::Geometry::Sphere { .. } => spheres += 1,
+                super::Geometry::Triangles(m) => {
+                    tris += m.indices.len();
+                    area += super::mesh_area(m);
+                }
+            }
+        }
+    };
+    visit(&desc.shapes);
+    for i in &desc.instances {
+        visit(&desc.objects[i.object].shapes);
+    }
+    if spheres == 0 && tris > 0 && area == 0.0 {
+        return fail(format!("all {tris} triangles are degenerate (zero area); nothing to render"));
+    }
+    Ok(())
+}
+
+fn parse_with(bytes: &[u8], source: &Path, files: bool) -> Result<SceneDescription, SceneError> {
     let mut l = Loader::new(source);
+    l.files = files;
     l.parse_file(bytes, source, 0)?;
-    if l.object.is_some() {
-        l.warnings_push(format!("{}: ObjectBegin without ObjectEnd", source.display()));
+    if let Some(open) = l.attr_stack.iter().find(|s| !s.object) {
+        return Err(SceneError::Syntax {
+            location: open.loc.clone(),
+            message: "AttributeBegin without a matching AttributeEnd".into(),
+        });
+    }
+    if let Some(o) = &l.object {
+        let name = super::clip(o.name.as_bytes());
+        l.warnings_push(format!("{}: ObjectBegin \"{name}\" without ObjectEnd", source.display()));
+    }
+    if !l.xform_stack.is_empty() {
+        l.warnings_push(format!("{}: TransformBegin without TransformEnd", source.display()));
+    }
+    if let (Block::Options, Some((loc, what))) = (l.block, &l.pre_world) {
+        let w = format!("{loc}: {what} without a WorldBegin before it; read as part of the world");
+        l.warnings_push(w);
     }
     if l.v4 {
         for light in &mut l.scene.lights {
@@ -44,6 +110,25 @@ fn parse_bytes(bytes: &[u8], source: &Path) -> Result<SceneDescription, SceneErr
         }
     }
     Ok(l.scene)
+}
+
+/// Where the parser is in pbrt's block structure.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Block {
+    /// Before `WorldBegin`: camera, film, sampler, integrator.
+    Options,
+    /// After `WorldBegin`: shapes, lights, materials.
+    World,
+    /// After `WorldEnd`.
+    Ended,
+}
+
+/// One saved attribute state, with where it was saved (for "never closed" errors).
+struct Saved {
+    gs: GState,
+    loc: String,
+    /// Saved by `ObjectBegin` rather than `AttributeBegin`.
+    object: bool,
 }
 
 /// The attribute state that `AttributeBegin`/`End` save and restore.
@@ -59,7 +144,7 @@ struct GState {
 struct Loader {
     scene: SceneDescription,
     gs: GState,
-    attr_stack: Vec<GState>,
+    attr_stack: Vec<Saved>,
     xform_stack: Vec<Mat4>,
     named_materials: HashMap<String, usize>,
     textures: HashMap<String, Vec3>,
@@ -70,6 +155,11 @@ struct Loader {
     warned: HashSet<String>,
     /// Set when pbrt-v4-only spellings are seen (spot lights then use smoothstep falloff).
     v4: bool,
+    /// Whether Include/Import/plymesh may read files (off for fuzzing).
+    files: bool,
+    block: Block,
+    /// The first world directive seen before `WorldBegin`: (file:line, name).
+    pre_world: Option<(String, String)>,
 }
 
 /// One file being read: its name for locations, its folder for relative paths, its tokens.
@@ -107,7 +197,10 @@ impl<'a> FileCtx<'a> {
         while out.len() < n {
             let t = self.next()?;
             match t {
-                Some(Token { tok: Tok::Word(w), line: l }) => {
+                // A directive name: the numbers ran out (said at the directive's own line).
+                Some(Token { tok: Tok::Word(w), line: l })
+                    if !w[0].is_ascii_uppercase() || parse_number(w).is_some() =>
+                {
                     out.push(params::number(w, l).map_err(|e| SceneError::Syntax {
                         location: format!("{}:{}", self.name, e.0),
                         message: format!("{what}: {}", e.1),
@@ -125,7 +218,10 @@ impl<'a> FileCtx<'a> {
     fn string(&mut self, line: u32, what: &str) -> Result<String, SceneError> {
         let t = self.next()?;
         match t {
-            Some(Token { tok: Tok::Str(s), .. }) => Ok(String::from_utf8_lossy(s).into_owned()),
+            Some(Token { tok: Tok::Str(s), .. }) => match std::str::from_utf8(s) {
+                Ok(s) => Ok(s.to_string()),
+                Err(_) => Err(self.err(line, format!("{what}: the string is not UTF-8"))),
+            },
             _ => Err(self.err(line, format!("{what}: a quoted string expected"))),
         }
     }
@@ -187,6 +283,9 @@ impl Loader {
             object_index: HashMap::new(),
             warned: HashSet::new(),
             v4: false,
+            files: true,
+            block: Block::Options,
+            pre_world: None,
         }
     }
 
@@ -195,6 +294,7 @@ impl Loader {
     }
 
     fn parse_file(&mut self, bytes: &[u8], path: &Path, depth: usize) -> Result<(), SceneError> {
+        let bytes = utf8_text(bytes, path)?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut f = FileCtx { name: path.display().to_string(), dir, tok: Tokenizer::new(bytes) };
         loop {
@@ -204,15 +304,60 @@ impl Loader {
                 return Err(f.err(
                     line,
                     match t.tok {
-                        Tok::Str(s) => format!("a directive expected, found \"{}\"", String::from_utf8_lossy(s)),
+                        Tok::Str(s) => format!("a directive expected, found \"{}\"", super::clip(s)),
                         Tok::Close => "unbalanced brackets: unexpected ']'".into(),
                         _ => "a directive expected, found '['".into(),
                     },
                 ));
             };
-            let name = String::from_utf8_lossy(w).into_owned();
+            let name = super::clip(w);
+            self.block_check(&name, &f.loc(line))?;
             self.directive(&name, line, &mut f, depth)?;
         }
+    }
+
+    /// pbrt-v4's block rules: options only before `WorldBegin`, world directives only inside
+    /// the world (before `WorldBegin` they are remembered and refused when one comes).
+    fn block_check(&mut self, name: &str, loc: &str) -> Result<(), SceneError> {
+        const OPTIONS: &[&str] =
+            &["Camera", "Film", "Sampler", "PixelFilter", "Accelerator", "Integrator", "SurfaceIntegrator"];
+        const WORLD: &[&str] = &[
+            "Shape",
+            "LightSource",
+            "AreaLightSource",
+            "Material",
+            "MakeNamedMaterial",
+            "NamedMaterial",
+            "Texture",
+            "ObjectBegin",
+            "ObjectInstance",
+        ];
+        let err = |message: String| Err(SceneError::Syntax { location: loc.to_string(), message });
+        match (self.block, name) {
+            (Block::World, "WorldBegin") => return err("a second WorldBegin (only one world block allowed)".into()),
+            (Block::Ended, "WorldBegin") => {
+                return err("WorldBegin after WorldEnd (only one world block allowed)".into())
+            }
+            (Block::Options, "WorldBegin") => {
+                if let Some((at, what)) = &self.pre_world {
+                    let message = format!("{what} before WorldBegin (allowed only inside the world block)");
+                    return Err(SceneError::Syntax { location: at.clone(), message });
+                }
+            }
+            (Block::Options, "WorldEnd") => return err("WorldEnd without WorldBegin".into()),
+            (Block::Ended, "WorldEnd") => return err("a second WorldEnd".into()),
+            (Block::World | Block::Ended, n) if OPTIONS.contains(&n) => {
+                return err(format!("{n} after WorldBegin (allowed only before the world block)"))
+            }
+            (Block::Ended, n) if WORLD.contains(&n) => {
+                return err(format!("{n} after WorldEnd (allowed only inside the world block)"))
+            }
+            (Block::Options, n) if WORLD.contains(&n) && self.pre_world.is_none() => {
+                self.pre_world = Some((loc.to_string(), n.to_string()))
+            }
+            _ => {}
+        }
+        Ok(())
     }
 
     fn post(&mut self, m: Mat4) {
@@ -270,9 +415,14 @@ impl Loader {
                 }
             }
             "ReverseOrientation" => self.gs.reverse = !self.gs.reverse,
-            "AttributeBegin" => self.attr_stack.push(self.gs.clone()),
-            "AttributeEnd" => match self.attr_stack.pop() {
-                Some(g) => self.gs = g,
+            "AttributeBegin" => self.attr_stack.push(Saved { gs: self.gs.clone(), loc: loc.clone(), object: false }),
+            "AttributeEnd" => match self.attr_stack.last() {
+                Some(s) if !s.object => {
+                    self.gs = self.attr_stack.pop().map(|s| s.gs).unwrap_or_else(|| self.gs.clone())
+                }
+                Some(_) => {
+                    return Err(f.err(line, "AttributeEnd inside an ObjectBegin block without its AttributeBegin"))
+                }
                 None => self.warnings_push(format!("{loc}: unmatched AttributeEnd ignored")),
             },
             "TransformBegin" => self.xform_stack.push(self.gs.ctm),
@@ -285,45 +435,62 @@ impl Loader {
                 if self.object.is_some() {
                     return Err(f.err(line, "ObjectBegin inside another ObjectBegin: ObjectEnd expected first"));
                 }
-                self.attr_stack.push(self.gs.clone());
+                if self.object_index.contains_key(&s) {
+                    let shown = super::clip(s.as_bytes());
+                    self.warnings_push(format!(
+                        "{loc}: ObjectBegin \"{shown}\" redefines an earlier object of that name; the later one is used"
+                    ));
+                }
+                self.attr_stack.push(Saved { gs: self.gs.clone(), loc: loc.clone(), object: true });
                 self.object = Some(ObjectDesc { name: s, shapes: Vec::new() });
             }
-            "ObjectEnd" => {
-                match self.object.take() {
-                    Some(o) => {
-                        self.object_index.insert(o.name.clone(), self.scene.objects.len());
-                        self.scene.objects.push(o);
+            "ObjectEnd" => match self.object.take() {
+                Some(o) => {
+                    self.object_index.insert(o.name.clone(), self.scene.objects.len());
+                    self.scene.objects.push(o);
+                    match self.attr_stack.pop() {
+                        Some(s) if s.object => self.gs = s.gs,
+                        _ => return Err(f.err(line, "ObjectEnd inside an AttributeBegin block opened in the object")),
                     }
-                    None => self.warnings_push(format!("{loc}: ObjectEnd without ObjectBegin ignored")),
                 }
-                if let Some(g) = self.attr_stack.pop() {
-                    self.gs = g;
-                }
-            }
+                None => self.warnings_push(format!("{loc}: ObjectEnd without ObjectBegin ignored")),
+            },
             "ObjectInstance" => {
                 let s = f.string(line, name)?;
                 match self.object_index.get(&s) {
+                    Some(_) if self.object.is_some() => {
+                        return Err(f.err(line, "ObjectInstance inside an ObjectBegin block (nested instancing)"))
+                    }
                     Some(&object) => {
                         self.scene.instances.push(super::InstanceDesc { object, world_from_object: self.gs.ctm })
                     }
-                    None => self.warnings_push(format!("{loc}: ObjectInstance: unknown object \"{s}\" ignored")),
+                    None => self.warnings_push(format!(
+                        "{loc}: ObjectInstance: unknown object \"{}\" ignored",
+                        super::clip(s.as_bytes())
+                    )),
                 }
             }
             "Include" | "Import" => {
                 let s = f.string(line, name)?;
+                let shown = super::clip(s.as_bytes());
+                if !self.files {
+                    return Err(f.err(line, format!("{name} \"{shown}\": file access is disabled")));
+                }
                 let path = f.dir.join(&s);
                 if depth > 32 {
-                    return Err(f.err(line, format!("{name} \"{s}\": includes nested too deeply")));
+                    return Err(f.err(line, format!("{name} \"{shown}\": includes nested too deeply")));
                 }
-                let bytes = super::ply::read_file_bytes(&path)
-                    .map_err(|e| f.err(line, format!("{name}: cannot read \"{s}\": {e}")))?;
+                let bytes =
+                    super::read_input(&path).map_err(|e| f.err(line, format!("{name} \"{shown}\": {}", e.cause())))?;
+                self.scene.inputs.push(path.clone());
                 self.parse_file(&bytes, &path, depth + 1)?;
             }
             "WorldBegin" => {
+                self.block = Block::World;
                 self.gs.ctm = Mat4::IDENTITY;
                 self.coord_sys.insert("world".into(), Mat4::IDENTITY);
             }
-            "WorldEnd" => {}
+            "WorldEnd" => self.block = Block::Ended,
             "Camera" => {
                 let kind = f.string(line, name)?;
                 let p = f.params(&mut self.v4)?;
@@ -335,42 +502,72 @@ impl Loader {
                 if kind != "perspective" {
                     self.warnings_push(format!("{loc}: Camera \"{kind}\" not supported; using a perspective camera"));
                 }
+                use params::Want::*;
+                let spec = [
+                    ("fov", Num),
+                    ("screenwindow", Nums),
+                    ("lensradius", Num),
+                    ("focaldistance", Num),
+                    ("frameaspectratio", Num),
+                    ("shutteropen", Num),
+                    ("shutterclose", Num),
+                ];
+                params::check(&p, &spec, "Camera", &loc, &mut self.scene.warnings).map_err(|m| f.err(line, m))?;
+                let fov = p.float("fov").unwrap_or(90.0);
+                if !(fov > 0.0 && fov < 180.0) {
+                    return Err(f.err(line, format!("Camera: fov {fov} must be between 0 and 180 degrees (exclusive)")));
+                }
+                let window = match p.numbers("screenwindow") {
+                    None => None,
+                    Some(v) if v.len() == 4 && v[0] < v[1] && v[2] < v[3] => Some(std::array::from_fn(|i| v[i] as f32)),
+                    Some(v) if v.len() == 4 => {
+                        return Err(f.err(
+                            line,
+                            format!(
+                                "Camera: screenwindow [{} {} {} {}] is empty (xmin < xmax and ymin < ymax expected)",
+                                v[0], v[1], v[2], v[3]
+                            ),
+                        ))
+                    }
+                    Some(v) => {
+                        return Err(f.err(line, format!("Camera: screenwindow needs 4 numbers, found {}", v.len())))
+                    }
+                };
                 let cam = &mut self.scene.camera;
                 cam.world_from_camera = world_from_camera;
-                cam.fov_degrees = p.float("fov").unwrap_or(90.0) as f32;
-                cam.screen_window =
-                    p.numbers("screenwindow").filter(|v| v.len() >= 4).map(|v| std::array::from_fn(|i| v[i] as f32));
-                let known = [
-                    "fov",
-                    "screenwindow",
-                    "lensradius",
-                    "focaldistance",
-                    "frameaspectratio",
-                    "shutteropen",
-                    "shutterclose",
-                ];
-                params::warn_unused(&p, &known, "Camera", &loc, &mut self.scene.warnings);
+                cam.fov_degrees = fov as f32;
+                cam.screen_window = window;
             }
             "Film" => {
                 let kind = f.string(line, name)?;
                 self.v4 |= kind == "rgb" || kind == "gbuffer" || kind == "spectral";
                 let p = f.params(&mut self.v4)?;
+                use params::Want::*;
+                let spec = [("xresolution", Num), ("yresolution", Num), ("filename", Str)];
+                params::check(&p, &spec, "Film", &loc, &mut self.scene.warnings).map_err(|m| f.err(line, m))?;
+                let size = |key: &str, default: u32| -> Result<u32, SceneError> {
+                    match p.float(key) {
+                        None => Ok(default),
+                        Some(v) if v >= 1.0 => Ok(v as u32),
+                        Some(v) => Err(f.err(line, format!("Film: {key} {v} must be at least 1"))),
+                    }
+                };
+                let (width, height) = (size("xresolution", 640)?, size("yresolution", 480)?);
                 let film = &mut self.scene.film;
-                film.width = p.float("xresolution").map_or(640, |v| v as u32);
-                film.height = p.float("yresolution").map_or(480, |v| v as u32);
+                film.width = width;
+                film.height = height;
                 film.filename = p.string("filename").map(str::to_string);
-                params::warn_unused(
-                    &p,
-                    &["xresolution", "yresolution", "filename"],
-                    "Film",
-                    &loc,
-                    &mut self.scene.warnings,
-                );
             }
             "Sampler" => {
                 let _ = f.string(line, name)?;
                 let p = f.params(&mut self.v4)?;
-                self.scene.pixel_samples = p.float("pixelsamples").map(|v| v as u32);
+                params::check_types(&p, &[("pixelsamples", params::Want::Num)], "Sampler")
+                    .map_err(|m| f.err(line, m))?;
+                self.scene.pixel_samples = match p.float("pixelsamples") {
+                    None => None,
+                    Some(v) if v >= 1.0 => Some(v as u32),
+                    Some(v) => return Err(f.err(line, format!("Sampler: pixelsamples {v} must be at least 1"))),
+                };
             }
             "PixelFilter" | "Accelerator" => {
                 let _ = f.string(line, name)?;
@@ -399,6 +596,13 @@ impl Loader {
                     "matte"
                 });
                 let m = self.material(kind, &p, &loc);
+                if self.named_materials.contains_key(&s) {
+                    let shown = super::clip(s.as_bytes());
+                    self.warnings_push(format!(
+                        "{loc}: MakeNamedMaterial \"{shown}\" redefines an earlier material of that name; the later one \
+                         is used"
+                    ));
+                }
                 self.named_materials.insert(s, self.scene.materials.len());
                 self.scene.materials.push(m);
             }
@@ -407,7 +611,8 @@ impl Loader {
                 match self.named_materials.get(&s) {
                     Some(&i) => self.gs.material = i,
                     None => self.warnings_push(format!(
-                        "{loc}: NamedMaterial: unknown material \"{s}\"; keeping the current one"
+                        "{loc}: NamedMaterial: unknown material \"{}\"; keeping the current one",
+                        super::clip(s.as_bytes())
                     )),
                 }
             }
@@ -422,12 +627,12 @@ impl Loader {
             "LightSource" => {
                 let kind = f.string(line, name)?;
                 let p = f.params(&mut self.v4)?;
-                self.light(&kind, &p, &loc);
+                self.light(&kind, &p, &loc).map_err(|m| f.err(line, m))?;
             }
             "AreaLightSource" => {
                 let kind = f.string(line, name)?;
                 let p = f.params(&mut self.v4)?;
-                self.area_light(&kind, &p, &loc);
+                self.area_light(&kind, &p, &loc).map_err(|m| f.err(line, m))?;
             }
             "Shape" => {
                 let kind = f.string(line, name)?;
@@ -446,4 +651,27 @@ impl Loader {
         }
         Ok(())
     }
+}
+
+/// The text of a scene file: a UTF-8 BOM skipped; UTF-16, NUL bytes or invalid UTF-8 refused
+/// ("not UTF-8 text", at the line of the first bad byte).
+fn utf8_text<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a [u8], SceneError> {
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let line_at = |i: usize| 1 + bytes[..i].iter().filter(|&&b| b == b'\n').count();
+    let fail = |i: usize, why: &str| {
+        Err(SceneError::Syntax {
+            location: format!("{}:{}", path.display(), line_at(i)),
+            message: format!("not UTF-8 text ({why})"),
+        })
+    };
+    if bytes.starts_with(b"\xFF\xFE") || bytes.starts_with(b"\xFE\xFF") {
+        return fail(0, "a UTF-16 byte-order mark; save the file as UTF-8");
+    }
+    if let Err(e) = std::str::from_utf8(bytes) {
+        return fail(e.valid_up_to(), "an invalid UTF-8 byte sequence");
+    }
+    if let Some(i) = bytes.iter().position(|&b| b == 0) {
+        return fail(i, "a NUL byte; UTF-16 or binary data?");
+    }
+    Ok(bytes)
 }

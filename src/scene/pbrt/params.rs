@@ -8,7 +8,7 @@ use std::collections::HashMap;
 pub type LineError = (u32, String);
 
 fn lossy(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
+    crate::scene::clip(b)
 }
 
 /// Parses one number token, requiring it to be finite.
@@ -32,8 +32,32 @@ fn canonical_type(ty: &str) -> (&str, bool) {
     }
 }
 
+/// What values a parameter type takes.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Values {
+    Numbers,
+    Strings,
+    Bools,
+    /// `spectrum`: wavelength/value pairs or a named/file spectrum.
+    Either,
+}
+
+/// The values of a (canonical) parameter type, or `None` for a type pbrt does not have.
+fn values_of(ty: &str) -> Option<Values> {
+    Some(match ty {
+        "integer" | "float" | "point2" | "vector2" | "point" | "vector" | "normal" | "rgb" | "xyz" | "blackbody" => {
+            Values::Numbers
+        }
+        "string" | "texture" => Values::Strings,
+        "bool" => Values::Bools,
+        "spectrum" => Values::Either,
+        _ => return None,
+    })
+}
+
 /// Reads parameters while the next token is a quoted declaration. `v4` is set when a
-/// v4-only type spelling is seen.
+/// v4-only type spelling is seen. Unknown types, values of the wrong kind, empty lists and
+/// non-integer or out-of-range `integer` values are errors.
 pub fn parse_params(t: &mut Tokenizer, v4: &mut bool) -> Result<ParamList, LineError> {
     let mut list = Vec::new();
     while let Some(tok) = t.peek()? {
@@ -42,22 +66,64 @@ pub fn parse_params(t: &mut Tokenizer, v4: &mut bool) -> Result<ParamList, LineE
         let decl = std::str::from_utf8(decl).map_err(|_| (tok.line, "non-UTF-8 parameter declaration".to_string()))?;
         let mut parts = decl.split_whitespace();
         let (Some(ty), Some(name), None) = (parts.next(), parts.next(), parts.next()) else {
-            return Err((tok.line, format!("a parameter declaration \"type name\" expected, found \"{decl}\"")));
+            return Err((
+                tok.line,
+                format!("a parameter declaration \"type name\" expected, found \"{}\"", lossy(decl.as_bytes())),
+            ));
         };
         let (ty, is_v4) = canonical_type(ty);
         *v4 |= is_v4;
-        let value = parse_value(t, ty, tok.line)?;
+        let decl = format!("\"{} {}\"", lossy(ty.as_bytes()), lossy(name.as_bytes()));
+        let Some(kind) = values_of(ty) else {
+            return Err((
+                tok.line,
+                format!(
+                    "{decl}: unknown parameter type \"{}\" (integer, float, point2, vector2, point3, vector3, \
+                     normal3, rgb, spectrum, blackbody, bool, string or texture expected)",
+                    lossy(ty.as_bytes())
+                ),
+            ));
+        };
+        let value = parse_value(t, ty, &decl, tok.line)?;
+        let empty = match &value {
+            ParamValue::Numbers(v) => v.is_empty(),
+            ParamValue::Strings(v) => v.is_empty(),
+            ParamValue::Bools(v) => v.is_empty(),
+        };
+        if empty {
+            return Err((tok.line, format!("{decl}: no values given")));
+        }
+        match (kind, &value) {
+            (Values::Numbers, ParamValue::Strings(s)) => {
+                return Err((
+                    tok.line,
+                    format!("{decl}: numbers expected, found the string \"{}\"", lossy(s[0].as_bytes())),
+                ))
+            }
+            (Values::Strings, ParamValue::Numbers(v)) => {
+                return Err((tok.line, format!("{decl}: a quoted string expected, found the number {}", v[0])))
+            }
+            _ => {}
+        }
         list.push(Param { ty: ty.to_string(), name: name.to_string(), value });
     }
     Ok(ParamList(list))
 }
 
 /// One value or a bracketed list of values; strings, numbers and bools must not mix.
-fn parse_value(t: &mut Tokenizer, ty: &str, decl_line: u32) -> Result<ParamValue, LineError> {
+fn parse_value(t: &mut Tokenizer, ty: &str, decl: &str, decl_line: u32) -> Result<ParamValue, LineError> {
     let Some(first) = t.next()? else {
-        return Err((decl_line, "a parameter value expected, found the end of the file".into()));
+        return Err((decl_line, format!("{decl}: a value expected, found the end of the file")));
     };
+    // A directive right after the declaration: the value is missing (said at the declaration's
+    // line, not the directive's).
+    if let Tok::Word(w) = first.tok {
+        if w[0].is_ascii_uppercase() && parse_number(w).is_none() {
+            return Err((decl_line, format!("{decl}: a value expected, found the directive '{}'", lossy(w))));
+        }
+    }
     let is_bool = ty == "bool";
+    let is_int = ty == "integer";
     let mut nums = Vec::new();
     let mut strs: Vec<String> = Vec::new();
     let mut bools = Vec::new();
@@ -66,10 +132,22 @@ fn parse_value(t: &mut Tokenizer, ty: &str, decl_line: u32) -> Result<ParamValue
             Tok::Str(s) | Tok::Word(s) if is_bool => match s {
                 b"true" => bools.push(true),
                 b"false" => bools.push(false),
-                _ => return Err((line, format!("a bool (true or false) expected, found '{}'", lossy(s)))),
+                _ => return Err((line, format!("{decl}: a bool (true or false) expected, found '{}'", lossy(s)))),
             },
             Tok::Str(s) => strs.push(lossy(s)),
-            Tok::Word(w) => nums.push(number(w, line)?),
+            Tok::Word(w) => {
+                let v = number(w, line).map_err(|(l, m)| (l, format!("{decl}: {m}")))?;
+                if is_int && v.fract() != 0.0 {
+                    return Err((line, format!("{decl}: {} is not a whole number", lossy(w))));
+                }
+                if is_int && !(i32::MIN as f64..=i32::MAX as f64).contains(&v) {
+                    return Err((
+                        line,
+                        format!("{decl}: {} is out of range for an integer ({}..={})", lossy(w), i32::MIN, i32::MAX),
+                    ));
+                }
+                nums.push(v)
+            }
             Tok::Open => return Err((line, "unbalanced brackets: '[' inside a parameter list".into())),
             Tok::Close => return Err((line, "unbalanced brackets: unexpected ']'".into())),
         }
@@ -98,7 +176,7 @@ fn parse_value(t: &mut Tokenizer, ty: &str, decl_line: u32) -> Result<ParamValue
         return Ok(ParamValue::Bools(bools));
     }
     match (nums.is_empty(), strs.is_empty()) {
-        (false, false) => Err((first.line, "a parameter list mixes numbers and strings".into())),
+        (false, false) => Err((first.line, format!("{decl}: the list mixes numbers and strings"))),
         (true, false) => Ok(ParamValue::Strings(strs)),
         _ => Ok(ParamValue::Numbers(nums)),
     }
@@ -167,11 +245,83 @@ pub fn color(params: &ParamList, name: &str, cx: &mut ColorCtx) -> Option<Vec3> 
     }
 }
 
-/// Warns about parameters the directive does not use, so typos and unsupported features show.
-pub fn warn_unused(params: &ParamList, known: &[&str], what: &str, location: &str, warnings: &mut Vec<String>) {
+/// What a directive expects of one of its parameters.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub enum Want {
+    /// Exactly one number.
+    Num,
+    /// Any count of numbers.
+    Nums,
+    /// Exactly one string.
+    Str,
+    /// Exactly one bool.
+    Bool,
+    /// A colour (checked when it is read).
+    Color,
+    /// Anything (read elsewhere, or not at all).
+    Any,
+}
+
+/// Checks the parameters a directive reads against what it expects (a wrong type or count is
+/// an error: it would otherwise be silently ignored).
+pub fn check_types(params: &ParamList, spec: &[(&str, Want)], what: &str) -> Result<(), String> {
     for p in &params.0 {
-        if !known.contains(&p.name.as_str()) {
-            warnings.push(format!("{location}: {what}: parameter \"{} {}\" not supported, ignored", p.ty, p.name));
+        let Some(&(_, want)) = spec.iter().find(|(n, _)| *n == p.name) else { continue };
+        let decl = format!("\"{} {}\"", lossy(p.ty.as_bytes()), lossy(p.name.as_bytes()));
+        let (kind, len) = match &p.value {
+            ParamValue::Numbers(v) => ("numbers", v.len()),
+            ParamValue::Strings(v) => ("strings", v.len()),
+            ParamValue::Bools(v) => ("bools", v.len()),
+        };
+        let ok_kind = match want {
+            Want::Num | Want::Nums => kind == "numbers",
+            Want::Str => kind == "strings",
+            Want::Bool => kind == "bools" || (kind == "strings" && params.bool(&p.name).is_some()),
+            Want::Color | Want::Any => true,
+        };
+        let expected = match want {
+            Want::Num => "one number",
+            Want::Nums => "numbers",
+            Want::Str => "one string",
+            Want::Bool => "one bool",
+            Want::Color | Want::Any => "",
+        };
+        if !ok_kind {
+            return Err(format!("{what}: {decl} has the wrong type ({expected} expected, found {kind})"));
+        }
+        if matches!(want, Want::Num | Want::Str | Want::Bool) && len != 1 {
+            return Err(format!("{what}: {decl} needs {expected}, found {len} values"));
         }
     }
+    Ok(())
+}
+
+/// [`check_types`], then a warning for each parameter the directive does not use, so typos
+/// and unsupported features show.
+pub fn check(
+    params: &ParamList,
+    spec: &[(&str, Want)],
+    what: &str,
+    location: &str,
+    warnings: &mut Vec<String>,
+) -> Result<(), String> {
+    check_types(params, spec, what)?;
+    for p in &params.0 {
+        if !spec.iter().any(|(n, _)| *n == p.name) {
+            warnings.push(format!(
+                "{location}: {what}: parameter \"{} {}\" not supported, ignored",
+                lossy(p.ty.as_bytes()),
+                lossy(p.name.as_bytes())
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a negative colour component (light is never negative).
+pub fn non_negative(c: Vec3, what: &str, name: &str) -> Result<Vec3, String> {
+    if c.min_element() < 0.0 {
+        return Err(format!("{what}: negative \"{name}\" ({}, {}, {}); light cannot be negative", c.x, c.y, c.z));
+    }
+    Ok(c)
 }
