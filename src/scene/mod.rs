@@ -3,6 +3,7 @@
 //! Loaders (`pbrt`, `ply`, `obj`) produce a [`SceneDescription`]; `world` turns it into an Embree
 //! scene plus the per-geometry data the integrators need. Data flows one way.
 
+pub mod fuzz;
 pub mod obj;
 pub mod pbrt;
 pub mod ply;
@@ -391,7 +392,7 @@ pub fn mesh_area(m: &TriangleMesh) -> f32 {
 }
 
 /// A bare mesh must have at least one triangle with a non-zero area, or nothing can be drawn.
-fn check_triangles(path: &Path, mesh: &TriangleMesh) -> Result<(), SceneError> {
+pub(crate) fn check_triangles(path: &Path, mesh: &TriangleMesh) -> Result<(), SceneError> {
     let message = if mesh.indices.is_empty() {
         "the mesh has no triangles; nothing to render".to_string()
     } else if mesh_area(mesh) == 0.0 {

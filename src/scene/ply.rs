@@ -271,7 +271,9 @@ pub fn parse_with_warnings(bytes: &[u8]) -> Result<(TriangleMesh, Vec<String>), 
             }
         }
     }
-    let nverts = elements.iter().find(|e| e.name == "vertex").map_or(0, |e| e.count);
+    let Some(nverts) = elements.iter().find(|e| e.name == "vertex").map(|e| e.count) else {
+        return Err("no vertex element in the PLY header".into());
+    };
     let mut b = Builder {
         positions: Vec::new(),
         normals: Vec::new(),

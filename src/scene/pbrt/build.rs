@@ -310,6 +310,10 @@ impl Loader {
                 let (mesh, notes) = crate::scene::ply::load_with_warnings(&path)
                     .map_err(|e| err(format!("plymesh \"{shown}\": {}", e.cause())))?;
                 self.scene.warnings.extend(notes.into_iter().map(|n| format!("{loc}: {n}")));
+                if mesh.indices.is_empty() {
+                    self.scene.warnings.push(format!("{loc}: plymesh \"{shown}\" has no triangles, skipped"));
+                    return Ok(());
+                }
                 Geometry::Triangles(to_world(mesh, &ctm, flip))
             }
             "sphere" => {

@@ -57,6 +57,9 @@ pub fn check_renderable(desc: &SceneDescription) -> Result<(), SceneError> {
     if desc.lights.is_empty() && desc.area_light_count() == 0 {
         return fail("the scene has no lights (no LightSource, no AreaLightSource); the image would be black".into());
     }
+    if desc.shapes.is_empty() && desc.instances.is_empty() {
+        return fail("the scene has no geometry (no shapes outside object definitions)".into());
+    }
     let mut spheres = 0;
     let mut area = 0.0f32;
     let mut tris = 0;
@@ -365,6 +368,15 @@ impl Loader {
     }
 
     fn directive(&mut self, name: &str, line: u32, f: &mut FileCtx, depth: usize) -> Result<(), SceneError> {
+        self.directive_inner(name, line, f, depth)?;
+        let moves = ["Translate", "Scale", "Rotate", "LookAt", "Transform", "ConcatTransform"];
+        if moves.contains(&name) && !self.gs.ctm.is_finite() {
+            return Err(f.err(line, format!("{name}: the transform overflows (a non-finite matrix)")));
+        }
+        Ok(())
+    }
+
+    fn directive_inner(&mut self, name: &str, line: u32, f: &mut FileCtx, depth: usize) -> Result<(), SceneError> {
         let loc = f.loc(line);
         match name {
             "Identity" => self.gs.ctm = Mat4::IDENTITY,

@@ -1,0 +1,57 @@
+//! Byte-level entry points shared by the cargo-fuzz targets (`fuzz/`) and the stable replay in
+//! `tests/fuzz_smoke.rs`, so both exercise exactly the same code. Each returns the clean error
+//! message (or `Ok`) and must never panic, hang or allocate without bound. None reads a file.
+use std::path::Path;
+
+/// The source path pbrt text is parsed as: a folder that does not exist, and file access is off
+/// anyway, so `Include "../../etc/passwd"` reads nothing.
+pub const PBRT_SOURCE: &str = "/nonexistent-irrgrad-fuzz/scene.pbrt";
+
+/// pbrt tokenizer + parser (+ the renderability checks), with Include/Import/plymesh refused.
+pub fn pbrt_parse(data: &[u8]) -> Result<(), String> {
+    let desc = super::pbrt::parse_bytes_no_files(data, Path::new(PBRT_SOURCE)).map_err(|e| e.to_string())?;
+    let _ = desc.triangle_count();
+    super::pbrt::check_renderable(&desc).map_err(|e| e.to_string())
+}
+
+/// The PLY parser, then the checks a bare mesh scene gets.
+pub fn ply(data: &[u8]) -> Result<(), String> {
+    let (mesh, _) = super::ply::parse_with_warnings(data)?;
+    super::check_triangles(Path::new("fuzz.ply"), &mesh).map_err(|e| e.to_string())
+}
+
+/// The OBJ parser (no `mtllib` lookups), then the checks a bare mesh scene gets.
+pub fn obj(data: &[u8]) -> Result<(), String> {
+    let mesh = super::obj::parse(data)?;
+    super::check_triangles(Path::new("fuzz.obj"), &mesh).map_err(|e| e.to_string())
+}
+
+/// Bounded gunzip of a `.gz` input (a gzip bomb must be refused, not decompressed).
+pub fn gzip(data: &[u8]) -> Result<(), String> {
+    let out = super::read_bounded(data, Path::new("fuzz.gz")).map_err(|e| e.to_string())?;
+    if out.len() as u64 > super::gunzip_limit(data.len()) {
+        panic!("read_bounded returned {} bytes, over its limit", out.len());
+    }
+    Ok(())
+}
+
+/// The irradiance-cache file decoder: as given (fingerprints 0), then with the header's own
+/// fingerprints and a correct checksum, so the fuzzer reaches the record checks behind them.
+pub fn cache_file(data: &[u8]) -> Result<(), String> {
+    use crate::cache::file::{decode, Fnv64};
+    let first = decode(data, "fuzz.cache", 0, 0).map(|_| ()).map_err(|e| e.to_string());
+    if data.len() < 48 {
+        return first;
+    }
+    let scene = u64::from_le_bytes(data[16..24].try_into().unwrap_or_default());
+    let settings = u64::from_le_bytes(data[24..32].try_into().unwrap_or_default());
+    let mut fixed = data.to_vec();
+    let body = fixed.len() - 8;
+    let sum = Fnv64::default().bytes(&fixed[..body]).finish();
+    fixed[body..].copy_from_slice(&sum.to_le_bytes());
+    decode(&fixed, "fuzz.cache", scene, settings).map(|_| ()).map_err(|e| e.to_string())
+}
+
+/// Every target by name, for replaying a corpus folder per target.
+pub const TARGETS: &[(&str, fn(&[u8]) -> Result<(), String>)] =
+    &[("pbrt_parse", pbrt_parse), ("ply", ply), ("obj", obj), ("gzip", gzip), ("cache_file", cache_file)];
