@@ -431,7 +431,7 @@ fn params(v: &mut Vec<Case>) {
         .at("scene.pbrt:1"));
     add(case("unknown parameter type")
         .scene(world("Shape \"sphere\" \"flaot radius\" [1]\n"))
-        .fails(&["unknown parameter type \"flaot\""])
+        .fails(&["\"flaot radius\": unknown parameter type"])
         .at("scene.pbrt:6"));
     add(case("string where a float is read")
         .scene(format!("Camera \"perspective\" \"string fov\" \"wide\"\nWorldBegin\n{LIGHT}{SPHERE}"))
@@ -668,6 +668,7 @@ fn nonsense(v: &mut Vec<Case>) {
     add(case("cylinder of no height")
         .scene(world_ok("Shape \"cylinder\" \"float zmin\" [1] \"float zmax\" [1]\n"))
         .warns(&["zmin = zmax", "scene.pbrt:6"]));
+    add(case("phimax 1e30 is a full sweep").scene(world_ok("Shape \"disk\" \"float phimax\" [1e30]\n")).ok());
     add(case("phimax 0").scene(world_ok("Shape \"disk\" \"float phimax\" [0]\n")).warns(&["phimax", "scene.pbrt:6"]));
     add(case("Scale 0 0 0 on a shape")
         .scene(world_ok("AttributeBegin\nScale 0 0 0\nShape \"sphere\"\nAttributeEnd\n"))
@@ -1147,6 +1148,12 @@ fn run(c: &Case) -> Result<(), String> {
         format!("\n  args: {:?}\n  exit: {status}\n  stderr: {}\n  stdout: {}", c.args, shown(&stderr), shown(&stdout))
     };
     let all = format!("{stdout}{stderr}");
+    if std::env::var_os("IRRGRAD_CORPUS_SHOW").is_some() {
+        let first = |s: &str| {
+            s.lines().filter(|l| l.contains("warning") || l.contains("error")).take(3).collect::<Vec<_>>().join(" | ")
+        };
+        eprintln!("SHOW [{}] {}: {}", c.category, c.name, first(&all).chars().take(300).collect::<String>());
+    }
     for bad in ["panicked", "RUST_BACKTRACE", "stack backtrace"] {
         if all.contains(bad) {
             return Err(format!("panic text {bad:?} in the output{}", ctx()));

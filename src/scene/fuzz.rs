@@ -52,6 +52,9 @@ pub fn cache_file(data: &[u8]) -> Result<(), String> {
     decode(&fixed, "fuzz.cache", scene, settings).map(|_| ()).map_err(|e| e.to_string())
 }
 
+/// One entry point: bytes in, the clean error (or `Ok`) out.
+pub type Target = fn(&[u8]) -> Result<(), String>;
+
 /// Every target by name, for replaying a corpus folder per target.
-pub const TARGETS: &[(&str, fn(&[u8]) -> Result<(), String>)] =
+pub const TARGETS: &[(&str, Target)] =
     &[("pbrt_parse", pbrt_parse), ("ply", ply), ("obj", obj), ("gzip", gzip), ("cache_file", cache_file)];

@@ -10,8 +10,11 @@ const FULL_CIRCLE_SEGMENTS: usize = 64;
 /// Segments from pole to pole of a full sphere.
 const SPHERE_RINGS: usize = 32;
 
+/// Segments for a sweep of `phimax_deg` (clamped to a full circle, so a huge phimax cannot ask
+/// for an unbounded grid).
 fn phi_segments(phimax_deg: f64) -> usize {
-    ((FULL_CIRCLE_SEGMENTS as f64 * phimax_deg.abs() / 360.0).ceil() as usize).max(3)
+    let sweep = if phimax_deg.is_finite() { phimax_deg.abs().min(360.0) } else { 360.0 };
+    ((FULL_CIRCLE_SEGMENTS as f64 * sweep / 360.0).ceil() as usize).max(3)
 }
 
 fn clamp_phimax(phimax_deg: f64) -> f64 {

@@ -75,8 +75,12 @@ pub fn check_renderable(desc: &SceneDescription) -> Result<(), SceneError> {
         }
     };
     visit(&desc.shapes);
-    for i in &desc.instances {
-        visit(&desc.objects[i.object].shapes);
+    // Each instanced object once: the area's sign is all that matters, not its multiplicity.
+    let mut used: Vec<usize> = desc.instances.iter().map(|i| i.object).collect();
+    used.sort_unstable();
+    used.dedup();
+    for o in used {
+        visit(&desc.objects[o].shapes);
     }
     if spheres == 0 && tris > 0 && area == 0.0 {
         return fail(format!("all {tris} triangles are degenerate (zero area); nothing to render"));

@@ -78,9 +78,8 @@ pub fn parse_params(t: &mut Tokenizer, v4: &mut bool) -> Result<ParamList, LineE
             return Err((
                 tok.line,
                 format!(
-                    "{decl}: unknown parameter type \"{}\" (integer, float, point2, vector2, point3, vector3, \
-                     normal3, rgb, spectrum, blackbody, bool, string or texture expected)",
-                    lossy(ty.as_bytes())
+                    "{decl}: unknown parameter type (integer, float, point2, vector2, point3, vector3, normal3, rgb, \
+                     spectrum, blackbody, bool, string or texture expected)"
                 ),
             ));
         };
