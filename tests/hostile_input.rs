@@ -1310,3 +1310,19 @@ fn export_seeds() {
         }
     }
 }
+
+/// `SceneDescription::inputs` names every file read: the scene, each Include, each mesh.
+#[test]
+fn inputs_list_every_file_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::create_dir(d.join("parts")).unwrap();
+    std::fs::write(d.join("parts/m.ply"), ascii_ply(&QUAD4, &[&[0, 1, 2, 3]])).unwrap();
+    std::fs::write(d.join("parts/geo.pbrt"), "Shape \"plymesh\" \"string filename\" \"m.ply\"\n").unwrap();
+    std::fs::write(d.join("scene.pbrt"), world("Include \"parts/geo.pbrt\"\n")).unwrap();
+    let desc = irrgrad::scene::load(&d.join("scene.pbrt")).unwrap();
+    assert_eq!(desc.inputs, vec![d.join("scene.pbrt"), d.join("parts/geo.pbrt"), d.join("parts/m.ply")]);
+    std::fs::write(d.join("m.obj"), OBJ_TRI).unwrap();
+    assert_eq!(irrgrad::scene::load(&d.join("m.obj")).unwrap().inputs, vec![d.join("m.obj")]);
+    assert_eq!(irrgrad::scene::load(&d.join("parts/m.ply")).unwrap().inputs, vec![d.join("parts/m.ply")]);
+}
