@@ -586,6 +586,9 @@ fn state(v: &mut Vec<Case>) {
     add(case("TransformBegin never closed")
         .scene(world_ok("TransformBegin\n"))
         .warns(&["TransformBegin without TransformEnd"]));
+    add(case("10 000 warnings are capped")
+        .scene(world_ok(&"AttributeEnd\n".repeat(10_000)))
+        .warns(&["... and 9900 more warnings not shown"]));
     add(case("TransformEnd unmatched")
         .scene(world_ok("TransformEnd\n"))
         .warns(&["unmatched TransformEnd", "scene.pbrt:6"]));
@@ -834,6 +837,8 @@ fn obj_cases(v: &mut Vec<Case>) {
     add(obj_case("bad number", "v zero 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").fails(&["m.obj"]));
     add(obj_case("only degenerate triangles", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n").fails(&["degenerate"]));
     add(obj_case("two-index face", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n").fails(&["m.obj"]));
+    add(obj_case("two-index face beside a triangle", &format!("{OBJ_TRI}f 1 2\n"))
+        .warns(&["1 faces with fewer than 3 vertices dropped", "m.obj"]));
     add(obj_case("quad", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").ok());
     add(case("binary garbage obj")
         .file("m.obj", (0..=255u8).cycle().take(4096).collect::<Vec<u8>>())

@@ -39,6 +39,15 @@ pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(Triangle
         Ok(Default::default())
     })
     .map_err(|e| format!("OBJ: {e}"))?;
+    let mut notes = notes.into_inner();
+    let short = bytes
+        .split(|&b| b == b'\n')
+        .filter(|l| l.starts_with(b"f ") || l.starts_with(b"f\t"))
+        .filter(|l| l.split(|b| b.is_ascii_whitespace()).filter(|w| !w.is_empty()).count() < 4)
+        .count();
+    if short > 0 {
+        notes.push(format!("{short} faces with fewer than 3 vertices dropped"));
+    }
     let mut mesh = TriangleMesh::default();
     let mut normals = Vec::new();
     let mut all_normals = true;
@@ -65,5 +74,5 @@ pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(Triangle
     if all_normals && !normals.is_empty() {
         mesh.normals = Some(normals);
     }
-    Ok((mesh, notes.into_inner()))
+    Ok((mesh, notes))
 }

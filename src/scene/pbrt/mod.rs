@@ -109,6 +109,7 @@ fn parse_with(bytes: &[u8], source: &Path, files: bool) -> Result<SceneDescripti
         let w = format!("{loc}: {what} without a WorldBegin before it; read as part of the world");
         l.warnings_push(w);
     }
+    cap_warnings(&mut l.scene.warnings);
     if l.v4 {
         for light in &mut l.scene.lights {
             if let LightDesc::Spot { falloff, .. } = light {
@@ -690,4 +691,16 @@ fn utf8_text<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a [u8], SceneError> {
         return fail(i, "a NUL byte; UTF-16 or binary data?");
     }
     Ok(bytes)
+}
+
+/// Most warnings kept from one scene: a file with 10 000 unmatched `AttributeEnd`s gets the first
+/// ones and a count, not 10 000 lines on stderr.
+pub const MAX_WARNINGS: usize = 100;
+
+fn cap_warnings(w: &mut Vec<String>) {
+    if w.len() > MAX_WARNINGS {
+        let more = w.len() - MAX_WARNINGS;
+        w.truncate(MAX_WARNINGS);
+        w.push(format!("... and {more} more warnings not shown"));
+    }
 }
