@@ -433,10 +433,8 @@ impl Loader {
             }
             "ReverseOrientation" => self.gs.reverse = !self.gs.reverse,
             "AttributeBegin" => self.attr_stack.push(Saved { gs: self.gs.clone(), loc: loc.clone(), object: false }),
-            "AttributeEnd" => match self.attr_stack.last() {
-                Some(s) if !s.object => {
-                    self.gs = self.attr_stack.pop().map(|s| s.gs).unwrap_or_else(|| self.gs.clone())
-                }
+            "AttributeEnd" => match self.attr_stack.pop() {
+                Some(s) if !s.object => self.gs = s.gs,
                 Some(_) => {
                     return Err(f.err(line, "AttributeEnd inside an ObjectBegin block without its AttributeBegin"))
                 }
