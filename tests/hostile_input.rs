@@ -45,6 +45,10 @@ struct Case {
     /// Longest allowed output line (catches huge tokens echoed back).
     max_line_len: usize,
     category: &'static str,
+    /// Extra preparation after the files are written (symlinks, FIFOs, permissions).
+    setup: Option<fn(&Path)>,
+    /// Extra assertion after the run: (the case's folder, stdout, stderr).
+    check: Option<fn(&Path, &str, &str) -> Result<(), String>>,
 }
 
 fn case(name: &str) -> Case {
@@ -60,6 +64,8 @@ fn case(name: &str) -> Case {
         creates: Vec::new(),
         max_line_len: 600,
         category: "",
+        setup: None,
+        check: None,
     }
 }
 
@@ -138,6 +144,15 @@ impl Case {
     #[allow(dead_code)] // for cases that write more than out.exr (e.g. --png)
     fn creates(mut self, name: &str) -> Self {
         self.creates.push(name.to_string());
+        self
+    }
+    fn setup(mut self, f: fn(&Path)) -> Self {
+        self.setup = Some(f);
+        self
+    }
+    #[allow(dead_code)] // for cases with assertions beyond the generic ones
+    fn check(mut self, f: fn(&Path, &str, &str) -> Result<(), String>) -> Self {
+        self.check = Some(f);
         self
     }
     fn cat(mut self, category: &'static str) -> Self {
@@ -891,6 +906,19 @@ fn files(v: &mut Vec<Case>) {
         .scene(world_ok("Import \"/dev/zero\"\n"))
         .fails(&["not a regular file"])
         .at("scene.pbrt:6"));
+    add(case("Include a FIFO")
+        .scene(world_ok("Include \"fifo.pbrt\"\n"))
+        .setup(|d| {
+            let ok = Command::new("mkfifo").arg(d.join("fifo.pbrt")).status().map(|s| s.success());
+            assert!(matches!(ok, Ok(true)), "mkfifo failed");
+        })
+        .fails(&["not a regular file"])
+        .at("scene.pbrt:6"));
+    add(case("Include a symlink to /dev/zero")
+        .scene(world_ok("Include \"z.pbrt\"\n"))
+        .setup(|d| std::os::unix::fs::symlink("/dev/zero", d.join("z.pbrt")).unwrap())
+        .fails(&["not a regular file"])
+        .at("scene.pbrt:6"));
     add(case("Include a folder")
         .scene(world_ok("Include \".\"\n"))
         .fails(&["not a regular file", "folder"])
@@ -1089,12 +1117,16 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, u64> {
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
         for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
+            let e = e.unwrap();
+            let (p, ty) = (e.path(), e.file_type().unwrap());
+            let rel = p.strip_prefix(dir).unwrap().to_path_buf();
+            if ty.is_dir() {
                 stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).unwrap().to_path_buf();
+            } else if ty.is_file() {
                 out.insert(rel, hash(&std::fs::read(&p).unwrap_or_default()));
+            } else {
+                // Symlinks, FIFOs: never read (a FIFO would block); their target is the identity.
+                out.insert(rel, hash(std::fs::read_link(&p).unwrap_or_default().as_os_str().as_encoded_bytes()));
             }
         }
     }
@@ -1108,6 +1140,9 @@ fn run(c: &Case) -> Result<(), String> {
         let p = dir.path().join(name);
         std::fs::create_dir_all(p.parent().unwrap()).unwrap();
         std::fs::write(&p, bytes).unwrap();
+    }
+    if let Some(setup) = c.setup {
+        setup(dir.path());
     }
     let before = snapshot(dir.path());
     let d = dir.path().display().to_string();
@@ -1205,6 +1240,9 @@ fn run(c: &Case) -> Result<(), String> {
     }
     if let Some(l) = all.lines().find(|l| l.chars().count() > c.max_line_len) {
         return Err(format!("an output line of {} characters (a token echoed whole?){}", l.chars().count(), ctx()));
+    }
+    if let Some(check) = c.check {
+        check(dir.path(), &stdout, &stderr).map_err(|e| format!("{e}{}", ctx()))?;
     }
     let after = snapshot(dir.path());
     for (p, h) in &before {
