@@ -27,6 +27,9 @@ enum Outcome {
     Succeeds,
 }
 
+/// A case's own assertion: (the case's folder, stdout, stderr) → what went wrong.
+type CheckFn = fn(&Path, &str, &str) -> Result<(), String>;
+
 /// One hostile input: files written into a fresh folder, the command line, the expectations.
 #[derive(Clone, Debug)]
 struct Case {
@@ -48,7 +51,7 @@ struct Case {
     /// Extra preparation after the files are written (symlinks, FIFOs, permissions).
     setup: Option<fn(&Path)>,
     /// Extra assertion after the run: (the case's folder, stdout, stderr).
-    check: Option<fn(&Path, &str, &str) -> Result<(), String>>,
+    check: Option<CheckFn>,
 }
 
 fn case(name: &str) -> Case {
@@ -151,7 +154,7 @@ impl Case {
         self
     }
     #[allow(dead_code)] // for cases with assertions beyond the generic ones
-    fn check(mut self, f: fn(&Path, &str, &str) -> Result<(), String>) -> Self {
+    fn check(mut self, f: CheckFn) -> Self {
         self.check = Some(f);
         self
     }
