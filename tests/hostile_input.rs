@@ -132,6 +132,11 @@ impl Case {
         }
         self
     }
+    /// More text the output must contain.
+    fn has(mut self, needles: &[&str]) -> Self {
+        self.needles.extend(needles.iter().map(|s| s.to_string()));
+        self
+    }
     fn at(mut self, location: &str) -> Self {
         self.location = Some(location.to_string());
         self
@@ -153,7 +158,6 @@ impl Case {
         self.setup = Some(f);
         self
     }
-    #[allow(dead_code)] // for cases with assertions beyond the generic ones
     fn check(mut self, f: CheckFn) -> Self {
         self.check = Some(f);
         self
@@ -1100,6 +1104,18 @@ fn cli(v: &mut Vec<Case>) {
     add(case("render without a scene").args(&["render"]).fails(&["SCENE"]).lines(8));
     add(case("unknown subcommand").args(&["paint"]).fails(&["paint"]).lines(8));
     add(with("valid render", &["--resolution", "8x8", "--spp", "1"]).ok());
+    add(case("render prints warnings unless quiet")
+        .file("scene.pbrt", world_ok("Bogus\n"))
+        .args(&["render", "{dir}/scene.pbrt", "-o", "{dir}/out.exr", "--resolution", "8x8", "--spp", "1"])
+        .ok()
+        .has(&["warning: ", "scene.pbrt:6: unknown or unsupported directive \"Bogus\""]));
+    add(case("quiet render prints nothing")
+        .file("scene.pbrt", world_ok("Bogus\n"))
+        .args(&["render", "{dir}/scene.pbrt", "-o", "{dir}/out.exr", "--resolution", "8x8", "--spp", "1", "--quiet"])
+        .ok()
+        .check(
+            |_, out, err| if out.is_empty() && err.is_empty() { Ok(()) } else { Err("output with --quiet".into()) },
+        ));
 }
 
 // ---------------------------------------------------------------------------------------------
