@@ -26,10 +26,16 @@ pub fn obj(data: &[u8]) -> Result<(), String> {
     super::check_triangles(Path::new("fuzz.obj"), &mesh).map_err(|e| e.to_string())
 }
 
+/// Decompressed-size limit of the `gzip` target. The real one ([`super::gunzip_limit`]) lets a
+/// 64 KiB input inflate to 64 MiB, which takes seconds under ASan: legitimate throughput, not a
+/// hang, but past libFuzzer's 1 s timeout. The same code with a smaller limit keeps the timeout
+/// meaningful for decoder pathologies.
+pub const GZIP_FUZZ_LIMIT: u64 = 4 << 20;
+
 /// Bounded gunzip of a `.gz` input (a gzip bomb must be refused, not decompressed).
 pub fn gzip(data: &[u8]) -> Result<(), String> {
-    let out = super::read_bounded(data, Path::new("fuzz.gz")).map_err(|e| e.to_string())?;
-    if out.len() as u64 > super::gunzip_limit(data.len()) {
+    let out = super::read_bounded_with_limit(data, Path::new("fuzz.gz"), GZIP_FUZZ_LIMIT).map_err(|e| e.to_string())?;
+    if out.len() as u64 > GZIP_FUZZ_LIMIT {
         panic!("read_bounded returned {} bytes, over its limit", out.len());
     }
     Ok(())

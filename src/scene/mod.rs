@@ -73,11 +73,30 @@ pub fn gunzip_limit(compressed: usize) -> u64 {
 /// (1f 8b), refusing output beyond [`gunzip_limit`] (a gzip bomb), else unchanged. `path`
 /// names the file in errors.
 pub fn read_bounded<'a>(raw: &'a [u8], path: &Path) -> Result<std::borrow::Cow<'a, [u8]>, SceneError> {
+    let rule = format!(
+        "{GZIP_MAX_RATIO}x its {} compressed bytes, at least {} MiB, at most {} GiB",
+        raw.len(),
+        GZIP_MIN_LIMIT >> 20,
+        GZIP_MAX_LIMIT >> 30
+    );
+    gunzip(raw, path, gunzip_limit(raw.len()), &rule)
+}
+
+/// [`read_bounded`] with an explicit limit on the decompressed size (the fuzz target uses a
+/// small one, so that its 1 s timeout finds slow decoding rather than legitimate throughput).
+pub fn read_bounded_with_limit<'a>(
+    raw: &'a [u8],
+    path: &Path,
+    limit: u64,
+) -> Result<std::borrow::Cow<'a, [u8]>, SceneError> {
+    gunzip(raw, path, limit, "the limit given")
+}
+
+fn gunzip<'a>(raw: &'a [u8], path: &Path, limit: u64, rule: &str) -> Result<std::borrow::Cow<'a, [u8]>, SceneError> {
     use std::io::Read;
     if !raw.starts_with(&[0x1f, 0x8b]) {
         return Ok(std::borrow::Cow::Borrowed(raw));
     }
-    let limit = gunzip_limit(raw.len());
     let mut out = Vec::with_capacity(raw.len().saturating_mul(4).min(limit as usize));
     let decoder = flate2::read::MultiGzDecoder::new(raw);
     decoder.take(limit + 1).read_to_end(&mut out).map_err(|e| SceneError::Input {
@@ -88,11 +107,7 @@ pub fn read_bounded<'a>(raw: &'a [u8], path: &Path) -> Result<std::borrow::Cow<'
         return Err(SceneError::Input {
             path: path.display().to_string(),
             message: format!(
-                "gzip data decompresses to more than {limit} bytes ({GZIP_MAX_RATIO}x its {} compressed bytes, \
-                 at least {} MiB, at most {} GiB); refusing it as a likely gzip bomb",
-                raw.len(),
-                GZIP_MIN_LIMIT >> 20,
-                GZIP_MAX_LIMIT >> 30
+                "gzip data decompresses to more than {limit} bytes ({rule}); refusing it as a likely gzip bomb"
             ),
         });
     }
