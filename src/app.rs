@@ -259,8 +259,8 @@ fn check_outputs(req: &RenderRequest, exr: &Path, desc: &SceneDescription) -> Re
     .into_iter()
     .filter_map(|(flag, path)| Some((flag, path?)))
     .collect();
-    let inputs: Vec<PathBuf> = std::iter::once(req.scene.clone()).chain(cache_in).collect();
-    let _ = desc; // MERGE: desc.inputs
+    let mut inputs: Vec<PathBuf> = std::iter::once(req.scene.clone()).chain(cache_in).collect();
+    inputs.extend(desc.inputs.iter().cloned());
     crate::outfile::check_outputs(&outputs, &inputs)?;
     crate::outfile::check_extension("-o", exr, "exr", "OpenEXR", "use --png for a PNG")?;
     if let Some(png) = &req.png {

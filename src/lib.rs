@@ -17,6 +17,7 @@ pub mod embree;
 pub mod exec;
 pub mod film;
 pub mod fingerprint;
+pub mod fuzzing;
 pub mod integrator;
 pub mod light;
 pub mod memory;
