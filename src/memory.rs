@@ -7,7 +7,7 @@ use crate::scene::{Geometry, SceneDescription, Shape};
 const FILM_BYTES_PER_PIXEL: u64 = 12 * 6 + 4 * 2 + 64 + 12 * 3;
 /// Bytes per record (the record, its octree entry and lookup data); the estimate assumes up
 /// to one record per pixel, the worst case of a minimum spacing of one pixel.
-const RECORD_BYTES: u64 = 128 + 16 + 32;
+const RECORD_BYTES: u64 = 144 + 16 + 32;
 /// Bytes per triangle as loaded and as Embree holds it (positions, indices, normals, BVH).
 const TRIANGLE_BYTES: u64 = 36 + 12 + 36 + 64;
 /// Camera samples the cache integrator holds at once per chunk.

@@ -250,3 +250,79 @@ fn ring_mean_tangent_matches_numeric_mean() {
         assert!((t - mean).abs() < 2e-3 * mean.max(1.0), "ring {j}: {t} vs {mean}");
     }
 }
+
+// ---- Hessian error control (§3.7): a receiver under a ceiling with a step in radiance ----
+
+/// A synthetic gather at (x0, 0, 0), normal +z, under a ceiling at height `h` whose radiance is
+/// 1 for x > 0 and 0 elsewhere (traced analytically, no Embree).
+fn step_gather(x0: f32, h: f32, rays: u32) -> GatherSamples {
+    use irrgrad::cache::gather::{GatherPlan, StratumResult};
+    let plan = GatherPlan::new(Vec3::Z, Hemisphere::Stratified, rays, KEY);
+    plan.assemble((0..plan.count()).map(|i| {
+        let (w, _) = plan.direction(i);
+        let t = h / w.z;
+        let radiance = if x0 + t * w.x > 0.0 { Vec3::ONE } else { Vec3::ZERO };
+        StratumResult { radiance, inv_distance: 1.0 / t, direction: w, rays: 1 }
+    }))
+}
+
+/// ∂²E/∂x² / E under the step: E = π/2 (1 + x/√(x² + h²)), E'' = −(π/2)·3xh²/(x² + h²)^{5/2}.
+fn step_relative_hessian(x: f64, h: f64) -> f64 {
+    let q = x * x + h * h;
+    let e = 0.5 * (1.0 + x / q.sqrt());
+    let e2 = -0.5 * 3.0 * x * h * h / q.powf(2.5);
+    e2 / e
+}
+
+/// The Hessian in world axes (x, y) from the gather-frame components.
+fn world_hessian(s: &GatherSamples, h: [f64; 3]) -> [f64; 3] {
+    let (fs, ft) = (s.frame_s.as_dvec3(), s.frame_t.as_dvec3());
+    let m = |a: glam::DVec3, b: glam::DVec3| {
+        let (a1, a2, b1, b2) = (a.dot(fs), a.dot(ft), b.dot(fs), b.dot(ft));
+        a1 * b1 * h[0] + (a1 * b2 + a2 * b1) * h[1] + a2 * b2 * h[2]
+    };
+    let (x, y) = (glam::DVec3::X, glam::DVec3::Y);
+    [m(x, x), m(x, y), m(y, y)]
+}
+
+#[test]
+fn hessian_matches_the_analytic_step_and_scales_with_the_distance() {
+    use irrgrad::cache::hessian::{ellipse, relative_hessian};
+    for x_over_h in [0.5f32, -0.5] {
+        let mut radii = Vec::new();
+        for h in [0.5f32, 1.0, 2.0] {
+            let s = step_gather(x_over_h * h, h, 16384);
+            let hess = relative_hessian(&s);
+            let [hxx, hxy, hyy] = world_hessian(&s, hess);
+            // The estimate is relative to the normalised values 0.99·Y/Ȳ + 0.01.
+            let exact = 0.99 * step_relative_hessian((x_over_h * h) as f64, h as f64);
+            assert!((hxx - exact).abs() < 0.15 * exact.abs(), "x/h {x_over_h}, h {h}: H_xx {hxx} vs {exact}");
+            assert!(hyy.abs() < 0.1 * exact.abs() && hxy.abs() < 0.1 * exact.abs(), "H_xy {hxy}, H_yy {hyy}");
+            let e = ellipse(hess, s.frame_s, s.frame_t);
+            // Elongated along the step (y), the minor radius √(2/|H_xx|) across it.
+            assert!(e.axis.y.abs() > 0.99, "major axis {} not along the step", e.axis);
+            assert!(e.major > 3.0 * e.minor, "not elongated: {} vs {}", e.major, e.minor);
+            let minor = (2.0 / exact.abs()).sqrt() as f32;
+            assert!((e.minor - minor).abs() < 0.1 * minor, "minor radius {} vs {minor}", e.minor);
+            radii.push(e.minor / h);
+        }
+        // Same directions at every scale, distances scaled: the radius scales with h exactly.
+        for r in &radii[1..] {
+            assert!((r / radii[0] - 1.0).abs() < 1e-3, "radius/h {radii:?} depends on h");
+        }
+    }
+}
+
+#[test]
+fn hessian_of_a_uniform_environment_is_zero_and_a_flipped_step_changes_sign() {
+    use irrgrad::cache::hessian::relative_hessian;
+    // Uniform ceiling: no curvature at all.
+    let mut s = step_gather(0.5, 1.0, 4096);
+    s.radiance.iter_mut().for_each(|l| *l = Vec3::ONE);
+    let [a, b, c] = relative_hessian(&s);
+    assert!(a.abs() < 1e-6 && b.abs() < 1e-6 && c.abs() < 1e-6, "uniform: {a} {b} {c}");
+    // Bright side and dark side of the step curve opposite ways.
+    let bright = world_hessian(&step_gather(0.5, 1.0, 4096), relative_hessian(&step_gather(0.5, 1.0, 4096)))[0];
+    let dark = world_hessian(&step_gather(-0.5, 1.0, 4096), relative_hessian(&step_gather(-0.5, 1.0, 4096)))[0];
+    assert!(bright < 0.0 && dark > 0.0, "signs: bright {bright}, dark {dark}");
+}

@@ -7,7 +7,7 @@ use glam::{Vec2, Vec3};
 use irrgrad::cache::gradients::{irradiance, rotational_gradient, translational_gradient};
 use irrgrad::cache::record::{make_record, Footprint};
 use irrgrad::cache::{
-    file, Cache, CacheError, CacheSettings, Gradients, Hemisphere, LookupParams, LookupScratch, Record,
+    file, Cache, CacheError, CacheSettings, ErrorControl, Gradients, Hemisphere, LookupParams, LookupScratch, Record,
 };
 use irrgrad::embree::Device;
 use irrgrad::film::{Aov, Film};
@@ -111,6 +111,8 @@ fn record(p: Vec3, n: Vec3, e: f32, radius: f32) -> Record {
         raw_radius: radius,
         min_radius: 0.0,
         max_radius: f32::INFINITY,
+        axis: Vec3::ZERO,
+        minor_radius: 0.0,
     }
 }
 
@@ -577,4 +579,82 @@ fn cache_flags_parse_on_the_command_line() {
     assert!(!bad.status.success(), "--hemisphere spiral was accepted");
     assert!(err.contains("spiral") && !err.contains("panicked"), "{err}");
     assert!(!dir.path().join("bad.exr").exists());
+}
+
+/// A Hessian record (§3.7): major radius `major` along `axis`, minor radius `minor`.
+fn elliptical(p: Vec3, n: Vec3, axis: Vec3, major: f32, minor: f32) -> Record {
+    Record { axis, minor_radius: minor, min_radius: minor, max_radius: 2.0 * minor, ..record(p, n, 1.0, major) }
+}
+
+#[test]
+fn an_elliptical_record_accepts_along_its_major_axis_what_it_rejects_along_its_minor() {
+    let bounds = (Vec3::splat(-2.0), Vec3::splat(2.0));
+    let a = 0.5;
+    let mut cache = Cache::new(bounds, a, true);
+    cache.insert(elliptical(Vec3::ZERO, Vec3::Z, Vec3::X, 1.0, 0.5));
+    let mut scratch = LookupScratch::default();
+    let p = params(a, Gradients::None);
+    // ε = d/R_major = 0.35 < a along x; d/R_minor = 0.7 ≥ a along y, at the same distance.
+    assert!(cache.interpolate(Vec3::new(0.35, 0.0, 0.0), Vec3::Z, &p, &mut scratch).is_some());
+    assert!(cache.interpolate(Vec3::new(-0.35, 0.0, 0.0), Vec3::Z, &p, &mut scratch).is_some());
+    assert!(cache.interpolate(Vec3::new(0.0, 0.35, 0.0), Vec3::Z, &p, &mut scratch).is_none());
+    assert!(cache.interpolate(Vec3::new(0.0, -0.35, 0.0), Vec3::Z, &p, &mut scratch).is_none());
+    // Just inside the minor axis's reach a·R_minor = 0.25.
+    assert!(cache.interpolate(Vec3::new(0.0, 0.24, 0.0), Vec3::Z, &p, &mut scratch).is_some());
+    // A circular record of the same (major) radius accepts both.
+    let mut ward = Cache::new(bounds, a, true);
+    ward.insert(record(Vec3::ZERO, Vec3::Z, 1.0, 1.0));
+    assert!(ward.interpolate(Vec3::new(0.0, 0.35, 0.0), Vec3::Z, &p, &mut scratch).is_some());
+    // Neighbour clamping leaves Hessian records alone.
+    cache.insert(elliptical(Vec3::new(0.1, 0.0, 0.0), Vec3::Z, Vec3::Y, 1.0, 0.5));
+    assert!(cache.records().iter().all(|r| r.radius == 1.0 && r.minor_radius == 0.5));
+}
+
+#[test]
+fn hessian_cache_files_round_trip_and_reject_bad_ellipses() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("hessian.irc");
+    let world = small_world();
+    let hessian = |c: &mut IrradianceCacheIntegrator| c.settings.error_control = ErrorControl::Hessian;
+    let first = render_with(&world, |c| {
+        hessian(c);
+        c.files.cache_out = Some(path.clone());
+    })
+    .unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), file::VERSION);
+    let scene = scene_fingerprint(&world);
+    let settings =
+        settings_fingerprint(&CacheSettings { error_control: ErrorControl::Hessian, ..Default::default() }, &world);
+    let records = file::decode(&bytes, "cache", scene, settings).unwrap();
+    assert_eq!(records.len(), stats(&first).records);
+    assert!(records
+        .iter()
+        .all(|r| r.is_elliptical() && r.minor_radius <= r.radius && r.radius <= 2.0 * r.minor_radius));
+    assert!(records.iter().all(|r| (r.axis.length() - 1.0).abs() < 1e-3 && r.axis.dot(r.normal).abs() < 1e-3));
+    assert_eq!(file::encode(&records, scene, settings), bytes, "re-encoding is not bit-exact");
+    // The file binds the error control: a Ward render refuses it; a Hessian render loads it.
+    let e = render_with(&world, |c| c.files.cache_in = Some(path.clone())).unwrap_err();
+    assert!(e.contains("different settings"), "{e}");
+    let again = render_with(&world, |c| {
+        hessian(c);
+        c.files.cache_in = Some(path.clone());
+    })
+    .unwrap();
+    assert_eq!(stats(&again).records_loaded, records.len());
+    // A minor radius above the major one, an axis off the tangent plane, unknown flags.
+    let mut bad = records.clone();
+    bad[1].minor_radius = bad[1].radius * 1.5;
+    let r = file::decode(&file::encode(&bad, scene, settings), "c", scene, settings);
+    assert!(matches!(r, Err(CacheError::BadRecord { index: 1, .. })), "{r:?}");
+    let mut bad = records.clone();
+    bad[0].axis = bad[0].normal;
+    let r = file::decode(&file::encode(&bad, scene, settings), "c", scene, settings);
+    assert!(matches!(r, Err(CacheError::BadRecord { index: 0, .. })), "{r:?}");
+    let mut flags = bytes.clone();
+    flags[8 + 4] = 2;
+    assert!(matches!(file::decode(&flags, "c", scene, settings), Err(CacheError::Flags { flags: 2, .. })));
+    // Truncating the ellipse section is caught.
+    let r = file::decode(&bytes[..bytes.len() - 16], "c", scene, settings);
+    assert!(matches!(r, Err(CacheError::Truncated { .. })), "{r:?}");
 }

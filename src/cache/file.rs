@@ -3,11 +3,15 @@
 //!
 //! Layout (little-endian):
 //! ```text
-//! magic "IRRGRADC" | version u32 | reserved u32 | scene fingerprint u64 | settings fingerprint u64
-//! | record count u64 | count × 128-byte records | FNV-1a-64 checksum of all preceding bytes
+//! magic "IRRGRADC" | version u32 | flags u32 | scene fingerprint u64 | settings fingerprint u64
+//! | record count u64 | count × 128-byte records | [flags bit 0: count × 16-byte ellipses]
+//! | FNV-1a-64 checksum of all preceding bytes
 //! ```
 //! A record is id u32, position, normal, irradiance (3 f32 each), rotational and translational
-//! gradients (9 f32 each), radius, raw radius, min radius, max radius (f32).
+//! gradients (9 f32 each), radius, raw radius, min radius, max radius (f32). An ellipse (Hessian
+//! error control, §3.7) is the major axis (3 f32) and the minor radius (f32); all zero for a
+//! circular record. Version 2 added the flags and the ellipse section; a file of circular
+//! records only has no ellipse section and the same record bytes as version 1.
 //!
 //! The two fingerprints are the caller's: the integrator binds a file to the scene (the world's
 //! [`crate::fingerprint::scene_fingerprint`], bounds, lights) and to the settings that change
@@ -19,8 +23,11 @@ use crate::fingerprint::Fnv64;
 use glam::Vec3;
 
 const MAGIC: &[u8; 8] = b"IRRGRADC";
-/// Current file version.
-pub const VERSION: u32 = 1;
+/// Current file version (2: flags and the ellipse section).
+pub const VERSION: u32 = 2;
+/// Flags bit 0: the ellipse section is present.
+const FLAG_ELLIPSES: u32 = 1;
+const ELLIPSE_BYTES: usize = 16;
 const HEADER_BYTES: usize = 8 + 4 + 4 + 8 + 8 + 8;
 const RECORD_BYTES: usize = 4 + 4 * (3 + 3 + 3 + 9 + 9 + 4);
 
@@ -32,10 +39,11 @@ fn put_vec3(out: &mut Vec<u8>, v: Vec3) {
 
 /// Serialises records (bit-exact) with the header and checksum.
 pub fn encode(records: &[Record], scene: u64, settings: u64) -> Vec<u8> {
-    let mut out = Vec::with_capacity(HEADER_BYTES + records.len() * RECORD_BYTES + 8);
+    let ellipses = records.iter().any(|r| r.is_elliptical());
+    let mut out = Vec::with_capacity(HEADER_BYTES + records.len() * (RECORD_BYTES + ELLIPSE_BYTES) + 8);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&VERSION.to_le_bytes());
-    out.extend_from_slice(&0u32.to_le_bytes());
+    out.extend_from_slice(&(if ellipses { FLAG_ELLIPSES } else { 0 }).to_le_bytes());
     out.extend_from_slice(&scene.to_le_bytes());
     out.extend_from_slice(&settings.to_le_bytes());
     out.extend_from_slice(&(records.len() as u64).to_le_bytes());
@@ -48,6 +56,12 @@ pub fn encode(records: &[Record], scene: u64, settings: u64) -> Vec<u8> {
         r.translational_gradient.iter().for_each(|g| put_vec3(&mut out, *g));
         for v in [r.radius, r.raw_radius, r.min_radius, r.max_radius] {
             out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    if ellipses {
+        for r in records {
+            put_vec3(&mut out, r.axis);
+            out.extend_from_slice(&r.minor_radius.to_le_bytes());
         }
     }
     let sum = Fnv64::default().bytes(&out).finish();
@@ -96,9 +110,14 @@ pub fn decode(data: &[u8], path: &str, scene: u64, settings: u64) -> Result<Vec<
     if version != VERSION {
         return Err(CacheError::Version { path, found: version, expected: VERSION });
     }
-    let _reserved = r.u32();
+    let flags = r.u32();
+    if flags & !FLAG_ELLIPSES != 0 {
+        return Err(CacheError::Flags { path, flags });
+    }
+    let ellipses = flags & FLAG_ELLIPSES != 0;
     let (file_scene, file_settings, count) = (r.u64(), r.u64(), r.u64());
-    let expected = (count as u128) * RECORD_BYTES as u128 + (HEADER_BYTES + 8) as u128;
+    let per_record = RECORD_BYTES + if ellipses { ELLIPSE_BYTES } else { 0 };
+    let expected = (count as u128) * per_record as u128 + (HEADER_BYTES + 8) as u128;
     if expected != data.len() as u128 {
         return Err(CacheError::Truncated {
             path,
@@ -158,7 +177,26 @@ pub fn decode(data: &[u8], path: &str, scene: u64, settings: u64) -> Result<Vec<
             raw_radius,
             min_radius,
             max_radius,
+            axis: Vec3::ZERO,
+            minor_radius: 0.0,
         });
+    }
+    if ellipses {
+        for (index, rec) in records.iter_mut().enumerate() {
+            let (axis, minor) = (r.vec3(), r.f32());
+            let circular = axis == Vec3::ZERO && minor == 0.0;
+            let elliptical = (axis.length() - 1.0).abs() <= 1e-3
+                && axis.dot(rec.normal).abs() <= 1e-3
+                && minor > 0.0
+                && minor.is_finite()
+                && minor <= rec.radius;
+            if !(circular || elliptical) {
+                let message = "invalid ellipse (axis not a unit tangent, or minor radius outside (0, radius])".into();
+                return Err(CacheError::BadRecord { path, index, message });
+            }
+            rec.axis = axis;
+            rec.minor_radius = minor;
+        }
     }
     Ok(records)
 }

@@ -11,13 +11,14 @@
 pub mod file;
 pub mod gather;
 pub mod gradients;
+pub mod hessian;
 pub mod octree;
 pub mod order;
 pub mod record;
 pub mod settings;
 
 pub use record::Record;
-pub use settings::{CacheSettings, Gradients, Hemisphere, RadiusMode};
+pub use settings::{CacheSettings, ErrorControl, Gradients, Hemisphere, RadiusMode};
 
 use glam::Vec3;
 use octree::Octree;
@@ -31,6 +32,8 @@ pub enum CacheError {
     NotACacheFile { path: String },
     #[error("{path}: cache file version {found}, this build reads version {expected}")]
     Version { path: String, found: u32, expected: u32 },
+    #[error("{path}: unknown cache-file flags {flags:#x}")]
+    Flags { path: String, flags: u32 },
     #[error("{path}: truncated or oversized cache file ({found} bytes, expected {expected})")]
     Truncated { path: String, found: u64, expected: u64 },
     #[error("{path}: checksum mismatch (corrupt cache file)")]
@@ -137,12 +140,14 @@ impl Cache {
         self.records.is_empty()
     }
 
-    /// Adds a record: neighbour clamping against the records already here (§3.2.5, §7.2),
+    /// Adds a record: neighbour clamping against the records already here (§3.2.5, §7.2; not for
+    /// Hessian records, §3.7),
     /// final clamp of R to [min, max], then octree insertion. Returns its id.
     pub fn insert(&mut self, mut record: Record) -> u32 {
         let id = self.records.len() as u32;
         record.id = id;
-        if self.neighbour_clamp {
+        // Hessian records take no part: their radii already see the occluders (§3.7).
+        if self.neighbour_clamp && !record.is_elliptical() {
             self.clamp_neighbours(&mut record);
         }
         record.radius = record.raw_radius.clamp(record.min_radius, record.max_radius);
@@ -228,7 +233,7 @@ impl Cache {
             if d.dot(n + r.normal) * 0.5 < -0.05 * a * r.radius {
                 return;
             }
-            let error = d.length() / r.radius + (1.0 - cos_n).max(0.0).sqrt();
+            let error = r.distance_term(d) + (1.0 - cos_n).max(0.0).sqrt(); // §3.1, elliptical §3.7
             if error >= a {
                 return;
             }

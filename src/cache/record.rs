@@ -1,7 +1,8 @@
 //! An irradiance record and the radius clamps made when it is created (§3.2, §7.1–7.2).
 use super::gather::GatherSamples;
 use super::gradients;
-use super::{CacheSettings, RadiusMode};
+use super::hessian;
+use super::{CacheSettings, ErrorControl, RadiusMode};
 use glam::Vec3;
 
 /// One cached irradiance value with its gradients, in world space (§7.1).
@@ -26,9 +27,34 @@ pub struct Record {
     pub min_radius: f32,
     /// Upper clamp: min(world maximum, screen maximum, scene diagonal).
     pub max_radius: f32,
+    /// Hessian records (§3.7): unit major-axis direction in the tangent plane; zero for Ward's
+    /// circular records. `radius` (and `raw_radius`, the clamps) are then the major radius.
+    pub axis: Vec3,
+    /// Hessian records: the minor radius (≤ `radius`); 0 for Ward's circular records.
+    pub minor_radius: f32,
 }
 
 impl Record {
+    /// Whether the record has an elliptical validity region (Hessian error control, §3.7).
+    pub fn is_elliptical(&self) -> bool {
+        self.minor_radius > 0.0
+    }
+
+    /// The distance term of the error ε_i (§3.1, §3.7): |d|/R_i for Ward's records; for Hessian
+    /// records the elliptical distance √((d·e₁/R)² + (d·e₂/R_minor)² + (d·n_i/R_minor)²), with
+    /// e₁ the major axis and e₂ = n_i × e₁, the normal offset counted against the minor radius
+    /// as in Radiance's ambient.c.
+    #[inline]
+    pub fn distance_term(&self, d: Vec3) -> f32 {
+        if !self.is_elliptical() {
+            return d.length() / self.radius;
+        }
+        let u = d.dot(self.axis) / self.radius;
+        let v = d.dot(self.normal.cross(self.axis)) / self.minor_radius;
+        let w = d.dot(self.normal) / self.minor_radius;
+        (u * u + v * v + w * w).sqrt()
+    }
+
     /// Factor on ∇_t when the minimum clamp enlarged R: R_raw/R, at most 1 (§3.2.6).
     pub fn translation_scale(&self) -> f32 {
         if self.radius > self.raw_radius && self.radius > 0.0 {
@@ -62,6 +88,21 @@ pub fn make_record(
     } else {
         ([Vec3::ZERO; 3], [Vec3::ZERO; 3])
     };
+    if settings.error_control == ErrorControl::Hessian && stratified {
+        let h = hessian::relative_hessian(samples);
+        let e = hessian::ellipse(h, samples.frame_s, samples.frame_t);
+        let bounds = radius_bounds(settings, footprint, scene_diagonal);
+        return hessian_record(
+            e,
+            position,
+            normal,
+            irradiance,
+            rotational_gradient,
+            translational_gradient,
+            settings,
+            bounds,
+        );
+    }
     let mut raw = match settings.radius {
         RadiusMode::Harmonic => gradients::harmonic_mean_distance(samples),
         RadiusMode::MinDistance => gradients::restricted_min_distance(samples),
@@ -82,6 +123,59 @@ pub fn make_record(
         raw_radius,
         min_radius,
         max_radius,
+        axis: Vec3::ZERO,
+        minor_radius: 0.0,
+    }
+}
+
+/// Largest ratio of major to minor radius (Radiance's ambcomp.c limits it to 2).
+pub const MAX_ASPECT: f32 = 2.0;
+
+/// A Hessian record from its ellipse (§3.7): per-axis gradient limit, then the minor radius
+/// clamped to the screen/world bounds, the major to [minor, min(R_max, 2·minor)]. The major's
+/// bounds go into `min_radius`/`max_radius`, so the insertion clamp reproduces them.
+#[allow(clippy::too_many_arguments)]
+fn hessian_record(
+    e: hessian::Ellipse,
+    position: Vec3,
+    normal: Vec3,
+    irradiance: Vec3,
+    rotational_gradient: [Vec3; 3],
+    translational_gradient: [Vec3; 3],
+    settings: &CacheSettings,
+    (lo, hi): (f32, f32),
+) -> Record {
+    let mut axis = e.axis - normal * e.axis.dot(normal);
+    axis = axis.normalize_or_zero();
+    if axis == Vec3::ZERO {
+        axis = crate::sampler::Frame::new(normal).s;
+    }
+    let (mut major, mut minor) = (e.major, e.minor);
+    if settings.gradient_limit {
+        let minor_axis = normal.cross(axis);
+        major = major.min(hessian::axis_gradient_limit(irradiance, &translational_gradient, axis));
+        minor = minor.min(hessian::axis_gradient_limit(irradiance, &translational_gradient, minor_axis));
+        if minor > major {
+            std::mem::swap(&mut major, &mut minor);
+            axis = normal.cross(axis);
+        }
+    }
+    let minor = if minor.is_nan() { hi } else { minor.clamp(lo, hi) };
+    let major_hi = hi.min(MAX_ASPECT * minor).max(minor);
+    let raw_radius = if major.is_nan() { major_hi } else { major };
+    Record {
+        id: 0,
+        position,
+        normal,
+        irradiance,
+        rotational_gradient,
+        translational_gradient,
+        radius: raw_radius.clamp(minor, major_hi),
+        raw_radius,
+        min_radius: minor,
+        max_radius: major_hi,
+        axis,
+        minor_radius: minor,
     }
 }
 

@@ -55,6 +55,20 @@ impl Choice for RadiusMode {
     const VARIANTS: &'static [Self] = &[RadiusMode::Harmonic, RadiusMode::MinDistance];
 }
 
+/// How record radii are made (§3.2, §3.7).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ErrorControl {
+    /// Ward's split sphere: harmonic-mean distance, gradient limit, clamps, neighbour clamping.
+    Ward,
+    /// Schwarzhaupt et al. 2012: elliptical radii from the irradiance Hessian of the gather.
+    Hessian,
+}
+
+impl Choice for ErrorControl {
+    const NAMES: &'static [&'static str] = &["ward", "hessian"];
+    const VARIANTS: &'static [Self] = &[ErrorControl::Ward, ErrorControl::Hessian];
+}
+
 const fn float(min: f64, max: f64, min_open: bool) -> Kind {
     Kind::Float { min, max, min_open }
 }
@@ -122,6 +136,13 @@ declare_settings! {
             name: "gradient-cap", scene_keys: &["gradientcap"], kind: Kind::Switch, default: "on",
             value_name: "on|off", help: "Scale the translational gradient down when a minimum clamp enlarged R",
             binds_cache: false,
+        },
+        /// Record radii from Ward's split sphere or from the irradiance Hessian (§3.7).
+        error_control: ErrorControl = Spec {
+            name: "error-control", scene_keys: &["errorcontrol"], kind: Kind::Choice(ErrorControl::NAMES),
+            default: "ward", value_name: "MODE",
+            help: "Record radii: ward (split sphere + clamps) or hessian (elliptical, from the irradiance Hessian)",
+            binds_cache: true,
         },
         radius: RadiusMode = Spec {
             name: "radius", scene_keys: &["radius"], kind: Kind::Choice(RadiusMode::NAMES), default: "harmonic",
