@@ -5,7 +5,7 @@
 //! [`crate::metrics::compare`] (per channel; the scene is grey, so it equals luminance there).
 use super::BenchError;
 use crate::cache::order::OrderKind;
-use crate::cache::CacheSettings;
+use crate::cache::{CacheSettings, ErrorControl};
 use crate::embree::Device;
 use crate::film::Film;
 use crate::integrator::brute_force::BruteForceIntegrator;
@@ -307,4 +307,50 @@ pub fn orders_markdown(results: &[OrderResult], threads: usize) -> String {
         );
     }
     s
+}
+
+/// One arm of [`error_control_bench`].
+#[derive(Clone, Debug)]
+pub struct ErrorControlResult {
+    pub error_control: ErrorControl,
+    pub records: u64,
+    /// Fastest render at `BenchSettings::threads`.
+    pub seconds: f64,
+    /// Indirect buffer (ρ/π·E) against the same-sample reference's.
+    pub indirect: ErrorMetrics,
+}
+
+/// The error-control ablation (§3.7): Ward's split sphere against the Hessian radii, same
+/// scene, order (`b.cache.order`), threshold and rays; records, time and indirect error.
+pub fn error_control_bench(b: &BenchSettings) -> Result<Vec<ErrorControlResult>, BenchError> {
+    let device = Device::new("")?;
+    let world = b.world(&device)?;
+    let (_, reference) = b.same_sample(&world)?;
+    let mut results = Vec::new();
+    for error_control in [ErrorControl::Ward, ErrorControl::Hessian] {
+        let arm = BenchSettings { cache: CacheSettings { error_control, ..b.cache.clone() }, ..b.clone() };
+        let (seconds, out) = timed(&world, &arm.cache_render(b.cache.order, b.threads), b.repeats)?;
+        results.push(ErrorControlResult {
+            error_control,
+            records: cache_stats(&out)?.records as u64,
+            seconds,
+            indirect: compare(indirect_of(&out)?, &reference, None),
+        });
+    }
+    Ok(results)
+}
+
+/// [`error_control_bench`] as rows `error_control/<ward|hessian>/<metric>`.
+pub fn error_control_rows(results: &[ErrorControlResult]) -> Vec<BenchRow> {
+    let mut rows = Vec::new();
+    for r in results {
+        let row = |m: &str, v: f64, u: &'static str| (format!("error_control/{}/{m}", r.error_control.name()), v, u);
+        rows.extend([
+            row("records", r.records as f64, "records"),
+            row("seconds", r.seconds, "s"),
+            row("indirect_mare", r.indirect.mean_abs_rel, "ratio"),
+            row("indirect_rel_mse", r.indirect.rel_mse, "ratio"),
+        ]);
+    }
+    rows
 }

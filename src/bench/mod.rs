@@ -189,8 +189,12 @@ pub fn run(quick: bool, threads: usize) -> Result<String, BenchError> {
     ic.repeats = if quick { 1 } else { 2 };
     let (orders, overhead) = cache::orders_bench(&ic)?;
     let order_rows = cache::orders_rows(&orders, &overhead, threads);
+    // Ablation of the error control (Ward vs Hessian), psr order.
+    let psr = crate::cache::CacheSettings { order: crate::cache::order::OrderKind::Psr, ..ic.cache.clone() };
+    let ec = cache::BenchSettings { cache: psr, ..ic.clone() };
+    let ec_rows = cache::error_control_rows(&cache::error_control_bench(&ec)?);
     let scene = format!("writeup.pbrt {}²", ic.size);
-    rows.extend(ic_rows.into_iter().chain(order_rows).map(|(metric, value, unit)| Row {
+    rows.extend(ic_rows.into_iter().chain(order_rows).chain(ec_rows).map(|(metric, value, unit)| Row {
         scene: scene.clone(),
         metric,
         value,
