@@ -326,3 +326,16 @@ fn hessian_of_a_uniform_environment_is_zero_and_a_flipped_step_changes_sign() {
     let dark = world_hessian(&step_gather(-0.5, 1.0, 4096), relative_hessian(&step_gather(-0.5, 1.0, 4096)))[0];
     assert!(bright < 0.0 && dark > 0.0, "signs: bright {bright}, dark {dark}");
 }
+
+#[test]
+fn exact_hessian_derivatives_match_finite_differences_of_the_mesh() {
+    use irrgrad::cache::hessian::{relative_hessian, relative_hessian_numeric};
+    for (x, h) in [(0.5f32, 1.0f32), (-0.3, 0.7), (1.5, 2.0)] {
+        let s = step_gather(x, h, 1024);
+        let (exact, numeric) = (relative_hessian(&s), relative_hessian_numeric(&s));
+        let scale = numeric.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        for i in 0..3 {
+            assert!((exact[i] - numeric[i]).abs() < 1e-3 * scale, "{x} {h}: {exact:?} vs {numeric:?}");
+        }
+    }
+}

@@ -8,7 +8,7 @@
 //! spanning a depth step shows what lies behind the step). The irradiance of that environment
 //! at `P + x` follows from Lambert's polygon formula, summed over the mesh's interior edges with
 //! the difference of the values on their two sides (uniform regions drop out); its second
-//! central differences in `x` give the 2×2 Hessian. Values are luminances normalised by their
+//! derivatives in `x`, exact per edge, give the 2×2 Hessian. Values are luminances normalised by their
 //! mean, plus a small constant floor (so black occluders still count), hence a relative Hessian.
 use super::gather::GatherSamples;
 use glam::{DVec3, Vec3};
@@ -22,16 +22,118 @@ const STEP: f64 = 0.01;
 /// Misses and horizon vertices sit this many times farther than the farthest hit.
 const FAR: f64 = 1e3;
 
+/// The gather's mesh as weighted interior edges (vertices relative to P), with the frame.
+struct Mesh {
+    edges: Vec<(DVec3, DVec3, f64)>,
+    normal: DVec3,
+    s: DVec3,
+    t: DVec3,
+    /// 1/(nearest hit distance).
+    nearest_inv: f64,
+}
+
 /// The relative Hessian H/E in the gather's frame: (∂²/∂s², ∂²/∂s∂t, ∂²/∂t²), units 1/length².
-/// Zero for unstratified gathers and for gathers with no hit.
+/// Zero for unstratified gathers and for gathers with no hit. Each edge term's second
+/// derivatives are exact (propagated through the formula; the edge's cross product is linear
+/// and its dot product quadratic in the offset).
 pub fn relative_hessian(s: &GatherSamples) -> [f64; 3] {
+    let Some(mesh) = mesh(s) else { return [0.0; 3] };
+    let (u, n) = ([mesh.s, mesh.t], mesh.normal);
+    let mut h = [0.0f64; 3];
+    for &(a, b, w) in &mesh.edges {
+        let c0 = a.cross(b);
+        let e = b - a;
+        let ci = [e.cross(u[0]), e.cross(u[1])];
+        // |c|² and a·b as second-order jets in the offset x = x₁ s + x₂ t.
+        let q = Jet { v: c0.dot(c0), g: [2.0 * c0.dot(ci[0]), 2.0 * c0.dot(ci[1])], h: [0.0; 3] }.with_h([
+            2.0 * ci[0].dot(ci[0]),
+            2.0 * ci[0].dot(ci[1]),
+            2.0 * ci[1].dot(ci[1]),
+        ]);
+        if q.v <= 0.0 {
+            continue;
+        }
+        let ab = a + b;
+        let p = Jet { v: a.dot(b), g: [-u[0].dot(ab), -u[1].dot(ab)], h: [2.0, 0.0, 2.0] };
+        let nc = Jet { v: n.dot(c0), g: [n.dot(ci[0]), n.dot(ci[1])], h: [0.0; 3] };
+        let len = q.sqrt();
+        let term = Jet::atan2(len, p).mul(nc.mul(len.recip()));
+        for (acc, d) in h.iter_mut().zip(term.h) {
+            *acc += w * d;
+        }
+    }
+    h.map(|v| 0.5 * v / PI)
+}
+
+/// A value with its gradient and Hessian in two variables (h = [∂₁₁, ∂₁₂, ∂₂₂]).
+#[derive(Clone, Copy, Debug)]
+struct Jet {
+    v: f64,
+    g: [f64; 2],
+    h: [f64; 3],
+}
+
+impl Jet {
+    fn with_h(self, h: [f64; 3]) -> Jet {
+        Jet { h, ..self }
+    }
+    /// f(self) from f, f′, f″ at self.v.
+    fn chain(self, f: f64, d1: f64, d2: f64) -> Jet {
+        let [g1, g2] = self.g;
+        Jet {
+            v: f,
+            g: [d1 * g1, d1 * g2],
+            h: [d1 * self.h[0] + d2 * g1 * g1, d1 * self.h[1] + d2 * g1 * g2, d1 * self.h[2] + d2 * g2 * g2],
+        }
+    }
+    fn sqrt(self) -> Jet {
+        let r = self.v.sqrt();
+        self.chain(r, 0.5 / r, -0.25 / (r * self.v))
+    }
+    fn recip(self) -> Jet {
+        let r = 1.0 / self.v;
+        self.chain(r, -r * r, 2.0 * r * r * r)
+    }
+    fn mul(self, o: Jet) -> Jet {
+        let (a, b) = (self, o);
+        Jet {
+            v: a.v * b.v,
+            g: [a.g[0] * b.v + a.v * b.g[0], a.g[1] * b.v + a.v * b.g[1]],
+            h: [
+                a.h[0] * b.v + 2.0 * a.g[0] * b.g[0] + a.v * b.h[0],
+                a.h[1] * b.v + a.g[0] * b.g[1] + a.g[1] * b.g[0] + a.v * b.h[1],
+                a.h[2] * b.v + 2.0 * a.g[1] * b.g[1] + a.v * b.h[2],
+            ],
+        }
+    }
+    /// atan2(y, x) with θ_y = x/r², θ_x = −y/r², θ_yy = −2xy/r⁴ = −θ_xx, θ_xy = (y² − x²)/r⁴.
+    fn atan2(y: Jet, x: Jet) -> Jet {
+        let r2 = x.v * x.v + y.v * y.v;
+        let (ty, tx) = (x.v / r2, -y.v / r2);
+        let r4 = r2 * r2;
+        let (tyy, txy) = (-2.0 * x.v * y.v / r4, (y.v * y.v - x.v * x.v) / r4);
+        let txx = -tyy;
+        let gi = |i: usize| ty * y.g[i] + tx * x.g[i];
+        let hij = |k: usize, i: usize, j: usize| {
+            ty * y.h[k]
+                + tx * x.h[k]
+                + tyy * y.g[i] * y.g[j]
+                + txx * x.g[i] * x.g[j]
+                + txy * (x.g[i] * y.g[j] + y.g[i] * x.g[j])
+        };
+        Jet { v: y.v.atan2(x.v), g: [gi(0), gi(1)], h: [hij(0, 0, 0), hij(1, 0, 1), hij(2, 1, 1)] }
+    }
+}
+
+/// Builds the occlusion-aware mesh of a stratified gather; `None` without strata or hits.
+fn mesh(s: &GatherSamples) -> Option<Mesh> {
     if !s.is_stratified() || s.len() != s.m * s.n {
-        return [0.0; 3];
+        return None;
     }
     let (m, n) = (s.m, s.n);
     let nearest = s.inv_distance.iter().fold(0.0f32, |a, &b| a.max(b));
     if nearest <= 0.0 || !nearest.is_finite() {
-        return [0.0; 3];
+        return None;
     }
     let farthest_hit = s.inv_distance.iter().filter(|&&v| v > 0.0).fold(f32::INFINITY, |a, &b| a.min(b));
     let far = FAR / farthest_hit as f64;
@@ -106,21 +208,28 @@ pub fn relative_hessian(s: &GatherSamples) -> [f64; 3] {
             push(vertex(j + 1, k), real(j, k + 1), lower(j, k) - upper(j, k));
         }
     }
-    // E(P + x) of the mesh (Lambert: ½ Σ_e Θ_e n·Γ_e, weighted), relative to π·(mean value = 1).
+    Some(Mesh { edges, normal, s: s.frame_s.as_dvec3(), t: s.frame_t.as_dvec3(), nearest_inv: nearest as f64 })
+}
+
+/// [`relative_hessian`] by second central differences of the mesh's irradiance (Lambert's
+/// formula, ½ Σ_e Θ_e n·Γ_e weighted, relative to π) along s, t and (s + t)/√2: the check of
+/// the exact derivatives.
+pub fn relative_hessian_numeric(s: &GatherSamples) -> [f64; 3] {
+    let Some(mesh) = mesh(s) else { return [0.0; 3] };
     let irradiance = |x: DVec3| {
         let mut sum = 0.0;
-        for &(a, b, w) in &edges {
+        for &(a, b, w) in &mesh.edges {
             let (a, b) = (a - x, b - x);
             let c = a.cross(b);
             let len = c.length();
             if len > 0.0 {
-                sum += w * len.atan2(a.dot(b)) * normal.dot(c) / len;
+                sum += w * len.atan2(a.dot(b)) * mesh.normal.dot(c) / len;
             }
         }
         0.5 * sum / PI
     };
-    let h = STEP / nearest as f64;
-    let (ds, dt) = (s.frame_s.as_dvec3() * h, s.frame_t.as_dvec3() * h);
+    let h = STEP / mesh.nearest_inv;
+    let (ds, dt) = (mesh.s * h, mesh.t * h);
     let dd = (ds + dt) * std::f64::consts::FRAC_1_SQRT_2;
     let f0 = irradiance(DVec3::ZERO);
     let second = |d: DVec3| (irradiance(d) - 2.0 * f0 + irradiance(-d)) / (h * h);
