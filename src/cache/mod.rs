@@ -5,7 +5,8 @@
 //!
 //! Formulas cite sections (§) of `docs/irradiance-caching.md`. Pieces: [`gather`] (the
 //! hemisphere's directions and the per-direction results), [`gradients`] (irradiance, gradients,
-//! record radius), [`record`] (a record and its radius clamps), [`octree`] (spatial index),
+//! record radius), [`hessian`] (the irradiance Hessian and elliptical radii of §3.7),
+//! [`record`] (a record and its radius clamps), [`octree`] (spatial index),
 //! [`Cache`] (records + index + interpolation, §2.1/§3.1), [`order`] (the pixel sequences that
 //! fill the cache), [`file`] (the cache-file format), [`settings`] (the declared settings).
 pub mod file;
