@@ -658,3 +658,16 @@ fn hessian_cache_files_round_trip_and_reject_bad_ellipses() {
     let r = file::decode(&bytes[..bytes.len() - 16], "c", scene, settings);
     assert!(matches!(r, Err(CacheError::Truncated { .. })), "{r:?}");
 }
+
+#[test]
+fn error_control_reads_from_the_scene_and_the_command_line() {
+    let desc = scene_params(vec![("string", "errorcontrol", ParamValue::Strings(vec!["hessian".into()]))]);
+    assert_eq!(settings(&desc, &[]).unwrap().error_control, ErrorControl::Hessian);
+    assert_eq!(settings(&desc, &[("error-control", "ward")]).unwrap().error_control, ErrorControl::Ward);
+    assert_eq!(settings(&IntegratorDesc::default(), &[]).unwrap().error_control, ErrorControl::Ward);
+    let bad = scene_params(vec![("string", "errorcontrol", ParamValue::Strings(vec!["sphere".into()]))]);
+    assert!(settings(&bad, &[]).unwrap_err().contains("sphere"));
+    // The error control binds cache files.
+    let h = CacheSettings { error_control: ErrorControl::Hessian, ..Default::default() };
+    assert_ne!(h.binding_text(), CacheSettings::default().binding_text());
+}
