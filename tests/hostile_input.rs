@@ -1338,6 +1338,8 @@ fn export_seeds() {
         raw_radius: 1.0,
         min_radius: 0.5,
         max_radius: 2.0,
+        axis: glam::Vec3::ZERO,
+        minor_radius: 0.0,
     };
     let cache = Path::new(&root).join("cache_file");
     std::fs::create_dir_all(&cache).unwrap();
