@@ -22,6 +22,7 @@ pub mod light;
 pub mod memory;
 pub mod metrics;
 pub mod outfile;
+pub mod peers;
 pub mod procedural;
 pub mod sampler;
 pub mod scene;

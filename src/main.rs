@@ -179,6 +179,9 @@ struct BenchArgs {
     /// Smaller images and fewer rays (for a quick check).
     #[arg(long)]
     quick: bool,
+    /// Only the table against POV-Ray and Radiance (each run when installed).
+    #[arg(long)]
+    peers: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -225,6 +228,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         // output-safety: stdout errors are returned, not panics.
         Command::Info { scene } => irrgrad::outfile::print_stdout(&app::info(&scene)?)?,
+        Command::Bench(b) if b.peers => {
+            irrgrad::outfile::print_stdout(&irrgrad::bench::peer_table(b.quick, b.threads.unwrap_or(0))?)?
+        }
         Command::Bench(b) => irrgrad::outfile::print_stdout(&irrgrad::bench::run(b.quick, b.threads.unwrap_or(0))?)?,
         Command::Compare(c) => {
             use irrgrad::compare::{self, CompareRequest, ReferenceSource};

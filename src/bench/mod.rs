@@ -1,6 +1,7 @@
 //! `irrgrad bench`: parse and BVH-build times, primary and incoherent ray throughput, and
 //! path-tracer samples per second, printed as a table. Speed targets live here, never in tests.
 pub mod cache;
+pub mod peers;
 
 use crate::app::{build_world, CommandError};
 use crate::embree::{Coherence, EmbreeError, Ray};
@@ -198,5 +199,24 @@ pub fn run(quick: bool, threads: usize) -> Result<String, BenchError> {
     }));
     notes.push('\n');
     notes.push_str(&cache::orders_markdown(&orders, threads));
+    notes.push('\n');
+    notes.push_str(&peer_table(quick, threads)?);
     Ok(format!("irrgrad bench ({} threads{})\n{}{}", threads, if quick { ", quick" } else { "" }, table(&rows), notes))
+}
+
+/// The settings of the peer table: the cache benchmark's (512², or 128² with `quick`), a
+/// 4096-ray reference (1024 with `quick`) kept under `target/bench-references/`.
+fn peer_settings(quick: bool, threads: usize) -> cache::BenchSettings {
+    let mut b = if quick { cache::BenchSettings::quick() } else { cache::BenchSettings::default() };
+    b.threads = threads;
+    b.reference_paths = if quick { 1024 } else { 4096 };
+    b.reference_dir = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references"));
+    b
+}
+
+/// The peer table ([`peers::peers_bench`]) as Markdown.
+pub fn peer_table(quick: bool, threads: usize) -> Result<String, BenchError> {
+    let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
+    let t = peers::peers_bench(&peer_settings(quick, threads), &peers::default_work_dir())?;
+    Ok(peers::markdown(&t))
 }

@@ -1,0 +1,171 @@
+//! The peer table of `irrgrad bench` (issue 10): POV-Ray 3.7 radiosity and Radiance `rpict` on
+//! the write-up scene beside irrgrad's fill orders, same run, same image size, graded on one
+//! metric — mean absolute relative error of luminance against the brute-force same-sample
+//! reference over pixels away from silhouettes and shadow edges ([`crate::peers::edge_mask`]).
+//! A peer that is not installed gets a row saying so.
+use super::cache::BenchSettings;
+use super::BenchError;
+use crate::cache::order::OrderKind;
+use crate::cache::CacheSettings;
+use crate::embree::Device;
+use crate::integrator::brute_force::BruteForceIntegrator;
+use crate::integrator::irradiance_cache::IrradianceCacheIntegrator;
+use crate::integrator::{Integrator, RenderOptions};
+use crate::peers::{self, Peer};
+use crate::settings::Choice;
+use crate::world::World;
+use std::fmt::Write;
+use std::path::PathBuf;
+
+/// One row of the peer table.
+#[derive(Clone, Debug)]
+pub struct PeerRow {
+    pub renderer: String,
+    /// Irradiance records (POV-Ray's radiosity samples, Radiance's ambient values).
+    pub records: Option<u64>,
+    pub threads: usize,
+    /// Wall seconds of the render (`None`: not run).
+    pub seconds: Option<f64>,
+    /// Masked luminance MARE against the reference.
+    pub error: Option<f64>,
+    /// Masked mean luminance over the reference's (1 = units match).
+    pub luminance_ratio: Option<f64>,
+    /// Why it did not run, or how it was run.
+    pub note: String,
+}
+
+/// The peer comparison's results.
+#[derive(Clone, Debug)]
+pub struct PeerTable {
+    pub size: u32,
+    pub rows: Vec<PeerRow>,
+    /// Fraction of pixels graded.
+    pub kept: f64,
+    pub reference_rays: u32,
+    /// The reference's own error on the same metric: MARE between it and a render with a
+    /// quarter of its rays, over √5 (independent noise: var(¼N) + var(N) = 5 var(N)).
+    pub reference_error: f64,
+}
+
+/// Runs the peers (when installed) and irrgrad's fill orders at `b.size`², `b.threads` threads;
+/// peer files go to `work_dir`.
+pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<PeerTable, BenchError> {
+    let device = Device::new("")?;
+    let desc = crate::scene::load(&super::cache::writeup_path())?;
+    let world = World::build(&device, &desc, b.size, b.size)?;
+    let (reference, _) = b.same_sample(&world)?;
+    let keep = peers::edge_mask(
+        &reference,
+        Some(&peers::depth_buffer(&world)),
+        b.size,
+        b.size,
+        &peers::light_pixels(&world),
+    );
+    let kept = keep.iter().filter(|k| **k).count() as f64 / keep.len() as f64;
+    let grade = |pixels: &[glam::Vec3]| {
+        (peers::luminance_mare(pixels, &reference, &keep), peers::luminance_ratio(pixels, &reference, &keep))
+    };
+
+    // The reference's own noise on this metric.
+    let check_rays = (b.reference_paths / 4).max(1);
+    let check = BruteForceIntegrator { rays: check_rays, bounces: b.cache.bounces }
+        .render(&world, &RenderOptions { spp: b.spp, threads: b.threads, ..Default::default() })?;
+    let reference_error = peers::luminance_mare(&check.film.pixels, &reference, &keep) / 5f64.sqrt();
+
+    let mut rows = Vec::new();
+    for peer in Peer::ALL {
+        let run = match peer {
+            Peer::PovRay => peers::find_povray().map(|p| peers::run_povray(&p, b.size, b.threads, work_dir, true)),
+            Peer::Radiance => peers::find_radiance().map(|t| peers::run_radiance(&t, b.size, work_dir, true)),
+        };
+        rows.push(match run {
+            None => PeerRow {
+                renderer: peer.name().into(),
+                records: None,
+                threads: 0,
+                seconds: None,
+                error: None,
+                luminance_ratio: None,
+                note: format!("not installed ({})", peer.install_hint()),
+            },
+            Some(Err(e)) => PeerRow {
+                renderer: peer.name().into(),
+                records: None,
+                threads: 0,
+                seconds: None,
+                error: None,
+                luminance_ratio: None,
+                note: format!("failed: {e}"),
+            },
+            Some(Ok(run)) => {
+                let (error, ratio) = grade(&run.pixels);
+                PeerRow {
+                    renderer: peer.name().into(),
+                    records: run.records,
+                    threads: run.threads,
+                    seconds: Some(run.seconds),
+                    error: Some(error),
+                    luminance_ratio: Some(ratio),
+                    note: run.command,
+                }
+            }
+        });
+    }
+    for order in OrderKind::DETERMINISTIC {
+        let cache = IrradianceCacheIntegrator::new(CacheSettings { order, ..b.cache.clone() });
+        let out = cache.render(&world, &RenderOptions { spp: b.spp, threads: b.threads, ..Default::default() })?;
+        let (error, ratio) = grade(&out.film.pixels);
+        rows.push(PeerRow {
+            renderer: format!("irrgrad {}, {} spp", order.name(), b.spp),
+            records: out.cache.as_ref().map(|s| s.records as u64),
+            threads: out.threads,
+            seconds: Some(out.seconds),
+            error: Some(error),
+            luminance_ratio: Some(ratio),
+            note: format!("a = {}, {} gather rays", b.cache.max_error, b.cache.gather_rays),
+        });
+    }
+    Ok(PeerTable { size: b.size, rows, kept, reference_rays: b.reference_paths, reference_error })
+}
+
+/// Where the bench keeps peer files: `target/bench-peers/`.
+pub fn default_work_dir() -> PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-peers")
+}
+
+/// The table as Markdown (for the README), with a note per row that did not run.
+pub fn markdown(t: &PeerTable) -> String {
+    let pov = t.rows.iter().find(|r| r.renderer == Peer::PovRay.name()).and_then(|r| r.seconds);
+    let mut s = format!(
+        "Peers on the write-up scene, {0}², one bounce, same run; error = mean |ΔY| / (Y + 0.01) against the \
+         brute-force same-sample reference ({1} rays per camera sample; its own error on this metric ≈ {2:.4}) \
+         over {3:.1} % of the pixels (silhouettes, shadow and cone edges, creases dropped):\n\n\
+         | renderer | records | threads | time (s) | time vs POV-Ray | error | mean Y / reference |\n\
+         |---|---|---|---|---|---|---|\n",
+        t.size,
+        t.reference_rays,
+        t.reference_error,
+        100.0 * t.kept
+    );
+    let na = || "n/a".to_string();
+    for r in &t.rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            r.renderer,
+            r.records.map(|v| v.to_string()).unwrap_or_else(na),
+            if r.threads > 0 { r.threads.to_string() } else { na() },
+            r.seconds.map(|v| format!("{v:.2}")).unwrap_or_else(na),
+            match (r.seconds, pov) {
+                (Some(a), Some(p)) => format!("{:.2}", a / p),
+                _ => na(),
+            },
+            r.error.map(|v| format!("{v:.4}")).unwrap_or_else(na),
+            r.luminance_ratio.map(|v| format!("{v:.3}")).unwrap_or_else(na),
+        );
+    }
+    for r in t.rows.iter().filter(|r| r.seconds.is_none()) {
+        let _ = writeln!(s, "\n{}: {}", r.renderer, r.note);
+    }
+    s
+}
