@@ -182,6 +182,10 @@ struct BenchArgs {
     /// Only the table against POV-Ray and Radiance (each run when installed).
     #[arg(long)]
     peers: bool,
+    /// Bounce rays per camera sample of the peer table's brute-force reference [default: 4096,
+    /// 1024 with --quick].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    reference_rays: Option<u32>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -229,9 +233,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         // output-safety: stdout errors are returned, not panics.
         Command::Info { scene } => irrgrad::outfile::print_stdout(&app::info(&scene)?)?,
         Command::Bench(b) if b.peers => {
-            irrgrad::outfile::print_stdout(&irrgrad::bench::peer_table(b.quick, b.threads.unwrap_or(0))?)?
+            irrgrad::outfile::print_stdout(&irrgrad::bench::peer_table(b.quick, b.threads.unwrap_or(0), b.reference_rays)?)?
         }
-        Command::Bench(b) => irrgrad::outfile::print_stdout(&irrgrad::bench::run(b.quick, b.threads.unwrap_or(0))?)?,
+        Command::Bench(b) => irrgrad::outfile::print_stdout(&irrgrad::bench::run(b.quick, b.threads.unwrap_or(0), b.reference_rays)?)?,
         Command::Compare(c) => {
             use irrgrad::compare::{self, CompareRequest, ReferenceSource};
             let mut req = CompareRequest::new(c.scene, c.out);

@@ -167,7 +167,8 @@ pub fn table(rows: &[Row]) -> String {
 }
 
 /// Runs every benchmark and returns the table. Scenes that are absent are noted and skipped.
-pub fn run(quick: bool, threads: usize) -> Result<String, BenchError> {
+/// `reference_rays` overrides the peer table's reference rays.
+pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<String, BenchError> {
     let mut rows = Vec::new();
     let mut notes = String::new();
     for path in bench_scenes() {
@@ -200,23 +201,24 @@ pub fn run(quick: bool, threads: usize) -> Result<String, BenchError> {
     notes.push('\n');
     notes.push_str(&cache::orders_markdown(&orders, threads));
     notes.push('\n');
-    notes.push_str(&peer_table(quick, threads)?);
+    notes.push_str(&peer_table(quick, threads, reference_rays)?);
     Ok(format!("irrgrad bench ({} threads{})\n{}{}", threads, if quick { ", quick" } else { "" }, table(&rows), notes))
 }
 
 /// The settings of the peer table: the cache benchmark's (512², or 128² with `quick`), a
 /// 4096-ray reference (1024 with `quick`) kept under `target/bench-references/`.
-fn peer_settings(quick: bool, threads: usize) -> cache::BenchSettings {
+fn peer_settings(quick: bool, threads: usize, reference_rays: Option<u32>) -> cache::BenchSettings {
     let mut b = if quick { cache::BenchSettings::quick() } else { cache::BenchSettings::default() };
     b.threads = threads;
-    b.reference_paths = if quick { 1024 } else { 4096 };
+    b.reference_paths = reference_rays.unwrap_or(if quick { 1024 } else { 4096 });
     b.reference_dir = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references"));
     b
 }
 
-/// The peer table ([`peers::peers_bench`]) as Markdown.
-pub fn peer_table(quick: bool, threads: usize) -> Result<String, BenchError> {
+/// The peer table ([`peers::peers_bench`]) as Markdown; `reference_rays` overrides the
+/// reference's rays per camera sample.
+pub fn peer_table(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<String, BenchError> {
     let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
-    let t = peers::peers_bench(&peer_settings(quick, threads), &peers::default_work_dir())?;
+    let t = peers::peers_bench(&peer_settings(quick, threads, reference_rays), &peers::default_work_dir())?;
     Ok(peers::markdown(&t))
 }
