@@ -386,31 +386,55 @@ pub fn luminance(c: Vec3) -> f32 {
 pub const EDGE_LUMINANCE_STEP: f32 = 0.25;
 /// Relative depth step between neighbours above which a pixel counts as on a silhouette.
 pub const EDGE_DEPTH_STEP: f32 = 0.03;
+/// Normals of neighbours further apart than this (cosine) make a crease.
+pub const EDGE_NORMAL_COS: f32 = 0.9;
 
-/// Primary-hit distance through each pixel centre (infinite on a miss).
-pub fn depth_buffer(world: &World) -> Vec<f32> {
-    let (w, h) = (world.camera.width(), world.camera.height());
-    let mut tracer = world.tracer();
-    (0..w * h)
-        .map(|i| {
-            let raster = Vec2::new((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
-            tracer.intersect(&world.camera.ray(raster), Coherence::Coherent).map_or(f32::INFINITY, |hit| hit.distance)
-        })
-        .collect()
+/// What the primary ray through each pixel centre hits: distance (infinite on a miss) and
+/// unit normal (zero on a miss).
+#[derive(Clone, Debug)]
+pub struct GeometryBuffer {
+    pub depth: Vec<f32>,
+    pub normal: Vec<Vec3>,
 }
 
-/// The pixels graded (true = kept), defined from the reference alone: a pixel is dropped when
-/// the luminance of any of its 8 neighbours differs from its own by more than
-/// [`EDGE_LUMINANCE_STEP`] relative to their mean (+ ε) — shadow edges, the spot's cone edge,
-/// creases —, when the depth of a neighbour differs by more than [`EDGE_DEPTH_STEP`] relative
-/// (or one of them misses) — silhouettes —, and around each light's projection (a peer may see
-/// its bulb); the dropped set is then grown by one pixel, so a peer's sub-pixel offsets and
-/// jitter do not reach across an edge.
-pub fn edge_mask(reference: &[Vec3], depth: Option<&[f32]>, width: u32, height: u32, lights: &[Vec2]) -> Vec<bool> {
+/// The [`GeometryBuffer`] of `world`'s camera.
+pub fn geometry_buffer(world: &World) -> GeometryBuffer {
+    let (w, h) = (world.camera.width(), world.camera.height());
+    let mut tracer = world.tracer();
+    let hits: Vec<_> = (0..w * h)
+        .map(|i| {
+            let raster = Vec2::new((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
+            tracer.intersect(&world.camera.ray(raster), Coherence::Coherent)
+        })
+        .collect();
+    GeometryBuffer {
+        depth: hits.iter().map(|h| h.map_or(f32::INFINITY, |h| h.distance)).collect(),
+        normal: hits.iter().map(|h| h.map_or(Vec3::ZERO, |h| h.normal)).collect(),
+    }
+}
+
+/// Whether neighbours `i` and `j` lie across a geometric edge: a silhouette (relative depth
+/// step above [`EDGE_DEPTH_STEP`], or one misses) or a crease (normals further apart than
+/// [`EDGE_NORMAL_COS`]).
+fn geometric_edge(g: &GeometryBuffer, i: usize, j: usize) -> bool {
+    let (a, b) = (g.depth[i], g.depth[j]);
+    a.is_finite() != b.is_finite()
+        || (a.is_finite() && ((a - b).abs() > EDGE_DEPTH_STEP * a.min(b) || g.normal[i].dot(g.normal[j]) < EDGE_NORMAL_COS))
+}
+
+/// The pixels graded (true = kept), defined from the reference: a pixel is dropped when the
+/// luminance of any of its 8 neighbours in `edges_of` differs from its own by more than
+/// [`EDGE_LUMINANCE_STEP`] relative to their mean (+ ε) — shadow edges and the spot's cone edge
+/// when `edges_of` is the reference's direct-light layer, which is noise-free under point and
+/// spot lights, so the mask does not depend on the reference's rays —, when a neighbour lies
+/// across a silhouette or crease ([`GeometryBuffer`]), and around each light's projection (a
+/// peer may see its bulb); the dropped set then grows by one pixel, so a peer's sub-pixel
+/// offsets and jitter do not reach across an edge.
+pub fn edge_mask(edges_of: &[Vec3], geometry: Option<&GeometryBuffer>, width: u32, height: u32, lights: &[Vec2]) -> Vec<bool> {
     let (w, h) = (width as i64, height as i64);
-    let lum: Vec<f32> = reference.iter().map(|&c| luminance(c)).collect();
+    let lum: Vec<f32> = edges_of.iter().map(|&c| luminance(c)).collect();
     let idx = |x: i64, y: i64| (y * w + x) as usize;
-    let mut edge = vec![false; reference.len()];
+    let mut edge = vec![false; edges_of.len()];
     for y in 0..h {
         for x in 0..w {
             let i = idx(x, y);
@@ -422,18 +446,11 @@ pub fn edge_mask(reference: &[Vec3], depth: Option<&[f32]>, width: u32, height: 
                     }
                     let j = idx(nx, ny);
                     let (a, b) = (lum[i], lum[j]);
-                    if (a - b).abs() > EDGE_LUMINANCE_STEP * (0.5 * (a + b) + EPSILON) {
+                    if (a - b).abs() > EDGE_LUMINANCE_STEP * (0.5 * (a + b) + EPSILON)
+                        || geometry.is_some_and(|g| geometric_edge(g, i, j))
+                    {
                         edge[i] = true;
                         break 'n;
-                    }
-                    if let Some(d) = depth {
-                        let (a, b) = (d[i], d[j]);
-                        if a.is_finite() != b.is_finite()
-                            || (a.is_finite() && (a - b).abs() > EDGE_DEPTH_STEP * a.min(b))
-                        {
-                            edge[i] = true;
-                            break 'n;
-                        }
                     }
                 }
             }
@@ -449,7 +466,7 @@ pub fn edge_mask(reference: &[Vec3], depth: Option<&[f32]>, width: u32, height: 
             }
         }
     }
-    let mut keep = vec![true; reference.len()];
+    let mut keep = vec![true; edges_of.len()];
     for y in 0..h {
         for x in 0..w {
             if edge[idx(x, y)] {
@@ -553,7 +570,12 @@ mod tests {
         // A depth step alone (same luminance) also drops pixels; a light drops its block.
         let flat = vec![Vec3::ONE; 64];
         let depth: Vec<f32> = (0..64).map(|i| if i / 8 < 4 { 1.0 } else { 2.0 }).collect();
-        assert_eq!(edge_mask(&flat, Some(&depth), 8, 8, &[]).iter().filter(|k| !**k).count(), 32);
+        let g = GeometryBuffer { depth, normal: vec![Vec3::Y; 64] };
+        assert_eq!(edge_mask(&flat, Some(&g), 8, 8, &[]).iter().filter(|k| !**k).count(), 32);
+        // A crease: same depth, normals 90 degrees apart.
+        let normal = (0..64).map(|i| if i % 8 < 4 { Vec3::Y } else { Vec3::X }).collect();
+        let g = GeometryBuffer { depth: vec![1.0; 64], normal };
+        assert_eq!(edge_mask(&flat, Some(&g), 8, 8, &[]).iter().filter(|k| !**k).count(), 32);
         assert_eq!(edge_mask(&flat, None, 8, 8, &[]).iter().filter(|k| !**k).count(), 0);
         assert!(!edge_mask(&flat, None, 8, 8, &[Vec2::new(0.5, 0.5)])[3 * 8 + 3]);
         assert!(edge_mask(&flat, None, 8, 8, &[Vec2::new(0.5, 0.5)])[4 * 8 + 4]);

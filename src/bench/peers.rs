@@ -6,6 +6,7 @@
 use super::cache::BenchSettings;
 use super::BenchError;
 use crate::cache::order::OrderKind;
+use crate::compare::reference::{self_error, SelfError};
 use crate::cache::CacheSettings;
 use crate::embree::Device;
 use crate::integrator::brute_force::BruteForceIntegrator;
@@ -42,9 +43,8 @@ pub struct PeerTable {
     /// Fraction of pixels graded.
     pub kept: f64,
     pub reference_rays: u32,
-    /// The reference's own error on the same metric: MARE between it and a render with a
-    /// quarter of its rays, over √5 (independent noise: var(¼N) + var(N) = 5 var(N)).
-    pub reference_error: f64,
+    /// The reference's own error on the same metric ([`self_error`]).
+    pub reference_error: SelfError,
 }
 
 /// Runs the peers (when installed) and irrgrad's fill orders at `b.size`², `b.threads` threads;
@@ -53,10 +53,11 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
     let device = Device::new("")?;
     let desc = crate::scene::load(&super::cache::writeup_path())?;
     let world = World::build(&device, &desc, b.size, b.size)?;
-    let (reference, _) = b.same_sample(&world)?;
+    let (reference, indirect) = b.same_sample(&world)?;
+    let direct: Vec<glam::Vec3> = reference.iter().zip(&indirect).map(|(r, i)| *r - *i).collect();
     let keep = peers::edge_mask(
-        &reference,
-        Some(&peers::depth_buffer(&world)),
+        &direct,
+        Some(&peers::geometry_buffer(&world)),
         b.size,
         b.size,
         &peers::light_pixels(&world),
@@ -66,11 +67,17 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
         (peers::luminance_mare(pixels, &reference, &keep), peers::luminance_ratio(pixels, &reference, &keep))
     };
 
-    // The reference's own noise on this metric.
-    let check_rays = (b.reference_paths / 4).max(1);
-    let check = BruteForceIntegrator { rays: check_rays, bounces: b.cache.bounces }
-        .render(&world, &RenderOptions { spp: b.spp, threads: b.threads, ..Default::default() })?;
-    let reference_error = peers::luminance_mare(&check.film.pixels, &reference, &keep) / 5f64.sqrt();
+    // The reference's own error on this metric, from renders with ¼ and 1/16 of its rays.
+    let ladder = |div: u32| -> Result<Vec<glam::Vec3>, BenchError> {
+        let rays = (b.reference_paths / div).max(1);
+        let opts = RenderOptions { spp: b.spp, threads: b.threads, ..Default::default() };
+        Ok(BruteForceIntegrator { rays, bounces: b.cache.bounces }.render(&world, &opts)?.film.pixels)
+    };
+    let (quarter, sixteenth) = (ladder(4)?, ladder(16)?);
+    let reference_error = self_error(
+        peers::luminance_mare(&sixteenth, &quarter, &keep),
+        peers::luminance_mare(&quarter, &reference, &keep),
+    );
 
     let mut rows = Vec::new();
     for peer in Peer::ALL {
@@ -138,13 +145,15 @@ pub fn markdown(t: &PeerTable) -> String {
     let pov = t.rows.iter().find(|r| r.renderer == Peer::PovRay.name()).and_then(|r| r.seconds);
     let mut s = format!(
         "Peers on the write-up scene, {0}², one bounce, same run; error = mean |ΔY| / (Y + 0.01) against the \
-         brute-force same-sample reference ({1} rays per camera sample; its own error on this metric ≈ {2:.4}) \
-         over {3:.1} % of the pixels (silhouettes, shadow and cone edges, creases dropped):\n\n\
+         brute-force same-sample reference ({1} rays per camera sample; its own error on this metric ≈ {2:.4}, \
+         from renders with ¼ and 1/16 of its rays: error ∝ rays^-{3:.2}) over {4:.1} % of the pixels \
+         (silhouettes, creases, shadow and cone edges dropped):\n\n\
          | renderer | records | threads | time (s) | time vs POV-Ray | error | mean Y / reference |\n\
          |---|---|---|---|---|---|---|\n",
         t.size,
         t.reference_rays,
-        t.reference_error,
+        t.reference_error.estimate,
+        t.reference_error.exponent,
         100.0 * t.kept
     );
     let na = || "n/a".to_string();

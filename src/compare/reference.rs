@@ -128,10 +128,51 @@ pub fn from_file(path: &Path) -> Result<Reference, Error> {
     Ok(Reference { film, origin: ReferenceOrigin::File, path: path.to_path_buf(), spp: None, seconds: None })
 }
 
+/// A reference's own error, estimated from two cheaper renders of the same estimator: with a
+/// quarter and a sixteenth of its rays (or samples). If the error falls as N^−p and the three
+/// noises are independent, `d₁ = err(N/16 vs N/4)` and `d₂ = err(N/4 vs N)` satisfy
+/// d₁/d₂ = 4^p and d₂² = e_N² (4^{2p} + 1), so e_N = d₂ / √(r² + 1) with r = d₁/d₂. `r` is
+/// taken at least 2 (p ≥ ½, what plain Monte Carlo gives; stratification gives more), so a
+/// noisy `d₁` never makes the estimate optimistic.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SelfError {
+    /// The estimated error of the reference itself, in the metric of `d₁`, `d₂`.
+    pub estimate: f64,
+    /// err(N/16 vs N/4) and err(N/4 vs N).
+    pub sixteenth_vs_quarter: f64,
+    pub quarter_vs_full: f64,
+    /// p of error ∝ N^−p, as used (≥ ½).
+    pub exponent: f64,
+}
+
+/// [`SelfError`] from d₁ = err(N/16 vs N/4) and d₂ = err(N/4 vs N).
+pub fn self_error(sixteenth_vs_quarter: f64, quarter_vs_full: f64) -> SelfError {
+    let r = if quarter_vs_full > 0.0 { (sixteenth_vs_quarter / quarter_vs_full).max(2.0) } else { 2.0 };
+    SelfError {
+        estimate: quarter_vs_full / (r * r + 1.0).sqrt(),
+        sixteenth_vs_quarter,
+        quarter_vs_full,
+        exponent: r.log(4.0),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::film::Aov;
+
+    #[test]
+    fn self_error_follows_the_power_law_and_stays_conservative() {
+        // e_N = 0.01, p = 1: e_{N/4} = 0.04, e_{N/16} = 0.16.
+        let (e1, e4, e16) = (0.01f64, 0.04f64, 0.16f64);
+        let s = self_error((e16 * e16 + e4 * e4).sqrt(), (e4 * e4 + e1 * e1).sqrt());
+        assert!((s.estimate - e1).abs() < 1e-12 && (s.exponent - 1.0).abs() < 1e-12, "{s:?}");
+        // A ratio below 2 (slower than 1/√N) is taken as 2: the estimate never shrinks below
+        // d₂/√5.
+        let s = self_error(0.05, 0.05);
+        assert!((s.estimate - 0.05 / 5f64.sqrt()).abs() < 1e-12 && (s.exponent - 0.5).abs() < 1e-12);
+        assert_eq!(self_error(0.0, 0.0).estimate, 0.0);
+    }
 
     #[test]
     fn layers_round_trip_through_exr() {
