@@ -112,11 +112,17 @@ struct CompareArgs {
     /// Sweep the error threshold and draw error-vs-records curves per order × gradients.
     #[arg(long)]
     sweep: bool,
-    /// Reference EXR instead of rendering one (its `indirect` layer, if any, gives the
-    /// indirect-only comparison; `irrgrad render --aov` writes it).
-    #[arg(long, value_name = "REF.exr", conflicts_with = "reference_spp")]
+    /// The reference: `bruteforce` (default: a full gather at every camera sample of the arms,
+    /// no cache), `path` (the path tracer), or an EXR file (its `indirect` layer, if any, gives
+    /// the indirect-only comparison; `irrgrad render --aov` writes it; write `./path` for a
+    /// file of that name).
+    #[arg(long, value_name = "bruteforce|path|REF.exr")]
     reference: Option<PathBuf>,
-    /// Samples per pixel of the path-traced reference [default: 1024].
+    /// Bounce rays per camera sample of the brute-force reference [default: 16384 / spp,
+    /// between 1024 and 16384].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    reference_rays: Option<u32>,
+    /// Samples per pixel of the path-traced reference (implies `--reference path`) [default: 1024].
     #[arg(long, value_name = "N")]
     reference_spp: Option<u32>,
     /// Samples per pixel of the arms (default: the scene's pixelsamples, else 16).
@@ -182,8 +188,8 @@ struct BenchArgs {
     /// Only the table against POV-Ray and Radiance (each run when installed).
     #[arg(long)]
     peers: bool,
-    /// Bounce rays per camera sample of the peer table's brute-force reference [default: 4096,
-    /// 1024 with --quick].
+    /// Bounce rays per camera sample of the peer table's brute-force reference [default: 16384;
+    /// rendered once, then read from target/bench-references/].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     reference_rays: Option<u32>,
     /// Worker threads (default: all cores).
@@ -237,7 +243,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Bench(b) => irrgrad::outfile::print_stdout(&irrgrad::bench::run(b.quick, b.threads.unwrap_or(0), b.reference_rays)?)?,
         Command::Compare(c) => {
-            use irrgrad::compare::{self, CompareRequest, ReferenceSource};
+            use irrgrad::compare::{self, CompareRequest};
             let mut req = CompareRequest::new(c.scene, c.out);
             if let Some(list) = &c.orders {
                 req.orders = compare::parse_orders(list)?;
@@ -247,10 +253,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             req.errors = c.error_list.as_deref().map(compare::parse_errors).transpose()?;
             req.sweep = c.sweep;
-            req.reference = match c.reference {
-                Some(path) => ReferenceSource::File(path),
-                None => ReferenceSource::Render { spp: c.reference_spp.unwrap_or(compare::DEFAULT_REFERENCE_SPP) },
-            };
+            req.reference = compare::reference_source(c.reference.as_deref(), c.reference_rays, c.reference_spp)?;
             (req.spp, req.resolution, req.threads, req.quiet) = (c.spp, c.resolution, c.threads, c.quiet);
             req.settings = c.settings.values;
             compare::run(&req)?;

@@ -206,11 +206,12 @@ pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<S
 }
 
 /// The settings of the peer table: the cache benchmark's (512², or 128² with `quick`), a
-/// 4096-ray reference (1024 with `quick`) kept under `target/bench-references/`.
+/// 16384-ray reference (its error is below a tenth of the orders') kept under
+/// `target/bench-references/`.
 fn peer_settings(quick: bool, threads: usize, reference_rays: Option<u32>) -> cache::BenchSettings {
     let mut b = if quick { cache::BenchSettings::quick() } else { cache::BenchSettings::default() };
     b.threads = threads;
-    b.reference_paths = reference_rays.unwrap_or(if quick { 1024 } else { 4096 });
+    b.reference_paths = reference_rays.unwrap_or(16384);
     b.reference_dir = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references"));
     b
 }

@@ -9,7 +9,6 @@ use crate::cache::order::OrderKind;
 use crate::compare::reference::{self_error, SelfError};
 use crate::cache::CacheSettings;
 use crate::embree::Device;
-use crate::integrator::brute_force::BruteForceIntegrator;
 use crate::integrator::irradiance_cache::IrradianceCacheIntegrator;
 use crate::integrator::{Integrator, RenderOptions};
 use crate::peers::{self, Peer};
@@ -68,10 +67,10 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
     };
 
     // The reference's own error on this metric, from renders with ¼ and 1/16 of its rays.
+    // They are kept beside the reference (`same_sample` with fewer rays).
     let ladder = |div: u32| -> Result<Vec<glam::Vec3>, BenchError> {
-        let rays = (b.reference_paths / div).max(1);
-        let opts = RenderOptions { spp: b.spp, threads: b.threads, ..Default::default() };
-        Ok(BruteForceIntegrator { rays, bounces: b.cache.bounces }.render(&world, &opts)?.film.pixels)
+        let fewer = BenchSettings { reference_paths: (b.reference_paths / div).max(1), ..b.clone() };
+        Ok(fewer.same_sample(&world)?.0)
     };
     let (quarter, sixteenth) = (ladder(4)?, ladder(16)?);
     let reference_error = self_error(

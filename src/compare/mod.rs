@@ -1,12 +1,14 @@
 //! `irrgrad compare`: renders every arm (fill order × gradient terms × error threshold a) with
-//! the irradiance cache, compares each with a path-traced reference on the full image and on
-//! the indirect-only buffer ρ/π·E (the part the cache approximates, §6.3 item 2), and writes a
-//! self-contained report (HTML with PNGs and an inline SVG chart, Markdown, CSV, JSON).
+//! the irradiance cache, compares each with a reference on the full image and on the
+//! indirect-only buffer ρ/π·E (the part the cache approximates, §6.3 item 2), and writes a
+//! self-contained report (HTML with PNGs and inline SVG charts, Markdown, CSV, JSON).
 //!
-//! The reference is the path tracer at the arms' resolution and camera with
-//! `max_bounces` = the cache's `bounces` (so both estimate the same light transport), AOVs on,
-//! and [`DEFAULT_REFERENCE_SPP`] samples per pixel unless told otherwise. It is cached in the
-//! output folder ([`reference`]), so a second run only renders the arms.
+//! The reference is, by default, the brute-force same-sample integrator (a full gather of
+//! [`default_reference_rays`] rays at every one of the arms' camera samples, no cache; §6.3
+//! item 1(c)), or the path tracer with [`DEFAULT_REFERENCE_SPP`] samples, both with the cache's
+//! `bounces`, AOVs on; or a user EXR. A rendered reference is cached in the output folder
+//! ([`reference`]), so a second run only renders the arms, and its own error is estimated and
+//! reported beside the best arm's: it should be below a tenth of it ([`TRUSTWORTHY_RATIO`]).
 pub mod chart;
 pub mod lists;
 pub mod reference;
@@ -17,14 +19,13 @@ use crate::cache::order::OrderKind;
 use crate::cache::Gradients;
 use crate::film::Film;
 use crate::integrator::irradiance_cache::IrradianceCacheIntegrator;
-use crate::integrator::path::PathIntegrator;
 use crate::integrator::{Integrator, IntegratorError, RenderOptions};
 use crate::metrics::{self, ErrorMetrics};
 use crate::settings::Choice;
 use crate::world::World;
 use glam::Vec3;
 pub use lists::{parse_errors, parse_gradients, parse_names, parse_orders};
-use reference::{Reference, ReferenceOrigin};
+use reference::{Reference, ReferenceKind, ReferenceOrigin};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -43,7 +44,19 @@ pub enum CompareError {
     Output(#[from] crate::film::OutputError),
 }
 
-/// Reference samples per pixel when none are given. On the write-up scene (spot light, ceiling
+/// Largest reference error, as a fraction of the best arm's error, that the report calls
+/// trustworthy (above it the report and stderr warn).
+pub const TRUSTWORTHY_RATIO: f64 = 0.1;
+
+/// Bounce rays per camera sample of the brute-force reference when none are given: 16384 /
+/// spp, between 1024 and 16384. On the write-up scene at 1 spp, 16384 rays leave an error
+/// (indirect mean |rel|) of about 0.004 against the orders' 0.03–0.06; more camera samples
+/// average the reference's noise as well, so fewer rays per sample reach the same.
+pub fn default_reference_rays(spp: u32) -> u32 {
+    (16384 / spp.max(1)).clamp(1024, 16384)
+}
+
+/// Path-tracer reference samples per pixel when none are given. On the write-up scene (spot light, ceiling
 /// lit only indirectly) 64 spp leaves reference noise that dominates the metrics (indirect
 /// relMSE ≈ 0.2 for every arm), 1024 spp brings it well below the cache's error at a = 0.1
 /// (≈ 0.015); 512² × 1024 spp with one bounce is about a minute on 2 cores, and it is cached.
@@ -54,10 +67,42 @@ pub const SWEEP_ERRORS: [f32; 4] = [0.05, 0.1, 0.2, 0.4];
 /// Where the reference comes from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ReferenceSource {
+    /// The brute-force same-sample integrator at the arms' camera samples, with this many rays
+    /// per camera sample (`None`: [`default_reference_rays`]); cached in the output folder.
+    BruteForce { rays: Option<u32> },
     /// Path-trace it with this many samples per pixel (cached in the output folder).
-    Render { spp: u32 },
+    Path { spp: u32 },
     /// Read this EXR (its `indirect` layer, when present, gives the indirect-only comparison).
     File(PathBuf),
+}
+
+/// The reference the flags ask for: `--reference bruteforce|path|FILE` (absent: brute force,
+/// or the path tracer when only `--reference-spp` is given), `--reference-rays` (brute force
+/// only) and `--reference-spp` (path only).
+pub fn reference_source(
+    reference: Option<&Path>,
+    rays: Option<u32>,
+    spp: Option<u32>,
+) -> Result<ReferenceSource, CompareError> {
+    let name = reference.and_then(|p| p.to_str());
+    let source = match (name, spp) {
+        (Some("bruteforce"), None) | (None, None) => ReferenceSource::BruteForce { rays },
+        (Some("path"), _) | (None, Some(_)) => ReferenceSource::Path { spp: spp.unwrap_or(DEFAULT_REFERENCE_SPP) },
+        (Some("bruteforce"), Some(_)) => {
+            return Err(CompareError::Usage("--reference-spp is for --reference path; use --reference-rays".into()))
+        }
+        _ => ReferenceSource::File(reference.map(Path::to_path_buf).unwrap_or_default()),
+    };
+    match (&source, rays, spp) {
+        (ReferenceSource::Path { .. }, Some(_), _) => {
+            Err(CompareError::Usage("--reference-rays is for --reference bruteforce; use --reference-spp".into()))
+        }
+        (ReferenceSource::File(f), r, s) if r.is_some() || s.is_some() => Err(CompareError::Usage(format!(
+            "--reference {}: a file reference takes neither --reference-rays nor --reference-spp",
+            f.display()
+        ))),
+        _ => Ok(source),
+    }
 }
 
 /// What the user asked of `compare`.
@@ -97,7 +142,7 @@ impl CompareRequest {
             gradients: vec![Gradients::None, Gradients::Both],
             errors: None,
             sweep: false,
-            reference: ReferenceSource::Render { spp: DEFAULT_REFERENCE_SPP },
+            reference: ReferenceSource::BruteForce { rays: None },
             spp: None,
             resolution: None,
             threads: None,
@@ -180,9 +225,33 @@ pub struct ArmResult {
     pub images: ArmImages,
 }
 
+/// The reference's own error beside the best arm's, in mean |rel| of the heat-map buffer.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReferenceCheck {
+    /// `indirect` or `full`.
+    pub buffer: String,
+    /// The reference's estimated error ([`reference::SelfError`]).
+    pub estimate: f64,
+    /// Error ∝ N^−exponent, as measured between ¼, 1/16 and the full reference (≥ ½).
+    pub exponent: f64,
+    /// The smallest error of any arm, and which arm.
+    pub best_arm_error: f64,
+    pub best_arm: String,
+    /// estimate / best_arm_error.
+    pub ratio: f64,
+    /// ratio < [`TRUSTWORTHY_RATIO`].
+    pub trustworthy: bool,
+}
+
 /// The reference as the report describes it.
 #[derive(Clone, Debug, Serialize)]
 pub struct ReferenceInfo {
+    /// `bruteforce`, `path` or `file`.
+    pub kind: String,
+    /// Brute force: bounce rays per camera sample.
+    pub rays: Option<u32>,
+    /// Its own error against the best arm's (`None` for a user file: unknown).
+    pub check: Option<ReferenceCheck>,
     pub origin: ReferenceOrigin,
     /// True when this run reused the cached reference.
     pub cached: bool,
@@ -282,8 +351,11 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     if req.threads == Some(0) {
         return Err(CompareError::Usage("--threads must be at least 1".into()));
     }
-    if req.reference == (ReferenceSource::Render { spp: 0 }) {
+    if req.reference == (ReferenceSource::Path { spp: 0 }) {
         return Err(CompareError::Usage("--reference-spp must be at least 1".into()));
+    }
+    if req.reference == (ReferenceSource::BruteForce { rays: Some(0) }) {
+        return Err(CompareError::Usage("--reference-rays must be at least 1".into()));
     }
     let desc = app::load_scene(&req.scene, req.quiet)?;
     prepare_dir(&req.out)?;
@@ -305,7 +377,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
 
     let user_reference = match &req.reference {
         ReferenceSource::File(path) => Some(reference::from_file(path)?),
-        ReferenceSource::Render { .. } => None,
+        ReferenceSource::BruteForce { .. } | ReferenceSource::Path { .. } => None,
     };
     let (width, height) = match (req.resolution, &user_reference) {
         (Some(r), _) => r,
@@ -335,26 +407,32 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     let world_build_seconds = t0.elapsed().as_secs_f64();
 
     let base_opts = RenderOptions { spp, threads, progress: !req.quiet, aov: true };
-    let reference = match (user_reference, &req.reference) {
+    let kind = match &req.reference {
+        ReferenceSource::BruteForce { rays } => {
+            Some(ReferenceKind::BruteForce { rays: rays.unwrap_or_else(|| default_reference_rays(spp)) })
+        }
+        ReferenceSource::Path { spp } => Some(ReferenceKind::Path { spp: *spp }),
+        ReferenceSource::File(_) => None,
+    };
+    let reference = match (user_reference, kind) {
         (Some(r), _) => r,
-        (None, ReferenceSource::Render { spp: ref_spp }) => {
-            let opts = RenderOptions { spp: *ref_spp, ..base_opts.clone() };
-            let path = PathIntegrator { max_bounces: base.bounces };
-            let r = reference::render_or_reuse(&req.out, &req.scene, &world, &path, &opts)?;
+        (None, Some(kind)) => {
+            let r = reference::render_or_reuse(&req.out, &req.scene, &world, kind, base.bounces, &base_opts)?;
             if !req.quiet {
                 let how = match r.origin {
                     ReferenceOrigin::Cached => "cached".to_string(),
                     _ => format!("{:.2} s", r.seconds.unwrap_or(0.0)),
                 };
                 crate::outfile::warn(&format!(
-                    "reference: path tracer, {ref_spp} spp, {} bounces ({how}) -> {}",
+                    "reference: {}, {} bounces ({how}) -> {}",
+                    describe_kind(kind, spp),
                     base.bounces,
                     r.path.display()
                 ));
             }
             r
         }
-        (None, ReferenceSource::File(_)) => unreachable!("a file reference was read above"),
+        (None, None) => unreachable!("a file reference was read above"),
     };
     let ref_indirect = reference.indirect().map(|v| v.to_vec());
     if ref_indirect.is_none() {
@@ -415,7 +493,34 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
         }
         None => None,
     };
+    let check = reference_check(&reference, &results, ref_indirect.is_some());
+    if let Some(c) = check.as_ref().filter(|c| !c.trustworthy) {
+        let advice = match reference.kind {
+            Some(ReferenceKind::BruteForce { .. }) => "raise --reference-rays",
+            _ => "raise --reference-spp or use --reference bruteforce",
+        };
+        let note = format!(
+            "warning: the reference's own error ({}) is {:.2}× the best arm's ({}, {}), not below {}: the metrics \
+             partly measure the reference's noise; {advice}",
+            chart::format_number(c.estimate),
+            c.ratio,
+            chart::format_number(c.best_arm_error),
+            c.best_arm,
+            TRUSTWORTHY_RATIO
+        );
+        app::warn(req.quiet, &note);
+        notes.push(note);
+    }
+    if reference.origin == ReferenceOrigin::File {
+        notes.push("the reference is a user file: its own error is unknown".into());
+    }
     let reference_info = ReferenceInfo {
+        kind: reference.kind.map_or("file", |k| k.name()).into(),
+        rays: match reference.kind {
+            Some(ReferenceKind::BruteForce { rays }) => Some(rays),
+            _ => None,
+        },
+        check,
         origin: reference.origin,
         cached: reference.origin == ReferenceOrigin::Cached,
         path: reference.path.display().to_string(),
@@ -449,6 +554,38 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
         crate::outfile::warn(&format!("compare: {} arms -> {}", summary.arms.len(), summary.files.html.display()));
     }
     Ok(summary)
+}
+
+/// "brute force, N rays per camera sample at the arms' S spp" or "path tracer, N spp".
+pub fn describe_kind(kind: ReferenceKind, arm_spp: u32) -> String {
+    match kind {
+        ReferenceKind::BruteForce { rays } => {
+            format!("brute-force same-sample, {rays} rays per camera sample at the arms' {arm_spp} spp")
+        }
+        ReferenceKind::Path { spp } => format!("path tracer, {spp} spp"),
+    }
+}
+
+/// The reference's own error against the best arm's, on the heat-map buffer (indirect when
+/// every arm and the reference have it).
+fn reference_check(reference: &Reference, arms: &[ArmResult], indirect: bool) -> Option<ReferenceCheck> {
+    let noise = reference.noise?;
+    let use_indirect = indirect && noise.indirect.is_some() && arms.iter().all(|a| a.indirect.is_some());
+    let own = if use_indirect { noise.indirect? } else { noise.full };
+    let arm_error =
+        |a: &ArmResult| if use_indirect { a.indirect.map_or(f64::NAN, |m| m.mean_abs_rel) } else { a.full.mean_abs_rel };
+    let best = arms.iter().filter(|a| arm_error(a).is_finite()).min_by(|a, b| arm_error(a).total_cmp(&arm_error(b)))?;
+    let best_arm_error = arm_error(best);
+    let ratio = if best_arm_error > 0.0 { own.estimate / best_arm_error } else { f64::INFINITY };
+    Some(ReferenceCheck {
+        buffer: if use_indirect { "indirect" } else { "full" }.into(),
+        estimate: own.estimate,
+        exponent: own.exponent,
+        best_arm_error,
+        best_arm: best.label.clone(),
+        ratio,
+        trustworthy: ratio < TRUSTWORTHY_RATIO,
+    })
 }
 
 /// Renders one arm and measures it; returns its result and its per-pixel relative error

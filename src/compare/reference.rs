@@ -1,13 +1,16 @@
-//! The comparison's reference image: a path-traced render cached in the output folder under a
-//! key (scene file, scene fingerprint, camera, resolution, spp, bounces), or an EXR the user
-//! gives. Also a reader for every layer of an EXR (the stock reader only returns RGB), so a
-//! reference written by irrgrad with AOVs provides its `indirect` buffer.
+//! The comparison's reference image: the brute-force same-sample integrator at the arms' camera
+//! samples (default) or the path tracer, rendered once and cached in the output folder under a
+//! key (scene file, scene fingerprint, camera, resolution, integrator, spp, rays, bounces), or
+//! an EXR the user gives. A rendered reference also gets its own error estimated
+//! ([`SelfError`], from renders with ¼ and 1/16 of its rays or samples), stored with the key.
 use super::CompareError as Error;
 use crate::film::Film;
 use crate::fingerprint::Fnv64;
 use crate::integrator::irradiance_cache::scene_fingerprint;
+use crate::integrator::brute_force::BruteForceIntegrator;
 use crate::integrator::path::PathIntegrator;
 use crate::integrator::{Integrator, RenderOptions};
+use crate::metrics;
 use crate::world::World;
 use glam::Vec3;
 use serde::Serialize;
@@ -18,7 +21,54 @@ use std::path::{Path, PathBuf};
 pub const REFERENCE_EXR: &str = "reference.exr";
 pub const REFERENCE_KEY: &str = "reference.json";
 /// Bumped when the reference's meaning changes (e.g. its layers), so old caches re-render.
-const KEY_VERSION: u32 = 1;
+const KEY_VERSION: u32 = 2;
+
+/// Which integrator renders the reference.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase", tag = "integrator")]
+pub enum ReferenceKind {
+    /// [`BruteForceIntegrator`] with `rays` bounce rays per camera sample, at the arms' samples.
+    BruteForce { rays: u32 },
+    /// [`PathIntegrator`] with `spp` samples per pixel.
+    Path { spp: u32 },
+}
+
+impl ReferenceKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            ReferenceKind::BruteForce { .. } => "bruteforce",
+            ReferenceKind::Path { .. } => "path",
+        }
+    }
+
+    /// The same kind with its rays (brute force) or samples (path) divided by `div` (≥ 1).
+    fn divided(self, div: u32) -> ReferenceKind {
+        match self {
+            ReferenceKind::BruteForce { rays } => ReferenceKind::BruteForce { rays: (rays / div).max(1) },
+            ReferenceKind::Path { spp } => ReferenceKind::Path { spp: (spp / div).max(1) },
+        }
+    }
+
+    /// Renders it (AOVs on); `opts.spp` is the arms' camera samples, which the path tracer
+    /// replaces with its own.
+    fn render(self, world: &World, bounces: u32, opts: &RenderOptions) -> Result<crate::integrator::RenderOutput, Error> {
+        let opts = RenderOptions { aov: true, ..opts.clone() };
+        Ok(match self {
+            ReferenceKind::BruteForce { rays } => BruteForceIntegrator { rays, bounces }.render(world, &opts)?,
+            ReferenceKind::Path { spp } => {
+                PathIntegrator { max_bounces: bounces }.render(world, &RenderOptions { spp, ..opts })?
+            }
+        })
+    }
+}
+
+/// The reference's own error in mean |rel| ([`metrics::ErrorMetrics::mean_abs_rel`]) of the
+/// full image and of the indirect buffer.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct ReferenceNoise {
+    pub full: SelfError,
+    pub indirect: Option<SelfError>,
+}
 
 /// Where the reference came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -42,6 +92,10 @@ pub struct Reference {
     pub spp: Option<u32>,
     /// Render time of this run (0 when cached, unknown for a user file).
     pub seconds: Option<f64>,
+    /// How it was rendered (`None` for a user file).
+    pub kind: Option<ReferenceKind>,
+    /// Its own error (`None` for a user file).
+    pub noise: Option<ReferenceNoise>,
 }
 
 impl Reference {
@@ -52,7 +106,7 @@ impl Reference {
 }
 
 /// What identifies a rendered reference: if any of it changes, the cache is stale.
-pub fn cache_key(scene: &Path, world: &World, spp: u32, bounces: u32) -> Value {
+pub fn cache_key(scene: &Path, world: &World, kind: ReferenceKind, spp: u32, bounces: u32) -> Value {
     let canonical = scene.canonicalize().unwrap_or_else(|_| scene.to_path_buf());
     let meta = std::fs::metadata(scene).ok();
     let mtime_ns = meta
@@ -70,45 +124,66 @@ pub fn cache_key(scene: &Path, world: &World, spp: u32, bounces: u32) -> Value {
         "world_fingerprint": format!("{:016x}", scene_fingerprint(world)),
         "camera": format!("{camera:016x}"),
         "resolution": [world.camera.width(), world.camera.height()],
-        "integrator": "path",
-        "spp": spp,
+        "integrator": kind.name(),
+        "spp": match kind { ReferenceKind::Path { spp } => spp, ReferenceKind::BruteForce { .. } => spp },
+        "rays": match kind { ReferenceKind::BruteForce { rays } => Some(rays), ReferenceKind::Path { .. } => None },
         "max_bounces": bounces,
     })
 }
 
 /// The cached reference in `dir` if its key equals `key` and its EXR reads back at the right
-/// size with an indirect layer; `None` means "render it".
-fn cached(dir: &Path, key: &Value) -> Option<Film> {
+/// size with an indirect layer, with the noise stored beside the key; `None` means "render it".
+fn cached(dir: &Path, key: &Value) -> Option<(Film, ReferenceNoise)> {
     let text = std::fs::read_to_string(dir.join(REFERENCE_KEY)).ok()?;
-    let stored: Value = serde_json::from_str(&text).ok()?;
+    let mut stored: Value = serde_json::from_str(&text).ok()?;
+    let noise: ReferenceNoise = serde_json::from_value(stored.as_object_mut()?.remove("noise")?).ok()?;
     if &stored != key {
         return None;
     }
     let film = Film::read_exr(&dir.join(REFERENCE_EXR)).ok()?;
     let (w, h) = (key["resolution"][0].as_u64()?, key["resolution"][1].as_u64()?);
-    (film.width as u64 == w && film.height as u64 == h && film.rgb_layer("indirect").is_some()).then_some(film)
+    (film.width as u64 == w && film.height as u64 == h && film.rgb_layer("indirect").is_some())
+        .then_some((film, noise))
 }
 
-/// The path-traced reference for `world` with `opts` (path tracer, AOVs on): reused from `dir`
-/// when its key matches, else rendered and written with its key (EXR first, key last, so an
-/// interrupted write never leaves a key that vouches for a missing image).
+/// The reference of `kind` for `world` (AOVs on, `bounces` diffuse bounces, the arms' `opts`):
+/// reused from `dir` when its key matches, else rendered, its noise estimated from two renders
+/// with ¼ and 1/16 of its rays or samples, and written with its key (EXR first, key last, so
+/// an interrupted write never leaves a key that vouches for a missing image).
 pub fn render_or_reuse(
     dir: &Path,
     scene: &Path,
     world: &World,
-    path_tracer: &PathIntegrator,
+    kind: ReferenceKind,
+    bounces: u32,
     opts: &RenderOptions,
 ) -> Result<Reference, Error> {
-    let (spp, bounces) = (opts.spp, path_tracer.max_bounces);
-    let key = cache_key(scene, world, spp, bounces);
+    let key = cache_key(scene, world, kind, opts.spp, bounces);
     let path = dir.join(REFERENCE_EXR);
-    if let Some(film) = cached(dir, &key) {
-        return Ok(Reference { film, origin: ReferenceOrigin::Cached, path, spp: Some(spp), seconds: Some(0.0) });
+    let spp = match kind {
+        ReferenceKind::Path { spp } => spp,
+        ReferenceKind::BruteForce { .. } => opts.spp,
+    };
+    if let Some((film, noise)) = cached(dir, &key) {
+        return Ok(Reference {
+            film,
+            origin: ReferenceOrigin::Cached,
+            path,
+            spp: Some(spp),
+            seconds: Some(0.0),
+            kind: Some(kind),
+            noise: Some(noise),
+        });
     }
     let _ = std::fs::remove_file(dir.join(REFERENCE_KEY));
-    let output = path_tracer.render(world, &RenderOptions { aov: true, ..opts.clone() })?;
+    let output = kind.render(world, bounces, opts)?;
     output.film.write_exr(&path)?;
-    let text = serde_json::to_string_pretty(&key).unwrap_or_default();
+    let quarter = kind.divided(4).render(world, bounces, opts)?.film;
+    let sixteenth = kind.divided(16).render(world, bounces, opts)?.film;
+    let noise = noise_of(&output.film, &quarter, &sixteenth);
+    let mut stored = key.clone();
+    stored["noise"] = serde_json::to_value(noise).unwrap_or(Value::Null);
+    let text = serde_json::to_string_pretty(&stored).unwrap_or_default();
     crate::film::write_bytes(&dir.join(REFERENCE_KEY), text.as_bytes())?;
     Ok(Reference {
         film: output.film,
@@ -116,7 +191,21 @@ pub fn render_or_reuse(
         path,
         spp: Some(spp),
         seconds: Some(output.seconds),
+        kind: Some(kind),
+        noise: Some(noise),
     })
+}
+
+/// [`ReferenceNoise`] of `full` from renders with ¼ and 1/16 of its rays.
+pub fn noise_of(full: &Film, quarter: &Film, sixteenth: &Film) -> ReferenceNoise {
+    let mare = |a: &[Vec3], b: &[Vec3]| metrics::compare(a, b, None).mean_abs_rel;
+    ReferenceNoise {
+        full: self_error(mare(&sixteenth.pixels, &quarter.pixels), mare(&quarter.pixels, &full.pixels)),
+        indirect: match (full.rgb_layer("indirect"), quarter.rgb_layer("indirect"), sixteenth.rgb_layer("indirect")) {
+            (Some(f), Some(q), Some(s)) => Some(self_error(mare(s, q), mare(q, f))),
+            _ => None,
+        },
+    }
 }
 
 /// The user's reference EXR (all layers).
@@ -125,7 +214,15 @@ pub fn from_file(path: &Path) -> Result<Reference, Error> {
         return Err(Error::Usage(format!("--reference {}: no such file", path.display())));
     }
     let film = Film::read_exr(path)?;
-    Ok(Reference { film, origin: ReferenceOrigin::File, path: path.to_path_buf(), spp: None, seconds: None })
+    Ok(Reference {
+        film,
+        origin: ReferenceOrigin::File,
+        path: path.to_path_buf(),
+        spp: None,
+        seconds: None,
+        kind: None,
+        noise: None,
+    })
 }
 
 /// A reference's own error, estimated from two cheaper renders of the same estimator: with a
@@ -134,7 +231,7 @@ pub fn from_file(path: &Path) -> Result<Reference, Error> {
 /// d₁/d₂ = 4^p and d₂² = e_N² (4^{2p} + 1), so e_N = d₂ / √(r² + 1) with r = d₁/d₂. `r` is
 /// taken at least 2 (p ≥ ½, what plain Monte Carlo gives; stratification gives more), so a
 /// noisy `d₁` never makes the estimate optimistic.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct SelfError {
     /// The estimated error of the reference itself, in the metric of `d₁`, `d₂`.
     pub estimate: f64,
