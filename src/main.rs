@@ -188,8 +188,8 @@ struct BenchArgs {
     /// Only the table against POV-Ray and Radiance (each run when installed).
     #[arg(long)]
     peers: bool,
-    /// Bounce rays per camera sample of the peer table's brute-force reference [default: 16384;
-    /// rendered once, then read from target/bench-references/].
+    /// Bounce rays per camera sample of the peer table's brute-force reference [default: 4096, 16384
+    /// with --quick; rendered once, then read from target/bench-references/].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     reference_rays: Option<u32>,
     /// Worker threads (default: all cores).

@@ -1,6 +1,8 @@
 //! `irrgrad compare` on a tiny pbrt scene (16×16 box with an area light, few gather rays and
-//! reference samples): report files, HTML links, CSV shape, finite metrics, reference caching,
-//! a user reference without AOVs, bad input, and the CLI.
+//! reference rays): report files, HTML links, CSV shape, finite metrics, reference caching,
+//! the brute-force reference's own error (against a finer reference, and the warning when it
+//! is not below a tenth of the best arm's), the path-traced and user references, bad input,
+//! and the CLI.
 use irrgrad::cache::Gradients;
 use irrgrad::compare::{self, report::CSV_COLUMNS, CompareRequest, ReferenceSource};
 use irrgrad::film::Film;
@@ -36,12 +38,13 @@ fn scene(dir: &Path) -> PathBuf {
     path
 }
 
-/// A fast request: 1 spp arms, 4 spp reference, two threads, quiet.
+/// A fast request: 1 spp arms, a 64-ray brute-force reference, two threads, quiet.
 fn request(scene: &Path, out: &Path) -> CompareRequest {
     let mut req = CompareRequest::new(scene, out);
+    assert_eq!(req.reference, ReferenceSource::BruteForce { rays: None }, "the default reference");
     req.gradients = vec![Gradients::None, Gradients::Both];
     req.errors = Some(vec![0.3]);
-    req.reference = ReferenceSource::Render { spp: 4 };
+    req.reference = ReferenceSource::BruteForce { rays: Some(64) };
     req.spp = Some(1);
     req.threads = Some(2);
     req.quiet = true;
@@ -113,6 +116,15 @@ fn compare_writes_reports_and_caches_the_reference() {
     // JSON: finite metrics on the full image and the indirect-only buffer for every arm.
     let j = json(&out);
     assert_eq!(j["reference"]["cached"], false);
+    assert_eq!(j["reference"]["kind"], "bruteforce");
+    assert_eq!(j["reference"]["rays"], 64);
+    let check = &j["reference"]["check"];
+    assert!(check["estimate"].as_f64().is_some_and(|e| e.is_finite() && e > 0.0), "{check}");
+    assert_eq!(check["buffer"], "indirect");
+    let best = summary.arms.iter().map(|a| a.indirect.unwrap().mean_abs_rel).fold(f64::INFINITY, f64::min);
+    assert_eq!(check["best_arm_error"].as_f64(), Some(best));
+    assert_eq!(check["trustworthy"].as_bool(), Some(check["ratio"].as_f64().unwrap() < 0.1));
+    assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("reference's own error"));
     assert_eq!(j["arms"].as_array().unwrap().len(), arms);
     for arm in j["arms"].as_array().unwrap() {
         assert_finite_metrics(arm, "full");
@@ -129,15 +141,58 @@ fn compare_writes_reports_and_caches_the_reference() {
     assert_eq!(json(&out)["reference"]["origin"], "cached");
     assert_eq!(mtime(out.join("reference.exr")), before);
     assert_eq!(again.arms[0].full.rmse, summary.arms[0].full.rmse, "same reference, same arm");
+    assert_eq!(json(&out)["reference"]["check"]["estimate"], check["estimate"], "the noise is cached with the key");
 
-    // A changed key (reference spp) renders it again.
+    // A changed key (reference rays, then the path tracer) renders it again.
     let mut changed = req.clone();
-    changed.reference = ReferenceSource::Render { spp: 1 };
+    changed.reference = ReferenceSource::BruteForce { rays: Some(16) };
     changed.orders.truncate(1);
     changed.gradients.truncate(1);
     let third = compare::run(&changed).expect("third compare");
     assert!(!third.reference.cached);
     assert_eq!(json(&out)["reference"]["origin"], "rendered");
+    assert_eq!(json(&out)["reference"]["rays"], 16);
+    changed.reference = ReferenceSource::Path { spp: 4 };
+    let fourth = compare::run(&changed).expect("path-traced reference");
+    assert!(!fourth.reference.cached);
+    let j = json(&out);
+    assert_eq!((j["reference"]["kind"].as_str(), j["reference"]["spp"].as_u64()), (Some("path"), Some(4)));
+    assert!(j["reference"]["rays"].is_null());
+}
+
+/// The brute-force reference's own error estimate agrees with its error against a reference
+/// with 64× the rays (within a factor of 1.5), and the report says whether it is below a tenth
+/// of the best arm's: not with 4 rays, yes with 4096.
+#[test]
+fn reference_own_error_is_estimated_and_checked() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = scene(tmp.path());
+    let run = |rays: u32, name: &str| {
+        let mut req = request(&scene, &tmp.path().join(name));
+        req.orders.truncate(1);
+        req.gradients = vec![Gradients::Both];
+        req.reference = ReferenceSource::BruteForce { rays: Some(rays) };
+        (compare::run(&req).expect("compare"), tmp.path().join(name).join("reference.exr"))
+    };
+    let (coarse, coarse_exr) = run(64, "coarse");
+    let (fine, fine_exr) = run(4096, "fine");
+    let indirect = |p: &Path| Film::read_exr(p).unwrap().rgb_layer("indirect").unwrap().to_vec();
+    let measured = irrgrad::metrics::compare(&indirect(&coarse_exr), &indirect(&fine_exr), None).mean_abs_rel;
+    let estimate = coarse.reference.check.as_ref().unwrap().estimate;
+    assert!(measured > 0.0 && estimate / measured > 1.0 / 1.5 && estimate / measured < 1.5, "estimate {estimate}, measured {measured}");
+
+    let fine_check = fine.reference.check.as_ref().unwrap();
+    assert!(fine_check.trustworthy && fine_check.ratio < 0.1, "{fine_check:?}");
+    let html = std::fs::read_to_string(tmp.path().join("fine/report.html")).unwrap();
+    assert!(html.contains("below a tenth, so the metrics measure the arms"), "no verdict in the report");
+    assert!(html.contains("stroke-dasharray"), "the error–time chart draws the reference's error");
+    assert!(!fine.notes.iter().any(|n| n.contains("not below")), "{:?}", fine.notes);
+
+    let (noisy, _) = run(4, "noisy");
+    let c = noisy.reference.check.as_ref().unwrap();
+    assert!(!c.trustworthy && c.ratio >= 0.1, "{c:?}");
+    assert!(noisy.notes.iter().any(|n| n.contains("not below 0.1") && n.contains("--reference-rays")), "{:?}", noisy.notes);
+    assert!(std::fs::read_to_string(tmp.path().join("noisy/report.md")).unwrap().contains("NOT below a tenth"));
 }
 
 #[test]
@@ -155,6 +210,8 @@ fn reference_file_without_aovs_compares_full_images_only() {
     assert!(summary.notes.iter().any(|n| n.contains("no indirect layer")), "{:?}", summary.notes);
     let j = json(&out);
     assert_eq!(j["reference"]["origin"], "file");
+    assert!(j["reference"]["check"].is_null(), "a user file's own error is unknown");
+    assert!(summary.notes.iter().any(|n| n.contains("own error is unknown")), "{:?}", summary.notes);
     assert!(j["arms"][0]["indirect"].is_null());
     assert!(!out.join("reference.exr").exists(), "a user reference is not copied");
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
@@ -236,11 +293,33 @@ fn cli_sweep_and_errors() {
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.matches("<polyline").count() >= 2, "sweep curves per order × gradients");
 
+    assert_eq!(json(&out)["reference"]["kind"], "path", "--reference-spp alone means the path tracer");
+
     let o = run(&["compare", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--orders", "zigzag"]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
     assert!(stderr.contains("unknown value \"zigzag\""), "{stderr}");
+
+    // --reference bruteforce|path with the matching count; a mismatched count is one line.
+    let base = [scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "--orders", "psr", "--gradients", "both"];
+    let fast = ["--spp", "1", "--gather-rays", "16", "--threads", "2", "--quiet"];
+    let with = |extra: &[&str]| {
+        let mut a = vec!["compare"];
+        a.extend(base);
+        a.extend(fast);
+        a.extend(extra);
+        run(&a)
+    };
+    let o = with(&["--reference", "bruteforce", "--reference-rays", "16"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j = json(&out);
+    assert_eq!((j["reference"]["kind"].as_str(), j["reference"]["rays"].as_u64()), (Some("bruteforce"), Some(16)));
+    for bad in [&["--reference", "path", "--reference-rays", "16"][..], &["--reference", "bruteforce", "--reference-spp", "4"]] {
+        let o = with(bad);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && stderr.trim().lines().count() == 1 && stderr.contains("--reference-"), "{bad:?}: {stderr}");
+    }
 }
 
 /// `compare --cache-in`: every arm starts from the records of a file `render --cache-out` made

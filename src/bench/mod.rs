@@ -206,12 +206,13 @@ pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<S
 }
 
 /// The settings of the peer table: the cache benchmark's (512², or 128² with `quick`), a
-/// 16384-ray reference (its error is below a tenth of the orders') kept under
-/// `target/bench-references/`.
+/// 4096-ray reference at 512² (about 0.3× the orders' error, which it inflates by ~5 %; a
+/// 16384-ray one, below a tenth, takes an hour on 2 busy cores) and 16384 rays with `quick`,
+/// kept under `target/bench-references/`.
 fn peer_settings(quick: bool, threads: usize, reference_rays: Option<u32>) -> cache::BenchSettings {
     let mut b = if quick { cache::BenchSettings::quick() } else { cache::BenchSettings::default() };
     b.threads = threads;
-    b.reference_paths = reference_rays.unwrap_or(16384);
+    b.reference_paths = reference_rays.unwrap_or(if quick { 16384 } else { 4096 });
     b.reference_dir = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references"));
     b
 }

@@ -117,8 +117,21 @@ pub fn format_number(v: f64) -> String {
 /// The chart as an `<svg>` element. Points that cannot be drawn (NaN, or ≤ 0 on a log axis)
 /// are left out and counted in a note under the plot.
 pub fn line_chart(title: &str, series: &[Series], x_label: &str, y_label: &str) -> String {
+    line_chart_with_floor(title, series, x_label, y_label, None)
+}
+
+/// [`line_chart`] with a dashed horizontal line at `floor` (value, label), e.g. the
+/// reference's own error: below it the chart cannot tell arms apart.
+pub fn line_chart_with_floor(
+    title: &str,
+    series: &[Series],
+    x_label: &str,
+    y_label: &str,
+    floor: Option<(f64, &str)>,
+) -> String {
     let xs: Vec<f64> = series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).collect();
-    let ys: Vec<f64> = series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).collect();
+    let mut ys: Vec<f64> = series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).collect();
+    ys.extend(floor.map(|f| f.0).filter(|v| v.is_finite() && *v > 0.0));
     let (xa, ya) = (Axis::new(&xs), Axis::new(&ys));
     let (pw, ph) = (W - LEFT - RIGHT, H - TOP - BOTTOM);
     let px = |v: f64| LEFT + xa.unit(v) * pw;
@@ -167,6 +180,17 @@ pub fn line_chart(title: &str, series: &[Series], x_label: &str, y_label: &str) 
         escape(y_label),
         log_note(&ya)
     );
+    if let Some((v, label)) = floor.filter(|f| ya.plottable(f.0)) {
+        let y = py(v);
+        let _ = write!(
+            s,
+            r##"<line x1="{LEFT}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#555" stroke-dasharray="5,4"/><text x="{:.1}" y="{:.1}" text-anchor="end" fill="#555">{}</text>"##,
+            LEFT + pw,
+            LEFT + pw - 4.0,
+            y - 4.0,
+            escape(label)
+        );
+    }
     let mut skipped = 0;
     for (i, se) in series.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
@@ -224,6 +248,17 @@ mod tests {
         assert_eq!(svg.matches("<polyline").count(), 1);
         assert!(svg.contains("1 point(s) not drawn"));
         assert!(svg.contains("(log)"));
+    }
+
+    #[test]
+    fn floor_line_is_drawn_inside_the_axis() {
+        let s = Series { name: "psr".into(), points: vec![(1.0, 0.05, "a".into()), (2.0, 0.03, "b".into())] };
+        let svg = line_chart_with_floor("t", &[s.clone()], "s", "mare", Some((0.004, "reference's own error")));
+        assert!(svg.contains("stroke-dasharray") && svg.contains("reference&#39;s own error") || svg.contains("reference's own error"));
+        // The axis grows to show the floor: its line lies inside the plot.
+        let y: f64 = svg.split("stroke-dasharray").next().unwrap().rsplit("y1=\"").next().unwrap().split('"').next().unwrap().parse().unwrap();
+        assert!(y > TOP && y < H - BOTTOM, "{y}");
+        assert!(!line_chart("t", &[s], "s", "mare").contains("stroke-dasharray"));
     }
 
     #[test]

@@ -205,20 +205,64 @@ fn charts(summary: &CompareSummary) -> (String, String) {
     )
 }
 
+/// Mean |rel| of the heat-map buffer against render time, one curve per order × gradients
+/// (the error–time curve of issue 10 item 7), with the reference's own error as a floor.
+fn error_time_chart(summary: &CompareSummary) -> String {
+    let indirect = summary.heat_buffer == "indirect";
+    let mare = |a: &ArmResult| if indirect { a.indirect.map_or(f64::NAN, |m| m.mean_abs_rel) } else { a.full.mean_abs_rel };
+    let mut out: Vec<Series> = Vec::new();
+    for a in &summary.arms {
+        let point =
+            (a.seconds, mare(a), format!("{}: {:.3} s, {} records, {}", a.label, a.seconds, opt_u64(a.records), opt_f64(Some(mare(a)))));
+        match out.iter_mut().find(|s| s.name == a.series) {
+            Some(s) => s.points.push(point),
+            None => out.push(Series { name: a.series.clone(), points: vec![point] }),
+        }
+    }
+    let metric = if indirect { "indirect mean |rel|" } else { "mean |rel|" };
+    let floor = summary.reference.check.as_ref().map(|c| (c.estimate, "reference's own error"));
+    chart::line_chart_with_floor(&format!("{metric} vs render time"), &out, "render time (s)", metric, floor)
+}
+
+/// The report's lines on the reference's own error.
+fn check_line(s: &CompareSummary) -> String {
+    match &s.reference.check {
+        None => "reference's own error: unknown (a user file)".into(),
+        Some(c) => format!(
+            "reference's own error: {} (mean |rel| of the {} buffer, estimated from renders with ¼ and 1/16 of its \
+             rays: error ∝ N^−{:.2}) = {:.3}× the best arm's ({}, {}): {}",
+            format_number(c.estimate),
+            c.buffer,
+            c.exponent,
+            c.ratio,
+            format_number(c.best_arm_error),
+            c.best_arm,
+            if c.trustworthy {
+                format!("below a tenth, so the metrics measure the arms")
+            } else {
+                format!("NOT below a tenth ({}): the metrics partly measure the reference's noise", super::TRUSTWORTHY_RATIO)
+            }
+        ),
+    }
+}
+
 fn settings_lines(s: &CompareSummary) -> Vec<String> {
     let r = &s.reference;
-    let reference = match r.origin {
-        super::ReferenceOrigin::File => format!("user file {}", r.path),
-        _ => format!(
-            "path tracer, {} spp, {} bounces, {} ({})",
-            r.spp.map(|v| v.to_string()).unwrap_or_else(|| "?".into()),
-            r.max_bounces.map(|v| v.to_string()).unwrap_or_else(|| "?".into()),
-            if r.cached {
-                "cached from an earlier run".to_string()
-            } else {
-                format!("rendered in {:.2} s", r.seconds.unwrap_or(0.0))
-            },
-            r.path
+    let how = match r.origin {
+        super::ReferenceOrigin::File => String::new(),
+        _ if r.cached => format!(", cached from an earlier run ({})", r.path),
+        _ => format!(", rendered in {:.2} s ({})", r.seconds.unwrap_or(0.0), r.path),
+    };
+    let bounces = r.max_bounces.map(|v| v.to_string()).unwrap_or_else(|| "?".into());
+    let reference = match (r.kind.as_str(), r.rays, r.spp) {
+        ("file", _, _) => format!("user file {}", r.path),
+        ("bruteforce", Some(rays), _) => format!(
+            "brute-force same-sample integrator: {rays} stratified bounce rays at every camera sample of the arms ({} spp), no cache, {bounces} bounces{how}",
+            s.spp
+        ),
+        (_, _, spp) => format!(
+            "path tracer, {} spp, {bounces} bounces{how}",
+            spp.map(|v| v.to_string()).unwrap_or_else(|| "?".into())
         ),
     };
     vec![
@@ -228,6 +272,7 @@ fn settings_lines(s: &CompareSummary) -> Vec<String> {
             s.resolution[0], s.resolution[1], s.spp, s.bounces, s.gather_rays, s.threads
         ),
         format!("reference: {reference}"),
+        check_line(s),
         format!("reference has an indirect buffer: {}", if r.has_indirect { "yes" } else { "no (full images only)" }),
         format!(
             "heat maps: relative error |x − r| / (r + 0.01) of the {} buffer; white = {}",
@@ -325,6 +370,7 @@ pub fn html(s: &CompareSummary) -> String {
     h += "<h2>Error vs cost</h2><div class=\"row\">";
     h += &records_svg;
     h += &time_svg;
+    h += &error_time_chart(s);
     h += "</div><h2>Images</h2><div class=\"row\">";
     h += &figure(&s.reference.preview, "reference");
     if let Some(p) = &s.reference.indirect_preview {
