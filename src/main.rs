@@ -238,10 +238,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         // output-safety: stdout errors are returned, not panics.
         Command::Info { scene } => irrgrad::outfile::print_stdout(&app::info(&scene)?)?,
-        Command::Bench(b) if b.peers => {
-            irrgrad::outfile::print_stdout(&irrgrad::bench::peer_table(b.quick, b.threads.unwrap_or(0), b.reference_rays)?)?
+        Command::Bench(b) if b.peers => irrgrad::outfile::print_stdout(&irrgrad::bench::peer_table(
+            b.quick,
+            b.threads.unwrap_or(0),
+            b.reference_rays,
+        )?)?,
+        Command::Bench(b) => {
+            irrgrad::outfile::print_stdout(&irrgrad::bench::run(b.quick, b.threads.unwrap_or(0), b.reference_rays)?)?
         }
-        Command::Bench(b) => irrgrad::outfile::print_stdout(&irrgrad::bench::run(b.quick, b.threads.unwrap_or(0), b.reference_rays)?)?,
         Command::Compare(c) => {
             use irrgrad::compare::{self, CompareRequest};
             let mut req = CompareRequest::new(c.scene, c.out);

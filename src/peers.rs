@@ -158,7 +158,8 @@ fn run_checked(mut cmd: Command, program: &str) -> Result<std::process::Output, 
     let out = cmd.output().map_err(io_error(Path::new(program)))?;
     if !out.status.success() {
         let err = String::from_utf8_lossy(&out.stderr);
-        let tail: String = err.lines().rev().take(3).collect::<Vec<_>>().into_iter().rev().collect::<Vec<_>>().join(" | ");
+        let tail: String =
+            err.lines().rev().take(3).collect::<Vec<_>>().into_iter().rev().collect::<Vec<_>>().join(" | ");
         return Err(PeerError::Failed { program: program.into(), status: out.status.to_string(), tail });
     }
     Ok(out)
@@ -199,14 +200,7 @@ pub fn run_povray(povray: &Path, size: u32, threads: usize, dir: &Path, nice: bo
     let stats = String::from_utf8_lossy(&out.stderr);
     let records = stat_after(&stats, "Radiosity samples calculated:");
     let pixels = read_hdr_file(&image, size)?;
-    Ok(PeerRun {
-        peer: Peer::PovRay,
-        seconds,
-        threads,
-        records,
-        command: format!("povray {}", args.join(" ")),
-        pixels,
-    })
+    Ok(PeerRun { peer: Peer::PovRay, seconds, threads, records, command: format!("povray {}", args.join(" ")), pixels })
 }
 
 /// The first number after `label` in `text`.
@@ -257,8 +251,7 @@ pub fn run_radiance(tools: &RadianceTools, size: u32, dir: &Path, nice: bool) ->
 /// Reads a Radiance RGBE picture of `size`² (see [`read_hdr`]).
 pub fn read_hdr_file(path: &Path, size: u32) -> Result<Vec<Vec3>, PeerError> {
     let bytes = std::fs::read(path).map_err(io_error(path))?;
-    let (w, h, pixels) =
-        read_hdr(&bytes).map_err(|why| PeerError::Hdr { path: path.display().to_string(), why })?;
+    let (w, h, pixels) = read_hdr(&bytes).map_err(|why| PeerError::Hdr { path: path.display().to_string(), why })?;
     if (w, h) != (size, size) {
         return Err(PeerError::Size { path: path.display().to_string(), width: w, height: h, expected: size });
     }
@@ -419,7 +412,8 @@ pub fn geometry_buffer(world: &World) -> GeometryBuffer {
 fn geometric_edge(g: &GeometryBuffer, i: usize, j: usize) -> bool {
     let (a, b) = (g.depth[i], g.depth[j]);
     a.is_finite() != b.is_finite()
-        || (a.is_finite() && ((a - b).abs() > EDGE_DEPTH_STEP * a.min(b) || g.normal[i].dot(g.normal[j]) < EDGE_NORMAL_COS))
+        || (a.is_finite()
+            && ((a - b).abs() > EDGE_DEPTH_STEP * a.min(b) || g.normal[i].dot(g.normal[j]) < EDGE_NORMAL_COS))
 }
 
 /// The pixels graded (true = kept), defined from the reference: a pixel is dropped when the
@@ -430,7 +424,13 @@ fn geometric_edge(g: &GeometryBuffer, i: usize, j: usize) -> bool {
 /// across a silhouette or crease ([`GeometryBuffer`]), and around each light's projection (a
 /// peer may see its bulb); the dropped set then grows by one pixel, so a peer's sub-pixel
 /// offsets and jitter do not reach across an edge.
-pub fn edge_mask(edges_of: &[Vec3], geometry: Option<&GeometryBuffer>, width: u32, height: u32, lights: &[Vec2]) -> Vec<bool> {
+pub fn edge_mask(
+    edges_of: &[Vec3],
+    geometry: Option<&GeometryBuffer>,
+    width: u32,
+    height: u32,
+    lights: &[Vec2],
+) -> Vec<bool> {
     let (w, h) = (width as i64, height as i64);
     let lum: Vec<f32> = edges_of.iter().map(|&c| luminance(c)).collect();
     let idx = |x: i64, y: i64| (y * w + x) as usize;

@@ -179,7 +179,10 @@ fn reference_own_error_is_estimated_and_checked() {
     let indirect = |p: &Path| Film::read_exr(p).unwrap().rgb_layer("indirect").unwrap().to_vec();
     let measured = irrgrad::metrics::compare(&indirect(&coarse_exr), &indirect(&fine_exr), None).mean_abs_rel;
     let estimate = coarse.reference.check.as_ref().unwrap().estimate;
-    assert!(measured > 0.0 && estimate / measured > 1.0 / 1.5 && estimate / measured < 1.5, "estimate {estimate}, measured {measured}");
+    assert!(
+        measured > 0.0 && estimate / measured > 1.0 / 1.5 && estimate / measured < 1.5,
+        "estimate {estimate}, measured {measured}"
+    );
 
     let fine_check = fine.reference.check.as_ref().unwrap();
     assert!(fine_check.trustworthy && fine_check.ratio < 0.1, "{fine_check:?}");
@@ -191,7 +194,11 @@ fn reference_own_error_is_estimated_and_checked() {
     let (noisy, _) = run(4, "noisy");
     let c = noisy.reference.check.as_ref().unwrap();
     assert!(!c.trustworthy && c.ratio >= 0.1, "{c:?}");
-    assert!(noisy.notes.iter().any(|n| n.contains("not below 0.1") && n.contains("--reference-rays")), "{:?}", noisy.notes);
+    assert!(
+        noisy.notes.iter().any(|n| n.contains("not below 0.1") && n.contains("--reference-rays")),
+        "{:?}",
+        noisy.notes
+    );
     assert!(std::fs::read_to_string(tmp.path().join("noisy/report.md")).unwrap().contains("NOT below a tenth"));
 }
 
@@ -315,10 +322,15 @@ fn cli_sweep_and_errors() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let j = json(&out);
     assert_eq!((j["reference"]["kind"].as_str(), j["reference"]["rays"].as_u64()), (Some("bruteforce"), Some(16)));
-    for bad in [&["--reference", "path", "--reference-rays", "16"][..], &["--reference", "bruteforce", "--reference-spp", "4"]] {
+    for bad in
+        [&["--reference", "path", "--reference-rays", "16"][..], &["--reference", "bruteforce", "--reference-spp", "4"]]
+    {
         let o = with(bad);
         let stderr = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success() && stderr.trim().lines().count() == 1 && stderr.contains("--reference-"), "{bad:?}: {stderr}");
+        assert!(
+            !o.status.success() && stderr.trim().lines().count() == 1 && stderr.contains("--reference-"),
+            "{bad:?}: {stderr}"
+        );
     }
 }
 

@@ -6,8 +6,8 @@
 use super::cache::BenchSettings;
 use super::BenchError;
 use crate::cache::order::OrderKind;
-use crate::compare::reference::{self_error, SelfError};
 use crate::cache::CacheSettings;
+use crate::compare::reference::{self_error, SelfError};
 use crate::embree::Device;
 use crate::integrator::irradiance_cache::IrradianceCacheIntegrator;
 use crate::integrator::{Integrator, RenderOptions};
@@ -54,13 +54,8 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
     let world = World::build(&device, &desc, b.size, b.size)?;
     let (reference, indirect) = b.same_sample(&world)?;
     let direct: Vec<glam::Vec3> = reference.iter().zip(&indirect).map(|(r, i)| *r - *i).collect();
-    let keep = peers::edge_mask(
-        &direct,
-        Some(&peers::geometry_buffer(&world)),
-        b.size,
-        b.size,
-        &peers::light_pixels(&world),
-    );
+    let keep =
+        peers::edge_mask(&direct, Some(&peers::geometry_buffer(&world)), b.size, b.size, &peers::light_pixels(&world));
     let kept = keep.iter().filter(|k| **k).count() as f64 / keep.len() as f64;
     let grade = |pixels: &[glam::Vec3]| {
         (peers::luminance_mare(pixels, &reference, &keep), peers::luminance_ratio(pixels, &reference, &keep))

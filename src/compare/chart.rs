@@ -253,10 +253,22 @@ mod tests {
     #[test]
     fn floor_line_is_drawn_inside_the_axis() {
         let s = Series { name: "psr".into(), points: vec![(1.0, 0.05, "a".into()), (2.0, 0.03, "b".into())] };
-        let svg = line_chart_with_floor("t", &[s.clone()], "s", "mare", Some((0.004, "reference's own error")));
-        assert!(svg.contains("stroke-dasharray") && svg.contains("reference&#39;s own error") || svg.contains("reference's own error"));
+        let svg =
+            line_chart_with_floor("t", std::slice::from_ref(&s), "s", "mare", Some((0.004, "reference's own error")));
+        assert!(svg.contains("stroke-dasharray") && svg.contains("reference's own error"));
         // The axis grows to show the floor: its line lies inside the plot.
-        let y: f64 = svg.split("stroke-dasharray").next().unwrap().rsplit("y1=\"").next().unwrap().split('"').next().unwrap().parse().unwrap();
+        let y: f64 = svg
+            .split("stroke-dasharray")
+            .next()
+            .unwrap()
+            .rsplit("y1=\"")
+            .next()
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
         assert!(y > TOP && y < H - BOTTOM, "{y}");
         assert!(!line_chart("t", &[s], "s", "mare").contains("stroke-dasharray"));
     }

@@ -572,8 +572,13 @@ fn reference_check(reference: &Reference, arms: &[ArmResult], indirect: bool) ->
     let noise = reference.noise?;
     let use_indirect = indirect && noise.indirect.is_some() && arms.iter().all(|a| a.indirect.is_some());
     let own = if use_indirect { noise.indirect? } else { noise.full };
-    let arm_error =
-        |a: &ArmResult| if use_indirect { a.indirect.map_or(f64::NAN, |m| m.mean_abs_rel) } else { a.full.mean_abs_rel };
+    let arm_error = |a: &ArmResult| {
+        if use_indirect {
+            a.indirect.map_or(f64::NAN, |m| m.mean_abs_rel)
+        } else {
+            a.full.mean_abs_rel
+        }
+    };
     let best = arms.iter().filter(|a| arm_error(a).is_finite()).min_by(|a, b| arm_error(a).total_cmp(&arm_error(b)))?;
     let best_arm_error = arm_error(best);
     let ratio = if best_arm_error > 0.0 { own.estimate / best_arm_error } else { f64::INFINITY };

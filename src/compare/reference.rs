@@ -6,8 +6,8 @@
 use super::CompareError as Error;
 use crate::film::Film;
 use crate::fingerprint::Fnv64;
-use crate::integrator::irradiance_cache::scene_fingerprint;
 use crate::integrator::brute_force::BruteForceIntegrator;
+use crate::integrator::irradiance_cache::scene_fingerprint;
 use crate::integrator::path::PathIntegrator;
 use crate::integrator::{Integrator, RenderOptions};
 use crate::metrics;
@@ -51,7 +51,12 @@ impl ReferenceKind {
 
     /// Renders it (AOVs on); `opts.spp` is the arms' camera samples, which the path tracer
     /// replaces with its own.
-    fn render(self, world: &World, bounces: u32, opts: &RenderOptions) -> Result<crate::integrator::RenderOutput, Error> {
+    fn render(
+        self,
+        world: &World,
+        bounces: u32,
+        opts: &RenderOptions,
+    ) -> Result<crate::integrator::RenderOutput, Error> {
         let opts = RenderOptions { aov: true, ..opts.clone() };
         Ok(match self {
             ReferenceKind::BruteForce { rays } => BruteForceIntegrator { rays, bounces }.render(world, &opts)?,
@@ -142,8 +147,7 @@ fn cached(dir: &Path, key: &Value) -> Option<(Film, ReferenceNoise)> {
     }
     let film = Film::read_exr(&dir.join(REFERENCE_EXR)).ok()?;
     let (w, h) = (key["resolution"][0].as_u64()?, key["resolution"][1].as_u64()?);
-    (film.width as u64 == w && film.height as u64 == h && film.rgb_layer("indirect").is_some())
-        .then_some((film, noise))
+    (film.width as u64 == w && film.height as u64 == h && film.rgb_layer("indirect").is_some()).then_some((film, noise))
 }
 
 /// The reference of `kind` for `world` (AOVs on, `bounces` diffuse bounces, the arms' `opts`):

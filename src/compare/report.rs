@@ -209,11 +209,15 @@ fn charts(summary: &CompareSummary) -> (String, String) {
 /// (the error–time curve of issue 10 item 7), with the reference's own error as a floor.
 fn error_time_chart(summary: &CompareSummary) -> String {
     let indirect = summary.heat_buffer == "indirect";
-    let mare = |a: &ArmResult| if indirect { a.indirect.map_or(f64::NAN, |m| m.mean_abs_rel) } else { a.full.mean_abs_rel };
+    let mare =
+        |a: &ArmResult| if indirect { a.indirect.map_or(f64::NAN, |m| m.mean_abs_rel) } else { a.full.mean_abs_rel };
     let mut out: Vec<Series> = Vec::new();
     for a in &summary.arms {
-        let point =
-            (a.seconds, mare(a), format!("{}: {:.3} s, {} records, {}", a.label, a.seconds, opt_u64(a.records), opt_f64(Some(mare(a)))));
+        let point = (
+            a.seconds,
+            mare(a),
+            format!("{}: {:.3} s, {} records, {}", a.label, a.seconds, opt_u64(a.records), opt_f64(Some(mare(a)))),
+        );
         match out.iter_mut().find(|s| s.name == a.series) {
             Some(s) => s.points.push(point),
             None => out.push(Series { name: a.series.clone(), points: vec![point] }),
@@ -238,9 +242,12 @@ fn check_line(s: &CompareSummary) -> String {
             format_number(c.best_arm_error),
             c.best_arm,
             if c.trustworthy {
-                format!("below a tenth, so the metrics measure the arms")
+                "below a tenth, so the metrics measure the arms".to_string()
             } else {
-                format!("NOT below a tenth ({}): the metrics partly measure the reference's noise", super::TRUSTWORTHY_RATIO)
+                format!(
+                    "NOT below a tenth ({}): the metrics partly measure the reference's noise",
+                    super::TRUSTWORTHY_RATIO
+                )
             }
         ),
     }
