@@ -73,6 +73,15 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
         peers::luminance_mare(&quarter, &reference, &keep),
     );
 
+    // Previews beside the peers' files, to look at side by side.
+    let preview = |name: &str, pixels: &[glam::Vec3]| {
+        let path = work_dir.join(format!("{name}-{}.png", b.size));
+        let _ = crate::film::write_png_rgb(&path, b.size, b.size, &crate::film::srgb_bytes(pixels));
+    };
+    let _ = std::fs::create_dir_all(work_dir);
+    preview("reference", &reference);
+    let mask_image: Vec<glam::Vec3> = keep.iter().map(|k| glam::Vec3::splat(if *k { 1.0 } else { 0.0 })).collect();
+    preview("mask", &mask_image);
     let mut rows = Vec::new();
     for peer in Peer::ALL {
         let run = match peer {
@@ -100,6 +109,7 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
             },
             Some(Ok(run)) => {
                 let (error, ratio) = grade(&run.pixels);
+                preview(if peer == Peer::PovRay { "povray" } else { "rpict" }, &run.pixels);
                 PeerRow {
                     renderer: peer.name().into(),
                     records: run.records,
@@ -116,6 +126,7 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
         let cache = IrradianceCacheIntegrator::new(CacheSettings { order, ..b.cache.clone() });
         let out = cache.render(&world, &RenderOptions { spp: b.spp, threads: b.threads, ..Default::default() })?;
         let (error, ratio) = grade(&out.film.pixels);
+        preview(&format!("irrgrad-{}", order.name()), &out.film.pixels);
         rows.push(PeerRow {
             renderer: format!("irrgrad {}, {} spp", order.name(), b.spp),
             records: out.cache.as_ref().map(|s| s.records as u64),
