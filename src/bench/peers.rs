@@ -2,7 +2,8 @@
 //! the write-up scene beside irrgrad's fill orders, same run, same image size, graded on one
 //! metric — mean absolute relative error of luminance against the brute-force same-sample
 //! reference over pixels away from silhouettes and shadow edges ([`crate::peers::edge_mask`]).
-//! A peer that is not installed gets a row saying so.
+//! A peer that is not installed gets a row saying so. Peers run at the bench's own priority
+//! (run the whole bench under `nice` to lower it), so every row competes on equal terms.
 use super::cache::BenchSettings;
 use super::BenchError;
 use crate::cache::order::OrderKind;
@@ -85,8 +86,8 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
     let mut rows = Vec::new();
     for peer in Peer::ALL {
         let run = match peer {
-            Peer::PovRay => peers::find_povray().map(|p| peers::run_povray(&p, b.size, b.threads, work_dir, true)),
-            Peer::Radiance => peers::find_radiance().map(|t| peers::run_radiance(&t, b.size, work_dir, true)),
+            Peer::PovRay => peers::find_povray().map(|p| peers::run_povray(&p, b.size, b.threads, work_dir, false)),
+            Peer::Radiance => peers::find_radiance().map(|t| peers::run_radiance(&t, b.size, work_dir, false)),
         };
         rows.push(match run {
             None => PeerRow {
