@@ -1,6 +1,7 @@
 //! `irrgrad bench`: parse and BVH-build times, primary and incoherent ray throughput, and
 //! path-tracer samples per second, printed as a table. Speed targets live here, never in tests.
 pub mod cache;
+pub mod peers;
 
 use crate::app::{build_world, CommandError};
 use crate::embree::{Coherence, EmbreeError, Ray};
@@ -191,7 +192,8 @@ pub fn table(rows: &[Row]) -> String {
 }
 
 /// Runs every benchmark and returns the table. Scenes that are absent are noted and skipped.
-pub fn run(quick: bool, threads: usize) -> Result<String, BenchError> {
+/// `reference_rays` overrides the peer table's reference rays.
+pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<String, BenchError> {
     let mut rows = Vec::new();
     let mut notes = String::new();
     for path in bench_scenes() {
@@ -232,5 +234,27 @@ pub fn run(quick: bool, threads: usize) -> Result<String, BenchError> {
     notes.push_str(&cache::orders_markdown(&orders, threads));
     notes.push('\n');
     notes.push_str(&cache::ablation_markdown(&ablation, threads));
+    notes.push('\n');
+    notes.push_str(&peer_table(quick, threads, reference_rays)?);
     Ok(format!("irrgrad bench ({} threads{})\n{}{}", threads, if quick { ", quick" } else { "" }, table(&rows), notes))
+}
+
+/// The settings of the peer table: the cache benchmark's (512², or 128² with `quick`), a
+/// 4096-ray reference at 512² (about 0.3× the orders' error, which it inflates by ~5 %; a
+/// 16384-ray one, below a tenth, takes an hour on 2 busy cores) and 16384 rays with `quick`,
+/// kept under `target/bench-references/`.
+fn peer_settings(quick: bool, threads: usize, reference_rays: Option<u32>) -> cache::BenchSettings {
+    let mut b = if quick { cache::BenchSettings::quick() } else { cache::BenchSettings::default() };
+    b.threads = threads;
+    b.reference_paths = reference_rays.unwrap_or(if quick { 16384 } else { 4096 });
+    b.reference_dir = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references"));
+    b
+}
+
+/// The peer table ([`peers::peers_bench`]) as Markdown; `reference_rays` overrides the
+/// reference's rays per camera sample.
+pub fn peer_table(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<String, BenchError> {
+    let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
+    let t = peers::peers_bench(&peer_settings(quick, threads, reference_rays), &peers::default_work_dir())?;
+    Ok(peers::markdown(&t))
 }
