@@ -156,6 +156,9 @@ pub struct RenderStats {
     pub integrator: &'static str,
     pub resolution: [u32; 2],
     pub spp: u32,
+    /// The `sampler` setting (`sobol` or `independent`) and its seed.
+    pub sampler: &'static str,
+    pub seed: u32,
     /// Diffuse bounces of indirect light the integrator computes.
     pub max_bounces: u32,
     pub samples: u64,
@@ -202,7 +205,7 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
     let (device, world) = build_world(&desc, &req.scene.display().to_string(), width, height)?;
     let bvh_build_s = t1.elapsed().as_secs_f64();
 
-    let opts = RenderOptions { spp, threads, progress: !req.quiet, aov: req.aov };
+    let opts = RenderOptions { spp, threads, progress: !req.quiet, aov: req.aov, sampler: created.sampler };
     let output = created.integrator.render(&world, &opts)?;
 
     let t2 = Instant::now();
@@ -217,6 +220,8 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
         integrator: created.integrator.name(),
         resolution: [width, height],
         spp,
+        sampler: created.sampler.kind.name(),
+        seed: created.sampler.seed,
         max_bounces: created.integrator.bounces(),
         samples: width as u64 * height as u64 * spp as u64,
         threads: output.threads,

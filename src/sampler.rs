@@ -1,7 +1,56 @@
-//! Counter-based random numbers: every sample is a hash of its logical indices (pixel, sample,
+//! Random numbers that are a pure function of their logical indices (domain, sample,
 //! dimension), so images do not depend on thread count or scheduling.
+//!
+//! One abstraction, [`Stream`]: the numbers of one logical sample (a camera sample of a pixel,
+//! a stratum of a record's gather, a bounce ray of the brute-force reference). It is made by a
+//! [`Sampler`] — the `sampler` and `seed` settings — from a *domain* (pixel index, gather key)
+//! and a *sample index*; each call advances the *dimension*. Two kinds:
+//!
+//! - `independent`: every number is a counter-based hash of (domain, sample, dimension); only
+//!   [`Stream::stratified2`] stratifies (a jittered grid, or N-rooks when the count is not a
+//!   square) — the sampler every image was made with before issue 10.
+//! - `sobol`: Owen-scrambled Sobol points (Sobol 1967; Owen 1998) from the `sobol_burley` crate
+//!   (Burley 2020, "Practical Hash-based Owen Scrambling"), *padded* as in pbrt-v4's
+//!   `PaddedSobolSampler` (pbrt-v4 book §8.7): every dimension pair is Sobol's first two
+//!   dimensions — a (0,2)-sequence, the best 2-D stratification there is — with its own Owen
+//!   scramble and sample-index shuffle, seeded by a hash of (domain, dimension). The samples of
+//!   one domain are stratified within each pair, and pairs are randomly decorrelated from one
+//!   another (Burley §4). Any power-of-two prefix of a pixel's samples is a (0,m,2)-net in every
+//!   pair; other counts use a prefix of the shuffled sequence (still unbiased, slightly less even).
+//!
+//! The dimension layout (pairs are consumed in this fixed order; a 1-D draw takes one dimension,
+//! a pair two, and every draw is made even when its value is not needed, so later vertices keep
+//! their dimensions):
+//!
+//! | dimensions | what |
+//! |---|---|
+//! | camera stream 0–1 | sub-pixel position ([`Stream::stratified2`]); the camera is a pinhole, so no lens pair |
+//! | per path vertex, ≤ 8 lights | one pair per light: point on the light (in light order) |
+//! | per path vertex, > 8 lights | one 1-D draw (light choice by power), one pair (point on it) |
+//! | per path vertex, then | one pair: environment ray; one pair: diffuse bounce direction |
+//! | gather stream 0–1 (domain: record key, sample: stratum) | jitter inside the M×N stratum |
+//! | brute-force stream 0–1 (domain: camera sample, sample: ray) | point of the √N×√N bounce set |
+//! | after the first pair of a gather / brute-force stream | the path vertex layout again |
+//!
+//! Sobol covers the first [`SOBOL_DIMENSIONS`] dimensions of a stream and the first 2¹⁶
+//! samples of a domain (`sobol_burley`'s limit); beyond either, a stream falls back to the
+//! hash numbers, which are equally unbiased. Deep vertices gain little from stratification (the
+//! integrand's effective dimension is high there), so the bound costs nothing measurable.
+use crate::declare_settings;
+use crate::settings::{Choice, Kind, Spec};
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
+
+/// Dimensions of a stream that Sobol covers (the camera pair plus three vertices of a scene
+/// with at most eight lights); later dimensions use the hash numbers.
+pub const SOBOL_DIMENSIONS: u64 = 64;
+
+/// Samples of one domain that Sobol covers (`sobol_burley` supports 2¹⁶); later samples use the
+/// hash numbers.
+pub const SOBOL_SAMPLES: u64 = 1 << 16;
+
+/// Salt of the per-(domain, dimension) Sobol scrambling seeds.
+const SOBOL_SALT: u64 = 0x50b0_15c7_a3b1_e5d1;
 
 /// SplitMix64's finaliser: a bijective 64-bit mix with good avalanche.
 #[inline]
@@ -23,34 +72,147 @@ pub fn to_unit(bits: u64) -> f32 {
     (bits >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
 }
 
-/// A stream of random numbers for one logical sample: `(domain, sample)` name it, and each call
-/// advances the dimension. Domains keep unrelated uses apart (pixel index, record index, ...).
+/// Which numbers a [`Stream`] returns (module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SamplerKind {
+    /// Owen-scrambled, padded Sobol points.
+    Sobol,
+    /// Independent hash numbers (a jittered grid for the pixel position).
+    Independent,
+}
+
+impl Choice for SamplerKind {
+    const NAMES: &'static [&'static str] = &["sobol", "independent"];
+    const VARIANTS: &'static [Self] = &[SamplerKind::Sobol, SamplerKind::Independent];
+}
+
+declare_settings! {
+    /// How every random number of a render is drawn: the sampler kind and a seed.
+    pub struct Sampler {
+        /// Sobol or independent numbers (module doc).
+        kind: SamplerKind = Spec {
+            name: "sampler", scene_keys: &["sampler"], kind: Kind::Choice(SamplerKind::NAMES),
+            default: "independent", value_name: "KIND",
+            help: "Random numbers: owen-scrambled sobol, or independent hashes (the comparison arm)",
+            binds_cache: false,
+        },
+        /// Decorrelates renders of the same scene (e.g. an image from its reference); 0 is the
+        /// numbers every earlier image used.
+        seed: u32 = Spec {
+            name: "seed", scene_keys: &["seed"], kind: Kind::Count { min: 0, max: u32::MAX as u64 },
+            default: "0", value_name: "N", help: "Seed of every random number (0 = the recorded images)",
+            binds_cache: false,
+        },
+    }
+}
+
+impl Copy for Sampler {}
+
+impl Sampler {
+    /// A sampler of `kind` with seed 0.
+    pub fn of(kind: SamplerKind) -> Sampler {
+        Sampler { kind, seed: 0 }
+    }
+    /// The stream of sample `sample` of `domain` (a pixel index, a gather key, ...).
+    pub fn stream(&self, domain: u64, sample: u64) -> Stream {
+        // mix64(0) = 0: seed 0 leaves the keys, and so the images, as they were.
+        let salt = mix64((self.seed as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        Stream { key: mix64(domain) ^ salt, salt, sample, dimension: 0, kind: self.kind }
+    }
+}
+
+/// The numbers of one logical sample: `(domain, sample)` name it, and each call advances the
+/// dimension. Domains keep unrelated uses apart (pixel index, record key, ...).
 #[derive(Clone, Copy, Debug)]
 pub struct Stream {
     key: u64,
+    /// The seed's contribution to `key`, passed on to [`Stream::fork`]ed streams.
+    salt: u64,
     sample: u64,
     dimension: u64,
+    kind: SamplerKind,
 }
 
 impl Stream {
+    /// An independent stream with seed 0 (tests, benchmarks, studies).
     pub fn new(domain: u64, sample: u64) -> Stream {
-        Stream { key: mix64(domain), sample, dimension: 0 }
+        Sampler::of(SamplerKind::Independent).stream(domain, sample)
+    }
+    /// A stream of another domain with this stream's kind and seed (a sub-task with its own
+    /// sample indices, e.g. the brute-force reference's bounce rays).
+    pub fn fork(&self, domain: u64, sample: u64) -> Stream {
+        Stream { key: mix64(domain) ^ self.salt, sample, dimension: 0, ..*self }
     }
     /// A stream derived from this one for a sub-task (e.g. one gather stratum).
     pub fn child(&self, index: u64) -> Stream {
-        Stream { key: hash3(self.key, self.sample, self.dimension ^ 0xa5a5_0000_0000), sample: index, dimension: 0 }
+        let key = hash3(self.key, self.sample, self.dimension ^ 0xa5a5_0000_0000);
+        Stream { key, sample: index, dimension: 0, ..*self }
     }
-    /// The next uniform number in [0, 1). (A stream is endless, so it is not an `Iterator`.)
-    #[allow(clippy::should_implement_trait)]
+    pub fn kind(&self) -> SamplerKind {
+        self.kind
+    }
+
+    /// The Sobol seed of dimensions `dimension..dimension + count`, when Sobol covers them.
     #[inline]
-    pub fn next(&mut self) -> f32 {
+    fn sobol_seed(&self, count: u64) -> Option<u32> {
+        let covered = self.kind == SamplerKind::Sobol
+            && self.dimension + count <= SOBOL_DIMENSIONS
+            && self.sample < SOBOL_SAMPLES;
+        covered.then(|| (hash3(self.key, self.dimension, SOBOL_SALT) >> 32) as u32)
+    }
+
+    #[inline]
+    fn hashed(&mut self) -> f32 {
         let u = to_unit(hash3(self.key, self.sample, self.dimension));
         self.dimension += 1;
         u
     }
+
+    /// The next uniform number in [0, 1). (A stream is endless, so it is not an `Iterator`.)
+    #[allow(clippy::should_implement_trait)]
+    #[inline]
+    pub fn next(&mut self) -> f32 {
+        match self.sobol_seed(1) {
+            Some(seed) => {
+                self.dimension += 1;
+                sobol_burley::sample(self.sample as u32, 0, seed)
+            }
+            None => self.hashed(),
+        }
+    }
+
+    /// The next uniform point in [0, 1)²: two dimensions, stratified together under Sobol.
     #[inline]
     pub fn next2(&mut self) -> Vec2 {
-        Vec2::new(self.next(), self.next())
+        match self.sobol_seed(2) {
+            Some(seed) => {
+                self.dimension += 2;
+                let i = self.sample as u32;
+                Vec2::new(sobol_burley::sample(i, 0, seed), sobol_burley::sample(i, 1, seed))
+            }
+            None => Vec2::new(self.hashed(), self.hashed()),
+        }
+    }
+
+    /// This sample's point of a set of `count` stratified over [0, 1)² (the sample index is the
+    /// point's index): under Sobol the next pair (the set is a (0,2)-sequence prefix); otherwise
+    /// a jittered grid when `count` is a square, else N-rooks (one point per row and column
+    /// stratum, columns permuted by `seed`).
+    pub fn stratified2(&mut self, count: u32, seed: u32) -> Vec2 {
+        let jitter = self.next2();
+        if self.kind == SamplerKind::Sobol {
+            // Out of Sobol's range `jitter` is a hash point: uniform over the square, so unbiased.
+            return jitter;
+        }
+        let index = self.sample as u32;
+        let side = (count as f32).sqrt().round() as u32;
+        if side * side == count {
+            let (sx, sy) = (index % side, index / side);
+            Vec2::new((sx as f32 + jitter.x) / side as f32, (sy as f32 + jitter.y) / side as f32)
+        } else {
+            let column = permute(index, count, seed);
+            Vec2::new((index as f32 + jitter.x) / count as f32, (column as f32 + jitter.y) / count as f32)
+        }
     }
 }
 
@@ -87,20 +249,6 @@ pub fn permute(mut i: u32, n: u32, seed: u32) -> u32 {
         if i < n {
             return (i.wrapping_add(seed)) % n;
         }
-    }
-}
-
-/// The position in [0,1)² of pixel sample `index` of `count`: a jittered grid when `count` is a
-/// square, otherwise N-rooks (one sample per row and per column stratum, columns permuted).
-pub fn pixel_sample(index: u32, count: u32, pixel_seed: u64, stream: &mut Stream) -> Vec2 {
-    let jitter = stream.next2();
-    let side = (count as f32).sqrt().round() as u32;
-    if side * side == count {
-        let (sx, sy) = (index % side, index / side);
-        Vec2::new((sx as f32 + jitter.x) / side as f32, (sy as f32 + jitter.y) / side as f32)
-    } else {
-        let column = permute(index, count, pixel_seed as u32);
-        Vec2::new((index as f32 + jitter.x) / count as f32, (column as f32 + jitter.y) / count as f32)
     }
 }
 

@@ -4,7 +4,7 @@
 //! collects the caller's per-direction radiance and distance, in stratum order, into
 //! [`GatherSamples`], from which [`super::gradients`] computes the record.
 use super::Hemisphere;
-use crate::sampler::{cosine_hemisphere, hash3, Frame, Stream};
+use crate::sampler::{cosine_hemisphere, hash3, Frame, Sampler, SamplerKind, Stream};
 use glam::Vec3;
 use std::f32::consts::TAU;
 
@@ -58,10 +58,12 @@ impl GatherSamples {
     }
 }
 
-/// Direction of stratum `index` and the stream its ray continues with (§1.1 jitter).
+/// Direction of stratum `index` and the stream its ray continues with (§1.1 jitter: the
+/// stream's first pair, domain `key`, sample `index` — Sobol jitter is stratified over strata).
 #[inline]
-fn direction(hemisphere: Hemisphere, m: usize, n: usize, frame: &Frame, key: u64, index: usize) -> (Vec3, Stream) {
-    let mut stream = Stream::new(key, index as u64);
+fn direction(plan: &GatherPlan, m: usize, index: usize) -> (Vec3, Stream) {
+    let (hemisphere, n, frame) = (plan.hemisphere, plan.n, &plan.frame);
+    let mut stream = plan.sampler.stream(plan.key, index as u64);
     let u = stream.next2();
     let local = match hemisphere {
         Hemisphere::Stratified => {
@@ -97,6 +99,8 @@ pub struct GatherPlan {
     pub n: usize,
     pub key: u64,
     frame: Frame,
+    /// The numbers of the jitter and of the paths behind it (independent unless set).
+    sampler: Sampler,
 }
 
 impl GatherPlan {
@@ -106,7 +110,13 @@ impl GatherPlan {
             Hemisphere::Stratified => strata(rays),
             Hemisphere::Cosine => (0, rays.max(1) as usize),
         };
-        GatherPlan { hemisphere, m, n, key, frame: Frame::new(normal) }
+        let sampler = Sampler::of(SamplerKind::Independent);
+        GatherPlan { hemisphere, m, n, key, frame: Frame::new(normal), sampler }
+    }
+
+    /// The same directions drawn with `sampler`'s numbers.
+    pub fn with_sampler(self, sampler: Sampler) -> GatherPlan {
+        GatherPlan { sampler, ..self }
     }
 
     /// Number of directions.
@@ -119,7 +129,7 @@ impl GatherPlan {
 
     /// Stratum `index`'s direction (world space) and the random stream its path continues with.
     pub fn direction(&self, index: usize) -> (Vec3, Stream) {
-        direction(self.hemisphere, self.m.max(1), self.n, &self.frame, self.key, index)
+        direction(self, self.m.max(1), index)
     }
 
     /// Collects the per-stratum results (in stratum order) into samples.

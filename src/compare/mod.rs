@@ -20,7 +20,8 @@ use crate::integrator::irradiance_cache::IrradianceCacheIntegrator;
 use crate::integrator::path::PathIntegrator;
 use crate::integrator::{Integrator, IntegratorError, RenderOptions};
 use crate::metrics::{self, ErrorMetrics};
-use crate::settings::Choice;
+use crate::sampler::Sampler;
+use crate::settings::{Choice, Parameters};
 use crate::world::World;
 use glam::Vec3;
 pub use lists::{parse_errors, parse_gradients, parse_names, parse_orders};
@@ -289,8 +290,12 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     prepare_dir(&req.out)?;
     let mut notes = Vec::new();
 
-    // Settings shared by the arms; a per-arm threshold and gradients override these.
-    let (cache, warnings) = IrradianceCacheIntegrator::from_scene(&desc.integrator, &req.settings)?;
+    // The sampler (every arm and the reference draw the same numbers), then the settings shared
+    // by the arms; a per-arm threshold and gradients override these.
+    let (sampler_flags, cache_flags): (Vec<_>, Vec<_>) =
+        req.settings.iter().cloned().partition(|(k, _)| Sampler::SPECS.iter().any(|s| s.name == k));
+    let sampler = Sampler::from_parameters(&Parameters::flags(&sampler_flags)).map_err(IntegratorError::from)?;
+    let (cache, warnings) = IrradianceCacheIntegrator::from_scene(&desc.integrator, &cache_flags)?;
     for w in &warnings {
         app::warn(req.quiet, w);
     }
@@ -334,7 +339,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     let (_device, world) = crate::app::build_world(&desc, &req.scene.display().to_string(), width, height)?;
     let world_build_seconds = t0.elapsed().as_secs_f64();
 
-    let base_opts = RenderOptions { spp, threads, progress: !req.quiet, aov: true };
+    let base_opts = RenderOptions { spp, threads, progress: !req.quiet, aov: true, sampler };
     let reference = match (user_reference, &req.reference) {
         (Some(r), _) => r,
         (None, ReferenceSource::Render { spp: ref_spp }) => {
@@ -466,7 +471,8 @@ fn run_arm(
 ) -> Result<(ArmResult, Vec<f32>), CompareError> {
     let slug = arm.slug();
     let records_png = format!("{slug}-records.png");
-    let mut flags: Vec<(String, String)> = req.settings.iter().filter(|(k, _)| k != "cache-out").cloned().collect();
+    let skip = |k: &str| k == "cache-out" || Sampler::SPECS.iter().any(|s| s.name == k);
+    let mut flags: Vec<(String, String)> = req.settings.iter().filter(|(k, _)| !skip(k)).cloned().collect();
     flags.push(("order".into(), arm.order.name().into()));
     flags.push(("error".into(), arm.error.to_string()));
     flags.push(("gradients".into(), arm.gradients.name().into()));

@@ -8,6 +8,8 @@ use crate::fingerprint::Fnv64;
 use crate::integrator::irradiance_cache::scene_fingerprint;
 use crate::integrator::path::PathIntegrator;
 use crate::integrator::{Integrator, RenderOptions};
+use crate::sampler::Sampler;
+use crate::settings::Choice;
 use crate::world::World;
 use glam::Vec3;
 use serde::Serialize;
@@ -52,7 +54,7 @@ impl Reference {
 }
 
 /// What identifies a rendered reference: if any of it changes, the cache is stale.
-pub fn cache_key(scene: &Path, world: &World, spp: u32, bounces: u32) -> Value {
+pub fn cache_key(scene: &Path, world: &World, spp: u32, bounces: u32, sampler: Sampler) -> Value {
     let canonical = scene.canonicalize().unwrap_or_else(|_| scene.to_path_buf());
     let meta = std::fs::metadata(scene).ok();
     let mtime_ns = meta
@@ -73,6 +75,8 @@ pub fn cache_key(scene: &Path, world: &World, spp: u32, bounces: u32) -> Value {
         "integrator": "path",
         "spp": spp,
         "max_bounces": bounces,
+        "sampler": sampler.kind.name(),
+        "seed": sampler.seed,
     })
 }
 
@@ -100,7 +104,7 @@ pub fn render_or_reuse(
     opts: &RenderOptions,
 ) -> Result<Reference, Error> {
     let (spp, bounces) = (opts.spp, path_tracer.max_bounces);
-    let key = cache_key(scene, world, spp, bounces);
+    let key = cache_key(scene, world, spp, bounces, opts.sampler);
     let path = dir.join(REFERENCE_EXR);
     if let Some(film) = cached(dir, &key) {
         return Ok(Reference { film, origin: ReferenceOrigin::Cached, path, spp: Some(spp), seconds: Some(0.0) });

@@ -2,12 +2,12 @@
 //! pool, camera samples, the box-filtered pixel driver, the progress bar, and the spinning
 //! helper [`crew`] that splits one small job over every thread.
 //!
-//! Each camera sample's random numbers come from a counter-based hash of (pixel, sample), so
-//! the image is the same for any thread count.
+//! Each camera sample's random numbers are a pure function of (pixel, sample) — Sobol or hash
+//! numbers, as the [`Sampler`] says — so the image is the same for any thread count.
 pub mod crew;
 
 use crate::embree::enable_flush_to_zero;
-use crate::sampler::{pixel_sample, Stream};
+use crate::sampler::{Sampler, Stream};
 use crate::world::{Tracer, World};
 use glam::{Vec2, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -38,11 +38,12 @@ pub fn progress_bar(len: u64, enabled: bool, message: &str) -> ProgressBar {
     bar
 }
 
-/// Camera sample `sample` of pixel (x, y): its raster position and its random stream.
-pub fn camera_sample(world: &World, x: u32, y: u32, sample: u32, spp: u32) -> (Vec2, Stream) {
-    let index = (y * world.camera.width() + x) as u64;
-    let mut stream = Stream::new(index, sample as u64);
-    let offset = pixel_sample(sample, spp, index, &mut stream);
+/// Camera sample `sample` of `spp` of pixel (x, y): its raster position and its random stream
+/// (domain: the pixel index; dimensions 0–1: the sub-pixel position, see [`crate::sampler`]).
+pub fn camera_sample(world: &World, sampler: Sampler, x: u32, y: u32, sample: u32, spp: u32) -> (Vec2, Stream) {
+    let index = y * world.camera.width() + x;
+    let mut stream = sampler.stream(index as u64, sample as u64);
+    let offset = stream.stratified2(spp, index);
     (Vec2::new(x as f32, y as f32) + offset, stream)
 }
 
@@ -55,11 +56,27 @@ pub struct PixelRun {
     pub threads: usize,
 }
 
+/// [`render_pixels_with`] the default [`Sampler`].
+pub fn render_pixels<F>(
+    world: &World,
+    spp: u32,
+    threads: usize,
+    layers: usize,
+    progress: bool,
+    sample: F,
+) -> Result<PixelRun, ThreadError>
+where
+    F: Fn(&mut Tracer, Vec2, &mut Stream, &mut [Vec3]) + Sync,
+{
+    render_pixels_with(world, Sampler::default(), spp, threads, layers, progress, sample)
+}
+
 /// Evaluates `sample` for every camera sample of every pixel, in parallel over rows on
 /// `threads` threads, and averages each pixel's samples in sample order (box filter).
 /// `sample` writes `layers` values per sample (the first is the image).
-pub fn render_pixels<F>(
+pub fn render_pixels_with<F>(
     world: &World,
+    sampler: Sampler,
     spp: u32,
     threads: usize,
     layers: usize,
@@ -82,7 +99,7 @@ where
                 let mut values = vec![Vec3::ZERO; layers];
                 for (x, sum) in row.chunks_exact_mut(layers).enumerate() {
                     for s in 0..spp {
-                        let (raster, mut stream) = camera_sample(world, x as u32, y, s, spp);
+                        let (raster, mut stream) = camera_sample(world, sampler, x as u32, y, s, spp);
                         values.fill(Vec3::ZERO);
                         sample(&mut tracer, raster, &mut stream, &mut values);
                         sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);

@@ -1,6 +1,7 @@
 //! The brute-force same-sample reference: at every camera sample, emission plus the same
 //! next-event direct light as every integrator draws, plus the first bounce estimated with
-//! `gather-rays` cosine-distributed rays on a jittered √N × √N grid, each carrying `bounces − 1`
+//! `gather-rays` cosine-distributed rays stratified √N × √N (a jittered grid, or a Sobol set; see
+//! [`crate::sampler`]), each carrying `bounces − 1`
 //! further bounces and the environment on a miss (the path tracer's transport). It is the
 //! irradiance cache's estimate without the cache — what Radiance's `-aa 0` computes — so it
 //! grades the cache at the cache's own camera samples, with no pixel-filter mismatch.
@@ -12,7 +13,7 @@ use crate::sampler::{cosine_hemisphere, hash3, Frame, Stream};
 use crate::scene::IntegratorDesc;
 use crate::settings::{Parameters, SettingValue};
 use crate::world::Tracer;
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 
 /// Domain constant of the reference's bounce streams (apart from pixel and gather streams).
 const BRUTE_FORCE_DOMAIN: u64 = 0x5eed_0f7e_5f00;
@@ -59,10 +60,9 @@ impl PixelIntegrator for BruteForceIntegrator {
                     let key = hash3(BRUTE_FORCE_DOMAIN, x, y);
                     let mut sum = Vec3::ZERO;
                     for k in 0..side * side {
-                        let mut s = Stream::new(key, k as u64);
-                        let j = s.next2();
-                        let u =
-                            Vec2::new(((k % side) as f32 + j.x) / side as f32, ((k / side) as f32 + j.y) / side as f32);
+                        // Point k of a stratified set of side² (a jittered grid, or Sobol's).
+                        let mut s = stream.fork(key, k as u64);
+                        let u = s.stratified2(side * side, key as u32);
                         let w = frame.to_world(cosine_hemisphere(u));
                         if w.dot(hit.geometric_normal) <= 0.0 {
                             continue;

@@ -20,7 +20,7 @@ use crate::cache::CacheError;
 use crate::embree::Ray;
 use crate::exec::{self, ThreadError};
 use crate::film::{Aov, Film, OutputError};
-use crate::sampler::Stream;
+use crate::sampler::{Sampler, Stream};
 use crate::scene::IntegratorDesc;
 use crate::settings::{Choice, Parameters, SettingError, Spec};
 use crate::world::{Tracer, World};
@@ -103,11 +103,13 @@ pub struct RenderOptions {
     pub progress: bool,
     /// Add the integrator's AOV layers to the film (e.g. `direct` and `indirect`).
     pub aov: bool,
+    /// How every random number is drawn (camera, lights, bounces, gathers).
+    pub sampler: Sampler,
 }
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        RenderOptions { spp: 16, threads: 0, progress: false, aov: false }
+        RenderOptions { spp: 16, threads: 0, progress: false, aov: false, sampler: Sampler::default() }
     }
 }
 
@@ -184,8 +186,9 @@ impl<T: PixelIntegrator> Integrator for T {
             return Err(IntegratorError::NoSamples);
         }
         let names: &[&str] = if opts.aov { self.aov_layers() } else { &[] };
+        let (spp, threads, layers) = (opts.spp, opts.threads, 1 + names.len());
         let run =
-            exec::render_pixels(world, opts.spp, opts.threads, 1 + names.len(), opts.progress, |t, raster, s, v| {
+            exec::render_pixels_with(world, opts.sampler, spp, threads, layers, opts.progress, |t, raster, s, v| {
                 self.li(t, &CameraSample { raster, ray: world.camera.ray(raster) }, s, v)
             })?;
         let mut layers = run.layers.into_iter();
@@ -199,6 +202,8 @@ impl<T: PixelIntegrator> Integrator for T {
 /// An integrator made by [`create`] and the warnings about its parameters.
 pub struct Created {
     pub integrator: Box<dyn Integrator>,
+    /// The `sampler` and `seed` settings, for [`RenderOptions::sampler`].
+    pub sampler: Sampler,
     /// Unused scene parameters (with file:line) and ignored command-line values, and notes.
     pub warnings: Vec<String>,
 }
@@ -215,9 +220,10 @@ pub fn create(
     let params = parameters(kind, scene, flags, &what);
     let mut notes = Vec::new();
     let integrator = make(kind, &params, scene, &mut notes)?;
+    let sampler = Sampler::from_parameters(&params)?;
     let mut warnings = params.unused();
     warnings.extend(notes);
-    Ok(Created { integrator, warnings })
+    Ok(Created { integrator, sampler, warnings })
 }
 
 /// The parameters integrator `kind` (called `what` in warnings) reads: the scene's directive
@@ -235,6 +241,7 @@ fn parameters<'a>(
 /// Every setting any integrator reads, once each: the command line offers one flag per entry.
 pub fn all_settings() -> Vec<&'static Spec> {
     let mut all: Vec<&'static Spec> = vec![&path::MAX_BOUNCES];
+    all.extend(Sampler::SPECS);
     all.extend(crate::cache::CacheSettings::SPECS);
     all.extend(irradiance_cache::CacheFiles::SPECS);
     all

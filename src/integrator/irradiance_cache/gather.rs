@@ -7,6 +7,7 @@ use crate::camera::Camera;
 use crate::embree::Ray;
 use crate::exec::crew::{Crew, CrewJob};
 use crate::integrator::transport::incident_radiance;
+use crate::sampler::Sampler;
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -144,6 +145,7 @@ impl Counters {
 pub fn create_record<'w>(
     world: &'w World,
     settings: &CacheSettings,
+    sampler: Sampler,
     diagonal: f32,
     raster: Vec2,
     hit: &SurfaceHit,
@@ -154,7 +156,7 @@ pub fn create_record<'w>(
 ) -> Record {
     let t0 = Instant::now();
     let key = gather_key(pixel as u64, sample as u64);
-    let plan = GatherPlan::new(hit.normal, settings.hemisphere, settings.gather_rays, key);
+    let plan = GatherPlan::new(hit.normal, settings.hemisphere, settings.gather_rays, key).with_sampler(sampler);
     let job = GatherJob { world, plan, hit: *hit, bounces: settings.bounces };
     let samples = trace_gather(&job, threads);
     let footprint = pixel_footprint(&world.camera, raster, hit);

@@ -50,6 +50,7 @@ use crate::embree::Coherence;
 use crate::exec::{camera_sample, progress_bar, thread_pool};
 use crate::film::{srgb_bytes, write_bytes, write_png_rgb, Aov, Film};
 use crate::fingerprint::Fnv64;
+use crate::sampler::Sampler;
 use crate::scene::IntegratorDesc;
 use crate::settings::{Kind, Parameters, Spec};
 use crate::world::World;
@@ -215,7 +216,7 @@ impl PixelSum {
 }
 
 /// Traces the camera samples of `pixels` in parallel, in order; direct light only if `shade`.
-fn trace_camera(world: &World, pixels: &[u32], spp: u32, shade: bool) -> (Vec<CameraHit>, u64) {
+fn trace_camera(world: &World, sampler: Sampler, pixels: &[u32], spp: u32, shade: bool) -> (Vec<CameraHit>, u64) {
     let w = world.camera.width();
     let parts: Vec<(Vec<CameraHit>, u64)> = pixels
         .par_chunks(64)
@@ -224,7 +225,7 @@ fn trace_camera(world: &World, pixels: &[u32], spp: u32, shade: bool) -> (Vec<Ca
             let mut out = Vec::with_capacity(chunk.len() * spp as usize);
             for &pixel in chunk {
                 for s in 0..spp {
-                    let (raster, mut stream) = camera_sample(world, pixel % w, pixel / w, s, spp);
+                    let (raster, mut stream) = camera_sample(world, sampler, pixel % w, pixel / w, s, spp);
                     let hit = tracer.intersect(&world.camera.ray(raster), Coherence::Coherent);
                     let base = match &hit {
                         None => world.environment,
@@ -335,7 +336,7 @@ impl IrradianceCacheIntegrator {
 
         let mut cache = self.initial_cache(world)?;
         let loaded = cache.len();
-        let ctx = Context { world, settings, diagonal };
+        let ctx = Context { world, settings, sampler: opts.sampler, diagonal };
         let base_params = LookupParams::new(settings);
         let mut sums = vec![PixelSum::default(); (w * h) as usize];
         let mut counters = Counters::default();
@@ -354,7 +355,7 @@ impl IrradianceCacheIntegrator {
             for pixels in pass.pixels.chunks(chunk_pixels) {
                 // Camera hits and direct light of the chunk, in parallel (independent of the cache).
                 let t_camera = Instant::now();
-                let (samples, camera_rays) = trace_camera(world, pixels, spp, pass.shade);
+                let (samples, camera_rays) = trace_camera(world, opts.sampler, pixels, spp, pass.shade);
                 rays += camera_rays;
                 stats.camera_seconds += t_camera.elapsed().as_secs_f64();
                 let chunk = Chunk { pixels, samples: &samples, spp };

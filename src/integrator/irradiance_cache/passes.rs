@@ -8,6 +8,7 @@ use super::gather::{create_record, Counters, GatherThreads};
 use crate::cache::order::PassKind;
 use crate::cache::{Cache, CacheSettings, Interpolation, LookupParams, LookupScratch, Record};
 use crate::exec::crew::with_crew;
+use crate::sampler::Sampler;
 use crate::world::{SurfaceHit, World};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -62,6 +63,8 @@ enum Lookup {
 pub struct Context<'a> {
     pub world: &'a World,
     pub settings: &'a CacheSettings,
+    /// The numbers of the gathers (the camera samples' sampler).
+    pub sampler: Sampler,
     /// Scene diagonal: the largest record radius.
     pub diagonal: f32,
 }
@@ -135,7 +138,18 @@ impl<'a> Context<'a> {
         c: &mut Counters,
     ) -> Record {
         let (pixel, sample) = chunk.pixel_sample(i);
-        create_record(self.world, self.settings, self.diagonal, chunk.samples[i].raster, hit, pixel, sample, threads, c)
+        create_record(
+            self.world,
+            self.settings,
+            self.sampler,
+            self.diagonal,
+            chunk.samples[i].raster,
+            hit,
+            pixel,
+            sample,
+            threads,
+            c,
+        )
     }
 
     /// Runs one chunk of a pass of `kind`; returns each sample's value and the records made.
