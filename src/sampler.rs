@@ -324,6 +324,95 @@ mod tests {
         }
     }
 
+    /// Sample `i` of pixel 1234's stream under Sobol, advanced by `skip` dimensions.
+    fn sobol_pair(i: u64, count: u32, skip: u32) -> Vec2 {
+        let mut s = Sampler::of(SamplerKind::Sobol).stream(1234, i);
+        for _ in 0..skip {
+            s.next();
+        }
+        if skip == 0 {
+            s.stratified2(count, 1234)
+        } else {
+            s.next2()
+        }
+    }
+
+    /// Whether every elementary interval of 2^a × 2^(m−a) cells holds exactly one of the 2^m points.
+    fn is_net(points: &[Vec2]) -> bool {
+        let m = points.len().trailing_zeros();
+        (0..=m).all(|a| {
+            let (nx, ny) = (1usize << a, 1usize << (m - a));
+            let mut seen = vec![0u32; nx * ny];
+            for p in points {
+                seen[(p.y * ny as f32) as usize * nx + (p.x * nx as f32) as usize] += 1;
+            }
+            seen.iter().all(|&c| c == 1)
+        })
+    }
+
+    #[test]
+    fn sobol_pixel_points_are_stratified() {
+        let points: Vec<Vec2> = (0..16).map(|i| sobol_pair(i, 16, 0)).collect();
+        let mut cells = [0u32; 16];
+        for p in &points {
+            cells[(p.y * 4.0) as usize * 4 + (p.x * 4.0) as usize] += 1;
+        }
+        assert_eq!(cells, [1; 16], "one point per 4×4 cell: {points:?}");
+        assert!(is_net(&points), "16 points are a (0,4,2)-net");
+        // Every power-of-two prefix is a net, in later (padded) pairs too.
+        for (count, skip) in [(4u64, 0u32), (64, 0), (256, 0), (64, 3), (256, 7)] {
+            let points: Vec<Vec2> = (0..count).map(|i| sobol_pair(i, count as u32, skip)).collect();
+            assert!(is_net(&points), "{count} points after {skip} dimensions");
+        }
+        // The independent sampler's 16 points are a jittered grid: one per 4×4 cell as well,
+        // but not a net (2 × 8 cells).
+        let jittered: Vec<Vec2> = (0..16).map(|i| Stream::new(1234, i).stratified2(16, 1234)).collect();
+        assert!(!is_net(&jittered));
+    }
+
+    #[test]
+    fn sobol_pairs_of_different_dimensions_and_pixels_are_decorrelated() {
+        // The same sample of two pixels, or two pairs of one sample, must not repeat a point.
+        let a = sobol_pair(5, 16, 0);
+        let b = Sampler::of(SamplerKind::Sobol).stream(1235, 5).next2();
+        let c = sobol_pair(5, 16, 2);
+        assert!(a != b && a != c && b != c, "{a} {b} {c}");
+        // Counts that are not powers of two are prefixes: in range, and the mean is right.
+        let n = 1000;
+        let mean = (0..n).map(|i| sobol_pair(i, n as u32, 0)).sum::<Vec2>() / n as f32;
+        assert!((mean - Vec2::splat(0.5)).abs().max_element() < 0.01, "{mean}");
+        let seeded = Sampler { kind: SamplerKind::Sobol, seed: 9 }.stream(1234, 5).next2();
+        assert_ne!(seeded, a, "the seed changes the scramble");
+    }
+
+    #[test]
+    fn sobol_falls_back_to_hash_numbers_out_of_range() {
+        let sobol = Sampler::of(SamplerKind::Sobol);
+        let mut deep = sobol.stream(3, 2);
+        let mut hashed = Stream::new(3, 2);
+        for _ in 0..SOBOL_DIMENSIONS {
+            deep.next();
+            hashed.next();
+        }
+        assert_eq!(deep.next2(), hashed.next2(), "past SOBOL_DIMENSIONS");
+        let late = SOBOL_SAMPLES + 1;
+        assert_eq!(sobol.stream(3, late).next2(), Stream::new(3, late).next2(), "past SOBOL_SAMPLES");
+        assert_ne!(sobol.stream(3, 2).next2(), Stream::new(3, 2).next2());
+    }
+
+    #[test]
+    fn sampler_defaults_and_seed_zero_keep_the_recorded_streams() {
+        use crate::settings::{Parameters, SettingValue};
+        let independent = Sampler::of(SamplerKind::Independent);
+        assert_eq!(independent.stream(7, 3).next(), Stream::new(7, 3).next());
+        let d = Sampler::default();
+        assert_eq!(d.seed, 0);
+        assert_eq!(SamplerKind::read(&Sampler::SPECS[0], &Parameters::default()), Ok(d.kind));
+        let flags = [("sampler".to_string(), "halton".to_string())];
+        let e = Sampler::from_parameters(&Parameters::flags(&flags)).unwrap_err();
+        assert!(e.to_string().contains("sobol, independent"), "{e}");
+    }
+
     #[test]
     fn streams_are_reproducible_and_distinct() {
         let mut a = Stream::new(7, 3);

@@ -29,6 +29,38 @@ fn one_and_two_threads_give_identical_images() {
 }
 
 #[test]
+fn sobol_images_are_identical_for_one_two_and_seven_threads() {
+    use irrgrad::cache::{order::OrderKind, CacheSettings};
+    use irrgrad::integrator::brute_force::BruteForceIntegrator;
+    use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
+    use irrgrad::sampler::{Sampler, SamplerKind};
+    let world = world(&writeup_scene((24, 20)));
+    let cache = CacheSettings { order: OrderKind::Psr, gather_rays: 64, bounces: 2, ..Default::default() };
+    let integrators: [Box<dyn Integrator>; 3] = [
+        Box::new(PathIntegrator { max_bounces: 2 }),
+        Box::new(BruteForceIntegrator { rays: 16, bounces: 2 }),
+        Box::new(IrradianceCacheIntegrator::new(cache)),
+    ];
+    let bits = |f: &Film| f.pixels.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+    for integrator in &integrators {
+        let render = |sampler: SamplerKind, threads: usize| {
+            let sampler = Sampler::of(sampler);
+            let opts = RenderOptions { spp: 3, threads, sampler, ..Default::default() };
+            integrator.render(&world, &opts).unwrap()
+        };
+        let one = render(SamplerKind::Sobol, 1);
+        for threads in [2, 7] {
+            let many = render(SamplerKind::Sobol, threads);
+            assert_eq!(many.threads, threads);
+            assert_eq!(bits(&one.film), bits(&many.film), "{} on {threads} threads", integrator.name());
+            assert_eq!(one.rays, many.rays);
+        }
+        let independent = render(SamplerKind::Independent, 1);
+        assert_ne!(bits(&one.film), bits(&independent.film), "{}: the sampler must matter", integrator.name());
+    }
+}
+
+#[test]
 fn exr_round_trips_size_and_values() {
     let world = world(&writeup_scene((24, 16)));
     let out = PathIntegrator { max_bounces: 1 }
