@@ -13,6 +13,7 @@ use crate::integrator::irradiance_cache::{CacheStats, IrradianceCacheIntegrator}
 use crate::integrator::path::PathIntegrator;
 use crate::integrator::{Integrator, RenderOptions, RenderOutput};
 use crate::metrics::{compare, ErrorMetrics};
+use crate::sampler::Sampler;
 use crate::settings::Choice;
 use crate::world::World;
 use glam::Vec3;
@@ -83,7 +84,10 @@ impl BenchSettings {
 
     /// The same-sample reference (image, indirect buffer), from `reference_dir` when there.
     pub fn same_sample(&self, world: &World) -> Result<(Vec<Vec3>, Vec<Vec3>), BenchError> {
-        let stem = format!("writeup{}_same{}x{}_b{}", self.size, self.spp, self.reference_paths, self.cache.bounces);
+        // Same camera samples: the sampler is part of the name.
+        let sampler = Sampler::default().kind.name();
+        let stem =
+            format!("writeup{}_same{}x{}_b{}_{sampler}", self.size, self.spp, self.reference_paths, self.cache.bounces);
         let mut rendered = None;
         let mut get = |which: &str| {
             cached_reference(self.reference_dir.as_deref(), &format!("{stem}_{which}.exr"), self.size, || {
@@ -106,7 +110,7 @@ impl BenchSettings {
 }
 
 /// Renders with `render` unless `dir/name` holds an EXR of the right size.
-fn cached_reference(
+pub(super) fn cached_reference(
     dir: Option<&Path>,
     name: &str,
     size: u32,
@@ -187,7 +191,8 @@ pub fn irradiance_cache_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchE
         row("rmse", err.rmse, "radiance"),
     ];
     if b.path_spp > 0 {
-        let name = format!("writeup{}_path{}_b{}.exr", b.size, b.path_spp, b.cache.bounces);
+        let sampler = Sampler::default().kind.name();
+        let name = format!("writeup{}_path{}_b{}_{sampler}.exr", b.size, b.path_spp, b.cache.bounces);
         let path = cached_reference(b.reference_dir.as_deref(), &name, b.size, || {
             let o = RenderOptions { spp: b.path_spp, threads: b.threads, ..Default::default() };
             let path = PathIntegrator { max_bounces: b.cache.bounces };

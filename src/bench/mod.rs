@@ -7,9 +7,11 @@ use crate::embree::{Coherence, EmbreeError, Ray};
 use crate::exec::{thread_pool, ThreadError};
 use crate::integrator::path::PathIntegrator;
 use crate::integrator::{Integrator, IntegratorError, RenderOptions};
-use crate::sampler::{uniform_sphere, Stream};
+use crate::metrics::compare;
+use crate::sampler::{uniform_sphere, Sampler, SamplerKind, Stream};
 use crate::scene;
 use crate::scene::SceneError;
+use crate::settings::Choice;
 use crate::world::World;
 use crate::world::WorldError;
 use glam::{Vec2, Vec3};
@@ -154,6 +156,51 @@ fn measure(
     ])
 }
 
+/// What [`sampler_bench`] renders: the write-up scene at `size`², path tracer, one bounce.
+#[derive(Clone, Copy, Debug)]
+pub struct SamplerBench {
+    pub size: u32,
+    /// Samples per pixel of both arms (the independent arm also renders 4×).
+    pub spp: u32,
+    /// Samples per pixel of the Sobol reference (its own seed, so no arm shares its numbers).
+    pub reference_spp: u32,
+    pub threads: usize,
+}
+
+impl SamplerBench {
+    pub fn new(quick: bool, threads: usize) -> SamplerBench {
+        let (size, spp, reference_spp) = if quick { (32, 16, 1024) } else { (64, 64, 4096) };
+        SamplerBench { size, spp, reference_spp, threads }
+    }
+}
+
+/// Error at equal spp of the independent and Sobol samplers (and of independent at 4× spp,
+/// the target for Sobol): `(metric, value, unit)` rows. The reference is kept in
+/// `reference_dir` when given.
+pub fn sampler_bench(b: &SamplerBench, reference_dir: Option<&Path>) -> Result<Vec<cache::BenchRow>, BenchError> {
+    let desc = scene::load(&cache::writeup_path())?;
+    let (_device, world) = build_world(&desc, "writeup.pbrt", b.size, b.size)?;
+    let path = PathIntegrator { max_bounces: 1 };
+    let render = |sampler: Sampler, spp: u32| {
+        path.render(&world, &RenderOptions { spp, threads: b.threads, sampler, ..Default::default() })
+    };
+    let name = format!("writeup{}_path{}_b1_sobol_seed1.exr", b.size, b.reference_spp);
+    let reference = cache::cached_reference(reference_dir, &name, b.size, || {
+        Ok(render(Sampler { kind: SamplerKind::Sobol, seed: 1 }, b.reference_spp)?.film)
+    })?;
+    let mut rows = Vec::new();
+    for (kind, spp) in
+        [(SamplerKind::Independent, b.spp), (SamplerKind::Sobol, b.spp), (SamplerKind::Independent, 4 * b.spp)]
+    {
+        let out = render(Sampler::of(kind), spp)?;
+        let e = compare(&out.film.pixels, &reference.pixels, None);
+        let arm = format!("sampler/{}_{spp}spp", kind.name());
+        rows.push((format!("{arm}_mare"), e.mean_abs_rel, "ratio"));
+        rows.push((format!("{arm}_rel_mse"), e.rel_mse, "ratio"));
+    }
+    Ok(rows)
+}
+
 /// Formats rows as a fixed-width table.
 pub fn table(rows: &[Row]) -> String {
     let mut s = String::new();
@@ -178,13 +225,25 @@ pub fn run(quick: bool, threads: usize) -> Result<String, BenchError> {
     }
     rows.extend(bench_terrain(quick, threads)?);
     let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
+    let references = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references");
+
+    // Samplers at equal spp on the write-up scene (path tracer, one bounce).
+    let sb = SamplerBench::new(quick, threads);
+    let sampler_rows = sampler_bench(&sb, Some(&references))?;
+    let scene = format!("writeup.pbrt {}²", sb.size);
+    rows.extend(sampler_rows.into_iter().map(|(metric, value, unit)| Row {
+        scene: scene.clone(),
+        metric,
+        value,
+        unit,
+    }));
 
     // Irradiance cache on the write-up scene: one scanline render and the fill orders (1 vs
     // `threads` threads, indirect error, snapshot overhead).
     // References are kept under target/bench-references/.
     let mut ic = if quick { cache::BenchSettings::quick() } else { cache::BenchSettings::default() };
     ic.threads = threads;
-    ic.reference_dir = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references"));
+    ic.reference_dir = Some(references);
     let ic_rows = cache::irradiance_cache_bench(&ic)?;
     ic.repeats = if quick { 1 } else { 2 };
     let (orders, overhead) = cache::orders_bench(&ic)?;

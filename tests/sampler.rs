@@ -1,0 +1,19 @@
+//! The Sobol sampler's point: lower error than independent numbers at the same samples per
+//! pixel, on the write-up scene (path tracer, one bounce, against a Sobol reference with its
+//! own seed). Measured here: relMSE 0.071 vs 0.111 at 64 spp, 24²; the full figures are in the
+//! README (sampling section).
+use irrgrad::bench::{sampler_bench, SamplerBench};
+
+#[test]
+fn sobol_has_lower_error_than_independent_numbers_at_equal_samples() {
+    let b = SamplerBench { size: 24, spp: 64, reference_spp: 1024, threads: 2 };
+    let rows = sampler_bench(&b, None).unwrap();
+    let value = |name: &str| rows.iter().find(|r| r.0 == name).unwrap_or_else(|| panic!("no row {name}")).1;
+    let rel_mse = |arm: &str| value(&format!("sampler/{arm}spp_rel_mse"));
+    let (independent, sobol, four_times) = (rel_mse("independent_64"), rel_mse("sobol_64"), rel_mse("independent_256"));
+    eprintln!("relMSE: independent {independent}, sobol {sobol}, independent×4 {four_times}");
+    assert!(sobol < 0.75 * independent, "Sobol relMSE {sobol} vs independent {independent} at 64 spp");
+    // Sanity of the yardstick: four times the samples cut independent noise about four times.
+    assert!(four_times < 0.4 * independent, "independent relMSE {four_times} at 256 spp vs {independent} at 64");
+    assert!(value("sampler/sobol_64spp_mare") < value("sampler/independent_64spp_mare"));
+}
