@@ -1,4 +1,6 @@
-//! Error of EXR images against a reference: `image_error REF.exr[,REF2.exr] IMAGE.exr...`.
+//! Error of EXR images against a reference:
+//! `image_error [--layer NAME] REF.exr[,REF2.exr] IMAGE.exr...` (`--layer indirect` compares
+//! that AOV layer instead of the image).
 //!
 //! With two reference halves (renders with different seeds) the reference is their mean, and
 //! the line `reference` estimates its own error: the halves differ by twice the noise of their
@@ -6,21 +8,30 @@
 use irrgrad::film::Film;
 use irrgrad::metrics::compare;
 
-fn read(path: &str) -> Film {
-    Film::read_exr(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{path}: {e}"))
+fn read(path: &str, layer: Option<&str>) -> Vec<glam::Vec3> {
+    let film = Film::read_exr(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{path}: {e}"));
+    match layer {
+        None => film.pixels,
+        Some(name) => film.rgb_layer(name).unwrap_or_else(|| panic!("{path}: no layer {name}")).to_vec(),
+    }
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let layer = match args.iter().position(|a| a == "--layer") {
+        Some(i) if i + 1 < args.len() => Some(args.drain(i..i + 2).nth(1).unwrap_or_default()),
+        _ => None,
+    };
+    let layer = layer.as_deref();
     let Some((reference, images)) = args.split_first() else {
         eprintln!("usage: image_error REF.exr[,REF2.exr] IMAGE.exr...");
         std::process::exit(2);
     };
-    let halves: Vec<Film> = reference.split(',').map(read).collect();
-    let mut pixels = halves[0].pixels.clone();
+    let halves: Vec<Vec<glam::Vec3>> = reference.split(',').map(|p| read(p, layer)).collect();
+    let mut pixels = halves[0].clone();
     if let [a, b] = &halves[..] {
-        pixels = a.pixels.iter().zip(&b.pixels).map(|(x, y)| (*x + *y) * 0.5).collect();
-        let e = compare(&a.pixels, &b.pixels, None);
+        pixels = a.iter().zip(b).map(|(x, y)| (*x + *y) * 0.5).collect();
+        let e = compare(a, b, None);
         println!(
             "{:<48} mare ≈ {:.5}  rel_mse {:.6}",
             "reference (mean of halves), estimated",
@@ -29,7 +40,7 @@ fn main() {
         );
     }
     for path in images {
-        let e = compare(&read(path).pixels, &pixels, None);
+        let e = compare(&read(path, layer), &pixels, None);
         println!("{path:<48} mare {:.5}  rel_mse {:.6}", e.mean_abs_rel, e.rel_mse);
     }
 }
