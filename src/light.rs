@@ -154,6 +154,11 @@ fn sample_sphere_cone(receiver: Vec3, center: Vec3, radius: f32, radiance: Vec3,
 }
 
 impl Light {
+    /// Whether [`Light::sample`] reads its random point (area lights do; point, spot and
+    /// distant lights are a single direction, so their dimensions need not be computed).
+    pub fn is_sampled(&self) -> bool {
+        matches!(self, Light::Area(_))
+    }
     /// Samples the light from `receiver`. `None` when it sends no light there.
     pub fn sample(&self, receiver: Vec3, u: Vec2) -> Option<LightSample> {
         match self {

@@ -152,13 +152,14 @@ impl Stream {
         self.kind
     }
 
-    /// The Sobol seed of dimensions `dimension..dimension + count`, when Sobol covers them.
+    /// The 64 random bits that scramble dimensions `dimension..dimension + count`, when Sobol
+    /// covers them.
     #[inline]
-    fn sobol_seed(&self, count: u64) -> Option<u32> {
+    fn sobol_seed(&self, count: u64) -> Option<u64> {
         let covered = self.kind == SamplerKind::Sobol
             && self.dimension + count <= SOBOL_DIMENSIONS
             && self.sample < SOBOL_SAMPLES;
-        covered.then(|| (hash3(self.key, self.dimension, SOBOL_SALT) >> 32) as u32)
+        covered.then(|| hash3(self.key, self.dimension, SOBOL_SALT))
     }
 
     #[inline]
@@ -175,10 +176,17 @@ impl Stream {
         match self.sobol_seed(1) {
             Some(seed) => {
                 self.dimension += 1;
-                sobol_burley::sample(self.sample as u32, 0, seed)
+                owen_sobol(self.sample as u32, seed)[0]
             }
             None => self.hashed(),
         }
+    }
+
+    /// Advances past `count` dimensions whose numbers are not needed (a delta light's point, the
+    /// environment ray of a scene without one): the same layout as drawing them, without the cost.
+    #[inline]
+    pub fn skip(&mut self, count: u64) {
+        self.dimension += count;
     }
 
     /// The next uniform point in [0, 1)²: two dimensions, stratified together under Sobol.
@@ -187,8 +195,7 @@ impl Stream {
         match self.sobol_seed(2) {
             Some(seed) => {
                 self.dimension += 2;
-                let i = self.sample as u32;
-                Vec2::new(sobol_burley::sample(i, 0, seed), sobol_burley::sample(i, 1, seed))
+                Vec2::from_array(owen_sobol(self.sample as u32, seed))
             }
             None => Vec2::new(self.hashed(), self.hashed()),
         }
@@ -214,6 +221,21 @@ impl Stream {
             Vec2::new((index as f32 + jitter.x) / count as f32, (column as f32 + jitter.y) / count as f32)
         }
     }
+}
+
+/// Point `index` of Sobol's first two dimensions, shuffled and Owen-scrambled by `seed`
+/// (Burley 2020 §3–4): the index is nested-uniform scrambled (a random order that keeps every
+/// power-of-two prefix a (0,m,2)-net), then each coordinate gets its own hash-based Owen
+/// scramble. The pair shares one shuffle, so it stays a 2-D net.
+#[inline]
+fn owen_sobol(index: u32, seed: u64) -> [f32; 2] {
+    use sobol_burley::parts::{owen_scramble_rev, sobol_rev, u32_to_f32_norm};
+    let (shuffle, scramble) = (seed as u32, mix64(seed));
+    let index_rev = owen_scramble_rev(index.reverse_bits(), shuffle);
+    let coordinate = |dimension: u32, bits: u32| {
+        u32_to_f32_norm(owen_scramble_rev(sobol_rev(index_rev, dimension), bits).reverse_bits())
+    };
+    [coordinate(0, scramble as u32), coordinate(1, (scramble >> 32) as u32)]
 }
 
 /// Kensler's hash-based permutation of [0, n): element `i` of permutation `seed`.

@@ -17,6 +17,14 @@ use std::f32::consts::FRAC_1_PI;
 /// scene, would otherwise leave the weak ones to rare, heavily weighted samples).
 pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 
+/// Skips the pair of dimensions of a draw whose numbers are not needed (the dimension layout
+/// stays that of drawing them, see [`crate::sampler`]); the point it returns is never read.
+#[inline]
+fn skip2(stream: &mut Stream) -> Vec2 {
+    stream.skip(2);
+    Vec2::ZERO
+}
+
 /// Radiance reflected towards the viewer by next-event estimation: ρ/π · L_i cos θ / pdf,
 /// one sample of every light, or of one light chosen by power (divided by its probability).
 pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
@@ -24,7 +32,7 @@ pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Strea
     if lights.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO {
         let mut sum = Vec3::ZERO;
         for light in &lights.lights {
-            let u = stream.next2();
+            let u = if light.is_sampled() { stream.next2() } else { skip2(stream) };
             sum += light_sample_radiance(tracer, hit, light, 1.0, u);
         }
         return sum;
@@ -56,11 +64,12 @@ fn light_sample_radiance(tracer: &mut Tracer, hit: &SurfaceHit, light: &Light, p
 /// Radiance reflected towards the viewer from the constant environment, by one cosine-weighted
 /// ray (its pdf cancels the cosine and 1/π): ρ · L_env if the ray escapes.
 pub fn environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    let u = stream.next2();
     let env = tracer.world.environment;
     if env == Vec3::ZERO || hit.reflectance == Vec3::ZERO {
+        skip2(stream);
         return Vec3::ZERO;
     }
+    let u = stream.next2();
     let w = Frame::new(hit.normal).to_world(cosine_hemisphere(u));
     if w.dot(hit.geometric_normal) <= 0.0 {
         return Vec3::ZERO;
@@ -82,12 +91,13 @@ pub fn reflected_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, s
 }
 
 /// Radiance leaving `hit` by light that arrives over one cosine-weighted diffuse bounce (which
-/// itself carries `bounces - 1` more); zero when `bounces` is 0. Always draws two numbers.
+/// itself carries `bounces - 1` more); zero when `bounces` is 0. Always takes two dimensions.
 pub fn bounce_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
-    let u = stream.next2();
     if bounces == 0 || hit.reflectance == Vec3::ZERO {
+        skip2(stream);
         return Vec3::ZERO;
     }
+    let u = stream.next2();
     let w = Frame::new(hit.normal).to_world(cosine_hemisphere(u));
     if w.dot(hit.geometric_normal) <= 0.0 {
         return Vec3::ZERO;
