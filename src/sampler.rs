@@ -92,7 +92,7 @@ declare_settings! {
         /// Sobol or independent numbers (module doc).
         kind: SamplerKind = Spec {
             name: "sampler", scene_keys: &["sampler"], kind: Kind::Choice(SamplerKind::NAMES),
-            default: "independent", value_name: "KIND",
+            default: "sobol", value_name: "KIND",
             help: "Random numbers: owen-scrambled sobol, or independent hashes (the comparison arm)",
             binds_cache: false,
         },
