@@ -408,6 +408,28 @@ mod tests {
     }
 
     #[test]
+    fn sobol_error_falls_faster_than_independent_error() {
+        // The area of a disk (a discontinuous 2-D integrand, like a shadow edge) from `n` points,
+        // squared error averaged over 256 domains: Owen-scrambled Sobol's variance falls as
+        // n^-1.5 (Owen 1998), hash numbers' as n^-1.
+        let mse = |kind: SamplerKind, n: u64| {
+            let sampler = Sampler::of(kind);
+            let area = PI * 0.4 * 0.4;
+            let sq: f64 = (0..256u64)
+                .map(|domain| {
+                    let inside = (0..n).filter(|&i| (sampler.stream(domain, i).next2() - 0.5).length() < 0.4).count();
+                    (inside as f64 / n as f64 - area as f64).powi(2)
+                })
+                .sum();
+            sq / 256.0
+        };
+        let (independent, sobol) = (mse(SamplerKind::Independent, 256), mse(SamplerKind::Sobol, 256));
+        assert!(sobol < 0.15 * independent, "MSE at 256 points: Sobol {sobol}, independent {independent}");
+        let (sobol_64, sobol_1024) = (mse(SamplerKind::Sobol, 64), mse(SamplerKind::Sobol, 1024));
+        assert!(sobol_1024 < sobol_64 / 24.0, "16× the points: MSE {sobol_64} -> {sobol_1024}");
+    }
+
+    #[test]
     fn sobol_falls_back_to_hash_numbers_out_of_range() {
         let sobol = Sampler::of(SamplerKind::Sobol);
         let mut deep = sobol.stream(3, 2);
