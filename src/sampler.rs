@@ -19,8 +19,9 @@
 //!   pair; other counts use a prefix of the shuffled sequence (still unbiased, slightly less even).
 //!
 //! The dimension layout (pairs are consumed in this fixed order; a 1-D draw takes one dimension,
-//! a pair two, and every draw is made even when its value is not needed, so later vertices keep
-//! their dimensions):
+//! a pair two, and a draw whose value is not needed — a point or spot light's point, the
+//! environment ray without an environment, the last vertex's bounce — still takes its
+//! dimensions ([`Stream::skip`]), so later vertices keep theirs):
 //!
 //! | dimensions | what |
 //! |---|---|
