@@ -1,7 +1,57 @@
-//! Counter-based random numbers: every sample is a hash of its logical indices (pixel, sample,
+//! Random numbers that are a pure function of their logical indices (domain, sample,
 //! dimension), so images do not depend on thread count or scheduling.
+//!
+//! One abstraction, [`Stream`]: the numbers of one logical sample (a camera sample of a pixel,
+//! a stratum of a record's gather, a bounce ray of the brute-force reference). It is made by a
+//! [`Sampler`] — the `sampler` and `seed` settings — from a *domain* (pixel index, gather key)
+//! and a *sample index*; each call advances the *dimension*. Two kinds:
+//!
+//! - `independent`: every number is a counter-based hash of (domain, sample, dimension); only
+//!   [`Stream::stratified2`] stratifies (a jittered grid, or N-rooks when the count is not a
+//!   square) — the sampler every image was made with before issue 10.
+//! - `sobol`: Owen-scrambled Sobol points (Sobol 1967; Owen 1998) from the `sobol_burley` crate
+//!   (Burley 2020, "Practical Hash-based Owen Scrambling"), *padded* as in pbrt-v4's
+//!   `PaddedSobolSampler` (pbrt-v4 book §8.7): every dimension pair is Sobol's first two
+//!   dimensions — a (0,2)-sequence, the best 2-D stratification there is — with its own Owen
+//!   scramble and sample-index shuffle, seeded by a hash of (domain, dimension). The samples of
+//!   one domain are stratified within each pair, and pairs are randomly decorrelated from one
+//!   another (Burley §4). Any power-of-two prefix of a pixel's samples is a (0,m,2)-net in every
+//!   pair; other counts use a prefix of the shuffled sequence (still unbiased, slightly less even).
+//!
+//! The dimension layout (pairs are consumed in this fixed order; a 1-D draw takes one dimension,
+//! a pair two, and a draw whose value is not needed — a point or spot light's point, the
+//! environment ray without an environment, the last vertex's bounce — still takes its
+//! dimensions ([`Stream::skip`]), so later vertices keep theirs):
+//!
+//! | dimensions | what |
+//! |---|---|
+//! | camera stream 0–1 | sub-pixel position ([`Stream::stratified2`]); the camera is a pinhole, so no lens pair |
+//! | per path vertex, ≤ 8 lights | one pair per light: point on the light (in light order) |
+//! | per path vertex, > 8 lights | one 1-D draw (light choice by power), one pair (point on it) |
+//! | per path vertex, then | one pair: environment ray; one pair: diffuse bounce direction |
+//! | gather stream 0–1 (domain: record key, sample: stratum) | jitter inside the M×N stratum |
+//! | brute-force stream 0–1 (domain: camera sample, sample: ray) | point of the √N×√N bounce set |
+//! | after the first pair of a gather / brute-force stream | the path vertex layout again |
+//!
+//! Sobol covers the first [`SOBOL_DIMENSIONS`] dimensions of a stream and the first 2¹⁶
+//! samples of a domain (`sobol_burley`'s limit); beyond either, a stream falls back to the
+//! hash numbers, which are equally unbiased. Deep vertices gain little from stratification (the
+//! integrand's effective dimension is high there), so the bound costs nothing measurable.
+use crate::declare_settings;
+use crate::settings::{Choice, Kind, Spec};
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
+
+/// Dimensions of a stream that Sobol covers (the camera pair plus three vertices of a scene
+/// with at most eight lights); later dimensions use the hash numbers.
+pub const SOBOL_DIMENSIONS: u64 = 64;
+
+/// Samples of one domain that Sobol covers (`sobol_burley` supports 2¹⁶); later samples use the
+/// hash numbers.
+pub const SOBOL_SAMPLES: u64 = 1 << 16;
+
+/// Salt of the per-(domain, dimension) Sobol scrambling seeds.
+const SOBOL_SALT: u64 = 0x50b0_15c7_a3b1_e5d1;
 
 /// SplitMix64's finaliser: a bijective 64-bit mix with good avalanche.
 #[inline]
@@ -23,35 +73,170 @@ pub fn to_unit(bits: u64) -> f32 {
     (bits >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
 }
 
-/// A stream of random numbers for one logical sample: `(domain, sample)` name it, and each call
-/// advances the dimension. Domains keep unrelated uses apart (pixel index, record index, ...).
+/// Which numbers a [`Stream`] returns (module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SamplerKind {
+    /// Owen-scrambled, padded Sobol points.
+    Sobol,
+    /// Independent hash numbers (a jittered grid for the pixel position).
+    Independent,
+}
+
+impl Choice for SamplerKind {
+    const NAMES: &'static [&'static str] = &["sobol", "independent"];
+    const VARIANTS: &'static [Self] = &[SamplerKind::Sobol, SamplerKind::Independent];
+}
+
+declare_settings! {
+    /// How every random number of a render is drawn: the sampler kind and a seed.
+    pub struct Sampler {
+        /// Sobol or independent numbers (module doc).
+        kind: SamplerKind = Spec {
+            name: "sampler", scene_keys: &["sampler"], kind: Kind::Choice(SamplerKind::NAMES),
+            default: "sobol", value_name: "KIND",
+            help: "Random numbers: owen-scrambled sobol, or independent hashes (the comparison arm)",
+            binds_cache: false,
+        },
+        /// Decorrelates renders of the same scene (e.g. an image from its reference); 0 is the
+        /// numbers every earlier image used.
+        seed: u32 = Spec {
+            name: "seed", scene_keys: &["seed"], kind: Kind::Count { min: 0, max: u32::MAX as u64 },
+            default: "0", value_name: "N", help: "Seed of every random number (0 = the recorded images)",
+            binds_cache: false,
+        },
+    }
+}
+
+impl Copy for Sampler {}
+
+impl Sampler {
+    /// A sampler of `kind` with seed 0.
+    pub fn of(kind: SamplerKind) -> Sampler {
+        Sampler { kind, seed: 0 }
+    }
+    /// The stream of sample `sample` of `domain` (a pixel index, a gather key, ...).
+    pub fn stream(&self, domain: u64, sample: u64) -> Stream {
+        // mix64(0) = 0: seed 0 leaves the keys, and so the images, as they were.
+        let salt = mix64((self.seed as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        Stream { key: mix64(domain) ^ salt, salt, sample, dimension: 0, kind: self.kind }
+    }
+}
+
+/// The numbers of one logical sample: `(domain, sample)` name it, and each call advances the
+/// dimension. Domains keep unrelated uses apart (pixel index, record key, ...).
 #[derive(Clone, Copy, Debug)]
 pub struct Stream {
     key: u64,
+    /// The seed's contribution to `key`, passed on to [`Stream::fork`]ed streams.
+    salt: u64,
     sample: u64,
     dimension: u64,
+    kind: SamplerKind,
 }
 
 impl Stream {
+    /// An independent stream with seed 0 (tests, benchmarks, studies).
     pub fn new(domain: u64, sample: u64) -> Stream {
-        Stream { key: mix64(domain), sample, dimension: 0 }
+        Sampler::of(SamplerKind::Independent).stream(domain, sample)
+    }
+    /// A stream of another domain with this stream's kind and seed (a sub-task with its own
+    /// sample indices, e.g. the brute-force reference's bounce rays).
+    pub fn fork(&self, domain: u64, sample: u64) -> Stream {
+        Stream { key: mix64(domain) ^ self.salt, sample, dimension: 0, ..*self }
     }
     /// A stream derived from this one for a sub-task (e.g. one gather stratum).
     pub fn child(&self, index: u64) -> Stream {
-        Stream { key: hash3(self.key, self.sample, self.dimension ^ 0xa5a5_0000_0000), sample: index, dimension: 0 }
+        let key = hash3(self.key, self.sample, self.dimension ^ 0xa5a5_0000_0000);
+        Stream { key, sample: index, dimension: 0, ..*self }
     }
-    /// The next uniform number in [0, 1). (A stream is endless, so it is not an `Iterator`.)
-    #[allow(clippy::should_implement_trait)]
+    pub fn kind(&self) -> SamplerKind {
+        self.kind
+    }
+
+    /// The 64 random bits that scramble dimensions `dimension..dimension + count`, when Sobol
+    /// covers them.
     #[inline]
-    pub fn next(&mut self) -> f32 {
+    fn sobol_seed(&self, count: u64) -> Option<u64> {
+        let covered = self.kind == SamplerKind::Sobol
+            && self.dimension + count <= SOBOL_DIMENSIONS
+            && self.sample < SOBOL_SAMPLES;
+        covered.then(|| hash3(self.key, self.dimension, SOBOL_SALT))
+    }
+
+    #[inline]
+    fn hashed(&mut self) -> f32 {
         let u = to_unit(hash3(self.key, self.sample, self.dimension));
         self.dimension += 1;
         u
     }
+
+    /// The next uniform number in [0, 1). (A stream is endless, so it is not an `Iterator`.)
+    #[allow(clippy::should_implement_trait)]
+    #[inline]
+    pub fn next(&mut self) -> f32 {
+        match self.sobol_seed(1) {
+            Some(seed) => {
+                self.dimension += 1;
+                owen_sobol(self.sample as u32, seed)[0]
+            }
+            None => self.hashed(),
+        }
+    }
+
+    /// Advances past `count` dimensions whose numbers are not needed (a delta light's point, the
+    /// environment ray of a scene without one): the same layout as drawing them, without the cost.
+    #[inline]
+    pub fn skip(&mut self, count: u64) {
+        self.dimension += count;
+    }
+
+    /// The next uniform point in [0, 1)²: two dimensions, stratified together under Sobol.
     #[inline]
     pub fn next2(&mut self) -> Vec2 {
-        Vec2::new(self.next(), self.next())
+        match self.sobol_seed(2) {
+            Some(seed) => {
+                self.dimension += 2;
+                Vec2::from_array(owen_sobol(self.sample as u32, seed))
+            }
+            None => Vec2::new(self.hashed(), self.hashed()),
+        }
     }
+
+    /// This sample's point of a set of `count` stratified over [0, 1)² (the sample index is the
+    /// point's index): under Sobol the next pair (the set is a (0,2)-sequence prefix); otherwise
+    /// a jittered grid when `count` is a square, else N-rooks (one point per row and column
+    /// stratum, columns permuted by `seed`).
+    pub fn stratified2(&mut self, count: u32, seed: u32) -> Vec2 {
+        let jitter = self.next2();
+        if self.kind == SamplerKind::Sobol {
+            // Out of Sobol's range `jitter` is a hash point: uniform over the square, so unbiased.
+            return jitter;
+        }
+        let index = self.sample as u32;
+        let side = (count as f32).sqrt().round() as u32;
+        if side * side == count {
+            let (sx, sy) = (index % side, index / side);
+            Vec2::new((sx as f32 + jitter.x) / side as f32, (sy as f32 + jitter.y) / side as f32)
+        } else {
+            let column = permute(index, count, seed);
+            Vec2::new((index as f32 + jitter.x) / count as f32, (column as f32 + jitter.y) / count as f32)
+        }
+    }
+}
+
+/// Point `index` of Sobol's first two dimensions, shuffled and Owen-scrambled by `seed`
+/// (Burley 2020 §3–4): the index is nested-uniform scrambled (a random order that keeps every
+/// power-of-two prefix a (0,m,2)-net), then each coordinate gets its own hash-based Owen
+/// scramble. The pair shares one shuffle, so it stays a 2-D net.
+#[inline]
+fn owen_sobol(index: u32, seed: u64) -> [f32; 2] {
+    use sobol_burley::parts::{owen_scramble_rev, sobol_rev, u32_to_f32_norm};
+    let (shuffle, scramble) = (seed as u32, mix64(seed));
+    let index_rev = owen_scramble_rev(index.reverse_bits(), shuffle);
+    let coordinate = |dimension: u32, bits: u32| {
+        u32_to_f32_norm(owen_scramble_rev(sobol_rev(index_rev, dimension), bits).reverse_bits())
+    };
+    [coordinate(0, scramble as u32), coordinate(1, (scramble >> 32) as u32)]
 }
 
 /// Kensler's hash-based permutation of [0, n): element `i` of permutation `seed`.
@@ -87,20 +272,6 @@ pub fn permute(mut i: u32, n: u32, seed: u32) -> u32 {
         if i < n {
             return (i.wrapping_add(seed)) % n;
         }
-    }
-}
-
-/// The position in [0,1)² of pixel sample `index` of `count`: a jittered grid when `count` is a
-/// square, otherwise N-rooks (one sample per row and per column stratum, columns permuted).
-pub fn pixel_sample(index: u32, count: u32, pixel_seed: u64, stream: &mut Stream) -> Vec2 {
-    let jitter = stream.next2();
-    let side = (count as f32).sqrt().round() as u32;
-    if side * side == count {
-        let (sx, sy) = (index % side, index / side);
-        Vec2::new((sx as f32 + jitter.x) / side as f32, (sy as f32 + jitter.y) / side as f32)
-    } else {
-        let column = permute(index, count, pixel_seed as u32);
-        Vec2::new((index as f32 + jitter.x) / count as f32, (column as f32 + jitter.y) / count as f32)
     }
 }
 
@@ -174,6 +345,117 @@ mod tests {
             assert!(f.s.dot(f.t).abs() < 1e-5 && f.s.dot(n).abs() < 1e-5 && f.t.dot(n).abs() < 1e-5);
             assert!((f.s.cross(f.t) - n).length() < 1e-5, "right-handed");
         }
+    }
+
+    /// Sample `i` of pixel 1234's stream under Sobol, advanced by `skip` dimensions.
+    fn sobol_pair(i: u64, count: u32, skip: u32) -> Vec2 {
+        let mut s = Sampler::of(SamplerKind::Sobol).stream(1234, i);
+        for _ in 0..skip {
+            s.next();
+        }
+        if skip == 0 {
+            s.stratified2(count, 1234)
+        } else {
+            s.next2()
+        }
+    }
+
+    /// Whether every elementary interval of 2^a × 2^(m−a) cells holds exactly one of the 2^m points.
+    fn is_net(points: &[Vec2]) -> bool {
+        let m = points.len().trailing_zeros();
+        (0..=m).all(|a| {
+            let (nx, ny) = (1usize << a, 1usize << (m - a));
+            let mut seen = vec![0u32; nx * ny];
+            for p in points {
+                seen[(p.y * ny as f32) as usize * nx + (p.x * nx as f32) as usize] += 1;
+            }
+            seen.iter().all(|&c| c == 1)
+        })
+    }
+
+    #[test]
+    fn sobol_pixel_points_are_stratified() {
+        let points: Vec<Vec2> = (0..16).map(|i| sobol_pair(i, 16, 0)).collect();
+        let mut cells = [0u32; 16];
+        for p in &points {
+            cells[(p.y * 4.0) as usize * 4 + (p.x * 4.0) as usize] += 1;
+        }
+        assert_eq!(cells, [1; 16], "one point per 4×4 cell: {points:?}");
+        assert!(is_net(&points), "16 points are a (0,4,2)-net");
+        // Every power-of-two prefix is a net, in later (padded) pairs too.
+        for (count, skip) in [(4u64, 0u32), (64, 0), (256, 0), (64, 3), (256, 7)] {
+            let points: Vec<Vec2> = (0..count).map(|i| sobol_pair(i, count as u32, skip)).collect();
+            assert!(is_net(&points), "{count} points after {skip} dimensions");
+        }
+        // The independent sampler's 16 points are a jittered grid: one per 4×4 cell as well,
+        // but not a net (2 × 8 cells).
+        let jittered: Vec<Vec2> = (0..16).map(|i| Stream::new(1234, i).stratified2(16, 1234)).collect();
+        assert!(!is_net(&jittered));
+    }
+
+    #[test]
+    fn sobol_pairs_of_different_dimensions_and_pixels_are_decorrelated() {
+        // The same sample of two pixels, or two pairs of one sample, must not repeat a point.
+        let a = sobol_pair(5, 16, 0);
+        let b = Sampler::of(SamplerKind::Sobol).stream(1235, 5).next2();
+        let c = sobol_pair(5, 16, 2);
+        assert!(a != b && a != c && b != c, "{a} {b} {c}");
+        // Counts that are not powers of two are prefixes: in range, and the mean is right.
+        let n = 1000;
+        let mean = (0..n).map(|i| sobol_pair(i, n as u32, 0)).sum::<Vec2>() / n as f32;
+        assert!((mean - Vec2::splat(0.5)).abs().max_element() < 0.01, "{mean}");
+        let seeded = Sampler { kind: SamplerKind::Sobol, seed: 9 }.stream(1234, 5).next2();
+        assert_ne!(seeded, a, "the seed changes the scramble");
+    }
+
+    #[test]
+    fn sobol_error_falls_faster_than_independent_error() {
+        // The area of a disk (a discontinuous 2-D integrand, like a shadow edge) from `n` points,
+        // squared error averaged over 256 domains: Owen-scrambled Sobol's variance falls as
+        // n^-1.5 (Owen 1998), hash numbers' as n^-1.
+        let mse = |kind: SamplerKind, n: u64| {
+            let sampler = Sampler::of(kind);
+            let area = PI * 0.4 * 0.4;
+            let sq: f64 = (0..256u64)
+                .map(|domain| {
+                    let inside = (0..n).filter(|&i| (sampler.stream(domain, i).next2() - 0.5).length() < 0.4).count();
+                    (inside as f64 / n as f64 - area as f64).powi(2)
+                })
+                .sum();
+            sq / 256.0
+        };
+        let (independent, sobol) = (mse(SamplerKind::Independent, 256), mse(SamplerKind::Sobol, 256));
+        assert!(sobol < 0.15 * independent, "MSE at 256 points: Sobol {sobol}, independent {independent}");
+        let (sobol_64, sobol_1024) = (mse(SamplerKind::Sobol, 64), mse(SamplerKind::Sobol, 1024));
+        assert!(sobol_1024 < sobol_64 / 24.0, "16× the points: MSE {sobol_64} -> {sobol_1024}");
+    }
+
+    #[test]
+    fn sobol_falls_back_to_hash_numbers_out_of_range() {
+        let sobol = Sampler::of(SamplerKind::Sobol);
+        let mut deep = sobol.stream(3, 2);
+        let mut hashed = Stream::new(3, 2);
+        for _ in 0..SOBOL_DIMENSIONS {
+            deep.next();
+            hashed.next();
+        }
+        assert_eq!(deep.next2(), hashed.next2(), "past SOBOL_DIMENSIONS");
+        let late = SOBOL_SAMPLES + 1;
+        assert_eq!(sobol.stream(3, late).next2(), Stream::new(3, late).next2(), "past SOBOL_SAMPLES");
+        assert_ne!(sobol.stream(3, 2).next2(), Stream::new(3, 2).next2());
+    }
+
+    #[test]
+    fn sampler_defaults_and_seed_zero_keep_the_recorded_streams() {
+        use crate::settings::{Parameters, SettingValue};
+        let independent = Sampler::of(SamplerKind::Independent);
+        assert_eq!(independent.stream(7, 3).next(), Stream::new(7, 3).next());
+        let d = Sampler::default();
+        assert_eq!(d.seed, 0);
+        assert_eq!(SamplerKind::read(&Sampler::SPECS[0], &Parameters::default()), Ok(d.kind));
+        let flags = [("sampler".to_string(), "halton".to_string())];
+        let e = Sampler::from_parameters(&Parameters::flags(&flags)).unwrap_err();
+        assert!(e.to_string().contains("sobol, independent"), "{e}");
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! (Radiance's `-as`, §1.4) the plan then picks, from the first pass's results alone, the
 //! strata that get extra samples; each stratum keeps the mean of its samples.
 use super::Hemisphere;
-use crate::sampler::{cosine_hemisphere, hash3, Frame, Stream};
+use crate::sampler::{cosine_hemisphere, hash3, Frame, Sampler, SamplerKind, Stream};
 use glam::Vec3;
 use std::f32::consts::TAU;
 
@@ -205,6 +205,8 @@ pub struct GatherPlan {
     /// Extra samples spread over the strata after the first pass (§1.4; stratified only).
     pub adaptive_rays: u32,
     frame: Frame,
+    /// The numbers of the jitter and of the paths behind it (independent unless set).
+    sampler: Sampler,
 }
 
 impl GatherPlan {
@@ -214,13 +216,19 @@ impl GatherPlan {
             Hemisphere::Stratified => strata(rays),
             Hemisphere::Cosine => (0, rays.max(1) as usize),
         };
-        GatherPlan { hemisphere, m, n, key, adaptive_rays: 0, frame: Frame::new(normal) }
+        let sampler = Sampler::of(SamplerKind::Independent);
+        GatherPlan { hemisphere, m, n, key, adaptive_rays: 0, frame: Frame::new(normal), sampler }
     }
 
     /// The same plan with `extra` adaptive samples (ignored for an unstratified gather).
     pub fn with_adaptive_rays(self, extra: u32) -> GatherPlan {
         let adaptive_rays = if self.hemisphere == Hemisphere::Stratified { extra } else { 0 };
         GatherPlan { adaptive_rays, ..self }
+    }
+
+    /// The same directions drawn with `sampler`'s numbers.
+    pub fn with_sampler(self, sampler: Sampler) -> GatherPlan {
+        GatherPlan { sampler, ..self }
     }
 
     /// Number of directions.
@@ -233,7 +241,7 @@ impl GatherPlan {
 
     /// Stratum `index`'s direction (world space) and the random stream its path continues with.
     pub fn direction(&self, index: usize) -> (Vec3, Stream) {
-        let stream = Stream::new(self.key, index as u64);
+        let stream = self.sampler.stream(self.key, index as u64);
         direction(self.hemisphere, self.m.max(1), self.n, &self.frame, stream, index)
     }
 

@@ -11,6 +11,8 @@ use crate::integrator::irradiance_cache::scene_fingerprint;
 use crate::integrator::path::PathIntegrator;
 use crate::integrator::{Integrator, RenderOptions};
 use crate::metrics;
+use crate::sampler::Sampler;
+use crate::settings::Choice;
 use crate::world::World;
 use glam::Vec3;
 use serde::Serialize;
@@ -111,7 +113,7 @@ impl Reference {
 }
 
 /// What identifies a rendered reference: if any of it changes, the cache is stale.
-pub fn cache_key(scene: &Path, world: &World, kind: ReferenceKind, spp: u32, bounces: u32) -> Value {
+pub fn cache_key(scene: &Path, world: &World, kind: ReferenceKind, spp: u32, bounces: u32, sampler: Sampler) -> Value {
     let canonical = scene.canonicalize().unwrap_or_else(|_| scene.to_path_buf());
     let meta = std::fs::metadata(scene).ok();
     let mtime_ns = meta
@@ -133,6 +135,8 @@ pub fn cache_key(scene: &Path, world: &World, kind: ReferenceKind, spp: u32, bou
         "spp": match kind { ReferenceKind::Path { spp } => spp, ReferenceKind::BruteForce { .. } => spp },
         "rays": match kind { ReferenceKind::BruteForce { rays } => Some(rays), ReferenceKind::Path { .. } => None },
         "max_bounces": bounces,
+        "sampler": sampler.kind.name(),
+        "seed": sampler.seed,
     })
 }
 
@@ -162,7 +166,7 @@ pub fn render_or_reuse(
     bounces: u32,
     opts: &RenderOptions,
 ) -> Result<Reference, Error> {
-    let key = cache_key(scene, world, kind, opts.spp, bounces);
+    let key = cache_key(scene, world, kind, opts.spp, bounces, opts.sampler);
     let path = dir.join(REFERENCE_EXR);
     let spp = match kind {
         ReferenceKind::Path { spp } => spp,

@@ -65,6 +65,7 @@ use crate::embree::Coherence;
 use crate::exec::{camera_sample, progress_bar, thread_pool};
 use crate::film::{srgb_bytes, write_bytes, write_png_rgb, Aov, Film};
 use crate::fingerprint::Fnv64;
+use crate::sampler::Sampler;
 use crate::scene::IntegratorDesc;
 use crate::settings::{Kind, Parameters, Spec};
 use crate::world::World;
@@ -269,6 +270,7 @@ impl PixelSurface {
 #[allow(clippy::type_complexity)]
 fn select_pixels(
     world: &World,
+    sampler: crate::sampler::Sampler,
     pixels: &[u32],
     spp: u32,
     surfaces: &[PixelSurface],
@@ -294,7 +296,7 @@ fn select_pixels(
             if lum.iter().any(|l| (l - mean).abs() > tolerance * mean.max(1e-4)) {
                 return (p, None, 0);
             }
-            let (raster, _) = camera_sample(world, p % w, p / w, 0, spp);
+            let (raster, _) = camera_sample(world, sampler, p % w, p / w, 0, spp);
             let mut tracer = world.tracer();
             let own = PixelSurface::of_hit(&tracer.intersect(&world.camera.ray(raster), Coherence::Coherent));
             (p, (Some(own) == surface).then_some(ns), tracer.rays)
@@ -339,7 +341,7 @@ fn interpolate_pixel(sums: &[PixelSum], neighbours: &[u32]) -> PixelSum {
 }
 
 /// Traces the camera samples of `pixels` in parallel, in order; direct light only if `shade`.
-fn trace_camera(world: &World, pixels: &[u32], spp: u32, shade: bool) -> (Vec<CameraHit>, u64) {
+fn trace_camera(world: &World, sampler: Sampler, pixels: &[u32], spp: u32, shade: bool) -> (Vec<CameraHit>, u64) {
     let w = world.camera.width();
     let parts: Vec<(Vec<CameraHit>, u64)> = pixels
         .par_chunks(64)
@@ -348,7 +350,7 @@ fn trace_camera(world: &World, pixels: &[u32], spp: u32, shade: bool) -> (Vec<Ca
             let mut out = Vec::with_capacity(chunk.len() * spp as usize);
             for &pixel in chunk {
                 for s in 0..spp {
-                    let (raster, mut stream) = camera_sample(world, pixel % w, pixel / w, s, spp);
+                    let (raster, mut stream) = camera_sample(world, sampler, pixel % w, pixel / w, s, spp);
                     let hit = tracer.intersect(&world.camera.ray(raster), Coherence::Coherent);
                     let base = match &hit {
                         None => world.environment,
@@ -459,7 +461,7 @@ impl IrradianceCacheIntegrator {
 
         let mut cache = self.initial_cache(world)?;
         let loaded = cache.len();
-        let ctx = Context { world, settings, diagonal };
+        let ctx = Context { world, settings, sampler: opts.sampler, diagonal };
         let base_params = LookupParams::new(settings);
         let mut sums = vec![PixelSum::default(); (w * h) as usize];
         let mut counters = Counters::default();
@@ -482,8 +484,15 @@ impl IrradianceCacheIntegrator {
                 let t_camera = Instant::now();
                 let shaded_pixels;
                 let pixels = if selection && pass.shade {
-                    let (selected, shade, rays_traced) =
-                        select_pixels(world, chunk_of_pass, spp, &surfaces, &sums, settings.pixel_tolerance);
+                    let (selected, shade, rays_traced) = select_pixels(
+                        world,
+                        opts.sampler,
+                        chunk_of_pass,
+                        spp,
+                        &surfaces,
+                        &sums,
+                        settings.pixel_tolerance,
+                    );
                     rays += rays_traced;
                     selected_pixels += selected.len() as u64;
                     for (p, ns) in &selected {
@@ -496,7 +505,7 @@ impl IrradianceCacheIntegrator {
                     chunk_of_pass
                 };
                 // Camera hits and direct light of the chunk, in parallel (independent of the cache).
-                let (samples, camera_rays) = trace_camera(world, pixels, spp, pass.shade);
+                let (samples, camera_rays) = trace_camera(world, opts.sampler, pixels, spp, pass.shade);
                 rays += camera_rays;
                 stats.camera_seconds += t_camera.elapsed().as_secs_f64();
                 let chunk = Chunk { pixels, samples: &samples, spp };
