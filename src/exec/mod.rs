@@ -56,25 +56,10 @@ pub struct PixelRun {
     pub threads: usize,
 }
 
-/// [`render_pixels_with`] the default [`Sampler`].
-pub fn render_pixels<F>(
-    world: &World,
-    spp: u32,
-    threads: usize,
-    layers: usize,
-    progress: bool,
-    sample: F,
-) -> Result<PixelRun, ThreadError>
-where
-    F: Fn(&mut Tracer, Vec2, &mut Stream, &mut [Vec3]) + Sync,
-{
-    render_pixels_with(world, Sampler::default(), spp, threads, layers, progress, sample)
-}
-
 /// Evaluates `sample` for every camera sample of every pixel, in parallel over rows on
 /// `threads` threads, and averages each pixel's samples in sample order (box filter).
 /// `sample` writes `layers` values per sample (the first is the image).
-pub fn render_pixels_with<F>(
+pub fn render_pixels<F>(
     world: &World,
     sampler: Sampler,
     spp: u32,

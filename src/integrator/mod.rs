@@ -187,10 +187,9 @@ impl<T: PixelIntegrator> Integrator for T {
         }
         let names: &[&str] = if opts.aov { self.aov_layers() } else { &[] };
         let (spp, threads, layers) = (opts.spp, opts.threads, 1 + names.len());
-        let run =
-            exec::render_pixels_with(world, opts.sampler, spp, threads, layers, opts.progress, |t, raster, s, v| {
-                self.li(t, &CameraSample { raster, ray: world.camera.ray(raster) }, s, v)
-            })?;
+        let run = exec::render_pixels(world, opts.sampler, spp, threads, layers, opts.progress, |t, raster, s, v| {
+            self.li(t, &CameraSample { raster, ray: world.camera.ray(raster) }, s, v)
+        })?;
         let mut layers = run.layers.into_iter();
         let image = layers.next().unwrap_or_default();
         let mut film = Film::from_pixels(world.camera.width(), world.camera.height(), image);

@@ -61,19 +61,23 @@ fn light_sample_radiance(tracer: &mut Tracer, hit: &SurfaceHit, light: &Light, p
     hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability)
 }
 
+/// A cosine-distributed direction around the shading normal from the stream's next pair, or
+/// `None` where nothing is reflected that way: when `wanted` is false or the surface is black
+/// (the pair is skipped unread) and when the direction lies below the geometric surface.
+fn cosine_direction(hit: &SurfaceHit, wanted: bool, stream: &mut Stream) -> Option<Vec3> {
+    if !wanted || hit.reflectance == Vec3::ZERO {
+        skip2(stream);
+        return None;
+    }
+    let w = Frame::new(hit.normal).to_world(cosine_hemisphere(stream.next2()));
+    (w.dot(hit.geometric_normal) > 0.0).then_some(w)
+}
+
 /// Radiance reflected towards the viewer from the constant environment, by one cosine-weighted
 /// ray (its pdf cancels the cosine and 1/π): ρ · L_env if the ray escapes.
 pub fn environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
     let env = tracer.world.environment;
-    if env == Vec3::ZERO || hit.reflectance == Vec3::ZERO {
-        skip2(stream);
-        return Vec3::ZERO;
-    }
-    let u = stream.next2();
-    let w = Frame::new(hit.normal).to_world(cosine_hemisphere(u));
-    if w.dot(hit.geometric_normal) <= 0.0 {
-        return Vec3::ZERO;
-    }
+    let Some(w) = cosine_direction(hit, env != Vec3::ZERO, stream) else { return Vec3::ZERO };
     let mut ray = Ray::new(hit.spawn(w), w);
     ray.tfar = f32::INFINITY;
     if tracer.occluded(ray.origin, w, f32::INFINITY) {
@@ -93,15 +97,7 @@ pub fn reflected_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, s
 /// Radiance leaving `hit` by light that arrives over one cosine-weighted diffuse bounce (which
 /// itself carries `bounces - 1` more); zero when `bounces` is 0. Always takes two dimensions.
 pub fn bounce_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
-    if bounces == 0 || hit.reflectance == Vec3::ZERO {
-        skip2(stream);
-        return Vec3::ZERO;
-    }
-    let u = stream.next2();
-    let w = Frame::new(hit.normal).to_world(cosine_hemisphere(u));
-    if w.dot(hit.geometric_normal) <= 0.0 {
-        return Vec3::ZERO;
-    }
+    let Some(w) = cosine_direction(hit, bounces > 0, stream) else { return Vec3::ZERO };
     let ray = Ray::new(hit.spawn(w), w);
     // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L.
     hit.reflectance * incident_radiance(tracer, &ray, bounces - 1, false, stream).0
