@@ -443,8 +443,11 @@ fn wait_for_temp(sb: &Sandbox, child: &mut std::process::Child) {
     }
 }
 
+/// Sends `signal` (e.g. `-INT`) with the shell's `kill` builtin (minimal systems have no
+/// `/bin/kill`).
 fn send(child: &std::process::Child, signal: &str) {
-    let ok = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap().success();
+    let script = format!("kill {signal} {}", child.id());
+    let ok = Command::new("sh").args(["-c", &script]).status().unwrap().success();
     assert!(ok, "kill {signal}");
 }
 
