@@ -346,7 +346,7 @@ fn cli_compare_starts_from_a_cache_file_of_the_same_scene_only() {
     let common = ["--resolution", "32x32", "--spp", "1", "--gather-rays", "32", "--threads", "2"];
     let render_cache = |scene: &str, file: &Path| {
         let exr = file.with_extension("exr");
-        let mut args = vec!["render", scene, "--integrator", "irradiancecache", "--quiet"];
+        let mut args = vec!["render", scene, "--integrator", "irradiancecache", "--order", "scanline", "--quiet"];
         args.extend(common);
         args.extend(["-o", exr.to_str().unwrap(), "--cache-out", file.to_str().unwrap()]);
         let o = run(&args);

@@ -635,7 +635,11 @@ fn hessian_cache_files_round_trip_and_reject_bad_ellipses() {
     assert!(records.iter().all(|r| (r.axis.length() - 1.0).abs() < 1e-3 && r.axis.dot(r.normal).abs() < 1e-3));
     assert_eq!(file::encode(&records, scene, settings), bytes, "re-encoding is not bit-exact");
     // The file binds the error control: a Ward render refuses it; a Hessian render loads it.
-    let e = render_with(&world, |c| c.files.cache_in = Some(path.clone())).unwrap_err();
+    let e = render_with(&world, |c| {
+        c.settings.error_control = ErrorControl::Ward;
+        c.files.cache_in = Some(path.clone())
+    })
+    .unwrap_err();
     assert!(e.contains("different settings"), "{e}");
     let again = render_with(&world, |c| {
         hessian(c);
@@ -665,10 +669,10 @@ fn error_control_reads_from_the_scene_and_the_command_line() {
     let desc = scene_params(vec![("string", "errorcontrol", ParamValue::Strings(vec!["hessian".into()]))]);
     assert_eq!(settings(&desc, &[]).unwrap().error_control, ErrorControl::Hessian);
     assert_eq!(settings(&desc, &[("error-control", "ward")]).unwrap().error_control, ErrorControl::Ward);
-    assert_eq!(settings(&IntegratorDesc::default(), &[]).unwrap().error_control, ErrorControl::Ward);
+    assert_eq!(settings(&IntegratorDesc::default(), &[]).unwrap().error_control, ErrorControl::Hessian);
     let bad = scene_params(vec![("string", "errorcontrol", ParamValue::Strings(vec!["sphere".into()]))]);
     assert!(settings(&bad, &[]).unwrap_err().contains("sphere"));
     // The error control binds cache files.
-    let h = CacheSettings { error_control: ErrorControl::Hessian, ..Default::default() };
-    assert_ne!(h.binding_text(), CacheSettings::default().binding_text());
+    let w = CacheSettings { error_control: ErrorControl::Ward, ..Default::default() };
+    assert_ne!(w.binding_text(), CacheSettings::default().binding_text());
 }

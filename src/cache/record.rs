@@ -235,7 +235,8 @@ mod tests {
         let limit = gradients::gradient_limit(e, &gradients::translational_gradient(&s));
         assert!(limit < 0.8, "the case needs a binding limit ({limit})");
         // The minimum clamp R_min = 0.8 binds above the limit (R_harm = 1).
-        let settings = CacheSettings { min_radius: 0.8, ..Default::default() };
+        let settings =
+            CacheSettings { min_radius: 0.8, error_control: super::super::ErrorControl::Ward, ..Default::default() };
         let r = make_record(&s, Vec3::ZERO, Vec3::Z, &settings, None, 100.0);
         assert_eq!((r.radius, r.raw_radius, r.translation_scale()), (0.8, 0.8, 1.0));
         // Without the floor the limit only damps ∇_t through the cap (§3.2.2, §3.2.6).
@@ -244,7 +245,7 @@ mod tests {
         assert_eq!(r.radius, 0.8);
         assert!(r.translation_scale() < 1.0 && (r.raw_radius - limit).abs() < 1e-6);
         // Where the limit is above R_min it still bounds the radius.
-        let low = CacheSettings { min_radius: 0.01, ..Default::default() };
+        let low = CacheSettings { min_radius: 0.01, ..settings };
         let r = make_record(&s, Vec3::ZERO, Vec3::Z, &low, None, 100.0);
         assert!((r.raw_radius - limit).abs() < 1e-6 && r.radius == r.raw_radius);
     }

@@ -157,7 +157,7 @@ declare_settings! {
         /// Record radii from Ward's split sphere or from the irradiance Hessian (§3.7).
         error_control: ErrorControl = Spec {
             name: "error-control", scene_keys: &["errorcontrol"], kind: Kind::Choice(ErrorControl::NAMES),
-            default: "ward", value_name: "MODE",
+            default: "hessian", value_name: "MODE",
             help: "Record radii: ward (split sphere + clamps) or hessian (elliptical, from the irradiance Hessian)",
             binds_cache: true,
         },
@@ -173,7 +173,7 @@ declare_settings! {
         },
         /// Order in which pixels fill the cache (§4).
         order: OrderKind = Spec {
-            name: "order", scene_keys: &["order"], kind: Kind::Choice(OrderKind::NAMES), default: "scanline",
+            name: "order", scene_keys: &["order"], kind: Kind::Choice(OrderKind::NAMES), default: "psr",
             value_name: "ORDER",
             help: "Order in which pixels fill the cache; every order gives the same image for any thread count \
                    (shared-* are unsynchronised benchmark arms)",
@@ -295,7 +295,7 @@ mod tests {
         let s = CacheSettings::default();
         assert_eq!((s.max_error, s.gather_rays, s.bounces, s.adaptive_rays), (0.1, 512, 1, 128));
         assert_eq!((s.min_pixel_spacing, s.max_pixel_spacing, s.max_radius), (4.0, 15.0, f32::INFINITY));
-        assert_eq!((s.order, s.prepass_error_scale), (OrderKind::Scanline, 0.75));
+        assert_eq!((s.order, s.prepass_error_scale), (OrderKind::Psr, 0.75));
         assert!(s.validate().is_ok());
         s.for_each_setting(|spec, text| {
             let parsed = CacheSettings::from_parameters(&Parameters::flags(&[(spec.name.into(), text.clone())]));
