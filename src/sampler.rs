@@ -37,6 +37,7 @@
 //! samples of a domain (`sobol_burley`'s limit); beyond either, a stream falls back to the
 //! hash numbers, which are equally unbiased. Deep vertices gain little from stratification (the
 //! integrand's effective dimension is high there), so the bound costs nothing measurable.
+//! Sections (§) refer to `docs/irradiance-caching.md`.
 use crate::declare_settings;
 use crate::settings::{Choice, Kind, Spec};
 use glam::{Vec2, Vec3};

@@ -1,5 +1,5 @@
 //! pbrt's transform directives as matrices (glam's `Mat4`, column vectors).
-use glam::{Mat4, Vec3, Vec4};
+use glam::{Mat4, Vec3};
 
 /// pbrt's `LookAt`: the camera-from-world matrix (the inverse of the matrix whose columns are
 /// right, up, dir and the eye). Camera space is left-handed, looking along +z.
@@ -25,10 +25,4 @@ pub fn from_pbrt_numbers(m: &[f32; 16]) -> Mat4 {
 /// Whether a transform mirrors space (negative determinant of its 3x3 part).
 pub fn swaps_handedness(m: &Mat4) -> bool {
     glam::Mat3::from_mat4(*m).determinant() < 0.0
-}
-
-/// Applies `m` to a normal (inverse transpose).
-pub fn transform_normal(m: &Mat4, n: Vec3) -> Vec3 {
-    let inv_t = m.inverse().transpose();
-    (inv_t * Vec4::new(n.x, n.y, n.z, 0.0)).truncate()
 }

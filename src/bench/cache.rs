@@ -3,8 +3,9 @@
 //! ([`orders_bench`]: time at 1 and 2 threads, records, indirect-buffer error, one-sidedness, and
 //! the cost of the snapshot/merge scheme against an unsynchronised shared cache). Errors use
 //! [`crate::metrics::compare`] (per channel; the scene is grey, so it equals luminance there).
+//! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::BenchError;
-use crate::cache::order::OrderKind;
+use crate::cache::order::{OrderKind, PrepassOrder};
 use crate::cache::{CacheSettings, ErrorControl};
 use crate::embree::Device;
 use crate::film::Film;
@@ -351,10 +352,26 @@ pub fn ablation_arms(base: &CacheSettings, adaptive_rays: u32) -> Vec<(&'static 
         ("gradient_limit_floor", "off".into(), with(&|s| s.gradient_limit_floor = false)),
         ("gradient_limit_floor", "on".into(), with(&|s| s.gradient_limit_floor = true)),
         ("gradient_limit_floor", "limit off".into(), with(&|s| s.gradient_limit = false)),
+        // Pixel selection (psr), and the overture against the full prepass (prepass order).
+        ("pixel_selection", "off (every pixel)".into(), with(&|s| s.order = OrderKind::Psr)),
+        ("pixel_selection", "on".into(), {
+            with(&|s| {
+                s.order = OrderKind::Psr;
+                s.pixel_selection = true;
+            })
+        }),
+        ("overture", "off (full prepass)".into(), with(&|s| s.order = OrderKind::Prepass)),
+        ("overture", "on".into(), {
+            with(&|s| {
+                s.order = OrderKind::Prepass;
+                s.prepass_order = PrepassOrder::Overture;
+            })
+        }),
     ]
 }
 
-/// The ablation benchmark (issue 10's rows): each change on and off in `order`, same scene,
+/// The ablation benchmark: each change on and off in `order` (pixel selection and the overture
+/// set their own order), same scene,
 /// indirect error against the same-sample reference and time (fastest of `repeats`, interleaved).
 pub fn ablation_bench(
     b: &BenchSettings,

@@ -18,6 +18,7 @@
 //! records (those whose spec `binds_cache`, plus the image size and camera). [`decode`] checks
 //! everything — magic, version, exact length, checksum, fingerprints, record sanity — before a
 //! single record is returned.
+//! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::{CacheError, Record};
 use crate::fingerprint::Fnv64;
 use glam::Vec3;

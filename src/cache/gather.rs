@@ -5,6 +5,7 @@
 //! [`GatherSamples`], from which [`super::gradients`] computes the record. With adaptive rays
 //! (Radiance's `-as`, §1.4) the plan then picks, from the first pass's results alone, the
 //! strata that get extra samples; each stratum keeps the mean of its samples.
+//! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::Hemisphere;
 use crate::sampler::{cosine_hemisphere, hash3, Frame, Sampler, SamplerKind, Stream};
 use glam::Vec3;

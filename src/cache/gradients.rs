@@ -1,6 +1,7 @@
 //! Irradiance, Ward & Heckbert gradients and record distances from one gather (§1.2, §1.3,
 //! §2.2, §2.3, §3.2.2). Gradients are per RGB channel and in world space: element c of a
 //! `[Vec3; 3]` is the gradient vector of channel c.
+//! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::gather::GatherSamples;
 use glam::Vec3;
 use std::f32::consts::{PI, TAU};

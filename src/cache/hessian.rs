@@ -10,6 +10,7 @@
 //! the difference of the values on their two sides (uniform regions drop out); its second
 //! derivatives in `x`, exact per edge, give the 2×2 Hessian. Values are luminances normalised by their
 //! mean, plus a small constant floor (so black occluders still count), hence a relative Hessian.
+//! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::gather::GatherSamples;
 use glam::{DVec3, Vec3};
 use std::f64::consts::PI;

@@ -3,6 +3,7 @@
 //! a·R — and a lookup visits a node when the query point lies in the node's cube expanded by the
 //! node's size on every side. Traversal order is fixed (children 0..8, records in insertion
 //! order); lookups additionally sort contributions by record id.
+//! Sections (§) refer to `docs/irradiance-caching.md`.
 use glam::Vec3;
 
 const MAX_DEPTH: u32 = 24;

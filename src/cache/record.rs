@@ -1,4 +1,5 @@
 //! An irradiance record and the radius clamps made when it is created (§3.2, §7.1–7.2).
+//! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::gather::GatherSamples;
 use super::gradients;
 use super::hessian;

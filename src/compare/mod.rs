@@ -9,6 +9,7 @@
 //! `bounces`, AOVs on; or a user EXR. A rendered reference is cached in the output folder
 //! ([`reference`]), so a second run only renders the arms, and its own error is estimated and
 //! reported beside the best arm's: it should be below a tenth of it ([`TRUSTWORTHY_RATIO`]).
+//! Sections (§) refer to `docs/irradiance-caching.md`.
 pub mod chart;
 pub mod lists;
 pub mod reference;

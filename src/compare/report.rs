@@ -1,6 +1,7 @@
 //! The report writers: `report.html` (self-contained apart from the PNGs beside it: opens from
 //! disk in any browser), `report.md`, `results.csv` and `results.json`. Missing statistics are
 //! "n/a" in the tables, `NaN` in the CSV and `null` in the JSON.
+//! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::chart::{self, escape, format_number, Series};
 use super::CompareError as Error;
 use super::{ArmResult, CompareSummary, ReportFiles};
