@@ -89,25 +89,18 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
             Peer::PovRay => peers::find_povray().map(|p| peers::run_povray(&p, b.size, b.threads, work_dir, false)),
             Peer::Radiance => peers::find_radiance().map(|t| peers::run_radiance(&t, b.size, work_dir, false)),
         };
+        let unmeasured = |note: String| PeerRow {
+            renderer: peer.name().into(),
+            records: None,
+            threads: 0,
+            seconds: None,
+            error: None,
+            luminance_ratio: None,
+            note,
+        };
         rows.push(match run {
-            None => PeerRow {
-                renderer: peer.name().into(),
-                records: None,
-                threads: 0,
-                seconds: None,
-                error: None,
-                luminance_ratio: None,
-                note: format!("not installed ({})", peer.install_hint()),
-            },
-            Some(Err(e)) => PeerRow {
-                renderer: peer.name().into(),
-                records: None,
-                threads: 0,
-                seconds: None,
-                error: None,
-                luminance_ratio: None,
-                note: format!("failed: {e}"),
-            },
+            None => unmeasured(format!("not installed ({})", peer.install_hint())),
+            Some(Err(e)) => unmeasured(format!("failed: {e}")),
             Some(Ok(run)) => {
                 let (error, ratio) = grade(&run.pixels);
                 preview(if peer == Peer::PovRay { "povray" } else { "rpict" }, &run.pixels);
