@@ -61,6 +61,8 @@ impl Spec {
         }
         match self.kind {
             Kind::Float { min, max, min_open } => {
+                // f64::MAX (finite but unbounded) reads as inf too.
+                let max = if max >= 1e30 { "inf".to_string() } else { max.to_string() };
                 extra.push(format!("range {}{min}, {max}]", if min_open { "(" } else { "[" }))
             }
             Kind::Count { min, max } => extra.push(format!("range {min}..={max}")),
