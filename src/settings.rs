@@ -225,6 +225,7 @@ impl SettingValue for f32 {
             let below = if min_open { v <= min } else { v < min };
             if below || v > max {
                 let open = if min_open { "(" } else { "[" };
+                let max = if max >= 1e30 { "inf".to_string() } else { max.to_string() };
                 return Err(error(origin, format!("must be in {open}{min}, {max}], got {v}")));
             }
         }
