@@ -20,10 +20,15 @@
 //! `indirect` AOV, since here the environment arrives through E), `irradiance`, `records` and
 //! `one_sidedness` (per pixel, the mean over its samples with ≥ 1 contributing record of
 //! [`crate::cache::Interpolation::one_sidedness`], §6.3 item 4; 0 where none).
+mod cache_file;
 mod gather;
 mod passes;
+mod selection;
+mod stats;
 
+pub use cache_file::{scene_fingerprint, settings_fingerprint};
 pub use gather::pixel_footprint;
+pub use stats::{CacheStats, PassStats};
 
 /// The gather of a record at `hit` — `rays` directions of `hemisphere` jittered by `key`,
 /// carrying `bounces` bounces — traced on the calling thread (for tests and studies; renders
@@ -57,23 +62,23 @@ pub fn gather_adaptive_at(
 
 use super::transport::direct_lighting;
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
-use crate::cache::order::{selection_neighbours, OrderKind, Pass, PassKind, PSR_STRIDE};
+use crate::cache::order::{OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
 use crate::camera::Camera;
 use crate::declare_settings;
 use crate::embree::Coherence;
 use crate::exec::{camera_sample, progress_bar, thread_pool};
 use crate::film::{srgb_bytes, write_bytes, write_png_rgb, Aov, Film};
-use crate::fingerprint::Fnv64;
 use crate::sampler::Sampler;
 use crate::scene::IntegratorDesc;
 use crate::settings::{Kind, Parameters, Spec};
 use crate::world::World;
+use cache_file::read_cache_file;
 use gather::Counters;
 use glam::Vec3;
 use passes::{reshade, CameraHit, Chunk, Context, Shaded};
 use rayon::prelude::*;
-use serde::Serialize;
+use selection::{interpolate_pixel, select_pixels, PixelSurface};
 use std::f32::consts::FRAC_1_PI;
 use std::time::Instant;
 
@@ -150,57 +155,12 @@ impl Integrator for IrradianceCacheIntegrator {
     }
 }
 
-/// Per pass: pixels visited, whether it shades, gathers made and records added.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct PassStats {
-    pub pixels: usize,
-    pub shade: bool,
-    pub gathers: u64,
-    pub records: usize,
-}
-
-/// What a cache render did (the `--stats` keys of the README).
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct CacheStats {
-    pub order: &'static str,
-    /// The prepass's pixel order (order prepass only).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub prepass_order: Option<String>,
-    pub interpolate: bool,
-    pub passes: usize,
-    pub records_per_pass: Vec<PassStats>,
-    pub prepass_visits: u64,
-    pub shading_visits: u64,
-    /// Samples of a reshade pass that missed the frozen cache.
-    pub shading_misses: u64,
-    pub reshaded_pixels: u64,
-    /// Mean one-sidedness over pixels with contributing records (§6.3 item 4).
-    pub mean_one_sidedness: f64,
-    pub records: usize,
-    pub records_created: usize,
-    pub records_loaded: usize,
-    /// M×N of the gather (0×N unstratified).
-    pub strata: String,
-    pub gather_rays: u64,
-    pub gather_rays_traced: u64,
-    pub gather_seconds: f64,
-    pub gather_mrays_per_second: f64,
-    pub lookups: u64,
-    pub lookup_hit_rate: f64,
-    pub lookup_seconds: f64,
-    pub camera_seconds: f64,
-    pub mean_record_radius: f64,
-    /// Pixels interpolated by pixel selection instead of shaded (psr with selection only).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub selected_pixels: Option<u64>,
-}
-
 /// Camera samples traced per chunk of a pass: memory stays O(pixels), not O(samples).
 const CHUNK_SAMPLES: usize = 1 << 20;
 
 /// Per-pixel sums of the shaded samples (already divided by spp).
 #[derive(Clone, Copy, Debug, Default)]
-struct PixelSum {
+pub(super) struct PixelSum {
     color: Vec3,
     direct: Vec3,
     /// ρ/π·E at the first hit: the counterpart of the path tracer's `indirect` AOV.
@@ -231,113 +191,6 @@ impl PixelSum {
             self.one_sided_samples = self.one_sided_samples.wrapping_add_signed(w.signum() as i32);
         }
     }
-}
-
-/// What surface a pixel's samples hit, for pixel selection.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum PixelSurface {
-    /// Not shaded yet.
-    Pending,
-    /// Every sample missed the scene.
-    Miss,
-    /// Every sample hit this surface ([`crate::world::SurfaceHit::surface_id`]).
-    Surface(u64),
-    /// The samples hit different surfaces (an edge pixel): never interpolated from.
-    Mixed,
-}
-
-impl PixelSurface {
-    fn of_hit(hit: &Option<crate::world::SurfaceHit>) -> PixelSurface {
-        hit.map_or(PixelSurface::Miss, |h| PixelSurface::Surface(h.surface_id))
-    }
-    /// The surface of a pixel after adding one more sample's.
-    fn with(self, sample: PixelSurface) -> PixelSurface {
-        match self {
-            PixelSurface::Pending => sample,
-            s if s == sample => s,
-            _ => PixelSurface::Mixed,
-        }
-    }
-}
-
-/// Pixel selection (Akimoto, Mase & Suenaga 1991, "Pixel-selected ray tracing"): splits the
-/// pixels of a psr level into those interpolated from their already-shaded neighbours and
-/// those to shade. A pixel is interpolated when its neighbours ([`selection_neighbours`]) hit one
-/// surface (or all missed), their luminances lie within `tolerance` of their mean, and its own
-/// first primary ray hits that surface too — the check that keeps thin objects between lattice
-/// points from being interpolated away. Returns (interpolated pixel with its neighbours, pixels
-/// to shade) and the primary rays traced.
-#[allow(clippy::type_complexity)]
-fn select_pixels(
-    world: &World,
-    sampler: crate::sampler::Sampler,
-    pixels: &[u32],
-    spp: u32,
-    surfaces: &[PixelSurface],
-    sums: &[PixelSum],
-    tolerance: f32,
-) -> (Vec<(u32, Vec<u32>)>, Vec<u32>, u64) {
-    let w = world.camera.width();
-    let h = world.camera.height();
-    let decided: Vec<(u32, Option<Vec<u32>>, u64)> = pixels
-        .par_iter()
-        .map(|&p| {
-            let ns: Vec<u32> =
-                selection_neighbours(p % w, p / w, w, h, PSR_STRIDE).into_iter().map(|(x, y)| y * w + x).collect();
-            let surface = ns.first().map(|&n| surfaces[n as usize]);
-            let agree = ns.len() >= 2
-                && matches!(surface, Some(PixelSurface::Miss | PixelSurface::Surface(_)))
-                && ns.iter().all(|&n| Some(surfaces[n as usize]) == surface);
-            if !agree {
-                return (p, None, 0);
-            }
-            let lum: Vec<f32> = ns.iter().map(|&n| luminance(sums[n as usize].color)).collect();
-            let mean = lum.iter().sum::<f32>() / lum.len() as f32;
-            if lum.iter().any(|l| (l - mean).abs() > tolerance * mean.max(1e-4)) {
-                return (p, None, 0);
-            }
-            let (raster, _) = camera_sample(world, sampler, p % w, p / w, 0, spp);
-            let mut tracer = world.tracer();
-            let own = PixelSurface::of_hit(&tracer.intersect(&world.camera.ray(raster), Coherence::Coherent));
-            (p, (Some(own) == surface).then_some(ns), tracer.rays)
-        })
-        .collect();
-    let rays = decided.iter().map(|d| d.2).sum();
-    let (mut selected, mut shade) = (Vec::new(), Vec::new());
-    for (p, ns, _) in decided {
-        match ns {
-            Some(ns) => selected.push((p, ns)),
-            None => shade.push(p),
-        }
-    }
-    (selected, shade, rays)
-}
-
-/// Rec. 709 luminance.
-fn luminance(c: Vec3) -> f32 {
-    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
-}
-
-/// A pixel's sums as the mean of its neighbours' (pixel selection).
-fn interpolate_pixel(sums: &[PixelSum], neighbours: &[u32]) -> PixelSum {
-    let k = 1.0 / neighbours.len() as f32;
-    let mut out = PixelSum::default();
-    let mut sided = (0.0, 0u32);
-    for &n in neighbours {
-        let s = &sums[n as usize];
-        out.color += s.color * k;
-        out.direct += s.direct * k;
-        out.indirect += s.indirect * k;
-        out.irradiance += s.irradiance * k;
-        out.records += s.records * k;
-        if s.one_sided_samples > 0 {
-            sided = (sided.0 + s.one_sided / s.one_sided_samples as f32, sided.1 + 1);
-        }
-    }
-    if sided.1 > 0 {
-        (out.one_sided, out.one_sided_samples) = (sided.0 / sided.1 as f32, 1);
-    }
-    out
 }
 
 /// Traces the camera samples of `pixels` in parallel, in order; direct light only if `shade`.
@@ -390,45 +243,6 @@ fn check_passes(passes: &[Pass], w: u32, h: u32, order: &'static str) -> Result<
         }),
         None => Ok(()),
     }
-}
-
-/// The scene fingerprint cache files are bound to: the description's fingerprint, the world's
-/// bounds, geometry count, lights and environment.
-pub fn scene_fingerprint(world: &World) -> u64 {
-    let mut h = Fnv64::default();
-    h.vec3(world.bounds.0).vec3(world.bounds.1).u64(world.geometry_count() as u64);
-    h.str(&format!("{:?}", world.lights.lights)).vec3(world.environment);
-    h.u64(world.scene_fingerprint);
-    h.finish()
-}
-
-/// The settings fingerprint cache files are bound to: every setting that changes records, the
-/// image size and the camera (the screen-space clamps depend on them).
-pub fn settings_fingerprint(settings: &CacheSettings, world: &World) -> u64 {
-    let mut h = Fnv64::default();
-    h.str(&settings.binding_text());
-    h.u64(world.camera.width() as u64).u64(world.camera.height() as u64);
-    h.str(&format!("{:?}", world.camera));
-    h.finish()
-}
-
-/// Largest cache file read (16 M records): a bigger one is refused before it is read.
-const MAX_CACHE_FILE_BYTES: u64 = 16 << 20 << 7;
-
-/// Reads a cache file whole, refusing what is not a regular file or is larger than any cache
-/// file this build writes (so `/dev/zero` or a FIFO cannot exhaust memory).
-fn read_cache_file(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
-    use std::io::{Error, ErrorKind, Read};
-    let meta = std::fs::metadata(path)?;
-    if !meta.is_file() {
-        return Err(Error::new(ErrorKind::InvalidInput, "not a regular file"));
-    }
-    if meta.len() > MAX_CACHE_FILE_BYTES {
-        return Err(Error::new(ErrorKind::InvalidData, format!("{} bytes is larger than any cache file", meta.len())));
-    }
-    let mut data = Vec::with_capacity(meta.len() as usize);
-    std::fs::File::open(path)?.take(MAX_CACHE_FILE_BYTES + 1).read_to_end(&mut data)?;
-    Ok(data)
 }
 
 impl IrradianceCacheIntegrator {

@@ -1,0 +1,43 @@
+//! Binding cache files to a world and reading them safely (the format is [`crate::cache::file`]).
+use crate::cache::CacheSettings;
+use crate::fingerprint::Fnv64;
+use crate::world::World;
+
+/// The scene fingerprint cache files are bound to: the description's fingerprint, the world's
+/// bounds, geometry count, lights and environment.
+pub fn scene_fingerprint(world: &World) -> u64 {
+    let mut h = Fnv64::default();
+    h.vec3(world.bounds.0).vec3(world.bounds.1).u64(world.geometry_count() as u64);
+    h.str(&format!("{:?}", world.lights.lights)).vec3(world.environment);
+    h.u64(world.scene_fingerprint);
+    h.finish()
+}
+
+/// The settings fingerprint cache files are bound to: every setting that changes records, the
+/// image size and the camera (the screen-space clamps depend on them).
+pub fn settings_fingerprint(settings: &CacheSettings, world: &World) -> u64 {
+    let mut h = Fnv64::default();
+    h.str(&settings.binding_text());
+    h.u64(world.camera.width() as u64).u64(world.camera.height() as u64);
+    h.str(&format!("{:?}", world.camera));
+    h.finish()
+}
+
+/// Largest cache file read (16 M records): a bigger one is refused before it is read.
+const MAX_CACHE_FILE_BYTES: u64 = 16 << 20 << 7;
+
+/// Reads a cache file whole, refusing what is not a regular file or is larger than any cache
+/// file this build writes (so `/dev/zero` or a FIFO cannot exhaust memory).
+pub(super) fn read_cache_file(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
+    use std::io::{Error, ErrorKind, Read};
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(Error::new(ErrorKind::InvalidInput, "not a regular file"));
+    }
+    if meta.len() > MAX_CACHE_FILE_BYTES {
+        return Err(Error::new(ErrorKind::InvalidData, format!("{} bytes is larger than any cache file", meta.len())));
+    }
+    let mut data = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(path)?.take(MAX_CACHE_FILE_BYTES + 1).read_to_end(&mut data)?;
+    Ok(data)
+}
