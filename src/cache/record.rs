@@ -89,35 +89,13 @@ pub fn make_record(
     } else {
         ([Vec3::ZERO; 3], [Vec3::ZERO; 3])
     };
-    if settings.error_control == ErrorControl::Hessian && stratified {
-        let h = hessian::relative_hessian(samples);
-        let e = hessian::ellipse(h, samples.frame_s, samples.frame_t);
-        let bounds = radius_bounds(settings, footprint, scene_diagonal);
-        return hessian_record(
-            e,
-            position,
-            normal,
-            irradiance,
-            rotational_gradient,
-            translational_gradient,
-            settings,
-            bounds,
-        );
-    }
-    let mut raw = match settings.radius {
-        RadiusMode::Harmonic => gradients::harmonic_mean_distance(samples),
-        RadiusMode::MinDistance => gradients::restricted_min_distance(samples),
+    let bounds = radius_bounds(settings, footprint, scene_diagonal);
+    let extent = if settings.error_control == ErrorControl::Hessian && stratified {
+        let e = hessian::ellipse(hessian::relative_hessian(samples), samples.frame_s, samples.frame_t);
+        hessian_extent(e, normal, irradiance, &translational_gradient, settings, bounds)
+    } else {
+        ward_extent(samples, irradiance, &translational_gradient, settings, bounds)
     };
-    let (min_radius, max_radius) = radius_bounds(settings, footprint, scene_diagonal);
-    if settings.gradient_limit && stratified {
-        let mut limit = gradients::gradient_limit(irradiance, &translational_gradient);
-        if settings.gradient_limit_floor {
-            // §3.2.2: below R_min the limit cannot shrink R, only ∇_t through the cap (§3.2.6).
-            limit = limit.max(min_radius);
-        }
-        raw = raw.min(limit);
-    }
-    let raw_radius = if raw.is_nan() { max_radius } else { raw };
     Record {
         id: 0,
         position,
@@ -125,32 +103,63 @@ pub fn make_record(
         irradiance,
         rotational_gradient,
         translational_gradient,
-        radius: raw_radius.clamp(min_radius, max_radius),
-        raw_radius,
-        min_radius,
-        max_radius,
-        axis: Vec3::ZERO,
-        minor_radius: 0.0,
+        radius: extent.raw_radius.clamp(extent.min_radius, extent.max_radius),
+        raw_radius: extent.raw_radius,
+        min_radius: extent.min_radius,
+        max_radius: extent.max_radius,
+        axis: extent.axis,
+        minor_radius: extent.minor_radius,
     }
+}
+
+/// A record's size before neighbour clamping: its raw radius and clamp bounds, and for a
+/// Hessian record its major axis and minor radius (zero for Ward's circles).
+struct Extent {
+    raw_radius: f32,
+    min_radius: f32,
+    max_radius: f32,
+    axis: Vec3,
+    minor_radius: f32,
+}
+
+/// Ward's split-sphere radius (§1.3), the gradient limit (§3.2.2) and the bounds `(lo, hi)`.
+fn ward_extent(
+    samples: &GatherSamples,
+    irradiance: Vec3,
+    translational_gradient: &[Vec3; 3],
+    settings: &CacheSettings,
+    (min_radius, max_radius): (f32, f32),
+) -> Extent {
+    let mut raw = match settings.radius {
+        RadiusMode::Harmonic => gradients::harmonic_mean_distance(samples),
+        RadiusMode::MinDistance => gradients::restricted_min_distance(samples),
+    };
+    if settings.gradient_limit && samples.is_stratified() {
+        let mut limit = gradients::gradient_limit(irradiance, translational_gradient);
+        if settings.gradient_limit_floor {
+            // §3.2.2: below R_min the limit cannot shrink R, only ∇_t through the cap (§3.2.6).
+            limit = limit.max(min_radius);
+        }
+        raw = raw.min(limit);
+    }
+    let raw_radius = if raw.is_nan() { max_radius } else { raw };
+    Extent { raw_radius, min_radius, max_radius, axis: Vec3::ZERO, minor_radius: 0.0 }
 }
 
 /// Largest ratio of major to minor radius (Radiance's ambcomp.c limits it to 2).
 pub const MAX_ASPECT: f32 = 2.0;
 
-/// A Hessian record from its ellipse (§3.7): per-axis gradient limit, then the minor radius
-/// clamped to the screen/world bounds, the major to [minor, min(R_max, 2·minor)]. The major's
-/// bounds go into `min_radius`/`max_radius`, so the insertion clamp reproduces them.
-#[allow(clippy::too_many_arguments)]
-fn hessian_record(
+/// A Hessian record's ellipse (§3.7): per-axis gradient limit, then the minor radius clamped to
+/// the screen/world bounds `(lo, hi)`, the major to [minor, min(R_max, 2·minor)]. The major's
+/// bounds become the record's `min_radius`/`max_radius`, so the insertion clamp reproduces them.
+fn hessian_extent(
     e: hessian::Ellipse,
-    position: Vec3,
     normal: Vec3,
     irradiance: Vec3,
-    rotational_gradient: [Vec3; 3],
-    translational_gradient: [Vec3; 3],
+    translational_gradient: &[Vec3; 3],
     settings: &CacheSettings,
     (lo, hi): (f32, f32),
-) -> Record {
+) -> Extent {
     let mut axis = e.axis - normal * e.axis.dot(normal);
     axis = axis.normalize_or_zero();
     if axis == Vec3::ZERO {
@@ -159,8 +168,8 @@ fn hessian_record(
     let (mut major, mut minor) = (e.major, e.minor);
     if settings.gradient_limit {
         let minor_axis = normal.cross(axis);
-        major = major.min(hessian::axis_gradient_limit(irradiance, &translational_gradient, axis));
-        minor = minor.min(hessian::axis_gradient_limit(irradiance, &translational_gradient, minor_axis));
+        major = major.min(hessian::axis_gradient_limit(irradiance, translational_gradient, axis));
+        minor = minor.min(hessian::axis_gradient_limit(irradiance, translational_gradient, minor_axis));
         if minor > major {
             std::mem::swap(&mut major, &mut minor);
             axis = normal.cross(axis);
@@ -169,20 +178,7 @@ fn hessian_record(
     let minor = if minor.is_nan() { hi } else { minor.clamp(lo, hi) };
     let major_hi = hi.min(MAX_ASPECT * minor).max(minor);
     let raw_radius = if major.is_nan() { major_hi } else { major };
-    Record {
-        id: 0,
-        position,
-        normal,
-        irradiance,
-        rotational_gradient,
-        translational_gradient,
-        radius: raw_radius.clamp(minor, major_hi),
-        raw_radius,
-        min_radius: minor,
-        max_radius: major_hi,
-        axis,
-        minor_radius: minor,
-    }
+    Extent { raw_radius, min_radius: minor, max_radius: major_hi, axis, minor_radius: minor }
 }
 
 /// [min, max] for R: world clamps on R, screen clamps on the validity radius a·R measured in
