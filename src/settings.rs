@@ -76,6 +76,22 @@ impl Spec {
     }
 }
 
+impl Spec {
+    /// Checks a value as typed on the command line against this spec's kind and range.
+    pub fn check(&self, text: &str) -> Result<(), SettingError> {
+        let (raw, origin) = (Raw::Text(text), format!("--{}", self.name));
+        match self.kind {
+            Kind::Float { .. } => f32::parse(self, raw, &origin).map(drop),
+            Kind::Count { .. } => u32::parse(self, raw, &origin).map(drop),
+            Kind::Switch | Kind::Flag => bool::parse(self, raw, &origin).map(drop),
+            Kind::Choice(names) if !names.iter().any(|n| n.eq_ignore_ascii_case(text)) => {
+                Err(error(&origin, format!("unknown value \"{text}\" (expected one of {})", names.join(", "))))
+            }
+            Kind::Choice(_) | Kind::Path => Ok(()),
+        }
+    }
+}
+
 /// A setting that could not be read.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{origin}: {message}")]

@@ -243,8 +243,7 @@ impl CacheSettings {
         let mut result = Ok(());
         self.for_each_setting(|spec, text| {
             if result.is_ok() {
-                let flags = [(spec.name.to_string(), text)];
-                result = CacheSettings::from_parameters(&Parameters::flags(&flags)).map(|_| ());
+                result = spec.check(&text);
             }
         });
         result?;
