@@ -3,6 +3,7 @@
 //! the brute-force reference's own error (against a finer reference, and the warning when it
 //! is not below a tenth of the best arm's), the path-traced and user references, bad input,
 //! and the CLI.
+use irrgrad::cache::order::OrderKind;
 use irrgrad::cache::Gradients;
 use irrgrad::compare::{self, report::CSV_COLUMNS, CompareRequest, ReferenceSource};
 use irrgrad::film::Film;
@@ -85,8 +86,13 @@ fn compare_writes_reports_and_caches_the_reference() {
     let out = tmp.path().join("report").join("nested"); // created by compare
     let req = request(&scene, &out);
     let summary = compare::run(&req).expect("compare");
-    let arms = req.orders.len() * req.gradients.len();
+    // psr is shown with pixel selection off (every pixel) and on.
+    let psr = req.orders.iter().filter(|o| **o == OrderKind::Psr).count();
+    assert_eq!(psr, 1, "psr is a default order");
+    let arms = (req.orders.len() + psr) * req.gradients.len();
     assert_eq!(summary.arms.len(), arms);
+    let orders: Vec<&str> = summary.arms.iter().map(|a| a.order.as_str()).collect();
+    assert!(orders.contains(&"psr") && orders.contains(&"psr+selection"), "{orders:?}");
 
     for f in
         ["report.html", "report.md", "results.csv", "results.json", "reference.exr", "reference.json", "reference.png"]
@@ -391,4 +397,17 @@ fn cli_compare_starts_from_a_cache_file_of_the_same_scene_only() {
     assert_eq!(stderr.trim_end().lines().count(), 1, "one line expected: {stderr:?}");
     assert!(stderr.contains("different scene"), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn a_fixed_pixel_selection_gives_one_psr_arm() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = scene(tmp.path());
+    let mut req = request(&scene, &tmp.path().join("out"));
+    req.orders = compare::parse_orders("psr,scanline").unwrap();
+    req.gradients = vec![Gradients::Both];
+    req.settings.push(("pixel-selection".into(), "on".into()));
+    let summary = compare::run(&req).expect("compare");
+    let orders: Vec<&str> = summary.arms.iter().map(|a| a.order.as_str()).collect();
+    assert_eq!(orders, ["psr+selection", "scanline"], "the user's --pixel-selection fixes psr's arm");
 }

@@ -32,6 +32,8 @@ pub type BenchRow = (String, f64, &'static str);
 /// What the irradiance-cache benchmarks render.
 #[derive(Clone, Debug)]
 pub struct BenchSettings {
+    /// The scene. Default the write-up scene ([`writeup_path`]).
+    pub scene: PathBuf,
     /// Image side in pixels (square). Default 512.
     pub size: u32,
     /// Cache settings (default: `CacheSettings::default()`: 512 gather rays, a = 0.1, 1 bounce).
@@ -54,6 +56,7 @@ pub struct BenchSettings {
 impl Default for BenchSettings {
     fn default() -> Self {
         BenchSettings {
+            scene: writeup_path(),
             size: 512,
             cache: Default::default(),
             spp: 1,
@@ -73,7 +76,7 @@ impl BenchSettings {
     }
 
     fn world(&self, device: &Device) -> Result<World, BenchError> {
-        let desc = crate::scene::load(&writeup_path())?;
+        let desc = crate::scene::load(&self.scene)?;
         Ok(World::build(device, &desc, self.size, self.size)?)
     }
 
@@ -87,8 +90,10 @@ impl BenchSettings {
     pub fn same_sample(&self, world: &World) -> Result<(Vec<Vec3>, Vec<Vec3>), BenchError> {
         // Same camera samples: the sampler is part of the name.
         let sampler = Sampler::default().kind.name();
+        let name = self.scene.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = name.split('.').next().unwrap_or("scene");
         let stem =
-            format!("writeup{}_same{}x{}_b{}_{sampler}", self.size, self.spp, self.reference_paths, self.cache.bounces);
+            format!("{name}{}_same{}x{}_b{}_{sampler}", self.size, self.spp, self.reference_paths, self.cache.bounces);
         let mut rendered = None;
         let mut get = |which: &str| {
             cached_reference(self.reference_dir.as_deref(), &format!("{stem}_{which}.exr"), self.size, || {
@@ -378,10 +383,24 @@ pub fn ablation_bench(
     order: OrderKind,
     adaptive_rays: u32,
 ) -> Result<Vec<AblationResult>, BenchError> {
+    arms_bench(b, ablation_arms(&CacheSettings { order, ..b.cache.clone() }, adaptive_rays))
+}
+
+/// Pixel selection on and off (psr) alone: the ablation's `pixel_selection` arms.
+pub fn pixel_selection_bench(b: &BenchSettings) -> Result<Vec<AblationResult>, BenchError> {
+    let arms = ablation_arms(&b.cache, ABLATION_ADAPTIVE_RAYS);
+    arms_bench(b, arms.into_iter().filter(|(name, _, _)| *name == "pixel_selection").collect())
+}
+
+/// Renders each arm `b.repeats` times (interleaved) and grades it against the same-sample
+/// reference.
+fn arms_bench(
+    b: &BenchSettings,
+    arms: Vec<(&'static str, String, CacheSettings)>,
+) -> Result<Vec<AblationResult>, BenchError> {
     let device = Device::new("")?;
     let world = b.world(&device)?;
     let (_, reference) = b.same_sample(&world)?;
-    let arms = ablation_arms(&CacheSettings { order, ..b.cache.clone() }, adaptive_rays);
     let opts = RenderOptions { spp: b.spp, threads: b.threads, aov: true, ..Default::default() };
     let mut best: Vec<Option<(f64, RenderOutput)>> = vec![None; arms.len()];
     for _ in 0..b.repeats.max(1) {

@@ -238,6 +238,39 @@ pub fn table(rows: &[Row]) -> String {
     s
 }
 
+/// The real scene of the pixel-selection rows: many lights, thin and small objects.
+pub fn conference_room_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes/pbrt-v3-conference-room/conference_room.pbrt.gz")
+}
+
+/// Pixel selection on and off on the conference room (psr, the cache's defaults otherwise):
+/// rows under `pixel_selection/…` and a Markdown table, or a note when the scene is absent.
+fn conference_room_selection(
+    quick: bool,
+    ic: &cache::BenchSettings,
+    rows: &mut Vec<Row>,
+) -> Result<String, BenchError> {
+    let path = conference_room_path();
+    if !path.exists() {
+        return Ok(format!("\nskipped (not found): {} (pixel selection rows)\n", path.display()));
+    }
+    let b = cache::BenchSettings {
+        scene: path,
+        size: if quick { 64 } else { 256 },
+        cache: crate::cache::CacheSettings { order: crate::cache::order::OrderKind::Psr, ..ic.cache.clone() },
+        ..ic.clone()
+    };
+    let results = cache::pixel_selection_bench(&b)?;
+    let scene = format!("conference_room {}²", b.size);
+    rows.extend(cache::ablation_rows(&results).into_iter().map(|(metric, value, unit)| Row {
+        scene: scene.clone(),
+        metric,
+        value,
+        unit,
+    }));
+    Ok(format!("\nPixel selection, {scene}:\n\n{}", cache::ablation_markdown(&results, b.threads)))
+}
+
 /// Runs every benchmark and returns the table. Scenes that are absent are noted and skipped.
 /// `reference_rays` overrides the peer table's reference rays.
 pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<String, BenchError> {
@@ -293,6 +326,7 @@ pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<S
     notes.push_str(&cache::orders_markdown(&orders, threads));
     notes.push('\n');
     notes.push_str(&cache::ablation_markdown(&ablation, threads));
+    notes.push_str(&conference_room_selection(quick, &ic, &mut rows)?);
     notes.push('\n');
     notes.push_str(&peer_table(quick, threads, reference_rays)?);
     Ok(format!("irrgrad bench ({} threads{})\n{}{}", threads, if quick { ", quick" } else { "" }, table(&rows), notes))

@@ -160,20 +160,43 @@ pub struct Arm {
     pub order: OrderKind,
     pub gradients: Gradients,
     pub error: f32,
+    /// Pixel-selected ray tracing (psr only): interpolate pixels whose coarser neighbours agree.
+    pub pixel_selection: bool,
 }
 
 impl Arm {
+    /// The order's name, `psr+selection` for psr with pixel selection.
+    pub fn order_name(&self) -> String {
+        let name = self.order.name();
+        if self.pixel_selection {
+            format!("{name}+selection")
+        } else {
+            name.to_string()
+        }
+    }
     /// Human-readable name, e.g. `psr / both / a=0.1`.
     pub fn label(&self) -> String {
-        format!("{} / {} / a={}", self.order.name(), self.gradients.name(), self.error)
+        format!("{} / {} / a={}", self.order_name(), self.gradients.name(), self.error)
     }
     /// File-name stem, e.g. `psr-both-a0.1`.
     pub fn slug(&self) -> String {
-        format!("{}-{}-a{}", self.order.name(), self.gradients.name(), self.error)
+        format!("{}-{}-a{}", self.order_name().replace('+', "-"), self.gradients.name(), self.error)
     }
     /// The chart series it belongs to (order × gradients).
     pub fn series(&self) -> String {
-        format!("{} / {}", self.order.name(), self.gradients.name())
+        format!("{} / {}", self.order_name(), self.gradients.name())
+    }
+}
+
+/// The pixel-selection arms of `order`: psr gets both (selection off, the visit-every-pixel
+/// comparison arm, and on) unless the user fixed `--pixel-selection`; other orders have none.
+fn selection_arms(order: OrderKind, settings: &[(String, String)]) -> Vec<bool> {
+    if order != OrderKind::Psr {
+        return vec![false];
+    }
+    match settings.iter().rev().find(|(k, _)| k == "pixel-selection") {
+        Some((_, v)) => vec![v == "on"],
+        None => vec![false, true],
     }
 }
 
@@ -450,8 +473,10 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
 
     let mut arms = Vec::new();
     for &order in &req.orders {
-        for &gradients in &req.gradients {
-            arms.extend(errors.iter().map(|&error| Arm { order, gradients, error }));
+        for pixel_selection in selection_arms(order, &req.settings) {
+            for &gradients in &req.gradients {
+                arms.extend(errors.iter().map(|&error| Arm { order, gradients, error, pixel_selection }));
+            }
         }
     }
     let mut results = Vec::with_capacity(arms.len());
@@ -614,11 +639,14 @@ fn run_arm(
 ) -> Result<(ArmResult, Vec<f32>), CompareError> {
     let slug = arm.slug();
     let records_png = format!("{slug}-records.png");
-    let skip = |k: &str| k == "cache-out" || Sampler::SPECS.iter().any(|s| s.name == k);
+    let skip = |k: &str| k == "cache-out" || k == "pixel-selection" || Sampler::SPECS.iter().any(|s| s.name == k);
     let mut flags: Vec<(String, String)> = req.settings.iter().filter(|(k, _)| !skip(k)).cloned().collect();
     flags.push(("order".into(), arm.order.name().into()));
     flags.push(("error".into(), arm.error.to_string()));
     flags.push(("gradients".into(), arm.gradients.name().into()));
+    if arm.order == OrderKind::Psr {
+        flags.push(("pixel-selection".into(), if arm.pixel_selection { "on" } else { "off" }.into()));
+    }
     flags.push(("show-records".into(), req.out.join(&records_png).display().to_string()));
     // Warnings were printed once by `run`.
     let (cache, _) = IrradianceCacheIntegrator::from_scene(&desc.integrator, &flags)?;
@@ -672,7 +700,7 @@ fn run_arm(
         label: arm.label(),
         slug,
         series: arm.series(),
-        order: arm.order.name().to_string(),
+        order: arm.order_name(),
         gradients: arm.gradients.name().to_string(),
         error: arm.error,
         records: stats.map(|s| s.records as u64),
