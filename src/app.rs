@@ -5,6 +5,7 @@ use crate::film::OutputError;
 use crate::integrator::irradiance_cache::CacheStats;
 use crate::integrator::{self, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::memory::{self, MemoryEstimate};
+use crate::sampler::Sampler;
 use crate::scene::{self, Geometry, SceneDescription, SceneError};
 use crate::settings::Choice;
 use crate::world::{World, WorldError};
@@ -32,6 +33,8 @@ pub enum CommandError {
     Memory { needed: String, film: String, cache: String, geometry: String, available: String },
     #[error("{0}")]
     Usage(String),
+    #[error(transparent)]
+    Tile(#[from] crate::tile::TileError),
 }
 
 /// Most worker threads a render starts: more than this many per core only costs memory.
@@ -85,6 +88,8 @@ pub struct RenderRequest {
     /// Integrator settings from the command line, by setting name
     /// ([`integrator::all_settings`]), merged over the scene's parameters.
     pub settings: Vec<(String, String)>,
+    /// Render only part of the image (`--crop`, `--pixel-bounds`); overrides the scene's.
+    pub crop: Option<crate::scene::CropRequest>,
 }
 
 /// Creates the Embree device and builds the world for `desc` at `width` × `height`;
@@ -155,6 +160,9 @@ pub struct RenderStats {
     pub scene: String,
     pub integrator: &'static str,
     pub resolution: [u32; 2],
+    /// The pixels rendered, [x0, x1, y0, y1] (half-open), when only part of the image was.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub crop: Option<[u32; 4]>,
     pub spp: u32,
     /// The `sampler` setting (`sobol` or `independent`) and its seed.
     pub sampler: &'static str,
@@ -205,8 +213,13 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
     let (device, world) = build_world(&desc, &req.scene.display().to_string(), width, height)?;
     let bvh_build_s = t1.elapsed().as_secs_f64();
 
-    let opts = RenderOptions { spp, threads, progress: !req.quiet, aov: req.aov, sampler: created.sampler };
-    let output = created.integrator.render(&world, &opts)?;
+    let crop = match req.crop.or(desc.film.crop) {
+        Some(c) => Some(crate::tile::resolve(&c, width, height)?).filter(|b| !b.is_full(width, height)),
+        None => None,
+    };
+    let opts = RenderOptions { spp, threads, progress: !req.quiet, aov: req.aov, sampler: created.sampler, crop };
+    let mut output = created.integrator.render(&world, &opts)?;
+    output.film.render_info = Some(render_info(&desc, req, created.integrator.name(), spp, created.sampler));
 
     let t2 = Instant::now();
     output.film.write_exr(&exr)?;
@@ -219,11 +232,12 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
         scene: req.scene.display().to_string(),
         integrator: created.integrator.name(),
         resolution: [width, height],
+        crop: opts.crop.map(|b| [b.x0, b.x1, b.y0, b.y1]),
         spp,
         sampler: created.sampler.kind.name(),
         seed: created.sampler.seed,
         max_bounces: created.integrator.bounces(),
-        samples: width as u64 * height as u64 * spp as u64,
+        samples: opts.crop.map_or(width as u64 * height as u64, |b| b.pixel_count() as u64) * spp as u64,
         threads: output.threads,
         embree_version: device.version_string(),
         triangles: desc.triangle_count(),
@@ -246,6 +260,27 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
         ));
     }
     Ok(RenderReport { output, stats, exr })
+}
+
+/// What decides a render's pixels, for the EXR's `irrgrad.render` attribute: tiles of one frame
+/// must agree on it (`assemble`). Fingerprints of the scene, its camera and integrator
+/// directive, and of the integrator flags (less those naming output files).
+fn render_info(desc: &SceneDescription, req: &RenderRequest, integrator: &str, spp: u32, sampler: Sampler) -> String {
+    use crate::fingerprint::Fnv64;
+    let mut camera = Fnv64::default();
+    camera.str(&format!("{:?}", desc.camera)).str(&format!("{:?}", desc.integrator.params));
+    let mut flags = Fnv64::default();
+    for (k, v) in req.settings.iter().filter(|(k, _)| !matches!(k.as_str(), "cache-out" | "show-records")) {
+        flags.str(k).str(v);
+    }
+    format!(
+        "scene {:016x} camera {:016x} integrator {integrator} spp {spp} sampler {} seed {} settings {:016x}",
+        crate::fingerprint::scene_fingerprint(desc),
+        camera.finish(),
+        sampler.kind.name(),
+        sampler.seed,
+        flags.finish()
+    )
 }
 
 /// Refuses, before anything is rendered, outputs that cannot be written, that are an input

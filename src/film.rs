@@ -17,22 +17,74 @@ pub enum Aov {
 }
 
 /// A width × height RGB image, row-major from the top-left, with optional layers.
+///
+/// A film may be a tile of a larger image (`render --crop`): `origin` is its top-left pixel in
+/// the full image of `full_size` (OpenEXR's data window inside its display window).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Film {
     pub width: u32,
     pub height: u32,
     pub pixels: Vec<Vec3>,
     pub layers: Vec<(String, Aov)>,
+    /// Top-left pixel of this film in the full image.
+    pub origin: (u32, u32),
+    /// Size of the full image (equal to `(width, height)` unless this is a tile).
+    pub full_size: (u32, u32),
+    /// What made the pixels (scene fingerprint, integrator, samples), written as the EXR header
+    /// attribute [`RENDER_ATTRIBUTE`] so that `assemble` can refuse tiles of different renders.
+    pub render_info: Option<String>,
 }
+
+/// The EXR header attribute that holds [`Film::render_info`].
+pub const RENDER_ATTRIBUTE: &str = "irrgrad.render";
 
 impl Film {
     pub fn new(width: u32, height: u32) -> Film {
-        Film { width, height, pixels: vec![Vec3::ZERO; (width * height) as usize], layers: Vec::new() }
+        Film::from_pixels(width, height, vec![Vec3::ZERO; (width * height) as usize])
     }
 
     pub fn from_pixels(width: u32, height: u32, pixels: Vec<Vec3>) -> Film {
         assert_eq!(pixels.len(), (width * height) as usize);
-        Film { width, height, pixels, layers: Vec::new() }
+        Film {
+            width,
+            height,
+            pixels,
+            layers: Vec::new(),
+            origin: (0, 0),
+            full_size: (width, height),
+            render_info: None,
+        }
+    }
+
+    /// Whether this film is only part of its image.
+    pub fn is_tile(&self) -> bool {
+        self.origin != (0, 0) || self.full_size != (self.width, self.height)
+    }
+
+    /// The pixels (and layers) of `bounds` of this full-size film, as a tile placed in it.
+    pub fn cropped(&self, bounds: crate::tile::PixelBounds) -> Film {
+        let rows = bounds.y0 as usize..bounds.y1 as usize;
+        let pick = |len: usize| {
+            let w = self.width as usize;
+            rows.clone().flat_map(move |y| (bounds.x0 as usize..bounds.x1 as usize).map(move |x| y * w + x)).take(len)
+        };
+        let n = bounds.pixel_count();
+        let mut tile = Film::from_pixels(bounds.width(), bounds.height(), pick(n).map(|i| self.pixels[i]).collect());
+        tile.layers = self
+            .layers
+            .iter()
+            .map(|(name, layer)| {
+                let layer = match layer {
+                    Aov::Rgb(v) => Aov::Rgb(pick(n).map(|i| v[i]).collect()),
+                    Aov::Scalar(v) => Aov::Scalar(pick(n).map(|i| v[i]).collect()),
+                };
+                (name.clone(), layer)
+            })
+            .collect();
+        tile.origin = (bounds.x0, bounds.y0);
+        tile.full_size = (self.width, self.height);
+        tile.render_info = self.render_info.clone();
+        tile
     }
 
     pub fn pixel(&self, x: u32, y: u32) -> Vec3 {
@@ -77,13 +129,18 @@ impl Film {
         for (name, data) in scalars {
             channels.push(AnyChannel::new(name.as_str(), FlatSamples::F32(data)));
         }
-        let layer = Layer::new(
-            (w, h),
-            LayerAttributes::default(),
-            Encoding::SMALL_LOSSLESS,
-            AnyChannels::sort(SmallVec::from_vec(channels)),
-        );
-        let image = Image::from_layer(layer);
+        let attributes =
+            LayerAttributes { layer_position: Vec2(self.origin.0 as i32, self.origin.1 as i32), ..Default::default() };
+        let layer =
+            Layer::new((w, h), attributes, Encoding::SMALL_LOSSLESS, AnyChannels::sort(SmallVec::from_vec(channels)));
+        let full = IntegerBounds::new((0, 0), (self.full_size.0 as usize, self.full_size.1 as usize));
+        let mut header = ImageAttributes::new(full);
+        // One attribute only: the writer emits `other` in hash-map order, so a second one would
+        // make the file's bytes differ between runs.
+        if let Some(info) = self.render_info.as_deref().and_then(Text::new_or_none) {
+            header.other.insert(Text::from(RENDER_ATTRIBUTE), AttributeValue::Text(info));
+        }
+        let image = Image::new(header, layer);
         write_atomically(path, |file| {
             // A regular (temporary) file is written in place; a device or FIFO cannot seek back
             // to fill in the offset table, so the file is encoded in memory first.
@@ -118,6 +175,14 @@ impl Film {
             .map_err(|e| err(e.to_string()))?;
         let layer = image.layer_data;
         let (w, h) = (layer.size.width(), layer.size.height());
+        let display = image.attributes.display_window;
+        let position = layer.attributes.layer_position - display.position;
+        // A single-part file's own attributes are read as the layer's.
+        let key = Text::from(RENDER_ATTRIBUTE);
+        let render_info = match image.attributes.other.get(&key).or_else(|| layer.attributes.other.get(&key)) {
+            Some(AttributeValue::Text(t)) => Some(t.to_string()),
+            _ => None,
+        };
         let n = w * h;
         // prefix -> channel suffix -> values
         let mut groups: BTreeMap<String, BTreeMap<String, Vec<f32>>> = BTreeMap::new();
@@ -141,6 +206,22 @@ impl Film {
             .or_else(|| base.get("Y").map(|y| y.iter().map(|&v| Vec3::splat(v)).collect()))
             .ok_or_else(|| err("no R, G, B (or Y) channels".into()))?;
         let mut film = Film::from_pixels(w as u32, h as u32, pixels);
+        let inside = position.x() >= 0
+            && position.y() >= 0
+            && position.x() as usize + w <= display.size.width()
+            && position.y() as usize + h <= display.size.height();
+        if !inside {
+            return Err(err(format!(
+                "the data window ({w}x{h} at {}, {}) is not inside the display window ({}x{})",
+                position.x(),
+                position.y(),
+                display.size.width(),
+                display.size.height()
+            )));
+        }
+        film.origin = (position.x() as u32, position.y() as u32);
+        film.full_size = (display.size.width() as u32, display.size.height() as u32);
+        film.render_info = render_info;
         for (prefix, g) in &groups {
             if let Some(v) = rgb(g) {
                 film.layers.push((prefix.clone(), Aov::Rgb(v)));

@@ -28,5 +28,6 @@ pub mod procedural;
 pub mod sampler;
 pub mod scene;
 pub mod settings;
+pub mod tile;
 pub mod transform;
 pub mod world;

@@ -37,6 +37,9 @@ enum Command {
     /// each with a path-traced reference, and write DIR/report.html, report.md, results.csv/json.
     #[command(allow_negative_numbers = true)]
     Compare(CompareArgs),
+    /// Put tiles rendered with --crop together into one frame: they must cover the image
+    /// exactly once and come from the same scene and settings.
+    Assemble(AssembleArgs),
 }
 
 /// The integrator-setting flags, one per declared setting except `SKIP` (by name).
@@ -176,8 +179,29 @@ struct RenderArgs {
     /// Render even when the memory estimate (see `irrgrad info`) exceeds the available memory.
     #[arg(long)]
     ignore_memory_limit: bool,
+    /// Render only this part of the image, in fractions of it (pbrt's cropwindow; pixels
+    /// ceil(x0·width) to ceil(x1·width)); the EXR's data window is the tile, for `assemble`.
+    #[arg(long, value_name = "X0,X1,Y0,Y1", conflicts_with = "pixel_bounds")]
+    crop: Option<String>,
+    /// Render only these pixels [x0, x1) × [y0, y1) (pbrt-v4's pixelbounds).
+    #[arg(long, value_name = "X0,X1,Y0,Y1")]
+    pixel_bounds: Option<String>,
     #[command(flatten)]
     settings: SettingFlags<false>,
+}
+
+/// `assemble`: tiles from `render --crop` into one frame.
+#[derive(clap::Args)]
+struct AssembleArgs {
+    /// Tile EXRs (written by `render --crop` or `--pixel-bounds`).
+    #[arg(required = true)]
+    tiles: Vec<PathBuf>,
+    /// The frame (OpenEXR).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Also write an sRGB PNG preview.
+    #[arg(long)]
+    png: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -213,6 +237,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if a.threads == Some(0) {
                 anyhow::bail!("--threads must be at least 1");
             }
+            use irrgrad::scene::CropRequest;
+            use irrgrad::tile::parse_four;
+            let crop = match (&a.crop, &a.pixel_bounds) {
+                (Some(c), _) => Some(CropRequest::Window(parse_four("--crop", c)?)),
+                (None, Some(b)) => Some(CropRequest::Pixels(parse_four("--pixel-bounds", b)?)),
+                (None, None) => None,
+            };
             let request = RenderRequest {
                 scene: a.scene,
                 output: a.output,
@@ -226,6 +257,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 quiet: a.quiet,
                 ignore_memory_limit: a.ignore_memory_limit,
                 settings: a.settings.values,
+                crop,
             };
             app::render(&request)?;
         }
@@ -245,6 +277,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         )?)?,
         Command::Bench(b) => {
             irrgrad::outfile::print_stdout(&irrgrad::bench::run(b.quick, b.threads.unwrap_or(0), b.reference_rays)?)?
+        }
+        Command::Assemble(a) => {
+            irrgrad::tile::assemble_to(&a.tiles, &a.output, a.png.as_deref())?;
         }
         Command::Compare(c) => {
             use irrgrad::compare::{self, CompareRequest};

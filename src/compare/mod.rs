@@ -435,7 +435,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     let (_device, world) = crate::app::build_world(&desc, &req.scene.display().to_string(), width, height)?;
     let world_build_seconds = t0.elapsed().as_secs_f64();
 
-    let base_opts = RenderOptions { spp, threads, progress: !req.quiet, aov: true, sampler };
+    let base_opts = RenderOptions { spp, threads, progress: !req.quiet, aov: true, sampler, crop: None };
     let kind = match &req.reference {
         ReferenceSource::BruteForce { rays } => {
             Some(ReferenceKind::BruteForce { rays: rays.unwrap_or_else(|| default_reference_rays(spp)) })

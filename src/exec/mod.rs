@@ -8,6 +8,7 @@ pub mod crew;
 
 use crate::embree::enable_flush_to_zero;
 use crate::sampler::{Sampler, Stream};
+use crate::tile::PixelBounds;
 use crate::world::{Tracer, World};
 use glam::{Vec2, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -56,9 +57,12 @@ pub struct PixelRun {
     pub threads: usize,
 }
 
-/// Evaluates `sample` for every camera sample of every pixel, in parallel over rows on
-/// `threads` threads, and averages each pixel's samples in sample order (box filter).
-/// `sample` writes `layers` values per sample (the first is the image).
+/// Evaluates `sample` for every camera sample of every pixel in `bounds` (a crop of the image,
+/// or all of it), in parallel over rows on `threads` threads, and averages each pixel's samples
+/// in sample order (box filter). `sample` writes `layers` values per sample (the first is the
+/// image); the buffers are `bounds`' pixels, row-major. A pixel's samples do not depend on the
+/// bounds, so tiles put together are the full image.
+#[allow(clippy::too_many_arguments)]
 pub fn render_pixels<F>(
     world: &World,
     sampler: Sampler,
@@ -66,25 +70,25 @@ pub fn render_pixels<F>(
     threads: usize,
     layers: usize,
     progress: bool,
+    bounds: PixelBounds,
     sample: F,
 ) -> Result<PixelRun, ThreadError>
 where
     F: Fn(&mut Tracer, Vec2, &mut Stream, &mut [Vec3]) + Sync,
 {
-    let (w, h) = (world.camera.width(), world.camera.height());
     let pool = thread_pool(threads)?;
-    let bar = progress_bar(h as u64, progress, "render");
+    let bar = progress_bar(bounds.height() as u64, progress, "render");
     let start = Instant::now();
     let rows: Vec<(Vec<Vec3>, u64)> = pool.install(|| {
-        (0..h)
+        (bounds.y0..bounds.y1)
             .into_par_iter()
             .map(|y| {
                 let mut tracer = world.tracer();
-                let mut row = vec![Vec3::ZERO; w as usize * layers];
+                let mut row = vec![Vec3::ZERO; bounds.width() as usize * layers];
                 let mut values = vec![Vec3::ZERO; layers];
-                for (x, sum) in row.chunks_exact_mut(layers).enumerate() {
+                for (x, sum) in (bounds.x0..bounds.x1).zip(row.chunks_exact_mut(layers)) {
                     for s in 0..spp {
-                        let (raster, mut stream) = camera_sample(world, sampler, x as u32, y, s, spp);
+                        let (raster, mut stream) = camera_sample(world, sampler, x, y, s, spp);
                         values.fill(Vec3::ZERO);
                         sample(&mut tracer, raster, &mut stream, &mut values);
                         sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);

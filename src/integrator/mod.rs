@@ -23,6 +23,7 @@ use crate::film::{Aov, Film, OutputError};
 use crate::sampler::{Sampler, Stream};
 use crate::scene::IntegratorDesc;
 use crate::settings::{Choice, Parameters, SettingError, Spec};
+use crate::tile::PixelBounds;
 use crate::world::{Tracer, World};
 use glam::{Vec2, Vec3};
 
@@ -105,11 +106,14 @@ pub struct RenderOptions {
     pub aov: bool,
     /// How every random number is drawn (camera, lights, bounces, gathers).
     pub sampler: Sampler,
+    /// Render only these pixels of the image (`render --crop`); the film is then that tile.
+    /// `None` = every pixel.
+    pub crop: Option<PixelBounds>,
 }
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        RenderOptions { spp: 16, threads: 0, progress: false, aov: false, sampler: Sampler::default() }
+        RenderOptions { spp: 16, threads: 0, progress: false, aov: false, sampler: Sampler::default(), crop: None }
     }
 }
 
@@ -187,12 +191,23 @@ impl<T: PixelIntegrator> Integrator for T {
         }
         let names: &[&str] = if opts.aov { self.aov_layers() } else { &[] };
         let (spp, threads, layers) = (opts.spp, opts.threads, 1 + names.len());
-        let run = exec::render_pixels(world, opts.sampler, spp, threads, layers, opts.progress, |t, raster, s, v| {
-            self.li(t, &CameraSample { raster, ray: world.camera.ray(raster) }, s, v)
-        })?;
+        let (w, h) = (world.camera.width(), world.camera.height());
+        let bounds = opts.crop.unwrap_or(PixelBounds::full(w, h));
+        let run = exec::render_pixels(
+            world,
+            opts.sampler,
+            spp,
+            threads,
+            layers,
+            opts.progress,
+            bounds,
+            |t, raster, s, v| self.li(t, &CameraSample { raster, ray: world.camera.ray(raster) }, s, v),
+        )?;
         let mut layers = run.layers.into_iter();
         let image = layers.next().unwrap_or_default();
-        let mut film = Film::from_pixels(world.camera.width(), world.camera.height(), image);
+        let mut film = Film::from_pixels(bounds.width(), bounds.height(), image);
+        film.origin = (bounds.x0, bounds.y0);
+        film.full_size = (w, h);
         film.layers.extend(names.iter().zip(layers).map(|(name, l)| (name.to_string(), Aov::Rgb(l))));
         Ok(RenderOutput { film, rays: run.rays, seconds: run.seconds, threads: run.threads, cache: None })
     }

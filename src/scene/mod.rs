@@ -212,12 +212,24 @@ pub struct FilmDesc {
     pub width: u32,
     pub height: u32,
     pub filename: Option<String>,
+    /// Part of the image to render (`cropwindow` / `pixelbounds`), `None` = all of it.
+    pub crop: Option<CropRequest>,
 }
 
 impl Default for FilmDesc {
     fn default() -> Self {
-        FilmDesc { width: 640, height: 480, filename: None }
+        FilmDesc { width: 640, height: 480, filename: None, crop: None }
     }
+}
+
+/// Part of the image to render, as a scene file or the command line says it; resolved to
+/// pixels by [`crate::tile::resolve`] once the resolution is known.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CropRequest {
+    /// pbrt's `cropwindow` [x0 x1 y0 y1]: fractions of the image.
+    Window([f64; 4]),
+    /// pbrt-v4's `pixelbounds` [x0 x1 y0 y1]: pixel indices, half-open.
+    Pixels([f64; 4]),
 }
 
 /// The integrator the scene names and its raw parameters (each integrator reads its own).
@@ -430,7 +442,7 @@ pub fn mesh_scene(path: &Path, mesh: TriangleMesh) -> SceneDescription {
     SceneDescription {
         source: path.to_path_buf(),
         camera: CameraDesc { world_from_camera, fov_degrees: 45.0, screen_window: None },
-        film: FilmDesc { width: 512, height: 512, filename: None },
+        film: FilmDesc { width: 512, height: 512, filename: None, crop: None },
         materials: vec![Material::default()],
         shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }],
         lights: vec![

@@ -47,7 +47,7 @@ pub fn scene(
 ) -> SceneDescription {
     SceneDescription {
         camera,
-        film: FilmDesc { width: size.0, height: size.1, filename: None },
+        film: FilmDesc { width: size.0, height: size.1, ..Default::default() },
         materials: albedos.iter().map(|&r| Material { kind: "matte".into(), reflectance: r }).collect(),
         shapes,
         lights,

@@ -270,8 +270,12 @@ impl IrradianceCacheIntegrator {
         let diagonal = (world.bounds.1 - world.bounds.0).length();
         let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
         let order = settings.fill_order();
-        let passes = order.passes(w, h);
+        let mut passes = order.passes(w, h);
         check_passes(&passes, w, h, order.name())?;
+        // A crop keeps the order's pixels inside it: the records come from the tile alone.
+        if let Some(bounds) = opts.crop {
+            passes.iter_mut().for_each(|p| p.pixels.retain(|&i| bounds.contains(i % w, i / w)));
+        }
 
         let mut cache = self.initial_cache(world)?;
         let loaded = cache.len();
@@ -369,6 +373,10 @@ impl IrradianceCacheIntegrator {
         let (film, mean_one_sidedness) = film_of(&sums, w, h, opts.aov);
         let seconds = start.elapsed().as_secs_f64();
         self.write_files(world, &film, cache.records())?;
+        let film = match opts.crop {
+            Some(bounds) => film.cropped(bounds),
+            None => film,
+        };
 
         stats.prepass_order = (settings.order == OrderKind::Prepass).then(|| format!("{:?}", settings.prepass_order));
         stats.interpolate = settings.interpolate;

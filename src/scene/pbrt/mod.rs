@@ -558,7 +558,13 @@ impl Loader {
                 self.v4 |= kind == "rgb" || kind == "gbuffer" || kind == "spectral";
                 let p = f.params(&mut self.v4)?;
                 use params::Want::*;
-                let spec = [("xresolution", Num), ("yresolution", Num), ("filename", Str)];
+                let spec = [
+                    ("xresolution", Num),
+                    ("yresolution", Num),
+                    ("filename", Str),
+                    ("cropwindow", Nums),
+                    ("pixelbounds", Nums),
+                ];
                 params::check(&p, &spec, "Film", &loc, &mut self.scene.warnings).map_err(|m| f.err(line, m))?;
                 let size = |key: &str, default: u32| -> Result<u32, SceneError> {
                     match p.float(key) {
@@ -572,6 +578,20 @@ impl Loader {
                 film.width = width;
                 film.height = height;
                 film.filename = p.string("filename").map(str::to_string);
+                let four = |key: &str| -> Result<Option<[f64; 4]>, SceneError> {
+                    match p.numbers(key) {
+                        None => Ok(None),
+                        Some(&[a, b, c, d]) => Ok(Some([a, b, c, d])),
+                        Some(v) => {
+                            Err(f.err(line, format!("Film: {key} needs 4 values [x0 x1 y0 y1], got {}", v.len())))
+                        }
+                    }
+                };
+                film.crop = match (four("cropwindow")?, four("pixelbounds")?) {
+                    (_, Some(b)) => Some(crate::scene::CropRequest::Pixels(b)),
+                    (Some(w), None) => Some(crate::scene::CropRequest::Window(w)),
+                    (None, None) => None,
+                };
             }
             "Sampler" => {
                 let _ = f.string(line, name)?;

@@ -1,0 +1,216 @@
+//! Parts of an image: the pixel bounds of a crop (pbrt's `cropwindow` and `pixelbounds`) and
+//! the assembly of tiles rendered apart — on other cores or machines — into one frame.
+//!
+//! A tile's camera samples are those of the full image (every random number is keyed by the
+//! full image's pixel index), so path-traced tiles assembled are the full render, bit for bit.
+use crate::film::{Aov, Film, OutputError};
+use crate::scene::CropRequest;
+use std::path::{Path, PathBuf};
+
+/// Errors of crops and of assembling tiles.
+#[derive(Debug, thiserror::Error)]
+pub enum TileError {
+    /// A crop that selects no pixel or lies outside the image.
+    #[error("{0}")]
+    Bounds(String),
+    /// A tile that does not fit with the others.
+    #[error("{path}: {message}")]
+    Tile { path: String, message: String },
+    #[error("assemble: {0}")]
+    Coverage(String),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
+/// A half-open rectangle of pixels [x0, x1) × [y0, y1) of the full image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelBounds {
+    pub x0: u32,
+    pub x1: u32,
+    pub y0: u32,
+    pub y1: u32,
+}
+
+impl PixelBounds {
+    /// Every pixel of a `width` × `height` image.
+    pub fn full(width: u32, height: u32) -> PixelBounds {
+        PixelBounds { x0: 0, x1: width, y0: 0, y1: height }
+    }
+    pub fn width(&self) -> u32 {
+        self.x1 - self.x0
+    }
+    pub fn height(&self) -> u32 {
+        self.y1 - self.y0
+    }
+    pub fn pixel_count(&self) -> usize {
+        self.width() as usize * self.height() as usize
+    }
+    pub fn contains(&self, x: u32, y: u32) -> bool {
+        (self.x0..self.x1).contains(&x) && (self.y0..self.y1).contains(&y)
+    }
+    /// Whether these are all the pixels of a `width` × `height` image.
+    pub fn is_full(&self, width: u32, height: u32) -> bool {
+        *self == PixelBounds::full(width, height)
+    }
+}
+
+impl std::fmt::Display for PixelBounds {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "x {}..{}, y {}..{}", self.x0, self.x1, self.y0, self.y1)
+    }
+}
+
+/// The pixels a crop request selects in a `width` × `height` image.
+///
+/// A crop window [x0, x1, y0, y1] in fractions of the image selects the pixels from
+/// ⌈x0·width⌉ to ⌈x1·width⌉ (exclusive), likewise in y — pbrt-v3's `Film` rule, so windows
+/// that share an edge share no pixel and windows that tile [0, 1]² cover every pixel once.
+/// Pixel bounds [x0, x1, y0, y1] are pbrt-v4's `pixelbounds`: pixel indices, half-open.
+pub fn resolve(crop: &CropRequest, width: u32, height: u32) -> Result<PixelBounds, TileError> {
+    let bad = |m: String| Err(TileError::Bounds(m));
+    let bounds = match *crop {
+        CropRequest::Window([x0, x1, y0, y1]) => {
+            let ok = |a: f64, b: f64| (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b) && a < b;
+            if !(ok(x0, x1) && ok(y0, y1)) {
+                return bad(format!(
+                    "crop window [{x0} {x1} {y0} {y1}]: each of x0 < x1 and y0 < y1 must lie in [0, 1]"
+                ));
+            }
+            let at = |f: f64, n: u32| (f * n as f64).ceil() as u32;
+            PixelBounds { x0: at(x0, width), x1: at(x1, width), y0: at(y0, height), y1: at(y1, height) }
+        }
+        CropRequest::Pixels([x0, x1, y0, y1]) => {
+            let whole = [x0, x1, y0, y1].iter().all(|v| v.fract() == 0.0 && *v >= 0.0);
+            if !whole || x0 >= x1 || y0 >= y1 || x1 > width as f64 || y1 > height as f64 {
+                return bad(format!(
+                    "pixel bounds [{x0} {x1} {y0} {y1}]: need whole numbers with x0 < x1 <= {width} and y0 < y1 <= {height}"
+                ));
+            }
+            PixelBounds { x0: x0 as u32, x1: x1 as u32, y0: y0 as u32, y1: y1 as u32 }
+        }
+    };
+    if bounds.pixel_count() == 0 {
+        return bad(format!("the crop selects no pixel of the {width}x{height} image ({bounds})"));
+    }
+    Ok(bounds)
+}
+
+/// Parses four comma-separated numbers `x0,x1,y0,y1` (a `--crop` or `--pixel-bounds` value).
+pub fn parse_four(flag: &str, text: &str) -> Result<[f64; 4], TileError> {
+    let values: Vec<f64> =
+        text.split(',').map(|v| v.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| {
+            TileError::Bounds(format!("{flag} {text}: expected four comma-separated numbers x0,x1,y0,y1"))
+        })?;
+    match values[..] {
+        [a, b, c, d] if values.iter().all(|v| v.is_finite()) => Ok([a, b, c, d]),
+        _ => Err(TileError::Bounds(format!("{flag} {text}: expected four comma-separated numbers x0,x1,y0,y1"))),
+    }
+}
+
+/// The layer names and kinds of a film, to check that tiles agree.
+fn layer_shape(film: &Film) -> Vec<(String, bool)> {
+    film.layers.iter().map(|(n, l)| (n.clone(), matches!(l, Aov::Rgb(_)))).collect()
+}
+
+/// Reads `tiles` (EXR files written by `render --crop`) and puts them together: they must agree
+/// on the full image's size, their layers and what rendered them (scene, integrator, samples:
+/// the files' `irrgrad.render` attribute), and cover every pixel exactly once.
+pub fn assemble(tiles: &[PathBuf]) -> Result<Film, TileError> {
+    let Some(first_path) = tiles.first() else {
+        return Err(TileError::Coverage("no tiles given".into()));
+    };
+    let first = Film::read_exr(first_path)?;
+    let (w, h) = first.full_size;
+    let mut frame = Film::from_pixels(w, h, vec![glam::Vec3::ZERO; w as usize * h as usize]);
+    frame.render_info = first.render_info.clone();
+    frame.layers = first
+        .layers
+        .iter()
+        .map(|(n, l)| {
+            let empty = match l {
+                Aov::Rgb(_) => Aov::Rgb(vec![glam::Vec3::ZERO; frame.pixels.len()]),
+                Aov::Scalar(_) => Aov::Scalar(vec![0.0; frame.pixels.len()]),
+            };
+            (n.clone(), empty)
+        })
+        .collect();
+    // Which tile (by index) filled each pixel.
+    let mut owner: Vec<Option<usize>> = vec![None; frame.pixels.len()];
+    for (k, path) in tiles.iter().enumerate() {
+        let tile = if k == 0 { first.clone() } else { Film::read_exr(path)? };
+        let fail = |message: String| TileError::Tile { path: path.display().to_string(), message };
+        if tile.full_size != first.full_size {
+            return Err(fail(format!(
+                "a tile of a {}x{} image, but {} is of a {w}x{h} image",
+                tile.full_size.0,
+                tile.full_size.1,
+                first_path.display()
+            )));
+        }
+        if layer_shape(&tile) != layer_shape(&first) {
+            let names = |f: &Film| f.layers.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ");
+            return Err(fail(format!(
+                "layers [{}] differ from {}'s [{}]",
+                names(&tile),
+                first_path.display(),
+                names(&first)
+            )));
+        }
+        if tile.render_info != first.render_info {
+            let show = |i: &Option<String>| i.clone().unwrap_or_else(|| "none".into());
+            return Err(fail(format!(
+                "rendered as \"{}\", but {} as \"{}\"; tiles must come from one scene and the same settings",
+                show(&tile.render_info),
+                first_path.display(),
+                show(&first.render_info)
+            )));
+        }
+        let (ox, oy) = tile.origin;
+        for ty in 0..tile.height {
+            for tx in 0..tile.width {
+                let (x, y) = (ox + tx, oy + ty);
+                let (src, dst) = ((ty * tile.width + tx) as usize, (y * w + x) as usize);
+                if let Some(other) = owner[dst] {
+                    return Err(fail(format!(
+                        "pixel ({x}, {y}) is also in {}; tiles must not overlap",
+                        tiles[other].display()
+                    )));
+                }
+                owner[dst] = Some(k);
+                frame.pixels[dst] = tile.pixels[src];
+                for ((_, into), (_, from)) in frame.layers.iter_mut().zip(&tile.layers) {
+                    match (into, from) {
+                        (Aov::Rgb(a), Aov::Rgb(b)) => a[dst] = b[src],
+                        (Aov::Scalar(a), Aov::Scalar(b)) => a[dst] = b[src],
+                        _ => {}
+                    }
+                }
+            }
+        }
+    }
+    let missing = owner.iter().filter(|o| o.is_none()).count();
+    if let Some(i) = owner.iter().position(Option::is_none) {
+        return Err(TileError::Coverage(format!(
+            "{missing} of {} pixels are in no tile, the first at ({}, {})",
+            owner.len(),
+            i as u32 % w,
+            i as u32 / w
+        )));
+    }
+    Ok(frame)
+}
+
+/// [`assemble`] and write the frame to `output` (EXR) and optionally a PNG preview. Refuses an
+/// output that is one of the tiles.
+pub fn assemble_to(tiles: &[PathBuf], output: &Path, png: Option<&Path>) -> Result<Film, TileError> {
+    let mut outputs = vec![("-o", output)];
+    outputs.extend(png.map(|p| ("--png", p)));
+    crate::outfile::check_outputs(&outputs, tiles)?;
+    crate::outfile::check_extension("-o", output, "exr", "OpenEXR", "")?;
+    let frame = assemble(tiles)?;
+    frame.write_exr(output)?;
+    if let Some(png) = png {
+        frame.write_png(png)?;
+    }
+    Ok(frame)
+}
