@@ -159,6 +159,8 @@ pub struct RenderStats {
     /// The `sampler` setting (`sobol` or `independent`) and its seed.
     pub sampler: &'static str,
     pub seed: u32,
+    /// The light sampler that ran (`light-sampler`; `all` for scenes with few lights).
+    pub light_sampler: String,
     /// Diffuse bounces of indirect light the integrator computes.
     pub max_bounces: u32,
     pub samples: u64,
@@ -202,7 +204,8 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
     let threads = thread_count(req.threads, req.quiet);
 
     let t1 = Instant::now();
-    let (device, world) = build_world(&desc, &req.scene.display().to_string(), width, height)?;
+    let (device, mut world) = build_world(&desc, &req.scene.display().to_string(), width, height)?;
+    world.lights.set_kind(created.light_sampler);
     let bvh_build_s = t1.elapsed().as_secs_f64();
 
     let opts = RenderOptions { spp, threads, progress: !req.quiet, aov: req.aov, sampler: created.sampler };
@@ -222,6 +225,7 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
         spp,
         sampler: created.sampler.kind.name(),
         seed: created.sampler.seed,
+        light_sampler: world.lights.describe(),
         max_bounces: created.integrator.bounces(),
         samples: width as u64 * height as u64 * spp as u64,
         threads: output.threads,
@@ -303,10 +307,11 @@ pub fn info(scene: &Path) -> Result<String, CommandError> {
     for i in &desc.instances {
         count(&desc.objects[i.object].shapes);
     }
-    let (device, world) = build_world(&desc, &scene.display().to_string(), desc.film.width, desc.film.height)?;
+    let (device, mut world) = build_world(&desc, &scene.display().to_string(), desc.film.width, desc.film.height)?;
     let (lo, hi) = world.bounds;
     let (kind, note) = IntegratorKind::for_scene(&desc.integrator);
     let created = integrator::create(kind, &desc.integrator, &[])?;
+    world.lights.set_kind(created.light_sampler);
     let mut warnings = desc.warnings.clone();
     warnings.extend(note);
     warnings.extend(created.warnings.iter().cloned());
@@ -327,6 +332,7 @@ pub fn info(scene: &Path) -> Result<String, CommandError> {
     );
     out += &format!("triangles:    {}\n", desc.triangle_count());
     out += &format!("lights:       {} area, {} other\n", desc.area_light_count(), desc.lights.len());
+    out += &format!("light sampler: {}\n", world.lights.describe());
     out += &format!("materials:    {} ({})\n", desc.materials.len(), kinds.join(", "));
     out +=
         &format!("bounds:       ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4})\n", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);

@@ -203,6 +203,22 @@ impl Stream {
         }
     }
 
+    /// The next pair of dimensions as a set of `count` points stratified over [0, 1)² for this
+    /// sample (an area light's `nsamples` points): under Sobol, points sample·count … + count − 1
+    /// of the pair's sequence, so a power-of-two set is a (0,m,2)-net and the sets of a pixel's
+    /// samples together are a prefix of one (0,2)-sequence; otherwise a jittered grid (square
+    /// counts) or N-rooks of hash numbers. Takes two dimensions, as [`Stream::next2`] does.
+    pub fn set2(&mut self, count: u32) -> PointSet {
+        let first = self.sample.saturating_mul(count as u64);
+        let covered = self.kind == SamplerKind::Sobol
+            && self.dimension + 2 <= SOBOL_DIMENSIONS
+            && first + count as u64 <= SOBOL_SAMPLES;
+        let sobol = covered.then(|| hash3(self.key, self.dimension, SOBOL_SALT));
+        let set = PointSet { key: self.key, first, dimension: self.dimension, count, sobol };
+        self.dimension += 2;
+        set
+    }
+
     /// This sample's point of a set of `count` stratified over [0, 1)² (the sample index is the
     /// point's index): under Sobol the next pair (the set is a (0,2)-sequence prefix); otherwise
     /// a jittered grid when `count` is a square, else N-rooks (one point per row and column
@@ -221,6 +237,50 @@ impl Stream {
         } else {
             let column = permute(index, count, seed);
             Vec2::new((index as f32 + jitter.x) / count as f32, (column as f32 + jitter.y) / count as f32)
+        }
+    }
+}
+
+/// A set of `count` points stratified over [0, 1)² for one logical sample, taken from one pair
+/// of dimensions ([`Stream::set2`]). Point `j` is a pure function of (domain, sample,
+/// dimension, j).
+#[derive(Clone, Copy, Debug)]
+pub struct PointSet {
+    key: u64,
+    /// Index of the set's first point in the pair's sequence: sample · count.
+    first: u64,
+    dimension: u64,
+    count: u32,
+    /// The pair's Sobol scramble, when Sobol covers the set.
+    sobol: Option<u64>,
+}
+
+impl PointSet {
+    pub fn len(&self) -> u32 {
+        self.count
+    }
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+    /// Point `j` (< `count`) of the set.
+    pub fn point(&self, j: u32) -> Vec2 {
+        let index = self.first + j as u64;
+        if let Some(seed) = self.sobol {
+            return Vec2::from_array(owen_sobol(index as u32, seed));
+        }
+        let jitter = Vec2::new(
+            to_unit(hash3(self.key, index, self.dimension)),
+            to_unit(hash3(self.key, index, self.dimension + 1)),
+        );
+        let n = self.count;
+        let side = (n as f32).sqrt().round() as u32;
+        if side * side == n {
+            let (sx, sy) = (j % side, j / side);
+            Vec2::new((sx as f32 + jitter.x) / side as f32, (sy as f32 + jitter.y) / side as f32)
+        } else {
+            let seed = hash3(self.key, self.first, self.dimension ^ 0x5e7) as u32;
+            let column = permute(j, n, seed);
+            Vec2::new((j as f32 + jitter.x) / n as f32, (column as f32 + jitter.y) / n as f32)
         }
     }
 }

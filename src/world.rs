@@ -114,7 +114,8 @@ fn mesh_outward_normal(mesh: &TriangleMesh, prim: usize) -> Vec3 {
     n
 }
 
-/// A world-space emitter for each emitting shape, transformed by `world_from_object`.
+/// A world-space emitter for each emitting shape, transformed by `world_from_object`, with the
+/// light samples per camera sample its `AreaLightSource` asked for.
 fn area_light(shape: &Shape, emission: AreaEmission, m: &Mat4) -> AreaLight {
     match &shape.geometry {
         Geometry::Triangles(mesh) => {
@@ -124,7 +125,10 @@ fn area_light(shape: &Shape, emission: AreaEmission, m: &Mat4) -> AreaLight {
             let normals = (0..mesh.indices.len())
                 .map(|i| (normal_matrix * mesh_outward_normal(mesh, i)).normalize_or_zero())
                 .collect();
-            AreaLight::triangles(corners, normals, emission.radiance, emission.two_sided)
+            AreaLight {
+                samples: emission.samples.max(1),
+                ..AreaLight::triangles(corners, normals, emission.radiance, emission.two_sided)
+            }
         }
         Geometry::Sphere { center, radius, flip_orientation } => {
             let scale = Mat3::from_mat4(*m).determinant().abs().cbrt();
@@ -136,6 +140,7 @@ fn area_light(shape: &Shape, emission: AreaEmission, m: &Mat4) -> AreaLight {
                 },
                 radiance: emission.radiance,
                 two_sided: emission.two_sided,
+                samples: emission.samples.max(1),
             }
         }
     }

@@ -297,7 +297,7 @@ fn pixel_selection_interpolates_smooth_regions_and_keeps_thin_objects() {
         Vec3::new(x0 + 1.2 * px, 3.0, 0.5),
         Vec3::new(x0, 3.0, 0.5),
     );
-    let glow = irrgrad::scene::AreaEmission { radiance: Vec3::splat(50.0), two_sided: true };
+    let glow = irrgrad::scene::AreaEmission { radiance: Vec3::splat(50.0), two_sided: true, samples: 1 };
     let desc = common::scene(
         common::camera(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y, fov),
         (size, size),

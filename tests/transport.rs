@@ -71,7 +71,7 @@ fn small_area_light_matches_its_form_factor() {
         &[Vec3::splat(albedo), Vec3::ZERO],
         vec![
             shape(floor(5.0), 0, None),
-            shape(emitter, 1, Some(AreaEmission { radiance: Vec3::splat(le), two_sided: false })),
+            shape(emitter, 1, Some(AreaEmission { radiance: Vec3::splat(le), two_sided: false, samples: 1 })),
         ],
         vec![],
     );
@@ -107,7 +107,7 @@ fn furnace_converges_to_le_over_one_minus_rho() {
         quad(v(-1., -1., -1.), v(-1., -1., 1.), v(-1., 1., 1.), v(-1., 1., -1.)),
         quad(v(1., -1., -1.), v(1., -1., 1.), v(1., 1., 1.), v(1., 1., -1.)),
     ];
-    let emission = Some(AreaEmission { radiance: Vec3::splat(le), two_sided: true });
+    let emission = Some(AreaEmission { radiance: Vec3::splat(le), two_sided: true, samples: 1 });
     let desc = scene(
         camera(Vec3::new(0.1, 0.2, 0.3), Vec3::new(0.5, -0.3, -1.0), Vec3::Y, 90.0),
         (12, 12),
@@ -140,7 +140,7 @@ fn sphere_light_irradiance_is_analytic() {
             flip_orientation: false,
         },
         material: 1,
-        emission: Some(AreaEmission { radiance: Vec3::splat(le), two_sided: false }),
+        emission: Some(AreaEmission { radiance: Vec3::splat(le), two_sided: false, samples: 1 }),
     };
     let desc = scene(
         camera(Vec3::new(0.0, 0.5, 3.0), Vec3::ZERO, Vec3::Y, 40.0),

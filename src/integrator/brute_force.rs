@@ -5,7 +5,7 @@
 //! further bounces and the environment on a miss (the path tracer's transport). It is the
 //! irradiance cache's estimate without the cache — what Radiance's `-aa 0` computes — so it
 //! grades the cache at the cache's own camera samples, with no pixel-filter mismatch.
-use super::transport::{direct_lighting, incident_radiance};
+use super::transport::{camera_direct_lighting, incident_radiance};
 use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::cache::CacheSettings;
 use crate::embree::{Coherence, Ray};
@@ -50,7 +50,7 @@ impl PixelIntegrator for BruteForceIntegrator {
         let (direct, indirect) = match tracer.intersect(&sample.ray, Coherence::Coherent) {
             None => (environment, Vec3::ZERO),
             Some(hit) => {
-                let direct = hit.emitted + direct_lighting(tracer, &hit, stream);
+                let direct = hit.emitted + camera_direct_lighting(tracer, &hit, stream);
                 if hit.reflectance == Vec3::ZERO {
                     (direct, Vec3::ZERO)
                 } else {

@@ -203,6 +203,8 @@ pub struct Created {
     pub integrator: Box<dyn Integrator>,
     /// The `sampler` and `seed` settings, for [`RenderOptions::sampler`].
     pub sampler: Sampler,
+    /// The `light-sampler` setting, for [`crate::light::LightSet::set_kind`] on the world.
+    pub light_sampler: crate::light::LightSamplerKind,
     /// Unused scene parameters (with file:line) and ignored command-line values, and notes.
     pub warnings: Vec<String>,
 }
@@ -220,9 +222,10 @@ pub fn create(
     let mut notes = Vec::new();
     let integrator = make(kind, &params, scene, &mut notes)?;
     let sampler = Sampler::from_parameters(&params)?;
+    let light_sampler = crate::light::LightSampling::from_parameters(&params)?.kind;
     let mut warnings = params.unused();
     warnings.extend(notes);
-    Ok(Created { integrator, sampler, warnings })
+    Ok(Created { integrator, sampler, light_sampler, warnings })
 }
 
 /// The parameters integrator `kind` (called `what` in warnings) reads: the scene's directive
@@ -241,6 +244,7 @@ fn parameters<'a>(
 pub fn all_settings() -> Vec<&'static Spec> {
     let mut all: Vec<&'static Spec> = vec![&path::MAX_BOUNCES];
     all.extend(Sampler::SPECS);
+    all.extend(crate::light::LightSampling::SPECS);
     all.extend(crate::cache::CacheSettings::SPECS);
     all.extend(irradiance_cache::CacheFiles::SPECS);
     all

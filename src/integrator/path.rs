@@ -1,6 +1,6 @@
 //! The reference path tracer (next-event estimation, cosine-weighted diffuse bounces, a fixed
 //! number of bounces): the ground truth the irradiance cache is compared with.
-use super::transport::{bounce_radiance, direct_lighting, environment_lighting, reflected_radiance};
+use super::transport::{bounce_radiance, camera_direct_lighting, environment_lighting};
 use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::embree::{Coherence, Ray};
 use crate::sampler::Stream;
@@ -80,7 +80,13 @@ impl PixelIntegrator for PathIntegrator {
 pub fn camera_radiance(tracer: &mut Tracer, ray: &Ray, bounces: u32, stream: &mut Stream) -> Vec3 {
     match tracer.intersect(ray, Coherence::Coherent) {
         None => tracer.world.environment,
-        Some(hit) => hit.emitted + reflected_radiance(tracer, &hit, bounces, stream),
+        // reflected_radiance's terms, with the camera hit's light samples (`nsamples`).
+        Some(hit) => {
+            hit.emitted
+                + (camera_direct_lighting(tracer, &hit, stream)
+                    + environment_lighting(tracer, &hit, stream)
+                    + bounce_radiance(tracer, &hit, bounces, stream))
+        }
     }
 }
 
@@ -98,7 +104,7 @@ pub fn camera_radiance_split(tracer: &mut Tracer, ray: &Ray, bounces: u32, strea
     let Some(hit) = tracer.intersect(ray, Coherence::Coherent) else {
         return SplitRadiance { direct: tracer.world.environment, indirect: Vec3::ZERO };
     };
-    let direct = hit.emitted + direct_lighting(tracer, &hit, stream);
+    let direct = hit.emitted + camera_direct_lighting(tracer, &hit, stream);
     let indirect = environment_lighting(tracer, &hit, stream) + bounce_radiance(tracer, &hit, bounces, stream);
     SplitRadiance { direct, indirect }
 }

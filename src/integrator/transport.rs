@@ -6,16 +6,13 @@
 //! is counted twice. The path tracer and the irradiance cache's gather rays share
 //! [`incident_radiance`], so both compute the same transport (direct + N diffuse bounces).
 use crate::embree::{Coherence, Ray};
-use crate::light::Light;
+use crate::light::{Light, LightSamplerKind};
 use crate::sampler::{cosine_hemisphere, Frame, Stream};
 use crate::world::{SurfaceHit, Tracer};
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
-/// Scenes with at most this many lights sample every light at every vertex; larger ones pick
-/// one light in proportion to its power (few lights of very different power, as in Veach's MIS
-/// scene, would otherwise leave the weak ones to rare, heavily weighted samples).
-pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
+pub use crate::light::SAMPLE_ALL_LIGHTS_UP_TO;
 
 /// Skips the pair of dimensions of a draw whose numbers are not needed (the dimension layout
 /// stays that of drawing them, see [`crate::sampler`]); the point it returns is never read.
@@ -26,30 +23,71 @@ fn skip2(stream: &mut Stream) -> Vec2 {
 }
 
 /// Radiance reflected towards the viewer by next-event estimation: ρ/π · L_i cos θ / pdf,
-/// one sample of every light, or of one light chosen by power (divided by its probability).
+/// one sample of every light (scenes with few lights, or `--light-sampler all`), or of one light
+/// chosen by the scene's light sampler (divided by its probability): the light BVH, which picks
+/// an area light's triangle, or power.
 pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    next_event(tracer, hit, stream, false)
+}
+
+/// [`direct_lighting`] at a camera hit: where every light is sampled, an area light takes its
+/// `nsamples` points (pbrt-v3's light samples per camera sample), stratified over its surface
+/// ([`Stream::set2`]) and averaged. Deeper vertices (bounces, gathers) take one, as pbrt does.
+pub fn camera_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    next_event(tracer, hit, stream, true)
+}
+
+fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_samples: bool) -> Vec3 {
     let lights = &tracer.world.lights;
-    if lights.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO {
+    let kind = lights.effective_kind();
+    if kind == LightSamplerKind::All {
         let mut sum = Vec3::ZERO;
         for light in &lights.lights {
-            let u = if light.is_sampled() { stream.next2() } else { skip2(stream) };
-            sum += light_sample_radiance(tracer, hit, light, 1.0, u);
+            let n = if light_samples { light.samples() } else { 1 };
+            if !light.is_sampled() {
+                skip2(stream);
+                sum += light_sample_radiance(tracer, hit, light, None, 1.0, Vec2::ZERO);
+            } else if n == 1 {
+                sum += light_sample_radiance(tracer, hit, light, None, 1.0, stream.next2());
+            } else {
+                let set = stream.set2(n);
+                for j in 0..n {
+                    sum += light_sample_radiance(tracer, hit, light, None, n as f32, set.point(j));
+                }
+            }
         }
         return sum;
     }
     let (u_pick, u_point) = (stream.next(), stream.next2());
-    match lights.choose(u_pick) {
-        Some((light, probability)) => light_sample_radiance(tracer, hit, light, probability, u_point),
+    if kind == LightSamplerKind::Power {
+        return match lights.choose(u_pick) {
+            Some((light, probability)) => light_sample_radiance(tracer, hit, light, None, probability, u_point),
+            None => Vec3::ZERO,
+        };
+    }
+    match lights.sample(hit.position, hit.normal, u_pick) {
+        Some((id, probability)) => {
+            let light = &lights.lights[id.light as usize];
+            light_sample_radiance(tracer, hit, light, id.triangle, probability, u_point)
+        }
         None => Vec3::ZERO,
     }
 }
 
-/// One shadow-tested sample of `light` chosen with `probability`, as reflected radiance.
-fn light_sample_radiance(tracer: &mut Tracer, hit: &SurfaceHit, light: &Light, probability: f32, u: Vec2) -> Vec3 {
+/// One shadow-tested sample of `light` (of its `triangle` alone, when given) chosen with
+/// `probability`, as reflected radiance.
+fn light_sample_radiance(
+    tracer: &mut Tracer,
+    hit: &SurfaceHit,
+    light: &Light,
+    triangle: Option<u32>,
+    probability: f32,
+    u: Vec2,
+) -> Vec3 {
     if hit.reflectance == Vec3::ZERO {
         return Vec3::ZERO;
     }
-    let Some(sample) = light.sample(hit.position, u) else { return Vec3::ZERO };
+    let Some(sample) = light.sample_part(triangle, hit.position, u) else { return Vec3::ZERO };
     let cos = sample.direction.dot(hit.normal);
     if cos <= 0.0 || sample.direction.dot(hit.geometric_normal) <= 0.0 {
         return Vec3::ZERO;

@@ -246,10 +246,13 @@ impl Default for Material {
 }
 
 /// Diffuse emission of an area light (`AreaLightSource "diffuse"`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AreaEmission {
     pub radiance: Vec3,
     pub two_sided: bool,
+    /// Light samples per camera sample (pbrt-v2/v3 `"integer nsamples"`), stratified over the
+    /// light; 0 reads as 1.
+    pub samples: u32,
 }
 
 /// A triangle mesh in world space (or object space inside an `ObjectBegin` block).

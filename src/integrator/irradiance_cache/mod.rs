@@ -3,7 +3,7 @@
 //! `docs/irradiance-caching.md`).
 //!
 //! Light split (see [`crate::integrator::transport`]): at a camera hit x0 the radiance is
-//! emitted + direct_lighting(x0) + ρ/π·E(x0), with no environment sample at x0 — the
+//! emitted + camera_direct_lighting(x0) + ρ/π·E(x0), with no environment sample at x0 — the
 //! environment arrives through gather rays that miss. A gather ray carries
 //! `incident_radiance(.., bounces − 1, environment_on_miss = true)`, so the cache converges to the
 //! path tracer with `max_bounces = bounces`.
@@ -60,7 +60,7 @@ pub fn gather_adaptive_at(
     gather::trace_gather(&job, gather::GatherThreads::Serial)
 }
 
-use super::transport::direct_lighting;
+use super::transport::camera_direct_lighting;
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
@@ -207,7 +207,7 @@ fn trace_camera(world: &World, sampler: Sampler, pixels: &[u32], spp: u32, shade
                     let hit = tracer.intersect(&world.camera.ray(raster), Coherence::Coherent);
                     let base = match &hit {
                         None => world.environment,
-                        Some(hit) if shade => hit.emitted + direct_lighting(&mut tracer, hit, &mut stream),
+                        Some(hit) if shade => hit.emitted + camera_direct_lighting(&mut tracer, hit, &mut stream),
                         Some(_) => Vec3::ZERO,
                     };
                     out.push(CameraHit { raster, hit, base });

@@ -7,6 +7,9 @@ use crate::scene::{
 use crate::transform;
 use glam::{Mat3, Mat4, Vec3};
 
+/// The most light samples per camera sample an area light may ask for (`nsamples`).
+const MAX_LIGHT_SAMPLES: u32 = 1024;
+
 impl Loader {
     fn cx<'a>(&'a mut self, loc: &'a str) -> ColorCtx<'a> {
         ColorCtx { textures: &self.textures, location: loc, warnings: &mut self.scene.warnings }
@@ -214,7 +217,8 @@ impl Loader {
         Ok(())
     }
 
-    /// `AreaLightSource "diffuse"` (v2 `"area"`): emission for the shapes that follow.
+    /// `AreaLightSource "diffuse"` (v2 `"area"`): emission for the shapes that follow, with its
+    /// light samples per camera sample (`nsamples`).
     pub(super) fn area_light(&mut self, kind: &str, p: &ParamList, loc: &str) -> Result<(), String> {
         let what = format!("AreaLightSource \"{}\"", crate::scene::clip(kind.as_bytes()));
         if kind != "diffuse" && kind != "area" {
@@ -228,7 +232,13 @@ impl Loader {
         use Want::*;
         let spec = [("L", Color), ("twosided", Bool), ("scale", Color), ("nsamples", Num), ("samples", Num)];
         params::check(p, &spec, &what, loc, cx.warnings)?;
-        self.gs.area = Some(AreaEmission { radiance, two_sided: p.bool("twosided").unwrap_or(false) });
+        // pbrt-v3 reads `nsamples`, pbrt-v2 `samples`: light samples per camera sample.
+        let samples = p.float("nsamples").or_else(|| p.float("samples")).unwrap_or(1.0);
+        if !(1.0..=MAX_LIGHT_SAMPLES as f64).contains(&samples) || samples.fract() != 0.0 {
+            return Err(format!("{what}: nsamples {samples} must be a whole number in [1, {MAX_LIGHT_SAMPLES}]"));
+        }
+        let two_sided = p.bool("twosided").unwrap_or(false);
+        self.gs.area = Some(AreaEmission { radiance, two_sided, samples: samples as u32 });
         Ok(())
     }
 

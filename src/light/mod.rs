@@ -1,7 +1,14 @@
-//! Lights that next-event estimation samples: point, spot, distant and diffuse area emitters.
-//! The constant environment is not sampled here: rays that escape the scene receive it.
+//! Lights that next-event estimation samples: point, spot, distant and diffuse area emitters,
+//! and the choice of one light among many ([`LightSet`]: all of them, one by power, or one from
+//! a light BVH, [`bvh`]). The constant environment is not sampled here: rays that escape the
+//! scene receive it.
+pub mod bvh;
+
+use crate::declare_settings;
 use crate::sampler::{uniform_sphere, uniform_triangle};
 use crate::scene::SpotFalloff;
+use crate::settings::{Choice, Kind, Spec};
+use bvh::LightBvh;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -29,6 +36,8 @@ pub struct AreaLight {
     pub shape: EmitterShape,
     pub radiance: Vec3,
     pub two_sided: bool,
+    /// Light samples per camera sample (pbrt-v3 `nsamples`), stratified over the surface.
+    pub samples: u32,
 }
 
 impl AreaLight {
@@ -41,7 +50,30 @@ impl AreaLight {
                 total
             })
             .collect();
-        AreaLight { shape: EmitterShape::Triangles { corners, normals, cumulative_area }, radiance, two_sided }
+        let shape = EmitterShape::Triangles { corners, normals, cumulative_area };
+        AreaLight { shape, radiance, two_sided, samples: 1 }
+    }
+
+    /// Area of triangle `i` (of the whole surface for a sphere).
+    pub fn triangle_area(&self, i: usize) -> f32 {
+        match &self.shape {
+            EmitterShape::Triangles { cumulative_area, .. } => {
+                cumulative_area[i] - if i == 0 { 0.0 } else { cumulative_area[i - 1] }
+            }
+            EmitterShape::Sphere { .. } => self.area(),
+        }
+    }
+
+    /// A uniformly distributed point on triangle `i` and its emitting-side normal.
+    fn sample_triangle(&self, i: usize, u: Vec2) -> (Vec3, Vec3) {
+        match &self.shape {
+            EmitterShape::Triangles { corners, normals, .. } => {
+                let (b1, b2) = uniform_triangle(u);
+                let [a, b, c] = corners[i];
+                (a + (b - a) * b1 + (c - a) * b2, normals[i])
+            }
+            EmitterShape::Sphere { .. } => self.sample_point(u),
+        }
     }
 
     pub fn area(&self) -> f32 {
@@ -153,6 +185,25 @@ fn sample_sphere_cone(receiver: Vec3, center: Vec3, radius: f32, radiance: Vec3,
     (solid_angle > 0.0).then(|| LightSample { direction, distance, weighted_radiance: radiance * solid_angle })
 }
 
+/// The sample at point `p` (emitting-side normal `n`) of an area light, drawn uniformly from
+/// a part of it of `area`: pdf_ω = d² / (A |cos θ_l|), so L / pdf_ω = L A |cos θ_l| / d².
+fn area_sample(light: &AreaLight, receiver: Vec3, p: Vec3, n: Vec3, area: f32) -> Option<LightSample> {
+    let to = p - receiver;
+    let d2 = to.length_squared();
+    if d2 <= 0.0 {
+        return None;
+    }
+    let d = d2.sqrt();
+    let w = to / d;
+    let cos_light = n.dot(-w);
+    let le = light.emitted(n, -w);
+    if le == Vec3::ZERO || cos_light == 0.0 {
+        return None;
+    }
+    let weight = area * cos_light.abs() / d2;
+    Some(LightSample { direction: w, distance: d, weighted_radiance: le * weight })
+}
+
 impl Light {
     /// Whether [`Light::sample`] reads its random point (area lights do; point, spot and
     /// distant lights are a single direction, so their dimensions need not be computed).
@@ -186,22 +237,37 @@ impl Light {
             }
             Light::Area(area) => {
                 let (p, n) = area.sample_point(u);
-                let to = p - receiver;
-                let d2 = to.length_squared();
-                if d2 <= 0.0 {
-                    return None;
-                }
-                let d = d2.sqrt();
-                let w = to / d;
-                let cos_light = n.dot(-w);
-                let le = area.emitted(n, -w);
-                if le == Vec3::ZERO || cos_light == 0.0 {
-                    return None;
-                }
-                // pdf_ω = d² / (A |cos θ_l|)  ⇒  L / pdf_ω = L A |cos θ_l| / d².
-                let weight = area.area() * cos_light.abs() / d2;
-                Some(LightSample { direction: w, distance: d, weighted_radiance: le * weight })
+                area_sample(area, receiver, p, n, area.area())
             }
+        }
+    }
+
+    /// Samples part `triangle` of the light from `receiver` (`None`: the whole light, as
+    /// [`Light::sample`]): a uniform point on that triangle of an area light, whose
+    /// `weighted_radiance` is then this triangle's contribution alone.
+    pub fn sample_part(&self, triangle: Option<u32>, receiver: Vec3, u: Vec2) -> Option<LightSample> {
+        match (self, triangle) {
+            (Light::Area(area @ AreaLight { shape: EmitterShape::Triangles { .. }, .. }), Some(t)) => {
+                let (p, n) = area.sample_triangle(t as usize, u);
+                area_sample(area, receiver, p, n, area.triangle_area(t as usize))
+            }
+            _ => self.sample(receiver, u),
+        }
+    }
+
+    /// Light samples per camera sample this light asks for (`nsamples`; 1 for delta lights).
+    pub fn samples(&self) -> u32 {
+        match self {
+            Light::Area(a) => a.samples.max(1),
+            _ => 1,
+        }
+    }
+
+    /// Triangles a BVH may hold separately (0 for lights sampled as a whole).
+    pub fn triangle_count(&self) -> usize {
+        match self {
+            Light::Area(AreaLight { shape: EmitterShape::Triangles { corners, .. }, .. }) => corners.len(),
+            _ => 0,
         }
     }
 
@@ -220,11 +286,61 @@ impl Light {
     }
 }
 
-/// All sampled lights and a power-proportional choice among them.
+/// How next-event estimation chooses among the lights of a scene with more than
+/// [`SAMPLE_ALL_LIGHTS_UP_TO`] of them (fewer are always all sampled).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LightSamplerKind {
+    /// One light (an area light's triangle) from the light BVH: importance from power, distance
+    /// and orientation bounds (Conty Estevez & Kulla 2018; [`bvh`]).
+    #[default]
+    Bvh,
+    /// One light in proportion to its power (the sampler before issue 11).
+    Power,
+    /// Every light at every vertex.
+    All,
+}
+
+impl Choice for LightSamplerKind {
+    const NAMES: &'static [&'static str] = &["bvh", "power", "all"];
+    const VARIANTS: &'static [Self] = &[LightSamplerKind::Bvh, LightSamplerKind::Power, LightSamplerKind::All];
+}
+
+declare_settings! {
+    /// How next-event estimation chooses lights.
+    pub struct LightSampling {
+        /// The many-light sampler (scenes with more than [`SAMPLE_ALL_LIGHTS_UP_TO`] lights).
+        kind: LightSamplerKind = Spec {
+            name: "light-sampler", scene_keys: &["lightsampler"], kind: Kind::Choice(LightSamplerKind::NAMES),
+            default: "bvh", value_name: "KIND",
+            help: "Choice among more than 8 lights: one from a light bvh, one by power, or all",
+            binds_cache: false,
+        },
+    }
+}
+
+impl Copy for LightSampling {}
+
+/// Scenes with at most this many lights sample every light at every vertex; larger ones pick
+/// one light with the [`LightSamplerKind`] (few lights of very different power, as in Veach's
+/// MIS scene, would otherwise leave the weak ones to rare, heavily weighted samples).
+pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
+
+/// Names a light or a part of it: light `light` of [`LightSet::lights`], and for an area light
+/// sampled by its triangles, the triangle (`None`: the light as a whole).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct LightId {
+    pub light: u32,
+    pub triangle: Option<u32>,
+}
+
+/// All sampled lights and the choice among them: power-proportional (a table) or by the light
+/// BVH, whichever [`LightSet::kind`] says.
 #[derive(Clone, Debug, Default)]
 pub struct LightSet {
     pub lights: Vec<Light>,
     cumulative: Vec<f32>,
+    bvh: LightBvh,
+    kind: LightSamplerKind,
 }
 
 impl LightSet {
@@ -238,7 +354,43 @@ impl LightSet {
             })
             .collect();
         cumulative.iter_mut().for_each(|c| *c /= total);
-        LightSet { lights, cumulative }
+        let bvh = LightBvh::new(&lights);
+        LightSet { lights, cumulative, bvh, kind: LightSamplerKind::default() }
+    }
+
+    /// The same lights chosen by `kind`.
+    pub fn with_kind(mut self, kind: LightSamplerKind) -> LightSet {
+        self.kind = kind;
+        self
+    }
+    pub fn set_kind(&mut self, kind: LightSamplerKind) {
+        self.kind = kind;
+    }
+
+    /// The sampler that runs: the chosen kind, or `All` for scenes with few lights.
+    pub fn effective_kind(&self) -> LightSamplerKind {
+        if self.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO {
+            LightSamplerKind::All
+        } else {
+            self.kind
+        }
+    }
+
+    /// What `info` and `--stats` print: the sampler that runs and what it samples.
+    pub fn describe(&self) -> String {
+        match self.effective_kind() {
+            LightSamplerKind::All if self.kind != LightSamplerKind::All => {
+                format!("all ({} lights, at most {SAMPLE_ALL_LIGHTS_UP_TO})", self.lights.len())
+            }
+            LightSamplerKind::All => format!("all ({} lights)", self.lights.len()),
+            LightSamplerKind::Power => format!("power ({} lights)", self.lights.len()),
+            LightSamplerKind::Bvh => format!(
+                "bvh ({} lights, {} leaves, {} outside)",
+                self.lights.len(),
+                self.bvh.leaf_count(),
+                self.bvh.infinite_count()
+            ),
+        }
     }
 
     pub fn is_empty(&self) -> bool {
@@ -250,5 +402,40 @@ impl LightSet {
         let i = self.cumulative.partition_point(|&c| c <= u).min(self.lights.len().checked_sub(1)?);
         let lo = if i == 0 { 0.0 } else { self.cumulative[i - 1] };
         Some((&self.lights[i], self.cumulative[i] - lo))
+    }
+
+    /// Picks one light (or triangle) for a receiver at `p` with normal `n` by the kind that runs
+    /// (`All` picks by power): its id and the probability it was picked with, which
+    /// [`LightSet::pmf`] returns for the same id. `n = 0` drops the receiver's orientation.
+    pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32)> {
+        match self.effective_kind() {
+            LightSamplerKind::Bvh => self.bvh.sample(p, n, u),
+            _ => {
+                let i = self.cumulative.partition_point(|&c| c <= u).min(self.lights.len().checked_sub(1)?);
+                let lo = if i == 0 { 0.0 } else { self.cumulative[i - 1] };
+                Some((LightId { light: i as u32, triangle: None }, self.cumulative[i] - lo))
+            }
+        }
+    }
+
+    /// The probability that the sampler that runs gives `id` for a receiver at `p` with normal
+    /// `n`: for a triangle, that its point lands on that triangle (a light chosen as a whole
+    /// puts it there with the triangle's share of the area); for a whole light, the sum over
+    /// its parts. Under `All` every light is sampled, so a whole light's is 1.
+    pub fn pmf(&self, p: Vec3, n: Vec3, id: LightId) -> f32 {
+        let Some(light) = self.lights.get(id.light as usize) else { return 0.0 };
+        let share = |t: u32| match light {
+            Light::Area(a) if a.area() > 0.0 => a.triangle_area(t as usize) / a.area(),
+            _ => 1.0,
+        };
+        let i = id.light as usize;
+        let chosen = || self.cumulative[i] - if i == 0 { 0.0 } else { self.cumulative[i - 1] };
+        match (self.effective_kind(), id.triangle) {
+            (LightSamplerKind::All, None) => 1.0,
+            (LightSamplerKind::All, Some(t)) => share(t),
+            (LightSamplerKind::Power, None) => chosen(),
+            (LightSamplerKind::Power, Some(t)) => chosen() * share(t),
+            (LightSamplerKind::Bvh, _) => self.bvh.pmf(p, n, id, light),
+        }
     }
 }
