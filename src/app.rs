@@ -85,6 +85,8 @@ pub struct RenderRequest {
     /// Integrator settings from the command line, by setting name
     /// ([`integrator::all_settings`]), merged over the scene's parameters.
     pub settings: Vec<(String, String)>,
+    /// What to do for meshes without normals (`--normals`, `--crease-angle`).
+    pub normals: scene::normals::NormalOptions,
 }
 
 /// Creates the Embree device and builds the world for `desc` at `width` × `height`;
@@ -110,10 +112,19 @@ pub fn warn(quiet: bool, message: &str) {
 
 /// Loads a scene and reports its warnings on stderr unless quiet.
 pub fn load_scene(path: &Path, quiet: bool) -> Result<SceneDescription, CommandError> {
+    load_scene_with(path, quiet, &Default::default())
+}
+
+/// [`load_scene`] with the given treatment of meshes without normals.
+pub fn load_scene_with(
+    path: &Path,
+    quiet: bool,
+    normals: &scene::normals::NormalOptions,
+) -> Result<SceneDescription, CommandError> {
     if !path.exists() {
         return Err(CommandError::Usage(format!("{}: no such file", path.display())));
     }
-    let desc = scene::load(path)?;
+    let desc = scene::load_with(path, normals)?;
     for w in &desc.warnings {
         warn(quiet, w);
     }
@@ -183,7 +194,7 @@ pub struct RenderReport {
 /// `irrgrad render`: loads, builds, renders and writes the EXR (+ PNG, + stats JSON).
 pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
     let t0 = Instant::now();
-    let desc = load_scene(&req.scene, req.quiet)?;
+    let desc = load_scene_with(&req.scene, req.quiet, &req.normals)?;
     let parse_s = t0.elapsed().as_secs_f64();
 
     let created = make_integrator(&desc, req.integrator, &req.settings, req.quiet)?;
@@ -289,7 +300,12 @@ fn default_output(scene: &Path, desc: &SceneDescription) -> PathBuf {
 
 /// `irrgrad info`: what the scene contains, as lines of text.
 pub fn info(scene: &Path) -> Result<String, CommandError> {
-    let desc = load_scene(scene, true)?;
+    info_with(scene, &Default::default())
+}
+
+/// [`info`] with the given treatment of meshes without normals.
+pub fn info_with(scene: &Path, normals: &scene::normals::NormalOptions) -> Result<String, CommandError> {
+    let desc = load_scene_with(scene, true, normals)?;
     let mut shapes = [0usize; 2];
     let mut count = |s: &[scene::Shape]| {
         for shape in s {
@@ -326,6 +342,12 @@ pub fn info(scene: &Path) -> Result<String, CommandError> {
         desc.objects.len()
     );
     out += &format!("triangles:    {}\n", desc.triangle_count());
+    out += &format!(
+        "normals:      {} meshes given computed normals ({}, crease {}°)\n",
+        desc.computed_normals,
+        desc.normal_options.mode.name(),
+        desc.normal_options.crease_degrees
+    );
     out += &format!("lights:       {} area, {} other\n", desc.area_light_count(), desc.lights.len());
     out += &format!("materials:    {} ({})\n", desc.materials.len(), kinds.join(", "));
     out +=

@@ -22,7 +22,11 @@ enum Command {
     #[command(allow_negative_numbers = true)]
     Render(RenderArgs),
     /// Print what a scene contains: shapes, triangles, lights, materials, bounds, warnings.
-    Info { scene: PathBuf },
+    Info {
+        scene: PathBuf,
+        #[command(flatten)]
+        normals: NormalArgs,
+    },
     /// Write a procedural terrain mesh of about N triangles as binary PLY (for large-mesh tests).
     Generate {
         /// Output PLY file.
@@ -90,6 +94,38 @@ impl<const COMPARE: bool> clap::Args for SettingFlags<COMPARE> {
     }
 }
 
+/// How meshes without normals are shaded (`irrgrad::scene::normals`).
+#[derive(clap::Args, Clone, Debug)]
+struct NormalArgs {
+    /// Meshes without vertex normals: `smooth` computes angle-weighted vertex normals at load
+    /// (edges sharper than --crease-angle stay sharp), `face` shades them with face normals.
+    /// A pbrt shape's "bool facenormals" overrides it.
+    #[arg(long, value_name = "smooth|face", default_value = "smooth",
+          value_parser = PossibleValuesParser::new(irrgrad::scene::normals::NormalMode::NAMES))]
+    normals: String,
+    /// Crease angle in degrees for --normals smooth: faces meeting at more than this keep their
+    /// edge (a pbrt shape's "float creaseangle" overrides it).
+    #[arg(long, value_name = "DEG", default_value_t = irrgrad::scene::normals::DEFAULT_CREASE_DEGREES,
+          value_parser = parse_crease)]
+    crease_angle: f32,
+}
+
+impl NormalArgs {
+    fn options(&self) -> irrgrad::scene::normals::NormalOptions {
+        use irrgrad::scene::normals::{NormalMode, NormalOptions};
+        NormalOptions {
+            mode: NormalMode::from_name(&self.normals).unwrap_or_default(),
+            crease_degrees: self.crease_angle,
+        }
+    }
+}
+
+fn parse_crease(s: &str) -> Result<f32, String> {
+    let deg: f32 = s.trim().parse().map_err(|_| format!("'{s}' is not a number"))?;
+    irrgrad::scene::normals::NormalOptions { crease_degrees: deg, ..Default::default() }.check()?;
+    Ok(deg)
+}
+
 /// `compare`: the list flags replace the single `--error` / `--gradients` / `--order`.
 #[derive(clap::Args)]
 struct CompareArgs {
@@ -138,6 +174,8 @@ struct CompareArgs {
     #[arg(long, short)]
     quiet: bool,
     #[command(flatten)]
+    normals: NormalArgs,
+    #[command(flatten)]
     settings: SettingFlags<true>,
 }
 
@@ -176,6 +214,8 @@ struct RenderArgs {
     /// Render even when the memory estimate (see `irrgrad info`) exceeds the available memory.
     #[arg(long)]
     ignore_memory_limit: bool,
+    #[command(flatten)]
+    normals: NormalArgs,
     #[command(flatten)]
     settings: SettingFlags<false>,
 }
@@ -226,6 +266,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 quiet: a.quiet,
                 ignore_memory_limit: a.ignore_memory_limit,
                 settings: a.settings.values,
+                normals: a.normals.options(),
             };
             app::render(&request)?;
         }
@@ -237,7 +278,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             irrgrad::procedural::write_ply(&irrgrad::procedural::terrain(triangles), &output)?;
         }
         // output-safety: stdout errors are returned, not panics.
-        Command::Info { scene } => irrgrad::outfile::print_stdout(&app::info(&scene)?)?,
+        Command::Info { scene, normals } => {
+            irrgrad::outfile::print_stdout(&app::info_with(&scene, &normals.options())?)?
+        }
         Command::Bench(b) if b.peers => irrgrad::outfile::print_stdout(&irrgrad::bench::peer_table(
             b.quick,
             b.threads.unwrap_or(0),
@@ -260,6 +303,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             req.reference = compare::reference_source(c.reference.as_deref(), c.reference_rays, c.reference_spp)?;
             (req.spp, req.resolution, req.threads, req.quiet) = (c.spp, c.resolution, c.threads, c.quiet);
             req.settings = c.settings.values;
+            req.normals = c.normals.options();
             compare::run(&req)?;
         }
     }

@@ -132,6 +132,8 @@ pub struct CompareRequest {
     /// The other integrator settings by name (as `render` takes them), shared by every arm;
     /// `order`, `error` and `gradients` are set per arm.
     pub settings: Vec<(String, String)>,
+    /// What to do for meshes without normals (`--normals`, `--crease-angle`).
+    pub normals: crate::scene::normals::NormalOptions,
 }
 
 impl CompareRequest {
@@ -150,6 +152,7 @@ impl CompareRequest {
             threads: None,
             quiet: false,
             settings: Vec::new(),
+            normals: Default::default(),
         }
     }
 }
@@ -359,7 +362,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     if req.reference == (ReferenceSource::BruteForce { rays: Some(0) }) {
         return Err(CompareError::Usage("--reference-rays must be at least 1".into()));
     }
-    let desc = app::load_scene(&req.scene, req.quiet)?;
+    let desc = app::load_scene_with(&req.scene, req.quiet, &req.normals)?;
     prepare_dir(&req.out)?;
     let mut notes = Vec::new();
 

@@ -3,6 +3,7 @@
 //! Loaders (`pbrt`, `ply`, `obj`) produce a [`SceneDescription`]; `world` turns it into an Embree
 //! scene plus the per-geometry data the integrators need. Data flows one way.
 
+pub mod normals;
 pub mod obj;
 pub mod pbrt;
 pub mod ply;
@@ -349,6 +350,10 @@ pub struct SceneDescription {
     /// Every file the loader read: the scene, each Include/Import, each mesh file (so a command
     /// can refuse an output path that is one of its inputs).
     pub inputs: Vec<PathBuf>,
+    /// What the loader did for meshes without normals ([`normals::NormalOptions`]).
+    pub normal_options: normals::NormalOptions,
+    /// Meshes that were given computed vertex normals ([`normals::complete`]).
+    pub computed_normals: usize,
 }
 
 impl SceneDescription {
@@ -378,17 +383,27 @@ impl SceneDescription {
 /// Loads a scene by its extension: `.pbrt` (optionally `.gz`), `.obj`, `.ply`. A bare mesh gets
 /// a default camera framing its bounds, a matte material and a light from the camera.
 pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
+    load_with(path, &normals::NormalOptions::default())
+}
+
+/// [`load`] with the given treatment of meshes without normals (pbrt shapes may override it
+/// with `"bool facenormals"` and `"float creaseangle"`).
+pub fn load_with(path: &Path, normal_options: &normals::NormalOptions) -> Result<SceneDescription, SceneError> {
     let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
     let stem = name.strip_suffix(".gz").unwrap_or(&name);
     if stem.ends_with(".obj") || stem.ends_with(".ply") {
         let (mesh, warnings) =
             if stem.ends_with(".obj") { obj::load_with_warnings(path)? } else { ply::load_with_warnings(path)? };
         check_triangles(path, &mesh)?;
+        let mut mesh = mesh;
+        let computed = normals::complete(&mut mesh, normal_options);
         let mut desc = mesh_scene(path, mesh);
         desc.warnings = warnings;
+        desc.normal_options = *normal_options;
+        desc.computed_normals = computed as usize;
         Ok(desc)
     } else {
-        let desc = pbrt::load(path)?;
+        let desc = pbrt::load_with(path, normal_options)?;
         pbrt::check_renderable(&desc)?;
         Ok(desc)
     }

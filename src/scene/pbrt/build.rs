@@ -252,10 +252,18 @@ impl Loader {
                 ("alpha", Any),
                 ("shadowalpha", Any),
                 ("faceIndices", Nums),
+                ("facenormals", Bool),
+                ("creaseangle", Num),
             ],
-            "plymesh" => {
-                &[("filename", Str), ("alpha", Any), ("shadowalpha", Any), ("displacement", Any), ("edgelength", Num)]
-            }
+            "plymesh" => &[
+                ("filename", Str),
+                ("alpha", Any),
+                ("shadowalpha", Any),
+                ("displacement", Any),
+                ("edgelength", Num),
+                ("facenormals", Bool),
+                ("creaseangle", Num),
+            ],
             "sphere" | "cylinder" => &[("radius", Num), ("zmin", Num), ("zmax", Num), ("phimax", Num)],
             "disk" => &[("height", Num), ("radius", Num), ("innerradius", Num), ("phimax", Num)],
             _ => {
@@ -295,7 +303,7 @@ impl Loader {
                     self.scene.warnings.push(format!("{loc}: {kind} without \"indices\" (and not 3 vertices) skipped"));
                     return Ok(());
                 };
-                Geometry::Triangles(to_world(mesh, &ctm, flip))
+                Geometry::Triangles(self.with_normals(to_world(mesh, &ctm, flip), p, &what).map_err(err)?)
             }
             "plymesh" => {
                 let Some(name) = p.string("filename") else {
@@ -314,7 +322,7 @@ impl Loader {
                     self.scene.warnings.push(format!("{loc}: plymesh \"{shown}\" has no triangles, skipped"));
                     return Ok(());
                 }
-                Geometry::Triangles(to_world(mesh, &ctm, flip))
+                Geometry::Triangles(self.with_normals(to_world(mesh, &ctm, flip), p, &what).map_err(err)?)
             }
             "sphere" => {
                 let r = radius;
@@ -366,6 +374,29 @@ impl Loader {
             None => self.scene.shapes.push(shape),
         }
         Ok(())
+    }
+}
+
+impl Loader {
+    /// Computed vertex normals for a loaded mesh without any (`crate::scene::normals`), as the
+    /// scene's options say unless the shape overrides them: `"bool facenormals" [true]` keeps
+    /// face normals, `"float creaseangle" [deg]` sets the crease angle.
+    fn with_normals(&mut self, mut mesh: TriangleMesh, p: &ParamList, what: &str) -> Result<TriangleMesh, String> {
+        use crate::scene::normals::{self, NormalMode};
+        let mut opts = self.scene.normal_options;
+        match p.bool("facenormals") {
+            Some(true) => opts.mode = NormalMode::Face,
+            Some(false) => opts.mode = NormalMode::Smooth,
+            None => {}
+        }
+        if let Some(deg) = p.float("creaseangle") {
+            opts.crease_degrees = deg as f32;
+            opts.check().map_err(|e| format!("{what}: \"float creaseangle\": {e}"))?;
+        }
+        if normals::complete(&mut mesh, &opts) {
+            self.scene.computed_normals += 1;
+        }
+        Ok(mesh)
     }
 }
 

@@ -27,8 +27,13 @@ use tokenizer::{parse_number, Tok, Token, Tokenizer};
 /// Loads a pbrt scene file (gzipped or not); [`crate::scene::load`] also applies
 /// [`check_renderable`].
 pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
+    load_with(path, &Default::default())
+}
+
+/// [`load`] with the given treatment of meshes without normals (`super::normals`).
+pub fn load_with(path: &Path, normals: &super::normals::NormalOptions) -> Result<SceneDescription, SceneError> {
     let bytes = super::read_input(path)?;
-    let mut desc = parse_bytes(&bytes, path)?;
+    let mut desc = parse_with(&bytes, path, true, normals)?;
     desc.inputs.insert(0, path.to_path_buf());
     Ok(desc)
 }
@@ -40,13 +45,13 @@ pub fn parse_str(text: &str, source: &Path) -> Result<SceneDescription, SceneErr
 
 /// Parses scene bytes as if they were the file `source`: UTF-8 is checked here.
 pub fn parse_bytes(bytes: &[u8], source: &Path) -> Result<SceneDescription, SceneError> {
-    parse_with(bytes, source, true)
+    parse_with(bytes, source, true, &Default::default())
 }
 
 /// Parses scene bytes without touching any file: `Include`, `Import` and `plymesh` are errors
 /// (the fuzzing entry point).
 pub fn parse_bytes_no_files(bytes: &[u8], source: &Path) -> Result<SceneDescription, SceneError> {
-    parse_with(bytes, source, false)
+    parse_with(bytes, source, false, &Default::default())
 }
 
 /// The checks a whole scene must pass to be worth rendering (applied by
@@ -88,9 +93,15 @@ pub fn check_renderable(desc: &SceneDescription) -> Result<(), SceneError> {
     Ok(())
 }
 
-fn parse_with(bytes: &[u8], source: &Path, files: bool) -> Result<SceneDescription, SceneError> {
+fn parse_with(
+    bytes: &[u8],
+    source: &Path,
+    files: bool,
+    normals: &super::normals::NormalOptions,
+) -> Result<SceneDescription, SceneError> {
     let mut l = Loader::new(source);
     l.files = files;
+    l.scene.normal_options = *normals;
     l.parse_file(bytes, source, 0)?;
     if let Some(open) = l.attr_stack.iter().find(|s| !s.object) {
         return Err(SceneError::Syntax {
