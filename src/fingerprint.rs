@@ -68,7 +68,9 @@ pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
         shapes(&mut h, &o.shapes);
     }
     h.str(&format!("{:?}", desc.instances));
-    h.str(&format!("{:?}", desc.materials.iter().map(|m| m.reflectance).collect::<Vec<_>>()));
+    // Constant reflectances print as `Vec3`s, as before textures (so fingerprints stay).
+    let reflectances: Vec<String> = desc.materials.iter().map(|m| m.reflectance.fingerprint_text()).collect();
+    h.str(&format!("[{}]", reflectances.join(", ")));
     h.str(&format!("{:?}", desc.lights));
     h.finish()
 }

@@ -14,6 +14,7 @@ pub mod camera;
 pub mod compare;
 #[allow(unsafe_code)]
 pub mod embree;
+pub mod environment;
 pub mod exec;
 pub mod film;
 pub mod fingerprint;
@@ -28,5 +29,6 @@ pub mod procedural;
 pub mod sampler;
 pub mod scene;
 pub mod settings;
+pub mod texture;
 pub mod transform;
 pub mod world;

@@ -50,7 +50,7 @@ pub fn terrain(triangles: usize) -> TriangleMesh {
             indices.push([v + 1, v + n, v + n + 1]);
         }
     }
-    TriangleMesh { positions, indices, normals: None, flip_orientation: false }
+    TriangleMesh { positions, indices, normals: None, uvs: None, flip_orientation: false }
 }
 
 /// The most triangles `generate` makes: about 3.8 GB of PLY and 3.6 GB of memory, which fits

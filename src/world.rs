@@ -2,15 +2,17 @@
 //! (reflectance, emission, the mesh for normals), the lights, the environment and the camera.
 use crate::camera::Camera;
 use crate::embree::{self, BuildQuality, Coherence, Device, EmbreeError, Hit, Ray, SceneBuilder};
+use crate::environment::{Environment, EnvironmentMap};
 use crate::light::{AreaLight, EmitterShape, Light, LightSet};
 use crate::scene::{AreaEmission, Geometry, LightDesc, SceneDescription, Shape, TriangleMesh};
-use glam::{Mat3, Mat4, Vec3, Vec4};
+use crate::texture::Texture;
+use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use std::sync::Arc;
 
 /// What a hit surface is made of and how to find its normal.
 #[derive(Debug)]
 struct Surface {
-    reflectance: Vec3,
+    reflectance: Texture,
     emission: Option<AreaEmission>,
     shape: SurfaceShape,
 }
@@ -76,8 +78,8 @@ pub struct World {
     top: Vec<TopLevel>,
     objects: Vec<Vec<Surface>>,
     pub lights: LightSet,
-    /// Constant radiance of rays that leave the scene (sum of `infinite` lights).
-    pub environment: Vec3,
+    /// Radiance of rays that leave the scene (the `infinite` lights: constants and maps).
+    pub environment: Environment,
     pub camera: Camera,
     pub bounds: (Vec3, Vec3),
     /// [`crate::fingerprint::scene_fingerprint`] of the description this world was built from
@@ -96,7 +98,7 @@ fn add_shape(builder: &mut SceneBuilder, shape: &Shape) -> Result<Surface, Embre
             SurfaceShape::Sphere { center: *center, flip: *flip_orientation }
         }
     };
-    Ok(Surface { reflectance: Vec3::ZERO, emission: shape.emission, shape: surface_shape })
+    Ok(Surface { reflectance: Texture::Constant(Vec3::ZERO), emission: shape.emission, shape: surface_shape })
 }
 
 /// The unit normal of triangle `prim` on its outward (emitting) side.
@@ -141,10 +143,38 @@ fn area_light(shape: &Shape, emission: AreaEmission, m: &Mat4) -> AreaLight {
     }
 }
 
+/// The surface coordinates (u, v) of a hit: a mesh's interpolated `uvs`, or pbrt's default
+/// (0,0), (1,0), (1,1) per triangle; a sphere's (φ/2π, θ/π) about its centre in its own space
+/// (pbrt: φ = atan2(y, x), v = 0 at −z).
+fn surface_uv(shape: &SurfaceShape, hit: &Hit, position: Vec3, world_from_object: Option<&Mat4>) -> Vec2 {
+    let (b1, b2) = (hit.u, hit.v);
+    match shape {
+        SurfaceShape::Mesh(mesh) => match &mesh.uvs {
+            Some(uvs) => {
+                let [i0, i1, i2] = mesh.indices[hit.prim as usize].map(|i| i as usize);
+                uvs[i0] * (1.0 - b1 - b2) + uvs[i1] * b1 + uvs[i2] * b2
+            }
+            None => Vec2::new(b1 + b2, b2),
+        },
+        SurfaceShape::Sphere { center, .. } => {
+            let local = match world_from_object {
+                Some(m) => m.inverse().transform_point3(position),
+                None => position,
+            };
+            let d = (local - *center).normalize_or_zero();
+            let phi = d.y.atan2(d.x);
+            let phi = if phi < 0.0 { phi + std::f32::consts::TAU } else { phi };
+            Vec2::new(phi / std::f32::consts::TAU, 1.0 - d.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI)
+        }
+    }
+}
+
 impl World {
     /// Builds the Embree scene and the shading data. `width`/`height` size the camera.
     pub fn build(device: &Device, desc: &SceneDescription, width: u32, height: u32) -> Result<World, WorldError> {
-        let reflectance = |s: &Shape| desc.materials.get(s.material).map(|m| m.reflectance).unwrap_or(Vec3::splat(0.5));
+        let reflectance = |s: &Shape| {
+            desc.materials.get(s.material).map(|m| m.reflectance.clone()).unwrap_or(Texture::Constant(Vec3::splat(0.5)))
+        };
         let mut lights = Vec::new();
 
         let mut objects = Vec::with_capacity(desc.objects.len());
@@ -193,7 +223,7 @@ impl World {
         let bounds = scene.bounds();
         let radius = ((bounds.1 - bounds.0).length() * 0.5).max(1e-3);
 
-        let mut environment = Vec3::ZERO;
+        let mut environment = Environment::default();
         for l in &desc.lights {
             match *l {
                 LightDesc::Point { position, intensity } => lights.push(Light::Point { position, intensity }),
@@ -201,7 +231,10 @@ impl World {
                     lights.push(Light::Spot { position, direction, intensity, cos_total, cos_falloff_start, falloff })
                 }
                 LightDesc::Distant { direction, irradiance } => lights.push(Light::Distant { direction, irradiance }),
-                LightDesc::Infinite { radiance } => environment += radiance,
+                LightDesc::Infinite { radiance } => environment.constant += radiance,
+                LightDesc::InfiniteMap { ref image, scale, world_from_light, .. } => {
+                    environment.maps.push(EnvironmentMap::new(image.clone(), scale, world_from_light))
+                }
             }
         }
         Ok(World {
@@ -267,6 +300,10 @@ impl World {
             }
             _ => geometric_normal,
         };
+        let reflectance = match &surface.reflectance {
+            Texture::Constant(c) => *c,
+            texture => texture.evaluate(surface_uv(&surface.shape, hit, position, to_world.map(|(m, _)| m))),
+        };
         let emitted = match surface.emission {
             Some(e) if e.two_sided || outward.dot(towards_viewer) > 0.0 => e.radiance,
             _ => Vec3::ZERO,
@@ -275,15 +312,7 @@ impl World {
             Some(instance) => ((instance as u64) << 32) | (hit.geom as u64 + 1),
             None => (hit.geom as u64) << 32,
         };
-        SurfaceHit {
-            position,
-            geometric_normal,
-            normal,
-            reflectance: surface.reflectance,
-            emitted,
-            distance: hit.t,
-            surface_id,
-        }
+        SurfaceHit { position, geometric_normal, normal, reflectance, emitted, distance: hit.t, surface_id }
     }
 
     /// The Embree scene (for the benchmark's raw-Embree baseline).

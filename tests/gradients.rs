@@ -46,7 +46,7 @@ fn scene(occluder: bool) -> SceneDescription {
         shapes.push(rect(OCC[0], OCC[1], OCC[2], OCC[3], 1.0));
     }
     SceneDescription {
-        materials: vec![Material { kind: "matte".into(), reflectance: Vec3::ZERO }],
+        materials: vec![Material { kind: "matte".into(), reflectance: Vec3::ZERO.into() }],
         shapes,
         lights: vec![LightDesc::Infinite { radiance: Vec3::ONE }],
         ..Default::default()
@@ -305,8 +305,8 @@ fn bent_normals_keep_the_radius_and_the_translational_gradient() {
     let wall = parallelogram(Vec3::new(-1.0, -1.5, -0.01), Vec3::new(0.0, 0.0, 1.51), Vec3::new(0.0, 3.0, 0.0));
     let desc = SceneDescription {
         materials: vec![
-            Material { kind: "matte".into(), reflectance: Vec3::ZERO },
-            Material { kind: "matte".into(), reflectance: Vec3::splat(0.8) },
+            Material { kind: "matte".into(), reflectance: Vec3::ZERO.into() },
+            Material { kind: "matte".into(), reflectance: Vec3::splat(0.8).into() },
         ],
         shapes: vec![
             rect(-big, big, -big, big, -0.01),

@@ -1061,15 +1061,22 @@ fn losses(v: &mut Vec<Case>) {
     add(case("unsupported camera")
         .scene(format!("Camera \"orthographic\"\nWorldBegin\n{LIGHT}{SPHERE}"))
         .warns(&["orthographic", "scene.pbrt:1"]));
-    add(case("image texture")
+    add(case("missing image texture")
         .scene(world_ok("Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"a.png\"\n"))
-        .warns(&["imagemap", "scene.pbrt:6"]));
+        .fails(&["a.png", "scene.pbrt:6"]));
+    add(case("unreadable image texture")
+        .file("a.png", b"not a png at all".to_vec())
+        .scene(world_ok("Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"a.png\"\n"))
+        .fails(&["a.png", "scene.pbrt:6"]));
+    add(case("texture with an unknown parameter")
+        .scene(world_ok("Texture \"t\" \"spectrum\" \"checkerboard\" \"float uscal\" 4\n"))
+        .warns(&["uscal", "scene.pbrt:6"]));
     add(case("loopsubdiv unsubdivided")
         .scene(world_ok("Shape \"loopsubdiv\" \"point P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 2]\n"))
         .warns(&["loopsubdiv", "scene.pbrt:6"]));
-    add(case("infinite light map not read")
+    add(case("missing infinite light map")
         .scene(world_ok("LightSource \"infinite\" \"string mapname\" \"sky.exr\"\n"))
-        .warns(&["sky.exr", "scene.pbrt:6"]));
+        .fails(&["sky.exr", "scene.pbrt:6"]));
 }
 
 fn cli(v: &mut Vec<Case>) {

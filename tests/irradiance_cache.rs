@@ -35,7 +35,7 @@ fn environment_scene(radiance: Vec3) -> SceneDescription {
     let world_from_camera = irrgrad::transform::look_at(eye, Vec3::ZERO, Vec3::Z).inverse();
     SceneDescription {
         camera: CameraDesc { world_from_camera, fov_degrees: 60.0, screen_window: None },
-        materials: vec![Material { kind: "matte".into(), reflectance: Vec3::splat(0.5) }],
+        materials: vec![Material { kind: "matte".into(), reflectance: Vec3::splat(0.5).into() }],
         shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }],
         lights: vec![LightDesc::Infinite { radiance }],
         ..Default::default()

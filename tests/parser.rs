@@ -172,7 +172,7 @@ fn materials_named_and_approximated() {
         NamedMaterial "half" {TRI}
         Material "metal" {TRI}"#
     ));
-    let refl: Vec<Vec3> = s.shapes.iter().map(|sh| s.materials[sh.material].reflectance).collect();
+    let refl: Vec<Vec3> = s.shapes.iter().map(|sh| s.materials[sh.material].reflectance.constant().unwrap()).collect();
     assert_eq!(refl[0], Vec3::X);
     assert_eq!(refl[1], Vec3::splat(0.25));
     assert_eq!(refl[2], Vec3::splat(0.3));
@@ -191,18 +191,18 @@ fn spectrum_blackbody_and_texture_colours() {
         Material "matte" "spectrum Kd" [400 0.2 500 0.4 600 0.6] {TRI}
         Texture "t" "spectrum" "constant" "rgb value" [0.1 0.2 0.3]
         Material "matte" "texture Kd" "t" {TRI}
-        Texture "img" "spectrum" "imagemap" "string filename" "x.png"
+        Texture "img" "spectrum" "wood"
         Material "matte" "texture Kd" "img" {TRI}
         AreaLightSource "area" "blackbody L" [6500 2] {TRI}
         Material "matte" "spectrum Kd" "file.spd" {TRI}"#
     ));
-    let refl: Vec<Vec3> = s.shapes.iter().map(|sh| s.materials[sh.material].reflectance).collect();
+    let refl: Vec<Vec3> = s.shapes.iter().map(|sh| s.materials[sh.material].reflectance.constant().unwrap()).collect();
     assert!(close(refl[0], Vec3::splat(0.4)));
     assert!(close(refl[1], Vec3::new(0.1, 0.2, 0.3)));
     assert_eq!(refl[2], Vec3::splat(0.5));
     assert_eq!(s.shapes[3].emission.unwrap().radiance, Vec3::splat(2.0));
     assert_eq!(refl[4], Vec3::splat(0.5));
-    for what in ["imagemap", "blackbody", "file.spd"] {
+    for what in ["wood", "blackbody", "file.spd"] {
         assert!(s.warnings.iter().any(|w| w.contains(what)), "no warning about {what}: {:?}", s.warnings);
     }
 }
@@ -249,7 +249,7 @@ fn lights_through_the_ctm() {
         LightSource "spot" "point from" [0 0 0] "point to" [0 0 -1] "float coneangle" 30 "float conedeltaangle" 10
         Rotate 90 0 1 0
         LightSource "distant" "point from" [0 0 0] "point to" [0 0 1] "rgb L" [3 3 3]
-        LightSource "infinite" "string mapname" "sky.exr"
+        LightSource "infinite"
         LightSource "goniometric""#,
     );
     assert_eq!(s.lights.len(), 4);
@@ -274,7 +274,7 @@ fn lights_through_the_ctm() {
         ref l => panic!("{l:?}"),
     }
     assert_eq!(s.lights[3], LightDesc::Infinite { radiance: Vec3::ONE });
-    assert!(s.warnings.iter().any(|w| w.contains("sky.exr")) && s.warnings.iter().any(|w| w.contains("goniometric")));
+    assert!(s.warnings.iter().any(|w| w.contains("goniometric")));
 }
 
 #[test]

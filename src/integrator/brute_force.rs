@@ -46,9 +46,8 @@ impl PixelIntegrator for BruteForceIntegrator {
         &["direct", "indirect"]
     }
     fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]) {
-        let environment = tracer.world.environment;
         let (direct, indirect) = match tracer.intersect(&sample.ray, Coherence::Coherent) {
-            None => (environment, Vec3::ZERO),
+            None => (tracer.world.environment.radiance(sample.ray.direction), Vec3::ZERO),
             Some(hit) => {
                 let direct = hit.emitted + direct_lighting(tracer, &hit, stream);
                 if hit.reflectance == Vec3::ZERO {

@@ -79,7 +79,7 @@ impl PixelIntegrator for PathIntegrator {
 /// `bounces` diffuse bounces. Rays that miss see the environment.
 pub fn camera_radiance(tracer: &mut Tracer, ray: &Ray, bounces: u32, stream: &mut Stream) -> Vec3 {
     match tracer.intersect(ray, Coherence::Coherent) {
-        None => tracer.world.environment,
+        None => tracer.world.environment.radiance(ray.direction),
         Some(hit) => hit.emitted + reflected_radiance(tracer, &hit, bounces, stream),
     }
 }
@@ -96,7 +96,7 @@ pub struct SplitRadiance {
 /// order, so `direct + indirect` equals `camera_radiance` up to rounding.
 pub fn camera_radiance_split(tracer: &mut Tracer, ray: &Ray, bounces: u32, stream: &mut Stream) -> SplitRadiance {
     let Some(hit) = tracer.intersect(ray, Coherence::Coherent) else {
-        return SplitRadiance { direct: tracer.world.environment, indirect: Vec3::ZERO };
+        return SplitRadiance { direct: tracer.world.environment.radiance(ray.direction), indirect: Vec3::ZERO };
     };
     let direct = hit.emitted + direct_lighting(tracer, &hit, stream);
     let indirect = environment_lighting(tracer, &hit, stream) + bounce_radiance(tracer, &hit, bounces, stream);

@@ -1,8 +1,8 @@
 //! Light transport shared by every integrator.
 //!
 //! The split of light used everywhere: *direct* light is next-event estimation of the sampled
-//! lights (point, spot, distant, area); the constant *environment* reaches a surface through one
-//! cosine-weighted ray; emission seen by a bounce ray is never added (NEE counted it), so no light
+//! lights (point, spot, distant, area); the *environment* reaches a surface through one ray
+//! (cosine-weighted for a constant one, importance-sampled for maps: [`environment_lighting`]); emission seen by a bounce ray is never added (NEE counted it), so no light
 //! is counted twice. The path tracer and the irradiance cache's gather rays share
 //! [`incident_radiance`], so both compute the same transport (direct + N diffuse bounces).
 use crate::embree::{Coherence, Ray};
@@ -73,10 +73,19 @@ fn cosine_direction(hit: &SurfaceHit, wanted: bool, stream: &mut Stream) -> Opti
     (w.dot(hit.geometric_normal) > 0.0).then_some(w)
 }
 
-/// Radiance reflected towards the viewer from the constant environment, by one cosine-weighted
-/// ray (its pdf cancels the cosine and 1/π): ρ · L_env if the ray escapes.
+/// Radiance reflected towards the viewer from the environment, from the stream's next pair.
+///
+/// A constant environment takes one cosine-weighted ray (its pdf cancels the cosine and 1/π):
+/// ρ · L_env if the ray escapes. An environment with maps takes one sample of the mixture
+/// ½ cosine + ½ map importance (one-sample multiple importance sampling with the balance
+/// heuristic, Veach 1997 §9.2.4): ρ/π · L(ω) cos θ / p(ω), p = ½ cos θ/π + ½ p_map(ω), so bright
+/// regions of the map are found and every direction of the hemisphere keeps a density.
 pub fn environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    let env = tracer.world.environment;
+    let env = &tracer.world.environment;
+    if env.has_maps() {
+        return environment_map_lighting(tracer, hit, stream);
+    }
+    let env = env.constant;
     let Some(w) = cosine_direction(hit, env != Vec3::ZERO, stream) else { return Vec3::ZERO };
     let mut ray = Ray::new(hit.spawn(w), w);
     ray.tfar = f32::INFINITY;
@@ -85,6 +94,39 @@ pub fn environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut 
     } else {
         hit.reflectance * env
     }
+}
+
+/// [`environment_lighting`] for an environment with maps: one sample of the cosine/map mixture.
+fn environment_map_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    if hit.reflectance == Vec3::ZERO {
+        skip2(stream);
+        return Vec3::ZERO;
+    }
+    let u = stream.next2();
+    let env = &tracer.world.environment;
+    let w = if u.x < 0.5 {
+        let u = Vec2::new((2.0 * u.x).min(1.0 - f32::EPSILON), u.y);
+        Frame::new(hit.normal).to_world(cosine_hemisphere(u))
+    } else {
+        let u = Vec2::new((2.0 * u.x - 1.0).clamp(0.0, 1.0 - f32::EPSILON), u.y);
+        match env.sample(u) {
+            Some(s) => s.direction,
+            None => return Vec3::ZERO,
+        }
+    };
+    let cos = w.dot(hit.normal);
+    if cos <= 0.0 || w.dot(hit.geometric_normal) <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let pdf = 0.5 * cos * FRAC_1_PI + 0.5 * env.pdf(w);
+    if pdf <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let radiance = env.radiance(w);
+    if radiance == Vec3::ZERO || tracer.occluded(hit.spawn(w), w, f32::INFINITY) {
+        return Vec3::ZERO;
+    }
+    hit.reflectance * FRAC_1_PI * radiance * (cos / pdf)
 }
 
 /// Radiance leaving `hit` by direct and environment light plus `bounces` further diffuse bounces.
@@ -117,7 +159,10 @@ pub fn incident_radiance(
     stream: &mut Stream,
 ) -> (Vec3, f32) {
     match tracer.intersect(ray, Coherence::Incoherent) {
-        None => (if environment_on_miss { tracer.world.environment } else { Vec3::ZERO }, f32::INFINITY),
+        None => {
+            let l = if environment_on_miss { tracer.world.environment.radiance(ray.direction) } else { Vec3::ZERO };
+            (l, f32::INFINITY)
+        }
         Some(hit) => (reflected_radiance(tracer, &hit, bounces, stream), hit.distance),
     }
 }

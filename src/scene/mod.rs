@@ -8,8 +8,10 @@ pub mod pbrt;
 pub mod ply;
 pub mod tessellate;
 
-use glam::{Mat4, Vec3};
+use crate::texture::{Image, Texture};
+use glam::{Mat3, Mat4, Vec2, Vec3};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Errors while reading a scene or mesh file. `location` is "file:line" where there is one.
 #[derive(Debug, thiserror::Error)]
@@ -236,12 +238,13 @@ pub struct IntegratorDesc {
 pub struct Material {
     /// The scene file's material type (`matte`, `plastic`, ...), for `info` and warnings.
     pub kind: String,
-    pub reflectance: Vec3,
+    /// The diffuse reflectance (`Kd`, v4 `reflectance`): a constant or a texture of (u, v).
+    pub reflectance: Texture,
 }
 
 impl Default for Material {
     fn default() -> Self {
-        Material { kind: "matte".into(), reflectance: Vec3::splat(0.5) }
+        Material { kind: "matte".into(), reflectance: Texture::Constant(Vec3::splat(0.5)) }
     }
 }
 
@@ -260,6 +263,9 @@ pub struct TriangleMesh {
     /// Per-vertex shading normals, if the file gave them. When present, each triangle's
     /// geometric normal is flipped to agree with them (pbrt's rule).
     pub normals: Option<Vec<Vec3>>,
+    /// Per-vertex texture coordinates, if the file gave them; without them a triangle's
+    /// vertices get pbrt's default (0,0), (1,0), (1,1) (nothing is stored).
+    pub uvs: Option<Vec<Vec2>>,
     /// The outward side is -(p1 - p0) x (p2 - p0): `ReverseOrientation` XOR a transform that
     /// swaps handedness.
     pub flip_orientation: bool,
@@ -328,6 +334,9 @@ pub enum LightDesc {
     Distant { direction: Vec3, irradiance: Vec3 },
     /// Constant radiance from every direction.
     Infinite { radiance: Vec3 },
+    /// Radiance from a lat-long map (`infinite` with `filename`/`mapname`), times `scale`;
+    /// `world_from_light` is the CTM's linear part at the `LightSource` (see [`crate::environment`]).
+    InfiniteMap { filename: String, image: Arc<Image>, scale: Vec3, world_from_light: Mat3 },
 }
 
 /// Everything a scene file describes.

@@ -2,10 +2,11 @@
 //! Materials (`mtllib`) are ignored (a missing one is warned about); `.obj.gz` is read
 //! transparently.
 use super::{SceneError, TriangleMesh};
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use std::path::Path;
 
-/// Loads an OBJ file as one object-space mesh; normals are kept only if every model has them.
+/// Loads an OBJ file as one object-space mesh; normals and `vt` texture coordinates are kept
+/// only if every model has them.
 pub fn load(path: &Path) -> Result<TriangleMesh, SceneError> {
     load_with_warnings(path).map(|(mesh, _)| mesh)
 }
@@ -51,6 +52,8 @@ pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(Triangle
     let mut mesh = TriangleMesh::default();
     let mut normals = Vec::new();
     let mut all_normals = true;
+    let mut uvs = Vec::new();
+    let mut all_uvs = true;
     for m in &models {
         let m = &m.mesh;
         let base = mesh.positions.len() as u32;
@@ -60,6 +63,12 @@ pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(Triangle
             normals.extend(m.normals.chunks_exact(3).map(|n| Vec3::new(n[0], n[1], n[2])));
         } else {
             all_normals = false;
+        }
+        // `vt` coordinates, one pair per vertex (tobj's single-index layout).
+        if m.texcoords.len() == nv * 2 {
+            uvs.extend(m.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], t[1])));
+        } else {
+            all_uvs = false;
         }
         for t in m.indices.chunks_exact(3) {
             if t.iter().any(|&i| i as usize >= nv) {
@@ -73,6 +82,9 @@ pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(Triangle
     }
     if all_normals && !normals.is_empty() {
         mesh.normals = Some(normals);
+    }
+    if all_uvs && !uvs.is_empty() && uvs.iter().all(|t| t.is_finite()) {
+        mesh.uvs = Some(uvs);
     }
     Ok((mesh, notes))
 }

@@ -1,13 +1,13 @@
 //! PLY meshes: ascii, binary little and big endian, optionally gzipped.
 //!
-//! Reads vertex x/y/z (+ nx/ny/nz), `face` lists (fan-triangulated) and `tristrips` (-1 restarts a
+//! Reads vertex x/y/z (+ nx/ny/nz, + u/v, s/t or texture_u/texture_v), `face` lists (fan-triangulated) and `tristrips` (-1 restarts a
 //! strip). Other elements and properties are skipped. The file is read whole; binary vertex
 //! records are decoded with a fixed stride.
 //!
 //! Counts in the header are checked against the bytes present before anything is allocated,
 //! so `element vertex 4294967295` in a small file is an error, not a 51 GB allocation.
 use super::{SceneError, TriangleMesh};
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use std::path::Path;
 
 /// Reads an input file (regular files only, gzip bounded): see [`super::read_input`].
@@ -199,6 +199,8 @@ struct Builder {
     positions: Vec<Vec3>,
     normals: Vec<Vec3>,
     has_normals: bool,
+    uvs: Vec<Vec2>,
+    has_uvs: bool,
     indices: Vec<[u32; 3]>,
     nverts: usize,
     /// Faces with fewer than 3 indices, dropped (reported once).
@@ -278,6 +280,8 @@ pub fn parse_with_warnings(bytes: &[u8]) -> Result<(TriangleMesh, Vec<String>), 
         positions: Vec::new(),
         normals: Vec::new(),
         has_normals: false,
+        uvs: Vec::new(),
+        has_uvs: false,
         indices: Vec::new(),
         nverts,
         short_faces: 0,
@@ -326,7 +330,8 @@ pub fn parse_with_warnings(bytes: &[u8]) -> Result<(TriangleMesh, Vec<String>), 
         notes.push(format!("{} faces with fewer than 3 vertex indices dropped", b.short_faces));
     }
     let normals = if b.has_normals && b.normals.iter().all(|n| n.is_finite()) { Some(b.normals) } else { None };
-    Ok((TriangleMesh { positions: b.positions, indices: b.indices, normals, flip_orientation: false }, notes))
+    let uvs = if b.has_uvs && b.uvs.iter().all(|t| t.is_finite()) { Some(b.uvs) } else { None };
+    Ok((TriangleMesh { positions: b.positions, indices: b.indices, normals, uvs, flip_orientation: false }, notes))
 }
 
 /// A cursor over the body, ascii or binary.
@@ -415,6 +420,14 @@ fn vertices(src: &mut Body, e: &Element, b: &mut Builder) -> Result<(), String> 
         _ => None,
     };
     b.has_normals = normal.is_some();
+    // Texture coordinates under any of the names PLY writers use (pbrt reads the same four).
+    let uv = [("u", "v"), ("s", "t"), ("texture_u", "texture_v"), ("texture_s", "texture_t")]
+        .iter()
+        .find_map(|(a, c)| Some([find(a)?, find(c)?]));
+    b.has_uvs = uv.is_some();
+    if uv.is_some() {
+        b.uvs.reserve(e.count);
+    }
     b.positions.reserve(e.count);
     let all_scalar = e.props.iter().all(|p| matches!(p, Prop::Scalar { .. }));
     if let (Format::Binary { big }, true) = (src.format, all_scalar) {
@@ -440,6 +453,9 @@ fn vertices(src: &mut Body, e: &Element, b: &mut Builder) -> Result<(), String> 
             if let Some([a, c, d]) = normal {
                 b.normals.push(Vec3::new(get(rec, a), get(rec, c), get(rec, d)));
             }
+            if let Some([a, c]) = uv {
+                b.uvs.push(Vec2::new(get(rec, a), get(rec, c)));
+            }
         }
         return Ok(());
     }
@@ -458,6 +474,9 @@ fn vertices(src: &mut Body, e: &Element, b: &mut Builder) -> Result<(), String> 
         b.positions.push(Vec3::new(vals[x] as f32, vals[y] as f32, vals[z] as f32));
         if let Some([a, c, d]) = normal {
             b.normals.push(Vec3::new(vals[a] as f32, vals[c] as f32, vals[d] as f32));
+        }
+        if let Some([a, c]) = uv {
+            b.uvs.push(Vec2::new(vals[a] as f32, vals[c] as f32));
         }
     }
     Ok(())

@@ -3,7 +3,7 @@
 //! Every triangle is wound so that (p1 − p0) × (p2 − p0) points outward (pbrt's surface normal
 //! before `ReverseOrientation`), so `flip_orientation` means the same as for meshes.
 use super::TriangleMesh;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 /// Segments around a full circle; partial sweeps get a proportional share.
 const FULL_CIRCLE_SEGMENTS: usize = 64;
@@ -22,11 +22,14 @@ fn clamp_phimax(phimax_deg: f64) -> f64 {
 }
 
 /// Builds a (phi × rows) grid of points and triangulates it; drops zero-area triangles (poles).
+/// Vertex (i, j) gets uv (i/nu, j/nv): pbrt's (φ/φmax, row parameter) of the quadric.
 fn grid(nu: usize, nv: usize, point: impl Fn(usize, usize) -> Vec3) -> TriangleMesh {
     let mut positions = Vec::with_capacity((nu + 1) * (nv + 1));
+    let mut uvs = Vec::with_capacity((nu + 1) * (nv + 1));
     for j in 0..=nv {
         for i in 0..=nu {
             positions.push(point(i, j));
+            uvs.push(Vec2::new(i as f32 / nu as f32, j as f32 / nv as f32));
         }
     }
     let idx = |i: usize, j: usize| (j * (nu + 1) + i) as u32;
@@ -43,7 +46,7 @@ fn grid(nu: usize, nv: usize, point: impl Fn(usize, usize) -> Vec3) -> TriangleM
             push([idx(i, j), idx(i + 1, j + 1), idx(i, j + 1)]);
         }
     }
-    TriangleMesh { positions, indices, normals: None, flip_orientation: false }
+    TriangleMesh { positions, indices, normals: None, uvs: Some(uvs), flip_orientation: false }
 }
 
 /// A sphere of `radius` about the origin, clipped to zmin..zmax and swept over phimax degrees.

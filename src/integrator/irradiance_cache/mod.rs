@@ -204,9 +204,10 @@ fn trace_camera(world: &World, sampler: Sampler, pixels: &[u32], spp: u32, shade
             for &pixel in chunk {
                 for s in 0..spp {
                     let (raster, mut stream) = camera_sample(world, sampler, pixel % w, pixel / w, s, spp);
-                    let hit = tracer.intersect(&world.camera.ray(raster), Coherence::Coherent);
+                    let ray = world.camera.ray(raster);
+                    let hit = tracer.intersect(&ray, Coherence::Coherent);
                     let base = match &hit {
-                        None => world.environment,
+                        None => world.environment.radiance(ray.direction),
                         Some(hit) if shade => hit.emitted + direct_lighting(&mut tracer, hit, &mut stream),
                         Some(_) => Vec3::ZERO,
                     };

@@ -4,8 +4,10 @@ use super::{FileCtx, Loader};
 use crate::scene::{
     tessellate, AreaEmission, Geometry, LightDesc, Material, ParamList, SceneError, Shape, SpotFalloff, TriangleMesh,
 };
+use crate::texture::{Image, Texture, UvMapping};
 use crate::transform;
-use glam::{Mat3, Mat4, Vec3};
+use glam::{Mat3, Mat4, Vec2, Vec3};
+use std::sync::Arc;
 
 impl Loader {
     fn cx<'a>(&'a mut self, loc: &'a str) -> ColorCtx<'a> {
@@ -18,12 +20,12 @@ impl Loader {
         }
     }
 
-    fn named_reflectance(&mut self, p: &ParamList, name: &str, loc: &str) -> Vec3 {
+    fn named_reflectance(&mut self, p: &ParamList, name: &str, loc: &str) -> Texture {
         match p.string(name).and_then(|n| self.named_materials.get(n)) {
-            Some(&i) => self.scene.materials[i].reflectance,
+            Some(&i) => self.scene.materials[i].reflectance.clone(),
             None => {
                 self.scene.warnings.push(format!("{loc}: mix: missing named material \"{name}\"; using 0.5"));
-                Vec3::splat(0.5)
+                Texture::Constant(Vec3::splat(0.5))
             }
         }
     }
@@ -63,16 +65,16 @@ impl Loader {
                         names
                             .get(i)
                             .and_then(|n| l.named_materials.get(n))
-                            .map_or(Vec3::splat(0.5), |&k| l.scene.materials[k].reflectance)
+                            .map_or(Texture::Constant(Vec3::splat(0.5)), |&k| l.scene.materials[k].reflectance.clone())
                     };
-                    get(self, 0).lerp(get(self, 1), amount)
+                    blend(get(self, 0), get(self, 1), amount)
                 } else {
                     // v3: amount weights namedmaterial1.
                     let (a, b) = (
                         self.named_reflectance(p, "namedmaterial1", loc),
                         self.named_reflectance(p, "namedmaterial2", loc),
                     );
-                    b.lerp(a, amount)
+                    blend(b, a, amount)
                 };
                 return Material { kind: kind.into(), reflectance: r };
             }
@@ -85,30 +87,145 @@ impl Loader {
             self.warn_once(kind, loc, "approximated as Lambertian (its diffuse colour, or a default)");
         }
         let mut cx = self.cx(loc);
-        let r = color(p, "Kd", &mut cx).or_else(|| color(p, "reflectance", &mut cx)).unwrap_or(Vec3::splat(default));
+        let r = texture_param(p, "Kd", &mut cx)
+            .or_else(|| texture_param(p, "reflectance", &mut cx))
+            .unwrap_or(Texture::Constant(Vec3::splat(default)));
         Material { kind: kind.into(), reflectance: r }
     }
 
-    /// A texture's single colour: constant `value`, `scale` and `mix` of constants; image and
-    /// procedural textures are warned about and read as 0.5 grey.
-    pub(super) fn texture(&mut self, class: &str, p: &ParamList, loc: &str) -> Vec3 {
-        let mut cx = self.cx(loc);
-        let mut get = |name: &str, d: f32| color(p, name, &mut cx).unwrap_or(Vec3::splat(d));
-        match class {
-            "constant" => get("value", 1.0),
-            "scale" if p.get("tex1").is_some() || p.get("tex2").is_some() => get("tex1", 1.0) * get("tex2", 1.0),
-            "scale" => get("tex", 1.0) * get("scale", 1.0),
-            "mix" => {
-                let amount = p.float("amount").unwrap_or(0.5) as f32;
-                get("tex1", 0.0).lerp(get("tex2", 1.0), amount)
+    /// `Texture "name" "spectrum"|"float" "class"`: constant, imagemap, scale, mix, 2D
+    /// checkerboard, with pbrt's uv mapping parameters. Other classes and mappings are warned
+    /// about and read as 0.5 grey (or their closest supported form). An image that cannot be
+    /// read is an error. `dir` resolves relative file names.
+    pub(super) fn texture(
+        &mut self,
+        class: &str,
+        grey: bool,
+        p: &ParamList,
+        loc: &str,
+        dir: &std::path::Path,
+    ) -> Result<Texture, String> {
+        let what = format!("Texture \"{}\"", crate::scene::clip(class.as_bytes()));
+        use Want::*;
+        const MAPPING: [(&str, Want); 5] =
+            [("mapping", Str), ("uscale", Num), ("vscale", Num), ("udelta", Num), ("vdelta", Num)];
+        let spec: Vec<(&str, Want)> = match class {
+            "constant" => vec![("value", Color)],
+            "scale" => vec![("tex1", Color), ("tex2", Color), ("tex", Color), ("scale", Color)],
+            "mix" => vec![("tex1", Color), ("tex2", Color), ("amount", Color)],
+            "checkerboard" => {
+                let mut v = vec![("tex1", Color), ("tex2", Color), ("dimension", Num), ("aamode", Str)];
+                v.extend(MAPPING);
+                v
+            }
+            "imagemap" => {
+                let mut v = vec![
+                    ("filename", Str),
+                    ("scale", Num),
+                    ("invert", Bool),
+                    ("gamma", Bool),
+                    ("encoding", Str),
+                    ("wrap", Str),
+                    ("filter", Str),
+                    ("trilinear", Bool),
+                    ("maxanisotropy", Num),
+                ];
+                v.extend(MAPPING);
+                v
             }
             _ => {
-                self.scene.warnings.push(format!(
-                    "{loc}: texture \"{class}\" not supported (no image or procedural textures); using 0.5 grey"
-                ));
-                Vec3::splat(0.5)
+                self.scene.warnings.push(format!("{loc}: {what} not supported; using 0.5 grey"));
+                return Ok(Texture::Constant(Vec3::splat(0.5)));
             }
+        };
+        params::check(p, &spec, &what, loc, &mut self.scene.warnings)?;
+        let mapping = self.uv_mapping(p, &what, loc);
+        let mut cx = self.cx(loc);
+        let mut get = |name: &str, d: f32| texture_param(p, name, &mut cx).unwrap_or(Texture::Constant(Vec3::splat(d)));
+        Ok(match class {
+            "constant" => get("value", 1.0),
+            "scale" if p.get("tex1").is_some() || p.get("tex2").is_some() => {
+                product(get("tex1", 1.0), get("tex2", 1.0))
+            }
+            "scale" => product(get("tex", 1.0), get("scale", 1.0)),
+            "mix" => {
+                let (a, b, amount) = (get("tex1", 0.0), get("tex2", 1.0), get("amount", 0.5));
+                match (a.constant(), b.constant(), amount.constant()) {
+                    (Some(a), Some(b), Some(t)) => Texture::Constant(a.lerp(b, t.x)),
+                    _ => Texture::Mix { tex1: Box::new(a), tex2: Box::new(b), amount: Box::new(amount) },
+                }
+            }
+            "checkerboard" => {
+                let (tex1, tex2) = (get("tex1", 1.0), get("tex2", 0.0));
+                if p.float("dimension").is_some_and(|d| d != 2.0) {
+                    self.scene.warnings.push(format!("{loc}: {what}: only the 2D checkerboard is supported; using it"));
+                }
+                Texture::Checkerboard { mapping, tex1: Box::new(tex1), tex2: Box::new(tex2) }
+            }
+            _ => {
+                let Some(name) = p.string("filename") else {
+                    return Err(format!("{what}: \"string filename\" expected"));
+                };
+                let shown = crate::scene::clip(name.as_bytes());
+                // pbrt-v3: "bool gamma" (default on for 8-bit formats); v4: "string encoding".
+                let encoding = match (p.string("encoding"), p.bool("gamma")) {
+                    (Some(e), _) => crate::texture::Encoding::parse(e).ok_or_else(|| {
+                        format!(
+                            "{what}: encoding \"{}\": sRGB, linear or \"gamma G\" expected",
+                            crate::scene::clip(e.as_bytes())
+                        )
+                    })?,
+                    (None, Some(false)) => crate::texture::Encoding::Linear,
+                    _ => crate::texture::Encoding::Srgb,
+                };
+                if let Some(w) = p.string("wrap").filter(|w| *w != "repeat") {
+                    let w = crate::scene::clip(w.as_bytes());
+                    self.scene.warnings.push(format!("{loc}: {what}: wrap \"{w}\" not supported; using repeat"));
+                }
+                let image = self.image(dir, name, encoding).map_err(|e| format!("{what} \"{shown}\": {e}"))?;
+                Texture::Image {
+                    image,
+                    mapping,
+                    scale: p.float("scale").unwrap_or(1.0) as f32,
+                    invert: p.bool("invert").unwrap_or(false),
+                    grey,
+                }
+            }
+        })
+    }
+
+    /// pbrt's uv mapping parameters; other mappings (spherical, cylindrical, planar) are
+    /// warned about and read as uv.
+    fn uv_mapping(&mut self, p: &ParamList, what: &str, loc: &str) -> UvMapping {
+        if let Some(m) = p.string("mapping").filter(|m| *m != "uv") {
+            let m = crate::scene::clip(m.as_bytes());
+            self.scene.warnings.push(format!("{loc}: {what}: mapping \"{m}\" not supported; using uv"));
         }
+        let f = |n: &str, d: f64| p.float(n).unwrap_or(d) as f32;
+        UvMapping { su: f("uscale", 1.0), sv: f("vscale", 1.0), du: f("udelta", 0.0), dv: f("vdelta", 0.0) }
+    }
+
+    /// Reads an image once per (file, encoding); later textures share it.
+    fn image(
+        &mut self,
+        dir: &std::path::Path,
+        name: &str,
+        encoding: crate::texture::Encoding,
+    ) -> Result<Arc<Image>, String> {
+        if !self.files {
+            return Err("file access is disabled".into());
+        }
+        let path = dir.join(name);
+        let key = (path.clone(), format!("{encoding:?}"));
+        if let Some(img) = self.images.get(&key) {
+            return Ok(img.clone());
+        }
+        self.scene.inputs.push(path.clone());
+        let img = Arc::new(Image::read(&path, encoding).map_err(|e| match e {
+            crate::texture::ImageError::Read { message, .. } => message,
+        })?);
+        self.images.insert(key, img.clone());
+        Ok(img)
     }
 
     /// `LightSource`: point, spot, distant, infinite; positions and directions through the CTM.
@@ -199,11 +316,10 @@ impl Loader {
                     loc,
                     cx.warnings,
                 )?;
-                if let Some(map) = p.string("mapname").or_else(|| p.string("filename")) {
-                    let map = crate::scene::clip(map.as_bytes());
-                    cx.warnings.push(format!("{loc}: infinite light map \"{map}\" not read; using constant L"));
+                match p.string("mapname").or_else(|| p.string("filename")) {
+                    Some(map) => self.environment_map(map, l, loc)?,
+                    None => LightDesc::Infinite { radiance: l },
                 }
-                LightDesc::Infinite { radiance: l }
             }
             _ => {
                 cx.warnings.push(format!("{loc}: {what} not supported, ignored"));
@@ -212,6 +328,27 @@ impl Loader {
         };
         self.scene.lights.push(light);
         Ok(())
+    }
+
+    /// An `infinite` light's lat-long map (linear for float formats, sRGB-decoded for 8-bit
+    /// ones, as pbrt reads them), times `l`, oriented by the CTM.
+    fn environment_map(&mut self, map: &str, l: Vec3, loc: &str) -> Result<LightDesc, String> {
+        let shown = crate::scene::clip(map.as_bytes());
+        let dir = self.file_dir.clone();
+        let image = self
+            .image(&dir, map, crate::texture::Encoding::Srgb)
+            .map_err(|e| format!("LightSource \"infinite\": map \"{shown}\": {e}"))?;
+        if self.v4 && image.width == image.height {
+            self.scene.warnings.push(format!(
+                "{loc}: infinite light map \"{shown}\" is square (pbrt-v4's equal-area layout?); read as a lat-long map"
+            ));
+        }
+        Ok(LightDesc::InfiniteMap {
+            filename: map.to_string(),
+            image,
+            scale: l,
+            world_from_light: Mat3::from_mat4(self.gs.ctm),
+        })
     }
 
     /// `AreaLightSource "diffuse"` (v2 `"area"`): emission for the shapes that follow.
@@ -369,6 +506,43 @@ impl Loader {
     }
 }
 
+/// A parameter as a texture: a `"texture name"` reference (an unknown name warns, 0.5), else
+/// its colour as a constant. `None` when the parameter is absent.
+fn texture_param(p: &ParamList, name: &str, cx: &mut ColorCtx) -> Option<Texture> {
+    let param = p.get(name)?;
+    match (&param.ty[..], &param.value) {
+        ("texture", crate::scene::ParamValue::Strings(s)) if !s.is_empty() => match cx.textures.get(&s[0]) {
+            Some(t) => Some(t.clone()),
+            None => {
+                let loc = cx.location;
+                cx.warnings.push(format!("{loc}: unknown texture \"{}\" for \"{name}\"; using 0.5", s[0]));
+                Some(Texture::Constant(Vec3::splat(0.5)))
+            }
+        },
+        _ => color(p, name, cx).map(Texture::Constant),
+    }
+}
+
+/// The product of two textures (a constant when both are).
+fn product(a: Texture, b: Texture) -> Texture {
+    match (a.constant(), b.constant()) {
+        (Some(x), Some(y)) => Texture::Constant(x * y),
+        _ => Texture::Scale(Box::new(a), Box::new(b)),
+    }
+}
+
+/// (1 − amount)·a + amount·b; constants blend as before textures existed (`lerp`).
+fn blend(a: Texture, b: Texture, amount: f32) -> Texture {
+    match (a.constant(), b.constant()) {
+        (Some(x), Some(y)) => Texture::Constant(x.lerp(y, amount)),
+        _ => Texture::Mix {
+            tex1: Box::new(a),
+            tex2: Box::new(b),
+            amount: Box::new(Texture::Constant(Vec3::splat(amount))),
+        },
+    }
+}
+
 /// The uniform scale of a similarity transform (rotation × uniform scale × translation), or
 /// `None` when it shears or scales unevenly (then a sphere must be tessellated).
 fn similarity_scale(m: &Mat4) -> Option<f32> {
@@ -421,7 +595,15 @@ fn inline_mesh(p: &ParamList, quads: bool, f: &FileCtx, line: u32) -> Result<Opt
         }
         None => None,
     };
-    Ok(Some(TriangleMesh { positions, indices, normals, flip_orientation: false }))
+    // pbrt-v3 "float uv" / "point2 uv", older "st".
+    let uvs = match p.numbers("uv").or_else(|| p.numbers("st")) {
+        Some(t) if t.len() == 2 * nv => Some(t.chunks_exact(2).map(|c| Vec2::new(c[0] as f32, c[1] as f32)).collect()),
+        Some(t) => {
+            return Err(f.err(line, format!("\"uv\" needs {} numbers (two per vertex), found {}", 2 * nv, t.len())))
+        }
+        None => None,
+    };
+    Ok(Some(TriangleMesh { positions, indices, normals, uvs, flip_orientation: false }))
 }
 
 /// Moves an object-space mesh by `m` (normals by its inverse transpose) and sets its orientation.

@@ -155,7 +155,12 @@ struct Loader {
     attr_stack: Vec<Saved>,
     xform_stack: Vec<Mat4>,
     named_materials: HashMap<String, usize>,
-    textures: HashMap<String, Vec3>,
+    /// Named textures (`Texture`), float and spectrum ones in one namespace.
+    textures: HashMap<String, crate::texture::Texture>,
+    /// Images read so far, by (path, encoding): textures naming the same file share it.
+    images: HashMap<(PathBuf, String), std::sync::Arc<crate::texture::Image>>,
+    /// The folder of the file whose directive is being read (relative image names).
+    file_dir: PathBuf,
     coord_sys: HashMap<String, Mat4>,
     object: Option<ObjectDesc>,
     object_index: HashMap<String, usize>,
@@ -286,6 +291,8 @@ impl Loader {
             xform_stack: Vec::new(),
             named_materials: HashMap::new(),
             textures: HashMap::new(),
+            images: HashMap::new(),
+            file_dir: PathBuf::new(),
             coord_sys: HashMap::new(),
             object: None,
             object_index: HashMap::new(),
@@ -633,15 +640,17 @@ impl Loader {
             }
             "Texture" => {
                 let tex = f.string(line, name)?;
-                let _ty = f.string(line, name)?;
+                let ty = f.string(line, name)?;
                 let class = f.string(line, name)?;
                 let p = f.params(&mut self.v4)?;
-                let c = self.texture(&class, &p, &loc);
-                self.textures.insert(tex, c);
+                let dir = f.dir.clone();
+                let t = self.texture(&class, ty == "float", &p, &loc, &dir).map_err(|m| f.err(line, m))?;
+                self.textures.insert(tex, t);
             }
             "LightSource" => {
                 let kind = f.string(line, name)?;
                 let p = f.params(&mut self.v4)?;
+                self.file_dir.clone_from(&f.dir);
                 self.light(&kind, &p, &loc).map_err(|m| f.err(line, m))?;
             }
             "AreaLightSource" => {

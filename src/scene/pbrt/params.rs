@@ -183,7 +183,7 @@ fn parse_value(t: &mut Tokenizer, ty: &str, decl: &str, decl_line: u32) -> Resul
 
 /// Where colour lookups report approximations.
 pub struct ColorCtx<'a> {
-    pub textures: &'a HashMap<String, Vec3>,
+    pub textures: &'a HashMap<String, crate::texture::Texture>,
     pub location: &'a str,
     pub warnings: &'a mut Vec<String>,
 }
@@ -199,7 +199,7 @@ fn xyz_to_rgb(x: f64, y: f64, z: f64) -> Vec3 {
 
 /// The colour of a parameter: rgb/color, float, spectrum (wavelength/value pairs averaged; a
 /// named or file spectrum → 0.5 with a warning), blackbody (white × scale, warned), xyz, or a
-/// texture name (a constant texture's value). `None` when the parameter is absent.
+/// texture name (a constant texture's value; a varying one's average, warned). `None` when the parameter is absent.
 pub fn color(params: &ParamList, name: &str, cx: &mut ColorCtx) -> Option<Vec3> {
     let p = params.get(name)?;
     let loc = cx.location;
@@ -231,7 +231,13 @@ pub fn color(params: &ParamList, name: &str, cx: &mut ColorCtx) -> Option<Vec3> 
             Some(Vec3::splat(v.get(1).copied().unwrap_or(1.0) as f32))
         }
         ("texture", ParamValue::Strings(s)) if !s.is_empty() => match cx.textures.get(&s[0]) {
-            Some(c) => Some(*c),
+            Some(t) => Some(t.constant().unwrap_or_else(|| {
+                cx.warnings.push(format!(
+                    "{loc}: texture \"{}\" varies over the surface; \"{}\" takes one colour, its average",
+                    s[0], p.name
+                ));
+                t.average()
+            })),
             None => {
                 cx.warnings.push(format!("{loc}: unknown texture \"{}\" for \"{}\"; using 0.5", s[0], p.name));
                 Some(Vec3::splat(0.5))

@@ -1,0 +1,263 @@
+//! Texture images: decoding (PNG, JPEG, TGA, Radiance HDR through `image`; OpenEXR through `exr`;
+//! PFM here), colour decoding to linear RGB, and bilinear lookups with repeat wrapping.
+use glam::{Vec2, Vec3};
+use std::path::Path;
+
+/// Why an image could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ImageError {
+    #[error("{path}: {message}")]
+    Read { path: String, message: String },
+}
+
+/// How the integer values of an 8- or 16-bit image map to linear values (pbrt-v4's
+/// `encoding`; pbrt-v3's `bool gamma`). Float images (EXR, PFM, HDR) are always linear.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Encoding {
+    /// The sRGB transfer curve (IEC 61966-2-1), pbrt's default for 8-bit images.
+    Srgb,
+    Linear,
+    /// value = x^γ.
+    Gamma(f32),
+}
+
+impl Encoding {
+    /// Parses pbrt-v4's `"string encoding"`: `sRGB`, `linear` or `gamma G`.
+    pub fn parse(s: &str) -> Option<Encoding> {
+        let mut words = s.split_whitespace();
+        match (words.next()?, words.next(), words.next()) {
+            ("sRGB" | "srgb", None, None) => Some(Encoding::Srgb),
+            ("linear", None, None) => Some(Encoding::Linear),
+            ("gamma", Some(g), None) => {
+                g.parse::<f32>().ok().filter(|g| g.is_finite() && *g > 0.0).map(Encoding::Gamma)
+            }
+            _ => None,
+        }
+    }
+
+    /// The linear value of an encoded value `x` in [0, 1].
+    pub fn decode(self, x: f32) -> f32 {
+        match self {
+            Encoding::Srgb => srgb_to_linear(x),
+            Encoding::Linear => x,
+            Encoding::Gamma(g) => x.max(0.0).powf(g),
+        }
+    }
+}
+
+/// The sRGB decoding curve (IEC 61966-2-1): linear below 0.04045, a 2.4 power above.
+pub fn srgb_to_linear(x: f32) -> f32 {
+    if x <= 0.04045 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// A linear-RGB image, rows from the top of the file down.
+#[derive(Clone, PartialEq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    texels: Vec<Vec3>,
+}
+
+impl std::fmt::Debug for Image {
+    // The texels are left out: a 4k map would otherwise fill a log line.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Image({}x{})", self.width, self.height)
+    }
+}
+
+impl Image {
+    /// An image from its texels, row-major from the top row. `None` when the count is wrong or
+    /// the image is empty.
+    pub fn new(width: u32, height: u32, texels: Vec<Vec3>) -> Option<Image> {
+        (width > 0 && height > 0 && texels.len() == width as usize * height as usize).then_some(Image {
+            width,
+            height,
+            texels,
+        })
+    }
+
+    /// Texel (x, y), y counted from the top row; coordinates wrap (repeat).
+    pub fn texel(&self, x: i64, y: i64) -> Vec3 {
+        let (w, h) = (self.width as i64, self.height as i64);
+        self.texels[(y.rem_euclid(h) * w + x.rem_euclid(w)) as usize]
+    }
+
+    /// Bilinear lookup at image coordinates `p` ∈ [0,1]² (x right, y down from the top row),
+    /// repeat wrap. A texel's centre, ((i + ½)/w, (j + ½)/h), returns the texel exactly.
+    pub fn bilinear(&self, p: Vec2) -> Vec3 {
+        let x = p.x * self.width as f32 - 0.5;
+        let y = p.y * self.height as f32 - 0.5;
+        if !(x.is_finite() && y.is_finite()) {
+            return self.texel(0, 0);
+        }
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let (xi, yi) = (x0 as i64, y0 as i64);
+        let top = self.texel(xi, yi) * (1.0 - fx) + self.texel(xi + 1, yi) * fx;
+        let bottom = self.texel(xi, yi + 1) * (1.0 - fx) + self.texel(xi + 1, yi + 1) * fx;
+        top * (1.0 - fy) + bottom * fy
+    }
+
+    /// Mean of all texels.
+    pub fn average(&self) -> Vec3 {
+        self.texels.iter().copied().sum::<Vec3>() / self.texels.len() as f32
+    }
+
+    /// Every texel, row-major from the top.
+    pub fn texels(&self) -> &[Vec3] {
+        &self.texels
+    }
+
+    /// Reads an image file by its extension (png, jpg/jpeg, tga, hdr, exr, pfm). `encoding`
+    /// decodes integer formats; float formats are linear as stored.
+    pub fn read(path: &Path, encoding: Encoding) -> Result<Image, ImageError> {
+        let fail = |message: String| ImageError::Read { path: path.display().to_string(), message };
+        let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+        let meta = std::fs::metadata(path).map_err(|e| fail(e.to_string()))?;
+        if !meta.is_file() {
+            return Err(fail("not a regular file".into()));
+        }
+        match ext.as_str() {
+            "exr" => read_exr(path).map_err(fail),
+            "pfm" => {
+                let bytes = std::fs::read(path).map_err(|e| fail(e.to_string()))?;
+                parse_pfm(&bytes).map_err(fail)
+            }
+            "png" | "jpg" | "jpeg" | "tga" | "hdr" => {
+                let bytes = std::fs::read(path).map_err(|e| fail(e.to_string()))?;
+                decode_with_image(&bytes, encoding).map_err(fail)
+            }
+            _ => Err(fail(format!("unsupported image format \".{ext}\" (png, jpg, tga, hdr, exr or pfm expected)"))),
+        }
+    }
+}
+
+/// Largest image accepted, in texels (a 16k × 16k map), so a corrupt header cannot exhaust
+/// memory.
+const MAX_TEXELS: u64 = 1 << 28;
+
+fn checked_size(width: u64, height: u64) -> Result<(), String> {
+    if width == 0 || height == 0 {
+        return Err("the image is empty".into());
+    }
+    if width.saturating_mul(height) > MAX_TEXELS {
+        return Err(format!("{width}x{height} is larger than the {MAX_TEXELS} texels allowed"));
+    }
+    Ok(())
+}
+
+/// PNG, JPEG, TGA and HDR through the `image` crate: integer images are decoded by `encoding`.
+fn decode_with_image(bytes: &[u8], encoding: Encoding) -> Result<Image, String> {
+    use image::ImageDecoder;
+    let reader =
+        image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| e.to_string())?;
+    let decoder = reader.into_decoder().map_err(|e| e.to_string())?;
+    let (w, h) = decoder.dimensions();
+    checked_size(w as u64, h as u64)?;
+    let img = image::DynamicImage::from_decoder(decoder).map_err(|e| e.to_string())?;
+    let texels: Vec<Vec3> = match img.color() {
+        image::ColorType::Rgb32F | image::ColorType::Rgba32F => {
+            img.to_rgb32f().pixels().map(|p| Vec3::new(p[0], p[1], p[2])).collect()
+        }
+        image::ColorType::L16 | image::ColorType::La16 | image::ColorType::Rgb16 | image::ColorType::Rgba16 => {
+            let d = |v: u16| encoding.decode(v as f32 / 65535.0);
+            img.to_rgb16().pixels().map(|p| Vec3::new(d(p[0]), d(p[1]), d(p[2]))).collect()
+        }
+        _ => {
+            let lut: Vec<f32> = (0..256).map(|v| encoding.decode(v as f32 / 255.0)).collect();
+            img.to_rgb8()
+                .pixels()
+                .map(|p| Vec3::new(lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize]))
+                .collect()
+        }
+    };
+    Image::new(w, h, texels).ok_or_else(|| "the image is empty".to_string())
+}
+
+/// OpenEXR: the first layer's R, G, B (a single Y channel is read as grey).
+fn read_exr(path: &Path) -> Result<Image, String> {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| e.to_string())?;
+    let layer = &image.layer_data;
+    let (w, h) = (layer.size.width(), layer.size.height());
+    checked_size(w as u64, h as u64)?;
+    let find = |name: &str| {
+        layer.channel_data.list.iter().find(|c| {
+            let n = c.name.to_string();
+            n == name || n.ends_with(&format!(".{name}"))
+        })
+    };
+    let values = |c: &AnyChannel<FlatSamples>| c.sample_data.values_as_f32().collect::<Vec<f32>>();
+    let (r, g, b) = match (find("R"), find("G"), find("B"), find("Y")) {
+        (Some(r), Some(g), Some(b), _) => (values(r), values(g), values(b)),
+        (_, _, _, Some(y)) => {
+            let y = values(y);
+            (y.clone(), y.clone(), y)
+        }
+        _ => return Err("the EXR has no R, G, B (or Y) channels".into()),
+    };
+    let texels = (0..w * h).map(|i| Vec3::new(r[i], g[i], b[i])).collect();
+    super::image::Image::new(w as u32, h as u32, texels).ok_or_else(|| "the image is empty".to_string())
+}
+
+/// Portable float map: `PF` (RGB) or `Pf` (grey), width height, scale (negative: little-endian),
+/// then rows from the bottom up.
+pub fn parse_pfm(bytes: &[u8]) -> Result<Image, String> {
+    let mut fields = Vec::new();
+    let mut pos = 0;
+    while fields.len() < 4 {
+        while pos < bytes.len() && bytes[pos].is_ascii_whitespace() {
+            pos += 1;
+        }
+        let start = pos;
+        while pos < bytes.len() && !bytes[pos].is_ascii_whitespace() {
+            pos += 1;
+        }
+        if start == pos {
+            return Err("truncated PFM header".into());
+        }
+        fields.push(String::from_utf8_lossy(&bytes[start..pos]).to_string());
+    }
+    pos += 1; // the single whitespace byte after the scale
+    let channels = match fields[0].as_str() {
+        "PF" => 3,
+        "Pf" => 1,
+        other => return Err(format!("not a PFM file (header \"{}\")", crate::scene::clip(other.as_bytes()))),
+    };
+    let parse =
+        |s: &str| s.parse::<u64>().map_err(|_| format!("bad PFM size \"{}\"", crate::scene::clip(s.as_bytes())));
+    let (w, h) = (parse(&fields[1])?, parse(&fields[2])?);
+    checked_size(w, h)?;
+    let scale: f32 = fields[3].parse().map_err(|_| "bad PFM scale".to_string())?;
+    let little = scale < 0.0;
+    let n = (w * h) as usize * channels;
+    let data = bytes.get(pos..pos + n * 4).ok_or_else(|| format!("truncated PFM data ({n} floats expected)"))?;
+    let f = |i: usize| {
+        let b = [data[4 * i], data[4 * i + 1], data[4 * i + 2], data[4 * i + 3]];
+        if little {
+            f32::from_le_bytes(b)
+        } else {
+            f32::from_be_bytes(b)
+        }
+    };
+    let (w, h) = (w as usize, h as usize);
+    let mut texels = Vec::with_capacity(w * h);
+    for row in (0..h).rev() {
+        for x in 0..w {
+            let i = (row * w + x) * channels;
+            texels.push(if channels == 3 { Vec3::new(f(i), f(i + 1), f(i + 2)) } else { Vec3::splat(f(i)) });
+        }
+    }
+    Image::new(w as u32, h as u32, texels).ok_or_else(|| "the image is empty".to_string())
+}
