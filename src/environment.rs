@@ -160,10 +160,11 @@ impl EnvironmentMap {
         }
     }
 
-    /// Radiance arriving from world direction `d` (unit; a bilinear lookup, as pbrt's).
+    /// Radiance arriving from world direction `d` (unit): a bilinear lookup, repeating around
+    /// the pole axis and clamped at the poles.
     pub fn radiance(&self, d: Vec3) -> Vec3 {
         let local = (self.light_from_world * d).normalize_or_zero();
-        self.image.bilinear(coordinates_of(local)) * self.scale
+        self.image.bilinear_latlong(coordinates_of(local)) * self.scale
     }
 
     /// A world direction with density ∝ the map's luminance, and its solid-angle pdf.

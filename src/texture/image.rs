@@ -102,6 +102,23 @@ impl Image {
         top * (1.0 - fy) + bottom * fy
     }
 
+    /// [`Self::bilinear`] for a lat-long map: x repeats (around the pole axis), y clamps at the
+    /// top and bottom rows (the poles), so the north pole does not blend in the south.
+    pub fn bilinear_latlong(&self, p: Vec2) -> Vec3 {
+        let x = p.x * self.width as f32 - 0.5;
+        let y = (p.y * self.height as f32 - 0.5).clamp(0.0, self.height as f32 - 1.0);
+        if !(x.is_finite() && y.is_finite()) {
+            return self.texel(0, 0);
+        }
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let (xi, yi) = (x0 as i64, y0 as i64);
+        let y1 = (yi + 1).min(self.height as i64 - 1);
+        let top = self.texel(xi, yi) * (1.0 - fx) + self.texel(xi + 1, yi) * fx;
+        let bottom = self.texel(xi, y1) * (1.0 - fx) + self.texel(xi + 1, y1) * fx;
+        top * (1.0 - fy) + bottom * fy
+    }
+
     /// Mean of all texels.
     pub fn average(&self) -> Vec3 {
         self.texels.iter().copied().sum::<Vec3>() / self.texels.len() as f32
