@@ -484,3 +484,18 @@ fn textured_floor_under_the_cache_is_as_sharp_as_path_tracing() {
     assert!((ec / er - 1.0).abs() < 0.1, "cache gradient energy {ec} vs path-traced {er}");
     assert!(err.mean_abs_rel < 0.05, "cache vs path tracer: {err:?}");
 }
+
+/// The example scene loads without warnings: an image texture, a checkerboard, a mix and a
+/// sky map, all read from `scenes/textures/` (made by its `make-textures.py`).
+#[test]
+fn the_example_scene_loads_its_textures_and_sky() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/textured-floor.pbrt");
+    let s = irrgrad::scene::load(&path).unwrap();
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    assert!(s.shapes.iter().all(|sh| s.materials[sh.material].reflectance.varies()));
+    match &s.lights[..] {
+        [LightDesc::InfiniteMap { image, .. }] => assert_eq!((image.width, image.height), (128, 64)),
+        l => panic!("{l:?}"),
+    }
+    assert!(s.inputs.iter().any(|p| p.ends_with("checker.png")) && s.inputs.iter().any(|p| p.ends_with("sky.pfm")));
+}
