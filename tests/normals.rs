@@ -28,7 +28,7 @@ fn sphere(rings: u32, segments: u32) -> TriangleMesh {
             indices.push([v(j, i), v(j + 1, i + 1), v(j, i + 1)]);
         }
     }
-    TriangleMesh { positions, indices, normals: None, flip_orientation: false }
+    TriangleMesh { positions, indices, normals: None, flip_orientation: false, ..Default::default() }
 }
 
 /// The unit cube [0,1]³ with 8 shared vertices and 12 outward triangles.
@@ -36,7 +36,7 @@ fn cube() -> TriangleMesh {
     let positions = (0..8).map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32)).collect();
     let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
     let indices = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
-    TriangleMesh { positions, indices, normals: None, flip_orientation: false }
+    TriangleMesh { positions, indices, normals: None, flip_orientation: false, ..Default::default() }
 }
 
 fn angle_deg(a: Vec3, b: Vec3) -> f32 {
@@ -117,7 +117,7 @@ fn a_crease_splits_the_ridge_of_a_roof() {
         Vec3::new(1.0, -s.tan(), 1.0),
     ];
     let indices = vec![[0, 3, 4], [0, 4, 1], [1, 4, 5], [1, 5, 2]];
-    let roof = TriangleMesh { positions, indices, normals: None, flip_orientation: false };
+    let roof = TriangleMesh { positions, indices, normals: None, flip_orientation: false, ..Default::default() };
     // Smooth across the ridge at 60°: ridge normals are the bisector (+y).
     let mut m = roof.clone();
     assert!(normals::complete(&mut m, &NormalOptions::default()));
@@ -152,7 +152,7 @@ fn a_crease_splits_vertices_where_smooth_and_sharp_meet() {
         indices.push([a, d, b]);
         indices.push([b, d, centre]);
     }
-    let mesh = TriangleMesh { positions, indices, normals: None, flip_orientation: false };
+    let mesh = TriangleMesh { positions, indices, normals: None, flip_orientation: false, ..Default::default() };
     let mut m = mesh.clone();
     assert!(normals::complete(&mut m, &NormalOptions::default()));
     let ns = m.normals.as_ref().unwrap();
