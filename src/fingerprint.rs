@@ -69,6 +69,10 @@ pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
     }
     h.str(&format!("{:?}", desc.instances));
     h.str(&format!("{:?}", desc.materials.iter().map(|m| m.reflectance).collect::<Vec<_>>()));
+    // Non-Lambertian scattering (only when present, so all-matte scenes keep their fingerprint).
+    if desc.materials.iter().any(|m| !m.bsdf.is_diffuse()) {
+        h.str(&format!("{:?}", desc.materials.iter().map(|m| m.bsdf).collect::<Vec<_>>()));
+    }
     h.str(&format!("{:?}", desc.lights));
     h.finish()
 }

@@ -9,6 +9,7 @@
 
 pub mod app;
 pub mod bench;
+pub mod bsdf;
 pub mod cache;
 pub mod camera;
 pub mod compare;

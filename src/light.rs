@@ -205,6 +205,28 @@ impl Light {
         }
     }
 
+    /// Solid-angle pdf with which [`Light::sample`] from `receiver` draws `point` (normal
+    /// `normal`) of this light: what a BSDF-sampled ray that hits the light needs for its MIS
+    /// weight. 0 for point, spot and distant lights (no ray hits them).
+    pub fn pdf(&self, receiver: Vec3, point: Vec3, normal: Vec3) -> f32 {
+        let Light::Area(area) = self else { return 0.0 };
+        if let EmitterShape::Sphere { center, radius, inward: false } = area.shape {
+            let d2 = (center - receiver).length_squared();
+            if d2 > radius * radius * 1.0001 {
+                let sin2_max = (radius * radius / d2).min(1.0);
+                let one_minus_cos_max = sin2_max / (1.0 + (1.0 - sin2_max).max(0.0).sqrt());
+                return 1.0 / (2.0 * PI * one_minus_cos_max);
+            }
+        }
+        let to = point - receiver;
+        let d2 = to.length_squared();
+        let cos = normal.dot(to).abs() / d2.sqrt();
+        if cos <= 0.0 || area.area() <= 0.0 {
+            return 0.0;
+        }
+        d2 / (area.area() * cos)
+    }
+
     /// Emitted power (luminance-weighted), for choosing lights in proportion to it.
     /// `scene_radius` sizes the distant light's footprint.
     pub fn power(&self, scene_radius: f32) -> f32 {
@@ -243,6 +265,17 @@ impl LightSet {
 
     pub fn is_empty(&self) -> bool {
         self.lights.is_empty()
+    }
+
+    /// The probability with which [`LightSet::choose`] picks light `index`.
+    pub fn probability(&self, index: usize) -> f32 {
+        let lo = if index == 0 { 0.0 } else { self.cumulative[index - 1] };
+        self.cumulative.get(index).map_or(0.0, |c| c - lo)
+    }
+
+    /// The index [`LightSet::choose`] picks for `u`.
+    pub fn cumulative_index(&self, u: f32) -> usize {
+        self.cumulative.partition_point(|&c| c <= u).min(self.lights.len().saturating_sub(1))
     }
 
     /// Picks a light with probability proportional to its power: (light, probability).

@@ -1,5 +1,6 @@
 //! The renderable world: the committed Embree scene plus, per geometry, what shading needs
 //! (reflectance, emission, the mesh for normals), the lights, the environment and the camera.
+use crate::bsdf::Bsdf;
 use crate::camera::Camera;
 use crate::embree::{self, BuildQuality, Coherence, Device, EmbreeError, Hit, Ray, SceneBuilder};
 use crate::light::{AreaLight, EmitterShape, Light, LightSet};
@@ -11,7 +12,11 @@ use std::sync::Arc;
 #[derive(Debug)]
 struct Surface {
     reflectance: Vec3,
+    bsdf: Bsdf,
     emission: Option<AreaEmission>,
+    /// Its light: at top level the index into the world's lights; inside an object the rank
+    /// among the object's emitting shapes (the instance adds its first light).
+    light: Option<u32>,
     shape: SurfaceShape,
 }
 
@@ -25,7 +30,7 @@ enum SurfaceShape {
 #[derive(Debug)]
 enum TopLevel {
     Surface(Surface),
-    Instance { object: usize, world_from_object: Mat4, normal_matrix: Mat3 },
+    Instance { object: usize, world_from_object: Mat4, normal_matrix: Mat3, first_light: u32 },
 }
 
 /// A shading point.
@@ -36,9 +41,18 @@ pub struct SurfaceHit {
     pub geometric_normal: Vec3,
     /// Unit shading normal, on the same side as `geometric_normal`.
     pub normal: Vec3,
+    /// Unit direction towards where the ray came from (the outgoing direction of shading).
+    pub wo: Vec3,
+    /// Diffuse albedo (the Lambertian part every integrator reads).
     pub reflectance: Vec3,
+    /// The rest of the scattering, as seen from the ray's side (a dielectric's `eta` is the
+    /// far side's index over the near side's).
+    pub bsdf: Bsdf,
     /// Radiance emitted back along the ray (zero for non-emitters).
     pub emitted: Vec3,
+    /// Index of the hit emitter in [`World::lights`] (for MIS weights of emission found by
+    /// BSDF sampling); `None` for non-emitters.
+    pub light: Option<u32>,
     pub distance: f32,
     /// Which surface was hit: the top-level geometry and, inside an instance, the geometry
     /// of its object. Equal ids mean the same object (pixel selection compares them).
@@ -96,7 +110,13 @@ fn add_shape(builder: &mut SceneBuilder, shape: &Shape) -> Result<Surface, Embre
             SurfaceShape::Sphere { center: *center, flip: *flip_orientation }
         }
     };
-    Ok(Surface { reflectance: Vec3::ZERO, emission: shape.emission, shape: surface_shape })
+    Ok(Surface {
+        reflectance: Vec3::ZERO,
+        bsdf: Bsdf::Diffuse,
+        emission: shape.emission,
+        light: None,
+        shape: surface_shape,
+    })
 }
 
 /// The unit normal of triangle `prim` on its outward (emitting) side.
@@ -145,6 +165,7 @@ impl World {
     /// Builds the Embree scene and the shading data. `width`/`height` size the camera.
     pub fn build(device: &Device, desc: &SceneDescription, width: u32, height: u32) -> Result<World, WorldError> {
         let reflectance = |s: &Shape| desc.materials.get(s.material).map(|m| m.reflectance).unwrap_or(Vec3::splat(0.5));
+        let bsdf = |s: &Shape| desc.materials.get(s.material).map(|m| m.bsdf).unwrap_or_default();
         let mut lights = Vec::new();
 
         let mut objects = Vec::with_capacity(desc.objects.len());
@@ -152,9 +173,15 @@ impl World {
         for object in &desc.objects {
             let mut builder = SceneBuilder::new(device, BuildQuality::High)?;
             let mut surfaces = Vec::new();
+            let mut emitters = 0;
             for (index, shape) in object.shapes.iter().enumerate() {
                 let mut s = add_shape(&mut builder, shape).map_err(|source| WorldError::Shape { index, source })?;
                 s.reflectance = reflectance(shape);
+                s.bsdf = bsdf(shape);
+                if shape.emission.is_some() {
+                    s.light = Some(emitters);
+                    emitters += 1;
+                }
                 surfaces.push(s);
             }
             objects.push(surfaces);
@@ -166,7 +193,9 @@ impl World {
         for (index, shape) in desc.shapes.iter().enumerate() {
             let mut s = add_shape(&mut builder, shape).map_err(|source| WorldError::Shape { index, source })?;
             s.reflectance = reflectance(shape);
+            s.bsdf = bsdf(shape);
             if let Some(e) = shape.emission {
+                s.light = Some(lights.len() as u32);
                 lights.push(Light::Area(area_light(shape, e, &Mat4::IDENTITY)));
             }
             top.push(TopLevel::Surface(s));
@@ -175,6 +204,7 @@ impl World {
             let Some(child) = &object_scenes[inst.object] else { continue };
             let m = inst.world_from_object;
             builder.add_instance(child, glam::Affine3A::from_mat4(m))?;
+            let first_light = lights.len() as u32;
             for shape in &desc.objects[inst.object].shapes {
                 if let Some(e) = shape.emission {
                     lights.push(Light::Area(area_light(shape, e, &m)));
@@ -184,6 +214,7 @@ impl World {
                 object: inst.object,
                 world_from_object: m,
                 normal_matrix: Mat3::from_mat4(m).inverse().transpose(),
+                first_light,
             });
         }
         if top.is_empty() {
@@ -224,12 +255,12 @@ impl World {
     fn shade(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
         let position = ray.origin + ray.direction * hit.t;
         let top = &self.top[hit.instance.unwrap_or(hit.geom) as usize];
-        let (surface, to_world) = match (hit.instance, top) {
-            (Some(_), TopLevel::Instance { object, world_from_object, normal_matrix }) => {
-                (&self.objects[*object][hit.geom as usize], Some((world_from_object, normal_matrix)))
+        let (surface, to_world, first_light) = match (hit.instance, top) {
+            (Some(_), TopLevel::Instance { object, world_from_object, normal_matrix, first_light }) => {
+                (&self.objects[*object][hit.geom as usize], Some((world_from_object, normal_matrix)), *first_light)
             }
-            (_, TopLevel::Surface(s)) => (s, None),
-            (None, TopLevel::Instance { object, .. }) => (&self.objects[*object][0], None),
+            (_, TopLevel::Surface(s)) => (s, None, 0),
+            (None, TopLevel::Instance { object, .. }) => (&self.objects[*object][0], None, 0),
         };
         // Outward normal (pbrt's orientation rule) and shading normal, in object space.
         let (outward, shading) = match &surface.shape {
@@ -267,9 +298,14 @@ impl World {
             }
             _ => geometric_normal,
         };
+        let front = outward.dot(towards_viewer) >= 0.0;
         let emitted = match surface.emission {
             Some(e) if e.two_sided || outward.dot(towards_viewer) > 0.0 => e.radiance,
             _ => Vec3::ZERO,
+        };
+        let bsdf = match surface.bsdf {
+            Bsdf::Dielectric { eta } if !front => Bsdf::Dielectric { eta: 1.0 / eta },
+            b => b,
         };
         let surface_id = match hit.instance {
             Some(instance) => ((instance as u64) << 32) | (hit.geom as u64 + 1),
@@ -279,8 +315,11 @@ impl World {
             position,
             geometric_normal,
             normal,
+            wo: towards_viewer,
             reflectance: surface.reflectance,
+            bsdf,
             emitted,
+            light: surface.light.map(|l| l + first_light),
             distance: hit.t,
             surface_id,
         }

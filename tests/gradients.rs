@@ -46,7 +46,7 @@ fn scene(occluder: bool) -> SceneDescription {
         shapes.push(rect(OCC[0], OCC[1], OCC[2], OCC[3], 1.0));
     }
     SceneDescription {
-        materials: vec![Material { kind: "matte".into(), reflectance: Vec3::ZERO }],
+        materials: vec![Material::matte(Vec3::ZERO)],
         shapes,
         lights: vec![LightDesc::Infinite { radiance: Vec3::ONE }],
         ..Default::default()
@@ -59,7 +59,10 @@ fn receiver(p: Vec3, n: Vec3) -> SurfaceHit {
         geometric_normal: n,
         normal: n,
         reflectance: Vec3::splat(0.5),
+        wo: n,
+        bsdf: Default::default(),
         emitted: Vec3::ZERO,
+        light: None,
         distance: 1.0,
         surface_id: 0,
     }
@@ -304,10 +307,7 @@ fn bent_normals_keep_the_radius_and_the_translational_gradient() {
     let big = 400.0;
     let wall = parallelogram(Vec3::new(-1.0, -1.5, -0.01), Vec3::new(0.0, 0.0, 1.51), Vec3::new(0.0, 3.0, 0.0));
     let desc = SceneDescription {
-        materials: vec![
-            Material { kind: "matte".into(), reflectance: Vec3::ZERO },
-            Material { kind: "matte".into(), reflectance: Vec3::splat(0.8) },
-        ],
+        materials: vec![Material::matte(Vec3::ZERO), Material::matte(Vec3::splat(0.8))],
         shapes: vec![
             rect(-big, big, -big, big, -0.01),
             Shape { geometry: Geometry::Triangles(wall), material: 1, emission: None },

@@ -35,7 +35,7 @@ fn environment_scene(radiance: Vec3) -> SceneDescription {
     let world_from_camera = irrgrad::transform::look_at(eye, Vec3::ZERO, Vec3::Z).inverse();
     SceneDescription {
         camera: CameraDesc { world_from_camera, fov_degrees: 60.0, screen_window: None },
-        materials: vec![Material { kind: "matte".into(), reflectance: Vec3::splat(0.5) }],
+        materials: vec![Material::matte(Vec3::splat(0.5))],
         shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }],
         lights: vec![LightDesc::Infinite { radiance }],
         ..Default::default()
@@ -65,7 +65,10 @@ fn constant_environment_gives_pi_l_and_no_gradients() {
         geometric_normal: Vec3::Y,
         normal: Vec3::Y,
         reflectance: Vec3::splat(0.5),
+        wo: Vec3::Y,
+        bsdf: Default::default(),
         emitted: Vec3::ZERO,
+        light: None,
         distance: 3.0,
         surface_id: 0,
     };

@@ -1,6 +1,7 @@
 //! The pbrt loader: directives on small inline scenes, and counts on the real pbrt scenes in
 //! ../shared/scenes (skipped with a note when absent). Mesh formats: tests/meshes.rs.
 use glam::{Mat4, Vec3, Vec4};
+use irrgrad::bsdf::Bsdf;
 use irrgrad::scene::{self, pbrt, Dialect, Geometry, LightDesc, SceneDescription, SceneError, Shape, TriangleMesh};
 use std::path::Path;
 use std::time::Instant;
@@ -178,10 +179,41 @@ fn materials_named_and_approximated() {
     assert_eq!(refl[2], Vec3::splat(0.3));
     assert_eq!(refl[3], Vec3::ZERO);
     assert!(close(refl[5], Vec3::new(0.25, 0.0, 0.75)));
-    assert_eq!(refl[6], Vec3::splat(0.5));
+    // Metals and glass have no diffuse part; they are rendered by their BSDFs, not warned about.
+    assert_eq!(refl[6], Vec3::ZERO);
+    assert!(matches!(s.materials[s.shapes[6].material].bsdf, Bsdf::Conductor { .. }));
     assert_eq!(s.materials[s.shapes[3].material].kind, "glass");
-    assert_eq!(s.warnings.iter().filter(|w| w.contains("\"glass\"")).count(), 1, "{:?}", s.warnings);
-    assert_eq!(s.warnings.iter().filter(|w| w.contains("\"metal\"")).count(), 1);
+    assert_eq!(s.materials[s.shapes[4].material].bsdf, Bsdf::Dielectric { eta: 1.5 });
+    assert!(matches!(s.materials[s.shapes[1].material].bsdf, Bsdf::Plastic { eta: 1.5, .. }));
+    assert_eq!(s.warnings.iter().filter(|w| w.contains("\"glass\"")).count(), 0, "{:?}", s.warnings);
+    assert_eq!(s.warnings.iter().filter(|w| w.contains("\"metal\"")).count(), 0, "{:?}", s.warnings);
+}
+
+#[test]
+fn material_parameters_are_checked() {
+    let s = parse(&format!(
+        r#"WorldBegin
+        Material "metal" "spectrum eta" "metal-Au-eta" "spectrum k" "metal-Au-k" "float roughness" 0 {TRI}
+        Material "conductor" "float roughness" 0.25 "float shininess" 3 {TRI}
+        Material "mirror" "rgb Kr" [0.5 0.5 0.5] {TRI}"#
+    ));
+    let b: Vec<Bsdf> = s.shapes.iter().map(|sh| s.materials[sh.material].bsdf).collect();
+    let Bsdf::Conductor { eta, alpha, .. } = b[0] else { panic!("{:?}", b[0]) };
+    assert!((eta.x - 0.143).abs() < 1e-6 && alpha == glam::Vec2::ZERO, "{eta} {alpha}");
+    // pbrt-v4 remaps roughness r to α = √r.
+    let Bsdf::Conductor { alpha, .. } = b[1] else { panic!() };
+    assert!((alpha.x - 0.5).abs() < 1e-6, "{alpha}");
+    assert_eq!(b[2], Bsdf::Mirror { reflectance: Vec3::splat(0.5) });
+    assert!(s.warnings.iter().any(|w| w.contains("metal-Au-eta") && w.contains("RGB")), "{:?}", s.warnings);
+    assert!(s.warnings.iter().any(|w| w.contains("shininess") && w.contains(":3")), "{:?}", s.warnings);
+    let dir = tempfile::tempdir().unwrap();
+    let main = dir.path().join("bad.pbrt");
+    std::fs::write(&main, "WorldBegin\nMaterial \"glass\" \"float index\" -1\n").unwrap();
+    let e = pbrt::load(&main).unwrap_err().to_string();
+    assert!(e.contains("bad.pbrt:2") && e.contains("index"), "{e}");
+    std::fs::write(&main, "WorldBegin\nMaterial \"mirror\" \"rgb Kr\" [2 2 2]\n").unwrap();
+    let e = pbrt::load(&main).unwrap_err().to_string();
+    assert!(e.contains("bad.pbrt:2") && e.contains("Kr"), "{e}");
 }
 
 #[test]

@@ -4,11 +4,12 @@
 //! [`crate::sampler`]), each carrying `bounces − 1`
 //! further bounces and the environment on a miss (the path tracer's transport). It is the
 //! irradiance cache's estimate without the cache — what Radiance's `-aa 0` computes — so it
-//! grades the cache at the cache's own camera samples, with no pixel-filter mismatch.
-use super::transport::{direct_lighting, incident_radiance};
+//! grades the cache at the cache's own camera samples, with no pixel-filter mismatch. Camera
+//! rays follow specular chains to their first diffuse hit as the cache's do.
+use super::transport::{direct_lighting, follow_chain, incident_radiance, MAX_SPECULAR_DEPTH};
 use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::cache::CacheSettings;
-use crate::embree::{Coherence, Ray};
+use crate::embree::Ray;
 use crate::sampler::{cosine_hemisphere, hash3, Frame, Stream};
 use crate::scene::IntegratorDesc;
 use crate::settings::{Parameters, SettingValue};
@@ -46,11 +47,11 @@ impl PixelIntegrator for BruteForceIntegrator {
         &["direct", "indirect"]
     }
     fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]) {
-        let environment = tracer.world.environment;
-        let (direct, indirect) = match tracer.intersect(&sample.ray, Coherence::Coherent) {
-            None => (environment, Vec3::ZERO),
+        let chain = follow_chain(tracer, &sample.ray, MAX_SPECULAR_DEPTH, self.bounces, stream);
+        let (direct, indirect) = match chain.hit {
+            None => (chain.radiance, Vec3::ZERO),
             Some(hit) => {
-                let direct = hit.emitted + direct_lighting(tracer, &hit, stream);
+                let direct = chain.radiance + chain.weight * direct_lighting(tracer, &hit, stream);
                 if hit.reflectance == Vec3::ZERO {
                     (direct, Vec3::ZERO)
                 } else {
@@ -71,7 +72,7 @@ impl PixelIntegrator for BruteForceIntegrator {
                         sum += incident_radiance(tracer, &ray, self.bounces.saturating_sub(1), true, &mut s).0;
                     }
                     // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L per ray.
-                    (direct, hit.reflectance * sum / (side * side) as f32)
+                    (direct, chain.weight * (hit.reflectance * sum / (side * side) as f32))
                 }
             }
         };

@@ -1,5 +1,7 @@
 //! The reference path tracer (next-event estimation, cosine-weighted diffuse bounces, a fixed
-//! number of bounces): the ground truth the irradiance cache is compared with.
+//! number of bounces; at glossy surfaces MIS of light and BSDF sampling, delta surfaces
+//! followed by BSDF sampling: see [`super::transport`]): the ground truth the irradiance cache
+//! is compared with.
 use super::transport::{bounce_radiance, direct_lighting, environment_lighting, reflected_radiance};
 use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::embree::{Coherence, Ray};
@@ -98,6 +100,10 @@ pub fn camera_radiance_split(tracer: &mut Tracer, ray: &Ray, bounces: u32, strea
     let Some(hit) = tracer.intersect(ray, Coherence::Coherent) else {
         return SplitRadiance { direct: tracer.world.environment, indirect: Vec3::ZERO };
     };
+    if !hit.bsdf.is_diffuse() {
+        // Mirrors, glass, metals, plastic: what they scatter (direct light included) is `indirect`.
+        return SplitRadiance { direct: hit.emitted, indirect: reflected_radiance(tracer, &hit, bounces, stream) };
+    }
     let direct = hit.emitted + direct_lighting(tracer, &hit, stream);
     let indirect = environment_lighting(tracer, &hit, stream) + bounce_radiance(tracer, &hit, bounces, stream);
     SplitRadiance { direct, indirect }

@@ -5,6 +5,18 @@
 //! cosine-weighted ray; emission seen by a bounce ray is never added (NEE counted it), so no light
 //! is counted twice. The path tracer and the irradiance cache's gather rays share
 //! [`incident_radiance`], so both compute the same transport (direct + N diffuse bounces).
+//!
+//! Non-Lambertian surfaces ([`crate::bsdf`]): at a glossy vertex (rough metal, plastic) direct
+//! light is multiple importance sampling (Veach & Guibas 1995, power heuristic) of one light
+//! sample per light (as [`direct_lighting`] draws them) and one BSDF sample, whose ray also
+//! carries the further bounces; at a delta vertex (mirror, smooth glass or metal) only the BSDF
+//! is sampled, and emission seen after it is counted whole. Delta scattering does not use up
+//! a bounce: at most [`MAX_SPECULAR_DEPTH`] delta vertices follow one another. Rays leaving a
+//! non-Lambertian vertex see the environment on a miss (it has no environment ray of its own).
+//! Lambertian vertices are computed exactly as before (images of all-matte scenes unchanged).
+//! Dimensions of a non-Lambertian vertex: the light draws of [`direct_lighting`] (glossy only),
+//! then one 1-D lobe choice and one pair for the BSDF sample.
+use crate::bsdf::BsdfSample;
 use crate::embree::{Coherence, Ray};
 use crate::light::Light;
 use crate::sampler::{cosine_hemisphere, Frame, Stream};
@@ -89,9 +101,217 @@ pub fn environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut 
 
 /// Radiance leaving `hit` by direct and environment light plus `bounces` further diffuse bounces.
 pub fn reflected_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
-    direct_lighting(tracer, hit, stream)
-        + environment_lighting(tracer, hit, stream)
-        + bounce_radiance(tracer, hit, bounces, stream)
+    reflected(tracer, hit, bounces, MAX_SPECULAR_DEPTH, stream)
+}
+
+/// pbrt-v2's default `maxspeculardepth`: delta vertices a path follows in a row.
+pub const MAX_SPECULAR_DEPTH: u32 = 5;
+
+/// [`reflected_radiance`] with `specular` delta vertices left in the current chain.
+fn reflected(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, specular: u32, stream: &mut Stream) -> Vec3 {
+    if hit.bsdf.is_diffuse() {
+        return direct_lighting(tracer, hit, stream)
+            + environment_lighting(tracer, hit, stream)
+            + bounce_radiance(tracer, hit, bounces, stream);
+    }
+    scattered_radiance(tracer, hit, hit.reflectance, bounces, specular, stream)
+}
+
+/// The probability with which next-event estimation draws light `index` at `hit`: 1 when
+/// every light is sampled, else the power-proportional choice's. (A light BVH will answer
+/// with its `pmf(receiver, normal, light)`.)
+pub fn light_choice_probability(tracer: &Tracer, _hit: &SurfaceHit, index: usize) -> f32 {
+    let lights = &tracer.world.lights;
+    if lights.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO {
+        1.0
+    } else {
+        lights.probability(index)
+    }
+}
+
+/// Solid-angle pdf of a light sample (for MIS weights), `None` for delta lights. An area
+/// light's sample weight is L / pdf_ω with constant L, so pdf_ω = L / weight.
+fn light_sample_pdf(light: &Light, weighted_radiance: Vec3) -> Option<f32> {
+    match light {
+        Light::Area(a) => Some(a.radiance.max_element() / weighted_radiance.max_element()),
+        _ => None,
+    }
+}
+
+/// The power heuristic with β = 2 (Veach & Guibas 1995): weight of the strategy with pdf `a`
+/// against one with pdf `b`, one sample each.
+#[inline]
+pub fn power_heuristic(a: f32, b: f32) -> f32 {
+    if a.is_infinite() {
+        return 1.0;
+    }
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 && (a2 + b2).is_finite() {
+        a2 / (a2 + b2)
+    } else {
+        0.0
+    }
+}
+
+/// Light-sampled direct light of a glossy vertex, MIS-weighted against BSDF sampling: the
+/// same light draws (and dimensions) as [`direct_lighting`], with f = `hit.bsdf` over diffuse
+/// albedo `kd` (black: the non-diffuse part only).
+pub fn mis_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, stream: &mut Stream) -> Vec3 {
+    let count = tracer.world.lights.lights.len();
+    if count <= SAMPLE_ALL_LIGHTS_UP_TO {
+        let mut sum = Vec3::ZERO;
+        for i in 0..count {
+            let u = if tracer.world.lights.lights[i].is_sampled() { stream.next2() } else { skip2(stream) };
+            sum += mis_light_sample(tracer, hit, kd, i, 1.0, u);
+        }
+        return sum;
+    }
+    let (u_pick, u_point) = (stream.next(), stream.next2());
+    let lights = &tracer.world.lights;
+    let Some((_, probability)) = lights.choose(u_pick) else { return Vec3::ZERO };
+    let index = lights.cumulative_index(u_pick);
+    mis_light_sample(tracer, hit, kd, index, probability, u_point)
+}
+
+fn mis_light_sample(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, index: usize, probability: f32, u: Vec2) -> Vec3 {
+    let light = &tracer.world.lights.lights[index];
+    let Some(sample) = light.sample(hit.position, u) else { return Vec3::ZERO };
+    let wi = sample.direction;
+    let cos = wi.dot(hit.normal);
+    if cos <= 0.0 || wi.dot(hit.geometric_normal) <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let f = hit.bsdf.eval(kd, hit.normal, hit.wo, wi);
+    if f == Vec3::ZERO {
+        return Vec3::ZERO;
+    }
+    let weight = match light_sample_pdf(light, sample.weighted_radiance) {
+        Some(pdf) => power_heuristic(probability * pdf, hit.bsdf.pdf(kd, hit.normal, hit.wo, wi)),
+        None => 1.0,
+    };
+    let origin = hit.spawn(wi);
+    if tracer.occluded(origin, wi, sample.distance) {
+        return Vec3::ZERO;
+    }
+    f * sample.weighted_radiance * (cos * weight / probability)
+}
+
+/// Emission of `next` reached from `from` by BSDF sample `s`: whole after a delta lobe, else
+/// MIS-weighted against the light sampling of [`mis_direct_lighting`].
+pub fn bsdf_emission(tracer: &Tracer, from: &SurfaceHit, s: &BsdfSample, next: &SurfaceHit) -> Vec3 {
+    if next.emitted == Vec3::ZERO || s.delta {
+        return next.emitted;
+    }
+    let Some(index) = next.light else { return next.emitted };
+    let light = &tracer.world.lights.lights[index as usize];
+    let pdf_light = light_choice_probability(tracer, from, index as usize)
+        * light.pdf(from.position, next.position, next.geometric_normal);
+    next.emitted * power_heuristic(s.pdf, pdf_light)
+}
+
+/// Whether sample `s` at `hit` leaves on the side its lobe means (reflection above the
+/// geometric surface, transmission below): shading normals must not leak light.
+fn consistent_side(hit: &SurfaceHit, s: &BsdfSample) -> bool {
+    (s.wi.dot(hit.normal) > 0.0) == (s.wi.dot(hit.geometric_normal) > 0.0)
+}
+
+/// Radiance leaving a non-Lambertian `hit` (diffuse albedo `kd`; black: its non-diffuse part
+/// only): MIS direct light at a glossy vertex, then one BSDF-sampled ray carrying emission
+/// (weighted), the environment on a miss and what the next vertex reflects with `bounces` − 1
+/// more bounces (the same `bounces` after a delta lobe, of which `specular` more may follow).
+pub fn scattered_radiance(
+    tracer: &mut Tracer,
+    hit: &SurfaceHit,
+    kd: Vec3,
+    bounces: u32,
+    specular: u32,
+    stream: &mut Stream,
+) -> Vec3 {
+    let mut l = Vec3::ZERO;
+    if !hit.bsdf.is_delta() {
+        l += mis_direct_lighting(tracer, hit, kd, stream);
+    }
+    let (u_lobe, u) = (stream.next(), stream.next2());
+    let Some(s) = hit.bsdf.sample(kd, hit.normal, hit.wo, u_lobe, u) else { return l };
+    if !consistent_side(hit, &s) || (s.delta && specular == 0) {
+        return l;
+    }
+    let (bounces_after, specular_after) =
+        if s.delta { (Some(bounces), specular - 1) } else { (bounces.checked_sub(1), MAX_SPECULAR_DEPTH) };
+    let ray = Ray::new(hit.spawn(s.wi), s.wi);
+    match tracer.intersect(&ray, Coherence::Incoherent) {
+        None => l + s.weight * tracer.world.environment,
+        Some(next) => {
+            let mut li = bsdf_emission(tracer, hit, &s, &next);
+            if let Some(b) = bounces_after {
+                li += reflected(tracer, &next, b, specular_after, stream);
+            }
+            l + s.weight * li
+        }
+    }
+}
+
+/// Where a camera ray's chain of non-Lambertian vertices ends: the first hit with a diffuse
+/// part, what the chain gathered on its way, and the throughput to that hit.
+#[derive(Clone, Copy, Debug)]
+pub struct Chain {
+    /// The diffuse (or diffuse-part) hit the chain ends at; `distance` is the chain's length.
+    pub hit: Option<SurfaceHit>,
+    /// Radiance found along the way: emission (MIS-weighted after glossy vertices), the
+    /// environment on a miss, glossy direct light, and the coat of the last hit (plastic).
+    pub radiance: Vec3,
+    /// f cos / pdf product of the chain: what the end hit's diffuse radiance is multiplied by.
+    pub weight: Vec3,
+}
+
+/// Follows `ray` through mirrors, glass and metals (each its BSDF sample; glossy ones also
+/// their MIS direct light) to the first hit with a diffuse part, through at most
+/// `max_specular` non-Lambertian vertices — the specular chains of pbrt-v2's irradiance cache
+/// and of Radiance. The diffuse part of that hit is the caller's (a cache lookup, a gather);
+/// a coat over it (plastic) is added to `radiance` by path tracing with `bounces` bounces. A
+/// chain that runs out of depth ends with no hit. A Lambertian first hit adds its emission and
+/// uses no dimensions, so all-matte images are unchanged.
+pub fn follow_chain(tracer: &mut Tracer, ray: &Ray, max_specular: u32, bounces: u32, stream: &mut Stream) -> Chain {
+    let (mut ray, mut weight, mut radiance, mut length) = (*ray, Vec3::ONE, Vec3::ZERO, 0.0);
+    let mut previous: Option<(SurfaceHit, BsdfSample)> = None;
+    let mut depth = 0;
+    loop {
+        let coherence = if previous.is_none() { Coherence::Coherent } else { Coherence::Incoherent };
+        let Some(mut hit) = tracer.intersect(&ray, coherence) else {
+            return Chain { hit: None, radiance: radiance + weight * tracer.world.environment, weight };
+        };
+        radiance += weight
+            * match &previous {
+                None => hit.emitted,
+                Some((from, s)) => bsdf_emission(tracer, from, s, &hit),
+            };
+        length += hit.distance;
+        if hit.bsdf.is_diffuse() || hit.reflectance != Vec3::ZERO {
+            if !hit.bsdf.is_diffuse() {
+                // The coat over the diffuse base: its own MIS direct light and sampled ray.
+                radiance += weight * scattered_radiance(tracer, &hit, Vec3::ZERO, bounces, max_specular, stream);
+            }
+            hit.distance = length;
+            return Chain { hit: Some(hit), radiance, weight };
+        }
+        if depth == max_specular {
+            return Chain { hit: None, radiance, weight };
+        }
+        depth += 1;
+        if !hit.bsdf.is_delta() {
+            radiance += weight * mis_direct_lighting(tracer, &hit, Vec3::ZERO, stream);
+        }
+        let (u_lobe, u) = (stream.next(), stream.next2());
+        let Some(s) = hit.bsdf.sample(Vec3::ZERO, hit.normal, hit.wo, u_lobe, u) else {
+            return Chain { hit: None, radiance, weight };
+        };
+        if !consistent_side(&hit, &s) {
+            return Chain { hit: None, radiance, weight };
+        }
+        weight *= s.weight;
+        ray = Ray::new(hit.spawn(s.wi), s.wi);
+        previous = Some((hit, s));
+    }
 }
 
 /// Radiance leaving `hit` by light that arrives over one cosine-weighted diffuse bounce (which

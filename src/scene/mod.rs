@@ -231,17 +231,27 @@ pub struct IntegratorDesc {
     pub location: String,
 }
 
-/// A material reduced to what irrgrad renders: a Lambertian reflectance.
+/// A material as irrgrad renders it: a diffuse reflectance plus how the rest scatters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Material {
     /// The scene file's material type (`matte`, `plastic`, ...), for `info` and warnings.
     pub kind: String,
+    /// The diffuse albedo (Lambertian part; black for mirrors, glass and metals).
     pub reflectance: Vec3,
+    /// The non-diffuse scattering ([`crate::bsdf::Bsdf::Diffuse`] for matte).
+    pub bsdf: crate::bsdf::Bsdf,
+}
+
+impl Material {
+    /// A Lambertian material of albedo `reflectance`.
+    pub fn matte(reflectance: Vec3) -> Material {
+        Material { kind: "matte".into(), reflectance, bsdf: crate::bsdf::Bsdf::Diffuse }
+    }
 }
 
 impl Default for Material {
     fn default() -> Self {
-        Material { kind: "matte".into(), reflectance: Vec3::splat(0.5) }
+        Material::matte(Vec3::splat(0.5))
     }
 }
 

@@ -48,7 +48,7 @@ pub fn scene(
     SceneDescription {
         camera,
         film: FilmDesc { width: size.0, height: size.1, filename: None },
-        materials: albedos.iter().map(|&r| Material { kind: "matte".into(), reflectance: r }).collect(),
+        materials: albedos.iter().map(|&r| Material::matte(r)).collect(),
         shapes,
         lights,
         ..Default::default()

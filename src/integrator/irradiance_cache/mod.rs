@@ -60,13 +60,12 @@ pub fn gather_adaptive_at(
     gather::trace_gather(&job, gather::GatherThreads::Serial)
 }
 
-use super::transport::direct_lighting;
+use super::transport::{direct_lighting, follow_chain, MAX_SPECULAR_DEPTH};
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
 use crate::camera::Camera;
 use crate::declare_settings;
-use crate::embree::Coherence;
 use crate::exec::{camera_sample, progress_bar, thread_pool};
 use crate::film::{srgb_bytes, write_bytes, write_png_rgb, Aov, Film};
 use crate::sampler::Sampler;
@@ -194,7 +193,16 @@ impl PixelSum {
 }
 
 /// Traces the camera samples of `pixels` in parallel, in order; direct light only if `shade`.
-fn trace_camera(world: &World, sampler: Sampler, pixels: &[u32], spp: u32, shade: bool) -> (Vec<CameraHit>, u64) {
+/// Camera rays follow specular chains to their first diffuse hit ([`follow_chain`], up to
+/// `max_specular` vertices; a plastic coat path-traced with `bounces`).
+fn trace_camera(
+    world: &World,
+    sampler: Sampler,
+    pixels: &[u32],
+    spp: u32,
+    shade: bool,
+    (max_specular, bounces): (u32, u32),
+) -> (Vec<CameraHit>, u64) {
     let w = world.camera.width();
     let parts: Vec<(Vec<CameraHit>, u64)> = pixels
         .par_chunks(64)
@@ -204,13 +212,16 @@ fn trace_camera(world: &World, sampler: Sampler, pixels: &[u32], spp: u32, shade
             for &pixel in chunk {
                 for s in 0..spp {
                     let (raster, mut stream) = camera_sample(world, sampler, pixel % w, pixel / w, s, spp);
-                    let hit = tracer.intersect(&world.camera.ray(raster), Coherence::Coherent);
-                    let base = match &hit {
-                        None => world.environment,
-                        Some(hit) if shade => hit.emitted + direct_lighting(&mut tracer, hit, &mut stream),
+                    let ray = world.camera.ray(raster);
+                    let chain = follow_chain(&mut tracer, &ray, max_specular, bounces, &mut stream);
+                    let base = match &chain.hit {
+                        None => chain.radiance,
+                        Some(hit) if shade => {
+                            chain.radiance + chain.weight * direct_lighting(&mut tracer, hit, &mut stream)
+                        }
                         Some(_) => Vec3::ZERO,
                     };
-                    out.push(CameraHit { raster, hit, base });
+                    out.push(CameraHit { raster, hit: chain.hit, base, weight: chain.weight });
                 }
             }
             (out, tracer.rays)
@@ -319,7 +330,8 @@ impl IrradianceCacheIntegrator {
                     chunk_of_pass
                 };
                 // Camera hits and direct light of the chunk, in parallel (independent of the cache).
-                let (samples, camera_rays) = trace_camera(world, opts.sampler, pixels, spp, pass.shade);
+                let chains = (MAX_SPECULAR_DEPTH, settings.bounces);
+                let (samples, camera_rays) = trace_camera(world, opts.sampler, pixels, spp, pass.shade, chains);
                 rays += camera_rays;
                 stats.camera_seconds += t_camera.elapsed().as_secs_f64();
                 let chunk = Chunk { pixels, samples: &samples, spp };
@@ -332,7 +344,7 @@ impl IrradianceCacheIntegrator {
                     if pass.shade {
                         let sum = &mut sums[pixel as usize];
                         sum.add_base(sample, inv_spp);
-                        sum.add(sample.hit.map_or(Vec3::ZERO, |h| h.reflectance), &sh, inv_spp);
+                        sum.add(sample.albedo(), &sh, inv_spp);
                         if selection {
                             let s = &mut surfaces[pixel as usize];
                             *s = s.with(PixelSurface::of_hit(&sample.hit));
@@ -418,7 +430,7 @@ impl IrradianceCacheIntegrator {
         let (mut last, mut count) = (None, 0);
         for (k, new) in reshade(ctx, cache, params, revisit, counters) {
             let (pixel, sample, old) = &revisit[k];
-            let reflectance = sample.hit.map_or(Vec3::ZERO, |h| h.reflectance);
+            let reflectance = sample.albedo();
             let sum = &mut sums[*pixel as usize];
             sum.add(reflectance, old, -inv_spp);
             sum.add(reflectance, &new, inv_spp);

@@ -21,11 +21,18 @@ use std::time::Instant;
 pub struct CameraHit {
     pub raster: Vec2,
     pub hit: Option<SurfaceHit>,
-    /// emitted + direct light at the hit, or the environment for a miss.
+    /// emitted + direct light at the hit, or the environment for a miss (with what a specular
+    /// chain in front of the hit found, [`crate::integrator::transport::follow_chain`]).
     pub base: Vec3,
+    /// The chain's throughput to `hit` (1 for a hit seen directly).
+    pub weight: Vec3,
 }
 
 impl CameraHit {
+    /// What the hit's irradiance is multiplied by (with 1/π): its albedo seen through the chain.
+    pub fn albedo(&self) -> Vec3 {
+        self.hit.map_or(Vec3::ZERO, |h| h.reflectance * self.weight)
+    }
     /// The hit, when the sample needs irradiance (it hit a surface that reflects).
     fn needs_irradiance(&self) -> Option<SurfaceHit> {
         self.hit.filter(|h| h.reflectance != Vec3::ZERO)

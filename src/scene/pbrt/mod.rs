@@ -597,7 +597,7 @@ impl Loader {
             "Material" => {
                 let kind = f.string(line, name)?;
                 let p = f.params(&mut self.v4)?;
-                let m = self.material(&kind, &p, &loc);
+                let m = self.material(&kind, &p, &loc).map_err(|m| f.err(line, m))?;
                 self.gs.material = self.scene.materials.len();
                 self.scene.materials.push(m);
             }
@@ -610,7 +610,7 @@ impl Loader {
                         .push(format!("{loc}: MakeNamedMaterial \"{s}\" without \"string type\"; using matte"));
                     "matte"
                 });
-                let m = self.material(kind, &p, &loc);
+                let m = self.material(kind, &p, &loc).map_err(|m| f.err(line, m))?;
                 if self.named_materials.contains_key(&s) {
                     let shown = super::clip(s.as_bytes());
                     self.warnings_push(format!(
