@@ -171,6 +171,14 @@ declare_settings! {
             value_name: "N", help: "Diffuse bounces carried by the cached irradiance (Radiance's -ab)",
             binds_cache: true,
         },
+        /// Non-diffuse vertices (mirror, glass, metal) a camera ray follows to the diffuse
+        /// surface whose cached irradiance it shows (pbrt-v2's `maxspeculardepth`).
+        max_specular_depth: u32 = Spec {
+            name: "max-specular-depth", scene_keys: &["maxspeculardepth"], kind: Kind::Count { min: 0, max: 64 },
+            default: "5", value_name: "N",
+            help: "Mirror, glass and metal hits a camera ray follows to the next diffuse surface",
+            binds_cache: false,
+        },
         /// Order in which pixels fill the cache (§4).
         order: OrderKind = Spec {
             name: "order", scene_keys: &["order"], kind: Kind::Choice(OrderKind::NAMES), default: "psr",

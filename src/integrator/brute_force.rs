@@ -5,6 +5,8 @@
 //! further bounces and the environment on a miss (the path tracer's transport). It is the
 //! irradiance cache's estimate without the cache — what Radiance's `-aa 0` computes — so it
 //! grades the cache at the cache's own camera samples, with no pixel-filter mismatch. Camera
+//! rays follow specular chains to their first diffuse hit as the cache's do (with the default
+//! `max-specular-depth`). Camera
 //! rays follow specular chains to their first diffuse hit as the cache's do.
 use super::transport::{direct_lighting, follow_chain, incident_radiance, MAX_SPECULAR_DEPTH};
 use super::{CameraSample, IntegratorError, PixelIntegrator};

@@ -60,7 +60,7 @@ pub fn gather_adaptive_at(
     gather::trace_gather(&job, gather::GatherThreads::Serial)
 }
 
-use super::transport::{direct_lighting, follow_chain, MAX_SPECULAR_DEPTH};
+use super::transport::{direct_lighting, follow_chain};
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
@@ -330,7 +330,7 @@ impl IrradianceCacheIntegrator {
                     chunk_of_pass
                 };
                 // Camera hits and direct light of the chunk, in parallel (independent of the cache).
-                let chains = (MAX_SPECULAR_DEPTH, settings.bounces);
+                let chains = (settings.max_specular_depth, settings.bounces);
                 let (samples, camera_rays) = trace_camera(world, opts.sampler, pixels, spp, pass.shade, chains);
                 rays += camera_rays;
                 stats.camera_seconds += t_camera.elapsed().as_secs_f64();
