@@ -71,6 +71,10 @@ pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
     // Constant reflectances print as `Vec3`s, as before textures (so fingerprints stay).
     let reflectances: Vec<String> = desc.materials.iter().map(|m| m.reflectance.fingerprint_text()).collect();
     h.str(&format!("[{}]", reflectances.join(", ")));
+    // Non-Lambertian scattering (only when present, so all-matte scenes keep their fingerprint).
+    if desc.materials.iter().any(|m| !m.bsdf.is_diffuse()) {
+        h.str(&format!("{:?}", desc.materials.iter().map(|m| m.bsdf).collect::<Vec<_>>()));
+    }
     h.str(&format!("{:?}", desc.lights));
     h.finish()
 }

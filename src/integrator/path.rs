@@ -1,6 +1,8 @@
 //! The reference path tracer (next-event estimation, cosine-weighted diffuse bounces, a fixed
-//! number of bounces): the ground truth the irradiance cache is compared with.
-use super::transport::{bounce_radiance, camera_direct_lighting, environment_lighting};
+//! number of bounces; at glossy surfaces MIS of light and BSDF sampling, delta surfaces
+//! followed by BSDF sampling: see [`super::transport`]): the ground truth the irradiance cache
+//! is compared with.
+use super::transport::{bounce_radiance, camera_direct_lighting, environment_lighting, reflected_radiance};
 use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::embree::{Coherence, Ray};
 use crate::sampler::Stream;
@@ -80,6 +82,7 @@ impl PixelIntegrator for PathIntegrator {
 pub fn camera_radiance(tracer: &mut Tracer, ray: &Ray, bounces: u32, stream: &mut Stream) -> Vec3 {
     match tracer.intersect(ray, Coherence::Coherent) {
         None => tracer.world.environment.radiance(ray.direction),
+        Some(hit) if !hit.bsdf.is_diffuse() => hit.emitted + reflected_radiance(tracer, &hit, bounces, stream),
         // reflected_radiance's terms, with the camera hit's light samples (`nsamples`).
         Some(hit) => {
             hit.emitted
@@ -104,6 +107,10 @@ pub fn camera_radiance_split(tracer: &mut Tracer, ray: &Ray, bounces: u32, strea
     let Some(hit) = tracer.intersect(ray, Coherence::Coherent) else {
         return SplitRadiance { direct: tracer.world.environment.radiance(ray.direction), indirect: Vec3::ZERO };
     };
+    if !hit.bsdf.is_diffuse() {
+        // Mirrors, glass, metals, plastic: what they scatter (direct light included) is `indirect`.
+        return SplitRadiance { direct: hit.emitted, indirect: reflected_radiance(tracer, &hit, bounces, stream) };
+    }
     let direct = hit.emitted + camera_direct_lighting(tracer, &hit, stream);
     let indirect = environment_lighting(tracer, &hit, stream) + bounce_radiance(tracer, &hit, bounces, stream);
     SplitRadiance { direct, indirect }
