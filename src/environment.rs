@@ -6,7 +6,9 @@
 //! light space is the CTM at the `LightSource` (pbrt-scenes rotate +z to their up axis).
 //! Directions are importance-sampled from a piecewise-constant 2D distribution over the map
 //! weighted by sin θ (pbrt's `InfiniteAreaLight`; Pharr, Jakob & Humphreys, *PBR* 3rd ed.,
-//! §13.6.7 and §14.2.4).
+//! §13.6.7 and §14.2.4). A square map is read in pbrt-v4's equal-area octahedral layout
+//! (Clarberg, "Fast equal-area mapping of the (hemi)sphere using SIMD", JGT 2008), where
+//! dω = 4π dx dy, so its density needs no sin θ.
 use crate::texture::Image;
 use glam::{Mat3, Vec2, Vec3};
 use std::f32::consts::{PI, TAU};
@@ -101,10 +103,65 @@ impl Distribution2D {
     }
 }
 
-/// One lat-long environment map.
+/// How a map's image covers the sphere.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapLayout {
+    /// pbrt-v3's equirectangular map: x = φ/2π, y = θ/π (top row +z).
+    LatLong,
+    /// pbrt-v4's equal-area octahedral square (its only layout; square images).
+    EqualArea,
+}
+
+impl MapLayout {
+    /// pbrt-v4 maps are square (equal-area); pbrt-v3's lat-long maps are 2:1.
+    pub fn of(image: &Image) -> MapLayout {
+        if image.width == image.height {
+            MapLayout::EqualArea
+        } else {
+            MapLayout::LatLong
+        }
+    }
+}
+
+/// Clarberg's equal-area map from the square [0,1]² to the unit sphere (+z at the centre, −z at
+/// the corners).
+pub fn equal_area_square_to_sphere(p: Vec2) -> Vec3 {
+    let (u, v) = (2.0 * p.x - 1.0, 2.0 * p.y - 1.0);
+    let (up, vp) = (u.abs(), v.abs());
+    let signed_distance = 1.0 - (up + vp);
+    let r = 1.0 - signed_distance.abs();
+    let phi = if r == 0.0 { 1.0 } else { (vp - up) / r + 1.0 } * PI / 4.0;
+    let z = (1.0 - r * r).copysign(signed_distance);
+    let (cos_phi, sin_phi) = (phi.cos().copysign(u), phi.sin().copysign(v));
+    let s = r * (2.0 - r * r).max(0.0).sqrt();
+    Vec3::new(cos_phi * s, sin_phi * s, z)
+}
+
+/// The inverse of [`equal_area_square_to_sphere`].
+pub fn equal_area_sphere_to_square(d: Vec3) -> Vec2 {
+    let (x, y, z) = (d.x.abs(), d.y.abs(), d.z.abs());
+    let r = (1.0 - z).max(0.0).sqrt();
+    let (a, b) = (x.max(y), x.min(y));
+    let b = if a == 0.0 { 0.0 } else { b / a };
+    let mut phi = b.atan() * 2.0 / PI;
+    if x < y {
+        phi = 1.0 - phi;
+    }
+    let mut v = phi * r;
+    let mut u = r - v;
+    if d.z < 0.0 {
+        std::mem::swap(&mut u, &mut v);
+        u = 1.0 - u;
+        v = 1.0 - v;
+    }
+    Vec2::new((u.copysign(d.x) + 1.0) * 0.5, (v.copysign(d.y) + 1.0) * 0.5)
+}
+
+/// One environment map.
 #[derive(Clone, Debug)]
 pub struct EnvironmentMap {
     image: Arc<Image>,
+    layout: MapLayout,
     scale: Vec3,
     light_from_world: Mat3,
     world_from_light: Mat3,
@@ -132,20 +189,28 @@ fn coordinates_of(d: Vec3) -> Vec2 {
 }
 
 impl EnvironmentMap {
-    /// A map with radiance `image × scale`, oriented by `world_from_light` (a rotation, or any
-    /// invertible linear map: directions are renormalised).
-    pub fn new(image: Arc<Image>, scale: Vec3, world_from_light: Mat3) -> EnvironmentMap {
+    /// A map with radiance `image × scale` in `layout`, oriented by `world_from_light` (a
+    /// rotation, or any invertible linear map: directions are renormalised).
+    pub fn new(image: Arc<Image>, layout: MapLayout, scale: Vec3, world_from_light: Mat3) -> EnvironmentMap {
         let (w, h) = (image.width as usize, image.height as usize);
-        // Sampling density: luminance × sin θ at each texel's centre. The luminance is a 3×3 box
-        // of the texels, so every direction whose bilinear lookup is non-zero has density > 0.
+        // Sampling density: luminance (× sin θ for lat-long) at each texel's centre. The
+        // luminance is a 3×3 box of the texels, so every direction whose bilinear lookup is
+        // non-zero has density > 0.
         let mut func = vec![0.0f32; w * h];
         for y in 0..h {
-            let sin_theta = (PI * (y as f32 + 0.5) / h as f32).sin();
+            let sin_theta = match layout {
+                MapLayout::LatLong => (PI * (y as f32 + 0.5) / h as f32).sin(),
+                MapLayout::EqualArea => 1.0,
+            };
             for x in 0..w {
                 let mut sum = 0.0;
                 for dy in -1..=1 {
                     for dx in -1..=1 {
-                        sum += luminance(image.texel(x as i64 + dx, (y as i64 + dy).clamp(0, h as i64 - 1)));
+                        let xx = match layout {
+                            MapLayout::LatLong => x as i64 + dx,
+                            MapLayout::EqualArea => (x as i64 + dx).clamp(0, w as i64 - 1),
+                        };
+                        sum += luminance(image.texel(xx, (y as i64 + dy).clamp(0, h as i64 - 1)));
                     }
                 }
                 func[y * w + x] = (sum / 9.0).max(0.0) * sin_theta;
@@ -154,6 +219,7 @@ impl EnvironmentMap {
         EnvironmentMap {
             distribution: Distribution2D::new(&func, w),
             image,
+            layout,
             scale,
             light_from_world: world_from_light.inverse(),
             world_from_light,
@@ -164,24 +230,40 @@ impl EnvironmentMap {
     /// the pole axis and clamped at the poles.
     pub fn radiance(&self, d: Vec3) -> Vec3 {
         let local = (self.light_from_world * d).normalize_or_zero();
-        self.image.bilinear_latlong(coordinates_of(local)) * self.scale
+        let texel = match self.layout {
+            MapLayout::LatLong => self.image.bilinear_latlong(coordinates_of(local)),
+            MapLayout::EqualArea => self.image.bilinear_clamped(equal_area_sphere_to_square(local)),
+        };
+        texel * self.scale
     }
 
     /// A world direction with density ∝ the map's luminance, and its solid-angle pdf.
     pub fn sample(&self, u: Vec2) -> Option<(Vec3, f32)> {
         let (p, pdf_map) = self.distribution.sample(u);
-        let (local, sin_theta) = direction_of(p);
-        if sin_theta <= 0.0 || pdf_map <= 0.0 {
+        if pdf_map <= 0.0 {
             return None;
         }
-        // dω = sin θ dθ dφ = 2π² sin θ dx dy.
-        let pdf = (pdf_map / (2.0 * (PI as f64) * (PI as f64) * sin_theta as f64)) as f32;
+        let (local, pdf) = match self.layout {
+            MapLayout::LatLong => {
+                let (local, sin_theta) = direction_of(p);
+                if sin_theta <= 0.0 {
+                    return None;
+                }
+                // dω = sin θ dθ dφ = 2π² sin θ dx dy.
+                (local, (pdf_map / (2.0 * (PI as f64) * (PI as f64) * sin_theta as f64)) as f32)
+            }
+            // dω = 4π dx dy.
+            MapLayout::EqualArea => (equal_area_square_to_sphere(p), (pdf_map / (4.0 * PI as f64)) as f32),
+        };
         Some(((self.world_from_light * local).normalize_or_zero(), pdf))
     }
 
     /// The solid-angle pdf of [`Self::sample`] for world direction `d`.
     pub fn pdf(&self, d: Vec3) -> f32 {
         let local = (self.light_from_world * d).normalize_or_zero();
+        if self.layout == MapLayout::EqualArea {
+            return (self.distribution.pdf(equal_area_sphere_to_square(local)) / (4.0 * PI as f64)) as f32;
+        }
         let p = coordinates_of(local);
         let sin_theta = (1.0 - local.z * local.z).max(0.0).sqrt();
         if sin_theta <= 0.0 {
@@ -193,6 +275,10 @@ impl EnvironmentMap {
     /// The map's image (for `info` and fingerprints).
     pub fn image(&self) -> &Image {
         &self.image
+    }
+
+    pub fn layout(&self) -> MapLayout {
+        self.layout
     }
 }
 
@@ -267,6 +353,7 @@ impl Environment {
         h.vec3(self.constant);
         for m in &self.maps {
             h.u64(m.image.width as u64).u64(m.image.height as u64).vec3(m.scale).vec3(m.image.average());
+            h.u64(m.layout as u64);
             h.str(&format!("{:?}", m.world_from_light));
         }
     }

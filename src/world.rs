@@ -232,8 +232,8 @@ impl World {
                 }
                 LightDesc::Distant { direction, irradiance } => lights.push(Light::Distant { direction, irradiance }),
                 LightDesc::Infinite { radiance } => environment.constant += radiance,
-                LightDesc::InfiniteMap { ref image, scale, world_from_light, .. } => {
-                    environment.maps.push(EnvironmentMap::new(image.clone(), scale, world_from_light))
+                LightDesc::InfiniteMap { ref image, layout, scale, world_from_light, .. } => {
+                    environment.maps.push(EnvironmentMap::new(image.clone(), layout, scale, world_from_light))
                 }
             }
         }

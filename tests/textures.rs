@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use glam::{Mat3, Vec2, Vec3};
 use irrgrad::cache::CacheSettings;
-use irrgrad::environment::{Environment, EnvironmentMap};
+use irrgrad::environment::{Environment, EnvironmentMap, MapLayout};
 use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
 use irrgrad::integrator::path::PathIntegrator;
 use irrgrad::integrator::{Integrator, RenderOptions};
@@ -310,11 +310,38 @@ fn rotation() -> Mat3 {
     Mat3::from_rotation_x(-PI / 2.0) * Mat3::from_rotation_z(0.7)
 }
 
+/// The equal-area square map: a round trip through the sphere, and equal areas (a uniform
+/// grid of the square lands uniformly: each octant holds 1/8 of the points).
+#[test]
+fn equal_area_mapping_round_trips_and_keeps_areas() {
+    use irrgrad::environment::{equal_area_sphere_to_square as to_square, equal_area_square_to_sphere as to_sphere};
+    let n = 64;
+    let mut octants = [0usize; 8];
+    for i in 0..n {
+        for j in 0..n {
+            let p = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+            let d = to_sphere(p);
+            assert!((d.length() - 1.0).abs() < 1e-5, "{p} → {d}");
+            let q = to_square(d);
+            assert!((q - p).abs().max_element() < 1e-4, "{p} → {d} → {q}");
+            octants[(d.x > 0.0) as usize + 2 * (d.y > 0.0) as usize + 4 * (d.z > 0.0) as usize] += 1;
+        }
+    }
+    // Points on the equator (|u| + |v| = 1) count as southern: allow that one diagonal.
+    assert!(octants.iter().all(|&c| c.abs_diff(n * n / 8) <= n / 2), "{octants:?}");
+    assert!((to_sphere(Vec2::splat(0.5)) - Vec3::Z).length() < 1e-6);
+}
+
 #[test]
 fn environment_map_pdf_integrates_to_one_and_matches_its_samples() {
-    let map = EnvironmentMap::new(Arc::new(test_map(32, 16)), Vec3::ONE, rotation());
+    for (layout, w, h) in [(MapLayout::LatLong, 32, 16), (MapLayout::EqualArea, 24, 24)] {
+        pdf_checks(EnvironmentMap::new(Arc::new(test_map(w, h)), layout, Vec3::ONE, rotation()), layout);
+    }
+}
+
+fn pdf_checks(map: EnvironmentMap, layout: MapLayout) {
     let total = sphere_quadrature(800, |d| map.pdf(d) as f64);
-    assert!((total - 1.0).abs() < 2e-3, "∫ pdf dω = {total}");
+    assert!((total - 1.0).abs() < 2e-3, "{layout:?}: ∫ pdf dω = {total}");
     let env = Environment { constant: Vec3::ZERO, maps: vec![map] };
     let mut n = 0;
     for i in 0..2000u32 {
@@ -332,38 +359,50 @@ fn environment_map_pdf_integrates_to_one_and_matches_its_samples() {
 /// cosine sampling) agrees with quadrature; so does the map alone.
 #[test]
 fn environment_importance_sampling_is_unbiased() {
-    let env = Environment {
-        constant: Vec3::splat(0.05),
-        maps: vec![EnvironmentMap::new(Arc::new(test_map(32, 16)), Vec3::new(1.0, 0.8, 0.6), rotation())],
-    };
+    for (layout, w, h) in [(MapLayout::LatLong, 32, 16), (MapLayout::EqualArea, 24, 24)] {
+        let map = EnvironmentMap::new(Arc::new(test_map(w, h)), layout, Vec3::new(1.0, 0.8, 0.6), rotation());
+        irradiance_checks(Environment { constant: Vec3::splat(0.05), maps: vec![map] }, layout);
+    }
+}
+
+fn irradiance_checks(env: Environment, layout: MapLayout) {
     for n in [Vec3::Y, Vec3::new(0.3, 0.2, -0.9).normalize(), -Vec3::X] {
         let exact = sphere_quadrature(1200, |d| (env.radiance(d).x * n.dot(d).max(0.0)) as f64);
         let count = 1 << 16;
-        let (mut map_only, mut mixture) = (0.0f64, 0.0f64);
+        // Sums of the estimates and of their squares: map sampling alone, and the transport's
+        // ½ cosine + ½ map mixture.
+        let (mut map_only, mut mixture) = ([0.0f64; 2], [0.0f64; 2]);
         let frame = irrgrad::sampler::Frame::new(n);
         let mut stream = irrgrad::sampler::Stream::new(7, 0);
         for _ in 0..count {
             let u = stream.next2();
-            if let Some(s) = env.sample(u) {
-                map_only += (s.weighted_radiance.x * n.dot(s.direction).max(0.0)) as f64;
-            }
+            let x = env.sample(u).map_or(0.0, |s| (s.weighted_radiance.x * n.dot(s.direction).max(0.0)) as f64);
+            map_only = [map_only[0] + x, map_only[1] + x * x];
             let u = stream.next2();
             let w = if u.x < 0.5 {
-                frame.to_world(irrgrad::sampler::cosine_hemisphere(Vec2::new(2.0 * u.x, u.y)))
+                Some(frame.to_world(irrgrad::sampler::cosine_hemisphere(Vec2::new(2.0 * u.x, u.y))))
             } else {
-                match env.sample(Vec2::new(2.0 * u.x - 1.0, u.y)) {
-                    Some(s) => s.direction,
-                    None => continue,
-                }
+                env.sample(Vec2::new(2.0 * u.x - 1.0, u.y)).map(|s| s.direction)
             };
-            let cos = n.dot(w);
-            if cos > 0.0 {
-                mixture += (env.radiance(w).x * cos / (0.5 * cos / PI + 0.5 * env.pdf(w))) as f64;
-            }
+            let x = match w {
+                Some(w) if n.dot(w) > 0.0 => {
+                    let cos = n.dot(w);
+                    (env.radiance(w).x * cos / (0.5 * cos / PI + 0.5 * env.pdf(w))) as f64
+                }
+                _ => 0.0,
+            };
+            mixture = [mixture[0] + x, mixture[1] + x * x];
         }
-        let (map_only, mixture) = (map_only / count as f64, mixture / count as f64);
-        assert!((map_only - exact).abs() < 0.02 * exact, "n = {n}: map sampling {map_only} vs {exact}");
-        assert!((mixture - exact).abs() < 0.02 * exact, "n = {n}: mixture {mixture} vs {exact}");
+        for (name, [sum, sum2]) in [("map sampling", map_only), ("mixture", mixture)] {
+            let mean = sum / count as f64;
+            let sigma = ((sum2 / count as f64 - mean * mean).max(0.0) / count as f64).sqrt();
+            // Within 4 standard errors (plus the quadrature's own 0.2 %).
+            assert!(
+                (mean - exact).abs() < 4.0 * sigma + 0.002 * exact,
+                "{layout:?} n = {n}: {name} {mean} ± {sigma} vs {exact}"
+            );
+            assert!(sigma < 0.02 * exact, "{layout:?} n = {n}: {name} standard error {sigma} vs {exact}");
+        }
     }
 }
 
@@ -498,4 +537,28 @@ fn the_example_scene_loads_its_textures_and_sky() {
         l => panic!("{l:?}"),
     }
     assert!(s.inputs.iter().any(|p| p.ends_with("checker.png")) && s.inputs.iter().any(|p| p.ends_with("sky.pfm")));
+}
+
+/// A square map is pbrt-v4's equal-area layout (said in a warning outside a v4 file); a 2:1
+/// map is lat-long.
+#[test]
+fn square_maps_are_equal_area_and_wide_ones_lat_long() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("sq.pfm"), pfm_bytes(8, 8, test_map(8, 8).texels())).unwrap();
+    std::fs::write(dir.path().join("ll.pfm"), pfm_bytes(16, 8, test_map(16, 8).texels())).unwrap();
+    let s = parse_in(
+        dir.path(),
+        "WorldBegin\nLightSource \"infinite\" \"string filename\" \"sq.pfm\"\n\
+         LightSource \"infinite\" \"string filename\" \"ll.pfm\"\n",
+    );
+    let layouts: Vec<MapLayout> = s
+        .lights
+        .iter()
+        .map(|l| match l {
+            LightDesc::InfiniteMap { layout, .. } => *layout,
+            l => panic!("{l:?}"),
+        })
+        .collect();
+    assert_eq!(layouts, [MapLayout::EqualArea, MapLayout::LatLong]);
+    assert!(s.warnings.iter().any(|w| w.contains("equal-area") && w.contains("scene.pbrt:2")), "{:?}", s.warnings);
 }

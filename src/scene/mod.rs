@@ -334,9 +334,16 @@ pub enum LightDesc {
     Distant { direction: Vec3, irradiance: Vec3 },
     /// Constant radiance from every direction.
     Infinite { radiance: Vec3 },
-    /// Radiance from a lat-long map (`infinite` with `filename`/`mapname`), times `scale`;
-    /// `world_from_light` is the CTM's linear part at the `LightSource` (see [`crate::environment`]).
-    InfiniteMap { filename: String, image: Arc<Image>, scale: Vec3, world_from_light: Mat3 },
+    /// Radiance from a map (`infinite` with `filename`/`mapname`; lat-long, or pbrt-v4's
+    /// equal-area square), times `scale`; `world_from_light` is the CTM's linear part at the
+    /// `LightSource` (see [`crate::environment`]).
+    InfiniteMap {
+        filename: String,
+        image: Arc<Image>,
+        layout: crate::environment::MapLayout,
+        scale: Vec3,
+        world_from_light: Mat3,
+    },
 }
 
 /// Everything a scene file describes.

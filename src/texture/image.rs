@@ -89,33 +89,35 @@ impl Image {
     /// Bilinear lookup at image coordinates `p` ∈ [0,1]² (x right, y down from the top row),
     /// repeat wrap. A texel's centre, ((i + ½)/w, (j + ½)/h), returns the texel exactly.
     pub fn bilinear(&self, p: Vec2) -> Vec3 {
-        let x = p.x * self.width as f32 - 0.5;
-        let y = p.y * self.height as f32 - 0.5;
-        if !(x.is_finite() && y.is_finite()) {
-            return self.texel(0, 0);
-        }
-        let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = (x - x0, y - y0);
-        let (xi, yi) = (x0 as i64, y0 as i64);
-        let top = self.texel(xi, yi) * (1.0 - fx) + self.texel(xi + 1, yi) * fx;
-        let bottom = self.texel(xi, yi + 1) * (1.0 - fx) + self.texel(xi + 1, yi + 1) * fx;
-        top * (1.0 - fy) + bottom * fy
+        self.bilinear_wrapped(p, true, true)
     }
 
     /// [`Self::bilinear`] for a lat-long map: x repeats (around the pole axis), y clamps at the
     /// top and bottom rows (the poles), so the north pole does not blend in the south.
     pub fn bilinear_latlong(&self, p: Vec2) -> Vec3 {
-        let x = p.x * self.width as f32 - 0.5;
-        let y = (p.y * self.height as f32 - 0.5).clamp(0.0, self.height as f32 - 1.0);
+        self.bilinear_wrapped(p, true, false)
+    }
+
+    /// [`Self::bilinear`] clamped to the edge texels on both axes.
+    pub fn bilinear_clamped(&self, p: Vec2) -> Vec3 {
+        self.bilinear_wrapped(p, false, false)
+    }
+
+    fn bilinear_wrapped(&self, p: Vec2, repeat_x: bool, repeat_y: bool) -> Vec3 {
+        let (w, h) = (self.width as f32, self.height as f32);
+        let clamp = |v: f32, n: f32, repeat: bool| if repeat { v } else { v.clamp(0.0, n - 1.0) };
+        let x = clamp(p.x * w - 0.5, w, repeat_x);
+        let y = clamp(p.y * h - 0.5, h, repeat_y);
         if !(x.is_finite() && y.is_finite()) {
             return self.texel(0, 0);
         }
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
         let (xi, yi) = (x0 as i64, y0 as i64);
-        let y1 = (yi + 1).min(self.height as i64 - 1);
-        let top = self.texel(xi, yi) * (1.0 - fx) + self.texel(xi + 1, yi) * fx;
-        let bottom = self.texel(xi, y1) * (1.0 - fx) + self.texel(xi + 1, y1) * fx;
+        let next = |i: i64, n: u32, repeat: bool| if repeat { i + 1 } else { (i + 1).min(n as i64 - 1) };
+        let (x1, y1) = (next(xi, self.width, repeat_x), next(yi, self.height, repeat_y));
+        let top = self.texel(xi, yi) * (1.0 - fx) + self.texel(x1, yi) * fx;
+        let bottom = self.texel(xi, y1) * (1.0 - fx) + self.texel(x1, y1) * fx;
         top * (1.0 - fy) + bottom * fy
     }
 

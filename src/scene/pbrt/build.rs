@@ -330,22 +330,26 @@ impl Loader {
         Ok(())
     }
 
-    /// An `infinite` light's lat-long map (linear for float formats, sRGB-decoded for 8-bit
-    /// ones, as pbrt reads them), times `l`, oriented by the CTM.
+    /// An `infinite` light's map (linear for float formats, sRGB-decoded for 8-bit ones, as
+    /// pbrt reads them), times `l`, oriented by the CTM: 2:1 lat-long (pbrt-v3) or square
+    /// equal-area (pbrt-v4).
     fn environment_map(&mut self, map: &str, l: Vec3, loc: &str) -> Result<LightDesc, String> {
         let shown = crate::scene::clip(map.as_bytes());
         let dir = self.file_dir.clone();
         let image = self
             .image(&dir, map, crate::texture::Encoding::Srgb)
             .map_err(|e| format!("LightSource \"infinite\": map \"{shown}\": {e}"))?;
-        if self.v4 && image.width == image.height {
+        let layout = crate::environment::MapLayout::of(&image);
+        if layout == crate::environment::MapLayout::EqualArea && !self.v4 {
             self.scene.warnings.push(format!(
-                "{loc}: infinite light map \"{shown}\" is square (pbrt-v4's equal-area layout?); read as a lat-long map"
+                "{loc}: infinite light map \"{shown}\" is square: read in pbrt-v4's equal-area layout (pbrt-v3 \
+                 lat-long maps are 2:1)"
             ));
         }
         Ok(LightDesc::InfiniteMap {
             filename: map.to_string(),
             image,
+            layout,
             scale: l,
             world_from_light: Mat3::from_mat4(self.gs.ctm),
         })
