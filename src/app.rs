@@ -327,7 +327,13 @@ pub fn info(scene: &Path) -> Result<String, CommandError> {
     );
     out += &format!("triangles:    {}\n", desc.triangle_count());
     out += &format!("lights:       {} area, {} other\n", desc.area_light_count(), desc.lights.len());
-    out += &format!("materials:    {} ({})\n", desc.materials.len(), kinds.join(", "));
+    let textured = desc.materials.iter().filter(|m| m.reflectance.varies()).count();
+    let textured = if textured > 0 { format!(", {textured} textured") } else { String::new() };
+    out += &format!("materials:    {} ({}){textured}\n", desc.materials.len(), kinds.join(", "));
+    for m in &world.environment.maps {
+        let (w, h) = (m.image().width, m.image().height);
+        out += &format!("environment:  {w}x{h} map ({:?}), importance-sampled\n", m.layout());
+    }
     out +=
         &format!("bounds:       ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4})\n", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
     let estimate =
