@@ -1,6 +1,6 @@
 //! What a render will need in memory, estimated before anything is allocated, so a request
 //! the machine cannot hold is refused with a number instead of ending in an allocation abort.
-use crate::scene::{Geometry, SceneDescription, Shape};
+use crate::scene::{Geometry, LightDesc, SceneDescription, Shape};
 
 /// Bytes per pixel of the film and its accumulation buffers, with AOVs (RGB image, five AOV
 /// layers, the per-pixel sums of the cache integrator and the row buffers of the pixel driver).
@@ -10,6 +10,9 @@ const FILM_BYTES_PER_PIXEL: u64 = 12 * 6 + 4 * 2 + 64 + 12 * 3;
 const RECORD_BYTES: u64 = 144 + 16 + 32;
 /// Bytes per triangle as loaded and as Embree holds it (positions, indices, normals, BVH).
 const TRIANGLE_BYTES: u64 = 36 + 12 + 36 + 64;
+/// Bytes per texel of a texture image (linear RGB f32); an environment map also holds a
+/// sampling density of about as much again.
+const TEXEL_BYTES: u64 = 12;
 /// Camera samples the cache integrator holds at once per chunk.
 const CHUNK_SAMPLE_BYTES: u64 = (1 << 20) * 96;
 
@@ -18,6 +21,7 @@ const CHUNK_SAMPLE_BYTES: u64 = (1 << 20) * 96;
 pub struct MemoryEstimate {
     pub film: u64,
     pub cache: u64,
+    /// Meshes (with their uvs) and texture and environment images.
     pub geometry: u64,
 }
 
@@ -30,12 +34,30 @@ impl MemoryEstimate {
             shapes
                 .iter()
                 .map(|s| match &s.geometry {
-                    Geometry::Triangles(m) => m.indices.len() as u64 * TRIANGLE_BYTES,
+                    Geometry::Triangles(m) => {
+                        m.indices.len() as u64 * TRIANGLE_BYTES + m.uvs.as_ref().map_or(0, |t| t.len() as u64 * 8)
+                    }
                     Geometry::Sphere { .. } => 64,
                 })
                 .sum()
         };
         let geometry = triangles(&desc.shapes) + desc.objects.iter().map(|o| triangles(&o.shapes)).sum::<u64>();
+        // Texture images (each read once) and environment maps with their sampling densities.
+        let mut images = Vec::new();
+        desc.materials.iter().for_each(|m| m.reflectance.images(&mut images));
+        images.sort_by_key(|i| std::sync::Arc::as_ptr(i));
+        images.dedup_by_key(|i| std::sync::Arc::as_ptr(*i));
+        let texel_bytes = |i: &crate::texture::Image| i.width as u64 * i.height as u64 * TEXEL_BYTES;
+        let textures = images.iter().map(|i| texel_bytes(i)).sum::<u64>()
+            + desc
+                .lights
+                .iter()
+                .map(|l| match l {
+                    LightDesc::InfiniteMap { image, .. } => 2 * texel_bytes(image),
+                    _ => 0,
+                })
+                .sum::<u64>();
+        let geometry = geometry + textures;
         MemoryEstimate {
             film: pixels.saturating_mul(FILM_BYTES_PER_PIXEL),
             cache: if cache { pixels.saturating_mul(RECORD_BYTES).saturating_add(CHUNK_SAMPLE_BYTES) } else { 0 },

@@ -152,6 +152,23 @@ impl Texture {
         }
     }
 
+    /// Every image the texture reads (for memory estimates).
+    pub fn images<'a>(&'a self, out: &mut Vec<&'a Arc<Image>>) {
+        match self {
+            Texture::Constant(_) => {}
+            Texture::Image { image, .. } => out.push(image),
+            Texture::Checkerboard { tex1, tex2, .. } | Texture::Scale(tex1, tex2) => {
+                tex1.images(out);
+                tex2.images(out);
+            }
+            Texture::Mix { tex1, tex2, amount } => {
+                tex1.images(out);
+                tex2.images(out);
+                amount.images(out);
+            }
+        }
+    }
+
     /// A textual key that identifies the texture for fingerprints (the constant as `Vec3`'s
     /// `Debug`, so constant-only scenes keep their fingerprints).
     pub fn fingerprint_text(&self) -> String {
