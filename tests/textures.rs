@@ -562,3 +562,54 @@ fn square_maps_are_equal_area_and_wide_ones_lat_long() {
     assert_eq!(layouts, [MapLayout::EqualArea, MapLayout::LatLong]);
     assert!(s.warnings.iter().any(|w| w.contains("equal-area") && w.contains("scene.pbrt:2")), "{:?}", s.warnings);
 }
+
+/// Hostile image headers fail with a reason, before anything large is allocated.
+#[test]
+fn hostile_pfm_headers_fail_cleanly() {
+    let e = parse_pfm(b"PF\n100000 100000\n-1.0\n").unwrap_err();
+    assert!(e.contains("larger than"), "{e}");
+    let e = parse_pfm(b"PF\n4 4\n-1.0\n\0\0\0\0").unwrap_err();
+    assert!(e.contains("truncated"), "{e}");
+    assert!(parse_pfm(b"P6\n4 4\n255\n").unwrap_err().contains("not a PFM"));
+    assert!(parse_pfm(b"PF\n0 4\n-1.0\n").unwrap_err().contains("empty"));
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("x.webp"), b"RIFF").unwrap();
+    let e = Image::read(&dir.path().join("x.webp"), irrgrad::texture::Encoding::Srgb).unwrap_err().to_string();
+    assert!(e.contains("unsupported image format") && e.contains("x.webp"), "{e}");
+}
+
+/// TGA and JPEG (8-bit, sRGB-decoded) and Radiance HDR (float, linear) read back through the
+/// `image` crate: exactly for TGA and HDR (values RGBE holds exactly), closely for lossy JPEG.
+#[test]
+fn tga_jpeg_and_hdr_read_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (16u32, 8u32);
+    let rgb8: Vec<u8> = (0..w * h).flat_map(|i| [(i * 2) as u8, 128, 255 - i as u8]).collect();
+    let decoded = |i: usize| {
+        Vec3::from([rgb8[3 * i], rgb8[3 * i + 1], rgb8[3 * i + 2]].map(|v| srgb_to_linear(v as f32 / 255.0)))
+    };
+    let tga = dir.path().join("t.tga");
+    image::save_buffer(&tga, &rgb8, w, h, image::ExtendedColorType::Rgb8).unwrap();
+    let img = Image::read(&tga, irrgrad::texture::Encoding::Srgb).unwrap();
+    assert_eq!((img.width, img.height), (w, h));
+    for (i, t) in img.texels().iter().enumerate() {
+        assert!(close(*t, decoded(i), 1e-6), "TGA texel {i}: {t} vs {}", decoded(i));
+    }
+    // A flat JPEG: lossy, but a constant colour survives within a couple of levels.
+    let flat: Vec<u8> = (0..w * h).flat_map(|_| [200u8, 120, 40]).collect();
+    let jpg = dir.path().join("t.jpg");
+    image::save_buffer(&jpg, &flat, w, h, image::ExtendedColorType::Rgb8).unwrap();
+    let img = Image::read(&jpg, irrgrad::texture::Encoding::Linear).unwrap();
+    let want = Vec3::new(200.0, 120.0, 40.0) / 255.0;
+    assert!(img.texels().iter().all(|t| close(*t, want, 3.0 / 255.0)), "{:?}", &img.texels()[..2]);
+    // HDR: powers of two are exact in RGBE (a shared exponent, 8-bit mantissas).
+    let values: Vec<image::Rgb<f32>> = (0..w * h).map(|i| image::Rgb([0.5, 0.25 * (1 + i % 3) as f32, 4.0])).collect();
+    let hdr = dir.path().join("t.hdr");
+    let file = std::io::BufWriter::new(std::fs::File::create(&hdr).unwrap());
+    image::codecs::hdr::HdrEncoder::new(file).encode(&values, w as usize, h as usize).unwrap();
+    let img = Image::read(&hdr, irrgrad::texture::Encoding::Srgb).unwrap();
+    for (t, v) in img.texels().iter().zip(&values) {
+        assert!(close(*t, Vec3::from(v.0), 0.02 * 4.0), "HDR {t} vs {:?}", v.0);
+    }
+    assert_eq!(img.texel(0, 0), Vec3::new(0.5, 0.25, 4.0));
+}

@@ -148,7 +148,7 @@ impl Image {
             }
             "png" | "jpg" | "jpeg" | "tga" | "hdr" => {
                 let bytes = std::fs::read(path).map_err(|e| fail(e.to_string()))?;
-                decode_with_image(&bytes, encoding).map_err(fail)
+                decode_with_image(&bytes, &ext, encoding).map_err(fail)
             }
             _ => Err(fail(format!("unsupported image format \".{ext}\" (png, jpg, tga, hdr, exr or pfm expected)"))),
         }
@@ -170,10 +170,14 @@ fn checked_size(width: u64, height: u64) -> Result<(), String> {
 }
 
 /// PNG, JPEG, TGA and HDR through the `image` crate: integer images are decoded by `encoding`.
-fn decode_with_image(bytes: &[u8], encoding: Encoding) -> Result<Image, String> {
+/// The format comes from the file's magic bytes, else its extension (TGA has no magic).
+fn decode_with_image(bytes: &[u8], ext: &str, encoding: Encoding) -> Result<Image, String> {
     use image::ImageDecoder;
-    let reader =
+    let mut reader =
         image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| e.to_string())?;
+    if reader.format().is_none() {
+        reader.set_format(image::ImageFormat::from_extension(ext).ok_or("unknown image format")?);
+    }
     let decoder = reader.into_decoder().map_err(|e| e.to_string())?;
     let (w, h) = decoder.dimensions();
     checked_size(w as u64, h as u64)?;
