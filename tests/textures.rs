@@ -613,3 +613,20 @@ fn tga_jpeg_and_hdr_read_back() {
     }
     assert_eq!(img.texel(0, 0), Vec3::new(0.5, 0.25, 4.0));
 }
+
+/// OpenEXR through `exr`: float texels read back exactly, rows from the top; never sRGB-decoded.
+#[test]
+fn exr_texels_read_back_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("t.exr");
+    let value = |x: usize, y: usize| (x as f32 * 0.125, y as f32 * 2.5, 0.3 + x as f32 * y as f32);
+    exr::prelude::write_rgb_file(&path, 5, 3, value).unwrap();
+    let img = Image::read(&path, irrgrad::texture::Encoding::Srgb).unwrap();
+    assert_eq!((img.width, img.height), (5, 3));
+    for y in 0..3 {
+        for x in 0..5 {
+            let (r, g, b) = value(x, y);
+            assert_eq!(img.texel(x as i64, y as i64), Vec3::new(r, g, b), "texel ({x},{y})");
+        }
+    }
+}
