@@ -95,7 +95,11 @@ fn mis_direct_light_agrees_with_bsdf_sampling_only() {
             &[],
             vec![
                 shape(floor(5.0), 0, None),
-                shape(light.clone(), 1, Some(AreaEmission { radiance: Vec3::splat(2.0), two_sided: false, samples: 1 })),
+                shape(
+                    light.clone(),
+                    1,
+                    Some(AreaEmission { radiance: Vec3::splat(2.0), two_sided: false, samples: 1 }),
+                ),
             ],
             vec![],
         );
