@@ -170,6 +170,17 @@ impl Loader {
                 if kind != "plastic" {
                     self.warn_once(kind, loc, "approximated as plastic (a diffuse base plus a GGX coat)");
                 }
+                if kind == "uber" {
+                    let mut cx = self.cx(loc);
+                    let mut get = |n: &str, d: f32| color(p, n, &mut cx).unwrap_or(Vec3::splat(d));
+                    if get("Kr", 0.0) != Vec3::ZERO || get("Kt", 0.0) != Vec3::ZERO || get("opacity", 1.0) != Vec3::ONE
+                    {
+                        self.note_once(
+                            "uber-layers",
+                            format!("{loc}: {what}: \"Kr\", \"Kt\" and \"opacity\" not supported; ignored"),
+                        );
+                    }
+                }
                 let v3 = kind != "coateddiffuse";
                 let default_roughness = match kind {
                     "coateddiffuse" => 0.0,
