@@ -175,3 +175,64 @@ fn gather_rays_follow_mirrors_to_the_next_diffuse_hit() {
         "{via_mirror:?} vs {straight:?}"
     );
 }
+
+/// The irradiance cache behind a mirror and a glass sphere: camera rays follow the chains to
+/// the diffuse floor and wall, so the cached image agrees with the path tracer (one bounce
+/// each) over the whole frame, mirror and glass pixels included.
+#[test]
+fn cache_through_mirror_and_glass_agrees_with_the_path_tracer() {
+    use irrgrad::cache::CacheSettings;
+    use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
+    use irrgrad::integrator::path::PathIntegrator;
+    use irrgrad::integrator::{Integrator, RenderOptions};
+    use irrgrad::scene::Geometry;
+    let mirror = quad(
+        Vec3::new(-3.0, 0.0, -2.0),
+        Vec3::new(3.0, 0.0, -2.0),
+        Vec3::new(3.0, 3.0, -2.0),
+        Vec3::new(-3.0, 3.0, -2.0),
+    );
+    let mut desc = scene(
+        camera(Vec3::new(0.0, 1.5, 3.0), Vec3::new(0.0, 0.5, -2.0), Vec3::Y, 50.0),
+        (24, 24),
+        &[],
+        vec![shape(floor(6.0), 1, None), shape(mirror, 0, None)],
+        vec![LightDesc::Point { position: Vec3::new(0.5, 2.5, 0.5), intensity: Vec3::splat(6.0) }],
+    );
+    desc.shapes.push(irrgrad::scene::Shape {
+        geometry: Geometry::Sphere { center: Vec3::new(-0.6, 0.5, 0.0), radius: 0.5, flip_orientation: false },
+        material: 2,
+        emission: None,
+    });
+    let desc = with_materials(
+        desc,
+        vec![
+            material(Vec3::ZERO, Bsdf::Mirror { reflectance: Vec3::splat(0.9) }),
+            Material::matte(Vec3::splat(0.6)),
+            material(Vec3::ZERO, Bsdf::Dielectric { eta: 1.5 }),
+        ],
+    );
+    let world = world(&desc);
+    let cache = CacheSettings { gather_rays: 256, bounces: 1, ..Default::default() };
+    let cached = IrradianceCacheIntegrator::new(cache)
+        .render(&world, &RenderOptions { spp: 4, threads: 2, ..Default::default() });
+    let traced =
+        PathIntegrator { max_bounces: 1 }.render(&world, &RenderOptions { spp: 256, threads: 2, ..Default::default() });
+    let (cached, traced) = (cached.unwrap().film, traced.unwrap().film);
+    let mean = |f: &irrgrad::film::Film| f.pixels.iter().map(|p| p.x as f64).sum::<f64>() / f.pixels.len() as f64;
+    let (a, b) = (mean(&cached), mean(&traced));
+    assert!(b > 0.01, "the frame is lit: {b}");
+    assert!((a - b).abs() <= 0.05 * b, "cache {a} vs path tracer {b}");
+    // The pixels whose centre sees the mirror (and in it the lit floor).
+    let mut tracer = world.tracer();
+    let in_mirror: Vec<usize> = (0..24 * 24)
+        .filter(|&i| {
+            let ray = world.camera.ray(Vec2::new((i % 24) as f32 + 0.5, (i / 24) as f32 + 0.5));
+            tracer.intersect(&ray, Coherence::Coherent).is_some_and(|h| matches!(h.bsdf, Bsdf::Mirror { .. }))
+        })
+        .collect();
+    let sum = |f: &irrgrad::film::Film| in_mirror.iter().map(|&i| f.pixels[i].x as f64).sum::<f64>();
+    let (a, b) = (sum(&cached), sum(&traced));
+    assert!(in_mirror.len() > 50 && b > 0.0, "{} mirror pixels, {b}", in_mirror.len());
+    assert!((a - b).abs() <= 0.08 * b, "mirror pixels: cache {a} vs path tracer {b}");
+}
