@@ -27,8 +27,9 @@ pub enum Bsdf {
     /// A perfect mirror reflecting `reflectance` (pbrt's `mirror` `Kr`; no Fresnel term).
     Mirror { reflectance: Vec3 },
     /// A smooth dielectric interface (glass): Fresnel reflection and Snell refraction. `eta` is
-    /// the index of the side the normal points away from over that of the viewer's side.
-    Dielectric { eta: f32 },
+    /// the index of the side the normal points away from over that of the viewer's side;
+    /// `reflect` and `transmit` scale the two lobes (pbrt-v3 glass `Kr`, `Kt`; 1 for clear glass).
+    Dielectric { eta: f32, reflect: Vec3, transmit: Vec3 },
     /// A conductor with complex index `eta + i k` and GGX roughness `alpha` (smooth below
     /// [`SMOOTH_ALPHA`]).
     Conductor { eta: Vec3, k: Vec3, alpha: Vec2 },
@@ -179,6 +180,11 @@ fn cosine_pdf(wi: Vec3) -> f32 {
 }
 
 impl Bsdf {
+    /// Clear glass of relative index `eta`.
+    pub fn glass(eta: f32) -> Bsdf {
+        Bsdf::Dielectric { eta, reflect: Vec3::ONE, transmit: Vec3::ONE }
+    }
+
     /// Lambertian, the model every surface had before this module.
     pub fn is_diffuse(&self) -> bool {
         matches!(self, Bsdf::Diffuse)
@@ -292,16 +298,17 @@ impl Bsdf {
                 })
             }
             Bsdf::Mirror { reflectance } => delta(mirror, reflectance, 1.0),
-            Bsdf::Dielectric { eta } => {
-                // Reflect with probability F, else refract (Snell): weights F/F and (1−F)/(1−F),
-                // the refracted one scaled by 1/η² for radiance (pbrt-v3 §8.2; docs/materials.md).
+            Bsdf::Dielectric { eta, reflect, transmit } => {
+                // Reflect with probability F, else refract (Snell): weights Kr F/F and
+                // Kt (1−F)/(1−F), the refracted one scaled by 1/η² for radiance (pbrt-v3 §8.2;
+                // docs/materials.md).
                 let fr = fresnel_dielectric(wo.z, eta);
                 if u_lobe < fr {
-                    return delta(mirror, Vec3::ONE, fr);
+                    return delta(mirror, reflect, fr);
                 }
                 let cos_t = (1.0 - (1.0 - wo.z * wo.z) / (eta * eta)).max(0.0).sqrt();
                 let wi = Vec3::new(-wo.x / eta, -wo.y / eta, -cos_t);
-                delta(wi.normalize(), Vec3::splat(1.0 / (eta * eta)), 1.0 - fr)
+                delta(wi.normalize(), transmit / (eta * eta), 1.0 - fr)
             }
             Bsdf::Conductor { eta, k, alpha } => {
                 if alpha.max_element() < SMOOTH_ALPHA {
@@ -431,7 +438,7 @@ mod tests {
                 let m = Bsdf::Mirror { reflectance: Vec3::ONE }.sample(Vec3::ZERO, Vec3::Z, wo, ul, u).unwrap();
                 mirror += m.weight.x as f64;
                 for (j, eta) in [1.5f32, 1.0 / 1.5].into_iter().enumerate() {
-                    let g = Bsdf::Dielectric { eta }.sample(Vec3::ZERO, Vec3::Z, wo, ul, u).unwrap();
+                    let g = Bsdf::glass(eta).sample(Vec3::ZERO, Vec3::Z, wo, ul, u).unwrap();
                     let flux = if g.wi.z < 0.0 { g.weight.x * eta * eta } else { g.weight.x };
                     glass[j] += flux as f64;
                 }
@@ -466,7 +473,7 @@ mod tests {
         let f = 0.5 * (rs + rp);
         assert!((fresnel_dielectric(ci, eta) - f).abs() < 1e-6);
         assert!((f - 0.0465).abs() < 2e-3, "F(40°) = {f}");
-        let b = Bsdf::Dielectric { eta };
+        let b = Bsdf::glass(eta);
         let t = b.sample(Vec3::ZERO, Vec3::Z, wo, f + 0.01, Vec2::ZERO).unwrap();
         assert!(t.delta && t.wi.z < 0.0);
         let sin_t = (t.wi.x * t.wi.x + t.wi.y * t.wi.y).sqrt();
@@ -477,7 +484,7 @@ mod tests {
         assert!((r.wi - Vec3::new(-wo.x, -wo.y, wo.z)).length() < 1e-6 && (r.pdf - f).abs() < 1e-6);
         // Total internal reflection from inside beyond the critical angle (41.8°).
         let wo_in = Vec3::new(50f32.to_radians().sin(), 0.0, 50f32.to_radians().cos());
-        let tir = Bsdf::Dielectric { eta: 1.0 / eta }.sample(Vec3::ZERO, Vec3::Z, wo_in, 0.999, Vec2::ZERO).unwrap();
+        let tir = Bsdf::glass(1.0 / eta).sample(Vec3::ZERO, Vec3::Z, wo_in, 0.999, Vec2::ZERO).unwrap();
         assert!(tir.wi.z > 0.0 && tir.pdf == 1.0);
     }
 

@@ -304,7 +304,9 @@ impl World {
             _ => Vec3::ZERO,
         };
         let bsdf = match surface.bsdf {
-            Bsdf::Dielectric { eta } if !front => Bsdf::Dielectric { eta: 1.0 / eta },
+            Bsdf::Dielectric { eta, reflect, transmit } if !front => {
+                Bsdf::Dielectric { eta: 1.0 / eta, reflect, transmit }
+            }
             b => b,
         };
         let surface_id = match hit.instance {

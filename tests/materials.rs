@@ -209,7 +209,7 @@ fn cache_through_mirror_and_glass_agrees_with_the_path_tracer() {
         vec![
             material(Vec3::ZERO, Bsdf::Mirror { reflectance: Vec3::splat(0.9) }),
             Material::matte(Vec3::splat(0.6)),
-            material(Vec3::ZERO, Bsdf::Dielectric { eta: 1.5 }),
+            material(Vec3::ZERO, Bsdf::glass(1.5)),
         ],
     );
     let world = world(&desc);

@@ -183,7 +183,7 @@ fn materials_named_and_approximated() {
     assert_eq!(refl[6], Vec3::ZERO);
     assert!(matches!(s.materials[s.shapes[6].material].bsdf, Bsdf::Conductor { .. }));
     assert_eq!(s.materials[s.shapes[3].material].kind, "glass");
-    assert_eq!(s.materials[s.shapes[4].material].bsdf, Bsdf::Dielectric { eta: 1.5 });
+    assert_eq!(s.materials[s.shapes[4].material].bsdf, Bsdf::glass(1.5));
     assert!(matches!(s.materials[s.shapes[1].material].bsdf, Bsdf::Plastic { eta: 1.5, .. }));
     assert_eq!(s.warnings.iter().filter(|w| w.contains("\"glass\"")).count(), 0, "{:?}", s.warnings);
     assert_eq!(s.warnings.iter().filter(|w| w.contains("\"metal\"")).count(), 0, "{:?}", s.warnings);

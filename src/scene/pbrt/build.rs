@@ -113,14 +113,10 @@ impl Loader {
                         format!("{loc}: {what}: roughness not supported; rendered smooth"),
                     );
                 }
-                let tint = |l: &mut Loader, n: &str| l.unit_colour(p, n, 1.0, &what, loc);
-                if tint(self, "Kr")? != Vec3::ONE || tint(self, "Kt")? != Vec3::ONE {
-                    self.note_once(
-                        "glass-tint",
-                        format!("{loc}: {what}: \"Kr\"/\"Kt\" other than 1 not supported; clear glass"),
-                    );
-                }
-                return Ok(Material { kind: kind.into(), reflectance: Vec3::ZERO, bsdf: Bsdf::Dielectric { eta } });
+                let reflect = self.unit_colour(p, "Kr", 1.0, &what, loc)?;
+                let transmit = self.unit_colour(p, "Kt", 1.0, &what, loc)?;
+                let bsdf = Bsdf::Dielectric { eta, reflect, transmit };
+                return Ok(Material { kind: kind.into(), reflectance: Vec3::ZERO, bsdf });
             }
             "metal" | "conductor" | "coatedconductor" => {
                 let mut spec = vec![("eta", Any), ("k", Any), ("reflectance", Color)];
