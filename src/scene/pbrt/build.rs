@@ -118,18 +118,10 @@ impl Loader {
                         format!("{loc}: {what}: roughness not supported; rendered smooth"),
                     );
                 }
-                let tint = |l: &mut Loader, n: &str| l.unit_colour(p, n, 1.0, &what, loc);
-                if tint(self, "Kr")? != Vec3::ONE || tint(self, "Kt")? != Vec3::ONE {
-                    self.note_once(
-                        "glass-tint",
-                        format!("{loc}: {what}: \"Kr\"/\"Kt\" other than 1 not supported; clear glass"),
-                    );
-                }
-                return Ok(Material {
-                    kind: kind.into(),
-                    reflectance: Texture::Constant(Vec3::ZERO),
-                    bsdf: Bsdf::Dielectric { eta },
-                });
+                let reflect = self.unit_colour(p, "Kr", 1.0, &what, loc)?;
+                let transmit = self.unit_colour(p, "Kt", 1.0, &what, loc)?;
+                let bsdf = Bsdf::Dielectric { eta, reflect, transmit };
+                return Ok(Material { kind: kind.into(), reflectance: Texture::Constant(Vec3::ZERO), bsdf });
             }
             "metal" | "conductor" | "coatedconductor" => {
                 let mut spec = vec![("eta", Any), ("k", Any), ("reflectance", Color)];
@@ -178,6 +170,17 @@ impl Loader {
                 check(self, &spec)?;
                 if kind != "plastic" {
                     self.warn_once(kind, loc, "approximated as plastic (a diffuse base plus a GGX coat)");
+                }
+                if kind == "uber" {
+                    let mut cx = self.cx(loc);
+                    let mut get = |n: &str, d: f32| color(p, n, &mut cx).unwrap_or(Vec3::splat(d));
+                    if get("Kr", 0.0) != Vec3::ZERO || get("Kt", 0.0) != Vec3::ZERO || get("opacity", 1.0) != Vec3::ONE
+                    {
+                        self.note_once(
+                            "uber-layers",
+                            format!("{loc}: {what}: \"Kr\", \"Kt\" and \"opacity\" not supported; ignored"),
+                        );
+                    }
                 }
                 let v3 = kind != "coateddiffuse";
                 let default_roughness = match kind {
