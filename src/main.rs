@@ -188,6 +188,9 @@ struct BenchArgs {
     /// Only the table against POV-Ray and Radiance (each run when installed).
     #[arg(long)]
     peers: bool,
+    /// Only the light-sampling rows (Cornell box nsamples, many-light samplers).
+    #[arg(long)]
+    lights: bool,
     /// Bounce rays per camera sample of the peer table's brute-force reference [default: 4096, 16384
     /// with --quick; rendered once, then read from target/bench-references/].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
@@ -243,6 +246,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             b.threads.unwrap_or(0),
             b.reference_rays,
         )?)?,
+        Command::Bench(b) if b.lights => {
+            irrgrad::outfile::print_stdout(&irrgrad::bench::lights::lights_table(b.quick, b.threads.unwrap_or(0))?)?
+        }
         Command::Bench(b) => {
             irrgrad::outfile::print_stdout(&irrgrad::bench::run(b.quick, b.threads.unwrap_or(0), b.reference_rays)?)?
         }

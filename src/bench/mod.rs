@@ -1,6 +1,7 @@
 //! `irrgrad bench`: parse and BVH-build times, primary and incoherent ray throughput, and
 //! path-tracer samples per second, printed as a table. Speed targets live here, never in tests.
 pub mod cache;
+pub mod lights;
 pub mod peers;
 
 use crate::app::{build_world, CommandError};
@@ -252,6 +253,9 @@ pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<S
     }
     rows.extend(bench_terrain(quick, threads)?);
     let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
+    let (light_rows, light_notes) = lights::lights_bench(quick, threads)?;
+    rows.extend(light_rows);
+    notes.push_str(&light_notes);
     let references = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references");
 
     // Samplers at equal spp on the write-up scene (path tracer, one bounce).

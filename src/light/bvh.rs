@@ -120,41 +120,7 @@ impl LightBounds {
     /// The importance of these lights for a receiver at `p` with normal `n` (module doc);
     /// `n = 0` leaves the receiver's orientation out.
     pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
-        if self.phi <= 0.0 {
-            return 0.0;
-        }
-        let pc = self.centroid();
-        let r2 = 0.25 * (self.hi - self.lo).length_squared();
-        let to = p - pc;
-        let d2_true = to.length_squared();
-        let d2 = d2_true.max(r2).max(f32::MIN_POSITIVE);
-        let wi = if d2_true > 0.0 { to / d2_true.sqrt() } else { Vec3::Z };
-        let mut cos_w = self.w.dot(wi);
-        if self.two_sided {
-            cos_w = cos_w.abs();
-        }
-        let sin_w = sin_from_cos(cos_w);
-        // θ_b: the bounding sphere seen from p (everything when p is inside it).
-        let (cos_b, sin_b) = if d2_true <= r2 {
-            (-1.0, 0.0)
-        } else {
-            let s2 = r2 / d2_true;
-            ((1.0 - s2).max(0.0).sqrt(), s2.sqrt())
-        };
-        let sin_o = sin_from_cos(self.cos_theta_o);
-        let cos_x = cos_sub_clamped(cos_w, sin_w, self.cos_theta_o, sin_o);
-        let sin_x = sin_sub_clamped(cos_w, sin_w, self.cos_theta_o, sin_o);
-        let cos_p = cos_sub_clamped(cos_x, sin_x, cos_b, sin_b);
-        if cos_p <= self.cos_theta_e {
-            return 0.0;
-        }
-        let mut importance = self.phi * cos_p / d2;
-        if n != Vec3::ZERO {
-            let cos_i = n.dot(-wi);
-            let cos_pi = cos_sub_clamped(cos_i, sin_from_cos(cos_i), cos_b, sin_b);
-            importance *= cos_pi.max(0.0);
-        }
-        importance
+        Importance::of(self).at(p, n)
     }
 
     /// pbrt-v4's cost of a node: φ · M_Ω(θ_o, θ_e) · surface area, M_Ω the cone's solid-angle
@@ -170,6 +136,74 @@ impl LightBounds {
         let d = self.hi - self.lo;
         let area = 2.0 * (d.x * d.y + d.y * d.z + d.z * d.x);
         self.phi * m_omega * kr * area
+    }
+}
+
+/// What the importance of a [`LightBounds`] needs, precomputed: the box's centre and the
+/// radius of its bounding sphere, and the sines of the cone (sampling evaluates two per level).
+#[derive(Clone, Copy, Debug, Default)]
+struct Importance {
+    centre: Vec3,
+    radius: f32,
+    w: Vec3,
+    phi: f32,
+    cos_theta_o: f32,
+    sin_theta_o: f32,
+    cos_theta_e: f32,
+    two_sided: bool,
+}
+
+impl Importance {
+    fn of(b: &LightBounds) -> Importance {
+        Importance {
+            centre: b.centroid(),
+            radius: 0.5 * (b.hi - b.lo).length(),
+            w: b.w,
+            phi: b.phi,
+            cos_theta_o: b.cos_theta_o,
+            sin_theta_o: sin_from_cos(b.cos_theta_o),
+            cos_theta_e: b.cos_theta_e,
+            two_sided: b.two_sided,
+        }
+    }
+
+    /// [`LightBounds::importance`] (module doc).
+    #[inline]
+    fn at(&self, p: Vec3, n: Vec3) -> f32 {
+        if self.phi <= 0.0 {
+            return 0.0;
+        }
+        let r2 = self.radius * self.radius;
+        let to = p - self.centre;
+        let d2_true = to.length_squared();
+        let d2 = d2_true.max(r2).max(f32::MIN_POSITIVE);
+        let inv_d = if d2_true > 0.0 { d2_true.sqrt().recip() } else { 0.0 };
+        let wi = if d2_true > 0.0 { to * inv_d } else { Vec3::Z };
+        let mut cos_w = self.w.dot(wi);
+        if self.two_sided {
+            cos_w = cos_w.abs();
+        }
+        let sin_w = sin_from_cos(cos_w);
+        // θ_b: the bounding sphere seen from p (everything when p is inside it).
+        let (cos_b, sin_b) = if d2_true <= r2 {
+            (-1.0, 0.0)
+        } else {
+            let sin_b = self.radius * inv_d;
+            ((1.0 - sin_b * sin_b).max(0.0).sqrt(), sin_b)
+        };
+        let cos_x = cos_sub_clamped(cos_w, sin_w, self.cos_theta_o, self.sin_theta_o);
+        let sin_x = sin_sub_clamped(cos_w, sin_w, self.cos_theta_o, self.sin_theta_o);
+        let cos_p = cos_sub_clamped(cos_x, sin_x, cos_b, sin_b);
+        if cos_p <= self.cos_theta_e {
+            return 0.0;
+        }
+        let mut importance = self.phi * cos_p / d2;
+        if n != Vec3::ZERO {
+            let cos_i = n.dot(-wi);
+            let cos_pi = cos_sub_clamped(cos_i, sin_from_cos(cos_i), cos_b, sin_b);
+            importance *= cos_pi.max(0.0);
+        }
+        importance
     }
 }
 
@@ -229,7 +263,7 @@ const NONE: u32 = u32::MAX;
 /// the next node: depth-first order).
 #[derive(Clone, Copy, Debug)]
 struct Node {
-    bounds: LightBounds,
+    bounds: Importance,
     leaf: bool,
     /// A leaf's unit, an interior node's second child.
     index: u32,
@@ -294,7 +328,7 @@ impl LightBvh {
     fn build(&mut self, items: &mut [(u32, LightBounds)], parent: u32) -> u32 {
         let index = self.nodes.len() as u32;
         let bounds = items.iter().skip(1).fold(items[0].1, |acc, (_, b)| acc.union(b));
-        self.nodes.push(Node { bounds, leaf: true, index: NONE });
+        self.nodes.push(Node { bounds: Importance::of(&bounds), leaf: true, index: NONE });
         self.parent.push(parent);
         if items.len() == 1 {
             self.nodes[index as usize].index = items[0].0;
@@ -314,7 +348,7 @@ impl LightBvh {
     /// for a receiver: the tree and each outside light alike (pbrt's choice), but nothing for a
     /// tree whose root has no importance there (none of its lights can reach the receiver).
     fn split_probabilities(&self, p: Vec3, n: Vec3) -> (f32, f32) {
-        let tree = usize::from(!self.nodes.is_empty() && self.nodes[0].bounds.importance(p, n) > 0.0);
+        let tree = usize::from(!self.nodes.is_empty() && self.nodes[0].bounds.at(p, n) > 0.0);
         let count = self.infinite.len() + tree;
         if count == 0 {
             return (0.0, 0.0);
@@ -328,8 +362,8 @@ impl LightBvh {
     /// where neither child has importance, so the probabilities of all leaves still sum to one).
     #[inline]
     fn first_child_probability(&self, node: usize, p: Vec3, n: Vec3) -> f32 {
-        let a = self.nodes[node + 1].bounds.importance(p, n);
-        let b = self.nodes[self.nodes[node].index as usize].bounds.importance(p, n);
+        let a = self.nodes[node + 1].bounds.at(p, n);
+        let b = self.nodes[self.nodes[node].index as usize].bounds.at(p, n);
         if a + b > 0.0 {
             a / (a + b)
         } else {

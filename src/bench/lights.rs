@@ -1,0 +1,236 @@
+//! Light-sampling rows (issue 11): the Cornell box under the cache at 4 spp with its light's
+//! `nsamples` against 64 spp and a converged image, and direct light at 16 spp on many-light
+//! scenes (the conference room, 32 lights, when `../shared/scenes` has it; `scenes/many-lights.pbrt`,
+//! 69 small quads) with each light sampler against a 1024-spp image. References are rendered
+//! once and kept under `target/bench-references/` (named by the scene's fingerprint).
+use super::{BenchError, Row};
+use crate::app::build_world;
+use crate::film::Film;
+use crate::integrator::path::PathIntegrator;
+use crate::integrator::{self, Integrator, IntegratorKind, RenderOptions};
+use crate::light::{Light, LightSamplerKind};
+use crate::metrics::{compare, ErrorMetrics};
+use crate::sampler::Sampler;
+use crate::scene::{self, SceneDescription};
+use crate::settings::Choice;
+use crate::world::World;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+/// Image sizes, sample counts and repeats of the light rows (small under `--quick`).
+#[derive(Clone, Debug)]
+pub struct LightsBench {
+    pub cornell_size: u32,
+    /// Camera samples of the Cornell box's arms (the light's nsamples multiply the first).
+    pub cornell_spp: [u32; 2],
+    pub cornell_reference_spp: u32,
+    pub many_size: (u32, u32),
+    pub many_spp: u32,
+    pub many_reference_spp: u32,
+    /// Timed runs of each arm (the best counts; every run makes the same image).
+    pub repeats: u32,
+    pub threads: usize,
+    pub reference_dir: Option<PathBuf>,
+}
+
+impl LightsBench {
+    pub fn new(quick: bool, threads: usize) -> LightsBench {
+        let reference_dir = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references"));
+        if quick {
+            LightsBench {
+                cornell_size: 64,
+                cornell_spp: [4, 64],
+                cornell_reference_spp: 256,
+                many_size: (80, 60),
+                many_spp: 16,
+                many_reference_spp: 256,
+                repeats: 1,
+                threads,
+                reference_dir,
+            }
+        } else {
+            LightsBench {
+                cornell_size: 256,
+                cornell_spp: [4, 64],
+                cornell_reference_spp: 1024,
+                many_size: (320, 240),
+                many_spp: 16,
+                many_reference_spp: 1024,
+                repeats: 3,
+                threads,
+                reference_dir,
+            }
+        }
+    }
+}
+
+/// Renders with `render` unless `dir/name` holds an EXR of `size`.
+fn cached(
+    dir: Option<&Path>,
+    name: &str,
+    size: (u32, u32),
+    render: impl FnOnce() -> Result<Film, BenchError>,
+) -> Result<Film, BenchError> {
+    let path = dir.map(|d| d.join(name));
+    if let Some(f) = path.as_deref().and_then(|p| Film::read_exr(p).ok()).filter(|f| (f.width, f.height) == size) {
+        return Ok(f);
+    }
+    let film = render()?;
+    if let Some(p) = &path {
+        if let Some(d) = p.parent() {
+            let _ = std::fs::create_dir_all(d);
+        }
+        let _ = film.write_exr(p);
+    }
+    Ok(film)
+}
+
+/// The best time of `repeats` renders and the (identical) image.
+fn timed(
+    integrator: &dyn Integrator,
+    world: &World,
+    opts: &RenderOptions,
+    repeats: u32,
+) -> Result<(Film, f64), BenchError> {
+    let mut best: Option<(Film, f64)> = None;
+    for _ in 0..repeats.max(1) {
+        let out = integrator.render(world, opts)?;
+        if best.as_ref().is_none_or(|(_, s)| out.seconds < *s) {
+            best = Some((out.film, out.seconds));
+        }
+    }
+    Ok(best.expect("one render"))
+}
+
+/// Every area light's light samples set to `samples` (1: the renderer before `nsamples`).
+fn set_light_samples(world: &mut World, samples: Option<u32>) -> Vec<u32> {
+    world
+        .lights
+        .lights
+        .iter_mut()
+        .filter_map(|l| match l {
+            Light::Area(a) => {
+                let was = a.samples;
+                a.samples = samples.unwrap_or(was);
+                Some(was)
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+fn row(scene: &str, metric: String, value: f64, unit: &'static str) -> Row {
+    Row { scene: scene.to_string(), metric, value, unit }
+}
+
+fn error_rows(rows: &mut Vec<Row>, scene: &str, arm: &str, e: &ErrorMetrics, seconds: f64) {
+    rows.push(row(scene, format!("{arm} MARE"), e.mean_abs_rel, "ratio"));
+    rows.push(row(scene, format!("{arm} relMSE"), e.rel_mse, "ratio"));
+    rows.push(row(scene, format!("{arm} time"), seconds, "s"));
+}
+
+/// The Cornell box under the cache: 4 spp with nsamples 1 (today) and with the light's own
+/// nsamples, and 64 spp, against a path-traced image of the cache's transport.
+pub fn cornell_rows(b: &LightsBench) -> Result<Vec<Row>, BenchError> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.pbrt");
+    let desc = scene::load(&path)?;
+    let size = b.cornell_size;
+    let (_device, mut world) = build_world(&desc, "cornell-box.pbrt", size, size)?;
+    let cache = integrator::create(IntegratorKind::IrradianceCache, &desc.integrator, &[])?.integrator;
+    let bounces = cache.bounces();
+    let opts = |spp: u32, seed: u32| RenderOptions {
+        spp,
+        threads: b.threads,
+        sampler: Sampler { seed, ..Sampler::default() },
+        ..Default::default()
+    };
+    let name =
+        format!("lights_cornell{size}_path{}_b{bounces}_{:016x}.exr", b.cornell_reference_spp, world.scene_fingerprint);
+    let reference = cached(b.reference_dir.as_deref(), &name, (size, size), || {
+        Ok(PathIntegrator { max_bounces: bounces }.render(&world, &opts(b.cornell_reference_spp, 1))?.film)
+    })?;
+    let scene = format!("cornell-box.pbrt {size}²");
+    let nsamples = set_light_samples(&mut world, None).into_iter().max().unwrap_or(1);
+    let mut rows = Vec::new();
+    let [low, high] = b.cornell_spp;
+    set_light_samples(&mut world, Some(1));
+    let (today, today_s) = timed(cache.as_ref(), &world, &opts(low, 0), b.repeats)?;
+    let today_e = compare(&today.pixels, &reference.pixels, None);
+    error_rows(&mut rows, &scene, &format!("cache {low}spp, 1 light sample"), &today_e, today_s);
+    set_light_samples(&mut world, Some(nsamples));
+    let (new, new_s) = timed(cache.as_ref(), &world, &opts(low, 0), b.repeats)?;
+    let new_e = compare(&new.pixels, &reference.pixels, None);
+    error_rows(&mut rows, &scene, &format!("cache {low}spp, nsamples {nsamples}"), &new_e, new_s);
+    let (dense, dense_s) = timed(cache.as_ref(), &world, &opts(high, 0), 1)?;
+    let dense_e = compare(&dense.pixels, &reference.pixels, None);
+    error_rows(&mut rows, &scene, &format!("cache {high}spp, nsamples {nsamples}"), &dense_e, dense_s);
+    let arm = format!("{low}spp nsamples {nsamples}");
+    rows.push(row(&scene, format!("{arm} / {high}spp MARE"), new_e.mean_abs_rel / dense_e.mean_abs_rel, "ratio"));
+    rows.push(row(&scene, format!("{arm} / 1 sample time"), new_s / today_s, "ratio"));
+    Ok(rows)
+}
+
+/// Direct light at `many_spp` with each light sampler against a `many_reference_spp` image
+/// (light BVH, seed 1).
+pub fn many_light_rows(b: &LightsBench, path: &Path, desc: &SceneDescription) -> Result<Vec<Row>, BenchError> {
+    let name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    let (w, h) = b.many_size;
+    let (_device, mut world) = build_world(desc, &name, w, h)?;
+    let direct = integrator::create(IntegratorKind::Direct, &desc.integrator, &[])?.integrator;
+    let opts = |spp: u32, seed: u32| RenderOptions {
+        spp,
+        threads: b.threads,
+        sampler: Sampler { seed, ..Sampler::default() },
+        ..Default::default()
+    };
+    let stem = name.split('.').next().unwrap_or("scene");
+    let file = format!("lights_{stem}{w}x{h}_direct{}_{:016x}.exr", b.many_reference_spp, world.scene_fingerprint);
+    world.lights.set_kind(LightSamplerKind::Bvh);
+    let reference = cached(b.reference_dir.as_deref(), &file, (w, h), || {
+        Ok(direct.render(&world, &opts(b.many_reference_spp, 1))?.film)
+    })?;
+    let scene = format!("{name} {w}x{h}");
+    let mut rows = Vec::new();
+    let mut figures = Vec::new();
+    for kind in [LightSamplerKind::Power, LightSamplerKind::Bvh, LightSamplerKind::All] {
+        world.lights.set_kind(kind);
+        let (film, seconds) = timed(direct.as_ref(), &world, &opts(b.many_spp, 0), b.repeats)?;
+        let e = compare(&film.pixels, &reference.pixels, None);
+        error_rows(&mut rows, &scene, &format!("direct {}spp, {}", b.many_spp, kind.name()), &e, seconds);
+        figures.push((e.rel_mse, seconds));
+    }
+    let ((power_e, power_s), (bvh_e, bvh_s)) = (figures[0], figures[1]);
+    rows.push(row(&scene, "bvh / power relMSE".into(), bvh_e / power_e, "ratio"));
+    rows.push(row(&scene, "bvh / power time".into(), bvh_s / power_s, "ratio"));
+    Ok(rows)
+}
+
+/// Every light row, and a note for each scene that is absent.
+pub fn lights_bench(quick: bool, threads: usize) -> Result<(Vec<Row>, String), BenchError> {
+    let b = LightsBench::new(quick, threads);
+    let mut rows = cornell_rows(&b)?;
+    let mut notes = String::new();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for path in [
+        root.join("../shared/scenes/pbrt-v3-conference-room/conference_room.pbrt.gz"),
+        root.join("scenes/many-lights.pbrt"),
+    ] {
+        if path.exists() {
+            rows.extend(many_light_rows(&b, &path, &scene::load(&path)?)?);
+        } else {
+            let _ = writeln!(notes, "skipped (not found): {}", path.display());
+        }
+    }
+    Ok((rows, notes))
+}
+
+/// `irrgrad bench --lights`: the light rows alone, as a table.
+pub fn lights_table(quick: bool, threads: usize) -> Result<String, BenchError> {
+    let threads = crate::exec::thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
+    let (rows, notes) = lights_bench(quick, threads)?;
+    Ok(format!(
+        "irrgrad bench --lights ({threads} threads{})\n{}{notes}",
+        if quick { ", quick" } else { "" },
+        super::table(&rows)
+    ))
+}
