@@ -168,7 +168,7 @@ impl Importance {
     }
 
     /// [`LightBounds::importance`] (module doc).
-    #[inline]
+    #[inline(always)]
     fn at(&self, p: Vec3, n: Vec3) -> f32 {
         if self.phi <= 0.0 {
             return 0.0;
@@ -259,14 +259,20 @@ fn unit_bounds(light: &Light, triangle: Option<u32>) -> Option<LightBounds> {
 
 const NONE: u32 = u32::MAX;
 
-/// A node: its bounds, and either the unit it holds (a leaf) or its second child (the first is
-/// the next node: depth-first order).
+/// Triangles of one light that share a leaf when the build gets down to this many (fewer
+/// levels to walk; within the leaf a triangle is chosen by power, i.e. by area).
+const GROUP: usize = 8;
+
+/// A node: its bounds, and either the units it holds (a leaf) or its second child (the first
+/// is the next node: depth-first order).
 #[derive(Clone, Copy, Debug)]
 struct Node {
     bounds: Importance,
     leaf: bool,
-    /// A leaf's unit, an interior node's second child.
+    /// A leaf's first entry in `leaf_units`, an interior node's second child.
     index: u32,
+    /// A leaf's number of units.
+    count: u32,
 }
 
 /// The light BVH of a set of lights (module doc).
@@ -276,6 +282,10 @@ pub struct LightBvh {
     parent: Vec<u32>,
     /// The sampled units: light and triangle.
     units: Vec<LightId>,
+    /// Power of each unit (chooses within a leaf).
+    unit_phi: Vec<f32>,
+    /// Units of the leaves, each leaf's consecutive.
+    leaf_units: Vec<u32>,
     /// Leaf node of each unit (NONE: not in the tree, i.e. no power).
     leaf_of_unit: Vec<u32>,
     /// First unit of each light (its triangles follow in order); NONE for distant lights.
@@ -304,7 +314,9 @@ impl LightBvh {
                 let unit = bvh.units.len() as u32;
                 bvh.units.push(LightId { light: i, triangle });
                 bvh.leaf_of_unit.push(NONE);
-                if let Some(b) = unit_bounds(light, triangle).filter(|b| b.phi > 0.0) {
+                let bounds = unit_bounds(light, triangle).filter(|b| b.phi > 0.0);
+                bvh.unit_phi.push(bounds.map_or(0.0, |b| b.phi));
+                if let Some(b) = bounds {
                     items.push((unit, b));
                 }
             }
@@ -315,9 +327,22 @@ impl LightBvh {
         bvh
     }
 
-    /// Leaves of the tree (sampled units with power).
+    /// Leaves of the tree (a sampled unit with power, or a group of one light's triangles).
     pub fn leaf_count(&self) -> usize {
         self.nodes.iter().filter(|n| n.leaf).count()
+    }
+    /// Mean depth of the leaves (the importance pairs one choice evaluates).
+    pub fn mean_leaf_depth(&self) -> f32 {
+        let depth = |mut node: u32| {
+            let mut d = 0;
+            while self.parent[node as usize] != NONE {
+                node = self.parent[node as usize];
+                d += 1;
+            }
+            d
+        };
+        let leaves: Vec<u32> = (0..self.nodes.len() as u32).filter(|&i| self.nodes[i as usize].leaf).collect();
+        leaves.iter().map(|&l| depth(l) as f32).sum::<f32>() / leaves.len().max(1) as f32
     }
     /// Lights outside the tree.
     pub fn infinite_count(&self) -> usize {
@@ -328,11 +353,17 @@ impl LightBvh {
     fn build(&mut self, items: &mut [(u32, LightBounds)], parent: u32) -> u32 {
         let index = self.nodes.len() as u32;
         let bounds = items.iter().skip(1).fold(items[0].1, |acc, (_, b)| acc.union(b));
-        self.nodes.push(Node { bounds: Importance::of(&bounds), leaf: true, index: NONE });
+        self.nodes.push(Node { bounds: Importance::of(&bounds), leaf: true, index: NONE, count: 0 });
         self.parent.push(parent);
-        if items.len() == 1 {
-            self.nodes[index as usize].index = items[0].0;
-            self.leaf_of_unit[items[0].0 as usize] = index;
+        let light = self.units[items[0].0 as usize].light;
+        let one_light = items.iter().all(|(u, _)| self.units[*u as usize].light == light);
+        if items.len() == 1 || (items.len() <= GROUP && one_light) {
+            self.nodes[index as usize].index = self.leaf_units.len() as u32;
+            self.nodes[index as usize].count = items.len() as u32;
+            for (unit, _) in items.iter() {
+                self.leaf_units.push(*unit);
+                self.leaf_of_unit[*unit as usize] = index;
+            }
             return index;
         }
         let mid = split(items, &bounds);
@@ -360,7 +391,7 @@ impl LightBvh {
 
     /// The probability of the first child of interior node `node` for the receiver (even odds
     /// where neither child has importance, so the probabilities of all leaves still sum to one).
-    #[inline]
+    #[inline(always)]
     fn first_child_probability(&self, node: usize, p: Vec3, n: Vec3) -> f32 {
         let a = self.nodes[node + 1].bounds.at(p, n);
         let b = self.nodes[self.nodes[node].index as usize].bounds.at(p, n);
@@ -397,7 +428,24 @@ impl LightBvh {
                 node = self.nodes[node].index as usize;
             }
         }
-        Some((self.units[self.nodes[node].index as usize], pmf))
+        let leaf = &self.nodes[node];
+        let list = &self.leaf_units[leaf.index as usize..(leaf.index + leaf.count) as usize];
+        if let [unit] = list {
+            return Some((self.units[*unit as usize], pmf));
+        }
+        // Within a group: by power.
+        let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
+        let target = u * total;
+        let mut acc = 0.0;
+        let mut pick = list[list.len() - 1];
+        for &k in list {
+            acc += self.unit_phi[k as usize];
+            if target < acc {
+                pick = k;
+                break;
+            }
+        }
+        Some((self.units[pick as usize], pmf * (self.unit_phi[pick as usize] / total)))
     }
 
     /// The probability that [`LightBvh::sample`] returns `id` (of `light`) for this receiver;
@@ -432,7 +480,13 @@ impl LightBvh {
             let pa = self.first_child_probability(node, p, n);
             pmf *= if child == node + 1 { pa } else { 1.0 - pa };
         }
-        pmf
+        let node = &self.nodes[leaf as usize];
+        let list = &self.leaf_units[node.index as usize..(node.index + node.count) as usize];
+        if list.len() == 1 {
+            return pmf;
+        }
+        let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
+        pmf * (self.unit_phi[unit] / total)
     }
 }
 

@@ -385,9 +385,10 @@ impl LightSet {
             LightSamplerKind::All => format!("all ({} lights)", self.lights.len()),
             LightSamplerKind::Power => format!("power ({} lights)", self.lights.len()),
             LightSamplerKind::Bvh => format!(
-                "bvh ({} lights, {} leaves, {} outside)",
+                "bvh ({} lights, {} leaves of mean depth {:.1}, {} outside)",
                 self.lights.len(),
                 self.bvh.leaf_count(),
+                self.bvh.mean_leaf_depth(),
                 self.bvh.infinite_count()
             ),
         }
