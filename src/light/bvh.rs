@@ -2,13 +2,15 @@
 //! Sampling of Many Lights with Adaptive Tree Splitting"; pbrt-v4's `BVHLightSampler`, book
 //! §12.6.3, followed in its choices, the code our own).
 //!
-//! Every light that has a position is a leaf: point and spot lights, sphere emitters, and each
-//! *triangle* of a triangle area light (a luminaire of many triangles is not one blob: the
-//! triangles near a receiver are chosen before the far ones). A node bounds its lights' power
-//! φ, their positions (a box) and their emission directions (a cone of axis `w` and half-angle
-//! θ_o around which every emitter's normal lies, plus θ_e, how far past its normal each one
-//! still emits). Sampling walks down from the root choosing a child in proportion to its
-//! *importance* for the receiver, an upper-bound-like estimate of its contribution:
+//! Every light that has a position is a leaf: point and spot lights, sphere emitters, and the
+//! *triangles* of a triangle area light (a luminaire of many triangles is not one blob: the
+//! triangles near a receiver are chosen before the far ones); the build stops at groups of up to
+//! `GROUP` (8) triangles of one light, chosen within the leaf by power (fewer levels to walk).
+//! A node bounds its lights' power φ, their positions (a box) and their emission directions (a
+//! cone of axis `w` and half-angle θ_o around which every emitter's normal lies, plus θ_e, how
+//! far past its normal each one still emits). Sampling walks down from the root choosing a
+//! child in proportion to its *importance* for the receiver, an upper-bound-like estimate of its
+//! contribution:
 //!
 //!   I = φ · cos θ′ / d²,  θ′ = max(0, θ_w − θ_o − θ_b)  (0 when θ′ ≥ θ_e),
 //!
@@ -78,10 +80,10 @@ fn sin_from_cos(c: f32) -> f32 {
 /// The smallest cone holding cones (wa, θa) and (wb, θb) (Conty Estevez & Kulla 2018, Alg. 1).
 fn union_cone(wa: Vec3, cos_a: f32, wb: Vec3, cos_b: f32) -> (Vec3, f32) {
     let (ta, tb) = (cos_a.clamp(-1.0, 1.0).acos(), cos_b.clamp(-1.0, 1.0).acos());
-    let (wa, ta, wb, tb) = if tb > ta { (wb, tb, wa, ta) } else { (wa, ta, wb, tb) };
+    let (wa, ta, cos_a, wb, tb) = if tb > ta { (wb, tb, cos_b, wa, ta) } else { (wa, ta, cos_a, wb, tb) };
     let td = wa.dot(wb).clamp(-1.0, 1.0).acos();
     if (td + tb).min(PI) <= ta {
-        return (wa, ta.cos());
+        return (wa, cos_a);
     }
     let to = 0.5 * (ta + td + tb);
     if to >= PI || td.sin() < 1e-6 {
