@@ -2,13 +2,15 @@
 //! Sampling of Many Lights with Adaptive Tree Splitting"; pbrt-v4's `BVHLightSampler`, book
 //! §12.6.3, followed in its choices, the code our own).
 //!
-//! Every light that has a position is a leaf: point and spot lights, sphere emitters, and each
-//! *triangle* of a triangle area light (a luminaire of many triangles is not one blob: the
-//! triangles near a receiver are chosen before the far ones). A node bounds its lights' power
-//! φ, their positions (a box) and their emission directions (a cone of axis `w` and half-angle
-//! θ_o around which every emitter's normal lies, plus θ_e, how far past its normal each one
-//! still emits). Sampling walks down from the root choosing a child in proportion to its
-//! *importance* for the receiver, an upper-bound-like estimate of its contribution:
+//! Every light that has a position is a leaf: point and spot lights, sphere emitters, and the
+//! *triangles* of a triangle area light (a luminaire of many triangles is not one blob: the
+//! triangles near a receiver are chosen before the far ones); the build stops at groups of up to
+//! `GROUP` (8) triangles of one light, chosen within the leaf by power (fewer levels to walk).
+//! A node bounds its lights' power φ, their positions (a box) and their emission directions (a
+//! cone of axis `w` and half-angle θ_o around which every emitter's normal lies, plus θ_e, how
+//! far past its normal each one still emits). Sampling walks down from the root choosing a
+//! child in proportion to its *importance* for the receiver, an upper-bound-like estimate of its
+//! contribution:
 //!
 //!   I = φ · cos θ′ / d²,  θ′ = max(0, θ_w − θ_o − θ_b)  (0 when θ′ ≥ θ_e),
 //!
@@ -78,10 +80,10 @@ fn sin_from_cos(c: f32) -> f32 {
 /// The smallest cone holding cones (wa, θa) and (wb, θb) (Conty Estevez & Kulla 2018, Alg. 1).
 fn union_cone(wa: Vec3, cos_a: f32, wb: Vec3, cos_b: f32) -> (Vec3, f32) {
     let (ta, tb) = (cos_a.clamp(-1.0, 1.0).acos(), cos_b.clamp(-1.0, 1.0).acos());
-    let (wa, ta, wb, tb) = if tb > ta { (wb, tb, wa, ta) } else { (wa, ta, wb, tb) };
+    let (wa, ta, cos_a, wb, tb) = if tb > ta { (wb, tb, cos_b, wa, ta) } else { (wa, ta, cos_a, wb, tb) };
     let td = wa.dot(wb).clamp(-1.0, 1.0).acos();
     if (td + tb).min(PI) <= ta {
-        return (wa, ta.cos());
+        return (wa, cos_a);
     }
     let to = 0.5 * (ta + td + tb);
     if to >= PI || td.sin() < 1e-6 {
@@ -120,41 +122,7 @@ impl LightBounds {
     /// The importance of these lights for a receiver at `p` with normal `n` (module doc);
     /// `n = 0` leaves the receiver's orientation out.
     pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
-        if self.phi <= 0.0 {
-            return 0.0;
-        }
-        let pc = self.centroid();
-        let r2 = 0.25 * (self.hi - self.lo).length_squared();
-        let to = p - pc;
-        let d2_true = to.length_squared();
-        let d2 = d2_true.max(r2).max(f32::MIN_POSITIVE);
-        let wi = if d2_true > 0.0 { to / d2_true.sqrt() } else { Vec3::Z };
-        let mut cos_w = self.w.dot(wi);
-        if self.two_sided {
-            cos_w = cos_w.abs();
-        }
-        let sin_w = sin_from_cos(cos_w);
-        // θ_b: the bounding sphere seen from p (everything when p is inside it).
-        let (cos_b, sin_b) = if d2_true <= r2 {
-            (-1.0, 0.0)
-        } else {
-            let s2 = r2 / d2_true;
-            ((1.0 - s2).max(0.0).sqrt(), s2.sqrt())
-        };
-        let sin_o = sin_from_cos(self.cos_theta_o);
-        let cos_x = cos_sub_clamped(cos_w, sin_w, self.cos_theta_o, sin_o);
-        let sin_x = sin_sub_clamped(cos_w, sin_w, self.cos_theta_o, sin_o);
-        let cos_p = cos_sub_clamped(cos_x, sin_x, cos_b, sin_b);
-        if cos_p <= self.cos_theta_e {
-            return 0.0;
-        }
-        let mut importance = self.phi * cos_p / d2;
-        if n != Vec3::ZERO {
-            let cos_i = n.dot(-wi);
-            let cos_pi = cos_sub_clamped(cos_i, sin_from_cos(cos_i), cos_b, sin_b);
-            importance *= cos_pi.max(0.0);
-        }
-        importance
+        Importance::of(self).at(p, n)
     }
 
     /// pbrt-v4's cost of a node: φ · M_Ω(θ_o, θ_e) · surface area, M_Ω the cone's solid-angle
@@ -170,6 +138,74 @@ impl LightBounds {
         let d = self.hi - self.lo;
         let area = 2.0 * (d.x * d.y + d.y * d.z + d.z * d.x);
         self.phi * m_omega * kr * area
+    }
+}
+
+/// What the importance of a [`LightBounds`] needs, precomputed: the box's centre and the
+/// radius of its bounding sphere, and the sines of the cone (sampling evaluates two per level).
+#[derive(Clone, Copy, Debug, Default)]
+struct Importance {
+    centre: Vec3,
+    radius: f32,
+    w: Vec3,
+    phi: f32,
+    cos_theta_o: f32,
+    sin_theta_o: f32,
+    cos_theta_e: f32,
+    two_sided: bool,
+}
+
+impl Importance {
+    fn of(b: &LightBounds) -> Importance {
+        Importance {
+            centre: b.centroid(),
+            radius: 0.5 * (b.hi - b.lo).length(),
+            w: b.w,
+            phi: b.phi,
+            cos_theta_o: b.cos_theta_o,
+            sin_theta_o: sin_from_cos(b.cos_theta_o),
+            cos_theta_e: b.cos_theta_e,
+            two_sided: b.two_sided,
+        }
+    }
+
+    /// [`LightBounds::importance`] (module doc).
+    #[inline(always)]
+    fn at(&self, p: Vec3, n: Vec3) -> f32 {
+        if self.phi <= 0.0 {
+            return 0.0;
+        }
+        let r2 = self.radius * self.radius;
+        let to = p - self.centre;
+        let d2_true = to.length_squared();
+        let d2 = d2_true.max(r2).max(f32::MIN_POSITIVE);
+        let inv_d = if d2_true > 0.0 { d2_true.sqrt().recip() } else { 0.0 };
+        let wi = if d2_true > 0.0 { to * inv_d } else { Vec3::Z };
+        let mut cos_w = self.w.dot(wi);
+        if self.two_sided {
+            cos_w = cos_w.abs();
+        }
+        let sin_w = sin_from_cos(cos_w);
+        // θ_b: the bounding sphere seen from p (everything when p is inside it).
+        let (cos_b, sin_b) = if d2_true <= r2 {
+            (-1.0, 0.0)
+        } else {
+            let sin_b = self.radius * inv_d;
+            ((1.0 - sin_b * sin_b).max(0.0).sqrt(), sin_b)
+        };
+        let cos_x = cos_sub_clamped(cos_w, sin_w, self.cos_theta_o, self.sin_theta_o);
+        let sin_x = sin_sub_clamped(cos_w, sin_w, self.cos_theta_o, self.sin_theta_o);
+        let cos_p = cos_sub_clamped(cos_x, sin_x, cos_b, sin_b);
+        if cos_p <= self.cos_theta_e {
+            return 0.0;
+        }
+        let mut importance = self.phi * cos_p / d2;
+        if n != Vec3::ZERO {
+            let cos_i = n.dot(-wi);
+            let cos_pi = cos_sub_clamped(cos_i, sin_from_cos(cos_i), cos_b, sin_b);
+            importance *= cos_pi.max(0.0);
+        }
+        importance
     }
 }
 
@@ -225,14 +261,20 @@ fn unit_bounds(light: &Light, triangle: Option<u32>) -> Option<LightBounds> {
 
 const NONE: u32 = u32::MAX;
 
-/// A node: its bounds, and either the unit it holds (a leaf) or its second child (the first is
-/// the next node: depth-first order).
+/// Triangles of one light that share a leaf when the build gets down to this many (fewer
+/// levels to walk; within the leaf a triangle is chosen by power, i.e. by area).
+const GROUP: usize = 8;
+
+/// A node: its bounds, and either the units it holds (a leaf) or its second child (the first
+/// is the next node: depth-first order).
 #[derive(Clone, Copy, Debug)]
 struct Node {
-    bounds: LightBounds,
+    bounds: Importance,
     leaf: bool,
-    /// A leaf's unit, an interior node's second child.
+    /// A leaf's first entry in `leaf_units`, an interior node's second child.
     index: u32,
+    /// A leaf's number of units.
+    count: u32,
 }
 
 /// The light BVH of a set of lights (module doc).
@@ -242,6 +284,10 @@ pub struct LightBvh {
     parent: Vec<u32>,
     /// The sampled units: light and triangle.
     units: Vec<LightId>,
+    /// Power of each unit (chooses within a leaf).
+    unit_phi: Vec<f32>,
+    /// Units of the leaves, each leaf's consecutive.
+    leaf_units: Vec<u32>,
     /// Leaf node of each unit (NONE: not in the tree, i.e. no power).
     leaf_of_unit: Vec<u32>,
     /// First unit of each light (its triangles follow in order); NONE for distant lights.
@@ -270,7 +316,9 @@ impl LightBvh {
                 let unit = bvh.units.len() as u32;
                 bvh.units.push(LightId { light: i, triangle });
                 bvh.leaf_of_unit.push(NONE);
-                if let Some(b) = unit_bounds(light, triangle).filter(|b| b.phi > 0.0) {
+                let bounds = unit_bounds(light, triangle).filter(|b| b.phi > 0.0);
+                bvh.unit_phi.push(bounds.map_or(0.0, |b| b.phi));
+                if let Some(b) = bounds {
                     items.push((unit, b));
                 }
             }
@@ -281,9 +329,22 @@ impl LightBvh {
         bvh
     }
 
-    /// Leaves of the tree (sampled units with power).
+    /// Leaves of the tree (a sampled unit with power, or a group of one light's triangles).
     pub fn leaf_count(&self) -> usize {
         self.nodes.iter().filter(|n| n.leaf).count()
+    }
+    /// Mean depth of the leaves (the importance pairs one choice evaluates).
+    pub fn mean_leaf_depth(&self) -> f32 {
+        let depth = |mut node: u32| {
+            let mut d = 0;
+            while self.parent[node as usize] != NONE {
+                node = self.parent[node as usize];
+                d += 1;
+            }
+            d
+        };
+        let leaves: Vec<u32> = (0..self.nodes.len() as u32).filter(|&i| self.nodes[i as usize].leaf).collect();
+        leaves.iter().map(|&l| depth(l) as f32).sum::<f32>() / leaves.len().max(1) as f32
     }
     /// Lights outside the tree.
     pub fn infinite_count(&self) -> usize {
@@ -294,11 +355,17 @@ impl LightBvh {
     fn build(&mut self, items: &mut [(u32, LightBounds)], parent: u32) -> u32 {
         let index = self.nodes.len() as u32;
         let bounds = items.iter().skip(1).fold(items[0].1, |acc, (_, b)| acc.union(b));
-        self.nodes.push(Node { bounds, leaf: true, index: NONE });
+        self.nodes.push(Node { bounds: Importance::of(&bounds), leaf: true, index: NONE, count: 0 });
         self.parent.push(parent);
-        if items.len() == 1 {
-            self.nodes[index as usize].index = items[0].0;
-            self.leaf_of_unit[items[0].0 as usize] = index;
+        let light = self.units[items[0].0 as usize].light;
+        let one_light = items.iter().all(|(u, _)| self.units[*u as usize].light == light);
+        if items.len() == 1 || (items.len() <= GROUP && one_light) {
+            self.nodes[index as usize].index = self.leaf_units.len() as u32;
+            self.nodes[index as usize].count = items.len() as u32;
+            for (unit, _) in items.iter() {
+                self.leaf_units.push(*unit);
+                self.leaf_of_unit[*unit as usize] = index;
+            }
             return index;
         }
         let mid = split(items, &bounds);
@@ -314,7 +381,7 @@ impl LightBvh {
     /// for a receiver: the tree and each outside light alike (pbrt's choice), but nothing for a
     /// tree whose root has no importance there (none of its lights can reach the receiver).
     fn split_probabilities(&self, p: Vec3, n: Vec3) -> (f32, f32) {
-        let tree = usize::from(!self.nodes.is_empty() && self.nodes[0].bounds.importance(p, n) > 0.0);
+        let tree = usize::from(!self.nodes.is_empty() && self.nodes[0].bounds.at(p, n) > 0.0);
         let count = self.infinite.len() + tree;
         if count == 0 {
             return (0.0, 0.0);
@@ -326,10 +393,10 @@ impl LightBvh {
 
     /// The probability of the first child of interior node `node` for the receiver (even odds
     /// where neither child has importance, so the probabilities of all leaves still sum to one).
-    #[inline]
+    #[inline(always)]
     fn first_child_probability(&self, node: usize, p: Vec3, n: Vec3) -> f32 {
-        let a = self.nodes[node + 1].bounds.importance(p, n);
-        let b = self.nodes[self.nodes[node].index as usize].bounds.importance(p, n);
+        let a = self.nodes[node + 1].bounds.at(p, n);
+        let b = self.nodes[self.nodes[node].index as usize].bounds.at(p, n);
         if a + b > 0.0 {
             a / (a + b)
         } else {
@@ -363,7 +430,24 @@ impl LightBvh {
                 node = self.nodes[node].index as usize;
             }
         }
-        Some((self.units[self.nodes[node].index as usize], pmf))
+        let leaf = &self.nodes[node];
+        let list = &self.leaf_units[leaf.index as usize..(leaf.index + leaf.count) as usize];
+        if let [unit] = list {
+            return Some((self.units[*unit as usize], pmf));
+        }
+        // Within a group: by power.
+        let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
+        let target = u * total;
+        let mut acc = 0.0;
+        let mut pick = list[list.len() - 1];
+        for &k in list {
+            acc += self.unit_phi[k as usize];
+            if target < acc {
+                pick = k;
+                break;
+            }
+        }
+        Some((self.units[pick as usize], pmf * (self.unit_phi[pick as usize] / total)))
     }
 
     /// The probability that [`LightBvh::sample`] returns `id` (of `light`) for this receiver;
@@ -398,7 +482,13 @@ impl LightBvh {
             let pa = self.first_child_probability(node, p, n);
             pmf *= if child == node + 1 { pa } else { 1.0 - pa };
         }
-        pmf
+        let node = &self.nodes[leaf as usize];
+        let list = &self.leaf_units[node.index as usize..(node.index + node.count) as usize];
+        if list.len() == 1 {
+            return pmf;
+        }
+        let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
+        pmf * (self.unit_phi[unit] / total)
     }
 }
 
