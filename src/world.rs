@@ -4,7 +4,7 @@ use crate::bsdf::Bsdf;
 use crate::camera::Camera;
 use crate::embree::{self, BuildQuality, Coherence, Device, EmbreeError, Hit, Ray, SceneBuilder};
 use crate::environment::{Environment, EnvironmentMap};
-use crate::light::{AreaLight, EmitterShape, Light, LightSet};
+use crate::light::{AreaLight, EmitterShape, Light, LightId, LightSet};
 use crate::scene::{AreaEmission, Geometry, LightDesc, SceneDescription, Shape, TriangleMesh};
 use crate::texture::Texture;
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
@@ -52,9 +52,9 @@ pub struct SurfaceHit {
     pub bsdf: Bsdf,
     /// Radiance emitted back along the ray (zero for non-emitters).
     pub emitted: Vec3,
-    /// Index of the hit emitter in [`World::lights`] (for MIS weights of emission found by
-    /// BSDF sampling); `None` for non-emitters.
-    pub light: Option<u32>,
+    /// The hit emitter in [`World::lights`] and, on a triangle mesh, its triangle (for MIS
+    /// weights of emission found by BSDF sampling); `None` for non-emitters.
+    pub light: Option<LightId>,
     pub distance: f32,
     /// Which surface was hit: the top-level geometry and, inside an instance, the geometry
     /// of its object. Equal ids mean the same object (pixel selection compares them).
@@ -363,7 +363,10 @@ impl World {
             reflectance,
             bsdf,
             emitted,
-            light: surface.light.map(|l| l + first_light),
+            light: surface.light.map(|l| LightId {
+                light: l + first_light,
+                triangle: matches!(surface.shape, SurfaceShape::Mesh(_)).then_some(hit.prim),
+            }),
             distance: hit.t,
             surface_id,
         }

@@ -18,7 +18,7 @@
 //! then one 1-D lobe choice and one pair for the BSDF sample.
 use crate::bsdf::BsdfSample;
 use crate::embree::{Coherence, Ray};
-use crate::light::{Light, LightSamplerKind};
+use crate::light::{Light, LightId, LightSamplerKind};
 use crate::sampler::{cosine_hemisphere, Frame, Stream};
 use crate::world::{SurfaceHit, Tracer};
 use glam::{Vec2, Vec3};
@@ -197,15 +197,27 @@ fn reflected(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, specular: u32,
     scattered_radiance(tracer, hit, hit.reflectance, bounces, specular, stream)
 }
 
-/// The probability with which next-event estimation draws light `index` at `hit`: 1 when
-/// every light is sampled, else the power-proportional choice's. (A light BVH will answer
-/// with its `pmf(receiver, normal, light)`.)
-pub fn light_choice_probability(tracer: &Tracer, _hit: &SurfaceHit, index: usize) -> f32 {
+/// Solid-angle density with which next-event estimation at `from` draws the point of `next` on
+/// its emitter `id`: the light sampler's probability of that light (of its triangle, for a
+/// mesh: then the point is uniform on the triangle) times the point's density there. The same
+/// sampler as [`mis_direct_lighting`] (power, BVH, or every light), so MIS weights sum to one.
+fn light_point_pdf(tracer: &Tracer, from: &SurfaceHit, next: &SurfaceHit, id: LightId) -> f32 {
     let lights = &tracer.world.lights;
-    if lights.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO {
-        1.0
-    } else {
-        lights.probability(index)
+    let Some(light) = lights.lights.get(id.light as usize) else { return 0.0 };
+    let pmf = lights.pmf(from.position, from.normal, id);
+    match (light, id.triangle) {
+        (Light::Area(area), Some(t)) => {
+            let to = next.position - from.position;
+            let d2 = to.length_squared();
+            let cos = next.geometric_normal.dot(to).abs() / d2.sqrt();
+            let a = area.triangle_area(t as usize);
+            if cos > 0.0 && a > 0.0 {
+                pmf * d2 / (a * cos)
+            } else {
+                0.0
+            }
+        }
+        _ => pmf * light.pdf(from.position, next.position, next.geometric_normal),
     }
 }
 
@@ -238,24 +250,25 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
 /// albedo `kd` (black: the non-diffuse part only).
 pub fn mis_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, stream: &mut Stream) -> Vec3 {
     let count = tracer.world.lights.lights.len();
-    if count <= SAMPLE_ALL_LIGHTS_UP_TO {
+    if tracer.world.lights.effective_kind() == LightSamplerKind::All {
         let mut sum = Vec3::ZERO;
         for i in 0..count {
             let u = if tracer.world.lights.lights[i].is_sampled() { stream.next2() } else { skip2(stream) };
-            sum += mis_light_sample(tracer, hit, kd, i, 1.0, u);
+            sum += mis_light_sample(tracer, hit, kd, LightId { light: i as u32, triangle: None }, 1.0, u);
         }
         return sum;
     }
     let (u_pick, u_point) = (stream.next(), stream.next2());
-    let lights = &tracer.world.lights;
-    let Some((_, probability)) = lights.choose(u_pick) else { return Vec3::ZERO };
-    let index = lights.cumulative_index(u_pick);
-    mis_light_sample(tracer, hit, kd, index, probability, u_point)
+    // The sampler that runs (power or BVH), as `next_event` draws.
+    let Some((id, probability)) = tracer.world.lights.sample(hit.position, hit.normal, u_pick) else {
+        return Vec3::ZERO;
+    };
+    mis_light_sample(tracer, hit, kd, id, probability, u_point)
 }
 
-fn mis_light_sample(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, index: usize, probability: f32, u: Vec2) -> Vec3 {
-    let light = &tracer.world.lights.lights[index];
-    let Some(sample) = light.sample(hit.position, u) else { return Vec3::ZERO };
+fn mis_light_sample(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, id: LightId, probability: f32, u: Vec2) -> Vec3 {
+    let light = &tracer.world.lights.lights[id.light as usize];
+    let Some(sample) = light.sample_part(id.triangle, hit.position, u) else { return Vec3::ZERO };
     let wi = sample.direction;
     let cos = wi.dot(hit.normal);
     if cos <= 0.0 || wi.dot(hit.geometric_normal) <= 0.0 {
@@ -282,11 +295,8 @@ pub fn bsdf_emission(tracer: &Tracer, from: &SurfaceHit, s: &BsdfSample, next: &
     if next.emitted == Vec3::ZERO || s.delta {
         return next.emitted;
     }
-    let Some(index) = next.light else { return next.emitted };
-    let light = &tracer.world.lights.lights[index as usize];
-    let pdf_light = light_choice_probability(tracer, from, index as usize)
-        * light.pdf(from.position, next.position, next.geometric_normal);
-    next.emitted * power_heuristic(s.pdf, pdf_light)
+    let Some(id) = next.light else { return next.emitted };
+    next.emitted * power_heuristic(s.pdf, light_point_pdf(tracer, from, next, id))
 }
 
 /// Whether sample `s` at `hit` leaves on the side its lobe means (reflection above the
