@@ -194,7 +194,7 @@ pub struct RenderReport {
 /// `irrgrad render`: loads, builds, renders and writes the EXR (+ PNG, + stats JSON).
 pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
     let t0 = Instant::now();
-    let desc = load_scene_with(&req.scene, req.quiet, &req.normals)?;
+    let mut desc = load_scene_with(&req.scene, req.quiet, &req.normals)?;
     let parse_s = t0.elapsed().as_secs_f64();
 
     let created = make_integrator(&desc, req.integrator, &req.settings, req.quiet)?;
@@ -213,7 +213,11 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
     let threads = thread_count(req.threads, req.quiet);
 
     let t1 = Instant::now();
-    let (device, world) = build_world(&desc, &req.scene.display().to_string(), width, height)?;
+    let triangles = desc.triangle_count();
+    // The world takes the meshes (no second copy at the BVH build's peak); `desc` keeps the rest.
+    let device = Device::new("")?;
+    let world = World::build_taking(&device, &mut desc, width, height)
+        .map_err(|source| CommandError::World { scene: req.scene.display().to_string(), source })?;
     let bvh_build_s = t1.elapsed().as_secs_f64();
 
     let opts = RenderOptions { spp, threads, progress: !req.quiet, aov: req.aov, sampler: created.sampler };
@@ -237,7 +241,7 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
         samples: width as u64 * height as u64 * spp as u64,
         threads: output.threads,
         embree_version: device.version_string(),
-        triangles: desc.triangle_count(),
+        triangles,
         phases: Phases { parse_s, bvh_build_s, render_s: output.seconds, write_s },
         rays: output.rays,
         rays_per_second: output.rays as f64 / output.seconds.max(1e-9),

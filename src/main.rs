@@ -228,6 +228,9 @@ struct BenchArgs {
     /// Only the table against POV-Ray and Radiance (each run when installed).
     #[arg(long)]
     peers: bool,
+    /// Only issue 11's real-scene rows (dragon, 10M-triangle terrain, dense instances).
+    #[arg(long)]
+    real_scenes: bool,
     /// Bounce rays per camera sample of the peer table's brute-force reference [default: 4096, 16384
     /// with --quick; rendered once, then read from target/bench-references/].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
@@ -280,6 +283,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         // output-safety: stdout errors are returned, not panics.
         Command::Info { scene, normals } => {
             irrgrad::outfile::print_stdout(&app::info_with(&scene, &normals.options())?)?
+        }
+        Command::Bench(b) if b.real_scenes => {
+            irrgrad::outfile::print_stdout(&irrgrad::bench::real_scenes::table(b.quick, b.threads.unwrap_or(0))?)?
         }
         Command::Bench(b) if b.peers => irrgrad::outfile::print_stdout(&irrgrad::bench::peer_table(
             b.quick,

@@ -85,11 +85,14 @@ pub struct World {
     pub scene_fingerprint: u64,
 }
 
-fn add_shape(builder: &mut SceneBuilder, shape: &Shape) -> Result<Surface, EmbreeError> {
+/// `taken`: the shape's mesh moved out of the description ([`World::build_taking`]), else it
+/// is copied.
+fn add_shape(builder: &mut SceneBuilder, shape: &Shape, taken: Option<TriangleMesh>) -> Result<Surface, EmbreeError> {
     let surface_shape = match &shape.geometry {
         Geometry::Triangles(mesh) => {
+            let mesh = taken.unwrap_or_else(|| mesh.clone());
             builder.add_triangles(&mesh.positions, &mesh.indices)?;
-            SurfaceShape::Mesh(mesh.clone())
+            SurfaceShape::Mesh(mesh)
         }
         Geometry::Sphere { center, radius, flip_orientation } => {
             builder.add_spheres(&[Vec4::new(center.x, center.y, center.z, *radius)])?;
@@ -97,6 +100,28 @@ fn add_shape(builder: &mut SceneBuilder, shape: &Shape) -> Result<Surface, Embre
         }
     };
     Ok(Surface { reflectance: Vec3::ZERO, emission: shape.emission, shape: surface_shape })
+}
+
+/// World triangles above which the top-level BVH is built at medium quality: Embree's high
+/// quality (spatial splits) needs about a third more build memory, which on the 10M-triangle
+/// terrain is more than its computed normals take (`scene::normals`), and twice the build time.
+const HIGH_QUALITY_MAX_TRIANGLES: usize = 4_000_000;
+
+/// Build quality of the top-level scene: high unless its own meshes are huge.
+fn top_level_quality(desc: &SceneDescription) -> BuildQuality {
+    let own: usize = desc
+        .shapes
+        .iter()
+        .map(|s| match &s.geometry {
+            Geometry::Triangles(m) => m.indices.len(),
+            Geometry::Sphere { .. } => 0,
+        })
+        .sum();
+    if own > HIGH_QUALITY_MAX_TRIANGLES {
+        BuildQuality::Medium
+    } else {
+        BuildQuality::High
+    }
 }
 
 /// The unit normal of triangle `prim` on its outward (emitting) side.
@@ -144,6 +169,38 @@ fn area_light(shape: &Shape, emission: AreaEmission, m: &Mat4) -> AreaLight {
 impl World {
     /// Builds the Embree scene and the shading data. `width`/`height` size the camera.
     pub fn build(device: &Device, desc: &SceneDescription, width: u32, height: u32) -> Result<World, WorldError> {
+        Self::build_from(device, desc, width, height, Vec::new(), crate::fingerprint::scene_fingerprint(desc))
+    }
+
+    /// [`World::build`] that moves the meshes of `desc`'s non-emitting world shapes into the
+    /// world instead of copying them (they are left empty in `desc`): the copy would hold the
+    /// geometry twice at the BVH build's memory peak (the 10M-triangle terrain's RSS target).
+    pub fn build_taking(
+        device: &Device,
+        desc: &mut SceneDescription,
+        width: u32,
+        height: u32,
+    ) -> Result<World, WorldError> {
+        let fingerprint = crate::fingerprint::scene_fingerprint(desc);
+        let taken = desc
+            .shapes
+            .iter_mut()
+            .map(|s| match (&mut s.geometry, s.emission) {
+                (Geometry::Triangles(m), None) => Some(std::mem::take(m)),
+                _ => None,
+            })
+            .collect();
+        Self::build_from(device, desc, width, height, taken, fingerprint)
+    }
+
+    fn build_from(
+        device: &Device,
+        desc: &SceneDescription,
+        width: u32,
+        height: u32,
+        mut taken: Vec<Option<TriangleMesh>>,
+        scene_fingerprint: u64,
+    ) -> Result<World, WorldError> {
         let reflectance = |s: &Shape| desc.materials.get(s.material).map(|m| m.reflectance).unwrap_or(Vec3::splat(0.5));
         let mut lights = Vec::new();
 
@@ -153,7 +210,8 @@ impl World {
             let mut builder = SceneBuilder::new(device, BuildQuality::High)?;
             let mut surfaces = Vec::new();
             for (index, shape) in object.shapes.iter().enumerate() {
-                let mut s = add_shape(&mut builder, shape).map_err(|source| WorldError::Shape { index, source })?;
+                let mut s =
+                    add_shape(&mut builder, shape, None).map_err(|source| WorldError::Shape { index, source })?;
                 s.reflectance = reflectance(shape);
                 surfaces.push(s);
             }
@@ -161,10 +219,11 @@ impl World {
             object_scenes.push(if object.shapes.is_empty() { None } else { Some(Arc::new(builder.commit()?)) });
         }
 
-        let mut builder = SceneBuilder::new(device, BuildQuality::High)?;
+        let mut builder = SceneBuilder::new(device, top_level_quality(desc))?;
         let mut top = Vec::new();
         for (index, shape) in desc.shapes.iter().enumerate() {
-            let mut s = add_shape(&mut builder, shape).map_err(|source| WorldError::Shape { index, source })?;
+            let mesh = taken.get_mut(index).and_then(Option::take);
+            let mut s = add_shape(&mut builder, shape, mesh).map_err(|source| WorldError::Shape { index, source })?;
             s.reflectance = reflectance(shape);
             if let Some(e) = shape.emission {
                 lights.push(Light::Area(area_light(shape, e, &Mat4::IDENTITY)));
@@ -212,7 +271,7 @@ impl World {
             environment,
             camera: Camera::new(&desc.camera, width, height),
             bounds,
-            scene_fingerprint: crate::fingerprint::scene_fingerprint(desc),
+            scene_fingerprint,
         })
     }
 

@@ -122,6 +122,7 @@ fn params(a: f32, g: Gradients) -> LookupParams {
         rotation: g.rotation(),
         translation: g.translation(),
         gradient_cap: true,
+        spacing_bound: 0,
         interpolate: true,
     }
 }

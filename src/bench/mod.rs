@@ -2,6 +2,7 @@
 //! path-tracer samples per second, printed as a table. Speed targets live here, never in tests.
 pub mod cache;
 pub mod peers;
+pub mod real_scenes;
 
 use crate::app::{build_world, CommandError};
 use crate::embree::{Coherence, EmbreeError, Ray};
@@ -251,6 +252,9 @@ pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<S
         }
     }
     rows.extend(bench_terrain(quick, threads)?);
+    let (real, real_notes) = real_scenes::rows(quick, threads)?;
+    rows.extend(real);
+    notes.push_str(&real_notes);
     let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
     let references = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references");
 

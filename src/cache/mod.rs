@@ -59,6 +59,9 @@ pub struct Interpolation {
     /// onto the tangent plane; 0 = records surround the point (interpolation), 1 = all on one side
     /// (extrapolation). 0 when the point is exactly at a record.
     pub one_sidedness: f32,
+    /// The value came from the spacing bound (§3.8): no record passed the error test, the
+    /// records within a·R_min did.
+    pub bounded: bool,
 }
 
 /// What the interpolation needs from the settings, copied once.
@@ -68,6 +71,8 @@ pub struct LookupParams {
     pub rotation: bool,
     pub translation: bool,
     pub gradient_cap: bool,
+    /// The spacing bound of §3.8 ([`CacheSettings::spacing_bound`]; 0 = off).
+    pub spacing_bound: u32,
     /// `false`: every lookup misses ([`CacheSettings::interpolate`]).
     pub interpolate: bool,
 }
@@ -80,6 +85,7 @@ impl LookupParams {
             rotation: g.rotation(),
             translation: g.translation(),
             gradient_cap: s.gradient_cap,
+            spacing_bound: s.spacing_bound,
             interpolate: s.interpolate,
         }
     }
@@ -94,6 +100,8 @@ impl LookupParams {
 #[derive(Default)]
 pub struct LookupScratch {
     contributions: Vec<(u32, f32, Vec3)>,
+    /// Records within a·R_min that failed the error test (§3.8).
+    bounded: Vec<(u32, f32, Vec3)>,
     stack: Vec<u32>,
 }
 
@@ -212,12 +220,14 @@ impl Cache {
     ) -> Option<Interpolation> {
         let a = params.max_error;
         scratch.contributions.clear();
+        scratch.bounded.clear();
         if !params.interpolate {
             return None;
         }
         let records = &self.records;
         let reach = &self.reach;
         let contributions = &mut scratch.contributions;
+        let bounded = &mut scratch.bounded;
         // `reach` and the octree hold the cache's own a·R_i; a lookup at another threshold
         // (a scaled prepass, §4.3) scales both by a_lookup / a_cache (§3.1).
         let scale = if self.max_error > 0.0 { a / self.max_error } else { 1.0 };
@@ -239,7 +249,9 @@ impl Cache {
                 return;
             }
             let error = r.distance_term(d) + (1.0 - cos_n).max(0.0).sqrt(); // §3.1, elliptical §3.7
-            if error >= a {
+                                                                            // §3.8: within the minimum spacing a record is kept aside whatever its error.
+            let spaced = error >= a;
+            if spaced && !(params.spacing_bound > 0 && d.length_squared() < (a * r.min_radius).powi(2)) {
                 return;
             }
             let mut e = r.irradiance;
@@ -260,8 +272,16 @@ impl Cache {
                 );
             }
             let w = if error > 0.0 { 1.0 / error } else { f32::INFINITY };
-            contributions.push((id, w, e.max(Vec3::ZERO)));
+            if spaced {
+                bounded.push((id, w, e.max(Vec3::ZERO)));
+            } else {
+                contributions.push((id, w, e.max(Vec3::ZERO)));
+            }
         });
+        let is_bounded = contributions.is_empty() && bounded.len() >= params.spacing_bound.max(1) as usize;
+        if is_bounded {
+            std::mem::swap(contributions, bounded);
+        }
         if contributions.is_empty() {
             return None;
         }
@@ -272,6 +292,7 @@ impl Cache {
                 irradiance: records[exact.0 as usize].irradiance,
                 records: count,
                 one_sidedness: 0.0,
+                bounded: is_bounded,
             });
         }
         let (mut sw, mut se, mut st) = (0.0f32, Vec3::ZERO, Vec3::ZERO);
@@ -282,7 +303,12 @@ impl Cache {
             let d = records[id as usize].position - p;
             st += w * (d - n * d.dot(n)).normalize_or_zero();
         }
-        Some(Interpolation { irradiance: se / sw, records: count, one_sidedness: (st.length() / sw).min(1.0) })
+        Some(Interpolation {
+            irradiance: se / sw,
+            records: count,
+            one_sidedness: (st.length() / sw).min(1.0),
+            bounded: is_bounded,
+        })
     }
 }
 
@@ -314,8 +340,14 @@ mod tests {
         let bounds = (Vec3::splat(-10.0), Vec3::splat(10.0));
         let mut cache = Cache::new(bounds, a, false);
         cache.insert(flat_record(Vec3::new(0.3, -0.2, 0.0), r));
-        let params =
-            LookupParams { max_error: a, rotation: true, translation: true, gradient_cap: true, interpolate: true };
+        let params = LookupParams {
+            max_error: a,
+            rotation: true,
+            translation: true,
+            gradient_cap: true,
+            spacing_bound: 0,
+            interpolate: true,
+        };
         let mut scratch = LookupScratch::default();
         // On a flat surface the error is |d|/R: found iff |d| < f·a·R.
         for (t, expect_1, expect_15) in

@@ -154,6 +154,16 @@ declare_settings! {
             value_name: "on|off", help: "Scale the translational gradient down when a minimum clamp enlarged R",
             binds_cache: false,
         },
+        /// The minimum spacing bounds the records whatever the normal test says (§3.8): a lookup
+        /// that no record passes, with at least this many records within a·R_min of it (same
+        /// hemisphere, not in front), blends those rather than gathering one more, so dense or
+        /// tiny geometry cannot make a record per sample. 0 = off.
+        spacing_bound: u32 = Spec {
+            name: "spacing-bound", scene_keys: &["spacingbound"], kind: Kind::Count { min: 0, max: 1024 },
+            default: "8", value_name: "N",
+            help: "Records within the minimum spacing that stop a gather whatever the normal test says (0 = off)",
+            binds_cache: false,
+        },
         /// Record radii from Ward's split sphere or from the irradiance Hessian (§3.7).
         error_control: ErrorControl = Spec {
             name: "error-control", scene_keys: &["errorcontrol"], kind: Kind::Choice(ErrorControl::NAMES),

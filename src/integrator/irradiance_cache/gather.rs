@@ -157,6 +157,8 @@ pub fn pixel_footprint(camera: &Camera, raster: Vec2, hit: &SurfaceHit) -> Optio
 pub struct Counters {
     pub lookups: u64,
     pub hits: u64,
+    /// Hits that only the spacing bound found (cache §3.8).
+    pub bounded: u64,
     pub gathers: u64,
     pub gather_rays: u64,
     pub gather_traced: u64,
@@ -168,6 +170,7 @@ impl Counters {
     pub fn add(&mut self, o: &Counters) {
         self.lookups += o.lookups;
         self.hits += o.hits;
+        self.bounded += o.bounded;
         self.gathers += o.gathers;
         self.gather_rays += o.gather_rays;
         self.gather_traced += o.gather_traced;

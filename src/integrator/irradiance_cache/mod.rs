@@ -377,6 +377,7 @@ impl IrradianceCacheIntegrator {
         stats.records = cache.len();
         stats.records_created = cache.len() - loaded;
         stats.records_loaded = loaded;
+        stats.records_per_pixel = cache.len() as f64 / (film.width as f64 * film.height as f64).max(1.0);
         let (m, n) = match settings.hemisphere {
             Hemisphere::Stratified => crate::cache::gather::strata(settings.gather_rays),
             Hemisphere::Cosine => (0, settings.gather_rays as usize),
@@ -392,6 +393,8 @@ impl IrradianceCacheIntegrator {
         };
         stats.lookups = counters.lookups;
         stats.lookup_hit_rate = if counters.lookups > 0 { counters.hits as f64 / counters.lookups as f64 } else { 0.0 };
+        stats.bounded_lookup_rate =
+            if counters.lookups > 0 { counters.bounded as f64 / counters.lookups as f64 } else { 0.0 };
         stats.lookup_seconds = counters.lookup_seconds;
         stats.selected_pixels = selection.then_some(selected_pixels);
         stats.mean_record_radius = if cache.is_empty() {

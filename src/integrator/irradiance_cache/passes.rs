@@ -98,6 +98,7 @@ impl<'a> Context<'a> {
         let found = cache.interpolate(hit.position, hit.normal, params, scratch);
         counters.lookups += 1;
         counters.hits += found.is_some() as u64;
+        counters.bounded += found.as_ref().is_some_and(|f| f.bounded) as u64;
         counters.lookup_seconds += t0.elapsed().as_secs_f64();
         match found {
             Some(r) => Lookup::Found(Shaded::from_lookup(r)),

@@ -38,6 +38,11 @@ pub struct CacheStats {
     pub gather_mrays_per_second: f64,
     pub lookups: u64,
     pub lookup_hit_rate: f64,
+    /// Share of lookups that only the spacing bound answered (no record passed the error test;
+    /// records within the minimum spacing were used instead of a gather, cache §3.8).
+    pub bounded_lookup_rate: f64,
+    /// Records per shaded pixel (records / pixels).
+    pub records_per_pixel: f64,
     pub lookup_seconds: f64,
     pub camera_seconds: f64,
     pub mean_record_radius: f64,

@@ -1,0 +1,86 @@
+//! The spacing bound (`docs/irradiance-caching.md` §3.8): records stop a gather within the
+//! minimum spacing whatever the normal test says, so tiny geometry has a bounded record count.
+use glam::Vec3;
+use irrgrad::cache::{Cache, CacheSettings, LookupParams, LookupScratch, Record};
+
+/// A record at `p` with normal `n`, radius 1 and minimum radius `min_radius`.
+fn record(p: Vec3, n: Vec3, e: f32, min_radius: f32) -> Record {
+    Record {
+        id: 0,
+        position: p,
+        normal: n.normalize(),
+        irradiance: Vec3::splat(e),
+        rotational_gradient: [Vec3::ZERO; 3],
+        translational_gradient: [Vec3::ZERO; 3],
+        radius: 1.0,
+        raw_radius: 1.0,
+        min_radius,
+        max_radius: 1.0,
+        axis: Vec3::ZERO,
+        minor_radius: 0.0,
+    }
+}
+
+fn params(bound: u32) -> LookupParams {
+    LookupParams { spacing_bound: bound, ..LookupParams::new(&CacheSettings::default()) }
+}
+
+#[test]
+fn records_within_the_minimum_spacing_answer_a_lookup_the_normal_test_refuses() {
+    let bounds = (Vec3::splat(-2.0), Vec3::splat(2.0));
+    let mut cache = Cache::new(bounds, 0.1, false);
+    // Three records 0.02 away, tilted 40° from the query's normal (√(1 − cos 40°) ≈ 0.48 > a)
+    // towards it (so that they pass the behind test).
+    let tilt = |phi: f32| {
+        Vec3::new(40f32.to_radians().sin() * phi.cos(), 40f32.to_radians().sin() * phi.sin(), 40f32.to_radians().cos())
+    };
+    for (i, phi) in [0.0f32, 2.0, 4.0].into_iter().enumerate() {
+        let p = Vec3::new(0.02 * phi.cos(), 0.02 * phi.sin(), 0.0);
+        cache.insert(record(p, tilt(phi + std::f32::consts::PI), 1.0 + i as f32, 0.5));
+    }
+    let mut scratch = LookupScratch::default();
+    let q = (Vec3::ZERO, Vec3::Z);
+    assert!(cache.interpolate(q.0, q.1, &params(0), &mut scratch).is_none(), "off: the normal test refuses all");
+    // a·R_min = 0.05 > 0.02: three records within the spacing; a bound of 3 uses them, 4 does not.
+    let hit = cache.interpolate(q.0, q.1, &params(3), &mut scratch).expect("bounded lookup");
+    assert!(hit.bounded && hit.records == 3);
+    assert!(hit.irradiance.x > 1.0 && hit.irradiance.x < 3.0, "{}", hit.irradiance);
+    assert!(cache.interpolate(q.0, q.1, &params(4), &mut scratch).is_none());
+    // Beyond the minimum spacing (a·R_min = 0.001 < 0.02) the bound does not apply.
+    let mut far = Cache::new(bounds, 0.1, false);
+    for phi in [0.0f32, 2.0, 4.0] {
+        let p = Vec3::new(0.02 * phi.cos(), 0.02 * phi.sin(), 0.0);
+        far.insert(record(p, tilt(phi + std::f32::consts::PI), 1.0, 0.01));
+    }
+    assert!(far.interpolate(q.0, q.1, &params(1), &mut scratch).is_none());
+    // A record facing away (n · n_i ≤ 0) never counts.
+    let mut away = Cache::new(bounds, 0.1, false);
+    away.insert(record(Vec3::new(0.01, 0.0, 0.0), -Vec3::Z, 1.0, 0.5));
+    assert!(away.interpolate(q.0, q.1, &params(1), &mut scratch).is_none());
+}
+
+/// Tiny geometry: a 400k-triangle fractal terrain at 48², face normals, so neighbouring lookups
+/// fail the normal test. With the bound (k = 2) the records stay near two per minimum-spacing
+/// disc (radius 4 px, about 50 px): a fraction of the unbounded count.
+#[test]
+fn tiny_geometry_makes_a_bounded_number_of_records() {
+    use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
+    use irrgrad::integrator::{Integrator, RenderOptions};
+    let mesh = irrgrad::procedural::terrain(400_000);
+    let desc = irrgrad::scene::mesh_scene(std::path::Path::new("terrain"), mesh);
+    let device = irrgrad::embree::Device::new("").unwrap();
+    let world = irrgrad::world::World::build(&device, &desc, 48, 48).unwrap();
+    let records = |bound: u32| {
+        let s = CacheSettings { spacing_bound: bound, ..CacheSettings::default() };
+        let out = IrradianceCacheIntegrator::new(s)
+            .render(&world, &RenderOptions { spp: 2, threads: 2, ..Default::default() })
+            .unwrap();
+        out.cache.unwrap()
+    };
+    let (off, on) = (records(0), records(2));
+    let pixels = (48 * 48) as f64;
+    assert!(off.records as f64 > 0.15 * pixels, "unbounded: {} records", off.records);
+    assert!((on.records as f64) < 0.5 * off.records as f64, "bounded {} vs unbounded {}", on.records, off.records);
+    assert!((on.records as f64) < 0.1 * pixels, "bounded: {} records", on.records);
+    assert!(on.bounded_lookup_rate > 0.0);
+}
