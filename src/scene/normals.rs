@@ -18,6 +18,7 @@
 //! images of flat scenes stay bit-identical and no memory is spent.
 use super::TriangleMesh;
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// How a mesh without normals is shaded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -128,6 +129,12 @@ fn corner_angle(p: [Vec3; 3], k: usize) -> f32 {
     e1.cross(e2).length().atan2(e1.dot(e2))
 }
 
+/// Vertices per parallel task.
+const CHUNK: usize = 1 << 14;
+
+/// A smoothing group beyond a vertex's first: (vertex, its normal, the corners that move).
+type Split = (u32, Vec3, Vec<u32>);
+
 /// Smallest `1 − cos` at which a computed normal still counts as its face's normal.
 const FLAT_TOLERANCE: f32 = 2e-7;
 
@@ -156,88 +163,101 @@ pub fn smooth(mesh: &TriangleMesh, crease_degrees: f32) -> Option<Smoothed> {
             }
         }
     }
+    // Vertices in parallel chunks; the new vertices are numbered afterwards in vertex order, so
+    // the result does not depend on the thread count.
     let mut normals = vec![Vec3::ZERO; nv];
+    let parts: Vec<(bool, Vec<Split>)> = normals
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(chunk, out)| {
+            let mut flat = true;
+            let mut splits = Vec::new();
+            // Per-vertex scratch, reused.
+            let (mut fnorm, mut weight, mut parent, mut edges) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            let (mut group_of, mut sums, mut roots): (Vec<usize>, Vec<Vec3>, Vec<u32>) =
+                (Vec::new(), Vec::new(), Vec::new());
+            for (j, slot) in out.iter_mut().enumerate() {
+                let v = chunk * CHUNK + j;
+                let around = &corners[start[v] as usize..start[v + 1] as usize];
+                if around.is_empty() {
+                    continue;
+                }
+                fnorm.clear();
+                weight.clear();
+                edges.clear();
+                for (i, &c) in around.iter().enumerate() {
+                    let (f, k) = ((c / 3) as usize, (c % 3) as usize);
+                    let t = mesh.indices[f];
+                    let p = t.map(|i| mesh.positions[i as usize]);
+                    let n = face_normal(p, flip);
+                    fnorm.push(n);
+                    weight.push(if n == Vec3::ZERO { 0.0 } else { corner_angle(p, k) });
+                    // The two edges this face has at v, named by their other vertex.
+                    for w in [t[(k + 1) % 3], t[(k + 2) % 3]] {
+                        if w as usize != v {
+                            edges.push((w, i as u32));
+                        }
+                    }
+                }
+                // Union faces that share an edge at v and meet within the crease angle.
+                parent.clear();
+                parent.extend(0..around.len() as u32);
+                edges.sort_unstable();
+                for pair in edges.windows(2) {
+                    let ((w0, a), (w1, b)) = (pair[0], pair[1]);
+                    if w0 == w1 && fnorm[a as usize].dot(fnorm[b as usize]) >= cos_crease {
+                        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                        // The smaller root wins, so groups are numbered by their first face.
+                        parent[ra.max(rb) as usize] = ra.min(rb);
+                    }
+                }
+                // Groups numbered by their first face; degenerate faces (never hit) join group 0 so
+                // that they cannot split a vertex.
+                group_of.clear();
+                group_of.resize(around.len(), usize::MAX);
+                sums.clear();
+                roots.clear();
+                for i in 0..around.len() {
+                    if fnorm[i] == Vec3::ZERO {
+                        continue;
+                    }
+                    let r = find(&mut parent, i as u32);
+                    let g = roots.iter().position(|&x| x == r).unwrap_or_else(|| {
+                        roots.push(r);
+                        sums.push(Vec3::ZERO);
+                        roots.len() - 1
+                    });
+                    group_of[i] = g;
+                    sums[g] += fnorm[i] * weight[i];
+                }
+                if sums.is_empty() {
+                    sums.push(Vec3::ZERO);
+                }
+                for g in group_of.iter_mut().filter(|g| **g == usize::MAX) {
+                    *g = 0;
+                }
+                let group_normals: Vec<Vec3> = sums.iter().map(|s| s.normalize_or_zero()).collect();
+                for (i, &g) in group_of.iter().enumerate() {
+                    if fnorm[i] != Vec3::ZERO && 1.0 - group_normals[g].dot(fnorm[i]) > FLAT_TOLERANCE {
+                        flat = false;
+                    }
+                }
+                *slot = group_normals[0];
+                for (g, &n) in group_normals.iter().enumerate().skip(1) {
+                    let moved = around.iter().zip(&group_of).filter(|(_, &gi)| gi == g).map(|(&c, _)| c).collect();
+                    splits.push((v as u32, n, moved));
+                }
+            }
+            (flat, splits)
+        })
+        .collect();
+    let flat = parts.iter().all(|(f, _)| *f);
     let (mut sources, mut remap) = (Vec::new(), Vec::new());
-    let mut flat = true;
-    // Per-vertex scratch, reused.
-    let (mut fnorm, mut weight, mut parent, mut edges) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let (mut group_of, mut sums, mut roots): (Vec<usize>, Vec<Vec3>, Vec<u32>) = (Vec::new(), Vec::new(), Vec::new());
-    for v in 0..nv {
-        let around = &corners[start[v] as usize..start[v + 1] as usize];
-        if around.is_empty() {
-            continue;
-        }
-        fnorm.clear();
-        weight.clear();
-        edges.clear();
-        for (i, &c) in around.iter().enumerate() {
-            let (f, k) = ((c / 3) as usize, (c % 3) as usize);
-            let t = mesh.indices[f];
-            let p = t.map(|i| mesh.positions[i as usize]);
-            let n = face_normal(p, flip);
-            fnorm.push(n);
-            weight.push(if n == Vec3::ZERO { 0.0 } else { corner_angle(p, k) });
-            // The two edges this face has at v, named by their other vertex.
-            for w in [t[(k + 1) % 3], t[(k + 2) % 3]] {
-                if w as usize != v {
-                    edges.push((w, i as u32));
-                }
-            }
-        }
-        // Union faces that share an edge at v and meet within the crease angle.
-        parent.clear();
-        parent.extend(0..around.len() as u32);
-        edges.sort_unstable();
-        for pair in edges.windows(2) {
-            let ((w0, a), (w1, b)) = (pair[0], pair[1]);
-            if w0 == w1 && fnorm[a as usize].dot(fnorm[b as usize]) >= cos_crease {
-                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-                // The smaller root wins, so groups are numbered by their first face.
-                parent[ra.max(rb) as usize] = ra.min(rb);
-            }
-        }
-        // Groups numbered by their first face; degenerate faces (never hit) join group 0 so
-        // that they cannot split a vertex.
-        group_of.clear();
-        group_of.resize(around.len(), usize::MAX);
-        sums.clear();
-        roots.clear();
-        for i in 0..around.len() {
-            if fnorm[i] == Vec3::ZERO {
-                continue;
-            }
-            let r = find(&mut parent, i as u32);
-            let g = roots.iter().position(|&x| x == r).unwrap_or_else(|| {
-                roots.push(r);
-                sums.push(Vec3::ZERO);
-                roots.len() - 1
-            });
-            group_of[i] = g;
-            sums[g] += fnorm[i] * weight[i];
-        }
-        if sums.is_empty() {
-            sums.push(Vec3::ZERO);
-        }
-        for g in group_of.iter_mut().filter(|g| **g == usize::MAX) {
-            *g = 0;
-        }
-        let group_normals: Vec<Vec3> = sums.iter().map(|s| s.normalize_or_zero()).collect();
-        for (i, &g) in group_of.iter().enumerate() {
-            if fnorm[i] != Vec3::ZERO && 1.0 - group_normals[g].dot(fnorm[i]) > FLAT_TOLERANCE {
-                flat = false;
-            }
-        }
-        normals[v] = group_normals[0];
-        for (g, &n) in group_normals.iter().enumerate().skip(1) {
-            let new = (nv + sources.len()) as u32;
-            sources.push(v as u32);
-            normals.push(n);
-            for (i, &c) in around.iter().enumerate() {
-                if group_of[i] == g {
-                    remap.push((c, new));
-                }
-            }
-        }
+    for (v, n, moved) in parts.into_iter().flat_map(|(_, s)| s) {
+        let new = (nv + sources.len()) as u32;
+        sources.push(v);
+        normals.push(n);
+        remap.extend(moved.into_iter().map(|c| (c, new)));
     }
     if flat {
         return None;
