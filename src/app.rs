@@ -204,7 +204,7 @@ pub struct RenderReport {
 /// `irrgrad render`: loads, builds, renders and writes the EXR (+ PNG, + stats JSON).
 pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
     let t0 = Instant::now();
-    let desc = load_scene_with(&req.scene, req.quiet, &req.normals)?;
+    let mut desc = load_scene_with(&req.scene, req.quiet, &req.normals)?;
     let parse_s = t0.elapsed().as_secs_f64();
 
     let created = make_integrator(&desc, req.integrator, &req.settings, req.quiet)?;
@@ -223,7 +223,11 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
     let threads = thread_count(req.threads, req.quiet);
 
     let t1 = Instant::now();
-    let (device, mut world) = build_world(&desc, &req.scene.display().to_string(), width, height)?;
+    let triangles = desc.triangle_count();
+    // The world takes the meshes (no second copy at the BVH build's peak); `desc` keeps the rest.
+    let device = Device::new("")?;
+    let mut world = World::build_taking(&device, &mut desc, width, height)
+        .map_err(|source| CommandError::World { scene: req.scene.display().to_string(), source })?;
     world.lights.set_kind(created.light_sampler);
     let bvh_build_s = t1.elapsed().as_secs_f64();
 
@@ -233,7 +237,7 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
     };
     let opts = RenderOptions { spp, threads, progress: !req.quiet, aov: req.aov, sampler: created.sampler, crop };
     let mut output = created.integrator.render(&world, &opts)?;
-    output.film.render_info = Some(render_info(&desc, req, created.integrator.name(), spp, created.sampler));
+    output.film.render_info = Some(render_info(&desc, &world, req, created.integrator.name(), spp, created.sampler));
 
     let t2 = Instant::now();
     output.film.write_exr(&exr)?;
@@ -255,7 +259,7 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
         samples: opts.crop.map_or(width as u64 * height as u64, |b| b.pixel_count() as u64) * spp as u64,
         threads: output.threads,
         embree_version: device.version_string(),
-        triangles: desc.triangle_count(),
+        triangles,
         phases: Phases { parse_s, bvh_build_s, render_s: output.seconds, write_s },
         rays: output.rays,
         rays_per_second: output.rays as f64 / output.seconds.max(1e-9),
@@ -280,7 +284,14 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
 /// What decides a render's pixels, for the EXR's `irrgrad.render` attribute: tiles of one frame
 /// must agree on it (`assemble`). Fingerprints of the scene, its camera and integrator
 /// directive, and of the integrator flags (less those naming output files).
-fn render_info(desc: &SceneDescription, req: &RenderRequest, integrator: &str, spp: u32, sampler: Sampler) -> String {
+fn render_info(
+    desc: &SceneDescription,
+    world: &World,
+    req: &RenderRequest,
+    integrator: &str,
+    spp: u32,
+    sampler: Sampler,
+) -> String {
     use crate::fingerprint::Fnv64;
     let mut camera = Fnv64::default();
     camera.str(&format!("{:?}", desc.camera)).str(&format!("{:?}", desc.integrator.params));
@@ -290,7 +301,7 @@ fn render_info(desc: &SceneDescription, req: &RenderRequest, integrator: &str, s
     }
     format!(
         "scene {:016x} camera {:016x} integrator {integrator} spp {spp} sampler {} seed {} settings {:016x}",
-        crate::fingerprint::scene_fingerprint(desc),
+        world.scene_fingerprint,
         camera.finish(),
         sampler.kind.name(),
         sampler.seed,

@@ -3,6 +3,7 @@
 pub mod cache;
 pub mod lights;
 pub mod peers;
+pub mod real_scenes;
 
 use crate::app::{build_world, CommandError};
 use crate::embree::{Coherence, EmbreeError, Ray};
@@ -285,6 +286,9 @@ pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<S
         }
     }
     rows.extend(bench_terrain(quick, threads)?);
+    let (real, real_notes) = real_scenes::rows(quick, threads)?;
+    rows.extend(real);
+    notes.push_str(&real_notes);
     let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
     let (light_rows, light_notes) = lights::lights_bench(quick, threads)?;
     rows.extend(light_rows);
