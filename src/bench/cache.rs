@@ -96,36 +96,41 @@ impl BenchSettings {
             format!("{name}{}_same{}x{}_b{}_{sampler}", self.size, self.spp, self.reference_paths, self.cache.bounces);
         let mut rendered = None;
         let mut get = |which: &str| {
-            cached_reference(self.reference_dir.as_deref(), &format!("{stem}_{which}.exr"), self.size, || {
-                if rendered.is_none() {
-                    let reference = BruteForceIntegrator { rays: self.reference_paths, bounces: self.cache.bounces };
-                    let opts = RenderOptions { spp: self.spp, threads: self.threads, aov: true, ..Default::default() };
-                    rendered = Some(reference.render(world, &opts)?.film);
-                }
-                let film = rendered.as_ref().ok_or(BenchError::Missing("the reference"))?;
-                let pixels = if which == "image" {
-                    film.pixels.clone()
-                } else {
-                    film.rgb_layer(which).ok_or(BenchError::Missing("the reference's indirect layer"))?.to_vec()
-                };
-                Ok(Film::from_pixels(self.size, self.size, pixels))
-            })
+            cached_reference(
+                self.reference_dir.as_deref(),
+                &format!("{stem}_{which}.exr"),
+                (self.size, self.size),
+                || {
+                    if rendered.is_none() {
+                        let reference =
+                            BruteForceIntegrator { rays: self.reference_paths, bounces: self.cache.bounces };
+                        let opts =
+                            RenderOptions { spp: self.spp, threads: self.threads, aov: true, ..Default::default() };
+                        rendered = Some(reference.render(world, &opts)?.film);
+                    }
+                    let film = rendered.as_ref().ok_or(BenchError::Missing("the reference"))?;
+                    let pixels = if which == "image" {
+                        film.pixels.clone()
+                    } else {
+                        film.rgb_layer(which).ok_or(BenchError::Missing("the reference's indirect layer"))?.to_vec()
+                    };
+                    Ok(Film::from_pixels(self.size, self.size, pixels))
+                },
+            )
         };
         Ok((get("image")?.pixels, get("indirect")?.pixels))
     }
 }
 
-/// Renders with `render` unless `dir/name` holds an EXR of the right size.
+/// Renders with `render` unless `dir/name` holds an EXR of `size` (width, height).
 pub(super) fn cached_reference(
     dir: Option<&Path>,
     name: &str,
-    size: u32,
+    size: (u32, u32),
     render: impl FnOnce() -> Result<Film, BenchError>,
 ) -> Result<Film, BenchError> {
     let path = dir.map(|d| d.join(name));
-    if let Some(f) =
-        path.as_deref().and_then(|p| Film::read_exr(p).ok()).filter(|f| f.width == size && f.height == size)
-    {
+    if let Some(f) = path.as_deref().and_then(|p| Film::read_exr(p).ok()).filter(|f| (f.width, f.height) == size) {
         return Ok(f);
     }
     let film = render()?;
@@ -199,7 +204,7 @@ pub fn irradiance_cache_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchE
     if b.path_spp > 0 {
         let sampler = Sampler::default().kind.name();
         let name = format!("writeup{}_path{}_b{}_{sampler}.exr", b.size, b.path_spp, b.cache.bounces);
-        let path = cached_reference(b.reference_dir.as_deref(), &name, b.size, || {
+        let path = cached_reference(b.reference_dir.as_deref(), &name, (b.size, b.size), || {
             let o = RenderOptions { spp: b.path_spp, threads: b.threads, ..Default::default() };
             let path = PathIntegrator { max_bounces: b.cache.bounces };
             Ok(path.render(&world, &o)?.film)

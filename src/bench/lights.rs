@@ -3,6 +3,7 @@
 //! scenes (the conference room, 32 lights, when `../shared/scenes` has it; `scenes/many-lights.pbrt`,
 //! 69 small quads) with each light sampler against a 1024-spp image. References are rendered
 //! once and kept under `target/bench-references/` (named by the scene's fingerprint).
+use super::cache::cached_reference as cached;
 use super::{BenchError, Row};
 use crate::app::build_world;
 use crate::film::Film;
@@ -62,27 +63,6 @@ impl LightsBench {
             }
         }
     }
-}
-
-/// Renders with `render` unless `dir/name` holds an EXR of `size`.
-fn cached(
-    dir: Option<&Path>,
-    name: &str,
-    size: (u32, u32),
-    render: impl FnOnce() -> Result<Film, BenchError>,
-) -> Result<Film, BenchError> {
-    let path = dir.map(|d| d.join(name));
-    if let Some(f) = path.as_deref().and_then(|p| Film::read_exr(p).ok()).filter(|f| (f.width, f.height) == size) {
-        return Ok(f);
-    }
-    let film = render()?;
-    if let Some(p) = &path {
-        if let Some(d) = p.parent() {
-            let _ = std::fs::create_dir_all(d);
-        }
-        let _ = film.write_exr(p);
-    }
-    Ok(film)
 }
 
 /// The best time of `repeats` renders and the (identical) image.
@@ -205,10 +185,44 @@ pub fn many_light_rows(b: &LightsBench, path: &Path, desc: &SceneDescription) ->
     Ok(rows)
 }
 
+/// `scenes/showcase.pbrt` (textured floor, mirror, glass, copper, plastic, 26 small lights):
+/// the cache at 4 spp and the path tracer at 16 spp, with the cache's bounces, against a
+/// path-traced image of `many_reference_spp` (seed 1).
+pub fn showcase_rows(b: &LightsBench) -> Result<Vec<Row>, BenchError> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/showcase.pbrt");
+    let desc = scene::load(&path)?;
+    let (w, h) = (b.many_size.0 * 3 / 4, b.many_size.1 * 3 / 4);
+    let (_device, world) = build_world(&desc, "showcase.pbrt", w, h)?;
+    let cache = integrator::create(IntegratorKind::IrradianceCache, &desc.integrator, &[])?.integrator;
+    let path_tracer = PathIntegrator { max_bounces: cache.bounces() };
+    let opts = |spp: u32, seed: u32| RenderOptions {
+        spp,
+        threads: b.threads,
+        sampler: Sampler { seed, ..Sampler::default() },
+        ..Default::default()
+    };
+    let file = format!("showcase{w}x{h}_path{}_{:016x}.exr", b.many_reference_spp, world.scene_fingerprint);
+    let reference = cached(b.reference_dir.as_deref(), &file, (w, h), || {
+        Ok(path_tracer.render(&world, &opts(b.many_reference_spp, 1))?.film)
+    })?;
+    let scene = format!("showcase.pbrt {w}x{h}");
+    let mut rows = Vec::new();
+    let mut arm = |name: String, integrator: &dyn Integrator, spp: u32| -> Result<f64, BenchError> {
+        let (film, seconds) = timed(integrator, &world, &opts(spp, 0), b.repeats)?;
+        error_rows(&mut rows, &scene, &name, &compare(&film.pixels, &reference.pixels, None), seconds);
+        Ok(seconds)
+    };
+    let cache_s = arm("cache 4spp".into(), cache.as_ref(), 4)?;
+    let path_s = arm("path 16spp".into(), &path_tracer, 16)?;
+    rows.push(row(&scene, "cache 4spp / path 16spp time".into(), cache_s / path_s, "ratio"));
+    Ok(rows)
+}
+
 /// Every light row, and a note for each scene that is absent.
 pub fn lights_bench(quick: bool, threads: usize) -> Result<(Vec<Row>, String), BenchError> {
     let b = LightsBench::new(quick, threads);
     let mut rows = cornell_rows(&b)?;
+    rows.extend(showcase_rows(&b)?);
     let mut notes = String::new();
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     for path in [

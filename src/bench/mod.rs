@@ -213,7 +213,7 @@ pub fn sampler_bench(b: &SamplerBench, reference_dir: Option<&Path>) -> Result<V
         path.render(&world, &RenderOptions { spp, threads: b.threads, sampler, ..Default::default() })
     };
     let name = format!("writeup{}_path{}_b1_sobol_seed1.exr", b.size, b.reference_spp);
-    let reference = cache::cached_reference(reference_dir, &name, b.size, || {
+    let reference = cache::cached_reference(reference_dir, &name, (b.size, b.size), || {
         Ok(render(Sampler { kind: SamplerKind::Sobol, seed: 1 }, b.reference_spp)?.film)
     })?;
     let mut rows = Vec::new();

@@ -201,37 +201,11 @@ fn decode_with_image(bytes: &[u8], ext: &str, encoding: Encoding) -> Result<Imag
     Image::new(w, h, texels).ok_or_else(|| "the image is empty".to_string())
 }
 
-/// OpenEXR: the first layer's R, G, B (a single Y channel is read as grey).
+/// OpenEXR: the first layer's R, G, B (a single Y channel is read as grey), by the film's reader.
 fn read_exr(path: &Path) -> Result<Image, String> {
-    use exr::prelude::*;
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_file(path)
-        .map_err(|e| e.to_string())?;
-    let layer = &image.layer_data;
-    let (w, h) = (layer.size.width(), layer.size.height());
-    checked_size(w as u64, h as u64)?;
-    let find = |name: &str| {
-        layer.channel_data.list.iter().find(|c| {
-            let n = c.name.to_string();
-            n == name || n.ends_with(&format!(".{name}"))
-        })
-    };
-    let values = |c: &AnyChannel<FlatSamples>| c.sample_data.values_as_f32().collect::<Vec<f32>>();
-    let (r, g, b) = match (find("R"), find("G"), find("B"), find("Y")) {
-        (Some(r), Some(g), Some(b), _) => (values(r), values(g), values(b)),
-        (_, _, _, Some(y)) => {
-            let y = values(y);
-            (y.clone(), y.clone(), y)
-        }
-        _ => return Err("the EXR has no R, G, B (or Y) channels".into()),
-    };
-    let texels = (0..w * h).map(|i| Vec3::new(r[i], g[i], b[i])).collect();
-    super::image::Image::new(w as u32, h as u32, texels).ok_or_else(|| "the image is empty".to_string())
+    let film = crate::film::Film::read_exr(path).map_err(|e| e.to_string())?;
+    checked_size(film.width as u64, film.height as u64)?;
+    Image::new(film.width, film.height, film.pixels).ok_or_else(|| "the image is empty".to_string())
 }
 
 /// Portable float map: `PF` (RGB) or `Pf` (grey), width height, scale (negative: little-endian),
