@@ -8,6 +8,7 @@ use irrgrad::bsdf::Bsdf;
 use irrgrad::embree::{Coherence, Ray};
 use irrgrad::integrator::path;
 use irrgrad::integrator::transport::incident_radiance;
+use irrgrad::light::LightSamplerKind;
 use irrgrad::sampler::Stream;
 use irrgrad::scene::{AreaEmission, LightDesc, Material, SceneDescription};
 use std::f32::consts::PI;
@@ -73,63 +74,69 @@ fn mirror_shows_a_lit_patch_at_its_reflected_pixel() {
     assert_eq!(beside, Vec3::ZERO);
 }
 
-/// A glossy floor under a large area light: the path tracer's direct light (MIS of light and
-/// BSDF samples) and a BSDF-only estimator (emission of the BSDF-sampled ray, no light sample)
-/// agree within their statistical error at every test pixel, for a rough conductor and plastic.
+/// A glossy floor under a large area light, whole or cut into 12 lights (then the light BVH or
+/// the power table picks one per vertex, and MIS must use the same sampler's probabilities):
+/// the path tracer's direct light (MIS of light and BSDF samples) and a BSDF-only estimator
+/// (emission of the BSDF-sampled ray, no light sample) agree within their statistical error at
+/// every test pixel, for a rough conductor and plastic.
 #[test]
 fn mis_direct_light_agrees_with_bsdf_sampling_only() {
-    let light = quad(
-        Vec3::new(-1.0, 1.5, -1.0),
-        Vec3::new(1.0, 1.5, -1.0),
-        Vec3::new(1.0, 1.5, 1.0),
-        Vec3::new(-1.0, 1.5, 1.0),
-    );
+    let emitter = Some(AreaEmission { radiance: Vec3::splat(2.0), two_sided: false, samples: 1 });
+    // The 2 m × 2 m light at y = 1.5, cut into `cols` × `rows` lights.
+    let lights = |cols: usize, rows: usize| -> Vec<_> {
+        let at = |i: usize, j: usize| {
+            Vec3::new(-1.0 + 2.0 * i as f32 / cols as f32, 1.5, -1.0 + 2.0 * j as f32 / rows as f32)
+        };
+        let cells = (0..cols).flat_map(|i| (0..rows).map(move |j| (i, j)));
+        cells.map(|(i, j)| shape(quad(at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)), 1, emitter)).collect()
+    };
+    let cases = [(1, 1, LightSamplerKind::Bvh), (4, 3, LightSamplerKind::Bvh), (4, 3, LightSamplerKind::Power)];
     for bsdf in [
         Bsdf::Conductor { eta: Vec3::splat(0.2), k: Vec3::splat(3.0), alpha: Vec2::splat(0.3) },
         Bsdf::Plastic { specular: Vec3::splat(0.5), alpha: Vec2::splat(0.15), eta: 1.5 },
     ] {
-        let kd = if matches!(bsdf, Bsdf::Plastic { .. }) { Vec3::splat(0.4) } else { Vec3::ZERO };
-        let desc = scene(
-            camera(Vec3::new(0.0, 1.0, 3.0), Vec3::new(0.0, 0.0, 0.0), Vec3::Y, 50.0),
-            (16, 16),
-            &[],
-            vec![
-                shape(floor(5.0), 0, None),
-                shape(
-                    light.clone(),
-                    1,
-                    Some(AreaEmission { radiance: Vec3::splat(2.0), two_sided: false, samples: 1 }),
-                ),
-            ],
-            vec![],
-        );
-        let desc = with_materials(desc, vec![material(kd, bsdf), Material::matte(Vec3::ZERO)]);
-        let world = world(&desc);
-        let mut tracer = world.tracer();
-        let n = 20_000u64;
-        for (x, y) in [(8.0, 12.0), (4.0, 14.0), (12.0, 10.0)] {
-            let ray = world.camera.ray(Vec2::new(x, y));
-            let hit = tracer.intersect(&ray, Coherence::Coherent).expect("floor");
-            assert!(hit.emitted == Vec3::ZERO);
-            let (mut mis, mut mis2, mut only, mut only2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-            for i in 0..n {
-                let v = path::camera_radiance(&mut tracer, &ray, 0, &mut Stream::new(100, i)).x as f64;
-                mis += v;
-                mis2 += v * v;
-                let mut s = Stream::new(200, i);
-                let b = hit.bsdf.sample(hit.reflectance, hit.normal, hit.wo, s.next(), s.next2());
-                let v = b.map_or(0.0, |b| {
-                    let next = tracer.intersect(&Ray::new(hit.spawn(b.wi), b.wi), Coherence::Incoherent);
-                    (b.weight * next.map_or(Vec3::ZERO, |h| h.emitted)).x
-                }) as f64;
-                only += v;
-                only2 += v * v;
+        for (cols, rows, kind) in cases {
+            let kd = if matches!(bsdf, Bsdf::Plastic { .. }) { Vec3::splat(0.4) } else { Vec3::ZERO };
+            let mut shapes = vec![shape(floor(5.0), 0, None)];
+            shapes.extend(lights(cols, rows));
+            let desc = scene(
+                camera(Vec3::new(0.0, 1.0, 3.0), Vec3::new(0.0, 0.0, 0.0), Vec3::Y, 50.0),
+                (16, 16),
+                &[],
+                shapes,
+                vec![],
+            );
+            let desc = with_materials(desc, vec![material(kd, bsdf), Material::matte(Vec3::ZERO)]);
+            let mut world = world(&desc);
+            world.lights.set_kind(kind);
+            assert_eq!(world.lights.lights.len(), cols * rows);
+            let mut tracer = world.tracer();
+            let n = 20_000u64;
+            for (x, y) in [(8.0, 12.0), (4.0, 14.0), (12.0, 10.0)] {
+                let ray = world.camera.ray(Vec2::new(x, y));
+                let hit = tracer.intersect(&ray, Coherence::Coherent).expect("floor");
+                assert!(hit.emitted == Vec3::ZERO);
+                let (mut mis, mut mis2, mut only, mut only2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+                for i in 0..n {
+                    let v = path::camera_radiance(&mut tracer, &ray, 0, &mut Stream::new(100, i)).x as f64;
+                    mis += v;
+                    mis2 += v * v;
+                    let mut s = Stream::new(200, i);
+                    let b = hit.bsdf.sample(hit.reflectance, hit.normal, hit.wo, s.next(), s.next2());
+                    let v = b.map_or(0.0, |b| {
+                        let next = tracer.intersect(&Ray::new(hit.spawn(b.wi), b.wi), Coherence::Incoherent);
+                        (b.weight * next.map_or(Vec3::ZERO, |h| h.emitted)).x
+                    }) as f64;
+                    only += v;
+                    only2 += v * v;
+                }
+                let nf = n as f64;
+                let (m1, m2) = (mis / nf, only / nf);
+                let var = (mis2 / nf - m1 * m1) / nf + (only2 / nf - m2 * m2) / nf;
+                let case = format!("{bsdf:?}, {} lights, {kind:?}, pixel ({x},{y})", cols * rows);
+                assert!(m1 > 0.01, "{case}: no light {m1}");
+                assert!((m1 - m2).abs() <= 4.0 * var.sqrt() + 1e-4, "{case}: MIS {m1} vs BSDF-only {m2}");
             }
-            let nf = n as f64;
-            let (m1, m2) = (mis / nf, only / nf);
-            let var = (mis2 / nf - m1 * m1) / nf + (only2 / nf - m2 * m2) / nf;
-            assert!(m1 > 0.01, "{bsdf:?} pixel ({x},{y}): no light {m1}");
-            assert!((m1 - m2).abs() <= 4.0 * var.sqrt() + 1e-4, "{bsdf:?} ({x},{y}): MIS {m1} vs BSDF-only {m2}");
         }
     }
 }
