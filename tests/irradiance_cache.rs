@@ -441,20 +441,20 @@ fn settings(desc: &IntegratorDesc, pairs: &[(&str, &str)]) -> Result<CacheSettin
 fn settings_merge_scene_parameters_and_flags() {
     let desc = scene_params(vec![
         ("float", "maxerror", ParamValue::Numbers(vec![0.2])),
-        ("integer", "nsamples", ParamValue::Numbers(vec![1024.0])),
+        ("integer", "nsamples", ParamValue::Numbers(vec![2048.0])),
         ("float", "minpixelspacing", ParamValue::Numbers(vec![1.0])),
         ("float", "maxpixelspacing", ParamValue::Numbers(vec![30.0])),
         ("string", "gradients", ParamValue::Strings(vec!["rotation".into()])),
     ]);
     let s = settings(&desc, &[]).unwrap();
-    assert_eq!((s.max_error, s.gather_rays, s.min_pixel_spacing, s.max_pixel_spacing), (0.2, 1024, 1.0, 30.0));
+    assert_eq!((s.max_error, s.gather_rays, s.min_pixel_spacing, s.max_pixel_spacing), (0.2, 2048, 1.0, 30.0));
     assert_eq!(s.gradients, Gradients::Rotation);
     // Flags win over the scene's parameters.
     let s = settings(&desc, &[("error", "0.05"), ("gather-rays", "256"), ("neighbour-clamp", "off")]).unwrap();
     assert_eq!((s.max_error, s.gather_rays, s.neighbour_clamp), (0.05, 256, false));
     // Defaults with no parameters; other integrators' parameters are not read.
     let d = settings(&IntegratorDesc::default(), &[]).unwrap();
-    assert_eq!((d.max_error, d.gather_rays, d.gradients, d.bounces), (0.1, 512, Gradients::Both, 1));
+    assert_eq!((d.max_error, d.gather_rays, d.gradients, d.bounces), (0.1, 1024, Gradients::Both, 1));
     let mut path = desc.clone();
     path.name = "path".into();
     assert_eq!(settings(&path, &[]).unwrap().max_error, 0.1);

@@ -82,18 +82,20 @@ declare_settings! {
             value_name: "A", help: "Error threshold a: record i is used where its Ward weight exceeds 1/a",
             binds_cache: true,
         },
-        /// Gather rays per record (M·N ≈ this with N ≈ πM, §1.1).
+        /// Gather rays per record (M·N ≈ this with N ≈ πM, §1.1). 1024 with 192 adaptive rays
+        /// and an 8-pixel minimum spacing: on the write-up scene at 512² the error is gather
+        /// noise, so fewer records with more rays each beat many noisy ones (§3.2.8).
         gather_rays: u32 = Spec {
             name: "gather-rays", scene_keys: &["nsamples"], kind: Kind::Count { min: 4, max: 1 << 24 },
-            default: "512", value_name: "N", help: "Gather rays per record, M·N with N ≈ πM", binds_cache: true,
+            default: "1024", value_name: "N", help: "Gather rays per record, M·N with N ≈ πM", binds_cache: true,
         },
         /// Adaptive extra samples per record after the first M×N pass, spread over the strata whose
-        /// neighbours differ most (Radiance's `-as`, §1.4); 0 = off. 128 is the knee of the
-        /// error–time curve on the write-up scene at 512² (§3.2.7): psr's relMSE −35 % for
-        /// +26 % gather rays, better than spending them on more strata.
+        /// neighbours differ most (Radiance's `-as`, §1.4); 0 = off. Adaptive rays beat the same
+        /// rays spent on more strata (§3.2.7); 192 with 1024 strata rays is the best point of
+        /// the sweep in §3.2.8.
         adaptive_rays: u32 = Spec {
             name: "adaptive-rays", scene_keys: &["adaptivesamples"], kind: Kind::Count { min: 0, max: 1 << 24 },
-            default: "128", value_name: "N",
+            default: "192", value_name: "N",
             help: "Extra gather rays per record for the strata whose neighbours differ most (Radiance's -as)",
             binds_cache: true,
         },
@@ -107,12 +109,12 @@ declare_settings! {
             name: "gradients", scene_keys: &["gradients"], kind: Kind::Choice(Gradients::NAMES), default: "both",
             value_name: "TERMS", help: "Gradient terms used in interpolation", binds_cache: false,
         },
-        /// Minimum validity radius a·R_i in pixel footprints (pbrt-v2 `minpixelspacing`; 4 rather
-        /// than 2.5: on the write-up scene at 512², 2.5 px made 1.5× the records and time at the
-        /// same error, since gather noise dominates there).
+        /// Minimum validity radius a·R_i in pixel footprints (pbrt-v2 `minpixelspacing`; 8: on
+        /// the write-up scene at 512² gather noise dominates, so the records a smaller spacing
+        /// adds cost more than they bring, §3.2.8).
         min_pixel_spacing: f32 = Spec {
             name: "min-pixel-spacing", scene_keys: &["minpixelspacing"], kind: float(0.0, f64::INFINITY, false),
-            default: "4", value_name: "PIXELS", help: "Minimum validity radius a·R in pixels", binds_cache: true,
+            default: "8", value_name: "PIXELS", help: "Minimum validity radius a·R in pixels", binds_cache: true,
         },
         /// Maximum validity radius a·R_i in pixel footprints (pbrt-v2 `maxpixelspacing`).
         max_pixel_spacing: f32 = Spec {
@@ -310,8 +312,8 @@ mod tests {
     #[test]
     fn defaults_match_their_specs_and_validate() {
         let s = CacheSettings::default();
-        assert_eq!((s.max_error, s.gather_rays, s.bounces, s.adaptive_rays), (0.1, 512, 1, 128));
-        assert_eq!((s.min_pixel_spacing, s.max_pixel_spacing, s.max_radius), (4.0, 15.0, f32::INFINITY));
+        assert_eq!((s.max_error, s.gather_rays, s.bounces, s.adaptive_rays), (0.1, 1024, 1, 192));
+        assert_eq!((s.min_pixel_spacing, s.max_pixel_spacing, s.max_radius), (8.0, 15.0, f32::INFINITY));
         assert_eq!((s.order, s.prepass_error_scale), (OrderKind::Psr, 0.75));
         assert!(s.validate().is_ok());
         s.for_each_setting(|spec, text| {
