@@ -37,30 +37,28 @@ pub struct LightsBench {
 impl LightsBench {
     pub fn new(quick: bool, threads: usize) -> LightsBench {
         let reference_dir = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references"));
+        let full = LightsBench {
+            cornell_size: 256,
+            cornell_spp: [4, 64],
+            cornell_reference_spp: 1024,
+            many_size: (320, 240),
+            many_spp: 16,
+            many_reference_spp: 1024,
+            repeats: 3,
+            threads,
+            reference_dir,
+        };
         if quick {
             LightsBench {
                 cornell_size: 64,
-                cornell_spp: [4, 64],
                 cornell_reference_spp: 256,
                 many_size: (80, 60),
-                many_spp: 16,
                 many_reference_spp: 256,
                 repeats: 1,
-                threads,
-                reference_dir,
+                ..full
             }
         } else {
-            LightsBench {
-                cornell_size: 256,
-                cornell_spp: [4, 64],
-                cornell_reference_spp: 1024,
-                many_size: (320, 240),
-                many_spp: 16,
-                many_reference_spp: 1024,
-                repeats: 3,
-                threads,
-                reference_dir,
-            }
+            full
         }
     }
 }
