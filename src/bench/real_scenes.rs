@@ -57,14 +57,33 @@ fn timed(
     Ok((t0.elapsed().as_secs_f64(), out))
 }
 
-/// The cache's figures of a render, as rows: hit rate, spacing-bound share, records per pixel.
+/// The cache's figures of a render, as rows: hit rate, spacing-bound share, records per pixel,
+/// the share of records gathered with fewer rays (§3.9) and the gather rays per record.
 fn cache_rows(name: &str, out: &RenderOutput, rows: &mut Vec<Row>) -> Result<(), BenchError> {
     let st = out.cache.as_ref().ok_or(BenchError::Missing("the cache's stats"))?;
     rows.push(row(name, "cache lookup_hit_rate", st.lookup_hit_rate, "ratio"));
     rows.push(row(name, "cache bounded_lookup_rate", st.bounded_lookup_rate, "ratio"));
     rows.push(row(name, "cache records", st.records as f64, "records"));
     rows.push(row(name, "cache records_per_pixel", st.records_per_pixel, "ratio"));
+    let records = st.records_created.max(1) as f64;
+    rows.push(row(
+        name,
+        "cache footprint-reduced records share",
+        st.footprint_reduced_records as f64 / records,
+        "ratio",
+    ));
+    rows.push(row(name, "cache gather rays per record", st.gather_rays as f64 / records, "rays"));
     Ok(())
+}
+
+/// The cache arms of the dragon and dense rows: (name, spacing bound, footprint rays): the
+/// defaults, the full gather everywhere (§3.9 off) and the spacing bound off (§3.8).
+fn arms(cache: &CacheSettings) -> [(&'static str, u32, u32); 3] {
+    [
+        ("cache", cache.spacing_bound, cache.footprint_rays),
+        ("cache full-rays", cache.spacing_bound, 0),
+        ("cache no-bound", 0, cache.footprint_rays),
+    ]
 }
 
 /// Dragon, 256² (64² quick), 4 spp: cache (and the cache without the spacing bound) against a
@@ -78,14 +97,15 @@ fn dragon_rows(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Ben
     let name = format!("dragon {size}² {spp} spp");
     let (t_path, reference) = timed(&world, &PathIntegrator { max_bounces: cache.bounces }, reference_spp, threads)?;
     let mut rows = vec![row(&name, &format!("path {reference_spp} spp seconds"), t_path, "s")];
-    for (arm, bound) in [("cache", cache.spacing_bound), ("cache no-bound", 0)] {
-        let ic = IrradianceCacheIntegrator::new(CacheSettings { spacing_bound: bound, ..cache.clone() });
+    for (arm, bound, footprint_rays) in arms(&cache) {
+        let ic =
+            IrradianceCacheIntegrator::new(CacheSettings { spacing_bound: bound, footprint_rays, ..cache.clone() });
         let (t, out) = timed(&world, &ic, spp, threads)?;
         let e = compare(&out.film.pixels, &reference.film.pixels, None);
         rows.push(row(&name, &format!("{arm} seconds"), t, "s"));
         rows.push(row(&name, &format!("{arm} time / path {reference_spp} spp"), t / t_path, "ratio"));
         rows.push(row(&name, &format!("{arm} mare vs path {reference_spp}"), e.mean_abs_rel, "ratio"));
-        if bound > 0 {
+        if arm == "cache" {
             cache_rows(&name, &out, &mut rows)?;
         }
     }
@@ -168,8 +188,9 @@ fn dense_rows(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Benc
         rows.push(row(&name, &format!("path {spp} spp mare"), e, "ratio"));
         curve.push((spp as f64, t, e));
     }
-    for (arm, bound) in [("cache", cache.spacing_bound), ("cache no-bound", 0)] {
-        let ic = IrradianceCacheIntegrator::new(CacheSettings { spacing_bound: bound, ..cache.clone() });
+    for (arm, bound, footprint_rays) in arms(&cache) {
+        let ic =
+            IrradianceCacheIntegrator::new(CacheSettings { spacing_bound: bound, footprint_rays, ..cache.clone() });
         let (t, out) = timed(&world, &ic, 4, threads)?;
         let e = compare(&out.film.pixels, &reference.film.pixels, None).mean_abs_rel;
         rows.push(row(&name, &format!("{arm} 4 spp seconds"), t, "s"));
@@ -177,7 +198,7 @@ fn dense_rows(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Benc
         if let Some(t_equal) = time_at_error(&curve, e) {
             rows.push(row(&name, &format!("{arm} time / path time at equal mare"), t / t_equal, "ratio"));
         }
-        if bound > 0 {
+        if arm == "cache" {
             cache_rows(&name, &out, &mut rows)?;
         }
     }

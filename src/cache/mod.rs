@@ -105,6 +105,15 @@ pub struct LookupScratch {
     stack: Vec<u32>,
 }
 
+impl LookupScratch {
+    /// After a lookup that found nothing: the records within a·R_min of it that the error test
+    /// refused (same hemisphere, not in front; counted only with the spacing bound on, §3.8).
+    /// Some: records are close but not reused, so a new one will be reused little (§3.9).
+    pub fn refused_within_spacing(&self) -> u32 {
+        self.bounded.len() as u32
+    }
+}
+
 /// The records plus their octree. Records are only added through [`Cache::insert`] /
 /// [`Cache::merge`] (which assign ids in insertion order), so a `&Cache` is a read-only snapshot
 /// that many threads may interpolate from at once.

@@ -164,6 +164,29 @@ declare_settings! {
             help: "Records within the minimum spacing that stop a gather whatever the normal test says (0 = off)",
             binds_cache: false,
         },
+        /// Gather rays of a record whose footprint is small where reuse is failing (§3.9): when
+        /// a lookup misses although records lie within its minimum spacing, a pilot gather of this
+        /// many rays measures the split-sphere radius R; where a·R is below `footprint-pixels`
+        /// pixels, the record gets max(this, (rays + adaptive rays) · (a·R / pixels)²) rays in all
+        /// (the pilot plus adaptive extras). 64: on the dense-instances bench rows 32 or 16 save
+        /// little more, while the write-up scene's error grows by 1 % at 32. 0 = off.
+        footprint_rays: u32 = Spec {
+            name: "footprint-rays", scene_keys: &["footprintrays"], kind: Kind::Count { min: 0, max: 1 << 24 },
+            default: "64", value_name: "N",
+            help: "Rays of a record whose footprint is below --footprint-pixels where lookups fail: a pilot of N \
+                   rays, extras in proportion to its footprint area (0 = off)",
+            binds_cache: true,
+        },
+        /// Validity radius a·R, in pixels, below which a record gets fewer rays (§3.9). 1 rather
+        /// than the minimum spacing (4): on the write-up scene at 128², 4 px raised the indirect
+        /// error by 3 % (clamped records in corners are reused over the whole spacing disc), 1 px
+        /// by 0.7 %, for the same speed-up on the dense-instances rows.
+        footprint_pixels: f32 = Spec {
+            name: "footprint-pixels", scene_keys: &["footprintpixels"], kind: float(0.0, f64::INFINITY, false),
+            default: "1", value_name: "PIXELS",
+            help: "Validity radius a·R in pixels below which a record gets fewer gather rays (--footprint-rays)",
+            binds_cache: true,
+        },
         /// Record radii from Ward's split sphere or from the irradiance Hessian (§3.7).
         error_control: ErrorControl = Spec {
             name: "error-control", scene_keys: &["errorcontrol"], kind: Kind::Choice(ErrorControl::NAMES),

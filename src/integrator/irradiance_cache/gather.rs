@@ -1,6 +1,7 @@
 //! Tracing a record's gather: the cache's [`GatherPlan`] makes the directions, this traces
 //! them with the path tracer's transport and hands the radiance back to the cache.
 use crate::cache::gather::{gather_key, ExtraSample, GatherPlan, GatherSamples, StratumResult};
+use crate::cache::gradients::harmonic_mean_distance;
 use crate::cache::record::{make_record, Footprint};
 use crate::cache::{CacheSettings, Record};
 use crate::camera::Camera;
@@ -112,6 +113,12 @@ fn trace_items<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> Vec<S
 /// those results (§1.4), and returns the per-stratum means in stratum order.
 pub fn trace_gather<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> GatherSamples {
     let first = trace_items(job, threads);
+    trace_extras(job, first, threads)
+}
+
+/// The adaptive extras `job`'s plan picks from its first pass's results `first` (§1.4), traced
+/// on `threads`, and the per-stratum means in stratum order.
+fn trace_extras<'w>(job: &GatherJob<'w>, first: Vec<StratumResult>, threads: GatherThreads<'_, 'w>) -> GatherSamples {
     let extras: Arc<[ExtraSample]> = job.plan.extra_samples(&first).into();
     if extras.is_empty() {
         return job.plan.assemble(first, &[]);
@@ -164,6 +171,10 @@ pub struct Counters {
     pub gather_traced: u64,
     pub gather_seconds: f64,
     pub lookup_seconds: f64,
+    /// Records gathered with fewer rays, their footprint being below the minimum spacing (§3.9).
+    pub reduced: u64,
+    /// Directions of pilot gathers set aside for a full gather (large footprints, §3.9).
+    pub pilot_rays: u64,
 }
 
 impl Counters {
@@ -176,11 +187,14 @@ impl Counters {
         self.gather_traced += o.gather_traced;
         self.gather_seconds += o.gather_seconds;
         self.lookup_seconds += o.lookup_seconds;
+        self.reduced += o.reduced;
+        self.pilot_rays += o.pilot_rays;
     }
 }
 
 /// Makes a new record at the hit of camera sample `sample` of `pixel` (seen at `raster`):
-/// gathers with `threads`, then the cache's [`make_record`].
+/// gathers with `threads` (fewer rays where the record's footprint is below the minimum
+/// spacing, §3.9), then the cache's [`make_record`].
 #[allow(clippy::too_many_arguments)]
 pub fn create_record<'w>(
     world: &'w World,
@@ -191,21 +205,66 @@ pub fn create_record<'w>(
     hit: &SurfaceHit,
     pixel: u32,
     sample: u32,
+    refused: u32,
     threads: GatherThreads<'_, 'w>,
     counters: &mut Counters,
 ) -> Record {
     let t0 = Instant::now();
     let key = gather_key(pixel as u64, sample as u64);
-    let plan = GatherPlan::new(hit.normal, settings.hemisphere, settings.gather_rays, key)
-        .with_adaptive_rays(settings.adaptive_rays)
-        .with_sampler(sampler);
-    let job = GatherJob { world, plan, hit: *hit, bounces: settings.bounces, extras: None };
-    let samples = trace_gather(&job, threads);
     let footprint = pixel_footprint(&world.camera, raster, hit);
+    let plan = |rays: u32, adaptive: u32| {
+        GatherPlan::new(hit.normal, settings.hemisphere, rays, key).with_adaptive_rays(adaptive).with_sampler(sampler)
+    };
+    let job = |plan: GatherPlan| GatherJob { world, plan, hit: *hit, bounces: settings.bounces, extras: None };
+    // §3.9: where the lookup refused records within the minimum spacing (reuse is failing) and
+    // the footprint is small, a pilot gather sizes the record's rays.
+    let reduce = refused > 0 && settings.footprint_rays > 0 && settings.footprint_rays < settings.gather_rays;
+    let samples = match footprint.filter(|_| reduce) {
+        Some(Footprint(f)) => {
+            let pilot = job(plan(settings.footprint_rays, 0));
+            let first = trace_items(&pilot, threads);
+            let radius = harmonic_mean_distance(&pilot.plan.assemble(first.clone(), &[]));
+            match footprint_rays(settings, radius, f) {
+                Some(total) => {
+                    // The pilot is the record's first pass; the rest of its share are adaptive
+                    // extras over the pilot's strata (§1.4), so no pilot ray is wasted.
+                    counters.reduced += 1;
+                    let extra = total.saturating_sub(pilot.plan.count() as u32);
+                    let reduced = GatherJob { plan: pilot.plan.with_adaptive_rays(extra), ..pilot };
+                    trace_extras(&reduced, first, threads)
+                }
+                None => {
+                    // A large footprint: the full gather, as without the pilot.
+                    counters.pilot_rays += first.len() as u64;
+                    counters.gather_rays += first.len() as u64;
+                    counters.gather_traced += first.iter().map(|r| r.rays).sum::<u64>();
+                    trace_gather(&job(plan(settings.gather_rays, settings.adaptive_rays)), threads)
+                }
+            }
+        }
+        None => trace_gather(&job(plan(settings.gather_rays, settings.adaptive_rays)), threads),
+    };
     let record = make_record(&samples, hit.position, hit.normal, settings, footprint, diagonal);
     counters.gathers += 1;
     counters.gather_rays += samples.gather_rays;
     counters.gather_traced += samples.rays_traced;
     counters.gather_seconds += t0.elapsed().as_secs_f64();
     record
+}
+
+/// Gather rays in all (first pass and extras) for a record whose split-sphere radius `radius`
+/// gives a validity radius a·R below [`CacheSettings::footprint_pixels`] pixels of footprint `f`
+/// (§3.9): the full count (rays + adaptive rays) times the footprint's area over that disc's,
+/// (a·R / (pixels·f))², at least [`CacheSettings::footprint_rays`]; `None` where a·R reaches
+/// it (the full gather).
+pub fn footprint_rays(settings: &CacheSettings, radius: f32, f: f32) -> Option<u32> {
+    let spacing = settings.footprint_pixels * f;
+    let footprint = settings.max_error * radius;
+    // NaN radii and footprints take the full gather too.
+    if !(spacing > 0.0 && footprint < spacing) {
+        return None;
+    }
+    let full = (settings.gather_rays + settings.adaptive_rays) as f32;
+    let scaled = (full * (footprint / spacing).powi(2)).round() as u32;
+    Some(scaled.max(settings.footprint_rays))
 }

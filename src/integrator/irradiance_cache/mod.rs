@@ -411,6 +411,8 @@ impl IrradianceCacheIntegrator {
         } else {
             0.0
         };
+        stats.footprint_reduced_records = counters.reduced;
+        stats.footprint_pilot_rays = counters.pilot_rays;
         stats.lookups = counters.lookups;
         stats.lookup_hit_rate = if counters.lookups > 0 { counters.hits as f64 / counters.lookups as f64 } else { 0.0 };
         stats.bounded_lookup_rate =

@@ -63,7 +63,9 @@ enum Lookup {
     /// The sample needs no irradiance (it missed the scene or hit a black surface).
     None,
     Found(Shaded),
-    Miss(SurfaceHit),
+    /// No record answered: the hit, and the records within the minimum spacing the lookup
+    /// refused (§3.9).
+    Miss(SurfaceHit, u32),
 }
 
 /// Everything the runners share.
@@ -109,7 +111,7 @@ impl<'a> Context<'a> {
         counters.lookup_seconds += t0.elapsed().as_secs_f64();
         match found {
             Some(r) => Lookup::Found(Shaded::from_lookup(r)),
-            None => Lookup::Miss(hit),
+            None => Lookup::Miss(hit, scratch.refused_within_spacing()),
         }
     }
 
@@ -130,8 +132,8 @@ impl<'a> Context<'a> {
         match self.look_up(cache, params, s, scratch, counters) {
             Lookup::None => (Shaded::default(), None),
             Lookup::Found(shaded) => (shaded, None),
-            Lookup::Miss(hit) => {
-                let record = self.create(chunk, i, &hit, threads, counters);
+            Lookup::Miss(hit, refused) => {
+                let record = self.create(chunk, i, &hit, refused, threads, counters);
                 (Shaded::own(&record), Some(record))
             }
         }
@@ -142,6 +144,7 @@ impl<'a> Context<'a> {
         chunk: &Chunk,
         i: usize,
         hit: &SurfaceHit,
+        refused: u32,
         threads: GatherThreads<'_, 'a>,
         c: &mut Counters,
     ) -> Record {
@@ -155,6 +158,7 @@ impl<'a> Context<'a> {
             hit,
             pixel,
             sample,
+            refused,
             threads,
             c,
         )
@@ -245,8 +249,8 @@ impl<'a> Context<'a> {
                     let shaded = match found {
                         Lookup::None => Shaded::default(),
                         Lookup::Found(shaded) => shaded,
-                        Lookup::Miss(hit) => {
-                            let record = self.create(chunk, i, &hit, GatherThreads::Serial, &mut c);
+                        Lookup::Miss(hit, refused) => {
+                            let record = self.create(chunk, i, &hit, refused, GatherThreads::Serial, &mut c);
                             let shaded = Shaded::own(&record);
                             shared.write().unwrap_or_else(|e| e.into_inner()).insert(record);
                             created += 1;
@@ -308,7 +312,7 @@ impl<'a> Context<'a> {
                 counters.add(&c);
                 match found {
                     Lookup::Found(sh) => shaded[i] = sh,
-                    Lookup::Miss(hit) => misses.push((i, hit)),
+                    Lookup::Miss(hit, refused) => misses.push((i, hit, refused)),
                     Lookup::None => {}
                 }
             }
@@ -320,9 +324,9 @@ impl<'a> Context<'a> {
             };
             // Many leaders: one gather per thread at a time; few: each gather's strata split over
             // the pool, so a round with a handful of leaders still keeps every thread busy.
-            let gather = |&(i, hit): &(usize, SurfaceHit), threads: GatherThreads<'_, 'a>| {
+            let gather = |&(i, hit, refused): &Miss, threads: GatherThreads<'_, 'a>| {
                 let mut c = Counters::default();
-                (i, self.create(chunk, i, &hit, threads, &mut c), c)
+                (i, self.create(chunk, i, &hit, refused, threads, &mut c), c)
             };
             let records: Vec<(usize, Record, Counters)> = if leaders.len() >= 4 * rayon::current_num_threads() {
                 leaders.par_iter().map(|l| gather(l, GatherThreads::Serial)).collect()
@@ -338,7 +342,7 @@ impl<'a> Context<'a> {
             }
             created += pending.len() as u64;
             cache.merge(pending);
-            todo = followers.into_iter().map(|(i, _)| i).collect();
+            todo = followers.into_iter().map(|(i, _, _)| i).collect();
         }
         (shaded, created)
     }
@@ -346,7 +350,8 @@ impl<'a> Context<'a> {
 
 /// Splits misses (in canonical order) into leaders, each at least `spacing` pixels from every
 /// earlier leader, and the followers that are not.
-type Miss = (usize, SurfaceHit);
+/// A miss: (sample, hit, records refused within the minimum spacing).
+type Miss = (usize, SurfaceHit, u32);
 fn split_leaders(misses: Vec<Miss>, samples: &[CameraHit], spacing: f32) -> (Vec<Miss>, Vec<Miss>) {
     use std::collections::HashMap;
     let cell = |r: Vec2| ((r.x / spacing).floor() as i64, (r.y / spacing).floor() as i64);

@@ -36,6 +36,11 @@ pub struct CacheStats {
     pub gather_rays_traced: u64,
     pub gather_seconds: f64,
     pub gather_mrays_per_second: f64,
+    /// Records gathered with fewer rays, their footprint below the minimum spacing (§3.9).
+    pub footprint_reduced_records: u64,
+    /// Pilot directions set aside where the footprint called for the full gather (§3.9; in
+    /// `gather_rays`).
+    pub footprint_pilot_rays: u64,
     pub lookups: u64,
     pub lookup_hit_rate: f64,
     /// Share of lookups that only the spacing bound answered (no record passed the error test;
