@@ -84,3 +84,60 @@ fn tiny_geometry_makes_a_bounded_number_of_records() {
     assert!((on.records as f64) < 0.1 * pixels, "bounded: {} records", on.records);
     assert!(on.bounded_lookup_rate > 0.0);
 }
+
+/// Fewer gather rays below a pixel (`docs/irradiance-caching.md` §3.9), on the same terrain:
+/// records whose footprint a·R is below a pixel where lookups fail get the pilot plus a share of
+/// the extras, so the rays per record drop, while the image stays within the full-ray image's own
+/// noise (measured by a second full-ray render with another seed) and unbiased; records that
+/// were not reduced kept the full first pass.
+#[test]
+fn tiny_geometry_gathers_fewer_rays_within_the_noise() {
+    use irrgrad::cache::gather::strata;
+    use irrgrad::integrator::irradiance_cache::{CacheStats, IrradianceCacheIntegrator};
+    use irrgrad::integrator::{Integrator, RenderOptions};
+    use irrgrad::metrics::compare;
+    use irrgrad::sampler::{Sampler, SamplerKind};
+    let mesh = irrgrad::procedural::terrain(400_000);
+    let desc = irrgrad::scene::mesh_scene(std::path::Path::new("terrain"), mesh);
+    let device = irrgrad::embree::Device::new("").unwrap();
+    let world = irrgrad::world::World::build(&device, &desc, 48, 48).unwrap();
+    let render = |footprint_rays: u32, seed: u32| -> (Vec<Vec3>, CacheStats) {
+        let s = CacheSettings { footprint_rays, ..CacheSettings::default() };
+        let sampler = Sampler { seed, ..Sampler::of(SamplerKind::Sobol) };
+        let out = IrradianceCacheIntegrator::new(s)
+            .render(&world, &RenderOptions { spp: 2, threads: 2, sampler, aov: true, ..Default::default() })
+            .unwrap();
+        (out.film.rgb_layer("indirect").expect("an indirect layer").to_vec(), out.cache.unwrap())
+    };
+    let defaults = CacheSettings::default();
+    let (full, full_stats) = render(0, 0);
+    let (other, _) = render(0, 1);
+    let (reduced, stats) = render(defaults.footprint_rays, 0);
+    assert_eq!(full_stats.footprint_reduced_records, 0);
+    let per_record = |s: &CacheStats| s.gather_rays as f64 / s.records_created.max(1) as f64;
+    assert!(
+        stats.footprint_reduced_records as f64 > 0.3 * stats.records_created as f64,
+        "{} of {} records reduced",
+        stats.footprint_reduced_records,
+        stats.records_created
+    );
+    assert!(
+        per_record(&stats) < 0.7 * per_record(&full_stats),
+        "rays per record {} vs full {}",
+        per_record(&stats),
+        per_record(&full_stats)
+    );
+    // Every record not reduced traced the full first pass M·N (plus the pilots set aside).
+    let (m, n) = strata(defaults.gather_rays);
+    let kept = (stats.records_created as u64 - stats.footprint_reduced_records) * (m * n) as u64;
+    assert!(stats.gather_rays >= kept + stats.footprint_pilot_rays);
+    // Within the noise: the reduced indirect image is closer to the full-ray one than a second
+    // full-ray render (another seed) is (measured: 0.0013 against 0.026), and its mean is the
+    // same within 1 % (measured 0.6 %; the second seed's 0.2 %).
+    let noise = compare(&other, &full, None).mean_abs_rel;
+    let change = compare(&reduced, &full, None).mean_abs_rel;
+    assert!(noise > 0.0 && change < 0.5 * noise, "change {change} vs full-ray noise {noise}");
+    let mean = |img: &[Vec3]| img.iter().map(|c| c.element_sum() as f64).sum::<f64>() / img.len() as f64;
+    let bias = (mean(&reduced) / mean(&full) - 1.0).abs();
+    assert!(bias < 0.01, "mean moved by {bias}");
+}

@@ -268,3 +268,25 @@ pub fn footprint_rays(settings: &CacheSettings, radius: f32, f: f32) -> Option<u
     let scaled = (full * (footprint / spacing).powi(2)).round() as u32;
     Some(scaled.max(settings.footprint_rays))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rays_follow_the_footprint_area_below_a_pixel_and_stay_full_above() {
+        let s = CacheSettings::default();
+        let (a, f, full) = (s.max_error, 0.01, s.gather_rays + s.adaptive_rays);
+        // a·R at or above one pixel (and NaN, ∞): the full gather.
+        for r in [f / a, 10.0 * f / a, f32::INFINITY, f32::NAN] {
+            assert_eq!(footprint_rays(&s, r, f), None, "R = {r}");
+        }
+        // a·R = ½ px: a quarter of the full count; tiny footprints: the floor.
+        assert_eq!(footprint_rays(&s, 0.5 * f / a, f), Some(full / 4));
+        assert_eq!(footprint_rays(&s, 0.01 * f / a, f), Some(s.footprint_rays));
+        // A larger threshold (the minimum spacing, 4 px) reduces larger records too.
+        let wide = CacheSettings { footprint_pixels: 4.0, ..s.clone() };
+        assert_eq!(footprint_rays(&wide, 2.0 * f / a, f), Some(full / 4));
+        assert_eq!(footprint_rays(&CacheSettings { footprint_pixels: 0.0, ..s }, 0.0, f), None);
+    }
+}
