@@ -10,7 +10,9 @@
 //! directive inside the world, a world directive before `WorldBegin` or after `WorldEnd` and
 //! an `AttributeBegin` never closed are errors. Files must be UTF-8 (a BOM is skipped).
 mod build;
+mod material;
 mod params;
+mod texture;
 mod tokenizer;
 
 use super::{
