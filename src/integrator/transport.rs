@@ -204,21 +204,8 @@ fn reflected(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, specular: u32,
 fn light_point_pdf(tracer: &Tracer, from: &SurfaceHit, next: &SurfaceHit, id: LightId) -> f32 {
     let lights = &tracer.world.lights;
     let Some(light) = lights.lights.get(id.light as usize) else { return 0.0 };
-    let pmf = lights.pmf(from.position, from.normal, id);
-    match (light, id.triangle) {
-        (Light::Area(area), Some(t)) => {
-            let to = next.position - from.position;
-            let d2 = to.length_squared();
-            let cos = next.geometric_normal.dot(to).abs() / d2.sqrt();
-            let a = area.triangle_area(t as usize);
-            if cos > 0.0 && a > 0.0 {
-                pmf * d2 / (a * cos)
-            } else {
-                0.0
-            }
-        }
-        _ => pmf * light.pdf(from.position, next.position, next.geometric_normal),
-    }
+    lights.pmf(from.position, from.normal, id)
+        * light.pdf_part(id.triangle, from.position, next.position, next.geometric_normal)
 }
 
 /// Solid-angle pdf of a light sample (for MIS weights), `None` for delta lights. An area

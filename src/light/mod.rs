@@ -204,6 +204,19 @@ fn area_sample(light: &AreaLight, receiver: Vec3, p: Vec3, n: Vec3, area: f32) -
     Some(LightSample { direction: w, distance: d, weighted_radiance: le * weight })
 }
 
+/// Solid-angle density at `receiver` of a point drawn uniformly over `area` (at `point`, unit
+/// normal `normal`): d² / (A |cos θ_l|), 0 where it is undefined.
+fn area_to_solid_angle(area: f32, receiver: Vec3, point: Vec3, normal: Vec3) -> f32 {
+    let to = point - receiver;
+    let d2 = to.length_squared();
+    let cos = normal.dot(to).abs() / d2.sqrt();
+    if cos > 0.0 && area > 0.0 {
+        d2 / (area * cos)
+    } else {
+        0.0
+    }
+}
+
 impl Light {
     /// Whether [`Light::sample`] reads its random point (area lights do; point, spot and
     /// distant lights are a single direction, so their dimensions need not be computed).
@@ -284,13 +297,18 @@ impl Light {
                 return 1.0 / (2.0 * PI * one_minus_cos_max);
             }
         }
-        let to = point - receiver;
-        let d2 = to.length_squared();
-        let cos = normal.dot(to).abs() / d2.sqrt();
-        if cos <= 0.0 || area.area() <= 0.0 {
-            return 0.0;
+        area_to_solid_angle(area.area(), receiver, point, normal)
+    }
+
+    /// [`Light::pdf`] of [`Light::sample_part`]: for `triangle` of an area light, the density of
+    /// a uniform point on that triangle alone; otherwise the whole light's.
+    pub fn pdf_part(&self, triangle: Option<u32>, receiver: Vec3, point: Vec3, normal: Vec3) -> f32 {
+        match (self, triangle) {
+            (Light::Area(area @ AreaLight { shape: EmitterShape::Triangles { .. }, .. }), Some(t)) => {
+                area_to_solid_angle(area.triangle_area(t as usize), receiver, point, normal)
+            }
+            _ => self.pdf(receiver, point, normal),
         }
-        d2 / (area.area() * cos)
     }
 
     /// Emitted power (luminance-weighted), for choosing lights in proportion to it.
