@@ -161,11 +161,21 @@ impl Cache {
     /// Adds a record: neighbour clamping against the records already here (§3.2.5, §7.2; not for
     /// Hessian records, §3.7),
     /// final clamp of R to [min, max], then octree insertion. Returns its id.
-    pub fn insert(&mut self, mut record: Record) -> u32 {
+    pub fn insert(&mut self, record: Record) -> u32 {
+        self.insert_over(None, record)
+    }
+
+    /// [`Cache::insert`] into an overlay over the frozen cache `below`
+    /// ([`Cache::interpolate_layered`]): the record is also clamped by `below`'s neighbours,
+    /// which themselves stay as they are (they change only in the pass's final merge).
+    pub fn insert_over(&mut self, below: Option<&Cache>, mut record: Record) -> u32 {
         let id = self.records.len() as u32;
         record.id = id;
         // Hessian records take no part: their radii already see the occluders (§3.7).
         if self.neighbour_clamp && !record.is_elliptical() {
+            if let Some(below) = below {
+                below.clamp_by_neighbours(&mut record);
+            }
             self.clamp_neighbours(&mut record);
         }
         record.radius = record.raw_radius.clamp(record.min_radius, record.max_radius);
@@ -187,19 +197,7 @@ impl Cache {
     /// Křivánek's neighbour clamping on raw radii: R_q ≤ R_j + |P_q − P_j| and vice versa for
     /// every existing record j whose influence overlaps q's (§3.2.5).
     fn clamp_neighbours(&mut self, q: &mut Record) {
-        let reach = self.max_error * q.raw_radius.min(q.max_radius);
-        let mut ids = Vec::new();
-        self.octree.query_ball(q.position, reach, |id| ids.push(id));
-        ids.sort_unstable();
-        for &j in &ids {
-            let rj = &self.records[j as usize];
-            let d = (q.position - rj.position).length();
-            if d >= self.max_error * (q.raw_radius.min(q.max_radius) + rj.radius) || q.normal.dot(rj.normal) <= 0.0 {
-                continue;
-            }
-            q.raw_radius = q.raw_radius.min(rj.raw_radius + d);
-        }
-        for &j in &ids {
+        for j in self.clamp_by_neighbours(q) {
             let rj = &mut self.records[j as usize];
             let d = (q.position - rj.position).length();
             if d >= self.max_error * (q.raw_radius.min(q.max_radius) + rj.radius) || q.normal.dot(rj.normal) <= 0.0 {
@@ -215,6 +213,24 @@ impl Cache {
         }
     }
 
+    /// The first half of [`Cache::clamp_neighbours`]: R_q ≤ R_j + |P_q − P_j| for every record j
+    /// here whose influence overlaps q's; returns the ids looked at, in order.
+    fn clamp_by_neighbours(&self, q: &mut Record) -> Vec<u32> {
+        let reach = self.max_error * q.raw_radius.min(q.max_radius);
+        let mut ids = Vec::new();
+        self.octree.query_ball(q.position, reach, |id| ids.push(id));
+        ids.sort_unstable();
+        for &j in &ids {
+            let rj = &self.records[j as usize];
+            let d = (q.position - rj.position).length();
+            if d >= self.max_error * (q.raw_radius.min(q.max_radius) + rj.radius) || q.normal.dot(rj.normal) <= 0.0 {
+                continue;
+            }
+            q.raw_radius = q.raw_radius.min(rj.raw_radius + d);
+        }
+        ids
+    }
+
     /// First-order interpolation at (p, n) (§2.1, §3.1, §7.3): Ward weight
     /// w = 1/(|P−P_i|/R_i + √(1−n·n_i)), records with w > 1/a, behind test with ε = 0.05·a·R_i,
     /// per-channel value E_i + (n_i × n)·∇_r E_i + (P−P_i)·∇_t E_i clamped at 0. Contributions are
@@ -227,12 +243,73 @@ impl Cache {
         params: &LookupParams,
         scratch: &mut LookupScratch,
     ) -> Option<Interpolation> {
-        let a = params.max_error;
+        self.interpolate_layered(None, p, n, params, scratch)
+    }
+
+    /// [`Cache::interpolate`] over this cache and the records of `overlay` together, as if
+    /// the overlay's records had been inserted after this cache's (ids continue). A pass block's
+    /// own new records are such an overlay over the frozen cache of the pass (§4.6).
+    pub fn interpolate_layered(
+        &self,
+        overlay: Option<&Cache>,
+        p: Vec3,
+        n: Vec3,
+        params: &LookupParams,
+        scratch: &mut LookupScratch,
+    ) -> Option<Interpolation> {
         scratch.contributions.clear();
         scratch.bounded.clear();
         if !params.interpolate {
             return None;
         }
+        self.collect(p, n, params, scratch, 0);
+        let offset = self.records.len() as u32;
+        if let Some(overlay) = overlay {
+            overlay.collect(p, n, params, scratch, offset);
+        }
+        let record = |id: u32| match overlay {
+            Some(o) if id >= offset => &o.records[(id - offset) as usize],
+            _ => &self.records[id as usize],
+        };
+        let contributions = &mut scratch.contributions;
+        let is_bounded = contributions.is_empty() && scratch.bounded.len() >= params.spacing_bound.max(1) as usize;
+        if is_bounded {
+            std::mem::swap(contributions, &mut scratch.bounded);
+        }
+        if contributions.is_empty() {
+            return None;
+        }
+        contributions.sort_unstable_by_key(|c| c.0);
+        let count = contributions.len() as u32;
+        if let Some(exact) = contributions.iter().find(|c| c.1.is_infinite()) {
+            return Some(Interpolation {
+                irradiance: record(exact.0).irradiance,
+                records: count,
+                one_sidedness: 0.0,
+                bounded: is_bounded,
+            });
+        }
+        let (mut sw, mut se, mut st) = (0.0f32, Vec3::ZERO, Vec3::ZERO);
+        for &(id, w, e) in contributions.iter() {
+            sw += w;
+            se += w * e;
+            // §6.3 item 4: unit tangent-plane direction to the record.
+            let d = record(id).position - p;
+            st += w * (d - n * d.dot(n)).normalize_or_zero();
+        }
+        Some(Interpolation {
+            irradiance: se / sw,
+            records: count,
+            one_sidedness: (st.length() / sw).min(1.0),
+            bounded: is_bounded,
+        })
+    }
+
+    /// Pushes this cache's records that answer a lookup at (p, n) into `scratch` (those passing
+    /// the error test into `contributions`, those kept aside by the spacing bound into
+    /// `bounded`), with ids offset by `offset`.
+    fn collect(&self, p: Vec3, n: Vec3, params: &LookupParams, scratch: &mut LookupScratch, offset: u32) {
+        let a = params.max_error;
         let records = &self.records;
         let reach = &self.reach;
         let contributions = &mut scratch.contributions;
@@ -258,7 +335,7 @@ impl Cache {
                 return;
             }
             let error = r.distance_term(d) + (1.0 - cos_n).max(0.0).sqrt(); // §3.1, elliptical §3.7
-                                                                            // §3.8: within the minimum spacing a record is kept aside whatever its error.
+            // §3.8: within the minimum spacing a record is kept aside whatever its error.
             let spaced = error >= a;
             if spaced && !(params.spacing_bound > 0 && d.length_squared() < (a * r.min_radius).powi(2)) {
                 return;
@@ -282,42 +359,11 @@ impl Cache {
             }
             let w = if error > 0.0 { 1.0 / error } else { f32::INFINITY };
             if spaced {
-                bounded.push((id, w, e.max(Vec3::ZERO)));
+                bounded.push((id + offset, w, e.max(Vec3::ZERO)));
             } else {
-                contributions.push((id, w, e.max(Vec3::ZERO)));
+                contributions.push((id + offset, w, e.max(Vec3::ZERO)));
             }
         });
-        let is_bounded = contributions.is_empty() && bounded.len() >= params.spacing_bound.max(1) as usize;
-        if is_bounded {
-            std::mem::swap(contributions, bounded);
-        }
-        if contributions.is_empty() {
-            return None;
-        }
-        contributions.sort_unstable_by_key(|c| c.0);
-        let count = contributions.len() as u32;
-        if let Some(exact) = contributions.iter().find(|c| c.1.is_infinite()) {
-            return Some(Interpolation {
-                irradiance: records[exact.0 as usize].irradiance,
-                records: count,
-                one_sidedness: 0.0,
-                bounded: is_bounded,
-            });
-        }
-        let (mut sw, mut se, mut st) = (0.0f32, Vec3::ZERO, Vec3::ZERO);
-        for &(id, w, e) in contributions.iter() {
-            sw += w;
-            se += w * e;
-            // §6.3 item 4: unit tangent-plane direction to the record.
-            let d = records[id as usize].position - p;
-            st += w * (d - n * d.dot(n)).normalize_or_zero();
-        }
-        Some(Interpolation {
-            irradiance: se / sw,
-            records: count,
-            one_sidedness: (st.length() / sw).min(1.0),
-            bounded: is_bounded,
-        })
     }
 }
 

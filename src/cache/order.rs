@@ -54,6 +54,29 @@ impl Pass {
     }
 }
 
+/// Side in pixels of the square blocks a snapshot pass's deferral rounds are local to (§4.6):
+/// within a pass a block sees the cache as it was at the start of the pass plus its own new
+/// records only, so a pass split over processes by blocks (`irrgrad farm`) makes the same
+/// records and image as one process.
+pub const PASS_BLOCK: u32 = 32;
+
+/// The [`PASS_BLOCK`] block of pixel index `pixel` (y·width + x), numbered in raster order.
+pub fn block_of(pixel: u32, width: u32) -> u32 {
+    let (x, y) = (pixel % width, pixel / width);
+    (y / PASS_BLOCK) * width.div_ceil(PASS_BLOCK) + x / PASS_BLOCK
+}
+
+/// Blocks of a `width` × `height` image.
+pub fn block_count(width: u32, height: u32) -> u32 {
+    width.div_ceil(PASS_BLOCK) * height.div_ceil(PASS_BLOCK)
+}
+
+/// Reorders a snapshot pass's pixels block by block, keeping raster order inside each block
+/// (a stable sort), so that chunks of the pass can end on block boundaries.
+pub fn sort_by_block(pixels: &mut [u32], width: u32) {
+    pixels.sort_by_key(|&p| block_of(p, width));
+}
+
 /// A cache-filling order.
 pub trait FillOrder: Send + Sync {
     /// Name for statistics and logs.

@@ -22,6 +22,7 @@
 //! [`crate::cache::Interpolation::one_sidedness`], §6.3 item 4; 0 where none).
 mod cache_file;
 mod gather;
+mod pass_part;
 mod passes;
 mod selection;
 mod stats;
@@ -62,7 +63,7 @@ pub fn gather_adaptive_at(
 
 use super::transport::{camera_direct_lighting, follow_chain};
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
-use crate::cache::order::{OrderKind, Pass, PassKind};
+use crate::cache::order::{sort_by_block, OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
 use crate::camera::Camera;
 use crate::declare_settings;
@@ -71,13 +72,13 @@ use crate::film::{srgb_bytes, write_bytes, write_png_rgb, Aov, Film};
 use crate::sampler::Sampler;
 use crate::scene::IntegratorDesc;
 use crate::settings::{Kind, Parameters, Spec};
+use crate::tile::PixelBounds;
 use crate::world::World;
 use cache_file::read_cache_file;
-use gather::Counters;
 use glam::Vec3;
-use passes::{reshade, CameraHit, Chunk, Context, Shaded};
+use pass_part::Frame;
+use passes::{CameraHit, Context, Shaded};
 use rayon::prelude::*;
-use selection::{interpolate_pixel, select_pixels, PixelSurface};
 use std::f32::consts::FRAC_1_PI;
 use std::time::Instant;
 
@@ -154,9 +155,6 @@ impl Integrator for IrradianceCacheIntegrator {
     }
 }
 
-/// Camera samples traced per chunk of a pass: memory stays O(pixels), not O(samples).
-const CHUNK_SAMPLES: usize = 1 << 20;
-
 /// Per-pixel sums of the shaded samples (already divided by spp).
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct PixelSum {
@@ -201,9 +199,8 @@ fn trace_camera(
     pixels: &[u32],
     spp: u32,
     shade: bool,
-    (max_specular, bounces): (u32, u32),
+    chains: (u32, u32),
 ) -> (Vec<CameraHit>, u64) {
-    let w = world.camera.width();
     let parts: Vec<(Vec<CameraHit>, u64)> = pixels
         .par_chunks(64)
         .map(|chunk| {
@@ -211,17 +208,7 @@ fn trace_camera(
             let mut out = Vec::with_capacity(chunk.len() * spp as usize);
             for &pixel in chunk {
                 for s in 0..spp {
-                    let (raster, mut stream) = camera_sample(world, sampler, pixel % w, pixel / w, s, spp);
-                    let ray = world.camera.ray(raster);
-                    let chain = follow_chain(&mut tracer, &ray, max_specular, bounces, &mut stream);
-                    let base = match &chain.hit {
-                        None => chain.radiance,
-                        Some(hit) if shade => {
-                            chain.radiance + chain.weight * camera_direct_lighting(&mut tracer, hit, &mut stream)
-                        }
-                        Some(_) => Vec3::ZERO,
-                    };
-                    out.push(CameraHit { raster, hit: chain.hit, base, weight: chain.weight });
+                    out.push(camera_hit(world, &mut tracer, sampler, (pixel, s, spp), shade, chains));
                 }
             }
             (out, tracer.rays)
@@ -229,6 +216,28 @@ fn trace_camera(
         .collect();
     let rays = parts.iter().map(|p| p.1).sum();
     (parts.into_iter().flat_map(|p| p.0).collect(), rays)
+}
+
+/// Camera sample `s` of `spp` of `pixel`: its first diffuse hit and, if `shade`, its direct
+/// light ([`trace_camera`]). A pure function of its arguments.
+fn camera_hit(
+    world: &World,
+    tracer: &mut crate::world::Tracer,
+    sampler: Sampler,
+    (pixel, s, spp): (u32, u32, u32),
+    shade: bool,
+    (max_specular, bounces): (u32, u32),
+) -> CameraHit {
+    let w = world.camera.width();
+    let (raster, mut stream) = camera_sample(world, sampler, pixel % w, pixel / w, s, spp);
+    let ray = world.camera.ray(raster);
+    let chain = follow_chain(tracer, &ray, max_specular, bounces, &mut stream);
+    let base = match &chain.hit {
+        None => chain.radiance,
+        Some(hit) if shade => chain.radiance + chain.weight * camera_direct_lighting(tracer, hit, &mut stream),
+        Some(_) => Vec3::ZERO,
+    };
+    CameraHit { raster, hit: chain.hit, base, weight: chain.weight }
 }
 
 /// Checks that every pixel is inside the image and shaded by exactly one pass.
@@ -269,6 +278,24 @@ impl IrradianceCacheIntegrator {
         Ok(Cache::from_records(world.bounds, s.max_error, s.neighbour_clamp, records))
     }
 
+    /// The passes of the fill order over the image, or over `crop` (the records then come from
+    /// the tile alone); each snapshot pass's pixels block by block (§4.6).
+    pub fn passes(&self, world: &World, crop: Option<PixelBounds>) -> Result<Vec<Pass>, IntegratorError> {
+        let (w, h) = (world.camera.width(), world.camera.height());
+        let order = self.settings.fill_order();
+        let mut passes = order.passes(w, h);
+        check_passes(&passes, w, h, order.name())?;
+        for pass in &mut passes {
+            if let Some(bounds) = crop {
+                pass.pixels.retain(|&i| bounds.contains(i % w, i / w));
+            }
+            if matches!(pass.kind, PassKind::Snapshot | PassKind::Reshade) {
+                sort_by_block(&mut pass.pixels, w);
+            }
+        }
+        Ok(passes)
+    }
+
     fn render_in_pool(
         &self,
         world: &World,
@@ -278,121 +305,52 @@ impl IrradianceCacheIntegrator {
         let settings = &self.settings;
         let start = Instant::now();
         let (w, h, spp) = (world.camera.width(), world.camera.height(), opts.spp);
-        let diagonal = (world.bounds.1 - world.bounds.0).length();
-        let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
-        let order = settings.fill_order();
-        let mut passes = order.passes(w, h);
-        check_passes(&passes, w, h, order.name())?;
-        // A crop keeps the order's pixels inside it: the records come from the tile alone.
-        if let Some(bounds) = opts.crop {
-            passes.iter_mut().for_each(|p| p.pixels.retain(|&i| bounds.contains(i % w, i / w)));
-        }
-
+        let passes = self.passes(world, opts.crop)?;
         let mut cache = self.initial_cache(world)?;
         let loaded = cache.len();
-        let ctx = Context { world, settings, sampler: opts.sampler, diagonal };
+        let ctx = Context::new(world, settings, opts.sampler);
         let base_params = LookupParams::new(settings);
-        let mut sums = vec![PixelSum::default(); (w * h) as usize];
-        let mut counters = Counters::default();
-        let mut stats = CacheStats { order: order.name(), ..Default::default() };
-        let mut rays = 0u64;
-        let inv_spp = 1.0 / spp as f32;
-        let chunk_pixels = (CHUNK_SAMPLES / spp as usize).max(1);
         let rows = passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64;
         let bar = progress_bar(rows, opts.progress, "irradiance cache");
         let selection = settings.pixel_selection && settings.order == OrderKind::Psr;
-        let mut surfaces = vec![PixelSurface::Pending; if selection { (w * h) as usize } else { 0 }];
-        let mut selected_pixels = 0u64;
+        let mut frame = Frame::new((w * h) as usize, selection, settings.fill_order().name());
         for pass in &passes {
             let params = base_params.scaled(pass.error_scale);
-            let (len_before, gathers_before) = (cache.len(), counters.gathers);
-            let mut pass_misses = 0u64;
-            // Reshade passes: every sample needing irradiance, to look up again after the merge.
-            let mut revisit: Vec<(u32, CameraHit, Shaded)> = Vec::new();
-            for chunk_of_pass in pass.pixels.chunks(chunk_pixels) {
-                let t_camera = Instant::now();
-                let shaded_pixels;
-                let pixels = if selection && pass.shade {
-                    let (selected, shade, rays_traced) = select_pixels(
-                        world,
-                        opts.sampler,
-                        chunk_of_pass,
-                        spp,
-                        &surfaces,
-                        &sums,
-                        settings.pixel_tolerance,
-                    );
-                    rays += rays_traced;
-                    selected_pixels += selected.len() as u64;
-                    for (p, ns) in &selected {
-                        sums[*p as usize] = interpolate_pixel(&sums, ns);
-                        surfaces[*p as usize] = surfaces[ns[0] as usize];
-                    }
-                    shaded_pixels = shade;
-                    &shaded_pixels[..]
-                } else {
-                    chunk_of_pass
-                };
-                // Camera hits and direct light of the chunk, in parallel (independent of the cache).
-                let chains = (settings.max_specular_depth, settings.bounces);
-                let (samples, camera_rays) = trace_camera(world, opts.sampler, pixels, spp, pass.shade, chains);
-                rays += camera_rays;
-                stats.camera_seconds += t_camera.elapsed().as_secs_f64();
-                let chunk = Chunk { pixels, samples: &samples, spp };
-                let (shaded, created) = ctx.run_chunk(pass.kind, &mut cache, &params, &chunk, threads, &mut counters);
-                if matches!(pass.kind, PassKind::Snapshot | PassKind::Reshade) {
-                    pass_misses += created;
-                }
-                for (i, sh) in shaded.into_iter().enumerate() {
-                    let (pixel, sample) = (pixels[i / spp as usize], &samples[i]);
-                    if pass.shade {
-                        let sum = &mut sums[pixel as usize];
-                        sum.add_base(sample, inv_spp);
-                        sum.add(sample.albedo(), &sh, inv_spp);
-                        if selection {
-                            let s = &mut surfaces[pixel as usize];
-                            *s = s.with(PixelSurface::of_hit(&sample.hit));
-                        }
-                    }
-                    if pass.kind == PassKind::Reshade && sample.hit.is_some_and(|h| h.reflectance != Vec3::ZERO) {
-                        revisit.push((pixel, *sample, sh));
-                    }
-                }
-                bar.inc(chunk_of_pass.len() as u64 / w.max(1) as u64);
-            }
-            if pass.kind == PassKind::Reshade {
-                stats.shading_misses += pass_misses;
-                if pass_misses > 0 {
-                    stats.reshaded_pixels +=
-                        self.reshade(&ctx, &cache, &base_params, &revisit, &mut sums, &mut counters, inv_spp);
-                }
-            }
-            if pass.shade {
-                stats.shading_visits += pass.pixels.len() as u64;
-            } else {
-                stats.prepass_visits += pass.pixels.len() as u64;
-            }
-            stats.records_per_pass.push(PassStats {
-                pixels: pass.pixels.len(),
-                shade: pass.shade,
-                gathers: counters.gathers - gathers_before,
-                records: cache.len() - len_before,
-            });
+            let part = ctx.run_pass(&mut cache, pass, &pass.pixels, &params, spp, threads, frame.earlier(), &bar);
+            frame.apply(&ctx, &mut cache, pass, part, spp);
         }
         bar.finish_and_clear();
-        rays += counters.gather_traced;
-
-        let (film, mean_one_sidedness) = film_of(&sums, w, h, opts.aov);
+        let film = self.finish(world, opts, &mut frame, &cache, loaded)?;
         let seconds = start.elapsed().as_secs_f64();
+        let stats = frame.stats;
+        Ok(RenderOutput { film, rays: frame.rays, seconds, threads, cache: Some(stats) })
+    }
+
+    /// The film of a frame whose passes are all applied (cropped to `opts.crop`), with the
+    /// files asked for written and the frame's statistics completed; `loaded` records came from
+    /// `cache_in`.
+    pub(super) fn finish(
+        &self,
+        world: &World,
+        opts: &RenderOptions,
+        frame: &mut Frame,
+        cache: &Cache,
+        loaded: usize,
+    ) -> Result<Film, IntegratorError> {
+        let settings = &self.settings;
+        let (w, h) = (world.camera.width(), world.camera.height());
+        let counters = frame.counters;
+        frame.rays += counters.gather_traced;
+        let (film, mean_one_sidedness) = film_of(&frame.sums, w, h, opts.aov);
         self.write_files(world, &film, cache.records())?;
         let film = match opts.crop {
             Some(bounds) => film.cropped(bounds),
             None => film,
         };
-
+        let stats = &mut frame.stats;
         stats.prepass_order = (settings.order == OrderKind::Prepass).then(|| format!("{:?}", settings.prepass_order));
         stats.interpolate = settings.interpolate;
-        stats.passes = passes.len();
+        stats.passes = stats.records_per_pass.len();
         stats.mean_one_sidedness = mean_one_sidedness;
         stats.records = cache.len();
         stats.records_created = cache.len() - loaded;
@@ -418,41 +376,14 @@ impl IrradianceCacheIntegrator {
         stats.bounded_lookup_rate =
             if counters.lookups > 0 { counters.bounded as f64 / counters.lookups as f64 } else { 0.0 };
         stats.lookup_seconds = counters.lookup_seconds;
-        stats.selected_pixels = selection.then_some(selected_pixels);
+        let selection = !frame.surfaces.is_empty();
+        stats.selected_pixels = selection.then_some(frame.selected_pixels);
         stats.mean_record_radius = if cache.is_empty() {
             0.0
         } else {
             cache.records().iter().map(|r| r.radius as f64).sum::<f64>() / cache.len() as f64
         };
-        Ok(RenderOutput { film, rays, seconds, threads, cache: Some(stats) })
-    }
-
-    /// Re-shades the samples of a reshade pass whose value changed after its merge, in sample
-    /// order (so the sums are the same for any thread count); returns the pixels re-shaded.
-    #[allow(clippy::too_many_arguments)]
-    fn reshade(
-        &self,
-        ctx: &Context,
-        cache: &Cache,
-        params: &LookupParams,
-        revisit: &[(u32, CameraHit, Shaded)],
-        sums: &mut [PixelSum],
-        counters: &mut Counters,
-        inv_spp: f32,
-    ) -> u64 {
-        let (mut last, mut count) = (None, 0);
-        for (k, new) in reshade(ctx, cache, params, revisit, counters) {
-            let (pixel, sample, old) = &revisit[k];
-            let reflectance = sample.albedo();
-            let sum = &mut sums[*pixel as usize];
-            sum.add(reflectance, old, -inv_spp);
-            sum.add(reflectance, &new, inv_spp);
-            if last != Some(*pixel) {
-                count += 1;
-                last = Some(*pixel);
-            }
-        }
-        count
+        Ok(film)
     }
 
     /// Writes `cache_out` and `show_records` when asked.

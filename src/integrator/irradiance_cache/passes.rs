@@ -5,13 +5,14 @@
 //! defers neighbouring misses in deterministic rounds. Sections (§) refer to
 //! `docs/irradiance-caching.md`.
 use super::gather::{create_record, Counters, GatherThreads};
-use crate::cache::order::PassKind;
+use crate::cache::order::{block_of, PassKind};
 use crate::cache::{Cache, CacheSettings, Interpolation, LookupParams, LookupScratch, Record};
 use crate::exec::crew::with_crew;
 use crate::sampler::Sampler;
 use crate::world::{SurfaceHit, World};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::RwLock;
 use std::time::Instant;
@@ -93,6 +94,13 @@ impl Chunk<'_> {
 }
 
 impl<'a> Context<'a> {
+    /// The context of a render of `world` with `settings`, drawing with `sampler`.
+    pub fn new(world: &'a World, settings: &'a CacheSettings, sampler: Sampler) -> Context<'a> {
+        let diagonal = (world.bounds.1 - world.bounds.0).length();
+        let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
+        Context { world, settings, sampler, diagonal }
+    }
+
     /// Interpolates the cache at sample `s`.
     fn look_up(
         &self,
@@ -102,9 +110,22 @@ impl<'a> Context<'a> {
         scratch: &mut LookupScratch,
         counters: &mut Counters,
     ) -> Lookup {
+        self.look_up_layered(cache, None, params, s, scratch, counters)
+    }
+
+    /// [`Context::look_up`] in `cache` with a block's `overlay` of new records over it.
+    fn look_up_layered(
+        &self,
+        cache: &Cache,
+        overlay: Option<&Cache>,
+        params: &LookupParams,
+        s: &CameraHit,
+        scratch: &mut LookupScratch,
+        counters: &mut Counters,
+    ) -> Lookup {
         let Some(hit) = s.needs_irradiance() else { return Lookup::None };
         let t0 = Instant::now();
-        let found = cache.interpolate(hit.position, hit.normal, params, scratch);
+        let found = cache.interpolate_layered(overlay, hit.position, hit.normal, params, scratch);
         counters.lookups += 1;
         counters.hits += found.is_some() as u64;
         counters.bounded += found.as_ref().is_some_and(|f| f.bounded) as u64;
@@ -164,7 +185,10 @@ impl<'a> Context<'a> {
         )
     }
 
-    /// Runs one chunk of a pass of `kind`; returns each sample's value and the records made.
+    /// Runs one chunk of a pass of `kind`; returns each sample's value and, for the snapshot
+    /// kinds, the records made, keyed for the pass's merge (pixel·spp + sample) and not yet in
+    /// `cache` (the sequential and shared kinds insert theirs at once and return none). A
+    /// snapshot chunk must hold whole [`crate::cache::order::PASS_BLOCK`] blocks.
     pub fn run_chunk(
         &self,
         kind: PassKind,
@@ -173,16 +197,16 @@ impl<'a> Context<'a> {
         chunk: &Chunk,
         threads: usize,
         counters: &mut Counters,
-    ) -> (Vec<Shaded>, u64) {
+    ) -> (Vec<Shaded>, Vec<(u64, Record)>) {
         match kind {
-            PassKind::Sequential => self.sequential(cache, params, chunk, threads, counters),
+            PassKind::Sequential => (self.sequential(cache, params, chunk, threads, counters).0, Vec::new()),
             PassKind::Snapshot | PassKind::Reshade => self.snapshot_rounds(cache, params, chunk, counters),
             PassKind::Shared => {
                 let empty = Cache::new(self.world.bounds, self.settings.max_error, self.settings.neighbour_clamp);
                 let shared = RwLock::new(std::mem::replace(cache, empty));
                 let out = self.shared(&shared, params, chunk, counters);
                 *cache = shared.into_inner().unwrap_or_else(|e| e.into_inner());
-                out
+                (out.0, Vec::new())
             }
         }
     }
@@ -275,35 +299,45 @@ impl<'a> Context<'a> {
     /// [`PassKind::Snapshot`]: the chunk's lookups in deterministic rounds, so that
     /// neighbouring misses of one pass do not each gather a record (§4.4, §4.6).
     ///
-    /// Each round: all pending samples look up in parallel in the frozen cache; the misses, in
-    /// canonical (sample-index) order, are split greedily into *leaders* — at least the minimum
-    /// pixel spacing from every earlier leader of the round — and *followers*; leaders gather in
-    /// parallel and their records are merged in canonical order; followers try again in the
-    /// next round against the cache with the leaders' records. The outcome depends only on the
-    /// chunk, never on the thread count.
+    /// The rounds are local to each [`crate::cache::order::PASS_BLOCK`] block. Each round: all pending samples look
+    /// up in parallel in the frozen `cache` plus their block's overlay of the records the block
+    /// made in earlier rounds; the misses, in canonical (sample-index) order, are split greedily
+    /// into *leaders* — at least the minimum pixel spacing from every earlier leader of the
+    /// round in the same block — and *followers*; leaders gather in parallel and their records
+    /// go into their block's overlay in canonical order; followers try again in the next round.
+    /// The blocks never see each other's records before the pass's merge, so the outcome of a
+    /// block depends only on the block and the frozen cache: never on the thread count, the
+    /// chunking or which other blocks are processed with it.
     fn snapshot_rounds(
         &self,
-        cache: &mut Cache,
+        cache: &Cache,
         params: &LookupParams,
         chunk: &Chunk,
         counters: &mut Counters,
-    ) -> (Vec<Shaded>, u64) {
+    ) -> (Vec<Shaded>, Vec<(u64, Record)>) {
         /// Rounds after which every remaining miss gathers (bounds the work where records fail
         /// to cover their neighbours, e.g. at silhouettes).
         const MAX_DEFERRAL_ROUNDS: usize = 4;
         let spacing = self.settings.min_pixel_spacing.max(1.0);
+        let width = self.world.camera.width();
         let samples = chunk.samples;
+        let block = |i: usize| block_of(chunk.pixels[i / chunk.spp as usize], width);
+        let key = |i: usize| {
+            let (pixel, s) = chunk.pixel_sample(i);
+            pixel as u64 * chunk.spp as u64 + s as u64
+        };
+        let mut overlays: HashMap<u32, Cache> = HashMap::new();
         let mut shaded = vec![Shaded::default(); samples.len()];
         let mut todo: Vec<usize> = (0..samples.len()).filter(|&i| samples[i].needs_irradiance().is_some()).collect();
-        let mut created = 0u64;
+        let mut pending = Vec::new();
         let mut round = 0;
         while !todo.is_empty() {
-            let snapshot = &*cache;
             let looked: Vec<(usize, Lookup, Counters)> = todo
                 .par_iter()
                 .map_init(LookupScratch::default, |scratch, &i| {
                     let mut c = Counters::default();
-                    let found = self.look_up(snapshot, params, &samples[i], scratch, &mut c);
+                    let overlay = overlays.get(&block(i));
+                    let found = self.look_up_layered(cache, overlay, params, &samples[i], scratch, &mut c);
                     (i, found, c)
                 })
                 .collect();
@@ -320,7 +354,7 @@ impl<'a> Context<'a> {
             let (leaders, followers) = if round > MAX_DEFERRAL_ROUNDS {
                 (misses, Vec::new())
             } else {
-                split_leaders(misses, samples, spacing)
+                split_leaders(misses, samples, spacing, block)
             };
             // Many leaders: one gather per thread at a time; few: each gather's strata split over
             // the pool, so a round with a handful of leaders still keeps every thread busy.
@@ -333,40 +367,46 @@ impl<'a> Context<'a> {
             } else {
                 leaders.iter().map(|l| gather(l, GatherThreads::Rayon)).collect()
             };
-            let mut pending = Vec::with_capacity(records.len());
+            // Leaders are in sample order, which is canonical (raster) order inside a block.
             for (i, record, c) in records {
                 counters.add(&c);
                 shaded[i] = Shaded::own(&record);
-                let (pixel, s) = chunk.pixel_sample(i);
-                pending.push((pixel as u64 * chunk.spp as u64 + s as u64, record));
+                overlays
+                    .entry(block(i))
+                    .or_insert_with(|| Cache::new(self.world.bounds, self.settings.max_error, self.settings.neighbour_clamp))
+                    .insert_over(Some(cache), record);
+                pending.push((key(i), record));
             }
-            created += pending.len() as u64;
-            cache.merge(pending);
             todo = followers.into_iter().map(|(i, _, _)| i).collect();
         }
-        (shaded, created)
+        (shaded, pending)
     }
 }
 
 /// Splits misses (in canonical order) into leaders, each at least `spacing` pixels from every
-/// earlier leader, and the followers that are not.
+/// earlier leader of its block (`block` of a sample), and the followers that are not.
 /// A miss: (sample, hit, records refused within the minimum spacing).
 type Miss = (usize, SurfaceHit, u32);
-fn split_leaders(misses: Vec<Miss>, samples: &[CameraHit], spacing: f32) -> (Vec<Miss>, Vec<Miss>) {
-    use std::collections::HashMap;
+fn split_leaders(
+    misses: Vec<Miss>,
+    samples: &[CameraHit],
+    spacing: f32,
+    block: impl Fn(usize) -> u32,
+) -> (Vec<Miss>, Vec<Miss>) {
     let cell = |r: Vec2| ((r.x / spacing).floor() as i64, (r.y / spacing).floor() as i64);
-    let mut grid: HashMap<(i64, i64), Vec<Vec2>> = HashMap::new();
+    let mut grid: HashMap<(u32, i64, i64), Vec<Vec2>> = HashMap::new();
     let (mut leaders, mut followers) = (Vec::new(), Vec::new());
     for miss in misses {
-        let r = samples[miss.0].raster;
+        let (r, b) = (samples[miss.0].raster, block(miss.0));
         let (cx, cy) = cell(r);
         let near = (cx - 1..=cx + 1).any(|x| {
-            (cy - 1..=cy + 1).any(|y| grid.get(&(x, y)).is_some_and(|v| v.iter().any(|l| l.distance(r) < spacing)))
+            (cy - 1..=cy + 1)
+                .any(|y| grid.get(&(b, x, y)).is_some_and(|v| v.iter().any(|l| l.distance(r) < spacing)))
         });
         if near {
             followers.push(miss);
         } else {
-            grid.entry((cx, cy)).or_default().push(r);
+            grid.entry((b, cx, cy)).or_default().push(r);
             leaders.push(miss);
         }
     }
@@ -380,12 +420,13 @@ pub fn reshade(
     ctx: &Context,
     cache: &Cache,
     params: &LookupParams,
-    revisit: &[(u32, CameraHit, Shaded)],
+    revisit: &[super::pass_part::Revisit],
     counters: &mut Counters,
 ) -> Vec<(usize, Shaded)> {
     let again: Vec<(Option<Shaded>, Counters)> = revisit
         .par_iter()
-        .map_init(LookupScratch::default, |scratch, (_, s, _)| {
+        .map_init(LookupScratch::default, |scratch, r| {
+            let s = &r.hit;
             let mut c = Counters::default();
             let found = match ctx.look_up(cache, params, s, scratch, &mut c) {
                 Lookup::Found(sh) => Some(sh),
@@ -395,9 +436,9 @@ pub fn reshade(
         })
         .collect();
     let mut changed = Vec::new();
-    for (k, ((_, _, old), (new, c))) in revisit.iter().zip(again).enumerate() {
+    for (k, (r, (new, c))) in revisit.iter().zip(again).enumerate() {
         counters.add(&c);
-        if let Some(new) = new.filter(|n| n != old) {
+        if let Some(new) = new.filter(|n| *n != r.old) {
             changed.push((k, new));
         }
     }

@@ -1,0 +1,282 @@
+//! One pass of the fill order over some of its pixels ([`PassPart`]) and how the parts of the
+//! passes become the image ([`Frame`]). A render runs each pass over all its pixels and applies
+//! the part at once; `irrgrad farm` runs a pass over the [`crate::cache::order::PASS_BLOCK`] blocks of one tile per
+//! process, writes the part to a file, and applies the parts of all tiles in the same way, so
+//! both make the same records and pixels (§4.6 of `docs/irradiance-caching.md`).
+use super::gather::Counters;
+use super::passes::{reshade, CameraHit, Chunk, Context, Shaded};
+use super::selection::{interpolate_pixel, select_pixels, PixelSurface};
+use super::{trace_camera, CacheStats, PassStats, PixelSum};
+use crate::cache::order::{block_of, Pass, PassKind};
+use crate::cache::{Cache, LookupParams, Record};
+use glam::Vec3;
+use std::time::Instant;
+
+/// Camera samples traced per chunk of a pass: memory stays O(pixels), not O(samples).
+const CHUNK_SAMPLES: usize = 1 << 20;
+
+/// A reshade pass's sample that needed irradiance: looked up again after the pass's merge.
+#[derive(Clone, Copy, Debug)]
+pub struct Revisit {
+    pub pixel: u32,
+    /// The sample's index within its pixel.
+    pub sample: u32,
+    pub hit: CameraHit,
+    /// Its value before the merge.
+    pub old: Shaded,
+}
+
+/// What one pass produced over some of its pixels, before the pass's merge.
+#[derive(Clone, Debug, Default)]
+pub struct PassPart {
+    /// New records keyed pixel·spp + sample (the merge's canonical order), snapshot kinds only.
+    pub records: Vec<(u64, Record)>,
+    /// The values of the pixels the pass shaded (and, under pixel selection, interpolated).
+    pub pixels: Vec<(u32, PixelSum)>,
+    /// Reshade passes: every sample that needed irradiance, in pixel and sample order.
+    pub revisit: Vec<Revisit>,
+    /// Pixel selection: the surfaces the shaded pixels saw.
+    pub(super) surfaces: Vec<(u32, PixelSurface)>,
+    pub counters: Counters,
+    /// Camera rays (gather rays are in `counters`).
+    pub rays: u64,
+    pub camera_seconds: f64,
+    /// Pixels pixel selection interpolated.
+    pub selected: u64,
+    /// The pass's pixels this part covered (selected or not).
+    pub visits: u64,
+    /// Records the sequential and shared kinds inserted into the cache as they went.
+    pub inserted: usize,
+}
+
+impl PassPart {
+    /// Adds `other` (another tile's part of the same pass).
+    pub fn extend(&mut self, other: PassPart) {
+        self.records.extend(other.records);
+        self.pixels.extend(other.pixels);
+        self.revisit.extend(other.revisit);
+        self.surfaces.extend(other.surfaces);
+        self.counters.add(&other.counters);
+        self.rays += other.rays;
+        self.camera_seconds += other.camera_seconds;
+        self.selected += other.selected;
+        self.visits += other.visits;
+        self.inserted += other.inserted;
+    }
+}
+
+/// What pixel selection reads of the earlier passes.
+pub(super) struct Earlier<'s> {
+    pub surfaces: &'s [PixelSurface],
+    pub sums: &'s [PixelSum],
+}
+
+/// The chunks of a pass's pixels: at most about `max` pixels each, and for the snapshot kinds
+/// whole [`crate::cache::order::PASS_BLOCK`] blocks (the pixels come block by block,
+/// [`crate::cache::order::sort_by_block`]).
+fn chunks(pixels: &[u32], max: usize, width: u32, by_block: bool) -> Vec<&[u32]> {
+    if !by_block {
+        return pixels.chunks(max).collect();
+    }
+    let mut out = Vec::new();
+    let mut start = 0;
+    for i in 1..=pixels.len() {
+        let end_of_block = i == pixels.len() || block_of(pixels[i], width) != block_of(pixels[i - 1], width);
+        if end_of_block && (i - start >= max || i == pixels.len()) {
+            out.push(&pixels[start..i]);
+            start = i;
+        }
+    }
+    out
+}
+
+impl Context<'_> {
+    /// Runs `pass` over its pixels `pixels` (all of the pass's, or the whole blocks of a tile)
+    /// with the cache `cache` of the earlier passes: the sequential and shared kinds insert their
+    /// records into it as they go; the snapshot kinds leave it as it is and return theirs.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn run_pass(
+        &self,
+        cache: &mut Cache,
+        pass: &Pass,
+        pixels: &[u32],
+        params: &LookupParams,
+        spp: u32,
+        threads: usize,
+        earlier: Option<Earlier>,
+        progress: &indicatif::ProgressBar,
+    ) -> PassPart {
+        let width = self.world.camera.width();
+        let snapshot = matches!(pass.kind, PassKind::Snapshot | PassKind::Reshade);
+        let mut part = PassPart { visits: pixels.len() as u64, ..Default::default() };
+        let records_before = cache.len();
+        let chunk_pixels = (CHUNK_SAMPLES / spp as usize).max(1);
+        for chunk_of_pass in chunks(pixels, chunk_pixels, width, snapshot) {
+            let t_camera = Instant::now();
+            let shaded_pixels;
+            let pixels = match &earlier {
+                Some(e) if pass.shade => {
+                    let tolerance = self.settings.pixel_tolerance;
+                    let (selected, shade, rays) =
+                        select_pixels(self.world, self.sampler, chunk_of_pass, spp, e.surfaces, e.sums, tolerance);
+                    part.rays += rays;
+                    part.selected += selected.len() as u64;
+                    for (p, ns) in &selected {
+                        part.pixels.push((*p, interpolate_pixel(e.sums, ns)));
+                        part.surfaces.push((*p, e.surfaces[ns[0] as usize]));
+                    }
+                    shaded_pixels = shade;
+                    &shaded_pixels[..]
+                }
+                _ => chunk_of_pass,
+            };
+            // Camera hits and direct light of the chunk, in parallel (independent of the cache).
+            let chains = (self.settings.max_specular_depth, self.settings.bounces);
+            let (samples, camera_rays) = trace_camera(self.world, self.sampler, pixels, spp, pass.shade, chains);
+            part.rays += camera_rays;
+            part.camera_seconds += t_camera.elapsed().as_secs_f64();
+            let chunk = Chunk { pixels, samples: &samples, spp };
+            let (shaded, records) = self.run_chunk(pass.kind, cache, params, &chunk, threads, &mut part.counters);
+            part.records.extend(records);
+            let inv_spp = 1.0 / spp as f32;
+            for (k, &pixel) in pixels.iter().enumerate() {
+                let range = k * spp as usize..(k + 1) * spp as usize;
+                let (mut sum, mut surface) = (PixelSum::default(), PixelSurface::Pending);
+                for (s, (sample, sh)) in samples[range.clone()].iter().zip(&shaded[range]).enumerate() {
+                    if pass.shade {
+                        sum.add_base(sample, inv_spp);
+                        sum.add(sample.albedo(), sh, inv_spp);
+                        surface = surface.with(PixelSurface::of_hit(&sample.hit));
+                    }
+                    if pass.kind == PassKind::Reshade && sample.hit.is_some_and(|h| h.reflectance != Vec3::ZERO) {
+                        part.revisit.push(Revisit { pixel, sample: s as u32, hit: *sample, old: *sh });
+                    }
+                }
+                if pass.shade {
+                    part.pixels.push((pixel, sum));
+                    if earlier.is_some() {
+                        part.surfaces.push((pixel, surface));
+                    }
+                }
+            }
+            progress.inc(chunk_of_pass.len() as u64 / width.max(1) as u64);
+        }
+        debug_assert!(snapshot || part.records.is_empty());
+        part.inserted = cache.len() - records_before;
+        part
+    }
+}
+
+/// The image as the passes' parts are applied, in pass order, with the statistics.
+pub struct Frame {
+    pub(super) sums: Vec<PixelSum>,
+    pub(super) surfaces: Vec<PixelSurface>,
+    pub counters: Counters,
+    pub stats: CacheStats,
+    pub rays: u64,
+    pub selected_pixels: u64,
+}
+
+impl Frame {
+    /// An empty frame of `pixels` pixels; `selection`: keep the pixels' surfaces for pixel
+    /// selection.
+    pub(super) fn new(pixels: usize, selection: bool, order: &'static str) -> Frame {
+        Frame {
+            sums: vec![PixelSum::default(); pixels],
+            surfaces: vec![PixelSurface::Pending; if selection { pixels } else { 0 }],
+            counters: Counters::default(),
+            stats: CacheStats { order, ..Default::default() },
+            rays: 0,
+            selected_pixels: 0,
+        }
+    }
+
+    /// What pixel selection reads of the passes applied so far (`None` without selection).
+    pub(super) fn earlier(&self) -> Option<Earlier<'_>> {
+        (!self.surfaces.is_empty()).then_some(Earlier { surfaces: &self.surfaces, sums: &self.sums })
+    }
+
+    /// Applies `part` (all of `pass`'s pixels): its pixels, its records merged into `cache` in
+    /// canonical order, then for a reshade pass the re-shading against the merged cache.
+    pub(super) fn apply(&mut self, ctx: &Context, cache: &mut Cache, pass: &Pass, part: PassPart, spp: u32) {
+        let (len_before, gathers) = (cache.len() - part.inserted, part.counters.gathers);
+        self.counters.add(&part.counters);
+        self.rays += part.rays;
+        self.stats.camera_seconds += part.camera_seconds;
+        self.selected_pixels += part.selected;
+        for (p, sum) in part.pixels {
+            self.sums[p as usize] = sum;
+        }
+        for (p, surface) in part.surfaces {
+            self.surfaces[p as usize] = surface;
+        }
+        let misses = part.records.len() as u64;
+        cache.merge(part.records);
+        if pass.kind == PassKind::Reshade {
+            self.stats.shading_misses += misses;
+            if misses > 0 {
+                let params = LookupParams::new(ctx.settings);
+                self.stats.reshaded_pixels += self.reshade(ctx, cache, &params, &part.revisit, 1.0 / spp as f32);
+            }
+        }
+        if pass.shade {
+            self.stats.shading_visits += part.visits;
+        } else {
+            self.stats.prepass_visits += part.visits;
+        }
+        self.stats.records_per_pass.push(PassStats {
+            pixels: part.visits as usize,
+            shade: pass.shade,
+            gathers,
+            records: cache.len() - len_before,
+        });
+    }
+
+    /// Re-shades the samples of a reshade pass whose value changed after its merge, in sample
+    /// order (so the sums are the same for any thread count); returns the pixels re-shaded.
+    fn reshade(
+        &mut self,
+        ctx: &Context,
+        cache: &Cache,
+        params: &LookupParams,
+        revisit: &[Revisit],
+        inv_spp: f32,
+    ) -> u64 {
+        let (mut last, mut count) = (None, 0);
+        for (k, new) in reshade(ctx, cache, params, revisit, &mut self.counters) {
+            let Revisit { pixel, hit, old, .. } = &revisit[k];
+            let reflectance = hit.albedo();
+            let sum = &mut self.sums[*pixel as usize];
+            sum.add(reflectance, old, -inv_spp);
+            sum.add(reflectance, &new, inv_spp);
+            if last != Some(*pixel) {
+                count += 1;
+                last = Some(*pixel);
+            }
+        }
+        count
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn snapshot_chunks_end_on_block_boundaries() {
+        use crate::cache::order::PASS_BLOCK;
+        let width = 3 * PASS_BLOCK;
+        let mut pixels: Vec<u32> = (0..width * 2 * PASS_BLOCK).collect();
+        crate::cache::order::sort_by_block(&mut pixels, width);
+        let block = PASS_BLOCK as usize * PASS_BLOCK as usize;
+        for max in [1, block - 1, block, block + 1, 5 * block] {
+            let chunks = chunks(&pixels, max, width, true);
+            assert_eq!(chunks.concat(), pixels);
+            for c in &chunks {
+                assert_eq!(c.len() % block, 0, "max {max}: a chunk of {} pixels splits a block", c.len());
+                assert!(c.len() >= max.min(block) && c.len() < max.max(1) + block);
+            }
+        }
+        assert_eq!(chunks(&pixels, 100, width, false).len(), pixels.len().div_ceil(100));
+    }
+}
