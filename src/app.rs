@@ -71,7 +71,7 @@ pub fn check_memory(estimate: &MemoryEstimate, insist: bool) -> Result<(), Comma
 }
 
 /// What the user asked of `render`; `None` means "as the scene file says".
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct RenderRequest {
     pub scene: PathBuf,
     pub output: Option<PathBuf>,
@@ -201,8 +201,24 @@ pub struct RenderReport {
     pub exr: PathBuf,
 }
 
-/// `irrgrad render`: loads, builds, renders and writes the EXR (+ PNG, + stats JSON).
-pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
+/// A render as `render` sets it up: the scene loaded and built, its integrator made, the
+/// options and output checked. `irrgrad farm` prepares every step the same way.
+pub struct Prepared {
+    pub desc: SceneDescription,
+    pub world: World,
+    pub device: Device,
+    pub created: integrator::Created,
+    pub opts: RenderOptions,
+    pub exr: PathBuf,
+    pub width: u32,
+    pub height: u32,
+    pub triangles: usize,
+    pub parse_s: f64,
+    pub bvh_build_s: f64,
+}
+
+/// Loads and builds what `req` renders and checks its outputs (nothing is written).
+pub fn prepare(req: &RenderRequest) -> Result<Prepared, CommandError> {
     let t0 = Instant::now();
     let mut desc = load_scene_with(&req.scene, req.quiet, &req.normals)?;
     let parse_s = t0.elapsed().as_secs_f64();
@@ -236,11 +252,29 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
         None => None,
     };
     let opts = RenderOptions { spp, threads, progress: !req.quiet, aov: req.aov, sampler: created.sampler, crop };
-    let mut output = created.integrator.render(&world, &opts)?;
-    output.film.render_info = Some(render_info(&desc, &world, req, created.integrator.name(), spp, created.sampler));
+    Ok(Prepared { desc, world, device, created, opts, exr, width, height, triangles, parse_s, bvh_build_s })
+}
+
+/// `irrgrad render`: loads, builds, renders and writes the EXR (+ PNG, + stats JSON).
+pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
+    let prepared = prepare(req)?;
+    let output = prepared.created.integrator.render(&prepared.world, &prepared.opts)?;
+    write_render(req, &prepared, output)
+}
+
+/// Writes a prepared render's `output` as `render` does: the EXR with its `irrgrad.render`
+/// attribute, the PNG, the stats JSON and the summary line.
+pub fn write_render(
+    req: &RenderRequest,
+    prepared: &Prepared,
+    mut output: RenderOutput,
+) -> Result<RenderReport, CommandError> {
+    let Prepared { desc, world, device, created, opts, exr, width, height, .. } = prepared;
+    let (width, height, spp) = (*width, *height, opts.spp);
+    output.film.render_info = Some(render_info(desc, world, req, created.integrator.name(), spp, created.sampler));
 
     let t2 = Instant::now();
-    output.film.write_exr(&exr)?;
+    output.film.write_exr(exr)?;
     if let Some(png) = &req.png {
         output.film.write_png(png)?;
     }
@@ -259,8 +293,13 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
         samples: opts.crop.map_or(width as u64 * height as u64, |b| b.pixel_count() as u64) * spp as u64,
         threads: output.threads,
         embree_version: device.version_string(),
-        triangles,
-        phases: Phases { parse_s, bvh_build_s, render_s: output.seconds, write_s },
+        triangles: prepared.triangles,
+        phases: Phases {
+            parse_s: prepared.parse_s,
+            bvh_build_s: prepared.bvh_build_s,
+            render_s: output.seconds,
+            write_s,
+        },
         rays: output.rays,
         rays_per_second: output.rays as f64 / output.seconds.max(1e-9),
         cache: output.cache.clone(),
@@ -278,7 +317,7 @@ pub fn render(req: &RenderRequest) -> Result<RenderReport, CommandError> {
             exr.display()
         ));
     }
-    Ok(RenderReport { output, stats, exr })
+    Ok(RenderReport { output, stats, exr: exr.clone() })
 }
 
 /// What decides a render's pixels, for the EXR's `irrgrad.render` attribute: tiles of one frame

@@ -17,6 +17,7 @@ pub mod compare;
 pub mod embree;
 pub mod environment;
 pub mod exec;
+pub mod farm;
 pub mod film;
 pub mod fingerprint;
 pub mod fuzzing;

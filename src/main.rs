@@ -44,6 +44,67 @@ enum Command {
     /// Put tiles rendered with --crop together into one frame: they must cover the image
     /// exactly once and come from the same scene and settings.
     Assemble(AssembleArgs),
+    /// Split an irradiance-cache render over processes or machines (Slurm), pass by pass,
+    /// with the records and image of `render` bit for bit.
+    Farm {
+        #[command(subcommand)]
+        command: FarmCommand,
+    },
+}
+
+/// `irrgrad farm`: the steps of a split render over a shared job directory.
+#[derive(Subcommand)]
+enum FarmCommand {
+    /// Check that a render can be split and write its plan into JOBDIR (takes `render`'s
+    /// arguments: scene, -o, --spp, integrator settings, ...).
+    #[command(allow_negative_numbers = true)]
+    Plan {
+        /// Tiles each pass is split into (interleaved 32x32-pixel blocks).
+        #[arg(long)]
+        tiles: u32,
+        /// The job directory (shared by every machine).
+        #[arg(long, value_name = "JOBDIR")]
+        out: PathBuf,
+        /// Also write Slurm batch scripts and JOBDIR/slurm/submit.sh.
+        #[arg(long)]
+        slurm: bool,
+        #[command(flatten)]
+        render: Box<RenderArgs>,
+    },
+    /// Run one pass over one tile.
+    Pass {
+        jobdir: PathBuf,
+        #[arg(long)]
+        pass: usize,
+        #[arg(long)]
+        tile: u32,
+        /// Worker threads (default: the plan's, else all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Merge the tiles' records of one pass into the cache of the next.
+    Merge {
+        jobdir: PathBuf,
+        #[arg(long)]
+        pass: usize,
+    },
+    /// Write the frame from every pass's tiles.
+    Assemble { jobdir: PathBuf },
+    /// Run every step not done yet.
+    Run {
+        jobdir: PathBuf,
+        /// With child processes on this machine (for a cluster, JOBDIR/slurm/submit.sh).
+        #[arg(long)]
+        local: bool,
+        /// Tiles run at a time (default: the cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Threads of each tile's process (default: the cores shared out over the jobs).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Which steps are done.
+    Status { jobdir: PathBuf },
 }
 
 /// The integrator-setting flags, one per declared setting except `SKIP` (by name).
@@ -277,37 +338,74 @@ fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
     Ok((w, h))
 }
 
+/// The library's request for `render`'s arguments.
+fn render_request(a: RenderArgs) -> anyhow::Result<RenderRequest> {
+    if a.threads == Some(0) {
+        anyhow::bail!("--threads must be at least 1");
+    }
+    use irrgrad::scene::CropRequest;
+    use irrgrad::tile::parse_four;
+    let crop = match (&a.crop, &a.pixel_bounds) {
+        (Some(c), _) => Some(CropRequest::Window(parse_four("--crop", c)?)),
+        (None, Some(b)) => Some(CropRequest::Pixels(parse_four("--pixel-bounds", b)?)),
+        (None, None) => None,
+    };
+    Ok(RenderRequest {
+        scene: a.scene,
+        output: a.output,
+        png: a.png,
+        spp: a.spp,
+        integrator: a.integrator.as_deref().and_then(IntegratorKind::from_name),
+        resolution: a.resolution,
+        threads: a.threads,
+        stats: a.stats,
+        aov: a.aov,
+        quiet: a.quiet,
+        ignore_memory_limit: a.ignore_memory_limit,
+        settings: a.settings.values,
+        crop,
+        normals: a.normals.options(),
+    })
+}
+
+fn run_farm(command: FarmCommand) -> anyhow::Result<()> {
+    use irrgrad::farm;
+    use irrgrad::outfile::{print_stdout, warn};
+    let say = |step: farm::Step, outcome: farm::Outcome| warn(&outcome.describe(&step));
+    match command {
+        FarmCommand::Plan { tiles, out, slurm, render } => {
+            print_stdout(&farm::plan(&render_request(*render)?, tiles, &out, slurm)?)?
+        }
+        FarmCommand::Pass { jobdir, pass, tile, threads } => {
+            if threads == Some(0) {
+                anyhow::bail!("--threads must be at least 1");
+            }
+            say(farm::Step::Pass { pass, tile }, farm::run_pass(&jobdir, pass, tile, threads)?)
+        }
+        FarmCommand::Merge { jobdir, pass } => say(farm::Step::Merge { pass }, farm::merge(&jobdir, pass)?),
+        FarmCommand::Assemble { jobdir } => say(farm::Step::Assemble, farm::assemble(&jobdir)?),
+        FarmCommand::Run { jobdir, local, jobs, threads } => {
+            if !local {
+                anyhow::bail!(
+                    "farm run needs --local (on a Slurm cluster run JOBDIR/slurm/submit.sh from farm plan --slurm)"
+                );
+            }
+            if jobs == Some(0) || threads == Some(0) {
+                anyhow::bail!("--jobs and --threads must be at least 1");
+            }
+            print_stdout(&farm::run_local(&jobdir, jobs, threads)?)?
+        }
+        FarmCommand::Status { jobdir } => print_stdout(&farm::status(&jobdir)?)?,
+    }
+    Ok(())
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Render(a) => {
-            if a.threads == Some(0) {
-                anyhow::bail!("--threads must be at least 1");
-            }
-            use irrgrad::scene::CropRequest;
-            use irrgrad::tile::parse_four;
-            let crop = match (&a.crop, &a.pixel_bounds) {
-                (Some(c), _) => Some(CropRequest::Window(parse_four("--crop", c)?)),
-                (None, Some(b)) => Some(CropRequest::Pixels(parse_four("--pixel-bounds", b)?)),
-                (None, None) => None,
-            };
-            let request = RenderRequest {
-                scene: a.scene,
-                output: a.output,
-                png: a.png,
-                spp: a.spp,
-                integrator: a.integrator.as_deref().and_then(IntegratorKind::from_name),
-                resolution: a.resolution,
-                threads: a.threads,
-                stats: a.stats,
-                aov: a.aov,
-                quiet: a.quiet,
-                ignore_memory_limit: a.ignore_memory_limit,
-                settings: a.settings.values,
-                crop,
-                normals: a.normals.options(),
-            };
-            app::render(&request)?;
+            app::render(&render_request(a)?)?;
         }
+        Command::Farm { command } => run_farm(command)?,
         Command::Generate { output, triangles } => {
             // output-safety: bounded triangle count, a .ply name, a writable output.
             irrgrad::procedural::check_triangle_count(triangles)?;

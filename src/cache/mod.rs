@@ -335,7 +335,7 @@ impl Cache {
                 return;
             }
             let error = r.distance_term(d) + (1.0 - cos_n).max(0.0).sqrt(); // §3.1, elliptical §3.7
-            // §3.8: within the minimum spacing a record is kept aside whatever its error.
+                                                                            // §3.8: within the minimum spacing a record is kept aside whatever its error.
             let spaced = error >= a;
             if spaced && !(params.spacing_bound > 0 && d.length_squared() < (a * r.min_radius).powi(2)) {
                 return;

@@ -33,7 +33,7 @@ use glam::{Vec2, Vec3};
 macro_rules! integrators {
     ($( $(#[$doc:meta])* $kind:ident = $name:literal => $create:path ),* $(,)?) => {
         /// The integrators there are, by the name the command line and scene files use.
-        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
         pub enum IntegratorKind { $( $(#[$doc])* $kind ),* }
 
         impl Choice for IntegratorKind {
@@ -145,6 +145,9 @@ pub enum IntegratorError {
     Output(#[from] OutputError),
     #[error("fill order {order}: {message}")]
     FillOrder { order: &'static str, message: String },
+    /// A render `irrgrad farm` cannot split, or a farm file that is not what it should be.
+    #[error("{0}")]
+    Farm(String),
 }
 
 /// Renders a world into a film.

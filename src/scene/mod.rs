@@ -227,7 +227,7 @@ impl Default for FilmDesc {
 
 /// Part of the image to render, as a scene file or the command line says it; resolved to
 /// pixels by [`crate::tile::resolve`] once the resolution is known.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum CropRequest {
     /// pbrt's `cropwindow` [x0 x1 y0 y1]: fractions of the image.
     Window([f64; 4]),

@@ -21,7 +21,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 /// How a mesh without normals is shaded.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum NormalMode {
     /// Angle-weighted vertex normals with creases (the default).
     #[default]
@@ -54,7 +54,7 @@ pub const DEFAULT_CREASE_DEGREES: f32 = 60.0;
 
 /// What the loaders do for meshes without normals (`--normals`, `--crease-angle`, and per shape
 /// pbrt's `"bool facenormals"` / `"float creaseangle"`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NormalOptions {
     pub mode: NormalMode,
     /// Largest angle, in degrees, between two faces that are still smoothed across their edge.

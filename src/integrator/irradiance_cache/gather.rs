@@ -160,7 +160,8 @@ pub fn pixel_footprint(camera: &Camera, raster: Vec2, hit: &SurfaceHit) -> Optio
 }
 
 /// Counters of the lookups and gathers of a render (summed over threads).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct Counters {
     pub lookups: u64,
     pub hits: u64,

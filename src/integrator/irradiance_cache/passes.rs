@@ -373,7 +373,9 @@ impl<'a> Context<'a> {
                 shaded[i] = Shaded::own(&record);
                 overlays
                     .entry(block(i))
-                    .or_insert_with(|| Cache::new(self.world.bounds, self.settings.max_error, self.settings.neighbour_clamp))
+                    .or_insert_with(|| {
+                        Cache::new(self.world.bounds, self.settings.max_error, self.settings.neighbour_clamp)
+                    })
                     .insert_over(Some(cache), record);
                 pending.push((key(i), record));
             }
@@ -400,8 +402,7 @@ fn split_leaders(
         let (r, b) = (samples[miss.0].raster, block(miss.0));
         let (cx, cy) = cell(r);
         let near = (cx - 1..=cx + 1).any(|x| {
-            (cy - 1..=cy + 1)
-                .any(|y| grid.get(&(b, x, y)).is_some_and(|v| v.iter().any(|l| l.distance(r) < spacing)))
+            (cy - 1..=cy + 1).any(|y| grid.get(&(b, x, y)).is_some_and(|v| v.iter().any(|l| l.distance(r) < spacing)))
         });
         if near {
             followers.push(miss);

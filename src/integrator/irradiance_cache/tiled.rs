@@ -1,0 +1,333 @@
+//! The cache render split into steps, for `irrgrad farm`: each pass of a snapshot order run
+//! over the [`crate::cache::order::PASS_BLOCK`] blocks of one tile ([`IrradianceCacheIntegrator::run_tile`]),
+//! the tiles' records merged in canonical order into the cache of the next pass
+//! ([`IrradianceCacheIntegrator::merge_parts`]), and the image made from every part by applying
+//! them in pass order ([`IrradianceCacheIntegrator::replay`]). Blocks never see each other's
+//! records within a pass (§4.6), so this makes the records and image of one render, for any
+//! tile count.
+//!
+//! A part file (little-endian):
+//! ```text
+//! magic "IRRGRADP" | version u32 | pass u32 | tile u32 | tiles u32
+//! | summary length u64 | summary (JSON: counters, rays, timings, visits)
+//! | records length u64 | records (a cache file, `crate::cache::file`, fingerprints 0)
+//! | key count u64 | keys u64 (pixel·spp + sample, one per record)
+//! | pixel count u64 | pixels (index u32, colour, direct, indirect, irradiance 3×f32 each,
+//!   records f32, one-sidedness sum f32, one-sided samples u32)
+//! | revisit count u64 | revisits (pixel u32, sample u32, irradiance 3×f32, records u32,
+//!   one-sidedness present u8, one-sidedness f32)
+//! | FNV-1a-64 checksum of all preceding bytes
+//! ```
+use super::gather::Counters;
+use super::pass_part::{Frame, PassPart, Revisit};
+use super::passes::{Context, Shaded};
+use super::{cache_file::read_cache_file, camera_hit, IrradianceCacheIntegrator, PixelSum};
+use super::{scene_fingerprint, settings_fingerprint};
+use crate::cache::order::{block_of, OrderKind, Pass, PassKind};
+use crate::cache::{file, Cache, LookupParams, Record};
+use crate::fingerprint::Fnv64;
+use crate::integrator::{IntegratorError, RenderOptions, RenderOutput};
+use crate::world::World;
+use glam::Vec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+
+const MAGIC: &[u8; 8] = b"IRRGRADP";
+const VERSION: u32 = 1;
+
+/// A part file's counters and timings.
+#[derive(Serialize, Deserialize)]
+struct Summary {
+    counters: Counters,
+    rays: u64,
+    camera_seconds: f64,
+    visits: u64,
+}
+
+/// The pixels of `pass` in tile `tile` of `tiles`: the pass's pixels whose block's number is
+/// `tile` modulo `tiles` (interleaved blocks keep the tiles' work alike).
+pub fn tile_pixels(pass: &Pass, width: u32, tiles: u32, tile: u32) -> Vec<u32> {
+    pass.pixels.iter().copied().filter(|&p| block_of(p, width) % tiles == tile).collect()
+}
+
+fn farm_error(message: String) -> IntegratorError {
+    IntegratorError::Farm(message)
+}
+
+impl IrradianceCacheIntegrator {
+    /// The passes of a render the farm can split, or why it cannot: every pass must be a
+    /// snapshot pass (the scanline order inserts as it goes), a reshade pass can only come last,
+    /// and pixel selection (it reads other tiles' pixels) and crops are refused.
+    pub fn splittable_passes(&self, world: &World, opts: &RenderOptions) -> Result<Vec<Pass>, IntegratorError> {
+        let order = self.settings.fill_order().name();
+        if opts.crop.is_some() {
+            return Err(farm_error("a farm renders the whole image; drop --crop / --pixel-bounds".into()));
+        }
+        if self.settings.pixel_selection && self.settings.order == OrderKind::Psr {
+            return Err(farm_error(
+                "pixel selection reads the pixels of other tiles; use --pixel-selection off with farm".into(),
+            ));
+        }
+        let passes = self.passes(world, None)?;
+        for (k, pass) in passes.iter().enumerate() {
+            match pass.kind {
+                PassKind::Snapshot => {}
+                PassKind::Reshade if k + 1 == passes.len() => {}
+                PassKind::Reshade => return Err(farm_error(format!("order {order}: a reshade pass before the last"))),
+                PassKind::Sequential | PassKind::Shared => {
+                    return Err(farm_error(format!(
+                        "order {order} inserts records as it goes and cannot be split; use psr, prepass or random"
+                    )))
+                }
+            }
+        }
+        Ok(passes)
+    }
+
+    /// The cache before the first pass: `cache_in`'s records, else none.
+    pub fn start_cache(&self, world: &World) -> Result<Cache, IntegratorError> {
+        self.initial_cache(world)
+    }
+
+    /// Reads a cache file this render wrote (`cache_out`, a farm merge), checked against the
+    /// scene and settings.
+    pub fn read_cache(&self, world: &World, path: &Path) -> Result<Cache, IntegratorError> {
+        let s = &self.settings;
+        let name = path.display().to_string();
+        let data = read_cache_file(path).map_err(|source| IntegratorError::CacheRead { path: name.clone(), source })?;
+        let records = file::decode(&data, &name, scene_fingerprint(world), settings_fingerprint(s, world))?;
+        Ok(Cache::from_records(world.bounds, s.max_error, s.neighbour_clamp, records))
+    }
+
+    /// `cache` as a cache file of this render.
+    pub fn encode_cache(&self, world: &World, cache: &Cache) -> Vec<u8> {
+        file::encode(cache.records(), scene_fingerprint(world), settings_fingerprint(&self.settings, world))
+    }
+
+    /// Runs pass `pass` over tile `tile` of `tiles` against `cache` (the cache after the earlier
+    /// passes' merges) and returns the part file's bytes.
+    pub fn run_tile(
+        &self,
+        world: &World,
+        opts: &RenderOptions,
+        mut cache: Cache,
+        (pass, tile, tiles): (usize, u32, u32),
+    ) -> Result<Vec<u8>, IntegratorError> {
+        let passes = self.splittable_passes(world, opts)?;
+        let Some(p) = passes.get(pass) else {
+            return Err(farm_error(format!("pass {pass} does not exist (the render has {})", passes.len())));
+        };
+        let pool = crate::exec::thread_pool(opts.threads)?;
+        let threads = pool.current_num_threads();
+        let pixels = tile_pixels(p, world.camera.width(), tiles, tile);
+        let ctx = Context::new(world, &self.settings, opts.sampler);
+        let params = LookupParams::new(&self.settings).scaled(p.error_scale);
+        let hidden = indicatif::ProgressBar::hidden();
+        let part = pool.install(|| ctx.run_pass(&mut cache, p, &pixels, &params, opts.spp, threads, None, &hidden));
+        Ok(encode_part(&part, (pass as u32, tile, tiles)))
+    }
+
+    /// Merges the records of every tile's part of one pass (`parts`: the files' bytes, named by
+    /// `names` in errors) into `cache`, in canonical order.
+    pub fn merge_parts(&self, cache: &mut Cache, parts: &[(String, Vec<u8>)]) -> Result<(), IntegratorError> {
+        let mut records = Vec::new();
+        for (name, bytes) in parts {
+            records.extend(decode_part(bytes, name, None)?.records);
+        }
+        cache.merge(records);
+        Ok(())
+    }
+
+    /// The render made from the parts of every pass: `parts(k)` gives pass k's part files (name,
+    /// bytes) of all tiles. Applies them as [`IrradianceCacheIntegrator::render`] applies its
+    /// own, so the film, records and statistics are the same.
+    pub fn replay(
+        &self,
+        world: &World,
+        opts: &RenderOptions,
+        mut parts: impl FnMut(usize) -> Result<Vec<(String, Vec<u8>)>, IntegratorError> + Send,
+    ) -> Result<(RenderOutput, Cache), IntegratorError> {
+        let start = Instant::now();
+        let passes = self.splittable_passes(world, opts)?;
+        let pool = crate::exec::thread_pool(opts.threads)?;
+        let threads = pool.current_num_threads();
+        pool.install(|| {
+            let mut cache = self.initial_cache(world)?;
+            let loaded = cache.len();
+            let ctx = Context::new(world, &self.settings, opts.sampler);
+            let (w, h) = (world.camera.width(), world.camera.height());
+            let mut frame = Frame::new((w * h) as usize, false, self.settings.fill_order().name());
+            for (k, pass) in passes.iter().enumerate() {
+                let mut whole = PassPart::default();
+                for (name, bytes) in parts(k)? {
+                    whole.extend(decode_part(&bytes, &name, Some((&ctx, opts.spp)))?);
+                }
+                frame.apply(&ctx, &mut cache, pass, whole, opts.spp);
+            }
+            let film = self.finish(world, opts, &mut frame, &cache, loaded)?;
+            let output =
+                RenderOutput { film, rays: frame.rays, seconds: start.elapsed().as_secs_f64(), threads, cache: None };
+            Ok((RenderOutput { cache: Some(frame.stats), ..output }, cache))
+        })
+    }
+}
+
+fn put_u32(out: &mut Vec<u8>, v: u32) {
+    out.extend_from_slice(&v.to_le_bytes());
+}
+
+fn put_u64(out: &mut Vec<u8>, v: u64) {
+    out.extend_from_slice(&v.to_le_bytes());
+}
+
+fn put_f32s(out: &mut Vec<u8>, vs: &[f32]) {
+    vs.iter().for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
+}
+
+/// The bytes of a part file (see the module doc).
+fn encode_part(part: &PassPart, (pass, tile, tiles): (u32, u32, u32)) -> Vec<u8> {
+    let mut out = Vec::new();
+    out.extend_from_slice(MAGIC);
+    [VERSION, pass, tile, tiles].iter().for_each(|&v| put_u32(&mut out, v));
+    let summary =
+        Summary { counters: part.counters, rays: part.rays, camera_seconds: part.camera_seconds, visits: part.visits };
+    let summary = serde_json::to_vec(&summary).unwrap_or_default();
+    put_u64(&mut out, summary.len() as u64);
+    out.extend_from_slice(&summary);
+    // Ids in file order (the merge gives the records their ids in the cache).
+    let records: Vec<_> = part.records.iter().enumerate().map(|(i, (_, r))| Record { id: i as u32, ..*r }).collect();
+    let blob = file::encode(&records, 0, 0);
+    put_u64(&mut out, blob.len() as u64);
+    out.extend_from_slice(&blob);
+    put_u64(&mut out, part.records.len() as u64);
+    part.records.iter().for_each(|(k, _)| put_u64(&mut out, *k));
+    put_u64(&mut out, part.pixels.len() as u64);
+    for (p, s) in &part.pixels {
+        put_u32(&mut out, *p);
+        let v = |v: Vec3| v.to_array();
+        put_f32s(&mut out, &[v(s.color), v(s.direct), v(s.indirect), v(s.irradiance)].concat());
+        put_f32s(&mut out, &[s.records, s.one_sided]);
+        put_u32(&mut out, s.one_sided_samples);
+    }
+    put_u64(&mut out, part.revisit.len() as u64);
+    for r in &part.revisit {
+        put_u32(&mut out, r.pixel);
+        put_u32(&mut out, r.sample);
+        put_f32s(&mut out, &r.old.irradiance.to_array());
+        put_u32(&mut out, r.old.records);
+        out.push(r.old.one_sided.is_some() as u8);
+        put_f32s(&mut out, &[r.old.one_sided.unwrap_or(0.0)]);
+    }
+    let sum = Fnv64::default().bytes(&out).finish();
+    put_u64(&mut out, sum);
+    out
+}
+
+/// A checked cursor over a part file.
+struct Cursor<'a> {
+    data: &'a [u8],
+    at: usize,
+    name: &'a str,
+}
+
+impl<'a> Cursor<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], IntegratorError> {
+        let end = self.at.checked_add(n).filter(|&e| e <= self.data.len());
+        let end = end.ok_or_else(|| farm_error(format!("{}: truncated farm part file", self.name)))?;
+        let bytes = &self.data[self.at..end];
+        self.at = end;
+        Ok(bytes)
+    }
+    fn u8(&mut self) -> Result<u8, IntegratorError> {
+        Ok(self.take(1)?[0])
+    }
+    fn u32(&mut self) -> Result<u32, IntegratorError> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap_or_default()))
+    }
+    fn u64(&mut self) -> Result<u64, IntegratorError> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap_or_default()))
+    }
+    fn f32(&mut self) -> Result<f32, IntegratorError> {
+        Ok(f32::from_le_bytes(self.take(4)?.try_into().unwrap_or_default()))
+    }
+    fn vec3(&mut self) -> Result<Vec3, IntegratorError> {
+        Ok(Vec3::new(self.f32()?, self.f32()?, self.f32()?))
+    }
+    /// A count of items of at least `bytes` bytes each that the rest of the file can hold.
+    fn count(&mut self, bytes: usize) -> Result<usize, IntegratorError> {
+        let n = self.u64()?;
+        if n > ((self.data.len() - self.at) / bytes.max(1)) as u64 {
+            return Err(farm_error(format!("{}: farm part file counts more items than it holds", self.name)));
+        }
+        Ok(n as usize)
+    }
+}
+
+/// Parses a part file; with `retrace` (the render's context and spp) the revisited samples'
+/// camera hits are traced again (they are pure functions of pixel and sample).
+fn decode_part(data: &[u8], name: &str, retrace: Option<(&Context, u32)>) -> Result<PassPart, IntegratorError> {
+    if data.len() < MAGIC.len() + 8 || &data[..8] != MAGIC {
+        return Err(farm_error(format!("{name}: not a farm part file")));
+    }
+    let (body, sum) = data.split_at(data.len() - 8);
+    if Fnv64::default().bytes(body).finish().to_le_bytes() != sum {
+        return Err(farm_error(format!("{name}: checksum mismatch (corrupt farm part file)")));
+    }
+    let mut c = Cursor { data: body, at: 8, name };
+    let version = c.u32()?;
+    if version != VERSION {
+        return Err(farm_error(format!("{name}: farm part file version {version}, expected {VERSION}")));
+    }
+    let _pass_tile_tiles = (c.u32()?, c.u32()?, c.u32()?);
+    let n = c.count(1)?;
+    let summary: Summary = serde_json::from_slice(c.take(n)?)
+        .map_err(|e| farm_error(format!("{name}: bad summary in farm part file: {e}")))?;
+    let n = c.count(1)?;
+    let records = file::decode(c.take(n)?, name, 0, 0)?;
+    let keys = c.count(8)?;
+    if keys != records.len() {
+        return Err(farm_error(format!("{name}: {keys} keys for {} records", records.len())));
+    }
+    let mut part = PassPart {
+        counters: summary.counters,
+        rays: summary.rays,
+        camera_seconds: summary.camera_seconds,
+        visits: summary.visits,
+        ..Default::default()
+    };
+    for r in records {
+        part.records.push((c.u64()?, r));
+    }
+    for _ in 0..c.count(64)? {
+        let pixel = c.u32()?;
+        let (color, direct, indirect, irradiance) = (c.vec3()?, c.vec3()?, c.vec3()?, c.vec3()?);
+        let (records, one_sided, one_sided_samples) = (c.f32()?, c.f32()?, c.u32()?);
+        let sum = PixelSum { color, direct, indirect, irradiance, records, one_sided, one_sided_samples };
+        part.pixels.push((pixel, sum));
+    }
+    let mut revisits = Vec::new();
+    for _ in 0..c.count(29)? {
+        let (pixel, sample, irradiance, records) = (c.u32()?, c.u32()?, c.vec3()?, c.u32()?);
+        let (has, value) = (c.u8()?, c.f32()?);
+        revisits.push((pixel, sample, Shaded { irradiance, records, one_sided: (has != 0).then_some(value) }));
+    }
+    if c.at != body.len() {
+        return Err(farm_error(format!("{name}: {} unexpected bytes at the end", body.len() - c.at)));
+    }
+    if let Some((ctx, spp)) = retrace {
+        let chains = (ctx.settings.max_specular_depth, ctx.settings.bounces);
+        part.revisit = revisits
+            .par_iter()
+            .map_init(
+                || ctx.world.tracer(),
+                |tracer, &(pixel, sample, old)| {
+                    let hit = camera_hit(ctx.world, tracer, ctx.sampler, (pixel, sample, spp), false, chains);
+                    Revisit { pixel, sample, hit, old }
+                },
+            )
+            .collect();
+    }
+    Ok(part)
+}

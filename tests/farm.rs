@@ -1,0 +1,166 @@
+//! `irrgrad farm`: a cache render split into passes × tiles over a job directory makes the
+//! records and the EXR of `irrgrad render` byte for byte, for 1, 3 and 8 tiles; steps are
+//! idempotent, a missing tile is named and can be run alone, corrupt parts are refused.
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_irrgrad");
+
+fn writeup() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/writeup.pbrt").display().to_string()
+}
+
+fn irrgrad(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().expect("run irrgrad")
+}
+
+fn ok(o: Output) -> String {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+/// One line on stderr, a failure, and the line contains `needle`.
+fn fails_with(o: Output, needle: &str) {
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "expected a failure: {stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains(needle), "expected \"{needle}\" in: {stderr}");
+}
+
+/// The render arguments both `render` and `farm plan` take: the write-up scene under the cache
+/// at 96×80 (3×3 blocks), 2 spp, with `order`, writing `exr` and the cache file `records`.
+fn render_args(order: &str, exr: &Path, records: &Path) -> Vec<String> {
+    [
+        writeup().as_str(),
+        "--integrator",
+        "irradiancecache",
+        "--order",
+        order,
+        "--spp",
+        "2",
+        "--resolution",
+        "96x80",
+        "--aov",
+        "-q",
+        "-o",
+        exr.to_str().unwrap(),
+        "--cache-out",
+        records.to_str().unwrap(),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+fn plan(dir: &Path, tiles: u32, args: &[String]) -> Output {
+    let tiles = tiles.to_string();
+    let mut all = vec!["farm", "plan", "--tiles", &tiles, "--out", dir.to_str().unwrap()];
+    all.extend(args.iter().map(String::as_str));
+    irrgrad(&all)
+}
+
+fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// `render` once, then the farm with each tile count: the frame and the records are the
+/// render's, byte for byte.
+fn farm_matches_render(order: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    let (exr, records) = (tmp.path().join("render.exr"), tmp.path().join("render.irc"));
+    let mut args = vec!["render".to_string()];
+    args.extend(render_args(order, &exr, &records));
+    ok(irrgrad(&args.iter().map(String::as_str).collect::<Vec<_>>()));
+    for tiles in [1, 3, 8] {
+        let job = tmp.path().join(format!("job-{tiles}"));
+        let (fexr, frec) = (tmp.path().join(format!("farm-{tiles}.exr")), tmp.path().join(format!("farm-{tiles}.irc")));
+        ok(plan(&job, tiles, &render_args(order, &fexr, &frec)));
+        ok(irrgrad(&["farm", "run", job.to_str().unwrap(), "--local", "--jobs", "2"]));
+        assert!(read(&fexr) == read(&exr), "{order}, {tiles} tiles: the frame differs from render's");
+        assert!(read(&frec) == read(&records), "{order}, {tiles} tiles: the records differ from render's");
+    }
+}
+
+#[test]
+fn psr_split_over_1_3_and_8_tiles_is_the_render_byte_for_byte() {
+    farm_matches_render("psr");
+}
+
+#[test]
+fn prepass_split_over_1_3_and_8_tiles_is_the_render_byte_for_byte() {
+    // The prepass ends in a reshade pass: the re-shading after its merge is replayed too.
+    farm_matches_render("prepass");
+}
+
+fn step(job: &Path, what: &[&str]) -> Output {
+    let mut args = vec!["farm", what[0], job.to_str().unwrap()];
+    args.extend_from_slice(&what[1..]);
+    irrgrad(&args)
+}
+
+#[test]
+fn steps_are_idempotent_and_a_missing_tile_is_named_and_run_alone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let job = tmp.path().join("job");
+    let (exr, records) = (tmp.path().join("f.exr"), tmp.path().join("f.irc"));
+    ok(plan(&job, 3, &render_args("psr", &exr, &records)));
+    // Planning the same again is fine; another plan into the same directory is not.
+    ok(plan(&job, 3, &render_args("psr", &exr, &records)));
+    fails_with(plan(&job, 2, &render_args("psr", &exr, &records)), "holds another plan");
+
+    ok(step(&job, &["pass", "--pass", "0", "--tile", "0"]));
+    ok(step(&job, &["pass", "--pass", "0", "--tile", "2"]));
+    fails_with(step(&job, &["merge", "--pass", "0"]), "pass 0: tiles 1 are not done yet");
+    fails_with(step(&job, &["pass", "--pass", "1", "--tile", "0"]), "needs the merge of pass 0");
+    let status = ok(step(&job, &["status"]));
+    assert!(status.contains("2 of 37 steps done"), "{status}");
+    assert!(status.lines().any(|l| l.starts_with("pass 0 tile 1") && l.ends_with("to do")), "{status}");
+
+    // Re-running a finished step changes nothing.
+    let part = job.join("pass-00/tile-000.part");
+    let before = (read(&part), std::fs::metadata(&part).unwrap().modified().unwrap());
+    let again = step(&job, &["pass", "--pass", "0", "--tile", "0"]);
+    assert!(String::from_utf8_lossy(&again.stderr).contains("already done"));
+    assert_eq!((read(&part), std::fs::metadata(&part).unwrap().modified().unwrap()), before);
+
+    // The missing tile alone, then the rest of the job.
+    ok(step(&job, &["pass", "--pass", "0", "--tile", "1"]));
+    ok(step(&job, &["merge", "--pass", "0"]));
+    let out = ok(irrgrad(&["farm", "run", job.to_str().unwrap(), "--local"]));
+    assert!(out.contains("| assemble |"), "{out}");
+    assert!(ok(step(&job, &["status"])).contains("37 of 37 steps done"));
+    assert!(exr.exists() && records.exists());
+}
+
+#[test]
+fn corrupt_parts_and_unsplittable_renders_are_refused_in_one_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let job = tmp.path().join("job");
+    let (exr, records) = (tmp.path().join("f.exr"), tmp.path().join("f.irc"));
+    ok(plan(&job, 2, &render_args("psr", &exr, &records)));
+    ok(step(&job, &["pass", "--pass", "0", "--tile", "0"]));
+    ok(step(&job, &["pass", "--pass", "0", "--tile", "1"]));
+    let part: PathBuf = job.join("pass-00/tile-001.part");
+    let mut bytes = read(&part);
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0x40;
+    std::fs::write(&part, &bytes).unwrap();
+    fails_with(step(&job, &["merge", "--pass", "0"]), "checksum mismatch");
+    std::fs::write(&part, &bytes[..middle]).unwrap();
+    fails_with(step(&job, &["merge", "--pass", "0"]), "tile-001.part");
+    assert!(!job.join("pass-00/cache.irc").exists(), "a failed merge left its output");
+
+    // Orders that insert as they go, pixel selection, other integrators, too many tiles.
+    let other = tmp.path().join("other");
+    fails_with(plan(&other, 2, &render_args("scanline", &exr, &records)), "cannot be split");
+    let mut selection = render_args("psr", &exr, &records);
+    selection.extend(["--pixel-selection".into(), "on".into()]);
+    fails_with(plan(&other, 2, &selection), "pixel selection");
+    let path: Vec<String> = [writeup().as_str(), "--integrator", "path", "-q", "-o", exr.to_str().unwrap()]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    fails_with(plan(&other, 2, &path), "irradiance-cache renders");
+    fails_with(plan(&other, 10, &render_args("psr", &exr, &records)), "only 9 blocks");
+    fails_with(irrgrad(&["farm", "run", job.to_str().unwrap()]), "needs --local");
+}
