@@ -74,7 +74,15 @@ pub fn block_count(width: u32, height: u32) -> u32 {
 /// Reorders a snapshot pass's pixels block by block, keeping raster order inside each block
 /// (a stable sort), so that chunks of the pass can end on block boundaries.
 pub fn sort_by_block(pixels: &mut [u32], width: u32) {
-    pixels.sort_by_key(|&p| block_of(p, width));
+    // Key (block, position): a stable sort by block, done as one unstable sort of u64s.
+    let mut keyed: Vec<u64> =
+        pixels.iter().enumerate().map(|(i, &p)| (block_of(p, width) as u64) << 32 | i as u64).collect();
+    if keyed.windows(2).all(|w| w[0] <= w[1]) {
+        return;
+    }
+    keyed.sort_unstable();
+    let original = pixels.to_vec();
+    pixels.iter_mut().zip(&keyed).for_each(|(p, k)| *p = original[(*k & 0xffff_ffff) as usize]);
 }
 
 /// A cache-filling order.
@@ -108,20 +116,25 @@ pub const PSR_STRIDE: u32 = 16;
 /// each pixel of any image size in exactly one. `stride` must be a power of two.
 pub fn hierarchical_levels(width: u32, height: u32, stride: u32) -> Vec<Vec<u32>> {
     assert!(stride.is_power_of_two(), "stride must be a power of two");
-    let select = |f: &dyn Fn(u32, u32) -> bool| -> Vec<u32> {
-        (0..height)
-            .flat_map(|y| (0..width).map(move |x| (x, y)))
-            .filter(|&(x, y)| f(x, y))
-            .map(|(x, y)| y * width + x)
-            .collect()
-    };
-    let mut levels = vec![select(&|x, y| x % stride == 0 && y % stride == 0)];
-    let mut s = stride / 2;
-    while s >= 1 {
-        let m = 2 * s;
-        levels.push(select(&|x, y| x % m == s && y % m == s));
-        levels.push(select(&|x, y| (x % m == s && y % m == 0) || (x % m == 0 && y % m == s)));
-        s /= 2;
+    // Per coordinate, the step at which it is first on the lattice: S for multiples of S, else
+    // its lowest set bit. A pixel with equal steps s < S is a centre of step s, with unequal ones
+    // an edge of the smaller step; levels run S/2 (centres, edges) … 1 (centres, edges).
+    let step = |v: u32| if v % stride == 0 { stride } else { 1 << v.trailing_zeros() };
+    let steps = stride.trailing_zeros();
+    let mut levels = vec![Vec::new(); 1 + 2 * steps as usize];
+    for y in 0..height {
+        let sy = step(y);
+        for x in 0..width {
+            let sx = step(x);
+            let level = if sx == stride && sy == stride {
+                0
+            } else {
+                let s = sx.min(sy);
+                let k = (steps - 1 - s.trailing_zeros()) as usize;
+                1 + 2 * k + (sx != sy) as usize
+            };
+            levels[level].push(y * width + x);
+        }
     }
     levels.retain(|l| !l.is_empty());
     levels

@@ -242,6 +242,15 @@ fn camera_hit(
     CameraHit { raster, hit: chain.hit, base, weight: chain.weight }
 }
 
+/// `pixels` of `pass` in the order a pass runs them: a snapshot pass's block by block (raster
+/// order inside each block, §4.6), the others' as listed.
+fn run_order(pass: &Pass, mut pixels: Vec<u32>, width: u32) -> Vec<u32> {
+    if matches!(pass.kind, PassKind::Snapshot | PassKind::Reshade) {
+        sort_by_block(&mut pixels, width);
+    }
+    pixels
+}
+
 /// Checks that every pixel is inside the image and shaded by exactly one pass.
 fn check_passes(passes: &[Pass], w: u32, h: u32, order: &'static str) -> Result<(), IntegratorError> {
     let mut shaded = vec![0u8; (w * h) as usize];
@@ -281,19 +290,14 @@ impl IrradianceCacheIntegrator {
     }
 
     /// The passes of the fill order over the image, or over `crop` (the records then come from
-    /// the tile alone); each snapshot pass's pixels block by block (§4.6).
+    /// the tile alone).
     pub fn passes(&self, world: &World, crop: Option<PixelBounds>) -> Result<Vec<Pass>, IntegratorError> {
         let (w, h) = (world.camera.width(), world.camera.height());
         let order = self.settings.fill_order();
         let mut passes = order.passes(w, h);
         check_passes(&passes, w, h, order.name())?;
-        for pass in &mut passes {
-            if let Some(bounds) = crop {
-                pass.pixels.retain(|&i| bounds.contains(i % w, i / w));
-            }
-            if matches!(pass.kind, PassKind::Snapshot | PassKind::Reshade) {
-                sort_by_block(&mut pass.pixels, w);
-            }
+        if let Some(bounds) = crop {
+            passes.iter_mut().for_each(|p| p.pixels.retain(|&i| bounds.contains(i % w, i / w)));
         }
         Ok(passes)
     }
@@ -318,7 +322,8 @@ impl IrradianceCacheIntegrator {
         let mut frame = Frame::new((w * h) as usize, selection, settings.fill_order().name());
         for pass in &passes {
             let params = base_params.scaled(pass.error_scale);
-            let part = ctx.run_pass(&mut cache, pass, &pass.pixels, &params, spp, threads, frame.earlier(), &bar);
+            let pixels = run_order(pass, pass.pixels.clone(), w);
+            let part = ctx.run_pass(&mut cache, pass, &pixels, &params, spp, threads, frame.earlier(), &bar);
             frame.apply(&ctx, &mut cache, pass, part, spp);
         }
         bar.finish_and_clear();

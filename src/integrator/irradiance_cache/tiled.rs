@@ -21,7 +21,7 @@
 use super::gather::Counters;
 use super::pass_part::{Frame, PassPart, Revisit};
 use super::passes::{Context, Shaded};
-use super::{cache_file::read_cache_file, camera_hit, IrradianceCacheIntegrator, PixelSum};
+use super::{cache_file::read_cache_file, camera_hit, run_order, IrradianceCacheIntegrator, PixelSum};
 use super::{scene_fingerprint, settings_fingerprint};
 use crate::cache::order::{block_of, OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, LookupParams, Record};
@@ -121,7 +121,8 @@ impl IrradianceCacheIntegrator {
         };
         let pool = crate::exec::thread_pool(opts.threads)?;
         let threads = pool.current_num_threads();
-        let pixels = tile_pixels(p, world.camera.width(), tiles, tile);
+        let width = world.camera.width();
+        let pixels = run_order(p, tile_pixels(p, width, tiles, tile), width);
         let ctx = Context::new(world, &self.settings, opts.sampler);
         let params = LookupParams::new(&self.settings).scaled(p.error_scale);
         let hidden = indicatif::ProgressBar::hidden();
