@@ -140,14 +140,14 @@ fn corrupt_parts_and_unsplittable_renders_are_refused_in_one_line() {
     ok(plan(&job, 2, &render_args("psr", &exr, &records)));
     ok(step(&job, &["pass", "--pass", "0", "--tile", "0"]));
     ok(step(&job, &["pass", "--pass", "0", "--tile", "1"]));
-    let part: PathBuf = job.join("pass-00/tile-001.part");
+    let part: PathBuf = job.join("pass-00/tile-001.records");
     let mut bytes = read(&part);
     let middle = bytes.len() / 2;
     bytes[middle] ^= 0x40;
     std::fs::write(&part, &bytes).unwrap();
     fails_with(step(&job, &["merge", "--pass", "0"]), "checksum mismatch");
     std::fs::write(&part, &bytes[..middle]).unwrap();
-    fails_with(step(&job, &["merge", "--pass", "0"]), "tile-001.part");
+    fails_with(step(&job, &["merge", "--pass", "0"]), "tile-001.records");
     assert!(!job.join("pass-00/cache.irc").exists(), "a failed merge left its output");
 
     // Orders that insert as they go, pixel selection, other integrators, too many tiles.

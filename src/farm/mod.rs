@@ -10,7 +10,8 @@
 //! The job directory:
 //! ```text
 //! plan.json                   the render request, tiles, passes and each step's command
-//! pass-KK/tile-TTT.part       pass KK over tile TTT: new records, shaded pixels
+//! pass-KK/tile-TTT.records    pass KK over tile TTT: its new records (what the merge reads)
+//! pass-KK/tile-TTT.part       … and the pixels it shaded (written last: the step is done)
 //! pass-KK/cache.irc           the cache after pass KK's merge (a cache file)
 //! assembled                   written once the frame is
 //! slurm/                      `farm plan --slurm`: sbatch scripts and submit.sh
@@ -21,7 +22,7 @@
 mod slurm;
 
 use crate::app::{self, CommandError, RenderRequest};
-use crate::integrator::irradiance_cache::IrradianceCacheIntegrator;
+use crate::integrator::irradiance_cache::{IrradianceCacheIntegrator, ReadPart};
 use crate::integrator::{IntegratorError, IntegratorKind};
 use crate::settings::Choice;
 use serde::{Deserialize, Serialize};
@@ -329,22 +330,39 @@ pub fn run_pass(dir: &Path, pass: usize, tile: u32, threads: Option<usize>) -> R
     }
     let (prepared, integrator) = prepare(&plan, threads)?;
     let cache = cache_before(dir, pass, &integrator, &prepared.world)?;
-    let bytes = integrator.run_tile(&prepared.world, &prepared.opts, cache, (pass, tile, plan.tiles))?;
+    let (records, pixels) = integrator.run_tile(&prepared.world, &prepared.opts, cache, (pass, tile, plan.tiles))?;
     let parent = pass_dir(dir, pass);
     std::fs::create_dir_all(&parent).map_err(|e| io_error(&parent, e))?;
-    crate::outfile::write_bytes(&out, &bytes)?;
+    crate::outfile::write_bytes(&records_file(&out), &records)?;
+    crate::outfile::write_bytes(&out, &pixels)?;
     Ok(Outcome::Done { seconds: t0.elapsed().as_secs_f64() })
 }
 
-/// The part files of `pass`, or which are missing.
-fn parts(dir: &Path, plan: &FarmPlan, pass: usize) -> Result<Vec<(String, Vec<u8>)>, FarmError> {
+/// The records file beside a pass step's `.part` file.
+fn records_file(part: &Path) -> PathBuf {
+    part.with_extension("records")
+}
+
+fn read_file(path: &Path) -> Result<(String, Vec<u8>), FarmError> {
+    Ok((path.display().to_string(), std::fs::read(path).map_err(|e| io_error(path, e))?))
+}
+
+/// The parts of `pass` (with the pixels files when `pixels`), or which tiles are missing.
+fn parts(dir: &Path, plan: &FarmPlan, pass: usize, pixels: bool) -> Result<Vec<ReadPart>, FarmError> {
     let files: Vec<PathBuf> = (0..plan.tiles).map(|tile| Step::Pass { pass, tile }.output(dir)).collect();
     let missing: Vec<String> =
         (0..plan.tiles).filter(|&t| !files[t as usize].exists()).map(|t| t.to_string()).collect();
     if !missing.is_empty() {
         return Err(FarmError::Job(format!("pass {pass}: tiles {} are not done yet", missing.join(", "))));
     }
-    files.iter().map(|f| Ok((f.display().to_string(), std::fs::read(f).map_err(|e| io_error(f, e))?))).collect()
+    files
+        .iter()
+        .map(|f| {
+            let records = read_file(&records_file(f))?;
+            let pixels = if pixels { read_file(f)? } else { (f.display().to_string(), Vec::new()) };
+            Ok(ReadPart { records, pixels })
+        })
+        .collect()
 }
 
 /// `irrgrad farm merge`: the cache after pass `pass`, from the previous one and the tiles' parts.
@@ -356,10 +374,10 @@ pub fn merge(dir: &Path, pass: usize) -> Result<Outcome, FarmError> {
     if out.exists() {
         return Ok(Outcome::AlreadyDone);
     }
-    let parts = parts(dir, &plan, pass)?;
+    let records: Vec<_> = parts(dir, &plan, pass, false)?.into_iter().map(|p| p.records).collect();
     let (prepared, integrator) = prepare(&plan, None)?;
     let mut cache = cache_before(dir, pass, &integrator, &prepared.world)?;
-    integrator.merge_parts(&mut cache, &parts)?;
+    integrator.merge_parts(&mut cache, &records)?;
     crate::outfile::write_bytes(&out, &integrator.encode_cache(&prepared.world, &cache))?;
     Ok(Outcome::Done { seconds: t0.elapsed().as_secs_f64() })
 }
@@ -379,7 +397,7 @@ pub fn assemble(dir: &Path) -> Result<Outcome, FarmError> {
     }
     let (prepared, integrator) = prepare(&plan, None)?;
     let (output, _) = integrator.replay(&prepared.world, &prepared.opts, |k| {
-        parts(dir, &plan, k).map_err(|e| IntegratorError::Farm(e.to_string()))
+        parts(dir, &plan, k, true).map_err(|e| IntegratorError::Farm(e.to_string()))
     })?;
     app::write_render(&plan.request, &prepared, output)?;
     crate::outfile::write_bytes(&marker, format!("{}\n", plan.output.display()).as_bytes())?;

@@ -31,7 +31,7 @@ mod tiled;
 pub use cache_file::{scene_fingerprint, settings_fingerprint};
 pub use gather::pixel_footprint;
 pub use stats::{CacheStats, PassStats};
-pub use tiled::tile_pixels;
+pub use tiled::{tile_pixels, PartFiles, ReadPart};
 
 /// The gather of a record at `hit` — `rays` directions of `hemisphere` jittered by `key`,
 /// carrying `bounces` bounces — traced on the calling thread (for tests and studies; renders

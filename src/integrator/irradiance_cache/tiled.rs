@@ -6,17 +6,19 @@
 //! records within a pass (§4.6), so this makes the records and image of one render, for any
 //! tile count.
 //!
-//! A part file (little-endian):
+//! A step's part is two files (little-endian), so a merge reads the records alone:
 //! ```text
-//! magic "IRRGRADP" | version u32 | pass u32 | tile u32 | tiles u32
-//! | summary length u64 | summary (JSON: counters, rays, timings, visits)
-//! | records length u64 | records (a cache file, `crate::cache::file`, fingerprints 0)
-//! | key count u64 | keys u64 (pixel·spp + sample, one per record)
-//! | pixel count u64 | pixels (index u32, colour, direct, indirect, irradiance 3×f32 each,
-//!   records f32, one-sidedness sum f32, one-sided samples u32)
-//! | revisit count u64 | revisits (pixel u32, sample u32, irradiance 3×f32, records u32,
-//!   one-sidedness present u8, one-sidedness f32)
-//! | FNV-1a-64 checksum of all preceding bytes
+//! records: magic "IRRGRADR" | version u32 | pass u32 | tile u32 | tiles u32
+//!   | summary length u64 | summary (JSON: counters, rays, timings, visits)
+//!   | records length u64 | records (a cache file, `crate::cache::file`, fingerprints 0)
+//!   | key count u64 | keys u64 (pixel·spp + sample, one per record)
+//!   | FNV-1a-64 checksum of all preceding bytes
+//! pixels:  magic "IRRGRADP" | version u32 | pass u32 | tile u32 | tiles u32 | layers u32 (1: AOVs)
+//!   | pixel count u64 | pixels (index u32, colour 3×f32, one-sidedness sum f32, one-sided
+//!     samples u32; with AOVs also direct, indirect, irradiance 3×f32 each, records f32)
+//!   | revisit count u64 | revisits (pixel u32, sample u32, irradiance 3×f32, records u32,
+//!     one-sidedness present u8, one-sidedness f32)
+//!   | FNV-1a-64 checksum of all preceding bytes
 //! ```
 use super::gather::Counters;
 use super::pass_part::{Frame, PassPart, Revisit};
@@ -34,8 +36,18 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
 
-const MAGIC: &[u8; 8] = b"IRRGRADP";
+const RECORDS_MAGIC: &[u8; 8] = b"IRRGRADR";
+const PIXELS_MAGIC: &[u8; 8] = b"IRRGRADP";
 const VERSION: u32 = 1;
+
+/// A step's part files: (records, pixels) bytes.
+pub type PartFiles = (Vec<u8>, Vec<u8>);
+
+/// A part as read back: each file's name (for errors) and bytes.
+pub struct ReadPart {
+    pub records: (String, Vec<u8>),
+    pub pixels: (String, Vec<u8>),
+}
 
 /// A part file's counters and timings.
 #[derive(Serialize, Deserialize)]
@@ -107,14 +119,14 @@ impl IrradianceCacheIntegrator {
     }
 
     /// Runs pass `pass` over tile `tile` of `tiles` against `cache` (the cache after the earlier
-    /// passes' merges) and returns the part file's bytes.
+    /// passes' merges) and returns the part files' bytes.
     pub fn run_tile(
         &self,
         world: &World,
         opts: &RenderOptions,
         mut cache: Cache,
         (pass, tile, tiles): (usize, u32, u32),
-    ) -> Result<Vec<u8>, IntegratorError> {
+    ) -> Result<PartFiles, IntegratorError> {
         let passes = self.splittable_passes(world, opts)?;
         let Some(p) = passes.get(pass) else {
             return Err(farm_error(format!("pass {pass} does not exist (the render has {})", passes.len())));
@@ -127,28 +139,30 @@ impl IrradianceCacheIntegrator {
         let params = LookupParams::new(&self.settings).scaled(p.error_scale);
         let hidden = indicatif::ProgressBar::hidden();
         let part = pool.install(|| ctx.run_pass(&mut cache, p, &pixels, &params, opts.spp, threads, None, &hidden));
-        Ok(encode_part(&part, (pass as u32, tile, tiles)))
+        let id = (pass as u32, tile, tiles);
+        Ok((encode_records(&part, id), encode_pixels(&part, id, opts.aov)))
     }
 
-    /// Merges the records of every tile's part of one pass (`parts`: the files' bytes, named by
-    /// `names` in errors) into `cache`, in canonical order.
-    pub fn merge_parts(&self, cache: &mut Cache, parts: &[(String, Vec<u8>)]) -> Result<(), IntegratorError> {
-        let mut records = Vec::new();
-        for (name, bytes) in parts {
-            records.extend(decode_part(bytes, name, None)?.records);
+    /// Merges the records of every tile's part of one pass (`records`: the records files'
+    /// names and bytes) into `cache`, in canonical order.
+    pub fn merge_parts(&self, cache: &mut Cache, records: &[(String, Vec<u8>)]) -> Result<(), IntegratorError> {
+        let mut all = Vec::new();
+        for (name, bytes) in records {
+            all.extend(decode_records(bytes, name)?.records);
         }
+        let records = all;
         cache.merge(records);
         Ok(())
     }
 
-    /// The render made from the parts of every pass: `parts(k)` gives pass k's part files (name,
-    /// bytes) of all tiles. Applies them as [`IrradianceCacheIntegrator::render`] applies its
+    /// The render made from the parts of every pass: `parts(k)` gives pass k's parts of all
+    /// tiles. Applies them as [`IrradianceCacheIntegrator::render`] applies its
     /// own, so the film, records and statistics are the same.
     pub fn replay(
         &self,
         world: &World,
         opts: &RenderOptions,
-        mut parts: impl FnMut(usize) -> Result<Vec<(String, Vec<u8>)>, IntegratorError> + Send,
+        mut parts: impl FnMut(usize) -> Result<Vec<ReadPart>, IntegratorError> + Send,
     ) -> Result<(RenderOutput, Cache), IntegratorError> {
         let start = Instant::now();
         let passes = self.splittable_passes(world, opts)?;
@@ -162,8 +176,10 @@ impl IrradianceCacheIntegrator {
             let mut frame = Frame::new((w * h) as usize, false, self.settings.fill_order().name());
             for (k, pass) in passes.iter().enumerate() {
                 let mut whole = PassPart::default();
-                for (name, bytes) in parts(k)? {
-                    whole.extend(decode_part(&bytes, &name, Some((&ctx, opts.spp)))?);
+                for part in parts(k)? {
+                    let mut tile = decode_records(&part.records.1, &part.records.0)?;
+                    decode_pixels(&part.pixels.1, &part.pixels.0, &mut tile, (&ctx, opts.spp))?;
+                    whole.extend(tile);
                 }
                 frame.apply(&ctx, &mut cache, pass, whole, opts.spp);
             }
@@ -187,11 +203,23 @@ fn put_f32s(out: &mut Vec<u8>, vs: &[f32]) {
     vs.iter().for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
 }
 
-/// The bytes of a part file (see the module doc).
-fn encode_part(part: &PassPart, (pass, tile, tiles): (u32, u32, u32)) -> Vec<u8> {
-    let mut out = Vec::new();
-    out.extend_from_slice(MAGIC);
+/// The header both part files start with.
+fn header(magic: &[u8; 8], (pass, tile, tiles): (u32, u32, u32)) -> Vec<u8> {
+    let mut out = magic.to_vec();
     [VERSION, pass, tile, tiles].iter().for_each(|&v| put_u32(&mut out, v));
+    out
+}
+
+/// Appends the checksum of everything before it.
+fn seal(mut out: Vec<u8>) -> Vec<u8> {
+    let sum = Fnv64::default().bytes(&out).finish();
+    put_u64(&mut out, sum);
+    out
+}
+
+/// The records file of a part (see the module doc).
+fn encode_records(part: &PassPart, id: (u32, u32, u32)) -> Vec<u8> {
+    let mut out = header(RECORDS_MAGIC, id);
     let summary =
         Summary { counters: part.counters, rays: part.rays, camera_seconds: part.camera_seconds, visits: part.visits };
     let summary = serde_json::to_vec(&summary).unwrap_or_default();
@@ -204,13 +232,24 @@ fn encode_part(part: &PassPart, (pass, tile, tiles): (u32, u32, u32)) -> Vec<u8>
     out.extend_from_slice(&blob);
     put_u64(&mut out, part.records.len() as u64);
     part.records.iter().for_each(|(k, _)| put_u64(&mut out, *k));
+    seal(out)
+}
+
+/// The pixels file of a part (see the module doc); the AOV sums only with `aov`.
+fn encode_pixels(part: &PassPart, id: (u32, u32, u32), aov: bool) -> Vec<u8> {
+    let mut out = header(PIXELS_MAGIC, id);
+    put_u32(&mut out, aov as u32);
     put_u64(&mut out, part.pixels.len() as u64);
     for (p, s) in &part.pixels {
         put_u32(&mut out, *p);
-        let v = |v: Vec3| v.to_array();
-        put_f32s(&mut out, &[v(s.color), v(s.direct), v(s.indirect), v(s.irradiance)].concat());
-        put_f32s(&mut out, &[s.records, s.one_sided]);
+        put_f32s(&mut out, &s.color.to_array());
+        put_f32s(&mut out, &[s.one_sided]);
         put_u32(&mut out, s.one_sided_samples);
+        if aov {
+            let v = |v: Vec3| v.to_array();
+            put_f32s(&mut out, &[v(s.direct), v(s.indirect), v(s.irradiance)].concat());
+            put_f32s(&mut out, &[s.records]);
+        }
     }
     put_u64(&mut out, part.revisit.len() as u64);
     for r in &part.revisit {
@@ -221,9 +260,7 @@ fn encode_part(part: &PassPart, (pass, tile, tiles): (u32, u32, u32)) -> Vec<u8>
         out.push(r.old.one_sided.is_some() as u8);
         put_f32s(&mut out, &[r.old.one_sided.unwrap_or(0.0)]);
     }
-    let sum = Fnv64::default().bytes(&out).finish();
-    put_u64(&mut out, sum);
-    out
+    seal(out)
 }
 
 /// A checked cursor over a part file.
@@ -234,6 +271,34 @@ struct Cursor<'a> {
 }
 
 impl<'a> Cursor<'a> {
+    /// The body of a part file after its header, once magic, checksum and version are checked.
+    fn open(data: &'a [u8], name: &'a str, magic: &[u8; 8]) -> Result<Cursor<'a>, IntegratorError> {
+        if data.len() < magic.len() + 8 || &data[..8] != magic {
+            return Err(farm_error(format!("{name}: not a farm part file")));
+        }
+        let (body, sum) = data.split_at(data.len() - 8);
+        if Fnv64::default().bytes(body).finish().to_le_bytes() != sum {
+            return Err(farm_error(format!("{name}: checksum mismatch (corrupt farm part file)")));
+        }
+        let mut c = Cursor { data: body, at: 8, name };
+        let version = c.u32()?;
+        if version != VERSION {
+            return Err(farm_error(format!("{name}: farm part file version {version}, expected {VERSION}")));
+        }
+        let _pass_tile_tiles = (c.u32()?, c.u32()?, c.u32()?);
+        Ok(c)
+    }
+    /// Checks that the whole body was read.
+    fn close(self) -> Result<(), IntegratorError> {
+        if self.at != self.data.len() {
+            return Err(farm_error(format!(
+                "{}: {} unexpected bytes at the end",
+                self.name,
+                self.data.len() - self.at
+            )));
+        }
+        Ok(())
+    }
     fn take(&mut self, n: usize) -> Result<&'a [u8], IntegratorError> {
         let end = self.at.checked_add(n).filter(|&e| e <= self.data.len());
         let end = end.ok_or_else(|| farm_error(format!("{}: truncated farm part file", self.name)))?;
@@ -266,22 +331,9 @@ impl<'a> Cursor<'a> {
     }
 }
 
-/// Parses a part file; with `retrace` (the render's context and spp) the revisited samples'
-/// camera hits are traced again (they are pure functions of pixel and sample).
-fn decode_part(data: &[u8], name: &str, retrace: Option<(&Context, u32)>) -> Result<PassPart, IntegratorError> {
-    if data.len() < MAGIC.len() + 8 || &data[..8] != MAGIC {
-        return Err(farm_error(format!("{name}: not a farm part file")));
-    }
-    let (body, sum) = data.split_at(data.len() - 8);
-    if Fnv64::default().bytes(body).finish().to_le_bytes() != sum {
-        return Err(farm_error(format!("{name}: checksum mismatch (corrupt farm part file)")));
-    }
-    let mut c = Cursor { data: body, at: 8, name };
-    let version = c.u32()?;
-    if version != VERSION {
-        return Err(farm_error(format!("{name}: farm part file version {version}, expected {VERSION}")));
-    }
-    let _pass_tile_tiles = (c.u32()?, c.u32()?, c.u32()?);
+/// Parses a records file: the part's records with their keys, counters and timings.
+fn decode_records(data: &[u8], name: &str) -> Result<PassPart, IntegratorError> {
+    let mut c = Cursor::open(data, name, RECORDS_MAGIC)?;
     let n = c.count(1)?;
     let summary: Summary = serde_json::from_slice(c.take(n)?)
         .map_err(|e| farm_error(format!("{name}: bad summary in farm part file: {e}")))?;
@@ -301,11 +353,27 @@ fn decode_part(data: &[u8], name: &str, retrace: Option<(&Context, u32)>) -> Res
     for r in records {
         part.records.push((c.u64()?, r));
     }
-    for _ in 0..c.count(64)? {
+    c.close()?;
+    Ok(part)
+}
+
+/// Parses a pixels file into `part`; the revisited samples' camera hits are traced again with
+/// the render's context and spp (they are pure functions of pixel and sample).
+fn decode_pixels(
+    data: &[u8],
+    name: &str,
+    part: &mut PassPart,
+    (ctx, spp): (&Context, u32),
+) -> Result<(), IntegratorError> {
+    let mut c = Cursor::open(data, name, PIXELS_MAGIC)?;
+    let aov = c.u32()? != 0;
+    for _ in 0..c.count(if aov { 64 } else { 24 })? {
         let pixel = c.u32()?;
-        let (color, direct, indirect, irradiance) = (c.vec3()?, c.vec3()?, c.vec3()?, c.vec3()?);
-        let (records, one_sided, one_sided_samples) = (c.f32()?, c.f32()?, c.u32()?);
-        let sum = PixelSum { color, direct, indirect, irradiance, records, one_sided, one_sided_samples };
+        let mut sum =
+            PixelSum { color: c.vec3()?, one_sided: c.f32()?, one_sided_samples: c.u32()?, ..Default::default() };
+        if aov {
+            (sum.direct, sum.indirect, sum.irradiance, sum.records) = (c.vec3()?, c.vec3()?, c.vec3()?, c.f32()?);
+        }
         part.pixels.push((pixel, sum));
     }
     let mut revisits = Vec::new();
@@ -314,21 +382,17 @@ fn decode_part(data: &[u8], name: &str, retrace: Option<(&Context, u32)>) -> Res
         let (has, value) = (c.u8()?, c.f32()?);
         revisits.push((pixel, sample, Shaded { irradiance, records, one_sided: (has != 0).then_some(value) }));
     }
-    if c.at != body.len() {
-        return Err(farm_error(format!("{name}: {} unexpected bytes at the end", body.len() - c.at)));
-    }
-    if let Some((ctx, spp)) = retrace {
-        let chains = (ctx.settings.max_specular_depth, ctx.settings.bounces);
-        part.revisit = revisits
-            .par_iter()
-            .map_init(
-                || ctx.world.tracer(),
-                |tracer, &(pixel, sample, old)| {
-                    let hit = camera_hit(ctx.world, tracer, ctx.sampler, (pixel, sample, spp), false, chains);
-                    Revisit { pixel, sample, hit, old }
-                },
-            )
-            .collect();
-    }
-    Ok(part)
+    c.close()?;
+    let chains = (ctx.settings.max_specular_depth, ctx.settings.bounces);
+    part.revisit = revisits
+        .par_iter()
+        .map_init(
+            || ctx.world.tracer(),
+            |tracer, &(pixel, sample, old)| {
+                let hit = camera_hit(ctx.world, tracer, ctx.sampler, (pixel, sample, spp), false, chains);
+                Revisit { pixel, sample, hit, old }
+            },
+        )
+        .collect();
+    Ok(())
 }
