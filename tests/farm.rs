@@ -163,4 +163,20 @@ fn corrupt_parts_and_unsplittable_renders_are_refused_in_one_line() {
     fails_with(plan(&other, 2, &path), "irradiance-cache renders");
     fails_with(plan(&other, 10, &render_args("psr", &exr, &records)), "only 9 blocks");
     fails_with(irrgrad(&["farm", "run", job.to_str().unwrap()]), "needs --local");
+
+    // A scene edited after planning is refused by every step.
+    let scene = tmp.path().join("scene.pbrt");
+    std::fs::copy(writeup(), &scene).unwrap();
+    let room = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/writeup-room.pbrt");
+    std::fs::copy(room, tmp.path().join("writeup-room.pbrt")).unwrap();
+    let mut args = render_args("psr", &exr, &records);
+    args[0] = scene.display().to_string();
+    let edited = tmp.path().join("edited");
+    ok(plan(&edited, 2, &args));
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let include = "Include \"writeup-room.pbrt\"\n";
+    assert!(text.contains(include));
+    let edited_text = text.replacen(include, &format!("{include}Shape \"sphere\" \"float radius\" [0.05]\n"), 1);
+    std::fs::write(&scene, edited_text).unwrap();
+    fails_with(step(&edited, &["pass", "--pass", "0", "--tile", "0"]), "the scene changed since farm plan");
 }

@@ -73,6 +73,9 @@ pub struct FarmPlan {
     pub output: PathBuf,
     /// The `irrgrad` that made the plan; the steps' commands run it.
     pub executable: PathBuf,
+    /// The scene's fingerprint at planning time: every step checks it, so a scene edited in
+    /// the middle of a job is refused instead of mixed in.
+    pub scene_fingerprint: String,
 }
 
 /// A step of a plan.
@@ -225,6 +228,7 @@ pub fn plan(req: &RenderRequest, tiles: u32, dir: &Path, slurm: bool) -> Result<
             })
             .collect(),
         executable,
+        scene_fingerprint: format!("{:016x}", prepared.world.scene_fingerprint),
     };
     let dir = absolute(dir)?;
     std::fs::create_dir_all(&dir).map_err(|e| io_error(&dir, e))?;
@@ -282,6 +286,12 @@ fn prepare(plan: &FarmPlan, threads: Option<usize>) -> Result<(app::Prepared, Ir
     req.threads = threads.or(req.threads);
     let mut prepared = app::prepare(&req)?;
     prepared.opts.progress = false;
+    if format!("{:016x}", prepared.world.scene_fingerprint) != plan.scene_fingerprint {
+        return Err(FarmError::Job(format!(
+            "{}: the scene changed since farm plan; plan the job again in a new directory",
+            req.scene.display()
+        )));
+    }
     let integrator = cache_integrator(&req, &prepared)?;
     Ok((prepared, integrator))
 }
