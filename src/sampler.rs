@@ -25,13 +25,32 @@
 //!
 //! | dimensions | what |
 //! |---|---|
-//! | camera stream 0–1 | sub-pixel position ([`Stream::stratified2`]); the camera is a pinhole, so no lens pair |
+//! | camera stream 0–1 | sub-pixel position ([`Stream::stratified2`]; the path tracer's: [`Stream::pixel2`]); the camera is a pinhole, so no lens pair |
 //! | per path vertex, ≤ 8 lights | one pair per light: point on the light (in light order) |
 //! | per path vertex, > 8 lights | one 1-D draw (light choice by power), one pair (point on it) |
-//! | per path vertex, then | one pair: environment ray; one pair: diffuse bounce direction |
+//! | per path vertex, then | one pair: environment ray; one pair: diffuse bounce direction (the path tracer's camera vertex: [`Stream::joint2`]) |
 //! | gather stream 0–1 (domain: record key, sample: stratum) | jitter inside the M×N stratum |
 //! | brute-force stream 0–1 (domain: camera sample, sample: ray) | point of the √N×√N bounce set |
 //! | after the first pair of a gather / brute-force stream | the path vertex layout again |
+//!
+//! **The path tracer's camera pair and first bounce are one 4-D point** (issue 10). Padding
+//! pairs the sub-pixel position and the bounce direction at random, so the part of the integrand
+//! that depends on both — which surface a sample at an edge pixel sees decides what its bounce
+//! integrates — converges only as O(n^-1): the samples landing on one side of the edge take a
+//! random subset of the bounce net. Under Sobol the path tracer therefore draws the bounce
+//! direction of the camera vertex as Sobol dimensions 0–1 and the sub-pixel position as
+//! dimensions 2–3 of one Owen-scrambled 4-D Sobol point (one index shuffle, each coordinate its
+//! own scramble; Burley 2020 §4's 4-D sets): the bounce keeps the (0,2)-sequence (its pair
+//! carries most of the error: pixels lit only by the bounce), the pixel pair is a (1,m,2)-net
+//! for m = 6…10 and the four together a (t,m,4)-net with t ≤ 3 instead of no joint structure.
+//! (Sobol dimensions 2–3 for the bounce, as a global Sobol sampler would take them, measured
+//! worse: docs/irradiance-caching.md §4.7.) Every other pair stays padded.
+//!
+//! Under Sobol, cosine-weighted bounce directions use the concentric map (Shirley & Chiu 1997,
+//! "A Low Distortion Map Between Disk and Square"), which keeps strata compact where the polar
+//! map makes thin wedges near the normal; the independent sampler keeps the polar map (for
+//! independent numbers every area-preserving map gives the same statistics, and its images stay
+//! bit-identical).
 //!
 //! Sobol covers the first [`SOBOL_DIMENSIONS`] dimensions of a stream and the first 2¹⁶
 //! samples of a domain (`sobol_burley`'s limit); beyond either, a stream falls back to the
@@ -53,6 +72,10 @@ pub const SOBOL_SAMPLES: u64 = 1 << 16;
 
 /// Salt of the per-(domain, dimension) Sobol scrambling seeds.
 const SOBOL_SALT: u64 = 0x50b0_15c7_a3b1_e5d1;
+
+/// Salt of the index shuffle shared by the two pairs of the path tracer's 4-D point
+/// ([`Stream::pixel2`], [`Stream::joint2`]).
+const SOBOL_4D_SALT: u64 = 0x4d50_1a7e_6b0c_93f5;
 
 /// SplitMix64's finaliser: a bijective 64-bit mix with good avalanche.
 #[inline]
@@ -219,6 +242,55 @@ impl Stream {
         set
     }
 
+    /// The index shuffle of this sample's 4-D Sobol point, and whether Sobol covers a pair at
+    /// the current dimension.
+    #[inline]
+    fn sobol4_shuffle(&self) -> Option<u32> {
+        let covered =
+            self.kind == SamplerKind::Sobol && self.dimension + 2 <= SOBOL_DIMENSIONS && self.sample < SOBOL_SAMPLES;
+        covered.then(|| hash3(self.key, 0, SOBOL_4D_SALT) as u32)
+    }
+
+    /// The path tracer's sub-pixel position (module doc): under Sobol, dimensions 2–3 of the
+    /// 4-D point whose dimensions 0–1 are the camera vertex's bounce ([`Stream::joint2`]);
+    /// otherwise exactly [`Stream::stratified2`]. Takes two dimensions.
+    pub fn pixel2(&mut self, count: u32, seed: u32) -> Vec2 {
+        match self.sobol4_shuffle() {
+            Some(shuffle) => {
+                let scramble = mix64(hash3(self.key, self.dimension, SOBOL_SALT));
+                self.dimension += 2;
+                Vec2::from_array(owen_sobol_pair(self.sample as u32, shuffle, scramble, 2))
+            }
+            None => self.stratified2(count, seed),
+        }
+    }
+
+    /// The pair that completes this sample's 4-D point with [`Stream::pixel2`] (the path
+    /// tracer's first bounce): under Sobol, Sobol dimensions 0–1 under the same index shuffle,
+    /// with scrambles of their own — over a pixel's samples a (0,2)-sequence like every padded
+    /// pair, and stratified jointly with the sub-pixel position; otherwise exactly
+    /// [`Stream::next2`]. Takes two dimensions.
+    pub fn joint2(&mut self) -> Vec2 {
+        match self.sobol4_shuffle() {
+            Some(shuffle) => {
+                let scramble = mix64(hash3(self.key, self.dimension, SOBOL_SALT));
+                self.dimension += 2;
+                Vec2::from_array(owen_sobol_pair(self.sample as u32, shuffle, scramble, 0))
+            }
+            None => self.next2(),
+        }
+    }
+
+    /// A cosine-weighted direction around +z (pdf = cos θ / π) from `u`, with this stream's map:
+    /// concentric under Sobol, polar for independent numbers (module doc).
+    #[inline]
+    pub fn cosine_hemisphere(&self, u: Vec2) -> Vec3 {
+        match self.kind {
+            SamplerKind::Sobol => concentric_cosine_hemisphere(u),
+            SamplerKind::Independent => cosine_hemisphere(u),
+        }
+    }
+
     /// This sample's point of a set of `count` stratified over [0, 1)² (the sample index is the
     /// point's index): under Sobol the next pair (the set is a (0,2)-sequence prefix); otherwise
     /// a jittered grid when `count` is a square, else N-rooks (one point per row and column
@@ -291,13 +363,20 @@ impl PointSet {
 /// scramble. The pair shares one shuffle, so it stays a 2-D net.
 #[inline]
 fn owen_sobol(index: u32, seed: u64) -> [f32; 2] {
+    owen_sobol_pair(index, seed as u32, mix64(seed), 0)
+}
+
+/// Sobol dimensions `first`, `first + 1` of point `index`, the index nested-uniform shuffled by
+/// `shuffle` and each coordinate Owen-scrambled by one half of `scramble` (Burley 2020 §3–4).
+/// Pairs drawn with one `shuffle` are coordinates of one multi-dimensional Sobol point.
+#[inline]
+fn owen_sobol_pair(index: u32, shuffle: u32, scramble: u64, first: u32) -> [f32; 2] {
     use sobol_burley::parts::{owen_scramble_rev, sobol_rev, u32_to_f32_norm};
-    let (shuffle, scramble) = (seed as u32, mix64(seed));
     let index_rev = owen_scramble_rev(index.reverse_bits(), shuffle);
     let coordinate = |dimension: u32, bits: u32| {
         u32_to_f32_norm(owen_scramble_rev(sobol_rev(index_rev, dimension), bits).reverse_bits())
     };
-    [coordinate(0, scramble as u32), coordinate(1, (scramble >> 32) as u32)]
+    [coordinate(first, scramble as u32), coordinate(first + 1, (scramble >> 32) as u32)]
 }
 
 /// Kensler's hash-based permutation of [0, n): element `i` of permutation `seed`.
@@ -342,6 +421,25 @@ pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
     let r = u.x.sqrt();
     let phi = 2.0 * PI * u.y;
     Vec3::new(r * phi.cos(), r * phi.sin(), (1.0 - u.x).max(0.0).sqrt())
+}
+
+/// Cosine-weighted direction on the hemisphere around +z (pdf = cos θ / π) through the concentric
+/// map of the square onto the disk (Shirley & Chiu 1997) and Malley's projection up to the
+/// hemisphere: concentric squares of `u` go to concentric circles, so strata stay compact.
+#[inline]
+pub fn concentric_cosine_hemisphere(u: Vec2) -> Vec3 {
+    use std::f32::consts::FRAC_PI_4;
+    let a = 2.0 * u - Vec2::ONE;
+    if a == Vec2::ZERO {
+        return Vec3::Z;
+    }
+    let (r, phi) = if a.x.abs() > a.y.abs() {
+        (a.x, FRAC_PI_4 * (a.y / a.x))
+    } else {
+        (a.y, 2.0 * FRAC_PI_4 - FRAC_PI_4 * (a.x / a.y))
+    };
+    let (x, y) = (r * phi.cos(), r * phi.sin());
+    Vec3::new(x, y, (1.0 - x * x - y * y).max(0.0).sqrt())
 }
 
 /// Uniform point on a triangle (barycentrics b1, b2; b0 = 1 - b1 - b2).
@@ -452,6 +550,133 @@ mod tests {
         // but not a net (2 × 8 cells).
         let jittered: Vec<Vec2> = (0..16).map(|i| Stream::new(1234, i).stratified2(16, 1234)).collect();
         assert!(!is_net(&jittered));
+    }
+
+    /// The smallest t for which `points` (2^m of them) are a (t,m,s)-net in the coordinates
+    /// `dims`: every elementary interval of volume 2^(t−m) holds 2^t points.
+    fn net_t(points: &[[f32; 4]], dims: &[usize]) -> u32 {
+        let m = points.len().trailing_zeros();
+        let holds = |t: u32| {
+            // Every split of m − t digits over the coordinates.
+            let mut splits = vec![vec![]];
+            for _ in dims {
+                splits = splits
+                    .into_iter()
+                    .flat_map(|s: Vec<u32>| {
+                        let used: u32 = s.iter().sum();
+                        (0..=m - t - used).map(move |a| [s.clone(), vec![a]].concat())
+                    })
+                    .collect();
+            }
+            splits.into_iter().filter(|s| s.iter().sum::<u32>() == m - t).all(|split| {
+                let mut cells = std::collections::HashMap::new();
+                for p in points {
+                    let cell: Vec<u32> =
+                        dims.iter().zip(&split).map(|(&d, &a)| (p[d] * (1u32 << a) as f32) as u32).collect();
+                    *cells.entry(cell).or_insert(0u32) += 1;
+                }
+                cells.len() == 1 << (m - t) && cells.values().all(|&c| c == 1 << t)
+            })
+        };
+        (0..=m).find(|&t| holds(t)).unwrap_or(m)
+    }
+
+    /// Pixel 77's 256 camera samples as the path tracer draws them: (sub-pixel x, y, bounce
+    /// u, v), the bounce after the light and environment pairs of the write-up scene's layout.
+    fn camera_vertex_points(kind: SamplerKind, joint: bool) -> Vec<[f32; 4]> {
+        (0..256)
+            .map(|i| {
+                let mut s = Sampler::of(kind).stream(77, i);
+                let pixel = if joint { s.pixel2(256, 77) } else { s.stratified2(256, 77) };
+                s.skip(4);
+                let bounce = if joint { s.joint2() } else { s.next2() };
+                [pixel.x, pixel.y, bounce.x, bounce.y]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_path_tracers_pixel_and_bounce_pairs_are_one_4d_net() {
+        // Padded: each pair a (0,8,2)-net, but paired at random, so the four together are no
+        // better than a (5,8,4)-net (intervals of 1/8 of the volume hold 32 points, not ≈ 8).
+        let padded = camera_vertex_points(SamplerKind::Sobol, false);
+        assert_eq!((net_t(&padded, &[0, 1]), net_t(&padded, &[2, 3])), (0, 0));
+        assert!(net_t(&padded, &[0, 1, 2, 3]) > 3, "padded pairs: t = {}", net_t(&padded, &[0, 1, 2, 3]));
+        // Joint (issue 10): the bounce keeps its (0,8,2)-net, the sub-pixel position is a
+        // (1,8,2)-net, and the 4-D point set a (3,8,4)-net (Sobol dimensions 0–3).
+        let joint = camera_vertex_points(SamplerKind::Sobol, true);
+        assert_eq!(net_t(&joint, &[2, 3]), 0, "bounce pair");
+        assert_eq!(net_t(&joint, &[0, 1]), 1, "sub-pixel pair");
+        assert!(net_t(&joint, &[0, 1, 2, 3]) <= 3, "4-D: t = {}", net_t(&joint, &[0, 1, 2, 3]));
+        assert!(net_t(&joint, &[0, 2, 3]) <= 1 && net_t(&joint, &[1, 2, 3]) <= 2);
+        // Another pixel's point set is scrambled differently; the independent sampler's draws
+        // are the ones it always made.
+        let other: Vec<Vec2> = (0..4).map(|i| Sampler::of(SamplerKind::Sobol).stream(78, i).pixel2(256, 78)).collect();
+        assert!(other.iter().zip(&joint).all(|(a, b)| a.x != b[0]));
+        for i in 0..16 {
+            let (mut a, mut b) = (Stream::new(5, i), Stream::new(5, i));
+            assert_eq!(a.pixel2(16, 5), b.stratified2(16, 5));
+            a.skip(4);
+            b.skip(4);
+            assert_eq!(a.joint2(), b.next2());
+            assert_eq!(a.cosine_hemisphere(Vec2::new(0.3, 0.8)), cosine_hemisphere(Vec2::new(0.3, 0.8)));
+        }
+    }
+
+    #[test]
+    fn concentric_map_is_cosine_weighted_and_keeps_strata_compact() {
+        // Moments of the cosine-weighted hemisphere over a fine grid: E[cos θ] = 2/3,
+        // E[cos² θ] = 1/2, E[x] = E[y] = 0, every direction of unit length.
+        let n = 400;
+        let (mut z, mut z2, mut xy) = (0.0f64, 0.0f64, Vec2::ZERO);
+        for i in 0..n {
+            for j in 0..n {
+                let u = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+                let w = concentric_cosine_hemisphere(u);
+                assert!((w.length() - 1.0).abs() < 1e-5 && w.z >= 0.0, "{u} -> {w}");
+                z += w.z as f64;
+                z2 += (w.z * w.z) as f64;
+                xy += Vec2::new(w.x, w.y);
+            }
+        }
+        let count = (n * n) as f64;
+        assert!(
+            (z / count - 2.0 / 3.0).abs() < 1e-4 && (z2 / count - 0.5).abs() < 1e-4,
+            "{} {}",
+            z / count,
+            z2 / count
+        );
+        assert!(xy.abs().max_element() / (count as f32) < 1e-4);
+        assert_eq!(concentric_cosine_hemisphere(Vec2::splat(0.5)), Vec3::Z);
+        // Strata stay compact: over the 16 × 16 strata of u, the mean squared diameter of a
+        // stratum's image on the disk over its area (2 for a square; the polar map's thin
+        // wedges near the normal and long arcs at the rim score far higher).
+        let compactness = |map: fn(Vec2) -> Vec3| {
+            let mut sum = 0.0;
+            for i in 0..16 {
+                for j in 0..16 {
+                    let outline: Vec<Vec2> = (0..=8)
+                        .flat_map(|k| {
+                            let t = k as f32 / 8.0;
+                            [(t, 0.0), (t, 1.0), (0.0, t), (1.0, t)]
+                        })
+                        .map(|(a, b)| {
+                            let u = (Vec2::new(i as f32 + a, j as f32 + b) / 16.0).min(Vec2::splat(1.0 - 1e-6));
+                            let w = map(u);
+                            Vec2::new(w.x, w.y)
+                        })
+                        .collect();
+                    let diameter = outline
+                        .iter()
+                        .flat_map(|a| outline.iter().map(move |b| (*a - *b).length()))
+                        .fold(0.0f32, f32::max);
+                    sum += diameter * diameter / (PI / 256.0);
+                }
+            }
+            sum / 256.0
+        };
+        let (concentric, polar) = (compactness(concentric_cosine_hemisphere), compactness(cosine_hemisphere));
+        assert!(concentric < 3.0 && polar > 1.5 * concentric, "concentric {concentric}, polar {polar}");
     }
 
     #[test]

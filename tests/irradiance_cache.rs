@@ -220,6 +220,7 @@ fn indirect_reference(world: &World, spp: u32, rays: u32) -> Vec<Vec3> {
     let out = irrgrad::exec::render_pixels(
         world,
         Default::default(),
+        false,
         spp,
         0,
         1,

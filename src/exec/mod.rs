@@ -42,9 +42,23 @@ pub fn progress_bar(len: u64, enabled: bool, message: &str) -> ProgressBar {
 /// Camera sample `sample` of `spp` of pixel (x, y): its raster position and its random stream
 /// (domain: the pixel index; dimensions 0–1: the sub-pixel position, see [`crate::sampler`]).
 pub fn camera_sample(world: &World, sampler: Sampler, x: u32, y: u32, sample: u32, spp: u32) -> (Vec2, Stream) {
+    camera_sample_of(world, sampler, false, x, y, sample, spp)
+}
+
+/// [`camera_sample`]; with `joint`, the sub-pixel position is one pair of a 4-D point whose
+/// other pair is the integrator's first bounce ([`Stream::pixel2`], the path tracer's layout).
+pub fn camera_sample_of(
+    world: &World,
+    sampler: Sampler,
+    joint: bool,
+    x: u32,
+    y: u32,
+    sample: u32,
+    spp: u32,
+) -> (Vec2, Stream) {
     let index = y * world.camera.width() + x;
     let mut stream = sampler.stream(index as u64, sample as u64);
-    let offset = stream.stratified2(spp, index);
+    let offset = if joint { stream.pixel2(spp, index) } else { stream.stratified2(spp, index) };
     (Vec2::new(x as f32, y as f32) + offset, stream)
 }
 
@@ -58,7 +72,7 @@ pub struct PixelRun {
 }
 
 /// Evaluates `sample` for every camera sample of every pixel in `bounds` (a crop of the image,
-/// or all of it), in parallel over rows on `threads` threads, and averages each pixel's samples
+/// or all of it; sub-pixel positions as [`camera_sample_of`] draws them with `joint`), in parallel over rows on `threads` threads, and averages each pixel's samples
 /// in sample order (box filter). `sample` writes `layers` values per sample (the first is the
 /// image); the buffers are `bounds`' pixels, row-major. A pixel's samples do not depend on the
 /// bounds, so tiles put together are the full image.
@@ -66,6 +80,7 @@ pub struct PixelRun {
 pub fn render_pixels<F>(
     world: &World,
     sampler: Sampler,
+    joint: bool,
     spp: u32,
     threads: usize,
     layers: usize,
@@ -88,7 +103,7 @@ where
                 let mut values = vec![Vec3::ZERO; layers];
                 for (x, sum) in (bounds.x0..bounds.x1).zip(row.chunks_exact_mut(layers)) {
                     for s in 0..spp {
-                        let (raster, mut stream) = camera_sample(world, sampler, x, y, s, spp);
+                        let (raster, mut stream) = camera_sample_of(world, sampler, joint, x, y, s, spp);
                         values.fill(Vec3::ZERO);
                         sample(&mut tracer, raster, &mut stream, &mut values);
                         sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);

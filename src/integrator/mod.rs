@@ -172,6 +172,12 @@ pub trait PixelIntegrator: Send + Sync {
     fn aov_layers(&self) -> &'static [&'static str] {
         &[]
     }
+    /// Whether `li` draws the camera vertex's bounce as the pair that completes the camera
+    /// sample's 4-D point ([`crate::sampler::Stream::joint2`]); the pixel driver then draws the
+    /// sub-pixel position as its other pair ([`crate::sampler::Stream::pixel2`]).
+    fn joint_camera_bounce(&self) -> bool {
+        false
+    }
     /// Radiance along the sample's ray into `values[0]`; with AOVs, `values[1..]` are the
     /// [`aov_layers`](Self::aov_layers) (otherwise `values` has length 1). `values` is zeroed.
     fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]);
@@ -196,6 +202,7 @@ impl<T: PixelIntegrator> Integrator for T {
         let run = exec::render_pixels(
             world,
             opts.sampler,
+            self.joint_camera_bounce(),
             spp,
             threads,
             layers,

@@ -2,7 +2,7 @@
 //! number of bounces; at glossy surfaces MIS of light and BSDF sampling, delta surfaces
 //! followed by BSDF sampling: see [`super::transport`]): the ground truth the irradiance cache
 //! is compared with.
-use super::transport::{bounce_radiance, camera_direct_lighting, environment_lighting, reflected_radiance};
+use super::transport::{camera_bounce_radiance, camera_direct_lighting, environment_lighting, reflected_radiance};
 use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::embree::{Coherence, Ray};
 use crate::sampler::Stream;
@@ -67,6 +67,9 @@ impl PixelIntegrator for PathIntegrator {
     fn aov_layers(&self) -> &'static [&'static str] {
         &["direct", "indirect"]
     }
+    fn joint_camera_bounce(&self) -> bool {
+        true
+    }
     fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]) {
         if values.len() == 1 {
             values[0] = camera_radiance(tracer, &sample.ray, self.max_bounces, stream);
@@ -88,7 +91,7 @@ pub fn camera_radiance(tracer: &mut Tracer, ray: &Ray, bounces: u32, stream: &mu
             hit.emitted
                 + (camera_direct_lighting(tracer, &hit, stream)
                     + environment_lighting(tracer, &hit, stream)
-                    + bounce_radiance(tracer, &hit, bounces, stream))
+                    + camera_bounce_radiance(tracer, &hit, bounces, stream))
         }
     }
 }
@@ -112,6 +115,6 @@ pub fn camera_radiance_split(tracer: &mut Tracer, ray: &Ray, bounces: u32, strea
         return SplitRadiance { direct: hit.emitted, indirect: reflected_radiance(tracer, &hit, bounces, stream) };
     }
     let direct = hit.emitted + camera_direct_lighting(tracer, &hit, stream);
-    let indirect = environment_lighting(tracer, &hit, stream) + bounce_radiance(tracer, &hit, bounces, stream);
+    let indirect = environment_lighting(tracer, &hit, stream) + camera_bounce_radiance(tracer, &hit, bounces, stream);
     SplitRadiance { direct, indirect }
 }

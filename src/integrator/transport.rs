@@ -111,15 +111,18 @@ fn light_sample_radiance(
     hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability)
 }
 
-/// A cosine-distributed direction around the shading normal from the stream's next pair, or
-/// `None` where nothing is reflected that way: when `wanted` is false or the surface is black
-/// (the pair is skipped unread) and when the direction lies below the geometric surface.
-fn cosine_direction(hit: &SurfaceHit, wanted: bool, stream: &mut Stream) -> Option<Vec3> {
+/// A cosine-distributed direction around the shading normal from the stream's next pair (the
+/// pair of the camera sample's 4-D point when `joint`: [`Stream::joint2`]), mapped as the
+/// stream's sampler wants ([`Stream::cosine_hemisphere`]), or `None` where nothing is reflected
+/// that way: when `wanted` is false or the surface is black (the pair is skipped unread) and
+/// when the direction lies below the geometric surface.
+fn cosine_direction(hit: &SurfaceHit, wanted: bool, joint: bool, stream: &mut Stream) -> Option<Vec3> {
     if !wanted || hit.reflectance == Vec3::ZERO {
         skip2(stream);
         return None;
     }
-    let w = Frame::new(hit.normal).to_world(cosine_hemisphere(stream.next2()));
+    let u = if joint { stream.joint2() } else { stream.next2() };
+    let w = Frame::new(hit.normal).to_world(stream.cosine_hemisphere(u));
     (w.dot(hit.geometric_normal) > 0.0).then_some(w)
 }
 
@@ -136,7 +139,7 @@ pub fn environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut 
         return environment_map_lighting(tracer, hit, stream);
     }
     let env = env.constant;
-    let Some(w) = cosine_direction(hit, env != Vec3::ZERO, stream) else { return Vec3::ZERO };
+    let Some(w) = cosine_direction(hit, env != Vec3::ZERO, false, stream) else { return Vec3::ZERO };
     let mut ray = Ray::new(hit.spawn(w), w);
     ray.tfar = f32::INFINITY;
     if tracer.occluded(ray.origin, w, f32::INFINITY) {
@@ -398,7 +401,18 @@ pub fn follow_chain(tracer: &mut Tracer, ray: &Ray, max_specular: u32, bounces: 
 /// Radiance leaving `hit` by light that arrives over one cosine-weighted diffuse bounce (which
 /// itself carries `bounces - 1` more); zero when `bounces` is 0. Always takes two dimensions.
 pub fn bounce_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
-    let Some(w) = cosine_direction(hit, bounces > 0, stream) else { return Vec3::ZERO };
+    bounce(tracer, hit, bounces, false, stream)
+}
+
+/// [`bounce_radiance`] at the path tracer's camera hit: the bounce direction is the pair that
+/// completes the camera sample's 4-D point ([`Stream::joint2`]; its sub-pixel position was
+/// drawn with [`Stream::pixel2`]), so pixel position and bounce are stratified together.
+pub fn camera_bounce_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
+    bounce(tracer, hit, bounces, true, stream)
+}
+
+fn bounce(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, joint: bool, stream: &mut Stream) -> Vec3 {
+    let Some(w) = cosine_direction(hit, bounces > 0, joint, stream) else { return Vec3::ZERO };
     let ray = Ray::new(hit.spawn(w), w);
     // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L.
     hit.reflectance * incident_radiance(tracer, &ray, bounces - 1, false, stream).0
