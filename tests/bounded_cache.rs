@@ -141,3 +141,43 @@ fn tiny_geometry_gathers_fewer_rays_within_the_noise() {
     let bias = (mean(&reduced) / mean(&full) - 1.0).abs();
     assert!(bias < 0.01, "mean moved by {bias}");
 }
+
+/// The fallback to bounce rays (`docs/irradiance-caching.md` §3.10), on the same terrain at 4 spp:
+/// where records are predicted not to be reused, samples take a few bounce rays instead of a
+/// record, so fewer records and gather rays are made; the image is the same for any thread
+/// count, and its indirect light keeps the mean of the cache without the fallback (both estimate
+/// the same irradiance) within 2 %.
+#[test]
+fn tiny_geometry_falls_back_to_bounce_rays() {
+    use irrgrad::integrator::irradiance_cache::{CacheStats, IrradianceCacheIntegrator};
+    use irrgrad::integrator::{Integrator, RenderOptions};
+    let mesh = irrgrad::procedural::terrain(400_000);
+    let desc = irrgrad::scene::mesh_scene(std::path::Path::new("terrain"), mesh);
+    let device = irrgrad::embree::Device::new("").unwrap();
+    let world = irrgrad::world::World::build(&device, &desc, 48, 48).unwrap();
+    let render = |fallback_rays: u32, threads: usize| -> (Vec<Vec3>, CacheStats) {
+        let s = CacheSettings { fallback_rays, ..CacheSettings::default() };
+        let out = IrradianceCacheIntegrator::new(s)
+            .render(&world, &RenderOptions { spp: 4, threads, aov: true, ..Default::default() })
+            .unwrap();
+        (out.film.rgb_layer("indirect").expect("an indirect layer").to_vec(), out.cache.unwrap())
+    };
+    let (off, off_stats) = render(0, 2);
+    let (on, stats) = render(CacheSettings::default().fallback_rays, 2);
+    assert_eq!(off_stats.fallback_samples, 0);
+    assert!(stats.fallback_samples > 0, "no sample fell back");
+    assert_eq!(stats.fallback_rays, stats.fallback_samples * CacheSettings::default().fallback_rays as u64);
+    assert!(stats.records < off_stats.records, "records {} vs {}", stats.records, off_stats.records);
+    assert!(
+        stats.gather_rays + stats.fallback_rays < off_stats.gather_rays,
+        "rays {} + {} vs {}",
+        stats.gather_rays,
+        stats.fallback_rays,
+        off_stats.gather_rays
+    );
+    let (one_thread, _) = render(CacheSettings::default().fallback_rays, 1);
+    assert!(on == one_thread, "the image depends on the thread count");
+    let mean = |img: &[Vec3]| img.iter().map(|c| c.element_sum() as f64).sum::<f64>() / img.len() as f64;
+    let (m_on, m_off) = (mean(&on), mean(&off));
+    assert!((m_on / m_off - 1.0).abs() < 0.02, "indirect mean {m_on} vs {m_off}");
+}

@@ -73,16 +73,27 @@ fn cache_rows(name: &str, out: &RenderOutput, rows: &mut Vec<Row>) -> Result<(),
         "ratio",
     ));
     rows.push(row(name, "cache gather rays per record", st.gather_rays as f64 / records, "rays"));
+    let samples = st.lookups.max(1) as f64;
+    rows.push(row(name, "cache fallback share of lookups", st.fallback_samples as f64 / samples, "ratio"));
     Ok(())
 }
 
-/// The cache arms of the dragon and dense rows: (name, spacing bound, footprint rays): the
-/// defaults, the full gather everywhere (§3.9 off) and the spacing bound off (§3.8).
-fn arms(cache: &CacheSettings) -> [(&'static str, u32, u32); 3] {
+/// The cache arms of the dragon and dense rows, as settings: the defaults, the fallback to
+/// bounce rays off (§3.10), the full gather everywhere (§3.9 and §3.10 off) and the spacing
+/// bound off (§3.8).
+fn arms(cache: &CacheSettings) -> [(&'static str, CacheSettings); 4] {
+    let with = |spacing_bound, footprint_rays, fallback_rays| CacheSettings {
+        spacing_bound,
+        footprint_rays,
+        fallback_rays,
+        ..cache.clone()
+    };
+    let (k, n, f) = (cache.spacing_bound, cache.footprint_rays, cache.fallback_rays);
     [
-        ("cache", cache.spacing_bound, cache.footprint_rays),
-        ("cache full-rays", cache.spacing_bound, 0),
-        ("cache no-bound", 0, cache.footprint_rays),
+        ("cache", with(k, n, f)),
+        ("cache no-fallback", with(k, n, 0)),
+        ("cache full-rays", with(k, 0, 0)),
+        ("cache no-bound", with(0, n, f)),
     ]
 }
 
@@ -97,9 +108,8 @@ fn dragon_rows(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Ben
     let name = format!("dragon {size}² {spp} spp");
     let (t_path, reference) = timed(&world, &PathIntegrator { max_bounces: cache.bounces }, reference_spp, threads)?;
     let mut rows = vec![row(&name, &format!("path {reference_spp} spp seconds"), t_path, "s")];
-    for (arm, bound, footprint_rays) in arms(&cache) {
-        let ic =
-            IrradianceCacheIntegrator::new(CacheSettings { spacing_bound: bound, footprint_rays, ..cache.clone() });
+    for (arm, settings) in arms(&cache) {
+        let ic = IrradianceCacheIntegrator::new(settings);
         let (t, out) = timed(&world, &ic, spp, threads)?;
         let e = compare(&out.film.pixels, &reference.film.pixels, None);
         rows.push(row(&name, &format!("{arm} seconds"), t, "s"));
@@ -188,9 +198,8 @@ fn dense_rows(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Benc
         rows.push(row(&name, &format!("path {spp} spp mare"), e, "ratio"));
         curve.push((spp as f64, t, e));
     }
-    for (arm, bound, footprint_rays) in arms(&cache) {
-        let ic =
-            IrradianceCacheIntegrator::new(CacheSettings { spacing_bound: bound, footprint_rays, ..cache.clone() });
+    for (arm, settings) in arms(&cache) {
+        let ic = IrradianceCacheIntegrator::new(settings);
         let (t, out) = timed(&world, &ic, 4, threads)?;
         let e = compare(&out.film.pixels, &reference.film.pixels, None).mean_abs_rel;
         rows.push(row(&name, &format!("{arm} 4 spp seconds"), t, "s"));

@@ -112,6 +112,11 @@ impl LookupScratch {
     pub fn refused_within_spacing(&self) -> u32 {
         self.bounded.len() as u32
     }
+
+    /// The ids of those records, in the order the lookup met them.
+    pub fn refused_records(&self) -> impl Iterator<Item = u32> + '_ {
+        self.bounded.iter().map(|b| b.0)
+    }
 }
 
 /// The records plus their octree. Records are only added through [`Cache::insert`] /

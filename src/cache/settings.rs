@@ -189,6 +189,19 @@ declare_settings! {
             help: "Validity radius a·R in pixels below which a record gets fewer gather rays (--footprint-rays)",
             binds_cache: true,
         },
+        /// Per-region fallback to direct gathering (§3.10): a miss where records are predicted
+        /// not to be reused (its refused neighbours within the minimum spacing were all sub-pixel
+        /// records, or its pixel's samples all disagree in normal) makes no record; its
+        /// irradiance is estimated from this many bounce rays for that sample alone, the path
+        /// tracer's transport. 2: on the dense-instances scene 1, 2 and 4 rays cost about the
+        /// same, 1 raises its error by 9 %, 4 lowers it by 2 % (§3.10). 0 = off.
+        fallback_rays: u32 = Spec {
+            name: "fallback-rays", scene_keys: &["fallbackrays"], kind: Kind::Count { min: 0, max: 1 << 16 },
+            default: "2", value_name: "N",
+            help: "Where neighbouring records are refused and were all sub-pixel, a miss makes no record and \
+                   estimates its irradiance from N bounce rays (0 = off)",
+            binds_cache: true,
+        },
         /// Record radii from Ward's split sphere or from the irradiance Hessian (§3.7).
         error_control: ErrorControl = Spec {
             name: "error-control", scene_keys: &["errorcontrol"], kind: Kind::Choice(ErrorControl::NAMES),

@@ -1,14 +1,15 @@
 //! Tracing a record's gather: the cache's [`GatherPlan`] makes the directions, this traces
 //! them with the path tracer's transport and hands the radiance back to the cache.
+use super::passes::CameraHit;
 use crate::cache::gather::{gather_key, ExtraSample, GatherPlan, GatherSamples, StratumResult};
-use crate::cache::gradients::harmonic_mean_distance;
+use crate::cache::gradients::{harmonic_mean_distance, irradiance};
 use crate::cache::record::{make_record, Footprint};
-use crate::cache::{CacheSettings, Record};
+use crate::cache::{Cache, CacheSettings, Hemisphere, LookupScratch, Record};
 use crate::camera::Camera;
 use crate::embree::Ray;
 use crate::exec::crew::{Crew, CrewJob};
 use crate::integrator::transport::incident_radiance;
-use crate::sampler::{Sampler, Stream};
+use crate::sampler::{hash3, Sampler, Stream};
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -175,6 +176,10 @@ pub struct Counters {
     pub reduced: u64,
     /// Directions of pilot gathers set aside for a full gather (large footprints, §3.9).
     pub pilot_rays: u64,
+    /// Misses whose irradiance came from a few bounce rays instead of a record (§3.10).
+    pub fallbacks: u64,
+    /// Bounce directions of those estimates (their traced rays are in `gather_traced`).
+    pub fallback_rays: u64,
 }
 
 impl Counters {
@@ -189,6 +194,8 @@ impl Counters {
         self.lookup_seconds += o.lookup_seconds;
         self.reduced += o.reduced;
         self.pilot_rays += o.pilot_rays;
+        self.fallbacks += o.fallbacks;
+        self.fallback_rays += o.fallback_rays;
     }
 }
 
@@ -252,6 +259,110 @@ pub fn create_record<'w>(
     record
 }
 
+/// Domain constant of the fallback estimates' streams (§3.10).
+const FALLBACK_DOMAIN: u64 = 0xfa11_bac4_d1e5_5eed;
+
+/// Refused records within the minimum spacing that §3.10's first sign needs.
+const FALLBACK_REFUSED: u32 = 2;
+
+/// Share of `footprint-pixels` below which a refused record counts as sub-pixel for §3.10's
+/// first sign (½: at 1 the sign fires once on the write-up scene's prepass, in a corner).
+const FALLBACK_SUB_PIXEL: f32 = 0.5;
+
+/// §3.10's prediction at a miss: a record made here would be reused about as little as those
+/// around it. Either sign suffices:
+///
+/// 1. the lookup refused at least 2 records within their minimum spacing (§3.8, §3.9 sign 1)
+///    and every one of them is a sub-pixel record — its unclamped radius below ½·`footprint-pixels`
+///    / `min-pixel-spacing` of its lower clamp, i.e. a·R_raw under half of `footprint-pixels`
+///    pixels where the screen clamp set R_min;
+/// 2. the camera samples of the miss's own pixel (`pixel`, at least 3 needing irradiance) fail
+///    Ward's normal test against each other pairwise, √(1 − n_j·n_k) ≥ a (or face apart): the
+///    surface turns by more than the test allows inside one pixel, so no record here could
+///    serve even its own pixel's other samples. Creases and box edges (two groups of agreeing
+///    samples) do not count.
+///
+/// Depends only on the cache the lookup saw and the pixel's samples.
+pub fn predicts_no_reuse(
+    settings: &CacheSettings,
+    cache: &Cache,
+    scratch: &LookupScratch,
+    pixel: &[CameraHit],
+) -> bool {
+    if settings.fallback_rays == 0 || !settings.interpolate || settings.spacing_bound == 0 {
+        return false;
+    }
+    let (px, p_min) = (settings.footprint_pixels, settings.min_pixel_spacing);
+    let mut refused = scratch.refused_records();
+    if scratch.refused_within_spacing() >= FALLBACK_REFUSED {
+        let sub_pixel = |id: u32| {
+            let r = &cache.records()[id as usize];
+            r.raw_radius * p_min < FALLBACK_SUB_PIXEL * px * r.min_radius
+        };
+        if refused.all(sub_pixel) {
+            return true;
+        }
+    }
+    normals_disagree(&pixel_normals(pixel), settings.max_error)
+}
+
+/// The shading normals of the samples of `pixel` that need irradiance.
+fn pixel_normals(pixel: &[CameraHit]) -> Vec<Vec3> {
+    pixel.iter().filter_map(|s| s.needs_irradiance()).map(|h| h.normal).collect()
+}
+
+/// §3.10 sign 2: at least 3 normals, every pair failing Ward's normal test at threshold `a`,
+/// √(1 − n_j·n_k) > a ⇔ n_j·n_k < 1 − a².
+fn normals_disagree(normals: &[Vec3], a: f32) -> bool {
+    let limit = 1.0 - a * a;
+    normals.len() >= 3
+        && normals.iter().enumerate().all(|(j, nj)| normals[j + 1..].iter().all(|nk| nj.dot(*nk) < limit))
+}
+
+/// §3.10's weaker sign, which asks for §3.9's pilot (not the fallback) at a miss where no
+/// record was refused: some pair of normals less than 60° apart fails the normal test (the
+/// surface turns inside the pixel; box edges and other creases beyond 60° do not count).
+fn normals_turn(normals: &[Vec3], a: f32) -> bool {
+    let limit = 1.0 - a * a;
+    normals.iter().enumerate().any(|(j, nj)| {
+        normals[j + 1..].iter().any(|nk| {
+            let c = nj.dot(*nk);
+            c > 0.5 && c < limit
+        })
+    })
+}
+
+/// [`normals_turn`] for the samples of `pixel` (false with the fallback off, so that
+/// `fallback-rays 0` is the cache of §3.9 exactly).
+pub fn pixel_surface_turns(settings: &CacheSettings, pixel: &[CameraHit]) -> bool {
+    settings.fallback_rays > 0 && normals_turn(&pixel_normals(pixel), settings.max_error)
+}
+
+/// The irradiance at camera sample `raster`'s `hit` estimated as the path tracer would (§3.10):
+/// E = π/n · Σ L(ω_k) over `fallback-rays` cosine-weighted directions (stratified M×N from 3
+/// rays on, as a record's gather), each carrying the cache's `bounces − 1` further bounces. No
+/// record is made. The key is a hash of the sample's raster position (a function of pixel and
+/// sample alone), so the value is the same in every pass that looks the sample up.
+pub fn fallback_irradiance(
+    world: &World,
+    settings: &CacheSettings,
+    sampler: Sampler,
+    raster: Vec2,
+    hit: &SurfaceHit,
+    counters: &mut Counters,
+) -> Vec3 {
+    let rays = settings.fallback_rays;
+    let hemisphere = if rays >= 3 { settings.hemisphere } else { Hemisphere::Cosine };
+    let key = hash3(FALLBACK_DOMAIN, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
+    let plan = GatherPlan::new(hit.normal, hemisphere, rays, key).with_sampler(sampler);
+    let job = GatherJob { world, plan, hit: *hit, bounces: settings.bounces, extras: None };
+    let samples = plan.assemble(trace_items(&job, GatherThreads::Serial), &[]);
+    counters.fallbacks += 1;
+    counters.fallback_rays += samples.gather_rays;
+    counters.gather_traced += samples.rays_traced;
+    irradiance(&samples)
+}
+
 /// Gather rays in all (first pass and extras) for a record whose split-sphere radius `radius`
 /// gives a validity radius a·R below [`CacheSettings::footprint_pixels`] pixels of footprint `f`
 /// (§3.9): the full count (rays + adaptive rays) times the footprint's area over that disc's,
@@ -272,6 +383,27 @@ pub fn footprint_rays(settings: &CacheSettings, radius: f32, f: f32) -> Option<u
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pixel_normals_predict_no_reuse_only_when_every_pair_disagrees() {
+        let a = 0.1;
+        let tilt = |deg: f32, phi: f32| {
+            let (t, p) = (deg.to_radians(), phi.to_radians());
+            Vec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos())
+        };
+        // Four facets 20° apart in different directions (√(1 − cos 20°) ≈ 0.25 > a): no reuse.
+        let facets = [tilt(20.0, 0.0), tilt(20.0, 90.0), tilt(20.0, 180.0), tilt(20.0, 270.0)];
+        assert!(normals_disagree(&facets, a) && normals_turn(&facets, a));
+        // Two samples are not enough; a pair within the test (5° apart, 0.06 < a) agrees.
+        assert!(!normals_disagree(&facets[..2], a));
+        let agreeing = [Vec3::Z, tilt(5.0, 0.0), tilt(20.0, 180.0)];
+        assert!(!normals_disagree(&agreeing, a));
+        // A box edge: two faces at 90°, two samples each, is no sign at all.
+        let edge = [Vec3::Z, Vec3::Z, Vec3::X, Vec3::X];
+        assert!(!normals_disagree(&edge, a) && !normals_turn(&edge, a));
+        // A flat pixel neither.
+        assert!(!normals_disagree(&[Vec3::Z; 4], a) && !normals_turn(&[Vec3::Z; 4], a));
+    }
 
     #[test]
     fn rays_follow_the_footprint_area_below_a_pixel_and_stay_full_above() {

@@ -4,7 +4,9 @@
 //! [`Context::lookup_or_gather`]), the snapshot runner
 //! defers neighbouring misses in deterministic rounds. Sections (§) refer to
 //! `docs/irradiance-caching.md`.
-use super::gather::{create_record, Counters, GatherThreads};
+use super::gather::{
+    create_record, fallback_irradiance, pixel_surface_turns, predicts_no_reuse, Counters, GatherThreads,
+};
 use crate::cache::order::PassKind;
 use crate::cache::{Cache, CacheSettings, Interpolation, LookupParams, LookupScratch, Record};
 use crate::exec::crew::with_crew;
@@ -34,7 +36,7 @@ impl CameraHit {
         self.hit.map_or(Vec3::ZERO, |h| h.reflectance * self.weight)
     }
     /// The hit, when the sample needs irradiance (it hit a surface that reflects).
-    fn needs_irradiance(&self) -> Option<SurfaceHit> {
+    pub fn needs_irradiance(&self) -> Option<SurfaceHit> {
         self.hit.filter(|h| h.reflectance != Vec3::ZERO)
     }
 }
@@ -86,6 +88,12 @@ pub struct Chunk<'a> {
 }
 
 impl Chunk<'_> {
+    /// The camera samples of sample `i`'s pixel (§3.10 reads them).
+    fn pixel_samples(&self, i: usize) -> &[CameraHit] {
+        let spp = self.spp as usize;
+        &self.samples[i / spp * spp..(i / spp + 1) * spp]
+    }
+
     /// (pixel, sample index within the pixel) of sample `i`.
     fn pixel_sample(&self, i: usize) -> (u32, u32) {
         (self.pixels[i / self.spp as usize], (i % self.spp as usize) as u32)
@@ -93,12 +101,14 @@ impl Chunk<'_> {
 }
 
 impl<'a> Context<'a> {
-    /// Interpolates the cache at sample `s`.
+    /// Interpolates the cache at sample `s` (one of `pixel`'s samples; empty: unknown); where
+    /// records are predicted not to be reused, estimates it from a few bounce rays (§3.10).
     fn look_up(
         &self,
         cache: &Cache,
         params: &LookupParams,
         s: &CameraHit,
+        pixel: &[CameraHit],
         scratch: &mut LookupScratch,
         counters: &mut Counters,
     ) -> Lookup {
@@ -111,7 +121,16 @@ impl<'a> Context<'a> {
         counters.lookup_seconds += t0.elapsed().as_secs_f64();
         match found {
             Some(r) => Lookup::Found(Shaded::from_lookup(r)),
-            None => Lookup::Miss(hit, scratch.refused_within_spacing()),
+            // §3.10: where records are predicted not to be reused, a few bounce rays instead.
+            None if predicts_no_reuse(self.settings, cache, scratch, pixel) => {
+                let e = fallback_irradiance(self.world, self.settings, self.sampler, s.raster, &hit, counters);
+                Lookup::Found(Shaded { irradiance: e, records: 0, one_sided: None })
+            }
+            // §3.10's weaker sign asks for §3.9's pilot where no record was refused.
+            None => Lookup::Miss(
+                hit,
+                scratch.refused_within_spacing().max(pixel_surface_turns(self.settings, pixel) as u32),
+            ),
         }
     }
 
@@ -129,7 +148,7 @@ impl<'a> Context<'a> {
         counters: &mut Counters,
     ) -> (Shaded, Option<Record>) {
         let s = &chunk.samples[i];
-        match self.look_up(cache, params, s, scratch, counters) {
+        match self.look_up(cache, params, s, chunk.pixel_samples(i), scratch, counters) {
             Lookup::None => (Shaded::default(), None),
             Lookup::Found(shaded) => (shaded, None),
             Lookup::Miss(hit, refused) => {
@@ -244,7 +263,7 @@ impl<'a> Context<'a> {
                 for i in start * spp..end * spp {
                     let found = {
                         let snapshot = shared.read().unwrap_or_else(|e| e.into_inner());
-                        self.look_up(&snapshot, params, &chunk.samples[i], &mut scratch, &mut c)
+                        self.look_up(&snapshot, params, &chunk.samples[i], chunk.pixel_samples(i), &mut scratch, &mut c)
                     };
                     let shaded = match found {
                         Lookup::None => Shaded::default(),
@@ -303,7 +322,7 @@ impl<'a> Context<'a> {
                 .par_iter()
                 .map_init(LookupScratch::default, |scratch, &i| {
                     let mut c = Counters::default();
-                    let found = self.look_up(snapshot, params, &samples[i], scratch, &mut c);
+                    let found = self.look_up(snapshot, params, &samples[i], chunk.pixel_samples(i), scratch, &mut c);
                     (i, found, c)
                 })
                 .collect();
@@ -387,7 +406,7 @@ pub fn reshade(
         .par_iter()
         .map_init(LookupScratch::default, |scratch, (_, s, _)| {
             let mut c = Counters::default();
-            let found = match ctx.look_up(cache, params, s, scratch, &mut c) {
+            let found = match ctx.look_up(cache, params, s, &[], scratch, &mut c) {
                 Lookup::Found(sh) => Some(sh),
                 _ => None,
             };

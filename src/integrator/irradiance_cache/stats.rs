@@ -41,6 +41,13 @@ pub struct CacheStats {
     /// Pilot directions set aside where the footprint called for the full gather (§3.9; in
     /// `gather_rays`).
     pub footprint_pilot_rays: u64,
+    /// Camera samples whose irradiance came from `fallback-rays` bounce rays instead of a record
+    /// (§3.10; absent when none did).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub fallback_samples: u64,
+    /// The bounce directions of those estimates (not in `gather_rays`; absent when none).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub fallback_rays: u64,
     pub lookups: u64,
     pub lookup_hit_rate: f64,
     /// Share of lookups that only the spacing bound answered (no record passed the error test;
@@ -54,4 +61,9 @@ pub struct CacheStats {
     /// Pixels interpolated by pixel selection instead of shaded (psr with selection only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub selected_pixels: Option<u64>,
+}
+
+/// Whether a count is 0 (its `--stats` key is then left out).
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
