@@ -112,6 +112,11 @@ impl LookupScratch {
     pub fn refused_within_spacing(&self) -> u32 {
         self.bounded.len() as u32
     }
+
+    /// The ids of those records, in the order the lookup met them.
+    pub fn refused_records(&self) -> impl Iterator<Item = u32> + '_ {
+        self.bounded.iter().map(|b| b.0)
+    }
 }
 
 /// The records plus their octree. Records are only added through [`Cache::insert`] /
@@ -267,10 +272,7 @@ impl Cache {
         if let Some(overlay) = overlay {
             overlay.collect(p, n, params, scratch, offset);
         }
-        let record = |id: u32| match overlay {
-            Some(o) if id >= offset => &o.records[(id - offset) as usize],
-            _ => &self.records[id as usize],
-        };
+        let record = |id: u32| self.layered_record(overlay, id);
         let contributions = &mut scratch.contributions;
         let is_bounded = contributions.is_empty() && scratch.bounded.len() >= params.spacing_bound.max(1) as usize;
         if is_bounded {
@@ -303,6 +305,16 @@ impl Cache {
             one_sidedness: (st.length() / sw).min(1.0),
             bounded: is_bounded,
         })
+    }
+
+    /// Record `id` of this cache with `overlay` over it (the ids of
+    /// [`Cache::interpolate_layered`]: the overlay's follow this cache's).
+    pub fn layered_record<'c>(&'c self, overlay: Option<&'c Cache>, id: u32) -> &'c Record {
+        let offset = self.records.len() as u32;
+        match overlay {
+            Some(o) if id >= offset => &o.records[(id - offset) as usize],
+            _ => &self.records[id as usize],
+        }
     }
 
     /// Pushes this cache's records that answer a lookup at (p, n) into `scratch` (those passing
