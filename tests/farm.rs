@@ -180,3 +180,38 @@ fn corrupt_parts_and_unsplittable_renders_are_refused_in_one_line() {
     std::fs::write(&scene, edited_text).unwrap();
     fails_with(step(&edited, &["pass", "--pass", "0", "--tile", "0"]), "the scene changed since farm plan");
 }
+
+/// Tiny geometry (a 400k-triangle terrain with face normals, 96²): the cache's per-region
+/// fallback and footprint-scaled gathers decide per sample from its block's records, so the
+/// farm still makes the render's frame and records.
+#[test]
+fn tiny_geometry_with_fallbacks_split_over_3_tiles_is_the_render_byte_for_byte() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ply = tmp.path().join("terrain.ply");
+    ok(irrgrad(&["generate", ply.to_str().unwrap(), "--triangles", "400000"]));
+    let (exr, records, stats) = (tmp.path().join("r.exr"), tmp.path().join("r.irc"), tmp.path().join("r.json"));
+    let args = |exr: &Path, records: &Path| -> Vec<String> {
+        let mut a = render_args("psr", exr, records);
+        a[0] = ply.display().to_string();
+        a[6] = "4".into(); // --spp
+        a.extend(["--normals", "face"].map(String::from));
+        a
+    };
+    let mut render = vec!["render".to_string(), "--stats".into(), stats.display().to_string()];
+    render.extend(args(&exr, &records));
+    ok(irrgrad(&render.iter().map(String::as_str).collect::<Vec<_>>()));
+    let text = std::fs::read_to_string(&stats).unwrap();
+    let fell_back: u64 = text
+        .split("\"fallback_samples\": ")
+        .nth(1)
+        .and_then(|t| t.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0);
+    assert!(fell_back > 0, "no sample fell back: {text}");
+    let job = tmp.path().join("job");
+    let (fexr, frec) = (tmp.path().join("f.exr"), tmp.path().join("f.irc"));
+    ok(plan(&job, 3, &args(&fexr, &frec)));
+    ok(irrgrad(&["farm", "run", job.to_str().unwrap(), "--local"]));
+    assert!(read(&fexr) == read(&exr), "the frame differs from render's");
+    assert!(read(&frec) == read(&records), "the records differ from render's");
+}
