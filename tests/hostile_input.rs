@@ -1107,7 +1107,7 @@ fn cli(v: &mut Vec<Case>) {
         .args(&["render", "{dir}/missing.pbrt", "-o", "{dir}/out.exr"])
         .fails(&["no such file"]));
     add(case("info on a missing file").args(&["info", "{dir}/missing.pbrt"]).fails(&["no such file"]));
-    add(case("no arguments").args(&[]).fails(&["Usage"]).lines(16));
+    add(case("no arguments").args(&[]).fails(&["Usage"]).lines(17));
     add(case("render without a scene").args(&["render"]).fails(&["SCENE"]).lines(8));
     add(case("unknown subcommand").args(&["paint"]).fails(&["paint"]).lines(8));
     add(with("valid render", &["--resolution", "8x8", "--spp", "1"]).ok());
