@@ -99,7 +99,7 @@ enum FarmCommand {
         /// Tiles run at a time (default: the cores).
         #[arg(long)]
         jobs: Option<usize>,
-        /// Threads of each tile's process (default: the cores shared out over the jobs).
+        /// Threads of each tile's process (default: all the cores).
         #[arg(long)]
         threads: Option<usize>,
     },

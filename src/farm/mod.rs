@@ -428,14 +428,16 @@ pub fn status(dir: &Path) -> Result<String, FarmError> {
 }
 
 /// `irrgrad farm run --local`: every step not done yet, as child processes of this
-/// executable, `jobs` tiles at a time (each with `threads` threads, by default the cores
-/// shared out); prints each step's time.
+/// executable, `jobs` tiles at a time (each with `threads` threads, by default all the
+/// cores); prints each step's time.
 pub fn run_local(dir: &Path, jobs: Option<usize>, threads: Option<usize>) -> Result<String, FarmError> {
     let t0 = Instant::now();
     let plan = FarmPlan::read(dir)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = jobs.unwrap_or(cores).clamp(1, plan.tiles as usize);
-    let threads = threads.unwrap_or((cores / jobs).max(1));
+    // Every worker gets all the cores: when one tile of a pass finishes first, the others
+    // take its cores (measured faster than sharing the cores out, README "What the farm costs").
+    let threads = threads.unwrap_or(cores);
     let exe = std::env::current_exe().map_err(|e| io_error(Path::new("irrgrad"), e))?;
     let logs = dir.join("logs");
     std::fs::create_dir_all(&logs).map_err(|e| io_error(&logs, e))?;
