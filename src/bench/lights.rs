@@ -1,5 +1,6 @@
 //! Light-sampling rows (issue 11): the Cornell box under the cache at 4 spp with its light's
-//! `nsamples` against 64 spp and a converged image, and direct light at 16 spp on many-light
+//! `nsamples` against 64 spp and a converged image (and with 16× the light samples: the floor
+//! that light sampling alone could reach), and direct light at 16 spp on many-light
 //! scenes (the conference room, 32 lights, when `../shared/scenes` has it; `scenes/many-lights.pbrt`,
 //! 69 small quads) with each light sampler against a 1024-spp image. References are rendered
 //! once and kept under `target/bench-references/` (named by the scene's fingerprint).
@@ -142,8 +143,21 @@ pub fn cornell_rows(b: &LightsBench) -> Result<Vec<Row>, BenchError> {
     let (dense, dense_s) = timed(cache.as_ref(), &world, &opts(high, 0), 1)?;
     let dense_e = compare(&dense.pixels, &reference.pixels, None);
     error_rows(&mut rows, &scene, &format!("cache {high}spp, nsamples {nsamples}"), &dense_e, dense_s);
+    // What light sampling alone could reach at this spp: 16× the light samples (the rest of the
+    // error is the pixel's own sampling, the cache and the reference's noise).
+    set_light_samples(&mut world, Some(16 * nsamples));
+    let (floor, floor_s) = timed(cache.as_ref(), &world, &opts(low, 0), 1)?;
+    let floor_e = compare(&floor.pixels, &reference.pixels, None);
+    error_rows(&mut rows, &scene, &format!("cache {low}spp, nsamples {} (floor)", 16 * nsamples), &floor_e, floor_s);
+    set_light_samples(&mut world, Some(nsamples));
     let arm = format!("{low}spp nsamples {nsamples}");
     rows.push(row(&scene, format!("{arm} / {high}spp MARE"), new_e.mean_abs_rel / dense_e.mean_abs_rel, "ratio"));
+    rows.push(row(
+        &scene,
+        format!("{low}spp nsamples {} / {high}spp MARE", 16 * nsamples),
+        floor_e.mean_abs_rel / dense_e.mean_abs_rel,
+        "ratio",
+    ));
     rows.push(row(&scene, format!("{arm} / 1 sample time"), new_s / today_s, "ratio"));
     Ok(rows)
 }

@@ -22,12 +22,43 @@ pub enum EmitterShape {
         normals: Vec<Vec3>,
         /// Cumulative areas, last = total area.
         cumulative_area: Vec<f32>,
+        /// The two triangles as one parallelogram, when they make one (a quad light): then a
+        /// point is drawn by the parallelogram's own linear map of the unit square.
+        parallelogram: Option<Parallelogram>,
     },
     Sphere {
         center: Vec3,
         radius: f32,
         inward: bool,
     },
+}
+
+/// A parallelogram emitter (a quad light given as two triangles): `corner + u·ex + v·ey` for
+/// (u, v) in the unit square. That map is linear, so it is uniform by area (the density of
+/// choosing a triangle by area and a uniform point in it, [`AreaLight::sample_triangle`]: the
+/// pdfs are unchanged) and keeps the strata of a stratified point set as congruent cells of
+/// the quad; choosing the triangle with one coordinate and warping it with the square root
+/// (`sample_point` on other meshes) stretches strata across the diagonal and the apex.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Parallelogram {
+    pub corner: Vec3,
+    pub ex: Vec3,
+    pub ey: Vec3,
+}
+
+impl Parallelogram {
+    /// The parallelogram two triangles make, if they make one: a shared diagonal and opposite
+    /// corners that sum to the same point.
+    fn of(corners: &[[Vec3; 3]]) -> Option<Parallelogram> {
+        let [t0, t1] = corners else { return None };
+        let shared: Vec<Vec3> = t0.iter().filter(|v| t1.contains(v)).copied().collect();
+        let [a, c] = shared[..] else { return None };
+        let (&b, &d) = (t0.iter().find(|v| !t1.contains(v))?, t1.iter().find(|v| !t0.contains(v))?);
+        let (ex, ey) = (b - a, d - a);
+        let scale = ex.length().max(ey.length());
+        let closes = (b + d - a - c).length() <= 1e-4 * scale;
+        (closes && ex.cross(ey).length() > 0.0).then_some(Parallelogram { corner: a, ex, ey })
+    }
 }
 
 /// A diffuse area light: constant radiance on one or both sides of its surface.
@@ -50,7 +81,9 @@ impl AreaLight {
                 total
             })
             .collect();
-        let shape = EmitterShape::Triangles { corners, normals, cumulative_area };
+        let same_normal = normals.len() == 2 && normals[0].dot(normals[1]) > 1.0 - 1e-5;
+        let parallelogram = Parallelogram::of(&corners).filter(|_| same_normal);
+        let shape = EmitterShape::Triangles { corners, normals, cumulative_area, parallelogram };
         AreaLight { shape, radiance, two_sided, samples: 1 }
     }
 
@@ -86,7 +119,10 @@ impl AreaLight {
     /// A uniformly distributed point on the surface and the unit normal of its emitting side.
     fn sample_point(&self, u: Vec2) -> (Vec3, Vec3) {
         match &self.shape {
-            EmitterShape::Triangles { corners, normals, cumulative_area } => {
+            EmitterShape::Triangles { parallelogram: Some(q), normals, .. } => {
+                (q.corner + q.ex * u.x + q.ey * u.y, normals[0])
+            }
+            EmitterShape::Triangles { corners, normals, cumulative_area, .. } => {
                 let total = *cumulative_area.last().unwrap_or(&0.0);
                 let target = u.x * total;
                 let i = cumulative_area.partition_point(|&c| c <= target).min(corners.len() - 1);
@@ -489,5 +525,62 @@ impl LightSet {
             (LightSamplerKind::Power, Some(t)) => chosen() * share(t),
             (LightSamplerKind::Bvh, _) => self.bvh.pmf(p, n, id, light),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad_light(corners: [Vec3; 4]) -> AreaLight {
+        let [a, b, c, d] = corners;
+        let n = (b - a).cross(d - a).normalize();
+        AreaLight::triangles(vec![[a, b, c], [a, c, d]], vec![n, n], Vec3::ONE, false)
+    }
+
+    #[test]
+    fn a_quad_light_is_sampled_as_one_parallelogram_cell_by_cell() {
+        let (a, ex, ey) = (Vec3::new(1.0, 2.0, 0.0), Vec3::new(0.5, 0.0, 0.0), Vec3::new(0.2, 0.0, 0.8));
+        let light = quad_light([a, a + ex, a + ex + ey, a + ey]);
+        let EmitterShape::Triangles { parallelogram: Some(q), .. } = light.shape else { panic!("no parallelogram") };
+        assert_eq!(q.corner, a);
+        assert!((q.ex - ex).length() < 1e-6 && (q.ey - ey).length() < 1e-6, "{q:?}");
+        // The linear map: a 4×4 grid of the unit square lands in the 4×4 cells of the quad.
+        for (i, j) in (0..4).flat_map(|i| (0..4).map(move |j| (i, j))) {
+            let u = Vec2::new((i as f32 + 0.5) / 4.0, (j as f32 + 0.5) / 4.0);
+            let (p, n) = light.sample_point(u);
+            assert!((p - (a + ex * u.x + ey * u.y)).length() < 1e-5, "{p}");
+            assert!((n - ex.cross(ey).normalize()).length() < 1e-5, "{n}");
+        }
+        // A trapezoid is not one: it keeps the per-triangle map.
+        let trapezoid = quad_light([a, a + ex, a + 0.5 * ex + ey, a + ey]);
+        assert!(matches!(trapezoid.shape, EmitterShape::Triangles { parallelogram: None, .. }));
+    }
+
+    #[test]
+    fn parallelogram_samples_estimate_the_quads_irradiance() {
+        // A unit square at height 1 over the origin, facing down (L = 1): E = π L F with the
+        // differential-area-to-rectangle form factor of its four corner pieces.
+        let h = 0.5f64; // half the side over the height
+        let light = quad_light([
+            Vec3::new(-0.5, 1.0, -0.5),
+            Vec3::new(0.5, 1.0, -0.5),
+            Vec3::new(0.5, 1.0, 0.5),
+            Vec3::new(-0.5, 1.0, 0.5),
+        ]);
+        let sx = (1.0 + h * h).sqrt();
+        let expected = std::f64::consts::PI * 4.0 * (2.0 * h / sx * (h / sx).atan() / (2.0 * std::f64::consts::PI));
+        let light = Light::Area(light);
+        let n = 256u32;
+        let mut sum = 0.0f64;
+        for i in 0..n {
+            for j in 0..n {
+                let u = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+                let s = light.sample(Vec3::ZERO, u).expect("lit");
+                sum += (s.weighted_radiance.x * s.direction.y) as f64;
+            }
+        }
+        let estimate = sum / (n * n) as f64;
+        assert!((estimate - expected).abs() < 1e-4 * expected, "{estimate} vs {expected}");
     }
 }
