@@ -19,7 +19,11 @@
 //! centre (at least half the box's diagonal), θ_w the angle between `w` and the direction to the
 //! receiver, θ_b the half-angle of the box's bounding sphere seen from the receiver, θ_i the
 //! angle between n and the direction to the box. Lights without a position (distant) are kept
-//! outside the tree and chosen uniformly against it, as pbrt does. The tree is built top-down
+//! outside the tree and chosen uniformly against it, as pbrt does. That bound is loose where
+//! θ_b is large (a near luminaire at grazing angles), so the importance used is the blend
+//! ½ I_c + ½ I with I_c the same without θ_b and with the true distance to the centre
+//! (φ cos⁺(θ_w − θ_o) cos⁺θ_i / d_c²): it is positive wherever I is (no light that can reach
+//! the receiver loses its probability), and falls off as the lights' contributions do. The tree is built top-down
 //! with pbrt-v4's surface-area-orientation heuristic over 12 buckets per axis.
 //!
 //! Everything is a pure function of the receiver and one uniform number, so choices are as
@@ -76,6 +80,12 @@ fn sin_sub_clamped(cos_a: f32, sin_a: f32, cos_b: f32, sin_b: f32) -> f32 {
 fn sin_from_cos(c: f32) -> f32 {
     (1.0 - c * c).max(0.0).sqrt()
 }
+
+/// Weight of the centre estimate in a node's importance (the rest is the bound; module doc).
+/// Measured on the conference room (direct, 16 spp, 320×240, rectangles by solid angle): relMSE
+/// 0.252 of the power sampler's at 0 (the bound alone), 0.228 at 0.5, 0.222 at 0.7; 0.7 makes the
+/// BVH no better than power for a receiver far from every light (`tests/lights.rs`).
+const CENTRE_WEIGHT: f32 = 0.5;
 
 /// The smallest cone holding cones (wa, θa) and (wb, θb) (Conty Estevez & Kulla 2018, Alg. 1).
 fn union_cone(wa: Vec3, cos_a: f32, wb: Vec3, cos_b: f32) -> (Vec3, f32) {
@@ -199,13 +209,18 @@ impl Importance {
         if cos_p <= self.cos_theta_e {
             return 0.0;
         }
-        let mut importance = self.phi * cos_p / d2;
+        // The bound, and the same seen as a point at the centre (cone bounds, no θ_b, the true
+        // distance): blended, the importance keeps the bound's support (never 0 where a light
+        // can reach) but follows the centre's falloff, which is closer to what the lights send.
+        let mut bound = self.phi * cos_p / d2;
+        let mut centre = self.phi * cos_x.max(0.0) / d2_true.max(f32::MIN_POSITIVE);
         if n != Vec3::ZERO {
             let cos_i = n.dot(-wi);
             let cos_pi = cos_sub_clamped(cos_i, sin_from_cos(cos_i), cos_b, sin_b);
-            importance *= cos_pi.max(0.0);
+            bound *= cos_pi.max(0.0);
+            centre *= cos_i.max(0.0);
         }
-        importance
+        CENTRE_WEIGHT * centre + (1.0 - CENTRE_WEIGHT) * bound
     }
 }
 
@@ -253,6 +268,23 @@ fn unit_bounds(light: &Light, triangle: Option<u32>) -> Option<LightBounds> {
                     cos_theta_e: 0.0,
                     two_sided: a.two_sided,
                 }),
+                (EmitterShape::Triangles { corners, normals, .. }, None) if light.is_rectangle() => {
+                    let (lo, hi) = corners
+                        .iter()
+                        .flatten()
+                        .fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| {
+                            (lo.min(*p), hi.max(*p))
+                        });
+                    Some(LightBounds {
+                        lo,
+                        hi,
+                        phi: PI * sides * a.area() * max(a.radiance),
+                        w: normals[0],
+                        cos_theta_o: 1.0,
+                        cos_theta_e: 0.0,
+                        two_sided: a.two_sided,
+                    })
+                }
                 (EmitterShape::Triangles { .. }, None) => None,
             }
         }

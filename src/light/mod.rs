@@ -12,7 +12,8 @@ use bvh::LightBvh;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
-/// A diffuse emitter's surface, in world space, sampled uniformly by area.
+/// A diffuse emitter's surface, in world space, sampled uniformly by area (a rectangle: by
+/// solid angle, [`Parallelogram`]).
 #[derive(Clone, Debug)]
 pub enum EmitterShape {
     Triangles {
@@ -33,7 +34,11 @@ pub enum EmitterShape {
     },
 }
 
-/// A parallelogram emitter (a quad light given as two triangles): `corner + u·ex + v·ey` for
+/// A parallelogram emitter (a quad light given as two triangles). A rectangle (orthogonal
+/// edges) is sampled uniformly in the solid angle it subtends ([`SphericalRectangle`]): the
+/// estimate then carries neither 1/d² nor the emitter's cosine, and the map is area-preserving,
+/// so stratified points stay stratified; it is then one light with no parts (pdf 1/Ω). Other
+/// parallelograms: `corner + u·ex + v·ey` for
 /// (u, v) in the unit square. That map is linear, so it is uniform by area (the density of
 /// choosing a triangle by area and a uniform point in it, [`AreaLight::sample_triangle`]: the
 /// pdfs are unchanged) and keeps the strata of a stratified point set as congruent cells of
@@ -46,7 +51,95 @@ pub struct Parallelogram {
     pub ey: Vec3,
 }
 
+/// A rectangle as seen from a receiver: the local frame and the solid angle (Ureña, Fajardo &
+/// King 2013, "An Area-Preserving Parametrization for Spherical Rectangles", §3), in f64 (the
+/// solid angle of a small or distant rectangle is a difference of angles near 2π).
+#[derive(Clone, Copy, Debug)]
+struct SphericalRectangle {
+    origin: glam::DVec3,
+    x: glam::DVec3,
+    y: glam::DVec3,
+    z: glam::DVec3,
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+    z0: f64,
+    b0: f64,
+    b1: f64,
+    k: f64,
+    solid_angle: f64,
+}
+
+impl SphericalRectangle {
+    /// The point of the rectangle in direction `u` of the area-preserving map (Ureña et al.
+    /// 2013, Algorithm 1): uniform in solid angle, density 1 / `solid_angle`.
+    fn sample(&self, u: Vec2) -> Vec3 {
+        let (u, v) = (u.x as f64, u.y as f64);
+        let au = u * self.solid_angle + self.k;
+        let fu = (au.cos() * self.b0 - self.b1) / au.sin();
+        let cu = ((fu * fu + self.b0 * self.b0).sqrt().recip() * if fu > 0.0 { 1.0 } else { -1.0 }).clamp(-1.0, 1.0);
+        let xu = (-(cu * self.z0) / (1.0 - cu * cu).max(1e-300).sqrt()).clamp(self.x0, self.x1);
+        let d = (xu * xu + self.z0 * self.z0).sqrt();
+        let h0 = self.y0 / (d * d + self.y0 * self.y0).sqrt();
+        let h1 = self.y1 / (d * d + self.y1 * self.y1).sqrt();
+        let hv = h0 + v * (h1 - h0);
+        let hv2 = hv * hv;
+        let yv = if hv2 < 1.0 - 1e-12 { (hv * d / (1.0 - hv2).sqrt()).clamp(self.y0, self.y1) } else { self.y1 };
+        (self.origin + xu * self.x + yv * self.y + self.z0 * self.z).as_vec3()
+    }
+}
+
 impl Parallelogram {
+    /// Whether the edges are orthogonal (a rectangle: sampled by solid angle).
+    fn is_rectangle(&self) -> bool {
+        self.ex.dot(self.ey).abs() <= 1e-4 * self.ex.length() * self.ey.length()
+    }
+
+    /// The rectangle seen from `o` (Ureña et al. 2013, §3); `None` where it subtends no solid
+    /// angle (`o` in its plane).
+    fn seen_from(&self, o: Vec3) -> Option<SphericalRectangle> {
+        let (ex, ey) = (self.ex.as_dvec3(), self.ey.as_dvec3());
+        let (exl, eyl) = (ex.length(), ey.length());
+        let (x, y) = (ex / exl, ey / eyl);
+        let mut z = x.cross(y);
+        let origin = o.as_dvec3();
+        let d = self.corner.as_dvec3() - origin;
+        let (x0, y0, mut z0) = (d.dot(x), d.dot(y), d.dot(z));
+        if z0 > 0.0 {
+            z0 = -z0;
+            z = -z;
+        }
+        if z0 > -1e-7 * (exl + eyl) {
+            return None;
+        }
+        let (x1, y1) = (x0 + exl, y0 + eyl);
+        // Normals of the planes through o and each edge.
+        let n0 = glam::DVec3::new(0.0, z0, -y0).normalize();
+        let n1 = glam::DVec3::new(-z0, 0.0, x1).normalize();
+        let n2 = glam::DVec3::new(0.0, -z0, y1).normalize();
+        let n3 = glam::DVec3::new(z0, 0.0, -x0).normalize();
+        let angle = |a: glam::DVec3, b: glam::DVec3| (-a.dot(b)).clamp(-1.0, 1.0).acos();
+        let (g0, g1, g2, g3) = (angle(n0, n1), angle(n1, n2), angle(n2, n3), angle(n3, n0));
+        let k = 2.0 * std::f64::consts::PI - g2 - g3;
+        let solid_angle = g0 + g1 - k;
+        (solid_angle > 0.0 && solid_angle.is_finite()).then_some(SphericalRectangle {
+            origin,
+            x,
+            y,
+            z,
+            x0,
+            x1,
+            y0,
+            y1,
+            z0,
+            b0: n0.z,
+            b1: n2.z,
+            k,
+            solid_angle,
+        })
+    }
+
     /// The parallelogram two triangles make, if they make one: a shared diagonal and opposite
     /// corners that sum to the same point.
     fn of(corners: &[[Vec3; 3]]) -> Option<Parallelogram> {
@@ -284,6 +377,20 @@ impl Light {
             }) if (*center - receiver).length_squared() > radius * radius * 1.0001 => {
                 sample_sphere_cone(receiver, *center, *radius, *radiance, u)
             }
+            Light::Area(
+                area @ AreaLight { shape: EmitterShape::Triangles { parallelogram: Some(q), normals, .. }, .. },
+            ) if q.is_rectangle() => {
+                let seen = q.seen_from(receiver)?;
+                let to = seen.sample(u) - receiver;
+                let d = to.length();
+                let w = to / d;
+                let le = area.emitted(normals[0], -w);
+                (le != Vec3::ZERO && d > 0.0).then(|| LightSample {
+                    direction: w,
+                    distance: d,
+                    weighted_radiance: le * seen.solid_angle as f32,
+                })
+            }
             Light::Area(area) => {
                 let (p, n) = area.sample_point(u);
                 area_sample(area, receiver, p, n, area.area())
@@ -291,12 +398,20 @@ impl Light {
         }
     }
 
+    /// Whether this is a rectangular area light, sampled as a whole by solid angle.
+    pub fn is_rectangle(&self) -> bool {
+        matches!(self, Light::Area(AreaLight { shape: EmitterShape::Triangles { parallelogram: Some(q), .. }, .. }) if q.is_rectangle())
+    }
+
     /// Samples part `triangle` of the light from `receiver` (`None`: the whole light, as
     /// [`Light::sample`]): a uniform point on that triangle of an area light, whose
-    /// `weighted_radiance` is then this triangle's contribution alone.
+    /// `weighted_radiance` is then this triangle's contribution alone. A rectangle has no parts
+    /// ([`Light::triangle_count`] 0): its triangles name the whole light.
     pub fn sample_part(&self, triangle: Option<u32>, receiver: Vec3, u: Vec2) -> Option<LightSample> {
         match (self, triangle) {
-            (Light::Area(area @ AreaLight { shape: EmitterShape::Triangles { .. }, .. }), Some(t)) => {
+            (Light::Area(area @ AreaLight { shape: EmitterShape::Triangles { .. }, .. }), Some(t))
+                if !self.is_rectangle() =>
+            {
                 let (p, n) = area.sample_triangle(t as usize, u);
                 area_sample(area, receiver, p, n, area.triangle_area(t as usize))
             }
@@ -312,10 +427,12 @@ impl Light {
         }
     }
 
-    /// Triangles a BVH may hold separately (0 for lights sampled as a whole).
+    /// Triangles a BVH may hold separately (0 for lights sampled as a whole: a rectangle).
     pub fn triangle_count(&self) -> usize {
         match self {
-            Light::Area(AreaLight { shape: EmitterShape::Triangles { corners, .. }, .. }) => corners.len(),
+            Light::Area(AreaLight { shape: EmitterShape::Triangles { corners, .. }, .. }) if !self.is_rectangle() => {
+                corners.len()
+            }
             _ => 0,
         }
     }
@@ -325,6 +442,11 @@ impl Light {
     /// weight. 0 for point, spot and distant lights (no ray hits them).
     pub fn pdf(&self, receiver: Vec3, point: Vec3, normal: Vec3) -> f32 {
         let Light::Area(area) = self else { return 0.0 };
+        if let EmitterShape::Triangles { parallelogram: Some(q), .. } = &area.shape {
+            if q.is_rectangle() {
+                return q.seen_from(receiver).map_or(0.0, |s| (1.0 / s.solid_angle) as f32);
+            }
+        }
         if let EmitterShape::Sphere { center, radius, inward: false } = area.shape {
             let d2 = (center - receiver).length_squared();
             if d2 > radius * radius * 1.0001 {
@@ -337,10 +459,12 @@ impl Light {
     }
 
     /// [`Light::pdf`] of [`Light::sample_part`]: for `triangle` of an area light, the density of
-    /// a uniform point on that triangle alone; otherwise the whole light's.
+    /// a uniform point on that triangle alone; otherwise (a rectangle's too) the whole light's.
     pub fn pdf_part(&self, triangle: Option<u32>, receiver: Vec3, point: Vec3, normal: Vec3) -> f32 {
         match (self, triangle) {
-            (Light::Area(area @ AreaLight { shape: EmitterShape::Triangles { .. }, .. }), Some(t)) => {
+            (Light::Area(area @ AreaLight { shape: EmitterShape::Triangles { .. }, .. }), Some(t))
+                if !self.is_rectangle() =>
+            {
                 area_to_solid_angle(area.triangle_area(t as usize), receiver, point, normal)
             }
             _ => self.pdf(receiver, point, normal),
@@ -509,11 +633,12 @@ impl LightSet {
     /// The probability that the sampler that runs gives `id` for a receiver at `p` with normal
     /// `n`: for a triangle, that its point lands on that triangle (a light chosen as a whole
     /// puts it there with the triangle's share of the area); for a whole light, the sum over
-    /// its parts. Under `All` every light is sampled, so a whole light's is 1.
+    /// its parts (a rectangle's triangles name the whole light: it has no parts). Under `All`
+    /// every light is sampled, so a whole light's is 1.
     pub fn pmf(&self, p: Vec3, n: Vec3, id: LightId) -> f32 {
         let Some(light) = self.lights.get(id.light as usize) else { return 0.0 };
         let share = |t: u32| match light {
-            Light::Area(a) if a.area() > 0.0 => a.triangle_area(t as usize) / a.area(),
+            Light::Area(a) if a.area() > 0.0 && !light.is_rectangle() => a.triangle_area(t as usize) / a.area(),
             _ => 1.0,
         };
         let i = id.light as usize;
@@ -558,8 +683,41 @@ mod tests {
     }
 
     #[test]
+    fn a_rectangle_is_sampled_by_solid_angle_and_its_pdf_matches() {
+        // A 1 × 0.6 rectangle at height 0.8, off-centre: Ω from the centred-rectangle formula
+        // 4 asin(ab / √((a² + 4d²)(b² + 4d²))) for a receiver under its centre, then points
+        // on the rectangle whose pdf is 1/Ω = L / weight.
+        let (a, b, d) = (1.0f32, 0.6f32, 0.8f32);
+        let light = Light::Area(quad_light([
+            Vec3::new(-a / 2.0, d, -b / 2.0),
+            Vec3::new(a / 2.0, d, -b / 2.0),
+            Vec3::new(a / 2.0, d, b / 2.0),
+            Vec3::new(-a / 2.0, d, b / 2.0),
+        ]));
+        assert!(light.is_rectangle() && light.triangle_count() == 0);
+        let omega = 4.0 * ((a * b) / ((a * a + 4.0 * d * d) * (b * b + 4.0 * d * d)).sqrt()).asin();
+        let s = light.sample(Vec3::ZERO, Vec2::new(0.3, 0.7)).expect("lit");
+        assert!((s.weighted_radiance.x - omega).abs() < 1e-5 * omega, "{} vs {omega}", s.weighted_radiance.x);
+        for receiver in [Vec3::ZERO, Vec3::new(0.7, -0.2, 0.4), Vec3::new(-2.0, 0.5, 1.0)] {
+            for k in 0..64 {
+                let u = Vec2::new((k % 8) as f32 / 8.0 + 0.06, (k / 8) as f32 / 8.0 + 0.01);
+                let s = light.sample(receiver, u).expect("lit");
+                let p = receiver + s.direction * s.distance;
+                assert!((p.y - d).abs() < 1e-4 && p.x.abs() <= a / 2.0 + 1e-4 && p.z.abs() <= b / 2.0 + 1e-4, "{p}");
+                let pdf = light.pdf(receiver, p, -Vec3::Y);
+                assert!((pdf * s.weighted_radiance.x - 1.0).abs() < 1e-4, "{receiver}: pdf {pdf}");
+                // Its triangles name the whole light.
+                assert_eq!(light.pdf_part(Some(1), receiver, p, -Vec3::Y), pdf);
+            }
+        }
+        // From its plane it subtends nothing.
+        assert!(light.sample(Vec3::new(3.0, d, 0.0), Vec2::splat(0.5)).is_none());
+    }
+
+    #[test]
     fn parallelogram_samples_estimate_the_quads_irradiance() {
-        // A unit square at height 1 over the origin, facing down (L = 1): E = π L F with the
+        // A unit square at height 1 over the origin, facing down (L = 1; a rectangle, so drawn
+        // by solid angle): E = π L F with the
         // differential-area-to-rectangle form factor of its four corner pieces.
         let h = 0.5f64; // half the side over the height
         let light = quad_light([
