@@ -52,41 +52,45 @@ pub struct Parallelogram {
 }
 
 /// A rectangle as seen from a receiver: the local frame and the solid angle (Ureña, Fajardo &
-/// King 2013, "An Area-Preserving Parametrization for Spherical Rectangles", §3), in f64 (the
-/// solid angle of a small or distant rectangle is a difference of angles near 2π).
+/// King 2013, "An Area-Preserving Parametrization for Spherical Rectangles", §3), in f32.
 #[derive(Clone, Copy, Debug)]
 struct SphericalRectangle {
-    origin: glam::DVec3,
-    x: glam::DVec3,
-    y: glam::DVec3,
-    z: glam::DVec3,
-    x0: f64,
-    x1: f64,
-    y0: f64,
-    y1: f64,
-    z0: f64,
-    b0: f64,
-    b1: f64,
-    k: f64,
-    solid_angle: f64,
+    origin: Vec3,
+    x: Vec3,
+    y: Vec3,
+    z: Vec3,
+    x0: f32,
+    x1: f32,
+    y0: f32,
+    y1: f32,
+    z0: f32,
+    b0: f32,
+    b1: f32,
+    k: f32,
+    solid_angle: f32,
 }
+
+/// Below this solid angle (sr) a rectangle is sampled by area (`sample` and `pdf` alike): its
+/// f32 solid angle, a sum of four angles less 2π, loses digits, and seen that small, 1/d² and
+/// the emitter's cosine hardly vary over it.
+const MIN_RECTANGLE_SOLID_ANGLE: f32 = 1e-3;
 
 impl SphericalRectangle {
     /// The point of the rectangle in direction `u` of the area-preserving map (Ureña et al.
     /// 2013, Algorithm 1): uniform in solid angle, density 1 / `solid_angle`.
     fn sample(&self, u: Vec2) -> Vec3 {
-        let (u, v) = (u.x as f64, u.y as f64);
+        let (u, v) = (u.x, u.y);
         let au = u * self.solid_angle + self.k;
         let fu = (au.cos() * self.b0 - self.b1) / au.sin();
         let cu = ((fu * fu + self.b0 * self.b0).sqrt().recip() * if fu > 0.0 { 1.0 } else { -1.0 }).clamp(-1.0, 1.0);
-        let xu = (-(cu * self.z0) / (1.0 - cu * cu).max(1e-300).sqrt()).clamp(self.x0, self.x1);
+        let xu = (-(cu * self.z0) / (1.0 - cu * cu).max(f32::MIN_POSITIVE).sqrt()).clamp(self.x0, self.x1);
         let d = (xu * xu + self.z0 * self.z0).sqrt();
         let h0 = self.y0 / (d * d + self.y0 * self.y0).sqrt();
         let h1 = self.y1 / (d * d + self.y1 * self.y1).sqrt();
         let hv = h0 + v * (h1 - h0);
         let hv2 = hv * hv;
-        let yv = if hv2 < 1.0 - 1e-12 { (hv * d / (1.0 - hv2).sqrt()).clamp(self.y0, self.y1) } else { self.y1 };
-        (self.origin + xu * self.x + yv * self.y + self.z0 * self.z).as_vec3()
+        let yv = if hv2 < 1.0 - 1e-6 { (hv * d / (1.0 - hv2).sqrt()).clamp(self.y0, self.y1) } else { self.y1 };
+        self.origin + xu * self.x + yv * self.y + self.z0 * self.z
     }
 }
 
@@ -99,12 +103,12 @@ impl Parallelogram {
     /// The rectangle seen from `o` (Ureña et al. 2013, §3); `None` where it subtends no solid
     /// angle (`o` in its plane).
     fn seen_from(&self, o: Vec3) -> Option<SphericalRectangle> {
-        let (ex, ey) = (self.ex.as_dvec3(), self.ey.as_dvec3());
+        let (ex, ey) = (self.ex, self.ey);
         let (exl, eyl) = (ex.length(), ey.length());
         let (x, y) = (ex / exl, ey / eyl);
         let mut z = x.cross(y);
-        let origin = o.as_dvec3();
-        let d = self.corner.as_dvec3() - origin;
+        let origin = o;
+        let d = self.corner - origin;
         let (x0, y0, mut z0) = (d.dot(x), d.dot(y), d.dot(z));
         if z0 > 0.0 {
             z0 = -z0;
@@ -115,13 +119,13 @@ impl Parallelogram {
         }
         let (x1, y1) = (x0 + exl, y0 + eyl);
         // Normals of the planes through o and each edge.
-        let n0 = glam::DVec3::new(0.0, z0, -y0).normalize();
-        let n1 = glam::DVec3::new(-z0, 0.0, x1).normalize();
-        let n2 = glam::DVec3::new(0.0, -z0, y1).normalize();
-        let n3 = glam::DVec3::new(z0, 0.0, -x0).normalize();
-        let angle = |a: glam::DVec3, b: glam::DVec3| (-a.dot(b)).clamp(-1.0, 1.0).acos();
+        let n0 = Vec3::new(0.0, z0, -y0).normalize();
+        let n1 = Vec3::new(-z0, 0.0, x1).normalize();
+        let n2 = Vec3::new(0.0, -z0, y1).normalize();
+        let n3 = Vec3::new(z0, 0.0, -x0).normalize();
+        let angle = |a: Vec3, b: Vec3| (-a.dot(b)).clamp(-1.0, 1.0).acos();
         let (g0, g1, g2, g3) = (angle(n0, n1), angle(n1, n2), angle(n2, n3), angle(n3, n0));
-        let k = 2.0 * std::f64::consts::PI - g2 - g3;
+        let k = 2.0 * PI - g2 - g3;
         let solid_angle = g0 + g1 - k;
         (solid_angle > 0.0 && solid_angle.is_finite()).then_some(SphericalRectangle {
             origin,
@@ -381,6 +385,10 @@ impl Light {
                 area @ AreaLight { shape: EmitterShape::Triangles { parallelogram: Some(q), normals, .. }, .. },
             ) if q.is_rectangle() => {
                 let seen = q.seen_from(receiver)?;
+                if seen.solid_angle < MIN_RECTANGLE_SOLID_ANGLE {
+                    let (p, n) = area.sample_point(u);
+                    return area_sample(area, receiver, p, n, area.area());
+                }
                 let to = seen.sample(u) - receiver;
                 let d = to.length();
                 let w = to / d;
@@ -388,7 +396,7 @@ impl Light {
                 (le != Vec3::ZERO && d > 0.0).then(|| LightSample {
                     direction: w,
                     distance: d,
-                    weighted_radiance: le * seen.solid_angle as f32,
+                    weighted_radiance: le * seen.solid_angle,
                 })
             }
             Light::Area(area) => {
@@ -444,7 +452,11 @@ impl Light {
         let Light::Area(area) = self else { return 0.0 };
         if let EmitterShape::Triangles { parallelogram: Some(q), .. } = &area.shape {
             if q.is_rectangle() {
-                return q.seen_from(receiver).map_or(0.0, |s| (1.0 / s.solid_angle) as f32);
+                return match q.seen_from(receiver) {
+                    Some(s) if s.solid_angle >= MIN_RECTANGLE_SOLID_ANGLE => 1.0 / s.solid_angle,
+                    Some(_) => area_to_solid_angle(area.area(), receiver, point, normal),
+                    None => 0.0,
+                };
             }
         }
         if let EmitterShape::Sphere { center, radius, inward: false } = area.shape {
@@ -710,6 +722,11 @@ mod tests {
                 assert_eq!(light.pdf_part(Some(1), receiver, p, -Vec3::Y), pdf);
             }
         }
+        // Far away (Ω < 1e-3 sr) it is drawn by area, with that pdf.
+        let far = Vec3::new(30.0, -20.0, 10.0);
+        let s = light.sample(far, Vec2::new(0.3, 0.6)).expect("lit");
+        let p = far + s.direction * s.distance;
+        assert!((light.pdf(far, p, -Vec3::Y) * s.weighted_radiance.x - 1.0).abs() < 1e-3);
         // From its plane it subtends nothing.
         assert!(light.sample(Vec3::new(3.0, d, 0.0), Vec2::splat(0.5)).is_none());
     }
