@@ -23,8 +23,9 @@
 //! θ_b is large (a near luminaire at grazing angles), so the importance used is the blend
 //! ½ I_c + ½ I with I_c the same without θ_b and with the true distance to the centre
 //! (φ cos⁺(θ_w − θ_o) cos⁺θ_i / d_c²): it is positive wherever I is (no light that can reach
-//! the receiver loses its probability), and falls off as the lights' contributions do. The tree is built top-down
-//! with pbrt-v4's surface-area-orientation heuristic over 12 buckets per axis.
+//! the receiver loses its probability), and falls off as the lights' contributions do
+//! (`docs/light-sampling.md`). The tree is built top-down with pbrt-v4's
+//! surface-area-orientation heuristic over 12 buckets per axis.
 //!
 //! Everything is a pure function of the receiver and one uniform number, so choices are as
 //! deterministic as the stream; [`LightBvh::pmf`] retraces the choices of [`LightBvh::sample`]
