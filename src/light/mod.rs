@@ -12,7 +12,8 @@ use bvh::LightBvh;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
-/// A diffuse emitter's surface, in world space, sampled uniformly by area.
+/// A diffuse emitter's surface, in world space, sampled uniformly by area (a rectangle: by
+/// solid angle, [`Parallelogram`]).
 #[derive(Clone, Debug)]
 pub enum EmitterShape {
     Triangles {
@@ -22,12 +23,139 @@ pub enum EmitterShape {
         normals: Vec<Vec3>,
         /// Cumulative areas, last = total area.
         cumulative_area: Vec<f32>,
+        /// The two triangles as one parallelogram, when they make one (a quad light): then a
+        /// point is drawn by the parallelogram's own linear map of the unit square.
+        parallelogram: Option<Parallelogram>,
     },
     Sphere {
         center: Vec3,
         radius: f32,
         inward: bool,
     },
+}
+
+/// A parallelogram emitter (a quad light given as two triangles). A rectangle (orthogonal
+/// edges) is sampled uniformly in the solid angle it subtends ([`SphericalRectangle`]): the
+/// estimate then carries neither 1/d² nor the emitter's cosine, and the map is area-preserving,
+/// so stratified points stay stratified; it is then one light with no parts (pdf 1/Ω). Other
+/// parallelograms: `corner + u·ex + v·ey` for
+/// (u, v) in the unit square. That map is linear, so it is uniform by area (the density of
+/// choosing a triangle by area and a uniform point in it, [`AreaLight::sample_triangle`]: the
+/// pdfs are unchanged) and keeps the strata of a stratified point set as congruent cells of
+/// the quad; choosing the triangle with one coordinate and warping it with the square root
+/// (`sample_point` on other meshes) stretches strata across the diagonal and the apex.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Parallelogram {
+    pub corner: Vec3,
+    pub ex: Vec3,
+    pub ey: Vec3,
+}
+
+/// A rectangle as seen from a receiver: the local frame and the solid angle (Ureña, Fajardo &
+/// King 2013, "An Area-Preserving Parametrization for Spherical Rectangles", §3), in f32.
+#[derive(Clone, Copy, Debug)]
+struct SphericalRectangle {
+    origin: Vec3,
+    x: Vec3,
+    y: Vec3,
+    z: Vec3,
+    x0: f32,
+    x1: f32,
+    y0: f32,
+    y1: f32,
+    z0: f32,
+    b0: f32,
+    b1: f32,
+    k: f32,
+    solid_angle: f32,
+}
+
+/// Below this solid angle (sr) a rectangle is sampled by area (`sample` and `pdf` alike): its
+/// f32 solid angle, a sum of four angles less 2π, loses digits, and seen that small, 1/d² and
+/// the emitter's cosine hardly vary over it.
+const MIN_RECTANGLE_SOLID_ANGLE: f32 = 1e-3;
+
+impl SphericalRectangle {
+    /// The point of the rectangle in direction `u` of the area-preserving map (Ureña et al.
+    /// 2013, Algorithm 1): uniform in solid angle, density 1 / `solid_angle`.
+    fn sample(&self, u: Vec2) -> Vec3 {
+        let (u, v) = (u.x, u.y);
+        let au = u * self.solid_angle + self.k;
+        let fu = (au.cos() * self.b0 - self.b1) / au.sin();
+        let cu = ((fu * fu + self.b0 * self.b0).sqrt().recip() * if fu > 0.0 { 1.0 } else { -1.0 }).clamp(-1.0, 1.0);
+        let xu = (-(cu * self.z0) / (1.0 - cu * cu).max(f32::MIN_POSITIVE).sqrt()).clamp(self.x0, self.x1);
+        let d = (xu * xu + self.z0 * self.z0).sqrt();
+        let h0 = self.y0 / (d * d + self.y0 * self.y0).sqrt();
+        let h1 = self.y1 / (d * d + self.y1 * self.y1).sqrt();
+        let hv = h0 + v * (h1 - h0);
+        let hv2 = hv * hv;
+        let yv = if hv2 < 1.0 - 1e-6 { (hv * d / (1.0 - hv2).sqrt()).clamp(self.y0, self.y1) } else { self.y1 };
+        self.origin + xu * self.x + yv * self.y + self.z0 * self.z
+    }
+}
+
+impl Parallelogram {
+    /// Whether the edges are orthogonal (a rectangle: sampled by solid angle).
+    fn is_rectangle(&self) -> bool {
+        self.ex.dot(self.ey).abs() <= 1e-4 * self.ex.length() * self.ey.length()
+    }
+
+    /// The rectangle seen from `o` (Ureña et al. 2013, §3); `None` where it subtends no solid
+    /// angle (`o` in its plane).
+    fn seen_from(&self, o: Vec3) -> Option<SphericalRectangle> {
+        let (ex, ey) = (self.ex, self.ey);
+        let (exl, eyl) = (ex.length(), ey.length());
+        let (x, y) = (ex / exl, ey / eyl);
+        let mut z = x.cross(y);
+        let origin = o;
+        let d = self.corner - origin;
+        let (x0, y0, mut z0) = (d.dot(x), d.dot(y), d.dot(z));
+        if z0 > 0.0 {
+            z0 = -z0;
+            z = -z;
+        }
+        if z0 > -1e-7 * (exl + eyl) {
+            return None;
+        }
+        let (x1, y1) = (x0 + exl, y0 + eyl);
+        // Normals of the planes through o and each edge.
+        let n0 = Vec3::new(0.0, z0, -y0).normalize();
+        let n1 = Vec3::new(-z0, 0.0, x1).normalize();
+        let n2 = Vec3::new(0.0, -z0, y1).normalize();
+        let n3 = Vec3::new(z0, 0.0, -x0).normalize();
+        let angle = |a: Vec3, b: Vec3| (-a.dot(b)).clamp(-1.0, 1.0).acos();
+        let (g0, g1, g2, g3) = (angle(n0, n1), angle(n1, n2), angle(n2, n3), angle(n3, n0));
+        let k = 2.0 * PI - g2 - g3;
+        let solid_angle = g0 + g1 - k;
+        (solid_angle > 0.0 && solid_angle.is_finite()).then_some(SphericalRectangle {
+            origin,
+            x,
+            y,
+            z,
+            x0,
+            x1,
+            y0,
+            y1,
+            z0,
+            b0: n0.z,
+            b1: n2.z,
+            k,
+            solid_angle,
+        })
+    }
+
+    /// The parallelogram two triangles make, if they make one: a shared diagonal and opposite
+    /// corners that sum to the same point.
+    fn of(corners: &[[Vec3; 3]]) -> Option<Parallelogram> {
+        let [t0, t1] = corners else { return None };
+        let shared: Vec<Vec3> = t0.iter().filter(|v| t1.contains(v)).copied().collect();
+        let [a, c] = shared[..] else { return None };
+        let (&b, &d) = (t0.iter().find(|v| !t1.contains(v))?, t1.iter().find(|v| !t0.contains(v))?);
+        let (ex, ey) = (b - a, d - a);
+        let scale = ex.length().max(ey.length());
+        let closes = (b + d - a - c).length() <= 1e-4 * scale;
+        (closes && ex.cross(ey).length() > 0.0).then_some(Parallelogram { corner: a, ex, ey })
+    }
 }
 
 /// A diffuse area light: constant radiance on one or both sides of its surface.
@@ -50,7 +178,9 @@ impl AreaLight {
                 total
             })
             .collect();
-        let shape = EmitterShape::Triangles { corners, normals, cumulative_area };
+        let same_normal = normals.len() == 2 && normals[0].dot(normals[1]) > 1.0 - 1e-5;
+        let parallelogram = Parallelogram::of(&corners).filter(|_| same_normal);
+        let shape = EmitterShape::Triangles { corners, normals, cumulative_area, parallelogram };
         AreaLight { shape, radiance, two_sided, samples: 1 }
     }
 
@@ -86,7 +216,10 @@ impl AreaLight {
     /// A uniformly distributed point on the surface and the unit normal of its emitting side.
     fn sample_point(&self, u: Vec2) -> (Vec3, Vec3) {
         match &self.shape {
-            EmitterShape::Triangles { corners, normals, cumulative_area } => {
+            EmitterShape::Triangles { parallelogram: Some(q), normals, .. } => {
+                (q.corner + q.ex * u.x + q.ey * u.y, normals[0])
+            }
+            EmitterShape::Triangles { corners, normals, cumulative_area, .. } => {
                 let total = *cumulative_area.last().unwrap_or(&0.0);
                 let target = u.x * total;
                 let i = cumulative_area.partition_point(|&c| c <= target).min(corners.len() - 1);
@@ -248,6 +381,24 @@ impl Light {
             }) if (*center - receiver).length_squared() > radius * radius * 1.0001 => {
                 sample_sphere_cone(receiver, *center, *radius, *radiance, u)
             }
+            Light::Area(
+                area @ AreaLight { shape: EmitterShape::Triangles { parallelogram: Some(q), normals, .. }, .. },
+            ) if q.is_rectangle() => {
+                let seen = q.seen_from(receiver)?;
+                if seen.solid_angle < MIN_RECTANGLE_SOLID_ANGLE {
+                    let (p, n) = area.sample_point(u);
+                    return area_sample(area, receiver, p, n, area.area());
+                }
+                let to = seen.sample(u) - receiver;
+                let d = to.length();
+                let w = to / d;
+                let le = area.emitted(normals[0], -w);
+                (le != Vec3::ZERO && d > 0.0).then(|| LightSample {
+                    direction: w,
+                    distance: d,
+                    weighted_radiance: le * seen.solid_angle,
+                })
+            }
             Light::Area(area) => {
                 let (p, n) = area.sample_point(u);
                 area_sample(area, receiver, p, n, area.area())
@@ -255,12 +406,20 @@ impl Light {
         }
     }
 
+    /// Whether this is a rectangular area light, sampled as a whole by solid angle.
+    pub fn is_rectangle(&self) -> bool {
+        matches!(self, Light::Area(AreaLight { shape: EmitterShape::Triangles { parallelogram: Some(q), .. }, .. }) if q.is_rectangle())
+    }
+
     /// Samples part `triangle` of the light from `receiver` (`None`: the whole light, as
     /// [`Light::sample`]): a uniform point on that triangle of an area light, whose
-    /// `weighted_radiance` is then this triangle's contribution alone.
+    /// `weighted_radiance` is then this triangle's contribution alone. A rectangle has no parts
+    /// ([`Light::triangle_count`] 0): its triangles name the whole light.
     pub fn sample_part(&self, triangle: Option<u32>, receiver: Vec3, u: Vec2) -> Option<LightSample> {
         match (self, triangle) {
-            (Light::Area(area @ AreaLight { shape: EmitterShape::Triangles { .. }, .. }), Some(t)) => {
+            (Light::Area(area @ AreaLight { shape: EmitterShape::Triangles { .. }, .. }), Some(t))
+                if !self.is_rectangle() =>
+            {
                 let (p, n) = area.sample_triangle(t as usize, u);
                 area_sample(area, receiver, p, n, area.triangle_area(t as usize))
             }
@@ -276,10 +435,12 @@ impl Light {
         }
     }
 
-    /// Triangles a BVH may hold separately (0 for lights sampled as a whole).
+    /// Triangles a BVH may hold separately (0 for lights sampled as a whole: a rectangle).
     pub fn triangle_count(&self) -> usize {
         match self {
-            Light::Area(AreaLight { shape: EmitterShape::Triangles { corners, .. }, .. }) => corners.len(),
+            Light::Area(AreaLight { shape: EmitterShape::Triangles { corners, .. }, .. }) if !self.is_rectangle() => {
+                corners.len()
+            }
             _ => 0,
         }
     }
@@ -289,6 +450,15 @@ impl Light {
     /// weight. 0 for point, spot and distant lights (no ray hits them).
     pub fn pdf(&self, receiver: Vec3, point: Vec3, normal: Vec3) -> f32 {
         let Light::Area(area) = self else { return 0.0 };
+        if let EmitterShape::Triangles { parallelogram: Some(q), .. } = &area.shape {
+            if q.is_rectangle() {
+                return match q.seen_from(receiver) {
+                    Some(s) if s.solid_angle >= MIN_RECTANGLE_SOLID_ANGLE => 1.0 / s.solid_angle,
+                    Some(_) => area_to_solid_angle(area.area(), receiver, point, normal),
+                    None => 0.0,
+                };
+            }
+        }
         if let EmitterShape::Sphere { center, radius, inward: false } = area.shape {
             let d2 = (center - receiver).length_squared();
             if d2 > radius * radius * 1.0001 {
@@ -301,10 +471,12 @@ impl Light {
     }
 
     /// [`Light::pdf`] of [`Light::sample_part`]: for `triangle` of an area light, the density of
-    /// a uniform point on that triangle alone; otherwise the whole light's.
+    /// a uniform point on that triangle alone; otherwise (a rectangle's too) the whole light's.
     pub fn pdf_part(&self, triangle: Option<u32>, receiver: Vec3, point: Vec3, normal: Vec3) -> f32 {
         match (self, triangle) {
-            (Light::Area(area @ AreaLight { shape: EmitterShape::Triangles { .. }, .. }), Some(t)) => {
+            (Light::Area(area @ AreaLight { shape: EmitterShape::Triangles { .. }, .. }), Some(t))
+                if !self.is_rectangle() =>
+            {
                 area_to_solid_angle(area.triangle_area(t as usize), receiver, point, normal)
             }
             _ => self.pdf(receiver, point, normal),
@@ -473,11 +645,12 @@ impl LightSet {
     /// The probability that the sampler that runs gives `id` for a receiver at `p` with normal
     /// `n`: for a triangle, that its point lands on that triangle (a light chosen as a whole
     /// puts it there with the triangle's share of the area); for a whole light, the sum over
-    /// its parts. Under `All` every light is sampled, so a whole light's is 1.
+    /// its parts (a rectangle's triangles name the whole light: it has no parts). Under `All`
+    /// every light is sampled, so a whole light's is 1.
     pub fn pmf(&self, p: Vec3, n: Vec3, id: LightId) -> f32 {
         let Some(light) = self.lights.get(id.light as usize) else { return 0.0 };
         let share = |t: u32| match light {
-            Light::Area(a) if a.area() > 0.0 => a.triangle_area(t as usize) / a.area(),
+            Light::Area(a) if a.area() > 0.0 && !light.is_rectangle() => a.triangle_area(t as usize) / a.area(),
             _ => 1.0,
         };
         let i = id.light as usize;
@@ -489,5 +662,100 @@ impl LightSet {
             (LightSamplerKind::Power, Some(t)) => chosen() * share(t),
             (LightSamplerKind::Bvh, _) => self.bvh.pmf(p, n, id, light),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad_light(corners: [Vec3; 4]) -> AreaLight {
+        let [a, b, c, d] = corners;
+        let n = (b - a).cross(d - a).normalize();
+        AreaLight::triangles(vec![[a, b, c], [a, c, d]], vec![n, n], Vec3::ONE, false)
+    }
+
+    #[test]
+    fn a_quad_light_is_sampled_as_one_parallelogram_cell_by_cell() {
+        let (a, ex, ey) = (Vec3::new(1.0, 2.0, 0.0), Vec3::new(0.5, 0.0, 0.0), Vec3::new(0.2, 0.0, 0.8));
+        let light = quad_light([a, a + ex, a + ex + ey, a + ey]);
+        let EmitterShape::Triangles { parallelogram: Some(q), .. } = light.shape else { panic!("no parallelogram") };
+        assert_eq!(q.corner, a);
+        assert!((q.ex - ex).length() < 1e-6 && (q.ey - ey).length() < 1e-6, "{q:?}");
+        // The linear map: a 4×4 grid of the unit square lands in the 4×4 cells of the quad.
+        for (i, j) in (0..4).flat_map(|i| (0..4).map(move |j| (i, j))) {
+            let u = Vec2::new((i as f32 + 0.5) / 4.0, (j as f32 + 0.5) / 4.0);
+            let (p, n) = light.sample_point(u);
+            assert!((p - (a + ex * u.x + ey * u.y)).length() < 1e-5, "{p}");
+            assert!((n - ex.cross(ey).normalize()).length() < 1e-5, "{n}");
+        }
+        // A trapezoid is not one: it keeps the per-triangle map.
+        let trapezoid = quad_light([a, a + ex, a + 0.5 * ex + ey, a + ey]);
+        assert!(matches!(trapezoid.shape, EmitterShape::Triangles { parallelogram: None, .. }));
+    }
+
+    #[test]
+    fn a_rectangle_is_sampled_by_solid_angle_and_its_pdf_matches() {
+        // A 1 × 0.6 rectangle at height 0.8, off-centre: Ω from the centred-rectangle formula
+        // 4 asin(ab / √((a² + 4d²)(b² + 4d²))) for a receiver under its centre, then points
+        // on the rectangle whose pdf is 1/Ω = L / weight.
+        let (a, b, d) = (1.0f32, 0.6f32, 0.8f32);
+        let light = Light::Area(quad_light([
+            Vec3::new(-a / 2.0, d, -b / 2.0),
+            Vec3::new(a / 2.0, d, -b / 2.0),
+            Vec3::new(a / 2.0, d, b / 2.0),
+            Vec3::new(-a / 2.0, d, b / 2.0),
+        ]));
+        assert!(light.is_rectangle() && light.triangle_count() == 0);
+        let omega = 4.0 * ((a * b) / ((a * a + 4.0 * d * d) * (b * b + 4.0 * d * d)).sqrt()).asin();
+        let s = light.sample(Vec3::ZERO, Vec2::new(0.3, 0.7)).expect("lit");
+        assert!((s.weighted_radiance.x - omega).abs() < 1e-5 * omega, "{} vs {omega}", s.weighted_radiance.x);
+        for receiver in [Vec3::ZERO, Vec3::new(0.7, -0.2, 0.4), Vec3::new(-2.0, 0.5, 1.0)] {
+            for k in 0..64 {
+                let u = Vec2::new((k % 8) as f32 / 8.0 + 0.06, (k / 8) as f32 / 8.0 + 0.01);
+                let s = light.sample(receiver, u).expect("lit");
+                let p = receiver + s.direction * s.distance;
+                assert!((p.y - d).abs() < 1e-4 && p.x.abs() <= a / 2.0 + 1e-4 && p.z.abs() <= b / 2.0 + 1e-4, "{p}");
+                let pdf = light.pdf(receiver, p, -Vec3::Y);
+                assert!((pdf * s.weighted_radiance.x - 1.0).abs() < 1e-4, "{receiver}: pdf {pdf}");
+                // Its triangles name the whole light.
+                assert_eq!(light.pdf_part(Some(1), receiver, p, -Vec3::Y), pdf);
+            }
+        }
+        // Far away (Ω < 1e-3 sr) it is drawn by area, with that pdf.
+        let far = Vec3::new(30.0, -20.0, 10.0);
+        let s = light.sample(far, Vec2::new(0.3, 0.6)).expect("lit");
+        let p = far + s.direction * s.distance;
+        assert!((light.pdf(far, p, -Vec3::Y) * s.weighted_radiance.x - 1.0).abs() < 1e-3);
+        // From its plane it subtends nothing.
+        assert!(light.sample(Vec3::new(3.0, d, 0.0), Vec2::splat(0.5)).is_none());
+    }
+
+    #[test]
+    fn parallelogram_samples_estimate_the_quads_irradiance() {
+        // A unit square at height 1 over the origin, facing down (L = 1; a rectangle, so drawn
+        // by solid angle): E = π L F with the
+        // differential-area-to-rectangle form factor of its four corner pieces.
+        let h = 0.5f64; // half the side over the height
+        let light = quad_light([
+            Vec3::new(-0.5, 1.0, -0.5),
+            Vec3::new(0.5, 1.0, -0.5),
+            Vec3::new(0.5, 1.0, 0.5),
+            Vec3::new(-0.5, 1.0, 0.5),
+        ]);
+        let sx = (1.0 + h * h).sqrt();
+        let expected = std::f64::consts::PI * 4.0 * (2.0 * h / sx * (h / sx).atan() / (2.0 * std::f64::consts::PI));
+        let light = Light::Area(light);
+        let n = 256u32;
+        let mut sum = 0.0f64;
+        for i in 0..n {
+            for j in 0..n {
+                let u = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+                let s = light.sample(Vec3::ZERO, u).expect("lit");
+                sum += (s.weighted_radiance.x * s.direction.y) as f64;
+            }
+        }
+        let estimate = sum / (n * n) as f64;
+        assert!((estimate - expected).abs() < 1e-4 * expected, "{estimate} vs {expected}");
     }
 }
