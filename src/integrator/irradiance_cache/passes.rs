@@ -2,8 +2,8 @@
 //! become records ([`PassKind`]). Every runner shares [`Context::look_up`]; the sequential and
 //! shared runners gather on a miss at once (the sequential one through
 //! [`Context::lookup_or_gather`]), the snapshot runner
-//! defers neighbouring misses in deterministic rounds. Sections (§) refer to
-//! `docs/irradiance-caching.md`.
+//! defers neighbouring misses in deterministic rounds local to each pass block (§4.6 item 6).
+//! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::gather::{
     create_record, fallback_irradiance, pixel_surface_turns, predicts_no_reuse, Counters, GatherThreads,
 };
