@@ -76,6 +76,9 @@ pub struct FarmPlan {
     /// The scene's fingerprint at planning time: every step checks it, so a scene edited in
     /// the middle of a job is refused instead of mixed in.
     pub scene_fingerprint: String,
+    /// Every step's command line, in an order that respects the dependencies (for people and
+    /// for other job engines; `farm run` and the Slurm scripts use the same steps).
+    pub commands: Vec<String>,
 }
 
 /// A step of a plan.
@@ -229,8 +232,12 @@ pub fn plan(req: &RenderRequest, tiles: u32, dir: &Path, slurm: bool) -> Result<
             .collect(),
         executable,
         scene_fingerprint: format!("{:016x}", prepared.world.scene_fingerprint),
+        commands: Vec::new(),
     };
     let dir = absolute(dir)?;
+    let mut plan = plan;
+    let exe = plan.executable.display().to_string();
+    plan.commands = plan.steps().iter().map(|s| format!("{exe} {}", s.arguments(&dir).join(" "))).collect();
     std::fs::create_dir_all(&dir).map_err(|e| io_error(&dir, e))?;
     let plan_path = dir.join("plan.json");
     if plan_path.exists() {
