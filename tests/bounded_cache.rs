@@ -21,6 +21,16 @@ fn record(p: Vec3, n: Vec3, e: f32, min_radius: f32) -> Record {
     }
 }
 
+/// A 400k-triangle fractal terrain at 48², face normals (the mesh has none and is not loaded
+/// through the scene loader), so neighbouring lookups fail the normal test.
+fn tiny_terrain() -> (irrgrad::embree::Device, irrgrad::world::World) {
+    let mesh = irrgrad::procedural::terrain(400_000);
+    let desc = irrgrad::scene::mesh_scene(std::path::Path::new("terrain"), mesh);
+    let device = irrgrad::embree::Device::new("").unwrap();
+    let world = irrgrad::world::World::build(&device, &desc, 48, 48).unwrap();
+    (device, world)
+}
+
 fn params(bound: u32) -> LookupParams {
     LookupParams { spacing_bound: bound, ..LookupParams::new(&CacheSettings::default()) }
 }
@@ -66,10 +76,7 @@ fn records_within_the_minimum_spacing_answer_a_lookup_the_normal_test_refuses() 
 fn tiny_geometry_makes_a_bounded_number_of_records() {
     use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
     use irrgrad::integrator::{Integrator, RenderOptions};
-    let mesh = irrgrad::procedural::terrain(400_000);
-    let desc = irrgrad::scene::mesh_scene(std::path::Path::new("terrain"), mesh);
-    let device = irrgrad::embree::Device::new("").unwrap();
-    let world = irrgrad::world::World::build(&device, &desc, 48, 48).unwrap();
+    let (_device, world) = tiny_terrain();
     let records = |bound: u32| {
         let s = CacheSettings { spacing_bound: bound, ..CacheSettings::default() };
         let out = IrradianceCacheIntegrator::new(s)
@@ -97,10 +104,7 @@ fn tiny_geometry_gathers_fewer_rays_within_the_noise() {
     use irrgrad::integrator::{Integrator, RenderOptions};
     use irrgrad::metrics::compare;
     use irrgrad::sampler::{Sampler, SamplerKind};
-    let mesh = irrgrad::procedural::terrain(400_000);
-    let desc = irrgrad::scene::mesh_scene(std::path::Path::new("terrain"), mesh);
-    let device = irrgrad::embree::Device::new("").unwrap();
-    let world = irrgrad::world::World::build(&device, &desc, 48, 48).unwrap();
+    let (_device, world) = tiny_terrain();
     let render = |footprint_rays: u32, seed: u32| -> (Vec<Vec3>, CacheStats) {
         let s = CacheSettings { footprint_rays, ..CacheSettings::default() };
         let sampler = Sampler { seed, ..Sampler::of(SamplerKind::Sobol) };
@@ -151,10 +155,7 @@ fn tiny_geometry_gathers_fewer_rays_within_the_noise() {
 fn tiny_geometry_falls_back_to_bounce_rays() {
     use irrgrad::integrator::irradiance_cache::{CacheStats, IrradianceCacheIntegrator};
     use irrgrad::integrator::{Integrator, RenderOptions};
-    let mesh = irrgrad::procedural::terrain(400_000);
-    let desc = irrgrad::scene::mesh_scene(std::path::Path::new("terrain"), mesh);
-    let device = irrgrad::embree::Device::new("").unwrap();
-    let world = irrgrad::world::World::build(&device, &desc, 48, 48).unwrap();
+    let (_device, world) = tiny_terrain();
     let render = |fallback_rays: u32, threads: usize| -> (Vec<Vec3>, CacheStats) {
         let s = CacheSettings { fallback_rays, ..CacheSettings::default() };
         let out = IrradianceCacheIntegrator::new(s)
