@@ -361,30 +361,7 @@ fn quantile(values: &[f32], q: f64) -> f32 {
 /// `irrgrad compare`: renders the reference (or reuses / reads it) and every arm, then writes
 /// the report files into `req.out`.
 pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
-    if req.orders.is_empty() {
-        return Err(CompareError::Usage("--orders: empty list".into()));
-    }
-    if req.gradients.is_empty() {
-        return Err(CompareError::Usage("--gradients: empty list".into()));
-    }
-    let errors = match &req.errors {
-        Some(e) if e.is_empty() => return Err(CompareError::Usage("--error: empty list".into())),
-        Some(e) => Some(e.clone()),
-        None if req.sweep => Some(SWEEP_ERRORS.to_vec()),
-        None => None,
-    };
-    if req.spp == Some(0) {
-        return Err(CompareError::Usage("--spp must be at least 1".into()));
-    }
-    if req.threads == Some(0) {
-        return Err(CompareError::Usage("--threads must be at least 1".into()));
-    }
-    if req.reference == (ReferenceSource::Path { spp: 0 }) {
-        return Err(CompareError::Usage("--reference-spp must be at least 1".into()));
-    }
-    if req.reference == (ReferenceSource::BruteForce { rays: Some(0) }) {
-        return Err(CompareError::Usage("--reference-rays must be at least 1".into()));
-    }
+    let errors = check_request(req)?;
     let desc = app::load_scene_with(&req.scene, req.quiet, &req.normals)?;
     prepare_dir(&req.out)?;
     let mut notes = Vec::new();
@@ -411,26 +388,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
         ReferenceSource::File(path) => Some(reference::from_file(path)?),
         ReferenceSource::BruteForce { .. } | ReferenceSource::Path { .. } => None,
     };
-    let (width, height) = match (req.resolution, &user_reference) {
-        (Some(r), _) => r,
-        (None, Some(r)) => (r.film.width, r.film.height),
-        (None, None) => (desc.film.width, desc.film.height),
-    };
-    if width == 0 || height == 0 {
-        return Err(CompareError::Usage(format!("resolution must be at least 1x1, got {width}x{height}")));
-    }
-    if let Some(r) = &user_reference {
-        if (r.film.width, r.film.height) != (width, height) {
-            return Err(CompareError::Usage(format!(
-                "--reference {} is {}x{}, the arms render at {width}x{height} (pass --resolution {}x{})",
-                r.path.display(),
-                r.film.width,
-                r.film.height,
-                r.film.width,
-                r.film.height
-            )));
-        }
-    }
+    let (width, height) = arm_resolution(req, &desc, user_reference.as_ref())?;
     let spp = req.spp.or(desc.pixel_samples).unwrap_or(16).max(1);
     let threads = req.threads.unwrap_or(0);
 
@@ -439,32 +397,9 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     let world_build_seconds = t0.elapsed().as_secs_f64();
 
     let base_opts = RenderOptions { spp, threads, progress: !req.quiet, aov: true, sampler, crop: None };
-    let kind = match &req.reference {
-        ReferenceSource::BruteForce { rays } => {
-            Some(ReferenceKind::BruteForce { rays: rays.unwrap_or_else(|| default_reference_rays(spp)) })
-        }
-        ReferenceSource::Path { spp } => Some(ReferenceKind::Path { spp: *spp }),
-        ReferenceSource::File(_) => None,
-    };
-    let reference = match (user_reference, kind) {
-        (Some(r), _) => r,
-        (None, Some(kind)) => {
-            let r = reference::render_or_reuse(&req.out, &req.scene, &world, kind, base.bounces, &base_opts)?;
-            if !req.quiet {
-                let how = match r.origin {
-                    ReferenceOrigin::Cached => "cached".to_string(),
-                    _ => format!("{:.2} s", r.seconds.unwrap_or(0.0)),
-                };
-                crate::outfile::warn(&format!(
-                    "reference: {}, {} bounces ({how}) -> {}",
-                    describe_kind(kind, spp),
-                    base.bounces,
-                    r.path.display()
-                ));
-            }
-            r
-        }
-        (None, None) => unreachable!("a file reference was read above"),
+    let reference = match user_reference {
+        Some(r) => r,
+        None => rendered_reference(req, &world, base.bounces, &base_opts)?,
     };
     let ref_indirect = reference.indirect().map(|v| v.to_vec());
     if ref_indirect.is_none() {
@@ -504,44 +439,11 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
         heat_values.push(heat);
     }
 
-    // One heat-map scale for every arm, so their maps compare at a glance.
-    let pooled: Vec<f32> = heat_values.iter().flatten().copied().collect();
-    let heat_scale = quantile(&pooled, 0.99).max(1e-3);
-    for (result, values) in results.iter().zip(&heat_values) {
-        let bytes = metrics::heat_map(values, heat_scale);
-        crate::film::write_png_rgb(&req.out.join(&result.images.heat), width, height, &bytes)?;
-    }
-
-    let preview = "reference.png".to_string();
-    crate::film::write_png_rgb(
-        &req.out.join(&preview),
-        width,
-        height,
-        &crate::film::srgb_bytes(&reference.film.pixels),
-    )?;
-    let indirect_preview = match &ref_indirect {
-        Some(v) => {
-            let name = "reference-indirect.png".to_string();
-            crate::film::write_png_rgb(&req.out.join(&name), width, height, &crate::film::srgb_bytes(v))?;
-            Some(name)
-        }
-        None => None,
-    };
+    let heat_scale = write_heat_maps(&req.out, (width, height), &results, &heat_values)?;
+    let (preview, indirect_preview) = write_reference_previews(&req.out, &reference, ref_indirect.as_deref())?;
     let check = reference_check(&reference, &results, ref_indirect.is_some());
     if let Some(c) = check.as_ref().filter(|c| !c.trustworthy) {
-        let advice = match reference.kind {
-            Some(ReferenceKind::BruteForce { .. }) => "raise --reference-rays",
-            _ => "raise --reference-spp or use --reference bruteforce",
-        };
-        let note = format!(
-            "warning: the reference's own error ({}) is {:.2}× the best arm's ({}, {}), not below {}: the metrics \
-             partly measure the reference's noise; {advice}",
-            chart::format_number(c.estimate),
-            c.ratio,
-            chart::format_number(c.best_arm_error),
-            c.best_arm,
-            TRUSTWORTHY_RATIO
-        );
+        let note = untrustworthy_reference_note(c, reference.kind);
         app::warn(req.quiet, &note);
         notes.push(note);
     }
@@ -588,6 +490,152 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
         crate::outfile::warn(&format!("compare: {} arms -> {}", summary.arms.len(), summary.files.html.display()));
     }
     Ok(summary)
+}
+
+/// Refuses flags that cannot be used before anything is loaded, and returns the thresholds
+/// to sweep (`None`: the scene's or default `a` alone).
+fn check_request(req: &CompareRequest) -> Result<Option<Vec<f32>>, CompareError> {
+    if req.orders.is_empty() {
+        return Err(CompareError::Usage("--orders: empty list".into()));
+    }
+    if req.gradients.is_empty() {
+        return Err(CompareError::Usage("--gradients: empty list".into()));
+    }
+    let errors = match &req.errors {
+        Some(e) if e.is_empty() => return Err(CompareError::Usage("--error: empty list".into())),
+        Some(e) => Some(e.clone()),
+        None if req.sweep => Some(SWEEP_ERRORS.to_vec()),
+        None => None,
+    };
+    if req.spp == Some(0) {
+        return Err(CompareError::Usage("--spp must be at least 1".into()));
+    }
+    if req.threads == Some(0) {
+        return Err(CompareError::Usage("--threads must be at least 1".into()));
+    }
+    if req.reference == (ReferenceSource::Path { spp: 0 }) {
+        return Err(CompareError::Usage("--reference-spp must be at least 1".into()));
+    }
+    if req.reference == (ReferenceSource::BruteForce { rays: Some(0) }) {
+        return Err(CompareError::Usage("--reference-rays must be at least 1".into()));
+    }
+    Ok(errors)
+}
+
+/// The arms' resolution: `--resolution`, else a user reference's, else the scene's; a user
+/// reference of another size is refused.
+fn arm_resolution(
+    req: &CompareRequest,
+    desc: &crate::scene::SceneDescription,
+    user_reference: Option<&Reference>,
+) -> Result<(u32, u32), CompareError> {
+    let (width, height) = match (req.resolution, user_reference) {
+        (Some(r), _) => r,
+        (None, Some(r)) => (r.film.width, r.film.height),
+        (None, None) => (desc.film.width, desc.film.height),
+    };
+    if width == 0 || height == 0 {
+        return Err(CompareError::Usage(format!("resolution must be at least 1x1, got {width}x{height}")));
+    }
+    if let Some(r) = user_reference {
+        if (r.film.width, r.film.height) != (width, height) {
+            return Err(CompareError::Usage(format!(
+                "--reference {} is {}x{}, the arms render at {width}x{height} (pass --resolution {}x{})",
+                r.path.display(),
+                r.film.width,
+                r.film.height,
+                r.film.width,
+                r.film.height
+            )));
+        }
+    }
+    Ok((width, height))
+}
+
+/// The brute-force or path-traced reference of `req`, rendered, or reused from the output
+/// folder when one made for the same scene and settings is there.
+fn rendered_reference(
+    req: &CompareRequest,
+    world: &World,
+    bounces: u32,
+    opts: &RenderOptions,
+) -> Result<Reference, CompareError> {
+    let kind = match &req.reference {
+        ReferenceSource::BruteForce { rays } => {
+            ReferenceKind::BruteForce { rays: rays.unwrap_or_else(|| default_reference_rays(opts.spp)) }
+        }
+        ReferenceSource::Path { spp } => ReferenceKind::Path { spp: *spp },
+        ReferenceSource::File(path) => unreachable!("a file reference ({}) is read, not rendered", path.display()),
+    };
+    let r = reference::render_or_reuse(&req.out, &req.scene, world, kind, bounces, opts)?;
+    if !req.quiet {
+        let how = match r.origin {
+            ReferenceOrigin::Cached => "cached".to_string(),
+            _ => format!("{:.2} s", r.seconds.unwrap_or(0.0)),
+        };
+        crate::outfile::warn(&format!(
+            "reference: {}, {bounces} bounces ({how}) -> {}",
+            describe_kind(kind, opts.spp),
+            r.path.display()
+        ));
+    }
+    Ok(r)
+}
+
+/// Writes every arm's heat map on one scale (the 99th percentile of all their values), so the
+/// maps compare at a glance; returns the scale.
+fn write_heat_maps(
+    out: &Path,
+    (width, height): (u32, u32),
+    results: &[ArmResult],
+    heat_values: &[Vec<f32>],
+) -> Result<f32, CompareError> {
+    let pooled: Vec<f32> = heat_values.iter().flatten().copied().collect();
+    let heat_scale = quantile(&pooled, 0.99).max(1e-3);
+    for (result, values) in results.iter().zip(heat_values) {
+        let bytes = metrics::heat_map(values, heat_scale);
+        crate::film::write_png_rgb(&out.join(&result.images.heat), width, height, &bytes)?;
+    }
+    Ok(heat_scale)
+}
+
+/// Writes the reference's PNG previews (full image, and its indirect layer when it has one);
+/// returns their file names.
+fn write_reference_previews(
+    out: &Path,
+    reference: &Reference,
+    indirect: Option<&[Vec3]>,
+) -> Result<(String, Option<String>), CompareError> {
+    let (width, height) = (reference.film.width, reference.film.height);
+    let preview = "reference.png".to_string();
+    crate::film::write_png_rgb(&out.join(&preview), width, height, &crate::film::srgb_bytes(&reference.film.pixels))?;
+    let indirect_preview = match indirect {
+        Some(v) => {
+            let name = "reference-indirect.png".to_string();
+            crate::film::write_png_rgb(&out.join(&name), width, height, &crate::film::srgb_bytes(v))?;
+            Some(name)
+        }
+        None => None,
+    };
+    Ok((preview, indirect_preview))
+}
+
+/// The warning for a reference whose own error is not well below the best arm's, with what to
+/// raise.
+fn untrustworthy_reference_note(c: &ReferenceCheck, kind: Option<ReferenceKind>) -> String {
+    let advice = match kind {
+        Some(ReferenceKind::BruteForce { .. }) => "raise --reference-rays",
+        _ => "raise --reference-spp or use --reference bruteforce",
+    };
+    format!(
+        "warning: the reference's own error ({}) is {:.2}× the best arm's ({}, {}), not below {}: the metrics \
+         partly measure the reference's noise; {advice}",
+        chart::format_number(c.estimate),
+        c.ratio,
+        chart::format_number(c.best_arm_error),
+        c.best_arm,
+        TRUSTWORTHY_RATIO
+    )
 }
 
 /// "brute force, N rays per camera sample at the arms' S spp" or "path tracer, N spp".
