@@ -1,7 +1,8 @@
 //! A practical subset of pbrt-v2/v3/v4 scene files → [`SceneDescription`] (world space).
 //!
 //! `tokenizer` splits bytes into tokens with line numbers, `params` reads `"type name" [..]`
-//! lists and colours, `build` turns shapes, lights, materials and textures into descriptions.
+//! lists and colours, `build` turns shapes, lights, materials and textures into descriptions, `options` the
+//! camera, film and sampler.
 //! Unknown directives and parameters become warnings ("file:line: ..."); malformed text is a
 //! [`SceneError::Syntax`] with "file:line".
 //!
@@ -11,6 +12,7 @@
 //! an `AttributeBegin` never closed are errors. Files must be UTF-8 (a BOM is skipped).
 mod build;
 mod material;
+mod options;
 mod params;
 mod texture;
 mod tokenizer;
@@ -529,100 +531,18 @@ impl Loader {
             "Camera" => {
                 let kind = f.string(line, name)?;
                 let p = f.params(&mut self.v4)?;
-                let world_from_camera = self.gs.ctm.inverse();
-                if !world_from_camera.is_finite() {
-                    return Err(f.err(line, "Camera: the camera transform is singular"));
-                }
-                self.coord_sys.insert("camera".into(), world_from_camera);
-                if kind != "perspective" {
-                    self.warnings_push(format!("{loc}: Camera \"{kind}\" not supported; using a perspective camera"));
-                }
-                use params::Want::*;
-                let spec = [
-                    ("fov", Num),
-                    ("screenwindow", Nums),
-                    ("lensradius", Num),
-                    ("focaldistance", Num),
-                    ("frameaspectratio", Num),
-                    ("shutteropen", Num),
-                    ("shutterclose", Num),
-                ];
-                params::check(&p, &spec, "Camera", &loc, &mut self.scene.warnings).map_err(|m| f.err(line, m))?;
-                let fov = p.float("fov").unwrap_or(90.0);
-                if !(fov > 0.0 && fov < 180.0) {
-                    return Err(f.err(line, format!("Camera: fov {fov} must be between 0 and 180 degrees (exclusive)")));
-                }
-                let window = match p.numbers("screenwindow") {
-                    None => None,
-                    Some(v) if v.len() == 4 && v[0] < v[1] && v[2] < v[3] => Some(std::array::from_fn(|i| v[i] as f32)),
-                    Some(v) if v.len() == 4 => {
-                        return Err(f.err(
-                            line,
-                            format!(
-                                "Camera: screenwindow [{} {} {} {}] is empty (xmin < xmax and ymin < ymax expected)",
-                                v[0], v[1], v[2], v[3]
-                            ),
-                        ))
-                    }
-                    Some(v) => {
-                        return Err(f.err(line, format!("Camera: screenwindow needs 4 numbers, found {}", v.len())))
-                    }
-                };
-                let cam = &mut self.scene.camera;
-                cam.world_from_camera = world_from_camera;
-                cam.fov_degrees = fov as f32;
-                cam.screen_window = window;
+                self.camera(&kind, &p, &loc).map_err(|m| f.err(line, m))?;
             }
             "Film" => {
                 let kind = f.string(line, name)?;
                 self.v4 |= kind == "rgb" || kind == "gbuffer" || kind == "spectral";
                 let p = f.params(&mut self.v4)?;
-                use params::Want::*;
-                let spec = [
-                    ("xresolution", Num),
-                    ("yresolution", Num),
-                    ("filename", Str),
-                    ("cropwindow", Nums),
-                    ("pixelbounds", Nums),
-                ];
-                params::check(&p, &spec, "Film", &loc, &mut self.scene.warnings).map_err(|m| f.err(line, m))?;
-                let size = |key: &str, default: u32| -> Result<u32, SceneError> {
-                    match p.float(key) {
-                        None => Ok(default),
-                        Some(v) if v >= 1.0 => Ok(v as u32),
-                        Some(v) => Err(f.err(line, format!("Film: {key} {v} must be at least 1"))),
-                    }
-                };
-                let (width, height) = (size("xresolution", 640)?, size("yresolution", 480)?);
-                let film = &mut self.scene.film;
-                film.width = width;
-                film.height = height;
-                film.filename = p.string("filename").map(str::to_string);
-                let four = |key: &str| -> Result<Option<[f64; 4]>, SceneError> {
-                    match p.numbers(key) {
-                        None => Ok(None),
-                        Some(&[a, b, c, d]) => Ok(Some([a, b, c, d])),
-                        Some(v) => {
-                            Err(f.err(line, format!("Film: {key} needs 4 values [x0 x1 y0 y1], got {}", v.len())))
-                        }
-                    }
-                };
-                film.crop = match (four("cropwindow")?, four("pixelbounds")?) {
-                    (_, Some(b)) => Some(crate::scene::CropRequest::Pixels(b)),
-                    (Some(w), None) => Some(crate::scene::CropRequest::Window(w)),
-                    (None, None) => None,
-                };
+                self.film(&p, &loc).map_err(|m| f.err(line, m))?;
             }
             "Sampler" => {
                 let _ = f.string(line, name)?;
                 let p = f.params(&mut self.v4)?;
-                params::check_types(&p, &[("pixelsamples", params::Want::Num)], "Sampler")
-                    .map_err(|m| f.err(line, m))?;
-                self.scene.pixel_samples = match p.float("pixelsamples") {
-                    None => None,
-                    Some(v) if v >= 1.0 => Some(v as u32),
-                    Some(v) => return Err(f.err(line, format!("Sampler: pixelsamples {v} must be at least 1"))),
-                };
+                self.sampler(&p).map_err(|m| f.err(line, m))?;
             }
             "PixelFilter" | "Accelerator" => {
                 let _ = f.string(line, name)?;

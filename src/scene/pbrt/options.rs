@@ -1,0 +1,99 @@
+//! The options block's camera, film and sampler directives: what the image is and how many
+//! samples it takes.
+use super::params::{self, Want};
+use super::Loader;
+use crate::scene::{CropRequest, ParamList};
+
+impl Loader {
+    /// `Camera`: a pinhole at the current transform's inverse (pbrt's camera space), with the
+    /// `fov` of the shorter image axis and an optional `screenwindow`; other kinds warn.
+    pub(super) fn camera(&mut self, kind: &str, p: &ParamList, loc: &str) -> Result<(), String> {
+        let world_from_camera = self.gs.ctm.inverse();
+        if !world_from_camera.is_finite() {
+            return Err("Camera: the camera transform is singular".into());
+        }
+        self.coord_sys.insert("camera".into(), world_from_camera);
+        if kind != "perspective" {
+            self.warnings_push(format!("{loc}: Camera \"{kind}\" not supported; using a perspective camera"));
+        }
+        let spec = [
+            ("fov", Want::Num),
+            ("screenwindow", Want::Nums),
+            ("lensradius", Want::Num),
+            ("focaldistance", Want::Num),
+            ("frameaspectratio", Want::Num),
+            ("shutteropen", Want::Num),
+            ("shutterclose", Want::Num),
+        ];
+        params::check(p, &spec, "Camera", loc, &mut self.scene.warnings)?;
+        let fov = p.float("fov").unwrap_or(90.0);
+        if !(fov > 0.0 && fov < 180.0) {
+            return Err(format!("Camera: fov {fov} must be between 0 and 180 degrees (exclusive)"));
+        }
+        let window = match p.numbers("screenwindow") {
+            None => None,
+            Some(v) if v.len() == 4 && v[0] < v[1] && v[2] < v[3] => Some(std::array::from_fn(|i| v[i] as f32)),
+            Some(v) if v.len() == 4 => {
+                return Err(format!(
+                    "Camera: screenwindow [{} {} {} {}] is empty (xmin < xmax and ymin < ymax expected)",
+                    v[0], v[1], v[2], v[3]
+                ))
+            }
+            Some(v) => return Err(format!("Camera: screenwindow needs 4 numbers, found {}", v.len())),
+        };
+        let cam = &mut self.scene.camera;
+        cam.world_from_camera = world_from_camera;
+        cam.fov_degrees = fov as f32;
+        cam.screen_window = window;
+        Ok(())
+    }
+
+    /// `Film`: resolution, output name and a crop (`pixelbounds` wins over `cropwindow`).
+    pub(super) fn film(&mut self, p: &ParamList, loc: &str) -> Result<(), String> {
+        let spec = [
+            ("xresolution", Want::Num),
+            ("yresolution", Want::Num),
+            ("filename", Want::Str),
+            ("cropwindow", Want::Nums),
+            ("pixelbounds", Want::Nums),
+        ];
+        params::check(p, &spec, "Film", loc, &mut self.scene.warnings)?;
+        let size = |key: &str, default: u32| -> Result<u32, String> {
+            match p.float(key) {
+                None => Ok(default),
+                Some(v) if v >= 1.0 => Ok(v as u32),
+                Some(v) => Err(format!("Film: {key} {v} must be at least 1")),
+            }
+        };
+        let (width, height) = (size("xresolution", 640)?, size("yresolution", 480)?);
+        let four = |key: &str| -> Result<Option<[f64; 4]>, String> {
+            match p.numbers(key) {
+                None => Ok(None),
+                Some(&[a, b, c, d]) => Ok(Some([a, b, c, d])),
+                Some(v) => Err(format!("Film: {key} needs 4 values [x0 x1 y0 y1], got {}", v.len())),
+            }
+        };
+        let crop = match (four("cropwindow")?, four("pixelbounds")?) {
+            (_, Some(b)) => Some(CropRequest::Pixels(b)),
+            (Some(w), None) => Some(CropRequest::Window(w)),
+            (None, None) => None,
+        };
+        let film = &mut self.scene.film;
+        film.width = width;
+        film.height = height;
+        film.filename = p.string("filename").map(str::to_string);
+        film.crop = crop;
+        Ok(())
+    }
+
+    /// `Sampler`: only `pixelsamples` is read (`--sampler` chooses the numbers).
+    pub(super) fn sampler(&mut self, p: &ParamList) -> Result<(), String> {
+        params::check_types(p, &[("pixelsamples", Want::Num)], "Sampler")?;
+        self.scene.pixel_samples = match p.float("pixelsamples") {
+            None => None,
+            Some(v) if v >= 1.0 => Some(v as u32),
+            Some(v) => return Err(format!("Sampler: pixelsamples {v} must be at least 1")),
+        };
+        Ok(())
+    }
+}
