@@ -124,6 +124,89 @@ fn bvh_probabilities_sum_to_one_and_pmf_is_what_sample_chose_with() {
 }
 
 #[test]
+fn exhaustive_probabilities_sum_to_one_and_pmf_is_what_sample_chose_with() {
+    let set = LightSet::new(mixed_lights(), 10.0).with_kind(LightSamplerKind::Exhaustive);
+    assert_eq!(set.effective_kind(), LightSamplerKind::Exhaustive);
+    assert!(set.describe().starts_with("exhaustive (13 lights, 4 planar"), "{}", set.describe());
+    let whole: Vec<LightId> = (0..set.lights.len() as u32).map(|light| LightId { light, triangle: None }).collect();
+    for r in 0..200u64 {
+        let p = Vec3::new(6.0 * u(3, r, 0) - 3.0, 3.5 * u(3, r, 1) - 0.5, 5.0 * u(3, r, 2) - 2.5);
+        let n = if r % 2 == 0 {
+            let z = 2.0 * u(3, r, 3) - 1.0;
+            let phi = 2.0 * PI * u(3, r, 4);
+            let s = (1.0 - z * z).sqrt();
+            Vec3::new(s * phi.cos(), z, s * phi.sin())
+        } else {
+            Vec3::ZERO
+        };
+        // Every light that can send light here keeps a probability: a distant light above the
+        // receiver's plane, every point light (each lies above or below some plane).
+        if n != Vec3::ZERO {
+            for (i, l) in set.lights.iter().enumerate() {
+                let lit = match l {
+                    Light::Distant { direction, .. } => n.dot(-*direction) > 1e-3,
+                    Light::Point { position, .. } => n.dot(*position - p) > 1e-3,
+                    _ => false,
+                };
+                if lit {
+                    assert!(set.pmf(p, n, whole[i]) > 0.0, "receiver {r}: light {i} lost its probability");
+                }
+            }
+        }
+        let total: f32 = whole.iter().map(|&id| set.pmf(p, n, id)).sum();
+        if total == 0.0 {
+            // Every light below the receiver's horizon (or behind its emitting side): no choice.
+            assert!(set.sample(p, n, 0.5).is_none(), "receiver {r}: a choice of no probability");
+            assert!(n != Vec3::ZERO, "receiver {r}: a receiver facing every light sees none");
+            continue;
+        }
+        assert!((total - 1.0).abs() < 1e-4, "receiver {r} at {p}: probabilities sum to {total}");
+        // The triangles of a mesh share their light's probability by area.
+        let parts: f32 = units(&set).iter().map(|&id| set.pmf(p, n, id)).sum();
+        assert!((parts - 1.0).abs() < 1e-4, "receiver {r}: parts sum to {parts}");
+        let draws = 4000;
+        let mut counts = vec![0u32; whole.len()];
+        let mut rest_sum = 0.0f64;
+        for k in 0..draws {
+            let (id, prob, rest) = set.sample_rest(p, n, (k as f32 + u(4, r, k)) / draws as f32).expect("a light");
+            assert_eq!(prob, set.pmf(p, n, id), "receiver {r}: {id:?}");
+            let rest = rest.expect("the exhaustive sampler rescales its number");
+            assert!((0.0..1.0).contains(&rest));
+            rest_sum += rest as f64;
+            counts[id.light as usize] += 1;
+        }
+        for (id, &c) in whole.iter().zip(&counts) {
+            let expected = set.pmf(p, n, *id) * draws as f32;
+            assert!((c as f32 - expected).abs() <= 2.0, "receiver {r}, {id:?}: {c} draws vs {expected}");
+        }
+        // Stratified choices leave the rescaled numbers spread over [0, 1): mean ½.
+        assert!((rest_sum / draws as f64 - 0.5).abs() < 0.02, "receiver {r}: mean rest {}", rest_sum / draws as f64);
+    }
+}
+
+#[test]
+fn auto_is_exhaustive_up_to_64_lights_and_the_bvh_above() {
+    use irrgrad::light::EXHAUSTIVE_UP_TO;
+    let points = |count: usize| {
+        (0..count)
+            .map(|i| Light::Point { position: Vec3::new(i as f32, 1.0, 0.0), intensity: Vec3::ONE })
+            .collect::<Vec<_>>()
+    };
+    let few = LightSet::new(points(EXHAUSTIVE_UP_TO), 10.0);
+    assert_eq!(few.effective_kind(), LightSamplerKind::Exhaustive);
+    assert!(few.describe().contains("at most 64"), "{}", few.describe());
+    let many = LightSet::new(points(EXHAUSTIVE_UP_TO + 1), 10.0);
+    assert_eq!(many.effective_kind(), LightSamplerKind::Bvh);
+    let forced = LightSet::new(points(EXHAUSTIVE_UP_TO + 1), 10.0).with_kind(LightSamplerKind::Exhaustive);
+    assert_eq!(forced.effective_kind(), LightSamplerKind::Exhaustive);
+    // More lights than the stack holds: the same distribution.
+    let total: f32 = (0..forced.lights.len() as u32)
+        .map(|light| forced.pmf(Vec3::new(3.0, 0.0, 1.0), Vec3::Y, LightId { light, triangle: None }))
+        .sum();
+    assert!((total - 1.0).abs() < 1e-4, "{total}");
+}
+
+#[test]
 fn power_and_all_pmfs_are_distributions_too() {
     for kind in [LightSamplerKind::Power, LightSamplerKind::All] {
         let set = LightSet::new(mixed_lights(), 10.0).with_kind(kind);
@@ -193,8 +276,15 @@ fn bvh_direct_light_matches_every_light_sampled() {
         let (all, all_se) = estimate(&world, 20_000);
         world.lights.set_kind(LightSamplerKind::Bvh);
         let (bvh, bvh_se) = estimate(&world, 200_000);
+        world.lights.set_kind(LightSamplerKind::Exhaustive);
+        let (exhaustive, exhaustive_se) = estimate(&world, 200_000);
         world.lights.set_kind(LightSamplerKind::Power);
         let (power, power_se) = estimate(&world, 200_000);
+        assert!(
+            (exhaustive - all).abs() < 4.0 * (exhaustive_se * exhaustive_se + all_se * all_se).sqrt(),
+            "receiver {r}: exhaustive {exhaustive} ± {exhaustive_se} vs all {all} ± {all_se}"
+        );
+        assert!(exhaustive_se < power_se, "receiver {r}: exhaustive ± {exhaustive_se}, power ± {power_se}");
         let tolerance = |se: f64| 4.0 * (se * se + all_se * all_se).sqrt();
         assert!((bvh - all).abs() < tolerance(bvh_se), "receiver {r}: bvh {bvh} ± {bvh_se} vs all {all} ± {all_se}");
         assert!((power - all).abs() < tolerance(power_se), "receiver {r}: power {power} vs all {all}");

@@ -184,16 +184,24 @@ pub fn many_light_rows(b: &LightsBench, path: &Path, desc: &SceneDescription) ->
     let scene = format!("{name} {w}x{h}");
     let mut rows = Vec::new();
     let mut figures = Vec::new();
-    for kind in [LightSamplerKind::Power, LightSamplerKind::Bvh, LightSamplerKind::All] {
+    // Power first (today's sampler, the ratios' denominator), then the two importance samplers
+    // back to back, the default (`auto`: exhaustive up to 64 lights) marked.
+    let arms = [LightSamplerKind::Power, LightSamplerKind::Exhaustive, LightSamplerKind::Bvh, LightSamplerKind::All];
+    world.lights.set_kind(LightSamplerKind::Auto);
+    let default = world.lights.effective_kind();
+    for kind in arms {
         world.lights.set_kind(kind);
         let (film, seconds) = timed(direct.as_ref(), &world, &opts(b.many_spp, 0), b.repeats)?;
         let e = compare(&film.pixels, &reference.pixels, None);
-        error_rows(&mut rows, &scene, &format!("direct {}spp, {}", b.many_spp, kind.name()), &e, seconds);
+        let mark = if kind == default { " (auto)" } else { "" };
+        error_rows(&mut rows, &scene, &format!("direct {}spp, {}{mark}", b.many_spp, kind.name()), &e, seconds);
         figures.push((e.rel_mse, seconds));
     }
-    let ((power_e, power_s), (bvh_e, bvh_s)) = (figures[0], figures[1]);
-    rows.push(row(&scene, "bvh / power relMSE".into(), bvh_e / power_e, "ratio"));
-    rows.push(row(&scene, "bvh / power time".into(), bvh_s / power_s, "ratio"));
+    let (power_e, power_s) = figures[0];
+    for (kind, (e, s)) in arms.iter().zip(&figures).skip(1).take(2) {
+        rows.push(row(&scene, format!("{} / power relMSE", kind.name()), e / power_e, "ratio"));
+        rows.push(row(&scene, format!("{} / power time", kind.name()), s / power_s, "ratio"));
+    }
     Ok(rows)
 }
 

@@ -234,7 +234,12 @@ pub fn table(rows: &[Row]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "{:<28} {:<34} {:>14} unit", "scene", "metric", "value");
     for r in rows {
-        let value = if r.value.abs() >= 1e4 { format!("{:.0}", r.value) } else { format!("{:.3}", r.value) };
+        // Small values (relMSE) in scientific notation: three decimals would print 0.001.
+        let value = match r.value.abs() {
+            v if v >= 1e4 => format!("{:.0}", r.value),
+            v if v > 0.0 && v < 0.01 => format!("{:.3e}", r.value),
+            _ => format!("{:.3}", r.value),
+        };
         let _ = writeln!(s, "{:<28} {:<34} {:>14} {}", r.scene, r.metric, value, r.unit);
     }
     s

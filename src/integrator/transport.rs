@@ -36,8 +36,8 @@ fn skip2(stream: &mut Stream) -> Vec2 {
 
 /// Radiance reflected towards the viewer by next-event estimation: ρ/π · L_i cos θ / pdf,
 /// one sample of every light (scenes with few lights, or `--light-sampler all`), or of one light
-/// chosen by the scene's light sampler (divided by its probability): the light BVH, which picks
-/// an area light's triangle, or power.
+/// chosen by the scene's light sampler (divided by its probability): by every light's importance
+/// (exhaustive), from the light BVH, which picks an area light's triangle, or by power.
 pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
     next_event(tracer, hit, stream, false)
 }
@@ -77,12 +77,25 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
             None => Vec3::ZERO,
         };
     }
-    match lights.sample(hit.position, hit.normal, u_pick) {
-        Some((id, probability)) => {
+    match lights.sample_rest(hit.position, hit.normal, u_pick) {
+        Some((id, probability, rest)) => {
             let light = &lights.lights[id.light as usize];
-            light_sample_radiance(tracer, hit, light, id.triangle, probability, u_point)
+            light_sample_radiance(tracer, hit, light, id.triangle, probability, joint_point(rest, u_point))
         }
         None => Vec3::ZERO,
+    }
+}
+
+/// The point on the chosen light from the choice's rescaled number `rest` (the light BVH's and
+/// the exhaustive sampler's: [`crate::light::LightSet::sample_rest`]) and the second number of
+/// the pair: over a pixel's stratified choices, the ones that fall on one light then keep their
+/// strata on it in the first coordinate (`docs/light-sampling.md`, "Selection and point
+/// together"). Without `rest` (power), the pair as drawn.
+#[inline]
+fn joint_point(rest: Option<f32>, u: Vec2) -> Vec2 {
+    match rest {
+        Some(rest) => Vec2::new(rest, u.y),
+        None => u,
     }
 }
 
@@ -250,10 +263,10 @@ pub fn mis_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, stre
     }
     let (u_pick, u_point) = (stream.next(), stream.next2());
     // The sampler that runs (power or BVH), as `next_event` draws.
-    let Some((id, probability)) = tracer.world.lights.sample(hit.position, hit.normal, u_pick) else {
+    let Some((id, probability, rest)) = tracer.world.lights.sample_rest(hit.position, hit.normal, u_pick) else {
         return Vec3::ZERO;
     };
-    mis_light_sample(tracer, hit, kd, id, probability, u_point)
+    mis_light_sample(tracer, hit, kd, id, probability, joint_point(rest, u_point))
 }
 
 fn mis_light_sample(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, id: LightId, probability: f32, u: Vec2) -> Vec3 {

@@ -35,7 +35,7 @@ use glam::Vec3;
 use std::f32::consts::PI;
 
 /// The largest f32 below 1 (a remapped uniform number stays in [0, 1)).
-const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+pub(super) const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 
 /// Buckets per axis of the split search.
 const BUCKETS: usize = 12;
@@ -155,7 +155,7 @@ impl LightBounds {
 /// What the importance of a [`LightBounds`] needs, precomputed: the box's centre and the
 /// radius of its bounding sphere, and the sines of the cone (sampling evaluates two per level).
 #[derive(Clone, Copy, Debug, Default)]
-struct Importance {
+pub(super) struct Importance {
     centre: Vec3,
     radius: f32,
     w: Vec3,
@@ -167,7 +167,7 @@ struct Importance {
 }
 
 impl Importance {
-    fn of(b: &LightBounds) -> Importance {
+    pub(super) fn of(b: &LightBounds) -> Importance {
         Importance {
             centre: b.centroid(),
             radius: 0.5 * (b.hi - b.lo).length(),
@@ -182,7 +182,7 @@ impl Importance {
 
     /// [`LightBounds::importance`] (module doc).
     #[inline(always)]
-    fn at(&self, p: Vec3, n: Vec3) -> f32 {
+    pub(super) fn at(&self, p: Vec3, n: Vec3) -> f32 {
         if self.phi <= 0.0 {
             return 0.0;
         }
@@ -289,6 +289,14 @@ fn unit_bounds(light: &Light, triangle: Option<u32>) -> Option<LightBounds> {
                 (EmitterShape::Triangles { .. }, None) => None,
             }
         }
+    }
+}
+
+/// The bounds of a whole light (every triangle of a mesh together); `None` for distant lights.
+pub(super) fn light_bounds(light: &Light) -> Option<LightBounds> {
+    match light.triangle_count() {
+        0 => unit_bounds(light, None),
+        n => (0..n as u32).filter_map(|t| unit_bounds(light, Some(t))).reduce(|a, b| a.union(&b)),
     }
 }
 
@@ -438,7 +446,13 @@ impl LightBvh {
     }
 
     /// One light (or triangle) for a receiver at `p` with normal `n` and its probability.
-    pub fn sample(&self, p: Vec3, n: Vec3, mut u: f32) -> Option<(LightId, f32)> {
+    pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32)> {
+        self.sample_rest(p, n, u).map(|(id, pmf, _)| (id, pmf))
+    }
+
+    /// [`LightBvh::sample`], and `u` rescaled to the interval of the choice, uniform in [0, 1)
+    /// and independent of it (it can drive the point on the light).
+    pub fn sample_rest(&self, p: Vec3, n: Vec3, mut u: f32) -> Option<(LightId, f32, f32)> {
         let (p_tree, p_each) = self.split_probabilities(p, n);
         if p_tree == 0.0 && p_each == 0.0 {
             return None;
@@ -446,7 +460,8 @@ impl LightBvh {
         let p_infinite = 1.0 - p_tree;
         if u < p_infinite {
             let i = ((u / p_infinite * self.infinite.len() as f32) as usize).min(self.infinite.len() - 1);
-            return Some((LightId { light: self.infinite[i], triangle: None }, p_each));
+            let rest = (u / p_infinite * self.infinite.len() as f32 - i as f32).clamp(0.0, ONE_MINUS_EPSILON);
+            return Some((LightId { light: self.infinite[i], triangle: None }, p_each, rest));
         }
         u = ((u - p_infinite) / p_tree).min(ONE_MINUS_EPSILON);
         let mut pmf = p_tree;
@@ -466,21 +481,24 @@ impl LightBvh {
         let leaf = &self.nodes[node];
         let list = &self.leaf_units[leaf.index as usize..(leaf.index + leaf.count) as usize];
         if let [unit] = list {
-            return Some((self.units[*unit as usize], pmf));
+            return Some((self.units[*unit as usize], pmf, u));
         }
         // Within a group: by power.
         let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
         let target = u * total;
         let mut acc = 0.0;
-        let mut pick = list[list.len() - 1];
+        let (mut pick, mut lo) = (list[list.len() - 1], total - self.unit_phi[list[list.len() - 1] as usize]);
         for &k in list {
-            acc += self.unit_phi[k as usize];
-            if target < acc {
-                pick = k;
+            let next = acc + self.unit_phi[k as usize];
+            if target < next {
+                (pick, lo) = (k, acc);
                 break;
             }
+            acc = next;
         }
-        Some((self.units[pick as usize], pmf * (self.unit_phi[pick as usize] / total)))
+        let phi = self.unit_phi[pick as usize];
+        let rest = ((target - lo) / phi).clamp(0.0, ONE_MINUS_EPSILON);
+        Some((self.units[pick as usize], pmf * (phi / total), rest))
     }
 
     /// The probability that [`LightBvh::sample`] returns `id` (of `light`) for this receiver;

@@ -3,12 +3,14 @@
 //! a light BVH, [`bvh`]). The constant environment is not sampled here: rays that escape the
 //! scene receive it.
 pub mod bvh;
+pub mod exhaustive;
 
 use crate::declare_settings;
 use crate::sampler::{uniform_sphere, uniform_triangle};
 use crate::scene::SpotFalloff;
 use crate::settings::{Choice, Kind, Spec};
 use bvh::LightBvh;
+use exhaustive::ExhaustiveSampler;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -502,10 +504,15 @@ impl Light {
 /// [`SAMPLE_ALL_LIGHTS_UP_TO`] of them (fewer are always all sampled).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum LightSamplerKind {
+    /// [`LightSamplerKind::Exhaustive`] for scenes of at most [`EXHAUSTIVE_UP_TO`] lights, the
+    /// light BVH for more.
+    #[default]
+    Auto,
     /// One light (an area light's triangle) from the light BVH: importance from power, distance
     /// and orientation bounds (Conty Estevez & Kulla 2018; [`bvh`]).
-    #[default]
     Bvh,
+    /// One light by an importance evaluated for every light ([`exhaustive`]).
+    Exhaustive,
     /// One light in proportion to its power (the sampler before issue 11).
     Power,
     /// Every light at every vertex.
@@ -513,8 +520,14 @@ pub enum LightSamplerKind {
 }
 
 impl Choice for LightSamplerKind {
-    const NAMES: &'static [&'static str] = &["bvh", "power", "all"];
-    const VARIANTS: &'static [Self] = &[LightSamplerKind::Bvh, LightSamplerKind::Power, LightSamplerKind::All];
+    const NAMES: &'static [&'static str] = &["auto", "bvh", "exhaustive", "power", "all"];
+    const VARIANTS: &'static [Self] = &[
+        LightSamplerKind::Auto,
+        LightSamplerKind::Bvh,
+        LightSamplerKind::Exhaustive,
+        LightSamplerKind::Power,
+        LightSamplerKind::All,
+    ];
 }
 
 declare_settings! {
@@ -523,8 +536,8 @@ declare_settings! {
         /// The many-light sampler (scenes with more than [`SAMPLE_ALL_LIGHTS_UP_TO`] lights).
         kind: LightSamplerKind = Spec {
             name: "light-sampler", scene_keys: &["lightsampler"], kind: Kind::Choice(LightSamplerKind::NAMES),
-            default: "bvh", value_name: "KIND",
-            help: "Choice among more than 8 lights: one from a light bvh, one by power, or all",
+            default: "auto", value_name: "KIND",
+            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive up to 64 lights, else bvh), one by power, or all",
             binds_cache: false,
         },
     }
@@ -536,6 +549,10 @@ impl Copy for LightSampling {}
 /// one light with the [`LightSamplerKind`] (few lights of very different power, as in Veach's
 /// MIS scene, would otherwise leave the weak ones to rare, heavily weighted samples).
 pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
+
+/// [`LightSamplerKind::Auto`] evaluates every light's importance up to this many lights (a
+/// pass over 64 lights costs about what walking the BVH does; `docs/light-sampling.md`).
+pub const EXHAUSTIVE_UP_TO: usize = 64;
 
 /// Names a light or a part of it: light `light` of [`LightSet::lights`], and for an area light
 /// sampled by its triangles, the triangle (`None`: the light as a whole).
@@ -552,6 +569,7 @@ pub struct LightSet {
     pub lights: Vec<Light>,
     cumulative: Vec<f32>,
     bvh: LightBvh,
+    exhaustive: ExhaustiveSampler,
     kind: LightSamplerKind,
 }
 
@@ -567,7 +585,8 @@ impl LightSet {
             .collect();
         cumulative.iter_mut().for_each(|c| *c /= total);
         let bvh = LightBvh::new(&lights);
-        LightSet { lights, cumulative, bvh, kind: LightSamplerKind::default() }
+        let exhaustive = ExhaustiveSampler::new(&lights);
+        LightSet { lights, cumulative, bvh, exhaustive, kind: LightSamplerKind::default() }
     }
 
     /// The same lights chosen by `kind`.
@@ -581,10 +600,11 @@ impl LightSet {
 
     /// The sampler that runs: the chosen kind, or `All` for scenes with few lights.
     pub fn effective_kind(&self) -> LightSamplerKind {
-        if self.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO {
-            LightSamplerKind::All
-        } else {
-            self.kind
+        match self.kind {
+            _ if self.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO => LightSamplerKind::All,
+            LightSamplerKind::Auto if self.lights.len() <= EXHAUSTIVE_UP_TO => LightSamplerKind::Exhaustive,
+            LightSamplerKind::Auto => LightSamplerKind::Bvh,
+            kind => kind,
         }
     }
 
@@ -596,7 +616,17 @@ impl LightSet {
             }
             LightSamplerKind::All => format!("all ({} lights)", self.lights.len()),
             LightSamplerKind::Power => format!("power ({} lights)", self.lights.len()),
-            LightSamplerKind::Bvh => format!(
+            LightSamplerKind::Exhaustive => format!(
+                "exhaustive ({} lights{}, {} planar)",
+                self.lights.len(),
+                if self.kind == LightSamplerKind::Auto {
+                    format!(", at most {EXHAUSTIVE_UP_TO}")
+                } else {
+                    String::new()
+                },
+                self.exhaustive.planar_count()
+            ),
+            LightSamplerKind::Bvh | LightSamplerKind::Auto => format!(
                 "bvh ({} lights, {} leaves of mean depth {:.1}, {} outside)",
                 self.lights.len(),
                 self.bvh.leaf_count(),
@@ -632,12 +662,22 @@ impl LightSet {
     /// (`All` picks by power): its id and the probability it was picked with, which
     /// [`LightSet::pmf`] returns for the same id. `n = 0` drops the receiver's orientation.
     pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32)> {
+        self.sample_rest(p, n, u).map(|(id, probability, _)| (id, probability))
+    }
+
+    /// [`LightSet::sample`], and `u` rescaled to the interval of the choice: uniform in [0, 1)
+    /// and independent of the choice, so it can drive the point on the light (the light BVH's
+    /// and the exhaustive sampler's; `None` for power, whose point keeps its own pair).
+    pub fn sample_rest(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32, Option<f32>)> {
         match self.effective_kind() {
-            LightSamplerKind::Bvh => self.bvh.sample(p, n, u),
+            LightSamplerKind::Bvh | LightSamplerKind::Auto => {
+                self.bvh.sample_rest(p, n, u).map(|(i, p, r)| (i, p, Some(r)))
+            }
+            LightSamplerKind::Exhaustive => self.exhaustive.sample(p, n, u).map(|(i, p, r)| (i, p, Some(r))),
             _ => {
                 let i = self.cumulative.partition_point(|&c| c <= u).min(self.lights.len().checked_sub(1)?);
                 let lo = if i == 0 { 0.0 } else { self.cumulative[i - 1] };
-                Some((LightId { light: i as u32, triangle: None }, self.cumulative[i] - lo))
+                Some((LightId { light: i as u32, triangle: None }, self.cumulative[i] - lo, None))
             }
         }
     }
@@ -660,7 +700,9 @@ impl LightSet {
             (LightSamplerKind::All, Some(t)) => share(t),
             (LightSamplerKind::Power, None) => chosen(),
             (LightSamplerKind::Power, Some(t)) => chosen() * share(t),
-            (LightSamplerKind::Bvh, _) => self.bvh.pmf(p, n, id, light),
+            (LightSamplerKind::Bvh | LightSamplerKind::Auto, _) => self.bvh.pmf(p, n, id, light),
+            (LightSamplerKind::Exhaustive, None) => self.exhaustive.pmf(p, n, id.light),
+            (LightSamplerKind::Exhaustive, Some(t)) => self.exhaustive.pmf(p, n, id.light) * share(t),
         }
     }
 }

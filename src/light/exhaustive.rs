@@ -1,0 +1,356 @@
+//! Choosing one light among few by an importance evaluated for every light (pbrt-v4's
+//! `ExhaustiveLightSampler`, with an importance of our own): for a scene of a few dozen lights
+//! a pass over all of them costs less than walking the light BVH ([`super::bvh`]), and each
+//! light's importance can be tighter than a node's bound, because it is the light's own.
+//!
+//! The importance is an estimate of the light's unoccluded irradiance at the receiver
+//! (`docs/light-sampling.md`, "Exhaustive"):
+//!
+//! * a planar emitter (a quad, or a flat mesh such as a sign's letters), the point-source form
+//!   L·A·cos θ_l cos θ_r / d² written with heights, L·A·h_l·h̄_r / (d² (d² + A/π)): h_l the
+//!   receiver's height above the emitter's plane (on its emitting side), h̄_r the mean over the
+//!   corners of the emitter's rectangle of their heights above the receiver's tangent plane
+//!   (clamped at 0, so a light half below the horizon keeps the part above), and d² + A/π in
+//!   one factor of d⁴ so that the estimate is exact on the axis of a disk of area A (π L R² /
+//!   (h² + R²)) and finite close to the light. It is 0 exactly where the light sends nothing:
+//!   behind a one-sided emitter's plane, or with every corner below the receiver's plane;
+//! * a distant light, its unoccluded irradiance E cos⁺θ;
+//! * anything else (points, spots, spheres, curved meshes), the light BVH's node importance of
+//!   its bounds, divided by the factor (π, 2π or 4π) that turns the bound's power into the
+//!   irradiance of the same light seen as a point.
+//!
+//! The choice's uniform number, rescaled to the chosen light's interval, is handed back
+//! ([`ExhaustiveSampler::sample`]): it is uniform and independent of the choice, and over a
+//! pixel's stratified numbers the ones that fall on one light stay stratified, so it can drive
+//! the point on the light (selection and point stratified together).
+use super::bvh::{light_bounds, Importance, ONE_MINUS_EPSILON};
+use super::{EmitterShape, Light, LightId};
+use glam::Vec3;
+use std::f32::consts::PI;
+
+/// Lights whose importances a choice keeps on the stack (more are evaluated twice).
+const STACK: usize = 64;
+
+/// Planar lights evaluated together (the arrays are padded to a multiple).
+const LANES: usize = 8;
+
+/// A planar emitter: the rectangle in its plane that holds it, its normal and L·A.
+#[derive(Clone, Copy, Debug)]
+struct Planar {
+    centre: Vec3,
+    /// Half the rectangle's edges.
+    half_x: Vec3,
+    half_y: Vec3,
+    /// Emitting-side normal.
+    w: Vec3,
+    /// 1 for a two-sided emitter, 0 for one side.
+    two_sided: f32,
+    /// Largest channel of the radiance times the emitting area.
+    power: f32,
+    /// A / π, the disk regulariser of d².
+    area_over_pi: f32,
+}
+
+/// What every other light's importance needs.
+#[derive(Clone, Copy, Debug)]
+enum Other {
+    /// A point or spot light: the BVH's importance of its bounds over `scale`.
+    Bounds {
+        bounds: Importance,
+        scale: f32,
+    },
+    /// A curved emitter (a sphere, a mesh not in one plane) in the sphere of `radius` around
+    /// `centre`: power · h⁺/d / max(d², r²), h the height of the sphere's top above the
+    /// receiver's plane, clamped to d (0 only where all of it is below the receiver's horizon).
+    Sphere {
+        centre: Vec3,
+        radius: f32,
+        power: f32,
+    },
+    Distant {
+        towards: Vec3,
+        irradiance: f32,
+    },
+}
+
+/// The per-light importances of a set of lights (module doc).
+#[derive(Clone, Debug, Default)]
+pub struct ExhaustiveSampler {
+    /// The planar lights' fields by component (what one pass over them reads, in lanes).
+    soa: PlanarLanes,
+    other: Vec<Other>,
+    /// Light index of each slot (planar lights first, then the others).
+    light_of_slot: Vec<u32>,
+    /// Slot of each light.
+    slot_of_light: Vec<u32>,
+}
+
+/// [`Planar`] lights by component: centre, normal, the two half edges, two-sidedness, power and
+/// A/π, one array each.
+#[derive(Clone, Debug, Default)]
+struct PlanarLanes {
+    /// Planar lights (the rest of the arrays is padding).
+    count: usize,
+    c: [Vec<f32>; 3],
+    w: [Vec<f32>; 3],
+    hx: [Vec<f32>; 3],
+    hy: [Vec<f32>; 3],
+    two_sided: Vec<f32>,
+    power: Vec<f32>,
+    area_over_pi: Vec<f32>,
+}
+
+impl PlanarLanes {
+    /// Lanes from the planar lights, padded with lights of no power to a multiple of [`LANES`].
+    fn of(lights: &[Planar]) -> PlanarLanes {
+        let mut s = PlanarLanes { count: lights.len(), ..Default::default() };
+        let padding = Planar {
+            centre: Vec3::ZERO,
+            half_x: Vec3::ZERO,
+            half_y: Vec3::ZERO,
+            w: Vec3::Z,
+            two_sided: 0.0,
+            power: 0.0,
+            area_over_pi: 1.0,
+        };
+        let padded = lights.len().div_ceil(LANES) * LANES;
+        for q in lights.iter().chain(std::iter::repeat_n(&padding, padded - lights.len())) {
+            for k in 0..3 {
+                s.c[k].push(q.centre[k]);
+                s.w[k].push(q.w[k]);
+                s.hx[k].push(q.half_x[k]);
+                s.hy[k].push(q.half_y[k]);
+            }
+            s.two_sided.push(q.two_sided);
+            s.power.push(q.power);
+            s.area_over_pi.push(q.area_over_pi);
+        }
+        s
+    }
+
+    /// The importance (module doc) of every planar light into `out` (as long as the planar
+    /// lights), over arrays in chunks of [`LANES`] (padded with lights of no power) so that it runs
+    /// in SIMD lanes; `n = 0`: the receiver faces every light.
+    #[inline]
+    fn importances(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
+        if n == Vec3::ZERO {
+            self.chunks::<false>(p, n, out)
+        } else {
+            self.chunks::<true>(p, n, out)
+        }
+    }
+
+    #[inline(always)]
+    fn chunks<const ORIENTED: bool>(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
+        let max = |a: f32, b: f32| if a > b { a } else { b };
+        for (chunk, out) in out.chunks_mut(LANES).enumerate() {
+            let r = chunk * LANES..(chunk + 1) * LANES;
+            let lane = |v: &[f32]| -> [f32; LANES] { v[r.clone()].try_into().expect("padded to LANES") };
+            let (cx, cy, cz) = (lane(&self.c[0]), lane(&self.c[1]), lane(&self.c[2]));
+            let (wx, wy, wz) = (lane(&self.w[0]), lane(&self.w[1]), lane(&self.w[2]));
+            let (ax, ay, az) = (lane(&self.hx[0]), lane(&self.hx[1]), lane(&self.hx[2]));
+            let (bx, by, bz) = (lane(&self.hy[0]), lane(&self.hy[1]), lane(&self.hy[2]));
+            let (two, power, reg) = (lane(&self.two_sided), lane(&self.power), lane(&self.area_over_pi));
+            let mut value = [0.0f32; LANES];
+            for i in 0..LANES {
+                let (tx, ty, tz) = (p.x - cx[i], p.y - cy[i], p.z - cz[i]);
+                let d2 = tx * tx + ty * ty + tz * tz;
+                let h = wx[i] * tx + wy[i] * ty + wz[i] * tz;
+                let h_light = max(max(h, -h * two[i]), 0.0);
+                let h_receiver = if ORIENTED {
+                    let a = -(n.x * tx + n.y * ty + n.z * tz);
+                    let b = (n.x * ax[i] + n.y * ay[i] + n.z * az[i]).abs();
+                    let c = (n.x * bx[i] + n.y * by[i] + n.z * bz[i]).abs();
+                    0.25 * (max(a + b + c, 0.0) + max(a + b - c, 0.0) + max(a - b + c, 0.0) + max(a - b - c, 0.0))
+                } else {
+                    d2.sqrt()
+                };
+                let denominator = max(d2 * (d2 + reg[i]), f32::MIN_POSITIVE);
+                value[i] = power[i] * h_light * h_receiver / denominator;
+            }
+            out.copy_from_slice(&value[..out.len()]);
+        }
+    }
+}
+
+impl Planar {
+    /// The planar description of an area light whose triangles lie in one plane and face one way.
+    fn of(light: &Light) -> Option<Planar> {
+        let Light::Area(a) = light else { return None };
+        let EmitterShape::Triangles { corners, normals, parallelogram, .. } = &a.shape else { return None };
+        let w = *normals.first()?;
+        let power = a.radiance.max_element().max(0.0) * a.area();
+        let area_over_pi = a.area() / PI;
+        let two_sided = if a.two_sided { 1.0 } else { 0.0 };
+        if let Some(q) = parallelogram {
+            let centre = q.corner + 0.5 * (q.ex + q.ey);
+            return Some(Planar { centre, half_x: 0.5 * q.ex, half_y: 0.5 * q.ey, w, two_sided, power, area_over_pi });
+        }
+        // One plane: every normal the first, every corner on its plane (to 1e-4 of the size).
+        let (lo, hi) =
+            corners.iter().flatten().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+        let size = (hi - lo).length();
+        let origin = corners[0][0];
+        let flat = normals.iter().all(|m| m.dot(w) > 1.0 - 1e-4)
+            && corners.iter().flatten().all(|p| w.dot(*p - origin).abs() <= 1e-4 * size);
+        if !flat || size <= 0.0 {
+            return None;
+        }
+        // The bounding rectangle in the plane, along a fixed tangent frame.
+        let x = w.any_orthonormal_vector();
+        let y = w.cross(x);
+        let (mut xl, mut xh, mut yl, mut yh) = (f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
+        for p in corners.iter().flatten() {
+            let (px, py) = (x.dot(*p - origin), y.dot(*p - origin));
+            (xl, xh, yl, yh) = (xl.min(px), xh.max(px), yl.min(py), yh.max(py));
+        }
+        let centre = origin + x * 0.5 * (xl + xh) + y * 0.5 * (yl + yh);
+        let (half_x, half_y) = (x * 0.5 * (xh - xl), y * 0.5 * (yh - yl));
+        Some(Planar { centre, half_x, half_y, w, two_sided, power, area_over_pi })
+    }
+}
+
+impl Other {
+    #[inline]
+    fn importance(&self, p: Vec3, n: Vec3) -> f32 {
+        match self {
+            Other::Bounds { bounds, scale } => bounds.at(p, n) / scale,
+            Other::Sphere { centre, radius, power } => {
+                let to = *centre - p;
+                let d2 = to.length_squared();
+                let cos = if n == Vec3::ZERO {
+                    1.0
+                } else {
+                    let d = d2.sqrt();
+                    ((n.dot(to) + radius) / d.max(*radius)).clamp(0.0, 1.0)
+                };
+                power * cos / d2.max(radius * radius).max(f32::MIN_POSITIVE)
+            }
+            Other::Distant { towards, irradiance } => {
+                if n == Vec3::ZERO {
+                    *irradiance
+                } else {
+                    irradiance * n.dot(*towards).max(0.0)
+                }
+            }
+        }
+    }
+
+    fn of(light: &Light) -> Other {
+        if let Light::Distant { direction, irradiance } = light {
+            return Other::Distant { towards: -*direction, irradiance: irradiance.max_element().max(0.0) };
+        }
+        // The bound's power is π·A·L (one side), 2π·A·L (two), 4π·I (points, spots), π·4πr²·L
+        // (a sphere); as a point the same light gives A·L, I and πr²·L per cos/d².
+        let scale = match light {
+            Light::Area(a) if matches!(a.shape, EmitterShape::Sphere { .. }) => 4.0 * PI,
+            Light::Area(a) if a.two_sided => 2.0 * PI,
+            Light::Area(_) => PI,
+            _ => 4.0 * PI,
+        };
+        match (light, light_bounds(light)) {
+            (Light::Area(_), Some(b)) => Other::Sphere {
+                centre: 0.5 * (b.lo + b.hi),
+                radius: 0.5 * (b.hi - b.lo).length(),
+                power: b.phi / scale,
+            },
+            (_, Some(bounds)) => Other::Bounds { bounds: Importance::of(&bounds), scale },
+            (_, None) => Other::Distant { towards: Vec3::Z, irradiance: 0.0 },
+        }
+    }
+}
+
+impl ExhaustiveSampler {
+    pub fn new(lights: &[Light]) -> ExhaustiveSampler {
+        let mut s = ExhaustiveSampler { slot_of_light: vec![0; lights.len()], ..Default::default() };
+        let planar: Vec<Option<Planar>> = lights.iter().map(Planar::of).collect();
+        for (i, q) in planar.iter().enumerate() {
+            if q.is_some() {
+                s.slot_of_light[i] = s.light_of_slot.len() as u32;
+                s.light_of_slot.push(i as u32);
+            }
+        }
+        s.soa = PlanarLanes::of(&planar.iter().flatten().copied().collect::<Vec<_>>());
+        for (i, light) in lights.iter().enumerate() {
+            if planar[i].is_none() {
+                s.slot_of_light[i] = s.light_of_slot.len() as u32;
+                s.light_of_slot.push(i as u32);
+                s.other.push(Other::of(light));
+            }
+        }
+        s
+    }
+
+    /// Lights with the planar importance (the rest use bounds, or are distant).
+    pub fn planar_count(&self) -> usize {
+        self.soa.count
+    }
+
+    /// Every slot's importance into `out` (as long as the slots).
+    #[inline]
+    fn importances(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
+        let (planar, other) = out.split_at_mut(self.soa.count);
+        self.soa.importances(p, n, planar);
+        for (o, q) in other.iter_mut().zip(&self.other) {
+            *o = q.importance(p, n);
+        }
+    }
+
+    /// One light for a receiver at `p` with normal `n` (`n = 0`: any orientation), its
+    /// probability, and `u` rescaled to the light's interval (module doc); `None` where no
+    /// light can reach the receiver.
+    pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32, f32)> {
+        let count = self.light_of_slot.len();
+        let mut stack = [0.0f32; STACK];
+        let mut heap = Vec::new();
+        let weights: &mut [f32] = if count <= STACK {
+            &mut stack[..count]
+        } else {
+            heap.resize(count, 0.0);
+            &mut heap
+        };
+        self.importances(p, n, weights);
+        let total: f32 = weights.iter().sum();
+        if total <= 0.0 || !total.is_finite() {
+            return None;
+        }
+        let target = u * total;
+        let (mut lo, mut pick) = (0.0f32, None);
+        for (k, &wk) in weights.iter().enumerate() {
+            if wk > 0.0 {
+                pick = Some((k, lo));
+                if target < lo + wk {
+                    break;
+                }
+            }
+            lo += wk;
+        }
+        let (k, lo) = pick?;
+        let wk = weights[k];
+        let rest = ((target - lo) / wk).clamp(0.0, ONE_MINUS_EPSILON);
+        Some((LightId { light: self.light_of_slot[k], triangle: None }, wk / total, rest))
+    }
+
+    /// The probability that [`ExhaustiveSampler::sample`] chooses light `light` for this receiver
+    /// (the same arithmetic, so the two agree exactly).
+    pub fn pmf(&self, p: Vec3, n: Vec3, light: u32) -> f32 {
+        let Some(&slot) = self.slot_of_light.get(light as usize) else { return 0.0 };
+        let count = self.light_of_slot.len();
+        let mut stack = [0.0f32; STACK];
+        let mut heap = Vec::new();
+        let weights: &mut [f32] = if count <= STACK {
+            &mut stack[..count]
+        } else {
+            heap.resize(count, 0.0);
+            &mut heap
+        };
+        self.importances(p, n, weights);
+        let total: f32 = weights.iter().sum();
+        let mine = weights[slot as usize];
+        if total <= 0.0 || !total.is_finite() {
+            0.0
+        } else {
+            mine / total
+        }
+    }
+}
