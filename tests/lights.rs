@@ -185,7 +185,7 @@ fn exhaustive_probabilities_sum_to_one_and_pmf_is_what_sample_chose_with() {
 }
 
 #[test]
-fn auto_is_exhaustive_up_to_64_lights_and_the_bvh_above() {
+fn auto_is_exhaustive_up_to_128_lights_and_the_bvh_above() {
     use irrgrad::light::EXHAUSTIVE_UP_TO;
     let points = |count: usize| {
         (0..count)
@@ -194,7 +194,7 @@ fn auto_is_exhaustive_up_to_64_lights_and_the_bvh_above() {
     };
     let few = LightSet::new(points(EXHAUSTIVE_UP_TO), 10.0);
     assert_eq!(few.effective_kind(), LightSamplerKind::Exhaustive);
-    assert!(few.describe().contains("at most 64"), "{}", few.describe());
+    assert!(few.describe().contains("at most 128"), "{}", few.describe());
     let many = LightSet::new(points(EXHAUSTIVE_UP_TO + 1), 10.0);
     assert_eq!(many.effective_kind(), LightSamplerKind::Bvh);
     let forced = LightSet::new(points(EXHAUSTIVE_UP_TO + 1), 10.0).with_kind(LightSamplerKind::Exhaustive);

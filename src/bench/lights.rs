@@ -185,7 +185,7 @@ pub fn many_light_rows(b: &LightsBench, path: &Path, desc: &SceneDescription) ->
     let mut rows = Vec::new();
     let mut figures = Vec::new();
     // Power first (today's sampler, the ratios' denominator), then the two importance samplers
-    // back to back, the default (`auto`: exhaustive up to 64 lights) marked.
+    // back to back, the default (`auto`: exhaustive up to 128 lights) marked.
     let arms = [LightSamplerKind::Power, LightSamplerKind::Exhaustive, LightSamplerKind::Bvh, LightSamplerKind::All];
     world.lights.set_kind(LightSamplerKind::Auto);
     let default = world.lights.effective_kind();

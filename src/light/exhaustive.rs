@@ -29,7 +29,7 @@ use glam::Vec3;
 use std::f32::consts::PI;
 
 /// Lights whose importances a choice keeps on the stack (more are evaluated twice).
-const STACK: usize = 64;
+const STACK: usize = 128;
 
 /// Planar lights evaluated together (the arrays are padded to a multiple).
 const LANES: usize = 8;
@@ -352,5 +352,58 @@ impl ExhaustiveSampler {
         } else {
             mine / total
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::light::AreaLight;
+
+    /// A one-sided s × s square at height h above the origin, facing down, of radiance L.
+    fn square(s: f32, h: f32, radiance: f32) -> Light {
+        let (a, b, c, d) = (
+            Vec3::new(-s / 2.0, h, -s / 2.0),
+            Vec3::new(s / 2.0, h, -s / 2.0),
+            Vec3::new(s / 2.0, h, s / 2.0),
+            Vec3::new(-s / 2.0, h, s / 2.0),
+        );
+        Light::Area(AreaLight::triangles(vec![[a, c, b], [a, d, c]], vec![-Vec3::Y; 2], Vec3::splat(radiance), false))
+    }
+
+    fn importance(light: &Light, p: Vec3, n: Vec3) -> f32 {
+        let s = ExhaustiveSampler::new(std::slice::from_ref(light));
+        let mut out = [0.0];
+        s.importances(p, n, &mut out);
+        out[0]
+    }
+
+    /// π L F under the centre of the square, F the form factor of its four corner rectangles.
+    fn exact(s: f32, h: f32, radiance: f32) -> f32 {
+        let x = s as f64 / 2.0 / h as f64;
+        let sx = (1.0 + x * x).sqrt();
+        (std::f64::consts::PI * radiance as f64 * 4.0 * (2.0 * x / sx * (x / sx).atan()) / (2.0 * std::f64::consts::PI))
+            as f32
+    }
+
+    #[test]
+    fn a_square_is_planar_and_its_importance_follows_its_irradiance() {
+        let light = square(1.0, 1.0, 2.0);
+        assert_eq!(ExhaustiveSampler::new(std::slice::from_ref(&light)).planar_count(), 1);
+        // On the axis, from far (a point) to close (half the hemisphere and more).
+        for h in [0.1f32, 0.25, 0.5, 1.0, 4.0] {
+            let (got, want) = (importance(&square(1.0, h, 2.0), Vec3::ZERO, Vec3::Y), exact(1.0, h, 2.0));
+            assert!((got / want - 1.0).abs() < 0.06, "h {h}: {got} vs {want}");
+        }
+        // Behind a one-sided light: nothing; half below the receiver's horizon: something, less.
+        assert_eq!(importance(&light, Vec3::new(0.0, 2.0, 0.0), -Vec3::Y), 0.0);
+        let tilted = importance(&light, Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 1.0));
+        let facing = importance(&light, Vec3::ZERO, Vec3::Y);
+        assert!(tilted > 0.0 && tilted < facing, "{tilted} vs {facing}");
+        // Every corner below the horizon: nothing.
+        assert_eq!(importance(&light, Vec3::ZERO, -Vec3::Y), 0.0);
+        // A receiver that faces every light (n = 0) gets the point-source form.
+        let far = importance(&light, Vec3::new(0.0, -9.0, 0.0), Vec3::ZERO);
+        assert!((far / (2.0 / 100.0) - 1.0).abs() < 0.01, "{far}");
     }
 }

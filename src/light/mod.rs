@@ -1,6 +1,6 @@
 //! Lights that next-event estimation samples: point, spot, distant and diffuse area emitters,
-//! and the choice of one light among many ([`LightSet`]: all of them, one by power, or one from
-//! a light BVH, [`bvh`]). The constant environment is not sampled here: rays that escape the
+//! and the choice of one light among many ([`LightSet`]: all of them, one by power, one by every
+//! light's importance, [`exhaustive`], or one from a light BVH, [`bvh`]). The constant environment is not sampled here: rays that escape the
 //! scene receive it.
 pub mod bvh;
 pub mod exhaustive;
@@ -537,7 +537,7 @@ declare_settings! {
         kind: LightSamplerKind = Spec {
             name: "light-sampler", scene_keys: &["lightsampler"], kind: Kind::Choice(LightSamplerKind::NAMES),
             default: "auto", value_name: "KIND",
-            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive up to 64 lights, else bvh), one by power, or all",
+            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive up to 128 lights, else bvh), one by power, or all",
             binds_cache: false,
         },
     }
@@ -550,9 +550,11 @@ impl Copy for LightSampling {}
 /// MIS scene, would otherwise leave the weak ones to rare, heavily weighted samples).
 pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 
-/// [`LightSamplerKind::Auto`] evaluates every light's importance up to this many lights (a
-/// pass over 64 lights costs about what walking the BVH does; `docs/light-sampling.md`).
-pub const EXHAUSTIVE_UP_TO: usize = 64;
+/// [`LightSamplerKind::Auto`] evaluates every light's importance up to this many lights: on
+/// 69 lights the pass still took 0.81× the BVH's time at 0.41× its relMSE
+/// (`docs/light-sampling.md`, "Exhaustive"); it grows with the lights, the BVH's walk with
+/// their logarithm.
+pub const EXHAUSTIVE_UP_TO: usize = 128;
 
 /// Names a light or a part of it: light `light` of [`LightSet::lights`], and for an area light
 /// sampled by its triangles, the triangle (`None`: the light as a whole).
