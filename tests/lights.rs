@@ -296,3 +296,72 @@ fn set2_points_of_one_sample_are_stratified() {
         assert_eq!((rows, cols), ([1; 8], [1; 8]), "{kind:?}");
     }
 }
+
+/// A camera square-on to a quad light whose left edge crosses the 8 × 8 image at x = −0.2.
+fn light_edge_world() -> irrgrad::world::World {
+    let light = quad(
+        Vec3::new(-0.2, -5.0, 0.0),
+        Vec3::new(5.0, -5.0, 0.0),
+        Vec3::new(5.0, 5.0, 0.0),
+        Vec3::new(-0.2, 5.0, 0.0),
+    );
+    let emission = AreaEmission { radiance: Vec3::splat(10.0), two_sided: true, samples: 4 };
+    let desc = scene(
+        camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, 40.0),
+        (8, 8),
+        &[Vec3::splat(0.5), Vec3::ZERO],
+        vec![shape(light, 1, Some(emission))],
+        vec![],
+    );
+    world(&desc)
+}
+
+#[test]
+fn emitter_outline_pixels_estimate_what_they_see_from_many_positions_without_bias() {
+    use irrgrad::integrator::transport::{on_emitter_outline, outline_emission_correction};
+    let world = light_edge_world();
+    let mut tracer = world.tracer();
+    let seen = |tracer: &mut irrgrad::world::Tracer, raster: glam::Vec2| {
+        tracer.intersect(&world.camera.ray(raster), Coherence::Coherent).map_or(0.0, |h| h.emitted.x as f64)
+    };
+    // The pixels the edge crosses are flagged, the others not (inside the light's image too).
+    let row = 4;
+    let covered: Vec<f64> = (0..8)
+        .map(|x| {
+            let grid = 64;
+            (0..grid * grid)
+                .map(|k| {
+                    let p = glam::Vec2::new((k % grid) as f32 + 0.5, (k / grid) as f32 + 0.5) / grid as f32;
+                    seen(&mut tracer, glam::Vec2::new(x as f32, row as f32) + p)
+                })
+                .sum::<f64>()
+                / (grid * grid) as f64
+        })
+        .collect();
+    let edge: Vec<u32> = (0..8).filter(|&x| covered[x as usize] > 0.0 && covered[x as usize] < 10.0).collect();
+    assert!(!edge.is_empty() && edge.len() < 8, "{covered:?}");
+    for x in 0..8u32 {
+        assert_eq!(on_emitter_outline(&world, (x, row)), edge.contains(&x), "pixel {x}: {covered:?}");
+    }
+    // On an edge pixel: own emission + correction is unbiased for the pixel's coverage, with
+    // less variance than the sample's own emission; off the outline the correction is zero.
+    let x = edge[0];
+    let spp = 4;
+    let (mut plain, mut corrected, trials) = ((0.0f64, 0.0f64), (0.0f64, 0.0f64), 400u32);
+    for seed in 0..trials / spp {
+        let sampler = Sampler { seed, ..Sampler::of(SamplerKind::Sobol) };
+        for s in 0..spp {
+            let (raster, _) = irrgrad::exec::camera_sample(&world, sampler, x, row, s, spp);
+            let own = seen(&mut tracer, raster);
+            let c = own + outline_emission_correction(&mut tracer, sampler, (x, row), s, raster).x as f64;
+            plain = (plain.0 + own, plain.1 + (own - covered[x as usize]).powi(2));
+            corrected = (corrected.0 + c, corrected.1 + (c - covered[x as usize]).powi(2));
+        }
+        let off = irrgrad::exec::camera_sample(&world, sampler, 7, row, 0, spp).0;
+        assert_eq!(outline_emission_correction(&mut tracer, sampler, (7, row), 0, off), Vec3::ZERO);
+    }
+    let n = trials as f64;
+    let (mean, mse) = (corrected.0 / n, corrected.1 / n);
+    assert!((mean - covered[x as usize]).abs() < 4.0 * (mse / n).sqrt() + 1e-3, "{mean} vs {}", covered[x as usize]);
+    assert!(mse < 0.2 * plain.1 / n, "MSE {mse} with the outline positions, {} without", plain.1 / n);
+}

@@ -20,7 +20,7 @@ use crate::bsdf::BsdfSample;
 use crate::embree::{Coherence, Ray};
 use crate::light::{Light, LightId, LightSamplerKind};
 use crate::sampler::{cosine_hemisphere, Frame, Stream};
-use crate::world::{SurfaceHit, Tracer};
+use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
@@ -84,6 +84,68 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
         }
         None => Vec3::ZERO,
     }
+}
+
+/// Sub-pixel positions per camera sample at which a pixel on the outline of a quad light
+/// re-estimates the emission it sees ([`outline_emission_correction`]): at 4 spp, 64 a pixel.
+pub const OUTLINE_EMISSION_SAMPLES: u32 = 16;
+
+/// Stream domain of the outline positions (the pixel index is xor-ed in).
+const OUTLINE_DOMAIN: u64 = 0x6f75_746c_0000_0000;
+
+/// Whether the image of a quad light's outline may cross pixel (x, y): the camera rays through
+/// the pixel's four corners do not all agree on meeting it (occlusion ignored). Only where
+/// every light is sampled (a few lights), so the test stays cheap.
+pub fn on_emitter_outline(world: &World, (x, y): (u32, u32)) -> bool {
+    if world.lights.effective_kind() != LightSamplerKind::All {
+        return false;
+    }
+    let quads: Vec<_> = world.lights.lights.iter().filter_map(Light::parallelogram).collect();
+    if quads.is_empty() {
+        return false;
+    }
+    let corners = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+        .map(|(dx, dy)| world.camera.ray(Vec2::new(x as f32 + dx, y as f32 + dy)));
+    quads.iter().any(|q| {
+        let first = q.crossed_by(corners[0].origin, corners[0].direction);
+        corners[1..].iter().any(|r| q.crossed_by(r.origin, r.direction) != first)
+    })
+}
+
+/// The emission seen directly along `ray` (its first hit's), environment excluded.
+fn seen_emission(tracer: &mut Tracer, ray: &Ray) -> Vec3 {
+    tracer.intersect(ray, Coherence::Coherent).map_or(Vec3::ZERO, |hit| hit.emitted)
+}
+
+/// What to add to camera sample `sample` (raster position `raster`) of pixel (x, y) so that
+/// the emission it sees directly is estimated from [`OUTLINE_EMISSION_SAMPLES`] sub-pixel
+/// positions instead of its own one, on pixels [`on_emitter_outline`] (zero elsewhere): the
+/// mean emission seen at those positions minus the emission seen at `raster`
+/// (docs/light-sampling.md §"Emitter outlines"). Both are uniform over the pixel (the box
+/// filter), so the correction has mean zero and the pixel stays unbiased; the positions are
+/// [`Stream::set2`] of a stream of the pixel's own, so a pixel's samples together draw one
+/// stratified set. A pure function of its arguments.
+pub fn outline_emission_correction(
+    tracer: &mut Tracer,
+    sampler: crate::sampler::Sampler,
+    (x, y): (u32, u32),
+    sample: u32,
+    raster: Vec2,
+) -> Vec3 {
+    let world = tracer.world;
+    if !on_emitter_outline(world, (x, y)) {
+        return Vec3::ZERO;
+    }
+    let pixel = y as u64 * world.camera.width() as u64 + x as u64;
+    let set = sampler.stream(OUTLINE_DOMAIN ^ pixel, sample as u64).set2(OUTLINE_EMISSION_SAMPLES);
+    let base = Vec2::new(x as f32, y as f32);
+    let mut sum = Vec3::ZERO;
+    for j in 0..set.len() {
+        let ray = world.camera.ray(base + set.point(j));
+        sum += seen_emission(tracer, &ray);
+    }
+    let own = world.camera.ray(raster);
+    sum / set.len() as f32 - seen_emission(tracer, &own)
 }
 
 /// One shadow-tested sample of `light` (of its `triangle` alone, when given) chosen with

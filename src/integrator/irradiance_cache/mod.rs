@@ -63,7 +63,7 @@ pub fn gather_adaptive_at(
     gather::trace_gather(&job, gather::GatherThreads::Serial)
 }
 
-use super::transport::{camera_direct_lighting, follow_chain};
+use super::transport::{camera_direct_lighting, follow_chain, outline_emission_correction};
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{sort_by_block, OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
@@ -234,11 +234,14 @@ fn camera_hit(
     let (raster, mut stream) = camera_sample(world, sampler, pixel % w, pixel / w, s, spp);
     let ray = world.camera.ray(raster);
     let chain = follow_chain(tracer, &ray, max_specular, bounces, &mut stream);
-    let base = match &chain.hit {
+    let mut base = match &chain.hit {
         None => chain.radiance,
         Some(hit) if shade => chain.radiance + chain.weight * camera_direct_lighting(tracer, hit, &mut stream),
         Some(_) => Vec3::ZERO,
     };
+    if shade {
+        base += outline_emission_correction(tracer, sampler, (pixel % w, pixel / w), s, raster);
+    }
     CameraHit { raster, hit: chain.hit, base, weight: chain.weight }
 }
 
