@@ -109,7 +109,8 @@ fn error_rows(rows: &mut Vec<Row>, scene: &str, arm: &str, e: &ErrorMetrics, sec
 }
 
 /// The Cornell box under the cache: 4 spp with nsamples 1 (today) and with the light's own
-/// nsamples, and 64 spp, against a path-traced image of the cache's transport.
+/// nsamples, and 64 spp, against a path-traced image of the cache's transport (the mean of two
+/// seeds, with its own estimated error as the first row).
 pub fn cornell_rows(b: &LightsBench) -> Result<Vec<Row>, BenchError> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.pbrt");
     let desc = scene::load(&path)?;
@@ -123,14 +124,25 @@ pub fn cornell_rows(b: &LightsBench) -> Result<Vec<Row>, BenchError> {
         sampler: Sampler { seed, ..Sampler::default() },
         ..Default::default()
     };
-    let name =
-        format!("lights_cornell{size}_path{}_b{bounces}_{:016x}.exr", b.cornell_reference_spp, world.scene_fingerprint);
-    let reference = cached(b.reference_dir.as_deref(), &name, (size, size), || {
-        Ok(PathIntegrator { max_bounces: bounces }.render(&world, &opts(b.cornell_reference_spp, 1))?.film)
-    })?;
+    // The reference is the mean of two path-traced halves (seeds 1 and 2): one 1024-spp image
+    // alone is about half as noisy as the 64-spp arm it grades. The halves differ by twice the
+    // noise of their mean, so MARE(half 1, half 2) / 2 estimates the reference's own error.
+    let spp = b.cornell_reference_spp;
+    let half = |seed: u32| {
+        let tag = if seed == 1 { String::new() } else { format!("_seed{seed}") };
+        let name = format!("lights_cornell{size}_path{spp}{tag}_b{bounces}_{:016x}.exr", world.scene_fingerprint);
+        cached(b.reference_dir.as_deref(), &name, (size, size), || {
+            Ok(PathIntegrator { max_bounces: bounces }.render(&world, &opts(spp, seed))?.film)
+        })
+    };
+    let (first, second) = (half(1)?, half(2)?);
+    let halves = compare(&first.pixels, &second.pixels, None);
+    let reference =
+        Film { pixels: first.pixels.iter().zip(&second.pixels).map(|(a, b)| (*a + *b) * 0.5).collect(), ..first };
     let scene = format!("cornell-box.pbrt {size}²");
     let nsamples = set_light_samples(&mut world, None).into_iter().max().unwrap_or(1);
     let mut rows = Vec::new();
+    rows.push(row(&scene, format!("reference 2×{spp}spp MARE (estimated)"), halves.mean_abs_rel / 2.0, "ratio"));
     let [low, high] = b.cornell_spp;
     set_light_samples(&mut world, Some(1));
     let (today, today_s) = timed(cache.as_ref(), &world, &opts(low, 0), b.repeats)?;
@@ -159,6 +171,13 @@ pub fn cornell_rows(b: &LightsBench) -> Result<Vec<Row>, BenchError> {
         "ratio",
     ));
     rows.push(row(&scene, format!("{arm} / 1 sample time"), new_s / today_s, "ratio"));
+    // The rule "references quieter than what they grade", checked: well below 1.
+    rows.push(row(
+        &scene,
+        format!("reference / {high}spp MARE"),
+        halves.mean_abs_rel / 2.0 / dense_e.mean_abs_rel,
+        "ratio",
+    ));
     Ok(rows)
 }
 

@@ -97,16 +97,13 @@ const OUTLINE_DOMAIN: u64 = 0x6f75_746c_0000_0000;
 /// the pixel's four corners do not all agree on meeting it (occlusion ignored). Only where
 /// every light is sampled (a few lights), so the test stays cheap.
 pub fn on_emitter_outline(world: &World, (x, y): (u32, u32)) -> bool {
-    if world.lights.effective_kind() != LightSamplerKind::All {
-        return false;
-    }
-    let quads: Vec<_> = world.lights.lights.iter().filter_map(Light::parallelogram).collect();
-    if quads.is_empty() {
+    let lights = &world.lights;
+    if lights.effective_kind() != LightSamplerKind::All || !lights.lights.iter().any(|l| l.parallelogram().is_some()) {
         return false;
     }
     let corners = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
         .map(|(dx, dy)| world.camera.ray(Vec2::new(x as f32 + dx, y as f32 + dy)));
-    quads.iter().any(|q| {
+    lights.lights.iter().filter_map(Light::parallelogram).any(|q| {
         let first = q.crossed_by(corners[0].origin, corners[0].direction);
         corners[1..].iter().any(|r| q.crossed_by(r.origin, r.direction) != first)
     })

@@ -4,7 +4,9 @@
 //!
 //! Light split (see [`crate::integrator::transport`]): at a camera hit x0 the radiance is
 //! emitted + camera_direct_lighting(x0) + ρ/π·E(x0), with no environment sample at x0 — the
-//! environment arrives through gather rays that miss. A gather ray carries
+//! environment arrives through gather rays that miss. On pixels where a quad light's outline
+//! crosses the image, the emission a camera sample sees is estimated from more sub-pixel
+//! positions ([`outline_emission_correction`], mean zero). A gather ray carries
 //! `incident_radiance(.., bounces − 1, environment_on_miss = true)`, so the cache converges to the
 //! path tracer with `max_bounces = bounces`.
 //!
