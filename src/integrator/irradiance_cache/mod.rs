@@ -4,7 +4,9 @@
 //!
 //! Light split (see [`crate::integrator::transport`]): at a camera hit x0 the radiance is
 //! emitted + camera_direct_lighting(x0) + ρ/π·E(x0), with no environment sample at x0 — the
-//! environment arrives through gather rays that miss. A gather ray carries
+//! environment arrives through gather rays that miss. On pixels where a quad light's outline
+//! crosses the image, the emission a camera sample sees is estimated from more sub-pixel
+//! positions ([`outline_emission_correction`], mean zero). A gather ray carries
 //! `incident_radiance(.., bounces − 1, environment_on_miss = true)`, so the cache converges to the
 //! path tracer with `max_bounces = bounces`.
 //!
@@ -63,7 +65,7 @@ pub fn gather_adaptive_at(
     gather::trace_gather(&job, gather::GatherThreads::Serial)
 }
 
-use super::transport::{camera_direct_lighting, follow_chain};
+use super::transport::{camera_direct_lighting, follow_chain, outline_emission_correction};
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{sort_by_block, OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
@@ -234,11 +236,14 @@ fn camera_hit(
     let (raster, mut stream) = camera_sample(world, sampler, pixel % w, pixel / w, s, spp);
     let ray = world.camera.ray(raster);
     let chain = follow_chain(tracer, &ray, max_specular, bounces, &mut stream);
-    let base = match &chain.hit {
+    let mut base = match &chain.hit {
         None => chain.radiance,
         Some(hit) if shade => chain.radiance + chain.weight * camera_direct_lighting(tracer, hit, &mut stream),
         Some(_) => Vec3::ZERO,
     };
+    if shade {
+        base += outline_emission_correction(tracer, sampler, (pixel % w, pixel / w), s, raster);
+    }
     CameraHit { raster, hit: chain.hit, base, weight: chain.weight }
 }
 
