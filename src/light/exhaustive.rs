@@ -296,10 +296,10 @@ impl ExhaustiveSampler {
         }
     }
 
-    /// One light for a receiver at `p` with normal `n` (`n = 0`: any orientation), its
-    /// probability, and `u` rescaled to the light's interval (module doc); `None` where no
-    /// light can reach the receiver.
-    pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32, f32)> {
+    /// Calls `f` with every slot's importance for a receiver at `p` with normal `n` and their
+    /// sum (kept on the stack for up to [`STACK`] lights).
+    #[inline]
+    fn with_importances<R>(&self, p: Vec3, n: Vec3, f: impl FnOnce(&[f32], f32) -> R) -> R {
         let count = self.light_of_slot.len();
         let mut stack = [0.0f32; STACK];
         let mut heap = Vec::new();
@@ -311,47 +311,46 @@ impl ExhaustiveSampler {
         };
         self.importances(p, n, weights);
         let total: f32 = weights.iter().sum();
-        if total <= 0.0 || !total.is_finite() {
-            return None;
-        }
-        let target = u * total;
-        let (mut lo, mut pick) = (0.0f32, None);
-        for (k, &wk) in weights.iter().enumerate() {
-            if wk > 0.0 {
-                pick = Some((k, lo));
-                if target < lo + wk {
-                    break;
-                }
+        f(weights, total)
+    }
+
+    /// One light for a receiver at `p` with normal `n` (`n = 0`: any orientation), its
+    /// probability, and `u` rescaled to the light's interval (module doc); `None` where no
+    /// light can reach the receiver.
+    pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32, f32)> {
+        self.with_importances(p, n, |weights, total| {
+            if total <= 0.0 || !total.is_finite() {
+                return None;
             }
-            lo += wk;
-        }
-        let (k, lo) = pick?;
-        let wk = weights[k];
-        let rest = ((target - lo) / wk).clamp(0.0, ONE_MINUS_EPSILON);
-        Some((LightId { light: self.light_of_slot[k], triangle: None }, wk / total, rest))
+            let target = u * total;
+            let (mut lo, mut pick) = (0.0f32, None);
+            for (k, &wk) in weights.iter().enumerate() {
+                if wk > 0.0 {
+                    pick = Some((k, lo));
+                    if target < lo + wk {
+                        break;
+                    }
+                }
+                lo += wk;
+            }
+            let (k, lo) = pick?;
+            let wk = weights[k];
+            let rest = ((target - lo) / wk).clamp(0.0, ONE_MINUS_EPSILON);
+            Some((LightId { light: self.light_of_slot[k], triangle: None }, wk / total, rest))
+        })
     }
 
     /// The probability that [`ExhaustiveSampler::sample`] chooses light `light` for this receiver
     /// (the same arithmetic, so the two agree exactly).
     pub fn pmf(&self, p: Vec3, n: Vec3, light: u32) -> f32 {
         let Some(&slot) = self.slot_of_light.get(light as usize) else { return 0.0 };
-        let count = self.light_of_slot.len();
-        let mut stack = [0.0f32; STACK];
-        let mut heap = Vec::new();
-        let weights: &mut [f32] = if count <= STACK {
-            &mut stack[..count]
-        } else {
-            heap.resize(count, 0.0);
-            &mut heap
-        };
-        self.importances(p, n, weights);
-        let total: f32 = weights.iter().sum();
-        let mine = weights[slot as usize];
-        if total <= 0.0 || !total.is_finite() {
-            0.0
-        } else {
-            mine / total
-        }
+        self.with_importances(p, n, |weights, total| {
+            if total <= 0.0 || !total.is_finite() {
+                0.0
+            } else {
+                weights[slot as usize] / total
+            }
+        })
     }
 }
 
