@@ -170,22 +170,25 @@ declare_settings! {
         /// a lookup misses although records lie within its minimum spacing, a pilot gather of this
         /// many rays measures the split-sphere radius R; where a·R is below `footprint-pixels`
         /// pixels, the record gets max(this, (rays + adaptive rays) · (a·R / pixels)²) rays in all
-        /// (the pilot plus adaptive extras). 64: on the dense-instances bench rows 32 or 16 save
-        /// little more, while the write-up scene's error grows by 1 % at 32. 0 = off.
+        /// (the pilot plus adaptive extras). 32 (with `footprint-pixels` 4): the dense-instances
+        /// bench row traces 30 % fewer rays than at 64 (with 1 pixel) at the same error; 16 saves
+        /// 6 % more there but moves the tiny terrain's mean indirect light by 1.2 % (32: 0.3 %). 0 = off.
         footprint_rays: u32 = Spec {
             name: "footprint-rays", scene_keys: &["footprintrays"], kind: Kind::Count { min: 0, max: 1 << 24 },
-            default: "64", value_name: "N",
+            default: "32", value_name: "N",
             help: "Rays of a record whose footprint is below --footprint-pixels where lookups fail: a pilot of N \
                    rays, extras in proportion to its footprint area (0 = off)",
             binds_cache: true,
         },
-        /// Validity radius a·R, in pixels, below which a record gets fewer rays (§3.9). 1 rather
-        /// than the minimum spacing (4): on the write-up scene at 128², 4 px raised the indirect
-        /// error by 3 % (clamped records in corners are reused over the whole spacing disc), 1 px
-        /// by 0.7 %, for the same speed-up on the dense-instances rows.
+        /// Validity radius a·R, in pixels, below which a record gets fewer rays (§3.9): the
+        /// full count is reached at this many pixels, so a record gets rays in proportion to the
+        /// area it can serve up to that disc. 4 (with a 32-ray pilot): on the dense-instances row
+        /// 2.3 M → 1.6 M traced rays at the same error; on the write-up scene (128², 1 spp, psr
+        /// and scanline) 7–8 % fewer gather rays for 1 % more indirect MARE, the same relMSE
+        /// (1 pixel and 64 rays before).
         footprint_pixels: f32 = Spec {
             name: "footprint-pixels", scene_keys: &["footprintpixels"], kind: float(0.0, f64::INFINITY, false),
-            default: "1", value_name: "PIXELS",
+            default: "4", value_name: "PIXELS",
             help: "Validity radius a·R in pixels below which a record gets fewer gather rays (--footprint-rays)",
             binds_cache: true,
         },

@@ -266,17 +266,18 @@ const FALLBACK_DOMAIN: u64 = 0xfa11_bac4_d1e5_5eed;
 /// Refused records within the minimum spacing that §3.10's first sign needs.
 const FALLBACK_REFUSED: u32 = 2;
 
-/// Share of `footprint-pixels` below which a refused record counts as sub-pixel for §3.10's
-/// first sign (½: at 1 the sign fires once on the write-up scene's prepass, in a corner).
+/// Validity radius a·R_raw, in pixels, below which a refused record counts as sub-pixel for
+/// §3.10's first sign (½: at 1 the sign fires once on the write-up scene's prepass, in a
+/// corner). Fixed, not a share of `footprint-pixels`: at 4 pixels there the sign fires on
+/// records that are reused (the dense row's error grows by 3 %).
 const FALLBACK_SUB_PIXEL: f32 = 0.5;
 
 /// §3.10's prediction at a miss: a record made here would be reused about as little as those
 /// around it. Either sign suffices:
 ///
 /// 1. the lookup refused at least 2 records within their minimum spacing (§3.8, §3.9 sign 1)
-///    and every one of them is a sub-pixel record — its unclamped radius below ½·`footprint-pixels`
-///    / `min-pixel-spacing` of its lower clamp, i.e. a·R_raw under half of `footprint-pixels`
-///    pixels where the screen clamp set R_min;
+///    and every one of them is a sub-pixel record — its unclamped radius below ½ / `min-pixel-spacing`
+///    of its lower clamp, i.e. a·R_raw under half a pixel where the screen clamp set R_min;
 /// 2. the camera samples of the miss's own pixel (`pixel`, at least 3 needing irradiance) fail
 ///    Ward's normal test against each other pairwise, √(1 − n_j·n_k) ≥ a (or face apart): the
 ///    surface turns by more than the test allows inside one pixel, so no record here could
@@ -293,12 +294,12 @@ pub fn predicts_no_reuse(
     if settings.fallback_rays == 0 || !settings.interpolate || settings.spacing_bound == 0 {
         return false;
     }
-    let (px, p_min) = (settings.footprint_pixels, settings.min_pixel_spacing);
+    let p_min = settings.min_pixel_spacing;
     let mut refused = scratch.refused_records();
     if scratch.refused_within_spacing() >= FALLBACK_REFUSED {
         let sub_pixel = |id: u32| {
             let r = cache.layered_record(overlay, id);
-            r.raw_radius * p_min < FALLBACK_SUB_PIXEL * px * r.min_radius
+            r.raw_radius * p_min < FALLBACK_SUB_PIXEL * r.min_radius
         };
         if refused.all(sub_pixel) {
             return true;
@@ -408,7 +409,7 @@ mod tests {
 
     #[test]
     fn rays_follow_the_footprint_area_below_a_pixel_and_stay_full_above() {
-        let s = CacheSettings::default();
+        let s = CacheSettings { footprint_pixels: 1.0, ..CacheSettings::default() };
         let (a, f, full) = (s.max_error, 0.01, s.gather_rays + s.adaptive_rays);
         // a·R at or above one pixel (and NaN, ∞): the full gather.
         for r in [f / a, 10.0 * f / a, f32::INFINITY, f32::NAN] {
@@ -417,7 +418,7 @@ mod tests {
         // a·R = ½ px: a quarter of the full count; tiny footprints: the floor.
         assert_eq!(footprint_rays(&s, 0.5 * f / a, f), Some(full / 4));
         assert_eq!(footprint_rays(&s, 0.01 * f / a, f), Some(s.footprint_rays));
-        // A larger threshold (the minimum spacing, 4 px) reduces larger records too.
+        // A larger threshold (the default, 4 px) reduces larger records too.
         let wide = CacheSettings { footprint_pixels: 4.0, ..s.clone() };
         assert_eq!(footprint_rays(&wide, 2.0 * f / a, f), Some(full / 4));
         assert_eq!(footprint_rays(&CacheSettings { footprint_pixels: 0.0, ..s }, 0.0, f), None);
