@@ -1,8 +1,8 @@
 //! Issue 11's real-scene targets: the Stanford dragon under the cache against a path-traced
 //! image, the 10M-triangle terrain end to end (time and peak RSS, as a child `irrgrad render`),
-//! and a dense instanced scene (dragons on a floor, built here in code so that nothing in
-//! `scenes/` depends on `../shared`) at equal error. Rows whose inputs are missing are skipped
-//! with a note.
+//! a dense instanced scene (dragons on a floor, built here in code so that nothing in
+//! `scenes/` depends on `../shared`) and the write-up scene at equal error. Rows whose inputs
+//! are missing are skipped with a note.
 use super::{BenchError, Row};
 use crate::app::build_world;
 use crate::cache::CacheSettings;
@@ -32,6 +32,7 @@ pub fn rows(quick: bool, threads: usize) -> Result<(Vec<Row>, String), BenchErro
     } else {
         let _ = writeln!(notes, "skipped (not found): {} (dragon and dense-instances rows)", dragon.display());
     }
+    rows.extend(writeup_rows(quick, threads)?);
     match terrain_rows(quick, threads) {
         Ok(r) => rows.extend(r),
         Err(e) => {
@@ -186,29 +187,58 @@ fn dense_rows(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Benc
     let desc = dense_scene(path, count)?;
     let (_device, world) = build_world(&desc, "dense", size, size)?;
     let cache = CacheSettings::default();
-    let pt = PathIntegrator { max_bounces: cache.bounces };
     let name = format!("dense {count} dragons {size}²");
-    let (t_ref, reference) = timed(&world, &pt, reference_spp, threads)?;
-    let mut rows = vec![row(&name, &format!("path {reference_spp} spp seconds"), t_ref, "s")];
+    equal_error_rows(&name, &world, &arms(&cache), &spps, reference_spp, threads)
+}
+
+/// The write-up scene (`scenes/writeup.pbrt`), 128² (64² quick): the cache at 4 spp against the
+/// path tracer at 4, 16 and 64 spp (4 and 16 quick), errors against a 1024-spp path-traced image
+/// (256 quick), as [`dense_rows`]. The issue's other half of the target, checkable here: the
+/// cache never more than 1.2× slower than the path tracer at equal error. The reference's own
+/// noise (MARE ≈ 0.05 at 1024 spp, the sphere being lit only indirectly) is in every error.
+fn writeup_rows(quick: bool, threads: usize) -> Result<Vec<Row>, BenchError> {
+    let (size, spps, reference_spp) = if quick { (64, vec![4, 16], 256) } else { (128, vec![4, 16, 64], 1024) };
+    let desc = scene::load(&super::cache::writeup_path())?;
+    let (_device, world) = build_world(&desc, "writeup.pbrt", size, size)?;
+    let cache = CacheSettings::default();
+    let name = format!("writeup {size}²");
+    equal_error_rows(&name, &world, &[("cache", cache)], &spps, reference_spp, threads)
+}
+
+/// The rows of [`dense_rows`] and [`writeup_rows`]: a `reference_spp` path-traced image, the
+/// path tracer at `spps` (time and MARE), and each cache arm at 4 spp with its time over the
+/// path tracer's at equal MARE ([`time_at_error`]); the cache's stats for the first arm.
+fn equal_error_rows(
+    name: &str,
+    world: &World,
+    cache_arms: &[(&'static str, CacheSettings)],
+    spps: &[u32],
+    reference_spp: u32,
+    threads: usize,
+) -> Result<Vec<Row>, BenchError> {
+    let bounces = cache_arms.first().map_or(1, |a| a.1.bounces);
+    let pt = PathIntegrator { max_bounces: bounces };
+    let (t_ref, reference) = timed(world, &pt, reference_spp, threads)?;
+    let mut rows = vec![row(name, &format!("path {reference_spp} spp seconds"), t_ref, "s")];
     let mut curve = Vec::new();
-    for &spp in &spps {
-        let (t, out) = timed(&world, &pt, spp, threads)?;
+    for &spp in spps {
+        let (t, out) = timed(world, &pt, spp, threads)?;
         let e = compare(&out.film.pixels, &reference.film.pixels, None).mean_abs_rel;
-        rows.push(row(&name, &format!("path {spp} spp seconds"), t, "s"));
-        rows.push(row(&name, &format!("path {spp} spp mare"), e, "ratio"));
+        rows.push(row(name, &format!("path {spp} spp seconds"), t, "s"));
+        rows.push(row(name, &format!("path {spp} spp mare"), e, "ratio"));
         curve.push((spp as f64, t, e));
     }
-    for (arm, settings) in arms(&cache) {
-        let ic = IrradianceCacheIntegrator::new(settings);
-        let (t, out) = timed(&world, &ic, 4, threads)?;
+    for (k, (arm, settings)) in cache_arms.iter().enumerate() {
+        let ic = IrradianceCacheIntegrator::new(settings.clone());
+        let (t, out) = timed(world, &ic, 4, threads)?;
         let e = compare(&out.film.pixels, &reference.film.pixels, None).mean_abs_rel;
-        rows.push(row(&name, &format!("{arm} 4 spp seconds"), t, "s"));
-        rows.push(row(&name, &format!("{arm} 4 spp mare"), e, "ratio"));
+        rows.push(row(name, &format!("{arm} 4 spp seconds"), t, "s"));
+        rows.push(row(name, &format!("{arm} 4 spp mare"), e, "ratio"));
         if let Some(t_equal) = time_at_error(&curve, e) {
-            rows.push(row(&name, &format!("{arm} time / path time at equal mare"), t / t_equal, "ratio"));
+            rows.push(row(name, &format!("{arm} time / path time at equal mare"), t / t_equal, "ratio"));
         }
-        if arm == "cache" {
-            cache_rows(&name, &out, &mut rows)?;
+        if k == 0 {
+            cache_rows(name, &out, &mut rows)?;
         }
     }
     Ok(rows)
