@@ -407,6 +407,44 @@ mod tests {
         assert!(!normals_disagree(&[Vec3::Z; 4], a) && !normals_turn(&[Vec3::Z; 4], a));
     }
 
+    /// §3.10 sign 1 at a miss beside two refused records (normals 30° off, within a·R_min) whose
+    /// unclamped radii are `subpixel` pixels of validity radius where the screen clamp set R_min.
+    fn sign_one_fires(subpixel: f32, footprint_pixels: f32) -> bool {
+        use crate::cache::{LookupParams, Record};
+        let s = CacheSettings { footprint_pixels, ..CacheSettings::default() };
+        let mut cache = Cache::new((Vec3::splat(-1.0), Vec3::splat(1.0)), s.max_error, false);
+        let (t, min_radius) = (30f32.to_radians(), 1.0);
+        for sign in [1.0, -1.0] {
+            cache.insert(Record {
+                id: 0,
+                position: Vec3::new(0.02 * sign, 0.0, 0.0),
+                normal: Vec3::new(-sign * t.sin(), 0.0, t.cos()),
+                irradiance: Vec3::ONE,
+                rotational_gradient: [Vec3::ZERO; 3],
+                translational_gradient: [Vec3::ZERO; 3],
+                radius: min_radius,
+                raw_radius: min_radius * subpixel / s.min_pixel_spacing,
+                min_radius,
+                max_radius: f32::INFINITY,
+                axis: Vec3::ZERO,
+                minor_radius: 0.0,
+            });
+        }
+        let mut scratch = LookupScratch::default();
+        assert!(cache.interpolate(Vec3::ZERO, Vec3::Z, &LookupParams::new(&s), &mut scratch).is_none());
+        assert_eq!(scratch.refused_within_spacing(), 2);
+        predicts_no_reuse(&s, (&cache, None), &scratch, &[])
+    }
+
+    #[test]
+    fn the_fallbacks_sub_pixel_sign_stays_at_half_a_pixel_whatever_the_footprint_threshold() {
+        for footprint_pixels in [1.0, 4.0] {
+            assert!(sign_one_fires(0.4, footprint_pixels), "0.4 px at --footprint-pixels {footprint_pixels}");
+            // At ½·footprint-pixels (the rule before §3.9's 4-pixel default) 0.75 px would fire at 4.
+            assert!(!sign_one_fires(0.75, footprint_pixels), "0.75 px at --footprint-pixels {footprint_pixels}");
+        }
+    }
+
     #[test]
     fn rays_follow_the_footprint_area_below_a_pixel_and_stay_full_above() {
         let s = CacheSettings { footprint_pixels: 1.0, ..CacheSettings::default() };
@@ -418,8 +456,9 @@ mod tests {
         // a·R = ½ px: a quarter of the full count; tiny footprints: the floor.
         assert_eq!(footprint_rays(&s, 0.5 * f / a, f), Some(full / 4));
         assert_eq!(footprint_rays(&s, 0.01 * f / a, f), Some(s.footprint_rays));
-        // A larger threshold (the default, 4 px) reduces larger records too.
-        let wide = CacheSettings { footprint_pixels: 4.0, ..s.clone() };
+        // The default threshold, 4 px, reduces larger records too.
+        let wide = CacheSettings { gather_rays: s.gather_rays, ..CacheSettings::default() };
+        assert_eq!(wide.footprint_pixels, 4.0);
         assert_eq!(footprint_rays(&wide, 2.0 * f / a, f), Some(full / 4));
         assert_eq!(footprint_rays(&CacheSettings { footprint_pixels: 0.0, ..s }, 0.0, f), None);
     }
