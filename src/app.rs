@@ -40,7 +40,7 @@ pub enum CommandError {
 /// Most worker threads a render starts: more than this many per core only costs memory.
 const THREADS_PER_CORE: usize = 4;
 
-/// The thread count to use for `asked` (0 = all cores), capped at [`THREADS_PER_CORE`] per core
+/// The thread count to use for `asked` (0 = all cores), capped at `THREADS_PER_CORE` per core
 /// with a warning.
 pub fn thread_count(asked: Option<usize>, quiet: bool) -> usize {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());

@@ -7,7 +7,7 @@
 //! [`default_reference_rays`] rays at every one of the arms' camera samples, no cache; §6.3
 //! item 1(c)), or the path tracer with [`DEFAULT_REFERENCE_SPP`] samples, both with the cache's
 //! `bounces`, AOVs on; or a user EXR. A rendered reference is cached in the output folder
-//! ([`reference`]), so a second run only renders the arms, and its own error is estimated and
+//! ([`mod@reference`]), so a second run only renders the arms, and its own error is estimated and
 //! reported beside the best arm's: it should be below a tenth of it ([`TRUSTWORTHY_RATIO`]).
 //! Sections (§) refer to `docs/irradiance-caching.md`.
 pub mod chart;
