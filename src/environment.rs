@@ -123,7 +123,7 @@ impl MapLayout {
     }
 }
 
-/// Clarberg's equal-area map from the square [0,1]² to the unit sphere (+z at the centre, −z at
+/// Clarberg's equal-area map from the square [0, 1]² to the unit sphere (+z at the centre, −z at
 /// the corners).
 pub fn equal_area_square_to_sphere(p: Vec2) -> Vec3 {
     let (u, v) = (2.0 * p.x - 1.0, 2.0 * p.y - 1.0);

@@ -3,7 +3,7 @@
 //! Data flows one way: scene file → [`scene::SceneDescription`] → [`world::World`] (Embree
 //! scene, materials, lights) → [`integrator`] (with the [`cache`]) → [`film::Film`] → EXR/PNG. Pixel
 //! scheduling lives in [`exec`], apart from what is integrated; settings are declared once in
-//! [`settings`]. [`app`] holds the commands the binary calls; [`compare`] and [`bench`] are
+//! [`settings`]. [`app`] holds the commands the binary calls; [`compare`] and [`mod@bench`] are
 //! the side-by-side studies.
 #![deny(unsafe_code)]
 

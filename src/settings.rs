@@ -5,7 +5,7 @@
 //! records a cache file holds. The command line builds its flags from the specs, the scene
 //! merge reads them through [`Parameters`], validation checks their ranges, and cache files
 //! fingerprint the ones that bind them. Structs of settings are declared with
-//! [`declare_settings!`], which lists each field with its spec in one place.
+//! [`crate::declare_settings!`], which lists each field with its spec in one place.
 //!
 //! [`Parameters`] is pbrt-v4's `ParameterDictionary` with `ReportUnused`: a scene directive's
 //! parameter list plus command-line values (which win); every value read is marked used, and

@@ -8,7 +8,7 @@
 //! record radius), [`hessian`] (the irradiance Hessian and elliptical radii of §3.7),
 //! [`record`] (a record and its radius clamps), [`octree`] (spatial index),
 //! [`Cache`] (records + index + interpolation, §2.1/§3.1), [`order`] (the pixel sequences that
-//! fill the cache), [`file`] (the cache-file format), [`settings`] (the declared settings).
+//! fill the cache), [`mod@file`] (the cache-file format), [`settings`] (the declared settings).
 pub mod file;
 pub mod gather;
 pub mod gradients;

@@ -36,12 +36,12 @@ pub enum EmitterShape {
 }
 
 /// A parallelogram emitter (a quad light given as two triangles). A rectangle (orthogonal
-/// edges) is sampled uniformly in the solid angle it subtends ([`SphericalRectangle`]): the
+/// edges) is sampled uniformly in the solid angle it subtends (`SphericalRectangle`): the
 /// estimate then carries neither 1/d² nor the emitter's cosine, and the map is area-preserving,
 /// so stratified points stay stratified; it is then one light with no parts (pdf 1/Ω). Other
 /// parallelograms: `corner + u·ex + v·ey` for
 /// (u, v) in the unit square. That map is linear, so it is uniform by area (the density of
-/// choosing a triangle by area and a uniform point in it, [`AreaLight::sample_triangle`]: the
+/// choosing a triangle by area and a uniform point in it, `AreaLight::sample_triangle`: the
 /// pdfs are unchanged) and keeps the strata of a stratified point set as congruent cells of
 /// the quad; choosing the triangle with one coordinate and warping it with the square root
 /// (`sample_point` on other meshes) stretches strata across the diagonal and the apex.

@@ -73,7 +73,7 @@ pub struct LightId {
 }
 
 /// All sampled lights and the choice among them: power-proportional (a table) or by the light
-/// BVH, whichever [`LightSet::kind`] says.
+/// BVH, whichever its `kind` says.
 #[derive(Clone, Debug, Default)]
 pub struct LightSet {
     pub lights: Vec<Light>,

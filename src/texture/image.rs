@@ -86,7 +86,7 @@ impl Image {
         self.texels[(y.rem_euclid(h) * w + x.rem_euclid(w)) as usize]
     }
 
-    /// Bilinear lookup at image coordinates `p` ∈ [0,1]² (x right, y down from the top row),
+    /// Bilinear lookup at image coordinates `p` ∈ [0, 1]² (x right, y down from the top row),
     /// repeat wrap. A texel's centre, ((i + ½)/w, (j + ½)/h), returns the texel exactly.
     pub fn bilinear(&self, p: Vec2) -> Vec3 {
         self.bilinear_wrapped(p, true, true)

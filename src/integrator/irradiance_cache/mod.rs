@@ -12,7 +12,7 @@
 //!
 //! Each pass of the fill order ([`crate::cache::order`]) is processed in chunks of pixels:
 //! (1) the chunk's camera hits and direct light, in parallel (they do not depend on the cache);
-//! (2) its lookups by the pass's runner ([`passes`]). Pixels accumulate as they are shaded, so
+//! (2) its lookups by the pass's runner (`passes.rs`). Pixels accumulate as they are shaded, so
 //! memory is O(pixels) whatever the samples per pixel. A reshade pass (the prepass's shading
 //! pass) looks its samples up again after its merge and re-shades those that changed. Every
 //! random number comes from a hash of logical indices, so images and records are the same for

@@ -156,7 +156,7 @@ impl IrradianceCacheIntegrator {
     }
 
     /// The render made from the parts of every pass: `parts(k)` gives pass k's parts of all
-    /// tiles. Applies them as [`IrradianceCacheIntegrator::render`] applies its
+    /// tiles. Applies them as `IrradianceCacheIntegrator::render` applies its
     /// own, so the film, records and statistics are the same.
     pub fn replay(
         &self,
