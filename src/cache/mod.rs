@@ -346,8 +346,9 @@ impl Cache {
             if d.dot(n + r.normal) * 0.5 < -0.05 * a * r.radius {
                 return;
             }
-            let error = r.distance_term(d) + (1.0 - cos_n).max(0.0).sqrt(); // §3.1, elliptical §3.7
-                                                                            // §3.8: within the minimum spacing a record is kept aside whatever its error.
+            // §3.1, elliptical §3.7.
+            let error = r.distance_term(d) + (1.0 - cos_n).max(0.0).sqrt();
+            // §3.8: within the minimum spacing a record is kept aside whatever its error.
             let spaced = error >= a;
             if spaced && !(params.spacing_bound > 0 && d.length_squared() < (a * r.min_radius).powi(2)) {
                 return;
