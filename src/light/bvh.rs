@@ -37,6 +37,26 @@ use std::f32::consts::PI;
 /// The largest f32 below 1 (a remapped uniform number stays in [0, 1)).
 pub(super) const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 
+/// The entry chosen with probability weight / `total` by the uniform `u` (an entry of weight 0
+/// is never chosen; rounding past the end falls to the last positive one), and `u` rescaled to
+/// the chosen entry's interval: uniform in [0, 1) and independent of the choice. `None` when
+/// no weight is positive.
+pub(super) fn choose_by_weight(weights: impl IntoIterator<Item = f32>, total: f32, u: f32) -> Option<(usize, f32)> {
+    let target = u * total;
+    let (mut lo, mut pick) = (0.0f32, None);
+    for (k, wk) in weights.into_iter().enumerate() {
+        if wk > 0.0 {
+            pick = Some((k, lo, wk));
+            if target < lo + wk {
+                break;
+            }
+        }
+        lo += wk;
+    }
+    let (k, lo, wk) = pick?;
+    Some((k, ((target - lo) / wk).clamp(0.0, ONE_MINUS_EPSILON)))
+}
+
 /// Buckets per axis of the split search.
 const BUCKETS: usize = 12;
 
@@ -485,20 +505,9 @@ impl LightBvh {
         }
         // Within a group: by power.
         let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
-        let target = u * total;
-        let mut acc = 0.0;
-        let (mut pick, mut lo) = (list[list.len() - 1], total - self.unit_phi[list[list.len() - 1] as usize]);
-        for &k in list {
-            let next = acc + self.unit_phi[k as usize];
-            if target < next {
-                (pick, lo) = (k, acc);
-                break;
-            }
-            acc = next;
-        }
-        let phi = self.unit_phi[pick as usize];
-        let rest = ((target - lo) / phi).clamp(0.0, ONE_MINUS_EPSILON);
-        Some((self.units[pick as usize], pmf * (phi / total), rest))
+        let (j, rest) = choose_by_weight(list.iter().map(|&k| self.unit_phi[k as usize]), total, u)?;
+        let pick = list[j] as usize;
+        Some((self.units[pick], pmf * (self.unit_phi[pick] / total), rest))
     }
 
     /// The probability that [`LightBvh::sample`] returns `id` (of `light`) for this receiver;

@@ -23,7 +23,7 @@
 //! ([`ExhaustiveSampler::sample`]): it is uniform and independent of the choice, and over a
 //! pixel's stratified numbers the ones that fall on one light stay stratified, so it can drive
 //! the point on the light (selection and point stratified together).
-use super::bvh::{light_bounds, Importance, ONE_MINUS_EPSILON};
+use super::bvh::{choose_by_weight, light_bounds, Importance};
 use super::{EmitterShape, Light, LightId};
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -322,20 +322,8 @@ impl ExhaustiveSampler {
             if total <= 0.0 || !total.is_finite() {
                 return None;
             }
-            let target = u * total;
-            let (mut lo, mut pick) = (0.0f32, None);
-            for (k, &wk) in weights.iter().enumerate() {
-                if wk > 0.0 {
-                    pick = Some((k, lo));
-                    if target < lo + wk {
-                        break;
-                    }
-                }
-                lo += wk;
-            }
-            let (k, lo) = pick?;
+            let (k, rest) = choose_by_weight(weights.iter().copied(), total, u)?;
             let wk = weights[k];
-            let rest = ((target - lo) / wk).clamp(0.0, ONE_MINUS_EPSILON);
             Some((LightId { light: self.light_of_slot[k], triangle: None }, wk / total, rest))
         })
     }
