@@ -34,4 +34,5 @@ pub mod settings;
 pub mod texture;
 pub mod tile;
 pub mod transform;
+pub mod warp;
 pub mod world;

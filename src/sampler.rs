@@ -60,7 +60,8 @@
 use crate::declare_settings;
 use crate::settings::{Choice, Kind, Spec};
 use glam::{Vec2, Vec3};
-use std::f32::consts::PI;
+
+pub use crate::warp::{concentric_cosine_hemisphere, cosine_hemisphere, uniform_sphere, uniform_triangle, Frame};
 
 /// Dimensions of a stream that Sobol covers (the camera pair plus three vertices of a scene
 /// with at most eight lights); later dimensions use the hash numbers.
@@ -415,75 +416,10 @@ pub fn permute(mut i: u32, n: u32, seed: u32) -> u32 {
     }
 }
 
-/// Cosine-weighted direction on the hemisphere around +z (pdf = cos θ / π).
-#[inline]
-pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
-    let r = u.x.sqrt();
-    let phi = 2.0 * PI * u.y;
-    Vec3::new(r * phi.cos(), r * phi.sin(), (1.0 - u.x).max(0.0).sqrt())
-}
-
-/// Cosine-weighted direction on the hemisphere around +z (pdf = cos θ / π) through the concentric
-/// map of the square onto the disk (Shirley & Chiu 1997) and Malley's projection up to the
-/// hemisphere: concentric squares of `u` go to concentric circles, so strata stay compact.
-#[inline]
-pub fn concentric_cosine_hemisphere(u: Vec2) -> Vec3 {
-    use std::f32::consts::FRAC_PI_4;
-    let a = 2.0 * u - Vec2::ONE;
-    if a == Vec2::ZERO {
-        return Vec3::Z;
-    }
-    let (r, phi) = if a.x.abs() > a.y.abs() {
-        (a.x, FRAC_PI_4 * (a.y / a.x))
-    } else {
-        (a.y, 2.0 * FRAC_PI_4 - FRAC_PI_4 * (a.x / a.y))
-    };
-    let (x, y) = (r * phi.cos(), r * phi.sin());
-    Vec3::new(x, y, (1.0 - x * x - y * y).max(0.0).sqrt())
-}
-
-/// Uniform point on a triangle (barycentrics b1, b2; b0 = 1 - b1 - b2).
-#[inline]
-pub fn uniform_triangle(u: Vec2) -> (f32, f32) {
-    let s = u.x.sqrt();
-    (1.0 - s, u.y * s)
-}
-
-/// Uniform direction on the unit sphere.
-#[inline]
-pub fn uniform_sphere(u: Vec2) -> Vec3 {
-    let z = 1.0 - 2.0 * u.x;
-    let r = (1.0 - z * z).max(0.0).sqrt();
-    let phi = 2.0 * PI * u.y;
-    Vec3::new(r * phi.cos(), r * phi.sin(), z)
-}
-
-/// An orthonormal frame around a unit normal (Duff et al. 2017).
-#[derive(Clone, Copy, Debug)]
-pub struct Frame {
-    pub s: Vec3,
-    pub t: Vec3,
-    pub n: Vec3,
-}
-
-impl Frame {
-    pub fn new(n: Vec3) -> Frame {
-        let sign = 1.0f32.copysign(n.z);
-        let a = -1.0 / (sign + n.z);
-        let b = n.x * n.y * a;
-        let s = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
-        let t = Vec3::new(b, sign + n.y * n.y * a, -n.y);
-        Frame { s, t, n }
-    }
-    #[inline]
-    pub fn to_world(&self, v: Vec3) -> Vec3 {
-        self.s * v.x + self.t * v.y + self.n * v.z
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f32::consts::PI;
 
     #[test]
     fn permute_is_a_permutation() {
