@@ -56,6 +56,10 @@ fn records_within_the_minimum_spacing_answer_a_lookup_the_normal_test_refuses() 
     assert!(hit.bounded && hit.records == 3);
     assert!(hit.irradiance.x > 1.0 && hit.irradiance.x < 3.0, "{}", hit.irradiance);
     assert!(cache.interpolate(q.0, q.1, &params(4), &mut scratch).is_none());
+    // Below the bound's count the refused records can still be blended (§3.10 sign 1): the
+    // same weighted mean the bound of 3 gave.
+    let blended = cache.blend_refused(None, q.0, q.1, &mut scratch).expect("three refused records");
+    assert_eq!((blended.irradiance, blended.records), (hit.irradiance, 3));
     // Beyond the minimum spacing (a·R_min = 0.001 < 0.02) the bound does not apply.
     let mut far = Cache::new(bounds, 0.1, false);
     for phi in [0.0f32, 2.0, 4.0] {

@@ -272,12 +272,38 @@ impl Cache {
         if let Some(overlay) = overlay {
             overlay.collect(p, n, params, scratch, offset);
         }
-        let record = |id: u32| self.layered_record(overlay, id);
-        let contributions = &mut scratch.contributions;
-        let is_bounded = contributions.is_empty() && scratch.bounded.len() >= params.spacing_bound.max(1) as usize;
+        let is_bounded =
+            scratch.contributions.is_empty() && scratch.bounded.len() >= params.spacing_bound.max(1) as usize;
         if is_bounded {
-            std::mem::swap(contributions, &mut scratch.bounded);
+            std::mem::swap(&mut scratch.contributions, &mut scratch.bounded);
         }
+        self.blend(overlay, p, n, &mut scratch.contributions, is_bounded)
+    }
+
+    /// After a lookup that found nothing: the blend of the records it refused within their
+    /// minimum spacing (as the spacing bound blends them, §3.8), whatever their number; `None`
+    /// when there were none. §3.10 uses it where those records are sub-pixel ones.
+    pub fn blend_refused(
+        &self,
+        overlay: Option<&Cache>,
+        p: Vec3,
+        n: Vec3,
+        scratch: &mut LookupScratch,
+    ) -> Option<Interpolation> {
+        self.blend(overlay, p, n, &mut scratch.bounded, true)
+    }
+
+    /// Ward's weighted mean of `contributions` (id, weight, extrapolated E), summed in record-id
+    /// order; an exact hit returns that record's E.
+    fn blend(
+        &self,
+        overlay: Option<&Cache>,
+        p: Vec3,
+        n: Vec3,
+        contributions: &mut [(u32, f32, Vec3)],
+        is_bounded: bool,
+    ) -> Option<Interpolation> {
+        let record = |id: u32| self.layered_record(overlay, id);
         if contributions.is_empty() {
             return None;
         }

@@ -264,48 +264,59 @@ pub fn create_record<'w>(
 const FALLBACK_DOMAIN: u64 = 0xfa11_bac4_d1e5_5eed;
 
 /// Refused records within the minimum spacing that §3.10's first sign needs.
-const FALLBACK_REFUSED: u32 = 2;
+const SUB_PIXEL_REFUSED: u32 = 2;
 
 /// Validity radius a·R_raw, in pixels, below which a refused record counts as sub-pixel for
-/// §3.10's first sign (½: at 1 the sign fires once on the write-up scene's prepass, in a
-/// corner). Fixed, not a share of `footprint-pixels`: at 4 pixels there the sign fires on
-/// records that are reused (the dense row's error grows by 3 %).
-const FALLBACK_SUB_PIXEL: f32 = 0.5;
+/// §3.10's first sign (1: the write-up scene's images stay as they were; at 2 its records
+/// begin to change, at 4 its error grows by 1.5 %, for 3 % and 5 % fewer rays on the dense row).
+const SUB_PIXEL_RECORD: f32 = 1.0;
 
-/// §3.10's prediction at a miss: a record made here would be reused about as little as those
-/// around it. Either sign suffices:
-///
-/// 1. the lookup refused at least 2 records within their minimum spacing (§3.8, §3.9 sign 1)
-///    and every one of them is a sub-pixel record — its unclamped radius below ½ / `min-pixel-spacing`
-///    of its lower clamp, i.e. a·R_raw under half a pixel where the screen clamp set R_min;
-/// 2. the camera samples of the miss's own pixel (`pixel`, at least 3 needing irradiance) fail
-///    Ward's normal test against each other pairwise, √(1 − n_j·n_k) ≥ a (or face apart): the
-///    surface turns by more than the test allows inside one pixel, so no record here could
-///    serve even its own pixel's other samples. Creases and box edges (two groups of agreeing
-///    samples) do not count.
-///
-/// Depends only on the cache the lookup saw and the pixel's samples.
-pub fn predicts_no_reuse(
+/// What §3.10 predicts at a miss about a record made there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reuse {
+    /// No sign fired: gather a record (§3.9 decides how many rays).
+    Expected,
+    /// Sign 1: the lookup refused at least 2 records within their minimum spacing (§3.8,
+    /// §3.9 sign 1) and every one of them is a sub-pixel record — its unclamped radius below
+    /// 1 / `min-pixel-spacing` of its lower clamp, i.e. a·R_raw under a pixel where the screen
+    /// clamp set R_min. The region's records are not reused and a new one would not be either;
+    /// the refused ones are blended as the spacing bound would, below its count (§3.10).
+    SubPixelNeighbours,
+    /// Sign 2: the camera samples of the miss's own pixel (at least 3 needing irradiance) fail
+    /// Ward's normal test against each other pairwise, √(1 − n_j·n_k) ≥ a (or face apart): the
+    /// surface turns by more than the test allows inside one pixel, so no record here could
+    /// serve even its own pixel's other samples. Creases and box edges (two groups of
+    /// agreeing samples) do not count. Estimated from bounce rays.
+    TurningPixel,
+}
+
+/// §3.10's prediction at a miss ([`Reuse`]), from the cache the lookup saw and the pixel's
+/// samples (`pixel`) alone.
+pub fn predict_reuse(
     settings: &CacheSettings,
     (cache, overlay): (&Cache, Option<&Cache>),
     scratch: &LookupScratch,
     pixel: &[CameraHit],
-) -> bool {
+) -> Reuse {
     if settings.fallback_rays == 0 || !settings.interpolate || settings.spacing_bound == 0 {
-        return false;
+        return Reuse::Expected;
     }
     let p_min = settings.min_pixel_spacing;
     let mut refused = scratch.refused_records();
-    if scratch.refused_within_spacing() >= FALLBACK_REFUSED {
+    if scratch.refused_within_spacing() >= SUB_PIXEL_REFUSED {
         let sub_pixel = |id: u32| {
             let r = cache.layered_record(overlay, id);
-            r.raw_radius * p_min < FALLBACK_SUB_PIXEL * r.min_radius
+            r.raw_radius * p_min < SUB_PIXEL_RECORD * r.min_radius
         };
         if refused.all(sub_pixel) {
-            return true;
+            return Reuse::SubPixelNeighbours;
         }
     }
-    normals_disagree(&pixel_normals(pixel), settings.max_error)
+    if normals_disagree(&pixel_normals(pixel), settings.max_error) {
+        Reuse::TurningPixel
+    } else {
+        Reuse::Expected
+    }
 }
 
 /// The shading normals of the samples of `pixel` that need irradiance.
@@ -433,15 +444,15 @@ mod tests {
         let mut scratch = LookupScratch::default();
         assert!(cache.interpolate(Vec3::ZERO, Vec3::Z, &LookupParams::new(&s), &mut scratch).is_none());
         assert_eq!(scratch.refused_within_spacing(), 2);
-        predicts_no_reuse(&s, (&cache, None), &scratch, &[])
+        predict_reuse(&s, (&cache, None), &scratch, &[]) == Reuse::SubPixelNeighbours
     }
 
     #[test]
-    fn the_fallbacks_sub_pixel_sign_stays_at_half_a_pixel_whatever_the_footprint_threshold() {
+    fn the_sub_pixel_sign_stays_at_one_pixel_whatever_the_footprint_threshold() {
         for footprint_pixels in [1.0, 4.0] {
-            assert!(sign_one_fires(0.4, footprint_pixels), "0.4 px at --footprint-pixels {footprint_pixels}");
-            // At ½·footprint-pixels (the rule before §3.9's 4-pixel default) 0.75 px would fire at 4.
-            assert!(!sign_one_fires(0.75, footprint_pixels), "0.75 px at --footprint-pixels {footprint_pixels}");
+            assert!(sign_one_fires(0.9, footprint_pixels), "0.9 px at --footprint-pixels {footprint_pixels}");
+            // At ½·footprint-pixels (the rule before §3.9's 4-pixel default) 1.5 px would fire at 4.
+            assert!(!sign_one_fires(1.5, footprint_pixels), "1.5 px at --footprint-pixels {footprint_pixels}");
         }
     }
 

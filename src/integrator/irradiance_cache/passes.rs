@@ -5,7 +5,7 @@
 //! defers neighbouring misses in deterministic rounds local to each pass block (§4.6 item 6).
 //! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::gather::{
-    create_record, fallback_irradiance, pixel_surface_turns, predicts_no_reuse, Counters, GatherThreads,
+    create_record, fallback_irradiance, pixel_surface_turns, predict_reuse, Counters, GatherThreads, Reuse,
 };
 use crate::cache::order::{block_of, PassKind};
 use crate::cache::{Cache, CacheSettings, Interpolation, LookupParams, LookupScratch, Record};
@@ -140,15 +140,25 @@ impl<'a> Context<'a> {
         counters.hits += found.is_some() as u64;
         counters.bounded += found.as_ref().is_some_and(|f| f.bounded) as u64;
         counters.lookup_seconds += t0.elapsed().as_secs_f64();
-        match found {
-            Some(r) => Lookup::Found(Shaded::from_lookup(r)),
-            // §3.10: where records are predicted not to be reused, a few bounce rays instead.
-            None if predicts_no_reuse(self.settings, (cache, overlay), scratch, pixel) => {
+        if let Some(r) = found {
+            return Lookup::Found(Shaded::from_lookup(r));
+        }
+        match predict_reuse(self.settings, (cache, overlay), scratch, pixel) {
+            // §3.10 sign 1: the refused sub-pixel records around, blended.
+            Reuse::SubPixelNeighbours
+                if let Some(r) = cache.blend_refused(overlay, hit.position, hit.normal, scratch) =>
+            {
+                counters.hits += 1;
+                counters.bounded += 1;
+                Lookup::Found(Shaded::from_lookup(r))
+            }
+            // §3.10 sign 2: a few bounce rays instead.
+            Reuse::TurningPixel | Reuse::SubPixelNeighbours => {
                 let e = fallback_irradiance(self.world, self.settings, self.sampler, s.raster, &hit, counters);
                 Lookup::Found(Shaded { irradiance: e, records: 0, one_sided: None })
             }
             // §3.10's weaker sign asks for §3.9's pilot where no record was refused.
-            None => Lookup::Miss(
+            Reuse::Expected => Lookup::Miss(
                 hit,
                 scratch.refused_within_spacing().max(pixel_surface_turns(self.settings, pixel) as u32),
             ),
