@@ -125,8 +125,6 @@ impl LookupScratch {
 #[derive(Clone, Debug)]
 pub struct Cache {
     records: Vec<Record>,
-    /// Per record (position, a·radius): the hot data of the lookup's first rejection test.
-    reach: Vec<glam::Vec4>,
     octree: Octree,
     max_error: f32,
     neighbour_clamp: bool,
@@ -135,7 +133,7 @@ pub struct Cache {
 impl Cache {
     /// An empty cache over the scene bounds `bounds`, for threshold `max_error`.
     pub fn new(bounds: (Vec3, Vec3), max_error: f32, neighbour_clamp: bool) -> Cache {
-        Cache { records: Vec::new(), reach: Vec::new(), octree: Octree::new(bounds), max_error, neighbour_clamp }
+        Cache { records: Vec::new(), octree: Octree::new(bounds), max_error, neighbour_clamp }
     }
 
     /// A cache holding `records` as they are (already clamped, e.g. read from a file); ids are
@@ -145,7 +143,6 @@ impl Cache {
         for (i, mut r) in records.into_iter().enumerate() {
             r.id = i as u32;
             cache.octree.insert(r.id, r.position, max_error * r.radius);
-            cache.reach.push(r.position.extend(max_error * r.radius));
             cache.records.push(r);
         }
         cache
@@ -185,7 +182,6 @@ impl Cache {
         }
         record.radius = record.raw_radius.clamp(record.min_radius, record.max_radius);
         self.octree.insert(id, record.position, self.max_error * record.radius);
-        self.reach.push(record.position.extend(self.max_error * record.radius));
         self.records.push(record);
         id
     }
@@ -213,7 +209,7 @@ impl Cache {
                 rj.raw_radius = shrunk;
                 // Shrinking keeps the octree valid (the record stays in a node big enough).
                 rj.radius = rj.raw_radius.clamp(rj.min_radius, rj.max_radius);
-                self.reach[j as usize].w = self.max_error * rj.radius;
+                self.octree.shrink(j, self.max_error * rj.radius);
             }
         }
     }
@@ -349,19 +345,13 @@ impl Cache {
     fn collect(&self, p: Vec3, n: Vec3, params: &LookupParams, scratch: &mut LookupScratch, offset: u32) {
         let a = params.max_error;
         let records = &self.records;
-        let reach = &self.reach;
         let contributions = &mut scratch.contributions;
         let bounded = &mut scratch.bounded;
-        // `reach` and the octree hold the cache's own a·R_i; a lookup at another threshold
-        // (a scaled prepass, §4.3) scales both by a_lookup / a_cache (§3.1).
+        // The octree holds the cache's own a·R_i; a lookup at another threshold (a scaled
+        // prepass, §4.3) scales them by a_lookup / a_cache (§3.1). Cheap rejection first, in
+        // the octree: |P − P_i| ≥ a·R_i means error ≥ a.
         let scale = if self.max_error > 0.0 { a / self.max_error } else { 1.0 };
-        self.octree.for_each_near(p, scale, &mut scratch.stack, |id| {
-            // Cheap rejection first: |P − P_i| ≥ a·R_i means error ≥ a.
-            let k = reach[id as usize];
-            let w = k.w * scale;
-            if (p - k.truncate()).length_squared() >= w * w {
-                return;
-            }
+        self.octree.for_each_reaching(p, scale, &mut scratch.stack, |id| {
             let r = &records[id as usize];
             let cos_n = n.dot(r.normal);
             if cos_n <= 0.0 {

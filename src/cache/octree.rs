@@ -4,7 +4,7 @@
 //! node's size on every side. Traversal order is fixed (children 0..8, records in insertion
 //! order); lookups additionally sort contributions by record id.
 //! Sections (§) refer to `docs/irradiance-caching.md`.
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 const MAX_DEPTH: u32 = 24;
 const NONE: u32 = u32::MAX;
@@ -14,20 +14,19 @@ struct Node {
     min: Vec3,
     size: f32,
     children: [u32; 8],
+    /// Per child: the largest influence a·R filed anywhere in its subtree (0 for none). A lookup
+    /// enters a child only when it is that close to the child's cube: tighter than the child's
+    /// size for the intermediate nodes above small records.
+    child_reach: [f32; 8],
     records: Vec<u32>,
+    /// Per record of `records`: its position and influence a·R (the hot data of a lookup,
+    /// kept beside the ids so that a node's records are scanned in one run of memory).
+    reach: Vec<Vec4>,
 }
 
 impl Node {
     fn new(min: Vec3, size: f32) -> Node {
-        Node { min, size, children: [NONE; 8], records: Vec::new() }
-    }
-    /// Whether `p` lies in this cube expanded by `scale·size + margin` on every side.
-    #[inline]
-    fn near(&self, p: Vec3, scale: f32, margin: f32) -> bool {
-        let grow = self.size * scale + margin;
-        let lo = self.min - Vec3::splat(grow);
-        let hi = self.min + Vec3::splat(self.size + grow);
-        p.cmpge(lo).all() && p.cmple(hi).all()
+        Node { min, size, children: [NONE; 8], child_reach: [0.0; 8], records: Vec::new(), reach: Vec::new() }
     }
 }
 
@@ -35,6 +34,8 @@ impl Node {
 #[derive(Clone, Debug)]
 pub struct Octree {
     nodes: Vec<Node>,
+    /// Per record id: its node and its index there.
+    slots: Vec<(u32, u32)>,
 }
 
 impl Octree {
@@ -49,7 +50,7 @@ impl Octree {
         } else {
             (Vec3::splat(-0.5), 1.0)
         };
-        Octree { nodes: vec![Node::new(min, size)] }
+        Octree { nodes: vec![Node::new(min, size)], slots: Vec::new() }
     }
 
     /// Files record `id` at `position` with influence radius `influence` (= a·R).
@@ -69,6 +70,8 @@ impl Octree {
                     | ((position.y >= mid.y) as usize) << 1
                     | ((position.z >= mid.z) as usize) << 2;
                 let child = self.nodes[node].children[octant];
+                let reach = &mut self.nodes[node].child_reach[octant];
+                *reach = reach.max(influence);
                 node = if child == NONE {
                     let off =
                         Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32) * half;
@@ -82,7 +85,24 @@ impl Octree {
                 };
             }
         }
+        let slot = (node as u32, self.nodes[node].records.len() as u32);
         self.nodes[node].records.push(id);
+        self.nodes[node].reach.push(position.extend(influence));
+        let i = id as usize;
+        if self.slots.len() <= i {
+            self.slots.resize(i + 1, (NONE, NONE));
+        }
+        self.slots[i] = slot;
+    }
+
+    /// Lowers the influence of record `id` to `influence` (a shrunk radius keeps the record in a
+    /// node big enough, so it stays where it is). Unknown ids are ignored.
+    pub fn shrink(&mut self, id: u32, influence: f32) {
+        if let Some(&(node, index)) = self.slots.get(id as usize) {
+            if let Some(k) = self.nodes.get_mut(node as usize).and_then(|n| n.reach.get_mut(index as usize)) {
+                k.w = k.w.min(influence);
+            }
+        }
     }
 
     /// Calls `f` with every record whose influence, scaled by `scale`, may cover `p` (a superset),
@@ -92,6 +112,25 @@ impl Octree {
     #[inline]
     pub fn for_each_near(&self, p: Vec3, scale: f32, stack: &mut Vec<u32>, f: impl FnMut(u32)) {
         self.visit(p, scale.max(0.0), 0.0, stack, f)
+    }
+
+    /// Calls `f` with every record whose influence, scaled by `scale`, covers `p`
+    /// (|p − P_i| < scale·a·R_i), in the order of [`Octree::for_each_near`].
+    #[inline]
+    pub fn for_each_reaching(&self, p: Vec3, scale: f32, stack: &mut Vec<u32>, mut f: impl FnMut(u32)) {
+        let scale = scale.max(0.0);
+        stack.clear();
+        stack.push(0);
+        while let Some(i) = stack.pop() {
+            let node = &self.nodes[i as usize];
+            for (&r, k) in node.records.iter().zip(&node.reach) {
+                let w = k.w * scale;
+                if (p - k.truncate()).length_squared() < w * w {
+                    f(r);
+                }
+            }
+            self.push_children(node, p, scale, 0.0, stack);
+        }
     }
 
     /// Calls `f` with every record whose influence may come within `radius` of `p`.
@@ -108,11 +147,28 @@ impl Octree {
             for &r in &node.records {
                 f(r);
             }
-            // Reverse push so children pop in octant order 0..8.
-            for &c in node.children.iter().rev() {
-                if c != NONE && self.nodes[c as usize].near(p, scale, margin) {
-                    stack.push(c);
-                }
+            self.push_children(node, p, scale, margin, stack);
+        }
+    }
+
+    /// Pushes the children of `node` whose cube, expanded by `scale`·(the largest influence in
+    /// the child's subtree) + `margin` on every side, holds `p`, in reverse so that they pop in
+    /// octant order 0..8. A record lies inside its node's cube and reaches no farther than its
+    /// influence, so no record that may cover `p` is skipped. A child's cube follows from its
+    /// parent's (corner plus its octant times half the size): the test loads no child.
+    #[inline]
+    fn push_children(&self, node: &Node, p: Vec3, scale: f32, margin: f32, stack: &mut Vec<u32>) {
+        let half = node.size * 0.5;
+        for octant in (0..8usize).rev() {
+            let c = node.children[octant];
+            if c == NONE {
+                continue;
+            }
+            let corner = Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32);
+            let lo = node.min + corner * half;
+            let grow = Vec3::splat(node.child_reach[octant] * scale + margin);
+            if p.cmpge(lo - grow).all() && p.cmple(lo + Vec3::splat(half) + grow).all() {
+                stack.push(c);
             }
         }
     }
