@@ -6,7 +6,7 @@ use crate::cache::gradients::{harmonic_mean_distance, irradiance};
 use crate::cache::record::{make_record, Footprint};
 use crate::cache::{Cache, CacheSettings, Hemisphere, LookupScratch, Record};
 use crate::camera::Camera;
-use crate::embree::Ray;
+use crate::embree::{Coherence, Ray};
 use crate::exec::crew::{Crew, CrewJob};
 use crate::integrator::transport::incident_radiance;
 use crate::sampler::{hash3, Sampler, Stream};
@@ -181,6 +181,8 @@ pub struct Counters {
     pub fallbacks: u64,
     /// Bounce directions of those estimates (their traced rays are in `gather_traced`).
     pub fallback_rays: u64,
+    /// Misses that §3.9's crowding sign marked (their probe rays are in `gather_traced`).
+    pub crowded: u64,
 }
 
 impl Counters {
@@ -197,6 +199,7 @@ impl Counters {
         self.pilot_rays += o.pilot_rays;
         self.fallbacks += o.fallbacks;
         self.fallback_rays += o.fallback_rays;
+        self.crowded += o.crowded;
     }
 }
 
@@ -345,6 +348,46 @@ fn normals_turn(normals: &[Vec3], a: f32) -> bool {
     })
 }
 
+/// Half-width, in probes, of [`crowded_window`]'s grid (1: 3 × 3 probes).
+const CROWD_HALF_WIDTH: i32 = 1;
+
+/// Pixels between [`crowded_window`]'s probes (2: 3 × 3 probes span 5 × 5 pixels).
+const CROWD_STRIDE: f32 = 2.0;
+
+/// Distinct surfaces among the probes that mark a crowded window. 4: on the write-up scene a
+/// window meets at most 3 (a box, the floor and a wall), and its images do not change; on the
+/// dense instanced row, 3 changes the write-up's records and gains 5 % more rays.
+const CROWDED_SURFACES: usize = 4;
+
+/// §3.9 sign 3: whether the window of 5 × 5 pixels around the pixel of camera sample `raster`
+/// holds at least [`CROWDED_SURFACES`] different surfaces (objects or instances), seen by
+/// primary rays through a 3 × 3 grid of pixel centres 2 pixels apart. Separate objects that
+/// small are smaller than the minimum spacing, so a record among them will serve few samples;
+/// the sign asks for §3.9's pilot where no record was refused yet (an empty neighbourhood,
+/// as in psr's first passes). A function of the pixel alone; off with `--footprint-rays 0`.
+pub fn crowded_window(world: &World, settings: &CacheSettings, raster: Vec2, counters: &mut Counters) -> bool {
+    if settings.footprint_rays == 0 || settings.spacing_bound == 0 {
+        return false;
+    }
+    let mut tracer = world.tracer();
+    let corner = raster.floor() + Vec2::splat(0.5);
+    let mut surfaces = Vec::with_capacity(9);
+    for dy in -CROWD_HALF_WIDTH..=CROWD_HALF_WIDTH {
+        for dx in -CROWD_HALF_WIDTH..=CROWD_HALF_WIDTH {
+            let ray = world.camera.ray(corner + Vec2::new(dx as f32, dy as f32) * CROWD_STRIDE);
+            if let Some(hit) = tracer.intersect(&ray, Coherence::Coherent) {
+                if !surfaces.contains(&hit.surface_id) {
+                    surfaces.push(hit.surface_id);
+                }
+            }
+        }
+    }
+    counters.gather_traced += tracer.rays;
+    let crowded = surfaces.len() >= CROWDED_SURFACES;
+    counters.crowded += crowded as u64;
+    crowded
+}
+
 /// [`normals_turn`] for the samples of `pixel` (false with the fallback off, so that
 /// `fallback-rays 0` is the cache of §3.9 exactly).
 pub fn pixel_surface_turns(settings: &CacheSettings, pixel: &[CameraHit]) -> bool {
@@ -454,6 +497,66 @@ mod tests {
             // At ½·footprint-pixels (the rule before §3.9's 4-pixel default) 1.5 px would fire at 4.
             assert!(!sign_one_fires(1.5, footprint_pixels), "1.5 px at --footprint-pixels {footprint_pixels}");
         }
+    }
+
+    /// A 64² view straight down at the plane y = 0 over [−1, 1]² (one pixel ≈ 0.03 wide) holding
+    /// `tiles` × `tiles` separate square shapes that fill their cells, `gap` of each cell left empty.
+    fn tiled_world(tiles: usize, gap: f32) -> (crate::embree::Device, World) {
+        use crate::scene::{CameraDesc, Geometry, Shape, TriangleMesh};
+        let cell = 2.0 / tiles as f32;
+        let shapes = (0..tiles * tiles)
+            .map(|i| {
+                let (x0, z0) = (-1.0 + (i % tiles) as f32 * cell, -1.0 + (i / tiles) as f32 * cell);
+                let (x1, z1) = (x0 + cell * (1.0 - gap), z0 + cell * (1.0 - gap));
+                let mesh = TriangleMesh {
+                    positions: vec![
+                        Vec3::new(x0, 0.0, z0),
+                        Vec3::new(x1, 0.0, z0),
+                        Vec3::new(x1, 0.0, z1),
+                        Vec3::new(x0, 0.0, z1),
+                    ],
+                    indices: vec![[0, 2, 1], [0, 3, 2]],
+                    ..Default::default()
+                };
+                Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }
+            })
+            .collect();
+        let eye = Vec3::new(0.0, 2.0, 0.0);
+        let desc = crate::scene::SceneDescription {
+            camera: CameraDesc {
+                world_from_camera: crate::transform::look_at(eye, Vec3::ZERO, Vec3::Z).inverse(),
+                fov_degrees: 53.13,
+                screen_window: None,
+            },
+            materials: vec![crate::scene::Material::default()],
+            shapes,
+            ..Default::default()
+        };
+        let device = crate::embree::Device::new("").unwrap();
+        let world = World::build(&device, &desc, 64, 64).unwrap();
+        (device, world)
+    }
+
+    #[test]
+    fn a_window_of_many_small_objects_is_crowded_and_one_of_few_is_not() {
+        let settings = CacheSettings::default();
+        let centre = Vec2::new(36.3, 35.7);
+        let crowded = |tiles: usize| {
+            let (_device, world) = tiled_world(tiles, 0.0);
+            let mut counters = Counters::default();
+            let answer = crowded_window(&world, &settings, centre, &mut counters);
+            assert_eq!(counters.gather_traced, 9, "3 × 3 probes");
+            answer
+        };
+        // 32 × 32 tiles: 2 pixels each, so 3 × 3 probes 2 pixels apart meet 9 objects.
+        assert!(crowded(32));
+        // 8 × 8 tiles: 8 pixels each; pixels 34–38 lie in one tile.
+        assert!(!crowded(8));
+        assert!(!crowded(1));
+        // Off with §3.9 off.
+        let (_device, world) = tiled_world(32, 0.0);
+        let off = CacheSettings { footprint_rays: 0, ..CacheSettings::default() };
+        assert!(!crowded_window(&world, &off, centre, &mut Counters::default()));
     }
 
     #[test]

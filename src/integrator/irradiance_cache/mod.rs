@@ -384,6 +384,7 @@ impl IrradianceCacheIntegrator {
         stats.footprint_reduced_records = counters.reduced;
         stats.footprint_pilot_rays = counters.pilot_rays;
         (stats.fallback_samples, stats.fallback_rays) = (counters.fallbacks, counters.fallback_rays);
+        stats.crowded_misses = counters.crowded;
         stats.lookups = counters.lookups;
         stats.lookup_hit_rate = if counters.lookups > 0 { counters.hits as f64 / counters.lookups as f64 } else { 0.0 };
         stats.bounded_lookup_rate =

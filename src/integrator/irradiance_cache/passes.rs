@@ -5,7 +5,8 @@
 //! defers neighbouring misses in deterministic rounds local to each pass block (§4.6 item 6).
 //! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::gather::{
-    create_record, fallback_irradiance, pixel_surface_turns, predict_reuse, Counters, GatherThreads, Reuse,
+    create_record, crowded_window, fallback_irradiance, pixel_surface_turns, predict_reuse, Counters, GatherThreads,
+    Reuse,
 };
 use crate::cache::order::{block_of, PassKind};
 use crate::cache::{Cache, CacheSettings, Interpolation, LookupParams, LookupScratch, Record};
@@ -158,10 +159,14 @@ impl<'a> Context<'a> {
                 Lookup::Found(Shaded { irradiance: e, records: 0, one_sided: None })
             }
             // §3.10's weaker sign asks for §3.9's pilot where no record was refused.
-            Reuse::Expected => Lookup::Miss(
-                hit,
-                scratch.refused_within_spacing().max(pixel_surface_turns(self.settings, pixel) as u32),
-            ),
+            Reuse::Expected => {
+                let turns = pixel_surface_turns(self.settings, pixel);
+                let refused = scratch.refused_within_spacing().max(turns as u32);
+                // §3.9 sign 3: with nothing refused yet (an empty neighbourhood), many objects
+                // within a few pixels still mark a record that will be reused little.
+                let crowded = refused == 0 && crowded_window(self.world, self.settings, s.raster, counters);
+                Lookup::Miss(hit, refused.max(crowded as u32))
+            }
         }
     }
 

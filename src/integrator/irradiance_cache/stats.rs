@@ -48,6 +48,10 @@ pub struct CacheStats {
     /// The bounce directions of those estimates (not in `gather_rays`; absent when none).
     #[serde(skip_serializing_if = "is_zero")]
     pub fallback_rays: u64,
+    /// Misses with no refused record that §3.9's crowding sign (many objects within 5 × 5
+    /// pixels) sent to the pilot gather (absent when none).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub crowded_misses: u64,
     pub lookups: u64,
     pub lookup_hit_rate: f64,
     /// Share of lookups that only the spacing bound answered (no record passed the error test;
