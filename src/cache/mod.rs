@@ -96,13 +96,46 @@ impl LookupParams {
     }
 }
 
+/// A record's part in a lookup: its id, Ward weight and extrapolated irradiance.
+type Contribution = (u32, f32, Vec3);
+
 /// Reusable buffer of one lookup's contributions (no allocation per lookup).
 #[derive(Default)]
 pub struct LookupScratch {
-    contributions: Vec<(u32, f32, Vec3)>,
+    contributions: Vec<Contribution>,
     /// Records within a·R_min that failed the error test (§3.8).
-    bounded: Vec<(u32, f32, Vec3)>,
+    bounded: Vec<Contribution>,
     stack: Vec<u32>,
+    /// The records that may reach some point of the last [`Neighbourhood`] looked up in, with
+    /// their (P_i, a·R_i), and what they were found for: the samples of one pixel share one
+    /// octree walk.
+    near: Vec<(u32, glam::Vec4)>,
+    near_key: Option<NearKey>,
+}
+
+/// A ball around the hit points of one pixel's camera samples: lookups at points inside it
+/// may share one octree walk ([`Cache::interpolate_layered_near`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Neighbourhood {
+    pub centre: Vec3,
+    pub radius: f32,
+}
+
+/// What a [`LookupScratch`]'s shared walk was made for: which cache (its generation and
+/// length, since records are only ever added), the threshold scale and the ball.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct NearKey {
+    generation: u64,
+    len: usize,
+    scale: f32,
+    ball: Neighbourhood,
+}
+
+/// Source of [`Cache`] generations: every cache, and every clone of one, gets its own.
+static GENERATIONS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+fn next_generation() -> u64 {
+    GENERATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 impl LookupScratch {
@@ -122,18 +155,38 @@ impl LookupScratch {
 /// The records plus their octree. Records are only added through [`Cache::insert`] /
 /// [`Cache::merge`] (which assign ids in insertion order), so a `&Cache` is a read-only snapshot
 /// that many threads may interpolate from at once.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Cache {
     records: Vec<Record>,
     octree: Octree,
     max_error: f32,
     neighbour_clamp: bool,
+    /// Tells this cache from every other (clones included) for [`LookupScratch`]'s shared walks.
+    generation: u64,
+}
+
+impl Clone for Cache {
+    fn clone(&self) -> Cache {
+        Cache {
+            records: self.records.clone(),
+            octree: self.octree.clone(),
+            max_error: self.max_error,
+            neighbour_clamp: self.neighbour_clamp,
+            generation: next_generation(),
+        }
+    }
 }
 
 impl Cache {
     /// An empty cache over the scene bounds `bounds`, for threshold `max_error`.
     pub fn new(bounds: (Vec3, Vec3), max_error: f32, neighbour_clamp: bool) -> Cache {
-        Cache { records: Vec::new(), octree: Octree::new(bounds), max_error, neighbour_clamp }
+        Cache {
+            records: Vec::new(),
+            octree: Octree::new(bounds),
+            max_error,
+            neighbour_clamp,
+            generation: next_generation(),
+        }
     }
 
     /// A cache holding `records` as they are (already clamped, e.g. read from a file); ids are
@@ -258,12 +311,33 @@ impl Cache {
         params: &LookupParams,
         scratch: &mut LookupScratch,
     ) -> Option<Interpolation> {
+        self.interpolate_layered_near(overlay, p, n, None, params, scratch)
+    }
+
+    /// [`Cache::interpolate_layered`] at a point `p` inside `near` (the ball of its pixel's
+    /// samples): this cache's candidates come from one octree walk per ball, kept in `scratch`
+    /// for the next lookup in the same ball, instead of one walk per sample. The records found,
+    /// and so the result, are exactly those of [`Cache::interpolate_layered`]: the walk keeps
+    /// every record that may reach some point of the ball, and each lookup then tests its own
+    /// point. `None`, or a `p` outside the ball, walks for `p` alone.
+    pub fn interpolate_layered_near(
+        &self,
+        overlay: Option<&Cache>,
+        p: Vec3,
+        n: Vec3,
+        near: Option<Neighbourhood>,
+        params: &LookupParams,
+        scratch: &mut LookupScratch,
+    ) -> Option<Interpolation> {
         scratch.contributions.clear();
         scratch.bounded.clear();
         if !params.interpolate {
             return None;
         }
-        self.collect(p, n, params, scratch, 0);
+        match near.filter(|b| (p - b.centre).length_squared() <= b.radius * b.radius) {
+            Some(ball) => self.collect_near(p, n, ball, params, scratch),
+            None => self.collect(p, n, params, scratch, 0),
+        }
         let offset = self.records.len() as u32;
         if let Some(overlay) = overlay {
             overlay.collect(p, n, params, scratch, offset);
@@ -296,7 +370,7 @@ impl Cache {
         overlay: Option<&Cache>,
         p: Vec3,
         n: Vec3,
-        contributions: &mut [(u32, f32, Vec3)],
+        contributions: &mut [Contribution],
         is_bounded: bool,
     ) -> Option<Interpolation> {
         let record = |id: u32| self.layered_record(overlay, id);
@@ -339,60 +413,103 @@ impl Cache {
         }
     }
 
+    /// The octree holds the cache's own a·R_i; a lookup at another threshold (a scaled
+    /// prepass, §4.3) scales them by a_lookup / a_cache (§3.1).
+    fn reach_scale(&self, params: &LookupParams) -> f32 {
+        if self.max_error > 0.0 {
+            params.max_error / self.max_error
+        } else {
+            1.0
+        }
+    }
+
+    /// [`Cache::collect`] (offset 0) from the candidates of `ball`'s shared walk, walking the
+    /// octree only when `scratch` holds none for it.
+    fn collect_near(&self, p: Vec3, n: Vec3, ball: Neighbourhood, params: &LookupParams, scratch: &mut LookupScratch) {
+        let scale = self.reach_scale(params);
+        let key = NearKey { generation: self.generation, len: self.records.len(), scale, ball };
+        if scratch.near_key != Some(key) {
+            scratch.near.clear();
+            let near = &mut scratch.near;
+            // Padded so that rounding cannot drop a record the per-point test would keep.
+            let margin = ball.radius * (1.0 + 1e-4) + 1e-6 * ball.centre.abs().max_element();
+            self.octree
+                .for_each_reaching_within(ball.centre, scale, margin, &mut scratch.stack, |id, k| near.push((id, k)));
+            scratch.near_key = Some(key);
+        }
+        let LookupScratch { contributions, bounded, near, .. } = scratch;
+        for &(id, k) in near.iter() {
+            let w = k.w * scale;
+            if (p - k.truncate()).length_squared() < w * w {
+                self.answer(p, n, params, id, (contributions, bounded), 0);
+            }
+        }
+    }
+
     /// Pushes this cache's records that answer a lookup at (p, n) into `scratch` (those passing
     /// the error test into `contributions`, those kept aside by the spacing bound into
-    /// `bounded`), with ids offset by `offset`.
+    /// `bounded`), with ids offset by `offset`. Cheap rejection first, in the octree:
+    /// |P − P_i| ≥ a·R_i means error ≥ a.
     fn collect(&self, p: Vec3, n: Vec3, params: &LookupParams, scratch: &mut LookupScratch, offset: u32) {
+        let scale = self.reach_scale(params);
+        let LookupScratch { contributions, bounded, stack, .. } = scratch;
+        self.octree
+            .for_each_reaching(p, scale, stack, |id| self.answer(p, n, params, id, (contributions, bounded), offset));
+    }
+
+    /// The tests of a lookup at (p, n) for record `id`, which reaches `p`: pushed into the first
+    /// list if it passes the error test, into the second if only the spacing bound keeps it.
+    #[inline(always)]
+    fn answer(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        params: &LookupParams,
+        id: u32,
+        (contributions, bounded): (&mut Vec<Contribution>, &mut Vec<Contribution>),
+        offset: u32,
+    ) {
         let a = params.max_error;
-        let records = &self.records;
-        let contributions = &mut scratch.contributions;
-        let bounded = &mut scratch.bounded;
-        // The octree holds the cache's own a·R_i; a lookup at another threshold (a scaled
-        // prepass, §4.3) scales them by a_lookup / a_cache (§3.1). Cheap rejection first, in
-        // the octree: |P − P_i| ≥ a·R_i means error ≥ a.
-        let scale = if self.max_error > 0.0 { a / self.max_error } else { 1.0 };
-        self.octree.for_each_reaching(p, scale, &mut scratch.stack, |id| {
-            let r = &records[id as usize];
-            let cos_n = n.dot(r.normal);
-            if cos_n <= 0.0 {
-                return;
-            }
-            let d = p - r.position;
-            // §3.1 behind test: reject records lying in front of P.
-            if d.dot(n + r.normal) * 0.5 < -0.05 * a * r.radius {
-                return;
-            }
-            // §3.1, elliptical §3.7.
-            let error = r.distance_term(d) + (1.0 - cos_n).max(0.0).sqrt();
-            // §3.8: within the minimum spacing a record is kept aside whatever its error.
-            let spaced = error >= a;
-            if spaced && !(params.spacing_bound > 0 && d.length_squared() < (a * r.min_radius).powi(2)) {
-                return;
-            }
-            let mut e = r.irradiance;
-            if params.rotation {
-                let axis = r.normal.cross(n); // n_i × n (§2.1)
-                e += Vec3::new(
-                    r.rotational_gradient[0].dot(axis),
-                    r.rotational_gradient[1].dot(axis),
-                    r.rotational_gradient[2].dot(axis),
-                );
-            }
-            if params.translation {
-                let s = if params.gradient_cap { r.translation_scale() } else { 1.0 };
-                e += s * Vec3::new(
-                    r.translational_gradient[0].dot(d),
-                    r.translational_gradient[1].dot(d),
-                    r.translational_gradient[2].dot(d),
-                );
-            }
-            let w = if error > 0.0 { 1.0 / error } else { f32::INFINITY };
-            if spaced {
-                bounded.push((id + offset, w, e.max(Vec3::ZERO)));
-            } else {
-                contributions.push((id + offset, w, e.max(Vec3::ZERO)));
-            }
-        });
+        let r = &self.records[id as usize];
+        let cos_n = n.dot(r.normal);
+        if cos_n <= 0.0 {
+            return;
+        }
+        let d = p - r.position;
+        // §3.1 behind test: reject records lying in front of P.
+        if d.dot(n + r.normal) * 0.5 < -0.05 * a * r.radius {
+            return;
+        }
+        // §3.1, elliptical §3.7.
+        let error = r.distance_term(d) + (1.0 - cos_n).max(0.0).sqrt();
+        // §3.8: within the minimum spacing a record is kept aside whatever its error.
+        let spaced = error >= a;
+        if spaced && !(params.spacing_bound > 0 && d.length_squared() < (a * r.min_radius).powi(2)) {
+            return;
+        }
+        let mut e = r.irradiance;
+        if params.rotation {
+            let axis = r.normal.cross(n); // n_i × n (§2.1)
+            e += Vec3::new(
+                r.rotational_gradient[0].dot(axis),
+                r.rotational_gradient[1].dot(axis),
+                r.rotational_gradient[2].dot(axis),
+            );
+        }
+        if params.translation {
+            let s = if params.gradient_cap { r.translation_scale() } else { 1.0 };
+            e += s * Vec3::new(
+                r.translational_gradient[0].dot(d),
+                r.translational_gradient[1].dot(d),
+                r.translational_gradient[2].dot(d),
+            );
+        }
+        let w = if error > 0.0 { 1.0 / error } else { f32::INFINITY };
+        if spaced {
+            bounded.push((id + offset, w, e.max(Vec3::ZERO)));
+        } else {
+            contributions.push((id + offset, w, e.max(Vec3::ZERO)));
+        }
     }
 }
 
@@ -416,6 +533,42 @@ mod tests {
             axis: Vec3::ZERO,
             minor_radius: 0.0,
         }
+    }
+
+    #[test]
+    fn lookups_sharing_a_pixel_ball_find_what_single_lookups_find() {
+        let a = 0.1;
+        let mut cache = Cache::new((Vec3::splat(-2.0), Vec3::splat(2.0)), a, false);
+        // Records of many sizes scattered around the origin (a fixed sequence, no randomness).
+        for i in 0..400u32 {
+            let t = i as f32;
+            let p = Vec3::new((t * 0.618).fract() - 0.5, (t * 0.414).fract() - 0.5, 0.0) * 0.4;
+            let r = 0.02 + 0.3 * (t * 0.732).fract();
+            cache.insert(Record { irradiance: Vec3::splat(1.0 + (t * 0.1).sin()), ..flat_record(p, r) });
+        }
+        let params = LookupParams::new(&CacheSettings::default());
+        let ball = Neighbourhood { centre: Vec3::new(0.01, -0.02, 0.0), radius: 0.004 };
+        let (mut single, mut shared) = (LookupScratch::default(), LookupScratch::default());
+        let mut found = 0;
+        for k in 0..64u32 {
+            let phi = k as f32 * 2.4;
+            // Points inside the ball, up to its rim.
+            let p = ball.centre + Vec3::new(phi.cos(), phi.sin(), 0.0) * ball.radius * (k as f32 / 63.0);
+            let one = cache.interpolate(p, Vec3::Z, &params, &mut single);
+            let near = cache.interpolate_layered_near(None, p, Vec3::Z, Some(ball), &params, &mut shared);
+            assert_eq!(one.map(|i| (i.irradiance, i.records)), near.map(|i| (i.irradiance, i.records)), "{p}");
+            found += one.is_some() as u32;
+        }
+        assert!(found > 32, "the test should find records ({found})");
+        // One walk served them all; a new record (a longer cache) forces a new walk.
+        let key = shared.near_key;
+        cache.insert(flat_record(ball.centre, 0.5));
+        let with = cache.interpolate_layered_near(None, ball.centre, Vec3::Z, Some(ball), &params, &mut shared);
+        assert_ne!(shared.near_key, key);
+        assert_eq!(
+            with.map(|i| i.records),
+            cache.interpolate(ball.centre, Vec3::Z, &params, &mut single).map(|i| i.records)
+        );
     }
 
     #[test]

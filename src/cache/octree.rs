@@ -133,6 +133,32 @@ impl Octree {
         }
     }
 
+    /// Calls `f` with every record whose influence, scaled by `scale`, comes within `margin` of
+    /// `p` (|p − P_i| < scale·a·R_i + margin) and its (P_i, a·R_i), in the order of
+    /// [`Octree::for_each_near`]: the records that may cover some point within `margin` of `p`.
+    pub fn for_each_reaching_within(
+        &self,
+        p: Vec3,
+        scale: f32,
+        margin: f32,
+        stack: &mut Vec<u32>,
+        mut f: impl FnMut(u32, Vec4),
+    ) {
+        let (scale, margin) = (scale.max(0.0), margin.max(0.0));
+        stack.clear();
+        stack.push(0);
+        while let Some(i) = stack.pop() {
+            let node = &self.nodes[i as usize];
+            for (&r, k) in node.records.iter().zip(&node.reach) {
+                let w = k.w * scale + margin;
+                if (p - k.truncate()).length_squared() < w * w {
+                    f(r, *k);
+                }
+            }
+            self.push_children(node, p, scale, margin, stack);
+        }
+    }
+
     /// Calls `f` with every record whose influence may come within `radius` of `p`.
     pub fn query_ball(&self, p: Vec3, radius: f32, f: impl FnMut(u32)) {
         let mut stack = Vec::new();

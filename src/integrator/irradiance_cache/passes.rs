@@ -9,7 +9,7 @@ use super::gather::{
     Reuse,
 };
 use crate::cache::order::{block_of, PassKind};
-use crate::cache::{Cache, CacheSettings, Interpolation, LookupParams, LookupScratch, Record};
+use crate::cache::{Cache, CacheSettings, Interpolation, LookupParams, LookupScratch, Neighbourhood, Record};
 use crate::exec::crew::with_crew;
 use crate::sampler::Sampler;
 use crate::world::{SurfaceHit, World};
@@ -136,7 +136,8 @@ impl<'a> Context<'a> {
     ) -> Lookup {
         let Some(hit) = s.needs_irradiance() else { return Lookup::None };
         let t0 = Instant::now();
-        let found = cache.interpolate_layered(overlay, hit.position, hit.normal, params, scratch);
+        let ball = pixel_ball(self.world, pixel);
+        let found = cache.interpolate_layered_near(overlay, hit.position, hit.normal, ball, params, scratch);
         counters.lookups += 1;
         counters.hits += found.is_some() as u64;
         counters.bounded += found.as_ref().is_some_and(|f| f.bounded) as u64;
@@ -418,6 +419,25 @@ impl<'a> Context<'a> {
         }
         (shaded, pending)
     }
+}
+
+/// Pixel balls wider than this many frontal pixel footprints are not shared (a pixel across a
+/// silhouette): one walk with that margin would visit more than its samples' own walks.
+const BALL_FOOTPRINTS: f32 = 4.0;
+
+/// The ball around the hit points of `pixel`'s samples that need irradiance (at least 2), when
+/// it is at most [`BALL_FOOTPRINTS`] pixel footprints wide: their lookups then share one walk
+/// of the octree ([`Cache::interpolate_layered_near`]; the result is the same).
+fn pixel_ball(world: &World, pixel: &[CameraHit]) -> Option<Neighbourhood> {
+    let hits = || pixel.iter().filter_map(CameraHit::needs_irradiance);
+    let count = hits().count();
+    if count < 2 {
+        return None;
+    }
+    let centre = hits().map(|h| h.position).sum::<Vec3>() / count as f32;
+    let radius = hits().map(|h| (h.position - centre).length()).fold(0.0f32, f32::max);
+    let footprint = hits().map(|h| world.camera.pixel_footprint(h.distance)).fold(0.0f32, f32::max);
+    (radius <= BALL_FOOTPRINTS * footprint).then_some(Neighbourhood { centre, radius })
 }
 
 /// Splits misses (in canonical order) into leaders, each at least `spacing` pixels from every
