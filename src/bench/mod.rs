@@ -214,7 +214,7 @@ pub fn sampler_bench(b: &SamplerBench, reference_dir: Option<&Path>) -> Result<V
     };
     let name = format!("writeup{}_path{}_b1_sobol_seed1.exr", b.size, b.reference_spp);
     let reference = cache::cached_reference(reference_dir, &name, (b.size, b.size), || {
-        Ok(render(Sampler { kind: SamplerKind::Sobol, seed: 1 }, b.reference_spp)?.film)
+        Ok(render(Sampler { seed: 1, ..Sampler::of(SamplerKind::Sobol) }, b.reference_spp)?.film)
     })?;
     let mut rows = Vec::new();
     for (kind, spp) in

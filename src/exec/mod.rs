@@ -5,8 +5,10 @@
 //! Each camera sample's random numbers are a pure function of (pixel, sample) — Sobol or hash
 //! numbers, as the [`Sampler`] says — so the image is the same for any thread count.
 pub mod crew;
+pub mod edges;
 
 use crate::embree::enable_flush_to_zero;
+use crate::integrator::transport::{outline_correction, outline_positions};
 use crate::sampler::{Sampler, Stream};
 use crate::tile::PixelBounds;
 use crate::world::{Tracer, World};
@@ -72,8 +74,11 @@ pub struct PixelRun {
 }
 
 /// Evaluates `sample` for every camera sample of every pixel in `bounds` (a crop of the image,
-/// or all of it; sub-pixel positions as [`camera_sample_of`] draws them with `joint`), in parallel over rows on `threads` threads, and averages each pixel's samples
-/// in sample order (box filter). `sample` writes `layers` values per sample (the first is the
+/// or all of it; sub-pixel positions as [`camera_sample_of`] draws them with `joint`), in
+/// parallel over rows on `threads` threads, and averages each pixel's samples in sample order
+/// (box filter). Edge pixels ([`edges::EdgeMask`]) take [`edges::edge_spp`] samples instead of
+/// `spp`; pixels an emitter's outline crosses add the mean-zero [`outline_correction`] to the
+/// image's value of each sample. `sample` writes `layers` values per sample (the first is the
 /// image); the buffers are `bounds`' pixels, row-major. A pixel's samples do not depend on the
 /// bounds, so tiles put together are the full image.
 #[allow(clippy::too_many_arguments)]
@@ -95,6 +100,15 @@ where
     let bar = progress_bar(bounds.height() as u64, progress, "render");
     let start = Instant::now();
     let rows: Vec<(Vec<Vec3>, u64)> = pool.install(|| {
+        let mask = edges::EdgeMask::new(world, bounds, sampler.edge_samples);
+        if let Some(path) = std::env::var_os("IRRGRAD_EDGE_DEBUG") {
+            eprintln!("edges {} outline {} of {}", mask.edge_count(), mask.outline_count(), bounds.pixel_count());
+            let bytes: Vec<u8> = (bounds.y0..bounds.y1)
+                .flat_map(|y| (bounds.x0..bounds.x1).map(move |x| (x, y)))
+                .map(|(x, y)| mask.is_edge(x, y) as u8 | (mask.on_outline(x, y) as u8) << 1)
+                .collect();
+            let _ = std::fs::write(path, bytes);
+        }
         (bounds.y0..bounds.y1)
             .into_par_iter()
             .map(|y| {
@@ -102,13 +116,18 @@ where
                 let mut row = vec![Vec3::ZERO; bounds.width() as usize * layers];
                 let mut values = vec![Vec3::ZERO; layers];
                 for (x, sum) in (bounds.x0..bounds.x1).zip(row.chunks_exact_mut(layers)) {
-                    for s in 0..spp {
-                        let (raster, mut stream) = camera_sample_of(world, sampler, joint, x, y, s, spp);
+                    let n = mask.samples(x, y, spp);
+                    let outline = if mask.on_outline(x, y) { outline_positions(n) } else { 0 };
+                    for s in 0..n {
+                        let (raster, mut stream) = camera_sample_of(world, sampler, joint, x, y, s, n);
                         values.fill(Vec3::ZERO);
                         sample(&mut tracer, raster, &mut stream, &mut values);
+                        if outline > 1 {
+                            values[0] += outline_correction(&mut tracer, sampler, (x, y), s, outline, raster);
+                        }
                         sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);
                     }
-                    sum.iter_mut().for_each(|v| *v /= spp as f32);
+                    sum.iter_mut().for_each(|v| *v /= n as f32);
                 }
                 bar.inc(1);
                 (row, tracer.rays)

@@ -49,6 +49,10 @@ pub fn camera_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mu
     next_event(tracer, hit, stream, true)
 }
 
+/// The largest share one light may have of the exhaustive sampler's importance at a camera hit
+/// that chooses two lights instead of one ([`camera_chosen_lights`]).
+pub const CAMERA_SPREAD_SHARE: f32 = 0.3;
+
 fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_samples: bool) -> Vec3 {
     let lights = &tracer.world.lights;
     let kind = lights.effective_kind();
@@ -70,6 +74,9 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
         }
         return sum;
     }
+    if light_samples && kind != LightSamplerKind::Power {
+        return camera_chosen_lights(tracer, hit, stream);
+    }
     let (u_pick, u_point) = (stream.next(), stream.next2());
     if kind == LightSamplerKind::Power {
         return match lights.choose(u_pick) {
@@ -86,6 +93,37 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
     }
 }
 
+/// Direct light at a camera hit where one light is chosen by importance (the exhaustive
+/// sampler, the light BVH; not `power`, today's comparison arm): where no light has more than
+/// [`CAMERA_SPREAD_SHARE`] of the importance (a receiver among many comparable lights, whose
+/// noise is which of them the one shadow ray tries) two lights are chosen and each
+/// shadow-tested, from a pair of a [`Stream::set2`] (so the pixel's choices there stay one
+/// stratified set), each weighted ½; elsewhere one, from the numbers [`direct_lighting`] draws.
+/// The count is a function of the receiver alone, so the estimate stays unbiased. The BVH does
+/// not know the spread: it always takes two. Five dimensions (docs/light-sampling.md, "Edges,
+/// session 6").
+fn camera_chosen_lights(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let lights = &tracer.world.lights;
+    let (u_pick, u_point) = (stream.next(), stream.next2());
+    let set = stream.set2(2);
+    let mut points = [set.point(0), set.point(1), Vec2::new(u_pick, u_point.y)];
+    let mut chosen = [None; 3];
+    let share = lights.sample_rest_each(hit.position, hit.normal, &[points[0].x, points[1].x, u_pick], &mut chosen);
+    let count = if share > CAMERA_SPREAD_SHARE { 1 } else { 2 };
+    if count == 1 {
+        (points[0], chosen[0]) = (points[2], chosen[2]);
+    }
+    let mut sum = Vec3::ZERO;
+    for (u, c) in points.iter().zip(&chosen).take(count) {
+        if let Some((id, probability, rest)) = *c {
+            let light = &lights.lights[id.light as usize];
+            let p = probability * count as f32;
+            sum += light_sample_radiance(tracer, hit, light, id.triangle, p, joint_point(rest, *u));
+        }
+    }
+    sum
+}
+
 /// The point on the chosen light from the choice's rescaled number `rest` (the light BVH's and
 /// the exhaustive sampler's: [`crate::light::LightSet::sample_rest`]) and the second number of
 /// the pair: over a pixel's stratified choices, the ones that fall on one light then keep their
@@ -99,27 +137,31 @@ fn joint_point(rest: Option<f32>, u: Vec2) -> Vec2 {
     }
 }
 
-/// Sub-pixel positions per camera sample at which a pixel on the outline of a quad light
+/// Sub-pixel positions per camera sample at which a pixel on the outline of a light
 /// re-estimates the emission it sees ([`outline_emission_correction`]): at 4 spp, 64 a pixel.
 pub const OUTLINE_EMISSION_SAMPLES: u32 = 16;
+
+/// Outline positions a pixel takes in all ([`outline_positions`]): 64 per sample at 4 spp.
+/// Each is one camera ray and no shading: the pixel's emission, which can be hundreds of times
+/// what surrounds it (a luminaire against its ceiling), converges from them alone.
+pub const OUTLINE_PIXEL_POSITIONS: u32 = 256;
+
+/// Outline positions per camera sample of a `spp` render: [`OUTLINE_PIXEL_POSITIONS`] over the
+/// pixel's samples, at least one.
+pub fn outline_positions(spp: u32) -> u32 {
+    OUTLINE_PIXEL_POSITIONS.div_ceil(spp.max(1)).max(1)
+}
 
 /// Stream domain of the outline positions (the pixel index is xor-ed in).
 const OUTLINE_DOMAIN: u64 = 0x6f75_746c_0000_0000;
 
-/// Whether the image of a quad light's outline may cross pixel (x, y): the camera rays through
-/// the pixel's four corners do not all agree on meeting it (occlusion ignored). Only where
-/// every light is sampled (a few lights), so the test stays cheap.
+/// Whether the image of an emitter's outline crosses pixel (x, y): the camera rays through the
+/// pixel's four corners do not all see the same emission ([`crate::exec::edges`], where renders
+/// compute it once per image for every pixel). Four rays.
 pub fn on_emitter_outline(world: &World, (x, y): (u32, u32)) -> bool {
-    let lights = &world.lights;
-    if lights.effective_kind() != LightSamplerKind::All || !lights.lights.iter().any(|l| l.parallelogram().is_some()) {
-        return false;
-    }
     let corners = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
-        .map(|(dx, dy)| world.camera.ray(Vec2::new(x as f32 + dx, y as f32 + dy)));
-    lights.lights.iter().filter_map(Light::parallelogram).any(|q| {
-        let first = q.crossed_by(corners[0].origin, corners[0].direction);
-        corners[1..].iter().any(|r| q.crossed_by(r.origin, r.direction) != first)
-    })
+        .map(|(dx, dy)| crate::exec::edges::corner(world, Vec2::new(x as f32 + dx, y as f32 + dy)));
+    corners[1..].iter().any(|c| crate::exec::edges::emission_differs(&corners[0], c))
 }
 
 /// The emission seen directly along `ray` (its first hit's), environment excluded.
@@ -127,14 +169,8 @@ fn seen_emission(tracer: &mut Tracer, ray: &Ray) -> Vec3 {
     tracer.intersect(ray, Coherence::Coherent).map_or(Vec3::ZERO, |hit| hit.emitted)
 }
 
-/// What to add to camera sample `sample` (raster position `raster`) of pixel (x, y) so that
-/// the emission it sees directly is estimated from [`OUTLINE_EMISSION_SAMPLES`] sub-pixel
-/// positions instead of its own one, on pixels [`on_emitter_outline`] (zero elsewhere): the
-/// mean emission seen at those positions minus the emission seen at `raster`
-/// (docs/light-sampling.md §"Emitter outlines"). Both are uniform over the pixel (the box
-/// filter), so the correction has mean zero and the pixel stays unbiased; the positions are
-/// [`Stream::set2`] of a stream of the pixel's own, so a pixel's samples together draw one
-/// stratified set. A pure function of its arguments.
+/// [`outline_correction`] with [`OUTLINE_EMISSION_SAMPLES`] positions on pixels
+/// [`on_emitter_outline`], zero elsewhere (tests and studies; renders test a per-image mask).
 pub fn outline_emission_correction(
     tracer: &mut Tracer,
     sampler: crate::sampler::Sampler,
@@ -142,12 +178,30 @@ pub fn outline_emission_correction(
     sample: u32,
     raster: Vec2,
 ) -> Vec3 {
-    let world = tracer.world;
-    if !on_emitter_outline(world, (x, y)) {
+    if !on_emitter_outline(tracer.world, (x, y)) {
         return Vec3::ZERO;
     }
+    outline_correction(tracer, sampler, (x, y), sample, OUTLINE_EMISSION_SAMPLES, raster)
+}
+
+/// What to add to camera sample `sample` (raster position `raster`) of pixel (x, y), a pixel an
+/// emitter's outline crosses, so that the emission it sees directly is estimated from
+/// `positions` sub-pixel positions instead of its own one: the mean emission seen at those
+/// positions minus the emission seen at `raster` (docs/light-sampling.md §"Emitter outlines").
+/// Both are uniform over the pixel (the box filter), so the correction has mean zero and the
+/// pixel stays unbiased; the positions are [`Stream::set2`] of a stream of the pixel's own, so
+/// a pixel's samples together draw one stratified set. A pure function of its arguments.
+pub fn outline_correction(
+    tracer: &mut Tracer,
+    sampler: crate::sampler::Sampler,
+    (x, y): (u32, u32),
+    sample: u32,
+    positions: u32,
+    raster: Vec2,
+) -> Vec3 {
+    let world = tracer.world;
     let pixel = y as u64 * world.camera.width() as u64 + x as u64;
-    let set = sampler.stream(OUTLINE_DOMAIN ^ pixel, sample as u64).set2(OUTLINE_EMISSION_SAMPLES);
+    let set = sampler.stream(OUTLINE_DOMAIN ^ pixel, sample as u64).set2(positions);
     let base = Vec2::new(x as f32, y as f32);
     let mut sum = Vec3::ZERO;
     for j in 0..set.len() {
@@ -156,6 +210,42 @@ pub fn outline_emission_correction(
     }
     let own = world.camera.ray(raster);
     sum / set.len() as f32 - seen_emission(tracer, &own)
+}
+
+/// The direct part (emission and direct light at the end of the specular chain, as the cache's
+/// camera samples compute it) summed over camera sample `s`'s share of an edge pixel's extra
+/// positions: a `spp` render whose edge pixel (x, y) takes `n` (a multiple of `spp`) samples
+/// gives sample `s` the samples spp + s·(n/spp − 1) + j, j < n/spp − 1, of the pixel's `n`
+/// ([`crate::exec::camera_sample_of`], drawn as for `n`; under Sobol its first `spp` are the
+/// own samples, so all `n` are one stratified set). Each is uniform over the pixel, so the
+/// mean of the own sample's direct part and these is an unbiased estimate of the pixel's
+/// (`docs/light-sampling.md`, "Edges"). On an outline pixel each adds its
+/// [`outline_correction`] from `outline` positions (> 1). `chains` = (max specular vertices,
+/// bounces of a coat).
+pub fn edge_direct_lighting(
+    tracer: &mut Tracer,
+    sampler: crate::sampler::Sampler,
+    (x, y): (u32, u32),
+    (s, spp, n): (u32, u32, u32),
+    outline: u32,
+    (max_specular, bounces): (u32, u32),
+) -> Vec3 {
+    let world = tracer.world;
+    let extra = n / spp.max(1) - 1;
+    let mut sum = Vec3::ZERO;
+    for j in 0..extra {
+        let index = spp + s * extra + j;
+        let (raster, mut stream) = crate::exec::camera_sample_of(world, sampler, false, x, y, index, n);
+        let chain = follow_chain(tracer, &world.camera.ray(raster), max_specular, bounces, &mut stream);
+        sum += chain.radiance;
+        if outline > 1 {
+            sum += outline_correction(tracer, sampler, (x, y), index, outline, raster);
+        }
+        if let Some(hit) = &chain.hit {
+            sum += chain.weight * camera_direct_lighting(tracer, hit, &mut stream);
+        }
+    }
+    sum
 }
 
 /// One shadow-tested sample of `light` (of its `triangle` alone, when given) chosen with

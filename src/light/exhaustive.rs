@@ -328,6 +328,25 @@ impl ExhaustiveSampler {
         })
     }
 
+    /// [`ExhaustiveSampler::sample`] for each of `u` from one importance pass, into `out`
+    /// (as long as `u`), and the largest light's share of the importance (0 where no light
+    /// reaches): the caller may decide from it, a function of the receiver alone, how many
+    /// of the choices to use.
+    pub fn sample_each(&self, p: Vec3, n: Vec3, u: &[f32], out: &mut [Option<(LightId, f32, f32)>]) -> f32 {
+        self.with_importances(p, n, |weights, total| {
+            if total <= 0.0 || !total.is_finite() {
+                out.iter_mut().for_each(|o| *o = None);
+                return 0.0;
+            }
+            for (o, &u) in out.iter_mut().zip(u) {
+                *o = choose_by_weight(weights.iter().copied(), total, u).map(|(k, rest)| {
+                    (LightId { light: self.light_of_slot[k], triangle: None }, weights[k] / total, rest)
+                });
+            }
+            weights.iter().fold(0.0f32, |m, &w| m.max(w)) / total
+        })
+    }
+
     /// The probability that [`ExhaustiveSampler::sample`] chooses light `light` for this receiver
     /// (the same arithmetic, so the two agree exactly).
     pub fn pmf(&self, p: Vec3, n: Vec3, light: u32) -> f32 {

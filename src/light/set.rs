@@ -192,6 +192,31 @@ impl LightSet {
         }
     }
 
+    /// [`LightSet::sample_rest`] for each of `u` into `out`, and how spread the choice is: the
+    /// largest light's share of the exhaustive sampler's importance (one pass for all of `u`),
+    /// 0 for the other samplers (whose spread is not known).
+    pub fn sample_rest_each(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        u: &[f32],
+        out: &mut [Option<(LightId, f32, Option<f32>)>],
+    ) -> f32 {
+        if self.effective_kind() == LightSamplerKind::Exhaustive {
+            let mut each = [None; 4];
+            let k = u.len().min(4);
+            let share = self.exhaustive.sample_each(p, n, &u[..k], &mut each[..k]);
+            for (o, e) in out.iter_mut().zip(&each[..k]) {
+                *o = e.map(|(i, p, r)| (i, p, Some(r)));
+            }
+            return share;
+        }
+        for (o, &u) in out.iter_mut().zip(u) {
+            *o = self.sample_rest(p, n, u);
+        }
+        0.0
+    }
+
     /// The probability that the sampler that runs gives `id` for a receiver at `p` with normal
     /// `n`: for a triangle, that its point lands on that triangle (a light chosen as a whole
     /// puts it there with the triangle's share of the area); for a whole light, the sum over

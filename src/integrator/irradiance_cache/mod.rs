@@ -4,11 +4,13 @@
 //!
 //! Light split (see [`crate::integrator::transport`]): at a camera hit x0 the radiance is
 //! emitted + camera_direct_lighting(x0) + ρ/π·E(x0), with no environment sample at x0 — the
-//! environment arrives through gather rays that miss. On pixels where a quad light's outline
+//! environment arrives through gather rays that miss. On pixels where an emitter's outline
 //! crosses the image, the emission a camera sample sees is estimated from more sub-pixel
-//! positions ([`outline_emission_correction`], mean zero). A gather ray carries
-//! `incident_radiance(.., bounces − 1, environment_on_miss = true)`, so the cache converges to the
-//! path tracer with `max_bounces = bounces`.
+//! positions ([`outline_correction`], mean zero); on edge pixels ([`crate::exec::edges`]) the
+//! direct part of each camera sample averages more sub-pixel positions
+//! ([`edge_direct_lighting`]). A gather ray carries `incident_radiance(.., bounces − 1,
+//! environment_on_miss = true)`, so the cache converges to the path tracer with
+//! `max_bounces = bounces`.
 //!
 //! Each pass of the fill order ([`crate::cache::order`]) is processed in chunks of pixels:
 //! (1) the chunk's camera hits and direct light, in parallel (they do not depend on the cache);
@@ -65,12 +67,15 @@ pub fn gather_adaptive_at(
     gather::trace_gather(&job, gather::GatherThreads::Serial)
 }
 
-use super::transport::{camera_direct_lighting, follow_chain, outline_emission_correction};
+use super::transport::{
+    camera_direct_lighting, edge_direct_lighting, follow_chain, outline_correction, outline_positions,
+};
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{sort_by_block, OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
 use crate::camera::Camera;
 use crate::declare_settings;
+use crate::exec::edges::EdgeMask;
 use crate::exec::{camera_sample, progress_bar, thread_pool};
 use crate::film::{srgb_bytes, write_bytes, write_png_rgb, Aov, Film};
 use crate::sampler::Sampler;
@@ -199,7 +204,7 @@ impl PixelSum {
 /// `max_specular` vertices; a plastic coat path-traced with `bounces`).
 fn trace_camera(
     world: &World,
-    sampler: Sampler,
+    sampler: (Sampler, &EdgeMask),
     pixels: &[u32],
     spp: u32,
     shade: bool,
@@ -223,11 +228,14 @@ fn trace_camera(
 }
 
 /// Camera sample `s` of `spp` of `pixel`: its first diffuse hit and, if `shade`, its direct
-/// light ([`trace_camera`]). A pure function of its arguments.
+/// light ([`trace_camera`]); on an edge pixel that direct light is the mean over the sample's
+/// own position and its share of the pixel's extra ones ([`edge_direct_lighting`]), on an
+/// outline pixel its emission is corrected ([`outline_correction`]). A pure function of its
+/// arguments.
 fn camera_hit(
     world: &World,
     tracer: &mut crate::world::Tracer,
-    sampler: Sampler,
+    (sampler, edges): (Sampler, &EdgeMask),
     (pixel, s, spp): (u32, u32, u32),
     shade: bool,
     (max_specular, bounces): (u32, u32),
@@ -241,8 +249,17 @@ fn camera_hit(
         Some(hit) if shade => chain.radiance + chain.weight * camera_direct_lighting(tracer, hit, &mut stream),
         Some(_) => Vec3::ZERO,
     };
+    let (x, y) = (pixel % w, pixel / w);
     if shade {
-        base += outline_emission_correction(tracer, sampler, (pixel % w, pixel / w), s, raster);
+        let n = edges.samples(x, y, spp);
+        let outline = if edges.on_outline(x, y) { outline_positions(n) } else { 0 };
+        if outline > 1 {
+            base += outline_correction(tracer, sampler, (x, y), s, outline, raster);
+        }
+        if n > spp {
+            let extra = edge_direct_lighting(tracer, sampler, (x, y), (s, spp, n), outline, (max_specular, bounces));
+            base = (base + extra) / (n / spp) as f32;
+        }
     }
     CameraHit { raster, hit: chain.hit, base, weight: chain.weight }
 }

@@ -132,7 +132,8 @@ impl Context<'_> {
             };
             // Camera hits and direct light of the chunk, in parallel (independent of the cache).
             let chains = (self.settings.max_specular_depth, self.settings.bounces);
-            let (samples, camera_rays) = trace_camera(self.world, self.sampler, pixels, spp, pass.shade, chains);
+            let (samples, camera_rays) =
+                trace_camera(self.world, (self.sampler, &self.edges), pixels, spp, pass.shade, chains);
             part.rays += camera_rays;
             part.camera_seconds += t_camera.elapsed().as_secs_f64();
             let chunk = Chunk { pixels, samples: &samples, spp };

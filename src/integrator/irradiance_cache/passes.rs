@@ -79,6 +79,9 @@ pub struct Context<'a> {
     pub sampler: Sampler,
     /// Scene diagonal: the largest record radius.
     pub diagonal: f32,
+    /// The image's edge and outline pixels (whose camera samples' direct light takes more
+    /// sub-pixel positions: `transport::edge_direct_lighting`).
+    pub edges: crate::exec::edges::EdgeMask,
 }
 
 /// One chunk of a pass: its pixels and their camera samples (`spp` per pixel, in order).
@@ -106,7 +109,9 @@ impl<'a> Context<'a> {
     pub fn new(world: &'a World, settings: &'a CacheSettings, sampler: Sampler) -> Context<'a> {
         let diagonal = (world.bounds.1 - world.bounds.0).length();
         let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
-        Context { world, settings, sampler, diagonal }
+        let full = crate::tile::PixelBounds::full(world.camera.width(), world.camera.height());
+        let edges = crate::exec::edges::EdgeMask::new(world, full, sampler.edge_samples);
+        Context { world, settings, sampler, diagonal, edges }
     }
 
     /// Interpolates the cache at sample `s` (one of `pixel`'s samples; empty: unknown); where

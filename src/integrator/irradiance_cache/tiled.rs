@@ -389,7 +389,7 @@ fn decode_pixels(
         .map_init(
             || ctx.world.tracer(),
             |tracer, &(pixel, sample, old)| {
-                let hit = camera_hit(ctx.world, tracer, ctx.sampler, (pixel, sample, spp), false, chains);
+                let hit = camera_hit(ctx.world, tracer, (ctx.sampler, &ctx.edges), (pixel, sample, spp), false, chains);
                 Revisit { pixel, sample, hit, old }
             },
         )

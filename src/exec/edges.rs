@@ -1,0 +1,225 @@
+//! Edge pixels: where a silhouette, a crease or an emitter's outline crosses a pixel, decided
+//! from geometry alone (docs/light-sampling.md, "Edges, session 6").
+//!
+//! A camera ray is traced through every pixel *corner* (integer raster positions); a pixel is
+//! *raw-edge* when its four corners' first hits disagree: one hits and one misses, or they are
+//! different surfaces, or their shading normals differ by more than [`CREASE_COS`], or one
+//! corner's point lies off the other's tangent plane by more than [`PLANE_PIXELS`] pixel
+//! footprints (a silhouette against a parallel wall), or their albedos differ (a material
+//! boundary). It is an *outline* pixel when the emission the corners see differs, or a
+//! neighbour's do (an outline along a row of corners, or a strip thinner than a pixel, leaves
+//! pixels whose own corners agree).
+//!
+//! An edge pixel takes `edge_samples` camera samples instead of `spp` (a multiple of `spp`,
+//! stratified together: under Sobol the first `spp` are the pixel's usual ones). A raw-edge
+//! pixel is an edge pixel only if at most [`DENSE_EDGES`] of the 5 × 5 pixels around it are
+//! raw-edge: a silhouette is a line one or two pixels wide there, while geometry finer than the
+//! pixels (a carpet of instances, foliage) flags nearly all 25 and keeps its `spp` — such an
+//! image would otherwise pay the multiple everywhere. Every test reads the corner rays only,
+//! never a random sample's value, so the pixel's estimate stays unbiased; and a pixel's flags
+//! depend on the corners within two pixels of it alone, so they are the same for any thread
+//! count and any tile split.
+use crate::embree::Coherence;
+use crate::tile::PixelBounds;
+use crate::world::{SurfaceHit, World};
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+
+/// Shading normals of two corners closer than this cosine (≈ 25°) are one smooth surface.
+pub const CREASE_COS: f32 = 0.9;
+
+/// A corner this many pixel footprints off the other's tangent plane is behind a silhouette.
+pub const PLANE_PIXELS: f32 = 2.0;
+
+/// Largest relative albedo difference (of the larger) two corners of one material may have.
+pub const ALBEDO_TOLERANCE: f32 = 0.1;
+
+/// Raw-edge pixels in the 5 × 5 around a pixel above which it counts as dense geometry.
+pub const DENSE_EDGES: u32 = 12;
+
+/// Pixels the neighbourhood test reaches on each side.
+const REACH: u32 = 2;
+
+/// What the first hit of a corner ray says about the surface there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Corner {
+    pub position: Vec3,
+    pub normal: Vec3,
+    pub albedo: Vec3,
+    pub emitted: Vec3,
+    pub surface_id: u64,
+    /// One pixel's footprint at the hit's distance (world units).
+    pub footprint: f32,
+}
+
+impl Corner {
+    fn of(world: &World, hit: &SurfaceHit) -> Corner {
+        Corner {
+            position: hit.position,
+            normal: hit.normal,
+            albedo: hit.reflectance,
+            emitted: hit.emitted,
+            surface_id: hit.surface_id,
+            footprint: world.camera.pixel_footprint(hit.distance),
+        }
+    }
+}
+
+/// The first hit of the camera ray through raster position `raster` (a pixel corner).
+pub fn corner(world: &World, raster: Vec2) -> Option<Corner> {
+    let mut tracer = world.tracer();
+    corner_with(&mut tracer, raster)
+}
+
+fn corner_with(tracer: &mut crate::world::Tracer, raster: Vec2) -> Option<Corner> {
+    let ray = tracer.world.camera.ray(raster);
+    tracer.intersect(&ray, Coherence::Coherent).map(|hit| Corner::of(tracer.world, &hit))
+}
+
+/// Whether two corners lie on different sides of a geometric edge (module doc).
+pub fn corners_differ(a: &Option<Corner>, b: &Option<Corner>) -> bool {
+    match (a, b) {
+        (None, None) => false,
+        (Some(a), Some(b)) => {
+            let tolerance = PLANE_PIXELS * a.footprint.min(b.footprint);
+            let off_plane =
+                (b.position - a.position).dot(a.normal).abs().max((a.position - b.position).dot(b.normal).abs());
+            let albedo =
+                (a.albedo - b.albedo).abs().max_element() > ALBEDO_TOLERANCE * a.albedo.max(b.albedo).max_element();
+            a.surface_id != b.surface_id || a.normal.dot(b.normal) < CREASE_COS || off_plane > tolerance || albedo
+        }
+        _ => true,
+    }
+}
+
+/// Whether two corners see different emission (an emitter's outline between them).
+pub fn emission_differs(a: &Option<Corner>, b: &Option<Corner>) -> bool {
+    let e = |c: &Option<Corner>| c.map_or(Vec3::ZERO, |c| c.emitted);
+    e(a) != e(b)
+}
+
+/// Flags of one pixel from its four corners: (raw edge, outline).
+fn pixel_flags(c: [&Option<Corner>; 4]) -> (bool, bool) {
+    let pairs = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
+    let edge = pairs.iter().any(|&(i, j)| corners_differ(c[i], c[j]));
+    let outline = pairs.iter().any(|&(i, j)| emission_differs(c[i], c[j]));
+    (edge, outline)
+}
+
+/// Per-pixel edge and outline flags of a rectangle of the image ([`EdgeMask::new`]).
+#[derive(Clone, Debug)]
+pub struct EdgeMask {
+    bounds: PixelBounds,
+    /// Bit 0: edge pixel (takes the edge samples); bit 1: on an emitter's outline.
+    flags: Vec<u8>,
+    /// Camera samples an edge pixel takes at least (`edge-samples`; 0: none).
+    edge_samples: u32,
+}
+
+const EDGE: u8 = 1;
+const OUTLINE: u8 = 2;
+
+/// Camera samples of an edge pixel of a `spp` render asked for at least `edge_samples`: the
+/// smallest multiple of `spp` that reaches it, at most 16 × `spp`; `spp` itself when
+/// `edge_samples` ≤ `spp` (so renders of 64 spp and more are unchanged by the default).
+pub fn edge_spp(spp: u32, edge_samples: u32) -> u32 {
+    if edge_samples <= spp || spp == 0 {
+        return spp;
+    }
+    spp * edge_samples.div_ceil(spp).min(16)
+}
+
+impl EdgeMask {
+    /// No pixel flagged (supersampling off).
+    pub fn none(bounds: PixelBounds) -> EdgeMask {
+        EdgeMask { bounds, flags: Vec::new(), edge_samples: 0 }
+    }
+
+    /// The flags of the pixels in `bounds` of a render whose edge pixels take at least
+    /// `edge_samples` camera samples ([`EdgeMask::samples`]): traces the corners of `bounds`
+    /// grown by two pixels (about one ray per pixel), in parallel on the current rayon pool.
+    /// With `edge_samples` 0 only the outlines are flagged (still the same rays).
+    pub fn new(world: &World, bounds: PixelBounds, edge_samples: u32) -> EdgeMask {
+        let (w, h) = (world.camera.width() as i64, world.camera.height() as i64);
+        let r = REACH as i64;
+        // Pixels px0..px1 × py0..py1 (bounds grown by REACH, clipped to the image) need corners
+        // px0..=px1 × py0..=py1.
+        let (px0, px1) = ((bounds.x0 as i64 - r).max(0), (bounds.x1 as i64 + r).min(w));
+        let (py0, py1) = ((bounds.y0 as i64 - r).max(0), (bounds.y1 as i64 + r).min(h));
+        let cw = (px1 - px0 + 1) as usize;
+        let corners: Vec<Option<Corner>> = (py0..=py1)
+            .into_par_iter()
+            .flat_map_iter(|cy| {
+                let mut tracer = world.tracer();
+                (px0..=px1).map(|cx| corner_with(&mut tracer, Vec2::new(cx as f32, cy as f32))).collect::<Vec<_>>()
+            })
+            .collect();
+        let at = |cx: i64, cy: i64| &corners[(cy - py0) as usize * cw + (cx - px0) as usize];
+        let raw = |x: i64, y: i64| pixel_flags([at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)]);
+        let pw = (px1 - px0) as usize;
+        let grown: Vec<(bool, bool)> =
+            (py0..py1).flat_map(|y| (px0..px1).map(move |x| (x, y))).map(|(x, y)| raw(x, y)).collect();
+        let grown_at = |x: i64, y: i64| grown[(y - py0) as usize * pw + (x - px0) as usize];
+        let mut flags = Vec::with_capacity(bounds.pixel_count());
+        for y in bounds.y0 as i64..bounds.y1 as i64 {
+            for x in bounds.x0 as i64..bounds.x1 as i64 {
+                let edge = grown_at(x, y).0;
+                // An outline through a corner or a strip thinner than a pixel can leave a pixel
+                // whose corners agree: the outline's neighbours are outline pixels too.
+                let near = |d: i64| (y - d).max(py0)..(y + d + 1).min(py1);
+                let outline = near(1).any(|ny| ((x - 1).max(px0)..(x + 2).min(px1)).any(|nx| grown_at(nx, ny).1));
+                let mut f = if outline { OUTLINE } else { 0 };
+                if edge && edge_samples > 0 {
+                    let mut count = 0;
+                    for ny in near(r) {
+                        for nx in (x - r).max(px0)..(x + r + 1).min(px1) {
+                            count += grown_at(nx, ny).0 as u32;
+                        }
+                    }
+                    if count <= DENSE_EDGES {
+                        f |= EDGE;
+                    }
+                }
+                flags.push(f);
+            }
+        }
+        EdgeMask { bounds, flags, edge_samples }
+    }
+
+    fn flag(&self, x: u32, y: u32) -> u8 {
+        if self.flags.is_empty() || !self.bounds.contains(x, y) {
+            return 0;
+        }
+        let i = (y - self.bounds.y0) as usize * self.bounds.width() as usize + (x - self.bounds.x0) as usize;
+        self.flags[i]
+    }
+
+    /// Whether pixel (x, y) takes the edge samples.
+    pub fn is_edge(&self, x: u32, y: u32) -> bool {
+        self.flag(x, y) & EDGE != 0
+    }
+
+    /// Whether an emitter's outline crosses pixel (x, y) (its corners see different emission).
+    pub fn on_outline(&self, x: u32, y: u32) -> bool {
+        self.flag(x, y) & OUTLINE != 0
+    }
+
+    /// Camera samples pixel (x, y) of a `spp` render takes: [`edge_spp`] on an edge pixel.
+    pub fn samples(&self, x: u32, y: u32, spp: u32) -> u32 {
+        if self.is_edge(x, y) {
+            edge_spp(spp, self.edge_samples)
+        } else {
+            spp
+        }
+    }
+
+    /// Edge pixels among the mask's.
+    pub fn edge_count(&self) -> usize {
+        self.flags.iter().filter(|&&f| f & EDGE != 0).count()
+    }
+
+    /// Outline pixels among the mask's.
+    pub fn outline_count(&self) -> usize {
+        self.flags.iter().filter(|&&f| f & OUTLINE != 0).count()
+    }
+}
