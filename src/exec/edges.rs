@@ -20,6 +20,7 @@
 //! depend on the corners within two pixels of it alone, so they are the same for any thread
 //! count and any tile split.
 use crate::embree::Coherence;
+use crate::light::LightSamplerKind;
 use crate::tile::PixelBounds;
 use crate::world::{SurfaceHit, World};
 use glam::{Vec2, Vec3};
@@ -50,6 +51,9 @@ pub struct Corner {
     pub surface_id: u64,
     /// One pixel's footprint at the hit's distance (world units).
     pub footprint: f32,
+    /// Which corners of the quad lights the point sees (bit 4·light + corner; lights sampled
+    /// every one, the first [`PENUMBRA_LIGHTS`] of them), for the penumbra test.
+    pub sees: u32,
 }
 
 impl Corner {
@@ -61,6 +65,7 @@ impl Corner {
             emitted: hit.emitted,
             surface_id: hit.surface_id,
             footprint: world.camera.pixel_footprint(hit.distance),
+            sees: 0,
         }
     }
 }
@@ -73,7 +78,49 @@ pub fn corner(world: &World, raster: Vec2) -> Option<Corner> {
 
 fn corner_with(tracer: &mut crate::world::Tracer, raster: Vec2) -> Option<Corner> {
     let ray = tracer.world.camera.ray(raster);
-    tracer.intersect(&ray, Coherence::Coherent).map(|hit| Corner::of(tracer.world, &hit))
+    let hit = tracer.intersect(&ray, Coherence::Coherent)?;
+    let mut corner = Corner::of(tracer.world, &hit);
+    corner.sees = light_corners_seen(tracer, &hit);
+    Some(corner)
+}
+
+/// Quad lights whose corners the penumbra test shadow-tests (4 rays each per pixel corner).
+pub const PENUMBRA_LIGHTS: usize = 8;
+
+/// Where a corner ray's hit sees each corner of the quad lights (module doc): bit 4·i + k for
+/// corner k of quad light i (corners pulled 1 % towards the centre, so the light's own edges
+/// do not graze; none behind a one-sided light), when the scene samples every light (≤ 8) and
+/// the surface reflects.
+fn light_corners_seen(tracer: &mut crate::world::Tracer, hit: &SurfaceHit) -> u32 {
+    let lights = &tracer.world.lights;
+    if lights.effective_kind() != LightSamplerKind::All || hit.reflectance == Vec3::ZERO || hit.emitted != Vec3::ZERO {
+        return 0;
+    }
+    let world = tracer.world;
+    let quads = world.lights.lights.iter().filter(|l| l.parallelogram().is_some()).take(PENUMBRA_LIGHTS);
+    let mut sees = 0;
+    for (i, light) in quads.enumerate() {
+        for (k, (a, b)) in [(0.01, 0.01), (0.99, 0.01), (0.01, 0.99), (0.99, 0.99)].into_iter().enumerate() {
+            // The light's own sample at the unit square's corner is its rectangle's corner
+            // (both maps take the square's boundary to the rectangle's); `None` behind it.
+            let Some(l) = light.sample(hit.position, Vec2::new(a, b)) else { continue };
+            if l.direction.dot(hit.geometric_normal) > 0.0
+                && l.direction.dot(hit.normal) > 0.0
+                && !tracer.occluded(hit.spawn(l.direction), l.direction, l.distance)
+            {
+                sees |= 1 << (4 * i + k);
+            }
+        }
+    }
+    sees
+}
+
+/// Whether a shadow's edge may cross a pixel with these corners: they do not all see the same
+/// corners of each quad light, or one sees only some of a light's corners.
+fn penumbra(c: [&Option<Corner>; 4]) -> bool {
+    let sees: Vec<u32> = c.iter().filter_map(|c| c.map(|c| c.sees)).collect();
+    let partial = |m: u32| (0..PENUMBRA_LIGHTS).any(|i| !matches!((m >> (4 * i)) & 15, 0 | 15));
+    sees.iter().any(|&m| m != sees[0] || partial(m))
 }
 
 /// Whether two corners lie on different sides of a geometric edge (module doc).
@@ -98,12 +145,12 @@ pub fn emission_differs(a: &Option<Corner>, b: &Option<Corner>) -> bool {
     e(a) != e(b)
 }
 
-/// Flags of one pixel from its four corners: (raw edge, outline).
-fn pixel_flags(c: [&Option<Corner>; 4]) -> (bool, bool) {
+/// Flags of one pixel from its four corners: (raw edge, outline, penumbra).
+fn pixel_flags(c: [&Option<Corner>; 4]) -> (bool, bool, bool) {
     let pairs = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)];
     let edge = pairs.iter().any(|&(i, j)| corners_differ(c[i], c[j]));
     let outline = pairs.iter().any(|&(i, j)| emission_differs(c[i], c[j]));
-    (edge, outline)
+    (edge, outline, penumbra(c))
 }
 
 /// Per-pixel edge and outline flags of a rectangle of the image ([`EdgeMask::new`]).
@@ -118,6 +165,10 @@ pub struct EdgeMask {
 
 const EDGE: u8 = 1;
 const OUTLINE: u8 = 2;
+const PENUMBRA: u8 = 4;
+
+/// How many times its lights' `nsamples` a camera sample of a penumbra pixel takes.
+pub const PENUMBRA_LIGHT_FACTOR: u32 = 4;
 
 /// Camera samples of an edge pixel of a `spp` render asked for at least `edge_samples`: the
 /// smallest multiple of `spp` that reaches it, at most 16 × `spp`; `spp` itself when
@@ -157,7 +208,7 @@ impl EdgeMask {
         let at = |cx: i64, cy: i64| &corners[(cy - py0) as usize * cw + (cx - px0) as usize];
         let raw = |x: i64, y: i64| pixel_flags([at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)]);
         let pw = (px1 - px0) as usize;
-        let grown: Vec<(bool, bool)> =
+        let grown: Vec<(bool, bool, bool)> =
             (py0..py1).flat_map(|y| (px0..px1).map(move |x| (x, y))).map(|(x, y)| raw(x, y)).collect();
         let grown_at = |x: i64, y: i64| grown[(y - py0) as usize * pw + (x - px0) as usize];
         let mut flags = Vec::with_capacity(bounds.pixel_count());
@@ -169,6 +220,9 @@ impl EdgeMask {
                 let near = |d: i64| (y - d).max(py0)..(y + d + 1).min(py1);
                 let outline = near(1).any(|ny| ((x - 1).max(px0)..(x + 2).min(px1)).any(|nx| grown_at(nx, ny).1));
                 let mut f = if outline { OUTLINE } else { 0 };
+                if grown_at(x, y).2 {
+                    f |= PENUMBRA;
+                }
                 if edge && edge_samples > 0 {
                     let mut count = 0;
                     for ny in near(r) {
@@ -202,6 +256,21 @@ impl EdgeMask {
     /// Whether an emitter's outline crosses pixel (x, y) (its corners see different emission).
     pub fn on_outline(&self, x: u32, y: u32) -> bool {
         self.flag(x, y) & OUTLINE != 0
+    }
+
+    /// How many times the lights' `nsamples` the camera samples of pixel (x, y) take:
+    /// [`PENUMBRA_LIGHT_FACTOR`] where a shadow's edge may cross it, else 1.
+    pub fn light_factor(&self, x: u32, y: u32) -> u32 {
+        if self.flag(x, y) & PENUMBRA != 0 {
+            PENUMBRA_LIGHT_FACTOR
+        } else {
+            1
+        }
+    }
+
+    /// Penumbra pixels among the mask's.
+    pub fn penumbra_count(&self) -> usize {
+        self.flags.iter().filter(|&&f| f & PENUMBRA != 0).count()
     }
 
     /// Camera samples pixel (x, y) of a `spp` render takes: [`edge_spp`] on an edge pixel.

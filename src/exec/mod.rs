@@ -101,14 +101,6 @@ where
     let start = Instant::now();
     let rows: Vec<(Vec<Vec3>, u64)> = pool.install(|| {
         let mask = edges::EdgeMask::new(world, bounds, sampler.edge_samples);
-        if let Some(path) = std::env::var_os("IRRGRAD_EDGE_DEBUG") {
-            eprintln!("edges {} outline {} of {}", mask.edge_count(), mask.outline_count(), bounds.pixel_count());
-            let bytes: Vec<u8> = (bounds.y0..bounds.y1)
-                .flat_map(|y| (bounds.x0..bounds.x1).map(move |x| (x, y)))
-                .map(|(x, y)| mask.is_edge(x, y) as u8 | (mask.on_outline(x, y) as u8) << 1)
-                .collect();
-            let _ = std::fs::write(path, bytes);
-        }
         (bounds.y0..bounds.y1)
             .into_par_iter()
             .map(|y| {

@@ -39,27 +39,35 @@ fn skip2(stream: &mut Stream) -> Vec2 {
 /// chosen by the scene's light sampler (divided by its probability): by every light's importance
 /// (exhaustive), from the light BVH, which picks an area light's triangle, or by power.
 pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    next_event(tracer, hit, stream, false)
+    next_event(tracer, hit, stream, 0)
 }
 
 /// [`direct_lighting`] at a camera hit: where every light is sampled, an area light takes its
 /// `nsamples` points (pbrt-v3's light samples per camera sample), stratified over its surface
 /// ([`Stream::set2`]) and averaged. Deeper vertices (bounces, gathers) take one, as pbrt does.
 pub fn camera_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    next_event(tracer, hit, stream, true)
+    next_event(tracer, hit, stream, 1)
+}
+
+/// [`camera_direct_lighting`] with `factor` × each light's `nsamples` (a penumbra pixel's:
+/// [`crate::exec::edges::EdgeMask::light_factor`]).
+pub fn camera_direct_lighting_times(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, factor: u32) -> Vec3 {
+    next_event(tracer, hit, stream, factor.max(1))
 }
 
 /// The largest share one light may have of the exhaustive sampler's importance at a camera hit
 /// that chooses two lights instead of one ([`camera_chosen_lights`]).
 pub const CAMERA_SPREAD_SHARE: f32 = 0.3;
 
-fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_samples: bool) -> Vec3 {
+/// Next-event estimation at `hit`; `light_samples` 0 at deeper vertices (one sample a light),
+/// else the factor of each light's `nsamples` at a camera hit.
+fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_samples: u32) -> Vec3 {
     let lights = &tracer.world.lights;
     let kind = lights.effective_kind();
     if kind == LightSamplerKind::All {
         let mut sum = Vec3::ZERO;
         for light in &lights.lights {
-            let n = if light_samples { light.samples() } else { 1 };
+            let n = if light_samples > 0 { light.samples() * light_samples } else { 1 };
             if !light.is_sampled() {
                 skip2(stream);
                 sum += light_sample_radiance(tracer, hit, light, None, 1.0, Vec2::ZERO);
@@ -74,7 +82,7 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
         }
         return sum;
     }
-    if light_samples && kind != LightSamplerKind::Power {
+    if light_samples > 0 && kind != LightSamplerKind::Power {
         return camera_chosen_lights(tracer, hit, stream);
     }
     let (u_pick, u_point) = (stream.next(), stream.next2());
@@ -227,7 +235,7 @@ pub fn edge_direct_lighting(
     sampler: crate::sampler::Sampler,
     (x, y): (u32, u32),
     (s, spp, n): (u32, u32, u32),
-    outline: u32,
+    (outline, light_factor): (u32, u32),
     (max_specular, bounces): (u32, u32),
 ) -> Vec3 {
     let world = tracer.world;
@@ -242,7 +250,7 @@ pub fn edge_direct_lighting(
             sum += outline_correction(tracer, sampler, (x, y), index, outline, raster);
         }
         if let Some(hit) = &chain.hit {
-            sum += chain.weight * camera_direct_lighting(tracer, hit, &mut stream);
+            sum += chain.weight * camera_direct_lighting_times(tracer, hit, &mut stream, light_factor);
         }
     }
     sum

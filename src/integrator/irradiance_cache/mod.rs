@@ -68,7 +68,7 @@ pub fn gather_adaptive_at(
 }
 
 use super::transport::{
-    camera_direct_lighting, edge_direct_lighting, follow_chain, outline_correction, outline_positions,
+    camera_direct_lighting_times, edge_direct_lighting, follow_chain, outline_correction, outline_positions,
 };
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{sort_by_block, OrderKind, Pass, PassKind};
@@ -244,20 +244,25 @@ fn camera_hit(
     let (raster, mut stream) = camera_sample(world, sampler, pixel % w, pixel / w, s, spp);
     let ray = world.camera.ray(raster);
     let chain = follow_chain(tracer, &ray, max_specular, bounces, &mut stream);
+    let (x, y) = (pixel % w, pixel / w);
+    // An edge pixel's light samples are already many (n / spp positions each): no factor.
+    let n = edges.samples(x, y, spp);
+    let factor = if n > spp { 1 } else { edges.light_factor(x, y) };
     let mut base = match &chain.hit {
         None => chain.radiance,
-        Some(hit) if shade => chain.radiance + chain.weight * camera_direct_lighting(tracer, hit, &mut stream),
+        Some(hit) if shade => {
+            chain.radiance + chain.weight * camera_direct_lighting_times(tracer, hit, &mut stream, factor)
+        }
         Some(_) => Vec3::ZERO,
     };
-    let (x, y) = (pixel % w, pixel / w);
     if shade {
-        let n = edges.samples(x, y, spp);
         let outline = if edges.on_outline(x, y) { outline_positions(n) } else { 0 };
         if outline > 1 {
             base += outline_correction(tracer, sampler, (x, y), s, outline, raster);
         }
         if n > spp {
-            let extra = edge_direct_lighting(tracer, sampler, (x, y), (s, spp, n), outline, (max_specular, bounces));
+            let extra =
+                edge_direct_lighting(tracer, sampler, (x, y), (s, spp, n), (outline, factor), (max_specular, bounces));
             base = (base + extra) / (n / spp) as f32;
         }
     }
