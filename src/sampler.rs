@@ -27,7 +27,7 @@
 //! |---|---|
 //! | camera stream 0–1 | sub-pixel position ([`Stream::stratified2`]; the path tracer's: [`Stream::pixel2`]); the camera is a pinhole, so no lens pair |
 //! | per path vertex, ≤ 8 lights | one pair per light: point on the light (in light order) |
-//! | per path vertex, > 8 lights | one 1-D draw (light choice), one pair (point on it; its first coordinate the choice's rescaled draw, but for power) |
+//! | per path vertex, > 8 lights | one 1-D draw (light choice), one pair (point on it; its first coordinate the choice's rescaled draw, but for power); at a camera hit under the exhaustive sampler or the BVH one more pair, a [`Stream::set2`] of two (the two choices where the importance is spread) |
 //! | per path vertex, then | one pair: environment ray; one pair: diffuse bounce direction (the path tracer's camera vertex: [`Stream::joint2`]) |
 //! | gather stream 0–1 (domain: record key, sample: stratum) | jitter inside the M×N stratum |
 //! | brute-force stream 0–1 (domain: camera sample, sample: ray) | point of the √N×√N bounce set |

@@ -128,7 +128,10 @@ fn compare_writes_reports_and_caches_the_reference() {
     assert!(check["estimate"].as_f64().is_some_and(|e| e.is_finite() && e > 0.0), "{check}");
     assert_eq!(check["buffer"], "indirect");
     let best = summary.arms.iter().map(|a| a.indirect.unwrap().mean_abs_rel).fold(f64::INFINITY, f64::min);
-    assert_eq!(check["best_arm_error"].as_f64(), Some(best));
+    // serde_json's default float parsing may be an ulp off the value written (no
+    // `float_roundtrip`), so compare to within rounding.
+    let written = check["best_arm_error"].as_f64().unwrap_or(f64::NAN);
+    assert!((written - best).abs() <= 1e-12 * best.abs(), "{written} vs {best}");
     assert_eq!(check["trustworthy"].as_bool(), Some(check["ratio"].as_f64().unwrap() < 0.1));
     assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("reference's own error"));
     assert_eq!(j["arms"].as_array().unwrap().len(), arms);

@@ -268,7 +268,10 @@ fn pixel_selection_interpolates_smooth_regions_and_keeps_thin_objects() {
     let render = |world: &World, selection: bool| {
         let settings =
             CacheSettings { order: OrderKind::Psr, pixel_selection: selection, gather_rays: 64, ..Default::default() };
-        let opts = RenderOptions { spp: 1, threads: 2, ..Default::default() };
+        // Without edge supersampling: an interpolated pixel takes no edge samples, so at 1 spp
+        // the shaded image's 16-sample edge pixels would count as selection's error.
+        let sampler = irrgrad::sampler::Sampler { edge_samples: 0, ..Default::default() };
+        let opts = RenderOptions { spp: 1, threads: 2, sampler, ..Default::default() };
         IrradianceCacheIntegrator::new(settings).render(world, &opts).unwrap()
     };
     let w = world(128, 128);

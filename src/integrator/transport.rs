@@ -57,7 +57,7 @@ pub fn camera_direct_lighting_times(tracer: &mut Tracer, hit: &SurfaceHit, strea
 
 /// The largest share one light may have of the exhaustive sampler's importance at a camera hit
 /// that chooses two lights instead of one ([`camera_chosen_lights`]).
-pub const CAMERA_SPREAD_SHARE: f32 = 0.3;
+pub const CAMERA_SPREAD_SHARE: f32 = 0.2;
 
 /// Next-event estimation at `hit`; `light_samples` 0 at deeper vertices (one sample a light),
 /// else the factor of each light's `nsamples` at a camera hit.
