@@ -8,7 +8,7 @@ pub mod crew;
 pub mod edges;
 
 use crate::embree::enable_flush_to_zero;
-use crate::integrator::transport::{outline_correction, outline_positions};
+use crate::integrator::transport::{in_supersampled_pixel, outline_correction, outline_positions};
 use crate::sampler::{Sampler, Stream};
 use crate::tile::PixelBounds;
 use crate::world::{Tracer, World};
@@ -110,15 +110,17 @@ where
                 for (x, sum) in (bounds.x0..bounds.x1).zip(row.chunks_exact_mut(layers)) {
                     let n = mask.samples(x, y, spp);
                     let outline = if mask.on_outline(x, y) { outline_positions(n) } else { 0 };
-                    for s in 0..n {
-                        let (raster, mut stream) = camera_sample_of(world, sampler, joint, x, y, s, n);
-                        values.fill(Vec3::ZERO);
-                        sample(&mut tracer, raster, &mut stream, &mut values);
-                        if outline > 1 {
-                            values[0] += outline_correction(&mut tracer, sampler, (x, y), s, outline, raster);
+                    in_supersampled_pixel(n > spp, || {
+                        for s in 0..n {
+                            let (raster, mut stream) = camera_sample_of(world, sampler, joint, x, y, s, n);
+                            values.fill(Vec3::ZERO);
+                            sample(&mut tracer, raster, &mut stream, &mut values);
+                            if outline > 1 {
+                                values[0] += outline_correction(&mut tracer, sampler, (x, y), s, outline, raster);
+                            }
+                            sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);
                         }
-                        sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);
-                    }
+                    });
                     sum.iter_mut().for_each(|v| *v /= n as f32);
                 }
                 bar.inc(1);

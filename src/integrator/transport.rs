@@ -57,7 +57,7 @@ pub fn camera_direct_lighting_times(tracer: &mut Tracer, hit: &SurfaceHit, strea
 
 /// The largest share one light may have of the exhaustive sampler's importance at a camera hit
 /// that chooses two lights instead of one ([`camera_chosen_lights`]).
-pub const CAMERA_SPREAD_SHARE: f32 = 0.2;
+pub const CAMERA_SPREAD_SHARE: f32 = 0.15;
 
 /// Next-event estimation at `hit`; `light_samples` 0 at deeper vertices (one sample a light),
 /// else the factor of each light's `nsamples` at a camera hit.
@@ -101,23 +101,41 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
     }
 }
 
+thread_local! {
+    /// Whether the camera samples being estimated on this thread are an edge pixel's (set by
+    /// the pixel drivers, [`in_supersampled_pixel`]): their many positions already average
+    /// many light choices, so they choose one light.
+    static SUPERSAMPLED_PIXEL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f` (a pixel's camera samples, on this thread) knowing whether the pixel takes edge
+/// samples ([`camera_chosen_lights`] reads it). A function of the pixel only: deterministic.
+pub fn in_supersampled_pixel<R>(supersampled: bool, f: impl FnOnce() -> R) -> R {
+    let was = SUPERSAMPLED_PIXEL.with(|c| c.replace(supersampled));
+    let r = f();
+    SUPERSAMPLED_PIXEL.with(|c| c.set(was));
+    r
+}
+
 /// Direct light at a camera hit where one light is chosen by importance (the exhaustive
 /// sampler, the light BVH; not `power`, today's comparison arm): where no light has more than
 /// [`CAMERA_SPREAD_SHARE`] of the importance (a receiver among many comparable lights, whose
-/// noise is which of them the one shadow ray tries) two lights are chosen and each
+/// noise is which of them the one shadow ray tries), and the pixel takes no edge samples, two
+/// lights are chosen and each
 /// shadow-tested, from a pair of a [`Stream::set2`] (so the pixel's choices there stay one
 /// stratified set), each weighted ½; elsewhere one, from the numbers [`direct_lighting`] draws.
 /// The count is a function of the receiver alone, so the estimate stays unbiased. The BVH does
 /// not know the spread: it always takes two. Five dimensions (docs/light-sampling.md, "Edges,
 /// session 6").
 fn camera_chosen_lights(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let spread = if SUPERSAMPLED_PIXEL.with(|c| c.get()) { -1.0 } else { CAMERA_SPREAD_SHARE };
     let lights = &tracer.world.lights;
     let (u_pick, u_point) = (stream.next(), stream.next2());
     let set = stream.set2(2);
     let mut points = [set.point(0), set.point(1), Vec2::new(u_pick, u_point.y)];
     let mut chosen = [None; 3];
     let share = lights.sample_rest_each(hit.position, hit.normal, &[points[0].x, points[1].x, u_pick], &mut chosen);
-    let count = if share > CAMERA_SPREAD_SHARE { 1 } else { 2 };
+    let count = if share > spread { 1 } else { 2 };
     if count == 1 {
         (points[0], chosen[0]) = (points[2], chosen[2]);
     }
