@@ -27,7 +27,7 @@
 //! |---|---|
 //! | camera stream 0–1 | sub-pixel position ([`Stream::stratified2`]; the path tracer's: [`Stream::pixel2`]); the camera is a pinhole, so no lens pair |
 //! | per path vertex, ≤ 8 lights | one pair per light: point on the light (in light order) |
-//! | per path vertex, > 8 lights | one 1-D draw (light choice), one pair (point on it; its first coordinate the choice's rescaled draw, but for power) |
+//! | per path vertex, > 8 lights | one 1-D draw (light choice), one pair (point on it; its first coordinate the choice's rescaled draw, but for power); at a camera hit under the exhaustive sampler or the BVH one more pair, a [`Stream::set2`] of two (the two choices where the importance is spread) |
 //! | per path vertex, then | one pair: environment ray; one pair: diffuse bounce direction (the path tracer's camera vertex: [`Stream::joint2`]) |
 //! | gather stream 0–1 (domain: record key, sample: stratum) | jitter inside the M×N stratum |
 //! | brute-force stream 0–1 (domain: camera sample, sample: ray) | point of the √N×√N bounce set |
@@ -129,15 +129,27 @@ declare_settings! {
             default: "0", value_name: "N", help: "Seed of every random number (0 = the recorded images)",
             binds_cache: false,
         },
+        /// Camera samples a pixel that a silhouette, crease or material boundary crosses takes
+        /// at least (a multiple of the spp, at most 16×; [`crate::exec::edges`]); 0 or ≤ spp:
+        /// none are added.
+        edge_samples: u32 = Spec {
+            name: "edge-samples", scene_keys: &[], kind: Kind::Count { min: 0, max: 65536 },
+            default: "64", value_name: "N",
+            help: "Camera samples an edge pixel (silhouette, crease, found from its corner rays) takes at least; 0 = off",
+            binds_cache: false,
+        },
     }
 }
 
 impl Copy for Sampler {}
 
+/// `edge-samples`' default: edge pixels of renders below 64 spp take 64 camera samples.
+pub const DEFAULT_EDGE_SAMPLES: u32 = 64;
+
 impl Sampler {
     /// A sampler of `kind` with seed 0.
     pub fn of(kind: SamplerKind) -> Sampler {
-        Sampler { kind, seed: 0 }
+        Sampler { kind, seed: 0, edge_samples: DEFAULT_EDGE_SAMPLES }
     }
     /// The stream of sample `sample` of `domain` (a pixel index, a gather key, ...).
     pub fn stream(&self, domain: u64, sample: u64) -> Stream {
@@ -626,7 +638,7 @@ mod tests {
         let n = 1000;
         let mean = (0..n).map(|i| sobol_pair(i, n as u32, 0)).sum::<Vec2>() / n as f32;
         assert!((mean - Vec2::splat(0.5)).abs().max_element() < 0.01, "{mean}");
-        let seeded = Sampler { kind: SamplerKind::Sobol, seed: 9 }.stream(1234, 5).next2();
+        let seeded = Sampler { seed: 9, ..Sampler::of(SamplerKind::Sobol) }.stream(1234, 5).next2();
         assert_ne!(seeded, a, "the seed changes the scramble");
     }
 
