@@ -16,11 +16,9 @@ use irrgrad::world::World;
 
 const SIZE: u32 = 8;
 
-/// A camera square-on to a black emitter of radiance 1 filling the 8 × 8 image, and in front of
-/// it a black emitter of radiance 3 whose right edge crosses the image near x = −0.2 (black:
-/// neither reflects the other, so a pixel's value is the emission it sees: its coverage).
-fn silhouette_world() -> World {
-    let glow = |l: f32| Some(AreaEmission { radiance: Vec3::splat(l), two_sided: true, samples: 1 });
+/// The back quad (z = 0, filling the view) and the front one (z = 0.5, its right edge at
+/// x = -0.2) of [`silhouette_world`] and [`lit_silhouette_world`].
+fn back_and_front() -> (irrgrad::scene::TriangleMesh, irrgrad::scene::TriangleMesh) {
     let back = quad(
         Vec3::new(-5.0, -5.0, 0.0),
         Vec3::new(5.0, -5.0, 0.0),
@@ -33,6 +31,15 @@ fn silhouette_world() -> World {
         Vec3::new(-0.2, 5.0, 0.5),
         Vec3::new(-5.0, 5.0, 0.5),
     );
+    (back, front)
+}
+
+/// A camera square-on to a black emitter of radiance 1 filling the 8 × 8 image, and in front of
+/// it a black emitter of radiance 3 whose right edge crosses the image near x = −0.2 (black:
+/// neither reflects the other, so a pixel's value is the emission it sees: its coverage).
+fn silhouette_world() -> World {
+    let glow = |l: f32| Some(AreaEmission { radiance: Vec3::splat(l), two_sided: true, samples: 1 });
+    let (back, front) = back_and_front();
     let desc = scene(
         camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, 40.0),
         (SIZE, SIZE),
@@ -47,18 +54,7 @@ fn silhouette_world() -> World {
 /// under a distant light of irradiance π/cos θ (so each shows its albedo) slanted so that the
 /// front's shadow falls where the front hides it.
 fn lit_silhouette_world() -> World {
-    let back = quad(
-        Vec3::new(-5.0, -5.0, 0.0),
-        Vec3::new(5.0, -5.0, 0.0),
-        Vec3::new(5.0, 5.0, 0.0),
-        Vec3::new(-5.0, 5.0, 0.0),
-    );
-    let front = quad(
-        Vec3::new(-5.0, -5.0, 0.5),
-        Vec3::new(-0.2, -5.0, 0.5),
-        Vec3::new(-0.2, 5.0, 0.5),
-        Vec3::new(-5.0, 5.0, 0.5),
-    );
+    let (back, front) = back_and_front();
     let direction = Vec3::new(-0.3, 0.0, -1.0).normalize();
     let irradiance = Vec3::splat(std::f32::consts::PI / -direction.z);
     let desc = scene(
