@@ -56,7 +56,7 @@ pub fn camera_direct_lighting_times(tracer: &mut Tracer, hit: &SurfaceHit, strea
 }
 
 /// The largest share one light may have of the exhaustive sampler's importance at a camera hit
-/// that chooses two lights instead of one ([`camera_chosen_lights`]).
+/// that chooses two lights instead of one (`camera_chosen_lights`).
 pub const CAMERA_SPREAD_SHARE: f32 = 0.15;
 
 /// Next-event estimation at `hit`; `light_samples` 0 at deeper vertices (one sample a light),
@@ -109,7 +109,7 @@ thread_local! {
 }
 
 /// Runs `f` (a pixel's camera samples, on this thread) knowing whether the pixel takes edge
-/// samples ([`camera_chosen_lights`] reads it). A function of the pixel only: deterministic.
+/// samples (`camera_chosen_lights` reads it). A function of the pixel only: deterministic.
 pub fn in_supersampled_pixel<R>(supersampled: bool, f: impl FnOnce() -> R) -> R {
     let was = SUPERSAMPLED_PIXEL.with(|c| c.replace(supersampled));
     let r = f();
