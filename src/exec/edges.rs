@@ -19,10 +19,11 @@
 //! never a random sample's value, so the pixel's estimate stays unbiased; and a pixel's flags
 //! depend on the corners within two pixels of it alone, so they are the same for any thread
 //! count and any tile split.
-use crate::embree::Coherence;
+use crate::embree::{Coherence, Ray};
 use crate::light::LightSamplerKind;
+use crate::sampler::Sampler;
 use crate::tile::PixelBounds;
-use crate::world::{SurfaceHit, World};
+use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
@@ -291,4 +292,73 @@ impl EdgeMask {
     pub fn outline_count(&self) -> usize {
         self.flags.iter().filter(|&&f| f & OUTLINE != 0).count()
     }
+}
+
+/// Outline positions a pixel takes in all ([`outline_positions`]): 64 per sample at 4 spp.
+/// Each is one camera ray and no shading: the pixel's emission, which can be hundreds of times
+/// what surrounds it (a luminaire against its ceiling), converges from them alone.
+pub const OUTLINE_PIXEL_POSITIONS: u32 = 256;
+
+/// Outline positions per camera sample of a `spp` render: [`OUTLINE_PIXEL_POSITIONS`] over the
+/// pixel's samples, at least one.
+pub fn outline_positions(spp: u32) -> u32 {
+    OUTLINE_PIXEL_POSITIONS.div_ceil(spp.max(1)).max(1)
+}
+
+/// Stream domain of the outline positions (the pixel index is xor-ed in).
+const OUTLINE_DOMAIN: u64 = 0x6f75_746c_0000_0000;
+
+/// The emission seen directly along `ray` (its first hit's), environment excluded.
+fn seen_emission(tracer: &mut Tracer, ray: &Ray) -> Vec3 {
+    tracer.intersect(ray, Coherence::Coherent).map_or(Vec3::ZERO, |hit| hit.emitted)
+}
+
+/// What to add to camera sample `sample` (raster position `raster`) of pixel (x, y), a pixel an
+/// emitter's outline crosses, so that the emission it sees directly is estimated from
+/// `positions` sub-pixel positions instead of its own one: the mean emission seen at those
+/// positions minus the emission seen at `raster` (docs/light-sampling.md §"Emitter outlines").
+/// Both are uniform over the pixel (the box filter), so the correction has mean zero and the
+/// pixel stays unbiased; the positions are [`crate::sampler::Stream::set2`] of a stream of the pixel's own, so
+/// a pixel's samples together draw one stratified set. A pure function of its arguments.
+pub fn outline_correction(
+    tracer: &mut Tracer,
+    sampler: Sampler,
+    (x, y): (u32, u32),
+    sample: u32,
+    positions: u32,
+    raster: Vec2,
+) -> Vec3 {
+    let world = tracer.world;
+    let pixel = y as u64 * world.camera.width() as u64 + x as u64;
+    let set = sampler.stream(OUTLINE_DOMAIN ^ pixel, sample as u64).set2(positions);
+    let base = Vec2::new(x as f32, y as f32);
+    let mut sum = Vec3::ZERO;
+    for j in 0..set.len() {
+        let ray = world.camera.ray(base + set.point(j));
+        sum += seen_emission(tracer, &ray);
+    }
+    let own = world.camera.ray(raster);
+    sum / set.len() as f32 - seen_emission(tracer, &own)
+}
+
+thread_local! {
+    /// Whether the camera samples being estimated on this thread are an edge pixel's (set by
+    /// the pixel drivers, [`in_supersampled_pixel`]): their many positions already average
+    /// many light choices, so they choose one light.
+    static SUPERSAMPLED_PIXEL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f` (a pixel's camera samples, on this thread) knowing whether the pixel takes edge
+/// samples (the transport's `camera_chosen_lights` reads it, [`in_edge_pixel`]). A function of the pixel only: deterministic.
+pub fn in_supersampled_pixel<R>(supersampled: bool, f: impl FnOnce() -> R) -> R {
+    let was = SUPERSAMPLED_PIXEL.with(|c| c.replace(supersampled));
+    let r = f();
+    SUPERSAMPLED_PIXEL.with(|c| c.set(was));
+    r
+}
+
+/// Whether this thread is estimating the camera samples of a pixel that takes edge samples
+/// ([`in_supersampled_pixel`]).
+pub fn in_edge_pixel() -> bool {
+    SUPERSAMPLED_PIXEL.with(|c| c.get())
 }

@@ -8,10 +8,10 @@ pub mod crew;
 pub mod edges;
 
 use crate::embree::enable_flush_to_zero;
-use crate::integrator::transport::{in_supersampled_pixel, outline_correction, outline_positions};
 use crate::sampler::{Sampler, Stream};
 use crate::tile::PixelBounds;
 use crate::world::{Tracer, World};
+use edges::{in_supersampled_pixel, outline_correction, outline_positions};
 use glam::{Vec2, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;

@@ -101,22 +101,6 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
     }
 }
 
-thread_local! {
-    /// Whether the camera samples being estimated on this thread are an edge pixel's (set by
-    /// the pixel drivers, [`in_supersampled_pixel`]): their many positions already average
-    /// many light choices, so they choose one light.
-    static SUPERSAMPLED_PIXEL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Runs `f` (a pixel's camera samples, on this thread) knowing whether the pixel takes edge
-/// samples (`camera_chosen_lights` reads it). A function of the pixel only: deterministic.
-pub fn in_supersampled_pixel<R>(supersampled: bool, f: impl FnOnce() -> R) -> R {
-    let was = SUPERSAMPLED_PIXEL.with(|c| c.replace(supersampled));
-    let r = f();
-    SUPERSAMPLED_PIXEL.with(|c| c.set(was));
-    r
-}
-
 /// Direct light at a camera hit where one light is chosen by importance (the exhaustive
 /// sampler, the light BVH; not `power`, today's comparison arm): where no light has more than
 /// [`CAMERA_SPREAD_SHARE`] of the importance (a receiver among many comparable lights, whose
@@ -128,7 +112,7 @@ pub fn in_supersampled_pixel<R>(supersampled: bool, f: impl FnOnce() -> R) -> R 
 /// not know the spread: it always takes two. Five dimensions (docs/light-sampling.md, "Edges,
 /// session 6").
 fn camera_chosen_lights(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    let spread = if SUPERSAMPLED_PIXEL.with(|c| c.get()) { -1.0 } else { CAMERA_SPREAD_SHARE };
+    let spread = if crate::exec::edges::in_edge_pixel() { -1.0 } else { CAMERA_SPREAD_SHARE };
     let lights = &tracer.world.lights;
     let (u_pick, u_point) = (stream.next(), stream.next2());
     let set = stream.set2(2);
@@ -167,20 +151,6 @@ fn joint_point(rest: Option<f32>, u: Vec2) -> Vec2 {
 /// re-estimates the emission it sees ([`outline_emission_correction`]): at 4 spp, 64 a pixel.
 pub const OUTLINE_EMISSION_SAMPLES: u32 = 16;
 
-/// Outline positions a pixel takes in all ([`outline_positions`]): 64 per sample at 4 spp.
-/// Each is one camera ray and no shading: the pixel's emission, which can be hundreds of times
-/// what surrounds it (a luminaire against its ceiling), converges from them alone.
-pub const OUTLINE_PIXEL_POSITIONS: u32 = 256;
-
-/// Outline positions per camera sample of a `spp` render: [`OUTLINE_PIXEL_POSITIONS`] over the
-/// pixel's samples, at least one.
-pub fn outline_positions(spp: u32) -> u32 {
-    OUTLINE_PIXEL_POSITIONS.div_ceil(spp.max(1)).max(1)
-}
-
-/// Stream domain of the outline positions (the pixel index is xor-ed in).
-const OUTLINE_DOMAIN: u64 = 0x6f75_746c_0000_0000;
-
 /// Whether the image of an emitter's outline crosses pixel (x, y): the camera rays through the
 /// pixel's four corners do not all see the same emission ([`crate::exec::edges`], where renders
 /// compute it once per image for every pixel). Four rays.
@@ -190,12 +160,7 @@ pub fn on_emitter_outline(world: &World, (x, y): (u32, u32)) -> bool {
     corners[1..].iter().any(|c| crate::exec::edges::emission_differs(&corners[0], c))
 }
 
-/// The emission seen directly along `ray` (its first hit's), environment excluded.
-fn seen_emission(tracer: &mut Tracer, ray: &Ray) -> Vec3 {
-    tracer.intersect(ray, Coherence::Coherent).map_or(Vec3::ZERO, |hit| hit.emitted)
-}
-
-/// [`outline_correction`] with [`OUTLINE_EMISSION_SAMPLES`] positions on pixels
+/// [`crate::exec::edges::outline_correction`] with [`OUTLINE_EMISSION_SAMPLES`] positions on pixels
 /// [`on_emitter_outline`], zero elsewhere (tests and studies; renders test a per-image mask).
 pub fn outline_emission_correction(
     tracer: &mut Tracer,
@@ -207,35 +172,7 @@ pub fn outline_emission_correction(
     if !on_emitter_outline(tracer.world, (x, y)) {
         return Vec3::ZERO;
     }
-    outline_correction(tracer, sampler, (x, y), sample, OUTLINE_EMISSION_SAMPLES, raster)
-}
-
-/// What to add to camera sample `sample` (raster position `raster`) of pixel (x, y), a pixel an
-/// emitter's outline crosses, so that the emission it sees directly is estimated from
-/// `positions` sub-pixel positions instead of its own one: the mean emission seen at those
-/// positions minus the emission seen at `raster` (docs/light-sampling.md §"Emitter outlines").
-/// Both are uniform over the pixel (the box filter), so the correction has mean zero and the
-/// pixel stays unbiased; the positions are [`Stream::set2`] of a stream of the pixel's own, so
-/// a pixel's samples together draw one stratified set. A pure function of its arguments.
-pub fn outline_correction(
-    tracer: &mut Tracer,
-    sampler: crate::sampler::Sampler,
-    (x, y): (u32, u32),
-    sample: u32,
-    positions: u32,
-    raster: Vec2,
-) -> Vec3 {
-    let world = tracer.world;
-    let pixel = y as u64 * world.camera.width() as u64 + x as u64;
-    let set = sampler.stream(OUTLINE_DOMAIN ^ pixel, sample as u64).set2(positions);
-    let base = Vec2::new(x as f32, y as f32);
-    let mut sum = Vec3::ZERO;
-    for j in 0..set.len() {
-        let ray = world.camera.ray(base + set.point(j));
-        sum += seen_emission(tracer, &ray);
-    }
-    let own = world.camera.ray(raster);
-    sum / set.len() as f32 - seen_emission(tracer, &own)
+    crate::exec::edges::outline_correction(tracer, sampler, (x, y), sample, OUTLINE_EMISSION_SAMPLES, raster)
 }
 
 /// The direct part (emission and direct light at the end of the specular chain, as the cache's
@@ -246,7 +183,7 @@ pub fn outline_correction(
 /// own samples, so all `n` are one stratified set). Each is uniform over the pixel, so the
 /// mean of the own sample's direct part and these is an unbiased estimate of the pixel's
 /// (`docs/light-sampling.md`, "Edges"). On an outline pixel each adds its
-/// [`outline_correction`] from `outline` positions (> 1). `chains` = (max specular vertices,
+/// [`crate::exec::edges::outline_correction`] from `outline` positions (> 1). `chains` = (max specular vertices,
 /// bounces of a coat).
 pub fn edge_direct_lighting(
     tracer: &mut Tracer,
@@ -265,7 +202,7 @@ pub fn edge_direct_lighting(
         let chain = follow_chain(tracer, &world.camera.ray(raster), max_specular, bounces, &mut stream);
         sum += chain.radiance;
         if outline > 1 {
-            sum += outline_correction(tracer, sampler, (x, y), index, outline, raster);
+            sum += crate::exec::edges::outline_correction(tracer, sampler, (x, y), index, outline, raster);
         }
         if let Some(hit) = &chain.hit {
             sum += chain.weight * camera_direct_lighting_times(tracer, hit, &mut stream, light_factor);

@@ -67,15 +67,14 @@ pub fn gather_adaptive_at(
     gather::trace_gather(&job, gather::GatherThreads::Serial)
 }
 
-use super::transport::{
-    camera_direct_lighting_times, edge_direct_lighting, follow_chain, outline_correction, outline_positions,
-};
+use super::transport::{camera_direct_lighting_times, edge_direct_lighting, follow_chain};
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{sort_by_block, OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
 use crate::camera::Camera;
 use crate::declare_settings;
 use crate::exec::edges::EdgeMask;
+use crate::exec::edges::{outline_correction, outline_positions};
 use crate::exec::{camera_sample, progress_bar, thread_pool};
 use crate::film::{srgb_bytes, write_bytes, write_png_rgb, Aov, Film};
 use crate::sampler::Sampler;
