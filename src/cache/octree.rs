@@ -105,37 +105,18 @@ impl Octree {
         }
     }
 
-    /// Calls `f` with every record whose influence, scaled by `scale`, may cover `p` (a superset),
-    /// in a fixed order. A record filed in a node of size s has influence < s, so the node's cube
-    /// expanded by `scale`·s holds every point its scaled influence reaches (a lookup at a
-    /// threshold f·a passes `scale` = f, §3.4).
-    #[inline]
-    pub fn for_each_near(&self, p: Vec3, scale: f32, stack: &mut Vec<u32>, f: impl FnMut(u32)) {
-        self.visit(p, scale.max(0.0), 0.0, stack, f)
-    }
-
     /// Calls `f` with every record whose influence, scaled by `scale`, covers `p`
-    /// (|p − P_i| < scale·a·R_i), in the order of [`Octree::for_each_near`].
+    /// (|p − P_i| < scale·a·R_i; a lookup at a threshold f·a passes `scale` = f, §3.4), in a fixed
+    /// order (nodes depth first, children in octant order, records in insertion order).
     #[inline]
     pub fn for_each_reaching(&self, p: Vec3, scale: f32, stack: &mut Vec<u32>, mut f: impl FnMut(u32)) {
-        let scale = scale.max(0.0);
-        stack.clear();
-        stack.push(0);
-        while let Some(i) = stack.pop() {
-            let node = &self.nodes[i as usize];
-            for (&r, k) in node.records.iter().zip(&node.reach) {
-                let w = k.w * scale;
-                if (p - k.truncate()).length_squared() < w * w {
-                    f(r);
-                }
-            }
-            self.push_children(node, p, scale, 0.0, stack);
-        }
+        self.for_each_reaching_within(p, scale, 0.0, stack, |id, _| f(id))
     }
 
     /// Calls `f` with every record whose influence, scaled by `scale`, comes within `margin` of
     /// `p` (|p − P_i| < scale·a·R_i + margin) and its (P_i, a·R_i), in the order of
-    /// [`Octree::for_each_near`]: the records that may cover some point within `margin` of `p`.
+    /// [`Octree::for_each_reaching`]: the records that may cover some point within `margin` of `p`.
+    #[inline]
     pub fn for_each_reaching_within(
         &self,
         p: Vec3,
@@ -218,7 +199,7 @@ mod tests {
                 let phi = std::f32::consts::TAU * k as f32 / 16.0;
                 let q = p + Vec3::new(phi.cos(), phi.sin(), 0.0) * (reach * influence * 0.999);
                 let mut found = false;
-                tree.for_each_near(q, scale, &mut stack, |_| found = true);
+                tree.for_each_reaching(q, scale, &mut stack, |_| found = true);
                 seen += found as usize;
                 all += 1;
             }
