@@ -28,6 +28,7 @@ mod cache_file;
 mod gather;
 mod pass_part;
 mod passes;
+mod reuse;
 mod selection;
 mod stats;
 mod tiled;

@@ -4,10 +4,8 @@
 //! [`Context::lookup_or_gather`]), the snapshot runner
 //! defers neighbouring misses in deterministic rounds local to each pass block (§4.6 item 6).
 //! Sections (§) refer to `docs/irradiance-caching.md`.
-use super::gather::{
-    create_record, crowded_window, fallback_irradiance, pixel_surface_turns, predict_reuse, Counters, GatherThreads,
-    Reuse,
-};
+use super::gather::{create_record, fallback_irradiance, Counters, GatherThreads};
+use super::reuse::{crowded_window, pixel_surface_turns, predict_reuse, Reuse};
 use crate::cache::order::{block_of, PassKind};
 use crate::cache::{Cache, CacheSettings, Interpolation, LookupParams, LookupScratch, Neighbourhood, Record};
 use crate::exec::crew::with_crew;
