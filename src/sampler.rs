@@ -384,13 +384,46 @@ fn owen_sobol(index: u32, seed: u64) -> [f32; 2] {
 /// Pairs drawn with one `shuffle` are coordinates of one multi-dimensional Sobol point.
 #[inline]
 fn owen_sobol_pair(index: u32, shuffle: u32, scramble: u64, first: u32) -> [f32; 2] {
-    use sobol_burley::parts::{owen_scramble_rev, sobol_rev, u32_to_f32_norm};
+    use sobol_burley::parts::{owen_scramble_rev, u32_to_f32_norm};
     let index_rev = owen_scramble_rev(index.reverse_bits(), shuffle);
-    let coordinate = |dimension: u32, bits: u32| {
-        u32_to_f32_norm(owen_scramble_rev(sobol_rev(index_rev, dimension), bits).reverse_bits())
-    };
-    [coordinate(first, scramble as u32), coordinate(first + 1, (scramble >> 32) as u32)]
+    let [x, y] = sobol_pair_rev(index_rev, first);
+    let coordinate = |sobol_rev: u32, bits: u32| u32_to_f32_norm(owen_scramble_rev(sobol_rev, bits).reverse_bits());
+    [coordinate(x, scramble as u32), coordinate(y, (scramble >> 32) as u32)]
 }
+
+/// The pairs of Sobol dimensions the samplers draw: (0, 1) for every padded pair, (2, 3) for
+/// the path tracer's sub-pixel position ([`Stream::pixel2`]).
+const SOBOL_PAIRS: usize = 2;
+
+/// `sobol_burley::parts::sobol_rev` of dimensions `first`, `first + 1` (`first` 0 or 2) by
+/// table: a Sobol point is the XOR of its dimension's direction vectors over the index's set
+/// bits, and the crate reads the top 16 bits of the reversed index, so two 256-entry tables per
+/// pair (one per byte) give exactly the crate's bits, two loads instead of a loop over the bits.
+#[inline]
+fn sobol_pair_rev(index_rev: u32, first: u32) -> [u32; 2] {
+    let tables = &SOBOL_PAIR_TABLES[(first / 2) as usize];
+    let (high, low) = (&tables[0][(index_rev >> 24) as usize], &tables[1][((index_rev >> 16) & 255) as usize]);
+    [high[0] ^ low[0], high[1] ^ low[1]]
+}
+
+/// Per pair of dimensions, the crate's `sobol_rev` of every value of the reversed index's top
+/// byte and of its second byte ([`sobol_pair_rev`]).
+type SobolPairTables = [[[[u32; 2]; 256]; 2]; SOBOL_PAIRS];
+
+static SOBOL_PAIR_TABLES: std::sync::LazyLock<Box<SobolPairTables>> = std::sync::LazyLock::new(|| {
+    use sobol_burley::parts::sobol_rev;
+    let mut tables = Box::new([[[[0; 2]; 256]; 2]; SOBOL_PAIRS]);
+    for (pair, table) in tables.iter_mut().enumerate() {
+        let dimension = 2 * pair as u32;
+        for byte in 0..256u32 {
+            for (half, shift) in [(0, 24), (1, 16)] {
+                let bits = byte << shift;
+                table[half][byte as usize] = [sobol_rev(bits, dimension), sobol_rev(bits, dimension + 1)];
+            }
+        }
+    }
+    tables
+});
 
 /// Kensler's hash-based permutation of [0, n): element `i` of permutation `seed`.
 pub fn permute(mut i: u32, n: u32, seed: u32) -> u32 {
@@ -432,6 +465,18 @@ pub fn permute(mut i: u32, n: u32, seed: u32) -> u32 {
 mod tests {
     use super::*;
     use std::f32::consts::PI;
+
+    #[test]
+    fn sobol_tables_match_the_crate() {
+        use sobol_burley::parts::sobol_rev;
+        for i in 0..20_000u32 {
+            let index_rev = crate::sampler::mix64(i as u64) as u32;
+            for first in [0, 2] {
+                let expected = [sobol_rev(index_rev, first), sobol_rev(index_rev, first + 1)];
+                assert_eq!(sobol_pair_rev(index_rev, first), expected, "index {index_rev:#x}, dimension {first}");
+            }
+        }
+    }
 
     #[test]
     fn permute_is_a_permutation() {
