@@ -86,9 +86,46 @@ pub enum WorldError {
     Empty,
 }
 
+/// The area lights alone, as a second Embree scene: a ray that asks only which emission it
+/// sees ([`Tracer::seen_emission`]) meets them here first, and the full scene is asked only
+/// whether something hides the emitter it met (most such rays meet none).
+struct EmitterScene {
+    scene: embree::Scene,
+    /// Light (index in [`LightSet::lights`]) of each geometry.
+    light_of_geometry: Vec<u32>,
+}
+
+impl EmitterScene {
+    /// `None` for a scene without area lights.
+    fn new(device: &Device, lights: &[Light]) -> Result<Option<EmitterScene>, EmbreeError> {
+        let mut builder = SceneBuilder::new(device, BuildQuality::High)?;
+        let mut light_of_geometry = Vec::new();
+        for (index, light) in lights.iter().enumerate() {
+            let Light::Area(area) = light else { continue };
+            match &area.shape {
+                EmitterShape::Triangles { corners, .. } => {
+                    let positions: Vec<Vec3> = corners.iter().flatten().copied().collect();
+                    let indices: Vec<[u32; 3]> =
+                        (0..corners.len() as u32).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect();
+                    builder.add_triangles(&positions, &indices)?;
+                }
+                EmitterShape::Sphere { center, radius, .. } => {
+                    builder.add_spheres(&[Vec4::new(center.x, center.y, center.z, *radius)])?;
+                }
+            }
+            light_of_geometry.push(index as u32);
+        }
+        if light_of_geometry.is_empty() {
+            return Ok(None);
+        }
+        Ok(Some(EmitterScene { scene: builder.commit()?, light_of_geometry }))
+    }
+}
+
 /// The world integrators trace against. `Send + Sync`.
 pub struct World {
     scene: embree::Scene,
+    emitters: Option<EmitterScene>,
     top: Vec<TopLevel>,
     objects: Vec<Vec<Surface>>,
     pub lights: LightSet,
@@ -332,8 +369,10 @@ impl World {
                 }
             }
         }
+        let emitters = EmitterScene::new(device, &lights)?;
         Ok(World {
             scene,
+            emitters,
             top,
             objects,
             lights: LightSet::new(lights, radius),
@@ -454,6 +493,34 @@ impl Tracer<'_> {
         self.rays += 1;
         let hit = self.world.scene.intersect(ray, coherence)?;
         Some(self.world.shade(ray, &hit))
+    }
+
+    /// The emission seen directly along `ray`: its first hit's [`SurfaceHit::emitted`], zero
+    /// where it escapes (the environment is not counted). The emitters' own scene is asked
+    /// first ([`EmitterScene`]); only where it meets the emitting side of one is the full
+    /// scene asked whether something lies in front, an occlusion query, not a shaded hit.
+    pub fn seen_emission(&mut self, ray: &Ray) -> Vec3 {
+        let Some(emitters) = &self.world.emitters else { return Vec3::ZERO };
+        self.rays += 1;
+        let Some(hit) = emitters.scene.intersect(ray, Coherence::Coherent) else { return Vec3::ZERO };
+        let light = emitters.light_of_geometry[hit.geom as usize];
+        let Light::Area(area) = &self.world.lights.lights[light as usize] else { return Vec3::ZERO };
+        let normal = match &area.shape {
+            EmitterShape::Triangles { normals, .. } => normals[hit.prim as usize],
+            EmitterShape::Sphere { center, inward, .. } => {
+                let n = (ray.origin + ray.direction * hit.t - *center).normalize_or_zero();
+                if *inward {
+                    -n
+                } else {
+                    n
+                }
+            }
+        };
+        let emitted = area.emitted(normal, -ray.direction);
+        if emitted == Vec3::ZERO || self.occluded(ray.origin, ray.direction, hit.t) {
+            return Vec3::ZERO;
+        }
+        emitted
     }
 
     /// Whether the segment from `origin` along unit `direction` is blocked before `distance`.

@@ -231,3 +231,53 @@ fn the_shadow_edge_of_a_quad_light_is_a_penumbra_and_the_open_floor_is_not() {
     assert!(x_at(12) < -0.4 && (0.1..0.3).contains(&x_at(6)) && x_at(2) > 0.5, "{} {} {}", x_at(12), x_at(6), x_at(2));
     assert_eq!((factors[12], factors[6], factors[2]), (1, 4, 4), "{factors:?}");
 }
+
+/// `Tracer::seen_emission` (the emitters' own scene, then an occlusion query) sees what the
+/// first hit of the full scene emits, for every ray of a grid: a one-sided emitter facing the
+/// camera, one facing away, a two-sided one half hidden by a matte occluder, an emitting
+/// sphere, and open background.
+#[test]
+fn seen_emission_is_the_first_hits_emission() {
+    let glow = |l: f32, two_sided: bool| Some(AreaEmission { radiance: Vec3::splat(l), two_sided, samples: 1 });
+    let facing = parallelogram(Vec3::new(-2.0, 0.2, 0.0), Vec3::new(1.5, 0.0, 0.0), Vec3::new(0.0, 1.5, 0.0));
+    let away = parallelogram(Vec3::new(0.5, 0.2, 0.0), Vec3::new(0.0, 1.5, 0.0), Vec3::new(1.5, 0.0, 0.0));
+    let hidden = parallelogram(Vec3::new(-1.0, -2.0, -0.5), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 1.5, 0.0));
+    let occluder = parallelogram(Vec3::new(-1.2, -2.2, 0.3), Vec3::new(1.1, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0));
+    let mut shapes = vec![
+        shape(facing, 0, glow(2.0, false)),
+        shape(away, 0, glow(5.0, false)),
+        shape(hidden, 0, glow(3.0, true)),
+        shape(occluder, 0, None),
+    ];
+    shapes.push(irrgrad::scene::Shape {
+        geometry: irrgrad::scene::Geometry::Sphere {
+            center: Vec3::new(1.5, -1.2, 0.0),
+            radius: 0.6,
+            flip_orientation: false,
+        },
+        material: 0,
+        emission: glow(7.0, false),
+    });
+    let desc = scene(
+        camera(Vec3::new(0.0, 0.0, 6.0), Vec3::ZERO, Vec3::Y, 60.0),
+        (48, 48),
+        &[Vec3::splat(0.5)],
+        shapes,
+        vec![],
+    );
+    let world = world(&desc);
+    let mut tracer = world.tracer();
+    let mut seen = [0usize; 5];
+    for y in 0..96 {
+        for x in 0..96 {
+            let ray = world.camera.ray(Vec2::new(x as f32 + 0.25, y as f32 + 0.25) * 0.5);
+            let want = tracer.intersect(&ray, Coherence::Coherent).map_or(Vec3::ZERO, |h| h.emitted);
+            let got = tracer.seen_emission(&ray);
+            assert_eq!(got, want, "ray through ({x}, {y}) / 2");
+            seen[[0.0, 2.0, 3.0, 7.0, 5.0].iter().position(|&l| l == want.x).expect("a known radiance")] += 1;
+        }
+    }
+    // Every case occurred (the face turned away is never seen: its emission is 0).
+    assert!(seen[..4].iter().all(|&n| n > 50), "{seen:?}");
+    assert_eq!(seen[4], 0);
+}

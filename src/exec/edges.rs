@@ -19,7 +19,7 @@
 //! never a random sample's value, so the pixel's estimate stays unbiased; and a pixel's flags
 //! depend on the corners within two pixels of it alone, so they are the same for any thread
 //! count and any tile split.
-use crate::embree::{Coherence, Ray};
+use crate::embree::Coherence;
 use crate::light::LightSamplerKind;
 use crate::sampler::Sampler;
 use crate::tile::PixelBounds;
@@ -308,11 +308,6 @@ pub fn outline_positions(spp: u32) -> u32 {
 /// Stream domain of the outline positions (the pixel index is xor-ed in).
 const OUTLINE_DOMAIN: u64 = 0x6f75_746c_0000_0000;
 
-/// The emission seen directly along `ray` (its first hit's), environment excluded.
-fn seen_emission(tracer: &mut Tracer, ray: &Ray) -> Vec3 {
-    tracer.intersect(ray, Coherence::Coherent).map_or(Vec3::ZERO, |hit| hit.emitted)
-}
-
 /// What to add to camera sample `sample` (raster position `raster`) of pixel (x, y), a pixel an
 /// emitter's outline crosses, so that the emission it sees directly is estimated from
 /// `positions` sub-pixel positions instead of its own one: the mean emission seen at those
@@ -335,10 +330,10 @@ pub fn outline_correction(
     let mut sum = Vec3::ZERO;
     for j in 0..set.len() {
         let ray = world.camera.ray(base + set.point(j));
-        sum += seen_emission(tracer, &ray);
+        sum += tracer.seen_emission(&ray);
     }
     let own = world.camera.ray(raster);
-    sum / set.len() as f32 - seen_emission(tracer, &own)
+    sum / set.len() as f32 - tracer.seen_emission(&own)
 }
 
 thread_local! {
