@@ -23,7 +23,7 @@
 //! ([`ExhaustiveSampler::sample`]): it is uniform and independent of the choice, and over a
 //! pixel's stratified numbers the ones that fall on one light stay stratified, so it can drive
 //! the point on the light (selection and point stratified together).
-use super::bvh::{choose_by_weight, light_bounds, Importance};
+use super::bvh::{choose_by_weight, light_bounds, Importance, ONE_MINUS_EPSILON};
 use super::{EmitterShape, Light, LightId};
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -85,52 +85,54 @@ pub struct ExhaustiveSampler {
     slot_of_light: Vec<u32>,
 }
 
-/// [`Planar`] lights by component: centre, normal, the two half edges, two-sidedness, power and
-/// A/π, one array each.
+/// [`Planar`] lights by component, [`LANES`] lights a chunk: centre, normal, the two half
+/// edges, two-sidedness, power and A/π, one array of lanes each.
+#[derive(Clone, Copy, Debug, Default)]
+struct PlanarChunk {
+    c: [[f32; LANES]; 3],
+    w: [[f32; LANES]; 3],
+    hx: [[f32; LANES]; 3],
+    hy: [[f32; LANES]; 3],
+    two_sided: [f32; LANES],
+    power: [f32; LANES],
+    area_over_pi: [f32; LANES],
+}
+
+/// The planar lights in chunks of [`LANES`], the last padded with lights of no power.
 #[derive(Clone, Debug, Default)]
 struct PlanarLanes {
-    /// Planar lights (the rest of the arrays is padding).
+    /// Planar lights (the rest of the last chunk is padding).
     count: usize,
-    c: [Vec<f32>; 3],
-    w: [Vec<f32>; 3],
-    hx: [Vec<f32>; 3],
-    hy: [Vec<f32>; 3],
-    two_sided: Vec<f32>,
-    power: Vec<f32>,
-    area_over_pi: Vec<f32>,
+    chunks: Vec<PlanarChunk>,
 }
 
 impl PlanarLanes {
     /// Lanes from the planar lights, padded with lights of no power to a multiple of [`LANES`].
     fn of(lights: &[Planar]) -> PlanarLanes {
-        let mut s = PlanarLanes { count: lights.len(), ..Default::default() };
-        let padding = Planar {
-            centre: Vec3::ZERO,
-            half_x: Vec3::ZERO,
-            half_y: Vec3::ZERO,
-            w: Vec3::Z,
-            two_sided: 0.0,
-            power: 0.0,
-            area_over_pi: 1.0,
+        let padding = PlanarChunk {
+            w: [[0.0; LANES], [0.0; LANES], [1.0; LANES]],
+            area_over_pi: [1.0; LANES],
+            ..Default::default()
         };
-        let padded = lights.len().div_ceil(LANES) * LANES;
-        for q in lights.iter().chain(std::iter::repeat_n(&padding, padded - lights.len())) {
-            for k in 0..3 {
-                s.c[k].push(q.centre[k]);
-                s.w[k].push(q.w[k]);
-                s.hx[k].push(q.half_x[k]);
-                s.hy[k].push(q.half_y[k]);
+        let mut chunks = vec![padding; lights.len().div_ceil(LANES)];
+        for (i, q) in lights.iter().enumerate() {
+            let (chunk, k) = (&mut chunks[i / LANES], i % LANES);
+            for axis in 0..3 {
+                chunk.c[axis][k] = q.centre[axis];
+                chunk.w[axis][k] = q.w[axis];
+                chunk.hx[axis][k] = q.half_x[axis];
+                chunk.hy[axis][k] = q.half_y[axis];
             }
-            s.two_sided.push(q.two_sided);
-            s.power.push(q.power);
-            s.area_over_pi.push(q.area_over_pi);
+            chunk.two_sided[k] = q.two_sided;
+            chunk.power[k] = q.power;
+            chunk.area_over_pi[k] = q.area_over_pi;
         }
-        s
+        PlanarLanes { count: lights.len(), chunks }
     }
 
     /// The importance (module doc) of every planar light into `out` (as long as the planar
-    /// lights), over arrays in chunks of [`LANES`] (padded with lights of no power) so that it runs
-    /// in SIMD lanes; `n = 0`: the receiver faces every light.
+    /// lights), a chunk of [`LANES`] lights at a time over fixed-size arrays, branch-free, so
+    /// that it runs in SIMD lanes; `n = 0`: the receiver faces every light.
     #[inline]
     fn importances(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
         if n == Vec3::ZERO {
@@ -142,31 +144,25 @@ impl PlanarLanes {
 
     #[inline(always)]
     fn chunks<const ORIENTED: bool>(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
+        // `a > b ? a : b`, one SIMD max (f32::max's NaN rule costs a blend a lane).
         let max = |a: f32, b: f32| if a > b { a } else { b };
-        for (chunk, out) in out.chunks_mut(LANES).enumerate() {
-            let r = chunk * LANES..(chunk + 1) * LANES;
-            let lane = |v: &[f32]| -> [f32; LANES] { v[r.clone()].try_into().expect("padded to LANES") };
-            let (cx, cy, cz) = (lane(&self.c[0]), lane(&self.c[1]), lane(&self.c[2]));
-            let (wx, wy, wz) = (lane(&self.w[0]), lane(&self.w[1]), lane(&self.w[2]));
-            let (ax, ay, az) = (lane(&self.hx[0]), lane(&self.hx[1]), lane(&self.hx[2]));
-            let (bx, by, bz) = (lane(&self.hy[0]), lane(&self.hy[1]), lane(&self.hy[2]));
-            let (two, power, reg) = (lane(&self.two_sided), lane(&self.power), lane(&self.area_over_pi));
+        for (q, out) in self.chunks.iter().zip(out.chunks_mut(LANES)) {
             let mut value = [0.0f32; LANES];
-            for i in 0..LANES {
-                let (tx, ty, tz) = (p.x - cx[i], p.y - cy[i], p.z - cz[i]);
+            for (i, v) in value.iter_mut().enumerate() {
+                let (tx, ty, tz) = (p.x - q.c[0][i], p.y - q.c[1][i], p.z - q.c[2][i]);
                 let d2 = tx * tx + ty * ty + tz * tz;
-                let h = wx[i] * tx + wy[i] * ty + wz[i] * tz;
-                let h_light = max(max(h, -h * two[i]), 0.0);
+                let h = q.w[0][i] * tx + q.w[1][i] * ty + q.w[2][i] * tz;
+                let h_light = max(max(h, -h * q.two_sided[i]), 0.0);
                 let h_receiver = if ORIENTED {
                     let a = -(n.x * tx + n.y * ty + n.z * tz);
-                    let b = (n.x * ax[i] + n.y * ay[i] + n.z * az[i]).abs();
-                    let c = (n.x * bx[i] + n.y * by[i] + n.z * bz[i]).abs();
+                    let b = (n.x * q.hx[0][i] + n.y * q.hx[1][i] + n.z * q.hx[2][i]).abs();
+                    let c = (n.x * q.hy[0][i] + n.y * q.hy[1][i] + n.z * q.hy[2][i]).abs();
                     0.25 * (max(a + b + c, 0.0) + max(a + b - c, 0.0) + max(a - b + c, 0.0) + max(a - b - c, 0.0))
                 } else {
                     d2.sqrt()
                 };
-                let denominator = max(d2 * (d2 + reg[i]), f32::MIN_POSITIVE);
-                value[i] = power[i] * h_light * h_receiver / denominator;
+                let denominator = max(d2 * (d2 + q.area_over_pi[i]), f32::MIN_POSITIVE);
+                *v = q.power[i] * h_light * h_receiver / denominator;
             }
             out.copy_from_slice(&value[..out.len()]);
         }
@@ -338,12 +334,36 @@ impl ExhaustiveSampler {
                 out.iter_mut().for_each(|o| *o = None);
                 return 0.0;
             }
-            for (o, &u) in out.iter_mut().zip(u) {
-                *o = choose_by_weight(weights.iter().copied(), total, u).map(|(k, rest)| {
-                    (LightId { light: self.light_of_slot[k], triangle: None }, weights[k] / total, rest)
-                });
+            // The running sums once, then a binary search for each number: the same choice,
+            // bounds and rescaled number as `choose_by_weight`'s scan (the sums are added in
+            // the same order), without a scan per number.
+            let mut stack = [0.0f32; STACK];
+            let mut heap = Vec::new();
+            let cumulative: &mut [f32] = if weights.len() <= STACK {
+                &mut stack[..weights.len()]
+            } else {
+                heap.resize(weights.len(), 0.0);
+                &mut heap
+            };
+            let (mut sum, mut largest, mut last) = (0.0f32, 0.0f32, 0);
+            for (k, (c, &w)) in cumulative.iter_mut().zip(weights).enumerate() {
+                sum += w;
+                *c = sum;
+                largest = largest.max(w);
+                if w > 0.0 {
+                    last = k;
+                }
             }
-            weights.iter().fold(0.0f32, |m, &w| m.max(w)) / total
+            for (o, &u) in out.iter_mut().zip(u) {
+                let target = u * total;
+                // The first entry whose interval ends past the target has a positive weight;
+                // rounding past the end falls to the last positive one.
+                let k = cumulative.partition_point(|&c| c <= target).min(last);
+                let (lo, wk) = (if k == 0 { 0.0 } else { cumulative[k - 1] }, weights[k]);
+                let rest = ((target - lo) / wk).clamp(0.0, ONE_MINUS_EPSILON);
+                *o = Some((LightId { light: self.light_of_slot[k], triangle: None }, wk / total, rest));
+            }
+            largest / total
         })
     }
 
@@ -411,5 +431,24 @@ mod tests {
         // A receiver that faces every light (n = 0) gets the point-source form.
         let far = importance(&light, Vec3::new(0.0, -9.0, 0.0), Vec3::ZERO);
         assert!((far / (2.0 / 100.0) - 1.0).abs() < 0.01, "{far}");
+    }
+
+    /// `sample_each`'s binary search over running sums makes exactly the choices, probabilities
+    /// and rescaled numbers of `sample`'s scan, zero-importance lights included.
+    #[test]
+    fn sample_each_matches_one_choice_at_a_time() {
+        let lights: Vec<Light> = (0..11)
+            .map(|i| square(0.5 + 0.1 * i as f32, if i % 4 == 1 { -1.0 } else { 1.0 + i as f32 }, 1.0))
+            .collect();
+        let s = ExhaustiveSampler::new(&lights);
+        let (p, n) = (Vec3::new(0.3, 0.0, -0.2), Vec3::Y);
+        let u: Vec<f32> = (0..4000).map(|k| k as f32 / 4000.0).chain([super::ONE_MINUS_EPSILON, 0.0]).collect();
+        for chunk in u.chunks(4) {
+            let mut each = [None; 4];
+            s.sample_each(p, n, chunk, &mut each[..chunk.len()]);
+            for (&u, got) in chunk.iter().zip(&each) {
+                assert_eq!(*got, s.sample(p, n, u), "u {u}");
+            }
+        }
     }
 }
