@@ -4,6 +4,7 @@ use crate::bsdf::Bsdf;
 use crate::camera::Camera;
 use crate::embree::{self, BuildQuality, Coherence, Device, EmbreeError, Hit, Ray, SceneBuilder};
 use crate::environment::{Environment, EnvironmentMap};
+use crate::light::pixel::PixelLights;
 use crate::light::{AreaLight, EmitterShape, Light, LightId, LightSet};
 use crate::scene::{AreaEmission, Geometry, LightDesc, SceneDescription, Shape, TriangleMesh};
 use crate::texture::Texture;
@@ -385,7 +386,7 @@ impl World {
 
     /// A tracer that counts the rays one task traces (no shared counter on the hot path).
     pub fn tracer(&self) -> Tracer<'_> {
-        Tracer { world: self, rays: 0 }
+        Tracer { world: self, rays: 0, pixel_lights: PixelLights::default() }
     }
 
     fn shade(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
@@ -485,6 +486,9 @@ impl World {
 pub struct Tracer<'w> {
     pub world: &'w World,
     pub rays: u64,
+    /// The light importances kept for the camera samples of the pixel being estimated (the
+    /// pixel driver opens and closes it; [`crate::light::pixel`]).
+    pub pixel_lights: PixelLights,
 }
 
 impl Tracer<'_> {

@@ -455,3 +455,38 @@ fn emitter_outline_pixels_estimate_what_they_see_from_many_positions_without_bia
     assert!((mean - covered[x as usize]).abs() < 4.0 * (mse / n).sqrt() + 1e-3, "{mean} vs {}", covered[x as usize]);
     assert!(mse < 0.2 * plain.1 / n, "MSE {mse} with the outline positions, {} without", plain.1 / n);
 }
+
+/// The direct integrator under the exhaustive sampler keeps one importance pass a pixel
+/// (`irrgrad::light::pixel`) for the camera hits of a pixel on the same surface nearby, with a
+/// reserve for the planar lights it gives nothing: pixel by pixel its image is the light BVH's
+/// (which evaluates every hit on its own) to within their noise at 4096 samples a pixel (2 % of
+/// the image's mean, or four times what two images of other seeds differ by where a pixel is
+/// noisier: a light's outline), and so is the mean of the image. The kept state is the
+/// pixel's own: 1 and 2 threads make the same image.
+#[test]
+fn one_importance_pass_a_pixel_keeps_the_image() {
+    use irrgrad::integrator::direct::DirectIntegrator;
+    use irrgrad::integrator::{Integrator, RenderOptions};
+    let mut world = many_light_scene();
+    let render_with = |world: &irrgrad::world::World, seed: u32, spp: u32, threads: usize| {
+        let opts =
+            RenderOptions { spp, threads, sampler: Sampler { seed, ..Sampler::default() }, ..Default::default() };
+        DirectIntegrator.render(world, &opts).expect("render").film.pixels
+    };
+    let render = |world: &irrgrad::world::World, seed: u32| render_with(world, seed, 4096, 2);
+    world.lights.set_kind(LightSamplerKind::Bvh);
+    let bvh = render(&world, 1);
+    let other = render(&world, 3);
+    world.lights.set_kind(LightSamplerKind::Exhaustive);
+    let kept = render(&world, 2);
+    let kept_other = render(&world, 4);
+    let lum = |v: &Vec3| v.dot(Vec3::ONE) as f64;
+    let mean = |img: &[Vec3]| img.iter().map(lum).sum::<f64>() / img.len() as f64;
+    let (bvh_mean, kept_mean) = (mean(&bvh), mean(&kept));
+    for (i, (((b, o), k), ko)) in bvh.iter().zip(&other).zip(&kept).zip(&kept_other).enumerate() {
+        let noise = (0.02 * bvh_mean).max(4.0 * (lum(b) - lum(o)).abs().max((lum(k) - lum(ko)).abs()));
+        assert!((lum(b) - lum(k)).abs() < noise, "pixel {i}: bvh {b} (other seed {o}) vs kept {k}");
+    }
+    assert!((kept_mean / bvh_mean - 1.0).abs() < 0.005, "{kept_mean} vs {bvh_mean}");
+    assert_eq!(render_with(&world, 5, 16, 1), render_with(&world, 5, 16, 2));
+}

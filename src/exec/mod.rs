@@ -110,6 +110,7 @@ where
                 for (x, sum) in (bounds.x0..bounds.x1).zip(row.chunks_exact_mut(layers)) {
                     let n = mask.samples(x, y, spp);
                     let outline = if mask.on_outline(x, y) { outline_positions(n) } else { 0 };
+                    tracer.pixel_lights.begin_pixel();
                     in_supersampled_pixel(n > spp, || {
                         for s in 0..n {
                             let (raster, mut stream) = camera_sample_of(world, sampler, joint, x, y, s, n);
@@ -121,6 +122,7 @@ where
                             sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);
                         }
                     });
+                    tracer.pixel_lights.end_pixel();
                     sum.iter_mut().for_each(|v| *v /= n as f32);
                 }
                 bar.inc(1);

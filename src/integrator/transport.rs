@@ -118,7 +118,14 @@ fn camera_chosen_lights(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stre
     let set = stream.set2(2);
     let mut points = [set.point(0), set.point(1), Vec2::new(u_pick, u_point.y)];
     let mut chosen = [None; 3];
-    let share = lights.sample_rest_each(hit.position, hit.normal, &[points[0].x, points[1].x, u_pick], &mut chosen);
+    let footprint = tracer.world.camera.pixel_footprint(hit.distance);
+    let share = tracer.pixel_lights.sample_rest_each(
+        lights,
+        (hit.position, hit.normal, hit.surface_id),
+        footprint,
+        &[points[0].x, points[1].x, u_pick],
+        &mut chosen,
+    );
     let count = if share > spread { 1 } else { 2 };
     if count == 1 {
         (points[0], chosen[0]) = (points[2], chosen[2]);

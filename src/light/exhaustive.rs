@@ -367,6 +367,32 @@ impl ExhaustiveSampler {
         })
     }
 
+    /// The planar lights' importances (slots 0 … [`ExhaustiveSampler::planar_count`]) for a
+    /// receiver at `p` with normal `n` into `out` (cleared first).
+    pub fn planar_importances_into(&self, p: Vec3, n: Vec3, out: &mut Vec<f32>) {
+        out.clear();
+        out.resize(self.soa.count, 0.0);
+        self.soa.importances(p, n, out);
+    }
+
+    /// The other lights' importances (the slots after the planar ones) into `out`, as long as
+    /// they are.
+    pub fn other_importances(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
+        for (o, q) in out.iter_mut().zip(&self.other) {
+            *o = q.importance(p, n);
+        }
+    }
+
+    /// Lights that are not planar (points, spots, spheres, curved meshes, distant lights).
+    pub fn other_count(&self) -> usize {
+        self.other.len()
+    }
+
+    /// The light of slot `k`.
+    pub fn light_of_slot(&self, k: usize) -> u32 {
+        self.light_of_slot[k]
+    }
+
     /// The probability that [`ExhaustiveSampler::sample`] chooses light `light` for this receiver
     /// (the same arithmetic, so the two agree exactly).
     pub fn pmf(&self, p: Vec3, n: Vec3, light: u32) -> f32 {

@@ -4,6 +4,7 @@
 //! constant environment is not sampled here: rays that escape the scene receive it.
 pub mod bvh;
 pub mod exhaustive;
+pub mod pixel;
 mod set;
 
 pub use set::{LightId, LightSamplerKind, LightSampling, LightSet, EXHAUSTIVE_UP_TO, SAMPLE_ALL_LIGHTS_UP_TO};

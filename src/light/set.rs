@@ -192,6 +192,12 @@ impl LightSet {
         }
     }
 
+    /// The exhaustive sampler (built for every scene; it runs where [`LightSet::effective_kind`]
+    /// says so).
+    pub fn exhaustive(&self) -> &ExhaustiveSampler {
+        &self.exhaustive
+    }
+
     /// [`LightSet::sample_rest`] for each of `u` into `out`, and how spread the choice is: the
     /// largest light's share of the exhaustive sampler's importance (one pass for all of `u`),
     /// 0 for the other samplers (whose spread is not known).
