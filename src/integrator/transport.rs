@@ -339,7 +339,8 @@ fn reflected(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, specular: u32,
 fn light_point_pdf(tracer: &Tracer, from: &SurfaceHit, next: &SurfaceHit, id: LightId) -> f32 {
     let lights = &tracer.world.lights;
     let Some(light) = lights.lights.get(id.light as usize) else { return 0.0 };
-    lights.pmf(from.position, from.normal, id)
+    let footprint = tracer.world.camera.pixel_footprint(from.distance);
+    tracer.pixel_lights.pmf(lights, (from.position, from.normal, from.surface_id), footprint, id)
         * light.pdf_part(id.triangle, from.position, next.position, next.geometric_normal)
 }
 
@@ -381,8 +382,14 @@ pub fn mis_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, stre
         return sum;
     }
     let (u_pick, u_point) = (stream.next(), stream.next2());
-    // The sampler that runs (power or BVH), as `next_event` draws.
-    let Some((id, probability, rest)) = tracer.world.lights.sample_rest(hit.position, hit.normal, u_pick) else {
+    // The sampler that runs (power, BVH, or exhaustive with the pixel's kept importances), as
+    // `next_event` draws; `light_point_pdf` reads the same choice's probabilities.
+    let world = tracer.world;
+    let footprint = world.camera.pixel_footprint(hit.distance);
+    let mut chosen = [None];
+    let key = (hit.position, hit.normal, hit.surface_id);
+    tracer.pixel_lights.sample_rest_each(&world.lights, key, footprint, &[u_pick], &mut chosen);
+    let Some((id, probability, rest)) = chosen[0] else {
         return Vec3::ZERO;
     };
     mis_light_sample(tracer, hit, kd, id, probability, joint_point(rest, u_point))

@@ -388,6 +388,11 @@ impl ExhaustiveSampler {
         self.other.len()
     }
 
+    /// The slot of light `light`.
+    pub fn slot_of_light(&self, light: u32) -> Option<usize> {
+        self.slot_of_light.get(light as usize).map(|&k| k as usize)
+    }
+
     /// The light of slot `k`.
     pub fn light_of_slot(&self, k: usize) -> u32 {
         self.light_of_slot[k]

@@ -39,6 +39,16 @@ struct Receiver {
     surface_id: u64,
 }
 
+impl Receiver {
+    /// Whether `hit` (one pixel `footprint` wide) may use this receiver's importances.
+    fn reaches(&self, hit: &Receiver, footprint: f32) -> bool {
+        let reach = SAME_PLACE_FOOTPRINTS * footprint;
+        self.surface_id == hit.surface_id
+            && self.normal.dot(hit.normal) >= SAME_NORMAL_COS
+            && (self.position - hit.position).length_squared() <= reach * reach
+    }
+}
+
 /// The importances kept for the camera samples of one pixel (module doc). Inactive (every hit
 /// takes its own pass) outside [`PixelLights::begin_pixel`] … [`PixelLights::end_pixel`].
 #[derive(Clone, Debug, Default)]
@@ -80,12 +90,7 @@ impl PixelLights {
         u: &[f32],
         out: &mut [Option<(LightId, f32, Option<f32>)>],
     ) -> f32 {
-        let exhaustive = lights.exhaustive();
-        let usable = self.active
-            && lights.effective_kind() == LightSamplerKind::Exhaustive
-            && exhaustive.planar_count() > 0
-            && exhaustive.other_count() <= OTHER_STACK;
-        if !usable {
+        if !Self::usable(self.active, lights) {
             return lights.sample_rest_each(position, normal, u, out);
         }
         let receiver = Receiver { position, normal, surface_id };
@@ -94,19 +99,13 @@ impl PixelLights {
                 self.evaluated += 1;
                 self.keep(lights, receiver);
             }
-            Some(r)
-                if r.surface_id == surface_id
-                    && r.normal.dot(normal) >= SAME_NORMAL_COS
-                    && (r.position - position).length_squared()
-                        <= (SAME_PLACE_FOOTPRINTS * footprint) * (SAME_PLACE_FOOTPRINTS * footprint) =>
-            {
-                self.reused += 1;
-            }
+            Some(r) if r.reaches(&receiver, footprint) => self.reused += 1,
             Some(_) => {
                 self.evaluated += 1;
                 return lights.sample_rest_each(position, normal, u, out);
             }
         }
+        let exhaustive = lights.exhaustive();
         let mut other = [0.0f32; OTHER_STACK];
         let other = &mut other[..exhaustive.other_count()];
         exhaustive.other_importances(position, normal, other);
@@ -120,6 +119,43 @@ impl PixelLights {
             *o = self.choose(lights, other, u * total, total);
         }
         self.largest.max(other.iter().fold(0.0f32, |m, &w| m.max(w))) / total
+    }
+
+    /// Whether the kept importances can serve a hit at all.
+    fn usable(active: bool, lights: &LightSet) -> bool {
+        let exhaustive = lights.exhaustive();
+        active
+            && lights.effective_kind() == LightSamplerKind::Exhaustive
+            && exhaustive.planar_count() > 0
+            && exhaustive.other_count() <= OTHER_STACK
+    }
+
+    /// The probability with which [`PixelLights::sample_rest_each`] at this hit gives `id`
+    /// (a triangle: with its share of its light), as [`LightSet::pmf`] does for the exact pass:
+    /// the MIS weight of a BSDF-sampled ray that meets the light. It reads the pixel's kept
+    /// importances where the choice at this hit did.
+    pub fn pmf(
+        &self,
+        lights: &LightSet,
+        (position, normal, surface_id): (Vec3, Vec3, u64),
+        footprint: f32,
+        id: LightId,
+    ) -> f32 {
+        let receiver = Receiver { position, normal, surface_id };
+        if !matches!(self.receiver, Some(r) if Self::usable(self.active, lights) && r.reaches(&receiver, footprint)) {
+            return lights.pmf(position, normal, id);
+        }
+        let exhaustive = lights.exhaustive();
+        let mut other = [0.0f32; OTHER_STACK];
+        let other = &mut other[..exhaustive.other_count()];
+        exhaustive.other_importances(position, normal, other);
+        let total = self.cumulative.last().copied().unwrap_or(0.0) + other.iter().sum::<f32>();
+        let Some(slot) = exhaustive.slot_of_light(id.light) else { return 0.0 };
+        let weight = if slot < self.planar.len() { self.planar[slot] } else { other[slot - self.planar.len()] };
+        if total <= 0.0 || !total.is_finite() {
+            return 0.0;
+        }
+        weight / total * lights.part_share(id)
     }
 
     /// Evaluates and keeps the planar importances of `receiver`, with the reserve.

@@ -192,6 +192,18 @@ impl LightSet {
         }
     }
 
+    /// The share of its light's probability that part `id.triangle` gets when the light is
+    /// chosen as a whole (the triangle's share of the area; 1 for a rectangle, a whole light or
+    /// any other light).
+    pub fn part_share(&self, id: LightId) -> f32 {
+        match (self.lights.get(id.light as usize), id.triangle) {
+            (Some(light @ Light::Area(a)), Some(t)) if a.area() > 0.0 && !light.is_rectangle() => {
+                a.triangle_area(t as usize) / a.area()
+            }
+            _ => 1.0,
+        }
+    }
+
     /// The exhaustive sampler (built for every scene; it runs where [`LightSet::effective_kind`]
     /// says so).
     pub fn exhaustive(&self) -> &ExhaustiveSampler {
@@ -230,10 +242,7 @@ impl LightSet {
     /// every light is sampled, so a whole light's is 1.
     pub fn pmf(&self, p: Vec3, n: Vec3, id: LightId) -> f32 {
         let Some(light) = self.lights.get(id.light as usize) else { return 0.0 };
-        let share = |t: u32| match light {
-            Light::Area(a) if a.area() > 0.0 && !light.is_rectangle() => a.triangle_area(t as usize) / a.area(),
-            _ => 1.0,
-        };
+        let share = |t: u32| self.part_share(LightId { light: id.light, triangle: Some(t) });
         let i = id.light as usize;
         let chosen = || self.cumulative[i] - if i == 0 { 0.0 } else { self.cumulative[i - 1] };
         match (self.effective_kind(), id.triangle) {
