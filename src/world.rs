@@ -500,9 +500,9 @@ impl Tracer<'_> {
     }
 
     /// The emission seen directly along `ray`: its first hit's [`SurfaceHit::emitted`], zero
-    /// where it escapes (the environment is not counted). The emitters' own scene is asked
-    /// first ([`EmitterScene`]); only where it meets the emitting side of one is the full
-    /// scene asked whether something lies in front, an occlusion query, not a shaded hit.
+    /// where it escapes (the environment is not counted). The emitters' own Embree scene is
+    /// asked first; only where it meets the emitting side of one is the full scene asked
+    /// whether something lies in front, an occlusion query, not a shaded hit.
     pub fn seen_emission(&mut self, ray: &Ray) -> Vec3 {
         let Some(emitters) = &self.world.emitters else { return Vec3::ZERO };
         self.rays += 1;
