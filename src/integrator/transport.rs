@@ -118,14 +118,9 @@ fn camera_chosen_lights(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stre
     let set = stream.set2(2);
     let mut points = [set.point(0), set.point(1), Vec2::new(u_pick, u_point.y)];
     let mut chosen = [None; 3];
-    let footprint = tracer.world.camera.pixel_footprint(hit.distance);
-    let share = tracer.pixel_lights.sample_rest_each(
-        lights,
-        (hit.position, hit.normal, hit.surface_id),
-        footprint,
-        &[points[0].x, points[1].x, u_pick],
-        &mut chosen,
-    );
+    let (key, footprint) = receiver_key(tracer.world, hit);
+    let share =
+        tracer.pixel_lights.sample_rest_each(lights, key, footprint, &[points[0].x, points[1].x, u_pick], &mut chosen);
     let count = if share > spread { 1 } else { 2 };
     if count == 1 {
         (points[0], chosen[0]) = (points[2], chosen[2]);
@@ -139,6 +134,13 @@ fn camera_chosen_lights(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stre
         }
     }
     sum
+}
+
+/// What the pixel's kept light importances ([`crate::light::pixel`]) test a hit by: (position,
+/// shading normal, surface) and one pixel's footprint at its distance.
+#[inline]
+fn receiver_key(world: &World, hit: &SurfaceHit) -> ((Vec3, Vec3, u64), f32) {
+    ((hit.position, hit.normal, hit.surface_id), world.camera.pixel_footprint(hit.distance))
 }
 
 /// The point on the chosen light from the choice's rescaled number `rest` (the light BVH's and
@@ -339,8 +341,8 @@ fn reflected(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, specular: u32,
 fn light_point_pdf(tracer: &Tracer, from: &SurfaceHit, next: &SurfaceHit, id: LightId) -> f32 {
     let lights = &tracer.world.lights;
     let Some(light) = lights.lights.get(id.light as usize) else { return 0.0 };
-    let footprint = tracer.world.camera.pixel_footprint(from.distance);
-    tracer.pixel_lights.pmf(lights, (from.position, from.normal, from.surface_id), footprint, id)
+    let (key, footprint) = receiver_key(tracer.world, from);
+    tracer.pixel_lights.pmf(lights, key, footprint, id)
         * light.pdf_part(id.triangle, from.position, next.position, next.geometric_normal)
 }
 
@@ -385,9 +387,8 @@ pub fn mis_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, stre
     // The sampler that runs (power, BVH, or exhaustive with the pixel's kept importances), as
     // `next_event` draws; `light_point_pdf` reads the same choice's probabilities.
     let world = tracer.world;
-    let footprint = world.camera.pixel_footprint(hit.distance);
+    let (key, footprint) = receiver_key(world, hit);
     let mut chosen = [None];
-    let key = (hit.position, hit.normal, hit.surface_id);
     tracer.pixel_lights.sample_rest_each(&world.lights, key, footprint, &[u_pick], &mut chosen);
     let Some((id, probability, rest)) = chosen[0] else {
         return Vec3::ZERO;

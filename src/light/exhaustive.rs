@@ -287,9 +287,7 @@ impl ExhaustiveSampler {
     fn importances(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
         let (planar, other) = out.split_at_mut(self.soa.count);
         self.soa.importances(p, n, planar);
-        for (o, q) in other.iter_mut().zip(&self.other) {
-            *o = q.importance(p, n);
-        }
+        self.other_importances(p, n, other);
     }
 
     /// Calls `f` with every slot's importance for a receiver at `p` with normal `n` and their

@@ -14,6 +14,7 @@
 //! reserve. A hit that fails the tests takes its own exact pass. The kept state is the pixel's
 //! alone and its samples run in order on one thread, so images stay the same for any thread
 //! count.
+use super::bvh::{choose_by_weight, ONE_MINUS_EPSILON};
 use super::{LightId, LightSamplerKind, LightSet};
 use glam::Vec3;
 
@@ -105,20 +106,27 @@ impl PixelLights {
                 return lights.sample_rest_each(position, normal, u, out);
             }
         }
+        self.with_others(lights, position, normal, |other, total| {
+            if total <= 0.0 || !total.is_finite() {
+                out.iter_mut().for_each(|o| *o = None);
+                return 0.0;
+            }
+            for (o, &u) in out.iter_mut().zip(u) {
+                *o = self.choose(lights, other, u * total, total);
+            }
+            self.largest.max(other.iter().fold(0.0f32, |m, &w| m.max(w))) / total
+        })
+    }
+
+    /// Calls `f` with the other (non-planar) lights' importances at this hit and the total of
+    /// the kept planar weights and theirs.
+    fn with_others<R>(&self, lights: &LightSet, position: Vec3, normal: Vec3, f: impl FnOnce(&[f32], f32) -> R) -> R {
         let exhaustive = lights.exhaustive();
         let mut other = [0.0f32; OTHER_STACK];
         let other = &mut other[..exhaustive.other_count()];
         exhaustive.other_importances(position, normal, other);
-        let planar_total = self.cumulative.last().copied().unwrap_or(0.0);
-        let total = planar_total + other.iter().sum::<f32>();
-        if total <= 0.0 || !total.is_finite() {
-            out.iter_mut().for_each(|o| *o = None);
-            return 0.0;
-        }
-        for (o, &u) in out.iter_mut().zip(u) {
-            *o = self.choose(lights, other, u * total, total);
-        }
-        self.largest.max(other.iter().fold(0.0f32, |m, &w| m.max(w))) / total
+        let total = self.cumulative.last().copied().unwrap_or(0.0) + other.iter().sum::<f32>();
+        f(other, total)
     }
 
     /// Whether the kept importances can serve a hit at all.
@@ -145,17 +153,14 @@ impl PixelLights {
         if !matches!(self.receiver, Some(r) if Self::usable(self.active, lights) && r.reaches(&receiver, footprint)) {
             return lights.pmf(position, normal, id);
         }
-        let exhaustive = lights.exhaustive();
-        let mut other = [0.0f32; OTHER_STACK];
-        let other = &mut other[..exhaustive.other_count()];
-        exhaustive.other_importances(position, normal, other);
-        let total = self.cumulative.last().copied().unwrap_or(0.0) + other.iter().sum::<f32>();
-        let Some(slot) = exhaustive.slot_of_light(id.light) else { return 0.0 };
-        let weight = if slot < self.planar.len() { self.planar[slot] } else { other[slot - self.planar.len()] };
-        if total <= 0.0 || !total.is_finite() {
-            return 0.0;
-        }
-        weight / total * lights.part_share(id)
+        let Some(slot) = lights.exhaustive().slot_of_light(id.light) else { return 0.0 };
+        self.with_others(lights, position, normal, |other, total| {
+            let weight = if slot < self.planar.len() { self.planar[slot] } else { other[slot - self.planar.len()] };
+            if total <= 0.0 || !total.is_finite() {
+                return 0.0;
+            }
+            weight / total * lights.part_share(id)
+        })
     }
 
     /// Evaluates and keeps the planar importances of `receiver`, with the reserve.
@@ -187,23 +192,16 @@ impl PixelLights {
     /// sums, then the others), with its probability and the number rescaled to its interval.
     fn choose(&self, lights: &LightSet, other: &[f32], target: f32, total: f32) -> Option<(LightId, f32, Option<f32>)> {
         let planar_total = self.cumulative.last().copied().unwrap_or(0.0);
-        let (slot, lo, w) = if target < planar_total || other.iter().all(|&w| w <= 0.0) {
+        let other_total = total - planar_total;
+        let (slot, w, rest) = if target < planar_total || other.iter().all(|&w| w <= 0.0) {
             let k = self.cumulative.partition_point(|&c| c <= target).min(self.planar.len() - 1);
-            (k, if k == 0 { 0.0 } else { self.cumulative[k - 1] }, self.planar[k])
+            let lo = if k == 0 { 0.0 } else { self.cumulative[k - 1] };
+            (k, self.planar[k], ((target - lo) / self.planar[k]).clamp(0.0, ONE_MINUS_EPSILON))
         } else {
-            let (mut lo, mut pick) = (planar_total, None);
-            for (j, &w) in other.iter().enumerate() {
-                if w > 0.0 {
-                    pick = Some((self.planar.len() + j, lo, w));
-                    if target < lo + w {
-                        break;
-                    }
-                }
-                lo += w;
-            }
-            pick?
+            let u = ((target - planar_total) / other_total).clamp(0.0, ONE_MINUS_EPSILON);
+            let (j, rest) = choose_by_weight(other.iter().copied(), other_total, u)?;
+            (self.planar.len() + j, other[j], rest)
         };
-        let rest = ((target - lo) / w).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
         Some((LightId { light: lights.exhaustive().light_of_slot(slot), triangle: None }, w / total, Some(rest)))
     }
 }
