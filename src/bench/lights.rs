@@ -9,7 +9,7 @@ use super::{BenchError, Row};
 use crate::app::build_world;
 use crate::film::Film;
 use crate::integrator::path::PathIntegrator;
-use crate::integrator::{self, Integrator, IntegratorKind, RenderOptions};
+use crate::integrator::{self, Integrator, IntegratorKind, RenderOptions, RenderOutput};
 use crate::light::{Light, LightSamplerKind};
 use crate::metrics::{compare, ErrorMetrics};
 use crate::sampler::Sampler;
@@ -45,7 +45,7 @@ impl LightsBench {
             many_size: (320, 240),
             many_spp: 16,
             many_reference_spp: 1024,
-            repeats: 3,
+            repeats: 5,
             threads,
             reference_dir,
         };
@@ -71,14 +71,39 @@ fn timed(
     opts: &RenderOptions,
     repeats: u32,
 ) -> Result<(Film, f64), BenchError> {
-    let mut best: Option<(Film, f64)> = None;
+    let mut best = None;
     for _ in 0..repeats.max(1) {
-        let out = integrator.render(world, opts)?;
-        if best.as_ref().is_none_or(|(_, s)| out.seconds < *s) {
-            best = Some((out.film, out.seconds));
-        }
+        keep_faster(&mut best, integrator.render(world, opts)?);
     }
     Ok(best.expect("one render"))
+}
+
+/// Keeps `out`'s image and time in `best` when it is the first or the faster render.
+fn keep_faster(best: &mut Option<(Film, f64)>, out: RenderOutput) {
+    if best.as_ref().is_none_or(|(_, s)| out.seconds < *s) {
+        *best = Some((out.film, out.seconds));
+    }
+}
+
+/// The best time of `repeats` renders of each arm, and each arm's (identical) image. The arms
+/// take turns (arm 1, arm 2, …, arm 1, arm 2, …), so a machine whose speed drifts slows every
+/// arm alike and their ratios hold; `set` puts the world in an arm's state before its render.
+fn timed_arms<A: Copy>(
+    integrator: &dyn Integrator,
+    world: &mut World,
+    arms: &[A],
+    mut set: impl FnMut(&mut World, A),
+    opts: &RenderOptions,
+    repeats: u32,
+) -> Result<Vec<(Film, f64)>, BenchError> {
+    let mut best: Vec<Option<(Film, f64)>> = arms.iter().map(|_| None).collect();
+    for _ in 0..repeats.max(1) {
+        for (arm, slot) in arms.iter().zip(&mut best) {
+            set(world, *arm);
+            keep_faster(slot, integrator.render(world, opts)?);
+        }
+    }
+    Ok(best.into_iter().map(|b| b.expect("one render an arm")).collect())
 }
 
 /// Every area light's light samples set to `samples` (1: the renderer before `nsamples`).
@@ -144,12 +169,20 @@ pub fn cornell_rows(b: &LightsBench) -> Result<Vec<Row>, BenchError> {
     let mut rows = Vec::new();
     rows.push(row(&scene, format!("reference 2×{spp}spp MARE (estimated)"), halves.mean_abs_rel / 2.0, "ratio"));
     let [low, high] = b.cornell_spp;
-    set_light_samples(&mut world, Some(1));
-    let (today, today_s) = timed(cache.as_ref(), &world, &opts(low, 0), b.repeats)?;
+    // The two 4-spp arms whose time ratio is the target take turns.
+    let mut pair = timed_arms(
+        cache.as_ref(),
+        &mut world,
+        &[1, nsamples],
+        |w, n| {
+            set_light_samples(w, Some(n));
+        },
+        &opts(low, 0),
+        b.repeats,
+    )?;
+    let ((new, new_s), (today, today_s)) = (pair.remove(1), pair.remove(0));
     let today_e = compare(&today.pixels, &reference.pixels, None);
     error_rows(&mut rows, &scene, &format!("cache {low}spp, 1 light sample"), &today_e, today_s);
-    set_light_samples(&mut world, Some(nsamples));
-    let (new, new_s) = timed(cache.as_ref(), &world, &opts(low, 0), b.repeats)?;
     let new_e = compare(&new.pixels, &reference.pixels, None);
     error_rows(&mut rows, &scene, &format!("cache {low}spp, nsamples {nsamples}"), &new_e, new_s);
     let (dense, dense_s) = timed(cache.as_ref(), &world, &opts(high, 0), 1)?;
@@ -203,14 +236,14 @@ pub fn many_light_rows(b: &LightsBench, path: &Path, desc: &SceneDescription) ->
     let scene = format!("{name} {w}x{h}");
     let mut rows = Vec::new();
     let mut figures = Vec::new();
-    // Power first (today's sampler, the ratios' denominator), then the two importance samplers
-    // back to back, the default (`auto`: exhaustive up to 128 lights) marked.
+    // Power (today's sampler, the ratios' denominator), the two importance samplers and `all`,
+    // taking turns; the default (`auto`: exhaustive up to 128 lights) marked.
     let arms = [LightSamplerKind::Power, LightSamplerKind::Exhaustive, LightSamplerKind::Bvh, LightSamplerKind::All];
     world.lights.set_kind(LightSamplerKind::Auto);
     let default = world.lights.effective_kind();
-    for kind in arms {
-        world.lights.set_kind(kind);
-        let (film, seconds) = timed(direct.as_ref(), &world, &opts(b.many_spp, 0), b.repeats)?;
+    let renders =
+        timed_arms(direct.as_ref(), &mut world, &arms, |w, k| w.lights.set_kind(k), &opts(b.many_spp, 0), b.repeats)?;
+    for (kind, (film, seconds)) in arms.into_iter().zip(renders) {
         let e = compare(&film.pixels, &reference.pixels, None);
         let mark = if kind == default { " (auto)" } else { "" };
         error_rows(&mut rows, &scene, &format!("direct {}spp, {}{mark}", b.many_spp, kind.name()), &e, seconds);

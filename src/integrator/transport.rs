@@ -18,7 +18,7 @@
 //! then one 1-D lobe choice and one pair for the BSDF sample.
 use crate::bsdf::BsdfSample;
 use crate::embree::{Coherence, Ray};
-use crate::light::{Light, LightId, LightSamplerKind};
+use crate::light::{Light, LightId, LightSample, LightSamplerKind};
 use crate::sampler::{cosine_hemisphere, Frame, Stream};
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
@@ -74,9 +74,13 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
             } else if n == 1 {
                 sum += light_sample_radiance(tracer, hit, light, None, 1.0, stream.next2());
             } else {
+                // The light is seen from the hit once for its n points.
                 let set = stream.set2(n);
+                let Some(view) = light.seen_from(hit.position).filter(|_| hit.reflectance != Vec3::ZERO) else {
+                    continue;
+                };
                 for j in 0..n {
-                    sum += light_sample_radiance(tracer, hit, light, None, n as f32, set.point(j));
+                    sum += reflected_light_sample(tracer, hit, view.sample(set.point(j)), n as f32);
                 }
             }
         }
@@ -233,7 +237,13 @@ fn light_sample_radiance(
     if hit.reflectance == Vec3::ZERO {
         return Vec3::ZERO;
     }
-    let Some(sample) = light.sample_part(triangle, hit.position, u) else { return Vec3::ZERO };
+    reflected_light_sample(tracer, hit, light.sample_part(triangle, hit.position, u), probability)
+}
+
+/// The radiance `hit` reflects (Lambertian) from one light sample drawn with `probability`,
+/// zero where the sample is below the surface or shadowed.
+fn reflected_light_sample(tracer: &mut Tracer, hit: &SurfaceHit, sample: Option<LightSample>, probability: f32) -> Vec3 {
+    let Some(sample) = sample else { return Vec3::ZERO };
     let cos = sample.direction.dot(hit.normal);
     if cos <= 0.0 || sample.direction.dot(hit.geometric_normal) <= 0.0 {
         return Vec3::ZERO;

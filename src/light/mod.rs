@@ -96,6 +96,64 @@ impl SphericalRectangle {
     }
 }
 
+/// A light seen from one receiver ([`Light::seen_from`]).
+pub struct LightView<'a> {
+    light: &'a Light,
+    receiver: Vec3,
+    /// A rectangle light's spherical rectangle where it is sampled by solid angle.
+    rectangle: Option<SphericalRectangle>,
+}
+
+impl LightView<'_> {
+    /// Samples the light from the receiver (its [`Light::sample`]). `None` when it sends no
+    /// light there.
+    pub fn sample(&self, u: Vec2) -> Option<LightSample> {
+        let receiver = self.receiver;
+        match self.light {
+            Light::Point { position, intensity } => {
+                let to = *position - receiver;
+                let d2 = to.length_squared();
+                let d = d2.sqrt();
+                Some(LightSample { direction: to / d, distance: d, weighted_radiance: *intensity / d2 })
+            }
+            Light::Spot { position, direction, intensity, cos_total, cos_falloff_start, falloff } => {
+                let to = *position - receiver;
+                let d2 = to.length_squared();
+                let d = d2.sqrt();
+                let w = to / d;
+                let f = spot_falloff((-w).dot(*direction), *cos_total, *cos_falloff_start, *falloff);
+                (f > 0.0).then(|| LightSample { direction: w, distance: d, weighted_radiance: *intensity * (f / d2) })
+            }
+            Light::Distant { direction, irradiance } => {
+                Some(LightSample { direction: -*direction, distance: f32::INFINITY, weighted_radiance: *irradiance })
+            }
+            Light::Area(AreaLight {
+                shape: EmitterShape::Sphere { center, radius, inward: false }, radiance, ..
+            }) if (*center - receiver).length_squared() > radius * radius * 1.0001 => {
+                sample_sphere_cone(receiver, *center, *radius, *radiance, u)
+            }
+            Light::Area(area @ AreaLight { shape: EmitterShape::Triangles { normals, .. }, .. })
+                if self.rectangle.is_some() =>
+            {
+                let seen = self.rectangle.as_ref()?;
+                let to = seen.sample(u) - receiver;
+                let d = to.length();
+                let w = to / d;
+                let le = area.emitted(normals[0], -w);
+                (le != Vec3::ZERO && d > 0.0).then(|| LightSample {
+                    direction: w,
+                    distance: d,
+                    weighted_radiance: le * seen.solid_angle,
+                })
+            }
+            Light::Area(area) => {
+                let (p, n) = area.sample_point(u);
+                area_sample(area, receiver, p, n, area.area())
+            }
+        }
+    }
+}
+
 impl Parallelogram {
     /// Whether the edges are orthogonal (a rectangle: sampled by solid angle).
     fn is_rectangle(&self) -> bool {
@@ -374,54 +432,23 @@ impl Light {
     }
     /// Samples the light from `receiver`. `None` when it sends no light there.
     pub fn sample(&self, receiver: Vec3, u: Vec2) -> Option<LightSample> {
-        match self {
-            Light::Point { position, intensity } => {
-                let to = *position - receiver;
-                let d2 = to.length_squared();
-                let d = d2.sqrt();
-                Some(LightSample { direction: to / d, distance: d, weighted_radiance: *intensity / d2 })
-            }
-            Light::Spot { position, direction, intensity, cos_total, cos_falloff_start, falloff } => {
-                let to = *position - receiver;
-                let d2 = to.length_squared();
-                let d = d2.sqrt();
-                let w = to / d;
-                let f = spot_falloff((-w).dot(*direction), *cos_total, *cos_falloff_start, *falloff);
-                (f > 0.0).then(|| LightSample { direction: w, distance: d, weighted_radiance: *intensity * (f / d2) })
-            }
-            Light::Distant { direction, irradiance } => {
-                Some(LightSample { direction: -*direction, distance: f32::INFINITY, weighted_radiance: *irradiance })
-            }
-            Light::Area(AreaLight {
-                shape: EmitterShape::Sphere { center, radius, inward: false }, radiance, ..
-            }) if (*center - receiver).length_squared() > radius * radius * 1.0001 => {
-                sample_sphere_cone(receiver, *center, *radius, *radiance, u)
-            }
-            Light::Area(
-                area @ AreaLight { shape: EmitterShape::Triangles { parallelogram: Some(q), normals, .. }, .. },
-            ) if q.is_rectangle() => {
-                let seen = q.seen_from(receiver)?;
-                if seen.solid_angle < MIN_RECTANGLE_SOLID_ANGLE {
-                    let (p, n) = area.sample_point(u);
-                    return area_sample(area, receiver, p, n, area.area());
-                }
-                let to = seen.sample(u) - receiver;
-                let d = to.length();
-                let w = to / d;
-                let le = area.emitted(normals[0], -w);
-                (le != Vec3::ZERO && d > 0.0).then(|| LightSample {
-                    direction: w,
-                    distance: d,
-                    weighted_radiance: le * seen.solid_angle,
-                })
-            }
-            Light::Area(area) => {
-                let (p, n) = area.sample_point(u);
-                area_sample(area, receiver, p, n, area.area())
-            }
-        }
+        self.seen_from(receiver)?.sample(u)
     }
 
+    /// The light as seen from `receiver`, for any number of [`LightView::sample`]s from there
+    /// (what they share, a rectangle's spherical rectangle and its four arc cosines, is computed
+    /// once). `None` where the light subtends nothing there (a rectangle seen edge-on).
+    pub fn seen_from(&self, receiver: Vec3) -> Option<LightView<'_>> {
+        let rectangle = match self {
+            Light::Area(AreaLight { shape: EmitterShape::Triangles { parallelogram: Some(q), .. }, .. })
+                if q.is_rectangle() =>
+            {
+                Some(q.seen_from(receiver)?).filter(|s| s.solid_angle >= MIN_RECTANGLE_SOLID_ANGLE)
+            }
+            _ => None,
+        };
+        Some(LightView { light: self, receiver, rectangle })
+    }
     /// Whether this is a rectangular area light, sampled as a whole by solid angle.
     pub fn is_rectangle(&self) -> bool {
         matches!(self, Light::Area(AreaLight { shape: EmitterShape::Triangles { parallelogram: Some(q), .. }, .. }) if q.is_rectangle())
