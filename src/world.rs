@@ -536,4 +536,30 @@ impl Tracer<'_> {
         }
         self.world.scene.occluded(&Ray::segment(origin, direction, 0.0, tfar), Coherence::Incoherent)
     }
+
+    /// [`Tracer::occluded`] for up to four segments `(origin, direction, distance)` at once, as
+    /// one Embree packet (shadow rays from one hit to one light). Lane i answers `segments[i]`.
+    pub fn occluded4(&mut self, segments: &[(Vec3, Vec3, f32)]) -> [bool; 4] {
+        self.rays += segments.len() as u64;
+        let mut rays = [Ray::segment(Vec3::ZERO, Vec3::Z, 0.0, 0.0); 4];
+        let mut traced = [false; 4];
+        let mut count = 0;
+        for (i, &(origin, direction, distance)) in segments.iter().take(4).enumerate() {
+            let tfar =
+                if distance.is_finite() { distance * (1.0 - 1e-4) - offset_scale(origin) } else { f32::INFINITY };
+            if tfar > 0.0 {
+                rays[count] = Ray::segment(origin, direction, 0.0, tfar);
+                traced[i] = true;
+                count += 1;
+            }
+        }
+        let blocked =
+            if count > 0 { self.world.scene.occluded4(&rays[..count], Coherence::Incoherent) } else { [false; 4] };
+        let mut lane = 0;
+        std::array::from_fn(|i| {
+            let b = traced[i] && blocked[lane];
+            lane += traced[i] as usize;
+            b
+        })
+    }
 }

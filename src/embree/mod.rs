@@ -516,6 +516,38 @@ impl Scene {
         r.tfar == f32::NEG_INFINITY
     }
 
+    /// [`Scene::occluded`] for up to four rays as one packet (`rtcOccluded4`): rays that share
+    /// an origin and aim at one light traverse the BVH together. Lane i answers `rays[i]`;
+    /// lanes past `rays.len()` are false.
+    pub fn occluded4(&self, rays: &[Ray], coherence: Coherence) -> [bool; 4] {
+        /// The packet's valid mask, 16-byte aligned as `rtcOccluded4` requires.
+        #[repr(C, align(16))]
+        struct Valid([i32; 4]);
+        let mut packet = sys::RTCRay4::default();
+        let mut valid = Valid([0; 4]);
+        for (i, ray) in rays.iter().take(4).enumerate() {
+            let r = to_rtc_ray(ray);
+            (packet.org_x[i], packet.org_y[i], packet.org_z[i]) = (r.org_x, r.org_y, r.org_z);
+            (packet.dir_x[i], packet.dir_y[i], packet.dir_z[i]) = (r.dir_x, r.dir_y, r.dir_z);
+            (packet.tnear[i], packet.tfar[i], packet.mask[i]) = (r.tnear, r.tfar, r.mask);
+            valid.0[i] = -1;
+        }
+        #[cfg(embree3)]
+        // SAFETY: the scene is committed; `valid` and `packet` are 16-byte aligned (their types'
+        // `align(16)`), initialised and live for the call; `RTCRay4` has the header's layout.
+        unsafe {
+            let mut ctx = context(coherence);
+            sys::rtcOccluded4(valid.0.as_ptr(), self.raw, &mut ctx, &mut packet);
+        }
+        #[cfg(embree4)]
+        // SAFETY: as above, with Embree 4's argument order.
+        unsafe {
+            let mut args = occluded_arguments(coherence);
+            sys::rtcOccluded4(valid.0.as_ptr(), self.raw, &mut packet, &mut args);
+        }
+        std::array::from_fn(|i| valid.0[i] != 0 && packet.tfar[i] == f32::NEG_INFINITY)
+    }
+
     /// The world-space bounding box (min, max) of everything in the scene.
     pub fn bounds(&self) -> (Vec3, Vec3) {
         let mut b = sys::RTCBounds::default();

@@ -79,8 +79,9 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
                 let Some(view) = light.seen_from(hit.position).filter(|_| hit.reflectance != Vec3::ZERO) else {
                     continue;
                 };
-                for j in 0..n {
-                    sum += reflected_light_sample(tracer, hit, view.sample(set.point(j)), n as f32);
+                for first in (0..n).step_by(4) {
+                    let points = (first..n.min(first + 4)).map(|j| set.point(j));
+                    sum += reflected_light_samples(tracer, hit, points.map(|u| view.sample(u)), n as f32);
                 }
             }
         }
@@ -242,7 +243,12 @@ fn light_sample_radiance(
 
 /// The radiance `hit` reflects (Lambertian) from one light sample drawn with `probability`,
 /// zero where the sample is below the surface or shadowed.
-fn reflected_light_sample(tracer: &mut Tracer, hit: &SurfaceHit, sample: Option<LightSample>, probability: f32) -> Vec3 {
+fn reflected_light_sample(
+    tracer: &mut Tracer,
+    hit: &SurfaceHit,
+    sample: Option<LightSample>,
+    probability: f32,
+) -> Vec3 {
     let Some(sample) = sample else { return Vec3::ZERO };
     let cos = sample.direction.dot(hit.normal);
     if cos <= 0.0 || sample.direction.dot(hit.geometric_normal) <= 0.0 {
@@ -253,6 +259,29 @@ fn reflected_light_sample(tracer: &mut Tracer, hit: &SurfaceHit, sample: Option<
         return Vec3::ZERO;
     }
     hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability)
+}
+
+/// [`reflected_light_sample`] summed over up to four samples of one light, their shadow rays
+/// traced as one packet ([`Tracer::occluded4`]).
+fn reflected_light_samples(
+    tracer: &mut Tracer,
+    hit: &SurfaceHit,
+    samples: impl Iterator<Item = Option<LightSample>>,
+    probability: f32,
+) -> Vec3 {
+    let mut lit = [(Vec3::ZERO, (Vec3::ZERO, Vec3::ZERO, 0.0)); 4];
+    let mut count = 0;
+    for sample in samples.flatten().take(4) {
+        let cos = sample.direction.dot(hit.normal);
+        if cos > 0.0 && sample.direction.dot(hit.geometric_normal) > 0.0 {
+            let radiance = hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability);
+            lit[count] = (radiance, (hit.spawn(sample.direction), sample.direction, sample.distance));
+            count += 1;
+        }
+    }
+    let segments: [(Vec3, Vec3, f32); 4] = std::array::from_fn(|i| lit[i].1);
+    let blocked = tracer.occluded4(&segments[..count]);
+    lit[..count].iter().zip(blocked).filter(|(_, b)| !b).map(|((radiance, _), _)| *radiance).sum()
 }
 
 /// A cosine-distributed direction around the shading normal from the stream's next pair (the
