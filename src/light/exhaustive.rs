@@ -78,7 +78,10 @@ enum Other {
 pub struct ExhaustiveSampler {
     /// The planar lights' fields by component (what one pass over them reads, in lanes).
     soa: PlanarLanes,
+    /// The non-planar lights, curved emitters first.
     other: Vec<Other>,
+    /// Curved emitters ([`Other::Sphere`]) at the start of `other`.
+    curved_count: usize,
     /// Light index of each slot (planar lights first, then the others).
     light_of_slot: Vec<u32>,
     /// Slot of each light.
@@ -260,26 +263,40 @@ impl ExhaustiveSampler {
     pub fn new(lights: &[Light]) -> ExhaustiveSampler {
         let mut s = ExhaustiveSampler { slot_of_light: vec![0; lights.len()], ..Default::default() };
         let planar: Vec<Option<Planar>> = lights.iter().map(Planar::of).collect();
-        for (i, q) in planar.iter().enumerate() {
-            if q.is_some() {
-                s.slot_of_light[i] = s.light_of_slot.len() as u32;
-                s.light_of_slot.push(i as u32);
+        let others: Vec<Option<Other>> =
+            lights.iter().zip(&planar).map(|(light, q)| q.is_none().then(|| Other::of(light))).collect();
+        // Slots: the planar lights, then the curved emitters, then points, spots and distant
+        // lights (so the first `smooth_count` slots are those whose importance is smooth).
+        let order = [
+            |q: &Option<Planar>, _: &Option<Other>| q.is_some(),
+            |_: &Option<Planar>, o: &Option<Other>| matches!(o, Some(Other::Sphere { .. })),
+            |_: &Option<Planar>, o: &Option<Other>| matches!(o, Some(Other::Bounds { .. } | Other::Distant { .. })),
+        ];
+        for class in order {
+            for (i, (q, o)) in planar.iter().zip(&others).enumerate() {
+                if class(q, o) {
+                    s.slot_of_light[i] = s.light_of_slot.len() as u32;
+                    s.light_of_slot.push(i as u32);
+                    s.other.extend(*o);
+                }
             }
         }
         s.soa = PlanarLanes::of(&planar.iter().flatten().copied().collect::<Vec<_>>());
-        for (i, light) in lights.iter().enumerate() {
-            if planar[i].is_none() {
-                s.slot_of_light[i] = s.light_of_slot.len() as u32;
-                s.light_of_slot.push(i as u32);
-                s.other.push(Other::of(light));
-            }
-        }
+        s.curved_count = s.other.iter().filter(|o| matches!(o, Other::Sphere { .. })).count();
         s
     }
 
     /// Lights with the planar importance (the rest use bounds, or are distant).
     pub fn planar_count(&self) -> usize {
         self.soa.count
+    }
+
+    /// Lights whose importance varies smoothly with the receiver (planar and curved emitters:
+    /// zero only below a horizon), slots 0 … `smooth_count`: the ones a pixel's samples may
+    /// share ([`super::pixel`]). Points, spots (whose cone can end anywhere) and distant lights
+    /// come after.
+    pub fn smooth_count(&self) -> usize {
+        self.soa.count + self.curved_count
     }
 
     /// Every slot's importance into `out` (as long as the slots).
@@ -365,25 +382,37 @@ impl ExhaustiveSampler {
         })
     }
 
-    /// The planar lights' importances (slots 0 … [`ExhaustiveSampler::planar_count`]) for a
+    /// The smooth lights' importances (slots 0 … [`ExhaustiveSampler::smooth_count`]) for a
     /// receiver at `p` with normal `n` into `out` (cleared first).
-    pub fn planar_importances_into(&self, p: Vec3, n: Vec3, out: &mut Vec<f32>) {
+    pub fn smooth_importances_into(&self, p: Vec3, n: Vec3, out: &mut Vec<f32>) {
         out.clear();
-        out.resize(self.soa.count, 0.0);
-        self.soa.importances(p, n, out);
+        out.resize(self.smooth_count(), 0.0);
+        let (planar, curved) = out.split_at_mut(self.soa.count);
+        self.soa.importances(p, n, planar);
+        for (o, q) in curved.iter_mut().zip(&self.other) {
+            *o = q.importance(p, n);
+        }
     }
 
     /// The other lights' importances (the slots after the planar ones) into `out`, as long as
     /// they are.
-    pub fn other_importances(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
+    fn other_importances(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
         for (o, q) in out.iter_mut().zip(&self.other) {
             *o = q.importance(p, n);
         }
     }
 
-    /// Lights that are not planar (points, spots, spheres, curved meshes, distant lights).
-    pub fn other_count(&self) -> usize {
-        self.other.len()
+    /// The importances of the slots after the smooth ones (points, spots, distant lights)
+    /// into `out`, as long as they are.
+    pub fn local_importances(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
+        for (o, q) in out.iter_mut().zip(&self.other[self.curved_count..]) {
+            *o = q.importance(p, n);
+        }
+    }
+
+    /// Slots after the smooth ones.
+    pub fn local_count(&self) -> usize {
+        self.other.len() - self.curved_count
     }
 
     /// The slot of light `light`.

@@ -1,24 +1,25 @@
-//! One importance pass a pixel (docs/light-sampling.md, "One importance pass a pixel"): the
-//! exhaustive sampler's light choice at a camera hit, with the planar lights' importances
-//! evaluated once, at the pixel's first camera hit, and kept for every later hit of the same
-//! pixel on the same surface nearby, instead of one pass over every light at every hit. The
-//! other lights (points, spots, spheres: few, and their importance can vanish anywhere, at a
-//! spot's cone) keep their own importance at every hit.
+//! One importance pass a receiver (docs/light-sampling.md, "One importance pass a pixel"): the
+//! exhaustive sampler's light choice at a camera hit, with the smooth lights' importances
+//! (planar and curved emitters, [`super::exhaustive::ExhaustiveSampler::smooth_count`])
+//! evaluated at a hit and kept for the later hits of the same pixel on the same surface nearby,
+//! instead of one pass over every light at every hit. A pixel keeps up to [`KEPT_RECEIVERS`]
+//! such receivers (an edge pixel's samples meet several surfaces). Points, spots and distant
+//! lights (few, and a spot's cone can end anywhere) keep their own importance at every hit.
 //!
-//! The kept importances are those of another point, so a planar light they give nothing
-//! (behind the first hit's horizon or its emitting plane) may still reach a later hit. Such
-//! lights share [`RESERVE`] of the planar lights' probability: every light that can send light
-//! has a positive probability, so each estimate stays unbiased; where the first hit's
+//! The kept importances are those of another point, so a smooth light they give nothing
+//! (behind the receiver's horizon or its emitting plane) may still reach a later hit. Such
+//! lights share [`RESERVE`] of the smooth lights' probability: every light that can send light
+//! has a positive probability, so each estimate stays unbiased; where the receiver's
 //! importances are the later hit's to within the tests below (a light that crosses a horizon
 //! within a few pixels there sends little), the variance is that of the exact pass up to the
-//! reserve. A hit that fails the tests takes its own exact pass. The kept state is the pixel's
-//! alone and its samples run in order on one thread, so images stay the same for any thread
-//! count.
+//! reserve. A hit that no kept receiver serves, in a pixel that keeps all it may, takes its own
+//! exact pass. The kept state is the pixel's alone and its samples run in order on one thread,
+//! so images stay the same for any thread count.
 use super::bvh::{choose_by_weight, ONE_MINUS_EPSILON};
 use super::{LightId, LightSamplerKind, LightSet};
 use glam::Vec3;
 
-/// Share of the planar lights' probability kept for those the first hit's importances give
+/// Share of the smooth lights' probability kept for those a receiver's importances give
 /// nothing.
 pub const RESERVE: f32 = 0.01;
 
@@ -29,8 +30,9 @@ pub const SAME_NORMAL_COS: f32 = 0.99;
 /// ... it lies on the same surface, and within this many pixel footprints of it.
 pub const SAME_PLACE_FOOTPRINTS: f32 = 2.0;
 
-/// Non-planar lights whose importances a hit keeps on the stack (more: the exact pass).
-const OTHER_STACK: usize = 16;
+/// Points, spots and distant lights whose importances a hit keeps on the stack (more: the
+/// exact pass).
+const LOCAL_STACK: usize = 16;
 
 /// Where the pixel's importances were evaluated.
 #[derive(Clone, Copy, Debug)]
@@ -50,18 +52,31 @@ impl Receiver {
     }
 }
 
+/// Receivers a pixel keeps importances for: an edge pixel's samples meet two or three
+/// surfaces, a curved or grazing surface several normals and places.
+pub const KEPT_RECEIVERS: usize = 4;
+
+/// The smooth lights' importances kept at one receiver.
+#[derive(Clone, Debug)]
+struct Kept {
+    receiver: Receiver,
+    /// The smooth lights' kept weights (importance, or the reserve's share where it is 0) and
+    /// their running sums.
+    smooth: Vec<f32>,
+    cumulative: Vec<f32>,
+    largest: f32,
+}
+
 /// The importances kept for the camera samples of one pixel (module doc). Inactive (every hit
 /// takes its own pass) outside [`PixelLights::begin_pixel`] … [`PixelLights::end_pixel`].
 #[derive(Clone, Debug, Default)]
 pub struct PixelLights {
     active: bool,
-    receiver: Option<Receiver>,
-    /// The planar lights' kept weights (importance, or the reserve's share where it is 0) and
-    /// their running sums.
-    planar: Vec<f32>,
-    cumulative: Vec<f32>,
-    largest: f32,
-    /// Hits that chose from the kept importances, and hits that took their own pass.
+    /// Up to [`KEPT_RECEIVERS`] receivers; the first `used` belong to the current pixel (the
+    /// rest keep their buffers for the next pixels).
+    kept: Vec<Kept>,
+    used: usize,
+    /// Hits that chose from kept importances, and hits that evaluated their own (kept or not).
     pub reused: u64,
     pub evaluated: u64,
 }
@@ -70,19 +85,20 @@ impl PixelLights {
     /// The camera samples of a new pixel follow (on this thread, in order).
     pub fn begin_pixel(&mut self) {
         self.active = true;
-        self.receiver = None;
+        self.used = 0;
     }
 
     /// The pixel's samples are done: later hits take their own pass.
     pub fn end_pixel(&mut self) {
         self.active = false;
-        self.receiver = None;
+        self.used = 0;
     }
 
     /// [`LightSet::sample_rest_each`] for a camera hit at `position` (shading normal `normal`,
-    /// on surface `surface_id`, one pixel `footprint` wide there): from the pixel's kept
-    /// importances where the tests of the module doc pass (the first hit of a pixel keeps its
-    /// own), else the exact pass. Returns the largest light's share of the choice.
+    /// on surface `surface_id`, one pixel `footprint` wide there): from the first of the pixel's
+    /// kept receivers that the tests of the module doc let it use; else, while the pixel keeps
+    /// fewer than [`KEPT_RECEIVERS`], from its own importances, kept as a new receiver; else
+    /// the exact pass. Returns the largest light's share of the choice.
     pub fn sample_rest_each(
         &mut self,
         lights: &LightSet,
@@ -95,38 +111,36 @@ impl PixelLights {
             return lights.sample_rest_each(position, normal, u, out);
         }
         let receiver = Receiver { position, normal, surface_id };
-        match self.receiver {
-            None => {
-                self.evaluated += 1;
-                self.keep(lights, receiver);
+        let slot = match self.reaching(&receiver, footprint) {
+            Some(slot) => {
+                self.reused += 1;
+                slot
             }
-            Some(r) if r.reaches(&receiver, footprint) => self.reused += 1,
-            Some(_) => {
+            None if self.used < KEPT_RECEIVERS => {
+                self.evaluated += 1;
+                self.keep(lights, receiver)
+            }
+            None => {
                 self.evaluated += 1;
                 return lights.sample_rest_each(position, normal, u, out);
             }
-        }
-        self.with_others(lights, position, normal, |other, total| {
+        };
+        let kept = &self.kept[slot];
+        kept.with_local(lights, position, normal, |local, total| {
             if total <= 0.0 || !total.is_finite() {
                 out.iter_mut().for_each(|o| *o = None);
                 return 0.0;
             }
             for (o, &u) in out.iter_mut().zip(u) {
-                *o = self.choose(lights, other, u * total, total);
+                *o = kept.choose(lights, local, u * total, total);
             }
-            self.largest.max(other.iter().fold(0.0f32, |m, &w| m.max(w))) / total
+            kept.largest.max(local.iter().fold(0.0f32, |m, &w| m.max(w))) / total
         })
     }
 
-    /// Calls `f` with the other (non-planar) lights' importances at this hit and the total of
-    /// the kept planar weights and theirs.
-    fn with_others<R>(&self, lights: &LightSet, position: Vec3, normal: Vec3, f: impl FnOnce(&[f32], f32) -> R) -> R {
-        let exhaustive = lights.exhaustive();
-        let mut other = [0.0f32; OTHER_STACK];
-        let other = &mut other[..exhaustive.other_count()];
-        exhaustive.other_importances(position, normal, other);
-        let total = self.cumulative.last().copied().unwrap_or(0.0) + other.iter().sum::<f32>();
-        f(other, total)
+    /// The first of the pixel's kept receivers that `hit` may use.
+    fn reaching(&self, hit: &Receiver, footprint: f32) -> Option<usize> {
+        self.kept[..self.used].iter().position(|k| k.receiver.reaches(hit, footprint))
     }
 
     /// Whether the kept importances can serve a hit at all.
@@ -134,14 +148,15 @@ impl PixelLights {
         let exhaustive = lights.exhaustive();
         active
             && lights.effective_kind() == LightSamplerKind::Exhaustive
-            && exhaustive.planar_count() > 0
-            && exhaustive.other_count() <= OTHER_STACK
+            && exhaustive.smooth_count() > 0
+            && exhaustive.local_count() <= LOCAL_STACK
     }
 
     /// The probability with which [`PixelLights::sample_rest_each`] at this hit gives `id`
     /// (a triangle: with its share of its light), as [`LightSet::pmf`] does for the exact pass:
-    /// the MIS weight of a BSDF-sampled ray that meets the light. It reads the pixel's kept
-    /// importances where the choice at this hit did.
+    /// the MIS weight of a BSDF-sampled ray that meets the light. It reads the kept receiver
+    /// the choice at this hit read (the first that reaches it: receivers kept after the
+    /// choice come later).
     pub fn pmf(
         &self,
         lights: &LightSet,
@@ -150,12 +165,11 @@ impl PixelLights {
         id: LightId,
     ) -> f32 {
         let receiver = Receiver { position, normal, surface_id };
-        if !matches!(self.receiver, Some(r) if Self::usable(self.active, lights) && r.reaches(&receiver, footprint)) {
-            return lights.pmf(position, normal, id);
-        }
+        let slot = Self::usable(self.active, lights).then(|| self.reaching(&receiver, footprint)).flatten();
+        let Some(kept) = slot.map(|k| &self.kept[k]) else { return lights.pmf(position, normal, id) };
         let Some(slot) = lights.exhaustive().slot_of_light(id.light) else { return 0.0 };
-        self.with_others(lights, position, normal, |other, total| {
-            let weight = if slot < self.planar.len() { self.planar[slot] } else { other[slot - self.planar.len()] };
+        kept.with_local(lights, position, normal, |local, total| {
+            let weight = if slot < kept.smooth.len() { kept.smooth[slot] } else { local[slot - kept.smooth.len()] };
             if total <= 0.0 || !total.is_finite() {
                 return 0.0;
             }
@@ -163,44 +177,64 @@ impl PixelLights {
         })
     }
 
-    /// Evaluates and keeps the planar importances of `receiver`, with the reserve.
-    fn keep(&mut self, lights: &LightSet, receiver: Receiver) {
-        lights.exhaustive().planar_importances_into(receiver.position, receiver.normal, &mut self.planar);
-        let sum: f32 = self.planar.iter().sum();
-        let zeros = self.planar.iter().filter(|&&w| w <= 0.0).count();
-        // The zeros share RESERVE of the planar mass (all of it, evenly, where every one is 0).
+    /// Evaluates and keeps the smooth importances of `receiver`, with the reserve, as the
+    /// pixel's next kept receiver; returns its slot.
+    fn keep(&mut self, lights: &LightSet, receiver: Receiver) -> usize {
+        if self.used == self.kept.len() {
+            self.kept.push(Kept { receiver, smooth: Vec::new(), cumulative: Vec::new(), largest: 0.0 });
+        }
+        let kept = &mut self.kept[self.used];
+        kept.receiver = receiver;
+        lights.exhaustive().smooth_importances_into(receiver.position, receiver.normal, &mut kept.smooth);
+        let sum: f32 = kept.smooth.iter().sum();
+        let zeros = kept.smooth.iter().filter(|&&w| w <= 0.0).count();
+        // The zeros share RESERVE of the smooth mass (all of it, evenly, where every one is 0).
         let reserve = if sum > 0.0 && sum.is_finite() {
             RESERVE / (1.0 - RESERVE) * sum / zeros.max(1) as f32
         } else {
-            self.planar.iter_mut().for_each(|w| *w = 0.0);
+            kept.smooth.iter_mut().for_each(|w| *w = 0.0);
             1.0
         };
-        self.cumulative.clear();
+        kept.cumulative.clear();
         let mut running = 0.0;
-        for w in &mut self.planar {
+        for w in &mut kept.smooth {
             if *w <= 0.0 {
                 *w = reserve;
             }
             running += *w;
-            self.cumulative.push(running);
+            kept.cumulative.push(running);
         }
-        self.largest = self.planar.iter().fold(0.0f32, |m, &w| m.max(w));
-        self.receiver = Some(receiver);
+        kept.largest = kept.smooth.iter().fold(0.0f32, |m, &w| m.max(w));
+        self.used += 1;
+        self.used - 1
+    }
+}
+
+impl Kept {
+    /// Calls `f` with the local lights' importances (points, spots, distant lights) at this
+    /// hit and the total of the kept smooth weights and theirs.
+    fn with_local<R>(&self, lights: &LightSet, position: Vec3, normal: Vec3, f: impl FnOnce(&[f32], f32) -> R) -> R {
+        let exhaustive = lights.exhaustive();
+        let mut local = [0.0f32; LOCAL_STACK];
+        let local = &mut local[..exhaustive.local_count()];
+        exhaustive.local_importances(position, normal, local);
+        let total = self.cumulative.last().copied().unwrap_or(0.0) + local.iter().sum::<f32>();
+        f(local, total)
     }
 
-    /// The light whose interval holds `target` (planar lights first, by the kept running
-    /// sums, then the others), with its probability and the number rescaled to its interval.
-    fn choose(&self, lights: &LightSet, other: &[f32], target: f32, total: f32) -> Option<(LightId, f32, Option<f32>)> {
-        let planar_total = self.cumulative.last().copied().unwrap_or(0.0);
-        let other_total = total - planar_total;
-        let (slot, w, rest) = if target < planar_total || other.iter().all(|&w| w <= 0.0) {
-            let k = self.cumulative.partition_point(|&c| c <= target).min(self.planar.len() - 1);
+    /// The light whose interval holds `target` (smooth lights first, by the kept running
+    /// sums, then the local ones), with its probability and the number rescaled to its interval.
+    fn choose(&self, lights: &LightSet, local: &[f32], target: f32, total: f32) -> Option<(LightId, f32, Option<f32>)> {
+        let smooth_total = self.cumulative.last().copied().unwrap_or(0.0);
+        let local_total = total - smooth_total;
+        let (slot, w, rest) = if target < smooth_total || local.iter().all(|&w| w <= 0.0) {
+            let k = self.cumulative.partition_point(|&c| c <= target).min(self.smooth.len() - 1);
             let lo = if k == 0 { 0.0 } else { self.cumulative[k - 1] };
-            (k, self.planar[k], ((target - lo) / self.planar[k]).clamp(0.0, ONE_MINUS_EPSILON))
+            (k, self.smooth[k], ((target - lo) / self.smooth[k]).clamp(0.0, ONE_MINUS_EPSILON))
         } else {
-            let u = ((target - planar_total) / other_total).clamp(0.0, ONE_MINUS_EPSILON);
-            let (j, rest) = choose_by_weight(other.iter().copied(), other_total, u)?;
-            (self.planar.len() + j, other[j], rest)
+            let u = ((target - smooth_total) / local_total).clamp(0.0, ONE_MINUS_EPSILON);
+            let (j, rest) = choose_by_weight(local.iter().copied(), local_total, u)?;
+            (self.smooth.len() + j, local[j], rest)
         };
         Some((LightId { light: lights.exhaustive().light_of_slot(slot), triangle: None }, w / total, Some(rest)))
     }
@@ -212,7 +246,8 @@ mod tests {
     use crate::light::{AreaLight, Light};
 
     /// Twelve one-sided squares facing down over the origin, every third one facing up (so the
-    /// receiver on the floor gets nothing from it).
+    /// receiver on the floor gets nothing from it), then a bent emitter (two triangles at an
+    /// angle: curved, kept with the squares) and a point light (evaluated at every hit).
     fn lights() -> LightSet {
         let square = |i: usize| {
             let (x, h, s) = (-2.0 + 0.4 * i as f32, 1.0 + 0.1 * i as f32, 0.3);
@@ -222,7 +257,22 @@ mod tests {
             let tris = if i % 3 == 0 { vec![[a, b, c], [a, c, d]] } else { vec![[a, c, b], [a, d, c]] };
             Light::Area(AreaLight::triangles(tris, vec![n; 2], Vec3::splat(1.0 + i as f32), false))
         };
-        LightSet::new((0..12).map(square).collect(), 10.0).with_kind(LightSamplerKind::Exhaustive)
+        let mut lights: Vec<Light> = (0..12).map(square).collect();
+        let (a, b, c, d) =
+            (Vec3::new(-0.3, 1.2, 1.0), Vec3::new(0.3, 1.2, 1.0), Vec3::new(0.3, 1.4, 1.4), Vec3::new(-0.3, 1.4, 1.4));
+        let (e, f) = (Vec3::new(0.3, 1.2, 0.6), Vec3::new(-0.3, 1.2, 0.6));
+        let normal = |t: [Vec3; 3]| (t[1] - t[0]).cross(t[2] - t[0]).normalize();
+        let (t0, t1) = ([a, c, b], [a, e, f]);
+        lights.push(Light::Area(AreaLight::triangles(
+            vec![t0, t1],
+            vec![normal(t0), normal(t1)],
+            Vec3::splat(3.0),
+            true,
+        )));
+        lights.push(Light::Point { position: Vec3::new(0.5, 2.0, 0.0), intensity: Vec3::splat(2.0) });
+        let set = LightSet::new(lights, 10.0).with_kind(LightSamplerKind::Exhaustive);
+        assert_eq!((set.exhaustive().smooth_count(), set.exhaustive().local_count()), (13, 1));
+        set
     }
 
     #[test]
@@ -234,8 +284,8 @@ mod tests {
         let mut out = [None; 1];
         // Probability of each light over many stratified numbers, against the one reported.
         let n = 200_000;
-        let mut counts = [0u32; 12];
-        let mut reported = [0.0f32; 12];
+        let mut counts = [0u32; 14];
+        let mut reported = [0.0f32; 14];
         for i in 0..n {
             pixel.sample_rest_each(&set, receiver, 0.01, &[(i as f32 + 0.5) / n as f32], &mut out);
             let (id, p, rest) = out[0].expect("a light");
@@ -247,20 +297,29 @@ mod tests {
         assert!((sum - 1.0).abs() < 1e-5, "{sum}");
         for (light, (&c, &p)) in counts.iter().zip(&reported).enumerate() {
             assert!((c as f32 / n as f32 - p).abs() < 1e-4, "light {light}: {c} of {n} vs {p}");
-            // The lights facing away from the receiver share the reserve.
-            if light % 3 == 0 {
-                assert!((p - RESERVE / 4.0).abs() < 1e-6, "light {light}: {p}");
+            // The squares facing away from the receiver share the reserve of the smooth lights'
+            // probability (all but the point light's).
+            if light < 12 && light % 3 == 0 {
+                let share = RESERVE * (1.0 - reported[13]) / 4.0;
+                assert!((p - share).abs() < 1e-6, "light {light}: {p} vs {share}");
             }
         }
-        // The first hit kept its importances; a hit on another surface takes its own pass,
-        // which gives the lights facing away nothing.
+        // The first hit kept its importances. Hits on other surfaces keep theirs (the reserve
+        // again gives light 0, facing away, a share) up to KEPT_RECEIVERS; then a hit takes the
+        // exact pass, which gives the lights facing away nothing.
         assert_eq!((pixel.evaluated, pixel.reused), (1, n - 1));
-        pixel.sample_rest_each(&set, (receiver.0, receiver.1, 8), 0.01, &[0.0], &mut out);
-        assert_eq!(pixel.evaluated, 2);
-        assert_ne!(out[0].unwrap().0.light % 3, 0);
-        // Outside a pixel nothing is kept.
+        for surface in 8..8 + KEPT_RECEIVERS as u64 {
+            pixel.sample_rest_each(&set, (receiver.0, receiver.1, surface), 0.01, &[0.0], &mut out);
+            let kept = surface < 7 + KEPT_RECEIVERS as u64;
+            assert_eq!(out[0].unwrap().0.light % 3 == 0, kept, "surface {surface}");
+        }
+        assert_eq!((pixel.evaluated, pixel.reused), (1 + KEPT_RECEIVERS as u64, n - 1));
+        // Each kept receiver serves its own surface.
+        pixel.sample_rest_each(&set, (receiver.0, receiver.1, 9), 0.01, &[0.0], &mut out);
+        assert_eq!((pixel.evaluated, pixel.reused), (1 + KEPT_RECEIVERS as u64, n));
+        // Outside a pixel nothing is kept (nor counted).
         pixel.end_pixel();
         pixel.sample_rest_each(&set, receiver, 0.01, &[0.5], &mut out);
-        assert_eq!((pixel.evaluated, pixel.reused), (2, n - 1));
+        assert_eq!((pixel.evaluated, pixel.reused), (1 + KEPT_RECEIVERS as u64, n));
     }
 }
