@@ -258,8 +258,7 @@ mod tests {
             Light::Area(AreaLight::triangles(tris, vec![n; 2], Vec3::splat(1.0 + i as f32), false))
         };
         let mut lights: Vec<Light> = (0..12).map(square).collect();
-        let (a, b, c, d) =
-            (Vec3::new(-0.3, 1.2, 1.0), Vec3::new(0.3, 1.2, 1.0), Vec3::new(0.3, 1.4, 1.4), Vec3::new(-0.3, 1.4, 1.4));
+        let (a, b, c) = (Vec3::new(-0.3, 1.2, 1.0), Vec3::new(0.3, 1.2, 1.0), Vec3::new(0.3, 1.4, 1.4));
         let (e, f) = (Vec3::new(0.3, 1.2, 0.6), Vec3::new(-0.3, 1.2, 0.6));
         let normal = |t: [Vec3; 3]| (t[1] - t[0]).cross(t[2] - t[0]).normalize();
         let (t0, t1) = ([a, c, b], [a, e, f]);
