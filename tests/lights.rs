@@ -219,8 +219,9 @@ fn power_and_all_pmfs_are_distributions_too() {
 }
 
 /// A floor under 12 small quad lights (two rows, different colours and sizes), 3 point lights
-/// and a spot: more lights than are sampled one by one.
-fn many_light_scene() -> irrgrad::world::World {
+/// and a spot: more lights than are sampled one by one; with `folded`, a folded quad light too
+/// (a curved emitter).
+fn many_light_scene(folded: bool) -> irrgrad::world::World {
     let mut shapes = vec![shape(floor(20.0), 0, None)];
     for i in 0..12 {
         let (x, z) = (-2.5 + 0.45 * i as f32, if i % 2 == 0 { -0.6 } else { 0.8 });
@@ -228,6 +229,17 @@ fn many_light_scene() -> irrgrad::world::World {
         let q = quad(Vec3::new(x, h, z), Vec3::new(x + s, h, z), Vec3::new(x + s, h, z + s), Vec3::new(x, h, z + s));
         let radiance = Vec3::new(1.0 + i as f32, 4.0, 13.0 - i as f32);
         shapes.push(shape(q, 1, Some(AreaEmission { radiance, two_sided: i % 4 == 0, samples: 1 })));
+    }
+    if folded {
+        // A folded quad (its corners not in one plane): a curved emitter.
+        let (a, b, c, d) = (
+            Vec3::new(-0.3, 1.3, -1.5),
+            Vec3::new(0.3, 1.3, -1.5),
+            Vec3::new(0.3, 1.3, -0.9),
+            Vec3::new(-0.3, 1.6, -0.9),
+        );
+        let emission = AreaEmission { radiance: Vec3::splat(6.0), two_sided: false, samples: 1 };
+        shapes.push(shape(quad(a, b, c, d), 1, Some(emission)));
     }
     let mut lights: Vec<LightDesc> = (0..3)
         .map(|i| LightDesc::Point {
@@ -255,7 +267,7 @@ fn many_light_scene() -> irrgrad::world::World {
 
 #[test]
 fn bvh_direct_light_matches_every_light_sampled() {
-    let mut world = many_light_scene();
+    let mut world = many_light_scene(false);
     assert!(world.lights.lights.len() > SAMPLE_ALL_LIGHTS_UP_TO);
     let receivers = [Vec3::new(0.2, 1.0, 0.1), Vec3::new(-2.0, 1.0, 0.7), Vec3::new(3.0, 1.0, -2.0)];
     for (r, origin) in receivers.into_iter().enumerate() {
@@ -467,7 +479,11 @@ fn emitter_outline_pixels_estimate_what_they_see_from_many_positions_without_bia
 fn one_importance_pass_a_pixel_keeps_the_image() {
     use irrgrad::integrator::direct::DirectIntegrator;
     use irrgrad::integrator::{Integrator, RenderOptions};
-    let mut world = many_light_scene();
+    let mut world = many_light_scene(true);
+    // The kept importances cover the quads and the folded emitter; points and the spot are
+    // evaluated at every hit.
+    let exhaustive = world.lights.exhaustive();
+    assert_eq!((exhaustive.planar_count(), exhaustive.smooth_count(), exhaustive.local_count()), (12, 13, 4));
     let render_with = |world: &irrgrad::world::World, seed: u32, spp: u32, threads: usize| {
         let opts =
             RenderOptions { spp, threads, sampler: Sampler { seed, ..Sampler::default() }, ..Default::default() };

@@ -220,17 +220,19 @@ fn equal_error_rows(
     let pt = PathIntegrator { max_bounces: bounces };
     let (t_ref, reference) = timed(world, &pt, reference_spp, threads)?;
     let mut rows = vec![row(name, &format!("path {reference_spp} spp seconds"), t_ref, "s")];
+    let caches: Vec<IrradianceCacheIntegrator> =
+        cache_arms.iter().map(|(_, settings)| IrradianceCacheIntegrator::new(settings.clone())).collect();
+    let mut arms: Vec<(&dyn Integrator, u32)> = spps.iter().map(|&spp| (&pt as &dyn Integrator, spp)).collect();
+    arms.extend(caches.iter().map(|ic| (ic as &dyn Integrator, 4)));
+    let mut renders = timed_in_turns(world, &arms, threads)?.into_iter();
     let mut curve = Vec::new();
-    for &spp in spps {
-        let (t, out) = timed(world, &pt, spp, threads)?;
+    for (&spp, (t, out)) in spps.iter().zip(renders.by_ref()) {
         let e = compare(&out.film.pixels, &reference.film.pixels, None).mean_abs_rel;
         rows.push(row(name, &format!("path {spp} spp seconds"), t, "s"));
         rows.push(row(name, &format!("path {spp} spp mare"), e, "ratio"));
         curve.push((spp as f64, t, e));
     }
-    for (k, (arm, settings)) in cache_arms.iter().enumerate() {
-        let ic = IrradianceCacheIntegrator::new(settings.clone());
-        let (t, out) = timed(world, &ic, 4, threads)?;
+    for (k, ((arm, _), (t, out))) in cache_arms.iter().zip(renders).enumerate() {
         let e = compare(&out.film.pixels, &reference.film.pixels, None).mean_abs_rel;
         rows.push(row(name, &format!("{arm} 4 spp seconds"), t, "s"));
         rows.push(row(name, &format!("{arm} 4 spp mare"), e, "ratio"));
@@ -242,6 +244,35 @@ fn equal_error_rows(
         }
     }
     Ok(rows)
+}
+
+/// Arms that render in under this many seconds are timed [`SHORT_REPEATS`] times.
+const SHORT_S: f64 = 2.0;
+const SHORT_REPEATS: u32 = 3;
+
+/// Each arm (integrator, spp) rendered once, then the short ones ([`SHORT_S`]) again, taking
+/// turns, up to [`SHORT_REPEATS`] renders each: the best time counts (every render of an arm
+/// makes the same image), so a machine whose speed drifts slows the compared arms alike.
+fn timed_in_turns(
+    world: &World,
+    arms: &[(&dyn Integrator, u32)],
+    threads: usize,
+) -> Result<Vec<(f64, RenderOutput)>, BenchError> {
+    let mut best = Vec::with_capacity(arms.len());
+    for &(integrator, spp) in arms {
+        best.push(timed(world, integrator, spp, threads)?);
+    }
+    for _ in 1..SHORT_REPEATS {
+        for (&(integrator, spp), slot) in arms.iter().zip(&mut best) {
+            if slot.0 < SHORT_S {
+                let (t, out) = timed(world, integrator, spp, threads)?;
+                if t < slot.0 {
+                    *slot = (t, out);
+                }
+            }
+        }
+    }
+    Ok(best)
 }
 
 /// The path tracer's time at error `e` from (spp, seconds, error) arms sorted by spp: log-log
