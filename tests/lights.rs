@@ -5,7 +5,7 @@ mod common;
 use common::*;
 use glam::Vec3;
 use irrgrad::embree::{Coherence, Ray};
-use irrgrad::integrator::transport::{camera_direct_lighting, direct_lighting};
+use irrgrad::integrator::next_event::{camera_direct_lighting, direct_lighting};
 use irrgrad::light::{AreaLight, EmitterShape, Light, LightId, LightSamplerKind, LightSet, SAMPLE_ALL_LIGHTS_UP_TO};
 use irrgrad::sampler::{hash3, to_unit, Sampler, SamplerKind, Stream};
 use irrgrad::scene::{AreaEmission, LightDesc, SpotFalloff};

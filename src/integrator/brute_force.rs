@@ -7,7 +7,8 @@
 //! grades the cache at the cache's own camera samples, with no pixel-filter mismatch. Camera
 //! rays follow specular chains to their first diffuse hit as the cache's do (with the default
 //! `max-specular-depth`).
-use super::transport::{camera_direct_lighting, follow_chain, incident_radiance, MAX_SPECULAR_DEPTH};
+use super::next_event::camera_direct_lighting;
+use super::transport::{follow_chain, incident_radiance, MAX_SPECULAR_DEPTH};
 use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::cache::CacheSettings;
 use crate::embree::Ray;

@@ -13,6 +13,7 @@
 pub mod brute_force;
 pub mod direct;
 pub mod irradiance_cache;
+pub mod next_event;
 pub mod path;
 pub mod transport;
 

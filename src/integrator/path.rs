@@ -2,7 +2,8 @@
 //! number of bounces; at glossy surfaces MIS of light and BSDF sampling, delta surfaces
 //! followed by BSDF sampling: see [`super::transport`]): the ground truth the irradiance cache
 //! is compared with.
-use super::transport::{camera_bounce_radiance, camera_direct_lighting, environment_lighting, reflected_radiance};
+use super::next_event::camera_direct_lighting;
+use super::transport::{camera_bounce_radiance, environment_lighting, reflected_radiance};
 use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::embree::{Coherence, Ray};
 use crate::sampler::Stream;

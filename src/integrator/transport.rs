@@ -16,150 +16,16 @@
 //! Lambertian vertices are computed exactly as before (images of all-matte scenes unchanged).
 //! Dimensions of a non-Lambertian vertex: the light draws of [`direct_lighting`] (glossy only),
 //! then one 1-D lobe choice and one pair for the BSDF sample.
+use super::next_event::{camera_direct_lighting_times, direct_lighting, joint_point, receiver_key, skip2};
 use crate::bsdf::BsdfSample;
 use crate::embree::{Coherence, Ray};
-use crate::light::{Light, LightId, LightSample, LightSamplerKind};
+use crate::light::{Light, LightId, LightSamplerKind};
 use crate::sampler::{cosine_hemisphere, Frame, Stream};
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
 pub use crate::light::SAMPLE_ALL_LIGHTS_UP_TO;
-
-/// Skips the pair of dimensions of a draw whose numbers are not needed (the dimension layout
-/// stays that of drawing them, see [`crate::sampler`]); the point it returns is never read.
-#[inline]
-fn skip2(stream: &mut Stream) -> Vec2 {
-    stream.skip(2);
-    Vec2::ZERO
-}
-
-/// Radiance reflected towards the viewer by next-event estimation: ρ/π · L_i cos θ / pdf,
-/// one sample of every light (scenes with few lights, or `--light-sampler all`), or of one light
-/// chosen by the scene's light sampler (divided by its probability): by every light's importance
-/// (exhaustive), from the light BVH, which picks an area light's triangle, or by power.
-pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    next_event(tracer, hit, stream, 0)
-}
-
-/// [`direct_lighting`] at a camera hit: where every light is sampled, an area light takes its
-/// `nsamples` points (pbrt-v3's light samples per camera sample), stratified over its surface
-/// ([`Stream::set2`]) and averaged. Deeper vertices (bounces, gathers) take one, as pbrt does.
-pub fn camera_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    next_event(tracer, hit, stream, 1)
-}
-
-/// [`camera_direct_lighting`] with `factor` × each light's `nsamples` (a penumbra pixel's:
-/// [`crate::exec::edges::EdgeMask::light_factor`]).
-pub fn camera_direct_lighting_times(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, factor: u32) -> Vec3 {
-    next_event(tracer, hit, stream, factor.max(1))
-}
-
-/// The largest share one light may have of the exhaustive sampler's importance at a camera hit
-/// that chooses two lights instead of one (`camera_chosen_lights`).
-pub const CAMERA_SPREAD_SHARE: f32 = 0.15;
-
-/// Next-event estimation at `hit`; `light_samples` 0 at deeper vertices (one sample a light),
-/// else the factor of each light's `nsamples` at a camera hit.
-fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_samples: u32) -> Vec3 {
-    let lights = &tracer.world.lights;
-    let kind = lights.effective_kind();
-    if kind == LightSamplerKind::All {
-        let mut sum = Vec3::ZERO;
-        for light in &lights.lights {
-            let n = if light_samples > 0 { light.samples() * light_samples } else { 1 };
-            if !light.is_sampled() {
-                skip2(stream);
-                sum += light_sample_radiance(tracer, hit, light, None, 1.0, Vec2::ZERO);
-            } else if n == 1 {
-                sum += light_sample_radiance(tracer, hit, light, None, 1.0, stream.next2());
-            } else {
-                // The light is seen from the hit once for its n points.
-                let set = stream.set2(n);
-                let Some(view) = light.seen_from(hit.position).filter(|_| hit.reflectance != Vec3::ZERO) else {
-                    continue;
-                };
-                for first in (0..n).step_by(4) {
-                    let points = (first..n.min(first + 4)).map(|j| set.point(j));
-                    sum += reflected_light_samples(tracer, hit, points.map(|u| view.sample(u)), n as f32);
-                }
-            }
-        }
-        return sum;
-    }
-    if light_samples > 0 && kind != LightSamplerKind::Power {
-        return camera_chosen_lights(tracer, hit, stream);
-    }
-    let (u_pick, u_point) = (stream.next(), stream.next2());
-    if kind == LightSamplerKind::Power {
-        return match lights.choose(u_pick) {
-            Some((light, probability)) => light_sample_radiance(tracer, hit, light, None, probability, u_point),
-            None => Vec3::ZERO,
-        };
-    }
-    match lights.sample_rest(hit.position, hit.normal, u_pick) {
-        Some((id, probability, rest)) => {
-            let light = &lights.lights[id.light as usize];
-            light_sample_radiance(tracer, hit, light, id.triangle, probability, joint_point(rest, u_point))
-        }
-        None => Vec3::ZERO,
-    }
-}
-
-/// Direct light at a camera hit where one light is chosen by importance (the exhaustive
-/// sampler, the light BVH; not `power`, today's comparison arm): where no light has more than
-/// [`CAMERA_SPREAD_SHARE`] of the importance (a receiver among many comparable lights, whose
-/// noise is which of them the one shadow ray tries), and the pixel takes no edge samples, two
-/// lights are chosen and each
-/// shadow-tested, from a pair of a [`Stream::set2`] (so the pixel's choices there stay one
-/// stratified set), each weighted ½; elsewhere one, from the numbers [`direct_lighting`] draws.
-/// The count is a function of the receiver alone, so the estimate stays unbiased. The BVH does
-/// not know the spread: it always takes two. Five dimensions (docs/light-sampling.md, "Edges,
-/// session 6").
-fn camera_chosen_lights(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    let spread = if crate::exec::edges::in_edge_pixel() { -1.0 } else { CAMERA_SPREAD_SHARE };
-    let lights = &tracer.world.lights;
-    let (u_pick, u_point) = (stream.next(), stream.next2());
-    let set = stream.set2(2);
-    let mut points = [set.point(0), set.point(1), Vec2::new(u_pick, u_point.y)];
-    let mut chosen = [None; 3];
-    let (key, footprint) = receiver_key(tracer.world, hit);
-    let share =
-        tracer.pixel_lights.sample_rest_each(lights, key, footprint, &[points[0].x, points[1].x, u_pick], &mut chosen);
-    let count = if share > spread { 1 } else { 2 };
-    if count == 1 {
-        (points[0], chosen[0]) = (points[2], chosen[2]);
-    }
-    let mut sum = Vec3::ZERO;
-    for (u, c) in points.iter().zip(&chosen).take(count) {
-        if let Some((id, probability, rest)) = *c {
-            let light = &lights.lights[id.light as usize];
-            let p = probability * count as f32;
-            sum += light_sample_radiance(tracer, hit, light, id.triangle, p, joint_point(rest, *u));
-        }
-    }
-    sum
-}
-
-/// What the pixel's kept light importances ([`crate::light::pixel`]) test a hit by: (position,
-/// shading normal, surface) and one pixel's footprint at its distance.
-#[inline]
-fn receiver_key(world: &World, hit: &SurfaceHit) -> ((Vec3, Vec3, u64), f32) {
-    ((hit.position, hit.normal, hit.surface_id), world.camera.pixel_footprint(hit.distance))
-}
-
-/// The point on the chosen light from the choice's rescaled number `rest` (the light BVH's and
-/// the exhaustive sampler's: [`crate::light::LightSet::sample_rest`]) and the second number of
-/// the pair: over a pixel's stratified choices, the ones that fall on one light then keep their
-/// strata on it in the first coordinate (`docs/light-sampling.md`, "Selection and point
-/// together"). Without `rest` (power), the pair as drawn.
-#[inline]
-fn joint_point(rest: Option<f32>, u: Vec2) -> Vec2 {
-    match rest {
-        Some(rest) => Vec2::new(rest, u.y),
-        None => u,
-    }
-}
 
 /// Sub-pixel positions per camera sample at which a pixel on the outline of a light
 /// re-estimates the emission it sees ([`outline_emission_correction`]): at 4 spp, 64 a pixel.
@@ -223,65 +89,6 @@ pub fn edge_direct_lighting(
         }
     }
     sum
-}
-
-/// One shadow-tested sample of `light` (of its `triangle` alone, when given) chosen with
-/// `probability`, as reflected radiance.
-fn light_sample_radiance(
-    tracer: &mut Tracer,
-    hit: &SurfaceHit,
-    light: &Light,
-    triangle: Option<u32>,
-    probability: f32,
-    u: Vec2,
-) -> Vec3 {
-    if hit.reflectance == Vec3::ZERO {
-        return Vec3::ZERO;
-    }
-    reflected_light_sample(tracer, hit, light.sample_part(triangle, hit.position, u), probability)
-}
-
-/// The radiance `hit` reflects (Lambertian) from one light sample drawn with `probability`,
-/// zero where the sample is below the surface or shadowed.
-fn reflected_light_sample(
-    tracer: &mut Tracer,
-    hit: &SurfaceHit,
-    sample: Option<LightSample>,
-    probability: f32,
-) -> Vec3 {
-    let Some(sample) = sample else { return Vec3::ZERO };
-    let cos = sample.direction.dot(hit.normal);
-    if cos <= 0.0 || sample.direction.dot(hit.geometric_normal) <= 0.0 {
-        return Vec3::ZERO;
-    }
-    let origin = hit.spawn(sample.direction);
-    if tracer.occluded(origin, sample.direction, sample.distance) {
-        return Vec3::ZERO;
-    }
-    hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability)
-}
-
-/// [`reflected_light_sample`] summed over up to four samples of one light, their shadow rays
-/// traced as one packet ([`Tracer::occluded4`]).
-fn reflected_light_samples(
-    tracer: &mut Tracer,
-    hit: &SurfaceHit,
-    samples: impl Iterator<Item = Option<LightSample>>,
-    probability: f32,
-) -> Vec3 {
-    let mut lit = [(Vec3::ZERO, (Vec3::ZERO, Vec3::ZERO, 0.0)); 4];
-    let mut count = 0;
-    for sample in samples.flatten().take(4) {
-        let cos = sample.direction.dot(hit.normal);
-        if cos > 0.0 && sample.direction.dot(hit.geometric_normal) > 0.0 {
-            let radiance = hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability);
-            lit[count] = (radiance, (hit.spawn(sample.direction), sample.direction, sample.distance));
-            count += 1;
-        }
-    }
-    let segments: [(Vec3, Vec3, f32); 4] = std::array::from_fn(|i| lit[i].1);
-    let blocked = tracer.occluded4(&segments[..count]);
-    lit[..count].iter().zip(blocked).filter(|(_, b)| !b).map(|((radiance, _), _)| *radiance).sum()
 }
 
 /// A cosine-distributed direction around the shading normal from the stream's next pair (the

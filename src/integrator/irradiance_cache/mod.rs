@@ -68,7 +68,8 @@ pub fn gather_adaptive_at(
     gather::trace_gather(&job, gather::GatherThreads::Serial)
 }
 
-use super::transport::{camera_direct_lighting_times, edge_direct_lighting, follow_chain};
+use super::next_event::camera_direct_lighting_times;
+use super::transport::{edge_direct_lighting, follow_chain};
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{sort_by_block, OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
