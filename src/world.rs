@@ -76,6 +76,13 @@ pub fn offset_scale(p: Vec3) -> f32 {
     1e-4 * (1.0 + p.abs().max_element()) * 1e-1
 }
 
+/// The shadow ray from `origin` along unit `direction` to a point `distance` away, stopped
+/// short of it by the self-intersection margin (`None` where nothing is left to test).
+fn shadow_ray(origin: Vec3, direction: Vec3, distance: f32) -> Option<Ray> {
+    let tfar = if distance.is_finite() { distance * (1.0 - 1e-4) - offset_scale(origin) } else { f32::INFINITY };
+    (tfar > 0.0).then(|| Ray::segment(origin, direction, 0.0, tfar))
+}
+
 /// Errors while turning a description into a world.
 #[derive(Debug, thiserror::Error)]
 pub enum WorldError {
@@ -530,36 +537,20 @@ impl Tracer<'_> {
     /// Whether the segment from `origin` along unit `direction` is blocked before `distance`.
     pub fn occluded(&mut self, origin: Vec3, direction: Vec3, distance: f32) -> bool {
         self.rays += 1;
-        let tfar = if distance.is_finite() { distance * (1.0 - 1e-4) - offset_scale(origin) } else { f32::INFINITY };
-        if tfar <= 0.0 {
-            return false;
+        match shadow_ray(origin, direction, distance) {
+            Some(ray) => self.world.scene.occluded(&ray, Coherence::Incoherent),
+            None => false,
         }
-        self.world.scene.occluded(&Ray::segment(origin, direction, 0.0, tfar), Coherence::Incoherent)
     }
 
     /// [`Tracer::occluded`] for up to four segments `(origin, direction, distance)` at once, as
     /// one Embree packet (shadow rays from one hit to one light). Lane i answers `segments[i]`.
     pub fn occluded4(&mut self, segments: &[(Vec3, Vec3, f32)]) -> [bool; 4] {
-        self.rays += segments.len() as u64;
-        let mut rays = [Ray::segment(Vec3::ZERO, Vec3::Z, 0.0, 0.0); 4];
-        let mut traced = [false; 4];
-        let mut count = 0;
-        for (i, &(origin, direction, distance)) in segments.iter().take(4).enumerate() {
-            let tfar =
-                if distance.is_finite() { distance * (1.0 - 1e-4) - offset_scale(origin) } else { f32::INFINITY };
-            if tfar > 0.0 {
-                rays[count] = Ray::segment(origin, direction, 0.0, tfar);
-                traced[i] = true;
-                count += 1;
-            }
+        self.rays += segments.len().min(4) as u64;
+        let rays = std::array::from_fn(|i| segments.get(i).and_then(|&(o, d, distance)| shadow_ray(o, d, distance)));
+        if rays.iter().all(Option::is_none) {
+            return [false; 4];
         }
-        let blocked =
-            if count > 0 { self.world.scene.occluded4(&rays[..count], Coherence::Incoherent) } else { [false; 4] };
-        let mut lane = 0;
-        std::array::from_fn(|i| {
-            let b = traced[i] && blocked[lane];
-            lane += traced[i] as usize;
-            b
-        })
+        self.world.scene.occluded4(&rays, Coherence::Incoherent)
     }
 }

@@ -57,6 +57,33 @@ fn occlusion_respects_the_segment() {
 }
 
 #[test]
+fn a_packet_of_shadow_rays_answers_as_single_rays() {
+    let device = Device::new("").unwrap();
+    let mut b = SceneBuilder::new(&device, BuildQuality::High).unwrap();
+    let (p, i) = unit_quad_at_z(2.0);
+    b.add_triangles(&p, &i).unwrap();
+    let scene = b.commit().unwrap();
+    // Rays from one origin, some through the quad, some past it or short of it.
+    let rays: Vec<Ray> = (0..12)
+        .map(|k| {
+            let direction = Vec3::new(0.15 * k as f32 - 0.8, 0.1 * (k % 3) as f32, 1.0).normalize();
+            Ray::segment(Vec3::ZERO, direction, 0.0, if k % 4 == 3 { 1.5 } else { 10.0 })
+        })
+        .collect();
+    let single: Vec<bool> = rays.iter().map(|r| scene.occluded(r, Coherence::Incoherent)).collect();
+    assert!(single.iter().any(|&o| o) && single.iter().any(|&o| !o));
+    for (chunk, expected) in rays.chunks(4).zip(single.chunks(4)) {
+        let lanes = std::array::from_fn(|i| Some(chunk[i]));
+        assert_eq!(scene.occluded4(&lanes, Coherence::Incoherent).as_slice(), expected);
+        // A lane left out is not traced and reads false; the others keep their answers.
+        let mut partial = lanes;
+        partial[1] = None;
+        let answers = scene.occluded4(&partial, Coherence::Incoherent);
+        assert_eq!((answers[0], answers[1], answers[2], answers[3]), (expected[0], false, expected[2], expected[3]));
+    }
+}
+
+#[test]
 fn instances_report_their_id_and_transform() {
     let device = Device::new("").unwrap();
     let mut child = SceneBuilder::new(&device, BuildQuality::High).unwrap();

@@ -516,16 +516,17 @@ impl Scene {
         r.tfar == f32::NEG_INFINITY
     }
 
-    /// [`Scene::occluded`] for up to four rays as one packet (`rtcOccluded4`): rays that share
-    /// an origin and aim at one light traverse the BVH together. Lane i answers `rays[i]`;
-    /// lanes past `rays.len()` are false.
-    pub fn occluded4(&self, rays: &[Ray], coherence: Coherence) -> [bool; 4] {
+    /// [`Scene::occluded`] for four rays as one packet (`rtcOccluded4`): rays that share an
+    /// origin and aim at one light traverse the BVH together. Lane i answers `rays[i]`; a
+    /// `None` lane is not traced and answers false.
+    pub fn occluded4(&self, rays: &[Option<Ray>; 4], coherence: Coherence) -> [bool; 4] {
         /// The packet's valid mask, 16-byte aligned as `rtcOccluded4` requires.
         #[repr(C, align(16))]
         struct Valid([i32; 4]);
         let mut packet = sys::RTCRay4::default();
         let mut valid = Valid([0; 4]);
-        for (i, ray) in rays.iter().take(4).enumerate() {
+        for (i, ray) in rays.iter().enumerate() {
+            let Some(ray) = ray else { continue };
             let r = to_rtc_ray(ray);
             (packet.org_x[i], packet.org_y[i], packet.org_z[i]) = (r.org_x, r.org_y, r.org_z);
             (packet.dir_x[i], packet.dir_y[i], packet.dir_z[i]) = (r.dir_x, r.dir_y, r.dir_z);
