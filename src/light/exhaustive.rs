@@ -82,7 +82,7 @@ pub struct ExhaustiveSampler {
     other: Vec<Other>,
     /// Curved emitters ([`Other::Sphere`]) at the start of `other`.
     curved_count: usize,
-    /// Light index of each slot (planar lights first, then the others).
+    /// Light index of each slot (planar lights first, then curved emitters, then the rest).
     light_of_slot: Vec<u32>,
     /// Slot of each light.
     slot_of_light: Vec<u32>,
@@ -210,6 +210,14 @@ impl Planar {
 }
 
 impl Other {
+    /// The importance of each of `lights` into `out` (as long as the shorter).
+    #[inline]
+    fn importances(lights: &[Other], p: Vec3, n: Vec3, out: &mut [f32]) {
+        for (o, q) in out.iter_mut().zip(lights) {
+            *o = q.importance(p, n);
+        }
+    }
+
     #[inline]
     fn importance(&self, p: Vec3, n: Vec3) -> f32 {
         match self {
@@ -266,20 +274,19 @@ impl ExhaustiveSampler {
         let others: Vec<Option<Other>> =
             lights.iter().zip(&planar).map(|(light, q)| q.is_none().then(|| Other::of(light))).collect();
         // Slots: the planar lights, then the curved emitters, then points, spots and distant
-        // lights (so the first `smooth_count` slots are those whose importance is smooth).
-        let order = [
-            |q: &Option<Planar>, _: &Option<Other>| q.is_some(),
-            |_: &Option<Planar>, o: &Option<Other>| matches!(o, Some(Other::Sphere { .. })),
-            |_: &Option<Planar>, o: &Option<Other>| matches!(o, Some(Other::Bounds { .. } | Other::Distant { .. })),
-        ];
-        for class in order {
-            for (i, (q, o)) in planar.iter().zip(&others).enumerate() {
-                if class(q, o) {
-                    s.slot_of_light[i] = s.light_of_slot.len() as u32;
-                    s.light_of_slot.push(i as u32);
-                    s.other.extend(*o);
-                }
-            }
+        // lights (so the first `smooth_count` slots are those whose importance is smooth), each
+        // class in light order.
+        let class = |i: usize| match (&planar[i], &others[i]) {
+            (Some(_), _) => 0,
+            (None, Some(Other::Sphere { .. })) => 1,
+            _ => 2,
+        };
+        let mut order: Vec<usize> = (0..lights.len()).collect();
+        order.sort_by_key(|&i| class(i));
+        for i in order {
+            s.slot_of_light[i] = s.light_of_slot.len() as u32;
+            s.light_of_slot.push(i as u32);
+            s.other.extend(others[i]);
         }
         s.soa = PlanarLanes::of(&planar.iter().flatten().copied().collect::<Vec<_>>());
         s.curved_count = s.other.iter().filter(|o| matches!(o, Other::Sphere { .. })).count();
@@ -389,25 +396,19 @@ impl ExhaustiveSampler {
         out.resize(self.smooth_count(), 0.0);
         let (planar, curved) = out.split_at_mut(self.soa.count);
         self.soa.importances(p, n, planar);
-        for (o, q) in curved.iter_mut().zip(&self.other) {
-            *o = q.importance(p, n);
-        }
+        Other::importances(&self.other[..self.curved_count], p, n, curved);
     }
 
     /// The other lights' importances (the slots after the planar ones) into `out`, as long as
     /// they are.
     fn other_importances(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
-        for (o, q) in out.iter_mut().zip(&self.other) {
-            *o = q.importance(p, n);
-        }
+        Other::importances(&self.other, p, n, out);
     }
 
     /// The importances of the slots after the smooth ones (points, spots, distant lights)
     /// into `out`, as long as they are.
     pub fn local_importances(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
-        for (o, q) in out.iter_mut().zip(&self.other[self.curved_count..]) {
-            *o = q.importance(p, n);
-        }
+        Other::importances(&self.other[self.curved_count..], p, n, out);
     }
 
     /// Slots after the smooth ones.
