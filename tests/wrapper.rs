@@ -1,6 +1,6 @@
 //! The Embree wrapper on real Embree: hits, occlusion, instances, invalid geometry.
 use glam::{Affine3A, Vec3, Vec4};
-use irrgrad::embree::{BuildQuality, Coherence, Device, EmbreeError, Ray, SceneBuilder};
+use irrgrad::embree::{BuildQuality, Coherence, Device, EmbreeError, Ray, Scene, SceneBuilder};
 use std::sync::Arc;
 
 fn unit_quad_at_z(z: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
@@ -8,6 +8,15 @@ fn unit_quad_at_z(z: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
         vec![Vec3::new(-1.0, -1.0, z), Vec3::new(1.0, -1.0, z), Vec3::new(1.0, 1.0, z), Vec3::new(-1.0, 1.0, z)],
         vec![[0, 1, 2], [0, 2, 3]],
     )
+}
+
+/// A scene of the unit quad at height `z` alone.
+fn quad_scene(z: f32) -> Scene {
+    let device = Device::new("").unwrap();
+    let mut b = SceneBuilder::new(&device, BuildQuality::Medium).unwrap();
+    let (p, i) = unit_quad_at_z(z);
+    b.add_triangles(&p, &i).unwrap();
+    b.commit().unwrap()
 }
 
 #[test]
@@ -45,11 +54,7 @@ fn hit_distance_primitive_and_normal() {
 
 #[test]
 fn occlusion_respects_the_segment() {
-    let device = Device::new("").unwrap();
-    let mut b = SceneBuilder::new(&device, BuildQuality::Medium).unwrap();
-    let (p, i) = unit_quad_at_z(2.0);
-    b.add_triangles(&p, &i).unwrap();
-    let scene = b.commit().unwrap();
+    let scene = quad_scene(2.0);
     assert!(scene.occluded(&Ray::segment(Vec3::ZERO, Vec3::Z, 0.0, 10.0), Coherence::Incoherent));
     assert!(!scene.occluded(&Ray::segment(Vec3::ZERO, Vec3::Z, 0.0, 1.9), Coherence::Incoherent));
     assert!(!scene.occluded(&Ray::segment(Vec3::ZERO, -Vec3::Z, 0.0, 10.0), Coherence::Incoherent));
@@ -58,11 +63,7 @@ fn occlusion_respects_the_segment() {
 
 #[test]
 fn a_packet_of_shadow_rays_answers_as_single_rays() {
-    let device = Device::new("").unwrap();
-    let mut b = SceneBuilder::new(&device, BuildQuality::High).unwrap();
-    let (p, i) = unit_quad_at_z(2.0);
-    b.add_triangles(&p, &i).unwrap();
-    let scene = b.commit().unwrap();
+    let scene = quad_scene(2.0);
     // Rays from one origin, some through the quad, some past it or short of it.
     let rays: Vec<Ray> = (0..12)
         .map(|k| {
