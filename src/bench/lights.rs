@@ -5,11 +5,11 @@
 //! 69 small quads) with each light sampler against a 1024-spp image. References are rendered
 //! once and kept under `target/bench-references/` (named by the scene's fingerprint).
 use super::cache::cached_reference as cached;
-use super::{BenchError, Row};
+use super::{fastest_in_turns, BenchError, Row};
 use crate::app::build_world;
 use crate::film::Film;
 use crate::integrator::path::PathIntegrator;
-use crate::integrator::{self, Integrator, IntegratorKind, RenderOptions, RenderOutput};
+use crate::integrator::{self, Integrator, IntegratorKind, RenderOptions};
 use crate::light::{Light, LightSamplerKind};
 use crate::metrics::{compare, ErrorMetrics};
 use crate::sampler::Sampler;
@@ -71,23 +71,15 @@ fn timed(
     opts: &RenderOptions,
     repeats: u32,
 ) -> Result<(Film, f64), BenchError> {
-    let mut best = None;
-    for _ in 0..repeats.max(1) {
-        keep_faster(&mut best, integrator.render(world, opts)?);
-    }
-    Ok(best.expect("one render"))
+    let best = fastest_in_turns(&[()], repeats, f64::INFINITY, |_| {
+        let out = integrator.render(world, opts)?;
+        Ok((out.seconds, out.film))
+    })?;
+    Ok(best.into_iter().map(|(s, film)| (film, s)).next().expect("one render"))
 }
 
-/// Keeps `out`'s image and time in `best` when it is the first or the faster render.
-fn keep_faster(best: &mut Option<(Film, f64)>, out: RenderOutput) {
-    if best.as_ref().is_none_or(|(_, s)| out.seconds < *s) {
-        *best = Some((out.film, out.seconds));
-    }
-}
-
-/// The best time of `repeats` renders of each arm, and each arm's (identical) image. The arms
-/// take turns (arm 1, arm 2, …, arm 1, arm 2, …), so a machine whose speed drifts slows every
-/// arm alike and their ratios hold; `set` puts the world in an arm's state before its render.
+/// [`fastest_in_turns`] over arms that put the world in their state (`set`) before rendering
+/// with `integrator`: each arm's image and best time.
 fn timed_arms<A: Copy>(
     integrator: &dyn Integrator,
     world: &mut World,
@@ -96,14 +88,12 @@ fn timed_arms<A: Copy>(
     opts: &RenderOptions,
     repeats: u32,
 ) -> Result<Vec<(Film, f64)>, BenchError> {
-    let mut best: Vec<Option<(Film, f64)>> = arms.iter().map(|_| None).collect();
-    for _ in 0..repeats.max(1) {
-        for (arm, slot) in arms.iter().zip(&mut best) {
-            set(world, *arm);
-            keep_faster(slot, integrator.render(world, opts)?);
-        }
-    }
-    Ok(best.into_iter().map(|b| b.expect("one render an arm")).collect())
+    let best = fastest_in_turns(arms, repeats, f64::INFINITY, |&arm| {
+        set(world, arm);
+        let out = integrator.render(world, opts)?;
+        Ok((out.seconds, out.film))
+    })?;
+    Ok(best.into_iter().map(|(s, film)| (film, s)).collect())
 }
 
 /// Every area light's light samples set to `samples` (1: the renderer before `nsamples`).

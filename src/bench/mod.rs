@@ -230,6 +230,30 @@ pub fn sampler_bench(b: &SamplerBench, reference_dir: Option<&Path>) -> Result<V
 }
 
 /// Formats rows as a fixed-width table.
+/// Each arm rendered by `render` (its seconds and output) `repeats` times, the arms taking
+/// turns (arm 1, arm 2, …, arm 1, arm 2, …) so that a machine whose speed drifts slows every
+/// arm alike and their ratios hold; each arm's fastest render is kept (every render of an arm
+/// makes the same image). An arm whose first render took `long_s` or more is not repeated.
+pub(crate) fn fastest_in_turns<A, R>(
+    arms: &[A],
+    repeats: u32,
+    long_s: f64,
+    mut render: impl FnMut(&A) -> Result<(f64, R), BenchError>,
+) -> Result<Vec<(f64, R)>, BenchError> {
+    let mut best = arms.iter().map(&mut render).collect::<Result<Vec<_>, _>>()?;
+    for _ in 1..repeats {
+        for (arm, slot) in arms.iter().zip(&mut best) {
+            if slot.0 < long_s {
+                let (t, out) = render(arm)?;
+                if t < slot.0 {
+                    *slot = (t, out);
+                }
+            }
+        }
+    }
+    Ok(best)
+}
+
 pub fn table(rows: &[Row]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "{:<28} {:<34} {:>14} unit", "scene", "metric", "value");

@@ -3,7 +3,7 @@
 //! a dense instanced scene (dragons on a floor, built here in code so that nothing in
 //! `scenes/` depends on `../shared`) and the write-up scene at equal error. Rows whose inputs
 //! are missing are skipped with a note.
-use super::{BenchError, Row};
+use super::{fastest_in_turns, BenchError, Row};
 use crate::app::build_world;
 use crate::cache::CacheSettings;
 use crate::integrator::irradiance_cache::IrradianceCacheIntegrator;
@@ -224,7 +224,9 @@ fn equal_error_rows(
         cache_arms.iter().map(|(_, settings)| IrradianceCacheIntegrator::new(settings.clone())).collect();
     let mut arms: Vec<(&dyn Integrator, u32)> = spps.iter().map(|&spp| (&pt as &dyn Integrator, spp)).collect();
     arms.extend(caches.iter().map(|ic| (ic as &dyn Integrator, 4)));
-    let mut renders = timed_in_turns(world, &arms, threads)?.into_iter();
+    let renders =
+        fastest_in_turns(&arms, SHORT_REPEATS, SHORT_S, |&(integrator, spp)| timed(world, integrator, spp, threads));
+    let mut renders = renders?.into_iter();
     let mut curve = Vec::new();
     for (&spp, (t, out)) in spps.iter().zip(renders.by_ref()) {
         let e = compare(&out.film.pixels, &reference.film.pixels, None).mean_abs_rel;
@@ -246,34 +248,9 @@ fn equal_error_rows(
     Ok(rows)
 }
 
-/// Arms that render in under this many seconds are timed [`SHORT_REPEATS`] times.
+/// Arms that render in under this many seconds are timed [`SHORT_REPEATS`] times, in turns.
 const SHORT_S: f64 = 2.0;
 const SHORT_REPEATS: u32 = 3;
-
-/// Each arm (integrator, spp) rendered once, then the short ones ([`SHORT_S`]) again, taking
-/// turns, up to [`SHORT_REPEATS`] renders each: the best time counts (every render of an arm
-/// makes the same image), so a machine whose speed drifts slows the compared arms alike.
-fn timed_in_turns(
-    world: &World,
-    arms: &[(&dyn Integrator, u32)],
-    threads: usize,
-) -> Result<Vec<(f64, RenderOutput)>, BenchError> {
-    let mut best = Vec::with_capacity(arms.len());
-    for &(integrator, spp) in arms {
-        best.push(timed(world, integrator, spp, threads)?);
-    }
-    for _ in 1..SHORT_REPEATS {
-        for (&(integrator, spp), slot) in arms.iter().zip(&mut best) {
-            if slot.0 < SHORT_S {
-                let (t, out) = timed(world, integrator, spp, threads)?;
-                if t < slot.0 {
-                    *slot = (t, out);
-                }
-            }
-        }
-    }
-    Ok(best)
-}
 
 /// The path tracer's time at error `e` from (spp, seconds, error) arms sorted by spp: log-log
 /// interpolation of error against spp, time linear in spp; beyond the arms, extrapolated with

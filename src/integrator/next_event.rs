@@ -159,24 +159,30 @@ fn light_sample_radiance(
     reflected_light_sample(tracer, hit, light.sample_part(triangle, hit.position, u), probability)
 }
 
-/// The radiance `hit` reflects (Lambertian) from one light sample drawn with `probability`,
-/// zero where the sample is below the surface or shadowed.
+/// What `hit` reflects (Lambertian) from one light sample drawn with `probability` if nothing
+/// shadows it, and the segment its shadow ray tests; `None` where the sample lies below the
+/// surface.
+fn unshadowed(hit: &SurfaceHit, sample: LightSample, probability: f32) -> Option<(Vec3, (Vec3, Vec3, f32))> {
+    let cos = sample.direction.dot(hit.normal);
+    if cos <= 0.0 || sample.direction.dot(hit.geometric_normal) <= 0.0 {
+        return None;
+    }
+    let radiance = hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability);
+    Some((radiance, (hit.spawn(sample.direction), sample.direction, sample.distance)))
+}
+
+/// The radiance `hit` reflects from one light sample drawn with `probability`, zero where the
+/// sample is below the surface or shadowed.
 fn reflected_light_sample(
     tracer: &mut Tracer,
     hit: &SurfaceHit,
     sample: Option<LightSample>,
     probability: f32,
 ) -> Vec3 {
-    let Some(sample) = sample else { return Vec3::ZERO };
-    let cos = sample.direction.dot(hit.normal);
-    if cos <= 0.0 || sample.direction.dot(hit.geometric_normal) <= 0.0 {
-        return Vec3::ZERO;
+    match sample.and_then(|s| unshadowed(hit, s, probability)) {
+        Some((radiance, (origin, direction, distance))) if !tracer.occluded(origin, direction, distance) => radiance,
+        _ => Vec3::ZERO,
     }
-    let origin = hit.spawn(sample.direction);
-    if tracer.occluded(origin, sample.direction, sample.distance) {
-        return Vec3::ZERO;
-    }
-    hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability)
 }
 
 /// [`reflected_light_sample`] summed over up to four samples of one light, their shadow rays
@@ -187,17 +193,13 @@ fn reflected_light_samples(
     samples: impl Iterator<Item = Option<LightSample>>,
     probability: f32,
 ) -> Vec3 {
-    let mut lit = [(Vec3::ZERO, (Vec3::ZERO, Vec3::ZERO, 0.0)); 4];
+    let mut radiance = [Vec3::ZERO; 4];
+    let mut segments = [(Vec3::ZERO, Vec3::ZERO, 0.0); 4];
     let mut count = 0;
-    for sample in samples.flatten().take(4) {
-        let cos = sample.direction.dot(hit.normal);
-        if cos > 0.0 && sample.direction.dot(hit.geometric_normal) > 0.0 {
-            let radiance = hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability);
-            lit[count] = (radiance, (hit.spawn(sample.direction), sample.direction, sample.distance));
-            count += 1;
-        }
+    for (r, segment) in samples.flatten().filter_map(|s| unshadowed(hit, s, probability)).take(4) {
+        (radiance[count], segments[count]) = (r, segment);
+        count += 1;
     }
-    let segments: [(Vec3, Vec3, f32); 4] = std::array::from_fn(|i| lit[i].1);
     let blocked = tracer.occluded4(&segments[..count]);
-    lit[..count].iter().zip(blocked).filter(|(_, b)| !b).map(|((radiance, _), _)| *radiance).sum()
+    radiance[..count].iter().zip(blocked).filter(|(_, b)| !b).map(|(r, _)| *r).sum()
 }
