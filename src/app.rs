@@ -92,17 +92,21 @@ pub struct RenderRequest {
     pub crop: Option<crate::scene::CropRequest>,
     /// What to do for meshes without normals (`--normals`, `--crease-angle`).
     pub normals: scene::normals::NormalOptions,
+    /// Embree device options (`--embree-config`), applied after [`crate::embree::CONFIG_ENV`]'s; a farm
+    /// plan stores the code path it pins here (`isa=…`).
+    #[serde(default)]
+    pub embree_config: Option<String>,
 }
 
-/// Creates the Embree device and builds the world for `desc` at `width` × `height`;
-/// `scene` names the scene in errors.
+/// Creates the Embree device (configured by [`crate::embree::CONFIG_ENV`]) and builds the world for
+/// `desc` at `width` × `height`; `scene` names the scene in errors.
 pub fn build_world(
     desc: &SceneDescription,
     scene: &str,
     width: u32,
     height: u32,
 ) -> Result<(Device, World), CommandError> {
-    let device = Device::new("")?;
+    let device = Device::from_environment(None)?;
     let world = World::build(&device, desc, width, height)
         .map_err(|source| CommandError::World { scene: scene.into(), source })?;
     Ok((device, world))
@@ -185,6 +189,8 @@ pub struct RenderStats {
     pub samples: u64,
     pub threads: usize,
     pub embree_version: String,
+    /// Embree's code path (`isa`): with the version, what decides the rounding of every hit.
+    pub embree_isa: &'static str,
     pub triangles: usize,
     pub phases: Phases,
     pub rays: u64,
@@ -241,7 +247,7 @@ pub fn prepare(req: &RenderRequest) -> Result<Prepared, CommandError> {
     let t1 = Instant::now();
     let triangles = desc.triangle_count();
     // The world takes the meshes (no second copy at the BVH build's peak); `desc` keeps the rest.
-    let device = Device::new("")?;
+    let device = Device::from_environment(req.embree_config.as_deref())?;
     let mut world = World::build_taking(&device, &mut desc, width, height)
         .map_err(|source| CommandError::World { scene: req.scene.display().to_string(), source })?;
     world.lights.set_kind(created.light_sampler);
@@ -293,6 +299,7 @@ pub fn write_render(
         samples: opts.crop.map_or(width as u64 * height as u64, |b| b.pixel_count() as u64) * spp as u64,
         threads: output.threads,
         embree_version: device.version_string(),
+        embree_isa: device.config().isa.name(),
         triangles: prepared.triangles,
         phases: Phases {
             parse_s: prepared.parse_s,
@@ -339,12 +346,13 @@ fn render_info(
         flags.str(k).str(v);
     }
     format!(
-        "scene {:016x} camera {:016x} integrator {integrator} spp {spp} sampler {} seed {} settings {:016x}",
+        "scene {:016x} camera {:016x} integrator {integrator} spp {spp} sampler {} seed {} settings {:016x} tracer {}",
         world.scene_fingerprint,
         camera.finish(),
         sampler.kind.name(),
         sampler.seed,
-        flags.finish()
+        flags.finish(),
+        world.code_path().to_string().replace(' ', "-")
     )
 }
 
@@ -459,7 +467,7 @@ pub fn info_with(scene: &Path, normals: &scene::normals::NormalOptions) -> Resul
         memory::human(estimate.geometry),
         memory::available().map_or("unknown".into(), memory::human)
     );
-    out += &format!("embree:       {}\n", device.version_string());
+    out += &format!("embree:       {}, code path {}\n", device.version_string(), device.config().isa);
     out += &format!("warnings:     {}\n", warnings.len());
     for w in &warnings {
         out += &format!("  {w}\n");

@@ -45,19 +45,21 @@ pub fn gzip(data: &[u8]) -> Result<(), String> {
 /// The irradiance-cache file decoder: as given (fingerprints 0), then with the header's own
 /// fingerprints and a correct checksum, so the fuzzer reaches the record checks behind them.
 pub fn cache_file(data: &[u8]) -> Result<(), String> {
-    use crate::cache::file::decode;
+    use crate::cache::file::{decode, Binding, HEADER_BYTES};
     use crate::fingerprint::Fnv64;
-    let first = decode(data, "fuzz.cache", 0, 0).map(|_| ()).map_err(|e| e.to_string());
-    if data.len() < 48 {
+    let first = decode(data, "fuzz.cache", &Binding::NONE).map(|_| ()).map_err(|e| e.to_string());
+    if data.len() < HEADER_BYTES + 8 {
         return first;
     }
     let scene = u64::from_le_bytes(data[16..24].try_into().unwrap_or_default());
     let settings = u64::from_le_bytes(data[24..32].try_into().unwrap_or_default());
+    let label = String::from_utf8_lossy(&data[32..64]).trim_end_matches('\0').to_string();
+    let binding = Binding { scene, settings, code_path: &label };
     let mut fixed = data.to_vec();
     let body = fixed.len() - 8;
     let sum = Fnv64::default().bytes(&fixed[..body]).finish();
     fixed[body..].copy_from_slice(&sum.to_le_bytes());
-    decode(&fixed, "fuzz.cache", scene, settings).map(|_| ()).map_err(|e| e.to_string())
+    decode(&fixed, "fuzz.cache", &binding).map(|_| ()).map_err(|e| e.to_string())
 }
 
 /// One entry point: bytes in, the clean error (or `Ok`) out.

@@ -285,6 +285,11 @@ struct RenderArgs {
     /// Render only these pixels [x0, x1) × [y0, y1) (pbrt-v4's pixelbounds).
     #[arg(long, value_name = "X0,X1,Y0,Y1")]
     pixel_bounds: Option<String>,
+    /// Embree device options, appended to IRRGRAD_EMBREE_CONFIG's (e.g. `isa=sse4.2` runs Embree's
+    /// SSE4.2 code path, as on an older CPU; `threads=1`). The code path is always pinned: the
+    /// widest this CPU runs unless `isa=` or `max_isa=` says otherwise.
+    #[arg(long, value_name = "OPTIONS")]
+    embree_config: Option<String>,
     #[command(flatten)]
     normals: NormalArgs,
     #[command(flatten)]
@@ -365,6 +370,7 @@ fn render_request(a: RenderArgs) -> anyhow::Result<RenderRequest> {
         settings: a.settings.values,
         crop,
         normals: a.normals.options(),
+        embree_config: a.embree_config,
     })
 }
 

@@ -391,6 +391,11 @@ impl World {
         })
     }
 
+    /// The ray tracer's code path (what decides the rounding of every hit).
+    pub fn code_path(&self) -> embree::CodePath {
+        self.scene.code_path()
+    }
+
     /// A tracer that counts the rays one task traces (no shared counter on the hot path).
     pub fn tracer(&self) -> Tracer<'_> {
         Tracer { world: self, rays: 0, pixel_lights: PixelLights::default() }

@@ -1350,7 +1350,9 @@ fn export_seeds() {
     };
     let cache = Path::new(&root).join("cache_file");
     std::fs::create_dir_all(&cache).unwrap();
-    let files = [encode(&[], 1, 2), encode(&[rec(0)], 1, 2), encode(&[rec(0), rec(1)], 3, 4)];
+    use irrgrad::cache::file::Binding;
+    let bind = |scene, settings| Binding { scene, settings, code_path: "Embree 3.13.5 avx2" };
+    let files = [encode(&[], &bind(1, 2)), encode(&[rec(0)], &bind(1, 2)), encode(&[rec(0), rec(1)], &bind(3, 4))];
     for (k, f) in files.iter().enumerate() {
         std::fs::write(cache.join(format!("valid_{k}")), f).unwrap();
         std::fs::write(cache.join(format!("cut_{k}")), &f[..f.len() / 2]).unwrap();

@@ -299,9 +299,11 @@ fn cache_files_round_trip_and_reject_bad_files() {
     let bytes = std::fs::read(&path).unwrap();
     let scene = scene_fingerprint(&world);
     let settings = settings_fingerprint(&CacheSettings::default(), &world);
-    let records = file::decode(&bytes, "cache", scene, settings).unwrap();
+    let code_path = world.code_path().to_string();
+    let binding = |scene, settings| file::Binding { scene, settings, code_path: &code_path };
+    let records = file::decode(&bytes, "cache", &binding(scene, settings)).unwrap();
     assert_eq!(records.len(), stats(&first).records);
-    assert_eq!(file::encode(&records, scene, settings), bytes, "re-encoding is not bit-exact");
+    assert_eq!(file::encode(&records, &binding(scene, settings)), bytes, "re-encoding is not bit-exact");
 
     // Reusing it: the records load and the image renders.
     let again = render_with(&world, |c| c.files.cache_in = Some(path.clone())).unwrap();
@@ -311,20 +313,25 @@ fn cache_files_round_trip_and_reject_bad_files() {
     let mut corrupt = bytes.clone();
     let mid = bytes.len() / 2;
     corrupt[mid] ^= 0x10;
-    assert!(matches!(file::decode(&corrupt, "c", scene, settings), Err(CacheError::Checksum { .. })));
+    assert!(matches!(file::decode(&corrupt, "c", &binding(scene, settings)), Err(CacheError::Checksum { .. })));
     for cut in [bytes.len() - 1, bytes.len() - 128, 20, 0] {
-        let r = file::decode(&bytes[..cut], "c", scene, settings);
+        let r = file::decode(&bytes[..cut], "c", &binding(scene, settings));
         assert!(
             matches!(r, Err(CacheError::Truncated { .. }) | Err(CacheError::NotACacheFile { .. })),
             "cut {cut}: {r:?}"
         );
     }
     assert!(matches!(
-        file::decode(b"not a cache file at all", "c", scene, settings),
+        file::decode(b"not a cache file at all", "c", &binding(scene, settings)),
         Err(CacheError::NotACacheFile { .. })
     ));
-    assert!(matches!(file::decode(&bytes, "c", scene ^ 1, settings), Err(CacheError::SceneMismatch { .. })));
-    assert!(matches!(file::decode(&bytes, "c", scene, settings ^ 1), Err(CacheError::SettingsMismatch { .. })));
+    assert!(matches!(file::decode(&bytes, "c", &binding(scene ^ 1, settings)), Err(CacheError::SceneMismatch { .. })));
+    assert!(matches!(
+        file::decode(&bytes, "c", &binding(scene, settings ^ 1)),
+        Err(CacheError::SettingsMismatch { .. })
+    ));
+    let other_path = file::Binding { scene, settings, code_path: "Embree 0.0.0 sse2" };
+    assert!(matches!(file::decode(&bytes, "c", &other_path), Err(CacheError::CodePathMismatch { .. })));
 
     // Through the renderer: different parameters, a corrupt file, a truncated file.
     let e = render_with(&world, |c| {
@@ -346,6 +353,38 @@ fn cache_files_round_trip_and_reject_bad_files() {
     assert_ne!(other.scene_fingerprint, world.scene_fingerprint, "the description's fingerprint missed the change");
     let e = render_with(&other, |c| c.files.cache_in = Some(path.clone())).unwrap_err();
     assert!(e.contains("different scene"), "{e}");
+}
+
+/// A code path other than the native one that this CPU also runs (SSE2 runs on every x86-64).
+fn other_code_path() -> irrgrad::embree::Isa {
+    use irrgrad::embree::Isa;
+    if Isa::native() == Isa::Sse2 {
+        Isa::Sse42
+    } else {
+        Isa::Sse2
+    }
+}
+
+#[test]
+fn cache_files_are_used_bit_identically_under_their_code_path_and_refused_under_another() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cache.irc");
+    let desc = load_writeup();
+    let other = other_code_path();
+    let made_with = Device::new(&format!("isa={other}")).unwrap();
+    let world = World::build(&made_with, &desc, 40, 40).unwrap();
+    let first = render_with(&world, |c| c.files.cache_out = Some(path.clone())).unwrap();
+    // The same code path on another device (as on another machine that pins it): the records
+    // load and the image is the one the file gives where it was made, bit for bit.
+    let here = render_with(&world, |c| c.files.cache_in = Some(path.clone())).unwrap();
+    let same = World::build(&Device::new(&format!("isa={other}")).unwrap(), &desc, 40, 40).unwrap();
+    let there = render_with(&same, |c| c.files.cache_in = Some(path.clone())).unwrap();
+    assert_eq!(stats(&there).records_loaded, stats(&first).records);
+    assert!(there.film == here.film, "an image from the cache file differs between devices of one code path");
+    // The native code path rounds hits differently: the file is refused, naming both.
+    let native = World::build(&device(), &desc, 40, 40).unwrap();
+    let e = render_with(&native, |c| c.files.cache_in = Some(path.clone())).unwrap_err();
+    assert!(e.contains(&format!("made with {}", world.code_path())) && e.contains("--embree-config"), "{e}");
 }
 
 trait TapSphere {
@@ -641,13 +680,15 @@ fn hessian_cache_files_round_trip_and_reject_bad_ellipses() {
     let scene = scene_fingerprint(&world);
     let settings =
         settings_fingerprint(&CacheSettings { error_control: ErrorControl::Hessian, ..Default::default() }, &world);
-    let records = file::decode(&bytes, "cache", scene, settings).unwrap();
+    let code_path = world.code_path().to_string();
+    let binding = file::Binding { scene, settings, code_path: &code_path };
+    let records = file::decode(&bytes, "cache", &binding).unwrap();
     assert_eq!(records.len(), stats(&first).records);
     assert!(records
         .iter()
         .all(|r| r.is_elliptical() && r.minor_radius <= r.radius && r.radius <= 2.0 * r.minor_radius));
     assert!(records.iter().all(|r| (r.axis.length() - 1.0).abs() < 1e-3 && r.axis.dot(r.normal).abs() < 1e-3));
-    assert_eq!(file::encode(&records, scene, settings), bytes, "re-encoding is not bit-exact");
+    assert_eq!(file::encode(&records, &binding), bytes, "re-encoding is not bit-exact");
     // The file binds the error control: a Ward render refuses it; a Hessian render loads it.
     let e = render_with(&world, |c| {
         c.settings.error_control = ErrorControl::Ward;
@@ -664,17 +705,17 @@ fn hessian_cache_files_round_trip_and_reject_bad_ellipses() {
     // A minor radius above the major one, an axis off the tangent plane, unknown flags.
     let mut bad = records.clone();
     bad[1].minor_radius = bad[1].radius * 1.5;
-    let r = file::decode(&file::encode(&bad, scene, settings), "c", scene, settings);
+    let r = file::decode(&file::encode(&bad, &binding), "c", &binding);
     assert!(matches!(r, Err(CacheError::BadRecord { index: 1, .. })), "{r:?}");
     let mut bad = records.clone();
     bad[0].axis = bad[0].normal;
-    let r = file::decode(&file::encode(&bad, scene, settings), "c", scene, settings);
+    let r = file::decode(&file::encode(&bad, &binding), "c", &binding);
     assert!(matches!(r, Err(CacheError::BadRecord { index: 0, .. })), "{r:?}");
     let mut flags = bytes.clone();
     flags[8 + 4] = 2;
-    assert!(matches!(file::decode(&flags, "c", scene, settings), Err(CacheError::Flags { flags: 2, .. })));
+    assert!(matches!(file::decode(&flags, "c", &binding), Err(CacheError::Flags { flags: 2, .. })));
     // Truncating the ellipse section is caught.
-    let r = file::decode(&bytes[..bytes.len() - 16], "c", scene, settings);
+    let r = file::decode(&bytes[..bytes.len() - 16], "c", &binding);
     assert!(matches!(r, Err(CacheError::Truncated { .. })), "{r:?}");
 }
 

@@ -4,7 +4,8 @@
 //! Layout (little-endian):
 //! ```text
 //! magic "IRRGRADC" | version u32 | flags u32 | scene fingerprint u64 | settings fingerprint u64
-//! | record count u64 | count × 128-byte records | [flags bit 0: count × 16-byte ellipses]
+//! | code path (32 bytes: ASCII, NUL-padded) | record count u64 | count × 128-byte records
+//! | [flags bit 0: count × 16-byte ellipses]
 //! | FNV-1a-64 checksum of all preceding bytes
 //! ```
 //! A record is id u32, position, normal, irradiance (3 f32 each), rotational and translational
@@ -24,12 +25,15 @@ use crate::fingerprint::Fnv64;
 use glam::Vec3;
 
 const MAGIC: &[u8; 8] = b"IRRGRADC";
-/// Current file version (2: flags and the ellipse section).
-pub const VERSION: u32 = 2;
+/// Current file version (2: flags and the ellipse section; 3: the code path).
+pub const VERSION: u32 = 3;
+/// Bytes of the code-path label.
+pub const CODE_PATH_BYTES: usize = 32;
 /// Flags bit 0: the ellipse section is present.
 const FLAG_ELLIPSES: u32 = 1;
 const ELLIPSE_BYTES: usize = 16;
-const HEADER_BYTES: usize = 8 + 4 + 4 + 8 + 8 + 8;
+/// Bytes before the first record.
+pub const HEADER_BYTES: usize = 8 + 4 + 4 + 8 + 8 + CODE_PATH_BYTES + 8;
 const RECORD_BYTES: usize = 4 + 4 * (3 + 3 + 3 + 9 + 9 + 4);
 
 fn put_vec3(out: &mut Vec<u8>, v: Vec3) {
@@ -38,15 +42,39 @@ fn put_vec3(out: &mut Vec<u8>, v: Vec3) {
     }
 }
 
+/// What a cache file is bound to: it is read only where all three match.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Binding<'a> {
+    pub scene: u64,
+    pub settings: u64,
+    /// The ray tracer's code path as text (at most 32 ASCII bytes; longer is cut).
+    pub code_path: &'a str,
+}
+
+impl Binding<'_> {
+    /// No binding (record blobs inside other files, which carry their own).
+    pub const NONE: Binding<'static> = Binding { scene: 0, settings: 0, code_path: "" };
+}
+
+/// A code path as its fixed-size label: its ASCII bytes, cut at 32, NUL-padded.
+pub fn code_path_label(text: &str) -> [u8; CODE_PATH_BYTES] {
+    let mut label = [0u8; CODE_PATH_BYTES];
+    for (slot, b) in label.iter_mut().zip(text.bytes().filter(u8::is_ascii)) {
+        *slot = b;
+    }
+    label
+}
+
 /// Serialises records (bit-exact) with the header and checksum.
-pub fn encode(records: &[Record], scene: u64, settings: u64) -> Vec<u8> {
+pub fn encode(records: &[Record], binding: &Binding) -> Vec<u8> {
     let ellipses = records.iter().any(|r| r.is_elliptical());
     let mut out = Vec::with_capacity(HEADER_BYTES + records.len() * (RECORD_BYTES + ELLIPSE_BYTES) + 8);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&VERSION.to_le_bytes());
     out.extend_from_slice(&(if ellipses { FLAG_ELLIPSES } else { 0 }).to_le_bytes());
-    out.extend_from_slice(&scene.to_le_bytes());
-    out.extend_from_slice(&settings.to_le_bytes());
+    out.extend_from_slice(&binding.scene.to_le_bytes());
+    out.extend_from_slice(&binding.settings.to_le_bytes());
+    out.extend_from_slice(&code_path_label(binding.code_path));
     out.extend_from_slice(&(records.len() as u64).to_le_bytes());
     for r in records {
         out.extend_from_slice(&r.id.to_le_bytes());
@@ -98,7 +126,7 @@ impl Reader<'_> {
 
 /// Parses and checks a whole file; `path` names it in errors. Nothing is returned unless every
 /// check passed: magic, version, exact length, checksum, fingerprints, record sanity.
-pub fn decode(data: &[u8], path: &str, scene: u64, settings: u64) -> Result<Vec<Record>, CacheError> {
+pub fn decode(data: &[u8], path: &str, binding: &Binding) -> Result<Vec<Record>, CacheError> {
     let path = path.to_string();
     if data.len() < 8 || &data[..8] != MAGIC {
         return Err(CacheError::NotACacheFile { path });
@@ -116,7 +144,9 @@ pub fn decode(data: &[u8], path: &str, scene: u64, settings: u64) -> Result<Vec<
         return Err(CacheError::Flags { path, flags });
     }
     let ellipses = flags & FLAG_ELLIPSES != 0;
-    let (file_scene, file_settings, count) = (r.u64(), r.u64(), r.u64());
+    let (file_scene, file_settings) = (r.u64(), r.u64());
+    let file_code_path: [u8; CODE_PATH_BYTES] = r.take();
+    let count = r.u64();
     let per_record = RECORD_BYTES + if ellipses { ELLIPSE_BYTES } else { 0 };
     let expected = (count as u128) * per_record as u128 + (HEADER_BYTES + 8) as u128;
     if expected != data.len() as u128 {
@@ -131,10 +161,14 @@ pub fn decode(data: &[u8], path: &str, scene: u64, settings: u64) -> Result<Vec<
     if Fnv64::default().bytes(&data[..body]).finish() != stored {
         return Err(CacheError::Checksum { path });
     }
-    if file_scene != scene {
+    if file_scene != binding.scene {
         return Err(CacheError::SceneMismatch { path });
     }
-    if file_settings != settings {
+    if file_code_path != code_path_label(binding.code_path) {
+        let found = String::from_utf8_lossy(&file_code_path).trim_end_matches('\0').to_string();
+        return Err(CacheError::CodePathMismatch { path, found, expected: binding.code_path.into() });
+    }
+    if file_settings != binding.settings {
         return Err(CacheError::SettingsMismatch {
             path,
             what: "hemisphere, gather rays, bounces, error threshold, radius clamps, image size or camera".into(),

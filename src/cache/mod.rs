@@ -43,6 +43,11 @@ pub enum CacheError {
     Checksum { path: String },
     #[error("{path}: the cache file was made for a different scene")]
     SceneMismatch { path: String },
+    #[error(
+        "{path}: the cache file was made with {found}, this run traces with {expected}; its records would differ \
+         in rounding from this run's (pass the file's code path with --embree-config isa=…, or make the file again)"
+    )]
+    CodePathMismatch { path: String, found: String, expected: String },
     #[error("{path}: the cache file was made with different settings ({what})")]
     SettingsMismatch { path: String, what: String },
     #[error("{path}: record {index} is invalid: {message}")]

@@ -5,7 +5,10 @@
 //! `Send + Sync` and answers `intersect` / `occluded` for single rays. Only those two calls differ
 //! between Embree 3 and 4 (`cfg(embree3)` / `cfg(embree4)`, emitted by `build.rs`).
 
+mod code_path;
 pub mod sys;
+
+pub use code_path::{DeviceConfig, Isa, CONFIG_ENV};
 
 use glam::{Affine3A, Vec3, Vec4};
 use std::ffi::{c_char, c_void, CStr, CString};
@@ -23,6 +26,8 @@ pub enum EmbreeError {
     Runtime(String),
     #[error("invalid geometry: {0}")]
     InvalidGeometry(String),
+    #[error("Embree configuration: {0}")]
+    Config(String),
 }
 
 /// The Embree version the bindings were generated from, as "major.minor.patch".
@@ -54,6 +59,7 @@ struct ErrorSlot(Mutex<Option<String>>);
 struct DeviceInner {
     raw: sys::RTCDevice,
     errors: Box<ErrorSlot>,
+    config: DeviceConfig,
 }
 
 // SAFETY: Embree devices are thread-safe; the error slot is behind a Mutex.
@@ -102,23 +108,38 @@ pub struct Device {
 }
 
 impl Device {
-    /// Creates a device with Embree's configuration string (e.g. `""` or `"threads=1"`), and checks
-    /// that the runtime library is the version the bindings were generated from.
+    /// Creates a device with Embree's configuration string (e.g. `""` or `"threads=1"`), its code
+    /// path pinned ([`DeviceConfig::resolve`]), and checks that the runtime library is the version
+    /// the bindings were generated from.
     pub fn new(config: &str) -> Result<Device, EmbreeError> {
-        let cfg = CString::new(config).map_err(|_| EmbreeError::DeviceCreation("NUL in config".into()))?;
+        Device::with_config(DeviceConfig::resolve(&[config])?)
+    }
+
+    /// Creates a device as [`Device::new`] does with `--embree-config`'s value `flag` and
+    /// [`CONFIG_ENV`] applied ([`DeviceConfig::from_environment`]).
+    pub fn from_environment(flag: Option<&str>) -> Result<Device, EmbreeError> {
+        Device::with_config(DeviceConfig::from_environment("", flag)?)
+    }
+
+    /// Creates a device with a resolved configuration.
+    pub fn with_config(config: DeviceConfig) -> Result<Device, EmbreeError> {
+        let cfg = CString::new(config.text()).map_err(|_| EmbreeError::DeviceCreation("NUL in config".into()))?;
         // SAFETY: `cfg` is a valid C string for the duration of the call.
         let raw = unsafe { sys::rtcNewDevice(cfg.as_ptr()) };
         if raw.is_null() {
             // SAFETY: querying the error of a null device is allowed and returns the last error.
             let code = unsafe { sys::rtcGetDeviceError(null_mut()) };
-            return Err(EmbreeError::DeviceCreation(format!("rtcNewDevice failed (code {code})")));
+            return Err(EmbreeError::DeviceCreation(format!(
+                "rtcNewDevice(\"{}\") failed (code {code})",
+                config.text()
+            )));
         }
         let errors = Box::new(ErrorSlot(Mutex::new(None)));
         let user = &*errors as *const ErrorSlot as *mut c_void;
         // SAFETY: `raw` is a live device; `user` points into a Box owned by the same DeviceInner,
         // so it outlives every callback.
         unsafe { sys::rtcSetDeviceErrorFunction(raw, Some(on_error), user) };
-        let device = Device { inner: Arc::new(DeviceInner { raw, errors }) };
+        let device = Device { inner: Arc::new(DeviceInner { raw, errors, config }) };
         let runtime = device.version();
         let (major, minor) = (runtime / 10000, (runtime / 100) % 100);
         if major != sys::RTC_VERSION_MAJOR as i64 || minor != sys::RTC_VERSION_MINOR as i64 {
@@ -128,6 +149,17 @@ impl Device {
             });
         }
         Ok(device)
+    }
+
+    /// The configuration the device was created with.
+    pub fn config(&self) -> &DeviceConfig {
+        &self.inner.config
+    }
+
+    /// The code path the device's kernels run: what decides its results' rounding, with
+    /// [`Device::version`].
+    pub fn code_path(&self) -> CodePath {
+        CodePath { version: self.version() as u32, isa: self.inner.config.isa }
     }
 
     /// The runtime library's version as Embree encodes it (e.g. 31305 for 3.13.5).
@@ -140,6 +172,22 @@ impl Device {
     pub fn version_string(&self) -> String {
         let v = self.version();
         format!("{}.{}.{}", v / 10000, (v / 100) % 100, v % 100)
+    }
+}
+
+/// What decides the bits of Embree's answers: the library version and the code path it runs.
+/// Two devices with equal `CodePath`s give the same hits for the same rays and geometry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CodePath {
+    /// Embree's encoded version (e.g. 31305 for 3.13.5).
+    pub version: u32,
+    pub isa: Isa,
+}
+
+impl std::fmt::Display for CodePath {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.version;
+        write!(f, "Embree {}.{}.{} {}", v / 10000, (v / 100) % 100, v % 100, self.isa)
     }
 }
 
@@ -438,6 +486,11 @@ fn occluded_arguments(coherence: Coherence) -> sys::RTCOccludedArguments {
 }
 
 impl Scene {
+    /// The code path of the device the scene was built on.
+    pub fn code_path(&self) -> CodePath {
+        self.device.code_path()
+    }
+
     /// The closest hit in (tnear, tfar), if any.
     pub fn intersect(&self, ray: &Ray, coherence: Coherence) -> Option<Hit> {
         let mut rh = sys::RTCRayHit { ray: to_rtc_ray(ray), hit: sys::RTCHit::default() };

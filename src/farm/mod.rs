@@ -30,8 +30,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Version of `plan.json`.
-const PLAN_VERSION: u32 = 1;
+/// Version of `plan.json` (2: the pinned code path).
+const PLAN_VERSION: u32 = 2;
 
 /// What can go wrong with a farm job.
 #[derive(Debug, thiserror::Error)]
@@ -76,6 +76,10 @@ pub struct FarmPlan {
     /// The scene's fingerprint at planning time: every step checks it, so a scene edited in
     /// the middle of a job is refused instead of mixed in.
     pub scene_fingerprint: String,
+    /// The ray tracer's code path every step traces with (e.g. `Embree 3.13.5 avx2`): the
+    /// request's `embree_config` pins its `isa=`, and a step on a node that cannot run it, or
+    /// has another Embree, is refused (`docs/portability.md`).
+    pub code_path: String,
     /// Every step's command line, in an order that respects the dependencies (for people and
     /// for other job engines; `farm run` and the Slurm scripts use the same steps).
     pub commands: Vec<String>,
@@ -216,6 +220,9 @@ pub fn plan(req: &RenderRequest, tiles: u32, dir: &Path, slurm: bool) -> Result<
     }
     req.output = Some(absolute(&prepared.exr)?);
     req.quiet = true;
+    // Every step creates its device with the planning machine's resolved configuration: the
+    // code path is explicit, so nodes of other CPU kinds trace with the same kernels.
+    req.embree_config = Some(prepared.device.config().text());
     let executable = std::env::current_exe().map_err(|e| io_error(Path::new("irrgrad"), e))?;
     let plan = FarmPlan {
         version: PLAN_VERSION,
@@ -232,6 +239,7 @@ pub fn plan(req: &RenderRequest, tiles: u32, dir: &Path, slurm: bool) -> Result<
             .collect(),
         executable,
         scene_fingerprint: format!("{:016x}", prepared.world.scene_fingerprint),
+        code_path: prepared.world.code_path().to_string(),
         commands: Vec::new(),
     };
     let dir = absolute(dir)?;
@@ -291,7 +299,21 @@ impl Outcome {
 fn prepare(plan: &FarmPlan, threads: Option<usize>) -> Result<(app::Prepared, IrradianceCacheIntegrator), FarmError> {
     let mut req = plan.request.clone();
     req.threads = threads.or(req.threads);
+    // A node that cannot run the pinned code path says so in the plan's terms.
+    crate::embree::DeviceConfig::from_environment("", req.embree_config.as_deref()).map_err(|e| {
+        FarmError::Job(format!(
+            "plan.json pins {}: {e}; plan the job again with --embree-config isa=<a code path every node runs>",
+            plan.code_path
+        ))
+    })?;
     let mut prepared = app::prepare(&req)?;
+    let here = prepared.world.code_path().to_string();
+    if here != plan.code_path {
+        return Err(FarmError::Job(format!(
+            "this node traces with {here}, plan.json pins {}: install the plan's Embree here or plan the job again",
+            plan.code_path
+        )));
+    }
     prepared.opts.progress = false;
     if format!("{:016x}", prepared.world.scene_fingerprint) != plan.scene_fingerprint {
         return Err(FarmError::Job(format!(
@@ -394,7 +416,7 @@ pub fn merge(dir: &Path, pass: usize) -> Result<Outcome, FarmError> {
     let records: Vec<_> = parts(dir, &plan, pass, false)?.into_iter().map(|p| p.records).collect();
     let (prepared, integrator) = prepare(&plan, None)?;
     let mut cache = cache_before(dir, pass, &integrator, &prepared.world)?;
-    integrator.merge_parts(&mut cache, &records)?;
+    integrator.merge_parts(&prepared.world, &mut cache, &records)?;
     crate::outfile::write_bytes(&out, &integrator.encode_cache(&prepared.world, &cache))?;
     Ok(Outcome::Done { seconds: t0.elapsed().as_secs_f64() })
 }

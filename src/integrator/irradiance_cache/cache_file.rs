@@ -1,5 +1,5 @@
 //! Binding cache files to a world and reading them safely (the format is [`crate::cache::file`]).
-use crate::cache::CacheSettings;
+use crate::cache::{file, CacheSettings};
 use crate::fingerprint::Fnv64;
 use crate::world::World;
 
@@ -22,6 +22,13 @@ pub fn settings_fingerprint(settings: &CacheSettings, world: &World) -> u64 {
     h.u64(world.camera.width() as u64).u64(world.camera.height() as u64);
     h.str(&format!("{:?}", world.camera));
     h.finish()
+}
+
+/// What cache files of this world and settings are bound to; `code_path` holds the text it
+/// borrows (the world's code path, e.g. `Embree 3.13.5 avx2`).
+pub fn binding<'a>(settings: &CacheSettings, world: &World, code_path: &'a mut String) -> file::Binding<'a> {
+    *code_path = world.code_path().to_string();
+    file::Binding { scene: scene_fingerprint(world), settings: settings_fingerprint(settings, world), code_path }
 }
 
 /// Largest cache file read (16 M records): a bigger one is refused before it is read.

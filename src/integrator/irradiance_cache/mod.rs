@@ -33,6 +33,7 @@ mod selection;
 mod stats;
 mod tiled;
 
+use cache_file::binding;
 pub use cache_file::{scene_fingerprint, settings_fingerprint};
 pub use gather::pixel_footprint;
 pub use stats::{CacheStats, PassStats};
@@ -313,7 +314,8 @@ impl IrradianceCacheIntegrator {
         };
         let name = path.display().to_string();
         let data = read_cache_file(path).map_err(|source| IntegratorError::CacheRead { path: name.clone(), source })?;
-        let records = file::decode(&data, &name, scene_fingerprint(world), settings_fingerprint(s, world))?;
+        let mut code_path = String::new();
+        let records = file::decode(&data, &name, &binding(s, world, &mut code_path))?;
         Ok(Cache::from_records(world.bounds, s.max_error, s.neighbour_clamp, records))
     }
 
@@ -426,8 +428,8 @@ impl IrradianceCacheIntegrator {
     /// Writes `cache_out` and `show_records` when asked.
     fn write_files(&self, world: &World, film: &Film, records: &[Record]) -> Result<(), IntegratorError> {
         if let Some(path) = &self.files.cache_out {
-            let (scene, settings) = (scene_fingerprint(world), settings_fingerprint(&self.settings, world));
-            write_bytes(path, &file::encode(records, scene, settings))?;
+            let mut code_path = String::new();
+            write_bytes(path, &file::encode(records, &binding(&self.settings, world, &mut code_path)))?;
         }
         if let Some(path) = &self.files.show_records {
             write_png_rgb(path, film.width, film.height, &show_records(film, &world.camera, records))?;

@@ -9,24 +9,29 @@
 //! A step's part is two files (little-endian), so a merge reads the records alone:
 //! ```text
 //! records: magic "IRRGRADR" | version u32 | pass u32 | tile u32 | tiles u32
+//!   | code path (32 bytes: the world's, e.g. "Embree 3.13.5 avx2", NUL-padded)
 //!   | summary length u64 | summary (JSON: counters, rays, timings, visits)
 //!   | records length u64 | records (a cache file, `crate::cache::file`, fingerprints 0)
 //!   | key count u64 | keys u64 (pixel·spp + sample, one per record)
 //!   | FNV-1a-64 checksum of all preceding bytes
-//! pixels:  magic "IRRGRADP" | version u32 | pass u32 | tile u32 | tiles u32 | layers u32 (1: AOVs)
+//! pixels:  magic "IRRGRADP" | version u32 | pass u32 | tile u32 | tiles u32 | code path (32 bytes)
+//!   | layers u32 (1: AOVs)
 //!   | pixel count u64 | pixels (index u32, colour 3×f32, one-sidedness sum f32, one-sided
 //!     samples u32; with AOVs also direct, indirect, irradiance 3×f32 each, records f32)
 //!   | revisit count u64 | revisits (pixel u32, sample u32, irradiance 3×f32, records u32,
 //!     one-sidedness present u8, one-sidedness f32)
 //!   | FNV-1a-64 checksum of all preceding bytes
 //! ```
+//! A part made with another code path than the reader's world is refused: its records and
+//! pixels are not the ones this job's other steps make (`docs/portability.md`).
+use super::cache_file::binding;
 use super::gather::Counters;
 use super::pass_part::{Frame, PassPart, Revisit};
 use super::passes::{Context, Shaded};
 use super::{cache_file::read_cache_file, camera_hit, run_order, IrradianceCacheIntegrator, PixelSum};
-use super::{scene_fingerprint, settings_fingerprint};
+use crate::cache::file::{self, code_path_label, CODE_PATH_BYTES};
 use crate::cache::order::{block_of, OrderKind, Pass, PassKind};
-use crate::cache::{file, Cache, LookupParams, Record};
+use crate::cache::{Cache, LookupParams, Record};
 use crate::fingerprint::Fnv64;
 use crate::integrator::{IntegratorError, RenderOptions, RenderOutput};
 use crate::world::World;
@@ -38,7 +43,8 @@ use std::time::Instant;
 
 const RECORDS_MAGIC: &[u8; 8] = b"IRRGRADR";
 const PIXELS_MAGIC: &[u8; 8] = b"IRRGRADP";
-const VERSION: u32 = 1;
+/// Part-file version (2: the code path).
+const VERSION: u32 = 2;
 
 /// A step's part files: (records, pixels) bytes.
 pub type PartFiles = (Vec<u8>, Vec<u8>);
@@ -109,13 +115,15 @@ impl IrradianceCacheIntegrator {
         let s = &self.settings;
         let name = path.display().to_string();
         let data = read_cache_file(path).map_err(|source| IntegratorError::CacheRead { path: name.clone(), source })?;
-        let records = file::decode(&data, &name, scene_fingerprint(world), settings_fingerprint(s, world))?;
+        let mut code_path = String::new();
+        let records = file::decode(&data, &name, &binding(s, world, &mut code_path))?;
         Ok(Cache::from_records(world.bounds, s.max_error, s.neighbour_clamp, records))
     }
 
     /// `cache` as a cache file of this render.
     pub fn encode_cache(&self, world: &World, cache: &Cache) -> Vec<u8> {
-        file::encode(cache.records(), scene_fingerprint(world), settings_fingerprint(&self.settings, world))
+        let mut code_path = String::new();
+        file::encode(cache.records(), &binding(&self.settings, world, &mut code_path))
     }
 
     /// Runs pass `pass` over tile `tile` of `tiles` against `cache` (the cache after the earlier
@@ -139,16 +147,22 @@ impl IrradianceCacheIntegrator {
         let params = LookupParams::new(&self.settings).scaled(p.error_scale);
         let hidden = indicatif::ProgressBar::hidden();
         let part = pool.install(|| ctx.run_pass(&mut cache, p, &pixels, &params, opts.spp, threads, None, &hidden));
-        let id = (pass as u32, tile, tiles);
-        Ok((encode_records(&part, id), encode_pixels(&part, id, opts.aov)))
+        let id = PartId { pass: pass as u32, tile, tiles, code_path: world.code_path().to_string() };
+        Ok((encode_records(&part, &id), encode_pixels(&part, &id, opts.aov)))
     }
 
     /// Merges the records of every tile's part of one pass (`records`: the records files'
     /// names and bytes) into `cache`, in canonical order.
-    pub fn merge_parts(&self, cache: &mut Cache, records: &[(String, Vec<u8>)]) -> Result<(), IntegratorError> {
+    pub fn merge_parts(
+        &self,
+        world: &World,
+        cache: &mut Cache,
+        records: &[(String, Vec<u8>)],
+    ) -> Result<(), IntegratorError> {
+        let code_path = world.code_path().to_string();
         let mut all = Vec::new();
         for (name, bytes) in records {
-            all.extend(decode_records(bytes, name)?.records);
+            all.extend(decode_records(bytes, name, &code_path)?.records);
         }
         let records = all;
         cache.merge(records);
@@ -174,11 +188,12 @@ impl IrradianceCacheIntegrator {
             let ctx = Context::new(world, &self.settings, opts.sampler);
             let (w, h) = (world.camera.width(), world.camera.height());
             let mut frame = Frame::new((w * h) as usize, false, self.settings.fill_order().name());
+            let code_path = world.code_path().to_string();
             for (k, pass) in passes.iter().enumerate() {
                 let mut whole = PassPart::default();
                 for part in parts(k)? {
-                    let mut tile = decode_records(&part.records.1, &part.records.0)?;
-                    decode_pixels(&part.pixels.1, &part.pixels.0, &mut tile, (&ctx, opts.spp))?;
+                    let mut tile = decode_records(&part.records.1, &part.records.0, &code_path)?;
+                    decode_pixels(&part.pixels.1, &part.pixels.0, &code_path, &mut tile, (&ctx, opts.spp))?;
                     whole.extend(tile);
                 }
                 frame.apply(&ctx, &mut cache, pass, whole, opts.spp);
@@ -203,10 +218,19 @@ fn put_f32s(out: &mut Vec<u8>, vs: &[f32]) {
     vs.iter().for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
 }
 
+/// Which step made a part, and with which code path.
+struct PartId {
+    pass: u32,
+    tile: u32,
+    tiles: u32,
+    code_path: String,
+}
+
 /// The header both part files start with.
-fn header(magic: &[u8; 8], (pass, tile, tiles): (u32, u32, u32)) -> Vec<u8> {
+fn header(magic: &[u8; 8], id: &PartId) -> Vec<u8> {
     let mut out = magic.to_vec();
-    [VERSION, pass, tile, tiles].iter().for_each(|&v| put_u32(&mut out, v));
+    [VERSION, id.pass, id.tile, id.tiles].iter().for_each(|&v| put_u32(&mut out, v));
+    out.extend_from_slice(&code_path_label(&id.code_path));
     out
 }
 
@@ -218,7 +242,7 @@ fn seal(mut out: Vec<u8>) -> Vec<u8> {
 }
 
 /// The records file of a part (see the module doc).
-fn encode_records(part: &PassPart, id: (u32, u32, u32)) -> Vec<u8> {
+fn encode_records(part: &PassPart, id: &PartId) -> Vec<u8> {
     let mut out = header(RECORDS_MAGIC, id);
     let summary =
         Summary { counters: part.counters, rays: part.rays, camera_seconds: part.camera_seconds, visits: part.visits };
@@ -227,7 +251,7 @@ fn encode_records(part: &PassPart, id: (u32, u32, u32)) -> Vec<u8> {
     out.extend_from_slice(&summary);
     // Ids in file order (the merge gives the records their ids in the cache).
     let records: Vec<_> = part.records.iter().enumerate().map(|(i, (_, r))| Record { id: i as u32, ..*r }).collect();
-    let blob = file::encode(&records, 0, 0);
+    let blob = file::encode(&records, &file::Binding::NONE);
     put_u64(&mut out, blob.len() as u64);
     out.extend_from_slice(&blob);
     put_u64(&mut out, part.records.len() as u64);
@@ -236,7 +260,7 @@ fn encode_records(part: &PassPart, id: (u32, u32, u32)) -> Vec<u8> {
 }
 
 /// The pixels file of a part (see the module doc); the AOV sums only with `aov`.
-fn encode_pixels(part: &PassPart, id: (u32, u32, u32), aov: bool) -> Vec<u8> {
+fn encode_pixels(part: &PassPart, id: &PartId, aov: bool) -> Vec<u8> {
     let mut out = header(PIXELS_MAGIC, id);
     put_u32(&mut out, aov as u32);
     put_u64(&mut out, part.pixels.len() as u64);
@@ -271,8 +295,9 @@ struct Cursor<'a> {
 }
 
 impl<'a> Cursor<'a> {
-    /// The body of a part file after its header, once magic, checksum and version are checked.
-    fn open(data: &'a [u8], name: &'a str, magic: &[u8; 8]) -> Result<Cursor<'a>, IntegratorError> {
+    /// The body of a part file after its header, once magic, checksum, version and code path
+    /// (against `code_path`, the reader's) are checked.
+    fn open(data: &'a [u8], name: &'a str, magic: &[u8; 8], code_path: &str) -> Result<Cursor<'a>, IntegratorError> {
         if data.len() < magic.len() + 8 || &data[..8] != magic {
             return Err(farm_error(format!("{name}: not a farm part file")));
         }
@@ -286,6 +311,13 @@ impl<'a> Cursor<'a> {
             return Err(farm_error(format!("{name}: farm part file version {version}, expected {VERSION}")));
         }
         let _pass_tile_tiles = (c.u32()?, c.u32()?, c.u32()?);
+        let label = c.take(CODE_PATH_BYTES)?;
+        if label != code_path_label(code_path) {
+            let found = String::from_utf8_lossy(label).trim_end_matches('\0').to_string();
+            return Err(farm_error(format!(
+                "{name}: made with {found}, this job traces with {code_path}; run that step again on a node of the plan's code path"
+            )));
+        }
         Ok(c)
     }
     /// Checks that the whole body was read.
@@ -332,13 +364,13 @@ impl<'a> Cursor<'a> {
 }
 
 /// Parses a records file: the part's records with their keys, counters and timings.
-fn decode_records(data: &[u8], name: &str) -> Result<PassPart, IntegratorError> {
-    let mut c = Cursor::open(data, name, RECORDS_MAGIC)?;
+fn decode_records(data: &[u8], name: &str, code_path: &str) -> Result<PassPart, IntegratorError> {
+    let mut c = Cursor::open(data, name, RECORDS_MAGIC, code_path)?;
     let n = c.count(1)?;
     let summary: Summary = serde_json::from_slice(c.take(n)?)
         .map_err(|e| farm_error(format!("{name}: bad summary in farm part file: {e}")))?;
     let n = c.count(1)?;
-    let records = file::decode(c.take(n)?, name, 0, 0)?;
+    let records = file::decode(c.take(n)?, name, &file::Binding::NONE)?;
     let keys = c.count(8)?;
     if keys != records.len() {
         return Err(farm_error(format!("{name}: {keys} keys for {} records", records.len())));
@@ -362,10 +394,11 @@ fn decode_records(data: &[u8], name: &str) -> Result<PassPart, IntegratorError> 
 fn decode_pixels(
     data: &[u8],
     name: &str,
+    code_path: &str,
     part: &mut PassPart,
     (ctx, spp): (&Context, u32),
 ) -> Result<(), IntegratorError> {
-    let mut c = Cursor::open(data, name, PIXELS_MAGIC)?;
+    let mut c = Cursor::open(data, name, PIXELS_MAGIC, code_path)?;
     let aov = c.u32()? != 0;
     for _ in 0..c.count(if aov { 64 } else { 24 })? {
         let pixel = c.u32()?;
