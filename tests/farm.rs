@@ -215,3 +215,104 @@ fn tiny_geometry_with_fallbacks_split_over_3_tiles_is_the_render_byte_for_byte()
     assert!(read(&fexr) == read(&exr), "the frame differs from render's");
     assert!(read(&frec) == read(&records), "the records differ from render's");
 }
+
+/// A code path this CPU runs other than its widest (SSE2 runs on every x86-64): what an older
+/// node of a mixed partition would pick.
+fn other_code_path() -> &'static str {
+    use irrgrad::embree::Isa;
+    if Isa::native() == Isa::Sse2 {
+        "sse4.2"
+    } else {
+        "sse2"
+    }
+}
+
+/// Runs every step of `job` by hand, each pass step with the environment `config(tile)` gives
+/// for IRRGRAD_EMBREE_CONFIG (as nodes of different CPU kinds would), merges and the assembly
+/// with `merge_config`.
+fn run_steps_on_nodes(job: &Path, config: impl Fn(u32) -> &'static str, merge_config: &str) {
+    let plan: serde_json::Value = serde_json::from_slice(&read(&job.join("plan.json"))).unwrap();
+    let (passes, tiles) = (plan["passes"].as_array().unwrap().len(), plan["tiles"].as_u64().unwrap() as u32);
+    let on = |env: &str, args: &[&str]| {
+        let mut all = vec!["farm", args[0], job.to_str().unwrap()];
+        all.extend_from_slice(&args[1..]);
+        ok(Command::new(BIN).args(&all).env("IRRGRAD_EMBREE_CONFIG", env).output().unwrap());
+    };
+    for pass in 0..passes {
+        let p = pass.to_string();
+        for tile in 0..tiles {
+            on(config(tile), &["pass", "--pass", &p, "--tile", &tile.to_string()]);
+        }
+        on(merge_config, &["merge", "--pass", &p]);
+    }
+    on(merge_config, &["assemble"]);
+}
+
+#[test]
+fn tiles_on_nodes_of_different_code_paths_make_the_render_byte_for_byte() {
+    let tmp = tempfile::tempdir().unwrap();
+    let other = other_code_path();
+    let other_config: &'static str = if other == "sse2" { "isa=sse2" } else { "isa=sse4.2" };
+    let (exr, records) = (tmp.path().join("render.exr"), tmp.path().join("render.irc"));
+    let mut args = vec!["render".to_string()];
+    args.extend(render_args("psr", &exr, &records));
+    ok(irrgrad(&args.iter().map(String::as_str).collect::<Vec<_>>()));
+
+    // The plan pins this machine's code path; tile 1 runs where the node would pick another.
+    let job = tmp.path().join("job");
+    let (fexr, frec) = (tmp.path().join("farm.exr"), tmp.path().join("farm.irc"));
+    ok(plan(&job, 3, &render_args("psr", &fexr, &frec)));
+    run_steps_on_nodes(&job, |tile| if tile == 1 { other_config } else { "" }, other_config);
+    assert!(read(&fexr) == read(&exr), "mixed nodes: the frame differs from render's");
+    assert!(read(&frec) == read(&records), "mixed nodes: the records differ from render's");
+
+    // A plan pinned to the other code path is `render --embree-config` with it, byte for byte.
+    let (pexr, prec) = (tmp.path().join("pinned.exr"), tmp.path().join("pinned.irc"));
+    let mut args = vec!["render".to_string(), "--embree-config".into(), other_config.into()];
+    args.extend(render_args("psr", &pexr, &prec));
+    ok(irrgrad(&args.iter().map(String::as_str).collect::<Vec<_>>()));
+    let pinned = tmp.path().join("pinned-job");
+    let (qexr, qrec) = (tmp.path().join("pinned-farm.exr"), tmp.path().join("pinned-farm.irc"));
+    let mut pargs = vec!["--embree-config".to_string(), other_config.into()];
+    pargs.extend(render_args("psr", &qexr, &qrec));
+    ok(plan(&pinned, 3, &pargs));
+    run_steps_on_nodes(&pinned, |tile| if tile == 0 { "" } else { other_config }, "");
+    assert!(read(&qexr) == read(&pexr), "pinned plan: the frame differs from render --embree-config's");
+    assert!(read(&qrec) == read(&prec), "pinned plan: the records differ from render --embree-config's");
+}
+
+#[test]
+fn parts_of_another_code_path_and_nodes_that_cannot_run_the_plan_are_refused_in_one_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let other_config = format!("isa={}", other_code_path());
+    let (exr, records) = (tmp.path().join("f.exr"), tmp.path().join("f.irc"));
+    let job = tmp.path().join("job");
+    ok(plan(&job, 2, &render_args("psr", &exr, &records)));
+    // The same render planned with the other code path: its part of tile 1 lands in `job`
+    // (a stale part, or a step run with another binary).
+    let stale = tmp.path().join("stale");
+    let mut args = vec!["--embree-config".to_string(), other_config.clone()];
+    args.extend(render_args("psr", &exr, &records));
+    ok(plan(&stale, 2, &args));
+    ok(step(&job, &["pass", "--pass", "0", "--tile", "0"]));
+    ok(step(&stale, &["pass", "--pass", "0", "--tile", "1"]));
+    for ext in ["part", "records"] {
+        let name = format!("pass-00/tile-001.{ext}");
+        std::fs::copy(stale.join(&name), job.join(&name)).unwrap();
+    }
+    fails_with(step(&job, &["merge", "--pass", "0"]), "this job traces with");
+
+    // A node whose configuration caps the code path below the plan's refuses the step.
+    let pinned = tmp.path().join("pinned");
+    let mut args = vec!["--embree-config".to_string(), "isa=sse4.2".into()];
+    args.extend(render_args("psr", &exr, &records));
+    if irrgrad::embree::Isa::Sse42.runs_here() {
+        ok(plan(&pinned, 2, &args));
+        let capped = Command::new(BIN)
+            .args(["farm", "pass", pinned.to_str().unwrap(), "--pass", "0", "--tile", "0"])
+            .env("IRRGRAD_EMBREE_CONFIG", "max_isa=sse2")
+            .output()
+            .unwrap();
+        fails_with(capped, "plan.json pins Embree");
+    }
+}

@@ -3,6 +3,7 @@
 //! standard streams, signals while writing, and `generate` limits. Every case checks the exit
 //! status, a one-line stderr without a panic, no temporary file left behind, the input unchanged
 //! and `/dev/null` still a character device.
+use std::io::Write as _;
 use std::collections::hash_map::DefaultHasher;
 use std::fs;
 use std::hash::{Hash, Hasher};
@@ -333,7 +334,7 @@ fn hostile_output_targets() {
     let mut ran = 0;
     for c in cases {
         if c.needs_dev_full && !have_dev_full() {
-            eprintln!("skipping {}: no /dev/full", c.name);
+            let _ = writeln!(std::io::stderr(), "skipped: {}: no /dev/full", c.name);
             continue;
         }
         let sb = Sandbox::new();
@@ -429,7 +430,7 @@ fn standard_streams_never_panic() {
         }
         assert!(is_exr(&sb.path("a.exr")));
     } else {
-        eprintln!("skipping the /dev/full stream cases: no /dev/full");
+        let _ = writeln!(std::io::stderr(), "skipped: the /dev/full stream cases: no /dev/full");
     }
 }
 

@@ -1,11 +1,14 @@
 //! The peers' scene files match irrgrad's write-up scene: POV-Ray and Radiance renders at 64²
 //! have the brute-force reference's mean luminance (within 3 %) and a small masked error.
-//! Each peer is skipped, with a note, when it is not installed (CI needs neither).
+//! A peer that is not installed is skipped with a line on the terminal (written past the test
+//! harness's capture, so `cargo test` shows it); with `IRRGRAD_REQUIRE_PEERS=1` (as `.ci/run`
+//! sets, after installing both) a missing peer fails the test instead.
 use irrgrad::embree::Device;
 use irrgrad::integrator::brute_force::BruteForceIntegrator;
 use irrgrad::integrator::{Integrator, RenderOptions};
 use irrgrad::peers::{self, Peer};
 use irrgrad::world::World;
+use std::io::Write as _;
 
 const SIZE: u32 = 64;
 
@@ -28,7 +31,10 @@ fn peers_render_the_write_up_scene_in_the_same_units() {
             Peer::Radiance => peers::find_radiance().map(|t| peers::run_radiance(&t, SIZE, dir.path(), true)),
         };
         let Some(run) = run else {
-            eprintln!("note: {} is not installed ({}): skipped", peer.name(), peer.install_hint());
+            let line = format!("skipped: {} is not installed ({})", peer.name(), peer.install_hint());
+            assert!(std::env::var_os("IRRGRAD_REQUIRE_PEERS").is_none(), "IRRGRAD_REQUIRE_PEERS is set: {line}");
+            // Straight to the terminal: the harness captures eprintln! of passing tests.
+            let _ = writeln!(std::io::stderr(), "peers_render_the_write_up_scene_in_the_same_units: {line}");
             continue;
         };
         let run = run.unwrap_or_else(|e| panic!("{}: {e}", peer.name()));

@@ -310,7 +310,7 @@ fn prepare(plan: &FarmPlan, threads: Option<usize>) -> Result<(app::Prepared, Ir
     let here = prepared.world.code_path().to_string();
     if here != plan.code_path {
         return Err(FarmError::Job(format!(
-            "this node traces with {here}, plan.json pins {}: install the plan's Embree here or plan the job again",
+            "this node traces with {here}, plan.json pins {}: its parts would not match the other steps' (run the step where that Embree is installed, or plan the job again)",
             plan.code_path
         )));
     }

@@ -134,7 +134,9 @@ pub fn shared_scenes() -> Option<std::path::PathBuf> {
     if p.is_dir() {
         Some(p)
     } else {
-        eprintln!("note: {} absent; skipping the real-scene test", p.display());
+        // Straight to the terminal: the harness captures eprintln! of passing tests.
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), "skipped: a real-scene test ({} is absent)", p.display());
         None
     }
 }
