@@ -316,7 +316,7 @@ struct BenchArgs {
     /// Only the light-sampling rows (Cornell box nsamples, many-light samplers).
     #[arg(long)]
     lights: bool,
-    /// Only issue 11's real-scene rows (dragon, 10M-triangle terrain, dense instances).
+    /// Only the real-scene rows (dragon, 10M-triangle terrain, dense instances).
     #[arg(long)]
     real_scenes: bool,
     /// Bounce rays per camera sample of the peer table's brute-force reference [default: 4096, 16384

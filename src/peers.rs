@@ -1,6 +1,6 @@
 //! Peer renderers on the write-up scene: POV-Ray 3.7 radiosity and Radiance's `rpict`, run
 //! when installed, timed, their images read back (Radiance RGBE `.hdr`, which both write), and
-//! graded the way issue 10 grades irrgrad: mean absolute relative error of luminance against
+//! graded as irrgrad's own orders are: mean absolute relative error of luminance against
 //! the brute-force same-sample reference, over pixels away from silhouettes and shadow edges
 //! ([`edge_mask`]).
 //!

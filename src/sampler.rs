@@ -8,7 +8,7 @@
 //!
 //! - `independent`: every number is a counter-based hash of (domain, sample, dimension); only
 //!   [`Stream::stratified2`] stratifies (a jittered grid, or N-rooks when the count is not a
-//!   square) — the sampler every image was made with before issue 10.
+//!   square) — the sampler every image was made with before the Sobol sampler, kept for comparison.
 //! - `sobol`: Owen-scrambled Sobol points (Sobol 1967; Owen 1998) from the `sobol_burley` crate
 //!   (Burley 2020, "Practical Hash-based Owen Scrambling"), *padded* as in pbrt-v4's
 //!   `PaddedSobolSampler` (pbrt-v4 book §8.7): every dimension pair is Sobol's first two
@@ -33,7 +33,7 @@
 //! | brute-force stream 0–1 (domain: camera sample, sample: ray) | point of the √N×√N bounce set |
 //! | after the first pair of a gather / brute-force stream | the path vertex layout again |
 //!
-//! **The path tracer's camera pair and first bounce are one 4-D point** (issue 10). Padding
+//! **The path tracer's camera pair and first bounce are one 4-D point.** Padding
 //! pairs the sub-pixel position and the bounce direction at random, so the part of the integrand
 //! that depends on both — which surface a sample at an edge pixel sees decides what its bounce
 //! integrates — converges only as O(n^-1): the samples landing on one side of the edge take a
@@ -595,7 +595,7 @@ mod tests {
         let padded = camera_vertex_points(SamplerKind::Sobol, false);
         assert_eq!((net_t(&padded, &[0, 1]), net_t(&padded, &[2, 3])), (0, 0));
         assert!(net_t(&padded, &[0, 1, 2, 3]) > 3, "padded pairs: t = {}", net_t(&padded, &[0, 1, 2, 3]));
-        // Joint (issue 10): the bounce keeps its (0,8,2)-net, the sub-pixel position is a
+        // Joint: the bounce keeps its (0,8,2)-net, the sub-pixel position is a
         // (1,8,2)-net, and the 4-D point set a (3,8,4)-net (Sobol dimensions 0–3).
         let joint = camera_vertex_points(SamplerKind::Sobol, true);
         assert_eq!(net_t(&joint, &[2, 3]), 0, "bounce pair");

@@ -1,4 +1,4 @@
-//! Light-sampling rows (issue 11): the Cornell box under the cache at 4 spp with its light's
+//! Light-sampling rows: the Cornell box under the cache at 4 spp with its light's
 //! `nsamples` against 64 spp and a converged image (and with 16× the light samples: the floor
 //! that light sampling alone could reach), and direct light at 16 spp on many-light
 //! scenes (the conference room, 32 lights, when `../shared/scenes` has it; `scenes/many-lights.pbrt`,

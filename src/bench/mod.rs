@@ -203,7 +203,7 @@ impl SamplerBench {
 }
 
 /// Error at equal spp of the independent and Sobol samplers (and of independent at 4× spp,
-/// the target for Sobol): `(metric, value, unit)` rows. The reference is kept in
+/// which Sobol is meant to match): `(metric, value, unit)` rows. The reference is kept in
 /// `reference_dir` when given.
 pub fn sampler_bench(b: &SamplerBench, reference_dir: Option<&Path>) -> Result<Vec<cache::BenchRow>, BenchError> {
     let desc = scene::load(&cache::writeup_path())?;

@@ -1,4 +1,4 @@
-//! The peer table of `irrgrad bench` (issue 10): POV-Ray 3.7 radiosity and Radiance `rpict` on
+//! The peer table of `irrgrad bench`: POV-Ray 3.7 radiosity and Radiance `rpict` on
 //! the write-up scene beside irrgrad's fill orders, same run, same image size, graded on one
 //! metric — mean absolute relative error of luminance against the brute-force same-sample
 //! reference over pixels away from silhouettes and shadow edges ([`crate::peers::edge_mask`]).

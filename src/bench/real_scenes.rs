@@ -1,4 +1,4 @@
-//! Issue 11's real-scene targets: the Stanford dragon under the cache against a path-traced
+//! The real-scene benchmarks: the Stanford dragon under the cache against a path-traced
 //! image, the 10M-triangle terrain end to end (time and peak RSS, as a child `irrgrad render`),
 //! a dense instanced scene (dragons on a floor, built here in code so that nothing in
 //! `scenes/` depends on `../shared`) and the write-up scene at equal error. Rows whose inputs
@@ -124,7 +124,7 @@ fn dragon_rows(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Ben
 }
 
 /// `count` instances of the mesh in `path` on a floor, seen from above at an angle: the
-/// issue's dense scene (4,000 dragons, 3.5 billion instanced triangles), made in code.
+/// benchmark's dense scene (4,000 dragons, 3.5 billion instanced triangles), made in code.
 pub fn dense_scene(path: &Path, count: usize) -> Result<SceneDescription, BenchError> {
     let mut object = scene::load(path)?;
     let Some(shape) = object.shapes.pop() else { return Err(BenchError::Missing("the dragon's mesh")) };
@@ -193,7 +193,7 @@ fn dense_rows(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Benc
 
 /// The write-up scene (`scenes/writeup.pbrt`), 128² (64² quick): the cache at 4 spp against the
 /// path tracer at 4, 16 and 64 spp (4 and 16 quick), errors against a 1024-spp path-traced image
-/// (256 quick), as [`dense_rows`]. The issue's other half of the target, checkable here: the
+/// (256 quick), as [`dense_rows`]. The other half of the bounded-cost goal, checkable here: the
 /// cache never more than 1.2× slower than the path tracer at equal error. The reference's own
 /// noise (MARE ≈ 0.05 at 1024 spp, the sphere being lit only indirectly) is in every error.
 fn writeup_rows(quick: bool, threads: usize) -> Result<Vec<Row>, BenchError> {

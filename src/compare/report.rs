@@ -207,7 +207,7 @@ fn charts(summary: &CompareSummary) -> (String, String) {
 }
 
 /// Mean |rel| of the heat-map buffer against render time, one curve per order × gradients
-/// (the error–time curve of issue 10 item 7), with the reference's own error as a floor.
+/// (the error–time curve), with the reference's own error as a floor.
 fn error_time_chart(summary: &CompareSummary) -> String {
     let indirect = summary.heat_buffer == "indirect";
     let mare =

@@ -1,5 +1,5 @@
 //! Edge pixels: where a silhouette, a crease or an emitter's outline crosses a pixel, decided
-//! from geometry alone (docs/light-sampling.md, "Edges, session 6").
+//! from geometry alone (docs/light-sampling.md, "Edges").
 //!
 //! A camera ray is traced through every pixel *corner* (integer raster positions); a pixel is
 //! *raw-edge* when its four corners' first hits disagree: one hits and one misses, or they are

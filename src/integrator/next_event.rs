@@ -96,8 +96,7 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
 /// shadow-tested, from a pair of a [`Stream::set2`] (so the pixel's choices there stay one
 /// stratified set), each weighted ½; elsewhere one, from the numbers [`direct_lighting`] draws.
 /// The count is a function of the receiver alone, so the estimate stays unbiased. The BVH does
-/// not know the spread: it always takes two. Five dimensions (docs/light-sampling.md, "Edges,
-/// session 6").
+/// not know the spread: it always takes two. Five dimensions (docs/light-sampling.md, "Edges").
 fn camera_chosen_lights(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
     let spread = if crate::exec::edges::in_edge_pixel() { -1.0 } else { CAMERA_SPREAD_SHARE };
     let lights = &tracer.world.lights;

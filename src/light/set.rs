@@ -21,7 +21,8 @@ pub enum LightSamplerKind {
     Bvh,
     /// One light by an importance evaluated for every light ([`super::exhaustive`]).
     Exhaustive,
-    /// One light in proportion to its power (the sampler before issue 11).
+    /// One light in proportion to its power (the sampler before the light BVH and the exhaustive
+    /// sampler; the comparison arm).
     Power,
     /// Every light at every vertex.
     All,
