@@ -3,10 +3,10 @@
 //! standard streams, signals while writing, and `generate` limits. Every case checks the exit
 //! status, a one-line stderr without a panic, no temporary file left behind, the input unchanged
 //! and `/dev/null` still a character device.
-use std::io::Write as _;
 use std::collections::hash_map::DefaultHasher;
 use std::fs;
 use std::hash::{Hash, Hasher};
+use std::io::Write as _;
 use std::os::unix::fs::{FileTypeExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

@@ -177,24 +177,6 @@ impl DeviceConfig {
         DeviceConfig::resolve(&[base, &env, flag.unwrap_or("")])
     }
 
-    /// The configuration with `pinned`'s code path and options laid over it (a farm step on a node
-    /// takes the plan's code path whatever the node's own configuration says); refused where the
-    /// node's `max_isa` or CPU cannot run it.
-    pub fn pinned_to(&self, pinned: &DeviceConfig) -> Result<DeviceConfig, EmbreeError> {
-        let mut texts = vec![self.text_without_isa()];
-        texts.push(pinned.text());
-        let refs: Vec<&str> = texts.iter().map(String::as_str).collect();
-        DeviceConfig::resolve(&refs)
-    }
-
-    fn text_without_isa(&self) -> String {
-        let mut parts: Vec<String> = self.options.iter().map(|(k, v)| format!("{k}={v}")).collect();
-        if let Some(m) = self.max_isa {
-            parts.push(format!("max_isa={m}"));
-        }
-        parts.join(",")
-    }
-
     /// The configuration text handed to `rtcNewDevice`; the code path comes last so that it wins.
     pub fn text(&self) -> String {
         let mut parts: Vec<String> = self.options.iter().map(|(k, v)| format!("{k}={v}")).collect();
@@ -227,19 +209,12 @@ mod tests {
         assert_eq!(c.isa, Isa::Sse2);
         let err = DeviceConfig::resolve(&["max_isa=sse2", "isa=sse4.2"]).unwrap_err().to_string();
         assert!(err.contains("above this configuration's max_isa=sse2"), "{err}");
-        // A node capped at SSE2 cannot take a plan that pins SSE4.2.
-        let node = DeviceConfig::resolve(&["max_isa=sse2"]).unwrap();
-        let plan = DeviceConfig::resolve(&["isa=sse4.2"]);
-        if let Ok(plan) = plan {
-            assert!(node.pinned_to(&plan).is_err());
-        }
     }
 
     #[test]
-    fn a_pin_overrides_the_nodes_code_path_and_keeps_its_other_options() {
-        let node = DeviceConfig::resolve(&["threads=1,isa=sse2"]).unwrap();
-        let plan = DeviceConfig::resolve(&["isa=sse2"]).unwrap();
-        let step = node.pinned_to(&plan).unwrap();
+    fn a_later_pin_overrides_an_earlier_code_path_and_keeps_other_options() {
+        // A farm step: the node's configuration first, the plan's pinned one last.
+        let step = DeviceConfig::resolve(&["threads=1,isa=sse4.2", "isa=sse2"]).unwrap();
         assert_eq!(step.isa, Isa::Sse2);
         assert_eq!(step.text(), "threads=1,isa=sse2");
     }
