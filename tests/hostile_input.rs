@@ -246,6 +246,41 @@ fn utf16be(s: &str) -> Vec<u8> {
     out
 }
 
+/// A binary PLY of the vertices `verts` and one face whose count says `claimed` indices,
+/// followed by `present` of them (cycling through the vertices).
+fn big_face_ply(verts: &[[f32; 3]], claimed: u32, present: usize) -> Vec<u8> {
+    let mut b = binary_ply(verts.len() as u64, 1, &[]);
+    let header = String::from_utf8(b).unwrap().replace("list uchar uint", "list uint uint");
+    b = header.into_bytes();
+    for v in verts {
+        for c in v {
+            b.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    b.extend_from_slice(&claimed.to_le_bytes());
+    for i in 0..present {
+        b.extend_from_slice(&((i % verts.len()) as u32).to_le_bytes());
+    }
+    b
+}
+
+/// A binary PLY of one convex-in-plan polygon of `n` vertices whose heights zig-zag, so that
+/// every fan triangle around vertex 0 creases against its neighbours (each its own smoothing
+/// group: the worst case for vertex normals).
+fn zigzag_polygon_ply(n: usize) -> Vec<u8> {
+    let verts: Vec<[f32; 3]> = (0..n)
+        .map(|i| {
+            let a = i as f32 / n as f32 * std::f32::consts::TAU;
+            [a.cos(), a.sin(), if i % 2 == 0 { 0.0 } else { 0.05 }]
+        })
+        .collect();
+    let mut b = big_face_ply(&verts, n as u32, 0);
+    for i in 0..n as u32 {
+        b.extend_from_slice(&i.to_le_bytes());
+    }
+    b
+}
+
 const PLYMESH: &str = "Shape \"plymesh\" \"string filename\" \"m.ply\"\n";
 const OBJ_TRI: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
 
@@ -265,6 +300,8 @@ fn corpus() -> Vec<Case> {
     gzip_cases(&mut v);
     files(&mut v);
     encoding(&mut v);
+    whitespace(&mut v);
+    formats(&mut v);
     messages(&mut v);
     losses(&mut v);
     cli(&mut v);
@@ -823,6 +860,38 @@ fn ply_cases(v: &mut Vec<Case>) {
         b
     })
     .fails(&["non-UTF-8"]));
+    // One face claiming a million indices: refused at once, whether the bytes are there or not.
+    add(ply_case("binary face claiming 1000000 indices without the bytes", big_face_ply(&TRI3, 1_000_000, 3))
+        .fails(&["m.ply: face 0: truncated file: a list of 1000000 values needs at least 4000000 bytes"]));
+    add(ply_case("binary face claiming 1000000 indices with the bytes", big_face_ply(&TRI3, 1_000_000, 1_000_000))
+        .fails(&["m.ply: face 0: a polygon of 1000000 vertex indices, more than the 3 vertices in the file"]));
+    add(ply_case(
+        "ascii face claiming 1000000 indices without the bytes",
+        ascii_ply(&TRI3, &[&[0, 1, 2]])
+            .replace("list uchar int", "list int int")
+            .replace("\n3 0 1 2", "\n1000000 0 1 2")
+            .into_bytes(),
+    )
+    .fails(&["m.ply: face 0: truncated file: a list of 1000000 values"]));
+    add(ply_case("ascii face claiming 1000000 indices with the bytes", {
+        let cycle: Vec<i64> = (0..1_000_000).map(|i| i % 3).collect();
+        ascii_ply(&TRI3, &[&cycle]).replace("list uchar int", "list int int").into_bytes()
+    })
+    .fails(&["m.ply: face 0: a polygon of 1000000 vertex indices"]));
+    add(ply_case(
+        "tristrips may repeat vertices",
+        ascii_ply(&QUAD4, &[])
+            .replace("element face 0", "element tristrips 1")
+            .into_bytes()
+            .into_iter()
+            .chain(b"9 0 1 3 2 -1 0 1 3 2\n".iter().copied())
+            .collect(),
+    )
+    .ok());
+    add(ply_case("polygon of 1000000 vertices", zigzag_polygon_ply(1_000_000))
+        .args(&["info", "{dir}/m.ply"])
+        .ok()
+        .has(&["1 meshes given computed normals"]));
     add(ply_case("valid binary triangle", binary_ply(3, 1, &tri_body())).ok());
     add(ply_case("gzipped ply", gz(ascii_ply(&QUAD4, &[&[0, 1, 2, 3]]).as_bytes())).ok());
     // Through a pbrt plymesh: the pbrt line, the PLY's name once, the cause.
@@ -981,21 +1050,121 @@ fn encoding(v: &mut Vec<Case>) {
         .at("scene.pbrt:1"));
     add(case("UTF-16 BE with BOM").scene(utf16be(&world_ok(""))).fails(&["not UTF-8 text"]).at("scene.pbrt:1"));
     add(case("UTF-16 without BOM").scene(utf16le(&world_ok(""), false)).fails(&["not UTF-8 text"]).at("scene.pbrt:1"));
-    add(case("Latin-1 byte in a comment")
-        .scene([world_ok("").as_bytes(), b"# caf\xe9\n"].concat())
-        .fails(&["not UTF-8 text"])
-        .at("scene.pbrt:7"));
+    // Comments may hold any bytes; tokens (names, numbers, strings) must be UTF-8 without NUL.
+    add(case("Latin-1 byte in a comment").scene([world_ok("").as_bytes(), b"# caf\xe9\n"].concat()).ok());
+    add(case("Latin-1 byte in a comment after a directive")
+        .scene([world("").as_bytes(), b"Shape \"sphere\" \"float radius\" [2] # caf\xe9\n"].concat())
+        .ok());
+    add(case("Latin-1 bytes in comments everywhere")
+        .scene(
+            [b"# r\xe9sum\xe9\n".as_slice(), world("").as_bytes(), b"Shape \"sphere\" # \xff\xfe \xe9\n# \x80\n"]
+                .concat(),
+        )
+        .ok());
+    add(case("NUL byte in a comment").scene([world_ok("").as_bytes(), b"# \0 binary\n"].concat()).ok());
     add(case("NUL byte")
         .scene([world_ok("").as_bytes(), b"\0\n"].concat())
         .fails(&["not UTF-8 text", "NUL"])
         .at("scene.pbrt:7"));
-    add(case("truncated UTF-8 sequence")
+    add(case("truncated UTF-8 sequence in a comment")
         .scene([b"# \xe2\x82\n".as_slice(), world_ok("").as_bytes()].concat())
+        .ok());
+    add(case("truncated UTF-8 sequence in a string")
+        .scene([world("").as_bytes(), b"Shape \"sph\xe2\x82\"\n"].concat())
+        .fails(&["not UTF-8 text", "invalid UTF-8"])
+        .at("scene.pbrt:6"));
+    add(case("Latin-1 byte in a string")
+        .scene([world_ok("").as_bytes(), b"Texture \"caf\xe9\" \"spectrum\" \"constant\"\n"].concat())
         .fails(&["not UTF-8 text"])
-        .at("scene.pbrt:1"));
+        .at("scene.pbrt:7"));
+    add(case("Latin-1 byte in a parameter declaration")
+        .scene([world("").as_bytes(), b"\n\nShape \"sphere\" \"float r\xe9dius\" [1]\n"].concat())
+        .fails(&["not UTF-8 text"])
+        .at("scene.pbrt:8"));
+    add(case("Latin-1 byte in a directive name")
+        .scene([world_ok("").as_bytes(), b"Caf\xe9 1\n"].concat())
+        .fails(&["not UTF-8 text"])
+        .at("scene.pbrt:7"));
+    add(case("Latin-1 byte in a number")
+        .scene([world("").as_bytes(), b"Translate 1 2\xe9 3\n"].concat())
+        .fails(&["not UTF-8 text"])
+        .at("scene.pbrt:6"));
     add(case("UTF-8 in strings is fine")
         .scene(world_ok("Texture \"café\" \"spectrum\" \"constant\" \"float value\" [0.5]\n"))
         .ok());
+}
+
+fn whitespace(v: &mut Vec<Case>) {
+    let c = "whitespace";
+    let mut add = |x: Case| v.push(x.cat(c));
+    // pbrt's tokenizer skips what C's isspace accepts: space, \t, \n, \r, \v (0x0b), \f (0x0c).
+    add(case("form feed after WorldBegin").scene(format!("{OPTS}WorldBegin\x0c{LIGHT}{SPHERE}")).ok());
+    add(case("form feeds between all tokens").scene(world_ok("").replace(' ', "\x0c")).ok());
+    add(case("vertical tabs between all tokens").scene(world_ok("").replace(' ', "\x0b")).ok());
+    add(case("form feed before a bracket and a comment")
+        .scene(world_ok("Translate\x0c[\x0c0\x0c0\x0c1\x0c]\x0c# moved\x0c\n"))
+        .ok());
+    add(case("CR LF line ends").scene(world_ok("").replace('\n', "\r\n")).ok());
+    add(case("form feeds keep line numbers")
+        .scene(world("\x0cShape\x0c\"sphere\"\x0c\"float radius\"\x0c[-1]\x0c\n"))
+        .fails(&["radius -1 is negative"])
+        .at("scene.pbrt:6"));
+    add(case("form feed ends a directive name before WorldEnd")
+        .scene(format!("{OPTS}WorldBegin\x0c\n{LIGHT}{SPHERE}WorldEnd\x0c\n"))
+        .ok()
+        .not("WorldEnd without WorldBegin"));
+}
+
+fn formats(v: &mut Vec<Case>) {
+    let c = "formats";
+    let mut add = |x: Case| v.push(x.cat(c));
+    let render = |file: &str| {
+        let scene = format!("{{dir}}/{file}");
+        let args = ["render", scene.as_str(), "-o", "{dir}/out.exr", "--resolution", "16x16", "--spp", "1", "--quiet"];
+        args.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    let fmt_case = |name: &str, file: &str, bytes: Vec<u8>| {
+        let mut c = case(name).file(file, bytes);
+        c.args = render(file);
+        c.not("lights")
+    };
+    const MITSUBA: &str = "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<scene version=\"3.0.0\">\n  <integrator type=\"path\"/>\n  <shape type=\"sphere\"/>\n</scene>\n";
+    const GLTF: &str = "{\n  \"asset\": {\"version\": \"2.0\"},\n  \"scenes\": [{\"nodes\": []}]\n}\n";
+    let mitsuba_says = "Mitsuba 3 XML scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ)";
+    let gltf_says = "glTF scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ)";
+    add(fmt_case("Mitsuba XML", "scene.xml", MITSUBA.into()).fails(&[&format!("scene.xml: {mitsuba_says}")]));
+    add(fmt_case("Mitsuba XML without a declaration", "scene.xml", MITSUBA.split_once('\n').unwrap().1.into())
+        .fails(&[mitsuba_says]));
+    add(fmt_case("Mitsuba XML named .pbrt", "scene.pbrt", MITSUBA.into())
+        .fails(&[&format!("scene.pbrt: {mitsuba_says}")]));
+    add(fmt_case("Mitsuba XML with no extension", "scene", MITSUBA.into()).fails(&[mitsuba_says]));
+    add(fmt_case("gzipped Mitsuba XML", "scene.xml.gz", gz(MITSUBA.as_bytes())).fails(&[mitsuba_says]));
+    add(fmt_case("empty .xml file", "scene.xml", Vec::new()).fails(&[mitsuba_says]));
+    add(case("info on Mitsuba XML")
+        .file("scene.xml", MITSUBA)
+        .args(&["info", "{dir}/scene.xml"])
+        .fails(&[mitsuba_says]));
+    add(fmt_case("glTF JSON", "scene.gltf", GLTF.into()).fails(&[&format!("scene.gltf: {gltf_says}")]));
+    add(fmt_case("glTF JSON named .json", "scene.json", GLTF.into()).fails(&[gltf_says]));
+    add(fmt_case("binary glTF", "scene.glb", b"glTF\x02\0\0\0\x0c\0\0\0\0\0\0\0".to_vec()).fails(&[gltf_says]));
+    add(fmt_case("binary glTF named .bin", "scene.bin", b"glTF\x02\0\0\0\x0c\0\0\0\0\0\0\0".to_vec())
+        .fails(&[gltf_says]));
+    add(fmt_case("text of an unknown format", "notes.txt", b"hello world\n".to_vec())
+        .fails(&["notes.txt: unrecognised scene format (extension .txt", "supported: pbrt v2/v3/v4, PLY, OBJ"]));
+    add(fmt_case("JSON that is not glTF", "data.json", b"{\"name\": 1}\n".to_vec())
+        .fails(&["data.json: unrecognised scene format"]));
+    add(fmt_case("binary of an unknown format", "blob", (0..=255u8).collect())
+        .fails(&["blob: unrecognised scene format (no extension"]));
+    add(fmt_case("empty file of an unknown format", "empty.dat", Vec::new()).fails(&["unrecognised scene format"]));
+    add(fmt_case("pbrt text with another extension", "scene.txt", world_ok("").into_bytes()).ok());
+    add(fmt_case(
+        "pbrt text with no extension after a comment",
+        "scene",
+        format!("# a scene\n{}", world_ok("")).into(),
+    )
+    .ok());
+    add(fmt_case("PLY with no extension", "mesh", ascii_ply(&QUAD4, &[&[0, 1, 2, 3]]).into_bytes()).ok());
+    add(fmt_case("gzipped PLY with no extension", "mesh.gz", gz(ascii_ply(&QUAD4, &[&[0, 1, 2, 3]]).as_bytes())).ok());
 }
 
 fn messages(v: &mut Vec<Case>) {
@@ -1312,6 +1481,42 @@ fn hostile_inputs_fail_cleanly() {
     eprintln!("{} cases in {:.1} s: {by_cat:?}", cases.len(), t0.elapsed().as_secs_f64());
     let failures = failures.into_inner().unwrap();
     assert!(failures.is_empty(), "{} of {} cases failed:\n{}", failures.len(), cases.len(), failures.join("\n"));
+}
+
+/// A scene with form feeds (and vertical tabs) between its tokens renders bit for bit like the
+/// same scene with spaces.
+#[test]
+fn form_feeds_render_like_spaces() {
+    let spaced = world_ok("AttributeBegin\nTranslate 0.5 0 0\nShape \"sphere\" \"float radius\" [0.5]\nAttributeEnd\n");
+    let fed = spaced.replace(' ', "\x0c").replace("\x0c\x0c", "\x0b\x0c").replace('\n', "\x0c\n");
+    assert_ne!(spaced, fed);
+    let mut images = Vec::new();
+    for (name, text) in [("spaces", &spaced), ("form feeds", &fed)] {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("scene.pbrt"), text).unwrap();
+        let d = dir.path().display().to_string();
+        let args: Vec<String> = RENDER.iter().map(|a| a.replace("{dir}", &d)).collect();
+        let out = Command::new(env!("CARGO_BIN_EXE_irrgrad")).args(&args).env("CI", "1").output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success() && stderr.is_empty(), "{name}: {}: {stderr}", out.status);
+        images.push(std::fs::read(dir.path().join("out.exr")).unwrap());
+    }
+    assert!(images[0] == images[1], "the form-feed scene renders differently");
+}
+
+/// The PLY faces that claim a million indices fail in well under a second: the work is bounded
+/// by the bytes present and by the vertex count, not by the claim.
+#[test]
+fn huge_ply_faces_fail_fast() {
+    let cases: Vec<Case> = corpus().into_iter().filter(|c| c.name.contains("claiming 1000000")).collect();
+    assert_eq!(cases.len(), 4);
+    for c in &cases {
+        let t0 = Instant::now();
+        run(c).unwrap_or_else(|e| panic!("{}: {e}", c.name));
+        let took = t0.elapsed();
+        // Typically 10-50 ms; the margin is for a loaded machine, far below the old minutes.
+        assert!(took < Duration::from_secs(2), "{}: {took:?}", c.name);
+    }
 }
 
 #[test]

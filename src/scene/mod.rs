@@ -3,11 +3,14 @@
 //! Loaders (`pbrt`, `ply`, `obj`) produce a [`SceneDescription`]; `world` turns it into an Embree
 //! scene plus the per-geometry data the integrators need. Data flows one way.
 
+pub mod format;
 pub mod normals;
 pub mod obj;
 pub mod pbrt;
 pub mod ply;
 pub mod tessellate;
+
+pub use format::SceneFormat;
 
 use crate::texture::{Image, Texture};
 use glam::{Mat3, Mat4, Vec2, Vec3};
@@ -26,6 +29,9 @@ pub enum SceneError {
     /// The file itself is unusable: not a regular file, not UTF-8 text, a gzip bomb.
     #[error("{path}: {message}")]
     Input { path: String, message: String },
+    /// The file is in a format no loader reads (yet): Mitsuba XML, glTF, or unrecognised.
+    #[error("{path}: {message}")]
+    Format { path: String, format: SceneFormat, message: String },
 }
 
 impl SceneError {
@@ -39,7 +45,8 @@ impl SceneError {
         match self {
             SceneError::Syntax { message, .. }
             | SceneError::Mesh { message, .. }
-            | SceneError::Input { message, .. } => message.clone(),
+            | SceneError::Input { message, .. }
+            | SceneError::Format { message, .. } => message.clone(),
             SceneError::Io { source, .. } => source.to_string(),
         }
     }
@@ -116,9 +123,8 @@ fn gunzip<'a>(raw: &'a [u8], path: &Path, limit: u64, rule: &str) -> Result<std:
     Ok(std::borrow::Cow::Owned(out))
 }
 
-/// Reads an input file whole: only regular files (not `/dev/zero`, a FIFO or a folder), then
-/// [`read_bounded`].
-pub fn read_input(path: &Path) -> Result<Vec<u8>, SceneError> {
+/// Refuses anything but a regular file (`/dev/zero`, a FIFO, a folder).
+pub(crate) fn check_regular(path: &Path) -> Result<(), SceneError> {
     let meta = std::fs::metadata(path).map_err(|e| SceneError::io(path, e))?;
     if !meta.is_file() {
         let what = if meta.is_dir() { "a folder" } else { "a device, FIFO or socket" };
@@ -127,6 +133,13 @@ pub fn read_input(path: &Path) -> Result<Vec<u8>, SceneError> {
             message: format!("not a regular file ({what}); scene and mesh inputs must be regular files"),
         });
     }
+    Ok(())
+}
+
+/// Reads an input file whole: only regular files (not `/dev/zero`, a FIFO or a folder), then
+/// [`read_bounded`].
+pub fn read_input(path: &Path) -> Result<Vec<u8>, SceneError> {
+    check_regular(path)?;
     let raw = std::fs::read(path).map_err(|e| SceneError::io(path, e))?;
     match read_bounded(&raw, path)? {
         std::borrow::Cow::Borrowed(_) => Ok(raw),
@@ -420,8 +433,9 @@ impl SceneDescription {
     }
 }
 
-/// Loads a scene by its extension: `.pbrt` (optionally `.gz`), `.obj`, `.ply`. A bare mesh gets
-/// a default camera framing its bounds, a matte material and a light from the camera.
+/// Loads a scene in the format [`SceneFormat::of_file`] finds (pbrt, OBJ, PLY, each optionally
+/// gzipped; other formats are an error naming them). A bare mesh gets a default camera framing
+/// its bounds, a matte material and a light from the camera.
 pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
     load_with(path, &normals::NormalOptions::default())
 }
@@ -429,11 +443,13 @@ pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
 /// [`load`] with the given treatment of meshes without normals (pbrt shapes may override it
 /// with `"bool facenormals"` and `"float creaseangle"`).
 pub fn load_with(path: &Path, normal_options: &normals::NormalOptions) -> Result<SceneDescription, SceneError> {
-    let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
-    let stem = name.strip_suffix(".gz").unwrap_or(&name);
-    if stem.ends_with(".obj") || stem.ends_with(".ply") {
+    let format = SceneFormat::of_file(path)?;
+    if let Some(e) = format.unsupported(path) {
+        return Err(e);
+    }
+    if matches!(format, SceneFormat::Obj | SceneFormat::Ply) {
         let (mesh, warnings) =
-            if stem.ends_with(".obj") { obj::load_with_warnings(path)? } else { ply::load_with_warnings(path)? };
+            if format == SceneFormat::Obj { obj::load_with_warnings(path)? } else { ply::load_with_warnings(path)? };
         check_triangles(path, &mesh)?;
         let mut mesh = mesh;
         let computed = normals::complete(&mut mesh, normal_options);

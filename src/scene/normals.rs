@@ -174,8 +174,11 @@ pub fn smooth(mesh: &TriangleMesh, crease_degrees: f32) -> Option<Smoothed> {
             let mut splits = Vec::new();
             // Per-vertex scratch, reused.
             let (mut fnorm, mut weight, mut parent, mut edges) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-            let (mut group_of, mut sums, mut roots): (Vec<usize>, Vec<Vec3>, Vec<u32>) =
+            // `group_of_root[r]`: the group of union-find root `r` (roots index `around`), so
+            // that a vertex shared by a million faces costs linear time, not quadratic.
+            let (mut group_of, mut sums, mut group_of_root): (Vec<usize>, Vec<Vec3>, Vec<usize>) =
                 (Vec::new(), Vec::new(), Vec::new());
+            let mut moved: Vec<(usize, u32)> = Vec::new();
             for (j, slot) in out.iter_mut().enumerate() {
                 let v = chunk * CHUNK + j;
                 let around = &corners[start[v] as usize..start[v + 1] as usize];
@@ -216,17 +219,18 @@ pub fn smooth(mesh: &TriangleMesh, crease_degrees: f32) -> Option<Smoothed> {
                 group_of.clear();
                 group_of.resize(around.len(), usize::MAX);
                 sums.clear();
-                roots.clear();
+                group_of_root.clear();
+                group_of_root.resize(around.len(), usize::MAX);
                 for i in 0..around.len() {
                     if fnorm[i] == Vec3::ZERO {
                         continue;
                     }
-                    let r = find(&mut parent, i as u32);
-                    let g = roots.iter().position(|&x| x == r).unwrap_or_else(|| {
-                        roots.push(r);
+                    let r = find(&mut parent, i as u32) as usize;
+                    if group_of_root[r] == usize::MAX {
+                        group_of_root[r] = sums.len();
                         sums.push(Vec3::ZERO);
-                        roots.len() - 1
-                    });
+                    }
+                    let g = group_of_root[r];
                     group_of[i] = g;
                     sums[g] += fnorm[i] * weight[i];
                 }
@@ -243,9 +247,16 @@ pub fn smooth(mesh: &TriangleMesh, crease_degrees: f32) -> Option<Smoothed> {
                     }
                 }
                 *slot = group_normals[0];
-                for (g, &n) in group_normals.iter().enumerate().skip(1) {
-                    let moved = around.iter().zip(&group_of).filter(|(_, &gi)| gi == g).map(|(&c, _)| c).collect();
-                    splits.push((v as u32, n, moved));
+                if group_normals.len() > 1 {
+                    // The corners of each group beyond the first, in `around` order (a stable sort
+                    // by group rather than one scan of `around` per group).
+                    moved.clear();
+                    moved.extend(around.iter().zip(&group_of).filter(|(_, &g)| g > 0).map(|(&c, &g)| (g, c)));
+                    moved.sort_by_key(|&(g, _)| g);
+                    for run in moved.chunk_by(|a, b| a.0 == b.0) {
+                        let corners = run.iter().map(|&(_, c)| c).collect();
+                        splits.push((v as u32, group_normals[run[0].0], corners));
+                    }
                 }
             }
             (flat, splits)

@@ -214,11 +214,20 @@ impl Builder {
         }
         Ok(i as u32)
     }
-    /// Fan-triangulates one polygon.
+    /// Fan-triangulates one polygon (linear in its size). A polygon of more indices than the
+    /// file has vertices must repeat vertices: not a polygon but a way to make one face cost
+    /// millions of overlapping triangles, so it is refused.
     fn face(&mut self, poly: &[f64]) -> Result<(), String> {
         if poly.len() < 3 {
             self.short_faces += 1;
             return Ok(());
+        }
+        if poly.len() > self.nverts {
+            return Err(format!(
+                "a polygon of {} vertex indices, more than the {} vertices in the file",
+                poly.len(),
+                self.nverts
+            ));
         }
         let a = self.check(poly[0])?;
         for k in 1..poly.len() - 1 {
@@ -303,11 +312,8 @@ pub fn parse_with_warnings(bytes: &[u8]) -> Result<(TriangleMesh, Vec<String>), 
                                 list.clear();
                                 src.list(*count, *item, &mut list).map_err(|m| format!("{} {r}: {m}", e.name))?;
                                 if is_index_list(name) {
-                                    if strips {
-                                        b.strip(&list)?
-                                    } else {
-                                        b.face(&list)?
-                                    }
+                                    let built = if strips { b.strip(&list) } else { b.face(&list) };
+                                    built.map_err(|m| format!("{} {r}: {m}", e.name))?;
                                 }
                             }
                             Prop::Scalar { ty, .. } => {
@@ -333,6 +339,9 @@ pub fn parse_with_warnings(bytes: &[u8]) -> Result<(TriangleMesh, Vec<String>), 
     let uvs = if b.has_uvs && b.uvs.iter().all(|t| t.is_finite()) { Some(b.uvs) } else { None };
     Ok((TriangleMesh { positions: b.positions, indices: b.indices, normals, uvs, flip_orientation: false }, notes))
 }
+
+/// Longest list read (10 million values); a longer one is refused before the bytes are checked.
+const MAX_LIST_LEN: f64 = 1e7;
 
 /// A cursor over the body, ascii or binary.
 struct Body<'a> {
@@ -379,11 +388,25 @@ impl Body<'_> {
         }
     }
 
+    /// Reads one list. Its length is checked against the bytes left before any value is read
+    /// (binary: its values' size; ascii: a separator and a digit each), so a count of a
+    /// million in a short file fails at once.
     fn list(&mut self, count: Ty, item: Ty, out: &mut Vec<f64>) -> Result<(), String> {
         let n = self.scalar(count)?;
-        if !(0.0..=1e7).contains(&n) || n.fract() != 0.0 {
+        if !(0.0..=MAX_LIST_LEN).contains(&n) || n.fract() != 0.0 {
             return Err(format!("bad list length {n}"));
         }
+        let left = self.bytes.len() - self.pos;
+        let needed = match self.format {
+            Format::Ascii => 2 * n as usize,
+            Format::Binary { .. } => n as usize * item.size(),
+        };
+        if needed > left {
+            return Err(format!(
+                "truncated file: a list of {n} values needs at least {needed} bytes, but only {left} are left"
+            ));
+        }
+        out.reserve(n as usize);
         for _ in 0..n as usize {
             out.push(self.scalar(item)?);
         }

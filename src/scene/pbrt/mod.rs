@@ -9,7 +9,8 @@
 //! Block structure follows pbrt-v4: options (Camera, Film, Sampler, Integrator, ...) before
 //! `WorldBegin`, shapes, lights and materials after it; a second `WorldBegin`, an options
 //! directive inside the world, a world directive before `WorldBegin` or after `WorldEnd` and
-//! an `AttributeBegin` never closed are errors. Files must be UTF-8 (a BOM is skipped).
+//! an `AttributeBegin` never closed are errors. Tokens must be UTF-8 (a BOM is skipped; comments
+//! may hold any bytes).
 mod build;
 mod material;
 mod options;
@@ -56,6 +57,66 @@ pub fn parse_bytes(bytes: &[u8], source: &Path) -> Result<SceneDescription, Scen
 /// (the fuzzing entry point).
 pub fn parse_bytes_no_files(bytes: &[u8], source: &Path) -> Result<SceneDescription, SceneError> {
     parse_with(bytes, source, false, &Default::default())
+}
+
+/// Every directive name of pbrt v2, v3 and v4 (read or skipped), for format detection.
+const DIRECTIVES: &[&str] = &[
+    "Accelerator",
+    "ActiveTransform",
+    "AreaLightSource",
+    "Attribute",
+    "AttributeBegin",
+    "AttributeEnd",
+    "Camera",
+    "ColorSpace",
+    "ConcatTransform",
+    "CoordSysTransform",
+    "CoordinateSystem",
+    "Film",
+    "Identity",
+    "Import",
+    "Include",
+    "Integrator",
+    "LightSource",
+    "LookAt",
+    "MakeNamedMaterial",
+    "MakeNamedMedium",
+    "Material",
+    "MediumInterface",
+    "NamedMaterial",
+    "ObjectBegin",
+    "ObjectEnd",
+    "ObjectInstance",
+    "Option",
+    "PixelFilter",
+    "Renderer",
+    "ReverseOrientation",
+    "Rotate",
+    "Sampler",
+    "Scale",
+    "Shape",
+    "SurfaceIntegrator",
+    "Texture",
+    "Transform",
+    "TransformBegin",
+    "TransformEnd",
+    "TransformTimes",
+    "Translate",
+    "Volume",
+    "VolumeIntegrator",
+    "WorldBegin",
+    "WorldEnd",
+];
+
+/// Whether the start of a file looks like pbrt text: its first token (after whitespace and
+/// comments, a BOM skipped) is a pbrt directive. `head` may be cut anywhere; a head that is all
+/// comments is not enough.
+pub fn looks_like_pbrt(head: &[u8]) -> bool {
+    let head = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(head);
+    match Tokenizer::new(head).next() {
+        Ok(Some(Token { tok: Tok::Word(w), .. })) => DIRECTIVES.iter().any(|d| d.as_bytes() == w),
+        _ => false,
+    }
 }
 
 /// The checks a whole scene must pass to be worth rendering (applied by
@@ -630,25 +691,16 @@ impl Loader {
     }
 }
 
-/// The text of a scene file: a UTF-8 BOM skipped; UTF-16, NUL bytes or invalid UTF-8 refused
-/// ("not UTF-8 text", at the line of the first bad byte).
+/// The text of a scene file: a UTF-8 BOM skipped, a UTF-16 one refused ("not UTF-8 text" at
+/// line 1). The rest is checked token by token by the tokenizer (NUL bytes and invalid UTF-8
+/// are errors there, at their line), so that comments may hold any bytes.
 fn utf8_text<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a [u8], SceneError> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    let line_at = |i: usize| 1 + bytes[..i].iter().filter(|&&b| b == b'\n').count();
-    let fail = |i: usize, why: &str| {
-        Err(SceneError::Syntax {
-            location: format!("{}:{}", path.display(), line_at(i)),
-            message: format!("not UTF-8 text ({why})"),
-        })
-    };
     if bytes.starts_with(b"\xFF\xFE") || bytes.starts_with(b"\xFE\xFF") {
-        return fail(0, "a UTF-16 byte-order mark; save the file as UTF-8");
-    }
-    if let Err(e) = std::str::from_utf8(bytes) {
-        return fail(e.valid_up_to(), "an invalid UTF-8 byte sequence");
-    }
-    if let Some(i) = bytes.iter().position(|&b| b == 0) {
-        return fail(i, "a NUL byte; UTF-16 or binary data?");
+        return Err(SceneError::Syntax {
+            location: format!("{}:1", path.display()),
+            message: "not UTF-8 text (a UTF-16 byte-order mark; save the file as UTF-8)".into(),
+        });
     }
     Ok(bytes)
 }

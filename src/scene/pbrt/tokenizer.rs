@@ -1,4 +1,8 @@
 //! Byte-level tokenizer for pbrt scene text: no allocation per token, line numbers tracked.
+//!
+//! Whitespace is what pbrt's own tokenizer skips (C's `isspace`, see [`is_space`]). Comments may
+//! hold any bytes (a Latin-1 `café` in a comment is fine); every token must be UTF-8 without NUL
+//! bytes, else a "not UTF-8 text" error at the token's line.
 
 /// One lexical token. Slices borrow the file's bytes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -16,6 +20,26 @@ pub enum Tok<'a> {
 pub struct Token<'a> {
     pub tok: Tok<'a>,
     pub line: u32,
+}
+
+/// The ASCII whitespace pbrt accepts between tokens: space, `\t`, `\n`, `\r`, vertical tab
+/// (0x0b) and form feed (0x0c).
+pub fn is_space(b: u8) -> bool {
+    matches!(b, b' ' | b'\t' | b'\n' | b'\r' | 0x0b | 0x0c)
+}
+
+/// Why a token's bytes are not text: a NUL byte (UTF-16 or binary data) or invalid UTF-8.
+fn not_text(t: &[u8]) -> Option<&'static str> {
+    if t.is_ascii() && !t.contains(&0) {
+        return None;
+    }
+    if t.contains(&0) {
+        Some("a NUL byte; UTF-16 or binary data?")
+    } else if std::str::from_utf8(t).is_err() {
+        Some("an invalid UTF-8 byte sequence")
+    } else {
+        None
+    }
 }
 
 /// Splits pbrt text into tokens; `#` comments run to the end of the line.
@@ -54,7 +78,7 @@ impl<'a> Tokenizer<'a> {
             while self.pos < b.len() {
                 match b[self.pos] {
                     b'\n' => self.line += 1,
-                    b' ' | b'\t' | b'\r' | 0x0c | 0x0b => {}
+                    c if is_space(c) => {}
                     _ => break,
                 }
                 self.pos += 1;
@@ -102,13 +126,18 @@ impl<'a> Tokenizer<'a> {
             _ => {
                 let start = self.pos;
                 let mut i = start;
-                while i < b.len() && !matches!(b[i], b' ' | b'\t' | b'\r' | b'\n' | b'[' | b']' | b'"' | b'\'' | b'#') {
+                while i < b.len() && !is_space(b[i]) && !matches!(b[i], b'[' | b']' | b'"' | b'\'' | b'#') {
                     i += 1;
                 }
                 self.pos = i;
                 Tok::Word(&b[start..i])
             }
         };
+        if let Tok::Word(t) | Tok::Str(t) = tok {
+            if let Some(why) = not_text(t) {
+                return Err((line, format!("not UTF-8 text ({why})")));
+            }
+        }
         Ok(Some(Token { tok, line }))
     }
 }
@@ -140,5 +169,40 @@ mod tests {
         assert_eq!(t.next().unwrap().unwrap().tok, Tok::Str(b"a b"));
         assert_eq!(t.next().unwrap().unwrap().tok, Tok::Close);
         assert!(t.next().unwrap().is_none());
+    }
+
+    #[test]
+    fn every_isspace_byte_separates_tokens() {
+        let mut t = Tokenizer::new(b"WorldBegin\x0cWorldEnd\x0b[\t1\r\n]\x0c");
+        assert_eq!(t.next().unwrap().unwrap().tok, Tok::Word(b"WorldBegin"));
+        assert_eq!(t.next().unwrap().unwrap().tok, Tok::Word(b"WorldEnd"));
+        assert_eq!(t.next().unwrap().unwrap().tok, Tok::Open);
+        assert_eq!(t.next().unwrap().unwrap().tok, Tok::Word(b"1"));
+        let close = t.next().unwrap().unwrap();
+        assert_eq!((close.tok, close.line), (Tok::Close, 2));
+        assert!(t.next().unwrap().is_none());
+    }
+
+    #[test]
+    fn comments_hold_any_bytes_but_tokens_must_be_text() {
+        let mut t = Tokenizer::new(b"# caf\xe9 \0 \xff\nShape \"caf\xc3\xa9\"\n");
+        assert_eq!(t.next().unwrap().unwrap().tok, Tok::Word(b"Shape"));
+        assert_eq!(t.next().unwrap().unwrap().tok, Tok::Str("café".as_bytes()));
+        for (text, why) in
+            [(&b"Shape \"caf\xe9\""[..], "invalid UTF-8"), (b"\nTransl\xe9", "invalid UTF-8"), (b"\n\n\0", "NUL")]
+        {
+            let mut t = Tokenizer::new(text);
+            let mut err = None;
+            while err.is_none() {
+                match t.next() {
+                    Ok(Some(_)) => {}
+                    Ok(None) => panic!("no error for {text:?}"),
+                    Err(e) => err = Some(e),
+                }
+            }
+            let (line, message) = err.unwrap();
+            assert!(message.starts_with("not UTF-8 text") && message.contains(why), "{message}");
+            assert_eq!(line as usize, 1 + text.iter().filter(|&&b| b == b'\n').count(), "{text:?}");
+        }
     }
 }
