@@ -1514,6 +1514,7 @@ fn huge_ply_faces_fail_fast() {
         let t0 = Instant::now();
         run(c).unwrap_or_else(|e| panic!("{}: {e}", c.name));
         let took = t0.elapsed();
+        eprintln!("{}: {took:?} (writing, running, checking)", c.name);
         // Typically 10-50 ms; the margin is for a loaded machine, far below the old minutes.
         assert!(took < Duration::from_secs(2), "{}: {took:?}", c.name);
     }

@@ -5,7 +5,9 @@
 //! records are decoded with a fixed stride.
 //!
 //! Counts in the header are checked against the bytes present before anything is allocated,
-//! so `element vertex 4294967295` in a small file is an error, not a 51 GB allocation.
+//! so `element vertex 4294967295` in a small file is an error, not a 51 GB allocation; so is
+//! each list's count against the bytes left, and a face may not list more indices than the file
+//! has vertices, so that no single record costs more work than its bytes.
 use super::{SceneError, TriangleMesh};
 use glam::{Vec2, Vec3};
 use std::path::Path;
