@@ -3,9 +3,10 @@
 //!
 //! What must hold on every machine is compared with tolerances: Embree's code paths round hits
 //! differently (`docs/portability.md`: on the recording machine's AVX2 path against its SSE4.2
-//! path, half the pixels differ, by up to 2e-5 relative), so bits cannot be. The tolerances are
-//! a hundred times that and still catch a real change; the test proves it on two deliberate
-//! ones (an error threshold 10 % higher, another seed). What must be exact on one machine (one
+//! path, half the pixels differ, by up to 4e-5 relative; a diagnostic layer, one-sidedness,
+//! more), so bits cannot be. The tolerances are more than 2,000 times the colour layers'
+//! difference (8 times one-sidedness's) and still catch a real change; the test proves it on two
+//! deliberate ones (an error threshold 10 % higher, another seed). What must be exact on one machine (one
 //! and two threads, repeated runs) is compared bit for bit.
 //!
 //! Re-record on purpose after a change to the numbers: `IRRGRAD_BLESS=1 cargo test --release
@@ -111,6 +112,11 @@ fn arm(name: &str) -> (&'static str, Option<&str>) {
     }
 }
 
+/// `value` at most `tolerance` (a NaN never is).
+fn within(value: f64, tolerance: f64) -> bool {
+    value <= tolerance
+}
+
 fn relative(now: f64, recorded: f64) -> f64 {
     (now - recorded).abs() / recorded.abs().max(1e-12)
 }
@@ -164,17 +170,17 @@ fn image_deviations(now: &BTreeMap<String, Vec<f32>>, recorded: &BTreeMap<String
         let large = d.iter().filter(|&&v| v > LARGE_PIXEL_DIFFERENCE).count() as f64 / n;
         let shift =
             (a.iter().map(|&v| v as f64).sum::<f64>() - b.iter().map(|&v| v as f64).sum::<f64>()).abs() / (n * scale);
-        if !(mean <= MEAN_PIXEL_TOLERANCE) {
+        if !within(mean, MEAN_PIXEL_TOLERANCE) {
             out.push(format!("channel {name}: mean relative difference {mean:.2e} > {MEAN_PIXEL_TOLERANCE}"));
         }
-        if !(large <= LARGE_PIXEL_FRACTION) {
+        if !within(large, LARGE_PIXEL_FRACTION) {
             out.push(format!(
                 "channel {name}: {:.2} % of pixels differ by more than {LARGE_PIXEL_DIFFERENCE} (at most {} %)",
                 large * 100.0,
                 LARGE_PIXEL_FRACTION * 100.0
             ));
         }
-        if !(shift <= CHANNEL_MEAN_TOLERANCE) {
+        if !within(shift, CHANNEL_MEAN_TOLERANCE) {
             out.push(format!("channel {name}: mean moved by {shift:.2e} > {CHANNEL_MEAN_TOLERANCE}"));
         }
     }
