@@ -35,6 +35,8 @@ pub enum CommandError {
     Usage(String),
     #[error(transparent)]
     Tile(#[from] crate::tile::TileError),
+    #[error(transparent)]
+    Crop(#[from] crate::crop::CropError),
 }
 
 /// Most worker threads a render starts: more than this many per core only costs memory.
@@ -254,7 +256,7 @@ pub fn prepare(req: &RenderRequest) -> Result<Prepared, CommandError> {
     let bvh_build_s = t1.elapsed().as_secs_f64();
 
     let crop = match req.crop.or(desc.film.crop) {
-        Some(c) => Some(crate::tile::resolve(&c, width, height)?).filter(|b| !b.is_full(width, height)),
+        Some(c) => Some(crate::crop::resolve(&c, width, height)?).filter(|b| !b.is_full(width, height)),
         None => None,
     };
     let opts = RenderOptions { spp, threads, progress: !req.quiet, aov: req.aov, sampler: created.sampler, crop };

@@ -62,7 +62,7 @@ impl Film {
     }
 
     /// The pixels (and layers) of `bounds` of this full-size film, as a tile placed in it.
-    pub fn cropped(&self, bounds: crate::tile::PixelBounds) -> Film {
+    pub fn cropped(&self, bounds: crate::crop::PixelBounds) -> Film {
         let rows = bounds.y0 as usize..bounds.y1 as usize;
         let pick = |len: usize| {
             let w = self.width as usize;

@@ -13,6 +13,7 @@ pub mod bsdf;
 pub mod cache;
 pub mod camera;
 pub mod compare;
+pub mod crop;
 #[allow(unsafe_code)]
 pub mod embree;
 pub mod environment;
@@ -24,8 +25,10 @@ pub mod fuzzing;
 pub mod integrator;
 pub mod light;
 pub mod memory;
+pub mod message;
 pub mod metrics;
 pub mod outfile;
+pub mod params;
 pub mod peers;
 pub mod procedural;
 pub mod sampler;

@@ -10,7 +10,7 @@
 //! [`Parameters`] is pbrt-v4's `ParameterDictionary` with `ReportUnused`: a scene directive's
 //! parameter list plus command-line values (which win); every value read is marked used, and
 //! [`Parameters::unused`] names the rest, with the directive's file:line.
-use crate::scene::{ParamList, ParamValue};
+use crate::params::{ParamList, ParamValue};
 use std::cell::RefCell;
 use std::path::PathBuf;
 
@@ -375,7 +375,7 @@ macro_rules! declare_settings {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::Param;
+    use crate::params::Param;
 
     const A: Spec = Spec {
         name: "error",

@@ -141,7 +141,7 @@ pub struct World {
     pub environment: Environment,
     pub camera: Camera,
     pub bounds: (Vec3, Vec3),
-    /// [`crate::fingerprint::scene_fingerprint`] of the description this world was built from
+    /// [`crate::scene::scene_fingerprint`] of the description this world was built from
     /// (binds cache files and cached references to the scene).
     pub scene_fingerprint: u64,
 }
@@ -267,7 +267,7 @@ fn surface_uv(shape: &SurfaceShape, hit: &Hit, position: Vec3, world_from_object
 impl World {
     /// Builds the Embree scene and the shading data. `width`/`height` size the camera.
     pub fn build(device: &Device, desc: &SceneDescription, width: u32, height: u32) -> Result<World, WorldError> {
-        Self::build_from(device, desc, width, height, Vec::new(), crate::fingerprint::scene_fingerprint(desc))
+        Self::build_from(device, desc, width, height, Vec::new(), crate::scene::scene_fingerprint(desc))
     }
 
     /// [`World::build`] that moves the meshes of `desc`'s non-emitting world shapes into the
@@ -279,7 +279,7 @@ impl World {
         width: u32,
         height: u32,
     ) -> Result<World, WorldError> {
-        let fingerprint = crate::fingerprint::scene_fingerprint(desc);
+        let fingerprint = crate::scene::scene_fingerprint(desc);
         let taken = desc
             .shapes
             .iter_mut()

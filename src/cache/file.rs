@@ -15,7 +15,7 @@
 //! records only has no ellipse section and the same record bytes as version 1.
 //!
 //! The two fingerprints are the caller's: the integrator binds a file to the scene (the world's
-//! [`crate::fingerprint::scene_fingerprint`], bounds, lights) and to the settings that change
+//! [`crate::scene::scene_fingerprint`], bounds, lights) and to the settings that change
 //! records (those whose spec `binds_cache`, plus the image size and camera). [`decode`] checks
 //! everything — magic, version, exact length, checksum, fingerprints, record sanity — before a
 //! single record is returned.

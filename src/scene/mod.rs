@@ -3,6 +3,7 @@
 //! Loaders (`pbrt`, `ply`, `obj`) produce a [`SceneDescription`]; `world` turns it into an Embree
 //! scene plus the per-geometry data the integrators need. Data flows one way.
 
+pub mod fingerprint;
 pub mod format;
 pub mod normals;
 pub mod obj;
@@ -10,6 +11,10 @@ pub mod pbrt;
 pub mod ply;
 pub mod tessellate;
 
+pub use crate::crop::CropRequest;
+pub use crate::message::{clip, ECHO_MAX_CHARS};
+pub use crate::params::{Param, ParamList, ParamValue};
+pub use fingerprint::scene_fingerprint;
 pub use format::SceneFormat;
 
 use crate::texture::{Image, Texture};
@@ -50,20 +55,6 @@ impl SceneError {
             SceneError::Io { source, .. } => source.to_string(),
         }
     }
-}
-
-/// Longest token or value echoed back in a message, in characters.
-pub const ECHO_MAX_CHARS: usize = 80;
-
-/// A token for a message: lossy UTF-8, cut at [`ECHO_MAX_CHARS`] with "..." so a 10 MB token
-/// does not end up in stderr.
-pub fn clip(bytes: &[u8]) -> String {
-    let s = String::from_utf8_lossy(&bytes[..bytes.len().min(ECHO_MAX_CHARS * 4)]);
-    let mut out: String = s.chars().take(ECHO_MAX_CHARS).collect();
-    if out.len() < bytes.len() {
-        out.push_str("...");
-    }
-    out
 }
 
 /// Decompressed gzip data may be at most this many times the compressed size ...
@@ -157,54 +148,6 @@ pub enum Dialect {
     V3,
 }
 
-/// One parameter value list from a scene file, e.g. `"float fov" [ 45 ]`.
-#[derive(Clone, Debug, PartialEq)]
-pub enum ParamValue {
-    Numbers(Vec<f64>),
-    Strings(Vec<String>),
-    Bools(Vec<bool>),
-}
-
-/// A typed, named parameter: `"type name" value`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Param {
-    pub ty: String,
-    pub name: String,
-    pub value: ParamValue,
-}
-
-/// The parameters of one directive, looked up by name.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct ParamList(pub Vec<Param>);
-
-impl ParamList {
-    pub fn get(&self, name: &str) -> Option<&Param> {
-        self.0.iter().find(|p| p.name == name)
-    }
-    pub fn numbers(&self, name: &str) -> Option<&[f64]> {
-        match &self.get(name)?.value {
-            ParamValue::Numbers(v) => Some(v),
-            _ => None,
-        }
-    }
-    pub fn float(&self, name: &str) -> Option<f64> {
-        self.numbers(name).and_then(|v| v.first().copied())
-    }
-    pub fn string(&self, name: &str) -> Option<&str> {
-        match &self.get(name)?.value {
-            ParamValue::Strings(v) => v.first().map(|s| s.as_str()),
-            _ => None,
-        }
-    }
-    pub fn bool(&self, name: &str) -> Option<bool> {
-        match &self.get(name)?.value {
-            ParamValue::Bools(v) => v.first().copied(),
-            ParamValue::Strings(v) => v.first().map(|s| s == "true"),
-            _ => None,
-        }
-    }
-}
-
 /// A perspective camera as pbrt defines it: camera space is left-handed, looking along +z with
 /// +y up and +x to the right in the image.
 #[derive(Clone, Debug, PartialEq)]
@@ -236,16 +179,6 @@ impl Default for FilmDesc {
     fn default() -> Self {
         FilmDesc { width: 640, height: 480, filename: None, crop: None }
     }
-}
-
-/// Part of the image to render, as a scene file or the command line says it; resolved to
-/// pixels by [`crate::tile::resolve`] once the resolution is known.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub enum CropRequest {
-    /// pbrt's `cropwindow` [x0 x1 y0 y1]: fractions of the image.
-    Window([f64; 4]),
-    /// pbrt-v4's `pixelbounds` [x0 x1 y0 y1]: pixel indices, half-open.
-    Pixels([f64; 4]),
 }
 
 /// The integrator the scene names and its raw parameters (each integrator reads its own).

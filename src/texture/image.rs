@@ -230,10 +230,10 @@ pub fn parse_pfm(bytes: &[u8]) -> Result<Image, String> {
     let channels = match fields[0].as_str() {
         "PF" => 3,
         "Pf" => 1,
-        other => return Err(format!("not a PFM file (header \"{}\")", crate::scene::clip(other.as_bytes()))),
+        other => return Err(format!("not a PFM file (header \"{}\")", crate::message::clip(other.as_bytes()))),
     };
     let parse =
-        |s: &str| s.parse::<u64>().map_err(|_| format!("bad PFM size \"{}\"", crate::scene::clip(s.as_bytes())));
+        |s: &str| s.parse::<u64>().map_err(|_| format!("bad PFM size \"{}\"", crate::message::clip(s.as_bytes())));
     let (w, h) = (parse(&fields[1])?, parse(&fields[2])?);
     checked_size(w, h)?;
     let scale: f32 = fields[3].parse().map_err(|_| "bad PFM scale".to_string())?;

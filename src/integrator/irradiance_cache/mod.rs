@@ -29,6 +29,7 @@ mod gather;
 mod pass_part;
 mod passes;
 mod reuse;
+mod samples;
 mod selection;
 mod stats;
 mod tiled;
@@ -88,8 +89,9 @@ use crate::world::World;
 use cache_file::read_cache_file;
 use glam::Vec3;
 use pass_part::Frame;
-use passes::{CameraHit, Context, Shaded};
+use passes::Context;
 use rayon::prelude::*;
+use samples::{CameraHit, Shaded};
 use std::f32::consts::FRAC_1_PI;
 use std::time::Instant;
 

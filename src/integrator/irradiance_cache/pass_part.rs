@@ -4,7 +4,8 @@
 //! process, writes the part to a file, and applies the parts of all tiles in the same way, so
 //! both make the same records and pixels (§4.6 of `docs/irradiance-caching.md`).
 use super::gather::Counters;
-use super::passes::{reshade, CameraHit, Chunk, Context, Shaded};
+use super::passes::{reshade, Chunk, Context};
+use super::samples::Revisit;
 use super::selection::{interpolate_pixel, select_pixels, PixelSurface};
 use super::{trace_camera, CacheStats, PassStats, PixelSum};
 use crate::cache::order::{block_of, Pass, PassKind};
@@ -14,17 +15,6 @@ use std::time::Instant;
 
 /// Camera samples traced per chunk of a pass: memory stays O(pixels), not O(samples).
 const CHUNK_SAMPLES: usize = 1 << 20;
-
-/// A reshade pass's sample that needed irradiance: looked up again after the pass's merge.
-#[derive(Clone, Copy, Debug)]
-pub struct Revisit {
-    pub pixel: u32,
-    /// The sample's index within its pixel.
-    pub sample: u32,
-    pub hit: CameraHit,
-    /// Its value before the merge.
-    pub old: Shaded,
-}
 
 /// What one pass produced over some of its pixels, before the pass's merge.
 #[derive(Clone, Debug, Default)]

@@ -6,8 +6,9 @@
 //! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::gather::{create_record, fallback_irradiance, Counters, GatherThreads};
 use super::reuse::{crowded_window, pixel_surface_turns, predict_reuse, Reuse};
+use super::samples::{CameraHit, Revisit, Shaded};
 use crate::cache::order::{block_of, PassKind};
-use crate::cache::{Cache, CacheSettings, Interpolation, LookupParams, LookupScratch, Neighbourhood, Record};
+use crate::cache::{Cache, CacheSettings, LookupParams, LookupScratch, Neighbourhood, Record};
 use crate::exec::crew::with_crew;
 use crate::sampler::Sampler;
 use crate::world::{SurfaceHit, World};
@@ -17,48 +18,6 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::RwLock;
 use std::time::Instant;
-
-/// A camera sample: where it hits and its direct light.
-#[derive(Clone, Copy, Debug)]
-pub struct CameraHit {
-    pub raster: Vec2,
-    pub hit: Option<SurfaceHit>,
-    /// emitted + direct light at the hit, or the environment for a miss (with what a specular
-    /// chain in front of the hit found, [`crate::integrator::transport::follow_chain`]).
-    pub base: Vec3,
-    /// The chain's throughput to `hit` (1 for a hit seen directly).
-    pub weight: Vec3,
-}
-
-impl CameraHit {
-    /// What the hit's irradiance is multiplied by (with 1/π): its albedo seen through the chain.
-    pub fn albedo(&self) -> Vec3 {
-        self.hit.map_or(Vec3::ZERO, |h| h.reflectance * self.weight)
-    }
-    /// The hit, when the sample needs irradiance (it hit a surface that reflects).
-    pub fn needs_irradiance(&self) -> Option<SurfaceHit> {
-        self.hit.filter(|h| h.reflectance != Vec3::ZERO)
-    }
-}
-
-/// The per-sample outcome of the cache passes.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Shaded {
-    pub irradiance: Vec3,
-    pub records: u32,
-    /// One-sidedness of the contributing records (`None`: no record of the cache contributed:
-    /// no irradiance needed, or a miss using its own new record).
-    pub one_sided: Option<f32>,
-}
-
-impl Shaded {
-    fn from_lookup(r: Interpolation) -> Shaded {
-        Shaded { irradiance: r.irradiance, records: r.records, one_sided: Some(r.one_sidedness) }
-    }
-    fn own(record: &Record) -> Shaded {
-        Shaded { irradiance: record.irradiance, records: 1, one_sided: None }
-    }
-}
 
 /// What a lookup found.
 enum Lookup {
@@ -479,7 +438,7 @@ pub fn reshade(
     ctx: &Context,
     cache: &Cache,
     params: &LookupParams,
-    revisit: &[super::pass_part::Revisit],
+    revisit: &[Revisit],
     counters: &mut Counters,
 ) -> Vec<(usize, Shaded)> {
     let again: Vec<(Option<Shaded>, Counters)> = revisit

@@ -3,7 +3,7 @@
 //! neighbours or to a few bounce rays. Each depends only on the cache the lookup saw and on
 //! the miss's own pixel, so every machine of a farm decides alike (§4.6).
 use super::gather::Counters;
-use super::passes::CameraHit;
+use super::samples::CameraHit;
 use crate::cache::{Cache, CacheSettings, LookupScratch};
 use crate::embree::Coherence;
 use crate::world::World;

@@ -26,8 +26,9 @@
 //! pixels are not the ones this job's other steps make (`docs/portability.md`).
 use super::cache_file::binding;
 use super::gather::Counters;
-use super::pass_part::{Frame, PassPart, Revisit};
-use super::passes::{Context, Shaded};
+use super::pass_part::{Frame, PassPart};
+use super::passes::Context;
+use super::samples::{Revisit, Shaded};
 use super::{cache_file::read_cache_file, camera_hit, run_order, IrradianceCacheIntegrator, PixelSum};
 use crate::cache::file::{self, code_path_label, CODE_PATH_BYTES};
 use crate::cache::order::{block_of, OrderKind, Pass, PassKind};

@@ -1,0 +1,50 @@
+//! Parameter lists as scene files give them: typed, named values looked up by name. The
+//! loaders fill them; the settings and builders read them.
+
+/// One parameter value list from a scene file, e.g. `"float fov" [ 45 ]`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamValue {
+    Numbers(Vec<f64>),
+    Strings(Vec<String>),
+    Bools(Vec<bool>),
+}
+
+/// A typed, named parameter: `"type name" value`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Param {
+    pub ty: String,
+    pub name: String,
+    pub value: ParamValue,
+}
+
+/// The parameters of one directive, looked up by name.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ParamList(pub Vec<Param>);
+
+impl ParamList {
+    pub fn get(&self, name: &str) -> Option<&Param> {
+        self.0.iter().find(|p| p.name == name)
+    }
+    pub fn numbers(&self, name: &str) -> Option<&[f64]> {
+        match &self.get(name)?.value {
+            ParamValue::Numbers(v) => Some(v),
+            _ => None,
+        }
+    }
+    pub fn float(&self, name: &str) -> Option<f64> {
+        self.numbers(name).and_then(|v| v.first().copied())
+    }
+    pub fn string(&self, name: &str) -> Option<&str> {
+        match &self.get(name)?.value {
+            ParamValue::Strings(v) => v.first().map(|s| s.as_str()),
+            _ => None,
+        }
+    }
+    pub fn bool(&self, name: &str) -> Option<bool> {
+        match &self.get(name)?.value {
+            ParamValue::Bools(v) => v.first().copied(),
+            ParamValue::Strings(v) => v.first().map(|s| s == "true"),
+            _ => None,
+        }
+    }
+}
