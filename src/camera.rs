@@ -27,6 +27,14 @@ impl Camera {
         Camera { world_from_camera: desc.world_from_camera, origin, width, height, window }
     }
 
+    /// The camera's fields as text, for binding cache files (each float exactly, as Rust
+    /// prints it: the shortest text that reads back to the same bits).
+    pub fn binding_text(&self) -> String {
+        let m = self.world_from_camera.to_cols_array();
+        let floats: Vec<String> = m.iter().chain(&self.window).map(|v| v.to_string()).collect();
+        format!("world_from_camera {} window {}", floats[..16].join(" "), floats[16..].join(" "))
+    }
+
     pub fn width(&self) -> u32 {
         self.width
     }

@@ -42,19 +42,13 @@ pub fn gzip(data: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
-/// The irradiance-cache file decoder: as given (fingerprints 0), then with the header's own
-/// fingerprints and a correct checksum, so the fuzzer reaches the record checks behind them.
+/// The irradiance-cache file decoder: as given (an empty binding), then with the header's own
+/// binding and a correct checksum, so the fuzzer reaches the record checks behind them.
 pub fn cache_file(data: &[u8]) -> Result<(), String> {
-    use crate::cache::file::{decode, Binding, HEADER_BYTES};
+    use crate::cache::file::{binding_of, decode, Binding};
     use crate::fingerprint::Fnv64;
-    let first = decode(data, "fuzz.cache", &Binding::NONE).map(|_| ()).map_err(|e| e.to_string());
-    if data.len() < HEADER_BYTES + 8 {
-        return first;
-    }
-    let scene = u64::from_le_bytes(data[16..24].try_into().unwrap_or_default());
-    let settings = u64::from_le_bytes(data[24..32].try_into().unwrap_or_default());
-    let label = String::from_utf8_lossy(&data[32..64]).trim_end_matches('\0').to_string();
-    let binding = Binding { scene, settings, code_path: &label };
+    let first = decode(data, "fuzz.cache", &Binding::default()).map(|_| ()).map_err(|e| e.to_string());
+    let Ok(binding) = binding_of(data, "fuzz.cache") else { return first };
     let mut fixed = data.to_vec();
     let body = fixed.len() - 8;
     let sum = Fnv64::default().bytes(&fixed[..body]).finish();

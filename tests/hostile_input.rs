@@ -1557,8 +1557,13 @@ fn export_seeds() {
     let cache = Path::new(&root).join("cache_file");
     std::fs::create_dir_all(&cache).unwrap();
     use irrgrad::cache::file::Binding;
-    let bind = |scene, settings| Binding { scene, settings, code_path: "Embree 3.13.5 avx2" };
-    let files = [encode(&[], &bind(1, 2)), encode(&[rec(0)], &bind(1, 2)), encode(&[rec(0), rec(1)], &bind(3, 4))];
+    let bind = |scene, error: &str| Binding {
+        scene,
+        settings: vec![("error".into(), error.into()), ("width".into(), "64".into())],
+        code_path: "Embree 3.13.5 avx2".into(),
+    };
+    let files =
+        [encode(&[], &bind(1, "0.1")), encode(&[rec(0)], &bind(1, "0.1")), encode(&[rec(0), rec(1)], &bind(3, "0.2"))];
     for (k, f) in files.iter().enumerate() {
         std::fs::write(cache.join(format!("valid_{k}")), f).unwrap();
         std::fs::write(cache.join(format!("cut_{k}")), &f[..f.len() / 2]).unwrap();

@@ -13,7 +13,7 @@ use irrgrad::embree::Device;
 use irrgrad::film::{Aov, Film};
 use irrgrad::integrator::direct::DirectIntegrator;
 use irrgrad::integrator::irradiance_cache::{
-    gather_at, scene_fingerprint, settings_fingerprint, CacheStats, IrradianceCacheIntegrator,
+    binding_settings, gather_at, scene_fingerprint, CacheStats, IrradianceCacheIntegrator,
 };
 use irrgrad::integrator::path::PathIntegrator;
 use irrgrad::integrator::{Integrator, RenderOptions, RenderOutput};
@@ -298,12 +298,16 @@ fn cache_files_round_trip_and_reject_bad_files() {
     let first = render_with(&world, |c| c.files.cache_out = Some(path.clone())).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     let scene = scene_fingerprint(&world);
-    let settings = settings_fingerprint(&CacheSettings::default(), &world);
+    let settings = binding_settings(&CacheSettings::default(), &world);
     let code_path = world.code_path().to_string();
-    let binding = |scene, settings| file::Binding { scene, settings, code_path: &code_path };
-    let records = file::decode(&bytes, "cache", &binding(scene, settings)).unwrap();
+    let binding = |scene, settings: &Vec<(String, String)>| file::Binding {
+        scene,
+        settings: settings.clone(),
+        code_path: code_path.clone(),
+    };
+    let records = file::decode(&bytes, "cache", &binding(scene, &settings)).unwrap();
     assert_eq!(records.len(), stats(&first).records);
-    assert_eq!(file::encode(&records, &binding(scene, settings)), bytes, "re-encoding is not bit-exact");
+    assert_eq!(file::encode(&records, &binding(scene, &settings)), bytes, "re-encoding is not bit-exact");
 
     // Reusing it: the records load and the image renders.
     let again = render_with(&world, |c| c.files.cache_in = Some(path.clone())).unwrap();
@@ -313,24 +317,24 @@ fn cache_files_round_trip_and_reject_bad_files() {
     let mut corrupt = bytes.clone();
     let mid = bytes.len() / 2;
     corrupt[mid] ^= 0x10;
-    assert!(matches!(file::decode(&corrupt, "c", &binding(scene, settings)), Err(CacheError::Checksum { .. })));
+    assert!(matches!(file::decode(&corrupt, "c", &binding(scene, &settings)), Err(CacheError::Checksum { .. })));
     for cut in [bytes.len() - 1, bytes.len() - 128, 20, 0] {
-        let r = file::decode(&bytes[..cut], "c", &binding(scene, settings));
+        let r = file::decode(&bytes[..cut], "c", &binding(scene, &settings));
         assert!(
             matches!(r, Err(CacheError::Truncated { .. }) | Err(CacheError::NotACacheFile { .. })),
             "cut {cut}: {r:?}"
         );
     }
     assert!(matches!(
-        file::decode(b"not a cache file at all", "c", &binding(scene, settings)),
+        file::decode(b"not a cache file at all", "c", &binding(scene, &settings)),
         Err(CacheError::NotACacheFile { .. })
     ));
-    assert!(matches!(file::decode(&bytes, "c", &binding(scene ^ 1, settings)), Err(CacheError::SceneMismatch { .. })));
-    assert!(matches!(
-        file::decode(&bytes, "c", &binding(scene, settings ^ 1)),
-        Err(CacheError::SettingsMismatch { .. })
-    ));
-    let other_path = file::Binding { scene, settings, code_path: "Embree 0.0.0 sse2" };
+    assert!(matches!(file::decode(&bytes, "c", &binding(scene ^ 1, &settings)), Err(CacheError::SceneMismatch { .. })));
+    let mut other = settings.clone();
+    other[0].1 = "0.2".into();
+    let e = file::decode(&bytes, "c", &binding(scene, &other)).unwrap_err().to_string();
+    assert!(e.contains(&format!("{} {} in the file (here 0.2)", settings[0].0, settings[0].1)), "{e}");
+    let other_path = file::Binding { scene, settings: settings.clone(), code_path: "Embree 0.0.0 sse2".into() };
     assert!(matches!(file::decode(&bytes, "c", &other_path), Err(CacheError::CodePathMismatch { .. })));
 
     // Through the renderer: different parameters, a corrupt file, a truncated file.
@@ -339,7 +343,14 @@ fn cache_files_round_trip_and_reject_bad_files() {
         c.settings.gather_rays = 256;
     })
     .unwrap_err();
-    assert!(e.contains("different settings"), "{e}");
+    assert!(e.contains("other settings: gather-rays 1024 in the file (here 256)"), "{e}");
+    // Another fill order reads the file: its records hold what they would hold in any order.
+    let scanline = render_with(&world, |c| {
+        c.files.cache_in = Some(path.clone());
+        c.settings.order = irrgrad::cache::order::OrderKind::Scanline;
+    })
+    .unwrap();
+    assert_eq!(stats(&scanline).records_loaded, records.len());
     let bad = dir.path().join("bad.irc");
     std::fs::write(&bad, &corrupt).unwrap();
     let e = render_with(&world, |c| c.files.cache_in = Some(bad.clone())).unwrap_err();
@@ -679,9 +690,8 @@ fn hessian_cache_files_round_trip_and_reject_bad_ellipses() {
     assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), file::VERSION);
     let scene = scene_fingerprint(&world);
     let settings =
-        settings_fingerprint(&CacheSettings { error_control: ErrorControl::Hessian, ..Default::default() }, &world);
-    let code_path = world.code_path().to_string();
-    let binding = file::Binding { scene, settings, code_path: &code_path };
+        binding_settings(&CacheSettings { error_control: ErrorControl::Hessian, ..Default::default() }, &world);
+    let binding = file::Binding { scene, settings, code_path: world.code_path().to_string() };
     let records = file::decode(&bytes, "cache", &binding).unwrap();
     assert_eq!(records.len(), stats(&first).records);
     assert!(records
@@ -695,7 +705,7 @@ fn hessian_cache_files_round_trip_and_reject_bad_ellipses() {
         c.files.cache_in = Some(path.clone())
     })
     .unwrap_err();
-    assert!(e.contains("different settings"), "{e}");
+    assert!(e.contains("error-control hessian in the file (here ward)"), "{e}");
     let again = render_with(&world, |c| {
         hessian(c);
         c.files.cache_in = Some(path.clone());
@@ -729,5 +739,5 @@ fn error_control_reads_from_the_scene_and_the_command_line() {
     assert!(settings(&bad, &[]).unwrap_err().contains("sphere"));
     // The error control binds cache files.
     let w = CacheSettings { error_control: ErrorControl::Ward, ..Default::default() };
-    assert_ne!(w.binding_text(), CacheSettings::default().binding_text());
+    assert_ne!(w.binding(), CacheSettings::default().binding());
 }

@@ -1,24 +1,28 @@
-//! Cache files: every record, bit-exact, bound to the scene and to the settings that change
-//! records.
+//! Cache files: every record, bit-exact, bound to the scene, to the settings that make a record
+//! wrong and to the ray tracer's code path.
 //!
 //! Layout (little-endian):
 //! ```text
-//! magic "IRRGRADC" | version u32 | flags u32 | scene fingerprint u64 | settings fingerprint u64
-//! | code path (32 bytes: ASCII, NUL-padded) | record count u64 | count × 128-byte records
-//! | [flags bit 0: count × 16-byte ellipses]
+//! magic "IRRGRADC" | version u32 | flags u32 | scene fingerprint u64
+//! | code path (32 bytes: ASCII, NUL-padded) | settings length u32 | settings (UTF-8 `name=value`
+//! lines) | record count u64 | count × 128-byte records | [flags bit 0: count × 16-byte ellipses]
 //! | FNV-1a-64 checksum of all preceding bytes
 //! ```
 //! A record is id u32, position, normal, irradiance (3 f32 each), rotational and translational
 //! gradients (9 f32 each), radius, raw radius, min radius, max radius (f32). An ellipse (Hessian
 //! error control, §3.7) is the major axis (3 f32) and the minor radius (f32); all zero for a
-//! circular record. Version 2 added the flags and the ellipse section; a file of circular
-//! records only has no ellipse section and the same record bytes as version 1.
+//! circular record. Version 2 added the flags and the ellipse section. Version 3 added the code
+//! path and stores the binding settings by name instead of as one fingerprint, so a refused file
+//! says which setting differs.
 //!
-//! The two fingerprints are the caller's: the integrator binds a file to the scene (the world's
-//! [`crate::scene::scene_fingerprint`], bounds, lights) and to the settings that change
-//! records (those whose spec `binds_cache`, plus the image size and camera). [`decode`] checks
-//! everything — magic, version, exact length, checksum, fingerprints, record sanity — before a
-//! single record is returned.
+//! The [`Binding`] is the caller's: the integrator binds a file to the scene (the world's
+//! [`crate::scene::scene_fingerprint`], bounds, lights), to the settings that make a record
+//! wrong when they differ (those whose spec `binds_cache`, plus the image size and camera; not
+//! the fill order, which decides where records go, not what they hold) and to the ray tracer's
+//! code path (e.g. `Embree 3.13.5 avx2`: another one rounds hits differently, so the file's
+//! records are not those this run would make; `docs/portability.md`). [`decode`] checks
+//! everything — magic, version, exact length, checksum, binding, record sanity — before a single
+//! record is returned.
 //! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::{CacheError, Record};
 use crate::fingerprint::Fnv64;
@@ -32,8 +36,11 @@ pub const CODE_PATH_BYTES: usize = 32;
 /// Flags bit 0: the ellipse section is present.
 const FLAG_ELLIPSES: u32 = 1;
 const ELLIPSE_BYTES: usize = 16;
-/// Bytes before the first record.
-pub const HEADER_BYTES: usize = 8 + 4 + 4 + 8 + 8 + CODE_PATH_BYTES + 8;
+/// Bytes of the fixed part of the header: magic, version, flags, scene, code path, settings
+/// length.
+pub const FIXED_HEADER_BYTES: usize = 8 + 4 + 4 + 8 + CODE_PATH_BYTES + 4;
+/// Longest settings section read (a corrupt length is refused before anything is allocated).
+const MAX_SETTINGS_BYTES: usize = 1 << 16;
 const RECORD_BYTES: usize = 4 + 4 * (3 + 3 + 3 + 9 + 9 + 4);
 
 fn put_vec3(out: &mut Vec<u8>, v: Vec3) {
@@ -43,17 +50,38 @@ fn put_vec3(out: &mut Vec<u8>, v: Vec3) {
 }
 
 /// What a cache file is bound to: it is read only where all three match.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Binding<'a> {
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Binding {
     pub scene: u64,
-    pub settings: u64,
+    /// `(name, value)` of every setting whose change makes a record wrong.
+    pub settings: Vec<(String, String)>,
     /// The ray tracer's code path as text (at most 32 ASCII bytes; longer is cut).
-    pub code_path: &'a str,
+    pub code_path: String,
 }
 
-impl Binding<'_> {
-    /// No binding (record blobs inside other files, which carry their own).
-    pub const NONE: Binding<'static> = Binding { scene: 0, settings: 0, code_path: "" };
+impl Binding {
+    /// The settings section: one `name=value` line each.
+    fn settings_text(&self) -> String {
+        self.settings.iter().map(|(k, v)| format!("{k}={v}\n")).collect()
+    }
+
+    /// The settings that differ from `file`'s, as "name value in the file (here value)" parts.
+    fn differences(&self, file: &Binding) -> Vec<String> {
+        let look = |b: &Binding, k: &str| b.settings.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone());
+        let mut names: Vec<&String> = self.settings.iter().chain(&file.settings).map(|(k, _)| k).collect();
+        names.sort();
+        names.dedup();
+        names
+            .into_iter()
+            .filter_map(|k| {
+                let (there, here) = (look(file, k), look(self, k));
+                (there != here).then(|| {
+                    let show = |v: Option<String>| v.unwrap_or_else(|| "unset".into());
+                    format!("{k} {} in the file (here {})", show(there), show(here))
+                })
+            })
+            .collect()
+    }
 }
 
 /// A code path as its fixed-size label: its ASCII bytes, cut at 32, NUL-padded.
@@ -68,13 +96,15 @@ pub fn code_path_label(text: &str) -> [u8; CODE_PATH_BYTES] {
 /// Serialises records (bit-exact) with the header and checksum.
 pub fn encode(records: &[Record], binding: &Binding) -> Vec<u8> {
     let ellipses = records.iter().any(|r| r.is_elliptical());
-    let mut out = Vec::with_capacity(HEADER_BYTES + records.len() * (RECORD_BYTES + ELLIPSE_BYTES) + 8);
+    let mut out = Vec::with_capacity(FIXED_HEADER_BYTES + 4096 + records.len() * (RECORD_BYTES + ELLIPSE_BYTES) + 8);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&VERSION.to_le_bytes());
     out.extend_from_slice(&(if ellipses { FLAG_ELLIPSES } else { 0 }).to_le_bytes());
     out.extend_from_slice(&binding.scene.to_le_bytes());
-    out.extend_from_slice(&binding.settings.to_le_bytes());
-    out.extend_from_slice(&code_path_label(binding.code_path));
+    out.extend_from_slice(&code_path_label(&binding.code_path));
+    let settings = binding.settings_text();
+    out.extend_from_slice(&(settings.len() as u32).to_le_bytes());
+    out.extend_from_slice(settings.as_bytes());
     out.extend_from_slice(&(records.len() as u64).to_le_bytes());
     for r in records {
         out.extend_from_slice(&r.id.to_le_bytes());
@@ -124,15 +154,24 @@ impl Reader<'_> {
     }
 }
 
-/// Parses and checks a whole file; `path` names it in errors. Nothing is returned unless every
-/// check passed: magic, version, exact length, checksum, fingerprints, record sanity.
-pub fn decode(data: &[u8], path: &str, binding: &Binding) -> Result<Vec<Record>, CacheError> {
+/// A file's header: its flags, binding and record count, and where the records start.
+struct Header {
+    ellipses: bool,
+    binding: Binding,
+    count: u64,
+    records_at: usize,
+}
+
+/// Reads and checks the header: magic, version, flags, a settings section inside the file.
+fn read_header(data: &[u8], path: &str) -> Result<Header, CacheError> {
     let path = path.to_string();
     if data.len() < 8 || &data[..8] != MAGIC {
         return Err(CacheError::NotACacheFile { path });
     }
-    if data.len() < HEADER_BYTES + 8 {
-        return Err(CacheError::Truncated { path, found: data.len() as u64, expected: (HEADER_BYTES + 8) as u64 });
+    let truncated =
+        |path, expected: usize| CacheError::Truncated { path, found: data.len() as u64, expected: expected as u64 };
+    if data.len() < FIXED_HEADER_BYTES + 16 {
+        return Err(truncated(path, FIXED_HEADER_BYTES + 16));
     }
     let mut r = Reader { data, at: 8 };
     let version = r.u32();
@@ -143,12 +182,40 @@ pub fn decode(data: &[u8], path: &str, binding: &Binding) -> Result<Vec<Record>,
     if flags & !FLAG_ELLIPSES != 0 {
         return Err(CacheError::Flags { path, flags });
     }
-    let ellipses = flags & FLAG_ELLIPSES != 0;
-    let (file_scene, file_settings) = (r.u64(), r.u64());
-    let file_code_path: [u8; CODE_PATH_BYTES] = r.take();
+    let scene = r.u64();
+    let label: [u8; CODE_PATH_BYTES] = r.take();
+    let settings_len = r.u32() as usize;
+    let records_at = FIXED_HEADER_BYTES + settings_len + 8;
+    if settings_len > MAX_SETTINGS_BYTES || data.len() < records_at + 8 {
+        return Err(truncated(path, records_at + 8));
+    }
+    let bad = |message: String| CacheError::BadHeader { path: path.clone(), message };
+    let text = std::str::from_utf8(&data[FIXED_HEADER_BYTES..FIXED_HEADER_BYTES + settings_len])
+        .map_err(|_| bad("its settings are not UTF-8 text".into()))?;
+    let mut settings = Vec::new();
+    for line in text.lines() {
+        let (k, v) = line.split_once('=').ok_or_else(|| bad(format!("a setting without '=': {line:?}")))?;
+        settings.push((k.to_string(), v.to_string()));
+    }
+    r.at = FIXED_HEADER_BYTES + settings_len;
     let count = r.u64();
+    let code_path = String::from_utf8_lossy(&label).trim_end_matches('\0').to_string();
+    let binding = Binding { scene, settings, code_path };
+    Ok(Header { ellipses: flags & FLAG_ELLIPSES != 0, binding, count, records_at })
+}
+
+/// The binding a file records (for tools that show or re-use it); its header is checked.
+pub fn binding_of(data: &[u8], path: &str) -> Result<Binding, CacheError> {
+    Ok(read_header(data, path)?.binding)
+}
+
+/// Parses and checks a whole file; `path` names it in errors. Nothing is returned unless every
+/// check passed: magic, version, exact length, checksum, binding, record sanity.
+pub fn decode(data: &[u8], path: &str, binding: &Binding) -> Result<Vec<Record>, CacheError> {
+    let Header { ellipses, binding: file, count, records_at } = read_header(data, path)?;
+    let path = path.to_string();
     let per_record = RECORD_BYTES + if ellipses { ELLIPSE_BYTES } else { 0 };
-    let expected = (count as u128) * per_record as u128 + (HEADER_BYTES + 8) as u128;
+    let expected = (count as u128) * per_record as u128 + (records_at + 8) as u128;
     if expected != data.len() as u128 {
         return Err(CacheError::Truncated {
             path,
@@ -161,19 +228,17 @@ pub fn decode(data: &[u8], path: &str, binding: &Binding) -> Result<Vec<Record>,
     if Fnv64::default().bytes(&data[..body]).finish() != stored {
         return Err(CacheError::Checksum { path });
     }
-    if file_scene != binding.scene {
+    if file.scene != binding.scene {
         return Err(CacheError::SceneMismatch { path });
     }
-    if file_code_path != code_path_label(binding.code_path) {
-        let found = String::from_utf8_lossy(&file_code_path).trim_end_matches('\0').to_string();
-        return Err(CacheError::CodePathMismatch { path, found, expected: binding.code_path.into() });
+    if code_path_label(&file.code_path) != code_path_label(&binding.code_path) {
+        return Err(CacheError::CodePathMismatch { path, found: file.code_path, expected: binding.code_path.clone() });
     }
-    if file_settings != binding.settings {
-        return Err(CacheError::SettingsMismatch {
-            path,
-            what: "hemisphere, gather rays, bounces, error threshold, radius clamps, image size or camera".into(),
-        });
+    let differences = binding.differences(&file);
+    if !differences.is_empty() {
+        return Err(CacheError::SettingsMismatch { path, what: differences.join(", ") });
     }
+    let mut r = Reader { data, at: records_at };
     let mut records = Vec::with_capacity(count as usize);
     for index in 0..count as usize {
         let id = r.u32();

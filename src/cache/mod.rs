@@ -48,8 +48,10 @@ pub enum CacheError {
          in rounding from this run's (pass the file's code path with --embree-config isa=…, or make the file again)"
     )]
     CodePathMismatch { path: String, found: String, expected: String },
-    #[error("{path}: the cache file was made with different settings ({what})")]
+    #[error("{path}: the cache file was made with other settings: {what}")]
     SettingsMismatch { path: String, what: String },
+    #[error("{path}: bad cache-file header: {message}")]
+    BadHeader { path: String, message: String },
     #[error("{path}: record {index} is invalid: {message}")]
     BadRecord { path: String, index: usize, message: String },
 }

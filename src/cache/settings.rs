@@ -236,7 +236,7 @@ declare_settings! {
             value_name: "ORDER",
             help: "Order in which pixels fill the cache; every order gives the same image for any thread count \
                    (shared-* are unsynchronised benchmark arms)",
-            binds_cache: true,
+            binds_cache: false,
         },
         /// Pixel order of the prepass (order prepass only).
         prepass_order: PrepassOrder = Spec {
@@ -332,12 +332,13 @@ impl CacheSettings {
         }
     }
 
-    /// "name=value" of every setting that changes the records, for cache-file fingerprints.
-    pub fn binding_text(&self) -> String {
-        let mut out = String::new();
+    /// `(name, value)` of every setting whose change makes a record wrong: what cache files
+    /// are bound to.
+    pub fn binding(&self) -> Vec<(String, String)> {
+        let mut out = Vec::new();
         self.for_each_setting(|spec, text| {
             if spec.binds_cache {
-                out += &format!("{}={text};", spec.name);
+                out.push((spec.name.to_string(), text));
             }
         });
         out
@@ -375,11 +376,13 @@ mod tests {
     }
 
     #[test]
-    fn the_binding_text_changes_with_binding_settings_only() {
+    fn the_binding_changes_with_binding_settings_only() {
         let a = CacheSettings::default();
-        let b = CacheSettings { gradients: Gradients::None, interpolate: false, ..a.clone() };
+        // The fill order decides where records go, not what they hold.
+        let b = CacheSettings { gradients: Gradients::None, interpolate: false, order: OrderKind::Scanline, ..a.clone() };
         let c = CacheSettings { gather_rays: 256, ..a.clone() };
-        assert_eq!(a.binding_text(), b.binding_text());
-        assert_ne!(a.binding_text(), c.binding_text());
+        assert_eq!(a.binding(), b.binding());
+        assert_ne!(a.binding(), c.binding());
+        assert!(a.binding().iter().any(|(k, v)| k == "gather-rays" && v == "1024"));
     }
 }

@@ -14,21 +14,23 @@ pub fn scene_fingerprint(world: &World) -> u64 {
     h.finish()
 }
 
-/// The settings fingerprint cache files are bound to: every setting that changes records, the
-/// image size and the camera (the screen-space clamps depend on them).
-pub fn settings_fingerprint(settings: &CacheSettings, world: &World) -> u64 {
-    let mut h = Fnv64::default();
-    h.str(&settings.binding_text());
-    h.u64(world.camera.width() as u64).u64(world.camera.height() as u64);
-    h.str(&format!("{:?}", world.camera));
-    h.finish()
+/// The settings cache files are bound to: every setting that makes a record wrong, the image
+/// size and the camera (the screen-space clamps depend on them).
+pub fn binding_settings(settings: &CacheSettings, world: &World) -> Vec<(String, String)> {
+    let mut out = settings.binding();
+    out.push(("width".into(), world.camera.width().to_string()));
+    out.push(("height".into(), world.camera.height().to_string()));
+    out.push(("camera".into(), world.camera.binding_text()));
+    out
 }
 
-/// What cache files of this world and settings are bound to; `code_path` holds the text it
-/// borrows (the world's code path, e.g. `Embree 3.13.5 avx2`).
-pub fn binding<'a>(settings: &CacheSettings, world: &World, code_path: &'a mut String) -> file::Binding<'a> {
-    *code_path = world.code_path().to_string();
-    file::Binding { scene: scene_fingerprint(world), settings: settings_fingerprint(settings, world), code_path }
+/// What cache files of this world and settings are bound to.
+pub fn binding(settings: &CacheSettings, world: &World) -> file::Binding {
+    file::Binding {
+        scene: scene_fingerprint(world),
+        settings: binding_settings(settings, world),
+        code_path: world.code_path().to_string(),
+    }
 }
 
 /// Largest cache file read (16 M records): a bigger one is refused before it is read.

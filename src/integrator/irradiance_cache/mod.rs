@@ -35,7 +35,7 @@ mod stats;
 mod tiled;
 
 use cache_file::binding;
-pub use cache_file::{scene_fingerprint, settings_fingerprint};
+pub use cache_file::{binding_settings, scene_fingerprint};
 pub use gather::pixel_footprint;
 pub use stats::{CacheStats, PassStats};
 pub use tiled::{tile_pixels, PartFiles, ReadPart};
@@ -316,8 +316,7 @@ impl IrradianceCacheIntegrator {
         };
         let name = path.display().to_string();
         let data = read_cache_file(path).map_err(|source| IntegratorError::CacheRead { path: name.clone(), source })?;
-        let mut code_path = String::new();
-        let records = file::decode(&data, &name, &binding(s, world, &mut code_path))?;
+        let records = file::decode(&data, &name, &binding(s, world))?;
         Ok(Cache::from_records(world.bounds, s.max_error, s.neighbour_clamp, records))
     }
 
@@ -430,8 +429,7 @@ impl IrradianceCacheIntegrator {
     /// Writes `cache_out` and `show_records` when asked.
     fn write_files(&self, world: &World, film: &Film, records: &[Record]) -> Result<(), IntegratorError> {
         if let Some(path) = &self.files.cache_out {
-            let mut code_path = String::new();
-            write_bytes(path, &file::encode(records, &binding(&self.settings, world, &mut code_path)))?;
+            write_bytes(path, &file::encode(records, &binding(&self.settings, world)))?;
         }
         if let Some(path) = &self.files.show_records {
             write_png_rgb(path, film.width, film.height, &show_records(film, &world.camera, records))?;

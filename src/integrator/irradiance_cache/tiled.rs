@@ -116,15 +116,13 @@ impl IrradianceCacheIntegrator {
         let s = &self.settings;
         let name = path.display().to_string();
         let data = read_cache_file(path).map_err(|source| IntegratorError::CacheRead { path: name.clone(), source })?;
-        let mut code_path = String::new();
-        let records = file::decode(&data, &name, &binding(s, world, &mut code_path))?;
+        let records = file::decode(&data, &name, &binding(s, world))?;
         Ok(Cache::from_records(world.bounds, s.max_error, s.neighbour_clamp, records))
     }
 
     /// `cache` as a cache file of this render.
     pub fn encode_cache(&self, world: &World, cache: &Cache) -> Vec<u8> {
-        let mut code_path = String::new();
-        file::encode(cache.records(), &binding(&self.settings, world, &mut code_path))
+        file::encode(cache.records(), &binding(&self.settings, world))
     }
 
     /// Runs pass `pass` over tile `tile` of `tiles` against `cache` (the cache after the earlier
@@ -252,7 +250,7 @@ fn encode_records(part: &PassPart, id: &PartId) -> Vec<u8> {
     out.extend_from_slice(&summary);
     // Ids in file order (the merge gives the records their ids in the cache).
     let records: Vec<_> = part.records.iter().enumerate().map(|(i, (_, r))| Record { id: i as u32, ..*r }).collect();
-    let blob = file::encode(&records, &file::Binding::NONE);
+    let blob = file::encode(&records, &file::Binding::default());
     put_u64(&mut out, blob.len() as u64);
     out.extend_from_slice(&blob);
     put_u64(&mut out, part.records.len() as u64);
@@ -371,7 +369,7 @@ fn decode_records(data: &[u8], name: &str, code_path: &str) -> Result<PassPart, 
     let summary: Summary = serde_json::from_slice(c.take(n)?)
         .map_err(|e| farm_error(format!("{name}: bad summary in farm part file: {e}")))?;
     let n = c.count(1)?;
-    let records = file::decode(c.take(n)?, name, &file::Binding::NONE)?;
+    let records = file::decode(c.take(n)?, name, &file::Binding::default())?;
     let keys = c.count(8)?;
     if keys != records.len() {
         return Err(farm_error(format!("{name}: {keys} keys for {} records", records.len())));
