@@ -300,3 +300,135 @@ pub fn decode(data: &[u8], path: &str, binding: &Binding) -> Result<Vec<Record>,
     }
     Ok(records)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(id: u32, elliptical: bool) -> Record {
+        let f = id as f32;
+        Record {
+            id,
+            position: Vec3::new(f, -0.5 * f, 1.0 / (1.0 + f)),
+            normal: Vec3::Z,
+            irradiance: Vec3::new(0.1, 0.2, 0.3) * (1.0 + f),
+            rotational_gradient: [Vec3::new(0.01, -0.02, 0.0), Vec3::X * f, Vec3::Y * 1e-7],
+            translational_gradient: [Vec3::new(-3.0, 4.0, 0.0), Vec3::ZERO, Vec3::X * f32::MIN_POSITIVE],
+            radius: 2.0,
+            raw_radius: 2.5,
+            min_radius: 0.5,
+            max_radius: 2.0,
+            axis: if elliptical { Vec3::X } else { Vec3::ZERO },
+            minor_radius: if elliptical { 1.25 } else { 0.0 },
+        }
+    }
+
+    fn binding() -> Binding {
+        Binding {
+            scene: 0x1234_5678_9abc_def0,
+            settings: vec![("error".into(), "0.1".into()), ("gather-rays".into(), "1024".into())],
+            code_path: "Embree 3.13.5 avx2".into(),
+        }
+    }
+
+    /// Records come back bit for bit, circular and elliptical, and re-encode to the same bytes.
+    #[test]
+    fn records_round_trip_bit_exact() {
+        for elliptical in [false, true] {
+            let records: Vec<Record> = (0..5).map(|i| record(i, elliptical && i % 2 == 0)).collect();
+            let bytes = encode(&records, &binding());
+            let back = decode(&bytes, "c", &binding()).unwrap();
+            assert_eq!(back, records);
+            assert_eq!(encode(&back, &binding()), bytes);
+            assert_eq!(binding_of(&bytes, "c").unwrap(), binding());
+        }
+        // A file of circular records has no ellipse section.
+        let circular = encode(&[record(0, false)], &binding());
+        let elliptical = encode(&[record(0, true)], &binding());
+        assert_eq!(elliptical.len() - circular.len(), ELLIPSE_BYTES);
+    }
+
+    /// Every cut of a file is refused as truncated (or not a cache file), never read.
+    #[test]
+    fn every_truncation_is_refused() {
+        let bytes = encode(&[record(0, true), record(1, false)], &binding());
+        for cut in 0..bytes.len() {
+            match decode(&bytes[..cut], "c", &binding()) {
+                Err(CacheError::Truncated { .. } | CacheError::NotACacheFile { .. }) => {}
+                other => panic!("cut at {cut}: {other:?}"),
+            }
+        }
+    }
+
+    /// A flipped bit anywhere is caught: by the checksum, or by an earlier header check.
+    #[test]
+    fn every_flipped_bit_is_refused() {
+        let bytes = encode(&[record(0, true)], &binding());
+        for at in 0..bytes.len() {
+            let mut bad = bytes.clone();
+            bad[at] ^= 0x04;
+            assert!(decode(&bad, "c", &binding()).is_err(), "byte {at} flipped was read");
+        }
+    }
+
+    /// Each part of the binding is checked, and a settings difference is named with both values.
+    #[test]
+    fn bindings_are_checked_and_differences_named() {
+        let bytes = encode(&[record(0, false)], &binding());
+        let scene = Binding { scene: 1, ..binding() };
+        assert!(matches!(decode(&bytes, "c", &scene), Err(CacheError::SceneMismatch { .. })));
+        let path = Binding { code_path: "Embree 3.13.5 sse4.2".into(), ..binding() };
+        let e = decode(&bytes, "c", &path).unwrap_err().to_string();
+        assert!(e.contains("made with Embree 3.13.5 avx2") && e.contains("traces with Embree 3.13.5 sse4.2"), "{e}");
+        let mut settings = binding();
+        settings.settings[1].1 = "256".into();
+        settings.settings.push(("bounces".into(), "2".into()));
+        let e = decode(&bytes, "c", &settings).unwrap_err().to_string();
+        assert!(e.ends_with("bounces unset in the file (here 2), gather-rays 1024 in the file (here 256)"), "{e}");
+    }
+
+    /// Records that could not have been written are refused by index.
+    #[test]
+    fn insane_records_are_refused_by_index() {
+        let cases: [(&str, fn(&mut Record)); 4] = [
+            ("non-unit normal", |r| r.normal = Vec3::splat(1.0)),
+            ("NaN irradiance", |r| r.irradiance.y = f32::NAN),
+            ("zero radius", |r| r.radius = 0.0),
+            ("minor radius above the major", |r| r.minor_radius = 3.0),
+        ];
+        for (what, spoil) in cases {
+            let mut records = vec![record(0, true), record(1, true)];
+            spoil(&mut records[1]);
+            match decode(&encode(&records, &binding()), "c", &binding()) {
+                Err(CacheError::BadRecord { index: 1, .. }) => {}
+                other => panic!("{what}: {other:?}"),
+            }
+        }
+    }
+
+    /// Another version, unknown flags and a settings section that is not `name=value` text are
+    /// refused before any record is read.
+    #[test]
+    fn bad_headers_are_refused() {
+        let bytes = encode(&[record(0, false)], &binding());
+        let reseal = |mut b: Vec<u8>| {
+            let body = b.len() - 8;
+            let sum = Fnv64::default().bytes(&b[..body]).finish();
+            b[body..].copy_from_slice(&sum.to_le_bytes());
+            b
+        };
+        let mut v = bytes.clone();
+        v[8..12].copy_from_slice(&2u32.to_le_bytes());
+        assert!(matches!(decode(&reseal(v), "c", &binding()), Err(CacheError::Version { found: 2, .. })));
+        let mut f = bytes.clone();
+        f[12] = 0x80;
+        assert!(matches!(decode(&reseal(f), "c", &binding()), Err(CacheError::Flags { .. })));
+        let mut s = bytes.clone();
+        let at = FIXED_HEADER_BYTES + "error".len();
+        s[at] = b':';
+        assert!(matches!(decode(&reseal(s), "c", &binding()), Err(CacheError::BadHeader { .. })));
+        let mut huge = bytes;
+        huge[FIXED_HEADER_BYTES - 4..FIXED_HEADER_BYTES].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(matches!(decode(&reseal(huge), "c", &binding()), Err(CacheError::Truncated { .. })));
+    }
+}

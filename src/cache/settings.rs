@@ -379,7 +379,8 @@ mod tests {
     fn the_binding_changes_with_binding_settings_only() {
         let a = CacheSettings::default();
         // The fill order decides where records go, not what they hold.
-        let b = CacheSettings { gradients: Gradients::None, interpolate: false, order: OrderKind::Scanline, ..a.clone() };
+        let b =
+            CacheSettings { gradients: Gradients::None, interpolate: false, order: OrderKind::Scanline, ..a.clone() };
         let c = CacheSettings { gather_rays: 256, ..a.clone() };
         assert_eq!(a.binding(), b.binding());
         assert_ne!(a.binding(), c.binding());
