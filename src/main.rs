@@ -312,9 +312,11 @@ struct AssembleArgs {
 
 #[derive(clap::Args)]
 struct BenchArgs {
-    /// Smaller images and fewer rays (for a quick check).
+    /// The full suite at full sizes (512² images, more rays and repeats): several minutes once
+    /// its references exist, over twenty the first time. Without it every row runs at quick
+    /// sizes (128²), in about two to three minutes on two cores.
     #[arg(long)]
-    quick: bool,
+    all: bool,
     /// Only the table against POV-Ray and Radiance (each run when installed).
     #[arg(long)]
     peers: bool,
@@ -325,7 +327,7 @@ struct BenchArgs {
     #[arg(long)]
     real_scenes: bool,
     /// Bounce rays per camera sample of the peer table's brute-force reference [default: 4096, 16384
-    /// with --quick; rendered once, then read from target/bench-references/].
+    /// without --all; rendered once, then read from target/bench-references/].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     reference_rays: Option<u32>,
     /// Worker threads (default: all cores).
@@ -424,18 +426,18 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             irrgrad::outfile::print_stdout(&app::info_with(&scene, &normals.options())?)?
         }
         Command::Bench(b) if b.real_scenes => {
-            irrgrad::outfile::print_stdout(&irrgrad::bench::real_scenes::table(b.quick, b.threads.unwrap_or(0))?)?
+            irrgrad::outfile::print_stdout(&irrgrad::bench::real_scenes::table(!b.all, b.threads.unwrap_or(0))?)?
         }
         Command::Bench(b) if b.peers => irrgrad::outfile::print_stdout(&irrgrad::bench::peer_table(
-            b.quick,
+            !b.all,
             b.threads.unwrap_or(0),
             b.reference_rays,
         )?)?,
         Command::Bench(b) if b.lights => {
-            irrgrad::outfile::print_stdout(&irrgrad::bench::lights::lights_table(b.quick, b.threads.unwrap_or(0))?)?
+            irrgrad::outfile::print_stdout(&irrgrad::bench::lights::lights_table(!b.all, b.threads.unwrap_or(0))?)?
         }
         Command::Bench(b) => {
-            irrgrad::outfile::print_stdout(&irrgrad::bench::run(b.quick, b.threads.unwrap_or(0), b.reference_rays)?)?
+            irrgrad::outfile::print_stdout(&irrgrad::bench::run(!b.all, b.threads.unwrap_or(0), b.reference_rays)?)?
         }
         Command::Assemble(a) => {
             irrgrad::tile::assemble_to(&a.tiles, &a.output, a.png.as_deref())?;

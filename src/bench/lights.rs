@@ -19,7 +19,7 @@ use crate::world::World;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
-/// Image sizes, sample counts and repeats of the light rows (small under `--quick`).
+/// Image sizes, sample counts and repeats of the light rows (small unless `bench --all`).
 #[derive(Clone, Debug)]
 pub struct LightsBench {
     pub cornell_size: u32,

@@ -307,6 +307,8 @@ fn conference_room_selection(
 pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<String, BenchError> {
     let mut rows = Vec::new();
     let mut notes = String::new();
+    let mut progress = Progress::new(11);
+    progress.section("scenes: parse, BVH build, rays, path-tracer samples");
     for path in bench_scenes() {
         if path.exists() {
             rows.extend(bench_scene(&path, quick, threads)?);
@@ -314,17 +316,21 @@ pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<S
             let _ = writeln!(notes, "skipped (not found): {}", path.display());
         }
     }
+    progress.section("procedural terrain");
     rows.extend(bench_terrain(quick, threads)?);
+    progress.section("real scenes: dragon, terrain, dense instances");
     let (real, real_notes) = real_scenes::rows(quick, threads)?;
     rows.extend(real);
     notes.push_str(&real_notes);
     let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
+    progress.section("light sampling");
     let (light_rows, light_notes) = lights::lights_bench(quick, threads)?;
     rows.extend(light_rows);
     notes.push_str(&light_notes);
     let references = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-references");
 
     // Samplers at equal spp on the write-up scene (path tracer, one bounce).
+    progress.section("samplers");
     let sb = SamplerBench::new(quick, threads);
     let sampler_rows = sampler_bench(&sb, Some(&references))?;
     let scene = format!("writeup.pbrt {}²", sb.size);
@@ -341,16 +347,20 @@ pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<S
     let mut ic = if quick { cache::BenchSettings::quick() } else { cache::BenchSettings::default() };
     ic.threads = threads;
     ic.reference_dir = Some(references);
+    progress.section("irradiance cache");
     let ic_rows = cache::irradiance_cache_bench(&ic)?;
+    progress.section("fill orders");
     ic.repeats = if quick { 1 } else { 2 };
     let (orders, overhead) = cache::orders_bench(&ic)?;
     let order_rows = cache::orders_rows(&orders, &overhead, threads);
     // Ablation: adaptive gathers and the gradient-limit floor on/off, psr order.
+    progress.section("ablations: adaptive gathers, gradient-limit floor");
     let ablation = cache::ablation_bench(&ic, crate::cache::order::OrderKind::Psr, cache::ABLATION_ADAPTIVE_RAYS)?;
     let order_rows = order_rows.into_iter().chain(cache::ablation_rows(&ablation));
     // Ablation of the error control (Ward vs Hessian), psr order.
     let psr = crate::cache::CacheSettings { order: crate::cache::order::OrderKind::Psr, ..ic.cache.clone() };
     let ec = cache::BenchSettings { cache: psr, ..ic.clone() };
+    progress.section("error control: Ward and Hessian");
     let ec_rows = cache::error_control_rows(&cache::error_control_bench(&ec)?);
     let scene = format!("writeup.pbrt {}²", ic.size);
     rows.extend(ic_rows.into_iter().chain(order_rows).chain(ec_rows).map(|(metric, value, unit)| Row {
@@ -363,10 +373,35 @@ pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<S
     notes.push_str(&cache::orders_markdown(&orders, threads));
     notes.push('\n');
     notes.push_str(&cache::ablation_markdown(&ablation, threads));
+    progress.section("conference room: pixel selection");
     notes.push_str(&conference_room_selection(quick, &ic, &mut rows)?);
     notes.push('\n');
+    progress.section("peers: POV-Ray and Radiance");
     notes.push_str(&peer_table(quick, threads, reference_rays)?);
+    progress.done();
     Ok(format!("irrgrad bench ({} threads{})\n{}{}", threads, if quick { ", quick" } else { "" }, table(&rows), notes))
+}
+
+/// One line on stderr as each section of the bench starts, with the time so far, so a run of
+/// minutes shows where it is.
+struct Progress {
+    start: std::time::Instant,
+    sections: usize,
+    at: usize,
+}
+
+impl Progress {
+    fn new(sections: usize) -> Progress {
+        Progress { start: std::time::Instant::now(), sections, at: 0 }
+    }
+    fn section(&mut self, name: &str) {
+        self.at += 1;
+        let elapsed = self.start.elapsed().as_secs_f64();
+        crate::outfile::warn(&format!("bench [{}/{}] {name} ({elapsed:.0} s so far)", self.at, self.sections));
+    }
+    fn done(&self) {
+        crate::outfile::warn(&format!("bench: done in {:.0} s", self.start.elapsed().as_secs_f64()));
+    }
 }
 
 /// The settings of the peer table: the cache benchmark's (512², or 128² with `quick`), a
