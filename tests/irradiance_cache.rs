@@ -13,7 +13,7 @@ use irrgrad::embree::Device;
 use irrgrad::film::{Aov, Film};
 use irrgrad::integrator::direct::DirectIntegrator;
 use irrgrad::integrator::irradiance_cache::{
-    binding_settings, gather_at, scene_fingerprint, CacheStats, IrradianceCacheIntegrator,
+    binding_settings, gather_at, world_fingerprint, CacheStats, IrradianceCacheIntegrator,
 };
 use irrgrad::integrator::path::PathIntegrator;
 use irrgrad::integrator::{Integrator, RenderOptions, RenderOutput};
@@ -297,7 +297,7 @@ fn cache_files_round_trip_and_reject_bad_files() {
     let world = World::build(&device(), &desc, 40, 40).unwrap();
     let first = render_with(&world, |c| c.files.cache_out = Some(path.clone())).unwrap();
     let bytes = std::fs::read(&path).unwrap();
-    let scene = scene_fingerprint(&world);
+    let scene = world_fingerprint(&world);
     let settings = binding_settings(&CacheSettings::default(), &world);
     let code_path = world.code_path().to_string();
     let binding = |scene, settings: &Vec<(String, String)>| file::Binding {
@@ -688,7 +688,7 @@ fn hessian_cache_files_round_trip_and_reject_bad_ellipses() {
     .unwrap();
     let bytes = std::fs::read(&path).unwrap();
     assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), file::VERSION);
-    let scene = scene_fingerprint(&world);
+    let scene = world_fingerprint(&world);
     let settings =
         binding_settings(&CacheSettings { error_control: ErrorControl::Hessian, ..Default::default() }, &world);
     let binding = file::Binding { scene, settings, code_path: world.code_path().to_string() };

@@ -7,7 +7,7 @@ use super::CompareError as Error;
 use crate::film::Film;
 use crate::fingerprint::Fnv64;
 use crate::integrator::brute_force::BruteForceIntegrator;
-use crate::integrator::irradiance_cache::scene_fingerprint;
+use crate::integrator::irradiance_cache::world_fingerprint;
 use crate::integrator::path::PathIntegrator;
 use crate::integrator::{Integrator, RenderOptions};
 use crate::metrics;
@@ -128,7 +128,7 @@ pub fn cache_key(scene: &Path, world: &World, kind: ReferenceKind, spp: u32, bou
         "scene_bytes": meta.map(|m| m.len()),
         "scene_mtime_ns": mtime_ns,
         "scene_fingerprint": format!("{:016x}", world.scene_fingerprint),
-        "world_fingerprint": format!("{:016x}", scene_fingerprint(world)),
+        "world_fingerprint": format!("{:016x}", world_fingerprint(world)),
         "camera": format!("{camera:016x}"),
         "resolution": [world.camera.width(), world.camera.height()],
         "integrator": kind.name(),

@@ -5,7 +5,7 @@ use crate::world::World;
 
 /// The scene fingerprint cache files are bound to: the description's fingerprint, the world's
 /// bounds, geometry count, lights and environment.
-pub fn scene_fingerprint(world: &World) -> u64 {
+pub fn world_fingerprint(world: &World) -> u64 {
     let mut h = Fnv64::default();
     h.vec3(world.bounds.0).vec3(world.bounds.1).u64(world.geometry_count() as u64);
     h.str(&format!("{:?}", world.lights.lights));
@@ -27,7 +27,7 @@ pub fn binding_settings(settings: &CacheSettings, world: &World) -> Vec<(String,
 /// What cache files of this world and settings are bound to.
 pub fn binding(settings: &CacheSettings, world: &World) -> file::Binding {
     file::Binding {
-        scene: scene_fingerprint(world),
+        scene: world_fingerprint(world),
         settings: binding_settings(settings, world),
         code_path: world.code_path().to_string(),
     }

@@ -35,7 +35,7 @@ mod stats;
 mod tiled;
 
 use cache_file::binding;
-pub use cache_file::{binding_settings, scene_fingerprint};
+pub use cache_file::{binding_settings, world_fingerprint};
 pub use gather::pixel_footprint;
 pub use stats::{CacheStats, PassStats};
 pub use tiled::{tile_pixels, PartFiles, ReadPart};
@@ -88,7 +88,7 @@ use crate::tile::PixelBounds;
 use crate::world::World;
 use cache_file::read_cache_file;
 use glam::Vec3;
-use pass_part::Frame;
+use pass_part::ImageInProgress;
 use passes::Context;
 use rayon::prelude::*;
 use samples::{CameraHit, Shaded};
@@ -350,7 +350,7 @@ impl IrradianceCacheIntegrator {
         let rows = passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64;
         let bar = progress_bar(rows, opts.progress, "irradiance cache");
         let selection = settings.pixel_selection && settings.order == OrderKind::Psr;
-        let mut frame = Frame::new((w * h) as usize, selection, settings.fill_order().name());
+        let mut frame = ImageInProgress::new((w * h) as usize, selection, settings.fill_order().name());
         for pass in &passes {
             let params = base_params.scaled(pass.error_scale);
             let pixels = run_order(pass, pass.pixels.clone(), w);
@@ -371,7 +371,7 @@ impl IrradianceCacheIntegrator {
         &self,
         world: &World,
         opts: &RenderOptions,
-        frame: &mut Frame,
+        frame: &mut ImageInProgress,
         cache: &Cache,
         loaded: usize,
     ) -> Result<Film, IntegratorError> {

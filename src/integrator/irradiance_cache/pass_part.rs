@@ -1,5 +1,5 @@
 //! One pass of the fill order over some of its pixels ([`PassPart`]) and how the parts of the
-//! passes become the image ([`Frame`]). A render runs each pass over all its pixels and applies
+//! passes become the image ([`ImageInProgress`]). A render runs each pass over all its pixels and applies
 //! the part at once; `irrgrad farm` runs a pass over the [`crate::cache::order::PASS_BLOCK`] blocks of one tile per
 //! process, writes the part to a file, and applies the parts of all tiles in the same way, so
 //! both make the same records and pixels (§4.6 of `docs/irradiance-caching.md`).
@@ -159,7 +159,7 @@ impl Context<'_> {
 }
 
 /// The image as the passes' parts are applied, in pass order, with the statistics.
-pub struct Frame {
+pub struct ImageInProgress {
     pub(super) sums: Vec<PixelSum>,
     pub(super) surfaces: Vec<PixelSurface>,
     pub counters: Counters,
@@ -168,11 +168,11 @@ pub struct Frame {
     pub selected_pixels: u64,
 }
 
-impl Frame {
+impl ImageInProgress {
     /// An empty frame of `pixels` pixels; `selection`: keep the pixels' surfaces for pixel
     /// selection.
-    pub(super) fn new(pixels: usize, selection: bool, order: &'static str) -> Frame {
-        Frame {
+    pub(super) fn new(pixels: usize, selection: bool, order: &'static str) -> ImageInProgress {
+        ImageInProgress {
             sums: vec![PixelSum::default(); pixels],
             surfaces: vec![PixelSurface::Pending; if selection { pixels } else { 0 }],
             counters: Counters::default(),

@@ -26,7 +26,7 @@
 //! pixels are not the ones this job's other steps make (`docs/portability.md`).
 use super::cache_file::binding;
 use super::gather::Counters;
-use super::pass_part::{Frame, PassPart};
+use super::pass_part::{ImageInProgress, PassPart};
 use super::passes::Context;
 use super::samples::{Revisit, Shaded};
 use super::{cache_file::read_cache_file, camera_hit, run_order, IrradianceCacheIntegrator, PixelSum};
@@ -186,7 +186,7 @@ impl IrradianceCacheIntegrator {
             let loaded = cache.len();
             let ctx = Context::new(world, &self.settings, opts.sampler);
             let (w, h) = (world.camera.width(), world.camera.height());
-            let mut frame = Frame::new((w * h) as usize, false, self.settings.fill_order().name());
+            let mut frame = ImageInProgress::new((w * h) as usize, false, self.settings.fill_order().name());
             let code_path = world.code_path().to_string();
             for (k, pass) in passes.iter().enumerate() {
                 let mut whole = PassPart::default();
