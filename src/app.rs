@@ -358,6 +358,20 @@ fn render_info(
     )
 }
 
+/// `irrgrad convert`: loads `scene` and writes it as the pbrt-v4 file `output`; returns a
+/// summary (the files written, then one line per approximation).
+pub fn convert(scene: &Path, output: &Path, normals: &scene::normals::NormalOptions) -> Result<String, CommandError> {
+    crate::outfile::check_extension("convert -o", output, "pbrt", "pbrt-v4", "")?;
+    let desc = load_scene_with(scene, true, normals)?;
+    crate::outfile::check_outputs(&[("convert -o", output)], &desc.inputs)?;
+    let done = scene::pbrt::write::write_pbrt_v4(&desc, output)?;
+    let mut out = format!("{}: {} files written\n", output.display(), done.files.len());
+    for note in &done.notes {
+        out += &format!("note: {note}\n");
+    }
+    Ok(out)
+}
+
 /// Refuses, before anything is rendered, outputs that cannot be written, that are an input
 /// (the scene, a file it reads, `--cache-in`) or that name one file twice, and an `-o` or
 /// `--png` whose extension says another format.

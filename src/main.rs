@@ -27,6 +27,16 @@ enum Command {
         #[command(flatten)]
         normals: NormalArgs,
     },
+    /// Write any scene irrgrad loads as a pbrt-v4 file (meshes as PLY and image textures as EXR
+    /// in OUT_STEM-files/ beside it), to check a conversion with pbrt itself.
+    Convert {
+        scene: PathBuf,
+        /// The pbrt-v4 file to write.
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        normals: NormalArgs,
+    },
     /// Write a procedural terrain mesh of about N triangles as binary PLY (for large-mesh tests).
     Generate {
         /// Output PLY file.
@@ -414,6 +424,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             app::render(&render_request(a)?)?;
         }
         Command::Farm { command } => run_farm(command)?,
+        Command::Convert { scene, output, normals } => {
+            irrgrad::outfile::print_stdout(&app::convert(&scene, &output, &normals.options())?)?
+        }
         Command::Generate { output, triangles } => {
             // output-safety: bounded triangle count, a .ply name, a writable output.
             irrgrad::procedural::check_triangle_count(triangles)?;

@@ -390,7 +390,8 @@ mod tests {
     /// Records that could not have been written are refused by index.
     #[test]
     fn insane_records_are_refused_by_index() {
-        let cases: [(&str, fn(&mut Record)); 4] = [
+        type Spoil = fn(&mut Record);
+        let cases: [(&str, Spoil); 4] = [
             ("non-unit normal", |r| r.normal = Vec3::splat(1.0)),
             ("NaN irradiance", |r| r.irradiance.y = f32::NAN),
             ("zero radius", |r| r.radius = 0.0),

@@ -17,6 +17,7 @@ mod options;
 mod params;
 mod texture;
 mod tokenizer;
+pub mod write;
 
 use super::{
     AreaEmission, Dialect, IntegratorDesc, LightDesc, Material, ObjectDesc, ParamList, SceneDescription, SceneError,
