@@ -141,6 +141,11 @@ fn tiles_that_do_not_fit_are_refused() {
     fails_with(irrgrad(&["assemble", &p("a.exr"), &p("a.exr"), &p("b.exr"), "-o", &out]), "must not overlap");
     fails_with(irrgrad(&["assemble", &p("a.exr"), &p("b-aov.exr"), "-o", &out]), "layers");
     fails_with(irrgrad(&["assemble", &p("a.exr"), &p("b-direct.exr"), "-o", &out]), "integrator direct");
+    // A tile traced with another Embree code path (as on a node of another CPU kind) differs in
+    // its last bits: refused like a tile of other settings.
+    let other = if irrgrad::embree::Isa::native() == irrgrad::embree::Isa::Sse2 { "isa=sse4.2" } else { "isa=sse2" };
+    ok(render(tmp.path().join("b-other.exr").as_path(), "path", &["--crop", "0.5,1,0,1", "--embree-config", other]));
+    fails_with(irrgrad(&["assemble", &p("a.exr"), &p("b-other.exr"), "-o", &out]), other.trim_start_matches("isa="));
     fails_with(irrgrad(&["assemble", &p("a.exr"), &p("b.exr"), "-o", &p("a.exr")]), "input");
     fails_with(irrgrad(&["assemble", &p("a.exr"), &p("missing.exr"), "-o", &out]), "missing.exr");
     assert!(!Path::new(&out).exists(), "no output after a refusal");
