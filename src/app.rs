@@ -342,7 +342,7 @@ fn render_info(
 ) -> String {
     use crate::fingerprint::Fnv64;
     let mut camera = Fnv64::default();
-    camera.str(&format!("{:?}", desc.camera)).str(&format!("{:?}", desc.integrator.params));
+    camera.of(&desc.camera).of(&desc.integrator.params);
     let mut flags = Fnv64::default();
     for (k, v) in req.settings.iter().filter(|(k, _)| !matches!(k.as_str(), "cache-out" | "show-records")) {
         flags.str(k).str(v);

@@ -368,6 +368,18 @@ impl Bsdf {
     }
 }
 
+impl crate::fingerprint::Fingerprint for Bsdf {
+    fn fingerprint(&self, h: &mut crate::fingerprint::Fnv64) {
+        match *self {
+            Bsdf::Diffuse => h.u64(0),
+            Bsdf::Mirror { reflectance } => h.u64(1).of(&reflectance),
+            Bsdf::Dielectric { eta, reflect, transmit } => h.u64(2).of(&eta).of(&reflect).of(&transmit),
+            Bsdf::Conductor { eta, k, alpha } => h.u64(3).of(&eta).of(&k).of(&alpha),
+            Bsdf::Plastic { specular, alpha, eta } => h.u64(4).of(&specular).of(&alpha).of(&eta),
+        };
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -354,7 +354,7 @@ impl Environment {
         for m in &self.maps {
             h.u64(m.image.width as u64).u64(m.image.height as u64).vec3(m.scale).vec3(m.image.average());
             h.u64(m.layout as u64);
-            h.str(&format!("{:?}", m.world_from_light));
+            h.of(&m.world_from_light);
         }
     }
 }

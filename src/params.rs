@@ -48,3 +48,29 @@ impl ParamList {
         }
     }
 }
+
+impl crate::fingerprint::Fingerprint for ParamList {
+    fn fingerprint(&self, h: &mut crate::fingerprint::Fnv64) {
+        h.u64(self.0.len() as u64);
+        for p in &self.0 {
+            h.str(&p.ty).str(&p.name);
+            match &p.value {
+                ParamValue::Numbers(v) => {
+                    h.u64(0).u64(v.len() as u64);
+                    v.iter().for_each(|x| {
+                        h.u64(x.to_bits());
+                    });
+                }
+                ParamValue::Strings(v) => {
+                    h.u64(1).of(v);
+                }
+                ParamValue::Bools(v) => {
+                    h.u64(2).u64(v.len() as u64);
+                    v.iter().for_each(|b| {
+                        h.u64(*b as u64);
+                    });
+                }
+            }
+        }
+    }
+}

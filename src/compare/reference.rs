@@ -121,7 +121,7 @@ pub fn cache_key(scene: &Path, world: &World, kind: ReferenceKind, spp: u32, bou
         .and_then(|m| m.modified().ok())
         .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
         .map(|d| d.as_nanos() as u64);
-    let camera = Fnv64::default().str(&format!("{:?}", world.camera)).finish();
+    let camera = Fnv64::default().str(&world.camera.binding_text()).finish();
     json!({
         "version": KEY_VERSION,
         "scene": canonical.display().to_string(),

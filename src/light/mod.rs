@@ -412,6 +412,27 @@ impl Light {
     }
 }
 
+impl crate::fingerprint::Fingerprint for Light {
+    fn fingerprint(&self, h: &mut crate::fingerprint::Fnv64) {
+        match self {
+            Light::Point { position, intensity } => h.u64(0).of(position).of(intensity),
+            Light::Spot { position, direction, intensity, cos_total, cos_falloff_start, falloff } => {
+                h.u64(1).of(position).of(direction).of(intensity).of(cos_total).of(cos_falloff_start);
+                h.u64(*falloff as u64)
+            }
+            Light::Distant { direction, irradiance } => h.u64(2).of(direction).of(irradiance),
+            Light::Area(a) => {
+                h.u64(3).of(&a.radiance).of(&a.two_sided).of(&a.samples);
+                match &a.shape {
+                    // The corners and normals decide the rest (areas, the parallelogram).
+                    EmitterShape::Triangles { corners, normals, .. } => h.u64(0).of(corners).of(normals),
+                    EmitterShape::Sphere { center, radius, inward } => h.u64(1).of(center).of(radius).of(inward),
+                }
+            }
+        };
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

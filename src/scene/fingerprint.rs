@@ -1,7 +1,7 @@
 //! The fingerprint of a scene description, which binds cache files and cached references to
 //! the scene they were made for.
-use super::{Geometry, SceneDescription, Shape};
-use crate::fingerprint::Fnv64;
+use super::{AreaEmission, CameraDesc, Geometry, InstanceDesc, LightDesc, SceneDescription, Shape};
+use crate::fingerprint::{Fingerprint, Fnv64};
 use glam::Vec3;
 
 /// Fingerprint of a scene description: counts, per-shape bounds, materials, emission, lights
@@ -25,7 +25,7 @@ pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
                     h.u64(2).vec3(*center).f32(*radius).u64(*flip_orientation as u64);
                 }
             }
-            h.u64(s.material as u64).str(&format!("{:?}", s.emission));
+            h.u64(s.material as u64).of(&s.emission);
         }
     };
     shapes(&mut h, &desc.shapes);
@@ -33,14 +33,52 @@ pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
     for o in &desc.objects {
         shapes(&mut h, &o.shapes);
     }
-    h.str(&format!("{:?}", desc.instances));
-    // Constant reflectances print as `Vec3`s, as before textures (so fingerprints stay).
-    let reflectances: Vec<String> = desc.materials.iter().map(|m| m.reflectance.fingerprint_text()).collect();
-    h.str(&format!("[{}]", reflectances.join(", ")));
-    // Non-Lambertian scattering (only when present, so all-matte scenes keep their fingerprint).
-    if desc.materials.iter().any(|m| !m.bsdf.is_diffuse()) {
-        h.str(&format!("{:?}", desc.materials.iter().map(|m| m.bsdf).collect::<Vec<_>>()));
+    h.of(&desc.instances);
+    h.u64(desc.materials.len() as u64);
+    for m in &desc.materials {
+        h.of(&m.reflectance).of(&m.bsdf);
     }
-    h.str(&format!("{:?}", desc.lights));
+    h.of(&desc.lights);
     h.finish()
+}
+
+impl Fingerprint for AreaEmission {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        h.of(&self.radiance).of(&self.two_sided).of(&self.samples);
+    }
+}
+
+impl Fingerprint for InstanceDesc {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        h.u64(self.object as u64).of(&self.world_from_object);
+    }
+}
+
+impl Fingerprint for CameraDesc {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        h.of(&self.world_from_camera).of(&self.fov_degrees).of(&self.screen_window);
+    }
+}
+
+impl Fingerprint for LightDesc {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        match self {
+            LightDesc::Point { position, intensity } => h.u64(0).of(position).of(intensity),
+            LightDesc::Spot { position, direction, intensity, cos_total, cos_falloff_start, falloff } => {
+                h.u64(1).of(position).of(direction).of(intensity).of(cos_total).of(cos_falloff_start);
+                h.u64(*falloff as u64)
+            }
+            LightDesc::Distant { direction, irradiance } => h.u64(2).of(direction).of(irradiance),
+            LightDesc::Infinite { radiance } => h.u64(3).of(radiance),
+            LightDesc::InfiniteMap { filename, image, layout, scale, world_from_light } => h
+                .u64(4)
+                .str(filename)
+                .of(&image.width)
+                .of(&image.height)
+                .of(&image.average())
+                .u64(*layout as u64)
+                .of(scale)
+                .of(world_from_light),
+        };
+    }
 }

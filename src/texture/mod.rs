@@ -168,13 +168,32 @@ impl Texture {
             }
         }
     }
+}
 
-    /// A textual key that identifies the texture for fingerprints (the constant as `Vec3`'s
-    /// `Debug`, so constant-only scenes keep their fingerprints).
-    pub fn fingerprint_text(&self) -> String {
+impl crate::fingerprint::Fingerprint for UvMapping {
+    fn fingerprint(&self, h: &mut crate::fingerprint::Fnv64) {
+        h.of(&self.su).of(&self.sv).of(&self.du).of(&self.dv);
+    }
+}
+
+/// An image by its size and mean (hashing every texel of a large map would cost more than the
+/// render's setup).
+impl crate::fingerprint::Fingerprint for Texture {
+    fn fingerprint(&self, h: &mut crate::fingerprint::Fnv64) {
         match self {
-            Texture::Constant(c) => format!("{c:?}"),
-            other => format!("{other:?}/{:?}", other.average()),
-        }
+            Texture::Constant(c) => h.u64(0).of(c),
+            Texture::Image { image, mapping, scale, invert, grey } => h
+                .u64(1)
+                .of(&image.width)
+                .of(&image.height)
+                .of(&image.average())
+                .of(mapping)
+                .of(scale)
+                .of(invert)
+                .of(grey),
+            Texture::Checkerboard { mapping, tex1, tex2 } => h.u64(2).of(mapping).of(tex1.as_ref()).of(tex2.as_ref()),
+            Texture::Scale(a, b) => h.u64(3).of(a.as_ref()).of(b.as_ref()),
+            Texture::Mix { tex1, tex2, amount } => h.u64(4).of(tex1.as_ref()).of(tex2.as_ref()).of(amount.as_ref()),
+        };
     }
 }

@@ -8,7 +8,7 @@ use crate::world::World;
 pub fn world_fingerprint(world: &World) -> u64 {
     let mut h = Fnv64::default();
     h.vec3(world.bounds.0).vec3(world.bounds.1).u64(world.geometry_count() as u64);
-    h.str(&format!("{:?}", world.lights.lights));
+    h.of(&world.lights.lights);
     world.environment.fingerprint(&mut h);
     h.u64(world.scene_fingerprint);
     h.finish()
