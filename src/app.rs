@@ -96,6 +96,23 @@ pub struct RenderRequest {
     /// plan stores the code path it pins here (`isa=…`).
     #[serde(default)]
     pub embree_config: Option<String>,
+    /// The scene camera to render (`--camera NAME|INDEX`); `None` = the scene's first.
+    #[serde(default)]
+    pub camera: Option<String>,
+    /// Radiance of a uniform environment light added to the scene (`--environment R,G,B`).
+    #[serde(default)]
+    pub environment: Option<[f32; 3]>,
+}
+
+impl RenderRequest {
+    /// What loading the scene takes from the request (normals, camera, environment).
+    pub fn load_options(&self) -> scene::LoadOptions {
+        scene::LoadOptions {
+            normals: self.normals,
+            camera: self.camera.clone(),
+            environment: self.environment.map(glam::Vec3::from),
+        }
+    }
 }
 
 /// Creates the Embree device (configured by [`crate::embree::CONFIG_ENV`]) and builds the world for
@@ -130,10 +147,15 @@ pub fn load_scene_with(
     quiet: bool,
     normals: &scene::normals::NormalOptions,
 ) -> Result<SceneDescription, CommandError> {
+    load_scene_for(path, quiet, &scene::LoadOptions { normals: *normals, ..Default::default() })
+}
+
+/// [`load_scene`] with the command line's [`scene::LoadOptions`] (normals, camera, environment).
+pub fn load_scene_for(path: &Path, quiet: bool, options: &scene::LoadOptions) -> Result<SceneDescription, CommandError> {
     if !path.exists() {
         return Err(CommandError::Usage(format!("{}: no such file", path.display())));
     }
-    let desc = scene::load_with(path, normals)?;
+    let desc = scene::load_with_options(path, options)?;
     for w in &desc.warnings {
         warn(quiet, w);
     }
@@ -226,7 +248,7 @@ pub struct Prepared {
 /// Loads and builds what `req` renders and checks its outputs (nothing is written).
 pub fn prepare(req: &RenderRequest) -> Result<Prepared, CommandError> {
     let t0 = Instant::now();
-    let mut desc = load_scene_with(&req.scene, req.quiet, &req.normals)?;
+    let mut desc = load_scene_for(&req.scene, req.quiet, &req.load_options())?;
     let parse_s = t0.elapsed().as_secs_f64();
 
     let created = make_integrator(&desc, req.integrator, &req.settings, req.quiet)?;
@@ -389,7 +411,8 @@ fn default_output(scene: &Path, desc: &SceneDescription) -> PathBuf {
         Some(name) => Path::new(name).with_extension("exr"),
         None => {
             let stem = scene.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "out".into());
-            let stem = stem.trim_end_matches(".gz").trim_end_matches(".pbrt").to_string();
+            let stem = stem.trim_end_matches(".gz").trim_end_matches(".pbrt");
+            let stem = stem.trim_end_matches(".gltf").trim_end_matches(".glb").to_string();
             PathBuf::from(format!("{stem}.exr"))
         }
     }
@@ -402,7 +425,12 @@ pub fn info(scene: &Path) -> Result<String, CommandError> {
 
 /// [`info`] with the given treatment of meshes without normals.
 pub fn info_with(scene: &Path, normals: &scene::normals::NormalOptions) -> Result<String, CommandError> {
-    let desc = load_scene_with(scene, true, normals)?;
+    info_for(scene, &scene::LoadOptions { normals: *normals, ..Default::default() })
+}
+
+/// [`info`] with the command line's [`scene::LoadOptions`] (normals, camera, environment).
+pub fn info_for(scene: &Path, options: &scene::LoadOptions) -> Result<String, CommandError> {
+    let desc = load_scene_for(scene, true, options)?;
     let mut shapes = [0usize; 2];
     let mut count = |s: &[scene::Shape]| {
         for shape in s {
@@ -446,6 +474,16 @@ pub fn info_with(scene: &Path, normals: &scene::normals::NormalOptions) -> Resul
         desc.normal_options.mode.name(),
         desc.normal_options.crease_degrees
     );
+    if !desc.cameras.is_empty() {
+        let names: Vec<String> = desc
+            .cameras
+            .iter()
+            .enumerate()
+            .map(|(i, c)| c.names.first().map_or(format!("{i}"), |n| format!("{i} \"{}\"", scene::clip(n.as_bytes()))))
+            .collect();
+        let chosen = desc.cameras.iter().position(|c| c.camera == desc.camera).unwrap_or(0);
+        out += &format!("cameras:      {} ({}); rendering {chosen}\n", desc.cameras.len(), names.join(", "));
+    }
     out += &format!("lights:       {} area, {} other\n", desc.area_light_count(), desc.lights.len());
     out += &format!("light sampler: {}\n", world.lights.describe());
     let textured = desc.materials.iter().filter(|m| m.reflectance.varies()).count();

@@ -18,7 +18,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene (pbrt, OBJ or PLY) to OpenEXR, with an optional PNG preview.
+    /// Render a scene (pbrt, OBJ, PLY or glTF) to OpenEXR, with an optional PNG preview.
     #[command(allow_negative_numbers = true)]
     Render(RenderArgs),
     /// Print what a scene contains: shapes, triangles, lights, materials, bounds, warnings.
@@ -26,6 +26,8 @@ enum Command {
         scene: PathBuf,
         #[command(flatten)]
         normals: NormalArgs,
+        #[command(flatten)]
+        view: ViewArgs,
     },
     /// Write a procedural terrain mesh of about N triangles as binary PLY (for large-mesh tests).
     Generate {
@@ -158,6 +160,35 @@ impl<const COMPARE: bool> clap::Args for SettingFlags<COMPARE> {
     }
 }
 
+/// Which camera renders and what light the command line adds (every format).
+#[derive(clap::Args, Clone, Debug)]
+struct ViewArgs {
+    /// The scene camera to use, by name or index (glTF scenes may place several; default: the
+    /// first).
+    #[arg(long, value_name = "NAME|INDEX")]
+    camera: Option<String>,
+    /// Add a uniform environment light of this radiance (one value for grey), e.g. for scenes
+    /// without lights.
+    #[arg(long, value_name = "R,G,B", value_parser = parse_environment)]
+    environment: Option<[f32; 3]>,
+}
+
+fn parse_environment(s: &str) -> Result<[f32; 3], String> {
+    let values: Result<Vec<f32>, String> = s
+        .split(',')
+        .map(|v| v.trim().parse::<f32>().map_err(|_| format!("'{}' is not a number", v.trim())))
+        .collect();
+    let rgb = match values?.as_slice() {
+        [g] => [*g; 3],
+        [r, g, b] => [*r, *g, *b],
+        _ => return Err("expected R,G,B (or one value for grey), e.g. 1,1,1".into()),
+    };
+    if rgb.iter().any(|v| !v.is_finite() || *v < 0.0) {
+        return Err("the radiance must be finite and non-negative".into());
+    }
+    Ok(rgb)
+}
+
 /// How meshes without normals are shaded (`irrgrad::scene::normals`).
 #[derive(clap::Args, Clone, Debug)]
 struct NormalArgs {
@@ -245,7 +276,8 @@ struct CompareArgs {
 
 #[derive(clap::Args)]
 struct RenderArgs {
-    /// Scene file: .pbrt (pbrt-v2/v3/v4 subset), .obj or .ply; .gz is read transparently.
+    /// Scene file: .pbrt (pbrt-v2/v3/v4 subset), .obj, .ply (.gz read transparently), or glTF
+    /// 2.0 (.gltf, .glb).
     scene: PathBuf,
     /// OpenEXR output (float RGB, ZIP). Default: the scene's Film filename, or SCENE.exr.
     #[arg(short, long)]
@@ -292,6 +324,8 @@ struct RenderArgs {
     embree_config: Option<String>,
     #[command(flatten)]
     normals: NormalArgs,
+    #[command(flatten)]
+    view: ViewArgs,
     #[command(flatten)]
     settings: SettingFlags<false>,
 }
@@ -371,6 +405,8 @@ fn render_request(a: RenderArgs) -> anyhow::Result<RenderRequest> {
         crop,
         normals: a.normals.options(),
         embree_config: a.embree_config,
+        camera: a.view.camera,
+        environment: a.view.environment,
     })
 }
 
@@ -420,8 +456,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             irrgrad::procedural::write_ply(&irrgrad::procedural::terrain(triangles), &output)?;
         }
         // output-safety: stdout errors are returned, not panics.
-        Command::Info { scene, normals } => {
-            irrgrad::outfile::print_stdout(&app::info_with(&scene, &normals.options())?)?
+        Command::Info { scene, normals, view } => {
+            let options = irrgrad::scene::LoadOptions {
+                normals: normals.options(),
+                camera: view.camera,
+                environment: view.environment.map(Into::into),
+            };
+            irrgrad::outfile::print_stdout(&app::info_for(&scene, &options)?)?
         }
         Command::Bench(b) if b.real_scenes => {
             irrgrad::outfile::print_stdout(&irrgrad::bench::real_scenes::table(b.quick, b.threads.unwrap_or(0))?)?

@@ -231,6 +231,7 @@ fn spot_falloff(cos_theta: f32, cos_total: f32, cos_start: f32, kind: SpotFallof
     match kind {
         SpotFalloff::Quartic => x * x * x * x,
         SpotFalloff::Smoothstep => x * x * (3.0 - 2.0 * x),
+        SpotFalloff::Squared => x * x,
     }
 }
 

@@ -1,6 +1,6 @@
 //! Which loader reads a file: [`SceneFormat::detect`] looks at the name and the first bytes.
 //!
-//! Formats irrgrad cannot read yet (Mitsuba XML, glTF) are recognised too, so that such a file
+//! Formats irrgrad cannot read yet (Mitsuba XML) are recognised too, so that such a file
 //! gets "not supported yet" instead of being parsed as pbrt and blamed for having no lights.
 //! A new loader plugs in here: a variant, its signatures in `detect`, its branch in
 //! [`super::load_with`].
@@ -19,14 +19,14 @@ pub enum SceneFormat {
     Obj,
     /// A Mitsuba XML scene (not read yet).
     MitsubaXml,
-    /// A glTF 2.0 scene, JSON (`.gltf`) or binary (`.glb`) (not read yet).
+    /// A glTF 2.0 scene, JSON (`.gltf`) or binary (`.glb`).
     Gltf,
     /// Neither a known extension nor content that looks like any of the above.
     Unknown,
 }
 
 /// What irrgrad reads, for messages about what it does not.
-pub const SUPPORTED: &str = "pbrt v2/v3/v4, PLY, OBJ";
+pub const SUPPORTED: &str = "pbrt v2/v3/v4, PLY, OBJ, glTF 2.0";
 
 /// How many bytes of a file [`SceneFormat::detect`] is given (decompressed, for gzip files).
 pub const HEAD_BYTES: u64 = 4096;
@@ -97,14 +97,14 @@ impl SceneFormat {
 
     /// Whether a loader reads this format.
     pub fn is_supported(self) -> bool {
-        matches!(self, SceneFormat::Pbrt | SceneFormat::Ply | SceneFormat::Obj)
+        matches!(self, SceneFormat::Pbrt | SceneFormat::Ply | SceneFormat::Obj | SceneFormat::Gltf)
     }
 
     /// The error for a file of a format no loader reads (`None` for a supported one).
     pub fn unsupported(self, path: &Path) -> Option<SceneError> {
         let message = match self {
-            SceneFormat::Pbrt | SceneFormat::Ply | SceneFormat::Obj => return None,
-            SceneFormat::MitsubaXml | SceneFormat::Gltf => {
+            SceneFormat::Pbrt | SceneFormat::Ply | SceneFormat::Obj | SceneFormat::Gltf => return None,
+            SceneFormat::MitsubaXml => {
                 format!("{} scenes are not supported yet (supported: {SUPPORTED})", self.name())
             }
             SceneFormat::Unknown => {
@@ -112,7 +112,7 @@ impl SceneFormat {
                 let named = if ext.is_empty() { "no extension".to_string() } else { format!("extension .{ext}") };
                 format!(
                     "unrecognised scene format ({named}, and the content is not pbrt text or a PLY mesh); supported: \
-                     {SUPPORTED} (.pbrt, .ply, .obj, optionally .gz)"
+                     {SUPPORTED} (.pbrt, .ply, .obj, optionally .gz; .gltf, .glb)"
                 )
             }
         };
@@ -175,7 +175,8 @@ mod tests {
         let e = Unknown.unsupported(Path::new("x/a.txt")).unwrap().to_string();
         assert!(e.starts_with("x/a.txt: unrecognised scene format (extension .txt"), "{e}");
         let e = MitsubaXml.unsupported(Path::new("s.xml")).unwrap().to_string();
-        assert_eq!(e, "s.xml: Mitsuba 3 XML scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ)");
+        assert_eq!(e, "s.xml: Mitsuba 3 XML scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ, glTF 2.0)");
         assert!(Pbrt.unsupported(Path::new("a.pbrt")).is_none());
+        assert!(Gltf.unsupported(Path::new("a.glb")).is_none());
     }
 }

@@ -1,9 +1,12 @@
 //! The scene description: everything a scene file says, in world space, independent of Embree.
 //!
-//! Loaders (`pbrt`, `ply`, `obj`) produce a [`SceneDescription`]; `world` turns it into an Embree
-//! scene plus the per-geometry data the integrators need. Data flows one way.
+//! Loaders (`pbrt`, `ply`, `obj`, `gltf`) produce a [`SceneDescription`]; [`load_with_options`]
+//! finishes it (the `--camera` choice, the `--environment` light, the renderability checks);
+//! `world` turns it into an Embree scene plus the per-geometry data the integrators need. Data
+//! flows one way.
 
 pub mod format;
+pub mod gltf;
 pub mod normals;
 pub mod obj;
 pub mod pbrt;
@@ -29,9 +32,12 @@ pub enum SceneError {
     /// The file itself is unusable: not a regular file, not UTF-8 text, a gzip bomb.
     #[error("{path}: {message}")]
     Input { path: String, message: String },
-    /// The file is in a format no loader reads (yet): Mitsuba XML, glTF, or unrecognised.
+    /// The file is in a format no loader reads (yet): Mitsuba XML, or unrecognised.
     #[error("{path}: {message}")]
     Format { path: String, format: SceneFormat, message: String },
+    /// A glTF file is malformed or unusable (with its JSON line:column, JSON path or GLB byte).
+    #[error(transparent)]
+    Gltf(#[from] Box<gltf::GltfError>),
 }
 
 impl SceneError {
@@ -48,6 +54,7 @@ impl SceneError {
             | SceneError::Input { message, .. }
             | SceneError::Format { message, .. } => message.clone(),
             SceneError::Io { source, .. } => source.to_string(),
+            SceneError::Gltf(e) => e.cause(),
         }
     }
 }
@@ -222,6 +229,28 @@ impl Default for CameraDesc {
     }
 }
 
+/// One of the cameras a scene file places (glTF nodes with a camera), for `--camera`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedCamera {
+    /// The names `--camera` accepts for it (a glTF camera's name and its node's); may be empty.
+    pub names: Vec<String>,
+    pub camera: CameraDesc,
+    /// The image size this camera asks for (from a glTF `aspectRatio`), if any.
+    pub film_size: Option<(u32, u32)>,
+}
+
+/// What the command line adds to a scene when it is loaded: how meshes without normals are
+/// shaded, which of its cameras renders (`--camera`), and a uniform environment
+/// (`--environment`). Applied by [`load_with_options`] to every format.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LoadOptions {
+    pub normals: normals::NormalOptions,
+    /// A camera name or index among [`SceneDescription::cameras`]; `None` = the scene's first.
+    pub camera: Option<String>,
+    /// Radiance of a uniform environment light added to the scene.
+    pub environment: Option<Vec3>,
+}
+
 /// Image size and the output name the scene asks for.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FilmDesc {
@@ -350,6 +379,9 @@ pub enum SpotFalloff {
     Quartic,
     /// pbrt-v4: smoothstep between the same two cosines.
     Smoothstep,
+    /// glTF `KHR_lights_punctual`'s reference falloff: the same linear ramp between the two
+    /// cosines, squared.
+    Squared,
 }
 
 /// A light that is not a shape. All vectors are in world space.
@@ -389,7 +421,12 @@ pub enum LightDesc {
 pub struct SceneDescription {
     /// The file this came from (relative paths resolve against its folder).
     pub source: PathBuf,
+    /// The camera that renders: the file's (its first, for formats with several), or the one
+    /// `--camera` chose.
     pub camera: CameraDesc,
+    /// Every camera the file places, when it can place several (glTF); empty for pbrt and
+    /// bare meshes, whose one camera is `camera`.
+    pub cameras: Vec<NamedCamera>,
     pub film: FilmDesc,
     pub pixel_samples: Option<u32>,
     pub integrator: IntegratorDesc,
@@ -434,8 +471,8 @@ impl SceneDescription {
 }
 
 /// Loads a scene in the format [`SceneFormat::of_file`] finds (pbrt, OBJ, PLY, each optionally
-/// gzipped; other formats are an error naming them). A bare mesh gets a default camera framing
-/// its bounds, a matte material and a light from the camera.
+/// gzipped, and glTF 2.0; other formats are an error naming them). A bare mesh gets a default
+/// camera framing its bounds, a matte material and a light from the camera.
 pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
     load_with(path, &normals::NormalOptions::default())
 }
@@ -443,26 +480,148 @@ pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
 /// [`load`] with the given treatment of meshes without normals (pbrt shapes may override it
 /// with `"bool facenormals"` and `"float creaseangle"`).
 pub fn load_with(path: &Path, normal_options: &normals::NormalOptions) -> Result<SceneDescription, SceneError> {
+    load_with_options(path, &LoadOptions { normals: *normal_options, ..Default::default() })
+}
+
+/// [`load`] with the command line's [`LoadOptions`]: the format's loader, then [`finish`].
+pub fn load_with_options(path: &Path, options: &LoadOptions) -> Result<SceneDescription, SceneError> {
+    let normal_options = &options.normals;
     let format = SceneFormat::of_file(path)?;
     if let Some(e) = format.unsupported(path) {
         return Err(e);
     }
-    if matches!(format, SceneFormat::Obj | SceneFormat::Ply) {
-        let (mesh, warnings) =
-            if format == SceneFormat::Obj { obj::load_with_warnings(path)? } else { ply::load_with_warnings(path)? };
-        check_triangles(path, &mesh)?;
-        let mut mesh = mesh;
-        let computed = normals::complete(&mut mesh, normal_options);
-        let mut desc = mesh_scene(path, mesh);
-        desc.warnings = warnings;
-        desc.normal_options = *normal_options;
-        desc.computed_normals = computed as usize;
-        Ok(desc)
-    } else {
-        let desc = pbrt::load_with(path, normal_options)?;
-        pbrt::check_renderable(&desc)?;
-        Ok(desc)
+    let mut desc = match format {
+        SceneFormat::Obj | SceneFormat::Ply => {
+            let (mesh, warnings) =
+                if format == SceneFormat::Obj { obj::load_with_warnings(path)? } else { ply::load_with_warnings(path)? };
+            check_triangles(path, &mesh)?;
+            let mut mesh = mesh;
+            let computed = normals::complete(&mut mesh, normal_options);
+            let mut desc = mesh_scene(path, mesh);
+            desc.warnings = warnings;
+            desc.normal_options = *normal_options;
+            desc.computed_normals = computed as usize;
+            desc
+        }
+        SceneFormat::Gltf => gltf::load_with(path, normal_options)?,
+        _ => pbrt::load_with(path, normal_options)?,
+    };
+    finish(&mut desc, options)?;
+    let lights = match format {
+        SceneFormat::Gltf => gltf::LIGHT_SOURCES,
+        _ => pbrt::LIGHT_SOURCES,
+    };
+    check_renderable(&desc, lights)?;
+    Ok(desc)
+}
+
+/// What a loaded scene gets from the command line, whatever its format: the camera `--camera`
+/// names (see [`select_camera`]) and the `--environment` light.
+pub fn finish(desc: &mut SceneDescription, options: &LoadOptions) -> Result<(), SceneError> {
+    if let Some(choice) = &options.camera {
+        select_camera(desc, choice)?;
     }
+    if let Some(radiance) = options.environment {
+        desc.lights.push(LightDesc::Infinite { radiance });
+    }
+    Ok(())
+}
+
+/// Makes camera `choice` the one that renders: an index into [`SceneDescription::cameras`] or
+/// one of a camera's names (0 is the only choice for a scene with a single unnamed camera). An
+/// unknown choice is an error listing the cameras there are.
+pub fn select_camera(desc: &mut SceneDescription, choice: &str) -> Result<(), SceneError> {
+    let found = match choice.trim().parse::<usize>() {
+        Ok(i) if desc.cameras.is_empty() && i == 0 => return Ok(()),
+        Ok(i) => desc.cameras.get(i),
+        Err(_) => desc.cameras.iter().find(|c| c.names.iter().any(|n| n == choice)),
+    };
+    let Some(chosen) = found.cloned() else {
+        let shown = clip(choice.as_bytes());
+        let have = if desc.cameras.is_empty() {
+            "the scene has one camera, 0 (the default view)".to_string()
+        } else {
+            let list: Vec<String> = desc
+                .cameras
+                .iter()
+                .enumerate()
+                .map(|(i, c)| match c.names.first() {
+                    Some(n) => format!("{i} \"{}\"", clip(n.as_bytes())),
+                    None => format!("{i}"),
+                })
+                .collect();
+            format!("its cameras are {}", list.join(", "))
+        };
+        return Err(SceneError::Input {
+            path: desc.source.display().to_string(),
+            message: format!("--camera \"{shown}\": no such camera; {have} (give a name or an index)"),
+        });
+    };
+    desc.camera = chosen.camera;
+    if let Some((width, height)) = chosen.film_size {
+        (desc.film.width, desc.film.height) = (width, height);
+    }
+    Ok(())
+}
+
+/// The checks a whole scene must pass to be worth rendering (applied by [`load`], not to
+/// fragments): a light, and geometry not all degenerate. `light_sources` names what the format
+/// calls lights, for the message (e.g. "no LightSource, no AreaLightSource").
+pub fn check_renderable(desc: &SceneDescription, light_sources: &str) -> Result<(), SceneError> {
+    let path = desc.source.display().to_string();
+    let fail = |message: String| Err(SceneError::Input { path: path.clone(), message });
+    if desc.lights.is_empty() && desc.area_light_count() == 0 {
+        return fail(format!(
+            "the scene has no lights ({light_sources}), so the image would be black; add --environment 1,1,1 for a \
+             uniform sky"
+        ));
+    }
+    if desc.shapes.is_empty() && desc.instances.is_empty() {
+        return fail("the scene has no geometry (no shapes outside object definitions)".into());
+    }
+    let mut spheres = 0;
+    let mut area = 0.0f32;
+    let mut tris = 0;
+    let mut visit = |shapes: &[Shape]| {
+        for s in shapes {
+            match &s.geometry {
+                Geometry::Sphere { .. } => spheres += 1,
+                Geometry::Triangles(m) => {
+                    tris += m.indices.len();
+                    area += mesh_area(m);
+                }
+            }
+        }
+    };
+    visit(&desc.shapes);
+    // Each instanced object once: the area's sign is all that matters, not its multiplicity.
+    let mut used: Vec<usize> = desc.instances.iter().map(|i| i.object).collect();
+    used.sort_unstable();
+    used.dedup();
+    for o in used {
+        visit(&desc.objects[o].shapes);
+    }
+    if spheres == 0 && tris > 0 && area == 0.0 {
+        return fail(format!("all {tris} triangles are degenerate (zero area); nothing to render"));
+    }
+    Ok(())
+}
+
+/// Moves an object-space mesh by `m` (normals by its inverse transpose) and sets its orientation.
+pub fn to_world(mut mesh: TriangleMesh, m: &Mat4, flip: bool) -> TriangleMesh {
+    if *m != Mat4::IDENTITY {
+        for v in &mut mesh.positions {
+            *v = m.transform_point3(*v);
+        }
+        if let Some(ns) = &mut mesh.normals {
+            let nm = Mat3::from_mat4(*m).inverse().transpose();
+            for n in ns.iter_mut() {
+                *n = (nm * *n).normalize_or_zero();
+            }
+        }
+    }
+    mesh.flip_orientation ^= flip;
+    mesh
 }
 
 /// Twice the area of triangle `t` of `m` (0 for a degenerate one).

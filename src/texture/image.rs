@@ -157,21 +157,38 @@ impl Image {
 
 /// Largest image accepted, in texels (a 16k × 16k map), so a corrupt header cannot exhaust
 /// memory.
-const MAX_TEXELS: u64 = 1 << 28;
+pub const MAX_TEXELS: u64 = 1 << 28;
 
 fn checked_size(width: u64, height: u64) -> Result<(), String> {
+    checked_size_within(width, height, MAX_TEXELS)
+}
+
+fn checked_size_within(width: u64, height: u64, max_texels: u64) -> Result<(), String> {
     if width == 0 || height == 0 {
         return Err("the image is empty".into());
     }
-    if width.saturating_mul(height) > MAX_TEXELS {
-        return Err(format!("{width}x{height} is larger than the {MAX_TEXELS} texels allowed"));
+    if width.saturating_mul(height) > max_texels {
+        return Err(format!("{width}x{height} is larger than the {max_texels} texels allowed"));
     }
     Ok(())
+}
+
+impl Image {
+    /// Decodes an image held in memory (PNG, JPEG, TGA or HDR; a glTF buffer or data URI):
+    /// the format from its magic bytes, else `format_hint` (an extension such as "png"), and at
+    /// most `max_texels` texels ([`MAX_TEXELS`] for scenes; less for fuzzing).
+    pub fn decode(bytes: &[u8], format_hint: &str, encoding: Encoding, max_texels: u64) -> Result<Image, String> {
+        decode_within(bytes, format_hint, encoding, max_texels)
+    }
 }
 
 /// PNG, JPEG, TGA and HDR through the `image` crate: integer images are decoded by `encoding`.
 /// The format comes from the file's magic bytes, else its extension (TGA has no magic).
 fn decode_with_image(bytes: &[u8], ext: &str, encoding: Encoding) -> Result<Image, String> {
+    decode_within(bytes, ext, encoding, MAX_TEXELS)
+}
+
+fn decode_within(bytes: &[u8], ext: &str, encoding: Encoding, max_texels: u64) -> Result<Image, String> {
     use image::ImageDecoder;
     let mut reader =
         image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| e.to_string())?;
@@ -180,7 +197,7 @@ fn decode_with_image(bytes: &[u8], ext: &str, encoding: Encoding) -> Result<Imag
     }
     let decoder = reader.into_decoder().map_err(|e| e.to_string())?;
     let (w, h) = decoder.dimensions();
-    checked_size(w as u64, h as u64)?;
+    checked_size_within(w as u64, h as u64, max_texels)?;
     let img = image::DynamicImage::from_decoder(decoder).map_err(|e| e.to_string())?;
     let texels: Vec<Vec3> = match img.color() {
         image::ColorType::Rgb32F | image::ColorType::Rgba32F => {

@@ -3,7 +3,7 @@
 use super::params::{self, color, non_negative, ColorCtx, Want};
 use super::{FileCtx, Loader};
 use crate::scene::{
-    tessellate, AreaEmission, Geometry, LightDesc, ParamList, SceneError, Shape, SpotFalloff, TriangleMesh,
+    tessellate, to_world, AreaEmission, Geometry, LightDesc, ParamList, SceneError, Shape, SpotFalloff, TriangleMesh,
 };
 use crate::transform;
 use glam::{Mat3, Mat4, Vec2, Vec3};
@@ -410,21 +410,4 @@ fn inline_mesh(p: &ParamList, quads: bool, f: &FileCtx, line: u32) -> Result<Opt
         None => None,
     };
     Ok(Some(TriangleMesh { positions, indices, normals, uvs, flip_orientation: false }))
-}
-
-/// Moves an object-space mesh by `m` (normals by its inverse transpose) and sets its orientation.
-fn to_world(mut mesh: TriangleMesh, m: &Mat4, flip: bool) -> TriangleMesh {
-    if *m != Mat4::IDENTITY {
-        for v in &mut mesh.positions {
-            *v = m.transform_point3(*v);
-        }
-        if let Some(ns) = &mut mesh.normals {
-            let nm = Mat3::from_mat4(*m).inverse().transpose();
-            for n in ns.iter_mut() {
-                *n = (nm * *n).normalize_or_zero();
-            }
-        }
-    }
-    mesh.flip_orientation ^= flip;
-    mesh
 }

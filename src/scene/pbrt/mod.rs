@@ -119,43 +119,12 @@ pub fn looks_like_pbrt(head: &[u8]) -> bool {
     }
 }
 
-/// The checks a whole scene must pass to be worth rendering (applied by
-/// [`crate::scene::load`], not to fragments): a light, and geometry not all degenerate.
+/// What pbrt calls lights, for [`crate::scene::check_renderable`]'s "no lights" message.
+pub const LIGHT_SOURCES: &str = "no LightSource, no AreaLightSource";
+
+/// [`crate::scene::check_renderable`] with pbrt's names for lights (the fuzz target's checks).
 pub fn check_renderable(desc: &SceneDescription) -> Result<(), SceneError> {
-    let path = desc.source.display().to_string();
-    let fail = |message: String| Err(SceneError::Input { path: path.clone(), message });
-    if desc.lights.is_empty() && desc.area_light_count() == 0 {
-        return fail("the scene has no lights (no LightSource, no AreaLightSource); the image would be black".into());
-    }
-    if desc.shapes.is_empty() && desc.instances.is_empty() {
-        return fail("the scene has no geometry (no shapes outside object definitions)".into());
-    }
-    let mut spheres = 0;
-    let mut area = 0.0f32;
-    let mut tris = 0;
-    let mut visit = |shapes: &[super::Shape]| {
-        for s in shapes {
-            match &s.geometry {
-                super::Geometry::Sphere { .. } => spheres += 1,
-                super::Geometry::Triangles(m) => {
-                    tris += m.indices.len();
-                    area += super::mesh_area(m);
-                }
-            }
-        }
-    };
-    visit(&desc.shapes);
-    // Each instanced object once: the area's sign is all that matters, not its multiplicity.
-    let mut used: Vec<usize> = desc.instances.iter().map(|i| i.object).collect();
-    used.sort_unstable();
-    used.dedup();
-    for o in used {
-        visit(&desc.objects[o].shapes);
-    }
-    if spheres == 0 && tris > 0 && area == 0.0 {
-        return fail(format!("all {tris} triangles are degenerate (zero area); nothing to render"));
-    }
-    Ok(())
+    super::check_renderable(desc, LIGHT_SOURCES)
 }
 
 fn parse_with(
@@ -709,7 +678,7 @@ fn utf8_text<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a [u8], SceneError> {
 /// ones and a count, not 10 000 lines on stderr.
 pub const MAX_WARNINGS: usize = 100;
 
-fn cap_warnings(w: &mut Vec<String>) {
+pub(crate) fn cap_warnings(w: &mut Vec<String>) {
     if w.len() > MAX_WARNINGS {
         let more = w.len() - MAX_WARNINGS;
         w.truncate(MAX_WARNINGS);
