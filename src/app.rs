@@ -151,7 +151,11 @@ pub fn load_scene_with(
 }
 
 /// [`load_scene`] with the command line's [`scene::LoadOptions`] (normals, camera, environment).
-pub fn load_scene_for(path: &Path, quiet: bool, options: &scene::LoadOptions) -> Result<SceneDescription, CommandError> {
+pub fn load_scene_for(
+    path: &Path,
+    quiet: bool,
+    options: &scene::LoadOptions,
+) -> Result<SceneDescription, CommandError> {
     if !path.exists() {
         return Err(CommandError::Usage(format!("{}: no such file", path.display())));
     }

@@ -174,10 +174,8 @@ struct ViewArgs {
 }
 
 fn parse_environment(s: &str) -> Result<[f32; 3], String> {
-    let values: Result<Vec<f32>, String> = s
-        .split(',')
-        .map(|v| v.trim().parse::<f32>().map_err(|_| format!("'{}' is not a number", v.trim())))
-        .collect();
+    let values: Result<Vec<f32>, String> =
+        s.split(',').map(|v| v.trim().parse::<f32>().map_err(|_| format!("'{}' is not a number", v.trim()))).collect();
     let rgb = match values?.as_slice() {
         [g] => [*g; 3],
         [r, g, b] => [*r, *g, *b],

@@ -175,7 +175,10 @@ mod tests {
         let e = Unknown.unsupported(Path::new("x/a.txt")).unwrap().to_string();
         assert!(e.starts_with("x/a.txt: unrecognised scene format (extension .txt"), "{e}");
         let e = MitsubaXml.unsupported(Path::new("s.xml")).unwrap().to_string();
-        assert_eq!(e, "s.xml: Mitsuba 3 XML scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ, glTF 2.0)");
+        assert_eq!(
+            e,
+            "s.xml: Mitsuba 3 XML scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ, glTF 2.0)"
+        );
         assert!(Pbrt.unsupported(Path::new("a.pbrt")).is_none());
         assert!(Gltf.unsupported(Path::new("a.glb")).is_none());
     }

@@ -492,8 +492,11 @@ pub fn load_with_options(path: &Path, options: &LoadOptions) -> Result<SceneDesc
     }
     let mut desc = match format {
         SceneFormat::Obj | SceneFormat::Ply => {
-            let (mesh, warnings) =
-                if format == SceneFormat::Obj { obj::load_with_warnings(path)? } else { ply::load_with_warnings(path)? };
+            let (mesh, warnings) = if format == SceneFormat::Obj {
+                obj::load_with_warnings(path)?
+            } else {
+                ply::load_with_warnings(path)?
+            };
             check_triangles(path, &mesh)?;
             let mut mesh = mesh;
             let computed = normals::complete(&mut mesh, normal_options);

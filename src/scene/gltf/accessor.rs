@@ -114,9 +114,8 @@ impl<'a> Accessors<'a> {
     }
 
     fn view(&self, index: usize, at: &str) -> Result<ViewBytes<'a>, GltfError> {
-        let (bytes, stride) = super::container::buffer_view(self.root, self.buffers, index).map_err(|(at2, m)| {
-            self.err(if at2.is_empty() { at } else { &at2 }, m)
-        })?;
+        let (bytes, stride) = super::container::buffer_view(self.root, self.buffers, index)
+            .map_err(|(at2, m)| self.err(if at2.is_empty() { at } else { &at2 }, m))?;
         Ok(ViewBytes { bytes, stride })
     }
 
@@ -133,10 +132,8 @@ impl<'a> Accessors<'a> {
         let component = component.0;
         let comps = ty.multiplicity();
         if !allowed.contains(&comps) {
-            let want: Vec<String> = allowed
-                .iter()
-                .map(|n| if *n == 1 { "SCALAR".to_string() } else { format!("VEC{n}") })
-                .collect();
+            let want: Vec<String> =
+                allowed.iter().map(|n| if *n == 1 { "SCALAR".to_string() } else { format!("VEC{n}") }).collect();
             return Err(self.err(&at, format!("type {ty:?} where {} is expected", want.join(" or "))));
         }
         let count = usize::try_from(a.count.0).map_err(|_| self.err(&at, "count too large".into()))?;
@@ -149,7 +146,10 @@ impl<'a> Accessors<'a> {
                 if stride < element {
                     return Err(self.err(
                         &at,
-                        format!("bufferViews[{}] byteStride {stride} is less than one element ({element} bytes)", v.value()),
+                        format!(
+                            "bufferViews[{}] byteStride {stride} is less than one element ({element} bytes)",
+                            v.value()
+                        ),
                     ));
                 }
                 let offset = a.byte_offset.map_or(0, |o| o.0);
@@ -213,7 +213,9 @@ impl<'a> Accessors<'a> {
             if offset as u128 + (n as u128) * each as u128 > v.bytes.len() as u128 {
                 return Err(self.err(
                     at,
-                    format!("sparse.{what}: {n} elements of {each} bytes from byte {offset} run past bufferViews[{view}]"),
+                    format!(
+                        "sparse.{what}: {n} elements of {each} bytes from byte {offset} run past bufferViews[{view}]"
+                    ),
                 ));
             }
             Ok(Strided { bytes: v.bytes, offset: offset as usize, stride: each })

@@ -42,7 +42,10 @@ fn u32_at(bytes: &[u8], at: usize) -> Option<u32> {
 fn split_glb<'a>(bytes: &'a [u8], path: &Path, warnings: &mut Vec<String>) -> Result<Glb<'a>, GltfError> {
     let err = |offset: usize, message: String| GltfError::Glb { path: path.display().to_string(), offset, message };
     if bytes.len() < 12 {
-        return Err(err(bytes.len(), format!("truncated GLB header (12 bytes expected, the file has {})", bytes.len())));
+        return Err(err(
+            bytes.len(),
+            format!("truncated GLB header (12 bytes expected, the file has {})", bytes.len()),
+        ));
     }
     if &bytes[..4] != b"glTF" {
         return Err(err(0, "not a binary glTF file (the magic \"glTF\" is missing)".into()));
@@ -262,7 +265,9 @@ pub(super) fn resolve_uri(uri: &str, dir: &Path, options: &ParseOptions) -> Resu
     }
     if let Some((scheme, _)) = uri.split_once(':') {
         if scheme.len() > 1 && scheme.bytes().all(|b| b.is_ascii_alphanumeric() || b"+-.".contains(&b)) {
-            return Err(format!("URI \"{shown}\": scheme \"{scheme}:\" not supported (relative file names and data: URIs are)"));
+            return Err(format!(
+                "URI \"{shown}\": scheme \"{scheme}:\" not supported (relative file names and data: URIs are)"
+            ));
         }
     }
     if !options.files {
@@ -332,7 +337,8 @@ pub(super) fn buffer_view<'a>(
     buffers: &'a [Vec<u8>],
     index: usize,
 ) -> Result<(&'a [u8], Option<usize>), (String, String)> {
-    let view = root.buffer_views.get(index).ok_or_else(|| (String::new(), format!("bufferViews[{index}] does not exist")))?;
+    let view =
+        root.buffer_views.get(index).ok_or_else(|| (String::new(), format!("bufferViews[{index}] does not exist")))?;
     let buffer = view.buffer.value();
     let data = buffers.get(buffer).ok_or_else(|| (String::new(), format!("buffers[{buffer}] does not exist")))?;
     let declared = root.buffers.get(buffer).map_or(0, |b| b.byte_length.0);

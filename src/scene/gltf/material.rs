@@ -54,7 +54,12 @@ impl<'a> Materials<'a> {
     }
 
     /// Material `index` (`None`: the default material for primitives without one).
-    pub fn convert(&mut self, index: Option<usize>, m: &json::Material, notes: &mut Notes) -> Result<Converted, GltfError> {
+    pub fn convert(
+        &mut self,
+        index: Option<usize>,
+        m: &json::Material,
+        notes: &mut Notes,
+    ) -> Result<Converted, GltfError> {
         let at = match index {
             Some(i) => format!("materials[{i}]"),
             None => "the default material".into(),
@@ -66,11 +71,19 @@ impl<'a> Materials<'a> {
         let file = self.path.display().to_string();
         let pbr = &m.pbr_metallic_roughness;
         let [r, g, b, _alpha] = pbr.base_color_factor.0;
-        let base_factor = self.unit(Vec3::new(r, g, b), &format!("{at}.pbrMetallicRoughness.baseColorFactor"), notes)?;
-        let metallic = self.unit1(pbr.metallic_factor.0, &format!("{at}.pbrMetallicRoughness.metallicFactor"), notes)?;
-        let roughness = self.unit1(pbr.roughness_factor.0, &format!("{at}.pbrMetallicRoughness.roughnessFactor"), notes)?;
+        let base_factor =
+            self.unit(Vec3::new(r, g, b), &format!("{at}.pbrMetallicRoughness.baseColorFactor"), notes)?;
+        let metallic =
+            self.unit1(pbr.metallic_factor.0, &format!("{at}.pbrMetallicRoughness.metallicFactor"), notes)?;
+        let roughness =
+            self.unit1(pbr.roughness_factor.0, &format!("{at}.pbrMetallicRoughness.roughnessFactor"), notes)?;
         let base_texture = match &pbr.base_color_texture {
-            Some(info) => Some(self.texture(info, Encoding::Srgb, &format!("{at}.pbrMetallicRoughness.baseColorTexture"), notes)?),
+            Some(info) => Some(self.texture(
+                info,
+                Encoding::Srgb,
+                &format!("{at}.pbrMetallicRoughness.baseColorTexture"),
+                notes,
+            )?),
             None => None,
         };
         let base: Texture = match &base_texture {
@@ -93,8 +106,12 @@ impl<'a> Materials<'a> {
         // metallicRoughness texture: B = metallic, G = roughness, linear (spec §3.9.2).
         let (mut metallic, mut roughness) = (metallic, roughness);
         if let Some(info) = &pbr.metallic_roughness_texture {
-            let image =
-                self.texture(info, Encoding::Linear, &format!("{at}.pbrMetallicRoughness.metallicRoughnessTexture"), notes)?;
+            let image = self.texture(
+                info,
+                Encoding::Linear,
+                &format!("{at}.pbrMetallicRoughness.metallicRoughnessTexture"),
+                notes,
+            )?;
             let mean = image.average();
             metallic *= mean.z;
             roughness *= mean.y;
@@ -107,7 +124,10 @@ impl<'a> Materials<'a> {
             );
         }
         if m.normal_texture.is_some() {
-            notes.once("normal-texture", format!("{file}: {named}: normalTexture ignored (no normal mapping; further ones not listed)"));
+            notes.once(
+                "normal-texture",
+                format!("{file}: {named}: normalTexture ignored (no normal mapping; further ones not listed)"),
+            );
         }
         if m.occlusion_texture.is_some() {
             notes.once("occlusion", format!("{file}: {named}: occlusionTexture ignored (occlusion is path traced)"));
@@ -136,8 +156,17 @@ impl<'a> Materials<'a> {
                         format!("{file}: {named}: KHR_materials_specular textures ignored (their factors are used)"),
                     );
                 }
-                let colour = self.unit(Vec3::from(s.specular_color_factor.0), &format!("{at}.extensions.KHR_materials_specular.specularColorFactor"), notes)?;
-                colour * self.unit1(s.specular_factor.0, &format!("{at}.extensions.KHR_materials_specular.specularFactor"), notes)?
+                let colour = self.unit(
+                    Vec3::from(s.specular_color_factor.0),
+                    &format!("{at}.extensions.KHR_materials_specular.specularColorFactor"),
+                    notes,
+                )?;
+                colour
+                    * self.unit1(
+                        s.specular_factor.0,
+                        &format!("{at}.extensions.KHR_materials_specular.specularFactor"),
+                        notes,
+                    )?
             }
             None => Vec3::ONE,
         };
@@ -176,7 +205,8 @@ impl<'a> Materials<'a> {
                 format!("{strength} must be non-negative"),
             ));
         }
-        let mut emissive = self.unit(Vec3::from(m.emissive_factor.0), &format!("{at}.emissiveFactor"), notes)? * strength;
+        let mut emissive =
+            self.unit(Vec3::from(m.emissive_factor.0), &format!("{at}.emissiveFactor"), notes)? * strength;
         if let Some(info) = &m.emissive_texture {
             let image = self.texture(info, Encoding::Srgb, &format!("{at}.emissiveTexture"), notes)?;
             emissive *= image.average();
@@ -230,7 +260,8 @@ impl<'a> Materials<'a> {
             notes.once("texcoord", format!("{file}: {at}: texCoord {} read as TEXCOORD_0", info.tex_coord));
         }
         let t = info.index.value();
-        let texture = self.root.textures.get(t).ok_or_else(|| self.err(at.into(), format!("textures[{t}] does not exist")))?;
+        let texture =
+            self.root.textures.get(t).ok_or_else(|| self.err(at.into(), format!("textures[{t}] does not exist")))?;
         if let Some(s) = texture.sampler.and_then(|s| self.root.samplers.get(s.value())) {
             use json::texture::WrappingMode::Repeat;
             let repeat = |w: &json::validation::Checked<json::texture::WrappingMode>| {

@@ -196,7 +196,8 @@ impl<'a> Builder<'a> {
             }
         }
         if !root.animations.is_empty() {
-            self.notes.push(format!("{file}: {} animations ignored (the scene is rendered at rest)", root.animations.len()));
+            self.notes
+                .push(format!("{file}: {} animations ignored (the scene is rendered at rest)", root.animations.len()));
         }
         let placed = self.place_nodes()?;
         let mut uses: HashMap<usize, usize> = HashMap::new();
@@ -273,7 +274,8 @@ impl<'a> Builder<'a> {
             (0..n).filter(|&i| parent[i].is_none()).collect()
         } else {
             let s = root.scene.map_or(0, |s| s.value());
-            let scene = root.scenes.get(s).ok_or_else(|| self.err("scene".into(), format!("scenes[{s}] does not exist")))?;
+            let scene =
+                root.scenes.get(s).ok_or_else(|| self.err("scene".into(), format!("scenes[{s}] does not exist")))?;
             let mut seen = HashSet::new();
             let mut roots = Vec::new();
             for (k, r) in scene.nodes.iter().enumerate() {
@@ -297,7 +299,9 @@ impl<'a> Builder<'a> {
         while let Some((i, parent_world)) = stack.pop() {
             let world = parent_world * self.local_transform(i)?;
             if !world.is_finite() {
-                return Err(self.err(format!("nodes[{i}]"), "the world transform overflows (a non-finite matrix)".into()));
+                return Err(
+                    self.err(format!("nodes[{i}]"), "the world transform overflows (a non-finite matrix)".into())
+                );
             }
             let node = &root.nodes[i];
             for c in node.children.iter().flatten().rev() {
@@ -322,7 +326,9 @@ impl<'a> Builder<'a> {
         let s = Vec3::from(node.scale.unwrap_or([1.0; 3]));
         let q = Quat::from_array(node.rotation.map_or([0.0, 0.0, 0.0, 1.0], |r| r.0));
         if !t.is_finite() || !s.is_finite() || !q.is_finite() {
-            return Err(self.err(format!("nodes[{i}]"), "translation, rotation or scale holds a non-finite number".into()));
+            return Err(
+                self.err(format!("nodes[{i}]"), "translation, rotation or scale holds a non-finite number".into())
+            );
         }
         if q.length_squared() < 1e-12 {
             return Err(self.err(format!("nodes[{i}].rotation"), "a zero quaternion is not a rotation".into()));
@@ -358,7 +364,11 @@ impl<'a> Builder<'a> {
     fn instance(&mut self, m: usize, p: &Placed) -> Result<(), GltfError> {
         let det = Mat3::from_mat4(p.world).determinant();
         if det == 0.0 || !det.is_finite() {
-            self.notes.push(format!("{}: nodes[{}]: the world transform is singular; instance skipped", self.file(), p.node));
+            self.notes.push(format!(
+                "{}: nodes[{}]: the world transform is singular; instance skipped",
+                self.file(),
+                p.node
+            ));
             return Ok(());
         }
         let object = match self.objects.get(&m) {
@@ -437,25 +447,25 @@ impl<'a> Builder<'a> {
         let n = positions.count;
         let with_count = |e: accessor::Elements<'a>, name: &str| -> Result<accessor::Elements<'a>, GltfError> {
             if e.count != n {
-                return Err(self.err(
-                    format!("{at}.attributes.{name}"),
-                    format!("{} elements where POSITION has {n}", e.count),
-                ));
+                return Err(
+                    self.err(format!("{at}.attributes.{name}"), format!("{} elements where POSITION has {n}", e.count))
+                );
             }
             Ok(e)
         };
         let normals = match attribute(Semantic::Normals) {
-            Some(i) => Some(with_count(self.accessors.elements(i, &[3], &format!("{at}.attributes.NORMAL"))?, "NORMAL")?),
+            Some(i) => {
+                Some(with_count(self.accessors.elements(i, &[3], &format!("{at}.attributes.NORMAL"))?, "NORMAL")?)
+            }
             None => None,
         };
         let uvs = match attribute(Semantic::TexCoords(0)) {
             Some(i) => {
                 let e = self.accessors.elements(i, &[2], &format!("{at}.attributes.TEXCOORD_0"))?;
                 if !e.is_float_like() {
-                    return Err(self.err(
-                        format!("{at}.attributes.TEXCOORD_0"),
-                        "must be floats or normalized integers".into(),
-                    ));
+                    return Err(
+                        self.err(format!("{at}.attributes.TEXCOORD_0"), "must be floats or normalized integers".into())
+                    );
                 }
                 Some(with_count(e, "TEXCOORD_0")?)
             }
@@ -505,7 +515,9 @@ impl<'a> Builder<'a> {
             Mode::TriangleStrip => (0..sequence.len().saturating_sub(2))
                 .map(|i| [sequence[i], sequence[i + 1 + i % 2], sequence[i + 2 - i % 2]])
                 .collect(),
-            _ => (0..sequence.len().saturating_sub(2)).map(|i| [sequence[i + 1], sequence[i + 2], sequence[0]]).collect(),
+            _ => {
+                (0..sequence.len().saturating_sub(2)).map(|i| [sequence[i + 1], sequence[i + 2], sequence[0]]).collect()
+            }
         };
         drop(sequence);
         if triangles.is_empty() {
@@ -593,7 +605,11 @@ impl<'a> Builder<'a> {
         }
         let c = match index {
             Some(i) => {
-                let m = self.root.materials.get(i).ok_or_else(|| self.err("materials".into(), format!("materials[{i}] does not exist")))?;
+                let m = self
+                    .root
+                    .materials
+                    .get(i)
+                    .ok_or_else(|| self.err("materials".into(), format!("materials[{i}] does not exist")))?;
                 self.materials.convert(Some(i), m, &mut self.notes)?
             }
             None => self.materials.default_material(&mut self.notes)?,
@@ -674,7 +690,10 @@ impl<'a> Builder<'a> {
         if light.range.is_some() {
             self.notes.once(
                 "range",
-                format!("{}: {at}: range ignored (lights fall off by the inverse square law without a cut-off)", self.file()),
+                format!(
+                    "{}: {at}: range ignored (lights fall off by the inverse square law without a cut-off)",
+                    self.file()
+                ),
             );
         }
         let position = p.world.transform_point3(Vec3::ZERO);
@@ -683,15 +702,18 @@ impl<'a> Builder<'a> {
             return Err(self.err(format!("{at}.type"), "invalid light type".into()));
         };
         if kind != Type::Point && direction == Vec3::ZERO {
-            return Err(self.err(format!("nodes[{}]", p.node), "the light's direction is undefined (singular transform)".into()));
+            return Err(self
+                .err(format!("nodes[{}]", p.node), "the light's direction is undefined (singular transform)".into()));
         }
         let desc = match kind {
             Type::Point => LightDesc::Point { position, intensity: emitted },
             Type::Directional => LightDesc::Distant { direction, irradiance: emitted },
             Type::Spot => {
                 // The defaults when `spot` is absent (the validation requires it anyway).
-                let (inner, outer) =
-                    light.spot.as_ref().map_or((0.0, std::f32::consts::FRAC_PI_4), |s| (s.inner_cone_angle, s.outer_cone_angle));
+                let (inner, outer) = light
+                    .spot
+                    .as_ref()
+                    .map_or((0.0, std::f32::consts::FRAC_PI_4), |s| (s.inner_cone_angle, s.outer_cone_angle));
                 if !(outer > 0.0 && outer <= std::f32::consts::FRAC_PI_2 + 1e-6) {
                     return Err(self.err(format!("{at}.spot.outerConeAngle"), format!("{outer} must lie in (0, π/2]")));
                 }
