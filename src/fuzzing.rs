@@ -62,9 +62,51 @@ pub fn cache_file(data: &[u8]) -> Result<(), String> {
     decode(&fixed, "fuzz.cache", &binding).map(|_| ()).map_err(|e| e.to_string())
 }
 
+/// Limits of the glTF targets: no file access (external buffers and images are refused), small
+/// images, and a tighter triangle budget so a 64 KiB input stays well inside libFuzzer's 1 s
+/// and 1 GiB.
+fn gltf_options() -> crate::scene::gltf::ParseOptions {
+    crate::scene::gltf::ParseOptions { files: false, max_texels: 1 << 16, triangles_per_byte: 4 }
+}
+
+/// The glTF loader on a `.gltf` JSON document (a GLB magic is refused here: the `glb` target
+/// covers the container), then the checks a whole scene gets.
+pub fn gltf(data: &[u8]) -> Result<(), String> {
+    if data.starts_with(b"glTF") {
+        return Err("a GLB (the glb target reads those)".into());
+    }
+    gltf_scene(data, "/nonexistent-irrgrad-fuzz/scene.gltf")
+}
+
+/// The glTF loader on `.glb` bytes (the container, its JSON chunk, the BIN chunk), then the
+/// checks a whole scene gets.
+pub fn glb(data: &[u8]) -> Result<(), String> {
+    if !data.starts_with(b"glTF") {
+        return Err("not a GLB (no magic)".into());
+    }
+    gltf_scene(data, "/nonexistent-irrgrad-fuzz/scene.glb")
+}
+
+fn gltf_scene(data: &[u8], source: &str) -> Result<(), String> {
+    use crate::scene::gltf;
+    let mut desc = gltf::parse(data, Path::new(source), &gltf_options()).map_err(|e| e.to_string())?;
+    let _ = desc.triangle_count();
+    for choice in ["0", "1", "x"] {
+        let _ = crate::scene::select_camera(&mut desc, choice);
+    }
+    crate::scene::check_renderable(&desc, gltf::LIGHT_SOURCES).map_err(|e| e.to_string())
+}
+
 /// One entry point: bytes in, the clean error (or `Ok`) out.
 pub type Target = fn(&[u8]) -> Result<(), String>;
 
 /// Every target by name, for replaying a corpus folder per target.
-pub const TARGETS: &[(&str, Target)] =
-    &[("pbrt_parse", pbrt_parse), ("ply", ply), ("obj", obj), ("gzip", gzip), ("cache_file", cache_file)];
+pub const TARGETS: &[(&str, Target)] = &[
+    ("pbrt_parse", pbrt_parse),
+    ("ply", ply),
+    ("obj", obj),
+    ("gzip", gzip),
+    ("cache_file", cache_file),
+    ("gltf", gltf),
+    ("glb", glb),
+];

@@ -685,3 +685,59 @@ fn hostile_vertex_data() {
     doc["cameras"] = json!([{"type": "perspective", "perspective": {"yfov": 0.0, "znear": 0.1}}]);
     refuses(&[("fov.gltf", json_bytes(&doc))], &["cameras[0].perspective.yfov: 0 must lie in (0, π) radians"]);
 }
+
+/// The seed corpora of the `gltf` and `glb` fuzz targets hold scenes that load (so the fuzzers
+/// start from inputs that reach the scene building, not only the parsers).
+#[test]
+fn fuzz_seeds_are_mostly_valid_scenes() {
+    for (target, f) in [("gltf", irrgrad::fuzzing::gltf as irrgrad::fuzzing::Target), ("glb", irrgrad::fuzzing::glb)] {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus").join(target);
+        let mut results = Vec::new();
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let data = std::fs::read(e.unwrap().path()).unwrap();
+            results.push(f(&data));
+        }
+        let ok = results.iter().filter(|r| r.is_ok()).count();
+        assert!(ok >= 8, "{target}: {ok} of {} seeds load: {results:?}", results.len());
+    }
+}
+
+/// Nonsense values are errors at their JSON path (the loader's own checks, past the gltf
+/// crate's validation).
+#[test]
+fn nonsense_values_are_errors_at_their_json_path() {
+    let with = |f: &dyn Fn(&mut Value)| {
+        let mut doc = lit_triangle();
+        f(&mut doc);
+        parse_err(&doc)
+    };
+    let e = with(&|d| d["materials"][0]["extensions"] = json!({"KHR_materials_ior": {"ior": 0.5}}));
+    assert_eq!(e, "test.gltf: materials[0].extensions.KHR_materials_ior.ior: 0.5 must be at least 1");
+    let e = with(&|d| d["materials"][0]["emissiveFactor"] = json!([-1.0, 0.0, 0.0]));
+    assert_eq!(e, "test.gltf: materials[0].emissiveFactor: (-1, 0, 0) must lie in [0, 1]");
+    let e = with(&|d| d["nodes"][0]["rotation"] = json!([0.0, 0.0, 0.0, 0.0]));
+    assert_eq!(e, "test.gltf: nodes[0].rotation: a zero quaternion is not a rotation");
+    let e = with(&|d| d["nodes"][0]["scale"] = json!([1e39, 1.0, 1.0]));
+    assert!(e.contains("nodes[0]") && e.contains("non-finite"), "{e}");
+    let spot = |inner: f32, outer: f32| {
+        move |d: &mut Value| {
+            d["extensions"] = json!({"KHR_lights_punctual": {"lights": [
+                {"type": "spot", "intensity": -1.0, "spot": {"innerConeAngle": inner, "outerConeAngle": outer}}]}});
+            d["nodes"] = json!([{"mesh": 0}, {"extensions": {"KHR_lights_punctual": {"light": 0}}}]);
+            d["scenes"] = json!([{"nodes": [0, 1]}]);
+        }
+    };
+    let e = with(&spot(0.1, 0.5));
+    assert_eq!(e, "test.gltf: extensions.KHR_lights_punctual.lights[0].intensity: -1 must be non-negative");
+    let e = with(&|d| {
+        spot(0.6, 0.5)(d);
+        d["extensions"]["KHR_lights_punctual"]["lights"][0]["intensity"] = json!(1.0);
+    });
+    assert!(e.contains("lights[0].spot.innerConeAngle: 0.6 must lie in [0, outerConeAngle = 0.5]"), "{e}");
+    // Warnings, not errors: alpha modes, normal textures, unknown extensions.
+    let mut doc = lit_triangle();
+    doc["materials"][0]["alphaMode"] = json!("BLEND");
+    doc["extensionsUsed"] = json!(["KHR_texture_transform"]);
+    let w = parse(&doc).warnings.join("\n");
+    assert!(w.contains("alphaMode BLEND rendered opaque") && w.contains("KHR_texture_transform not supported"), "{w}");
+}

@@ -1130,8 +1130,8 @@ fn formats(v: &mut Vec<Case>) {
     };
     const MITSUBA: &str = "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<scene version=\"3.0.0\">\n  <integrator type=\"path\"/>\n  <shape type=\"sphere\"/>\n</scene>\n";
     const GLTF: &str = "{\n  \"asset\": {\"version\": \"2.0\"},\n  \"scenes\": [{\"nodes\": []}]\n}\n";
-    let mitsuba_says = "Mitsuba 3 XML scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ)";
-    let gltf_says = "glTF scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ)";
+    let mitsuba_says = "Mitsuba 3 XML scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ, glTF 2.0)";
+    let gltf_dark = "the scene has no lights (no KHR_lights_punctual light, no emissive material)";
     add(fmt_case("Mitsuba XML", "scene.xml", MITSUBA.into()).fails(&[&format!("scene.xml: {mitsuba_says}")]));
     add(fmt_case("Mitsuba XML without a declaration", "scene.xml", MITSUBA.split_once('\n').unwrap().1.into())
         .fails(&[mitsuba_says]));
@@ -1144,11 +1144,18 @@ fn formats(v: &mut Vec<Case>) {
         .file("scene.xml", MITSUBA)
         .args(&["info", "{dir}/scene.xml"])
         .fails(&[mitsuba_says]));
-    add(fmt_case("glTF JSON", "scene.gltf", GLTF.into()).fails(&[&format!("scene.gltf: {gltf_says}")]));
-    add(fmt_case("glTF JSON named .json", "scene.json", GLTF.into()).fails(&[gltf_says]));
-    add(fmt_case("binary glTF", "scene.glb", b"glTF\x02\0\0\0\x0c\0\0\0\0\0\0\0".to_vec()).fails(&[gltf_says]));
-    add(fmt_case("binary glTF named .bin", "scene.bin", b"glTF\x02\0\0\0\x0c\0\0\0\0\0\0\0".to_vec())
-        .fails(&[gltf_says]));
+    // glTF is read (tests/gltf.rs has its own hostile files): an empty scene has no lights.
+    let gltf_case = |name: &str, file: &str, bytes: Vec<u8>| {
+        let mut c = case(name).file(file, bytes);
+        c.args = render(file);
+        c
+    };
+    add(gltf_case("glTF JSON", "scene.gltf", GLTF.into()).fails(&[&format!("scene.gltf: {gltf_dark}")]));
+    add(gltf_case("glTF JSON named .json", "scene.json", GLTF.into()).fails(&[gltf_dark]));
+    add(gltf_case("binary glTF", "scene.glb", b"glTF\x02\0\0\0\x0c\0\0\0".to_vec())
+        .fails(&["scene.glb: byte 12: no JSON chunk"]));
+    add(gltf_case("binary glTF named .bin", "scene.bin", b"glTF\x02\0\0\0\x0c\0\0\0".to_vec())
+        .fails(&["scene.bin: byte 12: no JSON chunk"]));
     add(fmt_case("text of an unknown format", "notes.txt", b"hello world\n".to_vec())
         .fails(&["notes.txt: unrecognised scene format (extension .txt", "supported: pbrt v2/v3/v4, PLY, OBJ"]));
     add(fmt_case("JSON that is not glTF", "data.json", b"{\"name\": 1}\n".to_vec())
