@@ -313,7 +313,7 @@ impl<'a> Builder<'a> {
     }
 
     /// A node's `matrix` (column-major), or T · R · S from `translation`, `rotation` (a unit
-    /// quaternion x, y, z, w) and `scale` (glTF 2.0 spec §3.5.2).
+    /// quaternion x, y, z, w) and `scale` (glTF 2.0 spec §3.5.3 "Transformations").
     fn local_transform(&self, i: usize) -> Result<Mat4, GltfError> {
         let node = &self.root.nodes[i];
         if let Some(m) = node.matrix {
@@ -347,7 +347,7 @@ impl<'a> Builder<'a> {
             ));
             return Ok(());
         }
-        // The determinant's sign sets the winding of front faces (glTF 2.0 spec §3.7.4).
+        // The determinant's sign sets the winding of front faces (glTF 2.0 spec §3.7.4 "Instantiation").
         let flip = crate::transform::swaps_handedness(&p.world);
         for shape in self.mesh_shapes(m)? {
             let Geometry::Triangles(mesh) = shape.geometry else { continue };
@@ -742,7 +742,7 @@ impl<'a> Builder<'a> {
 pub const FILM_LONG_SIDE: u32 = 640;
 
 /// irrgrad's camera-to-world matrix for a glTF camera node: glTF cameras look along their −Z
-/// with +Y up and +X to the right of the image (glTF 2.0 spec §3.10.1); irrgrad's camera space
+/// with +Y up and +X to the right of the image (glTF 2.0 spec §3.10.2 "View Matrix"); irrgrad's camera space
 /// looks along +z with +y up and +x to the right. Scale and shear are dropped.
 fn camera_frame(world: &Mat4) -> Option<Mat4> {
     let eye = world.transform_point3(Vec3::ZERO);
