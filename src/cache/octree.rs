@@ -8,6 +8,11 @@ use glam::{Vec3, Vec4};
 
 const MAX_DEPTH: u32 = 24;
 const NONE: u32 = u32::MAX;
+/// Widening of the child-cube test, relative to the coordinates' magnitude: a child's cube
+/// (corner plus half size, each rounded to f32) can end a few ulps short of the region its
+/// records were filed in (up to half an ulp per level), and the per-record f32 distance test
+/// can accept a point an ulp beyond the reach. 32 ulps cover both at any depth (§3.4).
+const SLACK: f32 = 32.0 * f32::EPSILON;
 
 #[derive(Clone, Debug)]
 struct Node {
@@ -162,10 +167,12 @@ impl Octree {
     /// the child's subtree) + `margin` on every side, holds `p`, in reverse so that they pop in
     /// octant order 0..8. A record lies inside its node's cube and reaches no farther than its
     /// influence, so no record that may cover `p` is skipped. A child's cube follows from its
-    /// parent's (corner plus its octant times half the size): the test loads no child.
+    /// parent's (corner plus its octant times half the size): the test loads no child. The
+    /// expansion is widened by [`SLACK`] so that the cube's rounding never drops a record.
     #[inline]
     fn push_children(&self, node: &Node, p: Vec3, scale: f32, margin: f32, stack: &mut Vec<u32>) {
         let half = node.size * 0.5;
+        let magnitude = p.abs().max_element();
         for octant in (0..8usize).rev() {
             let c = node.children[octant];
             if c == NONE {
@@ -173,7 +180,8 @@ impl Octree {
             }
             let corner = Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32);
             let lo = node.min + corner * half;
-            let grow = Vec3::splat(node.child_reach[octant] * scale + margin);
+            let reach = node.child_reach[octant] * scale + margin;
+            let grow = Vec3::splat(reach + (reach + magnitude) * SLACK);
             if p.cmpge(lo - grow).all() && p.cmple(lo + Vec3::splat(half) + grow).all() {
                 stack.push(c);
             }
@@ -205,6 +213,53 @@ mod tests {
             }
         }
         (seen, all)
+    }
+
+    /// The float next to `x` towards +∞ (`up`) or −∞ (finite, non-zero `x`).
+    fn next_float(x: f32, up: bool) -> f32 {
+        let bits = x.to_bits();
+        f32::from_bits(if (x > 0.0) == up { bits + 1 } else { bits - 1 })
+    }
+
+    /// A record is found out to the last point its sphere covers, even on a face where a
+    /// child's cube (corner plus half size, each rounded) ends an ulp short of the region the
+    /// record was filed in; and a lookup at a record's own position finds it even when its
+    /// influence is below the coordinates' ulp (filed at the deepest level).
+    #[test]
+    fn records_on_rounded_node_faces_are_found_up_to_their_reach() {
+        // With these bounds the first child's upper faces end one ulp below the root's.
+        let bounds = (Vec3::new(100.0, 100.0, 100.0), Vec3::new(100.5, 100.25, 101.0));
+        let root = &Octree::new(bounds).nodes[0];
+        let corner = root.min + Vec3::splat(root.size);
+        let half = root.size * 0.5;
+        assert!(((root.min + Vec3::splat(half)) + Vec3::splat(half)).cmplt(corner).all(), "no rounded face");
+        let mut stack = Vec::new();
+        let mut found = |tree: &Octree, p: Vec3| {
+            let mut ids = Vec::new();
+            tree.for_each_reaching(p, 1.0, &mut stack, |id| ids.push(id));
+            ids == [0]
+        };
+        for influence in [0.1f32, 0.01, 1e-3, 1e-4, 1e-7] {
+            let mut tree = Octree::new(bounds);
+            tree.insert(0, corner, influence);
+            assert!(found(&tree, corner), "record of influence {influence} missed at its own position");
+            for axis in 0..3 {
+                for up in [true, false] {
+                    // The farthest float along the axis that the record's f32 test accepts.
+                    let mut p = corner;
+                    p[axis] += if up { 0.99 * influence } else { -0.99 * influence };
+                    loop {
+                        let mut next = p;
+                        next[axis] = next_float(p[axis], up);
+                        if (next - corner).length_squared() >= influence * influence {
+                            break;
+                        }
+                        p = next;
+                    }
+                    assert!(found(&tree, p), "influence {influence}: {p} (axis {axis}, up {up}) within reach, missed");
+                }
+            }
+        }
     }
 
     #[test]
