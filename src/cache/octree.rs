@@ -215,6 +215,392 @@ mod tests {
         (seen, all)
     }
 
+    /// splitmix64: a small seeded generator, so every run tests the same records and points.
+    struct SplitMix(u64);
+
+    impl SplitMix {
+        fn next(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        }
+        /// Uniform in [0, 1).
+        fn unit(&mut self) -> f32 {
+            (self.next() >> 40) as f32 / (1u64 << 24) as f32
+        }
+        fn range(&mut self, lo: f32, hi: f32) -> f32 {
+            lo + (hi - lo) * self.unit()
+        }
+        fn below(&mut self, n: usize) -> usize {
+            (self.next() % n as u64) as usize
+        }
+        fn pick<T: Copy>(&mut self, items: &[T]) -> T {
+            items[self.below(items.len())]
+        }
+        /// A unit vector: along an axis (either sign) a third of the time, else uniform.
+        fn direction(&mut self) -> Vec3 {
+            if self.below(3) == 0 {
+                let axis = [Vec3::X, Vec3::Y, Vec3::Z][self.below(3)];
+                return if self.below(2) == 0 { axis } else { -axis };
+            }
+            loop {
+                let v = Vec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
+                if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
+                    return v.normalize();
+                }
+            }
+        }
+    }
+
+    /// The root cube of `Octree::new(bounds)` (finite, ordered bounds), by the same f32 steps.
+    fn root_cube((lo, hi): (Vec3, Vec3)) -> (Vec3, f32) {
+        let size = (hi - lo).max_element() * 1.02 + 1e-3;
+        ((lo + hi) * 0.5 - Vec3::splat(size * 0.5), size)
+    }
+
+    /// A point on the boundary planes of a random node at depth 0..=8 below `root` (each
+    /// coordinate its node's min, mid-plane or max, or inside), with the node's f32 arithmetic.
+    fn node_boundary_point(rng: &mut SplitMix, (mut min, mut size): (Vec3, f32)) -> Vec3 {
+        for _ in 0..rng.below(9) {
+            let half = size * 0.5;
+            let octant = rng.below(8);
+            let corner = Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32);
+            min += corner * half;
+            size = half;
+        }
+        let half = size * 0.5;
+        let mut p = Vec3::ZERO;
+        for c in 0..3 {
+            p[c] = match rng.below(4) {
+                0 => min[c],
+                1 => min[c] + half,
+                2 => min[c] + size,
+                _ => min[c] + size * rng.unit(),
+            };
+        }
+        p
+    }
+
+    /// Records as the brute-force reference sees them: per id, position and current influence.
+    struct Reference {
+        records: Vec<(Vec3, f32)>,
+        /// Per id, the influence it was filed with (shrinking leaves the record in its node).
+        filed: Vec<f32>,
+    }
+
+    impl Reference {
+        /// The ids with |p − P_i| < scale·a·R_i + margin, by the octree's f32 test, ascending.
+        fn reaching(&self, p: Vec3, scale: f32, margin: f32) -> Vec<u32> {
+            let (scale, margin) = (scale.max(0.0), margin.max(0.0));
+            let ids = self.records.iter().enumerate().filter(|(_, &(q, w))| {
+                let w = w * scale + margin;
+                (p - q).length_squared() < w * w
+            });
+            ids.map(|(i, _)| i as u32).collect()
+        }
+    }
+
+    /// A random influence: log-uniform over 10⁻⁹…10 (beyond the root's size), with zero,
+    /// subnormal, huge and infinite ones mixed in.
+    fn influence(rng: &mut SplitMix) -> f32 {
+        match rng.below(20) {
+            0 => 0.0,
+            1 => 1e-40,
+            2 => 1e6,
+            3 => f32::INFINITY,
+            _ => 10f32.powf(rng.range(-9.0, 1.0)),
+        }
+    }
+
+    /// A random record position: inside the bounds, on their faces, edges and corners, on node
+    /// boundaries, or a little outside the root.
+    fn position(rng: &mut SplitMix, bounds: (Vec3, Vec3)) -> Vec3 {
+        let (lo, hi) = bounds;
+        let root = root_cube(bounds);
+        match rng.below(8) {
+            0 | 1 => Vec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), rng.range(lo.z, hi.z)),
+            2 | 3 => {
+                // On a face, edge or corner of the bounds.
+                let mut p = Vec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), rng.range(lo.z, hi.z));
+                for c in 0..3 {
+                    match rng.below(3) {
+                        0 => p[c] = lo[c],
+                        1 => p[c] = hi[c],
+                        _ => {}
+                    }
+                }
+                p
+            }
+            4 => {
+                // On a face, edge or corner of the root cube itself.
+                let mut p = node_boundary_point(rng, root);
+                for c in 0..3 {
+                    if rng.below(2) == 0 {
+                        p[c] = if rng.below(2) == 0 { root.0[c] } else { root.0[c] + root.1 };
+                    }
+                }
+                p
+            }
+            5 => (lo + hi) * 0.5 + rng.direction() * root.1 * rng.range(0.6, 1.5),
+            _ => node_boundary_point(rng, root),
+        }
+    }
+
+    /// A tree of `count` random records (ids filed in a shuffled order) and its reference.
+    fn random_tree(rng: &mut SplitMix, bounds: (Vec3, Vec3), count: usize) -> (Octree, Reference) {
+        let records: Vec<(Vec3, f32)> = (0..count).map(|_| (position(rng, bounds), influence(rng))).collect();
+        let mut order: Vec<usize> = (0..count).collect();
+        for i in (1..count).rev() {
+            order.swap(i, rng.below(i + 1));
+        }
+        let mut tree = Octree::new(bounds);
+        for &i in &order {
+            tree.insert(i as u32, records[i].0, records[i].1);
+        }
+        let filed = records.iter().map(|r| r.1).collect();
+        (tree, Reference { records, filed })
+    }
+
+    /// Query points: uniform over (a little beyond) the root, node-boundary points, the bounds'
+    /// corners, record positions, and points just inside, on and just outside a record's
+    /// (scaled) sphere, along the axes and along random directions.
+    fn query_point(rng: &mut SplitMix, bounds: (Vec3, Vec3), reference: &Reference, scale: f32, margin: f32) -> Vec3 {
+        let root = root_cube(bounds);
+        match rng.below(6) {
+            0 => root.0 + Vec3::new(rng.unit(), rng.unit(), rng.unit()) * (root.1 * 1.2) - Vec3::splat(root.1 * 0.1),
+            1 => node_boundary_point(rng, root),
+            2 => {
+                let (lo, hi) = bounds;
+                Vec3::new(rng.pick(&[lo.x, hi.x]), rng.pick(&[lo.y, hi.y]), rng.pick(&[lo.z, hi.z]))
+            }
+            _ => {
+                let (q, w) = reference.records[rng.below(reference.records.len())];
+                let reach = w * scale.max(0.0) + margin.max(0.0);
+                let factor = rng.pick(&[0.0, 0.5, 0.999, 1.0 - 1e-6, 1.0, 1.0 + 1e-6, 1.001]);
+                let p = q + rng.direction() * (reach * factor);
+                if p.is_finite() {
+                    p
+                } else {
+                    q
+                }
+            }
+        }
+    }
+
+    /// What `for_each_reaching_within` reports at `p`: ids in call order, with their payloads.
+    fn reported(tree: &Octree, p: Vec3, scale: f32, margin: f32) -> Vec<(u32, Vec4)> {
+        let mut out = Vec::new();
+        let mut stack = Vec::new();
+        tree.for_each_reaching_within(p, scale, margin, &mut stack, |id, k| out.push((id, k)));
+        out
+    }
+
+    /// Checks both reaching queries at `points` × the (scale, margin) pairs against the brute
+    /// force: the same ids, none twice, payloads the record's (P_i, current a·R_i).
+    fn check_reaching(rng: &mut SplitMix, tree: &Octree, reference: &Reference, bounds: (Vec3, Vec3), points: usize) {
+        let mut stack = Vec::new();
+        let (mut nonempty, mut total) = (0usize, 0usize);
+        for &(scale, margin) in &[(1.0f32, 0.0f32), (1.5, 0.0), (0.5, 0.0), (0.0, 0.0), (1.0, 0.05), (-1.0, 0.01)] {
+            for _ in 0..points {
+                let p = query_point(rng, bounds, reference, scale, margin);
+                let got = reported(tree, p, scale, margin);
+                let mut ids: Vec<u32> = got.iter().map(|g| g.0).collect();
+                ids.sort_unstable();
+                let unique = {
+                    let mut u = ids.clone();
+                    u.dedup();
+                    u
+                };
+                assert_eq!(ids.len(), unique.len(), "an id reported twice at {p} (scale {scale}, margin {margin})");
+                let expected = reference.reaching(p, scale, margin);
+                assert_eq!(ids, expected, "at {p}, scale {scale}, margin {margin}");
+                for &(id, k) in &got {
+                    let (q, w) = reference.records[id as usize];
+                    assert_eq!((k.truncate(), k.w), (q, w), "payload of record {id}");
+                }
+                if margin == 0.0 {
+                    let mut plain = Vec::new();
+                    tree.for_each_reaching(p, scale, &mut stack, |id| plain.push(id));
+                    let order: Vec<u32> = got.iter().map(|g| g.0).collect();
+                    assert_eq!(plain, order, "for_each_reaching differs from the margin-0 query at {p}");
+                }
+                nonempty += !expected.is_empty() as usize;
+                total += 1;
+            }
+        }
+        // The points must actually exercise hits as well as misses.
+        assert!(nonempty > total / 4 && nonempty < total, "{nonempty} of {total} queries found records");
+    }
+
+    /// `for_each_reaching` and `for_each_reaching_within` report exactly the records whose
+    /// (scaled, widened) influence sphere holds the query point, each once, whatever the
+    /// records' positions (faces, corners, node boundaries, outside the root) and influences
+    /// (zero to infinite).
+    #[test]
+    fn reaching_queries_match_brute_force() {
+        let mut rng = SplitMix(0x5eed_0c7e);
+        for bounds in [
+            (Vec3::new(-1.0, -2.0, -0.5), Vec3::new(3.0, 1.0, 0.5)),
+            (Vec3::splat(0.0), Vec3::splat(1.0)),
+            (Vec3::new(100.0, 100.0, 100.0), Vec3::new(100.5, 100.25, 101.0)),
+        ] {
+            let (tree, reference) = random_tree(&mut rng, bounds, 400);
+            check_reaching(&mut rng, &tree, &reference, bounds, 400);
+        }
+    }
+
+    /// After `shrink`, the queries report exactly the records whose shrunk sphere holds the
+    /// point; a larger influence does not grow a record and an unknown id changes nothing.
+    #[test]
+    fn reaching_queries_match_brute_force_after_shrinking() {
+        let mut rng = SplitMix(0x5eed_5a11);
+        let bounds = (Vec3::new(-1.0, -1.0, -1.0), Vec3::new(1.0, 2.0, 1.0));
+        let (mut tree, mut reference) = random_tree(&mut rng, bounds, 400);
+        for id in 0..reference.records.len() {
+            let w = reference.records[id].1;
+            let new = match rng.below(4) {
+                0 => continue,
+                1 => 0.0,
+                2 => w * 2.0 + 1.0, // not a shrink: ignored
+                _ => w * rng.unit(),
+            };
+            tree.shrink(id as u32, new);
+            reference.records[id].1 = w.min(new);
+        }
+        tree.shrink(reference.records.len() as u32 + 7, 0.0);
+        tree.shrink(u32::MAX, 0.0);
+        check_reaching(&mut rng, &tree, &reference, bounds, 400);
+    }
+
+    /// `query_ball` reports every record whose influence comes within the radius (|p − P_i| <
+    /// a·R_i + radius), each once, and culls by the tree: a record below the root is reported
+    /// only within √3·(2s + radius) of its node of size s ≤ max(2·a·R_i, the deepest size).
+    #[test]
+    fn ball_queries_hold_every_record_within_reach_and_only_nearby_ones() {
+        let mut rng = SplitMix(0x5eed_ba11);
+        let bounds = (Vec3::new(-2.0, -1.0, 0.0), Vec3::new(2.0, 1.0, 0.5));
+        let (root_min, root_size) = root_cube(bounds);
+        let (mut tree, mut reference) = random_tree(&mut rng, bounds, 500);
+        let deepest = root_size / (1u32 << MAX_DEPTH) as f32;
+        let inside = |q: Vec3| q.cmpge(root_min).all() && q.cmple(root_min + Vec3::splat(root_size)).all();
+        // Records filed below the root (the root's own are reported by every query).
+        let below_root: Vec<bool> =
+            reference.records.iter().zip(&reference.filed).map(|(r, &w)| w < root_size * 0.5 && inside(r.0)).collect();
+        let below_count = below_root.iter().filter(|&&b| b).count();
+        let (mut below_reported, mut within_total, mut queries) = (0usize, 0usize, 0usize);
+        for round in 0..2 {
+            if round == 1 {
+                // Shrinking must not lose a record either (it stays in its node).
+                for id in 0..reference.records.len() {
+                    let w = reference.records[id].1 * rng.unit();
+                    tree.shrink(id as u32, w);
+                    reference.records[id].1 = w;
+                }
+            }
+            for _ in 0..1500 {
+                let radius = rng.pick(&[0.0, 1e-4, 0.01, 0.1, 0.5]);
+                let p = query_point(&mut rng, bounds, &reference, 1.0, radius);
+                let mut ids = Vec::new();
+                tree.query_ball(p, radius, |id| ids.push(id));
+                ids.sort_unstable();
+                let n = ids.len();
+                ids.dedup();
+                assert_eq!(ids.len(), n, "an id reported twice at {p}");
+                let within = reference.reaching(p, 1.0, radius);
+                for id in &within {
+                    assert!(ids.binary_search(id).is_ok(), "record {id} within reach of {p} (radius {radius}) missed");
+                }
+                for &id in ids.iter().filter(|&&id| below_root[id as usize]) {
+                    below_reported += 1;
+                    if !inside(p) {
+                        continue;
+                    }
+                    // Node size s ≤ 2·a·R (or the deepest size); p within s + reach + radius
+                    // (plus the slack) of the node, whose cube holds the record.
+                    let (q, w) = (reference.records[id as usize].0, reference.filed[id as usize]);
+                    let s = (2.0 * w).max(deepest);
+                    let slack = SLACK * (2.0 * s + radius + p.abs().max_element());
+                    let bound = 3f32.sqrt() * (2.0 * s + radius + slack) * 1.001;
+                    let d = (p - q).length();
+                    assert!(d <= bound, "record {id} ({q}, filed a·R {w}) reported at {p}: {d} > {bound}");
+                }
+                within_total += within.len();
+                queries += 1;
+            }
+        }
+        // Culling must do something: few of the records below the root come up per query.
+        let share = below_reported as f64 / (below_count * queries) as f64;
+        println!("{below_count} records below the root, {share:.4} of them reported per query");
+        assert!(share < 0.1 && within_total > 0, "share {share}");
+    }
+
+    /// A record outside the root cube is filed in the root (§3.4): every ball query reports it,
+    /// and reaching queries find it exactly within its influence, beside records inside.
+    #[test]
+    fn a_record_outside_the_bounds_stays_in_the_root_and_is_found() {
+        let bounds = (Vec3::splat(-1.0), Vec3::splat(1.0));
+        let mut tree = Octree::new(bounds);
+        let outside =
+            [(Vec3::new(10.0, 0.0, 0.0), 0.5), (Vec3::new(-3.0, -3.0, -3.0), 1e-3), (Vec3::new(0.0, 1.5, 0.0), 0.01)];
+        let inside = [(Vec3::new(0.5, 0.5, 0.5), 0.01), (Vec3::new(-0.9, 0.2, 0.0), 0.002)];
+        let mut reference = Reference { records: Vec::new(), filed: Vec::new() };
+        for (i, &(q, w)) in outside.iter().chain(&inside).enumerate() {
+            tree.insert(i as u32, q, w);
+            reference.records.push((q, w));
+            reference.filed.push(w);
+        }
+        // The root is always visited and reports all its records: far from everything, a ball
+        // query still sees the outside records (so they were filed there), and not the inner ones.
+        for p in [Vec3::ZERO, Vec3::new(0.99, -0.99, 0.99), Vec3::splat(50.0)] {
+            let mut ids = Vec::new();
+            tree.query_ball(p, 0.0, |id| ids.push(id));
+            ids.sort_unstable();
+            assert_eq!(ids, vec![0, 1, 2], "ball query at {p}");
+        }
+        let mut rng = SplitMix(0x5eed_0075);
+        for _ in 0..2000 {
+            let (q, w) = reference.records[rng.below(reference.records.len())];
+            let p = q + rng.direction() * w * rng.pick(&[0.0, 0.5, 0.999, 1.0, 1.001, 3.0]);
+            let mut ids: Vec<u32> = reported(&tree, p, 1.0, 0.0).iter().map(|g| g.0).collect();
+            ids.sort_unstable();
+            assert_eq!(ids, reference.reaching(p, 1.0, 0.0), "at {p}");
+        }
+    }
+
+    /// Bounds that are not a box (an empty scene's inverted or non-finite bounds) give a default
+    /// root, and the tree still finds every record, inside it or not; a NaN influence or
+    /// position is never reported.
+    #[test]
+    fn degenerate_bounds_and_nan_records_are_handled() {
+        let mut rng = SplitMix(0x5eed_dead);
+        for bounds in [
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            (Vec3::splat(f32::NAN), Vec3::ONE),
+            (Vec3::ONE, Vec3::ZERO),
+        ] {
+            let mut tree = Octree::new(bounds);
+            let mut reference = Reference { records: Vec::new(), filed: Vec::new() };
+            for i in 0..200u32 {
+                let q = Vec3::new(rng.range(-2.0, 2.0), rng.range(-2.0, 2.0), rng.range(-2.0, 2.0));
+                let w = 10f32.powf(rng.range(-4.0, 0.5));
+                tree.insert(i, q, w);
+                reference.records.push((q, w));
+                reference.filed.push(w);
+            }
+            tree.insert(200, Vec3::ZERO, f32::NAN);
+            tree.insert(201, Vec3::NAN, 1.0);
+            for _ in 0..2000 {
+                let (q, w) = reference.records[rng.below(reference.records.len())];
+                let p = q + rng.direction() * w * rng.pick(&[0.0, 0.999, 1.0, 1.001]);
+                let mut ids: Vec<u32> = reported(&tree, p, 1.0, 0.0).iter().map(|g| g.0).collect();
+                ids.sort_unstable();
+                assert_eq!(ids, reference.reaching(p, 1.0, 0.0), "at {p}");
+            }
+        }
+    }
+
     /// The float next to `x` towards +∞ (`up`) or −∞ (finite, non-zero `x`).
     fn next_float(x: f32, up: bool) -> f32 {
         let bits = x.to_bits();
