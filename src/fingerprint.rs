@@ -105,7 +105,7 @@ impl<T: Fingerprint> Fingerprint for Option<T> {
     }
 }
 
-/// The length first, so that [a, b] + [c] and [a] + [b, c] differ.
+/// The length first, so that `[a, b] + [c]` and `[a] + [b, c]` differ.
 impl<T: Fingerprint> Fingerprint for [T] {
     fn fingerprint(&self, h: &mut Fnv64) {
         h.u64(self.len() as u64);
