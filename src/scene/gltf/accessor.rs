@@ -3,6 +3,7 @@
 //! inside theirs and sparse indices below the accessor's count (glTF 2.0 spec §3.6.2
 //! "Accessors", §3.6.2.3 "Sparse Accessors"). The gltf crate's own readers index slices
 //! directly and can panic on such files; nothing here can.
+use super::container::ViewSlice;
 use super::GltfError;
 use gltf::json;
 use json::accessor::ComponentType;
@@ -102,21 +103,14 @@ pub(super) struct Accessors<'a> {
     pub max_zero_elements: u64,
 }
 
-/// A buffer view's bytes, checked to lie inside its buffer, and its declared stride.
-struct ViewBytes<'a> {
-    bytes: &'a [u8],
-    stride: Option<usize>,
-}
-
 impl<'a> Accessors<'a> {
     fn err(&self, at: &str, message: String) -> GltfError {
         GltfError::Invalid { path: self.path.display().to_string(), at: at.to_string(), message }
     }
 
-    fn view(&self, index: usize, at: &str) -> Result<ViewBytes<'a>, GltfError> {
-        let (bytes, stride) = super::container::buffer_view(self.root, self.buffers, index)
-            .map_err(|(at2, m)| self.err(if at2.is_empty() { at } else { &at2 }, m))?;
-        Ok(ViewBytes { bytes, stride })
+    fn view(&self, index: usize, at: &str) -> Result<ViewSlice<'a>, GltfError> {
+        super::container::buffer_view(self.root, self.buffers, index)
+            .map_err(|e| self.err(e.at.as_deref().unwrap_or(at), e.message))
     }
 
     /// Accessor `index` with `comps` components per element (one of `allowed`), every byte it

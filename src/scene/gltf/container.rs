@@ -228,9 +228,9 @@ pub(super) fn read(bytes: &[u8], path: &Path, options: &ParseOptions) -> Result<
             }
             (None, _) => return Err(invalid("has no uri (only a GLB's first buffer may leave it out)".into())),
             (Some(uri), _) => {
-                let (data, file) = resolve_uri(uri, &dir, options).map_err(invalid)?;
-                files.extend(file);
-                data
+                let resolved = resolve_uri(uri, &dir, options).map_err(invalid)?;
+                files.extend(resolved.file);
+                resolved.data
             }
         };
         let declared = buffer.byte_length.0;
@@ -249,19 +249,26 @@ pub(super) fn read(bytes: &[u8], path: &Path, options: &ParseOptions) -> Result<
     Ok(Asset { root, buffers, files, warnings })
 }
 
+/// What a URI names: its bytes, and the file they came from (`None` for a data URI).
+pub(super) struct Resolved {
+    pub data: Vec<u8>,
+    pub file: Option<PathBuf>,
+}
+
 /// The bytes a URI names: a `data:` URI's payload, or a file relative to `dir`
-/// (percent-decoded), with the file's path. Other schemes are refused.
-pub(super) fn resolve_uri(uri: &str, dir: &Path, options: &ParseOptions) -> Result<(Vec<u8>, Option<PathBuf>), String> {
+/// (percent-decoded). Other schemes are refused.
+pub(super) fn resolve_uri(uri: &str, dir: &Path, options: &ParseOptions) -> Result<Resolved, String> {
     let shown = crate::scene::clip(uri.as_bytes());
     if let Some(rest) = uri.strip_prefix("data:") {
         let Some((meta, payload)) = rest.split_once(',') else {
             return Err("a data URI without a ',' before its data".into());
         };
-        return if meta.ends_with(";base64") {
-            base64(payload).ok_or_else(|| "a data URI whose base64 payload is malformed".to_string()).map(|d| (d, None))
+        let data = if meta.ends_with(";base64") {
+            base64(payload).ok_or_else(|| "a data URI whose base64 payload is malformed".to_string())?
         } else {
-            Ok((percent_decode(payload), None))
+            percent_decode(payload)
         };
+        return Ok(Resolved { data, file: None });
     }
     if let Some((scheme, _)) = uri.split_once(':') {
         if scheme.len() > 1 && scheme.bytes().all(|b| b.is_ascii_alphanumeric() || b"+-.".contains(&b)) {
@@ -280,7 +287,7 @@ pub(super) fn resolve_uri(uri: &str, dir: &Path, options: &ParseOptions) -> Resu
         std::fs::read(&file).map_err(|e| crate::scene::SceneError::io(&file, e))
     };
     let data = read().map_err(|e| format!("\"{shown}\": {}", e.cause()))?;
-    Ok((data, Some(file)))
+    Ok(Resolved { data, file: Some(file) })
 }
 
 /// `%XX` escapes decoded (RFC 3986 §2.1); a malformed escape is kept as written.
@@ -330,37 +337,47 @@ fn base64(s: &str) -> Option<Vec<u8>> {
     Some(out)
 }
 
+/// A buffer view's bytes and its declared byte stride.
+pub(super) struct ViewSlice<'a> {
+    pub bytes: &'a [u8],
+    pub stride: Option<usize>,
+}
+
+/// Why a buffer view cannot be read: at the view's own JSON path (`Some`) or at the caller's.
+pub(super) struct ViewError {
+    pub at: Option<String>,
+    pub message: String,
+}
+
 /// Buffer view `index`'s bytes, checked to lie inside its buffer's declared length, and its
-/// byte stride. An error is (JSON path, or "" for the caller's, message).
+/// byte stride.
 pub(super) fn buffer_view<'a>(
     root: &json::Root,
     buffers: &'a [Vec<u8>],
     index: usize,
-) -> Result<(&'a [u8], Option<usize>), (String, String)> {
-    let view =
-        root.buffer_views.get(index).ok_or_else(|| (String::new(), format!("bufferViews[{index}] does not exist")))?;
+) -> Result<ViewSlice<'a>, ViewError> {
+    let missing = |message: String| ViewError { at: None, message };
+    let view = root.buffer_views.get(index).ok_or_else(|| missing(format!("bufferViews[{index}] does not exist")))?;
     let buffer = view.buffer.value();
-    let data = buffers.get(buffer).ok_or_else(|| (String::new(), format!("buffers[{buffer}] does not exist")))?;
+    let data = buffers.get(buffer).ok_or_else(|| missing(format!("buffers[{buffer}] does not exist")))?;
     let declared = root.buffers.get(buffer).map_or(0, |b| b.byte_length.0);
     let start = view.byte_offset.map_or(0, |o| o.0);
     let bytes = match start.checked_add(view.byte_length.0) {
         Some(end) if end <= declared => slice(data, start..end),
         _ => None,
     };
-    let bytes = bytes.ok_or_else(|| {
-        (
-            format!("bufferViews[{index}]"),
-            format!(
-                "bytes {start}..{} lie outside buffers[{buffer}] ({declared} bytes)",
-                start as u128 + view.byte_length.0 as u128
-            ),
-        )
+    let bytes = bytes.ok_or_else(|| ViewError {
+        at: Some(format!("bufferViews[{index}]")),
+        message: format!(
+            "bytes {start}..{} lie outside buffers[{buffer}] ({declared} bytes)",
+            start as u128 + view.byte_length.0 as u128
+        ),
     })?;
-    Ok((bytes, view.byte_stride.map(|s| s.0)))
+    Ok(ViewSlice { bytes, stride: view.byte_stride.map(|s| s.0) })
 }
 
 /// A byte range of a buffer, checked against its length.
-pub(super) fn slice<'a>(data: &'a [u8], range: Range<u64>) -> Option<&'a [u8]> {
+pub(super) fn slice(data: &[u8], range: Range<u64>) -> Option<&[u8]> {
     let (start, end) = (usize::try_from(range.start).ok()?, usize::try_from(range.end).ok()?);
     data.get(start..end)
 }

@@ -290,17 +290,17 @@ impl<'a> Materials<'a> {
         let (bytes, hint): (std::borrow::Cow<[u8]>, String) = match (&image.uri, image.buffer_view) {
             (Some(uri), _) => {
                 let dir = self.path.parent().map(Path::to_path_buf).unwrap_or_default();
-                let (data, file) =
+                let resolved =
                     super::container::resolve_uri(uri, &dir, self.options).map_err(|m| self.err(at.clone(), m))?;
                 let ext = Path::new(uri).extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
-                self.files.extend(file);
-                (data.into(), ext)
+                self.files.extend(resolved.file);
+                (resolved.data.into(), ext)
             }
             (None, Some(view)) => {
-                let (bytes, _) = super::container::buffer_view(self.root, self.buffers, view.value())
-                    .map_err(|(p, m)| self.err(if p.is_empty() { at.clone() } else { p }, m))?;
+                let slice = super::container::buffer_view(self.root, self.buffers, view.value())
+                    .map_err(|e| self.err(e.at.unwrap_or_else(|| at.clone()), e.message))?;
                 let hint = image.mime_type.as_ref().map_or("", |m| mime_hint(&m.0)).to_string();
-                (bytes.into(), hint)
+                (slice.bytes.into(), hint)
             }
             (None, None) => return Err(self.err(at, "has neither a uri nor a bufferView".into())),
         };

@@ -120,7 +120,7 @@ pub fn parse(bytes: &[u8], source: &Path, options: &ParseOptions) -> Result<Scen
         notes,
         triangle_budget: input_bytes.saturating_mul(options.triangles_per_byte).saturating_add(MIN_TRIANGLE_BUDGET),
         objects: HashMap::new(),
-        bounds: (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        bounds: Bounds::EMPTY,
         remap: Vec::new(),
     };
     b.build()?;
@@ -151,6 +151,39 @@ impl Notes {
     }
 }
 
+/// A glTF material as the description holds it.
+#[derive(Clone, Copy)]
+struct UsedMaterial {
+    /// Index into `SceneDescription::materials`.
+    index: usize,
+    /// Emission of the primitives that use it.
+    emission: Option<super::AreaEmission>,
+}
+
+/// An axis-aligned box, empty when `lo > hi`.
+#[derive(Clone, Copy)]
+struct Bounds {
+    lo: Vec3,
+    hi: Vec3,
+}
+
+impl Bounds {
+    const EMPTY: Bounds = Bounds { lo: Vec3::splat(f32::MAX), hi: Vec3::splat(f32::MIN) };
+
+    fn grow(&mut self, p: Vec3) {
+        self.lo = self.lo.min(p);
+        self.hi = self.hi.max(p);
+    }
+
+    fn of(m: &TriangleMesh) -> Bounds {
+        let mut b = Bounds::EMPTY;
+        for p in &m.positions {
+            b.grow(*p);
+        }
+        b
+    }
+}
+
 /// A node reached from the scene's roots, with its world transform.
 struct Placed {
     node: usize,
@@ -163,8 +196,8 @@ struct Builder<'a> {
     path: &'a Path,
     accessors: accessor::Accessors<'a>,
     materials: material::Materials<'a>,
-    /// glTF material index (`None` = the default material) → (description index, emission).
-    converted: HashMap<Option<usize>, (usize, Option<super::AreaEmission>)>,
+    /// glTF material index (`None` = the default material) → its converted form.
+    converted: HashMap<Option<usize>, UsedMaterial>,
     desc: SceneDescription,
     notes: Notes,
     /// Triangles still allowed ([`ParseOptions::triangles_per_byte`]).
@@ -172,7 +205,7 @@ struct Builder<'a> {
     /// Mesh index → object index, for meshes several nodes place.
     objects: HashMap<usize, usize>,
     /// World-space bounds of everything placed (for the default camera).
-    bounds: (Vec3, Vec3),
+    bounds: Bounds,
     /// Scratch: vertex index → compacted index (u32::MAX = unused), reset after each primitive.
     remap: Vec<u32>,
 }
@@ -234,7 +267,7 @@ impl<'a> Builder<'a> {
                 self.desc.film = FilmDesc { width, height, ..film };
             }
             None => {
-                self.desc.camera = framing_camera(self.bounds.0, self.bounds.1);
+                self.desc.camera = framing_camera(self.bounds.lo, self.bounds.hi);
                 self.desc.film = film;
             }
         }
@@ -353,7 +386,7 @@ impl<'a> Builder<'a> {
             let Geometry::Triangles(mesh) = shape.geometry else { continue };
             let mesh = super::to_world(mesh, &p.world, flip);
             for v in &mesh.positions {
-                self.grow(*v);
+                self.bounds.grow(*v);
             }
             self.desc.shapes.push(Shape { geometry: Geometry::Triangles(mesh), ..shape });
         }
@@ -383,24 +416,19 @@ impl<'a> Builder<'a> {
         };
         for shape in &self.desc.objects[object].shapes {
             if let Geometry::Triangles(mesh) = &shape.geometry {
-                let (lo, hi) = mesh_bounds(mesh);
+                let Bounds { lo, hi } = Bounds::of(mesh);
                 for k in 0..8 {
                     let corner = Vec3::new(
                         if k & 1 == 0 { lo.x } else { hi.x },
                         if k & 2 == 0 { lo.y } else { hi.y },
                         if k & 4 == 0 { lo.z } else { hi.z },
                     );
-                    let w = p.world.transform_point3(corner);
-                    self.bounds = (self.bounds.0.min(w), self.bounds.1.max(w));
+                    self.bounds.grow(p.world.transform_point3(corner));
                 }
             }
         }
         self.desc.instances.push(InstanceDesc { object, world_from_object: p.world });
         Ok(())
-    }
-
-    fn grow(&mut self, v: Vec3) {
-        self.bounds = (self.bounds.0.min(v), self.bounds.1.max(v));
     }
 
     /// Mesh `m`'s primitives as object-space shapes.
@@ -593,13 +621,13 @@ impl<'a> Builder<'a> {
             }
             None => None,
         };
-        let (material, emission) = self.material(prim.material.map(|i| i.value()))?;
+        let used = self.material(prim.material.map(|i| i.value()))?;
         let mesh = TriangleMesh { positions: pos, indices, normals, uvs, flip_orientation: false };
-        Ok(Some(Shape { geometry: Geometry::Triangles(mesh), material, emission }))
+        Ok(Some(Shape { geometry: Geometry::Triangles(mesh), material: used.index, emission: used.emission }))
     }
 
     /// The description's index of glTF material `index` (converted on first use).
-    fn material(&mut self, index: Option<usize>) -> Result<(usize, Option<super::AreaEmission>), GltfError> {
+    fn material(&mut self, index: Option<usize>) -> Result<UsedMaterial, GltfError> {
         if let Some(&done) = self.converted.get(&index) {
             return Ok(done);
         }
@@ -615,7 +643,7 @@ impl<'a> Builder<'a> {
             None => self.materials.default_material(&mut self.notes)?,
         };
         self.desc.materials.push(c.material);
-        let done = (self.desc.materials.len() - 1, c.emission);
+        let done = UsedMaterial { index: self.desc.materials.len() - 1, emission: c.emission };
         self.converted.insert(index, done);
         Ok(done)
     }
@@ -771,10 +799,6 @@ pub fn framing_camera(lo: Vec3, hi: Vec3) -> CameraDesc {
     let eye = center + Vec3::new(0.0, 0.3, 1.0).normalize() * radius * 2.8;
     let world_from_camera = view_frame(eye, center - eye, Vec3::Y).unwrap_or(Mat4::IDENTITY);
     CameraDesc { world_from_camera, fov_degrees: 45.0, screen_window: None }
-}
-
-fn mesh_bounds(m: &TriangleMesh) -> (Vec3, Vec3) {
-    m.positions.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
 }
 
 #[cfg(test)]
