@@ -184,6 +184,13 @@ impl Bounds {
     }
 }
 
+/// A primitive's triangles over the vertices they use.
+struct Compacted {
+    indices: Vec<[u32; 3]>,
+    /// The original index of each vertex kept.
+    vertices: Vec<u32>,
+}
+
 /// A node reached from the scene's roots, with its world transform.
 struct Placed {
     node: usize,
@@ -499,20 +506,43 @@ impl<'a> Builder<'a> {
             }
             None => None,
         };
-        // The vertex sequence: indices, or 0..n.
-        let sequence: Vec<u32> = match prim.indices {
+        // The vertex sequence: indices, or 0..n; its triangles are paid for before any is made.
+        let index_elements = match prim.indices {
             Some(i) => {
                 let where_ = format!("{at}.indices");
                 let e = self.accessors.elements(i.value(), &[1], &where_)?;
                 if !e.is_unsigned_int() {
                     return Err(self.err(where_, "indices must be unsigned integers, not normalized".into()));
                 }
+                Some(e)
+            }
+            None => None,
+        };
+        let length = index_elements.as_ref().map_or(n, |e| e.count);
+        let cost = match mode {
+            Mode::Triangles => length / 3,
+            _ => length.saturating_sub(2),
+        } as u64;
+        if cost > self.triangle_budget {
+            return Err(self.err(
+                at,
+                "the scene would hold more triangles than its size can describe (meshes or accessors reused too often)"
+                    .into(),
+            ));
+        }
+        self.triangle_budget -= cost;
+        if n > u32::MAX as usize {
+            return Err(self.err(format!("{at}.attributes.POSITION"), format!("{n} vertices are too many")));
+        }
+        let sequence: Vec<u32> = match &index_elements {
+            Some(e) => {
+                let i = prim.indices.map_or(0, |i| i.value());
                 let mut out = Vec::with_capacity(e.count);
                 for j in 0..e.count {
                     let v = e.uint(j);
                     if v as usize >= n {
                         return Err(self.err(
-                            format!("{where_} (accessors[{}])", i.value()),
+                            format!("{at}.indices (accessors[{i}])"),
                             format!("index {v} at element {j} is out of range: POSITION has {n} vertices"),
                         ));
                     }
@@ -520,12 +550,7 @@ impl<'a> Builder<'a> {
                 }
                 out
             }
-            None => {
-                if n > u32::MAX as usize {
-                    return Err(self.err(format!("{at}.attributes.POSITION"), format!("{n} vertices are too many")));
-                }
-                (0..n as u32).collect()
-            }
+            None => (0..n as u32).collect(),
         };
         let triangles: Vec<[u32; 3]> = match mode {
             Mode::Triangles => {
@@ -552,34 +577,7 @@ impl<'a> Builder<'a> {
             self.notes.push(format!("{file}: {at}: no triangles, skipped"));
             return Ok(None);
         }
-        let cost = triangles.len() as u64;
-        if cost > self.triangle_budget {
-            return Err(self.err(
-                at,
-                "the scene would hold more triangles than its size can describe (meshes or accessors reused too often)"
-                    .into(),
-            ));
-        }
-        self.triangle_budget -= cost;
-        // Keep only the vertices the triangles use, in first-use order.
-        if self.remap.len() < n {
-            self.remap.resize(n, u32::MAX);
-        }
-        let mut used: Vec<u32> = Vec::new();
-        let mut indices = Vec::with_capacity(triangles.len());
-        for t in &triangles {
-            indices.push(t.map(|v| {
-                let slot = &mut self.remap[v as usize];
-                if *slot == u32::MAX {
-                    *slot = used.len() as u32;
-                    used.push(v);
-                }
-                *slot
-            }));
-        }
-        for &v in &used {
-            self.remap[v as usize] = u32::MAX;
-        }
+        let Compacted { indices, vertices: used } = self.compact(&triangles, n);
         let read3 = |e: &accessor::Elements, v: usize| Vec3::new(e.float(v, 0), e.float(v, 1), e.float(v, 2));
         let mut pos = Vec::with_capacity(used.len());
         for &v in &used {
@@ -624,6 +622,43 @@ impl<'a> Builder<'a> {
         let used = self.material(prim.material.map(|i| i.value()))?;
         let mesh = TriangleMesh { positions: pos, indices, normals, uvs, flip_orientation: false };
         Ok(Some(Shape { geometry: Geometry::Triangles(mesh), material: used.index, emission: used.emission }))
+    }
+
+    /// The triangles renumbered over the vertices they use, in first-use order, and those
+    /// vertices. The lookup is a table over all `n` vertices when that is not much larger than
+    /// the triangles, else a hash map (a sparse accessor may claim far more vertices than it uses).
+    fn compact(&mut self, triangles: &[[u32; 3]], n: usize) -> Compacted {
+        let mut used: Vec<u32> = Vec::new();
+        let mut indices = Vec::with_capacity(triangles.len());
+        if n <= 16 * 3 * triangles.len() + (1 << 16) {
+            if self.remap.len() < n {
+                self.remap.resize(n, u32::MAX);
+            }
+            for t in triangles {
+                indices.push(t.map(|v| {
+                    let slot = &mut self.remap[v as usize];
+                    if *slot == u32::MAX {
+                        *slot = used.len() as u32;
+                        used.push(v);
+                    }
+                    *slot
+                }));
+            }
+            for &v in &used {
+                self.remap[v as usize] = u32::MAX;
+            }
+        } else {
+            let mut map: HashMap<u32, u32> = HashMap::new();
+            for t in triangles {
+                indices.push(t.map(|v| {
+                    *map.entry(v).or_insert_with(|| {
+                        used.push(v);
+                        used.len() as u32 - 1
+                    })
+                }));
+            }
+        }
+        Compacted { indices, vertices: used }
     }
 
     /// The description's index of glTF material `index` (converted on first use).
