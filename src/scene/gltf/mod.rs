@@ -120,7 +120,7 @@ pub fn parse(bytes: &[u8], source: &Path, options: &ParseOptions) -> Result<Scen
         notes,
         triangle_budget: input_bytes.saturating_mul(options.triangles_per_byte).saturating_add(MIN_TRIANGLE_BUDGET),
         objects: HashMap::new(),
-        bounds: (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        bounds: Bounds::EMPTY,
         remap: Vec::new(),
     };
     b.build()?;
@@ -151,6 +151,46 @@ impl Notes {
     }
 }
 
+/// A glTF material as the description holds it.
+#[derive(Clone, Copy)]
+struct UsedMaterial {
+    /// Index into `SceneDescription::materials`.
+    index: usize,
+    /// Emission of the primitives that use it.
+    emission: Option<super::AreaEmission>,
+}
+
+/// An axis-aligned box, empty when `lo > hi`.
+#[derive(Clone, Copy)]
+struct Bounds {
+    lo: Vec3,
+    hi: Vec3,
+}
+
+impl Bounds {
+    const EMPTY: Bounds = Bounds { lo: Vec3::splat(f32::MAX), hi: Vec3::splat(f32::MIN) };
+
+    fn grow(&mut self, p: Vec3) {
+        self.lo = self.lo.min(p);
+        self.hi = self.hi.max(p);
+    }
+
+    fn of(m: &TriangleMesh) -> Bounds {
+        let mut b = Bounds::EMPTY;
+        for p in &m.positions {
+            b.grow(*p);
+        }
+        b
+    }
+}
+
+/// A primitive's triangles over the vertices they use.
+struct Compacted {
+    indices: Vec<[u32; 3]>,
+    /// The original index of each vertex kept.
+    vertices: Vec<u32>,
+}
+
 /// A node reached from the scene's roots, with its world transform.
 struct Placed {
     node: usize,
@@ -163,8 +203,8 @@ struct Builder<'a> {
     path: &'a Path,
     accessors: accessor::Accessors<'a>,
     materials: material::Materials<'a>,
-    /// glTF material index (`None` = the default material) → (description index, emission).
-    converted: HashMap<Option<usize>, (usize, Option<super::AreaEmission>)>,
+    /// glTF material index (`None` = the default material) → its converted form.
+    converted: HashMap<Option<usize>, UsedMaterial>,
     desc: SceneDescription,
     notes: Notes,
     /// Triangles still allowed ([`ParseOptions::triangles_per_byte`]).
@@ -172,7 +212,7 @@ struct Builder<'a> {
     /// Mesh index → object index, for meshes several nodes place.
     objects: HashMap<usize, usize>,
     /// World-space bounds of everything placed (for the default camera).
-    bounds: (Vec3, Vec3),
+    bounds: Bounds,
     /// Scratch: vertex index → compacted index (u32::MAX = unused), reset after each primitive.
     remap: Vec<u32>,
 }
@@ -234,7 +274,7 @@ impl<'a> Builder<'a> {
                 self.desc.film = FilmDesc { width, height, ..film };
             }
             None => {
-                self.desc.camera = framing_camera(self.bounds.0, self.bounds.1);
+                self.desc.camera = framing_camera(self.bounds.lo, self.bounds.hi);
                 self.desc.film = film;
             }
         }
@@ -353,7 +393,7 @@ impl<'a> Builder<'a> {
             let Geometry::Triangles(mesh) = shape.geometry else { continue };
             let mesh = super::to_world(mesh, &p.world, flip);
             for v in &mesh.positions {
-                self.grow(*v);
+                self.bounds.grow(*v);
             }
             self.desc.shapes.push(Shape { geometry: Geometry::Triangles(mesh), ..shape });
         }
@@ -383,24 +423,19 @@ impl<'a> Builder<'a> {
         };
         for shape in &self.desc.objects[object].shapes {
             if let Geometry::Triangles(mesh) = &shape.geometry {
-                let (lo, hi) = mesh_bounds(mesh);
+                let Bounds { lo, hi } = Bounds::of(mesh);
                 for k in 0..8 {
                     let corner = Vec3::new(
                         if k & 1 == 0 { lo.x } else { hi.x },
                         if k & 2 == 0 { lo.y } else { hi.y },
                         if k & 4 == 0 { lo.z } else { hi.z },
                     );
-                    let w = p.world.transform_point3(corner);
-                    self.bounds = (self.bounds.0.min(w), self.bounds.1.max(w));
+                    self.bounds.grow(p.world.transform_point3(corner));
                 }
             }
         }
         self.desc.instances.push(InstanceDesc { object, world_from_object: p.world });
         Ok(())
-    }
-
-    fn grow(&mut self, v: Vec3) {
-        self.bounds = (self.bounds.0.min(v), self.bounds.1.max(v));
     }
 
     /// Mesh `m`'s primitives as object-space shapes.
@@ -471,20 +506,43 @@ impl<'a> Builder<'a> {
             }
             None => None,
         };
-        // The vertex sequence: indices, or 0..n.
-        let sequence: Vec<u32> = match prim.indices {
+        // The vertex sequence: indices, or 0..n; its triangles are paid for before any is made.
+        let index_elements = match prim.indices {
             Some(i) => {
                 let where_ = format!("{at}.indices");
                 let e = self.accessors.elements(i.value(), &[1], &where_)?;
                 if !e.is_unsigned_int() {
                     return Err(self.err(where_, "indices must be unsigned integers, not normalized".into()));
                 }
+                Some(e)
+            }
+            None => None,
+        };
+        let length = index_elements.as_ref().map_or(n, |e| e.count);
+        let cost = match mode {
+            Mode::Triangles => length / 3,
+            _ => length.saturating_sub(2),
+        } as u64;
+        if cost > self.triangle_budget {
+            return Err(self.err(
+                at,
+                "the scene would hold more triangles than its size can describe (meshes or accessors reused too often)"
+                    .into(),
+            ));
+        }
+        self.triangle_budget -= cost;
+        if n > u32::MAX as usize {
+            return Err(self.err(format!("{at}.attributes.POSITION"), format!("{n} vertices are too many")));
+        }
+        let sequence: Vec<u32> = match &index_elements {
+            Some(e) => {
+                let i = prim.indices.map_or(0, |i| i.value());
                 let mut out = Vec::with_capacity(e.count);
                 for j in 0..e.count {
                     let v = e.uint(j);
                     if v as usize >= n {
                         return Err(self.err(
-                            format!("{where_} (accessors[{}])", i.value()),
+                            format!("{at}.indices (accessors[{i}])"),
                             format!("index {v} at element {j} is out of range: POSITION has {n} vertices"),
                         ));
                     }
@@ -492,12 +550,7 @@ impl<'a> Builder<'a> {
                 }
                 out
             }
-            None => {
-                if n > u32::MAX as usize {
-                    return Err(self.err(format!("{at}.attributes.POSITION"), format!("{n} vertices are too many")));
-                }
-                (0..n as u32).collect()
-            }
+            None => (0..n as u32).collect(),
         };
         let triangles: Vec<[u32; 3]> = match mode {
             Mode::Triangles => {
@@ -524,34 +577,7 @@ impl<'a> Builder<'a> {
             self.notes.push(format!("{file}: {at}: no triangles, skipped"));
             return Ok(None);
         }
-        let cost = triangles.len() as u64;
-        if cost > self.triangle_budget {
-            return Err(self.err(
-                at,
-                "the scene would hold more triangles than its size can describe (meshes or accessors reused too often)"
-                    .into(),
-            ));
-        }
-        self.triangle_budget -= cost;
-        // Keep only the vertices the triangles use, in first-use order.
-        if self.remap.len() < n {
-            self.remap.resize(n, u32::MAX);
-        }
-        let mut used: Vec<u32> = Vec::new();
-        let mut indices = Vec::with_capacity(triangles.len());
-        for t in &triangles {
-            indices.push(t.map(|v| {
-                let slot = &mut self.remap[v as usize];
-                if *slot == u32::MAX {
-                    *slot = used.len() as u32;
-                    used.push(v);
-                }
-                *slot
-            }));
-        }
-        for &v in &used {
-            self.remap[v as usize] = u32::MAX;
-        }
+        let Compacted { indices, vertices: used } = self.compact(&triangles, n);
         let read3 = |e: &accessor::Elements, v: usize| Vec3::new(e.float(v, 0), e.float(v, 1), e.float(v, 2));
         let mut pos = Vec::with_capacity(used.len());
         for &v in &used {
@@ -593,13 +619,50 @@ impl<'a> Builder<'a> {
             }
             None => None,
         };
-        let (material, emission) = self.material(prim.material.map(|i| i.value()))?;
+        let used = self.material(prim.material.map(|i| i.value()))?;
         let mesh = TriangleMesh { positions: pos, indices, normals, uvs, flip_orientation: false };
-        Ok(Some(Shape { geometry: Geometry::Triangles(mesh), material, emission }))
+        Ok(Some(Shape { geometry: Geometry::Triangles(mesh), material: used.index, emission: used.emission }))
+    }
+
+    /// The triangles renumbered over the vertices they use, in first-use order, and those
+    /// vertices. The lookup is a table over all `n` vertices when that is not much larger than
+    /// the triangles, else a hash map (a sparse accessor may claim far more vertices than it uses).
+    fn compact(&mut self, triangles: &[[u32; 3]], n: usize) -> Compacted {
+        let mut used: Vec<u32> = Vec::new();
+        let mut indices = Vec::with_capacity(triangles.len());
+        if n <= 16 * 3 * triangles.len() + (1 << 16) {
+            if self.remap.len() < n {
+                self.remap.resize(n, u32::MAX);
+            }
+            for t in triangles {
+                indices.push(t.map(|v| {
+                    let slot = &mut self.remap[v as usize];
+                    if *slot == u32::MAX {
+                        *slot = used.len() as u32;
+                        used.push(v);
+                    }
+                    *slot
+                }));
+            }
+            for &v in &used {
+                self.remap[v as usize] = u32::MAX;
+            }
+        } else {
+            let mut map: HashMap<u32, u32> = HashMap::new();
+            for t in triangles {
+                indices.push(t.map(|v| {
+                    *map.entry(v).or_insert_with(|| {
+                        used.push(v);
+                        used.len() as u32 - 1
+                    })
+                }));
+            }
+        }
+        Compacted { indices, vertices: used }
     }
 
     /// The description's index of glTF material `index` (converted on first use).
-    fn material(&mut self, index: Option<usize>) -> Result<(usize, Option<super::AreaEmission>), GltfError> {
+    fn material(&mut self, index: Option<usize>) -> Result<UsedMaterial, GltfError> {
         if let Some(&done) = self.converted.get(&index) {
             return Ok(done);
         }
@@ -615,7 +678,7 @@ impl<'a> Builder<'a> {
             None => self.materials.default_material(&mut self.notes)?,
         };
         self.desc.materials.push(c.material);
-        let done = (self.desc.materials.len() - 1, c.emission);
+        let done = UsedMaterial { index: self.desc.materials.len() - 1, emission: c.emission };
         self.converted.insert(index, done);
         Ok(done)
     }
@@ -771,10 +834,6 @@ pub fn framing_camera(lo: Vec3, hi: Vec3) -> CameraDesc {
     let eye = center + Vec3::new(0.0, 0.3, 1.0).normalize() * radius * 2.8;
     let world_from_camera = view_frame(eye, center - eye, Vec3::Y).unwrap_or(Mat4::IDENTITY);
     CameraDesc { world_from_camera, fov_degrees: 45.0, screen_window: None }
-}
-
-fn mesh_bounds(m: &TriangleMesh) -> (Vec3, Vec3) {
-    m.positions.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
 }
 
 #[cfg(test)]
