@@ -96,6 +96,9 @@ pub struct RenderRequest {
     /// plan stores the code path it pins here (`isa=…`).
     #[serde(default)]
     pub embree_config: Option<String>,
+    /// `-D NAME=VALUE` substitutions for Mitsuba XML scenes.
+    #[serde(default)]
+    pub defines: Vec<scene::mitsuba::Define>,
 }
 
 /// Creates the Embree device (configured by [`crate::embree::CONFIG_ENV`]) and builds the world for
@@ -121,19 +124,20 @@ pub fn warn(quiet: bool, message: &str) {
 
 /// Loads a scene and reports its warnings on stderr unless quiet.
 pub fn load_scene(path: &Path, quiet: bool) -> Result<SceneDescription, CommandError> {
-    load_scene_with(path, quiet, &Default::default())
+    load_scene_with(path, quiet, &Default::default(), &[])
 }
 
-/// [`load_scene`] with the given treatment of meshes without normals.
+/// [`load_scene`] with the given treatment of meshes without normals and `-D` substitutions.
 pub fn load_scene_with(
     path: &Path,
     quiet: bool,
     normals: &scene::normals::NormalOptions,
+    defines: &[scene::mitsuba::Define],
 ) -> Result<SceneDescription, CommandError> {
     if !path.exists() {
         return Err(CommandError::Usage(format!("{}: no such file", path.display())));
     }
-    let desc = scene::load_with(path, normals)?;
+    let desc = scene::load_defined(path, normals, defines)?;
     for w in &desc.warnings {
         warn(quiet, w);
     }
@@ -226,7 +230,7 @@ pub struct Prepared {
 /// Loads and builds what `req` renders and checks its outputs (nothing is written).
 pub fn prepare(req: &RenderRequest) -> Result<Prepared, CommandError> {
     let t0 = Instant::now();
-    let mut desc = load_scene_with(&req.scene, req.quiet, &req.normals)?;
+    let mut desc = load_scene_with(&req.scene, req.quiet, &req.normals, &req.defines)?;
     let parse_s = t0.elapsed().as_secs_f64();
 
     let created = make_integrator(&desc, req.integrator, &req.settings, req.quiet)?;
@@ -389,7 +393,7 @@ fn default_output(scene: &Path, desc: &SceneDescription) -> PathBuf {
         Some(name) => Path::new(name).with_extension("exr"),
         None => {
             let stem = scene.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "out".into());
-            let stem = stem.trim_end_matches(".gz").trim_end_matches(".pbrt").to_string();
+            let stem = stem.trim_end_matches(".gz").trim_end_matches(".pbrt").trim_end_matches(".xml").to_string();
             PathBuf::from(format!("{stem}.exr"))
         }
     }
@@ -397,12 +401,16 @@ fn default_output(scene: &Path, desc: &SceneDescription) -> PathBuf {
 
 /// `irrgrad info`: what the scene contains, as lines of text.
 pub fn info(scene: &Path) -> Result<String, CommandError> {
-    info_with(scene, &Default::default())
+    info_with(scene, &Default::default(), &[])
 }
 
-/// [`info`] with the given treatment of meshes without normals.
-pub fn info_with(scene: &Path, normals: &scene::normals::NormalOptions) -> Result<String, CommandError> {
-    let desc = load_scene_with(scene, true, normals)?;
+/// [`info`] with the given treatment of meshes without normals and `-D` substitutions.
+pub fn info_with(
+    scene: &Path,
+    normals: &scene::normals::NormalOptions,
+    defines: &[scene::mitsuba::Define],
+) -> Result<String, CommandError> {
+    let desc = load_scene_with(scene, true, normals, defines)?;
     let mut shapes = [0usize; 2];
     let mut count = |s: &[scene::Shape]| {
         for shape in s {

@@ -1,6 +1,6 @@
 //! pbrt's perspective camera: raster (0,0) is the top-left pixel; camera space looks along +z.
 use crate::embree::Ray;
-use crate::scene::CameraDesc;
+use crate::scene::{CameraDesc, FovAxis};
 use glam::{Mat4, Vec2, Vec3};
 
 #[derive(Clone, Debug)]
@@ -11,6 +11,9 @@ pub struct Camera {
     height: u32,
     /// Screen window [xmin, xmax, ymin, ymax] on the plane z = 1 (already scaled by tan(fov/2)).
     window: [f32; 4],
+    /// Depths along the view axis where camera rays start and end.
+    near_clip: f32,
+    far_clip: f32,
 }
 
 impl Camera {
@@ -21,10 +24,21 @@ impl Camera {
         } else {
             [-1.0, 1.0, -1.0 / aspect, 1.0 / aspect]
         });
-        let scale = (desc.fov_degrees.to_radians() * 0.5).tan();
+        // The half extent `fov_degrees` spans, in units of the unscaled window (pbrt: the shorter
+        // side, 1).
+        let (hx, hy) = (base[1], base[3]);
+        let spanned = match desc.fov_axis {
+            FovAxis::Smaller => 1.0,
+            FovAxis::X => hx,
+            FovAxis::Y => hy,
+            FovAxis::Diagonal => hx.hypot(hy),
+            FovAxis::Larger => hx.max(hy),
+        };
+        let scale = (desc.fov_degrees.to_radians() * 0.5).tan() / spanned;
         let window = base.map(|w| w * scale);
         let origin = desc.world_from_camera.transform_point3(Vec3::ZERO);
-        Camera { world_from_camera: desc.world_from_camera, origin, width, height, window }
+        let (near_clip, far_clip) = (desc.near_clip, desc.far_clip);
+        Camera { world_from_camera: desc.world_from_camera, origin, width, height, window, near_clip, far_clip }
     }
 
     pub fn width(&self) -> u32 {
@@ -44,7 +58,12 @@ impl Camera {
         let sx = x0 + (x1 - x0) * raster.x / self.width as f32;
         let sy = y1 - (y1 - y0) * raster.y / self.height as f32;
         let dir = self.world_from_camera.transform_vector3(Vec3::new(sx, sy, 1.0)).normalize();
-        Ray::new(self.origin, dir)
+        if self.near_clip == 0.0 && self.far_clip == f32::INFINITY {
+            return Ray::new(self.origin, dir);
+        }
+        // Depth d along the axis is distance d·|(sx, sy, 1)| along this ray.
+        let stretch = Vec3::new(sx, sy, 1.0).length();
+        Ray::segment(self.origin, dir, self.near_clip * stretch, self.far_clip * stretch)
     }
 
     /// Width in world units of one pixel's footprint at distance `distance` along the view axis,

@@ -26,6 +26,10 @@ enum Command {
         scene: PathBuf,
         #[command(flatten)]
         normals: NormalArgs,
+        /// Set a Mitsuba scene parameter: `$NAME` in the XML reads VALUE (repeatable; wins over
+        /// the scene's `<default>`).
+        #[arg(short = 'D', long = "define", value_name = "NAME=VALUE", value_parser = parse_define)]
+        defines: Vec<irrgrad::scene::mitsuba::Define>,
     },
     /// Write a procedural terrain mesh of about N triangles as binary PLY (for large-mesh tests).
     Generate {
@@ -245,7 +249,8 @@ struct CompareArgs {
 
 #[derive(clap::Args)]
 struct RenderArgs {
-    /// Scene file: .pbrt (pbrt-v2/v3/v4 subset), .obj or .ply; .gz is read transparently.
+    /// Scene file: .pbrt (pbrt-v2/v3/v4 subset), .xml (Mitsuba 3), .obj or .ply; .gz is read
+    /// transparently.
     scene: PathBuf,
     /// OpenEXR output (float RGB, ZIP). Default: the scene's Film filename, or SCENE.exr.
     #[arg(short, long)]
@@ -290,6 +295,10 @@ struct RenderArgs {
     /// widest this CPU runs unless `isa=` or `max_isa=` says otherwise.
     #[arg(long, value_name = "OPTIONS")]
     embree_config: Option<String>,
+    /// Set a Mitsuba scene parameter: `$NAME` in the XML reads VALUE (repeatable; wins over the
+    /// scene's `<default>`).
+    #[arg(short = 'D', long = "define", value_name = "NAME=VALUE", value_parser = parse_define)]
+    defines: Vec<irrgrad::scene::mitsuba::Define>,
     #[command(flatten)]
     normals: NormalArgs,
     #[command(flatten)]
@@ -333,6 +342,10 @@ struct BenchArgs {
     threads: Option<usize>,
 }
 
+fn parse_define(s: &str) -> Result<irrgrad::scene::mitsuba::Define, String> {
+    irrgrad::scene::mitsuba::Define::parse(s)
+}
+
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s.split_once(['x', 'X']).ok_or("expected WxH, e.g. 512x512")?;
     let parse = |v: &str| v.trim().parse::<u32>().map_err(|_| format!("'{v}' is not a whole number"));
@@ -371,6 +384,7 @@ fn render_request(a: RenderArgs) -> anyhow::Result<RenderRequest> {
         crop,
         normals: a.normals.options(),
         embree_config: a.embree_config,
+        defines: a.defines,
     })
 }
 
@@ -420,8 +434,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             irrgrad::procedural::write_ply(&irrgrad::procedural::terrain(triangles), &output)?;
         }
         // output-safety: stdout errors are returned, not panics.
-        Command::Info { scene, normals } => {
-            irrgrad::outfile::print_stdout(&app::info_with(&scene, &normals.options())?)?
+        Command::Info { scene, normals, defines } => {
+            irrgrad::outfile::print_stdout(&app::info_with(&scene, &normals.options(), &defines)?)?
         }
         Command::Bench(b) if b.real_scenes => {
             irrgrad::outfile::print_stdout(&irrgrad::bench::real_scenes::table(b.quick, b.threads.unwrap_or(0))?)?

@@ -34,7 +34,7 @@ fn environment_scene(radiance: Vec3) -> SceneDescription {
     let eye = Vec3::new(0.0, 3.0, 0.0);
     let world_from_camera = irrgrad::transform::look_at(eye, Vec3::ZERO, Vec3::Z).inverse();
     SceneDescription {
-        camera: CameraDesc { world_from_camera, fov_degrees: 60.0, screen_window: None },
+        camera: CameraDesc { world_from_camera, fov_degrees: 60.0, ..Default::default() },
         materials: vec![Material::matte(Vec3::splat(0.5))],
         shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }],
         lights: vec![LightDesc::Infinite { radiance }],

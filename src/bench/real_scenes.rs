@@ -160,7 +160,7 @@ pub fn dense_scene(path: &Path, count: usize) -> Result<SceneDescription, BenchE
     let camera = CameraDesc {
         world_from_camera: crate::transform::look_at(eye, Vec3::new(0.0, 0.0, 0.05), Vec3::Y).inverse(),
         fov_degrees: 50.0,
-        screen_window: None,
+        ..Default::default()
     };
     Ok(SceneDescription {
         source: path.to_path_buf(),

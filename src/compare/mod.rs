@@ -243,7 +243,7 @@ fn quantile(values: &[f32], q: f64) -> f32 {
 /// the report files into `req.out`.
 pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     let errors = check_request(req)?;
-    let desc = app::load_scene_with(&req.scene, req.quiet, &req.normals)?;
+    let desc = app::load_scene_with(&req.scene, req.quiet, &req.normals, &[])?;
     prepare_dir(&req.out)?;
     let mut notes = Vec::new();
 

@@ -27,6 +27,10 @@ pub const MAX_BOUNCES: Spec = Spec {
 /// pbrt's default `maxdepth`.
 const DEFAULT_MAX_DEPTH: u32 = 5;
 
+/// Bounces for Mitsuba's unlimited depth (`max_depth` −1): enough that what is left after them
+/// is far below the noise of any render (albedo 0.8 leaves 0.8⁶⁴ ≈ 6·10⁻⁷).
+pub const MITSUBA_UNLIMITED_BOUNCES: u32 = 64;
+
 /// The path tracer with a fixed number of diffuse bounces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PathIntegrator {
@@ -35,20 +39,50 @@ pub struct PathIntegrator {
 
 impl PathIntegrator {
     /// `--max-bounces`, else the scene's `maxdepth` N: pbrt-v2 (`SurfaceIntegrator`) means N
-    /// bounces, pbrt-v3/v4 N path segments (N − 1 bounces); pbrt's default depth is 5.
-    pub fn create(params: &Parameters, scene: &IntegratorDesc, _: &mut Vec<String>) -> Result<Self, IntegratorError> {
-        let depth = match params.scene_value("maxdepth") {
-            Some((ParamValue::Numbers(v), _)) if v.len() == 1 && v[0] >= 0.0 && v[0].fract() == 0.0 => {
-                v[0].min(u32::MAX as f64) as u32
+    /// bounces, pbrt-v3/v4 N path segments (N − 1 bounces); pbrt's default depth is 5. Mitsuba's
+    /// `max_depth` N means N − 2 bounces; its default, −1 (unlimited), reads as
+    /// [`MITSUBA_UNLIMITED_BOUNCES`] (this path tracer has no Russian roulette).
+    pub fn create(
+        params: &Parameters,
+        scene: &IntegratorDesc,
+        notes: &mut Vec<String>,
+    ) -> Result<Self, IntegratorError> {
+        let mitsuba = scene.dialect == Dialect::Mitsuba;
+        let key = if mitsuba { "max_depth" } else { "maxdepth" };
+        let lowest = if mitsuba { -1.0 } else { 0.0 };
+        let depth = match params.scene_value(key) {
+            Some((ParamValue::Numbers(v), _)) if v.len() == 1 && v[0] >= lowest && v[0].fract() == 0.0 => {
+                Some(v[0].min(u32::MAX as f64) as i64)
             }
             Some((_, origin)) => {
-                return Err(SettingError { origin, message: "expected one non-negative whole number".into() }.into())
+                let message = format!("expected one whole number of at least {lowest}");
+                return Err(SettingError { origin, message }.into());
             }
-            None => DEFAULT_MAX_DEPTH,
+            None => None,
         };
-        let scene_bounces = match scene.dialect {
-            Dialect::V2 => depth,
-            Dialect::V3 => depth.saturating_sub(1),
+        let scene_bounces = match (scene.dialect, depth) {
+            (Dialect::V2, d) => d.map_or(DEFAULT_MAX_DEPTH, |d| d as u32),
+            (Dialect::V3, d) => d.map_or(DEFAULT_MAX_DEPTH, |d| d as u32).saturating_sub(1),
+            (Dialect::Mitsuba, Some(d @ 0..=2)) => {
+                if d < 2 && params.raw(&MAX_BOUNCES).is_none() {
+                    notes.push(format!(
+                        "{}max_depth {d} (emitters only) is rendered as 2 (direct light)",
+                        super::location_prefix(scene)
+                    ));
+                }
+                0
+            }
+            (Dialect::Mitsuba, Some(d)) if d > 2 => (d - 2) as u32,
+            (Dialect::Mitsuba, _) => {
+                if params.raw(&MAX_BOUNCES).is_none() {
+                    notes.push(format!(
+                        "{}max_depth -1 (unlimited) is rendered with {MITSUBA_UNLIMITED_BOUNCES} bounces (no Russian \
+                         roulette here; --max-bounces sets another count)",
+                        super::location_prefix(scene)
+                    ));
+                }
+                MITSUBA_UNLIMITED_BOUNCES
+            }
         };
         let max_bounces = match params.raw(&MAX_BOUNCES) {
             Some((raw, origin)) => u32::parse(&MAX_BOUNCES, raw, &origin)?,

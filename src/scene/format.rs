@@ -1,6 +1,6 @@
 //! Which loader reads a file: [`SceneFormat::detect`] looks at the name and the first bytes.
 //!
-//! Formats irrgrad cannot read yet (Mitsuba XML, glTF) are recognised too, so that such a file
+//! Formats irrgrad cannot read yet (glTF) are recognised too, so that such a file
 //! gets "not supported yet" instead of being parsed as pbrt and blamed for having no lights.
 //! A new loader plugs in here: a variant, its signatures in `detect`, its branch in
 //! [`super::load_with`].
@@ -17,7 +17,7 @@ pub enum SceneFormat {
     Ply,
     /// A Wavefront OBJ mesh.
     Obj,
-    /// A Mitsuba XML scene (not read yet).
+    /// A Mitsuba 3 XML scene.
     MitsubaXml,
     /// A glTF 2.0 scene, JSON (`.gltf`) or binary (`.glb`) (not read yet).
     Gltf,
@@ -26,7 +26,7 @@ pub enum SceneFormat {
 }
 
 /// What irrgrad reads, for messages about what it does not.
-pub const SUPPORTED: &str = "pbrt v2/v3/v4, PLY, OBJ";
+pub const SUPPORTED: &str = "pbrt v2/v3/v4, Mitsuba 3 XML, PLY, OBJ";
 
 /// How many bytes of a file [`SceneFormat::detect`] is given (decompressed, for gzip files).
 pub const HEAD_BYTES: u64 = 4096;
@@ -97,14 +97,14 @@ impl SceneFormat {
 
     /// Whether a loader reads this format.
     pub fn is_supported(self) -> bool {
-        matches!(self, SceneFormat::Pbrt | SceneFormat::Ply | SceneFormat::Obj)
+        matches!(self, SceneFormat::Pbrt | SceneFormat::MitsubaXml | SceneFormat::Ply | SceneFormat::Obj)
     }
 
     /// The error for a file of a format no loader reads (`None` for a supported one).
     pub fn unsupported(self, path: &Path) -> Option<SceneError> {
         let message = match self {
-            SceneFormat::Pbrt | SceneFormat::Ply | SceneFormat::Obj => return None,
-            SceneFormat::MitsubaXml | SceneFormat::Gltf => {
+            SceneFormat::Pbrt | SceneFormat::MitsubaXml | SceneFormat::Ply | SceneFormat::Obj => return None,
+            SceneFormat::Gltf => {
                 format!("{} scenes are not supported yet (supported: {SUPPORTED})", self.name())
             }
             SceneFormat::Unknown => {
@@ -112,7 +112,7 @@ impl SceneFormat {
                 let named = if ext.is_empty() { "no extension".to_string() } else { format!("extension .{ext}") };
                 format!(
                     "unrecognised scene format ({named}, and the content is not pbrt text or a PLY mesh); supported: \
-                     {SUPPORTED} (.pbrt, .ply, .obj, optionally .gz)"
+                     {SUPPORTED} (.pbrt, .xml, .ply, .obj, optionally .gz)"
                 )
             }
         };
@@ -174,8 +174,9 @@ mod tests {
         assert_eq!(detect("a.txt", b"Hello"), Unknown);
         let e = Unknown.unsupported(Path::new("x/a.txt")).unwrap().to_string();
         assert!(e.starts_with("x/a.txt: unrecognised scene format (extension .txt"), "{e}");
-        let e = MitsubaXml.unsupported(Path::new("s.xml")).unwrap().to_string();
-        assert_eq!(e, "s.xml: Mitsuba 3 XML scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ)");
+        let e = Gltf.unsupported(Path::new("s.gltf")).unwrap().to_string();
+        assert_eq!(e, "s.gltf: glTF scenes are not supported yet (supported: pbrt v2/v3/v4, Mitsuba 3 XML, PLY, OBJ)");
         assert!(Pbrt.unsupported(Path::new("a.pbrt")).is_none());
+        assert!(MitsubaXml.unsupported(Path::new("s.xml")).is_none());
     }
 }

@@ -4,10 +4,12 @@
 //! scene plus the per-geometry data the integrators need. Data flows one way.
 
 pub mod format;
+pub mod mitsuba;
 pub mod normals;
 pub mod obj;
 pub mod pbrt;
 pub mod ply;
+pub mod spectrum;
 pub mod tessellate;
 
 pub use format::SceneFormat;
@@ -147,7 +149,7 @@ pub fn read_input(path: &Path) -> Result<Vec<u8>, SceneError> {
     }
 }
 
-/// Which pbrt dialect a file was written in; it decides what `maxdepth` means.
+/// Which dialect a scene file was written in; it decides what its path depth means.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Dialect {
     /// pbrt-v2 (`SurfaceIntegrator`): maxdepth N = N indirect bounces.
@@ -155,6 +157,9 @@ pub enum Dialect {
     /// pbrt-v3 / v4 (`Integrator`): maxdepth N = N path segments, so N - 1 bounces.
     #[default]
     V3,
+    /// Mitsuba 3: `max_depth` N counts the camera vertex too (1 = emitters seen directly, 2 =
+    /// direct light), so N - 2 bounces; -1 = unlimited.
+    Mitsuba,
 }
 
 /// One parameter value list from a scene file, e.g. `"float fov" [ 45 ]`.
@@ -210,16 +215,39 @@ impl ParamList {
 #[derive(Clone, Debug, PartialEq)]
 pub struct CameraDesc {
     pub world_from_camera: Mat4,
-    /// Full field of view of the shorter image axis, in degrees.
+    /// Full field of view along `fov_axis`, in degrees.
     pub fov_degrees: f32,
     /// Explicit screen window [xmin, xmax, ymin, ymax]; `None` = pbrt's default from the aspect.
     pub screen_window: Option<[f32; 4]>,
+    /// Which extent of the image `fov_degrees` spans (pbrt: the shorter one).
+    pub fov_axis: FovAxis,
+    /// Camera rays start and end at these depths along the view axis (Mitsuba's `near_clip`,
+    /// `far_clip`); pbrt's are 0 and infinity.
+    pub near_clip: f32,
+    pub far_clip: f32,
 }
 
 impl Default for CameraDesc {
     fn default() -> Self {
-        CameraDesc { world_from_camera: Mat4::IDENTITY, fov_degrees: 90.0, screen_window: None }
+        CameraDesc {
+            world_from_camera: Mat4::IDENTITY,
+            fov_degrees: 90.0,
+            screen_window: None,
+            fov_axis: FovAxis::Smaller,
+            near_clip: 0.0,
+            far_clip: f32::INFINITY,
+        }
     }
+}
+
+/// The image extent a field of view spans (Mitsuba's `fov_axis`; pbrt always uses `Smaller`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FovAxis {
+    X,
+    Y,
+    Diagonal,
+    Smaller,
+    Larger,
 }
 
 /// Image size and the output name the scene asks for.
@@ -433,9 +461,9 @@ impl SceneDescription {
     }
 }
 
-/// Loads a scene in the format [`SceneFormat::of_file`] finds (pbrt, OBJ, PLY, each optionally
-/// gzipped; other formats are an error naming them). A bare mesh gets a default camera framing
-/// its bounds, a matte material and a light from the camera.
+/// Loads a scene in the format [`SceneFormat::of_file`] finds (pbrt, Mitsuba 3 XML, OBJ, PLY,
+/// each optionally gzipped; other formats are an error naming them). A bare mesh gets a default
+/// camera framing its bounds, a matte material and a light from the camera.
 pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
     load_with(path, &normals::NormalOptions::default())
 }
@@ -443,26 +471,52 @@ pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
 /// [`load`] with the given treatment of meshes without normals (pbrt shapes may override it
 /// with `"bool facenormals"` and `"float creaseangle"`).
 pub fn load_with(path: &Path, normal_options: &normals::NormalOptions) -> Result<SceneDescription, SceneError> {
+    load_defined(path, normal_options, &[])
+}
+
+/// [`load_with`] with `-D NAME=VALUE` substitutions for Mitsuba scenes (other formats have no
+/// parameters: defines given for them are warned about).
+pub fn load_defined(
+    path: &Path,
+    normal_options: &normals::NormalOptions,
+    defines: &[mitsuba::Define],
+) -> Result<SceneDescription, SceneError> {
     let format = SceneFormat::of_file(path)?;
     if let Some(e) = format.unsupported(path) {
         return Err(e);
     }
-    if matches!(format, SceneFormat::Obj | SceneFormat::Ply) {
-        let (mesh, warnings) =
-            if format == SceneFormat::Obj { obj::load_with_warnings(path)? } else { ply::load_with_warnings(path)? };
-        check_triangles(path, &mesh)?;
-        let mut mesh = mesh;
-        let computed = normals::complete(&mut mesh, normal_options);
-        let mut desc = mesh_scene(path, mesh);
-        desc.warnings = warnings;
-        desc.normal_options = *normal_options;
-        desc.computed_normals = computed as usize;
-        Ok(desc)
-    } else {
-        let desc = pbrt::load_with(path, normal_options)?;
-        pbrt::check_renderable(&desc)?;
-        Ok(desc)
+    let mut desc = match format {
+        SceneFormat::Obj | SceneFormat::Ply => {
+            let (mesh, warnings) = if format == SceneFormat::Obj {
+                obj::load_with_warnings(path)?
+            } else {
+                ply::load_with_warnings(path)?
+            };
+            check_triangles(path, &mesh)?;
+            let mut mesh = mesh;
+            let computed = normals::complete(&mut mesh, normal_options);
+            let mut desc = mesh_scene(path, mesh);
+            desc.warnings = warnings;
+            desc.normal_options = *normal_options;
+            desc.computed_normals = computed as usize;
+            desc
+        }
+        SceneFormat::MitsubaXml => {
+            let desc = mitsuba::load_with(path, normal_options, defines)?;
+            pbrt::check_renderable(&desc)?;
+            return Ok(desc);
+        }
+        _ => {
+            let desc = pbrt::load_with(path, normal_options)?;
+            pbrt::check_renderable(&desc)?;
+            desc
+        }
+    };
+    if let Some(d) = defines.first() {
+        let name = clip(d.name.as_bytes());
+        desc.warnings.push(format!("{}: -D {name}: only Mitsuba XML scenes have parameters; ignored", path.display()));
     }
+    Ok(desc)
 }
 
 /// Twice the area of triangle `t` of `m` (0 for a degenerate one).
@@ -500,7 +554,7 @@ pub fn mesh_scene(path: &Path, mesh: TriangleMesh) -> SceneDescription {
     let world_from_camera = crate::transform::look_at(eye, center, Vec3::Y).inverse();
     SceneDescription {
         source: path.to_path_buf(),
-        camera: CameraDesc { world_from_camera, fov_degrees: 45.0, screen_window: None },
+        camera: CameraDesc { world_from_camera, fov_degrees: 45.0, ..Default::default() },
         film: FilmDesc { width: 512, height: 512, filename: None, crop: None },
         materials: vec![Material::default()],
         shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }],

@@ -33,7 +33,7 @@ pub fn camera(eye: Vec3, target: Vec3, up: Vec3, fov_degrees: f32) -> CameraDesc
     CameraDesc {
         world_from_camera: irrgrad::transform::look_at(eye, target, up).inverse(),
         fov_degrees,
-        screen_window: None,
+        ..Default::default()
     }
 }
 
@@ -70,7 +70,7 @@ pub fn floor(s: f32) -> TriangleMesh {
 pub fn writeup_scene(size: (u32, u32)) -> SceneDescription {
     let mirror = Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0));
     let cam = irrgrad::transform::look_at(Vec3::new(0.0, 1.0, 3.88), Vec3::new(0.0, 1.0, 0.0), Vec3::Y);
-    let camera = CameraDesc { world_from_camera: (mirror * cam).inverse(), fov_degrees: 39.3, screen_window: None };
+    let camera = CameraDesc { world_from_camera: (mirror * cam).inverse(), fov_degrees: 39.3, ..Default::default() };
     let v = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
     let walls = vec![
         quad(v(-1., 0., -1.), v(1., 0., -1.), v(1., 0., 1.), v(-1., 0., 1.)),

@@ -227,7 +227,7 @@ mod tests {
             camera: CameraDesc {
                 world_from_camera: crate::transform::look_at(eye, Vec3::ZERO, Vec3::Z).inverse(),
                 fov_degrees: 53.13,
-                screen_window: None,
+                ..Default::default()
             },
             materials: vec![crate::scene::Material::default()],
             shapes,

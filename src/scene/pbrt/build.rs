@@ -351,7 +351,7 @@ impl Loader {
 
 /// The uniform scale of a similarity transform (rotation × uniform scale × translation), or
 /// `None` when it shears or scales unevenly (then a sphere must be tessellated).
-fn similarity_scale(m: &Mat4) -> Option<f32> {
+pub(crate) fn similarity_scale(m: &Mat4) -> Option<f32> {
     let a = Mat3::from_mat4(*m);
     let (c0, c1, c2) = (a.x_axis, a.y_axis, a.z_axis);
     let (l0, l1, l2) = (c0.length(), c1.length(), c2.length());
@@ -413,7 +413,7 @@ fn inline_mesh(p: &ParamList, quads: bool, f: &FileCtx, line: u32) -> Result<Opt
 }
 
 /// Moves an object-space mesh by `m` (normals by its inverse transpose) and sets its orientation.
-fn to_world(mut mesh: TriangleMesh, m: &Mat4, flip: bool) -> TriangleMesh {
+pub(crate) fn to_world(mut mesh: TriangleMesh, m: &Mat4, flip: bool) -> TriangleMesh {
     if *m != Mat4::IDENTITY {
         for v in &mut mesh.positions {
             *v = m.transform_point3(*v);

@@ -10,10 +10,10 @@ use glam::{Vec2, Vec3};
 
 /// Copper's (η, κ) at the red, green and blue primaries (≈ 650, 550, 450 nm; Palik's data as
 /// tabulated in pbrt's `metal-Cu-*` spectra): pbrt's default conductor.
-const COPPER: (Vec3, Vec3) = (Vec3::new(0.200, 0.924, 1.102), Vec3::new(3.912, 2.452, 2.142));
+pub(crate) const COPPER: (Vec3, Vec3) = (Vec3::new(0.200, 0.924, 1.102), Vec3::new(3.912, 2.452, 2.142));
 
 /// RGB approximations of pbrt's named metal spectra (`metal-Cu-eta`, `metal-Au-k`, ...).
-fn named_metal(name: &str) -> Option<(Vec3, Vec3)> {
+pub(crate) fn named_metal(name: &str) -> Option<(Vec3, Vec3)> {
     let metal = name.strip_prefix("metal-")?.split('-').next()?;
     Some(match metal {
         "Cu" => COPPER,

@@ -18,6 +18,10 @@ mod params;
 mod texture;
 mod tokenizer;
 
+pub(crate) use build::{similarity_scale, to_world};
+pub(crate) use material::{named_metal, COPPER};
+pub(crate) use texture::blend;
+
 use super::{
     AreaEmission, Dialect, IntegratorDesc, LightDesc, Material, ObjectDesc, ParamList, SceneDescription, SceneError,
     SpotFalloff,
@@ -709,7 +713,7 @@ fn utf8_text<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a [u8], SceneError> {
 /// ones and a count, not 10 000 lines on stderr.
 pub const MAX_WARNINGS: usize = 100;
 
-fn cap_warnings(w: &mut Vec<String>) {
+pub(crate) fn cap_warnings(w: &mut Vec<String>) {
     if w.len() > MAX_WARNINGS {
         let more = w.len() - MAX_WARNINGS;
         w.truncate(MAX_WARNINGS);

@@ -188,15 +188,6 @@ pub struct ColorCtx<'a> {
     pub warnings: &'a mut Vec<String>,
 }
 
-/// Converts CIE XYZ to linear sRGB.
-fn xyz_to_rgb(x: f64, y: f64, z: f64) -> Vec3 {
-    Vec3::new(
-        (3.2404542 * x - 1.5371385 * y - 0.4985314 * z) as f32,
-        (-0.9692660 * x + 1.8760108 * y + 0.0415560 * z) as f32,
-        (0.0556434 * x - 0.2040259 * y + 1.0572252 * z) as f32,
-    )
-}
-
 /// The colour of a parameter: rgb/color, float, spectrum (wavelength/value pairs averaged; a
 /// named or file spectrum → 0.5 with a warning), blackbody (white × scale, warned), xyz, or a
 /// texture name (a constant texture's value; a varying one's average, warned). `None` when the parameter is absent.
@@ -212,7 +203,7 @@ pub fn color(params: &ParamList, name: &str, cx: &mut ColorCtx) -> Option<Vec3> 
                 Some(Vec3::splat(0.5))
             }
         },
-        ("xyz", ParamValue::Numbers(v)) if v.len() >= 3 => Some(xyz_to_rgb(v[0], v[1], v[2])),
+        ("xyz", ParamValue::Numbers(v)) if v.len() >= 3 => Some(crate::scene::spectrum::xyz_to_srgb(v[0], v[1], v[2])),
         ("spectrum", ParamValue::Numbers(v)) if v.len() >= 2 => {
             let values: Vec<f64> = v.chunks_exact(2).map(|c| c[1]).collect();
             Some(Vec3::splat((values.iter().sum::<f64>() / values.len() as f64) as f32))

@@ -170,7 +170,7 @@ fn product(a: Texture, b: Texture) -> Texture {
 }
 
 /// (1 − amount)·a + amount·b; constants blend as before textures existed (`lerp`).
-pub(super) fn blend(a: Texture, b: Texture, amount: f32) -> Texture {
+pub(crate) fn blend(a: Texture, b: Texture, amount: f32) -> Texture {
     match (a.constant(), b.constant()) {
         (Some(x), Some(y)) => Texture::Constant(x.lerp(y, amount)),
         _ => Texture::Mix {
