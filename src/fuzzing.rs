@@ -14,6 +14,18 @@ pub fn pbrt_parse(data: &[u8]) -> Result<(), String> {
     crate::scene::pbrt::check_renderable(&desc).map_err(|e| e.to_string())
 }
 
+/// The source path Mitsuba XML is parsed as (file access is off: includes, meshes and bitmaps
+/// are errors).
+pub const MITSUBA_SOURCE: &str = "/nonexistent-irrgrad-fuzz/scene.xml";
+
+/// Mitsuba XML parser and builder (+ the renderability checks), reading no file.
+pub fn mitsuba_xml(data: &[u8]) -> Result<(), String> {
+    let desc =
+        crate::scene::mitsuba::parse_bytes_no_files(data, Path::new(MITSUBA_SOURCE)).map_err(|e| e.to_string())?;
+    let _ = desc.triangle_count();
+    crate::scene::pbrt::check_renderable(&desc).map_err(|e| e.to_string())
+}
+
 /// The PLY parser, then the checks a bare mesh scene gets.
 pub fn ply(data: &[u8]) -> Result<(), String> {
     let (mesh, _) = crate::scene::ply::parse_with_warnings(data)?;
@@ -66,5 +78,11 @@ pub fn cache_file(data: &[u8]) -> Result<(), String> {
 pub type Target = fn(&[u8]) -> Result<(), String>;
 
 /// Every target by name, for replaying a corpus folder per target.
-pub const TARGETS: &[(&str, Target)] =
-    &[("pbrt_parse", pbrt_parse), ("ply", ply), ("obj", obj), ("gzip", gzip), ("cache_file", cache_file)];
+pub const TARGETS: &[(&str, Target)] = &[
+    ("pbrt_parse", pbrt_parse),
+    ("mitsuba_xml", mitsuba_xml),
+    ("ply", ply),
+    ("obj", obj),
+    ("gzip", gzip),
+    ("cache_file", cache_file),
+];
