@@ -1128,29 +1128,29 @@ fn formats(v: &mut Vec<Case>) {
         c.args = render(file);
         c.not("lights")
     };
-    const MITSUBA: &str = "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<scene version=\"3.0.0\">\n  <integrator type=\"path\"/>\n  <shape type=\"sphere\"/>\n</scene>\n";
+    const MITSUBA: &str = "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<scene version=\"3.0.0\">\n  <integrator type=\"path\"/>\n  <shape type=\"sphere\"/>\n  <emitter type=\"constant\"/>\n</scene>\n";
     const GLTF: &str = "{\n  \"asset\": {\"version\": \"2.0\"},\n  \"scenes\": [{\"nodes\": []}]\n}\n";
-    let mitsuba_says = "Mitsuba 3 XML scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ)";
-    let gltf_says = "glTF scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ)";
-    add(fmt_case("Mitsuba XML", "scene.xml", MITSUBA.into()).fails(&[&format!("scene.xml: {mitsuba_says}")]));
-    add(fmt_case("Mitsuba XML without a declaration", "scene.xml", MITSUBA.split_once('\n').unwrap().1.into())
-        .fails(&[mitsuba_says]));
-    add(fmt_case("Mitsuba XML named .pbrt", "scene.pbrt", MITSUBA.into())
-        .fails(&[&format!("scene.pbrt: {mitsuba_says}")]));
-    add(fmt_case("Mitsuba XML with no extension", "scene", MITSUBA.into()).fails(&[mitsuba_says]));
-    add(fmt_case("gzipped Mitsuba XML", "scene.xml.gz", gz(MITSUBA.as_bytes())).fails(&[mitsuba_says]));
-    add(fmt_case("empty .xml file", "scene.xml", Vec::new()).fails(&[mitsuba_says]));
-    add(case("info on Mitsuba XML")
-        .file("scene.xml", MITSUBA)
-        .args(&["info", "{dir}/scene.xml"])
-        .fails(&[mitsuba_says]));
+    let gltf_says = "glTF scenes are not supported yet (supported: pbrt v2/v3/v4, Mitsuba 3 XML, PLY, OBJ)";
+    add(fmt_case("Mitsuba XML", "scene.xml", MITSUBA.into()).ok());
+    add(fmt_case("Mitsuba XML without a declaration", "scene.xml", MITSUBA.split_once('\n').unwrap().1.into()).ok());
+    add(fmt_case("Mitsuba XML named .pbrt", "scene.pbrt", MITSUBA.into()).ok());
+    add(fmt_case("Mitsuba XML with no extension", "scene", MITSUBA.into()).ok());
+    add(fmt_case("gzipped Mitsuba XML", "scene.xml.gz", gz(MITSUBA.as_bytes())).ok());
+    add(fmt_case("empty .xml file", "scene.xml", Vec::new()).fails(&["scene.xml:1: XML syntax error"]));
+    let mut dark =
+        case("Mitsuba XML without lights").file("scene.xml", MITSUBA.replace("<emitter type=\"constant\"/>", ""));
+    dark.args = render("scene.xml");
+    add(dark.fails(&["the scene has no lights"]));
+    add(case("info on Mitsuba XML").file("scene.xml", MITSUBA).args(&["info", "{dir}/scene.xml"]).ok());
     add(fmt_case("glTF JSON", "scene.gltf", GLTF.into()).fails(&[&format!("scene.gltf: {gltf_says}")]));
     add(fmt_case("glTF JSON named .json", "scene.json", GLTF.into()).fails(&[gltf_says]));
     add(fmt_case("binary glTF", "scene.glb", b"glTF\x02\0\0\0\x0c\0\0\0\0\0\0\0".to_vec()).fails(&[gltf_says]));
     add(fmt_case("binary glTF named .bin", "scene.bin", b"glTF\x02\0\0\0\x0c\0\0\0\0\0\0\0".to_vec())
         .fails(&[gltf_says]));
-    add(fmt_case("text of an unknown format", "notes.txt", b"hello world\n".to_vec())
-        .fails(&["notes.txt: unrecognised scene format (extension .txt", "supported: pbrt v2/v3/v4, PLY, OBJ"]));
+    add(fmt_case("text of an unknown format", "notes.txt", b"hello world\n".to_vec()).fails(&[
+        "notes.txt: unrecognised scene format (extension .txt",
+        "supported: pbrt v2/v3/v4, Mitsuba 3 XML, PLY, OBJ",
+    ]));
     add(fmt_case("JSON that is not glTF", "data.json", b"{\"name\": 1}\n".to_vec())
         .fails(&["data.json: unrecognised scene format"]));
     add(fmt_case("binary of an unknown format", "blob", (0..=255u8).collect())

@@ -1,0 +1,1 @@
+<scene version="3.0.0"><shape type="cube"><transform name="to_world"><matrix value="1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 nan"/></transform></shape></scene>

@@ -1,0 +1,1 @@
+<scene version="3.0.0"><default name="a" value="1"/><default name="ab" value="2"/><shape type="sphere"><float name="radius" value="$ab"/><string name="s" value="\$a $a$ab"/></shape><emitter type="constant"/></scene>
