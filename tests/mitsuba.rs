@@ -258,12 +258,18 @@ fn transforms_apply_in_document_order() {
     assert!(close(positions(&desc, 2)[0], glam::Vec3::new(0.0, 0.0, 1.0), 1e-6), "{:?}", positions(&desc, 2)[0]);
 }
 
+/// One mesh for [`serialized`].
+struct MeshData<'a> {
+    positions: &'a [[f32; 3]],
+    triangles: &'a [[u32; 3]],
+}
+
 /// A `.serialized` file (format version 4, single precision) of `meshes`, with its end-of-file
 /// dictionary, as Mitsuba's `serialized` plugin documents it.
-fn serialized(meshes: &[(&[[f32; 3]], &[[u32; 3]])]) -> Vec<u8> {
+fn serialized(meshes: &[MeshData]) -> Vec<u8> {
     let mut out = Vec::new();
     let mut offsets = Vec::new();
-    for (positions, triangles) in meshes {
+    for MeshData { positions, triangles } in meshes {
         offsets.push(out.len() as u64);
         out.extend(0x041Cu16.to_le_bytes());
         out.extend(4u16.to_le_bytes());
@@ -293,9 +299,11 @@ fn every_shape_type_loads() {
         common::ascii_ply(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]], &[&[0, 1, 2, 3]]),
     )
     .unwrap();
-    let tri: (&[[f32; 3]], &[[u32; 3]]) = (&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], &[[0, 1, 2]]);
-    let quad: (&[[f32; 3]], &[[u32; 3]]) =
-        (&[[0.0, 0.0, 1.0], [2.0, 0.0, 1.0], [2.0, 2.0, 1.0], [0.0, 2.0, 1.0]], &[[0, 1, 2], [0, 2, 3]]);
+    let tri = MeshData { positions: &[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], triangles: &[[0, 1, 2]] };
+    let quad = MeshData {
+        positions: &[[0.0, 0.0, 1.0], [2.0, 0.0, 1.0], [2.0, 2.0, 1.0], [0.0, 2.0, 1.0]],
+        triangles: &[[0, 1, 2], [0, 2, 3]],
+    };
     std::fs::write(dir.path().join("two.serialized"), serialized(&[tri, quad])).unwrap();
     let body = r#"<shape type="obj"><string name="filename" value="tri.obj"/></shape>
 <shape type="ply"><string name="filename" value="quad.ply"/></shape>
