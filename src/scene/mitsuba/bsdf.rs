@@ -8,7 +8,7 @@
 //! reflectance and v times the sRGB of the flat spectrum (slightly purple) for an emitter.
 use super::build::{Builder, Key};
 use super::props::{Props, Spectrum, Value};
-use super::xml::Element;
+use super::xml::{Element, MAX_NESTING};
 use crate::bsdf::Bsdf;
 use crate::scene::spectrum::{self, SpectrumSample, SpectrumUse};
 use crate::scene::{clip, Material, SceneError};
@@ -193,12 +193,38 @@ impl<'a> Builder<'a> {
         Ok(c)
     }
 
-    /// Property `name` as a texture: a `<texture>` object, else a constant colour.
+    /// Property `name` as a texture: a `<texture>` object, else a constant colour (not
+    /// negative).
     fn texture_param(&mut self, p: &Props<'a>, name: &str, default: f32) -> Result<Texture, SceneError> {
-        match p.value(name).map(|q| q.value.clone()) {
-            Some(Value::Object(t)) if t.tag == "texture" => self.texture(t),
-            _ => Ok(Texture::Constant(self.colour(p, name, SpectrumUse::Reflectance, default)?)),
+        if let Some(Value::Object(t)) = p.value(name).map(|q| q.value.clone()) {
+            if t.tag == "texture" {
+                return self.texture(t);
+            }
         }
+        let c = self.colour(p, name, SpectrumUse::Reflectance, default)?;
+        if c.min_element() < 0.0 {
+            let loc = p.value(name).map_or(p.location(), |q| &q.element.location);
+            return Err(loc.error(format!(
+                "{}: \"{name}\" ({}, {}, {}) must not be negative",
+                p.what(),
+                c.x,
+                c.y,
+                c.z
+            )));
+        }
+        Ok(Texture::Constant(c))
+    }
+
+    /// One level deeper into BSDFs and textures that hold others.
+    fn enter(&mut self, el: &Element) -> Result<(), SceneError> {
+        if self.nesting >= MAX_NESTING {
+            return Err(el.location.error(format!(
+                "<{}>: BSDFs and textures nested more than {MAX_NESTING} deep (a reference cycle?)",
+                el.tag
+            )));
+        }
+        self.nesting += 1;
+        Ok(())
     }
 
     /// Mitsuba's `to_uv` as irrgrad's uv mapping: scale and offset only (others warned).
@@ -218,6 +244,13 @@ impl<'a> Builder<'a> {
     /// `<texture>`: `bitmap` (Mitsuba's uv has v = 0 at the image's top row, irrgrad's at the
     /// bottom, so t = 1 − v) and `checkerboard` (2 × 2 checks per unit square); others 0.5 grey.
     pub fn texture(&mut self, el: &'a Element) -> Result<Texture, SceneError> {
+        self.enter(el)?;
+        let t = self.texture_inner(el);
+        self.nesting -= 1;
+        t
+    }
+
+    fn texture_inner(&mut self, el: &'a Element) -> Result<Texture, SceneError> {
         let p = self.props(el)?;
         let t = match p.plugin {
             "bitmap" => {
@@ -281,7 +314,7 @@ impl<'a> Builder<'a> {
         if let Some(&i) = self.materials.get(&(el as Key)) {
             return Ok(i);
         }
-        let m = self.bsdf(el, 0)?;
+        let m = self.bsdf(el)?;
         let i = self.desc.materials.len();
         self.desc.materials.push(m);
         self.materials.insert(el as Key, i);
@@ -289,9 +322,9 @@ impl<'a> Builder<'a> {
     }
 
     /// The BSDF a wrapper (`twosided`, `mask`, `bumpmap`, ...) holds.
-    fn inner(&mut self, p: &Props<'a>, depth: usize) -> Result<Material, SceneError> {
+    fn inner(&mut self, p: &Props<'a>) -> Result<Material, SceneError> {
         match p.objects("bsdf").first() {
-            Some(&b) => self.bsdf(b, depth + 1),
+            Some(&b) => self.bsdf(b),
             None => Ok(Material { kind: "diffuse".into(), ..Material::default() }),
         }
     }
@@ -338,8 +371,16 @@ impl<'a> Builder<'a> {
         Ok(Vec2::new(u as f32, v as f32))
     }
 
-    /// One `<bsdf>` as a material (`depth` counts wrappers, bounded by the XML nesting).
-    fn bsdf(&mut self, el: &'a Element, depth: usize) -> Result<Material, SceneError> {
+    /// One `<bsdf>` as a material (wrappers and references nest at most [`MAX_NESTING`] deep:
+    /// a reference cycle is an error, not a stack overflow).
+    fn bsdf(&mut self, el: &'a Element) -> Result<Material, SceneError> {
+        self.enter(el)?;
+        let m = self.bsdf_inner(el);
+        self.nesting -= 1;
+        m
+    }
+
+    fn bsdf_inner(&mut self, el: &'a Element) -> Result<Material, SceneError> {
         let p = self.props(el)?;
         let what = p.what();
         let loc = p.location();
@@ -413,7 +454,7 @@ impl<'a> Builder<'a> {
             }
             "principled" => self.principled(&p)?,
             "twosided" => {
-                let mut m = self.inner(&p, depth)?;
+                let mut m = self.inner(&p)?;
                 if p.objects("bsdf").len() > 1 {
                     approx(self, "a different BSDF on the back is not supported; both sides use the first");
                 }
@@ -424,17 +465,17 @@ impl<'a> Builder<'a> {
                 p.ignore(&["opacity", "filename", "scale", "normalmap", "bumpmap"]);
                 let _ = p.objects("texture");
                 approx(self, "rendered as the BSDF it wraps (no cut-outs, bumps or normal maps)");
-                self.inner(&p, depth)?
+                self.inner(&p)?
             }
             "blendbsdf" => {
                 let w = self.scalar(&p, "weight", 0.5)? as f32;
                 let inner = p.objects("bsdf");
                 let a = match inner.first() {
-                    Some(&e) => self.bsdf(e, depth + 1)?,
+                    Some(&e) => self.bsdf(e)?,
                     None => Material::default(),
                 };
                 let b = match inner.get(1) {
-                    Some(&e) => self.bsdf(e, depth + 1)?,
+                    Some(&e) => self.bsdf(e)?,
                     None => Material::default(),
                 };
                 approx(self, "rendered as the heavier BSDF with the blended diffuse colour");

@@ -35,6 +35,8 @@ pub(super) struct Builder<'a> {
     pub attached: HashSet<Key>,
     /// Keys of warnings given once.
     pub warned: HashSet<String>,
+    /// BSDFs and textures being made inside one another (bounds reference cycles).
+    pub nesting: usize,
 }
 
 /// Builds the description of a parsed scene whose file is `source`.
@@ -81,6 +83,7 @@ pub(super) fn build(
         images: HashMap::new(),
         attached: HashSet::new(),
         warned: HashSet::new(),
+        nesting: 0,
     };
     collect_ids(root, &mut b.ids)?;
     for child in &root.children {
