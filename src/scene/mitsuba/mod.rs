@@ -3,7 +3,7 @@
 //!
 //! `xml` parses the text into elements with file:line (substitution, defaults and includes
 //! done), `props` types an object's properties, `build` makes the sensor, film, integrator and
-//! emitters, `shape` the shapes, `bsdf` the materials and textures, `serialized` reads Mitsuba's
+//! emitters, `shape` the shapes, `bsdf` the materials, `texture` colours and textures, `serialized` reads Mitsuba's
 //! compressed meshes. Plugins and properties irrgrad does not render become warnings naming
 //! file:line; malformed input is a [`SceneError::Syntax`] at its file:line. The mapping onto
 //! irrgrad's materials, lights and integrators is in `docs/mitsuba-format.md`.
@@ -12,6 +12,7 @@ mod build;
 mod props;
 pub mod serialized;
 mod shape;
+mod texture;
 pub mod xml;
 
 use super::{normals::NormalOptions, SceneDescription, SceneError};

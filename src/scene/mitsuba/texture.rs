@@ -1,0 +1,279 @@
+//! Colours and textures as Mitsuba 3's RGB variants read them (`Properties::get_texture`):
+//! `<rgb>` and `<float>` as given; `<spectrum>` pairs integrated against the CIE curves
+//! (`crate::scene::spectrum`, weighted by D65 for reflectances); a uniform `<spectrum value="v">`
+//! is grey v for a reflectance and v times the sRGB of the flat spectrum (slightly purple) for an
+//! emitter; `<spectrum type="blackbody">`; `bitmap` and `checkerboard` textures.
+use super::build::Builder;
+use super::props::{Props, Spectrum, Value};
+use super::xml::{Element, MAX_NESTING};
+use crate::scene::spectrum::{self, SpectrumSample, SpectrumUse};
+use crate::scene::{clip, SceneError};
+use crate::texture::{Encoding, Image, Texture, UvMapping};
+use glam::Vec3;
+use std::sync::Arc;
+
+impl<'a> Builder<'a> {
+    /// The colour of property `name` for `usage` (`default` grey when absent); a texture reads
+    /// as its average (warned).
+    pub fn colour(&mut self, p: &Props<'a>, name: &str, usage: SpectrumUse, default: f32) -> Result<Vec3, SceneError> {
+        let Some(prop) = p.value(name) else { return Ok(Vec3::splat(default)) };
+        let (value, el) = (prop.value.clone(), prop.element);
+        let c = match value {
+            Value::Float(v) => Vec3::splat(v as f32),
+            Value::Integer(v) => Vec3::splat(v as f32),
+            Value::Rgb(c) => c,
+            Value::Spectrum(s) => self.spectrum(&s, usage, el)?,
+            Value::Object(t) if t.tag == "spectrum" => self.spectrum_object(t, usage)?,
+            Value::Object(t) if t.tag == "texture" => {
+                let tex = self.texture(t)?;
+                tex.constant().unwrap_or_else(|| {
+                    self.desc.warnings.push(format!(
+                        "{}: {}: \"{name}\" takes one colour; the texture's average is used",
+                        el.location,
+                        p.what()
+                    ));
+                    tex.average()
+                })
+            }
+            other => {
+                return Err(el.location.error(format!(
+                    "{}: \"{}\" must be a colour (rgb, spectrum, float or texture), not {other:?}",
+                    p.what(),
+                    clip(name.as_bytes())
+                )))
+            }
+        };
+        if !c.is_finite() || (usage == SpectrumUse::Emission && c.min_element() < 0.0) {
+            return Err(el.location.error(format!(
+                "{}: \"{}\" ({}, {}, {}) must be finite and not negative",
+                p.what(),
+                clip(name.as_bytes()),
+                c.x,
+                c.y,
+                c.z
+            )));
+        }
+        Ok(c)
+    }
+
+    /// A reflectance that must lie in [0, 1].
+    pub(super) fn unit(&mut self, p: &Props<'a>, name: &str, default: f32) -> Result<Vec3, SceneError> {
+        let c = self.colour(p, name, SpectrumUse::Reflectance, default)?;
+        if c.min_element() < 0.0 || c.max_element() > 1.0 {
+            let loc = p.value(name).map_or(p.location(), |q| &q.element.location);
+            return Err(loc.error(format!("{}: \"{name}\" ({}, {}, {}) must lie in [0, 1]", p.what(), c.x, c.y, c.z)));
+        }
+        Ok(c)
+    }
+
+    /// A float property that may be given as a texture (its average, warned).
+    pub(super) fn scalar(&mut self, p: &Props<'a>, name: &str, default: f64) -> Result<f64, SceneError> {
+        match p.value(name).map(|q| q.value.clone()) {
+            Some(Value::Object(_)) | Some(Value::Rgb(_)) | Some(Value::Spectrum(_)) => {
+                let c = self.colour(p, name, SpectrumUse::Reflectance, default as f32)?;
+                Ok(c.element_sum() as f64 / 3.0)
+            }
+            _ => p.float_or(name, default),
+        }
+    }
+
+    /// A `<spectrum>` property as linear sRGB.
+    fn spectrum(&mut self, s: &Spectrum, usage: SpectrumUse, el: &Element) -> Result<Vec3, SceneError> {
+        let samples = match s {
+            Spectrum::Uniform(v) if usage == SpectrumUse::Emission => {
+                return Ok(*v as f32 * spectrum::xyz_to_srgb(1.0, 1.0, 1.0))
+            }
+            Spectrum::Uniform(v) => return Ok(Vec3::splat(*v as f32)),
+            Spectrum::Samples(s) => s.clone(),
+            Spectrum::File(name) => self.spectrum_file(name, el)?,
+        };
+        let c = spectrum::samples_to_srgb(&samples, usage);
+        if c.clamped {
+            self.desc.warnings.push(format!(
+                "{}: the spectrum's sRGB colour is out of gamut; clamped to ({}, {}, {})",
+                el.location, c.rgb.x, c.rgb.y, c.rgb.z
+            ));
+        }
+        Ok(c.rgb)
+    }
+
+    /// A spectrum file: `wavelength value` per line, `#` comments.
+    fn spectrum_file(&mut self, name: &str, el: &Element) -> Result<Vec<SpectrumSample>, SceneError> {
+        let p = self.props(el)?;
+        let path = self.file(name, &p)?;
+        let shown = clip(name.as_bytes());
+        let bytes = crate::scene::read_input(&path)
+            .map_err(|e| el.location.error(format!("spectrum file \"{shown}\": {}", e.cause())))?;
+        let text = String::from_utf8_lossy(&bytes);
+        let mut out: Vec<SpectrumSample> = Vec::new();
+        for (i, line) in text.lines().enumerate() {
+            let line = line.split('#').next().unwrap_or_default().trim();
+            if line.is_empty() {
+                continue;
+            }
+            let v: Vec<f64> = line.split_whitespace().filter_map(|t| t.parse().ok()).collect();
+            match v[..] {
+                [nm, value] if nm.is_finite() && value.is_finite() && out.last().is_none_or(|s| s.nm < nm) => {
+                    out.push(SpectrumSample { nm, value })
+                }
+                _ => {
+                    return Err(el.location.error(format!(
+                        "spectrum file \"{shown}\" line {}: \"wavelength value\" in increasing wavelength expected",
+                        i + 1
+                    )))
+                }
+            }
+        }
+        if out.is_empty() {
+            return Err(el.location.error(format!("spectrum file \"{shown}\" has no samples")));
+        }
+        Ok(out)
+    }
+
+    /// `<spectrum type=...>`: `blackbody` (Planck's law, as Mitsuba's spectral variants render
+    /// it) and `uniform`; others are 0.5 grey (warned).
+    fn spectrum_object(&mut self, el: &'a Element, usage: SpectrumUse) -> Result<Vec3, SceneError> {
+        let p = self.props(el)?;
+        let c = match p.plugin {
+            "blackbody" => {
+                let t = p
+                    .float("temperature")?
+                    .ok_or_else(|| p.location().error(format!("{}: \"temperature\" expected", p.what())))?;
+                if !(t > 0.0 && t < 1e6) {
+                    return Err(p.location().error(format!("{}: temperature {t} K must be in (0, 10⁶)", p.what())));
+                }
+                let lo = p.float_or("wavelength_min", spectrum::CIE_MIN_NM)?;
+                let hi = p.float_or("wavelength_max", spectrum::CIE_MAX_NM)?;
+                let b = move |nm: f64| if (lo..=hi).contains(&nm) { spectrum::planck(nm, t) } else { 0.0 };
+                spectrum::function_to_srgb(b, SpectrumUse::Emission).rgb
+            }
+            "uniform" => self.spectrum(&Spectrum::Uniform(p.float_or("value", 1.0)?), usage, el)?,
+            other => {
+                self.desc.warnings.push(format!(
+                    "{}: <spectrum type=\"{}\"> is not supported; using 0.5",
+                    p.location(),
+                    clip(other.as_bytes())
+                ));
+                return Ok(Vec3::splat(0.5));
+            }
+        };
+        p.report_unused(&mut self.desc.warnings);
+        Ok(c)
+    }
+
+    /// Property `name` as a texture: a `<texture>` object, else a constant colour (not
+    /// negative).
+    pub(super) fn texture_param(&mut self, p: &Props<'a>, name: &str, default: f32) -> Result<Texture, SceneError> {
+        if let Some(Value::Object(t)) = p.value(name).map(|q| q.value.clone()) {
+            if t.tag == "texture" {
+                return self.texture(t);
+            }
+        }
+        let c = self.colour(p, name, SpectrumUse::Reflectance, default)?;
+        if c.min_element() < 0.0 {
+            let loc = p.value(name).map_or(p.location(), |q| &q.element.location);
+            return Err(loc.error(format!(
+                "{}: \"{name}\" ({}, {}, {}) must not be negative",
+                p.what(),
+                c.x,
+                c.y,
+                c.z
+            )));
+        }
+        Ok(Texture::Constant(c))
+    }
+
+    /// One level deeper into BSDFs and textures that hold others.
+    pub(super) fn enter(&mut self, el: &Element) -> Result<(), SceneError> {
+        if self.nesting >= MAX_NESTING {
+            return Err(el.location.error(format!(
+                "<{}>: BSDFs and textures nested more than {MAX_NESTING} deep (a reference cycle?)",
+                el.tag
+            )));
+        }
+        self.nesting += 1;
+        Ok(())
+    }
+
+    /// Mitsuba's `to_uv` as irrgrad's uv mapping: scale and offset only (others warned).
+    fn uv_mapping(&mut self, p: &Props<'a>) -> Result<UvMapping, SceneError> {
+        let m = p.transform("to_uv")?;
+        let (su, sv, du, dv) = (m.x_axis.x, m.y_axis.y, m.w_axis.x, m.w_axis.y);
+        if m.x_axis.y != 0.0 || m.y_axis.x != 0.0 {
+            self.desc.warnings.push(format!(
+                "{}: {}: to_uv rotates or shears; only its scale and offset are used",
+                p.location(),
+                p.what()
+            ));
+        }
+        Ok(UvMapping { su: su as f32, sv: sv as f32, du: du as f32, dv: dv as f32 })
+    }
+
+    /// `<texture>`: `bitmap` (Mitsuba's uv has v = 0 at the image's top row, irrgrad's at the
+    /// bottom, so t = 1 − v) and `checkerboard` (2 × 2 checks per unit square); others 0.5 grey.
+    pub fn texture(&mut self, el: &'a Element) -> Result<Texture, SceneError> {
+        self.enter(el)?;
+        let t = self.texture_inner(el);
+        self.nesting -= 1;
+        t
+    }
+
+    fn texture_inner(&mut self, el: &'a Element) -> Result<Texture, SceneError> {
+        let p = self.props(el)?;
+        let t = match p.plugin {
+            "bitmap" => {
+                p.ignore(&["filter_type", "format"]);
+                let name = p
+                    .string("filename")?
+                    .ok_or_else(|| p.location().error(format!("{}: \"filename\" expected", p.what())))?;
+                let raw = p.boolean("raw")?.unwrap_or(false);
+                if let Some(w) = p.string("wrap_mode")?.filter(|w| *w != "repeat") {
+                    self.desc.warnings.push(format!(
+                        "{}: {}: wrap_mode \"{}\" is read as repeat",
+                        p.location(),
+                        p.what(),
+                        clip(w.as_bytes())
+                    ));
+                }
+                let m = self.uv_mapping(&p)?;
+                let image = self.image(name, raw, &p)?;
+                let mapping = UvMapping { su: m.su, sv: -m.sv, du: m.du, dv: 1.0 - m.dv };
+                Texture::Image { image, mapping, scale: 1.0, invert: false, grey: false }
+            }
+            "checkerboard" => {
+                let m = self.uv_mapping(&p)?;
+                let tex1 = Box::new(self.texture_param(&p, "color0", 0.4)?);
+                let tex2 = Box::new(self.texture_param(&p, "color1", 0.2)?);
+                let mapping = UvMapping { su: 2.0 * m.su, sv: 2.0 * m.sv, du: 2.0 * m.du, dv: 2.0 * m.dv };
+                Texture::Checkerboard { mapping, tex1, tex2 }
+            }
+            other => {
+                self.desc.warnings.push(format!(
+                    "{}: <texture type=\"{}\"> is not supported; using 0.5 grey",
+                    p.location(),
+                    clip(other.as_bytes())
+                ));
+                return Ok(Texture::Constant(Vec3::splat(0.5)));
+            }
+        };
+        p.report_unused(&mut self.desc.warnings);
+        Ok(t)
+    }
+
+    /// An image file, read once per (file, raw): 8-bit images sRGB-decoded unless `raw`.
+    pub fn image(&mut self, name: &str, raw: bool, p: &Props<'a>) -> Result<Arc<Image>, SceneError> {
+        let path = self.file(name, p)?;
+        if let Some(img) = self.images.get(&(path.clone(), raw)) {
+            return Ok(img.clone());
+        }
+        let encoding = if raw { Encoding::Linear } else { Encoding::Srgb };
+        let img = Image::read(&path, encoding).map_err(|e| match e {
+            crate::texture::ImageError::Read { message, .. } => {
+                p.location().error(format!("{}: \"{}\": {message}", p.what(), clip(name.as_bytes())))
+            }
+        })?;
+        let img = Arc::new(img);
+        self.images.insert((path, raw), img.clone());
+        Ok(img)
+    }
+}
