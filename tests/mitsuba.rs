@@ -166,6 +166,37 @@ fn cornell_boxes_render_as_mitsuba_renders_them() {
     }
 }
 
+/// Small scenes in `tests/golden/mitsuba-features/` for the conventions the Cornell boxes do not
+/// show: an environment map turned by `to_world`, a mirror, a bitmap texture (v = 0 at the top),
+/// a checkerboard, point, spot and directional lights, a cube, a cylinder and a disk. Their
+/// golden images are Mitsuba 3.9.1's (`scalar_rgb`, 1024 spp, box filter):
+/// `s = mi.load_file('env.xml', res=48, spp=1024)`, `mi.util.write_bitmap('mitsuba-env.exr', mi.render(s, spp=1024))`.
+#[test]
+fn feature_scenes_render_as_mitsuba_renders_them() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/mitsuba-features");
+    let out = tempfile::tempdir().unwrap();
+    // Measured at 256 spp: MARE 0.018 (env) and 0.021 (lights).
+    for (file, reference, max_mare) in
+        [("env.xml", "mitsuba-env.exr", 0.035), ("lights.xml", "mitsuba-lights.exr", 0.04)]
+    {
+        let exr = out.path().join(format!("{file}.exr"));
+        let status = Command::new(env!("CARGO_BIN_EXE_irrgrad"))
+            .args(["render", dir.join(file).to_str().unwrap(), "--spp", "256", "--quiet", "-o"])
+            .arg(&exr)
+            .status()
+            .unwrap();
+        assert!(status.success(), "{file}");
+        let (ratio, mare, mirrored) = compare(&exr, &dir.join(reference));
+        let _ = writeln!(
+            std::io::stderr(),
+            "{file}: mean luminance ratio {ratio:.4}, MARE {mare:.4} (mirrored {mirrored:.3})"
+        );
+        assert!((ratio - 1.0).abs() < 0.02, "{file}: mean luminance ratio {ratio}");
+        assert!(mare < max_mare, "{file}: MARE {mare} >= {max_mare}");
+        assert!(mirrored > 5.0 * mare, "{file}: the image may be mirrored (MARE {mare}, mirrored {mirrored})");
+    }
+}
+
 /// A camera and a constant sky, so that a snippet renders; `$w` is the film width.
 const SENSOR: &str = r#"<sensor type="perspective"><float name="fov" value="45"/>
 <transform name="to_world"><lookat origin="0, 0, -5" target="0, 0, 0" up="0, 1, 0"/></transform>
