@@ -296,7 +296,8 @@ struct MeshData<'a> {
 }
 
 /// A `.serialized` file (format version 4, single precision) of `meshes`, with its end-of-file
-/// dictionary, as Mitsuba's `serialized` plugin documents it.
+/// dictionary, as Mitsuba's `serialized` plugin documents it (Mitsuba 3.9.1 reads such a file
+/// back with the same vertices and faces).
 fn serialized(meshes: &[MeshData]) -> Vec<u8> {
     let mut out = Vec::new();
     let mut offsets = Vec::new();

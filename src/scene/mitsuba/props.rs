@@ -100,16 +100,24 @@ fn snake_case(name: &str) -> String {
     out
 }
 
+/// `<tag name="…">` (or `<tag>`), for messages about an element.
+fn label(el: &Element) -> String {
+    match el.attr("name") {
+        Some(n) => format!("<{} name=\"{}\">", el.tag, clip(n.as_bytes())),
+        None => format!("<{}>", el.tag),
+    }
+}
+
 /// Numbers separated by whitespace or commas; NaN is an error, infinities are kept.
 pub fn numbers(text: &str, el: &Element, what: &str) -> Result<Vec<f64>, SceneError> {
     text.split(|c: char| c.is_whitespace() || c == ',')
         .filter(|t| !t.is_empty())
         .map(|t| match t.parse::<f64>() {
             Ok(v) if !v.is_nan() => Ok(v),
-            Ok(_) => Err(el.location.error(format!("<{}>: {what}: NaN is not a number here", el.tag))),
+            Ok(_) => Err(el.location.error(format!("{}: {what}: NaN is not a number here", label(el)))),
             Err(_) => Err(el.location.error(format!(
-                "<{}>: {what}: could not read \"{}\" as a number",
-                el.tag,
+                "{}: {what}: could not read \"{}\" as a number",
+                label(el),
                 clip(t.as_bytes())
             ))),
         })
@@ -263,16 +271,18 @@ impl<'a> Props<'a> {
                 "float" => {
                     let v = match numbers(value(child)?, child, "value")?[..] {
                         [v] => v,
-                        _ => return Err(child.location.error("<float>: one number expected")),
+                        _ => return Err(child.location.error(format!("{}: one number expected", label(child)))),
                     };
                     (name()?, Value::Float(v))
                 }
                 "integer" => {
                     let text = value(child)?;
                     let v = text.trim().parse::<i64>().map_err(|_| {
-                        child
-                            .location
-                            .error(format!("<integer>: could not read \"{}\" as an integer", clip(text.as_bytes())))
+                        child.location.error(format!(
+                            "{}: could not read \"{}\" as an integer",
+                            label(child),
+                            clip(text.as_bytes())
+                        ))
                     })?;
                     (name()?, Value::Integer(v))
                 }
@@ -282,9 +292,11 @@ impl<'a> Props<'a> {
                         "true" => true,
                         "false" => false,
                         _ => {
-                            return Err(child
-                                .location
-                                .error(format!("<boolean>: \"{}\" is not true or false", clip(text.as_bytes()))))
+                            return Err(child.location.error(format!(
+                                "{}: \"{}\" is not true or false",
+                                label(child),
+                                clip(text.as_bytes())
+                            )))
                         }
                     };
                     (name()?, Value::Boolean(v))
