@@ -474,3 +474,36 @@ fn the_fuzz_entry_point_reads_no_files() {
     let ok = format!("<scene version=\"3.0.0\"><default name=\"w\" value=\"8\"/>{SENSOR}{RECT}</scene>");
     assert_eq!(irrgrad::fuzzing::mitsuba_xml(ok.as_bytes()), Ok(()));
 }
+
+#[test]
+fn sensor_film_and_integrators_keep_mitsubas_meaning() {
+    use irrgrad::integrator::{create, Integrator, IntegratorKind};
+    let dir = tempfile::tempdir().unwrap();
+    let sensor = r#"<sensor type="perspective"><float name="fov" value="90"/><string name="fov_axis" value="x"/>
+  <float name="near_clip" value="2"/>
+  <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="8"/>
+  <integer name="crop_offset_x" value="4"/><integer name="crop_width" value="8"/></film></sensor>
+<emitter type="constant"/><shape type="rectangle"/>"#;
+    let path = dir.path().join("s.xml");
+    let integrator = r#"<integrator type="irradiancecache"><float name="error" value="0.2"/><integer name="gather_rays" value="64"/></integrator>"#;
+    std::fs::write(&path, format!("<scene version=\"3.0.0\">{sensor}{integrator}</scene>")).unwrap();
+    let desc = scene::load(&path).unwrap();
+    assert_eq!(desc.film.crop, Some(irrgrad::scene::CropRequest::Pixels([4.0, 12.0, 0.0, 8.0])));
+    // fov 90° across x at 16 × 8: the right edge's middle is 45° off the axis, even when the
+    // image is rendered at another size.
+    for (w, h) in [(16, 8), (8, 16)] {
+        let cam = irrgrad::camera::Camera::new(&desc.camera, w, h);
+        let ray = cam.ray(glam::Vec2::new(w as f32, h as f32 / 2.0));
+        assert!((ray.direction.z - 45f32.to_radians().cos()).abs() < 1e-5, "{w}x{h}: {:?}", ray.direction);
+        // near_clip is a depth along the axis: 2 / cos 45° along this ray.
+        assert!((ray.tnear - 2.0 * 2f32.sqrt()).abs() < 1e-4, "{}", ray.tnear);
+    }
+    let created = create(IntegratorKind::IrradianceCache, &desc.integrator, &[]).unwrap();
+    assert!(created.warnings.is_empty(), "irrgrad's setting names are read: {:?}", created.warnings);
+    // No integrator: Mitsuba's default path tracer, max_depth −1 (unlimited), said so.
+    std::fs::write(&path, format!("<scene version=\"3.0.0\">{sensor}</scene>")).unwrap();
+    let desc = scene::load(&path).unwrap();
+    let created = create(IntegratorKind::Path, &desc.integrator, &[]).unwrap();
+    assert_eq!(created.integrator.bounces(), irrgrad::integrator::path::MITSUBA_UNLIMITED_BOUNCES);
+    assert!(created.warnings.iter().any(|w| w.contains("max_depth -1 (unlimited)")), "{:?}", created.warnings);
+}
