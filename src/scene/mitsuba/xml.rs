@@ -14,8 +14,9 @@ use std::sync::Arc;
 pub const MAX_NESTING: usize = 64;
 /// Deepest chain of `<include>`s accepted.
 pub const MAX_INCLUDE_DEPTH: usize = 32;
-/// Longest attribute value after substitution, in bytes.
-pub const MAX_ATTRIBUTE_BYTES: usize = 16 << 20;
+/// Most bytes all substituted attributes of a scene may add up to (a 50 kB file must not grow
+/// into gigabytes of text by repeating a long parameter).
+pub const MAX_SUBSTITUTED_BYTES: usize = 16 << 20;
 
 /// Where an element starts: its file and 1-based line.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -88,6 +89,8 @@ struct Parser {
     params: Vec<Param>,
     files: bool,
     inputs: Vec<PathBuf>,
+    /// Bytes of attribute text substitution has produced so far.
+    substituted: usize,
 }
 
 /// Parses `bytes` as the Mitsuba scene file `path`. `defines` are `-D name=value` (they win
@@ -97,7 +100,7 @@ pub fn parse(bytes: &[u8], path: &Path, defines: &[Define], files: bool) -> Resu
         .iter()
         .map(|d| Param { name: d.name.clone(), value: d.value.clone(), used: false, from_command_line: true })
         .collect();
-    let mut p = Parser { params, files, inputs: Vec::new() };
+    let mut p = Parser { params, files, inputs: Vec::new(), substituted: 0 };
     let root = p.file(bytes, path, 0)?;
     let warnings = p
         .params
@@ -257,11 +260,13 @@ impl Parser {
                     )));
                 }
             }
-            if out.len() > MAX_ATTRIBUTE_BYTES {
-                return Err(loc.error(format!("an attribute grows beyond {MAX_ATTRIBUTE_BYTES} bytes by substitution")));
+            if self.substituted + out.len() > MAX_SUBSTITUTED_BYTES {
+                return Err(loc
+                    .error(format!("substitution grows the scene's attributes beyond {MAX_SUBSTITUTED_BYTES} bytes")));
             }
         }
         out.push_str(rest);
+        self.substituted += out.len();
         Ok(out)
     }
 }
