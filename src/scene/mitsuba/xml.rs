@@ -14,9 +14,11 @@ use std::sync::Arc;
 pub const MAX_NESTING: usize = 64;
 /// Deepest chain of `<include>`s accepted.
 pub const MAX_INCLUDE_DEPTH: usize = 32;
-/// Most bytes all substituted attributes of a scene may add up to (a 50 kB file must not grow
-/// into gigabytes of text by repeating a long parameter).
-pub const MAX_SUBSTITUTED_BYTES: usize = 16 << 20;
+/// Substitution may insert at most this many times the bytes of the files read (a 50 kB file
+/// must not grow into gigabytes of text by repeating a long parameter) ...
+pub const SUBSTITUTION_RATIO: usize = 16;
+/// ... but always at least this many bytes.
+pub const SUBSTITUTION_MIN_BYTES: usize = 1 << 20;
 
 /// Where an element starts: its file and 1-based line.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -89,8 +91,9 @@ struct Parser {
     params: Vec<Param>,
     files: bool,
     inputs: Vec<PathBuf>,
-    /// Bytes of attribute text substitution has produced so far.
+    /// Bytes substitution has inserted so far, and bytes of the files read.
     substituted: usize,
+    read: usize,
 }
 
 /// Parses `bytes` as the Mitsuba scene file `path`. `defines` are `-D name=value` (they win
@@ -100,7 +103,7 @@ pub fn parse(bytes: &[u8], path: &Path, defines: &[Define], files: bool) -> Resu
         .iter()
         .map(|d| Param { name: d.name.clone(), value: d.value.clone(), used: false, from_command_line: true })
         .collect();
-    let mut p = Parser { params, files, inputs: Vec::new(), substituted: 0 };
+    let mut p = Parser { params, files, inputs: Vec::new(), substituted: 0, read: 0 };
     let root = p.file(bytes, path, 0)?;
     let warnings = p
         .params
@@ -141,6 +144,7 @@ impl Parser {
     /// One file's root element (includes spliced in).
     fn file(&mut self, bytes: &[u8], path: &Path, depth: usize) -> Result<Element, SceneError> {
         let name: Arc<str> = Arc::from(path.display().to_string());
+        self.read += bytes.len();
         let text = utf8(bytes, &name)?;
         let lines = Lines::new(text);
         let opts = roxmltree::ParsingOptions { allow_dtd: false, ..Default::default() };
@@ -249,6 +253,13 @@ impl Parser {
             match best {
                 Some(p) => {
                     p.used = true;
+                    self.substituted += p.value.len();
+                    let limit = (SUBSTITUTION_RATIO * self.read).max(SUBSTITUTION_MIN_BYTES);
+                    if self.substituted > limit {
+                        return Err(loc.error(format!(
+                            "substitution inserts more than {limit} bytes ({SUBSTITUTION_RATIO} times the scene's size)"
+                        )));
+                    }
                     out.push_str(&p.value);
                     rest = &after[p.name.len()..];
                 }
@@ -260,13 +271,8 @@ impl Parser {
                     )));
                 }
             }
-            if self.substituted + out.len() > MAX_SUBSTITUTED_BYTES {
-                return Err(loc
-                    .error(format!("substitution grows the scene's attributes beyond {MAX_SUBSTITUTED_BYTES} bytes")));
-            }
         }
         out.push_str(rest);
-        self.substituted += out.len();
         Ok(out)
     }
 }
