@@ -104,6 +104,9 @@ pub struct RenderRequest {
     /// Radiance of a uniform environment light added to the scene (`--environment R,G,B`).
     #[serde(default)]
     pub environment: Option<[f32; 3]>,
+    /// `-D NAME=VALUE` substitutions for Mitsuba XML scenes.
+    #[serde(default)]
+    pub defines: Vec<scene::mitsuba::Define>,
 }
 
 impl RenderRequest {
@@ -113,6 +116,7 @@ impl RenderRequest {
             normals: self.normals,
             camera: self.camera.clone(),
             environment: self.environment.map(glam::Vec3::from),
+            defines: self.defines.clone(),
         }
     }
 }
@@ -140,16 +144,21 @@ pub fn warn(quiet: bool, message: &str) {
 
 /// Loads a scene and reports its warnings on stderr unless quiet.
 pub fn load_scene(path: &Path, quiet: bool) -> Result<SceneDescription, CommandError> {
-    load_scene_with(path, quiet, &Default::default())
+    load_scene_with(path, quiet, &Default::default(), &[])
 }
 
-/// [`load_scene`] with the given treatment of meshes without normals.
+/// [`load_scene`] with the given treatment of meshes without normals and `-D` substitutions.
 pub fn load_scene_with(
     path: &Path,
     quiet: bool,
     normals: &scene::normals::NormalOptions,
+    defines: &[scene::mitsuba::Define],
 ) -> Result<SceneDescription, CommandError> {
-    load_scene_for(path, quiet, &scene::LoadOptions { normals: *normals, ..Default::default() })
+    load_scene_for(
+        path,
+        quiet,
+        &scene::LoadOptions { normals: *normals, defines: defines.to_vec(), ..Default::default() },
+    )
 }
 
 /// [`load_scene`] with the command line's [`scene::LoadOptions`] (normals, camera, environment).
@@ -388,7 +397,7 @@ fn render_info(
 /// summary (the files written, then one line per approximation).
 pub fn convert(scene: &Path, output: &Path, normals: &scene::normals::NormalOptions) -> Result<String, CommandError> {
     crate::outfile::check_extension("convert -o", output, "pbrt", "pbrt-v4", "")?;
-    let desc = load_scene_with(scene, true, normals)?;
+    let desc = load_scene_with(scene, true, normals, &[])?;
     crate::outfile::check_outputs(&[("convert -o", output)], &desc.inputs)?;
     let done = scene::pbrt::write::write_pbrt_v4(&desc, output)?;
     let mut out = format!("{}: {} files written\n", output.display(), done.files.len());
@@ -431,7 +440,7 @@ fn default_output(scene: &Path, desc: &SceneDescription) -> PathBuf {
         Some(name) => Path::new(name).with_extension("exr"),
         None => {
             let stem = scene.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "out".into());
-            let stem = stem.trim_end_matches(".gz").trim_end_matches(".pbrt");
+            let stem = stem.trim_end_matches(".gz").trim_end_matches(".pbrt").trim_end_matches(".xml");
             let stem = stem.trim_end_matches(".gltf").trim_end_matches(".glb").to_string();
             PathBuf::from(format!("{stem}.exr"))
         }

@@ -181,6 +181,10 @@ struct ViewArgs {
     /// without lights.
     #[arg(long, value_name = "R,G,B", value_parser = parse_environment)]
     environment: Option<[f32; 3]>,
+    /// Set a Mitsuba scene parameter: `$NAME` in the XML reads VALUE (repeatable; wins over the
+    /// scene's `<default>`).
+    #[arg(short = 'D', long = "define", value_name = "NAME=VALUE", value_parser = parse_define)]
+    defines: Vec<irrgrad::scene::mitsuba::Define>,
 }
 
 fn parse_environment(s: &str) -> Result<[f32; 3], String> {
@@ -284,8 +288,8 @@ struct CompareArgs {
 
 #[derive(clap::Args)]
 struct RenderArgs {
-    /// Scene file: .pbrt (pbrt-v2/v3/v4 subset), .obj, .ply (.gz read transparently), or glTF
-    /// 2.0 (.gltf, .glb).
+    /// Scene file: .pbrt (pbrt-v2/v3/v4 subset), .xml (Mitsuba 3), .obj, .ply (.gz read
+    /// transparently), or glTF 2.0 (.gltf, .glb).
     scene: PathBuf,
     /// OpenEXR output (float RGB, ZIP). Default: the scene's Film filename, or SCENE.exr.
     #[arg(short, long)]
@@ -330,6 +334,10 @@ struct RenderArgs {
     /// widest this CPU runs unless `isa=` or `max_isa=` says otherwise.
     #[arg(long, value_name = "OPTIONS")]
     embree_config: Option<String>,
+    /// Set a Mitsuba scene parameter: `$NAME` in the XML reads VALUE (repeatable; wins over the
+    /// scene's `<default>`).
+    #[arg(short = 'D', long = "define", value_name = "NAME=VALUE", value_parser = parse_define)]
+    defines: Vec<irrgrad::scene::mitsuba::Define>,
     #[command(flatten)]
     normals: NormalArgs,
     #[command(flatten)]
@@ -377,6 +385,10 @@ struct BenchArgs {
     threads: Option<usize>,
 }
 
+fn parse_define(s: &str) -> Result<irrgrad::scene::mitsuba::Define, String> {
+    irrgrad::scene::mitsuba::Define::parse(s)
+}
+
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s.split_once(['x', 'X']).ok_or("expected WxH, e.g. 512x512")?;
     let parse = |v: &str| v.trim().parse::<u32>().map_err(|_| format!("'{v}' is not a whole number"));
@@ -417,6 +429,7 @@ fn render_request(a: RenderArgs) -> anyhow::Result<RenderRequest> {
         embree_config: a.embree_config,
         camera: a.view.camera,
         environment: a.view.environment,
+        defines: a.view.defines,
     })
 }
 
@@ -474,6 +487,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 normals: normals.options(),
                 camera: view.camera,
                 environment: view.environment.map(Into::into),
+                defines: view.defines,
             };
             irrgrad::outfile::print_stdout(&app::info_for(&scene, &options)?)?
         }

@@ -57,6 +57,7 @@ impl Fingerprint for InstanceDesc {
 impl Fingerprint for CameraDesc {
     fn fingerprint(&self, h: &mut Fnv64) {
         h.of(&self.world_from_camera).of(&self.fov_degrees).of(&self.screen_window);
+        h.u64(self.fov_axis as u64).of(&self.near_clip).of(&self.far_clip);
     }
 }
 

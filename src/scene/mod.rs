@@ -8,10 +8,12 @@
 pub mod fingerprint;
 pub mod format;
 pub mod gltf;
+pub mod mitsuba;
 pub mod normals;
 pub mod obj;
 pub mod pbrt;
 pub mod ply;
+pub mod spectrum;
 pub mod tessellate;
 
 pub use crate::crop::CropRequest;
@@ -145,7 +147,7 @@ pub fn read_input(path: &Path) -> Result<Vec<u8>, SceneError> {
     }
 }
 
-/// Which pbrt dialect a file was written in; it decides what `maxdepth` means.
+/// Which dialect a scene file was written in; it decides what its path depth means.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Dialect {
     /// pbrt-v2 (`SurfaceIntegrator`): maxdepth N = N indirect bounces.
@@ -153,6 +155,9 @@ pub enum Dialect {
     /// pbrt-v3 / v4 (`Integrator`): maxdepth N = N path segments, so N - 1 bounces.
     #[default]
     V3,
+    /// Mitsuba 3: `max_depth` N counts the camera vertex too (1 = emitters seen directly, 2 =
+    /// direct light), so N - 2 bounces; -1 = unlimited.
+    Mitsuba,
 }
 
 /// A perspective camera as pbrt defines it: camera space is left-handed, looking along +z with
@@ -160,15 +165,28 @@ pub enum Dialect {
 #[derive(Clone, Debug, PartialEq)]
 pub struct CameraDesc {
     pub world_from_camera: Mat4,
-    /// Full field of view of the shorter image axis, in degrees.
+    /// Full field of view along `fov_axis`, in degrees.
     pub fov_degrees: f32,
     /// Explicit screen window [xmin, xmax, ymin, ymax]; `None` = pbrt's default from the aspect.
     pub screen_window: Option<[f32; 4]>,
+    /// Which extent of the image `fov_degrees` spans (pbrt: the shorter one).
+    pub fov_axis: FovAxis,
+    /// Camera rays start and end at these depths along the view axis (Mitsuba's `near_clip`,
+    /// `far_clip`); pbrt's are 0 and infinity.
+    pub near_clip: f32,
+    pub far_clip: f32,
 }
 
 impl Default for CameraDesc {
     fn default() -> Self {
-        CameraDesc { world_from_camera: Mat4::IDENTITY, fov_degrees: 90.0, screen_window: None }
+        CameraDesc {
+            world_from_camera: Mat4::IDENTITY,
+            fov_degrees: 90.0,
+            screen_window: None,
+            fov_axis: FovAxis::Smaller,
+            near_clip: 0.0,
+            far_clip: f32::INFINITY,
+        }
     }
 }
 
@@ -192,6 +210,18 @@ pub struct LoadOptions {
     pub camera: Option<String>,
     /// Radiance of a uniform environment light added to the scene.
     pub environment: Option<Vec3>,
+    /// `-D NAME=VALUE` substitutions for Mitsuba XML scenes.
+    pub defines: Vec<mitsuba::Define>,
+}
+
+/// The image extent a field of view spans (Mitsuba's `fov_axis`; pbrt always uses `Smaller`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FovAxis {
+    X,
+    Y,
+    Diagonal,
+    Smaller,
+    Larger,
 }
 
 /// Image size and the output name the scene asks for.
@@ -403,8 +433,8 @@ impl SceneDescription {
     }
 }
 
-/// Loads a scene in the format [`SceneFormat::of_file`] finds (pbrt, OBJ, PLY, each optionally
-/// gzipped, and glTF 2.0; other formats are an error naming them). A bare mesh gets a default
+/// Loads a scene in the format [`SceneFormat::of_file`] finds (pbrt, Mitsuba 3 XML, OBJ, PLY,
+/// each optionally gzipped, and glTF 2.0; other formats are an error naming them). A bare mesh gets a default
 /// camera framing its bounds, a matte material and a light from the camera.
 pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
     load_with(path, &normals::NormalOptions::default())
@@ -414,6 +444,15 @@ pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
 /// with `"bool facenormals"` and `"float creaseangle"`).
 pub fn load_with(path: &Path, normal_options: &normals::NormalOptions) -> Result<SceneDescription, SceneError> {
     load_with_options(path, &LoadOptions { normals: *normal_options, ..Default::default() })
+}
+
+/// [`load_with`] with `-D NAME=VALUE` substitutions for Mitsuba scenes.
+pub fn load_defined(
+    path: &Path,
+    normal_options: &normals::NormalOptions,
+    defines: &[mitsuba::Define],
+) -> Result<SceneDescription, SceneError> {
+    load_with_options(path, &LoadOptions { normals: *normal_options, defines: defines.to_vec(), ..Default::default() })
 }
 
 /// [`load`] with the command line's [`LoadOptions`]: the format's loader, then [`finish`].
@@ -440,11 +479,17 @@ pub fn load_with_options(path: &Path, options: &LoadOptions) -> Result<SceneDesc
             desc
         }
         SceneFormat::Gltf => gltf::load_with(path, normal_options)?,
+        SceneFormat::MitsubaXml => mitsuba::load_with(path, normal_options, &options.defines)?,
         _ => pbrt::load_with(path, normal_options)?,
     };
+    if let Some(d) = options.defines.first().filter(|_| format != SceneFormat::MitsubaXml) {
+        let name = clip(d.name.as_bytes());
+        desc.warnings.push(format!("{}: -D {name}: only Mitsuba XML scenes have parameters; ignored", path.display()));
+    }
     finish(&mut desc, options)?;
     let lights = match format {
         SceneFormat::Gltf => gltf::LIGHT_SOURCES,
+        SceneFormat::MitsubaXml => "no emitter",
         _ => pbrt::LIGHT_SOURCES,
     };
     check_renderable(&desc, lights)?;
@@ -595,7 +640,7 @@ pub fn mesh_scene(path: &Path, mesh: TriangleMesh) -> SceneDescription {
     let world_from_camera = crate::transform::look_at(eye, center, Vec3::Y).inverse();
     SceneDescription {
         source: path.to_path_buf(),
-        camera: CameraDesc { world_from_camera, fov_degrees: 45.0, screen_window: None },
+        camera: CameraDesc { world_from_camera, fov_degrees: 45.0, ..Default::default() },
         film: FilmDesc { width: 512, height: 512, filename: None, crop: None },
         materials: vec![Material::default()],
         shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }],

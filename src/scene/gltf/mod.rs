@@ -725,7 +725,8 @@ impl<'a> Builder<'a> {
                 names.push(n.clone());
             }
         }
-        let camera = CameraDesc { world_from_camera, fov_degrees: fov.to_degrees(), screen_window: None };
+        let camera =
+            CameraDesc { world_from_camera, fov_degrees: fov.to_degrees(), screen_window: None, ..Default::default() };
         self.desc.cameras.push(NamedCamera { names, camera, film_size });
         Ok(())
     }
@@ -833,7 +834,7 @@ pub fn framing_camera(lo: Vec3, hi: Vec3) -> CameraDesc {
     let radius = ((hi - lo).length() * 0.5).max(1e-3);
     let eye = center + Vec3::new(0.0, 0.3, 1.0).normalize() * radius * 2.8;
     let world_from_camera = view_frame(eye, center - eye, Vec3::Y).unwrap_or(Mat4::IDENTITY);
-    CameraDesc { world_from_camera, fov_degrees: 45.0, screen_window: None }
+    CameraDesc { world_from_camera, fov_degrees: 45.0, screen_window: None, ..Default::default() }
 }
 
 #[cfg(test)]

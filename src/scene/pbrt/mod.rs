@@ -19,6 +19,10 @@ mod texture;
 mod tokenizer;
 pub mod write;
 
+pub(crate) use build::similarity_scale;
+pub(crate) use material::{named_metal, COPPER};
+pub(crate) use texture::blend;
+
 use super::{
     AreaEmission, Dialect, IntegratorDesc, LightDesc, Material, ObjectDesc, ParamList, SceneDescription, SceneError,
     SpotFalloff,

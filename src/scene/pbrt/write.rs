@@ -8,7 +8,9 @@
 use crate::bsdf::Bsdf;
 use crate::film::{Film, OutputError};
 use crate::params::{ParamList, ParamValue};
-use crate::scene::{Dialect, Geometry, LightDesc, Material, SceneDescription, Shape, SpotFalloff, TriangleMesh};
+use crate::scene::{
+    CameraDesc, Dialect, FovAxis, Geometry, LightDesc, Material, SceneDescription, Shape, SpotFalloff, TriangleMesh,
+};
 use crate::texture::{Image, Texture, UvMapping};
 use glam::{Mat4, Vec3};
 use std::fmt::Write as _;
@@ -84,7 +86,7 @@ impl Writer {
         let _ = writeln!(t, "Transform {}", matrix(&camera_from_world));
         let window =
             desc.camera.screen_window.map_or(String::new(), |w| format!(" \"float screenwindow\" [{}]", numbers(w)));
-        let _ = writeln!(t, "Camera \"perspective\" \"float fov\" [{}]{window}", desc.camera.fov_degrees);
+        let _ = writeln!(t, "Camera \"perspective\" \"float fov\" [{}]{window}", pbrt_fov(desc));
         let film = &desc.film;
         let mut film_line =
             format!("Film \"rgb\" \"integer xresolution\" [{}] \"integer yresolution\" [{}]", film.width, film.height);
@@ -103,6 +105,10 @@ impl Writer {
         let _ = writeln!(t, "{film_line}");
         if let Some(spp) = desc.pixel_samples {
             let _ = writeln!(t, "Sampler \"zsobol\" \"integer pixelsamples\" [{spp}]");
+        }
+        let default = CameraDesc::default();
+        if desc.camera.near_clip != default.near_clip || desc.camera.far_clip != default.far_clip {
+            self.note("the camera's near and far clip are dropped (pbrt-v4's perspective camera has none)".into());
         }
         self.integrator(desc);
         self.text += "WorldBegin\n";
@@ -364,6 +370,27 @@ impl Writer {
         self.text += "AttributeEnd\n";
         Ok(())
     }
+}
+
+/// The field of view pbrt means (that of the shorter image side) for a camera whose `fov_axis`
+/// may be another (Mitsuba's): the same screen window, as [`crate::camera::Camera::new`] makes it.
+fn pbrt_fov(desc: &SceneDescription) -> f32 {
+    let camera = &desc.camera;
+    let aspect = desc.film.width as f32 / desc.film.height.max(1) as f32;
+    let base = camera.screen_window.unwrap_or(if aspect >= 1.0 {
+        [-aspect, aspect, -1.0, 1.0]
+    } else {
+        [-1.0, 1.0, -1.0 / aspect, 1.0 / aspect]
+    });
+    let (hx, hy) = (base[1], base[3]);
+    let spanned = match camera.fov_axis {
+        FovAxis::Smaller => return camera.fov_degrees,
+        FovAxis::X => hx,
+        FovAxis::Y => hy,
+        FovAxis::Diagonal => hx.hypot(hy),
+        FovAxis::Larger => hx.max(hy),
+    };
+    2.0 * ((camera.fov_degrees.to_radians() * 0.5).tan() / spanned).atan().to_degrees()
 }
 
 /// A parameter list as pbrt text (` "type name" [values]`, one leading space each).
