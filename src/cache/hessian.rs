@@ -277,3 +277,370 @@ pub fn axis_gradient_limit(e: Vec3, grad_t: &[Vec3; 3], dir: Vec3) -> f32 {
     }
     r
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampler::Frame;
+
+    /// splitmix64: a small seeded generator, so every run tests the same gathers.
+    struct SplitMix(u64);
+
+    impl SplitMix {
+        fn next(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        }
+        /// Uniform in [0, 1).
+        fn unit(&mut self) -> f64 {
+            (self.next() >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.unit()
+        }
+    }
+
+    /// A tilted frame (s × t = n), so that no test relies on the world axes.
+    fn frame() -> Frame {
+        Frame::new(Vec3::new(0.3, -0.5, 0.8).normalize())
+    }
+
+    /// An M×N stratified gather around `frame` (§1.1), jittered by `rng` (at the strata's
+    /// centres without one), seeing `env`: a local direction (coordinates along s, t, n) →
+    /// (radiance, 1/r, 0 for a miss). Shaped as a traced gather is (one sample per stratum, all
+    /// above the surface).
+    fn gather(
+        m: usize,
+        n: usize,
+        frame: &Frame,
+        mut rng: Option<&mut SplitMix>,
+        env: impl Fn(DVec3) -> (Vec3, f64),
+    ) -> GatherSamples {
+        let mut s = GatherSamples {
+            m,
+            n,
+            frame_s: frame.s,
+            frame_t: frame.t,
+            normal: frame.n,
+            gather_rays: (m * n) as u64,
+            rays_traced: (m * n) as u64,
+            ..Default::default()
+        };
+        for j in 0..m {
+            for k in 0..n {
+                let (x, y) = match rng.as_deref_mut() {
+                    Some(r) => (r.unit(), r.unit()),
+                    None => (0.5, 0.5),
+                };
+                let s2 = (j as f64 + x) / m as f64;
+                let phi = 2.0 * PI * (k as f64 + y) / n as f64;
+                let local = DVec3::new(s2.sqrt() * phi.cos(), s2.sqrt() * phi.sin(), (1.0 - s2).sqrt());
+                let (radiance, inv) = env(local);
+                s.radiance.push(radiance);
+                s.inv_distance.push(inv as f32);
+                s.inv_nearest.push(inv as f32);
+                s.direction.push(frame.to_world(local.as_vec3()));
+                s.above_fraction.push(1.0);
+                s.samples.push(1);
+            }
+        }
+        s
+    }
+
+    /// A room around the receiver: the box [−2, 3] × [−1.5, 1] × [0, 1.2] (local coordinates,
+    /// the receiver at the origin on its floor), walls coloured by side, a bright window on one
+    /// wall and a darker patch on the ceiling.
+    fn room(w: DVec3) -> (Vec3, f64) {
+        let (lo, hi) = (DVec3::new(-2.0, -1.5, 0.0), DVec3::new(3.0, 1.0, 1.2));
+        let mut t = f64::INFINITY;
+        let mut side = 0;
+        for c in 0..3 {
+            if w[c] != 0.0 {
+                let tc = if w[c] > 0.0 { hi[c] / w[c] } else { lo[c] / w[c] };
+                if tc < t {
+                    (t, side) = (tc, 2 * c + (w[c] > 0.0) as usize);
+                }
+            }
+        }
+        let hit = w * t;
+        let mut radiance = [Vec3::new(0.8, 0.2, 0.2), Vec3::new(0.2, 0.8, 0.2), Vec3::new(0.3, 0.3, 0.9)][side / 2]
+            * (0.5 + 0.25 * side as f32);
+        if side == 1 && hit.y.abs() < 0.5 && (hit.z - 0.6).abs() < 0.3 {
+            radiance = Vec3::splat(12.0); // the window, on the x = 3 wall
+        }
+        if side == 5 && hit.x < 0.0 && hit.y > 0.0 {
+            radiance *= 0.1;
+        }
+        (radiance, 1.0 / t)
+    }
+
+    /// The largest |component| of a Hessian.
+    fn size(h: [f64; 3]) -> f64 {
+        h.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+    }
+
+    /// A uniform environment has H = 0 exactly, whatever its geometry (every edge has the same
+    /// value on both sides and drops out, §3.7), and so does a black one (the values are all 1);
+    /// a gather that hit nothing or has no strata has H = 0 too (the environment is at infinity).
+    #[test]
+    fn uniform_environments_and_gathers_without_hits_have_no_hessian() {
+        let f = frame();
+        let mut rng = SplitMix(0x4e55_1a4e);
+        let depths: Vec<f64> = (0..13 * 39).map(|_| if rng.unit() < 0.2 { 0.0 } else { rng.range(0.2, 5.0) }).collect();
+        let index = |w: DVec3| {
+            // The stratum a centred direction belongs to (the gathers here are centred).
+            let s2 = 1.0 - w.z * w.z;
+            let phi = w.y.atan2(w.x).rem_euclid(2.0 * PI);
+            (s2 * 13.0) as usize * 39 + (phi / (2.0 * PI) * 39.0) as usize
+        };
+        for radiance in [Vec3::splat(0.7), Vec3::new(0.1, 2.0, 0.3), Vec3::ZERO] {
+            let s = gather(13, 39, &f, None, |w| (radiance, depths[index(w)]));
+            assert!(s.inv_distance.iter().any(|&v| v > 0.0) && s.inv_distance.contains(&0.0));
+            assert_eq!(relative_hessian(&s), [0.0; 3], "radiance {radiance}");
+            assert_eq!(relative_hessian_numeric(&s), [0.0; 3], "radiance {radiance}");
+        }
+        // Only misses: a varying environment at infinity does not change under translation.
+        let sky = gather(13, 39, &f, Some(&mut rng), |w| (Vec3::splat((3.0 * w.x).sin() as f32 + 1.5), 0.0));
+        assert_eq!(relative_hessian(&sky), [0.0; 3]);
+        // No strata (the cosine arm), or strata that do not fill the grid: no Hessian.
+        let room_gather = gather(13, 39, &f, None, room);
+        assert!(size(relative_hessian(&room_gather)) > 0.0);
+        let cosine = GatherSamples { m: 0, ..room_gather.clone() };
+        assert_eq!(relative_hessian(&cosine), [0.0; 3]);
+        let short = GatherSamples { m: 12, ..room_gather };
+        assert_eq!(relative_hessian(&short), [0.0; 3]);
+    }
+
+    /// The Hessian is relative to the irradiance: scaling every radiance by a constant leaves
+    /// it unchanged (the values are normalised by their mean, §3.7).
+    #[test]
+    fn the_hessian_is_relative_to_the_irradiance() {
+        let f = frame();
+        let mut rng = SplitMix(0x4e1a_71fe);
+        let base = gather(9, 28, &f, Some(&mut rng), room);
+        let h = relative_hessian(&base);
+        assert!(size(h) > 0.1, "the room must curve the irradiance: {h:?}");
+        for factor in [37.5f32, 1e-3] {
+            let mut scaled = base.clone();
+            scaled.radiance.iter_mut().for_each(|l| *l *= factor);
+            let g = relative_hessian(&scaled);
+            for i in 0..3 {
+                assert!((g[i] - h[i]).abs() < 1e-6 * size(h), "×{factor}: {g:?} vs {h:?}");
+            }
+        }
+    }
+
+    /// The exact (jet) derivatives equal second central differences of the same mesh's
+    /// irradiance (`relative_hessian_numeric`) to 10⁻³ of the Hessian's size, on a room with a
+    /// window, on random depths and radiance with misses, and on the smallest grids (one ring,
+    /// where only the horizon row closes the mesh).
+    #[test]
+    fn exact_hessian_matches_finite_differences_of_the_mesh() {
+        let f = frame();
+        let mut rng = SplitMix(0xfd_0c7e);
+        let mut cases: Vec<(&str, GatherSamples)> = Vec::new();
+        cases.push(("room, centred", gather(13, 39, &f, None, room)));
+        cases.push(("room, jittered", gather(13, 39, &f, Some(&mut rng), room)));
+        let mut noise = SplitMix(0x0015e);
+        let random: Vec<(Vec3, f64)> = (0..8 * 25)
+            .map(|_| {
+                let l = Vec3::new(noise.unit() as f32, noise.unit() as f32, noise.unit() as f32);
+                (l, if noise.unit() < 0.2 { 0.0 } else { 1.0 / noise.range(0.5, 5.0) })
+            })
+            .collect();
+        let mut s = gather(8, 25, &f, Some(&mut rng), |_| (Vec3::ZERO, 0.0));
+        for (i, (l, inv)) in random.iter().enumerate() {
+            (s.radiance[i], s.inv_distance[i], s.inv_nearest[i]) = (*l, *inv as f32, *inv as f32);
+        }
+        cases.push(("random depths and radiance", s));
+        cases.push(("2 × 5", gather(2, 5, &f, Some(&mut rng), room)));
+        cases.push(("1 × 7", gather(1, 7, &f, Some(&mut rng), room)));
+        for (what, s) in &cases {
+            let (exact, numeric) = (relative_hessian(s), relative_hessian_numeric(s));
+            assert!(size(numeric) > 1e-3, "{what}: a case without curvature ({numeric:?})");
+            for i in 0..3 {
+                assert!((exact[i] - numeric[i]).abs() < 1e-3 * size(numeric), "{what}: {exact:?} vs {numeric:?}");
+            }
+        }
+    }
+
+    /// Rotating every gather direction by α about the normal (frame kept) rotates the
+    /// environment, so the Hessian's components transform as H′ = R(α) H R(α)ᵀ; a quarter turn
+    /// swaps ∂²/∂s² and ∂²/∂t² and negates ∂²/∂s∂t.
+    #[test]
+    fn rotating_the_gather_about_the_normal_rotates_the_hessian() {
+        let f = frame();
+        let mut rng = SplitMix(0x0020_7a7e);
+        let base = gather(13, 39, &f, Some(&mut rng), room);
+        let [a, b, c] = relative_hessian(&base);
+        let n = f.n.as_dvec3();
+        for alpha in [0.5 * PI, 0.3, 2.0, -1.1] {
+            let (sin, cos) = f64::sin_cos(alpha);
+            let mut turned = base.clone();
+            for w in turned.direction.iter_mut() {
+                let v = w.as_dvec3();
+                *w = (v * cos + n.cross(v) * sin + n * n.dot(v) * (1.0 - cos)).as_vec3();
+            }
+            let got = relative_hessian(&turned);
+            // R H Rᵀ with R = [[cos, −sin], [sin, cos]] in (s, t) components.
+            let expected = [
+                cos * cos * a - 2.0 * sin * cos * b + sin * sin * c,
+                sin * cos * (a - c) + (cos * cos - sin * sin) * b,
+                sin * sin * a + 2.0 * sin * cos * b + cos * cos * c,
+            ];
+            for i in 0..3 {
+                assert!((got[i] - expected[i]).abs() < 1e-4 * size(expected), "α {alpha}: {got:?} vs {expected:?}");
+            }
+        }
+    }
+
+    /// A black half-plane awning at height d over the sky (covering local x > c) against the
+    /// closed form: the sky's irradiance is E(x) = π/2 (1 − g), g = (x − c)/√((x − c)² + d²), so
+    /// E″ = (π/2)·3(x − c)d²/((x − c)² + d²)^{5/2}; the relative Hessian of the normalised values
+    /// (§3.7) is 0.99·E″/(π Ȳ) along s and 0 otherwise. With 64 × 201 strata it is within 5 %,
+    /// on the dark side (convex) and on the lit side (concave); what remains is the mesh's
+    /// (the silhouette moves by up to a stratum): a 16 × 50 gather is at least twice as far off.
+    /// H·d² does not depend on d, and the ellipse is elongated along the awning's edge with
+    /// minor radius √(2/|H_ss|).
+    #[test]
+    fn a_half_plane_awning_matches_the_closed_form() {
+        let f = frame();
+        // (H, closed-form H_ss) for an M×N gather.
+        let awning = |m: usize, n: usize, c: f64, d: f64| {
+            let mut rng = SplitMix(0xa3_17);
+            let s = gather(m, n, &f, Some(&mut rng), |w| {
+                let t = d / w.z;
+                if t * w.x > c {
+                    (Vec3::ZERO, 1.0 / t)
+                } else {
+                    (Vec3::ONE, 0.0)
+                }
+            });
+            let mean = s.radiance.iter().map(|l| l.x as f64).sum::<f64>() / s.len() as f64;
+            let q = c * c + d * d;
+            let e2 = 0.5 * PI * 3.0 * (-c) * d * d / q.powf(2.5);
+            (relative_hessian(&s), 0.99 * e2 / (PI * mean))
+        };
+        for c_over_d in [-0.5f64, 0.5, -1.0] {
+            let mut scaled = Vec::new();
+            for d in [0.5f64, 1.0, 2.0] {
+                let (h, expected) = awning(64, 201, c_over_d * d, d);
+                let what = format!("c/d {c_over_d}, d {d}: H {h:?}, closed form H_ss {expected}");
+                let error = (h[0] - expected).abs();
+                assert!(error < 0.05 * expected.abs(), "{what}");
+                assert!(h[1].abs() < 0.05 * expected.abs() && h[2].abs() < 0.05 * expected.abs(), "{what}");
+                if c_over_d < 0.0 && d == 1.0 {
+                    let (coarse, _) = awning(16, 50, c_over_d, d);
+                    assert!((coarse[0] - expected).abs() > 2.0 * error, "{what}: 16 × 50 gives {coarse:?}");
+                }
+                let e = ellipse(h, f.s, f.t);
+                assert!(e.axis.dot(f.t).abs() > 0.999, "{what}: major axis {} not along the edge", e.axis);
+                let minor = (2.0 / h[0].abs()).sqrt() as f32;
+                assert!((e.minor - minor).abs() < 0.01 * minor && e.major > 4.0 * e.minor, "{what}: {e:?}");
+                scaled.push(h.map(|v| v * d * d));
+            }
+            for h in &scaled[1..] {
+                for i in 0..3 {
+                    assert!((h[i] - scaled[0][i]).abs() < 1e-4 * size(scaled[0]), "H·d² varies: {scaled:?}");
+                }
+            }
+        }
+    }
+
+    /// `ellipse` of a diagonal Hessian diag(a, b) (§3.7: ρ_k = √(2/|λ_k|), the major axis the
+    /// eigenvector of the smaller |λ|): axes along s and t, radii √(2/|a|) and √(2/|b|), so
+    /// ρ_major/ρ_minor = √(max(|a|, |b|)/min(|a|, |b|)); signs do not matter.
+    #[test]
+    fn the_ellipse_of_a_diagonal_hessian_lies_along_the_frame() {
+        let f = frame();
+        for (h, axis, major, minor) in [
+            ([8.0, 0.0, 2.0], f.t, 1.0f32, 0.5f32),
+            ([2.0, 0.0, 8.0], f.s, 1.0, 0.5),
+            ([-8.0, 0.0, 2.0], f.t, 1.0, 0.5),
+            ([0.5, 0.0, -0.02], f.t, 10.0, 2.0),
+            ([-0.02, 0.0, -0.5], f.s, 10.0, 2.0),
+        ] {
+            let e = ellipse(h, f.s, f.t);
+            assert!(e.axis.dot(axis).abs() > 1.0 - 1e-6, "{h:?}: axis {} not {axis}", e.axis);
+            assert!((e.major - major).abs() < 1e-6 * major && (e.minor - minor).abs() < 1e-6 * minor, "{h:?}: {e:?}");
+        }
+    }
+
+    /// For random symmetric Hessians (any signs, eigenvalue ratios up to 10⁶) the ellipse's axis
+    /// is a unit tangent eigenvector of the smaller |λ|, ρ_major = √(2/min|λ|) ≥ ρ_minor =
+    /// √(2/max|λ|), and dividing H by k² multiplies both radii by k (scale invariance, §3.7).
+    #[test]
+    fn the_ellipse_axes_are_the_hessians_eigenvectors() {
+        let mut rng = SplitMix(0xe11_1953);
+        for _ in 0..1000 {
+            let normal =
+                Vec3::new(rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32);
+            let f = Frame::new(normal.normalize_or(Vec3::Z));
+            let sign = |r: &mut SplitMix| if r.unit() < 0.5 { -1.0 } else { 1.0 };
+            let l1 = sign(&mut rng) * 10f64.powf(rng.range(-3.0, 3.0));
+            let l2 = sign(&mut rng) * 10f64.powf(rng.range(-3.0, 3.0));
+            let beta = rng.range(0.0, PI);
+            let (sn, cs) = beta.sin_cos();
+            // H = R diag(l1, l2) Rᵀ, eigenvector (cos β, sin β) for l1.
+            let h = [cs * cs * l1 + sn * sn * l2, sn * cs * (l1 - l2), sn * sn * l1 + cs * cs * l2];
+            let e = ellipse(h, f.s, f.t);
+            let (small, large) = if l1.abs() <= l2.abs() { (l1, l2) } else { (l2, l1) };
+            let what = format!("λ {l1} {l2}, β {beta}: {e:?}");
+            assert!((e.axis.length() - 1.0).abs() < 1e-5 && e.axis.dot(f.n).abs() < 1e-5, "{what}");
+            assert!(e.major >= e.minor, "{what}");
+            let (major, minor) = ((2.0 / small.abs()).sqrt(), (2.0 / large.abs()).sqrt());
+            assert!((e.major as f64 - major).abs() < 1e-5 * major, "{what}: major {major}");
+            assert!((e.minor as f64 - minor).abs() < 1e-5 * minor, "{what}: minor {minor}");
+            // H·axis = λ_small·axis in (s, t) components.
+            let (u, v) = (e.axis.dot(f.s) as f64, e.axis.dot(f.t) as f64);
+            let residual =
+                ((h[0] * u + h[1] * v - small * u).powi(2) + (h[1] * u + h[2] * v - small * v).powi(2)).sqrt();
+            assert!(residual < 1e-5 * large.abs(), "{what}: residual {residual}");
+            let k = 3.0f64;
+            let e3 = ellipse(h.map(|x| x / (k * k)), f.s, f.t);
+            assert!((e3.major / e.major - 3.0).abs() < 1e-5 && (e3.minor / e.minor - 3.0).abs() < 1e-5, "{what}");
+        }
+    }
+
+    /// Degenerate Hessians: H = 0 gives unbounded radii (and a unit tangent axis); a rank-one
+    /// H = diag(a, 0) is unbounded along t with ρ_minor = √(2/a); equal |λ| (isotropic or a
+    /// saddle) give a circle.
+    #[test]
+    fn the_ellipse_of_a_flat_or_isotropic_hessian() {
+        let f = frame();
+        let e = ellipse([0.0; 3], f.s, f.t);
+        assert!(e.major == f32::INFINITY && e.minor == f32::INFINITY, "{e:?}");
+        assert!((e.axis.length() - 1.0).abs() < 1e-6 && e.axis.dot(f.n).abs() < 1e-6, "{e:?}");
+        let e = ellipse([3.0, 0.0, 0.0], f.s, f.t);
+        assert!(e.major == f32::INFINITY && (e.minor - (2.0f32 / 3.0).sqrt()).abs() < 1e-6, "{e:?}");
+        assert!(e.axis.dot(f.t).abs() > 1.0 - 1e-6, "{e:?}");
+        for h in [[2.0, 0.0, 2.0], [2.0, 0.0, -2.0], [0.0, 2.0, 0.0]] {
+            let e = ellipse(h, f.s, f.t);
+            assert!((e.major - 1.0).abs() < 1e-6 && (e.minor - 1.0).abs() < 1e-6, "{h:?}: {e:?}");
+        }
+    }
+
+    /// The per-axis gradient limit (§3.7 step 1, §3.2.2) is min over channels of E_c/|∇E_c·dir|,
+    /// checked by hand; a channel that is black or does not change along `dir` sets no limit.
+    #[test]
+    fn the_axis_gradient_limit_is_the_tightest_channel_along_the_axis() {
+        let e = Vec3::new(1.0, 2.0, 4.0);
+        let g = [Vec3::new(0.5, 0.0, 0.0), Vec3::new(0.0, -4.0, 0.0), Vec3::new(1.0, 1.0, 0.0)];
+        // Along x: 1/0.5 = 2 (red), green does not change, 4/1 = 4 (blue).
+        assert!((axis_gradient_limit(e, &g, Vec3::X) - 2.0).abs() < 1e-6);
+        // Along y: green 2/|−4| = 0.5 (the sign does not matter), blue 4.
+        assert!((axis_gradient_limit(e, &g, Vec3::Y) - 0.5).abs() < 1e-6);
+        // Along (x + y)/√2: red 2√2, green 2/(4/√2) = 1/√2, blue 4/(2/√2) = 2√2.
+        let d = Vec3::new(1.0, 1.0, 0.0).normalize();
+        assert!((axis_gradient_limit(e, &g, d) - std::f32::consts::FRAC_1_SQRT_2).abs() < 1e-6);
+        // Across every gradient: no limit.
+        assert_eq!(axis_gradient_limit(e, &g, Vec3::Z), f32::INFINITY);
+        // A black green channel does not limit: along y only blue remains.
+        let dark = Vec3::new(1.0, 0.0, 4.0);
+        assert!((axis_gradient_limit(dark, &g, Vec3::Y) - 4.0).abs() < 1e-6);
+        assert_eq!(axis_gradient_limit(e, &[Vec3::ZERO; 3], Vec3::X), f32::INFINITY);
+    }
+}
