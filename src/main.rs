@@ -334,10 +334,6 @@ struct RenderArgs {
     /// widest this CPU runs unless `isa=` or `max_isa=` says otherwise.
     #[arg(long, value_name = "OPTIONS")]
     embree_config: Option<String>,
-    /// Set a Mitsuba scene parameter: `$NAME` in the XML reads VALUE (repeatable; wins over the
-    /// scene's `<default>`).
-    #[arg(short = 'D', long = "define", value_name = "NAME=VALUE", value_parser = parse_define)]
-    defines: Vec<irrgrad::scene::mitsuba::Define>,
     #[command(flatten)]
     normals: NormalArgs,
     #[command(flatten)]
