@@ -35,6 +35,8 @@ pub enum CommandError {
     Usage(String),
     #[error(transparent)]
     Tile(#[from] crate::tile::TileError),
+    #[error(transparent)]
+    Crop(#[from] crate::crop::CropError),
 }
 
 /// Most worker threads a render starts: more than this many per core only costs memory.
@@ -102,6 +104,9 @@ pub struct RenderRequest {
     /// Radiance of a uniform environment light added to the scene (`--environment R,G,B`).
     #[serde(default)]
     pub environment: Option<[f32; 3]>,
+    /// `-D NAME=VALUE` substitutions for Mitsuba XML scenes.
+    #[serde(default)]
+    pub defines: Vec<scene::mitsuba::Define>,
 }
 
 impl RenderRequest {
@@ -111,6 +116,7 @@ impl RenderRequest {
             normals: self.normals,
             camera: self.camera.clone(),
             environment: self.environment.map(glam::Vec3::from),
+            defines: self.defines.clone(),
         }
     }
 }
@@ -138,16 +144,21 @@ pub fn warn(quiet: bool, message: &str) {
 
 /// Loads a scene and reports its warnings on stderr unless quiet.
 pub fn load_scene(path: &Path, quiet: bool) -> Result<SceneDescription, CommandError> {
-    load_scene_with(path, quiet, &Default::default())
+    load_scene_with(path, quiet, &Default::default(), &[])
 }
 
-/// [`load_scene`] with the given treatment of meshes without normals.
+/// [`load_scene`] with the given treatment of meshes without normals and `-D` substitutions.
 pub fn load_scene_with(
     path: &Path,
     quiet: bool,
     normals: &scene::normals::NormalOptions,
+    defines: &[scene::mitsuba::Define],
 ) -> Result<SceneDescription, CommandError> {
-    load_scene_for(path, quiet, &scene::LoadOptions { normals: *normals, ..Default::default() })
+    load_scene_for(
+        path,
+        quiet,
+        &scene::LoadOptions { normals: *normals, defines: defines.to_vec(), ..Default::default() },
+    )
 }
 
 /// [`load_scene`] with the command line's [`scene::LoadOptions`] (normals, camera, environment).
@@ -280,7 +291,7 @@ pub fn prepare(req: &RenderRequest) -> Result<Prepared, CommandError> {
     let bvh_build_s = t1.elapsed().as_secs_f64();
 
     let crop = match req.crop.or(desc.film.crop) {
-        Some(c) => Some(crate::tile::resolve(&c, width, height)?).filter(|b| !b.is_full(width, height)),
+        Some(c) => Some(crate::crop::resolve(&c, width, height)?).filter(|b| !b.is_full(width, height)),
         None => None,
     };
     let opts = RenderOptions { spp, threads, progress: !req.quiet, aov: req.aov, sampler: created.sampler, crop };
@@ -366,7 +377,7 @@ fn render_info(
 ) -> String {
     use crate::fingerprint::Fnv64;
     let mut camera = Fnv64::default();
-    camera.str(&format!("{:?}", desc.camera)).str(&format!("{:?}", desc.integrator.params));
+    camera.of(&desc.camera).of(&desc.integrator.params);
     let mut flags = Fnv64::default();
     for (k, v) in req.settings.iter().filter(|(k, _)| !matches!(k.as_str(), "cache-out" | "show-records")) {
         flags.str(k).str(v);
@@ -380,6 +391,20 @@ fn render_info(
         flags.finish(),
         world.code_path().to_string().replace(' ', "-")
     )
+}
+
+/// `irrgrad convert`: loads `scene` and writes it as the pbrt-v4 file `output`; returns a
+/// summary (the files written, then one line per approximation).
+pub fn convert(scene: &Path, output: &Path, normals: &scene::normals::NormalOptions) -> Result<String, CommandError> {
+    crate::outfile::check_extension("convert -o", output, "pbrt", "pbrt-v4", "")?;
+    let desc = load_scene_with(scene, true, normals, &[])?;
+    crate::outfile::check_outputs(&[("convert -o", output)], &desc.inputs)?;
+    let done = scene::pbrt::write::write_pbrt_v4(&desc, output)?;
+    let mut out = format!("{}: {} files written\n", output.display(), done.files.len());
+    for note in &done.notes {
+        out += &format!("note: {note}\n");
+    }
+    Ok(out)
 }
 
 /// Refuses, before anything is rendered, outputs that cannot be written, that are an input
@@ -415,7 +440,7 @@ fn default_output(scene: &Path, desc: &SceneDescription) -> PathBuf {
         Some(name) => Path::new(name).with_extension("exr"),
         None => {
             let stem = scene.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "out".into());
-            let stem = stem.trim_end_matches(".gz").trim_end_matches(".pbrt");
+            let stem = stem.trim_end_matches(".gz").trim_end_matches(".pbrt").trim_end_matches(".xml");
             let stem = stem.trim_end_matches(".gltf").trim_end_matches(".glb").to_string();
             PathBuf::from(format!("{stem}.exr"))
         }

@@ -1,7 +1,7 @@
 //! Fingerprints: 64-bit FNV-1a hashes that bind cache files and cached references to the scene
-//! they were made for.
-use crate::scene::{Geometry, SceneDescription, Shape};
-use glam::Vec3;
+//! they were made for. Each type hashes its own fields ([`Fingerprint`]), so a fingerprint
+//! changes when a value does and never with how a type prints itself.
+use glam::{Mat3, Mat4, Vec2, Vec3};
 
 /// 64-bit FNV-1a over bytes: the checksum and fingerprint hash.
 #[derive(Clone, Copy, Debug)]
@@ -38,43 +38,143 @@ impl Fnv64 {
     }
 }
 
-/// Fingerprint of a scene description: counts, per-shape bounds, materials, emission, lights
-/// and instance transforms (not every vertex: cheap for huge meshes, and a cache made for a
-/// scene whose geometry changed without changing any of these is not detected).
-pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
-    let mut h = Fnv64::default();
-    let shapes = |h: &mut Fnv64, shapes: &[Shape]| {
-        h.u64(shapes.len() as u64);
-        for s in shapes {
-            match &s.geometry {
-                Geometry::Triangles(m) => {
-                    let (lo, hi) = m
-                        .positions
-                        .iter()
-                        .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
-                    h.u64(1).u64(m.positions.len() as u64).u64(m.indices.len() as u64).vec3(lo).vec3(hi);
-                    h.u64(m.flip_orientation as u64).u64(m.normals.is_some() as u64);
-                }
-                Geometry::Sphere { center, radius, flip_orientation } => {
-                    h.u64(2).vec3(*center).f32(*radius).u64(*flip_orientation as u64);
-                }
+/// A value that feeds its fields to a fingerprint, in a fixed order.
+pub trait Fingerprint {
+    fn fingerprint(&self, h: &mut Fnv64);
+}
+
+impl Fingerprint for f32 {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        h.f32(*self);
+    }
+}
+
+impl Fingerprint for u32 {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        h.u64(*self as u64);
+    }
+}
+
+impl Fingerprint for bool {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        h.u64(*self as u64);
+    }
+}
+
+impl Fingerprint for Vec2 {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        h.f32(self.x).f32(self.y);
+    }
+}
+
+impl Fingerprint for Vec3 {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        h.vec3(*self);
+    }
+}
+
+impl Fingerprint for Mat3 {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        self.to_cols_array().iter().for_each(|v| v.fingerprint(h));
+    }
+}
+
+impl Fingerprint for Mat4 {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        self.to_cols_array().iter().for_each(|v| v.fingerprint(h));
+    }
+}
+
+impl Fingerprint for String {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        h.str(self);
+    }
+}
+
+/// `None` and `Some` hash differently, whatever the value.
+impl<T: Fingerprint> Fingerprint for Option<T> {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        match self {
+            None => h.u64(0),
+            Some(v) => {
+                h.u64(1);
+                v.fingerprint(h);
+                h
             }
-            h.u64(s.material as u64).str(&format!("{:?}", s.emission));
-        }
-    };
-    shapes(&mut h, &desc.shapes);
-    h.u64(desc.objects.len() as u64);
-    for o in &desc.objects {
-        shapes(&mut h, &o.shapes);
+        };
     }
-    h.str(&format!("{:?}", desc.instances));
-    // Constant reflectances print as `Vec3`s, as before textures (so fingerprints stay).
-    let reflectances: Vec<String> = desc.materials.iter().map(|m| m.reflectance.fingerprint_text()).collect();
-    h.str(&format!("[{}]", reflectances.join(", ")));
-    // Non-Lambertian scattering (only when present, so all-matte scenes keep their fingerprint).
-    if desc.materials.iter().any(|m| !m.bsdf.is_diffuse()) {
-        h.str(&format!("{:?}", desc.materials.iter().map(|m| m.bsdf).collect::<Vec<_>>()));
+}
+
+/// The length first, so that `[a, b] + [c]` and `[a] + [b, c]` differ.
+impl<T: Fingerprint> Fingerprint for [T] {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        h.u64(self.len() as u64);
+        self.iter().for_each(|v| v.fingerprint(h));
     }
-    h.str(&format!("{:?}", desc.lights));
-    h.finish()
+}
+
+impl<T: Fingerprint> Fingerprint for Vec<T> {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        self.as_slice().fingerprint(h);
+    }
+}
+
+impl<T: Fingerprint, const N: usize> Fingerprint for [T; N] {
+    fn fingerprint(&self, h: &mut Fnv64) {
+        self.as_slice().fingerprint(h);
+    }
+}
+
+impl Fnv64 {
+    /// Feeds `value`'s fields (chains like the other feeders).
+    pub fn of(&mut self, value: &impl Fingerprint) -> &mut Self {
+        value.fingerprint(self);
+        self
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_and_their_layout_change_the_fingerprint() {
+        let f = |v: &dyn Fn(&mut Fnv64)| {
+            let mut h = Fnv64::default();
+            v(&mut h);
+            h.finish()
+        };
+        assert_ne!(
+            f(&|h| {
+                h.of(&vec![1.0f32, 2.0]).of(&vec![3.0f32]);
+            }),
+            f(&|h| {
+                h.of(&vec![1.0f32]).of(&vec![2.0f32, 3.0]);
+            })
+        );
+        assert_ne!(
+            f(&|h| {
+                h.of(&None::<f32>);
+            }),
+            f(&|h| {
+                h.of(&Some(0.0f32));
+            })
+        );
+        assert_ne!(
+            f(&|h| {
+                h.of(&0.0f32);
+            }),
+            f(&|h| {
+                h.of(&-0.0f32);
+            })
+        );
+        assert_eq!(
+            f(&|h| {
+                h.of(&Vec3::X);
+            }),
+            f(&|h| {
+                h.f32(1.0).f32(0.0).f32(0.0);
+            })
+        );
+    }
 }

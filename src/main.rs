@@ -29,6 +29,16 @@ enum Command {
         #[command(flatten)]
         view: ViewArgs,
     },
+    /// Write any scene irrgrad loads as a pbrt-v4 file (meshes as PLY and image textures as EXR
+    /// in OUT_STEM-files/ beside it), to check a conversion with pbrt itself.
+    Convert {
+        scene: PathBuf,
+        /// The pbrt-v4 file to write.
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        normals: NormalArgs,
+    },
     /// Write a procedural terrain mesh of about N triangles as binary PLY (for large-mesh tests).
     Generate {
         /// Output PLY file.
@@ -171,6 +181,10 @@ struct ViewArgs {
     /// without lights.
     #[arg(long, value_name = "R,G,B", value_parser = parse_environment)]
     environment: Option<[f32; 3]>,
+    /// Set a Mitsuba scene parameter: `$NAME` in the XML reads VALUE (repeatable; wins over the
+    /// scene's `<default>`).
+    #[arg(short = 'D', long = "define", value_name = "NAME=VALUE", value_parser = parse_define)]
+    defines: Vec<irrgrad::scene::mitsuba::Define>,
 }
 
 fn parse_environment(s: &str) -> Result<[f32; 3], String> {
@@ -274,8 +288,8 @@ struct CompareArgs {
 
 #[derive(clap::Args)]
 struct RenderArgs {
-    /// Scene file: .pbrt (pbrt-v2/v3/v4 subset), .obj, .ply (.gz read transparently), or glTF
-    /// 2.0 (.gltf, .glb).
+    /// Scene file: .pbrt (pbrt-v2/v3/v4 subset), .xml (Mitsuba 3), .obj, .ply (.gz read
+    /// transparently), or glTF 2.0 (.gltf, .glb).
     scene: PathBuf,
     /// OpenEXR output (float RGB, ZIP). Default: the scene's Film filename, or SCENE.exr.
     #[arg(short, long)]
@@ -320,6 +334,10 @@ struct RenderArgs {
     /// widest this CPU runs unless `isa=` or `max_isa=` says otherwise.
     #[arg(long, value_name = "OPTIONS")]
     embree_config: Option<String>,
+    /// Set a Mitsuba scene parameter: `$NAME` in the XML reads VALUE (repeatable; wins over the
+    /// scene's `<default>`).
+    #[arg(short = 'D', long = "define", value_name = "NAME=VALUE", value_parser = parse_define)]
+    defines: Vec<irrgrad::scene::mitsuba::Define>,
     #[command(flatten)]
     normals: NormalArgs,
     #[command(flatten)]
@@ -344,9 +362,11 @@ struct AssembleArgs {
 
 #[derive(clap::Args)]
 struct BenchArgs {
-    /// Smaller images and fewer rays (for a quick check).
+    /// The full suite at full sizes (512² images, more rays and repeats): several minutes once
+    /// its references exist, over twenty the first time. Without it every row runs at quick
+    /// sizes (128²), in about two to three minutes on two cores.
     #[arg(long)]
-    quick: bool,
+    all: bool,
     /// Only the table against POV-Ray and Radiance (each run when installed).
     #[arg(long)]
     peers: bool,
@@ -357,12 +377,16 @@ struct BenchArgs {
     #[arg(long)]
     real_scenes: bool,
     /// Bounce rays per camera sample of the peer table's brute-force reference [default: 4096, 16384
-    /// with --quick; rendered once, then read from target/bench-references/].
+    /// without --all; rendered once, then read from target/bench-references/].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     reference_rays: Option<u32>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+}
+
+fn parse_define(s: &str) -> Result<irrgrad::scene::mitsuba::Define, String> {
+    irrgrad::scene::mitsuba::Define::parse(s)
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -405,6 +429,7 @@ fn render_request(a: RenderArgs) -> anyhow::Result<RenderRequest> {
         embree_config: a.embree_config,
         camera: a.view.camera,
         environment: a.view.environment,
+        defines: a.view.defines,
     })
 }
 
@@ -446,6 +471,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             app::render(&render_request(a)?)?;
         }
         Command::Farm { command } => run_farm(command)?,
+        Command::Convert { scene, output, normals } => {
+            irrgrad::outfile::print_stdout(&app::convert(&scene, &output, &normals.options())?)?
+        }
         Command::Generate { output, triangles } => {
             // output-safety: bounded triangle count, a .ply name, a writable output.
             irrgrad::procedural::check_triangle_count(triangles)?;
@@ -459,22 +487,23 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 normals: normals.options(),
                 camera: view.camera,
                 environment: view.environment.map(Into::into),
+                defines: view.defines,
             };
             irrgrad::outfile::print_stdout(&app::info_for(&scene, &options)?)?
         }
         Command::Bench(b) if b.real_scenes => {
-            irrgrad::outfile::print_stdout(&irrgrad::bench::real_scenes::table(b.quick, b.threads.unwrap_or(0))?)?
+            irrgrad::outfile::print_stdout(&irrgrad::bench::real_scenes::table(!b.all, b.threads.unwrap_or(0))?)?
         }
         Command::Bench(b) if b.peers => irrgrad::outfile::print_stdout(&irrgrad::bench::peer_table(
-            b.quick,
+            !b.all,
             b.threads.unwrap_or(0),
             b.reference_rays,
         )?)?,
         Command::Bench(b) if b.lights => {
-            irrgrad::outfile::print_stdout(&irrgrad::bench::lights::lights_table(b.quick, b.threads.unwrap_or(0))?)?
+            irrgrad::outfile::print_stdout(&irrgrad::bench::lights::lights_table(!b.all, b.threads.unwrap_or(0))?)?
         }
         Command::Bench(b) => {
-            irrgrad::outfile::print_stdout(&irrgrad::bench::run(b.quick, b.threads.unwrap_or(0), b.reference_rays)?)?
+            irrgrad::outfile::print_stdout(&irrgrad::bench::run(!b.all, b.threads.unwrap_or(0), b.reference_rays)?)?
         }
         Command::Assemble(a) => {
             irrgrad::tile::assemble_to(&a.tiles, &a.output, a.png.as_deref())?;

@@ -1128,22 +1128,20 @@ fn formats(v: &mut Vec<Case>) {
         c.args = render(file);
         c.not("lights")
     };
-    const MITSUBA: &str = "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<scene version=\"3.0.0\">\n  <integrator type=\"path\"/>\n  <shape type=\"sphere\"/>\n</scene>\n";
+    const MITSUBA: &str = "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<scene version=\"3.0.0\">\n  <integrator type=\"path\"/>\n  <shape type=\"sphere\"/>\n  <emitter type=\"constant\"/>\n</scene>\n";
     const GLTF: &str = "{\n  \"asset\": {\"version\": \"2.0\"},\n  \"scenes\": [{\"nodes\": []}]\n}\n";
-    let mitsuba_says = "Mitsuba 3 XML scenes are not supported yet (supported: pbrt v2/v3/v4, PLY, OBJ, glTF 2.0)";
     let gltf_dark = "the scene has no lights (no KHR_lights_punctual light, no emissive material)";
-    add(fmt_case("Mitsuba XML", "scene.xml", MITSUBA.into()).fails(&[&format!("scene.xml: {mitsuba_says}")]));
-    add(fmt_case("Mitsuba XML without a declaration", "scene.xml", MITSUBA.split_once('\n').unwrap().1.into())
-        .fails(&[mitsuba_says]));
-    add(fmt_case("Mitsuba XML named .pbrt", "scene.pbrt", MITSUBA.into())
-        .fails(&[&format!("scene.pbrt: {mitsuba_says}")]));
-    add(fmt_case("Mitsuba XML with no extension", "scene", MITSUBA.into()).fails(&[mitsuba_says]));
-    add(fmt_case("gzipped Mitsuba XML", "scene.xml.gz", gz(MITSUBA.as_bytes())).fails(&[mitsuba_says]));
-    add(fmt_case("empty .xml file", "scene.xml", Vec::new()).fails(&[mitsuba_says]));
-    add(case("info on Mitsuba XML")
-        .file("scene.xml", MITSUBA)
-        .args(&["info", "{dir}/scene.xml"])
-        .fails(&[mitsuba_says]));
+    add(fmt_case("Mitsuba XML", "scene.xml", MITSUBA.into()).ok());
+    add(fmt_case("Mitsuba XML without a declaration", "scene.xml", MITSUBA.split_once('\n').unwrap().1.into()).ok());
+    add(fmt_case("Mitsuba XML named .pbrt", "scene.pbrt", MITSUBA.into()).ok());
+    add(fmt_case("Mitsuba XML with no extension", "scene", MITSUBA.into()).ok());
+    add(fmt_case("gzipped Mitsuba XML", "scene.xml.gz", gz(MITSUBA.as_bytes())).ok());
+    add(fmt_case("empty .xml file", "scene.xml", Vec::new()).fails(&["scene.xml:1: XML syntax error"]));
+    let mut dark =
+        case("Mitsuba XML without lights").file("scene.xml", MITSUBA.replace("<emitter type=\"constant\"/>", ""));
+    dark.args = render("scene.xml");
+    add(dark.fails(&["the scene has no lights"]));
+    add(case("info on Mitsuba XML").file("scene.xml", MITSUBA).args(&["info", "{dir}/scene.xml"]).ok());
     // glTF is read (tests/gltf.rs has its own hostile files): an empty scene has no lights.
     let gltf_case = |name: &str, file: &str, bytes: Vec<u8>| {
         let mut c = case(name).file(file, bytes);
@@ -1156,8 +1154,10 @@ fn formats(v: &mut Vec<Case>) {
         .fails(&["scene.glb: byte 12: no JSON chunk"]));
     add(gltf_case("binary glTF named .bin", "scene.bin", b"glTF\x02\0\0\0\x0c\0\0\0".to_vec())
         .fails(&["scene.bin: byte 12: no JSON chunk"]));
-    add(fmt_case("text of an unknown format", "notes.txt", b"hello world\n".to_vec())
-        .fails(&["notes.txt: unrecognised scene format (extension .txt", "supported: pbrt v2/v3/v4, PLY, OBJ"]));
+    add(fmt_case("text of an unknown format", "notes.txt", b"hello world\n".to_vec()).fails(&[
+        "notes.txt: unrecognised scene format (extension .txt",
+        "supported: pbrt v2/v3/v4, Mitsuba 3 XML, PLY, OBJ, glTF 2.0",
+    ]));
     add(fmt_case("JSON that is not glTF", "data.json", b"{\"name\": 1}\n".to_vec())
         .fails(&["data.json: unrecognised scene format"]));
     add(fmt_case("binary of an unknown format", "blob", (0..=255u8).collect())
@@ -1283,7 +1283,7 @@ fn cli(v: &mut Vec<Case>) {
         .args(&["render", "{dir}/missing.pbrt", "-o", "{dir}/out.exr"])
         .fails(&["no such file"]));
     add(case("info on a missing file").args(&["info", "{dir}/missing.pbrt"]).fails(&["no such file"]));
-    add(case("no arguments").args(&[]).fails(&["Usage"]).lines(17));
+    add(case("no arguments").args(&[]).fails(&["Usage"]).lines(18));
     add(case("render without a scene").args(&["render"]).fails(&["SCENE"]).lines(8));
     add(case("unknown subcommand").args(&["paint"]).fails(&["paint"]).lines(8));
     add(with("valid render", &["--resolution", "8x8", "--spp", "1"]).ok());
@@ -1564,8 +1564,13 @@ fn export_seeds() {
     let cache = Path::new(&root).join("cache_file");
     std::fs::create_dir_all(&cache).unwrap();
     use irrgrad::cache::file::Binding;
-    let bind = |scene, settings| Binding { scene, settings, code_path: "Embree 3.13.5 avx2" };
-    let files = [encode(&[], &bind(1, 2)), encode(&[rec(0)], &bind(1, 2)), encode(&[rec(0), rec(1)], &bind(3, 4))];
+    let bind = |scene, error: &str| Binding {
+        scene,
+        settings: vec![("error".into(), error.into()), ("width".into(), "64".into())],
+        code_path: "Embree 3.13.5 avx2".into(),
+    };
+    let files =
+        [encode(&[], &bind(1, "0.1")), encode(&[rec(0)], &bind(1, "0.1")), encode(&[rec(0), rec(1)], &bind(3, "0.2"))];
     for (k, f) in files.iter().enumerate() {
         std::fs::write(cache.join(format!("valid_{k}")), f).unwrap();
         std::fs::write(cache.join(format!("cut_{k}")), &f[..f.len() / 2]).unwrap();

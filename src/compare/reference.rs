@@ -7,7 +7,7 @@ use super::CompareError as Error;
 use crate::film::Film;
 use crate::fingerprint::Fnv64;
 use crate::integrator::brute_force::BruteForceIntegrator;
-use crate::integrator::irradiance_cache::scene_fingerprint;
+use crate::integrator::irradiance_cache::world_fingerprint;
 use crate::integrator::path::PathIntegrator;
 use crate::integrator::{Integrator, RenderOptions};
 use crate::metrics;
@@ -121,14 +121,14 @@ pub fn cache_key(scene: &Path, world: &World, kind: ReferenceKind, spp: u32, bou
         .and_then(|m| m.modified().ok())
         .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
         .map(|d| d.as_nanos() as u64);
-    let camera = Fnv64::default().str(&format!("{:?}", world.camera)).finish();
+    let camera = Fnv64::default().str(&world.camera.binding_text()).finish();
     json!({
         "version": KEY_VERSION,
         "scene": canonical.display().to_string(),
         "scene_bytes": meta.map(|m| m.len()),
         "scene_mtime_ns": mtime_ns,
         "scene_fingerprint": format!("{:016x}", world.scene_fingerprint),
-        "world_fingerprint": format!("{:016x}", scene_fingerprint(world)),
+        "world_fingerprint": format!("{:016x}", world_fingerprint(world)),
         "camera": format!("{camera:016x}"),
         "resolution": [world.camera.width(), world.camera.height()],
         "integrator": kind.name(),

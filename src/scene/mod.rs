@@ -5,14 +5,21 @@
 //! `world` turns it into an Embree scene plus the per-geometry data the integrators need. Data
 //! flows one way.
 
+pub mod fingerprint;
 pub mod format;
 pub mod gltf;
+pub mod mitsuba;
 pub mod normals;
 pub mod obj;
 pub mod pbrt;
 pub mod ply;
+pub mod spectrum;
 pub mod tessellate;
 
+pub use crate::crop::CropRequest;
+pub use crate::message::{clip, ECHO_MAX_CHARS};
+pub use crate::params::{Param, ParamList, ParamValue};
+pub use fingerprint::scene_fingerprint;
 pub use format::SceneFormat;
 
 use crate::texture::{Image, Texture};
@@ -57,20 +64,6 @@ impl SceneError {
             SceneError::Gltf(e) => e.cause(),
         }
     }
-}
-
-/// Longest token or value echoed back in a message, in characters.
-pub const ECHO_MAX_CHARS: usize = 80;
-
-/// A token for a message: lossy UTF-8, cut at [`ECHO_MAX_CHARS`] with "..." so a 10 MB token
-/// does not end up in stderr.
-pub fn clip(bytes: &[u8]) -> String {
-    let s = String::from_utf8_lossy(&bytes[..bytes.len().min(ECHO_MAX_CHARS * 4)]);
-    let mut out: String = s.chars().take(ECHO_MAX_CHARS).collect();
-    if out.len() < bytes.len() {
-        out.push_str("...");
-    }
-    out
 }
 
 /// Decompressed gzip data may be at most this many times the compressed size ...
@@ -154,7 +147,7 @@ pub fn read_input(path: &Path) -> Result<Vec<u8>, SceneError> {
     }
 }
 
-/// Which pbrt dialect a file was written in; it decides what `maxdepth` means.
+/// Which dialect a scene file was written in; it decides what its path depth means.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Dialect {
     /// pbrt-v2 (`SurfaceIntegrator`): maxdepth N = N indirect bounces.
@@ -162,54 +155,9 @@ pub enum Dialect {
     /// pbrt-v3 / v4 (`Integrator`): maxdepth N = N path segments, so N - 1 bounces.
     #[default]
     V3,
-}
-
-/// One parameter value list from a scene file, e.g. `"float fov" [ 45 ]`.
-#[derive(Clone, Debug, PartialEq)]
-pub enum ParamValue {
-    Numbers(Vec<f64>),
-    Strings(Vec<String>),
-    Bools(Vec<bool>),
-}
-
-/// A typed, named parameter: `"type name" value`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Param {
-    pub ty: String,
-    pub name: String,
-    pub value: ParamValue,
-}
-
-/// The parameters of one directive, looked up by name.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct ParamList(pub Vec<Param>);
-
-impl ParamList {
-    pub fn get(&self, name: &str) -> Option<&Param> {
-        self.0.iter().find(|p| p.name == name)
-    }
-    pub fn numbers(&self, name: &str) -> Option<&[f64]> {
-        match &self.get(name)?.value {
-            ParamValue::Numbers(v) => Some(v),
-            _ => None,
-        }
-    }
-    pub fn float(&self, name: &str) -> Option<f64> {
-        self.numbers(name).and_then(|v| v.first().copied())
-    }
-    pub fn string(&self, name: &str) -> Option<&str> {
-        match &self.get(name)?.value {
-            ParamValue::Strings(v) => v.first().map(|s| s.as_str()),
-            _ => None,
-        }
-    }
-    pub fn bool(&self, name: &str) -> Option<bool> {
-        match &self.get(name)?.value {
-            ParamValue::Bools(v) => v.first().copied(),
-            ParamValue::Strings(v) => v.first().map(|s| s == "true"),
-            _ => None,
-        }
-    }
+    /// Mitsuba 3: `max_depth` N counts the camera vertex too (1 = emitters seen directly, 2 =
+    /// direct light), so N - 2 bounces; -1 = unlimited.
+    Mitsuba,
 }
 
 /// A perspective camera as pbrt defines it: camera space is left-handed, looking along +z with
@@ -217,15 +165,28 @@ impl ParamList {
 #[derive(Clone, Debug, PartialEq)]
 pub struct CameraDesc {
     pub world_from_camera: Mat4,
-    /// Full field of view of the shorter image axis, in degrees.
+    /// Full field of view along `fov_axis`, in degrees.
     pub fov_degrees: f32,
     /// Explicit screen window [xmin, xmax, ymin, ymax]; `None` = pbrt's default from the aspect.
     pub screen_window: Option<[f32; 4]>,
+    /// Which extent of the image `fov_degrees` spans (pbrt: the shorter one).
+    pub fov_axis: FovAxis,
+    /// Camera rays start and end at these depths along the view axis (Mitsuba's `near_clip`,
+    /// `far_clip`); pbrt's are 0 and infinity.
+    pub near_clip: f32,
+    pub far_clip: f32,
 }
 
 impl Default for CameraDesc {
     fn default() -> Self {
-        CameraDesc { world_from_camera: Mat4::IDENTITY, fov_degrees: 90.0, screen_window: None }
+        CameraDesc {
+            world_from_camera: Mat4::IDENTITY,
+            fov_degrees: 90.0,
+            screen_window: None,
+            fov_axis: FovAxis::Smaller,
+            near_clip: 0.0,
+            far_clip: f32::INFINITY,
+        }
     }
 }
 
@@ -249,6 +210,18 @@ pub struct LoadOptions {
     pub camera: Option<String>,
     /// Radiance of a uniform environment light added to the scene.
     pub environment: Option<Vec3>,
+    /// `-D NAME=VALUE` substitutions for Mitsuba XML scenes.
+    pub defines: Vec<mitsuba::Define>,
+}
+
+/// The image extent a field of view spans (Mitsuba's `fov_axis`; pbrt always uses `Smaller`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FovAxis {
+    X,
+    Y,
+    Diagonal,
+    Smaller,
+    Larger,
 }
 
 /// Image size and the output name the scene asks for.
@@ -265,16 +238,6 @@ impl Default for FilmDesc {
     fn default() -> Self {
         FilmDesc { width: 640, height: 480, filename: None, crop: None }
     }
-}
-
-/// Part of the image to render, as a scene file or the command line says it; resolved to
-/// pixels by [`crate::tile::resolve`] once the resolution is known.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub enum CropRequest {
-    /// pbrt's `cropwindow` [x0 x1 y0 y1]: fractions of the image.
-    Window([f64; 4]),
-    /// pbrt-v4's `pixelbounds` [x0 x1 y0 y1]: pixel indices, half-open.
-    Pixels([f64; 4]),
 }
 
 /// The integrator the scene names and its raw parameters (each integrator reads its own).
@@ -470,8 +433,8 @@ impl SceneDescription {
     }
 }
 
-/// Loads a scene in the format [`SceneFormat::of_file`] finds (pbrt, OBJ, PLY, each optionally
-/// gzipped, and glTF 2.0; other formats are an error naming them). A bare mesh gets a default
+/// Loads a scene in the format [`SceneFormat::of_file`] finds (pbrt, Mitsuba 3 XML, OBJ, PLY,
+/// each optionally gzipped, and glTF 2.0; other formats are an error naming them). A bare mesh gets a default
 /// camera framing its bounds, a matte material and a light from the camera.
 pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
     load_with(path, &normals::NormalOptions::default())
@@ -481,6 +444,15 @@ pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
 /// with `"bool facenormals"` and `"float creaseangle"`).
 pub fn load_with(path: &Path, normal_options: &normals::NormalOptions) -> Result<SceneDescription, SceneError> {
     load_with_options(path, &LoadOptions { normals: *normal_options, ..Default::default() })
+}
+
+/// [`load_with`] with `-D NAME=VALUE` substitutions for Mitsuba scenes.
+pub fn load_defined(
+    path: &Path,
+    normal_options: &normals::NormalOptions,
+    defines: &[mitsuba::Define],
+) -> Result<SceneDescription, SceneError> {
+    load_with_options(path, &LoadOptions { normals: *normal_options, defines: defines.to_vec(), ..Default::default() })
 }
 
 /// [`load`] with the command line's [`LoadOptions`]: the format's loader, then [`finish`].
@@ -507,11 +479,17 @@ pub fn load_with_options(path: &Path, options: &LoadOptions) -> Result<SceneDesc
             desc
         }
         SceneFormat::Gltf => gltf::load_with(path, normal_options)?,
+        SceneFormat::MitsubaXml => mitsuba::load_with(path, normal_options, &options.defines)?,
         _ => pbrt::load_with(path, normal_options)?,
     };
+    if let Some(d) = options.defines.first().filter(|_| format != SceneFormat::MitsubaXml) {
+        let name = clip(d.name.as_bytes());
+        desc.warnings.push(format!("{}: -D {name}: only Mitsuba XML scenes have parameters; ignored", path.display()));
+    }
     finish(&mut desc, options)?;
     let lights = match format {
         SceneFormat::Gltf => gltf::LIGHT_SOURCES,
+        SceneFormat::MitsubaXml => "no emitter",
         _ => pbrt::LIGHT_SOURCES,
     };
     check_renderable(&desc, lights)?;
@@ -662,7 +640,7 @@ pub fn mesh_scene(path: &Path, mesh: TriangleMesh) -> SceneDescription {
     let world_from_camera = crate::transform::look_at(eye, center, Vec3::Y).inverse();
     SceneDescription {
         source: path.to_path_buf(),
-        camera: CameraDesc { world_from_camera, fov_degrees: 45.0, screen_window: None },
+        camera: CameraDesc { world_from_camera, fov_degrees: 45.0, ..Default::default() },
         film: FilmDesc { width: 512, height: 512, filename: None, crop: None },
         materials: vec![Material::default()],
         shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }],

@@ -29,12 +29,13 @@ mod gather;
 mod pass_part;
 mod passes;
 mod reuse;
+mod samples;
 mod selection;
 mod stats;
 mod tiled;
 
 use cache_file::binding;
-pub use cache_file::{scene_fingerprint, settings_fingerprint};
+pub use cache_file::{binding_settings, world_fingerprint};
 pub use gather::pixel_footprint;
 pub use stats::{CacheStats, PassStats};
 pub use tiled::{tile_pixels, PartFiles, ReadPart};
@@ -87,9 +88,10 @@ use crate::tile::PixelBounds;
 use crate::world::World;
 use cache_file::read_cache_file;
 use glam::Vec3;
-use pass_part::Frame;
-use passes::{CameraHit, Context, Shaded};
+use pass_part::ImageInProgress;
+use passes::Context;
 use rayon::prelude::*;
+use samples::{CameraHit, Shaded};
 use std::f32::consts::FRAC_1_PI;
 use std::time::Instant;
 
@@ -314,8 +316,7 @@ impl IrradianceCacheIntegrator {
         };
         let name = path.display().to_string();
         let data = read_cache_file(path).map_err(|source| IntegratorError::CacheRead { path: name.clone(), source })?;
-        let mut code_path = String::new();
-        let records = file::decode(&data, &name, &binding(s, world, &mut code_path))?;
+        let records = file::decode(&data, &name, &binding(s, world))?;
         Ok(Cache::from_records(world.bounds, s.max_error, s.neighbour_clamp, records))
     }
 
@@ -349,7 +350,7 @@ impl IrradianceCacheIntegrator {
         let rows = passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64;
         let bar = progress_bar(rows, opts.progress, "irradiance cache");
         let selection = settings.pixel_selection && settings.order == OrderKind::Psr;
-        let mut frame = Frame::new((w * h) as usize, selection, settings.fill_order().name());
+        let mut frame = ImageInProgress::new((w * h) as usize, selection, settings.fill_order().name());
         for pass in &passes {
             let params = base_params.scaled(pass.error_scale);
             let pixels = run_order(pass, pass.pixels.clone(), w);
@@ -370,7 +371,7 @@ impl IrradianceCacheIntegrator {
         &self,
         world: &World,
         opts: &RenderOptions,
-        frame: &mut Frame,
+        frame: &mut ImageInProgress,
         cache: &Cache,
         loaded: usize,
     ) -> Result<Film, IntegratorError> {
@@ -428,8 +429,7 @@ impl IrradianceCacheIntegrator {
     /// Writes `cache_out` and `show_records` when asked.
     fn write_files(&self, world: &World, film: &Film, records: &[Record]) -> Result<(), IntegratorError> {
         if let Some(path) = &self.files.cache_out {
-            let mut code_path = String::new();
-            write_bytes(path, &file::encode(records, &binding(&self.settings, world, &mut code_path)))?;
+            write_bytes(path, &file::encode(records, &binding(&self.settings, world)))?;
         }
         if let Some(path) = &self.files.show_records {
             write_png_rgb(path, film.width, film.height, &show_records(film, &world.camera, records))?;

@@ -1,10 +1,11 @@
 //! One pass of the fill order over some of its pixels ([`PassPart`]) and how the parts of the
-//! passes become the image ([`Frame`]). A render runs each pass over all its pixels and applies
+//! passes become the image ([`ImageInProgress`]). A render runs each pass over all its pixels and applies
 //! the part at once; `irrgrad farm` runs a pass over the [`crate::cache::order::PASS_BLOCK`] blocks of one tile per
 //! process, writes the part to a file, and applies the parts of all tiles in the same way, so
 //! both make the same records and pixels (§4.6 of `docs/irradiance-caching.md`).
 use super::gather::Counters;
-use super::passes::{reshade, CameraHit, Chunk, Context, Shaded};
+use super::passes::{reshade, Chunk, Context};
+use super::samples::Revisit;
 use super::selection::{interpolate_pixel, select_pixels, PixelSurface};
 use super::{trace_camera, CacheStats, PassStats, PixelSum};
 use crate::cache::order::{block_of, Pass, PassKind};
@@ -14,17 +15,6 @@ use std::time::Instant;
 
 /// Camera samples traced per chunk of a pass: memory stays O(pixels), not O(samples).
 const CHUNK_SAMPLES: usize = 1 << 20;
-
-/// A reshade pass's sample that needed irradiance: looked up again after the pass's merge.
-#[derive(Clone, Copy, Debug)]
-pub struct Revisit {
-    pub pixel: u32,
-    /// The sample's index within its pixel.
-    pub sample: u32,
-    pub hit: CameraHit,
-    /// Its value before the merge.
-    pub old: Shaded,
-}
 
 /// What one pass produced over some of its pixels, before the pass's merge.
 #[derive(Clone, Debug, Default)]
@@ -169,7 +159,7 @@ impl Context<'_> {
 }
 
 /// The image as the passes' parts are applied, in pass order, with the statistics.
-pub struct Frame {
+pub struct ImageInProgress {
     pub(super) sums: Vec<PixelSum>,
     pub(super) surfaces: Vec<PixelSurface>,
     pub counters: Counters,
@@ -178,11 +168,11 @@ pub struct Frame {
     pub selected_pixels: u64,
 }
 
-impl Frame {
+impl ImageInProgress {
     /// An empty frame of `pixels` pixels; `selection`: keep the pixels' surfaces for pixel
     /// selection.
-    pub(super) fn new(pixels: usize, selection: bool, order: &'static str) -> Frame {
-        Frame {
+    pub(super) fn new(pixels: usize, selection: bool, order: &'static str) -> ImageInProgress {
+        ImageInProgress {
             sums: vec![PixelSum::default(); pixels],
             surfaces: vec![PixelSurface::Pending; if selection { pixels } else { 0 }],
             counters: Counters::default(),

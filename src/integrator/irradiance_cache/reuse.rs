@@ -3,7 +3,7 @@
 //! neighbours or to a few bounce rays. Each depends only on the cache the lookup saw and on
 //! the miss's own pixel, so every machine of a farm decides alike (§4.6).
 use super::gather::Counters;
-use super::passes::CameraHit;
+use super::samples::CameraHit;
 use crate::cache::{Cache, CacheSettings, LookupScratch};
 use crate::embree::Coherence;
 use crate::world::World;
@@ -227,7 +227,7 @@ mod tests {
             camera: CameraDesc {
                 world_from_camera: crate::transform::look_at(eye, Vec3::ZERO, Vec3::Z).inverse(),
                 fov_degrees: 53.13,
-                screen_window: None,
+                ..Default::default()
             },
             materials: vec![crate::scene::Material::default()],
             shapes,

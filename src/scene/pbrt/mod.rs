@@ -17,6 +17,11 @@ mod options;
 mod params;
 mod texture;
 mod tokenizer;
+pub mod write;
+
+pub(crate) use build::similarity_scale;
+pub(crate) use material::{named_metal, COPPER};
+pub(crate) use texture::blend;
 
 use super::{
     AreaEmission, Dialect, IntegratorDesc, LightDesc, Material, ObjectDesc, ParamList, SceneDescription, SceneError,
