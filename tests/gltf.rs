@@ -174,6 +174,8 @@ fn committed_scene_counts_materials_lights_and_cameras() {
     assert_eq!((desc.film.width, desc.film.height), (640, 480), "aspectRatio 4/3");
     assert_eq!(desc.cameras[1].film_size, Some((640, 640)));
     assert!((desc.camera.fov_degrees - 0.7f32.to_degrees()).abs() < 1e-4);
+    assert_eq!(desc.camera.fov_axis, irrgrad::scene::FovAxis::Y, "yfov spans the height at any resolution");
+    assert_eq!((desc.camera.near_clip, desc.camera.far_clip), (0.05, 100.0), "znear, zfar");
     let m = desc.camera.world_from_camera;
     let eye = Vec3::new(0.0, 2.2, 6.5);
     assert!(close(m.transform_point3(Vec3::ZERO), eye, 1e-5));
@@ -715,6 +717,12 @@ fn nonsense_values_are_errors_at_their_json_path() {
     assert_eq!(e, "test.gltf: materials[0].extensions.KHR_materials_ior.ior: 0.5 must be at least 1");
     let e = with(&|d| d["materials"][0]["emissiveFactor"] = json!([-1.0, 0.0, 0.0]));
     assert_eq!(e, "test.gltf: materials[0].emissiveFactor: (-1, 0, 0) must lie in [0, 1]");
+    let e = with(&|d| {
+        d["nodes"] = json!([{"mesh": 0}, {"camera": 0}]);
+        d["scenes"] = json!([{"nodes": [0, 1]}]);
+        d["cameras"] = json!([{"type": "perspective", "perspective": {"yfov": 0.5, "znear": 2.0, "zfar": 1.0}}]);
+    });
+    assert_eq!(e, "test.gltf: cameras[0].perspective.zfar: 1 must exceed znear = 2");
     let e = with(&|d| d["nodes"][0]["rotation"] = json!([0.0, 0.0, 0.0, 0.0]));
     assert_eq!(e, "test.gltf: nodes[0].rotation: a zero quaternion is not a rotation");
     let e = with(&|d| d["nodes"][0]["scale"] = json!([1e39, 1.0, 1.0]));

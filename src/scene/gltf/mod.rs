@@ -11,8 +11,8 @@ mod container;
 mod material;
 
 use super::{
-    CameraDesc, FilmDesc, Geometry, InstanceDesc, LightDesc, NamedCamera, ObjectDesc, SceneDescription, SceneError,
-    Shape, SpotFalloff, TriangleMesh,
+    CameraDesc, FilmDesc, FovAxis, Geometry, InstanceDesc, LightDesc, NamedCamera, ObjectDesc, SceneDescription,
+    SceneError, Shape, SpotFalloff, TriangleMesh,
 };
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use gltf::json;
@@ -683,8 +683,9 @@ impl<'a> Builder<'a> {
         Ok(done)
     }
 
-    /// A node's camera: perspective with `yfov` and optional `aspectRatio`; orthographic ones
-    /// are skipped with a warning (irrgrad's camera is perspective).
+    /// A node's camera: perspective with `yfov` (the vertical field of view), an optional
+    /// `aspectRatio` (the film's shape) and `znear`/`zfar` (clip planes); orthographic ones are
+    /// skipped with a warning (irrgrad's camera is perspective).
     fn camera(&mut self, c: usize, p: &Placed) -> Result<(), GltfError> {
         let cam = &self.root.cameras[c];
         let at = format!("cameras[{c}]");
@@ -709,24 +710,38 @@ impl<'a> Builder<'a> {
         let Some(world_from_camera) = camera_frame(&p.world) else {
             return Err(self.err(format!("nodes[{}]", p.node), "the camera's transform is singular".into()));
         };
-        // irrgrad's fov spans the image's shorter axis: yfov for landscape images; for portrait
-        // ones the horizontal fov that yfov implies at aspectRatio.
-        let (fov, film_size) = match aspect {
-            Some(a) if a < 1.0 => {
-                let xfov = 2.0 * (a * (yfov * 0.5).tan()).atan();
-                (xfov, Some((((FILM_LONG_SIDE as f32) * a).round().max(1.0) as u32, FILM_LONG_SIDE)))
+        // yfov spans the image's height whatever its shape (`FovAxis::Y`); an aspectRatio sets
+        // the film's shape, its longer side FILM_LONG_SIDE pixels.
+        let film_size = aspect.map(|a| {
+            let side = FILM_LONG_SIDE as f32;
+            if a >= 1.0 {
+                (FILM_LONG_SIDE, (side / a).round().max(1.0) as u32)
+            } else {
+                ((side * a).round().max(1.0) as u32, FILM_LONG_SIDE)
             }
-            Some(a) => (yfov, Some((FILM_LONG_SIDE, ((FILM_LONG_SIDE as f32) / a).round().max(1.0) as u32))),
-            None => (yfov, None),
-        };
+        });
+        // The projection's clip planes are depths along the view axis, as irrgrad's are.
+        let (znear, zfar) = (persp.znear, persp.zfar.unwrap_or(f32::INFINITY));
+        if !(znear >= 0.0 && znear.is_finite()) {
+            return Err(self.err(format!("{at}.perspective.znear"), format!("{znear} must be non-negative")));
+        }
+        if !(zfar > znear) {
+            return Err(self.err(format!("{at}.perspective.zfar"), format!("{zfar} must exceed znear = {znear}")));
+        }
         let mut names = Vec::new();
         for n in [cam.name.as_ref(), self.root.nodes[p.node].name.as_ref()].into_iter().flatten() {
             if !n.is_empty() && !names.contains(n) {
                 names.push(n.clone());
             }
         }
-        let camera =
-            CameraDesc { world_from_camera, fov_degrees: fov.to_degrees(), screen_window: None, ..Default::default() };
+        let camera = CameraDesc {
+            world_from_camera,
+            fov_degrees: yfov.to_degrees(),
+            screen_window: None,
+            fov_axis: FovAxis::Y,
+            near_clip: znear,
+            far_clip: zfar,
+        };
         self.desc.cameras.push(NamedCamera { names, camera, film_size });
         Ok(())
     }
