@@ -61,7 +61,7 @@ impl<'a> Builder<'a> {
 
     /// An index of refraction: a number or one of Mitsuba's names.
     fn ior(&mut self, p: &Props<'a>, name: &str, default: f64) -> Result<f64, SceneError> {
-        let v = match p.value(name).map(|q| q.value.clone()) {
+        let v = match p.get(name).map(|q| q.value.clone()) {
             None => default,
             Some(Value::String(s)) => {
                 let key = s.trim().to_ascii_lowercase();
@@ -126,7 +126,7 @@ impl<'a> Builder<'a> {
             "conductor" | "roughconductor" => {
                 let alpha = if p.plugin == "roughconductor" { self.alpha(&p, 0.1)? } else { Vec2::ZERO };
                 let scale = self.unit(&p, "specular_reflectance", 1.0)?;
-                let name = p.string("material")?.unwrap_or(if p.value("eta").is_some() { "" } else { "none" });
+                let name = p.string("material")?.unwrap_or(if p.get("eta").is_some() { "" } else { "none" });
                 let bsdf = if name == "none" && alpha == Vec2::ZERO {
                     Bsdf::Mirror { reflectance: scale }
                 } else {

@@ -448,7 +448,7 @@ impl<'a> Builder<'a> {
                 }
                 let intensity = self.colour(&p, "intensity", SpectrumUse::Emission, 1.0)?;
                 self.warn_once("spot-falloff", format!("{}: {what}: the falloff from beam_width to cutoff_angle is a smoothstep in cos θ (Mitsuba's is linear in θ)", p.location()));
-                if p.value("texture").is_some() {
+                if p.get("texture").is_some() {
                     self.desc
                         .warnings
                         .push(format!("{}: {what}: projected textures are not supported, ignored", p.location()));

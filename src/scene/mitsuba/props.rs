@@ -53,17 +53,17 @@ pub enum Value<'a> {
 }
 
 impl Value<'_> {
-    fn kind(&self) -> &'static str {
+    pub fn kind(&self) -> &'static str {
         match self {
-            Value::Float(_) => "float",
-            Value::Integer(_) => "integer",
-            Value::Boolean(_) => "boolean",
-            Value::String(_) => "string",
-            Value::Vector(_) => "point or vector",
-            Value::Rgb(_) => "rgb",
-            Value::Spectrum(_) => "spectrum",
-            Value::Transform(_) => "transform",
-            Value::Object(_) => "object",
+            Value::Float(_) => "a float",
+            Value::Integer(_) => "an integer",
+            Value::Boolean(_) => "a boolean",
+            Value::String(_) => "a string",
+            Value::Vector(_) => "a point or vector",
+            Value::Rgb(_) => "an rgb",
+            Value::Spectrum(_) => "a spectrum",
+            Value::Transform(_) => "a transform",
+            Value::Object(_) => "an object",
         }
     }
 }
@@ -348,6 +348,11 @@ impl<'a> Props<'a> {
         &self.element.location
     }
 
+    /// Where property `name` is written (the object's location when it is absent).
+    pub fn location_of(&self, name: &str) -> &'a Location {
+        self.list.iter().rev().find(|p| p.name == name).map_or(self.location(), |p| &p.element.location)
+    }
+
     /// `<tag type="plugin">`, for messages.
     pub fn what(&self) -> String {
         format!("<{} type=\"{}\">", self.element.tag, clip(self.plugin.as_bytes()))
@@ -369,7 +374,7 @@ impl<'a> Props<'a> {
 
     fn wrong(&self, p: &Prop, want: &str) -> SceneError {
         p.element.location.error(format!(
-            "{}: \"{}\" must be a {want}, not a {}",
+            "{}: \"{}\" must be {want}, not {}",
             self.what(),
             clip(p.name.as_bytes()),
             p.value.kind()
@@ -382,7 +387,7 @@ impl<'a> Props<'a> {
             None => Ok(None),
             Some(Prop { value: Value::Float(v), .. }) => Ok(Some(*v)),
             Some(Prop { value: Value::Integer(v), .. }) => Ok(Some(*v as f64)),
-            Some(p) => Err(self.wrong(p, "float")),
+            Some(p) => Err(self.wrong(p, "a float")),
         }
     }
 
@@ -395,7 +400,7 @@ impl<'a> Props<'a> {
         match self.get(name) {
             None => Ok(None),
             Some(Prop { value: Value::Integer(v), .. }) => Ok(Some(*v)),
-            Some(p) => Err(self.wrong(p, "integer")),
+            Some(p) => Err(self.wrong(p, "an integer")),
         }
     }
 
@@ -403,7 +408,7 @@ impl<'a> Props<'a> {
         match self.get(name) {
             None => Ok(None),
             Some(Prop { value: Value::Boolean(v), .. }) => Ok(Some(*v)),
-            Some(p) => Err(self.wrong(p, "boolean")),
+            Some(p) => Err(self.wrong(p, "a boolean")),
         }
     }
 
@@ -411,7 +416,7 @@ impl<'a> Props<'a> {
         match self.get(name) {
             None => Ok(None),
             Some(Prop { value: Value::String(v), .. }) => Ok(Some(v)),
-            Some(p) => Err(self.wrong(p, "string")),
+            Some(p) => Err(self.wrong(p, "a string")),
         }
     }
 
@@ -422,7 +427,7 @@ impl<'a> Props<'a> {
             Some(Prop { value: Value::Vector(_), element, .. }) => {
                 Err(element.location.error(format!("{}: \"{name}\" must be finite", self.what())))
             }
-            Some(p) => Err(self.wrong(p, "point or vector")),
+            Some(p) => Err(self.wrong(p, "a point or vector")),
         }
     }
 
@@ -431,13 +436,8 @@ impl<'a> Props<'a> {
         match self.get(name) {
             None => Ok(DMat4::IDENTITY),
             Some(Prop { value: Value::Transform(m), .. }) => Ok(*m),
-            Some(p) => Err(self.wrong(p, "transform")),
+            Some(p) => Err(self.wrong(p, "a transform")),
         }
-    }
-
-    /// The named property itself (any type), marked used.
-    pub fn value(&self, name: &str) -> Option<&Prop<'a>> {
-        self.get(name)
     }
 
     /// Every nested or referenced object of element kind `tag`, named or not, marked used.

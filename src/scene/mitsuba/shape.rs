@@ -88,7 +88,7 @@ impl<'a> Builder<'a> {
                 ));
                 continue;
             }
-            if ep.value("radiance").is_none() {
+            if ep.get("radiance").is_none() {
                 return Err(ep.location().error(format!("{}: \"radiance\" expected", ep.what())));
             }
             let radiance = self.colour(&ep, "radiance", SpectrumUse::Emission, 1.0)?;

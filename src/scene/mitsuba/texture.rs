@@ -16,7 +16,7 @@ impl<'a> Builder<'a> {
     /// The colour of property `name` for `usage` (`default` grey when absent); a texture reads
     /// as its average (warned).
     pub fn colour(&mut self, p: &Props<'a>, name: &str, usage: SpectrumUse, default: f32) -> Result<Vec3, SceneError> {
-        let Some(prop) = p.value(name) else { return Ok(Vec3::splat(default)) };
+        let Some(prop) = p.get(name) else { return Ok(Vec3::splat(default)) };
         let (value, el) = (prop.value.clone(), prop.element);
         let c = match value {
             Value::Float(v) => Vec3::splat(v as f32),
@@ -37,9 +37,10 @@ impl<'a> Builder<'a> {
             }
             other => {
                 return Err(el.location.error(format!(
-                    "{}: \"{}\" must be a colour (rgb, spectrum, float or texture), not {other:?}",
+                    "{}: \"{}\" must be a colour (rgb, spectrum, float or texture), not {}",
                     p.what(),
-                    clip(name.as_bytes())
+                    clip(name.as_bytes()),
+                    other.kind()
                 )))
             }
         };
@@ -60,7 +61,7 @@ impl<'a> Builder<'a> {
     pub(super) fn unit(&mut self, p: &Props<'a>, name: &str, default: f32) -> Result<Vec3, SceneError> {
         let c = self.colour(p, name, SpectrumUse::Reflectance, default)?;
         if c.min_element() < 0.0 || c.max_element() > 1.0 {
-            let loc = p.value(name).map_or(p.location(), |q| &q.element.location);
+            let loc = p.location_of(name);
             return Err(loc.error(format!("{}: \"{name}\" ({}, {}, {}) must lie in [0, 1]", p.what(), c.x, c.y, c.z)));
         }
         Ok(c)
@@ -68,7 +69,7 @@ impl<'a> Builder<'a> {
 
     /// A float property that may be given as a texture (its average, warned).
     pub(super) fn scalar(&mut self, p: &Props<'a>, name: &str, default: f64) -> Result<f64, SceneError> {
-        match p.value(name).map(|q| q.value.clone()) {
+        match p.get(name).map(|q| q.value.clone()) {
             Some(Value::Object(_)) | Some(Value::Rgb(_)) | Some(Value::Spectrum(_)) => {
                 let c = self.colour(p, name, SpectrumUse::Reflectance, default as f32)?;
                 Ok(c.element_sum() as f64 / 3.0)
@@ -164,14 +165,14 @@ impl<'a> Builder<'a> {
     /// Property `name` as a texture: a `<texture>` object, else a constant colour (not
     /// negative).
     pub(super) fn texture_param(&mut self, p: &Props<'a>, name: &str, default: f32) -> Result<Texture, SceneError> {
-        if let Some(Value::Object(t)) = p.value(name).map(|q| q.value.clone()) {
+        if let Some(Value::Object(t)) = p.get(name).map(|q| q.value.clone()) {
             if t.tag == "texture" {
                 return self.texture(t);
             }
         }
         let c = self.colour(p, name, SpectrumUse::Reflectance, default)?;
         if c.min_element() < 0.0 {
-            let loc = p.value(name).map_or(p.location(), |q| &q.element.location);
+            let loc = p.location_of(name);
             return Err(loc.error(format!(
                 "{}: \"{name}\" ({}, {}, {}) must not be negative",
                 p.what(),
