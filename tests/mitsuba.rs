@@ -477,7 +477,7 @@ fn the_fuzz_entry_point_reads_no_files() {
 
 #[test]
 fn sensor_film_and_integrators_keep_mitsubas_meaning() {
-    use irrgrad::integrator::{create, Integrator, IntegratorKind};
+    use irrgrad::integrator::{create, IntegratorKind};
     let dir = tempfile::tempdir().unwrap();
     let sensor = r#"<sensor type="perspective"><float name="fov" value="90"/><string name="fov_axis" value="x"/>
   <float name="near_clip" value="2"/>
