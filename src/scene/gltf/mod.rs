@@ -725,7 +725,7 @@ impl<'a> Builder<'a> {
         if !(znear >= 0.0 && znear.is_finite()) {
             return Err(self.err(format!("{at}.perspective.znear"), format!("{znear} must be non-negative")));
         }
-        if !(zfar > znear) {
+        if zfar.partial_cmp(&znear) != Some(std::cmp::Ordering::Greater) {
             return Err(self.err(format!("{at}.perspective.zfar"), format!("{zfar} must exceed znear = {znear}")));
         }
         let mut names = Vec::new();
