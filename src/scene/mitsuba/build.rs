@@ -380,7 +380,8 @@ impl<'a> Builder<'a> {
     /// `irradiancecache` may use irrgrad's setting names (`gather-rays` or `gather_rays`).
     fn integrator(&mut self, el: &'a Element) -> Result<(), SceneError> {
         let p = self.props(el)?;
-        let specs = crate::integrator::all_settings();
+        // The cache's own settings (the scene does not depend on the integrators).
+        let specs = crate::cache::CacheSettings::SPECS;
         let mut params = Vec::new();
         for prop in p.all() {
             let (ty, value) = match &prop.value {
