@@ -138,6 +138,28 @@ fn compare(ours: &Path, reference: &Path) -> (f64, f64, f64) {
     (mean(&a) / mean(&b), mare(false), mare(true))
 }
 
+/// Renders `scene` at 256 spp (with `extra` flags) into `out` and checks it against Mitsuba's
+/// `reference`: mean luminance within 2 %, MARE below `max_mare`, and not mirrored.
+fn matches_mitsuba(scene: &Path, extra: &[&str], reference: &Path, out: &Path, max_mare: f64) {
+    let name = scene.file_name().unwrap().to_string_lossy().to_string();
+    let exr = out.join(format!("{name}.exr"));
+    let status = Command::new(env!("CARGO_BIN_EXE_irrgrad"))
+        .arg("render")
+        .arg(scene)
+        .args(extra)
+        .args(["--spp", "256", "--quiet", "-o"])
+        .arg(&exr)
+        .status()
+        .unwrap();
+    assert!(status.success(), "{name}");
+    let (ratio, mare, mirrored) = compare(&exr, reference);
+    let _ =
+        writeln!(std::io::stderr(), "{name}: mean luminance ratio {ratio:.4}, MARE {mare:.4} (mirrored {mirrored:.3})");
+    assert!((ratio - 1.0).abs() < 0.02, "{name}: mean luminance ratio {ratio}");
+    assert!(mare < max_mare, "{name}: MARE {mare} >= {max_mare}");
+    assert!(mirrored > 5.0 * mare, "{name}: the image may be mirrored (MARE {mare}, mirrored {mirrored})");
+}
+
 #[test]
 fn cornell_boxes_render_as_mitsuba_renders_them() {
     let Some(dir) = cbox_dir() else { return };
@@ -148,21 +170,8 @@ fn cornell_boxes_render_as_mitsuba_renders_them() {
     for (file, reference, max_mare) in
         [("cbox-rgb.xml", "mitsuba-cbox-rgb-64.exr", 0.06), ("cbox.xml", "mitsuba-cbox-64.exr", 0.15)]
     {
-        let exr = out.path().join(format!("{file}.exr"));
-        let status = Command::new(env!("CARGO_BIN_EXE_irrgrad"))
-            .args(["render", dir.join(file).to_str().unwrap(), "-D", "res=64", "--spp", "256", "--quiet", "-o"])
-            .arg(&exr)
-            .status()
-            .unwrap();
-        assert!(status.success(), "{file}");
-        let (ratio, mare, mirrored) = compare(&exr, &golden.join(reference));
-        let _ = writeln!(
-            std::io::stderr(),
-            "{file}: mean luminance ratio {ratio:.4}, MARE {mare:.4} (mirrored {mirrored:.3})"
-        );
-        assert!((ratio - 1.0).abs() < 0.02, "{file}: mean luminance ratio {ratio}");
-        assert!(mare < max_mare, "{file}: MARE {mare} >= {max_mare}");
-        assert!(mirrored > 5.0 * mare, "{file}: the image may be mirrored (MARE {mare}, mirrored {mirrored})");
+        let scene = dir.join(file);
+        matches_mitsuba(&scene, &["-D", "res=64"], &golden.join(reference), out.path(), max_mare);
     }
 }
 
@@ -179,21 +188,7 @@ fn feature_scenes_render_as_mitsuba_renders_them() {
     for (file, reference, max_mare) in
         [("env.xml", "mitsuba-env.exr", 0.035), ("lights.xml", "mitsuba-lights.exr", 0.04)]
     {
-        let exr = out.path().join(format!("{file}.exr"));
-        let status = Command::new(env!("CARGO_BIN_EXE_irrgrad"))
-            .args(["render", dir.join(file).to_str().unwrap(), "--spp", "256", "--quiet", "-o"])
-            .arg(&exr)
-            .status()
-            .unwrap();
-        assert!(status.success(), "{file}");
-        let (ratio, mare, mirrored) = compare(&exr, &dir.join(reference));
-        let _ = writeln!(
-            std::io::stderr(),
-            "{file}: mean luminance ratio {ratio:.4}, MARE {mare:.4} (mirrored {mirrored:.3})"
-        );
-        assert!((ratio - 1.0).abs() < 0.02, "{file}: mean luminance ratio {ratio}");
-        assert!(mare < max_mare, "{file}: MARE {mare} >= {max_mare}");
-        assert!(mirrored > 5.0 * mare, "{file}: the image may be mirrored (MARE {mare}, mirrored {mirrored})");
+        matches_mitsuba(&dir.join(file), &[], &dir.join(reference), out.path(), max_mare);
     }
 }
 
