@@ -119,9 +119,10 @@ fn light_corners_seen(tracer: &mut crate::world::Tracer, hit: &SurfaceHit) -> u3
 /// Whether a shadow's edge may cross a pixel with these corners: they do not all see the same
 /// corners of each quad light, or one sees only some of a light's corners.
 fn penumbra(c: [&Option<Corner>; 4]) -> bool {
-    let sees: Vec<u32> = c.iter().filter_map(|c| c.map(|c| c.sees)).collect();
+    let mut sees = c.iter().filter_map(|c| c.map(|c| c.sees));
     let partial = |m: u32| (0..PENUMBRA_LIGHTS).any(|i| !matches!((m >> (4 * i)) & 15, 0 | 15));
-    sees.iter().any(|&m| m != sees[0] || partial(m))
+    let Some(first) = sees.next() else { return false };
+    partial(first) || sees.any(|m| m != first || partial(m))
 }
 
 /// Whether two corners lie on different sides of a geometric edge (module doc).
@@ -210,34 +211,36 @@ impl EdgeMask {
         let raw = |x: i64, y: i64| pixel_flags([at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)]);
         let pw = (px1 - px0) as usize;
         let grown: Vec<(bool, bool, bool)> =
-            (py0..py1).flat_map(|y| (px0..px1).map(move |x| (x, y))).map(|(x, y)| raw(x, y)).collect();
+            (py0..py1).into_par_iter().flat_map_iter(|y| (px0..px1).map(move |x| raw(x, y))).collect();
         let grown_at = |x: i64, y: i64| grown[(y - py0) as usize * pw + (x - px0) as usize];
-        let mut flags = Vec::with_capacity(bounds.pixel_count());
-        for y in bounds.y0 as i64..bounds.y1 as i64 {
-            for x in bounds.x0 as i64..bounds.x1 as i64 {
-                let edge = grown_at(x, y).0;
-                // An outline through a corner or a strip thinner than a pixel can leave a pixel
-                // whose corners agree: the outline's neighbours are outline pixels too.
-                let near = |d: i64| (y - d).max(py0)..(y + d + 1).min(py1);
-                let outline = near(1).any(|ny| ((x - 1).max(px0)..(x + 2).min(px1)).any(|nx| grown_at(nx, ny).1));
-                let mut f = if outline { OUTLINE } else { 0 };
-                if grown_at(x, y).2 {
-                    f |= PENUMBRA;
-                }
-                if edge && edge_samples > 0 {
-                    let mut count = 0;
-                    for ny in near(r) {
-                        for nx in (x - r).max(px0)..(x + r + 1).min(px1) {
-                            count += grown_at(nx, ny).0 as u32;
-                        }
-                    }
-                    if count <= DENSE_EDGES {
-                        f |= EDGE;
-                    }
-                }
-                flags.push(f);
+        let pixel_flag = |x: i64, y: i64| {
+            let edge = grown_at(x, y).0;
+            // An outline through a corner or a strip thinner than a pixel can leave a pixel
+            // whose corners agree: the outline's neighbours are outline pixels too.
+            let near = |d: i64| (y - d).max(py0)..(y + d + 1).min(py1);
+            let outline = near(1).any(|ny| ((x - 1).max(px0)..(x + 2).min(px1)).any(|nx| grown_at(nx, ny).1));
+            let mut f = if outline { OUTLINE } else { 0 };
+            if grown_at(x, y).2 {
+                f |= PENUMBRA;
             }
-        }
+            if edge && edge_samples > 0 {
+                let mut count = 0;
+                for ny in near(r) {
+                    for nx in (x - r).max(px0)..(x + r + 1).min(px1) {
+                        count += grown_at(nx, ny).0 as u32;
+                    }
+                }
+                if count <= DENSE_EDGES {
+                    f |= EDGE;
+                }
+            }
+            f
+        };
+        let (x0, x1) = (bounds.x0 as i64, bounds.x1 as i64);
+        let flags: Vec<u8> = (bounds.y0 as i64..bounds.y1 as i64)
+            .into_par_iter()
+            .flat_map_iter(|y| (x0..x1).map(move |x| pixel_flag(x, y)))
+            .collect();
         EdgeMask { bounds, flags, edge_samples }
     }
 

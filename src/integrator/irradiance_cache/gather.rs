@@ -13,8 +13,25 @@ use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::ops::Range;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
+
+/// Thread time spent on a gather (tracing its items, summed over every thread that traced some,
+/// and making its record).
+#[derive(Debug, Default)]
+pub struct BusyClock(AtomicU64);
+
+impl BusyClock {
+    /// Adds the time since `start`.
+    fn add_since(&self, start: Instant) {
+        self.0.fetch_add(start.elapsed().as_nanos() as u64, Ordering::Relaxed);
+    }
+
+    pub fn seconds(&self) -> f64 {
+        self.0.load(Ordering::Relaxed) as f64 * 1e-9
+    }
+}
 
 /// One record's gather at a hit: a pure function of the plan and the stratum index (and, for
 /// the adaptive extras, of the extra's key), whichever thread traces it.
@@ -27,6 +44,8 @@ pub struct GatherJob<'a> {
     pub bounces: u32,
     /// `None`: the first pass (one sample per stratum); else the adaptive extras (§1.4).
     pub extras: Option<Arc<[ExtraSample]>>,
+    /// Where the threads add the time they spent tracing.
+    pub busy: Arc<BusyClock>,
 }
 
 impl GatherJob<'_> {
@@ -66,8 +85,10 @@ impl CrewJob for GatherJob<'_> {
         self.extras.as_ref().map_or(self.plan.count(), |e| e.len())
     }
     fn trace_range(&self, range: Range<usize>, out: &mut Vec<StratumResult>) {
+        let start = Instant::now();
         let mut tracer = self.world.tracer();
         out.extend(range.map(|i| self.trace(&mut tracer, self.item(i))));
+        self.busy.add_since(start);
     }
 }
 
@@ -78,7 +99,7 @@ pub enum GatherThreads<'c, 'w> {
     Crew(&'c Crew<'c, GatherJob<'w>>),
     /// The calling thread alone (many gathers run side by side).
     Serial,
-    /// Strata split over the current rayon pool, a block per thread (few gathers at a time).
+    /// Strata split over the current rayon pool in blocks (gathers side by side share it).
     Rayon,
 }
 
@@ -93,8 +114,10 @@ fn trace_items<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> Vec<S
             out
         }
         GatherThreads::Rayon => {
-            let blocks = rayon::current_num_threads().clamp(1, count.max(1));
-            let per = count.div_ceil(blocks);
+            // A few blocks per thread (at least 32 items each), so that the threads stay
+            // balanced when several gathers run side by side.
+            let per = count.div_ceil(4 * rayon::current_num_threads()).max(32);
+            let blocks = count.div_ceil(per).max(1);
             let parts: Vec<Vec<StratumResult>> = (0..blocks)
                 .into_par_iter()
                 .with_max_len(1)
@@ -119,9 +142,14 @@ pub fn trace_gather<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> 
 /// The adaptive extras `job`'s plan picks from its first pass's results `first` (§1.4), traced
 /// on `threads`, and the per-stratum means in stratum order.
 fn trace_extras<'w>(job: &GatherJob<'w>, first: Vec<StratumResult>, threads: GatherThreads<'_, 'w>) -> GatherSamples {
+    let start = Instant::now();
     let extras: Arc<[ExtraSample]> = job.plan.extra_samples(&first).into();
+    job.busy.add_since(start);
     if extras.is_empty() {
-        return job.plan.assemble(first, &[]);
+        let start = Instant::now();
+        let samples = job.plan.assemble(first, &[]);
+        job.busy.add_since(start);
+        return samples;
     }
     let extra_job = GatherJob { extras: Some(extras.clone()), ..job.clone() };
     // A crew's second rendezvous waits for every helper to wake up, which on a loaded machine
@@ -132,8 +160,11 @@ fn trace_extras<'w>(job: &GatherJob<'w>, first: Vec<StratumResult>, threads: Gat
         t => t,
     };
     let results = trace_items(&extra_job, threads);
+    let start = Instant::now();
     let paired: Vec<(ExtraSample, StratumResult)> = extras.iter().copied().zip(results).collect();
-    job.plan.assemble(first, &paired)
+    let samples = job.plan.assemble(first, &paired);
+    job.busy.add_since(start);
+    samples
 }
 
 /// World-space size of one pixel on the tangent plane at `hit` (Tabellion & Lamorlette 2004:
@@ -171,6 +202,9 @@ pub struct Counters {
     pub gather_rays: u64,
     pub gather_traced: u64,
     pub gather_seconds: f64,
+    /// Thread-seconds spent tracing gathers (a gather split over threads counts each thread).
+    pub gather_busy_seconds: f64,
+    /// Thread-seconds of the lookups, gathers they start excluded (timed per batch of lookups).
     pub lookup_seconds: f64,
     /// Records gathered with fewer rays, their footprint being below the minimum spacing (§3.9).
     pub reduced: u64,
@@ -193,6 +227,7 @@ impl Counters {
         self.gather_rays += o.gather_rays;
         self.gather_traced += o.gather_traced;
         self.gather_seconds += o.gather_seconds;
+        self.gather_busy_seconds += o.gather_busy_seconds;
         self.lookup_seconds += o.lookup_seconds;
         self.reduced += o.reduced;
         self.pilot_rays += o.pilot_rays;
@@ -220,12 +255,20 @@ pub fn create_record<'w>(
     counters: &mut Counters,
 ) -> Record {
     let t0 = Instant::now();
+    let busy = Arc::new(BusyClock::default());
     let key = gather_key(pixel as u64, sample as u64);
     let footprint = pixel_footprint(&world.camera, raster, hit);
     let plan = |rays: u32, adaptive: u32| {
         GatherPlan::new(hit.normal, settings.hemisphere, rays, key).with_adaptive_rays(adaptive).with_sampler(sampler)
     };
-    let job = |plan: GatherPlan| GatherJob { world, plan, hit: *hit, bounces: settings.bounces, extras: None };
+    let job = |plan: GatherPlan| GatherJob {
+        world,
+        plan,
+        hit: *hit,
+        bounces: settings.bounces,
+        extras: None,
+        busy: busy.clone(),
+    };
     // §3.9: where the lookup refused records within the minimum spacing (reuse is failing) and
     // the footprint is small, a pilot gather sizes the record's rays.
     let reduce = refused > 0 && settings.footprint_rays > 0 && settings.footprint_rays < settings.gather_rays;
@@ -254,11 +297,14 @@ pub fn create_record<'w>(
         }
         None => trace_gather(&job(plan(settings.gather_rays, settings.adaptive_rays)), threads),
     };
+    let t_record = Instant::now();
     let record = make_record(&samples, hit.position, hit.normal, settings, footprint, diagonal);
+    busy.add_since(t_record);
     counters.gathers += 1;
     counters.gather_rays += samples.gather_rays;
     counters.gather_traced += samples.rays_traced;
     counters.gather_seconds += t0.elapsed().as_secs_f64();
+    counters.gather_busy_seconds += busy.seconds();
     record
 }
 
@@ -282,7 +328,9 @@ pub fn fallback_irradiance(
     let hemisphere = if rays >= 3 { settings.hemisphere } else { Hemisphere::Cosine };
     let key = hash3(FALLBACK_DOMAIN, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
     let plan = GatherPlan::new(hit.normal, hemisphere, rays, key).with_sampler(sampler);
-    let job = GatherJob { world, plan, hit: *hit, bounces: settings.bounces, extras: None };
+    // The lookup that asked for the estimate counts its time.
+    let busy = Arc::new(BusyClock::default());
+    let job = GatherJob { world, plan, hit: *hit, bounces: settings.bounces, extras: None, busy: busy.clone() };
     let samples = plan.assemble(trace_items(&job, GatherThreads::Serial), &[]);
     counters.fallbacks += 1;
     counters.fallback_rays += samples.gather_rays;

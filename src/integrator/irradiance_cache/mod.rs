@@ -66,7 +66,8 @@ pub fn gather_adaptive_at(
 ) -> crate::cache::gather::GatherSamples {
     let plan =
         crate::cache::gather::GatherPlan::new(hit.normal, hemisphere, rays, key).with_adaptive_rays(adaptive_rays);
-    let job = gather::GatherJob { world, plan, hit: *hit, bounces, extras: None };
+    let busy = std::sync::Arc::new(gather::BusyClock::default());
+    let job = gather::GatherJob { world, plan, hit: *hit, bounces, extras: None, busy: busy.clone() };
     gather::trace_gather(&job, gather::GatherThreads::Serial)
 }
 
@@ -203,32 +204,37 @@ impl PixelSum {
     }
 }
 
-/// Traces the camera samples of `pixels` in parallel, in order; direct light only if `shade`.
-/// Camera rays follow specular chains to their first diffuse hit ([`follow_chain`], up to
-/// `max_specular` vertices; a plastic coat path-traced with `bounces`).
+/// Traces the camera samples of `pixels` in parallel into `out` (resized to `spp` per pixel,
+/// in order); direct light only if `shade`. Returns the rays traced and the busy
+/// thread-seconds. Camera rays follow specular chains to their first diffuse hit
+/// ([`follow_chain`], up to `max_specular` vertices; a plastic coat path-traced with `bounces`).
 fn trace_camera(
     world: &World,
     sampler: (Sampler, &EdgeMask),
-    pixels: &[u32],
-    spp: u32,
-    shade: bool,
+    (pixels, spp, shade): (&[u32], u32, bool),
     chains: (u32, u32),
-) -> (Vec<CameraHit>, u64) {
-    let parts: Vec<(Vec<CameraHit>, u64)> = pixels
-        .par_chunks(64)
-        .map(|chunk| {
+    out: &mut Vec<CameraHit>,
+) -> (u64, f64) {
+    /// Pixels a task traces.
+    const PIXELS: usize = 64;
+    let placeholder = CameraHit { raster: glam::Vec2::ZERO, hit: None, base: Vec3::ZERO, weight: Vec3::ZERO };
+    // Every slot is written below: only memory the buffer lacks is filled first.
+    out.truncate(pixels.len() * spp as usize);
+    out.resize(pixels.len() * spp as usize, placeholder);
+    let parts: Vec<(u64, f64)> = out
+        .par_chunks_mut(PIXELS * spp as usize)
+        .zip(pixels.par_chunks(PIXELS))
+        .map(|(out, chunk)| {
+            let start = Instant::now();
             let mut tracer = world.tracer();
-            let mut out = Vec::with_capacity(chunk.len() * spp as usize);
-            for &pixel in chunk {
-                for s in 0..spp {
-                    out.push(camera_hit(world, &mut tracer, sampler, (pixel, s, spp), shade, chains));
-                }
+            let samples = chunk.iter().flat_map(|&pixel| (0..spp).map(move |s| (pixel, s)));
+            for (slot, (pixel, s)) in out.iter_mut().zip(samples) {
+                *slot = camera_hit(world, &mut tracer, sampler, (pixel, s, spp), shade, chains);
             }
-            (out, tracer.rays)
+            (tracer.rays, start.elapsed().as_secs_f64())
         })
         .collect();
-    let rays = parts.iter().map(|p| p.1).sum();
-    (parts.into_iter().flat_map(|p| p.0).collect(), rays)
+    (parts.iter().map(|p| p.0).sum(), parts.iter().map(|p| p.1).sum())
 }
 
 /// Camera sample `s` of `spp` of `pixel`: its first diffuse hit and, if `shade`, its direct
@@ -360,7 +366,8 @@ impl IrradianceCacheIntegrator {
         bar.finish_and_clear();
         let film = self.finish(world, opts, &mut frame, &cache, loaded)?;
         let seconds = start.elapsed().as_secs_f64();
-        let stats = frame.stats;
+        let mut stats = frame.stats;
+        stats.utilisation = Some(frame.phases.utilisation(threads, seconds));
         Ok(RenderOutput { film, rays: frame.rays, seconds, threads, cache: Some(stats) })
     }
 

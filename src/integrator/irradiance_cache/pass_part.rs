@@ -7,6 +7,7 @@ use super::gather::Counters;
 use super::passes::{reshade, Chunk, Context};
 use super::samples::Revisit;
 use super::selection::{interpolate_pixel, select_pixels, PixelSurface};
+use super::stats::PhaseSums;
 use super::{trace_camera, CacheStats, PassStats, PixelSum};
 use crate::cache::order::{block_of, Pass, PassKind};
 use crate::cache::{Cache, LookupParams, Record};
@@ -37,6 +38,8 @@ pub struct PassPart {
     pub visits: u64,
     /// Records the sequential and shared kinds inserted into the cache as they went.
     pub inserted: usize,
+    /// The time of the camera rays, lookups and gathers, and how busy the threads were.
+    pub phases: PhaseSums,
 }
 
 impl PassPart {
@@ -52,6 +55,7 @@ impl PassPart {
         self.selected += other.selected;
         self.visits += other.visits;
         self.inserted += other.inserted;
+        self.phases.add(&other.phases);
     }
 }
 
@@ -101,6 +105,8 @@ impl Context<'_> {
         let mut part = PassPart { visits: pixels.len() as u64, ..Default::default() };
         let records_before = cache.len();
         let chunk_pixels = (CHUNK_SAMPLES / spp as usize).max(1);
+        let mut samples = self.camera_samples.lock().unwrap_or_else(|e| e.into_inner());
+        let samples = &mut *samples;
         for chunk_of_pass in chunks(pixels, chunk_pixels, width, snapshot) {
             let t_camera = Instant::now();
             let shaded_pixels;
@@ -122,12 +128,15 @@ impl Context<'_> {
             };
             // Camera hits and direct light of the chunk, in parallel (independent of the cache).
             let chains = (self.settings.max_specular_depth, self.settings.bounces);
-            let (samples, camera_rays) =
-                trace_camera(self.world, (self.sampler, &self.edges), pixels, spp, pass.shade, chains);
+            let t_trace = Instant::now();
+            let (camera_rays, busy) =
+                trace_camera(self.world, (self.sampler, &self.edges), (pixels, spp, pass.shade), chains, samples);
+            part.phases.camera.add(t_trace.elapsed().as_secs_f64(), busy);
             part.rays += camera_rays;
             part.camera_seconds += t_camera.elapsed().as_secs_f64();
-            let chunk = Chunk { pixels, samples: &samples, spp };
-            let (shaded, records) = self.run_chunk(pass.kind, cache, params, &chunk, threads, &mut part.counters);
+            let chunk = Chunk { pixels, samples, spp };
+            let (counters, phases) = (&mut part.counters, &mut part.phases);
+            let (shaded, records) = self.run_chunk(pass.kind, cache, params, &chunk, threads, counters, phases);
             part.records.extend(records);
             let inv_spp = 1.0 / spp as f32;
             for (k, &pixel) in pixels.iter().enumerate() {
@@ -166,6 +175,7 @@ pub struct ImageInProgress {
     pub stats: CacheStats,
     pub rays: u64,
     pub selected_pixels: u64,
+    pub phases: PhaseSums,
 }
 
 impl ImageInProgress {
@@ -179,6 +189,7 @@ impl ImageInProgress {
             stats: CacheStats { order, ..Default::default() },
             rays: 0,
             selected_pixels: 0,
+            phases: PhaseSums::default(),
         }
     }
 
@@ -195,6 +206,7 @@ impl ImageInProgress {
         self.rays += part.rays;
         self.stats.camera_seconds += part.camera_seconds;
         self.selected_pixels += part.selected;
+        self.phases.add(&part.phases);
         for (p, sum) in part.pixels {
             self.sums[p as usize] = sum;
         }

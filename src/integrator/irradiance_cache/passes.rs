@@ -7,6 +7,7 @@
 use super::gather::{create_record, fallback_irradiance, Counters, GatherThreads};
 use super::reuse::{crowded_window, pixel_surface_turns, predict_reuse, Reuse};
 use super::samples::{CameraHit, Revisit, Shaded};
+use super::stats::PhaseSums;
 use crate::cache::order::{block_of, PassKind};
 use crate::cache::{Cache, CacheSettings, LookupParams, LookupScratch, Neighbourhood, Record};
 use crate::exec::crew::with_crew;
@@ -40,6 +41,9 @@ pub struct Context<'a> {
     /// The image's edge and outline pixels (whose camera samples' direct light takes more
     /// sub-pixel positions: `transport::edge_direct_lighting`).
     pub edges: crate::exec::edges::EdgeMask,
+    /// The camera samples of the chunk being run, kept from chunk to chunk (and pass to pass)
+    /// so that their memory is allocated once.
+    pub camera_samples: std::sync::Mutex<Vec<CameraHit>>,
 }
 
 /// One chunk of a pass: its pixels and their camera samples (`spp` per pixel, in order).
@@ -69,7 +73,7 @@ impl<'a> Context<'a> {
         let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
         let full = crate::tile::PixelBounds::full(world.camera.width(), world.camera.height());
         let edges = crate::exec::edges::EdgeMask::new(world, full, sampler.edge_samples);
-        Context { world, settings, sampler, diagonal, edges }
+        Context { world, settings, sampler, diagonal, edges, camera_samples: Default::default() }
     }
 
     /// Interpolates the cache at sample `s` (one of `pixel`'s samples; empty: unknown); where
@@ -97,13 +101,11 @@ impl<'a> Context<'a> {
         counters: &mut Counters,
     ) -> Lookup {
         let Some(hit) = s.needs_irradiance() else { return Lookup::None };
-        let t0 = Instant::now();
         let ball = pixel_ball(self.world, pixel);
         let found = cache.interpolate_layered_near(overlay, hit.position, hit.normal, ball, params, scratch);
         counters.lookups += 1;
         counters.hits += found.is_some() as u64;
         counters.bounded += found.as_ref().is_some_and(|f| f.bounded) as u64;
-        counters.lookup_seconds += t0.elapsed().as_secs_f64();
         if let Some(r) = found {
             return Lookup::Found(Shaded::from_lookup(r));
         }
@@ -186,6 +188,8 @@ impl<'a> Context<'a> {
     /// kinds, the records made, keyed for the pass's merge (pixel·spp + sample) and not yet in
     /// `cache` (the sequential and shared kinds insert theirs at once and return none). A
     /// snapshot chunk must hold whole [`crate::cache::order::PASS_BLOCK`] blocks.
+    /// The time of its lookups and gathers, and how busy the threads were, goes to `phases`.
+    #[allow(clippy::too_many_arguments)]
     pub fn run_chunk(
         &self,
         kind: PassKind,
@@ -194,16 +198,29 @@ impl<'a> Context<'a> {
         chunk: &Chunk,
         threads: usize,
         counters: &mut Counters,
+        phases: &mut PhaseSums,
     ) -> (Vec<Shaded>, Vec<(u64, Record)>) {
+        let (start, before) = (Instant::now(), *counters);
         match kind {
-            PassKind::Sequential => (self.sequential(cache, params, chunk, threads, counters).0, Vec::new()),
-            PassKind::Snapshot | PassKind::Reshade => self.snapshot_rounds(cache, params, chunk, counters),
+            PassKind::Sequential => {
+                let shaded = self.sequential(cache, params, chunk, threads, counters).0;
+                // The calling thread alone looks up; the crew joins it for the gathers.
+                let wall = start.elapsed().as_secs_f64();
+                let gather_wall = counters.gather_seconds - before.gather_seconds;
+                phases.gathers.add(gather_wall, counters.gather_busy_seconds - before.gather_busy_seconds);
+                phases.lookups.add(wall - gather_wall, wall - gather_wall);
+                counters.lookup_seconds += wall - gather_wall;
+                (shaded, Vec::new())
+            }
+            PassKind::Snapshot | PassKind::Reshade => self.snapshot_rounds(cache, params, chunk, counters, phases),
             PassKind::Shared => {
                 let empty = Cache::new(self.world.bounds, self.settings.max_error, self.settings.neighbour_clamp);
                 let shared = RwLock::new(std::mem::replace(cache, empty));
-                let out = self.shared(&shared, params, chunk, counters);
+                let (shaded, _, busy) = self.shared(&shared, params, chunk, counters);
                 *cache = shared.into_inner().unwrap_or_else(|e| e.into_inner());
-                (out.0, Vec::new())
+                phases.lookups.add(start.elapsed().as_secs_f64(), busy);
+                counters.lookup_seconds += busy;
+                (shaded, Vec::new())
             }
         }
     }
@@ -246,20 +263,21 @@ impl<'a> Context<'a> {
         params: &LookupParams,
         chunk: &Chunk,
         counters: &mut Counters,
-    ) -> (Vec<Shaded>, u64) {
+    ) -> (Vec<Shaded>, u64, f64) {
         /// Pixels a thread claims at a time.
         const BLOCK: usize = 16;
         let next = AtomicUsize::new(0);
         let spp = chunk.spp as usize;
-        // Per thread: (sample index, value) pairs, counters, records created.
-        type Part = (Vec<(usize, Shaded)>, Counters, u64);
+        // Per thread: (sample index, value) pairs, counters, records created, busy seconds.
+        type Part = (Vec<(usize, Shaded)>, Counters, u64, f64);
         let parts: Vec<Part> = rayon::broadcast(|_| {
             let (mut out, mut c, mut created, mut scratch) =
                 (Vec::new(), Counters::default(), 0, LookupScratch::default());
+            let t0 = Instant::now();
             loop {
                 let start = next.fetch_add(BLOCK, Ordering::Relaxed);
                 if start >= chunk.pixels.len() {
-                    break (out, c, created);
+                    break (out, c, created, t0.elapsed().as_secs_f64());
                 }
                 let end = (start + BLOCK).min(chunk.pixels.len());
                 for i in start * spp..end * spp {
@@ -282,15 +300,15 @@ impl<'a> Context<'a> {
                 }
             }
         });
-        let mut all = Vec::new();
-        let mut created = 0;
-        for (out, c, n) in parts {
+        let (mut all, mut created, mut busy) = (Vec::new(), 0, 0.0);
+        for (out, c, n, b) in parts {
             counters.add(&c);
             all.extend(out);
             created += n;
+            busy += b;
         }
         all.sort_unstable_by_key(|p| p.0);
-        (all.into_iter().map(|p| p.1).collect(), created)
+        (all.into_iter().map(|p| p.1).collect(), created, busy)
     }
 
     /// [`PassKind::Snapshot`]: the chunk's lookups in deterministic rounds, so that
@@ -311,6 +329,7 @@ impl<'a> Context<'a> {
         params: &LookupParams,
         chunk: &Chunk,
         counters: &mut Counters,
+        phases: &mut PhaseSums,
     ) -> (Vec<Shaded>, Vec<(u64, Record)>) {
         /// Rounds after which every remaining miss gathers (bounds the work where records fail
         /// to cover their neighbours, e.g. at silhouettes).
@@ -329,42 +348,56 @@ impl<'a> Context<'a> {
         let mut pending = Vec::new();
         let mut round = 0;
         while !todo.is_empty() {
-            let looked: Vec<(usize, Lookup, Counters)> = todo
-                .par_iter()
-                .map_init(LookupScratch::default, |scratch, &i| {
-                    let mut c = Counters::default();
-                    let layers = (cache, overlays.get(&block(i)));
-                    let pixel = chunk.pixel_samples(i);
-                    let found = self.look_up_layered(layers, params, &samples[i], pixel, scratch, &mut c);
-                    (i, found, c)
+            let t_lookups = Instant::now();
+            // Batches of lookups, a few per thread and timed as a whole.
+            let batch = (todo.len() / (16 * rayon::current_num_threads())).clamp(16, 1024);
+            let looked: Vec<(Vec<(usize, Lookup)>, Counters, f64)> = todo
+                .par_chunks(batch)
+                .map(|batch| {
+                    let (t0, mut c, mut scratch) = (Instant::now(), Counters::default(), LookupScratch::default());
+                    let found = batch
+                        .iter()
+                        .map(|&i| {
+                            let layers = (cache, overlays.get(&block(i)));
+                            let pixel = chunk.pixel_samples(i);
+                            (i, self.look_up_layered(layers, params, &samples[i], pixel, &mut scratch, &mut c))
+                        })
+                        .collect();
+                    c.lookup_seconds += t0.elapsed().as_secs_f64();
+                    (found, c, c.lookup_seconds)
                 })
                 .collect();
             let mut misses = Vec::new();
-            for (i, found, c) in looked {
+            let mut busy = 0.0;
+            for (found, c, seconds) in looked {
                 counters.add(&c);
-                match found {
-                    Lookup::Found(sh) => shaded[i] = sh,
-                    Lookup::Miss(hit, refused) => misses.push((i, hit, refused)),
-                    Lookup::None => {}
+                busy += seconds;
+                for (i, found) in found {
+                    match found {
+                        Lookup::Found(sh) => shaded[i] = sh,
+                        Lookup::Miss(hit, refused) => misses.push((i, hit, refused)),
+                        Lookup::None => {}
+                    }
                 }
             }
+            phases.lookups.add(t_lookups.elapsed().as_secs_f64(), busy);
             round += 1;
             let (leaders, followers) = if round > MAX_DEFERRAL_ROUNDS {
                 (misses, Vec::new())
             } else {
                 split_leaders(misses, samples, spacing, block)
             };
-            // Many leaders: one gather per thread at a time; few: each gather's strata split over
-            // the pool, so a round with a handful of leaders still keeps every thread busy.
+            // The round's gathers side by side, each one's strata split in blocks over the pool,
+            // so that a round with a handful of leaders still keeps every thread busy.
             let gather = |&(i, hit, refused): &Miss, threads: GatherThreads<'_, 'a>| {
                 let mut c = Counters::default();
                 (i, self.create(chunk, i, &hit, refused, threads, &mut c), c)
             };
-            let records: Vec<(usize, Record, Counters)> = if leaders.len() >= 4 * rayon::current_num_threads() {
-                leaders.par_iter().map(|l| gather(l, GatherThreads::Serial)).collect()
-            } else {
-                leaders.iter().map(|l| gather(l, GatherThreads::Rayon)).collect()
-            };
+            let t_gathers = Instant::now();
+            let records: Vec<(usize, Record, Counters)> =
+                leaders.par_iter().with_max_len(1).map(|l| gather(l, GatherThreads::Rayon)).collect();
+            let busy = records.iter().map(|r| r.2.gather_busy_seconds).sum();
+            phases.gathers.add(t_gathers.elapsed().as_secs_f64(), busy);
             // Leaders are in sample order, which is canonical (raster) order inside a block.
             for (i, record, c) in records {
                 counters.add(&c);

@@ -65,6 +65,92 @@ pub struct CacheStats {
     /// Pixels interpolated by pixel selection instead of shaded (psr with selection only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub selected_pixels: Option<u64>,
+    /// How busy the render threads were, per phase (absent for a farm's assembled frame).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub utilisation: Option<Utilisation>,
+}
+
+/// Wall-clock time and busy thread time of one phase of a cache render, summed over the
+/// phase's occurrences (every chunk and round of every pass).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct PhaseTime {
+    pub wall_seconds: f64,
+    /// Thread-seconds the render threads spent working in the phase (waiting not counted).
+    pub busy_thread_seconds: f64,
+    /// busy thread-seconds ÷ (threads × wall seconds): 1 when every thread worked throughout.
+    pub busy_fraction: f64,
+}
+
+impl PhaseTime {
+    fn new(PhaseSum { wall, busy }: PhaseSum, threads: usize) -> PhaseTime {
+        let capacity = threads.max(1) as f64 * wall;
+        PhaseTime {
+            wall_seconds: wall,
+            busy_thread_seconds: busy,
+            busy_fraction: if capacity > 0.0 { (busy / capacity).min(1.0) } else { 0.0 },
+        }
+    }
+}
+
+/// The busy fraction of the render threads (busy thread-seconds ÷ threads × wall) per phase:
+/// camera rays and direct light, lookups, gathers, and `other`: the rest, counted as one
+/// thread (the edge mask's corner rays, merges, leader splits, pixel sums, files). `render`
+/// is the whole render.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Utilisation {
+    pub threads: usize,
+    pub camera: PhaseTime,
+    pub lookups: PhaseTime,
+    pub gathers: PhaseTime,
+    pub other: PhaseTime,
+    pub render: PhaseTime,
+}
+
+/// Wall and busy thread seconds of one phase, as the passes add them up.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseSum {
+    pub wall: f64,
+    pub busy: f64,
+}
+
+impl PhaseSum {
+    pub fn add(&mut self, wall: f64, busy: f64) {
+        self.wall += wall;
+        self.busy += busy;
+    }
+}
+
+/// The phases' sums of a render's passes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseSums {
+    pub camera: PhaseSum,
+    pub lookups: PhaseSum,
+    pub gathers: PhaseSum,
+}
+
+impl PhaseSums {
+    pub fn add(&mut self, o: &PhaseSums) {
+        for (a, b) in [(&mut self.camera, o.camera), (&mut self.lookups, o.lookups), (&mut self.gathers, o.gathers)] {
+            a.add(b.wall, b.busy);
+        }
+    }
+
+    /// The utilisation of a render of `wall` seconds on `threads` threads: what the phases
+    /// did not cover ran on one thread.
+    pub fn utilisation(&self, threads: usize, wall: f64) -> Utilisation {
+        let phases = self.camera.wall + self.lookups.wall + self.gathers.wall;
+        let other = (wall - phases).max(0.0);
+        let other = PhaseSum { wall: other, busy: other };
+        let busy = self.camera.busy + self.lookups.busy + self.gathers.busy + other.busy;
+        Utilisation {
+            threads,
+            camera: PhaseTime::new(self.camera, threads),
+            lookups: PhaseTime::new(self.lookups, threads),
+            gathers: PhaseTime::new(self.gathers, threads),
+            other: PhaseTime::new(other, threads),
+            render: PhaseTime::new(PhaseSum { wall, busy }, threads),
+        }
+    }
 }
 
 /// Whether a count is 0 (its `--stats` key is then left out).
