@@ -351,7 +351,7 @@ impl<'a> Context<'a> {
             let t_lookups = Instant::now();
             // Batches of lookups, a few per thread and timed as a whole.
             let batch = (todo.len() / (16 * rayon::current_num_threads())).clamp(16, 1024);
-            let looked: Vec<(Vec<(usize, Lookup)>, Counters, f64)> = todo
+            let looked: Vec<(Vec<(usize, Lookup)>, Counters)> = todo
                 .par_chunks(batch)
                 .map(|batch| {
                     let (t0, mut c, mut scratch) = (Instant::now(), Counters::default(), LookupScratch::default());
@@ -364,14 +364,14 @@ impl<'a> Context<'a> {
                         })
                         .collect();
                     c.lookup_seconds += t0.elapsed().as_secs_f64();
-                    (found, c, c.lookup_seconds)
+                    (found, c)
                 })
                 .collect();
             let mut misses = Vec::new();
             let mut busy = 0.0;
-            for (found, c, seconds) in looked {
+            for (found, c) in looked {
                 counters.add(&c);
-                busy += seconds;
+                busy += c.lookup_seconds;
                 for (i, found) in found {
                     match found {
                         Lookup::Found(sh) => shaded[i] = sh,
