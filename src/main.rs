@@ -372,6 +372,10 @@ struct BenchArgs {
     /// Only the real-scene rows (dragon, 10M-triangle terrain, dense instances).
     #[arg(long)]
     real_scenes: bool,
+    /// Only the gather-ray rows: the cache's gathers against the same rays through bare Embree
+    /// calls (one thread each, write-up scene).
+    #[arg(long)]
+    gathers: bool,
     /// Bounce rays per camera sample of the peer table's brute-force reference [default: 4096, 16384
     /// without --all; rendered once, then read from target/bench-references/].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
@@ -495,6 +499,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             b.threads.unwrap_or(0),
             b.reference_rays,
         )?)?,
+        Command::Bench(b) if b.gathers => {
+            irrgrad::outfile::print_stdout(&irrgrad::bench::gather::gather_table(!b.all)?)?
+        }
         Command::Bench(b) if b.lights => {
             irrgrad::outfile::print_stdout(&irrgrad::bench::lights::lights_table(!b.all, b.threads.unwrap_or(0))?)?
         }

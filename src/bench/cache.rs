@@ -75,7 +75,7 @@ impl BenchSettings {
         BenchSettings { size: 128, repeats: 1, reference_paths: 256, ..Default::default() }
     }
 
-    fn world(&self, device: &Device) -> Result<World, BenchError> {
+    pub(super) fn world(&self, device: &Device) -> Result<World, BenchError> {
         let desc = crate::scene::load(&self.scene)?;
         Ok(World::build(device, &desc, self.size, self.size)?)
     }
@@ -201,6 +201,11 @@ pub fn irradiance_cache_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchE
         row("rel_mse", err.rel_mse, "ratio"),
         row("rmse", err.rmse, "radiance"),
     ];
+    if let Some(u) = &st.utilisation {
+        for (phase, t) in [("camera", u.camera), ("lookups", u.lookups), ("gathers", u.gathers), ("render", u.render)] {
+            rows.push(row(&format!("busy_fraction_{phase}"), t.busy_fraction, "ratio"));
+        }
+    }
     if b.path_spp > 0 {
         let sampler = Sampler::default().kind.name();
         let name = format!("writeup{}_path{}_b{}_{sampler}.exr", b.size, b.path_spp, b.cache.bounces);

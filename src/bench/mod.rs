@@ -1,6 +1,7 @@
 //! `irrgrad bench`: parse and BVH-build times, primary and incoherent ray throughput, and
 //! path-tracer samples per second, printed as a table. Speed targets live here, never in tests.
 pub mod cache;
+pub mod gather;
 pub mod lights;
 pub mod peers;
 pub mod real_scenes;
@@ -307,7 +308,7 @@ fn conference_room_selection(
 pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<String, BenchError> {
     let mut rows = Vec::new();
     let mut notes = String::new();
-    let mut progress = Progress::new(11);
+    let mut progress = Progress::new(12);
     progress.section("scenes: parse, BVH build, rays, path-tracer samples");
     for path in bench_scenes() {
         if path.exists() {
@@ -349,6 +350,8 @@ pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<S
     ic.reference_dir = Some(references);
     progress.section("irradiance cache");
     let ic_rows = cache::irradiance_cache_bench(&ic)?;
+    progress.section("gather rays: irrgrad and bare Embree calls");
+    let ic_rows = ic_rows.into_iter().chain(gather::gather_rays_bench(&ic)?);
     progress.section("fill orders");
     ic.repeats = if quick { 1 } else { 2 };
     let (orders, overhead) = cache::orders_bench(&ic)?;

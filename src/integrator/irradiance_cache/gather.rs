@@ -201,6 +201,7 @@ pub struct Counters {
     pub gathers: u64,
     pub gather_rays: u64,
     pub gather_traced: u64,
+    /// Wall seconds of the gathers, each timed on the thread that started it.
     pub gather_seconds: f64,
     /// Thread-seconds spent tracing gathers (a gather split over threads counts each thread).
     pub gather_busy_seconds: f64,

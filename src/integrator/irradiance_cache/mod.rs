@@ -408,9 +408,9 @@ impl IrradianceCacheIntegrator {
         stats.strata = format!("{m}x{n}");
         stats.gather_rays = counters.gather_rays;
         stats.gather_rays_traced = counters.gather_traced;
-        stats.gather_seconds = counters.gather_seconds;
-        stats.gather_mrays_per_second = if counters.gather_seconds > 0.0 {
-            counters.gather_rays as f64 / counters.gather_seconds / 1e6
+        stats.gather_seconds = counters.gather_busy_seconds;
+        stats.gather_mrays_per_second = if counters.gather_busy_seconds > 0.0 {
+            counters.gather_traced as f64 / counters.gather_busy_seconds / 1e6
         } else {
             0.0
         };

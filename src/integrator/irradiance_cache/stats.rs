@@ -34,7 +34,10 @@ pub struct CacheStats {
     pub strata: String,
     pub gather_rays: u64,
     pub gather_rays_traced: u64,
+    /// Thread-seconds spent on gathers (tracing and making records; a gather split over
+    /// several threads counts each thread's share).
     pub gather_seconds: f64,
+    /// Gather rays traced (shadow rays included) per thread-second of gathering, in millions.
     pub gather_mrays_per_second: f64,
     /// Records gathered with fewer rays, their footprint below the minimum spacing (§3.9).
     pub footprint_reduced_records: u64,
@@ -59,6 +62,7 @@ pub struct CacheStats {
     pub bounded_lookup_rate: f64,
     /// Records per shaded pixel (records / pixels).
     pub records_per_pixel: f64,
+    /// Thread-seconds of the lookups (the gathers they start not included).
     pub lookup_seconds: f64,
     pub camera_seconds: f64,
     pub mean_record_radius: f64,

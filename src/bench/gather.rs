@@ -1,0 +1,112 @@
+//! Gather rays through irrgrad and through bare Embree calls on the same scene: how far the
+//! cache's gathers are from Embree's own speed.
+//!
+//! The irrgrad arm traces whole gathers ([`gather_at`]: directions, first hits, their surface
+//! shading, the direct light's shadow rays, the record's samples). The raw arm sends the same
+//! gather directions from the same points through bare [`Scene::intersect`] calls and, from
+//! each hit, one bare [`Scene::occluded`] call towards every light the hit sees: Embree's cost
+//! of those rays with nothing around it.
+use super::cache::{BenchRow, BenchSettings};
+use super::fastest_in_turns;
+use super::BenchError;
+use crate::cache::gather::GatherPlan;
+use crate::embree::{Coherence, Device, Ray, Scene};
+use crate::integrator::irradiance_cache::gather_at;
+use crate::world::{SurfaceHit, World};
+use glam::Vec2;
+use std::time::Instant;
+
+/// Records whose gathers are timed: the camera hits of a `side` × `side` grid of pixels.
+fn gather_points(world: &World, side: u32) -> Vec<SurfaceHit> {
+    let (w, h) = (world.camera.width() as f32, world.camera.height() as f32);
+    let mut tracer = world.tracer();
+    (0..side * side)
+        .filter_map(|i| {
+            let raster =
+                Vec2::new(((i % side) as f32 + 0.5) * w / side as f32, ((i / side) as f32 + 0.5) * h / side as f32);
+            tracer.intersect(&world.camera.ray(raster), Coherence::Coherent)
+        })
+        .filter(|hit| hit.reflectance != glam::Vec3::ZERO)
+        .collect()
+}
+
+/// The raw arm: the gather directions of `plans` at `points` through bare calls; returns the
+/// rays traced.
+fn raw_gathers(world: &World, scene: &Scene, points: &[SurfaceHit], plans: &[GatherPlan]) -> u64 {
+    let mut rays = 0u64;
+    for (hit, plan) in points.iter().zip(plans) {
+        for i in 0..plan.count() {
+            let (w, _) = plan.direction(i);
+            if w.dot(hit.geometric_normal) <= 0.0 {
+                continue;
+            }
+            let ray = Ray::new(hit.spawn(w), w);
+            rays += 1;
+            let Some(first) = scene.intersect(&ray, Coherence::Incoherent) else { continue };
+            let p = ray.origin + ray.direction * first.t;
+            for light in &world.lights.lights {
+                let Some(l) = light.sample(p, Vec2::splat(0.5)) else { continue };
+                let tfar = if l.distance.is_finite() { l.distance * (1.0 - 1e-4) } else { f32::INFINITY };
+                rays += 1;
+                std::hint::black_box(scene.occluded(&Ray::segment(p, l.direction, 1e-4, tfar), Coherence::Incoherent));
+            }
+        }
+    }
+    rays
+}
+
+/// Rows `gather/irrgrad_mrays_per_second`, `gather/raw_embree_mrays_per_second` (one thread
+/// each, the arms timed in turns, fastest of `b.repeats`) and their ratio
+/// `gather/irrgrad_over_raw_embree`, for `b`'s scene and cache settings.
+pub fn gather_rays_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchError> {
+    let device = Device::new("")?;
+    let world = b.world(&device)?;
+    let s = &b.cache;
+    let points = gather_points(&world, 24);
+    if points.is_empty() {
+        return Err(BenchError::Missing("camera hits for the gathers"));
+    }
+    let key = |k: usize| crate::cache::gather::gather_key(k as u64, 0);
+    let plans: Vec<GatherPlan> = points
+        .iter()
+        .enumerate()
+        .map(|(k, hit)| GatherPlan::new(hit.normal, s.hemisphere, s.gather_rays, key(k)))
+        .collect();
+    #[derive(Clone, Copy)]
+    enum Arm {
+        Irrgrad,
+        Raw,
+    }
+    let arms = [Arm::Irrgrad, Arm::Raw];
+    let results = fastest_in_turns(&arms, b.repeats.max(3), f64::INFINITY, |arm| {
+        let start = Instant::now();
+        let rays = match arm {
+            Arm::Irrgrad => points
+                .iter()
+                .enumerate()
+                .map(|(k, hit)| gather_at(&world, hit, s.hemisphere, s.gather_rays, s.bounces, key(k)).rays_traced)
+                .sum(),
+            Arm::Raw => raw_gathers(&world, world.embree_scene(), &points, &plans),
+        };
+        Ok((start.elapsed().as_secs_f64(), rays))
+    })?;
+    let rate = |(seconds, rays): (f64, u64)| rays as f64 / seconds.max(1e-9) / 1e6;
+    let (irrgrad, raw) = (rate(results[0]), rate(results[1]));
+    Ok(vec![
+        ("gather/irrgrad_mrays_per_second".into(), irrgrad, "Mrays/s"),
+        ("gather/raw_embree_mrays_per_second".into(), raw, "Mrays/s"),
+        ("gather/irrgrad_over_raw_embree".into(), irrgrad / raw, "ratio"),
+    ])
+}
+
+/// `irrgrad bench --gathers`: the gather rows on the write-up scene (at quick sizes unless
+/// `!quick`) as a table.
+pub fn gather_table(quick: bool) -> Result<String, BenchError> {
+    let b = if quick { BenchSettings::quick() } else { BenchSettings::default() };
+    let scene = format!("writeup.pbrt, {} gather rays", b.cache.gather_rays);
+    let rows: Vec<super::Row> = gather_rays_bench(&b)?
+        .into_iter()
+        .map(|(metric, value, unit)| super::Row { scene: scene.clone(), metric, value, unit })
+        .collect();
+    Ok(super::table(&rows))
+}
