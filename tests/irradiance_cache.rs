@@ -444,6 +444,33 @@ fn images_and_records_do_not_depend_on_thread_count() {
     }
 }
 
+/// The busy fractions add up: each phase's busy thread-seconds fit in threads × its wall time,
+/// the phases fit in the render, and the phases that ran were timed.
+#[test]
+fn utilisation_accounts_for_every_phase() {
+    let world = small_world();
+    for threads in [1, 2] {
+        let out =
+            IrradianceCacheIntegrator::new(CacheSettings::default()).render(&world, &ic_options(threads)).unwrap();
+        let u = stats(&out).utilisation.expect("a render's utilisation");
+        assert_eq!(u.threads, threads);
+        let phases = [u.camera, u.lookups, u.gathers, u.other];
+        for (name, p) in ["camera", "lookups", "gathers", "other"].iter().zip(phases) {
+            assert!(p.wall_seconds > 0.0 && p.busy_thread_seconds > 0.0, "{threads} threads: {name} not timed: {p:?}");
+            assert!(p.busy_fraction <= 1.0 + 1e-6, "{threads} threads: {name} busier than its threads: {p:?}");
+        }
+        let walls: f64 = phases.iter().map(|p| p.wall_seconds).sum();
+        assert!((walls - u.render.wall_seconds).abs() < 1e-6, "phases {walls} s, render {:?}", u.render);
+        let busy: f64 = phases.iter().map(|p| p.busy_thread_seconds).sum();
+        assert!((busy - u.render.busy_thread_seconds).abs() < 1e-6);
+        assert!(u.render.busy_fraction <= 1.0 + 1e-6, "{u:?}");
+        if threads == 1 {
+            // One thread never waits for another: only untimed bookkeeping is missing.
+            assert!(u.render.busy_fraction > 0.8, "{u:?}");
+        }
+    }
+}
+
 #[test]
 fn show_records_writes_a_png_with_dots() {
     let dir = tempfile::tempdir().unwrap();
@@ -455,7 +482,9 @@ fn show_records_writes_a_png_with_dots() {
     assert!(stats(&out).records > 0);
     // The `--stats` keys the README documents (the typed stats, serialised as `render` writes them).
     let json = serde_json::to_value(stats(&out)).unwrap();
-    for key in ["records", "gather_rays", "lookups", "lookup_hit_rate", "gather_seconds", "lookup_seconds"] {
+    for key in
+        ["records", "gather_rays", "lookups", "lookup_hit_rate", "gather_seconds", "lookup_seconds", "utilisation"]
+    {
         assert!(json.get(key).is_some(), "missing stat {key}");
     }
 }

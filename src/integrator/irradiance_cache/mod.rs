@@ -37,7 +37,7 @@ mod tiled;
 use cache_file::binding;
 pub use cache_file::{binding_settings, world_fingerprint};
 pub use gather::pixel_footprint;
-pub use stats::{CacheStats, PassStats};
+pub use stats::{CacheStats, PassStats, PhaseTime, Utilisation};
 pub use tiled::{tile_pixels, PartFiles, ReadPart};
 
 /// The gather of a record at `hit` — `rays` directions of `hemisphere` jittered by `key`,

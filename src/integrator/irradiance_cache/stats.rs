@@ -81,7 +81,8 @@ pub struct PhaseTime {
     pub wall_seconds: f64,
     /// Thread-seconds the render threads spent working in the phase (waiting not counted).
     pub busy_thread_seconds: f64,
-    /// busy thread-seconds ÷ (threads × wall seconds): 1 when every thread worked throughout.
+    /// busy thread-seconds ÷ (threads × wall seconds): 1 when every thread worked throughout
+    /// (the busy spans time leaf work only, so they never overlap on a thread).
     pub busy_fraction: f64,
 }
 
@@ -91,7 +92,7 @@ impl PhaseTime {
         PhaseTime {
             wall_seconds: wall,
             busy_thread_seconds: busy,
-            busy_fraction: if capacity > 0.0 { (busy / capacity).min(1.0) } else { 0.0 },
+            busy_fraction: if capacity > 0.0 { busy / capacity } else { 0.0 },
         }
     }
 }
