@@ -1,0 +1,179 @@
+//! The peer table of `irrgrad bench`: POV-Ray 3.7 radiosity and Radiance `rpict` on
+//! the write-up scene beside irrgrad's fill orders, same run, same image size, graded on one
+//! metric — mean absolute relative error of luminance against the brute-force same-sample
+//! reference over pixels away from silhouettes and shadow edges ([`crate::peers::edge_mask`]).
+//! A peer that is not installed gets a row saying so. Peers run at the bench's own priority
+//! (run the whole bench under `nice` to lower it), so every row competes on equal terms.
+use super::cache::BenchSettings;
+use super::BenchError;
+use crate::compare::reference::{self_error, SelfError};
+use crate::peers::{self, Peer};
+use irrgrad::cache::order::OrderKind;
+use irrgrad::cache::CacheSettings;
+use irrgrad::embree::Device;
+use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
+use irrgrad::integrator::{Integrator, RenderOptions};
+use irrgrad::world::World;
+use irrgrad_math::settings::Choice;
+use std::fmt::Write;
+use std::path::PathBuf;
+
+/// One row of the peer table.
+#[derive(Clone, Debug)]
+pub struct PeerRow {
+    pub renderer: String,
+    /// Irradiance records (POV-Ray's radiosity samples, Radiance's ambient values).
+    pub records: Option<u64>,
+    pub threads: usize,
+    /// Wall seconds of the render (`None`: not run).
+    pub seconds: Option<f64>,
+    /// Masked luminance MARE against the reference.
+    pub error: Option<f64>,
+    /// Masked mean luminance over the reference's (1 = units match).
+    pub luminance_ratio: Option<f64>,
+    /// Why it did not run, or how it was run.
+    pub note: String,
+}
+
+/// The peer comparison's results.
+#[derive(Clone, Debug)]
+pub struct PeerTable {
+    pub size: u32,
+    pub rows: Vec<PeerRow>,
+    /// Fraction of pixels graded.
+    pub kept: f64,
+    pub reference_rays: u32,
+    /// The reference's own error on the same metric ([`self_error`]).
+    pub reference_error: SelfError,
+}
+
+/// Runs the peers (when installed) and irrgrad's fill orders at `b.size`², `b.threads` threads;
+/// peer files go to `work_dir`.
+pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<PeerTable, BenchError> {
+    let device = Device::new("")?;
+    let desc = irrgrad::scene::load(&super::cache::writeup_path())?;
+    let world = World::build(&device, &desc, b.size, b.size)?;
+    let (reference, indirect) = b.same_sample(&world)?;
+    let direct: Vec<glam::Vec3> = reference.iter().zip(&indirect).map(|(r, i)| *r - *i).collect();
+    let keep =
+        peers::edge_mask(&direct, Some(&peers::geometry_buffer(&world)), b.size, b.size, &peers::light_pixels(&world));
+    let kept = keep.iter().filter(|k| **k).count() as f64 / keep.len() as f64;
+    let grade = |pixels: &[glam::Vec3]| {
+        (peers::luminance_mare(pixels, &reference, &keep), peers::luminance_ratio(pixels, &reference, &keep))
+    };
+
+    // The reference's own error on this metric, from renders with ¼ and 1/16 of its rays.
+    // They are kept beside the reference (`same_sample` with fewer rays).
+    let ladder = |div: u32| -> Result<Vec<glam::Vec3>, BenchError> {
+        let fewer = BenchSettings { reference_paths: (b.reference_paths / div).max(1), ..b.clone() };
+        Ok(fewer.same_sample(&world)?.0)
+    };
+    let (quarter, sixteenth) = (ladder(4)?, ladder(16)?);
+    let reference_error = self_error(
+        peers::luminance_mare(&sixteenth, &quarter, &keep),
+        peers::luminance_mare(&quarter, &reference, &keep),
+    );
+
+    // Previews beside the peers' files, to look at side by side.
+    let preview = |name: &str, pixels: &[glam::Vec3]| {
+        let path = work_dir.join(format!("{name}-{}.png", b.size));
+        let _ = irrgrad::film::write_png_rgb(&path, b.size, b.size, &irrgrad::film::srgb_bytes(pixels));
+    };
+    let _ = std::fs::create_dir_all(work_dir);
+    preview("reference", &reference);
+    let mask_image: Vec<glam::Vec3> = keep.iter().map(|k| glam::Vec3::splat(if *k { 1.0 } else { 0.0 })).collect();
+    preview("mask", &mask_image);
+    let mut rows = Vec::new();
+    for peer in Peer::ALL {
+        let run = match peer {
+            Peer::PovRay => peers::find_povray().map(|p| peers::run_povray(&p, b.size, b.threads, work_dir, false)),
+            Peer::Radiance => peers::find_radiance().map(|t| peers::run_radiance(&t, b.size, work_dir, false)),
+        };
+        let unmeasured = |note: String| PeerRow {
+            renderer: peer.name().into(),
+            records: None,
+            threads: 0,
+            seconds: None,
+            error: None,
+            luminance_ratio: None,
+            note,
+        };
+        rows.push(match run {
+            None => unmeasured(format!("not installed ({})", peer.install_hint())),
+            Some(Err(e)) => unmeasured(format!("failed: {e}")),
+            Some(Ok(run)) => {
+                let (error, ratio) = grade(&run.pixels);
+                preview(if peer == Peer::PovRay { "povray" } else { "rpict" }, &run.pixels);
+                PeerRow {
+                    renderer: peer.name().into(),
+                    records: run.records,
+                    threads: run.threads,
+                    seconds: Some(run.seconds),
+                    error: Some(error),
+                    luminance_ratio: Some(ratio),
+                    note: run.command,
+                }
+            }
+        });
+    }
+    for order in OrderKind::DETERMINISTIC {
+        let cache = IrradianceCacheIntegrator::new(CacheSettings { order, ..b.cache.clone() });
+        let out = cache.render(&world, &RenderOptions { spp: b.spp, threads: b.threads, ..Default::default() })?;
+        let (error, ratio) = grade(&out.film.pixels);
+        preview(&format!("irrgrad-{}", order.name()), &out.film.pixels);
+        rows.push(PeerRow {
+            renderer: format!("irrgrad {}, {} spp", order.name(), b.spp),
+            records: out.cache.as_ref().map(|s| s.records as u64),
+            threads: out.threads,
+            seconds: Some(out.seconds),
+            error: Some(error),
+            luminance_ratio: Some(ratio),
+            note: format!("a = {}, {} gather rays", b.cache.max_error, b.cache.gather_rays),
+        });
+    }
+    Ok(PeerTable { size: b.size, rows, kept, reference_rays: b.reference_paths, reference_error })
+}
+
+/// Where the bench keeps peer files: `target/bench-peers/`.
+pub fn default_work_dir() -> PathBuf {
+    crate::dirs::work("bench-peers")
+}
+
+/// The table as Markdown (for the README), with a note per row that did not run.
+pub fn markdown(t: &PeerTable) -> String {
+    let pov = t.rows.iter().find(|r| r.renderer == Peer::PovRay.name()).and_then(|r| r.seconds);
+    let mut s = format!(
+        "Peers on the write-up scene, {0}², one bounce, same run; error = mean |ΔY| / (Y + 0.01) against the \
+         brute-force same-sample reference ({1} rays per camera sample; its own error on this metric ≈ {2:.4}, \
+         from renders with ¼ and 1/16 of its rays: error ∝ rays^-{3:.2}) over {4:.1} % of the pixels \
+         (silhouettes, creases, shadow and cone edges dropped):\n\n\
+         | renderer | records | threads | time (s) | time vs POV-Ray | error | mean Y / reference |\n\
+         |---|---|---|---|---|---|---|\n",
+        t.size,
+        t.reference_rays,
+        t.reference_error.estimate,
+        t.reference_error.exponent,
+        100.0 * t.kept
+    );
+    let na = || "n/a".to_string();
+    for r in &t.rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            r.renderer,
+            r.records.map(|v| v.to_string()).unwrap_or_else(na),
+            if r.threads > 0 { r.threads.to_string() } else { na() },
+            r.seconds.map(|v| format!("{v:.2}")).unwrap_or_else(na),
+            match (r.seconds, pov) {
+                (Some(a), Some(p)) => format!("{:.2}", a / p),
+                _ => na(),
+            },
+            r.error.map(|v| format!("{v:.4}")).unwrap_or_else(na),
+            r.luminance_ratio.map(|v| format!("{v:.3}")).unwrap_or_else(na),
+        );
+    }
+    for r in t.rows.iter().filter(|r| r.seconds.is_none()) {
+        let _ = writeln!(s, "\n{}: {}", r.renderer, r.note);
+    }
+    s
+}

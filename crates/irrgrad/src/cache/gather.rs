@@ -1,0 +1,374 @@
+//! The hemisphere of one record (§1): stratified M×N cosine-weighted strata (Ward & Heckbert)
+//! or unstratified cosine-weighted directions. A [`GatherPlan`] makes each stratum's direction
+//! from (record key, stratum index) alone — the caller traces them, on any thread — and
+//! collects the caller's per-direction radiance and distance, in stratum order, into
+//! [`GatherSamples`], from which [`super::gradients`] computes the record. With adaptive rays
+//! (Radiance's `-as`, §1.4) the plan then picks, from the first pass's results alone, the
+//! strata that get extra samples; each stratum keeps the mean of its samples.
+//! Sections (§) refer to `docs/irradiance-caching.md`.
+use super::Hemisphere;
+use glam::Vec3;
+use irrgrad_math::sampler::{cosine_hemisphere, hash3, Frame, Sampler, SamplerKind, Stream};
+use std::f32::consts::TAU;
+
+/// Domain constant separating gather streams from pixel streams.
+const GATHER_DOMAIN: u64 = 0x1ca5_e0f0_9a7e_5eed;
+/// Domain constant of the extra (adaptive) samples' streams (§1.4).
+const EXTRA_DOMAIN: u64 = 0xad0a_7e5a_3b1e_5eed;
+
+/// The random key of a record's gather: a hash of the creating camera sample (pixel, sample)
+/// and a constant, so it never coincides with the pixel streams `Stream::new(pixel, sample)`.
+pub fn gather_key(pixel: u64, sample: u64) -> u64 {
+    hash3(GATHER_DOMAIN, pixel, sample)
+}
+
+/// M polar rings × N azimuthal sectors with M·N ≈ `rays` and N ≈ πM (§1.1).
+pub fn strata(rays: u32) -> (usize, usize) {
+    let m = ((rays as f64 / std::f64::consts::PI).sqrt().round() as usize).max(1);
+    let n = ((rays as f64 / m as f64).round() as usize).max(3);
+    (m, n)
+}
+
+/// Per-direction results of a gather (§1.3). Stratified: index j·N + k (ring j, sector k).
+#[derive(Clone, Debug, Default)]
+pub struct GatherSamples {
+    /// Rings M (0 for an unstratified gather).
+    pub m: usize,
+    /// Sectors N (for an unstratified gather: the number of rays).
+    pub n: usize,
+    /// The frame (s, t, n) with s × t = n that generated the directions.
+    pub frame_s: Vec3,
+    pub frame_t: Vec3,
+    pub normal: Vec3,
+    /// L_jk (RGB): the mean over the stratum's samples (§1.4).
+    pub radiance: Vec<Vec3>,
+    /// 1/r_jk (0 for a miss: r = ∞): the mean over the stratum's samples above the geometric
+    /// surface, i.e. the stratum's harmonic-mean distance (§1.4).
+    pub inv_distance: Vec<f32>,
+    /// 1/r of the nearest hit among the stratum's samples (= `inv_distance` for one sample):
+    /// the nearest surface seen in the stratum, whose silhouette moves with P (∇_t, §1.4).
+    pub inv_nearest: Vec<f32>,
+    /// ω_jk (unit, world space): the normalised mean of the stratum's sample directions.
+    pub direction: Vec<Vec3>,
+    /// Per stratum: the fraction f_jk of its samples that left above the geometric surface (the
+    /// rest, possible with shading normals, were not traced and count L = 0 in E). The radius
+    /// weighs the stratum by f_jk, ∇_t skips the edges of strata with f_jk < 1 (§1.1).
+    pub above_fraction: Vec<f32>,
+    /// Per stratum: samples taken (1 + its adaptive extras).
+    pub samples: Vec<u32>,
+    /// Gather directions planned (Σ samples, the `gather_rays` stat).
+    pub gather_rays: u64,
+    /// Rays traced (gather rays plus the shadow and bounce rays behind them).
+    pub rays_traced: u64,
+}
+
+impl GatherSamples {
+    pub fn is_stratified(&self) -> bool {
+        self.m > 0
+    }
+    /// Number of gather directions.
+    pub fn len(&self) -> usize {
+        self.radiance.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.radiance.is_empty()
+    }
+    /// f_jk of stratum `i` (1 where not recorded).
+    #[inline]
+    pub fn above(&self, i: usize) -> f32 {
+        self.above_fraction.get(i).copied().unwrap_or(1.0)
+    }
+    /// Whether some sample of stratum `i` left below the geometric surface (its edges are left
+    /// out of ∇_t, §1.1).
+    #[inline]
+    pub fn touches_surface(&self, i: usize) -> bool {
+        self.above(i) < 1.0
+    }
+}
+
+/// Direction of stratum `index` jittered by `stream`'s first two numbers, and the stream its
+/// ray continues with (§1.1 jitter).
+#[inline]
+fn direction(
+    hemisphere: Hemisphere,
+    m: usize,
+    n: usize,
+    frame: &Frame,
+    mut stream: Stream,
+    index: usize,
+) -> (Vec3, Stream) {
+    let u = stream.next2();
+    let local = match hemisphere {
+        Hemisphere::Stratified => {
+            let (j, k) = (index / n, index % n);
+            // θ_j = asin(√((j+X)/M)), φ_k = 2π(k+Y)/N
+            let s2 = (j as f32 + u.x) / m as f32;
+            let phi = TAU * (k as f32 + u.y) / n as f32;
+            let st = s2.sqrt();
+            Vec3::new(st * phi.cos(), st * phi.sin(), (1.0 - s2).max(0.0).sqrt())
+        }
+        Hemisphere::Cosine => cosine_hemisphere(u),
+    };
+    (frame.to_world(local), stream)
+}
+
+/// What one traced direction gave: incident radiance L, 1/r (0 for a miss), the direction
+/// (from [`GatherPlan::direction`]), the rays it cost (the gather ray plus the shadow and
+/// bounce rays behind it) and whether it left below the geometric surface (not traced, L = 0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StratumResult {
+    pub radiance: Vec3,
+    pub inv_distance: f32,
+    pub direction: Vec3,
+    pub rays: u64,
+    pub below_surface: bool,
+}
+
+/// One adaptive extra sample: stratum `stratum`'s `index`-th extra (1, 2, …; 0 is the first pass).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ExtraSample {
+    pub stratum: u32,
+    pub index: u32,
+}
+
+/// Rec. 709 luminance, the brightness the adaptive measure compares (§1.4).
+fn luminance(c: Vec3) -> f64 {
+    (0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z) as f64
+}
+
+/// Per stratum of an M×N gather, the spread its radiance shows against its 4 (j, k) neighbours
+/// (§1.4): σ_jk = √(½ · mean over neighbours of (Y_jk − Y_nb)²), k wrapping around, j not.
+/// Pairs with a below-surface stratum are skipped (their L = 0 is not a variation of the scene).
+pub fn stratum_spread(m: usize, n: usize, first: &[StratumResult]) -> Vec<f64> {
+    let y: Vec<f64> = first.iter().map(|r| luminance(r.radiance)).collect();
+    let below = |i: usize| first[i].below_surface;
+    let mut out = vec![0.0; m * n];
+    for j in 0..m {
+        for k in 0..n {
+            let i = j * n + k;
+            if below(i) {
+                continue;
+            }
+            let mut neighbours = [Some(j * n + (k + 1) % n), Some(j * n + (k + n - 1) % n), None, None];
+            if j > 0 {
+                neighbours[2] = Some(i - n);
+            }
+            if j + 1 < m {
+                neighbours[3] = Some(i + n);
+            }
+            let (mut sum, mut count) = (0.0, 0u32);
+            for nb in neighbours.into_iter().flatten().filter(|&b| b != i && !below(b)) {
+                sum += (y[i] - y[nb]).powi(2);
+                count += 1;
+            }
+            if count > 0 {
+                out[i] = (0.5 * sum / count as f64).sqrt();
+            }
+        }
+    }
+    out
+}
+
+/// Splits `budget` extra samples over strata in proportion to `weights` (Neyman allocation,
+/// §1.4), rounding by largest remainder (ties to the lower index): deterministic, and the
+/// counts sum to `budget` unless every weight is 0 (then no extras).
+pub fn allocate(weights: &[f64], budget: u32) -> Vec<u32> {
+    let total: f64 = weights.iter().filter(|w| w.is_finite() && **w > 0.0).sum();
+    let mut counts = vec![0u32; weights.len()];
+    if budget == 0 || total <= 0.0 {
+        return counts;
+    }
+    let share = |w: f64| if w.is_finite() && w > 0.0 { w / total * budget as f64 } else { 0.0 };
+    let mut given = 0u32;
+    let mut remainders = Vec::with_capacity(weights.len());
+    for (i, &w) in weights.iter().enumerate() {
+        let q = share(w);
+        counts[i] = q.floor() as u32;
+        given += counts[i];
+        remainders.push((q - q.floor(), i));
+    }
+    remainders.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    for &(_, i) in remainders.iter().take(budget.saturating_sub(given) as usize) {
+        counts[i] += 1;
+    }
+    counts
+}
+
+/// The directions of one record's gather: a pure function of (normal, hemisphere, rays, key),
+/// and, with adaptive rays, of the first pass's results.
+#[derive(Clone, Copy, Debug)]
+pub struct GatherPlan {
+    pub hemisphere: Hemisphere,
+    /// Rings M (stratified) and sectors N (for an unstratified gather: N = the ray count).
+    pub m: usize,
+    pub n: usize,
+    pub key: u64,
+    /// Extra samples spread over the strata after the first pass (§1.4; stratified only).
+    pub adaptive_rays: u32,
+    frame: Frame,
+    /// The numbers of the jitter and of the paths behind it (independent unless set).
+    sampler: Sampler,
+}
+
+impl GatherPlan {
+    /// `rays` directions around `normal`, jitter seeded by `key` (see [`gather_key`]).
+    pub fn new(normal: Vec3, hemisphere: Hemisphere, rays: u32, key: u64) -> GatherPlan {
+        let (m, n) = match hemisphere {
+            Hemisphere::Stratified => strata(rays),
+            Hemisphere::Cosine => (0, rays.max(1) as usize),
+        };
+        let sampler = Sampler::of(SamplerKind::Independent);
+        GatherPlan { hemisphere, m, n, key, adaptive_rays: 0, frame: Frame::new(normal), sampler }
+    }
+
+    /// The same plan with `extra` adaptive samples (ignored for an unstratified gather).
+    pub fn with_adaptive_rays(self, extra: u32) -> GatherPlan {
+        let adaptive_rays = if self.hemisphere == Hemisphere::Stratified { extra } else { 0 };
+        GatherPlan { adaptive_rays, ..self }
+    }
+
+    /// The same directions drawn with `sampler`'s numbers.
+    pub fn with_sampler(self, sampler: Sampler) -> GatherPlan {
+        GatherPlan { sampler, ..self }
+    }
+
+    /// Number of directions.
+    pub fn count(&self) -> usize {
+        match self.hemisphere {
+            Hemisphere::Stratified => self.m * self.n,
+            Hemisphere::Cosine => self.n,
+        }
+    }
+
+    /// Stratum `index`'s direction (world space) and the random stream its path continues with.
+    pub fn direction(&self, index: usize) -> (Vec3, Stream) {
+        let stream = self.sampler.stream(self.key, index as u64);
+        direction(self.hemisphere, self.m.max(1), self.n, &self.frame, stream, index)
+    }
+
+    /// An extra sample's direction, jittered anew inside its stratum, and its stream: keyed by
+    /// (record key, stratum, extra index), so it never depends on the thread tracing it.
+    pub fn extra_direction(&self, extra: ExtraSample) -> (Vec3, Stream) {
+        let stream = Stream::new(hash3(EXTRA_DOMAIN, self.key, extra.index as u64), extra.stratum as u64);
+        direction(self.hemisphere, self.m.max(1), self.n, &self.frame, stream, extra.stratum as usize)
+    }
+
+    /// The extra samples the first pass's `first` results (in stratum order) call for: the
+    /// adaptive budget spread by [`stratum_spread`] with [`allocate`], in stratum order (§1.4).
+    pub fn extra_samples(&self, first: &[StratumResult]) -> Vec<ExtraSample> {
+        if self.adaptive_rays == 0 || self.hemisphere != Hemisphere::Stratified || first.len() != self.count() {
+            return Vec::new();
+        }
+        let counts = allocate(&stratum_spread(self.m, self.n, first), self.adaptive_rays);
+        let mut out = Vec::with_capacity(self.adaptive_rays as usize);
+        for (stratum, &c) in counts.iter().enumerate() {
+            out.extend((1..=c).map(|index| ExtraSample { stratum: stratum as u32, index }));
+        }
+        out
+    }
+
+    /// Collects the first pass's results (in stratum order) and the extra samples' (`extras`,
+    /// from [`Self::extra_samples`], with their results) into per-stratum means (§1.4).
+    pub fn assemble(&self, first: Vec<StratumResult>, extras: &[(ExtraSample, StratumResult)]) -> GatherSamples {
+        let count = first.len();
+        let mut out = GatherSamples {
+            m: if self.hemisphere == Hemisphere::Stratified { self.m } else { 0 },
+            n: self.n,
+            frame_s: self.frame.s,
+            frame_t: self.frame.t,
+            normal: self.frame.n,
+            radiance: Vec::with_capacity(count),
+            inv_distance: Vec::with_capacity(count),
+            inv_nearest: Vec::with_capacity(count),
+            direction: Vec::with_capacity(count),
+            above_fraction: Vec::with_capacity(count),
+            samples: Vec::with_capacity(count),
+            gather_rays: 0,
+            rays_traced: 0,
+        };
+        let mut extra = extras.iter().peekable();
+        for (i, r) in first.into_iter().enumerate() {
+            out.rays_traced += r.rays;
+            if extra.peek().is_none_or(|(e, _)| e.stratum as usize != i) {
+                // One sample: stored as it is (bit-identical to a gather without extras).
+                out.radiance.push(r.radiance);
+                out.inv_distance.push(r.inv_distance);
+                out.inv_nearest.push(r.inv_distance);
+                out.direction.push(r.direction);
+                out.above_fraction.push(if r.below_surface { 0.0 } else { 1.0 });
+                out.samples.push(1);
+                continue;
+            }
+            let (mut l, mut w, mut inv, mut above, mut n) = (r.radiance.as_dvec3(), r.direction, 0.0f64, 0u32, 1u32);
+            let mut nearest = r.inv_distance;
+            if !r.below_surface {
+                (inv, above) = (r.inv_distance as f64, 1);
+            }
+            while let Some((_, x)) = extra.next_if(|(e, _)| e.stratum as usize == i) {
+                out.rays_traced += x.rays;
+                l += x.radiance.as_dvec3();
+                w += x.direction;
+                if !x.below_surface {
+                    inv += x.inv_distance as f64;
+                    above += 1;
+                }
+                nearest = nearest.max(x.inv_distance);
+                n += 1;
+            }
+            out.radiance.push((l / n as f64).as_vec3());
+            out.inv_distance.push(if above > 0 { (inv / above as f64) as f32 } else { 0.0 });
+            out.inv_nearest.push(nearest);
+            out.direction.push(w.normalize_or(r.direction));
+            out.above_fraction.push(above as f32 / n as f32);
+            out.samples.push(n);
+        }
+        out.gather_rays = out.samples.iter().map(|&c| c as u64).sum();
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn result(l: f32) -> StratumResult {
+        StratumResult { radiance: Vec3::splat(l), inv_distance: 0.5, direction: Vec3::Z, rays: 1, below_surface: false }
+    }
+
+    #[test]
+    fn allocation_follows_the_weights_and_sums_to_the_budget() {
+        assert_eq!(allocate(&[1.0, 1.0, 2.0], 8), vec![2, 2, 4]);
+        assert_eq!(allocate(&[1.0, 1.0, 1.0], 2), vec![1, 1, 0]);
+        assert_eq!(allocate(&[0.0, 0.0], 5), vec![0, 0]);
+        assert_eq!(allocate(&[3.0, f64::NAN, 1.0], 7).iter().sum::<u32>(), 7);
+    }
+
+    #[test]
+    fn extras_go_to_the_strata_beside_an_edge_and_their_means_are_stored() {
+        let plan = GatherPlan::new(Vec3::Z, Hemisphere::Stratified, 64, 7).with_adaptive_rays(32);
+        let (m, n) = (plan.m, plan.n);
+        // A bright half-hemisphere: sectors k < n/2 see 1, the rest 0.
+        let first: Vec<StratumResult> = (0..m * n).map(|i| result(if i % n < n / 2 { 1.0 } else { 0.0 })).collect();
+        let extras = plan.extra_samples(&first);
+        assert_eq!(extras.len(), 32);
+        assert_eq!(extras, plan.extra_samples(&first), "deterministic");
+        for e in &extras {
+            let k = e.stratum as usize % n;
+            assert!([0, n / 2 - 1, n / 2, n - 1].contains(&k), "extra in sector {k}");
+        }
+        let paired: Vec<_> = extras.iter().map(|&e| (e, result(0.25))).collect();
+        let s = plan.assemble(first.clone(), &paired);
+        assert_eq!(s.gather_rays, (m * n + 32) as u64);
+        let i = extras[0].stratum as usize;
+        let c = s.samples[i] as f32;
+        let expected = (first[i].radiance.x + 0.25 * (c - 1.0)) / c;
+        assert!((s.radiance[i].x - expected).abs() < 1e-6);
+        // Different extra indices jitter differently inside the same stratum.
+        let (a, _) = plan.extra_direction(ExtraSample { stratum: 3, index: 1 });
+        let (b, _) = plan.extra_direction(ExtraSample { stratum: 3, index: 2 });
+        assert_ne!(a, b);
+        // Without a budget nothing changes.
+        let plain = GatherPlan::new(Vec3::Z, Hemisphere::Stratified, 64, 7);
+        assert!(plain.extra_samples(&first).is_empty());
+    }
+}

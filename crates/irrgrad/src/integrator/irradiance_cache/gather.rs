@@ -1,0 +1,331 @@
+//! Tracing a record's gather: the cache's [`GatherPlan`] makes the directions, this traces
+//! them with the path tracer's transport and hands the radiance back to the cache.
+use crate::cache::gather::{gather_key, ExtraSample, GatherPlan, GatherSamples, StratumResult};
+use crate::cache::gradients::{harmonic_mean_distance, irradiance};
+use crate::cache::record::{make_record, Footprint};
+use crate::cache::{CacheSettings, Hemisphere, Record};
+use crate::camera::Camera;
+use crate::embree::Ray;
+use crate::exec::crew::{Crew, CrewJob};
+use crate::integrator::transport::incident_radiance;
+use crate::world::{SurfaceHit, Tracer, World};
+use glam::{Vec2, Vec3};
+use irrgrad_math::sampler::{hash3, Sampler, Stream};
+use rayon::prelude::*;
+use std::ops::Range;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// One record's gather at a hit: a pure function of the plan and the stratum index (and, for
+/// the adaptive extras, of the extra's key), whichever thread traces it.
+#[derive(Clone)]
+pub struct GatherJob<'a> {
+    pub world: &'a World,
+    pub plan: GatherPlan,
+    pub hit: SurfaceHit,
+    /// Bounces the irradiance carries (gather rays see `bounces − 1` more).
+    pub bounces: u32,
+    /// `None`: the first pass (one sample per stratum); else the adaptive extras (§1.4).
+    pub extras: Option<Arc<[ExtraSample]>>,
+}
+
+impl GatherJob<'_> {
+    /// Traces direction `w` with `stream`: incident radiance with `bounces − 1` further bounces
+    /// and the environment on a miss.
+    fn trace(&self, tracer: &mut Tracer, (w, mut stream): (Vec3, Stream)) -> StratumResult {
+        let before = tracer.rays;
+        if w.dot(self.hit.geometric_normal) <= 0.0 {
+            // Below the geometric surface (shading normals): no light, as in the path tracer;
+            // the stratum is left out of the radius and ∇_t (§1.1).
+            return StratumResult {
+                radiance: Vec3::ZERO,
+                inv_distance: 0.0,
+                direction: w,
+                rays: 0,
+                below_surface: true,
+            };
+        }
+        let ray = Ray::new(self.hit.spawn(w), w);
+        let (l, dist) = incident_radiance(tracer, &ray, self.bounces.saturating_sub(1), true, &mut stream);
+        let inv_distance = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
+        StratumResult { radiance: l, inv_distance, direction: w, rays: tracer.rays - before, below_surface: false }
+    }
+
+    /// Item `i`'s direction and stream: stratum `i`, or the `i`-th extra.
+    fn item(&self, i: usize) -> (Vec3, Stream) {
+        match &self.extras {
+            None => self.plan.direction(i),
+            Some(extras) => self.plan.extra_direction(extras[i]),
+        }
+    }
+}
+
+impl CrewJob for GatherJob<'_> {
+    type Item = StratumResult;
+    fn count(&self) -> usize {
+        self.extras.as_ref().map_or(self.plan.count(), |e| e.len())
+    }
+    fn trace_range(&self, range: Range<usize>, out: &mut Vec<StratumResult>) {
+        let mut tracer = self.world.tracer();
+        out.extend(range.map(|i| self.trace(&mut tracer, self.item(i))));
+    }
+}
+
+/// Which threads trace one record's gather (the result is the same for every choice).
+#[derive(Clone, Copy)]
+pub enum GatherThreads<'c, 'w> {
+    /// The spinning helper crew of a sequential pass.
+    Crew(&'c Crew<'c, GatherJob<'w>>),
+    /// The calling thread alone (many gathers run side by side).
+    Serial,
+    /// Strata split over the current rayon pool, a block per thread (few gathers at a time).
+    Rayon,
+}
+
+/// Traces every item of `job` on `threads`, in order.
+fn trace_items<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> Vec<StratumResult> {
+    let count = job.count();
+    match threads {
+        GatherThreads::Crew(crew) => crew.run(job),
+        GatherThreads::Serial => {
+            let mut out = Vec::with_capacity(count);
+            job.trace_range(0..count, &mut out);
+            out
+        }
+        GatherThreads::Rayon => {
+            let blocks = rayon::current_num_threads().clamp(1, count.max(1));
+            let per = count.div_ceil(blocks);
+            let parts: Vec<Vec<StratumResult>> = (0..blocks)
+                .into_par_iter()
+                .with_max_len(1)
+                .map(|b| {
+                    let mut part = Vec::with_capacity(per);
+                    job.trace_range(b * per..((b + 1) * per).min(count), &mut part);
+                    part
+                })
+                .collect();
+            parts.into_iter().flatten().collect()
+        }
+    }
+}
+
+/// Traces every stratum of `job` on `threads`, then the adaptive extras the plan picks from
+/// those results (§1.4), and returns the per-stratum means in stratum order.
+pub fn trace_gather<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> GatherSamples {
+    let first = trace_items(job, threads);
+    trace_extras(job, first, threads)
+}
+
+/// The adaptive extras `job`'s plan picks from its first pass's results `first` (§1.4), traced
+/// on `threads`, and the per-stratum means in stratum order.
+fn trace_extras<'w>(job: &GatherJob<'w>, first: Vec<StratumResult>, threads: GatherThreads<'_, 'w>) -> GatherSamples {
+    let extras: Arc<[ExtraSample]> = job.plan.extra_samples(&first).into();
+    if extras.is_empty() {
+        return job.plan.assemble(first, &[]);
+    }
+    let extra_job = GatherJob { extras: Some(extras.clone()), ..job.clone() };
+    // A crew's second rendezvous waits for every helper to wake up, which on a loaded machine
+    // costs more than a few extras (measured: scanline 1.7× slower with 128 of them through the
+    // crew); the calling thread traces a small batch itself (same results either way).
+    let threads = match threads {
+        GatherThreads::Crew(_) if 2 * extras.len() < first.len() => GatherThreads::Serial,
+        t => t,
+    };
+    let results = trace_items(&extra_job, threads);
+    let paired: Vec<(ExtraSample, StratumResult)> = extras.iter().copied().zip(results).collect();
+    job.plan.assemble(first, &paired)
+}
+
+/// World-space size of one pixel on the tangent plane at `hit` (Tabellion & Lamorlette 2004:
+/// neighbouring pixel rays intersected with the tangent plane, √|Δx × Δy|; §3.2.4 of
+/// `docs/irradiance-caching.md`), capped at 16× the frontal footprint for grazing views.
+pub fn pixel_footprint(camera: &Camera, raster: Vec2, hit: &SurfaceHit) -> Option<Footprint> {
+    let (p, n) = (hit.position, hit.geometric_normal);
+    let frontal = camera.pixel_footprint(hit.distance);
+    let offset = |d: Vec2| -> Option<Vec3> {
+        let r = camera.ray(raster + d);
+        let denom = r.direction.dot(n);
+        if denom.abs() < 1e-6 {
+            return None;
+        }
+        let t = (p - r.origin).dot(n) / denom;
+        (t > 0.0).then(|| r.origin + r.direction * t - p)
+    };
+    let s = match (offset(Vec2::X), offset(Vec2::Y)) {
+        (Some(dx), Some(dy)) => dx.cross(dy).length().sqrt(),
+        _ => f32::INFINITY,
+    };
+    let s = s.min(16.0 * frontal);
+    (s.is_finite() && s > 0.0).then_some(Footprint(s))
+}
+
+/// Counters of the lookups and gathers of a render (summed over threads).
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct Counters {
+    pub lookups: u64,
+    pub hits: u64,
+    /// Hits that only the spacing bound found (cache §3.8).
+    pub bounded: u64,
+    pub gathers: u64,
+    pub gather_rays: u64,
+    pub gather_traced: u64,
+    pub gather_seconds: f64,
+    pub lookup_seconds: f64,
+    /// Records gathered with fewer rays, their footprint being below the minimum spacing (§3.9).
+    pub reduced: u64,
+    /// Directions of pilot gathers set aside for a full gather (large footprints, §3.9).
+    pub pilot_rays: u64,
+    /// Misses whose irradiance came from a few bounce rays instead of a record (§3.10).
+    pub fallbacks: u64,
+    /// Bounce directions of those estimates (their traced rays are in `gather_traced`).
+    pub fallback_rays: u64,
+    /// Misses that §3.9's crowding sign marked (their probe rays are in `gather_traced`).
+    pub crowded: u64,
+}
+
+impl Counters {
+    pub fn add(&mut self, o: &Counters) {
+        self.lookups += o.lookups;
+        self.hits += o.hits;
+        self.bounded += o.bounded;
+        self.gathers += o.gathers;
+        self.gather_rays += o.gather_rays;
+        self.gather_traced += o.gather_traced;
+        self.gather_seconds += o.gather_seconds;
+        self.lookup_seconds += o.lookup_seconds;
+        self.reduced += o.reduced;
+        self.pilot_rays += o.pilot_rays;
+        self.fallbacks += o.fallbacks;
+        self.fallback_rays += o.fallback_rays;
+        self.crowded += o.crowded;
+    }
+}
+
+/// Makes a new record at the hit of camera sample `sample` of `pixel` (seen at `raster`):
+/// gathers with `threads` (fewer rays where the record's footprint is below the minimum
+/// spacing, §3.9), then the cache's [`make_record`].
+#[allow(clippy::too_many_arguments)]
+pub fn create_record<'w>(
+    world: &'w World,
+    settings: &CacheSettings,
+    sampler: Sampler,
+    diagonal: f32,
+    raster: Vec2,
+    hit: &SurfaceHit,
+    pixel: u32,
+    sample: u32,
+    refused: u32,
+    threads: GatherThreads<'_, 'w>,
+    counters: &mut Counters,
+) -> Record {
+    let t0 = Instant::now();
+    let key = gather_key(pixel as u64, sample as u64);
+    let footprint = pixel_footprint(&world.camera, raster, hit);
+    let plan = |rays: u32, adaptive: u32| {
+        GatherPlan::new(hit.normal, settings.hemisphere, rays, key).with_adaptive_rays(adaptive).with_sampler(sampler)
+    };
+    let job = |plan: GatherPlan| GatherJob { world, plan, hit: *hit, bounces: settings.bounces, extras: None };
+    // §3.9: where the lookup refused records within the minimum spacing (reuse is failing) and
+    // the footprint is small, a pilot gather sizes the record's rays.
+    let reduce = refused > 0 && settings.footprint_rays > 0 && settings.footprint_rays < settings.gather_rays;
+    let samples = match footprint.filter(|_| reduce) {
+        Some(Footprint(f)) => {
+            let pilot = job(plan(settings.footprint_rays, 0));
+            let first = trace_items(&pilot, threads);
+            let radius = harmonic_mean_distance(&pilot.plan.assemble(first.clone(), &[]));
+            match footprint_rays(settings, radius, f) {
+                Some(total) => {
+                    // The pilot is the record's first pass; the rest of its share are adaptive
+                    // extras over the pilot's strata (§1.4), so no pilot ray is wasted.
+                    counters.reduced += 1;
+                    let extra = total.saturating_sub(pilot.plan.count() as u32);
+                    let reduced = GatherJob { plan: pilot.plan.with_adaptive_rays(extra), ..pilot };
+                    trace_extras(&reduced, first, threads)
+                }
+                None => {
+                    // A large footprint: the full gather, as without the pilot.
+                    counters.pilot_rays += first.len() as u64;
+                    counters.gather_rays += first.len() as u64;
+                    counters.gather_traced += first.iter().map(|r| r.rays).sum::<u64>();
+                    trace_gather(&job(plan(settings.gather_rays, settings.adaptive_rays)), threads)
+                }
+            }
+        }
+        None => trace_gather(&job(plan(settings.gather_rays, settings.adaptive_rays)), threads),
+    };
+    let record = make_record(&samples, hit.position, hit.normal, settings, footprint, diagonal);
+    counters.gathers += 1;
+    counters.gather_rays += samples.gather_rays;
+    counters.gather_traced += samples.rays_traced;
+    counters.gather_seconds += t0.elapsed().as_secs_f64();
+    record
+}
+
+/// Domain constant of the fallback estimates' streams (§3.10).
+const FALLBACK_DOMAIN: u64 = 0xfa11_bac4_d1e5_5eed;
+
+/// The irradiance at camera sample `raster`'s `hit` estimated as the path tracer would (§3.10):
+/// E = π/n · Σ L(ω_k) over `fallback-rays` cosine-weighted directions (stratified M×N from 3
+/// rays on, as a record's gather), each carrying the cache's `bounces − 1` further bounces. No
+/// record is made. The key is a hash of the sample's raster position (a function of pixel and
+/// sample alone), so the value is the same in every pass that looks the sample up.
+pub fn fallback_irradiance(
+    world: &World,
+    settings: &CacheSettings,
+    sampler: Sampler,
+    raster: Vec2,
+    hit: &SurfaceHit,
+    counters: &mut Counters,
+) -> Vec3 {
+    let rays = settings.fallback_rays;
+    let hemisphere = if rays >= 3 { settings.hemisphere } else { Hemisphere::Cosine };
+    let key = hash3(FALLBACK_DOMAIN, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
+    let plan = GatherPlan::new(hit.normal, hemisphere, rays, key).with_sampler(sampler);
+    let job = GatherJob { world, plan, hit: *hit, bounces: settings.bounces, extras: None };
+    let samples = plan.assemble(trace_items(&job, GatherThreads::Serial), &[]);
+    counters.fallbacks += 1;
+    counters.fallback_rays += samples.gather_rays;
+    counters.gather_traced += samples.rays_traced;
+    irradiance(&samples)
+}
+
+/// Gather rays in all (first pass and extras) for a record whose split-sphere radius `radius`
+/// gives a validity radius a·R below [`CacheSettings::footprint_pixels`] pixels of footprint `f`
+/// (§3.9): the full count (rays + adaptive rays) times the footprint's area over that disc's,
+/// (a·R / (pixels·f))², at least [`CacheSettings::footprint_rays`]; `None` where a·R reaches
+/// it (the full gather).
+pub fn footprint_rays(settings: &CacheSettings, radius: f32, f: f32) -> Option<u32> {
+    let spacing = settings.footprint_pixels * f;
+    let footprint = settings.max_error * radius;
+    // NaN radii and footprints take the full gather too.
+    if !(spacing > 0.0 && footprint < spacing) {
+        return None;
+    }
+    let full = (settings.gather_rays + settings.adaptive_rays) as f32;
+    let scaled = (full * (footprint / spacing).powi(2)).round() as u32;
+    Some(scaled.max(settings.footprint_rays))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rays_follow_the_footprint_area_below_a_pixel_and_stay_full_above() {
+        let s = CacheSettings { footprint_pixels: 1.0, ..CacheSettings::default() };
+        let (a, f, full) = (s.max_error, 0.01, s.gather_rays + s.adaptive_rays);
+        // a·R at or above one pixel (and NaN, ∞): the full gather.
+        for r in [f / a, 10.0 * f / a, f32::INFINITY, f32::NAN] {
+            assert_eq!(footprint_rays(&s, r, f), None, "R = {r}");
+        }
+        // a·R = ½ px: a quarter of the full count; tiny footprints: the floor.
+        assert_eq!(footprint_rays(&s, 0.5 * f / a, f), Some(full / 4));
+        assert_eq!(footprint_rays(&s, 0.01 * f / a, f), Some(s.footprint_rays));
+        // The default threshold, 4 px, reduces larger records too.
+        let wide = CacheSettings { gather_rays: s.gather_rays, ..CacheSettings::default() };
+        assert_eq!(wide.footprint_pixels, 4.0);
+        assert_eq!(footprint_rays(&wide, 2.0 * f / a, f), Some(full / 4));
+        assert_eq!(footprint_rays(&CacheSettings { footprint_pixels: 0.0, ..s }, 0.0, f), None);
+    }
+}

@@ -1,0 +1,474 @@
+//! The `irradiancecache` integrator: Ward's irradiance cache with Ward & Heckbert gradients
+//! for the first diffuse bounce (the data structure is [`crate::cache`]; sections (§) refer to
+//! `docs/irradiance-caching.md`).
+//!
+//! Light split (see [`crate::integrator::transport`]): at a camera hit x0 the radiance is
+//! emitted + camera_direct_lighting(x0) + ρ/π·E(x0), with no environment sample at x0 — the
+//! environment arrives through gather rays that miss. On pixels where an emitter's outline
+//! crosses the image, the emission a camera sample sees is estimated from more sub-pixel
+//! positions ([`outline_correction`], mean zero); on edge pixels ([`crate::exec::edges`]) the
+//! direct part of each camera sample averages more sub-pixel positions
+//! ([`edge_direct_lighting`]). A gather ray carries `incident_radiance(.., bounces − 1,
+//! environment_on_miss = true)`, so the cache converges to the path tracer with
+//! `max_bounces = bounces`.
+//!
+//! Each pass of the fill order ([`crate::cache::order`]) is processed in chunks of pixels:
+//! (1) the chunk's camera hits and direct light, in parallel (they do not depend on the cache);
+//! (2) its lookups by the pass's runner (`passes.rs`). Pixels accumulate as they are shaded, so
+//! memory is O(pixels) whatever the samples per pixel. A reshade pass (the prepass's shading
+//! pass) looks its samples up again after its merge and re-shades those that changed. Every
+//! random number comes from a hash of logical indices, so images and records are the same for
+//! any thread count (except the shared-cache benchmark arms).
+//!
+//! With AOVs the film gets `direct`, `indirect` (ρ/π·E at the first hit: the path tracer's
+//! `indirect` AOV, since here the environment arrives through E), `irradiance`, `records` and
+//! `one_sidedness` (per pixel, the mean over its samples with ≥ 1 contributing record of
+//! [`crate::cache::Interpolation::one_sidedness`], §6.3 item 4; 0 where none).
+mod cache_file;
+mod gather;
+mod pass_part;
+mod passes;
+mod reuse;
+mod samples;
+mod selection;
+mod stats;
+mod tiled;
+
+use cache_file::binding;
+pub use cache_file::{binding_settings, world_fingerprint};
+pub use gather::pixel_footprint;
+pub use stats::{CacheStats, PassStats};
+pub use tiled::{tile_pixels, PartFiles, ReadPart};
+
+/// The gather of a record at `hit` — `rays` directions of `hemisphere` jittered by `key`,
+/// carrying `bounces` bounces — traced on the calling thread (for tests and studies; renders
+/// split it over threads with the same result).
+pub fn gather_at(
+    world: &World,
+    hit: &crate::world::SurfaceHit,
+    hemisphere: Hemisphere,
+    rays: u32,
+    bounces: u32,
+    key: u64,
+) -> crate::cache::gather::GatherSamples {
+    gather_adaptive_at(world, hit, hemisphere, rays, 0, bounces, key)
+}
+
+/// [`gather_at`] with `adaptive_rays` extra samples spread over the strata (§1.4).
+pub fn gather_adaptive_at(
+    world: &World,
+    hit: &crate::world::SurfaceHit,
+    hemisphere: Hemisphere,
+    rays: u32,
+    adaptive_rays: u32,
+    bounces: u32,
+    key: u64,
+) -> crate::cache::gather::GatherSamples {
+    let plan =
+        crate::cache::gather::GatherPlan::new(hit.normal, hemisphere, rays, key).with_adaptive_rays(adaptive_rays);
+    let job = gather::GatherJob { world, plan, hit: *hit, bounces, extras: None };
+    gather::trace_gather(&job, gather::GatherThreads::Serial)
+}
+
+use super::next_event::camera_direct_lighting_times;
+use super::transport::{edge_direct_lighting, follow_chain};
+use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
+use crate::cache::order::{sort_by_block, OrderKind, Pass, PassKind};
+use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
+use crate::camera::Camera;
+use crate::exec::edges::EdgeMask;
+use crate::exec::edges::{outline_correction, outline_positions};
+use crate::exec::{camera_sample, progress_bar, thread_pool};
+use crate::film::{srgb_bytes, write_bytes, write_png_rgb, Aov, Film};
+use crate::scene::IntegratorDesc;
+use crate::tile::PixelBounds;
+use crate::world::World;
+use cache_file::read_cache_file;
+use glam::Vec3;
+use irrgrad_math::declare_settings;
+use irrgrad_math::sampler::Sampler;
+use irrgrad_math::settings::{Kind, Parameters, Spec};
+use pass_part::ImageInProgress;
+use passes::Context;
+use rayon::prelude::*;
+use samples::{CameraHit, Shaded};
+use std::f32::consts::FRAC_1_PI;
+use std::time::Instant;
+
+const fn path_setting(name: &'static str, help: &'static str) -> Spec {
+    Spec { name, scene_keys: &[], kind: Kind::Path, default: "", value_name: "FILE", help, binds_cache: false }
+}
+
+declare_settings! {
+    /// The cache integrator's files.
+    pub struct CacheFiles {
+        /// Records to start from (a file written with `cache_out` for this scene and settings).
+        cache_in: Option<std::path::PathBuf> = path_setting("cache-in", "Start from the records in this cache file"),
+        /// Where to write every record at the end.
+        cache_out: Option<std::path::PathBuf> = path_setting("cache-out", "Write every record to this cache file"),
+        /// A PNG of the image with each record drawn as a red dot.
+        show_records: Option<std::path::PathBuf> =
+            path_setting("show-records", "Write a PNG of the image with each record drawn as a red dot"),
+    }
+}
+
+/// Ward's irradiance cache as an integrator.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IrradianceCacheIntegrator {
+    pub settings: CacheSettings,
+    pub files: CacheFiles,
+}
+
+impl IrradianceCacheIntegrator {
+    /// Reads the cache settings and files from `params`; notes about the settings (gradients
+    /// turned off) go to `notes`.
+    pub fn create(params: &Parameters, _: &IntegratorDesc, notes: &mut Vec<String>) -> Result<Self, IntegratorError> {
+        let (settings, note) = CacheSettings::read(params)?;
+        notes.extend(note);
+        Ok(IrradianceCacheIntegrator { settings, files: CacheFiles::from_parameters(params)? })
+    }
+
+    /// The cache as the scene's integrator directive (when it names `irradiancecache`) and the
+    /// command line's `flags` set it, with the warnings [`crate::integrator::create`] gives.
+    pub fn from_scene(
+        scene: &IntegratorDesc,
+        flags: &[(String, String)],
+    ) -> Result<(IrradianceCacheIntegrator, Vec<String>), IntegratorError> {
+        let what = "integrator \"irradiancecache\"";
+        let params = super::parameters(IntegratorKind::IrradianceCache, scene, flags, what);
+        let mut notes = Vec::new();
+        let integrator = IrradianceCacheIntegrator::create(&params, scene, &mut notes)?;
+        let mut warnings = params.unused();
+        warnings.extend(notes);
+        Ok((integrator, warnings))
+    }
+
+    /// The cache without files, with these settings.
+    pub fn new(settings: CacheSettings) -> IrradianceCacheIntegrator {
+        IrradianceCacheIntegrator { settings, files: CacheFiles::default() }
+    }
+}
+
+impl Integrator for IrradianceCacheIntegrator {
+    fn name(&self) -> &'static str {
+        "irradiancecache"
+    }
+    fn bounces(&self) -> u32 {
+        self.settings.bounces
+    }
+
+    fn render(&self, world: &World, opts: &RenderOptions) -> Result<RenderOutput, IntegratorError> {
+        self.settings.validate()?;
+        if opts.spp == 0 {
+            return Err(IntegratorError::NoSamples);
+        }
+        let pool = thread_pool(opts.threads)?;
+        let threads = pool.current_num_threads();
+        pool.install(|| self.render_in_pool(world, opts, threads))
+    }
+}
+
+/// Per-pixel sums of the shaded samples (already divided by spp).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct PixelSum {
+    color: Vec3,
+    direct: Vec3,
+    /// ρ/π·E at the first hit: the counterpart of the path tracer's `indirect` AOV.
+    indirect: Vec3,
+    irradiance: Vec3,
+    records: f32,
+    /// Sum and count of the samples' one-sidedness (samples with ≥ 1 contributing record).
+    one_sided: f32,
+    one_sided_samples: u32,
+}
+
+impl PixelSum {
+    /// Adds a sample's direct part (`w` = 1/spp).
+    fn add_base(&mut self, s: &CameraHit, w: f32) {
+        self.color += s.base * w;
+        self.direct += s.base * w;
+    }
+
+    /// Adds (`w` = 1/spp) or removes (`w` = −1/spp) a sample's interpolated part.
+    fn add(&mut self, reflectance: Vec3, sh: &Shaded, w: f32) {
+        let reflected = reflectance * FRAC_1_PI * sh.irradiance * w;
+        self.color += reflected;
+        self.indirect += reflected;
+        self.irradiance += sh.irradiance * w;
+        self.records += sh.records as f32 * w;
+        if let Some(o) = sh.one_sided {
+            self.one_sided += o * w.signum();
+            self.one_sided_samples = self.one_sided_samples.wrapping_add_signed(w.signum() as i32);
+        }
+    }
+}
+
+/// Traces the camera samples of `pixels` in parallel, in order; direct light only if `shade`.
+/// Camera rays follow specular chains to their first diffuse hit ([`follow_chain`], up to
+/// `max_specular` vertices; a plastic coat path-traced with `bounces`).
+fn trace_camera(
+    world: &World,
+    sampler: (Sampler, &EdgeMask),
+    pixels: &[u32],
+    spp: u32,
+    shade: bool,
+    chains: (u32, u32),
+) -> (Vec<CameraHit>, u64) {
+    let parts: Vec<(Vec<CameraHit>, u64)> = pixels
+        .par_chunks(64)
+        .map(|chunk| {
+            let mut tracer = world.tracer();
+            let mut out = Vec::with_capacity(chunk.len() * spp as usize);
+            for &pixel in chunk {
+                for s in 0..spp {
+                    out.push(camera_hit(world, &mut tracer, sampler, (pixel, s, spp), shade, chains));
+                }
+            }
+            (out, tracer.rays)
+        })
+        .collect();
+    let rays = parts.iter().map(|p| p.1).sum();
+    (parts.into_iter().flat_map(|p| p.0).collect(), rays)
+}
+
+/// Camera sample `s` of `spp` of `pixel`: its first diffuse hit and, if `shade`, its direct
+/// light ([`trace_camera`]); on an edge pixel that direct light is the mean over the sample's
+/// own position and its share of the pixel's extra ones ([`edge_direct_lighting`]), on an
+/// outline pixel its emission is corrected ([`outline_correction`]). A pure function of its
+/// arguments.
+fn camera_hit(
+    world: &World,
+    tracer: &mut crate::world::Tracer,
+    (sampler, edges): (Sampler, &EdgeMask),
+    (pixel, s, spp): (u32, u32, u32),
+    shade: bool,
+    (max_specular, bounces): (u32, u32),
+) -> CameraHit {
+    let w = world.camera.width();
+    let (raster, mut stream) = camera_sample(world, sampler, pixel % w, pixel / w, s, spp);
+    let ray = world.camera.ray(raster);
+    let chain = follow_chain(tracer, &ray, max_specular, bounces, &mut stream);
+    let (x, y) = (pixel % w, pixel / w);
+    // An edge pixel's light samples are already many (n / spp positions each): no factor.
+    let n = edges.samples(x, y, spp);
+    let factor = if n > spp { 1 } else { edges.light_factor(x, y) };
+    let mut base = match &chain.hit {
+        None => chain.radiance,
+        Some(hit) if shade => {
+            chain.radiance + chain.weight * camera_direct_lighting_times(tracer, hit, &mut stream, factor)
+        }
+        Some(_) => Vec3::ZERO,
+    };
+    if shade {
+        let outline = if edges.on_outline(x, y) { outline_positions(n) } else { 0 };
+        if outline > 1 {
+            base += outline_correction(tracer, sampler, (x, y), s, outline, raster);
+        }
+        if n > spp {
+            let extra =
+                edge_direct_lighting(tracer, sampler, (x, y), (s, spp, n), (outline, factor), (max_specular, bounces));
+            base = (base + extra) / (n / spp) as f32;
+        }
+    }
+    CameraHit { raster, hit: chain.hit, base, weight: chain.weight }
+}
+
+/// `pixels` of `pass` in the order a pass runs them: a snapshot pass's block by block (raster
+/// order inside each block, §4.6), the others' as listed.
+fn run_order(pass: &Pass, mut pixels: Vec<u32>, width: u32) -> Vec<u32> {
+    if matches!(pass.kind, PassKind::Snapshot | PassKind::Reshade) {
+        sort_by_block(&mut pixels, width);
+    }
+    pixels
+}
+
+/// Checks that every pixel is inside the image and shaded by exactly one pass.
+fn check_passes(passes: &[Pass], w: u32, h: u32, order: &'static str) -> Result<(), IntegratorError> {
+    let mut shaded = vec![0u8; (w * h) as usize];
+    for pass in passes {
+        for &p in &pass.pixels {
+            let Some(count) = shaded.get_mut(p as usize) else {
+                return Err(IntegratorError::FillOrder {
+                    order,
+                    message: format!("lists pixel {p} outside the image"),
+                });
+            };
+            if pass.shade {
+                *count = count.saturating_add(1);
+            }
+        }
+    }
+    match shaded.iter().position(|&c| c != 1) {
+        Some(p) => Err(IntegratorError::FillOrder {
+            order,
+            message: format!("shades pixel {p} {} times (must be once)", shaded[p]),
+        }),
+        None => Ok(()),
+    }
+}
+
+impl IrradianceCacheIntegrator {
+    /// The records to start from: `cache_in`'s, else none.
+    fn initial_cache(&self, world: &World) -> Result<Cache, IntegratorError> {
+        let s = &self.settings;
+        let Some(path) = &self.files.cache_in else {
+            return Ok(Cache::new(world.bounds, s.max_error, s.neighbour_clamp));
+        };
+        let name = path.display().to_string();
+        let data = read_cache_file(path).map_err(|source| IntegratorError::CacheRead { path: name.clone(), source })?;
+        let records = file::decode(&data, &name, &binding(s, world))?;
+        Ok(Cache::from_records(world.bounds, s.max_error, s.neighbour_clamp, records))
+    }
+
+    /// The passes of the fill order over the image, or over `crop` (the records then come from
+    /// the tile alone).
+    pub fn passes(&self, world: &World, crop: Option<PixelBounds>) -> Result<Vec<Pass>, IntegratorError> {
+        let (w, h) = (world.camera.width(), world.camera.height());
+        let order = self.settings.fill_order();
+        let mut passes = order.passes(w, h);
+        check_passes(&passes, w, h, order.name())?;
+        if let Some(bounds) = crop {
+            passes.iter_mut().for_each(|p| p.pixels.retain(|&i| bounds.contains(i % w, i / w)));
+        }
+        Ok(passes)
+    }
+
+    fn render_in_pool(
+        &self,
+        world: &World,
+        opts: &RenderOptions,
+        threads: usize,
+    ) -> Result<RenderOutput, IntegratorError> {
+        let settings = &self.settings;
+        let start = Instant::now();
+        let (w, h, spp) = (world.camera.width(), world.camera.height(), opts.spp);
+        let passes = self.passes(world, opts.crop)?;
+        let mut cache = self.initial_cache(world)?;
+        let loaded = cache.len();
+        let ctx = Context::new(world, settings, opts.sampler);
+        let base_params = LookupParams::new(settings);
+        let rows = passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64;
+        let bar = progress_bar(rows, opts.progress, "irradiance cache");
+        let selection = settings.pixel_selection && settings.order == OrderKind::Psr;
+        let mut frame = ImageInProgress::new((w * h) as usize, selection, settings.fill_order().name());
+        for pass in &passes {
+            let params = base_params.scaled(pass.error_scale);
+            let pixels = run_order(pass, pass.pixels.clone(), w);
+            let part = ctx.run_pass(&mut cache, pass, &pixels, &params, spp, threads, frame.earlier(), &bar);
+            frame.apply(&ctx, &mut cache, pass, part, spp);
+        }
+        bar.finish_and_clear();
+        let film = self.finish(world, opts, &mut frame, &cache, loaded)?;
+        let seconds = start.elapsed().as_secs_f64();
+        let stats = frame.stats;
+        Ok(RenderOutput { film, rays: frame.rays, seconds, threads, cache: Some(stats) })
+    }
+
+    /// The film of a frame whose passes are all applied (cropped to `opts.crop`), with the
+    /// files asked for written and the frame's statistics completed; `loaded` records came from
+    /// `cache_in`.
+    pub(super) fn finish(
+        &self,
+        world: &World,
+        opts: &RenderOptions,
+        frame: &mut ImageInProgress,
+        cache: &Cache,
+        loaded: usize,
+    ) -> Result<Film, IntegratorError> {
+        let settings = &self.settings;
+        let (w, h) = (world.camera.width(), world.camera.height());
+        let counters = frame.counters;
+        frame.rays += counters.gather_traced;
+        let (film, mean_one_sidedness) = film_of(&frame.sums, w, h, opts.aov);
+        self.write_files(world, &film, cache.records())?;
+        let film = match opts.crop {
+            Some(bounds) => film.cropped(bounds),
+            None => film,
+        };
+        let stats = &mut frame.stats;
+        stats.prepass_order = (settings.order == OrderKind::Prepass).then(|| format!("{:?}", settings.prepass_order));
+        stats.interpolate = settings.interpolate;
+        stats.passes = stats.records_per_pass.len();
+        stats.mean_one_sidedness = mean_one_sidedness;
+        stats.records = cache.len();
+        stats.records_created = cache.len() - loaded;
+        stats.records_loaded = loaded;
+        stats.records_per_pixel = cache.len() as f64 / (film.width as f64 * film.height as f64).max(1.0);
+        let (m, n) = match settings.hemisphere {
+            Hemisphere::Stratified => crate::cache::gather::strata(settings.gather_rays),
+            Hemisphere::Cosine => (0, settings.gather_rays as usize),
+        };
+        stats.strata = format!("{m}x{n}");
+        stats.gather_rays = counters.gather_rays;
+        stats.gather_rays_traced = counters.gather_traced;
+        stats.gather_seconds = counters.gather_seconds;
+        stats.gather_mrays_per_second = if counters.gather_seconds > 0.0 {
+            counters.gather_rays as f64 / counters.gather_seconds / 1e6
+        } else {
+            0.0
+        };
+        stats.footprint_reduced_records = counters.reduced;
+        stats.footprint_pilot_rays = counters.pilot_rays;
+        (stats.fallback_samples, stats.fallback_rays) = (counters.fallbacks, counters.fallback_rays);
+        stats.crowded_misses = counters.crowded;
+        stats.lookups = counters.lookups;
+        stats.lookup_hit_rate = if counters.lookups > 0 { counters.hits as f64 / counters.lookups as f64 } else { 0.0 };
+        stats.bounded_lookup_rate =
+            if counters.lookups > 0 { counters.bounded as f64 / counters.lookups as f64 } else { 0.0 };
+        stats.lookup_seconds = counters.lookup_seconds;
+        let selection = !frame.surfaces.is_empty();
+        stats.selected_pixels = selection.then_some(frame.selected_pixels);
+        stats.mean_record_radius = if cache.is_empty() {
+            0.0
+        } else {
+            cache.records().iter().map(|r| r.radius as f64).sum::<f64>() / cache.len() as f64
+        };
+        Ok(film)
+    }
+
+    /// Writes `cache_out` and `show_records` when asked.
+    fn write_files(&self, world: &World, film: &Film, records: &[Record]) -> Result<(), IntegratorError> {
+        if let Some(path) = &self.files.cache_out {
+            write_bytes(path, &file::encode(records, &binding(&self.settings, world)))?;
+        }
+        if let Some(path) = &self.files.show_records {
+            write_png_rgb(path, film.width, film.height, &show_records(film, &world.camera, records))?;
+        }
+        Ok(())
+    }
+}
+
+/// The film of the pixel sums (with the AOV layers when asked) and the mean one-sidedness.
+fn film_of(sums: &[PixelSum], w: u32, h: u32, aov: bool) -> (Film, f64) {
+    let one_sided: Vec<f32> = sums
+        .iter()
+        .map(|s| if s.one_sided_samples > 0 { s.one_sided / s.one_sided_samples as f32 } else { 0.0 })
+        .collect();
+    let covered = sums.iter().filter(|s| s.one_sided_samples > 0).count();
+    let mean_one_sidedness =
+        if covered > 0 { one_sided.iter().map(|&v| v as f64).sum::<f64>() / covered as f64 } else { 0.0 };
+    let mut film = Film::from_pixels(w, h, sums.iter().map(|s| s.color).collect());
+    if aov {
+        film.layers.push(("direct".into(), Aov::Rgb(sums.iter().map(|s| s.direct).collect())));
+        film.layers.push(("indirect".into(), Aov::Rgb(sums.iter().map(|s| s.indirect).collect())));
+        film.layers.push(("irradiance".into(), Aov::Rgb(sums.iter().map(|s| s.irradiance).collect())));
+        film.layers.push(("records".into(), Aov::Scalar(sums.iter().map(|s| s.records).collect())));
+        film.layers.push(("one_sidedness".into(), Aov::Scalar(one_sided)));
+    }
+    (film, mean_one_sidedness)
+}
+
+/// The image as 8-bit sRGB (clamped, as `Film::write_png`) with each record's projected
+/// position drawn as a red pixel.
+pub fn show_records(film: &Film, camera: &Camera, records: &[Record]) -> Vec<u8> {
+    let mut bytes = srgb_bytes(&film.pixels);
+    for r in records {
+        let Some(q) = camera.project(r.position) else { continue };
+        if q.x < 0.0 || q.y < 0.0 || q.x >= film.width as f32 || q.y >= film.height as f32 {
+            continue;
+        }
+        let i = 3 * (q.y as usize * film.width as usize + q.x as usize);
+        bytes[i..i + 3].copy_from_slice(&[255, 0, 0]);
+    }
+    bytes
+}

@@ -1,0 +1,464 @@
+//! The pass runners: how one chunk of a pass's camera samples is looked up and how its misses
+//! become records ([`PassKind`]). Every runner shares [`Context::look_up`]; the sequential and
+//! shared runners gather on a miss at once (the sequential one through
+//! [`Context::lookup_or_gather`]), the snapshot runner
+//! defers neighbouring misses in deterministic rounds local to each pass block (§4.6 item 6).
+//! Sections (§) refer to `docs/irradiance-caching.md`.
+use super::gather::{create_record, fallback_irradiance, Counters, GatherThreads};
+use super::reuse::{crowded_window, pixel_surface_turns, predict_reuse, Reuse};
+use super::samples::{CameraHit, Revisit, Shaded};
+use crate::cache::order::{block_of, PassKind};
+use crate::cache::{Cache, CacheSettings, LookupParams, LookupScratch, Neighbourhood, Record};
+use crate::exec::crew::with_crew;
+use crate::world::{SurfaceHit, World};
+use glam::{Vec2, Vec3};
+use irrgrad_math::sampler::Sampler;
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::RwLock;
+use std::time::Instant;
+
+/// What a lookup found.
+enum Lookup {
+    /// The sample needs no irradiance (it missed the scene or hit a black surface).
+    None,
+    Found(Shaded),
+    /// No record answered: the hit, and the records within the minimum spacing the lookup
+    /// refused (§3.9).
+    Miss(SurfaceHit, u32),
+}
+
+/// Everything the runners share.
+pub struct Context<'a> {
+    pub world: &'a World,
+    pub settings: &'a CacheSettings,
+    /// The numbers of the gathers (the camera samples' sampler).
+    pub sampler: Sampler,
+    /// Scene diagonal: the largest record radius.
+    pub diagonal: f32,
+    /// The image's edge and outline pixels (whose camera samples' direct light takes more
+    /// sub-pixel positions: `transport::edge_direct_lighting`).
+    pub edges: crate::exec::edges::EdgeMask,
+}
+
+/// One chunk of a pass: its pixels and their camera samples (`spp` per pixel, in order).
+pub struct Chunk<'a> {
+    pub pixels: &'a [u32],
+    pub samples: &'a [CameraHit],
+    pub spp: u32,
+}
+
+impl Chunk<'_> {
+    /// The camera samples of sample `i`'s pixel (§3.10 reads them).
+    fn pixel_samples(&self, i: usize) -> &[CameraHit] {
+        let spp = self.spp as usize;
+        &self.samples[i / spp * spp..(i / spp + 1) * spp]
+    }
+
+    /// (pixel, sample index within the pixel) of sample `i`.
+    fn pixel_sample(&self, i: usize) -> (u32, u32) {
+        (self.pixels[i / self.spp as usize], (i % self.spp as usize) as u32)
+    }
+}
+
+impl<'a> Context<'a> {
+    /// The context of a render of `world` with `settings`, drawing with `sampler`.
+    pub fn new(world: &'a World, settings: &'a CacheSettings, sampler: Sampler) -> Context<'a> {
+        let diagonal = (world.bounds.1 - world.bounds.0).length();
+        let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
+        let full = crate::tile::PixelBounds::full(world.camera.width(), world.camera.height());
+        let edges = crate::exec::edges::EdgeMask::new(world, full, sampler.edge_samples);
+        Context { world, settings, sampler, diagonal, edges }
+    }
+
+    /// Interpolates the cache at sample `s` (one of `pixel`'s samples; empty: unknown); where
+    /// records are predicted not to be reused, estimates it from a few bounce rays (§3.10).
+    fn look_up(
+        &self,
+        cache: &Cache,
+        params: &LookupParams,
+        s: &CameraHit,
+        pixel: &[CameraHit],
+        scratch: &mut LookupScratch,
+        counters: &mut Counters,
+    ) -> Lookup {
+        self.look_up_layered((cache, None), params, s, pixel, scratch, counters)
+    }
+
+    /// [`Context::look_up`] in `cache` with a block's overlay of new records over it.
+    fn look_up_layered(
+        &self,
+        (cache, overlay): (&Cache, Option<&Cache>),
+        params: &LookupParams,
+        s: &CameraHit,
+        pixel: &[CameraHit],
+        scratch: &mut LookupScratch,
+        counters: &mut Counters,
+    ) -> Lookup {
+        let Some(hit) = s.needs_irradiance() else { return Lookup::None };
+        let t0 = Instant::now();
+        let ball = pixel_ball(self.world, pixel);
+        let found = cache.interpolate_layered_near(overlay, hit.position, hit.normal, ball, params, scratch);
+        counters.lookups += 1;
+        counters.hits += found.is_some() as u64;
+        counters.bounded += found.as_ref().is_some_and(|f| f.bounded) as u64;
+        counters.lookup_seconds += t0.elapsed().as_secs_f64();
+        if let Some(r) = found {
+            return Lookup::Found(Shaded::from_lookup(r));
+        }
+        match predict_reuse(self.settings, (cache, overlay), scratch, pixel) {
+            // §3.10 sign 1: the refused sub-pixel records around, blended.
+            Reuse::SubPixelNeighbours
+                if let Some(r) = cache.blend_refused(overlay, hit.position, hit.normal, scratch) =>
+            {
+                counters.hits += 1;
+                counters.bounded += 1;
+                Lookup::Found(Shaded::from_lookup(r))
+            }
+            // §3.10 sign 2: a few bounce rays instead.
+            Reuse::TurningPixel | Reuse::SubPixelNeighbours => {
+                let e = fallback_irradiance(self.world, self.settings, self.sampler, s.raster, &hit, counters);
+                Lookup::Found(Shaded { irradiance: e, records: 0, one_sided: None })
+            }
+            // §3.10's weaker sign asks for §3.9's pilot where no record was refused.
+            Reuse::Expected => {
+                let turns = pixel_surface_turns(self.settings, pixel);
+                let refused = scratch.refused_within_spacing().max(turns as u32);
+                // §3.9 sign 3: with nothing refused yet (an empty neighbourhood), many objects
+                // within a few pixels still mark a record that will be reused little.
+                let crowded = refused == 0 && crowded_window(self.world, self.settings, s.raster, counters);
+                Lookup::Miss(hit, refused.max(crowded as u32))
+            }
+        }
+    }
+
+    /// Looks sample `i` of `chunk` up and, on a miss, gathers its record with `threads`;
+    /// returns the value and the new record for the caller to insert.
+    #[allow(clippy::too_many_arguments)]
+    fn lookup_or_gather(
+        &self,
+        cache: &Cache,
+        params: &LookupParams,
+        chunk: &Chunk,
+        i: usize,
+        threads: GatherThreads<'_, 'a>,
+        scratch: &mut LookupScratch,
+        counters: &mut Counters,
+    ) -> (Shaded, Option<Record>) {
+        let s = &chunk.samples[i];
+        match self.look_up(cache, params, s, chunk.pixel_samples(i), scratch, counters) {
+            Lookup::None => (Shaded::default(), None),
+            Lookup::Found(shaded) => (shaded, None),
+            Lookup::Miss(hit, refused) => {
+                let record = self.create(chunk, i, &hit, refused, threads, counters);
+                (Shaded::own(&record), Some(record))
+            }
+        }
+    }
+
+    fn create(
+        &self,
+        chunk: &Chunk,
+        i: usize,
+        hit: &SurfaceHit,
+        refused: u32,
+        threads: GatherThreads<'_, 'a>,
+        c: &mut Counters,
+    ) -> Record {
+        let (pixel, sample) = chunk.pixel_sample(i);
+        create_record(
+            self.world,
+            self.settings,
+            self.sampler,
+            self.diagonal,
+            chunk.samples[i].raster,
+            hit,
+            pixel,
+            sample,
+            refused,
+            threads,
+            c,
+        )
+    }
+
+    /// Runs one chunk of a pass of `kind`; returns each sample's value and, for the snapshot
+    /// kinds, the records made, keyed for the pass's merge (pixel·spp + sample) and not yet in
+    /// `cache` (the sequential and shared kinds insert theirs at once and return none). A
+    /// snapshot chunk must hold whole [`crate::cache::order::PASS_BLOCK`] blocks.
+    pub fn run_chunk(
+        &self,
+        kind: PassKind,
+        cache: &mut Cache,
+        params: &LookupParams,
+        chunk: &Chunk,
+        threads: usize,
+        counters: &mut Counters,
+    ) -> (Vec<Shaded>, Vec<(u64, Record)>) {
+        match kind {
+            PassKind::Sequential => (self.sequential(cache, params, chunk, threads, counters).0, Vec::new()),
+            PassKind::Snapshot | PassKind::Reshade => self.snapshot_rounds(cache, params, chunk, counters),
+            PassKind::Shared => {
+                let empty = Cache::new(self.world.bounds, self.settings.max_error, self.settings.neighbour_clamp);
+                let shared = RwLock::new(std::mem::replace(cache, empty));
+                let out = self.shared(&shared, params, chunk, counters);
+                *cache = shared.into_inner().unwrap_or_else(|e| e.into_inner());
+                (out.0, Vec::new())
+            }
+        }
+    }
+
+    /// [`PassKind::Sequential`]: samples in order, each miss's record inserted at once; the
+    /// strata of each gather are split over a spinning helper crew.
+    fn sequential(
+        &self,
+        cache: &mut Cache,
+        params: &LookupParams,
+        chunk: &Chunk,
+        threads: usize,
+        counters: &mut Counters,
+    ) -> (Vec<Shaded>, u64) {
+        with_crew(threads, |crew| {
+            let mut scratch = LookupScratch::default();
+            let mut created = 0;
+            let shaded = (0..chunk.samples.len())
+                .map(|i| {
+                    let threads = GatherThreads::Crew(crew);
+                    let (shaded, record) =
+                        self.lookup_or_gather(cache, params, chunk, i, threads, &mut scratch, counters);
+                    if let Some(record) = record {
+                        cache.insert(record);
+                        created += 1;
+                    }
+                    shaded
+                })
+                .collect();
+            (shaded, created)
+        })
+    }
+
+    /// [`PassKind::Shared`] (benchmark arm only, §4.5, pbrt-v2's reader–writer lock): threads
+    /// claim pixels in list order and look up in / insert into one locked cache at once. Not
+    /// deterministic.
+    fn shared(
+        &self,
+        shared: &RwLock<Cache>,
+        params: &LookupParams,
+        chunk: &Chunk,
+        counters: &mut Counters,
+    ) -> (Vec<Shaded>, u64) {
+        /// Pixels a thread claims at a time.
+        const BLOCK: usize = 16;
+        let next = AtomicUsize::new(0);
+        let spp = chunk.spp as usize;
+        // Per thread: (sample index, value) pairs, counters, records created.
+        type Part = (Vec<(usize, Shaded)>, Counters, u64);
+        let parts: Vec<Part> = rayon::broadcast(|_| {
+            let (mut out, mut c, mut created, mut scratch) =
+                (Vec::new(), Counters::default(), 0, LookupScratch::default());
+            loop {
+                let start = next.fetch_add(BLOCK, Ordering::Relaxed);
+                if start >= chunk.pixels.len() {
+                    break (out, c, created);
+                }
+                let end = (start + BLOCK).min(chunk.pixels.len());
+                for i in start * spp..end * spp {
+                    let found = {
+                        let snapshot = shared.read().unwrap_or_else(|e| e.into_inner());
+                        self.look_up(&snapshot, params, &chunk.samples[i], chunk.pixel_samples(i), &mut scratch, &mut c)
+                    };
+                    let shaded = match found {
+                        Lookup::None => Shaded::default(),
+                        Lookup::Found(shaded) => shaded,
+                        Lookup::Miss(hit, refused) => {
+                            let record = self.create(chunk, i, &hit, refused, GatherThreads::Serial, &mut c);
+                            let shaded = Shaded::own(&record);
+                            shared.write().unwrap_or_else(|e| e.into_inner()).insert(record);
+                            created += 1;
+                            shaded
+                        }
+                    };
+                    out.push((i, shaded));
+                }
+            }
+        });
+        let mut all = Vec::new();
+        let mut created = 0;
+        for (out, c, n) in parts {
+            counters.add(&c);
+            all.extend(out);
+            created += n;
+        }
+        all.sort_unstable_by_key(|p| p.0);
+        (all.into_iter().map(|p| p.1).collect(), created)
+    }
+
+    /// [`PassKind::Snapshot`]: the chunk's lookups in deterministic rounds, so that
+    /// neighbouring misses of one pass do not each gather a record (§4.4, §4.6).
+    ///
+    /// The rounds are local to each [`crate::cache::order::PASS_BLOCK`] block. Each round: all pending samples look
+    /// up in parallel in the frozen `cache` plus their block's overlay of the records the block
+    /// made in earlier rounds; the misses, in canonical (sample-index) order, are split greedily
+    /// into *leaders* — at least the minimum pixel spacing from every earlier leader of the
+    /// round in the same block — and *followers*; leaders gather in parallel and their records
+    /// go into their block's overlay in canonical order; followers try again in the next round.
+    /// The blocks never see each other's records before the pass's merge, so the outcome of a
+    /// block depends only on the block and the frozen cache: never on the thread count, the
+    /// chunking or which other blocks are processed with it.
+    fn snapshot_rounds(
+        &self,
+        cache: &Cache,
+        params: &LookupParams,
+        chunk: &Chunk,
+        counters: &mut Counters,
+    ) -> (Vec<Shaded>, Vec<(u64, Record)>) {
+        /// Rounds after which every remaining miss gathers (bounds the work where records fail
+        /// to cover their neighbours, e.g. at silhouettes).
+        const MAX_DEFERRAL_ROUNDS: usize = 4;
+        let spacing = self.settings.min_pixel_spacing.max(1.0);
+        let width = self.world.camera.width();
+        let samples = chunk.samples;
+        let block = |i: usize| block_of(chunk.pixels[i / chunk.spp as usize], width);
+        let key = |i: usize| {
+            let (pixel, s) = chunk.pixel_sample(i);
+            pixel as u64 * chunk.spp as u64 + s as u64
+        };
+        let mut overlays: HashMap<u32, Cache> = HashMap::new();
+        let mut shaded = vec![Shaded::default(); samples.len()];
+        let mut todo: Vec<usize> = (0..samples.len()).filter(|&i| samples[i].needs_irradiance().is_some()).collect();
+        let mut pending = Vec::new();
+        let mut round = 0;
+        while !todo.is_empty() {
+            let looked: Vec<(usize, Lookup, Counters)> = todo
+                .par_iter()
+                .map_init(LookupScratch::default, |scratch, &i| {
+                    let mut c = Counters::default();
+                    let layers = (cache, overlays.get(&block(i)));
+                    let pixel = chunk.pixel_samples(i);
+                    let found = self.look_up_layered(layers, params, &samples[i], pixel, scratch, &mut c);
+                    (i, found, c)
+                })
+                .collect();
+            let mut misses = Vec::new();
+            for (i, found, c) in looked {
+                counters.add(&c);
+                match found {
+                    Lookup::Found(sh) => shaded[i] = sh,
+                    Lookup::Miss(hit, refused) => misses.push((i, hit, refused)),
+                    Lookup::None => {}
+                }
+            }
+            round += 1;
+            let (leaders, followers) = if round > MAX_DEFERRAL_ROUNDS {
+                (misses, Vec::new())
+            } else {
+                split_leaders(misses, samples, spacing, block)
+            };
+            // Many leaders: one gather per thread at a time; few: each gather's strata split over
+            // the pool, so a round with a handful of leaders still keeps every thread busy.
+            let gather = |&(i, hit, refused): &Miss, threads: GatherThreads<'_, 'a>| {
+                let mut c = Counters::default();
+                (i, self.create(chunk, i, &hit, refused, threads, &mut c), c)
+            };
+            let records: Vec<(usize, Record, Counters)> = if leaders.len() >= 4 * rayon::current_num_threads() {
+                leaders.par_iter().map(|l| gather(l, GatherThreads::Serial)).collect()
+            } else {
+                leaders.iter().map(|l| gather(l, GatherThreads::Rayon)).collect()
+            };
+            // Leaders are in sample order, which is canonical (raster) order inside a block.
+            for (i, record, c) in records {
+                counters.add(&c);
+                shaded[i] = Shaded::own(&record);
+                overlays
+                    .entry(block(i))
+                    .or_insert_with(|| {
+                        Cache::new(self.world.bounds, self.settings.max_error, self.settings.neighbour_clamp)
+                    })
+                    .insert_over(Some(cache), record);
+                pending.push((key(i), record));
+            }
+            todo = followers.into_iter().map(|(i, _, _)| i).collect();
+        }
+        (shaded, pending)
+    }
+}
+
+/// Pixel balls wider than this many frontal pixel footprints are not shared (a pixel across a
+/// silhouette): one walk with that margin would visit more than its samples' own walks.
+const BALL_FOOTPRINTS: f32 = 4.0;
+
+/// The ball around the hit points of `pixel`'s samples that need irradiance (at least 2), when
+/// it is at most [`BALL_FOOTPRINTS`] pixel footprints wide: their lookups then share one walk
+/// of the octree ([`Cache::interpolate_layered_near`]; the result is the same).
+fn pixel_ball(world: &World, pixel: &[CameraHit]) -> Option<Neighbourhood> {
+    let hits = || pixel.iter().filter_map(CameraHit::needs_irradiance);
+    let count = hits().count();
+    if count < 2 {
+        return None;
+    }
+    let centre = hits().map(|h| h.position).sum::<Vec3>() / count as f32;
+    let radius = hits().map(|h| (h.position - centre).length()).fold(0.0f32, f32::max);
+    let footprint = hits().map(|h| world.camera.pixel_footprint(h.distance)).fold(0.0f32, f32::max);
+    (radius <= BALL_FOOTPRINTS * footprint).then_some(Neighbourhood { centre, radius })
+}
+
+/// Splits misses (in canonical order) into leaders, each at least `spacing` pixels from every
+/// earlier leader of its block (`block` of a sample), and the followers that are not.
+/// A miss: (sample, hit, records refused within the minimum spacing).
+type Miss = (usize, SurfaceHit, u32);
+fn split_leaders(
+    misses: Vec<Miss>,
+    samples: &[CameraHit],
+    spacing: f32,
+    block: impl Fn(usize) -> u32,
+) -> (Vec<Miss>, Vec<Miss>) {
+    let cell = |r: Vec2| ((r.x / spacing).floor() as i64, (r.y / spacing).floor() as i64);
+    let mut grid: HashMap<(u32, i64, i64), Vec<Vec2>> = HashMap::new();
+    let (mut leaders, mut followers) = (Vec::new(), Vec::new());
+    for miss in misses {
+        let (r, b) = (samples[miss.0].raster, block(miss.0));
+        let (cx, cy) = cell(r);
+        let near = (cx - 1..=cx + 1).any(|x| {
+            (cy - 1..=cy + 1).any(|y| grid.get(&(b, x, y)).is_some_and(|v| v.iter().any(|l| l.distance(r) < spacing)))
+        });
+        if near {
+            followers.push(miss);
+        } else {
+            grid.entry((b, cx, cy)).or_default().push(r);
+            leaders.push(miss);
+        }
+    }
+    (leaders, followers)
+}
+
+/// After a [`PassKind::Reshade`] pass's merge: looks the samples that needed irradiance up
+/// again in the merged cache, in parallel; returns (sample, new value) for those whose value
+/// changed, in sample order.
+pub fn reshade(
+    ctx: &Context,
+    cache: &Cache,
+    params: &LookupParams,
+    revisit: &[Revisit],
+    counters: &mut Counters,
+) -> Vec<(usize, Shaded)> {
+    let again: Vec<(Option<Shaded>, Counters)> = revisit
+        .par_iter()
+        .map_init(LookupScratch::default, |scratch, r| {
+            let s = &r.hit;
+            let mut c = Counters::default();
+            let found = match ctx.look_up(cache, params, s, &[], scratch, &mut c) {
+                Lookup::Found(sh) => Some(sh),
+                _ => None,
+            };
+            (found, c)
+        })
+        .collect();
+    let mut changed = Vec::new();
+    for (k, (r, (new, c))) in revisit.iter().zip(again).enumerate() {
+        counters.add(&c);
+        if let Some(new) = new.filter(|n| *n != r.old) {
+            changed.push((k, new));
+        }
+    }
+    changed
+}

@@ -1,0 +1,117 @@
+//! Pixel selection for the psr order (Akimoto, Mase & Suenaga 1991, "Pixel-selected ray
+//! tracing"): which pixels of a level are interpolated from their coarser neighbours.
+use super::PixelSum;
+use crate::cache::order::{selection_neighbours, PSR_STRIDE};
+use crate::embree::Coherence;
+use crate::exec::camera_sample;
+use crate::world::World;
+use glam::Vec3;
+use irrgrad_math::sampler::Sampler;
+use rayon::prelude::*;
+
+/// What surface a pixel's samples hit, for pixel selection.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum PixelSurface {
+    /// Not shaded yet.
+    Pending,
+    /// Every sample missed the scene.
+    Miss,
+    /// Every sample hit this surface ([`crate::world::SurfaceHit::surface_id`]).
+    Surface(u64),
+    /// The samples hit different surfaces (an edge pixel): never interpolated from.
+    Mixed,
+}
+
+impl PixelSurface {
+    pub(super) fn of_hit(hit: &Option<crate::world::SurfaceHit>) -> PixelSurface {
+        hit.map_or(PixelSurface::Miss, |h| PixelSurface::Surface(h.surface_id))
+    }
+    /// The surface of a pixel after adding one more sample's.
+    pub(super) fn with(self, sample: PixelSurface) -> PixelSurface {
+        match self {
+            PixelSurface::Pending => sample,
+            s if s == sample => s,
+            _ => PixelSurface::Mixed,
+        }
+    }
+}
+
+/// Pixel selection (Akimoto, Mase & Suenaga 1991, "Pixel-selected ray tracing"): splits the
+/// pixels of a psr level into those interpolated from their already-shaded neighbours and
+/// those to shade. A pixel is interpolated when its neighbours ([`selection_neighbours`]) hit one
+/// surface (or all missed), their luminances lie within `tolerance` of their mean, and its own
+/// first primary ray hits that surface too — the check that keeps thin objects between lattice
+/// points from being interpolated away. Returns (interpolated pixel with its neighbours, pixels
+/// to shade) and the primary rays traced.
+#[allow(clippy::type_complexity)]
+pub(super) fn select_pixels(
+    world: &World,
+    sampler: Sampler,
+    pixels: &[u32],
+    spp: u32,
+    surfaces: &[PixelSurface],
+    sums: &[PixelSum],
+    tolerance: f32,
+) -> (Vec<(u32, Vec<u32>)>, Vec<u32>, u64) {
+    let w = world.camera.width();
+    let h = world.camera.height();
+    let decided: Vec<(u32, Option<Vec<u32>>, u64)> = pixels
+        .par_iter()
+        .map(|&p| {
+            let ns: Vec<u32> =
+                selection_neighbours(p % w, p / w, w, h, PSR_STRIDE).into_iter().map(|(x, y)| y * w + x).collect();
+            let surface = ns.first().map(|&n| surfaces[n as usize]);
+            let agree = ns.len() >= 2
+                && matches!(surface, Some(PixelSurface::Miss | PixelSurface::Surface(_)))
+                && ns.iter().all(|&n| Some(surfaces[n as usize]) == surface);
+            if !agree {
+                return (p, None, 0);
+            }
+            let lum: Vec<f32> = ns.iter().map(|&n| luminance(sums[n as usize].color)).collect();
+            let mean = lum.iter().sum::<f32>() / lum.len() as f32;
+            if lum.iter().any(|l| (l - mean).abs() > tolerance * mean.max(1e-4)) {
+                return (p, None, 0);
+            }
+            let (raster, _) = camera_sample(world, sampler, p % w, p / w, 0, spp);
+            let mut tracer = world.tracer();
+            let own = PixelSurface::of_hit(&tracer.intersect(&world.camera.ray(raster), Coherence::Coherent));
+            (p, (Some(own) == surface).then_some(ns), tracer.rays)
+        })
+        .collect();
+    let rays = decided.iter().map(|d| d.2).sum();
+    let (mut selected, mut shade) = (Vec::new(), Vec::new());
+    for (p, ns, _) in decided {
+        match ns {
+            Some(ns) => selected.push((p, ns)),
+            None => shade.push(p),
+        }
+    }
+    (selected, shade, rays)
+}
+
+/// Rec. 709 luminance.
+fn luminance(c: Vec3) -> f32 {
+    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
+}
+
+/// A pixel's sums as the mean of its neighbours' (pixel selection).
+pub(super) fn interpolate_pixel(sums: &[PixelSum], neighbours: &[u32]) -> PixelSum {
+    let k = 1.0 / neighbours.len() as f32;
+    let mut out = PixelSum::default();
+    let mut sided = (0.0, 0u32);
+    for &n in neighbours {
+        let s = &sums[n as usize];
+        out.color += s.color * k;
+        out.direct += s.direct * k;
+        out.indirect += s.indirect * k;
+        out.irradiance += s.irradiance * k;
+        out.records += s.records * k;
+        if s.one_sided_samples > 0 {
+            sided = (sided.0 + s.one_sided / s.one_sided_samples as f32, sided.1 + 1);
+        }
+    }
+    if sided.1 > 0 {
+        (out.one_sided, out.one_sided_samples) = (sided.0 / sided.1 as f32, 1);
+    }
+    out
+}

@@ -1,0 +1,277 @@
+//! Integrators: what turns a world into an image.
+//!
+//! The shape is pbrt-v4's: [`Integrator`] renders a world into a film; a per-pixel integrator
+//! implements [`PixelIntegrator::li`] (pbrt's `RayIntegrator::Li`) and gets the shared pixel
+//! driver ([`crate::exec::render_pixels`]: threads, camera samples, box filter, progress) for
+//! free; a multi-pass integrator (the irradiance cache) implements [`Integrator::render`]
+//! itself. [`create`] is the one factory (pbrt's `Integrator::Create`): it maps a kind plus the
+//! scene's parameters and the command line's values to an integrator, and names every
+//! parameter the integrator did not read (pbrt's `ReportUnused`).
+//!
+//! Adding a per-pixel integrator is one file with a `PixelIntegrator` and a `create`, plus its
+//! `mod` line and one line in the `integrators!` table; `brute_force.rs` was added that way.
+pub mod brute_force;
+pub mod direct;
+pub mod irradiance_cache;
+pub mod next_event;
+pub mod path;
+pub mod transport;
+
+use crate::cache::CacheError;
+use crate::embree::Ray;
+use crate::exec::{self, ThreadError};
+use crate::film::{Aov, Film, OutputError};
+use crate::scene::IntegratorDesc;
+use crate::tile::PixelBounds;
+use crate::world::{Tracer, World};
+use glam::{Vec2, Vec3};
+use irrgrad_math::sampler::{Sampler, Stream};
+use irrgrad_math::settings::{Choice, Parameters, SettingError, Spec};
+
+/// Declares the integrators, one line each: kind, name (command line and scene files), and the
+/// function that makes it from its parameters. Generates [`IntegratorKind`], its names and the
+/// dispatch of [`create`].
+macro_rules! integrators {
+    ($( $(#[$doc:meta])* $kind:ident = $name:literal => $create:path ),* $(,)?) => {
+        /// The integrators there are, by the name the command line and scene files use.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+        pub enum IntegratorKind { $( $(#[$doc])* $kind ),* }
+
+        impl Choice for IntegratorKind {
+            const NAMES: &'static [&'static str] = &[$($name),*];
+            const VARIANTS: &'static [Self] = &[$(IntegratorKind::$kind),*];
+        }
+
+        /// Makes the integrator of `kind` from its parameters.
+        fn make(
+            kind: IntegratorKind,
+            params: &Parameters,
+            scene: &IntegratorDesc,
+            notes: &mut Vec<String>,
+        ) -> Result<Box<dyn Integrator>, IntegratorError> {
+            match kind { $( IntegratorKind::$kind => Ok(Box::new($create(params, scene, notes)?)) ),* }
+        }
+    };
+}
+
+integrators! {
+    /// The reference path tracer (next-event estimation, `max-bounces` diffuse bounces).
+    Path = "path" => path::PathIntegrator::create,
+    /// Direct light only.
+    Direct = "direct" => direct::DirectIntegrator::create,
+    /// Ward's irradiance cache with gradients for the first diffuse bounce.
+    IrradianceCache = "irradiancecache" => irradiance_cache::IrradianceCacheIntegrator::create,
+    /// The cache's light transport without a cache: a full gather at every camera sample.
+    BruteForce = "bruteforce" => brute_force::BruteForceIntegrator::create,
+}
+
+impl IntegratorKind {
+    /// The kind a scene file's integrator name selects (pbrt names included: `volpath`,
+    /// `directlighting`); an unknown name renders with the path tracer and says so.
+    pub fn for_scene(desc: &IntegratorDesc) -> (IntegratorKind, Option<String>) {
+        match desc.name.as_str() {
+            "" | "path" | "volpath" => (IntegratorKind::Path, None),
+            "directlighting" => (IntegratorKind::Direct, None),
+            name => match IntegratorKind::from_name(name) {
+                Some(kind) => (kind, None),
+                None => (
+                    IntegratorKind::Path,
+                    Some(format!(
+                        "{}integrator \"{name}\" is not supported; rendering with the path tracer",
+                        location_prefix(desc)
+                    )),
+                ),
+            },
+        }
+    }
+}
+
+fn location_prefix(desc: &IntegratorDesc) -> String {
+    if desc.location.is_empty() {
+        String::new()
+    } else {
+        format!("{}: ", desc.location)
+    }
+}
+
+/// Settings of the pixel driver, shared by every integrator.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    /// Camera samples per pixel (stratified, box filter).
+    pub spp: u32,
+    /// Worker threads (0 = all cores).
+    pub threads: usize,
+    /// Draw a progress bar on stderr.
+    pub progress: bool,
+    /// Add the integrator's AOV layers to the film (e.g. `direct` and `indirect`).
+    pub aov: bool,
+    /// How every random number is drawn (camera, lights, bounces, gathers).
+    pub sampler: Sampler,
+    /// Render only these pixels of the image (`render --crop`); the film is then that tile.
+    /// `None` = every pixel.
+    pub crop: Option<PixelBounds>,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions { spp: 16, threads: 0, progress: false, aov: false, sampler: Sampler::default(), crop: None }
+    }
+}
+
+/// A rendered image and what it cost.
+#[derive(Clone, Debug)]
+pub struct RenderOutput {
+    pub film: Film,
+    pub rays: u64,
+    pub seconds: f64,
+    pub threads: usize,
+    /// The irradiance cache's figures (records, lookups, passes, ...), for that integrator.
+    pub cache: Option<irradiance_cache::CacheStats>,
+}
+
+/// Why an integrator could not be made or could not render.
+#[derive(Debug, thiserror::Error)]
+pub enum IntegratorError {
+    #[error(transparent)]
+    Setting(#[from] SettingError),
+    #[error("samples per pixel must be at least 1")]
+    NoSamples,
+    #[error(transparent)]
+    Threads(#[from] ThreadError),
+    #[error(transparent)]
+    CacheFile(#[from] CacheError),
+    #[error("{path}: cannot read the cache file: {source}")]
+    CacheRead { path: String, source: std::io::Error },
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error("fill order {order}: {message}")]
+    FillOrder { order: &'static str, message: String },
+    /// A render `irrgrad farm` cannot split, or a farm file that is not what it should be.
+    #[error("{0}")]
+    Farm(String),
+}
+
+/// Renders a world into a film.
+pub trait Integrator: Send + Sync {
+    /// The kind's name (`path`, `irradiancecache`, ...).
+    fn name(&self) -> &'static str;
+    /// Diffuse bounces of indirect light it computes (0 = direct light only).
+    fn bounces(&self) -> u32;
+    fn render(&self, world: &World, opts: &RenderOptions) -> Result<RenderOutput, IntegratorError>;
+}
+
+/// The camera sample a [`PixelIntegrator`] estimates: its raster position and its ray.
+#[derive(Clone, Copy, Debug)]
+pub struct CameraSample {
+    pub raster: Vec2,
+    pub ray: Ray,
+}
+
+/// An integrator that estimates each camera sample on its own (pbrt-v4's `RayIntegrator`).
+pub trait PixelIntegrator: Send + Sync {
+    fn name(&self) -> &'static str;
+    /// Diffuse bounces of indirect light it computes.
+    fn bounces(&self) -> u32;
+    /// The layers besides the image this integrator writes when AOVs are asked for.
+    fn aov_layers(&self) -> &'static [&'static str] {
+        &[]
+    }
+    /// Whether `li` draws the camera vertex's bounce as the pair that completes the camera
+    /// sample's 4-D point ([`irrgrad_math::sampler::Stream::joint2`]); the pixel driver then draws the
+    /// sub-pixel position as its other pair ([`irrgrad_math::sampler::Stream::pixel2`]).
+    fn joint_camera_bounce(&self) -> bool {
+        false
+    }
+    /// Radiance along the sample's ray into `values[0]`; with AOVs, `values[1..]` are the
+    /// [`aov_layers`](Self::aov_layers) (otherwise `values` has length 1). `values` is zeroed.
+    fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]);
+}
+
+impl<T: PixelIntegrator> Integrator for T {
+    fn name(&self) -> &'static str {
+        PixelIntegrator::name(self)
+    }
+    fn bounces(&self) -> u32 {
+        PixelIntegrator::bounces(self)
+    }
+
+    fn render(&self, world: &World, opts: &RenderOptions) -> Result<RenderOutput, IntegratorError> {
+        if opts.spp == 0 {
+            return Err(IntegratorError::NoSamples);
+        }
+        let names: &[&str] = if opts.aov { self.aov_layers() } else { &[] };
+        let (spp, threads, layers) = (opts.spp, opts.threads, 1 + names.len());
+        let (w, h) = (world.camera.width(), world.camera.height());
+        let bounds = opts.crop.unwrap_or(PixelBounds::full(w, h));
+        let run = exec::render_pixels(
+            world,
+            opts.sampler,
+            self.joint_camera_bounce(),
+            spp,
+            threads,
+            layers,
+            opts.progress,
+            bounds,
+            |t, raster, s, v| self.li(t, &CameraSample { raster, ray: world.camera.ray(raster) }, s, v),
+        )?;
+        let mut layers = run.layers.into_iter();
+        let image = layers.next().unwrap_or_default();
+        let mut film = Film::from_pixels(bounds.width(), bounds.height(), image);
+        film.origin = (bounds.x0, bounds.y0);
+        film.full_size = (w, h);
+        film.layers.extend(names.iter().zip(layers).map(|(name, l)| (name.to_string(), Aov::Rgb(l))));
+        Ok(RenderOutput { film, rays: run.rays, seconds: run.seconds, threads: run.threads, cache: None })
+    }
+}
+
+/// An integrator made by [`create`] and the warnings about its parameters.
+pub struct Created {
+    pub integrator: Box<dyn Integrator>,
+    /// The `sampler` and `seed` settings, for [`RenderOptions::sampler`].
+    pub sampler: Sampler,
+    /// The `light-sampler` setting, for [`crate::light::LightSet::set_kind`] on the world.
+    pub light_sampler: crate::light::LightSamplerKind,
+    /// Unused scene parameters (with file:line) and ignored command-line values, and notes.
+    pub warnings: Vec<String>,
+}
+
+/// Makes the integrator `kind`. Its parameters are the scene's integrator directive (only when
+/// the directive names this kind) overridden by `flags`, the command line's values by setting
+/// name (see [`all_settings`]).
+pub fn create(
+    kind: IntegratorKind,
+    scene: &IntegratorDesc,
+    flags: &[(String, String)],
+) -> Result<Created, IntegratorError> {
+    let what = format!("integrator \"{}\"", kind.name());
+    let params = parameters(kind, scene, flags, &what);
+    let mut notes = Vec::new();
+    let integrator = make(kind, &params, scene, &mut notes)?;
+    let sampler = Sampler::from_parameters(&params)?;
+    let light_sampler = crate::light::LightSampling::from_parameters(&params)?.kind;
+    let mut warnings = params.unused();
+    warnings.extend(notes);
+    Ok(Created { integrator, sampler, light_sampler, warnings })
+}
+
+/// The parameters integrator `kind` (called `what` in warnings) reads: the scene's directive
+/// when it names `kind`, overridden by `flags`.
+fn parameters<'a>(
+    kind: IntegratorKind,
+    scene: &'a IntegratorDesc,
+    flags: &'a [(String, String)],
+    what: &'a str,
+) -> Parameters<'a> {
+    let own = IntegratorKind::for_scene(scene).0 == kind && !scene.name.is_empty();
+    Parameters::new(own.then_some((&scene.params, scene.location.as_str(), what)), flags)
+}
+
+/// Every setting any integrator reads, once each: the command line offers one flag per entry.
+pub fn all_settings() -> Vec<&'static Spec> {
+    let mut all: Vec<&'static Spec> = vec![&path::MAX_BOUNCES];
+    all.extend(Sampler::SPECS);
+    all.extend(crate::light::LightSampling::SPECS);
+    all.extend(crate::cache::CacheSettings::SPECS);
+    all.extend(irradiance_cache::CacheFiles::SPECS);
+    all
+}

@@ -1,0 +1,204 @@
+//! Next-event estimation: the direct light a hit reflects from the sampled lights (point,
+//! spot, distant, area), one sample of every light where a scene has few, else of the lights
+//! the scene's light sampler chooses ([`crate::light`]); at a camera hit an area light's
+//! `nsamples` points, stratified, and where many lights compete, two chosen lights.
+use crate::light::{Light, LightSample, LightSamplerKind};
+use crate::world::{SurfaceHit, Tracer, World};
+use glam::{Vec2, Vec3};
+use irrgrad_math::sampler::Stream;
+use std::f32::consts::FRAC_1_PI;
+
+/// Skips the pair of dimensions of a draw whose numbers are not needed (the dimension layout
+/// stays that of drawing them, see [`irrgrad_math::sampler`]); the point it returns is never read.
+#[inline]
+pub(super) fn skip2(stream: &mut Stream) -> Vec2 {
+    stream.skip(2);
+    Vec2::ZERO
+}
+
+/// Radiance reflected towards the viewer by next-event estimation: ρ/π · L_i cos θ / pdf,
+/// one sample of every light (scenes with few lights, or `--light-sampler all`), or of one light
+/// chosen by the scene's light sampler (divided by its probability): by every light's importance
+/// (exhaustive), from the light BVH, which picks an area light's triangle, or by power.
+pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    next_event(tracer, hit, stream, 0)
+}
+
+/// [`direct_lighting`] at a camera hit: where every light is sampled, an area light takes its
+/// `nsamples` points (pbrt-v3's light samples per camera sample), stratified over its surface
+/// ([`Stream::set2`]) and averaged. Deeper vertices (bounces, gathers) take one, as pbrt does.
+pub fn camera_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    next_event(tracer, hit, stream, 1)
+}
+
+/// [`camera_direct_lighting`] with `factor` × each light's `nsamples` (a penumbra pixel's:
+/// [`crate::exec::edges::EdgeMask::light_factor`]).
+pub fn camera_direct_lighting_times(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, factor: u32) -> Vec3 {
+    next_event(tracer, hit, stream, factor.max(1))
+}
+
+/// The largest share one light may have of the exhaustive sampler's importance at a camera hit
+/// that chooses two lights instead of one (`camera_chosen_lights`).
+pub const CAMERA_SPREAD_SHARE: f32 = 0.15;
+
+/// Next-event estimation at `hit`; `light_samples` 0 at deeper vertices (one sample a light),
+/// else the factor of each light's `nsamples` at a camera hit.
+fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_samples: u32) -> Vec3 {
+    let lights = &tracer.world.lights;
+    let kind = lights.effective_kind();
+    if kind == LightSamplerKind::All {
+        let mut sum = Vec3::ZERO;
+        for light in &lights.lights {
+            let n = if light_samples > 0 { light.samples() * light_samples } else { 1 };
+            if !light.is_sampled() {
+                skip2(stream);
+                sum += light_sample_radiance(tracer, hit, light, None, 1.0, Vec2::ZERO);
+            } else if n == 1 {
+                sum += light_sample_radiance(tracer, hit, light, None, 1.0, stream.next2());
+            } else {
+                // The light is seen from the hit once for its n points.
+                let set = stream.set2(n);
+                let Some(view) = light.seen_from(hit.position).filter(|_| hit.reflectance != Vec3::ZERO) else {
+                    continue;
+                };
+                for first in (0..n).step_by(4) {
+                    let points = (first..n.min(first + 4)).map(|j| set.point(j));
+                    sum += reflected_light_samples(tracer, hit, points.map(|u| view.sample(u)), n as f32);
+                }
+            }
+        }
+        return sum;
+    }
+    if light_samples > 0 && kind != LightSamplerKind::Power {
+        return camera_chosen_lights(tracer, hit, stream);
+    }
+    let (u_pick, u_point) = (stream.next(), stream.next2());
+    if kind == LightSamplerKind::Power {
+        return match lights.choose(u_pick) {
+            Some((light, probability)) => light_sample_radiance(tracer, hit, light, None, probability, u_point),
+            None => Vec3::ZERO,
+        };
+    }
+    match lights.sample_rest(hit.position, hit.normal, u_pick) {
+        Some((id, probability, rest)) => {
+            let light = &lights.lights[id.light as usize];
+            light_sample_radiance(tracer, hit, light, id.triangle, probability, joint_point(rest, u_point))
+        }
+        None => Vec3::ZERO,
+    }
+}
+
+/// Direct light at a camera hit where one light is chosen by importance (the exhaustive
+/// sampler, the light BVH; not `power`, today's comparison arm): where no light has more than
+/// [`CAMERA_SPREAD_SHARE`] of the importance (a receiver among many comparable lights, whose
+/// noise is which of them the one shadow ray tries), and the pixel takes no edge samples, two
+/// lights are chosen and each
+/// shadow-tested, from a pair of a [`Stream::set2`] (so the pixel's choices there stay one
+/// stratified set), each weighted ½; elsewhere one, from the numbers [`direct_lighting`] draws.
+/// The count is a function of the receiver alone, so the estimate stays unbiased. The BVH does
+/// not know the spread: it always takes two. Five dimensions (docs/light-sampling.md, "Edges").
+fn camera_chosen_lights(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let spread = if crate::exec::edges::in_edge_pixel() { -1.0 } else { CAMERA_SPREAD_SHARE };
+    let lights = &tracer.world.lights;
+    let (u_pick, u_point) = (stream.next(), stream.next2());
+    let set = stream.set2(2);
+    let mut points = [set.point(0), set.point(1), Vec2::new(u_pick, u_point.y)];
+    let mut chosen = [None; 3];
+    let (key, footprint) = receiver_key(tracer.world, hit);
+    let share =
+        tracer.pixel_lights.sample_rest_each(lights, key, footprint, &[points[0].x, points[1].x, u_pick], &mut chosen);
+    let count = if share > spread { 1 } else { 2 };
+    if count == 1 {
+        (points[0], chosen[0]) = (points[2], chosen[2]);
+    }
+    let mut sum = Vec3::ZERO;
+    for (u, c) in points.iter().zip(&chosen).take(count) {
+        if let Some((id, probability, rest)) = *c {
+            let light = &lights.lights[id.light as usize];
+            let p = probability * count as f32;
+            sum += light_sample_radiance(tracer, hit, light, id.triangle, p, joint_point(rest, *u));
+        }
+    }
+    sum
+}
+
+/// What the pixel's kept light importances ([`crate::light::pixel`]) test a hit by: (position,
+/// shading normal, surface) and one pixel's footprint at its distance.
+#[inline]
+pub(super) fn receiver_key(world: &World, hit: &SurfaceHit) -> ((Vec3, Vec3, u64), f32) {
+    ((hit.position, hit.normal, hit.surface_id), world.camera.pixel_footprint(hit.distance))
+}
+
+/// The point on the chosen light from the choice's rescaled number `rest` (the light BVH's and
+/// the exhaustive sampler's: [`crate::light::LightSet::sample_rest`]) and the second number of
+/// the pair: over a pixel's stratified choices, the ones that fall on one light then keep their
+/// strata on it in the first coordinate (`docs/light-sampling.md`, "Selection and point
+/// together"). Without `rest` (power), the pair as drawn.
+#[inline]
+pub(super) fn joint_point(rest: Option<f32>, u: Vec2) -> Vec2 {
+    match rest {
+        Some(rest) => Vec2::new(rest, u.y),
+        None => u,
+    }
+}
+
+/// One shadow-tested sample of `light` (of its `triangle` alone, when given) chosen with
+/// `probability`, as reflected radiance.
+fn light_sample_radiance(
+    tracer: &mut Tracer,
+    hit: &SurfaceHit,
+    light: &Light,
+    triangle: Option<u32>,
+    probability: f32,
+    u: Vec2,
+) -> Vec3 {
+    if hit.reflectance == Vec3::ZERO {
+        return Vec3::ZERO;
+    }
+    reflected_light_sample(tracer, hit, light.sample_part(triangle, hit.position, u), probability)
+}
+
+/// What `hit` reflects (Lambertian) from one light sample drawn with `probability` if nothing
+/// shadows it, and the segment its shadow ray tests; `None` where the sample lies below the
+/// surface.
+fn unshadowed(hit: &SurfaceHit, sample: LightSample, probability: f32) -> Option<(Vec3, (Vec3, Vec3, f32))> {
+    let cos = sample.direction.dot(hit.normal);
+    if cos <= 0.0 || sample.direction.dot(hit.geometric_normal) <= 0.0 {
+        return None;
+    }
+    let radiance = hit.reflectance * FRAC_1_PI * sample.weighted_radiance * (cos / probability);
+    Some((radiance, (hit.spawn(sample.direction), sample.direction, sample.distance)))
+}
+
+/// The radiance `hit` reflects from one light sample drawn with `probability`, zero where the
+/// sample is below the surface or shadowed.
+fn reflected_light_sample(
+    tracer: &mut Tracer,
+    hit: &SurfaceHit,
+    sample: Option<LightSample>,
+    probability: f32,
+) -> Vec3 {
+    match sample.and_then(|s| unshadowed(hit, s, probability)) {
+        Some((radiance, (origin, direction, distance))) if !tracer.occluded(origin, direction, distance) => radiance,
+        _ => Vec3::ZERO,
+    }
+}
+
+/// [`reflected_light_sample`] summed over up to four samples of one light, their shadow rays
+/// traced as one packet ([`Tracer::occluded4`]).
+fn reflected_light_samples(
+    tracer: &mut Tracer,
+    hit: &SurfaceHit,
+    samples: impl Iterator<Item = Option<LightSample>>,
+    probability: f32,
+) -> Vec3 {
+    let mut radiance = [Vec3::ZERO; 4];
+    let mut segments = [(Vec3::ZERO, Vec3::ZERO, 0.0); 4];
+    let mut count = 0;
+    for (r, segment) in samples.flatten().filter_map(|s| unshadowed(hit, s, probability)).take(4) {
+        (radiance[count], segments[count]) = (r, segment);
+        count += 1;
+    }
+    let blocked = tracer.occluded4(&segments[..count]);
+    radiance[..count].iter().zip(blocked).filter(|(_, b)| !b).map(|(r, _)| *r).sum()
+}

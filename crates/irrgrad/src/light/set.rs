@@ -1,0 +1,259 @@
+//! The lights of a scene and how next-event estimation chooses among them: every light (few
+//! lights), one by power, one by every light's importance ([`super::exhaustive`]) or one from
+//! the light BVH ([`super::bvh`]); the choice's probability for MIS ([`LightSet::pmf`]).
+use super::bvh::LightBvh;
+use super::exhaustive::ExhaustiveSampler;
+use super::Light;
+use glam::Vec3;
+use irrgrad_math::declare_settings;
+use irrgrad_math::settings::{Choice, Kind, Spec};
+
+/// How next-event estimation chooses among the lights of a scene with more than
+/// [`SAMPLE_ALL_LIGHTS_UP_TO`] of them (fewer are always all sampled).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LightSamplerKind {
+    /// [`LightSamplerKind::Exhaustive`] for scenes of at most [`EXHAUSTIVE_UP_TO`] lights, the
+    /// light BVH for more.
+    #[default]
+    Auto,
+    /// One light (an area light's triangle) from the light BVH: importance from power, distance
+    /// and orientation bounds (Conty Estevez & Kulla 2018; [`super::bvh`]).
+    Bvh,
+    /// One light by an importance evaluated for every light ([`super::exhaustive`]).
+    Exhaustive,
+    /// One light in proportion to its power (the sampler before the light BVH and the exhaustive
+    /// sampler; the comparison arm).
+    Power,
+    /// Every light at every vertex.
+    All,
+}
+
+impl Choice for LightSamplerKind {
+    const NAMES: &'static [&'static str] = &["auto", "bvh", "exhaustive", "power", "all"];
+    const VARIANTS: &'static [Self] = &[
+        LightSamplerKind::Auto,
+        LightSamplerKind::Bvh,
+        LightSamplerKind::Exhaustive,
+        LightSamplerKind::Power,
+        LightSamplerKind::All,
+    ];
+}
+
+declare_settings! {
+    /// How next-event estimation chooses lights.
+    pub struct LightSampling {
+        /// The many-light sampler (scenes with more than [`SAMPLE_ALL_LIGHTS_UP_TO`] lights).
+        kind: LightSamplerKind = Spec {
+            name: "light-sampler", scene_keys: &["lightsampler"], kind: Kind::Choice(LightSamplerKind::NAMES),
+            default: "auto", value_name: "KIND",
+            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive up to 128 lights, else bvh), one by power, or all",
+            binds_cache: false,
+        },
+    }
+}
+
+impl Copy for LightSampling {}
+
+/// Scenes with at most this many lights sample every light at every vertex; larger ones pick
+/// one light with the [`LightSamplerKind`] (few lights of very different power, as in Veach's
+/// MIS scene, would otherwise leave the weak ones to rare, heavily weighted samples).
+pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
+
+/// [`LightSamplerKind::Auto`] evaluates every light's importance up to this many lights: on
+/// 69 lights the pass still took 0.81× the BVH's time at 0.41× its relMSE
+/// (`docs/light-sampling.md`, "Exhaustive"); it grows with the lights, the BVH's walk with
+/// their logarithm.
+pub const EXHAUSTIVE_UP_TO: usize = 128;
+
+/// Names a light or a part of it: light `light` of [`LightSet::lights`], and for an area light
+/// sampled by its triangles, the triangle (`None`: the light as a whole).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct LightId {
+    pub light: u32,
+    pub triangle: Option<u32>,
+}
+
+/// All sampled lights and the choice among them: power-proportional (a table) or by the light
+/// BVH, whichever its `kind` says.
+#[derive(Clone, Debug, Default)]
+pub struct LightSet {
+    pub lights: Vec<Light>,
+    cumulative: Vec<f32>,
+    bvh: LightBvh,
+    exhaustive: ExhaustiveSampler,
+    kind: LightSamplerKind,
+}
+
+impl LightSet {
+    pub fn new(lights: Vec<Light>, scene_radius: f32) -> LightSet {
+        let mut total = 0.0;
+        let mut cumulative: Vec<f32> = lights
+            .iter()
+            .map(|l| {
+                total += l.power(scene_radius).max(1e-12);
+                total
+            })
+            .collect();
+        cumulative.iter_mut().for_each(|c| *c /= total);
+        let bvh = LightBvh::new(&lights);
+        let exhaustive = ExhaustiveSampler::new(&lights);
+        LightSet { lights, cumulative, bvh, exhaustive, kind: LightSamplerKind::default() }
+    }
+
+    /// The same lights chosen by `kind`.
+    pub fn with_kind(mut self, kind: LightSamplerKind) -> LightSet {
+        self.kind = kind;
+        self
+    }
+    pub fn set_kind(&mut self, kind: LightSamplerKind) {
+        self.kind = kind;
+    }
+
+    /// The sampler that runs: the chosen kind, or `All` for scenes with few lights.
+    pub fn effective_kind(&self) -> LightSamplerKind {
+        match self.kind {
+            _ if self.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO => LightSamplerKind::All,
+            LightSamplerKind::Auto if self.lights.len() <= EXHAUSTIVE_UP_TO => LightSamplerKind::Exhaustive,
+            LightSamplerKind::Auto => LightSamplerKind::Bvh,
+            kind => kind,
+        }
+    }
+
+    /// What `info` and `--stats` print: the sampler that runs and what it samples.
+    pub fn describe(&self) -> String {
+        match self.effective_kind() {
+            LightSamplerKind::All if self.kind != LightSamplerKind::All => {
+                format!("all ({} lights, at most {SAMPLE_ALL_LIGHTS_UP_TO})", self.lights.len())
+            }
+            LightSamplerKind::All => format!("all ({} lights)", self.lights.len()),
+            LightSamplerKind::Power => format!("power ({} lights)", self.lights.len()),
+            LightSamplerKind::Exhaustive => format!(
+                "exhaustive ({} lights{}, {} planar)",
+                self.lights.len(),
+                if self.kind == LightSamplerKind::Auto {
+                    format!(", at most {EXHAUSTIVE_UP_TO}")
+                } else {
+                    String::new()
+                },
+                self.exhaustive.planar_count()
+            ),
+            LightSamplerKind::Bvh | LightSamplerKind::Auto => format!(
+                "bvh ({} lights, {} leaves of mean depth {:.1}, {} outside)",
+                self.lights.len(),
+                self.bvh.leaf_count(),
+                self.bvh.mean_leaf_depth(),
+                self.bvh.infinite_count()
+            ),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.lights.is_empty()
+    }
+
+    /// The probability with which [`LightSet::choose`] picks light `index`.
+    pub fn probability(&self, index: usize) -> f32 {
+        let lo = if index == 0 { 0.0 } else { self.cumulative[index - 1] };
+        self.cumulative.get(index).map_or(0.0, |c| c - lo)
+    }
+
+    /// The index [`LightSet::choose`] picks for `u`.
+    pub fn cumulative_index(&self, u: f32) -> usize {
+        self.cumulative.partition_point(|&c| c <= u).min(self.lights.len().saturating_sub(1))
+    }
+
+    /// Picks a light with probability proportional to its power: (light, probability).
+    pub fn choose(&self, u: f32) -> Option<(&Light, f32)> {
+        let i = self.cumulative.partition_point(|&c| c <= u).min(self.lights.len().checked_sub(1)?);
+        let lo = if i == 0 { 0.0 } else { self.cumulative[i - 1] };
+        Some((&self.lights[i], self.cumulative[i] - lo))
+    }
+
+    /// Picks one light (or triangle) for a receiver at `p` with normal `n` by the kind that runs
+    /// (`All` picks by power): its id and the probability it was picked with, which
+    /// [`LightSet::pmf`] returns for the same id. `n = 0` drops the receiver's orientation.
+    pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32)> {
+        self.sample_rest(p, n, u).map(|(id, probability, _)| (id, probability))
+    }
+
+    /// [`LightSet::sample`], and `u` rescaled to the interval of the choice: uniform in [0, 1)
+    /// and independent of the choice, so it can drive the point on the light (the light BVH's
+    /// and the exhaustive sampler's; `None` for power, whose point keeps its own pair).
+    pub fn sample_rest(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32, Option<f32>)> {
+        match self.effective_kind() {
+            LightSamplerKind::Bvh | LightSamplerKind::Auto => {
+                self.bvh.sample_rest(p, n, u).map(|(i, p, r)| (i, p, Some(r)))
+            }
+            LightSamplerKind::Exhaustive => self.exhaustive.sample(p, n, u).map(|(i, p, r)| (i, p, Some(r))),
+            _ => {
+                let i = self.cumulative.partition_point(|&c| c <= u).min(self.lights.len().checked_sub(1)?);
+                let lo = if i == 0 { 0.0 } else { self.cumulative[i - 1] };
+                Some((LightId { light: i as u32, triangle: None }, self.cumulative[i] - lo, None))
+            }
+        }
+    }
+
+    /// The share of its light's probability that part `id.triangle` gets when the light is
+    /// chosen as a whole (the triangle's share of the area; 1 for a rectangle, a whole light or
+    /// any other light).
+    pub fn part_share(&self, id: LightId) -> f32 {
+        match (self.lights.get(id.light as usize), id.triangle) {
+            (Some(light @ Light::Area(a)), Some(t)) if a.area() > 0.0 && !light.is_rectangle() => {
+                a.triangle_area(t as usize) / a.area()
+            }
+            _ => 1.0,
+        }
+    }
+
+    /// The exhaustive sampler (built for every scene; it runs where [`LightSet::effective_kind`]
+    /// says so).
+    pub fn exhaustive(&self) -> &ExhaustiveSampler {
+        &self.exhaustive
+    }
+
+    /// [`LightSet::sample_rest`] for each of `u` into `out`, and how spread the choice is: the
+    /// largest light's share of the exhaustive sampler's importance (one pass for all of `u`),
+    /// 0 for the other samplers (whose spread is not known).
+    pub fn sample_rest_each(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        u: &[f32],
+        out: &mut [Option<(LightId, f32, Option<f32>)>],
+    ) -> f32 {
+        if self.effective_kind() == LightSamplerKind::Exhaustive {
+            let mut each = [None; 4];
+            let k = u.len().min(4);
+            let share = self.exhaustive.sample_each(p, n, &u[..k], &mut each[..k]);
+            for (o, e) in out.iter_mut().zip(&each[..k]) {
+                *o = e.map(|(i, p, r)| (i, p, Some(r)));
+            }
+            return share;
+        }
+        for (o, &u) in out.iter_mut().zip(u) {
+            *o = self.sample_rest(p, n, u);
+        }
+        0.0
+    }
+
+    /// The probability that the sampler that runs gives `id` for a receiver at `p` with normal
+    /// `n`: for a triangle, that its point lands on that triangle (a light chosen as a whole
+    /// puts it there with the triangle's share of the area); for a whole light, the sum over
+    /// its parts (a rectangle's triangles name the whole light: it has no parts). Under `All`
+    /// every light is sampled, so a whole light's is 1.
+    pub fn pmf(&self, p: Vec3, n: Vec3, id: LightId) -> f32 {
+        let Some(light) = self.lights.get(id.light as usize) else { return 0.0 };
+        let share = |t: u32| self.part_share(LightId { light: id.light, triangle: Some(t) });
+        let i = id.light as usize;
+        let chosen = || self.cumulative[i] - if i == 0 { 0.0 } else { self.cumulative[i - 1] };
+        match (self.effective_kind(), id.triangle) {
+            (LightSamplerKind::All, None) => 1.0,
+            (LightSamplerKind::All, Some(t)) => share(t),
+            (LightSamplerKind::Power, None) => chosen(),
+            (LightSamplerKind::Power, Some(t)) => chosen() * share(t),
+            (LightSamplerKind::Bvh | LightSamplerKind::Auto, _) => self.bvh.pmf(p, n, id, light),
+            (LightSamplerKind::Exhaustive, None) => self.exhaustive.pmf(p, n, id.light),
+            (LightSamplerKind::Exhaustive, Some(t)) => self.exhaustive.pmf(p, n, id.light) * share(t),
+        }
+    }
+}

@@ -1,0 +1,881 @@
+//! glTF 2.0 scenes (`.gltf` with its `.bin` and images, or `.glb`) → [`SceneDescription`].
+//!
+//! `container` reads the bytes (GLB chunks, JSON, the gltf crate's validation, buffers),
+//! `accessor` reads vertex data with every bound checked, `material` maps metallic-roughness
+//! materials onto irrgrad's BSDFs. This file walks the scene's node tree: meshes (baked into
+//! world space, or Embree instances when several nodes share one), `KHR_lights_punctual`
+//! lights, emissive materials as area lights, and the cameras `--camera` chooses among.
+//! Conventions, units and what is approximated: `docs/gltf-format.md`.
+mod accessor;
+mod container;
+mod material;
+
+use super::{
+    CameraDesc, FilmDesc, FovAxis, Geometry, InstanceDesc, LightDesc, NamedCamera, ObjectDesc, SceneDescription,
+    SceneError, Shape, SpotFalloff, TriangleMesh,
+};
+use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
+use gltf::json;
+use std::collections::{HashMap, HashSet};
+use std::path::Path;
+
+/// What glTF calls lights, for [`crate::scene::check_renderable`]'s "no lights" message.
+pub const LIGHT_SOURCES: &str = "no KHR_lights_punctual light, no emissive material";
+
+/// Extensions read (others in `extensionsUsed` are warned about and ignored; one in
+/// `extensionsRequired` that the gltf crate does not parse is an error).
+const READ_EXTENSIONS: &[&str] =
+    &["KHR_lights_punctual", "KHR_materials_emissive_strength", "KHR_materials_ior", "KHR_materials_specular"];
+
+/// Why a glTF file cannot be loaded. Each displays as one line starting with the file.
+#[derive(Debug, thiserror::Error)]
+pub enum GltfError {
+    /// The JSON of a `.gltf` does not parse: serde_json's line and column.
+    #[error("{path}:{line}:{column}: {message}")]
+    Json { path: String, line: usize, column: usize, message: String },
+    /// A `.glb` is malformed (or its JSON chunk does not parse) at byte `offset` of the file.
+    #[error("{path}: byte {offset}: {message}")]
+    Glb { path: String, offset: usize, message: String },
+    /// The document is invalid or unusable at a JSON path (`meshes[0].primitives[1].indices`).
+    #[error("{path}: {at}: {message}")]
+    Invalid { path: String, at: String, message: String },
+}
+
+impl GltfError {
+    /// The message without the file name (see [`SceneError::cause`]).
+    pub fn cause(&self) -> String {
+        match self {
+            GltfError::Json { line, column, message, .. } => format!("line {line} column {column}: {message}"),
+            GltfError::Glb { offset, message, .. } => format!("byte {offset}: {message}"),
+            GltfError::Invalid { at, message, .. } => format!("{at}: {message}"),
+        }
+    }
+}
+
+impl From<GltfError> for SceneError {
+    fn from(e: GltfError) -> SceneError {
+        SceneError::Gltf(Box::new(e))
+    }
+}
+
+/// How much a parse may read and allocate.
+#[derive(Clone, Debug)]
+pub struct ParseOptions {
+    /// Whether external buffers and images may be read (off for fuzzing: only GLB chunks and
+    /// data URIs).
+    pub files: bool,
+    /// Largest image decoded, in texels.
+    pub max_texels: u64,
+    /// Triangles the scene may hold per byte of input (the asset and its buffers), plus
+    /// [`MIN_TRIANGLE_BUDGET`]: primitives that share accessors or meshes baked for many nodes
+    /// can otherwise multiply a small file into an unbounded allocation.
+    pub triangles_per_byte: u64,
+}
+
+/// Triangles any scene may hold, whatever its size.
+pub const MIN_TRIANGLE_BUDGET: u64 = 1 << 20;
+
+impl Default for ParseOptions {
+    fn default() -> Self {
+        ParseOptions { files: true, max_texels: crate::texture::image::MAX_TEXELS, triangles_per_byte: 64 }
+    }
+}
+
+/// Loads a glTF file (`.gltf` or `.glb`, told apart by the GLB magic); [`crate::scene::load`]
+/// also finishes and checks it.
+pub fn load(path: &Path) -> Result<SceneDescription, SceneError> {
+    load_with(path, &Default::default())
+}
+
+/// [`load`] recording the normal options (glTF meshes without normals are flat-shaded, as the
+/// spec asks, whatever they say).
+pub fn load_with(path: &Path, normals: &super::normals::NormalOptions) -> Result<SceneDescription, SceneError> {
+    let bytes = super::read_input(path)?;
+    let mut desc = parse(&bytes, path, &ParseOptions::default())?;
+    desc.inputs.insert(0, path.to_path_buf());
+    desc.normal_options = *normals;
+    Ok(desc)
+}
+
+/// Parses glTF bytes as if they were the file `source` (relative URIs resolve against its folder).
+pub fn parse(bytes: &[u8], source: &Path, options: &ParseOptions) -> Result<SceneDescription, SceneError> {
+    let asset = container::read(bytes, source, options)?;
+    let input_bytes = bytes.len() as u64 + asset.buffers.iter().map(|b| b.len() as u64).sum::<u64>();
+    let mut notes = Notes::default();
+    for w in &asset.warnings {
+        notes.push(w.clone());
+    }
+    let mut b = Builder {
+        root: &asset.root,
+        path: source,
+        accessors: accessor::Accessors {
+            root: &asset.root,
+            buffers: &asset.buffers,
+            path: source,
+            max_zero_elements: input_bytes.saturating_mul(16).max(1 << 16),
+        },
+        materials: material::Materials::new(&asset.root, &asset.buffers, source, options),
+        converted: HashMap::new(),
+        desc: SceneDescription { source: source.to_path_buf(), ..Default::default() },
+        notes,
+        triangle_budget: input_bytes.saturating_mul(options.triangles_per_byte).saturating_add(MIN_TRIANGLE_BUDGET),
+        objects: HashMap::new(),
+        bounds: Bounds::EMPTY,
+        remap: Vec::new(),
+    };
+    b.build()?;
+    let mut desc = b.desc;
+    desc.inputs.extend(asset.files);
+    desc.inputs.extend(b.materials.files);
+    desc.warnings = b.notes.list;
+    super::pbrt::cap_warnings(&mut desc.warnings);
+    Ok(desc)
+}
+
+/// Warnings, some given once per kind.
+#[derive(Default)]
+pub(super) struct Notes {
+    list: Vec<String>,
+    seen: HashSet<String>,
+}
+
+impl Notes {
+    fn push(&mut self, text: String) {
+        self.list.push(text);
+    }
+    /// A warning given once per `key` (one kind of approximation).
+    fn once(&mut self, key: &str, text: String) {
+        if self.seen.insert(key.to_string()) {
+            self.list.push(text);
+        }
+    }
+}
+
+/// A glTF material as the description holds it.
+#[derive(Clone, Copy)]
+struct UsedMaterial {
+    /// Index into `SceneDescription::materials`.
+    index: usize,
+    /// Emission of the primitives that use it.
+    emission: Option<super::AreaEmission>,
+}
+
+/// An axis-aligned box, empty when `lo > hi`.
+#[derive(Clone, Copy)]
+struct Bounds {
+    lo: Vec3,
+    hi: Vec3,
+}
+
+impl Bounds {
+    const EMPTY: Bounds = Bounds { lo: Vec3::splat(f32::MAX), hi: Vec3::splat(f32::MIN) };
+
+    fn grow(&mut self, p: Vec3) {
+        self.lo = self.lo.min(p);
+        self.hi = self.hi.max(p);
+    }
+
+    fn of(m: &TriangleMesh) -> Bounds {
+        let mut b = Bounds::EMPTY;
+        for p in &m.positions {
+            b.grow(*p);
+        }
+        b
+    }
+}
+
+/// A primitive's triangles over the vertices they use.
+struct Compacted {
+    indices: Vec<[u32; 3]>,
+    /// The original index of each vertex kept.
+    vertices: Vec<u32>,
+}
+
+/// A node reached from the scene's roots, with its world transform.
+struct Placed {
+    node: usize,
+    world: Mat4,
+}
+
+/// Builds the description from a validated document.
+struct Builder<'a> {
+    root: &'a json::Root,
+    path: &'a Path,
+    accessors: accessor::Accessors<'a>,
+    materials: material::Materials<'a>,
+    /// glTF material index (`None` = the default material) → its converted form.
+    converted: HashMap<Option<usize>, UsedMaterial>,
+    desc: SceneDescription,
+    notes: Notes,
+    /// Triangles still allowed ([`ParseOptions::triangles_per_byte`]).
+    triangle_budget: u64,
+    /// Mesh index → object index, for meshes several nodes place.
+    objects: HashMap<usize, usize>,
+    /// World-space bounds of everything placed (for the default camera).
+    bounds: Bounds,
+    /// Scratch: vertex index → compacted index (u32::MAX = unused), reset after each primitive.
+    remap: Vec<u32>,
+}
+
+impl<'a> Builder<'a> {
+    fn err(&self, at: String, message: String) -> GltfError {
+        GltfError::Invalid { path: self.path.display().to_string(), at, message }
+    }
+
+    fn file(&self) -> String {
+        self.path.display().to_string()
+    }
+
+    fn build(&mut self) -> Result<(), GltfError> {
+        let root = self.root;
+        let file = self.file();
+        for ext in &root.extensions_used {
+            if !READ_EXTENSIONS.contains(&ext.as_str()) {
+                let e = super::clip(ext.as_bytes());
+                self.notes.push(format!("{file}: extensionsUsed: {e} not supported; rendered without it"));
+            }
+        }
+        if !root.animations.is_empty() {
+            self.notes
+                .push(format!("{file}: {} animations ignored (the scene is rendered at rest)", root.animations.len()));
+        }
+        let placed = self.place_nodes()?;
+        let mut uses: HashMap<usize, usize> = HashMap::new();
+        for p in &placed {
+            if let Some(m) = root.nodes[p.node].mesh {
+                *uses.entry(m.value()).or_default() += 1;
+            }
+        }
+        for p in &placed {
+            let node = &root.nodes[p.node];
+            if node.skin.is_some() {
+                self.notes.once("skin", format!("{file}: nodes[{}]: skinned mesh rendered in its bind pose", p.node));
+            }
+            if let Some(m) = node.mesh {
+                let m = m.value();
+                if uses.get(&m).copied().unwrap_or(0) > 1 {
+                    self.instance(m, p)?;
+                } else {
+                    self.bake(m, p)?;
+                }
+            }
+            if let Some(c) = node.camera {
+                self.camera(c.value(), p)?;
+            }
+            if let Some(l) = node.extensions.as_ref().and_then(|e| e.khr_lights_punctual.as_ref()) {
+                self.light(l.light.value(), p)?;
+            }
+        }
+        let film = FilmDesc::default();
+        match self.desc.cameras.first() {
+            Some(first) => {
+                self.desc.camera = first.camera.clone();
+                let (width, height) = first.film_size.unwrap_or((film.width, film.height));
+                self.desc.film = FilmDesc { width, height, ..film };
+            }
+            None => {
+                self.desc.camera = framing_camera(self.bounds.lo, self.bounds.hi);
+                self.desc.film = film;
+            }
+        }
+        Ok(())
+    }
+
+    /// The nodes of the scene to render (`scene`, else the first; with no scenes at all, every
+    /// node without a parent), depth first, with their world transforms. A node with two
+    /// parents, or a root that is also a child, is an error (glTF 2.0 spec §3.5.2 "the node
+    /// hierarchy MUST be a set of disjoint strict trees"), which also rules out cycles.
+    fn place_nodes(&mut self) -> Result<Vec<Placed>, GltfError> {
+        let root = self.root;
+        let n = root.nodes.len();
+        let mut parent: Vec<Option<usize>> = vec![None; n];
+        for (i, node) in root.nodes.iter().enumerate() {
+            for (k, c) in node.children.iter().flatten().enumerate() {
+                let c = c.value();
+                if c >= n {
+                    return Err(self.err(format!("nodes[{i}].children[{k}]"), format!("nodes[{c}] does not exist")));
+                }
+                if let Some(other) = parent[c] {
+                    return Err(self.err(
+                        format!("nodes[{i}].children[{k}]"),
+                        format!("nodes[{c}] already has the parent nodes[{other}] (the node hierarchy must be a tree)"),
+                    ));
+                }
+                if c == i {
+                    return Err(self.err(format!("nodes[{i}].children[{k}]"), "a node cannot be its own child".into()));
+                }
+                parent[c] = Some(i);
+            }
+        }
+        let roots: Vec<usize> = if root.scenes.is_empty() {
+            if n > 0 {
+                self.notes.push(format!("{}: no scenes; rendering every node without a parent", self.file()));
+            }
+            (0..n).filter(|&i| parent[i].is_none()).collect()
+        } else {
+            let s = root.scene.map_or(0, |s| s.value());
+            let scene =
+                root.scenes.get(s).ok_or_else(|| self.err("scene".into(), format!("scenes[{s}] does not exist")))?;
+            let mut seen = HashSet::new();
+            let mut roots = Vec::new();
+            for (k, r) in scene.nodes.iter().enumerate() {
+                let r = r.value();
+                let at = format!("scenes[{s}].nodes[{k}]");
+                if r >= n {
+                    return Err(self.err(at, format!("nodes[{r}] does not exist")));
+                }
+                if let Some(p) = parent[r] {
+                    return Err(self.err(at, format!("nodes[{r}] is a root but also a child of nodes[{p}]")));
+                }
+                if !seen.insert(r) {
+                    return Err(self.err(at, format!("nodes[{r}] is listed twice")));
+                }
+                roots.push(r);
+            }
+            roots
+        };
+        let mut placed = Vec::new();
+        let mut stack: Vec<(usize, Mat4)> = roots.iter().rev().map(|&r| (r, Mat4::IDENTITY)).collect();
+        while let Some((i, parent_world)) = stack.pop() {
+            let world = parent_world * self.local_transform(i)?;
+            if !world.is_finite() {
+                return Err(
+                    self.err(format!("nodes[{i}]"), "the world transform overflows (a non-finite matrix)".into())
+                );
+            }
+            let node = &root.nodes[i];
+            for c in node.children.iter().flatten().rev() {
+                stack.push((c.value(), world));
+            }
+            placed.push(Placed { node: i, world });
+        }
+        Ok(placed)
+    }
+
+    /// A node's `matrix` (column-major), or T · R · S from `translation`, `rotation` (a unit
+    /// quaternion x, y, z, w) and `scale` (glTF 2.0 spec §3.5.3 "Transformations").
+    fn local_transform(&self, i: usize) -> Result<Mat4, GltfError> {
+        let node = &self.root.nodes[i];
+        if let Some(m) = node.matrix {
+            if !m.iter().all(|x| x.is_finite()) {
+                return Err(self.err(format!("nodes[{i}].matrix"), "holds a non-finite number".into()));
+            }
+            return Ok(Mat4::from_cols_array(&m));
+        }
+        let t = Vec3::from(node.translation.unwrap_or([0.0; 3]));
+        let s = Vec3::from(node.scale.unwrap_or([1.0; 3]));
+        let q = Quat::from_array(node.rotation.map_or([0.0, 0.0, 0.0, 1.0], |r| r.0));
+        if !t.is_finite() || !s.is_finite() || !q.is_finite() {
+            return Err(
+                self.err(format!("nodes[{i}]"), "translation, rotation or scale holds a non-finite number".into())
+            );
+        }
+        if q.length_squared() < 1e-12 {
+            return Err(self.err(format!("nodes[{i}].rotation"), "a zero quaternion is not a rotation".into()));
+        }
+        Ok(Mat4::from_scale_rotation_translation(s, q.normalize(), t))
+    }
+
+    /// A mesh placed by one node: its primitives moved to world space.
+    fn bake(&mut self, m: usize, p: &Placed) -> Result<(), GltfError> {
+        let det = Mat3::from_mat4(p.world).determinant();
+        if det == 0.0 || !det.is_finite() {
+            self.notes.push(format!(
+                "{}: nodes[{}]: the world transform is singular (e.g. a zero scale); its mesh is flat or empty, skipped",
+                self.file(),
+                p.node
+            ));
+            return Ok(());
+        }
+        // The determinant's sign sets the winding of front faces (glTF 2.0 spec §3.7.4 "Instantiation").
+        let flip = irrgrad_math::transform::swaps_handedness(&p.world);
+        for shape in self.mesh_shapes(m)? {
+            let Geometry::Triangles(mesh) = shape.geometry else { continue };
+            let mesh = super::to_world(mesh, &p.world, flip);
+            for v in &mesh.positions {
+                self.bounds.grow(*v);
+            }
+            self.desc.shapes.push(Shape { geometry: Geometry::Triangles(mesh), ..shape });
+        }
+        Ok(())
+    }
+
+    /// A mesh several nodes place: one object (read once), one instance per node.
+    fn instance(&mut self, m: usize, p: &Placed) -> Result<(), GltfError> {
+        let det = Mat3::from_mat4(p.world).determinant();
+        if det == 0.0 || !det.is_finite() {
+            self.notes.push(format!(
+                "{}: nodes[{}]: the world transform is singular; instance skipped",
+                self.file(),
+                p.node
+            ));
+            return Ok(());
+        }
+        let object = match self.objects.get(&m) {
+            Some(&o) => o,
+            None => {
+                let shapes = self.mesh_shapes(m)?;
+                let name = self.root.meshes[m].name.clone().unwrap_or_else(|| format!("meshes[{m}]"));
+                self.desc.objects.push(ObjectDesc { name, shapes });
+                self.objects.insert(m, self.desc.objects.len() - 1);
+                self.desc.objects.len() - 1
+            }
+        };
+        for shape in &self.desc.objects[object].shapes {
+            if let Geometry::Triangles(mesh) = &shape.geometry {
+                let Bounds { lo, hi } = Bounds::of(mesh);
+                for k in 0..8 {
+                    let corner = Vec3::new(
+                        if k & 1 == 0 { lo.x } else { hi.x },
+                        if k & 2 == 0 { lo.y } else { hi.y },
+                        if k & 4 == 0 { lo.z } else { hi.z },
+                    );
+                    self.bounds.grow(p.world.transform_point3(corner));
+                }
+            }
+        }
+        self.desc.instances.push(InstanceDesc { object, world_from_object: p.world });
+        Ok(())
+    }
+
+    /// Mesh `m`'s primitives as object-space shapes.
+    fn mesh_shapes(&mut self, m: usize) -> Result<Vec<Shape>, GltfError> {
+        let mesh = &self.root.meshes[m];
+        let mut shapes = Vec::new();
+        for (k, prim) in mesh.primitives.iter().enumerate() {
+            if let Some(s) = self.primitive(m, k, prim)? {
+                shapes.push(s);
+            }
+        }
+        Ok(shapes)
+    }
+
+    /// One primitive: triangles (strips and fans converted), positions, normals, TEXCOORD_0.
+    /// Points and lines are skipped with a warning. Only the vertices its triangles use are kept.
+    fn primitive(&mut self, m: usize, k: usize, prim: &json::mesh::Primitive) -> Result<Option<Shape>, GltfError> {
+        use json::mesh::{Mode, Semantic};
+        use json::validation::Checked::Valid;
+        let at = format!("meshes[{m}].primitives[{k}]");
+        let file = self.file();
+        let mode = match prim.mode {
+            Valid(mode) => mode,
+            _ => return Err(self.err(format!("{at}.mode"), "invalid primitive mode".into())),
+        };
+        if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
+            self.notes.once(
+                "mode",
+                format!("{file}: {at}: mode {mode:?} skipped (only triangles, strips and fans are rendered)"),
+            );
+            return Ok(None);
+        }
+        if prim.targets.is_some() {
+            self.notes.once("morph", format!("{file}: {at}: morph targets ignored (the base mesh is rendered)"));
+        }
+        let attribute = |s: Semantic| prim.attributes.get(&Valid(s)).map(|i| i.value());
+        if attribute(Semantic::Colors(0)).is_some() {
+            self.notes.once("colors", format!("{file}: {at}: COLOR_0 vertex colours ignored"));
+        }
+        let Some(pos_index) = attribute(Semantic::Positions) else {
+            return Err(self.err(format!("{at}.attributes"), "no POSITION attribute".into()));
+        };
+        let positions = self.accessors.elements(pos_index, &[3], &format!("{at}.attributes.POSITION"))?;
+        let n = positions.count;
+        let with_count = |e: accessor::Elements<'a>, name: &str| -> Result<accessor::Elements<'a>, GltfError> {
+            if e.count != n {
+                return Err(
+                    self.err(format!("{at}.attributes.{name}"), format!("{} elements where POSITION has {n}", e.count))
+                );
+            }
+            Ok(e)
+        };
+        let normals = match attribute(Semantic::Normals) {
+            Some(i) => {
+                Some(with_count(self.accessors.elements(i, &[3], &format!("{at}.attributes.NORMAL"))?, "NORMAL")?)
+            }
+            None => None,
+        };
+        let uvs = match attribute(Semantic::TexCoords(0)) {
+            Some(i) => {
+                let e = self.accessors.elements(i, &[2], &format!("{at}.attributes.TEXCOORD_0"))?;
+                if !e.is_float_like() {
+                    return Err(
+                        self.err(format!("{at}.attributes.TEXCOORD_0"), "must be floats or normalized integers".into())
+                    );
+                }
+                Some(with_count(e, "TEXCOORD_0")?)
+            }
+            None => None,
+        };
+        // The vertex sequence: indices, or 0..n; its triangles are paid for before any is made.
+        let index_elements = match prim.indices {
+            Some(i) => {
+                let where_ = format!("{at}.indices");
+                let e = self.accessors.elements(i.value(), &[1], &where_)?;
+                if !e.is_unsigned_int() {
+                    return Err(self.err(where_, "indices must be unsigned integers, not normalized".into()));
+                }
+                Some(e)
+            }
+            None => None,
+        };
+        let length = index_elements.as_ref().map_or(n, |e| e.count);
+        let cost = match mode {
+            Mode::Triangles => length / 3,
+            _ => length.saturating_sub(2),
+        } as u64;
+        if cost > self.triangle_budget {
+            return Err(self.err(
+                at,
+                "the scene would hold more triangles than its size can describe (meshes or accessors reused too often)"
+                    .into(),
+            ));
+        }
+        self.triangle_budget -= cost;
+        if n > u32::MAX as usize {
+            return Err(self.err(format!("{at}.attributes.POSITION"), format!("{n} vertices are too many")));
+        }
+        let sequence: Vec<u32> = match &index_elements {
+            Some(e) => {
+                let i = prim.indices.map_or(0, |i| i.value());
+                let mut out = Vec::with_capacity(e.count);
+                for j in 0..e.count {
+                    let v = e.uint(j);
+                    if v as usize >= n {
+                        return Err(self.err(
+                            format!("{at}.indices (accessors[{i}])"),
+                            format!("index {v} at element {j} is out of range: POSITION has {n} vertices"),
+                        ));
+                    }
+                    out.push(v);
+                }
+                out
+            }
+            None => (0..n as u32).collect(),
+        };
+        let triangles: Vec<[u32; 3]> = match mode {
+            Mode::Triangles => {
+                if sequence.len() % 3 != 0 {
+                    self.notes.push(format!(
+                        "{file}: {at}: {} vertices is not a multiple of 3; the last {} ignored",
+                        sequence.len(),
+                        sequence.len() % 3
+                    ));
+                }
+                sequence.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
+            }
+            // glTF 2.0 spec §3.7.2.1: strip triangle i = (v_i, v_{i+1+i%2}, v_{i+2-i%2}),
+            // fan triangle i = (v_{i+1}, v_{i+2}, v_0).
+            Mode::TriangleStrip => (0..sequence.len().saturating_sub(2))
+                .map(|i| [sequence[i], sequence[i + 1 + i % 2], sequence[i + 2 - i % 2]])
+                .collect(),
+            _ => {
+                (0..sequence.len().saturating_sub(2)).map(|i| [sequence[i + 1], sequence[i + 2], sequence[0]]).collect()
+            }
+        };
+        drop(sequence);
+        if triangles.is_empty() {
+            self.notes.push(format!("{file}: {at}: no triangles, skipped"));
+            return Ok(None);
+        }
+        let Compacted { indices, vertices: used } = self.compact(&triangles, n);
+        let read3 = |e: &accessor::Elements, v: usize| Vec3::new(e.float(v, 0), e.float(v, 1), e.float(v, 2));
+        let mut pos = Vec::with_capacity(used.len());
+        for &v in &used {
+            let p = read3(&positions, v as usize);
+            if !p.is_finite() {
+                return Err(self.err(
+                    format!("{at}.attributes.POSITION (accessors[{pos_index}])"),
+                    format!("vertex {v} is not finite ({}, {}, {})", p.x, p.y, p.z),
+                ));
+            }
+            pos.push(p);
+        }
+        let normals = match &normals {
+            Some(e) => {
+                let mut out = Vec::with_capacity(used.len());
+                for &v in &used {
+                    let nrm = read3(e, v as usize);
+                    if !nrm.is_finite() {
+                        return Err(self.err(format!("{at}.attributes.NORMAL"), format!("normal {v} is not finite")));
+                    }
+                    out.push(nrm.normalize_or_zero());
+                }
+                Some(out)
+            }
+            None => None,
+        };
+        let uvs = match &uvs {
+            Some(e) => {
+                let mut out = Vec::with_capacity(used.len());
+                for &v in &used {
+                    let (u, w) = (e.float(v as usize, 0), e.float(v as usize, 1));
+                    if !(u.is_finite() && w.is_finite()) {
+                        return Err(self.err(format!("{at}.attributes.TEXCOORD_0"), format!("uv {v} is not finite")));
+                    }
+                    // glTF's (0, 0) is the image's top-left corner, irrgrad's its bottom-left.
+                    out.push(Vec2::new(u, 1.0 - w));
+                }
+                Some(out)
+            }
+            None => None,
+        };
+        let used = self.material(prim.material.map(|i| i.value()))?;
+        let mesh = TriangleMesh { positions: pos, indices, normals, uvs, flip_orientation: false };
+        Ok(Some(Shape { geometry: Geometry::Triangles(mesh), material: used.index, emission: used.emission }))
+    }
+
+    /// The triangles renumbered over the vertices they use, in first-use order, and those
+    /// vertices. The lookup is a table over all `n` vertices when that is not much larger than
+    /// the triangles, else a hash map (a sparse accessor may claim far more vertices than it uses).
+    fn compact(&mut self, triangles: &[[u32; 3]], n: usize) -> Compacted {
+        let mut used: Vec<u32> = Vec::new();
+        let mut indices = Vec::with_capacity(triangles.len());
+        if n <= 16 * 3 * triangles.len() + (1 << 16) {
+            if self.remap.len() < n {
+                self.remap.resize(n, u32::MAX);
+            }
+            for t in triangles {
+                indices.push(t.map(|v| {
+                    let slot = &mut self.remap[v as usize];
+                    if *slot == u32::MAX {
+                        *slot = used.len() as u32;
+                        used.push(v);
+                    }
+                    *slot
+                }));
+            }
+            for &v in &used {
+                self.remap[v as usize] = u32::MAX;
+            }
+        } else {
+            let mut map: HashMap<u32, u32> = HashMap::new();
+            for t in triangles {
+                indices.push(t.map(|v| {
+                    *map.entry(v).or_insert_with(|| {
+                        used.push(v);
+                        used.len() as u32 - 1
+                    })
+                }));
+            }
+        }
+        Compacted { indices, vertices: used }
+    }
+
+    /// The description's index of glTF material `index` (converted on first use).
+    fn material(&mut self, index: Option<usize>) -> Result<UsedMaterial, GltfError> {
+        if let Some(&done) = self.converted.get(&index) {
+            return Ok(done);
+        }
+        let c = match index {
+            Some(i) => {
+                let m = self
+                    .root
+                    .materials
+                    .get(i)
+                    .ok_or_else(|| self.err("materials".into(), format!("materials[{i}] does not exist")))?;
+                self.materials.convert(Some(i), m, &mut self.notes)?
+            }
+            None => self.materials.default_material(&mut self.notes)?,
+        };
+        self.desc.materials.push(c.material);
+        let done = UsedMaterial { index: self.desc.materials.len() - 1, emission: c.emission };
+        self.converted.insert(index, done);
+        Ok(done)
+    }
+
+    /// A node's camera: perspective with `yfov` (the vertical field of view), an optional
+    /// `aspectRatio` (the film's shape) and `znear`/`zfar` (clip planes); orthographic ones are
+    /// skipped with a warning (irrgrad's camera is perspective).
+    fn camera(&mut self, c: usize, p: &Placed) -> Result<(), GltfError> {
+        let cam = &self.root.cameras[c];
+        let at = format!("cameras[{c}]");
+        let Some(persp) = &cam.perspective else {
+            self.notes.push(format!(
+                "{}: {at} (at nodes[{}]): orthographic cameras are not supported; skipped",
+                self.file(),
+                p.node
+            ));
+            return Ok(());
+        };
+        let yfov = persp.yfov;
+        if !(yfov > 0.0 && yfov < std::f32::consts::PI) {
+            return Err(self.err(format!("{at}.perspective.yfov"), format!("{yfov} must lie in (0, π) radians")));
+        }
+        let aspect = persp.aspect_ratio;
+        if let Some(a) = aspect {
+            if !(a > 0.0 && a.is_finite()) {
+                return Err(self.err(format!("{at}.perspective.aspectRatio"), format!("{a} must be positive")));
+            }
+        }
+        let Some(world_from_camera) = camera_frame(&p.world) else {
+            return Err(self.err(format!("nodes[{}]", p.node), "the camera's transform is singular".into()));
+        };
+        // yfov spans the image's height whatever its shape (`FovAxis::Y`); an aspectRatio sets
+        // the film's shape, its longer side FILM_LONG_SIDE pixels.
+        let film_size = aspect.map(|a| {
+            let side = FILM_LONG_SIDE as f32;
+            if a >= 1.0 {
+                (FILM_LONG_SIDE, (side / a).round().max(1.0) as u32)
+            } else {
+                ((side * a).round().max(1.0) as u32, FILM_LONG_SIDE)
+            }
+        });
+        // The projection's clip planes are depths along the view axis, as irrgrad's are.
+        let (znear, zfar) = (persp.znear, persp.zfar.unwrap_or(f32::INFINITY));
+        if !(znear >= 0.0 && znear.is_finite()) {
+            return Err(self.err(format!("{at}.perspective.znear"), format!("{znear} must be non-negative")));
+        }
+        if zfar.partial_cmp(&znear) != Some(std::cmp::Ordering::Greater) {
+            return Err(self.err(format!("{at}.perspective.zfar"), format!("{zfar} must exceed znear = {znear}")));
+        }
+        let mut names = Vec::new();
+        for n in [cam.name.as_ref(), self.root.nodes[p.node].name.as_ref()].into_iter().flatten() {
+            if !n.is_empty() && !names.contains(n) {
+                names.push(n.clone());
+            }
+        }
+        let camera = CameraDesc {
+            world_from_camera,
+            fov_degrees: yfov.to_degrees(),
+            screen_window: None,
+            fov_axis: FovAxis::Y,
+            near_clip: znear,
+            far_clip: zfar,
+        };
+        self.desc.cameras.push(NamedCamera { names, camera, film_size });
+        Ok(())
+    }
+
+    /// A `KHR_lights_punctual` light at a node. Intensities are taken as they are: candela for
+    /// point and spot lights, lux for directional ones, read as irrgrad's W/sr and W/m²
+    /// (`docs/gltf-format.md` §Units). Lights shine along the node's −Z.
+    fn light(&mut self, l: usize, p: &Placed) -> Result<(), GltfError> {
+        use gltf::json::extensions::scene::khr_lights_punctual::Type;
+        use json::validation::Checked::Valid;
+        let lights = self.root.extensions.as_ref().and_then(|e| e.khr_lights_punctual.as_ref());
+        let at = format!("extensions.KHR_lights_punctual.lights[{l}]");
+        let Some(light) = lights.and_then(|ls| ls.lights.get(l)) else {
+            return Err(self.err(format!("nodes[{}]", p.node), format!("{at} does not exist")));
+        };
+        let colour = Vec3::from(light.color);
+        let intensity = light.intensity;
+        if !colour.is_finite() || colour.min_element() < 0.0 {
+            return Err(self.err(format!("{at}.color"), "must be finite and non-negative".into()));
+        }
+        if !(intensity.is_finite() && intensity >= 0.0) {
+            return Err(self.err(format!("{at}.intensity"), format!("{intensity} must be non-negative")));
+        }
+        let emitted = colour * intensity;
+        if light.range.is_some() {
+            self.notes.once(
+                "range",
+                format!(
+                    "{}: {at}: range ignored (lights fall off by the inverse square law without a cut-off)",
+                    self.file()
+                ),
+            );
+        }
+        let position = p.world.transform_point3(Vec3::ZERO);
+        let direction = p.world.transform_vector3(-Vec3::Z).normalize_or_zero();
+        let Valid(kind) = light.type_ else {
+            return Err(self.err(format!("{at}.type"), "invalid light type".into()));
+        };
+        if kind != Type::Point && direction == Vec3::ZERO {
+            return Err(self
+                .err(format!("nodes[{}]", p.node), "the light's direction is undefined (singular transform)".into()));
+        }
+        let desc = match kind {
+            Type::Point => LightDesc::Point { position, intensity: emitted },
+            Type::Directional => LightDesc::Distant { direction, irradiance: emitted },
+            Type::Spot => {
+                // The defaults when `spot` is absent (the validation requires it anyway).
+                let (inner, outer) = light
+                    .spot
+                    .as_ref()
+                    .map_or((0.0, std::f32::consts::FRAC_PI_4), |s| (s.inner_cone_angle, s.outer_cone_angle));
+                if !(outer > 0.0 && outer <= std::f32::consts::FRAC_PI_2 + 1e-6) {
+                    return Err(self.err(format!("{at}.spot.outerConeAngle"), format!("{outer} must lie in (0, π/2]")));
+                }
+                if !(inner >= 0.0 && inner <= outer) {
+                    return Err(self.err(
+                        format!("{at}.spot.innerConeAngle"),
+                        format!("{inner} must lie in [0, outerConeAngle = {outer}]"),
+                    ));
+                }
+                LightDesc::Spot {
+                    position,
+                    direction,
+                    intensity: emitted,
+                    cos_total: outer.cos(),
+                    cos_falloff_start: inner.cos(),
+                    falloff: SpotFalloff::Squared,
+                }
+            }
+        };
+        self.desc.lights.push(desc);
+        Ok(())
+    }
+}
+
+/// The longer side of the image a glTF camera with an `aspectRatio` asks for, in pixels.
+pub const FILM_LONG_SIDE: u32 = 640;
+
+/// irrgrad's camera-to-world matrix for a glTF camera node: glTF cameras look along their −Z
+/// with +Y up and +X to the right of the image (glTF 2.0 spec §3.10.2 "View Matrix"); irrgrad's camera space
+/// looks along +z with +y up and +x to the right. Scale and shear are dropped.
+fn camera_frame(world: &Mat4) -> Option<Mat4> {
+    let eye = world.transform_point3(Vec3::ZERO);
+    view_frame(eye, world.transform_vector3(-Vec3::Z), world.transform_vector3(Vec3::Y))
+}
+
+/// The camera-to-world matrix of a camera at `eye` looking along `forward` with `up` towards the
+/// image's top and `forward × up` to its right (so the image is not mirrored).
+fn view_frame(eye: Vec3, forward: Vec3, up: Vec3) -> Option<Mat4> {
+    let f = forward.normalize_or_zero();
+    let r = f.cross(up).normalize_or_zero();
+    if f == Vec3::ZERO || r == Vec3::ZERO || !eye.is_finite() {
+        return None;
+    }
+    let u = r.cross(f);
+    Some(Mat4::from_cols(r.extend(0.0), u.extend(0.0), f.extend(0.0), eye.extend(1.0)))
+}
+
+/// The view for a glTF scene without a camera: from the bounds' centre, 2.8 bounding radii away
+/// towards +Z and a little above (direction (0, 0.3, 1)), looking at the centre with +Y up and a
+/// 45° field of view, so the bounding sphere fits the image (2.8 > 1 / sin 22.5° ≈ 2.61).
+pub fn framing_camera(lo: Vec3, hi: Vec3) -> CameraDesc {
+    let (lo, hi) = if lo.cmple(hi).all() { (lo, hi) } else { (Vec3::ZERO, Vec3::ZERO) };
+    let center = (lo + hi) * 0.5;
+    let radius = ((hi - lo).length() * 0.5).max(1e-3);
+    let eye = center + Vec3::new(0.0, 0.3, 1.0).normalize() * radius * 2.8;
+    let world_from_camera = view_frame(eye, center - eye, Vec3::Y).unwrap_or(Mat4::IDENTITY);
+    CameraDesc { world_from_camera, fov_degrees: 45.0, screen_window: None, ..Default::default() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn camera_frame_keeps_gltf_orientation() {
+        // Identity node: looks along −Z, +X to the right, +Y up.
+        let m = camera_frame(&Mat4::IDENTITY).unwrap();
+        assert!(m.transform_vector3(Vec3::Z).abs_diff_eq(-Vec3::Z, 1e-6));
+        assert!(m.transform_vector3(Vec3::X).abs_diff_eq(Vec3::X, 1e-6));
+        assert!(m.transform_vector3(Vec3::Y).abs_diff_eq(Vec3::Y, 1e-6));
+        // Scale is dropped.
+        let s = camera_frame(&Mat4::from_scale(Vec3::splat(3.0))).unwrap();
+        assert!(s.transform_vector3(Vec3::X).abs_diff_eq(Vec3::X, 1e-6));
+        assert!(camera_frame(&Mat4::ZERO).is_none());
+    }
+
+    #[test]
+    fn framing_camera_looks_at_the_centre() {
+        let c = framing_camera(Vec3::splat(-1.0), Vec3::splat(1.0));
+        let eye = c.world_from_camera.transform_point3(Vec3::ZERO);
+        let dir = c.world_from_camera.transform_vector3(Vec3::Z);
+        assert!(eye.z > 0.0 && eye.y > 0.0);
+        assert!(dir.normalize().abs_diff_eq((-eye).normalize(), 1e-5));
+        assert!((eye.length() - 3.0f32.sqrt() * 2.8).abs() < 1e-4);
+    }
+}
