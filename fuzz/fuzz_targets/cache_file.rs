@@ -1,7 +1,7 @@
-//! Fuzz target `cache_file`: see `irrgrad::fuzzing::cache_file` (also replayed by tests/fuzz_smoke.rs).
+//! Fuzz target `cache_file`: see `irrgrad_cli::fuzzing::cache_file` (also replayed by crates/irrgrad-cli/tests/fuzz_smoke.rs).
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = irrgrad::fuzzing::cache_file(data);
+    let _ = irrgrad_cli::fuzzing::cache_file(data);
 });

@@ -1,7 +1,7 @@
-//! Fuzz target `glb`: see `irrgrad::fuzzing::glb` (also replayed by tests/fuzz_smoke.rs).
+//! Fuzz target `glb`: see `irrgrad_cli::fuzzing::glb` (also replayed by crates/irrgrad-cli/tests/fuzz_smoke.rs).
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = irrgrad::fuzzing::glb(data);
+    let _ = irrgrad_cli::fuzzing::glb(data);
 });

@@ -1,7 +1,7 @@
-//! Fuzz target `gltf`: see `irrgrad::fuzzing::gltf` (also replayed by tests/fuzz_smoke.rs).
+//! Fuzz target `gltf`: see `irrgrad_cli::fuzzing::gltf` (also replayed by crates/irrgrad-cli/tests/fuzz_smoke.rs).
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = irrgrad::fuzzing::gltf(data);
+    let _ = irrgrad_cli::fuzzing::gltf(data);
 });

@@ -1,7 +1,7 @@
-//! Fuzz target `gzip`: see `irrgrad::fuzzing::gzip` (also replayed by tests/fuzz_smoke.rs).
+//! Fuzz target `gzip`: see `irrgrad_cli::fuzzing::gzip` (also replayed by crates/irrgrad-cli/tests/fuzz_smoke.rs).
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = irrgrad::fuzzing::gzip(data);
+    let _ = irrgrad_cli::fuzzing::gzip(data);
 });

@@ -1,7 +1,7 @@
-//! Fuzz target `mitsuba_xml`: see `irrgrad::fuzzing::mitsuba_xml` (also replayed by tests/fuzz_smoke.rs).
+//! Fuzz target `mitsuba_xml`: see `irrgrad_cli::fuzzing::mitsuba_xml` (also replayed by crates/irrgrad-cli/tests/fuzz_smoke.rs).
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = irrgrad::fuzzing::mitsuba_xml(data);
+    let _ = irrgrad_cli::fuzzing::mitsuba_xml(data);
 });

@@ -1,7 +1,7 @@
-//! Fuzz target `obj`: see `irrgrad::fuzzing::obj` (also replayed by tests/fuzz_smoke.rs).
+//! Fuzz target `obj`: see `irrgrad_cli::fuzzing::obj` (also replayed by crates/irrgrad-cli/tests/fuzz_smoke.rs).
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = irrgrad::fuzzing::obj(data);
+    let _ = irrgrad_cli::fuzzing::obj(data);
 });

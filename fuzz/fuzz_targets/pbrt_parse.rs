@@ -1,7 +1,7 @@
-//! Fuzz target `pbrt_parse`: see `irrgrad::fuzzing::pbrt_parse` (also replayed by tests/fuzz_smoke.rs).
+//! Fuzz target `pbrt_parse`: see `irrgrad_cli::fuzzing::pbrt_parse` (also replayed by crates/irrgrad-cli/tests/fuzz_smoke.rs).
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = irrgrad::fuzzing::pbrt_parse(data);
+    let _ = irrgrad_cli::fuzzing::pbrt_parse(data);
 });

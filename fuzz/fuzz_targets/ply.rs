@@ -1,7 +1,7 @@
-//! Fuzz target `ply`: see `irrgrad::fuzzing::ply` (also replayed by tests/fuzz_smoke.rs).
+//! Fuzz target `ply`: see `irrgrad_cli::fuzzing::ply` (also replayed by crates/irrgrad-cli/tests/fuzz_smoke.rs).
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = irrgrad::fuzzing::ply(data);
+    let _ = irrgrad_cli::fuzzing::ply(data);
 });

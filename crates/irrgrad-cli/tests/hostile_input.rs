@@ -1539,7 +1539,8 @@ fn corpus_is_large_and_names_unique() {
 }
 
 /// Writes every case's input files (under 64 KiB) as fuzz seeds, by target:
-/// `IRRGRAD_EXPORT_SEEDS=fuzz/seeds cargo test --release --test hostile_input -- --ignored`.
+/// `IRRGRAD_EXPORT_SEEDS=$PWD/fuzz/seeds cargo test --release --test hostile_input -- --ignored` (an
+/// absolute path: the test runs in the crate's folder).
 #[test]
 #[ignore]
 fn export_seeds() {

@@ -235,7 +235,7 @@ pub const OVERTURE_STRIDE: u32 = 4;
 
 /// Threshold factor of the prepass: a_prepass = 0.75·a (§4.4; pbrt-v2 uses 1/1.5 on its weight
 /// threshold). Measured on the write-up scene at 128², a = 0.1: 0.75 left 2 % of the shading
-/// pass's samples to miss (tests/orders.rs prints the figures).
+/// pass's samples to miss (`irrgrad-cli`'s tests/orders.rs prints the figures).
 pub const PREPASS_ERROR_SCALE: f32 = 0.75;
 
 /// Prepass then shade (§4.3, §4.4 "Prepass flavour"): cache-filling passes over every pixel in
