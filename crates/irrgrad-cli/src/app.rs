@@ -142,12 +142,8 @@ pub fn warn(quiet: bool, message: &str) {
     }
 }
 
-/// Loads a scene and reports its warnings on stderr unless quiet.
-pub fn load_scene(path: &Path, quiet: bool) -> Result<SceneDescription, CommandError> {
-    load_scene_with(path, quiet, &Default::default(), &[])
-}
-
-/// [`load_scene`] with the given treatment of meshes without normals and `-D` substitutions.
+/// Loads a scene with the given treatment of meshes without normals and `-D` substitutions, and
+/// reports its warnings on stderr unless quiet.
 pub fn load_scene_with(
     path: &Path,
     quiet: bool,
@@ -161,7 +157,7 @@ pub fn load_scene_with(
     )
 }
 
-/// [`load_scene`] with the command line's [`scene::LoadOptions`] (normals, camera, environment).
+/// [`load_scene_with`] with the command line's [`scene::LoadOptions`] (normals, camera, environment).
 pub fn load_scene_for(
     path: &Path,
     quiet: bool,

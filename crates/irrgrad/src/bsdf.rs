@@ -355,17 +355,6 @@ impl Bsdf {
         let weight = self.eval_local(kd, wo, wi) * (wi.z / pdf);
         Some(BsdfSample { wi, weight, pdf, delta: false })
     }
-
-    /// Samples only the non-diffuse part (the coat of plastic, the whole BSDF otherwise): what
-    /// specular chains follow at hits whose diffuse part the irradiance cache handles. `None`
-    /// for Lambertian surfaces.
-    pub fn sample_specular(&self, n: Vec3, wo: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
-        // With a black base, plastic's lobe choice always takes the coat.
-        match self {
-            Bsdf::Diffuse => None,
-            _ => self.sample(Vec3::ZERO, n, wo, u_lobe, u),
-        }
-    }
 }
 
 impl irrgrad_math::fingerprint::Fingerprint for Bsdf {

@@ -315,11 +315,6 @@ impl Environment {
         self.constant + self.maps.iter().map(|m| m.radiance(d)).sum::<Vec3>()
     }
 
-    /// Whether no direction carries light.
-    pub fn is_black(&self) -> bool {
-        self.constant == Vec3::ZERO && self.maps.is_empty()
-    }
-
     /// Whether the environment varies with direction (then it is importance-sampled).
     pub fn has_maps(&self) -> bool {
         !self.maps.is_empty()

@@ -56,11 +56,6 @@ impl Film {
         }
     }
 
-    /// Whether this film is only part of its image.
-    pub fn is_tile(&self) -> bool {
-        self.origin != (0, 0) || self.full_size != (self.width, self.height)
-    }
-
     /// The pixels (and layers) of `bounds` of this full-size film, as a tile placed in it.
     pub fn cropped(&self, bounds: irrgrad_math::crop::PixelBounds) -> Film {
         let rows = bounds.y0 as usize..bounds.y1 as usize;

@@ -269,11 +269,6 @@ impl EdgeMask {
         }
     }
 
-    /// Penumbra pixels among the mask's.
-    pub fn penumbra_count(&self) -> usize {
-        self.flags.iter().filter(|&&f| f & PENUMBRA != 0).count()
-    }
-
     /// Camera samples pixel (x, y) of a `spp` render takes: [`edge_spp`] on an edge pixel.
     pub fn samples(&self, x: u32, y: u32, spp: u32) -> u32 {
         if self.is_edge(x, y) {
@@ -286,11 +281,6 @@ impl EdgeMask {
     /// Edge pixels among the mask's.
     pub fn edge_count(&self) -> usize {
         self.flags.iter().filter(|&&f| f & EDGE != 0).count()
-    }
-
-    /// Outline pixels among the mask's.
-    pub fn outline_count(&self) -> usize {
-        self.flags.iter().filter(|&&f| f & OUTLINE != 0).count()
     }
 }
 

@@ -113,20 +113,6 @@ impl Parallelogram {
         })
     }
 
-    /// Whether the ray from `origin` along `direction` meets the parallelogram (either side,
-    /// occlusion ignored): its plane's crossing at t > 0, with both edge coordinates in [0, 1].
-    pub fn crossed_by(&self, origin: Vec3, direction: Vec3) -> bool {
-        let n = self.ex.cross(self.ey);
-        let (n2, dn) = (n.length_squared(), direction.dot(n));
-        if dn == 0.0 || n2 == 0.0 {
-            return false;
-        }
-        let t = (self.corner - origin).dot(n) / dn;
-        let p = origin + direction * t - self.corner;
-        let (u, v) = (p.cross(self.ey).dot(n) / n2, self.ex.cross(p).dot(n) / n2);
-        t > 0.0 && (0.0..=1.0).contains(&u) && (0.0..=1.0).contains(&v)
-    }
-
     /// The parallelogram two triangles make, if they make one: a shared diagonal and opposite
     /// corners that sum to the same point.
     pub(super) fn of(corners: &[[Vec3; 3]]) -> Option<Parallelogram> {

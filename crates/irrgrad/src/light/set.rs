@@ -157,11 +157,6 @@ impl LightSet {
         self.cumulative.get(index).map_or(0.0, |c| c - lo)
     }
 
-    /// The index [`LightSet::choose`] picks for `u`.
-    pub fn cumulative_index(&self, u: f32) -> usize {
-        self.cumulative.partition_point(|&c| c <= u).min(self.lights.len().saturating_sub(1))
-    }
-
     /// Picks a light with probability proportional to its power: (light, probability).
     pub fn choose(&self, u: f32) -> Option<(&Light, f32)> {
         let i = self.cumulative.partition_point(|&c| c <= u).min(self.lights.len().checked_sub(1)?);

@@ -96,11 +96,6 @@ impl SceneFormat {
         }
     }
 
-    /// Whether a loader reads this format.
-    pub fn is_supported(self) -> bool {
-        !matches!(self, SceneFormat::Unknown)
-    }
-
     /// The error for a file of a format no loader reads (`None` for a supported one).
     pub fn unsupported(self, path: &Path) -> Option<SceneError> {
         let message = match self {

@@ -44,11 +44,6 @@ pub fn load_with(path: &Path, normals: &NormalOptions, defines: &[Define]) -> Re
     parse_with(&bytes, path, normals, defines, true)
 }
 
-/// Parses scene bytes as if they were the file `source`, reading the files it names.
-pub fn parse_bytes(bytes: &[u8], source: &Path, defines: &[Define]) -> Result<SceneDescription, SceneError> {
-    parse_with(bytes, source, &NormalOptions::default(), defines, true)
-}
-
 /// Parses scene bytes without touching any file: includes, meshes, bitmaps and spectrum files
 /// are errors (the fuzzing entry point).
 pub fn parse_bytes_no_files(bytes: &[u8], source: &Path) -> Result<SceneDescription, SceneError> {
