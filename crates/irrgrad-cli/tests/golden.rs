@@ -46,7 +46,7 @@ fn ignored_stat(key: &str) -> bool {
     key.ends_with("_s")
         || key.ends_with("seconds")
         || key.ends_with("per_second")
-        || matches!(key, "phases" | "embree_version" | "embree_isa" | "scene" | "threads")
+        || matches!(key, "phases" | "utilisation" | "embree_version" | "embree_isa" | "scene" | "threads")
 }
 
 /// How far a render may move from the recording on another machine. Counts and means may move

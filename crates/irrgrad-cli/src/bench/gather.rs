@@ -9,11 +9,11 @@
 use super::cache::{BenchRow, BenchSettings};
 use super::fastest_in_turns;
 use super::BenchError;
+use glam::Vec2;
 use irrgrad::cache::gather::GatherPlan;
 use irrgrad::embree::{Coherence, Device, Ray, Scene};
 use irrgrad::integrator::irradiance_cache::gather_at;
 use irrgrad::world::{SurfaceHit, World};
-use glam::Vec2;
 use std::time::Instant;
 
 /// Records whose gathers are timed: the camera hits of a `side` × `side` grid of pixels.

@@ -3,6 +3,7 @@
 pub mod cache;
 pub mod gather;
 pub mod lights;
+pub mod mitsuba;
 pub mod peers;
 pub mod real_scenes;
 
@@ -41,6 +42,8 @@ pub enum BenchError {
     Threads(#[from] ThreadError),
     #[error("benchmark: no {0}")]
     Missing(&'static str),
+    #[error("benchmark: {0}")]
+    Run(String),
 }
 
 /// One row of the table.
@@ -420,5 +423,5 @@ fn peer_settings(quick: bool, threads: usize, reference_rays: Option<u32>) -> ca
 pub fn peer_table(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<String, BenchError> {
     let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
     let t = peers::peers_bench(&peer_settings(quick, threads, reference_rays), &peers::default_work_dir())?;
-    Ok(peers::markdown(&t))
+    Ok(peers::markdown(&t) + &mitsuba::mitsuba_table(quick))
 }
