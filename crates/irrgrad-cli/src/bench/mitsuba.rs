@@ -146,8 +146,7 @@ fn comparison(xml: &Path, python: &Path, quick: bool) -> Result<String, String> 
         references.push(film);
     }
     let results = fastest_in_turns(&arms, 3, f64::INFINITY, |&arm| {
-        render(arm, &Job { xml, spp, res, seed: 0, out: file(arm, "graded") }, python)
-            .map_err(|e| super::BenchError::Run(e))
+        render(arm, &Job { xml, spp, res, seed: 0, out: file(arm, "graded") }, python).map_err(super::BenchError::Run)
     })
     .map_err(|e| e.to_string())?;
     let mitsuba_mean = mean(&references[0]);
