@@ -35,6 +35,13 @@ impl Dirs {
         }
     }
 
+    /// The same folders as absolute paths (relative ones against the current directory), so
+    /// that the peers, which run in their own folders, find the scenes too.
+    pub fn absolute(self) -> Dirs {
+        let abs = |p: PathBuf| std::path::absolute(&p).unwrap_or(p);
+        Dirs { scenes: abs(self.scenes), shared: abs(self.shared), work: abs(self.work) }
+    }
+
     /// One line when the shipped scenes are not there (the lab cannot run without them).
     pub fn check(&self) -> Result<(), String> {
         if self.scenes.join("writeup.pbrt").is_file() {
@@ -53,6 +60,7 @@ static DIRS: OnceLock<Dirs> = OnceLock::new();
 /// the tests at the repository root). Setting the same folders again is allowed; others are an
 /// error, because rows already made would have read the first ones.
 pub fn init(dirs: Dirs) -> Result<&'static Dirs, String> {
+    let dirs = dirs.absolute();
     let set = DIRS.get_or_init(|| dirs.clone());
     if *set == dirs {
         Ok(set)
@@ -63,7 +71,7 @@ pub fn init(dirs: Dirs) -> Result<&'static Dirs, String> {
 
 /// The folders: those given to [`init`], else [`Dirs::from_env`].
 pub fn get() -> &'static Dirs {
-    DIRS.get_or_init(Dirs::from_env)
+    DIRS.get_or_init(|| Dirs::from_env().absolute())
 }
 
 /// A shipped scene file, `name` under `scenes/`.

@@ -55,24 +55,52 @@ pub fn outline_emission_correction(
     crate::exec::edges::outline_correction(tracer, sampler, (x, y), sample, OUTLINE_EMISSION_SAMPLES, raster)
 }
 
+/// Camera sample `index` of the `spp` samples of pixel (x, y).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelSample {
+    pub x: u32,
+    pub y: u32,
+    pub index: u32,
+    pub spp: u32,
+}
+
+/// How far a camera path follows a specular chain ([`follow_chain`]): at most `max_specular`
+/// specular vertices, and `bounces` for the path a plastic coat's diffuse base takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ChainDepth {
+    pub max_specular: u32,
+    pub bounces: u32,
+}
+
+/// How an edge pixel is supersampled: `samples` camera samples in all (a multiple of the
+/// render's spp), `outline` sub-pixel positions per sample for the emission correction of an
+/// outline pixel (≤ 1: none), and `light_factor` times the lights' samples at each.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EdgeSampling {
+    pub samples: u32,
+    pub outline: u32,
+    pub light_factor: u32,
+}
+
 /// The direct part (emission and direct light at the end of the specular chain, as the cache's
 /// camera samples compute it) summed over camera sample `s`'s share of an edge pixel's extra
-/// positions: a `spp` render whose edge pixel (x, y) takes `n` (a multiple of `spp`) samples
-/// gives sample `s` the samples spp + s·(n/spp − 1) + j, j < n/spp − 1, of the pixel's `n`
+/// positions: a `spp` render whose edge pixel (x, y) takes `n` = `edge.samples` (a multiple of
+/// `spp`) gives sample `s` the samples spp + s·(n/spp − 1) + j, j < n/spp − 1, of the pixel's `n`
 /// ([`crate::exec::camera_sample_of`], drawn as for `n`; under Sobol its first `spp` are the
 /// own samples, so all `n` are one stratified set). Each is uniform over the pixel, so the
 /// mean of the own sample's direct part and these is an unbiased estimate of the pixel's
 /// (`docs/light-sampling.md`, "Edges"). On an outline pixel each adds its
-/// [`crate::exec::edges::outline_correction`] from `outline` positions (> 1). `chains` = (max specular vertices,
-/// bounces of a coat).
+/// [`crate::exec::edges::outline_correction`] from `edge.outline` positions (> 1).
 pub fn edge_direct_lighting(
     tracer: &mut Tracer,
     sampler: irrgrad_math::sampler::Sampler,
-    (x, y): (u32, u32),
-    (s, spp, n): (u32, u32, u32),
-    (outline, light_factor): (u32, u32),
-    (max_specular, bounces): (u32, u32),
+    sample: PixelSample,
+    edge: EdgeSampling,
+    depth: ChainDepth,
 ) -> Vec3 {
+    let PixelSample { x, y, index: s, spp } = sample;
+    let EdgeSampling { samples: n, outline, light_factor } = edge;
+    let ChainDepth { max_specular, bounces } = depth;
     let world = tracer.world;
     let extra = n / spp.max(1) - 1;
     let mut sum = Vec3::ZERO;

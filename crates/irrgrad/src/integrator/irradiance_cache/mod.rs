@@ -72,7 +72,7 @@ pub fn gather_adaptive_at(
 }
 
 use super::next_event::camera_direct_lighting_times;
-use super::transport::{edge_direct_lighting, follow_chain};
+use super::transport::{edge_direct_lighting, follow_chain, ChainDepth, EdgeSampling, PixelSample};
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{sort_by_block, OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
@@ -204,32 +204,38 @@ impl PixelSum {
     }
 }
 
-/// Traces the camera samples of `pixels` in parallel into `out` (resized to `spp` per pixel,
-/// in order); direct light only if `shade`. Returns the rays traced and the busy
-/// thread-seconds. Camera rays follow specular chains to their first diffuse hit
-/// ([`follow_chain`], up to `max_specular` vertices; a plastic coat path-traced with `bounces`).
-fn trace_camera(
-    world: &World,
-    sampler: (Sampler, &EdgeMask),
-    (pixels, spp, shade): (&[u32], u32, bool),
-    chains: (u32, u32),
-    out: &mut Vec<CameraHit>,
-) -> (u64, f64) {
+/// What a pass's camera samples take: the sampler, the image's edge pixels, whether they are
+/// shaded (direct light) and how far they follow specular chains.
+#[derive(Clone, Copy)]
+pub(super) struct CameraSampling<'a> {
+    sampler: Sampler,
+    edges: &'a EdgeMask,
+    shade: bool,
+    depth: ChainDepth,
+}
+
+/// Traces the `spp` camera samples of each of `pixels` in parallel into `out` (resized to
+/// them, in order). Returns the rays traced and the busy thread-seconds. Camera rays follow
+/// specular chains to their first diffuse hit ([`follow_chain`]).
+fn trace_camera(world: &World, how: CameraSampling, pixels: &[u32], spp: u32, out: &mut Vec<CameraHit>) -> (u64, f64) {
     /// Pixels a task traces.
     const PIXELS: usize = 64;
     let placeholder = CameraHit { raster: glam::Vec2::ZERO, hit: None, base: Vec3::ZERO, weight: Vec3::ZERO };
     // Every slot is written below: only memory the buffer lacks is filled first.
     out.truncate(pixels.len() * spp as usize);
     out.resize(pixels.len() * spp as usize, placeholder);
+    let w = world.camera.width();
     let parts: Vec<(u64, f64)> = out
         .par_chunks_mut(PIXELS * spp as usize)
         .zip(pixels.par_chunks(PIXELS))
         .map(|(out, chunk)| {
             let start = Instant::now();
             let mut tracer = world.tracer();
-            let samples = chunk.iter().flat_map(|&pixel| (0..spp).map(move |s| (pixel, s)));
-            for (slot, (pixel, s)) in out.iter_mut().zip(samples) {
-                *slot = camera_hit(world, &mut tracer, sampler, (pixel, s, spp), shade, chains);
+            let samples = chunk
+                .iter()
+                .flat_map(|&pixel| (0..spp).map(move |index| PixelSample { x: pixel % w, y: pixel / w, index, spp }));
+            for (slot, sample) in out.iter_mut().zip(samples) {
+                *slot = camera_hit(&mut tracer, how, sample);
             }
             (tracer.rays, start.elapsed().as_secs_f64())
         })
@@ -237,42 +243,34 @@ fn trace_camera(
     (parts.iter().map(|p| p.0).sum(), parts.iter().map(|p| p.1).sum())
 }
 
-/// Camera sample `s` of `spp` of `pixel`: its first diffuse hit and, if `shade`, its direct
-/// light ([`trace_camera`]); on an edge pixel that direct light is the mean over the sample's
-/// own position and its share of the pixel's extra ones ([`edge_direct_lighting`]), on an
-/// outline pixel its emission is corrected ([`outline_correction`]). A pure function of its
-/// arguments.
-fn camera_hit(
-    world: &World,
-    tracer: &mut crate::world::Tracer,
-    (sampler, edges): (Sampler, &EdgeMask),
-    (pixel, s, spp): (u32, u32, u32),
-    shade: bool,
-    (max_specular, bounces): (u32, u32),
-) -> CameraHit {
-    let w = world.camera.width();
-    let (raster, mut stream) = camera_sample(world, sampler, pixel % w, pixel / w, s, spp);
+/// Camera sample `sample`: its first diffuse hit and, if `how.shade`, its direct light
+/// ([`trace_camera`]); on an edge pixel that direct light is the mean over the sample's own
+/// position and its share of the pixel's extra ones ([`edge_direct_lighting`]), on an outline
+/// pixel its emission is corrected ([`outline_correction`]). A pure function of its arguments.
+fn camera_hit(tracer: &mut crate::world::Tracer, how: CameraSampling, sample: PixelSample) -> CameraHit {
+    let world = tracer.world;
+    let PixelSample { x, y, index: s, spp } = sample;
+    let (raster, mut stream) = camera_sample(world, how.sampler, x, y, s, spp);
     let ray = world.camera.ray(raster);
-    let chain = follow_chain(tracer, &ray, max_specular, bounces, &mut stream);
-    let (x, y) = (pixel % w, pixel / w);
+    let chain = follow_chain(tracer, &ray, how.depth.max_specular, how.depth.bounces, &mut stream);
     // An edge pixel's light samples are already many (n / spp positions each): no factor.
-    let n = edges.samples(x, y, spp);
-    let factor = if n > spp { 1 } else { edges.light_factor(x, y) };
+    let n = how.edges.samples(x, y, spp);
+    let light_factor = if n > spp { 1 } else { how.edges.light_factor(x, y) };
     let mut base = match &chain.hit {
         None => chain.radiance,
-        Some(hit) if shade => {
-            chain.radiance + chain.weight * camera_direct_lighting_times(tracer, hit, &mut stream, factor)
+        Some(hit) if how.shade => {
+            chain.radiance + chain.weight * camera_direct_lighting_times(tracer, hit, &mut stream, light_factor)
         }
         Some(_) => Vec3::ZERO,
     };
-    if shade {
-        let outline = if edges.on_outline(x, y) { outline_positions(n) } else { 0 };
+    if how.shade {
+        let outline = if how.edges.on_outline(x, y) { outline_positions(n) } else { 0 };
         if outline > 1 {
-            base += outline_correction(tracer, sampler, (x, y), s, outline, raster);
+            base += outline_correction(tracer, how.sampler, (x, y), s, outline, raster);
         }
         if n > spp {
-            let extra =
-                edge_direct_lighting(tracer, sampler, (x, y), (s, spp, n), (outline, factor), (max_specular, bounces));
+            let edge = EdgeSampling { samples: n, outline, light_factor };
+            let extra = edge_direct_lighting(tracer, how.sampler, sample, edge, how.depth);
             base = (base + extra) / (n / spp) as f32;
         }
     }

@@ -127,10 +127,9 @@ impl Context<'_> {
                 _ => chunk_of_pass,
             };
             // Camera hits and direct light of the chunk, in parallel (independent of the cache).
-            let chains = (self.settings.max_specular_depth, self.settings.bounces);
+            let how = self.camera_sampling(pass.shade);
             let t_trace = Instant::now();
-            let (camera_rays, busy) =
-                trace_camera(self.world, (self.sampler, &self.edges), (pixels, spp, pass.shade), chains, samples);
+            let (camera_rays, busy) = trace_camera(self.world, how, pixels, spp, samples);
             part.phases.camera.add(t_trace.elapsed().as_secs_f64(), busy);
             part.rays += camera_rays;
             part.camera_seconds += t_camera.elapsed().as_secs_f64();

@@ -11,6 +11,7 @@ use super::stats::PhaseSums;
 use crate::cache::order::{block_of, PassKind};
 use crate::cache::{Cache, CacheSettings, LookupParams, LookupScratch, Neighbourhood, Record};
 use crate::exec::crew::with_crew;
+use crate::integrator::transport::ChainDepth;
 use crate::world::{SurfaceHit, World};
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::Sampler;
@@ -74,6 +75,12 @@ impl<'a> Context<'a> {
         let full = crate::tile::PixelBounds::full(world.camera.width(), world.camera.height());
         let edges = crate::exec::edges::EdgeMask::new(world, full, sampler.edge_samples);
         Context { world, settings, sampler, diagonal, edges, camera_samples: Default::default() }
+    }
+
+    /// What this render's camera samples take; `shade`: with their direct light.
+    pub(super) fn camera_sampling(&self, shade: bool) -> super::CameraSampling<'_> {
+        let depth = ChainDepth { max_specular: self.settings.max_specular_depth, bounces: self.settings.bounces };
+        super::CameraSampling { sampler: self.sampler, edges: &self.edges, shade, depth }
     }
 
     /// Interpolates the cache at sample `s` (one of `pixel`'s samples; empty: unknown); where

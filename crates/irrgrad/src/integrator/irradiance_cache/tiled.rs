@@ -33,6 +33,7 @@ use super::{cache_file::read_cache_file, camera_hit, run_order, IrradianceCacheI
 use crate::cache::file::{self, code_path_label, CODE_PATH_BYTES};
 use crate::cache::order::{block_of, OrderKind, Pass, PassKind};
 use crate::cache::{Cache, LookupParams, Record};
+use crate::integrator::transport::PixelSample;
 use crate::integrator::{IntegratorError, RenderOptions, RenderOutput};
 use crate::world::World;
 use glam::Vec3;
@@ -192,7 +193,7 @@ impl IrradianceCacheIntegrator {
                 let mut whole = PassPart::default();
                 for part in parts(k)? {
                     let mut tile = decode_records(&part.records.1, &part.records.0, &code_path)?;
-                    decode_pixels(&part.pixels.1, &part.pixels.0, &code_path, &mut tile, (&ctx, opts.spp))?;
+                    decode_pixels(&part.pixels.1, &part.pixels.0, &code_path, &mut tile, &ctx, opts.spp)?;
                     whole.extend(tile);
                 }
                 frame.apply(&ctx, &mut cache, pass, whole, opts.spp);
@@ -395,7 +396,8 @@ fn decode_pixels(
     name: &str,
     code_path: &str,
     part: &mut PassPart,
-    (ctx, spp): (&Context, u32),
+    ctx: &Context,
+    spp: u32,
 ) -> Result<(), IntegratorError> {
     let mut c = Cursor::open(data, name, PIXELS_MAGIC, code_path)?;
     let aov = c.u32()? != 0;
@@ -415,13 +417,14 @@ fn decode_pixels(
         revisits.push((pixel, sample, Shaded { irradiance, records, one_sided: (has != 0).then_some(value) }));
     }
     c.close()?;
-    let chains = (ctx.settings.max_specular_depth, ctx.settings.bounces);
+    let how = ctx.camera_sampling(false);
+    let w = ctx.world.camera.width();
     part.revisit = revisits
         .par_iter()
         .map_init(
             || ctx.world.tracer(),
             |tracer, &(pixel, sample, old)| {
-                let hit = camera_hit(ctx.world, tracer, (ctx.sampler, &ctx.edges), (pixel, sample, spp), false, chains);
+                let hit = camera_hit(tracer, how, PixelSample { x: pixel % w, y: pixel / w, index: sample, spp });
                 Revisit { pixel, sample, hit, old }
             },
         )
