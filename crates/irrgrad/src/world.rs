@@ -398,7 +398,7 @@ impl World {
 
     /// A tracer that counts the rays one task traces (no shared counter on the hot path).
     pub fn tracer(&self) -> Tracer<'_> {
-        Tracer { world: self, rays: 0, pixel_lights: PixelLights::default() }
+        Tracer { world: self, rays: 0, pixel_lights: PixelLights::default(), supersampled_pixel: false }
     }
 
     fn shade(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
@@ -501,6 +501,10 @@ pub struct Tracer<'w> {
     /// The light importances kept for the camera samples of the pixel being estimated (the
     /// pixel driver opens and closes it; [`crate::light::pixel`]).
     pub pixel_lights: PixelLights,
+    /// Whether the camera samples being estimated are an edge pixel's (the per-pixel driver
+    /// sets it for each pixel): their many positions already average many light choices, so
+    /// next-event estimation chooses one light for them.
+    pub supersampled_pixel: bool,
 }
 
 impl Tracer<'_> {

@@ -328,25 +328,3 @@ pub fn outline_correction(
     let own = world.camera.ray(raster);
     sum / set.len() as f32 - tracer.seen_emission(&own)
 }
-
-thread_local! {
-    /// Whether the camera samples being estimated on this thread are an edge pixel's (set by
-    /// the pixel drivers, [`in_supersampled_pixel`]): their many positions already average
-    /// many light choices, so they choose one light.
-    static SUPERSAMPLED_PIXEL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Runs `f` (a pixel's camera samples, on this thread) knowing whether the pixel takes edge
-/// samples (the transport's `camera_chosen_lights` reads it, [`in_edge_pixel`]). A function of the pixel only: deterministic.
-pub fn in_supersampled_pixel<R>(supersampled: bool, f: impl FnOnce() -> R) -> R {
-    let was = SUPERSAMPLED_PIXEL.with(|c| c.replace(supersampled));
-    let r = f();
-    SUPERSAMPLED_PIXEL.with(|c| c.set(was));
-    r
-}
-
-/// Whether this thread is estimating the camera samples of a pixel that takes edge samples
-/// ([`in_supersampled_pixel`]).
-pub fn in_edge_pixel() -> bool {
-    SUPERSAMPLED_PIXEL.with(|c| c.get())
-}

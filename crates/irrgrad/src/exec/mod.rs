@@ -10,7 +10,7 @@ pub mod edges;
 use crate::embree::enable_flush_to_zero;
 use crate::tile::PixelBounds;
 use crate::world::{Tracer, World};
-use edges::{in_supersampled_pixel, outline_correction, outline_positions};
+use edges::{outline_correction, outline_positions};
 use glam::{Vec2, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
 use irrgrad_math::sampler::{Sampler, Stream};
@@ -111,17 +111,17 @@ where
                     let n = mask.samples(x, y, spp);
                     let outline = if mask.on_outline(x, y) { outline_positions(n) } else { 0 };
                     tracer.pixel_lights.begin_pixel();
-                    in_supersampled_pixel(n > spp, || {
-                        for s in 0..n {
-                            let (raster, mut stream) = camera_sample_of(world, sampler, joint, x, y, s, n);
-                            values.fill(Vec3::ZERO);
-                            sample(&mut tracer, raster, &mut stream, &mut values);
-                            if outline > 1 {
-                                values[0] += outline_correction(&mut tracer, sampler, (x, y), s, outline, raster);
-                            }
-                            sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);
+                    tracer.supersampled_pixel = n > spp;
+                    for s in 0..n {
+                        let (raster, mut stream) = camera_sample_of(world, sampler, joint, x, y, s, n);
+                        values.fill(Vec3::ZERO);
+                        sample(&mut tracer, raster, &mut stream, &mut values);
+                        if outline > 1 {
+                            values[0] += outline_correction(&mut tracer, sampler, (x, y), s, outline, raster);
                         }
-                    });
+                        sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);
+                    }
+                    tracer.supersampled_pixel = false;
                     tracer.pixel_lights.end_pixel();
                     sum.iter_mut().for_each(|v| *v /= n as f32);
                 }

@@ -98,7 +98,7 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
 /// The count is a function of the receiver alone, so the estimate stays unbiased. The BVH does
 /// not know the spread: it always takes two. Five dimensions (docs/light-sampling.md, "Edges").
 fn camera_chosen_lights(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    let spread = if crate::exec::edges::in_edge_pixel() { -1.0 } else { CAMERA_SPREAD_SHARE };
+    let spread = if tracer.supersampled_pixel { -1.0 } else { CAMERA_SPREAD_SHARE };
     let lights = &tracer.world.lights;
     let (u_pick, u_point) = (stream.next(), stream.next2());
     let set = stream.set2(2);
