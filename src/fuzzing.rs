@@ -23,7 +23,7 @@ pub fn mitsuba_xml(data: &[u8]) -> Result<(), String> {
     let desc =
         crate::scene::mitsuba::parse_bytes_no_files(data, Path::new(MITSUBA_SOURCE)).map_err(|e| e.to_string())?;
     let _ = desc.triangle_count();
-    crate::scene::pbrt::check_renderable(&desc).map_err(|e| e.to_string())
+    crate::scene::mitsuba::check_renderable(&desc).map_err(|e| e.to_string())
 }
 
 /// The PLY parser, then the checks a bare mesh scene gets.

@@ -372,6 +372,14 @@ struct BenchArgs {
     /// Only the real-scene rows (dragon, 10M-triangle terrain, dense instances).
     #[arg(long)]
     real_scenes: bool,
+    /// Only the loading rows: one big mesh written as binary PLY (from pbrt and from Mitsuba
+    /// XML), .glb and .gltf + .bin in a temporary folder ($TMPDIR; about 3× --loading-mb of
+    /// disk), each loaded as `render` loads it, then its BVH built.
+    #[arg(long)]
+    loading: bool,
+    /// Size of each mesh file of --loading, in MB.
+    #[arg(long, value_name = "MB", default_value_t = 1024, value_parser = clap::value_parser!(u64).range(1..=3500))]
+    loading_mb: u64,
     /// Bounce rays per camera sample of the peer table's brute-force reference [default: 4096, 16384
     /// without --all; rendered once, then read from target/bench-references/].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
@@ -489,6 +497,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Bench(b) if b.real_scenes => {
             irrgrad::outfile::print_stdout(&irrgrad::bench::real_scenes::table(!b.all, b.threads.unwrap_or(0))?)?
+        }
+        Command::Bench(b) if b.loading => {
+            let bench = irrgrad::bench::loading::LoadingBench { megabytes: b.loading_mb, ..Default::default() };
+            irrgrad::outfile::print_stdout(&irrgrad::bench::loading::loading_table(&bench)?)?
         }
         Command::Bench(b) if b.peers => irrgrad::outfile::print_stdout(&irrgrad::bench::peer_table(
             !b.all,

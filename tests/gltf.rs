@@ -279,6 +279,113 @@ fn strips_fans_and_unindexed_primitives() {
     assert!(desc.warnings.iter().any(|w| w.contains("mode Lines skipped")), "{:?}", desc.warnings);
 }
 
+/// The readers' fast paths (dense floats, dense indices read straight into triangles) and their
+/// general ones (strided views, sparse substitutions, normalized integers) give the same
+/// vertices; a primitive using part of a shared accessor keeps its vertices in index order.
+#[test]
+fn interleaved_sparse_and_shared_vertex_data_read_alike() {
+    let mut d = Doc::default();
+    // Five vertices interleaved in one view (stride 32): position, normal, uv.
+    let verts: [([f32; 3], [f32; 3], [f32; 2]); 5] = [
+        ([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0]),
+        ([1.0, 0.0, 0.0], [0.0, 0.0, 2.0], [1.0, 0.0]),
+        ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0]),
+        ([1.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 1.0]),
+        ([2.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.5, 0.25]),
+    ];
+    let interleaved: Vec<u8> = verts
+        .iter()
+        .flat_map(|(p, n, t)| p.iter().chain(n).chain(t).flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>())
+        .collect();
+    let view = d.view(&interleaved);
+    d.views[view]["byteStride"] = json!(32);
+    let at = |offset: usize, ty: &str| json!({"bufferView": view, "byteOffset": offset, "componentType": 5126, "count": 5, "type": ty});
+    let mut pos = at(0, "VEC3");
+    pos["min"] = json!([0.0, 0.0, 0.0]);
+    pos["max"] = json!([2.0, 1.0, 0.0]);
+    d.accessors.extend([pos, at(12, "VEC3"), at(24, "VEC2")]);
+    let (p, n, t) = (0, 1, 2);
+    // Indices as u8 (two triangles and a stray index), u16 and u32.
+    let u8_view = d.view(&[3, 1, 2, 4, 3, 2, 0]);
+    d.accessors.push(json!({"bufferView": u8_view, "componentType": 5121, "count": 7, "type": "SCALAR"}));
+    let u32_bytes: Vec<u8> = [0u32, 1, 2].iter().flat_map(|i| i.to_le_bytes()).collect();
+    let u32_view = d.view(&u32_bytes);
+    d.accessors.push(json!({"bufferView": u32_view, "componentType": 5125, "count": 3, "type": "SCALAR"}));
+    let u16_index = d.indices(&[0, 1, 2]);
+    // The positions again, tightly packed, with vertex 1 replaced by a sparse value.
+    let dense = d.vec3(&verts.map(|v| v.0));
+    let sparse_index = d.view(&[1, 0, 0, 0]);
+    let sparse_value = d.view(&[5.0f32, 6.0, 7.0].iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>());
+    let mut sparse = d.accessors[dense].clone();
+    sparse["max"] = json!([5.0, 6.0, 7.0]);
+    sparse["sparse"] = json!({"count": 1, "indices": {"bufferView": sparse_index, "componentType": 5125},
+                              "values": {"bufferView": sparse_value}});
+    d.accessors.push(sparse);
+    let sparse = d.accessors.len() - 1;
+    // Normalized u16 uvs (general path): 65535 = 1.
+    let uv16: Vec<u8> =
+        [0u16, 0, 65535, 0, 0, 65535, 65535, 65535, 32768, 0].iter().flat_map(|x| x.to_le_bytes()).collect();
+    let uv16_view = d.view(&uv16);
+    d.accessors
+        .push(json!({"bufferView": uv16_view, "componentType": 5123, "normalized": true, "count": 5, "type": "VEC2"}));
+    let uv16 = d.accessors.len() - 1;
+    let doc = d.finish(json!({
+        "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [
+            {"attributes": {"POSITION": p, "NORMAL": n, "TEXCOORD_0": t}, "indices": 3},
+            {"attributes": {"POSITION": dense}, "indices": 4},
+            {"attributes": {"POSITION": sparse, "TEXCOORD_0": uv16}, "indices": u16_index},
+        ]}],
+    }));
+    let desc = parse(&doc);
+    assert_eq!(desc.shapes.len(), 3);
+    let first = mesh_of(&desc.shapes[0]);
+    // Vertices 1..=4 are used, kept in index order and renumbered from 0.
+    assert_eq!(first.positions, verts[1..].iter().map(|v| Vec3::from(v.0)).collect::<Vec<_>>());
+    assert_eq!(first.indices, [[2, 0, 1], [3, 2, 1]]);
+    assert_eq!(first.normals.as_ref().unwrap()[0], Vec3::Z, "normals renormalised");
+    let uvs: Vec<glam::Vec2> = verts[1..].iter().map(|v| glam::Vec2::new(v.2[0], 1.0 - v.2[1])).collect();
+    assert_eq!(first.uvs.as_ref().unwrap(), &uvs, "(u, 1 - v) from a strided view");
+    assert!(desc.warnings.iter().any(|w| w.contains("7 vertices is not a multiple of 3; the last 1 ignored")));
+    let second = mesh_of(&desc.shapes[1]);
+    assert_eq!(second.positions, verts[..3].iter().map(|v| Vec3::from(v.0)).collect::<Vec<_>>());
+    assert_eq!(second.indices, [[0, 1, 2]]);
+    let third = mesh_of(&desc.shapes[2]);
+    assert_eq!(third.positions, [Vec3::ZERO, Vec3::new(5.0, 6.0, 7.0), Vec3::Y], "the sparse value replaces vertex 1");
+    assert_eq!(third.uvs.as_ref().unwrap(), &[glam::Vec2::new(0.0, 1.0), glam::Vec2::new(1.0, 1.0), glam::Vec2::ZERO]);
+    // An out-of-range index is refused, in a triangle and in the stray element.
+    let e = parse_err(&with_index(&doc, 4, 9));
+    assert!(e.contains("index 9 at element 4 is out of range: POSITION has 5 vertices"), "{e}");
+    let e = parse_err(&with_index(&doc, 6, 9));
+    assert!(e.contains("index 9 at element 6 is out of range: POSITION has 5 vertices"), "{e}");
+}
+
+/// `doc` with byte `element` of its u8 index view (`bufferViews[1]`) set to `value`.
+fn with_index(doc: &Value, element: usize, value: u8) -> Value {
+    let mut doc = doc.clone();
+    let uri = doc["buffers"][0]["uri"].as_str().unwrap().to_string();
+    let mut bin = unbase64(uri.split_once(',').unwrap().1);
+    let offset = doc["bufferViews"][1]["byteOffset"].as_u64().unwrap() as usize;
+    bin[offset + element] = value;
+    doc["buffers"][0]["uri"] = json!(format!("data:application/octet-stream;base64,{}", base64(&bin)));
+    doc
+}
+
+fn unbase64(s: &str) -> Vec<u8> {
+    const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let (mut out, mut acc, mut bits) = (Vec::new(), 0u32, 0);
+    for c in s.bytes().filter(|&c| c != b'=') {
+        acc = acc << 6 | A.iter().position(|&a| a == c).unwrap() as u32;
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+            acc &= (1 << bits) - 1;
+        }
+    }
+    out
+}
+
 // ---------------------------------------------------------------- the binary
 
 fn irrgrad(args: &[&str]) -> std::process::Output {

@@ -1140,7 +1140,14 @@ fn formats(v: &mut Vec<Case>) {
     let mut dark =
         case("Mitsuba XML without lights").file("scene.xml", MITSUBA.replace("<emitter type=\"constant\"/>", ""));
     dark.args = render("scene.xml");
-    add(dark.fails(&["the scene has no lights"]));
+    // The cure in Mitsuba's words (an <emitter>) and irrgrad's flag, not pbrt's LightSource.
+    add(dark
+        .fails(&[
+            "scene.xml: the scene has no lights (no <emitter>, no shape with an area <emitter>)",
+            "add an <emitter> to the scene (<emitter type=\"constant\"/> is a uniform sky)",
+            "--environment R,G,B",
+        ])
+        .not("LightSource"));
     add(case("info on Mitsuba XML").file("scene.xml", MITSUBA).args(&["info", "{dir}/scene.xml"]).ok());
     // glTF is read (tests/gltf.rs has its own hostile files): an empty scene has no lights.
     let gltf_case = |name: &str, file: &str, bytes: Vec<u8>| {

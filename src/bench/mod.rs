@@ -2,6 +2,7 @@
 //! path-tracer samples per second, printed as a table. Speed targets live here, never in tests.
 pub mod cache;
 pub mod lights;
+pub mod loading;
 pub mod peers;
 pub mod real_scenes;
 
@@ -40,6 +41,11 @@ pub enum BenchError {
     Threads(#[from] ThreadError),
     #[error("benchmark: no {0}")]
     Missing(&'static str),
+    #[error("{path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    /// Two arms that must agree do not (e.g. the same mesh loaded from two formats).
+    #[error("benchmark: {0}")]
+    Mismatch(String),
 }
 
 /// One row of the table.

@@ -487,12 +487,11 @@ pub fn load_with_options(path: &Path, options: &LoadOptions) -> Result<SceneDesc
         desc.warnings.push(format!("{}: -D {name}: only Mitsuba XML scenes have parameters; ignored", path.display()));
     }
     finish(&mut desc, options)?;
-    let lights = match format {
-        SceneFormat::Gltf => gltf::LIGHT_SOURCES,
-        SceneFormat::MitsubaXml => "no emitter",
-        _ => pbrt::LIGHT_SOURCES,
-    };
-    check_renderable(&desc, lights)?;
+    match format {
+        SceneFormat::Gltf => check_renderable(&desc, gltf::LIGHT_SOURCES)?,
+        SceneFormat::MitsubaXml => mitsuba::check_renderable(&desc)?,
+        _ => check_renderable(&desc, pbrt::LIGHT_SOURCES)?,
+    }
     Ok(desc)
 }
 
@@ -545,17 +544,24 @@ pub fn select_camera(desc: &mut SceneDescription, choice: &str) -> Result<(), Sc
     Ok(())
 }
 
+/// The cure the "no lights" message names for formats whose files cannot hold a sky of their
+/// own in a line (pbrt can, but `--environment` works for every format).
+pub const ENVIRONMENT_CURE: &str = "add --environment 1,1,1 for a uniform sky";
+
 /// The checks a whole scene must pass to be worth rendering (applied by [`load`], not to
 /// fragments): a light, and geometry not all degenerate. `light_sources` names what the format
 /// calls lights, for the message (e.g. "no LightSource, no AreaLightSource").
 pub fn check_renderable(desc: &SceneDescription, light_sources: &str) -> Result<(), SceneError> {
+    check_renderable_or(desc, light_sources, ENVIRONMENT_CURE)
+}
+
+/// [`check_renderable`] whose "no lights" message ends with `cure` (what to add, in the
+/// format's own words).
+pub fn check_renderable_or(desc: &SceneDescription, light_sources: &str, cure: &str) -> Result<(), SceneError> {
     let path = desc.source.display().to_string();
     let fail = |message: String| Err(SceneError::Input { path: path.clone(), message });
     if desc.lights.is_empty() && desc.area_light_count() == 0 {
-        return fail(format!(
-            "the scene has no lights ({light_sources}), so the image would be black; add --environment 1,1,1 for a \
-             uniform sky"
-        ));
+        return fail(format!("the scene has no lights ({light_sources}), so the image would be black; {cure}"));
     }
     if desc.shapes.is_empty() && desc.instances.is_empty() {
         return fail("the scene has no geometry (no shapes outside object definitions)".into());

@@ -304,6 +304,7 @@ pub fn parse_with_warnings(bytes: &[u8]) -> Result<(TriangleMesh, Vec<String>), 
         }
         match e.name.as_str() {
             "vertex" => vertices(&mut src, e, &mut b)?,
+            "face" if triangle_faces(&mut src, e, &mut b)? => {}
             "face" | "tristrips" => {
                 let strips = e.name == "tristrips";
                 let mut list = Vec::new();
@@ -434,6 +435,43 @@ impl Body<'_> {
     }
 }
 
+/// The common binary face element (one integer list of vertex indices per record, nothing
+/// else), with triangles decoded straight into the mesh; any other record (a polygon, a bad
+/// index, a truncated file) takes the general reader, which words the error. Returns `false`
+/// (nothing read) for other layouts.
+fn triangle_faces(src: &mut Body, e: &Element, b: &mut Builder) -> Result<bool, String> {
+    let (Format::Binary { big }, [Prop::List { count, item, name }]) = (src.format, e.props.as_slice()) else {
+        return Ok(false);
+    };
+    if !is_index_list(name) || !count.is_integer() || !item.is_integer() {
+        return Ok(false);
+    }
+    let (count, item) = (*count, *item);
+    let (cn, n) = (count.size(), item.size());
+    let record = cn + 3 * n;
+    // A face of 3 indices when the file has fewer vertices is refused by `Builder::face`.
+    let nverts = if b.nverts >= 3 { b.nverts as f64 } else { 0.0 };
+    b.indices.reserve(e.count.min((src.bytes.len() - src.pos) / record));
+    let mut poly = Vec::new();
+    for r in 0..e.count {
+        let at = src.pos;
+        if let Some(rec) = src.bytes.get(at..at + record) {
+            if count.get(rec, big) == 3.0 {
+                let t = [0, 1, 2].map(|k| item.get(&rec[cn + k * n..], big));
+                if t.iter().all(|&v| v >= 0.0 && v < nverts) {
+                    b.indices.push(t.map(|v| v as u32));
+                    src.pos = at + record;
+                    continue;
+                }
+            }
+        }
+        poly.clear();
+        src.list(count, item, &mut poly).map_err(|m| format!("face {r}: {m}"))?;
+        b.face(&poly).map_err(|m| format!("face {r}: {m}"))?;
+    }
+    Ok(true)
+}
+
 /// Reads the vertex element; binary records with only scalars use a fixed-stride loop.
 fn vertices(src: &mut Body, e: &Element, b: &mut Builder) -> Result<(), String> {
     let find = |n: &str| e.props.iter().position(|p| matches!(p, Prop::Scalar { name, .. } if name == n));
@@ -445,6 +483,9 @@ fn vertices(src: &mut Body, e: &Element, b: &mut Builder) -> Result<(), String> 
         _ => None,
     };
     b.has_normals = normal.is_some();
+    if normal.is_some() {
+        b.normals.reserve(e.count);
+    }
     // Texture coordinates under any of the names PLY writers use (pbrt reads the same four).
     let uv = [("u", "v"), ("s", "t"), ("texture_u", "texture_v"), ("texture_s", "texture_t")]
         .iter()
@@ -505,4 +546,63 @@ fn vertices(src: &mut Body, e: &Element, b: &mut Builder) -> Result<(), String> 
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A PLY of four vertices and `faces` (lists of indices), ascii or binary little endian,
+    /// with `extra` (a scalar after the list, which keeps the binary reader off its fast path).
+    fn ply(faces: &[&[i32]], binary: bool, extra: bool) -> Vec<u8> {
+        let format = if binary { "binary_little_endian" } else { "ascii" };
+        let mut out = format!(
+            "ply\nformat {format} 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n\
+             element face {}\nproperty list uchar int vertex_indices\n{}end_header\n",
+            faces.len(),
+            if extra { "property uchar flags\n" } else { "" }
+        )
+        .into_bytes();
+        let verts = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+        for v in verts {
+            if binary {
+                out.extend(v.iter().flat_map(|x| x.to_le_bytes()));
+            } else {
+                out.extend(format!("{} {} {}\n", v[0], v[1], v[2]).bytes());
+            }
+        }
+        for f in faces {
+            if binary {
+                out.push(f.len() as u8);
+                out.extend(f.iter().flat_map(|i| i.to_le_bytes()));
+                if extra {
+                    out.push(7);
+                }
+            } else {
+                let list: Vec<String> = f.iter().map(|i| i.to_string()).collect();
+                out.extend(format!("{} {}{}\n", f.len(), list.join(" "), if extra { " 7" } else { "" }).bytes());
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn binary_triangles_read_like_every_other_layout() {
+        let faces: &[&[i32]] = &[&[0, 1, 2], &[0, 1, 2, 3], &[3, 2, 1], &[1, 2], &[2, 3, 0]];
+        let reference = parse_with_warnings(&ply(faces, false, false)).unwrap();
+        assert_eq!(reference.0.indices, [[0, 1, 2], [0, 1, 2], [0, 2, 3], [3, 2, 1], [2, 3, 0]]);
+        for (binary, extra) in [(true, false), (true, true), (false, true)] {
+            assert_eq!(parse_with_warnings(&ply(faces, binary, extra)).unwrap(), reference, "{binary} {extra}");
+        }
+        for bad in [[0, 1, 4], [0, -1, 2]] {
+            let faces: &[&[i32]] = &[&[0, 1, 2], &bad];
+            let want = parse(&ply(faces, true, true)).unwrap_err();
+            assert_eq!(parse(&ply(faces, true, false)).unwrap_err(), want);
+            assert!(want.starts_with("face 1: vertex index"), "{want}");
+        }
+        // Truncated in the middle of a triangle: the general reader's message.
+        let mut cut = ply(&[&[0, 1, 2], &[1, 2, 3]], true, false);
+        cut.truncate(cut.len() - 2);
+        assert!(parse(&cut).unwrap_err().contains("truncated"), "{:?}", parse(&cut));
+    }
 }

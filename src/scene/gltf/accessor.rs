@@ -82,6 +82,73 @@ impl Elements<'_> {
         self.raw(i, 0) as u32
     }
 
+    /// The dense data when it is plain `f32`s with no sparse substitutions (read in bulk).
+    fn dense_f32(&self) -> Option<Strided<'_>> {
+        match self.base {
+            Some(b) if self.sparse.is_empty() && !self.normalized && self.component == ComponentType::F32 => Some(b),
+            _ => None,
+        }
+    }
+
+    /// The first `N` components (as [`Elements::float`] reads them) of elements `which`, in that
+    /// order, or of every element when `which` is `None`, each passed through `make`. Plain
+    /// `f32` data is read in bulk: the bounds were checked when the accessor was placed, so
+    /// every element's bytes are there (`N` must not exceed the accessor's components).
+    pub fn floats<const N: usize, T>(&self, which: Option<&[u32]>, make: impl Fn([f32; N]) -> T) -> Vec<T> {
+        let Some(b) = self.dense_f32() else {
+            let read = |i: usize| make(std::array::from_fn(|c| self.float(i, c)));
+            return match which {
+                Some(w) => w.iter().map(|&i| read(i as usize)).collect(),
+                None => (0..self.count).map(read).collect(),
+            };
+        };
+        let decode = |e: &[u8]| -> [f32; N] {
+            std::array::from_fn(|c| f32::from_le_bytes([e[4 * c], e[4 * c + 1], e[4 * c + 2], e[4 * c + 3]]))
+        };
+        match which {
+            Some(w) => w
+                .iter()
+                .map(|&i| {
+                    let at = b.offset + i as usize * b.stride;
+                    make(decode(&b.bytes[at..at + 4 * N]))
+                })
+                .collect(),
+            None if b.stride == 4 * N => {
+                b.bytes[b.offset..b.offset + self.count * 4 * N].chunks_exact(4 * N).map(|e| make(decode(e))).collect()
+            }
+            None => b.bytes[b.offset..].chunks(b.stride).take(self.count).map(|e| make(decode(e))).collect(),
+        }
+    }
+
+    /// The elements of a scalar unsigned-integer accessor (indices) in groups of `K` (a last
+    /// group that is not full is left out), read in bulk when dense.
+    pub fn uint_groups<const K: usize>(&self) -> Vec<[u32; K]> {
+        let size = component_size(self.component);
+        let groups = self.count / K;
+        let dense = match self.base {
+            Some(b) if self.sparse.is_empty() && b.stride == size => {
+                Some(&b.bytes[b.offset..b.offset + groups * K * size])
+            }
+            _ => None,
+        };
+        match (dense, self.component) {
+            (Some(bytes), ComponentType::U8) => {
+                bytes.chunks_exact(K).map(|g| std::array::from_fn(|k| g[k] as u32)).collect()
+            }
+            (Some(bytes), ComponentType::U16) => bytes
+                .chunks_exact(2 * K)
+                .map(|g| std::array::from_fn(|k| u16::from_le_bytes([g[2 * k], g[2 * k + 1]]) as u32))
+                .collect(),
+            (Some(bytes), ComponentType::U32) => bytes
+                .chunks_exact(4 * K)
+                .map(|g| {
+                    std::array::from_fn(|k| u32::from_le_bytes([g[4 * k], g[4 * k + 1], g[4 * k + 2], g[4 * k + 3]]))
+                })
+                .collect(),
+            _ => (0..groups).map(|g| std::array::from_fn(|k| self.uint(g * K + k))).collect(),
+        }
+    }
+
     /// Whether the accessor holds unsigned integers that are not normalized (what indices must be).
     pub fn is_unsigned_int(&self) -> bool {
         !self.normalized && matches!(self.component, ComponentType::U8 | ComponentType::U16 | ComponentType::U32)
@@ -96,7 +163,7 @@ impl Elements<'_> {
 /// Reads accessors of one document against its loaded buffers.
 pub(super) struct Accessors<'a> {
     pub root: &'a json::Root,
-    pub buffers: &'a [Vec<u8>],
+    pub buffers: &'a [super::container::Buffer<'a>],
     pub path: &'a Path,
     /// Most elements an accessor without a buffer view (all zeros until its sparse values) may
     /// claim: bounded by the input's size, so a tiny file cannot ask for a huge allocation.

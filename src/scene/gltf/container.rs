@@ -15,11 +15,15 @@ const CHUNK_JSON: u32 = 0x4E4F_534A;
 /// `BIN\0` as a little-endian chunk type.
 const CHUNK_BIN: u32 = 0x004E_4942;
 
+/// One buffer's bytes: a GLB's `BIN` chunk is borrowed from the file's bytes (not copied),
+/// external files and data URIs are owned.
+pub(super) type Buffer<'a> = std::borrow::Cow<'a, [u8]>;
+
 /// A parsed and validated glTF document with its buffers.
-pub(super) struct Asset {
+pub(super) struct Asset<'a> {
     pub root: json::Root,
     /// Each buffer's bytes (`buffers[i]`), at least `byteLength` long.
-    pub buffers: Vec<Vec<u8>>,
+    pub buffers: Vec<Buffer<'a>>,
     /// Files read besides the asset itself (external buffers), for `inputs`.
     pub files: Vec<PathBuf>,
     /// Non-fatal findings (bytes after a GLB's declared length, ...).
@@ -194,7 +198,7 @@ fn validate(root: json::Root, path: &Path) -> Result<json::Root, GltfError> {
 /// Reads a glTF asset from `bytes` (a GLB when it starts with the magic `glTF`, else JSON):
 /// parses, validates and loads its buffers (`options.files` off: only the GLB chunk and data
 /// URIs).
-pub(super) fn read(bytes: &[u8], path: &Path, options: &ParseOptions) -> Result<Asset, GltfError> {
+pub(super) fn read<'a>(bytes: &'a [u8], path: &Path, options: &ParseOptions) -> Result<Asset<'a>, GltfError> {
     let mut warnings = Vec::new();
     let (root, bin) = if bytes.starts_with(b"glTF") {
         let glb = split_glb(bytes, path, &mut warnings)?;
@@ -221,8 +225,8 @@ pub(super) fn read(bytes: &[u8], path: &Path, options: &ParseOptions) -> Result<
             at: format!("buffers[{i}]"),
             message,
         };
-        let data: Vec<u8> = match (&buffer.uri, bin) {
-            (None, Some(bin)) if i == 0 => bin.to_vec(),
+        let data: Buffer = match (&buffer.uri, bin) {
+            (None, Some(bin)) if i == 0 => Buffer::Borrowed(bin),
             (None, None) if i == 0 && bytes.starts_with(b"glTF") => {
                 return Err(invalid("refers to the GLB's BIN chunk, which the file does not have".into()))
             }
@@ -230,7 +234,7 @@ pub(super) fn read(bytes: &[u8], path: &Path, options: &ParseOptions) -> Result<
             (Some(uri), _) => {
                 let resolved = resolve_uri(uri, &dir, options).map_err(invalid)?;
                 files.extend(resolved.file);
-                resolved.data
+                Buffer::Owned(resolved.data)
             }
         };
         let declared = buffer.byte_length.0;
@@ -353,7 +357,7 @@ pub(super) struct ViewError {
 /// byte stride.
 pub(super) fn buffer_view<'a>(
     root: &json::Root,
-    buffers: &'a [Vec<u8>],
+    buffers: &'a [Buffer<'_>],
     index: usize,
 ) -> Result<ViewSlice<'a>, ViewError> {
     let missing = |message: String| ViewError { at: None, message };

@@ -27,7 +27,7 @@ pub(super) struct Converted {
 /// Converts materials and reads the images they use (each image once per encoding).
 pub(super) struct Materials<'a> {
     pub root: &'a json::Root,
-    pub buffers: &'a [Vec<u8>],
+    pub buffers: &'a [super::container::Buffer<'a>],
     pub path: &'a Path,
     pub options: &'a ParseOptions,
     images: HashMap<(usize, bool), Arc<Image>>,
@@ -39,7 +39,12 @@ pub(super) struct Materials<'a> {
 const METAL_THRESHOLD: f32 = 0.5;
 
 impl<'a> Materials<'a> {
-    pub fn new(root: &'a json::Root, buffers: &'a [Vec<u8>], path: &'a Path, options: &'a ParseOptions) -> Self {
+    pub fn new(
+        root: &'a json::Root,
+        buffers: &'a [super::container::Buffer<'a>],
+        path: &'a Path,
+        options: &'a ParseOptions,
+    ) -> Self {
         Materials { root, buffers, path, options, images: HashMap::new(), files: Vec::new() }
     }
 

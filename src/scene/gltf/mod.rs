@@ -184,13 +184,6 @@ impl Bounds {
     }
 }
 
-/// A primitive's triangles over the vertices they use.
-struct Compacted {
-    indices: Vec<[u32; 3]>,
-    /// The original index of each vertex kept.
-    vertices: Vec<u32>,
-}
-
 /// A node reached from the scene's roots, with its world transform.
 struct Placed {
     node: usize,
@@ -534,131 +527,139 @@ impl<'a> Builder<'a> {
         if n > u32::MAX as usize {
             return Err(self.err(format!("{at}.attributes.POSITION"), format!("{n} vertices are too many")));
         }
-        let sequence: Vec<u32> = match &index_elements {
-            Some(e) => {
-                let i = prim.indices.map_or(0, |i| i.value());
-                let mut out = Vec::with_capacity(e.count);
-                for j in 0..e.count {
-                    let v = e.uint(j);
-                    if v as usize >= n {
-                        return Err(self.err(
-                            format!("{at}.indices (accessors[{i}])"),
-                            format!("index {v} at element {j} is out of range: POSITION has {n} vertices"),
-                        ));
-                    }
-                    out.push(v);
-                }
-                out
-            }
-            None => (0..n as u32).collect(),
+        let index_accessor = prim.indices.map_or(0, |i| i.value());
+        let out_of_range = |j: usize, v: u32| GltfError::Invalid {
+            path: file.clone(),
+            at: format!("{at}.indices (accessors[{index_accessor}])"),
+            message: format!("index {v} at element {j} is out of range: POSITION has {n} vertices"),
         };
-        let triangles: Vec<[u32; 3]> = match mode {
-            Mode::Triangles => {
-                if sequence.len() % 3 != 0 {
-                    self.notes.push(format!(
-                        "{file}: {at}: {} vertices is not a multiple of 3; the last {} ignored",
-                        sequence.len(),
-                        sequence.len() % 3
-                    ));
+        if mode == Mode::Triangles && length % 3 != 0 {
+            self.notes.push(format!(
+                "{file}: {at}: {length} vertices is not a multiple of 3; the last {} ignored",
+                length % 3
+            ));
+        }
+        let mut triangles: Vec<[u32; 3]> = match (&index_elements, mode) {
+            // Read straight into triangles (the common case: no copy of the index list).
+            (Some(e), Mode::Triangles) => {
+                let triangles = e.uint_groups::<3>();
+                if let Some(j) = triangles.iter().flatten().position(|&v| v as usize >= n) {
+                    return Err(out_of_range(j, triangles[j / 3][j % 3]));
                 }
-                sequence.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
+                if let Some(j) = (3 * triangles.len()..e.count).find(|&j| e.uint(j) as usize >= n) {
+                    return Err(out_of_range(j, e.uint(j)));
+                }
+                triangles
             }
-            // glTF 2.0 spec §3.7.2.1: strip triangle i = (v_i, v_{i+1+i%2}, v_{i+2-i%2}),
-            // fan triangle i = (v_{i+1}, v_{i+2}, v_0).
-            Mode::TriangleStrip => (0..sequence.len().saturating_sub(2))
-                .map(|i| [sequence[i], sequence[i + 1 + i % 2], sequence[i + 2 - i % 2]])
-                .collect(),
-            _ => {
-                (0..sequence.len().saturating_sub(2)).map(|i| [sequence[i + 1], sequence[i + 2], sequence[0]]).collect()
+            (None, Mode::Triangles) => (0..(n / 3) as u32).map(|t| [3 * t, 3 * t + 1, 3 * t + 2]).collect(),
+            (e, _) => {
+                let sequence: Vec<u32> = match e {
+                    Some(e) => e.uint_groups::<1>().into_iter().map(|[v]| v).collect(),
+                    None => (0..n as u32).collect(),
+                };
+                if let Some(j) = sequence.iter().position(|&v| v as usize >= n) {
+                    return Err(out_of_range(j, sequence[j]));
+                }
+                // glTF 2.0 spec §3.7.2.1: strip triangle i = (v_i, v_{i+1+i%2}, v_{i+2-i%2}),
+                // fan triangle i = (v_{i+1}, v_{i+2}, v_0).
+                let count = sequence.len().saturating_sub(2);
+                if mode == Mode::TriangleStrip {
+                    (0..count).map(|i| [sequence[i], sequence[i + 1 + i % 2], sequence[i + 2 - i % 2]]).collect()
+                } else {
+                    (0..count).map(|i| [sequence[i + 1], sequence[i + 2], sequence[0]]).collect()
+                }
             }
         };
-        drop(sequence);
         if triangles.is_empty() {
             self.notes.push(format!("{file}: {at}: no triangles, skipped"));
             return Ok(None);
         }
-        let Compacted { indices, vertices: used } = self.compact(&triangles, n);
-        let read3 = |e: &accessor::Elements, v: usize| Vec3::new(e.float(v, 0), e.float(v, 1), e.float(v, 2));
-        let mut pos = Vec::with_capacity(used.len());
-        for &v in &used {
-            let p = read3(&positions, v as usize);
-            if !p.is_finite() {
-                return Err(self.err(
-                    format!("{at}.attributes.POSITION (accessors[{pos_index}])"),
-                    format!("vertex {v} is not finite ({}, {}, {})", p.x, p.y, p.z),
-                ));
-            }
-            pos.push(p);
+        // The vertices kept (ascending original indices), `None` = all of them, in order.
+        let kept = self.compact(&mut triangles, n);
+        let which = kept.as_deref();
+        let original = |k: usize| which.map_or(k as u32, |w| w[k]);
+        let pos = positions.floats::<3, _>(which, Vec3::from);
+        if let Some(k) = pos.iter().position(|p| !p.is_finite()) {
+            let p = pos[k];
+            return Err(self.err(
+                format!("{at}.attributes.POSITION (accessors[{pos_index}])"),
+                format!("vertex {} is not finite ({}, {}, {})", original(k), p.x, p.y, p.z),
+            ));
         }
         let normals = match &normals {
             Some(e) => {
-                let mut out = Vec::with_capacity(used.len());
-                for &v in &used {
-                    let nrm = read3(e, v as usize);
-                    if !nrm.is_finite() {
-                        return Err(self.err(format!("{at}.attributes.NORMAL"), format!("normal {v} is not finite")));
-                    }
-                    out.push(nrm.normalize_or_zero());
+                let mut out = e.floats::<3, _>(which, Vec3::from);
+                if let Some(k) = out.iter().position(|v| !v.is_finite()) {
+                    return Err(
+                        self.err(format!("{at}.attributes.NORMAL"), format!("normal {} is not finite", original(k)))
+                    );
+                }
+                for v in &mut out {
+                    *v = v.normalize_or_zero();
                 }
                 Some(out)
             }
             None => None,
         };
         let uvs = match &uvs {
+            // glTF's (0, 0) is the image's top-left corner, irrgrad's its bottom-left.
             Some(e) => {
-                let mut out = Vec::with_capacity(used.len());
-                for &v in &used {
-                    let (u, w) = (e.float(v as usize, 0), e.float(v as usize, 1));
-                    if !(u.is_finite() && w.is_finite()) {
-                        return Err(self.err(format!("{at}.attributes.TEXCOORD_0"), format!("uv {v} is not finite")));
-                    }
-                    // glTF's (0, 0) is the image's top-left corner, irrgrad's its bottom-left.
-                    out.push(Vec2::new(u, 1.0 - w));
+                let out = e.floats::<2, _>(which, |[u, v]| Vec2::new(u, 1.0 - v));
+                if let Some(k) = out.iter().position(|t| !t.is_finite()) {
+                    return Err(
+                        self.err(format!("{at}.attributes.TEXCOORD_0"), format!("uv {} is not finite", original(k)))
+                    );
                 }
                 Some(out)
             }
             None => None,
         };
         let used = self.material(prim.material.map(|i| i.value()))?;
-        let mesh = TriangleMesh { positions: pos, indices, normals, uvs, flip_orientation: false };
+        let mesh = TriangleMesh { positions: pos, indices: triangles, normals, uvs, flip_orientation: false };
         Ok(Some(Shape { geometry: Geometry::Triangles(mesh), material: used.index, emission: used.emission }))
     }
 
-    /// The triangles renumbered over the vertices they use, in first-use order, and those
-    /// vertices. The lookup is a table over all `n` vertices when that is not much larger than
-    /// the triangles, else a hash map (a sparse accessor may claim far more vertices than it uses).
-    fn compact(&mut self, triangles: &[[u32; 3]], n: usize) -> Compacted {
-        let mut used: Vec<u32> = Vec::new();
-        let mut indices = Vec::with_capacity(triangles.len());
+    /// Renumbers `triangles` over the vertices they use, kept in ascending order of their index
+    /// among the `n`, and returns those indices; `None` (nothing renumbered) when every vertex is
+    /// used. The lookup is a table over all `n` vertices when that is not much larger than the
+    /// triangles, else a sorted list (a sparse accessor may claim far more vertices than it uses).
+    fn compact(&mut self, triangles: &mut [[u32; 3]], n: usize) -> Option<Vec<u32>> {
         if n <= 16 * 3 * triangles.len() + (1 << 16) {
             if self.remap.len() < n {
                 self.remap.resize(n, u32::MAX);
             }
-            for t in triangles {
-                indices.push(t.map(|v| {
-                    let slot = &mut self.remap[v as usize];
-                    if *slot == u32::MAX {
-                        *slot = used.len() as u32;
-                        used.push(v);
-                    }
-                    *slot
-                }));
+            let remap = &mut self.remap[..n];
+            for &v in triangles.iter().flatten() {
+                remap[v as usize] = 0;
             }
-            for &v in &used {
-                self.remap[v as usize] = u32::MAX;
+            let used = remap.iter().filter(|&&slot| slot == 0).count();
+            if used == n {
+                remap.fill(u32::MAX);
+                return None;
             }
+            let mut kept = Vec::with_capacity(used);
+            for (v, slot) in remap.iter_mut().enumerate() {
+                if *slot == 0 {
+                    *slot = kept.len() as u32;
+                    kept.push(v as u32);
+                }
+            }
+            for v in triangles.iter_mut().flatten() {
+                *v = remap[*v as usize];
+            }
+            for &v in &kept {
+                remap[v as usize] = u32::MAX;
+            }
+            Some(kept)
         } else {
-            let mut map: HashMap<u32, u32> = HashMap::new();
-            for t in triangles {
-                indices.push(t.map(|v| {
-                    *map.entry(v).or_insert_with(|| {
-                        used.push(v);
-                        used.len() as u32 - 1
-                    })
-                }));
+            let mut kept: Vec<u32> = triangles.iter().flatten().copied().collect();
+            kept.sort_unstable();
+            kept.dedup();
+            for v in triangles.iter_mut().flatten() {
+                *v = kept.partition_point(|&k| k < *v) as u32;
             }
+            Some(kept)
         }
-        Compacted { indices, vertices: used }
     }
 
     /// The description's index of glTF material `index` (converted on first use).

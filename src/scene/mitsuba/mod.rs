@@ -37,6 +37,19 @@ impl Define {
     }
 }
 
+/// What Mitsuba calls lights, for the "no lights" message of [`check_renderable`].
+pub const LIGHT_SOURCES: &str = "no <emitter>, no shape with an area <emitter>";
+
+/// The cure that message names: an emitter in the file, or irrgrad's flag.
+pub const LIGHT_CURE: &str =
+    "add an <emitter> to the scene (<emitter type=\"constant\"/> is a uniform sky) or render with --environment R,G,B \
+     (e.g. --environment 1,1,1)";
+
+/// [`crate::scene::check_renderable`] with Mitsuba's names for lights and its cure.
+pub fn check_renderable(desc: &SceneDescription) -> Result<(), SceneError> {
+    super::check_renderable_or(desc, LIGHT_SOURCES, LIGHT_CURE)
+}
+
 /// Loads a Mitsuba 3 XML scene (gzipped or not) with `-D` substitutions; relative file names
 /// resolve against the scene's folder. [`crate::scene::load`] also checks that it renders.
 pub fn load_with(path: &Path, normals: &NormalOptions, defines: &[Define]) -> Result<SceneDescription, SceneError> {
