@@ -396,6 +396,30 @@ fn spectra_become_srgb() {
 }
 
 #[test]
+fn a_diffuse_blended_with_a_real_index_conductor_is_plastic() {
+    use irrgrad::bsdf::Bsdf;
+    let dir = tempfile::tempdir().unwrap();
+    let coat = r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.25"/>
+  <rgb name="eta" value="1.5"/><rgb name="k" value="0"/></bsdf>"#;
+    let diffuse = r#"<bsdf type="diffuse"><rgb name="reflectance" value="0.8, 0.08, 0.06"/></bsdf>"#;
+    let body = format!(
+        "<shape type=\"rectangle\"><bsdf type=\"twosided\"><bsdf type=\"blendbsdf\"><float name=\"weight\" value=\"0.5\"/>{diffuse}{coat}</bsdf></bsdf></shape>
+<shape type=\"rectangle\"><bsdf type=\"blendbsdf\"><float name=\"weight\" value=\"0.25\"/>{coat}{diffuse}</bsdf></shape>
+<shape type=\"rectangle\"><bsdf type=\"blendbsdf\"><float name=\"weight\" value=\"0.75\"/>{diffuse}<bsdf type=\"roughconductor\"><string name=\"material\" value=\"Cu\"/><string name=\"distribution\" value=\"ggx\"/></bsdf></bsdf></shape>"
+    );
+    let desc = load(dir.path(), &body).unwrap();
+    let material = |i: usize| &desc.materials[desc.shapes[i].material];
+    let alpha = glam::Vec2::splat(0.25);
+    assert_eq!(material(0).bsdf, Bsdf::Plastic { specular: glam::Vec3::splat(0.5), alpha, eta: 1.5 });
+    assert_eq!(reflectance(&desc, 0), glam::Vec3::new(0.4, 0.04, 0.03), "(1 - w) times the diffuse colour");
+    assert_eq!(material(1).bsdf, Bsdf::Plastic { specular: glam::Vec3::splat(0.75), alpha, eta: 1.5 }, "either order");
+    assert!(close(reflectance(&desc, 1), glam::Vec3::new(0.2, 0.02, 0.015), 1e-6));
+    assert!(matches!(material(2).bsdf, Bsdf::Conductor { .. }), "copper is no coat: the heavier BSDF");
+    let warned: Vec<&String> = desc.warnings.iter().filter(|w| w.contains("blendbsdf")).collect();
+    assert_eq!(warned.len(), 1, "only the copper blend is an approximation: {:?}", desc.warnings);
+}
+
+#[test]
 fn unknown_plugins_warn_once_and_render_grey() {
     let dir = tempfile::tempdir().unwrap();
     let body = "<shape type=\"rectangle\">\n<bsdf type=\"itu_radio_material\"/></shape>\n<shape type=\"cube\"><bsdf type=\"itu_radio_material\"/></shape>";

@@ -208,9 +208,36 @@ impl<'a> Builder<'a> {
                     Some(&e) => self.bsdf(e)?,
                     None => Material::default(),
                 };
-                approx(self, "rendered as the heavier BSDF with the blended diffuse colour");
-                let bsdf = if w > 0.5 { b.bsdf } else { a.bsdf };
-                Material { kind, reflectance: crate::scene::pbrt::blend(a.reflectance, b.reflectance, w), bsdf }
+                let reflectance = crate::scene::pbrt::blend(a.reflectance, b.reflectance, w);
+                // A diffuse BSDF blended with a conductor of real index η (κ = 0) is irrgrad's
+                // plastic exactly: (1 − w)·ρ/π plus w times a GGX lobe with the dielectric
+                // Fresnel term of η (the conductor Fresnel equations with κ = 0 are the
+                // dielectric ones), the sum pbrt-v3's plastic renders.
+                let coat = |m: Bsdf| match m {
+                    Bsdf::Conductor { eta, k, alpha }
+                        if k == Vec3::ZERO && eta.x > 0.0 && eta == Vec3::splat(eta.x) =>
+                    {
+                        Some((alpha, eta.x))
+                    }
+                    _ => None,
+                };
+                let plastic = match (a.bsdf, b.bsdf) {
+                    (Bsdf::Diffuse, coated) => coat(coated).map(|c| (c, w)),
+                    (coated, Bsdf::Diffuse) => coat(coated).map(|c| (c, 1.0 - w)),
+                    _ => None,
+                };
+                let bsdf = match plastic {
+                    Some(((alpha, eta), share)) => Bsdf::Plastic { specular: Vec3::splat(share), alpha, eta },
+                    None => {
+                        approx(self, "rendered as the heavier BSDF with the blended diffuse colour");
+                        if w > 0.5 {
+                            b.bsdf
+                        } else {
+                            a.bsdf
+                        }
+                    }
+                };
+                Material { kind, reflectance, bsdf }
             }
             "null" => Material {
                 kind,
