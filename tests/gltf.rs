@@ -682,6 +682,28 @@ fn hostile_glb_files() {
     let brace = 20 + glb[20..].iter().position(|&b| b == b'"').unwrap();
     bad[brace] = b'!';
     refuses(&[("json.glb", bad)], &[&format!("json.glb: byte {brace}: JSON chunk line 1 column")]);
+    // A valid GLB with an unusable accessor: the error names the byte of the value in the file.
+    let mut doc = lit_triangle();
+    doc["accessors"][0]["count"] = json!(99);
+    let mut json = json_bytes(&doc);
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let mut file = b"glTF\x02\0\0\0".to_vec();
+    file.extend((20 + json.len() as u32).to_le_bytes());
+    file.extend((json.len() as u32).to_le_bytes());
+    file.extend(b"JSON");
+    file.extend(&json);
+    let e = gltf::parse(&file, Path::new("count.glb"), &ParseOptions::default()).unwrap_err().to_string();
+    let byte: usize = e
+        .strip_prefix("count.glb: byte ")
+        .and_then(|r| r.split(':').next())
+        .and_then(|b| b.parse().ok())
+        .unwrap_or_else(|| panic!("{e}"));
+    assert!(e.contains("meshes[0].primitives[0].attributes.POSITION (accessors[0]): 99 elements"), "{e}");
+    assert_eq!(file[byte], b'0', "byte {byte} is the POSITION accessor's index: {e}");
+    assert!(String::from_utf8_lossy(&file[byte - 12..byte]).contains("\"POSITION\": "), "{e}");
+    refuses(&[("count.glb", file)], &[&format!("count.glb: byte {byte}: meshes[0]")]);
 }
 
 #[test]
@@ -724,7 +746,7 @@ fn hostile_buffers_and_accessors() {
     // A missing .bin.
     let mut doc = lit_triangle();
     doc["buffers"][0]["uri"] = json!("missing.bin");
-    refuses(&[("nobin.gltf", json_bytes(&doc))], &["nobin.gltf: buffers[0]: \"missing.bin\":", "No such file"]);
+    refuses(&[("nobin.gltf", json_bytes(&doc))], &["nobin.gltf:31:5: buffers[0]: \"missing.bin\":", "No such file"]);
     // A .bin beside the file that is too short.
     let mut doc = lit_triangle();
     doc["buffers"][0]["uri"] = json!("short.bin");
@@ -811,28 +833,51 @@ fn fuzz_seeds_are_mostly_valid_scenes() {
     }
 }
 
-/// Nonsense values are errors at their JSON path (the loader's own checks, past the gltf
-/// crate's validation).
+/// The error `parse` gives for `doc` written as pretty JSON, without its ":LINE:COLUMN", and
+/// the text of the line it names from that column on.
+fn located_err(doc: &Value) -> (String, String) {
+    let text = String::from_utf8(json_bytes(doc)).unwrap();
+    let e = gltf::parse(text.as_bytes(), Path::new("test.gltf"), &ParseOptions::default()).unwrap_err().to_string();
+    let rest = e.strip_prefix("test.gltf:").unwrap_or_else(|| panic!("{e}"));
+    let mut parts = rest.splitn(3, ':');
+    let (Some(Ok(line)), Some(Ok(column)), Some(cause)) =
+        (parts.next().map(str::parse::<usize>), parts.next().map(str::parse::<usize>), parts.next())
+    else {
+        panic!("no line and column: {e}");
+    };
+    let at = text.lines().nth(line - 1).unwrap()[column - 1..].to_string();
+    (format!("test.gltf:{cause}"), at)
+}
+
+/// Nonsense values are errors at their JSON path and at the line and column of the value (the
+/// loader's own checks, past the gltf crate's validation).
 #[test]
 fn nonsense_values_are_errors_at_their_json_path() {
     let with = |f: &dyn Fn(&mut Value)| {
         let mut doc = lit_triangle();
         f(&mut doc);
-        parse_err(&doc)
+        located_err(&doc)
     };
-    let e = with(&|d| d["materials"][0]["extensions"] = json!({"KHR_materials_ior": {"ior": 0.5}}));
+    let (e, at) = with(&|d| d["materials"][0]["extensions"] = json!({"KHR_materials_ior": {"ior": 0.5}}));
     assert_eq!(e, "test.gltf: materials[0].extensions.KHR_materials_ior.ior: 0.5 must be at least 1");
-    let e = with(&|d| d["materials"][0]["emissiveFactor"] = json!([-1.0, 0.0, 0.0]));
+    assert_eq!(at, "0.5");
+    let (e, at) = with(&|d| d["materials"][0]["emissiveFactor"] = json!([-1.0, 0.0, 0.0]));
     assert_eq!(e, "test.gltf: materials[0].emissiveFactor: (-1, 0, 0) must lie in [0, 1]");
-    let e = with(&|d| {
+    assert_eq!(at, "[");
+    let (e, at) = with(&|d| {
         d["nodes"] = json!([{"mesh": 0}, {"camera": 0}]);
         d["scenes"] = json!([{"nodes": [0, 1]}]);
         d["cameras"] = json!([{"type": "perspective", "perspective": {"yfov": 0.5, "znear": 2.0, "zfar": 1.0}}]);
     });
     assert_eq!(e, "test.gltf: cameras[0].perspective.zfar: 1 must exceed znear = 2");
-    let e = with(&|d| d["nodes"][0]["rotation"] = json!([0.0, 0.0, 0.0, 0.0]));
+    assert_eq!(at, "1.0,");
+    let (e, _) = with(&|d| d["nodes"][0]["rotation"] = json!([0.0, 0.0, 0.0, 0.0]));
     assert_eq!(e, "test.gltf: nodes[0].rotation: a zero quaternion is not a rotation");
-    let e = with(&|d| d["nodes"][0]["scale"] = json!([1e39, 1.0, 1.0]));
+    let e = parse_err(&{
+        let mut d = lit_triangle();
+        d["nodes"][0]["scale"] = json!([1e39, 1.0, 1.0]);
+        d
+    });
     assert!(e.contains("nodes[0]") && e.contains("non-finite"), "{e}");
     let spot = |inner: f32, outer: f32| {
         move |d: &mut Value| {
@@ -842,9 +887,10 @@ fn nonsense_values_are_errors_at_their_json_path() {
             d["scenes"] = json!([{"nodes": [0, 1]}]);
         }
     };
-    let e = with(&spot(0.1, 0.5));
+    let (e, at) = with(&spot(0.1, 0.5));
     assert_eq!(e, "test.gltf: extensions.KHR_lights_punctual.lights[0].intensity: -1 must be non-negative");
-    let e = with(&|d| {
+    assert_eq!(at, "-1.0,");
+    let (e, _) = with(&|d| {
         spot(0.6, 0.5)(d);
         d["extensions"]["KHR_lights_punctual"]["lights"][0]["intensity"] = json!(1.0);
     });

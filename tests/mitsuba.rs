@@ -100,44 +100,6 @@ fn cornell_boxes_load_as_their_files_say() {
     }
 }
 
-/// Linear RGB pixels of an EXR's first layer.
-fn read_rgb(path: &Path) -> (usize, usize, Vec<[f32; 3]>) {
-    use exr::prelude::*;
-    let image = read_first_rgba_layer_from_file(
-        path,
-        |res, _| (res.width(), res.height(), vec![[0f32; 3]; res.width() * res.height()]),
-        |(w, _, px), pos, (r, g, b, _): (f32, f32, f32, f32)| px[pos.y() * *w + pos.x()] = [r, g, b],
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    image.layer_data.channel_data.pixels
-}
-
-fn luminance(p: [f32; 3]) -> f64 {
-    0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64
-}
-
-/// Mean luminance ratio and mean relative luminance error (denominator at least 1 % of the
-/// mean), straight and with `ours` mirrored left to right.
-fn compare(ours: &Path, reference: &Path) -> (f64, f64, f64) {
-    let (w, h, a) = read_rgb(ours);
-    let (w2, h2, b) = read_rgb(reference);
-    assert_eq!((w, h), (w2, h2));
-    let mean = |v: &[[f32; 3]]| v.iter().map(|&p| luminance(p)).sum::<f64>() / v.len() as f64;
-    let floor = 0.01 * mean(&b);
-    let mare = |mirror: bool| {
-        let mut sum = 0.0;
-        for y in 0..h {
-            for x in 0..w {
-                let xa = if mirror { w - 1 - x } else { x };
-                let (la, lb) = (luminance(a[y * w + xa]), luminance(b[y * w + x]));
-                sum += (la - lb).abs() / lb.max(floor);
-            }
-        }
-        sum / (w * h) as f64
-    };
-    (mean(&a) / mean(&b), mare(false), mare(true))
-}
-
 /// Renders `scene` at 256 spp (with `extra` flags) into `out` and checks it against Mitsuba's
 /// `reference`: mean luminance within 2 %, MARE below `max_mare`, and not mirrored.
 fn matches_mitsuba(scene: &Path, extra: &[&str], reference: &Path, out: &Path, max_mare: f64) {
@@ -152,7 +114,7 @@ fn matches_mitsuba(scene: &Path, extra: &[&str], reference: &Path, out: &Path, m
         .status()
         .unwrap();
     assert!(status.success(), "{name}");
-    let (ratio, mare, mirrored) = compare(&exr, reference);
+    let common::images::Comparison { ratio, mare, mirrored } = common::images::compare(&exr, reference);
     let _ =
         writeln!(std::io::stderr(), "{name}: mean luminance ratio {ratio:.4}, MARE {mare:.4} (mirrored {mirrored:.3})");
     assert!((ratio - 1.0).abs() < 0.02, "{name}: mean luminance ratio {ratio}");

@@ -1,5 +1,7 @@
 //! Scene-building helpers shared by the integration tests.
 #![allow(dead_code)]
+pub mod images;
+
 use glam::{Mat4, Vec3};
 use irrgrad::embree::Device;
 use irrgrad::integrator::RenderOutput;

@@ -4,7 +4,7 @@
 //! "Accessors", §3.6.2.3 "Sparse Accessors"). The gltf crate's own readers index slices
 //! directly and can panic on such files; nothing here can.
 use super::container::ViewSlice;
-use super::GltfError;
+use super::{GltfError, Place};
 use gltf::json;
 use json::accessor::ComponentType;
 use std::collections::HashMap;
@@ -172,7 +172,7 @@ pub(super) struct Accessors<'a> {
 
 impl<'a> Accessors<'a> {
     fn err(&self, at: &str, message: String) -> GltfError {
-        GltfError::Invalid { path: self.path.display().to_string(), at: at.to_string(), message }
+        GltfError::Invalid { path: self.path.display().to_string(), place: Place::Unknown, at: at.to_string(), message }
     }
 
     fn view(&self, index: usize, at: &str) -> Result<ViewSlice<'a>, GltfError> {

@@ -5,7 +5,7 @@
 //! GLB layout (glTF 2.0 spec §4.4 "Binary glTF Layout"): a 12-byte header (magic `glTF`,
 //! version 2, total length), then chunks of (length, type, data): the first is `JSON`, an
 //! optional second `BIN`; chunks of other types are skipped, as the spec asks.
-use super::{GltfError, ParseOptions};
+use super::{GltfError, ParseOptions, Place};
 use gltf::json;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -28,6 +28,45 @@ pub(super) struct Asset<'a> {
     pub files: Vec<PathBuf>,
     /// Non-fatal findings (bytes after a GLB's declared length, ...).
     pub warnings: Vec<String>,
+    /// The JSON text, for locating errors.
+    pub json: Json<'a>,
+}
+
+/// The JSON text a document was parsed from, and where it starts in a GLB file.
+#[derive(Clone, Copy)]
+pub(super) struct Json<'a> {
+    text: &'a [u8],
+    glb_offset: Option<usize>,
+}
+
+impl Json<'_> {
+    /// `e` with the place in the file of the value its JSON path names, when found: line and
+    /// column of a `.gltf`, the byte of a `.glb`.
+    pub fn locate(&self, e: GltfError) -> GltfError {
+        match e {
+            GltfError::Invalid { path, place: Place::Unknown, at, message } => {
+                let place = match super::locate::offset(self.text, &at) {
+                    None => Place::Unknown,
+                    Some(o) => match self.glb_offset {
+                        Some(base) => Place::Byte(base + o),
+                        None => {
+                            let (line, column) = super::locate::line_column(self.text, o);
+                            Place::Line { line, column }
+                        }
+                    },
+                };
+                GltfError::Invalid { path, place, at, message }
+            }
+            other => other,
+        }
+    }
+}
+
+impl Asset<'_> {
+    /// See [`Json::locate`].
+    pub fn locate(&self, e: GltfError) -> GltfError {
+        self.json.locate(e)
+    }
 }
 
 /// The JSON and binary chunks of a GLB file.
@@ -162,7 +201,12 @@ fn describe(e: &json::validation::Error) -> &'static str {
 /// Checks the gltf crate's validation would index out of bounds on (its primitive hook reads
 /// `accessors[POSITION]` without a bounds check), then runs that validation.
 fn validate(root: json::Root, path: &Path) -> Result<json::Root, GltfError> {
-    let invalid = |at: String, message: String| GltfError::Invalid { path: path.display().to_string(), at, message };
+    let invalid = |at: String, message: String| GltfError::Invalid {
+        path: path.display().to_string(),
+        place: Place::Unknown,
+        at,
+        message,
+    };
     for (m, mesh) in root.meshes.iter().enumerate() {
         for (p, prim) in mesh.primitives.iter().enumerate() {
             let key = json::validation::Checked::Valid(json::mesh::Semantic::Positions);
@@ -200,18 +244,38 @@ fn validate(root: json::Root, path: &Path) -> Result<json::Root, GltfError> {
 /// URIs).
 pub(super) fn read<'a>(bytes: &'a [u8], path: &Path, options: &ParseOptions) -> Result<Asset<'a>, GltfError> {
     let mut warnings = Vec::new();
-    let (root, bin) = if bytes.starts_with(b"glTF") {
+    let (text, glb_offset, bin) = if bytes.starts_with(b"glTF") {
         let glb = split_glb(bytes, path, &mut warnings)?;
-        (parse_json(glb.json, path, Some(glb.json_offset))?, glb.bin)
+        (glb.json, Some(glb.json_offset), glb.bin)
     } else {
-        (parse_json(bytes, path, None)?, None)
+        (bytes, None, None)
     };
+    let root = parse_json(text, path, glb_offset)?;
+    let json = match text.strip_prefix(b"\xEF\xBB\xBF") {
+        Some(rest) => Json { text: rest, glb_offset: glb_offset.map(|o| o + 3) },
+        None => Json { text, glb_offset },
+    };
+    let (root, buffers, files) =
+        read_buffers(root, bin, bytes.starts_with(b"glTF"), path, options).map_err(|e| json.locate(e))?;
+    Ok(Asset { root, buffers, files, warnings, json })
+}
+
+/// The document validated, its buffers and the files they came from ([`read`] after the JSON
+/// is parsed).
+fn read_buffers<'a>(
+    root: json::Root,
+    bin: Option<&'a [u8]>,
+    is_glb: bool,
+    path: &Path,
+    options: &ParseOptions,
+) -> Result<(json::Root, Vec<Buffer<'a>>, Vec<PathBuf>), GltfError> {
     let root = validate(root, path)?;
     let major = root.asset.version.split('.').next().unwrap_or("");
     if major != "2" {
         let v = crate::scene::clip(root.asset.version.as_bytes());
         return Err(GltfError::Invalid {
             path: path.display().to_string(),
+            place: Place::Unknown,
             at: "asset.version".into(),
             message: format!("glTF version \"{v}\"; irrgrad reads glTF 2.x"),
         });
@@ -222,12 +286,13 @@ pub(super) fn read<'a>(bytes: &'a [u8], path: &Path, options: &ParseOptions) -> 
     for (i, buffer) in root.buffers.iter().enumerate() {
         let invalid = |message: String| GltfError::Invalid {
             path: path.display().to_string(),
+            place: Place::Unknown,
             at: format!("buffers[{i}]"),
             message,
         };
         let data: Buffer = match (&buffer.uri, bin) {
             (None, Some(bin)) if i == 0 => Buffer::Borrowed(bin),
-            (None, None) if i == 0 && bytes.starts_with(b"glTF") => {
+            (None, None) if i == 0 && is_glb => {
                 return Err(invalid("refers to the GLB's BIN chunk, which the file does not have".into()))
             }
             (None, _) => return Err(invalid("has no uri (only a GLB's first buffer may leave it out)".into())),
@@ -250,7 +315,7 @@ pub(super) fn read<'a>(bytes: &'a [u8], path: &Path, options: &ParseOptions) -> 
         }
         buffers.push(data);
     }
-    Ok(Asset { root, buffers, files, warnings })
+    Ok((root, buffers, files))
 }
 
 /// What a URI names: its bytes, and the file they came from (`None` for a data URI).

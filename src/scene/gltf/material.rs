@@ -8,7 +8,7 @@
 //! a plain Lambertian. GGX α = roughness² (glTF 2.0 spec, Appendix B, "alphaRoughness =
 //! perceptualRoughness²"). Textures the constants cannot hold (metallicRoughness, emissive, a
 //! metal's base colour) are averaged over their texels, with a warning.
-use super::{GltfError, Notes, ParseOptions};
+use super::{GltfError, Notes, ParseOptions, Place};
 use crate::bsdf::Bsdf;
 use crate::scene::{AreaEmission, Material};
 use crate::texture::{Encoding, Image, Texture, UvMapping};
@@ -49,7 +49,7 @@ impl<'a> Materials<'a> {
     }
 
     fn err(&self, at: String, message: String) -> GltfError {
-        GltfError::Invalid { path: self.path.display().to_string(), at, message }
+        GltfError::Invalid { path: self.path.display().to_string(), place: Place::Unknown, at, message }
     }
 
     /// The glTF default material (spec §3.9.6: base colour 1, metallic 1, roughness 1).

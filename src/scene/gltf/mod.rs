@@ -8,6 +8,7 @@
 //! Conventions, units and what is approximated: `docs/gltf-format.md`.
 mod accessor;
 mod container;
+mod locate;
 mod material;
 
 use super::{
@@ -36,9 +37,32 @@ pub enum GltfError {
     /// A `.glb` is malformed (or its JSON chunk does not parse) at byte `offset` of the file.
     #[error("{path}: byte {offset}: {message}")]
     Glb { path: String, offset: usize, message: String },
-    /// The document is invalid or unusable at a JSON path (`meshes[0].primitives[1].indices`).
-    #[error("{path}: {at}: {message}")]
-    Invalid { path: String, at: String, message: String },
+    /// The document is invalid or unusable at a JSON path (`meshes[0].primitives[1].indices`),
+    /// which `place` finds in the file where it can.
+    #[error("{path}{place}: {at}: {message}")]
+    Invalid { path: String, place: Place, at: String, message: String },
+}
+
+/// Where the value an [`GltfError::Invalid`] names lies in the file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Place {
+    /// Not found (the path names the whole document, or something the file does not spell out).
+    Unknown,
+    /// Line and column (from 1) in a `.gltf`.
+    Line { line: usize, column: usize },
+    /// Byte offset in a `.glb`.
+    Byte(usize),
+}
+
+impl std::fmt::Display for Place {
+    /// `:LINE:COLUMN`, `: byte N` or nothing, to follow the file name.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Place::Unknown => Ok(()),
+            Place::Line { line, column } => write!(f, ":{line}:{column}"),
+            Place::Byte(offset) => write!(f, ": byte {offset}"),
+        }
+    }
 }
 
 impl GltfError {
@@ -47,7 +71,13 @@ impl GltfError {
         match self {
             GltfError::Json { line, column, message, .. } => format!("line {line} column {column}: {message}"),
             GltfError::Glb { offset, message, .. } => format!("byte {offset}: {message}"),
-            GltfError::Invalid { at, message, .. } => format!("{at}: {message}"),
+            GltfError::Invalid { place: Place::Unknown, at, message, .. } => format!("{at}: {message}"),
+            GltfError::Invalid { place: Place::Line { line, column }, at, message, .. } => {
+                format!("line {line} column {column}: {at}: {message}")
+            }
+            GltfError::Invalid { place: Place::Byte(offset), at, message, .. } => {
+                format!("byte {offset}: {at}: {message}")
+            }
         }
     }
 }
@@ -123,7 +153,7 @@ pub fn parse(bytes: &[u8], source: &Path, options: &ParseOptions) -> Result<Scen
         bounds: Bounds::EMPTY,
         remap: Vec::new(),
     };
-    b.build()?;
+    b.build().map_err(|e| asset.locate(e))?;
     let mut desc = b.desc;
     desc.inputs.extend(asset.files);
     desc.inputs.extend(b.materials.files);
@@ -212,7 +242,7 @@ struct Builder<'a> {
 
 impl<'a> Builder<'a> {
     fn err(&self, at: String, message: String) -> GltfError {
-        GltfError::Invalid { path: self.path.display().to_string(), at, message }
+        GltfError::Invalid { path: self.path.display().to_string(), place: Place::Unknown, at, message }
     }
 
     fn file(&self) -> String {
@@ -530,6 +560,7 @@ impl<'a> Builder<'a> {
         let index_accessor = prim.indices.map_or(0, |i| i.value());
         let out_of_range = |j: usize, v: u32| GltfError::Invalid {
             path: file.clone(),
+            place: Place::Unknown,
             at: format!("{at}.indices (accessors[{index_accessor}])"),
             message: format!("index {v} at element {j} is out of range: POSITION has {n} vertices"),
         };
