@@ -302,6 +302,7 @@ fn corpus() -> Vec<Case> {
     encoding(&mut v);
     whitespace(&mut v);
     formats(&mut v);
+    mitsuba_and_gltf(&mut v);
     messages(&mut v);
     losses(&mut v);
     cli(&mut v);
@@ -1179,6 +1180,160 @@ fn formats(v: &mut Vec<Case>) {
     .ok());
     add(fmt_case("PLY with no extension", "mesh", ascii_ply(&QUAD4, &[&[0, 1, 2, 3]]).into_bytes()).ok());
     add(fmt_case("gzipped PLY with no extension", "mesh.gz", gz(ascii_ply(&QUAD4, &[&[0, 1, 2, 3]]).as_bytes())).ok());
+}
+
+/// Hand-made bad Mitsuba XML and glTF files through `render`: one line naming the file and
+/// the line (a GLB: the byte), exit 1, no image.
+fn mitsuba_and_gltf(v: &mut Vec<Case>) {
+    let c = "mitsuba and gltf";
+    let mut add = |x: Case| v.push(x.cat(c));
+    let render = |x: Case, file: &str| {
+        let scene = format!("{{dir}}/{file}");
+        x.args(&["render", scene.as_str(), "-o", "{dir}/out.exr", "--resolution", "8x8", "--spp", "1", "--quiet"])
+    };
+    // Lines 1-3: the scene, a sensor, a light; the case's text is line 4.
+    let xml = |name: &str, body: &str| {
+        let text = format!(
+            "<scene version=\"3.0.0\">\n<sensor type=\"perspective\"><film type=\"hdrfilm\"><integer name=\"width\" value=\"8\"/></film></sensor>\n<emitter type=\"constant\"/>\n{body}\n</scene>\n"
+        );
+        render(case(name).file("scene.xml", text), "scene.xml")
+    };
+    let cube = |inner: &str| format!("<shape type=\"cube\">{inner}</shape>");
+    add(xml(
+        "XML: a float that is not a number",
+        "<shape type=\"sphere\"><float name=\"radius\" value=\"abc\"/></shape>",
+    )
+    .fails(&["could not read \"abc\" as a number"])
+    .at("scene.xml:4"));
+    add(xml(
+        "XML: an rgb of two numbers",
+        &cube("<bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"1, 2\"/></bsdf>"),
+    )
+    .fails(&["<rgb>: 1 or 3 numbers expected, found 2"])
+    .at("scene.xml:4"));
+    add(xml(
+        "XML: a matrix of three numbers",
+        &cube("<transform name=\"to_world\"><matrix value=\"1 2 3\"/></transform>"),
+    )
+    .fails(&["16 or 9 numbers expected, found 3"])
+    .at("scene.xml:4"));
+    add(xml(
+        "XML: a rotation without an axis",
+        &cube("<transform name=\"to_world\"><rotate angle=\"90\"/></transform>"),
+    )
+    .fails(&["the rotation axis must not be zero"])
+    .at("scene.xml:4"));
+    add(xml(
+        "XML: a lookat at its own origin",
+        &cube("<transform name=\"to_world\"><lookat origin=\"0,0,0\" target=\"0,0,0\"/></transform>"),
+    )
+    .fails(&["degenerate lookat"])
+    .at("scene.xml:4"));
+    add(xml("XML: an attribute misspelt", &cube("<float name=\"x\" valu=\"1\"/>"))
+        .fails(&["attribute \"value\" expected"])
+        .at("scene.xml:4"));
+    add(xml("XML: an element left open", "<shape type=\"cube\">").fails(&["XML syntax error"]).at("scene.xml:5"));
+    let sensor = |film: &str, sampler: &str| {
+        format!(
+            "<scene version=\"3.0.0\">\n<emitter type=\"constant\"/>\n<shape type=\"cube\"/>\n<sensor type=\"perspective\"><film type=\"hdrfilm\">{film}</film>{sampler}</sensor>\n</scene>\n"
+        )
+    };
+    add(render(
+        case("XML: zero samples").file(
+            "scene.xml",
+            sensor("", "<sampler type=\"independent\"><integer name=\"sample_count\" value=\"0\"/></sampler>"),
+        ),
+        "scene.xml",
+    )
+    .fails(&["sample_count 0 must be in 1..="])
+    .at("scene.xml:4"));
+    add(render(
+        case("XML: a non-integer sample count").file(
+            "scene.xml",
+            sensor("", "<sampler type=\"independent\"><integer name=\"sample_count\" value=\"1.5\"/></sampler>"),
+        ),
+        "scene.xml",
+    )
+    .fails(&["could not read \"1.5\" as an integer"])
+    .at("scene.xml:4"));
+    add(render(
+        case("XML: a negative film width").file("scene.xml", sensor("<integer name=\"width\" value=\"-5\"/>", "")),
+        "scene.xml",
+    )
+    .fails(&["width -5 must be in"])
+    .at("scene.xml:4"));
+    let ply = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nend_header\n";
+    add(xml("XML: a corrupt PLY", "<shape type=\"ply\"><string name=\"filename\" value=\"mesh.ply\"/></shape>")
+        .file("mesh.ply", ply)
+        .fails(&["<shape type=\"ply\">: \"mesh.ply\": element vertex declares 3 records"])
+        .at("scene.xml:4"));
+    add(xml(
+        "XML: a PLY read as serialized",
+        "<shape type=\"serialized\"><string name=\"filename\" value=\"mesh.ply\"/></shape>",
+    )
+    .file("mesh.ply", ply)
+    .fails(&["not a Mitsuba serialized mesh"])
+    .at("scene.xml:4"));
+    let bitmap = |file: &str| {
+        cube(&format!(
+            "<bsdf type=\"diffuse\"><texture type=\"bitmap\" name=\"reflectance\"><string name=\"filename\" value=\"{file}\"/></texture></bsdf>"
+        ))
+    };
+    add(xml("XML: a missing bitmap", &bitmap("nope.png")).fails(&["\"nope.png\": No such file"]).at("scene.xml:4"));
+    add(xml("XML: a bitmap that is not an image", &bitmap("bad.png"))
+        .file("bad.png", "not a PNG")
+        .fails(&["\"bad.png\":", "PNG"])
+        .at("scene.xml:4"));
+    add(render(
+        case("XML: an include of itself")
+            .file("scene.xml", "<scene version=\"3.0.0\">\n<include filename=\"scene.xml\"/>\n</scene>\n"),
+        "scene.xml",
+    )
+    .fails(&["includes nested more than 32 deep"])
+    .at("scene.xml:2"));
+    add(render(
+        case("XML: a DTD").file(
+            "scene.xml",
+            "<?xml version=\"1.0\"?>\n<!DOCTYPE scene [<!ENTITY a \"b\">]>\n<scene version=\"3.0.0\"/>\n",
+        ),
+        "scene.xml",
+    )
+    .fails(&["XML syntax error", "DTD"])
+    .at("scene.xml:"));
+    add(render(
+        case("XML: bytes that are not UTF-8")
+            .file("scene.xml", b"<scene version=\"3.0.0\">\n<shape/>\xff\n</scene>\n".to_vec()),
+        "scene.xml",
+    )
+    .fails(&["not UTF-8 text"])
+    .at("scene.xml:2"));
+
+    // glTF: the value a JSON path names is found in the text (line 6, column 58: the POSITION
+    // accessor's index; in the GLB its byte).
+    let zeros = "A".repeat(48);
+    let gltf = format!(
+        "{{\n  \"asset\": {{\"version\": \"2.0\"}},\n  \"buffers\": [{{\"byteLength\": 36, \"uri\": \"data:application/octet-stream;base64,{zeros}\"}}],\n  \"bufferViews\": [{{\"buffer\": 0, \"byteLength\": 36}}],\n  \"accessors\": [{{\"bufferView\": 0, \"componentType\": 5126, \"count\": 30, \"type\": \"VEC3\", \"min\": [0, 0, 0], \"max\": [1, 1, 0]}}],\n  \"meshes\": [{{\"primitives\": [{{\"attributes\": {{\"POSITION\": 0}}}}]}}],\n  \"nodes\": [{{\"mesh\": 0}}],\n  \"scenes\": [{{\"nodes\": [0]}}]\n}}\n"
+    );
+    add(render(case("glTF: an accessor past its view").file("scene.gltf", gltf.clone()), "scene.gltf")
+        .fails(&["scene.gltf:6:58: meshes[0].primitives[0].attributes.POSITION (accessors[0]): 30 elements"]));
+    let mut json = gltf.clone().into_bytes();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let mut glb = b"glTF\x02\0\0\0".to_vec();
+    glb.extend((20 + json.len() as u32).to_le_bytes());
+    glb.extend((json.len() as u32).to_le_bytes());
+    glb.extend(b"JSON");
+    let byte = 20 + gltf.find("\"POSITION\": 0").unwrap() + "\"POSITION\": ".len();
+    glb.extend(json);
+    add(render(case("GLB: an accessor past its view").file("scene.glb", glb), "scene.glb")
+        .fails(&[&format!("scene.glb: byte {byte}: meshes[0].primitives[0].attributes.POSITION (accessors[0])")]));
+    let nobin = gltf.replace(&format!("data:application/octet-stream;base64,{zeros}"), "nope.bin");
+    add(render(case("glTF: a missing buffer file").file("scene.gltf", nobin), "scene.gltf")
+        .fails(&["scene.gltf:3:15: buffers[0]: \"nope.bin\": No such file"]));
+    let no_scene = gltf.replace("\"asset\": {", "\"scene\": 5, \"asset\": {");
+    add(render(case("glTF: a scene that does not exist").file("scene.gltf", no_scene), "scene.gltf")
+        .fails(&["scene.gltf:2:12: scene: refers to an object that does not exist"]));
 }
 
 fn messages(v: &mut Vec<Case>) {
