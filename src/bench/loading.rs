@@ -7,7 +7,9 @@
 //! it ([`crate::scene::load`]: read, parse, build the description, the renderability checks),
 //! the arms taking turns and the fastest of `repeats` kept, and the Embree scene is built from
 //! each description (timed apart). Only one description is alive at a time, and the mesh
-//! written is dropped before the first load. The folder is removed afterwards.
+//! written is dropped before the first load; the process's peak resident memory during each load
+//! is reported over the bytes read (about 2: the file and the description, each read once). The
+//! folder is removed afterwards.
 use super::{fastest_in_turns, BenchError, Row};
 use crate::app::build_world;
 use crate::scene::{self, Geometry, SceneDescription};
@@ -261,7 +263,7 @@ fn write_files(grid: &Grid, dir: &Path) -> Result<Vec<Arm>, BenchError> {
         Arm { name: "pbrt + PLY", scene: text("mesh.pbrt", PBRT)? },
         Arm { name: "glb", scene: dir.join("mesh.glb") },
         Arm { name: "gltf + bin", scene: gltf },
-        Arm { name: "Mitsuba XML + PLY", scene: text("mesh.xml", MITSUBA)? },
+        Arm { name: "Mitsuba + PLY", scene: text("mesh.xml", MITSUBA)? },
     ])
 }
 
@@ -272,6 +274,22 @@ struct Loaded {
     triangles: usize,
     /// Bytes of every file the load read.
     bytes: u64,
+    /// The process's peak resident memory during the load, in bytes (Linux only).
+    peak: Option<u64>,
+}
+
+/// Resets the process's peak resident set size (Linux: `clear_refs` 5), so that the next
+/// [`peak_rss`] is the peak since now; `false` where that is not possible.
+fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+/// The process's peak resident set size (`VmHWM`), in bytes.
+fn peak_rss() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb << 10)
 }
 
 fn summary(desc: &SceneDescription) -> Loaded {
@@ -284,7 +302,7 @@ fn summary(desc: &SceneDescription) -> Loaded {
         })
         .sum();
     let bytes = desc.inputs.iter().filter_map(|p| std::fs::metadata(p).ok()).map(|m| m.len()).sum();
-    Loaded { vertices, triangles: desc.triangle_count(), bytes }
+    Loaded { vertices, triangles: desc.triangle_count(), bytes, peak: None }
 }
 
 /// The loading rows and a note on the files, or an error.
@@ -309,10 +327,12 @@ pub fn loading_rows(b: &LoadingBench) -> Result<(Vec<Row>, String), BenchError> 
         let _ = writeln!(note, "  {name}: {:.1} MB", len as f64 / (1u64 << 20) as f64);
     }
     let loads = fastest_in_turns(&arms, b.repeats.max(1), f64::INFINITY, |arm| {
+        let measured = reset_peak_rss();
         let t = Instant::now();
         let desc = scene::load(&arm.scene)?;
         let seconds = t.elapsed().as_secs_f64();
-        Ok((seconds, summary(&desc)))
+        let peak = if measured { peak_rss() } else { None };
+        Ok((seconds, Loaded { peak, ..summary(&desc) }))
     })?;
     let first = loads[0].1;
     for (arm, (_, got)) in arms.iter().zip(&loads) {
@@ -331,6 +351,9 @@ pub fn loading_rows(b: &LoadingBench) -> Result<(Vec<Row>, String), BenchError> 
         rows.push(row(format!("{} load", arm.name), *seconds, "s"));
         rows.push(row(format!("{} MB/s", arm.name), got.bytes as f64 / (1u64 << 20) as f64 / seconds, "MB/s"));
         rows.push(row(format!("{} / PLY path", arm.name), seconds / baseline, "ratio"));
+        if let Some(peak) = got.peak {
+            rows.push(row(format!("{} peak RSS / input", arm.name), peak as f64 / got.bytes as f64, "ratio"));
+        }
     }
     if b.bvh {
         for arm in &arms {
