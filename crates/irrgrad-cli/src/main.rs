@@ -377,6 +377,14 @@ struct BenchArgs {
     /// calls (one thread each, write-up scene).
     #[arg(long)]
     gathers: bool,
+    /// Only the loading rows: one big mesh written as binary PLY (from pbrt and from Mitsuba
+    /// XML), .glb and .gltf + .bin in a temporary folder ($TMPDIR; about 3× --loading-mb of
+    /// disk), each loaded as `render` loads it, then its BVH built.
+    #[arg(long)]
+    loading: bool,
+    /// Size of each mesh file of --loading, in MB.
+    #[arg(long, value_name = "MB", default_value_t = 1024, value_parser = clap::value_parser!(u64).range(1..=3500))]
+    loading_mb: u64,
     /// Bounce rays per camera sample of the peer table's brute-force reference [default: 4096, 16384
     /// without --all; rendered once, then read from the work folder's bench-references/].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
@@ -506,6 +514,8 @@ fn run_bench(b: &BenchArgs) -> anyhow::Result<()> {
         bench::lights::lights_table(quick, threads)?
     } else if b.gathers {
         bench::gather::gather_table(quick)?
+    } else if b.loading {
+        bench::loading::loading_table(&bench::loading::LoadingBench { megabytes: b.loading_mb, ..Default::default() })?
     } else {
         bench::run(quick, threads, b.reference_rays)?
     };

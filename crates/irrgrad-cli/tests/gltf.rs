@@ -281,6 +281,113 @@ fn strips_fans_and_unindexed_primitives() {
     assert!(desc.warnings.iter().any(|w| w.contains("mode Lines skipped")), "{:?}", desc.warnings);
 }
 
+/// The readers' fast paths (dense floats, dense indices read straight into triangles) and their
+/// general ones (strided views, sparse substitutions, normalized integers) give the same
+/// vertices; a primitive using part of a shared accessor keeps its vertices in index order.
+#[test]
+fn interleaved_sparse_and_shared_vertex_data_read_alike() {
+    let mut d = Doc::default();
+    // Five vertices interleaved in one view (stride 32): position, normal, uv.
+    let verts: [([f32; 3], [f32; 3], [f32; 2]); 5] = [
+        ([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0]),
+        ([1.0, 0.0, 0.0], [0.0, 0.0, 2.0], [1.0, 0.0]),
+        ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0]),
+        ([1.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 1.0]),
+        ([2.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.5, 0.25]),
+    ];
+    let interleaved: Vec<u8> = verts
+        .iter()
+        .flat_map(|(p, n, t)| p.iter().chain(n).chain(t).flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>())
+        .collect();
+    let view = d.view(&interleaved);
+    d.views[view]["byteStride"] = json!(32);
+    let at = |offset: usize, ty: &str| json!({"bufferView": view, "byteOffset": offset, "componentType": 5126, "count": 5, "type": ty});
+    let mut pos = at(0, "VEC3");
+    pos["min"] = json!([0.0, 0.0, 0.0]);
+    pos["max"] = json!([2.0, 1.0, 0.0]);
+    d.accessors.extend([pos, at(12, "VEC3"), at(24, "VEC2")]);
+    let (p, n, t) = (0, 1, 2);
+    // Indices as u8 (two triangles and a stray index), u16 and u32.
+    let u8_view = d.view(&[3, 1, 2, 4, 3, 2, 0]);
+    d.accessors.push(json!({"bufferView": u8_view, "componentType": 5121, "count": 7, "type": "SCALAR"}));
+    let u32_bytes: Vec<u8> = [0u32, 1, 2].iter().flat_map(|i| i.to_le_bytes()).collect();
+    let u32_view = d.view(&u32_bytes);
+    d.accessors.push(json!({"bufferView": u32_view, "componentType": 5125, "count": 3, "type": "SCALAR"}));
+    let u16_index = d.indices(&[0, 1, 2]);
+    // The positions again, tightly packed, with vertex 1 replaced by a sparse value.
+    let dense = d.vec3(&verts.map(|v| v.0));
+    let sparse_index = d.view(&[1, 0, 0, 0]);
+    let sparse_value = d.view(&[5.0f32, 6.0, 7.0].iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>());
+    let mut sparse = d.accessors[dense].clone();
+    sparse["max"] = json!([5.0, 6.0, 7.0]);
+    sparse["sparse"] = json!({"count": 1, "indices": {"bufferView": sparse_index, "componentType": 5125},
+                              "values": {"bufferView": sparse_value}});
+    d.accessors.push(sparse);
+    let sparse = d.accessors.len() - 1;
+    // Normalized u16 uvs (general path): 65535 = 1.
+    let uv16: Vec<u8> =
+        [0u16, 0, 65535, 0, 0, 65535, 65535, 65535, 32768, 0].iter().flat_map(|x| x.to_le_bytes()).collect();
+    let uv16_view = d.view(&uv16);
+    d.accessors
+        .push(json!({"bufferView": uv16_view, "componentType": 5123, "normalized": true, "count": 5, "type": "VEC2"}));
+    let uv16 = d.accessors.len() - 1;
+    let doc = d.finish(json!({
+        "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [
+            {"attributes": {"POSITION": p, "NORMAL": n, "TEXCOORD_0": t}, "indices": 3},
+            {"attributes": {"POSITION": dense}, "indices": 4},
+            {"attributes": {"POSITION": sparse, "TEXCOORD_0": uv16}, "indices": u16_index},
+        ]}],
+    }));
+    let desc = parse(&doc);
+    assert_eq!(desc.shapes.len(), 3);
+    let first = mesh_of(&desc.shapes[0]);
+    // Vertices 1..=4 are used, kept in index order and renumbered from 0.
+    assert_eq!(first.positions, verts[1..].iter().map(|v| Vec3::from(v.0)).collect::<Vec<_>>());
+    assert_eq!(first.indices, [[2, 0, 1], [3, 2, 1]]);
+    assert_eq!(first.normals.as_ref().unwrap()[0], Vec3::Z, "normals renormalised");
+    let uvs: Vec<glam::Vec2> = verts[1..].iter().map(|v| glam::Vec2::new(v.2[0], 1.0 - v.2[1])).collect();
+    assert_eq!(first.uvs.as_ref().unwrap(), &uvs, "(u, 1 - v) from a strided view");
+    assert!(desc.warnings.iter().any(|w| w.contains("7 vertices is not a multiple of 3; the last 1 ignored")));
+    let second = mesh_of(&desc.shapes[1]);
+    assert_eq!(second.positions, verts[..3].iter().map(|v| Vec3::from(v.0)).collect::<Vec<_>>());
+    assert_eq!(second.indices, [[0, 1, 2]]);
+    let third = mesh_of(&desc.shapes[2]);
+    assert_eq!(third.positions, [Vec3::ZERO, Vec3::new(5.0, 6.0, 7.0), Vec3::Y], "the sparse value replaces vertex 1");
+    assert_eq!(third.uvs.as_ref().unwrap(), &[glam::Vec2::new(0.0, 1.0), glam::Vec2::new(1.0, 1.0), glam::Vec2::ZERO]);
+    // An out-of-range index is refused, in a triangle and in the stray element.
+    let e = parse_err(&with_index(&doc, 4, 9));
+    assert!(e.contains("index 9 at element 4 is out of range: POSITION has 5 vertices"), "{e}");
+    let e = parse_err(&with_index(&doc, 6, 9));
+    assert!(e.contains("index 9 at element 6 is out of range: POSITION has 5 vertices"), "{e}");
+}
+
+/// `doc` with byte `element` of its u8 index view (`bufferViews[1]`) set to `value`.
+fn with_index(doc: &Value, element: usize, value: u8) -> Value {
+    let mut doc = doc.clone();
+    let uri = doc["buffers"][0]["uri"].as_str().unwrap().to_string();
+    let mut bin = unbase64(uri.split_once(',').unwrap().1);
+    let offset = doc["bufferViews"][1]["byteOffset"].as_u64().unwrap() as usize;
+    bin[offset + element] = value;
+    doc["buffers"][0]["uri"] = json!(format!("data:application/octet-stream;base64,{}", base64(&bin)));
+    doc
+}
+
+fn unbase64(s: &str) -> Vec<u8> {
+    const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let (mut out, mut acc, mut bits) = (Vec::new(), 0u32, 0);
+    for c in s.bytes().filter(|&c| c != b'=') {
+        acc = acc << 6 | A.iter().position(|&a| a == c).unwrap() as u32;
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+            acc &= (1 << bits) - 1;
+        }
+    }
+    out
+}
+
 // ---------------------------------------------------------------- the binary
 
 fn irrgrad(args: &[&str]) -> std::process::Output {
@@ -577,6 +684,28 @@ fn hostile_glb_files() {
     let brace = 20 + glb[20..].iter().position(|&b| b == b'"').unwrap();
     bad[brace] = b'!';
     refuses(&[("json.glb", bad)], &[&format!("json.glb: byte {brace}: JSON chunk line 1 column")]);
+    // A valid GLB with an unusable accessor: the error names the byte of the value in the file.
+    let mut doc = lit_triangle();
+    doc["accessors"][0]["count"] = json!(99);
+    let mut json = json_bytes(&doc);
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let mut file = b"glTF\x02\0\0\0".to_vec();
+    file.extend((20 + json.len() as u32).to_le_bytes());
+    file.extend((json.len() as u32).to_le_bytes());
+    file.extend(b"JSON");
+    file.extend(&json);
+    let e = gltf::parse(&file, Path::new("count.glb"), &ParseOptions::default()).unwrap_err().to_string();
+    let byte: usize = e
+        .strip_prefix("count.glb: byte ")
+        .and_then(|r| r.split(':').next())
+        .and_then(|b| b.parse().ok())
+        .unwrap_or_else(|| panic!("{e}"));
+    assert!(e.contains("meshes[0].primitives[0].attributes.POSITION (accessors[0]): 99 elements"), "{e}");
+    assert_eq!(file[byte], b'0', "byte {byte} is the POSITION accessor's index: {e}");
+    assert!(String::from_utf8_lossy(&file[byte - 12..byte]).contains("\"POSITION\": "), "{e}");
+    refuses(&[("count.glb", file)], &[&format!("count.glb: byte {byte}: meshes[0]")]);
 }
 
 #[test]
@@ -619,7 +748,7 @@ fn hostile_buffers_and_accessors() {
     // A missing .bin.
     let mut doc = lit_triangle();
     doc["buffers"][0]["uri"] = json!("missing.bin");
-    refuses(&[("nobin.gltf", json_bytes(&doc))], &["nobin.gltf: buffers[0]: \"missing.bin\":", "No such file"]);
+    refuses(&[("nobin.gltf", json_bytes(&doc))], &["nobin.gltf:31:5: buffers[0]: \"missing.bin\":", "No such file"]);
     // A .bin beside the file that is too short.
     let mut doc = lit_triangle();
     doc["buffers"][0]["uri"] = json!("short.bin");
@@ -708,28 +837,51 @@ fn fuzz_seeds_are_mostly_valid_scenes() {
     }
 }
 
-/// Nonsense values are errors at their JSON path (the loader's own checks, past the gltf
-/// crate's validation).
+/// The error `parse` gives for `doc` written as pretty JSON, without its ":LINE:COLUMN", and
+/// the text of the line it names from that column on.
+fn located_err(doc: &Value) -> (String, String) {
+    let text = String::from_utf8(json_bytes(doc)).unwrap();
+    let e = gltf::parse(text.as_bytes(), Path::new("test.gltf"), &ParseOptions::default()).unwrap_err().to_string();
+    let rest = e.strip_prefix("test.gltf:").unwrap_or_else(|| panic!("{e}"));
+    let mut parts = rest.splitn(3, ':');
+    let (Some(Ok(line)), Some(Ok(column)), Some(cause)) =
+        (parts.next().map(str::parse::<usize>), parts.next().map(str::parse::<usize>), parts.next())
+    else {
+        panic!("no line and column: {e}");
+    };
+    let at = text.lines().nth(line - 1).unwrap()[column - 1..].to_string();
+    (format!("test.gltf:{cause}"), at)
+}
+
+/// Nonsense values are errors at their JSON path and at the line and column of the value (the
+/// loader's own checks, past the gltf crate's validation).
 #[test]
 fn nonsense_values_are_errors_at_their_json_path() {
     let with = |f: &dyn Fn(&mut Value)| {
         let mut doc = lit_triangle();
         f(&mut doc);
-        parse_err(&doc)
+        located_err(&doc)
     };
-    let e = with(&|d| d["materials"][0]["extensions"] = json!({"KHR_materials_ior": {"ior": 0.5}}));
+    let (e, at) = with(&|d| d["materials"][0]["extensions"] = json!({"KHR_materials_ior": {"ior": 0.5}}));
     assert_eq!(e, "test.gltf: materials[0].extensions.KHR_materials_ior.ior: 0.5 must be at least 1");
-    let e = with(&|d| d["materials"][0]["emissiveFactor"] = json!([-1.0, 0.0, 0.0]));
+    assert_eq!(at, "0.5");
+    let (e, at) = with(&|d| d["materials"][0]["emissiveFactor"] = json!([-1.0, 0.0, 0.0]));
     assert_eq!(e, "test.gltf: materials[0].emissiveFactor: (-1, 0, 0) must lie in [0, 1]");
-    let e = with(&|d| {
+    assert_eq!(at, "[");
+    let (e, at) = with(&|d| {
         d["nodes"] = json!([{"mesh": 0}, {"camera": 0}]);
         d["scenes"] = json!([{"nodes": [0, 1]}]);
         d["cameras"] = json!([{"type": "perspective", "perspective": {"yfov": 0.5, "znear": 2.0, "zfar": 1.0}}]);
     });
     assert_eq!(e, "test.gltf: cameras[0].perspective.zfar: 1 must exceed znear = 2");
-    let e = with(&|d| d["nodes"][0]["rotation"] = json!([0.0, 0.0, 0.0, 0.0]));
+    assert_eq!(at, "1.0,");
+    let (e, _) = with(&|d| d["nodes"][0]["rotation"] = json!([0.0, 0.0, 0.0, 0.0]));
     assert_eq!(e, "test.gltf: nodes[0].rotation: a zero quaternion is not a rotation");
-    let e = with(&|d| d["nodes"][0]["scale"] = json!([1e39, 1.0, 1.0]));
+    let e = parse_err(&{
+        let mut d = lit_triangle();
+        d["nodes"][0]["scale"] = json!([1e39, 1.0, 1.0]);
+        d
+    });
     assert!(e.contains("nodes[0]") && e.contains("non-finite"), "{e}");
     let spot = |inner: f32, outer: f32| {
         move |d: &mut Value| {
@@ -739,9 +891,10 @@ fn nonsense_values_are_errors_at_their_json_path() {
             d["scenes"] = json!([{"nodes": [0, 1]}]);
         }
     };
-    let e = with(&spot(0.1, 0.5));
+    let (e, at) = with(&spot(0.1, 0.5));
     assert_eq!(e, "test.gltf: extensions.KHR_lights_punctual.lights[0].intensity: -1 must be non-negative");
-    let e = with(&|d| {
+    assert_eq!(at, "-1.0,");
+    let (e, _) = with(&|d| {
         spot(0.6, 0.5)(d);
         d["extensions"]["KHR_lights_punctual"]["lights"][0]["intensity"] = json!(1.0);
     });

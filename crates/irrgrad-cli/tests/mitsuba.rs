@@ -101,44 +101,6 @@ fn cornell_boxes_load_as_their_files_say() {
     }
 }
 
-/// Linear RGB pixels of an EXR's first layer.
-fn read_rgb(path: &Path) -> (usize, usize, Vec<[f32; 3]>) {
-    use exr::prelude::*;
-    let image = read_first_rgba_layer_from_file(
-        path,
-        |res, _| (res.width(), res.height(), vec![[0f32; 3]; res.width() * res.height()]),
-        |(w, _, px), pos, (r, g, b, _): (f32, f32, f32, f32)| px[pos.y() * *w + pos.x()] = [r, g, b],
-    )
-    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    image.layer_data.channel_data.pixels
-}
-
-fn luminance(p: [f32; 3]) -> f64 {
-    0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64
-}
-
-/// Mean luminance ratio and mean relative luminance error (denominator at least 1 % of the
-/// mean), straight and with `ours` mirrored left to right.
-fn compare(ours: &Path, reference: &Path) -> (f64, f64, f64) {
-    let (w, h, a) = read_rgb(ours);
-    let (w2, h2, b) = read_rgb(reference);
-    assert_eq!((w, h), (w2, h2));
-    let mean = |v: &[[f32; 3]]| v.iter().map(|&p| luminance(p)).sum::<f64>() / v.len() as f64;
-    let floor = 0.01 * mean(&b);
-    let mare = |mirror: bool| {
-        let mut sum = 0.0;
-        for y in 0..h {
-            for x in 0..w {
-                let xa = if mirror { w - 1 - x } else { x };
-                let (la, lb) = (luminance(a[y * w + xa]), luminance(b[y * w + x]));
-                sum += (la - lb).abs() / lb.max(floor);
-            }
-        }
-        sum / (w * h) as f64
-    };
-    (mean(&a) / mean(&b), mare(false), mare(true))
-}
-
 /// Renders `scene` at 256 spp (with `extra` flags) into `out` and checks it against Mitsuba's
 /// `reference`: mean luminance within 2 %, MARE below `max_mare`, and not mirrored.
 fn matches_mitsuba(scene: &Path, extra: &[&str], reference: &Path, out: &Path, max_mare: f64) {
@@ -153,7 +115,7 @@ fn matches_mitsuba(scene: &Path, extra: &[&str], reference: &Path, out: &Path, m
         .status()
         .unwrap();
     assert!(status.success(), "{name}");
-    let (ratio, mare, mirrored) = compare(&exr, reference);
+    let common::images::Comparison { ratio, mare, mirrored } = common::images::compare(&exr, reference);
     let _ =
         writeln!(std::io::stderr(), "{name}: mean luminance ratio {ratio:.4}, MARE {mare:.4} (mirrored {mirrored:.3})");
     assert!((ratio - 1.0).abs() < 0.02, "{name}: mean luminance ratio {ratio}");
@@ -394,6 +356,30 @@ fn spectra_become_srgb() {
         close(flat, want, 1e-6) && flat.x > flat.z,
         "a uniform emitter spectrum is Mitsuba's purple-ish white: {flat}"
     );
+}
+
+#[test]
+fn a_diffuse_blended_with_a_real_index_conductor_is_plastic() {
+    use irrgrad::bsdf::Bsdf;
+    let dir = tempfile::tempdir().unwrap();
+    let coat = r#"<bsdf type="roughconductor"><string name="distribution" value="ggx"/><float name="alpha" value="0.25"/>
+  <rgb name="eta" value="1.5"/><rgb name="k" value="0"/></bsdf>"#;
+    let diffuse = r#"<bsdf type="diffuse"><rgb name="reflectance" value="0.8, 0.08, 0.06"/></bsdf>"#;
+    let body = format!(
+        "<shape type=\"rectangle\"><bsdf type=\"twosided\"><bsdf type=\"blendbsdf\"><float name=\"weight\" value=\"0.5\"/>{diffuse}{coat}</bsdf></bsdf></shape>
+<shape type=\"rectangle\"><bsdf type=\"blendbsdf\"><float name=\"weight\" value=\"0.25\"/>{coat}{diffuse}</bsdf></shape>
+<shape type=\"rectangle\"><bsdf type=\"blendbsdf\"><float name=\"weight\" value=\"0.75\"/>{diffuse}<bsdf type=\"roughconductor\"><string name=\"material\" value=\"Cu\"/><string name=\"distribution\" value=\"ggx\"/></bsdf></bsdf></shape>"
+    );
+    let desc = load(dir.path(), &body).unwrap();
+    let material = |i: usize| &desc.materials[desc.shapes[i].material];
+    let alpha = glam::Vec2::splat(0.25);
+    assert_eq!(material(0).bsdf, Bsdf::Plastic { specular: glam::Vec3::splat(0.5), alpha, eta: 1.5 });
+    assert_eq!(reflectance(&desc, 0), glam::Vec3::new(0.4, 0.04, 0.03), "(1 - w) times the diffuse colour");
+    assert_eq!(material(1).bsdf, Bsdf::Plastic { specular: glam::Vec3::splat(0.75), alpha, eta: 1.5 }, "either order");
+    assert!(close(reflectance(&desc, 1), glam::Vec3::new(0.2, 0.02, 0.015), 1e-6));
+    assert!(matches!(material(2).bsdf, Bsdf::Conductor { .. }), "copper is no coat: the heavier BSDF");
+    let warned: Vec<&String> = desc.warnings.iter().filter(|w| w.contains("blendbsdf")).collect();
+    assert_eq!(warned.len(), 1, "only the copper blend is an approximation: {:?}", desc.warnings);
 }
 
 #[test]

@@ -3,6 +3,7 @@
 pub mod cache;
 pub mod gather;
 pub mod lights;
+pub mod loading;
 pub mod mitsuba;
 pub mod peers;
 pub mod real_scenes;
@@ -44,6 +45,11 @@ pub enum BenchError {
     Missing(&'static str),
     #[error("benchmark: {0}")]
     Run(String),
+    #[error("{path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    /// Two arms that must agree do not (e.g. the same mesh loaded from two formats).
+    #[error("benchmark: {0}")]
+    Mismatch(String),
 }
 
 /// One row of the table.

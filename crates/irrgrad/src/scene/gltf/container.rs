@@ -5,7 +5,7 @@
 //! GLB layout (glTF 2.0 spec §4.4 "Binary glTF Layout"): a 12-byte header (magic `glTF`,
 //! version 2, total length), then chunks of (length, type, data): the first is `JSON`, an
 //! optional second `BIN`; chunks of other types are skipped, as the spec asks.
-use super::{GltfError, ParseOptions};
+use super::{GltfError, ParseOptions, Place};
 use gltf::json;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -15,15 +15,58 @@ const CHUNK_JSON: u32 = 0x4E4F_534A;
 /// `BIN\0` as a little-endian chunk type.
 const CHUNK_BIN: u32 = 0x004E_4942;
 
+/// One buffer's bytes: a GLB's `BIN` chunk is borrowed from the file's bytes (not copied),
+/// external files and data URIs are owned.
+pub(super) type Buffer<'a> = std::borrow::Cow<'a, [u8]>;
+
 /// A parsed and validated glTF document with its buffers.
-pub(super) struct Asset {
+pub(super) struct Asset<'a> {
     pub root: json::Root,
     /// Each buffer's bytes (`buffers[i]`), at least `byteLength` long.
-    pub buffers: Vec<Vec<u8>>,
+    pub buffers: Vec<Buffer<'a>>,
     /// Files read besides the asset itself (external buffers), for `inputs`.
     pub files: Vec<PathBuf>,
     /// Non-fatal findings (bytes after a GLB's declared length, ...).
     pub warnings: Vec<String>,
+    /// The JSON text, for locating errors.
+    pub json: Json<'a>,
+}
+
+/// The JSON text a document was parsed from, and where it starts in a GLB file.
+#[derive(Clone, Copy)]
+pub(super) struct Json<'a> {
+    text: &'a [u8],
+    glb_offset: Option<usize>,
+}
+
+impl Json<'_> {
+    /// `e` with the place in the file of the value its JSON path names, when found: line and
+    /// column of a `.gltf`, the byte of a `.glb`.
+    pub fn locate(&self, e: GltfError) -> GltfError {
+        match e {
+            GltfError::Invalid { path, place: Place::Unknown, at, message } => {
+                let place = match super::locate::offset(self.text, &at) {
+                    None => Place::Unknown,
+                    Some(o) => match self.glb_offset {
+                        Some(base) => Place::Byte(base + o),
+                        None => {
+                            let (line, column) = super::locate::line_column(self.text, o);
+                            Place::Line { line, column }
+                        }
+                    },
+                };
+                GltfError::Invalid { path, place, at, message }
+            }
+            other => other,
+        }
+    }
+}
+
+impl Asset<'_> {
+    /// See [`Json::locate`].
+    pub fn locate(&self, e: GltfError) -> GltfError {
+        self.json.locate(e)
+    }
 }
 
 /// The JSON and binary chunks of a GLB file.
@@ -158,7 +201,12 @@ fn describe(e: &json::validation::Error) -> &'static str {
 /// Checks the gltf crate's validation would index out of bounds on (its primitive hook reads
 /// `accessors[POSITION]` without a bounds check), then runs that validation.
 fn validate(root: json::Root, path: &Path) -> Result<json::Root, GltfError> {
-    let invalid = |at: String, message: String| GltfError::Invalid { path: path.display().to_string(), at, message };
+    let invalid = |at: String, message: String| GltfError::Invalid {
+        path: path.display().to_string(),
+        place: Place::Unknown,
+        at,
+        message,
+    };
     for (m, mesh) in root.meshes.iter().enumerate() {
         for (p, prim) in mesh.primitives.iter().enumerate() {
             let key = json::validation::Checked::Valid(json::mesh::Semantic::Positions);
@@ -194,20 +242,40 @@ fn validate(root: json::Root, path: &Path) -> Result<json::Root, GltfError> {
 /// Reads a glTF asset from `bytes` (a GLB when it starts with the magic `glTF`, else JSON):
 /// parses, validates and loads its buffers (`options.files` off: only the GLB chunk and data
 /// URIs).
-pub(super) fn read(bytes: &[u8], path: &Path, options: &ParseOptions) -> Result<Asset, GltfError> {
+pub(super) fn read<'a>(bytes: &'a [u8], path: &Path, options: &ParseOptions) -> Result<Asset<'a>, GltfError> {
     let mut warnings = Vec::new();
-    let (root, bin) = if bytes.starts_with(b"glTF") {
+    let (text, glb_offset, bin) = if bytes.starts_with(b"glTF") {
         let glb = split_glb(bytes, path, &mut warnings)?;
-        (parse_json(glb.json, path, Some(glb.json_offset))?, glb.bin)
+        (glb.json, Some(glb.json_offset), glb.bin)
     } else {
-        (parse_json(bytes, path, None)?, None)
+        (bytes, None, None)
     };
+    let root = parse_json(text, path, glb_offset)?;
+    let json = match text.strip_prefix(b"\xEF\xBB\xBF") {
+        Some(rest) => Json { text: rest, glb_offset: glb_offset.map(|o| o + 3) },
+        None => Json { text, glb_offset },
+    };
+    let (root, buffers, files) =
+        read_buffers(root, bin, bytes.starts_with(b"glTF"), path, options).map_err(|e| json.locate(e))?;
+    Ok(Asset { root, buffers, files, warnings, json })
+}
+
+/// The document validated, its buffers and the files they came from ([`read`] after the JSON
+/// is parsed).
+fn read_buffers<'a>(
+    root: json::Root,
+    bin: Option<&'a [u8]>,
+    is_glb: bool,
+    path: &Path,
+    options: &ParseOptions,
+) -> Result<(json::Root, Vec<Buffer<'a>>, Vec<PathBuf>), GltfError> {
     let root = validate(root, path)?;
     let major = root.asset.version.split('.').next().unwrap_or("");
     if major != "2" {
         let v = crate::scene::clip(root.asset.version.as_bytes());
         return Err(GltfError::Invalid {
             path: path.display().to_string(),
+            place: Place::Unknown,
             at: "asset.version".into(),
             message: format!("glTF version \"{v}\"; irrgrad reads glTF 2.x"),
         });
@@ -218,19 +286,20 @@ pub(super) fn read(bytes: &[u8], path: &Path, options: &ParseOptions) -> Result<
     for (i, buffer) in root.buffers.iter().enumerate() {
         let invalid = |message: String| GltfError::Invalid {
             path: path.display().to_string(),
+            place: Place::Unknown,
             at: format!("buffers[{i}]"),
             message,
         };
-        let data: Vec<u8> = match (&buffer.uri, bin) {
-            (None, Some(bin)) if i == 0 => bin.to_vec(),
-            (None, None) if i == 0 && bytes.starts_with(b"glTF") => {
+        let data: Buffer = match (&buffer.uri, bin) {
+            (None, Some(bin)) if i == 0 => Buffer::Borrowed(bin),
+            (None, None) if i == 0 && is_glb => {
                 return Err(invalid("refers to the GLB's BIN chunk, which the file does not have".into()))
             }
             (None, _) => return Err(invalid("has no uri (only a GLB's first buffer may leave it out)".into())),
             (Some(uri), _) => {
                 let resolved = resolve_uri(uri, &dir, options).map_err(invalid)?;
                 files.extend(resolved.file);
-                resolved.data
+                Buffer::Owned(resolved.data)
             }
         };
         let declared = buffer.byte_length.0;
@@ -246,7 +315,7 @@ pub(super) fn read(bytes: &[u8], path: &Path, options: &ParseOptions) -> Result<
         }
         buffers.push(data);
     }
-    Ok(Asset { root, buffers, files, warnings })
+    Ok((root, buffers, files))
 }
 
 /// What a URI names: its bytes, and the file they came from (`None` for a data URI).
@@ -353,7 +422,7 @@ pub(super) struct ViewError {
 /// byte stride.
 pub(super) fn buffer_view<'a>(
     root: &json::Root,
-    buffers: &'a [Vec<u8>],
+    buffers: &'a [Buffer<'_>],
     index: usize,
 ) -> Result<ViewSlice<'a>, ViewError> {
     let missing = |message: String| ViewError { at: None, message };

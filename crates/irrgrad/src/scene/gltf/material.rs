@@ -8,7 +8,7 @@
 //! a plain Lambertian. GGX α = roughness² (glTF 2.0 spec, Appendix B, "alphaRoughness =
 //! perceptualRoughness²"). Textures the constants cannot hold (metallicRoughness, emissive, a
 //! metal's base colour) are averaged over their texels, with a warning.
-use super::{GltfError, Notes, ParseOptions};
+use super::{GltfError, Notes, ParseOptions, Place};
 use crate::bsdf::Bsdf;
 use crate::scene::{AreaEmission, Material};
 use crate::texture::{Encoding, Image, Texture, UvMapping};
@@ -27,7 +27,7 @@ pub(super) struct Converted {
 /// Converts materials and reads the images they use (each image once per encoding).
 pub(super) struct Materials<'a> {
     pub root: &'a json::Root,
-    pub buffers: &'a [Vec<u8>],
+    pub buffers: &'a [super::container::Buffer<'a>],
     pub path: &'a Path,
     pub options: &'a ParseOptions,
     images: HashMap<(usize, bool), Arc<Image>>,
@@ -39,12 +39,17 @@ pub(super) struct Materials<'a> {
 const METAL_THRESHOLD: f32 = 0.5;
 
 impl<'a> Materials<'a> {
-    pub fn new(root: &'a json::Root, buffers: &'a [Vec<u8>], path: &'a Path, options: &'a ParseOptions) -> Self {
+    pub fn new(
+        root: &'a json::Root,
+        buffers: &'a [super::container::Buffer<'a>],
+        path: &'a Path,
+        options: &'a ParseOptions,
+    ) -> Self {
         Materials { root, buffers, path, options, images: HashMap::new(), files: Vec::new() }
     }
 
     fn err(&self, at: String, message: String) -> GltfError {
-        GltfError::Invalid { path: self.path.display().to_string(), at, message }
+        GltfError::Invalid { path: self.path.display().to_string(), place: Place::Unknown, at, message }
     }
 
     /// The glTF default material (spec §3.9.6: base colour 1, metallic 1, roughness 1).
