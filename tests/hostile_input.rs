@@ -1299,7 +1299,7 @@ fn mitsuba_and_gltf(v: &mut Vec<Case>) {
         "scene.xml",
     )
     .fails(&["XML syntax error", "DTD"])
-    .at("scene.xml:"));
+    .at("scene.xml:1"));
     add(render(
         case("XML: bytes that are not UTF-8")
             .file("scene.xml", b"<scene version=\"3.0.0\">\n<shape/>\xff\n</scene>\n".to_vec()),
