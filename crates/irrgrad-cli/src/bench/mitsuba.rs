@@ -150,11 +150,13 @@ fn comparison(xml: &Path, python: &Path, quick: bool) -> Result<String, String> 
     })
     .map_err(|e| e.to_string())?;
     let mitsuba_mean = mean(&references[0]);
-    let efficiency: Vec<f64> = results
+    // Per arm: (relMSE against its own reference, efficiency).
+    let graded: Vec<(f64, f64)> = results
         .iter()
         .zip(&references)
         .map(|((seconds, film), reference)| {
-            1.0 / (compare(&film.pixels, &reference.pixels, None).rel_mse * seconds.max(1e-9))
+            let rel_mse = compare(&film.pixels, &reference.pixels, None).rel_mse;
+            (rel_mse, 1.0 / (rel_mse * seconds.max(1e-9)))
         })
         .collect();
     let mut s = format!(
@@ -164,13 +166,12 @@ fn comparison(xml: &Path, python: &Path, quick: bool) -> Result<String, String> 
          |---|---|---|---|---|---|\n",
         16 * spp
     );
-    for (((arm, (seconds, film)), reference), eff) in arms.iter().zip(&results).zip(&references).zip(&efficiency) {
-        let rel_mse = compare(&film.pixels, &reference.pixels, None).rel_mse;
+    for (((arm, (seconds, _)), reference), (rel_mse, eff)) in arms.iter().zip(&results).zip(&references).zip(&graded) {
         let _ = writeln!(
             s,
             "| {} | {seconds:.2} | {rel_mse:.5} | {eff:.0} | {:.2}× | {:.4} |",
             arm.name(),
-            eff / efficiency[0],
+            eff / graded[0].1,
             mean(reference) / mitsuba_mean
         );
     }
