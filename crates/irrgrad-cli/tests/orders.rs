@@ -261,6 +261,83 @@ fn orders_on_the_writeup_scene() {
     }
 }
 
+/// Largest relative luminance difference of one pixel of `a` against `b` (dark pixels: against 0.001).
+fn worst_luminance_error(a: &[glam::Vec3], b: &[glam::Vec3]) -> f32 {
+    let lum = |c: &glam::Vec3| c.dot(glam::Vec3::new(0.2126, 0.7152, 0.0722));
+    a.iter().zip(b).map(|(a, b)| (lum(a) - lum(b)).abs() / lum(b).max(1e-3)).fold(0.0, f32::max)
+}
+
+/// [`worst_luminance_error`] of the two `width`-wide images averaged over 3×3 pixels: a cache
+/// image at 1 spp and 64 gather rays alternates by up to 30 % from pixel to pixel (neighbouring
+/// pixels belong to different psr levels and see different records), which an interpolated
+/// pixel averages away; a feature the interpolation lost spans several pixels and stays.
+fn worst_local_luminance_error(a: &[glam::Vec3], b: &[glam::Vec3], width: usize) -> f32 {
+    let box3 = |img: &[glam::Vec3]| -> Vec<glam::Vec3> {
+        let height = img.len() / width;
+        (0..img.len())
+            .map(|p| {
+                let (x, y) = (p % width, p / width);
+                let (mut sum, mut n) = (glam::Vec3::ZERO, 0.0);
+                for ny in y.saturating_sub(1)..(y + 2).min(height) {
+                    for nx in x.saturating_sub(1)..(x + 2).min(width) {
+                        sum += img[ny * width + nx];
+                        n += 1.0;
+                    }
+                }
+                sum / n
+            })
+            .collect()
+    };
+    worst_luminance_error(&box3(a), &box3(b))
+}
+
+/// A spot light's pool in the band of rows past the last lattice row: every neighbour of those
+/// rows that is inside the image lies above the pool, in the dark, and agrees; interpolating
+/// from them alone would extrapolate the pool away. Every pixel must keep its own value.
+#[test]
+fn pixel_selection_keeps_light_past_the_last_lattice_row() {
+    use glam::Vec3;
+    let (size, fov) = (64u32, 40.0f32);
+    let wall = common::quad(
+        Vec3::new(-3.0, -3.0, 0.0),
+        Vec3::new(3.0, -3.0, 0.0),
+        Vec3::new(3.0, 3.0, 0.0),
+        Vec3::new(-3.0, 3.0, 0.0),
+    );
+    // The camera at z = 5 sees y in ±1.82 on the wall; the pool (radius ≈ 0.3 around y = -1.5)
+    // covers rows ≈ 52–63, below the last lattice row (48, at y ≈ -0.94).
+    let cos_total = (0.3f32 / 2.0).atan().cos();
+    let spot = irrgrad::scene::LightDesc::Spot {
+        position: Vec3::new(0.0, -1.5, 2.0),
+        direction: Vec3::NEG_Z,
+        intensity: Vec3::splat(20.0),
+        cos_total,
+        cos_falloff_start: cos_total,
+        falloff: irrgrad::scene::SpotFalloff::Quartic,
+    };
+    let desc = common::scene(
+        common::camera(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y, fov),
+        (size, size),
+        &[Vec3::splat(0.8)],
+        vec![common::shape(wall, 0, None)],
+        vec![spot],
+    );
+    let w = common::world(&desc);
+    let render = |selection: bool| {
+        let settings =
+            CacheSettings { order: OrderKind::Psr, pixel_selection: selection, gather_rays: 64, ..Default::default() };
+        let sampler = irrgrad_math::sampler::Sampler { edge_samples: 0, ..Default::default() };
+        let opts = RenderOptions { spp: 1, threads: 2, sampler, ..Default::default() };
+        IrradianceCacheIntegrator::new(settings).render(&w, &opts).unwrap()
+    };
+    let (on, off) = (render(true), render(false));
+    let lit = off.film.pixels.iter().filter(|c| c.x > 0.01).count();
+    assert!(lit > 40, "the spot light's pool covers only {lit} pixels");
+    assert!(on.cache.as_ref().unwrap().selected_pixels.unwrap() > 0, "nothing was interpolated");
+    let worst = worst_luminance_error(&on.film.pixels, &off.film.pixels);
+    assert!(worst < 0.05, "a pixel of the pool changed by {worst:.3} of its luminance");
+}
+
 /// Pixel selection on the psr order: it interpolates a good share of the write-up scene's
 /// pixels, stays close to the image that shades every pixel, and never interpolates away a
 /// thin object lying between lattice points (each pixel's own primary ray is checked).
@@ -276,12 +353,16 @@ fn pixel_selection_interpolates_smooth_regions_and_keeps_thin_objects() {
         let opts = RenderOptions { spp: 1, threads: 2, sampler, ..Default::default() };
         IrradianceCacheIntegrator::new(settings).render(world, &opts).unwrap()
     };
-    let w = world(128, 128);
+    // 136 = 8·16 + 8: the bottom rows and right columns lie past the last lattice line, where the
+    // spot light's pool on the floor is.
+    let w = world(136, 136);
     let (on, off) = (render(&w, true), render(&w, false));
     let selected = on.cache.as_ref().unwrap().selected_pixels.unwrap();
-    assert!(selected > 128 * 128 / 5, "only {selected} pixels selected");
+    assert!(selected > 136 * 136 / 5, "only {selected} pixels selected");
     let e = compare(&on.film.pixels, &off.film.pixels, None);
     assert!(e.mean_abs_rel < 0.05, "selection changed the image by MARE {}", e.mean_abs_rel);
+    let worst = worst_local_luminance_error(&on.film.pixels, &off.film.pixels, 136);
+    assert!(worst < 0.3, "selection changed the luminance around a pixel by {worst:.3} of its own");
 
     // A white wall facing the camera with an emissive strip one pixel wide at column 5, between
     // the lattice columns 0 and 16: every strip pixel must keep the strip's radiance.

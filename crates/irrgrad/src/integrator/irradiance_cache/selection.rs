@@ -38,8 +38,8 @@ impl PixelSurface {
 
 /// Pixel selection (Akimoto, Mase & Suenaga 1991, "Pixel-selected ray tracing"): splits the
 /// pixels of a psr level into those interpolated from their already-shaded neighbours and
-/// those to shade. A pixel is interpolated when its neighbours ([`selection_neighbours`]) hit one
-/// surface (or all missed), their luminances lie within `tolerance` of their mean, and its own
+/// those to shade. A pixel is interpolated when its four neighbours ([`selection_neighbours`]) are
+/// all inside the image and hit one surface (or all missed), their luminances lie within `tolerance` of their mean, and its own
 /// first primary ray hits that surface too — the check that keeps thin objects between lattice
 /// points from being interpolated away. Returns (interpolated pixel with its neighbours, pixels
 /// to shade) and the primary rays traced.
@@ -61,7 +61,10 @@ pub(super) fn select_pixels(
             let ns: Vec<u32> =
                 selection_neighbours(p % w, p / w, w, h, PSR_STRIDE).into_iter().map(|(x, y)| y * w + x).collect();
             let surface = ns.first().map(|&n| surfaces[n as usize]);
-            let agree = ns.len() >= 2
+            // All four neighbours, inside the image: a pixel in the band past the last lattice
+            // row or column has neighbours on one side only, and "interpolating" from them
+            // extrapolates across whatever lies between them and the border.
+            let agree = ns.len() == 4
                 && matches!(surface, Some(PixelSurface::Miss | PixelSurface::Surface(_)))
                 && ns.iter().all(|&n| Some(surfaces[n as usize]) == surface);
             if !agree {
