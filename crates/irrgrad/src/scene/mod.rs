@@ -5,6 +5,8 @@
 //! `world` turns it into an Embree scene plus the per-geometry data the integrators need. Data
 //! flows one way.
 
+pub mod build;
+pub mod entity;
 pub mod fingerprint;
 pub mod format;
 pub mod gltf;

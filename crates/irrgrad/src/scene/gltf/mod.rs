@@ -158,7 +158,7 @@ pub fn parse(bytes: &[u8], source: &Path, options: &ParseOptions) -> Result<Scen
     desc.inputs.extend(asset.files);
     desc.inputs.extend(b.materials.files);
     desc.warnings = b.notes.list;
-    super::pbrt::cap_warnings(&mut desc.warnings);
+    super::build::cap_warnings(&mut desc.warnings);
     Ok(desc)
 }
 

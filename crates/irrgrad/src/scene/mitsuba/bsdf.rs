@@ -137,14 +137,14 @@ impl<'a> Builder<'a> {
                         ),
                         // A perfect reflector: η = 0, κ = 1 gives Fresnel reflectance 1.
                         "none" => (Vec3::ZERO, Vec3::ONE),
-                        n => match crate::scene::pbrt::named_metal(&format!("metal-{n}-eta")) {
+                        n => match crate::scene::build::named_metal(&format!("metal-{n}-eta")) {
                             Some(c) => c,
                             None => {
                                 self.desc.warnings.push(format!(
                                     "{loc}: {what}: material \"{}\" is not tabulated here; using copper",
                                     clip(n.as_bytes())
                                 ));
-                                crate::scene::pbrt::COPPER
+                                crate::scene::build::COPPER
                             }
                         },
                     };
@@ -208,7 +208,7 @@ impl<'a> Builder<'a> {
                     Some(&e) => self.bsdf(e)?,
                     None => Material::default(),
                 };
-                let reflectance = crate::scene::pbrt::blend(a.reflectance, b.reflectance, w);
+                let reflectance = crate::scene::build::blend(a.reflectance, b.reflectance, w);
                 // A diffuse BSDF blended with a conductor of real index η (κ = 0) is irrgrad's
                 // plastic exactly: (1 − w)·ρ/π plus w times a GGX lobe with the dielectric
                 // Fresnel term of η (the conductor Fresnel equations with κ = 0 are the

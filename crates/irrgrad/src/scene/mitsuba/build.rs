@@ -152,7 +152,7 @@ pub(super) fn build(
     if !integrator_seen {
         b.desc.integrator = IntegratorDesc { name: "path".into(), dialect: Dialect::Mitsuba, ..Default::default() };
     }
-    crate::scene::pbrt::cap_warnings(&mut b.desc.warnings);
+    crate::scene::build::cap_warnings(&mut b.desc.warnings);
     Ok(b.desc)
 }
 

@@ -209,7 +209,7 @@ impl<'a> Builder<'a> {
                 }
                 let m = to_world * DMat4::from_translation(center) * DMat4::from_scale(DVec3::splat(r));
                 let mf = to_mat4(m, p, "the sphere's transform")?;
-                if let Some(s) = crate::scene::pbrt::similarity_scale(&mf) {
+                if let Some(s) = crate::scene::build::similarity_scale(&mf) {
                     return Ok(Some(Geometry::Sphere {
                         center: mf.transform_point3(Vec3::ZERO),
                         radius: s,

@@ -1,8 +1,10 @@
 //! A practical subset of pbrt-v2/v3/v4 scene files → [`SceneDescription`] (world space).
 //!
 //! `tokenizer` splits bytes into tokens with line numbers, `params` reads `"type name" [..]`
-//! lists and colours, `build` turns shapes, lights, materials and textures into descriptions, `options` the
-//! camera, film and sampler.
+//! lists into located parameters, this file reads directives and keeps the graphics state
+//! (transforms, attribute stack, coordinate systems, objects), `directives.rs` turns directives
+//! into entities (`scene::entity`) for the one builder (`scene::build`), which makes the
+//! materials, textures, shapes and lights.
 //! Unknown directives and parameters become warnings ("file:line: ..."); malformed text is a
 //! [`SceneError::Syntax`] with "file:line".
 //!
@@ -11,27 +13,21 @@
 //! directive inside the world, a world directive before `WorldBegin` or after `WorldEnd` and
 //! an `AttributeBegin` never closed are errors. Tokens must be UTF-8 (a BOM is skipped; comments
 //! may hold any bytes).
-mod build;
-mod material;
-mod options;
+mod directives;
 mod params;
-mod texture;
 mod tokenizer;
 pub mod write;
 
-pub(crate) use build::similarity_scale;
-pub(crate) use material::{named_metal, COPPER};
-pub(crate) use texture::blend;
+pub use super::build::{cap_warnings, MAX_WARNINGS};
 
-use super::{
-    AreaEmission, Dialect, IntegratorDesc, LightDesc, Material, ObjectDesc, ParamList, SceneDescription, SceneError,
-    SpotFalloff,
-};
+use super::build::{BuildOptions, SceneBuilder};
+use super::entity::{AreaLightId, Location, MaterialId, ObjectId, ParamSet};
+use super::{SceneDescription, SceneError};
 use glam::{Mat4, Vec3};
-use irrgrad_math::transform;
 use params::LineError;
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use tokenizer::{parse_number, Tok, Token, Tokenizer};
 
 /// Loads a pbrt scene file (gzipped or not); [`crate::scene::load`] also applies
@@ -138,9 +134,7 @@ fn parse_with(
     files: bool,
     normals: &super::normals::NormalOptions,
 ) -> Result<SceneDescription, SceneError> {
-    let mut l = Loader::new(source);
-    l.files = files;
-    l.scene.normal_options = *normals;
+    let mut l = Loader::new(source, BuildOptions { files, normals: *normals });
     l.parse_file(bytes, source, 0)?;
     if let Some(open) = l.attr_stack.iter().find(|s| !s.object) {
         return Err(SceneError::Syntax {
@@ -159,15 +153,7 @@ fn parse_with(
         let w = format!("{loc}: {what} without a WorldBegin before it; read as part of the world");
         l.warnings_push(w);
     }
-    cap_warnings(&mut l.scene.warnings);
-    if l.v4 {
-        for light in &mut l.scene.lights {
-            if let LightDesc::Spot { falloff, .. } = light {
-                *falloff = SpotFalloff::Smoothstep;
-            }
-        }
-    }
-    Ok(l.scene)
+    Ok(l.builder.finish())
 }
 
 /// Where the parser is in pbrt's block structure.
@@ -194,31 +180,27 @@ struct Saved {
 struct GState {
     ctm: Mat4,
     reverse: bool,
-    material: usize,
-    area: Option<AreaEmission>,
+    material: MaterialId,
+    area: Option<AreaLightId>,
 }
 
-/// Parser state across all included files.
+/// The object being defined (`ObjectBegin` without its `ObjectEnd` yet).
+struct OpenObject {
+    id: ObjectId,
+    name: String,
+}
+
+/// Parser state across all included files; what the directives describe goes to `builder`.
 struct Loader {
-    scene: SceneDescription,
+    builder: SceneBuilder,
     gs: GState,
     attr_stack: Vec<Saved>,
     xform_stack: Vec<Mat4>,
-    named_materials: HashMap<String, usize>,
-    /// Named textures (`Texture`), float and spectrum ones in one namespace.
-    textures: HashMap<String, crate::texture::Texture>,
-    /// Images read so far, by (path, encoding): textures naming the same file share it.
-    images: HashMap<(PathBuf, String), std::sync::Arc<crate::texture::Image>>,
-    /// The folder of the file whose directive is being read (relative image names).
-    file_dir: PathBuf,
     coord_sys: HashMap<String, Mat4>,
-    object: Option<ObjectDesc>,
-    object_index: HashMap<String, usize>,
-    /// Material types already warned about (one warning per type).
-    warned: HashSet<String>,
-    /// Set when pbrt-v4-only spellings are seen (spot lights then use smoothstep falloff).
-    v4: bool,
-    /// Whether Include/Import/plymesh may read files (off for fuzzing).
+    object: Option<OpenObject>,
+    /// Objects ended so far, by name (a later one of a name wins).
+    object_index: HashMap<String, ObjectId>,
+    /// Whether Include/Import may read files (off for fuzzing).
     files: bool,
     block: Block,
     /// The first world directive seen before `WorldBegin`: (file:line, name).
@@ -228,6 +210,7 @@ struct Loader {
 /// One file being read: its name for locations, its folder for relative paths, its tokens.
 struct FileCtx<'a> {
     name: String,
+    file: Arc<Path>,
     dir: PathBuf,
     tok: Tokenizer<'a>,
 }
@@ -235,6 +218,10 @@ struct FileCtx<'a> {
 impl<'a> FileCtx<'a> {
     fn loc(&self, line: u32) -> String {
         format!("{}:{}", self.name, line)
+    }
+    /// A line of this file as an entity's location.
+    fn at(&self, line: u32) -> Location {
+        Location::new(self.file.clone(), line)
     }
     fn err(&self, line: u32, message: impl Into<String>) -> SceneError {
         SceneError::Syntax { location: self.loc(line), message: message.into() }
@@ -288,8 +275,8 @@ impl<'a> FileCtx<'a> {
             _ => Err(self.err(line, format!("{what}: a quoted string expected"))),
         }
     }
-    fn params(&mut self, v4: &mut bool) -> Result<ParamList, SceneError> {
-        let r = params::parse_params(&mut self.tok, v4);
+    fn params(&mut self, v4: &mut bool) -> Result<ParamSet, SceneError> {
+        let r = params::parse_params(&mut self.tok, v4, &self.file);
         r.map_err(|e| self.lift(e))
     }
     /// Skips an unknown directive's arguments: strings, numbers, bools and bracketed lists.
@@ -328,40 +315,41 @@ fn v3(n: &[f64]) -> Vec3 {
 }
 
 impl Loader {
-    fn new(source: &Path) -> Loader {
-        let scene = SceneDescription {
-            source: source.to_path_buf(),
-            materials: vec![Material::default()],
-            ..Default::default()
-        };
+    fn new(source: &Path, options: BuildOptions) -> Loader {
         Loader {
-            scene,
-            gs: GState { ctm: Mat4::IDENTITY, reverse: false, material: 0, area: None },
+            builder: SceneBuilder::new(source, options),
+            gs: GState { ctm: Mat4::IDENTITY, reverse: false, material: MaterialId::DEFAULT, area: None },
             attr_stack: Vec::new(),
             xform_stack: Vec::new(),
-            named_materials: HashMap::new(),
-            textures: HashMap::new(),
-            images: HashMap::new(),
-            file_dir: PathBuf::new(),
             coord_sys: HashMap::new(),
             object: None,
             object_index: HashMap::new(),
-            warned: HashSet::new(),
-            v4: false,
-            files: true,
+            files: options.files,
             block: Block::Options,
             pre_world: None,
         }
     }
 
     fn warnings_push(&mut self, w: String) {
-        self.scene.warnings.push(w);
+        self.builder.warn(w);
+    }
+
+    /// The parameter list that follows a directive's arguments; a pbrt-v4 spelling in it
+    /// switches the builder to v4's defaults.
+    fn params(&mut self, f: &mut FileCtx) -> Result<ParamSet, SceneError> {
+        let mut v4 = false;
+        let p = f.params(&mut v4)?;
+        if v4 {
+            self.builder.mark_pbrt_v4();
+        }
+        Ok(p)
     }
 
     fn parse_file(&mut self, bytes: &[u8], path: &Path, depth: usize) -> Result<(), SceneError> {
         let bytes = utf8_text(bytes, path)?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        let mut f = FileCtx { name: path.display().to_string(), dir, tok: Tokenizer::new(bytes) };
+        let file: Arc<Path> = Arc::from(path);
+        let mut f = FileCtx { name: path.display().to_string(), file, dir, tok: Tokenizer::new(bytes) };
         loop {
             let Some(t) = f.next()? else { return Ok(()) };
             let line = t.line;
@@ -425,241 +413,11 @@ impl Loader {
         Ok(())
     }
 
-    fn post(&mut self, m: Mat4) {
-        self.gs.ctm *= m;
-    }
-
     fn directive(&mut self, name: &str, line: u32, f: &mut FileCtx, depth: usize) -> Result<(), SceneError> {
         self.directive_inner(name, line, f, depth)?;
         let moves = ["Translate", "Scale", "Rotate", "LookAt", "Transform", "ConcatTransform"];
         if moves.contains(&name) && !self.gs.ctm.is_finite() {
             return Err(f.err(line, format!("{name}: the transform overflows (a non-finite matrix)")));
-        }
-        Ok(())
-    }
-
-    fn directive_inner(&mut self, name: &str, line: u32, f: &mut FileCtx, depth: usize) -> Result<(), SceneError> {
-        let loc = f.loc(line);
-        match name {
-            "Identity" => self.gs.ctm = Mat4::IDENTITY,
-            "Translate" => {
-                let n = f.numbers(3, line, name)?;
-                self.post(Mat4::from_translation(v3(&n)));
-            }
-            "Scale" => {
-                let n = f.numbers(3, line, name)?;
-                self.post(Mat4::from_scale(v3(&n)));
-            }
-            "Rotate" => {
-                let n = f.numbers(4, line, name)?;
-                let axis = v3(&n[1..]);
-                if axis.length_squared() == 0.0 {
-                    return Err(f.err(line, "Rotate: a non-zero axis expected"));
-                }
-                self.post(transform::rotate(n[0] as f32, axis));
-            }
-            "LookAt" => {
-                let n = f.numbers(9, line, name)?;
-                let (eye, look, up) = (v3(&n), v3(&n[3..]), v3(&n[6..]));
-                let m = transform::look_at(eye, look, up);
-                if !m.is_finite() {
-                    return Err(f.err(line, "LookAt: eye, target and up must not be degenerate"));
-                }
-                self.post(m);
-            }
-            "Transform" | "ConcatTransform" => {
-                let n = f.numbers(16, line, name)?;
-                let a: [f32; 16] = std::array::from_fn(|i| n[i] as f32);
-                let m = transform::from_pbrt_numbers(&a);
-                if name == "Transform" {
-                    self.gs.ctm = m
-                } else {
-                    self.post(m)
-                }
-            }
-            "CoordinateSystem" => {
-                let s = f.string(line, name)?;
-                self.coord_sys.insert(s, self.gs.ctm);
-            }
-            "CoordSysTransform" => {
-                let s = f.string(line, name)?;
-                match self.coord_sys.get(&s) {
-                    Some(m) => self.gs.ctm = *m,
-                    None => self.warnings_push(format!("{loc}: CoordSysTransform: unknown coordinate system \"{s}\"")),
-                }
-            }
-            "ReverseOrientation" => self.gs.reverse = !self.gs.reverse,
-            "AttributeBegin" => self.attr_stack.push(Saved { gs: self.gs.clone(), loc: loc.clone(), object: false }),
-            "AttributeEnd" => match self.attr_stack.pop() {
-                Some(s) if !s.object => self.gs = s.gs,
-                Some(_) => {
-                    return Err(f.err(line, "AttributeEnd inside an ObjectBegin block without its AttributeBegin"))
-                }
-                None => self.warnings_push(format!("{loc}: unmatched AttributeEnd ignored")),
-            },
-            "TransformBegin" => self.xform_stack.push(self.gs.ctm),
-            "TransformEnd" => match self.xform_stack.pop() {
-                Some(m) => self.gs.ctm = m,
-                None => self.warnings_push(format!("{loc}: unmatched TransformEnd ignored")),
-            },
-            "ObjectBegin" => {
-                let s = f.string(line, name)?;
-                if self.object.is_some() {
-                    return Err(f.err(line, "ObjectBegin inside another ObjectBegin: ObjectEnd expected first"));
-                }
-                if self.object_index.contains_key(&s) {
-                    let shown = super::clip(s.as_bytes());
-                    self.warnings_push(format!(
-                        "{loc}: ObjectBegin \"{shown}\" redefines an earlier object of that name; the later one is used"
-                    ));
-                }
-                self.attr_stack.push(Saved { gs: self.gs.clone(), loc: loc.clone(), object: true });
-                self.object = Some(ObjectDesc { name: s, shapes: Vec::new() });
-            }
-            "ObjectEnd" => match self.object.take() {
-                Some(o) => {
-                    self.object_index.insert(o.name.clone(), self.scene.objects.len());
-                    self.scene.objects.push(o);
-                    match self.attr_stack.pop() {
-                        Some(s) if s.object => self.gs = s.gs,
-                        _ => return Err(f.err(line, "ObjectEnd inside an AttributeBegin block opened in the object")),
-                    }
-                }
-                None => self.warnings_push(format!("{loc}: ObjectEnd without ObjectBegin ignored")),
-            },
-            "ObjectInstance" => {
-                let s = f.string(line, name)?;
-                match self.object_index.get(&s) {
-                    Some(_) if self.object.is_some() => {
-                        return Err(f.err(line, "ObjectInstance inside an ObjectBegin block (nested instancing)"))
-                    }
-                    Some(&object) => {
-                        self.scene.instances.push(super::InstanceDesc { object, world_from_object: self.gs.ctm })
-                    }
-                    None => self.warnings_push(format!(
-                        "{loc}: ObjectInstance: unknown object \"{}\" ignored",
-                        super::clip(s.as_bytes())
-                    )),
-                }
-            }
-            "Include" | "Import" => {
-                let s = f.string(line, name)?;
-                let shown = super::clip(s.as_bytes());
-                if !self.files {
-                    return Err(f.err(line, format!("{name} \"{shown}\": file access is disabled")));
-                }
-                let path = f.dir.join(&s);
-                if depth > 32 {
-                    return Err(f.err(line, format!("{name} \"{shown}\": includes nested too deeply")));
-                }
-                let bytes =
-                    super::read_input(&path).map_err(|e| f.err(line, format!("{name} \"{shown}\": {}", e.cause())))?;
-                self.scene.inputs.push(path.clone());
-                self.parse_file(&bytes, &path, depth + 1)?;
-            }
-            "WorldBegin" => {
-                self.block = Block::World;
-                self.gs.ctm = Mat4::IDENTITY;
-                self.coord_sys.insert("world".into(), Mat4::IDENTITY);
-            }
-            "WorldEnd" => self.block = Block::Ended,
-            "Camera" => {
-                let kind = f.string(line, name)?;
-                let p = f.params(&mut self.v4)?;
-                self.camera(&kind, &p, &loc).map_err(|m| f.err(line, m))?;
-            }
-            "Film" => {
-                let kind = f.string(line, name)?;
-                self.v4 |= kind == "rgb" || kind == "gbuffer" || kind == "spectral";
-                let p = f.params(&mut self.v4)?;
-                self.film(&p, &loc).map_err(|m| f.err(line, m))?;
-            }
-            "Sampler" => {
-                let _ = f.string(line, name)?;
-                let p = f.params(&mut self.v4)?;
-                self.sampler(&p).map_err(|m| f.err(line, m))?;
-            }
-            "PixelFilter" | "Accelerator" => {
-                let _ = f.string(line, name)?;
-                f.params(&mut self.v4)?;
-            }
-            "Integrator" | "SurfaceIntegrator" => {
-                let kind = f.string(line, name)?;
-                let params = f.params(&mut self.v4)?;
-                let dialect = if name == "SurfaceIntegrator" { Dialect::V2 } else { Dialect::V3 };
-                self.scene.integrator = IntegratorDesc { name: kind, params, dialect, location: loc.clone() };
-            }
-            "Material" => {
-                let kind = f.string(line, name)?;
-                let p = f.params(&mut self.v4)?;
-                let m = self.material(&kind, &p, &loc).map_err(|m| f.err(line, m))?;
-                self.gs.material = self.scene.materials.len();
-                self.scene.materials.push(m);
-            }
-            "MakeNamedMaterial" => {
-                let s = f.string(line, name)?;
-                let p = f.params(&mut self.v4)?;
-                let kind = p.string("type").unwrap_or_else(|| {
-                    self.scene
-                        .warnings
-                        .push(format!("{loc}: MakeNamedMaterial \"{s}\" without \"string type\"; using matte"));
-                    "matte"
-                });
-                let m = self.material(kind, &p, &loc).map_err(|m| f.err(line, m))?;
-                if self.named_materials.contains_key(&s) {
-                    let shown = super::clip(s.as_bytes());
-                    self.warnings_push(format!(
-                        "{loc}: MakeNamedMaterial \"{shown}\" redefines an earlier material of that name; the later one \
-                         is used"
-                    ));
-                }
-                self.named_materials.insert(s, self.scene.materials.len());
-                self.scene.materials.push(m);
-            }
-            "NamedMaterial" => {
-                let s = f.string(line, name)?;
-                match self.named_materials.get(&s) {
-                    Some(&i) => self.gs.material = i,
-                    None => self.warnings_push(format!(
-                        "{loc}: NamedMaterial: unknown material \"{}\"; keeping the current one",
-                        super::clip(s.as_bytes())
-                    )),
-                }
-            }
-            "Texture" => {
-                let tex = f.string(line, name)?;
-                let ty = f.string(line, name)?;
-                let class = f.string(line, name)?;
-                let p = f.params(&mut self.v4)?;
-                let dir = f.dir.clone();
-                let t = self.texture(&class, ty == "float", &p, &loc, &dir).map_err(|m| f.err(line, m))?;
-                self.textures.insert(tex, t);
-            }
-            "LightSource" => {
-                let kind = f.string(line, name)?;
-                let p = f.params(&mut self.v4)?;
-                self.file_dir.clone_from(&f.dir);
-                self.light(&kind, &p, &loc).map_err(|m| f.err(line, m))?;
-            }
-            "AreaLightSource" => {
-                let kind = f.string(line, name)?;
-                let p = f.params(&mut self.v4)?;
-                self.area_light(&kind, &p, &loc).map_err(|m| f.err(line, m))?;
-            }
-            "Shape" => {
-                let kind = f.string(line, name)?;
-                let p = f.params(&mut self.v4)?;
-                self.shape(&kind, &p, f, line)?;
-            }
-            "ActiveTransform" => {
-                let _ = f.next()?;
-                self.warnings_push(format!("{loc}: ActiveTransform not supported (no motion blur), ignored"));
-            }
-            _ => {
-                self.v4 |= matches!(name, "ColorSpace" | "Option" | "Attribute");
-                f.skip_args(line)?;
-                self.warnings_push(format!("{loc}: unknown or unsupported directive \"{name}\" skipped"));
-            }
         }
         Ok(())
     }
@@ -677,16 +435,4 @@ fn utf8_text<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a [u8], SceneError> {
         });
     }
     Ok(bytes)
-}
-
-/// Most warnings kept from one scene: a file with 10 000 unmatched `AttributeEnd`s gets the first
-/// ones and a count, not 10 000 lines on stderr.
-pub const MAX_WARNINGS: usize = 100;
-
-pub(crate) fn cap_warnings(w: &mut Vec<String>) {
-    if w.len() > MAX_WARNINGS {
-        let more = w.len() - MAX_WARNINGS;
-        w.truncate(MAX_WARNINGS);
-        w.push(format!("... and {more} more warnings not shown"));
-    }
 }

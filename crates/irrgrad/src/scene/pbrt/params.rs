@@ -1,8 +1,9 @@
-//! Parameter lists (`"type name" [ values ]`) and the colour values they carry.
+//! Parameter lists (`"type name" [ values ]`) as located parameters.
 use super::tokenizer::{parse_number, Tok, Token, Tokenizer};
-use crate::scene::{Param, ParamList, ParamValue};
-use glam::Vec3;
-use std::collections::HashMap;
+use crate::scene::entity::{LocatedParam, Location, ParamSet};
+use crate::scene::{Param, ParamValue};
+use std::path::Path;
+use std::sync::Arc;
 
 /// A parse error before it gets its file name: (line, what was expected).
 pub type LineError = (u32, String);
@@ -57,8 +58,9 @@ fn values_of(ty: &str) -> Option<Values> {
 
 /// Reads parameters while the next token is a quoted declaration. `v4` is set when a
 /// v4-only type spelling is seen. Unknown types, values of the wrong kind, empty lists and
-/// non-integer or out-of-range `integer` values are errors.
-pub fn parse_params(t: &mut Tokenizer, v4: &mut bool) -> Result<ParamList, LineError> {
+/// non-integer or out-of-range `integer` values are errors. Each parameter is located at its
+/// declaration in `file`.
+pub fn parse_params(t: &mut Tokenizer, v4: &mut bool, file: &Arc<Path>) -> Result<ParamSet, LineError> {
     let mut list = Vec::new();
     while let Some(tok) = t.peek()? {
         let Tok::Str(decl) = tok.tok else { break };
@@ -71,6 +73,7 @@ pub fn parse_params(t: &mut Tokenizer, v4: &mut bool) -> Result<ParamList, LineE
                 format!("a parameter declaration \"type name\" expected, found \"{}\"", lossy(decl.as_bytes())),
             ));
         };
+        let spelling = format!("{ty} {name}");
         let (ty, is_v4) = canonical_type(ty);
         *v4 |= is_v4;
         let decl = format!("\"{} {}\"", lossy(ty.as_bytes()), lossy(name.as_bytes()));
@@ -104,9 +107,10 @@ pub fn parse_params(t: &mut Tokenizer, v4: &mut bool) -> Result<ParamList, LineE
             }
             _ => {}
         }
-        list.push(Param { ty: ty.to_string(), name: name.to_string(), value });
+        let param = Param { ty: ty.to_string(), name: name.to_string(), value };
+        list.push(LocatedParam { param, location: Location::new(file.clone(), tok.line), spelling });
     }
-    Ok(ParamList(list))
+    Ok(ParamSet::new(list))
 }
 
 /// One value or a bracketed list of values; strings, numbers and bools must not mix.
@@ -179,145 +183,4 @@ fn parse_value(t: &mut Tokenizer, ty: &str, decl: &str, decl_line: u32) -> Resul
         (true, false) => Ok(ParamValue::Strings(strs)),
         _ => Ok(ParamValue::Numbers(nums)),
     }
-}
-
-/// Where colour lookups report approximations.
-pub struct ColorCtx<'a> {
-    pub textures: &'a HashMap<String, crate::texture::Texture>,
-    pub location: &'a str,
-    pub warnings: &'a mut Vec<String>,
-}
-
-/// The colour of a parameter: rgb/color, float, spectrum (wavelength/value pairs averaged; a
-/// named or file spectrum → 0.5 with a warning), blackbody (white × scale, warned), xyz, or a
-/// texture name (a constant texture's value; a varying one's average, warned). `None` when the parameter is absent.
-pub fn color(params: &ParamList, name: &str, cx: &mut ColorCtx) -> Option<Vec3> {
-    let p = params.get(name)?;
-    let loc = cx.location;
-    match (&p.ty[..], &p.value) {
-        ("rgb", ParamValue::Numbers(v)) | ("float", ParamValue::Numbers(v)) => match v.len() {
-            1 => Some(Vec3::splat(v[0] as f32)),
-            n if n >= 3 => Some(Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32)),
-            _ => {
-                cx.warnings.push(format!("{loc}: \"{} {}\" needs 3 values; using 0.5", p.ty, p.name));
-                Some(Vec3::splat(0.5))
-            }
-        },
-        ("xyz", ParamValue::Numbers(v)) if v.len() >= 3 => Some(crate::scene::spectrum::xyz_to_srgb(v[0], v[1], v[2])),
-        ("spectrum", ParamValue::Numbers(v)) if v.len() >= 2 => {
-            let values: Vec<f64> = v.chunks_exact(2).map(|c| c[1]).collect();
-            Some(Vec3::splat((values.iter().sum::<f64>() / values.len() as f64) as f32))
-        }
-        ("spectrum", ParamValue::Strings(s)) => {
-            cx.warnings.push(format!(
-                "{loc}: spectrum \"{}\" for \"{}\" is not read (named or file spectra unsupported); using 0.5",
-                s.first().map(String::as_str).unwrap_or(""),
-                p.name
-            ));
-            Some(Vec3::splat(0.5))
-        }
-        ("blackbody", ParamValue::Numbers(v)) if !v.is_empty() => {
-            cx.warnings.push(format!("{loc}: blackbody \"{}\" approximated as white", p.name));
-            // pbrt-v3 lists (temperature, scale) pairs; v4 only the temperature.
-            Some(Vec3::splat(v.get(1).copied().unwrap_or(1.0) as f32))
-        }
-        ("texture", ParamValue::Strings(s)) if !s.is_empty() => match cx.textures.get(&s[0]) {
-            Some(t) => Some(t.constant().unwrap_or_else(|| {
-                cx.warnings.push(format!(
-                    "{loc}: texture \"{}\" varies over the surface; \"{}\" takes one colour, its average",
-                    s[0], p.name
-                ));
-                t.average()
-            })),
-            None => {
-                cx.warnings.push(format!("{loc}: unknown texture \"{}\" for \"{}\"; using 0.5", s[0], p.name));
-                Some(Vec3::splat(0.5))
-            }
-        },
-        _ => {
-            cx.warnings.push(format!("{loc}: cannot read \"{} {}\" as a colour; using 0.5", p.ty, p.name));
-            Some(Vec3::splat(0.5))
-        }
-    }
-}
-
-/// What a directive expects of one of its parameters.
-#[derive(Clone, Copy, PartialEq, Eq)]
-pub enum Want {
-    /// Exactly one number.
-    Num,
-    /// Any count of numbers.
-    Nums,
-    /// Exactly one string.
-    Str,
-    /// Exactly one bool.
-    Bool,
-    /// A colour (checked when it is read).
-    Color,
-    /// Anything (read elsewhere, or not at all).
-    Any,
-}
-
-/// Checks the parameters a directive reads against what it expects (a wrong type or count is
-/// an error: it would otherwise be silently ignored).
-pub fn check_types(params: &ParamList, spec: &[(&str, Want)], what: &str) -> Result<(), String> {
-    for p in &params.0 {
-        let Some(&(_, want)) = spec.iter().find(|(n, _)| *n == p.name) else { continue };
-        let decl = format!("\"{} {}\"", lossy(p.ty.as_bytes()), lossy(p.name.as_bytes()));
-        let (kind, len) = match &p.value {
-            ParamValue::Numbers(v) => ("numbers", v.len()),
-            ParamValue::Strings(v) => ("strings", v.len()),
-            ParamValue::Bools(v) => ("bools", v.len()),
-        };
-        let ok_kind = match want {
-            Want::Num | Want::Nums => kind == "numbers",
-            Want::Str => kind == "strings",
-            Want::Bool => kind == "bools" || (kind == "strings" && params.bool(&p.name).is_some()),
-            Want::Color | Want::Any => true,
-        };
-        let expected = match want {
-            Want::Num => "one number",
-            Want::Nums => "numbers",
-            Want::Str => "one string",
-            Want::Bool => "one bool",
-            Want::Color | Want::Any => "",
-        };
-        if !ok_kind {
-            return Err(format!("{what}: {decl} has the wrong type ({expected} expected, found {kind})"));
-        }
-        if matches!(want, Want::Num | Want::Str | Want::Bool) && len != 1 {
-            return Err(format!("{what}: {decl} needs {expected}, found {len} values"));
-        }
-    }
-    Ok(())
-}
-
-/// [`check_types`], then a warning for each parameter the directive does not use, so typos
-/// and unsupported features show.
-pub fn check(
-    params: &ParamList,
-    spec: &[(&str, Want)],
-    what: &str,
-    location: &str,
-    warnings: &mut Vec<String>,
-) -> Result<(), String> {
-    check_types(params, spec, what)?;
-    for p in &params.0 {
-        if !spec.iter().any(|(n, _)| *n == p.name) {
-            warnings.push(format!(
-                "{location}: {what}: parameter \"{} {}\" not supported, ignored",
-                lossy(p.ty.as_bytes()),
-                lossy(p.name.as_bytes())
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// Refuses a negative colour component (light is never negative).
-pub fn non_negative(c: Vec3, what: &str, name: &str) -> Result<Vec3, String> {
-    if c.min_element() < 0.0 {
-        return Err(format!("{what}: negative \"{name}\" ({}, {}, {}); light cannot be negative", c.x, c.y, c.z));
-    }
-    Ok(c)
 }

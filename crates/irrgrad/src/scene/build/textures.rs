@@ -1,22 +1,22 @@
 //! Textures: pbrt's `Texture` classes (imagemap, scale, mix, checkerboard, constant) and the
 //! parameters of materials that take a texture or a colour.
 use super::params::{self, color, ColorCtx, Want};
-use super::Loader;
-use crate::scene::ParamList;
+use super::SceneBuilder;
+use crate::scene::entity::ParamSet;
 use crate::texture::{Image, Texture, UvMapping};
 use glam::Vec3;
 use std::sync::Arc;
 
-impl Loader {
+impl SceneBuilder {
     /// `Texture "name" "spectrum"|"float" "class"`: constant, imagemap, scale, mix, 2D
     /// checkerboard, with pbrt's uv mapping parameters. Other classes and mappings are warned
     /// about and read as 0.5 grey (or their closest supported form). An image that cannot be
     /// read is an error. `dir` resolves relative file names.
-    pub(super) fn texture(
+    pub(super) fn make_texture(
         &mut self,
         class: &str,
         grey: bool,
-        p: &ParamList,
+        p: &ParamSet,
         loc: &str,
         dir: &std::path::Path,
     ) -> Result<Texture, String> {
@@ -111,7 +111,7 @@ impl Loader {
 
     /// pbrt's uv mapping parameters; other mappings (spherical, cylindrical, planar) are
     /// warned about and read as uv.
-    fn uv_mapping(&mut self, p: &ParamList, what: &str, loc: &str) -> UvMapping {
+    fn uv_mapping(&mut self, p: &ParamSet, what: &str, loc: &str) -> UvMapping {
         if let Some(m) = p.string("mapping").filter(|m| *m != "uv") {
             let m = crate::scene::clip(m.as_bytes());
             self.scene.warnings.push(format!("{loc}: {what}: mapping \"{m}\" not supported; using uv"));
@@ -146,7 +146,7 @@ impl Loader {
 
 /// A parameter as a texture: a `"texture name"` reference (an unknown name warns, 0.5), else
 /// its colour as a constant. `None` when the parameter is absent.
-pub(super) fn texture_param(p: &ParamList, name: &str, cx: &mut ColorCtx) -> Option<Texture> {
+pub fn texture_param(p: &ParamSet, name: &str, cx: &mut ColorCtx) -> Option<Texture> {
     let param = p.get(name)?;
     match (&param.ty[..], &param.value) {
         ("texture", crate::scene::ParamValue::Strings(s)) if !s.is_empty() => match cx.textures.get(&s[0]) {
@@ -170,7 +170,7 @@ fn product(a: Texture, b: Texture) -> Texture {
 }
 
 /// (1 − amount)·a + amount·b; constants blend as before textures existed (`lerp`).
-pub(crate) fn blend(a: Texture, b: Texture, amount: f32) -> Texture {
+pub fn blend(a: Texture, b: Texture, amount: f32) -> Texture {
     match (a.constant(), b.constant()) {
         (Some(x), Some(y)) => Texture::Constant(x.lerp(y, amount)),
         _ => Texture::Mix {

@@ -1,20 +1,50 @@
 //! The options block's camera, film and sampler directives: what the image is and how many
 //! samples it takes.
 use super::params::{self, Want};
-use super::Loader;
-use crate::scene::{CropRequest, ParamList};
+use super::{syntax, SceneBuilder};
+use crate::scene::entity::{CameraEntity, IntegratorEntity, OptionEntity, ParamSet};
+use crate::scene::{CropRequest, IntegratorDesc, SceneError};
 
-impl Loader {
-    /// `Camera`: a pinhole at the current transform's inverse (pbrt's camera space), with the
+impl SceneBuilder {
+    /// `Camera`: a pinhole at the inverse of `camera_from_world` (pbrt's camera space), with the
     /// `fov` of the shorter image axis and an optional `screenwindow`; other kinds warn.
-    pub(super) fn camera(&mut self, kind: &str, p: &ParamList, loc: &str) -> Result<(), String> {
-        let world_from_camera = self.gs.ctm.inverse();
+    pub fn camera(&mut self, e: CameraEntity) -> Result<(), SceneError> {
+        let loc = e.location.to_string();
+        self.make_camera(&e.kind, &e.params, e.camera_from_world, &loc).map_err(|m| syntax(&e.location, m))
+    }
+
+    /// `Film`: resolution, output name and crop.
+    pub fn film(&mut self, e: OptionEntity) -> Result<(), SceneError> {
+        let loc = e.location.to_string();
+        self.make_film(&e.params, &loc).map_err(|m| syntax(&e.location, m))
+    }
+
+    /// `Sampler`: the pixel samples.
+    pub fn sampler(&mut self, e: OptionEntity) -> Result<(), SceneError> {
+        self.make_sampler(&e.params).map_err(|m| syntax(&e.location, m))
+    }
+
+    /// `Integrator`: kept as its parameter list (the settings read it and report what they do
+    /// not use).
+    pub fn integrator(&mut self, e: IntegratorEntity) {
+        let params = e.params.to_list();
+        let location = e.location.to_string();
+        self.scene.integrator = IntegratorDesc { name: e.kind, params, dialect: e.dialect, location };
+    }
+
+    fn make_camera(
+        &mut self,
+        kind: &str,
+        p: &ParamSet,
+        camera_from_world: glam::Mat4,
+        loc: &str,
+    ) -> Result<(), String> {
+        let world_from_camera = camera_from_world.inverse();
         if !world_from_camera.is_finite() {
             return Err("Camera: the camera transform is singular".into());
         }
-        self.coord_sys.insert("camera".into(), world_from_camera);
         if kind != "perspective" {
-            self.warnings_push(format!("{loc}: Camera \"{kind}\" not supported; using a perspective camera"));
+            self.warn(format!("{loc}: Camera \"{kind}\" not supported; using a perspective camera"));
         }
         let spec = [
             ("fov", Want::Num),
@@ -49,7 +79,7 @@ impl Loader {
     }
 
     /// `Film`: resolution, output name and a crop (`pixelbounds` wins over `cropwindow`).
-    pub(super) fn film(&mut self, p: &ParamList, loc: &str) -> Result<(), String> {
+    fn make_film(&mut self, p: &ParamSet, loc: &str) -> Result<(), String> {
         let spec = [
             ("xresolution", Want::Num),
             ("yresolution", Want::Num),
@@ -87,7 +117,7 @@ impl Loader {
     }
 
     /// `Sampler`: only `pixelsamples` is read (`--sampler` chooses the numbers).
-    pub(super) fn sampler(&mut self, p: &ParamList) -> Result<(), String> {
+    fn make_sampler(&mut self, p: &ParamSet) -> Result<(), String> {
         params::check_types(p, &[("pixelsamples", Want::Num)], "Sampler")?;
         self.scene.pixel_samples = match p.float("pixelsamples") {
             None => None,

@@ -1,19 +1,20 @@
 //! Materials: each pbrt material kind to a diffuse reflectance (a texture) and a [`Bsdf`], with
 //! its parameters checked (`params::check`) and approximations warned about once.
 use super::params::{self, color, non_negative, Want};
-use super::texture::{blend, texture_param};
-use super::Loader;
+use super::textures::{blend, texture_param};
+use super::SceneBuilder;
 use crate::bsdf::{roughness_to_alpha_v3, Bsdf, SMOOTH_ALPHA};
-use crate::scene::{Material, ParamList};
+use crate::scene::entity::ParamSet;
+use crate::scene::Material;
 use crate::texture::Texture;
 use glam::{Vec2, Vec3};
 
 /// Copper's (η, κ) at the red, green and blue primaries (≈ 650, 550, 450 nm; Palik's data as
 /// tabulated in pbrt's `metal-Cu-*` spectra): pbrt's default conductor.
-pub(crate) const COPPER: (Vec3, Vec3) = (Vec3::new(0.200, 0.924, 1.102), Vec3::new(3.912, 2.452, 2.142));
+pub const COPPER: (Vec3, Vec3) = (Vec3::new(0.200, 0.924, 1.102), Vec3::new(3.912, 2.452, 2.142));
 
 /// RGB approximations of pbrt's named metal spectra (`metal-Cu-eta`, `metal-Au-k`, ...).
-pub(crate) fn named_metal(name: &str) -> Option<(Vec3, Vec3)> {
+pub fn named_metal(name: &str) -> Option<(Vec3, Vec3)> {
     let metal = name.strip_prefix("metal-")?.split('-').next()?;
     Some(match metal {
         "Cu" => COPPER,
@@ -24,8 +25,15 @@ pub(crate) fn named_metal(name: &str) -> Option<(Vec3, Vec3)> {
     })
 }
 
-impl Loader {
-    fn named_reflectance(&mut self, p: &ParamList, name: &str, loc: &str) -> Texture {
+impl SceneBuilder {
+    /// A warning given once per material type.
+    fn warn_once(&mut self, kind: &str, loc: &str, msg: &str) {
+        if self.warned.insert(kind.to_string()) {
+            self.scene.warnings.push(format!("{loc}: material \"{kind}\" {msg}"));
+        }
+    }
+
+    fn named_reflectance(&mut self, p: &ParamSet, name: &str, loc: &str) -> Texture {
         match p.string(name).and_then(|n| self.named_materials.get(n)) {
             Some(&i) => self.scene.materials[i].reflectance.clone(),
             None => {
@@ -40,7 +48,7 @@ impl Loader {
     /// Each kind's parameters go through [`params::check`]; bad values are an error. Approximated
     /// kinds (`substrate`, `coateddiffuse`, `uber`, `coatedconductor`, `thindielectric`, `mix`,
     /// `translucent`, `diffusetransmission`) are warned about once each.
-    pub(super) fn material(&mut self, kind: &str, p: &ParamList, loc: &str) -> Result<Material, String> {
+    pub(super) fn make_material(&mut self, kind: &str, p: &ParamSet, loc: &str) -> Result<Material, String> {
         self.v4 |= matches!(
             kind,
             "diffuse"
@@ -57,7 +65,7 @@ impl Loader {
         const COMMON: [(&str, Want); 4] = [("type", Str), ("bumpmap", Any), ("displacement", Any), ("normalmap", Any)];
         let roughness: [(&str, Want); 4] =
             [("roughness", Num), ("uroughness", Num), ("vroughness", Num), ("remaproughness", Bool)];
-        let check = |l: &mut Loader, extra: &[(&str, Want)]| -> Result<(), String> {
+        let check = |l: &mut SceneBuilder, extra: &[(&str, Want)]| -> Result<(), String> {
             let spec: Vec<(&str, Want)> = COMMON.iter().chain(extra).copied().collect();
             params::check(p, &spec, &what, loc, &mut l.scene.warnings)
         };
@@ -204,7 +212,7 @@ impl Loader {
                         crate::scene::ParamValue::Strings(s) => s.clone(),
                         _ => Vec::new(),
                     };
-                    let get = |l: &Loader, i: usize| {
+                    let get = |l: &SceneBuilder, i: usize| {
                         names
                             .get(i)
                             .and_then(|n| l.named_materials.get(n))
@@ -239,7 +247,7 @@ impl Loader {
     }
 
     /// A colour parameter that must lie in [0, 1] (a reflectance), `default` when absent.
-    fn unit_colour(&mut self, p: &ParamList, name: &str, default: f32, what: &str, loc: &str) -> Result<Vec3, String> {
+    fn unit_colour(&mut self, p: &ParamSet, name: &str, default: f32, what: &str, loc: &str) -> Result<Vec3, String> {
         let mut cx = self.cx(loc);
         let c = color(p, name, &mut cx).unwrap_or(Vec3::splat(default));
         if c.min_element() < 0.0 || c.max_element() > 1.0 || !c.is_finite() {
@@ -250,7 +258,7 @@ impl Loader {
 
     /// GGX α from `roughness` / `uroughness` / `vroughness` (default `default`) and
     /// `remaproughness` (default true): pbrt-v3's polynomial (`v3`) or pbrt-v4's √r.
-    fn alpha(&mut self, p: &ParamList, v3: bool, default: f64, what: &str) -> Result<Vec2, String> {
+    fn alpha(&mut self, p: &ParamSet, v3: bool, default: f64, what: &str) -> Result<Vec2, String> {
         let r = p.float("roughness").unwrap_or(default);
         let (u, v) = (p.float("uroughness").unwrap_or(r), p.float("vroughness").unwrap_or(r));
         for (name, x) in [("roughness", r), ("uroughness", u), ("vroughness", v)] {
@@ -272,7 +280,7 @@ impl Loader {
 
     /// `index` / `eta` of a dielectric (default 1.5): one positive number, or a named spectrum
     /// (glasses approximated by 1.5, warned).
-    fn index_of_refraction(&mut self, p: &ParamList, what: &str, loc: &str) -> Result<f32, String> {
+    fn index_of_refraction(&mut self, p: &ParamSet, what: &str, loc: &str) -> Result<f32, String> {
         let Some(param) = p.get("eta").or_else(|| p.get("index")) else { return Ok(1.5) };
         let eta = match &param.value {
             crate::scene::ParamValue::Numbers(v) if param.ty == "spectrum" && v.len() >= 2 => {
@@ -297,7 +305,7 @@ impl Loader {
 
     /// A conductor's `eta` or `k`: a colour, or a named metal spectrum approximated by RGB
     /// constants (warned); `default` when absent. Negative values are an error.
-    fn spectrum(&mut self, p: &ParamList, name: &str, default: Vec3, what: &str, loc: &str) -> Result<Vec3, String> {
+    fn spectrum(&mut self, p: &ParamSet, name: &str, default: Vec3, what: &str, loc: &str) -> Result<Vec3, String> {
         let Some(param) = p.get(name) else { return Ok(default) };
         if let crate::scene::ParamValue::Strings(s) = &param.value {
             if param.ty == "spectrum" {

@@ -1,0 +1,219 @@
+//! The one builder: scene entities (`scene::entity`) → [`SceneDescription`]. A parser hands it
+//! entities in file order; it makes materials and BSDFs (`materials.rs`), textures and the
+//! images they read, shared by path (`textures.rs`), meshes, PLY files and tessellated quadrics
+//! (`shapes.rs`), lights (`lights.rs`) and the camera, film, sampler and integrator
+//! (`options.rs`), and warns about every parameter no one read (`params.rs`). Its vocabulary is
+//! pbrt's (v3 and v4 type and parameter names); `docs/scene-entities.md` lists it.
+//!
+//! Errors are [`SceneError::Syntax`] at the entity's location; warnings are "file:line: ..."
+//! and keep the order the entities came in, interleaved with the parser's own ([`SceneBuilder::warn`]).
+mod lights;
+mod materials;
+mod options;
+pub mod params;
+mod shapes;
+mod textures;
+
+pub use materials::{named_metal, COPPER};
+pub use shapes::similarity_scale;
+pub use textures::blend;
+
+use super::entity::{
+    AreaLightEntity, AreaLightId, InstanceEntity, Location, MaterialEntity, MaterialId, ObjectEntity, ObjectId,
+    TextureEntity,
+};
+use super::{AreaEmission, InstanceDesc, LightDesc, Material, ObjectDesc, SceneDescription, SceneError, SpotFalloff};
+use crate::texture::{Image, Texture};
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Most warnings kept from one scene: a file with 10 000 unmatched `AttributeEnd`s gets the first
+/// ones and a count, not 10 000 lines on stderr.
+pub const MAX_WARNINGS: usize = 100;
+
+/// Keeps the first [`MAX_WARNINGS`] warnings and a count of the rest.
+pub fn cap_warnings(w: &mut Vec<String>) {
+    if w.len() > MAX_WARNINGS {
+        let more = w.len() - MAX_WARNINGS;
+        w.truncate(MAX_WARNINGS);
+        w.push(format!("... and {more} more warnings not shown"));
+    }
+}
+
+/// What the builder may do while it builds.
+#[derive(Clone, Copy, Debug)]
+pub struct BuildOptions {
+    /// Whether entities may name files (PLY meshes, images); off for fuzzing.
+    pub files: bool,
+    /// Computed normals for meshes without them (`super::normals`).
+    pub normals: super::normals::NormalOptions,
+}
+
+impl Default for BuildOptions {
+    fn default() -> BuildOptions {
+        BuildOptions { files: true, normals: Default::default() }
+    }
+}
+
+/// Entities in, a [`SceneDescription`] out ([`SceneBuilder::finish`]).
+pub struct SceneBuilder {
+    scene: SceneDescription,
+    /// Named textures, float and spectrum ones in one name space (a later one replaces).
+    textures: HashMap<String, Texture>,
+    /// Images read so far, by (path, encoding): textures naming the same file share it.
+    images: HashMap<(PathBuf, String), Arc<Image>>,
+    named_materials: HashMap<String, usize>,
+    /// Keys of warnings given once (one per approximated material type, ...).
+    warned: HashSet<String>,
+    /// pbrt-v4 spellings seen: v4 defaults apply (spot lights fall off by smoothstep).
+    v4: bool,
+    files: bool,
+    /// Objects begun, by [`ObjectId`]: `Some` while open.
+    open_objects: Vec<Option<ObjectDesc>>,
+    /// Where each ended object sits in `SceneDescription::objects`.
+    placed_objects: Vec<Option<usize>>,
+    /// Area lights by [`AreaLightId`].
+    area_lights: Vec<AreaEmission>,
+}
+
+impl SceneBuilder {
+    /// A builder for the scene read from `source`; it starts with the default matte material.
+    pub fn new(source: &Path, options: BuildOptions) -> SceneBuilder {
+        let scene = SceneDescription {
+            source: source.to_path_buf(),
+            materials: vec![Material::default()],
+            normal_options: options.normals,
+            ..Default::default()
+        };
+        SceneBuilder {
+            scene,
+            textures: HashMap::new(),
+            images: HashMap::new(),
+            named_materials: HashMap::new(),
+            warned: HashSet::new(),
+            v4: false,
+            files: options.files,
+            open_objects: Vec::new(),
+            placed_objects: Vec::new(),
+            area_lights: Vec::new(),
+        }
+    }
+
+    /// A warning of the parser's, kept in order with the builder's.
+    pub fn warn(&mut self, text: String) {
+        self.scene.warnings.push(text);
+    }
+
+    /// A file the parser read (an included file), for the list of inputs.
+    pub fn input(&mut self, path: PathBuf) {
+        self.scene.inputs.push(path);
+    }
+
+    /// The file uses pbrt-v4 spellings: v4's defaults apply where v3's differ.
+    pub fn mark_pbrt_v4(&mut self) {
+        self.v4 = true;
+    }
+
+    /// Whether v4 defaults apply (a v4 spelling was seen so far).
+    pub fn is_pbrt_v4(&self) -> bool {
+        self.v4
+    }
+
+    /// The scene: warnings capped at [`MAX_WARNINGS`], v4's spot falloff where v4 was seen.
+    /// Objects never ended are dropped (the parser warns).
+    pub fn finish(mut self) -> SceneDescription {
+        cap_warnings(&mut self.scene.warnings);
+        if self.v4 {
+            for light in &mut self.scene.lights {
+                if let LightDesc::Spot { falloff, .. } = light {
+                    *falloff = SpotFalloff::Smoothstep;
+                }
+            }
+        }
+        self.scene
+    }
+
+    /// A warning given once per `key` (e.g. one kind of approximation).
+    fn note_once(&mut self, key: &str, text: String) {
+        if self.warned.insert(key.to_string()) {
+            self.scene.warnings.push(text);
+        }
+    }
+
+    /// Adds an anonymous material.
+    pub fn material(&mut self, e: MaterialEntity) -> Result<MaterialId, SceneError> {
+        let loc = e.location.to_string();
+        let m = self.make_material(&e.kind, &e.params, &loc).map_err(|m| syntax(&e.location, m))?;
+        self.scene.materials.push(m);
+        Ok(MaterialId(self.scene.materials.len() - 1))
+    }
+
+    /// Adds a material under `name` (shapes, `mix` materials and [`Self::find_material`] find
+    /// it); returns it and the material the name meant before, if any (a later one wins).
+    pub fn named_material(
+        &mut self,
+        name: &str,
+        e: MaterialEntity,
+    ) -> Result<(MaterialId, Option<MaterialId>), SceneError> {
+        let id = self.material(e)?;
+        let before = self.named_materials.insert(name.to_string(), id.0).map(MaterialId);
+        Ok((id, before))
+    }
+
+    /// The material a name means now.
+    pub fn find_material(&self, name: &str) -> Option<MaterialId> {
+        self.named_materials.get(name).map(|&i| MaterialId(i))
+    }
+
+    /// Adds a named texture for the materials and textures after it.
+    pub fn texture(&mut self, e: TextureEntity) -> Result<(), SceneError> {
+        let loc = e.location.to_string();
+        let dir = e.location.dir();
+        let t = self.make_texture(&e.class, e.grey, &e.params, &loc, &dir).map_err(|m| syntax(&e.location, m))?;
+        self.textures.insert(e.name, t);
+        Ok(())
+    }
+
+    /// Adds an area light; `None` for a type not supported (warned: the shapes naming it do
+    /// not emit).
+    pub fn area_light(&mut self, e: AreaLightEntity) -> Result<Option<AreaLightId>, SceneError> {
+        let loc = e.location.to_string();
+        let emission = self.make_area_light(&e.kind, &e.params, &loc).map_err(|m| syntax(&e.location, m))?;
+        Ok(emission.map(|a| {
+            self.area_lights.push(a);
+            AreaLightId(self.area_lights.len() - 1)
+        }))
+    }
+
+    /// Opens an object: shapes with `object: Some(id)` go into it until [`Self::end_object`].
+    pub fn begin_object(&mut self, e: ObjectEntity) -> ObjectId {
+        self.open_objects.push(Some(ObjectDesc { name: e.name, shapes: Vec::new() }));
+        self.placed_objects.push(None);
+        ObjectId(self.open_objects.len() - 1)
+    }
+
+    /// Closes an object: instances may place it from now on.
+    pub fn end_object(&mut self, id: ObjectId) {
+        if let Some(o) = self.open_objects.get_mut(id.0).and_then(Option::take) {
+            self.placed_objects[id.0] = Some(self.scene.objects.len());
+            self.scene.objects.push(o);
+        }
+    }
+
+    /// Places an ended object; an object not ended is an error at the instance.
+    pub fn instance(&mut self, e: InstanceEntity) -> Result<(), SceneError> {
+        match self.placed_objects.get(e.object.0).copied().flatten() {
+            Some(object) => {
+                self.scene.instances.push(InstanceDesc { object, world_from_object: e.world_from_object });
+                Ok(())
+            }
+            None => Err(syntax(&e.location, "an instance of an object not ended".into())),
+        }
+    }
+}
+
+/// A builder error at an entity.
+fn syntax(location: &Location, message: String) -> SceneError {
+    SceneError::Syntax { location: location.to_string(), message }
+}
