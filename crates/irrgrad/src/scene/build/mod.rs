@@ -217,3 +217,133 @@ impl SceneBuilder {
 fn syntax(location: &Location, message: String) -> SceneError {
     SceneError::Syntax { location: location.to_string(), message }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::entity::{LightEntity, LocatedParam, MaterialRef, ParamSet, ShapeEntity};
+    use crate::scene::{Geometry, Param, ParamValue, TriangleMesh};
+    use glam::{Mat4, Vec3};
+
+    fn at(line: u32) -> Location {
+        Location::new(Arc::from(Path::new("t.pbrt")), line)
+    }
+
+    fn set(params: &[(&str, &str, ParamValue)]) -> ParamSet {
+        ParamSet::new(
+            params
+                .iter()
+                .map(|(ty, name, value)| LocatedParam {
+                    param: Param { ty: ty.to_string(), name: name.to_string(), value: value.clone() },
+                    location: at(1),
+                    spelling: format!("{ty} {name}"),
+                })
+                .collect(),
+        )
+    }
+
+    fn builder() -> SceneBuilder {
+        SceneBuilder::new(Path::new("t.pbrt"), BuildOptions { files: false, ..Default::default() })
+    }
+
+    fn triangle() -> TriangleMesh {
+        TriangleMesh {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+            indices: vec![[0, 1, 2]],
+            normals: Some(vec![Vec3::Z; 3]),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn every_unused_parameter_is_reported_at_its_entity() {
+        let mut b = builder();
+        let params = set(&[
+            ("rgb", "Kd", ParamValue::Numbers(vec![0.2, 0.3, 0.4])),
+            ("float", "roughnes", ParamValue::Numbers(vec![0.1])),
+            ("string", "colour", ParamValue::Strings(vec!["red".into()])),
+        ]);
+        let id = b.material(MaterialEntity { kind: "diffuse".into(), params, location: at(4) }).unwrap();
+        assert_eq!(id, MaterialId(1));
+        let params =
+            set(&[("rgb", "I", ParamValue::Numbers(vec![1.0; 3])), ("point", "to", ParamValue::Numbers(vec![0.0; 3]))]);
+        let light = LightEntity { kind: "point".into(), params, world_from_light: Mat4::IDENTITY, location: at(7) };
+        b.light(light).unwrap();
+        let scene = b.finish();
+        assert_eq!(
+            scene.warnings,
+            vec![
+                "t.pbrt:4: Material \"diffuse\": parameter \"float roughnes\" not supported, ignored",
+                "t.pbrt:4: Material \"diffuse\": parameter \"string colour\" not supported, ignored",
+                "t.pbrt:7: LightSource \"point\": parameter \"point to\" not supported, ignored",
+            ]
+        );
+        assert_eq!(scene.materials[1].reflectance.constant(), Some(Vec3::new(0.2, 0.3, 0.4)));
+    }
+
+    #[test]
+    fn errors_carry_the_entity_location() {
+        let mut b = builder();
+        let params = set(&[("float", "fov", ParamValue::Numbers(vec![200.0]))]);
+        let camera = crate::scene::entity::CameraEntity {
+            kind: "perspective".into(),
+            params,
+            camera_from_world: Mat4::IDENTITY,
+            location: at(3),
+        };
+        let e = b.camera(camera).unwrap_err();
+        assert!(e.to_string().contains("t.pbrt:3"), "{e}");
+    }
+
+    #[test]
+    fn bulk_meshes_take_materials_by_name_emission_and_objects() {
+        let mut b = builder();
+        let red = set(&[("rgb", "reflectance", ParamValue::Numbers(vec![1.0, 0.0, 0.0]))]);
+        let (red_id, before) =
+            b.named_material("red", MaterialEntity { kind: "diffuse".into(), params: red, location: at(1) }).unwrap();
+        assert_eq!((red_id, before), (MaterialId(1), None));
+        let area = AreaLightEntity { kind: "diffuse".into(), params: set(&[]), location: at(2) };
+        let area = b.area_light(area).unwrap();
+        assert!(area.is_some());
+        let mut shape = ShapeEntity::new("mesh", set(&[]), at(3));
+        shape.mesh = Some(triangle());
+        shape.material = MaterialRef::Name("red".into());
+        shape.area_light = area;
+        shape.world_from_object = Mat4::from_translation(Vec3::Z);
+        b.shape(shape).unwrap();
+        let object = b.begin_object(ObjectEntity { name: "o".into(), location: at(4) });
+        let mut inside = ShapeEntity::new("mesh", set(&[]), at(5));
+        inside.mesh = Some(triangle());
+        inside.object = Some(object);
+        b.shape(inside).unwrap();
+        b.end_object(object);
+        let placed = InstanceEntity { object, world_from_object: Mat4::IDENTITY, location: at(6) };
+        b.instance(placed).unwrap();
+        let scene = b.finish();
+        assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+        assert_eq!(scene.shapes.len(), 1);
+        let s = &scene.shapes[0];
+        assert_eq!(s.material, 1);
+        assert!(s.emission.is_some());
+        let Geometry::Triangles(m) = &s.geometry else { panic!("a mesh expected") };
+        assert_eq!(m.positions[1], Vec3::new(1.0, 0.0, 1.0));
+        assert_eq!((scene.objects.len(), scene.objects[0].shapes.len(), scene.instances.len()), (1, 1, 1));
+    }
+
+    #[test]
+    fn an_unsupported_area_light_or_shape_is_warned_and_left_out() {
+        let mut b = builder();
+        let area = AreaLightEntity { kind: "laser".into(), params: set(&[]), location: at(2) };
+        assert_eq!(b.area_light(area).unwrap(), None);
+        b.shape(ShapeEntity::new("heightfield", set(&[]), at(3))).unwrap();
+        let scene = b.finish();
+        assert_eq!(
+            scene.warnings,
+            vec![
+                "t.pbrt:2: AreaLightSource \"laser\" not supported, ignored",
+                "t.pbrt:3: Shape \"heightfield\" not supported, skipped"
+            ]
+        );
+        assert!(scene.shapes.is_empty());
+    }
+}

@@ -155,7 +155,14 @@ impl SceneBuilder {
         }
         let material = match &e.material {
             MaterialRef::Id(id) => id.0,
-            MaterialRef::Name(name) => self.find_material(name).map_or(0, |id| id.0),
+            MaterialRef::Name(name) => match self.find_material(name) {
+                Some(id) => id.0,
+                None => {
+                    let shown = crate::scene::clip(name.as_bytes());
+                    self.scene.warnings.push(format!("{loc}: {what}: unknown material \"{shown}\"; using the default"));
+                    0
+                }
+            },
         };
         let emission = e.area_light.and_then(|a| self.area_lights.get(a.0).copied());
         let shape = Shape { geometry, material, emission };
