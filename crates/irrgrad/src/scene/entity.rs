@@ -253,7 +253,21 @@ pub struct TextureEntity {
     pub class: String,
     pub grey: bool,
     pub params: ParamSet,
+    /// An `imagemap`'s encoded image found inside the scene file (glTF buffer views, data
+    /// URIs), used instead of `"string filename"`.
+    pub embedded: Option<EmbeddedImage>,
     pub location: Location,
+}
+
+/// Encoded image bytes (PNG, JPEG, ...) a parser found inside its file; the builder decodes
+/// them once per (`key`, encoding), as it reads files once per path.
+#[derive(Clone, Debug)]
+pub struct EmbeddedImage {
+    /// What names the image in messages and shares it between textures (e.g. `images[2]`).
+    pub key: String,
+    pub bytes: Arc<[u8]>,
+    /// The format as a file extension (`png`, `jpg`), or empty to guess from the bytes.
+    pub format_hint: String,
 }
 
 /// An area light (`diffuse`) for the shapes that name it.

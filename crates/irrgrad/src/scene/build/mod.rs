@@ -48,11 +48,13 @@ pub struct BuildOptions {
     pub files: bool,
     /// Computed normals for meshes without them (`super::normals`).
     pub normals: super::normals::NormalOptions,
+    /// The most texels an embedded image may decode to.
+    pub max_texels: u64,
 }
 
 impl Default for BuildOptions {
     fn default() -> BuildOptions {
-        BuildOptions { files: true, normals: Default::default() }
+        BuildOptions { files: true, normals: Default::default(), max_texels: crate::texture::image::MAX_TEXELS }
     }
 }
 
@@ -69,6 +71,7 @@ pub struct SceneBuilder {
     /// pbrt-v4 spellings seen: v4 defaults apply (spot lights fall off by smoothstep).
     v4: bool,
     files: bool,
+    max_texels: u64,
     /// Objects begun, by [`ObjectId`]: `Some` while open.
     open_objects: Vec<Option<ObjectDesc>>,
     /// Where each ended object sits in `SceneDescription::objects`.
@@ -94,6 +97,7 @@ impl SceneBuilder {
             warned: HashSet::new(),
             v4: false,
             files: options.files,
+            max_texels: options.max_texels,
             open_objects: Vec::new(),
             placed_objects: Vec::new(),
             area_lights: Vec::new(),
@@ -170,7 +174,9 @@ impl SceneBuilder {
     pub fn texture(&mut self, e: TextureEntity) -> Result<(), SceneError> {
         let loc = e.location.to_string();
         let dir = e.location.dir();
-        let t = self.make_texture(&e.class, e.grey, &e.params, &loc, &dir).map_err(|m| syntax(&e.location, m))?;
+        let t = self
+            .make_texture(&e.class, e.grey, &e.params, e.embedded.as_ref(), &loc, &dir)
+            .map_err(|m| syntax(&e.location, m))?;
         self.textures.insert(e.name, t);
         Ok(())
     }
@@ -328,6 +334,43 @@ mod tests {
         let Geometry::Triangles(m) = &s.geometry else { panic!("a mesh expected") };
         assert_eq!(m.positions[1], Vec3::new(1.0, 0.0, 1.0));
         assert_eq!((scene.objects.len(), scene.objects[0].shapes.len(), scene.instances.len()), (1, 1, 1));
+    }
+
+    #[test]
+    fn embedded_images_are_decoded_once_and_named_by_materials() {
+        let mut png = Vec::new();
+        let pixels = image::RgbImage::from_raw(2, 1, vec![255, 0, 0, 0, 0, 255]).unwrap();
+        pixels.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
+        let embedded = crate::scene::entity::EmbeddedImage {
+            key: "images[0]".into(),
+            bytes: Arc::from(png.as_slice()),
+            format_hint: "png".into(),
+        };
+        let mut b = builder();
+        for name in ["a", "b"] {
+            let e = TextureEntity {
+                name: name.into(),
+                class: "imagemap".into(),
+                grey: false,
+                params: set(&[]),
+                embedded: Some(embedded.clone()),
+                location: at(2),
+            };
+            b.texture(e).unwrap();
+        }
+        for name in ["a", "b"] {
+            let params = set(&[("texture", "reflectance", ParamValue::Strings(vec![name.into()]))]);
+            b.material(MaterialEntity { kind: "diffuse".into(), params, location: at(3) }).unwrap();
+        }
+        let scene = b.finish();
+        assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+        let image = |m: &crate::scene::Material| match &m.reflectance {
+            Texture::Image { image, .. } => image.clone(),
+            other => panic!("an image texture expected, found {other:?}"),
+        };
+        let (a, b) = (image(&scene.materials[1]), image(&scene.materials[2]));
+        assert!(Arc::ptr_eq(&a, &b));
+        assert_eq!(a.texel(0, 0), Vec3::new(1.0, 0.0, 0.0));
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! parameters of materials that take a texture or a colour.
 use super::params::{self, color, ColorCtx, Want};
 use super::SceneBuilder;
-use crate::scene::entity::ParamSet;
+use crate::scene::entity::{EmbeddedImage, ParamSet};
 use crate::texture::{Image, Texture, UvMapping};
 use glam::Vec3;
 use std::sync::Arc;
@@ -17,6 +17,7 @@ impl SceneBuilder {
         class: &str,
         grey: bool,
         p: &ParamSet,
+        embedded: Option<&EmbeddedImage>,
         loc: &str,
         dir: &std::path::Path,
     ) -> Result<Texture, String> {
@@ -78,8 +79,10 @@ impl SceneBuilder {
                 Texture::Checkerboard { mapping, tex1: Box::new(tex1), tex2: Box::new(tex2) }
             }
             _ => {
-                let Some(name) = p.string("filename") else {
-                    return Err(format!("{what}: \"string filename\" expected"));
+                let name = match (p.string("filename"), embedded) {
+                    (_, Some(e)) => e.key.as_str(),
+                    (Some(name), None) => name,
+                    (None, None) => return Err(format!("{what}: \"string filename\" expected")),
                 };
                 let shown = crate::scene::clip(name.as_bytes());
                 // pbrt-v3: "bool gamma" (default on for 8-bit formats); v4: "string encoding".
@@ -97,7 +100,11 @@ impl SceneBuilder {
                     let w = crate::scene::clip(w.as_bytes());
                     self.scene.warnings.push(format!("{loc}: {what}: wrap \"{w}\" not supported; using repeat"));
                 }
-                let image = self.image(dir, name, encoding).map_err(|e| format!("{what} \"{shown}\": {e}"))?;
+                let image = match embedded {
+                    Some(e) => self.embedded_image(e, encoding),
+                    None => self.image(dir, name, encoding),
+                };
+                let image = image.map_err(|e| format!("{what} \"{shown}\": {e}"))?;
                 Texture::Image {
                     image,
                     mapping,
@@ -118,6 +125,17 @@ impl SceneBuilder {
         }
         let f = |n: &str, d: f64| p.float(n).unwrap_or(d) as f32;
         UvMapping { su: f("uscale", 1.0), sv: f("vscale", 1.0), du: f("udelta", 0.0), dv: f("vdelta", 0.0) }
+    }
+
+    /// Decodes an embedded image once per (key, encoding); later textures share it.
+    fn embedded_image(&mut self, e: &EmbeddedImage, encoding: crate::texture::Encoding) -> Result<Arc<Image>, String> {
+        let key = (std::path::PathBuf::from(format!("embedded:{}", e.key)), format!("{encoding:?}"));
+        if let Some(img) = self.images.get(&key) {
+            return Ok(img.clone());
+        }
+        let img = Arc::new(Image::decode(&e.bytes, &e.format_hint, encoding, self.max_texels)?);
+        self.images.insert(key, img.clone());
+        Ok(img)
     }
 
     /// Reads an image once per (file, encoding); later textures share it.

@@ -284,7 +284,8 @@ impl Loader {
                 let ty = f.string(line, name)?;
                 let class = f.string(line, name)?;
                 let params = self.params(f)?;
-                let entity = TextureEntity { name: tex, class, grey: ty == "float", params, location: f.at(line) };
+                let grey = ty == "float";
+                let entity = TextureEntity { name: tex, class, grey, params, embedded: None, location: f.at(line) };
                 self.builder.texture(entity)?;
             }
         }

@@ -134,7 +134,7 @@ fn parse_with(
     files: bool,
     normals: &super::normals::NormalOptions,
 ) -> Result<SceneDescription, SceneError> {
-    let mut l = Loader::new(source, BuildOptions { files, normals: *normals });
+    let mut l = Loader::new(source, BuildOptions { files, normals: *normals, ..Default::default() });
     l.parse_file(bytes, source, 0)?;
     if let Some(open) = l.attr_stack.iter().find(|s| !s.object) {
         return Err(SceneError::Syntax {
