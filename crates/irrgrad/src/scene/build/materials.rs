@@ -25,6 +25,18 @@ pub fn named_metal(name: &str) -> Option<(Vec3, Vec3)> {
     })
 }
 
+/// The roughness parameters of the microfacet materials.
+const ROUGHNESS: [(&str, Want); 4] =
+    [("roughness", Want::Num), ("uroughness", Want::Num), ("vroughness", Want::Num), ("remaproughness", Want::Bool)];
+
+/// The material being built: its type, parameters, name for messages and location.
+struct MaterialCx<'a> {
+    kind: &'a str,
+    p: &'a ParamSet,
+    what: &'a str,
+    loc: &'a str,
+}
+
 impl SceneBuilder {
     /// A warning given once per material type.
     fn warn_once(&mut self, kind: &str, loc: &str, msg: &str) {
@@ -60,190 +72,200 @@ impl SceneBuilder {
                 | "thindielectric"
         );
         let what = format!("Material \"{}\"", crate::scene::clip(kind.as_bytes()));
-        use Want::*;
-        // Parameters every material may carry (read elsewhere, or deliberately not at all).
-        const COMMON: [(&str, Want); 4] = [("type", Str), ("bumpmap", Any), ("displacement", Any), ("normalmap", Any)];
-        let roughness: [(&str, Want); 4] =
-            [("roughness", Num), ("uroughness", Num), ("vroughness", Num), ("remaproughness", Bool)];
-        let check = |l: &mut SceneBuilder, extra: &[(&str, Want)]| -> Result<(), String> {
-            let spec: Vec<(&str, Want)> = COMMON.iter().chain(extra).copied().collect();
-            params::check(p, &spec, &what, loc, &mut l.scene.warnings)
-        };
-        let bsdf = match kind {
+        let m = MaterialCx { kind, p, what: &what, loc };
+        match kind {
             "matte" | "diffuse" => {
-                check(self, &[("Kd", Color), ("reflectance", Color), ("sigma", Num)])?;
+                self.check_material(&m, &[("Kd", Want::Color), ("reflectance", Want::Color), ("sigma", Want::Num)])?;
                 if p.float("sigma").is_some_and(|s| s != 0.0) {
                     self.note_once(
                         "matte-sigma",
                         format!("{loc}: {what}: Oren–Nayar \"sigma\" not supported; Lambertian"),
                     );
                 }
-                Bsdf::Diffuse
+                Ok(self.lambertian(&m))
             }
             "mirror" => {
-                check(self, &[("Kr", Color)])?;
+                self.check_material(&m, &[("Kr", Want::Color)])?;
                 let r = self.unit_colour(p, "Kr", 0.9, &what, loc)?;
-                return Ok(Material {
+                Ok(Material {
                     kind: kind.into(),
                     reflectance: Texture::Constant(Vec3::ZERO),
                     bsdf: Bsdf::Mirror { reflectance: r },
-                });
+                })
             }
-            "glass" | "dielectric" | "thindielectric" => {
-                let mut spec = vec![("Kr", Color), ("Kt", Color), ("index", Any), ("eta", Any)];
-                spec.extend(roughness);
-                check(self, &spec)?;
-                if kind == "thindielectric" {
-                    self.warn_once(kind, loc, "approximated as a smooth dielectric (refracting)");
-                }
-                let eta = self.index_of_refraction(p, &what, loc)?;
-                let alpha = self.alpha(p, kind == "glass", 0.0, &what)?;
-                if alpha.max_element() >= SMOOTH_ALPHA {
-                    self.note_once(
-                        "rough-dielectric",
-                        format!("{loc}: {what}: roughness not supported; rendered smooth"),
-                    );
-                }
-                let reflect = self.unit_colour(p, "Kr", 1.0, &what, loc)?;
-                let transmit = self.unit_colour(p, "Kt", 1.0, &what, loc)?;
-                let bsdf = Bsdf::Dielectric { eta, reflect, transmit };
-                return Ok(Material { kind: kind.into(), reflectance: Texture::Constant(Vec3::ZERO), bsdf });
-            }
-            "metal" | "conductor" | "coatedconductor" => {
-                let mut spec = vec![("eta", Any), ("k", Any), ("reflectance", Color)];
-                spec.extend(roughness);
-                if kind == "coatedconductor" {
-                    self.warn_once(kind, loc, "approximated as its conductor without the coat");
-                    spec.extend([
-                        ("conductor.eta", Any),
-                        ("conductor.k", Any),
-                        ("conductor.roughness", Num),
-                        ("interface.roughness", Num),
-                        ("interface.eta", Any),
-                        ("thickness", Num),
-                    ]);
-                }
-                check(self, &spec)?;
-                let alpha = self.alpha(p, kind == "metal", if kind == "metal" { 0.01 } else { 0.0 }, &what)?;
-                let (eta, k) = if p.get("reflectance").is_some() && p.get("eta").is_none() {
-                    // pbrt-v4: an artist's reflectance r as η = 1, κ = 2√r / √(1 − r).
-                    let r = self.unit_colour(p, "reflectance", 0.5, &what, loc)?.min(Vec3::splat(0.9999));
-                    (Vec3::ONE, 2.0 * r.powf(0.5) / (Vec3::ONE - r).powf(0.5))
-                } else {
-                    let eta = self.spectrum(p, "eta", COPPER.0, &what, loc)?;
-                    (eta, self.spectrum(p, "k", COPPER.1, &what, loc)?)
-                };
-                return Ok(Material {
-                    kind: kind.into(),
-                    reflectance: Texture::Constant(Vec3::ZERO),
-                    bsdf: Bsdf::Conductor { eta, k, alpha },
-                });
-            }
-            "plastic" | "substrate" | "uber" | "coateddiffuse" => {
-                let mut spec = vec![("Kd", Color), ("Ks", Color), ("reflectance", Color), ("eta", Any), ("index", Any)];
-                spec.extend(roughness);
-                match kind {
-                    "uber" => spec.extend([("Kr", Color), ("Kt", Color), ("opacity", Color)]),
-                    "coateddiffuse" => spec.extend([
-                        ("thickness", Num),
-                        ("albedo", Color),
-                        ("g", Num),
-                        ("maxdepth", Num),
-                        ("nsamples", Num),
-                    ]),
-                    _ => {}
-                }
-                check(self, &spec)?;
-                if kind != "plastic" {
-                    self.warn_once(kind, loc, "approximated as plastic (a diffuse base plus a GGX coat)");
-                }
-                if kind == "uber" {
-                    let mut cx = self.cx(loc);
-                    let mut get = |n: &str, d: f32| color(p, n, &mut cx).unwrap_or(Vec3::splat(d));
-                    if get("Kr", 0.0) != Vec3::ZERO || get("Kt", 0.0) != Vec3::ZERO || get("opacity", 1.0) != Vec3::ONE
-                    {
-                        self.note_once(
-                            "uber-layers",
-                            format!("{loc}: {what}: \"Kr\", \"Kt\" and \"opacity\" not supported; ignored"),
-                        );
-                    }
-                }
-                let v3 = kind != "coateddiffuse";
-                let default_roughness = match kind {
-                    "coateddiffuse" => 0.0,
-                    _ => 0.1,
-                };
-                let alpha = self.alpha(p, v3, default_roughness, &what)?;
-                let eta = self.index_of_refraction(p, &what, loc)?;
-                let (kd_default, ks_default) = match kind {
-                    "plastic" | "uber" => (0.25, 0.25),
-                    "substrate" => (0.5, 0.5),
-                    _ => (0.5, 1.0),
-                };
-                let specular = self.unit_colour(p, "Ks", ks_default, &what, loc)?;
-                let mut cx = self.cx(loc);
-                let kd = texture_param(p, "Kd", &mut cx)
-                    .or_else(|| texture_param(p, "reflectance", &mut cx))
-                    .unwrap_or(Texture::Constant(Vec3::splat(kd_default)));
-                if let Some(c) = kd.constant() {
-                    non_negative(c, &what, "Kd")?;
-                }
-                return Ok(Material {
-                    kind: kind.into(),
-                    reflectance: kd,
-                    bsdf: Bsdf::Plastic { specular, alpha, eta },
-                });
-            }
+            "glass" | "dielectric" | "thindielectric" => self.dielectric(&m),
+            "metal" | "conductor" | "coatedconductor" => self.conductor(&m),
+            "plastic" | "substrate" | "uber" | "coateddiffuse" => self.plastic(&m),
             "translucent" | "diffusetransmission" => {
                 self.warn_once(kind, loc, "approximated as Lambertian (its diffuse colour, or a default)");
-                Bsdf::Diffuse
+                Ok(self.lambertian(&m))
             }
             "" | "none" | "interface" => {
                 let mut cx = self.cx(loc);
                 let r = texture_param(p, "Kd", &mut cx).unwrap_or(Texture::Constant(Vec3::ZERO));
-                return Ok(Material { kind: kind.into(), reflectance: r, bsdf: Bsdf::Diffuse });
+                Ok(Material { kind: kind.into(), reflectance: r, bsdf: Bsdf::Diffuse })
             }
-            "mix" => {
-                self.warn_once(kind, loc, "approximated as a blend of its two materials' diffuse colours");
-                let amount = p.float("amount").unwrap_or(0.5) as f32;
-                let r = if p.get("materials").is_some() {
-                    // v4: "string materials" [a b]; amount = probability of the second.
-                    let names: Vec<String> = match &p.get("materials").unwrap().value {
-                        crate::scene::ParamValue::Strings(s) => s.clone(),
-                        _ => Vec::new(),
-                    };
-                    let get = |l: &SceneBuilder, i: usize| {
-                        names
-                            .get(i)
-                            .and_then(|n| l.named_materials.get(n))
-                            .map_or(Texture::Constant(Vec3::splat(0.5)), |&k| l.scene.materials[k].reflectance.clone())
-                    };
-                    blend(get(self, 0), get(self, 1), amount)
-                } else {
-                    // v3: amount weights namedmaterial1.
-                    let (a, b) = (
-                        self.named_reflectance(p, "namedmaterial1", loc),
-                        self.named_reflectance(p, "namedmaterial2", loc),
-                    );
-                    blend(b, a, amount)
-                };
-                return Ok(Material { kind: kind.into(), reflectance: r, bsdf: Bsdf::Diffuse });
-            }
+            "mix" => Ok(self.mix(&m)),
             _ => {
                 self.warn_once(kind, loc, "not supported; using matte 0.5");
-                return Ok(Material {
+                Ok(Material {
                     kind: kind.into(),
                     reflectance: Texture::Constant(Vec3::splat(0.5)),
                     bsdf: Bsdf::Diffuse,
-                });
+                })
             }
-        };
-        let default = if matches!(kind, "matte" | "diffuse") { 0.5 } else { 0.25 };
-        let mut cx = self.cx(loc);
-        let r = texture_param(p, "Kd", &mut cx)
-            .or_else(|| texture_param(p, "reflectance", &mut cx))
+        }
+    }
+
+    /// [`params::check`] with the parameters every material may carry (read elsewhere, or
+    /// deliberately not at all) added to `extra`.
+    fn check_material(&mut self, m: &MaterialCx, extra: &[(&str, Want)]) -> Result<(), String> {
+        const COMMON: [(&str, Want); 4] =
+            [("type", Want::Str), ("bumpmap", Want::Any), ("displacement", Want::Any), ("normalmap", Want::Any)];
+        let spec: Vec<(&str, Want)> = COMMON.iter().chain(extra).copied().collect();
+        params::check(m.p, &spec, m.what, m.loc, &mut self.scene.warnings)
+    }
+
+    /// A Lambertian material: `Kd` / `reflectance`, else 0.5 for matte and diffuse, 0.25 for
+    /// the kinds approximated by it.
+    fn lambertian(&mut self, m: &MaterialCx) -> Material {
+        let default = if matches!(m.kind, "matte" | "diffuse") { 0.5 } else { 0.25 };
+        let mut cx = self.cx(m.loc);
+        let r = texture_param(m.p, "Kd", &mut cx)
+            .or_else(|| texture_param(m.p, "reflectance", &mut cx))
             .unwrap_or(Texture::Constant(Vec3::splat(default)));
-        Ok(Material { kind: kind.into(), reflectance: r, bsdf })
+        Material { kind: m.kind.into(), reflectance: r, bsdf: Bsdf::Diffuse }
+    }
+
+    /// `glass`, `dielectric`, `thindielectric` (approximated as a smooth dielectric).
+    fn dielectric(&mut self, m: &MaterialCx) -> Result<Material, String> {
+        let (kind, p, what, loc) = (m.kind, m.p, m.what, m.loc);
+        let mut spec = vec![("Kr", Want::Color), ("Kt", Want::Color), ("index", Want::Any), ("eta", Want::Any)];
+        spec.extend(ROUGHNESS);
+        self.check_material(m, &spec)?;
+        if kind == "thindielectric" {
+            self.warn_once(kind, loc, "approximated as a smooth dielectric (refracting)");
+        }
+        let eta = self.index_of_refraction(p, what, loc)?;
+        let alpha = self.alpha(p, kind == "glass", 0.0, what)?;
+        if alpha.max_element() >= SMOOTH_ALPHA {
+            self.note_once("rough-dielectric", format!("{loc}: {what}: roughness not supported; rendered smooth"));
+        }
+        let reflect = self.unit_colour(p, "Kr", 1.0, what, loc)?;
+        let transmit = self.unit_colour(p, "Kt", 1.0, what, loc)?;
+        let bsdf = Bsdf::Dielectric { eta, reflect, transmit };
+        Ok(Material { kind: kind.into(), reflectance: Texture::Constant(Vec3::ZERO), bsdf })
+    }
+
+    /// `metal`, `conductor`, `coatedconductor` (its conductor without the coat).
+    fn conductor(&mut self, m: &MaterialCx) -> Result<Material, String> {
+        let (kind, p, what, loc) = (m.kind, m.p, m.what, m.loc);
+        let mut spec = vec![("eta", Want::Any), ("k", Want::Any), ("reflectance", Want::Color)];
+        spec.extend(ROUGHNESS);
+        if kind == "coatedconductor" {
+            self.warn_once(kind, loc, "approximated as its conductor without the coat");
+            spec.extend([
+                ("conductor.eta", Want::Any),
+                ("conductor.k", Want::Any),
+                ("conductor.roughness", Want::Num),
+                ("interface.roughness", Want::Num),
+                ("interface.eta", Want::Any),
+                ("thickness", Want::Num),
+            ]);
+        }
+        self.check_material(m, &spec)?;
+        let alpha = self.alpha(p, kind == "metal", if kind == "metal" { 0.01 } else { 0.0 }, what)?;
+        let (eta, k) = if p.get("reflectance").is_some() && p.get("eta").is_none() {
+            // pbrt-v4: an artist's reflectance r as η = 1, κ = 2√r / √(1 − r).
+            let r = self.unit_colour(p, "reflectance", 0.5, what, loc)?.min(Vec3::splat(0.9999));
+            (Vec3::ONE, 2.0 * r.powf(0.5) / (Vec3::ONE - r).powf(0.5))
+        } else {
+            let eta = self.spectrum(p, "eta", COPPER.0, what, loc)?;
+            (eta, self.spectrum(p, "k", COPPER.1, what, loc)?)
+        };
+        Ok(Material {
+            kind: kind.into(),
+            reflectance: Texture::Constant(Vec3::ZERO),
+            bsdf: Bsdf::Conductor { eta, k, alpha },
+        })
+    }
+
+    /// `plastic`, and `substrate`, `uber`, `coateddiffuse` approximated by it (a diffuse base
+    /// plus a GGX coat).
+    fn plastic(&mut self, m: &MaterialCx) -> Result<Material, String> {
+        let (kind, p, what, loc) = (m.kind, m.p, m.what, m.loc);
+        use Want::*;
+        let mut spec = vec![("Kd", Color), ("Ks", Color), ("reflectance", Color), ("eta", Any), ("index", Any)];
+        spec.extend(ROUGHNESS);
+        match kind {
+            "uber" => spec.extend([("Kr", Color), ("Kt", Color), ("opacity", Color)]),
+            "coateddiffuse" => {
+                spec.extend([("thickness", Num), ("albedo", Color), ("g", Num), ("maxdepth", Num), ("nsamples", Num)])
+            }
+            _ => {}
+        }
+        self.check_material(m, &spec)?;
+        if kind != "plastic" {
+            self.warn_once(kind, loc, "approximated as plastic (a diffuse base plus a GGX coat)");
+        }
+        if kind == "uber" {
+            let mut cx = self.cx(loc);
+            let mut get = |n: &str, d: f32| color(p, n, &mut cx).unwrap_or(Vec3::splat(d));
+            if get("Kr", 0.0) != Vec3::ZERO || get("Kt", 0.0) != Vec3::ZERO || get("opacity", 1.0) != Vec3::ONE {
+                self.note_once(
+                    "uber-layers",
+                    format!("{loc}: {what}: \"Kr\", \"Kt\" and \"opacity\" not supported; ignored"),
+                );
+            }
+        }
+        let v3 = kind != "coateddiffuse";
+        let default_roughness = match kind {
+            "coateddiffuse" => 0.0,
+            _ => 0.1,
+        };
+        let alpha = self.alpha(p, v3, default_roughness, what)?;
+        let eta = self.index_of_refraction(p, what, loc)?;
+        let (kd_default, ks_default) = match kind {
+            "plastic" | "uber" => (0.25, 0.25),
+            "substrate" => (0.5, 0.5),
+            _ => (0.5, 1.0),
+        };
+        let specular = self.unit_colour(p, "Ks", ks_default, what, loc)?;
+        let mut cx = self.cx(loc);
+        let kd = texture_param(p, "Kd", &mut cx)
+            .or_else(|| texture_param(p, "reflectance", &mut cx))
+            .unwrap_or(Texture::Constant(Vec3::splat(kd_default)));
+        if let Some(c) = kd.constant() {
+            non_negative(c, what, "Kd")?;
+        }
+        Ok(Material { kind: kind.into(), reflectance: kd, bsdf: Bsdf::Plastic { specular, alpha, eta } })
+    }
+
+    /// `mix`: a blend of its two named materials' diffuse colours.
+    fn mix(&mut self, m: &MaterialCx) -> Material {
+        let (kind, p, loc) = (m.kind, m.p, m.loc);
+        self.warn_once(kind, loc, "approximated as a blend of its two materials' diffuse colours");
+        let amount = p.float("amount").unwrap_or(0.5) as f32;
+        let r = if p.get("materials").is_some() {
+            // v4: "string materials" [a b]; amount = probability of the second.
+            let names: Vec<String> = match &p.get("materials").unwrap().value {
+                crate::scene::ParamValue::Strings(s) => s.clone(),
+                _ => Vec::new(),
+            };
+            let get = |l: &SceneBuilder, i: usize| {
+                names
+                    .get(i)
+                    .and_then(|n| l.named_materials.get(n))
+                    .map_or(Texture::Constant(Vec3::splat(0.5)), |&k| l.scene.materials[k].reflectance.clone())
+            };
+            blend(get(self, 0), get(self, 1), amount)
+        } else {
+            // v3: amount weights namedmaterial1.
+            let (a, b) =
+                (self.named_reflectance(p, "namedmaterial1", loc), self.named_reflectance(p, "namedmaterial2", loc));
+            blend(b, a, amount)
+        };
+        Material { kind: kind.into(), reflectance: r, bsdf: Bsdf::Diffuse }
     }
 
     /// A colour parameter that must lie in [0, 1] (a reflectance), `default` when absent.
