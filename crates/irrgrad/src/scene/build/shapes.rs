@@ -141,6 +141,12 @@ impl SceneBuilder {
                 Geometry::Triangles(to_world(m, &ctm, flip))
             }
         };
+        self.place(&e, geometry, &loc, &what)
+    }
+
+    /// A built shape with its material and emission, into its object or the world; zero area
+    /// is warned about.
+    fn place(&mut self, e: &ShapeEntity, geometry: Geometry, loc: &str, what: &str) -> Result<(), SceneError> {
         let area = match &geometry {
             Geometry::Triangles(m) => crate::scene::mesh_area(m),
             Geometry::Sphere { radius, .. } => *radius,
@@ -168,7 +174,9 @@ impl SceneBuilder {
         let shape = Shape { geometry, material, emission };
         match e.object.and_then(|o| self.open_objects.get_mut(o.0)).and_then(Option::as_mut) {
             Some(o) => o.shapes.push(shape),
-            None if e.object.is_some() => return Err(err("a shape in an object not begun or already ended".into())),
+            None if e.object.is_some() => {
+                return Err(syntax(&e.location, "a shape in an object not begun or already ended".into()))
+            }
             None => self.scene.shapes.push(shape),
         }
         Ok(())
