@@ -1,22 +1,23 @@
 //! Textures: pbrt's `Texture` classes (imagemap, scale, mix, checkerboard, constant) and the
 //! parameters of materials that take a texture or a colour.
 use super::params::{self, color, ColorCtx, Want};
-use super::Loader;
-use crate::scene::ParamList;
+use super::SceneBuilder;
+use crate::scene::entity::{EmbeddedImage, ParamSet};
 use crate::texture::{Image, Texture, UvMapping};
 use glam::Vec3;
 use std::sync::Arc;
 
-impl Loader {
+impl SceneBuilder {
     /// `Texture "name" "spectrum"|"float" "class"`: constant, imagemap, scale, mix, 2D
     /// checkerboard, with pbrt's uv mapping parameters. Other classes and mappings are warned
     /// about and read as 0.5 grey (or their closest supported form). An image that cannot be
     /// read is an error. `dir` resolves relative file names.
-    pub(super) fn texture(
+    pub(super) fn make_texture(
         &mut self,
         class: &str,
         grey: bool,
-        p: &ParamList,
+        p: &ParamSet,
+        embedded: Option<&EmbeddedImage>,
         loc: &str,
         dir: &std::path::Path,
     ) -> Result<Texture, String> {
@@ -78,8 +79,10 @@ impl Loader {
                 Texture::Checkerboard { mapping, tex1: Box::new(tex1), tex2: Box::new(tex2) }
             }
             _ => {
-                let Some(name) = p.string("filename") else {
-                    return Err(format!("{what}: \"string filename\" expected"));
+                let name = match (p.string("filename"), embedded) {
+                    (_, Some(e)) => e.key.as_str(),
+                    (Some(name), None) => name,
+                    (None, None) => return Err(format!("{what}: \"string filename\" expected")),
                 };
                 let shown = crate::scene::clip(name.as_bytes());
                 // pbrt-v3: "bool gamma" (default on for 8-bit formats); v4: "string encoding".
@@ -97,7 +100,11 @@ impl Loader {
                     let w = crate::scene::clip(w.as_bytes());
                     self.scene.warnings.push(format!("{loc}: {what}: wrap \"{w}\" not supported; using repeat"));
                 }
-                let image = self.image(dir, name, encoding).map_err(|e| format!("{what} \"{shown}\": {e}"))?;
+                let image = match embedded {
+                    Some(e) => self.embedded_image(e, encoding),
+                    None => self.image(dir, name, encoding),
+                };
+                let image = image.map_err(|e| format!("{what} \"{shown}\": {e}"))?;
                 Texture::Image {
                     image,
                     mapping,
@@ -111,13 +118,24 @@ impl Loader {
 
     /// pbrt's uv mapping parameters; other mappings (spherical, cylindrical, planar) are
     /// warned about and read as uv.
-    fn uv_mapping(&mut self, p: &ParamList, what: &str, loc: &str) -> UvMapping {
+    fn uv_mapping(&mut self, p: &ParamSet, what: &str, loc: &str) -> UvMapping {
         if let Some(m) = p.string("mapping").filter(|m| *m != "uv") {
             let m = crate::scene::clip(m.as_bytes());
             self.scene.warnings.push(format!("{loc}: {what}: mapping \"{m}\" not supported; using uv"));
         }
         let f = |n: &str, d: f64| p.float(n).unwrap_or(d) as f32;
         UvMapping { su: f("uscale", 1.0), sv: f("vscale", 1.0), du: f("udelta", 0.0), dv: f("vdelta", 0.0) }
+    }
+
+    /// Decodes an embedded image once per (key, encoding); later textures share it.
+    fn embedded_image(&mut self, e: &EmbeddedImage, encoding: crate::texture::Encoding) -> Result<Arc<Image>, String> {
+        let key = (std::path::PathBuf::from(format!("embedded:{}", e.key)), format!("{encoding:?}"));
+        if let Some(img) = self.images.get(&key) {
+            return Ok(img.clone());
+        }
+        let img = Arc::new(Image::decode(&e.bytes, &e.format_hint, encoding, self.max_texels)?);
+        self.images.insert(key, img.clone());
+        Ok(img)
     }
 
     /// Reads an image once per (file, encoding); later textures share it.
@@ -146,7 +164,7 @@ impl Loader {
 
 /// A parameter as a texture: a `"texture name"` reference (an unknown name warns, 0.5), else
 /// its colour as a constant. `None` when the parameter is absent.
-pub(super) fn texture_param(p: &ParamList, name: &str, cx: &mut ColorCtx) -> Option<Texture> {
+pub fn texture_param(p: &ParamSet, name: &str, cx: &mut ColorCtx) -> Option<Texture> {
     let param = p.get(name)?;
     match (&param.ty[..], &param.value) {
         ("texture", crate::scene::ParamValue::Strings(s)) if !s.is_empty() => match cx.textures.get(&s[0]) {
@@ -170,7 +188,7 @@ fn product(a: Texture, b: Texture) -> Texture {
 }
 
 /// (1 − amount)·a + amount·b; constants blend as before textures existed (`lerp`).
-pub(crate) fn blend(a: Texture, b: Texture, amount: f32) -> Texture {
+pub fn blend(a: Texture, b: Texture, amount: f32) -> Texture {
     match (a.constant(), b.constant()) {
         (Some(x), Some(y)) => Texture::Constant(x.lerp(y, amount)),
         _ => Texture::Mix {
