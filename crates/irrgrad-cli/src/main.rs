@@ -382,6 +382,18 @@ struct BenchArgs {
     /// disk), each loaded as `render` loads it, then its BVH built.
     #[arg(long)]
     loading: bool,
+    /// Only the scene family: generated scenes (instanced scanned meshes, tiny boxes, terrain;
+    /// instance counts, scales, spp and sizes drawn from --family-seed), the cache's time over
+    /// the path tracer's at equal error on each, references with their own seed. Long: tens of
+    /// minutes at full sizes (--all), a few at quick ones.
+    #[arg(long)]
+    family: bool,
+    /// Seed of --family's scenes.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    family_seed: u64,
+    /// Scenes in --family.
+    #[arg(long, value_name = "N", default_value_t = 12, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    family_scenes: u64,
     /// Size of each mesh file of --loading, in MB.
     #[arg(long, value_name = "MB", default_value_t = 1024, value_parser = clap::value_parser!(u64).range(1..=3500))]
     loading_mb: u64,
@@ -514,6 +526,10 @@ fn run_bench(b: &BenchArgs) -> anyhow::Result<()> {
         bench::lights::lights_table(quick, threads)?
     } else if b.gathers {
         bench::gather::gather_table(quick)?
+    } else if b.family {
+        let family =
+            bench::family::FamilyBench { seed: b.family_seed, scenes: b.family_scenes as usize, quick, threads };
+        bench::family::family_table(&family)?
     } else if b.loading {
         bench::loading::loading_table(&bench::loading::LoadingBench { megabytes: b.loading_mb, ..Default::default() })?
     } else {
