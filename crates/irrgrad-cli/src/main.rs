@@ -261,11 +261,13 @@ struct CompareArgs {
     /// file of that name).
     #[arg(long, value_name = "bruteforce|path|REF.exr")]
     reference: Option<PathBuf>,
-    /// Bounce rays per camera sample of the brute-force reference [default: 16384 / spp,
-    /// between 1024 and 16384].
+    /// Bounce rays per camera sample of a fixed-size brute-force reference [default: sized to
+    /// the arms: independent batches of 4096 / spp rays (256 to 4096) until the reference's
+    /// estimated error is at most a tenth of the best arm's, at most 16 batches].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     reference_rays: Option<u32>,
-    /// Samples per pixel of the path-traced reference (implies `--reference path`) [default: 1024].
+    /// Samples per pixel of a fixed-size path-traced reference (implies `--reference path`)
+    /// [default: sized to the arms, in batches of 256 spp, as for the brute force].
     #[arg(long, value_name = "N")]
     reference_spp: Option<u32>,
     /// Samples per pixel of the arms (default: the scene's pixelsamples, else 16).

@@ -1,13 +1,18 @@
 //! `irrgrad compare` on a tiny pbrt scene (16×16 box with an area light, few gather rays and
 //! reference rays): report files, HTML links, CSV shape, finite metrics, reference caching,
 //! the brute-force reference's own error (against a finer reference, and the warning when it
-//! is not below a tenth of the best arm's), the path-traced and user references, bad input,
-//! and the CLI.
+//! is not at most a tenth of the best arm's), the reference sized to the arms (its stopping
+//! rule, its determinism, its cache), the path-traced and user references, bad input, and the
+//! CLI.
 #[path = "../../irrgrad/tests/common/mod.rs"]
 mod common;
 use irrgrad::cache::order::OrderKind;
 use irrgrad::cache::Gradients;
 use irrgrad::film::Film;
+use irrgrad::integrator::brute_force::BruteForceIntegrator;
+use irrgrad::integrator::{Integrator, RenderOptions};
+use irrgrad_cli::compare::progressive::{self, BatchPlan, BestArm};
+use irrgrad_cli::compare::reference::{ReferenceKind, ReferenceOrigin};
 use irrgrad_cli::compare::{self, report::CSV_COLUMNS, CompareRequest, ReferenceSource};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -134,7 +139,7 @@ fn compare_writes_reports_and_caches_the_reference() {
     // `float_roundtrip`), so compare to within rounding.
     let written = check["best_arm_error"].as_f64().unwrap_or(f64::NAN);
     assert!((written - best).abs() <= 1e-12 * best.abs(), "{written} vs {best}");
-    assert_eq!(check["trustworthy"].as_bool(), Some(check["ratio"].as_f64().unwrap() < 0.1));
+    assert_eq!(check["trustworthy"].as_bool(), Some(check["ratio"].as_f64().unwrap() <= 0.1));
     assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("reference's own error"));
     assert_eq!(j["arms"].as_array().unwrap().len(), arms);
     for arm in j["arms"].as_array().unwrap() {
@@ -163,7 +168,7 @@ fn compare_writes_reports_and_caches_the_reference() {
     assert!(!third.reference.cached);
     assert_eq!(json(&out)["reference"]["origin"], "rendered");
     assert_eq!(json(&out)["reference"]["rays"], 16);
-    changed.reference = ReferenceSource::Path { spp: 4 };
+    changed.reference = ReferenceSource::Path { spp: Some(4) };
     let fourth = compare::run(&changed).expect("path-traced reference");
     assert!(!fourth.reference.cached);
     let j = json(&out);
@@ -198,19 +203,19 @@ fn reference_own_error_is_estimated_and_checked() {
     let fine_check = fine.reference.check.as_ref().unwrap();
     assert!(fine_check.trustworthy && fine_check.ratio < 0.1, "{fine_check:?}");
     let html = std::fs::read_to_string(tmp.path().join("fine/report.html")).unwrap();
-    assert!(html.contains("below a tenth, so the metrics measure the arms"), "no verdict in the report");
+    assert!(html.contains("at most a tenth, so the metrics measure the arms"), "no verdict in the report");
     assert!(html.contains("stroke-dasharray"), "the error–time chart draws the reference's error");
-    assert!(!fine.notes.iter().any(|n| n.contains("not below")), "{:?}", fine.notes);
+    assert!(!fine.notes.iter().any(|n| n.contains("not at most")), "{:?}", fine.notes);
 
     let (noisy, _) = run(4, "noisy");
     let c = noisy.reference.check.as_ref().unwrap();
     assert!(!c.trustworthy && c.ratio >= 0.1, "{c:?}");
     assert!(
-        noisy.notes.iter().any(|n| n.contains("not below 0.1") && n.contains("--reference-rays")),
+        noisy.notes.iter().any(|n| n.contains("not at most 0.1") && n.contains("--reference-rays")),
         "{:?}",
         noisy.notes
     );
-    assert!(std::fs::read_to_string(tmp.path().join("noisy/report.md")).unwrap().contains("NOT below a tenth"));
+    assert!(std::fs::read_to_string(tmp.path().join("noisy/report.md")).unwrap().contains("NOT at most a tenth"));
 }
 
 #[test]
@@ -415,4 +420,113 @@ fn a_fixed_pixel_selection_gives_one_psr_arm() {
     let summary = compare::run(&req).expect("compare");
     let orders: Vec<&str> = summary.arms.iter().map(|a| a.order.as_str()).collect();
     assert_eq!(orders, ["psr+selection", "scanline"], "the user's --pixel-selection fixes psr's arm");
+}
+
+/// The default reference is sized to the arms: batches are added until its estimated error is
+/// at most a tenth of the best arm's (every earlier check was above it), the report says its
+/// size, error and ratio, and a second run reuses it untouched.
+#[test]
+fn the_default_reference_stops_at_a_tenth_of_the_best_arm() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = scene(tmp.path());
+    let out = tmp.path().join("sized");
+    let mut req = request(&scene, &out);
+    req.reference = ReferenceSource::BruteForce { rays: None };
+    req.orders = compare::parse_orders("scanline").unwrap();
+    req.gradients = vec![Gradients::Both];
+    // 16 spp: batches of 256 rays per camera sample; no edge supersampling, for speed.
+    req.spp = Some(16);
+    req.settings.push(("edge-samples".into(), "0".into()));
+    let summary = compare::run(&req).expect("compare");
+    let sizing = summary.reference.sizing.as_ref().expect("a sized reference");
+    assert_eq!(sizing.batch, ReferenceKind::BruteForce { rays: progressive::batch_rays(16) });
+    assert!(!sizing.capped && sizing.batches >= progressive::MIN_BATCHES, "{sizing:?}");
+    assert_eq!(sizing.rendered_batches, sizing.batches);
+    let (last, earlier) = sizing.steps.split_last().expect("checked at least once");
+    assert_eq!(last.batches, sizing.batches);
+    assert!(last.estimate <= last.target, "{last:?}");
+    assert!(earlier.iter().all(|s| s.estimate > s.target), "it went on past the target: {:?}", sizing.steps);
+    let check = summary.reference.check.as_ref().unwrap();
+    assert!(check.trustworthy && check.ratio <= 0.1, "{check:?}");
+    assert!((check.estimate - last.estimate).abs() <= 1e-12 && (check.ratio - last.estimate / last.target * 0.1).abs() < 1e-9);
+    assert_eq!(summary.reference.rays, Some(progressive::batch_rays(16) * sizing.batches));
+    let j = json(&out);
+    assert_eq!(j["reference"]["sizing"]["batches"], sizing.batches);
+    assert_eq!(j["reference"]["origin"], "rendered");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("sized to the arms") && md.contains("independent batches"), "{md}");
+
+    // A second run: the reference already meets the target, so it is reused as it is.
+    let mtime = |p: PathBuf| std::fs::metadata(p).unwrap().modified().unwrap();
+    let before = (mtime(out.join("reference.exr")), mtime(out.join(progressive::BATCHES_EXR)));
+    let again = compare::run(&req).expect("second compare");
+    assert_eq!(again.reference.origin, ReferenceOrigin::Cached);
+    let s2 = again.reference.sizing.as_ref().unwrap();
+    assert_eq!((s2.batches, s2.rendered_batches), (sizing.batches, 0));
+    assert_eq!((mtime(out.join("reference.exr")), mtime(out.join(progressive::BATCHES_EXR))), before);
+    assert_eq!(again.arms[0].full.rmse, summary.arms[0].full.rmse, "same reference, same arm");
+}
+
+/// The scene's world at 16×16 and the arms' options, for the sizing module itself.
+fn world_and_options(scene: &Path, threads: usize) -> (irrgrad::embree::Device, irrgrad::world::World, RenderOptions) {
+    let desc = irrgrad_cli::app::load_scene_with(scene, true, &Default::default(), &[]).unwrap();
+    let (device, world) = irrgrad_cli::app::build_world(&desc, "box", 16, 16).unwrap();
+    let opts = RenderOptions { spp: 1, threads, progress: false, aov: true, ..Default::default() };
+    (device, world, opts)
+}
+
+/// A reference sized to the arms is a pure function of its number of batches: rendered on one
+/// thread in one go, or on two threads and extended from the cache, it is the same to the bit;
+/// a cached one precise enough is reused, one that is not gets batches added.
+#[test]
+fn sized_reference_depends_only_on_its_batches() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = scene(tmp.path());
+    let plan = |cap| BatchPlan { batch: ReferenceKind::BruteForce { rays: 16 }, bounces: 1, ratio: 0.1, cap };
+    // A best arm of error 0 is never met: the cap stops it. One of error 1e9 is met at once.
+    let never = |_: &Film| Some(BestArm { indirect: true, error: 0.0 });
+    let at_once = |_: &Film| Some(BestArm { indirect: true, error: 1e9 });
+
+    let (_d1, world1, one_thread) = world_and_options(&scene, 1);
+    let fresh_dir = tmp.path().join("fresh");
+    std::fs::create_dir_all(&fresh_dir).unwrap();
+    let (fresh, s) = progressive::sized_to_arms(&fresh_dir, &scene, &world1, plan(3), &one_thread, &never).unwrap();
+    assert!(s.capped && s.batches == 3 && fresh.origin == ReferenceOrigin::Rendered, "{s:?}");
+
+    let (_d2, world2, two_threads) = world_and_options(&scene, 2);
+    let dir = tmp.path().join("extended");
+    std::fs::create_dir_all(&dir).unwrap();
+    let (first, s) = progressive::sized_to_arms(&dir, &scene, &world2, plan(3), &two_threads, &at_once).unwrap();
+    assert!(!s.capped && s.batches == 2 && first.origin == ReferenceOrigin::Rendered, "{s:?}");
+    let (reused, s) = progressive::sized_to_arms(&dir, &scene, &world2, plan(3), &two_threads, &at_once).unwrap();
+    assert_eq!((reused.origin, s.batches, s.rendered_batches), (ReferenceOrigin::Cached, 2, 0));
+    assert_eq!(reused.film.pixels, first.film.pixels);
+    let (extended, s) = progressive::sized_to_arms(&dir, &scene, &world2, plan(3), &two_threads, &never).unwrap();
+    assert_eq!((extended.origin, s.batches, s.rendered_batches), (ReferenceOrigin::Extended, 3, 1));
+
+    assert_eq!(extended.film.pixels, fresh.film.pixels, "1 thread in one go vs 2 threads extended");
+    for layer in ["direct", "indirect"] {
+        assert_eq!(extended.film.rgb_layer(layer), fresh.film.rgb_layer(layer), "{layer}");
+    }
+    assert_eq!(extended.noise, fresh.noise);
+    let on_disk = Film::read_exr(&dir.join("reference.exr")).unwrap();
+    assert_eq!(on_disk.pixels, fresh.film.pixels, "the cached EXR is the reference");
+    assert_ne!(first.film.pixels, fresh.film.pixels, "a third batch changes it");
+}
+
+/// Batch 0 of the brute-force reference is the brute-force integrator's image; batch 1 keeps its
+/// camera samples and direct light and draws other bounce rays.
+#[test]
+fn batch_zero_is_the_brute_force_image() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = scene(tmp.path());
+    let (_device, world, opts) = world_and_options(&scene, 2);
+    let kind = ReferenceKind::BruteForce { rays: 16 };
+    let whole = BruteForceIntegrator { rays: 16, bounces: 1 }.render(&world, &opts).unwrap().film;
+    let batch0 = progressive::render_batch(kind, 0, &world, 1, &opts).unwrap().film;
+    let batch1 = progressive::render_batch(kind, 1, &world, 1, &opts).unwrap().film;
+    assert_eq!(batch0.pixels, whole.pixels);
+    assert_eq!(batch0.rgb_layer("indirect"), whole.rgb_layer("indirect"));
+    assert_eq!(batch1.rgb_layer("direct"), whole.rgb_layer("direct"));
+    assert_ne!(batch1.rgb_layer("indirect"), whole.rgb_layer("indirect"));
 }

@@ -145,14 +145,14 @@ pub fn markdown(t: &PeerTable) -> String {
     let mut s = format!(
         "Peers on the write-up scene, {0}², one bounce, same run; error = mean |ΔY| / (Y + 0.01) against the \
          brute-force same-sample reference ({1} rays per camera sample; its own error on this metric ≈ {2:.4}, \
-         from renders with ¼ and 1/16 of its rays: error ∝ rays^-{3:.2}) over {4:.1} % of the pixels \
+         {3}) over {4:.1} % of the pixels \
          (silhouettes, creases, shadow and cone edges dropped):\n\n\
          | renderer | records | threads | time (s) | time vs POV-Ray | error | mean Y / reference |\n\
          |---|---|---|---|---|---|---|\n",
         t.size,
         t.reference_rays,
         t.reference_error.estimate,
-        t.reference_error.exponent,
+        t.reference_error.method(),
         100.0 * t.kept
     );
     let na = || "n/a".to_string();

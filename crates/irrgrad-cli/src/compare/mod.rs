@@ -3,15 +3,20 @@
 //! indirect-only buffer ρ/π·E (the part the cache approximates, §6.3 item 2), and writes a
 //! self-contained report (HTML with PNGs and inline SVG charts, Markdown, CSV, JSON).
 //!
-//! The reference is, by default, the brute-force same-sample integrator (a full gather of
-//! [`default_reference_rays`] rays at every one of the arms' camera samples, no cache; §6.3
-//! item 1(c)), or the path tracer with [`DEFAULT_REFERENCE_SPP`] samples, both with the cache's
-//! `bounces`, AOVs on; or a user EXR. A rendered reference is cached in the output folder
-//! ([`mod@reference`]), so a second run only renders the arms, and its own error is estimated and
-//! reported beside the best arm's: it should be below a tenth of it ([`TRUSTWORTHY_RATIO`]).
+//! The reference is, by default, the brute-force same-sample integrator (a full gather at every
+//! one of the arms' camera samples, no cache; §6.3 item 1(c)), or the path tracer, both with the
+//! cache's `bounces`, AOVs on; or a user EXR. The arms are rendered first, and a rendered
+//! reference is sized to them ([`mod@progressive`]): independent batches are added until its own
+//! error, estimated from their spread, is at most a tenth of the best arm's
+//! ([`TRUSTWORTHY_RATIO`]). `--reference-rays` / `--reference-spp` give a fixed size instead
+//! ([`default_reference_rays`], [`DEFAULT_REFERENCE_SPP`] say how large the fixed sizes were by
+//! default). A rendered reference is cached in the output folder ([`mod@reference`]), so a second
+//! run only renders the arms (and adds batches when its arms need a finer reference); its own
+//! error is reported beside the best arm's.
 //! Sections (§) refer to `docs/irradiance-caching.md`.
 pub mod chart;
 pub mod lists;
+pub mod progressive;
 pub mod reference;
 pub mod report;
 mod summary;
@@ -22,12 +27,13 @@ use irrgrad::cache::order::OrderKind;
 use irrgrad::cache::Gradients;
 use irrgrad::film::Film;
 use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
-use irrgrad::integrator::{Integrator, IntegratorError, RenderOptions};
+use irrgrad::integrator::{Integrator, IntegratorError, RenderOptions, RenderOutput};
 use irrgrad::world::World;
 use irrgrad_math::metrics;
 use irrgrad_math::sampler::Sampler;
 use irrgrad_math::settings::{Choice, Parameters};
 pub use lists::{parse_errors, parse_gradients, parse_names, parse_orders};
+use progressive::{BatchPlan, BestArm, Sizing};
 use reference::{Reference, ReferenceKind, ReferenceOrigin};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -48,18 +54,22 @@ pub enum CompareError {
 }
 
 /// Largest reference error, as a fraction of the best arm's error, that the report calls
-/// trustworthy (above it the report and stderr warn).
+/// trustworthy (above it the report and stderr warn); a reference sized to the arms stops
+/// there.
 pub const TRUSTWORTHY_RATIO: f64 = 0.1;
 
-/// Bounce rays per camera sample of the brute-force reference when none are given: 16384 /
-/// spp, between 1024 and 16384. On the write-up scene at 1 spp, 16384 rays leave an error
-/// (indirect mean |rel|) of about 0.004 against the orders' 0.03–0.06; more camera samples
-/// average the reference's noise as well, so fewer rays per sample reach the same.
+/// Bounce rays per camera sample of the fixed-size brute-force reference that was the default
+/// before the reference was sized to the arms, and the scale of its batches
+/// ([`progressive::batch_rays`]): 16384 / spp, between 1024 and 16384. On the write-up scene at
+/// 1 spp, 16384 rays leave an error (indirect mean |rel|) of about 0.004 against the orders'
+/// 0.03–0.06; more camera samples average the reference's noise as well, so fewer rays per
+/// sample reach the same.
 pub fn default_reference_rays(spp: u32) -> u32 {
     (16384 / spp.max(1)).clamp(1024, 16384)
 }
 
-/// Path-tracer reference samples per pixel when none are given. On the write-up scene (spot light, ceiling
+/// Path-tracer samples per pixel of the fixed-size reference that was the default, the scale of
+/// its batches ([`progressive::BATCH_SPP`]). On the write-up scene (spot light, ceiling
 /// lit only indirectly) 64 spp leaves reference noise that dominates the metrics (indirect
 /// relMSE ≈ 0.2 for every arm), 1024 spp brings it well below the cache's error at a = 0.1
 /// (≈ 0.015); 512² × 1024 spp with one bounce is about a minute on 2 cores, and it is cached.
@@ -71,10 +81,12 @@ pub const SWEEP_ERRORS: [f32; 4] = [0.05, 0.1, 0.2, 0.4];
 #[derive(Clone, Debug, PartialEq)]
 pub enum ReferenceSource {
     /// The brute-force same-sample integrator at the arms' camera samples, with this many rays
-    /// per camera sample (`None`: [`default_reference_rays`]); cached in the output folder.
+    /// per camera sample (`None`: sized to the arms, in batches of
+    /// [`progressive::batch_rays`]); cached in the output folder.
     BruteForce { rays: Option<u32> },
-    /// Path-trace it with this many samples per pixel (cached in the output folder).
-    Path { spp: u32 },
+    /// Path-trace it with this many samples per pixel (`None`: sized to the arms, in batches of
+    /// [`progressive::BATCH_SPP`]); cached in the output folder.
+    Path { spp: Option<u32> },
     /// Read this EXR (its `indirect` layer, when present, gives the indirect-only comparison).
     File(PathBuf),
 }
@@ -90,7 +102,7 @@ pub fn reference_source(
     let name = reference.and_then(|p| p.to_str());
     let source = match (name, spp) {
         (Some("bruteforce"), None) | (None, None) => ReferenceSource::BruteForce { rays },
-        (Some("path"), _) | (None, Some(_)) => ReferenceSource::Path { spp: spp.unwrap_or(DEFAULT_REFERENCE_SPP) },
+        (Some("path"), _) | (None, Some(_)) => ReferenceSource::Path { spp },
         (Some("bruteforce"), Some(_)) => {
             return Err(CompareError::Usage("--reference-spp is for --reference path; use --reference-rays".into()))
         }
@@ -278,9 +290,22 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     let world_build_seconds = t0.elapsed().as_secs_f64();
 
     let base_opts = RenderOptions { spp, threads, progress: !req.quiet, aov: true, sampler, crop: None };
-    let reference = match user_reference {
-        Some(r) => r,
-        None => rendered_reference(req, &world, base.bounces, &base_opts)?,
+    let mut arms = Vec::new();
+    for &order in &req.orders {
+        for pixel_selection in selection_arms(order, &req.settings) {
+            for &gradients in &req.gradients {
+                arms.extend(errors.iter().map(|&error| Arm { order, gradients, error, pixel_selection }));
+            }
+        }
+    }
+    // The arms first: a reference sized to them needs their images.
+    let mut outputs = Vec::with_capacity(arms.len());
+    for arm in &arms {
+        outputs.push(render_arm(req, &desc, &world, &base_opts, arm)?);
+    }
+    let (reference, sizing) = match user_reference {
+        Some(r) => (r, None),
+        None => rendered_reference(req, &world, base.bounces, &base_opts, &outputs)?,
     };
     let ref_indirect = reference.indirect().map(|v| v.to_vec());
     if ref_indirect.is_none() {
@@ -290,19 +315,10 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
         ));
     }
 
-    let mut arms = Vec::new();
-    for &order in &req.orders {
-        for pixel_selection in selection_arms(order, &req.settings) {
-            for &gradients in &req.gradients {
-                arms.extend(errors.iter().map(|&error| Arm { order, gradients, error, pixel_selection }));
-            }
-        }
-    }
     let mut results = Vec::with_capacity(arms.len());
     let mut heat_values: Vec<Vec<f32>> = Vec::with_capacity(arms.len());
-    for (k, arm) in arms.iter().enumerate() {
-        let (result, heat) =
-            run_arm(req, &desc, &world, &base_opts, arm, &reference, ref_indirect.as_deref(), &mut notes)?;
+    for (k, (arm, output)) in arms.iter().zip(&outputs).enumerate() {
+        let (result, heat) = measure_arm(req, arm, output, &reference, ref_indirect.as_deref(), &mut notes)?;
         if !req.quiet {
             let show = |v: Option<f64>| v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "n/a".into());
             irrgrad::outfile::warn(&format!(
@@ -331,6 +347,9 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     if reference.origin == ReferenceOrigin::File {
         notes.push("the reference is a user file: its own error is unknown".into());
     }
+    if let Some(s) = &sizing {
+        notes.extend(sizing_notes(s, check.as_ref(), reference.kind, spp));
+    }
     let reference_info = ReferenceInfo {
         kind: reference.kind.map_or("file", |k| k.name()).into(),
         rays: match reference.kind {
@@ -344,6 +363,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
         spp: reference.spp,
         max_bounces: (reference.origin != ReferenceOrigin::File).then_some(base.bounces),
         seconds: reference.seconds,
+        sizing,
         has_indirect: ref_indirect.is_some(),
         preview,
         indirect_preview,
@@ -394,7 +414,7 @@ fn check_request(req: &CompareRequest) -> Result<Option<Vec<f32>>, CompareError>
     if req.threads == Some(0) {
         return Err(CompareError::Usage("--threads must be at least 1".into()));
     }
-    if req.reference == (ReferenceSource::Path { spp: 0 }) {
+    if req.reference == (ReferenceSource::Path { spp: Some(0) }) {
         return Err(CompareError::Usage("--reference-spp must be at least 1".into()));
     }
     if req.reference == (ReferenceSource::BruteForce { rays: Some(0) }) {
@@ -433,34 +453,104 @@ fn arm_resolution(
     Ok((width, height))
 }
 
-/// The brute-force or path-traced reference of `req`, rendered, or reused from the output
-/// folder when one made for the same scene and settings is there.
+/// The brute-force or path-traced reference of `req`: of a fixed size when `--reference-rays`
+/// or `--reference-spp` give one (rendered, or reused from the output folder when one made for
+/// the same scene and settings is there), else sized to the arms `outputs` ([`mod@progressive`]).
 fn rendered_reference(
     req: &CompareRequest,
     world: &World,
     bounces: u32,
     opts: &RenderOptions,
-) -> Result<Reference, CompareError> {
-    let kind = match &req.reference {
-        ReferenceSource::BruteForce { rays } => {
-            ReferenceKind::BruteForce { rays: rays.unwrap_or_else(|| default_reference_rays(opts.spp)) }
-        }
-        ReferenceSource::Path { spp } => ReferenceKind::Path { spp: *spp },
+    outputs: &[RenderOutput],
+) -> Result<(Reference, Option<Sizing>), CompareError> {
+    let fixed = match &req.reference {
+        ReferenceSource::BruteForce { rays } => rays.map(|rays| ReferenceKind::BruteForce { rays }),
+        ReferenceSource::Path { spp } => spp.map(|spp| ReferenceKind::Path { spp }),
         ReferenceSource::File(path) => unreachable!("a file reference ({}) is read, not rendered", path.display()),
     };
-    let r = reference::render_or_reuse(&req.out, &req.scene, world, kind, bounces, opts)?;
+    let (r, sizing) = match fixed {
+        Some(kind) => (reference::render_or_reuse(&req.out, &req.scene, world, kind, bounces, opts)?, None),
+        None => {
+            let batch = match &req.reference {
+                ReferenceSource::Path { .. } => ReferenceKind::Path { spp: progressive::BATCH_SPP },
+                _ => ReferenceKind::BruteForce { rays: progressive::batch_rays(opts.spp) },
+            };
+            let arms = ArmBuffers::of(outputs);
+            let best = |film: &Film| arms.best_error(film);
+            let plan = BatchPlan { batch, bounces, ratio: TRUSTWORTHY_RATIO, cap: progressive::MAX_BATCHES };
+            let (r, s) = progressive::sized_to_arms(&req.out, &req.scene, world, plan, opts, &best)?;
+            (r, Some(s))
+        }
+    };
     if !req.quiet {
-        let how = match r.origin {
-            ReferenceOrigin::Cached => "cached".to_string(),
+        let how = match (r.origin, &sizing) {
+            (ReferenceOrigin::Cached, _) => "cached".to_string(),
+            (_, Some(s)) if s.rendered_batches < s.batches => format!(
+                "{} cached batches + {} rendered in {:.2} s",
+                s.batches - s.rendered_batches,
+                s.rendered_batches,
+                r.seconds.unwrap_or(0.0)
+            ),
             _ => format!("{:.2} s", r.seconds.unwrap_or(0.0)),
         };
-        irrgrad::outfile::warn(&format!(
-            "reference: {}, {bounces} bounces ({how}) -> {}",
-            describe_kind(kind, opts.spp),
-            r.path.display()
+        let batches = sizing.as_ref().map(|s| format!(", {} batches", s.batches)).unwrap_or_default();
+        let kind = r.kind.map(|k| describe_kind(k, opts.spp)).unwrap_or_default();
+        irrgrad::outfile::warn(&format!("reference: {kind}{batches}, {bounces} bounces ({how}) -> {}", r.path.display()));
+    }
+    Ok((r, sizing))
+}
+
+/// The arms' images on the buffers the comparison grades, for the stopping rule of a reference
+/// sized to them.
+struct ArmBuffers<'a> {
+    full: Vec<&'a [Vec3]>,
+    /// Every arm's indirect buffer, or `None` when one has none (then full images are graded).
+    indirect: Option<Vec<Vec<Vec3>>>,
+}
+
+impl<'a> ArmBuffers<'a> {
+    fn of(outputs: &'a [RenderOutput]) -> ArmBuffers<'a> {
+        ArmBuffers {
+            full: outputs.iter().map(|o| o.film.pixels.as_slice()).collect(),
+            indirect: outputs.iter().map(|o| indirect_of(&o.film).0).collect(),
+        }
+    }
+
+    /// The best arm's mean |rel| against `reference`, on the buffer [`reference_check`] grades:
+    /// the indirect one when every arm and the reference have it.
+    fn best_error(&self, reference: &Film) -> Option<BestArm> {
+        let mare = |x: &[Vec3], r: &[Vec3]| metrics::compare(x, r, None).mean_abs_rel;
+        let errors: Vec<f64> = match (&self.indirect, reference.rgb_layer("indirect")) {
+            (Some(arms), Some(r)) => arms.iter().map(|x| mare(x, r)).collect(),
+            _ => self.full.iter().map(|x| mare(x, &reference.pixels)).collect(),
+        };
+        let indirect = self.indirect.is_some() && reference.rgb_layer("indirect").is_some();
+        let error = errors.into_iter().filter(|e| e.is_finite()).min_by(f64::total_cmp)?;
+        Some(BestArm { indirect, error })
+    }
+}
+
+/// The notes on a reference sized to the arms: batches added to a cached one, or the cap.
+fn sizing_notes(s: &Sizing, check: Option<&ReferenceCheck>, kind: Option<ReferenceKind>, spp: u32) -> Vec<String> {
+    let mut notes = Vec::new();
+    let cached = s.batches - s.rendered_batches;
+    if cached > 0 && s.rendered_batches > 0 {
+        notes.push(format!(
+            "the cached reference ({cached} batches) was not precise enough for these arms: {} batches were added to it",
+            s.rendered_batches
         ));
     }
-    Ok(r)
+    if s.capped {
+        let ratio = check.map(|c| format!("{:.2}×", c.ratio)).unwrap_or_else(|| "?".into());
+        let size = kind.map(|k| describe_kind(k, spp)).unwrap_or_default();
+        notes.push(format!(
+            "the reference stopped at the cap of {} batches ({size}) with its own error {ratio} the best arm's, not {}: \
+             pass a larger fixed --reference-rays or --reference-spp",
+            s.cap,
+            TRUSTWORTHY_RATIO
+        ));
+    }
+    notes
 }
 
 /// Writes every arm's heat map on one scale (the 99th percentile of all their values), so the
@@ -514,7 +604,7 @@ fn untrustworthy_reference_note(c: &ReferenceCheck, kind: Option<ReferenceKind>)
         _ => "raise --reference-spp or use --reference bruteforce",
     };
     format!(
-        "warning: the reference's own error ({}) is {:.2}× the best arm's ({}, {}), not below {}: the metrics \
+        "warning: the reference's own error ({}) is {:.2}× the best arm's ({}, {}), not at most {}: the metrics \
          partly measure the reference's noise; {advice}",
         chart::format_number(c.estimate),
         c.ratio,
@@ -553,29 +643,23 @@ fn reference_check(reference: &Reference, arms: &[ArmResult], indirect: bool) ->
     Some(ReferenceCheck {
         buffer: if use_indirect { "indirect" } else { "full" }.into(),
         estimate: own.estimate,
-        exponent: own.exponent,
+        method: own.method(),
         best_arm_error,
         best_arm: best.label.clone(),
         ratio,
-        trustworthy: ratio < TRUSTWORTHY_RATIO,
+        trustworthy: ratio <= TRUSTWORTHY_RATIO,
     })
 }
 
-/// Renders one arm and measures it; returns its result and its per-pixel relative error
-/// (of the indirect buffer when both sides have one, else of the full image) for the heat map.
-#[allow(clippy::too_many_arguments)]
-fn run_arm(
+/// Renders one arm (its record overlay written into the output folder).
+fn render_arm(
     req: &CompareRequest,
     desc: &irrgrad::scene::SceneDescription,
     world: &World,
     base_opts: &RenderOptions,
     arm: &Arm,
-    reference: &Reference,
-    ref_indirect: Option<&[Vec3]>,
-    notes: &mut Vec<String>,
-) -> Result<(ArmResult, Vec<f32>), CompareError> {
-    let slug = arm.slug();
-    let records_png = format!("{slug}-records.png");
+) -> Result<RenderOutput, CompareError> {
+    let records_png = format!("{}-records.png", arm.slug());
     let skip = |k: &str| k == "cache-out" || k == "pixel-selection" || Sampler::SPECS.iter().any(|s| s.name == k);
     let mut flags: Vec<(String, String)> = req.settings.iter().filter(|(k, _)| !skip(k)).cloned().collect();
     flags.push(("order".into(), arm.order.name().into()));
@@ -588,7 +672,22 @@ fn run_arm(
     // Warnings were printed once by `run`.
     let (cache, _) = IrradianceCacheIntegrator::from_scene(&desc.integrator, &flags)?;
     let _ = std::fs::remove_file(req.out.join(&records_png)); // a stale overlay must not pass as this run's
-    let output = cache.render(world, base_opts)?;
+    Ok(cache.render(world, base_opts)?)
+}
+
+/// Measures one rendered arm against the reference and writes its images; returns its result
+/// and its per-pixel relative error (of the indirect buffer when both sides have one, else of
+/// the full image) for the heat map.
+fn measure_arm(
+    req: &CompareRequest,
+    arm: &Arm,
+    output: &RenderOutput,
+    reference: &Reference,
+    ref_indirect: Option<&[Vec3]>,
+    notes: &mut Vec<String>,
+) -> Result<(ArmResult, Vec<f32>), CompareError> {
+    let slug = arm.slug();
+    let records_png = format!("{slug}-records.png");
     let stats = output.cache.as_ref();
     let film = &output.film;
 

@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 pub const REFERENCE_EXR: &str = "reference.exr";
 pub const REFERENCE_KEY: &str = "reference.json";
 /// Bumped when the reference's meaning changes (e.g. its layers), so old caches re-render.
-const KEY_VERSION: u32 = 2;
+const KEY_VERSION: u32 = 3;
 
 /// Which integrator renders the reference.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -81,10 +81,13 @@ pub struct ReferenceNoise {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ReferenceOrigin {
-    /// Path-traced by this run (and cached for the next).
+    /// Rendered by this run (and cached for the next).
     Rendered,
-    /// Read back from the output folder: its key matched.
+    /// Read back from the output folder: its key matched (and, sized to the arms, it was
+    /// already precise enough for them).
     Cached,
+    /// Sized to the arms: the cached batches, with batches added by this run.
+    Extended,
     /// The user's `--reference` file.
     File,
 }
@@ -233,31 +236,65 @@ pub fn from_file(path: &Path) -> Result<Reference, Error> {
     })
 }
 
-/// A reference's own error, estimated from two cheaper renders of the same estimator: with a
-/// quarter and a sixteenth of its rays (or samples). If the error falls as N^−p and the three
-/// noises are independent, `d₁ = err(N/16 vs N/4)` and `d₂ = err(N/4 vs N)` satisfy
-/// d₁/d₂ = 4^p and d₂² = e_N² (4^{2p} + 1), so e_N = d₂ / √(r² + 1) with r = d₁/d₂. `r` is
-/// taken at least 2 (p ≥ ½, what plain Monte Carlo gives; stratification gives more), so a
-/// noisy `d₁` never makes the estimate optimistic.
+/// A reference's own error in mean |rel|, and how it was estimated.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct SelfError {
-    /// The estimated error of the reference itself, in the metric of `d₁`, `d₂`.
+    /// The estimated error of the reference itself.
     pub estimate: f64,
-    /// err(N/16 vs N/4) and err(N/4 vs N).
-    pub sixteenth_vs_quarter: f64,
-    pub quarter_vs_full: f64,
-    /// p of error ∝ N^−p, as used (≥ ½).
-    pub exponent: f64,
+    pub from: EstimatedFrom,
 }
 
-/// [`SelfError`] from d₁ = err(N/16 vs N/4) and d₂ = err(N/4 vs N).
+/// How a reference's own error was estimated.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case", tag = "method")]
+pub enum EstimatedFrom {
+    /// A fixed-size reference, from two cheaper renders of the same estimator: with a quarter
+    /// and a sixteenth of its rays (or samples). If the error falls as N^−p and the three
+    /// noises are independent, `d₁ = err(N/16 vs N/4)` and `d₂ = err(N/4 vs N)` satisfy
+    /// d₁/d₂ = 4^p and d₂² = e_N² (4^{2p} + 1), so e_N = d₂ / √(r² + 1) with r = d₁/d₂. `r` is
+    /// taken at least 2 (p ≥ ½, what plain Monte Carlo gives; stratification gives more), so a
+    /// noisy `d₁` never makes the estimate optimistic.
+    Fractions {
+        /// err(N/16 vs N/4) and err(N/4 vs N).
+        sixteenth_vs_quarter: f64,
+        quarter_vs_full: f64,
+        /// p of error ∝ N^−p, as used (≥ ½).
+        exponent: f64,
+    },
+    /// A reference of independent batches, from the spread between the mean of its even and the
+    /// mean of its odd batches ([`super::progressive`]).
+    Halves {
+        /// err(even batches vs odd batches).
+        even_vs_odd: f64,
+        batches: u32,
+    },
+}
+
+impl SelfError {
+    /// The estimate of a batched reference: `estimate` from `even_vs_odd` over `batches`.
+    pub fn from_halves(estimate: f64, even_vs_odd: f64, batches: u32) -> SelfError {
+        SelfError { estimate, from: EstimatedFrom::Halves { even_vs_odd, batches } }
+    }
+
+    /// How it was estimated, in words for the report.
+    pub fn method(&self) -> String {
+        match self.from {
+            EstimatedFrom::Fractions { exponent, .. } => {
+                format!("estimated from renders with ¼ and 1/16 of its rays: error ∝ N^−{exponent:.2}")
+            }
+            EstimatedFrom::Halves { batches, .. } => {
+                format!("estimated from the spread between its {batches} independent batches, even against odd")
+            }
+        }
+    }
+}
+
+/// [`SelfError`] from d₁ = err(N/16 vs N/4) and d₂ = err(N/4 vs N) ([`EstimatedFrom::Fractions`]).
 pub fn self_error(sixteenth_vs_quarter: f64, quarter_vs_full: f64) -> SelfError {
     let r = if quarter_vs_full > 0.0 { (sixteenth_vs_quarter / quarter_vs_full).max(2.0) } else { 2.0 };
     SelfError {
         estimate: quarter_vs_full / (r * r + 1.0).sqrt(),
-        sixteenth_vs_quarter,
-        quarter_vs_full,
-        exponent: r.log(4.0),
+        from: EstimatedFrom::Fractions { sixteenth_vs_quarter, quarter_vs_full, exponent: r.log(4.0) },
     }
 }
 
@@ -270,12 +307,16 @@ mod tests {
     fn self_error_follows_the_power_law_and_stays_conservative() {
         // e_N = 0.01, p = 1: e_{N/4} = 0.04, e_{N/16} = 0.16.
         let (e1, e4, e16) = (0.01f64, 0.04f64, 0.16f64);
+        let exponent = |s: SelfError| match s.from {
+            EstimatedFrom::Fractions { exponent, .. } => exponent,
+            EstimatedFrom::Halves { .. } => f64::NAN,
+        };
         let s = self_error((e16 * e16 + e4 * e4).sqrt(), (e4 * e4 + e1 * e1).sqrt());
-        assert!((s.estimate - e1).abs() < 1e-12 && (s.exponent - 1.0).abs() < 1e-12, "{s:?}");
+        assert!((s.estimate - e1).abs() < 1e-12 && (exponent(s) - 1.0).abs() < 1e-12, "{s:?}");
         // A ratio below 2 (slower than 1/√N) is taken as 2: the estimate never shrinks below
         // d₂/√5.
         let s = self_error(0.05, 0.05);
-        assert!((s.estimate - 0.05 / 5f64.sqrt()).abs() < 1e-12 && (s.exponent - 0.5).abs() < 1e-12);
+        assert!((s.estimate - 0.05 / 5f64.sqrt()).abs() < 1e-12 && (exponent(s) - 0.5).abs() < 1e-12);
         assert_eq!(self_error(0.0, 0.0).estimate, 0.0);
     }
 

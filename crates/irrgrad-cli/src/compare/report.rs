@@ -82,6 +82,7 @@ fn origin_name(summary: &CompareSummary) -> &'static str {
     match summary.reference.origin {
         super::ReferenceOrigin::Rendered => "rendered",
         super::ReferenceOrigin::Cached => "cached",
+        super::ReferenceOrigin::Extended => "extended",
         super::ReferenceOrigin::File => "file",
     }
 }
@@ -234,19 +235,18 @@ fn check_line(s: &CompareSummary) -> String {
     match &s.reference.check {
         None => "reference's own error: unknown (a user file)".into(),
         Some(c) => format!(
-            "reference's own error: {} (mean |rel| of the {} buffer, estimated from renders with ¼ and 1/16 of its \
-             rays: error ∝ N^−{:.2}) = {:.3}× the best arm's ({}, {}): {}",
+            "reference's own error: {} (mean |rel| of the {} buffer, {}) = {:.3}× the best arm's ({}, {}): {}",
             format_number(c.estimate),
             c.buffer,
-            c.exponent,
+            c.method,
             c.ratio,
             format_number(c.best_arm_error),
             c.best_arm,
             if c.trustworthy {
-                "below a tenth, so the metrics measure the arms".to_string()
+                "at most a tenth, so the metrics measure the arms".to_string()
             } else {
                 format!(
-                    "NOT below a tenth ({}): the metrics partly measure the reference's noise",
+                    "NOT at most a tenth ({}): the metrics partly measure the reference's noise",
                     super::TRUSTWORTHY_RATIO
                 )
             }
@@ -256,20 +256,42 @@ fn check_line(s: &CompareSummary) -> String {
 
 fn settings_lines(s: &CompareSummary) -> Vec<String> {
     let r = &s.reference;
-    let how = match r.origin {
-        super::ReferenceOrigin::File => String::new(),
-        _ if r.cached => format!(", cached from an earlier run ({})", r.path),
+    let how = match (r.origin, &r.sizing) {
+        (super::ReferenceOrigin::File, _) => String::new(),
+        (super::ReferenceOrigin::Cached, _) => format!(", cached from an earlier run ({})", r.path),
+        (super::ReferenceOrigin::Extended, Some(z)) => format!(
+            ", {} batches cached from an earlier run, {} added in {:.2} s ({})",
+            z.batches - z.rendered_batches,
+            z.rendered_batches,
+            r.seconds.unwrap_or(0.0),
+            r.path
+        ),
         _ => format!(", rendered in {:.2} s ({})", r.seconds.unwrap_or(0.0), r.path),
+    };
+    let sized = match &r.sizing {
+        None => String::new(),
+        Some(z) => {
+            let unit = match z.batch {
+                super::ReferenceKind::BruteForce { rays } => format!("{rays} rays"),
+                super::ReferenceKind::Path { spp } => format!("{spp} spp"),
+            };
+            let stop = if z.capped {
+                format!("stopped by the cap of {} batches", z.cap)
+            } else {
+                format!("until its own error was at most {} of the best arm's", super::TRUSTWORTHY_RATIO)
+            };
+            format!(" (sized to the arms: {} independent batches of {unit}, {stop})", z.batches)
+        }
     };
     let bounces = r.max_bounces.map(|v| v.to_string()).unwrap_or_else(|| "?".into());
     let reference = match (r.kind.as_str(), r.rays, r.spp) {
         ("file", _, _) => format!("user file {}", r.path),
         ("bruteforce", Some(rays), _) => format!(
-            "brute-force same-sample integrator: {rays} stratified bounce rays at every camera sample of the arms ({} spp), no cache, {bounces} bounces{how}",
+            "brute-force same-sample integrator: {rays} stratified bounce rays at every camera sample of the arms ({} spp){sized}, no cache, {bounces} bounces{how}",
             s.spp
         ),
         (_, _, spp) => format!(
-            "path tracer, {} spp, {bounces} bounces{how}",
+            "path tracer, {} spp{sized}, {bounces} bounces{how}",
             spp.map(|v| v.to_string()).unwrap_or_else(|| "?".into())
         ),
     };

@@ -1,5 +1,6 @@
 //! What `compare` produced, as the report files (HTML, Markdown, CSV, JSON) describe it: each
 //! arm's metrics and images, the reference and its own error, the run's settings.
+use super::progressive::Sizing;
 use super::reference::ReferenceOrigin;
 use irrgrad_math::metrics::ErrorMetrics;
 use serde::Serialize;
@@ -62,14 +63,14 @@ pub struct ReferenceCheck {
     pub buffer: String,
     /// The reference's estimated error ([`super::reference::SelfError`]).
     pub estimate: f64,
-    /// Error ∝ N^−exponent, as measured between ¼, 1/16 and the full reference (≥ ½).
-    pub exponent: f64,
+    /// How the estimate was made, in words ([`super::reference::SelfError::method`]).
+    pub method: String,
     /// The smallest error of any arm, and which arm.
     pub best_arm_error: f64,
     pub best_arm: String,
     /// estimate / best_arm_error.
     pub ratio: f64,
-    /// ratio < [`super::TRUSTWORTHY_RATIO`].
+    /// ratio ≤ [`super::TRUSTWORTHY_RATIO`].
     pub trustworthy: bool,
 }
 
@@ -78,7 +79,7 @@ pub struct ReferenceCheck {
 pub struct ReferenceInfo {
     /// `bruteforce`, `path` or `file`.
     pub kind: String,
-    /// Brute force: bounce rays per camera sample.
+    /// Brute force: bounce rays per camera sample (of every batch together).
     pub rays: Option<u32>,
     /// Its own error against the best arm's (`None` for a user file: unknown).
     pub check: Option<ReferenceCheck>,
@@ -88,7 +89,10 @@ pub struct ReferenceInfo {
     pub path: String,
     pub spp: Option<u32>,
     pub max_bounces: Option<u32>,
+    /// Render time of this run (0 when cached).
     pub seconds: Option<f64>,
+    /// How a reference sized to the arms was sized (`None`: a fixed size or a user file).
+    pub sizing: Option<Sizing>,
     pub has_indirect: bool,
     pub preview: String,
     pub indirect_preview: Option<String>,
