@@ -346,7 +346,7 @@ pub fn write_render(
     };
     if let Some(path) = &req.stats {
         let text = serde_json::to_string_pretty(&stats).unwrap_or_default();
-        irrgrad::film::write_bytes(path, text.as_bytes())?;
+        irrgrad::outfile::write_bytes(path, text.as_bytes())?;
     }
     if !req.quiet {
         irrgrad::outfile::warn(&format!(

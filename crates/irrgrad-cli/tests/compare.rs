@@ -448,7 +448,10 @@ fn the_default_reference_stops_at_a_tenth_of_the_best_arm() {
     assert!(earlier.iter().all(|s| s.estimate > s.target), "it went on past the target: {:?}", sizing.steps);
     let check = summary.reference.check.as_ref().unwrap();
     assert!(check.trustworthy && check.ratio <= 0.1, "{check:?}");
-    assert!((check.estimate - last.estimate).abs() <= 1e-12 && (check.ratio - last.estimate / last.target * 0.1).abs() < 1e-9);
+    assert!(
+        (check.estimate - last.estimate).abs() <= 1e-12
+            && (check.ratio - last.estimate / last.target * 0.1).abs() < 1e-9
+    );
     assert_eq!(summary.reference.rays, Some(progressive::batch_rays(16) * sizing.batches));
     let j = json(&out);
     assert_eq!(j["reference"]["sizing"]["batches"], sizing.batches);

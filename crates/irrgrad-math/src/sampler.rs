@@ -52,7 +52,7 @@
 //! independent numbers every area-preserving map gives the same statistics, and its images stay
 //! bit-identical).
 //!
-//! Sobol covers the first [`SOBOL_DIMENSIONS`] dimensions of a stream and the first 2¹⁶
+//! Sobol covers the first `SOBOL_DIMENSIONS` dimensions of a stream and the first 2¹⁶
 //! samples of a domain (`sobol_burley`'s limit); beyond either, a stream falls back to the
 //! hash numbers, which are equally unbiased. Deep vertices gain little from stratification (the
 //! integrand's effective dimension is high there), so the bound costs nothing measurable.
@@ -65,11 +65,11 @@ pub use crate::warp::{concentric_cosine_hemisphere, cosine_hemisphere, uniform_s
 
 /// Dimensions of a stream that Sobol covers (the camera pair plus three vertices of a scene
 /// with at most eight lights); later dimensions use the hash numbers.
-pub const SOBOL_DIMENSIONS: u64 = 64;
+const SOBOL_DIMENSIONS: u64 = 64;
 
 /// Samples of one domain that Sobol covers (`sobol_burley` supports 2¹⁶); later samples use the
 /// hash numbers.
-pub const SOBOL_SAMPLES: u64 = 1 << 16;
+const SOBOL_SAMPLES: u64 = 1 << 16;
 
 /// Salt of the per-(domain, dimension) Sobol scrambling seeds.
 const SOBOL_SALT: u64 = 0x50b0_15c7_a3b1_e5d1;
@@ -144,7 +144,7 @@ declare_settings! {
 impl Copy for Sampler {}
 
 /// `edge-samples`' default: edge pixels of renders below 64 spp take 64 camera samples.
-pub const DEFAULT_EDGE_SAMPLES: u32 = 64;
+const DEFAULT_EDGE_SAMPLES: u32 = 64;
 
 impl Sampler {
     /// A sampler of `kind` with seed 0.

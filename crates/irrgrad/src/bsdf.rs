@@ -54,7 +54,7 @@ pub struct BsdfSample {
 
 /// Unpolarised Fresnel reflectance of a dielectric interface (Fresnel equations; pbrt-v3 §8.2.1).
 /// `cos_i` is the cosine to the normal on the incident side; `eta` = n_transmitted / n_incident.
-pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
+fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
     let cos_i = cos_i.clamp(0.0, 1.0);
     let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
     if sin2_t >= 1.0 {
@@ -68,7 +68,7 @@ pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
 
 /// Unpolarised Fresnel reflectance of a conductor of complex index η + iκ from a dielectric of
 /// index 1, per channel (pbrt-v3 §8.2.1, `FrConductor`; derivation in `docs/materials.md`).
-pub fn fresnel_conductor(cos_i: f32, eta: Vec3, k: Vec3) -> Vec3 {
+fn fresnel_conductor(cos_i: f32, eta: Vec3, k: Vec3) -> Vec3 {
     let c = cos_i.clamp(0.0, 1.0);
     let (cos2, sin2) = (c * c, 1.0 - c * c);
     let (eta2, k2) = (eta * eta, k * k);
@@ -93,7 +93,7 @@ pub fn roughness_to_alpha_v3(roughness: f32) -> f32 {
 
 /// Trowbridge–Reitz (GGX) microfacet distribution with Smith masking (Walter et al. 2007).
 #[derive(Clone, Copy, Debug)]
-pub struct Ggx {
+struct Ggx {
     pub alpha: Vec2,
 }
 

@@ -7,6 +7,8 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
+/// Writes bytes to a file atomically (the output-file module's, named here beside the other writers).
+pub use crate::outfile::write_bytes;
 pub use crate::outfile::OutputError;
 
 /// An extra image layer written beside RGB in the EXR (`name.R`, `name.G`, `name.B` or `name.Y`).
@@ -31,12 +33,12 @@ pub struct Film {
     /// Size of the full image (equal to `(width, height)` unless this is a tile).
     pub full_size: (u32, u32),
     /// What made the pixels (scene fingerprint, integrator, samples), written as the EXR header
-    /// attribute [`RENDER_ATTRIBUTE`] so that `assemble` can refuse tiles of different renders.
+    /// attribute `RENDER_ATTRIBUTE` so that `assemble` can refuse tiles of different renders.
     pub render_info: Option<String>,
 }
 
 /// The EXR header attribute that holds [`Film::render_info`].
-pub const RENDER_ATTRIBUTE: &str = "irrgrad.render";
+const RENDER_ATTRIBUTE: &str = "irrgrad.render";
 
 impl Film {
     pub fn new(width: u32, height: u32) -> Film {
@@ -252,11 +254,6 @@ pub fn write_png_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result
         // `finish` flushes the buffer, so a full disk is reported here, not lost on drop.
         writer.finish().map_err(|e| e.to_string())
     })
-}
-
-/// Writes bytes to a file atomically.
-pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    crate::outfile::write_bytes(path, bytes)
 }
 
 /// Runs `write` on an open output file and puts it in place: a temporary file beside `path`

@@ -21,7 +21,7 @@ use std::sync::{Mutex, MutexGuard};
 
 /// Test hook: milliseconds to sleep between writing a temporary file and renaming it, so that the
 /// tests can send a signal while a temporary file exists. Unset (the normal case): no sleep.
-pub const SLOW_WRITE_ENV: &str = "IRRGRAD_TEST_SLOW_WRITE_MS";
+const SLOW_WRITE_ENV: &str = "IRRGRAD_TEST_SLOW_WRITE_MS";
 
 /// The exit status for a closed standard output pipe: what a shell reports for a process ended by
 /// SIGPIPE (128 + 13), the usual Unix behaviour of `… | head`.
@@ -151,7 +151,7 @@ fn plan(path: &Path) -> Result<Plan, OutputError> {
 
 /// Checks, without writing, that `path` can be written: its folder exists and is writable, and it
 /// is not a directory, socket or read-only file.
-pub fn check_writable(path: &Path) -> Result<(), OutputError> {
+fn check_writable(path: &Path) -> Result<(), OutputError> {
     plan(path).map(|_| ())
 }
 
@@ -281,7 +281,7 @@ fn identity(path: &Path) -> Option<Identity> {
     }
 }
 
-/// Checks a command's outputs before any work: each can be written ([`check_writable`]), none is
+/// Checks a command's outputs before any work: each can be written (`check_writable`), none is
 /// one of `inputs` (same device and inode, links followed) and no two name the same file (same
 /// inode, or for files not yet there the same canonical folder and name). `outputs` pairs the
 /// flag that named each output with its path, for the message.

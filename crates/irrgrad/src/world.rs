@@ -72,7 +72,7 @@ impl SurfaceHit {
 }
 
 /// How far rays start off a surface: relative to the coordinates' magnitude (float precision).
-pub fn offset_scale(p: Vec3) -> f32 {
+fn offset_scale(p: Vec3) -> f32 {
     1e-4 * (1.0 + p.abs().max_element()) * 1e-1
 }
 

@@ -495,7 +495,10 @@ fn rendered_reference(
         };
         let batches = sizing.as_ref().map(|s| format!(", {} batches", s.batches)).unwrap_or_default();
         let kind = r.kind.map(|k| describe_kind(k, opts.spp)).unwrap_or_default();
-        irrgrad::outfile::warn(&format!("reference: {kind}{batches}, {bounces} bounces ({how}) -> {}", r.path.display()));
+        irrgrad::outfile::warn(&format!(
+            "reference: {kind}{batches}, {bounces} bounces ({how}) -> {}",
+            r.path.display()
+        ));
     }
     Ok((r, sizing))
 }

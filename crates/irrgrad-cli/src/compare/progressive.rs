@@ -160,7 +160,11 @@ struct BufferSums {
 
 impl BufferSums {
     fn zeros(pixels: usize) -> BufferSums {
-        BufferSums { image: vec![Vec3::ZERO; pixels], direct: vec![Vec3::ZERO; pixels], indirect: vec![Vec3::ZERO; pixels] }
+        BufferSums {
+            image: vec![Vec3::ZERO; pixels],
+            direct: vec![Vec3::ZERO; pixels],
+            indirect: vec![Vec3::ZERO; pixels],
+        }
     }
 
     fn add(&mut self, film: &Film) {
@@ -288,7 +292,11 @@ impl BatchSums {
         Some(BatchSums {
             width: film.width,
             height: film.height,
-            even: BufferSums { image: film.pixels.clone(), direct: layer("even-direct")?, indirect: layer("even-indirect")? },
+            even: BufferSums {
+                image: film.pixels.clone(),
+                direct: layer("even-direct")?,
+                indirect: layer("even-indirect")?,
+            },
             odd: BufferSums { image: layer("odd")?, direct: layer("odd-direct")?, indirect: layer("odd-indirect")? },
             batches,
         })
@@ -347,7 +355,7 @@ fn cached_sums(dir: &Path, key: &Value, (width, height): (u32, u32)) -> Option<B
     }
     let film = Film::read_exr(&dir.join(BATCHES_EXR)).ok()?;
     let sums = BatchSums::from_film(&film, batches)?;
-    (sums.width == width && sums.height == height && Film::read_exr(&dir.join(REFERENCE_EXR)).is_ok()).then_some(sums)
+    (sums.width == width && sums.height == height).then_some(sums)
 }
 
 /// Writes the reference, its batch sums and its key (the key last, after removing the old one,
@@ -360,7 +368,7 @@ fn store(dir: &Path, key: &Value, sums: &BatchSums, film: &Film) -> Result<(), E
     stored["batches"] = sums.batches.into();
     stored["noise"] = serde_json::to_value(sums.noise()).unwrap_or(Value::Null);
     let text = serde_json::to_string_pretty(&stored).unwrap_or_default();
-    irrgrad::film::write_bytes(&dir.join(REFERENCE_KEY), text.as_bytes())?;
+    irrgrad::outfile::write_bytes(&dir.join(REFERENCE_KEY), text.as_bytes())?;
     Ok(())
 }
 
@@ -445,6 +453,10 @@ pub fn sized_to_arms(
     }
     bar.finish_and_clear();
     let rendered_batches = sums.batches - cached_batches;
+    let film = sums.film();
+    if rendered_batches == 0 && !dir.join(REFERENCE_EXR).is_file() {
+        film.write_exr(&dir.join(REFERENCE_EXR))?; // the sums are the reference; its EXR was removed
+    }
     let origin = match (cached_batches, rendered_batches) {
         (0, _) => ReferenceOrigin::Rendered,
         (_, 0) => ReferenceOrigin::Cached,
@@ -455,7 +467,7 @@ pub fn sized_to_arms(
         ReferenceKind::Path { spp } => ReferenceKind::Path { spp: spp * sums.batches },
     };
     let reference = Reference {
-        film: sums.film(),
+        film,
         origin,
         path: dir.join(REFERENCE_EXR),
         spp: Some(match total {

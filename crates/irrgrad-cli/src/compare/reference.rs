@@ -195,7 +195,7 @@ pub fn render_or_reuse(
     let mut stored = key.clone();
     stored["noise"] = serde_json::to_value(noise).unwrap_or(Value::Null);
     let text = serde_json::to_string_pretty(&stored).unwrap_or_default();
-    irrgrad::film::write_bytes(&dir.join(REFERENCE_KEY), text.as_bytes())?;
+    irrgrad::outfile::write_bytes(&dir.join(REFERENCE_KEY), text.as_bytes())?;
     Ok(Reference {
         film: output.film,
         origin: ReferenceOrigin::Rendered,

@@ -44,10 +44,10 @@ pub fn write_all(dir: &Path, summary: &CompareSummary) -> Result<ReportFiles, Er
     };
     let json =
         serde_json::to_string_pretty(summary).map_err(|e| Error::Usage(format!("cannot encode results.json: {e}")))?;
-    irrgrad::film::write_bytes(&files.json, json.as_bytes())?;
-    irrgrad::film::write_bytes(&files.csv, csv(summary).as_bytes())?;
-    irrgrad::film::write_bytes(&files.markdown, markdown(summary).as_bytes())?;
-    irrgrad::film::write_bytes(&files.html, html(summary).as_bytes())?;
+    irrgrad::outfile::write_bytes(&files.json, json.as_bytes())?;
+    irrgrad::outfile::write_bytes(&files.csv, csv(summary).as_bytes())?;
+    irrgrad::outfile::write_bytes(&files.markdown, markdown(summary).as_bytes())?;
+    irrgrad::outfile::write_bytes(&files.html, html(summary).as_bytes())?;
     Ok(files)
 }
 

@@ -38,7 +38,7 @@ const FLAG_ELLIPSES: u32 = 1;
 const ELLIPSE_BYTES: usize = 16;
 /// Bytes of the fixed part of the header: magic, version, flags, scene, code path, settings
 /// length.
-pub const FIXED_HEADER_BYTES: usize = 8 + 4 + 4 + 8 + CODE_PATH_BYTES + 4;
+const FIXED_HEADER_BYTES: usize = 8 + 4 + 4 + 8 + CODE_PATH_BYTES + 4;
 /// Longest settings section read (a corrupt length is refused before anything is allocated).
 const MAX_SETTINGS_BYTES: usize = 1 << 16;
 const RECORD_BYTES: usize = 4 + 4 * (3 + 3 + 3 + 9 + 9 + 4);

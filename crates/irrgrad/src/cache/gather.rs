@@ -139,7 +139,7 @@ fn luminance(c: Vec3) -> f64 {
 /// Per stratum of an M×N gather, the spread its radiance shows against its 4 (j, k) neighbours
 /// (§1.4): σ_jk = √(½ · mean over neighbours of (Y_jk − Y_nb)²), k wrapping around, j not.
 /// Pairs with a below-surface stratum are skipped (their L = 0 is not a variation of the scene).
-pub fn stratum_spread(m: usize, n: usize, first: &[StratumResult]) -> Vec<f64> {
+fn stratum_spread(m: usize, n: usize, first: &[StratumResult]) -> Vec<f64> {
     let y: Vec<f64> = first.iter().map(|r| luminance(r.radiance)).collect();
     let below = |i: usize| first[i].below_surface;
     let mut out = vec![0.0; m * n];
@@ -254,7 +254,7 @@ impl GatherPlan {
     }
 
     /// The extra samples the first pass's `first` results (in stratum order) call for: the
-    /// adaptive budget spread by [`stratum_spread`] with [`allocate`], in stratum order (§1.4).
+    /// adaptive budget spread by `stratum_spread` with [`allocate`], in stratum order (§1.4).
     pub fn extra_samples(&self, first: &[StratumResult]) -> Vec<ExtraSample> {
         if self.adaptive_rays == 0 || self.hemisphere != Hemisphere::Stratified || first.len() != self.count() {
             return Vec::new();

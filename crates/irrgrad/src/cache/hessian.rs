@@ -280,28 +280,9 @@ pub fn axis_gradient_limit(e: Vec3, grad_t: &[Vec3; 3], dir: Vec3) -> f32 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::test_support::SplitMix;
     use super::*;
     use irrgrad_math::sampler::Frame;
-
-    /// splitmix64: a small seeded generator, so every run tests the same gathers.
-    struct SplitMix(u64);
-
-    impl SplitMix {
-        fn next(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^ (z >> 31)
-        }
-        /// Uniform in [0, 1).
-        fn unit(&mut self) -> f64 {
-            (self.next() >> 11) as f64 / (1u64 << 53) as f64
-        }
-        fn range(&mut self, lo: f64, hi: f64) -> f64 {
-            lo + (hi - lo) * self.unit()
-        }
-    }
 
     /// A tilted frame (s × t = n), so that no test relies on the world axes.
     fn frame() -> Frame {
@@ -332,7 +313,7 @@ mod tests {
         for j in 0..m {
             for k in 0..n {
                 let (x, y) = match rng.as_deref_mut() {
-                    Some(r) => (r.unit(), r.unit()),
+                    Some(r) => (r.unit_f64(), r.unit_f64()),
                     None => (0.5, 0.5),
                 };
                 let s2 = (j as f64 + x) / m as f64;
@@ -389,7 +370,8 @@ mod tests {
     fn uniform_environments_and_gathers_without_hits_have_no_hessian() {
         let f = frame();
         let mut rng = SplitMix(0x4e55_1a4e);
-        let depths: Vec<f64> = (0..13 * 39).map(|_| if rng.unit() < 0.2 { 0.0 } else { rng.range(0.2, 5.0) }).collect();
+        let depths: Vec<f64> =
+            (0..13 * 39).map(|_| if rng.unit_f64() < 0.2 { 0.0 } else { rng.range_f64(0.2, 5.0) }).collect();
         let index = |w: DVec3| {
             // The stratum a centred direction belongs to (the gathers here are centred).
             let s2 = 1.0 - w.z * w.z;
@@ -447,8 +429,8 @@ mod tests {
         let mut noise = SplitMix(0x0015e);
         let random: Vec<(Vec3, f64)> = (0..8 * 25)
             .map(|_| {
-                let l = Vec3::new(noise.unit() as f32, noise.unit() as f32, noise.unit() as f32);
-                (l, if noise.unit() < 0.2 { 0.0 } else { 1.0 / noise.range(0.5, 5.0) })
+                let l = Vec3::new(noise.unit_f64() as f32, noise.unit_f64() as f32, noise.unit_f64() as f32);
+                (l, if noise.unit_f64() < 0.2 { 0.0 } else { 1.0 / noise.range_f64(0.5, 5.0) })
             })
             .collect();
         let mut s = gather(8, 25, &f, Some(&mut rng), |_| (Vec3::ZERO, 0.0));
@@ -576,13 +558,16 @@ mod tests {
     fn the_ellipse_axes_are_the_hessians_eigenvectors() {
         let mut rng = SplitMix(0xe11_1953);
         for _ in 0..1000 {
-            let normal =
-                Vec3::new(rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32, rng.range(-1.0, 1.0) as f32);
+            let normal = Vec3::new(
+                rng.range_f64(-1.0, 1.0) as f32,
+                rng.range_f64(-1.0, 1.0) as f32,
+                rng.range_f64(-1.0, 1.0) as f32,
+            );
             let f = Frame::new(normal.normalize_or(Vec3::Z));
-            let sign = |r: &mut SplitMix| if r.unit() < 0.5 { -1.0 } else { 1.0 };
-            let l1 = sign(&mut rng) * 10f64.powf(rng.range(-3.0, 3.0));
-            let l2 = sign(&mut rng) * 10f64.powf(rng.range(-3.0, 3.0));
-            let beta = rng.range(0.0, PI);
+            let sign = |r: &mut SplitMix| if r.unit_f64() < 0.5 { -1.0 } else { 1.0 };
+            let l1 = sign(&mut rng) * 10f64.powf(rng.range_f64(-3.0, 3.0));
+            let l2 = sign(&mut rng) * 10f64.powf(rng.range_f64(-3.0, 3.0));
+            let beta = rng.range_f64(0.0, PI);
             let (sn, cs) = beta.sin_cos();
             // H = R diag(l1, l2) Rᵀ, eigenvector (cos β, sin β) for l1.
             let h = [cs * cs * l1 + sn * sn * l2, sn * cs * (l1 - l2), sn * sn * l1 + cs * cs * l2];

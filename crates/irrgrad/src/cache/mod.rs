@@ -18,6 +18,8 @@ pub mod octree;
 pub mod order;
 pub mod record;
 pub mod settings;
+#[cfg(test)]
+mod test_support;
 
 pub use lookup::{Interpolation, LookupParams, LookupScratch, Neighbourhood};
 pub use record::Record;

@@ -191,6 +191,7 @@ impl Octree {
 
 #[cfg(test)]
 mod tests {
+    use super::super::test_support::SplitMix;
     use super::*;
 
     /// Points at up to `reach`·influence from records filed at many positions: (visited with
@@ -213,45 +214,6 @@ mod tests {
             }
         }
         (seen, all)
-    }
-
-    /// splitmix64: a small seeded generator, so every run tests the same records and points.
-    struct SplitMix(u64);
-
-    impl SplitMix {
-        fn next(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^ (z >> 31)
-        }
-        /// Uniform in [0, 1).
-        fn unit(&mut self) -> f32 {
-            (self.next() >> 40) as f32 / (1u64 << 24) as f32
-        }
-        fn range(&mut self, lo: f32, hi: f32) -> f32 {
-            lo + (hi - lo) * self.unit()
-        }
-        fn below(&mut self, n: usize) -> usize {
-            (self.next() % n as u64) as usize
-        }
-        fn pick<T: Copy>(&mut self, items: &[T]) -> T {
-            items[self.below(items.len())]
-        }
-        /// A unit vector: along an axis (either sign) a third of the time, else uniform.
-        fn direction(&mut self) -> Vec3 {
-            if self.below(3) == 0 {
-                let axis = [Vec3::X, Vec3::Y, Vec3::Z][self.below(3)];
-                return if self.below(2) == 0 { axis } else { -axis };
-            }
-            loop {
-                let v = Vec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
-                if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
-                    return v.normalize();
-                }
-            }
-        }
     }
 
     /// The root cube of `Octree::new(bounds)` (finite, ordered bounds), by the same f32 steps.
@@ -277,7 +239,7 @@ mod tests {
                 0 => min[c],
                 1 => min[c] + half,
                 2 => min[c] + size,
-                _ => min[c] + size * rng.unit(),
+                _ => min[c] + size * rng.unit_f32(),
             };
         }
         p
@@ -310,7 +272,7 @@ mod tests {
             1 => 1e-40,
             2 => 1e6,
             3 => f32::INFINITY,
-            _ => 10f32.powf(rng.range(-9.0, 1.0)),
+            _ => 10f32.powf(rng.range_f32(-9.0, 1.0)),
         }
     }
 
@@ -320,10 +282,10 @@ mod tests {
         let (lo, hi) = bounds;
         let root = root_cube(bounds);
         match rng.below(8) {
-            0 | 1 => Vec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), rng.range(lo.z, hi.z)),
+            0 | 1 => Vec3::new(rng.range_f32(lo.x, hi.x), rng.range_f32(lo.y, hi.y), rng.range_f32(lo.z, hi.z)),
             2 | 3 => {
                 // On a face, edge or corner of the bounds.
-                let mut p = Vec3::new(rng.range(lo.x, hi.x), rng.range(lo.y, hi.y), rng.range(lo.z, hi.z));
+                let mut p = Vec3::new(rng.range_f32(lo.x, hi.x), rng.range_f32(lo.y, hi.y), rng.range_f32(lo.z, hi.z));
                 for c in 0..3 {
                     match rng.below(3) {
                         0 => p[c] = lo[c],
@@ -343,7 +305,7 @@ mod tests {
                 }
                 p
             }
-            5 => (lo + hi) * 0.5 + rng.direction() * root.1 * rng.range(0.6, 1.5),
+            5 => (lo + hi) * 0.5 + rng.direction() * root.1 * rng.range_f32(0.6, 1.5),
             _ => node_boundary_point(rng, root),
         }
     }
@@ -369,7 +331,10 @@ mod tests {
     fn query_point(rng: &mut SplitMix, bounds: (Vec3, Vec3), reference: &Reference, scale: f32, margin: f32) -> Vec3 {
         let root = root_cube(bounds);
         match rng.below(6) {
-            0 => root.0 + Vec3::new(rng.unit(), rng.unit(), rng.unit()) * (root.1 * 1.2) - Vec3::splat(root.1 * 0.1),
+            0 => {
+                root.0 + Vec3::new(rng.unit_f32(), rng.unit_f32(), rng.unit_f32()) * (root.1 * 1.2)
+                    - Vec3::splat(root.1 * 0.1)
+            }
             1 => node_boundary_point(rng, root),
             2 => {
                 let (lo, hi) = bounds;
@@ -464,7 +429,7 @@ mod tests {
                 0 => continue,
                 1 => 0.0,
                 2 => w * 2.0 + 1.0, // not a shrink: ignored
-                _ => w * rng.unit(),
+                _ => w * rng.unit_f32(),
             };
             tree.shrink(id as u32, new);
             reference.records[id].1 = w.min(new);
@@ -494,7 +459,7 @@ mod tests {
             if round == 1 {
                 // Shrinking must not lose a record either (it stays in its node).
                 for id in 0..reference.records.len() {
-                    let w = reference.records[id].1 * rng.unit();
+                    let w = reference.records[id].1 * rng.unit_f32();
                     tree.shrink(id as u32, w);
                     reference.records[id].1 = w;
                 }
@@ -583,8 +548,8 @@ mod tests {
             let mut tree = Octree::new(bounds);
             let mut reference = Reference { records: Vec::new(), filed: Vec::new() };
             for i in 0..200u32 {
-                let q = Vec3::new(rng.range(-2.0, 2.0), rng.range(-2.0, 2.0), rng.range(-2.0, 2.0));
-                let w = 10f32.powf(rng.range(-4.0, 0.5));
+                let q = Vec3::new(rng.range_f32(-2.0, 2.0), rng.range_f32(-2.0, 2.0), rng.range_f32(-2.0, 2.0));
+                let w = 10f32.powf(rng.range_f32(-4.0, 0.5));
                 tree.insert(i, q, w);
                 reference.records.push((q, w));
                 reference.filed.push(w);

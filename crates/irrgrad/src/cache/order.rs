@@ -181,11 +181,11 @@ impl FillOrder for Psr {
 }
 
 /// Seed of the random order's permutation ([`irrgrad_math::sampler::permute`]).
-pub const RANDOM_SEED: u32 = 0x1c0f_fee5;
+const RANDOM_SEED: u32 = 0x1c0f_fee5;
 /// Pixels per snapshot batch of the random order.
-pub const RANDOM_BATCH: usize = 256;
+const RANDOM_BATCH: usize = 256;
 
-/// The pixels in a seeded random permutation, cut into batches of [`RANDOM_BATCH`], each batch
+/// The pixels in a seeded random permutation, cut into batches of `RANDOM_BATCH`, each batch
 /// sorted to raster order (its merge order).
 fn random_batches(width: u32, height: u32) -> Vec<Vec<u32>> {
     let n = width * height;
@@ -201,7 +201,7 @@ fn random_batches(width: u32, height: u32) -> Vec<Vec<u32>> {
 }
 
 /// Uniform random order (§4.3, §4.4 "Random-permutation order"): a seeded permutation of the
-/// pixels processed in snapshot batches of [`RANDOM_BATCH`] pixels.
+/// pixels processed in snapshot batches of `RANDOM_BATCH` pixels.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Random;
 
@@ -236,7 +236,7 @@ pub const OVERTURE_STRIDE: u32 = 4;
 /// Threshold factor of the prepass: a_prepass = 0.75·a (§4.4; pbrt-v2 uses 1/1.5 on its weight
 /// threshold). Measured on the write-up scene at 128², a = 0.1: 0.75 left 2 % of the shading
 /// pass's samples to miss (`irrgrad-cli`'s tests/orders.rs prints the figures).
-pub const PREPASS_ERROR_SCALE: f32 = 0.75;
+const PREPASS_ERROR_SCALE: f32 = 0.75;
 
 /// Prepass then shade (§4.3, §4.4 "Prepass flavour"): cache-filling passes over every pixel in
 /// `order` (no shading, lookups at `error_scale`·a), then one [`PassKind::Reshade`] pass over

@@ -61,8 +61,9 @@ impl Isa {
         }
     }
 
-    /// The inverse of [`Isa::code`].
-    pub fn from_code(code: u8) -> Option<Isa> {
+    /// The inverse of [`Isa::code`] (its tests check the codes round-trip).
+    #[cfg(test)]
+    fn from_code(code: u8) -> Option<Isa> {
         Isa::ALL.into_iter().find(|isa| isa.code() == code)
     }
 

@@ -122,7 +122,7 @@ impl Device {
     }
 
     /// Creates a device with a resolved configuration.
-    pub fn with_config(config: DeviceConfig) -> Result<Device, EmbreeError> {
+    fn with_config(config: DeviceConfig) -> Result<Device, EmbreeError> {
         let cfg = CString::new(config.text()).map_err(|_| EmbreeError::DeviceCreation("NUL in config".into()))?;
         // SAFETY: `cfg` is a valid C string for the duration of the call.
         let raw = unsafe { sys::rtcNewDevice(cfg.as_ptr()) };

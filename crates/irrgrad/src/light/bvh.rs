@@ -62,7 +62,7 @@ const BUCKETS: usize = 12;
 
 /// What a node knows of the lights below it (module doc).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LightBounds {
+pub(super) struct LightBounds {
     pub lo: Vec3,
     pub hi: Vec3,
     /// Power (largest channel), the weight of the importance.
@@ -148,12 +148,6 @@ impl LightBounds {
 
     fn centroid(&self) -> Vec3 {
         0.5 * (self.lo + self.hi)
-    }
-
-    /// The importance of these lights for a receiver at `p` with normal `n` (module doc);
-    /// `n = 0` leaves the receiver's orientation out.
-    pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
-        Importance::of(self).at(p, n)
     }
 
     /// pbrt-v4's cost of a node: φ · M_Ω(θ_o, θ_e) · surface area, M_Ω the cone's solid-angle

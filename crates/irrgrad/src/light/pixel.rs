@@ -2,13 +2,13 @@
 //! exhaustive sampler's light choice at a camera hit, with the smooth lights' importances
 //! (planar and curved emitters, [`super::exhaustive::ExhaustiveSampler::smooth_count`])
 //! evaluated at a hit and kept for the later hits of the same pixel on the same surface nearby,
-//! instead of one pass over every light at every hit. A pixel keeps up to [`KEPT_RECEIVERS`]
+//! instead of one pass over every light at every hit. A pixel keeps up to `KEPT_RECEIVERS`
 //! such receivers (an edge pixel's samples meet several surfaces). Points, spots and distant
 //! lights (few, and a spot's cone can end anywhere) keep their own importance at every hit.
 //!
 //! The kept importances are those of another point, so a smooth light they give nothing
 //! (behind the receiver's horizon or its emitting plane) may still reach a later hit. Such
-//! lights share [`RESERVE`] of the smooth lights' probability: every light that can send light
+//! lights share `RESERVE` of the smooth lights' probability: every light that can send light
 //! has a positive probability, so each estimate stays unbiased; where the receiver's
 //! importances are the later hit's to within the tests below (a light that crosses a horizon
 //! within a few pixels there sends little), the variance is that of the exact pass up to the
@@ -21,14 +21,14 @@ use glam::Vec3;
 
 /// Share of the smooth lights' probability kept for those a receiver's importances give
 /// nothing.
-pub const RESERVE: f32 = 0.01;
+const RESERVE: f32 = 0.01;
 
 /// A hit reuses the pixel's importances when its shading normal is within this cosine of the
 /// first hit's ...
-pub const SAME_NORMAL_COS: f32 = 0.99;
+const SAME_NORMAL_COS: f32 = 0.99;
 
 /// ... it lies on the same surface, and within this many pixel footprints of it.
-pub const SAME_PLACE_FOOTPRINTS: f32 = 2.0;
+const SAME_PLACE_FOOTPRINTS: f32 = 2.0;
 
 /// Points, spots and distant lights whose importances a hit keeps on the stack (more: the
 /// exact pass).
@@ -54,7 +54,7 @@ impl Receiver {
 
 /// Receivers a pixel keeps importances for: an edge pixel's samples meet two or three
 /// surfaces, a curved or grazing surface several normals and places.
-pub const KEPT_RECEIVERS: usize = 4;
+const KEPT_RECEIVERS: usize = 4;
 
 /// The smooth lights' importances kept at one receiver.
 #[derive(Clone, Debug)]
@@ -72,7 +72,7 @@ struct Kept {
 #[derive(Clone, Debug, Default)]
 pub struct PixelLights {
     active: bool,
-    /// Up to [`KEPT_RECEIVERS`] receivers; the first `used` belong to the current pixel (the
+    /// Up to `KEPT_RECEIVERS` receivers; the first `used` belong to the current pixel (the
     /// rest keep their buffers for the next pixels).
     kept: Vec<Kept>,
     used: usize,
@@ -97,7 +97,7 @@ impl PixelLights {
     /// [`LightSet::sample_rest_each`] for a camera hit at `position` (shading normal `normal`,
     /// on surface `surface_id`, one pixel `footprint` wide there): from the first of the pixel's
     /// kept receivers that the tests of the module doc let it use; else, while the pixel keeps
-    /// fewer than [`KEPT_RECEIVERS`], from its own importances, kept as a new receiver; else
+    /// fewer than `KEPT_RECEIVERS`, from its own importances, kept as a new receiver; else
     /// the exact pass. Returns the largest light's share of the choice.
     pub fn sample_rest_each(
         &mut self,
