@@ -389,6 +389,26 @@ fn cli_compare_starts_from_a_cache_file_of_the_same_scene_only() {
     assert!(j["arms"][0]["records"].as_u64().is_some_and(|r| r > 0), "{}", j["arms"][0]);
     assert!(out.join("report.html").is_file());
 
+    // A file made in another order holds the same records (the order decides where records go,
+    // not what they hold): accepted. One made with another bound setting is refused, naming it.
+    let psr = tmp.path().join("psr.irc");
+    let mut args = vec!["render", writeup, "--integrator", "irradiancecache", "--order", "psr", "--quiet"];
+    args.extend(common);
+    let psr_exr = psr.with_extension("exr");
+    args.extend(["-o", psr_exr.to_str().unwrap(), "--cache-out", psr.to_str().unwrap()]);
+    assert!(run(&args).status.success());
+    let (o, _) = compare_with(&psr, "psr");
+    assert!(o.status.success(), "a psr file refused in scanline order: {}", String::from_utf8_lossy(&o.stderr));
+    let out = tmp.path().join("bounces");
+    let mut args = vec!["compare", writeup, "--out", out.to_str().unwrap(), "--bounces", "2"];
+    args.extend(common);
+    args.extend(["--orders", "scanline", "--gradients", "both", "--reference-spp", "4", "--quiet"]);
+    args.extend(["--cache-in", psr.to_str().unwrap()]);
+    let o = run(&args);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.trim_end().lines().count() == 1, "{stderr}");
+    assert!(stderr.contains("bounces 1 in the file (here 2)"), "the message names the setting: {stderr}");
+
     // Another scene: the write-up with a smaller sphere (same camera, size and settings, so only
     // the scene tells the files apart).
     let room = std::fs::read_to_string(common::repo_path("scenes/writeup-room.pbrt")).unwrap();
@@ -495,6 +515,12 @@ fn sized_reference_depends_only_on_its_batches() {
     std::fs::create_dir_all(&fresh_dir).unwrap();
     let (fresh, s) = progressive::sized_to_arms(&fresh_dir, &scene, &world1, plan(3), &one_thread, &never).unwrap();
     assert!(s.capped && s.batches == 3 && fresh.origin == ReferenceOrigin::Rendered, "{s:?}");
+    // Its estimated error agrees with its error against 256× the rays (within a factor of 1.5).
+    let fine = BruteForceIntegrator { rays: 16 * 256, bounces: 1 }.render(&world1, &one_thread).unwrap().film;
+    let indirect = |f: &Film| f.rgb_layer("indirect").unwrap().to_vec();
+    let measured = irrgrad_math::metrics::compare(&indirect(&fresh.film), &indirect(&fine), None).mean_abs_rel;
+    let estimate = fresh.noise.unwrap().indirect.unwrap().estimate;
+    assert!(estimate / measured > 1.0 / 1.5 && estimate / measured < 1.5, "estimate {estimate}, measured {measured}");
 
     let (_d2, world2, two_threads) = world_and_options(&scene, 2);
     let dir = tmp.path().join("extended");
