@@ -125,9 +125,10 @@ fn unit_box() -> Shape {
 }
 
 /// `count` instances of `shape` on a grid over a 1.4-wide floor, each turned by a fixed hash of
-/// its index and scaled to `scale` of the grid spacing, seen from above at an angle under a
-/// sun and a sky (the layout of the bench's dense scene).
-fn instances_on_floor(shape: Shape, count: usize, scale: f32) -> SceneDescription {
+/// its index (no random numbers) and scaled to `scale` of the grid spacing, seen from above at
+/// an angle under a sun and a sky; matte grey (material 0). The bench's dense scene is this
+/// with the dragon at 1.3.
+pub(super) fn instances_on_floor(shape: Shape, count: usize, scale: f32) -> SceneDescription {
     let Geometry::Triangles(mesh) = &shape.geometry else { unreachable!("family meshes are triangles") };
     let (lo, hi) =
         mesh.positions.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(l, h), p| (l.min(*p), h.max(*p)));
@@ -137,7 +138,8 @@ fn instances_on_floor(shape: Shape, count: usize, scale: f32) -> SceneDescriptio
     let instances = (0..count)
         .map(|i| {
             let (gx, gz) = ((i % side) as f32, (i / side) as f32);
-            let turn = to_unit(hash3(0x7e57, i as u64, 0)) * std::f32::consts::TAU;
+            let turn =
+                ((i as u32).wrapping_mul(2_654_435_761) >> 8) as f32 / (1u32 << 24) as f32 * std::f32::consts::TAU;
             let at = Vec3::new((gx + 0.5) * spacing - 0.55, 0.0, (gz + 0.5) * spacing - 0.55);
             let world_from_object = Mat4::from_translation(at)
                 * Mat4::from_rotation_y(turn)

@@ -5,12 +5,11 @@
 //! are missing are skipped with a note.
 use super::{fastest_in_turns, BenchError, Row};
 use crate::app::build_world;
-use glam::{Mat4, Vec3};
 use irrgrad::cache::CacheSettings;
 use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
 use irrgrad::integrator::path::PathIntegrator;
 use irrgrad::integrator::{Integrator, RenderOptions, RenderOutput};
-use irrgrad::scene::{self, CameraDesc, Geometry, InstanceDesc, LightDesc, ObjectDesc, SceneDescription, Shape};
+use irrgrad::scene::{self, Geometry, SceneDescription};
 use irrgrad::world::World;
 use irrgrad_math::metrics::compare;
 use std::fmt::Write;
@@ -128,53 +127,11 @@ fn dragon_rows(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Ben
 pub fn dense_scene(path: &Path, count: usize) -> Result<SceneDescription, BenchError> {
     let mut object = scene::load(path)?;
     let Some(shape) = object.shapes.pop() else { return Err(BenchError::Missing("the dragon's mesh")) };
-    let Geometry::Triangles(mesh) = &shape.geometry else { return Err(BenchError::Missing("a triangle mesh")) };
-    let (lo, hi) =
-        mesh.positions.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(l, h), p| (l.min(*p), h.max(*p)));
-    let size = (hi - lo).max_element();
-    let side = (count as f32).sqrt().ceil() as usize;
-    let spacing = 1.1 / side as f32;
-    let mut instances = Vec::with_capacity(count);
-    for i in 0..count {
-        let (gx, gz) = ((i % side) as f32, (i / side) as f32);
-        // A fixed hash of the index turns each dragon; no random numbers.
-        let turn = ((i as u32).wrapping_mul(2_654_435_761) >> 8) as f32 / (1u32 << 24) as f32 * std::f32::consts::TAU;
-        let at = Vec3::new((gx + 0.5) * spacing - 0.55, 0.0, (gz + 0.5) * spacing - 0.55);
-        let m = Mat4::from_translation(at)
-            * Mat4::from_rotation_y(turn)
-            * Mat4::from_scale(Vec3::splat(1.3 * spacing / size))
-            * Mat4::from_translation(-Vec3::new((lo.x + hi.x) * 0.5, lo.y, (lo.z + hi.z) * 0.5));
-        instances.push(InstanceDesc { object: 0, world_from_object: m });
+    if !matches!(shape.geometry, Geometry::Triangles(_)) {
+        return Err(BenchError::Missing("a triangle mesh"));
     }
-    let floor = scene::TriangleMesh {
-        positions: vec![
-            Vec3::new(-0.7, 0.0, -0.7),
-            Vec3::new(0.7, 0.0, -0.7),
-            Vec3::new(0.7, 0.0, 0.7),
-            Vec3::new(-0.7, 0.0, 0.7),
-        ],
-        indices: vec![[0, 2, 1], [0, 3, 2]],
-        ..Default::default()
-    };
-    let eye = Vec3::new(0.0, 0.75, 0.95);
-    let camera = CameraDesc {
-        world_from_camera: irrgrad_math::transform::look_at(eye, Vec3::new(0.0, 0.0, 0.05), Vec3::Y).inverse(),
-        fov_degrees: 50.0,
-        ..Default::default()
-    };
-    Ok(SceneDescription {
-        source: path.to_path_buf(),
-        camera,
-        materials: object.materials,
-        shapes: vec![Shape { geometry: Geometry::Triangles(floor), material: 0, emission: None }],
-        objects: vec![ObjectDesc { name: "dragon".into(), shapes: vec![shape] }],
-        instances,
-        lights: vec![
-            LightDesc::Distant { direction: Vec3::new(-0.4, -1.0, -0.3).normalize(), irradiance: Vec3::splat(2.5) },
-            LightDesc::Infinite { radiance: Vec3::splat(0.3) },
-        ],
-        ..Default::default()
-    })
+    let desc = super::family::instances_on_floor(shape, count, 1.3);
+    Ok(SceneDescription { source: path.to_path_buf(), materials: object.materials, ..desc })
 }
 
 /// Dense instances, 256² (64² and 100 dragons quick), cache at 4 spp against the path tracer
