@@ -218,24 +218,23 @@ fn indirect_path(world: &World, spp: u32) -> Vec<Vec3> {
 /// (`incident_radiance`), jittered independently of the cache's gathers. No interpolation.
 fn indirect_reference(world: &World, spp: u32, rays: u32) -> Vec<Vec3> {
     let bounds = irrgrad::tile::PixelBounds::full(world.camera.width(), world.camera.height());
-    let out = irrgrad::exec::render_pixels(
-        world,
-        Default::default(),
-        false,
+    let job = irrgrad::exec::PixelJob {
+        sampler: Default::default(),
+        joint: false,
         spp,
-        0,
-        1,
-        false,
+        threads: 0,
+        layers: 1,
+        progress: false,
         bounds,
-        |tracer, raster, _stream, values| {
-            let Some(hit) = tracer.intersect(&world.camera.ray(raster), irrgrad::embree::Coherence::Coherent) else {
-                return; // values[0] stays zero
-            };
-            let key = irrgrad_math::sampler::hash3(0xbeef, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
-            let s = gather_at(world, &hit, Hemisphere::Stratified, rays, 1, key);
-            values[0] = hit.reflectance / PI * irradiance(&s);
-        },
-    )
+    };
+    let out = irrgrad::integrator::adaptive::render_pixels(world, job, |tracer, _pixel, raster, _stream, values| {
+        let Some(hit) = tracer.intersect(&world.camera.ray(raster), irrgrad::embree::Coherence::Coherent) else {
+            return; // values[0] stays zero
+        };
+        let key = irrgrad_math::sampler::hash3(0xbeef, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
+        let s = gather_at(world, &hit, Hemisphere::Stratified, rays, 1, key);
+        values[0] = hit.reflectance / PI * irradiance(&s);
+    })
     .unwrap();
     out.layers.into_iter().next().unwrap()
 }

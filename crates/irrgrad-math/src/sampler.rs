@@ -130,7 +130,7 @@ declare_settings! {
             binds_cache: false,
         },
         /// Camera samples a pixel that a silhouette, crease or material boundary crosses takes
-        /// at least (a multiple of the spp, at most 16×; the renderer's `exec::edges` finds
+        /// at least (a multiple of the spp, at most 16×; the renderer's `integrator::adaptive` finds
         /// them); 0 or ≤ spp: none are added.
         edge_samples: u32 = Spec {
             name: "edge-samples", scene_keys: &[], kind: Kind::Count { min: 0, max: 65536 },

@@ -4,7 +4,6 @@ use crate::bsdf::Bsdf;
 use crate::camera::Camera;
 use crate::embree::{self, BuildQuality, Coherence, Device, EmbreeError, Hit, Ray, SceneBuilder};
 use crate::environment::{Environment, EnvironmentMap};
-use crate::light::pixel::PixelLights;
 use crate::light::{AreaLight, EmitterShape, Light, LightId, LightSet};
 use crate::scene::{AreaEmission, Geometry, LightDesc, SceneDescription, Shape, TriangleMesh};
 use crate::texture::Texture;
@@ -398,7 +397,7 @@ impl World {
 
     /// A tracer that counts the rays one task traces (no shared counter on the hot path).
     pub fn tracer(&self) -> Tracer<'_> {
-        Tracer { world: self, rays: 0, pixel_lights: PixelLights::default(), supersampled_pixel: false }
+        Tracer { world: self, rays: 0 }
     }
 
     fn shade(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
@@ -498,13 +497,6 @@ impl World {
 pub struct Tracer<'w> {
     pub world: &'w World,
     pub rays: u64,
-    /// The light importances kept for the camera samples of the pixel being estimated (the
-    /// pixel driver opens and closes it; [`crate::light::pixel`]).
-    pub pixel_lights: PixelLights,
-    /// Whether the camera samples being estimated are an edge pixel's (the per-pixel driver
-    /// sets it for each pixel): their many positions already average many light choices, so
-    /// next-event estimation chooses one light for them.
-    pub supersampled_pixel: bool,
 }
 
 impl Tracer<'_> {

@@ -1,4 +1,4 @@
-//! Edge pixels (`irrgrad::exec::edges`): the corner-ray detector flags silhouettes, outlines
+//! Edge pixels (`irrgrad::integrator::adaptive`): the corner-ray detector flags silhouettes, outlines
 //! and penumbrae and not flat pixels, leaves geometry finer than the pixels alone, and an
 //! edge-supersampled pixel is unbiased for its exact coverage with less error; images are the
 //! same for any thread count and any tile.
@@ -6,7 +6,8 @@ mod common;
 use common::*;
 use glam::{Vec2, Vec3};
 use irrgrad::embree::Coherence;
-use irrgrad::exec::edges::EdgeMask;
+use irrgrad::exec::Pixel;
+use irrgrad::integrator::adaptive::EdgeMask;
 use irrgrad::integrator::direct::DirectIntegrator;
 use irrgrad::integrator::{Integrator, RenderOptions};
 use irrgrad::scene::AreaEmission;
@@ -100,16 +101,16 @@ fn the_corner_rays_flag_the_silhouette_and_not_the_flat_pixels() {
     assert!(!edge.is_empty() && edge.len() <= 2, "{edge:?}");
     let mask = EdgeMask::new(&world, PixelBounds::full(SIZE, SIZE), 64);
     for x in 0..SIZE {
-        assert_eq!(mask.is_edge(x, 4), edge.contains(&x), "pixel {x}");
+        assert_eq!(mask.is_edge(Pixel { x, y: 4 }), edge.contains(&x), "pixel {x}");
         // Outline pixels: the crossed ones and their neighbours.
         let near = edge.iter().any(|&e| e.abs_diff(x) <= 1);
-        assert_eq!(mask.on_outline(x, 4), near, "pixel {x}");
+        assert_eq!(mask.on_outline(Pixel { x, y: 4 }), near, "pixel {x}");
     }
-    assert_eq!(mask.samples(edge[0], 4, 4), 64);
-    assert_eq!(mask.samples(7, 4, 4), 4);
+    assert_eq!(mask.samples(Pixel { x: edge[0], y: 4 }, 4), 64);
+    assert_eq!(mask.samples(Pixel { x: 7, y: 4 }, 4), 4);
     // Asked for no edge samples, nothing is supersampled.
     let off = EdgeMask::new(&world, PixelBounds::full(SIZE, SIZE), 0);
-    assert_eq!((off.edge_count(), off.samples(edge[0], 4, 4)), (0, 4));
+    assert_eq!((off.edge_count(), off.samples(Pixel { x: edge[0], y: 4 }, 4)), (0, 4));
 }
 
 #[test]
@@ -118,7 +119,7 @@ fn an_edge_pixel_is_unbiased_for_its_coverage_with_less_error() {
     let x = crossed(&silhouette_world())[0];
     let exact = 0.2 + 0.6 * front_share(&world, x, 4);
     let mask = EdgeMask::new(&world, PixelBounds::full(SIZE, SIZE), 64);
-    assert!(mask.is_edge(x, 4) && !mask.on_outline(x, 4));
+    assert!(mask.is_edge(Pixel { x, y: 4 }) && !mask.on_outline(Pixel { x, y: 4 }));
     let spp = 4;
     let trials = 60;
     let run = |edge_samples: u32| {
@@ -199,7 +200,8 @@ fn geometry_finer_than_the_pixels_is_not_supersampled() {
     let world = world(&desc);
     let mask = EdgeMask::new(&world, PixelBounds::full(16, 16), 64);
     // Only the image's border rows and columns see a clipped neighbourhood; none inside.
-    let inner = (2..14).flat_map(|y| (2..14).map(move |x| (x, y))).filter(|&(x, y)| mask.is_edge(x, y)).count();
+    let inner =
+        (2..14).flat_map(|y| (2..14).map(move |x| (x, y))).filter(|&(x, y)| mask.is_edge(Pixel { x, y })).count();
     assert_eq!(inner, 0);
 }
 
@@ -220,7 +222,7 @@ fn the_shadow_edge_of_a_quad_light_is_a_penumbra_and_the_open_floor_is_not() {
     );
     let world = world(&desc);
     let mask = EdgeMask::new(&world, PixelBounds::full(16, 16), 64);
-    let factors: Vec<u32> = (0..16).map(|x| mask.light_factor(x, 8)).collect();
+    let factors: Vec<u32> = (0..16).map(|x| mask.light_factor(Pixel { x, y: 8 })).collect();
     // Raster x runs towards world −x. Pixel 12 (x ≈ −0.45) sees the whole light over the wall's
     // top; pixel 6 (x ≈ 0.16, before the wall) and pixel 2 (x ≈ 0.65, behind it) see part.
     let centre = |px: u32| world.camera.ray(Vec2::new(px as f32 + 0.5, 8.5));

@@ -6,6 +6,7 @@ use common::*;
 use glam::Vec3;
 use irrgrad::embree::{Coherence, Ray};
 use irrgrad::integrator::next_event::{camera_direct_lighting, direct_lighting};
+use irrgrad::integrator::pixel_state::PixelState;
 use irrgrad::light::{AreaLight, EmitterShape, Light, LightId, LightSamplerKind, LightSet, SAMPLE_ALL_LIGHTS_UP_TO};
 use irrgrad::scene::{AreaEmission, LightDesc, SpotFalloff};
 use irrgrad_math::sampler::{hash3, to_unit, Sampler, SamplerKind, Stream};
@@ -347,7 +348,13 @@ fn nsamples_are_stratified_and_beat_as_many_independent_samples() {
                 let (domain, sample) = (t / 4, t % 4);
                 // One camera sample with `nsamples` points, or the mean of n separate ones.
                 let v = if per_call > 1 {
-                    camera_direct_lighting(&mut tracer, &hit, &mut sampler.stream(domain, sample)).x as f64
+                    camera_direct_lighting(
+                        &mut tracer,
+                        &mut PixelState::outside_pixel(),
+                        &hit,
+                        &mut sampler.stream(domain, sample),
+                    )
+                    .x as f64
                 } else {
                     (0..n as u64)
                         .map(|j| direct_lighting(&mut tracer, &hit, &mut Stream::new(domain, sample * n as u64 + j)).x)
@@ -372,8 +379,8 @@ fn nsamples_are_stratified_and_beat_as_many_independent_samples() {
     let mut tracer = world.tracer();
     let hit = tracer.intersect(&Ray::new(Vec3::new(0.0, 0.2, 0.0), -Vec3::Y), Coherence::Incoherent).unwrap();
     let sobol = Sampler::of(SamplerKind::Sobol);
-    let a = camera_direct_lighting(&mut tracer, &hit, &mut sobol.stream(3, 1));
-    assert_eq!(a, camera_direct_lighting(&mut tracer, &hit, &mut sobol.stream(3, 1)));
+    let a = camera_direct_lighting(&mut tracer, &mut PixelState::outside_pixel(), &hit, &mut sobol.stream(3, 1));
+    assert_eq!(a, camera_direct_lighting(&mut tracer, &mut PixelState::outside_pixel(), &hit, &mut sobol.stream(3, 1)));
 }
 
 #[test]
@@ -420,7 +427,8 @@ fn light_edge_world() -> irrgrad::world::World {
 
 #[test]
 fn emitter_outline_pixels_estimate_what_they_see_from_many_positions_without_bias() {
-    use irrgrad::integrator::transport::{on_emitter_outline, outline_emission_correction};
+    use irrgrad::exec::{Pixel, PixelSample};
+    use irrgrad::integrator::adaptive::{on_emitter_outline, outline_emission_correction};
     let world = light_edge_world();
     let mut tracer = world.tracer();
     let seen = |tracer: &mut irrgrad::world::Tracer, raster: glam::Vec2| {
@@ -443,7 +451,7 @@ fn emitter_outline_pixels_estimate_what_they_see_from_many_positions_without_bia
     let edge: Vec<u32> = (0..8).filter(|&x| covered[x as usize] > 0.0 && covered[x as usize] < 10.0).collect();
     assert!(!edge.is_empty() && edge.len() < 8, "{covered:?}");
     for x in 0..8u32 {
-        assert_eq!(on_emitter_outline(&world, (x, row)), edge.contains(&x), "pixel {x}: {covered:?}");
+        assert_eq!(on_emitter_outline(&world, Pixel { x, y: row }), edge.contains(&x), "pixel {x}: {covered:?}");
     }
     // On an edge pixel: own emission + correction is unbiased for the pixel's coverage, with
     // less variance than the sample's own emission; off the outline the correction is zero.
@@ -453,14 +461,16 @@ fn emitter_outline_pixels_estimate_what_they_see_from_many_positions_without_bia
     for seed in 0..trials / spp {
         let sampler = Sampler { seed, ..Sampler::of(SamplerKind::Sobol) };
         for s in 0..spp {
-            let (raster, _) = irrgrad::exec::camera_sample(&world, sampler, x, row, s, spp);
+            let sample = PixelSample { pixel: Pixel { x, y: row }, index: s, spp };
+            let (raster, _) = irrgrad::exec::camera_sample(&world, sampler, sample);
             let own = seen(&mut tracer, raster);
-            let c = own + outline_emission_correction(&mut tracer, sampler, (x, row), s, raster).x as f64;
+            let c = own + outline_emission_correction(&mut tracer, sampler, sample, raster).x as f64;
             plain = (plain.0 + own, plain.1 + (own - covered[x as usize]).powi(2));
             corrected = (corrected.0 + c, corrected.1 + (c - covered[x as usize]).powi(2));
         }
-        let off = irrgrad::exec::camera_sample(&world, sampler, 7, row, 0, spp).0;
-        assert_eq!(outline_emission_correction(&mut tracer, sampler, (7, row), 0, off), Vec3::ZERO);
+        let sample = PixelSample { pixel: Pixel { x: 7, y: row }, index: 0, spp };
+        let off = irrgrad::exec::camera_sample(&world, sampler, sample).0;
+        assert_eq!(outline_emission_correction(&mut tracer, sampler, sample, off), Vec3::ZERO);
     }
     let n = trials as f64;
     let (mean, mse) = (corrected.0 / n, corrected.1 / n);

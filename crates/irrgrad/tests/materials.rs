@@ -7,6 +7,7 @@ use glam::{Vec2, Vec3};
 use irrgrad::bsdf::Bsdf;
 use irrgrad::embree::{Coherence, Ray};
 use irrgrad::integrator::path;
+use irrgrad::integrator::pixel_state::PixelState;
 use irrgrad::integrator::transport::incident_radiance;
 use irrgrad::light::LightSamplerKind;
 use irrgrad::scene::{AreaEmission, LightDesc, Material, SceneDescription};
@@ -66,11 +67,16 @@ fn mirror_shows_a_lit_patch_at_its_reflected_pixel() {
     assert!((p - Vec3::new(0.0, patch_y, -1.0)).length() < 1e-3, "{p}");
     let to = light - p;
     let expected = r_mirror * albedo / PI * intensity * to.normalize().dot(-Vec3::Y) / to.length_squared();
-    let got = path::camera_radiance(&mut tracer, &ray, 0, &mut Stream::new(1, 0)).x;
+    let got = path::camera_radiance(&mut tracer, &mut PixelState::outside_pixel(), &ray, 0, &mut Stream::new(1, 0)).x;
     assert!((got - expected).abs() <= 1e-3 * expected, "{got} vs {expected}");
     // Twenty pixels to the side the mirror reflects empty space.
-    let beside =
-        path::camera_radiance(&mut tracer, &world.camera.ray(raster + Vec2::new(20.0, 0.0)), 0, &mut Stream::new(2, 0));
+    let beside = path::camera_radiance(
+        &mut tracer,
+        &mut PixelState::outside_pixel(),
+        &world.camera.ray(raster + Vec2::new(20.0, 0.0)),
+        0,
+        &mut Stream::new(2, 0),
+    );
     assert_eq!(beside, Vec3::ZERO);
 }
 
@@ -118,7 +124,14 @@ fn mis_direct_light_agrees_with_bsdf_sampling_only() {
                 assert!(hit.emitted == Vec3::ZERO);
                 let (mut mis, mut mis2, mut only, mut only2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
                 for i in 0..n {
-                    let v = path::camera_radiance(&mut tracer, &ray, 0, &mut Stream::new(100, i)).x as f64;
+                    let v = path::camera_radiance(
+                        &mut tracer,
+                        &mut PixelState::outside_pixel(),
+                        &ray,
+                        0,
+                        &mut Stream::new(100, i),
+                    )
+                    .x as f64;
                     mis += v;
                     mis2 += v * v;
                     let mut s = Stream::new(200, i);
@@ -176,10 +189,24 @@ fn gather_rays_follow_mirrors_to_the_next_diffuse_hit() {
     let (world, world_without) = (world(&desc), world(&without));
     let mut tracer = world.tracer();
     let d = Vec3::new(0.1, -0.05, -1.0).normalize();
-    let via_mirror = incident_radiance(&mut tracer, &Ray::new(Vec3::ZERO, d), 0, true, &mut Stream::new(3, 0));
+    let via_mirror = incident_radiance(
+        &mut tracer,
+        &mut PixelState::outside_pixel(),
+        &Ray::new(Vec3::ZERO, d),
+        0,
+        true,
+        &mut Stream::new(3, 0),
+    );
     // The mirror image of the ray: from the mirrored origin (z = −2) with z flipped.
     let image = Ray::new(Vec3::new(0.0, 0.0, -2.0), Vec3::new(d.x, d.y, -d.z));
-    let straight = incident_radiance(&mut world_without.tracer(), &image, 0, true, &mut Stream::new(3, 0));
+    let straight = incident_radiance(
+        &mut world_without.tracer(),
+        &mut PixelState::outside_pixel(),
+        &image,
+        0,
+        true,
+        &mut Stream::new(3, 0),
+    );
     assert!(straight.0.x > 0.0);
     assert!(
         (via_mirror.0 - r * straight.0).abs().max_element() <= 1e-4 * straight.0.x,

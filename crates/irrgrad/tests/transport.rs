@@ -6,6 +6,7 @@ use glam::{Vec2, Vec3};
 use irrgrad::embree::Ray;
 use irrgrad::integrator::next_event::direct_lighting;
 use irrgrad::integrator::path::{self, PathIntegrator};
+use irrgrad::integrator::pixel_state::PixelState;
 use irrgrad::integrator::{Integrator, RenderOptions};
 use irrgrad::scene::{AreaEmission, LightDesc};
 use irrgrad_math::sampler::Stream;
@@ -37,7 +38,14 @@ fn point_light_over_a_plane_is_analytic() {
             let p = ray.origin + ray.direction * t;
             let to = light - p;
             let expected = albedo / PI * intensity * (to.normalize().y) / to.length_squared();
-            let got = path::camera_radiance(&mut tracer, &ray, 0, &mut Stream::new(x + 32 * y, 0)).x;
+            let got = path::camera_radiance(
+                &mut tracer,
+                &mut PixelState::outside_pixel(),
+                &ray,
+                0,
+                &mut Stream::new(x + 32 * y, 0),
+            )
+            .x;
             assert!((got - expected).abs() <= 0.01 * expected, "pixel ({x},{y}): {got} vs {expected}");
             checked += 1;
         }

@@ -22,7 +22,9 @@
 mod slurm;
 
 use crate::app::{self, CommandError, RenderRequest};
-use irrgrad::integrator::irradiance_cache::{IrradianceCacheIntegrator, ReadPart};
+use irrgrad::integrator::irradiance_cache::{
+    CacheIntegratorError, IrradianceCacheIntegrator, NamedBytes, PartFiles, ReadPart, TileStep,
+};
 use irrgrad::integrator::{IntegratorError, IntegratorKind};
 use irrgrad_math::settings::Choice;
 use serde::{Deserialize, Serialize};
@@ -369,7 +371,8 @@ pub fn run_pass(dir: &Path, pass: usize, tile: u32, threads: Option<usize>) -> R
     }
     let (prepared, integrator) = prepare(&plan, threads)?;
     let cache = cache_before(dir, pass, &integrator, &prepared.world)?;
-    let (records, pixels) = integrator.run_tile(&prepared.world, &prepared.opts, cache, (pass, tile, plan.tiles))?;
+    let step = TileStep { pass, tile, tiles: plan.tiles };
+    let PartFiles { records, pixels } = integrator.run_tile(&prepared.world, &prepared.opts, cache, step)?;
     let parent = pass_dir(dir, pass);
     std::fs::create_dir_all(&parent).map_err(|e| io_error(&parent, e))?;
     irrgrad::outfile::write_bytes(&records_file(&out), &records)?;
@@ -382,8 +385,8 @@ fn records_file(part: &Path) -> PathBuf {
     part.with_extension("records")
 }
 
-fn read_file(path: &Path) -> Result<(String, Vec<u8>), FarmError> {
-    Ok((path.display().to_string(), std::fs::read(path).map_err(|e| io_error(path, e))?))
+fn read_file(path: &Path) -> Result<NamedBytes, FarmError> {
+    Ok(NamedBytes { name: path.display().to_string(), bytes: std::fs::read(path).map_err(|e| io_error(path, e))? })
 }
 
 /// The parts of `pass` (with the pixels files when `pixels`), or which tiles are missing.
@@ -398,7 +401,8 @@ fn parts(dir: &Path, plan: &FarmPlan, pass: usize, pixels: bool) -> Result<Vec<R
         .iter()
         .map(|f| {
             let records = read_file(&records_file(f))?;
-            let pixels = if pixels { read_file(f)? } else { (f.display().to_string(), Vec::new()) };
+            let pixels =
+                if pixels { read_file(f)? } else { NamedBytes { name: f.display().to_string(), bytes: Vec::new() } };
             Ok(ReadPart { records, pixels })
         })
         .collect()
@@ -436,7 +440,7 @@ pub fn assemble(dir: &Path) -> Result<Outcome, FarmError> {
     }
     let (prepared, integrator) = prepare(&plan, None)?;
     let (output, _) = integrator.replay(&prepared.world, &prepared.opts, |k| {
-        parts(dir, &plan, k, true).map_err(|e| IntegratorError::Farm(e.to_string()))
+        parts(dir, &plan, k, true).map_err(|e| CacheIntegratorError::Farm(e.to_string()).into())
     })?;
     app::write_render(&plan.request, &prepared, output)?;
     irrgrad::outfile::write_bytes(&marker, format!("{}\n", plan.output.display()).as_bytes())?;

@@ -250,7 +250,7 @@ impl Cache {
         for &(id, k) in near.iter() {
             let w = k.w * scale;
             if (p - k.truncate()).length_squared() < w * w {
-                self.answer(p, n, params, id, (contributions, bounded), 0);
+                self.answer(p, n, params, id, Answers { contributions, bounded }, 0);
             }
         }
     }
@@ -262,22 +262,17 @@ impl Cache {
     fn collect(&self, p: Vec3, n: Vec3, params: &LookupParams, scratch: &mut LookupScratch, offset: u32) {
         let scale = self.reach_scale(params);
         let LookupScratch { contributions, bounded, stack, .. } = scratch;
-        self.octree
-            .for_each_reaching(p, scale, stack, |id| self.answer(p, n, params, id, (contributions, bounded), offset));
+        self.octree.for_each_reaching(p, scale, stack, |id| {
+            self.answer(p, n, params, id, Answers { contributions, bounded }, offset)
+        });
     }
 
-    /// The tests of a lookup at (p, n) for record `id`, which reaches `p`: pushed into the first
-    /// list if it passes the error test, into the second if only the spacing bound keeps it.
+    /// The tests of a lookup at (p, n) for record `id`, which reaches `p`: pushed into
+    /// `answers.contributions` if it passes the error test, into `answers.bounded` if only the
+    /// spacing bound keeps it.
     #[inline(always)]
-    fn answer(
-        &self,
-        p: Vec3,
-        n: Vec3,
-        params: &LookupParams,
-        id: u32,
-        (contributions, bounded): (&mut Vec<Contribution>, &mut Vec<Contribution>),
-        offset: u32,
-    ) {
+    fn answer(&self, p: Vec3, n: Vec3, params: &LookupParams, id: u32, answers: Answers<'_>, offset: u32) {
+        let Answers { contributions, bounded } = answers;
         let a = params.max_error;
         let r = &self.records[id as usize];
         let cos_n = n.dot(r.normal);
@@ -320,6 +315,14 @@ impl Cache {
             contributions.push((id + offset, w, e.max(Vec3::ZERO)));
         }
     }
+}
+
+/// Where a lookup's tests put the records that answer it.
+struct Answers<'s> {
+    /// Records that pass the error test.
+    contributions: &'s mut Vec<Contribution>,
+    /// Records only the spacing bound keeps (§3.8).
+    bounded: &'s mut Vec<Contribution>,
 }
 
 #[cfg(test)]

@@ -122,14 +122,15 @@ struct Extent {
     minor_radius: f32,
 }
 
-/// Ward's split-sphere radius (§1.3), the gradient limit (§3.2.2) and the bounds `(lo, hi)`.
+/// Ward's split-sphere radius (§1.3), the gradient limit (§3.2.2) and the `bounds` of R.
 fn ward_extent(
     samples: &GatherSamples,
     irradiance: Vec3,
     translational_gradient: &[Vec3; 3],
     settings: &CacheSettings,
-    (min_radius, max_radius): (f32, f32),
+    bounds: RadiusBounds,
 ) -> Extent {
+    let RadiusBounds { min: min_radius, max: max_radius } = bounds;
     let mut raw = match settings.radius {
         RadiusMode::Harmonic => gradients::harmonic_mean_distance(samples),
         RadiusMode::MinDistance => gradients::restricted_min_distance(samples),
@@ -150,7 +151,7 @@ fn ward_extent(
 pub const MAX_ASPECT: f32 = 2.0;
 
 /// A Hessian record's ellipse (§3.7): per-axis gradient limit, then the minor radius clamped to
-/// the screen/world bounds `(lo, hi)`, the major to [minor, min(R_max, 2·minor)]. The major's
+/// the screen/world `bounds`, the major to [minor, min(R_max, 2·minor)]. The major's
 /// bounds become the record's `min_radius`/`max_radius`, so the insertion clamp reproduces them.
 fn hessian_extent(
     e: hessian::Ellipse,
@@ -158,8 +159,9 @@ fn hessian_extent(
     irradiance: Vec3,
     translational_gradient: &[Vec3; 3],
     settings: &CacheSettings,
-    (lo, hi): (f32, f32),
+    bounds: RadiusBounds,
 ) -> Extent {
+    let RadiusBounds { min: lo, max: hi } = bounds;
     let mut axis = e.axis - normal * e.axis.dot(normal);
     axis = axis.normalize_or_zero();
     if axis == Vec3::ZERO {
@@ -181,10 +183,17 @@ fn hessian_extent(
     Extent { raw_radius, min_radius: minor, max_radius: major_hi, axis, minor_radius: minor }
 }
 
+/// The range a record's radius R is clamped to (§3.2.3–4).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RadiusBounds {
+    pub min: f32,
+    pub max: f32,
+}
+
 /// [min, max] for R: world clamps on R, screen clamps on the validity radius a·R measured in
 /// pixel footprints (pbrt-v2's pixel spacing), and R ≤ scene diagonal so an unoccluded record
 /// (R = ∞) gets a finite radius (§3.2.3–4).
-pub fn radius_bounds(settings: &CacheSettings, footprint: Option<Footprint>, scene_diagonal: f32) -> (f32, f32) {
+pub fn radius_bounds(settings: &CacheSettings, footprint: Option<Footprint>, scene_diagonal: f32) -> RadiusBounds {
     let a = settings.max_error;
     let mut lo = settings.min_radius;
     let mut hi = settings.max_radius.min(scene_diagonal.max(1e-6));
@@ -196,7 +205,7 @@ pub fn radius_bounds(settings: &CacheSettings, footprint: Option<Footprint>, sce
     }
     // Keep R > 0 so the weight |P−P_i|/R_i is defined.
     let floor = 1e-7 * scene_diagonal.max(1e-6);
-    (lo.min(hi).max(floor), hi.max(floor))
+    RadiusBounds { min: lo.min(hi).max(floor), max: hi.max(floor) }
 }
 
 #[cfg(test)]

@@ -1,16 +1,17 @@
 //! How pixels are scheduled, apart from what is integrated (tray_rust's `exec`): the thread
-//! pool, camera samples, the box-filtered pixel driver, the progress bar, and the spinning
-//! helper [`crew`] that splits one small job over every thread.
+//! pool, camera samples, the box-filtered pixel driver ([`render_pixels`]: rows, each pixel's
+//! sample loop), the progress bar, and the spinning helper [`crew`] that splits one small job
+//! over every thread. How many samples a pixel takes and what each is worth is the integrating
+//! side's ([`PixelEstimator`]; the renderer's is the adaptive sampling component,
+//! `integrator::adaptive`).
 //!
 //! Each camera sample's random numbers are a pure function of (pixel, sample) — Sobol or hash
 //! numbers, as the [`Sampler`] says — so the image is the same for any thread count.
 pub mod crew;
-pub mod edges;
 
 use crate::embree::enable_flush_to_zero;
 use crate::tile::PixelBounds;
 use crate::world::{Tracer, World};
-use edges::{outline_correction, outline_positions};
 use glam::{Vec2, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
 use irrgrad_math::sampler::{Sampler, Stream};
@@ -41,27 +42,52 @@ pub fn progress_bar(len: u64, enabled: bool, message: &str) -> ProgressBar {
     bar
 }
 
-/// Camera sample `sample` of `spp` of pixel (x, y): its raster position and its random stream
-/// (domain: the pixel index; dimensions 0–1: the sub-pixel position, see [`irrgrad_math::sampler`]).
-pub fn camera_sample(world: &World, sampler: Sampler, x: u32, y: u32, sample: u32, spp: u32) -> (Vec2, Stream) {
-    camera_sample_of(world, sampler, false, x, y, sample, spp)
+/// A pixel of the image, by its column `x` and row `y`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Pixel {
+    pub x: u32,
+    pub y: u32,
+}
+
+impl Pixel {
+    /// The pixel of row-major index `index` in an image `width` pixels wide.
+    pub fn of_index(index: u32, width: u32) -> Pixel {
+        Pixel { x: index % width, y: index / width }
+    }
+
+    /// Its row-major index in an image `width` pixels wide (the domain of its streams).
+    pub fn index(self, width: u32) -> u32 {
+        self.y * width + self.x
+    }
+
+    /// The raster position of its top-left corner.
+    pub fn corner(self) -> Vec2 {
+        Vec2::new(self.x as f32, self.y as f32)
+    }
+}
+
+/// Camera sample `index` of the `spp` samples of `pixel`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelSample {
+    pub pixel: Pixel,
+    pub index: u32,
+    pub spp: u32,
+}
+
+/// Camera sample `sample` of `pixel`: its raster position and its random stream (domain: the
+/// pixel index; dimensions 0–1: the sub-pixel position, see [`irrgrad_math::sampler`]).
+pub fn camera_sample(world: &World, sampler: Sampler, sample: PixelSample) -> (Vec2, Stream) {
+    camera_sample_of(world, sampler, false, sample)
 }
 
 /// [`camera_sample`]; with `joint`, the sub-pixel position is one pair of a 4-D point whose
 /// other pair is the integrator's first bounce ([`Stream::pixel2`], the path tracer's layout).
-pub fn camera_sample_of(
-    world: &World,
-    sampler: Sampler,
-    joint: bool,
-    x: u32,
-    y: u32,
-    sample: u32,
-    spp: u32,
-) -> (Vec2, Stream) {
-    let index = y * world.camera.width() + x;
-    let mut stream = sampler.stream(index as u64, sample as u64);
+pub fn camera_sample_of(world: &World, sampler: Sampler, joint: bool, sample: PixelSample) -> (Vec2, Stream) {
+    let PixelSample { pixel, index: s, spp } = sample;
+    let index = pixel.index(world.camera.width());
+    let mut stream = sampler.stream(index as u64, s as u64);
     let offset = if joint { stream.pixel2(spp, index) } else { stream.stratified2(spp, index) };
-    (Vec2::new(x as f32, y as f32) + offset, stream)
+    (pixel.corner() + offset, stream)
 }
 
 /// Box-filtered buffers of a pixel run: `layers[0]` is the image.
@@ -73,56 +99,83 @@ pub struct PixelRun {
     pub threads: usize,
 }
 
-/// Evaluates `sample` for every camera sample of every pixel in `bounds` (a crop of the image,
-/// or all of it; sub-pixel positions as [`camera_sample_of`] draws them with `joint`), in
-/// parallel over rows on `threads` threads, and averages each pixel's samples in sample order
-/// (box filter). Edge pixels ([`edges::EdgeMask`]) take [`edges::edge_spp`] samples instead of
-/// `spp`; pixels an emitter's outline crosses add the mean-zero [`outline_correction`] to the
-/// image's value of each sample. `sample` writes `layers` values per sample (the first is the
-/// image); the buffers are `bounds`' pixels, row-major. A pixel's samples do not depend on the
-/// bounds, so tiles put together are the full image.
-#[allow(clippy::too_many_arguments)]
-pub fn render_pixels<F>(
-    world: &World,
-    sampler: Sampler,
-    joint: bool,
-    spp: u32,
-    threads: usize,
-    layers: usize,
-    progress: bool,
-    bounds: PixelBounds,
-    sample: F,
-) -> Result<PixelRun, ThreadError>
+/// What [`render_pixels`] runs: the pixels, their samples and the threads.
+#[derive(Clone, Copy, Debug)]
+pub struct PixelJob {
+    /// How every random number is drawn.
+    pub sampler: Sampler,
+    /// Sub-pixel positions as [`camera_sample_of`] draws them with `joint`.
+    pub joint: bool,
+    /// Camera samples per pixel (the estimator may ask more of a pixel).
+    pub spp: u32,
+    /// Worker threads (0 = all cores).
+    pub threads: usize,
+    /// Values each sample writes (the first is the image).
+    pub layers: usize,
+    /// Draw a progress bar on stderr.
+    pub progress: bool,
+    /// A crop of the image, or all of it.
+    pub bounds: PixelBounds,
+}
+
+/// The integrating side of [`render_pixels`]: how many camera samples each pixel takes and what
+/// one sample is worth. `State` is what one thread keeps from pixel to pixel.
+pub trait PixelEstimator: Sync {
+    type State;
+    /// A new thread's state.
+    fn thread_state(&self) -> Self::State;
+    /// Opens `pixel` of a `spp` render on `state`; returns the camera samples it takes.
+    fn begin_pixel(&self, state: &mut Self::State, pixel: Pixel, spp: u32) -> u32;
+    /// The value of camera sample `sample` (raster position `raster`, stream `stream` as the
+    /// driver drew them) into `values` (zeroed; `layers` long).
+    fn sample(
+        &self,
+        tracer: &mut Tracer,
+        state: &mut Self::State,
+        sample: PixelSample,
+        raster: Vec2,
+        stream: &mut Stream,
+        values: &mut [Vec3],
+    );
+    /// The pixel's samples are done.
+    fn end_pixel(&self, state: &mut Self::State);
+}
+
+/// Evaluates every camera sample of every pixel of `job.bounds` (a crop of the image, or all
+/// of it) with the estimator `make` returns (made on the pool: it may trace in parallel), in
+/// parallel over rows on `job.threads` threads, and averages each pixel's samples in sample
+/// order (box filter). A pixel takes the samples [`PixelEstimator::begin_pixel`] says; the
+/// buffers are the bounds' pixels, row-major. A pixel's samples do not depend on the bounds,
+/// so tiles put together are the full image.
+pub fn render_pixels<E, M>(world: &World, job: PixelJob, make: M) -> Result<PixelRun, ThreadError>
 where
-    F: Fn(&mut Tracer, Vec2, &mut Stream, &mut [Vec3]) + Sync,
+    E: PixelEstimator,
+    M: FnOnce() -> E + Send,
 {
+    let PixelJob { sampler, joint, spp, threads, layers, progress, bounds } = job;
     let pool = thread_pool(threads)?;
     let bar = progress_bar(bounds.height() as u64, progress, "render");
     let start = Instant::now();
     let rows: Vec<(Vec<Vec3>, u64)> = pool.install(|| {
-        let mask = edges::EdgeMask::new(world, bounds, sampler.edge_samples);
+        let estimator = make();
         (bounds.y0..bounds.y1)
             .into_par_iter()
             .map(|y| {
                 let mut tracer = world.tracer();
+                let mut state = estimator.thread_state();
                 let mut row = vec![Vec3::ZERO; bounds.width() as usize * layers];
                 let mut values = vec![Vec3::ZERO; layers];
                 for (x, sum) in (bounds.x0..bounds.x1).zip(row.chunks_exact_mut(layers)) {
-                    let n = mask.samples(x, y, spp);
-                    let outline = if mask.on_outline(x, y) { outline_positions(n) } else { 0 };
-                    tracer.pixel_lights.begin_pixel();
-                    tracer.supersampled_pixel = n > spp;
+                    let pixel = Pixel { x, y };
+                    let n = estimator.begin_pixel(&mut state, pixel, spp);
                     for s in 0..n {
-                        let (raster, mut stream) = camera_sample_of(world, sampler, joint, x, y, s, n);
+                        let sample = PixelSample { pixel, index: s, spp: n };
+                        let (raster, mut stream) = camera_sample_of(world, sampler, joint, sample);
                         values.fill(Vec3::ZERO);
-                        sample(&mut tracer, raster, &mut stream, &mut values);
-                        if outline > 1 {
-                            values[0] += outline_correction(&mut tracer, sampler, (x, y), s, outline, raster);
-                        }
+                        estimator.sample(&mut tracer, &mut state, sample, raster, &mut stream, &mut values);
                         sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);
                     }
-                    tracer.supersampled_pixel = false;
-                    tracer.pixel_lights.end_pixel();
+                    estimator.end_pixel(&mut state);
                     sum.iter_mut().for_each(|v| *v /= n as f32);
                 }
                 bar.inc(1);

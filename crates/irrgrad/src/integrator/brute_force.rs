@@ -8,6 +8,7 @@
 //! rays follow specular chains to their first diffuse hit as the cache's do (with the default
 //! `max-specular-depth`).
 use super::next_event::camera_direct_lighting;
+use super::pixel_state::PixelState;
 use super::transport::{follow_chain, incident_radiance, MAX_SPECULAR_DEPTH};
 use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::cache::CacheSettings;
@@ -48,12 +49,19 @@ impl PixelIntegrator for BruteForceIntegrator {
     fn aov_layers(&self) -> &'static [&'static str] {
         &["direct", "indirect"]
     }
-    fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]) {
-        let chain = follow_chain(tracer, &sample.ray, MAX_SPECULAR_DEPTH, self.bounces, stream);
+    fn li(
+        &self,
+        tracer: &mut Tracer,
+        pixel: &mut PixelState,
+        sample: &CameraSample,
+        stream: &mut Stream,
+        values: &mut [Vec3],
+    ) {
+        let chain = follow_chain(tracer, pixel, &sample.ray, MAX_SPECULAR_DEPTH, self.bounces, stream);
         let (direct, indirect) = match chain.hit {
             None => (chain.radiance, Vec3::ZERO),
             Some(hit) => {
-                let direct = chain.radiance + chain.weight * camera_direct_lighting(tracer, &hit, stream);
+                let direct = chain.radiance + chain.weight * camera_direct_lighting(tracer, pixel, &hit, stream);
                 if hit.reflectance == Vec3::ZERO {
                     (direct, Vec3::ZERO)
                 } else {
@@ -71,7 +79,7 @@ impl PixelIntegrator for BruteForceIntegrator {
                             continue;
                         }
                         let ray = Ray::new(hit.spawn(w), w);
-                        sum += incident_radiance(tracer, &ray, self.bounces.saturating_sub(1), true, &mut s).0;
+                        sum += incident_radiance(tracer, pixel, &ray, self.bounces.saturating_sub(1), true, &mut s).0;
                     }
                     // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L per ray.
                     (direct, chain.weight * (hit.reflectance * sum / (side * side) as f32))

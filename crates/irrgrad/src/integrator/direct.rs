@@ -1,6 +1,7 @@
 //! Direct light only: the path tracer with no bounces (next-event estimation and one
 //! environment ray at the first hit).
 use super::path::PathIntegrator;
+use super::pixel_state::PixelState;
 use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::scene::IntegratorDesc;
 use crate::world::Tracer;
@@ -29,7 +30,14 @@ impl PixelIntegrator for DirectIntegrator {
     fn aov_layers(&self) -> &'static [&'static str] {
         &["direct", "indirect"]
     }
-    fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]) {
-        PathIntegrator { max_bounces: 0 }.li(tracer, sample, stream, values)
+    fn li(
+        &self,
+        tracer: &mut Tracer,
+        pixel: &mut PixelState,
+        sample: &CameraSample,
+        stream: &mut Stream,
+        values: &mut [Vec3],
+    ) {
+        PathIntegrator { max_bounces: 0 }.li(tracer, pixel, sample, stream, values)
     }
 }

@@ -2,7 +2,8 @@
 //!
 //! The shape is pbrt-v4's: [`Integrator`] renders a world into a film; a per-pixel integrator
 //! implements [`PixelIntegrator::li`] (pbrt's `RayIntegrator::Li`) and gets the shared pixel
-//! driver ([`crate::exec::render_pixels`]: threads, camera samples, box filter, progress) for
+//! driver ([`crate::exec::render_pixels`]: threads, camera samples, box filter, progress, with
+//! the adaptive sampling of [`adaptive`]: edge samples, outline correction, per-pixel state) for
 //! free; a multi-pass integrator (the irradiance cache) implements [`Integrator::render`]
 //! itself. [`create`] is the one factory (pbrt's `Integrator::Create`): it maps a kind plus the
 //! scene's parameters and the command line's values to an integrator, and names every
@@ -10,16 +11,17 @@
 //!
 //! Adding a per-pixel integrator is one file with a `PixelIntegrator` and a `create`, plus its
 //! `mod` line and one line in the `integrators!` table; `brute_force.rs` was added that way.
+pub mod adaptive;
 pub mod brute_force;
 pub mod direct;
 pub mod irradiance_cache;
 pub mod next_event;
 pub mod path;
+pub mod pixel_state;
 pub mod transport;
 
-use crate::cache::CacheError;
 use crate::embree::Ray;
-use crate::exec::{self, ThreadError};
+use crate::exec::{PixelJob, ThreadError};
 use crate::film::{Aov, Film, OutputError};
 use crate::scene::IntegratorDesc;
 use crate::tile::PixelBounds;
@@ -27,6 +29,7 @@ use crate::world::{Tracer, World};
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::{Sampler, Stream};
 use irrgrad_math::settings::{Choice, Parameters, SettingError, Spec};
+use pixel_state::PixelState;
 
 /// Declares the integrators, one line each: kind, name (command line and scene files), and the
 /// function that makes it from its parameters. Generates [`IntegratorKind`], its names and the
@@ -139,16 +142,10 @@ pub enum IntegratorError {
     #[error(transparent)]
     Threads(#[from] ThreadError),
     #[error(transparent)]
-    CacheFile(#[from] CacheError),
-    #[error("{path}: cannot read the cache file: {source}")]
-    CacheRead { path: String, source: std::io::Error },
-    #[error(transparent)]
     Output(#[from] OutputError),
-    #[error("fill order {order}: {message}")]
-    FillOrder { order: &'static str, message: String },
-    /// A render `irrgrad farm` cannot split, or a farm file that is not what it should be.
-    #[error("{0}")]
-    Farm(String),
+    /// What only the irradiance cache integrator fails at (its files, fill orders, the farm).
+    #[error(transparent)]
+    Cache(#[from] irradiance_cache::CacheIntegratorError),
 }
 
 /// Renders a world into a film.
@@ -184,7 +181,15 @@ pub trait PixelIntegrator: Send + Sync {
     }
     /// Radiance along the sample's ray into `values[0]`; with AOVs, `values[1..]` are the
     /// [`aov_layers`](Self::aov_layers) (otherwise `values` has length 1). `values` is zeroed.
-    fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]);
+    /// `pixel` is the state of the sample's pixel that next-event estimation reads.
+    fn li(
+        &self,
+        tracer: &mut Tracer,
+        pixel: &mut PixelState,
+        sample: &CameraSample,
+        stream: &mut Stream,
+        values: &mut [Vec3],
+    );
 }
 
 impl<T: PixelIntegrator> Integrator for T {
@@ -203,17 +208,18 @@ impl<T: PixelIntegrator> Integrator for T {
         let (spp, threads, layers) = (opts.spp, opts.threads, 1 + names.len());
         let (w, h) = (world.camera.width(), world.camera.height());
         let bounds = opts.crop.unwrap_or(PixelBounds::full(w, h));
-        let run = exec::render_pixels(
-            world,
-            opts.sampler,
-            self.joint_camera_bounce(),
+        let job = PixelJob {
+            sampler: opts.sampler,
+            joint: self.joint_camera_bounce(),
             spp,
             threads,
             layers,
-            opts.progress,
+            progress: opts.progress,
             bounds,
-            |t, raster, s, v| self.li(t, &CameraSample { raster, ray: world.camera.ray(raster) }, s, v),
-        )?;
+        };
+        let run = adaptive::render_pixels(world, job, |t, pixel, raster, s, v| {
+            self.li(t, pixel, &CameraSample { raster, ray: world.camera.ray(raster) }, s, v)
+        })?;
         let mut layers = run.layers.into_iter();
         let image = layers.next().unwrap_or_default();
         let mut film = Film::from_pixels(bounds.width(), bounds.height(), image);

@@ -2,6 +2,8 @@
 //! spot, distant, area), one sample of every light where a scene has few, else of the lights
 //! the scene's light sampler chooses ([`crate::light`]); at a camera hit an area light's
 //! `nsamples` points, stratified, and where many lights compete, two chosen lights.
+use super::pixel_state::PixelState;
+use crate::light::pixel::Receiver;
 use crate::light::{Light, LightSample, LightSamplerKind};
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
@@ -21,20 +23,33 @@ pub(super) fn skip2(stream: &mut Stream) -> Vec2 {
 /// chosen by the scene's light sampler (divided by its probability): by every light's importance
 /// (exhaustive), from the light BVH, which picks an area light's triangle, or by power.
 pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    next_event(tracer, hit, stream, 0)
+    // Deeper vertices choose from the light set itself: the pixel's state is never read.
+    next_event(tracer, &mut PixelState::outside_pixel(), hit, stream, 0)
 }
 
 /// [`direct_lighting`] at a camera hit: where every light is sampled, an area light takes its
 /// `nsamples` points (pbrt-v3's light samples per camera sample), stratified over its surface
 /// ([`Stream::set2`]) and averaged. Deeper vertices (bounces, gathers) take one, as pbrt does.
-pub fn camera_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    next_event(tracer, hit, stream, 1)
+/// Where one light is chosen, the choice reads the pixel's state `pixel`.
+pub fn camera_direct_lighting(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    hit: &SurfaceHit,
+    stream: &mut Stream,
+) -> Vec3 {
+    next_event(tracer, pixel, hit, stream, 1)
 }
 
 /// [`camera_direct_lighting`] with `factor` × each light's `nsamples` (a penumbra pixel's:
-/// [`crate::exec::edges::EdgeMask::light_factor`]).
-pub fn camera_direct_lighting_times(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, factor: u32) -> Vec3 {
-    next_event(tracer, hit, stream, factor.max(1))
+/// [`super::adaptive::PixelPlan::light_factor`]).
+pub fn camera_direct_lighting_times(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    hit: &SurfaceHit,
+    stream: &mut Stream,
+    factor: u32,
+) -> Vec3 {
+    next_event(tracer, pixel, hit, stream, factor.max(1))
 }
 
 /// The largest share one light may have of the exhaustive sampler's importance at a camera hit
@@ -42,8 +57,14 @@ pub fn camera_direct_lighting_times(tracer: &mut Tracer, hit: &SurfaceHit, strea
 pub const CAMERA_SPREAD_SHARE: f32 = 0.15;
 
 /// Next-event estimation at `hit`; `light_samples` 0 at deeper vertices (one sample a light),
-/// else the factor of each light's `nsamples` at a camera hit.
-fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_samples: u32) -> Vec3 {
+/// else the factor of each light's `nsamples` at a camera hit (whose light choice reads `pixel`).
+fn next_event(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    hit: &SurfaceHit,
+    stream: &mut Stream,
+    light_samples: u32,
+) -> Vec3 {
     let lights = &tracer.world.lights;
     let kind = lights.effective_kind();
     if kind == LightSamplerKind::All {
@@ -70,7 +91,7 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
         return sum;
     }
     if light_samples > 0 && kind != LightSamplerKind::Power {
-        return camera_chosen_lights(tracer, hit, stream);
+        return camera_chosen_lights(tracer, pixel, hit, stream);
     }
     let (u_pick, u_point) = (stream.next(), stream.next2());
     if kind == LightSamplerKind::Power {
@@ -91,22 +112,22 @@ fn next_event(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream, light_
 /// Direct light at a camera hit where one light is chosen by importance (the exhaustive
 /// sampler, the light BVH; not `power`, today's comparison arm): where no light has more than
 /// [`CAMERA_SPREAD_SHARE`] of the importance (a receiver among many comparable lights, whose
-/// noise is which of them the one shadow ray tries), and the pixel takes no edge samples, two
+/// noise is which of them the one shadow ray tries), and the pixel is not supersampled
+/// ([`PixelState::supersampled`]), two
 /// lights are chosen and each
 /// shadow-tested, from a pair of a [`Stream::set2`] (so the pixel's choices there stay one
 /// stratified set), each weighted ½; elsewhere one, from the numbers [`direct_lighting`] draws.
 /// The count is a function of the receiver alone, so the estimate stays unbiased. The BVH does
 /// not know the spread: it always takes two. Five dimensions (docs/light-sampling.md, "Edges").
-fn camera_chosen_lights(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    let spread = if tracer.supersampled_pixel { -1.0 } else { CAMERA_SPREAD_SHARE };
+fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let spread = if pixel.supersampled { -1.0 } else { CAMERA_SPREAD_SHARE };
     let lights = &tracer.world.lights;
     let (u_pick, u_point) = (stream.next(), stream.next2());
     let set = stream.set2(2);
     let mut points = [set.point(0), set.point(1), Vec2::new(u_pick, u_point.y)];
     let mut chosen = [None; 3];
-    let (key, footprint) = receiver_key(tracer.world, hit);
-    let share =
-        tracer.pixel_lights.sample_rest_each(lights, key, footprint, &[points[0].x, points[1].x, u_pick], &mut chosen);
+    let receiver = receiver_of(tracer.world, hit);
+    let share = pixel.lights.sample_rest_each(lights, receiver, &[points[0].x, points[1].x, u_pick], &mut chosen);
     let count = if share > spread { 1 } else { 2 };
     if count == 1 {
         (points[0], chosen[0]) = (points[2], chosen[2]);
@@ -122,11 +143,12 @@ fn camera_chosen_lights(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stre
     sum
 }
 
-/// What the pixel's kept light importances ([`crate::light::pixel`]) test a hit by: (position,
-/// shading normal, surface) and one pixel's footprint at its distance.
+/// What the pixel's kept light importances ([`crate::light::pixel`]) test a hit by: position,
+/// shading normal, surface and one pixel's footprint at its distance.
 #[inline]
-pub(super) fn receiver_key(world: &World, hit: &SurfaceHit) -> ((Vec3, Vec3, u64), f32) {
-    ((hit.position, hit.normal, hit.surface_id), world.camera.pixel_footprint(hit.distance))
+pub(super) fn receiver_of(world: &World, hit: &SurfaceHit) -> Receiver {
+    let footprint = world.camera.pixel_footprint(hit.distance);
+    Receiver { position: hit.position, normal: hit.normal, surface_id: hit.surface_id, footprint }
 }
 
 /// The point on the chosen light from the choice's rescaled number `rest` (the light BVH's and

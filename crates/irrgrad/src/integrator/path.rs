@@ -3,6 +3,7 @@
 //! followed by BSDF sampling: see [`super::transport`]): the ground truth the irradiance cache
 //! is compared with.
 use super::next_event::camera_direct_lighting;
+use super::pixel_state::PixelState;
 use super::transport::{camera_bounce_radiance, environment_lighting, reflected_radiance};
 use super::{CameraSample, IntegratorError, PixelIntegrator};
 use crate::embree::{Coherence, Ray};
@@ -105,28 +106,42 @@ impl PixelIntegrator for PathIntegrator {
     fn joint_camera_bounce(&self) -> bool {
         true
     }
-    fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]) {
+    fn li(
+        &self,
+        tracer: &mut Tracer,
+        pixel: &mut PixelState,
+        sample: &CameraSample,
+        stream: &mut Stream,
+        values: &mut [Vec3],
+    ) {
         if values.len() == 1 {
-            values[0] = camera_radiance(tracer, &sample.ray, self.max_bounces, stream);
+            values[0] = camera_radiance(tracer, pixel, &sample.ray, self.max_bounces, stream);
         } else {
-            let split = camera_radiance_split(tracer, &sample.ray, self.max_bounces, stream);
+            let split = camera_radiance_split(tracer, pixel, &sample.ray, self.max_bounces, stream);
             values.copy_from_slice(&[split.direct + split.indirect, split.direct, split.indirect]);
         }
     }
 }
 
 /// Radiance along a camera ray: emission seen directly, plus light reflected with up to
-/// `bounces` diffuse bounces. Rays that miss see the environment.
-pub fn camera_radiance(tracer: &mut Tracer, ray: &Ray, bounces: u32, stream: &mut Stream) -> Vec3 {
+/// `bounces` diffuse bounces. Rays that miss see the environment. `pixel`: the state of the
+/// pixel the ray belongs to ([`PixelState`]).
+pub fn camera_radiance(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    ray: &Ray,
+    bounces: u32,
+    stream: &mut Stream,
+) -> Vec3 {
     match tracer.intersect(ray, Coherence::Coherent) {
         None => tracer.world.environment.radiance(ray.direction),
-        Some(hit) if !hit.bsdf.is_diffuse() => hit.emitted + reflected_radiance(tracer, &hit, bounces, stream),
+        Some(hit) if !hit.bsdf.is_diffuse() => hit.emitted + reflected_radiance(tracer, pixel, &hit, bounces, stream),
         // reflected_radiance's terms, with the camera hit's light samples (`nsamples`).
         Some(hit) => {
             hit.emitted
-                + (camera_direct_lighting(tracer, &hit, stream)
+                + (camera_direct_lighting(tracer, pixel, &hit, stream)
                     + environment_lighting(tracer, &hit, stream)
-                    + camera_bounce_radiance(tracer, &hit, bounces, stream))
+                    + camera_bounce_radiance(tracer, pixel, &hit, bounces, stream))
         }
     }
 }
@@ -141,15 +156,25 @@ pub struct SplitRadiance {
 
 /// [`camera_radiance`] split into direct and indirect parts; the same random numbers in the same
 /// order, so `direct + indirect` equals `camera_radiance` up to rounding.
-pub fn camera_radiance_split(tracer: &mut Tracer, ray: &Ray, bounces: u32, stream: &mut Stream) -> SplitRadiance {
+pub fn camera_radiance_split(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    ray: &Ray,
+    bounces: u32,
+    stream: &mut Stream,
+) -> SplitRadiance {
     let Some(hit) = tracer.intersect(ray, Coherence::Coherent) else {
         return SplitRadiance { direct: tracer.world.environment.radiance(ray.direction), indirect: Vec3::ZERO };
     };
     if !hit.bsdf.is_diffuse() {
         // Mirrors, glass, metals, plastic: what they scatter (direct light included) is `indirect`.
-        return SplitRadiance { direct: hit.emitted, indirect: reflected_radiance(tracer, &hit, bounces, stream) };
+        return SplitRadiance {
+            direct: hit.emitted,
+            indirect: reflected_radiance(tracer, pixel, &hit, bounces, stream),
+        };
     }
-    let direct = hit.emitted + camera_direct_lighting(tracer, &hit, stream);
-    let indirect = environment_lighting(tracer, &hit, stream) + camera_bounce_radiance(tracer, &hit, bounces, stream);
+    let direct = hit.emitted + camera_direct_lighting(tracer, pixel, &hit, stream);
+    let indirect =
+        environment_lighting(tracer, &hit, stream) + camera_bounce_radiance(tracer, pixel, &hit, bounces, stream);
     SplitRadiance { direct, indirect }
 }

@@ -16,53 +16,17 @@
 //! Lambertian vertices are computed exactly as before (images of all-matte scenes unchanged).
 //! Dimensions of a non-Lambertian vertex: the light draws of [`direct_lighting`] (glossy only),
 //! then one 1-D lobe choice and one pair for the BSDF sample.
-use super::next_event::{camera_direct_lighting_times, direct_lighting, joint_point, receiver_key, skip2};
+use super::next_event::{direct_lighting, joint_point, receiver_of, skip2};
+use super::pixel_state::PixelState;
 use crate::bsdf::BsdfSample;
 use crate::embree::{Coherence, Ray};
 use crate::light::{Light, LightId, LightSamplerKind};
-use crate::world::{SurfaceHit, Tracer, World};
+use crate::world::{SurfaceHit, Tracer};
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::{cosine_hemisphere, Frame, Stream};
 use std::f32::consts::FRAC_1_PI;
 
 pub use crate::light::SAMPLE_ALL_LIGHTS_UP_TO;
-
-/// Sub-pixel positions per camera sample at which a pixel on the outline of a light
-/// re-estimates the emission it sees ([`outline_emission_correction`]): at 4 spp, 64 a pixel.
-pub const OUTLINE_EMISSION_SAMPLES: u32 = 16;
-
-/// Whether the image of an emitter's outline crosses pixel (x, y): the camera rays through the
-/// pixel's four corners do not all see the same emission ([`crate::exec::edges`], where renders
-/// compute it once per image for every pixel). Four rays.
-pub fn on_emitter_outline(world: &World, (x, y): (u32, u32)) -> bool {
-    let corners = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
-        .map(|(dx, dy)| crate::exec::edges::corner(world, Vec2::new(x as f32 + dx, y as f32 + dy)));
-    corners[1..].iter().any(|c| crate::exec::edges::emission_differs(&corners[0], c))
-}
-
-/// [`crate::exec::edges::outline_correction`] with [`OUTLINE_EMISSION_SAMPLES`] positions on pixels
-/// [`on_emitter_outline`], zero elsewhere (tests and studies; renders test a per-image mask).
-pub fn outline_emission_correction(
-    tracer: &mut Tracer,
-    sampler: irrgrad_math::sampler::Sampler,
-    (x, y): (u32, u32),
-    sample: u32,
-    raster: Vec2,
-) -> Vec3 {
-    if !on_emitter_outline(tracer.world, (x, y)) {
-        return Vec3::ZERO;
-    }
-    crate::exec::edges::outline_correction(tracer, sampler, (x, y), sample, OUTLINE_EMISSION_SAMPLES, raster)
-}
-
-/// Camera sample `index` of the `spp` samples of pixel (x, y).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct PixelSample {
-    pub x: u32,
-    pub y: u32,
-    pub index: u32,
-    pub spp: u32,
-}
 
 /// How far a camera path follows a specular chain ([`follow_chain`]): at most `max_specular`
 /// specular vertices, and `bounces` for the path a plastic coat's diffuse base takes.
@@ -70,53 +34,6 @@ pub struct PixelSample {
 pub struct ChainDepth {
     pub max_specular: u32,
     pub bounces: u32,
-}
-
-/// How an edge pixel is supersampled: `samples` camera samples in all (a multiple of the
-/// render's spp), `outline` sub-pixel positions per sample for the emission correction of an
-/// outline pixel (≤ 1: none), and `light_factor` times the lights' samples at each.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct EdgeSampling {
-    pub samples: u32,
-    pub outline: u32,
-    pub light_factor: u32,
-}
-
-/// The direct part (emission and direct light at the end of the specular chain, as the cache's
-/// camera samples compute it) summed over camera sample `s`'s share of an edge pixel's extra
-/// positions: a `spp` render whose edge pixel (x, y) takes `n` = `edge.samples` (a multiple of
-/// `spp`) gives sample `s` the samples spp + s·(n/spp − 1) + j, j < n/spp − 1, of the pixel's `n`
-/// ([`crate::exec::camera_sample_of`], drawn as for `n`; under Sobol its first `spp` are the
-/// own samples, so all `n` are one stratified set). Each is uniform over the pixel, so the
-/// mean of the own sample's direct part and these is an unbiased estimate of the pixel's
-/// (`docs/light-sampling.md`, "Edges"). On an outline pixel each adds its
-/// [`crate::exec::edges::outline_correction`] from `edge.outline` positions (> 1).
-pub fn edge_direct_lighting(
-    tracer: &mut Tracer,
-    sampler: irrgrad_math::sampler::Sampler,
-    sample: PixelSample,
-    edge: EdgeSampling,
-    depth: ChainDepth,
-) -> Vec3 {
-    let PixelSample { x, y, index: s, spp } = sample;
-    let EdgeSampling { samples: n, outline, light_factor } = edge;
-    let ChainDepth { max_specular, bounces } = depth;
-    let world = tracer.world;
-    let extra = n / spp.max(1) - 1;
-    let mut sum = Vec3::ZERO;
-    for j in 0..extra {
-        let index = spp + s * extra + j;
-        let (raster, mut stream) = crate::exec::camera_sample_of(world, sampler, false, x, y, index, n);
-        let chain = follow_chain(tracer, &world.camera.ray(raster), max_specular, bounces, &mut stream);
-        sum += chain.radiance;
-        if outline > 1 {
-            sum += crate::exec::edges::outline_correction(tracer, sampler, (x, y), index, outline, raster);
-        }
-        if let Some(hit) = &chain.hit {
-            sum += chain.weight * camera_direct_lighting_times(tracer, hit, &mut stream, light_factor);
-        }
-    }
-    sum
 }
 
 /// A cosine-distributed direction around the shading normal from the stream's next pair (the
@@ -191,32 +108,44 @@ fn environment_map_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut 
 }
 
 /// Radiance leaving `hit` by direct and environment light plus `bounces` further diffuse bounces.
-pub fn reflected_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
-    reflected(tracer, hit, bounces, MAX_SPECULAR_DEPTH, stream)
+pub fn reflected_radiance(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    hit: &SurfaceHit,
+    bounces: u32,
+    stream: &mut Stream,
+) -> Vec3 {
+    reflected(tracer, pixel, hit, bounces, MAX_SPECULAR_DEPTH, stream)
 }
 
 /// pbrt-v2's default `maxspeculardepth`: delta vertices a path follows in a row.
 pub const MAX_SPECULAR_DEPTH: u32 = 5;
 
 /// [`reflected_radiance`] with `specular` delta vertices left in the current chain.
-fn reflected(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, specular: u32, stream: &mut Stream) -> Vec3 {
+fn reflected(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    hit: &SurfaceHit,
+    bounces: u32,
+    specular: u32,
+    stream: &mut Stream,
+) -> Vec3 {
     if hit.bsdf.is_diffuse() {
         return direct_lighting(tracer, hit, stream)
             + environment_lighting(tracer, hit, stream)
-            + bounce_radiance(tracer, hit, bounces, stream);
+            + bounce_radiance(tracer, pixel, hit, bounces, stream);
     }
-    scattered_radiance(tracer, hit, hit.reflectance, bounces, specular, stream)
+    scattered_radiance(tracer, pixel, hit, hit.reflectance, bounces, specular, stream)
 }
 
 /// Solid-angle density with which next-event estimation at `from` draws the point of `next` on
 /// its emitter `id`: the light sampler's probability of that light (of its triangle, for a
 /// mesh: then the point is uniform on the triangle) times the point's density there. The same
 /// sampler as [`mis_direct_lighting`] (power, BVH, or every light), so MIS weights sum to one.
-fn light_point_pdf(tracer: &Tracer, from: &SurfaceHit, next: &SurfaceHit, id: LightId) -> f32 {
+fn light_point_pdf(tracer: &Tracer, pixel: &PixelState, from: &SurfaceHit, next: &SurfaceHit, id: LightId) -> f32 {
     let lights = &tracer.world.lights;
     let Some(light) = lights.lights.get(id.light as usize) else { return 0.0 };
-    let (key, footprint) = receiver_key(tracer.world, from);
-    tracer.pixel_lights.pmf(lights, key, footprint, id)
+    pixel.lights.pmf(lights, receiver_of(tracer.world, from), id)
         * light.pdf_part(id.triangle, from.position, next.position, next.geometric_normal)
 }
 
@@ -247,7 +176,13 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
 /// Light-sampled direct light of a glossy vertex, MIS-weighted against BSDF sampling: the
 /// same light draws (and dimensions) as [`direct_lighting`], with f = `hit.bsdf` over diffuse
 /// albedo `kd` (black: the non-diffuse part only).
-pub fn mis_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, stream: &mut Stream) -> Vec3 {
+pub fn mis_direct_lighting(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    hit: &SurfaceHit,
+    kd: Vec3,
+    stream: &mut Stream,
+) -> Vec3 {
     let count = tracer.world.lights.lights.len();
     if tracer.world.lights.effective_kind() == LightSamplerKind::All {
         let mut sum = Vec3::ZERO;
@@ -261,9 +196,8 @@ pub fn mis_direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, stre
     // The sampler that runs (power, BVH, or exhaustive with the pixel's kept importances), as
     // `next_event` draws; `light_point_pdf` reads the same choice's probabilities.
     let world = tracer.world;
-    let (key, footprint) = receiver_key(world, hit);
     let mut chosen = [None];
-    tracer.pixel_lights.sample_rest_each(&world.lights, key, footprint, &[u_pick], &mut chosen);
+    pixel.lights.sample_rest_each(&world.lights, receiver_of(world, hit), &[u_pick], &mut chosen);
     let Some((id, probability, rest)) = chosen[0] else {
         return Vec3::ZERO;
     };
@@ -295,12 +229,18 @@ fn mis_light_sample(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, id: LightId
 
 /// Emission of `next` reached from `from` by BSDF sample `s`: whole after a delta lobe, else
 /// MIS-weighted against the light sampling of [`mis_direct_lighting`].
-pub fn bsdf_emission(tracer: &Tracer, from: &SurfaceHit, s: &BsdfSample, next: &SurfaceHit) -> Vec3 {
+pub fn bsdf_emission(
+    tracer: &Tracer,
+    pixel: &PixelState,
+    from: &SurfaceHit,
+    s: &BsdfSample,
+    next: &SurfaceHit,
+) -> Vec3 {
     if next.emitted == Vec3::ZERO || s.delta {
         return next.emitted;
     }
     let Some(id) = next.light else { return next.emitted };
-    next.emitted * power_heuristic(s.pdf, light_point_pdf(tracer, from, next, id))
+    next.emitted * power_heuristic(s.pdf, light_point_pdf(tracer, pixel, from, next, id))
 }
 
 /// Whether sample `s` at `hit` leaves on the side its lobe means (reflection above the
@@ -315,6 +255,7 @@ fn consistent_side(hit: &SurfaceHit, s: &BsdfSample) -> bool {
 /// more bounces (the same `bounces` after a delta lobe, of which `specular` more may follow).
 pub fn scattered_radiance(
     tracer: &mut Tracer,
+    pixel: &mut PixelState,
     hit: &SurfaceHit,
     kd: Vec3,
     bounces: u32,
@@ -323,7 +264,7 @@ pub fn scattered_radiance(
 ) -> Vec3 {
     let mut l = Vec3::ZERO;
     if !hit.bsdf.is_delta() {
-        l += mis_direct_lighting(tracer, hit, kd, stream);
+        l += mis_direct_lighting(tracer, pixel, hit, kd, stream);
     }
     let (u_lobe, u) = (stream.next(), stream.next2());
     let Some(s) = hit.bsdf.sample(kd, hit.normal, hit.wo, u_lobe, u) else { return l };
@@ -336,9 +277,9 @@ pub fn scattered_radiance(
     match tracer.intersect(&ray, Coherence::Incoherent) {
         None => l + s.weight * tracer.world.environment.radiance(s.wi),
         Some(next) => {
-            let mut li = bsdf_emission(tracer, hit, &s, &next);
+            let mut li = bsdf_emission(tracer, pixel, hit, &s, &next);
             if let Some(b) = bounces_after {
-                li += reflected(tracer, &next, b, specular_after, stream);
+                li += reflected(tracer, pixel, &next, b, specular_after, stream);
             }
             l + s.weight * li
         }
@@ -365,7 +306,14 @@ pub struct Chain {
 /// a coat over it (plastic) is added to `radiance` by path tracing with `bounces` bounces. A
 /// chain that runs out of depth ends with no hit. A Lambertian first hit adds its emission and
 /// uses no dimensions, so all-matte images are unchanged.
-pub fn follow_chain(tracer: &mut Tracer, ray: &Ray, max_specular: u32, bounces: u32, stream: &mut Stream) -> Chain {
+pub fn follow_chain(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    ray: &Ray,
+    max_specular: u32,
+    bounces: u32,
+    stream: &mut Stream,
+) -> Chain {
     let (mut ray, mut weight, mut radiance, mut length) = (*ray, Vec3::ONE, Vec3::ZERO, 0.0);
     let mut previous: Option<(SurfaceHit, BsdfSample)> = None;
     let mut depth = 0;
@@ -381,13 +329,13 @@ pub fn follow_chain(tracer: &mut Tracer, ray: &Ray, max_specular: u32, bounces: 
         radiance += weight
             * match &previous {
                 None => hit.emitted,
-                Some((from, s)) => bsdf_emission(tracer, from, s, &hit),
+                Some((from, s)) => bsdf_emission(tracer, pixel, from, s, &hit),
             };
         length += hit.distance;
         if hit.bsdf.is_diffuse() || hit.reflectance != Vec3::ZERO {
             if !hit.bsdf.is_diffuse() {
                 // The coat over the diffuse base: its own MIS direct light and sampled ray.
-                radiance += weight * scattered_radiance(tracer, &hit, Vec3::ZERO, bounces, max_specular, stream);
+                radiance += weight * scattered_radiance(tracer, pixel, &hit, Vec3::ZERO, bounces, max_specular, stream);
             }
             hit.distance = length;
             return Chain { hit: Some(hit), radiance, weight };
@@ -397,7 +345,7 @@ pub fn follow_chain(tracer: &mut Tracer, ray: &Ray, max_specular: u32, bounces: 
         }
         depth += 1;
         if !hit.bsdf.is_delta() {
-            radiance += weight * mis_direct_lighting(tracer, &hit, Vec3::ZERO, stream);
+            radiance += weight * mis_direct_lighting(tracer, pixel, &hit, Vec3::ZERO, stream);
         }
         let (u_lobe, u) = (stream.next(), stream.next2());
         let Some(s) = hit.bsdf.sample(Vec3::ZERO, hit.normal, hit.wo, u_lobe, u) else {
@@ -414,22 +362,41 @@ pub fn follow_chain(tracer: &mut Tracer, ray: &Ray, max_specular: u32, bounces: 
 
 /// Radiance leaving `hit` by light that arrives over one cosine-weighted diffuse bounce (which
 /// itself carries `bounces - 1` more); zero when `bounces` is 0. Always takes two dimensions.
-pub fn bounce_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
-    bounce(tracer, hit, bounces, false, stream)
+pub fn bounce_radiance(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    hit: &SurfaceHit,
+    bounces: u32,
+    stream: &mut Stream,
+) -> Vec3 {
+    bounce(tracer, pixel, hit, bounces, false, stream)
 }
 
 /// [`bounce_radiance`] at the path tracer's camera hit: the bounce direction is the pair that
 /// completes the camera sample's 4-D point ([`Stream::joint2`]; its sub-pixel position was
 /// drawn with [`Stream::pixel2`]), so pixel position and bounce are stratified together.
-pub fn camera_bounce_radiance(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, stream: &mut Stream) -> Vec3 {
-    bounce(tracer, hit, bounces, true, stream)
+pub fn camera_bounce_radiance(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    hit: &SurfaceHit,
+    bounces: u32,
+    stream: &mut Stream,
+) -> Vec3 {
+    bounce(tracer, pixel, hit, bounces, true, stream)
 }
 
-fn bounce(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, joint: bool, stream: &mut Stream) -> Vec3 {
+fn bounce(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    hit: &SurfaceHit,
+    bounces: u32,
+    joint: bool,
+    stream: &mut Stream,
+) -> Vec3 {
     let Some(w) = cosine_direction(hit, bounces > 0, joint, stream) else { return Vec3::ZERO };
     let ray = Ray::new(hit.spawn(w), w);
     // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L.
-    hit.reflectance * incident_radiance(tracer, &ray, bounces - 1, false, stream).0
+    hit.reflectance * incident_radiance(tracer, pixel, &ray, bounces - 1, false, stream).0
 }
 
 /// Radiance arriving along `ray` (towards its origin) and the hit distance (∞ on a miss).
@@ -440,6 +407,7 @@ fn bounce(tracer: &mut Tracer, hit: &SurfaceHit, bounces: u32, joint: bool, stre
 /// rays: the cache's camera hits take no environment sample of their own).
 pub fn incident_radiance(
     tracer: &mut Tracer,
+    pixel: &mut PixelState,
     ray: &Ray,
     bounces: u32,
     environment_on_miss: bool,
@@ -450,6 +418,6 @@ pub fn incident_radiance(
             let l = if environment_on_miss { tracer.world.environment.radiance(ray.direction) } else { Vec3::ZERO };
             (l, f32::INFINITY)
         }
-        Some(hit) => (reflected_radiance(tracer, &hit, bounces, stream), hit.distance),
+        Some(hit) => (reflected_radiance(tracer, pixel, &hit, bounces, stream), hit.distance),
     }
 }

@@ -34,18 +34,23 @@ pub const SAME_PLACE_FOOTPRINTS: f32 = 2.0;
 /// exact pass).
 const LOCAL_STACK: usize = 16;
 
-/// Where the pixel's importances were evaluated.
-#[derive(Clone, Copy, Debug)]
-struct Receiver {
-    position: Vec3,
-    normal: Vec3,
-    surface_id: u64,
+/// A camera hit as the kept importances test it: where the pixel's importances were evaluated,
+/// or a later hit that may use them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Receiver {
+    pub position: Vec3,
+    /// The shading normal.
+    pub normal: Vec3,
+    pub surface_id: u64,
+    /// One pixel's footprint at the hit's distance (world units): how far the kept
+    /// importances reach around it.
+    pub footprint: f32,
 }
 
 impl Receiver {
-    /// Whether `hit` (one pixel `footprint` wide) may use this receiver's importances.
-    fn reaches(&self, hit: &Receiver, footprint: f32) -> bool {
-        let reach = SAME_PLACE_FOOTPRINTS * footprint;
+    /// Whether `hit` may use this receiver's importances (within its own footprints).
+    fn reaches(&self, hit: &Receiver) -> bool {
+        let reach = SAME_PLACE_FOOTPRINTS * hit.footprint;
         self.surface_id == hit.surface_id
             && self.normal.dot(hit.normal) >= SAME_NORMAL_COS
             && (self.position - hit.position).length_squared() <= reach * reach
@@ -94,24 +99,22 @@ impl PixelLights {
         self.used = 0;
     }
 
-    /// [`LightSet::sample_rest_each`] for a camera hit at `position` (shading normal `normal`,
-    /// on surface `surface_id`, one pixel `footprint` wide there): from the first of the pixel's
+    /// [`LightSet::sample_rest_each`] for a camera hit `receiver`: from the first of the pixel's
     /// kept receivers that the tests of the module doc let it use; else, while the pixel keeps
     /// fewer than [`KEPT_RECEIVERS`], from its own importances, kept as a new receiver; else
     /// the exact pass. Returns the largest light's share of the choice.
     pub fn sample_rest_each(
         &mut self,
         lights: &LightSet,
-        (position, normal, surface_id): (Vec3, Vec3, u64),
-        footprint: f32,
+        receiver: Receiver,
         u: &[f32],
         out: &mut [Option<(LightId, f32, Option<f32>)>],
     ) -> f32 {
+        let Receiver { position, normal, .. } = receiver;
         if !Self::usable(self.active, lights) {
             return lights.sample_rest_each(position, normal, u, out);
         }
-        let receiver = Receiver { position, normal, surface_id };
-        let slot = match self.reaching(&receiver, footprint) {
+        let slot = match self.reaching(&receiver) {
             Some(slot) => {
                 self.reused += 1;
                 slot
@@ -139,8 +142,8 @@ impl PixelLights {
     }
 
     /// The first of the pixel's kept receivers that `hit` may use.
-    fn reaching(&self, hit: &Receiver, footprint: f32) -> Option<usize> {
-        self.kept[..self.used].iter().position(|k| k.receiver.reaches(hit, footprint))
+    fn reaching(&self, hit: &Receiver) -> Option<usize> {
+        self.kept[..self.used].iter().position(|k| k.receiver.reaches(hit))
     }
 
     /// Whether the kept importances can serve a hit at all.
@@ -157,15 +160,9 @@ impl PixelLights {
     /// the MIS weight of a BSDF-sampled ray that meets the light. It reads the kept receiver
     /// the choice at this hit read (the first that reaches it: receivers kept after the
     /// choice come later).
-    pub fn pmf(
-        &self,
-        lights: &LightSet,
-        (position, normal, surface_id): (Vec3, Vec3, u64),
-        footprint: f32,
-        id: LightId,
-    ) -> f32 {
-        let receiver = Receiver { position, normal, surface_id };
-        let slot = Self::usable(self.active, lights).then(|| self.reaching(&receiver, footprint)).flatten();
+    pub fn pmf(&self, lights: &LightSet, receiver: Receiver, id: LightId) -> f32 {
+        let Receiver { position, normal, .. } = receiver;
+        let slot = Self::usable(self.active, lights).then(|| self.reaching(&receiver)).flatten();
         let Some(kept) = slot.map(|k| &self.kept[k]) else { return lights.pmf(position, normal, id) };
         let Some(slot) = lights.exhaustive().slot_of_light(id.light) else { return 0.0 };
         kept.with_local(lights, position, normal, |local, total| {
@@ -279,14 +276,14 @@ mod tests {
         let set = lights();
         let mut pixel = PixelLights::default();
         pixel.begin_pixel();
-        let receiver = (Vec3::new(0.1, 0.0, 0.0), Vec3::Y, 7);
+        let receiver = Receiver { position: Vec3::new(0.1, 0.0, 0.0), normal: Vec3::Y, surface_id: 7, footprint: 0.01 };
         let mut out = [None; 1];
         // Probability of each light over many stratified numbers, against the one reported.
         let n = 200_000;
         let mut counts = [0u32; 14];
         let mut reported = [0.0f32; 14];
         for i in 0..n {
-            pixel.sample_rest_each(&set, receiver, 0.01, &[(i as f32 + 0.5) / n as f32], &mut out);
+            pixel.sample_rest_each(&set, receiver, &[(i as f32 + 0.5) / n as f32], &mut out);
             let (id, p, rest) = out[0].expect("a light");
             assert!(p > 0.0 && (0.0..1.0).contains(&rest.unwrap()));
             counts[id.light as usize] += 1;
@@ -308,17 +305,17 @@ mod tests {
         // exact pass, which gives the lights facing away nothing.
         assert_eq!((pixel.evaluated, pixel.reused), (1, n - 1));
         for surface in 8..8 + KEPT_RECEIVERS as u64 {
-            pixel.sample_rest_each(&set, (receiver.0, receiver.1, surface), 0.01, &[0.0], &mut out);
+            pixel.sample_rest_each(&set, Receiver { surface_id: surface, ..receiver }, &[0.0], &mut out);
             let kept = surface < 7 + KEPT_RECEIVERS as u64;
             assert_eq!(out[0].unwrap().0.light % 3 == 0, kept, "surface {surface}");
         }
         assert_eq!((pixel.evaluated, pixel.reused), (1 + KEPT_RECEIVERS as u64, n - 1));
         // Each kept receiver serves its own surface.
-        pixel.sample_rest_each(&set, (receiver.0, receiver.1, 9), 0.01, &[0.0], &mut out);
+        pixel.sample_rest_each(&set, Receiver { surface_id: 9, ..receiver }, &[0.0], &mut out);
         assert_eq!((pixel.evaluated, pixel.reused), (1 + KEPT_RECEIVERS as u64, n));
         // Outside a pixel nothing is kept (nor counted).
         pixel.end_pixel();
-        pixel.sample_rest_each(&set, receiver, 0.01, &[0.5], &mut out);
+        pixel.sample_rest_each(&set, receiver, &[0.5], &mut out);
         assert_eq!((pixel.evaluated, pixel.reused), (1 + KEPT_RECEIVERS as u64, n));
     }
 }

@@ -7,6 +7,7 @@ use crate::cache::{CacheSettings, Hemisphere, Record};
 use crate::camera::Camera;
 use crate::embree::Ray;
 use crate::exec::crew::{Crew, CrewJob};
+use crate::integrator::pixel_state::PixelState;
 use crate::integrator::transport::incident_radiance;
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
@@ -50,7 +51,8 @@ pub struct GatherJob<'a> {
 
 impl GatherJob<'_> {
     /// Traces direction `w` with `stream`: incident radiance with `bounces − 1` further bounces
-    /// and the environment on a miss.
+    /// and the environment on a miss. A gather ray belongs to no pixel's camera samples: its
+    /// vertices keep no light importances ([`PixelState::outside_pixel`]).
     fn trace(&self, tracer: &mut Tracer, (w, mut stream): (Vec3, Stream)) -> StratumResult {
         let before = tracer.rays;
         if w.dot(self.hit.geometric_normal) <= 0.0 {
@@ -65,7 +67,8 @@ impl GatherJob<'_> {
             };
         }
         let ray = Ray::new(self.hit.spawn(w), w);
-        let (l, dist) = incident_radiance(tracer, &ray, self.bounces.saturating_sub(1), true, &mut stream);
+        let pixel = &mut PixelState::outside_pixel();
+        let (l, dist) = incident_radiance(tracer, pixel, &ray, self.bounces.saturating_sub(1), true, &mut stream);
         let inv_distance = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
         StratumResult { radiance: l, inv_distance, direction: w, rays: tracer.rays - before, below_surface: false }
     }

@@ -4,11 +4,13 @@
 //!
 //! Light split (see [`crate::integrator::transport`]): at a camera hit x0 the radiance is
 //! emitted + camera_direct_lighting(x0) + ρ/π·E(x0), with no environment sample at x0 — the
-//! environment arrives through gather rays that miss. On pixels where an emitter's outline
-//! crosses the image, the emission a camera sample sees is estimated from more sub-pixel
-//! positions ([`outline_correction`], mean zero); on edge pixels ([`crate::exec::edges`]) the
-//! direct part of each camera sample averages more sub-pixel positions
-//! ([`edge_direct_lighting`]). A gather ray carries `incident_radiance(.., bounces − 1,
+//! environment arrives through gather rays that miss. Camera samples are planned by the
+//! adaptive sampling component ([`crate::integrator::adaptive`], as
+//! [`Refinements::CACHE`](crate::integrator::adaptive::Refinements::CACHE) says): on pixels
+//! where an emitter's outline crosses the image, the emission a camera sample sees is estimated
+//! from more sub-pixel positions (the outline correction, mean zero); on edge pixels the direct
+//! part of each camera sample averages more sub-pixel positions; on penumbra pixels its lights
+//! take more samples. A gather ray carries `incident_radiance(.., bounces − 1,
 //! environment_on_miss = true)`, so the cache converges to the path tracer with
 //! `max_bounces = bounces`.
 //!
@@ -25,6 +27,7 @@
 //! `one_sidedness` (per pixel, the mean over its samples with ≥ 1 contributing record of
 //! [`crate::cache::Interpolation::one_sidedness`], §6.3 item 4; 0 where none).
 mod cache_file;
+mod error;
 mod gather;
 mod pass_part;
 mod passes;
@@ -36,9 +39,10 @@ mod tiled;
 
 use cache_file::binding;
 pub use cache_file::{binding_settings, world_fingerprint};
+pub use error::CacheIntegratorError;
 pub use gather::pixel_footprint;
 pub use stats::{CacheStats, PassStats, PhaseTime, Utilisation};
-pub use tiled::{tile_pixels, PartFiles, ReadPart};
+pub use tiled::{tile_pixels, NamedBytes, PartFiles, ReadPart, TileStep};
 
 /// The gather of a record at `hit` — `rays` directions of `hemisphere` jittered by `key`,
 /// carrying `bounces` bounces — traced on the calling thread (for tests and studies; renders
@@ -71,15 +75,14 @@ pub fn gather_adaptive_at(
     gather::trace_gather(&job, gather::GatherThreads::Serial)
 }
 
+use super::adaptive::{AdaptiveSampling, PixelState};
 use super::next_event::camera_direct_lighting_times;
-use super::transport::{edge_direct_lighting, follow_chain, ChainDepth, EdgeSampling, PixelSample};
+use super::transport::{follow_chain, ChainDepth};
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{sort_by_block, OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
 use crate::camera::Camera;
-use crate::exec::edges::EdgeMask;
-use crate::exec::edges::{outline_correction, outline_positions};
-use crate::exec::{camera_sample, progress_bar, thread_pool};
+use crate::exec::{camera_sample, progress_bar, thread_pool, Pixel, PixelSample};
 use crate::film::{srgb_bytes, write_bytes, write_png_rgb, Aov, Film};
 use crate::scene::IntegratorDesc;
 use crate::tile::PixelBounds;
@@ -204,12 +207,13 @@ impl PixelSum {
     }
 }
 
-/// What a pass's camera samples take: the sampler, the image's edge pixels, whether they are
-/// shaded (direct light) and how far they follow specular chains.
+/// What a pass's camera samples take: the sampler, the image's adaptive sampling (edge,
+/// outline and penumbra pixels), whether they are shaded (direct light) and how far they follow
+/// specular chains.
 #[derive(Clone, Copy)]
 pub(super) struct CameraSampling<'a> {
     sampler: Sampler,
-    edges: &'a EdgeMask,
+    adaptive: &'a AdaptiveSampling,
     shade: bool,
     depth: ChainDepth,
 }
@@ -231,9 +235,9 @@ fn trace_camera(world: &World, how: CameraSampling, pixels: &[u32], spp: u32, ou
         .map(|(out, chunk)| {
             let start = Instant::now();
             let mut tracer = world.tracer();
-            let samples = chunk
-                .iter()
-                .flat_map(|&pixel| (0..spp).map(move |index| PixelSample { x: pixel % w, y: pixel / w, index, spp }));
+            let samples = chunk.iter().flat_map(|&pixel| {
+                (0..spp).map(move |index| PixelSample { pixel: Pixel::of_index(pixel, w), index, spp })
+            });
             for (slot, sample) in out.iter_mut().zip(samples) {
                 *slot = camera_hit(&mut tracer, how, sample);
             }
@@ -244,34 +248,33 @@ fn trace_camera(world: &World, how: CameraSampling, pixels: &[u32], spp: u32, ou
 }
 
 /// Camera sample `sample`: its first diffuse hit and, if `how.shade`, its direct light
-/// ([`trace_camera`]); on an edge pixel that direct light is the mean over the sample's own
-/// position and its share of the pixel's extra ones ([`edge_direct_lighting`]), on an outline
-/// pixel its emission is corrected ([`outline_correction`]). A pure function of its arguments.
+/// ([`trace_camera`]); as the adaptive sampling plans the pixel ([`AdaptiveSampling::plan`]),
+/// on an edge pixel that direct light is the mean over the sample's own position and its share
+/// of the pixel's extra ones ([`AdaptiveSampling::edge_direct_lighting`]), on an outline pixel
+/// its emission is corrected, on a penumbra pixel its lights take more samples. A pure
+/// function of its arguments: its pixel state is its own ([`Refinements::CACHE`](super::adaptive::Refinements::CACHE)).
 fn camera_hit(tracer: &mut crate::world::Tracer, how: CameraSampling, sample: PixelSample) -> CameraHit {
     let world = tracer.world;
-    let PixelSample { x, y, index: s, spp } = sample;
-    let (raster, mut stream) = camera_sample(world, how.sampler, x, y, s, spp);
+    let spp = sample.spp;
+    let plan = how.adaptive.plan(sample.pixel, spp);
+    let mut state = PixelState::outside_pixel();
+    how.adaptive.begin_pixel(&mut state, &plan);
+    let (raster, mut stream) = camera_sample(world, how.sampler, sample);
     let ray = world.camera.ray(raster);
-    let chain = follow_chain(tracer, &ray, how.depth.max_specular, how.depth.bounces, &mut stream);
-    // An edge pixel's light samples are already many (n / spp positions each): no factor.
-    let n = how.edges.samples(x, y, spp);
-    let light_factor = if n > spp { 1 } else { how.edges.light_factor(x, y) };
+    let chain = follow_chain(tracer, &mut state, &ray, how.depth.max_specular, how.depth.bounces, &mut stream);
     let mut base = match &chain.hit {
         None => chain.radiance,
         Some(hit) if how.shade => {
-            chain.radiance + chain.weight * camera_direct_lighting_times(tracer, hit, &mut stream, light_factor)
+            let direct = camera_direct_lighting_times(tracer, &mut state, hit, &mut stream, plan.light_factor);
+            chain.radiance + chain.weight * direct
         }
         Some(_) => Vec3::ZERO,
     };
     if how.shade {
-        let outline = if how.edges.on_outline(x, y) { outline_positions(n) } else { 0 };
-        if outline > 1 {
-            base += outline_correction(tracer, how.sampler, (x, y), s, outline, raster);
-        }
-        if n > spp {
-            let edge = EdgeSampling { samples: n, outline, light_factor };
-            let extra = edge_direct_lighting(tracer, how.sampler, sample, edge, how.depth);
-            base = (base + extra) / (n / spp) as f32;
+        base += how.adaptive.outline_term(tracer, &plan, sample, raster);
+        if plan.supersampled {
+            let extra = how.adaptive.edge_direct_lighting(tracer, &mut state, sample, &plan, how.depth);
+            base = (base + extra) / (plan.samples / spp) as f32;
         }
     }
     CameraHit { raster, hit: chain.hit, base, weight: chain.weight }
@@ -292,10 +295,8 @@ fn check_passes(passes: &[Pass], w: u32, h: u32, order: &'static str) -> Result<
     for pass in passes {
         for &p in &pass.pixels {
             let Some(count) = shaded.get_mut(p as usize) else {
-                return Err(IntegratorError::FillOrder {
-                    order,
-                    message: format!("lists pixel {p} outside the image"),
-                });
+                let message = format!("lists pixel {p} outside the image");
+                return Err(CacheIntegratorError::FillOrder { order, message }.into());
             };
             if pass.shade {
                 *count = count.saturating_add(1);
@@ -303,10 +304,10 @@ fn check_passes(passes: &[Pass], w: u32, h: u32, order: &'static str) -> Result<
         }
     }
     match shaded.iter().position(|&c| c != 1) {
-        Some(p) => Err(IntegratorError::FillOrder {
-            order,
-            message: format!("shades pixel {p} {} times (must be once)", shaded[p]),
-        }),
+        Some(p) => {
+            let message = format!("shades pixel {p} {} times (must be once)", shaded[p]);
+            Err(CacheIntegratorError::FillOrder { order, message }.into())
+        }
         None => Ok(()),
     }
 }
@@ -319,8 +320,9 @@ impl IrradianceCacheIntegrator {
             return Ok(Cache::new(world.bounds, s.max_error, s.neighbour_clamp));
         };
         let name = path.display().to_string();
-        let data = read_cache_file(path).map_err(|source| IntegratorError::CacheRead { path: name.clone(), source })?;
-        let records = file::decode(&data, &name, &binding(s, world))?;
+        let data =
+            read_cache_file(path).map_err(|source| CacheIntegratorError::CacheRead { path: name.clone(), source })?;
+        let records = file::decode(&data, &name, &binding(s, world)).map_err(CacheIntegratorError::from)?;
         Ok(Cache::from_records(world.bounds, s.max_error, s.neighbour_clamp, records))
     }
 

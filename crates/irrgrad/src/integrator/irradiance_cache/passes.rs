@@ -11,6 +11,7 @@ use super::stats::PhaseSums;
 use crate::cache::order::{block_of, PassKind};
 use crate::cache::{Cache, CacheSettings, LookupParams, LookupScratch, Neighbourhood, Record};
 use crate::exec::crew::with_crew;
+use crate::integrator::adaptive::{AdaptiveSampling, Refinements};
 use crate::integrator::transport::ChainDepth;
 use crate::world::{SurfaceHit, World};
 use glam::{Vec2, Vec3};
@@ -39,9 +40,9 @@ pub struct Context<'a> {
     pub sampler: Sampler,
     /// Scene diagonal: the largest record radius.
     pub diagonal: f32,
-    /// The image's edge and outline pixels (whose camera samples' direct light takes more
-    /// sub-pixel positions: `transport::edge_direct_lighting`).
-    pub edges: crate::exec::edges::EdgeMask,
+    /// The image's adaptive sampling (edge, outline and penumbra pixels, whose camera samples'
+    /// direct part takes more sub-pixel positions or light samples), as the cache takes it.
+    pub adaptive: AdaptiveSampling,
     /// The camera samples of the chunk being run, kept from chunk to chunk (and pass to pass)
     /// so that their memory is allocated once.
     pub camera_samples: std::sync::Mutex<Vec<CameraHit>>,
@@ -73,14 +74,14 @@ impl<'a> Context<'a> {
         let diagonal = (world.bounds.1 - world.bounds.0).length();
         let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
         let full = crate::tile::PixelBounds::full(world.camera.width(), world.camera.height());
-        let edges = crate::exec::edges::EdgeMask::new(world, full, sampler.edge_samples);
-        Context { world, settings, sampler, diagonal, edges, camera_samples: Default::default() }
+        let adaptive = AdaptiveSampling::new(world, full, sampler, Refinements::CACHE);
+        Context { world, settings, sampler, diagonal, adaptive, camera_samples: Default::default() }
     }
 
     /// What this render's camera samples take; `shade`: with their direct light.
     pub(super) fn camera_sampling(&self, shade: bool) -> super::CameraSampling<'_> {
         let depth = ChainDepth { max_specular: self.settings.max_specular_depth, bounces: self.settings.bounces };
-        super::CameraSampling { sampler: self.sampler, edges: &self.edges, shade, depth }
+        super::CameraSampling { sampler: self.sampler, adaptive: &self.adaptive, shade, depth }
     }
 
     /// Interpolates the cache at sample `s` (one of `pixel`'s samples; empty: unknown); where

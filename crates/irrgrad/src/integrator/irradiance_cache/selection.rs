@@ -3,7 +3,7 @@
 use super::PixelSum;
 use crate::cache::order::{selection_neighbours, PSR_STRIDE};
 use crate::embree::Coherence;
-use crate::exec::camera_sample;
+use crate::exec::{camera_sample, Pixel, PixelSample};
 use crate::world::World;
 use glam::Vec3;
 use irrgrad_math::sampler::Sampler;
@@ -72,7 +72,8 @@ pub(super) fn select_pixels(
             if lum.iter().any(|l| (l - mean).abs() > tolerance * mean.max(1e-4)) {
                 return (p, None, 0);
             }
-            let (raster, _) = camera_sample(world, sampler, p % w, p / w, 0, spp);
+            let (raster, _) =
+                camera_sample(world, sampler, PixelSample { pixel: Pixel::of_index(p, w), index: 0, spp });
             let mut tracer = world.tracer();
             let own = PixelSurface::of_hit(&tracer.intersect(&world.camera.ray(raster), Coherence::Coherent));
             (p, (Some(own) == surface).then_some(ns), tracer.rays)

@@ -25,6 +25,7 @@
 //! A part made with another code path than the reader's world is refused: its records and
 //! pixels are not the ones this job's other steps make (`docs/portability.md`).
 use super::cache_file::binding;
+use super::error::CacheIntegratorError;
 use super::gather::Counters;
 use super::pass_part::{ImageInProgress, PassPart};
 use super::passes::Context;
@@ -33,7 +34,7 @@ use super::{cache_file::read_cache_file, camera_hit, run_order, IrradianceCacheI
 use crate::cache::file::{self, code_path_label, CODE_PATH_BYTES};
 use crate::cache::order::{block_of, OrderKind, Pass, PassKind};
 use crate::cache::{Cache, LookupParams, Record};
-use crate::integrator::transport::PixelSample;
+use crate::exec::{Pixel, PixelSample};
 use crate::integrator::{IntegratorError, RenderOptions, RenderOutput};
 use crate::world::World;
 use glam::Vec3;
@@ -48,13 +49,34 @@ const PIXELS_MAGIC: &[u8; 8] = b"IRRGRADP";
 /// Part-file version (2: the code path).
 const VERSION: u32 = 2;
 
-/// A step's part files: (records, pixels) bytes.
-pub type PartFiles = (Vec<u8>, Vec<u8>);
+/// A step's part files' bytes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PartFiles {
+    /// The records the tile made.
+    pub records: Vec<u8>,
+    /// The tile's pixel sums.
+    pub pixels: Vec<u8>,
+}
 
-/// A part as read back: each file's name (for errors) and bytes.
+/// One part file as read back: its name (for errors) and bytes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NamedBytes {
+    pub name: String,
+    pub bytes: Vec<u8>,
+}
+
+/// A part as read back.
 pub struct ReadPart {
-    pub records: (String, Vec<u8>),
-    pub pixels: (String, Vec<u8>),
+    pub records: NamedBytes,
+    pub pixels: NamedBytes,
+}
+
+/// Which farm step a tile's pass is: pass `pass` over tile `tile` of `tiles`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TileStep {
+    pub pass: usize,
+    pub tile: u32,
+    pub tiles: u32,
 }
 
 /// A part file's counters and timings.
@@ -73,7 +95,7 @@ pub fn tile_pixels(pass: &Pass, width: u32, tiles: u32, tile: u32) -> Vec<u32> {
 }
 
 fn farm_error(message: String) -> IntegratorError {
-    IntegratorError::Farm(message)
+    CacheIntegratorError::Farm(message).into()
 }
 
 impl IrradianceCacheIntegrator {
@@ -116,8 +138,9 @@ impl IrradianceCacheIntegrator {
     pub fn read_cache(&self, world: &World, path: &Path) -> Result<Cache, IntegratorError> {
         let s = &self.settings;
         let name = path.display().to_string();
-        let data = read_cache_file(path).map_err(|source| IntegratorError::CacheRead { path: name.clone(), source })?;
-        let records = file::decode(&data, &name, &binding(s, world))?;
+        let data =
+            read_cache_file(path).map_err(|source| CacheIntegratorError::CacheRead { path: name.clone(), source })?;
+        let records = file::decode(&data, &name, &binding(s, world)).map_err(CacheIntegratorError::from)?;
         Ok(Cache::from_records(world.bounds, s.max_error, s.neighbour_clamp, records))
     }
 
@@ -126,15 +149,16 @@ impl IrradianceCacheIntegrator {
         file::encode(cache.records(), &binding(&self.settings, world))
     }
 
-    /// Runs pass `pass` over tile `tile` of `tiles` against `cache` (the cache after the earlier
-    /// passes' merges) and returns the part files' bytes.
+    /// Runs pass `step.pass` over tile `step.tile` of `step.tiles` against `cache` (the cache
+    /// after the earlier passes' merges) and returns the part files' bytes.
     pub fn run_tile(
         &self,
         world: &World,
         opts: &RenderOptions,
         mut cache: Cache,
-        (pass, tile, tiles): (usize, u32, u32),
+        step: TileStep,
     ) -> Result<PartFiles, IntegratorError> {
+        let TileStep { pass, tile, tiles } = step;
         let passes = self.splittable_passes(world, opts)?;
         let Some(p) = passes.get(pass) else {
             return Err(farm_error(format!("pass {pass} does not exist (the render has {})", passes.len())));
@@ -148,20 +172,15 @@ impl IrradianceCacheIntegrator {
         let hidden = indicatif::ProgressBar::hidden();
         let part = pool.install(|| ctx.run_pass(&mut cache, p, &pixels, &params, opts.spp, threads, None, &hidden));
         let id = PartId { pass: pass as u32, tile, tiles, code_path: world.code_path().to_string() };
-        Ok((encode_records(&part, &id), encode_pixels(&part, &id, opts.aov)))
+        Ok(PartFiles { records: encode_records(&part, &id), pixels: encode_pixels(&part, &id, opts.aov) })
     }
 
     /// Merges the records of every tile's part of one pass (`records`: the records files'
     /// names and bytes) into `cache`, in canonical order.
-    pub fn merge_parts(
-        &self,
-        world: &World,
-        cache: &mut Cache,
-        records: &[(String, Vec<u8>)],
-    ) -> Result<(), IntegratorError> {
+    pub fn merge_parts(&self, world: &World, cache: &mut Cache, records: &[NamedBytes]) -> Result<(), IntegratorError> {
         let code_path = world.code_path().to_string();
         let mut all = Vec::new();
-        for (name, bytes) in records {
+        for NamedBytes { name, bytes } in records {
             all.extend(decode_records(bytes, name, &code_path)?.records);
         }
         let records = all;
@@ -192,8 +211,9 @@ impl IrradianceCacheIntegrator {
             for (k, pass) in passes.iter().enumerate() {
                 let mut whole = PassPart::default();
                 for part in parts(k)? {
-                    let mut tile = decode_records(&part.records.1, &part.records.0, &code_path)?;
-                    decode_pixels(&part.pixels.1, &part.pixels.0, &code_path, &mut tile, &ctx, opts.spp)?;
+                    let (records, pixels) = (&part.records, &part.pixels);
+                    let mut tile = decode_records(&records.bytes, &records.name, &code_path)?;
+                    decode_pixels(&pixels.bytes, &pixels.name, &code_path, &mut tile, &ctx, opts.spp)?;
                     whole.extend(tile);
                 }
                 frame.apply(&ctx, &mut cache, pass, whole, opts.spp);
@@ -370,7 +390,7 @@ fn decode_records(data: &[u8], name: &str, code_path: &str) -> Result<PassPart, 
     let summary: Summary = serde_json::from_slice(c.take(n)?)
         .map_err(|e| farm_error(format!("{name}: bad summary in farm part file: {e}")))?;
     let n = c.count(1)?;
-    let records = file::decode(c.take(n)?, name, &file::Binding::default())?;
+    let records = file::decode(c.take(n)?, name, &file::Binding::default()).map_err(CacheIntegratorError::from)?;
     let keys = c.count(8)?;
     if keys != records.len() {
         return Err(farm_error(format!("{name}: {keys} keys for {} records", records.len())));
@@ -424,7 +444,7 @@ fn decode_pixels(
         .map_init(
             || ctx.world.tracer(),
             |tracer, &(pixel, sample, old)| {
-                let hit = camera_hit(tracer, how, PixelSample { x: pixel % w, y: pixel / w, index: sample, spp });
+                let hit = camera_hit(tracer, how, PixelSample { pixel: Pixel::of_index(pixel, w), index: sample, spp });
                 Revisit { pixel, sample, hit, old }
             },
         )
