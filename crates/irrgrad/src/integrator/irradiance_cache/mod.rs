@@ -92,11 +92,10 @@ use glam::Vec3;
 use irrgrad_math::declare_settings;
 use irrgrad_math::sampler::Sampler;
 use irrgrad_math::settings::{Kind, Parameters, Spec};
-use pass_part::ImageInProgress;
+use pass_part::{ImageInProgress, PassRun};
 use passes::Context;
 use rayon::prelude::*;
-use samples::{CameraHit, Shaded};
-use std::f32::consts::FRAC_1_PI;
+use samples::{CameraHit, PixelSum};
 use std::time::Instant;
 
 const fn path_setting(name: &'static str, help: &'static str) -> Spec {
@@ -169,41 +168,6 @@ impl Integrator for IrradianceCacheIntegrator {
         let pool = thread_pool(opts.threads)?;
         let threads = pool.current_num_threads();
         pool.install(|| self.render_in_pool(world, opts, threads))
-    }
-}
-
-/// Per-pixel sums of the shaded samples (already divided by spp).
-#[derive(Clone, Copy, Debug, Default)]
-pub(super) struct PixelSum {
-    color: Vec3,
-    direct: Vec3,
-    /// ρ/π·E at the first hit: the counterpart of the path tracer's `indirect` AOV.
-    indirect: Vec3,
-    irradiance: Vec3,
-    records: f32,
-    /// Sum and count of the samples' one-sidedness (samples with ≥ 1 contributing record).
-    one_sided: f32,
-    one_sided_samples: u32,
-}
-
-impl PixelSum {
-    /// Adds a sample's direct part (`w` = 1/spp).
-    fn add_base(&mut self, s: &CameraHit, w: f32) {
-        self.color += s.base * w;
-        self.direct += s.base * w;
-    }
-
-    /// Adds (`w` = 1/spp) or removes (`w` = −1/spp) a sample's interpolated part.
-    fn add(&mut self, reflectance: Vec3, sh: &Shaded, w: f32) {
-        let reflected = reflectance * FRAC_1_PI * sh.irradiance * w;
-        self.color += reflected;
-        self.indirect += reflected;
-        self.irradiance += sh.irradiance * w;
-        self.records += sh.records as f32 * w;
-        if let Some(o) = sh.one_sided {
-            self.one_sided += o * w.signum();
-            self.one_sided_samples = self.one_sided_samples.wrapping_add_signed(w.signum() as i32);
-        }
     }
 }
 
@@ -360,7 +324,8 @@ impl IrradianceCacheIntegrator {
         for pass in &passes {
             let params = base_params.scaled(pass.error_scale);
             let pixels = run_order(pass, pass.pixels.clone(), w);
-            let part = ctx.run_pass(&mut cache, pass, &pixels, &params, spp, threads, frame.earlier(), &bar);
+            let run = PassRun { pass, pixels: &pixels, params: &params, spp, threads, earlier: frame.earlier() };
+            let part = run.run(&ctx, &mut cache, &bar);
             frame.apply(&ctx, &mut cache, pass, part, spp);
         }
         bar.finish_and_clear();

@@ -5,10 +5,11 @@
 //! both make the same records and pixels (§4.6 of `docs/irradiance-caching.md`).
 use super::gather::Counters;
 use super::passes::{reshade, Chunk, Context};
+use super::samples::PixelSum;
 use super::samples::Revisit;
 use super::selection::{interpolate_pixel, select_pixels, PixelSurface};
 use super::stats::PhaseSums;
-use super::{trace_camera, CacheStats, PassStats, PixelSum};
+use super::{trace_camera, CacheStats, PassStats};
 use crate::cache::order::{block_of, Pass, PassKind};
 use crate::cache::{Cache, LookupParams, Record};
 use glam::Vec3;
@@ -84,37 +85,42 @@ fn chunks(pixels: &[u32], max: usize, width: u32, by_block: bool) -> Vec<&[u32]>
     out
 }
 
-impl Context<'_> {
-    /// Runs `pass` over its pixels `pixels` (all of the pass's, or the whole blocks of a tile)
-    /// with the cache `cache` of the earlier passes: the sequential and shared kinds insert their
-    /// records into it as they go; the snapshot kinds leave it as it is and return theirs.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn run_pass(
-        &self,
-        cache: &mut Cache,
-        pass: &Pass,
-        pixels: &[u32],
-        params: &LookupParams,
-        spp: u32,
-        threads: usize,
-        earlier: Option<Earlier>,
-        progress: &indicatif::ProgressBar,
-    ) -> PassPart {
-        let width = self.world.camera.width();
+/// One pass run over some of its pixels: what [`PassRun::run`] needs besides the runners'
+/// [`Context`] and the cache.
+pub(super) struct PassRun<'p> {
+    pub pass: &'p Pass,
+    /// All of the pass's pixels, or the whole blocks of a tile, in run order.
+    pub pixels: &'p [u32],
+    /// The lookups' parameters, scaled for the pass.
+    pub params: &'p LookupParams,
+    pub spp: u32,
+    /// Threads the gathers may use.
+    pub threads: usize,
+    /// What pixel selection reads of the earlier passes (`None`: no selection).
+    pub earlier: Option<Earlier<'p>>,
+}
+
+impl PassRun<'_> {
+    /// Runs the pass over its pixels with the runners of `ctx` and the cache `cache` of the
+    /// earlier passes: the sequential and shared kinds insert their records into it as they
+    /// go; the snapshot kinds leave it as it is and return theirs.
+    pub(super) fn run(self, ctx: &Context, cache: &mut Cache, progress: &indicatif::ProgressBar) -> PassPart {
+        let PassRun { pass, pixels, params, spp, threads, earlier } = self;
+        let width = ctx.world.camera.width();
         let snapshot = matches!(pass.kind, PassKind::Snapshot | PassKind::Reshade);
         let mut part = PassPart { visits: pixels.len() as u64, ..Default::default() };
         let records_before = cache.len();
         let chunk_pixels = (CHUNK_SAMPLES / spp as usize).max(1);
-        let mut samples = self.camera_samples.lock().unwrap_or_else(|e| e.into_inner());
+        let mut samples = ctx.camera_samples.lock().unwrap_or_else(|e| e.into_inner());
         let samples = &mut *samples;
         for chunk_of_pass in chunks(pixels, chunk_pixels, width, snapshot) {
             let t_camera = Instant::now();
             let shaded_pixels;
             let pixels = match &earlier {
                 Some(e) if pass.shade => {
-                    let tolerance = self.settings.pixel_tolerance;
+                    let tolerance = ctx.settings.pixel_tolerance;
                     let (selected, shade, rays) =
-                        select_pixels(self.world, self.sampler, chunk_of_pass, spp, e.surfaces, e.sums, tolerance);
+                        select_pixels(ctx.world, ctx.sampler, chunk_of_pass, spp, e.surfaces, e.sums, tolerance);
                     part.rays += rays;
                     part.selected += selected.len() as u64;
                     for (p, ns) in &selected {
@@ -127,15 +133,15 @@ impl Context<'_> {
                 _ => chunk_of_pass,
             };
             // Camera hits and direct light of the chunk, in parallel (independent of the cache).
-            let how = self.camera_sampling(pass.shade);
+            let how = ctx.camera_sampling(pass.shade);
             let t_trace = Instant::now();
-            let (camera_rays, busy) = trace_camera(self.world, how, pixels, spp, samples);
+            let (camera_rays, busy) = trace_camera(ctx.world, how, pixels, spp, samples);
             part.phases.camera.add(t_trace.elapsed().as_secs_f64(), busy);
             part.rays += camera_rays;
             part.camera_seconds += t_camera.elapsed().as_secs_f64();
             let chunk = Chunk { pixels, samples, spp };
             let (counters, phases) = (&mut part.counters, &mut part.phases);
-            let (shaded, records) = self.run_chunk(pass.kind, cache, params, &chunk, threads, counters, phases);
+            let (shaded, records) = ctx.run_chunk(pass.kind, cache, params, &chunk, threads, counters, phases);
             part.records.extend(records);
             let inv_spp = 1.0 / spp as f32;
             for (k, &pixel) in pixels.iter().enumerate() {

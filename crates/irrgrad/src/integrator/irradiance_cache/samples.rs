@@ -1,8 +1,9 @@
 //! The per-sample values every pass runner shares: a camera sample's hit, what the cache gave
-//! it, and a sample a reshade pass looks up again.
+//! it, a sample a reshade pass looks up again, and the per-pixel sums they add to.
 use crate::cache::{Interpolation, Record};
 use crate::world::SurfaceHit;
 use glam::{Vec2, Vec3};
+use std::f32::consts::FRAC_1_PI;
 
 /// A camera sample: where it hits and its direct light.
 #[derive(Clone, Copy, Debug)]
@@ -55,4 +56,39 @@ pub struct Revisit {
     pub hit: CameraHit,
     /// Its value before the merge.
     pub old: Shaded,
+}
+
+/// Per-pixel sums of the shaded samples (already divided by spp).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PixelSum {
+    pub color: Vec3,
+    pub direct: Vec3,
+    /// ρ/π·E at the first hit: the counterpart of the path tracer's `indirect` AOV.
+    pub indirect: Vec3,
+    pub irradiance: Vec3,
+    pub records: f32,
+    /// Sum and count of the samples' one-sidedness (samples with ≥ 1 contributing record).
+    pub one_sided: f32,
+    pub one_sided_samples: u32,
+}
+
+impl PixelSum {
+    /// Adds a sample's direct part (`w` = 1/spp).
+    pub fn add_base(&mut self, s: &CameraHit, w: f32) {
+        self.color += s.base * w;
+        self.direct += s.base * w;
+    }
+
+    /// Adds (`w` = 1/spp) or removes (`w` = −1/spp) a sample's interpolated part.
+    pub fn add(&mut self, reflectance: Vec3, sh: &Shaded, w: f32) {
+        let reflected = reflectance * FRAC_1_PI * sh.irradiance * w;
+        self.color += reflected;
+        self.indirect += reflected;
+        self.irradiance += sh.irradiance * w;
+        self.records += sh.records as f32 * w;
+        if let Some(o) = sh.one_sided {
+            self.one_sided += o * w.signum();
+            self.one_sided_samples = self.one_sided_samples.wrapping_add_signed(w.signum() as i32);
+        }
+    }
 }

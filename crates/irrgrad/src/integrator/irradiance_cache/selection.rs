@@ -1,6 +1,6 @@
 //! Pixel selection for the psr order (Akimoto, Mase & Suenaga 1991, "Pixel-selected ray
 //! tracing"): which pixels of a level are interpolated from their coarser neighbours.
-use super::PixelSum;
+use super::samples::PixelSum;
 use crate::cache::order::{selection_neighbours, PSR_STRIDE};
 use crate::embree::Coherence;
 use crate::exec::{camera_sample, Pixel, PixelSample};

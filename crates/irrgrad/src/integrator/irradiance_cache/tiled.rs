@@ -27,10 +27,11 @@
 use super::cache_file::binding;
 use super::error::CacheIntegratorError;
 use super::gather::Counters;
-use super::pass_part::{ImageInProgress, PassPart};
+use super::pass_part::{ImageInProgress, PassPart, PassRun};
 use super::passes::Context;
+use super::samples::PixelSum;
 use super::samples::{Revisit, Shaded};
-use super::{cache_file::read_cache_file, camera_hit, run_order, IrradianceCacheIntegrator, PixelSum};
+use super::{cache_file::read_cache_file, camera_hit, run_order, IrradianceCacheIntegrator};
 use crate::cache::file::{self, code_path_label, CODE_PATH_BYTES};
 use crate::cache::order::{block_of, OrderKind, Pass, PassKind};
 use crate::cache::{Cache, LookupParams, Record};
@@ -170,7 +171,8 @@ impl IrradianceCacheIntegrator {
         let ctx = Context::new(world, &self.settings, opts.sampler);
         let params = LookupParams::new(&self.settings).scaled(p.error_scale);
         let hidden = indicatif::ProgressBar::hidden();
-        let part = pool.install(|| ctx.run_pass(&mut cache, p, &pixels, &params, opts.spp, threads, None, &hidden));
+        let run = PassRun { pass: p, pixels: &pixels, params: &params, spp: opts.spp, threads, earlier: None };
+        let part = pool.install(|| run.run(&ctx, &mut cache, &hidden));
         let id = PartId { pass: pass as u32, tile, tiles, code_path: world.code_path().to_string() };
         Ok(PartFiles { records: encode_records(&part, &id), pixels: encode_pixels(&part, &id, opts.aov) })
     }
