@@ -3,9 +3,10 @@
 //! samples): which pixels are edge, outline and penumbra pixels ([`EdgeMask`], from corner
 //! rays), how many camera samples each pixel takes and what its samples add ([`PixelPlan`]),
 //! the outline correction of the emission a pixel sees ([`outline_correction`]), the extra
-//! positions of an edge pixel's direct part ([`edge_direct_lighting`]), and the per-pixel state
-//! next-event estimation is passed ([`PixelState`], opened and closed per pixel as the driver's
-//! [`Refinements`] say). Models: pbrt-v4's `EvaluatePixelSample`, Mitsuba's `adaptive`.
+//! positions of an edge pixel's direct part ([`AdaptiveSampling::edge_direct_lighting`]), and
+//! the per-pixel state next-event estimation is passed ([`PixelState`], opened and closed per
+//! pixel as the driver's [`Refinements`] say). Models: pbrt-v4's `EvaluatePixelSample`,
+//! Mitsuba's `adaptive`.
 //!
 //! Edge pixels: where a silhouette, a crease or an emitter's outline crosses a pixel, decided
 //! from geometry alone (docs/light-sampling.md, "Edges").
@@ -403,8 +404,8 @@ impl Refinements {
     /// the reshade pass and the farm's replay trace single samples again out of their pixel's
     /// order, so nothing is kept from one sample to the next, and its camera hits choose lights
     /// as a pixel that is not supersampled does (its edge pixel's direct part already averages
-    /// the extra positions of [`edge_direct_lighting`]; its images and cache files were made
-    /// so). Its penumbra pixels take the light factor.
+    /// the extra positions of [`AdaptiveSampling::edge_direct_lighting`]; its images and cache
+    /// files were made so). Its penumbra pixels take the light factor.
     pub const CACHE: Refinements =
         Refinements { kept_importances: false, supersampled_light_choice: false, penumbra_light_samples: true };
 }

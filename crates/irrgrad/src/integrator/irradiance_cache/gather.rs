@@ -1,5 +1,6 @@
 //! Tracing a record's gather: the cache's [`GatherPlan`] makes the directions, this traces
 //! them with the path tracer's transport and hands the radiance back to the cache.
+use super::samples::RecordSite;
 use crate::cache::gather::{gather_key, ExtraSample, GatherPlan, GatherSamples, StratumResult};
 use crate::cache::gradients::{harmonic_mean_distance, irradiance};
 use crate::cache::record::{make_record, Footprint};
@@ -241,23 +242,20 @@ impl Counters {
     }
 }
 
-/// Makes a new record at the hit of camera sample `sample` of `pixel` (seen at `raster`):
-/// gathers with `threads` (fewer rays where the record's footprint is below the minimum
-/// spacing, §3.9), then the cache's [`make_record`].
-#[allow(clippy::too_many_arguments)]
+/// Makes a new record at `site` (the hit of a camera sample): gathers with `threads` (fewer
+/// rays where the record's footprint is below the minimum spacing, §3.9), then the cache's
+/// [`make_record`] (`diagonal`: the scene's, the largest radius).
 pub fn create_record<'w>(
     world: &'w World,
     settings: &CacheSettings,
     sampler: Sampler,
     diagonal: f32,
-    raster: Vec2,
-    hit: &SurfaceHit,
-    pixel: u32,
-    sample: u32,
-    refused: u32,
+    site: &RecordSite,
     threads: GatherThreads<'_, 'w>,
     counters: &mut Counters,
 ) -> Record {
+    let RecordSite { raster, hit, pixel, sample, refused } = *site;
+    let hit = &hit;
     let t0 = Instant::now();
     let busy = Arc::new(BusyClock::default());
     let key = gather_key(pixel as u64, sample as u64);

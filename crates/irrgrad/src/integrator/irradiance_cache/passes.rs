@@ -6,7 +6,7 @@
 //! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::gather::{create_record, fallback_irradiance, Counters, GatherThreads};
 use super::reuse::{crowded_window, pixel_surface_turns, predict_reuse, Reuse};
-use super::samples::{CameraHit, Revisit, Shaded};
+use super::samples::{CameraHit, LayeredCache, RecordSite, Revisit, Shaded};
 use super::stats::PhaseSums;
 use crate::cache::order::{block_of, PassKind};
 use crate::cache::{Cache, CacheSettings, LookupParams, LookupScratch, Neighbourhood, Record};
@@ -62,9 +62,14 @@ impl Chunk<'_> {
         &self.samples[i / spp * spp..(i / spp + 1) * spp]
     }
 
-    /// (pixel, sample index within the pixel) of sample `i`.
-    fn pixel_sample(&self, i: usize) -> (u32, u32) {
-        (self.pixels[i / self.spp as usize], (i % self.spp as usize) as u32)
+    /// The pixel (row-major index) of sample `i`.
+    fn pixel_of(&self, i: usize) -> u32 {
+        self.pixels[i / self.spp as usize]
+    }
+
+    /// The index of sample `i` within its pixel's samples.
+    fn sample_of(&self, i: usize) -> u32 {
+        (i % self.spp as usize) as u32
     }
 }
 
@@ -95,13 +100,13 @@ impl<'a> Context<'a> {
         scratch: &mut LookupScratch,
         counters: &mut Counters,
     ) -> Lookup {
-        self.look_up_layered((cache, None), params, s, pixel, scratch, counters)
+        self.look_up_layered(LayeredCache { cache, overlay: None }, params, s, pixel, scratch, counters)
     }
 
-    /// [`Context::look_up`] in `cache` with a block's overlay of new records over it.
+    /// [`Context::look_up`] in the cache with a block's overlay of new records over it.
     fn look_up_layered(
         &self,
-        (cache, overlay): (&Cache, Option<&Cache>),
+        layers: LayeredCache,
         params: &LookupParams,
         s: &CameraHit,
         pixel: &[CameraHit],
@@ -109,6 +114,7 @@ impl<'a> Context<'a> {
         counters: &mut Counters,
     ) -> Lookup {
         let Some(hit) = s.needs_irradiance() else { return Lookup::None };
+        let LayeredCache { cache, overlay } = layers;
         let ball = pixel_ball(self.world, pixel);
         let found = cache.interpolate_layered_near(overlay, hit.position, hit.normal, ball, params, scratch);
         counters.lookups += 1;
@@ -117,7 +123,7 @@ impl<'a> Context<'a> {
         if let Some(r) = found {
             return Lookup::Found(Shaded::from_lookup(r));
         }
-        match predict_reuse(self.settings, (cache, overlay), scratch, pixel) {
+        match predict_reuse(self.settings, layers, scratch, pixel) {
             // §3.10 sign 1: the refused sub-pixel records around, blended.
             Reuse::SubPixelNeighbours
                 if let Some(r) = cache.blend_refused(overlay, hit.position, hit.normal, scratch) =>
@@ -176,20 +182,9 @@ impl<'a> Context<'a> {
         threads: GatherThreads<'_, 'a>,
         c: &mut Counters,
     ) -> Record {
-        let (pixel, sample) = chunk.pixel_sample(i);
-        create_record(
-            self.world,
-            self.settings,
-            self.sampler,
-            self.diagonal,
-            chunk.samples[i].raster,
-            hit,
-            pixel,
-            sample,
-            refused,
-            threads,
-            c,
-        )
+        let (raster, pixel, sample) = (chunk.samples[i].raster, chunk.pixel_of(i), chunk.sample_of(i));
+        let site = RecordSite { raster, hit: *hit, pixel, sample, refused };
+        create_record(self.world, self.settings, self.sampler, self.diagonal, &site, threads, c)
     }
 
     /// Runs one chunk of a pass of `kind`; returns each sample's value and, for the snapshot
@@ -346,10 +341,7 @@ impl<'a> Context<'a> {
         let width = self.world.camera.width();
         let samples = chunk.samples;
         let block = |i: usize| block_of(chunk.pixels[i / chunk.spp as usize], width);
-        let key = |i: usize| {
-            let (pixel, s) = chunk.pixel_sample(i);
-            pixel as u64 * chunk.spp as u64 + s as u64
-        };
+        let key = |i: usize| chunk.pixel_of(i) as u64 * chunk.spp as u64 + chunk.sample_of(i) as u64;
         let mut overlays: HashMap<u32, Cache> = HashMap::new();
         let mut shaded = vec![Shaded::default(); samples.len()];
         let mut todo: Vec<usize> = (0..samples.len()).filter(|&i| samples[i].needs_irradiance().is_some()).collect();
@@ -366,7 +358,7 @@ impl<'a> Context<'a> {
                     let found = batch
                         .iter()
                         .map(|&i| {
-                            let layers = (cache, overlays.get(&block(i)));
+                            let layers = LayeredCache { cache, overlay: overlays.get(&block(i)) };
                             let pixel = chunk.pixel_samples(i);
                             (i, self.look_up_layered(layers, params, &samples[i], pixel, &mut scratch, &mut c))
                         })

@@ -3,8 +3,8 @@
 //! neighbours or to a few bounce rays. Each depends only on the cache the lookup saw and on
 //! the miss's own pixel, so every machine of a farm decides alike (§4.6).
 use super::gather::Counters;
-use super::samples::CameraHit;
-use crate::cache::{Cache, CacheSettings, LookupScratch};
+use super::samples::{CameraHit, LayeredCache};
+use crate::cache::{CacheSettings, LookupScratch};
 use crate::embree::Coherence;
 use crate::world::World;
 use glam::{Vec2, Vec3};
@@ -40,13 +40,14 @@ pub enum Reuse {
 /// samples (`pixel`) alone.
 pub fn predict_reuse(
     settings: &CacheSettings,
-    (cache, overlay): (&Cache, Option<&Cache>),
+    layers: LayeredCache,
     scratch: &LookupScratch,
     pixel: &[CameraHit],
 ) -> Reuse {
     if settings.fallback_rays == 0 || !settings.interpolate || settings.spacing_bound == 0 {
         return Reuse::Expected;
     }
+    let LayeredCache { cache, overlay } = layers;
     let p_min = settings.min_pixel_spacing;
     let mut refused = scratch.refused_records();
     if scratch.refused_within_spacing() >= SUB_PIXEL_REFUSED {
@@ -167,7 +168,7 @@ mod tests {
     fn sign_one_fires(subpixel: f32, footprint_pixels: f32) -> bool {
         use crate::cache::{LookupParams, Record};
         let s = CacheSettings { footprint_pixels, ..CacheSettings::default() };
-        let mut cache = Cache::new((Vec3::splat(-1.0), Vec3::splat(1.0)), s.max_error, false);
+        let mut cache = crate::cache::Cache::new((Vec3::splat(-1.0), Vec3::splat(1.0)), s.max_error, false);
         let (t, min_radius) = (30f32.to_radians(), 1.0);
         for sign in [1.0, -1.0] {
             cache.insert(Record {
@@ -188,7 +189,7 @@ mod tests {
         let mut scratch = LookupScratch::default();
         assert!(cache.interpolate(Vec3::ZERO, Vec3::Z, &LookupParams::new(&s), &mut scratch).is_none());
         assert_eq!(scratch.refused_within_spacing(), 2);
-        predict_reuse(&s, (&cache, None), &scratch, &[]) == Reuse::SubPixelNeighbours
+        predict_reuse(&s, LayeredCache { cache: &cache, overlay: None }, &scratch, &[]) == Reuse::SubPixelNeighbours
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The per-sample values every pass runner shares: a camera sample's hit, what the cache gave
 //! it, a sample a reshade pass looks up again, and the per-pixel sums they add to.
-use crate::cache::{Interpolation, Record};
+use crate::cache::{Cache, Interpolation, Record};
 use crate::world::SurfaceHit;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
@@ -56,6 +56,25 @@ pub struct Revisit {
     pub hit: CameraHit,
     /// Its value before the merge.
     pub old: Shaded,
+}
+
+/// The records a lookup sees: the cache, and a block's overlay of new records over it (the
+/// snapshot runner's, §4.6), if any.
+#[derive(Clone, Copy)]
+pub struct LayeredCache<'c> {
+    pub cache: &'c Cache,
+    pub overlay: Option<&'c Cache>,
+}
+
+/// Where a new record is made: the hit of camera sample `sample` of `pixel` (a row-major index),
+/// seen at `raster`, where the lookup refused `refused` records within the minimum spacing.
+#[derive(Clone, Copy, Debug)]
+pub struct RecordSite {
+    pub raster: Vec2,
+    pub hit: SurfaceHit,
+    pub pixel: u32,
+    pub sample: u32,
+    pub refused: u32,
 }
 
 /// Per-pixel sums of the shaded samples (already divided by spp).
