@@ -1,5 +1,6 @@
 //! Tracing a record's gather: the cache's [`GatherPlan`] makes the directions, this traces
 //! them with the path tracer's transport and hands the radiance back to the cache.
+use super::samples::RecordSite;
 use crate::cache::gather::{gather_key, ExtraSample, GatherPlan, GatherSamples, StratumResult};
 use crate::cache::gradients::{harmonic_mean_distance, irradiance};
 use crate::cache::record::{make_record, Footprint};
@@ -7,6 +8,7 @@ use crate::cache::{CacheSettings, Hemisphere, Record};
 use crate::camera::Camera;
 use crate::embree::Ray;
 use crate::exec::crew::{Crew, CrewJob};
+use crate::integrator::pixel_state::PixelState;
 use crate::integrator::transport::incident_radiance;
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
@@ -50,7 +52,8 @@ pub struct GatherJob<'a> {
 
 impl GatherJob<'_> {
     /// Traces direction `w` with `stream`: incident radiance with `bounces − 1` further bounces
-    /// and the environment on a miss.
+    /// and the environment on a miss. A gather ray belongs to no pixel's camera samples: its
+    /// vertices keep no light importances ([`PixelState::outside_pixel`]).
     fn trace(&self, tracer: &mut Tracer, (w, mut stream): (Vec3, Stream)) -> StratumResult {
         let before = tracer.rays;
         if w.dot(self.hit.geometric_normal) <= 0.0 {
@@ -65,7 +68,8 @@ impl GatherJob<'_> {
             };
         }
         let ray = Ray::new(self.hit.spawn(w), w);
-        let (l, dist) = incident_radiance(tracer, &ray, self.bounces.saturating_sub(1), true, &mut stream);
+        let pixel = &mut PixelState::outside_pixel();
+        let (l, dist) = incident_radiance(tracer, pixel, &ray, self.bounces.saturating_sub(1), true, &mut stream);
         let inv_distance = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
         StratumResult { radiance: l, inv_distance, direction: w, rays: tracer.rays - before, below_surface: false }
     }
@@ -238,23 +242,20 @@ impl Counters {
     }
 }
 
-/// Makes a new record at the hit of camera sample `sample` of `pixel` (seen at `raster`):
-/// gathers with `threads` (fewer rays where the record's footprint is below the minimum
-/// spacing, §3.9), then the cache's [`make_record`].
-#[allow(clippy::too_many_arguments)]
+/// Makes a new record at `site` (the hit of a camera sample): gathers with `threads` (fewer
+/// rays where the record's footprint is below the minimum spacing, §3.9), then the cache's
+/// [`make_record`] (`diagonal`: the scene's, the largest radius).
 pub fn create_record<'w>(
     world: &'w World,
     settings: &CacheSettings,
     sampler: Sampler,
     diagonal: f32,
-    raster: Vec2,
-    hit: &SurfaceHit,
-    pixel: u32,
-    sample: u32,
-    refused: u32,
+    site: &RecordSite,
     threads: GatherThreads<'_, 'w>,
     counters: &mut Counters,
 ) -> Record {
+    let RecordSite { raster, hit, pixel, sample, refused } = *site;
+    let hit = &hit;
     let t0 = Instant::now();
     let busy = Arc::new(BusyClock::default());
     let key = gather_key(pixel as u64, sample as u64);
