@@ -516,7 +516,7 @@ fn sized_reference_depends_only_on_its_batches() {
     let (fresh, s) = progressive::sized_to_arms(&fresh_dir, &scene, &world1, plan(3), &one_thread, &never).unwrap();
     assert!(s.capped && s.batches == 3 && fresh.origin == ReferenceOrigin::Rendered, "{s:?}");
     // Its estimated error agrees with its error against 256× the rays (within a factor of 1.5).
-    let fine = BruteForceIntegrator { rays: 16 * 256, bounces: 1 }.render(&world1, &one_thread).unwrap().film;
+    let fine = BruteForceIntegrator { rays: 16 * 256, bounces: 1, batch: 0 }.render(&world1, &one_thread).unwrap().film;
     let indirect = |f: &Film| f.rgb_layer("indirect").unwrap().to_vec();
     let measured = irrgrad_math::metrics::compare(&indirect(&fresh.film), &indirect(&fine), None).mean_abs_rel;
     let estimate = fresh.noise.unwrap().indirect.unwrap().estimate;
@@ -551,7 +551,7 @@ fn batch_zero_is_the_brute_force_image() {
     let scene = scene(tmp.path());
     let (_device, world, opts) = world_and_options(&scene, 2);
     let kind = ReferenceKind::BruteForce { rays: 16 };
-    let whole = BruteForceIntegrator { rays: 16, bounces: 1 }.render(&world, &opts).unwrap().film;
+    let whole = BruteForceIntegrator { rays: 16, bounces: 1, batch: 0 }.render(&world, &opts).unwrap().film;
     let batch0 = progressive::render_batch(kind, 0, &world, 1, &opts).unwrap().film;
     let batch1 = progressive::render_batch(kind, 1, &world, 1, &opts).unwrap().film;
     assert_eq!(batch0.pixels, whole.pixels);

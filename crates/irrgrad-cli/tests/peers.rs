@@ -22,7 +22,7 @@ fn peers_render_the_write_up_scene_in_the_same_units() {
     let desc = irrgrad::scene::load(&irrgrad_cli::bench::cache::writeup_path()).unwrap();
     let world = World::build(&device, &desc, SIZE, SIZE).unwrap();
     let opts = RenderOptions { spp: 1, threads: 2, aov: true, ..Default::default() };
-    let reference = BruteForceIntegrator { rays: 1024, bounces: 1 }.render(&world, &opts).unwrap().film;
+    let reference = BruteForceIntegrator { rays: 1024, bounces: 1, batch: 0 }.render(&world, &opts).unwrap().film;
     let direct = reference.rgb_layer("direct").unwrap();
     let keep =
         peers::edge_mask(direct, Some(&peers::geometry_buffer(&world)), SIZE, SIZE, &peers::light_pixels(&world));

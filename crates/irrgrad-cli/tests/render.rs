@@ -38,7 +38,7 @@ fn sobol_images_are_identical_for_one_two_and_seven_threads() {
     let cache = CacheSettings { order: OrderKind::Psr, gather_rays: 64, bounces: 2, ..Default::default() };
     let integrators: [Box<dyn Integrator>; 3] = [
         Box::new(PathIntegrator { max_bounces: 2 }),
-        Box::new(BruteForceIntegrator { rays: 16, bounces: 2 }),
+        Box::new(BruteForceIntegrator { rays: 16, bounces: 2, batch: 0 }),
         Box::new(IrradianceCacheIntegrator::new(cache)),
     ];
     let bits = |f: &Film| f.pixels.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();

@@ -103,7 +103,7 @@ impl BenchSettings {
                 || {
                     if rendered.is_none() {
                         let reference =
-                            BruteForceIntegrator { rays: self.reference_paths, bounces: self.cache.bounces };
+                            BruteForceIntegrator { rays: self.reference_paths, bounces: self.cache.bounces, batch: 0 };
                         let opts =
                             RenderOptions { spp: self.spp, threads: self.threads, aov: true, ..Default::default() };
                         rendered = Some(reference.render(world, &opts)?.film);

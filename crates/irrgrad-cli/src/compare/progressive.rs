@@ -4,7 +4,7 @@
 //! done (the report then says so).
 //!
 //! Each batch is an estimate of its own: the brute-force reference's batch `b` draws its bounce
-//! rays from a gather domain of its own ([`GatherBatch`]; batch 0 is exactly the brute-force
+//! rays from a gather domain of its own ([`BruteForceIntegrator::batch`]; batch 0 is exactly the brute-force
 //! integrator's image), the path tracer's batch `b` renders with a seed of its own; every batch
 //! keeps the arms' camera samples (brute force) or the arms' spp-independent pixel estimate
 //! (path tracer). The reference is the mean of the batches, summed in batch order, so it is a
@@ -15,15 +15,13 @@ use super::reference::{cache_key, Reference, ReferenceKind, ReferenceNoise, Refe
 use super::reference::{REFERENCE_EXR, REFERENCE_KEY};
 use super::CompareError as Error;
 use glam::Vec3;
-use irrgrad::embree::Ray;
 use irrgrad::film::{Aov, Film};
-use irrgrad::integrator::next_event::camera_direct_lighting;
+use irrgrad::integrator::brute_force::BruteForceIntegrator;
 use irrgrad::integrator::path::PathIntegrator;
-use irrgrad::integrator::transport::{follow_chain, incident_radiance, MAX_SPECULAR_DEPTH};
-use irrgrad::integrator::{CameraSample, Integrator, PixelIntegrator, RenderOptions};
-use irrgrad::world::{Tracer, World};
+use irrgrad::integrator::{Integrator, RenderOptions};
+use irrgrad::world::World;
 use irrgrad_math::metrics::EPSILON;
-use irrgrad_math::sampler::{cosine_hemisphere, hash3, mix64, Frame, Sampler, Stream};
+use irrgrad_math::sampler::{hash3, mix64, Sampler};
 use serde::Serialize;
 use serde_json::Value;
 use std::path::Path;
@@ -34,10 +32,7 @@ pub const BATCHES_EXR: &str = "reference-batches.exr";
 pub const MAX_BATCHES: u32 = 16;
 /// The estimate compares two halves, so at least two batches.
 pub const MIN_BATCHES: u32 = 2;
-/// The brute-force integrator's domain of bounce streams (`integrator/brute_force.rs`): batch 0
-/// uses it as that integrator does, so that batch 0 is its image.
-const BRUTE_FORCE_DOMAIN: u64 = 0x5eed_0f7e_5f00;
-/// Salt of the gather domains and seeds of batches 1, 2, ….
+/// Salt of the path tracer's seeds of batches 1, 2, ….
 const BATCH_SALT: u64 = 0xba7c_4e50_f2ef;
 
 /// Bounce rays per camera sample of one brute-force batch when `--reference-rays` is not given:
@@ -51,77 +46,6 @@ pub fn batch_rays(spp: u32) -> u32 {
 
 /// Samples per pixel of one path-traced batch when `--reference-spp` is not given.
 pub const BATCH_SPP: u32 = super::DEFAULT_REFERENCE_SPP / 4;
-
-/// One batch of the brute-force reference: the brute-force integrator's estimate (emission and
-/// next-event direct light at the camera sample, then `rays` stratified cosine-distributed
-/// bounce rays, each carrying `bounces − 1` further bounces), with the bounce rays drawn from
-/// the batch's own gather domain, so that batches are independent and share the camera sample
-/// and its direct light. It repeats `BruteForceIntegrator::li` with that one change (batch 0 is
-/// that integrator's image; a test checks), as the renderer's integrator takes no batch.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct GatherBatch {
-    /// Bounce rays per camera sample (rounded up to a square grid).
-    pub rays: u32,
-    /// Diffuse bounces, as the cache's `bounces`.
-    pub bounces: u32,
-    /// Which batch: 0 is the brute-force integrator's image.
-    pub batch: u32,
-}
-
-impl PixelIntegrator for GatherBatch {
-    fn name(&self) -> &'static str {
-        "bruteforce"
-    }
-    fn bounces(&self) -> u32 {
-        self.bounces
-    }
-    fn aov_layers(&self) -> &'static [&'static str] {
-        &["direct", "indirect"]
-    }
-    fn li(&self, tracer: &mut Tracer, sample: &CameraSample, stream: &mut Stream, values: &mut [Vec3]) {
-        let chain = follow_chain(tracer, &sample.ray, MAX_SPECULAR_DEPTH, self.bounces, stream);
-        let (direct, indirect) = match chain.hit {
-            None => (chain.radiance, Vec3::ZERO),
-            Some(hit) => {
-                let direct = chain.radiance + chain.weight * camera_direct_lighting(tracer, &hit, stream);
-                if hit.reflectance == Vec3::ZERO {
-                    (direct, Vec3::ZERO)
-                } else {
-                    let side = (self.rays as f32).sqrt().ceil().max(1.0) as u32;
-                    let frame = Frame::new(hit.normal);
-                    let (x, y) = (sample.raster.x.to_bits() as u64, sample.raster.y.to_bits() as u64);
-                    let key = gather_domain(hash3(BRUTE_FORCE_DOMAIN, x, y), self.batch);
-                    let mut sum = Vec3::ZERO;
-                    for k in 0..side * side {
-                        let mut s = stream.fork(key, k as u64);
-                        let u = s.stratified2(side * side, key as u32);
-                        let w = frame.to_world(cosine_hemisphere(u));
-                        if w.dot(hit.geometric_normal) <= 0.0 {
-                            continue;
-                        }
-                        let ray = Ray::new(hit.spawn(w), w);
-                        sum += incident_radiance(tracer, &ray, self.bounces.saturating_sub(1), true, &mut s).0;
-                    }
-                    (direct, chain.weight * (hit.reflectance * sum / (side * side) as f32))
-                }
-            }
-        };
-        values[0] = direct + indirect;
-        if values.len() == 3 {
-            values[1] = direct;
-            values[2] = indirect;
-        }
-    }
-}
-
-/// The gather domain of `batch` at a camera sample whose brute-force domain is `key`.
-fn gather_domain(key: u64, batch: u32) -> u64 {
-    if batch == 0 {
-        key
-    } else {
-        hash3(key, batch as u64, BATCH_SALT)
-    }
-}
 
 /// The path tracer's seed of `batch` (batch 0 keeps the arms' seed).
 fn batch_seed(seed: u32, batch: u32) -> u32 {
@@ -142,7 +66,7 @@ pub fn render_batch(
 ) -> Result<irrgrad::integrator::RenderOutput, Error> {
     let opts = RenderOptions { aov: true, progress: false, ..opts.clone() };
     Ok(match kind {
-        ReferenceKind::BruteForce { rays } => GatherBatch { rays, bounces, batch }.render(world, &opts)?,
+        ReferenceKind::BruteForce { rays } => BruteForceIntegrator { rays, bounces, batch }.render(world, &opts)?,
         ReferenceKind::Path { spp } => {
             let sampler = Sampler { seed: batch_seed(opts.sampler.seed, batch), ..opts.sampler };
             PathIntegrator { max_bounces: bounces }.render(world, &RenderOptions { spp, sampler, ..opts })?
@@ -524,9 +448,8 @@ mod tests {
     }
 
     #[test]
-    fn batch_zero_keeps_the_arms_seed_and_domain() {
-        assert_eq!((batch_seed(7, 0), gather_domain(42, 0)), (7, 42));
+    fn batch_zero_keeps_the_arms_seed() {
+        assert_eq!(batch_seed(7, 0), 7);
         assert_ne!(batch_seed(7, 1), batch_seed(7, 2));
-        assert_ne!(gather_domain(42, 1), gather_domain(42, 2));
     }
 }

@@ -61,7 +61,9 @@ impl ReferenceKind {
     ) -> Result<irrgrad::integrator::RenderOutput, Error> {
         let opts = RenderOptions { aov: true, ..opts.clone() };
         Ok(match self {
-            ReferenceKind::BruteForce { rays } => BruteForceIntegrator { rays, bounces }.render(world, &opts)?,
+            ReferenceKind::BruteForce { rays } => {
+                BruteForceIntegrator { rays, bounces, batch: 0 }.render(world, &opts)?
+            }
             ReferenceKind::Path { spp } => {
                 PathIntegrator { max_bounces: bounces }.render(world, &RenderOptions { spp, ..opts })?
             }

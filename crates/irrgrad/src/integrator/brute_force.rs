@@ -21,6 +21,17 @@ use irrgrad_math::settings::{Parameters, SettingValue};
 
 /// Domain constant of the reference's bounce streams (apart from pixel and gather streams).
 const BRUTE_FORCE_DOMAIN: u64 = 0x5eed_0f7e_5f00;
+/// Salt of the bounce domains of batches 1, 2, ….
+const BATCH_SALT: u64 = 0xba7c_4e50_f2ef;
+
+/// The bounce domain of `batch` at a camera sample whose batch-0 domain is `key`.
+fn batch_domain(key: u64, batch: u32) -> u64 {
+    if batch == 0 {
+        key
+    } else {
+        hash3(key, batch as u64, BATCH_SALT)
+    }
+}
 
 /// Same-sample brute-force reference (reads the cache's `gather-rays` and `bounces`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -29,13 +40,17 @@ pub struct BruteForceIntegrator {
     pub rays: u32,
     /// Diffuse bounces, as the cache's `bounces`.
     pub bounces: u32,
+    /// Which independent batch of bounce rays: 0 is the reference image; batch b > 0 draws its
+    /// bounce rays from a domain of its own and keeps the camera samples and their direct light
+    /// (`irrgrad compare` sums batches until the reference is precise enough).
+    pub batch: u32,
 }
 
 impl BruteForceIntegrator {
     pub fn create(params: &Parameters, _: &IntegratorDesc, _: &mut Vec<String>) -> Result<Self, IntegratorError> {
         let rays = u32::read(CacheSettings::spec("gather-rays"), params)?;
         let bounces = u32::read(CacheSettings::spec("bounces"), params)?;
-        Ok(BruteForceIntegrator { rays, bounces })
+        Ok(BruteForceIntegrator { rays, bounces, batch: 0 })
     }
 }
 
@@ -68,7 +83,7 @@ impl PixelIntegrator for BruteForceIntegrator {
                     let side = (self.rays as f32).sqrt().ceil().max(1.0) as u32;
                     let frame = Frame::new(hit.normal);
                     let (x, y) = (sample.raster.x.to_bits() as u64, sample.raster.y.to_bits() as u64);
-                    let key = hash3(BRUTE_FORCE_DOMAIN, x, y);
+                    let key = batch_domain(hash3(BRUTE_FORCE_DOMAIN, x, y), self.batch);
                     let mut sum = Vec3::ZERO;
                     for k in 0..side * side {
                         // Point k of a stratified set of side² (a jittered grid, or Sobol's).
@@ -91,5 +106,17 @@ impl PixelIntegrator for BruteForceIntegrator {
             values[1] = direct;
             values[2] = indirect;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::batch_domain;
+
+    #[test]
+    fn batch_zero_keeps_the_domain_and_other_batches_differ() {
+        assert_eq!(batch_domain(42, 0), 42);
+        assert_ne!(batch_domain(42, 1), batch_domain(42, 2));
+        assert_ne!(batch_domain(42, 1), 42);
     }
 }
