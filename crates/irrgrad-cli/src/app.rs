@@ -2,7 +2,6 @@
 //! modules). `main.rs` parses arguments into these requests; everything else happens here.
 use irrgrad::embree::{Device, EmbreeError};
 use irrgrad::film::OutputError;
-use irrgrad::integrator::irradiance_cache::CacheStats;
 use irrgrad::integrator::{self, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use irrgrad::memory::{self, MemoryEstimate};
 use irrgrad::scene::{self, Geometry, SceneDescription, SceneError};
@@ -228,9 +227,10 @@ pub struct RenderStats {
     pub phases: Phases,
     pub rays: u64,
     pub rays_per_second: f64,
-    /// The irradiance cache's figures (cache renders only), as top-level keys.
+    /// The integrator's own figures (the irradiance cache's records, lookups, passes, …), as
+    /// top-level keys.
     #[serde(flatten)]
-    pub cache: Option<CacheStats>,
+    pub details: serde_json::Map<String, serde_json::Value>,
 }
 
 /// Everything `render` produced, for callers that want more than the files.
@@ -342,7 +342,7 @@ pub fn write_render(
         },
         rays: output.rays,
         rays_per_second: output.rays as f64 / output.seconds.max(1e-9),
-        cache: output.cache.clone(),
+        details: output.details.clone(),
     };
     if let Some(path) = &req.stats {
         let text = serde_json::to_string_pretty(&stats).unwrap_or_default();

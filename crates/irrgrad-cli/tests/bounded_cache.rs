@@ -79,14 +79,14 @@ fn records_within_the_minimum_spacing_answer_a_lookup_the_normal_test_refuses() 
 #[test]
 fn tiny_geometry_makes_a_bounded_number_of_records() {
     use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
-    use irrgrad::integrator::{Integrator, RenderOptions};
+    use irrgrad::integrator::RenderOptions;
     let (_device, world) = tiny_terrain();
     let records = |bound: u32| {
         let s = CacheSettings { spacing_bound: bound, ..CacheSettings::default() };
         let out = IrradianceCacheIntegrator::new(s)
-            .render(&world, &RenderOptions { spp: 2, threads: 2, ..Default::default() })
+            .render_with_stats(&world, &RenderOptions { spp: 2, threads: 2, ..Default::default() })
             .unwrap();
-        out.cache.unwrap()
+        out.stats
     };
     let (off, on) = (records(0), records(2));
     let pixels = (48 * 48) as f64;
@@ -105,7 +105,7 @@ fn tiny_geometry_makes_a_bounded_number_of_records() {
 fn tiny_geometry_gathers_fewer_rays_within_the_noise() {
     use irrgrad::cache::gather::strata;
     use irrgrad::integrator::irradiance_cache::{CacheStats, IrradianceCacheIntegrator};
-    use irrgrad::integrator::{Integrator, RenderOptions};
+    use irrgrad::integrator::RenderOptions;
     use irrgrad_math::metrics::compare;
     use irrgrad_math::sampler::{Sampler, SamplerKind};
     let (_device, world) = tiny_terrain();
@@ -113,9 +113,9 @@ fn tiny_geometry_gathers_fewer_rays_within_the_noise() {
         let s = CacheSettings { footprint_rays, ..CacheSettings::default() };
         let sampler = Sampler { seed, ..Sampler::of(SamplerKind::Sobol) };
         let out = IrradianceCacheIntegrator::new(s)
-            .render(&world, &RenderOptions { spp: 2, threads: 2, sampler, aov: true, ..Default::default() })
+            .render_with_stats(&world, &RenderOptions { spp: 2, threads: 2, sampler, aov: true, ..Default::default() })
             .unwrap();
-        (out.film.rgb_layer("indirect").expect("an indirect layer").to_vec(), out.cache.unwrap())
+        (out.film.rgb_layer("indirect").expect("an indirect layer").to_vec(), out.stats)
     };
     let defaults = CacheSettings::default();
     let (full, full_stats) = render(0, 0);
@@ -158,14 +158,14 @@ fn tiny_geometry_gathers_fewer_rays_within_the_noise() {
 #[test]
 fn tiny_geometry_falls_back_to_bounce_rays() {
     use irrgrad::integrator::irradiance_cache::{CacheStats, IrradianceCacheIntegrator};
-    use irrgrad::integrator::{Integrator, RenderOptions};
+    use irrgrad::integrator::RenderOptions;
     let (_device, world) = tiny_terrain();
     let render = |fallback_rays: u32, threads: usize| -> (Vec<Vec3>, CacheStats) {
         let s = CacheSettings { fallback_rays, ..CacheSettings::default() };
         let out = IrradianceCacheIntegrator::new(s)
-            .render(&world, &RenderOptions { spp: 4, threads, aov: true, ..Default::default() })
+            .render_with_stats(&world, &RenderOptions { spp: 4, threads, aov: true, ..Default::default() })
             .unwrap();
-        (out.film.rgb_layer("indirect").expect("an indirect layer").to_vec(), out.cache.unwrap())
+        (out.film.rgb_layer("indirect").expect("an indirect layer").to_vec(), out.stats)
     };
     let (off, off_stats) = render(0, 2);
     let (on, stats) = render(CacheSettings::default().fallback_rays, 2);

@@ -14,10 +14,10 @@ use irrgrad::embree::Device;
 use irrgrad::film::{Aov, Film};
 use irrgrad::integrator::direct::DirectIntegrator;
 use irrgrad::integrator::irradiance_cache::{
-    binding_settings, gather_at, world_fingerprint, CacheStats, IrradianceCacheIntegrator,
+    binding_settings, gather_at, world_fingerprint, CacheRender, CacheStats, IrradianceCacheIntegrator,
 };
 use irrgrad::integrator::path::PathIntegrator;
-use irrgrad::integrator::{Integrator, RenderOptions, RenderOutput};
+use irrgrad::integrator::{Integrator, RenderOptions};
 use irrgrad::scene::{
     CameraDesc, Geometry, IntegratorDesc, LightDesc, Material, Param, ParamList, ParamValue, SceneDescription, Shape,
 };
@@ -53,8 +53,8 @@ fn ic() -> IrradianceCacheIntegrator {
 }
 
 /// The cache's figures of a cache render.
-fn stats(out: &RenderOutput) -> &CacheStats {
-    out.cache.as_ref().expect("a cache render has cache stats")
+fn stats(out: &CacheRender) -> &CacheStats {
+    &out.stats
 }
 
 #[test]
@@ -97,7 +97,7 @@ fn constant_environment_gives_pi_l_and_no_gradients() {
     assert!((r.radius - 15.0 * 0.01 / 0.1).abs() < 1e-4, "R = {}", r.radius);
 
     // The whole integrator: every pixel sees the receiver, so the image is ρ/π·πL = ρL.
-    let out = ic().render(&world, &ic_options(2)).unwrap();
+    let out = ic().render_with_stats(&world, &ic_options(2)).unwrap();
     for p in &out.film.pixels {
         assert!((*p - 0.5 * l).abs().max_element() < 1e-4, "pixel {p}");
     }
@@ -260,7 +260,7 @@ fn writeup_scene_gradients_reduce_error_against_the_path_tracer() {
     let mut rows = Vec::new();
     for g in [Gradients::None, Gradients::Rotation, Gradients::Translation, Gradients::Both] {
         let cache = IrradianceCacheIntegrator::new(CacheSettings { gradients: g, ..Default::default() });
-        let out = cache.render(&world, &RenderOptions { aov: true, ..ic_options(0) }).unwrap();
+        let out = cache.render_with_stats(&world, &RenderOptions { aov: true, ..ic_options(0) }).unwrap();
         let ind = indirect_of(&out);
         let all = image_error(&ind, &reference, None);
         let sph = image_error(&ind, &reference, Some(&sphere));
@@ -282,10 +282,10 @@ fn small_world() -> World {
 }
 
 /// A 2-thread, 1 spp cache render with the settings and files `f` sets; errors as text.
-fn render_with(world: &World, f: impl FnOnce(&mut IrradianceCacheIntegrator)) -> Result<RenderOutput, String> {
+fn render_with(world: &World, f: impl FnOnce(&mut IrradianceCacheIntegrator)) -> Result<CacheRender, String> {
     let mut cache = ic();
     f(&mut cache);
-    cache.render(world, &ic_options(2)).map_err(|e| e.to_string())
+    cache.render_with_stats(world, &ic_options(2)).map_err(|e| e.to_string())
 }
 
 #[test]
@@ -423,8 +423,8 @@ fn images_and_records_do_not_depend_on_thread_count() {
         let path = dir.path().join(format!("c{threads}.irc"));
         let mut cache = ic();
         cache.files.cache_out = Some(path.clone());
-        let out = cache.render(&world, &RenderOptions { aov: true, ..ic_options(threads) }).unwrap();
-        outs.push((out.film, std::fs::read(&path).unwrap()));
+        let out = cache.render_with_stats(&world, &RenderOptions { aov: true, ..ic_options(threads) }).unwrap();
+        outs.push((out.output.film, std::fs::read(&path).unwrap()));
     }
     for o in &outs[1..] {
         assert!(o.0 == outs[0].0, "images differ between thread counts");
@@ -450,8 +450,9 @@ fn images_and_records_do_not_depend_on_thread_count() {
 fn utilisation_accounts_for_every_phase() {
     let world = small_world();
     for threads in [1, 2] {
-        let out =
-            IrradianceCacheIntegrator::new(CacheSettings::default()).render(&world, &ic_options(threads)).unwrap();
+        let out = IrradianceCacheIntegrator::new(CacheSettings::default())
+            .render_with_stats(&world, &ic_options(threads))
+            .unwrap();
         let u = stats(&out).utilisation.expect("a render's utilisation");
         assert_eq!(u.threads, threads);
         let phases = [u.camera, u.lookups, u.gathers, u.other];
@@ -562,16 +563,16 @@ fn snapshot_passes_merge_in_canonical_order_for_any_thread_count() {
         let mut cache = ic();
         cache.settings.order = irrgrad::cache::order::OrderKind::Psr;
         cache.files.cache_out = Some(path.clone());
-        let out = cache.render(&world, &ic_options(threads)).unwrap();
+        let out = cache.render_with_stats(&world, &ic_options(threads)).unwrap();
         assert_eq!(stats(&out).order, "psr");
-        outs.push((out.film.pixels, std::fs::read(&path).unwrap()));
+        outs.push((out.output.film.pixels, std::fs::read(&path).unwrap()));
     }
     for o in &outs[1..] {
         assert!(o.0 == outs[0].0, "images differ between thread counts");
         assert!(o.1 == outs[0].1, "records differ between thread counts");
     }
     // Same scene in scanline order: similar light (both interpolate the same cache physics).
-    let scan = ic().render(&world, &ic_options(2)).unwrap();
+    let scan = ic().render_with_stats(&world, &ic_options(2)).unwrap();
     let (a, b) = (mean(&outs[0].0), mean(&scan.film.pixels));
     assert!((a - b).abs() < 0.05 * b, "psr {a} vs scanline {b}");
 }
@@ -579,8 +580,8 @@ fn snapshot_passes_merge_in_canonical_order_for_any_thread_count() {
 #[test]
 fn every_camera_sample_does_its_own_lookup_and_records_are_shared() {
     let world = small_world();
-    let one = ic().render(&world, &ic_options(2)).unwrap();
-    let four = ic().render(&world, &RenderOptions { spp: 4, ..ic_options(2) }).unwrap();
+    let one = ic().render_with_stats(&world, &ic_options(2)).unwrap();
+    let four = ic().render_with_stats(&world, &RenderOptions { spp: 4, ..ic_options(2) }).unwrap();
     let (l1, l4) = (stats(&one).lookups as f64, stats(&four).lookups as f64);
     assert!((l4 / l1 - 4.0).abs() < 0.2, "lookups {l1} at 1 spp, {l4} at 4 spp");
     assert!((stats(&four).records as f64) < 2.0 * stats(&one).records as f64, "records are not shared between samples");

@@ -8,8 +8,8 @@ use irrgrad::cache::order::{hierarchical_levels, OrderKind, PassKind, PrepassOrd
 use irrgrad::cache::CacheSettings;
 use irrgrad::embree::Device;
 use irrgrad::film::Aov;
-use irrgrad::integrator::irradiance_cache::{CacheStats, IrradianceCacheIntegrator};
-use irrgrad::integrator::{Integrator, RenderOptions, RenderOutput};
+use irrgrad::integrator::irradiance_cache::{CacheRender, CacheStats, IrradianceCacheIntegrator};
+use irrgrad::integrator::{RenderOptions, RenderOutput};
 use irrgrad::world::World;
 use irrgrad_cli::bench::cache::BenchSettings;
 use irrgrad_math::metrics::compare;
@@ -39,17 +39,17 @@ fn render_order(
     prepass: PrepassOrder,
     threads: usize,
     f: impl Fn(&mut IrradianceCacheIntegrator, &mut RenderOptions),
-) -> RenderOutput {
+) -> CacheRender {
     let mut cache =
         IrradianceCacheIntegrator::new(CacheSettings { order, prepass_order: prepass, ..Default::default() });
     let mut opts = RenderOptions { spp: 1, threads, aov: true, ..Default::default() };
     f(&mut cache, &mut opts);
-    cache.render(world, &opts).unwrap()
+    cache.render_with_stats(world, &opts).unwrap()
 }
 
 /// The cache's figures of a cache render.
-fn stats(out: &RenderOutput) -> &CacheStats {
-    out.cache.as_ref().expect("a cache render has cache stats")
+fn stats(out: &CacheRender) -> &CacheStats {
+    &out.stats
 }
 
 #[test]
@@ -159,7 +159,7 @@ fn parallel_orders_do_not_depend_on_thread_count() {
             }
             assert_eq!(out.threads, threads);
             let records = stats(&out).records;
-            outs.push((out.film, std::fs::read(&path).unwrap(), records));
+            outs.push((out.output.film, std::fs::read(&path).unwrap(), records));
         }
         for o in &outs[1..] {
             assert!(o.0 == outs[0].0, "{order:?} {pre:?}: images (or layers) differ between thread counts");
@@ -328,12 +328,12 @@ fn pixel_selection_keeps_light_past_the_last_lattice_row() {
             CacheSettings { order: OrderKind::Psr, pixel_selection: selection, gather_rays: 64, ..Default::default() };
         let sampler = irrgrad_math::sampler::Sampler { edge_samples: 0, ..Default::default() };
         let opts = RenderOptions { spp: 1, threads: 2, sampler, ..Default::default() };
-        IrradianceCacheIntegrator::new(settings).render(&w, &opts).unwrap()
+        IrradianceCacheIntegrator::new(settings).render_with_stats(&w, &opts).unwrap()
     };
     let (on, off) = (render(true), render(false));
     let lit = off.film.pixels.iter().filter(|c| c.x > 0.01).count();
     assert!(lit > 40, "the spot light's pool covers only {lit} pixels");
-    assert!(on.cache.as_ref().unwrap().selected_pixels.unwrap() > 0, "nothing was interpolated");
+    assert!(on.stats.selected_pixels.unwrap() > 0, "nothing was interpolated");
     let worst = worst_luminance_error(&on.film.pixels, &off.film.pixels);
     assert!(worst < 0.05, "a pixel of the pool changed by {worst:.3} of its luminance");
 }
@@ -351,13 +351,13 @@ fn pixel_selection_interpolates_smooth_regions_and_keeps_thin_objects() {
         // the shaded image's 16-sample edge pixels would count as selection's error.
         let sampler = irrgrad_math::sampler::Sampler { edge_samples: 0, ..Default::default() };
         let opts = RenderOptions { spp: 1, threads: 2, sampler, ..Default::default() };
-        IrradianceCacheIntegrator::new(settings).render(world, &opts).unwrap()
+        IrradianceCacheIntegrator::new(settings).render_with_stats(world, &opts).unwrap()
     };
     // 136 = 8·16 + 8: the bottom rows and right columns lie past the last lattice line, where the
     // spot light's pool on the floor is.
     let w = world(136, 136);
     let (on, off) = (render(&w, true), render(&w, false));
-    let selected = on.cache.as_ref().unwrap().selected_pixels.unwrap();
+    let selected = on.stats.selected_pixels.unwrap();
     assert!(selected > 136 * 136 / 5, "only {selected} pixels selected");
     let e = compare(&on.film.pixels, &off.film.pixels, None);
     assert!(e.mean_abs_rel < 0.05, "selection changed the image by MARE {}", e.mean_abs_rel);

@@ -11,7 +11,7 @@ use irrgrad::cache::{CacheSettings, ErrorControl};
 use irrgrad::embree::Device;
 use irrgrad::film::Film;
 use irrgrad::integrator::brute_force::BruteForceIntegrator;
-use irrgrad::integrator::irradiance_cache::{CacheStats, IrradianceCacheIntegrator};
+use irrgrad::integrator::irradiance_cache::{CacheRender, CacheStats, IrradianceCacheIntegrator};
 use irrgrad::integrator::path::PathIntegrator;
 use irrgrad::integrator::{Integrator, RenderOptions, RenderOutput};
 use irrgrad::world::World;
@@ -146,13 +146,13 @@ pub(super) fn cached_reference(
 /// The fastest of `repeats` renders: (wall seconds of the render call, its output).
 fn timed(
     world: &World,
-    (integrator, opts): &(impl Integrator, RenderOptions),
+    (integrator, opts): &(IrradianceCacheIntegrator, RenderOptions),
     repeats: u32,
-) -> Result<(f64, RenderOutput), BenchError> {
-    let mut best: Option<(f64, RenderOutput)> = None;
+) -> Result<(f64, CacheRender), BenchError> {
+    let mut best: Option<(f64, CacheRender)> = None;
     for _ in 0..repeats.max(1) {
         let t0 = Instant::now();
-        let out = integrator.render(world, opts)?;
+        let out = integrator.render_with_stats(world, opts)?;
         let t = t0.elapsed().as_secs_f64();
         if best.as_ref().is_none_or(|(bt, _)| t < *bt) {
             best = Some((t, out));
@@ -162,8 +162,8 @@ fn timed(
 }
 
 /// The cache's stats of a cache render.
-fn cache_stats(out: &RenderOutput) -> Result<&CacheStats, BenchError> {
-    out.cache.as_ref().ok_or(BenchError::Missing("the cache's stats"))
+fn cache_stats(out: &CacheRender) -> Result<&CacheStats, BenchError> {
+    Ok(&out.stats)
 }
 
 /// The indirect buffer (ρ/π·E) of a render made with AOVs.
@@ -412,7 +412,7 @@ fn arms_bench(
     let world = b.world(&device)?;
     let (_, reference) = b.same_sample(&world)?;
     let opts = RenderOptions { spp: b.spp, threads: b.threads, aov: true, ..Default::default() };
-    let mut best: Vec<Option<(f64, RenderOutput)>> = vec![None; arms.len()];
+    let mut best: Vec<Option<(f64, CacheRender)>> = vec![None; arms.len()];
     for _ in 0..b.repeats.max(1) {
         for (slot, (_, _, settings)) in best.iter_mut().zip(&arms) {
             let (t, out) = timed(&world, &(IrradianceCacheIntegrator::new(settings.clone()), opts.clone()), 1)?;

@@ -12,7 +12,7 @@ use irrgrad::cache::order::OrderKind;
 use irrgrad::cache::CacheSettings;
 use irrgrad::embree::Device;
 use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
-use irrgrad::integrator::{Integrator, RenderOptions};
+use irrgrad::integrator::RenderOptions;
 use irrgrad::world::World;
 use irrgrad_math::settings::Choice;
 use std::fmt::Write;
@@ -118,12 +118,13 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
     }
     for order in OrderKind::DETERMINISTIC {
         let cache = IrradianceCacheIntegrator::new(CacheSettings { order, ..b.cache.clone() });
-        let out = cache.render(&world, &RenderOptions { spp: b.spp, threads: b.threads, ..Default::default() })?;
+        let out =
+            cache.render_with_stats(&world, &RenderOptions { spp: b.spp, threads: b.threads, ..Default::default() })?;
         let (error, ratio) = grade(&out.film.pixels);
         preview(&format!("irrgrad-{}", order.name()), &out.film.pixels);
         rows.push(PeerRow {
             renderer: format!("irrgrad {}, {} spp", order.name(), b.spp),
-            records: out.cache.as_ref().map(|s| s.records as u64),
+            records: Some(out.stats.records as u64),
             threads: out.threads,
             seconds: Some(out.seconds),
             error: Some(error),

@@ -6,7 +6,7 @@
 use super::{fastest_in_turns, BenchError, Row};
 use crate::app::build_world;
 use irrgrad::cache::CacheSettings;
-use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
+use irrgrad::integrator::irradiance_cache::{CacheStats, IrradianceCacheIntegrator};
 use irrgrad::integrator::path::PathIntegrator;
 use irrgrad::integrator::{Integrator, RenderOptions, RenderOutput};
 use irrgrad::scene::{self, Geometry, SceneDescription};
@@ -59,8 +59,7 @@ fn timed(
 
 /// The cache's figures of a render, as rows: hit rate, spacing-bound share, records per pixel,
 /// the share of records gathered with fewer rays (§3.9) and the gather rays per record.
-fn cache_rows(name: &str, out: &RenderOutput, rows: &mut Vec<Row>) -> Result<(), BenchError> {
-    let st = out.cache.as_ref().ok_or(BenchError::Missing("the cache's stats"))?;
+fn cache_rows(name: &str, st: &CacheStats, rows: &mut Vec<Row>) {
     rows.push(row(name, "cache lookup_hit_rate", st.lookup_hit_rate, "ratio"));
     rows.push(row(name, "cache bounded_lookup_rate", st.bounded_lookup_rate, "ratio"));
     rows.push(row(name, "cache records", st.records as f64, "records"));
@@ -75,7 +74,6 @@ fn cache_rows(name: &str, out: &RenderOutput, rows: &mut Vec<Row>) -> Result<(),
     rows.push(row(name, "cache gather rays per record", st.gather_rays as f64 / records, "rays"));
     let samples = st.lookups.max(1) as f64;
     rows.push(row(name, "cache fallback share of lookups", st.fallback_samples as f64 / samples, "ratio"));
-    Ok(())
 }
 
 /// The cache arms of the dragon and dense rows, as settings: the defaults, the fallback to
@@ -110,13 +108,15 @@ fn dragon_rows(path: &Path, quick: bool, threads: usize) -> Result<Vec<Row>, Ben
     let mut rows = vec![row(&name, &format!("path {reference_spp} spp seconds"), t_path, "s")];
     for (arm, settings) in arms(&cache) {
         let ic = IrradianceCacheIntegrator::new(settings);
-        let (t, out) = timed(&world, &ic, spp, threads)?;
+        let t0 = Instant::now();
+        let out = ic.render_with_stats(&world, &RenderOptions { spp, threads, ..Default::default() })?;
+        let t = t0.elapsed().as_secs_f64();
         let e = compare(&out.film.pixels, &reference.film.pixels, None);
         rows.push(row(&name, &format!("{arm} seconds"), t, "s"));
         rows.push(row(&name, &format!("{arm} time / path {reference_spp} spp"), t / t_path, "ratio"));
         rows.push(row(&name, &format!("{arm} mare vs path {reference_spp}"), e.mean_abs_rel, "ratio"));
         if arm == "cache" {
-            cache_rows(&name, &out, &mut rows)?;
+            cache_rows(&name, &out.stats, &mut rows);
         }
     }
     Ok(rows)
@@ -199,7 +199,10 @@ fn equal_error_rows(
             rows.push(row(name, &format!("{arm} time / path time at equal mare"), t / t_equal, "ratio"));
         }
         if k == 0 {
-            cache_rows(name, &out, &mut rows)?;
+            // The figures are a function of the scene and settings, not of the timing: one
+            // more render of the first arm, untimed, gives them typed.
+            let opts = RenderOptions { spp: 4, threads, ..Default::default() };
+            cache_rows(name, &caches[0].render_with_stats(world, &opts)?.stats, &mut rows);
         }
     }
     Ok(rows)

@@ -26,8 +26,8 @@ use glam::Vec3;
 use irrgrad::cache::order::OrderKind;
 use irrgrad::cache::Gradients;
 use irrgrad::film::Film;
-use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
-use irrgrad::integrator::{Integrator, IntegratorError, RenderOptions, RenderOutput};
+use irrgrad::integrator::irradiance_cache::{CacheRender, IrradianceCacheIntegrator};
+use irrgrad::integrator::{IntegratorError, RenderOptions};
 use irrgrad::world::World;
 use irrgrad_math::metrics;
 use irrgrad_math::sampler::Sampler;
@@ -461,7 +461,7 @@ fn rendered_reference(
     world: &World,
     bounces: u32,
     opts: &RenderOptions,
-    outputs: &[RenderOutput],
+    outputs: &[CacheRender],
 ) -> Result<(Reference, Option<Sizing>), CompareError> {
     let fixed = match &req.reference {
         ReferenceSource::BruteForce { rays } => rays.map(|rays| ReferenceKind::BruteForce { rays }),
@@ -512,7 +512,7 @@ struct ArmBuffers<'a> {
 }
 
 impl<'a> ArmBuffers<'a> {
-    fn of(outputs: &'a [RenderOutput]) -> ArmBuffers<'a> {
+    fn of(outputs: &'a [CacheRender]) -> ArmBuffers<'a> {
         ArmBuffers {
             full: outputs.iter().map(|o| o.film.pixels.as_slice()).collect(),
             indirect: outputs.iter().map(|o| indirect_of(&o.film).0).collect(),
@@ -661,7 +661,7 @@ fn render_arm(
     world: &World,
     base_opts: &RenderOptions,
     arm: &Arm,
-) -> Result<RenderOutput, CompareError> {
+) -> Result<CacheRender, CompareError> {
     let records_png = format!("{}-records.png", arm.slug());
     let skip = |k: &str| k == "cache-out" || k == "pixel-selection" || Sampler::SPECS.iter().any(|s| s.name == k);
     let mut flags: Vec<(String, String)> = req.settings.iter().filter(|(k, _)| !skip(k)).cloned().collect();
@@ -675,7 +675,7 @@ fn render_arm(
     // Warnings were printed once by `run`.
     let (cache, _) = IrradianceCacheIntegrator::from_scene(&desc.integrator, &flags)?;
     let _ = std::fs::remove_file(req.out.join(&records_png)); // a stale overlay must not pass as this run's
-    Ok(cache.render(world, base_opts)?)
+    Ok(cache.render_with_stats(world, base_opts)?)
 }
 
 /// Measures one rendered arm against the reference and writes its images; returns its result
@@ -684,14 +684,14 @@ fn render_arm(
 fn measure_arm(
     req: &CompareRequest,
     arm: &Arm,
-    output: &RenderOutput,
+    arm_render: &CacheRender,
     reference: &Reference,
     ref_indirect: Option<&[Vec3]>,
     notes: &mut Vec<String>,
 ) -> Result<(ArmResult, Vec<f32>), CompareError> {
     let slug = arm.slug();
     let records_png = format!("{slug}-records.png");
-    let stats = output.cache.as_ref();
+    let (output, stats) = (&arm_render.output, Some(&arm_render.stats));
     let film = &output.film;
 
     let full = metrics::compare(&film.pixels, &reference.film.pixels, None);

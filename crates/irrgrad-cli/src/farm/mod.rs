@@ -442,7 +442,7 @@ pub fn assemble(dir: &Path) -> Result<Outcome, FarmError> {
     let (output, _) = integrator.replay(&prepared.world, &prepared.opts, |k| {
         parts(dir, &plan, k, true).map_err(|e| CacheIntegratorError::Farm(e.to_string()).into())
     })?;
-    app::write_render(&plan.request, &prepared, output)?;
+    app::write_render(&plan.request, &prepared, output.into_output())?;
     irrgrad::outfile::write_bytes(&marker, format!("{}\n", plan.output.display()).as_bytes())?;
     Ok(Outcome::Done { seconds: t0.elapsed().as_secs_f64() })
 }

@@ -128,8 +128,11 @@ pub struct RenderOutput {
     pub rays: u64,
     pub seconds: f64,
     pub threads: usize,
-    /// The irradiance cache's figures (records, lookups, passes, ...), for that integrator.
-    pub cache: Option<irradiance_cache::CacheStats>,
+    /// Figures particular to the integrator (the irradiance cache's records, lookups, passes,
+    /// …), as `render --stats` writes them: top-level keys; empty for the per-pixel integrators.
+    /// Code that wants them typed asks the integrator itself (e.g.
+    /// [`irradiance_cache::IrradianceCacheIntegrator::render_with_stats`]).
+    pub details: serde_json::Map<String, serde_json::Value>,
 }
 
 /// Why an integrator could not be made or could not render.
@@ -226,7 +229,13 @@ impl<T: PixelIntegrator> Integrator for T {
         film.origin = (bounds.x0, bounds.y0);
         film.full_size = (w, h);
         film.layers.extend(names.iter().zip(layers).map(|(name, l)| (name.to_string(), Aov::Rgb(l))));
-        Ok(RenderOutput { film, rays: run.rays, seconds: run.seconds, threads: run.threads, cache: None })
+        Ok(RenderOutput {
+            film,
+            rays: run.rays,
+            seconds: run.seconds,
+            threads: run.threads,
+            details: Default::default(),
+        })
     }
 }
 

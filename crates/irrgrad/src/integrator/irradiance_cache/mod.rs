@@ -41,7 +41,7 @@ use cache_file::binding;
 pub use cache_file::{binding_settings, world_fingerprint};
 pub use error::CacheIntegratorError;
 pub use gather::pixel_footprint;
-pub use stats::{CacheStats, PassStats, PhaseTime, Utilisation};
+pub use stats::{CacheRender, CacheStats, PassStats, PhaseTime, Utilisation};
 pub use tiled::{tile_pixels, NamedBytes, PartFiles, ReadPart, TileStep};
 
 /// The gather of a record at `hit` — `rays` directions of `hemisphere` jittered by `key`,
@@ -161,6 +161,14 @@ impl Integrator for IrradianceCacheIntegrator {
     }
 
     fn render(&self, world: &World, opts: &RenderOptions) -> Result<RenderOutput, IntegratorError> {
+        self.render_with_stats(world, opts).map(CacheRender::into_output)
+    }
+}
+
+impl IrradianceCacheIntegrator {
+    /// [`Integrator::render`], with the cache's figures (records, lookups, passes, busy
+    /// threads, …) typed.
+    pub fn render_with_stats(&self, world: &World, opts: &RenderOptions) -> Result<CacheRender, IntegratorError> {
         self.settings.validate()?;
         if opts.spp == 0 {
             return Err(IntegratorError::NoSamples);
@@ -308,7 +316,7 @@ impl IrradianceCacheIntegrator {
         world: &World,
         opts: &RenderOptions,
         threads: usize,
-    ) -> Result<RenderOutput, IntegratorError> {
+    ) -> Result<CacheRender, IntegratorError> {
         let settings = &self.settings;
         let start = Instant::now();
         let (w, h, spp) = (world.camera.width(), world.camera.height(), opts.spp);
@@ -333,7 +341,10 @@ impl IrradianceCacheIntegrator {
         let seconds = start.elapsed().as_secs_f64();
         let mut stats = frame.stats;
         stats.utilisation = Some(frame.phases.utilisation(threads, seconds));
-        Ok(RenderOutput { film, rays: frame.rays, seconds, threads, cache: Some(stats) })
+        Ok(CacheRender {
+            output: RenderOutput { film, rays: frame.rays, seconds, threads, details: Default::default() },
+            stats,
+        })
     }
 
     /// The film of a frame whose passes are all applied (cropped to `opts.crop`), with the

@@ -162,3 +162,30 @@ impl PhaseSums {
 fn is_zero(n: &u64) -> bool {
     *n == 0
 }
+
+/// A cache render with its figures typed ([`super::IrradianceCacheIntegrator::render_with_stats`]).
+#[derive(Clone, Debug)]
+pub struct CacheRender {
+    /// The image and its cost; its `details` are empty (the figures are in `stats`).
+    pub output: crate::integrator::RenderOutput,
+    pub stats: CacheStats,
+}
+
+/// A cache render reads as its output (film, rays, time); its figures are `stats`.
+impl std::ops::Deref for CacheRender {
+    type Target = crate::integrator::RenderOutput;
+    fn deref(&self) -> &crate::integrator::RenderOutput {
+        &self.output
+    }
+}
+
+impl CacheRender {
+    /// The output with the figures as its `details`, as [`crate::integrator::Integrator::render`] returns it.
+    pub fn into_output(self) -> crate::integrator::RenderOutput {
+        let details = match serde_json::to_value(&self.stats) {
+            Ok(serde_json::Value::Object(map)) => map,
+            _ => Default::default(),
+        };
+        crate::integrator::RenderOutput { details, ..self.output }
+    }
+}

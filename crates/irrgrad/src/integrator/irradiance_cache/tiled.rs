@@ -198,7 +198,7 @@ impl IrradianceCacheIntegrator {
         world: &World,
         opts: &RenderOptions,
         mut parts: impl FnMut(usize) -> Result<Vec<ReadPart>, IntegratorError> + Send,
-    ) -> Result<(RenderOutput, Cache), IntegratorError> {
+    ) -> Result<(super::CacheRender, Cache), IntegratorError> {
         let start = Instant::now();
         let passes = self.splittable_passes(world, opts)?;
         let pool = crate::exec::thread_pool(opts.threads)?;
@@ -221,9 +221,9 @@ impl IrradianceCacheIntegrator {
                 frame.apply(&ctx, &mut cache, pass, whole, opts.spp);
             }
             let film = self.finish(world, opts, &mut frame, &cache, loaded)?;
-            let output =
-                RenderOutput { film, rays: frame.rays, seconds: start.elapsed().as_secs_f64(), threads, cache: None };
-            Ok((RenderOutput { cache: Some(frame.stats), ..output }, cache))
+            let seconds = start.elapsed().as_secs_f64();
+            let output = RenderOutput { film, rays: frame.rays, seconds, threads, details: Default::default() };
+            Ok((super::CacheRender { output, stats: frame.stats }, cache))
         })
     }
 }
