@@ -218,6 +218,19 @@ pub struct CameraEntity {
     pub location: Location,
 }
 
+/// A camera chosen by name (`--camera`) among the scene's several (glTF cameras; irrgrad's
+/// addition): `world_from_camera` as the format's convention makes it (camera space looks along
+/// +z with +y up), and parameters `"float fov"` (the full vertical field of view, degrees),
+/// `"float nearclip"`, `"float farclip"` (depths along the view axis) and an optional
+/// `"integer xresolution"`/`"yresolution"` (the film shape it asks for).
+#[derive(Clone, Debug)]
+pub struct NamedCameraEntity {
+    pub names: Vec<String>,
+    pub params: ParamSet,
+    pub world_from_camera: Mat4,
+    pub location: Location,
+}
+
 /// `Film`, `Sampler`: a type and its parameters.
 #[derive(Clone, Debug)]
 pub struct OptionEntity {

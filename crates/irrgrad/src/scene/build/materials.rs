@@ -93,6 +93,7 @@ impl SceneBuilder {
                     bsdf: Bsdf::Mirror { reflectance: r },
                 })
             }
+            "gltf-metal" | "gltf-dielectric" | "gltf-diffuse" => self.metallic_roughness(&m),
             "glass" | "dielectric" | "thindielectric" => self.dielectric(&m),
             "metal" | "conductor" | "coatedconductor" => self.conductor(&m),
             "plastic" | "substrate" | "uber" | "coateddiffuse" => self.plastic(&m),
@@ -135,6 +136,24 @@ impl SceneBuilder {
             .or_else(|| texture_param(m.p, "reflectance", &mut cx))
             .unwrap_or(Texture::Constant(Vec3::splat(default)));
         Material { kind: m.kind.into(), reflectance: r, bsdf: Bsdf::Diffuse }
+    }
+
+    /// irrgrad's metallic-roughness kinds (glTF materials, translated by their parser):
+    /// `gltf-metal` is a conductor from an artist's `"rgb reflectance"`, `gltf-dielectric` a
+    /// plastic (`Kd`, `Ks`, `eta`), `gltf-diffuse` a Lambertian `Kd`; each keeps its kind as
+    /// its name. Roughness is given as GGX α (`"bool remaproughness" false`).
+    fn metallic_roughness(&mut self, m: &MaterialCx) -> Result<Material, String> {
+        match m.kind {
+            "gltf-metal" => self.conductor(m),
+            "gltf-dielectric" => {
+                let plastic = MaterialCx { kind: "plastic", p: m.p, what: m.what, loc: m.loc };
+                Ok(Material { kind: m.kind.into(), ..self.plastic(&plastic)? })
+            }
+            _ => {
+                self.check_material(m, &[("Kd", Want::Color)])?;
+                Ok(self.lambertian(m))
+            }
+        }
     }
 
     /// `glass`, `dielectric`, `thindielectric` (approximated as a smooth dielectric).

@@ -7,16 +7,20 @@
 //!
 //! Errors are [`SceneError::Syntax`] at the entity's location; warnings are "file:line: ..."
 //! and keep the order the entities came in, interleaved with the parser's own ([`SceneBuilder::warn`]).
+mod cone_spot;
 mod lights;
 mod materials;
 mod options;
 pub mod params;
+mod queries;
 mod shapes;
 mod textures;
+mod views;
 
 pub use materials::{named_metal, COPPER};
 pub use shapes::similarity_scale;
 pub use textures::blend;
+pub use views::{framing_camera, view_frame};
 
 use super::entity::{
     AreaLightEntity, AreaLightId, InstanceEntity, Location, MaterialEntity, MaterialId, ObjectEntity, ObjectId,

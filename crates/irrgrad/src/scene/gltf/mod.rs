@@ -1,24 +1,29 @@
 //! glTF 2.0 scenes (`.gltf` with its `.bin` and images, or `.glb`) → [`SceneDescription`].
 //!
+//! A parser that emits scene entities (`scene::entity`) to the one builder (`scene::build`):
 //! `container` reads the bytes (GLB chunks, JSON, the gltf crate's validation, buffers),
-//! `accessor` reads vertex data with every bound checked, `material` maps metallic-roughness
-//! materials onto irrgrad's BSDFs. This file walks the scene's node tree: meshes (baked into
-//! world space, or Embree instances when several nodes share one), `KHR_lights_punctual`
-//! lights, emissive materials as area lights, and the cameras `--camera` chooses among.
-//! Conventions, units and what is approximated: `docs/gltf-format.md`.
+//! `accessor` reads vertex data in bulk with every bound checked, `locate` finds where a JSON
+//! path lies for messages, `material` translates metallic-roughness materials and their images
+//! into material, texture and area-light entities. This file walks the scene's node tree:
+//! meshes as bulk `mesh` shapes (in the world, or in an object several nodes instance),
+//! `KHR_lights_punctual` lights as light entities, and cameras as named cameras `--camera`
+//! chooses among. Conventions, units and what is approximated: `docs/gltf-format.md`.
 mod accessor;
 mod container;
 mod locate;
 mod material;
 
-use super::{
-    CameraDesc, FilmDesc, FovAxis, Geometry, InstanceDesc, LightDesc, NamedCamera, ObjectDesc, SceneDescription,
-    SceneError, Shape, SpotFalloff, TriangleMesh,
+use super::build::{BuildOptions, SceneBuilder};
+use super::entity::{
+    InstanceEntity, LightEntity, LocatedParam, Location, MaterialRef, NamedCameraEntity, ObjectEntity, ObjectId,
+    ParamSet, ShapeEntity,
 };
+use super::{Param, ParamValue, SceneDescription, SceneError, TriangleMesh};
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use gltf::json;
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
+use std::sync::Arc;
 
 /// What glTF calls lights, for [`crate::scene::check_renderable`]'s "no lights" message.
 pub const LIGHT_SOURCES: &str = "no KHR_lights_punctual light, no emissive material";
@@ -131,11 +136,17 @@ pub fn load_with(path: &Path, normals: &super::normals::NormalOptions) -> Result
 pub fn parse(bytes: &[u8], source: &Path, options: &ParseOptions) -> Result<SceneDescription, SceneError> {
     let asset = container::read(bytes, source, options)?;
     let input_bytes = bytes.len() as u64 + asset.buffers.iter().map(|b| b.len() as u64).sum::<u64>();
-    let mut notes = Notes::default();
+    let build = BuildOptions { files: options.files, max_texels: options.max_texels, ..Default::default() };
+    let mut out = Emit { builder: SceneBuilder::new(source, build), seen: HashSet::new() };
     for w in &asset.warnings {
-        notes.push(w.clone());
+        out.push(w.clone());
     }
-    let mut b = Builder {
+    for f in &asset.files {
+        out.builder.input(f.clone());
+    }
+    // glTF has no lines to give its entities: their messages name the file and a JSON path.
+    let location = Location::new(Arc::from(source), 0);
+    let mut walk = Walker {
         root: &asset.root,
         path: source,
         accessors: accessor::Accessors {
@@ -144,73 +155,36 @@ pub fn parse(bytes: &[u8], source: &Path, options: &ParseOptions) -> Result<Scen
             path: source,
             max_zero_elements: input_bytes.saturating_mul(16).max(1 << 16),
         },
-        materials: material::Materials::new(&asset.root, &asset.buffers, source, options),
+        materials: material::Materials::new(&asset.root, &asset.buffers, source, options, location.clone()),
         converted: HashMap::new(),
-        desc: SceneDescription { source: source.to_path_buf(), ..Default::default() },
-        notes,
+        out,
+        location,
         triangle_budget: input_bytes.saturating_mul(options.triangles_per_byte).saturating_add(MIN_TRIANGLE_BUDGET),
         objects: HashMap::new(),
-        bounds: Bounds::EMPTY,
         remap: Vec::new(),
     };
-    b.build().map_err(|e| asset.locate(e))?;
-    let mut desc = b.desc;
-    desc.inputs.extend(asset.files);
-    desc.inputs.extend(b.materials.files);
-    desc.warnings = b.notes.list;
-    super::build::cap_warnings(&mut desc.warnings);
-    Ok(desc)
+    walk.walk().map_err(|e| asset.locate(e))?;
+    let mut builder = walk.out.builder;
+    builder.drop_unused_default_material();
+    Ok(builder.finish())
 }
 
-/// Warnings, some given once per kind.
-#[derive(Default)]
-pub(super) struct Notes {
-    list: Vec<String>,
+/// The builder the parser emits into, and its warnings given once per kind.
+pub(super) struct Emit {
+    builder: SceneBuilder,
     seen: HashSet<String>,
 }
 
-impl Notes {
+impl Emit {
+    /// A warning of the parser's, in order with the builder's.
     fn push(&mut self, text: String) {
-        self.list.push(text);
+        self.builder.warn(text);
     }
     /// A warning given once per `key` (one kind of approximation).
     fn once(&mut self, key: &str, text: String) {
         if self.seen.insert(key.to_string()) {
-            self.list.push(text);
+            self.builder.warn(text);
         }
-    }
-}
-
-/// A glTF material as the description holds it.
-#[derive(Clone, Copy)]
-struct UsedMaterial {
-    /// Index into `SceneDescription::materials`.
-    index: usize,
-    /// Emission of the primitives that use it.
-    emission: Option<super::AreaEmission>,
-}
-
-/// An axis-aligned box, empty when `lo > hi`.
-#[derive(Clone, Copy)]
-struct Bounds {
-    lo: Vec3,
-    hi: Vec3,
-}
-
-impl Bounds {
-    const EMPTY: Bounds = Bounds { lo: Vec3::splat(f32::MAX), hi: Vec3::splat(f32::MIN) };
-
-    fn grow(&mut self, p: Vec3) {
-        self.lo = self.lo.min(p);
-        self.hi = self.hi.max(p);
-    }
-
-    fn of(m: &TriangleMesh) -> Bounds {
-        let mut b = Bounds::EMPTY;
-        for p in &m.positions {
-            b.grow(*p);
-        }
-        b
     }
 }
 
@@ -220,27 +194,35 @@ struct Placed {
     world: Mat4,
 }
 
-/// Builds the description from a validated document.
-struct Builder<'a> {
+/// Walks a validated document, emitting its entities.
+struct Walker<'a> {
     root: &'a json::Root,
     path: &'a Path,
     accessors: accessor::Accessors<'a>,
     materials: material::Materials<'a>,
-    /// glTF material index (`None` = the default material) → its converted form.
-    converted: HashMap<Option<usize>, UsedMaterial>,
-    desc: SceneDescription,
-    notes: Notes,
+    /// glTF material index (`None` = the default material) → what it became.
+    converted: HashMap<Option<usize>, material::Converted>,
+    out: Emit,
+    /// Where the entities are: the file.
+    location: Location,
     /// Triangles still allowed ([`ParseOptions::triangles_per_byte`]).
     triangle_budget: u64,
-    /// Mesh index → object index, for meshes several nodes place.
-    objects: HashMap<usize, usize>,
-    /// World-space bounds of everything placed (for the default camera).
-    bounds: Bounds,
+    /// Mesh index → its object, for meshes several nodes place.
+    objects: HashMap<usize, ObjectId>,
     /// Scratch: vertex index → compacted index (u32::MAX = unused), reset after each primitive.
     remap: Vec<u32>,
 }
 
-impl<'a> Builder<'a> {
+/// A number parameter translated from glTF, spelled as the JSON path it came from.
+fn numbers(ty: &str, name: &str, v: Vec<f64>, location: &Location, spelling: String) -> LocatedParam {
+    LocatedParam {
+        param: Param { ty: ty.into(), name: name.into(), value: ParamValue::Numbers(v) },
+        location: location.clone(),
+        spelling,
+    }
+}
+
+impl<'a> Walker<'a> {
     fn err(&self, at: String, message: String) -> GltfError {
         GltfError::Invalid { path: self.path.display().to_string(), place: Place::Unknown, at, message }
     }
@@ -249,17 +231,26 @@ impl<'a> Builder<'a> {
         self.path.display().to_string()
     }
 
-    fn build(&mut self) -> Result<(), GltfError> {
+    /// A builder error about what this parser emitted, at the JSON path `at`.
+    fn built(&self, at: String, e: SceneError) -> GltfError {
+        let message = match e {
+            SceneError::Syntax { message, .. } => message,
+            other => other.cause(),
+        };
+        self.err(at, message)
+    }
+
+    fn walk(&mut self) -> Result<(), GltfError> {
         let root = self.root;
         let file = self.file();
         for ext in &root.extensions_used {
             if !READ_EXTENSIONS.contains(&ext.as_str()) {
                 let e = super::clip(ext.as_bytes());
-                self.notes.push(format!("{file}: extensionsUsed: {e} not supported; rendered without it"));
+                self.out.push(format!("{file}: extensionsUsed: {e} not supported; rendered without it"));
             }
         }
         if !root.animations.is_empty() {
-            self.notes
+            self.out
                 .push(format!("{file}: {} animations ignored (the scene is rendered at rest)", root.animations.len()));
         }
         let placed = self.place_nodes()?;
@@ -272,7 +263,7 @@ impl<'a> Builder<'a> {
         for p in &placed {
             let node = &root.nodes[p.node];
             if node.skin.is_some() {
-                self.notes.once("skin", format!("{file}: nodes[{}]: skinned mesh rendered in its bind pose", p.node));
+                self.out.once("skin", format!("{file}: nodes[{}]: skinned mesh rendered in its bind pose", p.node));
             }
             if let Some(m) = node.mesh {
                 let m = m.value();
@@ -289,17 +280,9 @@ impl<'a> Builder<'a> {
                 self.light(l.light.value(), p)?;
             }
         }
-        let film = FilmDesc::default();
-        match self.desc.cameras.first() {
-            Some(first) => {
-                self.desc.camera = first.camera.clone();
-                let (width, height) = first.film_size.unwrap_or((film.width, film.height));
-                self.desc.film = FilmDesc { width, height, ..film };
-            }
-            None => {
-                self.desc.camera = framing_camera(self.bounds.lo, self.bounds.hi);
-                self.desc.film = film;
-            }
+        // The first camera renders; without one, a view framing everything placed.
+        if !self.out.builder.use_first_named_camera() {
+            self.out.builder.frame_scene();
         }
         Ok(())
     }
@@ -332,7 +315,7 @@ impl<'a> Builder<'a> {
         }
         let roots: Vec<usize> = if root.scenes.is_empty() {
             if n > 0 {
-                self.notes.push(format!("{}: no scenes; rendering every node without a parent", self.file()));
+                self.out.push(format!("{}: no scenes; rendering every node without a parent", self.file()));
             }
             (0..n).filter(|&i| parent[i].is_none()).collect()
         } else {
@@ -399,26 +382,22 @@ impl<'a> Builder<'a> {
         Ok(Mat4::from_scale_rotation_translation(s, q.normalize(), t))
     }
 
-    /// A mesh placed by one node: its primitives moved to world space.
+    /// A mesh placed by one node: its primitives as `mesh` shapes the builder moves to world
+    /// space.
     fn bake(&mut self, m: usize, p: &Placed) -> Result<(), GltfError> {
         let det = Mat3::from_mat4(p.world).determinant();
         if det == 0.0 || !det.is_finite() {
-            self.notes.push(format!(
+            self.out.push(format!(
                 "{}: nodes[{}]: the world transform is singular (e.g. a zero scale); its mesh is flat or empty, skipped",
                 self.file(),
                 p.node
             ));
             return Ok(());
         }
-        // The determinant's sign sets the winding of front faces (glTF 2.0 spec §3.7.4 "Instantiation").
-        let flip = irrgrad_math::transform::swaps_handedness(&p.world);
-        for shape in self.mesh_shapes(m)? {
-            let Geometry::Triangles(mesh) = shape.geometry else { continue };
-            let mesh = super::to_world(mesh, &p.world, flip);
-            for v in &mesh.positions {
-                self.bounds.grow(*v);
-            }
-            self.desc.shapes.push(Shape { geometry: Geometry::Triangles(mesh), ..shape });
+        // The builder flips front faces where the transform's determinant is negative (glTF 2.0
+        // spec §3.7.4 "Instantiation").
+        for (k, mesh, used) in self.mesh_shapes(m)? {
+            self.shape(m, k, mesh, used, p.world, None)?;
         }
         Ok(())
     }
@@ -427,7 +406,7 @@ impl<'a> Builder<'a> {
     fn instance(&mut self, m: usize, p: &Placed) -> Result<(), GltfError> {
         let det = Mat3::from_mat4(p.world).determinant();
         if det == 0.0 || !det.is_finite() {
-            self.notes.push(format!(
+            self.out.push(format!(
                 "{}: nodes[{}]: the world transform is singular; instance skipped",
                 self.file(),
                 p.node
@@ -439,35 +418,52 @@ impl<'a> Builder<'a> {
             None => {
                 let shapes = self.mesh_shapes(m)?;
                 let name = self.root.meshes[m].name.clone().unwrap_or_else(|| format!("meshes[{m}]"));
-                self.desc.objects.push(ObjectDesc { name, shapes });
-                self.objects.insert(m, self.desc.objects.len() - 1);
-                self.desc.objects.len() - 1
+                let object = self.out.builder.begin_object(ObjectEntity { name, location: self.location.clone() });
+                for (k, mesh, used) in shapes {
+                    self.shape(m, k, mesh, used, Mat4::IDENTITY, Some(object))?;
+                }
+                self.out.builder.end_object(object);
+                self.objects.insert(m, object);
+                object
             }
         };
-        for shape in &self.desc.objects[object].shapes {
-            if let Geometry::Triangles(mesh) = &shape.geometry {
-                let Bounds { lo, hi } = Bounds::of(mesh);
-                for k in 0..8 {
-                    let corner = Vec3::new(
-                        if k & 1 == 0 { lo.x } else { hi.x },
-                        if k & 2 == 0 { lo.y } else { hi.y },
-                        if k & 4 == 0 { lo.z } else { hi.z },
-                    );
-                    self.bounds.grow(p.world.transform_point3(corner));
-                }
-            }
-        }
-        self.desc.instances.push(InstanceDesc { object, world_from_object: p.world });
-        Ok(())
+        let e = InstanceEntity { object, world_from_object: p.world, location: self.location.clone() };
+        self.out.builder.instance(e).map_err(|e| self.built(format!("nodes[{}]", p.node), e))
     }
 
-    /// Mesh `m`'s primitives as object-space shapes.
-    fn mesh_shapes(&mut self, m: usize) -> Result<Vec<Shape>, GltfError> {
+    /// Primitive `k` of mesh `m` as a bulk `mesh` shape (flat-shaded without normals, as the
+    /// spec asks), in the world or in `object`.
+    fn shape(
+        &mut self,
+        m: usize,
+        k: usize,
+        mesh: TriangleMesh,
+        used: material::Converted,
+        world_from_object: Mat4,
+        object: Option<ObjectId>,
+    ) -> Result<(), GltfError> {
+        let at = format!("meshes[{m}].primitives[{k}]");
+        let facenormals = LocatedParam {
+            param: Param { ty: "bool".into(), name: "facenormals".into(), value: ParamValue::Bools(vec![true]) },
+            location: self.location.clone(),
+            spelling: format!("{at}.attributes"),
+        };
+        let mut e = ShapeEntity::new("mesh", ParamSet::new(vec![facenormals]), self.location.clone());
+        e.world_from_object = world_from_object;
+        e.material = MaterialRef::Id(used.material);
+        e.area_light = used.area_light;
+        e.object = object;
+        e.mesh = Some(mesh);
+        self.out.builder.shape(e).map_err(|e| self.built(at, e))
+    }
+
+    /// Mesh `m`'s primitives as object-space meshes, with their index and material.
+    fn mesh_shapes(&mut self, m: usize) -> Result<Vec<(usize, TriangleMesh, material::Converted)>, GltfError> {
         let mesh = &self.root.meshes[m];
         let mut shapes = Vec::new();
         for (k, prim) in mesh.primitives.iter().enumerate() {
-            if let Some(s) = self.primitive(m, k, prim)? {
-                shapes.push(s);
+            if let Some((mesh, used)) = self.primitive(m, k, prim)? {
+                shapes.push((k, mesh, used));
             }
         }
         Ok(shapes)
@@ -475,7 +471,12 @@ impl<'a> Builder<'a> {
 
     /// One primitive: triangles (strips and fans converted), positions, normals, TEXCOORD_0.
     /// Points and lines are skipped with a warning. Only the vertices its triangles use are kept.
-    fn primitive(&mut self, m: usize, k: usize, prim: &json::mesh::Primitive) -> Result<Option<Shape>, GltfError> {
+    fn primitive(
+        &mut self,
+        m: usize,
+        k: usize,
+        prim: &json::mesh::Primitive,
+    ) -> Result<Option<(TriangleMesh, material::Converted)>, GltfError> {
         use json::mesh::{Mode, Semantic};
         use json::validation::Checked::Valid;
         let at = format!("meshes[{m}].primitives[{k}]");
@@ -485,18 +486,18 @@ impl<'a> Builder<'a> {
             _ => return Err(self.err(format!("{at}.mode"), "invalid primitive mode".into())),
         };
         if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
-            self.notes.once(
+            self.out.once(
                 "mode",
                 format!("{file}: {at}: mode {mode:?} skipped (only triangles, strips and fans are rendered)"),
             );
             return Ok(None);
         }
         if prim.targets.is_some() {
-            self.notes.once("morph", format!("{file}: {at}: morph targets ignored (the base mesh is rendered)"));
+            self.out.once("morph", format!("{file}: {at}: morph targets ignored (the base mesh is rendered)"));
         }
         let attribute = |s: Semantic| prim.attributes.get(&Valid(s)).map(|i| i.value());
         if attribute(Semantic::Colors(0)).is_some() {
-            self.notes.once("colors", format!("{file}: {at}: COLOR_0 vertex colours ignored"));
+            self.out.once("colors", format!("{file}: {at}: COLOR_0 vertex colours ignored"));
         }
         let Some(pos_index) = attribute(Semantic::Positions) else {
             return Err(self.err(format!("{at}.attributes"), "no POSITION attribute".into()));
@@ -565,7 +566,7 @@ impl<'a> Builder<'a> {
             message: format!("index {v} at element {j} is out of range: POSITION has {n} vertices"),
         };
         if mode == Mode::Triangles && length % 3 != 0 {
-            self.notes.push(format!(
+            self.out.push(format!(
                 "{file}: {at}: {length} vertices is not a multiple of 3; the last {} ignored",
                 length % 3
             ));
@@ -602,7 +603,7 @@ impl<'a> Builder<'a> {
             }
         };
         if triangles.is_empty() {
-            self.notes.push(format!("{file}: {at}: no triangles, skipped"));
+            self.out.push(format!("{file}: {at}: no triangles, skipped"));
             return Ok(None);
         }
         // The vertices kept (ascending original indices), `None` = all of them, in order.
@@ -647,7 +648,7 @@ impl<'a> Builder<'a> {
         };
         let used = self.material(prim.material.map(|i| i.value()))?;
         let mesh = TriangleMesh { positions: pos, indices: triangles, normals, uvs, flip_orientation: false };
-        Ok(Some(Shape { geometry: Geometry::Triangles(mesh), material: used.index, emission: used.emission }))
+        Ok(Some((mesh, used)))
     }
 
     /// Renumbers `triangles` over the vertices they use, kept in ascending order of their index
@@ -693,8 +694,8 @@ impl<'a> Builder<'a> {
         }
     }
 
-    /// The description's index of glTF material `index` (converted on first use).
-    fn material(&mut self, index: Option<usize>) -> Result<UsedMaterial, GltfError> {
+    /// What glTF material `index` became (translated on first use).
+    fn material(&mut self, index: Option<usize>) -> Result<material::Converted, GltfError> {
         if let Some(&done) = self.converted.get(&index) {
             return Ok(done);
         }
@@ -705,14 +706,12 @@ impl<'a> Builder<'a> {
                     .materials
                     .get(i)
                     .ok_or_else(|| self.err("materials".into(), format!("materials[{i}] does not exist")))?;
-                self.materials.convert(Some(i), m, &mut self.notes)?
+                self.materials.convert(Some(i), m, &mut self.out)?
             }
-            None => self.materials.default_material(&mut self.notes)?,
+            None => self.materials.default_material(&mut self.out)?,
         };
-        self.desc.materials.push(c.material);
-        let done = UsedMaterial { index: self.desc.materials.len() - 1, emission: c.emission };
-        self.converted.insert(index, done);
-        Ok(done)
+        self.converted.insert(index, c);
+        Ok(c)
     }
 
     /// A node's camera: perspective with `yfov` (the vertical field of view), an optional
@@ -722,7 +721,7 @@ impl<'a> Builder<'a> {
         let cam = &self.root.cameras[c];
         let at = format!("cameras[{c}]");
         let Some(persp) = &cam.perspective else {
-            self.notes.push(format!(
+            self.out.push(format!(
                 "{}: {at} (at nodes[{}]): orthographic cameras are not supported; skipped",
                 self.file(),
                 p.node
@@ -766,16 +765,19 @@ impl<'a> Builder<'a> {
                 names.push(n.clone());
             }
         }
-        let camera = CameraDesc {
-            world_from_camera,
-            fov_degrees: yfov.to_degrees(),
-            screen_window: None,
-            fov_axis: FovAxis::Y,
-            near_clip: znear,
-            far_clip: zfar,
-        };
-        self.desc.cameras.push(NamedCamera { names, camera, film_size });
-        Ok(())
+        let cam_at = format!("{at}.perspective");
+        let loc = &self.location;
+        let mut params = vec![
+            numbers("float", "fov", vec![yfov.to_degrees() as f64], loc, format!("{cam_at}.yfov")),
+            numbers("float", "nearclip", vec![znear as f64], loc, format!("{cam_at}.znear")),
+            numbers("float", "farclip", vec![zfar as f64], loc, format!("{cam_at}.zfar")),
+        ];
+        if let Some((width, height)) = film_size {
+            params.push(numbers("integer", "xresolution", vec![width as f64], loc, format!("{cam_at}.aspectRatio")));
+            params.push(numbers("integer", "yresolution", vec![height as f64], loc, format!("{cam_at}.aspectRatio")));
+        }
+        let e = NamedCameraEntity { names, params: ParamSet::new(params), world_from_camera, location: loc.clone() };
+        self.out.builder.named_camera(e).map_err(|e| self.built(at, e))
     }
 
     /// A `KHR_lights_punctual` light at a node. Intensities are taken as they are: candela for
@@ -799,7 +801,7 @@ impl<'a> Builder<'a> {
         }
         let emitted = colour * intensity;
         if light.range.is_some() {
-            self.notes.once(
+            self.out.once(
                 "range",
                 format!(
                     "{}: {at}: range ignored (lights fall off by the inverse square law without a cut-off)",
@@ -807,7 +809,7 @@ impl<'a> Builder<'a> {
                 ),
             );
         }
-        let position = p.world.transform_point3(Vec3::ZERO);
+
         let direction = p.world.transform_vector3(-Vec3::Z).normalize_or_zero();
         let Valid(kind) = light.type_ else {
             return Err(self.err(format!("{at}.type"), "invalid light type".into()));
@@ -816,9 +818,15 @@ impl<'a> Builder<'a> {
             return Err(self
                 .err(format!("nodes[{}]", p.node), "the light's direction is undefined (singular transform)".into()));
         }
-        let desc = match kind {
-            Type::Point => LightDesc::Point { position, intensity: emitted },
-            Type::Directional => LightDesc::Distant { direction, irradiance: emitted },
+        let loc = &self.location;
+        let intensity = vec![emitted.x as f64, emitted.y as f64, emitted.z as f64];
+        // Lights shine along their node's −Z (the signs of its zeros kept).
+        let along = || numbers("point3", "to", vec![-0.0, -0.0, -1.0], loc, format!("nodes[{}]", p.node));
+        let (kind, params) = match kind {
+            Type::Point => ("point", vec![numbers("rgb", "I", intensity, loc, format!("{at}.intensity"))]),
+            Type::Directional => {
+                ("distant", vec![numbers("rgb", "L", intensity, loc, format!("{at}.intensity")), along()])
+            }
             Type::Spot => {
                 // The defaults when `spot` is absent (the validation requires it anyway).
                 let (inner, outer) = light
@@ -834,18 +842,30 @@ impl<'a> Builder<'a> {
                         format!("{inner} must lie in [0, outerConeAngle = {outer}]"),
                     ));
                 }
-                LightDesc::Spot {
-                    position,
-                    direction,
-                    intensity: emitted,
-                    cos_total: outer.cos(),
-                    cos_falloff_start: inner.cos(),
-                    falloff: SpotFalloff::Squared,
-                }
+                let spot = format!("{at}.spot");
+                let params = vec![
+                    numbers("rgb", "I", intensity, loc, format!("{at}.intensity")),
+                    along(),
+                    numbers("float", "cosconeangle", vec![outer.cos() as f64], loc, format!("{spot}.outerConeAngle")),
+                    numbers(
+                        "float",
+                        "cosfalloffstart",
+                        vec![inner.cos() as f64],
+                        loc,
+                        format!("{spot}.innerConeAngle"),
+                    ),
+                ];
+                ("conespot", params)
             }
         };
-        self.desc.lights.push(desc);
-        Ok(())
+        let e = LightEntity {
+            kind: kind.into(),
+            params: ParamSet::new(params),
+            world_from_light: p.world,
+            location: loc.clone(),
+        };
+        let built = if kind == "conespot" { self.out.builder.cone_spot_light(e) } else { self.out.builder.light(e) };
+        built.map_err(|e| self.built(at, e))
     }
 }
 
@@ -857,31 +877,7 @@ pub const FILM_LONG_SIDE: u32 = 640;
 /// looks along +z with +y up and +x to the right. Scale and shear are dropped.
 fn camera_frame(world: &Mat4) -> Option<Mat4> {
     let eye = world.transform_point3(Vec3::ZERO);
-    view_frame(eye, world.transform_vector3(-Vec3::Z), world.transform_vector3(Vec3::Y))
-}
-
-/// The camera-to-world matrix of a camera at `eye` looking along `forward` with `up` towards the
-/// image's top and `forward × up` to its right (so the image is not mirrored).
-fn view_frame(eye: Vec3, forward: Vec3, up: Vec3) -> Option<Mat4> {
-    let f = forward.normalize_or_zero();
-    let r = f.cross(up).normalize_or_zero();
-    if f == Vec3::ZERO || r == Vec3::ZERO || !eye.is_finite() {
-        return None;
-    }
-    let u = r.cross(f);
-    Some(Mat4::from_cols(r.extend(0.0), u.extend(0.0), f.extend(0.0), eye.extend(1.0)))
-}
-
-/// The view for a glTF scene without a camera: from the bounds' centre, 2.8 bounding radii away
-/// towards +Z and a little above (direction (0, 0.3, 1)), looking at the centre with +Y up and a
-/// 45° field of view, so the bounding sphere fits the image (2.8 > 1 / sin 22.5° ≈ 2.61).
-pub fn framing_camera(lo: Vec3, hi: Vec3) -> CameraDesc {
-    let (lo, hi) = if lo.cmple(hi).all() { (lo, hi) } else { (Vec3::ZERO, Vec3::ZERO) };
-    let center = (lo + hi) * 0.5;
-    let radius = ((hi - lo).length() * 0.5).max(1e-3);
-    let eye = center + Vec3::new(0.0, 0.3, 1.0).normalize() * radius * 2.8;
-    let world_from_camera = view_frame(eye, center - eye, Vec3::Y).unwrap_or(Mat4::IDENTITY);
-    CameraDesc { world_from_camera, fov_degrees: 45.0, screen_window: None, ..Default::default() }
+    super::build::view_frame(eye, world.transform_vector3(-Vec3::Z), world.transform_vector3(Vec3::Y))
 }
 
 #[cfg(test)]
@@ -899,15 +895,5 @@ mod tests {
         let s = camera_frame(&Mat4::from_scale(Vec3::splat(3.0))).unwrap();
         assert!(s.transform_vector3(Vec3::X).abs_diff_eq(Vec3::X, 1e-6));
         assert!(camera_frame(&Mat4::ZERO).is_none());
-    }
-
-    #[test]
-    fn framing_camera_looks_at_the_centre() {
-        let c = framing_camera(Vec3::splat(-1.0), Vec3::splat(1.0));
-        let eye = c.world_from_camera.transform_point3(Vec3::ZERO);
-        let dir = c.world_from_camera.transform_vector3(Vec3::Z);
-        assert!(eye.z > 0.0 && eye.y > 0.0);
-        assert!(dir.normalize().abs_diff_eq((-eye).normalize(), 1e-5));
-        assert!((eye.length() - 3.0f32.sqrt() * 2.8).abs() < 1e-4);
     }
 }
