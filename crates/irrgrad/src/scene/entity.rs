@@ -14,7 +14,8 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// Where something is in a scene file: `file:line` or `file:line:column`, as messages say it.
+/// Where something is in a scene file: `file:line` or `file:line:column`, as messages say it
+/// (`file` alone for line 0, in a format without lines).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Location {
     /// The file as the parser opened it (relative file names in parameters resolve against
@@ -37,7 +38,11 @@ impl Location {
 
 impl fmt::Display for Location {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}", self.file.display(), self.line)?;
+        write!(f, "{}", self.file.display())?;
+        // Line 0: a format without lines (glTF), whose messages name the file alone.
+        if self.line > 0 {
+            write!(f, ":{}", self.line)?;
+        }
         if let Some(c) = self.column {
             write!(f, ":{c}")?;
         }
@@ -377,6 +382,7 @@ mod tests {
         l.column = Some(3);
         assert_eq!(l.to_string(), "dir/scene.pbrt:7:3");
         assert_eq!(l.dir(), Path::new("dir"));
+        assert_eq!(Location::new(Arc::from(Path::new("scene.gltf")), 0).to_string(), "scene.gltf");
     }
 
     #[test]

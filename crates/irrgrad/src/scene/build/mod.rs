@@ -378,6 +378,63 @@ mod tests {
     }
 
     #[test]
+    fn gltf_additions_cone_spots_named_cameras_and_averages() {
+        use crate::scene::entity::NamedCameraEntity;
+        let mut b = builder();
+        let num = |v: f64| ParamValue::Numbers(vec![v]);
+        let params = set(&[
+            ("rgb", "I", ParamValue::Numbers(vec![2.0; 3])),
+            ("point3", "to", ParamValue::Numbers(vec![-0.0, -0.0, -1.0])),
+            ("float", "cosconeangle", num(0.5)),
+            ("float", "cosfalloffstart", num(0.75)),
+        ]);
+        let world_from_light = Mat4::from_translation(Vec3::Y);
+        b.cone_spot_light(LightEntity { kind: "conespot".into(), params, world_from_light, location: at(1) }).unwrap();
+        let params = set(&[
+            ("float", "fov", num(30.0)),
+            ("integer", "xresolution", num(64.0)),
+            ("integer", "yresolution", num(32.0)),
+        ]);
+        let camera = NamedCameraEntity {
+            names: vec!["front".into()],
+            params,
+            world_from_camera: Mat4::IDENTITY,
+            location: at(2),
+        };
+        b.named_camera(camera).unwrap();
+        assert!(b.use_first_named_camera());
+        let grey = TextureEntity {
+            name: "g".into(),
+            class: "constant".into(),
+            grey: false,
+            params: set(&[("rgb", "value", ParamValue::Numbers(vec![0.25; 3]))]),
+            embedded: None,
+            location: at(3),
+        };
+        b.texture(grey).unwrap();
+        assert_eq!(b.texture_average("g"), Some(Vec3::splat(0.25)));
+        assert_eq!(b.texture_average("missing"), None);
+        let params = set(&[("texture", "Kd", ParamValue::Strings(vec!["g".into()]))]);
+        let id = b.material(MaterialEntity { kind: "gltf-diffuse".into(), params, location: at(4) }).unwrap();
+        let mut shape = ShapeEntity::new("mesh", set(&[]), at(5));
+        shape.mesh = Some(triangle());
+        shape.material = MaterialRef::Id(id);
+        b.shape(shape).unwrap();
+        b.drop_unused_default_material();
+        let scene = b.finish();
+        assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+        let LightDesc::Spot { position, direction, cos_total, cos_falloff_start, falloff, .. } = scene.lights[0] else {
+            panic!("a spot light expected")
+        };
+        assert_eq!((position, direction, cos_total, cos_falloff_start), (Vec3::Y, -Vec3::Z, 0.5, 0.75));
+        assert_eq!(falloff, SpotFalloff::Squared);
+        assert_eq!((scene.film.width, scene.film.height, scene.camera.fov_degrees), (64, 32, 30.0));
+        assert_eq!(scene.cameras[0].names, ["front"]);
+        assert_eq!(scene.materials.len(), 1);
+        assert_eq!((scene.materials[0].kind.as_str(), scene.shapes[0].material), ("gltf-diffuse", 0));
+    }
+
+    #[test]
     fn an_unsupported_area_light_or_shape_is_warned_and_left_out() {
         let mut b = builder();
         let area = AreaLightEntity { kind: "laser".into(), params: set(&[]), location: at(2) };

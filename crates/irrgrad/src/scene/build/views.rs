@@ -25,10 +25,7 @@ impl SceneBuilder {
         params::check(p, &spec, "Camera", &loc, &mut self.scene.warnings).map_err(|m| syntax(&e.location, m))?;
         let fov = p.float("fov").unwrap_or(90.0);
         if !(fov > 0.0 && fov <= 180.0) {
-            return Err(syntax(
-                &e.location,
-                format!("Camera: fov {fov} must lie in (0, 180] degrees"),
-            ));
+            return Err(syntax(&e.location, format!("Camera: fov {fov} must lie in (0, 180] degrees")));
         }
         let film_size = match (p.float("xresolution"), p.float("yresolution")) {
             (Some(w), Some(h)) if w >= 1.0 && h >= 1.0 => Some((w as u32, h as u32)),

@@ -144,7 +144,8 @@ pub fn parse(bytes: &[u8], source: &Path, options: &ParseOptions) -> Result<Scen
     for f in &asset.files {
         out.builder.input(f.clone());
     }
-    // glTF has no lines to give its entities: their messages name the file and a JSON path.
+    // glTF has no lines to give its entities (line 0): the builder's messages name the file,
+    // and its errors come back to this parser, which names their JSON path.
     let location = Location::new(Arc::from(source), 0);
     let mut walk = Walker {
         root: &asset.root,
