@@ -810,7 +810,6 @@ impl<'a> Walker<'a> {
                 ),
             );
         }
-
         let direction = p.world.transform_vector3(-Vec3::Z).normalize_or_zero();
         let Valid(kind) = light.type_ else {
             return Err(self.err(format!("{at}.type"), "invalid light type".into()));
