@@ -11,10 +11,12 @@ mod lights;
 mod materials;
 mod options;
 pub mod params;
+mod placed;
 mod shapes;
 mod textures;
 
 pub use materials::{named_metal, COPPER};
+pub use placed::{PlacedCameraEntity, PlacedLightEntity, TextureColour};
 pub use shapes::similarity_scale;
 pub use textures::blend;
 

@@ -1,13 +1,15 @@
-//! BSDFs → irrgrad's materials. Each Mitsuba plugin maps to the nearest [`Bsdf`]
-//! (`docs/mitsuba-format.md` has the table); approximations are warned about once per plugin,
-//! unknown plugins become Lambertian 0.5 grey. Colours and textures are read in `texture.rs`.
-use super::build::{Builder, Key};
+//! BSDFs → material entities in pbrt's vocabulary. Each Mitsuba plugin maps to the nearest
+//! material (`docs/mitsuba-format.md` has the table): `diffuse`, `conductor` (α given as is:
+//! `remaproughness` off), `mirror`, `dielectric` (η the ratio of the interior and exterior
+//! indices), `plastic`; approximations are warned about once per plugin, unknown plugins become
+//! Lambertian 0.5 grey. Colours and textures are read in `texture.rs`.
+use super::build::{at, boolean, float, rgb, Builder, Key};
 use super::props::{Props, Value};
+use super::texture::Colour;
 use super::xml::Element;
-use crate::bsdf::Bsdf;
+use crate::scene::entity::{self, LocatedParam, MaterialEntity, MaterialId, ParamSet, TextureEntity};
 use crate::scene::spectrum::SpectrumUse;
-use crate::scene::{clip, Material, SceneError};
-use crate::texture::Texture;
+use crate::scene::{clip, SceneError};
 use glam::{Vec2, Vec3};
 
 /// Refractive indices Mitsuba 3 knows by name (its `ior.h`; values from the usual tables at
@@ -38,24 +40,63 @@ const NAMED_IORS: &[(&str, f64)] = &[
     ("diamond", 2.419),
 ];
 
+/// The lobe of a translated BSDF, as far as `blendbsdf` looks at it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Lobe {
+    Diffuse,
+    /// A conductor given by its η and κ, with α as Mitsuba gives it (before the f32 cast).
+    Conductor { eta: Vec3, k: Vec3, alpha_u: f64, alpha_v: f64 },
+    Other,
+}
+
+/// A `<bsdf>` in the builder's vocabulary: the material entity, its diffuse colour, its lobe,
+/// and whether that colour replaces the type's own (a blend keeping one BSDF's lobe).
+#[derive(Clone, Debug)]
+pub(super) struct Translated {
+    entity: MaterialEntity,
+    diffuse: Colour,
+    lobe: Lobe,
+    recoloured: bool,
+}
+
+/// A material entity of `kind` with `params` at `l`.
+fn entity(kind: &str, params: Vec<LocatedParam>, l: &entity::Location) -> MaterialEntity {
+    MaterialEntity { kind: kind.into(), params: ParamSet::new(params), location: l.clone() }
+}
+
+/// The material a missing or unknown BSDF is: Lambertian 0.5 grey.
+fn grey(l: &entity::Location) -> Translated {
+    let diffuse = Colour::Rgb(Vec3::splat(0.5));
+    Translated { entity: entity("diffuse", vec![diffuse.param("reflectance", l)], l), diffuse, lobe: Lobe::Diffuse, recoloured: false }
+}
+
+/// GGX α as pbrt's roughness parameters read without remapping.
+fn roughness(alpha_u: f64, alpha_v: f64, l: &entity::Location) -> [LocatedParam; 3] {
+    [float("uroughness", alpha_u, l), float("vroughness", alpha_v, l), boolean("remaproughness", false, l)]
+}
+
 impl<'a> Builder<'a> {
     /// The material of a `<bsdf>` element, made once per element.
-    pub fn material(&mut self, el: &'a Element) -> Result<usize, SceneError> {
+    pub fn material(&mut self, el: &'a Element) -> Result<MaterialId, SceneError> {
         if let Some(&i) = self.materials.get(&(el as Key)) {
             return Ok(i);
         }
-        let m = self.bsdf(el)?;
-        let i = self.desc.materials.len();
-        self.desc.materials.push(m);
-        self.materials.insert(el as Key, i);
-        Ok(i)
+        let t = self.bsdf(el)?;
+        let id = if t.recoloured {
+            let l = t.entity.location.clone();
+            self.out.material_with_reflectance(t.entity, &ParamSet::new(vec![t.diffuse.param("reflectance", &l)]))?
+        } else {
+            self.out.material(t.entity)?
+        };
+        self.materials.insert(el as Key, id);
+        Ok(id)
     }
 
     /// The BSDF a wrapper (`twosided`, `mask`, `bumpmap`, ...) holds.
-    fn inner(&mut self, p: &Props<'a>) -> Result<Material, SceneError> {
+    fn inner(&mut self, p: &Props<'a>) -> Result<Translated, SceneError> {
         match p.objects("bsdf").first() {
             Some(&b) => self.bsdf(b),
-            None => Ok(Material { kind: "diffuse".into(), ..Material::default() }),
+            None => Ok(grey(&at(p.location()))),
         }
     }
 
@@ -83,7 +124,7 @@ impl<'a> Builder<'a> {
 
     /// GGX α from `alpha` or `alpha_u`/`alpha_v` (Mitsuba's are α already; Beckmann is
     /// approximated by GGX of the same α, warned once).
-    fn alpha(&mut self, p: &Props<'a>, default: f64) -> Result<Vec2, SceneError> {
+    fn alpha(&mut self, p: &Props<'a>, default: f64) -> Result<(f64, f64), SceneError> {
         let a = self.scalar(p, "alpha", default)?;
         let (u, v) = (self.scalar(p, "alpha_u", a)?, self.scalar(p, "alpha_v", a)?);
         if !(u >= 0.0 && v >= 0.0 && u.is_finite() && v.is_finite()) {
@@ -98,37 +139,41 @@ impl<'a> Builder<'a> {
             self.warn_once("beckmann", text);
         }
         p.ignore(&["sample_visible"]);
-        Ok(Vec2::new(u as f32, v as f32))
+        Ok((u, v))
     }
 
-    /// One `<bsdf>` as a material (wrappers and references nest at most [`MAX_NESTING`] deep:
-    /// a reference cycle is an error, not a stack overflow).
-    fn bsdf(&mut self, el: &'a Element) -> Result<Material, SceneError> {
+    /// One `<bsdf>` as a material entity (wrappers and references nest at most
+    /// [`MAX_NESTING`](super::xml::MAX_NESTING) deep: a reference cycle is an error, not a
+    /// stack overflow).
+    fn bsdf(&mut self, el: &'a Element) -> Result<Translated, SceneError> {
         self.enter(el)?;
         let m = self.bsdf_inner(el);
         self.nesting -= 1;
         m
     }
 
-    fn bsdf_inner(&mut self, el: &'a Element) -> Result<Material, SceneError> {
+    fn bsdf_inner(&mut self, el: &'a Element) -> Result<Translated, SceneError> {
         let p = self.props(el)?;
         let what = p.what();
         let loc = p.location();
+        let l = at(loc);
         let kind = p.plugin.to_string();
         let key = format!("bsdf-{kind}");
-        let black = Texture::Constant(Vec3::ZERO);
+        let black = Colour::Rgb(Vec3::ZERO);
         let approx = |b: &mut Self, text: &str| b.warn_once(&key, format!("{loc}: {what}: {text}"));
+        let plain = |e: MaterialEntity, diffuse: Colour, lobe: Lobe| Translated { entity: e, diffuse, lobe, recoloured: false };
         let m = match p.plugin {
             "diffuse" => {
                 let r = self.texture_param(&p, "reflectance", 0.5)?;
-                Material { kind, reflectance: r, bsdf: Bsdf::Diffuse }
+                plain(entity("diffuse", vec![r.param("reflectance", &l)], &l), r, Lobe::Diffuse)
             }
             "conductor" | "roughconductor" => {
-                let alpha = if p.plugin == "roughconductor" { self.alpha(&p, 0.1)? } else { Vec2::ZERO };
+                let (au, av) = if p.plugin == "roughconductor" { self.alpha(&p, 0.1)? } else { (0.0, 0.0) };
+                let alpha = Vec2::new(au as f32, av as f32);
                 let scale = self.unit(&p, "specular_reflectance", 1.0)?;
                 let name = p.string("material")?.unwrap_or(if p.get("eta").is_some() { "" } else { "none" });
-                let bsdf = if name == "none" && alpha == Vec2::ZERO {
-                    Bsdf::Mirror { reflectance: scale }
+                if name == "none" && alpha == Vec2::ZERO {
+                    plain(entity("mirror", vec![rgb("Kr", scale, &l)], &l), black, Lobe::Other)
                 } else {
                     let (eta, k) = match name {
                         "" => (
@@ -140,7 +185,7 @@ impl<'a> Builder<'a> {
                         n => match crate::scene::build::named_metal(&format!("metal-{n}-eta")) {
                             Some(c) => c,
                             None => {
-                                self.desc.warnings.push(format!(
+                                self.out.warn(format!(
                                     "{loc}: {what}: material \"{}\" is not tabulated here; using copper",
                                     clip(n.as_bytes())
                                 ));
@@ -151,9 +196,11 @@ impl<'a> Builder<'a> {
                     if scale != Vec3::ONE {
                         approx(self, "specular_reflectance is not supported with a Fresnel conductor; ignored");
                     }
-                    Bsdf::Conductor { eta, k, alpha }
-                };
-                Material { kind, reflectance: black, bsdf }
+                    let mut params = vec![rgb("eta", eta, &l), rgb("k", k, &l)];
+                    params.extend(roughness(au, av, &l));
+                    let lobe = Lobe::Conductor { eta, k, alpha_u: au, alpha_v: av };
+                    plain(entity("conductor", params, &l), black, lobe)
+                }
             }
             "dielectric" | "roughdielectric" | "thindielectric" => {
                 let eta = self.ior(&p, "int_ior", 1.5046)? / self.ior(&p, "ext_ior", 1.000277)?;
@@ -171,24 +218,26 @@ impl<'a> Builder<'a> {
                     }
                     _ => eta,
                 };
-                Material { kind, reflectance: black, bsdf: Bsdf::Dielectric { eta: eta as f32, reflect, transmit } }
+                let params = vec![float("eta", eta, &l), rgb("Kr", reflect, &l), rgb("Kt", transmit, &l)];
+                plain(entity("dielectric", params, &l), black, Lobe::Other)
             }
             "plastic" | "roughplastic" => {
-                let alpha = if p.plugin == "roughplastic" { self.alpha(&p, 0.1)? } else { Vec2::ZERO };
+                let (au, av) = if p.plugin == "roughplastic" { self.alpha(&p, 0.1)? } else { (0.0, 0.0) };
                 let eta = self.ior(&p, "int_ior", 1.49)? / self.ior(&p, "ext_ior", 1.000277)?;
                 let specular = self.unit(&p, "specular_reflectance", 1.0)?;
                 let r = self.texture_param(&p, "diffuse_reflectance", 0.5)?;
                 p.ignore(&["nonlinear"]);
                 approx(self, "rendered as a Lambertian base plus a GGX coat, added (no internal scattering)");
-                Material { kind, reflectance: r, bsdf: Bsdf::Plastic { specular, alpha, eta: eta as f32 } }
+                let mut params = vec![r.param("Kd", &l), rgb("Ks", specular, &l), float("eta", eta, &l)];
+                params.extend(roughness(au, av, &l));
+                plain(entity("plastic", params, &l), r, Lobe::Other)
             }
             "principled" => self.principled(&p)?,
             "twosided" => {
-                let mut m = self.inner(&p)?;
+                let m = self.inner(&p)?;
                 if p.objects("bsdf").len() > 1 {
                     approx(self, "a different BSDF on the back is not supported; both sides use the first");
                 }
-                m.kind = format!("twosided({})", m.kind);
                 m
             }
             "mask" | "bumpmap" | "normalmap" => {
@@ -202,66 +251,81 @@ impl<'a> Builder<'a> {
                 let inner = p.objects("bsdf");
                 let a = match inner.first() {
                     Some(&e) => self.bsdf(e)?,
-                    None => Material::default(),
+                    None => grey(&l),
                 };
                 let b = match inner.get(1) {
                     Some(&e) => self.bsdf(e)?,
-                    None => Material::default(),
+                    None => grey(&l),
                 };
-                let reflectance = crate::scene::build::blend(a.reflectance, b.reflectance, w);
+                // The blended diffuse colour: (1 − w)·a + w·b, a "mix" texture.
+                self.textures += 1;
+                let mix = format!("<texture> {}", self.textures);
+                let params = vec![a.diffuse.param("tex1", &l), b.diffuse.param("tex2", &l), float("amount", w as f64, &l)];
+                let e = TextureEntity {
+                    name: mix.clone(),
+                    class: "mix".into(),
+                    grey: false,
+                    params: ParamSet::new(params),
+                    embedded: None,
+                    location: l.clone(),
+                };
+                self.out.texture(e)?;
+                let reflectance = Colour::Texture(mix);
                 // A diffuse BSDF blended with a conductor of real index η (κ = 0) is irrgrad's
                 // plastic exactly: (1 − w)·ρ/π plus w times a GGX lobe with the dielectric
                 // Fresnel term of η (the conductor Fresnel equations with κ = 0 are the
                 // dielectric ones), the sum pbrt-v3's plastic renders.
-                let coat = |m: Bsdf| match m {
-                    Bsdf::Conductor { eta, k, alpha }
+                let coat = |m: Lobe| match m {
+                    Lobe::Conductor { eta, k, alpha_u, alpha_v }
                         if k == Vec3::ZERO && eta.x > 0.0 && eta == Vec3::splat(eta.x) =>
                     {
-                        Some((alpha, eta.x))
+                        Some((alpha_u, alpha_v, eta.x))
                     }
                     _ => None,
                 };
-                let plastic = match (a.bsdf, b.bsdf) {
-                    (Bsdf::Diffuse, coated) => coat(coated).map(|c| (c, w)),
-                    (coated, Bsdf::Diffuse) => coat(coated).map(|c| (c, 1.0 - w)),
+                let plastic = match (a.lobe, b.lobe) {
+                    (Lobe::Diffuse, coated) => coat(coated).map(|c| (c, w)),
+                    (coated, Lobe::Diffuse) => coat(coated).map(|c| (c, 1.0 - w)),
                     _ => None,
                 };
-                let bsdf = match plastic {
-                    Some(((alpha, eta), share)) => Bsdf::Plastic { specular: Vec3::splat(share), alpha, eta },
+                match plastic {
+                    Some(((au, av, eta), share)) => {
+                        let mut params =
+                            vec![reflectance.param("Kd", &l), rgb("Ks", Vec3::splat(share), &l), float("eta", eta as f64, &l)];
+                        params.extend(roughness(au, av, &l));
+                        plain(entity("plastic", params, &l), reflectance, Lobe::Other)
+                    }
                     None => {
                         approx(self, "rendered as the heavier BSDF with the blended diffuse colour");
-                        if w > 0.5 {
-                            b.bsdf
-                        } else {
-                            a.bsdf
-                        }
+                        let heavier = if w > 0.5 { b } else { a };
+                        Translated { entity: heavier.entity, diffuse: reflectance, lobe: heavier.lobe, recoloured: true }
                     }
-                };
-                Material { kind, reflectance, bsdf }
+                }
             }
-            "null" => Material {
-                kind,
-                reflectance: black,
-                bsdf: Bsdf::Dielectric { eta: 1.0, reflect: Vec3::ZERO, transmit: Vec3::ONE },
-            },
+            "null" => {
+                let params = vec![float("eta", 1.0, &l), rgb("Kr", Vec3::ZERO, &l), rgb("Kt", Vec3::ONE, &l)];
+                plain(entity("dielectric", params, &l), black, Lobe::Other)
+            }
             other => {
                 let text = format!(
                     "{loc}: <bsdf type=\"{}\"> is not supported; rendered as Lambertian 0.5 grey",
                     clip(other.as_bytes())
                 );
                 self.warn_once(&format!("bsdf-{other}"), text);
-                return Ok(Material { kind, ..Material::default() });
+                return Ok(grey(&l));
             }
         };
-        p.report_unused(&mut self.desc.warnings);
+        self.report_unused(&p);
         Ok(m)
     }
 
     /// `principled` (Burley's Disney BSDF) as the nearest single lobe: a conductor when mostly
-    /// metallic (pbrt-v4's artist mapping η = 1, κ = 2√r/√(1 − r) of the base colour r), glass
-    /// when mostly transmissive, else plastic with F0 = 0.08 · specular; α = roughness².
-    fn principled(&mut self, p: &Props<'a>) -> Result<Material, SceneError> {
+    /// metallic (pbrt-v4's artist mapping η = 1, κ = 2√r/√(1 − r) of the base colour r, the
+    /// builder's `conductor` with `reflectance`), glass when mostly transmissive, else plastic
+    /// with F0 = 0.08 · specular; α = roughness².
+    fn principled(&mut self, p: &Props<'a>) -> Result<Translated, SceneError> {
         let (loc, what) = (p.location(), p.what());
+        let l = at(loc);
         self.warn_once(
             "bsdf-principled",
             format!("{loc}: {what}: rendered as its dominant lobe (conductor, glass or plastic)"),
@@ -269,7 +333,7 @@ impl<'a> Builder<'a> {
         let base = self.texture_param(p, "base_color", 0.5)?;
         let metallic = self.scalar(p, "metallic", 0.0)?;
         let transmission = self.scalar(p, "spec_trans", 0.0)?;
-        let roughness = self.scalar(p, "roughness", 0.5)?.clamp(0.0, 1.0);
+        let rough = self.scalar(p, "roughness", 0.5)?.clamp(0.0, 1.0);
         let specular = self.scalar(p, "specular", 0.5)?.clamp(0.0, 1.0);
         let eta = match p.float("eta")? {
             Some(e) if e > 0.0 && e.is_finite() => e,
@@ -293,29 +357,27 @@ impl<'a> Builder<'a> {
             "clearcoat_sampling_rate",
             "diffuse_reflectance_sampling_rate",
         ]);
-        let alpha = Vec2::splat((roughness * roughness) as f32);
-        let black = Texture::Constant(Vec3::ZERO);
+        let a = rough * rough;
+        let black = Colour::Rgb(Vec3::ZERO);
+        // The base colour where one colour is wanted: a texture's average.
+        let average = |b: &Self, c: &Colour| match c {
+            Colour::Rgb(c) => *c,
+            Colour::Texture(t) => b.out.texture_colour(t).map_or(Vec3::splat(0.5), |t| t.colour),
+        };
+        let plain = |e: MaterialEntity, diffuse: Colour| Translated { entity: e, diffuse, lobe: Lobe::Other, recoloured: false };
         Ok(if metallic > 0.5 {
-            let r = base.average().clamp(Vec3::ZERO, Vec3::splat(0.9999));
-            let k = 2.0 * r.powf(0.5) / (Vec3::ONE - r).powf(0.5);
-            Material {
-                kind: "principled".into(),
-                reflectance: black,
-                bsdf: Bsdf::Conductor { eta: Vec3::ONE, k, alpha },
-            }
+            let r = average(self, &base).clamp(Vec3::ZERO, Vec3::splat(0.9999));
+            let mut params = vec![rgb("reflectance", r, &l)];
+            params.extend(roughness(a, a, &l));
+            plain(entity("conductor", params, &l), black)
         } else if transmission > 0.5 {
-            let bsdf = Bsdf::Dielectric {
-                eta: eta as f32,
-                reflect: Vec3::ONE,
-                transmit: base.average().clamp(Vec3::ZERO, Vec3::ONE),
-            };
-            Material { kind: "principled".into(), reflectance: black, bsdf }
+            let transmit = average(self, &base).clamp(Vec3::ZERO, Vec3::ONE);
+            let params = vec![float("eta", eta, &l), rgb("Kr", Vec3::ONE, &l), rgb("Kt", transmit, &l)];
+            plain(entity("dielectric", params, &l), black)
         } else {
-            Material {
-                kind: "principled".into(),
-                reflectance: base,
-                bsdf: Bsdf::Plastic { specular: Vec3::ONE, alpha, eta: eta as f32 },
-            }
+            let mut params = vec![base.param("Kd", &l), rgb("Ks", Vec3::ONE, &l), float("eta", eta, &l)];
+            params.extend(roughness(a, a, &l));
+            plain(entity("plastic", params, &l), base)
         })
     }
 }

@@ -1,25 +1,26 @@
-//! Elements → scene description: the scene's objects in document order, the sensor (camera,
-//! film, sampler), the integrator and the emitters that are not shapes (shapes are in
-//! `shape.rs`, materials and textures in `bsdf.rs`).
+//! Elements → scene entities for the one builder (`crate::scene::build`): the scene's objects
+//! in document order, the sensor (camera, film, sampler), the integrator and the emitters that
+//! are not shapes (shapes are in `shape.rs`, materials in `bsdf.rs`, colours and textures in
+//! `texture.rs`). Mitsuba's names, units and conventions are translated here; the builder makes
+//! the camera, lights, materials and meshes.
 use super::props::{Props, Value, OBJECT_TAGS};
 use super::xml::{Document, Element};
+use crate::scene::build::{BuildOptions, PlacedCameraEntity, PlacedLightEntity, SceneBuilder};
+use crate::scene::entity::{self, IntegratorEntity, LightEntity, LocatedParam, MaterialId, ObjectId, OptionEntity, ParamSet};
 use crate::scene::normals::NormalOptions;
 use crate::scene::spectrum::SpectrumUse;
-use crate::scene::{
-    clip, CameraDesc, CropRequest, Dialect, FovAxis, IntegratorDesc, LightDesc, Material, Param, ParamList, ParamValue,
-    SceneDescription, SceneError, SpotFalloff,
-};
+use crate::scene::{clip, CameraDesc, Dialect, FovAxis, Param, ParamList, ParamValue, SceneDescription, SceneError};
 use glam::{DMat4, DVec3, Mat3, Mat4, Vec3};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// An element's identity, for caches of what was built from it (never dereferenced).
+/// An element's identity, for caches of what was made from it (never dereferenced).
 pub(super) type Key = *const Element;
 
-/// Builder state: the description being filled and what was built from which element.
+/// Parser state: the builder the entities go to and what was made from which element.
 pub(super) struct Builder<'a> {
-    pub desc: SceneDescription,
+    pub out: SceneBuilder,
     pub ids: HashMap<&'a str, &'a Element>,
     /// Scenes older than version 2.0 spell properties in camelCase.
     pub snake: bool,
@@ -27,16 +28,51 @@ pub(super) struct Builder<'a> {
     pub files: bool,
     /// Folders relative file names are looked up in: the scene's, then each `<path>`'s.
     pub search: Vec<PathBuf>,
-    pub materials: HashMap<Key, usize>,
-    /// Shape groups by element: their index in `desc.objects`.
-    pub objects: HashMap<Key, usize>,
-    pub images: HashMap<(PathBuf, bool), Arc<crate::texture::Image>>,
+    pub materials: HashMap<Key, MaterialId>,
+    /// Shape groups by element: the object made of them.
+    pub objects: HashMap<Key, ObjectId>,
     /// Area emitters some shape uses.
     pub attached: HashSet<Key>,
     /// Keys of warnings given once.
     pub warned: HashSet<String>,
     /// BSDFs and textures being made inside one another (bounds reference cycles).
     pub nesting: usize,
+    /// Textures named so far (each use of a `<texture>` is one texture entity).
+    pub textures: usize,
+}
+
+/// The builder's location of an element's.
+pub(super) fn at(l: &super::xml::Location) -> entity::Location {
+    entity::Location::new(Arc::from(Path::new(&*l.file)), l.line)
+}
+
+/// One translated parameter at `location`.
+pub(super) fn param(ty: &str, name: &str, value: ParamValue, location: &entity::Location) -> LocatedParam {
+    LocatedParam {
+        param: Param { ty: ty.into(), name: name.into(), value },
+        location: location.clone(),
+        spelling: format!("{ty} {name}"),
+    }
+}
+
+/// `"float name" [v]`.
+pub(super) fn float(name: &str, v: f64, l: &entity::Location) -> LocatedParam {
+    param("float", name, ParamValue::Numbers(vec![v]), l)
+}
+
+/// `"rgb name" [r g b]` (exact: every f32 is an f64).
+pub(super) fn rgb(name: &str, c: Vec3, l: &entity::Location) -> LocatedParam {
+    param("rgb", name, ParamValue::Numbers(vec![c.x as f64, c.y as f64, c.z as f64]), l)
+}
+
+/// `"string name" "s"`.
+pub(super) fn string(name: &str, s: &str, l: &entity::Location) -> LocatedParam {
+    param("string", name, ParamValue::Strings(vec![s.to_string()]), l)
+}
+
+/// `"bool name" b`.
+pub(super) fn boolean(name: &str, b: bool, l: &entity::Location) -> LocatedParam {
+    param("bool", name, ParamValue::Bools(vec![b]), l)
 }
 
 /// Builds the description of a parsed scene whose file is `source`.
@@ -58,32 +94,29 @@ pub(super) fn build(
         root.location.error(format!("<scene>: version \"{}\" is not of the form 3.0.0", clip(version.as_bytes())))
     })?;
     let scene_dir = source.parent().map(Path::to_path_buf).unwrap_or_default();
-    let mut desc = SceneDescription {
-        source: source.to_path_buf(),
-        materials: vec![Material { kind: "diffuse".into(), ..Material::default() }],
-        normal_options: *normals,
-        warnings: doc.warnings.clone(),
-        ..Default::default()
-    };
+    let mut out = SceneBuilder::new(source, BuildOptions { files, normals: *normals, ..Default::default() });
+    for w in &doc.warnings {
+        out.warn(w.clone());
+    }
     if major < 2 {
-        desc.warnings.push(format!(
+        out.warn(format!(
             "{}: <scene version=\"{}\">: read with Mitsuba 3's names (camelCase properties converted)",
             root.location,
             clip(version.as_bytes())
         ));
     }
     let mut b = Builder {
-        desc,
+        out,
         ids: HashMap::new(),
         snake: major < 2,
         files,
         search: vec![scene_dir.clone()],
         materials: HashMap::new(),
         objects: HashMap::new(),
-        images: HashMap::new(),
         attached: HashSet::new(),
         warned: HashSet::new(),
         nesting: 0,
+        textures: 0,
     };
     collect_ids(root, &mut b.ids)?;
     for child in &root.children {
@@ -114,7 +147,7 @@ pub(super) fn build(
             "shape" => b.shape(el, None)?,
             "emitter" => b.emitter(el)?,
             "sensor" if sensor_seen => {
-                b.desc.warnings.push(format!("{}: a second <sensor>: only the first is rendered", el.location))
+                b.out.warn(format!("{}: a second <sensor>: only the first is rendered", el.location))
             }
             "sensor" => {
                 sensor_seen = true;
@@ -126,12 +159,12 @@ pub(super) fn build(
             }
             // Made where they are used.
             "bsdf" | "texture" | "spectrum" => {}
-            other => b.desc.warnings.push(format!("{}: <{other}> is not supported, ignored", el.location)),
+            other => b.out.warn(format!("{}: <{other}> is not supported, ignored", el.location)),
         }
     }
     for p in props.all() {
         if !matches!(p.value, Value::Object(_)) {
-            b.desc.warnings.push(format!(
+            b.out.warn(format!(
                 "{}: <scene>: property \"{}\" is not supported, ignored",
                 p.element.location,
                 clip(p.name.as_bytes())
@@ -141,19 +174,32 @@ pub(super) fn build(
     for p in props.all() {
         if let Value::Object(el) = p.value {
             if el.tag == "emitter" && el.attr("type") == Some("area") && !b.attached.contains(&(el as Key)) {
-                b.desc.warnings.push(format!("{}: an area emitter no shape uses, ignored", el.location));
+                b.out.warn(format!("{}: an area emitter no shape uses, ignored", el.location));
             }
         }
     }
     if !sensor_seen {
-        b.desc.warnings.push(format!("{}: no <sensor>: a camera at the origin looking along +z", root.location));
-        b.desc.camera = CameraDesc { fov_degrees: 39.6, fov_axis: FovAxis::X, ..Default::default() };
+        b.out.warn(format!("{}: no <sensor>: a camera at the origin looking along +z", root.location));
+        let d = CameraDesc::default();
+        let l = at(&root.location);
+        b.out.placed_camera(PlacedCameraEntity {
+            params: ParamSet::new(vec![float("fov", 39.6, &l)]),
+            world_from_camera: d.world_from_camera,
+            fov_axis: FovAxis::X,
+            near_clip: d.near_clip,
+            far_clip: d.far_clip,
+            location: l,
+        })?;
     }
     if !integrator_seen {
-        b.desc.integrator = IntegratorDesc { name: "path".into(), dialect: Dialect::Mitsuba, ..Default::default() };
+        b.out.integrator(IntegratorEntity {
+            kind: "path".into(),
+            params: ParamSet::default(),
+            dialect: Dialect::Mitsuba,
+            location: at(&root.location),
+        });
     }
-    crate::scene::build::cap_warnings(&mut b.desc.warnings);
-    Ok(b.desc)
+    Ok(b.out.finish())
 }
 
 /// The major version of "3.0.0" (also "3" or "3.0").
@@ -199,30 +245,56 @@ impl<'a> Builder<'a> {
         Props::new(el, &self.ids, self.snake)
     }
 
+    /// A warning for each property of `p` nobody read.
+    pub fn report_unused(&mut self, p: &Props) {
+        for w in p.unused_warnings() {
+            self.out.warn(w);
+        }
+    }
+
     /// A warning given once per `key`.
     pub fn warn_once(&mut self, key: &str, text: String) {
         if self.warned.insert(key.to_string()) {
-            self.desc.warnings.push(text);
+            self.out.warn(text);
         }
     }
 
     /// A file named in the scene: the first of the search folders that has it (the scene's
     /// folder first, as Mitsuba's file resolver), recorded as an input.
     pub fn file(&mut self, name: &str, p: &Props) -> Result<PathBuf, SceneError> {
+        let path = self.resolve(name, p)?;
+        self.out.input(path.clone());
+        Ok(path)
+    }
+
+    /// The first of the search folders that has `name` (the scene's folder first), not
+    /// recorded: an error when files are off.
+    fn resolve(&self, name: &str, p: &Props) -> Result<PathBuf, SceneError> {
         let shown = clip(name.as_bytes());
         if !self.files {
             return Err(p.location().error(format!("{}: \"{shown}\": file access is disabled", p.what())));
         }
         let own = Path::new(&*p.location().file).parent().map(|d| d.join(name));
-        let path = self
+        Ok(self
             .search
             .iter()
             .map(|d| d.join(name))
             .chain(own)
             .find(|c| c.exists())
-            .unwrap_or_else(|| self.search[0].join(name));
-        self.desc.inputs.push(path.clone());
-        Ok(path)
+            .unwrap_or_else(|| self.search[0].join(name)))
+    }
+
+    /// A file the builder reads (a bitmap, an environment map), found as [`Self::file`] finds
+    /// it and named relative to the folder of the element's file, which the builder resolves
+    /// against (absolute when it lies outside it).
+    pub fn builder_file(&self, name: &str, p: &Props) -> Result<String, SceneError> {
+        let path = self.resolve(name, p)?;
+        let dir = Path::new(&*p.location().file).parent().map(Path::to_path_buf).unwrap_or_default();
+        let relative = match path.strip_prefix(&dir) {
+            Ok(rest) if dir.join(rest) == path => rest.to_path_buf(),
+            _ => std::path::absolute(&path).unwrap_or(path),
+        };
+        Ok(relative.to_string_lossy().into_owned())
     }
 
     /// `<sensor type="perspective">`: a pinhole camera through `to_world` (Mitsuba's camera
@@ -235,9 +307,9 @@ impl<'a> Builder<'a> {
             "perspective" => p.ignore(&["focus_distance"]),
             "thinlens" => {
                 p.ignore(&["focus_distance", "aperture_radius"]);
-                self.desc.warnings.push(format!("{}: {what}: no depth of field; rendered as a pinhole", p.location()));
+                self.out.warn(format!("{}: {what}: no depth of field; rendered as a pinhole", p.location()));
             }
-            other => self.desc.warnings.push(format!(
+            other => self.out.warn(format!(
                 "{}: <sensor type=\"{}\"> is not supported; rendered as a perspective camera",
                 p.location(),
                 clip(other.as_bytes())
@@ -288,19 +360,20 @@ impl<'a> Builder<'a> {
                 .location()
                 .error(format!("{what}: near_clip {near} and far_clip {far}: 0 <= near < far expected")));
         }
-        self.desc.camera = CameraDesc {
+        let l = at(p.location());
+        self.out.placed_camera(PlacedCameraEntity {
+            params: ParamSet::new(vec![float("fov", fov, &l)]),
             world_from_camera,
-            fov_degrees: fov as f32,
             fov_axis: axis,
             near_clip: near as f32,
             far_clip: far as f32,
-            screen_window: None,
-        };
+            location: l.clone(),
+        })?;
         if let Some(&film) = p.objects("film").last() {
             self.film(film)?;
         } else {
-            self.desc.film.width = 768;
-            self.desc.film.height = 576;
+            let params = ParamSet::new(vec![float("xresolution", 768.0, &l), float("yresolution", 576.0, &l)]);
+            self.out.film(OptionEntity { kind: "hdrfilm".into(), params, location: l })?;
         }
         if let Some(&sampler) = p.objects("sampler").last() {
             let s = self.props(sampler)?;
@@ -309,10 +382,12 @@ impl<'a> Builder<'a> {
             if !(1..=1 << 24).contains(&n) {
                 return Err(s.location().error(format!("{}: sample_count {n} must be in 1..={}", s.what(), 1 << 24)));
             }
-            self.desc.pixel_samples = Some(n as u32);
-            s.report_unused(&mut self.desc.warnings);
+            let l = at(s.location());
+            let params = ParamSet::new(vec![float("pixelsamples", n as f64, &l)]);
+            self.out.sampler(OptionEntity { kind: "independent".into(), params, location: l })?;
+            self.report_unused(&s);
         }
-        p.report_unused(&mut self.desc.warnings);
+        self.report_unused(&p);
         Ok(())
     }
 
@@ -321,7 +396,7 @@ impl<'a> Builder<'a> {
     fn film(&mut self, el: &'a Element) -> Result<(), SceneError> {
         let p = self.props(el)?;
         if p.plugin != "hdrfilm" {
-            self.desc.warnings.push(format!("{}: {}: read as hdrfilm", p.location(), p.what()));
+            self.out.warn(format!("{}: {}: read as hdrfilm", p.location(), p.what()));
         }
         p.ignore(&[
             "pixel_format",
@@ -355,11 +430,13 @@ impl<'a> Builder<'a> {
                 p.what()
             )));
         }
-        let film = &mut self.desc.film;
-        film.width = width;
-        film.height = height;
-        film.crop = ((ox, oy, cw, ch) != (0, 0, width, height))
-            .then(|| CropRequest::Pixels([ox as f64, (ox + cw) as f64, oy as f64, (oy + ch) as f64]));
+        let l = at(p.location());
+        let mut params = vec![float("xresolution", width as f64, &l), float("yresolution", height as f64, &l)];
+        if (ox, oy, cw, ch) != (0, 0, width, height) {
+            let bounds = vec![ox as f64, (ox + cw) as f64, oy as f64, (oy + ch) as f64];
+            params.push(param("integer", "pixelbounds", ParamValue::Numbers(bounds), &l));
+        }
+        self.out.film(OptionEntity { kind: "hdrfilm".into(), params: ParamSet::new(params), location: l })?;
         for filter in p.objects("rfilter") {
             let kind = filter.attr("type").unwrap_or_default();
             if kind != "box" {
@@ -371,7 +448,7 @@ impl<'a> Builder<'a> {
                 self.warn_once("rfilter", text);
             }
         }
-        p.report_unused(&mut self.desc.warnings);
+        self.report_unused(&p);
         Ok(())
     }
 
@@ -396,7 +473,7 @@ impl<'a> Builder<'a> {
                         p.what(),
                         clip(prop.name.as_bytes())
                     );
-                    self.desc.warnings.push(text);
+                    self.out.warn(text);
                     continue;
                 }
             };
@@ -407,12 +484,13 @@ impl<'a> Builder<'a> {
             };
             params.push(Param { ty: ty.into(), name, value });
         }
-        self.desc.integrator = IntegratorDesc {
-            name: p.plugin.to_string(),
-            params: ParamList(params),
+        let l = at(p.location());
+        self.out.integrator(IntegratorEntity {
+            kind: p.plugin.to_string(),
+            params: ParamSet::from_list(ParamList(params), &l),
             dialect: Dialect::Mitsuba,
-            location: p.location().to_string(),
-        };
+            location: l,
+        });
         Ok(())
     }
 
@@ -429,7 +507,18 @@ impl<'a> Builder<'a> {
             }
             Ok(d)
         };
-        let light = match p.plugin {
+        let l = at(p.location());
+        let placed = |kind: &str, params: Vec<LocatedParam>, direction: Vec3, world_from_light: Mat3| {
+            PlacedLightEntity {
+                kind: kind.into(),
+                params: ParamSet::new(params),
+                position: origin,
+                direction,
+                world_from_light,
+                location: l.clone(),
+            }
+        };
+        match p.plugin {
             "area" => return Ok(()),
             "point" => {
                 let position = match p.vector("position")? {
@@ -437,7 +526,13 @@ impl<'a> Builder<'a> {
                     None => origin,
                 };
                 let intensity = self.colour(&p, "intensity", SpectrumUse::Emission, 1.0)?;
-                LightDesc::Point { position, intensity }
+                let params = ParamSet::new(vec![rgb("I", intensity, &l), rgb("from", position, &l)]);
+                self.out.light(LightEntity {
+                    kind: "point".into(),
+                    params,
+                    world_from_light: Mat4::IDENTITY,
+                    location: l.clone(),
+                })?;
             }
             "spot" => {
                 let cutoff = p.float_or("cutoff_angle", 20.0)?;
@@ -450,18 +545,12 @@ impl<'a> Builder<'a> {
                 let intensity = self.colour(&p, "intensity", SpectrumUse::Emission, 1.0)?;
                 self.warn_once("spot-falloff", format!("{}: {what}: the falloff from beam_width to cutoff_angle is a smoothstep in cos θ (Mitsuba's is linear in θ)", p.location()));
                 if p.get("texture").is_some() {
-                    self.desc
-                        .warnings
-                        .push(format!("{}: {what}: projected textures are not supported, ignored", p.location()));
+                    self.out.warn(format!("{}: {what}: projected textures are not supported, ignored", p.location()));
                 }
-                LightDesc::Spot {
-                    position: origin,
-                    direction: axis(to_world.transform_vector3(DVec3::Z))?,
-                    intensity,
-                    cos_total: cutoff.to_radians().cos() as f32,
-                    cos_falloff_start: beam.to_radians().cos() as f32,
-                    falloff: SpotFalloff::Smoothstep,
-                }
+                let direction = axis(to_world.transform_vector3(DVec3::Z))?;
+                let params =
+                    vec![rgb("I", intensity, &l), float("coneangle", cutoff, &l), float("falloffstart", beam, &l)];
+                self.out.placed_light(placed("spot", params, direction, Mat3::IDENTITY))?;
             }
             "directional" => {
                 let d = match p.vector("direction")? {
@@ -469,9 +558,18 @@ impl<'a> Builder<'a> {
                     None => to_world.transform_vector3(DVec3::Z),
                 };
                 let irradiance = self.colour(&p, "irradiance", SpectrumUse::Emission, 1.0)?;
-                LightDesc::Distant { direction: axis(d)?, irradiance }
+                let direction = axis(d)?;
+                self.out.placed_light(placed("distant", vec![rgb("L", irradiance, &l)], direction, Mat3::IDENTITY))?;
             }
-            "constant" => LightDesc::Infinite { radiance: self.colour(&p, "radiance", SpectrumUse::Emission, 1.0)? },
+            "constant" => {
+                let radiance = self.colour(&p, "radiance", SpectrumUse::Emission, 1.0)?;
+                self.out.light(LightEntity {
+                    kind: "infinite".into(),
+                    params: ParamSet::new(vec![rgb("L", radiance, &l)]),
+                    world_from_light: Mat4::IDENTITY,
+                    location: l.clone(),
+                })?;
+            }
             "envmap" => {
                 let name = p
                     .string("filename")?
@@ -480,30 +578,25 @@ impl<'a> Builder<'a> {
                 if !(scale >= 0.0 && scale.is_finite()) {
                     return Err(p.location().error(format!("{what}: scale {scale} must be non-negative")));
                 }
-                let image = self.image(name, false, &p)?;
+                let file = self.builder_file(name, &p)?;
                 // Mitsuba's map direction (sin φ sin θ, cos θ, −cos φ sin θ) for image (φ/2π, θ/π)
                 // is irrgrad's lat-long (sin θ cos φ, sin θ sin φ, cos θ) with its axes moved:
                 // x → −z, y → x, z → y.
                 let mitsuba_from_latlong = Mat3::from_cols(-Vec3::Z, Vec3::X, Vec3::Y);
-                LightDesc::InfiniteMap {
-                    filename: name.to_string(),
-                    image,
-                    layout: crate::environment::MapLayout::LatLong,
-                    scale: Vec3::splat(scale as f32),
-                    world_from_light: Mat3::from_mat4(to_mat4(to_world, &p, "\"to_world\"")?) * mitsuba_from_latlong,
-                }
+                let world_from_light = Mat3::from_mat4(to_mat4(to_world, &p, "\"to_world\"")?) * mitsuba_from_latlong;
+                let params = vec![string("filename", &file, &l), rgb("L", Vec3::splat(scale as f32), &l)];
+                self.out.placed_light(placed("envmap", params, Vec3::Z, world_from_light))?;
             }
             other => {
-                self.desc.warnings.push(format!(
+                self.out.warn(format!(
                     "{}: <emitter type=\"{}\"> is not supported, ignored",
                     p.location(),
                     clip(other.as_bytes())
                 ));
                 return Ok(());
             }
-        };
-        self.desc.lights.push(light);
-        p.report_unused(&mut self.desc.warnings);
+        }
+        self.report_unused(&p);
         Ok(())
     }
 }

@@ -459,8 +459,10 @@ impl<'a> Props<'a> {
         &self.list
     }
 
-    /// One warning for each property nobody read.
-    pub fn report_unused(&self, warnings: &mut Vec<String>) {
+    /// One warning for each property nobody read (the translation maps every property it
+    /// reads; these are the rest, at their own elements, in the file's names).
+    pub fn unused_warnings(&self) -> Vec<String> {
+        let mut warnings = Vec::new();
         for p in self.list.iter().filter(|p| !p.used.get()) {
             let shown = if p.name.is_empty() {
                 format!("<{}>", p.element.tag)
@@ -469,5 +471,6 @@ impl<'a> Props<'a> {
             };
             warnings.push(format!("{}: {}: {shown} is not supported, ignored", p.element.location, self.what()));
         }
+        warnings
     }
 }

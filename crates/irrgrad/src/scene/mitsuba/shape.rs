@@ -5,15 +5,16 @@
 //! Orientation is Mitsuba's: a triangle faces where (p1 − p0) × (p2 − p0) of its world-space
 //! vertices points (so a mirroring `to_world` turns it round, unlike pbrt), `flip_normals`
 //! reverses it; area emitters emit on that side only.
-use super::build::{to_mat4, Builder, Key};
+use super::build::{at, boolean, float, rgb, to_mat4, Builder, Key};
 use super::props::Props;
 use super::xml::Element;
-use crate::scene::normals::{self, NormalMode};
-use crate::scene::spectrum::SpectrumUse;
-use crate::scene::{
-    clip, tessellate, AreaEmission, Geometry, InstanceDesc, ObjectDesc, SceneError, Shape, TriangleMesh,
+use crate::scene::entity::{
+    AreaLightEntity, InstanceEntity, MaterialRef, ObjectEntity, ObjectId, ParamSet, ShapeEntity,
 };
+use crate::scene::spectrum::SpectrumUse;
+use crate::scene::{clip, tessellate, SceneError, TriangleMesh};
 use glam::{DMat4, DVec3, Vec2, Vec3};
+use irrgrad_math::transform;
 
 /// Mitsuba's `rectangle`: [-1, 1]² in the plane z = 0, facing +z.
 fn rectangle() -> TriangleMesh {
@@ -52,13 +53,13 @@ fn cube() -> TriangleMesh {
 
 impl<'a> Builder<'a> {
     /// A `<shape>`, into the world or into shape group `object`.
-    pub fn shape(&mut self, el: &'a Element, object: Option<usize>) -> Result<(), SceneError> {
+    pub fn shape(&mut self, el: &'a Element, object: Option<ObjectId>) -> Result<(), SceneError> {
         let p = self.props(el)?;
         match p.plugin {
             // Made when an instance uses it.
             "shapegroup" if object.is_none() => return Ok(()),
             "shapegroup" | "instance" if object.is_some() => {
-                self.desc.warnings.push(format!(
+                self.out.warn(format!(
                     "{}: {} inside a shape group is not supported, ignored",
                     p.location(),
                     p.what()
@@ -67,41 +68,34 @@ impl<'a> Builder<'a> {
             }
             "instance" => {
                 self.instance(&p)?;
-                p.report_unused(&mut self.desc.warnings);
+                self.report_unused(&p);
                 return Ok(());
             }
             _ => {}
         }
-        let Some(geometry) = self.geometry(&p)? else { return Ok(()) };
-        let material = match p.objects("bsdf").last() {
-            Some(&b) => self.material(b)?,
-            None => 0,
-        };
-        let mut emission = None;
+        let Some(mut shape) = self.geometry(&p)? else { return Ok(()) };
+        if let Some(&b) = p.objects("bsdf").last() {
+            shape.material = MaterialRef::Id(self.material(b)?);
+        }
         for e in p.objects("emitter") {
             let ep = self.props(e)?;
             if ep.plugin != "area" {
-                self.desc.warnings.push(format!(
-                    "{}: {} on a shape is not supported, ignored",
-                    ep.location(),
-                    ep.what()
-                ));
+                self.out.warn(format!("{}: {} on a shape is not supported, ignored", ep.location(), ep.what()));
                 continue;
             }
             if ep.get("radiance").is_none() {
                 return Err(ep.location().error(format!("{}: \"radiance\" expected", ep.what())));
             }
             let radiance = self.colour(&ep, "radiance", SpectrumUse::Emission, 1.0)?;
-            ep.report_unused(&mut self.desc.warnings);
+            self.report_unused(&ep);
             self.attached.insert(e as Key);
-            emission = Some(AreaEmission { radiance, two_sided: false, samples: 1 });
+            let l = at(ep.location());
+            let params = ParamSet::new(vec![rgb("L", radiance, &l)]);
+            shape.area_light = self.out.area_light(AreaLightEntity { kind: "diffuse".into(), params, location: l })?;
         }
-        let shape = Shape { geometry, material, emission };
-        match object {
-            Some(o) => self.desc.objects[o].shapes.push(shape),
-            None => self.desc.shapes.push(shape),
-        }
-        p.report_unused(&mut self.desc.warnings);
+        shape.object = object;
+        self.out.shape(shape)?;
+        self.report_unused(&p);
         Ok(())
     }
 
@@ -114,31 +108,33 @@ impl<'a> Builder<'a> {
         let object = match self.objects.get(&(group as Key)) {
             Some(&o) => o,
             None => {
-                let o = self.desc.objects.len();
                 let name = group.attr("id").unwrap_or_default().to_string();
-                self.desc.objects.push(ObjectDesc { name, shapes: Vec::new() });
+                let o = self.out.begin_object(ObjectEntity { name, location: at(&group.location) });
                 self.objects.insert(group as Key, o);
                 let gp = self.props(group)?;
                 for &s in &gp.objects("shape") {
                     self.shape(s, Some(o))?;
                 }
-                gp.report_unused(&mut self.desc.warnings);
+                self.report_unused(&gp);
+                self.out.end_object(o);
                 o
             }
         };
         let world_from_object = to_mat4(p.transform("to_world")?, p, "\"to_world\"")?;
-        self.desc.instances.push(InstanceDesc { object, world_from_object });
-        Ok(())
+        self.out.instance(InstanceEntity { object, world_from_object, location: at(p.location()) })
     }
 
-    /// The surface of a shape in world space (or its group's space); `None` (warned) when
-    /// there is nothing to draw.
-    fn geometry(&mut self, p: &Props<'a>) -> Result<Option<Geometry>, SceneError> {
+    /// The surface of a shape as a shape entity in the world (or its group's space), Mitsuba's
+    /// orientation kept: `None` (warned) when there is nothing to draw. Meshes read from files
+    /// and Mitsuba's canonical shapes are bulk `mesh` entities; a sphere a similarity places is
+    /// a `sphere`.
+    fn geometry(&mut self, p: &Props<'a>) -> Result<Option<ShapeEntity>, SceneError> {
         let what = p.what();
+        let l = at(p.location());
         let to_world = p.transform("to_world")?;
         let flip = p.boolean("flip_normals")?.unwrap_or(false);
         let face = p.boolean("face_normals")?.unwrap_or(false);
-        let (mesh, m, face) = match p.plugin {
+        let (mut mesh, m, face) = match p.plugin {
             "obj" | "ply" | "serialized" => {
                 let name = p
                     .string("filename")?
@@ -171,11 +167,11 @@ impl<'a> Builder<'a> {
                     }
                 };
                 let loc = p.location();
-                self.desc.warnings.extend(notes.into_iter().map(|n| format!("{loc}: {n}")));
+                for n in notes {
+                    self.out.warn(format!("{loc}: {n}"));
+                }
                 if mesh.indices.is_empty() {
-                    self.desc
-                        .warnings
-                        .push(format!("{loc}: {what}: \"{}\" has no triangles, skipped", clip(name.as_bytes())));
+                    self.out.warn(format!("{loc}: {what}: \"{}\" has no triangles, skipped", clip(name.as_bytes())));
                     return Ok(None);
                 }
                 if face {
@@ -209,17 +205,17 @@ impl<'a> Builder<'a> {
                 }
                 let m = to_world * DMat4::from_translation(center) * DMat4::from_scale(DVec3::splat(r));
                 let mf = to_mat4(m, p, "the sphere's transform")?;
-                if let Some(s) = crate::scene::build::similarity_scale(&mf) {
-                    return Ok(Some(Geometry::Sphere {
-                        center: mf.transform_point3(Vec3::ZERO),
-                        radius: s,
-                        flip_orientation: flip,
-                    }));
+                if crate::scene::build::similarity_scale(&mf).is_some() {
+                    // The builder's unit sphere by this transform: its centre and scale exactly.
+                    let mut s = ShapeEntity::new("sphere", ParamSet::new(vec![float("radius", 1.0, &l)]), l);
+                    s.world_from_object = mf;
+                    s.reverse_orientation = flip ^ transform::swaps_handedness(&mf);
+                    return Ok(Some(s));
                 }
                 (tessellate::sphere(1.0, -1.0, 1.0, 360.0), m, face)
             }
             other => {
-                self.desc.warnings.push(format!(
+                self.out.warn(format!(
                     "{}: <shape type=\"{}\"> is not supported, skipped",
                     p.location(),
                     clip(other.as_bytes())
@@ -228,19 +224,20 @@ impl<'a> Builder<'a> {
             }
         };
         let m = to_mat4(m, p, "\"to_world\"")?;
-        let mut mesh = crate::scene::to_world(mesh, &m, flip);
+        // `flip_normals` turns the shading normals round too (negated before the transform:
+        // the same bits as after it).
         if flip {
             for n in mesh.normals.iter_mut().flatten() {
                 *n = -*n;
             }
         }
-        let mut opts = self.desc.normal_options;
-        if face {
-            opts.mode = NormalMode::Face;
-        }
-        if normals::complete(&mut mesh, &opts) {
-            self.desc.computed_normals += 1;
-        }
-        Ok(Some(Geometry::Triangles(mesh)))
+        let params = if face { vec![boolean("facenormals", true, &l)] } else { Vec::new() };
+        let mut s = ShapeEntity::new("mesh", ParamSet::new(params), l);
+        // Mitsuba's triangles face by their world-space winding: the builder's flip for a
+        // mirroring transform is undone.
+        s.reverse_orientation = flip ^ transform::swaps_handedness(&m);
+        s.world_from_object = m;
+        s.mesh = Some(mesh);
+        Ok(Some(s))
     }
 }

@@ -3,14 +3,45 @@
 //! (`crate::scene::spectrum`, weighted by D65 for reflectances); a uniform `<spectrum value="v">`
 //! is grey v for a reflectance and v times the sRGB of the flat spectrum (slightly purple) for an
 //! emitter; `<spectrum type="blackbody">`; `bitmap` and `checkerboard` textures.
-use super::build::Builder;
+use super::build::{at, boolean, float, param, rgb, string, Builder};
 use super::props::{Props, Spectrum, Value};
 use super::xml::{Element, MAX_NESTING};
+use crate::scene::entity::{LocatedParam, ParamSet, TextureEntity};
 use crate::scene::spectrum::{self, SpectrumSample, SpectrumUse};
-use crate::scene::{clip, SceneError};
-use crate::texture::{Encoding, Image, Texture, UvMapping};
+use crate::scene::{clip, ParamValue, SceneError};
 use glam::Vec3;
-use std::sync::Arc;
+
+/// A colour property as the builder takes it: a constant, or a texture entity by name.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Colour {
+    Rgb(Vec3),
+    Texture(String),
+}
+
+impl Colour {
+    /// The parameter `name` of this colour (`"rgb name"` or `"texture name"`).
+    pub fn param(&self, name: &str, l: &crate::scene::entity::Location) -> LocatedParam {
+        match self {
+            Colour::Rgb(c) => rgb(name, *c, l),
+            Colour::Texture(t) => param("texture", name, ParamValue::Strings(vec![t.clone()]), l),
+        }
+    }
+}
+
+/// A uv scale and offset, as pbrt's `uscale`, `vscale`, `udelta`, `vdelta`.
+struct UvMapping {
+    su: f32,
+    sv: f32,
+    du: f32,
+    dv: f32,
+}
+
+impl UvMapping {
+    fn params(&self, l: &crate::scene::entity::Location) -> [LocatedParam; 4] {
+        let f = |name: &str, v: f32| float(name, v as f64, l);
+        [f("uscale", self.su), f("vscale", self.sv), f("udelta", self.du), f("vdelta", self.dv)]
+    }
+}
 
 impl<'a> Builder<'a> {
     /// The colour of property `name` for `usage` (`default` grey when absent); a texture reads
@@ -26,14 +57,15 @@ impl<'a> Builder<'a> {
             Value::Object(t) if t.tag == "spectrum" => self.spectrum_object(t, usage)?,
             Value::Object(t) if t.tag == "texture" => {
                 let tex = self.texture(t)?;
-                tex.constant().unwrap_or_else(|| {
-                    self.desc.warnings.push(format!(
+                let read = self.out.texture_colour(&tex).expect("a texture just added");
+                if read.varies {
+                    self.out.warn(format!(
                         "{}: {}: \"{name}\" takes one colour; the texture's average is used",
                         el.location,
                         p.what()
                     ));
-                    tex.average()
-                })
+                }
+                read.colour
             }
             other => {
                 return Err(el.location.error(format!(
@@ -90,7 +122,7 @@ impl<'a> Builder<'a> {
         };
         let c = spectrum::samples_to_srgb(&samples, usage);
         if c.clamped {
-            self.desc.warnings.push(format!(
+            self.out.warn(format!(
                 "{}: the spectrum's sRGB colour is out of gamut; clamped to ({}, {}, {})",
                 el.location, c.rgb.x, c.rgb.y, c.rgb.z
             ));
@@ -150,7 +182,7 @@ impl<'a> Builder<'a> {
             }
             "uniform" => self.spectrum(&Spectrum::Uniform(p.float_or("value", 1.0)?), usage, el)?,
             other => {
-                self.desc.warnings.push(format!(
+                self.out.warn(format!(
                     "{}: <spectrum type=\"{}\"> is not supported; using 0.5",
                     p.location(),
                     clip(other.as_bytes())
@@ -158,16 +190,16 @@ impl<'a> Builder<'a> {
                 return Ok(Vec3::splat(0.5));
             }
         };
-        p.report_unused(&mut self.desc.warnings);
+        self.report_unused(&p);
         Ok(c)
     }
 
     /// Property `name` as a texture: a `<texture>` object, else a constant colour (not
     /// negative).
-    pub(super) fn texture_param(&mut self, p: &Props<'a>, name: &str, default: f32) -> Result<Texture, SceneError> {
+    pub(super) fn texture_param(&mut self, p: &Props<'a>, name: &str, default: f32) -> Result<Colour, SceneError> {
         if let Some(Value::Object(t)) = p.get(name).map(|q| q.value.clone()) {
             if t.tag == "texture" {
-                return self.texture(t);
+                return Ok(Colour::Texture(self.texture(t)?));
             }
         }
         let c = self.colour(p, name, SpectrumUse::Reflectance, default)?;
@@ -181,7 +213,7 @@ impl<'a> Builder<'a> {
                 c.z
             )));
         }
-        Ok(Texture::Constant(c))
+        Ok(Colour::Rgb(c))
     }
 
     /// One level deeper into BSDFs and textures that hold others.
@@ -201,7 +233,7 @@ impl<'a> Builder<'a> {
         let m = p.transform("to_uv")?;
         let (su, sv, du, dv) = (m.x_axis.x, m.y_axis.y, m.w_axis.x, m.w_axis.y);
         if m.x_axis.y != 0.0 || m.y_axis.x != 0.0 {
-            self.desc.warnings.push(format!(
+            self.out.warn(format!(
                 "{}: {}: to_uv rotates or shears; only its scale and offset are used",
                 p.location(),
                 p.what()
@@ -210,26 +242,30 @@ impl<'a> Builder<'a> {
         Ok(UvMapping { su: su as f32, sv: sv as f32, du: du as f32, dv: dv as f32 })
     }
 
-    /// `<texture>`: `bitmap` (Mitsuba's uv has v = 0 at the image's top row, irrgrad's at the
-    /// bottom, so t = 1 − v) and `checkerboard` (2 × 2 checks per unit square); others 0.5 grey.
-    pub fn texture(&mut self, el: &'a Element) -> Result<Texture, SceneError> {
+    /// `<texture>` as a texture entity, named for the parameters that use it: `bitmap`
+    /// (Mitsuba's uv has v = 0 at the image's top row, irrgrad's at the bottom, so t = 1 − v)
+    /// as an `imagemap`, and `checkerboard` (2 × 2 checks per unit square); others 0.5 grey.
+    pub fn texture(&mut self, el: &'a Element) -> Result<String, SceneError> {
         self.enter(el)?;
         let t = self.texture_inner(el);
         self.nesting -= 1;
         t
     }
 
-    fn texture_inner(&mut self, el: &'a Element) -> Result<Texture, SceneError> {
+    fn texture_inner(&mut self, el: &'a Element) -> Result<String, SceneError> {
         let p = self.props(el)?;
-        let t = match p.plugin {
+        let l = at(p.location());
+        self.textures += 1;
+        let name = format!("<texture> {}", self.textures);
+        let (class, params) = match p.plugin {
             "bitmap" => {
                 p.ignore(&["filter_type", "format"]);
-                let name = p
+                let file = p
                     .string("filename")?
                     .ok_or_else(|| p.location().error(format!("{}: \"filename\" expected", p.what())))?;
                 let raw = p.boolean("raw")?.unwrap_or(false);
                 if let Some(w) = p.string("wrap_mode")?.filter(|w| *w != "repeat") {
-                    self.desc.warnings.push(format!(
+                    self.out.warn(format!(
                         "{}: {}: wrap_mode \"{}\" is read as repeat",
                         p.location(),
                         p.what(),
@@ -237,44 +273,53 @@ impl<'a> Builder<'a> {
                     ));
                 }
                 let m = self.uv_mapping(&p)?;
-                let image = self.image(name, raw, &p)?;
+                let file = self.builder_file(file, &p)?;
                 let mapping = UvMapping { su: m.su, sv: -m.sv, du: m.du, dv: 1.0 - m.dv };
-                Texture::Image { image, mapping, scale: 1.0, invert: false, grey: false }
+                let mut params = vec![string("filename", &file, &l), boolean("gamma", !raw, &l)];
+                params.extend(mapping.params(&l));
+                ("imagemap", params)
             }
             "checkerboard" => {
                 let m = self.uv_mapping(&p)?;
-                let tex1 = Box::new(self.texture_param(&p, "color0", 0.4)?);
-                let tex2 = Box::new(self.texture_param(&p, "color1", 0.2)?);
+                let tex1 = self.texture_param(&p, "color0", 0.4)?;
+                let tex2 = self.texture_param(&p, "color1", 0.2)?;
                 let mapping = UvMapping { su: 2.0 * m.su, sv: 2.0 * m.sv, du: 2.0 * m.du, dv: 2.0 * m.dv };
-                Texture::Checkerboard { mapping, tex1, tex2 }
+                let mut params = vec![tex1.param("tex1", &l), tex2.param("tex2", &l)];
+                params.extend(mapping.params(&l));
+                ("checkerboard", params)
             }
             other => {
-                self.desc.warnings.push(format!(
+                self.out.warn(format!(
                     "{}: <texture type=\"{}\"> is not supported; using 0.5 grey",
                     p.location(),
                     clip(other.as_bytes())
                 ));
-                return Ok(Texture::Constant(Vec3::splat(0.5)));
+                self.constant_texture(&name, Vec3::splat(0.5), &l)?;
+                return Ok(name);
             }
         };
-        p.report_unused(&mut self.desc.warnings);
-        Ok(t)
+        let params = ParamSet::new(params);
+        let e = TextureEntity { name: name.clone(), class: class.into(), grey: false, params, embedded: None, location: l };
+        self.out.texture(e)?;
+        self.report_unused(&p);
+        Ok(name)
     }
 
-    /// An image file, read once per (file, raw): 8-bit images sRGB-decoded unless `raw`.
-    pub fn image(&mut self, name: &str, raw: bool, p: &Props<'a>) -> Result<Arc<Image>, SceneError> {
-        let path = self.file(name, p)?;
-        if let Some(img) = self.images.get(&(path.clone(), raw)) {
-            return Ok(img.clone());
-        }
-        let encoding = if raw { Encoding::Linear } else { Encoding::Srgb };
-        let img = Image::read(&path, encoding).map_err(|e| match e {
-            crate::texture::ImageError::Read { message, .. } => {
-                p.location().error(format!("{}: \"{}\": {message}", p.what(), clip(name.as_bytes())))
-            }
-        })?;
-        let img = Arc::new(img);
-        self.images.insert((path, raw), img.clone());
-        Ok(img)
+    /// A constant texture entity.
+    pub(super) fn constant_texture(
+        &mut self,
+        name: &str,
+        c: Vec3,
+        l: &crate::scene::entity::Location,
+    ) -> Result<(), SceneError> {
+        let e = TextureEntity {
+            name: name.into(),
+            class: "constant".into(),
+            grey: false,
+            params: ParamSet::new(vec![rgb("value", c, l)]),
+            embedded: None,
+            location: l.clone(),
+        };
+        self.out.texture(e)
     }
 }
