@@ -2,10 +2,12 @@
 //! variant reads them.
 //!
 //! `xml` parses the text into elements with file:line (substitution, defaults and includes
-//! done), `props` types an object's properties, `build` makes the sensor, film, integrator and
-//! emitters, `shape` the shapes, `bsdf` the materials, `texture` colours and textures, `serialized` reads Mitsuba's
-//! compressed meshes. Plugins and properties irrgrad does not render become warnings naming
-//! file:line; malformed input is a [`SceneError::Syntax`] at its file:line. The mapping onto
+//! done), `props` types an object's properties and tracks which were read; `build` (sensor,
+//! film, integrator, emitters), `shape`, `bsdf` and `texture` (colours and textures) translate
+//! them into scene entities in pbrt's vocabulary for the one builder (`crate::scene::build`),
+//! which makes the description; `serialized` reads Mitsuba's compressed meshes, handed over in
+//! bulk. Plugins and properties irrgrad does not render become warnings naming file:line;
+//! malformed input is a [`SceneError::Syntax`] at its file:line. The mapping onto
 //! irrgrad's materials, lights and integrators is in `docs/mitsuba-format.md`.
 mod bsdf;
 mod build;
