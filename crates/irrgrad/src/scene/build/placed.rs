@@ -85,8 +85,7 @@ impl SceneBuilder {
             }
             "distant" => {
                 let mut cx = self.cx(&loc);
-                let irradiance =
-                    non_negative(color(p, "L", &mut cx).unwrap_or(Vec3::ONE), &what, "L").map_err(err)?;
+                let irradiance = non_negative(color(p, "L", &mut cx).unwrap_or(Vec3::ONE), &what, "L").map_err(err)?;
                 params::check(p, &[("L", Color)], &what, &loc, cx.warnings).map_err(err)?;
                 LightDesc::Distant { direction: e.direction, irradiance }
             }
@@ -157,5 +156,98 @@ impl SceneBuilder {
             Some(colour) => TextureColour { colour, varies: false },
             None => TextureColour { colour: t.average(), varies: true },
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bsdf::Bsdf;
+    use crate::scene::entity::{LocatedParam, TextureEntity};
+    use crate::scene::{Param, ParamValue};
+    use std::path::Path;
+    use std::sync::Arc;
+
+    fn at(line: u32) -> Location {
+        Location::new(Arc::from(Path::new("t.xml")), line)
+    }
+
+    fn numbers(ty: &str, name: &str, v: &[f64]) -> LocatedParam {
+        let param = Param { ty: ty.into(), name: name.into(), value: ParamValue::Numbers(v.to_vec()) };
+        LocatedParam { param, location: at(1), spelling: format!("{ty} {name}") }
+    }
+
+    fn builder() -> SceneBuilder {
+        SceneBuilder::new(Path::new("t.xml"), super::super::BuildOptions { files: false, ..Default::default() })
+    }
+
+    #[test]
+    fn placed_cameras_and_lights_keep_what_the_format_computed() {
+        let mut b = builder();
+        let world_from_camera = Mat4::from_translation(Vec3::new(1.0, 2.0, 3.0));
+        let camera = PlacedCameraEntity {
+            params: ParamSet::new(vec![numbers("float", "fov", &[40.0])]),
+            world_from_camera,
+            fov_axis: FovAxis::Y,
+            near_clip: 0.5,
+            far_clip: 10.0,
+            location: at(2),
+        };
+        b.placed_camera(camera).unwrap();
+        let spot = PlacedLightEntity {
+            kind: "spot".into(),
+            params: ParamSet::new(vec![
+                numbers("rgb", "I", &[1.0, 2.0, 3.0]),
+                numbers("float", "coneangle", &[20.0]),
+                numbers("float", "falloffstart", &[15.0]),
+            ]),
+            position: Vec3::X,
+            direction: Vec3::Y,
+            world_from_light: Mat3::IDENTITY,
+            location: at(3),
+        };
+        b.placed_light(spot).unwrap();
+        let scene = b.finish();
+        assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+        let c = &scene.camera;
+        assert_eq!((c.world_from_camera, c.fov_degrees, c.fov_axis), (world_from_camera, 40.0, FovAxis::Y));
+        assert_eq!((c.near_clip, c.far_clip), (0.5, 10.0));
+        let LightDesc::Spot { position, direction, cos_falloff_start, falloff, .. } = scene.lights[0] else {
+            panic!("a spot expected")
+        };
+        assert_eq!((position, direction, falloff), (Vec3::X, Vec3::Y, SpotFalloff::Smoothstep));
+        assert_eq!(cos_falloff_start, 15f64.to_radians().cos() as f32);
+    }
+
+    #[test]
+    fn a_material_takes_another_reflectance_and_textures_read_as_one_colour() {
+        let mut b = builder();
+        let texture = TextureEntity {
+            name: "t".into(),
+            class: "constant".into(),
+            grey: false,
+            params: ParamSet::new(vec![numbers("rgb", "value", &[0.25, 0.5, 0.75])]),
+            embedded: None,
+            location: at(1),
+        };
+        b.texture(texture).unwrap();
+        let read = b.texture_colour("t").unwrap();
+        assert_eq!(read, TextureColour { colour: Vec3::new(0.25, 0.5, 0.75), varies: false });
+        assert!(b.texture_colour("none").is_none());
+        let mirror = MaterialEntity { kind: "mirror".into(), params: ParamSet::default(), location: at(2) };
+        let reflectance = ParamSet::new(vec![LocatedParam {
+            param: Param {
+                ty: "texture".into(),
+                name: "reflectance".into(),
+                value: ParamValue::Strings(vec!["t".into()]),
+            },
+            location: at(2),
+            spelling: "texture reflectance".into(),
+        }]);
+        let id = b.material_with_reflectance(mirror, &reflectance).unwrap();
+        let scene = b.finish();
+        let m = &scene.materials[id.0];
+        assert!(matches!(m.bsdf, Bsdf::Mirror { .. }));
+        assert_eq!(m.reflectance.constant(), Some(Vec3::new(0.25, 0.5, 0.75)));
     }
 }

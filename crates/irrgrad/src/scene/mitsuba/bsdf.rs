@@ -45,7 +45,12 @@ const NAMED_IORS: &[(&str, f64)] = &[
 enum Lobe {
     Diffuse,
     /// A conductor given by its η and κ, with α as Mitsuba gives it (before the f32 cast).
-    Conductor { eta: Vec3, k: Vec3, alpha_u: f64, alpha_v: f64 },
+    Conductor {
+        eta: Vec3,
+        k: Vec3,
+        alpha_u: f64,
+        alpha_v: f64,
+    },
     Other,
 }
 
@@ -67,7 +72,12 @@ fn entity(kind: &str, params: Vec<LocatedParam>, l: &entity::Location) -> Materi
 /// The material a missing or unknown BSDF is: Lambertian 0.5 grey.
 fn grey(l: &entity::Location) -> Translated {
     let diffuse = Colour::Rgb(Vec3::splat(0.5));
-    Translated { entity: entity("diffuse", vec![diffuse.param("reflectance", l)], l), diffuse, lobe: Lobe::Diffuse, recoloured: false }
+    Translated {
+        entity: entity("diffuse", vec![diffuse.param("reflectance", l)], l),
+        diffuse,
+        lobe: Lobe::Diffuse,
+        recoloured: false,
+    }
 }
 
 /// GGX α as pbrt's roughness parameters read without remapping.
@@ -161,7 +171,8 @@ impl<'a> Builder<'a> {
         let key = format!("bsdf-{kind}");
         let black = Colour::Rgb(Vec3::ZERO);
         let approx = |b: &mut Self, text: &str| b.warn_once(&key, format!("{loc}: {what}: {text}"));
-        let plain = |e: MaterialEntity, diffuse: Colour, lobe: Lobe| Translated { entity: e, diffuse, lobe, recoloured: false };
+        let plain =
+            |e: MaterialEntity, diffuse: Colour, lobe: Lobe| Translated { entity: e, diffuse, lobe, recoloured: false };
         let m = match p.plugin {
             "diffuse" => {
                 let r = self.texture_param(&p, "reflectance", 0.5)?;
@@ -260,7 +271,8 @@ impl<'a> Builder<'a> {
                 // The blended diffuse colour: (1 − w)·a + w·b, a "mix" texture.
                 self.textures += 1;
                 let mix = format!("<texture> {}", self.textures);
-                let params = vec![a.diffuse.param("tex1", &l), b.diffuse.param("tex2", &l), float("amount", w as f64, &l)];
+                let params =
+                    vec![a.diffuse.param("tex1", &l), b.diffuse.param("tex2", &l), float("amount", w as f64, &l)];
                 let e = TextureEntity {
                     name: mix.clone(),
                     class: "mix".into(),
@@ -290,15 +302,23 @@ impl<'a> Builder<'a> {
                 };
                 match plastic {
                     Some(((au, av, eta), share)) => {
-                        let mut params =
-                            vec![reflectance.param("Kd", &l), rgb("Ks", Vec3::splat(share), &l), float("eta", eta as f64, &l)];
+                        let mut params = vec![
+                            reflectance.param("Kd", &l),
+                            rgb("Ks", Vec3::splat(share), &l),
+                            float("eta", eta as f64, &l),
+                        ];
                         params.extend(roughness(au, av, &l));
                         plain(entity("plastic", params, &l), reflectance, Lobe::Other)
                     }
                     None => {
                         approx(self, "rendered as the heavier BSDF with the blended diffuse colour");
                         let heavier = if w > 0.5 { b } else { a };
-                        Translated { entity: heavier.entity, diffuse: reflectance, lobe: heavier.lobe, recoloured: true }
+                        Translated {
+                            entity: heavier.entity,
+                            diffuse: reflectance,
+                            lobe: heavier.lobe,
+                            recoloured: true,
+                        }
                     }
                 }
             }
@@ -364,7 +384,12 @@ impl<'a> Builder<'a> {
             Colour::Rgb(c) => *c,
             Colour::Texture(t) => b.out.texture_colour(t).map_or(Vec3::splat(0.5), |t| t.colour),
         };
-        let plain = |e: MaterialEntity, diffuse: Colour| Translated { entity: e, diffuse, lobe: Lobe::Other, recoloured: false };
+        let plain = |e: MaterialEntity, diffuse: Colour| Translated {
+            entity: e,
+            diffuse,
+            lobe: Lobe::Other,
+            recoloured: false,
+        };
         Ok(if metallic > 0.5 {
             let r = average(self, &base).clamp(Vec3::ZERO, Vec3::splat(0.9999));
             let mut params = vec![rgb("reflectance", r, &l)];

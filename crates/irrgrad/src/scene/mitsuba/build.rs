@@ -6,7 +6,9 @@
 use super::props::{Props, Value, OBJECT_TAGS};
 use super::xml::{Document, Element};
 use crate::scene::build::{BuildOptions, PlacedCameraEntity, PlacedLightEntity, SceneBuilder};
-use crate::scene::entity::{self, IntegratorEntity, LightEntity, LocatedParam, MaterialId, ObjectId, OptionEntity, ParamSet};
+use crate::scene::entity::{
+    self, IntegratorEntity, LightEntity, LocatedParam, MaterialId, ObjectId, OptionEntity, ParamSet,
+};
 use crate::scene::normals::NormalOptions;
 use crate::scene::spectrum::SpectrumUse;
 use crate::scene::{clip, CameraDesc, Dialect, FovAxis, Param, ParamList, ParamValue, SceneDescription, SceneError};
@@ -508,16 +510,15 @@ impl<'a> Builder<'a> {
             Ok(d)
         };
         let l = at(p.location());
-        let placed = |kind: &str, params: Vec<LocatedParam>, direction: Vec3, world_from_light: Mat3| {
-            PlacedLightEntity {
+        let placed =
+            |kind: &str, params: Vec<LocatedParam>, direction: Vec3, world_from_light: Mat3| PlacedLightEntity {
                 kind: kind.into(),
                 params: ParamSet::new(params),
                 position: origin,
                 direction,
                 world_from_light,
                 location: l.clone(),
-            }
-        };
+            };
         match p.plugin {
             "area" => return Ok(()),
             "point" => {

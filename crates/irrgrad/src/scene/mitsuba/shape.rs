@@ -59,11 +59,7 @@ impl<'a> Builder<'a> {
             // Made when an instance uses it.
             "shapegroup" if object.is_none() => return Ok(()),
             "shapegroup" | "instance" if object.is_some() => {
-                self.out.warn(format!(
-                    "{}: {} inside a shape group is not supported, ignored",
-                    p.location(),
-                    p.what()
-                ));
+                self.out.warn(format!("{}: {} inside a shape group is not supported, ignored", p.location(), p.what()));
                 return Ok(());
             }
             "instance" => {

@@ -299,7 +299,8 @@ impl<'a> Builder<'a> {
             }
         };
         let params = ParamSet::new(params);
-        let e = TextureEntity { name: name.clone(), class: class.into(), grey: false, params, embedded: None, location: l };
+        let e =
+            TextureEntity { name: name.clone(), class: class.into(), grey: false, params, embedded: None, location: l };
         self.out.texture(e)?;
         self.report_unused(&p);
         Ok(name)
