@@ -12,12 +12,14 @@ mod lights;
 mod materials;
 mod options;
 pub mod params;
+mod placed;
 mod queries;
 mod shapes;
 mod textures;
 mod views;
 
 pub use materials::{named_metal, COPPER};
+pub use placed::{PlacedCameraEntity, PlacedLightEntity, TextureColour};
 pub use shapes::similarity_scale;
 pub use textures::blend;
 pub use views::{framing_camera, view_frame};
