@@ -290,7 +290,15 @@ pub fn prepare(req: &RenderRequest) -> Result<Prepared, CommandError> {
         Some(c) => Some(irrgrad_math::crop::resolve(&c, width, height)?).filter(|b| !b.is_full(width, height)),
         None => None,
     };
-    let opts = RenderOptions { spp, threads, progress: !req.quiet, aov: req.aov, sampler: created.sampler, crop };
+    let opts = RenderOptions {
+        spp,
+        threads,
+        progress: !req.quiet,
+        aov: req.aov,
+        sampler: created.sampler,
+        adaptive: created.adaptive,
+        crop,
+    };
     Ok(Prepared { desc, world, device, created, opts, exr, width, height, triangles, parse_s, bvh_build_s })
 }
 

@@ -227,14 +227,20 @@ fn indirect_reference(world: &World, spp: u32, rays: u32) -> Vec<Vec3> {
         progress: false,
         bounds,
     };
-    let out = irrgrad::integrator::adaptive::render_pixels(world, job, |tracer, _pixel, raster, _stream, values| {
-        let Some(hit) = tracer.intersect(&world.camera.ray(raster), irrgrad::embree::Coherence::Coherent) else {
-            return; // values[0] stays zero
-        };
-        let key = irrgrad_math::sampler::hash3(0xbeef, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
-        let s = gather_at(world, &hit, Hemisphere::Stratified, rays, 1, key);
-        values[0] = hit.reflectance / PI * irradiance(&s);
-    })
+    let adaptive = Default::default();
+    let out = irrgrad::integrator::adaptive::render_pixels(
+        world,
+        job,
+        adaptive,
+        |tracer, _pixel, raster, _stream, values| {
+            let Some(hit) = tracer.intersect(&world.camera.ray(raster), irrgrad::embree::Coherence::Coherent) else {
+                return; // values[0] stays zero
+            };
+            let key = irrgrad_math::sampler::hash3(0xbeef, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
+            let s = gather_at(world, &hit, Hemisphere::Stratified, rays, 1, key);
+            values[0] = hit.reflectance / PI * irradiance(&s);
+        },
+    )
     .unwrap();
     out.layers.into_iter().next().unwrap()
 }

@@ -326,8 +326,8 @@ fn pixel_selection_keeps_light_past_the_last_lattice_row() {
     let render = |selection: bool| {
         let settings =
             CacheSettings { order: OrderKind::Psr, pixel_selection: selection, gather_rays: 64, ..Default::default() };
-        let sampler = irrgrad_math::sampler::Sampler { edge_samples: 0, ..Default::default() };
-        let opts = RenderOptions { spp: 1, threads: 2, sampler, ..Default::default() };
+        let adaptive = irrgrad::integrator::adaptive::AdaptiveSettings { edge_samples: 0 };
+        let opts = RenderOptions { spp: 1, threads: 2, adaptive, ..Default::default() };
         IrradianceCacheIntegrator::new(settings).render_with_stats(&w, &opts).unwrap()
     };
     let (on, off) = (render(true), render(false));
@@ -349,8 +349,8 @@ fn pixel_selection_interpolates_smooth_regions_and_keeps_thin_objects() {
             CacheSettings { order: OrderKind::Psr, pixel_selection: selection, gather_rays: 64, ..Default::default() };
         // Without edge supersampling: an interpolated pixel takes no edge samples, so at 1 spp
         // the shaded image's 16-sample edge pixels would count as selection's error.
-        let sampler = irrgrad_math::sampler::Sampler { edge_samples: 0, ..Default::default() };
-        let opts = RenderOptions { spp: 1, threads: 2, sampler, ..Default::default() };
+        let adaptive = irrgrad::integrator::adaptive::AdaptiveSettings { edge_samples: 0 };
+        let opts = RenderOptions { spp: 1, threads: 2, adaptive, ..Default::default() };
         IrradianceCacheIntegrator::new(settings).render_with_stats(world, &opts).unwrap()
     };
     // 136 = 8·16 + 8: the bottom rows and right columns lie past the last lattice line, where the

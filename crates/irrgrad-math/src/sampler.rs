@@ -129,27 +129,15 @@ declare_settings! {
             default: "0", value_name: "N", help: "Seed of every random number (0 = the recorded images)",
             binds_cache: false,
         },
-        /// Camera samples a pixel that a silhouette, crease or material boundary crosses takes
-        /// at least (a multiple of the spp, at most 16×; the renderer's `integrator::adaptive` finds
-        /// them); 0 or ≤ spp: none are added.
-        edge_samples: u32 = Spec {
-            name: "edge-samples", scene_keys: &[], kind: Kind::Count { min: 0, max: 65536 },
-            default: "64", value_name: "N",
-            help: "Camera samples an edge pixel (silhouette, crease, found from its corner rays) takes at least; 0 = off",
-            binds_cache: false,
-        },
     }
 }
 
 impl Copy for Sampler {}
 
-/// `edge-samples`' default: edge pixels of renders below 64 spp take 64 camera samples.
-const DEFAULT_EDGE_SAMPLES: u32 = 64;
-
 impl Sampler {
     /// A sampler of `kind` with seed 0.
     pub fn of(kind: SamplerKind) -> Sampler {
-        Sampler { kind, seed: 0, edge_samples: DEFAULT_EDGE_SAMPLES }
+        Sampler { kind, seed: 0 }
     }
     /// The stream of sample `sample` of `domain` (a pixel index, a gather key, ...).
     pub fn stream(&self, domain: u64, sample: u64) -> Stream {

@@ -125,8 +125,9 @@ fn an_edge_pixel_is_unbiased_for_its_coverage_with_less_error() {
     let run = |edge_samples: u32| {
         let (mut sum, mut squares) = (0.0f64, 0.0f64);
         for seed in 0..trials {
-            let sampler = Sampler { seed, edge_samples, ..Sampler::of(SamplerKind::Sobol) };
-            let opts = RenderOptions { spp, threads: 1, sampler, ..Default::default() };
+            let sampler = Sampler { seed, ..Sampler::of(SamplerKind::Sobol) };
+            let adaptive = irrgrad::integrator::adaptive::AdaptiveSettings { edge_samples };
+            let opts = RenderOptions { spp, threads: 1, sampler, adaptive, ..Default::default() };
             let film = DirectIntegrator.render(&world, &opts).expect("render").film;
             let v = film.pixels[(4 * SIZE + x) as usize].x as f64;
             sum += v;

@@ -26,6 +26,7 @@ use glam::Vec3;
 use irrgrad::cache::order::OrderKind;
 use irrgrad::cache::Gradients;
 use irrgrad::film::Film;
+use irrgrad::integrator::adaptive::AdaptiveSettings;
 use irrgrad::integrator::irradiance_cache::{CacheRender, IrradianceCacheIntegrator};
 use irrgrad::integrator::{IntegratorError, RenderOptions};
 use irrgrad::world::World;
@@ -251,6 +252,12 @@ fn quantile(values: &[f32], q: f64) -> f32 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
+/// Whether flag `name` says how camera samples are drawn (the sampler, the seed, edge pixels'
+/// samples): shared by every arm and the reference, not a cache setting.
+fn is_sampling(name: &str) -> bool {
+    Sampler::SPECS.iter().chain(AdaptiveSettings::SPECS).any(|s| s.name == name)
+}
+
 /// `irrgrad compare`: renders the reference (or reuses / reads it) and every arm, then writes
 /// the report files into `req.out`.
 pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
@@ -262,8 +269,10 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     // The sampler (every arm and the reference draw the same numbers), then the settings shared
     // by the arms; a per-arm threshold and gradients override these.
     let (sampler_flags, cache_flags): (Vec<_>, Vec<_>) =
-        req.settings.iter().cloned().partition(|(k, _)| Sampler::SPECS.iter().any(|s| s.name == k));
+        req.settings.iter().cloned().partition(|(k, _)| is_sampling(k));
     let sampler = Sampler::from_parameters(&Parameters::flags(&sampler_flags)).map_err(IntegratorError::from)?;
+    let adaptive =
+        AdaptiveSettings::from_parameters(&Parameters::flags(&sampler_flags)).map_err(IntegratorError::from)?;
     let (cache, warnings) = IrradianceCacheIntegrator::from_scene(&desc.integrator, &cache_flags)?;
     for w in &warnings {
         app::warn(req.quiet, w);
@@ -289,7 +298,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     let (_device, world) = crate::app::build_world(&desc, &req.scene.display().to_string(), width, height)?;
     let world_build_seconds = t0.elapsed().as_secs_f64();
 
-    let base_opts = RenderOptions { spp, threads, progress: !req.quiet, aov: true, sampler, crop: None };
+    let base_opts = RenderOptions { spp, threads, progress: !req.quiet, aov: true, sampler, adaptive, crop: None };
     let mut arms = Vec::new();
     for &order in &req.orders {
         for pixel_selection in selection_arms(order, &req.settings) {
@@ -663,7 +672,7 @@ fn render_arm(
     arm: &Arm,
 ) -> Result<CacheRender, CompareError> {
     let records_png = format!("{}-records.png", arm.slug());
-    let skip = |k: &str| k == "cache-out" || k == "pixel-selection" || Sampler::SPECS.iter().any(|s| s.name == k);
+    let skip = |k: &str| k == "cache-out" || k == "pixel-selection" || is_sampling(k);
     let mut flags: Vec<(String, String)> = req.settings.iter().filter(|(k, _)| !skip(k)).cloned().collect();
     flags.push(("order".into(), arm.order.name().into()));
     flags.push(("error".into(), arm.error.to_string()));

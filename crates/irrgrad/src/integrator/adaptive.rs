@@ -39,6 +39,7 @@ use crate::tile::PixelBounds;
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::{Sampler, Stream};
+use irrgrad_math::settings::{Kind, Spec};
 use rayon::prelude::*;
 
 /// Shading normals of two corners closer than this cosine (≈ 25°) are one smooth surface.
@@ -426,6 +427,24 @@ pub struct PixelPlan {
     pub supersampled: bool,
 }
 
+irrgrad_math::declare_settings! {
+    /// What the component adds to a render: camera samples for the pixels a silhouette, crease
+    /// or material boundary crosses.
+    pub struct AdaptiveSettings {
+        /// Camera samples a pixel that a silhouette, crease or material boundary crosses takes
+        /// at least (a multiple of the spp, at most 16×; [`EdgeMask`] finds them); 0 or ≤ spp:
+        /// none are added.
+        edge_samples: u32 = Spec {
+            name: "edge-samples", scene_keys: &[], kind: Kind::Count { min: 0, max: 65536 },
+            default: "64", value_name: "N",
+            help: "Camera samples an edge pixel (silhouette, crease, found from its corner rays) takes at least; 0 = off",
+            binds_cache: false,
+        },
+    }
+}
+
+impl Copy for AdaptiveSettings {}
+
 /// The component for one render: the mask of the pixels it renders, the sampler of the outline
 /// positions and the driver's refinements.
 #[derive(Clone, Debug)]
@@ -437,10 +456,16 @@ pub struct AdaptiveSampling {
 
 impl AdaptiveSampling {
     /// The component for the pixels in `bounds` of a render drawing with `sampler`, whose edge
-    /// pixels take at least `sampler.edge_samples` camera samples (the `edge-samples` setting);
+    /// pixels take at least `settings.edge_samples` camera samples (the `edge-samples` setting);
     /// builds the mask ([`EdgeMask::new`]) on the current rayon pool.
-    pub fn new(world: &World, bounds: PixelBounds, sampler: Sampler, refinements: Refinements) -> AdaptiveSampling {
-        AdaptiveSampling { mask: EdgeMask::new(world, bounds, sampler.edge_samples), sampler, refinements }
+    pub fn new(
+        world: &World,
+        bounds: PixelBounds,
+        sampler: Sampler,
+        settings: AdaptiveSettings,
+        refinements: Refinements,
+    ) -> AdaptiveSampling {
+        AdaptiveSampling { mask: EdgeMask::new(world, bounds, settings.edge_samples), sampler, refinements }
     }
 
     /// The plan of `pixel` in a `spp` render.
@@ -568,12 +593,17 @@ where
 /// ([`EdgeMask`]) take [`edge_spp`] samples instead of `spp`, pixels an emitter's outline
 /// crosses add the mean-zero [`outline_correction`] to the image's value of each sample, and
 /// `li` is passed the pixel's state ([`Refinements::PIXEL_DRIVER`]).
-pub fn render_pixels<F>(world: &World, job: PixelJob, li: F) -> Result<PixelRun, ThreadError>
+pub fn render_pixels<F>(
+    world: &World,
+    job: PixelJob,
+    settings: AdaptiveSettings,
+    li: F,
+) -> Result<PixelRun, ThreadError>
 where
     F: Fn(&mut Tracer, &mut PixelState, Vec2, &mut Stream, &mut [Vec3]) + Sync + Send,
 {
     exec::render_pixels(world, job, || PixelDriver {
-        sampling: AdaptiveSampling::new(world, job.bounds, job.sampler, Refinements::PIXEL_DRIVER),
+        sampling: AdaptiveSampling::new(world, job.bounds, job.sampler, settings, Refinements::PIXEL_DRIVER),
         li,
     })
 }

@@ -110,6 +110,8 @@ pub struct RenderOptions {
     pub aov: bool,
     /// How every random number is drawn (camera, lights, bounces, gathers).
     pub sampler: Sampler,
+    /// What adaptive sampling adds (edge pixels' camera samples; [`adaptive`]).
+    pub adaptive: adaptive::AdaptiveSettings,
     /// Render only these pixels of the image (`render --crop`); the film is then that tile.
     /// `None` = every pixel.
     pub crop: Option<PixelBounds>,
@@ -117,7 +119,15 @@ pub struct RenderOptions {
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        RenderOptions { spp: 16, threads: 0, progress: false, aov: false, sampler: Sampler::default(), crop: None }
+        RenderOptions {
+            spp: 16,
+            threads: 0,
+            progress: false,
+            aov: false,
+            sampler: Sampler::default(),
+            adaptive: Default::default(),
+            crop: None,
+        }
     }
 }
 
@@ -220,7 +230,7 @@ impl<T: PixelIntegrator> Integrator for T {
             progress: opts.progress,
             bounds,
         };
-        let run = adaptive::render_pixels(world, job, |t, pixel, raster, s, v| {
+        let run = adaptive::render_pixels(world, job, opts.adaptive, |t, pixel, raster, s, v| {
             self.li(t, pixel, &CameraSample { raster, ray: world.camera.ray(raster) }, s, v)
         })?;
         let mut layers = run.layers.into_iter();
@@ -244,6 +254,8 @@ pub struct Created {
     pub integrator: Box<dyn Integrator>,
     /// The `sampler` and `seed` settings, for [`RenderOptions::sampler`].
     pub sampler: Sampler,
+    /// The `edge-samples` setting, for [`RenderOptions::adaptive`].
+    pub adaptive: adaptive::AdaptiveSettings,
     /// The `light-sampler` setting, for [`crate::light::LightSet::set_kind`] on the world.
     pub light_sampler: crate::light::LightSamplerKind,
     /// Unused scene parameters (with file:line) and ignored command-line values, and notes.
@@ -263,10 +275,11 @@ pub fn create(
     let mut notes = Vec::new();
     let integrator = make(kind, &params, scene, &mut notes)?;
     let sampler = Sampler::from_parameters(&params)?;
+    let adaptive = adaptive::AdaptiveSettings::from_parameters(&params)?;
     let light_sampler = crate::light::LightSampling::from_parameters(&params)?.kind;
     let mut warnings = params.unused();
     warnings.extend(notes);
-    Ok(Created { integrator, sampler, light_sampler, warnings })
+    Ok(Created { integrator, sampler, adaptive, light_sampler, warnings })
 }
 
 /// The parameters integrator `kind` (called `what` in warnings) reads: the scene's directive
@@ -285,6 +298,7 @@ fn parameters<'a>(
 pub fn all_settings() -> Vec<&'static Spec> {
     let mut all: Vec<&'static Spec> = vec![&path::MAX_BOUNCES];
     all.extend(Sampler::SPECS);
+    all.extend(adaptive::AdaptiveSettings::SPECS);
     all.extend(crate::light::LightSampling::SPECS);
     all.extend(crate::cache::CacheSettings::SPECS);
     all.extend(irradiance_cache::CacheFiles::SPECS);

@@ -323,7 +323,7 @@ impl IrradianceCacheIntegrator {
         let passes = self.passes(world, opts.crop)?;
         let mut cache = self.initial_cache(world)?;
         let loaded = cache.len();
-        let ctx = Context::new(world, settings, opts.sampler);
+        let ctx = Context::new(world, settings, opts.sampler, opts.adaptive);
         let base_params = LookupParams::new(settings);
         let rows = passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64;
         let bar = progress_bar(rows, opts.progress, "irradiance cache");

@@ -74,12 +74,18 @@ impl Chunk<'_> {
 }
 
 impl<'a> Context<'a> {
-    /// The context of a render of `world` with `settings`, drawing with `sampler`.
-    pub fn new(world: &'a World, settings: &'a CacheSettings, sampler: Sampler) -> Context<'a> {
+    /// The context of a render of `world` with `settings`, drawing with `sampler`, edge pixels
+    /// as `adaptive` says.
+    pub fn new(
+        world: &'a World,
+        settings: &'a CacheSettings,
+        sampler: Sampler,
+        adaptive: crate::integrator::adaptive::AdaptiveSettings,
+    ) -> Context<'a> {
         let diagonal = (world.bounds.1 - world.bounds.0).length();
         let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
         let full = crate::tile::PixelBounds::full(world.camera.width(), world.camera.height());
-        let adaptive = AdaptiveSampling::new(world, full, sampler, Refinements::CACHE);
+        let adaptive = AdaptiveSampling::new(world, full, sampler, adaptive, Refinements::CACHE);
         Context { world, settings, sampler, diagonal, adaptive, camera_samples: Default::default() }
     }
 
