@@ -233,11 +233,7 @@ pub fn plan(req: &RenderRequest, tiles: u32, dir: &Path, slurm: bool) -> Result<
         tiles,
         passes: passes
             .iter()
-            .map(|p| PlannedPass {
-                kind: format!("{:?}", p.kind).to_lowercase(),
-                shade: p.shade,
-                pixels: p.pixels.len(),
-            })
+            .map(|p| PlannedPass { kind: p.kind.name().into(), shade: p.shade, pixels: p.pixels.len() })
             .collect(),
         executable,
         scene_fingerprint: format!("{:016x}", prepared.world.scene_fingerprint),

@@ -34,6 +34,18 @@ pub enum PassKind {
     Shared,
 }
 
+impl PassKind {
+    /// The kind's name in farm plans (`irrgrad farm plan`'s `plan.json`).
+    pub fn name(self) -> &'static str {
+        match self {
+            PassKind::Sequential => "sequential",
+            PassKind::Snapshot => "snapshot",
+            PassKind::Reshade => "reshade",
+            PassKind::Shared => "shared",
+        }
+    }
+}
+
 /// One pass over a set of pixels.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Pass {
