@@ -178,6 +178,23 @@ pub struct EdgeMask {
     flags: Vec<u8>,
     /// Camera samples an edge pixel takes at least (`edge-samples`; 0: none).
     edge_samples: u32,
+    /// What making the mask cost (for the cache's busy-thread accounting).
+    pub cost: MaskCost,
+}
+
+/// Wall time and busy thread time of [`EdgeMask::new`] (its corner rays, on the current pool).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MaskCost {
+    pub wall_seconds: f64,
+    pub busy_thread_seconds: f64,
+}
+
+/// Runs `f`, adding its duration in nanoseconds to `busy` (leaf work of a parallel loop).
+fn busy_in<T>(busy: &std::sync::atomic::AtomicU64, f: impl FnOnce() -> T) -> T {
+    let start = std::time::Instant::now();
+    let out = f();
+    busy.fetch_add(start.elapsed().as_nanos() as u64, std::sync::atomic::Ordering::Relaxed);
+    out
 }
 
 const EDGE: u8 = 1;
@@ -200,7 +217,7 @@ pub fn edge_spp(spp: u32, edge_samples: u32) -> u32 {
 impl EdgeMask {
     /// No pixel flagged (supersampling off).
     pub fn none(bounds: PixelBounds) -> EdgeMask {
-        EdgeMask { bounds, flags: Vec::new(), edge_samples: 0 }
+        EdgeMask { bounds, flags: Vec::new(), edge_samples: 0, cost: MaskCost::default() }
     }
 
     /// The flags of the pixels in `bounds` of a render whose edge pixels take at least
@@ -208,6 +225,8 @@ impl EdgeMask {
     /// grown by two pixels (about one ray per pixel), in parallel on the current rayon pool.
     /// With `edge_samples` 0 only the outlines are flagged (still the same rays).
     pub fn new(world: &World, bounds: PixelBounds, edge_samples: u32) -> EdgeMask {
+        let start = std::time::Instant::now();
+        let busy = std::sync::atomic::AtomicU64::new(0);
         let (w, h) = (world.camera.width() as i64, world.camera.height() as i64);
         let r = REACH as i64;
         // Pixels px0..px1 × py0..py1 (bounds grown by REACH, clipped to the image) need corners
@@ -218,15 +237,20 @@ impl EdgeMask {
         let corners: Vec<Option<Corner>> = (py0..=py1)
             .into_par_iter()
             .flat_map_iter(|cy| {
-                let mut tracer = world.tracer();
-                (px0..=px1).map(|cx| corner_with(&mut tracer, Vec2::new(cx as f32, cy as f32))).collect::<Vec<_>>()
+                busy_in(&busy, || {
+                    let mut tracer = world.tracer();
+                    let row = (px0..=px1).map(|cx| corner_with(&mut tracer, Vec2::new(cx as f32, cy as f32)));
+                    row.collect::<Vec<_>>()
+                })
             })
             .collect();
         let at = |cx: i64, cy: i64| &corners[(cy - py0) as usize * cw + (cx - px0) as usize];
         let raw = |x: i64, y: i64| pixel_flags([at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)]);
         let pw = (px1 - px0) as usize;
-        let grown: Vec<(bool, bool, bool)> =
-            (py0..py1).into_par_iter().flat_map_iter(|y| (px0..px1).map(move |x| raw(x, y))).collect();
+        let grown: Vec<(bool, bool, bool)> = (py0..py1)
+            .into_par_iter()
+            .flat_map_iter(|y| busy_in(&busy, || (px0..px1).map(|x| raw(x, y)).collect::<Vec<_>>()))
+            .collect();
         let grown_at = |x: i64, y: i64| grown[(y - py0) as usize * pw + (x - px0) as usize];
         let pixel_flag = |x: i64, y: i64| {
             let edge = grown_at(x, y).0;
@@ -254,9 +278,13 @@ impl EdgeMask {
         let (x0, x1) = (bounds.x0 as i64, bounds.x1 as i64);
         let flags: Vec<u8> = (bounds.y0 as i64..bounds.y1 as i64)
             .into_par_iter()
-            .flat_map_iter(|y| (x0..x1).map(move |x| pixel_flag(x, y)))
+            .flat_map_iter(|y| busy_in(&busy, || (x0..x1).map(|x| pixel_flag(x, y)).collect::<Vec<_>>()))
             .collect();
-        EdgeMask { bounds, flags, edge_samples }
+        let cost = MaskCost {
+            wall_seconds: start.elapsed().as_secs_f64(),
+            busy_thread_seconds: busy.into_inner() as f64 * 1e-9,
+        };
+        EdgeMask { bounds, flags, edge_samples, cost }
     }
 
     fn flag(&self, Pixel { x, y }: Pixel) -> u8 {
@@ -621,7 +649,7 @@ mod tests {
         flags[5] = EDGE | OUTLINE;
         flags[6] = PENUMBRA;
         flags[9] = EDGE | PENUMBRA;
-        EdgeMask { bounds: PixelBounds::full(4, 4), flags, edge_samples: 64 }
+        EdgeMask { bounds: PixelBounds::full(4, 4), flags, edge_samples: 64, cost: MaskCost::default() }
     }
 
     #[test]

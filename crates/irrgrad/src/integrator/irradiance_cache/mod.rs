@@ -329,6 +329,9 @@ impl IrradianceCacheIntegrator {
         let bar = progress_bar(rows, opts.progress, "irradiance cache");
         let selection = settings.pixel_selection && settings.order == OrderKind::Psr;
         let mut frame = ImageInProgress::new((w * h) as usize, selection, settings.fill_order().name());
+        // The edge mask's corner rays are camera rays.
+        let mask = ctx.adaptive.mask.cost;
+        frame.phases.camera.add(mask.wall_seconds, mask.busy_thread_seconds);
         for pass in &passes {
             let params = base_params.scaled(pass.error_scale);
             let pixels = run_order(pass, pass.pixels.clone(), w);

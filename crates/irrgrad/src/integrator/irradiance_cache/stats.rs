@@ -98,8 +98,8 @@ impl PhaseTime {
 }
 
 /// The busy fraction of the render threads (busy thread-seconds ÷ threads × wall) per phase:
-/// camera rays and direct light, lookups, gathers, and `other`: the rest, counted as one
-/// thread (the edge mask's corner rays, merges, leader splits, pixel sums, files). `render`
+/// camera rays (the edge mask's corner rays included) and direct light, lookups, gathers, and
+/// `other`: the rest, counted as one thread (merges, leader splits, pixel sums, files). `render`
 /// is the whole render.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Utilisation {
