@@ -234,23 +234,28 @@ impl EdgeMask {
         let (px0, px1) = ((bounds.x0 as i64 - r).max(0), (bounds.x1 as i64 + r).min(w));
         let (py0, py1) = ((bounds.y0 as i64 - r).max(0), (bounds.y1 as i64 + r).min(h));
         let cw = (px1 - px0 + 1) as usize;
-        let corners: Vec<Option<Corner>> = (py0..=py1)
-            .into_par_iter()
-            .flat_map_iter(|cy| {
-                busy_in(&busy, || {
-                    let mut tracer = world.tracer();
-                    let row = (px0..=px1).map(|cx| corner_with(&mut tracer, Vec2::new(cx as f32, cy as f32)));
-                    row.collect::<Vec<_>>()
-                })
+        // Each loop writes its rows in place (no per-row vectors collected and concatenated).
+        let mut corners: Vec<Option<Corner>> = vec![None; (py1 - py0 + 1) as usize * cw];
+        corners.par_chunks_mut(cw).enumerate().for_each(|(row, out)| {
+            busy_in(&busy, || {
+                let (mut tracer, cy) = (world.tracer(), py0 + row as i64);
+                for (slot, cx) in out.iter_mut().zip(px0..=px1) {
+                    *slot = corner_with(&mut tracer, Vec2::new(cx as f32, cy as f32));
+                }
             })
-            .collect();
+        });
         let at = |cx: i64, cy: i64| &corners[(cy - py0) as usize * cw + (cx - px0) as usize];
         let raw = |x: i64, y: i64| pixel_flags([at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)]);
         let pw = (px1 - px0) as usize;
-        let grown: Vec<(bool, bool, bool)> = (py0..py1)
-            .into_par_iter()
-            .flat_map_iter(|y| busy_in(&busy, || (px0..px1).map(|x| raw(x, y)).collect::<Vec<_>>()))
-            .collect();
+        let mut grown: Vec<(bool, bool, bool)> = vec![(false, false, false); (py1 - py0) as usize * pw];
+        grown.par_chunks_mut(pw.max(1)).enumerate().for_each(|(row, out)| {
+            busy_in(&busy, || {
+                let y = py0 + row as i64;
+                for (slot, x) in out.iter_mut().zip(px0..px1) {
+                    *slot = raw(x, y);
+                }
+            })
+        });
         let grown_at = |x: i64, y: i64| grown[(y - py0) as usize * pw + (x - px0) as usize];
         let pixel_flag = |x: i64, y: i64| {
             let edge = grown_at(x, y).0;
@@ -276,10 +281,16 @@ impl EdgeMask {
             f
         };
         let (x0, x1) = (bounds.x0 as i64, bounds.x1 as i64);
-        let flags: Vec<u8> = (bounds.y0 as i64..bounds.y1 as i64)
-            .into_par_iter()
-            .flat_map_iter(|y| busy_in(&busy, || (x0..x1).map(|x| pixel_flag(x, y)).collect::<Vec<_>>()))
-            .collect();
+        let bw = bounds.width() as usize;
+        let mut flags: Vec<u8> = vec![0; bounds.height() as usize * bw];
+        flags.par_chunks_mut(bw.max(1)).enumerate().for_each(|(row, out)| {
+            busy_in(&busy, || {
+                let y = bounds.y0 as i64 + row as i64;
+                for (slot, x) in out.iter_mut().zip(x0..x1) {
+                    *slot = pixel_flag(x, y);
+                }
+            })
+        });
         let cost = MaskCost {
             wall_seconds: start.elapsed().as_secs_f64(),
             busy_thread_seconds: busy.into_inner() as f64 * 1e-9,
