@@ -17,6 +17,35 @@ pub struct Param {
     pub value: ParamValue,
 }
 
+impl Param {
+    /// The value as numbers (`None` for strings and bools).
+    pub fn numbers(&self) -> Option<&[f64]> {
+        match &self.value {
+            ParamValue::Numbers(v) => Some(v),
+            _ => None,
+        }
+    }
+    /// The first number.
+    pub fn float(&self) -> Option<f64> {
+        self.numbers().and_then(|v| v.first().copied())
+    }
+    /// The first string.
+    pub fn string(&self) -> Option<&str> {
+        match &self.value {
+            ParamValue::Strings(v) => v.first().map(|s| s.as_str()),
+            _ => None,
+        }
+    }
+    /// The first bool (a string "true" reads as true).
+    pub fn bool(&self) -> Option<bool> {
+        match &self.value {
+            ParamValue::Bools(v) => v.first().copied(),
+            ParamValue::Strings(v) => v.first().map(|s| s == "true"),
+            _ => None,
+        }
+    }
+}
+
 /// The parameters of one directive, looked up by name.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ParamList(pub Vec<Param>);
@@ -26,26 +55,16 @@ impl ParamList {
         self.0.iter().find(|p| p.name == name)
     }
     pub fn numbers(&self, name: &str) -> Option<&[f64]> {
-        match &self.get(name)?.value {
-            ParamValue::Numbers(v) => Some(v),
-            _ => None,
-        }
+        self.get(name)?.numbers()
     }
     pub fn float(&self, name: &str) -> Option<f64> {
-        self.numbers(name).and_then(|v| v.first().copied())
+        self.get(name)?.float()
     }
     pub fn string(&self, name: &str) -> Option<&str> {
-        match &self.get(name)?.value {
-            ParamValue::Strings(v) => v.first().map(|s| s.as_str()),
-            _ => None,
-        }
+        self.get(name)?.string()
     }
     pub fn bool(&self, name: &str) -> Option<bool> {
-        match &self.get(name)?.value {
-            ParamValue::Bools(v) => v.first().copied(),
-            ParamValue::Strings(v) => v.first().map(|s| s == "true"),
-            _ => None,
-        }
+        self.get(name)?.bool()
     }
 }
 

@@ -7,7 +7,7 @@
 //! vocabulary, and the state the entity needs (a world-from-object transform, orientation, a
 //! material reference). The builder makes materials, textures, meshes and lights from them and
 //! reports the parameters nobody read. `docs/scene-entities.md` lists the vocabulary.
-use super::{Param, ParamList, ParamValue, TriangleMesh};
+use super::{Param, ParamList, TriangleMesh};
 use glam::Mat4;
 use std::cell::Cell;
 use std::fmt;
@@ -128,36 +128,23 @@ impl ParamSet {
     /// The numbers of `name`, not marked read (for values a type looks at before deciding
     /// whether it takes the parameter).
     pub fn peek_numbers(&self, name: &str) -> Option<&[f64]> {
-        match &self.params[self.index(name)?].param.value {
-            ParamValue::Numbers(v) => Some(v),
-            _ => None,
-        }
+        self.params[self.index(name)?].param.numbers()
     }
 
     pub fn numbers(&self, name: &str) -> Option<&[f64]> {
-        match &self.get(name)?.value {
-            ParamValue::Numbers(v) => Some(v),
-            _ => None,
-        }
+        self.get(name)?.numbers()
     }
 
     pub fn float(&self, name: &str) -> Option<f64> {
-        self.numbers(name).and_then(|v| v.first().copied())
+        self.get(name)?.float()
     }
 
     pub fn string(&self, name: &str) -> Option<&str> {
-        match &self.get(name)?.value {
-            ParamValue::Strings(v) => v.first().map(|s| s.as_str()),
-            _ => None,
-        }
+        self.get(name)?.string()
     }
 
     pub fn bool(&self, name: &str) -> Option<bool> {
-        match &self.get(name)?.value {
-            ParamValue::Bools(v) => v.first().copied(),
-            ParamValue::Strings(v) => v.first().map(|s| s == "true"),
-            _ => None,
-        }
+        self.get(name)?.bool()
     }
 
     /// Marks the parameters named in `names` as taken (read elsewhere, or deliberately not at all).
@@ -362,6 +349,7 @@ pub struct InstanceEntity {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::ParamValue;
 
     fn at(line: u32) -> Location {
         Location::new(Arc::from(Path::new("dir/scene.pbrt")), line)
