@@ -5,24 +5,23 @@
 //!
 //! Per scene: a path-traced reference with its own seed (so that it shares no samples with
 //! the arms), the cache at the scene's spp, the path tracer at the scene's spp and at 4× it.
-//! The path tracer's error is fitted through its two arms as e = e₁·(s/s₁)^k and its time as
-//! linear in s; the cache's time over the path tracer's time at the cache's error is the row
-//! that counts. Target: worst case ≤ 1.1 over the family.
-use super::{fastest_in_turns, BenchError};
+//! The path tracer's error is interpolated through its two arms in log-log (e ∝ s^k between
+//! them, the −½ of pure noise beyond) and its time as linear in s; the cache's time over the
+//! path tracer's time at the cache's error is the row that counts. Target: worst case ≤ 1.1
+//! over the family.
+use super::{fastest_in_turns, time_at_error, timed_render as timed, BenchError};
 use crate::app::build_world;
 use glam::{Mat4, Vec3};
 use irrgrad::cache::CacheSettings;
 use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
 use irrgrad::integrator::path::PathIntegrator;
-use irrgrad::integrator::{Integrator, RenderOptions, RenderOutput};
+use irrgrad::integrator::Integrator;
 use irrgrad::scene::{
     self, CameraDesc, Geometry, InstanceDesc, LightDesc, Material, ObjectDesc, SceneDescription, Shape, TriangleMesh,
 };
-use irrgrad::world::World;
 use irrgrad_math::metrics::compare;
-use irrgrad_math::sampler::{hash3, to_unit, Sampler};
+use irrgrad_math::sampler::{hash3, to_unit};
 use std::fmt::Write;
-use std::time::Instant;
 
 /// What `--family` renders.
 #[derive(Clone, Debug)]
@@ -213,39 +212,11 @@ struct Arm {
     mare: f64,
 }
 
-/// The path tracer's time at error `e`, from its two arms: error e = e₁·(s/s₁)^k (k fitted,
-/// −½ for uncorrelated noise), time linear in s through the two arms.
+/// The path tracer's time at error `e`, from its two arms ([`time_at_error`]:
+/// log-log interpolation of error against spp, time linear in spp, error ∝ spp^(−½) beyond).
 fn path_time_at_error(arms: &[Arm; 2], e: f64) -> f64 {
-    let [a, b] = arms;
-    let (sa, sb) = (a.spp as f64, b.spp as f64);
-    let k =
-        if a.mare > 0.0 && b.mare > 0.0 && a.mare != b.mare { (b.mare / a.mare).ln() / (sb / sa).ln() } else { -0.5 };
-    // A slope that does not fall (reference noise dominating) reads as the −½ of pure noise.
-    let k = if k < -0.05 { k } else { -0.5 };
-    let spp = sa * (e / a.mare).powf(1.0 / k);
-    let per_spp = ((b.seconds - a.seconds) / (sb - sa)).max(0.0);
-    let linear = a.seconds + per_spp * (spp - sa);
-    // Below the first arm a negative fixed cost (timing noise) would reach zero: no less than
-    // the first arm's time in proportion.
-    if spp < sa {
-        linear.max(a.seconds * spp / sa)
-    } else {
-        linear
-    }
-}
-
-/// Renders with `integrator` at `spp` and `seed`, timed.
-fn timed(
-    world: &World,
-    integrator: &dyn Integrator,
-    spp: u32,
-    seed: u32,
-    threads: usize,
-) -> Result<(f64, RenderOutput), BenchError> {
-    let sampler = Sampler { seed, ..Default::default() };
-    let t0 = Instant::now();
-    let out = integrator.render(world, &RenderOptions { spp, threads, sampler, ..Default::default() })?;
-    Ok((t0.elapsed().as_secs_f64(), out))
+    let curve = arms.map(|a| (a.spp as f64, a.seconds, a.mare));
+    time_at_error(&curve, e).unwrap_or(f64::NAN)
 }
 
 /// Seed of every reference image: not the arms' (0), so that no arm shares its samples.

@@ -14,7 +14,7 @@ use glam::{Vec2, Vec3};
 use irrgrad::embree::{Coherence, EmbreeError, Ray};
 use irrgrad::exec::{thread_pool, ThreadError};
 use irrgrad::integrator::path::PathIntegrator;
-use irrgrad::integrator::{Integrator, IntegratorError, RenderOptions};
+use irrgrad::integrator::{Integrator, IntegratorError, RenderOptions, RenderOutput};
 use irrgrad::scene;
 use irrgrad::scene::SceneError;
 use irrgrad::world::World;
@@ -259,6 +259,42 @@ pub(crate) fn fastest_in_turns<A, R>(
         }
     }
     Ok(best)
+}
+
+/// Renders with `integrator` at `spp` and sampler seed `seed` (the defaults otherwise), timed.
+pub(crate) fn timed_render(
+    world: &World,
+    integrator: &dyn Integrator,
+    spp: u32,
+    seed: u32,
+    threads: usize,
+) -> Result<(f64, RenderOutput), BenchError> {
+    let sampler = Sampler { seed, ..Default::default() };
+    let t0 = Instant::now();
+    let out = integrator.render(world, &RenderOptions { spp, threads, sampler, ..Default::default() })?;
+    Ok((t0.elapsed().as_secs_f64(), out))
+}
+
+/// The path tracer's time at error `e` from (spp, seconds, error) arms sorted by spp: log-log
+/// interpolation of error against spp, time linear in spp; beyond the arms, extrapolated with
+/// error ∝ spp^(−1/2). `None` without arms.
+pub(crate) fn time_at_error(curve: &[(f64, f64, f64)], e: f64) -> Option<f64> {
+    let &(s0, t0, e0) = curve.first()?;
+    if e >= e0 {
+        return Some(t0 * (e0 / e).powi(2));
+    }
+    for w in curve.windows(2) {
+        let ((sa, ta, ea), (sb, tb, eb)) = (w[0], w[1]);
+        if e <= ea && e >= eb {
+            let f = if ea > eb { (ea.ln() - e.ln()) / (ea.ln() - eb.ln()) } else { 0.0 };
+            let spp = (sa.ln() + f * (sb.ln() - sa.ln())).exp();
+            return Some(ta + (tb - ta) * (spp - sa) / (sb - sa));
+        }
+    }
+    let &(sl, tl, el) = curve.last()?;
+    let spp = sl * (el / e).powi(2);
+    let _ = s0;
+    Some(tl * spp / sl)
 }
 
 pub fn table(rows: &[Row]) -> String {

@@ -3,7 +3,7 @@
 //! a dense instanced scene (dragons on a floor, built here in code so that nothing in
 //! `scenes/` depends on `../shared`) and the write-up scene at equal error. Rows whose inputs
 //! are missing are skipped with a note.
-use super::{fastest_in_turns, BenchError, Row};
+use super::{fastest_in_turns, time_at_error, BenchError, Row};
 use crate::app::build_world;
 use irrgrad::cache::CacheSettings;
 use irrgrad::integrator::irradiance_cache::{CacheStats, IrradianceCacheIntegrator};
@@ -52,9 +52,7 @@ fn timed(
     spp: u32,
     threads: usize,
 ) -> Result<(f64, RenderOutput), BenchError> {
-    let t0 = Instant::now();
-    let out = integrator.render(world, &RenderOptions { spp, threads, ..Default::default() })?;
-    Ok((t0.elapsed().as_secs_f64(), out))
+    super::timed_render(world, integrator, spp, 0, threads)
 }
 
 /// The cache's figures of a render, as rows: hit rate, spacing-bound share, records per pixel,
@@ -179,30 +177,34 @@ fn equal_error_rows(
     let mut rows = vec![row(name, &format!("path {reference_spp} spp seconds"), t_ref, "s")];
     let caches: Vec<IrradianceCacheIntegrator> =
         cache_arms.iter().map(|(_, settings)| IrradianceCacheIntegrator::new(settings.clone())).collect();
-    let mut arms: Vec<(&dyn Integrator, u32)> = spps.iter().map(|&spp| (&pt as &dyn Integrator, spp)).collect();
-    arms.extend(caches.iter().map(|ic| (ic as &dyn Integrator, 4)));
-    let renders =
-        fastest_in_turns(&arms, SHORT_REPEATS, SHORT_S, |&(integrator, spp)| timed(world, integrator, spp, threads));
+    // The path tracer at each spp, then each cache arm at 4 spp (with its figures typed).
+    let mut arms: Vec<(Option<&IrradianceCacheIntegrator>, u32)> = spps.iter().map(|&spp| (None, spp)).collect();
+    arms.extend(caches.iter().map(|ic| (Some(ic), 4)));
+    let renders = fastest_in_turns(&arms, SHORT_REPEATS, SHORT_S, |&(cache, spp)| match cache {
+        None => timed(world, &pt, spp, threads).map(|(t, out)| (t, (out, None))),
+        Some(ic) => {
+            let t0 = Instant::now();
+            let r = ic.render_with_stats(world, &RenderOptions { spp, threads, ..Default::default() })?;
+            Ok((t0.elapsed().as_secs_f64(), (r.output, Some(r.stats))))
+        }
+    });
     let mut renders = renders?.into_iter();
     let mut curve = Vec::new();
-    for (&spp, (t, out)) in spps.iter().zip(renders.by_ref()) {
+    for (&spp, (t, (out, _))) in spps.iter().zip(renders.by_ref()) {
         let e = compare(&out.film.pixels, &reference.film.pixels, None).mean_abs_rel;
         rows.push(row(name, &format!("path {spp} spp seconds"), t, "s"));
         rows.push(row(name, &format!("path {spp} spp mare"), e, "ratio"));
         curve.push((spp as f64, t, e));
     }
-    for (k, ((arm, _), (t, out))) in cache_arms.iter().zip(renders).enumerate() {
+    for (k, ((arm, _), (t, (out, stats)))) in cache_arms.iter().zip(renders).enumerate() {
         let e = compare(&out.film.pixels, &reference.film.pixels, None).mean_abs_rel;
         rows.push(row(name, &format!("{arm} 4 spp seconds"), t, "s"));
         rows.push(row(name, &format!("{arm} 4 spp mare"), e, "ratio"));
         if let Some(t_equal) = time_at_error(&curve, e) {
             rows.push(row(name, &format!("{arm} time / path time at equal mare"), t / t_equal, "ratio"));
         }
-        if k == 0 {
-            // The figures are a function of the scene and settings, not of the timing: one
-            // more render of the first arm, untimed, gives them typed.
-            let opts = RenderOptions { spp: 4, threads, ..Default::default() };
-            cache_rows(name, &caches[0].render_with_stats(world, &opts)?.stats, &mut rows);
+        if let (0, Some(stats)) = (k, &stats) {
+            cache_rows(name, stats, &mut rows);
         }
     }
     Ok(rows)
@@ -211,28 +213,6 @@ fn equal_error_rows(
 /// Arms that render in under this many seconds are timed [`SHORT_REPEATS`] times, in turns.
 const SHORT_S: f64 = 2.0;
 const SHORT_REPEATS: u32 = 3;
-
-/// The path tracer's time at error `e` from (spp, seconds, error) arms sorted by spp: log-log
-/// interpolation of error against spp, time linear in spp; beyond the arms, extrapolated with
-/// error ∝ spp^(−1/2). `None` without arms.
-fn time_at_error(curve: &[(f64, f64, f64)], e: f64) -> Option<f64> {
-    let &(s0, t0, e0) = curve.first()?;
-    if e >= e0 {
-        return Some(t0 * (e0 / e).powi(2));
-    }
-    for w in curve.windows(2) {
-        let ((sa, ta, ea), (sb, tb, eb)) = (w[0], w[1]);
-        if e <= ea && e >= eb {
-            let f = if ea > eb { (ea.ln() - e.ln()) / (ea.ln() - eb.ln()) } else { 0.0 };
-            let spp = (sa.ln() + f * (sb.ln() - sa.ln())).exp();
-            return Some(ta + (tb - ta) * (spp - sa) / (sb - sa));
-        }
-    }
-    let &(sl, tl, el) = curve.last()?;
-    let spp = sl * (el / e).powi(2);
-    let _ = s0;
-    Some(tl * spp / sl)
-}
 
 /// The terrain end to end as a user runs it: `irrgrad generate` then `irrgrad render` of the
 /// PLY (cache, 512², 4 spp; 200k triangles at 128² quick) in a child process, timed, with its
