@@ -1,7 +1,7 @@
 //! The spacing bound (`docs/irradiance-caching.md` §3.8): records stop a gather within the
 //! minimum spacing whatever the normal test says, so tiny geometry has a bounded record count.
 use glam::Vec3;
-use irrgrad::cache::{Cache, CacheSettings, LookupParams, LookupScratch, Record};
+use irrgrad::cache::{Cache, CacheSettings, FrameFallback, LookupParams, LookupScratch, Record};
 
 /// A record at `p` with normal `n`, radius 1 and minimum radius `min_radius`.
 fn record(p: Vec3, n: Vec3, e: f32, min_radius: f32) -> Record {
@@ -82,7 +82,8 @@ fn tiny_geometry_makes_a_bounded_number_of_records() {
     use irrgrad::integrator::RenderOptions;
     let (_device, world) = tiny_terrain();
     let records = |bound: u32| {
-        let s = CacheSettings { spacing_bound: bound, ..CacheSettings::default() };
+        // Records, not the bounce frame the forecast would choose here (§3.11).
+        let s = CacheSettings { spacing_bound: bound, frame_fallback: FrameFallback::Off, ..CacheSettings::default() };
         let out = IrradianceCacheIntegrator::new(s)
             .render_with_stats(&world, &RenderOptions { spp: 2, threads: 2, ..Default::default() })
             .unwrap();
@@ -110,7 +111,7 @@ fn tiny_geometry_gathers_fewer_rays_within_the_noise() {
     use irrgrad_math::sampler::{Sampler, SamplerKind};
     let (_device, world) = tiny_terrain();
     let render = |footprint_rays: u32, seed: u32| -> (Vec<Vec3>, CacheStats) {
-        let s = CacheSettings { footprint_rays, ..CacheSettings::default() };
+        let s = CacheSettings { footprint_rays, frame_fallback: FrameFallback::Off, ..CacheSettings::default() };
         let sampler = Sampler { seed, ..Sampler::of(SamplerKind::Sobol) };
         let out = IrradianceCacheIntegrator::new(s)
             .render_with_stats(&world, &RenderOptions { spp: 2, threads: 2, sampler, aov: true, ..Default::default() })
@@ -161,7 +162,7 @@ fn tiny_geometry_falls_back_to_bounce_rays() {
     use irrgrad::integrator::RenderOptions;
     let (_device, world) = tiny_terrain();
     let render = |fallback_rays: u32, threads: usize| -> (Vec<Vec3>, CacheStats) {
-        let s = CacheSettings { fallback_rays, ..CacheSettings::default() };
+        let s = CacheSettings { fallback_rays, frame_fallback: FrameFallback::Off, ..CacheSettings::default() };
         let out = IrradianceCacheIntegrator::new(s)
             .render_with_stats(&world, &RenderOptions { spp: 4, threads, aov: true, ..Default::default() })
             .unwrap();
@@ -185,4 +186,38 @@ fn tiny_geometry_falls_back_to_bounce_rays() {
     let mean = |img: &[Vec3]| img.iter().map(|c| c.element_sum() as f64).sum::<f64>() / img.len() as f64;
     let (m_on, m_off) = (mean(&on), mean(&off));
     assert!((m_on / m_off - 1.0).abs() < 0.02, "indirect mean {m_on} vs {m_off}");
+}
+
+/// The frame's forecast (`docs/irradiance-caching.md` §3.11) on the same terrain at 1 spp:
+/// records there would cost many times the bounce rays that reach the same error, so the frame
+/// takes its irradiance from `fallback-rays` bounce rays at every sample and makes no record;
+/// `--stats` says so. The forecast and the image do not depend on the thread count, and the
+/// indirect light keeps the records' mean (both estimate the same irradiance) within 3 %.
+#[test]
+fn the_forecast_hands_tiny_geometry_at_one_sample_to_bounce_rays() {
+    use irrgrad::integrator::irradiance_cache::{CacheStats, IrradianceCacheIntegrator};
+    use irrgrad::integrator::RenderOptions;
+    let (_device, world) = tiny_terrain();
+    let render = |frame_fallback, threads: usize| -> (Vec<Vec3>, CacheStats) {
+        let s = CacheSettings { frame_fallback, ..CacheSettings::default() };
+        let out = IrradianceCacheIntegrator::new(s)
+            .render_with_stats(&world, &RenderOptions { spp: 1, threads, aov: true, ..Default::default() })
+            .unwrap();
+        (out.film.rgb_layer("indirect").expect("an indirect layer").to_vec(), out.stats)
+    };
+    let (auto, stats) = render(FrameFallback::Auto, 2);
+    let forecast = stats.forecast.clone().expect("a forecast");
+    assert!(forecast.bounce_sampling, "{forecast:?}");
+    assert!(forecast.bounce_error.powi(2) * forecast.bounce_rays < forecast.cache_error.powi(2) * forecast.cache_rays);
+    assert_eq!((stats.records, stats.gather_rays), (0, 0));
+    assert!(stats.fallback_samples > 0);
+    assert_eq!(stats.fallback_rays, stats.fallback_samples * CacheSettings::default().fallback_rays as u64);
+    let (one_thread, one_stats) = render(FrameFallback::Auto, 1);
+    assert!(auto == one_thread, "the image depends on the thread count");
+    assert_eq!(one_stats.forecast, Some(forecast));
+    let (records, record_stats) = render(FrameFallback::Off, 2);
+    assert!(record_stats.forecast.is_none() && record_stats.records > 0);
+    let mean = |img: &[Vec3]| img.iter().map(|c| c.element_sum() as f64).sum::<f64>() / img.len() as f64;
+    let (m_auto, m_records) = (mean(&auto), mean(&records));
+    assert!((m_auto / m_records - 1.0).abs() < 0.03, "indirect mean {m_auto} vs {m_records}");
 }

@@ -594,7 +594,7 @@ fn every_camera_sample_does_its_own_lookup_and_records_are_shared() {
 }
 
 /// Every cache flag the old clap test parsed, by setting name (`--aov` is a render option now).
-const CACHE_FLAGS: [(&str, &str); 15] = [
+const CACHE_FLAGS: [(&str, &str); 16] = [
     ("error", "0.2"),
     ("gather-rays", "1024"),
     ("hemisphere", "stratified"),
@@ -608,6 +608,7 @@ const CACHE_FLAGS: [(&str, &str); 15] = [
     ("bounces", "2"),
     ("order", "psr"),
     ("interpolate", "on"),
+    ("frame-fallback", "off"),
     ("cache-out", "c.irc"),
     ("show-records", "r.png"),
 ];
@@ -622,6 +623,7 @@ fn cache_flags_parse_into_settings() {
     assert!(s.max_pixel_spacing.is_infinite() && !s.neighbour_clamp && s.interpolate);
     assert_eq!(s.radius, irrgrad::cache::RadiusMode::MinDistance);
     assert_eq!(s.order, irrgrad::cache::order::OrderKind::Psr);
+    assert_eq!(s.frame_fallback, irrgrad::cache::FrameFallback::Off);
     assert_eq!(c.files.cache_out.as_deref(), Some(std::path::Path::new("c.irc")));
     assert_eq!(c.files.show_records.as_deref(), Some(std::path::Path::new("r.png")));
     assert_eq!(c.files.cache_in, None);
@@ -665,6 +667,7 @@ fn cache_flags_parse_on_the_command_line() {
     let (m, n) = irrgrad::cache::gather::strata(1024);
     assert_eq!(json["strata"], format!("{m}x{n}"), "--gather-rays");
     assert!(json["records"].as_u64().is_some_and(|r| r > 0), "{json}");
+    assert!(json.get("forecast").is_none(), "--frame-fallback off forecasts nothing");
     let film = Film::read_exr(&exr).unwrap();
     assert!(film.rgb_layer("indirect").is_some() && film.scalar_layer("records").is_some(), "--aov");
     assert!(dir.path().join("c.irc").is_file(), "--cache-out");
@@ -776,4 +779,27 @@ fn error_control_reads_from_the_scene_and_the_command_line() {
     // The error control binds cache files.
     let w = CacheSettings { error_control: ErrorControl::Ward, ..Default::default() };
     assert_ne!(w.binding(), CacheSettings::default().binding());
+}
+
+/// The frame's forecast (`docs/irradiance-caching.md` §3.11) keeps the records in the write-up
+/// room, whose indirect light (a spot's pool on the floor) is what the path tracer's samples are
+/// noisy with: the image is bit for bit the one without a forecast, and the forecast's predicted
+/// errors say why (the bounce frame's several times the cache's).
+#[test]
+fn the_forecast_keeps_the_records_of_the_writeup_room() {
+    use irrgrad::cache::FrameFallback;
+    let world = World::build(&device(), &load_writeup(), 64, 64).unwrap();
+    let render = |frame_fallback| {
+        let s = CacheSettings { frame_fallback, ..CacheSettings::default() };
+        IrradianceCacheIntegrator::new(s)
+            .render_with_stats(&world, &RenderOptions { spp: 2, threads: 2, ..Default::default() })
+            .unwrap()
+    };
+    let (auto, off) = (render(FrameFallback::Auto), render(FrameFallback::Off));
+    let forecast = auto.stats.forecast.clone().expect("a forecast");
+    assert!(!forecast.bounce_sampling, "{forecast:?}");
+    assert!(forecast.bounce_error > 2.0 * forecast.cache_error, "{forecast:?}");
+    assert!(auto.stats.records > 0 && auto.stats.records == off.stats.records);
+    assert!(auto.film.pixels == off.film.pixels, "the forecast changed the image");
+    assert_eq!(auto.output.rays, off.output.rays + forecast.pilot_rays);
 }

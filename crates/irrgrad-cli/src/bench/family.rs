@@ -12,7 +12,7 @@
 use super::{fastest_in_turns, time_at_error, timed_render as timed, BenchError};
 use crate::app::build_world;
 use glam::{Mat4, Vec3};
-use irrgrad::cache::CacheSettings;
+use irrgrad::cache::{CacheSettings, FrameFallback};
 use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
 use irrgrad::integrator::path::PathIntegrator;
 use irrgrad::integrator::Integrator;
@@ -202,6 +202,13 @@ struct FamilyRow {
     path: [Arm; 2],
     /// Cache time ÷ the path tracer's time at the cache's error (fitted).
     ratio: f64,
+    /// The same with the frame forecast's choice forced: records (`--frame-fallback off`), and
+    /// bounce rays (`on`).
+    records_ratio: f64,
+    bounce_ratio: f64,
+    /// Records per pixel of the records arm, and the forecast of the default arm (`--stats` keys).
+    records_per_pixel: f64,
+    forecast: Option<serde_json::Value>,
 }
 
 /// One timed render and its error.
@@ -224,22 +231,41 @@ const REFERENCE_SEED: u32 = 0x00c0_ffee;
 
 fn measure(scene: &FamilyScene, threads: usize, quick: bool) -> Result<FamilyRow, BenchError> {
     let (_device, world) = build_world(&scene.desc, &scene.name, scene.size, scene.size)?;
-    let cache = IrradianceCacheIntegrator::new(CacheSettings::default());
+    let with =
+        |frame_fallback| IrradianceCacheIntegrator::new(CacheSettings { frame_fallback, ..CacheSettings::default() });
+    let (auto, records, bounce) = (with(FrameFallback::Auto), with(FrameFallback::Off), with(FrameFallback::On));
     let path = PathIntegrator { max_bounces: 1 };
     let reference_spp = if quick { 64 } else { 256 }.max(16 * scene.spp);
     let (_, reference) = timed(&world, &path, reference_spp, REFERENCE_SEED, threads)?;
-    let arms: [(&dyn Integrator, u32); 3] = [(&cache, scene.spp), (&path, scene.spp), (&path, 4 * scene.spp)];
-    let renders = fastest_in_turns(&arms, 3, 2.0, |&(integrator, spp)| timed(&world, integrator, spp, 0, threads))?;
-    let mut measured = arms.iter().zip(renders).map(|(&(_, spp), (seconds, out))| Arm {
-        spp,
-        seconds,
-        mare: compare(&out.film.pixels, &reference.film.pixels, None).mean_abs_rel,
-    });
-    let (cache, p1, p2) = (measured.next(), measured.next(), measured.next());
-    let (Some(cache), Some(p1), Some(p2)) = (cache, p1, p2) else { return Err(BenchError::Missing("an arm")) };
+    let s = scene.spp;
+    let arms: [(&dyn Integrator, u32); 5] = [(&auto, s), (&records, s), (&bounce, s), (&path, s), (&path, 4 * s)];
+    // Five turns: the quick scenes render in tens of milliseconds, where the machine's drift is
+    // largest.
+    let renders = fastest_in_turns(&arms, 5, 2.0, |&(integrator, spp)| timed(&world, integrator, spp, 0, threads))?;
+    let details = |k: usize| renders.get(k).map(|r| r.1.details.clone()).unwrap_or_default();
+    let (auto_details, records_details) = (details(0), details(1));
+    let measured: Vec<Arm> = arms
+        .iter()
+        .zip(&renders)
+        .map(|(&(_, spp), (seconds, out))| Arm {
+            spp,
+            seconds: *seconds,
+            mare: compare(&out.film.pixels, &reference.film.pixels, None).mean_abs_rel,
+        })
+        .collect();
+    let [cache, records, bounce, p1, p2] = measured[..] else { return Err(BenchError::Missing("an arm")) };
     let path = [p1, p2];
-    let ratio = cache.seconds / path_time_at_error(&path, cache.mare);
-    Ok(FamilyRow { name: scene.name.clone(), cache, path, ratio })
+    let ratio = |a: Arm| a.seconds / path_time_at_error(&path, a.mare);
+    Ok(FamilyRow {
+        name: scene.name.clone(),
+        cache,
+        path,
+        ratio: ratio(cache),
+        records_ratio: ratio(records),
+        bounce_ratio: ratio(bounce),
+        records_per_pixel: records_details.get("records_per_pixel").and_then(|v| v.as_f64()).unwrap_or(0.0),
+        forecast: auto_details.get("forecast").cloned(),
+    })
 }
 
 /// Runs the family and returns its Markdown table, worst case last.
@@ -257,12 +283,13 @@ pub fn family_table(b: &FamilyBench) -> Result<String, BenchError> {
         "Family of seed {} ({} scenes; references: path tracer, own seed): cache time ÷ path time at the cache's error\n",
         b.seed, b.scenes
     );
-    let _ = writeln!(s, "| scene | cache s | cache MARE | path s (spp) | path MARE | path s (4× spp) | path MARE | cache ÷ path at equal error |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "| scene | cache s | cache MARE | path s (spp) | path MARE | path s (4× spp) | path MARE | cache ÷ path at equal error | records only | bounce rays only | forecast |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
     for r in &rows {
+        let bounce = r.forecast.as_ref().and_then(|f| f.get("bounce_sampling")).and_then(|v| v.as_bool());
         let _ = writeln!(
             s,
-            "| {} | {:.3} | {:.4} | {:.3} | {:.4} | {:.3} | {:.4} | {:.2} |",
+            "| {} | {:.3} | {:.4} | {:.3} | {:.4} | {:.3} | {:.4} | {:.2} | {:.2} | {:.2} | {} |",
             r.name,
             r.cache.seconds,
             r.cache.mare,
@@ -270,8 +297,50 @@ pub fn family_table(b: &FamilyBench) -> Result<String, BenchError> {
             r.path[0].mare,
             r.path[1].seconds,
             r.path[1].mare,
-            r.ratio
+            r.ratio,
+            r.records_ratio,
+            r.bounce_ratio,
+            match bounce {
+                Some(true) => "bounce rays",
+                Some(false) => "records",
+                None => "none",
+            }
         );
+    }
+    let _ = writeln!(
+        s,
+        "\nWhat the forecast saw (`--stats` key `forecast`; records per pixel: forecast, and the records arm's):\n"
+    );
+    let _ = writeln!(s, "| scene | direct deviation | bounce deviation | records/px forecast | records/px | cache rays forecast | bounce rays forecast | validity px | turning |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    for r in &rows {
+        let f = |k: &str| r.forecast.as_ref().and_then(|f| f.get(k)).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+        let _ = writeln!(
+            s,
+            "| {} | {:.3} | {:.3} | {:.4} | {:.4} | {:.3e} | {:.3e} | {:.1} | {:.3} |",
+            r.name,
+            f("direct_deviation"),
+            f("bounce_deviation"),
+            f("records_per_pixel"),
+            r.records_per_pixel,
+            f("cache_rays"),
+            f("bounce_rays"),
+            f("validity_pixels"),
+            f("turning_share"),
+        );
+    }
+    let json: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|r| {
+            serde_json::json!({
+                "scene": r.name, "spp": r.cache.spp, "ratio": r.ratio, "records_ratio": r.records_ratio,
+                "bounce_ratio": r.bounce_ratio, "records_per_pixel": r.records_per_pixel, "forecast": r.forecast,
+            })
+        })
+        .collect();
+    let path = crate::dirs::work(&format!("bench-family-seed-{}.json", b.seed));
+    if std::fs::write(&path, serde_json::to_string_pretty(&json).unwrap_or_default()).is_ok() {
+        let _ = writeln!(s, "\nThe rows as JSON: {}", path.display());
     }
     if let Some(worst) = rows.iter().max_by(|a, b| a.ratio.total_cmp(&b.ratio)) {
         let _ = writeln!(s, "\nworst case: {:.2} ({}); target ≤ 1.1", worst.ratio, worst.name);

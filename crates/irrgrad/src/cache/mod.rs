@@ -23,7 +23,7 @@ mod test_support;
 
 pub use lookup::{Interpolation, LookupParams, LookupScratch, Neighbourhood};
 pub use record::Record;
-pub use settings::{CacheSettings, ErrorControl, Gradients, Hemisphere, RadiusMode};
+pub use settings::{CacheSettings, ErrorControl, FrameFallback, Gradients, Hemisphere, RadiusMode};
 
 use glam::Vec3;
 use octree::Octree;

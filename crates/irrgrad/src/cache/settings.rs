@@ -4,6 +4,20 @@ use super::order::{OrderKind, PrepassOrder};
 use irrgrad_math::declare_settings;
 use irrgrad_math::settings::{Choice, Kind, Parameters, SettingError, Spec};
 
+/// Whether the whole frame's irradiance comes from bounce rays instead of records (§3.11).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrameFallback {
+    /// As the frame's forecast predicts.
+    Auto,
+    On,
+    Off,
+}
+
+impl Choice for FrameFallback {
+    const NAMES: &'static [&'static str] = &["auto", "on", "off"];
+    const VARIANTS: &'static [Self] = &[FrameFallback::Auto, FrameFallback::On, FrameFallback::Off];
+}
+
 /// How gather directions are chosen (§1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Hemisphere {
@@ -204,6 +218,17 @@ declare_settings! {
             help: "Where neighbouring records are refused and were all sub-pixel, a miss makes no record and \
                    estimates its irradiance from N bounce rays (0 = off)",
             binds_cache: true,
+        },
+        /// The frame's forecast (§3.11): a pilot of a few pixels predicts the records' cost and
+        /// the path tracer's at the cache's error; `auto` renders the frame's irradiance from
+        /// `fallback-rays` bounce rays per sample, with no records, where records would cost
+        /// more; `on` always does, `off` never (nor forecasts).
+        frame_fallback: FrameFallback = Spec {
+            name: "frame-fallback", scene_keys: &["framefallback"], kind: Kind::Choice(FrameFallback::NAMES),
+            default: "auto", value_name: "MODE",
+            help: "Whole frame from bounce rays instead of records: auto (where a pilot predicts records cost more \
+                   than the path tracer at equal error), on, off",
+            binds_cache: false,
         },
         /// Record radii from Ward's split sphere or from the irradiance Hessian (§3.7).
         error_control: ErrorControl = Spec {

@@ -28,6 +28,7 @@
 //! [`crate::cache::Interpolation::one_sidedness`], §6.3 item 4; 0 where none).
 mod cache_file;
 mod error;
+mod forecast;
 mod gather;
 mod pass_part;
 mod passes;
@@ -40,6 +41,7 @@ mod tiled;
 use cache_file::binding;
 pub use cache_file::{binding_settings, world_fingerprint};
 pub use error::CacheIntegratorError;
+pub use forecast::Forecast;
 pub use gather::pixel_footprint;
 pub use stats::{CacheRender, CacheStats, PassStats, PhaseTime, Utilisation};
 pub use tiled::{tile_pixels, NamedBytes, PartFiles, ReadPart, TileStep};
@@ -80,7 +82,7 @@ use super::next_event::camera_direct_lighting_times;
 use super::transport::{follow_chain, ChainDepth};
 use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use crate::cache::order::{sort_by_block, OrderKind, Pass, PassKind};
-use crate::cache::{file, Cache, CacheSettings, Hemisphere, LookupParams, Record};
+use crate::cache::{file, Cache, CacheSettings, FrameFallback, Hemisphere, LookupParams, Record};
 use crate::camera::Camera;
 use crate::exec::{camera_sample, progress_bar, thread_pool, Pixel, PixelSample};
 use crate::film::{srgb_bytes, write_bytes, write_png_rgb, Aov, Film};
@@ -88,6 +90,7 @@ use crate::scene::IntegratorDesc;
 use crate::tile::PixelBounds;
 use crate::world::World;
 use cache_file::read_cache_file;
+use forecast::{PilotSetup, PilotTime};
 use glam::Vec3;
 use irrgrad_math::declare_settings;
 use irrgrad_math::sampler::Sampler;
@@ -323,12 +326,14 @@ impl IrradianceCacheIntegrator {
         let passes = self.passes(world, opts.crop)?;
         let mut cache = self.initial_cache(world)?;
         let loaded = cache.len();
-        let ctx = Context::new(world, settings, opts.sampler, opts.adaptive);
+        let mut ctx = Context::new(world, settings, opts.sampler, opts.adaptive);
+        let forecast = self.forecast_frame(&mut ctx, spp);
         let base_params = LookupParams::new(settings);
         let rows = passes.iter().map(|p| p.pixels.len() as u64).sum::<u64>() / w.max(1) as u64;
         let bar = progress_bar(rows, opts.progress, "irradiance cache");
         let selection = settings.pixel_selection && settings.order == OrderKind::Psr;
         let mut frame = ImageInProgress::new((w * h) as usize, selection, settings.fill_order().name());
+        frame.add_forecast(forecast);
         // The edge mask's corner rays are camera rays.
         let mask = ctx.adaptive.mask.cost;
         frame.phases.camera.add(mask.wall_seconds, mask.busy_thread_seconds);
@@ -348,6 +353,26 @@ impl IrradianceCacheIntegrator {
             output: RenderOutput { film, rays: frame.rays, seconds, threads, details: Default::default() },
             stats,
         })
+    }
+
+    /// The frame's forecast (§3.11), when the settings ask for one and no cache file is read;
+    /// it sets whether `ctx`'s frame takes its irradiance from bounce rays. A pure function of
+    /// the scene, the image and the settings: every tile of a farm decides alike.
+    fn forecast_frame(&self, ctx: &mut Context, spp: u32) -> Option<(Forecast, PilotTime)> {
+        let s = &self.settings;
+        if s.frame_fallback == FrameFallback::Off
+            || s.fallback_rays == 0
+            || !s.interpolate
+            || self.files.cache_in.is_some()
+        {
+            return None;
+        }
+        let setup =
+            PilotSetup { world: ctx.world, settings: s, sampler: ctx.sampler, camera: ctx.camera_sampling(true) };
+        let (mut f, time) = forecast::forecast(setup, spp);
+        f.bounce_sampling |= s.frame_fallback == FrameFallback::On;
+        ctx.bounce_frame = f.bounce_sampling;
+        Some((f, time))
     }
 
     /// The film of a frame whose passes are all applied (cropped to `opts.crop`), with the

@@ -198,6 +198,16 @@ impl ImageInProgress {
         }
     }
 
+    /// Counts the frame's forecast (§3.11): its pilot's rays and time (as camera work), and
+    /// its figures in the stats.
+    pub(super) fn add_forecast(&mut self, forecast: Option<(super::Forecast, super::forecast::PilotTime)>) {
+        if let Some((f, time)) = forecast {
+            self.rays += f.pilot_rays;
+            self.phases.camera.add(time.wall, time.busy);
+            self.stats.forecast = Some(f);
+        }
+    }
+
     /// What pixel selection reads of the passes applied so far (`None` without selection).
     pub(super) fn earlier(&self) -> Option<Earlier<'_>> {
         (!self.surfaces.is_empty()).then_some(Earlier { surfaces: &self.surfaces, sums: &self.sums })

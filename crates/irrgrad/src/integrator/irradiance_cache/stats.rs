@@ -69,6 +69,9 @@ pub struct CacheStats {
     /// Pixels interpolated by pixel selection instead of shaded (psr with selection only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub selected_pixels: Option<u64>,
+    /// The frame's forecast and its decision (§3.11; absent when none was made).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub forecast: Option<super::forecast::Forecast>,
     /// How busy the render threads were, per phase (absent for a farm's assembled frame).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub utilisation: Option<Utilisation>,

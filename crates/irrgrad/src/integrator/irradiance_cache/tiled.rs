@@ -168,7 +168,8 @@ impl IrradianceCacheIntegrator {
         let threads = pool.current_num_threads();
         let width = world.camera.width();
         let pixels = run_order(p, tile_pixels(p, width, tiles, tile), width);
-        let ctx = Context::new(world, &self.settings, opts.sampler, opts.adaptive);
+        let mut ctx = Context::new(world, &self.settings, opts.sampler, opts.adaptive);
+        pool.install(|| self.forecast_frame(&mut ctx, opts.spp));
         let params = LookupParams::new(&self.settings).scaled(p.error_scale);
         let hidden = indicatif::ProgressBar::hidden();
         let run = PassRun { pass: p, pixels: &pixels, params: &params, spp: opts.spp, threads, earlier: None };
@@ -206,9 +207,11 @@ impl IrradianceCacheIntegrator {
         pool.install(|| {
             let mut cache = self.initial_cache(world)?;
             let loaded = cache.len();
-            let ctx = Context::new(world, &self.settings, opts.sampler, opts.adaptive);
+            let mut ctx = Context::new(world, &self.settings, opts.sampler, opts.adaptive);
+            let forecast = self.forecast_frame(&mut ctx, opts.spp);
             let (w, h) = (world.camera.width(), world.camera.height());
             let mut frame = ImageInProgress::new((w * h) as usize, false, self.settings.fill_order().name());
+            frame.add_forecast(forecast);
             let code_path = world.code_path().to_string();
             for (k, pass) in passes.iter().enumerate() {
                 let mut whole = PassPart::default();
