@@ -127,18 +127,20 @@ impl Jet {
 }
 
 /// Builds the occlusion-aware mesh of a stratified gather; `None` without strata or hits.
+/// Vertices and triangle values are computed once per stratum, then the interior edges are
+/// walked sector by sector (the order the Hessian sums them in).
 fn mesh(s: &GatherSamples) -> Option<Mesh> {
     if !s.is_stratified() || s.len() != s.m * s.n {
         return None;
     }
     let (m, n) = (s.m, s.n);
-    let nearest = s.inv_distance.iter().fold(0.0f32, |a, &b| a.max(b));
+    let inv = &s.inv_distance;
+    let nearest = inv.iter().fold(0.0f32, |a, &b| a.max(b));
     if nearest <= 0.0 || !nearest.is_finite() {
         return None;
     }
-    let farthest_hit = s.inv_distance.iter().filter(|&&v| v > 0.0).fold(f32::INFINITY, |a, &b| a.min(b));
+    let farthest_hit = inv.iter().filter(|&&v| v > 0.0).fold(f32::INFINITY, |a, &b| a.min(b));
     let far = FAR / farthest_hit as f64;
-    let dist = |i: usize| if s.inv_distance[i] > 0.0 { 1.0 / s.inv_distance[i] as f64 } else { far };
     // Normalised luminance: (1 − floor)·Y/Ȳ + floor; Ȳ ≤ 0 → the purely geometric Hessian.
     let lum: Vec<f64> = s.radiance.iter().map(|l| (l.x as f64 + l.y as f64 + l.z as f64) / 3.0).collect();
     let mean = lum.iter().sum::<f64>() / lum.len() as f64;
@@ -147,12 +149,16 @@ fn mesh(s: &GatherSamples) -> Option<Mesh> {
     } else {
         vec![1.0; lum.len()]
     };
-    let idx = |j: usize, k: usize| j * n + k % n;
-    // Vertices relative to P: real (j < M), horizon (j = M), zenith centre.
-    let real = |j: usize, k: usize| s.direction[idx(j, k)].as_dvec3() * dist(idx(j, k));
     let normal = s.normal.as_dvec3();
-    let horizon = |k: usize| {
-        let w = s.direction[idx(m - 1, k)].as_dvec3();
+    // Vertices relative to P, ring-major: real (j < M, the hit points, misses far out), then
+    // the horizon row (j = M).
+    let mut vertex: Vec<DVec3> = Vec::with_capacity((m + 1) * n);
+    vertex.extend(s.direction.iter().zip(inv).map(|(w, &v)| {
+        let dist = if v > 0.0 { 1.0 / v as f64 } else { far };
+        w.as_dvec3() * dist
+    }));
+    vertex.extend((0..n).map(|k| {
+        let w = s.direction[(m - 1) * n + k].as_dvec3();
         let h = w - normal * w.dot(normal);
         let h = if h.length_squared() > 0.0 {
             h.normalize()
@@ -161,36 +167,37 @@ fn mesh(s: &GatherSamples) -> Option<Mesh> {
             s.frame_s.as_dvec3() * phi.cos() + s.frame_t.as_dvec3() * phi.sin()
         };
         h * far
-    };
-    let ring0 = (0..n).map(|k| s.inv_distance[k] as f64).sum::<f64>();
+    }));
+    let ring0 = (0..n).map(|k| inv[k] as f64).sum::<f64>();
     let centre = normal * if ring0 > 0.0 { n as f64 / ring0 } else { far };
-    let vertex = |j: usize, k: usize| if j < m { real(j, k) } else { horizon(k % n) };
-    // Triangle values: the farthest real vertex's (ties: the first).
+    // Triangle values: the farthest real vertex's (ties: the first listed).
     let farthest = |ids: &[usize]| {
         let mut best = ids[0];
         for &i in &ids[1..] {
-            if s.inv_distance[i] < s.inv_distance[best] {
+            if inv[i] < inv[best] {
                 best = i;
             }
         }
         value[best]
     };
-    let cap = |k: usize| farthest(&[idx(0, k), idx(0, k + 1)]);
-    // Lower (j,k),(j+1,k),(j,k+1) and upper (j+1,k+1),(j,k+1),(j+1,k) triangles of quad (j,k).
-    let lower = |j: usize, k: usize| {
-        if j + 1 < m {
-            farthest(&[idx(j, k), idx(j + 1, k), idx(j, k + 1)])
-        } else {
-            farthest(&[idx(j, k), idx(j, k + 1)])
+    let next = |k: usize| if k + 1 == n { 0 } else { k + 1 };
+    // The zenith cap's triangle of sector k, and the lower (j,k),(j+1,k),(j,k+1) and upper
+    // (j+1,k+1),(j,k+1),(j+1,k) triangles of quad (j,k) (the horizon row's: real vertices only).
+    let cap: Vec<f64> = (0..n).map(|k| farthest(&[k, next(k)])).collect();
+    let mut lower = Vec::with_capacity(m * n);
+    let mut upper = Vec::with_capacity(m * n);
+    for j in 0..m {
+        for k in 0..n {
+            let (i, i1) = (j * n + k, j * n + next(k));
+            if j + 1 < m {
+                lower.push(farthest(&[i, i + n, i1]));
+                upper.push(farthest(&[i1 + n, i1, i + n]));
+            } else {
+                lower.push(farthest(&[i, i1]));
+                upper.push(value[i1]);
+            }
         }
-    };
-    let upper = |j: usize, k: usize| {
-        if j + 1 < m {
-            farthest(&[idx(j + 1, k + 1), idx(j, k + 1), idx(j + 1, k)])
-        } else {
-            value[idx(j, k + 1)]
-        }
-    };
+    }
     // Interior edges a → b with weight (value of the triangle holding a → b) − (value of the
     // triangle holding b → a); horizon-to-horizon edges are far and dropped.
     let mut edges: Vec<(DVec3, DVec3, f64)> = Vec::with_capacity(3 * m * n + n);
@@ -200,13 +207,14 @@ fn mesh(s: &GatherSamples) -> Option<Mesh> {
         }
     };
     for k in 0..n {
-        let km = (k + n - 1) % n;
-        push(centre, real(0, k), cap(k) - cap(km));
+        let (km, k1) = ((k + n - 1) % n, next(k));
+        push(centre, vertex[k], cap[k] - cap[km]);
         for j in 0..m {
-            let above = if j == 0 { cap(k) } else { upper(j - 1, k) };
-            push(real(j, k), real(j, k + 1), above - lower(j, k));
-            push(real(j, k), vertex(j + 1, k), lower(j, k) - upper(j, km));
-            push(vertex(j + 1, k), real(j, k + 1), lower(j, k) - upper(j, k));
+            let (i, i1) = (j * n + k, j * n + k1);
+            let above = if j == 0 { cap[k] } else { upper[i - n] };
+            push(vertex[i], vertex[i1], above - lower[i]);
+            push(vertex[i], vertex[i + n], lower[i] - upper[j * n + km]);
+            push(vertex[i + n], vertex[i1], lower[i] - upper[i]);
         }
     }
     Some(Mesh { edges, normal, s: s.frame_s.as_dvec3(), t: s.frame_t.as_dvec3(), nearest_inv: nearest as f64 })
@@ -412,6 +420,119 @@ mod tests {
             for i in 0..3 {
                 assert!((g[i] - h[i]).abs() < 1e-6 * size(h), "×{factor}: {g:?} vs {h:?}");
             }
+        }
+    }
+
+    /// The mesh as first written, every vertex and triangle value recomputed where an edge uses
+    /// it: the reference the per-stratum tables of [`mesh`] must reproduce bit for bit.
+    fn literal_mesh(s: &GatherSamples) -> Option<Mesh> {
+        if !s.is_stratified() || s.len() != s.m * s.n {
+            return None;
+        }
+        let (m, n) = (s.m, s.n);
+        let nearest = s.inv_distance.iter().fold(0.0f32, |a, &b| a.max(b));
+        if nearest <= 0.0 || !nearest.is_finite() {
+            return None;
+        }
+        let farthest_hit = s.inv_distance.iter().filter(|&&v| v > 0.0).fold(f32::INFINITY, |a, &b| a.min(b));
+        let far = FAR / farthest_hit as f64;
+        let dist = |i: usize| if s.inv_distance[i] > 0.0 { 1.0 / s.inv_distance[i] as f64 } else { far };
+        // Normalised luminance: (1 − floor)·Y/Ȳ + floor; Ȳ ≤ 0 → the purely geometric Hessian.
+        let lum: Vec<f64> = s.radiance.iter().map(|l| (l.x as f64 + l.y as f64 + l.z as f64) / 3.0).collect();
+        let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+        let value: Vec<f64> = if mean > 0.0 && mean.is_finite() {
+            lum.iter().map(|y| (1.0 - FLOOR) * y / mean + FLOOR).collect()
+        } else {
+            vec![1.0; lum.len()]
+        };
+        let idx = |j: usize, k: usize| j * n + k % n;
+        // Vertices relative to P: real (j < M), horizon (j = M), zenith centre.
+        let real = |j: usize, k: usize| s.direction[idx(j, k)].as_dvec3() * dist(idx(j, k));
+        let normal = s.normal.as_dvec3();
+        let horizon = |k: usize| {
+            let w = s.direction[idx(m - 1, k)].as_dvec3();
+            let h = w - normal * w.dot(normal);
+            let h = if h.length_squared() > 0.0 {
+                h.normalize()
+            } else {
+                let phi = 2.0 * PI * (k as f64 + 0.5) / n as f64;
+                s.frame_s.as_dvec3() * phi.cos() + s.frame_t.as_dvec3() * phi.sin()
+            };
+            h * far
+        };
+        let ring0 = (0..n).map(|k| s.inv_distance[k] as f64).sum::<f64>();
+        let centre = normal * if ring0 > 0.0 { n as f64 / ring0 } else { far };
+        let vertex = |j: usize, k: usize| if j < m { real(j, k) } else { horizon(k % n) };
+        // Triangle values: the farthest real vertex's (ties: the first).
+        let farthest = |ids: &[usize]| {
+            let mut best = ids[0];
+            for &i in &ids[1..] {
+                if s.inv_distance[i] < s.inv_distance[best] {
+                    best = i;
+                }
+            }
+            value[best]
+        };
+        let cap = |k: usize| farthest(&[idx(0, k), idx(0, k + 1)]);
+        // Lower (j,k),(j+1,k),(j,k+1) and upper (j+1,k+1),(j,k+1),(j+1,k) triangles of quad (j,k).
+        let lower = |j: usize, k: usize| {
+            if j + 1 < m {
+                farthest(&[idx(j, k), idx(j + 1, k), idx(j, k + 1)])
+            } else {
+                farthest(&[idx(j, k), idx(j, k + 1)])
+            }
+        };
+        let upper = |j: usize, k: usize| {
+            if j + 1 < m {
+                farthest(&[idx(j + 1, k + 1), idx(j, k + 1), idx(j + 1, k)])
+            } else {
+                value[idx(j, k + 1)]
+            }
+        };
+        // Interior edges a → b with weight (value of the triangle holding a → b) − (value of the
+        // triangle holding b → a); horizon-to-horizon edges are far and dropped.
+        let mut edges: Vec<(DVec3, DVec3, f64)> = Vec::with_capacity(3 * m * n + n);
+        let mut push = |a: DVec3, b: DVec3, w: f64| {
+            if w != 0.0 {
+                edges.push((a, b, w));
+            }
+        };
+        for k in 0..n {
+            let km = (k + n - 1) % n;
+            push(centre, real(0, k), cap(k) - cap(km));
+            for j in 0..m {
+                let above = if j == 0 { cap(k) } else { upper(j - 1, k) };
+                push(real(j, k), real(j, k + 1), above - lower(j, k));
+                push(real(j, k), vertex(j + 1, k), lower(j, k) - upper(j, km));
+                push(vertex(j + 1, k), real(j, k + 1), lower(j, k) - upper(j, k));
+            }
+        }
+        Some(Mesh { edges, normal, s: s.frame_s.as_dvec3(), t: s.frame_t.as_dvec3(), nearest_inv: nearest as f64 })
+    }
+
+    /// The mesh from per-stratum tables has the literal construction's edges, in its order and
+    /// bit for bit (so the Hessian sums the same terms), on rooms, random depths with misses
+    /// and the smallest grids.
+    #[test]
+    fn the_tabulated_mesh_is_the_literal_one() {
+        let f = frame();
+        let mut rng = SplitMix(0x7ab1_e5);
+        let mut cases = vec![gather(13, 39, &f, None, room), gather(2, 5, &f, Some(&mut rng), room)];
+        cases.push(gather(1, 7, &f, Some(&mut rng), room));
+        for (m, n) in [(13, 39), (4, 12)] {
+            let mut s = gather(m, n, &f, Some(&mut rng), room);
+            for i in 0..s.len() {
+                let l = rng.unit_f64() as f32;
+                s.radiance[i] = Vec3::new(l, (l * 3.0).fract(), 0.5);
+                s.inv_distance[i] = if rng.unit_f64() < 0.2 { 0.0 } else { rng.range_f64(0.2, 3.0) as f32 };
+            }
+            cases.push(s);
+        }
+        for s in &cases {
+            let (new, old) = (mesh(s).unwrap(), literal_mesh(s).unwrap());
+            assert_eq!(new.edges.len(), old.edges.len());
+            let bits = |&(a, b, w): &(DVec3, DVec3, f64)| [a.x, a.y, a.z, b.x, b.y, b.z, w].map(f64::to_bits);
+            assert!(new.edges.iter().map(bits).eq(old.edges.iter().map(bits)));
         }
     }
 
