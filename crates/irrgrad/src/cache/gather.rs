@@ -141,25 +141,31 @@ fn luminance(c: Vec3) -> f64 {
 /// Pairs with a below-surface stratum are skipped (their L = 0 is not a variation of the scene).
 fn stratum_spread(m: usize, n: usize, first: &[StratumResult]) -> Vec<f64> {
     let y: Vec<f64> = first.iter().map(|r| luminance(r.radiance)).collect();
-    let below = |i: usize| first[i].below_surface;
+    let below: Vec<bool> = first.iter().map(|r| r.below_surface).collect();
     let mut out = vec![0.0; m * n];
     for j in 0..m {
         for k in 0..n {
             let i = j * n + k;
-            if below(i) {
+            if below[i] {
                 continue;
             }
-            let mut neighbours = [Some(j * n + (k + 1) % n), Some(j * n + (k + n - 1) % n), None, None];
+            // Right and left (k wraps; N ≥ 3, so neither is i), then up and down (j does not).
+            let right = j * n + if k + 1 == n { 0 } else { k + 1 };
+            let left = j * n + if k == 0 { n - 1 } else { k - 1 };
+            let (mut sum, mut count) = (0.0, 0u32);
+            let mut add = |nb: usize| {
+                if nb != i && !below[nb] {
+                    sum += (y[i] - y[nb]).powi(2);
+                    count += 1;
+                }
+            };
+            add(right);
+            add(left);
             if j > 0 {
-                neighbours[2] = Some(i - n);
+                add(i - n);
             }
             if j + 1 < m {
-                neighbours[3] = Some(i + n);
-            }
-            let (mut sum, mut count) = (0.0, 0u32);
-            for nb in neighbours.into_iter().flatten().filter(|&b| b != i && !below(b)) {
-                sum += (y[i] - y[nb]).powi(2);
-                count += 1;
+                add(i + n);
             }
             if count > 0 {
                 out[i] = (0.5 * sum / count as f64).sqrt();
@@ -187,8 +193,13 @@ pub fn allocate(weights: &[f64], budget: u32) -> Vec<u32> {
         given += counts[i];
         remainders.push((q - q.floor(), i));
     }
-    remainders.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-    for &(_, i) in remainders.iter().take(budget.saturating_sub(given) as usize) {
+    // The `left` largest remainders (a strict order: ties go to the lower index) each get one
+    // more; which those are needs no full sort.
+    let left = (budget.saturating_sub(given) as usize).min(remainders.len());
+    if left > 0 && left < remainders.len() {
+        remainders.select_nth_unstable_by(left - 1, |a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    }
+    for &(_, i) in &remainders[..left] {
         counts[i] += 1;
     }
     counts
@@ -341,6 +352,33 @@ mod tests {
         assert_eq!(allocate(&[1.0, 1.0, 1.0], 2), vec![1, 1, 0]);
         assert_eq!(allocate(&[0.0, 0.0], 5), vec![0, 0]);
         assert_eq!(allocate(&[3.0, f64::NAN, 1.0], 7).iter().sum::<u32>(), 7);
+    }
+
+    /// The largest remainders picked by selection are those a full sort picks (ties, zeros
+    /// and repeated weights included).
+    #[test]
+    fn allocation_by_selection_is_allocation_by_sorting() {
+        let sorted = |weights: &[f64], budget: u32| {
+            let total: f64 = weights.iter().filter(|w| w.is_finite() && **w > 0.0).sum();
+            let share = |w: f64| if w.is_finite() && w > 0.0 { w / total * budget as f64 } else { 0.0 };
+            let mut counts: Vec<u32> = weights.iter().map(|&w| share(w).floor() as u32).collect();
+            let given: u32 = counts.iter().sum();
+            let mut r: Vec<(f64, usize)> =
+                weights.iter().enumerate().map(|(i, &w)| (share(w) - share(w).floor(), i)).collect();
+            r.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            r.iter().take(budget.saturating_sub(given) as usize).for_each(|&(_, i)| counts[i] += 1);
+            counts
+        };
+        let mut rng = super::super::test_support::SplitMix(0xa110_ca7e);
+        for case in 0..300 {
+            let len = 1 + rng.below(600);
+            let levels = [0.0, 1.0, 2.0, 0.5];
+            let weights: Vec<f64> = (0..len)
+                .map(|_| if case % 3 == 0 { rng.pick(&levels) } else { rng.unit_f64() * rng.unit_f64() })
+                .collect();
+            let budget = rng.below(400) as u32;
+            assert_eq!(allocate(&weights, budget), sorted(&weights, budget), "case {case}");
+        }
     }
 
     #[test]
