@@ -131,7 +131,9 @@ fn trace_items<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> Vec<S
                     part
                 })
                 .collect();
-            parts.into_iter().flatten().collect()
+            let mut out = Vec::with_capacity(count);
+            parts.iter().for_each(|part| out.extend_from_slice(part));
+            out
         }
     }
 }
