@@ -281,41 +281,34 @@ impl GatherPlan {
     /// Collects the first pass's results (in stratum order) and the extra samples' (`extras`,
     /// from [`Self::extra_samples`], with their results) into per-stratum means (§1.4).
     pub fn assemble(&self, first: Vec<StratumResult>, extras: &[(ExtraSample, StratumResult)]) -> GatherSamples {
-        let count = first.len();
+        // Every stratum as its first sample (bit-identical to a gather without extras), then
+        // the strata with extras (in stratum order) replaced by the means of their samples.
+        let inv_distance: Vec<f32> = first.iter().map(|r| r.inv_distance).collect();
         let mut out = GatherSamples {
             m: if self.hemisphere == Hemisphere::Stratified { self.m } else { 0 },
             n: self.n,
             frame_s: self.frame.s,
             frame_t: self.frame.t,
             normal: self.frame.n,
-            radiance: Vec::with_capacity(count),
-            inv_distance: Vec::with_capacity(count),
-            inv_nearest: Vec::with_capacity(count),
-            direction: Vec::with_capacity(count),
-            above_fraction: Vec::with_capacity(count),
-            samples: Vec::with_capacity(count),
+            radiance: first.iter().map(|r| r.radiance).collect(),
+            inv_nearest: inv_distance.clone(),
+            inv_distance,
+            direction: first.iter().map(|r| r.direction).collect(),
+            above_fraction: first.iter().map(|r| if r.below_surface { 0.0 } else { 1.0 }).collect(),
+            samples: vec![1; first.len()],
             gather_rays: 0,
-            rays_traced: 0,
+            rays_traced: first.iter().map(|r| r.rays).sum(),
         };
-        let mut extra = extras.iter().peekable();
-        for (i, r) in first.into_iter().enumerate() {
-            out.rays_traced += r.rays;
-            if extra.peek().is_none_or(|(e, _)| e.stratum as usize != i) {
-                // One sample: stored as it is (bit-identical to a gather without extras).
-                out.radiance.push(r.radiance);
-                out.inv_distance.push(r.inv_distance);
-                out.inv_nearest.push(r.inv_distance);
-                out.direction.push(r.direction);
-                out.above_fraction.push(if r.below_surface { 0.0 } else { 1.0 });
-                out.samples.push(1);
-                continue;
-            }
+        debug_assert!(extras.windows(2).all(|p| p[0].0.stratum <= p[1].0.stratum), "extras in stratum order");
+        for group in extras.chunk_by(|a, b| a.0.stratum == b.0.stratum) {
+            let i = group[0].0.stratum as usize;
+            let Some(r) = first.get(i) else { continue };
             let (mut l, mut w, mut inv, mut above, mut n) = (r.radiance.as_dvec3(), r.direction, 0.0f64, 0u32, 1u32);
             let mut nearest = r.inv_distance;
             if !r.below_surface {
                 (inv, above) = (r.inv_distance as f64, 1);
             }
-            while let Some((_, x)) = extra.next_if(|(e, _)| e.stratum as usize == i) {
+            for (_, x) in group {
                 out.rays_traced += x.rays;
                 l += x.radiance.as_dvec3();
                 w += x.direction;
@@ -326,12 +319,12 @@ impl GatherPlan {
                 nearest = nearest.max(x.inv_distance);
                 n += 1;
             }
-            out.radiance.push((l / n as f64).as_vec3());
-            out.inv_distance.push(if above > 0 { (inv / above as f64) as f32 } else { 0.0 });
-            out.inv_nearest.push(nearest);
-            out.direction.push(w.normalize_or(r.direction));
-            out.above_fraction.push(above as f32 / n as f32);
-            out.samples.push(n);
+            out.radiance[i] = (l / n as f64).as_vec3();
+            out.inv_distance[i] = if above > 0 { (inv / above as f64) as f32 } else { 0.0 };
+            out.inv_nearest[i] = nearest;
+            out.direction[i] = w.normalize_or(r.direction);
+            out.above_fraction[i] = above as f32 / n as f32;
+            out.samples[i] = n;
         }
         out.gather_rays = out.samples.iter().map(|&c| c as u64).sum();
         out
