@@ -91,6 +91,18 @@ pub fn translational_gradient(s: &GatherSamples) -> [Vec3; 3] {
     let (m, n) = (s.m, s.n);
     let (t, b) = (s.frame_s, s.frame_t);
     let (mf, nf) = (m as f32, n as f32);
+    // Per ring j: sin θ_{j−}·cos² θ_{j−} and sin θ_{j+} − sin θ_{j−} (the same products as
+    // written per stratum, computed once).
+    let rings: Vec<(f32, f32)> = (0..m)
+        .map(|j| {
+            let sin_lo = (j as f32 / mf).sqrt();
+            let sin_hi = ((j + 1) as f32 / mf).sqrt();
+            let cos2_lo = 1.0 - j as f32 / mf;
+            (sin_lo * cos2_lo, sin_hi - sin_lo)
+        })
+        .collect();
+    let touches: Vec<bool> = (0..m * n).map(|i| s.touches_surface(i)).collect();
+    let (radiance, inv_nearest) = (&s.radiance[..m * n], &s.inv_nearest[..m * n]);
     for k in 0..n {
         let km = (k + n - 1) % n;
         let phi_c = TAU * (k as f32 + 0.5) / nf;
@@ -98,25 +110,22 @@ pub fn translational_gradient(s: &GatherSamples) -> [Vec3; 3] {
         let uk = t * phi_c.cos() + b * phi_c.sin();
         let vkm = -t * phi_s.sin() + b * phi_s.cos();
         let (mut a0, mut a1) = (Vec3::ZERO, Vec3::ZERO);
-        for j in 0..m {
-            let sin_lo = (j as f32 / mf).sqrt();
-            let sin_hi = ((j + 1) as f32 / mf).sqrt();
+        for (j, &(polar, azimuthal)) in rings.iter().enumerate() {
             let i = j * n + k;
-            if s.touches_surface(i) {
+            if touches[i] {
                 continue;
             }
-            if j >= 1 && !s.touches_surface((j - 1) * n + k) {
-                let i_prev = (j - 1) * n + k;
-                let inv = s.inv_nearest[i].max(s.inv_nearest[i_prev]);
-                let cos2_lo = 1.0 - j as f32 / mf;
-                a0 += (s.radiance[i] - s.radiance[i_prev]) * (sin_lo * cos2_lo * inv);
+            if j >= 1 && !touches[i - n] {
+                let i_prev = i - n;
+                let inv = inv_nearest[i].max(inv_nearest[i_prev]);
+                a0 += (radiance[i] - radiance[i_prev]) * (polar * inv);
             }
             let i_left = j * n + km;
-            if s.touches_surface(i_left) {
+            if touches[i_left] {
                 continue;
             }
-            let inv = s.inv_nearest[i].max(s.inv_nearest[i_left]);
-            a1 += (s.radiance[i] - s.radiance[i_left]) * ((sin_hi - sin_lo) * inv);
+            let inv = inv_nearest[i].max(inv_nearest[i_left]);
+            a1 += (radiance[i] - radiance[i_left]) * (azimuthal * inv);
         }
         let a0 = a0 * (TAU / nf);
         for c in 0..3 {
