@@ -150,14 +150,17 @@ fn mesh(s: &GatherSamples) -> Option<Mesh> {
         vec![1.0; lum.len()]
     };
     let normal = s.normal.as_dvec3();
-    // Vertices relative to P, ring-major: real (j < M, the hit points, misses far out), then
-    // the horizon row (j = M).
+    // The tables are sector-major (sector k's column of rings j is contiguous), the order the
+    // edges are walked in. Vertices relative to P: real (j < M, the hit points, misses far
+    // out), then the horizon (j = M).
+    let next = |k: usize| if k + 1 == n { 0 } else { k + 1 };
     let mut vertex: Vec<DVec3> = Vec::with_capacity((m + 1) * n);
-    vertex.extend(s.direction.iter().zip(inv).map(|(w, &v)| {
-        let dist = if v > 0.0 { 1.0 / v as f64 } else { far };
-        w.as_dvec3() * dist
-    }));
-    vertex.extend((0..n).map(|k| {
+    for k in 0..n {
+        vertex.extend((0..m).map(|j| {
+            let i = j * n + k;
+            let dist = if inv[i] > 0.0 { 1.0 / inv[i] as f64 } else { far };
+            s.direction[i].as_dvec3() * dist
+        }));
         let w = s.direction[(m - 1) * n + k].as_dvec3();
         let h = w - normal * w.dot(normal);
         let h = if h.length_squared() > 0.0 {
@@ -166,34 +169,33 @@ fn mesh(s: &GatherSamples) -> Option<Mesh> {
             let phi = 2.0 * PI * (k as f64 + 0.5) / n as f64;
             s.frame_s.as_dvec3() * phi.cos() + s.frame_t.as_dvec3() * phi.sin()
         };
-        h * far
-    }));
+        vertex.push(h * far);
+    }
     let ring0 = (0..n).map(|k| inv[k] as f64).sum::<f64>();
     let centre = normal * if ring0 > 0.0 { n as f64 / ring0 } else { far };
     // Triangle values: the farthest real vertex's (ties: the first listed).
-    let farthest = |ids: &[usize]| {
-        let mut best = ids[0];
-        for &i in &ids[1..] {
-            if inv[i] < inv[best] {
-                best = i;
-            }
+    let farthest2 = |a: usize, b: usize| if inv[b] < inv[a] { value[b] } else { value[a] };
+    let farthest3 = |a: usize, b: usize, c: usize| {
+        let best = if inv[b] < inv[a] { b } else { a };
+        if inv[c] < inv[best] {
+            value[c]
+        } else {
+            value[best]
         }
-        value[best]
     };
-    let next = |k: usize| if k + 1 == n { 0 } else { k + 1 };
     // The zenith cap's triangle of sector k, and the lower (j,k),(j+1,k),(j,k+1) and upper
     // (j+1,k+1),(j,k+1),(j+1,k) triangles of quad (j,k) (the horizon row's: real vertices only).
-    let cap: Vec<f64> = (0..n).map(|k| farthest(&[k, next(k)])).collect();
+    let cap: Vec<f64> = (0..n).map(|k| farthest2(k, next(k))).collect();
     let mut lower = Vec::with_capacity(m * n);
     let mut upper = Vec::with_capacity(m * n);
-    for j in 0..m {
-        for k in 0..n {
+    for k in 0..n {
+        for j in 0..m {
             let (i, i1) = (j * n + k, j * n + next(k));
             if j + 1 < m {
-                lower.push(farthest(&[i, i + n, i1]));
-                upper.push(farthest(&[i1 + n, i1, i + n]));
+                lower.push(farthest3(i, i + n, i1));
+                upper.push(farthest3(i1 + n, i1, i + n));
             } else {
-                lower.push(farthest(&[i, i1]));
+                lower.push(farthest2(i, i1));
                 upper.push(value[i1]);
             }
         }
@@ -208,13 +210,14 @@ fn mesh(s: &GatherSamples) -> Option<Mesh> {
     };
     for k in 0..n {
         let (km, k1) = ((k + n - 1) % n, next(k));
-        push(centre, vertex[k], cap[k] - cap[km]);
+        let (v, v1) = (&vertex[k * (m + 1)..][..m + 1], &vertex[k1 * (m + 1)..][..m + 1]);
+        let (lo, up, up_left) = (&lower[k * m..][..m], &upper[k * m..][..m], &upper[km * m..][..m]);
+        push(centre, v[0], cap[k] - cap[km]);
         for j in 0..m {
-            let (i, i1) = (j * n + k, j * n + k1);
-            let above = if j == 0 { cap[k] } else { upper[i - n] };
-            push(vertex[i], vertex[i1], above - lower[i]);
-            push(vertex[i], vertex[i + n], lower[i] - upper[j * n + km]);
-            push(vertex[i + n], vertex[i1], lower[i] - upper[i]);
+            let above = if j == 0 { cap[k] } else { up[j - 1] };
+            push(v[j], v1[j], above - lo[j]);
+            push(v[j], v[j + 1], lo[j] - up_left[j]);
+            push(v[j + 1], v1[j], lo[j] - up[j]);
         }
     }
     Some(Mesh { edges, normal, s: s.frame_s.as_dvec3(), t: s.frame_t.as_dvec3(), nearest_inv: nearest as f64 })
