@@ -519,7 +519,7 @@ mod tests {
     #[test]
     fn the_tabulated_mesh_is_the_literal_one() {
         let f = frame();
-        let mut rng = SplitMix(0x7ab1_e5);
+        let mut rng = SplitMix(0x007a_b1e5);
         let mut cases = vec![gather(13, 39, &f, None, room), gather(2, 5, &f, Some(&mut rng), room)];
         cases.push(gather(1, 7, &f, Some(&mut rng), room));
         for (m, n) in [(13, 39), (4, 12)] {
