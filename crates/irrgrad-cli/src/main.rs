@@ -390,6 +390,12 @@ struct BenchArgs {
     /// minutes at full sizes (--all), a few at quick ones.
     #[arg(long)]
     family: bool,
+    /// Only the defaults: the cache at its defaults and at single changes of them (error, gather
+    /// rays, adaptive rays, minimum pixel spacing) on the write-up room at 1 and 4 spp with
+    /// pbrt-v2's spacing, the Cornell box, the conference room and dense instanced dragons;
+    /// efficiency 1/(MARE²·s) over the defaults' per scene, and the worst scene.
+    #[arg(long)]
+    defaults: bool,
     /// Seed of --family's scenes.
     #[arg(long, value_name = "N", default_value_t = 1)]
     family_seed: u64,
@@ -532,6 +538,8 @@ fn run_bench(b: &BenchArgs) -> anyhow::Result<()> {
         let family =
             bench::family::FamilyBench { seed: b.family_seed, scenes: b.family_scenes as usize, quick, threads };
         bench::family::family_table(&family)?
+    } else if b.defaults {
+        bench::defaults::defaults_table(quick, threads)?
     } else if b.loading {
         bench::loading::loading_table(&bench::loading::LoadingBench { megabytes: b.loading_mb, ..Default::default() })?
     } else {

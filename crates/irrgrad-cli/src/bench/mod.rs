@@ -1,6 +1,7 @@
 //! `irrgrad bench`: parse and BVH-build times, primary and incoherent ray throughput, and
 //! path-tracer samples per second, printed as a table. Speed targets live here, never in tests.
 pub mod cache;
+pub mod defaults;
 pub mod family;
 pub mod gather;
 pub mod lights;
