@@ -390,6 +390,11 @@ struct BenchArgs {
     /// minutes at full sizes (--all), a few at quick ones.
     #[arg(long)]
     family: bool,
+    /// Only the many-light family: quad lights (100 to 100,000) and emissive meshes drawn from
+    /// --family-seed (--family-scenes of them, after a fixed 2,000-quad scene), direct light with
+    /// each light sampler, time, relMSE and efficiency against references of their own seed.
+    #[arg(long)]
+    many_lights: bool,
     /// Seed of --family's scenes.
     #[arg(long, value_name = "N", default_value_t = 1)]
     family_seed: u64,
@@ -532,6 +537,14 @@ fn run_bench(b: &BenchArgs) -> anyhow::Result<()> {
         let family =
             bench::family::FamilyBench { seed: b.family_seed, scenes: b.family_scenes as usize, quick, threads };
         bench::family::family_table(&family)?
+    } else if b.many_lights {
+        let many = bench::many_lights::ManyLightsBench {
+            seed: b.family_seed,
+            scenes: b.family_scenes as usize,
+            quick,
+            threads,
+        };
+        bench::many_lights::many_lights_table(&many)?
     } else if b.loading {
         bench::loading::loading_table(&bench::loading::LoadingBench { megabytes: b.loading_mb, ..Default::default() })?
     } else {

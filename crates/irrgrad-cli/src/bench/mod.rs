@@ -5,6 +5,7 @@ pub mod family;
 pub mod gather;
 pub mod lights;
 pub mod loading;
+pub mod many_lights;
 pub mod mitsuba;
 pub mod peers;
 pub mod real_scenes;
