@@ -55,7 +55,7 @@ impl ManyLightsBench {
     /// Timed renders of each arm, in turns.
     fn repeats(&self) -> u32 {
         if self.quick {
-            2
+            4
         } else {
             3
         }
@@ -90,14 +90,15 @@ fn draw(seed: u64, scene: u64, index: u64, what: u64) -> f32 {
     to_unit(hash3(seed ^ scene.wrapping_mul(0x9e37_79b9_7f4a_7c15), index, what))
 }
 
-/// The floor, the spheres on it and the camera every scene shares (drawn from `seed`).
+/// The floor, the spheres on it (at most 1.6 high) and the camera every scene shares (drawn
+/// from `seed`).
 fn stage(seed: u64) -> SceneDescription {
     let floor = TriangleMesh {
         positions: vec![
-            Vec3::new(-6.0, 0.0, -6.0),
-            Vec3::new(6.0, 0.0, -6.0),
-            Vec3::new(6.0, 0.0, 6.0),
-            Vec3::new(-6.0, 0.0, 6.0),
+            Vec3::new(-8.0, 0.0, -8.0),
+            Vec3::new(8.0, 0.0, -8.0),
+            Vec3::new(8.0, 0.0, 8.0),
+            Vec3::new(-8.0, 0.0, 8.0),
         ],
         indices: vec![[0, 2, 1], [0, 3, 2]],
         ..Default::default()
@@ -117,10 +118,11 @@ fn stage(seed: u64) -> SceneDescription {
             emission: None,
         });
     }
-    let eye = Vec3::new(0.0, 5.0, 9.0);
+    // Below the lights, looking down: no emitter is in view (the mask then leaves out little).
+    let eye = Vec3::new(0.0, 1.6, 5.5);
     let camera = CameraDesc {
-        world_from_camera: irrgrad_math::transform::look_at(eye, Vec3::new(0.0, 0.4, 0.5), Vec3::Y).inverse(),
-        fov_degrees: 55.0,
+        world_from_camera: irrgrad_math::transform::look_at(eye, Vec3::new(0.0, 0.0, -0.5), Vec3::Y).inverse(),
+        fov_degrees: 40.0,
         ..Default::default()
     };
     SceneDescription { camera, materials, shapes, ..Default::default() }
@@ -135,15 +137,15 @@ fn tint(t: f32) -> Vec3 {
     Vec3::new(1.2 - 0.5 * t, 1.0, 0.7 + 0.6 * t)
 }
 
-/// `count` small two-sided quads of random orientation between 0.3 and 3 over the stage; their
-/// total power does not depend on `count`.
+/// `count` small two-sided quads of random orientation between 1.7 and 3.2 over the stage (above
+/// the spheres and the camera); their total power does not depend on `count`.
 pub fn quad_scene(seed: u64, scene: u64, count: usize) -> ManyLightScene {
     let mut desc = stage(seed);
     let side = 0.12f32;
     let radiance = 40.0 * 2000.0 / count as f32;
     for i in 0..count as u64 {
         let d = |what| draw(seed, scene + 1, i, what);
-        let centre = Vec3::new(11.0 * (d(0) - 0.5), 0.3 + 2.7 * d(1), 11.0 * (d(2) - 0.5));
+        let centre = Vec3::new(12.0 * (d(0) - 0.5), 1.7 + 1.5 * d(1), 12.0 * (d(2) - 0.5));
         let n = irrgrad_math::sampler::uniform_sphere(Vec2::new(d(3), d(4)));
         let frame = irrgrad_math::sampler::Frame::new(n);
         let turn = TAU * d(5);
@@ -223,7 +225,7 @@ pub fn mesh_scene(seed: u64, scene: u64, count: usize, triangles: usize) -> Many
     let mut made = 0;
     for i in 0..count as u64 {
         let d = |what| draw(seed, scene + 1, i, what);
-        let centre = Vec3::new(10.0 * (d(0) - 0.5), 1.2 + 2.0 * d(1), 10.0 * (d(2) - 0.5));
+        let centre = Vec3::new(10.0 * (d(0) - 0.5), 2.1 + 0.8 * d(1), 10.0 * (d(2) - 0.5));
         let (mesh, radiance) = if i % 2 == 0 {
             let radius = 0.1 + 0.25 * d(3);
             (uv_sphere(centre, radius, each), 3.0 / (radius * radius))
@@ -351,7 +353,11 @@ pub fn measure(b: &ManyLightsBench, scene: &ManyLightScene) -> Result<ManyLightR
         Ok((out.seconds, out.film))
     })?;
     let mut arms = [ArmFigures { seconds: 0.0, rel_mse: 0.0 }; 4];
-    for (arm, (seconds, film)) in arms.iter_mut().zip(renders) {
+    let images = crate::dirs::work("many-lights");
+    let _ = std::fs::create_dir_all(&images);
+    for ((arm, (seconds, film)), kind) in arms.iter_mut().zip(renders).zip(ARMS) {
+        // Kept for a look (overwritten by the next run of the same scene).
+        let _ = film.write_exr(&images.join(format!("{:016x}_{}.exr", world.scene_fingerprint, kind.name())));
         *arm = ArmFigures { seconds, rel_mse: compare(&film.pixels, &reference.pixels, Some(&mask)).rel_mse };
     }
     let graded = mask.iter().filter(|&&k| k).count() as f64 / mask.len() as f64;

@@ -127,7 +127,17 @@ fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &Surfa
     let mut points = [set.point(0), set.point(1), Vec2::new(u_pick, u_point.y)];
     let mut chosen = [None; 3];
     let receiver = receiver_of(tracer.world, hit);
-    let share = pixel.lights.sample_rest_each(lights, receiver, &[points[0].x, points[1].x, u_pick], &mut chosen);
+    // A sampler that does not know the spread (the BVH) takes two lights, one where the pixel is
+    // supersampled: only those choices are made.
+    let share = if lights.knows_spread() {
+        pixel.lights.sample_rest_each(lights, receiver, &[points[0].x, points[1].x, u_pick], &mut chosen)
+    } else if pixel.supersampled {
+        pixel.lights.sample_rest_each(lights, receiver, &[u_pick], &mut chosen[2..]);
+        1.0
+    } else {
+        pixel.lights.sample_rest_each(lights, receiver, &[points[0].x, points[1].x], &mut chosen[..2]);
+        0.0
+    };
     let count = if share > spread { 1 } else { 2 };
     if count == 1 {
         (points[0], chosen[0]) = (points[2], chosen[2]);

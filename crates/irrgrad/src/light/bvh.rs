@@ -320,36 +320,200 @@ const NONE: u32 = u32::MAX;
 /// levels to walk; within the leaf a triangle is chosen by power, i.e. by area).
 const GROUP: usize = 8;
 
-/// A node: its bounds, and either the units it holds (a leaf) or its second child (the first
-/// is the next node: depth-first order).
+/// Children of a node of the tree the walk reads: one choice evaluates this many importances at
+/// once, in lanes (8: two SSE registers, one AVX register).
+pub const WIDTH: usize = 8;
+
+/// Marks a child that is a leaf (the rest of the bits: its index in `leaves`).
+const LEAF: u32 = 1 << 31;
+
+/// A node of the binary tree the build makes (then collapsed into [`WIDTH`]-wide nodes).
+struct BinaryNode {
+    bounds: LightBounds,
+    /// Sampled units below.
+    units: u32,
+    /// A leaf's index in `leaves`, or the two children.
+    kind: BinaryKind,
+}
+
+enum BinaryKind {
+    Leaf(u32),
+    Interior(u32, u32),
+}
+
+/// A node of the walked tree: the bounds of its up to [`WIDTH`] children by component, one
+/// lane a child (what [`Importance::at`] reads, precomputed: box centre, bounding-sphere radius
+/// and its square and inverse square, cone axis, the cone's cosine and sine, θ_e's cosine,
+/// power, two-sidedness as 1/0), and what each child is. An unused lane has no power.
+#[derive(Clone, Copy, Debug, Default)]
+struct WideNode {
+    centre: [[f32; WIDTH]; 3],
+    radius: [f32; WIDTH],
+    radius2: [f32; WIDTH],
+    inv_radius2: [f32; WIDTH],
+    w: [[f32; WIDTH]; 3],
+    cos_theta_o: [f32; WIDTH],
+    sin_theta_o: [f32; WIDTH],
+    cos_theta_e: [f32; WIDTH],
+    phi: [f32; WIDTH],
+    two_sided: [f32; WIDTH],
+    /// A node's index, or [`LEAF`] | a leaf's index.
+    child: [u32; WIDTH],
+    /// Lanes used.
+    count: u32,
+}
+
+impl WideNode {
+    fn set_lane(&mut self, lane: usize, b: &LightBounds, child: u32) {
+        let c = b.centroid();
+        let radius = 0.5 * (b.hi - b.lo).length();
+        for axis in 0..3 {
+            self.centre[axis][lane] = c[axis];
+            self.w[axis][lane] = b.w[axis];
+        }
+        self.radius[lane] = radius;
+        self.radius2[lane] = radius * radius;
+        self.inv_radius2[lane] = if radius > 0.0 { 1.0 / (radius * radius) } else { 0.0 };
+        self.cos_theta_o[lane] = b.cos_theta_o;
+        self.sin_theta_o[lane] = sin_from_cos(b.cos_theta_o);
+        self.cos_theta_e[lane] = b.cos_theta_e;
+        self.phi[lane] = b.phi;
+        self.two_sided[lane] = if b.two_sided { 1.0 } else { 0.0 };
+        self.child[lane] = child;
+    }
+
+    /// The importance of every child for a receiver at `p` (normal `n`; 0: any orientation):
+    /// [`Importance::at`]'s arithmetic in lanes, branch-free, without trigonometry (the angle
+    /// differences by their cosines and sines) and with one division.
+    #[inline(always)]
+    fn importances(&self, p: Vec3, n: Vec3) -> [f32; WIDTH] {
+        if n == Vec3::ZERO {
+            self.lanes::<false>(p, n)
+        } else {
+            self.lanes::<true>(p, n)
+        }
+    }
+
+    #[inline(always)]
+    fn lanes<const ORIENTED: bool>(&self, p: Vec3, n: Vec3) -> [f32; WIDTH] {
+        // One step at a time over all lanes (each a short loop the compiler turns into packed
+        // instructions); selects and a max without f32::max's NaN rule.
+        let pick = |c: bool, a: f32, b: f32| if c { a } else { b };
+        let max0 = |a: f32| if a > 0.0 { a } else { 0.0 };
+        let tx = lanes(|i| p.x - self.centre[0][i]);
+        let ty = lanes(|i| p.y - self.centre[1][i]);
+        let tz = lanes(|i| p.z - self.centre[2][i]);
+        let d2 = lanes(|i| tx[i] * tx[i] + ty[i] * ty[i] + tz[i] * tz[i]);
+        let d = lanes(|i| d2[i].sqrt());
+        let inv_d = lanes(|i| pick(d2[i] > 0.0, 1.0 / d[i], 0.0));
+        let cos_w = lanes(|i| (self.w[0][i] * tx[i] + self.w[1][i] * ty[i] + self.w[2][i] * tz[i]) * inv_d[i]);
+        let cos_w = lanes(|i| pick(self.two_sided[i] > 0.5, cos_w[i].abs(), cos_w[i]));
+        let sin_w = lanes(|i| max0(1.0 - cos_w[i] * cos_w[i]).sqrt());
+        // θ_b: the bounding sphere seen from p (everything when p is inside it).
+        let inside = lanes(|i| pick(d2[i] <= self.radius2[i], 1.0, 0.0));
+        let sin_b = lanes(|i| self.radius[i] * inv_d[i]);
+        let cos_b = lanes(|i| max0(1.0 - sin_b[i] * sin_b[i]).sqrt());
+        let cos_b = lanes(|i| pick(inside[i] > 0.5, -1.0, cos_b[i]));
+        let sin_b = lanes(|i| pick(inside[i] > 0.5, 0.0, sin_b[i]));
+        // θ_x = max(0, θ_w − θ_o), then θ′ = max(0, θ_x − θ_b).
+        let (cos_o, sin_o) = (&self.cos_theta_o, &self.sin_theta_o);
+        let cos_x = lanes(|i| pick(cos_w[i] < cos_o[i], cos_w[i] * cos_o[i] + sin_w[i] * sin_o[i], 1.0));
+        let sin_x = lanes(|i| pick(cos_w[i] < cos_o[i], sin_w[i] * cos_o[i] - cos_w[i] * sin_o[i], 0.0));
+        let cos_p = lanes(|i| pick(cos_x[i] < cos_b[i], cos_x[i] * cos_b[i] + sin_x[i] * sin_b[i], 1.0));
+        let inv_d2 = lanes(|i| inv_d[i] * inv_d[i]);
+        let bound = lanes(|i| self.phi[i] * cos_p[i] * pick(inside[i] > 0.5, self.inv_radius2[i], inv_d2[i]));
+        let centre = lanes(|i| self.phi[i] * max0(cos_x[i]) * inv_d2[i]);
+        let (bound, centre) = if ORIENTED {
+            let cos_i = lanes(|i| -(n.x * tx[i] + n.y * ty[i] + n.z * tz[i]) * inv_d[i]);
+            let sin_i = lanes(|i| max0(1.0 - cos_i[i] * cos_i[i]).sqrt());
+            let cos_pi = lanes(|i| pick(cos_i[i] < cos_b[i], cos_i[i] * cos_b[i] + sin_i[i] * sin_b[i], 1.0));
+            (lanes(|i| bound[i] * max0(cos_pi[i])), lanes(|i| centre[i] * max0(cos_i[i])))
+        } else {
+            (bound, centre)
+        };
+        lanes(|i| {
+            let blend = CENTRE_WEIGHT * centre[i] + (1.0 - CENTRE_WEIGHT) * bound[i];
+            pick(cos_p[i] > self.cos_theta_e[i], blend, 0.0)
+        })
+    }
+
+    /// The probability of lane `lane` given the node's importances `imp`: its share of their
+    /// total, or even odds among the used lanes where none has importance (so the probabilities
+    /// of all leaves still sum to one).
+    #[inline(always)]
+    fn probability(&self, imp: &[f32; WIDTH], total: f32, lane: usize) -> f32 {
+        if total > 0.0 && total.is_finite() {
+            imp[lane] / total
+        } else {
+            1.0 / self.count as f32
+        }
+    }
+
+    /// A lane chosen by `u` in proportion to `imp` (of sum `total`), its probability, and `u`
+    /// rescaled to the lane's interval.
+    #[inline(always)]
+    fn choose(&self, imp: &[f32; WIDTH], total: f32, u: f32) -> (usize, f32, f32) {
+        if total > 0.0 && total.is_finite() {
+            if let Some((k, rest)) = choose_by_weight(imp.iter().copied(), total, u) {
+                return (k, imp[k] / total, rest);
+            }
+        }
+        let lanes = self.count as f32;
+        let k = ((u * lanes) as usize).min(self.count as usize - 1);
+        (k, 1.0 / lanes, (u * lanes - k as f32).clamp(0.0, ONE_MINUS_EPSILON))
+    }
+}
+
+/// One value a lane.
+#[inline(always)]
+fn lanes(f: impl Fn(usize) -> f32) -> [f32; WIDTH] {
+    let mut out = [0.0; WIDTH];
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = f(i);
+    }
+    out
+}
+
+/// The sum of a node's importances, in lane order (the same in `sample` and `pmf`).
+#[inline(always)]
+fn lane_sum(imp: &[f32; WIDTH]) -> f32 {
+    imp.iter().fold(0.0, |s, &v| s + v)
+}
+
+/// A leaf: the units `first .. first + count` of `leaf_units`.
 #[derive(Clone, Copy, Debug)]
-struct Node {
-    bounds: Importance,
-    leaf: bool,
-    /// A leaf's first entry in `leaf_units`, an interior node's second child.
-    index: u32,
-    /// A leaf's number of units.
+struct Leaf {
+    first: u32,
     count: u32,
 }
 
 /// The light BVH of a set of lights (module doc).
 #[derive(Clone, Debug, Default)]
 pub struct LightBvh {
-    nodes: Vec<Node>,
-    parent: Vec<u32>,
+    /// The walked tree, root first (none without a light that has a position and power).
+    nodes: Vec<WideNode>,
+    /// Parent node and lane of each node (NONE for the root) and of each leaf: the trail a
+    /// `pmf` follows up, then retraces down.
+    node_parent: Vec<(u32, u8)>,
+    leaf_parent: Vec<(u32, u8)>,
+    leaves: Vec<Leaf>,
     /// The sampled units: light and triangle.
     units: Vec<LightId>,
     /// Power of each unit (chooses within a leaf).
     unit_phi: Vec<f32>,
     /// Units of the leaves, each leaf's consecutive.
     leaf_units: Vec<u32>,
-    /// Leaf node of each unit (NONE: not in the tree, i.e. no power).
+    /// Leaf of each unit (NONE: not in the tree, i.e. no power).
     leaf_of_unit: Vec<u32>,
     /// First unit of each light (its triangles follow in order); NONE for distant lights.
     first_unit: Vec<u32>,
     /// Lights outside the tree (distant), chosen uniformly against it.
     infinite: Vec<u32>,
 }
+
+/// Trail entries a `pmf` keeps on the stack (deeper trees, which only degenerate splits make,
+/// take a vector).
+const TRAIL: usize = 48;
 
 impl LightBvh {
     pub fn new(lights: &[Light]) -> LightBvh {
@@ -379,64 +543,97 @@ impl LightBvh {
             }
         }
         if !items.is_empty() {
-            bvh.build(&mut items, NONE);
+            let mut binary = Vec::new();
+            let root = bvh.build(&mut items, &mut binary);
+            bvh.leaf_parent = vec![(NONE, 0); bvh.leaves.len()];
+            bvh.collapse(&binary, root, (NONE, 0));
         }
         bvh
     }
 
     /// Leaves of the tree (a sampled unit with power, or a group of one light's triangles).
     pub fn leaf_count(&self) -> usize {
-        self.nodes.iter().filter(|n| n.leaf).count()
+        self.leaves.len()
     }
-    /// Mean depth of the leaves (the importance pairs one choice evaluates).
+    /// Mean depth of the leaves in wide nodes (the lane passes one choice evaluates).
     pub fn mean_leaf_depth(&self) -> f32 {
-        let depth = |mut node: u32| {
-            let mut d = 0;
-            while self.parent[node as usize] != NONE {
-                node = self.parent[node as usize];
+        let depth = |(mut node, _): (u32, u8)| {
+            let mut d = 1;
+            while self.node_parent[node as usize].0 != NONE {
+                node = self.node_parent[node as usize].0;
                 d += 1;
             }
             d
         };
-        let leaves: Vec<u32> = (0..self.nodes.len() as u32).filter(|&i| self.nodes[i as usize].leaf).collect();
-        leaves.iter().map(|&l| depth(l) as f32).sum::<f32>() / leaves.len().max(1) as f32
+        self.leaf_parent.iter().map(|&p| depth(p) as f32).sum::<f32>() / self.leaves.len().max(1) as f32
     }
     /// Lights outside the tree.
     pub fn infinite_count(&self) -> usize {
         self.infinite.len()
     }
 
-    /// Builds the subtree of `items` below `parent`; returns its node.
-    fn build(&mut self, items: &mut [(u32, LightBounds)], parent: u32) -> u32 {
-        let index = self.nodes.len() as u32;
+    /// Builds the binary subtree of `items` into `binary` (leaves into `self.leaves`); returns
+    /// its node.
+    fn build(&mut self, items: &mut [(u32, LightBounds)], binary: &mut Vec<BinaryNode>) -> u32 {
         let bounds = items.iter().skip(1).fold(items[0].1, |acc, (_, b)| acc.union(b));
-        self.nodes.push(Node { bounds: Importance::of(&bounds), leaf: true, index: NONE, count: 0 });
-        self.parent.push(parent);
         let light = self.units[items[0].0 as usize].light;
         let one_light = items.iter().all(|(u, _)| self.units[*u as usize].light == light);
-        if items.len() == 1 || (items.len() <= GROUP && one_light) {
-            self.nodes[index as usize].index = self.leaf_units.len() as u32;
-            self.nodes[index as usize].count = items.len() as u32;
+        let kind = if items.len() == 1 || (items.len() <= GROUP && one_light) {
+            let leaf = self.leaves.len() as u32;
+            self.leaves.push(Leaf { first: self.leaf_units.len() as u32, count: items.len() as u32 });
             for (unit, _) in items.iter() {
                 self.leaf_units.push(*unit);
-                self.leaf_of_unit[*unit as usize] = index;
+                self.leaf_of_unit[*unit as usize] = leaf;
             }
-            return index;
+            BinaryKind::Leaf(leaf)
+        } else {
+            let mid = split(items, &bounds);
+            let (left, right) = items.split_at_mut(mid);
+            BinaryKind::Interior(self.build(left, binary), self.build(right, binary))
+        };
+        binary.push(BinaryNode { bounds, units: items.len() as u32, kind });
+        binary.len() as u32 - 1
+    }
+
+    /// The wide node of binary node `top` (its descendants, expanded largest first until
+    /// [`WIDTH`] of them, as lanes), and those below it; returns its index.
+    fn collapse(&mut self, binary: &[BinaryNode], top: u32, parent: (u32, u8)) -> u32 {
+        let mut kids = match binary[top as usize].kind {
+            BinaryKind::Leaf(_) => vec![top],
+            BinaryKind::Interior(a, b) => vec![a, b],
+        };
+        while kids.len() < WIDTH {
+            let widest = (0..kids.len())
+                .filter(|&k| matches!(binary[kids[k] as usize].kind, BinaryKind::Interior(..)))
+                .max_by_key(|&k| binary[kids[k] as usize].units);
+            let Some(k) = widest else { break };
+            let BinaryKind::Interior(a, b) = binary[kids[k] as usize].kind else { unreachable!() };
+            kids[k] = a;
+            kids.insert(k + 1, b);
         }
-        let mid = split(items, &bounds);
-        let (left, right) = items.split_at_mut(mid);
-        self.build(left, index);
-        let second = self.build(right, index);
-        self.nodes[index as usize].leaf = false;
-        self.nodes[index as usize].index = second;
+        let index = self.nodes.len() as u32;
+        self.nodes.push(WideNode { count: kids.len() as u32, ..WideNode::default() });
+        self.node_parent.push(parent);
+        for (lane, &kid) in kids.iter().enumerate() {
+            let node = &binary[kid as usize];
+            let child = match node.kind {
+                BinaryKind::Leaf(leaf) => {
+                    self.leaf_parent[leaf as usize] = (index, lane as u8);
+                    LEAF | leaf
+                }
+                BinaryKind::Interior(..) => self.collapse(binary, kid, (index, lane as u8)),
+            };
+            self.nodes[index as usize].set_lane(lane, &node.bounds, child);
+        }
         index
     }
 
     /// The probability of taking the tree rather than a light outside it, and of each of those,
-    /// for a receiver: the tree and each outside light alike (pbrt's choice), but nothing for a
-    /// tree whose root has no importance there (none of its lights can reach the receiver).
-    fn split_probabilities(&self, p: Vec3, n: Vec3) -> (f32, f32) {
-        let tree = usize::from(!self.nodes.is_empty() && self.nodes[0].bounds.at(p, n) > 0.0);
+    /// for a receiver whose root importances sum to `root_total`: the tree and each outside
+    /// light alike (pbrt's choice), but nothing for a tree without importance there (none of its
+    /// lights can reach the receiver).
+    fn split_probabilities(&self, root_total: f32) -> (f32, f32) {
+        let tree = usize::from(!self.nodes.is_empty() && root_total > 0.0);
         let count = self.infinite.len() + tree;
         if count == 0 {
             return (0.0, 0.0);
@@ -446,16 +643,15 @@ impl LightBvh {
         (1.0 - p_infinite, each)
     }
 
-    /// The probability of the first child of interior node `node` for the receiver (even odds
-    /// where neither child has importance, so the probabilities of all leaves still sum to one).
-    #[inline(always)]
-    fn first_child_probability(&self, node: usize, p: Vec3, n: Vec3) -> f32 {
-        let a = self.nodes[node + 1].bounds.at(p, n);
-        let b = self.nodes[self.nodes[node].index as usize].bounds.at(p, n);
-        if a + b > 0.0 {
-            a / (a + b)
-        } else {
-            0.5
+    /// The root's importances and their sum (zeros without a tree).
+    #[inline]
+    fn root(&self, p: Vec3, n: Vec3) -> ([f32; WIDTH], f32) {
+        match self.nodes.first() {
+            Some(root) => {
+                let imp = root.importances(p, n);
+                (imp, lane_sum(&imp))
+            }
+            None => ([0.0; WIDTH], 0.0),
         }
     }
 
@@ -466,8 +662,24 @@ impl LightBvh {
 
     /// [`LightBvh::sample`], and `u` rescaled to the interval of the choice, uniform in [0, 1)
     /// and independent of it (it can drive the point on the light).
-    pub fn sample_rest(&self, p: Vec3, n: Vec3, mut u: f32) -> Option<(LightId, f32, f32)> {
-        let (p_tree, p_each) = self.split_probabilities(p, n);
+    pub fn sample_rest(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32, f32)> {
+        let root = self.root(p, n);
+        self.sample_from(&root, p, n, u)
+    }
+
+    /// [`LightBvh::sample_rest`] for each of `u` into `out`, the root's importances evaluated
+    /// once.
+    pub fn sample_rest_each(&self, p: Vec3, n: Vec3, u: &[f32], out: &mut [Option<(LightId, f32, f32)>]) {
+        let root = self.root(p, n);
+        for (o, &u) in out.iter_mut().zip(u) {
+            *o = self.sample_from(&root, p, n, u);
+        }
+    }
+
+    /// The walk from the root, whose importances are `root`.
+    #[inline]
+    fn sample_from(&self, root: &([f32; WIDTH], f32), p: Vec3, n: Vec3, mut u: f32) -> Option<(LightId, f32, f32)> {
+        let (p_tree, p_each) = self.split_probabilities(root.1);
         if p_tree == 0.0 && p_each == 0.0 {
             return None;
         }
@@ -479,21 +691,21 @@ impl LightBvh {
         }
         u = ((u - p_infinite) / p_tree).min(ONE_MINUS_EPSILON);
         let mut pmf = p_tree;
-        let mut node = 0usize;
-        while !self.nodes[node].leaf {
-            let pa = self.first_child_probability(node, p, n);
-            if u < pa {
-                u = (u / pa).min(ONE_MINUS_EPSILON);
-                pmf *= pa;
-                node += 1;
-            } else {
-                u = ((u - pa) / (1.0 - pa)).min(ONE_MINUS_EPSILON);
-                pmf *= 1.0 - pa;
-                node = self.nodes[node].index as usize;
+        let (mut imp, mut total) = *root;
+        let mut node = &self.nodes[0];
+        let leaf = loop {
+            let (lane, p_lane, rest) = node.choose(&imp, total, u);
+            pmf *= p_lane;
+            u = rest;
+            let child = node.child[lane];
+            if child & LEAF != 0 {
+                break self.leaves[(child & !LEAF) as usize];
             }
-        }
-        let leaf = &self.nodes[node];
-        let list = &self.leaf_units[leaf.index as usize..(leaf.index + leaf.count) as usize];
+            node = &self.nodes[child as usize];
+            imp = node.importances(p, n);
+            total = lane_sum(&imp);
+        };
+        let list = &self.leaf_units[leaf.first as usize..(leaf.first + leaf.count) as usize];
         if let [unit] = list {
             return Some((self.units[*unit as usize], pmf, u));
         }
@@ -507,45 +719,61 @@ impl LightBvh {
     /// The probability that [`LightBvh::sample`] returns `id` (of `light`) for this receiver;
     /// for a triangle light named as a whole, the sum over its triangles.
     pub fn pmf(&self, p: Vec3, n: Vec3, id: LightId, light: &Light) -> f32 {
-        let (p_tree, p_each) = self.split_probabilities(p, n);
+        let root = self.root(p, n);
+        let (p_tree, p_each) = self.split_probabilities(root.1);
         let Some(&first) = self.first_unit.get(id.light as usize) else { return 0.0 };
         if first == NONE {
             return p_each;
         }
+        let unit = |t: usize| self.unit_pmf(first as usize + t, &root, p, n, p_tree);
         match (light.triangle_count(), id.triangle) {
-            (0, _) => self.unit_pmf(first as usize, p, n, p_tree),
-            (count, Some(t)) if (t as usize) < count => self.unit_pmf(first as usize + t as usize, p, n, p_tree),
+            (0, _) => unit(0),
+            (count, Some(t)) if (t as usize) < count => unit(t as usize),
             (_, Some(_)) => 0.0,
-            (count, None) => (0..count).map(|t| self.unit_pmf(first as usize + t, p, n, p_tree)).sum(),
+            (count, None) => (0..count).map(unit).sum(),
         }
     }
 
-    /// Retraces the choices from the root to `unit`'s leaf with the arithmetic of `sample`.
-    fn unit_pmf(&self, unit: usize, p: Vec3, n: Vec3, p_tree: f32) -> f32 {
+    /// Retraces the choices from the root to `unit`'s leaf with the arithmetic of `sample`:
+    /// the trail up from the leaf, then its probabilities down from the root in `sample`'s order.
+    fn unit_pmf(&self, unit: usize, root: &([f32; WIDTH], f32), p: Vec3, n: Vec3, p_tree: f32) -> f32 {
         let leaf = self.leaf_of_unit[unit];
-        if leaf == NONE {
+        if leaf == NONE || p_tree == 0.0 {
             return 0.0;
         }
-        let mut path = vec![leaf];
-        while let Some(&up) = self.parent.get(*path.last().expect("non-empty") as usize).filter(|&&u| u != NONE) {
-            path.push(up);
+        let mut stack = [(0u32, 0u8); TRAIL];
+        let mut deep = Vec::new();
+        let mut depth = 0;
+        let mut at = self.leaf_parent[leaf as usize];
+        while at.0 != NONE {
+            if depth < TRAIL {
+                stack[depth] = at;
+            } else {
+                deep.push(at);
+            }
+            depth += 1;
+            at = self.node_parent[at.0 as usize];
         }
         let mut pmf = p_tree;
-        for pair in path.windows(2).rev() {
-            let (child, node) = (pair[0] as usize, pair[1] as usize);
-            let pa = self.first_child_probability(node, p, n);
-            pmf *= if child == node + 1 { pa } else { 1.0 - pa };
+        for &(node, lane) in deep.iter().rev().chain(stack[..depth.min(TRAIL)].iter().rev()) {
+            let wide = &self.nodes[node as usize];
+            let (imp, total) = if node == 0 {
+                *root
+            } else {
+                let imp = wide.importances(p, n);
+                (imp, lane_sum(&imp))
+            };
+            pmf *= wide.probability(&imp, total, lane as usize);
         }
-        let node = &self.nodes[leaf as usize];
-        let list = &self.leaf_units[node.index as usize..(node.index + node.count) as usize];
-        if list.len() == 1 {
+        let l = self.leaves[leaf as usize];
+        if l.count == 1 {
             return pmf;
         }
+        let list = &self.leaf_units[l.first as usize..(l.first + l.count) as usize];
         let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
         pmf * (self.unit_phi[unit] / total)
     }
 }
-
 /// Where to split `items` (reordered in place) under a node of `bounds`: the bucket boundary of
 /// least surface-area-orientation cost over the three axes (pbrt-v4 §12.6.3), or the middle
 /// when all centroids coincide.

@@ -206,6 +206,12 @@ impl LightSet {
         &self.exhaustive
     }
 
+    /// Whether [`LightSet::sample_rest_each`] says how spread the choice is (the exhaustive
+    /// sampler; the others report 0).
+    pub fn knows_spread(&self) -> bool {
+        self.effective_kind() == LightSamplerKind::Exhaustive
+    }
+
     /// [`LightSet::sample_rest`] for each of `u` into `out`, and how spread the choice is: the
     /// largest light's share of the exhaustive sampler's importance (one pass for all of `u`),
     /// 0 for the other samplers (whose spread is not known).
@@ -224,6 +230,15 @@ impl LightSet {
                 *o = e.map(|(i, p, r)| (i, p, Some(r)));
             }
             return share;
+        }
+        if matches!(self.effective_kind(), LightSamplerKind::Bvh | LightSamplerKind::Auto) {
+            let mut each = [None; 4];
+            let k = u.len().min(4);
+            self.bvh.sample_rest_each(p, n, &u[..k], &mut each[..k]);
+            for (o, e) in out.iter_mut().zip(&each[..k]) {
+                *o = e.map(|(i, p, r)| (i, p, Some(r)));
+            }
+            return 0.0;
         }
         for (o, &u) in out.iter_mut().zip(u) {
             *o = self.sample_rest(p, n, u);
