@@ -149,7 +149,10 @@ pub fn quad_scene(seed: u64, scene: u64, count: usize) -> ManyLightScene {
         let n = irrgrad_math::sampler::uniform_sphere(Vec2::new(d(3), d(4)));
         let frame = irrgrad_math::sampler::Frame::new(n);
         let turn = TAU * d(5);
-        let (ex, ey) = (frame.to_world(Vec3::new(turn.cos(), turn.sin(), 0.0)), frame.to_world(Vec3::new(-turn.sin(), turn.cos(), 0.0)));
+        let (ex, ey) = (
+            frame.to_world(Vec3::new(turn.cos(), turn.sin(), 0.0)),
+            frame.to_world(Vec3::new(-turn.sin(), turn.cos(), 0.0)),
+        );
         let (ex, ey) = (ex * 0.5 * side, ey * 0.5 * side);
         let mesh = TriangleMesh {
             positions: vec![centre - ex - ey, centre + ex - ey, centre + ex + ey, centre - ex + ey],
@@ -268,7 +271,9 @@ fn unlit_by_sight(world: &World) -> Vec<bool> {
     let (w, h) = (world.camera.width() as i64, world.camera.height() as i64);
     let mut tracer = world.tracer();
     let mut sees = |x: f32, y: f32| {
-        tracer.intersect(&world.camera.ray(Vec2::new(x, y)), Coherence::Coherent).is_some_and(|hit| hit.emitted != Vec3::ZERO)
+        tracer
+            .intersect(&world.camera.ray(Vec2::new(x, y)), Coherence::Coherent)
+            .is_some_and(|hit| hit.emitted != Vec3::ZERO)
     };
     let emitter: Vec<bool> = (0..w * h)
         .map(|i| {
@@ -341,9 +346,8 @@ pub fn measure(b: &ManyLightsBench, scene: &ManyLightScene) -> Result<ManyLightR
     let file = format!("many_lights_{w}x{h}_direct{reference_spp}_{:016x}.exr", world.scene_fingerprint);
     world.lights.set_kind(LightSamplerKind::Bvh);
     let dir = crate::dirs::work("bench-references");
-    let reference = cached(Some(&dir), &file, (w, h), || {
-        Ok(direct.render(&world, &opts(reference_spp, REFERENCE_SEED))?.film)
-    })?;
+    let reference =
+        cached(Some(&dir), &file, (w, h), || Ok(direct.render(&world, &opts(reference_spp, REFERENCE_SEED))?.film))?;
     let mask = unlit_by_sight(&world);
     world.lights.set_kind(LightSamplerKind::Auto);
     let auto_runs = world.lights.effective_kind();

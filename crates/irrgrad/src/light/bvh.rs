@@ -25,11 +25,18 @@
 //! (φ cos⁺(θ_w − θ_o) cos⁺θ_i / d_c²): it is positive wherever I is (no light that can reach
 //! the receiver loses its probability), and falls off as the lights' contributions do
 //! (`docs/light-sampling.md`). The tree is built top-down with pbrt-v4's
-//! surface-area-orientation heuristic over 12 buckets per axis.
+//! surface-area-orientation heuristic over 12 buckets per axis, as a binary tree, which is then
+//! collapsed into nodes of up to [`WIDTH`] (16) children (each node's binary descendants,
+//! expanded largest first): one choice evaluates a node's children's importances together, in
+//! lanes, with the angle differences by their cosines and sines (no trigonometry) and one
+//! division a lane. A wide node is also tighter than the binary levels it replaces: a child's
+//! own bounds decide its probability, not a parent's looser ones (`docs/light-sampling.md`,
+//! "Light BVH: wide nodes").
 //!
 //! Everything is a pure function of the receiver and one uniform number, so choices are as
-//! deterministic as the stream; [`LightBvh::pmf`] retraces the choices of [`LightBvh::sample`]
-//! with the same arithmetic, so the two agree exactly.
+//! deterministic as the stream; [`LightBvh::pmf`] follows a leaf's trail of (parent, lane) up to
+//! the root, then retraces the choices down with the arithmetic of [`LightBvh::sample`], so the
+//! two agree exactly (no allocation, up to `TRAIL` levels).
 use super::{EmitterShape, Light, LightId};
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -321,8 +328,9 @@ const NONE: u32 = u32::MAX;
 const GROUP: usize = 8;
 
 /// Children of a node of the tree the walk reads: one choice evaluates this many importances at
-/// once, in lanes (8: two SSE registers, one AVX register).
-pub const WIDTH: usize = 8;
+/// once, in lanes. On 2,000 quads 16 left 0.79× the relMSE of 8 at about the same time
+/// (`docs/light-sampling.md`, "Light BVH: wide nodes").
+pub const WIDTH: usize = 16;
 
 /// Marks a child that is a leaf (the rest of the bits: its index in `leaves`).
 const LEAF: u32 = 1 << 31;
@@ -823,6 +831,7 @@ fn split(items: &mut [(u32, LightBounds)], bounds: &LightBounds) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::light::AreaLight;
 
     #[test]
     fn a_cone_union_holds_both_cones() {
@@ -833,5 +842,78 @@ mod tests {
         assert_eq!(c, -1.0);
         let (w, c) = union_cone(Vec3::Z, 0.5, Vec3::Z, 0.9);
         assert_eq!((w, c), (Vec3::Z, 0.5));
+    }
+
+    /// A number in [0, 1) from three integers (a fixed hash, no random state).
+    fn h(a: u64, b: u64) -> f32 {
+        let mut x = a.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ b.wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
+        x ^= x >> 29;
+        x = x.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        x ^= x >> 32;
+        (x >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    /// 700 small quads of random orientation (one-sided and two-sided), a curved mesh of many
+    /// triangles, a point light and a distant light: several levels of wide nodes.
+    fn many_lights() -> Vec<Light> {
+        let mut lights = Vec::new();
+        for i in 0..700u64 {
+            let c = Vec3::new(8.0 * h(i, 0) - 4.0, 1.0 + 2.0 * h(i, 1), 8.0 * h(i, 2) - 4.0);
+            let n = Vec3::new(h(i, 3) - 0.5, h(i, 4) - 0.5, h(i, 5) - 0.5).normalize_or(Vec3::Y);
+            let x = n.any_orthonormal_vector() * 0.05;
+            let y = n.cross(x);
+            let (a, b, cc, d) = (c - x - y, c + x - y, c + x + y, c - x + y);
+            let mut area =
+                AreaLight::triangles(vec![[a, b, cc], [a, cc, d]], vec![n, n], Vec3::splat(1.0 + h(i, 6)), false);
+            area.two_sided = i % 3 == 0;
+            lights.push(Light::Area(area));
+        }
+        // A fan of 40 triangles bent around the z axis.
+        let (mut corners, mut normals) = (Vec::new(), Vec::new());
+        for k in 0..40 {
+            let (t0, t1) = (k as f32 * 0.1, (k + 1) as f32 * 0.1);
+            let (p0, p1) = (Vec3::new(t0.cos(), 2.0, t0.sin()), Vec3::new(t1.cos(), 2.0, t1.sin()));
+            let tri = [Vec3::new(0.0, 2.5, 0.0), p1, p0];
+            normals.push((tri[1] - tri[0]).cross(tri[2] - tri[0]).normalize());
+            corners.push(tri);
+        }
+        lights.push(Light::Area(AreaLight::triangles(corners, normals, Vec3::splat(3.0), false)));
+        lights.push(Light::Point { position: Vec3::new(0.5, 2.0, 0.0), intensity: Vec3::splat(2.0) });
+        lights.push(Light::Distant { direction: -Vec3::Y, irradiance: Vec3::splat(0.5) });
+        lights
+    }
+
+    #[test]
+    fn wide_walks_and_their_pmf_agree_exactly_and_sum_to_one() {
+        let lights = many_lights();
+        let bvh = LightBvh::new(&lights);
+        assert!(bvh.mean_leaf_depth() >= 2.0, "{}", bvh.mean_leaf_depth());
+        for r in 0..24u64 {
+            let p = Vec3::new(8.0 * h(r, 10) - 4.0, 3.0 * h(r, 11), 8.0 * h(r, 12) - 4.0);
+            let n = if r % 3 == 0 { Vec3::ZERO } else { Vec3::new(h(r, 13) - 0.5, 1.0, h(r, 14) - 0.5).normalize() };
+            // Every unit's probability, summed, is one.
+            let mut total = 0.0f64;
+            for (i, light) in lights.iter().enumerate() {
+                let parts = light.triangle_count();
+                let ids: Vec<Option<u32>> = if parts == 0 { vec![None] } else { (0..parts as u32).map(Some).collect() };
+                for triangle in ids {
+                    total += bvh.pmf(p, n, LightId { light: i as u32, triangle }, light) as f64;
+                }
+            }
+            assert!((total - 1.0).abs() < 1e-4, "receiver {r}: {total}");
+            // What a walk returns is what pmf says, bit for bit, and the shared-root walks are the
+            // single ones.
+            let us: Vec<f32> = (0..300).map(|k| (k as f32 + h(r, k)) / 300.0).collect();
+            for chunk in us.chunks(3) {
+                let mut each = [None; 3];
+                bvh.sample_rest_each(p, n, chunk, &mut each[..chunk.len()]);
+                for (&u, e) in chunk.iter().zip(&each) {
+                    let (id, prob, rest) = bvh.sample_rest(p, n, u).expect("a light");
+                    assert_eq!(*e, Some((id, prob, rest)));
+                    assert!((0.0..1.0).contains(&rest));
+                    assert_eq!(prob, bvh.pmf(p, n, id, &lights[id.light as usize]), "receiver {r}, {id:?}");
+                }
+            }
+        }
     }
 }

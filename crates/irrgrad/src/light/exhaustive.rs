@@ -82,10 +82,21 @@ pub struct ExhaustiveSampler {
     other: Vec<Other>,
     /// Curved emitters ([`Other::Sphere`]) at the start of `other`.
     curved_count: usize,
+    /// What the curved emitters are: their triangles and their share of all lights' power.
+    curved: CurvedEmitters,
     /// Light index of each slot (planar lights first, then curved emitters, then the rest).
     light_of_slot: Vec<u32>,
     /// Slot of each light.
     slot_of_light: Vec<u32>,
+}
+
+/// The curved emitters (meshes not in one plane, spheres) of a set of lights, which this
+/// sampler sees as one bounding sphere each and samples over their whole surface: their
+/// triangles and their share of the power ([`Light::power`] without distant lights).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CurvedEmitters {
+    pub triangles: usize,
+    pub power_share: f32,
 }
 
 /// [`Planar`] lights by component, [`LANES`] lights a chunk: centre, normal, the two half
@@ -290,7 +301,20 @@ impl ExhaustiveSampler {
         }
         s.soa = PlanarLanes::of(&planar.iter().flatten().copied().collect::<Vec<_>>());
         s.curved_count = s.other.iter().filter(|o| matches!(o, Other::Sphere { .. })).count();
+        let curved = |i: usize| class(i) == 1;
+        let power = |l: &Light| if matches!(l, Light::Distant { .. }) { 0.0 } else { l.power(1.0) };
+        let total: f32 = lights.iter().map(power).sum();
+        let curved_power: f32 = lights.iter().enumerate().filter(|(i, _)| curved(*i)).map(|(_, l)| power(l)).sum();
+        s.curved = CurvedEmitters {
+            triangles: lights.iter().enumerate().filter(|(i, _)| curved(*i)).map(|(_, l)| l.triangle_count()).sum(),
+            power_share: if total > 0.0 { curved_power / total } else { 0.0 },
+        };
         s
+    }
+
+    /// The curved emitters' triangles and share of the power (what `auto` decides by).
+    pub fn curved(&self) -> CurvedEmitters {
+        self.curved
     }
 
     /// Lights with the planar importance (the rest use bounds, or are distant).

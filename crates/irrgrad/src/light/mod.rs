@@ -9,7 +9,10 @@ mod rectangle;
 mod set;
 
 pub use rectangle::Parallelogram;
-pub use set::{LightId, LightSamplerKind, LightSampling, LightSet, EXHAUSTIVE_UP_TO, SAMPLE_ALL_LIGHTS_UP_TO};
+pub use set::{
+    LightId, LightSamplerKind, LightSampling, LightSet, CURVED_POWER_SHARE, CURVED_TRIANGLES_UP_TO, EXHAUSTIVE_UP_TO,
+    SAMPLE_ALL_LIGHTS_UP_TO,
+};
 
 use crate::scene::SpotFalloff;
 use glam::{Vec2, Vec3};

@@ -65,6 +65,15 @@ pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 /// their logarithm.
 pub const EXHAUSTIVE_UP_TO: usize = 128;
 
+/// `auto` takes the BVH for scenes whose curved emitters have more triangles than this and
+/// more than [`CURVED_POWER_SHARE`] of the power: on the many-light family (seed 1) the BVH was
+/// 1.7× the exhaustive sampler's efficiency at 1,110 triangles in 30 meshes and 3.1× at 8,610
+/// in 10 (the conference room's 8 folded letters, dim, stay exhaustive).
+pub const CURVED_TRIANGLES_UP_TO: usize = 512;
+
+/// See [`CURVED_TRIANGLES_UP_TO`].
+pub const CURVED_POWER_SHARE: f32 = 0.5;
+
 /// Names a light or a part of it: light `light` of [`LightSet::lights`], and for an area light
 /// sampled by its triangles, the triangle (`None`: the light as a whole).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -113,10 +122,20 @@ impl LightSet {
     pub fn effective_kind(&self) -> LightSamplerKind {
         match self.kind {
             _ if self.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO => LightSamplerKind::All,
-            LightSamplerKind::Auto if self.lights.len() <= EXHAUSTIVE_UP_TO => LightSamplerKind::Exhaustive,
+            LightSamplerKind::Auto if self.exhaustive_suits() => LightSamplerKind::Exhaustive,
             LightSamplerKind::Auto => LightSamplerKind::Bvh,
             kind => kind,
         }
+    }
+
+    /// Whether `auto` runs the exhaustive sampler: at most [`EXHAUSTIVE_UP_TO`] lights, unless
+    /// most of the power is in curved emitters of more than [`CURVED_TRIANGLES_UP_TO`]
+    /// triangles (which the BVH chooses triangle by triangle, the exhaustive sampler as whole
+    /// blobs): `docs/light-sampling.md`, "Light BVH: auto".
+    fn exhaustive_suits(&self) -> bool {
+        let curved = self.exhaustive.curved();
+        self.lights.len() <= EXHAUSTIVE_UP_TO
+            && !(curved.triangles > CURVED_TRIANGLES_UP_TO && curved.power_share > CURVED_POWER_SHARE)
     }
 
     /// What `info` and `--stats` print: the sampler that runs and what it samples.
