@@ -186,7 +186,7 @@ fn exhaustive_probabilities_sum_to_one_and_pmf_is_what_sample_chose_with() {
 }
 
 #[test]
-fn auto_is_exhaustive_up_to_128_lights_and_the_bvh_above() {
+fn auto_is_exhaustive_up_to_128_lights_or_2048_planar_ones_and_the_bvh_above() {
     use irrgrad::light::EXHAUSTIVE_UP_TO;
     let points = |count: usize| {
         (0..count)
@@ -200,6 +200,38 @@ fn auto_is_exhaustive_up_to_128_lights_and_the_bvh_above() {
     assert_eq!(many.effective_kind(), LightSamplerKind::Bvh);
     let forced = LightSet::new(points(EXHAUSTIVE_UP_TO + 1), 10.0).with_kind(LightSamplerKind::Exhaustive);
     assert_eq!(forced.effective_kind(), LightSamplerKind::Exhaustive);
+    // Planar lights: exhaustive up to EXHAUSTIVE_PLANAR_UP_TO, the BVH above.
+    use irrgrad::light::{AreaLight, EXHAUSTIVE_PLANAR_UP_TO};
+    let quads = |count: usize| {
+        (0..count)
+            .map(|i| {
+                let (x, z) = ((i % 64) as f32 * 0.3, (i / 64) as f32 * 0.3);
+                let (a, b, c, d) = (
+                    Vec3::new(x, 2.0, z),
+                    Vec3::new(x + 0.1, 2.0, z),
+                    Vec3::new(x + 0.1, 2.0, z + 0.1),
+                    Vec3::new(x, 2.0, z + 0.1),
+                );
+                Light::Area(AreaLight::triangles(vec![[a, c, b], [a, d, c]], vec![-Vec3::Y; 2], Vec3::ONE, true))
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(LightSet::new(quads(EXHAUSTIVE_PLANAR_UP_TO), 10.0).effective_kind(), LightSamplerKind::Exhaustive);
+    assert_eq!(LightSet::new(quads(EXHAUSTIVE_PLANAR_UP_TO + 1), 10.0).effective_kind(), LightSamplerKind::Bvh);
+    // Most of the power in curved meshes of many triangles: the BVH, whatever the count.
+    let mut fans = quads(4);
+    for k in 0..10 {
+        let (mut corners, mut normals) = (Vec::new(), Vec::new());
+        for t in 0..100 {
+            let (t0, t1) = (t as f32 * 0.06, (t + 1) as f32 * 0.06);
+            let o = Vec3::new(3.0 * k as f32, 1.0, 0.0);
+            let tri = [o + Vec3::Y, o + Vec3::new(t1.cos(), 0.0, t1.sin()), o + Vec3::new(t0.cos(), 0.0, t0.sin())];
+            normals.push((tri[1] - tri[0]).cross(tri[2] - tri[0]).normalize());
+            corners.push(tri);
+        }
+        fans.push(Light::Area(AreaLight::triangles(corners, normals, Vec3::ONE, false)));
+    }
+    assert_eq!(LightSet::new(fans, 10.0).effective_kind(), LightSamplerKind::Bvh);
     // More lights than the stack holds: the same distribution.
     let total: f32 = (0..forced.lights.len() as u32)
         .map(|light| forced.pmf(Vec3::new(3.0, 0.0, 1.0), Vec3::Y, LightId { light, triangle: None }))
