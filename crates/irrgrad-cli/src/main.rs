@@ -396,6 +396,11 @@ struct BenchArgs {
     /// efficiency 1/(MARE²·s) over the defaults' per scene, and the worst scene.
     #[arg(long)]
     defaults: bool,
+    /// Only the many-light family: quad lights (100 to 100,000) and emissive meshes drawn from
+    /// --family-seed (--family-scenes of them, after a fixed 2,000-quad scene), direct light with
+    /// each light sampler, time, relMSE and efficiency against references of their own seed.
+    #[arg(long)]
+    many_lights: bool,
     /// Seed of --family's scenes.
     #[arg(long, value_name = "N", default_value_t = 1)]
     family_seed: u64,
@@ -540,6 +545,14 @@ fn run_bench(b: &BenchArgs) -> anyhow::Result<()> {
         bench::family::family_table(&family)?
     } else if b.defaults {
         bench::defaults::defaults_table(quick, threads)?
+    } else if b.many_lights {
+        let many = bench::many_lights::ManyLightsBench {
+            seed: b.family_seed,
+            scenes: b.family_scenes as usize,
+            quick,
+            threads,
+        };
+        bench::many_lights::many_lights_table(&many)?
     } else if b.loading {
         bench::loading::loading_table(&bench::loading::LoadingBench { megabytes: b.loading_mb, ..Default::default() })?
     } else {

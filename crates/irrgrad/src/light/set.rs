@@ -46,7 +46,7 @@ declare_settings! {
         kind: LightSamplerKind = Spec {
             name: "light-sampler", scene_keys: &["lightsampler"], kind: Kind::Choice(LightSamplerKind::NAMES),
             default: "auto", value_name: "KIND",
-            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive up to 128 lights, else bvh), one by power, or all",
+            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive up to 128 lights or 2048 mostly planar ones, bvh above or for many-triangle curved emitters), one by power, or all",
             binds_cache: false,
         },
     }
@@ -64,6 +64,22 @@ pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 /// (`docs/light-sampling.md`, "Exhaustive"); it grows with the lights, the BVH's walk with
 /// their logarithm.
 pub const EXHAUSTIVE_UP_TO: usize = 128;
+
+/// [`LightSamplerKind::Auto`] keeps the exhaustive sampler up to this many lights when at most
+/// [`EXHAUSTIVE_UP_TO`] of them are not planar: on the many-light family of seed 1 (quads) the
+/// exhaustive sampler's efficiency was 0.45–1.13× (median 0.90×) the 16-wide BVH's from 107 to
+/// 2,000 lights, tied at 2,000; the BVH's walk grows with the logarithm of the lights, the pass
+/// with their number (`docs/light-sampling.md`, "Light BVH: auto").
+pub const EXHAUSTIVE_PLANAR_UP_TO: usize = 2048;
+
+/// `auto` takes the BVH for scenes whose curved emitters have more triangles than this and
+/// more than [`CURVED_POWER_SHARE`] of the power: on the many-light family (seed 1) the BVH was
+/// 1.7× the exhaustive sampler's efficiency at 1,110 triangles in 30 meshes and 3.1× at 8,610
+/// in 10 (the conference room's 8 folded letters, dim, stay exhaustive).
+pub const CURVED_TRIANGLES_UP_TO: usize = 512;
+
+/// See [`CURVED_TRIANGLES_UP_TO`].
+pub const CURVED_POWER_SHARE: f32 = 0.5;
 
 /// Names a light or a part of it: light `light` of [`LightSet::lights`], and for an area light
 /// sampled by its triangles, the triangle (`None`: the light as a whole).
@@ -113,10 +129,24 @@ impl LightSet {
     pub fn effective_kind(&self) -> LightSamplerKind {
         match self.kind {
             _ if self.lights.len() <= SAMPLE_ALL_LIGHTS_UP_TO => LightSamplerKind::All,
-            LightSamplerKind::Auto if self.lights.len() <= EXHAUSTIVE_UP_TO => LightSamplerKind::Exhaustive,
+            LightSamplerKind::Auto if self.exhaustive_suits() => LightSamplerKind::Exhaustive,
             LightSamplerKind::Auto => LightSamplerKind::Bvh,
             kind => kind,
         }
+    }
+
+    /// Whether `auto` runs the exhaustive sampler: at most [`EXHAUSTIVE_UP_TO`] lights, or at
+    /// most [`EXHAUSTIVE_PLANAR_UP_TO`] of which at most [`EXHAUSTIVE_UP_TO`] are not planar (the
+    /// planar ones' importances are evaluated in lanes), unless most of the power is in curved
+    /// emitters of more than [`CURVED_TRIANGLES_UP_TO`] triangles (which the BVH chooses
+    /// triangle by triangle, the exhaustive sampler as whole blobs): `docs/light-sampling.md`,
+    /// "Light BVH: auto".
+    fn exhaustive_suits(&self) -> bool {
+        let curved = self.exhaustive.curved();
+        let others = self.lights.len() - self.exhaustive.planar_count();
+        let few = self.lights.len() <= EXHAUSTIVE_UP_TO
+            || (self.lights.len() <= EXHAUSTIVE_PLANAR_UP_TO && others <= EXHAUSTIVE_UP_TO);
+        few && !(curved.triangles > CURVED_TRIANGLES_UP_TO && curved.power_share > CURVED_POWER_SHARE)
     }
 
     /// What `info` and `--stats` print: the sampler that runs and what it samples.
@@ -130,8 +160,10 @@ impl LightSet {
             LightSamplerKind::Exhaustive => format!(
                 "exhaustive ({} lights{}, {} planar)",
                 self.lights.len(),
-                if self.kind == LightSamplerKind::Auto {
+                if self.kind == LightSamplerKind::Auto && self.lights.len() <= EXHAUSTIVE_UP_TO {
                     format!(", at most {EXHAUSTIVE_UP_TO}")
+                } else if self.kind == LightSamplerKind::Auto {
+                    format!(", at most {EXHAUSTIVE_PLANAR_UP_TO} with at most {EXHAUSTIVE_UP_TO} not planar")
                 } else {
                     String::new()
                 },
@@ -206,6 +238,12 @@ impl LightSet {
         &self.exhaustive
     }
 
+    /// Whether [`LightSet::sample_rest_each`] says how spread the choice is (the exhaustive
+    /// sampler; the others report 0).
+    pub fn knows_spread(&self) -> bool {
+        self.effective_kind() == LightSamplerKind::Exhaustive
+    }
+
     /// [`LightSet::sample_rest`] for each of `u` into `out`, and how spread the choice is: the
     /// largest light's share of the exhaustive sampler's importance (one pass for all of `u`),
     /// 0 for the other samplers (whose spread is not known).
@@ -224,6 +262,15 @@ impl LightSet {
                 *o = e.map(|(i, p, r)| (i, p, Some(r)));
             }
             return share;
+        }
+        if matches!(self.effective_kind(), LightSamplerKind::Bvh | LightSamplerKind::Auto) {
+            let mut each = [None; 4];
+            let k = u.len().min(4);
+            self.bvh.sample_rest_each(p, n, &u[..k], &mut each[..k]);
+            for (o, e) in out.iter_mut().zip(&each[..k]) {
+                *o = e.map(|(i, p, r)| (i, p, Some(r)));
+            }
+            return 0.0;
         }
         for (o, &u) in out.iter_mut().zip(u) {
             *o = self.sample_rest(p, n, u);
