@@ -186,8 +186,10 @@ fn corrupt_parts_and_unsplittable_renders_are_refused_in_one_line() {
 /// Tiny geometry (a 400k-triangle terrain with face normals, 96²): the cache's per-region
 /// fallback and footprint-scaled gathers decide per sample from its block's records, so the
 /// farm still makes the render's frame and records.
-#[test]
-fn tiny_geometry_with_fallbacks_split_over_3_tiles_is_the_render_byte_for_byte() {
+/// Tiny geometry (a 400k-triangle terrain, face normals) at 4 spp, rendered once and by a farm
+/// of 3 tiles with `frame_fallback`: returns the render's stats after checking that the farm's
+/// frame and records are the render's, byte for byte.
+fn tiny_geometry_farm_matches_render(frame_fallback: &str) -> String {
     let tmp = tempfile::tempdir().unwrap();
     let ply = tmp.path().join("terrain.ply");
     ok(irrgrad(&["generate", ply.to_str().unwrap(), "--triangles", "400000"]));
@@ -196,26 +198,44 @@ fn tiny_geometry_with_fallbacks_split_over_3_tiles_is_the_render_byte_for_byte()
         let mut a = render_args("psr", exr, records);
         a[0] = ply.display().to_string();
         a[6] = "4".into(); // --spp
-        a.extend(["--normals", "face"].map(String::from));
+        a.extend(["--normals", "face", "--frame-fallback", frame_fallback].map(String::from));
         a
     };
     let mut render = vec!["render".to_string(), "--stats".into(), stats.display().to_string()];
     render.extend(args(&exr, &records));
     ok(irrgrad(&render.iter().map(String::as_str).collect::<Vec<_>>()));
-    let text = std::fs::read_to_string(&stats).unwrap();
-    let fell_back: u64 = text
-        .split("\"fallback_samples\": ")
-        .nth(1)
-        .and_then(|t| t.split(|c: char| !c.is_ascii_digit()).next())
-        .and_then(|n| n.parse().ok())
-        .unwrap_or(0);
-    assert!(fell_back > 0, "no sample fell back: {text}");
     let job = tmp.path().join("job");
     let (fexr, frec) = (tmp.path().join("f.exr"), tmp.path().join("f.irc"));
     ok(plan(&job, 3, &args(&fexr, &frec)));
     ok(irrgrad(&["farm", "run", job.to_str().unwrap(), "--local"]));
-    assert!(read(&fexr) == read(&exr), "the frame differs from render's");
-    assert!(read(&frec) == read(&records), "the records differ from render's");
+    assert!(read(&fexr) == read(&exr), "{frame_fallback}: the frame differs from render's");
+    assert!(read(&frec) == read(&records), "{frame_fallback}: the records differ from render's");
+    std::fs::read_to_string(&stats).unwrap()
+}
+
+/// The count after `"key": ` in a stats text (0 when absent).
+fn stat_count(text: &str, key: &str) -> u64 {
+    text.split(&format!("\"{key}\": "))
+        .nth(1)
+        .and_then(|t| t.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0)
+}
+
+#[test]
+fn tiny_geometry_with_fallbacks_split_over_3_tiles_is_the_render_byte_for_byte() {
+    // Records, with §3.10's fallback at some samples.
+    let text = tiny_geometry_farm_matches_render("off");
+    assert!(stat_count(&text, "fallback_samples") > 0, "no sample fell back: {text}");
+    assert!(stat_count(&text, "records") > 0, "{text}");
+}
+
+#[test]
+fn a_frame_forecast_to_bounce_rays_split_over_3_tiles_is_the_render_byte_for_byte() {
+    // Every tile forecasts the whole frame alike (§3.11): bounce rays, no records.
+    let text = tiny_geometry_farm_matches_render("auto");
+    assert!(text.contains("\"bounce_sampling\": true"), "{text}");
+    assert_eq!(stat_count(&text, "records"), 0, "{text}");
 }
 
 /// A code path this CPU runs other than its widest (SSE2 runs on every x86-64): what an older
