@@ -5,7 +5,7 @@
 //! scene of 2,000 quads.
 //!
 //! Per scene, direct light at 16 spp with each sampler (`exhaustive`, `bvh`, `auto`, `power`),
-//! the arms timed in turns ([`fastest_in_turns`]), against a reference of its own seed (512
+//! the arms timed in turns (`fastest_in_turns`), against a reference of its own seed (512
 //! spp; kept under `target/bench-references/`), the pixels that see an emitter (and their
 //! neighbours) left out. Efficiency is 1 / (relMSE × time); the rows that count are `auto`'s
 //! over the better of `exhaustive` and `bvh`, and `bvh`'s over `exhaustive`'s
