@@ -314,7 +314,7 @@ pub struct ManyLightRow {
     pub lights: usize,
     /// What `auto` ran.
     pub auto_runs: LightSamplerKind,
-    /// In the order of [`ARMS`].
+    /// In the order of `ARMS`.
     pub arms: [ArmFigures; 4],
     /// Share of the pixels graded.
     pub graded: f64,
