@@ -20,6 +20,9 @@ struct DefaultsScene {
     name: &'static str,
     /// The reference's name: rows of one scene at two spp share it.
     reference: &'static str,
+    /// The reference's samples per pixel over the bench's base count (1, or ¼ where the path
+    /// tracer converges fast against the cache's error).
+    reference_share: u32,
     desc: SceneDescription,
     spp: u32,
     /// The scene's own minimum pixel spacing (pbrt-v2's files set 2.5), else the default.
@@ -50,6 +53,7 @@ fn scenes(quick: bool) -> Result<Vec<DefaultsScene>, BenchError> {
         DefaultsScene {
             name: "write-up room, 1 spp, spacing 2.5",
             reference: "writeup",
+            reference_share: 4,
             desc: writeup.clone(),
             spp: 1,
             min_pixel_spacing: Some(2.5),
@@ -57,6 +61,7 @@ fn scenes(quick: bool) -> Result<Vec<DefaultsScene>, BenchError> {
         DefaultsScene {
             name: "write-up room, 4 spp, spacing 2.5",
             reference: "writeup",
+            reference_share: 4,
             desc: writeup,
             spp: 4,
             min_pixel_spacing: Some(2.5),
@@ -64,6 +69,7 @@ fn scenes(quick: bool) -> Result<Vec<DefaultsScene>, BenchError> {
         DefaultsScene {
             name: "Cornell box, 4 spp",
             reference: "cornell-box",
+            reference_share: 4,
             desc: scene::load(&crate::dirs::scene("cornell-box.pbrt"))?,
             spp: 4,
             min_pixel_spacing: None,
@@ -74,6 +80,7 @@ fn scenes(quick: bool) -> Result<Vec<DefaultsScene>, BenchError> {
         set.push(DefaultsScene {
             name: "conference room, 4 spp",
             reference: "conference-room",
+            reference_share: 4,
             desc: scene::load(&conference)?,
             spp: 4,
             min_pixel_spacing: None,
@@ -85,6 +92,7 @@ fn scenes(quick: bool) -> Result<Vec<DefaultsScene>, BenchError> {
         set.push(DefaultsScene {
             name: "dense instanced dragons, 4 spp",
             reference: "dense-dragons",
+            reference_share: 1,
             desc: super::real_scenes::dense_scene(&dragon, count)?,
             spp: 4,
             min_pixel_spacing: None,
@@ -108,8 +116,10 @@ fn measure(s: &DefaultsScene, quick: bool, threads: usize) -> Result<DefaultsRow
     let (_device, world) = build_world(&s.desc, s.name, size, size)?;
     let path = PathIntegrator { max_bounces: 1 };
     // Quiet enough to grade: two 1024-spp images of the write-up room at 96² differ by a MARE of
-    // 0.032, so one has about 0.022; at 2048 spp about 0.016, a fifth of the arms' errors.
-    let reference_spp = if quick { 2048 } else { 4096 };
+    // 0.032, so one has about 0.022; at 2048 spp about 0.016, a fifth of the arms' errors. The
+    // dense dragons' path tracer converges fast against the cache's error there (MARE ≈ 0.12):
+    // a quarter of that suffices.
+    let reference_spp = if quick { 512 } else { 1024 } * s.reference_share;
     let reference_name = format!("defaults-{}-{size}-{reference_spp}.exr", s.reference);
     let reference = cached(Some(&crate::dirs::work("bench-references")), &reference_name, (size, size), || {
         Ok(timed(&world, &path, reference_spp, REFERENCE_SEED, threads)?.1.film)

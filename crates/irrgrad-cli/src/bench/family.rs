@@ -226,6 +226,9 @@ fn path_time_at_error(arms: &[Arm; 2], e: f64) -> f64 {
     time_at_error(&curve, e).unwrap_or(f64::NAN)
 }
 
+/// An arm's turn repeats its render until this much time has passed, and counts the mean.
+const BATCH_SECONDS: f64 = 0.3;
+
 /// Seed of every reference image: not the arms' (0), so that no arm shares its samples.
 const REFERENCE_SEED: u32 = 0x00c0_ffee;
 
@@ -239,9 +242,18 @@ fn measure(scene: &FamilyScene, threads: usize, quick: bool) -> Result<FamilyRow
     let (_, reference) = timed(&world, &path, reference_spp, REFERENCE_SEED, threads)?;
     let s = scene.spp;
     let arms: [(&dyn Integrator, u32); 5] = [(&auto, s), (&records, s), (&bounce, s), (&path, s), (&path, 4 * s)];
-    // Five turns: the quick scenes render in tens of milliseconds, where the machine's drift is
-    // largest.
-    let renders = fastest_in_turns(&arms, 5, 2.0, |&(integrator, spp)| timed(&world, integrator, spp, 0, threads))?;
+    // Five turns, each the mean of renders repeated for at least `BATCH_SECONDS`: the quick
+    // scenes render in tens of milliseconds, where a descheduled thread weighs most.
+    let renders = fastest_in_turns(&arms, 5, 2.0, |&(integrator, spp)| {
+        let (mut total, mut count) = (0.0, 0);
+        loop {
+            let (seconds, out) = timed(&world, integrator, spp, 0, threads)?;
+            (total, count) = (total + seconds, count + 1);
+            if total >= BATCH_SECONDS {
+                return Ok((total / count as f64, out));
+            }
+        }
+    })?;
     let details = |k: usize| renders.get(k).map(|r| r.1.details.clone()).unwrap_or_default();
     let (auto_details, records_details) = (details(0), details(1));
     let measured: Vec<Arm> = arms
