@@ -147,16 +147,7 @@ pub(super) fn instances_on_floor(shape: Shape, count: usize, scale: f32) -> Scen
             InstanceDesc { object: 0, world_from_object }
         })
         .collect();
-    let floor = TriangleMesh {
-        positions: vec![
-            Vec3::new(-0.7, 0.0, -0.7),
-            Vec3::new(0.7, 0.0, -0.7),
-            Vec3::new(0.7, 0.0, 0.7),
-            Vec3::new(-0.7, 0.0, 0.7),
-        ],
-        indices: vec![[0, 2, 1], [0, 3, 2]],
-        ..Default::default()
-    };
+    let floor = floor_square(0.7);
     SceneDescription {
         camera: look_at(Vec3::new(0.0, 0.75, 0.95), Vec3::new(0.0, 0.0, 0.05), 50.0),
         materials: vec![Material::matte(Vec3::splat(0.6))],
@@ -164,6 +155,20 @@ pub(super) fn instances_on_floor(shape: Shape, count: usize, scale: f32) -> Scen
         objects: vec![ObjectDesc { name: "instance".into(), shapes: vec![shape] }],
         instances,
         lights: sun_and_sky(),
+        ..Default::default()
+    }
+}
+
+/// A square floor at y = 0 from −`half` to `half` in x and z, facing up.
+pub(super) fn floor_square(half: f32) -> TriangleMesh {
+    TriangleMesh {
+        positions: vec![
+            Vec3::new(-half, 0.0, -half),
+            Vec3::new(half, 0.0, -half),
+            Vec3::new(half, 0.0, half),
+            Vec3::new(-half, 0.0, half),
+        ],
+        indices: vec![[0, 2, 1], [0, 3, 2]],
         ..Default::default()
     }
 }

@@ -93,16 +93,7 @@ fn draw(seed: u64, scene: u64, index: u64, what: u64) -> f32 {
 /// The floor, the spheres on it (at most 1.6 high) and the camera every scene shares (drawn
 /// from `seed`).
 fn stage(seed: u64) -> SceneDescription {
-    let floor = TriangleMesh {
-        positions: vec![
-            Vec3::new(-8.0, 0.0, -8.0),
-            Vec3::new(8.0, 0.0, -8.0),
-            Vec3::new(8.0, 0.0, 8.0),
-            Vec3::new(-8.0, 0.0, 8.0),
-        ],
-        indices: vec![[0, 2, 1], [0, 3, 2]],
-        ..Default::default()
-    };
+    let floor = super::family::floor_square(8.0);
     let mut materials = vec![Material::matte(Vec3::splat(0.6))];
     let mut shapes = vec![Shape { geometry: Geometry::Triangles(floor), material: 0, emission: None }];
     // 16 spheres on a jittered 4 × 4 grid, of their own colours.

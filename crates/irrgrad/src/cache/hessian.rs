@@ -126,6 +126,18 @@ impl Jet {
     }
 }
 
+/// Each stratum's normalised luminance, (1 − floor)·Y/Ȳ + floor; all 1 where Ȳ ≤ 0 (the purely
+/// geometric Hessian).
+fn normalised_luminance(s: &GatherSamples) -> Vec<f64> {
+    let lum: Vec<f64> = s.radiance.iter().map(|l| (l.x as f64 + l.y as f64 + l.z as f64) / 3.0).collect();
+    let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+    if mean > 0.0 && mean.is_finite() {
+        lum.iter().map(|y| (1.0 - FLOOR) * y / mean + FLOOR).collect()
+    } else {
+        vec![1.0; lum.len()]
+    }
+}
+
 /// Builds the occlusion-aware mesh of a stratified gather; `None` without strata or hits.
 /// Vertices and triangle values are computed once per stratum, then the interior edges are
 /// walked sector by sector (the order the Hessian sums them in).
@@ -141,14 +153,7 @@ fn mesh(s: &GatherSamples) -> Option<Mesh> {
     }
     let farthest_hit = inv.iter().filter(|&&v| v > 0.0).fold(f32::INFINITY, |a, &b| a.min(b));
     let far = FAR / farthest_hit as f64;
-    // Normalised luminance: (1 − floor)·Y/Ȳ + floor; Ȳ ≤ 0 → the purely geometric Hessian.
-    let lum: Vec<f64> = s.radiance.iter().map(|l| (l.x as f64 + l.y as f64 + l.z as f64) / 3.0).collect();
-    let mean = lum.iter().sum::<f64>() / lum.len() as f64;
-    let value: Vec<f64> = if mean > 0.0 && mean.is_finite() {
-        lum.iter().map(|y| (1.0 - FLOOR) * y / mean + FLOOR).collect()
-    } else {
-        vec![1.0; lum.len()]
-    };
+    let value = normalised_luminance(s);
     let normal = s.normal.as_dvec3();
     // The tables are sector-major (sector k's column of rings j is contiguous), the order the
     // edges are walked in. Vertices relative to P: real (j < M, the hit points, misses far
@@ -440,14 +445,7 @@ mod tests {
         let farthest_hit = s.inv_distance.iter().filter(|&&v| v > 0.0).fold(f32::INFINITY, |a, &b| a.min(b));
         let far = FAR / farthest_hit as f64;
         let dist = |i: usize| if s.inv_distance[i] > 0.0 { 1.0 / s.inv_distance[i] as f64 } else { far };
-        // Normalised luminance: (1 − floor)·Y/Ȳ + floor; Ȳ ≤ 0 → the purely geometric Hessian.
-        let lum: Vec<f64> = s.radiance.iter().map(|l| (l.x as f64 + l.y as f64 + l.z as f64) / 3.0).collect();
-        let mean = lum.iter().sum::<f64>() / lum.len() as f64;
-        let value: Vec<f64> = if mean > 0.0 && mean.is_finite() {
-            lum.iter().map(|y| (1.0 - FLOOR) * y / mean + FLOOR).collect()
-        } else {
-            vec![1.0; lum.len()]
-        };
+        let value = normalised_luminance(s);
         let idx = |j: usize, k: usize| j * n + k % n;
         // Vertices relative to P: real (j < M), horizon (j = M), zenith centre.
         let real = |j: usize, k: usize| s.direction[idx(j, k)].as_dvec3() * dist(idx(j, k));
