@@ -39,10 +39,11 @@ pub struct ChainDepth {
 /// A cosine-distributed direction around the shading normal from the stream's next pair (the
 /// pair of the camera sample's 4-D point when `joint`: [`Stream::joint2`]), mapped as the
 /// stream's sampler wants ([`Stream::cosine_hemisphere`]), or `None` where nothing is reflected
-/// that way: when `wanted` is false or the surface is black (the pair is skipped unread) and
-/// when the direction lies below the geometric surface.
-fn cosine_direction(hit: &SurfaceHit, wanted: bool, joint: bool, stream: &mut Stream) -> Option<Vec3> {
-    if !wanted || hit.reflectance == Vec3::ZERO {
+/// that way: when the surface is black (the pair is skipped unread) and when the direction lies
+/// below the geometric surface.
+#[inline]
+fn cosine_direction(hit: &SurfaceHit, joint: bool, stream: &mut Stream) -> Option<Vec3> {
+    if hit.reflectance == Vec3::ZERO {
         skip2(stream);
         return None;
     }
@@ -58,13 +59,25 @@ fn cosine_direction(hit: &SurfaceHit, wanted: bool, joint: bool, stream: &mut St
 /// ½ cosine + ½ map importance (one-sample multiple importance sampling with the balance
 /// heuristic, Veach 1997 §9.2.4): ρ/π · L(ω) cos θ / p(ω), p = ½ cos θ/π + ½ p_map(ω), so bright
 /// regions of the map are found and every direction of the hemisphere keeps a density.
+#[inline]
 pub fn environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
     let env = &tracer.world.environment;
     if env.has_maps() {
         return environment_map_lighting(tracer, hit, stream);
     }
-    let env = env.constant;
-    let Some(w) = cosine_direction(hit, env != Vec3::ZERO, false, stream) else { return Vec3::ZERO };
+    if env.constant == Vec3::ZERO {
+        // No environment (most scenes): the pair is skipped here, without a call.
+        skip2(stream);
+        return Vec3::ZERO;
+    }
+    constant_environment_lighting(tracer, hit, stream)
+}
+
+/// [`environment_lighting`] for a constant, non-black environment: one cosine-weighted ray.
+#[inline(never)]
+fn constant_environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let env = tracer.world.environment.constant;
+    let Some(w) = cosine_direction(hit, false, stream) else { return Vec3::ZERO };
     let mut ray = Ray::new(hit.spawn(w), w);
     ray.tfar = f32::INFINITY;
     if tracer.occluded(ray.origin, w, f32::INFINITY) {
@@ -75,6 +88,7 @@ pub fn environment_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut 
 }
 
 /// [`environment_lighting`] for an environment with maps: one sample of the cosine/map mixture.
+#[inline(never)]
 fn environment_map_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
     if hit.reflectance == Vec3::ZERO {
         skip2(stream);
@@ -362,6 +376,7 @@ pub fn follow_chain(
 
 /// Radiance leaving `hit` by light that arrives over one cosine-weighted diffuse bounce (which
 /// itself carries `bounces - 1` more); zero when `bounces` is 0. Always takes two dimensions.
+#[inline]
 pub fn bounce_radiance(
     tracer: &mut Tracer,
     pixel: &mut PixelState,
@@ -385,6 +400,9 @@ pub fn camera_bounce_radiance(
     bounce(tracer, pixel, hit, bounces, true, stream)
 }
 
+/// [`bounce_radiance`], [`camera_bounce_radiance`]: the last vertex (no bounce left) and a
+/// black surface skip their pair here, without a call.
+#[inline]
 fn bounce(
     tracer: &mut Tracer,
     pixel: &mut PixelState,
@@ -393,7 +411,24 @@ fn bounce(
     joint: bool,
     stream: &mut Stream,
 ) -> Vec3 {
-    let Some(w) = cosine_direction(hit, bounces > 0, joint, stream) else { return Vec3::ZERO };
+    if bounces == 0 || hit.reflectance == Vec3::ZERO {
+        skip2(stream);
+        return Vec3::ZERO;
+    }
+    traced_bounce(tracer, pixel, hit, bounces, joint, stream)
+}
+
+/// [`bounce`] with a bounce to trace.
+#[inline(never)]
+fn traced_bounce(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    hit: &SurfaceHit,
+    bounces: u32,
+    joint: bool,
+    stream: &mut Stream,
+) -> Vec3 {
+    let Some(w) = cosine_direction(hit, joint, stream) else { return Vec3::ZERO };
     let ray = Ray::new(hit.spawn(w), w);
     // Cosine sampling: ρ/π · L cos θ / (cos θ / π) = ρ L.
     hit.reflectance * incident_radiance(tracer, pixel, &ray, bounces - 1, false, stream).0
