@@ -89,7 +89,20 @@ pub fn mix64(mut z: u64) -> u64 {
 /// Hashes a tuple of logical indices to 64 random bits.
 #[inline]
 pub fn hash3(a: u64, b: u64, c: u64) -> u64 {
-    mix64(mix64(mix64(a ^ 0x9e3779b97f4a7c15).wrapping_add(b)).wrapping_add(c))
+    hash3_tail(hash3_head(a), b, c)
+}
+
+/// The part of [`hash3`] that depends on its first index alone (computed once where many
+/// hashes share it).
+#[inline]
+fn hash3_head(a: u64) -> u64 {
+    mix64(a ^ 0x9e3779b97f4a7c15)
+}
+
+/// [`hash3`] of (a, b, c) from `head` = [`hash3_head`]`(a)`.
+#[inline]
+fn hash3_tail(head: u64, b: u64, c: u64) -> u64 {
+    mix64(mix64(head.wrapping_add(b)).wrapping_add(c))
 }
 
 /// A uniform float in [0, 1) from 64 random bits (24 bits of mantissa).
@@ -141,9 +154,82 @@ impl Sampler {
     }
     /// The stream of sample `sample` of `domain` (a pixel index, a gather key, ...).
     pub fn stream(&self, domain: u64, sample: u64) -> Stream {
+        let (key, salt) = self.key_of(domain);
+        Stream { key, salt, sample, dimension: 0, kind: self.kind }
+    }
+
+    /// The streams of every sample of `domain` ([`DomainStreams`]).
+    pub fn domain(&self, domain: u64) -> DomainStreams {
+        let (key, salt) = self.key_of(domain);
+        // Sobol covers the first pair of every stream (its sample permitting).
+        let first_pair = if self.kind == SamplerKind::Sobol {
+            let seed = hash3(key, 0, SOBOL_SALT);
+            FirstPair::Sobol { shuffle: seed as u32, scramble: mix64(seed) }
+        } else {
+            FirstPair::Hashed
+        };
+        DomainStreams { key, salt, kind: self.kind, head: hash3_head(key), first_pair }
+    }
+
+    /// The key of `domain`'s streams and the seed's salt.
+    #[inline]
+    fn key_of(&self, domain: u64) -> (u64, u64) {
         // mix64(0) = 0: seed 0 leaves the keys, and so the images, as they were.
         let salt = mix64((self.seed as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
-        Stream { key: mix64(domain) ^ salt, salt, sample, dimension: 0, kind: self.kind }
+        (mix64(domain) ^ salt, salt)
+    }
+}
+
+/// The streams of one domain, with what their first pairs share hashed once: a record's
+/// gather draws each stratum's jitter, the first pair of the stratum's stream, from one of
+/// these ([`DomainStreams::first_pair`]). The numbers are exactly [`Sampler::stream`]'s.
+#[derive(Clone, Copy, Debug)]
+pub struct DomainStreams {
+    key: u64,
+    salt: u64,
+    kind: SamplerKind,
+    /// [`hash3_head`] of `key`: the hash numbers' shared part.
+    head: u64,
+    first_pair: FirstPair,
+}
+
+/// The hash numbers of dimensions `dimension`, `dimension + 1` of `sample` in the domain whose
+/// key has [`hash3_head`] `head`: two [`Stream::next`]s out of Sobol's range, their shared
+/// part of the hash computed once.
+#[inline]
+fn hashed_pair(head: u64, sample: u64, dimension: u64) -> Vec2 {
+    let h = mix64(head.wrapping_add(sample));
+    Vec2::new(to_unit(mix64(h.wrapping_add(dimension))), to_unit(mix64(h.wrapping_add(dimension + 1))))
+}
+
+/// How the first pair of a domain's streams is drawn.
+#[derive(Clone, Copy, Debug)]
+enum FirstPair {
+    /// Sobol dimensions 0–1 under the pair's shuffle and scramble (samples Sobol covers).
+    Sobol { shuffle: u32, scramble: u64 },
+    /// Hash numbers (the independent sampler).
+    Hashed,
+}
+
+impl DomainStreams {
+    /// Sample `sample`'s stream: [`Sampler::stream`] of this domain.
+    #[inline]
+    pub fn stream(&self, sample: u64) -> Stream {
+        Stream { key: self.key, salt: self.salt, sample, dimension: 0, kind: self.kind }
+    }
+
+    /// Sample `sample`'s first pair and its stream after it: the same as [`Self::stream`]
+    /// followed by [`Stream::next2`].
+    #[inline]
+    pub fn first_pair(&self, sample: u64) -> (Vec2, Stream) {
+        let stream = Stream { dimension: 2, ..self.stream(sample) };
+        let u = match self.first_pair {
+            FirstPair::Sobol { shuffle, scramble } if sample < SOBOL_SAMPLES => {
+                Vec2::from_array(owen_sobol_pair(sample as u32, shuffle, scramble, 0))
+            }
+            FirstPair::Sobol { .. } | FirstPair::Hashed => hashed_pair(self.head, sample, 0),
+        };
+        (u, stream)
     }
 }
 
@@ -223,7 +309,11 @@ impl Stream {
                 self.dimension += 2;
                 Vec2::from_array(owen_sobol(self.sample as u32, seed))
             }
-            None => Vec2::new(self.hashed(), self.hashed()),
+            None => {
+                let u = hashed_pair(hash3_head(self.key), self.sample, self.dimension);
+                self.dimension += 2;
+                u
+            }
         }
     }
 
@@ -723,6 +813,27 @@ mod tests {
         let flags = [("sampler".to_string(), "halton".to_string())];
         let e = Sampler::from_parameters(&Parameters::flags(&flags)).unwrap_err();
         assert!(e.to_string().contains("sobol, independent"), "{e}");
+    }
+
+    #[test]
+    fn a_domains_first_pairs_are_its_streams_first_pairs() {
+        for kind in [SamplerKind::Sobol, SamplerKind::Independent] {
+            for seed in [0, 7] {
+                let sampler = Sampler { kind, seed };
+                let domain = sampler.domain(0x1234_5678_9abc);
+                for sample in [0, 1, 2, 5, 511, SOBOL_SAMPLES - 1, SOBOL_SAMPLES, SOBOL_SAMPLES + 3] {
+                    let mut stream = sampler.stream(0x1234_5678_9abc, sample);
+                    let u = stream.next2();
+                    let (v, mut after) = domain.first_pair(sample);
+                    assert_eq!(u.to_array().map(f32::to_bits), v.to_array().map(f32::to_bits), "{kind:?} {sample}");
+                    for _ in 0..4 {
+                        assert_eq!(stream.next2(), after.next2());
+                    }
+                    let (mut plain, mut shared) = (sampler.stream(0x1234_5678_9abc, sample), domain.stream(sample));
+                    assert_eq!(plain.next(), shared.next());
+                }
+            }
+        }
     }
 
     #[test]

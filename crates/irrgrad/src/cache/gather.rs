@@ -7,8 +7,8 @@
 //! strata that get extra samples; each stratum keeps the mean of its samples.
 //! Sections (§) refer to `docs/irradiance-caching.md`.
 use super::Hemisphere;
-use glam::Vec3;
-use irrgrad_math::sampler::{cosine_hemisphere, hash3, Frame, Sampler, SamplerKind, Stream};
+use glam::{Vec2, Vec3};
+use irrgrad_math::sampler::{cosine_hemisphere, hash3, DomainStreams, Frame, Sampler, SamplerKind, Stream};
 use std::f32::consts::TAU;
 
 /// Domain constant separating gather streams from pixel streams.
@@ -86,18 +86,9 @@ impl GatherSamples {
     }
 }
 
-/// Direction of stratum `index` jittered by `stream`'s first two numbers, and the stream its
-/// ray continues with (§1.1 jitter).
+/// Direction of stratum `index` jittered by `u`, its stream's first two numbers (§1.1 jitter).
 #[inline]
-fn direction(
-    hemisphere: Hemisphere,
-    m: usize,
-    n: usize,
-    frame: &Frame,
-    mut stream: Stream,
-    index: usize,
-) -> (Vec3, Stream) {
-    let u = stream.next2();
+fn direction(hemisphere: Hemisphere, m: usize, n: usize, frame: &Frame, u: Vec2, index: usize) -> Vec3 {
     let local = match hemisphere {
         Hemisphere::Stratified => {
             let (j, k) = (index / n, index % n);
@@ -109,7 +100,7 @@ fn direction(
         }
         Hemisphere::Cosine => cosine_hemisphere(u),
     };
-    (frame.to_world(local), stream)
+    frame.to_world(local)
 }
 
 /// What one traced direction gave: incident radiance L, 1/r (0 for a miss), the direction
@@ -217,8 +208,9 @@ pub struct GatherPlan {
     /// Extra samples spread over the strata after the first pass (§1.4; stratified only).
     pub adaptive_rays: u32,
     frame: Frame,
-    /// The numbers of the jitter and of the paths behind it (independent unless set).
-    sampler: Sampler,
+    /// The numbers of the jitter and of the paths behind it (independent unless set): the
+    /// streams of the record's key, one per stratum.
+    streams: DomainStreams,
 }
 
 impl GatherPlan {
@@ -228,8 +220,8 @@ impl GatherPlan {
             Hemisphere::Stratified => strata(rays),
             Hemisphere::Cosine => (0, rays.max(1) as usize),
         };
-        let sampler = Sampler::of(SamplerKind::Independent);
-        GatherPlan { hemisphere, m, n, key, adaptive_rays: 0, frame: Frame::new(normal), sampler }
+        let streams = Sampler::of(SamplerKind::Independent).domain(key);
+        GatherPlan { hemisphere, m, n, key, adaptive_rays: 0, frame: Frame::new(normal), streams }
     }
 
     /// The same plan with `extra` adaptive samples (ignored for an unstratified gather).
@@ -240,7 +232,7 @@ impl GatherPlan {
 
     /// The same directions drawn with `sampler`'s numbers.
     pub fn with_sampler(self, sampler: Sampler) -> GatherPlan {
-        GatherPlan { sampler, ..self }
+        GatherPlan { streams: sampler.domain(self.key), ..self }
     }
 
     /// Number of directions.
@@ -253,15 +245,16 @@ impl GatherPlan {
 
     /// Stratum `index`'s direction (world space) and the random stream its path continues with.
     pub fn direction(&self, index: usize) -> (Vec3, Stream) {
-        let stream = self.sampler.stream(self.key, index as u64);
-        direction(self.hemisphere, self.m.max(1), self.n, &self.frame, stream, index)
+        let (u, stream) = self.streams.first_pair(index as u64);
+        (direction(self.hemisphere, self.m.max(1), self.n, &self.frame, u, index), stream)
     }
 
     /// An extra sample's direction, jittered anew inside its stratum, and its stream: keyed by
     /// (record key, stratum, extra index), so it never depends on the thread tracing it.
     pub fn extra_direction(&self, extra: ExtraSample) -> (Vec3, Stream) {
-        let stream = Stream::new(hash3(EXTRA_DOMAIN, self.key, extra.index as u64), extra.stratum as u64);
-        direction(self.hemisphere, self.m.max(1), self.n, &self.frame, stream, extra.stratum as usize)
+        let mut stream = Stream::new(hash3(EXTRA_DOMAIN, self.key, extra.index as u64), extra.stratum as u64);
+        let u = stream.next2();
+        (direction(self.hemisphere, self.m.max(1), self.n, &self.frame, u, extra.stratum as usize), stream)
     }
 
     /// The extra samples the first pass's `first` results (in stratum order) call for: the
