@@ -24,7 +24,10 @@ struct Surface {
 
 #[derive(Debug)]
 enum SurfaceShape {
-    Mesh(TriangleMesh),
+    /// A triangle mesh and, while the world's [`OUTWARD_TABLE_TRIANGLES`] last, each
+    /// triangle's unit outward normal ([`mesh_outward_normal`]) tabulated, so that a hit reads
+    /// it instead of computing it from the corners.
+    Mesh { mesh: TriangleMesh, outward: Option<Vec<Vec3>> },
     Sphere { center: Vec3, flip: bool },
 }
 
@@ -145,14 +148,28 @@ pub struct World {
     pub scene_fingerprint: u64,
 }
 
+/// Triangles of a world whose outward normals are tabulated ([`SurfaceShape::Mesh`]): 12 bytes
+/// each, so at most 24 MB; the meshes beyond (the 10M-triangle terrain) compute them per hit.
+const OUTWARD_TABLE_TRIANGLES: usize = 2 << 20;
+
 /// `taken`: the shape's mesh moved out of the description ([`World::build_taking`]), else it
-/// is copied.
-fn add_shape(builder: &mut SceneBuilder, shape: &Shape, taken: Option<TriangleMesh>) -> Result<Surface, EmbreeError> {
+/// is copied. `table_budget`: triangles whose outward normals may still be tabulated.
+fn add_shape(
+    builder: &mut SceneBuilder,
+    shape: &Shape,
+    taken: Option<TriangleMesh>,
+    table_budget: &mut usize,
+) -> Result<Surface, EmbreeError> {
     let surface_shape = match &shape.geometry {
         Geometry::Triangles(mesh) => {
             let mesh = taken.unwrap_or_else(|| mesh.clone());
             builder.add_triangles(&mesh.positions, &mesh.indices)?;
-            SurfaceShape::Mesh(mesh)
+            let count = mesh.indices.len();
+            let outward = (count <= *table_budget).then(|| {
+                *table_budget -= count;
+                (0..count).map(|prim| mesh_outward_normal(&mesh, prim)).collect()
+            });
+            SurfaceShape::Mesh { mesh, outward }
         }
         Geometry::Sphere { center, radius, flip_orientation } => {
             builder.add_spheres(&[Vec4::new(center.x, center.y, center.z, *radius)])?;
@@ -243,7 +260,7 @@ fn area_light(shape: &Shape, emission: AreaEmission, m: &Mat4) -> AreaLight {
 fn surface_uv(shape: &SurfaceShape, hit: &Hit, position: Vec3, world_from_object: Option<&Mat4>) -> Vec2 {
     let (b1, b2) = (hit.u, hit.v);
     match shape {
-        SurfaceShape::Mesh(mesh) => match &mesh.uvs {
+        SurfaceShape::Mesh { mesh, .. } => match &mesh.uvs {
             Some(uvs) => {
                 let [i0, i1, i2] = mesh.indices[hit.prim as usize].map(|i| i as usize);
                 uvs[i0] * (1.0 - b1 - b2) + uvs[i1] * b1 + uvs[i2] * b2
@@ -304,6 +321,7 @@ impl World {
         let bsdf = |s: &Shape| desc.materials.get(s.material).map(|m| m.bsdf).unwrap_or_default();
         let mut lights = Vec::new();
 
+        let mut table_budget = OUTWARD_TABLE_TRIANGLES;
         let mut objects = Vec::with_capacity(desc.objects.len());
         let mut object_scenes = Vec::with_capacity(desc.objects.len());
         for object in &desc.objects {
@@ -312,7 +330,7 @@ impl World {
             let mut emitters = 0;
             for (index, shape) in object.shapes.iter().enumerate() {
                 let mut s =
-                    add_shape(&mut builder, shape, None).map_err(|source| WorldError::Shape { index, source })?;
+                    add_shape(&mut builder, shape, None, &mut table_budget).map_err(|source| WorldError::Shape { index, source })?;
                 s.reflectance = reflectance(shape);
                 s.bsdf = bsdf(shape);
                 if shape.emission.is_some() {
@@ -329,7 +347,7 @@ impl World {
         let mut top = Vec::new();
         for (index, shape) in desc.shapes.iter().enumerate() {
             let mesh = taken.get_mut(index).and_then(Option::take);
-            let mut s = add_shape(&mut builder, shape, mesh).map_err(|source| WorldError::Shape { index, source })?;
+            let mut s = add_shape(&mut builder, shape, mesh, &mut table_budget).map_err(|source| WorldError::Shape { index, source })?;
             s.reflectance = reflectance(shape);
             s.bsdf = bsdf(shape);
             if let Some(e) = shape.emission {
@@ -412,9 +430,12 @@ impl World {
         };
         // Outward normal (pbrt's orientation rule) and shading normal, in object space.
         let (outward, shading) = match &surface.shape {
-            SurfaceShape::Mesh(mesh) => {
+            SurfaceShape::Mesh { mesh, outward } => {
                 let prim = hit.prim as usize;
-                let outward = mesh_outward_normal(mesh, prim);
+                let outward = match outward {
+                    Some(table) => table[prim],
+                    None => mesh_outward_normal(mesh, prim),
+                };
                 let shading = mesh.normals.as_ref().map(|ns| {
                     let [i0, i1, i2] = mesh.indices[prim].map(|i| i as usize);
                     (ns[i0] * (1.0 - hit.u - hit.v) + ns[i1] * hit.u + ns[i2] * hit.v).normalize_or_zero()
@@ -475,7 +496,7 @@ impl World {
             emitted,
             light: surface.light.map(|l| LightId {
                 light: l + first_light,
-                triangle: matches!(surface.shape, SurfaceShape::Mesh(_)).then_some(hit.prim),
+                triangle: matches!(surface.shape, SurfaceShape::Mesh { .. }).then_some(hit.prim),
             }),
             distance: hit.t,
             surface_id,
