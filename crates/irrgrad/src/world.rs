@@ -27,8 +27,14 @@ enum SurfaceShape {
     /// A triangle mesh and, while the world's [`OUTWARD_TABLE_TRIANGLES`] last, each
     /// triangle's unit outward normal ([`mesh_outward_normal`]) tabulated, so that a hit reads
     /// it instead of computing it from the corners.
-    Mesh { mesh: TriangleMesh, outward: Option<Vec<Vec3>> },
-    Sphere { center: Vec3, flip: bool },
+    Mesh {
+        mesh: TriangleMesh,
+        outward: Option<Vec<Vec3>>,
+    },
+    Sphere {
+        center: Vec3,
+        flip: bool,
+    },
 }
 
 /// A top-level Embree geometry: a surface, or an instance of an object.
@@ -329,8 +335,8 @@ impl World {
             let mut surfaces = Vec::new();
             let mut emitters = 0;
             for (index, shape) in object.shapes.iter().enumerate() {
-                let mut s =
-                    add_shape(&mut builder, shape, None, &mut table_budget).map_err(|source| WorldError::Shape { index, source })?;
+                let mut s = add_shape(&mut builder, shape, None, &mut table_budget)
+                    .map_err(|source| WorldError::Shape { index, source })?;
                 s.reflectance = reflectance(shape);
                 s.bsdf = bsdf(shape);
                 if shape.emission.is_some() {
@@ -347,7 +353,8 @@ impl World {
         let mut top = Vec::new();
         for (index, shape) in desc.shapes.iter().enumerate() {
             let mesh = taken.get_mut(index).and_then(Option::take);
-            let mut s = add_shape(&mut builder, shape, mesh, &mut table_budget).map_err(|source| WorldError::Shape { index, source })?;
+            let mut s = add_shape(&mut builder, shape, mesh, &mut table_budget)
+                .map_err(|source| WorldError::Shape { index, source })?;
             s.reflectance = reflectance(shape);
             s.bsdf = bsdf(shape);
             if let Some(e) = shape.emission {

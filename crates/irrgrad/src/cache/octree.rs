@@ -14,6 +14,17 @@ const NONE: u32 = u32::MAX;
 /// can accept a point an ulp beyond the reach. 32 ulps cover both at any depth (§3.4).
 const SLACK: f32 = 32.0 * f32::EPSILON;
 
+/// The corner of each octant of a unit cube: bit 0 of the octant is x, bit 1 y, bit 2 z.
+const OCTANT_CORNERS: [Vec3; 8] = {
+    let mut corners = [Vec3::ZERO; 8];
+    let mut octant = 0;
+    while octant < 8 {
+        corners[octant] = Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32);
+        octant += 1;
+    }
+    corners
+};
+
 #[derive(Clone, Debug)]
 struct Node {
     min: Vec3,
@@ -78,8 +89,7 @@ impl Octree {
                 let reach = &mut self.nodes[node].child_reach[octant];
                 *reach = reach.max(influence);
                 node = if child == NONE {
-                    let off =
-                        Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32) * half;
+                    let off = OCTANT_CORNERS[octant] * half;
                     let new = Node::new(self.nodes[node].min + off, half);
                     self.nodes.push(new);
                     let index = self.nodes.len() - 1;
@@ -178,8 +188,7 @@ impl Octree {
             if c == NONE {
                 continue;
             }
-            let corner = Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32);
-            let lo = node.min + corner * half;
+            let lo = node.min + OCTANT_CORNERS[octant] * half;
             let reach = node.child_reach[octant] * scale + margin;
             let grow = Vec3::splat(reach + (reach + magnitude) * SLACK);
             if p.cmpge(lo - grow).all() && p.cmple(lo + Vec3::splat(half) + grow).all() {
