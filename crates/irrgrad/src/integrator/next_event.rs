@@ -23,8 +23,24 @@ pub(super) fn skip2(stream: &mut Stream) -> Vec2 {
 /// chosen by the scene's light sampler (divided by its probability): by every light's importance
 /// (exhaustive), from the light BVH, which picks an area light's triangle, or by power.
 pub fn direct_lighting(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    if tracer.world.lights.effective_kind() == LightSamplerKind::All {
+        return each_light_once(tracer, hit, stream);
+    }
     // Deeper vertices choose from the light set itself: the pixel's state is never read.
     next_event(tracer, &mut PixelState::outside_pixel(), hit, stream, 0)
+}
+
+/// [`next_event`] at a deeper vertex (a gather's or a bounce's hit) where every light is
+/// sampled: one sample of each light, in light order. Kept apart from the camera hit's
+/// stratified sets, whose setup the gathers' hits would otherwise pay for.
+fn each_light_once(tracer: &mut Tracer, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let world = tracer.world;
+    let mut sum = Vec3::ZERO;
+    for light in &world.lights.lights {
+        let u = if light.is_sampled() { stream.next2() } else { skip2(stream) };
+        sum += light_sample_radiance(tracer, hit, light, None, 1.0, u);
+    }
+    sum
 }
 
 /// [`direct_lighting`] at a camera hit: where every light is sampled, an area light takes its
