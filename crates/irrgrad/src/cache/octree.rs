@@ -30,6 +30,8 @@ struct Node {
     min: Vec3,
     size: f32,
     children: [u32; 8],
+    /// Bit `o` set where child `o` exists: a walk visits only those.
+    child_mask: u8,
     /// Per child: the largest influence a·R filed anywhere in its subtree (0 for none). A lookup
     /// enters a child only when it is that close to the child's cube: tighter than the child's
     /// size for the intermediate nodes above small records.
@@ -42,7 +44,7 @@ struct Node {
 
 impl Node {
     fn new(min: Vec3, size: f32) -> Node {
-        Node { min, size, children: [NONE; 8], child_reach: [0.0; 8], records: Vec::new(), reach: Vec::new() }
+        Node { min, size, children: [NONE; 8], child_mask: 0, child_reach: [0.0; 8], records: Vec::new(), reach: Vec::new() }
     }
 }
 
@@ -94,6 +96,7 @@ impl Octree {
                     self.nodes.push(new);
                     let index = self.nodes.len() - 1;
                     self.nodes[node].children[octant] = index as u32;
+                    self.nodes[node].child_mask |= 1 << octant;
                     index
                 } else {
                     child as usize
@@ -183,11 +186,12 @@ impl Octree {
     fn push_children(&self, node: &Node, p: Vec3, scale: f32, margin: f32, stack: &mut Vec<u32>) {
         let half = node.size * 0.5;
         let magnitude = p.abs().max_element();
-        for octant in (0..8usize).rev() {
+        // The existing children, highest octant first.
+        let mut mask = node.child_mask;
+        while mask != 0 {
+            let octant = 7 - mask.leading_zeros() as usize;
+            mask ^= 1 << octant;
             let c = node.children[octant];
-            if c == NONE {
-                continue;
-            }
             let lo = node.min + OCTANT_CORNERS[octant] * half;
             let reach = node.child_reach[octant] * scale + margin;
             let grow = Vec3::splat(reach + (reach + magnitude) * SLACK);
