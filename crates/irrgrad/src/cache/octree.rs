@@ -44,7 +44,15 @@ struct Node {
 
 impl Node {
     fn new(min: Vec3, size: f32) -> Node {
-        Node { min, size, children: [NONE; 8], child_mask: 0, child_reach: [0.0; 8], records: Vec::new(), reach: Vec::new() }
+        Node {
+            min,
+            size,
+            children: [NONE; 8],
+            child_mask: 0,
+            child_reach: [0.0; 8],
+            records: Vec::new(),
+            reach: Vec::new(),
+        }
     }
 }
 

@@ -448,11 +448,12 @@ pub fn incident_radiance(
     environment_on_miss: bool,
     stream: &mut Stream,
 ) -> (Vec3, f32) {
-    match tracer.intersect(ray, Coherence::Incoherent) {
+    // The hit is shaded in place (borrowed, not moved out of the option: no copy of it).
+    match &tracer.intersect(ray, Coherence::Incoherent) {
         None => {
             let l = if environment_on_miss { tracer.world.environment.radiance(ray.direction) } else { Vec3::ZERO };
             (l, f32::INFINITY)
         }
-        Some(hit) => (reflected_radiance(tracer, pixel, &hit, bounces, stream), hit.distance),
+        Some(hit) => (reflected_radiance(tracer, pixel, hit, bounces, stream), hit.distance),
     }
 }
