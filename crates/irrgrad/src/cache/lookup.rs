@@ -385,6 +385,39 @@ mod tests {
     }
 
     #[test]
+    fn lookups_in_a_row_of_pixel_balls_find_what_single_lookups_find() {
+        let a = 0.1;
+        let mut cache = Cache::new((Vec3::splat(-2.0), Vec3::splat(2.0)), a, false);
+        for i in 0..400u32 {
+            let t = i as f32;
+            let p = Vec3::new((t * 0.618).fract() - 0.5, (t * 0.414).fract() - 0.5, 0.0) * 0.4;
+            let r = 0.02 + 0.3 * (t * 0.732).fract();
+            // Some records tilted past the error threshold, found within their minimum spacing.
+            let normal = Vec3::new(0.3 * (t * 0.29).fract(), 0.0, 1.0).normalize();
+            let irradiance = Vec3::splat(1.0 + (t * 0.1).sin());
+            cache.insert(Record { irradiance, normal, min_radius: r, ..flat_record(p, r) });
+        }
+        let params = LookupParams { spacing_bound: 1, ..LookupParams::new(&CacheSettings::default()) };
+        let (mut single, mut shared) = (LookupScratch::default(), LookupScratch::default());
+        let (mut found, mut refused) = (0, 0);
+        // A row of pixel balls a little more than a radius apart: each takes its own walk.
+        for b in 0..40u32 {
+            let ball = Neighbourhood { centre: Vec3::new(-0.1 + 0.007 * b as f32, 0.02, 0.0), radius: 0.004 };
+            for k in 0..4u32 {
+                let phi = (4 * b + k) as f32 * 2.4;
+                let p = ball.centre + Vec3::new(phi.cos(), phi.sin(), 0.0) * ball.radius * (k as f32 / 3.0);
+                let one = cache.interpolate(p, Vec3::Z, &params, &mut single);
+                let near = cache.interpolate_layered_near(None, p, Vec3::Z, Some(ball), &params, &mut shared);
+                assert_eq!(one, near, "{p}");
+                assert!(single.refused_records().eq(shared.refused_records()), "{p}");
+                found += one.is_some() as u32;
+                refused += single.refused_within_spacing();
+            }
+        }
+        assert!(found > 40 && refused > 0, "the test should find and refuse records ({found}, {refused})");
+    }
+
+    #[test]
     fn a_scaled_lookup_reaches_the_scaled_radius() {
         let (a, r) = (0.1, 0.5);
         let bounds = (Vec3::splat(-10.0), Vec3::splat(10.0));
