@@ -14,11 +14,24 @@ const NONE: u32 = u32::MAX;
 /// can accept a point an ulp beyond the reach. 32 ulps cover both at any depth (§3.4).
 const SLACK: f32 = 32.0 * f32::EPSILON;
 
+/// The corner of each octant of a unit cube: bit 0 of the octant is x, bit 1 y, bit 2 z.
+const OCTANT_CORNERS: [Vec3; 8] = {
+    let mut corners = [Vec3::ZERO; 8];
+    let mut octant = 0;
+    while octant < 8 {
+        corners[octant] = Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32);
+        octant += 1;
+    }
+    corners
+};
+
 #[derive(Clone, Debug)]
 struct Node {
     min: Vec3,
     size: f32,
     children: [u32; 8],
+    /// Bit `o` set where child `o` exists: a walk visits only those.
+    child_mask: u8,
     /// Per child: the largest influence a·R filed anywhere in its subtree (0 for none). A lookup
     /// enters a child only when it is that close to the child's cube: tighter than the child's
     /// size for the intermediate nodes above small records.
@@ -31,7 +44,15 @@ struct Node {
 
 impl Node {
     fn new(min: Vec3, size: f32) -> Node {
-        Node { min, size, children: [NONE; 8], child_reach: [0.0; 8], records: Vec::new(), reach: Vec::new() }
+        Node {
+            min,
+            size,
+            children: [NONE; 8],
+            child_mask: 0,
+            child_reach: [0.0; 8],
+            records: Vec::new(),
+            reach: Vec::new(),
+        }
     }
 }
 
@@ -78,12 +99,12 @@ impl Octree {
                 let reach = &mut self.nodes[node].child_reach[octant];
                 *reach = reach.max(influence);
                 node = if child == NONE {
-                    let off =
-                        Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32) * half;
+                    let off = OCTANT_CORNERS[octant] * half;
                     let new = Node::new(self.nodes[node].min + off, half);
                     self.nodes.push(new);
                     let index = self.nodes.len() - 1;
                     self.nodes[node].children[octant] = index as u32;
+                    self.nodes[node].child_mask |= 1 << octant;
                     index
                 } else {
                     child as usize
@@ -173,13 +194,13 @@ impl Octree {
     fn push_children(&self, node: &Node, p: Vec3, scale: f32, margin: f32, stack: &mut Vec<u32>) {
         let half = node.size * 0.5;
         let magnitude = p.abs().max_element();
-        for octant in (0..8usize).rev() {
+        // The existing children, highest octant first.
+        let mut mask = node.child_mask;
+        while mask != 0 {
+            let octant = 7 - mask.leading_zeros() as usize;
+            mask ^= 1 << octant;
             let c = node.children[octant];
-            if c == NONE {
-                continue;
-            }
-            let corner = Vec3::new((octant & 1) as f32, ((octant >> 1) & 1) as f32, ((octant >> 2) & 1) as f32);
-            let lo = node.min + corner * half;
+            let lo = node.min + OCTANT_CORNERS[octant] * half;
             let reach = node.child_reach[octant] * scale + margin;
             let grow = Vec3::splat(reach + (reach + magnitude) * SLACK);
             if p.cmpge(lo - grow).all() && p.cmple(lo + Vec3::splat(half) + grow).all() {
