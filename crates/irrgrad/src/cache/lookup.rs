@@ -348,17 +348,29 @@ mod tests {
         }
     }
 
-    #[test]
-    fn lookups_sharing_a_pixel_ball_find_what_single_lookups_find() {
-        let a = 0.1;
-        let mut cache = Cache::new((Vec3::splat(-2.0), Vec3::splat(2.0)), a, false);
-        // Records of many sizes scattered around the origin (a fixed sequence, no randomness).
+    /// 400 records of many sizes scattered around the origin (a fixed sequence, no randomness);
+    /// `tilted`: some tilted past the error threshold, found within their minimum spacing.
+    fn scattered_cache(tilted: bool) -> Cache {
+        let mut cache = Cache::new((Vec3::splat(-2.0), Vec3::splat(2.0)), 0.1, false);
         for i in 0..400u32 {
             let t = i as f32;
             let p = Vec3::new((t * 0.618).fract() - 0.5, (t * 0.414).fract() - 0.5, 0.0) * 0.4;
             let r = 0.02 + 0.3 * (t * 0.732).fract();
-            cache.insert(Record { irradiance: Vec3::splat(1.0 + (t * 0.1).sin()), ..flat_record(p, r) });
+            let irradiance = Vec3::splat(1.0 + (t * 0.1).sin());
+            let record = if tilted {
+                let normal = Vec3::new(0.3 * (t * 0.29).fract(), 0.0, 1.0).normalize();
+                Record { irradiance, normal, min_radius: r, ..flat_record(p, r) }
+            } else {
+                Record { irradiance, ..flat_record(p, r) }
+            };
+            cache.insert(record);
         }
+        cache
+    }
+
+    #[test]
+    fn lookups_sharing_a_pixel_ball_find_what_single_lookups_find() {
+        let mut cache = scattered_cache(false);
         let params = LookupParams::new(&CacheSettings::default());
         let ball = Neighbourhood { centre: Vec3::new(0.01, -0.02, 0.0), radius: 0.004 };
         let (mut single, mut shared) = (LookupScratch::default(), LookupScratch::default());
@@ -386,17 +398,7 @@ mod tests {
 
     #[test]
     fn lookups_in_a_row_of_pixel_balls_find_what_single_lookups_find() {
-        let a = 0.1;
-        let mut cache = Cache::new((Vec3::splat(-2.0), Vec3::splat(2.0)), a, false);
-        for i in 0..400u32 {
-            let t = i as f32;
-            let p = Vec3::new((t * 0.618).fract() - 0.5, (t * 0.414).fract() - 0.5, 0.0) * 0.4;
-            let r = 0.02 + 0.3 * (t * 0.732).fract();
-            // Some records tilted past the error threshold, found within their minimum spacing.
-            let normal = Vec3::new(0.3 * (t * 0.29).fract(), 0.0, 1.0).normalize();
-            let irradiance = Vec3::splat(1.0 + (t * 0.1).sin());
-            cache.insert(Record { irradiance, normal, min_radius: r, ..flat_record(p, r) });
-        }
+        let cache = scattered_cache(true);
         let params = LookupParams { spacing_bound: 1, ..LookupParams::new(&CacheSettings::default()) };
         let (mut single, mut shared) = (LookupScratch::default(), LookupScratch::default());
         let (mut found, mut refused) = (0, 0);
