@@ -1,26 +1,25 @@
 //! The frame's forecast (docs/irradiance-caching.md §3.11): before any record is made, a pilot
-//! of a few pixels predicts whether the cache's records will cost more than the path tracer
-//! would spend to reach the cache's error; where they would, the whole frame's irradiance comes
-//! from bounce rays (§3.10's estimate at every sample) and no record is made.
+//! of a few pixels predicts whether records or `fallback-rays` bounce rays at every sample
+//! (§3.10's estimate) shade the frame more efficiently, 1 / (error² · cost); with bounce rays the
+//! whole frame's irradiance comes from them and no record is made.
 //!
 //! The pilot is a lattice of pixels over the whole image (never a tile's: every machine of a
 //! farm forecasts alike), each with [`PILOT_SAMPLES`] camera samples traced and shaded as the
-//! cache's own are, plus one cosine-distributed bounce ray each, the path tracer's estimate of
-//! the indirect part. What it measures:
+//! cache's own are, plus one cosine-distributed bounce ray each. What it measures:
 //!
-//! - the per-sample variance of the direct part (what the cache keeps at its spp) and of direct
-//!   plus bounce (what the path tracer has), relative to the pixel's value; their ratio bounds how
-//!   many more samples the path tracer needs for the cache's error (equal when the cache's
-//!   interpolation error is nil);
-//! - the rays a camera sample and a bounce cost;
+//! - the mean relative deviation of a sample's direct part (what the cache keeps at its spp)
+//!   and of the direct part with k bounce rays (the bounce's share of the variance over k);
+//! - the rays a camera sample and a bounce cost, and the share of samples needing irradiance;
 //! - where records will sit: each pilot pixel's validity radius a·R in pixels (R from the bounce
 //!   rays' harmonic mean distance, clamped to the minimum and maximum pixel spacing) and how
 //!   often its samples' normals fail Ward's normal test against each other and against the
 //!   next pilot pixel's (surfaces that turn below the record spacing: §3.8's spacing bound then
 //!   sets the density).
 //!
-//! Everything is a pure function of the scene, the image and the settings; counts are summed in
-//! pixel order, so the forecast does not depend on the threads.
+//! The cache's error is its direct part's deviation over √spp plus an interpolation error that
+//! more samples do not reduce; the bounce frame's, its deviation over √spp. Everything is a pure
+//! function of the scene, the image and the settings; counts are summed in pixel order, so the
+//! forecast does not depend on the threads.
 use super::samples::CameraHit;
 use super::CameraSampling;
 use crate::cache::CacheSettings;
