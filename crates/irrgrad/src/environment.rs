@@ -11,6 +11,7 @@
 //! dω = 4π dx dy, so its density needs no sin θ.
 use crate::texture::Image;
 use glam::{Mat3, Vec2, Vec3};
+use irrgrad_math::metrics::luminance;
 use std::f32::consts::{PI, TAU};
 use std::sync::Arc;
 
@@ -166,11 +167,6 @@ pub struct EnvironmentMap {
     light_from_world: Mat3,
     world_from_light: Mat3,
     distribution: Distribution2D,
-}
-
-/// Luminance weights of linear sRGB (ITU-R BT.709).
-fn luminance(c: Vec3) -> f32 {
-    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 
 /// Unit light-space direction of map coordinates (x right, y down), and sin θ.

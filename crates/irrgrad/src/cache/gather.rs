@@ -124,7 +124,7 @@ pub struct ExtraSample {
 
 /// Rec. 709 luminance, the brightness the adaptive measure compares (§1.4).
 fn luminance(c: Vec3) -> f64 {
-    (0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z) as f64
+    irrgrad_math::metrics::luminance(c) as f64
 }
 
 /// Per stratum of an M×N gather, the spread its radiance shows against its 4 (j, k) neighbours

@@ -20,6 +20,7 @@
 //! more samples do not reduce; the bounce frame's, its deviation over √spp. Everything is a pure
 //! function of the scene, the image and the settings; counts are summed in pixel order, so the
 //! forecast does not depend on the threads.
+use super::reuse::fails_normal_test;
 use super::samples::CameraHit;
 use super::CameraSampling;
 use crate::cache::CacheSettings;
@@ -29,6 +30,7 @@ use crate::integrator::adaptive::PixelState;
 use crate::integrator::transport::incident_radiance;
 use crate::world::World;
 use glam::Vec3;
+use irrgrad_math::metrics::luminance;
 use irrgrad_math::sampler::hash3;
 use irrgrad_math::sampler::Sampler;
 use irrgrad_math::warp::{cosine_hemisphere, Frame};
@@ -118,10 +120,6 @@ struct PilotPixel {
     seconds: f64,
 }
 
-fn luminance(c: Vec3) -> f32 {
-    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
-}
-
 /// The stride of the pilot's lattice over a `w`×`h` image.
 fn pilot_stride(w: u32, h: u32) -> u32 {
     let mut stride = 16;
@@ -198,11 +196,6 @@ fn variance(values: &[f32]) -> f64 {
     values.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / (n - 1.0)
 }
 
-/// Ward's normal test fails between `a` and `b` (√(1 − a·b) ≥ `max_error`, §3.1).
-fn turns(a: Vec3, b: Vec3, max_error: f32) -> bool {
-    a.dot(b) < 1.0 - max_error * max_error
-}
-
 /// Mean relative deviations of one sample over the pilot's pixels (module doc).
 struct Deviations {
     direct: f64,
@@ -249,7 +242,7 @@ fn record_density(pilot: &[PilotPixel], cols: usize, settings: &CacheSettings) -
     let (mut pairs, mut turning) = (0u64, 0u64);
     let mut pair = |n: Vec3, m: Vec3| {
         pairs += 1;
-        turning += turns(n, m, a) as u64;
+        turning += fails_normal_test(n, m, a) as u64;
     };
     for (i, p) in pilot.iter().enumerate() {
         let raw = a * p.bounces as f32 / p.inverse_distances / p.footprint;

@@ -74,9 +74,14 @@ fn pixel_normals(pixel: &[CameraHit]) -> Vec<Vec3> {
 /// §3.10 sign 2: at least 3 normals, every pair failing Ward's normal test at threshold `a`,
 /// √(1 − n_j·n_k) > a ⇔ n_j·n_k < 1 − a².
 fn normals_disagree(normals: &[Vec3], a: f32) -> bool {
-    let limit = 1.0 - a * a;
     normals.len() >= 3
-        && normals.iter().enumerate().all(|(j, nj)| normals[j + 1..].iter().all(|nk| nj.dot(*nk) < limit))
+        && normals.iter().enumerate().all(|(j, nj)| normals[j + 1..].iter().all(|nk| fails_normal_test(*nj, *nk, a)))
+}
+
+/// Ward's normal test fails between unit normals `n` and `m` at threshold `a` (§3.1):
+/// √(1 − n·m) > a ⇔ n·m < 1 − a².
+pub(super) fn fails_normal_test(n: Vec3, m: Vec3, a: f32) -> bool {
+    n.dot(m) < 1.0 - a * a
 }
 
 /// §3.10's weaker sign, which asks for §3.9's pilot (not the fallback) at a miss where no

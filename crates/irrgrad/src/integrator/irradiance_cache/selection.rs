@@ -5,7 +5,7 @@ use crate::cache::order::{selection_neighbours, PSR_STRIDE};
 use crate::embree::Coherence;
 use crate::exec::{camera_sample, Pixel, PixelSample};
 use crate::world::World;
-use glam::Vec3;
+use irrgrad_math::metrics::luminance;
 use irrgrad_math::sampler::Sampler;
 use rayon::prelude::*;
 
@@ -91,11 +91,6 @@ pub(super) fn select_pixels(
         }
     }
     (selected, shade, rays)
-}
-
-/// Rec. 709 luminance.
-fn luminance(c: Vec3) -> f32 {
-    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
 }
 
 /// A pixel's sums as the mean of its neighbours' (pixel selection).
