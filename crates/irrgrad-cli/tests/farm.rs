@@ -183,16 +183,15 @@ fn corrupt_parts_and_unsplittable_renders_are_refused_in_one_line() {
     fails_with(step(&edited, &["pass", "--pass", "0", "--tile", "0"]), "the scene changed since farm plan");
 }
 
-/// Tiny geometry (a 400k-triangle terrain with face normals, 96²): the cache's per-region
-/// fallback and footprint-scaled gathers decide per sample from its block's records, so the
-/// farm still makes the render's frame and records.
-/// Tiny geometry (a 400k-triangle terrain, face normals) at 4 spp, rendered once and by a farm
-/// of 3 tiles with `frame_fallback`: returns the render's stats after checking that the farm's
-/// frame and records are the render's, byte for byte.
+/// Tiny geometry (a 100k-triangle terrain, face normals, 96×80: about 13 triangles a pixel) at
+/// 4 spp, rendered once and by a farm of 3 tiles with `frame_fallback`: returns the render's
+/// stats after checking that the farm's frame and records are the render's, byte for byte. The
+/// cache's per-region fallback and footprint-scaled gathers decide per sample from its block's
+/// records, and the frame forecast from the whole frame, so the farm must reproduce both.
 fn tiny_geometry_farm_matches_render(frame_fallback: &str) -> String {
     let tmp = tempfile::tempdir().unwrap();
     let ply = tmp.path().join("terrain.ply");
-    ok(irrgrad(&["generate", ply.to_str().unwrap(), "--triangles", "400000"]));
+    ok(irrgrad(&["generate", ply.to_str().unwrap(), "--triangles", "100000"]));
     let (exr, records, stats) = (tmp.path().join("r.exr"), tmp.path().join("r.irc"), tmp.path().join("r.json"));
     let args = |exr: &Path, records: &Path| -> Vec<String> {
         let mut a = render_args("psr", exr, records);

@@ -425,7 +425,9 @@ fn standard_streams_never_panic() {
         assert_eq!(err.trim_end(), "irrgrad: error: cannot write to standard output: No space left on device");
 
         // `2>/dev/full`: the error cannot be shown, but the status says it; no abort.
-        for (args, code) in [(vec!["info", "/no/such.pbrt"], 1), (vec!["render", "$S", "-o", "a.exr"], 0)] {
+        let mut render = vec!["render", "$S", "-o", "a.exr"];
+        render.extend_from_slice(QUICK);
+        for (args, code) in [(vec!["info", "/no/such.pbrt"], 1), (render, 0)] {
             let mut cmd = sb.command(&args);
             cmd.stderr(fs::OpenOptions::new().write(true).open("/dev/full").unwrap());
             assert_eq!(cmd.status().unwrap().code(), Some(code), "{args:?} 2>/dev/full");
