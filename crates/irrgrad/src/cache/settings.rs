@@ -221,8 +221,8 @@ declare_settings! {
         },
         /// The frame's forecast (§3.11): a pilot of a few pixels predicts the records' cost and
         /// the path tracer's at the cache's error; `auto` renders the frame's irradiance from
-        /// bounce rays at every sample (as many as the pilot finds most efficient, 1–16), with no
-        /// records, where records would cost more; `on` always does, `off` never (nor forecasts).
+        /// `fallback-rays` bounce rays per sample, with no records, where records would cost
+        /// more; `on` always does, `off` never (nor forecasts).
         frame_fallback: FrameFallback = Spec {
             name: "frame-fallback", scene_keys: &["framefallback"], kind: Kind::Choice(FrameFallback::NAMES),
             default: "auto", value_name: "MODE",

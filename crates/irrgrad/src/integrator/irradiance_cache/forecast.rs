@@ -1,15 +1,14 @@
 //! The frame's forecast (docs/irradiance-caching.md §3.11): before any record is made, a pilot
-//! of a few pixels predicts whether records or k bounce rays at every sample (§3.10's estimate)
-//! shade the frame more efficiently, 1 / (error² · cost); with bounce rays the whole frame's
-//! irradiance comes from them and no record is made. k is the pilot's too: the count that makes
-//! the bounce frame most efficient, from 1 (the path tracer's) to [`MAX_BOUNCE_RAYS`].
+//! of a few pixels predicts whether records or `fallback-rays` bounce rays at every sample
+//! (§3.10's estimate) shade the frame more efficiently, 1 / (error² · cost); with bounce rays the
+//! whole frame's irradiance comes from them and no record is made.
 //!
 //! The pilot is a lattice of pixels over the whole image (never a tile's: every machine of a
 //! farm forecasts alike), each with [`PILOT_SAMPLES`] camera samples traced and shaded as the
 //! cache's own are, plus one cosine-distributed bounce ray each. What it measures:
 //!
-//! - the relative variance of a sample's direct part (what the cache keeps at its spp) and of
-//!   its bounce (whose share k bounce rays divide by k);
+//! - the mean relative deviation of a sample's direct part (what the cache keeps at its spp)
+//!   and of the direct part with k bounce rays (the bounce's share of the variance over k);
 //! - the rays a camera sample and a bounce cost, and the share of samples needing irradiance;
 //! - where records will sit: each pilot pixel's validity radius a·R in pixels (R from the bounce
 //!   rays' harmonic mean distance, clamped to the minimum and maximum pixel spacing) and how
@@ -62,9 +61,6 @@ const LOOKUP_RAYS: f64 = 1.5;
 /// per unit of the error bound `a` (§3.11: chosen on family seed 1 and the shipped scenes).
 const INTERPOLATION_ERROR: f64 = 0.25;
 
-/// The most bounce rays a bounce frame's sample takes.
-pub const MAX_BOUNCE_RAYS: u32 = 16;
-
 /// Relative variances are taken against the pixel's value plus this share of the frame's mean
 /// (dark pixels would otherwise weigh without bound; the error metrics add 0.01 likewise).
 const DARK_FLOOR: f64 = 0.05;
@@ -84,11 +80,9 @@ pub struct Forecast {
     /// Share of camera samples that need irradiance.
     pub irradiance_share: f64,
     /// Mean relative deviation of one sample's direct part (what the cache keeps at its spp),
-    /// and of the direct part with `bounce_rays_per_sample` bounce rays (a bounce frame's sample).
+    /// and of the direct part with `fallback-rays` bounce rays (a bounce frame's sample).
     pub direct_deviation: f64,
     pub bounce_deviation: f64,
-    /// The bounce rays a bounce frame's sample takes: the most efficient count (module doc).
-    pub bounce_rays_per_sample: u32,
     /// Mean validity radius a·R in pixels (clamped) and the share of normal pairs that fail
     /// Ward's normal test, from which `records_per_pixel`.
     pub validity_pixels: f64,
@@ -202,73 +196,28 @@ fn variance(values: &[f32]) -> f64 {
     values.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / (n - 1.0)
 }
 
-/// One pilot pixel's relative variances of a sample: of its direct part, and of its bounce
-/// (the total's variance beyond the direct part's).
-#[derive(Clone, Copy)]
-struct RelativeVariance {
+/// Mean relative deviations of one sample over the pilot's pixels (module doc).
+struct Deviations {
     direct: f64,
     bounce: f64,
 }
 
-/// The relative variances of the pilot's pixels, each against the pixel's mean plus
-/// [`DARK_FLOOR`] of the frame's.
-fn relative_variances(pilot: &[PilotPixel]) -> Vec<RelativeVariance> {
+/// The deviations of the pilot's samples: of the direct part, and of the direct part with `k`
+/// bounce rays (the bounce's own share of a sample's variance divided by `k`).
+fn deviations(pilot: &[PilotPixel], k: f64) -> Deviations {
     let samples = pilot.len() as f64 * PILOT_SAMPLES as f64;
     let frame_mean = pilot.iter().flat_map(|p| p.total).map(|v| v as f64).sum::<f64>() / samples;
     let floor = DARK_FLOOR * frame_mean;
-    pilot
-        .iter()
-        .map(|p| {
-            let mean = p.total.iter().map(|&v| v as f64).sum::<f64>() / PILOT_SAMPLES as f64;
-            let scale = (mean + floor).powi(2).max(f64::MIN_POSITIVE);
-            let (v_direct, v_total) = (variance(&p.direct), variance(&p.total));
-            RelativeVariance { direct: v_direct / scale, bounce: (v_total - v_direct).max(0.0) / scale }
-        })
-        .collect()
-}
-
-/// Mean relative deviation of one sample over the pilot's pixels: of the direct part alone, and
-/// with `k` bounce rays (the bounce's variance divided by `k`).
-fn direct_deviation(pixels: &[RelativeVariance]) -> f64 {
-    pixels.iter().map(|v| v.direct.sqrt()).sum::<f64>() / pixels.len() as f64
-}
-
-fn bounce_deviation(pixels: &[RelativeVariance], k: u32) -> f64 {
-    pixels.iter().map(|v| (v.direct + v.bounce / k as f64).sqrt()).sum::<f64>() / pixels.len() as f64
-}
-
-/// What a bounce frame's sample costs and how far it deviates, at its best bounce-ray count.
-struct BounceSample {
-    rays: u32,
-    deviation: f64,
-    /// Rays per pixel at the render's spp.
-    cost: f64,
-}
-
-/// The bounce-ray count k in 1..=[`MAX_BOUNCE_RAYS`] that makes the bounce frame most
-/// efficient: the least deviation² × rays per sample, where a sample costs its camera rays and
-/// `irradiance_share` × k bounces (the smallest k of a tie). For one relative variance pair the
-/// optimum is k* = √(V_bounce · c_camera / (V_direct · q · c_bounce)) (§3.11).
-fn best_bounce_sample(pixels: &[RelativeVariance], spp: f64, costs: SampleCosts) -> BounceSample {
-    (1..=MAX_BOUNCE_RAYS)
-        .map(|k| BounceSample {
-            rays: k,
-            deviation: bounce_deviation(pixels, k),
-            cost: spp * (costs.camera + costs.irradiance_share * k as f64 * costs.bounce),
-        })
-        .fold(None, |best: Option<BounceSample>, b| match best {
-            Some(a) if a.deviation.powi(2) * a.cost <= b.deviation.powi(2) * b.cost => Some(a),
-            _ => Some(b),
-        })
-        .expect("at least one bounce-ray count")
-}
-
-/// A camera sample's rays, and a bounce's, with the share of samples needing irradiance.
-#[derive(Clone, Copy)]
-struct SampleCosts {
-    camera: f64,
-    bounce: f64,
-    irradiance_share: f64,
+    let (mut direct, mut bounce) = (0.0, 0.0);
+    for p in pilot {
+        let mean = p.total.iter().map(|&v| v as f64).sum::<f64>() / PILOT_SAMPLES as f64;
+        let scale = (mean + floor).powi(2).max(f64::MIN_POSITIVE);
+        let (v_direct, v_total) = (variance(&p.direct), variance(&p.total));
+        direct += (v_direct / scale).sqrt();
+        bounce += ((v_direct + (v_total - v_direct).max(0.0) / k) / scale).sqrt();
+    }
+    let n = pilot.len() as f64;
+    Deviations { direct: direct / n, bounce: bounce / n }
 }
 
 /// Where the pilot says records will sit.
@@ -339,7 +288,8 @@ pub(super) fn forecast(ctx: PilotSetup, spp: u32) -> (Forecast, PilotTime) {
     let irradiance_share = bounces as f64 / samples;
     let rays_per_bounce = if bounces > 0 { bounce_rays as f64 / bounces as f64 } else { 0.0 };
     let camera_rays_per_sample = camera_rays as f64 / samples;
-    let variances = relative_variances(&pilot);
+    let k = settings.fallback_rays.max(1) as f64;
+    let deviation = deviations(&pilot, k);
     let density = record_density(&pilot, cols as usize, settings);
 
     // Rays per pixel (a lookup counted as LOOKUP_RAYS rays) of the two ways to shade the frame.
@@ -347,15 +297,12 @@ pub(super) fn forecast(ctx: PilotSetup, spp: u32) -> (Forecast, PilotTime) {
     let rays_per_record = (settings.gather_rays + settings.adaptive_rays) as f64 * rays_per_bounce;
     let cache_cost =
         s * (camera_rays_per_sample + LOOKUP_RAYS * irradiance_share) + density.records_per_pixel * rays_per_record;
-    let costs = SampleCosts { camera: camera_rays_per_sample, bounce: rays_per_bounce, irradiance_share };
-    let bounce = best_bounce_sample(&variances, s, costs);
-    let bounce_cost = bounce.cost;
+    let bounce_cost = s * (camera_rays_per_sample + irradiance_share * k * rays_per_bounce);
     // Their errors at `spp`: the bounce frame's samples' deviation over √spp; the cache's, its
     // direct part's over √spp and its interpolation error, which does not fall with spp.
     let interpolation_error = INTERPOLATION_ERROR * settings.max_error as f64;
-    let direct = direct_deviation(&variances);
-    let cache_error = (direct.powi(2) / s + interpolation_error.powi(2)).sqrt();
-    let bounce_error = bounce.deviation / s.sqrt();
+    let cache_error = (deviation.direct.powi(2) / s + interpolation_error.powi(2)).sqrt();
+    let bounce_error = deviation.bounce / s.sqrt();
     // The more efficient, 1 / (error² · cost).
     let bounce_sampling = bounce_error.powi(2) * bounce_cost < cache_error.powi(2) * cache_cost;
     let pixels_in_image = w as f64 * h as f64;
@@ -366,9 +313,8 @@ pub(super) fn forecast(ctx: PilotSetup, spp: u32) -> (Forecast, PilotTime) {
         camera_rays_per_sample,
         rays_per_bounce,
         irradiance_share,
-        direct_deviation: direct,
-        bounce_deviation: bounce.deviation,
-        bounce_rays_per_sample: bounce.rays,
+        direct_deviation: deviation.direct,
+        bounce_deviation: deviation.bounce,
         validity_pixels: density.validity_pixels,
         turning_share: density.turning_share,
         records_per_pixel: density.records_per_pixel,
@@ -392,24 +338,6 @@ mod tests {
         assert_eq!(pilot_stride(64, 64), 8);
         assert!((64 / pilot_stride(64, 64)).pow(2) >= MIN_PILOT_PIXELS);
         assert_eq!(pilot_stride(4, 4), 1);
-    }
-
-    #[test]
-    fn the_bounce_ray_count_is_the_analytic_optimum() {
-        // One pixel: deviation² × cost ∝ (V_d + V_b/k)(c + q·c_b·k), least at
-        // k* = √(V_b·c / (V_d·q·c_b)); the integer count is one of its neighbours.
-        let costs = SampleCosts { camera: 2.0, bounce: 1.5, irradiance_share: 0.75 };
-        for (direct, bounce) in [(0.01, 0.04), (0.002, 0.05), (0.03, 0.01), (0.01, 0.01)] {
-            let b = best_bounce_sample(&[RelativeVariance { direct, bounce }], 4.0, costs);
-            let k_star = (bounce * costs.camera / (direct * costs.irradiance_share * costs.bounce)).sqrt();
-            assert!((b.rays as f64 - k_star).abs() < 1.0, "{direct} {bounce}: k = {} against k* = {k_star}", b.rays);
-            assert_eq!(b.cost, 4.0 * (2.0 + 0.75 * b.rays as f64 * 1.5));
-        }
-        // No bounce variance: one ray; no direct variance: as many as allowed.
-        let one = best_bounce_sample(&[RelativeVariance { direct: 0.01, bounce: 0.0 }], 1.0, costs);
-        assert_eq!(one.rays, 1);
-        let most = best_bounce_sample(&[RelativeVariance { direct: 0.0, bounce: 0.1 }], 1.0, costs);
-        assert_eq!(most.rays, MAX_BOUNCE_RAYS);
     }
 
     #[test]

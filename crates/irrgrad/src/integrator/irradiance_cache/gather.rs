@@ -316,19 +316,19 @@ pub fn create_record<'w>(
 const FALLBACK_DOMAIN: u64 = 0xfa11_bac4_d1e5_5eed;
 
 /// The irradiance at camera sample `raster`'s `hit` estimated as the path tracer would (§3.10):
-/// E = π/n · Σ L(ω_k) over n = `rays` cosine-weighted directions (stratified M×N from 3 rays
-/// on, as a record's gather), each carrying the cache's `bounces − 1` further bounces. No
+/// E = π/n · Σ L(ω_k) over `fallback-rays` cosine-weighted directions (stratified M×N from 3
+/// rays on, as a record's gather), each carrying the cache's `bounces − 1` further bounces. No
 /// record is made. The key is a hash of the sample's raster position (a function of pixel and
 /// sample alone), so the value is the same in every pass that looks the sample up.
 pub fn fallback_irradiance(
     world: &World,
     settings: &CacheSettings,
     sampler: Sampler,
-    rays: u32,
     raster: Vec2,
     hit: &SurfaceHit,
     counters: &mut Counters,
 ) -> Vec3 {
+    let rays = settings.fallback_rays;
     let hemisphere = if rays >= 3 { settings.hemisphere } else { Hemisphere::Cosine };
     let key = hash3(FALLBACK_DOMAIN, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
     let plan = GatherPlan::new(hit.normal, hemisphere, rays, key).with_sampler(sampler);

@@ -44,9 +44,8 @@ pub struct CacheStats {
     /// Pilot directions set aside where the footprint called for the full gather (§3.9; in
     /// `gather_rays`).
     pub footprint_pilot_rays: u64,
-    /// Camera samples whose irradiance came from bounce rays instead of a record (§3.10's
-    /// `fallback-rays`, or every sample of a frame forecast to bounce rays, §3.11; absent when
-    /// none did).
+    /// Camera samples whose irradiance came from `fallback-rays` bounce rays instead of a record
+    /// (§3.10; absent when none did).
     #[serde(skip_serializing_if = "is_zero")]
     pub fallback_samples: u64,
     /// The bounce directions of those estimates (not in `gather_rays`; absent when none).
