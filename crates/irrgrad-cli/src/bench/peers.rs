@@ -1,5 +1,6 @@
 //! The peer table of `irrgrad bench`: POV-Ray 3.7 radiosity and Radiance `rpict` on
-//! the write-up scene beside irrgrad's fill orders, same run, same image size, graded on one
+//! the write-up scene beside irrgrad's fill orders and psr at the settings a pbrt-v2 file of the
+//! room asks for (1 and 4 spp), same run, same image size, graded on one
 //! metric — mean absolute relative error of luminance against the brute-force same-sample
 //! reference over pixels away from silhouettes and shadow edges ([`crate::peers::edge_mask`]).
 //! A peer that is not installed gets a row saying so. Peers run at the bench's own priority
@@ -58,9 +59,10 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
     let keep =
         peers::edge_mask(&direct, Some(&peers::geometry_buffer(&world)), b.size, b.size, &peers::light_pixels(&world));
     let kept = keep.iter().filter(|k| **k).count() as f64 / keep.len() as f64;
-    let grade = |pixels: &[glam::Vec3]| {
-        (peers::luminance_mare(pixels, &reference, &keep), peers::luminance_ratio(pixels, &reference, &keep))
+    let grade_against = |pixels: &[glam::Vec3], reference: &[glam::Vec3]| {
+        (peers::luminance_mare(pixels, reference, &keep), peers::luminance_ratio(pixels, reference, &keep))
     };
+    let grade = |pixels: &[glam::Vec3]| grade_against(pixels, &reference);
 
     // The reference's own error on this metric, from renders with ¼ and 1/16 of its rays.
     // They are kept beside the reference (`same_sample` with fewer rays).
@@ -130,6 +132,32 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
             error: Some(error),
             luminance_ratio: Some(ratio),
             note: format!("a = {}, {} gather rays", b.cache.max_error, b.cache.gather_rays),
+        });
+    }
+    // The room at pbrt-v2's settings, as a pbrt-v2 file asks for them (`nsamples 512`,
+    // `minpixelspacing 2.5`), at 1 and 4 spp. The 4-spp image is graded against a 4-spp
+    // same-sample reference with a quarter of the rays per sample (the same rays a pixel).
+    for spp in [1, 4] {
+        let cache =
+            CacheSettings { order: OrderKind::Psr, gather_rays: 512, min_pixel_spacing: 2.5, ..b.cache.clone() };
+        let own_reference = if spp == 1 {
+            reference.clone()
+        } else {
+            let at_spp = BenchSettings { spp, reference_paths: (b.reference_paths / spp).max(1), ..b.clone() };
+            at_spp.same_sample(&world)?.0
+        };
+        let out = IrradianceCacheIntegrator::new(cache)
+            .render_with_stats(&world, &RenderOptions { spp, threads: b.threads, ..Default::default() })?;
+        let (error, ratio) = grade_against(&out.film.pixels, &own_reference);
+        preview(&format!("irrgrad-pbrt-v2-{spp}spp"), &out.film.pixels);
+        rows.push(PeerRow {
+            renderer: format!("irrgrad psr at pbrt-v2's settings, {spp} spp"),
+            records: Some(out.stats.records as u64),
+            threads: out.threads,
+            seconds: Some(out.seconds),
+            error: Some(error),
+            luminance_ratio: Some(ratio),
+            note: "nsamples 512, minpixelspacing 2.5".into(),
         });
     }
     Ok(PeerTable { size: b.size, rows, kept, reference_rays: b.reference_paths, reference_error })
