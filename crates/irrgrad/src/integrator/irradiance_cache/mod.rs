@@ -210,16 +210,28 @@ fn trace_camera(world: &World, how: CameraSampling, pixels: &[u32], spp: u32, ou
         .map(|(out, chunk)| {
             let start = Instant::now();
             let mut tracer = world.tracer();
-            let samples = chunk.iter().flat_map(|&pixel| {
-                (0..spp).map(move |index| PixelSample { pixel: Pixel::of_index(pixel, w), index, spp })
-            });
-            for (slot, sample) in out.iter_mut().zip(samples) {
+            for (slot, sample) in out.iter_mut().zip(pixel_samples(chunk, spp, w)) {
                 *slot = camera_hit(&mut tracer, how, sample);
             }
             (tracer.rays, start.elapsed().as_secs_f64())
         })
         .collect();
     (parts.iter().map(|p| p.0).sum(), parts.iter().map(|p| p.1).sum())
+}
+
+/// The `spp` camera samples of each of `pixels` (of an image `width` wide), pixel by pixel.
+fn pixel_samples(pixels: &[u32], spp: u32, width: u32) -> impl Iterator<Item = PixelSample> + '_ {
+    pixels.iter().flat_map(move |&pixel| {
+        (0..spp).map(move |index| PixelSample { pixel: Pixel::of_index(pixel, width), index, spp })
+    })
+}
+
+/// [`trace_camera`] on the calling thread alone (one block of a snapshot pass, whose blocks
+/// run side by side): the samples, in order, and the rays traced.
+fn trace_camera_serial(world: &World, how: CameraSampling, pixels: &[u32], spp: u32) -> (Vec<CameraHit>, u64) {
+    let mut tracer = world.tracer();
+    let samples = pixel_samples(pixels, spp, world.camera.width()).map(|s| camera_hit(&mut tracer, how, s)).collect();
+    (samples, tracer.rays)
 }
 
 /// Camera sample `sample`: its first diffuse hit and, if `how.shade`, its direct light

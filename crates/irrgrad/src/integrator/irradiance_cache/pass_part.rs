@@ -4,15 +4,15 @@
 //! process, writes the part to a file, and applies the parts of all tiles in the same way, so
 //! both make the same records and pixels (§4.6 of `docs/irradiance-caching.md`).
 use super::gather::Counters;
-use super::passes::{reshade, Chunk, Context};
-use super::samples::PixelSum;
-use super::samples::Revisit;
-use super::selection::{interpolate_pixel, select_pixels, PixelSurface};
+use super::passes::{reshade, Chunk, Context, RoundRecord};
+use super::samples::{PixelSum, Revisit, Shaded};
+use super::selection::{interpolate_pixel, select_pixel, select_pixels, PixelSurface, SelectionInput};
 use super::stats::PhaseSums;
-use super::{trace_camera, CacheStats, PassStats};
+use super::{trace_camera, trace_camera_serial, CacheStats, PassStats};
 use crate::cache::order::{block_of, Pass, PassKind};
 use crate::cache::{Cache, LookupParams, Record};
 use glam::Vec3;
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Camera samples traced per chunk of a pass: memory stays O(pixels), not O(samples).
@@ -105,70 +105,248 @@ impl PassRun<'_> {
     /// earlier passes: the sequential and shared kinds insert their records into it as they
     /// go; the snapshot kinds leave it as it is and return theirs.
     pub(super) fn run(self, ctx: &Context, cache: &mut Cache, progress: &indicatif::ProgressBar) -> PassPart {
-        let PassRun { pass, pixels, params, spp, threads, earlier } = self;
         let width = ctx.world.camera.width();
-        let snapshot = matches!(pass.kind, PassKind::Snapshot | PassKind::Reshade);
-        let mut part = PassPart { visits: pixels.len() as u64, ..Default::default() };
+        let snapshot = matches!(self.pass.kind, PassKind::Snapshot | PassKind::Reshade);
+        let mut part = PassPart { visits: self.pixels.len() as u64, ..Default::default() };
         let records_before = cache.len();
-        let chunk_pixels = (CHUNK_SAMPLES / spp as usize).max(1);
-        let mut samples = ctx.camera_samples.lock().unwrap_or_else(|e| e.into_inner());
-        let samples = &mut *samples;
-        for chunk_of_pass in chunks(pixels, chunk_pixels, width, snapshot) {
-            let t_camera = Instant::now();
-            let shaded_pixels;
-            let pixels = match &earlier {
-                Some(e) if pass.shade => {
-                    let tolerance = ctx.settings.pixel_tolerance;
-                    let (selected, shade, rays) =
-                        select_pixels(ctx.world, ctx.sampler, chunk_of_pass, spp, e.surfaces, e.sums, tolerance);
-                    part.rays += rays;
-                    part.selected += selected.len() as u64;
-                    for (p, ns) in &selected {
-                        part.pixels.push((*p, interpolate_pixel(e.sums, ns)));
-                        part.surfaces.push((*p, e.surfaces[ns[0] as usize]));
-                    }
-                    shaded_pixels = shade;
-                    &shaded_pixels[..]
-                }
-                _ => chunk_of_pass,
-            };
-            // Camera hits and direct light of the chunk, in parallel (independent of the cache).
-            let how = ctx.camera_sampling(pass.shade);
-            let t_trace = Instant::now();
-            let (camera_rays, busy) = trace_camera(ctx.world, how, pixels, spp, samples);
-            part.phases.camera.add(t_trace.elapsed().as_secs_f64(), busy);
-            part.rays += camera_rays;
-            part.camera_seconds += t_camera.elapsed().as_secs_f64();
-            let chunk = Chunk { pixels, samples, spp };
-            let (counters, phases) = (&mut part.counters, &mut part.phases);
-            let (shaded, records) = ctx.run_chunk(pass.kind, cache, params, &chunk, threads, counters, phases);
-            part.records.extend(records);
-            let inv_spp = 1.0 / spp as f32;
-            for (k, &pixel) in pixels.iter().enumerate() {
-                let range = k * spp as usize..(k + 1) * spp as usize;
-                let (mut sum, mut surface) = (PixelSum::default(), PixelSurface::Pending);
-                for (s, (sample, sh)) in samples[range.clone()].iter().zip(&shaded[range]).enumerate() {
-                    if pass.shade {
-                        sum.add_base(sample, inv_spp);
-                        sum.add(sample.albedo(), sh, inv_spp);
-                        surface = surface.with(PixelSurface::of_hit(&sample.hit));
-                    }
-                    if pass.kind == PassKind::Reshade && sample.hit.is_some_and(|h| h.reflectance != Vec3::ZERO) {
-                        part.revisit.push(Revisit { pixel, sample: s as u32, hit: *sample, old: *sh });
-                    }
-                }
-                if pass.shade {
-                    part.pixels.push((pixel, sum));
-                    if earlier.is_some() {
-                        part.surfaces.push((pixel, surface));
-                    }
-                }
+        let chunk_pixels = (CHUNK_SAMPLES / self.spp as usize).max(1);
+        for chunk_of_pass in chunks(self.pixels, chunk_pixels, width, snapshot) {
+            if snapshot {
+                self.run_blocks(ctx, cache, chunk_of_pass, &mut part);
+            } else {
+                self.run_unfrozen(ctx, cache, chunk_of_pass, &mut part);
             }
             progress.inc(chunk_of_pass.len() as u64 / width.max(1) as u64);
         }
         debug_assert!(snapshot || part.records.is_empty());
         part.inserted = cache.len() - records_before;
         part
+    }
+
+    /// What pixel selection reads, when the pass selects (`None`: it shades every pixel).
+    fn selection<'e>(&'e self, ctx: &'e Context) -> Option<(SelectionInput<'e>, &'e Earlier<'e>)> {
+        let e = self.earlier.as_ref().filter(|_| self.pass.shade)?;
+        let input = SelectionInput {
+            world: ctx.world,
+            sampler: ctx.sampler,
+            spp: self.spp,
+            surfaces: e.surfaces,
+            sums: e.sums,
+            tolerance: ctx.settings.pixel_tolerance,
+        };
+        Some((input, e))
+    }
+
+    /// One chunk of a sequential or shared pass: pixel selection and the camera samples in
+    /// parallel, then the chunk's runner.
+    fn run_unfrozen(&self, ctx: &Context, cache: &mut Cache, chunk_of_pass: &[u32], part: &mut PassPart) {
+        let spp = self.spp;
+        let mut samples = ctx.camera_samples.lock().unwrap_or_else(|e| e.into_inner());
+        let samples = &mut *samples;
+        let t_camera = Instant::now();
+        let shaded_pixels;
+        let pixels = match self.selection(ctx) {
+            Some((input, e)) => {
+                let (selected, shade, rays) = select_pixels(input, chunk_of_pass);
+                part.rays += rays;
+                part.selected += selected.len() as u64;
+                for (p, ns) in &selected {
+                    part.pixels.push((*p, interpolate_pixel(e.sums, ns)));
+                    part.surfaces.push((*p, e.surfaces[ns[0] as usize]));
+                }
+                shaded_pixels = shade;
+                &shaded_pixels[..]
+            }
+            None => chunk_of_pass,
+        };
+        // Camera hits and direct light of the chunk, in parallel (independent of the cache).
+        let how = ctx.camera_sampling(self.pass.shade);
+        let t_trace = Instant::now();
+        let (camera_rays, busy) = trace_camera(ctx.world, how, pixels, spp, samples);
+        part.phases.camera.add(t_trace.elapsed().as_secs_f64(), busy);
+        part.rays += camera_rays;
+        part.camera_seconds += t_camera.elapsed().as_secs_f64();
+        let chunk = Chunk { pixels, samples, spp };
+        let (counters, phases) = (&mut part.counters, &mut part.phases);
+        let shaded = ctx.run_chunk(self.pass.kind, cache, self.params, &chunk, self.threads, counters, phases);
+        let mut out = PixelsOut::default();
+        self.sum_pixels(&chunk, &shaded, &mut out);
+        out.append_to(part);
+    }
+
+    /// One chunk of a snapshot pass (whole [`crate::cache::order::PASS_BLOCK`] blocks): its
+    /// blocks side by side, each taken from pixel selection through its camera samples and
+    /// its rounds ([`Context::snapshot_block`]) to its pixels' sums on the thread that picked
+    /// it up, so no thread waits for another between those steps or between rounds. The
+    /// blocks' parts are then joined in the order the chunk's steps made them one after
+    /// another before: pixels in chunk order, records by round and then by sample.
+    fn run_blocks(&self, ctx: &Context, cache: &Cache, chunk_of_pass: &[u32], part: &mut PassPart) {
+        let width = ctx.world.camera.width();
+        let start = Instant::now();
+        let blocks = block_runs(chunk_of_pass, width);
+        let done: Vec<BlockPart> = blocks.par_iter().with_max_len(1).map(|b| self.run_block(ctx, cache, b)).collect();
+        let wall = start.elapsed().as_secs_f64();
+        let mut busy = OverlappedBusy::default();
+        let mut records = Vec::new();
+        let mut offset = 0;
+        for b in &done {
+            busy.add(&b.busy);
+            busy.gathers += b.counters.gather_busy_seconds;
+            part.counters.add(&b.counters);
+            part.rays += b.rays;
+            part.selected += b.interpolated.pixels.len() as u64;
+            records.extend(b.records.iter().map(|r| (r.round, offset + r.sample, r.key)));
+            offset += b.samples;
+        }
+        part.camera_seconds += busy.add_to(&mut part.phases, wall);
+        // Old and new: records by round, then by sample index in the chunk.
+        let mut order: Vec<usize> = (0..records.len()).collect();
+        order.sort_unstable_by_key(|&k| (records[k].0, records[k].1));
+        let made: Vec<Record> = done.iter().flat_map(|b| b.records.iter().map(|r| r.record)).collect();
+        part.records.extend(order.into_iter().map(|k| (records[k].2, made[k])));
+        for b in &done {
+            part.pixels.extend_from_slice(&b.interpolated.pixels);
+            part.surfaces.extend_from_slice(&b.interpolated.surfaces);
+        }
+        for b in done {
+            b.shaded.append_to(part);
+        }
+    }
+
+    /// One block of a snapshot pass, on the calling thread (its gathers split over the pool).
+    fn run_block(&self, ctx: &Context, cache: &Cache, pixels: &[u32]) -> BlockPart {
+        let start = Instant::now();
+        let mut block = BlockPart::default();
+        let mut shade = Vec::new();
+        let pixels = match self.selection(ctx) {
+            Some((input, e)) => {
+                for &p in pixels {
+                    let (ns, rays) = select_pixel(input, p);
+                    block.rays += rays;
+                    match ns {
+                        Some(ns) => {
+                            block.interpolated.pixels.push((p, interpolate_pixel(e.sums, &ns)));
+                            block.interpolated.surfaces.push((p, e.surfaces[ns[0] as usize]));
+                        }
+                        None => shade.push(p),
+                    }
+                }
+                &shade[..]
+            }
+            None => pixels,
+        };
+        let how = ctx.camera_sampling(self.pass.shade);
+        let (samples, camera_rays) = trace_camera_serial(ctx.world, how, pixels, self.spp);
+        block.rays += camera_rays;
+        block.samples = samples.len();
+        block.busy.camera = start.elapsed().as_secs_f64();
+        let chunk = Chunk { pixels, samples: &samples, spp: self.spp };
+        let rounds = ctx.snapshot_block(cache, self.params, &chunk, &mut block.counters, &mut block.busy.lookups);
+        let t_sums = Instant::now();
+        self.sum_pixels(&chunk, &rounds.shaded, &mut block.shaded);
+        block.records = rounds.records;
+        block.busy.lookups += t_sums.elapsed().as_secs_f64();
+        block
+    }
+
+    /// The sums of `chunk`'s pixels from their samples' values `shaded` (shading passes), the
+    /// surfaces they saw (under pixel selection) and a reshade pass's samples to look up again.
+    fn sum_pixels(&self, chunk: &Chunk, shaded: &[Shaded], out: &mut PixelsOut) {
+        let (pass, spp) = (self.pass, chunk.spp as usize);
+        let inv_spp = 1.0 / chunk.spp as f32;
+        for (k, &pixel) in chunk.pixels.iter().enumerate() {
+            let range = k * spp..(k + 1) * spp;
+            let (mut sum, mut surface) = (PixelSum::default(), PixelSurface::Pending);
+            for (s, (sample, sh)) in chunk.samples[range.clone()].iter().zip(&shaded[range]).enumerate() {
+                if pass.shade {
+                    sum.add_base(sample, inv_spp);
+                    sum.add(sample.albedo(), sh, inv_spp);
+                    surface = surface.with(PixelSurface::of_hit(&sample.hit));
+                }
+                if pass.kind == PassKind::Reshade && sample.hit.is_some_and(|h| h.reflectance != Vec3::ZERO) {
+                    out.revisit.push(Revisit { pixel, sample: s as u32, hit: *sample, old: *sh });
+                }
+            }
+            if pass.shade {
+                out.pixels.push((pixel, sum));
+                if self.earlier.is_some() {
+                    out.surfaces.push((pixel, surface));
+                }
+            }
+        }
+    }
+}
+
+/// The runs of pixels of one [`crate::cache::order::PASS_BLOCK`] block each in `pixels`
+/// (which come block by block).
+fn block_runs(pixels: &[u32], width: u32) -> Vec<&[u32]> {
+    pixels.chunk_by(|a, b| block_of(*a, width) == block_of(*b, width)).collect()
+}
+
+/// Pixels a pass produced, with their surfaces and a reshade pass's samples to revisit.
+#[derive(Default)]
+struct PixelsOut {
+    pixels: Vec<(u32, PixelSum)>,
+    surfaces: Vec<(u32, PixelSurface)>,
+    revisit: Vec<Revisit>,
+}
+
+impl PixelsOut {
+    fn append_to(self, part: &mut PassPart) {
+        part.pixels.extend(self.pixels);
+        part.surfaces.extend(self.surfaces);
+        part.revisit.extend(self.revisit);
+    }
+}
+
+/// What one block of a snapshot pass made ([`PassRun::run_block`]).
+#[derive(Default)]
+struct BlockPart {
+    /// Pixels pixel selection interpolated (their revisits are empty).
+    interpolated: PixelsOut,
+    /// The pixels the block shaded.
+    shaded: PixelsOut,
+    records: Vec<RoundRecord>,
+    /// Camera samples the block traced.
+    samples: usize,
+    /// Camera rays, pixel selection's included.
+    rays: u64,
+    counters: Counters,
+    busy: OverlappedBusy,
+}
+
+/// Thread-seconds spent in each phase of a section of a pass where the phases ran side by
+/// side (a snapshot pass's blocks).
+#[derive(Clone, Copy, Debug, Default)]
+struct OverlappedBusy {
+    /// Pixel selection and the camera samples.
+    camera: f64,
+    /// Lookups and the rounds' bookkeeping (leader splits, overlay inserts, pixel sums).
+    lookups: f64,
+    /// Gathers (tracing and making records, on whichever threads traced them).
+    gathers: f64,
+}
+
+impl OverlappedBusy {
+    fn add(&mut self, o: &OverlappedBusy) {
+        self.camera += o.camera;
+        self.lookups += o.lookups;
+        self.gathers += o.gathers;
+    }
+
+    /// Adds a section of `wall` seconds to `phases`: each phase its busy time and a share of
+    /// the wall in proportion to it, so that every phase of the section reads the section's
+    /// busy fraction and the shares add up to its wall. Returns the camera's share.
+    fn add_to(&self, phases: &mut PhaseSums, wall: f64) -> f64 {
+        let total = self.camera + self.lookups + self.gathers;
+        if total <= 0.0 {
+            return 0.0;
+        }
+        let share = |busy: f64| wall * busy / total;
+        phases.camera.add(share(self.camera), self.camera);
+        phases.lookups.add(share(self.lookups), self.lookups);
+        phases.gathers.add(share(self.gathers), self.gathers);
+        share(self.camera)
     }
 }
 
@@ -261,7 +439,10 @@ impl ImageInProgress {
         inv_spp: f32,
     ) -> u64 {
         let (mut last, mut count) = (None, 0);
-        for (k, new) in reshade(ctx, cache, params, revisit, &mut self.counters) {
+        let start = Instant::now();
+        let (changed, busy) = reshade(ctx, cache, params, revisit, &mut self.counters);
+        self.phases.lookups.add(start.elapsed().as_secs_f64(), busy);
+        for (k, new) in changed {
             let Revisit { pixel, hit, old, .. } = &revisit[k];
             let reflectance = hit.albedo();
             let sum = &mut self.sums[*pixel as usize];

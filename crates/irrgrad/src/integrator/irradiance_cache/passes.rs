@@ -8,7 +8,7 @@ use super::gather::{create_record, fallback_irradiance, Counters, GatherThreads}
 use super::reuse::{crowded_window, pixel_surface_turns, predict_reuse, Reuse};
 use super::samples::{CameraHit, LayeredCache, RecordSite, Revisit, Shaded};
 use super::stats::PhaseSums;
-use crate::cache::order::{block_of, PassKind};
+use crate::cache::order::PassKind;
 use crate::cache::{Cache, CacheSettings, LookupParams, LookupScratch, Neighbourhood, Record};
 use crate::exec::crew::with_crew;
 use crate::integrator::adaptive::{AdaptiveSampling, Refinements};
@@ -208,11 +208,10 @@ impl<'a> Context<'a> {
         create_record(self.world, self.settings, self.sampler, self.diagonal, &site, threads, c)
     }
 
-    /// Runs one chunk of a pass of `kind`; returns each sample's value and, for the snapshot
-    /// kinds, the records made, keyed for the pass's merge (pixel·spp + sample) and not yet in
-    /// `cache` (the sequential and shared kinds insert theirs at once and return none). A
-    /// snapshot chunk must hold whole [`crate::cache::order::PASS_BLOCK`] blocks.
-    /// The time of its lookups and gathers, and how busy the threads were, goes to `phases`.
+    /// Runs one chunk of a pass of `kind`, one of the kinds that insert their records into
+    /// `cache` as they go (sequential, shared; the snapshot kinds run block by block,
+    /// [`Context::snapshot_block`]); returns each sample's value. The time of its lookups and
+    /// gathers, and how busy the threads were, goes to `phases`.
     #[allow(clippy::too_many_arguments)]
     pub fn run_chunk(
         &self,
@@ -223,7 +222,7 @@ impl<'a> Context<'a> {
         threads: usize,
         counters: &mut Counters,
         phases: &mut PhaseSums,
-    ) -> (Vec<Shaded>, Vec<(u64, Record)>) {
+    ) -> Vec<Shaded> {
         let (start, before) = (Instant::now(), *counters);
         match kind {
             PassKind::Sequential => {
@@ -234,9 +233,9 @@ impl<'a> Context<'a> {
                 phases.gathers.add(gather_wall, counters.gather_busy_seconds - before.gather_busy_seconds);
                 phases.lookups.add(wall - gather_wall, wall - gather_wall);
                 counters.lookup_seconds += wall - gather_wall;
-                (shaded, Vec::new())
+                shaded
             }
-            PassKind::Snapshot | PassKind::Reshade => self.snapshot_rounds(cache, params, chunk, counters, phases),
+            PassKind::Snapshot | PassKind::Reshade => unreachable!("snapshot passes run block by block"),
             PassKind::Shared => {
                 let empty = Cache::new(self.world.bounds, self.settings.max_error, self.settings.neighbour_clamp);
                 let shared = RwLock::new(std::mem::replace(cache, empty));
@@ -244,7 +243,7 @@ impl<'a> Context<'a> {
                 *cache = shared.into_inner().unwrap_or_else(|e| e.into_inner());
                 phases.lookups.add(start.elapsed().as_secs_f64(), busy);
                 counters.lookup_seconds += busy;
-                (shaded, Vec::new())
+                shaded
             }
         }
     }
@@ -335,106 +334,110 @@ impl<'a> Context<'a> {
         (all.into_iter().map(|p| p.1).collect(), created, busy)
     }
 
-    /// [`PassKind::Snapshot`]: the chunk's lookups in deterministic rounds, so that
+    /// [`PassKind::Snapshot`] over one [`crate::cache::order::PASS_BLOCK`] block (`chunk`: its
+    /// pixels and their camera samples): its lookups in deterministic rounds, so that
     /// neighbouring misses of one pass do not each gather a record (§4.4, §4.6).
     ///
-    /// The rounds are local to each [`crate::cache::order::PASS_BLOCK`] block. Each round: all pending samples look
-    /// up in parallel in the frozen `cache` plus their block's overlay of the records the block
-    /// made in earlier rounds; the misses, in canonical (sample-index) order, are split greedily
-    /// into *leaders* — at least the minimum pixel spacing from every earlier leader of the
-    /// round in the same block — and *followers*; leaders gather in parallel and their records
-    /// go into their block's overlay in canonical order; followers try again in the next round.
-    /// The blocks never see each other's records before the pass's merge, so the outcome of a
-    /// block depends only on the block and the frozen cache: never on the thread count, the
-    /// chunking or which other blocks are processed with it.
-    fn snapshot_rounds(
+    /// Each round: the pending samples look up in the frozen `cache` plus the block's overlay
+    /// of the records it made in earlier rounds; the misses, in canonical (sample-index) order,
+    /// are split greedily into *leaders* — at least the minimum pixel spacing from every
+    /// earlier leader of the round — and *followers*; leaders gather side by side on the pool
+    /// and their records go into the overlay in canonical order; followers try again in the
+    /// next round. A block never sees another's records before the pass's merge, so what it
+    /// makes depends only on the block and the frozen cache — never on the thread count, the
+    /// chunking or which blocks run beside it. So the blocks of a pass run side by side, each
+    /// through its own rounds, with no barrier between rounds: one block's gathers overlap
+    /// another's lookups.
+    ///
+    /// Returns each sample's value and the records made in round and sample order; the
+    /// thread-seconds of its lookups and of its rounds' bookkeeping (leader splits, overlay
+    /// inserts) are added to `busy`.
+    pub fn snapshot_block(
         &self,
         cache: &Cache,
         params: &LookupParams,
         chunk: &Chunk,
         counters: &mut Counters,
-        phases: &mut PhaseSums,
-    ) -> (Vec<Shaded>, Vec<(u64, Record)>) {
+        busy: &mut f64,
+    ) -> BlockRounds {
         /// Rounds after which every remaining miss gathers (bounds the work where records fail
         /// to cover their neighbours, e.g. at silhouettes).
-        const MAX_DEFERRAL_ROUNDS: usize = 4;
+        const MAX_DEFERRAL_ROUNDS: u32 = 4;
+        let start = Instant::now();
         let spacing = self.settings.min_pixel_spacing.max(1.0);
-        let width = self.world.camera.width();
         let samples = chunk.samples;
-        let block = |i: usize| block_of(chunk.pixels[i / chunk.spp as usize], width);
-        let key = |i: usize| chunk.pixel_of(i) as u64 * chunk.spp as u64 + chunk.sample_of(i) as u64;
-        let mut overlays: HashMap<u32, Cache> = HashMap::new();
-        let mut shaded = vec![Shaded::default(); samples.len()];
+        let mut overlay: Option<Cache> = None;
+        let mut out = BlockRounds { shaded: vec![Shaded::default(); samples.len()], records: Vec::new() };
         let mut todo: Vec<usize> = (0..samples.len()).filter(|&i| samples[i].needs_irradiance().is_some()).collect();
-        let mut pending = Vec::new();
+        let mut scratch = LookupScratch::default();
         let mut round = 0;
+        let mut t_leaf = start;
         while !todo.is_empty() {
             let t_lookups = Instant::now();
-            // Batches of lookups, a few per thread and timed as a whole.
-            let batch = (todo.len() / (16 * rayon::current_num_threads())).clamp(16, 1024);
-            let looked: Vec<(Vec<(usize, Lookup)>, Counters)> = todo
-                .par_chunks(batch)
-                .map(|batch| {
-                    let (t0, mut c, mut scratch) = (Instant::now(), Counters::default(), LookupScratch::default());
-                    let found = batch
-                        .iter()
-                        .map(|&i| {
-                            let layers = LayeredCache { cache, overlay: overlays.get(&block(i)) };
-                            let pixel = chunk.pixel_samples(i);
-                            (i, self.look_up_layered(layers, params, &samples[i], pixel, &mut scratch, &mut c))
-                        })
-                        .collect();
-                    c.lookup_seconds += t0.elapsed().as_secs_f64();
-                    (found, c)
-                })
-                .collect();
             let mut misses = Vec::new();
-            let mut busy = 0.0;
-            for (found, c) in looked {
-                counters.add(&c);
-                busy += c.lookup_seconds;
-                for (i, found) in found {
-                    match found {
-                        Lookup::Found(sh) => shaded[i] = sh,
-                        Lookup::Miss(hit, refused) => misses.push((i, hit, refused)),
-                        Lookup::None => {}
-                    }
+            for &i in &todo {
+                let layers = LayeredCache { cache, overlay: overlay.as_ref() };
+                let pixel = chunk.pixel_samples(i);
+                match self.look_up_layered(layers, params, &samples[i], pixel, &mut scratch, counters) {
+                    Lookup::Found(sh) => out.shaded[i] = sh,
+                    Lookup::Miss(hit, refused) => misses.push((i, hit, refused)),
+                    Lookup::None => {}
                 }
             }
-            phases.lookups.add(t_lookups.elapsed().as_secs_f64(), busy);
+            counters.lookup_seconds += t_lookups.elapsed().as_secs_f64();
             round += 1;
             let (leaders, followers) = if round > MAX_DEFERRAL_ROUNDS {
                 (misses, Vec::new())
             } else {
-                split_leaders(misses, samples, spacing, block)
+                split_leaders(misses, samples, spacing, |_| 0)
             };
+            *busy += t_leaf.elapsed().as_secs_f64();
             // The round's gathers side by side, each one's strata split in blocks over the pool,
-            // so that a round with a handful of leaders still keeps every thread busy.
-            let gather = |&(i, hit, refused): &Miss, threads: GatherThreads<'_, 'a>| {
+            // so that a round with a handful of leaders still keeps every thread busy (their
+            // tracing is timed as gather work where it runs).
+            let gather = |&(i, hit, refused): &Miss| {
                 let mut c = Counters::default();
-                (i, self.create(chunk, i, &hit, refused, threads, &mut c), c)
+                (i, self.create(chunk, i, &hit, refused, GatherThreads::Rayon, &mut c), c)
             };
-            let t_gathers = Instant::now();
-            let records: Vec<(usize, Record, Counters)> =
-                leaders.par_iter().with_max_len(1).map(|l| gather(l, GatherThreads::Rayon)).collect();
-            let busy = records.iter().map(|r| r.2.gather_busy_seconds).sum();
-            phases.gathers.add(t_gathers.elapsed().as_secs_f64(), busy);
+            let records: Vec<(usize, Record, Counters)> = leaders.par_iter().with_max_len(1).map(gather).collect();
+            t_leaf = Instant::now();
             // Leaders are in sample order, which is canonical (raster) order inside a block.
             for (i, record, c) in records {
                 counters.add(&c);
-                shaded[i] = Shaded::own(&record);
-                overlays
-                    .entry(block(i))
-                    .or_insert_with(|| {
+                out.shaded[i] = Shaded::own(&record);
+                overlay
+                    .get_or_insert_with(|| {
                         Cache::new(self.world.bounds, self.settings.max_error, self.settings.neighbour_clamp)
                     })
                     .insert_over(Some(cache), record);
-                pending.push((key(i), record));
+                let key = chunk.pixel_of(i) as u64 * chunk.spp as u64 + chunk.sample_of(i) as u64;
+                out.records.push(RoundRecord { round, sample: i, key, record });
             }
             todo = followers.into_iter().map(|(i, _, _)| i).collect();
         }
-        (shaded, pending)
+        *busy += t_leaf.elapsed().as_secs_f64();
+        out
     }
+}
+
+/// What the rounds of one block of a snapshot pass made ([`Context::snapshot_block`]).
+pub struct BlockRounds {
+    /// Each camera sample's value.
+    pub shaded: Vec<Shaded>,
+    /// The block's new records, in round and sample order.
+    pub records: Vec<RoundRecord>,
+}
+
+/// A record a snapshot pass made, with where it stands in the pass's record order: by round,
+/// then by sample.
+pub struct RoundRecord {
+    /// The round that made it (from 1).
+    pub round: u32,
+    /// The sample it was made at, an index into its block's samples.
+    pub sample: usize,
+    /// The pass's merge key: pixel·spp + sample.
+    pub key: u64,
+    pub record: Record,
 }
 
 /// Pixel balls wider than this many frontal pixel footprints are not shared (a pixel across a
@@ -487,32 +490,42 @@ fn split_leaders(
 
 /// After a [`PassKind::Reshade`] pass's merge: looks the samples that needed irradiance up
 /// again in the merged cache, in parallel; returns (sample, new value) for those whose value
-/// changed, in sample order.
+/// changed, in sample order, and the thread-seconds the lookups took.
 pub fn reshade(
     ctx: &Context,
     cache: &Cache,
     params: &LookupParams,
     revisit: &[Revisit],
     counters: &mut Counters,
-) -> Vec<(usize, Shaded)> {
-    let again: Vec<(Option<Shaded>, Counters)> = revisit
-        .par_iter()
-        .map_init(LookupScratch::default, |scratch, r| {
-            let s = &r.hit;
-            let mut c = Counters::default();
-            let found = match ctx.look_up(cache, params, s, &[], scratch, &mut c) {
-                Lookup::Found(sh) => Some(sh),
-                _ => None,
-            };
+) -> (Vec<(usize, Shaded)>, f64) {
+    /// Samples a task looks up (timed as a whole).
+    const BATCH: usize = 256;
+    let again: Vec<(Vec<Option<Shaded>>, Counters)> = revisit
+        .par_chunks(BATCH)
+        .map(|batch| {
+            let (t0, mut c, mut scratch) = (Instant::now(), Counters::default(), LookupScratch::default());
+            let found = batch
+                .iter()
+                .map(|r| match ctx.look_up(cache, params, &r.hit, &[], &mut scratch, &mut c) {
+                    Lookup::Found(sh) => Some(sh),
+                    _ => None,
+                })
+                .collect();
+            c.lookup_seconds += t0.elapsed().as_secs_f64();
             (found, c)
         })
         .collect();
     let mut changed = Vec::new();
-    for (k, (r, (new, c))) in revisit.iter().zip(again).enumerate() {
-        counters.add(&c);
+    let mut busy = 0.0;
+    let found = again.iter().flat_map(|(found, _)| found);
+    for (k, (r, new)) in revisit.iter().zip(found).enumerate() {
         if let Some(new) = new.filter(|n| *n != r.old) {
             changed.push((k, new));
         }
     }
-    changed
+    for (_, c) in &again {
+        counters.add(c);
+        busy += c.lookup_seconds;
+    }
+    (changed, busy)
 }

@@ -36,50 +36,29 @@ impl PixelSurface {
     }
 }
 
+/// What pixel selection reads: the earlier passes' surfaces and sums, and the tolerance on
+/// the neighbours' luminances.
+#[derive(Clone, Copy)]
+pub(super) struct SelectionInput<'s> {
+    pub world: &'s World,
+    pub sampler: Sampler,
+    pub spp: u32,
+    pub surfaces: &'s [PixelSurface],
+    pub sums: &'s [PixelSum],
+    pub tolerance: f32,
+}
+
 /// Pixel selection (Akimoto, Mase & Suenaga 1991, "Pixel-selected ray tracing"): splits the
 /// pixels of a psr level into those interpolated from their already-shaded neighbours and
-/// those to shade. A pixel is interpolated when its four neighbours ([`selection_neighbours`]) are
-/// all inside the image and hit one surface (or all missed), their luminances lie within `tolerance` of their mean, and its own
-/// first primary ray hits that surface too — the check that keeps thin objects between lattice
-/// points from being interpolated away. Returns (interpolated pixel with its neighbours, pixels
-/// to shade) and the primary rays traced.
+/// those to shade, in parallel ([`select_pixel`] for each). Returns (interpolated pixel with
+/// its neighbours, pixels to shade) and the primary rays traced.
 #[allow(clippy::type_complexity)]
-pub(super) fn select_pixels(
-    world: &World,
-    sampler: Sampler,
-    pixels: &[u32],
-    spp: u32,
-    surfaces: &[PixelSurface],
-    sums: &[PixelSum],
-    tolerance: f32,
-) -> (Vec<(u32, Vec<u32>)>, Vec<u32>, u64) {
-    let w = world.camera.width();
-    let h = world.camera.height();
+pub(super) fn select_pixels(input: SelectionInput, pixels: &[u32]) -> (Vec<(u32, Vec<u32>)>, Vec<u32>, u64) {
     let decided: Vec<(u32, Option<Vec<u32>>, u64)> = pixels
         .par_iter()
         .map(|&p| {
-            let ns: Vec<u32> =
-                selection_neighbours(p % w, p / w, w, h, PSR_STRIDE).into_iter().map(|(x, y)| y * w + x).collect();
-            let surface = ns.first().map(|&n| surfaces[n as usize]);
-            // All four neighbours, inside the image: a pixel in the band past the last lattice
-            // row or column has neighbours on one side only, and "interpolating" from them
-            // extrapolates across whatever lies between them and the border.
-            let agree = ns.len() == 4
-                && matches!(surface, Some(PixelSurface::Miss | PixelSurface::Surface(_)))
-                && ns.iter().all(|&n| Some(surfaces[n as usize]) == surface);
-            if !agree {
-                return (p, None, 0);
-            }
-            let lum: Vec<f32> = ns.iter().map(|&n| luminance(sums[n as usize].color)).collect();
-            let mean = lum.iter().sum::<f32>() / lum.len() as f32;
-            if lum.iter().any(|l| (l - mean).abs() > tolerance * mean.max(1e-4)) {
-                return (p, None, 0);
-            }
-            let (raster, _) =
-                camera_sample(world, sampler, PixelSample { pixel: Pixel::of_index(p, w), index: 0, spp });
-            let mut tracer = world.tracer();
-            let own = PixelSurface::of_hit(&tracer.intersect(&world.camera.ray(raster), Coherence::Coherent));
-            (p, (Some(own) == surface).then_some(ns), tracer.rays)
+            let (ns, rays) = select_pixel(input, p);
+            (p, ns, rays)
         })
         .collect();
     let rays = decided.iter().map(|d| d.2).sum();
@@ -91,6 +70,38 @@ pub(super) fn select_pixels(
         }
     }
     (selected, shade, rays)
+}
+
+/// Whether pixel `p` is interpolated: when its four neighbours ([`selection_neighbours`]) are
+/// all inside the image and hit one surface (or all missed), their luminances lie within the
+/// tolerance of their mean, and its own first primary ray hits that surface too — the check
+/// that keeps thin objects between lattice points from being interpolated away. Returns the
+/// neighbours to interpolate from (`None`: shade it) and the primary rays traced.
+pub(super) fn select_pixel(input: SelectionInput, p: u32) -> (Option<Vec<u32>>, u64) {
+    let SelectionInput { world, sampler, spp, surfaces, sums, tolerance } = input;
+    let w = world.camera.width();
+    let h = world.camera.height();
+    let ns: Vec<u32> =
+        selection_neighbours(p % w, p / w, w, h, PSR_STRIDE).into_iter().map(|(x, y)| y * w + x).collect();
+    let surface = ns.first().map(|&n| surfaces[n as usize]);
+    // All four neighbours, inside the image: a pixel in the band past the last lattice
+    // row or column has neighbours on one side only, and "interpolating" from them
+    // extrapolates across whatever lies between them and the border.
+    let agree = ns.len() == 4
+        && matches!(surface, Some(PixelSurface::Miss | PixelSurface::Surface(_)))
+        && ns.iter().all(|&n| Some(surfaces[n as usize]) == surface);
+    if !agree {
+        return (None, 0);
+    }
+    let lum: Vec<f32> = ns.iter().map(|&n| luminance(sums[n as usize].color)).collect();
+    let mean = lum.iter().sum::<f32>() / lum.len() as f32;
+    if lum.iter().any(|l| (l - mean).abs() > tolerance * mean.max(1e-4)) {
+        return (None, 0);
+    }
+    let (raster, _) = camera_sample(world, sampler, PixelSample { pixel: Pixel::of_index(p, w), index: 0, spp });
+    let mut tracer = world.tracer();
+    let own = PixelSurface::of_hit(&tracer.intersect(&world.camera.ray(raster), Coherence::Coherent));
+    ((Some(own) == surface).then_some(ns), tracer.rays)
 }
 
 /// A pixel's sums as the mean of its neighbours' (pixel selection).
