@@ -233,18 +233,20 @@ impl EdgeMask {
         // px0..=px1 × py0..=py1.
         let (px0, px1) = ((bounds.x0 as i64 - r).max(0), (bounds.x1 as i64 + r).min(w));
         let (py0, py1) = ((bounds.y0 as i64 - r).max(0), (bounds.y1 as i64 + r).min(h));
-        let cw = (px1 - px0 + 1) as usize;
-        // Each loop writes its rows in place (no per-row vectors collected and concatenated).
-        let mut corners: Vec<Option<Corner>> = vec![None; (py1 - py0 + 1) as usize * cw];
-        corners.par_chunks_mut(cw).enumerate().for_each(|(row, out)| {
-            busy_in(&busy, || {
-                let (mut tracer, cy) = (world.tracer(), py0 + row as i64);
-                for (slot, cx) in out.iter_mut().zip(px0..=px1) {
-                    *slot = corner_with(&mut tracer, Vec2::new(cx as f32, cy as f32));
-                }
+        // The corners row by row, each row made (memory included) by the thread that traces
+        // it: one image-sized buffer filled first would be written by one thread alone.
+        let corners: Vec<Vec<Option<Corner>>> = (py0..py1 + 1)
+            .into_par_iter()
+            .map(|cy| {
+                busy_in(&busy, || {
+                    let mut tracer = world.tracer();
+                    (px0..=px1).map(|cx| corner_with(&mut tracer, Vec2::new(cx as f32, cy as f32))).collect()
+                })
             })
-        });
-        let at = |cx: i64, cy: i64| &corners[(cy - py0) as usize * cw + (cx - px0) as usize];
+            .collect();
+        let at = |cx: i64, cy: i64| &corners[(cy - py0) as usize][(cx - px0) as usize];
+        // The next loops write their rows in place (no per-row vectors collected and
+        // concatenated).
         let raw = |x: i64, y: i64| pixel_flags([at(x, y), at(x + 1, y), at(x, y + 1), at(x + 1, y + 1)]);
         let pw = (px1 - px0) as usize;
         let mut grown: Vec<(bool, bool, bool)> = vec![(false, false, false); (py1 - py0) as usize * pw];

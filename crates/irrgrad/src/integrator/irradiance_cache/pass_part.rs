@@ -365,9 +365,11 @@ impl ImageInProgress {
     /// An empty frame of `pixels` pixels; `selection`: keep the pixels' surfaces for pixel
     /// selection.
     pub(super) fn new(pixels: usize, selection: bool, order: &'static str) -> ImageInProgress {
+        // Filled in parallel: an image's sums written by one thread (its memory faulted in page
+        // by page) would keep the others waiting.
         ImageInProgress {
-            sums: vec![PixelSum::default(); pixels],
-            surfaces: vec![PixelSurface::Pending; if selection { pixels } else { 0 }],
+            sums: (0..pixels).into_par_iter().map(|_| PixelSum::default()).collect(),
+            surfaces: (0..if selection { pixels } else { 0 }).into_par_iter().map(|_| PixelSurface::Pending).collect(),
             counters: Counters::default(),
             stats: CacheStats { order, ..Default::default() },
             rays: 0,
