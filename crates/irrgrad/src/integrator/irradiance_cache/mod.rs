@@ -14,10 +14,14 @@
 //! environment_on_miss = true)`, so the cache converges to the path tracer with
 //! `max_bounces = bounces`.
 //!
-//! Each pass of the fill order ([`crate::cache::order`]) is processed in chunks of pixels:
-//! (1) the chunk's camera hits and direct light, in parallel (they do not depend on the cache);
-//! (2) its lookups by the pass's runner (`passes.rs`). Pixels accumulate as they are shaded, so
-//! memory is O(pixels) whatever the samples per pixel. A reshade pass (the prepass's shading
+//! Each pass of the fill order ([`crate::cache::order`]) is processed in chunks of pixels. In
+//! a sequential or shared pass: (1) the chunk's camera hits and direct light, in parallel (they
+//! do not depend on the cache); (2) its lookups by the pass's runner (`passes.rs`). In a
+//! snapshot pass the chunk's 32×32 pass blocks run side by side, each from its camera samples
+//! through its deferral rounds to its pixels' sums on one task (its gathers split over the
+//! pool): blocks do not see each other's records before the merge, so no thread waits for
+//! another between a block's steps or rounds. Pixels accumulate as they are shaded, so memory
+//! is O(pixels) whatever the samples per pixel. A reshade pass (the prepass's shading
 //! pass) looks its samples up again after its merge and re-shades those that changed. Every
 //! random number comes from a hash of logical indices, so images and records are the same for
 //! any thread count (except the shared-cache benchmark arms).
