@@ -204,6 +204,11 @@ impl PassRun<'_> {
         order.sort_unstable_by_key(|&k| (records[k].0, records[k].1));
         let made: Vec<Record> = done.iter().flat_map(|b| b.records.iter().map(|r| r.record)).collect();
         part.records.extend(order.into_iter().map(|k| (records[k].2, made[k])));
+        // Sized once: a pass's pixels grown block by block would be copied at every doubling.
+        let count = |f: fn(&PixelsOut) -> usize| done.iter().map(|b| f(&b.interpolated) + f(&b.shaded)).sum::<usize>();
+        part.pixels.reserve(count(|o| o.pixels.len()));
+        part.surfaces.reserve(count(|o| o.surfaces.len()));
+        part.revisit.reserve(count(|o| o.revisit.len()));
         for b in &done {
             part.pixels.extend_from_slice(&b.interpolated.pixels);
             part.surfaces.extend_from_slice(&b.interpolated.surfaces);
