@@ -178,32 +178,31 @@ impl PassRun<'_> {
     /// blocks side by side, each taken from pixel selection through its camera samples and
     /// its rounds ([`Context::snapshot_block`]) to its pixels' sums on the thread that picked
     /// it up, so no thread waits for another between those steps or between rounds. The
-    /// blocks' parts are then joined in the order the chunk's steps made them one after
-    /// another before: pixels in chunk order, records by round and then by sample.
+    /// blocks' parts are joined as rounds over the whole chunk would order them (the order of
+    /// `irrgrad farm`'s part files): pixels in chunk order, records by round, then by sample.
     fn run_blocks(&self, ctx: &Context, cache: &Cache, chunk_of_pass: &[u32], part: &mut PassPart) {
         let width = ctx.world.camera.width();
         let start = Instant::now();
         let blocks = block_runs(chunk_of_pass, width);
-        let done: Vec<BlockPart> = blocks.par_iter().with_max_len(1).map(|b| self.run_block(ctx, cache, b)).collect();
+        let mut done: Vec<BlockPart> =
+            blocks.par_iter().with_max_len(1).map(|b| self.run_block(ctx, cache, b)).collect();
         let wall = start.elapsed().as_secs_f64();
         let mut busy = OverlappedBusy::default();
         let mut records = Vec::new();
         let mut offset = 0;
-        for b in &done {
+        for b in &mut done {
             busy.add(&b.busy);
             busy.gathers += b.counters.gather_busy_seconds;
             part.counters.add(&b.counters);
             part.rays += b.rays;
             part.selected += b.interpolated.pixels.len() as u64;
-            records.extend(b.records.iter().map(|r| (r.round, offset + r.sample, r.key)));
+            // Each record's sample as an index into the chunk's samples.
+            records.extend(b.records.drain(..).map(|r| RoundRecord { sample: offset + r.sample, ..r }));
             offset += b.samples;
         }
         part.camera_seconds += busy.add_to(&mut part.phases, wall);
-        // Old and new: records by round, then by sample index in the chunk.
-        let mut order: Vec<usize> = (0..records.len()).collect();
-        order.sort_unstable_by_key(|&k| (records[k].0, records[k].1));
-        let made: Vec<Record> = done.iter().flat_map(|b| b.records.iter().map(|r| r.record)).collect();
-        part.records.extend(order.into_iter().map(|k| (records[k].2, made[k])));
+        records.sort_unstable_by_key(|r| (r.round, r.sample));
+        part.records.extend(records.into_iter().map(|r| (r.key, r.record)));
         // Sized once: a pass's pixels grown block by block would be copied at every doubling.
         let count = |f: fn(&PixelsOut) -> usize| done.iter().map(|b| f(&b.interpolated) + f(&b.shaded)).sum::<usize>();
         part.pixels.reserve(count(|o| o.pixels.len()));
