@@ -43,8 +43,9 @@ pub struct Context<'a> {
     /// The image's adaptive sampling (edge, outline and penumbra pixels, whose camera samples'
     /// direct part takes more sub-pixel positions or light samples), as the cache takes it.
     pub adaptive: AdaptiveSampling,
-    /// The camera samples of the chunk being run, kept from chunk to chunk (and pass to pass)
-    /// so that their memory is allocated once.
+    /// The camera samples of the sequential or shared chunk being run, kept from chunk to
+    /// chunk (and pass to pass) so that their memory is allocated once (a snapshot pass's
+    /// blocks keep their own).
     pub camera_samples: std::sync::Mutex<Vec<CameraHit>>,
     /// The frame's irradiance comes from bounce rays at every sample, no records (§3.11).
     pub bounce_frame: bool,
