@@ -138,21 +138,21 @@ fn next_event(
 fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
     let spread = if pixel.supersampled { -1.0 } else { CAMERA_SPREAD_SHARE };
     let lights = &tracer.world.lights;
+    if !lights.knows_spread() && !pixel.supersampled {
+        return camera_bvh_lights(tracer, pixel, hit, stream);
+    }
     let (u_pick, u_point) = (stream.next(), stream.next2());
     let set = stream.set2(2);
     let mut points = [set.point(0), set.point(1), Vec2::new(u_pick, u_point.y)];
     let mut chosen = [None; 3];
     let receiver = receiver_of(tracer.world, hit);
-    // A sampler that does not know the spread (the BVH) takes two lights, one where the pixel is
-    // supersampled: only those choices are made.
+    // A sampler that does not know the spread (the BVH) gets here only in a supersampled pixel,
+    // which takes one light: only that choice is made.
     let share = if lights.knows_spread() {
         pixel.lights.sample_rest_each(lights, receiver, &[points[0].x, points[1].x, u_pick], &mut chosen)
-    } else if pixel.supersampled {
+    } else {
         pixel.lights.sample_rest_each(lights, receiver, &[u_pick], &mut chosen[2..]);
         1.0
-    } else {
-        pixel.lights.sample_rest_each(lights, receiver, &[points[0].x, points[1].x], &mut chosen[..2]);
-        0.0
     };
     let count = if share > spread { 1 } else { 2 };
     if count == 1 {
@@ -163,6 +163,37 @@ fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &Surfa
         if let Some((id, probability, rest)) = *c {
             let light = &lights.lights[id.light as usize];
             let p = probability * count as f32;
+            sum += light_sample_radiance(tracer, hit, light, id.triangle, p, joint_point(rest, *u));
+        }
+    }
+    sum
+}
+
+/// Lights a camera hit chooses from the light BVH (in a pixel that is not supersampled): its
+/// choices are cheap where the pixel keeps the tree's node weights ([`crate::light::pixel`]),
+/// so a hit among many comparable lights buys its variance down with shadow rays. On the
+/// 2,000-quad scene of `bench --many-lights` (direct, 16 spp) relMSE 0.0153, 0.0075, 0.0057,
+/// 0.0044 for 1 to 4, at render-thread instructions 1 : 1.17 : 1.33 for 2 to 4
+/// (`docs/light-sampling.md`, "Kept node weights").
+pub const BVH_CAMERA_LIGHTS: u32 = 4;
+
+/// [`camera_chosen_lights`] for the light BVH outside a supersampled pixel:
+/// [`BVH_CAMERA_LIGHTS`] lights, each chosen by one point of a [`Stream::set2`] (the pixel's
+/// choices stay one stratified set) and weighted 1/[`BVH_CAMERA_LIGHTS`], each shadow-tested.
+/// The same five dimensions as the exhaustive sampler's choice (the first three drawn unread).
+fn camera_bvh_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let lights = &tracer.world.lights;
+    let _ = (stream.next(), stream.next2());
+    let set = stream.set2(BVH_CAMERA_LIGHTS);
+    let points: [Vec2; BVH_CAMERA_LIGHTS as usize] = std::array::from_fn(|j| set.point(j as u32));
+    let mut chosen = [None; BVH_CAMERA_LIGHTS as usize];
+    let receiver = receiver_of(tracer.world, hit);
+    pixel.lights.sample_rest_each(lights, receiver, &points.map(|u| u.x), &mut chosen);
+    let mut sum = Vec3::ZERO;
+    for (u, c) in points.iter().zip(&chosen) {
+        if let Some((id, probability, rest)) = *c {
+            let light = &lights.lights[id.light as usize];
+            let p = probability * BVH_CAMERA_LIGHTS as f32;
             sum += light_sample_radiance(tracer, hit, light, id.triangle, p, joint_point(rest, *u));
         }
     }

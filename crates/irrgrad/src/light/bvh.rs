@@ -365,10 +365,39 @@ struct WideNode {
     cos_theta_e: [f32; WIDTH],
     phi: [f32; WIDTH],
     two_sided: [f32; WIDTH],
+    /// For a node whose children are all rectangle lights ([`WideNode::planar`]): half of each
+    /// rectangle's edges, its L·A and A/π (the exhaustive sampler's importance of a planar
+    /// emitter, [`super::exhaustive`]).
+    half_x: [[f32; WIDTH]; 3],
+    half_y: [[f32; WIDTH]; 3],
+    power: [f32; WIDTH],
+    area_over_pi: [f32; WIDTH],
+    /// Every used lane is a leaf of one rectangle light: the lanes' importances are the
+    /// rectangles' own (tighter and cheaper than a bound's).
+    planar: bool,
     /// A node's index, or [`LEAF`] | a leaf's index.
     child: [u32; WIDTH],
     /// Lanes used.
     count: u32,
+}
+
+/// A rectangle light as a leaf's lane sees it ([`WideNode::planar`]).
+#[derive(Clone, Copy, Debug)]
+struct RectangleLane {
+    half_x: Vec3,
+    half_y: Vec3,
+    /// Largest channel of the radiance times the area.
+    power: f32,
+    area_over_pi: f32,
+}
+
+impl RectangleLane {
+    fn of(light: &Light) -> Option<RectangleLane> {
+        let Light::Area(a) = light else { return None };
+        let q = light.parallelogram().filter(|_| light.is_rectangle())?;
+        let power = a.radiance.max_element().max(0.0) * a.area();
+        Some(RectangleLane { half_x: 0.5 * q.ex, half_y: 0.5 * q.ey, power, area_over_pi: a.area() / PI })
+    }
 }
 
 impl WideNode {
@@ -390,6 +419,16 @@ impl WideNode {
         self.child[lane] = child;
     }
 
+    /// The rectangle of lane `lane`, a leaf of one rectangle light.
+    fn set_rectangle(&mut self, lane: usize, r: &RectangleLane) {
+        for axis in 0..3 {
+            self.half_x[axis][lane] = r.half_x[axis];
+            self.half_y[axis][lane] = r.half_y[axis];
+        }
+        self.power[lane] = r.power;
+        self.area_over_pi[lane] = r.area_over_pi;
+    }
+
     /// The importance of every child for a receiver at `p` (normal `n`; 0: any orientation):
     /// [`Importance::at`]'s arithmetic in lanes, branch-free, without trigonometry (the angle
     /// differences by their cosines and sines) and with one division.
@@ -404,44 +443,92 @@ impl WideNode {
 
     #[inline(always)]
     fn lanes<const ORIENTED: bool>(&self, p: Vec3, n: Vec3) -> [f32; WIDTH] {
-        // One step at a time over all lanes (each a short loop the compiler turns into packed
-        // instructions); selects and a max without f32::max's NaN rule.
+        let mut out = [0.0; WIDTH];
+        for (chunk, out) in out.chunks_exact_mut(CHUNK).enumerate() {
+            let values =
+                if self.planar { self.rectangles::<ORIENTED>(chunk * CHUNK, p, n) } else { self.chunk::<ORIENTED>(chunk * CHUNK, p, n) };
+            out.copy_from_slice(&values);
+        }
+        out
+    }
+
+    /// The importances of the [`CHUNK`] rectangle lights from lane `first` of a
+    /// [`WideNode::planar`] node: the exhaustive sampler's estimate of a planar emitter's
+    /// unoccluded irradiance, L·A·h_l·h̄_r / (d² (d² + A/π)) (module doc of
+    /// [`super::exhaustive`]), 0 exactly where the rectangle sends the receiver nothing.
+    #[inline(always)]
+    fn rectangles<const ORIENTED: bool>(&self, first: usize, p: Vec3, n: Vec3) -> [f32; CHUNK] {
+        let max = |a: f32, b: f32| if a > b { a } else { b };
+        let at = |a: &[f32; WIDTH]| -> [f32; CHUNK] { a[first..first + CHUNK].try_into().unwrap_or([0.0; CHUNK]) };
+        let (cx, cy, cz) = (at(&self.centre[0]), at(&self.centre[1]), at(&self.centre[2]));
+        let (wx, wy, wz) = (at(&self.w[0]), at(&self.w[1]), at(&self.w[2]));
+        let (hx, hy) = ([0, 1, 2].map(|a| at(&self.half_x[a])), [0, 1, 2].map(|a| at(&self.half_y[a])));
+        let (power, area_over_pi, two_sided) = (at(&self.power), at(&self.area_over_pi), at(&self.two_sided));
+        quad(|i| {
+            let (tx, ty, tz) = (p.x - cx[i], p.y - cy[i], p.z - cz[i]);
+            let d2 = tx * tx + ty * ty + tz * tz;
+            let h = wx[i] * tx + wy[i] * ty + wz[i] * tz;
+            let h_light = max(max(h, -h * two_sided[i]), 0.0);
+            let h_receiver = if ORIENTED {
+                let a = -(n.x * tx + n.y * ty + n.z * tz);
+                let b = (n.x * hx[0][i] + n.y * hx[1][i] + n.z * hx[2][i]).abs();
+                let c = (n.x * hy[0][i] + n.y * hy[1][i] + n.z * hy[2][i]).abs();
+                0.25 * (max(a + b + c, 0.0) + max(a + b - c, 0.0) + max(a - b + c, 0.0) + max(a - b - c, 0.0))
+            } else {
+                d2.sqrt()
+            };
+            let denominator = max(d2 * (d2 + area_over_pi[i]), f32::MIN_POSITIVE);
+            power[i] * h_light * h_receiver / denominator
+        })
+    }
+
+    /// [`WideNode::lanes`] for the [`CHUNK`] lanes from `first`: the whole formula a chunk at
+    /// a time, so that its values stay in registers (the same arithmetic a lane).
+    #[inline(always)]
+    fn chunk<const ORIENTED: bool>(&self, first: usize, p: Vec3, n: Vec3) -> [f32; CHUNK] {
+        // One step at a time over the chunk's lanes (each a short loop the compiler turns into
+        // packed instructions); selects and a max without f32::max's NaN rule.
         let pick = |c: bool, a: f32, b: f32| if c { a } else { b };
         let max0 = |a: f32| if a > 0.0 { a } else { 0.0 };
-        let tx = lanes(|i| p.x - self.centre[0][i]);
-        let ty = lanes(|i| p.y - self.centre[1][i]);
-        let tz = lanes(|i| p.z - self.centre[2][i]);
-        let d2 = lanes(|i| tx[i] * tx[i] + ty[i] * ty[i] + tz[i] * tz[i]);
-        let d = lanes(|i| d2[i].sqrt());
-        let inv_d = lanes(|i| pick(d2[i] > 0.0, 1.0 / d[i], 0.0));
-        let cos_w = lanes(|i| (self.w[0][i] * tx[i] + self.w[1][i] * ty[i] + self.w[2][i] * tz[i]) * inv_d[i]);
-        let cos_w = lanes(|i| pick(self.two_sided[i] > 0.5, cos_w[i].abs(), cos_w[i]));
-        let sin_w = lanes(|i| max0(1.0 - cos_w[i] * cos_w[i]).sqrt());
+        let at = |a: &[f32; WIDTH]| -> [f32; CHUNK] { a[first..first + CHUNK].try_into().unwrap_or([0.0; CHUNK]) };
+        let (cx, cy, cz) = (at(&self.centre[0]), at(&self.centre[1]), at(&self.centre[2]));
+        let (wx, wy, wz) = (at(&self.w[0]), at(&self.w[1]), at(&self.w[2]));
+        let (radius, radius2, inv_radius2) = (at(&self.radius), at(&self.radius2), at(&self.inv_radius2));
+        let (cos_o, sin_o, cos_e) = (at(&self.cos_theta_o), at(&self.sin_theta_o), at(&self.cos_theta_e));
+        let (phi, two_sided) = (at(&self.phi), at(&self.two_sided));
+        let tx = quad(|i| p.x - cx[i]);
+        let ty = quad(|i| p.y - cy[i]);
+        let tz = quad(|i| p.z - cz[i]);
+        let d2 = quad(|i| tx[i] * tx[i] + ty[i] * ty[i] + tz[i] * tz[i]);
+        let d = quad(|i| d2[i].sqrt());
+        let inv_d = quad(|i| pick(d2[i] > 0.0, 1.0 / d[i], 0.0));
+        let cos_w = quad(|i| (wx[i] * tx[i] + wy[i] * ty[i] + wz[i] * tz[i]) * inv_d[i]);
+        let cos_w = quad(|i| pick(two_sided[i] > 0.5, cos_w[i].abs(), cos_w[i]));
+        let sin_w = quad(|i| max0(1.0 - cos_w[i] * cos_w[i]).sqrt());
         // θ_b: the bounding sphere seen from p (everything when p is inside it).
-        let inside = lanes(|i| pick(d2[i] <= self.radius2[i], 1.0, 0.0));
-        let sin_b = lanes(|i| self.radius[i] * inv_d[i]);
-        let cos_b = lanes(|i| max0(1.0 - sin_b[i] * sin_b[i]).sqrt());
-        let cos_b = lanes(|i| pick(inside[i] > 0.5, -1.0, cos_b[i]));
-        let sin_b = lanes(|i| pick(inside[i] > 0.5, 0.0, sin_b[i]));
+        let inside = quad(|i| pick(d2[i] <= radius2[i], 1.0, 0.0));
+        let sin_b = quad(|i| radius[i] * inv_d[i]);
+        let cos_b = quad(|i| max0(1.0 - sin_b[i] * sin_b[i]).sqrt());
+        let cos_b = quad(|i| pick(inside[i] > 0.5, -1.0, cos_b[i]));
+        let sin_b = quad(|i| pick(inside[i] > 0.5, 0.0, sin_b[i]));
         // θ_x = max(0, θ_w − θ_o), then θ′ = max(0, θ_x − θ_b).
-        let (cos_o, sin_o) = (&self.cos_theta_o, &self.sin_theta_o);
-        let cos_x = lanes(|i| pick(cos_w[i] < cos_o[i], cos_w[i] * cos_o[i] + sin_w[i] * sin_o[i], 1.0));
-        let sin_x = lanes(|i| pick(cos_w[i] < cos_o[i], sin_w[i] * cos_o[i] - cos_w[i] * sin_o[i], 0.0));
-        let cos_p = lanes(|i| pick(cos_x[i] < cos_b[i], cos_x[i] * cos_b[i] + sin_x[i] * sin_b[i], 1.0));
-        let inv_d2 = lanes(|i| inv_d[i] * inv_d[i]);
-        let bound = lanes(|i| self.phi[i] * cos_p[i] * pick(inside[i] > 0.5, self.inv_radius2[i], inv_d2[i]));
-        let centre = lanes(|i| self.phi[i] * max0(cos_x[i]) * inv_d2[i]);
+        let cos_x = quad(|i| pick(cos_w[i] < cos_o[i], cos_w[i] * cos_o[i] + sin_w[i] * sin_o[i], 1.0));
+        let sin_x = quad(|i| pick(cos_w[i] < cos_o[i], sin_w[i] * cos_o[i] - cos_w[i] * sin_o[i], 0.0));
+        let cos_p = quad(|i| pick(cos_x[i] < cos_b[i], cos_x[i] * cos_b[i] + sin_x[i] * sin_b[i], 1.0));
+        let inv_d2 = quad(|i| inv_d[i] * inv_d[i]);
+        let bound = quad(|i| phi[i] * cos_p[i] * pick(inside[i] > 0.5, inv_radius2[i], inv_d2[i]));
+        let centre = quad(|i| phi[i] * max0(cos_x[i]) * inv_d2[i]);
         let (bound, centre) = if ORIENTED {
-            let cos_i = lanes(|i| -(n.x * tx[i] + n.y * ty[i] + n.z * tz[i]) * inv_d[i]);
-            let sin_i = lanes(|i| max0(1.0 - cos_i[i] * cos_i[i]).sqrt());
-            let cos_pi = lanes(|i| pick(cos_i[i] < cos_b[i], cos_i[i] * cos_b[i] + sin_i[i] * sin_b[i], 1.0));
-            (lanes(|i| bound[i] * max0(cos_pi[i])), lanes(|i| centre[i] * max0(cos_i[i])))
+            let cos_i = quad(|i| -(n.x * tx[i] + n.y * ty[i] + n.z * tz[i]) * inv_d[i]);
+            let sin_i = quad(|i| max0(1.0 - cos_i[i] * cos_i[i]).sqrt());
+            let cos_pi = quad(|i| pick(cos_i[i] < cos_b[i], cos_i[i] * cos_b[i] + sin_i[i] * sin_b[i], 1.0));
+            (quad(|i| bound[i] * max0(cos_pi[i])), quad(|i| centre[i] * max0(cos_i[i])))
         } else {
             (bound, centre)
         };
-        lanes(|i| {
+        quad(|i| {
             let blend = CENTRE_WEIGHT * centre[i] + (1.0 - CENTRE_WEIGHT) * bound[i];
-            pick(cos_p[i] > self.cos_theta_e[i], blend, 0.0)
+            pick(cos_p[i] > cos_e[i], blend, 0.0)
         })
     }
 
@@ -472,6 +559,19 @@ impl WideNode {
     }
 }
 
+/// Lanes [`WideNode::chunk`] evaluates together (one SSE register of f32).
+const CHUNK: usize = 4;
+
+/// One value a lane of a chunk.
+#[inline(always)]
+fn quad(f: impl Fn(usize) -> f32) -> [f32; CHUNK] {
+    let mut out = [0.0; CHUNK];
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = f(i);
+    }
+    out
+}
+
 /// One value a lane.
 #[inline(always)]
 fn lanes(f: impl Fn(usize) -> f32) -> [f32; WIDTH] {
@@ -486,6 +586,44 @@ fn lanes(f: impl Fn(usize) -> f32) -> [f32; WIDTH] {
 #[inline(always)]
 fn lane_sum(imp: &[f32; WIDTH]) -> f32 {
     imp.iter().fold(0.0, |s, &v| s + v)
+}
+
+/// The weights one node's children are chosen by at a receiver whose choices a pixel keeps
+/// ([`super::pixel`]): the children's importances there, with the used lanes of no importance
+/// given a reserve (every light that can reach a nearby hit keeps a positive probability), and
+/// their sum in lane order.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct NodeWeights {
+    pub weight: [f32; WIDTH],
+    /// Running sums of `weight` in lane order (the last is their total).
+    pub cumulative: [f32; WIDTH],
+    /// The last lane of positive weight (where a number rounded past the total falls).
+    pub last: u32,
+}
+
+impl NodeWeights {
+    fn total(&self) -> f32 {
+        self.cumulative[WIDTH - 1]
+    }
+
+    /// The lane whose interval of the running sums holds `u × total`, its probability and `u`
+    /// rescaled to that interval: the running sums counted, branch-free (a lane of no weight
+    /// is never chosen).
+    #[inline(always)]
+    fn choose(&self, u: f32) -> (usize, f32, f32) {
+        let total = self.total();
+        let target = u * total;
+        let below = self.cumulative.iter().fold(0u32, |k, &c| k + u32::from(c <= target));
+        let lane = below.min(self.last) as usize;
+        let lo = if lane == 0 { 0.0 } else { self.cumulative[lane - 1] };
+        let w = self.weight[lane];
+        (lane, w / total, ((target - lo) / w).clamp(0.0, ONE_MINUS_EPSILON))
+    }
+}
+
+/// Where a walk by kept weights ([`LightBvh::sample_by`]) reads each node's [`NodeWeights`].
+pub(super) trait NodeWeightSource {
+    fn node(&mut self, bvh: &LightBvh, node: u32) -> &NodeWeights;
 }
 
 /// A leaf: the units `first .. first + count` of `leaf_units`.
@@ -517,6 +655,8 @@ pub struct LightBvh {
     first_unit: Vec<u32>,
     /// Lights outside the tree (distant), chosen uniformly against it.
     infinite: Vec<u32>,
+    /// The rectangle of each unit that is a whole rectangle light (for the leaves' lanes).
+    unit_rectangle: Vec<Option<RectangleLane>>,
 }
 
 /// Trail entries a `pmf` keeps on the stack (deeper trees, which only degenerate splits make,
@@ -542,6 +682,7 @@ impl LightBvh {
             for triangle in parts {
                 let unit = bvh.units.len() as u32;
                 bvh.units.push(LightId { light: i, triangle });
+                bvh.unit_rectangle.push(if triangle.is_none() { RectangleLane::of(light) } else { None });
                 bvh.leaf_of_unit.push(NONE);
                 let bounds = unit_bounds(light, triangle).filter(|b| b.phi > 0.0);
                 bvh.unit_phi.push(bounds.map_or(0.0, |b| b.phi));
@@ -578,6 +719,124 @@ impl LightBvh {
     /// Lights outside the tree.
     pub fn infinite_count(&self) -> usize {
         self.infinite.len()
+    }
+
+    /// Nodes of the walked tree (what a pixel's kept choices index).
+    pub(super) fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// The weights of node `node`'s children at a kept receiver at `p` with normal `n`
+    /// ([`NodeWeights`]): the used lanes of no importance (or a non-finite one) share
+    /// `reserve` of the node's weight, evenly; where no lane has importance, every used lane
+    /// weighs 1.
+    pub(super) fn kept_weights(&self, node: u32, p: Vec3, n: Vec3, reserve: f32) -> NodeWeights {
+        let wide = &self.nodes[node as usize];
+        let imp = wide.importances(p, n);
+        let used = wide.count as usize;
+        // Branch-free over the lanes: the positive finite importances, and the used lanes
+        // without one.
+        let kept = lanes(|i| if (imp[i] > 0.0) & (imp[i] < f32::INFINITY) { imp[i] } else { 0.0 });
+        let empty = lanes(|i| if (i < used) & (kept[i] == 0.0) { 1.0 } else { 0.0 });
+        let (sum, zeros) = (lane_sum(&kept), lane_sum(&empty));
+        let weight = if sum > 0.0 && sum < f32::INFINITY {
+            let share = if zeros > 0.0 { reserve / (1.0 - reserve) * sum / zeros } else { 0.0 };
+            lanes(|i| kept[i] + share * empty[i])
+        } else {
+            lanes(|i| if i < used { 1.0 } else { 0.0 })
+        };
+        let mut cumulative = [0.0; WIDTH];
+        let mut running = 0.0;
+        for (c, &w) in cumulative.iter_mut().zip(&weight) {
+            running += w;
+            *c = running;
+        }
+        let last = weight.iter().rposition(|&w| w > 0.0).unwrap_or(0) as u32;
+        NodeWeights { weight, cumulative, last }
+    }
+
+    /// Whether a pixel may keep this tree's choices: it has a tree and no light outside it
+    /// (whose odds against the tree follow the receiver's root importances).
+    pub(super) fn keeps(&self) -> bool {
+        !self.nodes.is_empty() && self.infinite.is_empty()
+    }
+
+    /// The walk of [`LightBvh::sample_rest`] with each node's children chosen by `weights`
+    /// (a kept receiver's, [`LightBvh::kept_weights`]) instead of the hit's own importances;
+    /// only for a tree that [`LightBvh::keeps`].
+    pub(super) fn sample_by(&self, mut u: f32, weights: &mut impl NodeWeightSource) -> Option<(LightId, f32, f32)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let (mut pmf, mut node) = (1.0f32, 0u32);
+        let leaf = loop {
+            let (lane, p_lane, rest) = weights.node(self, node).choose(u);
+            pmf *= p_lane;
+            u = rest;
+            let child = self.nodes[node as usize].child[lane];
+            if child & LEAF != 0 {
+                break self.leaves[(child & !LEAF) as usize];
+            }
+            node = child;
+        };
+        let list = &self.leaf_units[leaf.first as usize..(leaf.first + leaf.count) as usize];
+        if let [unit] = list {
+            return Some((self.units[*unit as usize], pmf, u));
+        }
+        let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
+        let (j, rest) = choose_by_weight(list.iter().map(|&k| self.unit_phi[k as usize]), total, u)?;
+        let pick = list[j] as usize;
+        Some((self.units[pick], pmf * (self.unit_phi[pick] / total), rest))
+    }
+
+    /// The probability that [`LightBvh::sample_by`] with the same `weights` returns `id` (of
+    /// `light`; a triangle light named as a whole: the sum over its triangles), retracing the
+    /// choices with its arithmetic.
+    pub(super) fn pmf_by(&self, id: LightId, light: &Light, weights: &mut impl NodeWeightSource) -> f32 {
+        let Some(&first) = self.first_unit.get(id.light as usize) else { return 0.0 };
+        if first == NONE {
+            return 0.0;
+        }
+        let mut unit = |t: usize| self.unit_pmf_by(first as usize + t, weights);
+        match (light.triangle_count(), id.triangle) {
+            (0, _) => unit(0),
+            (count, Some(t)) if (t as usize) < count => unit(t as usize),
+            (_, Some(_)) => 0.0,
+            (count, None) => (0..count).map(unit).sum(),
+        }
+    }
+
+    /// [`LightBvh::unit_pmf`] by `weights`.
+    fn unit_pmf_by(&self, unit: usize, weights: &mut impl NodeWeightSource) -> f32 {
+        let leaf = self.leaf_of_unit[unit];
+        if leaf == NONE {
+            return 0.0;
+        }
+        let mut stack = [(0u32, 0u8); TRAIL];
+        let mut deep = Vec::new();
+        let mut depth = 0;
+        let mut at = self.leaf_parent[leaf as usize];
+        while at.0 != NONE {
+            if depth < TRAIL {
+                stack[depth] = at;
+            } else {
+                deep.push(at);
+            }
+            depth += 1;
+            at = self.node_parent[at.0 as usize];
+        }
+        let mut pmf = 1.0f32;
+        for &(node, lane) in deep.iter().rev().chain(stack[..depth.min(TRAIL)].iter().rev()) {
+            let w = weights.node(self, node);
+            pmf *= w.weight[lane as usize] / w.total();
+        }
+        let l = self.leaves[leaf as usize];
+        if l.count == 1 {
+            return pmf;
+        }
+        let list = &self.leaf_units[l.first as usize..(l.first + l.count) as usize];
+        let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
+        pmf * (self.unit_phi[unit] / total)
     }
 
     /// Builds the binary subtree of `items` into `binary` (leaves into `self.leaves`); returns
@@ -622,17 +881,28 @@ impl LightBvh {
         let index = self.nodes.len() as u32;
         self.nodes.push(WideNode { count: kids.len() as u32, ..WideNode::default() });
         self.node_parent.push(parent);
+        let mut planar = true;
         for (lane, &kid) in kids.iter().enumerate() {
             let node = &binary[kid as usize];
             let child = match node.kind {
                 BinaryKind::Leaf(leaf) => {
                     self.leaf_parent[leaf as usize] = (index, lane as u8);
+                    let l = self.leaves[leaf as usize];
+                    let rectangle = self.unit_rectangle[self.leaf_units[l.first as usize] as usize];
+                    match rectangle.filter(|_| l.count == 1) {
+                        Some(r) => self.nodes[index as usize].set_rectangle(lane, &r),
+                        None => planar = false,
+                    }
                     LEAF | leaf
                 }
-                BinaryKind::Interior(..) => self.collapse(binary, kid, (index, lane as u8)),
+                BinaryKind::Interior(..) => {
+                    planar = false;
+                    self.collapse(binary, kid, (index, lane as u8))
+                }
             };
             self.nodes[index as usize].set_lane(lane, &node.bounds, child);
         }
+        self.nodes[index as usize].planar = planar;
         index
     }
 

@@ -15,7 +15,7 @@
 //! reserve. A hit that no kept receiver serves, in a pixel that keeps all it may, takes its own
 //! exact pass. The kept state is the pixel's alone and its samples run in order on one thread,
 //! so images stay the same for any thread count.
-use super::bvh::{choose_by_weight, ONE_MINUS_EPSILON};
+use super::bvh::{choose_by_weight, LightBvh, NodeWeightSource, NodeWeights, ONE_MINUS_EPSILON};
 use super::{LightId, LightSamplerKind, LightSet};
 use glam::Vec3;
 
@@ -61,7 +61,8 @@ impl Receiver {
 /// surfaces, a curved or grazing surface several normals and places.
 const KEPT_RECEIVERS: usize = 4;
 
-/// The smooth lights' importances kept at one receiver.
+/// The smooth lights' importances kept at one receiver (the exhaustive sampler), or the light
+/// BVH's node weights evaluated there so far (`tree`).
 #[derive(Clone, Debug)]
 struct Kept {
     receiver: Receiver,
@@ -70,6 +71,86 @@ struct Kept {
     smooth: Vec<f32>,
     cumulative: Vec<f32>,
     largest: f32,
+    tree: TreeMemo,
+}
+
+/// Whose choices a pixel keeps: the exhaustive sampler's importances of every smooth light, or
+/// the light BVH's node weights, each evaluated once a receiver (the nodes a walk reaches, when
+/// it first reaches them).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum KeptSampler {
+    Exhaustive,
+    Bvh,
+}
+
+/// No weights kept for a node yet.
+const NOT_KEPT: u32 = u32::MAX;
+
+/// The light BVH's node weights at one kept receiver ([`LightBvh::kept_weights`]), evaluated
+/// when a walk first reaches a node and kept for the pixel's later walks: a function of the
+/// receiver and the node alone, so a walk and the pmf that retraces it read the same weights
+/// whenever each was evaluated.
+#[derive(Clone, Debug, Default)]
+struct TreeMemo {
+    /// Index into `weights` of each node of the tree, or [`NOT_KEPT`].
+    slot_of_node: Vec<u32>,
+    /// The nodes evaluated, and their weights.
+    nodes: Vec<u32>,
+    weights: Vec<NodeWeights>,
+}
+
+impl TreeMemo {
+    /// Forgets every node's weights (for a tree of `node_count` nodes).
+    fn reset(&mut self, node_count: usize) {
+        if self.slot_of_node.len() == node_count {
+            for &node in &self.nodes {
+                self.slot_of_node[node as usize] = NOT_KEPT;
+            }
+        } else {
+            self.slot_of_node = vec![NOT_KEPT; node_count];
+        }
+        self.nodes.clear();
+        self.weights.clear();
+    }
+
+}
+
+/// A kept receiver's node weights as a walk reads them: evaluated and kept on first use.
+struct Keeping<'a> {
+    memo: &'a mut TreeMemo,
+    at: &'a Receiver,
+}
+
+impl NodeWeightSource for Keeping<'_> {
+    #[inline]
+    fn node(&mut self, bvh: &LightBvh, node: u32) -> &NodeWeights {
+        let memo = &mut *self.memo;
+        let mut slot = memo.slot_of_node[node as usize];
+        if slot == NOT_KEPT {
+            slot = memo.weights.len() as u32;
+            memo.weights.push(bvh.kept_weights(node, self.at.position, self.at.normal, RESERVE));
+            memo.slot_of_node[node as usize] = slot;
+            memo.nodes.push(node);
+        }
+        &memo.weights[slot as usize]
+    }
+}
+
+/// A kept receiver's node weights as a pmf reads them: the kept ones, else evaluated (the
+/// same weights) and not kept.
+struct Peeking<'a> {
+    memo: &'a TreeMemo,
+    at: &'a Receiver,
+    scratch: Option<NodeWeights>,
+}
+
+impl NodeWeightSource for Peeking<'_> {
+    fn node(&mut self, bvh: &LightBvh, node: u32) -> &NodeWeights {
+        match self.memo.slot_of_node.get(node as usize) {
+            Some(&slot) if slot != NOT_KEPT => &self.memo.weights[slot as usize],
+            _ => self.scratch.insert(bvh.kept_weights(node, self.at.position, self.at.normal, RESERVE)),
+        }
+    }
 }
 
 /// The importances kept for the camera samples of one pixel (module doc). Inactive (every hit
@@ -111,9 +192,9 @@ impl PixelLights {
         out: &mut [Option<(LightId, f32, Option<f32>)>],
     ) -> f32 {
         let Receiver { position, normal, .. } = receiver;
-        if !Self::usable(self.active, lights) {
+        let Some(sampler) = Self::keeping(self.active, lights) else {
             return lights.sample_rest_each(position, normal, u, out);
-        }
+        };
         let slot = match self.reaching(&receiver) {
             Some(slot) => {
                 self.reused += 1;
@@ -121,13 +202,23 @@ impl PixelLights {
             }
             None if self.used < KEPT_RECEIVERS => {
                 self.evaluated += 1;
-                self.keep(lights, receiver)
+                self.keep(lights, receiver, sampler)
             }
             None => {
                 self.evaluated += 1;
                 return lights.sample_rest_each(position, normal, u, out);
             }
         };
+        if sampler == KeptSampler::Bvh {
+            // The BVH does not know the spread (its share is reported as 0).
+            let (bvh, kept) = (lights.bvh(), &mut self.kept[slot]);
+            let mut source = Keeping { memo: &mut kept.tree, at: &kept.receiver };
+            for (o, &u) in out.iter_mut().zip(u) {
+                let choice = bvh.sample_by(u, &mut source);
+                *o = choice.map(|(id, p, rest)| (id, p, Some(rest)));
+            }
+            return 0.0;
+        }
         let kept = &self.kept[slot];
         kept.with_local(lights, position, normal, |local, total| {
             if total <= 0.0 || !total.is_finite() {
@@ -146,13 +237,21 @@ impl PixelLights {
         self.kept[..self.used].iter().position(|k| k.receiver.reaches(hit))
     }
 
-    /// Whether the kept importances can serve a hit at all.
-    fn usable(active: bool, lights: &LightSet) -> bool {
-        let exhaustive = lights.exhaustive();
-        active
-            && lights.effective_kind() == LightSamplerKind::Exhaustive
-            && exhaustive.smooth_count() > 0
-            && exhaustive.local_count() <= LOCAL_STACK
+    /// Whose choices the pixel keeps, if any can be: the exhaustive sampler's (with smooth
+    /// lights, and few local ones), or the light BVH's (a tree without lights outside it).
+    fn keeping(active: bool, lights: &LightSet) -> Option<KeptSampler> {
+        if !active {
+            return None;
+        }
+        match lights.effective_kind() {
+            LightSamplerKind::Exhaustive => {
+                let exhaustive = lights.exhaustive();
+                (exhaustive.smooth_count() > 0 && exhaustive.local_count() <= LOCAL_STACK)
+                    .then_some(KeptSampler::Exhaustive)
+            }
+            LightSamplerKind::Bvh | LightSamplerKind::Auto => lights.bvh().keeps().then_some(KeptSampler::Bvh),
+            LightSamplerKind::Power | LightSamplerKind::All => None,
+        }
     }
 
     /// The probability with which [`PixelLights::sample_rest_each`] at this hit gives `id`
@@ -162,8 +261,15 @@ impl PixelLights {
     /// choice come later).
     pub fn pmf(&self, lights: &LightSet, receiver: Receiver, id: LightId) -> f32 {
         let Receiver { position, normal, .. } = receiver;
-        let slot = Self::usable(self.active, lights).then(|| self.reaching(&receiver)).flatten();
+        let sampler = Self::keeping(self.active, lights);
+        let slot = sampler.and_then(|_| self.reaching(&receiver));
         let Some(kept) = slot.map(|k| &self.kept[k]) else { return lights.pmf(position, normal, id) };
+        if sampler == Some(KeptSampler::Bvh) {
+            let Some(light) = lights.lights.get(id.light as usize) else { return 0.0 };
+            let bvh = lights.bvh();
+            let mut source = Peeking { memo: &kept.tree, at: &kept.receiver, scratch: None };
+            return bvh.pmf_by(id, light, &mut source);
+        }
         let Some(slot) = lights.exhaustive().slot_of_light(id.light) else { return 0.0 };
         kept.with_local(lights, position, normal, |local, total| {
             let weight = if slot < kept.smooth.len() { kept.smooth[slot] } else { local[slot - kept.smooth.len()] };
@@ -175,13 +281,19 @@ impl PixelLights {
     }
 
     /// Evaluates and keeps the smooth importances of `receiver`, with the reserve, as the
-    /// pixel's next kept receiver; returns its slot.
-    fn keep(&mut self, lights: &LightSet, receiver: Receiver) -> usize {
+    /// pixel's next kept receiver (for the BVH: no node's weights yet); returns its slot.
+    fn keep(&mut self, lights: &LightSet, receiver: Receiver, sampler: KeptSampler) -> usize {
         if self.used == self.kept.len() {
-            self.kept.push(Kept { receiver, smooth: Vec::new(), cumulative: Vec::new(), largest: 0.0 });
+            let tree = TreeMemo::default();
+            self.kept.push(Kept { receiver, smooth: Vec::new(), cumulative: Vec::new(), largest: 0.0, tree });
         }
         let kept = &mut self.kept[self.used];
         kept.receiver = receiver;
+        if sampler == KeptSampler::Bvh {
+            kept.tree.reset(lights.bvh().node_count());
+            self.used += 1;
+            return self.used - 1;
+        }
         lights.exhaustive().smooth_importances_into(receiver.position, receiver.normal, &mut kept.smooth);
         let sum: f32 = kept.smooth.iter().sum();
         let zeros = kept.smooth.iter().filter(|&&w| w <= 0.0).count();
@@ -319,3 +431,4 @@ mod tests {
         assert_eq!((pixel.evaluated, pixel.reused), (1 + KEPT_RECEIVERS as u64, n));
     }
 }
+

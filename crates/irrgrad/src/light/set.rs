@@ -238,6 +238,11 @@ impl LightSet {
         &self.exhaustive
     }
 
+    /// The light BVH (built for every scene; it runs where [`LightSet::effective_kind`] says so).
+    pub fn bvh(&self) -> &LightBvh {
+        &self.bvh
+    }
+
     /// Whether [`LightSet::sample_rest_each`] says how spread the choice is (the exhaustive
     /// sampler; the others report 0).
     pub fn knows_spread(&self) -> bool {
