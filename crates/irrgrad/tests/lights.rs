@@ -186,7 +186,7 @@ fn exhaustive_probabilities_sum_to_one_and_pmf_is_what_sample_chose_with() {
 }
 
 #[test]
-fn auto_is_exhaustive_up_to_128_lights_or_2048_planar_ones_and_the_bvh_above() {
+fn auto_is_exhaustive_up_to_128_lights_and_the_bvh_above() {
     use irrgrad::light::EXHAUSTIVE_UP_TO;
     let points = |count: usize| {
         (0..count)
@@ -200,8 +200,8 @@ fn auto_is_exhaustive_up_to_128_lights_or_2048_planar_ones_and_the_bvh_above() {
     assert_eq!(many.effective_kind(), LightSamplerKind::Bvh);
     let forced = LightSet::new(points(EXHAUSTIVE_UP_TO + 1), 10.0).with_kind(LightSamplerKind::Exhaustive);
     assert_eq!(forced.effective_kind(), LightSamplerKind::Exhaustive);
-    // Planar lights: exhaustive up to EXHAUSTIVE_PLANAR_UP_TO, the BVH above.
-    use irrgrad::light::{AreaLight, EXHAUSTIVE_PLANAR_UP_TO};
+    // Planar lights alike.
+    use irrgrad::light::AreaLight;
     let quads = |count: usize| {
         (0..count)
             .map(|i| {
@@ -216,8 +216,8 @@ fn auto_is_exhaustive_up_to_128_lights_or_2048_planar_ones_and_the_bvh_above() {
             })
             .collect::<Vec<_>>()
     };
-    assert_eq!(LightSet::new(quads(EXHAUSTIVE_PLANAR_UP_TO), 10.0).effective_kind(), LightSamplerKind::Exhaustive);
-    assert_eq!(LightSet::new(quads(EXHAUSTIVE_PLANAR_UP_TO + 1), 10.0).effective_kind(), LightSamplerKind::Bvh);
+    assert_eq!(LightSet::new(quads(EXHAUSTIVE_UP_TO), 10.0).effective_kind(), LightSamplerKind::Exhaustive);
+    assert_eq!(LightSet::new(quads(EXHAUSTIVE_UP_TO + 1), 10.0).effective_kind(), LightSamplerKind::Bvh);
     // Most of the power in curved meshes of many triangles: the BVH, whatever the count.
     let mut fans = quads(4);
     for k in 0..10 {
@@ -512,11 +512,12 @@ fn emitter_outline_pixels_estimate_what_they_see_from_many_positions_without_bia
 
 /// The direct integrator under the exhaustive sampler keeps one importance pass a pixel
 /// (`irrgrad::light::pixel`) for the camera hits of a pixel on the same surface nearby, with a
-/// reserve for the planar lights it gives nothing: pixel by pixel its image is the light BVH's
-/// (which evaluates every hit on its own) to within their noise at 4096 samples a pixel (2 % of
-/// the image's mean, or four times what two images of other seeds differ by where a pixel is
-/// noisier: a light's outline), and so is the mean of the image. The kept state is the
-/// pixel's own: 1 and 2 threads make the same image.
+/// reserve for the planar lights it gives nothing, and under the light BVH the node weights its
+/// walks read there (with the same reserve): pixel by pixel each image is that of every light
+/// sampled at every hit (`all`, which keeps nothing) to within their noise at 4096 samples a
+/// pixel (2 % of the image's mean, or four times what two images of other seeds differ by where
+/// a pixel is noisier: a light's outline), and so is the mean of the image. The kept state is
+/// the pixel's own: 1 and 2 threads make the same image.
 #[test]
 fn one_importance_pass_a_pixel_keeps_the_image() {
     use irrgrad::integrator::direct::DirectIntegrator;
@@ -532,19 +533,22 @@ fn one_importance_pass_a_pixel_keeps_the_image() {
         DirectIntegrator.render(world, &opts).expect("render").film.pixels
     };
     let render = |world: &irrgrad::world::World, seed: u32| render_with(world, seed, 4096, 2);
-    world.lights.set_kind(LightSamplerKind::Bvh);
-    let bvh = render(&world, 1);
+    world.lights.set_kind(LightSamplerKind::All);
+    let all = render(&world, 1);
     let other = render(&world, 3);
-    world.lights.set_kind(LightSamplerKind::Exhaustive);
-    let kept = render(&world, 2);
-    let kept_other = render(&world, 4);
     let lum = |v: &Vec3| v.dot(Vec3::ONE) as f64;
     let mean = |img: &[Vec3]| img.iter().map(lum).sum::<f64>() / img.len() as f64;
-    let (bvh_mean, kept_mean) = (mean(&bvh), mean(&kept));
-    for (i, (((b, o), k), ko)) in bvh.iter().zip(&other).zip(&kept).zip(&kept_other).enumerate() {
-        let noise = (0.02 * bvh_mean).max(4.0 * (lum(b) - lum(o)).abs().max((lum(k) - lum(ko)).abs()));
-        assert!((lum(b) - lum(k)).abs() < noise, "pixel {i}: bvh {b} (other seed {o}) vs kept {k}");
+    let all_mean = mean(&all);
+    for kind in [LightSamplerKind::Exhaustive, LightSamplerKind::Bvh] {
+        world.lights.set_kind(kind);
+        let kept = render(&world, 2);
+        let kept_other = render(&world, 4);
+        for (i, (((a, o), k), ko)) in all.iter().zip(&other).zip(&kept).zip(&kept_other).enumerate() {
+            let noise = (0.02 * all_mean).max(4.0 * (lum(a) - lum(o)).abs().max((lum(k) - lum(ko)).abs()));
+            assert!((lum(a) - lum(k)).abs() < noise, "{kind:?}, pixel {i}: all {a} (other seed {o}) vs kept {k}");
+        }
+        let kept_mean = mean(&kept);
+        assert!((kept_mean / all_mean - 1.0).abs() < 0.005, "{kind:?}: {kept_mean} vs {all_mean}");
+        assert_eq!(render_with(&world, 5, 16, 1), render_with(&world, 5, 16, 2), "{kind:?}");
     }
-    assert!((kept_mean / bvh_mean - 1.0).abs() < 0.005, "{kept_mean} vs {bvh_mean}");
-    assert_eq!(render_with(&world, 5, 16, 1), render_with(&world, 5, 16, 2));
 }

@@ -1,7 +1,8 @@
 //! Next-event estimation: the direct light a hit reflects from the sampled lights (point,
 //! spot, distant, area), one sample of every light where a scene has few, else of the lights
 //! the scene's light sampler chooses ([`crate::light`]); at a camera hit an area light's
-//! `nsamples` points, stratified, and where many lights compete, two chosen lights.
+//! `nsamples` points, stratified, and where many lights compete, two chosen lights (four from
+//! the light BVH).
 use super::pixel_state::PixelState;
 use crate::light::pixel::Receiver;
 use crate::light::{Light, LightSample, LightSamplerKind};
@@ -134,7 +135,8 @@ fn next_event(
 /// shadow-tested, from a pair of a [`Stream::set2`] (so the pixel's choices there stay one
 /// stratified set), each weighted ½; elsewhere one, from the numbers [`direct_lighting`] draws.
 /// The count is a function of the receiver alone, so the estimate stays unbiased. The BVH does
-/// not know the spread: it always takes two. Five dimensions (docs/light-sampling.md, "Edges").
+/// not know the spread: it takes [`BVH_CAMERA_LIGHTS`] ([`camera_bvh_lights`]), one in a
+/// supersampled pixel. Five dimensions (docs/light-sampling.md, "Edges").
 fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
     let spread = if pixel.supersampled { -1.0 } else { CAMERA_SPREAD_SHARE };
     let lights = &tracer.world.lights;
@@ -177,6 +179,9 @@ fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &Surfa
 /// (`docs/light-sampling.md`, "Kept node weights").
 pub const BVH_CAMERA_LIGHTS: u32 = 4;
 
+// Their shadow rays are one packet of four.
+const _: () = assert!(BVH_CAMERA_LIGHTS <= 4);
+
 /// [`camera_chosen_lights`] for the light BVH outside a supersampled pixel:
 /// [`BVH_CAMERA_LIGHTS`] lights, each chosen by one point of a [`Stream::set2`] (the pixel's
 /// choices stay one stratified set) and weighted 1/[`BVH_CAMERA_LIGHTS`], each shadow-tested.
@@ -189,15 +194,24 @@ fn camera_bvh_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &SurfaceH
     let mut chosen = [None; BVH_CAMERA_LIGHTS as usize];
     let receiver = receiver_of(tracer.world, hit);
     pixel.lights.sample_rest_each(lights, receiver, &points.map(|u| u.x), &mut chosen);
-    let mut sum = Vec3::ZERO;
-    for (u, c) in points.iter().zip(&chosen) {
-        if let Some((id, probability, rest)) = *c {
-            let light = &lights.lights[id.light as usize];
-            let p = probability * BVH_CAMERA_LIGHTS as f32;
-            sum += light_sample_radiance(tracer, hit, light, id.triangle, p, joint_point(rest, *u));
-        }
+    if hit.reflectance == Vec3::ZERO {
+        return Vec3::ZERO;
     }
-    sum
+    // The shadow rays leave one point: traced as one packet.
+    let samples = points.iter().zip(&chosen).filter_map(|(u, c)| {
+        let (id, probability, rest) = (*c)?;
+        let sample = lights.lights[id.light as usize].sample_part(id.triangle, hit.position, joint_point(rest, *u));
+        Some((sample, probability * BVH_CAMERA_LIGHTS as f32))
+    });
+    let mut radiance = [Vec3::ZERO; BVH_CAMERA_LIGHTS as usize];
+    let mut segments = [(Vec3::ZERO, Vec3::ZERO, 0.0); BVH_CAMERA_LIGHTS as usize];
+    let mut count = 0;
+    for (r, segment) in samples.filter_map(|(s, p)| s.and_then(|s| unshadowed(hit, s, p))) {
+        (radiance[count], segments[count]) = (r, segment);
+        count += 1;
+    }
+    let blocked = tracer.occluded4(&segments[..count]);
+    radiance[..count].iter().zip(blocked).filter(|(_, b)| !b).map(|(r, _)| *r).sum()
 }
 
 /// What the pixel's kept light importances ([`crate::light::pixel`]) test a hit by: position,

@@ -33,6 +33,12 @@
 //! own bounds decide its probability, not a parent's looser ones (`docs/light-sampling.md`,
 //! "Light BVH: wide nodes").
 //!
+//! A node whose children are all leaves of one rectangle light each (the bottom of a tree of
+//! quads) weighs them by the exhaustive sampler's importance of a planar emitter instead
+//! ([`super::exhaustive`]): the rectangles' own estimate, exact in the far field and cheaper
+//! than the bound. A pixel can keep the node weights its walks read at a receiver
+//! ([`LightBvh::kept_weights`], [`super::pixel`]).
+//!
 //! Everything is a pure function of the receiver and one uniform number, so choices are as
 //! deterministic as the stream; [`LightBvh::pmf`] follows a leaf's trail of (parent, lane) up to
 //! the root, then retraces the choices down with the arithmetic of [`LightBvh::sample`], so the

@@ -1,4 +1,5 @@
-//! One importance pass a receiver (docs/light-sampling.md, "One importance pass a pixel"): the
+//! One importance pass a receiver (docs/light-sampling.md, "One importance pass a pixel", "Kept
+//! node weights"): the
 //! exhaustive sampler's light choice at a camera hit, with the smooth lights' importances
 //! (planar and curved emitters, [`super::exhaustive::ExhaustiveSampler::smooth_count`])
 //! evaluated at a hit and kept for the later hits of the same pixel on the same surface nearby,
@@ -15,6 +16,16 @@
 //! reserve. A hit that no kept receiver serves, in a pixel that keeps all it may, takes its own
 //! exact pass. The kept state is the pixel's alone and its samples run in order on one thread,
 //! so images stay the same for any thread count.
+//!
+//! Under the light BVH a kept receiver holds the tree's node weights instead
+//! ([`LightBvh::kept_weights`]: the children's importances at the receiver, the same reserve
+//! for the used lanes that have none), each evaluated when a walk first reaches its node: a
+//! pixel's walks then share the nodes they pass through (on 2,000 quads about 24 node
+//! evaluations serve a receiver's 17 walks, against two or three a walk before). The weights
+//! are a function of the receiver and the node alone, so a walk and the pmf that retraces it
+//! read the same numbers whenever each was evaluated. A tree with lights outside it (distant
+//! lights, chosen against the tree by the receiver's own root importances) is walked at every
+//! hit as before.
 use super::bvh::{choose_by_weight, LightBvh, NodeWeightSource, NodeWeights, ONE_MINUS_EPSILON};
 use super::{LightId, LightSamplerKind, LightSet};
 use glam::Vec3;
@@ -430,5 +441,51 @@ mod tests {
         pixel.sample_rest_each(&set, receiver, &[0.5], &mut out);
         assert_eq!((pixel.evaluated, pixel.reused), (1 + KEPT_RECEIVERS as u64, n));
     }
-}
 
+    /// Under the light BVH the kept receiver's node weights choose: every unit (a light, or a
+    /// triangle of the bent emitter) is chosen as often as the probability the walk and
+    /// `pmf` report (the same number, bit for bit, also for the nodes no walk reached yet),
+    /// they sum to one, and the squares facing away from the receiver keep a probability
+    /// (the reserve), which the BVH's own pass at the hit gives none.
+    #[test]
+    fn kept_bvh_walks_choose_by_the_probability_their_pmf_reports() {
+        let mut set = lights();
+        set.set_kind(LightSamplerKind::Bvh);
+        let mut pixel = PixelLights::default();
+        pixel.begin_pixel();
+        let receiver = Receiver { position: Vec3::new(0.1, 0.0, 0.0), normal: Vec3::Y, surface_id: 7, footprint: 0.01 };
+        let units: Vec<LightId> = (0..set.lights.len() as u32)
+            .flat_map(|light| match set.lights[light as usize].triangle_count() {
+                0 => vec![LightId { light, triangle: None }],
+                n => (0..n as u32).map(|t| LightId { light, triangle: Some(t) }).collect(),
+            })
+            .collect();
+        let mut out = [None; 1];
+        pixel.sample_rest_each(&set, receiver, &[0.5], &mut out);
+        // Before the other walks reach their nodes, and after.
+        let before: Vec<f32> = units.iter().map(|&id| pixel.pmf(&set, receiver, id)).collect();
+        let n = 200_000;
+        let mut counts = vec![0u32; units.len()];
+        for i in 0..n {
+            pixel.sample_rest_each(&set, receiver, &[(i as f32 + 0.5) / n as f32], &mut out);
+            let (id, p, rest) = out[0].expect("a light");
+            assert!(p > 0.0 && (0.0..1.0).contains(&rest.unwrap()));
+            assert_eq!(pixel.pmf(&set, receiver, id), p, "{id:?}");
+            counts[units.iter().position(|&u| u == id).unwrap()] += 1;
+        }
+        let after: Vec<f32> = units.iter().map(|&id| pixel.pmf(&set, receiver, id)).collect();
+        assert_eq!(before, after);
+        let sum: f32 = after.iter().sum();
+        assert!((sum - 1.0).abs() < 1e-5, "{sum}");
+        for ((id, &c), &p) in units.iter().zip(&counts).zip(&after) {
+            assert!((c as f32 / n as f32 - p).abs() < 1e-4, "{id:?}: {c} of {n} vs {p}");
+        }
+        for light in (0..12).step_by(3) {
+            let id = LightId { light, triangle: None };
+            let exact = set.pmf(receiver.position, receiver.normal, id);
+            assert!(exact == 0.0 && pixel.pmf(&set, receiver, id) > 0.0, "light {light}");
+        }
+        // One receiver served every walk.
+        assert_eq!((pixel.evaluated, pixel.reused), (1, n as u64));
+    }
+}

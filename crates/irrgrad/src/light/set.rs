@@ -46,7 +46,7 @@ declare_settings! {
         kind: LightSamplerKind = Spec {
             name: "light-sampler", scene_keys: &["lightsampler"], kind: Kind::Choice(LightSamplerKind::NAMES),
             default: "auto", value_name: "KIND",
-            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive up to 128 lights or 2048 mostly planar ones, bvh above or for many-triangle curved emitters), one by power, or all",
+            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive up to 128 lights, bvh above or for many-triangle curved emitters), one by power, or all",
             binds_cache: false,
         },
     }
@@ -62,15 +62,10 @@ pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 /// [`LightSamplerKind::Auto`] evaluates every light's importance up to this many lights: on
 /// 69 lights the pass still took 0.81× the BVH's time at 0.41× its relMSE
 /// (`docs/light-sampling.md`, "Exhaustive"); it grows with the lights, the BVH's walk with
-/// their logarithm.
+/// their logarithm. Above, the BVH with kept node weights and four lights a camera hit read
+/// 0.8–1.6× the exhaustive sampler's efficiency from 176 to 513 quads and 1.2–1.4× at 2,000
+/// (family seed 1, `docs/light-sampling.md`, "Kept node weights").
 pub const EXHAUSTIVE_UP_TO: usize = 128;
-
-/// [`LightSamplerKind::Auto`] keeps the exhaustive sampler up to this many lights when at most
-/// [`EXHAUSTIVE_UP_TO`] of them are not planar: on the many-light family of seed 1 (quads) the
-/// exhaustive sampler's efficiency was 0.45–1.13× (median 0.90×) the 16-wide BVH's from 107 to
-/// 2,000 lights, tied at 2,000; the BVH's walk grows with the logarithm of the lights, the pass
-/// with their number (`docs/light-sampling.md`, "Light BVH: auto").
-pub const EXHAUSTIVE_PLANAR_UP_TO: usize = 2048;
 
 /// `auto` takes the BVH for scenes whose curved emitters have more triangles than this and
 /// more than [`CURVED_POWER_SHARE`] of the power: on the many-light family (seed 1) the BVH was
@@ -135,18 +130,14 @@ impl LightSet {
         }
     }
 
-    /// Whether `auto` runs the exhaustive sampler: at most [`EXHAUSTIVE_UP_TO`] lights, or at
-    /// most [`EXHAUSTIVE_PLANAR_UP_TO`] of which at most [`EXHAUSTIVE_UP_TO`] are not planar (the
-    /// planar ones' importances are evaluated in lanes), unless most of the power is in curved
-    /// emitters of more than [`CURVED_TRIANGLES_UP_TO`] triangles (which the BVH chooses
-    /// triangle by triangle, the exhaustive sampler as whole blobs): `docs/light-sampling.md`,
-    /// "Light BVH: auto".
+    /// Whether `auto` runs the exhaustive sampler: at most [`EXHAUSTIVE_UP_TO`] lights, unless
+    /// most of the power is in curved emitters of more than [`CURVED_TRIANGLES_UP_TO`]
+    /// triangles (which the BVH chooses triangle by triangle, the exhaustive sampler as whole
+    /// blobs): `docs/light-sampling.md`, "Light BVH: auto", "Kept node weights".
     fn exhaustive_suits(&self) -> bool {
         let curved = self.exhaustive.curved();
-        let others = self.lights.len() - self.exhaustive.planar_count();
-        let few = self.lights.len() <= EXHAUSTIVE_UP_TO
-            || (self.lights.len() <= EXHAUSTIVE_PLANAR_UP_TO && others <= EXHAUSTIVE_UP_TO);
-        few && !(curved.triangles > CURVED_TRIANGLES_UP_TO && curved.power_share > CURVED_POWER_SHARE)
+        self.lights.len() <= EXHAUSTIVE_UP_TO
+            && !(curved.triangles > CURVED_TRIANGLES_UP_TO && curved.power_share > CURVED_POWER_SHARE)
     }
 
     /// What `info` and `--stats` print: the sampler that runs and what it samples.
@@ -160,10 +151,8 @@ impl LightSet {
             LightSamplerKind::Exhaustive => format!(
                 "exhaustive ({} lights{}, {} planar)",
                 self.lights.len(),
-                if self.kind == LightSamplerKind::Auto && self.lights.len() <= EXHAUSTIVE_UP_TO {
+                if self.kind == LightSamplerKind::Auto {
                     format!(", at most {EXHAUSTIVE_UP_TO}")
-                } else if self.kind == LightSamplerKind::Auto {
-                    format!(", at most {EXHAUSTIVE_PLANAR_UP_TO} with at most {EXHAUSTIVE_UP_TO} not planar")
                 } else {
                     String::new()
                 },
