@@ -451,8 +451,11 @@ impl WideNode {
     fn lanes<const ORIENTED: bool>(&self, p: Vec3, n: Vec3) -> [f32; WIDTH] {
         let mut out = [0.0; WIDTH];
         for (chunk, out) in out.chunks_exact_mut(CHUNK).enumerate() {
-            let values =
-                if self.planar { self.rectangles::<ORIENTED>(chunk * CHUNK, p, n) } else { self.chunk::<ORIENTED>(chunk * CHUNK, p, n) };
+            let values = if self.planar {
+                self.rectangles::<ORIENTED>(chunk * CHUNK, p, n)
+            } else {
+                self.chunk::<ORIENTED>(chunk * CHUNK, p, n)
+            };
             out.copy_from_slice(&values);
         }
         out

@@ -123,7 +123,6 @@ impl TreeMemo {
         self.nodes.clear();
         self.weights.clear();
     }
-
 }
 
 /// A kept receiver's node weights as a walk reads them: evaluated and kept on first use.
