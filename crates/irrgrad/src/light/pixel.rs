@@ -20,8 +20,8 @@
 //! Under the light BVH a kept receiver holds the tree's node weights instead
 //! ([`LightBvh::kept_weights`]: the children's importances at the receiver, the same reserve
 //! for the used lanes that have none), each evaluated when a walk first reaches its node: a
-//! pixel's walks then share the nodes they pass through (on 2,000 quads about 24 node
-//! evaluations serve a receiver's 17 walks, against two or three a walk before). The weights
+//! pixel's walks then share the nodes they pass through (on 2,000 quads, two lights a hit,
+//! about 24 node evaluations served a receiver's 17 walks, against two or three a walk). The weights
 //! are a function of the receiver and the node alone, so a walk and the pmf that retraces it
 //! read the same numbers whenever each was evaluated. A tree with lights outside it (distant
 //! lights, chosen against the tree by the receiver's own root importances) is walked at every
