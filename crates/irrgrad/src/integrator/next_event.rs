@@ -1,7 +1,8 @@
 //! Next-event estimation: the direct light a hit reflects from the sampled lights (point,
 //! spot, distant, area), one sample of every light where a scene has few, else of the lights
 //! the scene's light sampler chooses ([`crate::light`]); at a camera hit an area light's
-//! `nsamples` points, stratified, and where many lights compete, two chosen lights.
+//! `nsamples` points, stratified, and where many lights compete, two chosen lights (four from
+//! the light BVH).
 use super::pixel_state::PixelState;
 use crate::light::pixel::Receiver;
 use crate::light::{Light, LightSample, LightSamplerKind};
@@ -134,25 +135,26 @@ fn next_event(
 /// shadow-tested, from a pair of a [`Stream::set2`] (so the pixel's choices there stay one
 /// stratified set), each weighted ½; elsewhere one, from the numbers [`direct_lighting`] draws.
 /// The count is a function of the receiver alone, so the estimate stays unbiased. The BVH does
-/// not know the spread: it always takes two. Five dimensions (docs/light-sampling.md, "Edges").
+/// not know the spread: it takes [`BVH_CAMERA_LIGHTS`] ([`camera_bvh_lights`]), one in a
+/// supersampled pixel. Five dimensions (docs/light-sampling.md, "Edges").
 fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
     let spread = if pixel.supersampled { -1.0 } else { CAMERA_SPREAD_SHARE };
     let lights = &tracer.world.lights;
+    if !lights.knows_spread() && !pixel.supersampled {
+        return camera_bvh_lights(tracer, pixel, hit, stream);
+    }
     let (u_pick, u_point) = (stream.next(), stream.next2());
     let set = stream.set2(2);
     let mut points = [set.point(0), set.point(1), Vec2::new(u_pick, u_point.y)];
     let mut chosen = [None; 3];
     let receiver = receiver_of(tracer.world, hit);
-    // A sampler that does not know the spread (the BVH) takes two lights, one where the pixel is
-    // supersampled: only those choices are made.
+    // A sampler that does not know the spread (the BVH) gets here only in a supersampled pixel,
+    // which takes one light: only that choice is made.
     let share = if lights.knows_spread() {
         pixel.lights.sample_rest_each(lights, receiver, &[points[0].x, points[1].x, u_pick], &mut chosen)
-    } else if pixel.supersampled {
+    } else {
         pixel.lights.sample_rest_each(lights, receiver, &[u_pick], &mut chosen[2..]);
         1.0
-    } else {
-        pixel.lights.sample_rest_each(lights, receiver, &[points[0].x, points[1].x], &mut chosen[..2]);
-        0.0
     };
     let count = if share > spread { 1 } else { 2 };
     if count == 1 {
@@ -167,6 +169,49 @@ fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &Surfa
         }
     }
     sum
+}
+
+/// Lights a camera hit chooses from the light BVH (in a pixel that is not supersampled): its
+/// choices are cheap where the pixel keeps the tree's node weights ([`crate::light::pixel`]),
+/// so a hit among many comparable lights buys its variance down with shadow rays. On the
+/// 2,000-quad scene of `bench --many-lights` (direct, 16 spp) relMSE 0.0153, 0.0075, 0.0057,
+/// 0.0044 for 1 to 4, at render-thread instructions 1 : 1.17 : 1.33 for 2 to 4
+/// (`docs/light-sampling.md`, "Kept node weights").
+pub const BVH_CAMERA_LIGHTS: u32 = 4;
+
+// Their shadow rays are one packet of four.
+const _: () = assert!(BVH_CAMERA_LIGHTS <= 4);
+
+/// [`camera_chosen_lights`] for the light BVH outside a supersampled pixel:
+/// [`BVH_CAMERA_LIGHTS`] lights, each chosen by one point of a [`Stream::set2`] (the pixel's
+/// choices stay one stratified set) and weighted 1/[`BVH_CAMERA_LIGHTS`], each shadow-tested.
+/// The same five dimensions as the exhaustive sampler's choice (the first three drawn unread).
+fn camera_bvh_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
+    let lights = &tracer.world.lights;
+    let _ = (stream.next(), stream.next2());
+    let set = stream.set2(BVH_CAMERA_LIGHTS);
+    let points: [Vec2; BVH_CAMERA_LIGHTS as usize] = std::array::from_fn(|j| set.point(j as u32));
+    let mut chosen = [None; BVH_CAMERA_LIGHTS as usize];
+    let receiver = receiver_of(tracer.world, hit);
+    pixel.lights.sample_rest_each(lights, receiver, &points.map(|u| u.x), &mut chosen);
+    if hit.reflectance == Vec3::ZERO {
+        return Vec3::ZERO;
+    }
+    // The shadow rays leave one point: traced as one packet.
+    let samples = points.iter().zip(&chosen).filter_map(|(u, c)| {
+        let (id, probability, rest) = (*c)?;
+        let sample = lights.lights[id.light as usize].sample_part(id.triangle, hit.position, joint_point(rest, *u));
+        Some((sample, probability * BVH_CAMERA_LIGHTS as f32))
+    });
+    let mut radiance = [Vec3::ZERO; BVH_CAMERA_LIGHTS as usize];
+    let mut segments = [(Vec3::ZERO, Vec3::ZERO, 0.0); BVH_CAMERA_LIGHTS as usize];
+    let mut count = 0;
+    for (r, segment) in samples.filter_map(|(s, p)| s.and_then(|s| unshadowed(hit, s, p))) {
+        (radiance[count], segments[count]) = (r, segment);
+        count += 1;
+    }
+    let blocked = tracer.occluded4(&segments[..count]);
+    radiance[..count].iter().zip(blocked).filter(|(_, b)| !b).map(|(r, _)| *r).sum()
 }
 
 /// What the pixel's kept light importances ([`crate::light::pixel`]) test a hit by: position,
