@@ -78,7 +78,10 @@ pub struct CacheStats {
 }
 
 /// Wall-clock time and busy thread time of one phase of a cache render, summed over the
-/// phase's occurrences (every chunk and round of every pass).
+/// phase's occurrences (every chunk and round of every pass). Where phases overlap (the blocks
+/// of a snapshot pass run side by side, each through its own camera samples, lookups and
+/// gathers), the section's wall is shared among its phases in proportion to their busy time:
+/// the shares add up to the section's wall, and each phase reads the section's busy fraction.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct PhaseTime {
     pub wall_seconds: f64,
@@ -102,8 +105,8 @@ impl PhaseTime {
 
 /// The busy fraction of the render threads (busy thread-seconds ÷ threads × wall) per phase:
 /// camera rays (the edge mask's corner rays included) and direct light, lookups, gathers, and
-/// `other`: the rest, counted as one thread (merges, leader splits, pixel sums, files). `render`
-/// is the whole render.
+/// `other`: the rest, counted as one thread (frame set-up, merges, joining the blocks' results,
+/// files). `render` is the whole render: all busy thread-seconds ÷ (threads × its wall).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Utilisation {
     pub threads: usize,
