@@ -37,7 +37,7 @@
 //! quads) weighs them by the exhaustive sampler's importance of a planar emitter instead
 //! ([`super::exhaustive`]): the rectangles' own estimate, exact in the far field and cheaper
 //! than the bound. A pixel can keep the node weights its walks read at a receiver
-//! ([`LightBvh::kept_weights`], [`super::pixel`]).
+//! (`LightBvh::kept_weights`, [`super::pixel`]).
 //!
 //! Everything is a pure function of the receiver and one uniform number, so choices are as
 //! deterministic as the stream; [`LightBvh::pmf`] follows a leaf's trail of (parent, lane) up to

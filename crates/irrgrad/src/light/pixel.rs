@@ -18,7 +18,7 @@
 //! so images stay the same for any thread count.
 //!
 //! Under the light BVH a kept receiver holds the tree's node weights instead
-//! ([`LightBvh::kept_weights`]: the children's importances at the receiver, the same reserve
+//! (`LightBvh::kept_weights`: the children's importances at the receiver, the same reserve
 //! for the used lanes that have none), each evaluated when a walk first reaches its node: a
 //! pixel's walks then share the nodes they pass through (on 2,000 quads, two lights a hit,
 //! about 24 node evaluations served a receiver's 17 walks, against two or three a walk). The weights
