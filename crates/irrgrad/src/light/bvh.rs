@@ -788,14 +788,7 @@ impl LightBvh {
             }
             node = child;
         };
-        let list = &self.leaf_units[leaf.first as usize..(leaf.first + leaf.count) as usize];
-        if let [unit] = list {
-            return Some((self.units[*unit as usize], pmf, u));
-        }
-        let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
-        let (j, rest) = choose_by_weight(list.iter().map(|&k| self.unit_phi[k as usize]), total, u)?;
-        let pick = list[j] as usize;
-        Some((self.units[pick], pmf * (self.unit_phi[pick] / total), rest))
+        self.choose_in_leaf(leaf, pmf, u)
     }
 
     /// The probability that [`LightBvh::sample_by`] with the same `weights` returns `id` (of
@@ -817,6 +810,16 @@ impl LightBvh {
 
     /// [`LightBvh::unit_pmf`] by `weights`.
     fn unit_pmf_by(&self, unit: usize, weights: &mut impl NodeWeightSource) -> f32 {
+        self.trail_pmf(unit, 1.0, |node, lane| {
+            let w = weights.node(self, node);
+            w.weight[lane as usize] / w.total()
+        })
+    }
+
+    /// `start` times the probability of each choice on the way from the root to `unit`'s leaf
+    /// (`lane_probability(node, lane)`, taken in `sample`'s order: the trail up from the leaf,
+    /// then down from the root), times `unit`'s share of its leaf; 0 for a unit in no leaf.
+    fn trail_pmf(&self, unit: usize, start: f32, mut lane_probability: impl FnMut(u32, u8) -> f32) -> f32 {
         let leaf = self.leaf_of_unit[unit];
         if leaf == NONE {
             return 0.0;
@@ -834,10 +837,9 @@ impl LightBvh {
             depth += 1;
             at = self.node_parent[at.0 as usize];
         }
-        let mut pmf = 1.0f32;
+        let mut pmf = start;
         for &(node, lane) in deep.iter().rev().chain(stack[..depth.min(TRAIL)].iter().rev()) {
-            let w = weights.node(self, node);
-            pmf *= w.weight[lane as usize] / w.total();
+            pmf *= lane_probability(node, lane);
         }
         let l = self.leaves[leaf as usize];
         if l.count == 1 {
@@ -992,11 +994,16 @@ impl LightBvh {
             imp = node.importances(p, n);
             total = lane_sum(&imp);
         };
+        self.choose_in_leaf(leaf, pmf, u)
+    }
+
+    /// A unit of `leaf` by power with `u` (its only one without drawing): the light, `pmf` times
+    /// its share of the leaf, and the rest of `u`.
+    fn choose_in_leaf(&self, leaf: Leaf, pmf: f32, u: f32) -> Option<(LightId, f32, f32)> {
         let list = &self.leaf_units[leaf.first as usize..(leaf.first + leaf.count) as usize];
         if let [unit] = list {
             return Some((self.units[*unit as usize], pmf, u));
         }
-        // Within a group: by power.
         let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
         let (j, rest) = choose_by_weight(list.iter().map(|&k| self.unit_phi[k as usize]), total, u)?;
         let pick = list[j] as usize;
@@ -1024,25 +1031,10 @@ impl LightBvh {
     /// Retraces the choices from the root to `unit`'s leaf with the arithmetic of `sample`:
     /// the trail up from the leaf, then its probabilities down from the root in `sample`'s order.
     fn unit_pmf(&self, unit: usize, root: &([f32; WIDTH], f32), p: Vec3, n: Vec3, p_tree: f32) -> f32 {
-        let leaf = self.leaf_of_unit[unit];
-        if leaf == NONE || p_tree == 0.0 {
+        if p_tree == 0.0 {
             return 0.0;
         }
-        let mut stack = [(0u32, 0u8); TRAIL];
-        let mut deep = Vec::new();
-        let mut depth = 0;
-        let mut at = self.leaf_parent[leaf as usize];
-        while at.0 != NONE {
-            if depth < TRAIL {
-                stack[depth] = at;
-            } else {
-                deep.push(at);
-            }
-            depth += 1;
-            at = self.node_parent[at.0 as usize];
-        }
-        let mut pmf = p_tree;
-        for &(node, lane) in deep.iter().rev().chain(stack[..depth.min(TRAIL)].iter().rev()) {
+        self.trail_pmf(unit, p_tree, |node, lane| {
             let wide = &self.nodes[node as usize];
             let (imp, total) = if node == 0 {
                 *root
@@ -1050,15 +1042,8 @@ impl LightBvh {
                 let imp = wide.importances(p, n);
                 (imp, lane_sum(&imp))
             };
-            pmf *= wide.probability(&imp, total, lane as usize);
-        }
-        let l = self.leaves[leaf as usize];
-        if l.count == 1 {
-            return pmf;
-        }
-        let list = &self.leaf_units[l.first as usize..(l.first + l.count) as usize];
-        let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
-        pmf * (self.unit_phi[unit] / total)
+            wide.probability(&imp, total, lane as usize)
+        })
     }
 }
 /// Where to split `items` (reordered in place) under a node of `bounds`: the bucket boundary of
