@@ -371,10 +371,7 @@ pub fn read_hdr(bytes: &[u8]) -> Result<(u32, u32, Vec<Vec3>), &'static str> {
     Ok((w, h, pixels))
 }
 
-/// Rec. 709 luminance of linear RGB.
-pub fn luminance(c: Vec3) -> f32 {
-    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
-}
+pub use irrgrad_math::metrics::luminance;
 
 /// Relative luminance step between neighbours above which a pixel counts as on an edge.
 pub const EDGE_LUMINANCE_STEP: f32 = 0.25;

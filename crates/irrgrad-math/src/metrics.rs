@@ -21,12 +21,12 @@ pub struct ErrorMetrics {
     pub max_abs: f64,
 }
 
-/// Compares `image` with `reference` (same size), optionally over a pixel mask.
 /// Rec. 709 luminance of a linear RGB colour.
 pub fn luminance(c: Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 
+/// Compares `image` with `reference` (same size), optionally over a pixel mask.
 pub fn compare(image: &[Vec3], reference: &[Vec3], mask: Option<&[bool]>) -> ErrorMetrics {
     assert_eq!(image.len(), reference.len(), "images differ in size");
     let (mut se, mut rel_se, mut abs_rel, mut max_abs, mut n) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);

@@ -138,7 +138,6 @@ fn next_event(
 /// not know the spread: it takes [`BVH_CAMERA_LIGHTS`] ([`camera_bvh_lights`]), one in a
 /// supersampled pixel. Five dimensions (docs/light-sampling.md, "Edges").
 fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    let spread = if pixel.supersampled { -1.0 } else { CAMERA_SPREAD_SHARE };
     let lights = &tracer.world.lights;
     if !lights.knows_spread() && !pixel.supersampled {
         return camera_bvh_lights(tracer, pixel, hit, stream);
@@ -148,15 +147,18 @@ fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &Surfa
     let mut points = [set.point(0), set.point(1), Vec2::new(u_pick, u_point.y)];
     let mut chosen = [None; 3];
     let receiver = receiver_of(tracer.world, hit);
-    // A sampler that does not know the spread (the BVH) gets here only in a supersampled pixel,
-    // which takes one light: only that choice is made.
-    let share = if lights.knows_spread() {
-        pixel.lights.sample_rest_each(lights, receiver, &[points[0].x, points[1].x, u_pick], &mut chosen)
-    } else {
+    // A supersampled pixel takes one light, whatever the sampler: only that choice is made.
+    let count = if pixel.supersampled {
         pixel.lights.sample_rest_each(lights, receiver, &[u_pick], &mut chosen[2..]);
-        1.0
+        1
+    } else {
+        let share = pixel.lights.sample_rest_each(lights, receiver, &[points[0].x, points[1].x, u_pick], &mut chosen);
+        if share > CAMERA_SPREAD_SHARE {
+            1
+        } else {
+            2
+        }
     };
-    let count = if share > spread { 1 } else { 2 };
     if count == 1 {
         (points[0], chosen[0]) = (points[2], chosen[2]);
     }

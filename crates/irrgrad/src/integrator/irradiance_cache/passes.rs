@@ -390,7 +390,7 @@ impl<'a> Context<'a> {
             let (leaders, followers) = if round > MAX_DEFERRAL_ROUNDS {
                 (misses, Vec::new())
             } else {
-                split_leaders(misses, samples, spacing, |_| 0)
+                split_leaders(misses, samples, spacing)
             };
             *busy += t_leaf.elapsed().as_secs_f64();
             // The round's gathers side by side, each one's strata split in blocks over the pool,
@@ -460,29 +460,24 @@ fn pixel_ball(world: &World, pixel: &[CameraHit]) -> Option<Neighbourhood> {
     (radius <= BALL_FOOTPRINTS * footprint).then_some(Neighbourhood { centre, radius })
 }
 
-/// Splits misses (in canonical order) into leaders, each at least `spacing` pixels from every
-/// earlier leader of its block (`block` of a sample), and the followers that are not.
+/// Splits one block's misses (in canonical order) into leaders, each at least `spacing` pixels
+/// from every earlier leader, and the followers that are not.
 /// A miss: (sample, hit, records refused within the minimum spacing).
 type Miss = (usize, SurfaceHit, u32);
-fn split_leaders(
-    misses: Vec<Miss>,
-    samples: &[CameraHit],
-    spacing: f32,
-    block: impl Fn(usize) -> u32,
-) -> (Vec<Miss>, Vec<Miss>) {
+fn split_leaders(misses: Vec<Miss>, samples: &[CameraHit], spacing: f32) -> (Vec<Miss>, Vec<Miss>) {
     let cell = |r: Vec2| ((r.x / spacing).floor() as i64, (r.y / spacing).floor() as i64);
-    let mut grid: HashMap<(u32, i64, i64), Vec<Vec2>> = HashMap::new();
+    let mut grid: HashMap<(i64, i64), Vec<Vec2>> = HashMap::new();
     let (mut leaders, mut followers) = (Vec::new(), Vec::new());
     for miss in misses {
-        let (r, b) = (samples[miss.0].raster, block(miss.0));
+        let r = samples[miss.0].raster;
         let (cx, cy) = cell(r);
         let near = (cx - 1..=cx + 1).any(|x| {
-            (cy - 1..=cy + 1).any(|y| grid.get(&(b, x, y)).is_some_and(|v| v.iter().any(|l| l.distance(r) < spacing)))
+            (cy - 1..=cy + 1).any(|y| grid.get(&(x, y)).is_some_and(|v| v.iter().any(|l| l.distance(r) < spacing)))
         });
         if near {
             followers.push(miss);
         } else {
-            grid.entry((b, cx, cy)).or_default().push(r);
+            grid.entry((cx, cy)).or_default().push(r);
             leaders.push(miss);
         }
     }
