@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes showcase.pbrt (issue 11, point 7): a room with an image-textured floor, a mirror on
+"""Writes showcase.pbrt: a room with an image-textured floor, a mirror on
 the back wall, a glass sphere, a rough copper sphere, a plastic box and 26 small area lights
 (a 6 x 4 grid of ceiling panels and two wall lamps). Units are metres, y up. Our own scene.
 Run from scenes/: python3 showcase.py > showcase.pbrt"""
