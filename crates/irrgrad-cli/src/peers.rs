@@ -5,8 +5,9 @@
 //! ([`edge_mask`]).
 //!
 //! The scene files are `scenes/writeup.pov` and `scenes/writeup.rad` + `scenes/writeup.vf`,
-//! written from the same published dimensions as `scenes/writeup.pbrt` (their comments derive
-//! the light units). Finding the programs: `povray` on `PATH` (or `IRRGRAD_POVRAY`); Radiance's
+//! written from the same published dimensions as `scenes/writeup.pbrt`, and
+//! `scenes/cornell-box.pov` beside `scenes/cornell-box.pbrt` (their comments derive the light
+//! units). Finding the programs: `povray` on `PATH` (or `IRRGRAD_POVRAY`); Radiance's
 //! `rpict`, `oconv` and `lookamb` in `IRRGRAD_RADIANCE_BIN`, else on `PATH`, else the binaries
 //! the PyPI package `pyradiance` ships (asked of `python3` and of `venv/bin/python` in the
 //! lab's work folder, [`crate::dirs`]).
@@ -176,12 +177,20 @@ fn niced(program: &Path, nice: bool) -> Command {
     }
 }
 
-/// Renders `scenes/writeup.pov` at `size`² with POV-Ray (`+WT<threads> -A +FH`, radiosity as in
-/// the scene file) in `dir`.
-pub fn run_povray(povray: &Path, size: u32, threads: usize, dir: &Path, nice: bool) -> Result<PeerRun, PeerError> {
+/// Renders `scenes/<scene>` (`writeup.pov`, `cornell-box.pov`) at `size`² with POV-Ray
+/// (`+WT<threads> -A +FH`, radiosity as in the scene file) in `dir`.
+pub fn run_povray(
+    povray: &Path,
+    scene: &str,
+    size: u32,
+    threads: usize,
+    dir: &Path,
+    nice: bool,
+) -> Result<PeerRun, PeerError> {
     std::fs::create_dir_all(dir).map_err(io_error(dir))?;
-    let scene = scene_file("writeup.pov");
-    let image = dir.join(format!("povray-{size}.hdr"));
+    let stem = scene.split('.').next().unwrap_or(scene);
+    let image = dir.join(format!("povray-{stem}-{size}.hdr"));
+    let scene = scene_file(scene);
     let mut cmd = niced(povray, nice);
     let args = [
         format!("+I{}", scene.display()),

@@ -467,6 +467,8 @@ fn peer_settings(quick: bool, threads: usize, reference_rays: Option<u32>) -> ca
 /// reference's rays per camera sample.
 pub fn peer_table(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<String, BenchError> {
     let threads = thread_pool(threads).map(|p| p.current_num_threads()).unwrap_or(1);
-    let t = peers::peers_bench(&peer_settings(quick, threads, reference_rays), &peers::default_work_dir())?;
-    Ok(peers::markdown(&t) + &mitsuba::mitsuba_table(quick))
+    let settings = peer_settings(quick, threads, reference_rays);
+    let room = peers::peers_bench(&settings, &peers::default_work_dir())?;
+    let cornell = peers::cornell_bench(&settings, &peers::default_work_dir())?;
+    Ok(peers::markdown(&room) + "\n" + &peers::markdown(&cornell) + &mitsuba::mitsuba_table(quick))
 }

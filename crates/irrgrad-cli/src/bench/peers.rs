@@ -39,6 +39,8 @@ pub struct PeerRow {
 /// The peer comparison's results.
 #[derive(Clone, Debug)]
 pub struct PeerTable {
+    /// What was rendered, and how, for the table's caption.
+    pub scene: String,
     pub size: u32,
     pub rows: Vec<PeerRow>,
     /// Fraction of pixels graded.
@@ -48,33 +50,47 @@ pub struct PeerTable {
     pub reference_error: SelfError,
 }
 
-/// Runs the peers (when installed) and irrgrad's fill orders at `b.size`², `b.threads` threads;
-/// peer files go to `work_dir`.
-pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<PeerTable, BenchError> {
-    let device = Device::new("")?;
-    let desc = irrgrad::scene::load(&super::cache::writeup_path())?;
-    let world = World::build(&device, &desc, b.size, b.size)?;
-    let (reference, indirect) = b.same_sample(&world)?;
+/// What a peer table grades against: the same-sample reference, the pixels graded (away from
+/// silhouettes and shadow edges) and the reference's own error on the metric.
+struct Grading {
+    reference: Vec<glam::Vec3>,
+    keep: Vec<bool>,
+    /// Fraction of pixels graded.
+    kept: f64,
+    reference_error: SelfError,
+}
+
+/// `b`'s same-sample reference of `world`, its edge mask, and its own error from renders with
+/// ¼ and 1/16 of its rays (kept beside the reference: `same_sample` with fewer rays).
+fn grading(b: &BenchSettings, world: &World) -> Result<Grading, BenchError> {
+    let (reference, indirect) = b.same_sample(world)?;
     let direct: Vec<glam::Vec3> = reference.iter().zip(&indirect).map(|(r, i)| *r - *i).collect();
     let keep =
-        peers::edge_mask(&direct, Some(&peers::geometry_buffer(&world)), b.size, b.size, &peers::light_pixels(&world));
+        peers::edge_mask(&direct, Some(&peers::geometry_buffer(world)), b.size, b.size, &peers::light_pixels(world));
     let kept = keep.iter().filter(|k| **k).count() as f64 / keep.len() as f64;
-    let grade_against = |pixels: &[glam::Vec3], reference: &[glam::Vec3]| {
-        (peers::luminance_mare(pixels, reference, &keep), peers::luminance_ratio(pixels, reference, &keep))
-    };
-    let grade = |pixels: &[glam::Vec3]| grade_against(pixels, &reference);
-
-    // The reference's own error on this metric, from renders with ¼ and 1/16 of its rays.
-    // They are kept beside the reference (`same_sample` with fewer rays).
     let ladder = |div: u32| -> Result<Vec<glam::Vec3>, BenchError> {
         let fewer = BenchSettings { reference_paths: (b.reference_paths / div).max(1), ..b.clone() };
-        Ok(fewer.same_sample(&world)?.0)
+        Ok(fewer.same_sample(world)?.0)
     };
     let (quarter, sixteenth) = (ladder(4)?, ladder(16)?);
     let reference_error = self_error(
         peers::luminance_mare(&sixteenth, &quarter, &keep),
         peers::luminance_mare(&quarter, &reference, &keep),
     );
+    Ok(Grading { reference, keep, kept, reference_error })
+}
+
+/// Runs the peers (when installed) and irrgrad's fill orders at `b.size`², `b.threads` threads;
+/// peer files go to `work_dir`.
+pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<PeerTable, BenchError> {
+    let device = Device::new("")?;
+    let desc = irrgrad::scene::load(&super::cache::writeup_path())?;
+    let world = World::build(&device, &desc, b.size, b.size)?;
+    let Grading { reference, keep, kept, reference_error } = grading(b, &world)?;
+    let grade_against = |pixels: &[glam::Vec3], reference: &[glam::Vec3]| {
+        (peers::luminance_mare(pixels, reference, &keep), peers::luminance_ratio(pixels, reference, &keep))
+    };
+    let grade = |pixels: &[glam::Vec3]| grade_against(pixels, &reference);
 
     // Previews beside the peers' files, to look at side by side.
     let preview = |name: &str, pixels: &[glam::Vec3]| {
@@ -88,7 +104,9 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
     let mut rows = Vec::new();
     for peer in Peer::ALL {
         let run = match peer {
-            Peer::PovRay => peers::find_povray().map(|p| peers::run_povray(&p, b.size, b.threads, work_dir, false)),
+            Peer::PovRay => {
+                peers::find_povray().map(|p| peers::run_povray(&p, "writeup.pov", b.size, b.threads, work_dir, false))
+            }
             Peer::Radiance => peers::find_radiance().map(|t| peers::run_radiance(&t, b.size, work_dir, false)),
         };
         let unmeasured = |note: String| PeerRow {
@@ -160,7 +178,98 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
             note: "nsamples 512, minpixelspacing 2.5".into(),
         });
     }
-    Ok(PeerTable { size: b.size, rows, kept, reference_rays: b.reference_paths, reference_error })
+    let scene = "the write-up scene".to_string();
+    Ok(PeerTable { scene, size: b.size, rows, kept, reference_rays: b.reference_paths, reference_error })
+}
+
+/// Camera samples per pixel of the Cornell box comparison (pbrt-v2's `pixelsamples 4`).
+const CORNELL_SPP: u32 = 4;
+
+/// POV-Ray on `scenes/cornell-box.pov` against irrgrad's cache on `scenes/cornell-box.pbrt` at
+/// the settings the pbrt file asks for (its area light's `nsamples 4`, `--spp 4`, the cache's
+/// defaults otherwise), both at `b.size`², timed in turns (`b.repeats` each, the fastest
+/// counting), graded against a 4-spp same-sample reference with a quarter of `b`'s rays per
+/// sample (the same rays a pixel).
+pub fn cornell_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<PeerTable, BenchError> {
+    let device = Device::new("")?;
+    let b = BenchSettings {
+        scene: crate::dirs::scene("cornell-box.pbrt"),
+        spp: CORNELL_SPP,
+        reference_paths: (b.reference_paths / CORNELL_SPP).max(1),
+        ..b.clone()
+    };
+    let world = b.world(&device)?;
+    let Grading { reference, keep, kept, reference_error } = grading(&b, &world)?;
+    let povray = peers::find_povray();
+    let cache = IrradianceCacheIntegrator::new(CacheSettings { order: OrderKind::Psr, ..b.cache.clone() });
+    let opts = RenderOptions { spp: CORNELL_SPP, threads: b.threads, ..Default::default() };
+    let (mut pov_best, mut ours_best): (Option<peers::PeerRun>, Option<(f64, _)>) = (None, None);
+    let mut pov_failed = None;
+    for _ in 0..b.repeats.max(1) {
+        if let Some(p) = &povray {
+            match peers::run_povray(p, "cornell-box.pov", b.size, b.threads, work_dir, false) {
+                Ok(run) if pov_best.as_ref().is_none_or(|best| run.seconds < best.seconds) => pov_best = Some(run),
+                Ok(_) => {}
+                Err(e) => pov_failed = Some(e.to_string()),
+            }
+        }
+        let out = cache.render_with_stats(&world, &opts)?;
+        if ours_best.as_ref().is_none_or(|(s, _)| out.seconds < *s) {
+            ours_best = Some((out.seconds, out));
+        }
+    }
+    let grade = |pixels: &[glam::Vec3]| {
+        (
+            Some(peers::luminance_mare(pixels, &reference, &keep)),
+            Some(peers::luminance_ratio(pixels, &reference, &keep)),
+        )
+    };
+    let pov_row = match pov_best {
+        Some(run) => {
+            let (error, luminance_ratio) = grade(&run.pixels);
+            PeerRow {
+                renderer: Peer::PovRay.name().into(),
+                records: run.records,
+                threads: run.threads,
+                seconds: Some(run.seconds),
+                error,
+                luminance_ratio,
+                note: run.command.replace("writeup", "cornell-box"),
+            }
+        }
+        None => PeerRow {
+            renderer: Peer::PovRay.name().into(),
+            records: None,
+            threads: 0,
+            seconds: None,
+            error: None,
+            luminance_ratio: None,
+            note: match pov_failed {
+                Some(e) => format!("failed: {e}"),
+                None => format!("not installed ({})", Peer::PovRay.install_hint()),
+            },
+        },
+    };
+    let (seconds, out) = ours_best.ok_or(BenchError::Missing("the Cornell box render"))?;
+    let (error, luminance_ratio) = grade(&out.film.pixels);
+    let ours = PeerRow {
+        renderer: format!("irrgrad psr at the file's settings, {CORNELL_SPP} spp"),
+        records: Some(out.stats.records as u64),
+        threads: out.threads,
+        seconds: Some(seconds),
+        error,
+        luminance_ratio,
+        note: format!("area light nsamples 4, {} gather rays", b.cache.gather_rays),
+    };
+    let scene = format!("the Cornell box at {CORNELL_SPP} spp (best of {} runs in turns)", b.repeats.max(1));
+    Ok(PeerTable {
+        scene,
+        size: b.size,
+        rows: vec![pov_row, ours],
+        kept,
+        reference_rays: b.reference_paths,
+        reference_error,
+    })
 }
 
 /// Where the bench keeps peer files: `target/bench-peers/`.
@@ -172,7 +281,7 @@ pub fn default_work_dir() -> PathBuf {
 pub fn markdown(t: &PeerTable) -> String {
     let pov = t.rows.iter().find(|r| r.renderer == Peer::PovRay.name()).and_then(|r| r.seconds);
     let mut s = format!(
-        "Peers on the write-up scene, {0}², one bounce, same run; error = mean |ΔY| / (Y + 0.01) against the \
+        "Peers on {5}, {0}², one bounce, same run; error = mean |ΔY| / (Y + 0.01) against the \
          brute-force same-sample reference ({1} rays per camera sample; its own error on this metric ≈ {2:.4}, \
          {3}) over {4:.1} % of the pixels \
          (silhouettes, creases, shadow and cone edges dropped):\n\n\
@@ -182,7 +291,8 @@ pub fn markdown(t: &PeerTable) -> String {
         t.reference_rays,
         t.reference_error.estimate,
         t.reference_error.method(),
-        100.0 * t.kept
+        100.0 * t.kept,
+        t.scene
     );
     let na = || "n/a".to_string();
     for r in &t.rows {
