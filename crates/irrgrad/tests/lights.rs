@@ -186,19 +186,19 @@ fn exhaustive_probabilities_sum_to_one_and_pmf_is_what_sample_chose_with() {
 }
 
 #[test]
-fn auto_is_exhaustive_up_to_128_lights_and_the_bvh_above() {
-    use irrgrad::light::EXHAUSTIVE_UP_TO;
+fn auto_is_exhaustive_below_100_lights_and_the_bvh_from_there() {
+    use irrgrad::light::BVH_FROM_LIGHTS;
     let points = |count: usize| {
         (0..count)
             .map(|i| Light::Point { position: Vec3::new(i as f32, 1.0, 0.0), intensity: Vec3::ONE })
             .collect::<Vec<_>>()
     };
-    let few = LightSet::new(points(EXHAUSTIVE_UP_TO), 10.0);
+    let few = LightSet::new(points(BVH_FROM_LIGHTS - 1), 10.0);
     assert_eq!(few.effective_kind(), LightSamplerKind::Exhaustive);
-    assert!(few.describe().contains("at most 128"), "{}", few.describe());
-    let many = LightSet::new(points(EXHAUSTIVE_UP_TO + 1), 10.0);
+    assert!(few.describe().contains("below 100"), "{}", few.describe());
+    let many = LightSet::new(points(BVH_FROM_LIGHTS), 10.0);
     assert_eq!(many.effective_kind(), LightSamplerKind::Bvh);
-    let forced = LightSet::new(points(EXHAUSTIVE_UP_TO + 1), 10.0).with_kind(LightSamplerKind::Exhaustive);
+    let forced = LightSet::new(points(BVH_FROM_LIGHTS), 10.0).with_kind(LightSamplerKind::Exhaustive);
     assert_eq!(forced.effective_kind(), LightSamplerKind::Exhaustive);
     // Planar lights alike.
     use irrgrad::light::AreaLight;
@@ -216,8 +216,8 @@ fn auto_is_exhaustive_up_to_128_lights_and_the_bvh_above() {
             })
             .collect::<Vec<_>>()
     };
-    assert_eq!(LightSet::new(quads(EXHAUSTIVE_UP_TO), 10.0).effective_kind(), LightSamplerKind::Exhaustive);
-    assert_eq!(LightSet::new(quads(EXHAUSTIVE_UP_TO + 1), 10.0).effective_kind(), LightSamplerKind::Bvh);
+    assert_eq!(LightSet::new(quads(BVH_FROM_LIGHTS - 1), 10.0).effective_kind(), LightSamplerKind::Exhaustive);
+    assert_eq!(LightSet::new(quads(BVH_FROM_LIGHTS), 10.0).effective_kind(), LightSamplerKind::Bvh);
     // Most of the power in curved meshes of many triangles: the BVH, whatever the count.
     let mut fans = quads(4);
     for k in 0..10 {

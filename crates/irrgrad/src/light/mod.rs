@@ -10,7 +10,7 @@ mod set;
 
 pub use rectangle::Parallelogram;
 pub use set::{
-    LightId, LightSamplerKind, LightSampling, LightSet, CURVED_POWER_SHARE, CURVED_TRIANGLES_UP_TO, EXHAUSTIVE_UP_TO,
+    LightId, LightSamplerKind, LightSampling, LightSet, BVH_FROM_LIGHTS, CURVED_POWER_SHARE, CURVED_TRIANGLES_UP_TO,
     SAMPLE_ALL_LIGHTS_UP_TO,
 };
 

@@ -12,8 +12,8 @@ use irrgrad_math::settings::{Choice, Kind, Spec};
 /// [`SAMPLE_ALL_LIGHTS_UP_TO`] of them (fewer are always all sampled).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum LightSamplerKind {
-    /// [`LightSamplerKind::Exhaustive`] for scenes of at most [`EXHAUSTIVE_UP_TO`] lights, the
-    /// light BVH for more.
+    /// [`LightSamplerKind::Exhaustive`] for scenes of fewer than [`BVH_FROM_LIGHTS`] lights, the
+    /// light BVH from there.
     #[default]
     Auto,
     /// One light (an area light's triangle) from the light BVH: importance from power, distance
@@ -46,7 +46,7 @@ declare_settings! {
         kind: LightSamplerKind = Spec {
             name: "light-sampler", scene_keys: &["lightsampler"], kind: Kind::Choice(LightSamplerKind::NAMES),
             default: "auto", value_name: "KIND",
-            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive up to 128 lights, bvh above or for many-triangle curved emitters), one by power, or all",
+            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive below 100 lights, bvh from 100 or for many-triangle curved emitters), one by power, or all",
             binds_cache: false,
         },
     }
@@ -59,13 +59,14 @@ impl Copy for LightSampling {}
 /// MIS scene, would otherwise leave the weak ones to rare, heavily weighted samples).
 pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 
-/// [`LightSamplerKind::Auto`] evaluates every light's importance up to this many lights: on
-/// 69 lights the pass still took 0.81× the BVH's time at 0.41× its relMSE
-/// (`docs/light-sampling.md`, "Exhaustive"); it grows with the lights, the BVH's walk with
-/// their logarithm. Above, the BVH with kept node weights and four lights a camera hit read
-/// 0.8–1.6× the exhaustive sampler's efficiency from 176 to 513 quads and 1.2–1.4× at 2,000
-/// (family seed 1, `docs/light-sampling.md`, "Kept node weights").
-pub const EXHAUSTIVE_UP_TO: usize = 128;
+/// [`LightSamplerKind::Auto`] takes the light BVH from this many lights, the exhaustive sampler
+/// below. On random quads over spheres (the many-light family's scenes, 12 to 128 of them)
+/// the BVH with four lights a camera hit read 0.68–2.7× the exhaustive sampler's efficiency,
+/// scene by scene rather than by count; from 100 to 128 quads 0.79–1.96, 1.4 in the median.
+/// Below, the structured rooms keep the exhaustive sampler: on `scenes/many-lights.pbrt`'s 69
+/// lights the BVH takes 1.75× its time for the same error (`docs/light-sampling.md`, "`auto`
+/// from 100 lights").
+pub const BVH_FROM_LIGHTS: usize = 100;
 
 /// `auto` takes the BVH for scenes whose curved emitters have more triangles than this and
 /// more than [`CURVED_POWER_SHARE`] of the power: on the many-light family (seed 1) the BVH was
@@ -130,13 +131,13 @@ impl LightSet {
         }
     }
 
-    /// Whether `auto` runs the exhaustive sampler: at most [`EXHAUSTIVE_UP_TO`] lights, unless
+    /// Whether `auto` runs the exhaustive sampler: fewer than [`BVH_FROM_LIGHTS`] lights, unless
     /// most of the power is in curved emitters of more than [`CURVED_TRIANGLES_UP_TO`]
     /// triangles (which the BVH chooses triangle by triangle, the exhaustive sampler as whole
     /// blobs): `docs/light-sampling.md`, "Light BVH: auto", "Kept node weights".
     fn exhaustive_suits(&self) -> bool {
         let curved = self.exhaustive.curved();
-        self.lights.len() <= EXHAUSTIVE_UP_TO
+        self.lights.len() < BVH_FROM_LIGHTS
             && !(curved.triangles > CURVED_TRIANGLES_UP_TO && curved.power_share > CURVED_POWER_SHARE)
     }
 
@@ -151,11 +152,7 @@ impl LightSet {
             LightSamplerKind::Exhaustive => format!(
                 "exhaustive ({} lights{}, {} planar)",
                 self.lights.len(),
-                if self.kind == LightSamplerKind::Auto {
-                    format!(", at most {EXHAUSTIVE_UP_TO}")
-                } else {
-                    String::new()
-                },
+                if self.kind == LightSamplerKind::Auto { format!(", below {BVH_FROM_LIGHTS}") } else { String::new() },
                 self.exhaustive.planar_count()
             ),
             LightSamplerKind::Bvh | LightSamplerKind::Auto => format!(
