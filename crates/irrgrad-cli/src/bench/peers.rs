@@ -36,6 +36,42 @@ pub struct PeerRow {
     pub note: String,
 }
 
+impl PeerRow {
+    /// A peer's row: its run graded by `grade` (error, mean luminance over the reference's), or
+    /// why it did not run (`None`: not installed).
+    fn peer(
+        peer: Peer,
+        run: Option<Result<peers::PeerRun, peers::PeerError>>,
+        grade: impl Fn(&[glam::Vec3]) -> (f64, f64),
+    ) -> PeerRow {
+        let unmeasured = |note: String| PeerRow {
+            renderer: peer.name().into(),
+            records: None,
+            threads: 0,
+            seconds: None,
+            error: None,
+            luminance_ratio: None,
+            note,
+        };
+        match run {
+            None => unmeasured(format!("not installed ({})", peer.install_hint())),
+            Some(Err(e)) => unmeasured(format!("failed: {e}")),
+            Some(Ok(run)) => {
+                let (error, ratio) = grade(&run.pixels);
+                PeerRow {
+                    renderer: peer.name().into(),
+                    records: run.records,
+                    threads: run.threads,
+                    seconds: Some(run.seconds),
+                    error: Some(error),
+                    luminance_ratio: Some(ratio),
+                    note: run.command,
+                }
+            }
+        }
+    }
+}
+
 /// The peer comparison's results.
 #[derive(Clone, Debug)]
 pub struct PeerTable {
@@ -109,32 +145,10 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
             }
             Peer::Radiance => peers::find_radiance().map(|t| peers::run_radiance(&t, b.size, work_dir, false)),
         };
-        let unmeasured = |note: String| PeerRow {
-            renderer: peer.name().into(),
-            records: None,
-            threads: 0,
-            seconds: None,
-            error: None,
-            luminance_ratio: None,
-            note,
-        };
-        rows.push(match run {
-            None => unmeasured(format!("not installed ({})", peer.install_hint())),
-            Some(Err(e)) => unmeasured(format!("failed: {e}")),
-            Some(Ok(run)) => {
-                let (error, ratio) = grade(&run.pixels);
-                preview(if peer == Peer::PovRay { "povray" } else { "rpict" }, &run.pixels);
-                PeerRow {
-                    renderer: peer.name().into(),
-                    records: run.records,
-                    threads: run.threads,
-                    seconds: Some(run.seconds),
-                    error: Some(error),
-                    luminance_ratio: Some(ratio),
-                    note: run.command,
-                }
-            }
-        });
+        if let Some(Ok(run)) = &run {
+            preview(if peer == Peer::PovRay { "povray" } else { "rpict" }, &run.pixels);
+        }
+        rows.push(PeerRow::peer(peer, run, grade));
     }
     for order in OrderKind::DETERMINISTIC {
         let cache = IrradianceCacheIntegrator::new(CacheSettings { order, ..b.cache.clone() });
@@ -203,14 +217,19 @@ pub fn cornell_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Pe
     let povray = peers::find_povray();
     let cache = IrradianceCacheIntegrator::new(CacheSettings { order: OrderKind::Psr, ..b.cache.clone() });
     let opts = RenderOptions { spp: CORNELL_SPP, threads: b.threads, ..Default::default() };
-    let (mut pov_best, mut ours_best): (Option<peers::PeerRun>, Option<(f64, _)>) = (None, None);
-    let mut pov_failed = None;
+    // Each arm's fastest run counts; a POV-Ray that failed every turn is the row's note.
+    let (mut pov_best, mut ours_best): (Option<Result<peers::PeerRun, _>>, Option<(f64, _)>) = (None, None);
     for _ in 0..b.repeats.max(1) {
         if let Some(p) = &povray {
-            match peers::run_povray(p, "cornell-box.pov", b.size, b.threads, work_dir, false) {
-                Ok(run) if pov_best.as_ref().is_none_or(|best| run.seconds < best.seconds) => pov_best = Some(run),
-                Ok(_) => {}
-                Err(e) => pov_failed = Some(e.to_string()),
+            let run = peers::run_povray(p, "cornell-box.pov", b.size, b.threads, work_dir, false);
+            // A success replaces a failure, never the reverse.
+            let faster = match (&run, &pov_best) {
+                (Ok(run), Some(Ok(best))) => run.seconds < best.seconds,
+                (_, None) | (Ok(_), Some(Err(_))) => true,
+                (Err(_), Some(_)) => false,
+            };
+            if faster {
+                pov_best = Some(run);
             }
         }
         let out = cache.render_with_stats(&world, &opts)?;
@@ -219,37 +238,9 @@ pub fn cornell_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Pe
         }
     }
     let grade = |pixels: &[glam::Vec3]| {
-        (
-            Some(peers::luminance_mare(pixels, &reference, &keep)),
-            Some(peers::luminance_ratio(pixels, &reference, &keep)),
-        )
+        (peers::luminance_mare(pixels, &reference, &keep), peers::luminance_ratio(pixels, &reference, &keep))
     };
-    let pov_row = match pov_best {
-        Some(run) => {
-            let (error, luminance_ratio) = grade(&run.pixels);
-            PeerRow {
-                renderer: Peer::PovRay.name().into(),
-                records: run.records,
-                threads: run.threads,
-                seconds: Some(run.seconds),
-                error,
-                luminance_ratio,
-                note: run.command.replace("writeup", "cornell-box"),
-            }
-        }
-        None => PeerRow {
-            renderer: Peer::PovRay.name().into(),
-            records: None,
-            threads: 0,
-            seconds: None,
-            error: None,
-            luminance_ratio: None,
-            note: match pov_failed {
-                Some(e) => format!("failed: {e}"),
-                None => format!("not installed ({})", Peer::PovRay.install_hint()),
-            },
-        },
-    };
+    let pov_row = PeerRow::peer(Peer::PovRay, pov_best, grade);
     let (seconds, out) = ours_best.ok_or(BenchError::Missing("the Cornell box render"))?;
     let (error, luminance_ratio) = grade(&out.film.pixels);
     let ours = PeerRow {
@@ -257,8 +248,8 @@ pub fn cornell_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Pe
         records: Some(out.stats.records as u64),
         threads: out.threads,
         seconds: Some(seconds),
-        error,
-        luminance_ratio,
+        error: Some(error),
+        luminance_ratio: Some(luminance_ratio),
         note: format!("area light nsamples 4, {} gather rays", b.cache.gather_rays),
     };
     let scene = format!("the Cornell box at {CORNELL_SPP} spp (best of {} runs in turns)", b.repeats.max(1));
