@@ -17,7 +17,7 @@ pub use set::{
 use crate::scene::SpotFalloff;
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::{uniform_sphere, uniform_triangle};
-use rectangle::{SphericalRectangle, MIN_RECTANGLE_SOLID_ANGLE};
+use rectangle::{RectangleView, SphericalRectangle, MIN_RECTANGLE_SOLID_ANGLE};
 use std::f32::consts::PI;
 
 /// A diffuse emitter's surface, in world space, sampled uniformly by area (a rectangle: by
@@ -312,7 +312,11 @@ impl Light {
             Light::Area(AreaLight { shape: EmitterShape::Triangles { parallelogram: Some(q), .. }, .. })
                 if q.is_rectangle() =>
             {
-                Some(q.seen_from(receiver)?).filter(|s| s.solid_angle >= MIN_RECTANGLE_SOLID_ANGLE)
+                match q.seen_from(receiver, MIN_RECTANGLE_SOLID_ANGLE) {
+                    RectangleView::EdgeOn => return None,
+                    RectangleView::Small => None,
+                    RectangleView::Seen(s) => Some(s),
+                }
             }
             _ => None,
         };
@@ -501,6 +505,25 @@ mod tests {
         assert!((light.pdf(far, p, -Vec3::Y) * s.weighted_radiance.x - 1.0).abs() < 1e-3);
         // From its plane it subtends nothing.
         assert!(light.sample(Vec3::new(3.0, d, 0.0), Vec2::splat(0.5)).is_none());
+    }
+
+    #[test]
+    fn a_small_rectangle_seen_at_grazing_angle_still_sends_its_light() {
+        // A 0.12 m square 5 m away, 1 cm under its plane: Ω ≈ A cos/d² ≈ 1.2e-6 sr, where the
+        // f32 sum of the spherical rectangle's four angles less 2π has no digits left. It is
+        // drawn by area: weighted radiance L A cos θ_l / d² (the receiver's own cosine aside).
+        let (side, h, x) = (0.12f32, 0.01f32, 5.0f32);
+        let light = Light::Area(quad_light([
+            Vec3::new(-side / 2.0, 0.0, -side / 2.0),
+            Vec3::new(side / 2.0, 0.0, -side / 2.0),
+            Vec3::new(side / 2.0, 0.0, side / 2.0),
+            Vec3::new(-side / 2.0, 0.0, side / 2.0),
+        ]));
+        let receiver = Vec3::new(x, -h, 0.0);
+        let s = light.sample(receiver, Vec2::new(0.5, 0.5)).expect("the light reaches the receiver");
+        let d2 = x * x + h * h;
+        let expected = side * side * (h / d2.sqrt()) / d2;
+        assert!((s.weighted_radiance.x - expected).abs() < 0.02 * expected, "{} vs {expected}", s.weighted_radiance.x);
     }
 
     #[test]

@@ -39,6 +39,15 @@ pub(super) struct SphericalRectangle {
     pub(super) solid_angle: f32,
 }
 
+/// A rectangle as a receiver sees it ([`Parallelogram::seen_from`]).
+pub(super) enum RectangleView {
+    /// The receiver is in its plane: no light from it.
+    EdgeOn,
+    /// Below the solid angle asked for, or too small for its f32 solid angle: sampled by area.
+    Small,
+    Seen(SphericalRectangle),
+}
+
 /// Below this solid angle (sr) a rectangle is sampled by area (`sample` and `pdf` alike): its
 /// f32 solid angle, a sum of four angles less 2π, loses digits, and seen that small, 1/d² and
 /// the emitter's cosine hardly vary over it.
@@ -69,9 +78,36 @@ impl Parallelogram {
         self.ex.dot(self.ey).abs() <= 1e-4 * self.ex.length() * self.ey.length()
     }
 
-    /// The rectangle seen from `o` (Ureña et al. 2013, §3); `None` where it subtends no solid
-    /// angle (`o` in its plane).
-    pub(super) fn seen_from(&self, o: Vec3) -> Option<SphericalRectangle> {
+    /// The rectangle seen from `o` (Ureña et al. 2013, §3): `EdgeOn` where `o` is in its
+    /// plane, `Small` below `min_solid_angle`, and `Small` too where the f32 sum of four angles
+    /// less 2π has no digits left (a small rectangle seen at a grazing angle: its light is then
+    /// drawn by area, not lost). A rectangle surely that small is told without the four arc
+    /// cosines: at height h over its plane and distance r from its nearest point, each dA
+    /// subtends h dA / |p − o|³ ≤ h dA / r³, so Ω ≤ A h / r³; below half the threshold the
+    /// f32 sum cannot reach it either.
+    pub(super) fn seen_from(&self, o: Vec3, min_solid_angle: f32) -> RectangleView {
+        let (ex, ey) = (self.ex, self.ey);
+        let (exl, eyl) = (ex.length(), ey.length());
+        let (x, y) = (ex / exl, ey / eyl);
+        let d = self.corner - o;
+        let (x0, y0, z0) = (d.dot(x), d.dot(y), d.dot(x.cross(y)));
+        // The same test as `spherical`'s, on the same numbers.
+        if z0.abs() < 1e-7 * (exl + eyl) {
+            return RectangleView::EdgeOn;
+        }
+        let gap = |lo: f32, len: f32| (lo.max(0.0) + (-(lo + len)).max(0.0)).powi(2);
+        let nearest2 = gap(x0, exl) + gap(y0, eyl) + z0 * z0;
+        if exl * eyl * z0.abs() < 0.5 * min_solid_angle * nearest2 * nearest2.sqrt() {
+            return RectangleView::Small;
+        }
+        match self.spherical(o) {
+            Some(s) if s.solid_angle >= min_solid_angle => RectangleView::Seen(s),
+            _ => RectangleView::Small,
+        }
+    }
+
+    /// [`Parallelogram::seen_from`]'s spherical rectangle, its four arc cosines computed.
+    fn spherical(&self, o: Vec3) -> Option<SphericalRectangle> {
         let (ex, ey) = (self.ex, self.ey);
         let (exl, eyl) = (ex.length(), ey.length());
         let (x, y) = (ex / exl, ey / eyl);
