@@ -365,8 +365,8 @@ struct BenchArgs {
     /// sizes (128²), in about two to three minutes on two cores.
     #[arg(long)]
     all: bool,
-    /// Only the peer tables: the cache against POV-Ray and Radiance, the path tracer against
-    /// Mitsuba 3 (each run when installed).
+    /// Only the peer tables: the cache against POV-Ray and Radiance on the write-up room, against
+    /// POV-Ray on the Cornell box, the path tracer against Mitsuba 3 (each run when installed).
     #[arg(long)]
     peers: bool,
     /// Only the light-sampling rows (Cornell box nsamples, many-light samplers).
