@@ -43,6 +43,7 @@
 //! deterministic as the stream; [`LightBvh::pmf`] follows a leaf's trail of (parent, lane) up to
 //! the root, then retraces the choices down with the arithmetic of [`LightBvh::sample`], so the
 //! two agree exactly (no allocation, up to `TRAIL` levels).
+use super::planar::{Planar, PlanarLane};
 use super::{EmitterShape, Light, LightId};
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -387,25 +388,6 @@ struct WideNode {
     count: u32,
 }
 
-/// A rectangle light as a leaf's lane sees it ([`WideNode::planar`]).
-#[derive(Clone, Copy, Debug)]
-struct RectangleLane {
-    half_x: Vec3,
-    half_y: Vec3,
-    /// Largest channel of the radiance times the area.
-    power: f32,
-    area_over_pi: f32,
-}
-
-impl RectangleLane {
-    fn of(light: &Light) -> Option<RectangleLane> {
-        let Light::Area(a) = light else { return None };
-        let q = light.parallelogram().filter(|_| light.is_rectangle())?;
-        let power = a.radiance.max_element().max(0.0) * a.area();
-        Some(RectangleLane { half_x: 0.5 * q.ex, half_y: 0.5 * q.ey, power, area_over_pi: a.area() / PI })
-    }
-}
-
 impl WideNode {
     fn set_lane(&mut self, lane: usize, b: &LightBounds, child: u32) {
         let c = b.centroid();
@@ -426,7 +408,7 @@ impl WideNode {
     }
 
     /// The rectangle of lane `lane`, a leaf of one rectangle light.
-    fn set_rectangle(&mut self, lane: usize, r: &RectangleLane) {
+    fn set_rectangle(&mut self, lane: usize, r: &Planar) {
         for axis in 0..3 {
             self.half_x[axis][lane] = r.half_x[axis];
             self.half_y[axis][lane] = r.half_y[axis];
@@ -467,27 +449,19 @@ impl WideNode {
     /// [`super::exhaustive`]), 0 exactly where the rectangle sends the receiver nothing.
     #[inline(always)]
     fn rectangles<const ORIENTED: bool>(&self, first: usize, p: Vec3, n: Vec3) -> [f32; CHUNK] {
-        let max = |a: f32, b: f32| if a > b { a } else { b };
-        let at = |a: &[f32; WIDTH]| -> [f32; CHUNK] { a[first..first + CHUNK].try_into().unwrap_or([0.0; CHUNK]) };
-        let (cx, cy, cz) = (at(&self.centre[0]), at(&self.centre[1]), at(&self.centre[2]));
-        let (wx, wy, wz) = (at(&self.w[0]), at(&self.w[1]), at(&self.w[2]));
-        let (hx, hy) = ([0, 1, 2].map(|a| at(&self.half_x[a])), [0, 1, 2].map(|a| at(&self.half_y[a])));
-        let (power, area_over_pi, two_sided) = (at(&self.power), at(&self.area_over_pi), at(&self.two_sided));
-        quad(|i| {
-            let (tx, ty, tz) = (p.x - cx[i], p.y - cy[i], p.z - cz[i]);
-            let d2 = tx * tx + ty * ty + tz * tz;
-            let h = wx[i] * tx + wy[i] * ty + wz[i] * tz;
-            let h_light = max(max(h, -h * two_sided[i]), 0.0);
-            let h_receiver = if ORIENTED {
-                let a = -(n.x * tx + n.y * ty + n.z * tz);
-                let b = (n.x * hx[0][i] + n.y * hx[1][i] + n.z * hx[2][i]).abs();
-                let c = (n.x * hy[0][i] + n.y * hy[1][i] + n.z * hy[2][i]).abs();
-                0.25 * (max(a + b + c, 0.0) + max(a + b - c, 0.0) + max(a - b + c, 0.0) + max(a - b - c, 0.0))
-            } else {
-                d2.sqrt()
+        let axes = |a: &[[f32; WIDTH]; 3], i: usize| [a[0][i], a[1][i], a[2][i]];
+        quad(|k| {
+            let i = first + k;
+            let lane = PlanarLane {
+                centre: axes(&self.centre, i),
+                w: axes(&self.w, i),
+                half_x: axes(&self.half_x, i),
+                half_y: axes(&self.half_y, i),
+                two_sided: self.two_sided[i],
+                power: self.power[i],
+                area_over_pi: self.area_over_pi[i],
             };
-            let denominator = max(d2 * (d2 + area_over_pi[i]), f32::MIN_POSITIVE);
-            power[i] * h_light * h_receiver / denominator
+            lane.importance::<ORIENTED>(p, n)
         })
     }
 
@@ -665,7 +639,7 @@ pub struct LightBvh {
     /// Lights outside the tree (distant), chosen uniformly against it.
     infinite: Vec<u32>,
     /// The rectangle of each unit that is a whole rectangle light (for the leaves' lanes).
-    unit_rectangle: Vec<Option<RectangleLane>>,
+    unit_rectangle: Vec<Option<Planar>>,
 }
 
 /// Trail entries a `pmf` keeps on the stack (deeper trees, which only degenerate splits make,
@@ -691,7 +665,8 @@ impl LightBvh {
             for triangle in parts {
                 let unit = bvh.units.len() as u32;
                 bvh.units.push(LightId { light: i, triangle });
-                bvh.unit_rectangle.push(if triangle.is_none() { RectangleLane::of(light) } else { None });
+                let rectangle = (triangle.is_none() && light.is_rectangle()).then(|| Planar::of(light)).flatten();
+                bvh.unit_rectangle.push(rectangle);
                 bvh.leaf_of_unit.push(NONE);
                 let bounds = unit_bounds(light, triangle).filter(|b| b.phi > 0.0);
                 bvh.unit_phi.push(bounds.map_or(0.0, |b| b.phi));

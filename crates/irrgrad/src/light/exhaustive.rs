@@ -24,6 +24,7 @@
 //! pixel's stratified numbers the ones that fall on one light stay stratified, so it can drive
 //! the point on the light (selection and point stratified together).
 use super::bvh::{choose_by_weight, light_bounds, Importance, ONE_MINUS_EPSILON};
+use super::planar::{Planar, PlanarLane};
 use super::{EmitterShape, Light, LightId};
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -33,23 +34,6 @@ const STACK: usize = 128;
 
 /// Planar lights evaluated together (the arrays are padded to a multiple).
 const LANES: usize = 8;
-
-/// A planar emitter: the rectangle in its plane that holds it, its normal and L·A.
-#[derive(Clone, Copy, Debug)]
-struct Planar {
-    centre: Vec3,
-    /// Half the rectangle's edges.
-    half_x: Vec3,
-    half_y: Vec3,
-    /// Emitting-side normal.
-    w: Vec3,
-    /// 1 for a two-sided emitter, 0 for one side.
-    two_sided: f32,
-    /// Largest channel of the radiance times the emitting area.
-    power: f32,
-    /// A / π, the disk regulariser of d².
-    area_over_pi: f32,
-}
 
 /// What every other light's importance needs.
 #[derive(Clone, Copy, Debug)]
@@ -158,65 +142,22 @@ impl PlanarLanes {
 
     #[inline(always)]
     fn chunks<const ORIENTED: bool>(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
-        // `a > b ? a : b`, one SIMD max (f32::max's NaN rule costs a blend a lane).
-        let max = |a: f32, b: f32| if a > b { a } else { b };
         for (q, out) in self.chunks.iter().zip(out.chunks_mut(LANES)) {
             let mut value = [0.0f32; LANES];
             for (i, v) in value.iter_mut().enumerate() {
-                let (tx, ty, tz) = (p.x - q.c[0][i], p.y - q.c[1][i], p.z - q.c[2][i]);
-                let d2 = tx * tx + ty * ty + tz * tz;
-                let h = q.w[0][i] * tx + q.w[1][i] * ty + q.w[2][i] * tz;
-                let h_light = max(max(h, -h * q.two_sided[i]), 0.0);
-                let h_receiver = if ORIENTED {
-                    let a = -(n.x * tx + n.y * ty + n.z * tz);
-                    let b = (n.x * q.hx[0][i] + n.y * q.hx[1][i] + n.z * q.hx[2][i]).abs();
-                    let c = (n.x * q.hy[0][i] + n.y * q.hy[1][i] + n.z * q.hy[2][i]).abs();
-                    0.25 * (max(a + b + c, 0.0) + max(a + b - c, 0.0) + max(a - b + c, 0.0) + max(a - b - c, 0.0))
-                } else {
-                    d2.sqrt()
+                let lane = PlanarLane {
+                    centre: [q.c[0][i], q.c[1][i], q.c[2][i]],
+                    w: [q.w[0][i], q.w[1][i], q.w[2][i]],
+                    half_x: [q.hx[0][i], q.hx[1][i], q.hx[2][i]],
+                    half_y: [q.hy[0][i], q.hy[1][i], q.hy[2][i]],
+                    two_sided: q.two_sided[i],
+                    power: q.power[i],
+                    area_over_pi: q.area_over_pi[i],
                 };
-                let denominator = max(d2 * (d2 + q.area_over_pi[i]), f32::MIN_POSITIVE);
-                *v = q.power[i] * h_light * h_receiver / denominator;
+                *v = lane.importance::<ORIENTED>(p, n);
             }
             out.copy_from_slice(&value[..out.len()]);
         }
-    }
-}
-
-impl Planar {
-    /// The planar description of an area light whose triangles lie in one plane and face one way.
-    fn of(light: &Light) -> Option<Planar> {
-        let Light::Area(a) = light else { return None };
-        let EmitterShape::Triangles { corners, normals, parallelogram, .. } = &a.shape else { return None };
-        let w = *normals.first()?;
-        let power = a.radiance.max_element().max(0.0) * a.area();
-        let area_over_pi = a.area() / PI;
-        let two_sided = if a.two_sided { 1.0 } else { 0.0 };
-        if let Some(q) = parallelogram {
-            let centre = q.corner + 0.5 * (q.ex + q.ey);
-            return Some(Planar { centre, half_x: 0.5 * q.ex, half_y: 0.5 * q.ey, w, two_sided, power, area_over_pi });
-        }
-        // One plane: every normal the first, every corner on its plane (to 1e-4 of the size).
-        let (lo, hi) =
-            corners.iter().flatten().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
-        let size = (hi - lo).length();
-        let origin = corners[0][0];
-        let flat = normals.iter().all(|m| m.dot(w) > 1.0 - 1e-4)
-            && corners.iter().flatten().all(|p| w.dot(*p - origin).abs() <= 1e-4 * size);
-        if !flat || size <= 0.0 {
-            return None;
-        }
-        // The bounding rectangle in the plane, along a fixed tangent frame.
-        let x = w.any_orthonormal_vector();
-        let y = w.cross(x);
-        let (mut xl, mut xh, mut yl, mut yh) = (f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
-        for p in corners.iter().flatten() {
-            let (px, py) = (x.dot(*p - origin), y.dot(*p - origin));
-            (xl, xh, yl, yh) = (xl.min(px), xh.max(px), yl.min(py), yh.max(py));
-        }
-        let centre = origin + x * 0.5 * (xl + xh) + y * 0.5 * (yl + yh);
-        let (half_x, half_y) = (x * 0.5 * (xh - xl), y * 0.5 * (yh - yl));
-        Some(Planar { centre, half_x, half_y, w, two_sided, power, area_over_pi })
     }
 }
 

@@ -5,6 +5,7 @@
 pub mod bvh;
 pub mod exhaustive;
 pub mod pixel;
+mod planar;
 mod rectangle;
 mod set;
 

@@ -89,28 +89,6 @@ impl Parallelogram {
         let (ex, ey) = (self.ex, self.ey);
         let (exl, eyl) = (ex.length(), ey.length());
         let (x, y) = (ex / exl, ey / eyl);
-        let d = self.corner - o;
-        let (x0, y0, z0) = (d.dot(x), d.dot(y), d.dot(x.cross(y)));
-        // The same test as `spherical`'s, on the same numbers.
-        if z0.abs() < 1e-7 * (exl + eyl) {
-            return RectangleView::EdgeOn;
-        }
-        let gap = |lo: f32, len: f32| (lo.max(0.0) + (-(lo + len)).max(0.0)).powi(2);
-        let nearest2 = gap(x0, exl) + gap(y0, eyl) + z0 * z0;
-        if exl * eyl * z0.abs() < 0.5 * min_solid_angle * nearest2 * nearest2.sqrt() {
-            return RectangleView::Small;
-        }
-        match self.spherical(o) {
-            Some(s) if s.solid_angle >= min_solid_angle => RectangleView::Seen(s),
-            _ => RectangleView::Small,
-        }
-    }
-
-    /// [`Parallelogram::seen_from`]'s spherical rectangle, its four arc cosines computed.
-    fn spherical(&self, o: Vec3) -> Option<SphericalRectangle> {
-        let (ex, ey) = (self.ex, self.ey);
-        let (exl, eyl) = (ex.length(), ey.length());
-        let (x, y) = (ex / exl, ey / eyl);
         let mut z = x.cross(y);
         let origin = o;
         let d = self.corner - origin;
@@ -120,7 +98,12 @@ impl Parallelogram {
             z = -z;
         }
         if z0 > -1e-7 * (exl + eyl) {
-            return None;
+            return RectangleView::EdgeOn;
+        }
+        let gap = |lo: f32, len: f32| (lo.max(0.0) + (-(lo + len)).max(0.0)).powi(2);
+        let nearest2 = gap(x0, exl) + gap(y0, eyl) + z0 * z0;
+        if exl * eyl * -z0 < 0.5 * min_solid_angle * nearest2 * nearest2.sqrt() {
+            return RectangleView::Small;
         }
         let (x1, y1) = (x0 + exl, y0 + eyl);
         // Normals of the planes through o and each edge.
@@ -132,7 +115,10 @@ impl Parallelogram {
         let (g0, g1, g2, g3) = (angle(n0, n1), angle(n1, n2), angle(n2, n3), angle(n3, n0));
         let k = 2.0 * PI - g2 - g3;
         let solid_angle = g0 + g1 - k;
-        (solid_angle > 0.0 && solid_angle.is_finite()).then_some(SphericalRectangle {
+        if !(solid_angle > 0.0 && solid_angle >= min_solid_angle && solid_angle.is_finite()) {
+            return RectangleView::Small;
+        }
+        RectangleView::Seen(SphericalRectangle {
             origin,
             x,
             y,

@@ -144,6 +144,7 @@ impl PassRun<'_> {
         let mut samples = ctx.camera_samples.lock().unwrap_or_else(|e| e.into_inner());
         let samples = &mut *samples;
         let t_camera = Instant::now();
+        let mut out = PixelsOut::default();
         let shaded_pixels;
         let pixels = match self.selection(ctx) {
             Some((input, e)) => {
@@ -151,8 +152,7 @@ impl PassRun<'_> {
                 part.rays += rays;
                 part.selected += selected.len() as u64;
                 for (p, ns) in &selected {
-                    part.pixels.push((*p, interpolate_pixel(e.sums, ns)));
-                    part.surfaces.push((*p, e.surfaces[ns[0] as usize]));
+                    out.push_interpolated(*p, ns, e);
                 }
                 shaded_pixels = shade;
                 &shaded_pixels[..]
@@ -169,7 +169,6 @@ impl PassRun<'_> {
         let chunk = Chunk { pixels, samples, spp };
         let (counters, phases) = (&mut part.counters, &mut part.phases);
         let shaded = ctx.run_chunk(self.pass.kind, cache, self.params, &chunk, self.threads, counters, phases);
-        let mut out = PixelsOut::default();
         self.sum_pixels(&chunk, &shaded, &mut out);
         out.append_to(part);
     }
@@ -228,10 +227,7 @@ impl PassRun<'_> {
                     let (ns, rays) = select_pixel(input, p);
                     block.rays += rays;
                     match ns {
-                        Some(ns) => {
-                            block.interpolated.pixels.push((p, interpolate_pixel(e.sums, &ns)));
-                            block.interpolated.surfaces.push((p, e.surfaces[ns[0] as usize]));
-                        }
+                        Some(ns) => block.interpolated.push_interpolated(p, &ns, e),
                         None => shade.push(p),
                     }
                 }
@@ -296,6 +292,12 @@ struct PixelsOut {
 }
 
 impl PixelsOut {
+    /// A pixel that pixel selection interpolates from its `neighbours` in the earlier passes.
+    fn push_interpolated(&mut self, pixel: u32, neighbours: &[u32], earlier: &Earlier) {
+        self.pixels.push((pixel, interpolate_pixel(earlier.sums, neighbours)));
+        self.surfaces.push((pixel, earlier.surfaces[neighbours[0] as usize]));
+    }
+
     fn append_to(self, part: &mut PassPart) {
         part.pixels.extend(self.pixels);
         part.surfaces.extend(self.surfaces);
