@@ -190,7 +190,8 @@ fn tiny_geometry_falls_back_to_bounce_rays() {
 
 /// The frame's forecast (`docs/irradiance-caching.md` §3.11) on the same terrain at 1 spp:
 /// records there would cost many times the bounce rays that reach the same error, so the frame
-/// takes its irradiance from `fallback-rays` bounce rays at every sample and makes no record;
+/// takes its irradiance from bounce rays at every sample (as many as the forecast chose, of 1 to
+/// `fallback-rays`) and makes no record;
 /// `--stats` says so. The forecast and the image do not depend on the thread count, and the
 /// indirect light keeps the records' mean (both estimate the same irradiance) within 3 %.
 #[test]
@@ -211,7 +212,8 @@ fn the_forecast_hands_tiny_geometry_at_one_sample_to_bounce_rays() {
     assert!(forecast.bounce_error.powi(2) * forecast.bounce_rays < forecast.cache_error.powi(2) * forecast.cache_rays);
     assert_eq!((stats.records, stats.gather_rays), (0, 0));
     assert!(stats.fallback_samples > 0);
-    assert_eq!(stats.fallback_rays, stats.fallback_samples * CacheSettings::default().fallback_rays as u64);
+    assert!((1..=CacheSettings::default().fallback_rays).contains(&forecast.bounce_rays_per_sample));
+    assert_eq!(stats.fallback_rays, stats.fallback_samples * forecast.bounce_rays_per_sample as u64);
     let (one_thread, one_stats) = render(FrameFallback::Auto, 1);
     assert!(auto == one_thread, "the image depends on the thread count");
     assert_eq!(one_stats.forecast, Some(forecast));

@@ -211,12 +211,14 @@ declare_settings! {
         /// records, or its pixel's samples all disagree in normal) makes no record; its
         /// irradiance is estimated from this many bounce rays for that sample alone, the path
         /// tracer's transport. 2: on the dense-instances scene 1, 2 and 4 rays cost about the
-        /// same, 1 raises its error by 9 %, 4 lowers it by 2 % (§3.10). 0 = off.
+        /// same, 1 raises its error by 9 %, 4 lowers it by 2 % (§3.10). A bounce frame (§3.11)
+        /// takes at most this many a sample. 0 = off.
         fallback_rays: u32 = Spec {
             name: "fallback-rays", scene_keys: &["fallbackrays"], kind: Kind::Count { min: 0, max: 1 << 16 },
             default: "2", value_name: "N",
             help: "Where neighbouring records are refused and were all sub-pixel, a miss makes no record and \
-                   estimates its irradiance from N bounce rays (0 = off)",
+                   estimates its irradiance from N bounce rays; a frame forecast to bounce rays takes 1 to N a \
+                   sample, as its pilot finds most efficient (0 = off)",
             binds_cache: true,
         },
         /// The frame's forecast (§3.11): a pilot of a few pixels predicts the records' cost and

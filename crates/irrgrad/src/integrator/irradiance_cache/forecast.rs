@@ -98,6 +98,10 @@ pub struct Forecast {
     pub bounce_error: f64,
     /// The decision: the frame's irradiance from bounce rays, no records.
     pub bounce_sampling: bool,
+    /// Bounce rays a sample of a bounce frame takes: of 1 to `fallback-rays`, the most efficient
+    /// by the pilot (one where the direct light's and the pixel's own variance outweigh the
+    /// bounce's, so that a second ray buys less than it costs).
+    pub bounce_rays_per_sample: u32,
 }
 
 /// One pilot pixel's measurements.
@@ -197,6 +201,7 @@ fn variance(values: &[f32]) -> f64 {
 }
 
 /// Mean relative deviations of one sample over the pilot's pixels (module doc).
+#[derive(Clone, Copy)]
 struct Deviations {
     direct: f64,
     bounce: f64,
@@ -218,6 +223,46 @@ fn deviations(pilot: &[PilotPixel], k: f64) -> Deviations {
     }
     let n = pilot.len() as f64;
     Deviations { direct: direct / n, bounce: bounce / n }
+}
+
+/// A bounce frame at `rays_per_sample` bounce rays a sample, as the pilot predicts it.
+struct BounceFrame {
+    rays_per_sample: u32,
+    deviation: Deviations,
+    /// Mean relative error at the render's spp, and rays per pixel.
+    error: f64,
+    cost: f64,
+}
+
+impl BounceFrame {
+    /// error² · cost: the inverse of its efficiency.
+    fn inefficiency(&self) -> f64 {
+        self.error.powi(2) * self.cost
+    }
+}
+
+/// The most efficient bounce frame, 1 / (error² · cost), of 1 to `max_rays` (at least 1) bounce
+/// rays a sample, the fewer where two tie: at `spp` samples a pixel, its error the samples'
+/// deviation over √spp and its cost `spp · (camera_rays + k · bounce_rays)` rays a pixel
+/// (`bounce_rays`: a bounce's rays times the share of samples that need one). A second ray
+/// halves only the bounce's share of a sample's variance, so where the direct light and the
+/// pixel's own variance dominate, one ray is the better buy.
+fn bounce_frame(pilot: &[PilotPixel], spp: f64, camera_rays: f64, bounce_rays: f64, max_rays: u32) -> BounceFrame {
+    let frame = |k: u32| {
+        let deviation = deviations(pilot, k as f64);
+        let cost = spp * (camera_rays + k as f64 * bounce_rays);
+        BounceFrame { rays_per_sample: k, deviation, error: deviation.bounce / spp.sqrt(), cost }
+    };
+    (2..=max_rays.max(1)).map(frame).fold(
+        frame(1),
+        |best, next| {
+            if next.inefficiency() < best.inefficiency() {
+                next
+            } else {
+                best
+            }
+        },
+    )
 }
 
 /// Where the pilot says records will sit.
@@ -288,8 +333,6 @@ pub(super) fn forecast(ctx: PilotSetup, spp: u32) -> (Forecast, PilotTime) {
     let irradiance_share = bounces as f64 / samples;
     let rays_per_bounce = if bounces > 0 { bounce_rays as f64 / bounces as f64 } else { 0.0 };
     let camera_rays_per_sample = camera_rays as f64 / samples;
-    let k = settings.fallback_rays.max(1) as f64;
-    let deviation = deviations(&pilot, k);
     let density = record_density(&pilot, cols as usize, settings);
 
     // Rays per pixel (a lookup counted as LOOKUP_RAYS rays) of the two ways to shade the frame.
@@ -297,14 +340,15 @@ pub(super) fn forecast(ctx: PilotSetup, spp: u32) -> (Forecast, PilotTime) {
     let rays_per_record = (settings.gather_rays + settings.adaptive_rays) as f64 * rays_per_bounce;
     let cache_cost =
         s * (camera_rays_per_sample + LOOKUP_RAYS * irradiance_share) + density.records_per_pixel * rays_per_record;
-    let bounce_cost = s * (camera_rays_per_sample + irradiance_share * k * rays_per_bounce);
-    // Their errors at `spp`: the bounce frame's samples' deviation over √spp; the cache's, its
-    // direct part's over √spp and its interpolation error, which does not fall with spp.
+    let bounce =
+        bounce_frame(&pilot, s, camera_rays_per_sample, irradiance_share * rays_per_bounce, settings.fallback_rays);
+    let deviation = bounce.deviation;
+    // The cache's error: its direct part's deviation over √spp and its interpolation error,
+    // which does not fall with spp.
     let interpolation_error = INTERPOLATION_ERROR * settings.max_error as f64;
     let cache_error = (deviation.direct.powi(2) / s + interpolation_error.powi(2)).sqrt();
-    let bounce_error = deviation.bounce / s.sqrt();
-    // The more efficient, 1 / (error² · cost).
-    let bounce_sampling = bounce_error.powi(2) * bounce_cost < cache_error.powi(2) * cache_cost;
+    let (bounce_error, bounce_cost) = (bounce.error, bounce.cost);
+    let bounce_sampling = bounce.inefficiency() < cache_error.powi(2) * cache_cost;
     let pixels_in_image = w as f64 * h as f64;
     let forecast = Forecast {
         pilot_pixels: pilot.len() as u32,
@@ -324,6 +368,7 @@ pub(super) fn forecast(ctx: PilotSetup, spp: u32) -> (Forecast, PilotTime) {
         cache_error,
         bounce_error,
         bounce_sampling,
+        bounce_rays_per_sample: bounce.rays_per_sample,
     };
     (forecast, time)
 }
@@ -338,6 +383,32 @@ mod tests {
         assert_eq!(pilot_stride(64, 64), 8);
         assert!((64 / pilot_stride(64, 64)).pow(2) >= MIN_PILOT_PIXELS);
         assert_eq!(pilot_stride(4, 4), 1);
+    }
+
+    /// A pilot pixel whose samples' direct parts are `direct` and whose bounces add `bounce`.
+    fn pilot_pixel_of(direct: [f32; 4], bounce: [f32; 4]) -> PilotPixel {
+        let total = std::array::from_fn(|i| direct[i] + bounce[i]);
+        PilotPixel { direct, total, ..PilotPixel::default() }
+    }
+
+    #[test]
+    fn a_second_bounce_ray_is_taken_only_where_the_bounce_dominates_the_variance() {
+        // The bounce's variance alone: two rays halve it for less than twice the cost.
+        let bounce_noise = [pilot_pixel_of([1.0; 4], [0.6, -0.2, 0.5, -0.1])];
+        let frame = bounce_frame(&bounce_noise, 4.0, 2.0, 1.0, 2);
+        assert_eq!(frame.rays_per_sample, 2);
+        // k rays: deviation √(V_b / k) over √spp, cost spp · (2 + k).
+        let v_b = variance(&[1.6, 0.8, 1.5, 0.9]) / (1.2f64 + 0.05 * 1.2).powi(2);
+        let expected = v_b / 2.0 / 4.0 * 4.0 * (2.0 + 2.0);
+        assert!((frame.inefficiency() / expected - 1.0).abs() < 1e-5, "{} vs {expected}", frame.inefficiency());
+        // With more rays allowed and cheap bounces, more rays still pay.
+        assert_eq!(bounce_frame(&bounce_noise, 4.0, 2.0, 0.05, 8).rays_per_sample, 8);
+        // The direct part's variance alone: a second ray halves nothing and costs a ray.
+        let direct_noise = [pilot_pixel_of([0.4, 1.6, 0.5, 1.5], [0.3; 4])];
+        assert_eq!(bounce_frame(&direct_noise, 4.0, 2.0, 1.0, 2).rays_per_sample, 1);
+        // `fallback-rays` is the most a sample takes (and 0 still means one).
+        assert_eq!(bounce_frame(&bounce_noise, 4.0, 2.0, 1.0, 1).rays_per_sample, 1);
+        assert_eq!(bounce_frame(&bounce_noise, 4.0, 2.0, 1.0, 0).rays_per_sample, 1);
     }
 
     #[test]

@@ -51,27 +51,9 @@ pub struct GatherJob<'a> {
 }
 
 impl GatherJob<'_> {
-    /// Traces direction `w` with `stream`: incident radiance with `bounces − 1` further bounces
-    /// and the environment on a miss. A gather ray belongs to no pixel's camera samples: its
-    /// vertices keep no light importances ([`PixelState::outside_pixel`]).
-    fn trace(&self, tracer: &mut Tracer, (w, mut stream): (Vec3, Stream)) -> StratumResult {
-        let before = tracer.rays;
-        if w.dot(self.hit.geometric_normal) <= 0.0 {
-            // Below the geometric surface (shading normals): no light, as in the path tracer;
-            // the stratum is left out of the radius and ∇_t (§1.1).
-            return StratumResult {
-                radiance: Vec3::ZERO,
-                inv_distance: 0.0,
-                direction: w,
-                rays: 0,
-                below_surface: true,
-            };
-        }
-        let ray = Ray::new(self.hit.spawn(w), w);
-        let pixel = &mut PixelState::outside_pixel();
-        let (l, dist) = incident_radiance(tracer, pixel, &ray, self.bounces.saturating_sub(1), true, &mut stream);
-        let inv_distance = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
-        StratumResult { radiance: l, inv_distance, direction: w, rays: tracer.rays - before, below_surface: false }
+    /// Traces direction `w` with `stream` ([`trace_direction`]).
+    fn trace(&self, tracer: &mut Tracer, item: (Vec3, Stream)) -> StratumResult {
+        trace_direction(tracer, &self.hit, self.bounces, item)
     }
 
     /// Item `i`'s direction and stream: stratum `i`, or the `i`-th extra.
@@ -81,6 +63,28 @@ impl GatherJob<'_> {
             Some(extras) => self.plan.extra_direction(extras[i]),
         }
     }
+}
+
+/// Traces direction `w` from `hit` with `stream`: incident radiance with `bounces − 1` further
+/// bounces and the environment on a miss. A gather ray belongs to no pixel's camera samples:
+/// its vertices keep no light importances ([`PixelState::outside_pixel`]).
+fn trace_direction(
+    tracer: &mut Tracer,
+    hit: &SurfaceHit,
+    bounces: u32,
+    (w, mut stream): (Vec3, Stream),
+) -> StratumResult {
+    let before = tracer.rays;
+    if w.dot(hit.geometric_normal) <= 0.0 {
+        // Below the geometric surface (shading normals): no light, as in the path tracer; the
+        // stratum is left out of the radius and ∇_t (§1.1).
+        return StratumResult { radiance: Vec3::ZERO, inv_distance: 0.0, direction: w, rays: 0, below_surface: true };
+    }
+    let ray = Ray::new(hit.spawn(w), w);
+    let pixel = &mut PixelState::outside_pixel();
+    let (l, dist) = incident_radiance(tracer, pixel, &ray, bounces.saturating_sub(1), true, &mut stream);
+    let inv_distance = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
+    StratumResult { radiance: l, inv_distance, direction: w, rays: tracer.rays - before, below_surface: false }
 }
 
 impl CrewJob for GatherJob<'_> {
@@ -316,27 +320,40 @@ pub fn create_record<'w>(
 const FALLBACK_DOMAIN: u64 = 0xfa11_bac4_d1e5_5eed;
 
 /// The irradiance at camera sample `raster`'s `hit` estimated as the path tracer would (§3.10):
-/// E = π/n · Σ L(ω_k) over `fallback-rays` cosine-weighted directions (stratified M×N from 3
-/// rays on, as a record's gather), each carrying the cache's `bounces − 1` further bounces. No
+/// E = π/n · Σ L(ω_k) over n = `rays` cosine-weighted directions (stratified M×N from 3 rays
+/// on, as a record's gather), each carrying the cache's `bounces − 1` further bounces. No
 /// record is made. The key is a hash of the sample's raster position (a function of pixel and
 /// sample alone), so the value is the same in every pass that looks the sample up.
 pub fn fallback_irradiance(
     world: &World,
     settings: &CacheSettings,
+    rays: u32,
     sampler: Sampler,
     raster: Vec2,
     hit: &SurfaceHit,
     counters: &mut Counters,
 ) -> Vec3 {
-    let rays = settings.fallback_rays;
     let hemisphere = if rays >= 3 { settings.hemisphere } else { Hemisphere::Cosine };
     let key = hash3(FALLBACK_DOMAIN, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
     let plan = GatherPlan::new(hit.normal, hemisphere, rays, key).with_sampler(sampler);
+    counters.fallbacks += 1;
+    if hemisphere == Hemisphere::Cosine {
+        // No strata, so no gradients or adaptive extras: the rays are summed as they are
+        // traced (the same sum, in the same order, as `irradiance` of the assembled gather)
+        // without a job's buffers, which cost as much as the one or two rays of a bounce frame.
+        let mut tracer = world.tracer();
+        let mut sum = glam::DVec3::ZERO;
+        for i in 0..plan.count() {
+            sum += trace_direction(&mut tracer, hit, settings.bounces, plan.direction(i)).radiance.as_dvec3();
+        }
+        counters.fallback_rays += plan.count() as u64;
+        counters.gather_traced += tracer.rays;
+        return (sum * (std::f64::consts::PI / plan.count() as f64)).as_vec3();
+    }
     // The lookup that asked for the estimate counts its time.
     let busy = Arc::new(BusyClock::default());
     let job = GatherJob { world, plan, hit: *hit, bounces: settings.bounces, extras: None, busy: busy.clone() };
     let samples = plan.assemble(trace_items(&job, GatherThreads::Serial), &[]);
-    counters.fallbacks += 1;
     counters.fallback_rays += samples.gather_rays;
     counters.gather_traced += samples.rays_traced;
     irradiance(&samples)

@@ -387,7 +387,7 @@ impl IrradianceCacheIntegrator {
             PilotSetup { world: ctx.world, settings: s, sampler: ctx.sampler, camera: ctx.camera_sampling(true) };
         let (mut f, time) = forecast::forecast(setup, spp);
         f.bounce_sampling |= s.frame_fallback == FrameFallback::On;
-        ctx.bounce_frame = f.bounce_sampling;
+        ctx.bounce_frame = f.bounce_sampling.then_some(f.bounce_rays_per_sample);
         Some((f, time))
     }
 

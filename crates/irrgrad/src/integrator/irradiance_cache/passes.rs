@@ -47,8 +47,9 @@ pub struct Context<'a> {
     /// chunk (and pass to pass) so that their memory is allocated once (a snapshot pass's
     /// blocks keep their own).
     pub camera_samples: std::sync::Mutex<Vec<CameraHit>>,
-    /// The frame's irradiance comes from bounce rays at every sample, no records (§3.11).
-    pub bounce_frame: bool,
+    /// The frame's irradiance comes from this many bounce rays at every sample, no records
+    /// (§3.11).
+    pub bounce_frame: Option<u32>,
 }
 
 /// One chunk of a pass: its pixels and their camera samples (`spp` per pixel, in order).
@@ -89,15 +90,7 @@ impl<'a> Context<'a> {
         let diagonal = if diagonal.is_finite() && diagonal > 0.0 { diagonal } else { 1.0 };
         let full = crate::tile::PixelBounds::full(world.camera.width(), world.camera.height());
         let adaptive = AdaptiveSampling::new(world, full, sampler, adaptive, Refinements::CACHE);
-        Context {
-            world,
-            settings,
-            sampler,
-            diagonal,
-            adaptive,
-            camera_samples: Default::default(),
-            bounce_frame: false,
-        }
+        Context { world, settings, sampler, diagonal, adaptive, camera_samples: Default::default(), bounce_frame: None }
     }
 
     /// What this render's camera samples take; `shade`: with their direct light.
@@ -131,9 +124,9 @@ impl<'a> Context<'a> {
         counters: &mut Counters,
     ) -> Lookup {
         let Some(hit) = s.needs_irradiance() else { return Lookup::None };
-        if self.bounce_frame {
+        if let Some(rays) = self.bounce_frame {
             // §3.11: the frame forecast to cost less with bounce rays than with records.
-            let e = fallback_irradiance(self.world, self.settings, self.sampler, s.raster, &hit, counters);
+            let e = fallback_irradiance(self.world, self.settings, rays, self.sampler, s.raster, &hit, counters);
             return Lookup::Found(Shaded { irradiance: e, records: 0, one_sided: None });
         }
         let LayeredCache { cache, overlay } = layers;
@@ -156,7 +149,8 @@ impl<'a> Context<'a> {
             }
             // §3.10 sign 2: a few bounce rays instead.
             Reuse::TurningPixel | Reuse::SubPixelNeighbours => {
-                let e = fallback_irradiance(self.world, self.settings, self.sampler, s.raster, &hit, counters);
+                let rays = self.settings.fallback_rays;
+                let e = fallback_irradiance(self.world, self.settings, rays, self.sampler, s.raster, &hit, counters);
                 Lookup::Found(Shaded { irradiance: e, records: 0, one_sided: None })
             }
             // §3.10's weaker sign asks for §3.9's pilot where no record was refused.
