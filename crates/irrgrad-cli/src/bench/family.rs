@@ -303,7 +303,9 @@ pub fn family_table(b: &FamilyBench) -> Result<String, BenchError> {
     let _ = writeln!(s, "| scene | cache s | cache MARE | path s (spp) | path MARE | path s (4× spp) | path MARE | cache ÷ path at equal error | records only | bounce rays only | forecast |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
     for r in &rows {
-        let bounce = r.forecast.as_ref().and_then(|f| f.get("bounce_sampling")).and_then(|v| v.as_bool());
+        let field = |key: &str| r.forecast.as_ref().and_then(|f| f.get(key));
+        let bounce = field("bounce_sampling").and_then(|v| v.as_bool());
+        let rays = field("bounce_rays_per_sample").and_then(|v| v.as_u64()).unwrap_or(0);
         let _ = writeln!(
             s,
             "| {} | {:.3} | {:.4} | {:.3} | {:.4} | {:.3} | {:.4} | {:.2} | {:.2} | {:.2} | {} |",
@@ -318,9 +320,9 @@ pub fn family_table(b: &FamilyBench) -> Result<String, BenchError> {
             r.records_ratio,
             r.bounce_ratio,
             match bounce {
-                Some(true) => "bounce rays",
-                Some(false) => "records",
-                None => "none",
+                Some(true) => format!("bounce rays, {rays} a sample"),
+                Some(false) => "records".into(),
+                None => "none".into(),
             }
         );
     }
