@@ -380,6 +380,81 @@ pub fn footprint_rays(settings: &CacheSettings, radius: f32, f: f32) -> Option<u
 mod tests {
     use super::*;
 
+    /// A floor with a wall beside it under a point light and a sky: bounce rays from the floor
+    /// see the lit wall, the floor's shadow and the sky.
+    fn floor_and_wall() -> (crate::embree::Device, World) {
+        use crate::scene::{CameraDesc, Geometry, LightDesc, Shape, TriangleMesh};
+        let quad = |corners: [Vec3; 4]| Shape {
+            geometry: Geometry::Triangles(TriangleMesh {
+                positions: corners.to_vec(),
+                indices: vec![[0, 1, 2], [0, 2, 3]],
+                ..Default::default()
+            }),
+            material: 0,
+            emission: None,
+        };
+        let floor = quad([
+            Vec3::new(-1.0, 0.0, -1.0),
+            Vec3::new(-1.0, 0.0, 1.0),
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(1.0, 0.0, -1.0),
+        ]);
+        let wall = quad([
+            Vec3::new(0.5, 0.0, -1.0),
+            Vec3::new(0.5, 1.0, -1.0),
+            Vec3::new(0.5, 1.0, 1.0),
+            Vec3::new(0.5, 0.0, 1.0),
+        ]);
+        let desc = crate::scene::SceneDescription {
+            camera: CameraDesc {
+                world_from_camera: irrgrad_math::transform::look_at(Vec3::new(0.0, 2.0, 2.0), Vec3::ZERO, Vec3::Y)
+                    .inverse(),
+                fov_degrees: 45.0,
+                ..Default::default()
+            },
+            materials: vec![crate::scene::Material::default()],
+            shapes: vec![floor, wall],
+            lights: vec![
+                LightDesc::Point { position: Vec3::new(-0.5, 1.5, 0.0), intensity: Vec3::splat(2.0) },
+                LightDesc::Infinite { radiance: Vec3::splat(0.2) },
+            ],
+            ..Default::default()
+        };
+        let device = crate::embree::Device::new("").unwrap();
+        let world = World::build(&device, &desc, 16, 16).unwrap();
+        (device, world)
+    }
+
+    /// One or two bounce rays are summed as traced; the result is bit for bit a gather job's
+    /// assembled irradiance over the same plan, and the counters count the same rays.
+    #[test]
+    fn a_bounce_estimate_summed_as_traced_is_the_gather_jobs_estimate() {
+        let (_device, world) = floor_and_wall();
+        let settings = CacheSettings { bounces: 2, ..CacheSettings::default() };
+        let sampler = Sampler::of(irrgrad_math::sampler::SamplerKind::Sobol);
+        let mut tracer = world.tracer();
+        let mut lit = 0;
+        for (i, x) in [-0.9f32, -0.6, -0.3, 0.0, 0.2, 0.4].into_iter().enumerate() {
+            let ray = Ray::new(Vec3::new(x, 1.0, 0.1 * i as f32), -Vec3::Y);
+            let hit = tracer.intersect(&ray, crate::embree::Coherence::Incoherent).expect("the floor");
+            let raster = Vec2::new(3.5 + i as f32, 7.25);
+            for rays in [1, 2] {
+                let mut counters = Counters::default();
+                let summed = fallback_irradiance(&world, &settings, rays, sampler, raster, &hit, &mut counters);
+                let key = hash3(FALLBACK_DOMAIN, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
+                let plan = GatherPlan::new(hit.normal, Hemisphere::Cosine, rays, key).with_sampler(sampler);
+                let busy = Arc::new(BusyClock::default());
+                let job = GatherJob { world: &world, plan, hit, bounces: settings.bounces, extras: None, busy };
+                let samples = plan.assemble(trace_items(&job, GatherThreads::Serial), &[]);
+                assert_eq!(summed.to_array().map(f32::to_bits), irradiance(&samples).to_array().map(f32::to_bits));
+                assert_eq!((counters.fallbacks, counters.fallback_rays), (1, samples.gather_rays));
+                assert_eq!(counters.gather_traced, samples.rays_traced);
+                lit += (summed.max_element() > 0.0) as u32;
+            }
+        }
+        assert!(lit >= 6, "only {lit} of 12 estimates saw light");
+    }
+
     #[test]
     fn rays_follow_the_footprint_area_below_a_pixel_and_stay_full_above() {
         let s = CacheSettings { footprint_pixels: 1.0, ..CacheSettings::default() };
