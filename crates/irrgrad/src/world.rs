@@ -287,6 +287,15 @@ fn surface_uv(shape: &SurfaceShape, hit: &Hit, position: Vec3, world_from_object
 }
 
 impl World {
+    /// A world of `desc` at `width`×`height` on a default device, for unit tests (the device
+    /// must outlive the world, so it comes back too).
+    #[cfg(test)]
+    pub(crate) fn for_test(desc: &SceneDescription, width: u32, height: u32) -> (Device, World) {
+        let device = Device::new("").expect("an Embree device");
+        let world = World::build(&device, desc, width, height).expect("a world");
+        (device, world)
+    }
+
     /// Builds the Embree scene and the shading data. `width`/`height` size the camera.
     pub fn build(device: &Device, desc: &SceneDescription, width: u32, height: u32) -> Result<World, WorldError> {
         Self::build_from(device, desc, width, height, Vec::new(), crate::scene::scene_fingerprint(desc))

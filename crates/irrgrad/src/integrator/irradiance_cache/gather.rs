@@ -420,9 +420,7 @@ mod tests {
             ],
             ..Default::default()
         };
-        let device = crate::embree::Device::new("").unwrap();
-        let world = World::build(&device, &desc, 16, 16).unwrap();
-        (device, world)
+        World::for_test(&desc, 16, 16)
     }
 
     /// One or two bounce rays are summed as traced; the result is bit for bit a gather job's

@@ -239,9 +239,7 @@ mod tests {
             shapes,
             ..Default::default()
         };
-        let device = crate::embree::Device::new("").unwrap();
-        let world = World::build(&device, &desc, 64, 64).unwrap();
-        (device, world)
+        World::for_test(&desc, 64, 64)
     }
 
     #[test]
