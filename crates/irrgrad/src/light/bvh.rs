@@ -449,17 +449,20 @@ impl WideNode {
     /// [`super::exhaustive`]), 0 exactly where the rectangle sends the receiver nothing.
     #[inline(always)]
     fn rectangles<const ORIENTED: bool>(&self, first: usize, p: Vec3, n: Vec3) -> [f32; CHUNK] {
-        let axes = |a: &[[f32; WIDTH]; 3], i: usize| [a[0][i], a[1][i], a[2][i]];
-        quad(|k| {
-            let i = first + k;
+        // The chunk's lanes as arrays of CHUNK first, so that the lanes index without checks.
+        let at = |a: &[f32; WIDTH]| -> [f32; CHUNK] { a[first..first + CHUNK].try_into().unwrap_or([0.0; CHUNK]) };
+        let axes = |a: &[[f32; WIDTH]; 3]| [at(&a[0]), at(&a[1]), at(&a[2])];
+        let (c, w, hx, hy) = (axes(&self.centre), axes(&self.w), axes(&self.half_x), axes(&self.half_y));
+        let (two_sided, power, area_over_pi) = (at(&self.two_sided), at(&self.power), at(&self.area_over_pi));
+        quad(|i| {
             let lane = PlanarLane {
-                centre: axes(&self.centre, i),
-                w: axes(&self.w, i),
-                half_x: axes(&self.half_x, i),
-                half_y: axes(&self.half_y, i),
-                two_sided: self.two_sided[i],
-                power: self.power[i],
-                area_over_pi: self.area_over_pi[i],
+                centre: [c[0][i], c[1][i], c[2][i]],
+                w: [w[0][i], w[1][i], w[2][i]],
+                half_x: [hx[0][i], hx[1][i], hx[2][i]],
+                half_y: [hy[0][i], hy[1][i], hy[2][i]],
+                two_sided: two_sided[i],
+                power: power[i],
+                area_over_pi: area_over_pi[i],
             };
             lane.importance::<ORIENTED>(p, n)
         })

@@ -1,6 +1,7 @@
 //! One importance pass a receiver (docs/light-sampling.md, "One importance pass a pixel", "Kept
-//! node weights"): the exhaustive sampler's light choice at a camera hit, with the smooth lights' importances
-//! (planar and curved emitters, [`super::exhaustive::ExhaustiveSampler::smooth_count`])
+//! node weights"): the exhaustive sampler's light choice at a camera hit, with the smooth
+//! lights' importances (planar and curved emitters,
+//! [`super::exhaustive::ExhaustiveSampler::smooth_count`])
 //! evaluated at a hit and kept for the later hits of the same pixel on the same surface nearby,
 //! instead of one pass over every light at every hit. A pixel keeps up to `KEPT_RECEIVERS`
 //! such receivers (an edge pixel's samples meet several surfaces). Points, spots and distant

@@ -76,8 +76,7 @@ pub(super) struct PlanarLane {
 impl PlanarLane {
     /// The emitter's importance at a receiver at `p` (normal `n`, unused unless `ORIENTED`):
     /// L·A·h_l·h̄_r / (d² (d² + A/π)) (module doc of [`super::exhaustive`]), 0 exactly where it
-    /// sends the receiver
-    /// nothing; branch-free, so that a loop over lanes runs in SIMD lanes.
+    /// sends the receiver nothing; branch-free, so that a loop over lanes runs in SIMD lanes.
     #[inline(always)]
     pub fn importance<const ORIENTED: bool>(&self, p: Vec3, n: Vec3) -> f32 {
         // `a > b ? a : b`, one SIMD max (f32::max's NaN rule costs a blend a lane).

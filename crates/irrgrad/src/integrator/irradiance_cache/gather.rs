@@ -2,7 +2,7 @@
 //! them with the path tracer's transport and hands the radiance back to the cache.
 use super::samples::RecordSite;
 use crate::cache::gather::{gather_key, ExtraSample, GatherPlan, GatherSamples, StratumResult};
-use crate::cache::gradients::{harmonic_mean_distance, irradiance};
+use crate::cache::gradients::harmonic_mean_distance;
 use crate::cache::record::{make_record, Footprint};
 use crate::cache::{CacheSettings, Hemisphere, Record};
 use crate::camera::Camera;
@@ -336,27 +336,18 @@ pub fn fallback_irradiance(
     let hemisphere = if rays >= 3 { settings.hemisphere } else { Hemisphere::Cosine };
     let key = hash3(FALLBACK_DOMAIN, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
     let plan = GatherPlan::new(hit.normal, hemisphere, rays, key).with_sampler(sampler);
-    counters.fallbacks += 1;
-    if hemisphere == Hemisphere::Cosine {
-        // No strata, so no gradients or adaptive extras: the rays are summed as they are
-        // traced (the same sum, in the same order, as `irradiance` of the assembled gather)
-        // without a job's buffers, which cost as much as the one or two rays of a bounce frame.
-        let mut tracer = world.tracer();
-        let mut sum = glam::DVec3::ZERO;
-        for i in 0..plan.count() {
-            sum += trace_direction(&mut tracer, hit, settings.bounces, plan.direction(i)).radiance.as_dvec3();
-        }
-        counters.fallback_rays += plan.count() as u64;
-        counters.gather_traced += tracer.rays;
-        return (sum * (std::f64::consts::PI / plan.count() as f64)).as_vec3();
+    // No adaptive extras and no gradients: the rays are summed as they are traced, the sum of
+    // `irradiance` over the assembled gather (π/n Σ L, in index order) without a gather job's
+    // buffers, which cost as much as the one or two rays of a bounce frame.
+    let mut tracer = world.tracer();
+    let mut sum = glam::DVec3::ZERO;
+    for i in 0..plan.count() {
+        sum += trace_direction(&mut tracer, hit, settings.bounces, plan.direction(i)).radiance.as_dvec3();
     }
-    // The lookup that asked for the estimate counts its time.
-    let busy = Arc::new(BusyClock::default());
-    let job = GatherJob { world, plan, hit: *hit, bounces: settings.bounces, extras: None, busy: busy.clone() };
-    let samples = plan.assemble(trace_items(&job, GatherThreads::Serial), &[]);
-    counters.fallback_rays += samples.gather_rays;
-    counters.gather_traced += samples.rays_traced;
-    irradiance(&samples)
+    counters.fallbacks += 1;
+    counters.fallback_rays += plan.count() as u64;
+    counters.gather_traced += tracer.rays;
+    (sum * (std::f64::consts::PI / plan.count() as f64)).as_vec3()
 }
 
 /// Gather rays in all (first pass and extras) for a record whose split-sphere radius `radius`
@@ -379,6 +370,7 @@ pub fn footprint_rays(settings: &CacheSettings, radius: f32, f: f32) -> Option<u
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cache::gradients::irradiance;
 
     /// A floor with a wall beside it under a point light and a sky: bounce rays from the floor
     /// see the lit wall, the floor's shadow and the sky.
@@ -423,8 +415,9 @@ mod tests {
         World::for_test(&desc, 16, 16)
     }
 
-    /// One or two bounce rays are summed as traced; the result is bit for bit a gather job's
-    /// assembled irradiance over the same plan, and the counters count the same rays.
+    /// A bounce estimate's rays (one or two cosine-distributed, or strata) are summed as
+    /// traced; the result is bit for bit a gather job's assembled irradiance over the same plan,
+    /// and the counters count the same rays.
     #[test]
     fn a_bounce_estimate_summed_as_traced_is_the_gather_jobs_estimate() {
         let (_device, world) = floor_and_wall();
@@ -436,11 +429,13 @@ mod tests {
             let ray = Ray::new(Vec3::new(x, 1.0, 0.1 * i as f32), -Vec3::Y);
             let hit = tracer.intersect(&ray, crate::embree::Coherence::Incoherent).expect("the floor");
             let raster = Vec2::new(3.5 + i as f32, 7.25);
-            for rays in [1, 2] {
+            // One and two rays: cosine-distributed; from three on, the settings' strata.
+            for rays in [1, 2, 6] {
                 let mut counters = Counters::default();
                 let summed = fallback_irradiance(&world, &settings, rays, sampler, raster, &hit, &mut counters);
                 let key = hash3(FALLBACK_DOMAIN, raster.x.to_bits() as u64, raster.y.to_bits() as u64);
-                let plan = GatherPlan::new(hit.normal, Hemisphere::Cosine, rays, key).with_sampler(sampler);
+                let hemisphere = if rays >= 3 { settings.hemisphere } else { Hemisphere::Cosine };
+                let plan = GatherPlan::new(hit.normal, hemisphere, rays, key).with_sampler(sampler);
                 let busy = Arc::new(BusyClock::default());
                 let job = GatherJob { world: &world, plan, hit, bounces: settings.bounces, extras: None, busy };
                 let samples = plan.assemble(trace_items(&job, GatherThreads::Serial), &[]);
@@ -450,7 +445,7 @@ mod tests {
                 lit += (summed.max_element() > 0.0) as u32;
             }
         }
-        assert!(lit >= 6, "only {lit} of 12 estimates saw light");
+        assert!(lit >= 9, "only {lit} of 18 estimates saw light");
     }
 
     #[test]
