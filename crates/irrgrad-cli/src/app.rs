@@ -97,6 +97,9 @@ pub struct RenderRequest {
     /// plan stores the code path it pins here (`isa=…`).
     #[serde(default)]
     pub embree_config: Option<String>,
+    /// Trace in Embree's robust mode (`--watertight`, [`Device::watertight`]).
+    #[serde(default)]
+    pub watertight: bool,
     /// The scene camera to render (`--camera NAME|INDEX`); `None` = the scene's first.
     #[serde(default)]
     pub camera: Option<String>,
@@ -223,6 +226,8 @@ pub struct RenderStats {
     pub embree_version: String,
     /// Embree's code path (`isa`): with the version, what decides the rounding of every hit.
     pub embree_isa: &'static str,
+    /// Scenes traced in Embree's robust mode (`--watertight`).
+    pub embree_watertight: bool,
     pub triangles: usize,
     pub phases: Phases,
     pub rays: u64,
@@ -280,7 +285,7 @@ pub fn prepare(req: &RenderRequest) -> Result<Prepared, CommandError> {
     let t1 = Instant::now();
     let triangles = desc.triangle_count();
     // The world takes the meshes (no second copy at the BVH build's peak); `desc` keeps the rest.
-    let device = Device::from_environment(req.embree_config.as_deref())?;
+    let device = Device::from_environment(req.embree_config.as_deref())?.watertight(req.watertight);
     let mut world = World::build_taking(&device, &mut desc, width, height)
         .map_err(|source| CommandError::World { scene: req.scene.display().to_string(), source })?;
     world.lights.set_kind(created.light_sampler);
@@ -341,6 +346,7 @@ pub fn write_render(
         threads: output.threads,
         embree_version: device.version_string(),
         embree_isa: device.config().isa.name(),
+        embree_watertight: device.is_watertight(),
         triangles: prepared.triangles,
         phases: Phases {
             parse_s: prepared.parse_s,

@@ -336,6 +336,11 @@ struct RenderArgs {
     /// widest this CPU runs unless `isa=` or `max_isa=` says otherwise.
     #[arg(long, value_name = "OPTIONS")]
     embree_config: Option<String>,
+    /// Trace in Embree's robust mode: no ray slips between two triangles sharing an edge, at
+    /// 10–25 % more render time. Off, about two camera rays in ten million slip through such
+    /// an edge, fewer than the rays that leave a surface through a crease it meets.
+    #[arg(long)]
+    watertight: bool,
     #[command(flatten)]
     normals: NormalArgs,
     #[command(flatten)]
@@ -488,6 +493,7 @@ fn render_request(a: RenderArgs) -> anyhow::Result<RenderRequest> {
         crop,
         normals: a.normals.options(),
         embree_config: a.embree_config,
+        watertight: a.watertight,
         camera: a.view.camera,
         environment: a.view.environment,
         defines: a.view.defines,

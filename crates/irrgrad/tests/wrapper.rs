@@ -137,3 +137,128 @@ fn device_reports_a_matching_version() {
         device.version_string()
     );
 }
+
+/// A closed mesh: an icosahedron subdivided `levels` times onto the unit sphere, rotated so
+/// that no vertex lies on a round coordinate.
+fn icosphere(levels: u32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let t = (1.0 + 5f32.sqrt()) / 2.0;
+    let mut p: Vec<Vec3> = [
+        (-1.0, t, 0.0),
+        (1.0, t, 0.0),
+        (-1.0, -t, 0.0),
+        (1.0, -t, 0.0),
+        (0.0, -1.0, t),
+        (0.0, 1.0, t),
+        (0.0, -1.0, -t),
+        (0.0, 1.0, -t),
+        (t, 0.0, -1.0),
+        (t, 0.0, 1.0),
+        (-t, 0.0, -1.0),
+        (-t, 0.0, 1.0),
+    ]
+    .iter()
+    .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
+    .collect();
+    let mut tris: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..levels {
+        let mut middle = std::collections::HashMap::new();
+        let mut next = Vec::with_capacity(4 * tris.len());
+        for [a, b, c] in tris {
+            let mut mid = |i: u32, j: u32| {
+                *middle.entry((i.min(j), i.max(j))).or_insert_with(|| {
+                    p.push((p[i as usize] + p[j as usize]).normalize());
+                    p.len() as u32 - 1
+                })
+            };
+            let (ab, bc, ca) = (mid(a, b), mid(b, c), mid(c, a));
+            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        tris = next;
+    }
+    let turn = glam::Quat::from_axis_angle(Vec3::new(1.0, 2.0, 3.0).normalize(), 0.6);
+    (p.into_iter().map(|v| turn * (1.3 * v)).collect(), tris)
+}
+
+/// Rays from points inside a closed mesh on a device with `watertight` as given, traced as
+/// `coherence`: how many miss of those aimed at points of its shared edges (where a ray may
+/// slip between two triangles), and of those in directions drawn at random; each as
+/// (missed, rays).
+fn rays_slipping_through(watertight: bool, coherence: Coherence) -> [(usize, usize); 2] {
+    let device = Device::new("").unwrap().watertight(watertight);
+    let (p, tris) = icosphere(4);
+    let mut b = SceneBuilder::new(&device, BuildQuality::High).unwrap();
+    b.add_triangles(&p, &tris).unwrap();
+    let scene = b.commit().unwrap();
+    assert_eq!(scene.has_fast_twin(), !watertight);
+    let origins = [Vec3::ZERO, Vec3::new(0.31, -0.22, 0.17), Vec3::new(-0.4, 0.5, -0.1)];
+    let misses = |directions: &mut dyn Iterator<Item = Vec3>| {
+        let (mut missed, mut rays) = (0, 0);
+        for d in directions {
+            for o in origins {
+                rays += 1;
+                missed += scene.intersect(&Ray::new(o, d - o), coherence).is_none() as usize;
+            }
+        }
+        (missed, rays)
+    };
+    let edges = misses(&mut tris.iter().flat_map(|&[a, b, c]| {
+        let p = &p;
+        [(a, b), (b, c), (c, a)]
+            .into_iter()
+            .flat_map(move |(i, j)| (1..8).map(move |k| p[i as usize].lerp(p[j as usize], k as f32 / 8.0)))
+    }));
+    // Points of the sphere of radius 1.3 from a fixed hash (directions from the origins).
+    let random = misses(&mut (0..300_000u32).map(|i| {
+        let h = |k: u32| {
+            (i.wrapping_mul(0x9E37_79B9) ^ k).wrapping_mul(0x85EB_CA6B).rotate_left(13).wrapping_mul(0xC2B2_AE35)
+        };
+        let (u, v) = ((h(1) >> 8) as f32 / 16_777_216.0, (h(2) >> 8) as f32 / 16_777_216.0);
+        let (z, phi) = (1.0 - 2.0 * u, std::f32::consts::TAU * v);
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        1.3 * Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    }));
+    [edges, random]
+}
+
+#[test]
+fn watertight_rays_never_slip_between_two_triangles_and_fast_ones_rarely() {
+    // Watertight: every ray on a watertight device, coherent (camera) rays on any device.
+    for (watertight, coherence) in
+        [(true, Coherence::Incoherent), (true, Coherence::Coherent), (false, Coherence::Coherent)]
+    {
+        let [(missed, rays), (missed_random, random)] = rays_slipping_through(watertight, coherence);
+        let arm = format!("watertight {watertight}, {coherence:?}");
+        assert!(rays > 100_000, "{arm}: {rays} rays");
+        assert_eq!(missed, 0, "{arm}: {missed} of {rays} rays aimed at shared edges slipped through");
+        assert_eq!(missed_random, 0, "{arm}: {missed_random} of {random} rays slipped through");
+    }
+    // Incoherent rays on a default device take the fast twin: rays aimed exactly at an edge do
+    // slip through there (so the edge rays test what robust mode is for), random rays rarely.
+    let [(missed, rays), (missed_random, random)] = rays_slipping_through(false, Coherence::Incoherent);
+    eprintln!(
+        "fast twin: {missed} of {rays} rays aimed at edges, {missed_random} of {random} random rays slipped through"
+    );
+    assert!(missed > 0, "no ray aimed at an edge slipped through the fast twin");
+    assert!(missed_random * 100_000 <= random, "{missed_random} of {random} random rays slipped through");
+}

@@ -105,6 +105,8 @@ extern "C" fn on_error(user: *mut c_void, code: sys::RTCError, msg: *const c_cha
 #[derive(Clone)]
 pub struct Device {
     inner: Arc<DeviceInner>,
+    /// Scenes built on this device use Embree's robust mode ([`Device::watertight`]).
+    watertight: bool,
 }
 
 impl Device {
@@ -139,7 +141,7 @@ impl Device {
         // SAFETY: `raw` is a live device; `user` points into a Box owned by the same DeviceInner,
         // so it outlives every callback.
         unsafe { sys::rtcSetDeviceErrorFunction(raw, Some(on_error), user) };
-        let device = Device { inner: Arc::new(DeviceInner { raw, errors, config }) };
+        let device = Device { inner: Arc::new(DeviceInner { raw, errors, config }), watertight: false };
         let runtime = device.version();
         let (major, minor) = (runtime / 10000, (runtime / 100) % 100);
         if major != sys::RTC_VERSION_MAJOR as i64 || minor != sys::RTC_VERSION_MINOR as i64 {
@@ -151,15 +153,29 @@ impl Device {
         Ok(device)
     }
 
+    /// The same device, whose scenes built from now on trace every ray watertight (`on`) or
+    /// only coherent ones (the default). Every scene's BVH is built in Embree's robust mode
+    /// (`RTC_SCENE_FLAG_ROBUST`: no ray slips between two triangles that share an edge); by
+    /// default a scene of at most [`FAST_TWIN_MAX_TRIANGLES`] triangles also gets a twin
+    /// without it, over the same geometry, for incoherent rays ([`Scene::intersect`]).
+    pub fn watertight(self, on: bool) -> Device {
+        Device { watertight: on, ..self }
+    }
+
+    /// Whether scenes built on this device trace every ray watertight ([`Device::watertight`]).
+    pub fn is_watertight(&self) -> bool {
+        self.watertight
+    }
+
     /// The configuration the device was created with.
     pub fn config(&self) -> &DeviceConfig {
         &self.inner.config
     }
 
     /// The code path the device's kernels run: what decides its results' rounding, with
-    /// [`Device::version`].
+    /// [`Device::version`] and whether its scenes are watertight.
     pub fn code_path(&self) -> CodePath {
-        CodePath { version: self.version() as u32, isa: self.inner.config.isa }
+        CodePath { version: self.version() as u32, isa: self.inner.config.isa, watertight: self.watertight }
     }
 
     /// The runtime library's version as Embree encodes it (e.g. 31305 for 3.13.5).
@@ -175,19 +191,26 @@ impl Device {
     }
 }
 
-/// What decides the bits of Embree's answers: the library version and the code path it runs.
-/// Two devices with equal `CodePath`s give the same hits for the same rays and geometry.
+/// What decides the bits of Embree's answers: the library version, the code path it runs and
+/// the scenes' robust mode. Two devices with equal `CodePath`s give the same hits for the same
+/// rays and geometry.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct CodePath {
     /// Embree's encoded version (e.g. 31305 for 3.13.5).
     pub version: u32,
     pub isa: Isa,
+    /// Scenes in Embree's robust mode ([`Device::watertight`]).
+    pub watertight: bool,
 }
 
 impl std::fmt::Display for CodePath {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let v = self.version;
-        write!(f, "Embree {}.{}.{} {}", v / 10000, (v / 100) % 100, v % 100, self.isa)
+        write!(f, "Embree {}.{}.{} {}", v / 10000, (v / 100) % 100, v % 100, self.isa)?;
+        if self.watertight {
+            write!(f, " watertight")?;
+        }
+        Ok(())
     }
 }
 
@@ -229,7 +252,8 @@ pub struct Hit {
     pub instance: Option<GeomId>,
 }
 
-/// Whether a batch of rays is coherent (camera rays) or not (bounces), a traversal hint only.
+/// Whether a batch of rays is coherent (camera rays) or not (bounces): a traversal hint, and
+/// which BVH traces them ([`Device::watertight`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Coherence {
     Incoherent,
@@ -244,32 +268,63 @@ pub enum BuildQuality {
     High,
 }
 
+/// Triangles a scene may hold and still get a fast twin ([`Device::watertight`]): the twin's
+/// BVH takes about as much memory again as the robust one's, so the largest meshes (the
+/// 10M-triangle terrain) keep one BVH and trace every ray watertight.
+pub const FAST_TWIN_MAX_TRIANGLES: usize = 2 << 20;
+
 /// An uncommitted scene. Geometry is copied into Embree-owned buffers as it is added.
 pub struct SceneBuilder {
     device: Device,
+    /// The scene in Embree's robust mode.
     raw: sys::RTCScene,
+    /// The same geometries without robust mode ([`Device::watertight`]); committed only if the
+    /// scene stays within [`FAST_TWIN_MAX_TRIANGLES`].
+    fast: Option<sys::RTCScene>,
+    triangles: usize,
     children: Vec<Arc<Scene>>,
+}
+
+/// A new, empty Embree scene with build quality `quality` and flags `flags`.
+fn new_scene(
+    device: &Device,
+    quality: sys::RTCBuildQuality,
+    flags: sys::RTCSceneFlags,
+) -> Result<sys::RTCScene, EmbreeError> {
+    // SAFETY: the device is live.
+    let raw = unsafe { sys::rtcNewScene(device.inner.raw) };
+    device.inner.check()?;
+    if raw.is_null() {
+        return Err(EmbreeError::Runtime("rtcNewScene returned null".into()));
+    }
+    // SAFETY: `raw` is a live, uncommitted scene.
+    unsafe {
+        sys::rtcSetSceneBuildQuality(raw, quality);
+        sys::rtcSetSceneFlags(raw, flags);
+    }
+    Ok(raw)
 }
 
 impl SceneBuilder {
     pub fn new(device: &Device, quality: BuildQuality) -> Result<SceneBuilder, EmbreeError> {
-        // SAFETY: the device is live.
-        let raw = unsafe { sys::rtcNewScene(device.inner.raw) };
-        device.inner.check()?;
-        if raw.is_null() {
-            return Err(EmbreeError::Runtime("rtcNewScene returned null".into()));
-        }
         let q = match quality {
             BuildQuality::Low => sys::RTC_BUILD_QUALITY_LOW,
             BuildQuality::Medium => sys::RTC_BUILD_QUALITY_MEDIUM,
             BuildQuality::High => sys::RTC_BUILD_QUALITY_HIGH,
         };
-        // SAFETY: `raw` is a live, uncommitted scene.
-        unsafe {
-            sys::rtcSetSceneBuildQuality(raw, q);
-            sys::rtcSetSceneFlags(raw, sys::RTC_SCENE_FLAG_ROBUST);
-        }
-        Ok(SceneBuilder { device: device.clone(), raw, children: Vec::new() })
+        let raw = new_scene(device, q, sys::RTC_SCENE_FLAG_ROBUST)?;
+        let fast = match device.watertight {
+            true => None,
+            false => match new_scene(device, q, sys::RTC_SCENE_FLAG_NONE) {
+                Ok(fast) => Some(fast),
+                Err(e) => {
+                    // SAFETY: `raw` came from rtcNewScene and is released once, here.
+                    unsafe { sys::rtcReleaseScene(raw) };
+                    return Err(e);
+                }
+            },
+        };
+        Ok(SceneBuilder { device: device.clone(), raw, fast, triangles: 0, children: Vec::new() })
     }
 
     /// Adds a triangle mesh. Rejects empty meshes, non-finite vertices and out-of-range indices.
@@ -316,6 +371,7 @@ impl SceneBuilder {
                 *vb.add(i) = p.to_array();
             }
             std::ptr::copy_nonoverlapping(indices.as_ptr(), ib, indices.len());
+            self.triangles += indices.len();
             self.attach(geom)
         }
     }
@@ -357,19 +413,24 @@ impl SceneBuilder {
         if cols.iter().any(|c| !c.is_finite()) {
             return Err(EmbreeError::InvalidGeometry("instance transform is not finite".into()));
         }
-        // SAFETY: the child scene is committed and kept alive in `children` for as long as this
-        // scene; the transform pointer is valid for 12 floats during the call.
+        // SAFETY: the child scene (and its twin) is committed and kept alive in `children` for
+        // as long as this scene; the transform pointer is valid for 12 floats during the calls.
         unsafe {
-            let geom = sys::rtcNewGeometry(self.device.inner.raw, sys::RTC_GEOMETRY_TYPE_INSTANCE);
-            sys::rtcSetGeometryInstancedScene(geom, child.raw);
-            sys::rtcSetGeometryTransform(
-                geom,
-                0,
-                sys::RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR,
-                cols.as_ptr() as *const c_void,
-            );
+            let instance = |scene: sys::RTCScene| {
+                let geom = sys::rtcNewGeometry(self.device.inner.raw, sys::RTC_GEOMETRY_TYPE_INSTANCE);
+                sys::rtcSetGeometryInstancedScene(geom, scene);
+                sys::rtcSetGeometryTransform(
+                    geom,
+                    0,
+                    sys::RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR,
+                    cols.as_ptr() as *const c_void,
+                );
+                geom
+            };
+            // The twin instances the child's twin, where it has one.
+            let geoms = (instance(child.raw), self.fast.map(|_| instance(child.fast.unwrap_or(child.raw))));
             self.children.push(child.clone());
-            self.attach(geom)
+            self.attach_each(geoms)
         }
     }
 
@@ -378,40 +439,91 @@ impl SceneBuilder {
     /// # Safety
     /// `geom` must be a live geometry created on this builder's device.
     unsafe fn attach(&mut self, geom: sys::RTCGeometry) -> Result<GeomId, EmbreeError> {
-        // SAFETY: guaranteed by the caller; the scene holds its own reference after attaching.
-        let id = unsafe {
-            sys::rtcCommitGeometry(geom);
-            let id = sys::rtcAttachGeometry(self.raw, geom);
-            sys::rtcReleaseGeometry(geom);
-            id
+        // SAFETY: guaranteed by the caller; the twin shares the geometry (Embree lets one
+        // geometry be attached to several scenes).
+        unsafe { self.attach_each((geom, self.fast.map(|_| geom))) }
+    }
+
+    /// Commits and attaches `geoms.0` to the robust scene and `geoms.1` to the twin (the same
+    /// handle or another), releases our handles and returns the id, the same in both scenes.
+    ///
+    /// # Safety
+    /// Both must be live geometries created on this builder's device.
+    unsafe fn attach_each(
+        &mut self,
+        geoms: (sys::RTCGeometry, Option<sys::RTCGeometry>),
+    ) -> Result<GeomId, EmbreeError> {
+        // SAFETY: guaranteed by the caller; each scene holds its own reference after attaching.
+        let (id, twin_id) = unsafe {
+            sys::rtcCommitGeometry(geoms.0);
+            let id = sys::rtcAttachGeometry(self.raw, geoms.0);
+            let twin_id = match (self.fast, geoms.1) {
+                (Some(fast), Some(g)) => {
+                    if g != geoms.0 {
+                        sys::rtcCommitGeometry(g);
+                    }
+                    let twin_id = sys::rtcAttachGeometry(fast, g);
+                    if g != geoms.0 {
+                        sys::rtcReleaseGeometry(g);
+                    }
+                    twin_id
+                }
+                _ => id,
+            };
+            sys::rtcReleaseGeometry(geoms.0);
+            (id, twin_id)
         };
         self.device.inner.check()?;
+        if id != twin_id {
+            return Err(EmbreeError::Runtime(format!(
+                "geometry ids {id} and {twin_id} differ between a scene and its twin"
+            )));
+        }
         Ok(id)
     }
 
     /// Builds the BVH. The returned scene is immutable.
-    pub fn commit(self) -> Result<Scene, EmbreeError> {
-        // SAFETY: the scene is live and no other thread can reach it yet.
-        unsafe { sys::rtcCommitScene(self.raw) };
+    pub fn commit(mut self) -> Result<Scene, EmbreeError> {
+        if self.triangles > FAST_TWIN_MAX_TRIANGLES {
+            if let Some(fast) = self.fast.take() {
+                // SAFETY: the twin came from rtcNewScene, is never committed and released once.
+                unsafe { sys::rtcReleaseScene(fast) };
+            }
+        }
+        // SAFETY: the scenes are live and no other thread can reach them yet.
+        unsafe {
+            sys::rtcCommitScene(self.raw);
+            if let Some(fast) = self.fast {
+                sys::rtcCommitScene(fast);
+            }
+        }
         self.device.inner.check()?;
         let me = std::mem::ManuallyDrop::new(self);
         // SAFETY: moving fields out of a ManuallyDrop that is never used or dropped again.
         let (device, children) = unsafe { (std::ptr::read(&me.device), std::ptr::read(&me.children)) };
-        Ok(Scene { device, raw: me.raw, _children: children })
+        Ok(Scene { device, raw: me.raw, fast: me.fast, _children: children })
     }
 }
 
 impl Drop for SceneBuilder {
     fn drop(&mut self) {
-        // SAFETY: the scene was created by rtcNewScene and is released once.
-        unsafe { sys::rtcReleaseScene(self.raw) };
+        // SAFETY: the scenes were created by rtcNewScene and are released once.
+        unsafe {
+            sys::rtcReleaseScene(self.raw);
+            if let Some(fast) = self.fast {
+                sys::rtcReleaseScene(fast);
+            }
+        }
     }
 }
 
 /// A committed, immutable Embree scene.
 pub struct Scene {
     device: Device,
+    /// The BVH in Embree's robust mode.
     raw: sys::RTCScene,
+    /// The same geometries without robust mode, for incoherent rays ([`Device::watertight`]).
+    fast: Option<sys::RTCScene>,
     _children: Vec<Arc<Scene>>,
 }
 
@@ -423,8 +535,13 @@ unsafe impl Sync for Scene {}
 
 impl Drop for Scene {
     fn drop(&mut self) {
-        // SAFETY: the handle is owned by this value and released once.
-        unsafe { sys::rtcReleaseScene(self.raw) };
+        // SAFETY: the handles are owned by this value and released once.
+        unsafe {
+            sys::rtcReleaseScene(self.raw);
+            if let Some(fast) = self.fast {
+                sys::rtcReleaseScene(fast);
+            }
+        }
     }
 }
 
@@ -491,7 +608,23 @@ impl Scene {
         self.device.code_path()
     }
 
-    /// The closest hit in (tnear, tfar), if any.
+    /// The BVH that traces rays of `coherence`: coherent rays (camera rays, which come in
+    /// regular patterns that may line up with a mesh's edges) always the robust one; incoherent
+    /// rays (from surface points in sampled directions) the fast twin, where there is one.
+    fn traced_by(&self, coherence: Coherence) -> sys::RTCScene {
+        match (coherence, self.fast) {
+            (Coherence::Incoherent, Some(fast)) => fast,
+            _ => self.raw,
+        }
+    }
+
+    /// Whether incoherent rays are traced without robust mode ([`Device::watertight`]).
+    pub fn has_fast_twin(&self) -> bool {
+        self.fast.is_some()
+    }
+
+    /// The closest hit in (tnear, tfar), if any (the robust BVH for coherent rays, the fast twin
+    /// for incoherent ones where there is one).
     pub fn intersect(&self, ray: &Ray, coherence: Coherence) -> Option<Hit> {
         let mut rh = sys::RTCRayHit { ray: to_rtc_ray(ray), hit: sys::RTCHit::default() };
         rh.hit.geomID = INVALID_ID;
@@ -501,13 +634,13 @@ impl Scene {
         // call; `RTCRayHit` has the installed header's layout (bindgen), so Embree writes in bounds.
         unsafe {
             let mut ctx = context(coherence);
-            sys::rtcIntersect1(self.raw, &mut ctx, &mut rh);
+            sys::rtcIntersect1(self.traced_by(coherence), &mut ctx, &mut rh);
         }
         #[cfg(embree4)]
         // SAFETY: as above, with Embree 4's argument order.
         unsafe {
             let mut args = intersect_arguments(coherence);
-            sys::rtcIntersect1(self.raw, &mut rh, &mut args);
+            sys::rtcIntersect1(self.traced_by(coherence), &mut rh, &mut args);
         }
         if rh.hit.geomID == INVALID_ID {
             return None;
@@ -539,12 +672,12 @@ impl Scene {
             #[cfg(embree3)]
             // SAFETY: as in `intersect`: committed scene, valid and live `ctx` and `rh`.
             unsafe {
-                sys::rtcIntersect1(self.raw, &mut ctx, &mut rh)
+                sys::rtcIntersect1(self.traced_by(coherence), &mut ctx, &mut rh)
             };
             #[cfg(embree4)]
             // SAFETY: as in `intersect`, with Embree 4's argument order.
             unsafe {
-                sys::rtcIntersect1(self.raw, &mut rh, &mut args)
+                sys::rtcIntersect1(self.traced_by(coherence), &mut rh, &mut args)
             };
             hits += (rh.hit.geomID != INVALID_ID) as u64;
         }
@@ -558,13 +691,13 @@ impl Scene {
         // SAFETY: the scene is committed; `ctx` and `r` are valid and live for the call.
         unsafe {
             let mut ctx = context(coherence);
-            sys::rtcOccluded1(self.raw, &mut ctx, &mut r);
+            sys::rtcOccluded1(self.traced_by(coherence), &mut ctx, &mut r);
         }
         #[cfg(embree4)]
         // SAFETY: as above, with Embree 4's argument order.
         unsafe {
             let mut args = occluded_arguments(coherence);
-            sys::rtcOccluded1(self.raw, &mut r, &mut args);
+            sys::rtcOccluded1(self.traced_by(coherence), &mut r, &mut args);
         }
         r.tfar == f32::NEG_INFINITY
     }
@@ -591,13 +724,13 @@ impl Scene {
         // `align(16)`), initialised and live for the call; `RTCRay4` has the header's layout.
         unsafe {
             let mut ctx = context(coherence);
-            sys::rtcOccluded4(valid.0.as_ptr(), self.raw, &mut ctx, &mut packet);
+            sys::rtcOccluded4(valid.0.as_ptr(), self.traced_by(coherence), &mut ctx, &mut packet);
         }
         #[cfg(embree4)]
         // SAFETY: as above, with Embree 4's argument order.
         unsafe {
             let mut args = occluded_arguments(coherence);
-            sys::rtcOccluded4(valid.0.as_ptr(), self.raw, &mut packet, &mut args);
+            sys::rtcOccluded4(valid.0.as_ptr(), self.traced_by(coherence), &mut packet, &mut args);
         }
         std::array::from_fn(|i| valid.0[i] != 0 && packet.tfar[i] == f32::NEG_INFINITY)
     }
