@@ -336,9 +336,10 @@ struct RenderArgs {
     /// widest this CPU runs unless `isa=` or `max_isa=` says otherwise.
     #[arg(long, value_name = "OPTIONS")]
     embree_config: Option<String>,
-    /// Trace in Embree's robust mode: no ray slips between two triangles sharing an edge, at
-    /// 10–25 % more render time. Off, about two camera rays in ten million slip through such
-    /// an edge, fewer than the rays that leave a surface through a crease it meets.
+    /// Trace every ray in Embree's robust mode, where no ray slips between two triangles that
+    /// share an edge. By default only camera rays are (their regular patterns can line up with
+    /// an edge); rays leaving surfaces take a second BVH without it (scenes of up to 2 M
+    /// triangles), 5–10 % faster renders, where a ray aimed exactly at an edge may slip through.
     #[arg(long)]
     watertight: bool,
     #[command(flatten)]

@@ -10,6 +10,9 @@ const FILM_BYTES_PER_PIXEL: u64 = 12 * 6 + 4 * 2 + 64 + 12 * 3;
 const RECORD_BYTES: u64 = 144 + 16 + 32;
 /// Bytes per triangle as loaded and as Embree holds it (positions, indices, normals, BVH).
 const TRIANGLE_BYTES: u64 = 36 + 12 + 36 + 64;
+/// Bytes per triangle of the fast twin's BVH ([`crate::embree::Device::watertight`]), for each
+/// Embree scene small enough to get one.
+const TWIN_BVH_BYTES: u64 = 64;
 /// Bytes per texel of a texture image (linear RGB f32); an environment map also holds a
 /// sampling density of about as much again.
 const TEXEL_BYTES: u64 = 12;
@@ -42,6 +45,22 @@ impl MemoryEstimate {
                 .sum()
         };
         let geometry = triangles(&desc.shapes) + desc.objects.iter().map(|o| triangles(&o.shapes)).sum::<u64>();
+        // The fast twins of the world's own scene and of each object's (the default device's).
+        let twin = |shapes: &[Shape]| -> u64 {
+            let count: usize = shapes
+                .iter()
+                .map(|s| match &s.geometry {
+                    Geometry::Triangles(m) => m.indices.len(),
+                    Geometry::Sphere { .. } => 0,
+                })
+                .sum();
+            if count <= crate::embree::FAST_TWIN_MAX_TRIANGLES {
+                count as u64 * TWIN_BVH_BYTES
+            } else {
+                0
+            }
+        };
+        let geometry = geometry + twin(&desc.shapes) + desc.objects.iter().map(|o| twin(&o.shapes)).sum::<u64>();
         // Texture images (each read once) and environment maps with their sampling densities.
         let mut images = Vec::new();
         desc.materials.iter().for_each(|m| m.reflectance.images(&mut images));
