@@ -105,7 +105,8 @@ extern "C" fn on_error(user: *mut c_void, code: sys::RTCError, msg: *const c_cha
 #[derive(Clone)]
 pub struct Device {
     inner: Arc<DeviceInner>,
-    /// Scenes built on this device use Embree's robust mode ([`Device::watertight`]).
+    /// Scenes built on this device trace every ray in Embree's robust mode, with no fast twin
+    /// ([`Device::watertight`]).
     watertight: bool,
 }
 
