@@ -97,7 +97,7 @@ pub struct RenderRequest {
     /// plan stores the code path it pins here (`isa=…`).
     #[serde(default)]
     pub embree_config: Option<String>,
-    /// Trace in Embree's robust mode (`--watertight`, [`Device::watertight`]).
+    /// Trace every ray in Embree's robust mode (`--watertight`, [`Device::watertight`]).
     #[serde(default)]
     pub watertight: bool,
     /// The scene camera to render (`--camera NAME|INDEX`); `None` = the scene's first.

@@ -47,13 +47,7 @@ impl MemoryEstimate {
         let geometry = triangles(&desc.shapes) + desc.objects.iter().map(|o| triangles(&o.shapes)).sum::<u64>();
         // The fast twins of the world's own scene and of each object's (the default device's).
         let twin = |shapes: &[Shape]| -> u64 {
-            let count: usize = shapes
-                .iter()
-                .map(|s| match &s.geometry {
-                    Geometry::Triangles(m) => m.indices.len(),
-                    Geometry::Sphere { .. } => 0,
-                })
-                .sum();
+            let count = Shape::triangles_in(shapes);
             if count <= crate::embree::FAST_TWIN_MAX_TRIANGLES {
                 count as u64 * TWIN_BVH_BYTES
             } else {

@@ -114,7 +114,8 @@ struct EmitterScene {
 impl EmitterScene {
     /// `None` for a scene without area lights.
     fn new(device: &Device, lights: &[Light]) -> Result<Option<EmitterScene>, EmbreeError> {
-        let mut builder = SceneBuilder::new(device, BuildQuality::High)?;
+        // Only camera rays ask it ([`Tracer::seen_emission`]).
+        let mut builder = SceneBuilder::for_coherent_rays(device, BuildQuality::High)?;
         let mut light_of_geometry = Vec::new();
         for (index, light) in lights.iter().enumerate() {
             let Light::Area(area) = light else { continue };
@@ -198,15 +199,7 @@ const HIGH_QUALITY_MAX_TRIANGLES: usize = 4_000_000;
 
 /// Build quality of the top-level scene: high unless its own meshes are huge.
 fn top_level_quality(desc: &SceneDescription) -> BuildQuality {
-    let own: usize = desc
-        .shapes
-        .iter()
-        .map(|s| match &s.geometry {
-            Geometry::Triangles(m) => m.indices.len(),
-            Geometry::Sphere { .. } => 0,
-        })
-        .sum();
-    if own > HIGH_QUALITY_MAX_TRIANGLES {
+    if Shape::triangles_in(&desc.shapes) > HIGH_QUALITY_MAX_TRIANGLES {
         BuildQuality::Medium
     } else {
         BuildQuality::High
@@ -566,17 +559,24 @@ impl Tracer<'_> {
             }
         };
         let emitted = area.emitted(normal, -ray.direction);
-        if emitted == Vec3::ZERO || self.occluded(ray.origin, ray.direction, hit.t) {
+        // The camera ray's own segment: asked of the robust BVH, as the ray itself.
+        if emitted == Vec3::ZERO || self.occluded_as(ray.origin, ray.direction, hit.t, Coherence::Coherent) {
             return Vec3::ZERO;
         }
         emitted
     }
 
-    /// Whether the segment from `origin` along unit `direction` is blocked before `distance`.
+    /// Whether the segment from `origin` along unit `direction` is blocked before `distance`
+    /// (a shadow ray, incoherent).
     pub fn occluded(&mut self, origin: Vec3, direction: Vec3, distance: f32) -> bool {
+        self.occluded_as(origin, direction, distance, Coherence::Incoherent)
+    }
+
+    /// [`Tracer::occluded`] for a segment traced as `coherence`.
+    fn occluded_as(&mut self, origin: Vec3, direction: Vec3, distance: f32, coherence: Coherence) -> bool {
         self.rays += 1;
         match shadow_ray(origin, direction, distance) {
-            Some(ray) => self.world.scene.occluded(&ray, Coherence::Incoherent),
+            Some(ray) => self.world.scene.occluded(&ray, coherence),
             None => false,
         }
     }

@@ -307,16 +307,27 @@ fn new_scene(
 }
 
 impl SceneBuilder {
+    /// A scene for any rays: with a fast twin for the incoherent ones unless the device is
+    /// watertight ([`Device::watertight`]).
     pub fn new(device: &Device, quality: BuildQuality) -> Result<SceneBuilder, EmbreeError> {
+        SceneBuilder::with_twin(device, quality, !device.watertight)
+    }
+
+    /// A scene that only coherent rays query: the robust BVH alone, no twin to build.
+    pub fn for_coherent_rays(device: &Device, quality: BuildQuality) -> Result<SceneBuilder, EmbreeError> {
+        SceneBuilder::with_twin(device, quality, false)
+    }
+
+    fn with_twin(device: &Device, quality: BuildQuality, twin: bool) -> Result<SceneBuilder, EmbreeError> {
         let q = match quality {
             BuildQuality::Low => sys::RTC_BUILD_QUALITY_LOW,
             BuildQuality::Medium => sys::RTC_BUILD_QUALITY_MEDIUM,
             BuildQuality::High => sys::RTC_BUILD_QUALITY_HIGH,
         };
         let raw = new_scene(device, q, sys::RTC_SCENE_FLAG_ROBUST)?;
-        let fast = match device.watertight {
-            true => None,
-            false => match new_scene(device, q, sys::RTC_SCENE_FLAG_NONE) {
+        let fast = match twin {
+            false => None,
+            true => match new_scene(device, q, sys::RTC_SCENE_FLAG_NONE) {
                 Ok(fast) => Some(fast),
                 Err(e) => {
                     // SAFETY: `raw` came from rtcNewScene and is released once, here.

@@ -323,6 +323,21 @@ pub struct Shape {
     pub emission: Option<AreaEmission>,
 }
 
+impl Shape {
+    /// Triangles of the shape's mesh (0 for a full sphere).
+    pub fn triangle_count(&self) -> usize {
+        match &self.geometry {
+            Geometry::Triangles(m) => m.indices.len(),
+            Geometry::Sphere { .. } => 0,
+        }
+    }
+
+    /// Triangles of all of `shapes` together.
+    pub fn triangles_in(shapes: &[Shape]) -> usize {
+        shapes.iter().map(Shape::triangle_count).sum()
+    }
+}
+
 /// A named object (`ObjectBegin`/`End`); its shapes are in object space.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ObjectDesc {
@@ -415,17 +430,8 @@ impl SceneDescription {
     /// Triangles as rendered: world shapes plus every instance's object (tessellated quadrics
     /// included; full spheres are not triangles).
     pub fn triangle_count(&self) -> usize {
-        let in_shapes = |shapes: &[Shape]| -> usize {
-            shapes
-                .iter()
-                .map(|s| match &s.geometry {
-                    Geometry::Triangles(m) => m.indices.len(),
-                    Geometry::Sphere { .. } => 0,
-                })
-                .sum()
-        };
-        in_shapes(&self.shapes)
-            + self.instances.iter().map(|i| in_shapes(&self.objects[i.object].shapes)).sum::<usize>()
+        Shape::triangles_in(&self.shapes)
+            + self.instances.iter().map(|i| Shape::triangles_in(&self.objects[i.object].shapes)).sum::<usize>()
     }
 
     /// Shapes that emit light (world shapes and instanced ones).
