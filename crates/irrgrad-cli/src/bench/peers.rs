@@ -3,7 +3,8 @@
 //! room asks for (1 and 4 spp), same run, same image size, graded on one
 //! metric — mean absolute relative error of luminance against the brute-force same-sample
 //! reference over pixels away from silhouettes and shadow edges ([`crate::peers::edge_mask`]).
-//! A peer that is not installed gets a row saying so. Peers run at the bench's own priority
+//! POV-Ray and the pbrt-v2 rows, whose times are compared, run in turns, the fastest of three
+//! kept. A peer that is not installed gets a row saying so. Peers run at the bench's own priority
 //! (run the whole bench under `nice` to lower it), so every row competes on equal terms.
 use super::cache::BenchSettings;
 use super::BenchError;
@@ -137,12 +138,13 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
     preview("reference", &reference);
     let mask_image: Vec<glam::Vec3> = keep.iter().map(|k| glam::Vec3::splat(if *k { 1.0 } else { 0.0 })).collect();
     preview("mask", &mask_image);
+    // POV-Ray and the room at pbrt-v2's settings, the rows whose times are compared, take
+    // turns (fastest of ROOM_TURNS each); Radiance (one thread, far slower) runs once.
+    let RoomTurns { mut povray, pbrt_v2 } = room_turns(b, &world, work_dir)?;
     let mut rows = Vec::new();
     for peer in Peer::ALL {
         let run = match peer {
-            Peer::PovRay => {
-                peers::find_povray().map(|p| peers::run_povray(&p, "writeup.pov", b.size, b.threads, work_dir, false))
-            }
+            Peer::PovRay => povray.take(),
             Peer::Radiance => peers::find_radiance().map(|t| peers::run_radiance(&t, b.size, work_dir, false)),
         };
         if let Some(Ok(run)) = &run {
@@ -166,20 +168,16 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
             note: format!("a = {}, {} gather rays", b.cache.max_error, b.cache.gather_rays),
         });
     }
-    // The room at pbrt-v2's settings, as a pbrt-v2 file asks for them (`nsamples 512`,
-    // `minpixelspacing 2.5`), at 1 and 4 spp. The 4-spp image is graded against a 4-spp
-    // same-sample reference with a quarter of the rays per sample (the same rays a pixel).
-    for spp in [1, 4] {
-        let cache =
-            CacheSettings { order: OrderKind::Psr, gather_rays: 512, min_pixel_spacing: 2.5, ..b.cache.clone() };
+    // The room at pbrt-v2's settings (rendered in `room_turns`). The 4-spp image is graded
+    // against a 4-spp same-sample reference with a quarter of the rays per sample (the same
+    // rays a pixel).
+    for (spp, out) in PBRT_V2_SPP.into_iter().zip(pbrt_v2) {
         let own_reference = if spp == 1 {
             reference.clone()
         } else {
             let at_spp = BenchSettings { spp, reference_paths: (b.reference_paths / spp).max(1), ..b.clone() };
             at_spp.same_sample(&world)?.0
         };
-        let out = IrradianceCacheIntegrator::new(cache)
-            .render_with_stats(&world, &RenderOptions { spp, threads: b.threads, ..Default::default() })?;
         let (error, ratio) = grade_against(&out.film.pixels, &own_reference);
         preview(&format!("irrgrad-pbrt-v2-{spp}spp"), &out.film.pixels);
         rows.push(PeerRow {
@@ -189,11 +187,60 @@ pub fn peers_bench(b: &BenchSettings, work_dir: &std::path::Path) -> Result<Peer
             seconds: Some(out.seconds),
             error: Some(error),
             luminance_ratio: Some(ratio),
-            note: "nsamples 512, minpixelspacing 2.5".into(),
+            note: format!("nsamples 512, minpixelspacing 2.5; fastest of {ROOM_TURNS}, in turns with POV-Ray"),
         });
     }
     let scene = "the write-up scene".to_string();
     Ok(PeerTable { scene, size: b.size, rows, kept, reference_rays: b.reference_paths, reference_error })
+}
+
+/// Renders of each timed room arm, in turns; the fastest is kept. POV-Ray's time on this
+/// machine drifts by tens of percent from one run to the next, as irrgrad's does.
+const ROOM_TURNS: u32 = 3;
+
+/// Camera samples per pixel of the room at pbrt-v2's settings.
+const PBRT_V2_SPP: [u32; 2] = [1, 4];
+
+/// The fastest of [`ROOM_TURNS`] runs of POV-Ray on the write-up room (`None`: not installed;
+/// an error: its first run failed, and it is not run again) and of irrgrad at pbrt-v2's
+/// settings for each of [`PBRT_V2_SPP`], the arms taking turns.
+struct RoomTurns {
+    povray: Option<Result<peers::PeerRun, peers::PeerError>>,
+    pbrt_v2: Vec<irrgrad::integrator::irradiance_cache::CacheRender>,
+}
+
+/// Runs the arms of [`RoomTurns`]: the room as a pbrt-v2 file asks for it (psr,
+/// `nsamples 512`, `minpixelspacing 2.5`) beside POV-Ray, in turns.
+fn room_turns(b: &BenchSettings, world: &World, work_dir: &std::path::Path) -> Result<RoomTurns, BenchError> {
+    let povray = peers::find_povray();
+    let cache = CacheSettings { order: OrderKind::Psr, gather_rays: 512, min_pixel_spacing: 2.5, ..b.cache.clone() };
+    let render = |spp: u32| {
+        IrradianceCacheIntegrator::new(cache.clone())
+            .render_with_stats(world, &RenderOptions { spp, threads: b.threads, ..Default::default() })
+    };
+    let mut best = RoomTurns { povray: None, pbrt_v2: Vec::new() };
+    for _ in 0..ROOM_TURNS {
+        if let Some(p) = &povray {
+            let run = || peers::run_povray(p, "writeup.pov", b.size, b.threads, work_dir, false);
+            match &mut best.povray {
+                None => best.povray = Some(run()),
+                Some(Ok(fastest)) => match run() {
+                    Ok(r) if r.seconds < fastest.seconds => *fastest = r,
+                    _ => {}
+                },
+                Some(Err(_)) => {}
+            }
+        }
+        for (k, &spp) in PBRT_V2_SPP.iter().enumerate() {
+            let out = render(spp)?;
+            match best.pbrt_v2.get_mut(k) {
+                None => best.pbrt_v2.push(out),
+                Some(fastest) if out.seconds < fastest.seconds => *fastest = out,
+                Some(_) => {}
+            }
+        }
+    }
+    Ok(best)
 }
 
 /// Camera samples per pixel of the Cornell box comparison (pbrt-v2's `pixelsamples 4`).

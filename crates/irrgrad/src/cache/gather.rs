@@ -179,10 +179,11 @@ pub fn allocate(weights: &[f64], budget: u32) -> Vec<u32> {
     let mut given = 0u32;
     let mut remainders = Vec::with_capacity(weights.len());
     for (i, &w) in weights.iter().enumerate() {
+        // 0 ≤ q ≤ budget: truncation is the floor, and exact (no call to libm's floor).
         let q = share(w);
-        counts[i] = q.floor() as u32;
+        counts[i] = q as u32;
         given += counts[i];
-        remainders.push((q - q.floor(), i));
+        remainders.push((q - counts[i] as f64, i));
     }
     // The `left` largest remainders (a strict order: ties go to the lower index) each get one
     // more; which those are needs no full sort.

@@ -420,6 +420,33 @@ mod tests {
     }
 
     #[test]
+    fn lookups_along_a_run_of_pixels_sharing_one_ball_find_what_single_lookups_find() {
+        // The passes share one walk between the samples of a run of a row's pixels: a ball
+        // eight pixels long holding 32 lookups, one walk in all.
+        let cache = scattered_cache(true);
+        let params = LookupParams { spacing_bound: 1, ..LookupParams::new(&CacheSettings::default()) };
+        let (mut single, mut shared) = (LookupScratch::default(), LookupScratch::default());
+        let (mut found, mut records) = (0, 0);
+        for run in 0..12u32 {
+            let start = Vec3::new(-0.12 + 0.02 * run as f32, -0.03 + 0.005 * run as f32, 0.0);
+            let points: Vec<Vec3> =
+                (0..32u32).map(|k| start + Vec3::new(0.0025 * (k / 4) as f32, 0.0006 * (k % 4) as f32, 0.0)).collect();
+            let centre = points.iter().sum::<Vec3>() / points.len() as f32;
+            let radius = points.iter().map(|p| (*p - centre).length()).fold(0.0f32, f32::max);
+            let ball = Neighbourhood { centre, radius };
+            for p in points {
+                let one = cache.interpolate(p, Vec3::Z, &params, &mut single);
+                let near = cache.interpolate_layered_near(None, p, Vec3::Z, Some(ball), &params, &mut shared);
+                assert_eq!(one, near, "{p}");
+                assert!(single.refused_records().eq(shared.refused_records()), "{p}");
+                found += one.is_some() as u32;
+                records += one.map_or(0, |i| i.records);
+            }
+        }
+        assert!(found > 100 && records > found, "the lookups should blend several records ({found}, {records})");
+    }
+
+    #[test]
     fn a_scaled_lookup_reaches_the_scaled_radius() {
         let (a, r) = (0.1, 0.5);
         let bounds = (Vec3::splat(-10.0), Vec3::splat(10.0));

@@ -110,16 +110,21 @@ impl<'a> Context<'a> {
         scratch: &mut LookupScratch,
         counters: &mut Counters,
     ) -> Lookup {
-        self.look_up_layered(LayeredCache { cache, overlay: None }, params, s, pixel, scratch, counters)
+        let ball = pixel_ball(self.world, pixel);
+        self.look_up_layered(LayeredCache { cache, overlay: None }, params, s, pixel, ball, scratch, counters)
     }
 
-    /// [`Context::look_up`] in the cache with a block's overlay of new records over it.
+    /// [`Context::look_up`] in the cache with a block's overlay of new records over it; `ball`
+    /// (holding the sample's hit, or `None`) is the neighbourhood whose octree walk the lookup
+    /// shares with the lookups before and after it.
+    #[allow(clippy::too_many_arguments)]
     fn look_up_layered(
         &self,
         layers: LayeredCache,
         params: &LookupParams,
         s: &CameraHit,
         pixel: &[CameraHit],
+        ball: Option<Neighbourhood>,
         scratch: &mut LookupScratch,
         counters: &mut Counters,
     ) -> Lookup {
@@ -130,7 +135,6 @@ impl<'a> Context<'a> {
             return Lookup::Found(Shaded { irradiance: e, records: 0, one_sided: None });
         }
         let LayeredCache { cache, overlay } = layers;
-        let ball = pixel_ball(self.world, pixel);
         let found = cache.interpolate_layered_near(overlay, hit.position, hit.normal, ball, params, scratch);
         counters.lookups += 1;
         counters.hits += found.is_some() as u64;
@@ -364,6 +368,7 @@ impl<'a> Context<'a> {
         let mut overlay: Option<Cache> = None;
         let mut out = BlockRounds { shaded: vec![Shaded::default(); samples.len()], records: Vec::new() };
         let mut todo: Vec<usize> = (0..samples.len()).filter(|&i| samples[i].needs_irradiance().is_some()).collect();
+        let balls = run_balls(self.world, chunk);
         let mut scratch = LookupScratch::default();
         let mut round = 0;
         let mut t_leaf = start;
@@ -373,7 +378,8 @@ impl<'a> Context<'a> {
             for &i in &todo {
                 let layers = LayeredCache { cache, overlay: overlay.as_ref() };
                 let pixel = chunk.pixel_samples(i);
-                match self.look_up_layered(layers, params, &samples[i], pixel, &mut scratch, counters) {
+                let ball = balls[i / chunk.spp as usize];
+                match self.look_up_layered(layers, params, &samples[i], pixel, ball, &mut scratch, counters) {
                     Lookup::Found(sh) => out.shaded[i] = sh,
                     Lookup::Miss(hit, refused) => misses.push((i, hit, refused)),
                     Lookup::None => {}
@@ -452,6 +458,40 @@ fn pixel_ball(world: &World, pixel: &[CameraHit]) -> Option<Neighbourhood> {
     let radius = hits().map(|h| (h.position - centre).length()).fold(0.0f32, f32::max);
     let footprint = hits().map(|h| world.camera.pixel_footprint(h.distance)).fold(0.0f32, f32::max);
     (radius <= BALL_FOOTPRINTS * footprint).then_some(Neighbourhood { centre, radius })
+}
+
+/// Pixels of one image row whose lookups may share one octree walk: a run of a chunk's pixels
+/// lies in one row and one aligned window of this many columns.
+const RUN_PIXELS: u32 = 8;
+
+/// Per pixel of `chunk`, the ball its samples' lookups share a walk in: the ball around every
+/// hit of its run (consecutive pixels in one [`RUN_PIXELS`] window of a row) that needs
+/// irradiance, where that ball is at most [`BALL_FOOTPRINTS`] footprints per pixel of the run
+/// wide, else the pixel's own ball ([`pixel_ball`]). Consecutive lookups in one ball walk the
+/// octree once; what each finds is what its own walk would find.
+fn run_balls(world: &World, chunk: &Chunk) -> Vec<Option<Neighbourhood>> {
+    let (width, spp) = (world.camera.width(), chunk.spp as usize);
+    let window = |pixel: u32| (pixel / width, pixel % width / RUN_PIXELS);
+    let pixel_hits = |k: usize| &chunk.samples[k * spp..(k + 1) * spp];
+    let mut balls = Vec::with_capacity(chunk.pixels.len());
+    for run in chunk.pixels.chunk_by(|a, b| window(*a) == window(*b)) {
+        let first = balls.len();
+        let hits =
+            || (first..first + run.len()).flat_map(|k| pixel_hits(k).iter().filter_map(CameraHit::needs_irradiance));
+        let count = hits().count();
+        let span = run[run.len() - 1] - run[0] + 1;
+        let shared = (run.len() > 1 && count >= 2).then(|| {
+            let centre = hits().map(|h| h.position).sum::<Vec3>() / count as f32;
+            let radius = hits().map(|h| (h.position - centre).length()).fold(0.0f32, f32::max);
+            let footprint = hits().map(|h| world.camera.pixel_footprint(h.distance)).fold(0.0f32, f32::max);
+            (radius <= BALL_FOOTPRINTS * span as f32 * footprint).then_some(Neighbourhood { centre, radius })
+        });
+        match shared.flatten() {
+            Some(ball) => balls.extend(std::iter::repeat_n(Some(ball), run.len())),
+            None => balls.extend((first..first + run.len()).map(|k| pixel_ball(world, pixel_hits(k)))),
+        }
+    }
+    balls
 }
 
 /// Splits one block's misses (in canonical order) into leaders, each at least `spacing` pixels
