@@ -85,6 +85,42 @@ fn a_packet_of_shadow_rays_answers_as_single_rays() {
 }
 
 #[test]
+fn the_benchmarks_eight_ray_packets_answer_as_single_rays() {
+    // A closed icosphere and a quad: rays from points inside and outside in many directions,
+    // 61 of them (a last packet of five lanes), with segments short enough to miss.
+    let device = Device::new("").unwrap();
+    let mut b = SceneBuilder::new(&device, BuildQuality::High).unwrap();
+    let (p, i) = icosphere(2);
+    b.add_triangles(&p, &i).unwrap();
+    let (p, i) = unit_quad_at_z(3.0);
+    b.add_triangles(&p, &i).unwrap();
+    let scene = b.commit().unwrap();
+    let rays: Vec<Ray> = (0..61u32)
+        .map(|k| {
+            let (t, phi) = (k as f32 * 0.61, k as f32 * 2.39996);
+            let w = Vec3::new(t.sin() * phi.cos(), t.sin() * phi.sin(), t.cos()).normalize();
+            let origin = if k % 2 == 0 { Vec3::new(0.1, -0.2, 0.05) } else { Vec3::new(0.3, 0.2, 2.0) };
+            Ray::segment(origin, w, 0.0, if k % 5 == 0 { 0.5 } else { 100.0 })
+        })
+        .collect();
+    for coherence in [Coherence::Coherent, Coherence::Incoherent] {
+        let packets = scene.hit_distances_raw8(&rays, coherence);
+        assert_eq!(packets.len(), rays.len());
+        for (ray, t) in rays.iter().zip(&packets) {
+            let single = scene.intersect(ray, coherence).map(|h| h.t);
+            match (single, *t) {
+                (Some(a), Some(b)) => assert!((a - b).abs() <= 1e-5 * a.max(1.0), "{a} against {b}"),
+                (a, b) => assert_eq!(a, b, "{ray:?}"),
+            }
+        }
+        let blocked = rays.iter().filter(|r| scene.occluded(r, coherence)).count() as u64;
+        assert_eq!(scene.count_occluded_raw8(&rays, coherence), blocked);
+        let hits = packets.iter().filter(|t| t.is_some()).count();
+        assert!(hits > 30 && hits < rays.len(), "{hits} hits: the rays should hit and miss");
+    }
+}
+
+#[test]
 fn instances_report_their_id_and_transform() {
     let device = Device::new("").unwrap();
     let mut child = SceneBuilder::new(&device, BuildQuality::High).unwrap();

@@ -5,7 +5,9 @@
 //! shading, the direct light's shadow rays, the record's samples). The raw arm sends the same
 //! gather directions from the same points through bare [`Scene::intersect`] calls and, from
 //! each hit, one bare [`Scene::occluded`] call towards every light the hit sees: Embree's cost
-//! of those rays with nothing around it.
+//! of those rays with nothing around it. A third arm traces the same rays as Embree's packets
+//! of eight (a record's gather rays together, then their shadow rays): what Embree's packet
+//! API would reach on them.
 use super::cache::{BenchRow, BenchSettings};
 use super::fastest_in_turns;
 use super::BenchError;
@@ -55,6 +57,36 @@ fn raw_gathers(world: &World, scene: &Scene, points: &[SurfaceHit], plans: &[Gat
     rays
 }
 
+/// The raw arm in Embree's packets: per record, its gather rays as `rtcIntersect8` packets
+/// (eight directions from the record's point at a time), then the shadow rays of their hits as
+/// `rtcOccluded8` packets; the same rays as [`raw_gathers`]. Returns the rays traced.
+fn raw_gather_packets(world: &World, scene: &Scene, points: &[SurfaceHit], plans: &[GatherPlan]) -> u64 {
+    let mut rays = 0u64;
+    let (mut gather, mut shadow) = (Vec::new(), Vec::new());
+    for (hit, plan) in points.iter().zip(plans) {
+        gather.clear();
+        shadow.clear();
+        gather.extend(
+            (0..plan.count())
+                .map(|i| plan.direction(i).0)
+                .filter(|w| w.dot(hit.geometric_normal) > 0.0)
+                .map(|w| Ray::new(hit.spawn(w), w)),
+        );
+        for (ray, t) in gather.iter().zip(scene.hit_distances_raw8(&gather, Coherence::Incoherent)) {
+            let Some(t) = t else { continue };
+            let p = ray.origin + ray.direction * t;
+            for light in &world.lights.lights {
+                let Some(l) = light.sample(p, Vec2::splat(0.5)) else { continue };
+                let tfar = if l.distance.is_finite() { l.distance * (1.0 - 1e-4) } else { f32::INFINITY };
+                shadow.push(Ray::segment(p, l.direction, 1e-4, tfar));
+            }
+        }
+        std::hint::black_box(scene.count_occluded_raw8(&shadow, Coherence::Incoherent));
+        rays += (gather.len() + shadow.len()) as u64;
+    }
+    rays
+}
+
 /// Rows `gather/irrgrad_mrays_per_second`, `gather/raw_embree_mrays_per_second` (one thread
 /// each, the arms timed in turns, fastest of `b.repeats`) and their ratio
 /// `gather/irrgrad_over_raw_embree`, for `b`'s scene and cache settings.
@@ -76,8 +108,9 @@ pub fn gather_rays_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchError>
     enum Arm {
         Irrgrad,
         Raw,
+        RawPackets,
     }
-    let arms = [Arm::Irrgrad, Arm::Raw];
+    let arms = [Arm::Irrgrad, Arm::Raw, Arm::RawPackets];
     let results = fastest_in_turns(&arms, b.repeats.max(3), f64::INFINITY, |arm| {
         let start = Instant::now();
         let rays = match arm {
@@ -87,14 +120,16 @@ pub fn gather_rays_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchError>
                 .map(|(k, hit)| gather_at(&world, hit, s.hemisphere, s.gather_rays, s.bounces, key(k)).rays_traced)
                 .sum(),
             Arm::Raw => raw_gathers(&world, world.embree_scene(), &points, &plans),
+            Arm::RawPackets => raw_gather_packets(&world, world.embree_scene(), &points, &plans),
         };
         Ok((start.elapsed().as_secs_f64(), rays))
     })?;
     let rate = |(seconds, rays): (f64, u64)| rays as f64 / seconds.max(1e-9) / 1e6;
-    let (irrgrad, raw) = (rate(results[0]), rate(results[1]));
+    let (irrgrad, raw, packets) = (rate(results[0]), rate(results[1]), rate(results[2]));
     Ok(vec![
         ("gather/irrgrad_mrays_per_second".into(), irrgrad, "Mrays/s"),
         ("gather/raw_embree_mrays_per_second".into(), raw, "Mrays/s"),
+        ("gather/raw_embree_packets8_mrays_per_second".into(), packets, "Mrays/s"),
         ("gather/irrgrad_over_raw_embree".into(), irrgrad / raw, "ratio"),
     ])
 }

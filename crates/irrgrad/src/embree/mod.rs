@@ -614,6 +614,10 @@ fn occluded_arguments(coherence: Coherence) -> sys::RTCOccludedArguments {
     }
 }
 
+/// An eight-ray packet's valid mask, 32-byte aligned as `rtcIntersect8`/`rtcOccluded8` require.
+#[repr(C, align(32))]
+struct Valid8([i32; 8]);
+
 impl Scene {
     /// The code path of the device the scene was built on.
     pub fn code_path(&self) -> CodePath {
@@ -694,6 +698,84 @@ impl Scene {
             hits += (rh.hit.geomID != INVALID_ID) as u64;
         }
         hits
+    }
+
+    /// Up to eight rays (`rays[..8]`) as one `rtcIntersect8` packet, unused lanes masked off:
+    /// the packet as Embree left it.
+    fn trace8(&self, rays: &[Ray], coherence: Coherence) -> sys::RTCRayHit8 {
+        let mut packet = sys::RTCRayHit8::default();
+        let mut valid = Valid8([0; 8]);
+        for (i, ray) in rays.iter().take(8).enumerate() {
+            let r = to_rtc_ray(ray);
+            let p = &mut packet.ray;
+            (p.org_x[i], p.org_y[i], p.org_z[i]) = (r.org_x, r.org_y, r.org_z);
+            (p.dir_x[i], p.dir_y[i], p.dir_z[i]) = (r.dir_x, r.dir_y, r.dir_z);
+            (p.tnear[i], p.tfar[i], p.mask[i]) = (r.tnear, r.tfar, r.mask);
+            valid.0[i] = -1;
+        }
+        packet.hit.geomID = [INVALID_ID; 8];
+        packet.hit.instID.iter_mut().for_each(|level| *level = [INVALID_ID; 8]);
+        #[cfg(embree3)]
+        // SAFETY: the scene is committed; `valid` and `packet` are 32-byte aligned (their types'
+        // `align(32)`), initialised and live for the call; `RTCRayHit8` has the installed
+        // header's layout (bindgen), so Embree writes in bounds.
+        unsafe {
+            let mut ctx = context(coherence);
+            sys::rtcIntersect8(valid.0.as_ptr(), self.traced_by(coherence), &mut ctx, &mut packet)
+        };
+        #[cfg(embree4)]
+        // SAFETY: as above, with Embree 4's argument order.
+        unsafe {
+            let mut args = intersect_arguments(coherence);
+            sys::rtcIntersect8(valid.0.as_ptr(), self.traced_by(coherence), &mut packet, &mut args)
+        };
+        packet
+    }
+
+    /// The benchmark's packet baseline: traces `rays` as bare `rtcIntersect8` packets of eight
+    /// consecutive rays and returns each ray's hit distance, `None` for a miss: Embree's own
+    /// packet speed on the rays that [`Scene::count_hits_raw`] traces one by one.
+    pub fn hit_distances_raw8(&self, rays: &[Ray], coherence: Coherence) -> Vec<Option<f32>> {
+        let mut out = Vec::with_capacity(rays.len());
+        for group in rays.chunks(8) {
+            let packet = self.trace8(group, coherence);
+            out.extend((0..group.len()).map(|i| (packet.hit.geomID[i] != INVALID_ID).then_some(packet.ray.tfar[i])));
+        }
+        out
+    }
+
+    /// The benchmark's packet baseline for shadow rays: `rays` as bare `rtcOccluded8` packets
+    /// of eight consecutive rays; returns how many are blocked.
+    pub fn count_occluded_raw8(&self, rays: &[Ray], coherence: Coherence) -> u64 {
+        let mut blocked = 0;
+        #[cfg(embree3)]
+        let mut ctx = context(coherence);
+        #[cfg(embree4)]
+        let mut args = occluded_arguments(coherence);
+        for group in rays.chunks(8) {
+            let mut packet = sys::RTCRay8::default();
+            let mut valid = Valid8([0; 8]);
+            for (i, ray) in group.iter().enumerate() {
+                let r = to_rtc_ray(ray);
+                (packet.org_x[i], packet.org_y[i], packet.org_z[i]) = (r.org_x, r.org_y, r.org_z);
+                (packet.dir_x[i], packet.dir_y[i], packet.dir_z[i]) = (r.dir_x, r.dir_y, r.dir_z);
+                (packet.tnear[i], packet.tfar[i], packet.mask[i]) = (r.tnear, r.tfar, r.mask);
+                valid.0[i] = -1;
+            }
+            #[cfg(embree3)]
+            // SAFETY: the scene is committed; `valid` and `packet` are 32-byte aligned,
+            // initialised and live for the call; `RTCRay8` has the installed header's layout.
+            unsafe {
+                sys::rtcOccluded8(valid.0.as_ptr(), self.traced_by(coherence), &mut ctx, &mut packet)
+            };
+            #[cfg(embree4)]
+            // SAFETY: as above, with Embree 4's argument order.
+            unsafe {
+                sys::rtcOccluded8(valid.0.as_ptr(), self.traced_by(coherence), &mut packet, &mut args)
+            };
+            blocked += (0..group.len()).filter(|&i| packet.tfar[i] == f32::NEG_INFINITY).count() as u64;
+        }
+        blocked
     }
 
     /// Whether anything lies on the ray in (tnear, tfar).
