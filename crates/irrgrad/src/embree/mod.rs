@@ -614,6 +614,16 @@ fn occluded_arguments(coherence: Coherence) -> sys::RTCOccludedArguments {
     }
 }
 
+/// Writes ray `ray` into lane `i` of a ray packet's arrays (`RTCRay4`, `RTCRay8`).
+macro_rules! set_lane {
+    ($packet:expr, $i:expr, $ray:expr) => {{
+        let (p, i, r) = (&mut $packet, $i, to_rtc_ray($ray));
+        (p.org_x[i], p.org_y[i], p.org_z[i]) = (r.org_x, r.org_y, r.org_z);
+        (p.dir_x[i], p.dir_y[i], p.dir_z[i]) = (r.dir_x, r.dir_y, r.dir_z);
+        (p.tnear[i], p.tfar[i], p.mask[i]) = (r.tnear, r.tfar, r.mask);
+    }};
+}
+
 /// An eight-ray packet's valid mask, 32-byte aligned as `rtcIntersect8`/`rtcOccluded8` require.
 #[repr(C, align(32))]
 struct Valid8([i32; 8]);
@@ -706,11 +716,7 @@ impl Scene {
         let mut packet = sys::RTCRayHit8::default();
         let mut valid = Valid8([0; 8]);
         for (i, ray) in rays.iter().take(8).enumerate() {
-            let r = to_rtc_ray(ray);
-            let p = &mut packet.ray;
-            (p.org_x[i], p.org_y[i], p.org_z[i]) = (r.org_x, r.org_y, r.org_z);
-            (p.dir_x[i], p.dir_y[i], p.dir_z[i]) = (r.dir_x, r.dir_y, r.dir_z);
-            (p.tnear[i], p.tfar[i], p.mask[i]) = (r.tnear, r.tfar, r.mask);
+            set_lane!(packet.ray, i, ray);
             valid.0[i] = -1;
         }
         packet.hit.geomID = [INVALID_ID; 8];
@@ -748,34 +754,37 @@ impl Scene {
     /// of eight consecutive rays; returns how many are blocked.
     pub fn count_occluded_raw8(&self, rays: &[Ray], coherence: Coherence) -> u64 {
         let mut blocked = 0;
-        #[cfg(embree3)]
-        let mut ctx = context(coherence);
-        #[cfg(embree4)]
-        let mut args = occluded_arguments(coherence);
         for group in rays.chunks(8) {
-            let mut packet = sys::RTCRay8::default();
-            let mut valid = Valid8([0; 8]);
-            for (i, ray) in group.iter().enumerate() {
-                let r = to_rtc_ray(ray);
-                (packet.org_x[i], packet.org_y[i], packet.org_z[i]) = (r.org_x, r.org_y, r.org_z);
-                (packet.dir_x[i], packet.dir_y[i], packet.dir_z[i]) = (r.dir_x, r.dir_y, r.dir_z);
-                (packet.tnear[i], packet.tfar[i], packet.mask[i]) = (r.tnear, r.tfar, r.mask);
-                valid.0[i] = -1;
-            }
-            #[cfg(embree3)]
-            // SAFETY: the scene is committed; `valid` and `packet` are 32-byte aligned,
-            // initialised and live for the call; `RTCRay8` has the installed header's layout.
-            unsafe {
-                sys::rtcOccluded8(valid.0.as_ptr(), self.traced_by(coherence), &mut ctx, &mut packet)
-            };
-            #[cfg(embree4)]
-            // SAFETY: as above, with Embree 4's argument order.
-            unsafe {
-                sys::rtcOccluded8(valid.0.as_ptr(), self.traced_by(coherence), &mut packet, &mut args)
-            };
+            let packet = self.occlude8(group, coherence);
             blocked += (0..group.len()).filter(|&i| packet.tfar[i] == f32::NEG_INFINITY).count() as u64;
         }
         blocked
+    }
+
+    /// Up to eight rays (`rays[..8]`) as one `rtcOccluded8` packet, unused lanes masked off:
+    /// the packet as Embree left it (a blocked lane's tfar is −∞).
+    fn occlude8(&self, rays: &[Ray], coherence: Coherence) -> sys::RTCRay8 {
+        let mut packet = sys::RTCRay8::default();
+        let mut valid = Valid8([0; 8]);
+        for (i, ray) in rays.iter().take(8).enumerate() {
+            set_lane!(packet, i, ray);
+            valid.0[i] = -1;
+        }
+        #[cfg(embree3)]
+        // SAFETY: the scene is committed; `valid` and `packet` are 32-byte aligned (their types'
+        // `align(32)`), initialised and live for the call; `RTCRay8` has the installed header's
+        // layout.
+        unsafe {
+            let mut ctx = context(coherence);
+            sys::rtcOccluded8(valid.0.as_ptr(), self.traced_by(coherence), &mut ctx, &mut packet)
+        };
+        #[cfg(embree4)]
+        // SAFETY: as above, with Embree 4's argument order.
+        unsafe {
+            let mut args = occluded_arguments(coherence);
+            sys::rtcOccluded8(valid.0.as_ptr(), self.traced_by(coherence), &mut packet, &mut args)
+        };
+        packet
     }
 
     /// Whether anything lies on the ray in (tnear, tfar).
@@ -807,10 +816,7 @@ impl Scene {
         let mut valid = Valid([0; 4]);
         for (i, ray) in rays.iter().enumerate() {
             let Some(ray) = ray else { continue };
-            let r = to_rtc_ray(ray);
-            (packet.org_x[i], packet.org_y[i], packet.org_z[i]) = (r.org_x, r.org_y, r.org_z);
-            (packet.dir_x[i], packet.dir_y[i], packet.dir_z[i]) = (r.dir_x, r.dir_y, r.dir_z);
-            (packet.tnear[i], packet.tfar[i], packet.mask[i]) = (r.tnear, r.tfar, r.mask);
+            set_lane!(packet, i, ray);
             valid.0[i] = -1;
         }
         #[cfg(embree3)]
