@@ -20,6 +20,7 @@ pub mod light;
 pub mod memory;
 pub mod outfile;
 pub mod scene;
+pub mod spheres;
 pub mod texture;
 pub mod tile;
 pub mod world;

@@ -6,6 +6,7 @@ use crate::embree::{self, BuildQuality, Coherence, Device, EmbreeError, Hit, Ray
 use crate::environment::{Environment, EnvironmentMap};
 use crate::light::{AreaLight, EmitterShape, Light, LightId, LightSet};
 use crate::scene::{AreaEmission, Geometry, LightDesc, SceneDescription, Shape, TriangleMesh};
+use crate::spheres::{FewSpheres, Sphere, FEW_SPHERES};
 use crate::texture::Texture;
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use std::sync::Arc;
@@ -142,6 +143,8 @@ impl EmitterScene {
 /// The world integrators trace against. `Send + Sync`.
 pub struct World {
     scene: embree::Scene,
+    /// Top-level spheres tested here rather than in `scene`, when there are few of them.
+    spheres: FewSpheres,
     emitters: Option<EmitterScene>,
     top: Vec<TopLevel>,
     objects: Vec<Vec<Surface>>,
@@ -353,7 +356,16 @@ impl World {
 
         let mut builder = SceneBuilder::new(device, top_level_quality(desc))?;
         let mut top = Vec::new();
+        // Few non-emitting top-level spheres are tested here, not in Embree (`spheres.rs`);
+        // their surfaces take the geometry ids after Embree's.
+        let analytic = |s: &Shape| matches!(s.geometry, Geometry::Sphere { .. }) && s.emission.is_none();
+        let few = (1..=FEW_SPHERES).contains(&desc.shapes.iter().filter(|s| analytic(s)).count());
+        let mut deferred = Vec::new();
         for (index, shape) in desc.shapes.iter().enumerate() {
+            if few && analytic(shape) {
+                deferred.push(index);
+                continue;
+            }
             let mesh = taken.get_mut(index).and_then(Option::take);
             let mut s = add_shape(&mut builder, shape, mesh, &mut table_budget)
                 .map_err(|source| WorldError::Shape { index, source })?;
@@ -382,11 +394,30 @@ impl World {
                 first_light,
             });
         }
+        let mut spheres = Vec::new();
+        for index in deferred {
+            let shape = &desc.shapes[index];
+            let Geometry::Sphere { center, radius, flip_orientation } = shape.geometry else { continue };
+            let v = Vec4::new(center.x, center.y, center.z, radius);
+            if !v.is_finite() || radius <= 0.0 {
+                let source = EmbreeError::InvalidGeometry(format!("sphere 0 is invalid: {v}"));
+                return Err(WorldError::Shape { index, source });
+            }
+            spheres.push(Sphere { center, radius, geom: top.len() as u32 });
+            top.push(TopLevel::Surface(Surface {
+                reflectance: reflectance(shape),
+                bsdf: bsdf(shape),
+                emission: None,
+                light: None,
+                shape: SurfaceShape::Sphere { center, flip: flip_orientation },
+            }));
+        }
         if top.is_empty() {
             return Err(WorldError::Empty);
         }
         let scene = builder.commit()?;
-        let bounds = scene.bounds();
+        let spheres = FewSpheres::new(spheres);
+        let bounds = spheres.grow(scene.bounds());
         let radius = ((bounds.1 - bounds.0).length() * 0.5).max(1e-3);
 
         let mut environment = Environment::default();
@@ -406,6 +437,7 @@ impl World {
         let emitters = EmitterScene::new(device, &lights)?;
         Ok(World {
             scene,
+            spheres,
             emitters,
             top,
             objects,
@@ -425,6 +457,22 @@ impl World {
     /// A tracer that counts the rays one task traces (no shared counter on the hot path).
     pub fn tracer(&self) -> Tracer<'_> {
         Tracer { world: self, rays: 0 }
+    }
+
+    /// The closest hit along `ray`: Embree's, or a sphere's nearer than it.
+    fn closest_hit(&self, ray: &Ray, coherence: Coherence) -> Option<Hit> {
+        let hit = self.scene.intersect(ray, coherence);
+        if self.spheres.is_empty() {
+            return hit;
+        }
+        let tfar = hit.as_ref().map_or(ray.tfar, |h| h.t);
+        match self.spheres.closest(ray, tfar) {
+            Some((t, s)) => {
+                let ng = s.normal_at(ray.origin + ray.direction * t);
+                Some(Hit { t, u: 0.0, v: 0.0, ng, geom: s.geom, prim: 0, instance: None })
+            }
+            None => hit,
+        }
     }
 
     fn shade(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
@@ -533,7 +581,7 @@ impl Tracer<'_> {
     /// The closest surface along the ray, shaded.
     pub fn intersect(&mut self, ray: &Ray, coherence: Coherence) -> Option<SurfaceHit> {
         self.rays += 1;
-        let hit = self.world.scene.intersect(ray, coherence)?;
+        let hit = self.world.closest_hit(ray, coherence)?;
         Some(self.world.shade(ray, &hit))
     }
 
@@ -576,7 +624,7 @@ impl Tracer<'_> {
     fn occluded_as(&mut self, origin: Vec3, direction: Vec3, distance: f32, coherence: Coherence) -> bool {
         self.rays += 1;
         match shadow_ray(origin, direction, distance) {
-            Some(ray) => self.world.scene.occluded(&ray, coherence),
+            Some(ray) => self.world.spheres.occludes(&ray) || self.world.scene.occluded(&ray, coherence),
             None => false,
         }
     }
@@ -585,10 +633,15 @@ impl Tracer<'_> {
     /// one Embree packet (shadow rays from one hit to one light). Lane i answers `segments[i]`.
     pub fn occluded4(&mut self, segments: &[(Vec3, Vec3, f32)]) -> [bool; 4] {
         self.rays += segments.len().min(4) as u64;
-        let rays = std::array::from_fn(|i| segments.get(i).and_then(|&(o, d, distance)| shadow_ray(o, d, distance)));
+        let rays: [Option<Ray>; 4] =
+            std::array::from_fn(|i| segments.get(i).and_then(|&(o, d, distance)| shadow_ray(o, d, distance)));
+        // Lanes a sphere blocks leave the packet.
+        let by_sphere = rays.map(|r| r.is_some_and(|r| self.world.spheres.occludes(&r)));
+        let rays = std::array::from_fn(|i| rays[i].filter(|_| !by_sphere[i]));
         if rays.iter().all(Option::is_none) {
-            return [false; 4];
+            return by_sphere;
         }
-        self.world.scene.occluded4(&rays, Coherence::Incoherent)
+        let by_scene = self.world.scene.occluded4(&rays, Coherence::Incoherent);
+        std::array::from_fn(|i| by_sphere[i] || by_scene[i])
     }
 }
