@@ -195,6 +195,25 @@ fn add_shape(
     })
 }
 
+/// A top-level sphere's surface when the world tests the sphere itself ([`crate::spheres`]):
+/// rejected as Embree rejects an invalid sphere.
+fn analytic_sphere(shape: &Shape) -> Result<Surface, EmbreeError> {
+    let Geometry::Sphere { center, radius, flip_orientation } = shape.geometry else {
+        return Err(EmbreeError::InvalidGeometry("not a sphere".into()));
+    };
+    let v = Vec4::new(center.x, center.y, center.z, radius);
+    if !v.is_finite() || radius <= 0.0 {
+        return Err(EmbreeError::InvalidGeometry(format!("sphere 0 is invalid: {v}")));
+    }
+    Ok(Surface {
+        reflectance: Texture::Constant(Vec3::ZERO),
+        bsdf: Bsdf::Diffuse,
+        emission: shape.emission,
+        light: None,
+        shape: SurfaceShape::Sphere { center, flip: flip_orientation },
+    })
+}
+
 /// World triangles above which the top-level BVH is built at medium quality: Embree's high
 /// quality (spatial splits) needs about a third more build memory, which on the 10M-triangle
 /// terrain is more than its computed normals take (`scene::normals`), and twice the build time.
@@ -356,26 +375,30 @@ impl World {
 
         let mut builder = SceneBuilder::new(device, top_level_quality(desc))?;
         let mut top = Vec::new();
-        // Few non-emitting top-level spheres are tested here, not in Embree (`spheres.rs`);
-        // their surfaces take the geometry ids after Embree's.
-        let analytic = |s: &Shape| matches!(s.geometry, Geometry::Sphere { .. }) && s.emission.is_none();
-        let few = (1..=FEW_SPHERES).contains(&desc.shapes.iter().filter(|s| analytic(s)).count());
+        // Few top-level spheres are tested here, none in Embree (`spheres.rs`): their surfaces
+        // take the geometry ids after Embree's, their lights keep their place.
+        let is_sphere = |s: &Shape| matches!(s.geometry, Geometry::Sphere { .. });
+        let few = (1..=FEW_SPHERES).contains(&desc.shapes.iter().filter(|s| is_sphere(s)).count());
         let mut deferred = Vec::new();
         for (index, shape) in desc.shapes.iter().enumerate() {
-            if few && analytic(shape) {
-                deferred.push(index);
-                continue;
-            }
             let mesh = taken.get_mut(index).and_then(Option::take);
-            let mut s = add_shape(&mut builder, shape, mesh, &mut table_budget)
-                .map_err(|source| WorldError::Shape { index, source })?;
+            let built = match &shape.geometry {
+                Geometry::Sphere { center, radius, .. } if few => {
+                    analytic_sphere(shape).map(|s| (Some(Sphere { center: *center, radius: *radius, geom: 0 }), s))
+                }
+                _ => add_shape(&mut builder, shape, mesh, &mut table_budget).map(|s| (None, s)),
+            };
+            let (sphere, mut s) = built.map_err(|source| WorldError::Shape { index, source })?;
             s.reflectance = reflectance(shape);
             s.bsdf = bsdf(shape);
             if let Some(e) = shape.emission {
                 s.light = Some(lights.len() as u32);
                 lights.push(Light::Area(area_light(shape, e, &Mat4::IDENTITY)));
             }
-            top.push(TopLevel::Surface(s));
+            match sphere {
+                Some(sphere) => deferred.push((sphere, s)),
+                None => top.push(TopLevel::Surface(s)),
+            }
         }
         for inst in &desc.instances {
             let Some(child) = &object_scenes[inst.object] else { continue };
@@ -395,22 +418,9 @@ impl World {
             });
         }
         let mut spheres = Vec::new();
-        for index in deferred {
-            let shape = &desc.shapes[index];
-            let Geometry::Sphere { center, radius, flip_orientation } = shape.geometry else { continue };
-            let v = Vec4::new(center.x, center.y, center.z, radius);
-            if !v.is_finite() || radius <= 0.0 {
-                let source = EmbreeError::InvalidGeometry(format!("sphere 0 is invalid: {v}"));
-                return Err(WorldError::Shape { index, source });
-            }
-            spheres.push(Sphere { center, radius, geom: top.len() as u32 });
-            top.push(TopLevel::Surface(Surface {
-                reflectance: reflectance(shape),
-                bsdf: bsdf(shape),
-                emission: None,
-                light: None,
-                shape: SurfaceShape::Sphere { center, flip: flip_orientation },
-            }));
+        for (sphere, surface) in deferred {
+            spheres.push(Sphere { geom: top.len() as u32, ..sphere });
+            top.push(TopLevel::Surface(surface));
         }
         if top.is_empty() {
             return Err(WorldError::Empty);
@@ -560,9 +570,15 @@ impl World {
         }
     }
 
-    /// The Embree scene (for the benchmark's raw-Embree baseline).
+    /// The Embree scene (for the benchmark's raw-Embree baseline). A world with a few
+    /// spheres tests them itself ([`World::few_spheres`]): they are not in it.
     pub fn embree_scene(&self) -> &embree::Scene {
         &self.scene
+    }
+
+    /// The top-level spheres this world tests itself, not Embree (empty when Embree has them).
+    pub fn few_spheres(&self) -> &FewSpheres {
+        &self.spheres
     }
 
     /// Number of top-level geometries (meshes, spheres and instances).

@@ -5,7 +5,8 @@
 //! shading, the direct light's shadow rays, the record's samples). The raw arm sends the same
 //! gather directions from the same points through bare [`Scene::intersect`] calls and, from
 //! each hit, one bare [`Scene::occluded`] call towards every light the hit sees: Embree's cost
-//! of those rays with nothing around it. A third arm traces the same rays as Embree's packets
+//! of those rays with nothing around it (and the world's test of its few spheres, which are
+//! not in its Embree scene: [`World::few_spheres`]). A third arm traces the same rays as Embree's packets
 //! of eight (a record's gather rays together, then their shadow rays): what Embree's packet
 //! API would reach on them.
 use super::cache::{BenchRow, BenchSettings};
@@ -44,17 +45,31 @@ fn raw_gathers(world: &World, scene: &Scene, points: &[SurfaceHit], plans: &[Gat
             }
             let ray = Ray::new(hit.spawn(w), w);
             rays += 1;
-            let Some(first) = scene.intersect(&ray, Coherence::Incoherent) else { continue };
-            let p = ray.origin + ray.direction * first.t;
+            let first = scene.intersect(&ray, Coherence::Incoherent).map(|h| h.t);
+            let Some(t) = nearer_sphere(world, &ray, first) else { continue };
+            let p = ray.origin + ray.direction * t;
             for light in &world.lights.lights {
                 let Some(l) = light.sample(p, Vec2::splat(0.5)) else { continue };
                 let tfar = if l.distance.is_finite() { l.distance * (1.0 - 1e-4) } else { f32::INFINITY };
                 rays += 1;
-                std::hint::black_box(scene.occluded(&Ray::segment(p, l.direction, 1e-4, tfar), Coherence::Incoherent));
+                let shadow = Ray::segment(p, l.direction, 1e-4, tfar);
+                std::hint::black_box(
+                    world.few_spheres().occludes(&shadow) || scene.occluded(&shadow, Coherence::Incoherent),
+                );
             }
         }
     }
     rays
+}
+
+/// The hit distance along `ray` given Embree's `t`: a nearer sphere's where the world tests
+/// its few spheres itself (they are not in its Embree scene), so both raw arms see the scene
+/// the tracer sees.
+fn nearer_sphere(world: &World, ray: &Ray, t: Option<f32>) -> Option<f32> {
+    match world.few_spheres().closest(ray, t.unwrap_or(ray.tfar)) {
+        Some((ts, _)) => Some(ts),
+        None => t,
+    }
 }
 
 /// The raw arm in Embree's packets: per record, its gather rays as `rtcIntersect8` packets
@@ -73,7 +88,7 @@ fn raw_gather_packets(world: &World, scene: &Scene, points: &[SurfaceHit], plans
                 .map(|w| Ray::new(hit.spawn(w), w)),
         );
         for (ray, t) in gather.iter().zip(scene.hit_distances_raw8(&gather, Coherence::Incoherent)) {
-            let Some(t) = t else { continue };
+            let Some(t) = nearer_sphere(world, ray, t) else { continue };
             let p = ray.origin + ray.direction * t;
             for light in &world.lights.lights {
                 let Some(l) = light.sample(p, Vec2::splat(0.5)) else { continue };
@@ -81,8 +96,9 @@ fn raw_gather_packets(world: &World, scene: &Scene, points: &[SurfaceHit], plans
                 shadow.push(Ray::segment(p, l.direction, 1e-4, tfar));
             }
         }
-        std::hint::black_box(scene.count_occluded_raw8(&shadow, Coherence::Incoherent));
         rays += (gather.len() + shadow.len()) as u64;
+        shadow.retain(|r| !world.few_spheres().occludes(r));
+        std::hint::black_box(scene.count_occluded_raw8(&shadow, Coherence::Incoherent));
     }
     rays
 }

@@ -68,7 +68,9 @@ pub fn bench_scenes() -> Vec<PathBuf> {
     vec![crate::dirs::scene("writeup.pbrt"), conference_room_path()]
 }
 
-/// How a throughput row traces its rays.
+/// How a throughput row traces its rays. The first two trace the world's Embree scene alone
+/// (a world of a few spheres tests them itself, so they are not in it: [`World::few_spheres`]);
+/// the tracer sees the whole scene.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Tracing {
     /// Bare `rtcIntersect1` calls ([`irrgrad::embree::Scene::count_hits_raw`]).
