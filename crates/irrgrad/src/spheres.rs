@@ -1,8 +1,9 @@
 //! A handful of analytic spheres traced by irrgrad itself rather than by Embree. Embree keeps a
 //! BVH per primitive type and every ray traverses each one: in a scene of triangles and one
 //! sphere (the write-up room) the sphere's BVH doubled Embree's instructions a ray (941 against
-//! 476, docs/results/2026-12-24-lookup-runs.md). Below [`FEW_SPHERES`] spheres, testing each
-//! one costs less than that second traversal. Meshes are always Embree's.
+//! 476, docs/results/2026-12-24-lookup-runs.md). Up to [`FEW_SPHERES`] spheres, testing each
+//! one costs less than that second traversal (the break-even measured there lies between 8 and
+//! 16). Meshes are always Embree's.
 use crate::embree::{GeomId, Ray};
 use glam::Vec3;
 
