@@ -111,6 +111,42 @@ mod tests {
     }
 
     #[test]
+    fn hits_agree_with_embrees_own_spheres() {
+        use crate::embree::{BuildQuality, Coherence, Device, SceneBuilder};
+        let spheres =
+            [(Vec3::new(0.3, -0.2, 2.0), 0.7), (Vec3::new(-1.5, 0.5, 4.0), 1.2), (Vec3::new(0.0, 3.0, 1.0), 0.2)];
+        let device = Device::new("").unwrap();
+        let mut b = SceneBuilder::new(&device, BuildQuality::High).unwrap();
+        let points: Vec<glam::Vec4> = spheres.iter().map(|(c, r)| c.extend(*r)).collect();
+        b.add_spheres(&points).unwrap();
+        let scene = b.commit().unwrap();
+        let few = FewSpheres::new(spheres.iter().map(|&(center, radius)| Sphere { center, radius, geom: 0 }).collect());
+        let (mut hits, mut inside) = (0, 0);
+        for k in 0..4000u32 {
+            // Origins outside and inside the spheres, directions spread over the sphere.
+            let (a, b) = (k as f32 * 0.618_034, k as f32 * 0.414_214);
+            let origin =
+                if k % 3 == 0 { spheres[k as usize % 3].0 } else { Vec3::new(a.fract() - 0.5, b.fract() - 0.5, 0.0) };
+            let z = 1.0 - 2.0 * (k as f32 * 0.754_877).fract();
+            let phi = k as f32 * 2.399_963;
+            let w = Vec3::new((1.0 - z * z).sqrt() * phi.cos(), (1.0 - z * z).sqrt() * phi.sin(), z);
+            let ray = Ray::segment(origin, w, 0.0, if k % 7 == 0 { 1.5 } else { f32::INFINITY });
+            let ours = few.closest(&ray, ray.tfar).map(|(t, _)| t);
+            let embree = scene.intersect(&ray, Coherence::Incoherent).map(|h| h.t);
+            match (ours, embree) {
+                (Some(a), Some(b)) => {
+                    assert!((a - b).abs() <= 1e-4 * b.max(1.0), "t {a} against Embree's {b} for {ray:?}");
+                    hits += 1;
+                    inside += (k % 3 == 0) as u32;
+                }
+                (a, b) => assert_eq!(a, b, "{ray:?}"),
+            }
+            assert_eq!(few.occludes(&ray), scene.occluded(&ray, Coherence::Incoherent), "{ray:?}");
+        }
+        assert!(hits > 1000 && inside > 500, "the rays should hit from outside and inside ({hits}, {inside})");
+    }
+
+    #[test]
     fn the_closest_of_several_spheres_and_a_grazing_ray_far_out() {
         let few = FewSpheres::new(vec![
             Sphere { center: Vec3::new(0.0, 0.0, 10.0), radius: 1.0, geom: 0 },
