@@ -163,13 +163,17 @@ pub struct World {
 const OUTWARD_TABLE_TRIANGLES: usize = 2 << 20;
 
 /// `taken`: the shape's mesh moved out of the description ([`World::build_taking`]), else it
-/// is copied. `table_budget`: triangles whose outward normals may still be tabulated.
+/// is copied. `table_budget`: triangles whose outward normals may still be tabulated. A sphere
+/// with `few_spheres` is not added to Embree but returned, for the world to test itself
+/// ([`crate::spheres`]; its geometry id is set by the caller).
 fn add_shape(
     builder: &mut SceneBuilder,
     shape: &Shape,
     taken: Option<TriangleMesh>,
     table_budget: &mut usize,
-) -> Result<Surface, EmbreeError> {
+    few_spheres: bool,
+) -> Result<(Surface, Option<Sphere>), EmbreeError> {
+    let mut analytic = None;
     let surface_shape = match &shape.geometry {
         Geometry::Triangles(mesh) => {
             let mesh = taken.unwrap_or_else(|| mesh.clone());
@@ -182,36 +186,24 @@ fn add_shape(
             SurfaceShape::Mesh { mesh, outward }
         }
         Geometry::Sphere { center, radius, flip_orientation } => {
-            builder.add_spheres(&[Vec4::new(center.x, center.y, center.z, *radius)])?;
+            let point = [Vec4::new(center.x, center.y, center.z, *radius)];
+            if few_spheres {
+                embree::check_spheres(&point)?;
+                analytic = Some(Sphere { center: *center, radius: *radius, geom: 0 });
+            } else {
+                builder.add_spheres(&point)?;
+            }
             SurfaceShape::Sphere { center: *center, flip: *flip_orientation }
         }
     };
-    Ok(Surface {
+    let surface = Surface {
         reflectance: Texture::Constant(Vec3::ZERO),
         bsdf: Bsdf::Diffuse,
         emission: shape.emission,
         light: None,
         shape: surface_shape,
-    })
-}
-
-/// A top-level sphere's surface when the world tests the sphere itself ([`crate::spheres`]):
-/// rejected as Embree rejects an invalid sphere.
-fn analytic_sphere(shape: &Shape) -> Result<Surface, EmbreeError> {
-    let Geometry::Sphere { center, radius, flip_orientation } = shape.geometry else {
-        return Err(EmbreeError::InvalidGeometry("not a sphere".into()));
     };
-    let v = Vec4::new(center.x, center.y, center.z, radius);
-    if !v.is_finite() || radius <= 0.0 {
-        return Err(EmbreeError::InvalidGeometry(format!("sphere 0 is invalid: {v}")));
-    }
-    Ok(Surface {
-        reflectance: Texture::Constant(Vec3::ZERO),
-        bsdf: Bsdf::Diffuse,
-        emission: shape.emission,
-        light: None,
-        shape: SurfaceShape::Sphere { center, flip: flip_orientation },
-    })
+    Ok((surface, analytic))
 }
 
 /// World triangles above which the top-level BVH is built at medium quality: Embree's high
@@ -359,7 +351,7 @@ impl World {
             let mut surfaces = Vec::new();
             let mut emitters = 0;
             for (index, shape) in object.shapes.iter().enumerate() {
-                let mut s = add_shape(&mut builder, shape, None, &mut table_budget)
+                let (mut s, _) = add_shape(&mut builder, shape, None, &mut table_budget, false)
                     .map_err(|source| WorldError::Shape { index, source })?;
                 s.reflectance = reflectance(shape);
                 s.bsdf = bsdf(shape);
@@ -382,13 +374,8 @@ impl World {
         let mut deferred = Vec::new();
         for (index, shape) in desc.shapes.iter().enumerate() {
             let mesh = taken.get_mut(index).and_then(Option::take);
-            let built = match &shape.geometry {
-                Geometry::Sphere { center, radius, .. } if few => {
-                    analytic_sphere(shape).map(|s| (Some(Sphere { center: *center, radius: *radius, geom: 0 }), s))
-                }
-                _ => add_shape(&mut builder, shape, mesh, &mut table_budget).map(|s| (None, s)),
-            };
-            let (sphere, mut s) = built.map_err(|source| WorldError::Shape { index, source })?;
+            let (mut s, sphere) = add_shape(&mut builder, shape, mesh, &mut table_budget, few)
+                .map_err(|source| WorldError::Shape { index, source })?;
             s.reflectance = reflectance(shape);
             s.bsdf = bsdf(shape);
             if let Some(e) = shape.emission {

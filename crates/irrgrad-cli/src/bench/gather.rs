@@ -12,7 +12,7 @@
 use super::cache::{BenchRow, BenchSettings};
 use super::fastest_in_turns;
 use super::BenchError;
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 use irrgrad::cache::gather::GatherPlan;
 use irrgrad::embree::{Coherence, Device, Ray, Scene};
 use irrgrad::integrator::irradiance_cache::gather_at;
@@ -48,11 +48,8 @@ fn raw_gathers(world: &World, scene: &Scene, points: &[SurfaceHit], plans: &[Gat
             let first = scene.intersect(&ray, Coherence::Incoherent).map(|h| h.t);
             let Some(t) = nearer_sphere(world, &ray, first) else { continue };
             let p = ray.origin + ray.direction * t;
-            for light in &world.lights.lights {
-                let Some(l) = light.sample(p, Vec2::splat(0.5)) else { continue };
-                let tfar = if l.distance.is_finite() { l.distance * (1.0 - 1e-4) } else { f32::INFINITY };
+            for shadow in shadow_rays(world, p) {
                 rays += 1;
-                let shadow = Ray::segment(p, l.direction, 1e-4, tfar);
                 std::hint::black_box(
                     world.few_spheres().occludes(&shadow) || scene.occluded(&shadow, Coherence::Incoherent),
                 );
@@ -60,6 +57,16 @@ fn raw_gathers(world: &World, scene: &Scene, points: &[SurfaceHit], plans: &[Gat
         }
     }
     rays
+}
+
+/// The raw arms' shadow rays from `p`: one to each light that reaches it, at the light's
+/// sample (½, ½).
+fn shadow_rays<'w>(world: &'w World, p: Vec3) -> impl Iterator<Item = Ray> + 'w {
+    world.lights.lights.iter().filter_map(move |light| {
+        let l = light.sample(p, Vec2::splat(0.5))?;
+        let tfar = if l.distance.is_finite() { l.distance * (1.0 - 1e-4) } else { f32::INFINITY };
+        Some(Ray::segment(p, l.direction, 1e-4, tfar))
+    })
 }
 
 /// The hit distance along `ray` given Embree's `t`: a nearer sphere's where the world tests
@@ -90,11 +97,7 @@ fn raw_gather_packets(world: &World, scene: &Scene, points: &[SurfaceHit], plans
         for (ray, t) in gather.iter().zip(scene.hit_distances_raw8(&gather, Coherence::Incoherent)) {
             let Some(t) = nearer_sphere(world, ray, t) else { continue };
             let p = ray.origin + ray.direction * t;
-            for light in &world.lights.lights {
-                let Some(l) = light.sample(p, Vec2::splat(0.5)) else { continue };
-                let tfar = if l.distance.is_finite() { l.distance * (1.0 - 1e-4) } else { f32::INFINITY };
-                shadow.push(Ray::segment(p, l.direction, 1e-4, tfar));
-            }
+            shadow.extend(shadow_rays(world, p));
         }
         rays += (gather.len() + shadow.len()) as u64;
         shadow.retain(|r| !world.few_spheres().occludes(r));

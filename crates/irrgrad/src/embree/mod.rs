@@ -286,6 +286,19 @@ pub struct SceneBuilder {
     children: Vec<Arc<Scene>>,
 }
 
+/// Refuses an empty sphere set and spheres (centre, radius) that are not finite or whose radius
+/// is not positive: what [`SceneBuilder::add_spheres`] accepts, and what the world asks of the
+/// spheres it tests itself.
+pub fn check_spheres(spheres: &[Vec4]) -> Result<(), EmbreeError> {
+    if spheres.is_empty() {
+        return Err(EmbreeError::InvalidGeometry("empty sphere set".into()));
+    }
+    match spheres.iter().position(|s| !s.is_finite() || s.w <= 0.0) {
+        Some(i) => Err(EmbreeError::InvalidGeometry(format!("sphere {i} is invalid: {}", spheres[i]))),
+        None => Ok(()),
+    }
+}
+
 /// A new, empty Embree scene with build quality `quality` and flags `flags`.
 fn new_scene(
     device: &Device,
@@ -390,12 +403,7 @@ impl SceneBuilder {
 
     /// Adds spheres (Embree `SPHERE_POINT`), each as (centre, radius).
     pub fn add_spheres(&mut self, spheres: &[Vec4]) -> Result<GeomId, EmbreeError> {
-        if spheres.is_empty() {
-            return Err(EmbreeError::InvalidGeometry("empty sphere set".into()));
-        }
-        if let Some(i) = spheres.iter().position(|s| !s.is_finite() || s.w <= 0.0) {
-            return Err(EmbreeError::InvalidGeometry(format!("sphere {i} is invalid: {}", spheres[i])));
-        }
+        check_spheres(spheres)?;
         // SAFETY: as in `add_triangles`; FLOAT4 with stride 16 matches `[f32; 4]`.
         unsafe {
             let geom = sys::rtcNewGeometry(self.device.inner.raw, sys::RTC_GEOMETRY_TYPE_SPHERE_POINT);

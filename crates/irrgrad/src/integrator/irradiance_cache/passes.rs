@@ -449,7 +449,13 @@ const BALL_FOOTPRINTS: f32 = 4.0;
 /// it is at most [`BALL_FOOTPRINTS`] pixel footprints wide: their lookups then share one walk
 /// of the octree ([`Cache::interpolate_layered_near`]; the result is the same).
 fn pixel_ball(world: &World, pixel: &[CameraHit]) -> Option<Neighbourhood> {
-    let hits = || pixel.iter().filter_map(CameraHit::needs_irradiance);
+    ball_around(world, pixel, BALL_FOOTPRINTS)
+}
+
+/// The ball around the hits of `samples` that need irradiance (at least 2), when it is at most
+/// `footprints` frontal pixel footprints wide.
+fn ball_around(world: &World, samples: &[CameraHit], footprints: f32) -> Option<Neighbourhood> {
+    let hits = || samples.iter().filter_map(CameraHit::needs_irradiance);
     let count = hits().count();
     if count < 2 {
         return None;
@@ -457,7 +463,7 @@ fn pixel_ball(world: &World, pixel: &[CameraHit]) -> Option<Neighbourhood> {
     let centre = hits().map(|h| h.position).sum::<Vec3>() / count as f32;
     let radius = hits().map(|h| (h.position - centre).length()).fold(0.0f32, f32::max);
     let footprint = hits().map(|h| world.camera.pixel_footprint(h.distance)).fold(0.0f32, f32::max);
-    (radius <= BALL_FOOTPRINTS * footprint).then_some(Neighbourhood { centre, radius })
+    (radius <= footprints * footprint).then_some(Neighbourhood { centre, radius })
 }
 
 /// Pixels of one image row whose lookups may share one octree walk: a run of a chunk's pixels
@@ -472,23 +478,16 @@ const RUN_PIXELS: u32 = 8;
 fn run_balls(world: &World, chunk: &Chunk) -> Vec<Option<Neighbourhood>> {
     let (width, spp) = (world.camera.width(), chunk.spp as usize);
     let window = |pixel: u32| (pixel / width, pixel % width / RUN_PIXELS);
-    let pixel_hits = |k: usize| &chunk.samples[k * spp..(k + 1) * spp];
     let mut balls = Vec::with_capacity(chunk.pixels.len());
     for run in chunk.pixels.chunk_by(|a, b| window(*a) == window(*b)) {
         let first = balls.len();
-        let hits =
-            || (first..first + run.len()).flat_map(|k| pixel_hits(k).iter().filter_map(CameraHit::needs_irradiance));
-        let count = hits().count();
+        // A run's samples are contiguous in the chunk (its pixels are).
+        let samples = &chunk.samples[first * spp..(first + run.len()) * spp];
         let span = run[run.len() - 1] - run[0] + 1;
-        let shared = (run.len() > 1 && count >= 2).then(|| {
-            let centre = hits().map(|h| h.position).sum::<Vec3>() / count as f32;
-            let radius = hits().map(|h| (h.position - centre).length()).fold(0.0f32, f32::max);
-            let footprint = hits().map(|h| world.camera.pixel_footprint(h.distance)).fold(0.0f32, f32::max);
-            (radius <= BALL_FOOTPRINTS * span as f32 * footprint).then_some(Neighbourhood { centre, radius })
-        });
-        match shared.flatten() {
+        let shared = if run.len() > 1 { ball_around(world, samples, BALL_FOOTPRINTS * span as f32) } else { None };
+        match shared {
             Some(ball) => balls.extend(std::iter::repeat_n(Some(ball), run.len())),
-            None => balls.extend((first..first + run.len()).map(|k| pixel_ball(world, pixel_hits(k)))),
+            None => balls.extend(samples.chunks(spp).map(|pixel| pixel_ball(world, pixel))),
         }
     }
     balls
