@@ -186,7 +186,7 @@ fn exhaustive_probabilities_sum_to_one_and_pmf_is_what_sample_chose_with() {
 }
 
 #[test]
-fn auto_is_exhaustive_below_100_lights_and_the_bvh_from_there() {
+fn auto_is_exhaustive_below_its_light_count_and_the_bvh_from_there() {
     use irrgrad::light::BVH_FROM_LIGHTS;
     let points = |count: usize| {
         (0..count)
@@ -195,7 +195,7 @@ fn auto_is_exhaustive_below_100_lights_and_the_bvh_from_there() {
     };
     let few = LightSet::new(points(BVH_FROM_LIGHTS - 1), 10.0);
     assert_eq!(few.effective_kind(), LightSamplerKind::Exhaustive);
-    assert!(few.describe().contains("below 100"), "{}", few.describe());
+    assert!(few.describe().contains(&format!("below {BVH_FROM_LIGHTS}")), "{}", few.describe());
     let many = LightSet::new(points(BVH_FROM_LIGHTS), 10.0);
     assert_eq!(many.effective_kind(), LightSamplerKind::Bvh);
     let forced = LightSet::new(points(BVH_FROM_LIGHTS), 10.0).with_kind(LightSamplerKind::Exhaustive);
@@ -336,6 +336,81 @@ fn bvh_direct_light_matches_every_light_sampled() {
         assert!(all > 0.0);
         // The point of the BVH: less noise than choosing by power alone.
         assert!(bvh_se < power_se, "receiver {r}: bvh ± {bvh_se}, power ± {power_se}");
+    }
+}
+
+/// `count` small two-sided quad lights of alike power over a floor (a spread
+/// receiver's case: no light dominates).
+fn quad_lights_scene(count: usize) -> irrgrad::world::World {
+    let mut shapes = vec![shape(floor(20.0), 0, None)];
+    for i in 0..count {
+        let (x, z) = (-3.0 + 0.5 * (i % 12) as f32, -3.0 + 0.5 * (i / 12) as f32);
+        let (h, s) = (1.2 + 0.1 * (i % 3) as f32, 0.08);
+        let q = quad(Vec3::new(x, h, z), Vec3::new(x, h, z + s), Vec3::new(x + s, h, z + s), Vec3::new(x + s, h, z));
+        let emission = AreaEmission { radiance: Vec3::splat(20.0), two_sided: true, samples: 1 };
+        shapes.push(shape(q, 1, Some(emission)));
+    }
+    let desc = scene(
+        camera(Vec3::new(0.0, 3.0, 3.0), Vec3::ZERO, Vec3::Y, 60.0),
+        (8, 8),
+        &[Vec3::splat(0.7), Vec3::ZERO],
+        shapes,
+        vec![],
+    );
+    world(&desc)
+}
+
+#[test]
+fn spread_camera_hits_take_two_lights_below_a_hundred_and_four_from_there_without_bias() {
+    use irrgrad::integrator::next_event::{CAMERA_LIGHTS, CAMERA_SPREAD_SHARE, FOUR_LIGHTS_FROM};
+    let cases = [(quad_lights_scene(40), 2.0), (quad_lights_scene(FOUR_LIGHTS_FROM + 20), CAMERA_LIGHTS as f64)];
+    for (mut world, lights_at_spread) in cases {
+        world.lights.set_kind(LightSamplerKind::Exhaustive);
+        let count = world.lights.lights.len();
+        // Floor points by the largest light's share of the exhaustive importance there.
+        let share = |p: Vec3| world.lights.sample_rest_each(p, Vec3::Y, &[0.5], &mut [None]);
+        let floor: Vec<Vec3> =
+            (0..400).map(|i| Vec3::new(-2.5 + 0.01 * i as f32, 1e-3, if i % 2 == 0 { -0.3 } else { 0.4 })).collect();
+        let least = floor.iter().map(|&p| share(p)).fold(1.0f32, f32::min);
+        let spread = *floor
+            .iter()
+            .find(|&&p| share(p) <= CAMERA_SPREAD_SHARE)
+            .unwrap_or_else(|| panic!("{count} lights: no receiver among many, least share {least}"));
+        // Mean, standard error and shadow rays a hit of n estimates at `at` (fixed streams).
+        let estimate = |world: &irrgrad::world::World, at: Vec3, n: u64, camera: bool| {
+            let mut tracer = world.tracer();
+            let hit = tracer.intersect(&Ray::new(at + Vec3::Y, -Vec3::Y), Coherence::Incoherent).unwrap();
+            let before = tracer.rays;
+            let (mut sum, mut sq) = (0.0f64, 0.0f64);
+            for i in 0..n {
+                let stream = &mut Stream::new(29, i);
+                let l = if camera {
+                    camera_direct_lighting(&mut tracer, &mut PixelState::outside_pixel(), &hit, stream)
+                } else {
+                    direct_lighting(&mut tracer, &hit, stream)
+                };
+                let v = l.dot(Vec3::ONE) as f64;
+                sum += v;
+                sq += v * v;
+            }
+            let mean = sum / n as f64;
+            let se = ((sq / n as f64 - mean * mean).max(0.0) / n as f64).sqrt();
+            (mean, se, (tracer.rays - before) as f64 / n as f64)
+        };
+        world.lights.set_kind(LightSamplerKind::All);
+        let (all, all_se, _) = estimate(&world, spread, 10_000, false);
+        world.lights.set_kind(LightSamplerKind::Exhaustive);
+        let (camera, camera_se, rays) = estimate(&world, spread, 50_000, true);
+        let (_, one_se, _) = estimate(&world, spread, 50_000, false);
+        let tolerance = 4.0 * (camera_se * camera_se + all_se * all_se).sqrt();
+        assert!(
+            (camera - all).abs() < tolerance,
+            "{count} lights: camera {camera} ± {camera_se} vs all {all} ± {all_se}"
+        );
+        // The shadow rays the hit traced: one a light chosen (less those below its horizon).
+        assert!(rays <= lights_at_spread && rays > lights_at_spread - 1.0, "{count} lights: {rays} shadow rays a hit");
+        // Several lights buy the noise of one choice down.
+        assert!(camera_se < one_se, "{count} lights: camera hit ± {camera_se}, one light ± {one_se}");
     }
 }
 

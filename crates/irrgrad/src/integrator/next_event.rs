@@ -1,11 +1,10 @@
 //! Next-event estimation: the direct light a hit reflects from the sampled lights (point,
 //! spot, distant, area), one sample of every light where a scene has few, else of the lights
 //! the scene's light sampler chooses ([`crate::light`]); at a camera hit an area light's
-//! `nsamples` points, stratified, and where many lights compete, two chosen lights (four from
-//! the light BVH).
+//! `nsamples` points, stratified, and where many lights compete, four chosen lights.
 use super::pixel_state::PixelState;
 use crate::light::pixel::Receiver;
-use crate::light::{Light, LightSample, LightSamplerKind};
+use crate::light::{Light, LightId, LightSample, LightSamplerKind};
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::Stream;
@@ -70,7 +69,7 @@ pub fn camera_direct_lighting_times(
 }
 
 /// The largest share one light may have of the exhaustive sampler's importance at a camera hit
-/// that chooses two lights instead of one (`camera_chosen_lights`).
+/// that chooses [`CAMERA_LIGHTS`] lights instead of one (`camera_chosen_lights`).
 pub const CAMERA_SPREAD_SHARE: f32 = 0.15;
 
 /// Next-event estimation at `hit`; `light_samples` 0 at deeper vertices (one sample a light),
@@ -126,87 +125,59 @@ fn next_event(
     }
 }
 
-/// Direct light at a camera hit where one light is chosen by importance (the exhaustive
-/// sampler, the light BVH; not `power`, today's comparison arm): where no light has more than
-/// [`CAMERA_SPREAD_SHARE`] of the importance (a receiver among many comparable lights, whose
-/// noise is which of them the one shadow ray tries), and the pixel is not supersampled
-/// ([`PixelState::supersampled`]), two
-/// lights are chosen and each
-/// shadow-tested, from a pair of a [`Stream::set2`] (so the pixel's choices there stay one
-/// stratified set), each weighted ½; elsewhere one, from the numbers [`direct_lighting`] draws.
-/// The count is a function of the receiver alone, so the estimate stays unbiased. The BVH does
-/// not know the spread: it takes [`BVH_CAMERA_LIGHTS`] ([`camera_bvh_lights`]), one in a
-/// supersampled pixel. Five dimensions (docs/light-sampling.md, "Edges").
+/// Direct light at a camera hit where lights are chosen by importance (the exhaustive
+/// sampler, the light BVH; not `power`, today's comparison arm). A receiver among comparable
+/// lights, whose noise is which of them its shadow rays try, takes several, each chosen by one
+/// point of a [`Stream::set2`] (so the pixel's choices stay one stratified set) and weighted
+/// by their count. The exhaustive sampler knows the spread, the largest light's share of the
+/// importance: above [`CAMERA_SPREAD_SHARE`] the hit takes one light (from the numbers
+/// [`direct_lighting`] draws), else two in a scene of fewer than [`FOUR_LIGHTS_FROM`] lights
+/// and [`CAMERA_LIGHTS`] from there. The BVH does not know the spread and always takes
+/// [`CAMERA_LIGHTS`]. A supersampled pixel ([`PixelState::supersampled`]), whose many positions
+/// already average many choices, takes one with either sampler. The count is a function of
+/// the receiver alone, so the estimate stays unbiased. Five dimensions
+/// (docs/light-sampling.md, "Edges").
 fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
     let lights = &tracer.world.lights;
-    if !lights.knows_spread() && !pixel.supersampled {
-        return camera_bvh_lights(tracer, pixel, hit, stream);
-    }
     let (u_pick, u_point) = (stream.next(), stream.next2());
-    let set = stream.set2(2);
-    let mut points = [set.point(0), set.point(1), Vec2::new(u_pick, u_point.y)];
-    let mut chosen = [None; 3];
-    let receiver = receiver_of(tracer.world, hit);
-    // A supersampled pixel takes one light, whatever the sampler: only that choice is made.
-    let count = if pixel.supersampled {
-        pixel.lights.sample_rest_each(lights, receiver, &[u_pick], &mut chosen[2..]);
-        1
-    } else {
-        let share = pixel.lights.sample_rest_each(lights, receiver, &[points[0].x, points[1].x, u_pick], &mut chosen);
-        if share > CAMERA_SPREAD_SHARE {
-            1
-        } else {
-            2
-        }
+    let spread = match lights.knows_spread() {
+        true if lights.lights.len() < FOUR_LIGHTS_FROM => 2,
+        _ => CAMERA_LIGHTS as usize,
     };
-    if count == 1 {
-        (points[0], chosen[0]) = (points[2], chosen[2]);
-    }
-    let mut sum = Vec3::ZERO;
-    for (u, c) in points.iter().zip(&chosen).take(count) {
-        if let Some((id, probability, rest)) = *c {
-            let light = &lights.lights[id.light as usize];
-            let p = probability * count as f32;
-            sum += light_sample_radiance(tracer, hit, light, id.triangle, p, joint_point(rest, *u));
-        }
-    }
-    sum
-}
-
-/// Lights a camera hit chooses from the light BVH (in a pixel that is not supersampled): its
-/// choices are cheap where the pixel keeps the tree's node weights ([`crate::light::pixel`]),
-/// so a hit among many comparable lights buys its variance down with shadow rays. On the
-/// 2,000-quad scene of `bench --many-lights` (direct, 16 spp) relMSE 0.0153, 0.0075, 0.0057,
-/// 0.0044 for 1 to 4, at render-thread instructions 1 : 1.17 : 1.33 for 2 to 4
-/// (`docs/light-sampling.md`, "Kept node weights").
-pub const BVH_CAMERA_LIGHTS: u32 = 4;
-
-// Their shadow rays are one packet of four.
-const _: () = assert!(BVH_CAMERA_LIGHTS <= 4);
-
-/// [`camera_chosen_lights`] for the light BVH outside a supersampled pixel:
-/// [`BVH_CAMERA_LIGHTS`] lights, each chosen by one point of a [`Stream::set2`] (the pixel's
-/// choices stay one stratified set) and weighted 1/[`BVH_CAMERA_LIGHTS`], each shadow-tested.
-/// The same five dimensions as the exhaustive sampler's choice (the first three drawn unread).
-fn camera_bvh_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &SurfaceHit, stream: &mut Stream) -> Vec3 {
-    let lights = &tracer.world.lights;
-    let _ = (stream.next(), stream.next2());
-    let set = stream.set2(BVH_CAMERA_LIGHTS);
-    let points: [Vec2; BVH_CAMERA_LIGHTS as usize] = std::array::from_fn(|j| set.point(j as u32));
-    let mut chosen = [None; BVH_CAMERA_LIGHTS as usize];
+    let set = stream.set2(spread as u32);
     let receiver = receiver_of(tracer.world, hit);
-    pixel.lights.sample_rest_each(lights, receiver, &points.map(|u| u.x), &mut chosen);
+    let last = Vec2::new(u_pick, u_point.y);
+    if pixel.supersampled {
+        // Only the one choice is made, whatever the sampler.
+        let mut chosen = [None];
+        pixel.lights.sample_rest_each(lights, receiver, &[u_pick], &mut chosen);
+        return light_choice_radiance(tracer, hit, chosen[0], last, 1.0);
+    }
+    let mut points = [last; CAMERA_LIGHTS as usize + 1];
+    points.iter_mut().take(spread).enumerate().for_each(|(j, p)| *p = set.point(j as u32));
+    // The spread's choices, then (only where the spread is known) the one light's by `u_pick`.
+    let u: [f32; CAMERA_LIGHTS as usize + 1] = std::array::from_fn(|j| points[j].x);
+    let mut chosen = [None; CAMERA_LIGHTS as usize + 1];
+    let asked = if lights.knows_spread() { spread + 1 } else { spread };
+    let share = pixel.lights.sample_rest_each(lights, receiver, &u[..asked], &mut chosen[..asked]);
+    if share > CAMERA_SPREAD_SHARE {
+        return light_choice_radiance(tracer, hit, chosen[spread], last, 1.0);
+    }
+    if spread == 2 {
+        let two = |tracer: &mut Tracer, j: usize| light_choice_radiance(tracer, hit, chosen[j], points[j], 2.0);
+        return two(tracer, 0) + two(tracer, 1);
+    }
     if hit.reflectance == Vec3::ZERO {
         return Vec3::ZERO;
     }
     // The shadow rays leave one point: traced as one packet.
-    let samples = points.iter().zip(&chosen).filter_map(|(u, c)| {
+    let samples = points.iter().zip(&chosen).take(spread).filter_map(|(u, c)| {
         let (id, probability, rest) = (*c)?;
         let sample = lights.lights[id.light as usize].sample_part(id.triangle, hit.position, joint_point(rest, *u));
-        Some((sample, probability * BVH_CAMERA_LIGHTS as f32))
+        Some((sample, probability * CAMERA_LIGHTS as f32))
     });
-    let mut radiance = [Vec3::ZERO; BVH_CAMERA_LIGHTS as usize];
-    let mut segments = [(Vec3::ZERO, Vec3::ZERO, 0.0); BVH_CAMERA_LIGHTS as usize];
+    let mut radiance = [Vec3::ZERO; CAMERA_LIGHTS as usize];
+    let mut segments = [(Vec3::ZERO, Vec3::ZERO, 0.0); CAMERA_LIGHTS as usize];
     let mut count = 0;
     for (r, segment) in samples.filter_map(|(s, p)| s.and_then(|s| unshadowed(hit, s, p))) {
         (radiance[count], segments[count]) = (r, segment);
@@ -215,6 +186,39 @@ fn camera_bvh_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &SurfaceH
     let blocked = tracer.occluded4(&segments[..count]);
     radiance[..count].iter().zip(blocked).filter(|(_, b)| !b).map(|(r, _)| *r).sum()
 }
+
+/// One chosen light's shadow-tested sample at the point `u` on it, for a hit that takes
+/// `count` lights (weighted 1/`count`).
+fn light_choice_radiance(
+    tracer: &mut Tracer,
+    hit: &SurfaceHit,
+    chosen: Option<(LightId, f32, Option<f32>)>,
+    u: Vec2,
+    count: f32,
+) -> Vec3 {
+    let Some((id, probability, rest)) = chosen else { return Vec3::ZERO };
+    let light = &tracer.world.lights.lights[id.light as usize];
+    light_sample_radiance(tracer, hit, light, id.triangle, probability * count, joint_point(rest, u))
+}
+
+/// From this many lights the exhaustive sampler's spread camera hits take [`CAMERA_LIGHTS`]
+/// lights, below it two: on the many-light family's random quads (107 to 2,000, seeds 1 and 2)
+/// four made its efficiency 1.0–2.4× that of two, while the conference room (32 lights) read
+/// 0.76× and `scenes/showcase.pbrt` (26) ran 1.2× longer for the same error
+/// (`docs/light-sampling.md`, "Four lights at spread hits").
+pub const FOUR_LIGHTS_FROM: usize = 100;
+
+/// Lights a camera hit among many comparable ones chooses (`camera_chosen_lights`): its
+/// choices are cheap where the pixel keeps the sampler's importances or node weights
+/// ([`crate::light::pixel`]), so the hit buys its variance down with shadow rays. Under the
+/// light BVH, on the 2,000-quad scene of `bench --many-lights` (direct, 16 spp): relMSE 0.0153,
+/// 0.0075, 0.0057, 0.0044 for 1 to 4, at render-thread instructions 1 : 1.17 : 1.33 for 2 to 4
+/// (`docs/light-sampling.md`, "Kept node weights"); the exhaustive sampler's relMSE there went
+/// from 0.0071 with two to 0.0042 with four ("Four lights at spread hits").
+pub const CAMERA_LIGHTS: u32 = 4;
+
+// Their shadow rays are one packet of four.
+const _: () = assert!(CAMERA_LIGHTS <= 4);
 
 /// What the pixel's kept light importances ([`crate::light::pixel`]) test a hit by: position,
 /// shading normal, surface and one pixel's footprint at its distance.

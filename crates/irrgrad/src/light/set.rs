@@ -46,7 +46,7 @@ declare_settings! {
         kind: LightSamplerKind = Spec {
             name: "light-sampler", scene_keys: &["lightsampler"], kind: Kind::Choice(LightSamplerKind::NAMES),
             default: "auto", value_name: "KIND",
-            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive below 100 lights, bvh from 100 or for many-triangle curved emitters), one by power, or all",
+            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive below 1000 lights, bvh from 1000 or for many-triangle curved emitters), one by power, or all",
             binds_cache: false,
         },
     }
@@ -60,13 +60,12 @@ impl Copy for LightSampling {}
 pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 
 /// [`LightSamplerKind::Auto`] takes the light BVH from this many lights, the exhaustive sampler
-/// below. On random quads over spheres (the many-light family's scenes, 12 to 128 of them)
-/// the BVH with four lights a camera hit read 0.68–2.7× the exhaustive sampler's efficiency,
-/// scene by scene rather than by count; from 100 to 128 quads 0.79–1.96, 1.4 in the median.
-/// Below, the structured rooms keep the exhaustive sampler: on `scenes/many-lights.pbrt`'s 69
-/// lights the BVH takes 1.75× its time for the same error (`docs/light-sampling.md`, "`auto`
-/// from 100 lights").
-pub const BVH_FROM_LIGHTS: usize = 100;
+/// below. With four lights at its spread camera hits (as many as the BVH takes), the exhaustive
+/// sampler wins on random quads from 180 to 513 (the many-light family, seeds 1 and 2: the BVH
+/// read 0.35–0.94× its efficiency), loses by 10–27 % on 107 to 176, ties at 2,000 (0.98–1.17×)
+/// and loses at 8,334 (the BVH 2×); the structured rooms below 100 lights favour it too
+/// (`docs/light-sampling.md`, "Four lights at spread hits").
+pub const BVH_FROM_LIGHTS: usize = 1000;
 
 /// `auto` takes the BVH for scenes whose curved emitters have more triangles than this and
 /// more than [`CURVED_POWER_SHARE`] of the power: on the many-light family (seed 1) the BVH was
@@ -246,8 +245,8 @@ impl LightSet {
         out: &mut [Option<(LightId, f32, Option<f32>)>],
     ) -> f32 {
         if self.effective_kind() == LightSamplerKind::Exhaustive {
-            let mut each = [None; 4];
-            let k = u.len().min(4);
+            let mut each = [None; 5];
+            let k = u.len().min(5);
             let share = self.exhaustive.sample_each(p, n, &u[..k], &mut each[..k]);
             for (o, e) in out.iter_mut().zip(&each[..k]) {
                 *o = e.map(|(i, p, r)| (i, p, Some(r)));
