@@ -371,11 +371,10 @@ fn spread_camera_hits_take_two_lights_below_a_hundred_and_four_from_there_withou
         let share = |p: Vec3| world.lights.sample_rest_each(p, Vec3::Y, &[0.5], &mut [None]);
         let floor: Vec<Vec3> =
             (0..400).map(|i| Vec3::new(-2.5 + 0.01 * i as f32, 1e-3, if i % 2 == 0 { -0.3 } else { 0.4 })).collect();
-        let least = floor.iter().map(|&p| share(p)).fold(1.0f32, f32::min);
-        let spread = *floor
-            .iter()
-            .find(|&&p| share(p) <= CAMERA_SPREAD_SHARE)
-            .unwrap_or_else(|| panic!("{count} lights: no receiver among many, least share {least}"));
+        let spread = *floor.iter().find(|&&p| share(p) <= CAMERA_SPREAD_SHARE).unwrap_or_else(|| {
+            let least = floor.iter().map(|&p| share(p)).fold(1.0f32, f32::min);
+            panic!("{count} lights: no receiver among many, least share {least}")
+        });
         // Mean, standard error and shadow rays a hit of n estimates at `at` (fixed streams).
         let estimate = |world: &irrgrad::world::World, at: Vec3, n: u64, camera: bool| {
             let mut tracer = world.tracer();

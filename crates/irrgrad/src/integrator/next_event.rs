@@ -1,7 +1,8 @@
 //! Next-event estimation: the direct light a hit reflects from the sampled lights (point,
 //! spot, distant, area), one sample of every light where a scene has few, else of the lights
 //! the scene's light sampler chooses ([`crate::light`]); at a camera hit an area light's
-//! `nsamples` points, stratified, and where many lights compete, four chosen lights.
+//! `nsamples` points, stratified, and where many lights compete, several chosen lights (two or
+//! four: [`FOUR_LIGHTS_FROM`]).
 use super::pixel_state::PixelState;
 use crate::light::pixel::Receiver;
 use crate::light::{Light, LightId, LightSample, LightSamplerKind};
@@ -151,7 +152,7 @@ fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &Surfa
         // Only the one choice is made, whatever the sampler.
         let mut chosen = [None];
         pixel.lights.sample_rest_each(lights, receiver, &[u_pick], &mut chosen);
-        return light_choice_radiance(tracer, hit, chosen[0], last, 1.0);
+        return one_light_radiance(tracer, hit, chosen[0], last);
     }
     let mut points = [last; CAMERA_LIGHTS as usize + 1];
     points.iter_mut().take(spread).enumerate().for_each(|(j, p)| *p = set.point(j as u32));
@@ -161,20 +162,16 @@ fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &Surfa
     let asked = if lights.knows_spread() { spread + 1 } else { spread };
     let share = pixel.lights.sample_rest_each(lights, receiver, &u[..asked], &mut chosen[..asked]);
     if share > CAMERA_SPREAD_SHARE {
-        return light_choice_radiance(tracer, hit, chosen[spread], last, 1.0);
-    }
-    if spread == 2 {
-        let two = |tracer: &mut Tracer, j: usize| light_choice_radiance(tracer, hit, chosen[j], points[j], 2.0);
-        return two(tracer, 0) + two(tracer, 1);
+        return one_light_radiance(tracer, hit, chosen[spread], last);
     }
     if hit.reflectance == Vec3::ZERO {
         return Vec3::ZERO;
     }
-    // The shadow rays leave one point: traced as one packet.
+    // The `spread` lights' shadow rays leave one point: traced as one packet.
     let samples = points.iter().zip(&chosen).take(spread).filter_map(|(u, c)| {
         let (id, probability, rest) = (*c)?;
         let sample = lights.lights[id.light as usize].sample_part(id.triangle, hit.position, joint_point(rest, *u));
-        Some((sample, probability * CAMERA_LIGHTS as f32))
+        Some((sample, probability * spread as f32))
     });
     let mut radiance = [Vec3::ZERO; CAMERA_LIGHTS as usize];
     let mut segments = [(Vec3::ZERO, Vec3::ZERO, 0.0); CAMERA_LIGHTS as usize];
@@ -187,18 +184,16 @@ fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &Surfa
     radiance[..count].iter().zip(blocked).filter(|(_, b)| !b).map(|(r, _)| *r).sum()
 }
 
-/// One chosen light's shadow-tested sample at the point `u` on it, for a hit that takes
-/// `count` lights (weighted 1/`count`).
-fn light_choice_radiance(
+/// The shadow-tested sample at the point `u` on the one light a camera hit `chosen`.
+fn one_light_radiance(
     tracer: &mut Tracer,
     hit: &SurfaceHit,
     chosen: Option<(LightId, f32, Option<f32>)>,
     u: Vec2,
-    count: f32,
 ) -> Vec3 {
     let Some((id, probability, rest)) = chosen else { return Vec3::ZERO };
     let light = &tracer.world.lights.lights[id.light as usize];
-    light_sample_radiance(tracer, hit, light, id.triangle, probability * count, joint_point(rest, u))
+    light_sample_radiance(tracer, hit, light, id.triangle, probability, joint_point(rest, u))
 }
 
 /// From this many lights the exhaustive sampler's spread camera hits take [`CAMERA_LIGHTS`]

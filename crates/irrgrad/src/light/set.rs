@@ -62,7 +62,7 @@ pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 /// [`LightSamplerKind::Auto`] takes the light BVH from this many lights, the exhaustive sampler
 /// below. With four lights at its spread camera hits (as many as the BVH takes), the exhaustive
 /// sampler wins on random quads from 180 to 513 (the many-light family, seeds 1 and 2: the BVH
-/// read 0.35–0.94× its efficiency), loses by 10–27 % on 107 to 176, ties at 2,000 (0.98–1.17×)
+/// read 0.35–0.94× its efficiency), loses by 5–27 % on some of 107 to 176, ties at 2,000 (0.98–1.17×)
 /// and loses at 8,334 (the BVH 2×); the structured rooms below 100 lights favour it too
 /// (`docs/light-sampling.md`, "Four lights at spread hits").
 pub const BVH_FROM_LIGHTS: usize = 1000;
