@@ -9,7 +9,7 @@ use crate::camera::Camera;
 use crate::embree::Ray;
 use crate::exec::crew::{Crew, CrewJob};
 use crate::integrator::pixel_state::PixelState;
-use crate::integrator::transport::incident_radiance;
+use crate::integrator::transport::{incident_direct_radiance, incident_radiance};
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::{hash3, Sampler, Stream};
@@ -51,9 +51,10 @@ pub struct GatherJob<'a> {
 }
 
 impl GatherJob<'_> {
-    /// Traces direction `w` with `stream` ([`trace_direction`]).
-    fn trace(&self, tracer: &mut Tracer, item: (Vec3, Stream)) -> StratumResult {
-        trace_direction(tracer, &self.hit, self.bounces, item)
+    /// Traces direction `w` with `stream` from `origin`, the hit's [`gather_origin`]
+    /// ([`trace_direction`]).
+    fn trace(&self, tracer: &mut Tracer, origin: Vec3, item: (Vec3, Stream)) -> StratumResult {
+        trace_direction(tracer, &self.hit, origin, self.bounces, item)
     }
 
     /// Item `i`'s direction and stream: stratum `i`, or the `i`-th extra.
@@ -65,12 +66,20 @@ impl GatherJob<'_> {
     }
 }
 
-/// Traces direction `w` from `hit` with `stream`: incident radiance with `bounces − 1` further
-/// bounces and the environment on a miss. A gather ray belongs to no pixel's camera samples:
-/// its vertices keep no light importances ([`PixelState::outside_pixel`]).
+/// Where every gather ray of `hit` starts: [`SurfaceHit::spawn`] of any direction above the
+/// geometric surface (the only ones traced), computed once for all of them.
+fn gather_origin(hit: &SurfaceHit) -> Vec3 {
+    hit.spawn(hit.geometric_normal)
+}
+
+/// Traces direction `w` from `hit` (its rays leaving `origin`, [`gather_origin`]) with
+/// `stream`: incident radiance with `bounces − 1` further bounces and the environment on a
+/// miss. A gather ray belongs to no pixel's camera samples: its vertices keep no light
+/// importances ([`PixelState::outside_pixel`]).
 fn trace_direction(
     tracer: &mut Tracer,
     hit: &SurfaceHit,
+    origin: Vec3,
     bounces: u32,
     (w, mut stream): (Vec3, Stream),
 ) -> StratumResult {
@@ -80,9 +89,11 @@ fn trace_direction(
         // stratum is left out of the radius and ∇_t (§1.1).
         return StratumResult { radiance: Vec3::ZERO, inv_distance: 0.0, direction: w, rays: 0, below_surface: true };
     }
-    let ray = Ray::new(hit.spawn(w), w);
-    let pixel = &mut PixelState::outside_pixel();
-    let (l, dist) = incident_radiance(tracer, pixel, &ray, bounces.saturating_sub(1), true, &mut stream);
+    let ray = Ray::new(origin, w);
+    let (l, dist) = match bounces {
+        0 | 1 => incident_direct_radiance(tracer, &ray, &mut stream),
+        _ => incident_radiance(tracer, &mut PixelState::outside_pixel(), &ray, bounces - 1, true, &mut stream),
+    };
     let inv_distance = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
     StratumResult { radiance: l, inv_distance, direction: w, rays: tracer.rays - before, below_surface: false }
 }
@@ -95,7 +106,8 @@ impl CrewJob for GatherJob<'_> {
     fn trace_range(&self, range: Range<usize>, out: &mut Vec<StratumResult>) {
         let start = Instant::now();
         let mut tracer = self.world.tracer();
-        out.extend(range.map(|i| self.trace(&mut tracer, self.item(i))));
+        let origin = gather_origin(&self.hit);
+        out.extend(range.map(|i| self.trace(&mut tracer, origin, self.item(i))));
         self.busy.add_since(start);
     }
 }
@@ -340,9 +352,10 @@ pub fn fallback_irradiance(
     // `irradiance` over the assembled gather (π/n Σ L, in index order) without a gather job's
     // buffers, which cost as much as the one or two rays of a bounce frame.
     let mut tracer = world.tracer();
+    let origin = gather_origin(hit);
     let mut sum = glam::DVec3::ZERO;
     for i in 0..plan.count() {
-        sum += trace_direction(&mut tracer, hit, settings.bounces, plan.direction(i)).radiance.as_dvec3();
+        sum += trace_direction(&mut tracer, hit, origin, settings.bounces, plan.direction(i)).radiance.as_dvec3();
     }
     counters.fallbacks += 1;
     counters.fallback_rays += plan.count() as u64;
