@@ -472,6 +472,26 @@ impl World {
         }
     }
 
+    /// The radiance `ray` receives from `hit`, a hit of the emitters' own scene: the emission of
+    /// the light it meets, zero from the back of a one-sided emitter (nothing in front tested).
+    fn emission_met(&self, ray: &Ray, hit: &Hit) -> Vec3 {
+        let Some(emitters) = &self.emitters else { return Vec3::ZERO };
+        let light = emitters.light_of_geometry[hit.geom as usize];
+        let Light::Area(area) = &self.lights.lights[light as usize] else { return Vec3::ZERO };
+        let normal = match &area.shape {
+            EmitterShape::Triangles { normals, .. } => normals[hit.prim as usize],
+            EmitterShape::Sphere { center, inward, .. } => {
+                let n = (ray.origin + ray.direction * hit.t - *center).normalize_or_zero();
+                if *inward {
+                    -n
+                } else {
+                    n
+                }
+            }
+        };
+        area.emitted(normal, -ray.direction)
+    }
+
     fn shade(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
         let position = ray.origin + ray.direction * hit.t;
         let top = &self.top[hit.instance.unwrap_or(hit.geom) as usize];
@@ -596,25 +616,49 @@ impl Tracer<'_> {
         let Some(emitters) = &self.world.emitters else { return Vec3::ZERO };
         self.rays += 1;
         let Some(hit) = emitters.scene.intersect(ray, Coherence::Coherent) else { return Vec3::ZERO };
-        let light = emitters.light_of_geometry[hit.geom as usize];
-        let Light::Area(area) = &self.world.lights.lights[light as usize] else { return Vec3::ZERO };
-        let normal = match &area.shape {
-            EmitterShape::Triangles { normals, .. } => normals[hit.prim as usize],
-            EmitterShape::Sphere { center, inward, .. } => {
-                let n = (ray.origin + ray.direction * hit.t - *center).normalize_or_zero();
-                if *inward {
-                    -n
-                } else {
-                    n
-                }
-            }
-        };
-        let emitted = area.emitted(normal, -ray.direction);
+        let emitted = self.world.emission_met(ray, &hit);
         // The camera ray's own segment: asked of the robust BVH, as the ray itself.
         if emitted == Vec3::ZERO || self.occluded_as(ray.origin, ray.direction, hit.t, Coherence::Coherent) {
             return Vec3::ZERO;
         }
         emitted
+    }
+
+    /// [`Tracer::seen_emission`] of up to eight rays (`rays[..8]`; lane i answers `rays[i]`):
+    /// the emitters' scene asked in one Embree packet, then the segments to the emitters met in
+    /// another. Rays through one pixel (an outline pixel's positions) share the traversals.
+    pub fn seen_emission8(&mut self, rays: &[Ray]) -> [Vec3; 8] {
+        let mut seen = [Vec3::ZERO; 8];
+        let Some(emitters) = &self.world.emitters else { return seen };
+        let rays = &rays[..rays.len().min(8)];
+        self.rays += rays.len() as u64;
+        let hits = emitters.scene.intersect8(rays, Coherence::Coherent);
+        let (mut segments, mut lanes, mut count) = ([Ray::new(Vec3::ZERO, Vec3::Z); 8], [0; 8], 0);
+        for (i, (ray, hit)) in rays.iter().zip(&hits).enumerate() {
+            let Some(hit) = hit else { continue };
+            let emitted = self.world.emission_met(ray, hit);
+            if emitted == Vec3::ZERO {
+                continue;
+            }
+            // The test of `occluded_as`: the few spheres here, the rest in the packet.
+            self.rays += 1;
+            seen[i] = emitted;
+            match shadow_ray(ray.origin, ray.direction, hit.t) {
+                Some(segment) if self.world.spheres.occludes(&segment) => seen[i] = Vec3::ZERO,
+                Some(segment) => {
+                    (segments[count], lanes[count]) = (segment, i);
+                    count += 1;
+                }
+                None => {}
+            }
+        }
+        if count > 0 {
+            let blocked = self.world.scene.occluded8(&segments[..count], Coherence::Coherent);
+            for (&lane, _) in lanes.iter().zip(blocked).take(count).filter(|(_, b)| *b) {
+                seen[lane] = Vec3::ZERO;
+            }
+        }
+        seen
     }
 
     /// Whether the segment from `origin` along unit `direction` is blocked before `distance`

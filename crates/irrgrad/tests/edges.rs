@@ -238,7 +238,9 @@ fn the_shadow_edge_of_a_quad_light_is_a_penumbra_and_the_open_floor_is_not() {
 /// `Tracer::seen_emission` (the emitters' own scene, then an occlusion query) sees what the
 /// first hit of the full scene emits, for every ray of a grid: a one-sided emitter facing the
 /// camera, one facing away, a two-sided one half hidden by a matte occluder, an emitting
-/// sphere, and open background.
+/// sphere, and open background. `Tracer::seen_emission8` (the same in Embree packets) gives
+/// each ray of a row's packets of eight, and of five, the same value bit for bit, and counts
+/// the same rays.
 #[test]
 fn seen_emission_is_the_first_hits_emission() {
     let glow = |l: f32, two_sided: bool| Some(AreaEmission { radiance: Vec3::splat(l), two_sided, samples: 1 });
@@ -271,13 +273,30 @@ fn seen_emission_is_the_first_hits_emission() {
     let world = world(&desc);
     let mut tracer = world.tracer();
     let mut seen = [0usize; 5];
+    let bits = |v: Vec3| v.to_array().map(f32::to_bits);
     for y in 0..96 {
-        for x in 0..96 {
-            let ray = world.camera.ray(Vec2::new(x as f32 + 0.25, y as f32 + 0.25) * 0.5);
-            let want = tracer.intersect(&ray, Coherence::Coherent).map_or(Vec3::ZERO, |h| h.emitted);
-            let got = tracer.seen_emission(&ray);
+        let row: Vec<_> =
+            (0..96).map(|x| world.camera.ray(Vec2::new(x as f32 + 0.25, y as f32 + 0.25) * 0.5)).collect();
+        let mut one_by_one = Vec::new();
+        let before = tracer.rays;
+        for (x, ray) in row.iter().enumerate() {
+            let want = world.tracer().intersect(ray, Coherence::Coherent).map_or(Vec3::ZERO, |h| h.emitted);
+            let got = tracer.seen_emission(ray);
             assert_eq!(got, want, "ray through ({x}, {y}) / 2");
             seen[[0.0, 2.0, 3.0, 7.0, 5.0].iter().position(|&l| l == want.x).expect("a known radiance")] += 1;
+            one_by_one.push(got);
+        }
+        let rays = tracer.rays - before;
+        for width in [8, 5] {
+            let before = tracer.rays;
+            let packed: Vec<Vec3> =
+                row.chunks(width).flat_map(|c| tracer.seen_emission8(c)[..c.len()].to_vec()).collect();
+            assert_eq!(
+                packed.iter().map(|&v| bits(v)).collect::<Vec<_>>(),
+                one_by_one.iter().map(|&v| bits(v)).collect::<Vec<_>>(),
+                "row {y}, packets of {width}"
+            );
+            assert_eq!(tracer.rays - before, rays, "row {y}, packets of {width}: rays counted");
         }
     }
     // Every case occurred (the face turned away is never seen: its emission is 0).

@@ -746,6 +746,35 @@ impl Scene {
         packet
     }
 
+    /// [`Scene::intersect`] of up to eight rays (`rays[..8]`) as one `rtcIntersect8` packet:
+    /// lane i answers `rays[i]` (lanes past the rays are `None`). Rays that leave one pixel
+    /// together share the packet's traversal.
+    pub fn intersect8(&self, rays: &[Ray], coherence: Coherence) -> [Option<Hit>; 8] {
+        let packet = self.trace8(rays, coherence);
+        let (ray, hit) = (&packet.ray, &packet.hit);
+        std::array::from_fn(|i| {
+            (i < rays.len() && hit.geomID[i] != INVALID_ID).then(|| {
+                let inst = hit.instID[0][i];
+                Hit {
+                    t: ray.tfar[i],
+                    u: hit.u[i],
+                    v: hit.v[i],
+                    ng: Vec3::new(hit.Ng_x[i], hit.Ng_y[i], hit.Ng_z[i]),
+                    geom: hit.geomID[i],
+                    prim: hit.primID[i],
+                    instance: (inst != INVALID_ID).then_some(inst),
+                }
+            })
+        })
+    }
+
+    /// [`Scene::occluded`] of up to eight rays (`rays[..8]`) as one `rtcOccluded8` packet: lane
+    /// i answers `rays[i]` (lanes past the rays are `false`).
+    pub fn occluded8(&self, rays: &[Ray], coherence: Coherence) -> [bool; 8] {
+        let packet = self.occlude8(rays, coherence);
+        std::array::from_fn(|i| i < rays.len() && packet.tfar[i] == f32::NEG_INFINITY)
+    }
+
     /// The benchmark's packet baseline: traces `rays` as bare `rtcIntersect8` packets of eight
     /// consecutive rays and returns each ray's hit distance, `None` for a miss: Embree's own
     /// packet speed on the rays that [`Scene::count_hits_raw`] traces one by one.

@@ -384,10 +384,15 @@ pub fn outline_correction(tracer: &mut Tracer, sampler: Sampler, sample: Outline
     let domain = pixel.y as u64 * world.camera.width() as u64 + pixel.x as u64;
     let set = sampler.stream(OUTLINE_DOMAIN ^ domain, index as u64).set2(positions);
     let base = pixel.corner();
+    // Eight positions a packet, summed in their order.
     let mut sum = Vec3::ZERO;
-    for j in 0..set.len() {
-        let ray = world.camera.ray(base + set.point(j));
-        sum += tracer.seen_emission(&ray);
+    let mut rays = [world.camera.ray(base); 8];
+    for first in (0..set.len()).step_by(8) {
+        let n = (set.len() - first).min(8);
+        for (k, ray) in rays.iter_mut().take(n as usize).enumerate() {
+            *ray = world.camera.ray(base + set.point(first + k as u32));
+        }
+        tracer.seen_emission8(&rays[..n as usize]).iter().take(n as usize).for_each(|e| sum += *e);
     }
     let own = world.camera.ray(raster);
     sum / set.len() as f32 - tracer.seen_emission(&own)
