@@ -461,6 +461,33 @@ mod tests {
         assert!(lit >= 9, "only {lit} of 18 estimates saw light");
     }
 
+    /// A one-bounce gather ray's radiance and distance by `incident_direct_radiance` are bit for
+    /// bit those of the general `incident_radiance` with no further bounce: rays from a point
+    /// over the floor in every direction, hitting the lit floor and wall, their shadowed parts
+    /// and the sky.
+    #[test]
+    fn a_gather_rays_direct_radiance_is_the_general_paths_bit_for_bit() {
+        use crate::integrator::transport::{incident_direct_radiance, incident_radiance};
+        use irrgrad_math::sampler::to_unit;
+        let (_device, world) = floor_and_wall();
+        let sampler = Sampler::of(irrgrad_math::sampler::SamplerKind::Sobol);
+        let mut tracer = world.tracer();
+        let bits = |(l, d): (Vec3, f32)| (l.to_array().map(f32::to_bits), d.to_bits());
+        let (mut lit, mut sky) = (0, 0);
+        for i in 0..400u64 {
+            let u = Vec2::new(to_unit(hash3(1, i, 0)), to_unit(hash3(1, i, 1)));
+            let ray = Ray::new(Vec3::new(-0.2, 0.3, 0.1), irrgrad_math::sampler::uniform_sphere(u));
+            let stream = sampler.stream(7, i);
+            let direct = incident_direct_radiance(&mut tracer, &ray, &mut stream.clone());
+            let general =
+                incident_radiance(&mut tracer, &mut PixelState::outside_pixel(), &ray, 0, true, &mut stream.clone());
+            assert_eq!(bits(direct), bits(general), "ray {i}");
+            lit += (direct.1.is_finite() && direct.0.max_element() > 0.2) as u32;
+            sky += direct.1.is_infinite() as u32;
+        }
+        assert!(lit > 40 && sky > 40, "{lit} lit hits, {sky} rays to the sky");
+    }
+
     #[test]
     fn rays_follow_the_footprint_area_below_a_pixel_and_stay_full_above() {
         let s = CacheSettings { footprint_pixels: 1.0, ..CacheSettings::default() };
