@@ -457,18 +457,3 @@ pub fn incident_radiance(
         Some(hit) => (reflected_radiance(tracer, pixel, hit, bounces, stream), hit.distance),
     }
 }
-
-/// [`incident_radiance`] of a ray that carries no further bounce and sees the environment on a
-/// miss (a one-bounce cache's gather ray): the same value bit for bit, without the bounce's
-/// bookkeeping at a diffuse hit (the ray's stream is not read after it, so the dimensions the
-/// bounce would skip are left alone).
-pub fn incident_direct_radiance(tracer: &mut Tracer, ray: &Ray, stream: &mut Stream) -> (Vec3, f32) {
-    match &tracer.intersect(ray, Coherence::Incoherent) {
-        None => (tracer.world.environment.radiance(ray.direction), f32::INFINITY),
-        Some(hit) if hit.bsdf.is_diffuse() => {
-            let direct = direct_lighting(tracer, hit, stream);
-            (direct + environment_lighting(tracer, hit, stream), hit.distance)
-        }
-        Some(hit) => (reflected_radiance(tracer, &mut PixelState::outside_pixel(), hit, 0, stream), hit.distance),
-    }
-}

@@ -9,7 +9,7 @@ use crate::camera::Camera;
 use crate::embree::Ray;
 use crate::exec::crew::{Crew, CrewJob};
 use crate::integrator::pixel_state::PixelState;
-use crate::integrator::transport::{incident_direct_radiance, incident_radiance};
+use crate::integrator::transport::incident_radiance;
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::{hash3, Sampler, Stream};
@@ -53,8 +53,8 @@ pub struct GatherJob<'a> {
 impl GatherJob<'_> {
     /// Traces direction `w` with `stream` from `origin`, the hit's [`gather_origin`]
     /// ([`trace_direction`]).
-    fn trace(&self, tracer: &mut Tracer, origin: Vec3, item: (Vec3, Stream)) -> StratumResult {
-        trace_direction(tracer, &self.hit, origin, self.bounces, item)
+    fn trace(&self, tracer: &mut Tracer, pixel: &mut PixelState, origin: Vec3, item: (Vec3, Stream)) -> StratumResult {
+        trace_direction(tracer, pixel, &self.hit, origin, self.bounces, item)
     }
 
     /// Item `i`'s direction and stream: stratum `i`, or the `i`-th extra.
@@ -78,6 +78,7 @@ fn gather_origin(hit: &SurfaceHit) -> Vec3 {
 /// importances ([`PixelState::outside_pixel`]).
 fn trace_direction(
     tracer: &mut Tracer,
+    pixel: &mut PixelState,
     hit: &SurfaceHit,
     origin: Vec3,
     bounces: u32,
@@ -90,10 +91,7 @@ fn trace_direction(
         return StratumResult { radiance: Vec3::ZERO, inv_distance: 0.0, direction: w, rays: 0, below_surface: true };
     }
     let ray = Ray::new(origin, w);
-    let (l, dist) = match bounces {
-        0 | 1 => incident_direct_radiance(tracer, &ray, &mut stream),
-        _ => incident_radiance(tracer, &mut PixelState::outside_pixel(), &ray, bounces - 1, true, &mut stream),
-    };
+    let (l, dist) = incident_radiance(tracer, pixel, &ray, bounces.saturating_sub(1), true, &mut stream);
     let inv_distance = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
     StratumResult { radiance: l, inv_distance, direction: w, rays: tracer.rays - before, below_surface: false }
 }
@@ -106,8 +104,8 @@ impl CrewJob for GatherJob<'_> {
     fn trace_range(&self, range: Range<usize>, out: &mut Vec<StratumResult>) {
         let start = Instant::now();
         let mut tracer = self.world.tracer();
-        let origin = gather_origin(&self.hit);
-        out.extend(range.map(|i| self.trace(&mut tracer, origin, self.item(i))));
+        let (origin, pixel) = (gather_origin(&self.hit), &mut PixelState::outside_pixel());
+        out.extend(range.map(|i| self.trace(&mut tracer, pixel, origin, self.item(i))));
         self.busy.add_since(start);
     }
 }
@@ -352,10 +350,11 @@ pub fn fallback_irradiance(
     // `irradiance` over the assembled gather (π/n Σ L, in index order) without a gather job's
     // buffers, which cost as much as the one or two rays of a bounce frame.
     let mut tracer = world.tracer();
-    let origin = gather_origin(hit);
+    let (origin, pixel) = (gather_origin(hit), &mut PixelState::outside_pixel());
     let mut sum = glam::DVec3::ZERO;
     for i in 0..plan.count() {
-        sum += trace_direction(&mut tracer, hit, origin, settings.bounces, plan.direction(i)).radiance.as_dvec3();
+        sum +=
+            trace_direction(&mut tracer, pixel, hit, origin, settings.bounces, plan.direction(i)).radiance.as_dvec3();
     }
     counters.fallbacks += 1;
     counters.fallback_rays += plan.count() as u64;
@@ -461,31 +460,35 @@ mod tests {
         assert!(lit >= 9, "only {lit} of 18 estimates saw light");
     }
 
-    /// A one-bounce gather ray's radiance and distance by `incident_direct_radiance` are bit for
-    /// bit those of the general `incident_radiance` with no further bounce: rays from a point
-    /// over the floor in every direction, hitting the lit floor and wall, their shadowed parts
-    /// and the sky.
+    /// A gather's rays share one pixel state (outside any pixel: it keeps nothing, so no ray's
+    /// result depends on the rays before it): every stratum's result is bit for bit the one a
+    /// fresh state gives, for one and two bounces, rays from the floor in every direction
+    /// (below the surface, to the wall and to the sky).
     #[test]
-    fn a_gather_rays_direct_radiance_is_the_general_paths_bit_for_bit() {
-        use crate::integrator::transport::{incident_direct_radiance, incident_radiance};
+    fn a_gathers_rays_sharing_one_pixel_state_trace_as_with_their_own() {
         use irrgrad_math::sampler::to_unit;
         let (_device, world) = floor_and_wall();
         let sampler = Sampler::of(irrgrad_math::sampler::SamplerKind::Sobol);
         let mut tracer = world.tracer();
-        let bits = |(l, d): (Vec3, f32)| (l.to_array().map(f32::to_bits), d.to_bits());
-        let (mut lit, mut sky) = (0, 0);
-        for i in 0..400u64 {
-            let u = Vec2::new(to_unit(hash3(1, i, 0)), to_unit(hash3(1, i, 1)));
-            let ray = Ray::new(Vec3::new(-0.2, 0.3, 0.1), irrgrad_math::sampler::uniform_sphere(u));
-            let stream = sampler.stream(7, i);
-            let direct = incident_direct_radiance(&mut tracer, &ray, &mut stream.clone());
-            let general =
-                incident_radiance(&mut tracer, &mut PixelState::outside_pixel(), &ray, 0, true, &mut stream.clone());
-            assert_eq!(bits(direct), bits(general), "ray {i}");
-            lit += (direct.1.is_finite() && direct.0.max_element() > 0.2) as u32;
-            sky += direct.1.is_infinite() as u32;
+        let hit =
+            tracer.intersect(&Ray::new(Vec3::new(-0.2, 1.0, 0.1), -Vec3::Y), crate::embree::Coherence::Incoherent);
+        let hit = hit.expect("the floor");
+        let origin = gather_origin(&hit);
+        let bits = |r: &StratumResult| (r.radiance.to_array().map(f32::to_bits), r.inv_distance.to_bits(), r.rays);
+        for bounces in [1, 2] {
+            let (mut hits, mut sky) = (0, 0);
+            let shared = &mut PixelState::outside_pixel();
+            for i in 0..400u64 {
+                let u = Vec2::new(to_unit(hash3(1, i, 0)), to_unit(hash3(1, i, 1)));
+                let item = (irrgrad_math::sampler::uniform_sphere(u), sampler.stream(7, i));
+                let reused = trace_direction(&mut tracer, shared, &hit, origin, bounces, item);
+                let fresh = trace_direction(&mut tracer, &mut PixelState::outside_pixel(), &hit, origin, bounces, item);
+                assert_eq!(bits(&reused), bits(&fresh), "ray {i}, {bounces} bounces");
+                hits += (reused.inv_distance > 0.0) as u32;
+                sky += (!reused.below_surface && reused.inv_distance == 0.0) as u32;
+            }
+            assert!(hits > 20 && sky > 40, "{bounces} bounces: {hits} hits, {sky} rays to the sky");
         }
-        assert!(lit > 40 && sky > 40, "{lit} lit hits, {sky} rays to the sky");
     }
 
     #[test]
