@@ -227,7 +227,7 @@ pub fn many_light_rows(b: &LightsBench, path: &Path, desc: &SceneDescription) ->
     let mut rows = Vec::new();
     let mut figures = Vec::new();
     // Power (today's sampler, the ratios' denominator), the two importance samplers and `all`,
-    // taking turns; the default (`auto`: exhaustive below 1000 lights) marked.
+    // taking turns; the default (`auto`: exhaustive below 10,000 lights) marked.
     let arms = [LightSamplerKind::Power, LightSamplerKind::Exhaustive, LightSamplerKind::Bvh, LightSamplerKind::All];
     world.lights.set_kind(LightSamplerKind::Auto);
     let default = world.lights.effective_kind();

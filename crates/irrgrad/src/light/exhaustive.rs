@@ -219,6 +219,36 @@ impl Other {
     }
 }
 
+/// Each planar light's place in an order that keeps lights near each other together (0 for
+/// the rest): their centres split at the median of their widest axis, each half in turn,
+/// down to single lights. Neighbouring slots, and so neighbouring intervals of the choice's
+/// number, then hold neighbouring lights.
+fn along_space(planar: &[Option<Planar>]) -> Vec<u64> {
+    let mut lights: Vec<(usize, Vec3)> =
+        planar.iter().enumerate().filter_map(|(i, q)| q.map(|q| (i, q.centre))).collect();
+    median_order(&mut lights);
+    let mut place = vec![0; planar.len()];
+    for (k, &(i, _)) in lights.iter().enumerate() {
+        place[i] = k as u64;
+    }
+    place
+}
+
+/// Reorders `lights` (index, centre) by recursive median splits along the widest axis.
+fn median_order(lights: &mut [(usize, Vec3)]) {
+    if lights.len() <= 1 {
+        return;
+    }
+    let (lo, hi) = lights.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &(_, c)| (lo.min(c), hi.max(c)));
+    let axis = (hi - lo).max_position();
+    let mid = lights.len() / 2;
+    // Ties broken by index, so that the order is a function of the lights alone.
+    lights.select_nth_unstable_by(mid, |a, b| a.1[axis].total_cmp(&b.1[axis]).then(a.0.cmp(&b.0)));
+    let (left, right) = lights.split_at_mut(mid);
+    median_order(left);
+    median_order(right);
+}
+
 impl ExhaustiveSampler {
     pub fn new(lights: &[Light]) -> ExhaustiveSampler {
         let mut s = ExhaustiveSampler { slot_of_light: vec![0; lights.len()], ..Default::default() };
@@ -233,14 +263,15 @@ impl ExhaustiveSampler {
             (None, Some(Other::Sphere { .. })) => 1,
             _ => 2,
         };
+        let place = along_space(&planar);
         let mut order: Vec<usize> = (0..lights.len()).collect();
-        order.sort_by_key(|&i| class(i));
-        for i in order {
+        order.sort_by_key(|&i| (class(i), place[i]));
+        for &i in &order {
             s.slot_of_light[i] = s.light_of_slot.len() as u32;
             s.light_of_slot.push(i as u32);
             s.other.extend(others[i]);
         }
-        s.soa = PlanarLanes::of(&planar.iter().flatten().copied().collect::<Vec<_>>());
+        s.soa = PlanarLanes::of(&order.iter().filter_map(|&i| planar[i]).collect::<Vec<_>>());
         s.curved_count = s.other.iter().filter(|o| matches!(o, Other::Sphere { .. })).count();
         let curved = |i: usize| class(i) == 1;
         let power = |l: &Light| if matches!(l, Light::Distant { .. }) { 0.0 } else { l.power(1.0) };
@@ -412,11 +443,16 @@ mod tests {
 
     /// A one-sided s × s square at height h above the origin, facing down, of radiance L.
     fn square(s: f32, h: f32, radiance: f32) -> Light {
+        square_at(s, h, radiance, Vec3::ZERO)
+    }
+
+    /// [`square`] moved by `offset`.
+    fn square_at(s: f32, h: f32, radiance: f32, offset: Vec3) -> Light {
         let (a, b, c, d) = (
-            Vec3::new(-s / 2.0, h, -s / 2.0),
-            Vec3::new(s / 2.0, h, -s / 2.0),
-            Vec3::new(s / 2.0, h, s / 2.0),
-            Vec3::new(-s / 2.0, h, s / 2.0),
+            offset + Vec3::new(-s / 2.0, h, -s / 2.0),
+            offset + Vec3::new(s / 2.0, h, -s / 2.0),
+            offset + Vec3::new(s / 2.0, h, s / 2.0),
+            offset + Vec3::new(-s / 2.0, h, s / 2.0),
         );
         Light::Area(AreaLight::triangles(vec![[a, c, b], [a, d, c]], vec![-Vec3::Y; 2], Vec3::splat(radiance), false))
     }
@@ -434,6 +470,38 @@ mod tests {
         let sx = (1.0 + x * x).sqrt();
         (std::f64::consts::PI * radiance as f64 * 4.0 * (2.0 * x / sx * (x / sx).atan()) / (2.0 * std::f64::consts::PI))
             as f32
+    }
+
+    #[test]
+    fn planar_slots_follow_space_and_keep_each_lights_probability() {
+        // 64 small squares on an 8 × 8 grid, listed in a scrambled order.
+        let at = |i: u32| {
+            let k = (i * 37 + 11) % 64;
+            let offset = Vec3::new((k % 8) as f32, 0.0, (k / 8) as f32);
+            (square_at(0.3, 2.0, 1.0 + (k % 5) as f32, offset), offset)
+        };
+        let (lights, centres): (Vec<Light>, Vec<Vec3>) = (0..64).map(at).unzip();
+        let s = ExhaustiveSampler::new(&lights);
+        assert_eq!(s.planar_count(), 64);
+        let mut seen: Vec<u32> = (0..64).map(|k| s.light_of_slot(k)).collect();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..64).collect::<Vec<u32>>());
+        // Consecutive slots hold neighbours: the walk through them is far shorter than through
+        // the lights in their listed order.
+        let walk = |order: &[usize]| order.windows(2).map(|w| (centres[w[0]] - centres[w[1]]).length()).sum::<f32>();
+        let by_slot: Vec<usize> = (0..64).map(|k| s.light_of_slot(k) as usize).collect();
+        let listed: Vec<usize> = (0..64).collect();
+        assert!(walk(&by_slot) < 0.4 * walk(&listed), "{} against {}", walk(&by_slot), walk(&listed));
+        // Each light keeps its own importance's share, whatever its slot.
+        let (p, n) = (Vec3::new(3.2, 0.0, 4.1), Vec3::Y);
+        let total: f32 = lights.iter().map(|l| importance(l, p, n)).sum();
+        let mut sum = 0.0;
+        for (i, light) in lights.iter().enumerate() {
+            let pmf = s.pmf(p, n, i as u32);
+            assert!((pmf - importance(light, p, n) / total).abs() <= 1e-5 * pmf.max(1e-3), "light {i}: {pmf}");
+            sum += pmf;
+        }
+        assert!((sum - 1.0).abs() < 1e-5, "{sum}");
     }
 
     #[test]

@@ -46,7 +46,7 @@ declare_settings! {
         kind: LightSamplerKind = Spec {
             name: "light-sampler", scene_keys: &["lightsampler"], kind: Kind::Choice(LightSamplerKind::NAMES),
             default: "auto", value_name: "KIND",
-            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive below 1000 lights, bvh from 1000 or for many-triangle curved emitters), one by power, or all",
+            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive below 10000 lights, bvh from 10000 or for many-triangle curved emitters), one by power, or all",
             binds_cache: false,
         },
     }
@@ -60,12 +60,13 @@ impl Copy for LightSampling {}
 pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 
 /// [`LightSamplerKind::Auto`] takes the light BVH from this many lights, the exhaustive sampler
-/// below. With four lights at its spread camera hits (as many as the BVH takes), the exhaustive
-/// sampler wins on random quads from 180 to 513 (the many-light family, seeds 1 and 2: the BVH
-/// read 0.35–0.94× its efficiency), loses by 5–27 % on some of 107 to 176, ties at 2,000 (0.98–1.17×)
-/// and loses at 8,334 (the BVH 2×); the structured rooms below 100 lights favour it too
-/// (`docs/light-sampling.md`, "Four lights at spread hits").
-pub const BVH_FROM_LIGHTS: usize = 1000;
+/// below. With its planar lights in slots that follow space (`exhaustive::along_space`), the
+/// exhaustive sampler's efficiency on the many-light family (16 spp, seeds 1 to 3) is 1.02–1.33×
+/// the BVH's on every quad row from 107 to 8,334 lights, and 0.59–0.71× from 12,645 to 16,041
+/// (`docs/light-sampling.md`, "Exhaustive: lights in slots that follow space"). Its cost grows
+/// with the lights a pixel's receivers evaluate, so at fewer samples a pixel the BVH gains
+/// (at 4 spp it led on 8,334 quads).
+pub const BVH_FROM_LIGHTS: usize = 10_000;
 
 /// `auto` takes the BVH for scenes whose curved emitters have more triangles than this and
 /// more than [`CURVED_POWER_SHARE`] of the power: on the many-light family (seed 1) the BVH was
