@@ -62,7 +62,8 @@ pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 /// [`LightSamplerKind::Auto`] takes the light BVH from this many lights, the exhaustive sampler
 /// below. With its planar lights in slots that follow space (`exhaustive::along_space`), the
 /// exhaustive sampler's efficiency on the many-light family (16 spp, seeds 1 to 3) is 1.02–1.33×
-/// the BVH's on every quad row from 107 to 8,334 lights, and 0.59–0.71× from 12,645 to 16,041
+/// the BVH's on every quad row from 1,063 to 8,334 lights (more below), and 0.59–0.71× from
+/// 12,645 to 16,041
 /// (`docs/light-sampling.md`, "Exhaustive: lights in slots that follow space"). Its cost grows
 /// with the lights a pixel's receivers evaluate, so at fewer samples a pixel the BVH gains
 /// (at 4 spp it led on 8,334 quads).
