@@ -289,6 +289,7 @@ pub fn prepare(req: &RenderRequest) -> Result<Prepared, CommandError> {
     let mut world = World::build_taking(&device, &mut desc, width, height)
         .map_err(|source| CommandError::World { scene: req.scene.display().to_string(), source })?;
     world.lights.set_kind(created.light_sampler);
+    world.lights.set_camera_samples(spp);
     let bvh_build_s = t1.elapsed().as_secs_f64();
 
     let crop = match req.crop.or(desc.film.crop) {
@@ -488,6 +489,7 @@ pub fn info_for(scene: &Path, options: &scene::LoadOptions) -> Result<String, Co
     let (kind, note) = IntegratorKind::for_scene(&desc.integrator);
     let created = integrator::create(kind, &desc.integrator, &[])?;
     world.lights.set_kind(created.light_sampler);
+    world.lights.set_camera_samples(desc.pixel_samples.unwrap_or(16));
     let mut warnings = desc.warnings.clone();
     warnings.extend(note);
     warnings.extend(created.warnings.iter().cloned());

@@ -218,6 +218,28 @@ fn auto_is_exhaustive_below_its_light_count_and_the_bvh_from_there() {
     };
     assert_eq!(LightSet::new(quads(BVH_FROM_LIGHTS - 1), 10.0).effective_kind(), LightSamplerKind::Exhaustive);
     assert_eq!(LightSet::new(quads(BVH_FROM_LIGHTS), 10.0).effective_kind(), LightSamplerKind::Bvh);
+    // At few camera samples a pixel the BVH from fewer lights; the forced kinds stay.
+    use irrgrad::light::{BVH_FROM_LIGHTS_AT_FEW_SAMPLES, MANY_CAMERA_SAMPLES};
+    let at = |count: usize, spp: u32, kind: LightSamplerKind| {
+        let mut set = LightSet::new(quads(count), 10.0).with_kind(kind);
+        set.set_camera_samples(spp);
+        set.effective_kind()
+    };
+    let few = MANY_CAMERA_SAMPLES - 1;
+    assert_eq!(at(BVH_FROM_LIGHTS_AT_FEW_SAMPLES - 1, few, LightSamplerKind::Auto), LightSamplerKind::Exhaustive);
+    assert_eq!(at(BVH_FROM_LIGHTS_AT_FEW_SAMPLES, few, LightSamplerKind::Auto), LightSamplerKind::Bvh);
+    assert_eq!(
+        at(BVH_FROM_LIGHTS_AT_FEW_SAMPLES, MANY_CAMERA_SAMPLES, LightSamplerKind::Auto),
+        LightSamplerKind::Exhaustive
+    );
+    assert_eq!(at(BVH_FROM_LIGHTS_AT_FEW_SAMPLES, 1, LightSamplerKind::Exhaustive), LightSamplerKind::Exhaustive);
+    let mut described = LightSet::new(quads(100), 10.0);
+    described.set_camera_samples(few);
+    assert!(
+        described.describe().contains(&format!("below {BVH_FROM_LIGHTS_AT_FEW_SAMPLES}")),
+        "{}",
+        described.describe()
+    );
     // Most of the power in curved meshes of many triangles: the BVH, whatever the count.
     let mut fans = quads(4);
     for k in 0..10 {

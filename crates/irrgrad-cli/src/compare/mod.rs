@@ -295,7 +295,8 @@ pub fn run(req: &CompareRequest) -> Result<CompareSummary, CompareError> {
     let threads = req.threads.unwrap_or(0);
 
     let t0 = Instant::now();
-    let (_device, world) = crate::app::build_world(&desc, &req.scene.display().to_string(), width, height)?;
+    let (_device, mut world) = crate::app::build_world(&desc, &req.scene.display().to_string(), width, height)?;
+    world.lights.set_camera_samples(spp);
     let world_build_seconds = t0.elapsed().as_secs_f64();
 
     let base_opts = RenderOptions { spp, threads, progress: !req.quiet, aov: true, sampler, adaptive, crop: None };

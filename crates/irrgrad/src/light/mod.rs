@@ -11,8 +11,8 @@ mod set;
 
 pub use rectangle::Parallelogram;
 pub use set::{
-    LightId, LightSamplerKind, LightSampling, LightSet, BVH_FROM_LIGHTS, CURVED_POWER_SHARE, CURVED_TRIANGLES_UP_TO,
-    SAMPLE_ALL_LIGHTS_UP_TO,
+    LightId, LightSamplerKind, LightSampling, LightSet, BVH_FROM_LIGHTS, BVH_FROM_LIGHTS_AT_FEW_SAMPLES,
+    CURVED_POWER_SHARE, CURVED_TRIANGLES_UP_TO, MANY_CAMERA_SAMPLES, SAMPLE_ALL_LIGHTS_UP_TO,
 };
 
 use crate::scene::SpotFalloff;

@@ -12,8 +12,8 @@ use irrgrad_math::settings::{Choice, Kind, Spec};
 /// [`SAMPLE_ALL_LIGHTS_UP_TO`] of them (fewer are always all sampled).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum LightSamplerKind {
-    /// [`LightSamplerKind::Exhaustive`] for scenes of fewer than [`BVH_FROM_LIGHTS`] lights, the
-    /// light BVH from there.
+    /// [`LightSamplerKind::Exhaustive`] for scenes of fewer than [`BVH_FROM_LIGHTS`] lights
+    /// ([`BVH_FROM_LIGHTS_AT_FEW_SAMPLES`] at few camera samples a pixel), the light BVH from there.
     #[default]
     Auto,
     /// One light (an area light's triangle) from the light BVH: importance from power, distance
@@ -46,7 +46,7 @@ declare_settings! {
         kind: LightSamplerKind = Spec {
             name: "light-sampler", scene_keys: &["lightsampler"], kind: Kind::Choice(LightSamplerKind::NAMES),
             default: "auto", value_name: "KIND",
-            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive below 10000 lights, bvh from 10000 or for many-triangle curved emitters), one by power, or all",
+            help: "Choice among more than 8 lights: one by an importance of every light (exhaustive), one from a light bvh, auto (exhaustive below 10000 lights at 8 or more samples a pixel, below 1500 at fewer; else bvh, or for many-triangle curved emitters), one by power, or all",
             binds_cache: false,
         },
     }
@@ -65,9 +65,20 @@ pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 /// the BVH's on every quad row from 1,063 to 8,334 lights (more below), and 0.59–0.71× from
 /// 12,645 to 16,041
 /// (`docs/light-sampling.md`, "Exhaustive: lights in slots that follow space"). Its cost grows
-/// with the lights a pixel's receivers evaluate, so at fewer samples a pixel the BVH gains
-/// (at 4 spp it led on 8,334 quads).
+/// with the lights a pixel's receivers evaluate, so at fewer camera samples a pixel than
+/// [`MANY_CAMERA_SAMPLES`] `auto` takes the BVH from [`BVH_FROM_LIGHTS_AT_FEW_SAMPLES`].
 pub const BVH_FROM_LIGHTS: usize = 10_000;
+
+/// [`LightSamplerKind::Auto`] takes the light BVH from this many lights at fewer camera
+/// samples a pixel than [`MANY_CAMERA_SAMPLES`]: each pass over every light is shared by fewer
+/// samples. At 4 spp (fastest of five in turns) the exhaustive sampler's efficiency was 1.56×
+/// the BVH's on 1,063 quads and 0.70–0.87× on 2,000 to 8,334; at 8 spp 0.96–1.13× on 2,000 to
+/// 8,334 (`docs/light-sampling.md`, "Exhaustive: lights in slots that follow space").
+pub const BVH_FROM_LIGHTS_AT_FEW_SAMPLES: usize = 1_500;
+
+/// Camera samples a pixel from which `auto` keeps the exhaustive sampler up to
+/// [`BVH_FROM_LIGHTS`] lights.
+pub const MANY_CAMERA_SAMPLES: u32 = 8;
 
 /// `auto` takes the BVH for scenes whose curved emitters have more triangles than this and
 /// more than [`CURVED_POWER_SHARE`] of the power: on the many-light family (seed 1) the BVH was
@@ -95,6 +106,8 @@ pub struct LightSet {
     bvh: LightBvh,
     exhaustive: ExhaustiveSampler,
     kind: LightSamplerKind,
+    /// Camera samples a pixel of the render (what `auto` decides by, with the light count).
+    camera_samples: u32,
 }
 
 impl LightSet {
@@ -110,7 +123,21 @@ impl LightSet {
         cumulative.iter_mut().for_each(|c| *c /= total);
         let bvh = LightBvh::new(&lights);
         let exhaustive = ExhaustiveSampler::new(&lights);
-        LightSet { lights, cumulative, bvh, exhaustive, kind: LightSamplerKind::default() }
+        LightSet { lights, cumulative, bvh, exhaustive, kind: LightSamplerKind::default(), camera_samples: 16 }
+    }
+
+    /// The camera samples a pixel the render takes (16 until told): `auto` decides by them.
+    pub fn set_camera_samples(&mut self, spp: u32) {
+        self.camera_samples = spp;
+    }
+
+    /// The light count from which `auto` takes the BVH at this render's camera samples.
+    pub fn bvh_from_lights(&self) -> usize {
+        if self.camera_samples < MANY_CAMERA_SAMPLES {
+            BVH_FROM_LIGHTS_AT_FEW_SAMPLES
+        } else {
+            BVH_FROM_LIGHTS
+        }
     }
 
     /// The same lights chosen by `kind`.
@@ -132,13 +159,13 @@ impl LightSet {
         }
     }
 
-    /// Whether `auto` runs the exhaustive sampler: fewer than [`BVH_FROM_LIGHTS`] lights, unless
+    /// Whether `auto` runs the exhaustive sampler: fewer than [`LightSet::bvh_from_lights`], unless
     /// most of the power is in curved emitters of more than [`CURVED_TRIANGLES_UP_TO`]
     /// triangles (which the BVH chooses triangle by triangle, the exhaustive sampler as whole
     /// blobs): `docs/light-sampling.md`, "Light BVH: auto", "Kept node weights".
     fn exhaustive_suits(&self) -> bool {
         let curved = self.exhaustive.curved();
-        self.lights.len() < BVH_FROM_LIGHTS
+        self.lights.len() < self.bvh_from_lights()
             && !(curved.triangles > CURVED_TRIANGLES_UP_TO && curved.power_share > CURVED_POWER_SHARE)
     }
 
@@ -153,7 +180,11 @@ impl LightSet {
             LightSamplerKind::Exhaustive => format!(
                 "exhaustive ({} lights{}, {} planar)",
                 self.lights.len(),
-                if self.kind == LightSamplerKind::Auto { format!(", below {BVH_FROM_LIGHTS}") } else { String::new() },
+                if self.kind == LightSamplerKind::Auto {
+                    format!(", below {}", self.bvh_from_lights())
+                } else {
+                    String::new()
+                },
                 self.exhaustive.planar_count()
             ),
             LightSamplerKind::Bvh | LightSamplerKind::Auto => format!(
