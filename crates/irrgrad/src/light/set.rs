@@ -63,9 +63,9 @@ pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 /// below. With its planar lights in slots that follow space (`exhaustive::along_space`), the
 /// exhaustive sampler's efficiency on the many-light family (16 spp, seeds 1 to 3) is 1.02–1.33×
 /// the BVH's on every quad row from 1,063 to 8,334 lights (more below), and 0.59–0.71× from
-/// 12,645 to 16,041
-/// (`docs/light-sampling.md`, "Exhaustive: lights in slots that follow space"). Its cost grows
-/// with the lights a pixel's receivers evaluate, so at fewer camera samples a pixel than
+/// 12,645 to 16,041 (`docs/light-sampling.md`, "Exhaustive: lights in slots that follow
+/// space"). Its cost grows with the lights a pixel's receivers evaluate, so at fewer camera
+/// samples a pixel than
 /// [`MANY_CAMERA_SAMPLES`] `auto` takes the BVH from [`BVH_FROM_LIGHTS_AT_FEW_SAMPLES`].
 pub const BVH_FROM_LIGHTS: usize = 10_000;
 
