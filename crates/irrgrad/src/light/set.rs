@@ -65,8 +65,8 @@ pub const SAMPLE_ALL_LIGHTS_UP_TO: usize = 8;
 /// the BVH's on every quad row from 1,063 to 8,334 lights (more below), and 0.59–0.71× from
 /// 12,645 to 16,041 (`docs/light-sampling.md`, "Exhaustive: lights in slots that follow
 /// space"). Its cost grows with the lights a pixel's receivers evaluate, so at fewer camera
-/// samples a pixel than
-/// [`MANY_CAMERA_SAMPLES`] `auto` takes the BVH from [`BVH_FROM_LIGHTS_AT_FEW_SAMPLES`].
+/// samples a pixel than [`MANY_CAMERA_SAMPLES`] `auto` takes the BVH from
+/// [`BVH_FROM_LIGHTS_AT_FEW_SAMPLES`].
 pub const BVH_FROM_LIGHTS: usize = 10_000;
 
 /// [`LightSamplerKind::Auto`] takes the light BVH from this many lights at fewer camera
