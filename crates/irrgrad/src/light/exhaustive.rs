@@ -219,15 +219,15 @@ impl Other {
     }
 }
 
-/// Each planar light's place in an order that keeps lights near each other together (0 for
-/// the rest): their centres split at the median of their widest axis, each half in turn,
-/// down to single lights. Neighbouring slots, and so neighbouring intervals of the choice's
-/// number, then hold neighbouring lights.
-fn along_space(planar: &[Option<Planar>]) -> Vec<u64> {
-    let mut lights: Vec<(usize, Vec3)> =
-        planar.iter().enumerate().filter_map(|(i, q)| q.map(|q| (i, q.centre))).collect();
+/// Each light's place in an order that keeps lights near each other together (0 for distant
+/// lights): their centres split at the median of their widest axis, each half in turn, down to
+/// single lights. Neighbouring slots of one class, and so neighbouring intervals of the
+/// choice's number, then hold neighbouring lights (`docs/light-sampling.md`, "Exhaustive:
+/// lights in slots that follow space").
+fn along_space(centres: &[Option<Vec3>]) -> Vec<u64> {
+    let mut lights: Vec<(usize, Vec3)> = centres.iter().enumerate().filter_map(|(i, c)| c.map(|c| (i, c))).collect();
     median_order(&mut lights);
-    let mut place = vec![0; planar.len()];
+    let mut place = vec![0; centres.len()];
     for (k, &(i, _)) in lights.iter().enumerate() {
         place[i] = k as u64;
     }
@@ -263,7 +263,12 @@ impl ExhaustiveSampler {
             (None, Some(Other::Sphere { .. })) => 1,
             _ => 2,
         };
-        let place = along_space(&planar);
+        let centre = |i: usize| match (&planar[i], &others[i]) {
+            (Some(q), _) => Some(q.centre),
+            (None, Some(Other::Sphere { centre, .. })) => Some(*centre),
+            _ => light_bounds(&lights[i]).map(|b| 0.5 * (b.lo + b.hi)),
+        };
+        let place = along_space(&(0..lights.len()).map(centre).collect::<Vec<_>>());
         let mut order: Vec<usize> = (0..lights.len()).collect();
         order.sort_by_key(|&i| (class(i), place[i]));
         for &i in &order {
@@ -502,6 +507,24 @@ mod tests {
             sum += pmf;
         }
         assert!((sum - 1.0).abs() < 1e-5, "{sum}");
+    }
+
+    #[test]
+    fn point_lights_follow_space_too_after_the_planar_ones() {
+        // 64 points on an 8 × 8 grid in a scrambled order, and one square listed last.
+        let grid = |i: u32| {
+            let k = (i * 37 + 11) % 64;
+            Vec3::new((k % 8) as f32, 2.0, (k / 8) as f32)
+        };
+        let mut lights: Vec<Light> =
+            (0..64).map(|i| Light::Point { position: grid(i), intensity: Vec3::ONE }).collect();
+        lights.push(square(0.3, 2.0, 1.0));
+        let s = ExhaustiveSampler::new(&lights);
+        assert_eq!(s.light_of_slot(0), 64, "the planar light's slot comes first");
+        let walk = |order: &[u32]| order.windows(2).map(|w| (grid(w[0]) - grid(w[1])).length()).sum::<f32>();
+        let by_slot: Vec<u32> = (1..65).map(|k| s.light_of_slot(k)).collect();
+        let listed: Vec<u32> = (0..64).collect();
+        assert!(walk(&by_slot) < 0.4 * walk(&listed), "{} against {}", walk(&by_slot), walk(&listed));
     }
 
     #[test]
