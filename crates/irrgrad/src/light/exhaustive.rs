@@ -219,19 +219,16 @@ impl Other {
     }
 }
 
-/// Each light's place in an order that keeps lights near each other together (0 for distant
-/// lights): their centres split at the median of their widest axis, each half in turn, down to
-/// single lights. Neighbouring slots of one class, and so neighbouring intervals of the
-/// choice's number, then hold neighbouring lights (`docs/light-sampling.md`, "Exhaustive:
-/// lights in slots that follow space").
-fn along_space(centres: &[Option<Vec3>]) -> Vec<u64> {
+/// The lights (their indices) in an order that keeps lights near each other together: their
+/// centres split at the median of their widest axis, each half in turn, down to single lights;
+/// those without a centre (distant lights) last, in light order. Neighbouring slots of one
+/// class, and so neighbouring intervals of the choice's number, then hold neighbouring lights
+/// (`docs/light-sampling.md`, "Exhaustive: lights in slots that follow space").
+fn along_space(centres: &[Option<Vec3>]) -> Vec<usize> {
     let mut lights: Vec<(usize, Vec3)> = centres.iter().enumerate().filter_map(|(i, c)| c.map(|c| (i, c))).collect();
     median_order(&mut lights);
-    let mut place = vec![0; centres.len()];
-    for (k, &(i, _)) in lights.iter().enumerate() {
-        place[i] = k as u64;
-    }
-    place
+    let distant = centres.iter().enumerate().filter(|(_, c)| c.is_none()).map(|(i, _)| i);
+    lights.iter().map(|&(i, _)| i).chain(distant).collect()
 }
 
 /// Reorders `lights` (index, centre) by recursive median splits along the widest axis.
@@ -257,7 +254,7 @@ impl ExhaustiveSampler {
             lights.iter().zip(&planar).map(|(light, q)| q.is_none().then(|| Other::of(light))).collect();
         // Slots: the planar lights, then the curved emitters, then points, spots and distant
         // lights (so the first `smooth_count` slots are those whose importance is smooth), each
-        // class in light order.
+        // class in space order (`along_space`; the sort by class is stable).
         let class = |i: usize| match (&planar[i], &others[i]) {
             (Some(_), _) => 0,
             (None, Some(Other::Sphere { .. })) => 1,
@@ -268,9 +265,8 @@ impl ExhaustiveSampler {
             (None, Some(Other::Sphere { centre, .. })) => Some(*centre),
             _ => light_bounds(&lights[i]).map(|b| 0.5 * (b.lo + b.hi)),
         };
-        let place = along_space(&(0..lights.len()).map(centre).collect::<Vec<_>>());
-        let mut order: Vec<usize> = (0..lights.len()).collect();
-        order.sort_by_key(|&i| (class(i), place[i]));
+        let mut order = along_space(&(0..lights.len()).map(centre).collect::<Vec<_>>());
+        order.sort_by_key(|&i| class(i));
         for &i in &order {
             s.slot_of_light[i] = s.light_of_slot.len() as u32;
             s.light_of_slot.push(i as u32);
