@@ -44,6 +44,7 @@
 //! the root, then retraces the choices down with the arithmetic of [`LightBvh::sample`], so the
 //! two agree exactly (no allocation, up to `TRAIL` levels).
 use super::planar::{Planar, PlanarLane};
+use super::reach::Reach;
 use super::{EmitterShape, Light, LightId};
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -423,20 +424,29 @@ impl WideNode {
     #[inline(always)]
     fn importances(&self, p: Vec3, n: Vec3) -> [f32; WIDTH] {
         if n == Vec3::ZERO {
-            self.lanes::<false>(p, n)
+            self.lanes::<false, false>(p, n, &Reach::NONE)
         } else {
-            self.lanes::<true>(p, n)
+            self.lanes::<true, false>(p, n, &Reach::NONE)
+        }
+    }
+
+    /// [`WideNode::importances`] as bounds over the hits of `reach` ([`super::reach`]).
+    fn importances_within(&self, p: Vec3, n: Vec3, reach: &Reach) -> [f32; WIDTH] {
+        if n == Vec3::ZERO {
+            self.lanes::<false, true>(p, n, reach)
+        } else {
+            self.lanes::<true, true>(p, n, reach)
         }
     }
 
     #[inline(always)]
-    fn lanes<const ORIENTED: bool>(&self, p: Vec3, n: Vec3) -> [f32; WIDTH] {
+    fn lanes<const ORIENTED: bool, const WIDE: bool>(&self, p: Vec3, n: Vec3, reach: &Reach) -> [f32; WIDTH] {
         let mut out = [0.0; WIDTH];
         for (chunk, out) in out.chunks_exact_mut(CHUNK).enumerate() {
             let values = if self.planar {
-                self.rectangles::<ORIENTED>(chunk * CHUNK, p, n)
+                self.rectangles::<ORIENTED, WIDE>(chunk * CHUNK, p, n, reach)
             } else {
-                self.chunk::<ORIENTED>(chunk * CHUNK, p, n)
+                self.chunk::<ORIENTED, WIDE>(chunk * CHUNK, p, n, reach)
             };
             out.copy_from_slice(&values);
         }
@@ -448,7 +458,13 @@ impl WideNode {
     /// unoccluded irradiance, L·A·h_l·h̄_r / (d² (d² + A/π)) (module doc of
     /// [`super::exhaustive`]), 0 exactly where the rectangle sends the receiver nothing.
     #[inline(always)]
-    fn rectangles<const ORIENTED: bool>(&self, first: usize, p: Vec3, n: Vec3) -> [f32; CHUNK] {
+    fn rectangles<const ORIENTED: bool, const WIDE: bool>(
+        &self,
+        first: usize,
+        p: Vec3,
+        n: Vec3,
+        reach: &Reach,
+    ) -> [f32; CHUNK] {
         // The chunk's lanes as arrays of CHUNK first, so that the lanes index without checks.
         let at = |a: &[f32; WIDTH]| -> [f32; CHUNK] { a[first..first + CHUNK].try_into().unwrap_or([0.0; CHUNK]) };
         let axes = |a: &[[f32; WIDTH]; 3]| [at(&a[0]), at(&a[1]), at(&a[2])];
@@ -464,14 +480,25 @@ impl WideNode {
                 power: power[i],
                 area_over_pi: area_over_pi[i],
             };
-            lane.importance::<ORIENTED>(p, n)
+            lane.importance::<ORIENTED, WIDE>(p, n, reach)
         })
     }
 
     /// [`WideNode::lanes`] for the [`CHUNK`] lanes from `first`: the whole formula a chunk at
-    /// a time, so that its values stay in registers (the same arithmetic a lane).
+    /// a time, so that its values stay in registers (the same arithmetic a lane). `WIDE`: over
+    /// the hits of `reach` ([`super::reach`]): the bounding spheres grown by its distance δ
+    /// (the directions from a point δ away to a sphere are those from the receiver to the
+    /// sphere grown by δ: a node's cone of emitters, unlike a plane, can turn towards a hit
+    /// that its bound at the receiver misses), and the receiver's horizon factor the larger of
+    /// its own and the reach's share of it with the horizon lowered by the normals' angle.
     #[inline(always)]
-    fn chunk<const ORIENTED: bool>(&self, first: usize, p: Vec3, n: Vec3) -> [f32; CHUNK] {
+    fn chunk<const ORIENTED: bool, const WIDE: bool>(
+        &self,
+        first: usize,
+        p: Vec3,
+        n: Vec3,
+        reach: &Reach,
+    ) -> [f32; CHUNK] {
         // One step at a time over the chunk's lanes (each a short loop the compiler turns into
         // packed instructions); selects and a max without f32::max's NaN rule.
         let pick = |c: bool, a: f32, b: f32| if c { a } else { b };
@@ -479,7 +506,13 @@ impl WideNode {
         let at = |a: &[f32; WIDTH]| -> [f32; CHUNK] { a[first..first + CHUNK].try_into().unwrap_or([0.0; CHUNK]) };
         let (cx, cy, cz) = (at(&self.centre[0]), at(&self.centre[1]), at(&self.centre[2]));
         let (wx, wy, wz) = (at(&self.w[0]), at(&self.w[1]), at(&self.w[2]));
-        let (radius, radius2, inv_radius2) = (at(&self.radius), at(&self.radius2), at(&self.inv_radius2));
+        let (radius, radius2, inv_radius2) = if WIDE {
+            let grown = quad(|i| self.radius[first + i] + reach.distance);
+            let grown2 = quad(|i| grown[i] * grown[i]);
+            (grown, grown2, quad(|i| pick(grown2[i] > 0.0, 1.0 / grown2[i], 0.0)))
+        } else {
+            (at(&self.radius), at(&self.radius2), at(&self.inv_radius2))
+        };
         let (cos_o, sin_o, cos_e) = (at(&self.cos_theta_o), at(&self.sin_theta_o), at(&self.cos_theta_e));
         let (phi, two_sided) = (at(&self.phi), at(&self.two_sided));
         let tx = quad(|i| p.x - cx[i]);
@@ -508,6 +541,18 @@ impl WideNode {
             let cos_i = quad(|i| -(n.x * tx[i] + n.y * ty[i] + n.z * tz[i]) * inv_d[i]);
             let sin_i = quad(|i| max0(1.0 - cos_i[i] * cos_i[i]).sqrt());
             let cos_pi = quad(|i| pick(cos_i[i] < cos_b[i], cos_i[i] * cos_b[i] + sin_i[i] * sin_b[i], 1.0));
+            // Under `WIDE`, the larger of it and the reach's share of the same with the horizon
+            // lowered by the normals' angle, θ_b + θ_n (below π: outside a sphere θ_b < π/2).
+            let cos_pi = if WIDE {
+                let (c, s) = (reach.cos_normal, reach.sin_normal);
+                let cos_bn = quad(|i| pick(inside[i] > 0.5, -1.0, cos_b[i] * c - sin_b[i] * s));
+                let sin_bn = quad(|i| pick(inside[i] > 0.5, 0.0, sin_b[i] * c + cos_b[i] * s));
+                let lowered = quad(|i| pick(cos_i[i] < cos_bn[i], cos_i[i] * cos_bn[i] + sin_i[i] * sin_bn[i], 1.0));
+                let share = quad(|i| reach.bound_weight * max0(lowered[i]));
+                quad(|i| pick(cos_pi[i] > share[i], cos_pi[i], share[i]))
+            } else {
+                cos_pi
+            };
             (quad(|i| bound[i] * max0(cos_pi[i])), quad(|i| centre[i] * max0(cos_i[i])))
         } else {
             (bound, centre)
@@ -714,12 +759,13 @@ impl LightBvh {
     }
 
     /// The weights of node `node`'s children at a kept receiver at `p` with normal `n`
-    /// ([`NodeWeights`]): the used lanes of no importance (or a non-finite one) share
+    /// ([`NodeWeights`]), their importances bounds over the hits of `reach`
+    /// ([`super::reach`]): the used lanes of no importance (or a non-finite one) share
     /// `reserve` of the node's weight, evenly; where no lane has importance, every used lane
     /// weighs 1.
-    pub(super) fn kept_weights(&self, node: u32, p: Vec3, n: Vec3, reserve: f32) -> NodeWeights {
+    pub(super) fn kept_weights(&self, node: u32, p: Vec3, n: Vec3, reach: &Reach, reserve: f32) -> NodeWeights {
         let wide = &self.nodes[node as usize];
-        let imp = wide.importances(p, n);
+        let imp = wide.importances_within(p, n, reach);
         let used = wide.count as usize;
         // Branch-free over the lanes: the positive finite importances, and the used lanes
         // without one.
@@ -740,6 +786,13 @@ impl LightBvh {
         }
         let last = weight.iter().rposition(|&w| w > 0.0).unwrap_or(0) as u32;
         NodeWeights { weight, cumulative, last }
+    }
+
+    /// The importances of node `node`'s children at `p` (normal `n`), as bounds over the hits
+    /// of `reach` ([`super::reach`]), before any reserve.
+    #[cfg(test)]
+    pub(super) fn node_importances(&self, node: u32, p: Vec3, n: Vec3, reach: &Reach) -> [f32; WIDTH] {
+        self.nodes[node as usize].importances_within(p, n, reach)
     }
 
     /// Whether a pixel may keep this tree's choices: it has a tree and no light outside it

@@ -25,6 +25,7 @@
 //! the point on the light (selection and point stratified together).
 use super::bvh::{choose_by_weight, light_bounds, Importance, ONE_MINUS_EPSILON};
 use super::planar::{Planar, PlanarLane};
+use super::reach::Reach;
 use super::{EmitterShape, Light, LightId};
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -131,17 +132,19 @@ impl PlanarLanes {
     /// The importance (module doc) of every planar light into `out` (as long as the planar
     /// lights), a chunk of [`LANES`] lights at a time over fixed-size arrays, branch-free, so
     /// that it runs in SIMD lanes; `n = 0`: the receiver faces every light.
+    /// With `reach`, bounds over its hits ([`super::reach`]).
     #[inline]
-    fn importances(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
-        if n == Vec3::ZERO {
-            self.chunks::<false>(p, n, out)
-        } else {
-            self.chunks::<true>(p, n, out)
+    fn importances(&self, p: Vec3, n: Vec3, reach: Option<&Reach>, out: &mut [f32]) {
+        match (n == Vec3::ZERO, reach) {
+            (true, None) => self.chunks::<false, false>(p, n, &Reach::NONE, out),
+            (false, None) => self.chunks::<true, false>(p, n, &Reach::NONE, out),
+            (true, Some(reach)) => self.chunks::<false, true>(p, n, reach, out),
+            (false, Some(reach)) => self.chunks::<true, true>(p, n, reach, out),
         }
     }
 
     #[inline(always)]
-    fn chunks<const ORIENTED: bool>(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
+    fn chunks<const ORIENTED: bool, const WIDE: bool>(&self, p: Vec3, n: Vec3, reach: &Reach, out: &mut [f32]) {
         for (q, out) in self.chunks.iter().zip(out.chunks_mut(LANES)) {
             let mut value = [0.0f32; LANES];
             for (i, v) in value.iter_mut().enumerate() {
@@ -154,7 +157,7 @@ impl PlanarLanes {
                     power: q.power[i],
                     area_over_pi: q.area_over_pi[i],
                 };
-                *v = lane.importance::<ORIENTED>(p, n);
+                *v = lane.importance::<ORIENTED, WIDE>(p, n, reach);
             }
             out.copy_from_slice(&value[..out.len()]);
         }
@@ -174,17 +177,7 @@ impl Other {
     fn importance(&self, p: Vec3, n: Vec3) -> f32 {
         match self {
             Other::Bounds { bounds, scale } => bounds.at(p, n) / scale,
-            Other::Sphere { centre, radius, power } => {
-                let to = *centre - p;
-                let d2 = to.length_squared();
-                let cos = if n == Vec3::ZERO {
-                    1.0
-                } else {
-                    let d = d2.sqrt();
-                    ((n.dot(to) + radius) / d.max(*radius)).clamp(0.0, 1.0)
-                };
-                power * cos / d2.max(radius * radius).max(f32::MIN_POSITIVE)
-            }
+            Other::Sphere { centre, radius, power } => Self::sphere(*centre, *radius, *power, p, n, &Reach::NONE),
             Other::Distant { towards, irradiance } => {
                 if n == Vec3::ZERO {
                     *irradiance
@@ -193,6 +186,33 @@ impl Other {
                 }
             }
         }
+    }
+
+    /// [`Other::importance`] as a bound over the hits of `reach` ([`super::reach`]): a curved
+    /// emitter's top raised by the height bound (other lights are never kept, and keep their
+    /// own).
+    fn importance_within(&self, p: Vec3, n: Vec3, reach: &Reach) -> f32 {
+        match self {
+            Other::Sphere { centre, radius, power } => Self::sphere(*centre, *radius, *power, p, n, reach),
+            _ => self.importance(p, n),
+        }
+    }
+
+    /// A curved emitter's importance (module doc) from the height of its sphere's top, or over
+    /// the hits of `reach` the larger of it and the reach's share of its height bound.
+    #[inline]
+    fn sphere(centre: Vec3, radius: f32, power: f32, p: Vec3, n: Vec3, reach: &Reach) -> f32 {
+        let to = centre - p;
+        let d2 = to.length_squared();
+        let cos = if n == Vec3::ZERO {
+            1.0
+        } else {
+            let d = d2.sqrt();
+            let top = n.dot(to) + radius;
+            let top = top.max(reach.bound_weight * (top + reach.chord * (d + radius + reach.distance)));
+            (top / d.max(radius)).clamp(0.0, 1.0)
+        };
+        power * cos / d2.max(radius * radius).max(f32::MIN_POSITIVE)
     }
 
     fn of(light: &Light) -> Other {
@@ -307,7 +327,7 @@ impl ExhaustiveSampler {
     #[inline]
     fn importances(&self, p: Vec3, n: Vec3, out: &mut [f32]) {
         let (planar, other) = out.split_at_mut(self.soa.count);
-        self.soa.importances(p, n, planar);
+        self.soa.importances(p, n, None, planar);
         self.other_importances(p, n, other);
     }
 
@@ -387,13 +407,16 @@ impl ExhaustiveSampler {
     }
 
     /// The smooth lights' importances (slots 0 … [`ExhaustiveSampler::smooth_count`]) for a
-    /// receiver at `p` with normal `n` into `out` (cleared first).
-    pub fn smooth_importances_into(&self, p: Vec3, n: Vec3, out: &mut Vec<f32>) {
+    /// receiver at `p` with normal `n` into `out` (cleared first), as bounds over the hits of
+    /// `reach` ([`super::reach`]).
+    pub fn smooth_importances_into(&self, p: Vec3, n: Vec3, reach: &Reach, out: &mut Vec<f32>) {
         out.clear();
         out.resize(self.smooth_count(), 0.0);
         let (planar, curved) = out.split_at_mut(self.soa.count);
-        self.soa.importances(p, n, planar);
-        Other::importances(&self.other[..self.curved_count], p, n, curved);
+        self.soa.importances(p, n, Some(reach), planar);
+        for (o, q) in curved.iter_mut().zip(&self.other[..self.curved_count]) {
+            *o = q.importance_within(p, n, reach);
+        }
     }
 
     /// The other lights' importances (the slots after the planar ones) into `out`, as long as

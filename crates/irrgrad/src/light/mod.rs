@@ -6,6 +6,7 @@ pub mod bvh;
 pub mod exhaustive;
 pub mod pixel;
 mod planar;
+pub mod reach;
 mod rectangle;
 mod set;
 

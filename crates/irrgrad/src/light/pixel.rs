@@ -7,13 +7,15 @@
 //! such receivers (an edge pixel's samples meet several surfaces). Points, spots and distant
 //! lights (few, and a spot's cone can end anywhere) keep their own importance at every hit.
 //!
-//! The kept importances are those of another point, so a smooth light they give nothing
-//! (behind the receiver's horizon or its emitting plane) may still reach a later hit. Such
-//! lights share `RESERVE` of the smooth lights' probability: every light that can send light
-//! has a positive probability, so each estimate stays unbiased; where the receiver's
-//! importances are the later hit's to within the tests below (a light that crosses a horizon
-//! within a few pixels there sends little), the variance is that of the exact pass up to the
-//! reserve. A hit that no kept receiver serves, in a pixel that keeps all it may, takes its own
+//! The kept importances are those of another point, so a smooth light the receiver sees
+//! little of, or nothing (behind its horizon or the light's emitting plane), may send more to a
+//! later hit. So the receiver's importances are evaluated over the hits it serves
+//! ([`super::reach`]): a light that a served hit may see above its horizon keeps a share of
+//! what it could send there (without it, one choice on an emissive-mesh scene weighed 1,740
+//! times what the hit's own importances would have given it). The lights the receiver's
+//! importances still give nothing (the emitting plane passes within the reach) share
+//! `RESERVE` of the smooth lights' probability: every light that can send light has a
+//! positive probability, so each estimate stays unbiased. A hit that no kept receiver serves, in a pixel that keeps all it may, takes its own
 //! exact pass. The kept state is the pixel's alone and its samples run in order on one thread,
 //! so images stay the same for any thread count.
 //!
@@ -27,6 +29,7 @@
 //! lights, chosen against the tree by the receiver's own root importances) is walked at every
 //! hit as before.
 use super::bvh::{choose_by_weight, LightBvh, NodeWeightSource, NodeWeights, ONE_MINUS_EPSILON};
+use super::reach::Reach;
 use super::{LightId, LightSamplerKind, LightSet};
 use glam::Vec3;
 
@@ -59,9 +62,16 @@ pub struct Receiver {
 }
 
 impl Receiver {
-    /// Whether `hit` may use this receiver's importances (within its own footprints).
+    /// The hits this receiver's importances serve: within its footprints, normals within
+    /// [`SAME_NORMAL_COS`]. Its importances are bounds over them ([`super::reach`]).
+    fn reach(&self) -> Reach {
+        Reach::new(SAME_PLACE_FOOTPRINTS * self.footprint, SAME_NORMAL_COS)
+    }
+
+    /// Whether `hit` may use this receiver's importances: on its surface and within its
+    /// [`Receiver::reach`].
     fn reaches(&self, hit: &Receiver) -> bool {
-        let reach = SAME_PLACE_FOOTPRINTS * hit.footprint;
+        let reach = SAME_PLACE_FOOTPRINTS * self.footprint;
         self.surface_id == hit.surface_id
             && self.normal.dot(hit.normal) >= SAME_NORMAL_COS
             && (self.position - hit.position).length_squared() <= reach * reach
@@ -138,7 +148,7 @@ impl NodeWeightSource for Keeping<'_> {
         let mut slot = memo.slot_of_node[node as usize];
         if slot == NOT_KEPT {
             slot = memo.weights.len() as u32;
-            memo.weights.push(bvh.kept_weights(node, self.at.position, self.at.normal, RESERVE));
+            memo.weights.push(bvh.kept_weights(node, self.at.position, self.at.normal, &self.at.reach(), RESERVE));
             memo.slot_of_node[node as usize] = slot;
             memo.nodes.push(node);
         }
@@ -158,7 +168,9 @@ impl NodeWeightSource for Peeking<'_> {
     fn node(&mut self, bvh: &LightBvh, node: u32) -> &NodeWeights {
         match self.memo.slot_of_node.get(node as usize) {
             Some(&slot) if slot != NOT_KEPT => &self.memo.weights[slot as usize],
-            _ => self.scratch.insert(bvh.kept_weights(node, self.at.position, self.at.normal, RESERVE)),
+            _ => {
+                self.scratch.insert(bvh.kept_weights(node, self.at.position, self.at.normal, &self.at.reach(), RESERVE))
+            }
         }
     }
 }
@@ -304,7 +316,12 @@ impl PixelLights {
             self.used += 1;
             return self.used - 1;
         }
-        lights.exhaustive().smooth_importances_into(receiver.position, receiver.normal, &mut kept.smooth);
+        lights.exhaustive().smooth_importances_into(
+            receiver.position,
+            receiver.normal,
+            &receiver.reach(),
+            &mut kept.smooth,
+        );
         let sum: f32 = kept.smooth.iter().sum();
         let zeros = kept.smooth.iter().filter(|&&w| w <= 0.0).count();
         // The zeros share RESERVE of the smooth mass (all of it, evenly, where every one is 0).
@@ -362,6 +379,7 @@ impl Kept {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::light::reach::served_hit;
     use crate::light::{AreaLight, Light};
 
     /// Twelve one-sided squares facing down over the origin, every third one facing up (so the
@@ -391,6 +409,98 @@ mod tests {
         let set = LightSet::new(lights, 10.0).with_kind(LightSamplerKind::Exhaustive);
         assert_eq!((set.exhaustive().smooth_count(), set.exhaustive().local_count()), (13, 1));
         set
+    }
+
+    /// A number in [0, 1) from two integers (a fixed hash, no random state).
+    fn h(a: u64, b: u64) -> f32 {
+        let mut x = a.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ b.wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
+        x ^= x >> 29;
+        x = x.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        x ^= x >> 32;
+        (x >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    /// Lights about a receiver's horizon (the origin, normal +y): 300 small quads of random
+    /// orientation within 1.5 of it, from 0.2 below its plane to 0.3 above, one in three
+    /// two-sided, and 20 bent emitters (two triangles at an angle: curved). No quad's plane
+    /// passes within `plane_gap` of the receiver (`super::super::reach`: a served hit's height
+    /// over a light's plane is left as the receiver's).
+    fn horizon_lights(plane_gap: f32) -> Vec<Light> {
+        let v = |i: u64, k: u64| Vec3::new(h(i, k) - 0.5, h(i, k + 1) - 0.5, h(i, k + 2) - 0.5);
+        let normal = |t: &[Vec3; 3]| (t[1] - t[0]).cross(t[2] - t[0]).normalize_or(Vec3::Y);
+        let candidate = |i: u64, bent: bool| {
+            let c = Vec3::new(3.0 * (h(i, 0) - 0.5), 0.5 * h(i, 1) - 0.2, 3.0 * (h(i, 2) - 0.5));
+            let n = v(i, 3).normalize_or(Vec3::Y);
+            let x = n.any_orthonormal_vector() * 0.04;
+            let y = n.cross(x);
+            let (a, b, cc, d) = (c - x - y, c + x - y, c + x + y, c - x + y);
+            if bent {
+                vec![[a, b, cc], [a, c + 0.05 * v(i, 7), b]]
+            } else {
+                vec![[a, b, cc], [a, cc, d]]
+            }
+        };
+        // The receiver sits at the origin: a plane's distance from it is |n·corner|.
+        let clear = |t: &Vec<[Vec3; 3]>| t.iter().all(|t| normal(t).dot(t[0]).abs() > plane_gap);
+        let mut lights = Vec::new();
+        for i in 0.. {
+            let bent = lights.len() >= 300;
+            if lights.len() == 320 {
+                break;
+            }
+            let corners = candidate(i, bent);
+            if !clear(&corners) {
+                continue;
+            }
+            let normals = corners.iter().map(normal).collect();
+            let mut area = AreaLight::triangles(corners, normals, Vec3::splat(1.0 + h(i, 6)), false);
+            area.two_sided = !bent && i % 3 == 0;
+            lights.push(Light::Area(area));
+        }
+        lights
+    }
+
+    /// Where a hit that a kept receiver serves sees a light at all, the receiver's kept
+    /// importances see it too (they bound the reach, `super::super::reach`): for the exhaustive
+    /// sampler's smooth lights and for every node of the light BVH, over hits on convex, flat
+    /// and concave surfaces through the receiver, out to the reach's edge. Without the reach,
+    /// hundreds of those lights get nothing at the receiver.
+    #[test]
+    fn kept_importances_see_every_light_a_served_hit_sees() {
+        let receiver = Receiver { position: Vec3::ZERO, normal: Vec3::Y, surface_id: 1, footprint: 0.05 };
+        let reach = receiver.reach();
+        let set = LightSet::new(horizon_lights(reach.distance), 10.0);
+        let (exhaustive, bvh) = (set.exhaustive(), set.bvh());
+        assert_eq!(exhaustive.smooth_count(), 320);
+        let (mut kept, mut own, mut bare) = (Vec::new(), Vec::new(), Vec::new());
+        exhaustive.smooth_importances_into(receiver.position, receiver.normal, &reach, &mut kept);
+        exhaustive.smooth_importances_into(receiver.position, receiver.normal, &Reach::NONE, &mut bare);
+        let (mut seen_only_by_reach, mut nodes_seen_only_by_reach) = (0, 0);
+        for i in 0..400u64 {
+            let towards = Vec3::new(h(i, 10) - 0.5, 0.0, h(i, 11) - 0.5).normalize_or(Vec3::X);
+            let (bend, along) = if i % 2 == 0 { (0.999, 0.999) } else { (2.0 * h(i, 12) - 1.0, h(i, 13)) };
+            let (position, normal) = served_hit(&reach, receiver.position, receiver.normal, towards, bend, along);
+            let hit = Receiver { position, normal, ..receiver };
+            assert!(receiver.reaches(&hit), "hit {i}");
+            exhaustive.smooth_importances_into(position, normal, &Reach::NONE, &mut own);
+            for (k, (&o, (&w, &b))) in own.iter().zip(kept.iter().zip(&bare)).enumerate() {
+                assert!(o <= 0.0 || w > 0.0, "hit {i}, light {k}: {o} there, kept {w}");
+                seen_only_by_reach += usize::from(o > 0.0 && b <= 0.0);
+            }
+            for node in 0..bvh.node_count() as u32 {
+                let at_hit = bvh.node_importances(node, position, normal, &Reach::NONE);
+                let at_receiver = bvh.node_importances(node, receiver.position, receiver.normal, &reach);
+                let bare = bvh.node_importances(node, receiver.position, receiver.normal, &Reach::NONE);
+                for (lane, (&o, (&w, &b))) in at_hit.iter().zip(at_receiver.iter().zip(&bare)).enumerate() {
+                    assert!(o <= 0.0 || w > 0.0, "hit {i}, node {node} lane {lane}: {o} there, kept {w}");
+                    nodes_seen_only_by_reach += usize::from(o > 0.0 && b <= 0.0);
+                }
+            }
+        }
+        assert!(
+            seen_only_by_reach > 200 && nodes_seen_only_by_reach > 200,
+            "{seen_only_by_reach} {nodes_seen_only_by_reach}"
+        );
     }
 
     #[test]

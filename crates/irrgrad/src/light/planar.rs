@@ -2,6 +2,7 @@
 //! and the estimate of its unoccluded irradiance at a receiver, L·A·h_l·h̄_r / (d² (d² + A/π))
 //! (module doc of [`super::exhaustive`]), which the exhaustive sampler evaluates for every
 //! planar light and the light BVH for the rectangles at its leaves.
+use super::reach::Reach;
 use super::{EmitterShape, Light};
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -77,8 +78,11 @@ impl PlanarLane {
     /// The emitter's importance at a receiver at `p` (normal `n`, unused unless `ORIENTED`):
     /// L·A·h_l·h̄_r / (d² (d² + A/π)) (module doc of [`super::exhaustive`]), 0 exactly where it
     /// sends the receiver nothing; branch-free, so that a loop over lanes runs in SIMD lanes.
+    /// `WIDE`: over the hits of `reach` ([`super::reach`]), the receiver's horizon factor the
+    /// larger of its own and the reach's share of its highest corner's term with the height
+    /// bound (the corners lie within d + √(2 (|x|² + |y|²)) of p, x and y the half edges).
     #[inline(always)]
-    pub fn importance<const ORIENTED: bool>(&self, p: Vec3, n: Vec3) -> f32 {
+    pub fn importance<const ORIENTED: bool, const WIDE: bool>(&self, p: Vec3, n: Vec3, reach: &Reach) -> f32 {
         // `a > b ? a : b`, one SIMD max (f32::max's NaN rule costs a blend a lane).
         let max = |a: f32, b: f32| if a > b { a } else { b };
         let (c, w, hx, hy) = (self.centre, self.w, self.half_x, self.half_y);
@@ -90,7 +94,19 @@ impl PlanarLane {
             let a = -(n.x * tx + n.y * ty + n.z * tz);
             let b = (n.x * hx[0] + n.y * hx[1] + n.z * hx[2]).abs();
             let c = (n.x * hy[0] + n.y * hy[1] + n.z * hy[2]).abs();
-            0.25 * (max(a + b + c, 0.0) + max(a + b - c, 0.0) + max(a - b + c, 0.0) + max(a - b - c, 0.0))
+            let mean =
+                |a: f32| 0.25 * (max(a + b + c, 0.0) + max(a + b - c, 0.0) + max(a - b + c, 0.0) + max(a - b - c, 0.0));
+            if WIDE {
+                // The highest corner's term of the mean with the bound: 0 exactly where the
+                // bounded mean is, and at most that mean.
+                // d + e ≤ √(2 (d² + e²)): one root.
+                let sq = |v: [f32; 3]| v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                let far = (2.0 * (d2 + 2.0 * (sq(hx) + sq(hy)))).sqrt();
+                let highest = a + b + c + reach.chord * (far + reach.distance);
+                max(mean(a), 0.25 * reach.bound_weight * max(highest, 0.0))
+            } else {
+                mean(a)
+            }
         } else {
             d2.sqrt()
         };
