@@ -464,7 +464,7 @@ impl WideNode {
         p: Vec3,
         n: Vec3,
         reach: &Reach,
-    ) -> [f32; CHUNK] {
+    ) -> Quad {
         // The chunk's lanes as arrays of CHUNK first, so that the lanes index without checks.
         let at = |a: &[f32; WIDTH]| -> [f32; CHUNK] { a[first..first + CHUNK].try_into().unwrap_or([0.0; CHUNK]) };
         let axes = |a: &[[f32; WIDTH]; 3]| [at(&a[0]), at(&a[1]), at(&a[2])];
@@ -492,13 +492,7 @@ impl WideNode {
     /// that its bound at the receiver misses), and the receiver's horizon factor the larger of
     /// its own and the reach's share of it with the horizon lowered by the normals' angle.
     #[inline(always)]
-    fn chunk<const ORIENTED: bool, const WIDE: bool>(
-        &self,
-        first: usize,
-        p: Vec3,
-        n: Vec3,
-        reach: &Reach,
-    ) -> [f32; CHUNK] {
+    fn chunk<const ORIENTED: bool, const WIDE: bool>(&self, first: usize, p: Vec3, n: Vec3, reach: &Reach) -> Quad {
         // One step at a time over the chunk's lanes (each a short loop the compiler turns into
         // packed instructions); selects and a max without f32::max's NaN rule.
         let pick = |c: bool, a: f32, b: f32| if c { a } else { b };
@@ -594,8 +588,11 @@ impl WideNode {
 const CHUNK: usize = 4;
 
 /// One value a lane of a chunk.
+type Quad = [f32; CHUNK];
+
+/// [`Quad`] from each lane's value.
 #[inline(always)]
-fn quad(f: impl Fn(usize) -> f32) -> [f32; CHUNK] {
+fn quad(f: impl Fn(usize) -> f32) -> Quad {
     let mut out = [0.0; CHUNK];
     for (i, o) in out.iter_mut().enumerate() {
         *o = f(i);
@@ -1126,6 +1123,7 @@ fn split(items: &mut [(u32, LightBounds)], bounds: &LightBounds) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::light::test_number as h;
     use crate::light::AreaLight;
 
     #[test]
@@ -1137,15 +1135,6 @@ mod tests {
         assert_eq!(c, -1.0);
         let (w, c) = union_cone(Vec3::Z, 0.5, Vec3::Z, 0.9);
         assert_eq!((w, c), (Vec3::Z, 0.5));
-    }
-
-    /// A number in [0, 1) from three integers (a fixed hash, no random state).
-    fn h(a: u64, b: u64) -> f32 {
-        let mut x = a.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ b.wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
-        x ^= x >> 29;
-        x = x.wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        x ^= x >> 32;
-        (x >> 40) as f32 / (1u64 << 24) as f32
     }
 
     /// 700 small quads of random orientation (one-sided and two-sided), a curved mesh of many

@@ -10,6 +10,8 @@ pub mod reach;
 mod rectangle;
 mod set;
 
+#[cfg(test)]
+pub(crate) use reach::test_number;
 pub use rectangle::Parallelogram;
 pub use set::{
     LightId, LightSamplerKind, LightSampling, LightSet, BVH_FROM_LIGHTS, BVH_FROM_LIGHTS_AT_FEW_SAMPLES,

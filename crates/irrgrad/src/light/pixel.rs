@@ -380,6 +380,7 @@ impl Kept {
 mod tests {
     use super::*;
     use crate::light::reach::served_hit;
+    use crate::light::test_number as h;
     use crate::light::{AreaLight, Light};
 
     /// Twelve one-sided squares facing down over the origin, every third one facing up (so the
@@ -409,15 +410,6 @@ mod tests {
         let set = LightSet::new(lights, 10.0).with_kind(LightSamplerKind::Exhaustive);
         assert_eq!((set.exhaustive().smooth_count(), set.exhaustive().local_count()), (13, 1));
         set
-    }
-
-    /// A number in [0, 1) from two integers (a fixed hash, no random state).
-    fn h(a: u64, b: u64) -> f32 {
-        let mut x = a.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ b.wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
-        x ^= x >> 29;
-        x = x.wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        x ^= x >> 32;
-        (x >> 40) as f32 / (1u64 << 24) as f32
     }
 
     /// Lights about a receiver's horizon (the origin, normal +y): 300 small quads of random

@@ -60,6 +60,17 @@ impl Reach {
     }
 }
 
+/// A number in [0, 1) from two integers, for the light module's tests (a fixed hash, no
+/// random state).
+#[cfg(test)]
+pub(crate) fn test_number(a: u64, b: u64) -> f32 {
+    let mut x = a.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ b.wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
+    x ^= x >> 29;
+    x = x.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    x ^= x >> 32;
+    (x >> 40) as f32 / (1u64 << 24) as f32
+}
+
 /// A hit that a receiver at `p` with unit normal `n` serves, for tests: on a sphere through
 /// `p` tangent to the receiver's plane (convex where `bend` > 0, concave where < 0, flat at 0),
 /// as curved as the reach allows (its normal turns by the reach's angle over its distance)
@@ -87,14 +98,7 @@ pub(crate) fn served_hit(reach: &Reach, p: Vec3, n: Vec3, towards: Vec3, bend: f
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn h(a: u64, b: u64) -> f32 {
-        let mut x = a.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ b.wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        x ^= x >> 31;
-        x = x.wrapping_mul(0x94d0_49bb_1331_11eb);
-        x ^= x >> 29;
-        (x >> 40) as f32 / (1u64 << 24) as f32
-    }
+    use crate::light::test_number as h;
 
     /// The height bound of the module doc holds for hits on convex, flat and concave surfaces
     /// through the receiver, drawn out to the reach's edge, and the hits are served ones
