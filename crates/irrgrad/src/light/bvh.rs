@@ -480,7 +480,10 @@ impl WideNode {
                 power: power[i],
                 area_over_pi: area_over_pi[i],
             };
-            lane.importance::<ORIENTED, WIDE>(p, n, reach)
+            // The lane's bounding sphere bounds its distance from p (a root a lane: these
+            // are evaluated once a kept receiver's walk reaches the node).
+            let far = if WIDE { (p - Vec3::from(lane.centre)).length() + self.radius[first + i] } else { 0.0 };
+            lane.importance::<ORIENTED, WIDE>(p, n, reach, far)
         })
     }
 

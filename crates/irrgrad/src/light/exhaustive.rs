@@ -85,7 +85,9 @@ pub struct CurvedEmitters {
 }
 
 /// [`Planar`] lights by component, [`LANES`] lights a chunk: centre, normal, the two half
-/// edges, two-sidedness, power and A/π, one array of lanes each.
+/// edges, two-sidedness, power and A/π, one array of lanes each; and a sphere around all of
+/// the chunk's rectangles (neighbouring lights: the slots follow space), which bounds a kept
+/// receiver's distance to each of them ([`PlanarLane::importance`]).
 #[derive(Clone, Copy, Debug, Default)]
 struct PlanarChunk {
     c: [[f32; LANES]; 3],
@@ -95,6 +97,8 @@ struct PlanarChunk {
     two_sided: [f32; LANES],
     power: [f32; LANES],
     area_over_pi: [f32; LANES],
+    sphere_centre: Vec3,
+    sphere_radius: f32,
 }
 
 /// The planar lights in chunks of [`LANES`], the last padded with lights of no power.
@@ -126,6 +130,14 @@ impl PlanarLanes {
             chunk.power[k] = q.power;
             chunk.area_over_pi[k] = q.area_over_pi;
         }
+        for (chunk, lights) in chunks.iter_mut().zip(lights.chunks(LANES)) {
+            let (lo, hi) = lights.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), q| {
+                let reach = q.half_x.abs() + q.half_y.abs();
+                (lo.min(q.centre - reach), hi.max(q.centre + reach))
+            });
+            chunk.sphere_centre = 0.5 * (lo + hi);
+            chunk.sphere_radius = 0.5 * (hi - lo).length();
+        }
         PlanarLanes { count: lights.len(), chunks }
     }
 
@@ -146,6 +158,7 @@ impl PlanarLanes {
     #[inline(always)]
     fn chunks<const ORIENTED: bool, const WIDE: bool>(&self, p: Vec3, n: Vec3, reach: &Reach, out: &mut [f32]) {
         for (q, out) in self.chunks.iter().zip(out.chunks_mut(LANES)) {
+            let far = if WIDE { (p - q.sphere_centre).length() + q.sphere_radius } else { 0.0 };
             let mut value = [0.0f32; LANES];
             for (i, v) in value.iter_mut().enumerate() {
                 let lane = PlanarLane {
@@ -157,7 +170,7 @@ impl PlanarLanes {
                     power: q.power[i],
                     area_over_pi: q.area_over_pi[i],
                 };
-                *v = lane.importance::<ORIENTED, WIDE>(p, n, reach);
+                *v = lane.importance::<ORIENTED, WIDE>(p, n, reach, far);
             }
             out.copy_from_slice(&value[..out.len()]);
         }

@@ -331,16 +331,19 @@ impl PixelLights {
             kept.smooth.iter_mut().for_each(|w| *w = 0.0);
             1.0
         };
-        kept.cumulative.clear();
-        let mut running = 0.0;
-        for w in &mut kept.smooth {
+        // Sized first, then written in one pass (no growth check a light).
+        kept.cumulative.resize(kept.smooth.len(), 0.0);
+        let (mut running, mut largest) = (0.0, 0.0f32);
+        for (w, c) in kept.smooth.iter_mut().zip(kept.cumulative.iter_mut()) {
             if *w <= 0.0 {
                 *w = reserve;
             }
             running += *w;
-            kept.cumulative.push(running);
+            *c = running;
+            // One SIMD max (f32::max's NaN rule would chain a blend a light).
+            largest = if *w > largest { *w } else { largest };
         }
-        kept.largest = kept.smooth.iter().fold(0.0f32, |m, &w| m.max(w));
+        kept.largest = largest;
         self.used += 1;
         self.used - 1
     }

@@ -80,9 +80,10 @@ impl PlanarLane {
     /// sends the receiver nothing; branch-free, so that a loop over lanes runs in SIMD lanes.
     /// `WIDE`: over the hits of `reach` ([`super::reach`]), the receiver's horizon factor the
     /// larger of its own and the reach's share of its highest corner's term with the height
-    /// bound (the corners lie within d + √(2 (|x|² + |y|²)) of p, x and y the half edges).
+    /// bound, `far` bounding the distance from p to every point of the rectangle (the caller's,
+    /// so that a chunk of neighbouring lights can share one).
     #[inline(always)]
-    pub fn importance<const ORIENTED: bool, const WIDE: bool>(&self, p: Vec3, n: Vec3, reach: &Reach) -> f32 {
+    pub fn importance<const ORIENTED: bool, const WIDE: bool>(&self, p: Vec3, n: Vec3, reach: &Reach, far: f32) -> f32 {
         // `a > b ? a : b`, one SIMD max (f32::max's NaN rule costs a blend a lane).
         let max = |a: f32, b: f32| if a > b { a } else { b };
         let (c, w, hx, hy) = (self.centre, self.w, self.half_x, self.half_y);
@@ -99,9 +100,6 @@ impl PlanarLane {
             if WIDE {
                 // The highest corner's term of the mean with the bound: 0 exactly where the
                 // bounded mean is, and at most that mean.
-                // d + e ≤ √(2 (d² + e²)): one root.
-                let sq = |v: [f32; 3]| v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-                let far = (2.0 * (d2 + 2.0 * (sq(hx) + sq(hy)))).sqrt();
                 let highest = a + b + c + reach.chord * (far + reach.distance);
                 max(mean(a), 0.25 * reach.bound_weight * max(highest, 0.0))
             } else {
