@@ -383,6 +383,10 @@ struct WideNode {
     /// Every used lane is a leaf of one rectangle light: the lanes' importances are the
     /// rectangles' own (tighter and cheaper than a bound's).
     planar: bool,
+    /// A sphere around every lane's: it bounds a kept receiver's distance to each rectangle
+    /// of a planar node ([`PlanarLane::importance`]).
+    sphere_centre: Vec3,
+    sphere_radius: f32,
     /// A node's index, or [`LEAF`] | a leaf's index.
     child: [u32; WIDTH],
     /// Lanes used.
@@ -470,6 +474,7 @@ impl WideNode {
         let axes = |a: &[[f32; WIDTH]; 3]| [at(&a[0]), at(&a[1]), at(&a[2])];
         let (c, w, hx, hy) = (axes(&self.centre), axes(&self.w), axes(&self.half_x), axes(&self.half_y));
         let (two_sided, power, area_over_pi) = (at(&self.two_sided), at(&self.power), at(&self.area_over_pi));
+        let far = if WIDE { (p - self.sphere_centre).length() + self.sphere_radius } else { 0.0 };
         quad(|i| {
             let lane = PlanarLane {
                 centre: [c[0][i], c[1][i], c[2][i]],
@@ -480,9 +485,6 @@ impl WideNode {
                 power: power[i],
                 area_over_pi: area_over_pi[i],
             };
-            // The lane's bounding sphere bounds its distance from p (a root a lane: these
-            // are evaluated once a kept receiver's walk reaches the node).
-            let far = if WIDE { (p - Vec3::from(lane.centre)).length() + self.radius[first + i] } else { 0.0 };
             lane.importance::<ORIENTED, WIDE>(p, n, reach, far)
         })
     }
@@ -944,7 +946,14 @@ impl LightBvh {
             };
             self.nodes[index as usize].set_lane(lane, &node.bounds, child);
         }
-        self.nodes[index as usize].planar = planar;
+        let wide = &mut self.nodes[index as usize];
+        wide.planar = planar;
+        // A sphere around every lane's bounding sphere.
+        let (lo, hi) = (0..kids.len()).fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), lane| {
+            let c = Vec3::new(wide.centre[0][lane], wide.centre[1][lane], wide.centre[2][lane]);
+            (lo.min(c - wide.radius[lane]), hi.max(c + wide.radius[lane]))
+        });
+        (wide.sphere_centre, wide.sphere_radius) = (0.5 * (lo + hi), 0.5 * (hi - lo).length());
         index
     }
 
