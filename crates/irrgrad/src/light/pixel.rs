@@ -15,9 +15,10 @@
 //! times what the hit's own importances would have given it). The lights the receiver's
 //! importances still give nothing (the emitting plane passes within the reach) share
 //! `RESERVE` of the smooth lights' probability: every light that can send light has a
-//! positive probability, so each estimate stays unbiased. A hit that no kept receiver serves, in a pixel that keeps all it may, takes its own
-//! exact pass. The kept state is the pixel's alone and its samples run in order on one thread,
-//! so images stay the same for any thread count.
+//! positive probability, so each estimate stays unbiased. A hit that no kept receiver serves,
+//! in a pixel that keeps all it may, takes its own exact pass. The kept state is the pixel's
+//! alone and its samples run in order on one thread, so images stay the same for any thread
+//! count.
 //!
 //! Under the light BVH a kept receiver holds the tree's node weights instead
 //! (`LightBvh::kept_weights`: the children's importances at the receiver, the same reserve
@@ -417,9 +418,10 @@ mod tests {
 
     /// Lights about a receiver's horizon (the origin, normal +y): 300 small quads of random
     /// orientation within 1.5 of it, from 0.2 below its plane to 0.3 above, one in three
-    /// two-sided, and 20 bent emitters (two triangles at an angle: curved). No quad's plane
-    /// passes within `plane_gap` of the receiver (`super::super::reach`: a served hit's height
-    /// over a light's plane is left as the receiver's).
+    /// two-sided, and 20 bent emitters (two triangles at an angle: curved). No emitter's plane
+    /// (a quad's, a bent emitter's triangle's) passes within `plane_gap` of the receiver
+    /// (`super::super::reach`: a served hit's height over a light's plane is left as the
+    /// receiver's).
     fn horizon_lights(plane_gap: f32) -> Vec<Light> {
         let v = |i: u64, k: u64| Vec3::new(h(i, k) - 0.5, h(i, k + 1) - 0.5, h(i, k + 2) - 0.5);
         let normal = |t: &[Vec3; 3]| (t[1] - t[0]).cross(t[2] - t[0]).normalize_or(Vec3::Y);
