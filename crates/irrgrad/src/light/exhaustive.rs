@@ -182,15 +182,31 @@ impl Other {
     #[inline]
     fn importances(lights: &[Other], p: Vec3, n: Vec3, out: &mut [f32]) {
         for (o, q) in out.iter_mut().zip(lights) {
-            *o = q.importance(p, n);
+            *o = q.importance(p, n, &Reach::NONE);
         }
     }
 
+    /// The light's importance (module doc) at a receiver at `p` with normal `n`; a curved
+    /// emitter's, over the hits of `reach` ([`super::reach`]), the larger of its own and the
+    /// reach's share of it with its sphere's top raised by the height bound (the other lights
+    /// are never kept, and ignore `reach`).
     #[inline]
-    fn importance(&self, p: Vec3, n: Vec3) -> f32 {
+    fn importance(&self, p: Vec3, n: Vec3, reach: &Reach) -> f32 {
         match self {
             Other::Bounds { bounds, scale } => bounds.at(p, n) / scale,
-            Other::Sphere { centre, radius, power } => Self::sphere(*centre, *radius, *power, p, n, &Reach::NONE),
+            Other::Sphere { centre, radius, power } => {
+                let to = *centre - p;
+                let d2 = to.length_squared();
+                let cos = if n == Vec3::ZERO {
+                    1.0
+                } else {
+                    let d = d2.sqrt();
+                    let top = n.dot(to) + radius;
+                    let top = top.max(reach.bound_weight * (top + reach.chord * (d + radius + reach.distance)));
+                    (top / d.max(*radius)).clamp(0.0, 1.0)
+                };
+                power * cos / d2.max(radius * radius).max(f32::MIN_POSITIVE)
+            }
             Other::Distant { towards, irradiance } => {
                 if n == Vec3::ZERO {
                     *irradiance
@@ -199,33 +215,6 @@ impl Other {
                 }
             }
         }
-    }
-
-    /// [`Other::importance`] as a bound over the hits of `reach` ([`super::reach`]): a curved
-    /// emitter's top raised by the height bound (other lights are never kept, and keep their
-    /// own).
-    fn importance_within(&self, p: Vec3, n: Vec3, reach: &Reach) -> f32 {
-        match self {
-            Other::Sphere { centre, radius, power } => Self::sphere(*centre, *radius, *power, p, n, reach),
-            _ => self.importance(p, n),
-        }
-    }
-
-    /// A curved emitter's importance (module doc) from the height of its sphere's top, or over
-    /// the hits of `reach` the larger of it and the reach's share of its height bound.
-    #[inline]
-    fn sphere(centre: Vec3, radius: f32, power: f32, p: Vec3, n: Vec3, reach: &Reach) -> f32 {
-        let to = centre - p;
-        let d2 = to.length_squared();
-        let cos = if n == Vec3::ZERO {
-            1.0
-        } else {
-            let d = d2.sqrt();
-            let top = n.dot(to) + radius;
-            let top = top.max(reach.bound_weight * (top + reach.chord * (d + radius + reach.distance)));
-            (top / d.max(radius)).clamp(0.0, 1.0)
-        };
-        power * cos / d2.max(radius * radius).max(f32::MIN_POSITIVE)
     }
 
     fn of(light: &Light) -> Other {
@@ -428,7 +417,7 @@ impl ExhaustiveSampler {
         let (planar, curved) = out.split_at_mut(self.soa.count);
         self.soa.importances(p, n, Some(reach), planar);
         for (o, q) in curved.iter_mut().zip(&self.other[..self.curved_count]) {
-            *o = q.importance_within(p, n, reach);
+            *o = q.importance(p, n, reach);
         }
     }
 

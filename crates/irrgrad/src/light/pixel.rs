@@ -88,6 +88,8 @@ const KEPT_RECEIVERS: usize = 4;
 #[derive(Clone, Debug)]
 struct Kept {
     receiver: Receiver,
+    /// The hits its importances serve ([`Receiver::reach`], once a receiver).
+    reach: Reach,
     /// The smooth lights' kept weights (importance, or the reserve's share where it is 0) and
     /// their running sums.
     smooth: Vec<f32>,
@@ -140,6 +142,7 @@ impl TreeMemo {
 struct Keeping<'a> {
     memo: &'a mut TreeMemo,
     at: &'a Receiver,
+    reach: &'a Reach,
 }
 
 impl NodeWeightSource for Keeping<'_> {
@@ -149,7 +152,7 @@ impl NodeWeightSource for Keeping<'_> {
         let mut slot = memo.slot_of_node[node as usize];
         if slot == NOT_KEPT {
             slot = memo.weights.len() as u32;
-            memo.weights.push(bvh.kept_weights(node, self.at.position, self.at.normal, &self.at.reach(), RESERVE));
+            memo.weights.push(bvh.kept_weights(node, self.at.position, self.at.normal, self.reach, RESERVE));
             memo.slot_of_node[node as usize] = slot;
             memo.nodes.push(node);
         }
@@ -162,6 +165,7 @@ impl NodeWeightSource for Keeping<'_> {
 struct Peeking<'a> {
     memo: &'a TreeMemo,
     at: &'a Receiver,
+    reach: &'a Reach,
     scratch: Option<NodeWeights>,
 }
 
@@ -169,9 +173,7 @@ impl NodeWeightSource for Peeking<'_> {
     fn node(&mut self, bvh: &LightBvh, node: u32) -> &NodeWeights {
         match self.memo.slot_of_node.get(node as usize) {
             Some(&slot) if slot != NOT_KEPT => &self.memo.weights[slot as usize],
-            _ => {
-                self.scratch.insert(bvh.kept_weights(node, self.at.position, self.at.normal, &self.at.reach(), RESERVE))
-            }
+            _ => self.scratch.insert(bvh.kept_weights(node, self.at.position, self.at.normal, self.reach, RESERVE)),
         }
     }
 }
@@ -235,7 +237,7 @@ impl PixelLights {
         if sampler == KeptSampler::Bvh {
             // The BVH does not know the spread (its share is reported as 0).
             let (bvh, kept) = (lights.bvh(), &mut self.kept[slot]);
-            let mut source = Keeping { memo: &mut kept.tree, at: &kept.receiver };
+            let mut source = Keeping { memo: &mut kept.tree, at: &kept.receiver, reach: &kept.reach };
             for (o, &u) in out.iter_mut().zip(u) {
                 let choice = bvh.sample_by(u, &mut source);
                 *o = choice.map(|(id, p, rest)| (id, p, Some(rest)));
@@ -290,7 +292,7 @@ impl PixelLights {
         if sampler == Some(KeptSampler::Bvh) {
             let Some(light) = lights.lights.get(id.light as usize) else { return 0.0 };
             let bvh = lights.bvh();
-            let mut source = Peeking { memo: &kept.tree, at: &kept.receiver, scratch: None };
+            let mut source = Peeking { memo: &kept.tree, at: &kept.receiver, reach: &kept.reach, scratch: None };
             return bvh.pmf_by(id, light, &mut source);
         }
         let Some(slot) = lights.exhaustive().slot_of_light(id.light) else { return 0.0 };
@@ -308,21 +310,18 @@ impl PixelLights {
     fn keep(&mut self, lights: &LightSet, receiver: Receiver, sampler: KeptSampler) -> usize {
         if self.used == self.kept.len() {
             let tree = TreeMemo::default();
-            self.kept.push(Kept { receiver, smooth: Vec::new(), cumulative: Vec::new(), largest: 0.0, tree });
+            let (smooth, cumulative, reach) = (Vec::new(), Vec::new(), receiver.reach());
+            self.kept.push(Kept { receiver, reach, smooth, cumulative, largest: 0.0, tree });
         }
         let kept = &mut self.kept[self.used];
         kept.receiver = receiver;
+        kept.reach = receiver.reach();
         if sampler == KeptSampler::Bvh {
             kept.tree.reset(lights.bvh().node_count());
             self.used += 1;
             return self.used - 1;
         }
-        lights.exhaustive().smooth_importances_into(
-            receiver.position,
-            receiver.normal,
-            &receiver.reach(),
-            &mut kept.smooth,
-        );
+        lights.exhaustive().smooth_importances_into(receiver.position, receiver.normal, &kept.reach, &mut kept.smooth);
         let sum: f32 = kept.smooth.iter().sum();
         let zeros = kept.smooth.iter().filter(|&&w| w <= 0.0).count();
         // The zeros share RESERVE of the smooth mass (all of it, evenly, where every one is 0).
