@@ -458,7 +458,12 @@ impl World {
 
     /// The closest hit along `ray`: Embree's, or a sphere's nearer than it.
     fn closest_hit(&self, ray: &Ray, coherence: Coherence) -> Option<Hit> {
-        let hit = self.scene.intersect(ray, coherence);
+        self.nearer_sphere(ray, self.scene.intersect(ray, coherence))
+    }
+
+    /// `hit`, Embree's closest hit along `ray`, or the nearer of the few spheres this world
+    /// tests itself.
+    fn nearer_sphere(&self, ray: &Ray, hit: Option<Hit>) -> Option<Hit> {
         if self.spheres.is_empty() {
             return hit;
         }
@@ -606,6 +611,24 @@ impl Tracer<'_> {
         self.rays += 1;
         let hit = self.world.closest_hit(ray, coherence)?;
         Some(self.world.shade(ray, &hit))
+    }
+
+    /// The closest surfaces along up to sixteen rays (`rays[..16]`; lane i answers `rays[i]`),
+    /// not yet shaded ([`Tracer::shade`]): Embree asked once for the packet (incoherent rays
+    /// that leave one point together share its traversal), then the few spheres lane by lane.
+    pub fn closest_hits16(&mut self, rays: &[Ray]) -> [Option<Hit>; 16] {
+        let rays = &rays[..rays.len().min(16)];
+        self.rays += rays.len() as u64;
+        let mut hits = self.world.scene.intersect16(rays, Coherence::Incoherent);
+        for (ray, hit) in rays.iter().zip(&mut hits) {
+            *hit = self.world.nearer_sphere(ray, *hit);
+        }
+        hits
+    }
+
+    /// The surface `hit` that `ray` met, shaded.
+    pub fn shade(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
+        self.world.shade(ray, hit)
     }
 
     /// The emission seen directly along `ray`: its first hit's [`SurfaceHit::emitted`], zero

@@ -636,6 +636,61 @@ macro_rules! set_lane {
 #[repr(C, align(32))]
 struct Valid8([i32; 8]);
 
+/// A sixteen-ray packet's valid mask, 64-byte aligned as `rtcIntersect16` requires.
+#[repr(C, align(64))]
+struct Valid16([i32; 16]);
+
+/// Traces up to `$n` rays (`$rays[..$n]`) as one `$intersect` packet of type `$packet` (lanes
+/// past the rays masked off by `$valid`) and evaluates to the packet as Embree left it.
+macro_rules! trace_packet {
+    ($scene:expr, $rays:expr, $coherence:expr, $n:literal, $valid:ident, $packet:ty, $intersect:path) => {{
+        let (scene, rays, coherence): (&Scene, &[Ray], Coherence) = ($scene, $rays, $coherence);
+        let mut packet = <$packet>::default();
+        let mut valid = $valid([0; $n]);
+        for (i, ray) in rays.iter().take($n).enumerate() {
+            set_lane!(packet.ray, i, ray);
+            valid.0[i] = -1;
+        }
+        packet.hit.geomID = [INVALID_ID; $n];
+        packet.hit.instID.iter_mut().for_each(|level| *level = [INVALID_ID; $n]);
+        #[cfg(embree3)]
+        // SAFETY: the scene is committed; `valid` and `packet` are aligned as the call requires
+        // (their types' `align`), initialised and live for the call; the packet type has the
+        // installed header's layout (bindgen), so Embree writes in bounds.
+        unsafe {
+            let mut ctx = context(coherence);
+            $intersect(valid.0.as_ptr(), scene.traced_by(coherence), &mut ctx, &mut packet)
+        };
+        #[cfg(embree4)]
+        // SAFETY: as above, with Embree 4's argument order.
+        unsafe {
+            let mut args = intersect_arguments(coherence);
+            $intersect(valid.0.as_ptr(), scene.traced_by(coherence), &mut packet, &mut args)
+        };
+        packet
+    }};
+}
+
+/// Lane `$i` of traced packet `$packet` as a [`Hit`] (`None`: a miss, or a lane at or past
+/// `$len`, the rays traced).
+macro_rules! packet_hit {
+    ($packet:expr, $i:expr, $len:expr) => {{
+        let (ray, hit, i) = (&$packet.ray, &$packet.hit, $i);
+        (i < $len && hit.geomID[i] != INVALID_ID).then(|| {
+            let inst = hit.instID[0][i];
+            Hit {
+                t: ray.tfar[i],
+                u: hit.u[i],
+                v: hit.v[i],
+                ng: Vec3::new(hit.Ng_x[i], hit.Ng_y[i], hit.Ng_z[i]),
+                geom: hit.geomID[i],
+                prim: hit.primID[i],
+                instance: (inst != INVALID_ID).then_some(inst),
+            }
+        })
+    }};
+}
+
 impl Scene {
     /// The code path of the device the scene was built on.
     pub fn code_path(&self) -> CodePath {
@@ -721,29 +776,13 @@ impl Scene {
     /// Up to eight rays (`rays[..8]`) as one `rtcIntersect8` packet, unused lanes masked off:
     /// the packet as Embree left it.
     fn trace8(&self, rays: &[Ray], coherence: Coherence) -> sys::RTCRayHit8 {
-        let mut packet = sys::RTCRayHit8::default();
-        let mut valid = Valid8([0; 8]);
-        for (i, ray) in rays.iter().take(8).enumerate() {
-            set_lane!(packet.ray, i, ray);
-            valid.0[i] = -1;
-        }
-        packet.hit.geomID = [INVALID_ID; 8];
-        packet.hit.instID.iter_mut().for_each(|level| *level = [INVALID_ID; 8]);
-        #[cfg(embree3)]
-        // SAFETY: the scene is committed; `valid` and `packet` are 32-byte aligned (their types'
-        // `align(32)`), initialised and live for the call; `RTCRayHit8` has the installed
-        // header's layout (bindgen), so Embree writes in bounds.
-        unsafe {
-            let mut ctx = context(coherence);
-            sys::rtcIntersect8(valid.0.as_ptr(), self.traced_by(coherence), &mut ctx, &mut packet)
-        };
-        #[cfg(embree4)]
-        // SAFETY: as above, with Embree 4's argument order.
-        unsafe {
-            let mut args = intersect_arguments(coherence);
-            sys::rtcIntersect8(valid.0.as_ptr(), self.traced_by(coherence), &mut packet, &mut args)
-        };
-        packet
+        trace_packet!(self, rays, coherence, 8, Valid8, sys::RTCRayHit8, sys::rtcIntersect8)
+    }
+
+    /// Up to sixteen rays (`rays[..16]`) as one `rtcIntersect16` packet, unused lanes masked
+    /// off: the packet as Embree left it.
+    fn trace16(&self, rays: &[Ray], coherence: Coherence) -> sys::RTCRayHit16 {
+        trace_packet!(self, rays, coherence, 16, Valid16, sys::RTCRayHit16, sys::rtcIntersect16)
     }
 
     /// [`Scene::intersect`] of up to eight rays (`rays[..8]`) as one `rtcIntersect8` packet:
@@ -751,21 +790,16 @@ impl Scene {
     /// together share the packet's traversal.
     pub fn intersect8(&self, rays: &[Ray], coherence: Coherence) -> [Option<Hit>; 8] {
         let packet = self.trace8(rays, coherence);
-        let (ray, hit) = (&packet.ray, &packet.hit);
-        std::array::from_fn(|i| {
-            (i < rays.len() && hit.geomID[i] != INVALID_ID).then(|| {
-                let inst = hit.instID[0][i];
-                Hit {
-                    t: ray.tfar[i],
-                    u: hit.u[i],
-                    v: hit.v[i],
-                    ng: Vec3::new(hit.Ng_x[i], hit.Ng_y[i], hit.Ng_z[i]),
-                    geom: hit.geomID[i],
-                    prim: hit.primID[i],
-                    instance: (inst != INVALID_ID).then_some(inst),
-                }
-            })
-        })
+        std::array::from_fn(|i| packet_hit!(packet, i, rays.len()))
+    }
+
+    /// [`Scene::intersect`] of up to sixteen rays (`rays[..16]`) as one `rtcIntersect16`
+    /// packet: lane i answers `rays[i]` (lanes past the rays are `None`). Rays that leave one
+    /// point together (a record's gather) share the packet's traversal; on a code path
+    /// narrower than sixteen lanes Embree splits the packet itself.
+    pub fn intersect16(&self, rays: &[Ray], coherence: Coherence) -> [Option<Hit>; 16] {
+        let packet = self.trace16(rays, coherence);
+        std::array::from_fn(|i| packet_hit!(packet, i, rays.len()))
     }
 
     /// [`Scene::occluded`] of up to eight rays (`rays[..8]`) as one `rtcOccluded8` packet: lane

@@ -78,8 +78,8 @@ impl Drop for StopOnDrop<'_> {
     }
 }
 
-/// Strata per chunk.
-const CHUNK: usize = 32;
+/// Strata per chunk (whole gather packets: `integrator::irradiance_cache::gather`).
+pub const CHUNK: usize = 32;
 
 /// A traced chunk: its index and results.
 type Chunk<T> = (usize, Vec<T>);

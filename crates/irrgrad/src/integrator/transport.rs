@@ -19,7 +19,7 @@
 use super::next_event::{direct_lighting, joint_point, receiver_of, skip2};
 use super::pixel_state::PixelState;
 use crate::bsdf::BsdfSample;
-use crate::embree::{Coherence, Ray};
+use crate::embree::{Coherence, Hit, Ray};
 use crate::light::{Light, LightId, LightSamplerKind};
 use crate::world::{SurfaceHit, Tracer};
 use glam::{Vec2, Vec3};
@@ -450,10 +450,36 @@ pub fn incident_radiance(
 ) -> (Vec3, f32) {
     // The hit is shaded in place (borrowed, not moved out of the option: no copy of it).
     match &tracer.intersect(ray, Coherence::Incoherent) {
-        None => {
-            let l = if environment_on_miss { tracer.world.environment.radiance(ray.direction) } else { Vec3::ZERO };
-            (l, f32::INFINITY)
-        }
+        None => (missed_radiance(tracer, ray, environment_on_miss), f32::INFINITY),
         Some(hit) => (reflected_radiance(tracer, pixel, hit, bounces, stream), hit.distance),
+    }
+}
+
+/// [`incident_radiance`] along `ray` whose closest hit `hit` is already found (a packet's lane,
+/// [`Tracer::closest_hits8`]; the ray is counted there).
+pub fn incident_radiance_at(
+    tracer: &mut Tracer,
+    pixel: &mut PixelState,
+    ray: &Ray,
+    hit: Option<&Hit>,
+    bounces: u32,
+    environment_on_miss: bool,
+    stream: &mut Stream,
+) -> (Vec3, f32) {
+    match hit {
+        None => (missed_radiance(tracer, ray, environment_on_miss), f32::INFINITY),
+        Some(hit) => {
+            let hit = tracer.shade(ray, hit);
+            (reflected_radiance(tracer, pixel, &hit, bounces, stream), hit.distance)
+        }
+    }
+}
+
+/// The radiance a ray that escapes brings: the environment's when `environment_on_miss`.
+fn missed_radiance(tracer: &Tracer, ray: &Ray, environment_on_miss: bool) -> Vec3 {
+    if environment_on_miss {
+        tracer.world.environment.radiance(ray.direction)
+    } else {
+        Vec3::ZERO
     }
 }

@@ -7,9 +7,9 @@ use crate::cache::record::{make_record, Footprint};
 use crate::cache::{CacheSettings, Hemisphere, Record};
 use crate::camera::Camera;
 use crate::embree::Ray;
-use crate::exec::crew::{Crew, CrewJob};
+use crate::exec::crew::{Crew, CrewJob, CHUNK as CREW_CHUNK};
 use crate::integrator::pixel_state::PixelState;
-use crate::integrator::transport::incident_radiance;
+use crate::integrator::transport::{incident_radiance, incident_radiance_at};
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::{hash3, Sampler, Stream};
@@ -51,12 +51,6 @@ pub struct GatherJob<'a> {
 }
 
 impl GatherJob<'_> {
-    /// Traces direction `w` with `stream` from `origin`, the hit's [`gather_origin`]
-    /// ([`trace_direction`]).
-    fn trace(&self, tracer: &mut Tracer, pixel: &mut PixelState, origin: Vec3, item: (Vec3, Stream)) -> StratumResult {
-        trace_direction(tracer, pixel, &self.hit, origin, self.bounces, item)
-    }
-
     /// Item `i`'s direction and stream: stratum `i`, or the `i`-th extra.
     fn item(&self, i: usize) -> (Vec3, Stream) {
         match &self.extras {
@@ -92,20 +86,74 @@ fn trace_direction(
     }
     let ray = Ray::new(origin, w);
     let (l, dist) = incident_radiance(tracer, pixel, &ray, bounces.saturating_sub(1), true, &mut stream);
-    let inv_distance = if dist.is_finite() && dist > 0.0 { 1.0 / dist } else { 0.0 };
-    StratumResult { radiance: l, inv_distance, direction: w, rays: tracer.rays - before, below_surface: false }
+    StratumResult {
+        radiance: l,
+        inv_distance: inverse_distance(dist),
+        direction: w,
+        rays: tracer.rays - before,
+        below_surface: false,
+    }
 }
+
+/// 1 / `dist` for a hit's distance, 0 for a miss (infinite distance).
+fn inverse_distance(dist: f32) -> f32 {
+    if dist.is_finite() && dist > 0.0 {
+        1.0 / dist
+    } else {
+        0.0
+    }
+}
+
+/// Gather rays whose first hits Embree finds as one packet ([`Tracer::closest_hits16`]): a
+/// record's rays leave one point, and Embree traces a packet of them faster than one by one
+/// (docs/results/2026-12-25-gather-packets.md).
+const PACKET: usize = 16;
+
+// Every split of a gather over threads falls between packets, so the packets, and with them the
+// hits, are the same for any thread count.
+const _: () = assert!(CREW_CHUNK % PACKET == 0);
 
 impl CrewJob for GatherJob<'_> {
     type Item = StratumResult;
     fn count(&self) -> usize {
         self.extras.as_ref().map_or(self.plan.count(), |e| e.len())
     }
+    /// Items `range` in order: their directions, then the first hits of each block of
+    /// [`PACKET`] items (aligned on the item index) as one Embree packet, the packets one after
+    /// another, then each hit shaded and traced on as [`trace_direction`] traces it.
     fn trace_range(&self, range: Range<usize>, out: &mut Vec<StratumResult>) {
+        debug_assert_eq!(range.start % PACKET, 0, "a split between packets");
         let start = Instant::now();
         let mut tracer = self.world.tracer();
-        let (origin, pixel) = (gather_origin(&self.hit), &mut PixelState::outside_pixel());
-        out.extend(range.map(|i| self.trace(&mut tracer, pixel, origin, self.item(i))));
+        let origin = gather_origin(&self.hit);
+        let first = out.len();
+        let (mut rays, mut streams) = (Vec::with_capacity(range.len()), Vec::with_capacity(range.len()));
+        out.extend(range.map(|i| {
+            let (w, stream) = self.item(i);
+            // Below the geometric surface (shading normals): no light, as in the path tracer;
+            // the stratum is left out of the radius and ∇_t (§1.1). The rest are traced.
+            let below_surface = w.dot(self.hit.geometric_normal) <= 0.0;
+            if !below_surface {
+                rays.push(Ray::new(origin, w));
+                streams.push(stream);
+            }
+            StratumResult { radiance: Vec3::ZERO, inv_distance: 0.0, direction: w, rays: 0, below_surface }
+        }));
+        let mut hits = Vec::with_capacity(rays.len());
+        for block in out[first..].chunks(PACKET) {
+            let lanes = hits.len()..hits.len() + block.iter().filter(|r| !r.below_surface).count();
+            hits.extend_from_slice(&tracer.closest_hits16(&rays[lanes.clone()])[..lanes.len()]);
+        }
+        let (pixel, bounces) = (&mut PixelState::outside_pixel(), self.bounces.saturating_sub(1));
+        let traced = out[first..].iter_mut().filter(|r| !r.below_surface);
+        for (result, ((ray, hit), stream)) in traced.zip(rays.iter().zip(&hits).zip(&mut streams)) {
+            let before = tracer.rays;
+            let (l, dist) = incident_radiance_at(&mut tracer, pixel, ray, hit.as_ref(), bounces, true, stream);
+            result.radiance = l;
+            result.inv_distance = inverse_distance(dist);
+            // The first hit's ray was counted with its packet.
+            result.rays = tracer.rays - before + 1;
+        }
         self.busy.add_since(start);
     }
 }
@@ -132,9 +180,9 @@ fn trace_items<'w>(job: &GatherJob<'w>, threads: GatherThreads<'_, 'w>) -> Vec<S
             out
         }
         GatherThreads::Rayon => {
-            // A few blocks per thread (at least 32 items each), so that the threads stay
-            // balanced when several gathers run side by side.
-            let per = count.div_ceil(4 * rayon::current_num_threads()).max(32);
+            // A few blocks per thread (at least 32 items each, whole packets), so that the
+            // threads stay balanced when several gathers run side by side.
+            let per = count.div_ceil(4 * rayon::current_num_threads()).max(32).next_multiple_of(PACKET);
             let blocks = count.div_ceil(per).max(1);
             let parts: Vec<Vec<StratumResult>> = (0..blocks)
                 .into_par_iter()
@@ -428,8 +476,9 @@ mod tests {
     }
 
     /// A bounce estimate's rays (one or two cosine-distributed, or strata) are summed as
-    /// traced; the result is bit for bit a gather job's assembled irradiance over the same plan,
-    /// and the counters count the same rays.
+    /// traced; the result is a gather job's assembled irradiance over the same plan (to the
+    /// last bits Embree's one-ray and packet kernels may round apart: the job's first hits are
+    /// packets), and the counters count the same rays.
     #[test]
     fn a_bounce_estimate_summed_as_traced_is_the_gather_jobs_estimate() {
         let (_device, world) = floor_and_wall();
@@ -451,7 +500,9 @@ mod tests {
                 let busy = Arc::new(BusyClock::default());
                 let job = GatherJob { world: &world, plan, hit, bounces: settings.bounces, extras: None, busy };
                 let samples = plan.assemble(trace_items(&job, GatherThreads::Serial), &[]);
-                assert_eq!(summed.to_array().map(f32::to_bits), irradiance(&samples).to_array().map(f32::to_bits));
+                let job_estimate = irradiance(&samples);
+                let close = (summed - job_estimate).abs().max_element() <= 1e-5 * job_estimate.max_element().max(1e-3);
+                assert!(close, "summed {summed}, gather job {job_estimate}");
                 assert_eq!((counters.fallbacks, counters.fallback_rays), (1, samples.gather_rays));
                 assert_eq!(counters.gather_traced, samples.rays_traced);
                 lit += (summed.max_element() > 0.0) as u32;
@@ -488,6 +539,57 @@ mod tests {
                 sky += (!reused.below_surface && reused.inv_distance == 0.0) as u32;
             }
             assert!(hits > 20 && sky > 40, "{bounces} bounces: {hits} hits, {sky} rays to the sky");
+        }
+    }
+
+    /// A gather job traces its first hits in packets: each stratum's result is the one its
+    /// own ray gives ([`trace_direction`]; to the last bits Embree's one-ray and packet kernels
+    /// may round apart), and bit for bit the same for every split of the strata over threads
+    /// (the crew's chunks, rayon's blocks, ranges that end inside a packet), over the floor,
+    /// the wall and the sky, with strata below the surface (shading normal tilted).
+    #[test]
+    fn a_gather_traced_in_packets_gives_each_stratums_own_ray_for_any_split() {
+        let (_device, world) = floor_and_wall();
+        let mut tracer = world.tracer();
+        let hit =
+            tracer.intersect(&Ray::new(Vec3::new(-0.2, 1.0, 0.1), -Vec3::Y), crate::embree::Coherence::Incoherent);
+        let mut hit = hit.expect("the floor");
+        // A tilted shading normal puts some strata below the geometric surface.
+        hit.normal = Vec3::new(0.6, 1.0, 0.0).normalize();
+        let bits = |r: &StratumResult| {
+            (r.radiance.to_array().map(f32::to_bits), r.inv_distance.to_bits(), r.rays, r.below_surface)
+        };
+        for bounces in [1, 2] {
+            let plan = GatherPlan::new(hit.normal, Hemisphere::Stratified, 300, 11);
+            let busy = Arc::new(BusyClock::default());
+            let job = GatherJob { world: &world, plan, hit, bounces, extras: None, busy };
+            let serial = trace_items(&job, GatherThreads::Serial);
+            assert_eq!(serial.len(), plan.count());
+            let (mut below, mut hits, mut sky) = (0, 0, 0);
+            let origin = gather_origin(&hit);
+            let pixel = &mut PixelState::outside_pixel();
+            for (i, r) in serial.iter().enumerate() {
+                let own = trace_direction(&mut tracer, pixel, &hit, origin, bounces, plan.direction(i));
+                assert_eq!((own.direction, own.below_surface, own.rays), (r.direction, r.below_surface, r.rays));
+                let scale = own.radiance.max_element().max(1e-3);
+                assert!((own.radiance - r.radiance).abs().max_element() <= 1e-5 * scale, "stratum {i}");
+                assert!((own.inv_distance - r.inv_distance).abs() <= 1e-5 * own.inv_distance, "stratum {i}");
+                below += r.below_surface as u32;
+                hits += (r.inv_distance > 0.0) as u32;
+                sky += (!r.below_surface && r.inv_distance == 0.0) as u32;
+            }
+            assert!(below > 10 && hits > 50 && sky > 50, "{below} below, {hits} hits, {sky} to the sky");
+            // Splits: the crew's and rayon's (on a pool of three), and whole ranges in parts.
+            let crew = crate::exec::crew::with_crew(3, |crew| trace_items(&job, GatherThreads::Crew(crew)));
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().expect("a pool");
+            let rayon = pool.install(|| trace_items(&job, GatherThreads::Rayon));
+            let mut parts = Vec::new();
+            for range in [0..PACKET, PACKET..4 * PACKET, 4 * PACKET..plan.count()] {
+                job.trace_range(range, &mut parts);
+            }
+            for other in [&crew, &rayon, &parts] {
+                assert_eq!(serial.iter().map(bits).collect::<Vec<_>>(), other.iter().map(bits).collect::<Vec<_>>());
+            }
         }
     }
 
