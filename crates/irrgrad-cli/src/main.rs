@@ -382,7 +382,7 @@ struct BenchArgs {
     #[arg(long)]
     real_scenes: bool,
     /// Only the gather-ray rows: the cache's gathers against the same rays through bare Embree
-    /// calls, one ray a call and in packets of eight (one thread each, write-up scene).
+    /// calls, one ray a call and in packets of eight and sixteen (one thread each, write-up scene).
     #[arg(long)]
     gathers: bool,
     /// Only the loading rows: one big mesh written as binary PLY (from pbrt and from Mitsuba

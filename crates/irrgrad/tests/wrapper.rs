@@ -85,9 +85,60 @@ fn a_packet_of_shadow_rays_answers_as_single_rays() {
 }
 
 #[test]
-fn the_benchmarks_eight_ray_packets_answer_as_single_rays() {
+fn the_benchmarks_eight_and_sixteen_ray_packets_answer_as_single_rays() {
     // A closed icosphere and a quad: rays from points inside and outside in many directions,
-    // 61 of them (a last packet of five lanes), with segments short enough to miss.
+    // 61 of them (last packets of five and thirteen lanes), with segments short enough to miss.
+    let (_device, scene, rays) = sphere_quad_and_rays();
+    for coherence in [Coherence::Coherent, Coherence::Incoherent] {
+        for lanes in [8, 16] {
+            let packets = scene.hit_distances_raw(&rays, lanes, coherence);
+            assert_eq!(packets.len(), rays.len());
+            for (ray, t) in rays.iter().zip(&packets) {
+                let single = scene.intersect(ray, coherence).map(|h| h.t);
+                match (single, *t) {
+                    (Some(a), Some(b)) => assert!((a - b).abs() <= 1e-5 * a.max(1.0), "{a} against {b}"),
+                    (a, b) => assert_eq!(a, b, "{ray:?}"),
+                }
+            }
+            let hits = packets.iter().filter(|t| t.is_some()).count();
+            assert!(hits > 30 && hits < rays.len(), "{hits} hits: the rays should hit and miss");
+        }
+        let blocked = rays.iter().filter(|r| scene.occluded(r, coherence)).count() as u64;
+        assert_eq!(scene.count_occluded_raw8(&rays, coherence), blocked);
+    }
+}
+
+/// A sixteen-ray packet's hits (the gathers' first hits) are the single rays' hits: the same
+/// geometry and triangle, distances, barycentrics and normals to the last bits Embree's
+/// kernels may round apart; lanes past the rays are `None`.
+#[test]
+fn sixteen_ray_packets_answer_as_single_rays() {
+    let (_device, scene, rays) = sphere_quad_and_rays();
+    for coherence in [Coherence::Coherent, Coherence::Incoherent] {
+        let mut hits = 0;
+        for group in rays.chunks(16) {
+            let packet = scene.intersect16(group, coherence);
+            assert!(packet[group.len()..].iter().all(Option::is_none));
+            for (ray, lane) in group.iter().zip(&packet) {
+                let single = scene.intersect(ray, coherence);
+                let (Some(a), Some(b)) = (single, *lane) else {
+                    assert_eq!(single.is_some(), lane.is_some(), "{ray:?}");
+                    continue;
+                };
+                hits += 1;
+                assert_eq!((a.geom, a.prim, a.instance), (b.geom, b.prim, b.instance), "{ray:?}");
+                assert!((a.t - b.t).abs() <= 1e-5 * a.t.max(1.0), "{} against {}", a.t, b.t);
+                assert!((a.u - b.u).abs() <= 1e-4 && (a.v - b.v).abs() <= 1e-4, "{a:?} against {b:?}");
+                assert!(a.ng.normalize().dot(b.ng.normalize()) > 0.99999, "{a:?} against {b:?}");
+            }
+        }
+        assert!(hits > 30 && hits < rays.len(), "{hits} hits: the rays should hit and miss");
+    }
+}
+
+/// A closed icosphere and a quad, and 61 rays from points inside and outside the sphere in
+/// many directions, every fifth a segment short enough to miss.
+fn sphere_quad_and_rays() -> (Device, irrgrad::embree::Scene, Vec<Ray>) {
     let device = Device::new("").unwrap();
     let mut b = SceneBuilder::new(&device, BuildQuality::High).unwrap();
     let (p, i) = icosphere(2);
@@ -103,21 +154,7 @@ fn the_benchmarks_eight_ray_packets_answer_as_single_rays() {
             Ray::segment(origin, w, 0.0, if k % 5 == 0 { 0.5 } else { 100.0 })
         })
         .collect();
-    for coherence in [Coherence::Coherent, Coherence::Incoherent] {
-        let packets = scene.hit_distances_raw8(&rays, coherence);
-        assert_eq!(packets.len(), rays.len());
-        for (ray, t) in rays.iter().zip(&packets) {
-            let single = scene.intersect(ray, coherence).map(|h| h.t);
-            match (single, *t) {
-                (Some(a), Some(b)) => assert!((a - b).abs() <= 1e-5 * a.max(1.0), "{a} against {b}"),
-                (a, b) => assert_eq!(a, b, "{ray:?}"),
-            }
-        }
-        let blocked = rays.iter().filter(|r| scene.occluded(r, coherence)).count() as u64;
-        assert_eq!(scene.count_occluded_raw8(&rays, coherence), blocked);
-        let hits = packets.iter().filter(|t| t.is_some()).count();
-        assert!(hits > 30 && hits < rays.len(), "{hits} hits: the rays should hit and miss");
-    }
+    (device, scene, rays)
 }
 
 #[test]

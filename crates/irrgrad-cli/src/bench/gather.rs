@@ -79,10 +79,10 @@ fn nearer_sphere(world: &World, ray: &Ray, t: Option<f32>) -> Option<f32> {
     }
 }
 
-/// The raw arm in Embree's packets: per record, its gather rays as `rtcIntersect8` packets
-/// (eight directions from the record's point at a time), then the shadow rays of their hits as
+/// The raw arm in Embree's packets: per record, its gather rays as packets of `lanes` (8 or
+/// 16 directions from the record's point at a time), then the shadow rays of their hits as
 /// `rtcOccluded8` packets; the same rays as [`raw_gathers`]. Returns the rays traced.
-fn raw_gather_packets(world: &World, scene: &Scene, points: &[SurfaceHit], plans: &[GatherPlan]) -> u64 {
+fn raw_gather_packets(world: &World, scene: &Scene, points: &[SurfaceHit], plans: &[GatherPlan], lanes: usize) -> u64 {
     let mut rays = 0u64;
     let (mut gather, mut shadow) = (Vec::new(), Vec::new());
     for (hit, plan) in points.iter().zip(plans) {
@@ -94,7 +94,7 @@ fn raw_gather_packets(world: &World, scene: &Scene, points: &[SurfaceHit], plans
                 .filter(|w| w.dot(hit.geometric_normal) > 0.0)
                 .map(|w| Ray::new(hit.spawn(w), w)),
         );
-        for (ray, t) in gather.iter().zip(scene.hit_distances_raw8(&gather, Coherence::Incoherent)) {
+        for (ray, t) in gather.iter().zip(scene.hit_distances_raw(&gather, lanes, Coherence::Incoherent)) {
             let Some(t) = nearer_sphere(world, ray, t) else { continue };
             let p = ray.origin + ray.direction * t;
             shadow.extend(shadow_rays(world, p));
@@ -106,9 +106,11 @@ fn raw_gather_packets(world: &World, scene: &Scene, points: &[SurfaceHit], plans
     rays
 }
 
-/// Rows `gather/irrgrad_mrays_per_second`, `gather/raw_embree_mrays_per_second` (one thread
-/// each, the arms timed in turns, fastest of `b.repeats`) and their ratio
-/// `gather/irrgrad_over_raw_embree`, for `b`'s scene and cache settings.
+/// Rows `gather/irrgrad_mrays_per_second`, `gather/raw_embree_mrays_per_second` and the bare
+/// arms in packets of eight and sixteen first hits (one thread each, the arms timed in turns,
+/// fastest of `b.repeats`), and irrgrad's ratio to the one-ray arm
+/// (`gather/irrgrad_over_raw_embree`) and to the sixteen-ray arm, whose packets are the ones
+/// irrgrad's gathers trace, for `b`'s scene and cache settings.
 pub fn gather_rays_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchError> {
     let device = Device::new("")?;
     let world = b.world(&device)?;
@@ -127,9 +129,9 @@ pub fn gather_rays_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchError>
     enum Arm {
         Irrgrad,
         Raw,
-        RawPackets,
+        RawPackets(usize),
     }
-    let arms = [Arm::Irrgrad, Arm::Raw, Arm::RawPackets];
+    let arms = [Arm::Irrgrad, Arm::Raw, Arm::RawPackets(8), Arm::RawPackets(16)];
     let results = fastest_in_turns(&arms, b.repeats.max(3), f64::INFINITY, |arm| {
         let start = Instant::now();
         let rays = match arm {
@@ -139,17 +141,19 @@ pub fn gather_rays_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchError>
                 .map(|(k, hit)| gather_at(&world, hit, s.hemisphere, s.gather_rays, s.bounces, key(k)).rays_traced)
                 .sum(),
             Arm::Raw => raw_gathers(&world, world.embree_scene(), &points, &plans),
-            Arm::RawPackets => raw_gather_packets(&world, world.embree_scene(), &points, &plans),
+            Arm::RawPackets(lanes) => raw_gather_packets(&world, world.embree_scene(), &points, &plans, *lanes),
         };
         Ok((start.elapsed().as_secs_f64(), rays))
     })?;
     let rate = |(seconds, rays): (f64, u64)| rays as f64 / seconds.max(1e-9) / 1e6;
-    let (irrgrad, raw, packets) = (rate(results[0]), rate(results[1]), rate(results[2]));
+    let (irrgrad, raw, packets8, packets16) = (rate(results[0]), rate(results[1]), rate(results[2]), rate(results[3]));
     Ok(vec![
         ("gather/irrgrad_mrays_per_second".into(), irrgrad, "Mrays/s"),
         ("gather/raw_embree_mrays_per_second".into(), raw, "Mrays/s"),
-        ("gather/raw_embree_packets8_mrays_per_second".into(), packets, "Mrays/s"),
+        ("gather/raw_embree_packets8_mrays_per_second".into(), packets8, "Mrays/s"),
+        ("gather/raw_embree_packets16_mrays_per_second".into(), packets16, "Mrays/s"),
         ("gather/irrgrad_over_raw_embree".into(), irrgrad / raw, "ratio"),
+        ("gather/irrgrad_over_raw_embree_packets16".into(), irrgrad / packets16, "ratio"),
     ])
 }
 

@@ -809,14 +809,24 @@ impl Scene {
         std::array::from_fn(|i| i < rays.len() && packet.tfar[i] == f32::NEG_INFINITY)
     }
 
-    /// The benchmark's packet baseline: traces `rays` as bare `rtcIntersect8` packets of eight
-    /// consecutive rays and returns each ray's hit distance, `None` for a miss: Embree's own
-    /// packet speed on the rays that [`Scene::count_hits_raw`] traces one by one.
-    pub fn hit_distances_raw8(&self, rays: &[Ray], coherence: Coherence) -> Vec<Option<f32>> {
+    /// The benchmark's packet baseline: traces `rays` as bare packets of `lanes` consecutive
+    /// rays (8: `rtcIntersect8`, else 16: `rtcIntersect16`) and returns each ray's hit
+    /// distance, `None` for a miss: Embree's own packet speed on the rays that
+    /// [`Scene::count_hits_raw`] traces one by one.
+    pub fn hit_distances_raw(&self, rays: &[Ray], lanes: usize, coherence: Coherence) -> Vec<Option<f32>> {
+        /// Lane i's hit distance of a traced packet.
+        macro_rules! distances {
+            ($packet:expr, $len:expr) => {{
+                let packet = $packet;
+                (0..$len).map(move |i| (packet.hit.geomID[i] != INVALID_ID).then_some(packet.ray.tfar[i]))
+            }};
+        }
         let mut out = Vec::with_capacity(rays.len());
-        for group in rays.chunks(8) {
-            let packet = self.trace8(group, coherence);
-            out.extend((0..group.len()).map(|i| (packet.hit.geomID[i] != INVALID_ID).then_some(packet.ray.tfar[i])));
+        for group in rays.chunks(if lanes == 8 { 8 } else { 16 }) {
+            match lanes {
+                8 => out.extend(distances!(self.trace8(group, coherence), group.len())),
+                _ => out.extend(distances!(self.trace16(group, coherence), group.len())),
+            }
         }
         out
     }

@@ -456,7 +456,7 @@ pub fn incident_radiance(
 }
 
 /// [`incident_radiance`] along `ray` whose closest hit `hit` is already found (a packet's lane,
-/// [`Tracer::closest_hits8`]; the ray is counted there).
+/// [`Tracer::closest_hits16`]; the ray is counted there).
 pub fn incident_radiance_at(
     tracer: &mut Tracer,
     pixel: &mut PixelState,
