@@ -654,9 +654,10 @@ macro_rules! trace_packet {
         packet.hit.geomID = [INVALID_ID; $n];
         packet.hit.instID.iter_mut().for_each(|level| *level = [INVALID_ID; $n]);
         #[cfg(embree3)]
-        // SAFETY: the scene is committed; `valid` and `packet` are aligned as the call requires
-        // (their types' `align`), initialised and live for the call; the packet type has the
-        // installed header's layout (bindgen), so Embree writes in bounds.
+        // SAFETY: the scene is committed; `$packet` and `$valid` are the call's own packet and
+        // mask types (`trace8`, `trace16`), aligned as it requires (their `align`), initialised
+        // and live for the call; the packet type has the installed header's layout (bindgen), so
+        // Embree writes in bounds.
         unsafe {
             let mut ctx = context(coherence);
             $intersect(valid.0.as_ptr(), scene.traced_by(coherence), &mut ctx, &mut packet)
