@@ -608,9 +608,14 @@ pub struct Tracer<'w> {
 impl Tracer<'_> {
     /// The closest surface along the ray, shaded.
     pub fn intersect(&mut self, ray: &Ray, coherence: Coherence) -> Option<SurfaceHit> {
-        self.rays += 1;
-        let hit = self.world.closest_hit(ray, coherence)?;
+        let hit = self.closest_hit(ray, coherence)?;
         Some(self.world.shade(ray, &hit))
+    }
+
+    /// The closest surface along the ray, not yet shaded ([`Tracer::shade`]): one ray counted.
+    pub fn closest_hit(&mut self, ray: &Ray, coherence: Coherence) -> Option<Hit> {
+        self.rays += 1;
+        self.world.closest_hit(ray, coherence)
     }
 
     /// The closest surfaces along up to sixteen rays (`rays[..16]`; lane i answers `rays[i]`),

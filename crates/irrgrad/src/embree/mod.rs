@@ -823,11 +823,9 @@ impl Scene {
             }};
         }
         let mut out = Vec::with_capacity(rays.len());
-        for group in rays.chunks(if lanes == 8 { 8 } else { 16 }) {
-            match lanes {
-                8 => out.extend(distances!(self.trace8(group, coherence), group.len())),
-                _ => out.extend(distances!(self.trace16(group, coherence), group.len())),
-            }
+        match lanes {
+            8 => rays.chunks(8).for_each(|g| out.extend(distances!(self.trace8(g, coherence), g.len()))),
+            _ => rays.chunks(16).for_each(|g| out.extend(distances!(self.trace16(g, coherence), g.len()))),
         }
         out
     }

@@ -448,15 +448,13 @@ pub fn incident_radiance(
     environment_on_miss: bool,
     stream: &mut Stream,
 ) -> (Vec3, f32) {
-    // The hit is shaded in place (borrowed, not moved out of the option: no copy of it).
-    match &tracer.intersect(ray, Coherence::Incoherent) {
-        None => (missed_radiance(tracer, ray, environment_on_miss), f32::INFINITY),
-        Some(hit) => (reflected_radiance(tracer, pixel, hit, bounces, stream), hit.distance),
-    }
+    let hit = tracer.closest_hit(ray, Coherence::Incoherent);
+    incident_radiance_at(tracer, pixel, ray, hit.as_ref(), bounces, environment_on_miss, stream)
 }
 
-/// [`incident_radiance`] along `ray` whose closest hit `hit` is already found (a packet's lane,
-/// [`Tracer::closest_hits16`]; the ray is counted there).
+/// [`incident_radiance`] along `ray` whose closest hit `hit` is already found (by
+/// [`Tracer::closest_hit`], or a packet's lane of [`Tracer::closest_hits16`]; the ray is counted
+/// there).
 pub fn incident_radiance_at(
     tracer: &mut Tracer,
     pixel: &mut PixelState,
