@@ -6,11 +6,11 @@
 //!
 //! Per scene, direct light at 16 spp with each sampler (`exhaustive`, `bvh`, `auto`, `power`),
 //! the arms timed in turns (`fastest_in_turns`), against a reference of its own seed (512
-//! spp; kept under `target/bench-references/`), the pixels that see an emitter (and their
-//! neighbours) left out. `auto`'s image is the one of the sampler it runs, bit for bit, so the
-//! two share the faster of their times (`pool_auto_with_its_arm`). Efficiency is
-//! 1 / (relMSE × time); the rows that count are `auto`'s
-//! over the better of `exhaustive` and `bvh`, and `bvh`'s over `exhaustive`'s
+//! spp; kept under `target/bench-references/`), the pixels that see an emitter or the empty
+//! background (and their neighbours) left out (`graded_pixels`). `auto`'s image is the one of
+//! the sampler it runs, bit for bit, so the two share the faster of their times
+//! (`pool_auto_with_its_arm`). Efficiency is 1 / (relMSE × time); the rows that count are
+//! `auto`'s over the better of `exhaustive` and `bvh`, and `bvh`'s over `exhaustive`'s
 //! (`docs/light-sampling.md`, "Light BVH").
 use super::cache::cached_reference as cached;
 use super::{fastest_in_turns, BenchError};
@@ -260,19 +260,23 @@ pub fn family(b: &ManyLightsBench) -> Vec<ManyLightScene> {
     scenes
 }
 
-/// The pixels graded: those whose centre and corners see no emitter, nor a neighbour's.
-fn unlit_by_sight(world: &World) -> Vec<bool> {
+/// The pixels graded: those whose centre and corners, and their neighbours' centres and corners,
+/// all see a surface that does not emit. A pixel that sees an emitter, or the empty background
+/// where the family's lights are seen (they hang above the eye, the stage lies below it), gets
+/// its value from how much of it the emitter covers: one camera sample in 16 on a sliver of a
+/// distant quad reads L/16 where the reference reads 0, the same error under every sampler.
+fn graded_pixels(world: &World) -> Vec<bool> {
     let (w, h) = (world.camera.width() as i64, world.camera.height() as i64);
     let mut tracer = world.tracer();
-    let mut sees = |x: f32, y: f32| {
+    let mut covered = |x: f32, y: f32| {
         tracer
             .intersect(&world.camera.ray(Vec2::new(x, y)), Coherence::Coherent)
-            .is_some_and(|hit| hit.emitted != Vec3::ZERO)
+            .is_none_or(|hit| hit.emitted != Vec3::ZERO)
     };
-    let emitter: Vec<bool> = (0..w * h)
+    let ungraded: Vec<bool> = (0..w * h)
         .map(|i| {
             let (x, y) = ((i % w) as f32, (i / w) as f32);
-            [(0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)].iter().any(|(dx, dy)| sees(x + dx, y + dy))
+            [(0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)].iter().any(|(dx, dy)| covered(x + dx, y + dy))
         })
         .collect();
     (0..w * h)
@@ -281,7 +285,7 @@ fn unlit_by_sight(world: &World) -> Vec<bool> {
             !(-1..=1).any(|dy| {
                 (-1..=1).any(|dx| {
                     let (nx, ny) = (x + dx, y + dy);
-                    (0..w).contains(&nx) && (0..h).contains(&ny) && emitter[(ny * w + nx) as usize]
+                    (0..w).contains(&nx) && (0..h).contains(&ny) && ungraded[(ny * w + nx) as usize]
                 })
             })
         })
@@ -342,7 +346,7 @@ pub fn measure(b: &ManyLightsBench, scene: &ManyLightScene) -> Result<ManyLightR
     let dir = crate::dirs::work("bench-references");
     let reference =
         cached(Some(&dir), &file, (w, h), || Ok(direct.render(&world, &opts(reference_spp, REFERENCE_SEED))?.film))?;
-    let mask = unlit_by_sight(&world);
+    let mask = graded_pixels(&world);
     world.lights.set_kind(LightSamplerKind::Auto);
     let auto_runs = world.lights.effective_kind();
     let renders = fastest_in_turns(&ARMS, b.repeats(), f64::INFINITY, |&kind| {
@@ -401,7 +405,7 @@ pub fn many_lights_table(b: &ManyLightsBench) -> Result<String, BenchError> {
     let _ = writeln!(
         s,
         "irrgrad bench --many-lights: family of seed {} ({} scenes, {threads} threads{}), direct light {w}×{h} at {SPP} spp \
-         against {} spp (own seed), emitters seen and their neighbours masked; time s / relMSE / efficiency 1/(relMSE·s)\n",
+         against {} spp (own seed), pixels that see an emitter or the background and their neighbours masked; time s / relMSE / efficiency 1/(relMSE·s)\n",
         b.seed,
         rows.len(),
         if b.quick { ", quick" } else { "" },
@@ -442,6 +446,35 @@ mod tests {
         assert_eq!(names(&b), names(&b));
         assert_eq!(names(&b)[0], "2000 quads");
         assert_ne!(names(&b), names(&ManyLightsBench { seed: 2, ..b.clone() }));
+    }
+
+    /// Graded pixels see a surface that does not emit, as do their neighbours; the pixels that
+    /// see the background above the horizon (where the family's lights hang) are left out.
+    #[test]
+    fn graded_pixels_see_a_non_emitting_surface_and_the_background_is_left_out() {
+        let scene = quad_scene(0, 0, 2000);
+        let (w, h) = (48u32, 36u32);
+        let (_device, world) = build_world(&scene.desc, &scene.name, w, h).unwrap();
+        let graded = graded_pixels(&world);
+        let mut tracer = world.tracer();
+        let mut sees = |x: u32, y: u32| {
+            let ray = world.camera.ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+            tracer.intersect(&ray, Coherence::Coherent).map(|hit| hit.emitted != Vec3::ZERO)
+        };
+        let (mut background, mut kept) = (0, 0);
+        for y in 0..h {
+            for x in 0..w {
+                let seen = sees(x, y);
+                if graded[(y * w + x) as usize] {
+                    kept += 1;
+                    assert_eq!(seen, Some(false), "graded pixel ({x}, {y}) sees an emitter or the background");
+                } else if seen.is_none() {
+                    background += 1;
+                }
+            }
+        }
+        assert!(background > 0, "the case needs pixels that see the background");
+        assert!(kept > (w * h) as usize / 2, "most of the stage is graded ({kept} pixels)");
     }
 
     /// `auto` and the arm it runs share the faster time only where their images agree bit for bit.
