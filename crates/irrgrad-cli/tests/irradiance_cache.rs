@@ -557,6 +557,20 @@ fn settings_merge_scene_parameters_and_flags() {
     assert!(settings(&bad, &[]).unwrap_err().contains("spiral"));
 }
 
+/// pbrt-v2's `maxindirectdepth` N is the cache's `bounces` N (its gather paths take direct light
+/// at N vertices); it is read, not reported as unused, and `--bounces` still wins.
+#[test]
+fn pbrt_v2s_indirect_depth_is_the_caches_bounces() {
+    let desc = scene_params(vec![("integer", "maxindirectdepth", ParamValue::Numbers(vec![3.0]))]);
+    let (c, warnings) = from_scene(&desc, &[]).unwrap();
+    assert_eq!(c.settings.bounces, 3);
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(settings(&desc, &[("bounces", "2")]).unwrap().bounces, 2);
+    // pbrt-v2's 0 (no depth limit) has no meaning here: an error that names the parameter.
+    let zero = scene_params(vec![("integer", "maxindirectdepth", ParamValue::Numbers(vec![0.0]))]);
+    assert!(settings(&zero, &[]).unwrap_err().contains("maxindirectdepth"));
+}
+
 #[test]
 fn snapshot_passes_merge_in_canonical_order_for_any_thread_count() {
     // The hierarchical order runs each level as a snapshot pass (parallel lookups and gathers,

@@ -244,8 +244,10 @@ declare_settings! {
             value_name: "MODE", help: "Record radius before clamping", binds_cache: true,
         },
         /// Diffuse bounces the cache's irradiance carries (gather rays see bounces − 1 more).
+        /// pbrt-v2's `maxindirectdepth` N means the same: its gather paths take direct light at
+        /// N vertices (`IrradianceCacheIntegrator::pathL`); its default there is 3, here 1.
         bounces: u32 = Spec {
-            name: "bounces", scene_keys: &["bounces"], kind: Kind::Count { min: 1, max: 64 }, default: "1",
+            name: "bounces", scene_keys: &["bounces", "maxindirectdepth"], kind: Kind::Count { min: 1, max: 64 }, default: "1",
             value_name: "N", help: "Diffuse bounces carried by the cached irradiance (Radiance's -ab)",
             binds_cache: true,
         },
