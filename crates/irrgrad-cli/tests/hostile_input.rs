@@ -828,7 +828,7 @@ fn ply_cases(v: &mut Vec<Case>) {
     )
     .fails(&["without x, y, z"]));
     add(ply_case("nan vertex", ascii_ply(&TRI3, &[&[0, 1, 2]]).replace("1 0 0\n", "nan 0 0\n").into_bytes())
-        .fails(&["non-finite"]));
+        .fails(&["vertex 1: non-finite"]));
     add(ply_case("no faces", ascii_ply(&TRI3, &[]).into_bytes()).fails(&["no triangles"]));
     add(ply_case(
         "only degenerate triangles",
@@ -925,7 +925,9 @@ fn obj_cases(v: &mut Vec<Case>) {
     add(obj_case("empty file", "").fails(&["no triangles"]));
     add(obj_case("only vertices", "v 0 0 0\nv 1 0 0\n").fails(&["no triangles"]));
     add(obj_case("garbage text", "hello world\nthis is not obj\n").fails(&["m.obj"]));
-    add(obj_case("nan vertex", "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").fails(&["m.obj"]));
+    add(obj_case("nan vertex", "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+        .fails(&["m.obj: line 1: non-finite", "v nan 0 0"]));
+    add(obj_case("overflowing vertex", "v 0 0 0\nv 1 0 0\nv 0 1e39 0\nf 1 2 3\n").fails(&["m.obj: line 3: non-finite"]));
     add(obj_case("bad number", "v zero 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").fails(&["m.obj"]));
     add(obj_case("only degenerate triangles", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n").fails(&["degenerate"]));
     add(obj_case("two-index face", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n").fails(&["m.obj"]));

@@ -78,7 +78,10 @@ pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(Triangle
         }
     }
     if mesh.positions.iter().any(|p| !p.is_finite()) {
-        return Err("non-finite vertex position".into());
+        return Err(match non_finite_vertex_line(bytes) {
+            Some((line, text)) => format!("line {line}: non-finite vertex position \"{text}\""),
+            None => "non-finite vertex position".into(),
+        });
     }
     if all_normals && !normals.is_empty() {
         mesh.normals = Some(normals);
@@ -87,4 +90,15 @@ pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(Triangle
         mesh.uvs = Some(uvs);
     }
     Ok((mesh, notes))
+}
+
+/// The first `v` statement (1-based line, its text clipped) with a coordinate that is not a
+/// finite `f32`, as tobj reads it (a NaN, an infinity, or a number past `f32::MAX`).
+fn non_finite_vertex_line(bytes: &[u8]) -> Option<(usize, String)> {
+    bytes.split(|&b| b == b'\n').enumerate().find_map(|(i, line)| {
+        let text = String::from_utf8_lossy(line);
+        let mut words = text.split_ascii_whitespace();
+        let bad = words.next() == Some("v") && words.take(3).any(|w| w.parse::<f32>().is_ok_and(|x| !x.is_finite()));
+        bad.then(|| (i + 1, super::clip(text.trim().as_bytes())))
+    })
 }

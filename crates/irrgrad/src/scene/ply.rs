@@ -329,8 +329,9 @@ pub fn parse_with_warnings(bytes: &[u8]) -> Result<(TriangleMesh, Vec<String>), 
             _ => src.skip_element(e)?,
         }
     }
-    if b.positions.iter().any(|p| !p.is_finite()) {
-        return Err("non-finite vertex position".into());
+    if let Some(i) = b.positions.iter().position(|p| !p.is_finite()) {
+        let p = b.positions[i];
+        return Err(format!("vertex {i}: non-finite vertex position ({}, {}, {})", p.x, p.y, p.z));
     }
     if b.indices.iter().flatten().any(|&i| i as usize >= b.positions.len()) {
         return Err(format!("vertex index out of range (the file has {} vertices)", b.positions.len()));
