@@ -39,7 +39,10 @@ pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(Triangle
         }
         Ok(Default::default())
     })
-    .map_err(|e| format!("OBJ: {e}"))?;
+    .map_err(|e| match (&e, face_index_line(bytes)) {
+        (tobj::LoadError::FaceVertexOutOfBounds, Some((line, text))) => format!("line {line}: OBJ: {e} \"{text}\""),
+        _ => format!("OBJ: {e}"),
+    })?;
     let mut notes = notes.into_inner();
     let short = bytes
         .split(|&b| b == b'\n')
@@ -90,6 +93,34 @@ pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(Triangle
         mesh.uvs = Some(uvs);
     }
     Ok((mesh, notes))
+}
+
+/// The first `f` statement (1-based line, its text clipped) with a position index outside the
+/// file's vertices (1-based; a negative index counts back from the last vertex before it).
+fn face_index_line(bytes: &[u8]) -> Option<(usize, String)> {
+    let lines: Vec<_> = bytes.split(|&b| b == b'\n').map(String::from_utf8_lossy).collect();
+    let total = lines.iter().filter(|t| t.split_ascii_whitespace().next() == Some("v")).count() as i64;
+    let mut before = 0i64;
+    lines.iter().enumerate().find_map(|(i, text)| {
+        let mut words = text.split_ascii_whitespace();
+        match words.next() {
+            Some("v") => before += 1,
+            Some("f") => {
+                let outside = words.filter_map(|w| w.split('/').next()?.parse::<i64>().ok()).any(|k| {
+                    if k < 0 {
+                        before.checked_add(k).is_none_or(|first| first < 0)
+                    } else {
+                        !(1..=total).contains(&k)
+                    }
+                });
+                if outside {
+                    return Some((i + 1, super::clip(text.trim().as_bytes())));
+                }
+            }
+            _ => {}
+        }
+        None
+    })
 }
 
 /// The first `v` statement (1-based line, its text clipped) with a coordinate that is not a
