@@ -918,18 +918,17 @@ fn obj_cases(v: &mut Vec<Case>) {
     add(obj_case("mtllib present is quiet", &format!("mtllib here.mtl\n{OBJ_TRI}"))
         .file("here.mtl", "newmtl a\nKd 1 0 0\n")
         .ok());
-    add(obj_case("index out of range", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").fails(&["m.obj"]));
-    add(obj_case("index zero", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n").fails(&["m.obj"]));
+    add(obj_case("index out of range", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").fails(&["m.obj:4: "]));
+    add(obj_case("index zero", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n").fails(&["m.obj:4: "]));
     add(obj_case("relative indices", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n").ok());
-    add(obj_case("relative index before the start", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -9\n").fails(&["m.obj"]));
+    add(obj_case("relative index before the start", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -9\n").fails(&["m.obj:4: "]));
     add(obj_case("empty file", "").fails(&["no triangles"]));
     add(obj_case("only vertices", "v 0 0 0\nv 1 0 0\n").fails(&["no triangles"]));
     add(obj_case("garbage text", "hello world\nthis is not obj\n").fails(&["m.obj"]));
-    add(obj_case("nan vertex", "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-        .fails(&["m.obj: line 1: non-finite", "v nan 0 0"]));
+    add(obj_case("nan vertex", "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").fails(&["m.obj:1: non-finite", "v nan 0 0"]));
     add(obj_case("face past the vertices", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 -4\n")
-        .fails(&["m.obj: line 5: OBJ: face vertex index out of bounds", "f 1 2 -4"]));
-    add(obj_case("overflowing vertex", "v 0 0 0\nv 1 0 0\nv 0 1e39 0\nf 1 2 3\n").fails(&["m.obj: line 3: non-finite"]));
+        .fails(&["m.obj:5: OBJ: face vertex index out of bounds", "f 1 2 -4"]));
+    add(obj_case("overflowing vertex", "v 0 0 0\nv 1 0 0\nv 0 1e39 0\nf 1 2 3\n").fails(&["m.obj:3: non-finite"]));
     add(obj_case("bad number", "v zero 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").fails(&["m.obj"]));
     add(obj_case("only degenerate triangles", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n").fails(&["degenerate"]));
     add(obj_case("two-index face", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n").fails(&["m.obj"]));

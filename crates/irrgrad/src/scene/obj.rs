@@ -15,18 +15,42 @@ pub fn load(path: &Path) -> Result<TriangleMesh, SceneError> {
 pub fn load_with_warnings(path: &Path) -> Result<(TriangleMesh, Vec<String>), SceneError> {
     let bytes = super::read_input(path)?;
     let dir = path.parent().unwrap_or(Path::new(""));
-    let (mesh, notes) = parse_with_warnings(&bytes, Some(dir))
-        .map_err(|message| SceneError::Mesh { path: path.display().to_string(), message })?;
+    let (mesh, notes) = parse_with_warnings(&bytes, Some(dir)).map_err(|e| match e.line {
+        Some(line) => SceneError::Syntax { location: format!("{}:{line}", path.display()), message: e.message },
+        None => SceneError::Mesh { path: path.display().to_string(), message: e.message },
+    })?;
     Ok((mesh, notes.into_iter().map(|n| format!("{}: {n}", path.display())).collect()))
+}
+
+/// Why OBJ text cannot be read, with the (1-based) line to blame where one is.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ObjError {
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+impl std::fmt::Display for ObjError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.line {
+            Some(line) => write!(f, "line {line}: {}", self.message),
+            None => f.write_str(&self.message),
+        }
+    }
+}
+
+impl From<String> for ObjError {
+    fn from(message: String) -> ObjError {
+        ObjError { line: None, message }
+    }
 }
 
 /// Parses OBJ text held in memory (the fuzzing entry point); touches no files.
 pub fn parse(bytes: &[u8]) -> Result<TriangleMesh, String> {
-    parse_with_warnings(bytes, None).map(|(mesh, _)| mesh)
+    parse_with_warnings(bytes, None).map(|(mesh, _)| mesh).map_err(|e| e.to_string())
 }
 
 /// Parses OBJ text; `mtllib` names are checked for existence against `dir` when given.
-pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(TriangleMesh, Vec<String>), String> {
+pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(TriangleMesh, Vec<String>), ObjError> {
     let notes = std::cell::RefCell::new(Vec::new());
     let (models, _) = tobj::load_obj_buf(&mut &bytes[..], &tobj::GPU_LOAD_OPTIONS, |lib| {
         if let Some(dir) = dir {
@@ -40,8 +64,10 @@ pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(Triangle
         Ok(Default::default())
     })
     .map_err(|e| match (&e, face_index_line(bytes)) {
-        (tobj::LoadError::FaceVertexOutOfBounds, Some((line, text))) => format!("line {line}: OBJ: {e} \"{text}\""),
-        _ => format!("OBJ: {e}"),
+        (tobj::LoadError::FaceVertexOutOfBounds, Some((line, text))) => {
+            ObjError { line: Some(line), message: format!("OBJ: {e} \"{text}\"") }
+        }
+        _ => ObjError::from(format!("OBJ: {e}")),
     })?;
     let mut notes = notes.into_inner();
     let short = bytes
@@ -75,15 +101,17 @@ pub fn parse_with_warnings(bytes: &[u8], dir: Option<&Path>) -> Result<(Triangle
         }
         for t in m.indices.chunks_exact(3) {
             if t.iter().any(|&i| i as usize >= nv) {
-                return Err(format!("vertex index out of range (0..{nv})"));
+                return Err(format!("vertex index out of range (0..{nv})").into());
             }
             mesh.indices.push([base + t[0], base + t[1], base + t[2]]);
         }
     }
     if mesh.positions.iter().any(|p| !p.is_finite()) {
         return Err(match non_finite_vertex_line(bytes) {
-            Some((line, text)) => format!("line {line}: non-finite vertex position \"{text}\""),
-            None => "non-finite vertex position".into(),
+            Some((line, text)) => {
+                ObjError { line: Some(line), message: format!("non-finite vertex position \"{text}\"") }
+            }
+            None => ObjError::from("non-finite vertex position".to_string()),
         });
     }
     if all_normals && !normals.is_empty() {
