@@ -192,7 +192,38 @@ pub fn make_integrator(
     for w in &created.warnings {
         warn(quiet, w);
     }
+    if let Some(note) = fewer_bounces_than_the_scene(desc, scene_kind, &created, settings) {
+        warn(quiet, &note);
+    }
     Ok(created)
+}
+
+/// A note where `--integrator` replaced the scene's path tracer by one with its own `bounces`
+/// setting (the cache, brute force) that carries fewer bounces than the file's depth asks for:
+/// the image is then darker than the scene's own integrator would make it, by design.
+fn fewer_bounces_than_the_scene(
+    desc: &SceneDescription,
+    scene_kind: IntegratorKind,
+    created: &integrator::Created,
+    settings: &[(String, String)],
+) -> Option<String> {
+    let own_bounces = matches!(created.integrator.name(), "irradiancecache" | "bruteforce");
+    if scene_kind != IntegratorKind::Path || desc.integrator.name.is_empty() || !own_bounces {
+        return None;
+    }
+    if settings.iter().any(|(name, _)| name == "bounces") {
+        return None;
+    }
+    let asked = integrator::create(IntegratorKind::Path, &desc.integrator, &[]).ok()?.integrator.bounces();
+    let carried = created.integrator.bounces();
+    let at =
+        if desc.integrator.location.is_empty() { String::new() } else { format!("{}: ", desc.integrator.location) };
+    (carried < asked).then(|| {
+        format!(
+            "{at}the scene's path tracer carries {asked} bounces, {} carries {carried} (--bounces {asked} matches the scene)",
+            created.integrator.name()
+        )
+    })
 }
 
 /// Seconds spent in each phase of `render`.

@@ -86,6 +86,30 @@ fn scene_path(name: &str) -> String {
     common::repo_path("scenes").join(name).display().to_string()
 }
 
+/// `--integrator irradiancecache` on a file whose path tracer carries more bounces than the
+/// cache's `bounces` says so on stderr, once, at the file's integrator line; `--bounces` to the
+/// file's depth, or a file asking for one bounce, gives no such note.
+#[test]
+fn the_cache_notes_when_it_carries_fewer_bounces_than_the_files_path_tracer() {
+    let dir = tempfile::tempdir().unwrap();
+    let exr = dir.path().join("c.exr");
+    let render = |scene: &str, extra: &[&str]| {
+        let mut args = vec!["render", scene, "-o", exr.to_str().unwrap(), "--integrator", "irradiancecache"];
+        args.extend(["--resolution", "16x16", "--spp", "1"]);
+        args.extend(extra);
+        let (ok, err) = irrgrad(&args);
+        assert!(ok, "{err}");
+        err
+    };
+    let cornell = scene_path("cornell-box.pbrt");
+    let note = "the scene's path tracer carries 4 bounces, irradiancecache carries 1 (--bounces 4 matches the scene)";
+    let err = render(&cornell, &[]);
+    assert_eq!(err.matches(note).count(), 1, "{err}");
+    assert!(err.contains("cornell-box.pbrt:12: "), "{err}");
+    assert!(!render(&cornell, &["--bounces", "4"]).contains("carries"));
+    assert!(!render(&scene_path("writeup.pbrt"), &[]).contains("carries"));
+}
+
 #[test]
 fn cli_renders_the_writeup_scene() {
     let dir = tempfile::tempdir().unwrap();
