@@ -192,7 +192,7 @@ pub fn make_integrator(
     for w in &created.warnings {
         warn(quiet, w);
     }
-    if let Some(note) = fewer_bounces_than_the_scene(desc, scene_kind, &created, settings) {
+    if let Some(note) = fewer_bounces_than_the_scene(desc, scene_kind, kind, &created, settings) {
         warn(quiet, &note);
     }
     Ok(created)
@@ -204,10 +204,11 @@ pub fn make_integrator(
 fn fewer_bounces_than_the_scene(
     desc: &SceneDescription,
     scene_kind: IntegratorKind,
+    requested: Option<IntegratorKind>,
     created: &integrator::Created,
     settings: &[(String, String)],
 ) -> Option<String> {
-    let own_bounces = matches!(created.integrator.name(), "irradiancecache" | "bruteforce");
+    let own_bounces = matches!(requested, Some(IntegratorKind::IrradianceCache | IntegratorKind::BruteForce));
     if scene_kind != IntegratorKind::Path || desc.integrator.name.is_empty() || !own_bounces {
         return None;
     }
@@ -216,8 +217,7 @@ fn fewer_bounces_than_the_scene(
     }
     let asked = integrator::create(IntegratorKind::Path, &desc.integrator, &[]).ok()?.integrator.bounces();
     let carried = created.integrator.bounces();
-    let at =
-        if desc.integrator.location.is_empty() { String::new() } else { format!("{}: ", desc.integrator.location) };
+    let at = integrator::location_prefix(&desc.integrator);
     (carried < asked).then(|| {
         format!(
             "{at}the scene's path tracer carries {asked} bounces, {} carries {carried} (--bounces {asked} matches the scene)",

@@ -89,7 +89,8 @@ impl IntegratorKind {
     }
 }
 
-fn location_prefix(desc: &IntegratorDesc) -> String {
+/// `"FILE:LINE: "` of the scene's integrator directive, or nothing when it has none.
+pub fn location_prefix(desc: &IntegratorDesc) -> String {
     if desc.location.is_empty() {
         String::new()
     } else {
