@@ -251,6 +251,18 @@ fn unknown_directives_and_parameters_warn_and_continue() {
 }
 
 #[test]
+fn a_pixel_filter_other_than_a_box_is_warned_about() {
+    let s = parse(&format!("PixelFilter \"gaussian\" \"float xwidth\" 2\nWorldBegin\n{TRI}"));
+    assert!(
+        s.warnings.iter().any(|w| w.contains("test.pbrt:1") && w.contains("\"gaussian\"") && w.contains("box")),
+        "{:?}",
+        s.warnings
+    );
+    let s = parse(&format!("PixelFilter \"box\"\nWorldBegin\n{TRI}"));
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+}
+
+#[test]
 fn syntax_errors_name_file_and_line() {
     let e = parse_err("WorldBegin\n\nShape \"sphere\" \"float radius\" [1\nAttributeBegin");
     assert!(e.contains("test.pbrt:3") && e.contains("']'"), "{e}");
