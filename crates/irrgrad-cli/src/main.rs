@@ -18,7 +18,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene (pbrt, OBJ, PLY or glTF) to OpenEXR, with an optional PNG preview.
+    /// Render a scene (pbrt, Mitsuba 3 XML, glTF 2.0, OBJ or PLY) to OpenEXR, with an optional PNG preview.
     #[command(allow_negative_numbers = true)]
     Render(RenderArgs),
     /// Print what a scene contains: shapes, triangles, lights, materials, bounds, warnings.
