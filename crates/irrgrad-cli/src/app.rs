@@ -4,7 +4,7 @@ use irrgrad::embree::{Device, EmbreeError};
 use irrgrad::film::OutputError;
 use irrgrad::integrator::{self, IntegratorError, IntegratorKind, RenderOptions, RenderOutput};
 use irrgrad::memory::{self, MemoryEstimate};
-use irrgrad::scene::{self, Geometry, SceneDescription, SceneError};
+use irrgrad::scene::{self, Dialect, Geometry, SceneDescription, SceneError};
 use irrgrad::world::{World, WorldError};
 use irrgrad_math::sampler::Sampler;
 use irrgrad_math::settings::Choice;
@@ -192,10 +192,45 @@ pub fn make_integrator(
     for w in &created.warnings {
         warn(quiet, w);
     }
-    if let Some(note) = fewer_bounces_than_the_scene(desc, scene_kind, kind, &created, settings) {
-        warn(quiet, &note);
+    let notes = [
+        fewer_bounces_than_the_scene(desc, scene_kind, kind, &created, settings),
+        fewer_bounces_than_pbrt_v2s_cache(desc, kind.unwrap_or(scene_kind), &created, settings),
+    ];
+    for note in notes.iter().flatten() {
+        warn(quiet, note);
     }
     Ok(created)
+}
+
+/// pbrt-v2's `maxindirectdepth` default: a pbrt-v2 `SurfaceIntegrator "irradiancecache"` that
+/// does not set it takes direct light at three vertices of each gather path.
+const PBRT_V2_INDIRECT_DEPTH: u32 = 3;
+
+/// A note where a pbrt-v2 `SurfaceIntegrator "irradiancecache"` leaves `maxindirectdepth`
+/// unset: pbrt-v2 then carries three bounces and irrgrad's cache its own default, one.
+fn fewer_bounces_than_pbrt_v2s_cache(
+    desc: &SceneDescription,
+    chosen: IntegratorKind,
+    created: &integrator::Created,
+    settings: &[(String, String)],
+) -> Option<String> {
+    let integrator = &desc.integrator;
+    let said = ["maxindirectdepth", "bounces"].iter().any(|key| integrator.params.get(key).is_some());
+    if chosen != IntegratorKind::IrradianceCache
+        || integrator.dialect != Dialect::V2
+        || integrator.name != "irradiancecache"
+        || said
+        || settings.iter().any(|(name, _)| name == "bounces")
+    {
+        return None;
+    }
+    let carried = created.integrator.bounces();
+    let at = integrator::location_prefix(integrator);
+    (carried < PBRT_V2_INDIRECT_DEPTH).then(|| {
+        format!(
+            "{at}pbrt-v2's irradiancecache carries {PBRT_V2_INDIRECT_DEPTH} bounces when \"maxindirectdepth\" is unset, irrgrad's {carried} (--bounces {PBRT_V2_INDIRECT_DEPTH} matches pbrt-v2)"
+        )
+    })
 }
 
 /// A note where `--integrator` replaced the scene's path tracer by one with its own `bounces`

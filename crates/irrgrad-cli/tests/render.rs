@@ -110,6 +110,39 @@ fn the_cache_notes_when_it_carries_fewer_bounces_than_the_files_path_tracer() {
     assert!(!render(&scene_path("writeup.pbrt"), &[]).contains("carries"));
 }
 
+/// A pbrt-v2 `SurfaceIntegrator "irradiancecache"` without `maxindirectdepth` means three
+/// bounces in pbrt-v2; the cache's default carries one and says so, once, at that line. A file
+/// that sets the depth, or `--bounces`, gives no note.
+#[test]
+fn the_cache_notes_pbrt_v2s_default_indirect_depth() {
+    let dir = tempfile::tempdir().unwrap();
+    let exr = dir.path().join("c.exr");
+    let write = |name: &str, params: &str| {
+        let text = std::fs::read_to_string(scene_path("writeup.pbrt")).unwrap();
+        let text = text.replace("Integrator \"path\" \"integer maxdepth\" [2]", "");
+        let scene = dir.path().join(name);
+        let room = scene_path("writeup-room.pbrt");
+        let text = text.replace("Include \"writeup-room.pbrt\"", &format!("Include \"{room}\""));
+        std::fs::write(&scene, format!("SurfaceIntegrator \"irradiancecache\" {params}\n{text}")).unwrap();
+        scene.display().to_string()
+    };
+    let render = |scene: &str, extra: &[&str]| {
+        let mut args = vec!["render", scene, "-o", exr.to_str().unwrap(), "--resolution", "16x16", "--spp", "1"];
+        args.extend(extra);
+        let (ok, err) = irrgrad(&args);
+        assert!(ok, "{err}");
+        err
+    };
+    let unset = write("unset.pbrt", "\"integer nsamples\" [64]");
+    let note = "pbrt-v2's irradiancecache carries 3 bounces when \"maxindirectdepth\" is unset, irrgrad's 1 (--bounces 3 matches pbrt-v2)";
+    let err = render(&unset, &[]);
+    assert_eq!(err.matches(note).count(), 1, "{err}");
+    assert!(err.contains("unset.pbrt:1: "), "{err}");
+    assert!(!render(&unset, &["--bounces", "2"]).contains("maxindirectdepth"));
+    let set = write("set.pbrt", "\"integer maxindirectdepth\" [1]");
+    assert!(!render(&set, &[]).contains("maxindirectdepth"));
+}
+
 #[test]
 fn cli_renders_the_writeup_scene() {
     let dir = tempfile::tempdir().unwrap();
