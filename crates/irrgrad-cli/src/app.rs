@@ -564,8 +564,13 @@ pub fn info_for(scene: &Path, options: &scene::LoadOptions) -> Result<String, Co
     kinds.dedup();
     let mut out = String::new();
     out += &format!("scene:        {}\n", scene.display());
-    out +=
-        &format!("film:         {}x{}, {} spp\n", desc.film.width, desc.film.height, desc.pixel_samples.unwrap_or(16));
+    out += &format!(
+        "film:         {}x{}, {} spp, {}\n",
+        desc.film.width,
+        desc.film.height,
+        desc.pixel_samples.unwrap_or(16),
+        desc.film.filter.describe()
+    );
     out += &format!("integrator:   {}, {} bounces\n", kind.name(), created.integrator.bounces());
     out += &format!(
         "shapes:       {} meshes, {} spheres, {} instances of {} objects\n",

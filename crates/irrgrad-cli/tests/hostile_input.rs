@@ -458,6 +458,10 @@ fn numbers(v: &mut Vec<Case>) {
     add(case("pixelsamples zero").scene(sampler("0")).fails(&["pixelsamples"]).at("scene.pbrt:1"));
     add(case("pixelsamples negative").scene(sampler("-4")).fails(&["pixelsamples"]).at("scene.pbrt:1"));
     add(case("pixelsamples huge").scene(sampler("99999999999")).fails(&["out of range"]).at("scene.pbrt:1"));
+    let filter = |p: &str| format!("PixelFilter \"gaussian\" {p}\n{}", world_ok(""));
+    add(case("filter sigma nan").scene(filter("\"float sigma\" [nan]")).fails(&["sigma"]).at("scene.pbrt:1"));
+    add(case("filter radius huge").scene(filter("\"float xradius\" [1e30]")).fails(&["xradius"]).at("scene.pbrt:1"));
+    add(case("filter alpha zero").scene(filter("\"float alpha\" [0]")).fails(&["alpha"]).at("scene.pbrt:1"));
     let mesh = |idx: &str| {
         world(&format!("Shape \"trianglemesh\" \"point P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [{idx}]\n"))
     };

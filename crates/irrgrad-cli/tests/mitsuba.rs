@@ -128,10 +128,10 @@ fn cornell_boxes_render_as_mitsuba_renders_them() {
     let Some(dir) = cbox_dir() else { return };
     let out = tempfile::tempdir().unwrap();
     let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
-    // Measured at 64², 256 spp: MARE 0.035 (cbox-rgb) and 0.110 (cbox.xml, whose Gaussian
-    // reconstruction filter irrgrad renders as a box: 0.044 for the same scene with a box).
+    // Measured at 64², 256 spp: MARE 0.035 (cbox-rgb) and 0.050 (cbox.xml with its Gaussian
+    // reconstruction filter; 0.110 when that was rendered as a box, which the bound refuses).
     for (file, reference, max_mare) in
-        [("cbox-rgb.xml", "mitsuba-cbox-rgb-64.exr", 0.06), ("cbox.xml", "mitsuba-cbox-64.exr", 0.15)]
+        [("cbox-rgb.xml", "mitsuba-cbox-rgb-64.exr", 0.06), ("cbox.xml", "mitsuba-cbox-64.exr", 0.08)]
     {
         let scene = dir.join(file);
         matches_mitsuba(&scene, &["-D", "res=64"], &golden.join(reference), out.path(), max_mare);
@@ -488,4 +488,45 @@ fn sensor_film_and_integrators_keep_mitsubas_meaning() {
     let created = create(IntegratorKind::Path, &desc.integrator, &[]).unwrap();
     assert_eq!(created.integrator.bounces(), irrgrad::integrator::path::MITSUBA_UNLIMITED_BOUNCES);
     assert!(created.warnings.iter().any(|w| w.contains("max_depth -1 (unlimited)")), "{:?}", created.warnings);
+}
+
+/// `<rfilter>`: `gaussian` (its `stddev`, radius 4σ as in Mitsuba), `tent` (`radius`) and `box`
+/// become the film's filter; a filter with negative lobes warns once and renders with the box;
+/// a non-positive width is an error at its line.
+#[test]
+fn reconstruction_filters_keep_mitsubas_widths() {
+    use irrgrad::scene::FilterDesc;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.xml");
+    let with = |rfilter: &str| {
+        let sensor = format!(
+            r#"<sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/>{rfilter}</film></sensor><emitter type="constant"/><shape type="rectangle"/>"#
+        );
+        std::fs::write(&path, format!("<scene version=\"3.0.0\">\n{sensor}\n</scene>")).unwrap();
+        scene::load(&path)
+    };
+    let filter = |rfilter: &str| {
+        let desc = with(rfilter).unwrap();
+        (desc.film.filter, desc.warnings)
+    };
+    let splat = glam::Vec2::splat;
+    assert_eq!(
+        filter(r#"<rfilter type="gaussian"/>"#),
+        (FilterDesc::Gaussian { radius: splat(2.0), sigma: 0.5 }, vec![])
+    );
+    assert_eq!(
+        filter(r#"<rfilter type="gaussian"><float name="stddev" value="0.25"/></rfilter>"#),
+        (FilterDesc::Gaussian { radius: splat(1.0), sigma: 0.25 }, vec![])
+    );
+    assert_eq!(
+        filter(r#"<rfilter type="tent"><float name="radius" value="1.5"/></rfilter>"#),
+        (FilterDesc::Tent { radius: splat(1.5) }, vec![])
+    );
+    assert_eq!(filter(r#"<rfilter type="box"/>"#), (FilterDesc::default(), vec![]));
+    let (mitchell, warnings) = filter(r#"<rfilter type="mitchell"/>"#);
+    assert_eq!(mitchell, FilterDesc::default());
+    assert!(warnings.len() == 1 && warnings[0].contains("f.xml:2") && warnings[0].contains("mitchell"), "{warnings:?}");
+    let e =
+        with("<rfilter type=\"gaussian\">\n<float name=\"stddev\" value=\"0\"/></rfilter>").unwrap_err().to_string();
+    assert!(e.contains("f.xml:3") && e.contains("stddev"), "{e}");
 }

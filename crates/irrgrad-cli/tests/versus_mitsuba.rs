@@ -98,9 +98,9 @@ fn gltf_scene_with_the_cache_matches_mitsuba_at_one_bounce() {
 }
 
 /// The shared Cornell boxes with the cache against Mitsuba's `max_depth` 3. Measured at 64²,
-/// 16 spp: ratios 1.0012 (`cbox-rgb.xml`) and 1.0008 (`cbox.xml`), MARE 0.055 and 0.129
-/// (`cbox.xml`'s Gaussian filter, which irrgrad renders as a box; the path tracer with one
-/// bounce at 256 spp: 0.027 and 0.109).
+/// 16 spp: ratios 1.0012 (`cbox-rgb.xml`) and 0.9991 (`cbox.xml`), MARE 0.055 and 0.077
+/// (`cbox.xml` with its Gaussian filter; 0.129 when that was rendered as a box, which the bound
+/// refuses).
 #[test]
 fn cornell_boxes_with_the_cache_match_mitsuba_at_one_bounce() {
     let Some(shared) = common::shared_scenes() else { return };
@@ -108,7 +108,7 @@ fn cornell_boxes_with_the_cache_match_mitsuba_at_one_bounce() {
     let out = tempfile::tempdir().unwrap();
     let args = ["-D", "res=64", "--spp", "16", "--integrator", "irradiancecache"];
     for (file, reference, max_mare) in
-        [("cbox-rgb.xml", "mitsuba-cbox-rgb-d3-64.exr", 0.08), ("cbox.xml", "mitsuba-cbox-d3-64.exr", 0.17)]
+        [("cbox-rgb.xml", "mitsuba-cbox-rgb-d3-64.exr", 0.08), ("cbox.xml", "mitsuba-cbox-d3-64.exr", 0.11)]
     {
         let label = format!("{file} cache");
         matches(&label, &dir.join(file), &args, &golden(reference), out.path(), max_mare);

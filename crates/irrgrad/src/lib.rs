@@ -19,6 +19,7 @@ pub mod integrator;
 pub mod light;
 pub mod memory;
 pub mod outfile;
+pub mod pixel_filter;
 pub mod scene;
 pub mod spheres;
 pub mod texture;

@@ -5,6 +5,7 @@ use crate::camera::Camera;
 use crate::embree::{self, BuildQuality, Coherence, Device, EmbreeError, Hit, Ray, SceneBuilder};
 use crate::environment::{Environment, EnvironmentMap};
 use crate::light::{AreaLight, EmitterShape, Light, LightId, LightSet};
+use crate::pixel_filter::PixelFilter;
 use crate::scene::{AreaEmission, Geometry, LightDesc, SceneDescription, Shape, TriangleMesh};
 use crate::spheres::{FewSpheres, Sphere, FEW_SPHERES};
 use crate::texture::Texture;
@@ -152,6 +153,8 @@ pub struct World {
     /// Radiance of rays that leave the scene (the `infinite` lights: constants and maps).
     pub environment: Environment,
     pub camera: Camera,
+    /// How camera samples spread about their pixel (the film's reconstruction filter).
+    pub pixel_filter: PixelFilter,
     pub bounds: (Vec3, Vec3),
     /// [`crate::scene::scene_fingerprint`] of the description this world was built from
     /// (binds cache files and cached references to the scene).
@@ -441,6 +444,7 @@ impl World {
             lights: LightSet::new(lights, radius),
             environment,
             camera: Camera::new(&desc.camera, width, height),
+            pixel_filter: PixelFilter::new(&desc.film.filter),
             bounds,
             scene_fingerprint,
         })

@@ -250,16 +250,45 @@ fn unknown_directives_and_parameters_warn_and_continue() {
     }
 }
 
+/// `PixelFilter` box, gaussian and triangle are read with pbrt-v2/v3's and v4's parameter
+/// names and defaults; other filters are warned about at their line and render with the box.
 #[test]
-fn a_pixel_filter_other_than_a_box_is_warned_about() {
-    let s = parse(&format!("PixelFilter \"gaussian\" \"float xwidth\" 2\nWorldBegin\n{TRI}"));
+fn pixel_filters_are_read_with_each_versions_names_and_defaults() {
+    use irrgrad::scene::FilterDesc;
+    let filter = |line: &str| {
+        let s = parse(&format!("{line}\nWorldBegin\n{TRI}"));
+        assert!(s.warnings.is_empty(), "{line}: {:?}", s.warnings);
+        s.film.filter
+    };
+    let gauss = |r: f32, sigma: f32| FilterDesc::Gaussian { radius: glam::Vec2::splat(r), sigma };
+    // pbrt-v3: half-widths 2 and e^(−αx²) with α 2, so σ ½.
+    assert_eq!(filter("PixelFilter \"gaussian\""), gauss(2.0, 0.5));
+    assert_eq!(
+        filter("PixelFilter \"gaussian\" \"float xwidth\" 1 \"float ywidth\" 1 \"float alpha\" 8"),
+        gauss(1.0, 0.25)
+    );
+    // pbrt-v4 (a v4 film first): radius 1.5, σ ½.
+    assert_eq!(filter("Film \"rgb\"\nPixelFilter \"gaussian\""), gauss(1.5, 0.5));
+    assert_eq!(
+        filter("PixelFilter \"gaussian\" \"float xradius\" 3 \"float yradius\" 3 \"float sigma\" 1"),
+        gauss(3.0, 1.0)
+    );
+    assert_eq!(filter("PixelFilter \"triangle\""), FilterDesc::Tent { radius: glam::Vec2::splat(2.0) });
+    assert_eq!(
+        filter("PixelFilter \"box\" \"float xwidth\" 1 \"float ywidth\" 0.5"),
+        FilterDesc::Box { radius: glam::Vec2::new(1.0, 0.5) }
+    );
+    assert_eq!(filter("PixelFilter \"box\""), FilterDesc::default());
+    assert_eq!(parse(&format!("WorldBegin\n{TRI}")).film.filter, FilterDesc::default());
+    let s = parse(&format!("PixelFilter \"mitchell\" \"float B\" 0.3\nWorldBegin\n{TRI}"));
+    assert_eq!(s.film.filter, FilterDesc::default());
     assert!(
-        s.warnings.iter().any(|w| w.contains("test.pbrt:1") && w.contains("\"gaussian\"") && w.contains("box")),
+        s.warnings.iter().any(|w| w.contains("test.pbrt:1") && w.contains("\"mitchell\"") && w.contains("box")),
         "{:?}",
         s.warnings
     );
-    let s = parse(&format!("PixelFilter \"box\"\nWorldBegin\n{TRI}"));
-    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let e = parse_err(&format!("PixelFilter \"gaussian\" \"float sigma\" -1\nWorldBegin\n{TRI}"));
+    assert!(e.contains("test.pbrt:1") && e.contains("sigma"), "{e}");
 }
 
 #[test]

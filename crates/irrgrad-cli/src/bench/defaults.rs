@@ -120,7 +120,8 @@ fn measure(s: &DefaultsScene, quick: bool, threads: usize) -> Result<DefaultsRow
     // dense dragons' path tracer converges fast against the cache's error there (MARE ≈ 0.12):
     // a quarter of that suffices.
     let reference_spp = if quick { 512 } else { 1024 } * s.reference_share;
-    let reference_name = format!("defaults-{}-{size}-{reference_spp}.exr", s.reference);
+    let reference_name =
+        format!("defaults-{}-{size}-{reference_spp}-{:016x}.exr", s.reference, world.scene_fingerprint);
     let reference = cached(Some(&crate::dirs::work("bench-references")), &reference_name, (size, size), || {
         Ok(timed(&world, &path, reference_spp, REFERENCE_SEED, threads)?.1.film)
     })?;

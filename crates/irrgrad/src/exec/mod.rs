@@ -87,7 +87,7 @@ pub fn camera_sample_of(world: &World, sampler: Sampler, joint: bool, sample: Pi
     let index = pixel.index(world.camera.width());
     let mut stream = sampler.stream(index as u64, s as u64);
     let offset = if joint { stream.pixel2(spp, index) } else { stream.stratified2(spp, index) };
-    (pixel.corner() + offset, stream)
+    (pixel.corner() + world.pixel_filter.offset(offset), stream)
 }
 
 /// Box-filtered buffers of a pixel run: `layers[0]` is the image.

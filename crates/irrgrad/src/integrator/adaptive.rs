@@ -390,7 +390,7 @@ pub fn outline_correction(tracer: &mut Tracer, sampler: Sampler, sample: Outline
     for first in (0..set.len()).step_by(8) {
         let n = (set.len() - first).min(8);
         for (k, ray) in rays.iter_mut().take(n as usize).enumerate() {
-            *ray = world.camera.ray(base + set.point(first + k as u32));
+            *ray = world.camera.ray(base + world.pixel_filter.offset(set.point(first + k as u32)));
         }
         tracer.seen_emission8(&rays[..n as usize]).iter().take(n as usize).for_each(|e| sum += *e);
     }

@@ -4,8 +4,8 @@ use super::{AreaEmission, CameraDesc, Geometry, InstanceDesc, LightDesc, SceneDe
 use glam::Vec3;
 use irrgrad_math::fingerprint::{Fingerprint, Fnv64};
 
-/// Fingerprint of a scene description: counts, per-shape bounds, materials, emission, lights
-/// and instance transforms (not every vertex: cheap for huge meshes, and a cache made for a
+/// Fingerprint of a scene description: counts, per-shape bounds, materials, emission, lights,
+/// the pixel filter and instance transforms (not every vertex: cheap for huge meshes, and a cache made for a
 /// scene whose geometry changed without changing any of these is not detected).
 pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
     let mut h = Fnv64::default();
@@ -39,6 +39,11 @@ pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
         h.of(&m.reflectance).of(&m.bsdf);
     }
     h.of(&desc.lights);
+    // A filter other than the one-pixel box changes every pixel (and leaves the fingerprints of
+    // scenes without one as they were).
+    if !desc.film.filter.is_pixel_box() {
+        h.str(&desc.film.filter.describe());
+    }
     h.finish()
 }
 

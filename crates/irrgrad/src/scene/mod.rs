@@ -24,6 +24,7 @@ pub use irrgrad_math::crop::CropRequest;
 pub use irrgrad_math::message::{clip, ECHO_MAX_CHARS};
 pub use irrgrad_math::params::{Param, ParamList, ParamValue};
 
+pub use crate::pixel_filter::FilterDesc;
 use crate::texture::{Image, Texture};
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use std::path::{Path, PathBuf};
@@ -234,11 +235,14 @@ pub struct FilmDesc {
     pub filename: Option<String>,
     /// Part of the image to render (`cropwindow` / `pixelbounds`), `None` = all of it.
     pub crop: Option<CropRequest>,
+    /// The reconstruction filter the scene names (`PixelFilter`, `rfilter`); the one-pixel
+    /// box when it names none.
+    pub filter: FilterDesc,
 }
 
 impl Default for FilmDesc {
     fn default() -> Self {
-        FilmDesc { width: 640, height: 480, filename: None, crop: None }
+        FilmDesc { width: 640, height: 480, filename: None, crop: None, filter: FilterDesc::default() }
     }
 }
 
@@ -655,7 +659,7 @@ pub fn mesh_scene(path: &Path, mesh: TriangleMesh) -> SceneDescription {
     SceneDescription {
         source: path.to_path_buf(),
         camera: CameraDesc { world_from_camera, fov_degrees: 45.0, ..Default::default() },
-        film: FilmDesc { width: 512, height: 512, filename: None, crop: None },
+        film: FilmDesc { width: 512, height: 512, ..FilmDesc::default() },
         materials: vec![Material::default()],
         shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }],
         lights: vec![

@@ -3,7 +3,7 @@
 use super::params::{self, Want};
 use super::{syntax, SceneBuilder};
 use crate::scene::entity::{CameraEntity, IntegratorEntity, OptionEntity, ParamSet};
-use crate::scene::{CropRequest, IntegratorDesc, SceneError};
+use crate::scene::{CropRequest, FilterDesc, IntegratorDesc, SceneError};
 
 impl SceneBuilder {
     /// `Camera`: a pinhole at the inverse of `camera_from_world` (pbrt's camera space), with the
@@ -17,6 +17,13 @@ impl SceneBuilder {
     pub fn film(&mut self, e: OptionEntity) -> Result<(), SceneError> {
         let loc = e.location.to_string();
         self.make_film(&e.params, &loc).map_err(|m| syntax(&e.location, m))
+    }
+
+    /// `PixelFilter`: box, gaussian and triangle are sampled as they are
+    /// ([`crate::pixel_filter`]); others warn and render with the one-pixel box.
+    pub fn pixel_filter(&mut self, e: OptionEntity) -> Result<(), SceneError> {
+        let loc = e.location.to_string();
+        self.make_pixel_filter(&e.kind, &e.params, &loc).map_err(|m| syntax(&e.location, m))
     }
 
     /// `Sampler`: the pixel samples.
@@ -113,6 +120,57 @@ impl SceneBuilder {
         film.height = height;
         film.filename = p.string("filename").map(str::to_string);
         film.crop = crop;
+        Ok(())
+    }
+
+    /// The filter of a `PixelFilter` directive: radii from pbrt-v4's `xradius`/`yradius` or
+    /// pbrt-v2/v3's `xwidth`/`ywidth` (the same half-widths), the Gaussian's width from v4's
+    /// `sigma` or v3's `alpha` (e^(−αx²), so σ = 1/√(2α)). Defaults as pbrt's: box ½; triangle
+    /// 2; gaussian radius 1.5 and σ ½ in v4, radius 2 and α 2 (σ ½) before.
+    fn make_pixel_filter(&mut self, kind: &str, p: &ParamSet, loc: &str) -> Result<(), String> {
+        let what = format!("PixelFilter \"{}\"", crate::scene::clip(kind.as_bytes()));
+        let default_radius = match kind {
+            "box" => 0.5,
+            "triangle" => 2.0,
+            "gaussian" if self.is_pbrt_v4() => 1.5,
+            "gaussian" => 2.0,
+            _ => {
+                self.scene.warnings.push(format!("{loc}: {what}: irrgrad filters with a box"));
+                self.scene.film.filter = FilterDesc::default();
+                return Ok(());
+            }
+        };
+        let mut spec =
+            vec![("xradius", Want::Num), ("yradius", Want::Num), ("xwidth", Want::Num), ("ywidth", Want::Num)];
+        if kind == "gaussian" {
+            spec.extend([("sigma", Want::Num), ("alpha", Want::Num)]);
+        }
+        params::check(p, &spec, &what, loc, &mut self.scene.warnings)?;
+        let positive = |key: &str, default: f64| -> Result<f32, String> {
+            match p.float(key) {
+                None => Ok(default as f32),
+                Some(v) if (1e-3..=1e4).contains(&v) => Ok(v as f32),
+                Some(v) => Err(format!("{what}: {key} {v} must be in [0.001, 10000]")),
+            }
+        };
+        let radius = |v4: &str, v3: &str| -> Result<f32, String> {
+            match p.float(v4) {
+                Some(_) => positive(v4, default_radius),
+                None => positive(v3, default_radius),
+            }
+        };
+        let radius = glam::Vec2::new(radius("xradius", "xwidth")?, radius("yradius", "ywidth")?);
+        self.scene.film.filter = match kind {
+            "box" => FilterDesc::Box { radius },
+            "triangle" => FilterDesc::Tent { radius },
+            _ => {
+                let sigma = match p.float("sigma") {
+                    Some(_) => positive("sigma", 0.5)?,
+                    None => (1.0 / (2.0 * positive("alpha", 2.0)? as f64).sqrt()) as f32,
+                };
+                FilterDesc::Gaussian { radius, sigma }
+            }
+        };
         Ok(())
     }
 

@@ -440,17 +440,53 @@ impl<'a> Builder<'a> {
         }
         self.out.film(OptionEntity { kind: "hdrfilm".into(), params: ParamSet::new(params), location: l })?;
         for filter in p.objects("rfilter") {
-            let kind = filter.attr("type").unwrap_or_default();
-            if kind != "box" {
-                let text = format!(
-                    "{}: reconstruction filter \"{}\": irrgrad filters with a box",
-                    filter.location,
-                    clip(kind.as_bytes())
-                );
-                self.warn_once("rfilter", text);
-            }
+            self.rfilter(filter)?;
         }
         self.report_unused(&p);
+        Ok(())
+    }
+
+    /// `<rfilter>`: `box` (radius ½), `gaussian` (`stddev`, ½; radius 4σ as in Mitsuba) and
+    /// `tent` (`radius`, 1) become the film's filter, sampled as they are
+    /// ([`crate::pixel_filter`]); other filters are warned about and render with the box.
+    fn rfilter(&mut self, el: &'a Element) -> Result<(), SceneError> {
+        let f = self.props(el)?;
+        let l = at(f.location());
+        let positive = |name: &str, default: f64| -> Result<f64, SceneError> {
+            match f.float(name)?.unwrap_or(default) {
+                v if (1e-3..=1e3).contains(&v) => Ok(v),
+                v => Err(f.location_of(name).error(format!("{}: {name} {v} must be in [0.001, 1000]", f.what()))),
+            }
+        };
+        let (kind, params) = match f.plugin {
+            "box" => ("box", vec![]),
+            "gaussian" => {
+                let sigma = positive("stddev", 0.5)?;
+                (
+                    "gaussian",
+                    vec![
+                        float("sigma", sigma, &l),
+                        float("xradius", 4.0 * sigma, &l),
+                        float("yradius", 4.0 * sigma, &l),
+                    ],
+                )
+            }
+            "tent" => {
+                let r = positive("radius", 1.0)?;
+                ("triangle", vec![float("xradius", r, &l), float("yradius", r, &l)])
+            }
+            other => {
+                let text = format!(
+                    "{}: reconstruction filter \"{}\": irrgrad filters with a box",
+                    f.location(),
+                    clip(other.as_bytes())
+                );
+                self.warn_once("rfilter", text);
+                return Ok(());
+            }
+        };
+        self.out.pixel_filter(OptionEntity { kind: kind.into(), params: ParamSet::new(params), location: l })?;
+        self.report_unused(&f);
         Ok(())
     }
 

@@ -229,11 +229,7 @@ impl Loader {
             }
             "Film" => self.builder.film(OptionEntity { kind, params, location })?,
             "Sampler" => self.builder.sampler(OptionEntity { kind, params, location })?,
-            // Every camera sample is weighted alike over its own pixel (a one-pixel box).
-            "PixelFilter" if kind != "box" => {
-                let loc = f.loc(line);
-                self.warnings_push(format!("{loc}: PixelFilter \"{kind}\": irrgrad filters with a box"));
-            }
+            "PixelFilter" => self.builder.pixel_filter(OptionEntity { kind, params, location })?,
             "Integrator" | "SurfaceIntegrator" => {
                 let dialect = if name == "SurfaceIntegrator" { Dialect::V2 } else { Dialect::V3 };
                 self.builder.integrator(IntegratorEntity { kind, params, dialect, location });

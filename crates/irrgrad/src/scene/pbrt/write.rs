@@ -8,7 +8,8 @@
 use crate::bsdf::Bsdf;
 use crate::film::{Film, OutputError};
 use crate::scene::{
-    CameraDesc, Dialect, FovAxis, Geometry, LightDesc, Material, SceneDescription, Shape, SpotFalloff, TriangleMesh,
+    CameraDesc, Dialect, FilterDesc, FovAxis, Geometry, LightDesc, Material, SceneDescription, Shape, SpotFalloff,
+    TriangleMesh,
 };
 use crate::texture::{Image, Texture, UvMapping};
 use glam::{Mat4, Vec3};
@@ -103,6 +104,16 @@ impl Writer {
             None => {}
         }
         let _ = writeln!(t, "{film_line}");
+        // Always named: pbrt-v4's own default is a Gaussian.
+        let radii = |r: glam::Vec2| format!("\"float xradius\" [{}] \"float yradius\" [{}]", r.x, r.y);
+        let filter = match film.filter {
+            FilterDesc::Box { radius } => format!("\"box\" {}", radii(radius)),
+            FilterDesc::Tent { radius } => format!("\"triangle\" {}", radii(radius)),
+            FilterDesc::Gaussian { radius, sigma } => {
+                format!("\"gaussian\" {} \"float sigma\" [{sigma}]", radii(radius))
+            }
+        };
+        let _ = writeln!(t, "PixelFilter {filter}");
         if let Some(spp) = desc.pixel_samples {
             let _ = writeln!(t, "Sampler \"zsobol\" \"integer pixelsamples\" [{spp}]");
         }
