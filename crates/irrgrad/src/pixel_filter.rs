@@ -51,6 +51,9 @@ impl FilterDesc {
 /// Nodes of a Gaussian's tabulated distribution along one axis.
 const TABLE_NODES: usize = 513;
 
+/// Buckets of u in a table's guide (a power of two, so k / `GUIDE_BUCKETS` is exact).
+const GUIDE_BUCKETS: usize = 256;
+
 /// How one axis draws an offset from the pixel's centre.
 #[derive(Clone, Debug)]
 enum Axis {
@@ -61,11 +64,13 @@ enum Axis {
         radius: f32,
     },
     /// A density that is linear between the tabulated nodes of the filter (`values`, spread
-    /// evenly over [−radius, radius]), with its running integral `cumulative`.
+    /// evenly over [−radius, radius]), with its running integral `cumulative`; `guide[k]`, the
+    /// segment where u = k / [`GUIDE_BUCKETS`] falls, starts the search of every u above it.
     Table {
         radius: f64,
         values: Vec<f64>,
         cumulative: Vec<f64>,
+        guide: Vec<usize>,
     },
 }
 
@@ -81,7 +86,10 @@ impl Axis {
             let last = *cumulative.last().unwrap_or(&0.0);
             cumulative.push(last + 0.5 * step * (pair[0] + pair[1]));
         }
-        Axis::Table { radius: r, values, cumulative }
+        let total = cumulative[TABLE_NODES - 1];
+        let guide =
+            (0..=GUIDE_BUCKETS).map(|k| segment(&cumulative, k as f64 / GUIDE_BUCKETS as f64 * total, 0)).collect();
+        Axis::Table { radius: r, values, cumulative, guide }
     }
 
     /// The offset from the pixel's centre drawn from `u` ∈ [0, 1).
@@ -96,11 +104,11 @@ impl Axis {
                     radius * (1.0 - (2.0 - 2.0 * u).max(0.0).sqrt())
                 }
             }
-            Axis::Table { radius, values, cumulative } => {
+            Axis::Table { radius, values, cumulative, guide } => {
                 let total = cumulative[cumulative.len() - 1];
                 let target = u as f64 * total;
-                // The last node whose running integral is at most the target.
-                let i = cumulative.partition_point(|&c| c <= target).clamp(1, values.len() - 1) - 1;
+                let bucket = ((u as f64 * GUIDE_BUCKETS as f64) as usize).min(GUIDE_BUCKETS);
+                let i = segment(cumulative, target, guide[bucket]);
                 let step = 2.0 * radius / (values.len() - 1) as f64;
                 // Inside the segment the density is f_i + (f_{i+1} − f_i)·s/step; its integral
                 // from 0 to s, f_i·s + a·s² with a = (f_{i+1} − f_i)/(2·step), is the rest.
@@ -112,6 +120,18 @@ impl Axis {
             }
         }
     }
+}
+
+/// The segment of a running integral `cumulative` that holds `target`: its last node at or
+/// below it (the first segment, or the last, beyond the ends), searched up from `from`, a
+/// segment at or below the answer.
+fn segment(cumulative: &[f64], target: f64, from: usize) -> usize {
+    let last = cumulative.len() - 2;
+    let mut i = from.min(last);
+    while i < last && cumulative[i + 1] <= target {
+        i += 1;
+    }
+    i
 }
 
 /// A pixel filter ready to draw sample positions ([`PixelFilter::offset`]).
@@ -219,6 +239,20 @@ mod tests {
         let moment = drawn.iter().map(|x| x * x).sum::<f64>() / drawn.len() as f64;
         let g = |x: f64| ((-x * x / 0.5).exp() - (-1.5f64 * 1.5 / 0.5).exp()).max(0.0);
         assert!((moment / second_moment(g, 1.5) - 1.0).abs() > 0.02);
+    }
+
+    /// The guided search finds the segment a binary search finds, for every u.
+    #[test]
+    fn the_guide_finds_the_segment_a_binary_search_finds() {
+        let Axis::Table { cumulative, guide, .. } = Axis::gaussian(1.5, 0.5) else { panic!("a table") };
+        let total = cumulative[cumulative.len() - 1];
+        for i in 0..100_000 {
+            let u = i as f32 / 100_000.0;
+            let target = u as f64 * total;
+            let bucket = ((u as f64 * GUIDE_BUCKETS as f64) as usize).min(GUIDE_BUCKETS);
+            let binary = cumulative.partition_point(|&c| c <= target).clamp(1, cumulative.len() - 1) - 1;
+            assert_eq!(segment(&cumulative, target, guide[bucket]), binary, "u {u}");
+        }
     }
 
     #[test]
