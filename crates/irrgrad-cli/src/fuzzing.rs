@@ -11,7 +11,18 @@ pub const PBRT_SOURCE: &str = "/nonexistent-irrgrad-fuzz/scene.pbrt";
 pub fn pbrt_parse(data: &[u8]) -> Result<(), String> {
     let desc = irrgrad::scene::pbrt::parse_bytes_no_files(data, Path::new(PBRT_SOURCE)).map_err(|e| e.to_string())?;
     let _ = desc.triangle_count();
+    draw_filter_offsets(&desc);
     irrgrad::scene::pbrt::check_renderable(&desc).map_err(|e| e.to_string())
+}
+
+/// Builds the scene's pixel filter and draws offsets across [0, 1)²: any filter a loader
+/// accepts must give finite offsets within its radius (a panic is a finding).
+fn draw_filter_offsets(desc: &irrgrad::scene::SceneDescription) {
+    let filter = irrgrad::pixel_filter::PixelFilter::new(&desc.film.filter);
+    for u in [0.0, 1e-7, 0.25, 0.5, 0.75, 0.999_999_9] {
+        let offset = filter.offset(glam::Vec2::splat(u));
+        assert!(offset.is_finite(), "{:?} drew {offset} from {u}", desc.film.filter);
+    }
 }
 
 /// The source path Mitsuba XML is parsed as (file access is off: includes, meshes and bitmaps
@@ -23,6 +34,7 @@ pub fn mitsuba_xml(data: &[u8]) -> Result<(), String> {
     let desc =
         irrgrad::scene::mitsuba::parse_bytes_no_files(data, Path::new(MITSUBA_SOURCE)).map_err(|e| e.to_string())?;
     let _ = desc.triangle_count();
+    draw_filter_offsets(&desc);
     irrgrad::scene::mitsuba::check_renderable(&desc).map_err(|e| e.to_string())
 }
 
