@@ -14,6 +14,7 @@ const SCENE: &str = r#"LookAt 0 1 4  0 0.8 0  0 1 0
 Camera "perspective" "float fov" [40]
 Film "rgb" "integer xresolution" [48] "integer yresolution" [32]
 Sampler "zsobol" "integer pixelsamples" [4]
+PixelFilter "gaussian" "float xradius" [1.25] "float sigma" [0.4]
 Integrator "path" "integer maxdepth" [4]
 WorldBegin
 LightSource "point" "point3 from" [0.5 1.8 0.5] "rgb I" [2 2 2]
@@ -104,6 +105,12 @@ fn a_converted_scene_renders_as_the_original() {
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.contains("Shape \"plymesh\"") && text.contains("\"imagemap\"") && text.contains("ObjectInstance"));
     assert!(!text.contains("trianglemesh"), "meshes must go to PLY files");
+    assert!(
+        text.contains(
+            "PixelFilter \"gaussian\" \"float xradius\" [1.25] \"float yradius\" [1.5] \"float sigma\" [0.4]"
+        ),
+        "{text}"
+    );
     let original = render(&scene, &dir.path().join("original.exr"));
     let converted = render(&out, &dir.path().join("converted.exr"));
     // Equal but for the camera matrix inverted twice (last-bit differences).
