@@ -119,10 +119,5 @@ fn a_filtered_image_is_the_same_for_any_thread_count_and_any_tile() {
     assert_eq!(one.pixels, two.pixels);
     let tile = PixelBounds { x0: 13, x1: 19, y0: 1, y1: 3 };
     let part = DirectIntegrator.render(&world, &opts(2, Some(tile))).expect("render").film;
-    for y in tile.y0..tile.y1 {
-        for x in tile.x0..tile.x1 {
-            let i = ((y - tile.y0) * tile.width() + x - tile.x0) as usize;
-            assert_eq!(part.pixels[i], one.pixels[(y * WIDTH + x) as usize], "pixel ({x}, {y})");
-        }
-    }
+    assert_tile_matches(&part.pixels, &one.pixels, tile, WIDTH);
 }

@@ -154,3 +154,14 @@ pub fn shared_scenes() -> Option<std::path::PathBuf> {
         None
     }
 }
+
+/// Checks that `part`, a render of `tile`, holds the pixels of `full`, the whole image of
+/// width `width`, byte for byte.
+pub fn assert_tile_matches(part: &[Vec3], full: &[Vec3], tile: irrgrad::tile::PixelBounds, width: u32) {
+    for y in tile.y0..tile.y1 {
+        for x in tile.x0..tile.x1 {
+            let i = ((y - tile.y0) * tile.width() + x - tile.x0) as usize;
+            assert_eq!(part[i], full[(y * width + x) as usize], "pixel ({x}, {y})");
+        }
+    }
+}
