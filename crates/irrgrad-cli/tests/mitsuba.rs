@@ -491,8 +491,9 @@ fn sensor_film_and_integrators_keep_mitsubas_meaning() {
 }
 
 /// `<rfilter>`: `gaussian` (its `stddev`, radius 4σ as in Mitsuba), `tent` (`radius`) and `box`
-/// become the film's filter; a filter with negative lobes warns once and renders with the box;
-/// a non-positive width is an error at its line.
+/// become the film's filter, and a film without one gets Mitsuba's default Gaussian; a filter
+/// with negative lobes warns once and renders with the box; a non-positive width is an error at
+/// its line.
 #[test]
 fn reconstruction_filters_keep_mitsubas_widths() {
     use irrgrad::scene::FilterDesc;
@@ -523,6 +524,14 @@ fn reconstruction_filters_keep_mitsubas_widths() {
         (FilterDesc::Tent { radius: splat(1.5) }, vec![])
     );
     assert_eq!(filter(r#"<rfilter type="box"/>"#), (FilterDesc::default(), vec![]));
+    // No <rfilter>: Mitsuba's default Gaussian, with a film and without one.
+    assert_eq!(filter(""), (FilterDesc::Gaussian { radius: splat(2.0), sigma: 0.5 }, vec![]));
+    std::fs::write(
+        &path,
+        "<scene version=\"3.0.0\"><sensor type=\"perspective\"/><emitter type=\"constant\"/><shape type=\"rectangle\"/></scene>",
+    )
+    .unwrap();
+    assert_eq!(scene::load(&path).unwrap().film.filter, FilterDesc::Gaussian { radius: splat(2.0), sigma: 0.5 });
     let (mitchell, warnings) = filter(r#"<rfilter type="mitchell"/>"#);
     assert_eq!(mitchell, FilterDesc::default());
     assert!(warnings.len() == 1 && warnings[0].contains("f.xml:2") && warnings[0].contains("mitchell"), "{warnings:?}");

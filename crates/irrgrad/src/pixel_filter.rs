@@ -23,7 +23,8 @@ pub enum FilterDesc {
 }
 
 impl Default for FilterDesc {
-    /// The one-pixel box (pbrt-v3's default; a scene that names no filter gets it).
+    /// The one-pixel box (pbrt-v3's default, and that of OBJ, PLY and glTF scenes; pbrt-v4 and
+    /// Mitsuba files that name no filter get their renderers' Gaussian instead).
     fn default() -> Self {
         FilterDesc::Box { radius: Vec2::splat(0.5) }
     }

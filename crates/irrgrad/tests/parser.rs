@@ -251,7 +251,8 @@ fn unknown_directives_and_parameters_warn_and_continue() {
 }
 
 /// `PixelFilter` box, gaussian and triangle are read with pbrt-v2/v3's and v4's parameter
-/// names and defaults; other filters are warned about at their line and render with the box.
+/// names and defaults, and a file that names none gets its version's default; other filters
+/// are warned about at their line and render with the box.
 #[test]
 fn pixel_filters_are_read_with_each_versions_names_and_defaults() {
     use irrgrad::scene::FilterDesc;
@@ -279,7 +280,10 @@ fn pixel_filters_are_read_with_each_versions_names_and_defaults() {
         FilterDesc::Box { radius: glam::Vec2::new(1.0, 0.5) }
     );
     assert_eq!(filter("PixelFilter \"box\""), FilterDesc::default());
+    // Without a PixelFilter: pbrt-v3's default box, pbrt-v4's default Gaussian.
     assert_eq!(parse(&format!("WorldBegin\n{TRI}")).film.filter, FilterDesc::default());
+    assert_eq!(parse(&format!("Film \"rgb\"\nWorldBegin\n{TRI}")).film.filter, gauss(1.5, 0.5));
+    assert_eq!(filter("Film \"rgb\"\nPixelFilter \"box\""), FilterDesc::default());
     let s = parse(&format!("PixelFilter \"mitchell\" \"float B\" 0.3\nWorldBegin\n{TRI}"));
     assert_eq!(s.film.filter, FilterDesc::default());
     assert!(

@@ -28,7 +28,9 @@ use super::entity::{
     AreaLightEntity, AreaLightId, InstanceEntity, Location, MaterialEntity, MaterialId, ObjectEntity, ObjectId,
     TextureEntity,
 };
-use super::{AreaEmission, InstanceDesc, LightDesc, Material, ObjectDesc, SceneDescription, SceneError, SpotFalloff};
+use super::{
+    AreaEmission, FilterDesc, InstanceDesc, LightDesc, Material, ObjectDesc, SceneDescription, SceneError, SpotFalloff,
+};
 use crate::texture::{Image, Texture};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -74,8 +76,11 @@ pub struct SceneBuilder {
     named_materials: HashMap<String, usize>,
     /// Keys of warnings given once (one per approximated material type, ...).
     warned: HashSet<String>,
-    /// pbrt-v4 spellings seen: v4 defaults apply (spot lights fall off by smoothstep).
+    /// pbrt-v4 spellings seen: v4 defaults apply (spot lights fall off by smoothstep, the pixel
+    /// filter is a Gaussian).
     v4: bool,
+    /// Whether the scene named its pixel filter (`PixelFilter`, `<rfilter>`).
+    filter_named: bool,
     files: bool,
     max_texels: u64,
     /// Objects begun, by [`ObjectId`]: `Some` while open.
@@ -102,6 +107,7 @@ impl SceneBuilder {
             named_materials: HashMap::new(),
             warned: HashSet::new(),
             v4: false,
+            filter_named: false,
             files: options.files,
             max_texels: options.max_texels,
             open_objects: Vec::new(),
@@ -130,7 +136,8 @@ impl SceneBuilder {
         self.v4
     }
 
-    /// The scene: warnings capped at [`MAX_WARNINGS`], v4's spot falloff where v4 was seen.
+    /// The scene: warnings capped at [`MAX_WARNINGS`]; where v4 was seen, v4's spot falloff
+    /// and, unless the file names one, v4's pixel filter (a Gaussian of radius 1.5, σ ½).
     /// Objects never ended are dropped (the parser warns).
     pub fn finish(mut self) -> SceneDescription {
         cap_warnings(&mut self.scene.warnings);
@@ -139,6 +146,9 @@ impl SceneBuilder {
                 if let LightDesc::Spot { falloff, .. } = light {
                     *falloff = SpotFalloff::Smoothstep;
                 }
+            }
+            if !self.filter_named {
+                self.scene.film.filter = FilterDesc::Gaussian { radius: glam::Vec2::splat(1.5), sigma: 0.5 };
             }
         }
         self.scene

@@ -22,6 +22,7 @@ impl SceneBuilder {
     /// `PixelFilter`: box, gaussian and triangle are sampled as they are
     /// ([`crate::pixel_filter`]); others warn and render with the one-pixel box.
     pub fn pixel_filter(&mut self, e: OptionEntity) -> Result<(), SceneError> {
+        self.filter_named = true;
         let loc = e.location.to_string();
         self.make_pixel_filter(&e.kind, &e.params, &loc).map_err(|m| syntax(&e.location, m))
     }

@@ -375,7 +375,8 @@ impl<'a> Builder<'a> {
             self.film(film)?;
         } else {
             let params = ParamSet::new(vec![float("xresolution", 768.0, &l), float("yresolution", 576.0, &l)]);
-            self.out.film(OptionEntity { kind: "hdrfilm".into(), params, location: l })?;
+            self.out.film(OptionEntity { kind: "hdrfilm".into(), params, location: l.clone() })?;
+            self.default_rfilter(l)?;
         }
         if let Some(&sampler) = p.objects("sampler").last() {
             let s = self.props(sampler)?;
@@ -439,11 +440,21 @@ impl<'a> Builder<'a> {
             params.push(param("integer", "pixelbounds", ParamValue::Numbers(bounds), &l));
         }
         self.out.film(OptionEntity { kind: "hdrfilm".into(), params: ParamSet::new(params), location: l })?;
-        for filter in p.objects("rfilter") {
+        let filters = p.objects("rfilter");
+        for &filter in &filters {
             self.rfilter(filter)?;
+        }
+        if filters.is_empty() {
+            self.default_rfilter(at(p.location()))?;
         }
         self.report_unused(&p);
         Ok(())
+    }
+
+    /// A film without `<rfilter>`: Mitsuba's default, a Gaussian of σ ½ (radius 2).
+    fn default_rfilter(&mut self, l: entity::Location) -> Result<(), SceneError> {
+        let params = vec![float("sigma", 0.5, &l), float("xradius", 2.0, &l), float("yradius", 2.0, &l)];
+        self.out.pixel_filter(OptionEntity { kind: "gaussian".into(), params: ParamSet::new(params), location: l })
     }
 
     /// `<rfilter>`: `box` (radius ½), `gaussian` (`stddev`, ½; radius 4σ as in Mitsuba) and
