@@ -270,6 +270,11 @@ fn pixel_filters_are_read_with_each_versions_names_and_defaults() {
     );
     // pbrt-v4 (a v4 film first): radius 1.5, σ ½.
     assert_eq!(filter("Film \"rgb\"\nPixelFilter \"gaussian\""), gauss(1.5, 0.5));
+    // The version may show after the filter: the default radius follows the whole file.
+    assert_eq!(
+        filter("PixelFilter \"gaussian\" \"float ywidth\" 1\nFilm \"rgb\""),
+        FilterDesc::Gaussian { radius: glam::Vec2::new(1.5, 1.0), sigma: 0.5 }
+    );
     assert_eq!(
         filter("PixelFilter \"gaussian\" \"float xradius\" 3 \"float yradius\" 3 \"float sigma\" 1"),
         gauss(3.0, 1.0)

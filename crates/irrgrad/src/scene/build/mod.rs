@@ -81,6 +81,10 @@ pub struct SceneBuilder {
     v4: bool,
     /// Whether the scene named its pixel filter (`PixelFilter`, `<rfilter>`).
     filter_named: bool,
+    /// The axes (x, y) of a named Gaussian whose radius took the default, which differs
+    /// between pbrt-v3 (2) and v4 (1.5): settled in [`SceneBuilder::finish`], once the whole
+    /// file has shown its version.
+    gaussian_default_radius: (bool, bool),
     files: bool,
     max_texels: u64,
     /// Objects begun, by [`ObjectId`]: `Some` while open.
@@ -90,6 +94,9 @@ pub struct SceneBuilder {
     /// Area lights by [`AreaLightId`].
     area_lights: Vec<AreaEmission>,
 }
+
+/// pbrt-v4's default radius of the Gaussian pixel filter (pbrt-v3's is 2).
+const PBRT_V4_GAUSSIAN_RADIUS: f32 = 1.5;
 
 impl SceneBuilder {
     /// A builder for the scene read from `source`; it starts with the default matte material.
@@ -108,6 +115,7 @@ impl SceneBuilder {
             warned: HashSet::new(),
             v4: false,
             filter_named: false,
+            gaussian_default_radius: (false, false),
             files: options.files,
             max_texels: options.max_texels,
             open_objects: Vec::new(),
@@ -148,7 +156,17 @@ impl SceneBuilder {
                 }
             }
             if !self.filter_named {
-                self.scene.film.filter = FilterDesc::Gaussian { radius: glam::Vec2::splat(1.5), sigma: 0.5 };
+                self.scene.film.filter =
+                    FilterDesc::Gaussian { radius: glam::Vec2::splat(PBRT_V4_GAUSSIAN_RADIUS), sigma: 0.5 };
+            }
+            if let FilterDesc::Gaussian { radius, .. } = &mut self.scene.film.filter {
+                let (x, y) = self.gaussian_default_radius;
+                if x {
+                    radius.x = PBRT_V4_GAUSSIAN_RADIUS;
+                }
+                if y {
+                    radius.y = PBRT_V4_GAUSSIAN_RADIUS;
+                }
             }
         }
         self.scene

@@ -127,14 +127,14 @@ impl SceneBuilder {
     /// The filter of a `PixelFilter` directive: radii from pbrt-v4's `xradius`/`yradius` or
     /// pbrt-v2/v3's `xwidth`/`ywidth` (the same half-widths), the Gaussian's width from v4's
     /// `sigma` or v3's `alpha` (e^(−αx²), so σ = 1/√(2α)). Defaults as pbrt's: box ½; triangle
-    /// 2; gaussian radius 1.5 and σ ½ in v4, radius 2 and α 2 (σ ½) before.
+    /// 2; gaussian radius 1.5 and σ ½ in v4, radius 2 and α 2 (σ ½) before (the version is
+    /// known once the whole file is read: [`SceneBuilder::finish`]).
     fn make_pixel_filter(&mut self, kind: &str, p: &ParamSet, loc: &str) -> Result<(), String> {
         let what = format!("PixelFilter \"{}\"", crate::scene::clip(kind.as_bytes()));
+        // The Gaussian's default radius is v3's here; `finish` gives it v4's in a v4 file.
         let default_radius = match kind {
             "box" => 0.5,
-            "triangle" => 2.0,
-            "gaussian" if self.is_pbrt_v4() => 1.5,
-            "gaussian" => 2.0,
+            "triangle" | "gaussian" => 2.0,
             _ => {
                 self.scene.warnings.push(format!("{loc}: {what}: irrgrad filters with a box"));
                 self.scene.film.filter = FilterDesc::default();
@@ -161,6 +161,12 @@ impl SceneBuilder {
             }
         };
         let radius = glam::Vec2::new(radius("xradius", "xwidth")?, radius("yradius", "ywidth")?);
+        let defaulted = |v4: &str, v3: &str| p.float(v4).is_none() && p.float(v3).is_none();
+        self.gaussian_default_radius = if kind == "gaussian" {
+            (defaulted("xradius", "xwidth"), defaulted("yradius", "ywidth"))
+        } else {
+            (false, false)
+        };
         self.scene.film.filter = match kind {
             "box" => FilterDesc::Box { radius },
             "triangle" => FilterDesc::Tent { radius },
