@@ -192,12 +192,15 @@ pub fn make_integrator(
     for w in &created.warnings {
         warn(quiet, w);
     }
-    let notes = [
-        fewer_bounces_than_the_scene(desc, scene_kind, kind, &created, settings),
-        fewer_bounces_than_pbrt_v2s_cache(desc, kind.unwrap_or(scene_kind), &created, settings),
-    ];
-    for note in notes.iter().flatten() {
-        warn(quiet, note);
+    // With `--bounces` the user chose the depth: no note.
+    if !settings.iter().any(|(name, _)| name == "bounces") {
+        let notes = [
+            fewer_bounces_than_the_scene(desc, scene_kind, kind, &created),
+            fewer_bounces_than_pbrt_v2s_cache(desc, kind.unwrap_or(scene_kind), &created),
+        ];
+        for note in notes.iter().flatten() {
+            warn(quiet, note);
+        }
     }
     Ok(created)
 }
@@ -212,7 +215,6 @@ fn fewer_bounces_than_pbrt_v2s_cache(
     desc: &SceneDescription,
     chosen: IntegratorKind,
     created: &integrator::Created,
-    settings: &[(String, String)],
 ) -> Option<String> {
     let integrator = &desc.integrator;
     let said = ["maxindirectdepth", "bounces"].iter().any(|key| integrator.params.get(key).is_some());
@@ -220,7 +222,6 @@ fn fewer_bounces_than_pbrt_v2s_cache(
         || integrator.dialect != Dialect::V2
         || integrator.name != "irradiancecache"
         || said
-        || settings.iter().any(|(name, _)| name == "bounces")
     {
         return None;
     }
@@ -241,13 +242,9 @@ fn fewer_bounces_than_the_scene(
     scene_kind: IntegratorKind,
     requested: Option<IntegratorKind>,
     created: &integrator::Created,
-    settings: &[(String, String)],
 ) -> Option<String> {
     let own_bounces = matches!(requested, Some(IntegratorKind::IrradianceCache | IntegratorKind::BruteForce));
     if scene_kind != IntegratorKind::Path || desc.integrator.name.is_empty() || !own_bounces {
-        return None;
-    }
-    if settings.iter().any(|(name, _)| name == "bounces") {
         return None;
     }
     let asked = integrator::create(IntegratorKind::Path, &desc.integrator, &[]).ok()?.integrator.bounces();

@@ -16,7 +16,7 @@ pub fn pbrt_parse(data: &[u8]) -> Result<(), String> {
 }
 
 /// Builds the scene's pixel filter and draws offsets across [0, 1)²: any filter a loader
-/// accepts must give finite offsets within its radius (a panic is a finding).
+/// accepts must give finite offsets (a panic is a finding).
 fn draw_filter_offsets(desc: &irrgrad::scene::SceneDescription) {
     let filter = irrgrad::pixel_filter::PixelFilter::new(&desc.film.filter);
     for u in [0.0, 1e-7, 0.25, 0.5, 0.75, 0.999_999_9] {

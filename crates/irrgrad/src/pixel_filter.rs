@@ -138,15 +138,10 @@ fn segment(cumulative: &[f64], target: f64, from: usize) -> usize {
 /// A pixel filter ready to draw sample positions ([`PixelFilter::offset`]).
 #[derive(Clone, Debug)]
 pub struct PixelFilter {
-    desc: FilterDesc,
+    /// The one-pixel box: offsets pass through unchanged (decided once, not per sample).
+    pixel_box: bool,
     x: Axis,
     y: Axis,
-}
-
-impl Default for PixelFilter {
-    fn default() -> Self {
-        PixelFilter::new(&FilterDesc::default())
-    }
 }
 
 impl PixelFilter {
@@ -158,18 +153,14 @@ impl PixelFilter {
                 (Axis::gaussian(radius.x, sigma), Axis::gaussian(radius.y, sigma))
             }
         };
-        PixelFilter { desc: *desc, x, y }
-    }
-
-    pub fn desc(&self) -> &FilterDesc {
-        &self.desc
+        PixelFilter { pixel_box: desc.is_pixel_box(), x, y }
     }
 
     /// The raster offset from a pixel's top-left corner of the camera sample drawn from `u` ∈
     /// [0, 1)²: distributed as the filter about the pixel's centre; `u` itself for the
     /// one-pixel box. Stratified `u` stay stratified (each axis is a monotone map).
     pub fn offset(&self, u: Vec2) -> Vec2 {
-        if self.desc.is_pixel_box() {
+        if self.pixel_box {
             return u;
         }
         Vec2::new(0.5 + self.x.offset(u.x), 0.5 + self.y.offset(u.y))
@@ -200,7 +191,7 @@ mod tests {
 
     #[test]
     fn the_pixel_box_returns_its_offsets_unchanged() {
-        let f = PixelFilter::default();
+        let f = PixelFilter::new(&FilterDesc::default());
         for u in [Vec2::ZERO, Vec2::new(0.25, 0.75), Vec2::new(0.999_999, 0.1)] {
             assert_eq!(f.offset(u), u);
         }

@@ -235,8 +235,8 @@ pub struct FilmDesc {
     pub filename: Option<String>,
     /// Part of the image to render (`cropwindow` / `pixelbounds`), `None` = all of it.
     pub crop: Option<CropRequest>,
-    /// The reconstruction filter the scene names (`PixelFilter`, `rfilter`); the one-pixel
-    /// box when it names none.
+    /// The reconstruction filter the scene names (`PixelFilter`, `rfilter`); when it names
+    /// none, its format's default (pbrt-v4 and Mitsuba: a Gaussian; otherwise the one-pixel box).
     pub filter: FilterDesc,
 }
 
