@@ -28,6 +28,11 @@ impl Sphere {
         let d = ray.direction.as_dvec3();
         let r = self.radius as f64;
         let (a, b, c) = (d.dot(d), o.dot(d), o.dot(o) - r * r);
+        // From outside (c > 0) heading away (b > 0) both roots are negative (their product
+        // c/a > 0, their sum −2b/a < 0): no hit at t ≥ 0, without the square root and divisions.
+        if c > 0.0 && b > 0.0 && ray.tnear >= 0.0 {
+            return None;
+        }
         let disc = b * b - a * c;
         if disc < 0.0 || a <= 0.0 {
             return None;
