@@ -7,7 +7,9 @@ use glam::Vec3;
 use irrgrad::embree::{Coherence, Ray};
 use irrgrad::integrator::next_event::{camera_direct_lighting, direct_lighting};
 use irrgrad::integrator::pixel_state::PixelState;
-use irrgrad::light::{AreaLight, EmitterShape, Light, LightId, LightSamplerKind, LightSet, SAMPLE_ALL_LIGHTS_UP_TO};
+use irrgrad::light::{
+    AreaLight, EmitterShape, Light, LightChoice, LightId, LightSamplerKind, LightSet, SAMPLE_ALL_LIGHTS_UP_TO,
+};
 use irrgrad::scene::{AreaEmission, LightDesc, SpotFalloff};
 use irrgrad_math::sampler::{hash3, to_unit, Sampler, SamplerKind, Stream};
 use std::f32::consts::PI;
@@ -169,7 +171,8 @@ fn exhaustive_probabilities_sum_to_one_and_pmf_is_what_sample_chose_with() {
         let mut counts = vec![0u32; whole.len()];
         let mut rest_sum = 0.0f64;
         for k in 0..draws {
-            let (id, prob, rest) = set.sample_rest(p, n, (k as f32 + u(4, r, k)) / draws as f32).expect("a light");
+            let LightChoice { id, probability: prob, rest } =
+                set.sample_rest(p, n, (k as f32 + u(4, r, k)) / draws as f32).expect("a light");
             assert_eq!(prob, set.pmf(p, n, id), "receiver {r}: {id:?}");
             let rest = rest.expect("the exhaustive sampler rescales its number");
             assert!((0.0..1.0).contains(&rest));

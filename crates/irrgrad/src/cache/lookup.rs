@@ -55,7 +55,15 @@ impl LookupParams {
 }
 
 /// A record's part in a lookup: its id, Ward weight and extrapolated irradiance.
-type Contribution = (u32, f32, Vec3);
+#[derive(Clone, Copy, Debug)]
+struct Contribution {
+    /// The record's id (layered: an overlay's ids follow the cache's).
+    record: u32,
+    /// Ward's weight 1/ε (∞ for an exact hit).
+    weight: f32,
+    /// The record's irradiance extrapolated to the lookup by its gradients, clamped at 0.
+    irradiance: Vec3,
+}
 
 /// Reusable buffer of one lookup's contributions (no allocation per lookup).
 #[derive(Default)]
@@ -99,7 +107,7 @@ impl LookupScratch {
 
     /// The ids of those records, in the order the lookup met them.
     pub fn refused_records(&self) -> impl Iterator<Item = u32> + '_ {
-        self.bounded.iter().map(|b| b.0)
+        self.bounded.iter().map(|b| b.record)
     }
 }
 
@@ -196,18 +204,18 @@ impl Cache {
         if contributions.is_empty() {
             return None;
         }
-        contributions.sort_unstable_by_key(|c| c.0);
+        contributions.sort_unstable_by_key(|c| c.record);
         let count = contributions.len() as u32;
-        if let Some(exact) = contributions.iter().find(|c| c.1.is_infinite()) {
+        if let Some(exact) = contributions.iter().find(|c| c.weight.is_infinite()) {
             return Some(Interpolation {
-                irradiance: record(exact.0).irradiance,
+                irradiance: record(exact.record).irradiance,
                 records: count,
                 one_sidedness: 0.0,
                 bounded: is_bounded,
             });
         }
         let (mut sw, mut se, mut st) = (0.0f32, Vec3::ZERO, Vec3::ZERO);
-        for &(id, w, e) in contributions.iter() {
+        for &Contribution { record: id, weight: w, irradiance: e } in contributions.iter() {
             sw += w;
             se += w * e;
             // §6.3 item 4: unit tangent-plane direction to the record.
@@ -310,9 +318,9 @@ impl Cache {
         }
         let w = if error > 0.0 { 1.0 / error } else { f32::INFINITY };
         if spaced {
-            bounded.push((id + offset, w, e.max(Vec3::ZERO)));
+            bounded.push(Contribution { record: id + offset, weight: w, irradiance: e.max(Vec3::ZERO) });
         } else {
-            contributions.push((id + offset, w, e.max(Vec3::ZERO)));
+            contributions.push(Contribution { record: id + offset, weight: w, irradiance: e.max(Vec3::ZERO) });
         }
     }
 }

@@ -5,7 +5,7 @@
 //! four: [`FOUR_LIGHTS_FROM`]).
 use super::pixel_state::PixelState;
 use crate::light::pixel::Receiver;
-use crate::light::{Light, LightId, LightSample, LightSamplerKind};
+use crate::light::{Light, LightChoice, LightSample, LightSamplerKind};
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::Stream;
@@ -118,7 +118,7 @@ fn next_event(
         };
     }
     match lights.sample_rest(hit.position, hit.normal, u_pick) {
-        Some((id, probability, rest)) => {
+        Some(LightChoice { id, probability, rest }) => {
             let light = &lights.lights[id.light as usize];
             light_sample_radiance(tracer, hit, light, id.triangle, probability, joint_point(rest, u_point))
         }
@@ -169,7 +169,7 @@ fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &Surfa
     }
     // The `spread` lights' shadow rays leave one point: traced as one packet.
     let samples = points.iter().zip(&chosen).take(spread).filter_map(|(u, c)| {
-        let (id, probability, rest) = (*c)?;
+        let LightChoice { id, probability, rest } = (*c)?;
         let sample = lights.lights[id.light as usize].sample_part(id.triangle, hit.position, joint_point(rest, *u));
         Some((sample, probability * spread as f32))
     });
@@ -185,13 +185,8 @@ fn camera_chosen_lights(tracer: &mut Tracer, pixel: &mut PixelState, hit: &Surfa
 }
 
 /// The shadow-tested sample at the point `u` on the one light a camera hit `chosen`.
-fn one_light_radiance(
-    tracer: &mut Tracer,
-    hit: &SurfaceHit,
-    chosen: Option<(LightId, f32, Option<f32>)>,
-    u: Vec2,
-) -> Vec3 {
-    let Some((id, probability, rest)) = chosen else { return Vec3::ZERO };
+fn one_light_radiance(tracer: &mut Tracer, hit: &SurfaceHit, chosen: Option<LightChoice>, u: Vec2) -> Vec3 {
+    let Some(LightChoice { id, probability, rest }) = chosen else { return Vec3::ZERO };
     let light = &tracer.world.lights.lights[id.light as usize];
     light_sample_radiance(tracer, hit, light, id.triangle, probability, joint_point(rest, u))
 }

@@ -20,7 +20,7 @@ use super::next_event::{direct_lighting, joint_point, receiver_of, skip2};
 use super::pixel_state::PixelState;
 use crate::bsdf::BsdfSample;
 use crate::embree::{Coherence, Hit, Ray};
-use crate::light::{Light, LightId, LightSamplerKind};
+use crate::light::{Light, LightChoice, LightId, LightSamplerKind};
 use crate::world::{SurfaceHit, Tracer};
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::{cosine_hemisphere, Frame, Stream};
@@ -212,7 +212,7 @@ pub fn mis_direct_lighting(
     let world = tracer.world;
     let mut chosen = [None];
     pixel.lights.sample_rest_each(&world.lights, receiver_of(world, hit), &[u_pick], &mut chosen);
-    let Some((id, probability, rest)) = chosen[0] else {
+    let Some(LightChoice { id, probability, rest }) = chosen[0] else {
         return Vec3::ZERO;
     };
     mis_light_sample(tracer, hit, kd, id, probability, joint_point(rest, u_point))

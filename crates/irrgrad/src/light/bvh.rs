@@ -45,7 +45,7 @@
 //! two agree exactly (no allocation, up to `TRAIL` levels).
 use super::planar::{Planar, PlanarLane};
 use super::reach::Reach;
-use super::{EmitterShape, Light, LightId};
+use super::{EmitterShape, Light, LightChoice, LightId};
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -806,7 +806,7 @@ impl LightBvh {
     /// The walk of [`LightBvh::sample_rest`] with each node's children chosen by `weights`
     /// (a kept receiver's, [`LightBvh::kept_weights`]) instead of the hit's own importances;
     /// only for a tree that [`LightBvh::keeps`].
-    pub(super) fn sample_by(&self, mut u: f32, weights: &mut impl NodeWeightSource) -> Option<(LightId, f32, f32)> {
+    pub(super) fn sample_by(&self, mut u: f32, weights: &mut impl NodeWeightSource) -> Option<LightChoice> {
         if self.nodes.is_empty() {
             return None;
         }
@@ -986,19 +986,19 @@ impl LightBvh {
 
     /// One light (or triangle) for a receiver at `p` with normal `n` and its probability.
     pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32)> {
-        self.sample_rest(p, n, u).map(|(id, pmf, _)| (id, pmf))
+        self.sample_rest(p, n, u).map(|c| (c.id, c.probability))
     }
 
     /// [`LightBvh::sample`], and `u` rescaled to the interval of the choice, uniform in [0, 1)
-    /// and independent of it (it can drive the point on the light).
-    pub fn sample_rest(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32, f32)> {
+    /// and independent of it (it can drive the point on the light; always `Some` here).
+    pub fn sample_rest(&self, p: Vec3, n: Vec3, u: f32) -> Option<LightChoice> {
         let root = self.root(p, n);
         self.sample_from(&root, p, n, u)
     }
 
     /// [`LightBvh::sample_rest`] for each of `u` into `out`, the root's importances evaluated
     /// once.
-    pub fn sample_rest_each(&self, p: Vec3, n: Vec3, u: &[f32], out: &mut [Option<(LightId, f32, f32)>]) {
+    pub fn sample_rest_each(&self, p: Vec3, n: Vec3, u: &[f32], out: &mut [Option<LightChoice>]) {
         let root = self.root(p, n);
         for (o, &u) in out.iter_mut().zip(u) {
             *o = self.sample_from(&root, p, n, u);
@@ -1007,7 +1007,7 @@ impl LightBvh {
 
     /// The walk from the root, whose importances are `root`.
     #[inline]
-    fn sample_from(&self, root: &([f32; WIDTH], f32), p: Vec3, n: Vec3, mut u: f32) -> Option<(LightId, f32, f32)> {
+    fn sample_from(&self, root: &([f32; WIDTH], f32), p: Vec3, n: Vec3, mut u: f32) -> Option<LightChoice> {
         let (p_tree, p_each) = self.split_probabilities(root.1);
         if p_tree == 0.0 && p_each == 0.0 {
             return None;
@@ -1016,7 +1016,8 @@ impl LightBvh {
         if u < p_infinite {
             let i = ((u / p_infinite * self.infinite.len() as f32) as usize).min(self.infinite.len() - 1);
             let rest = (u / p_infinite * self.infinite.len() as f32 - i as f32).clamp(0.0, ONE_MINUS_EPSILON);
-            return Some((LightId { light: self.infinite[i], triangle: None }, p_each, rest));
+            let id = LightId { light: self.infinite[i], triangle: None };
+            return Some(LightChoice { id, probability: p_each, rest: Some(rest) });
         }
         u = ((u - p_infinite) / p_tree).min(ONE_MINUS_EPSILON);
         let mut pmf = p_tree;
@@ -1039,15 +1040,15 @@ impl LightBvh {
 
     /// A unit of `leaf` by power with `u` (its only one without drawing): the light, `pmf` times
     /// its share of the leaf, and the rest of `u`.
-    fn choose_in_leaf(&self, leaf: Leaf, pmf: f32, u: f32) -> Option<(LightId, f32, f32)> {
+    fn choose_in_leaf(&self, leaf: Leaf, pmf: f32, u: f32) -> Option<LightChoice> {
         let list = &self.leaf_units[leaf.first as usize..(leaf.first + leaf.count) as usize];
         if let [unit] = list {
-            return Some((self.units[*unit as usize], pmf, u));
+            return Some(LightChoice { id: self.units[*unit as usize], probability: pmf, rest: Some(u) });
         }
         let total: f32 = list.iter().map(|&k| self.unit_phi[k as usize]).sum();
         let (j, rest) = choose_by_weight(list.iter().map(|&k| self.unit_phi[k as usize]), total, u)?;
         let pick = list[j] as usize;
-        Some((self.units[pick], pmf * (self.unit_phi[pick] / total), rest))
+        Some(LightChoice { id: self.units[pick], probability: pmf * (self.unit_phi[pick] / total), rest: Some(rest) })
     }
 
     /// The probability that [`LightBvh::sample`] returns `id` (of `light`) for this receiver;
@@ -1204,9 +1205,10 @@ mod tests {
                 let mut each = [None; 3];
                 bvh.sample_rest_each(p, n, chunk, &mut each[..chunk.len()]);
                 for (&u, e) in chunk.iter().zip(&each) {
-                    let (id, prob, rest) = bvh.sample_rest(p, n, u).expect("a light");
-                    assert_eq!(*e, Some((id, prob, rest)));
-                    assert!((0.0..1.0).contains(&rest));
+                    let choice = bvh.sample_rest(p, n, u).expect("a light");
+                    assert_eq!(*e, Some(choice));
+                    let LightChoice { id, probability: prob, rest } = choice;
+                    assert!(rest.is_some_and(|rest| (0.0..1.0).contains(&rest)), "{rest:?}");
                     assert_eq!(prob, bvh.pmf(p, n, id, &lights[id.light as usize]), "receiver {r}, {id:?}");
                 }
             }

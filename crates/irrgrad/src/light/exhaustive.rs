@@ -26,7 +26,7 @@
 use super::bvh::{choose_by_weight, light_bounds, Importance, ONE_MINUS_EPSILON};
 use super::planar::{Planar, PlanarLane};
 use super::reach::Reach;
-use super::{EmitterShape, Light, LightId};
+use super::{EmitterShape, Light, LightChoice, LightId};
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -354,14 +354,14 @@ impl ExhaustiveSampler {
     /// One light for a receiver at `p` with normal `n` (`n = 0`: any orientation), its
     /// probability, and `u` rescaled to the light's interval (module doc); `None` where no
     /// light can reach the receiver.
-    pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32, f32)> {
+    pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<LightChoice> {
         self.with_importances(p, n, |weights, total| {
             if total <= 0.0 || !total.is_finite() {
                 return None;
             }
             let (k, rest) = choose_by_weight(weights.iter().copied(), total, u)?;
-            let wk = weights[k];
-            Some((LightId { light: self.light_of_slot[k], triangle: None }, wk / total, rest))
+            let id = LightId { light: self.light_of_slot[k], triangle: None };
+            Some(LightChoice { id, probability: weights[k] / total, rest: Some(rest) })
         })
     }
 
@@ -369,7 +369,7 @@ impl ExhaustiveSampler {
     /// (as long as `u`), and the largest light's share of the importance (0 where no light
     /// reaches): the caller may decide from it, a function of the receiver alone, how many
     /// of the choices to use.
-    pub fn sample_each(&self, p: Vec3, n: Vec3, u: &[f32], out: &mut [Option<(LightId, f32, f32)>]) -> f32 {
+    pub fn sample_each(&self, p: Vec3, n: Vec3, u: &[f32], out: &mut [Option<LightChoice>]) -> f32 {
         self.with_importances(p, n, |weights, total| {
             if total <= 0.0 || !total.is_finite() {
                 out.iter_mut().for_each(|o| *o = None);
@@ -402,7 +402,8 @@ impl ExhaustiveSampler {
                 let k = cumulative.partition_point(|&c| c <= target).min(last);
                 let (lo, wk) = (if k == 0 { 0.0 } else { cumulative[k - 1] }, weights[k]);
                 let rest = ((target - lo) / wk).clamp(0.0, ONE_MINUS_EPSILON);
-                *o = Some((LightId { light: self.light_of_slot[k], triangle: None }, wk / total, rest));
+                let id = LightId { light: self.light_of_slot[k], triangle: None };
+                *o = Some(LightChoice { id, probability: wk / total, rest: Some(rest) });
             }
             largest / total
         })

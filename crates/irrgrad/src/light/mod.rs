@@ -14,7 +14,7 @@ mod set;
 pub(crate) use reach::test_number;
 pub use rectangle::Parallelogram;
 pub use set::{
-    LightId, LightSamplerKind, LightSampling, LightSet, BVH_FROM_LIGHTS, BVH_FROM_LIGHTS_AT_FEW_SAMPLES,
+    LightChoice, LightId, LightSamplerKind, LightSampling, LightSet, BVH_FROM_LIGHTS, BVH_FROM_LIGHTS_AT_FEW_SAMPLES,
     CURVED_POWER_SHARE, CURVED_TRIANGLES_UP_TO, MANY_CAMERA_SAMPLES, SAMPLE_ALL_LIGHTS_UP_TO,
 };
 

@@ -31,7 +31,7 @@
 //! hit as before.
 use super::bvh::{choose_by_weight, LightBvh, NodeWeightSource, NodeWeights, ONE_MINUS_EPSILON};
 use super::reach::Reach;
-use super::{LightId, LightSamplerKind, LightSet};
+use super::{LightChoice, LightId, LightSamplerKind, LightSet};
 use glam::Vec3;
 
 /// Share of the smooth lights' probability kept for those a receiver's importances give
@@ -214,7 +214,7 @@ impl PixelLights {
         lights: &LightSet,
         receiver: Receiver,
         u: &[f32],
-        out: &mut [Option<(LightId, f32, Option<f32>)>],
+        out: &mut [Option<LightChoice>],
     ) -> f32 {
         let Receiver { position, normal, .. } = receiver;
         let Some(sampler) = Self::keeping(self.active, lights) else {
@@ -239,8 +239,7 @@ impl PixelLights {
             let (bvh, kept) = (lights.bvh(), &mut self.kept[slot]);
             let mut source = Keeping { memo: &mut kept.tree, at: &kept.receiver, reach: &kept.reach };
             for (o, &u) in out.iter_mut().zip(u) {
-                let choice = bvh.sample_by(u, &mut source);
-                *o = choice.map(|(id, p, rest)| (id, p, Some(rest)));
+                *o = bvh.sample_by(u, &mut source);
             }
             return 0.0;
         }
@@ -363,7 +362,7 @@ impl Kept {
 
     /// The light whose interval holds `target` (smooth lights first, by the kept running
     /// sums, then the local ones), with its probability and the number rescaled to its interval.
-    fn choose(&self, lights: &LightSet, local: &[f32], target: f32, total: f32) -> Option<(LightId, f32, Option<f32>)> {
+    fn choose(&self, lights: &LightSet, local: &[f32], target: f32, total: f32) -> Option<LightChoice> {
         let smooth_total = self.cumulative.last().copied().unwrap_or(0.0);
         let local_total = total - smooth_total;
         let (slot, w, rest) = if target < smooth_total || local.iter().all(|&w| w <= 0.0) {
@@ -375,7 +374,8 @@ impl Kept {
             let (j, rest) = choose_by_weight(local.iter().copied(), local_total, u)?;
             (self.smooth.len() + j, local[j], rest)
         };
-        Some((LightId { light: lights.exhaustive().light_of_slot(slot), triangle: None }, w / total, Some(rest)))
+        let id = LightId { light: lights.exhaustive().light_of_slot(slot), triangle: None };
+        Some(LightChoice { id, probability: w / total, rest: Some(rest) })
     }
 }
 
@@ -512,7 +512,7 @@ mod tests {
         let mut reported = [0.0f32; 14];
         for i in 0..n {
             pixel.sample_rest_each(&set, receiver, &[(i as f32 + 0.5) / n as f32], &mut out);
-            let (id, p, rest) = out[0].expect("a light");
+            let LightChoice { id, probability: p, rest } = out[0].expect("a light");
             assert!(p > 0.0 && (0.0..1.0).contains(&rest.unwrap()));
             counts[id.light as usize] += 1;
             reported[id.light as usize] = p;
@@ -535,7 +535,7 @@ mod tests {
         for surface in 8..8 + KEPT_RECEIVERS as u64 {
             pixel.sample_rest_each(&set, Receiver { surface_id: surface, ..receiver }, &[0.0], &mut out);
             let kept = surface < 7 + KEPT_RECEIVERS as u64;
-            assert_eq!(out[0].unwrap().0.light % 3 == 0, kept, "surface {surface}");
+            assert_eq!(out[0].unwrap().id.light % 3 == 0, kept, "surface {surface}");
         }
         assert_eq!((pixel.evaluated, pixel.reused), (1 + KEPT_RECEIVERS as u64, n - 1));
         // Each kept receiver serves its own surface.
@@ -573,7 +573,7 @@ mod tests {
         let mut counts = vec![0u32; units.len()];
         for i in 0..n {
             pixel.sample_rest_each(&set, receiver, &[(i as f32 + 0.5) / n as f32], &mut out);
-            let (id, p, rest) = out[0].expect("a light");
+            let LightChoice { id, probability: p, rest } = out[0].expect("a light");
             assert!(p > 0.0 && (0.0..1.0).contains(&rest.unwrap()));
             assert_eq!(pixel.pmf(&set, receiver, id), p, "{id:?}");
             counts[units.iter().position(|&u| u == id).unwrap()] += 1;

@@ -97,6 +97,18 @@ pub struct LightId {
     pub triangle: Option<u32>,
 }
 
+/// One draw of a light sampler: the light (or its triangle), the probability it was drawn with
+/// (what [`LightSet::pmf`] returns for it), and the uniform number rescaled to its interval
+/// where the sampler hands one back (the light BVH's and the exhaustive sampler's: uniform in
+/// [0, 1) and independent of the choice, so it can drive the point on the light; `None` for
+/// power, whose point keeps its own pair).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightChoice {
+    pub id: LightId,
+    pub probability: f32,
+    pub rest: Option<f32>,
+}
+
 /// All sampled lights and the choice among them: power-proportional (a table) or by the light
 /// BVH, whichever its `kind` says.
 #[derive(Clone, Debug, Default)]
@@ -218,22 +230,20 @@ impl LightSet {
     /// (`All` picks by power): its id and the probability it was picked with, which
     /// [`LightSet::pmf`] returns for the same id. `n = 0` drops the receiver's orientation.
     pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32)> {
-        self.sample_rest(p, n, u).map(|(id, probability, _)| (id, probability))
+        self.sample_rest(p, n, u).map(|c| (c.id, c.probability))
     }
 
-    /// [`LightSet::sample`], and `u` rescaled to the interval of the choice: uniform in [0, 1)
-    /// and independent of the choice, so it can drive the point on the light (the light BVH's
-    /// and the exhaustive sampler's; `None` for power, whose point keeps its own pair).
-    pub fn sample_rest(&self, p: Vec3, n: Vec3, u: f32) -> Option<(LightId, f32, Option<f32>)> {
+    /// [`LightSet::sample`], and `u` rescaled to the interval of the choice where the sampler
+    /// hands one back ([`LightChoice::rest`]).
+    pub fn sample_rest(&self, p: Vec3, n: Vec3, u: f32) -> Option<LightChoice> {
         match self.effective_kind() {
-            LightSamplerKind::Bvh | LightSamplerKind::Auto => {
-                self.bvh.sample_rest(p, n, u).map(|(i, p, r)| (i, p, Some(r)))
-            }
-            LightSamplerKind::Exhaustive => self.exhaustive.sample(p, n, u).map(|(i, p, r)| (i, p, Some(r))),
+            LightSamplerKind::Bvh | LightSamplerKind::Auto => self.bvh.sample_rest(p, n, u),
+            LightSamplerKind::Exhaustive => self.exhaustive.sample(p, n, u),
             _ => {
                 let i = self.cumulative.partition_point(|&c| c <= u).min(self.lights.len().checked_sub(1)?);
                 let lo = if i == 0 { 0.0 } else { self.cumulative[i - 1] };
-                Some((LightId { light: i as u32, triangle: None }, self.cumulative[i] - lo, None))
+                let id = LightId { light: i as u32, triangle: None };
+                Some(LightChoice { id, probability: self.cumulative[i] - lo, rest: None })
             }
         }
     }
@@ -270,29 +280,14 @@ impl LightSet {
     /// [`LightSet::sample_rest`] for each of `u` into `out`, and how spread the choice is: the
     /// largest light's share of the exhaustive sampler's importance (one pass for all of `u`),
     /// 0 for the other samplers (whose spread is not known).
-    pub fn sample_rest_each(
-        &self,
-        p: Vec3,
-        n: Vec3,
-        u: &[f32],
-        out: &mut [Option<(LightId, f32, Option<f32>)>],
-    ) -> f32 {
+    pub fn sample_rest_each(&self, p: Vec3, n: Vec3, u: &[f32], out: &mut [Option<LightChoice>]) -> f32 {
         if self.effective_kind() == LightSamplerKind::Exhaustive {
-            let mut each = [None; 5];
-            let k = u.len().min(5);
-            let share = self.exhaustive.sample_each(p, n, &u[..k], &mut each[..k]);
-            for (o, e) in out.iter_mut().zip(&each[..k]) {
-                *o = e.map(|(i, p, r)| (i, p, Some(r)));
-            }
-            return share;
+            let k = u.len().min(out.len()).min(5);
+            return self.exhaustive.sample_each(p, n, &u[..k], &mut out[..k]);
         }
         if matches!(self.effective_kind(), LightSamplerKind::Bvh | LightSamplerKind::Auto) {
-            let mut each = [None; 4];
-            let k = u.len().min(4);
-            self.bvh.sample_rest_each(p, n, &u[..k], &mut each[..k]);
-            for (o, e) in out.iter_mut().zip(&each[..k]) {
-                *o = e.map(|(i, p, r)| (i, p, Some(r)));
-            }
+            let k = u.len().min(out.len()).min(4);
+            self.bvh.sample_rest_each(p, n, &u[..k], &mut out[..k]);
             return 0.0;
         }
         for (o, &u) in out.iter_mut().zip(u) {

@@ -132,8 +132,15 @@ fn corner_angle(p: [Vec3; 3], k: usize) -> f32 {
 /// Vertices per parallel task.
 const CHUNK: usize = 1 << 14;
 
-/// A smoothing group beyond a vertex's first: (vertex, its normal, the corners that move).
-type Split = (u32, Vec3, Vec<u32>);
+/// A smoothing group beyond a vertex's first, which becomes a new vertex.
+struct Split {
+    /// The vertex it splits from.
+    vertex: u32,
+    /// The group's normal.
+    normal: Vec3,
+    /// The corners (3 · face + corner) that move to the new vertex.
+    corners: Vec<u32>,
+}
 
 /// Smallest `1 − cos` at which a computed normal still counts as its face's normal.
 const FLAT_TOLERANCE: f32 = 2e-7;
@@ -255,7 +262,7 @@ pub fn smooth(mesh: &TriangleMesh, crease_degrees: f32) -> Option<Smoothed> {
                     moved.sort_by_key(|&(g, _)| g);
                     for run in moved.chunk_by(|a, b| a.0 == b.0) {
                         let corners = run.iter().map(|&(_, c)| c).collect();
-                        splits.push((v as u32, group_normals[run[0].0], corners));
+                        splits.push(Split { vertex: v as u32, normal: group_normals[run[0].0], corners });
                     }
                 }
             }
@@ -264,11 +271,11 @@ pub fn smooth(mesh: &TriangleMesh, crease_degrees: f32) -> Option<Smoothed> {
         .collect();
     let flat = parts.iter().all(|(f, _)| *f);
     let (mut sources, mut remap) = (Vec::new(), Vec::new());
-    for (v, n, moved) in parts.into_iter().flat_map(|(_, s)| s) {
+    for Split { vertex, normal, corners } in parts.into_iter().flat_map(|(_, s)| s) {
         let new = (nv + sources.len()) as u32;
-        sources.push(v);
-        normals.push(n);
-        remap.extend(moved.into_iter().map(|c| (c, new)));
+        sources.push(vertex);
+        normals.push(normal);
+        remap.extend(corners.into_iter().map(|c| (c, new)));
     }
     if flat {
         return None;

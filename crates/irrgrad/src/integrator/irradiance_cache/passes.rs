@@ -381,7 +381,7 @@ impl<'a> Context<'a> {
                 let ball = balls[i / chunk.spp as usize];
                 match self.look_up_layered(layers, params, &samples[i], pixel, ball, &mut scratch, counters) {
                     Lookup::Found(sh) => out.shaded[i] = sh,
-                    Lookup::Miss(hit, refused) => misses.push((i, hit, refused)),
+                    Lookup::Miss(hit, refused) => misses.push(Miss { sample: i, hit, refused }),
                     Lookup::None => {}
                 }
             }
@@ -396,9 +396,10 @@ impl<'a> Context<'a> {
             // The round's gathers side by side, each one's strata split in blocks over the pool,
             // so that a round with a handful of leaders still keeps every thread busy (their
             // tracing is timed as gather work where it runs).
-            let gather = |&(i, hit, refused): &Miss| {
+            let gather = |miss: &Miss| {
                 let mut c = Counters::default();
-                (i, self.create(chunk, i, &hit, refused, GatherThreads::Rayon, &mut c), c)
+                let record = self.create(chunk, miss.sample, &miss.hit, miss.refused, GatherThreads::Rayon, &mut c);
+                (miss.sample, record, c)
             };
             let records: Vec<(usize, Record, Counters)> = leaders.par_iter().with_max_len(1).map(gather).collect();
             t_leaf = Instant::now();
@@ -414,7 +415,7 @@ impl<'a> Context<'a> {
                 let key = chunk.pixel_of(i) as u64 * chunk.spp as u64 + chunk.sample_of(i) as u64;
                 out.records.push(RoundRecord { round, sample: i, key, record });
             }
-            todo = followers.into_iter().map(|(i, _, _)| i).collect();
+            todo = followers.into_iter().map(|miss| miss.sample).collect();
         }
         *busy += t_leaf.elapsed().as_secs_f64();
         out
@@ -493,16 +494,23 @@ fn run_balls(world: &World, chunk: &Chunk) -> Vec<Option<Neighbourhood>> {
     balls
 }
 
+/// A camera sample of a block that no record answered.
+struct Miss {
+    /// Its index among the block's samples.
+    sample: usize,
+    hit: SurfaceHit,
+    /// Records the lookup refused within their minimum spacing (§3.9).
+    refused: u32,
+}
+
 /// Splits one block's misses (in canonical order) into leaders, each at least `spacing` pixels
 /// from every earlier leader, and the followers that are not.
-/// A miss: (sample, hit, records refused within the minimum spacing).
-type Miss = (usize, SurfaceHit, u32);
 fn split_leaders(misses: Vec<Miss>, samples: &[CameraHit], spacing: f32) -> (Vec<Miss>, Vec<Miss>) {
     let cell = |r: Vec2| ((r.x / spacing).floor() as i64, (r.y / spacing).floor() as i64);
     let mut grid: HashMap<(i64, i64), Vec<Vec2>> = HashMap::new();
     let (mut leaders, mut followers) = (Vec::new(), Vec::new());
     for miss in misses {
-        let r = samples[miss.0].raster;
+        let r = samples[miss.sample].raster;
         let (cx, cy) = cell(r);
         let near = (cx - 1..=cx + 1).any(|x| {
             (cy - 1..=cy + 1).any(|y| grid.get(&(x, y)).is_some_and(|v| v.iter().any(|l| l.distance(r) < spacing)))
