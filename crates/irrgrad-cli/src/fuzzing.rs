@@ -16,12 +16,19 @@ pub fn pbrt_parse(data: &[u8]) -> Result<(), String> {
 }
 
 /// Builds the scene's pixel filter and draws offsets across [0, 1)²: any filter a loader
-/// accepts must give finite offsets (a panic is a finding).
+/// accepts must give finite offsets weighing ±1, and a signed one a finite positive divisor
+/// for a pixel whose weights cancel (a panic is a finding).
 fn draw_filter_offsets(desc: &irrgrad::scene::SceneDescription) {
     let filter = irrgrad::pixel_filter::PixelFilter::new(&desc.film.filter);
     for u in [0.0, 1e-7, 0.25, 0.5, 0.75, 0.999_999_9] {
         let offset = filter.offset(glam::Vec2::splat(u));
         assert!(offset.is_finite(), "{:?} drew {offset} from {u}", desc.film.filter);
+        let weight = filter.weight_at(offset);
+        assert!(weight == 1.0 || weight == -1.0, "{:?} weighed {offset} {weight}", desc.film.filter);
+    }
+    if filter.is_signed() {
+        let divisor = filter.divisor(0.0, 4);
+        assert!(divisor.is_finite() && divisor > 0.0, "{:?}: divisor {divisor}", desc.film.filter);
     }
 }
 

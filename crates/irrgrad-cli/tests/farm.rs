@@ -183,6 +183,50 @@ fn corrupt_parts_and_unsplittable_renders_are_refused_in_one_line() {
     fails_with(step(&edited, &["pass", "--pass", "0", "--tile", "0"]), "the scene changed since farm plan");
 }
 
+/// The write-up scene under Mitchell's cubic, whose negative lobes weigh samples by their sign:
+/// the prepass's reshade after the merge re-weighs the samples it looks up again by shares
+/// the farm's merge step recomputes from the samples' positions, and the frame and records are
+/// still the render's, byte for byte.
+#[test]
+fn a_signed_pixel_filter_split_over_3_tiles_is_the_render_byte_for_byte() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = tmp.path().join("mitchell.pbrt");
+    let text = std::fs::read_to_string(writeup()).unwrap();
+    let room = common::repo_path("scenes/writeup-room.pbrt");
+    let film = text.lines().find(|l| l.starts_with("Film ")).expect("a Film line").to_string();
+    let text = text.replacen("Include \"writeup-room.pbrt\"", &format!("Include \"{}\"", room.display()), 1).replacen(
+        &film,
+        &format!("{film}\nPixelFilter \"mitchell\""),
+        1,
+    );
+    std::fs::write(&scene, text).unwrap();
+    let args = |exr: &Path, records: &Path| -> Vec<String> {
+        let mut a = render_args("prepass", exr, records);
+        a[0] = scene.display().to_string();
+        // A laxer prepass leaves the shading pass misses, so pixels are re-shaded.
+        a.extend(["--prepass-error-scale", "1.25"].map(String::from));
+        a
+    };
+    let (exr, records, stats) = (tmp.path().join("r.exr"), tmp.path().join("r.irc"), tmp.path().join("r.json"));
+    let mut render = vec!["render".to_string(), "--stats".into(), stats.display().to_string()];
+    render.extend(args(&exr, &records));
+    ok(irrgrad(&render.iter().map(String::as_str).collect::<Vec<_>>()));
+    let text = std::fs::read_to_string(&stats).unwrap();
+    assert!(stat_count(&text, "reshaded_pixels") > 0, "no pixel re-shaded: {text}");
+    let job = tmp.path().join("job");
+    let (fexr, frec) = (tmp.path().join("f.exr"), tmp.path().join("f.irc"));
+    ok(plan(&job, 3, &args(&fexr, &frec)));
+    ok(irrgrad(&["farm", "run", job.to_str().unwrap(), "--local", "--jobs", "2"]));
+    assert!(read(&fexr) == read(&exr), "the frame differs from render's");
+    assert!(read(&frec) == read(&records), "the records differ from render's");
+    // The filter took effect: the same render under the one-pixel box is another image.
+    let boxed = tmp.path().join("box.exr");
+    let mut plain = vec!["render".to_string()];
+    plain.extend(render_args("prepass", &boxed, &tmp.path().join("box.irc")));
+    ok(irrgrad(&plain.iter().map(String::as_str).collect::<Vec<_>>()));
+    assert!(read(&boxed) != read(&exr), "the Mitchell filter changed nothing");
+}
+
 /// Tiny geometry (a 100k-triangle terrain, face normals, 96×80: about 13 triangles a pixel) at
 /// 4 spp, rendered once and by a farm of 3 tiles with `frame_fallback`: returns the render's
 /// stats after checking that the farm's frame and records are the render's, byte for byte. The

@@ -462,6 +462,13 @@ fn numbers(v: &mut Vec<Case>) {
     add(case("filter sigma nan").scene(filter("\"float sigma\" [nan]")).fails(&["sigma"]).at("scene.pbrt:1"));
     add(case("filter radius huge").scene(filter("\"float xradius\" [1e30]")).fails(&["xradius"]).at("scene.pbrt:1"));
     add(case("filter alpha zero").scene(filter("\"float alpha\" [0]")).fails(&["alpha"]).at("scene.pbrt:1"));
+    let cubic = |p: &str| format!("PixelFilter \"mitchell\" {p}\n{}", world_ok(""));
+    add(case("mitchell B nan").scene(cubic("\"float B\" [nan]")).fails(&["B"]).at("scene.pbrt:1"));
+    add(case("mitchell C huge").scene(cubic("\"float C\" [1e30]")).fails(&["C"]).at("scene.pbrt:1"));
+    add(case("mitchell lobes that cancel").scene(cubic("\"float B\" [100]")).fails(&["cancel"]).at("scene.pbrt:1"));
+    let sinc = |p: &str| format!("PixelFilter \"sinc\" {p}\n{}", world_ok(""));
+    add(case("sinc tau zero").scene(sinc("\"float tau\" [0]")).fails(&["tau"]).at("scene.pbrt:1"));
+    add(case("sinc tau nan").scene(sinc("\"float tau\" [nan]")).fails(&["tau"]).at("scene.pbrt:1"));
     let mesh = |idx: &str| {
         world(&format!("Shape \"trianglemesh\" \"point P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [{idx}]\n"))
     };
@@ -1262,6 +1269,21 @@ fn mitsuba_and_gltf(v: &mut Vec<Case>) {
         "scene.xml",
     )
     .fails(&["could not read \"1.5\" as an integer"])
+    .at("scene.xml:4"));
+    let rfilter =
+        |f: &str| sensor(&format!("<integer name=\"width\" value=\"8\"/><rfilter type=\"lanczos\">{f}</rfilter>"), "");
+    add(render(
+        case("XML: a Lanczos filter of no lobes").file("scene.xml", rfilter("<integer name=\"lobes\" value=\"0\"/>")),
+        "scene.xml",
+    )
+    .fails(&["lobes 0 must be in 1..=100"])
+    .at("scene.xml:4"));
+    add(render(
+        case("XML: a Lanczos filter of fractional lobes")
+            .file("scene.xml", rfilter("<integer name=\"lobes\" value=\"2.5\"/>")),
+        "scene.xml",
+    )
+    .fails(&["could not read \"2.5\" as an integer"])
     .at("scene.xml:4"));
     add(render(
         case("XML: a negative film width").file("scene.xml", sensor("<integer name=\"width\" value=\"-5\"/>", "")),

@@ -532,10 +532,29 @@ fn reconstruction_filters_keep_mitsubas_widths() {
     )
     .unwrap();
     assert_eq!(scene::load(&path).unwrap().film.filter, FilterDesc::Gaussian { radius: splat(2.0), sigma: 0.5 });
-    let (mitchell, warnings) = filter(r#"<rfilter type="mitchell"/>"#);
-    assert_eq!(mitchell, FilterDesc::default());
-    assert!(warnings.len() == 1 && warnings[0].contains("f.xml:2") && warnings[0].contains("mitchell"), "{warnings:?}");
+    // Mitsuba's cubics keep radius 2; its Lanczos sinc's lobes are both its radius and τ.
+    let mitchell = |b: f32, c: f32| FilterDesc::Mitchell { radius: splat(2.0), b, c };
+    assert_eq!(filter(r#"<rfilter type="mitchell"/>"#), (mitchell(1.0 / 3.0, 1.0 / 3.0), vec![]));
+    assert_eq!(
+        filter(r#"<rfilter type="mitchell"><float name="B" value="0.5"/><float name="C" value="0.25"/></rfilter>"#),
+        (mitchell(0.5, 0.25), vec![])
+    );
+    assert_eq!(filter(r#"<rfilter type="catmullrom"/>"#), (mitchell(0.0, 0.5), vec![]));
+    let lanczos = |lobes: f32| FilterDesc::LanczosSinc { radius: splat(lobes), tau: lobes };
+    assert_eq!(filter(r#"<rfilter type="lanczos"/>"#), (lanczos(3.0), vec![]));
+    assert_eq!(
+        filter(r#"<rfilter type="lanczos"><integer name="lobes" value="2"/></rfilter>"#),
+        (lanczos(2.0), vec![])
+    );
+    let (other, warnings) = filter(r#"<rfilter type="kaiser"/>"#);
+    assert_eq!(other, FilterDesc::default());
+    assert!(warnings.len() == 1 && warnings[0].contains("f.xml:2") && warnings[0].contains("kaiser"), "{warnings:?}");
     let e =
         with("<rfilter type=\"gaussian\">\n<float name=\"stddev\" value=\"0\"/></rfilter>").unwrap_err().to_string();
     assert!(e.contains("f.xml:3") && e.contains("stddev"), "{e}");
+    let e =
+        with("<rfilter type=\"lanczos\">\n<integer name=\"lobes\" value=\"0\"/></rfilter>").unwrap_err().to_string();
+    assert!(e.contains("f.xml:3") && e.contains("lobes"), "{e}");
+    let e = with("<rfilter type=\"mitchell\">\n<float name=\"B\" value=\"nan\"/></rfilter>").unwrap_err().to_string();
+    assert!(e.contains("f.xml:3") && e.contains('B'), "{e}");
 }

@@ -1,14 +1,18 @@
 //! Pixel reconstruction filters, applied by importance sampling (docs/rendering.md, "Pixel
 //! filters"; pbrt-v4's `FilterSampler` does the same): a camera sample's offset from its
-//! pixel's centre is drawn with density proportional to the filter, so every sample weighs the
-//! same and a pixel stays the mean of its own samples. Its expected value is the filtered image
+//! pixel's centre is drawn with density proportional to |f|, so a sample's weight is only the
+//! sign of f there ([`PixelFilter::weight_at`]) and a pixel is the weighted mean of its own
+//! samples, Σ wᵢ Lᵢ / Σ wᵢ ([`PixelFilter::divisor`]). Its expected value is the filtered image
 //! (∫ f(x − p) L(x) dx / ∫ f) that splatting renderers (Mitsuba) converge to, while tiles,
 //! threads and farm steps still see each pixel alone.
 //!
-//! The filters are separable and positive: a box, a tent (pbrt's `triangle`, Mitsuba's `tent`)
-//! and the Gaussian less its value at the radius (pbrt-v3/v4's and Mitsuba's `gaussian`,
-//! f(x) = max(0, e^(−x²/2σ²) − e^(−r²/2σ²))). The one-pixel box draws exactly the offsets it
-//! is given, so images made with it are those of a renderer without filters.
+//! The filters are separable: a box, a tent (pbrt's `triangle`, Mitsuba's `tent`), the Gaussian
+//! less its value at the radius (pbrt-v3/v4's and Mitsuba's `gaussian`, f(x) = max(0,
+//! e^(−x²/2σ²) − e^(−r²/2σ²))), and two with negative lobes: Mitchell and Netravali's cubic
+//! (pbrt's and Mitsuba's `mitchell`, Mitsuba's `catmullrom`) and the Lanczos-windowed sinc
+//! (pbrt's `sinc`, Mitsuba's `lanczos`). Positive filters weigh every sample 1, so their pixels
+//! are plain means. The one-pixel box draws exactly the offsets it is given, so images made
+//! with it are those of a renderer without filters.
 use glam::Vec2;
 
 /// A pixel filter as a scene names it: radii in pixels along x and y.
@@ -20,6 +24,12 @@ pub enum FilterDesc {
     Tent { radius: Vec2 },
     /// max(0, e^(−x²/2σ²) − e^(−r²/2σ²)) along each axis.
     Gaussian { radius: Vec2, sigma: f32 },
+    /// Mitchell and Netravali's cubic with parameters B and C, its support [−2, 2] stretched
+    /// to [−r, r] along each axis (Mitchell & Netravali 1988; pbrt's `MitchellFilter`).
+    Mitchell { radius: Vec2, b: f32, c: f32 },
+    /// sinc(x)·sinc(x/τ) on [−r, r] along each axis, sinc(t) = sin(πt)/(πt) (pbrt-v3/v4's
+    /// `LanczosSincFilter`; Mitsuba's `lanczos` with τ = r = its lobes).
+    LanczosSinc { radius: Vec2, tau: f32 },
 }
 
 impl Default for FilterDesc {
@@ -40,6 +50,12 @@ impl FilterDesc {
             FilterDesc::Gaussian { radius: r, sigma } => {
                 format!("gaussian filter, radius {}, sigma {sigma}", radius(*r))
             }
+            FilterDesc::Mitchell { radius: r, b, c } => {
+                format!("mitchell filter, radius {}, B {b}, C {c}", radius(*r))
+            }
+            FilterDesc::LanczosSinc { radius: r, tau } => {
+                format!("lanczos sinc filter, radius {}, tau {tau}", radius(*r))
+            }
         }
     }
 
@@ -49,7 +65,7 @@ impl FilterDesc {
     }
 }
 
-/// Nodes of a Gaussian's tabulated distribution along one axis.
+/// Nodes of a tabulated filter's distribution along one axis.
 const TABLE_NODES: usize = 513;
 
 /// Buckets of u in a table's guide (a power of two, so k / `GUIDE_BUCKETS` is exact).
@@ -64,23 +80,81 @@ enum Axis {
     Tent {
         radius: f32,
     },
-    /// A density that is linear between the tabulated nodes of the filter (`values`, spread
-    /// evenly over [−radius, radius]), with its running integral `cumulative`; `guide[k]`, the
+    /// A density that is linear between the tabulated nodes of |f| (`values`, spread evenly
+    /// over [−radius, radius]), with its running integral `cumulative`; `guide[k]`, the
     /// segment where u = k / [`GUIDE_BUCKETS`] falls, starts the search of every u above it.
+    /// `lobes`: the profile of a filter with negative lobes, whose sign weighs the samples.
     Table {
         radius: f64,
         values: Vec<f64>,
         cumulative: Vec<f64>,
         guide: Vec<usize>,
+        lobes: Option<Lobes>,
     },
+}
+
+/// A one-axis profile with negative lobes, evaluated where a sample lands for its sign.
+#[derive(Clone, Copy, Debug)]
+enum Lobes {
+    /// [`FilterDesc::Mitchell`]'s cubic on [−radius, radius].
+    Mitchell { radius: f64, b: f64, c: f64 },
+    /// [`FilterDesc::LanczosSinc`] on [−radius, radius].
+    LanczosSinc { radius: f64, tau: f64 },
+}
+
+impl Lobes {
+    /// The profile at offset `x` from the pixel's centre.
+    fn value(&self, x: f64) -> f64 {
+        match *self {
+            Lobes::Mitchell { radius, b, c } => mitchell(2.0 * x / radius, b, c),
+            Lobes::LanczosSinc { radius, tau } if x.abs() <= radius => sinc(x) * sinc(x / tau),
+            Lobes::LanczosSinc { .. } => 0.0,
+        }
+    }
+}
+
+/// Mitchell and Netravali's cubic (1988, eq. 8) at `x`, zero outside [−2, 2].
+fn mitchell(x: f64, b: f64, c: f64) -> f64 {
+    let x = x.abs();
+    let cubic = if x <= 1.0 {
+        (12.0 - 9.0 * b - 6.0 * c) * x * x * x + (-18.0 + 12.0 * b + 6.0 * c) * x * x + (6.0 - 2.0 * b)
+    } else if x <= 2.0 {
+        (-b - 6.0 * c) * x * x * x + (6.0 * b + 30.0 * c) * x * x + (-12.0 * b - 48.0 * c) * x + (8.0 * b + 24.0 * c)
+    } else {
+        0.0
+    };
+    cubic / 6.0
+}
+
+/// sin(πx)/(πx), 1 at 0.
+fn sinc(x: f64) -> f64 {
+    let t = std::f64::consts::PI * x;
+    if t.abs() < 1e-8 {
+        1.0
+    } else {
+        t.sin() / t
+    }
 }
 
 impl Axis {
     fn gaussian(radius: f32, sigma: f32) -> Axis {
         let (r, s) = (radius as f64, sigma as f64);
         let g = |x: f64| (-x * x / (2.0 * s * s)).exp();
+        Axis::table(r, |x| (g(x) - g(r)).max(0.0), None)
+    }
+
+    /// The table of a filter with negative lobes: |f| is sampled, f's sign weighs.
+    fn lobed(lobes: Lobes) -> Axis {
+        let radius = match lobes {
+            Lobes::Mitchell { radius, .. } | Lobes::LanczosSinc { radius, .. } => radius,
+        };
+        Axis::table(radius, |x| lobes.value(x).abs(), Some(lobes))
+    }
+
+    /// The table of the density `density` (non-negative) on [−r, r].
+    fn table(r: f64, density: impl Fn(f64) -> f64, lobes: Option<Lobes>) -> Axis {
         let step = 2.0 * r / (TABLE_NODES - 1) as f64;
-        let values: Vec<f64> = (0..TABLE_NODES).map(|i| (g(-r + step * i as f64) - g(r)).max(0.0)).collect();
+        let values: Vec<f64> = (0..TABLE_NODES).map(|i| density(-r + step * i as f64)).collect();
         let mut cumulative = Vec::with_capacity(TABLE_NODES);
         cumulative.push(0.0);
         for pair in values.windows(2) {
@@ -90,7 +164,27 @@ impl Axis {
         let total = cumulative[TABLE_NODES - 1];
         let guide =
             (0..=GUIDE_BUCKETS).map(|k| segment(&cumulative, k as f64 / GUIDE_BUCKETS as f64 * total, 0)).collect();
-        Axis::Table { radius: r, values, cumulative, guide }
+        Axis::Table { radius: r, values, cumulative, guide, lobes }
+    }
+
+    /// ∫|f| / ∫f along this axis: 1 for positive filters (trapezoids over the table's nodes).
+    fn mass_ratio(&self) -> f64 {
+        let Axis::Table { radius, cumulative, lobes: Some(lobes), .. } = self else { return 1.0 };
+        let step = 2.0 * radius / (TABLE_NODES - 1) as f64;
+        let signed: f64 = (0..TABLE_NODES - 1)
+            .map(|i| {
+                0.5 * step * (lobes.value(-radius + step * i as f64) + lobes.value(-radius + step * (i + 1) as f64))
+            })
+            .sum();
+        cumulative[TABLE_NODES - 1] / signed
+    }
+
+    /// The sign of the filter at offset `x` from the centre: 1 for positive filters.
+    fn sign_at(&self, x: f32) -> f32 {
+        match self {
+            Axis::Table { lobes: Some(lobes), .. } if lobes.value(x as f64) < 0.0 => -1.0,
+            _ => 1.0,
+        }
     }
 
     /// The offset from the pixel's centre drawn from `u` ∈ [0, 1).
@@ -105,7 +199,7 @@ impl Axis {
                     radius * (1.0 - (2.0 - 2.0 * u).max(0.0).sqrt())
                 }
             }
-            Axis::Table { radius, values, cumulative, guide } => {
+            Axis::Table { radius, values, cumulative, guide, .. } => {
                 let total = cumulative[cumulative.len() - 1];
                 let target = u as f64 * total;
                 let bucket = ((u as f64 * GUIDE_BUCKETS as f64) as usize).min(GUIDE_BUCKETS);
@@ -140,6 +234,10 @@ fn segment(cumulative: &[f64], target: f64, from: usize) -> usize {
 pub struct PixelFilter {
     /// The one-pixel box: offsets pass through unchanged (decided once, not per sample).
     pixel_box: bool,
+    /// Whether some sample weighs −1 (a filter with negative lobes).
+    signed: bool,
+    /// ∫|f| / ∫f over the plane (1 for positive filters).
+    mass_ratio: f32,
     x: Axis,
     y: Axis,
 }
@@ -152,8 +250,52 @@ impl PixelFilter {
             FilterDesc::Gaussian { radius, sigma } => {
                 (Axis::gaussian(radius.x, sigma), Axis::gaussian(radius.y, sigma))
             }
+            FilterDesc::Mitchell { radius, b, c } => {
+                let axis = |r: f32| Axis::lobed(Lobes::Mitchell { radius: r as f64, b: b as f64, c: c as f64 });
+                (axis(radius.x), axis(radius.y))
+            }
+            FilterDesc::LanczosSinc { radius, tau } => {
+                let axis = |r: f32| Axis::lobed(Lobes::LanczosSinc { radius: r as f64, tau: tau as f64 });
+                (axis(radius.x), axis(radius.y))
+            }
         };
-        PixelFilter { pixel_box: desc.is_pixel_box(), x, y }
+        let signed = matches!(desc, FilterDesc::Mitchell { .. } | FilterDesc::LanczosSinc { .. });
+        let mass_ratio = (x.mass_ratio() * y.mass_ratio()) as f32;
+        PixelFilter { pixel_box: desc.is_pixel_box(), signed, mass_ratio, x, y }
+    }
+
+    /// Whether samples can weigh −1 (the filter has negative lobes); else every weight is 1.
+    pub fn is_signed(&self) -> bool {
+        self.signed
+    }
+
+    /// ∫|f| / ∫f over the plane: 1 for positive filters, above 1 for those with negative
+    /// lobes (infinite or negative where the lobes cancel the filter's mass).
+    pub fn mass_ratio(&self) -> f32 {
+        self.mass_ratio
+    }
+
+    /// The weight of a camera sample at raster `offset` from its pixel's top-left corner
+    /// ([`PixelFilter::offset`]): the sign of the filter there, ±1 (1 for positive filters).
+    #[inline]
+    pub fn weight_at(&self, offset: Vec2) -> f32 {
+        if !self.signed {
+            return 1.0;
+        }
+        self.x.sign_at(offset.x - 0.5) * self.y.sign_at(offset.y - 0.5)
+    }
+
+    /// What a pixel's weighted sum Σ wᵢ Lᵢ of `count` samples whose weights sum to
+    /// `weight_sum` is divided by: the weight sum (the count itself for positive filters);
+    /// where a signed filter's weights cancel (Σ w ≤ 0, a few samples), count / (∫f/∫|f|),
+    /// which keeps the estimate unbiased where the ratio is undefined.
+    #[inline]
+    pub fn divisor(&self, weight_sum: f32, count: u32) -> f32 {
+        if !self.signed || weight_sum > 0.0 {
+            weight_sum
+        } else {
+            count as f32 / self.mass_ratio
+        }
     }
 
     /// The raster offset from a pixel's top-left corner of the camera sample drawn from `u` ∈
@@ -245,6 +387,102 @@ mod tests {
             let binary = cumulative.partition_point(|&c| c <= target).clamp(1, cumulative.len() - 1) - 1;
             assert_eq!(segment(&cumulative, target, guide[bucket]), binary, "u {u}");
         }
+    }
+
+    /// Mitchell and Netravali's cubic written out from the paper (1988, eq. 8), on [−2, 2].
+    fn cubic(x: f64, b: f64, c: f64) -> f64 {
+        let x = x.abs();
+        let p = if x < 1.0 {
+            (12.0 - 9.0 * b - 6.0 * c) * x.powi(3) + (-18.0 + 12.0 * b + 6.0 * c) * x * x + 6.0 - 2.0 * b
+        } else if x < 2.0 {
+            (-b - 6.0 * c) * x.powi(3) + (6.0 * b + 30.0 * c) * x * x - (12.0 * b + 48.0 * c) * x + 8.0 * b + 24.0 * c
+        } else {
+            0.0
+        };
+        p / 6.0
+    }
+
+    /// sinc(x)·sinc(x/τ), sinc(t) = sin(πt)/(πt).
+    fn lanczos(x: f64, tau: f64) -> f64 {
+        let s = |t: f64| if t == 0.0 { 1.0 } else { (std::f64::consts::PI * t).sin() / (std::f64::consts::PI * t) };
+        s(x) * s(x / tau)
+    }
+
+    /// Filters with negative lobes: offsets are drawn from |f| (its second moment), the signs
+    /// they carry are f's, their weighted mean distance Σ w |x| / Σ w is f's own, and the mass ratio
+    /// ∫|f|·∫|f| / (∫f·∫f) over the plane is the formula's.
+    #[test]
+    fn signed_filters_draw_from_their_magnitude_and_weigh_by_their_sign() {
+        /// A filter, its formula along one axis and its radius.
+        type Case = (FilterDesc, Box<dyn Fn(f64) -> f64>, f64);
+        let third = 1.0 / 3.0;
+        let cases: [Case; 4] = [
+            (
+                FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: third as f32, c: third as f32 },
+                Box::new(move |x| cubic(x, third, third)),
+                2.0,
+            ),
+            // Catmull-Rom (B 0, C ½) stretched to radius 1.5: its lobes are deeper.
+            (
+                FilterDesc::Mitchell { radius: Vec2::splat(1.5), b: 0.0, c: 0.5 },
+                Box::new(|x| cubic(x * 2.0 / 1.5, 0.0, 0.5)),
+                1.5,
+            ),
+            (FilterDesc::LanczosSinc { radius: Vec2::splat(3.0), tau: 3.0 }, Box::new(|x| lanczos(x, 3.0)), 3.0),
+            (FilterDesc::LanczosSinc { radius: Vec2::splat(2.0), tau: 1.5 }, Box::new(|x| lanczos(x, 1.5)), 2.0),
+        ];
+        for (desc, f, radius) in cases {
+            let filter = PixelFilter::new(&desc);
+            assert!(filter.is_signed(), "{desc:?}");
+            let drawn = offsets(&filter, 40_000);
+            let moment = drawn.iter().map(|x| x * x).sum::<f64>() / drawn.len() as f64;
+            let expected = second_moment(|x| f(x).abs(), radius);
+            assert!((moment / expected - 1.0).abs() < 2e-3, "{desc:?}: |f| moment {moment} against {expected}");
+            assert!(drawn.iter().all(|x| x.abs() <= radius + 1e-5), "{desc:?}");
+            let sign = |x: f64| filter.weight_at(Vec2::new(x as f32 + 0.5, 0.5)) as f64;
+            // The sign agrees with f's wherever f is not within rounding of a zero crossing.
+            for x in drawn.iter().filter(|x| f(**x).abs() > 1e-4) {
+                assert_eq!(sign(*x), f(*x).signum() * f(0.0).signum(), "{desc:?} at {x}");
+            }
+            let weights: f64 = drawn.iter().map(|x| sign(*x)).sum();
+            // The mean distance from the centre (Catmull-Rom's second moment is zero).
+            let weighted = drawn.iter().map(|x| sign(*x) * x.abs()).sum::<f64>() / weights;
+            let n = 200_000;
+            let h = 2.0 * radius / n as f64;
+            let (mut absolute, mut signed, mut distance) = (0.0, 0.0, 0.0);
+            for i in 0..n {
+                let x = -radius + h * (i as f64 + 0.5);
+                absolute += f(x).abs();
+                signed += f(x);
+                distance += f(x) * x.abs();
+            }
+            let own = distance / signed;
+            assert!((weighted / own - 1.0).abs() < 5e-3, "{desc:?}: weighted mean distance {weighted} against {own}");
+            let ratio = (absolute / signed).powi(2);
+            assert!(
+                (filter.mass_ratio() as f64 / ratio - 1.0).abs() < 1e-4,
+                "{desc:?}: {} against {ratio}",
+                filter.mass_ratio()
+            );
+            assert!(ratio > 1.01, "{desc:?}: no negative lobes to test ({ratio})");
+        }
+    }
+
+    /// Positive filters weigh every sample 1 and divide by the count; a signed filter divides
+    /// by the weight sum, and where the weights cancel, by count / mass ratio.
+    #[test]
+    fn the_divisor_is_the_weight_sum_or_the_expected_one() {
+        let gaussian = PixelFilter::new(&FilterDesc::Gaussian { radius: Vec2::splat(1.5), sigma: 0.5 });
+        assert!(!gaussian.is_signed());
+        assert_eq!(gaussian.weight_at(Vec2::new(-0.7, 1.9)), 1.0);
+        assert_eq!(gaussian.divisor(16.0, 16), 16.0);
+        let mitchell = PixelFilter::new(&FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: 1.0 / 3.0, c: 1.0 / 3.0 });
+        assert_eq!(mitchell.weight_at(Vec2::splat(0.5)), 1.0);
+        // Between 1.5 and 2 pixels from the centre along x only, the cubic is negative.
+        assert_eq!(mitchell.weight_at(Vec2::new(0.5 + 1.8, 0.5)), -1.0);
+        assert_eq!(mitchell.weight_at(Vec2::new(0.5 + 1.8, 0.5 - 1.8)), 1.0);
+        assert_eq!(mitchell.divisor(6.0, 8), 6.0);
+        assert_eq!(mitchell.divisor(0.0, 2), 2.0 / mitchell.mass_ratio());
     }
 
     #[test]

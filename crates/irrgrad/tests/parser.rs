@@ -250,9 +250,9 @@ fn unknown_directives_and_parameters_warn_and_continue() {
     }
 }
 
-/// `PixelFilter` box, gaussian and triangle are read with pbrt-v2/v3's and v4's parameter
-/// names and defaults, and a file that names none gets its version's default; other filters
-/// are warned about at their line and render with the box.
+/// `PixelFilter` box, gaussian, triangle, mitchell and sinc are read with pbrt-v2/v3's and
+/// v4's parameter names and defaults, and a file that names none gets its version's default;
+/// other filters are warned about at their line and render with the box.
 #[test]
 fn pixel_filters_are_read_with_each_versions_names_and_defaults() {
     use irrgrad::scene::FilterDesc;
@@ -289,15 +289,42 @@ fn pixel_filters_are_read_with_each_versions_names_and_defaults() {
     assert_eq!(parse(&format!("WorldBegin\n{TRI}")).film.filter, FilterDesc::default());
     assert_eq!(parse(&format!("Film \"rgb\"\nWorldBegin\n{TRI}")).film.filter, gauss(1.5, 0.5));
     assert_eq!(filter("Film \"rgb\"\nPixelFilter \"box\""), FilterDesc::default());
-    let s = parse(&format!("PixelFilter \"mitchell\" \"float B\" 0.3\nWorldBegin\n{TRI}"));
+    // Mitchell's cubic (B, C ⅓ each, half-width 2) and the Lanczos-windowed sinc (half-width 4,
+    // τ 3) in v3's and v4's spellings.
+    let mitchell = |r: f32, b: f32, c: f32| FilterDesc::Mitchell { radius: glam::Vec2::splat(r), b, c };
+    assert_eq!(filter("PixelFilter \"mitchell\""), mitchell(2.0, 1.0 / 3.0, 1.0 / 3.0));
+    assert_eq!(
+        filter("PixelFilter \"mitchell\" \"float xwidth\" 3 \"float ywidth\" 3 \"float B\" 0 \"float C\" 0.5"),
+        mitchell(3.0, 0.0, 0.5)
+    );
+    assert_eq!(
+        filter("Film \"rgb\"\nPixelFilter \"mitchell\" \"float xradius\" 1.5 \"float yradius\" 1.5 \"float B\" 1"),
+        mitchell(1.5, 1.0, 1.0 / 3.0)
+    );
+    let sinc = |r: f32, tau: f32| FilterDesc::LanczosSinc { radius: glam::Vec2::splat(r), tau };
+    assert_eq!(filter("PixelFilter \"sinc\""), sinc(4.0, 3.0));
+    assert_eq!(
+        filter("Film \"rgb\"\nPixelFilter \"sinc\" \"float xradius\" 2 \"float yradius\" 2 \"float tau\" 2"),
+        sinc(2.0, 2.0)
+    );
+    let s = parse(&format!("PixelFilter \"kaiser\" \"float alpha\" 4\nWorldBegin\n{TRI}"));
     assert_eq!(s.film.filter, FilterDesc::default());
     assert!(
-        s.warnings.iter().any(|w| w.contains("test.pbrt:1") && w.contains("\"mitchell\"") && w.contains("box")),
+        s.warnings.iter().any(|w| w.contains("test.pbrt:1") && w.contains("\"kaiser\"") && w.contains("box")),
         "{:?}",
         s.warnings
     );
     let e = parse_err(&format!("PixelFilter \"gaussian\" \"float sigma\" -1\nWorldBegin\n{TRI}"));
     assert!(e.contains("test.pbrt:1") && e.contains("sigma"), "{e}");
+    for (params, needle) in [("\"float tau\" 0", "tau"), ("\"float B\" 1e9", "B"), ("\"float C\" -1e30", "C")] {
+        let kind = if needle == "tau" { "sinc" } else { "mitchell" };
+        let e = parse_err(&format!("\nPixelFilter \"{kind}\" {params}\nWorldBegin\n{TRI}"));
+        assert!(e.contains("test.pbrt:2") && e.contains(needle), "{params}: {e}");
+    }
+    // Lobes that nearly cancel the filter's mass leave (almost) nothing to normalise a pixel
+    // by: B 100 makes ∫|f| / ∫f about 1,700 over the plane.
+    let e = parse_err(&format!("PixelFilter \"mitchell\" \"float B\" 100 \"float C\" 0\nWorldBegin\n{TRI}"));
+    assert!(e.contains("test.pbrt:1") && e.contains("cancel"), "{e}");
 }
 
 #[test]

@@ -1,11 +1,15 @@
 //! Pixel filters (`irrgrad::pixel_filter`): across a straight emitter edge each pixel's value
 //! is the share of its filter that lies on the emitter's side, computed here from the filter's
-//! formula; the one-pixel box keeps the step sharp.
+//! formula (for filters with negative lobes, the signed share, which overshoots beside the
+//! edge); the one-pixel box keeps the step sharp. The cache's pixels, made of shares the cache
+//! sums itself, follow the same profile.
 mod common;
 use common::*;
 use glam::{Vec2, Vec3};
+use irrgrad::cache::CacheSettings;
 use irrgrad::integrator::adaptive::AdaptiveSettings;
 use irrgrad::integrator::direct::DirectIntegrator;
+use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
 use irrgrad::integrator::{Integrator, RenderOptions};
 use irrgrad::scene::{AreaEmission, FilterDesc, SceneDescription};
 use irrgrad_math::sampler::{Sampler, SamplerKind};
@@ -52,18 +56,23 @@ fn share_below(f: &dyn Fn(f64) -> f64, r: f64, t: f64) -> f64 {
 
 /// The middle row of the edge scene under `filter`, and each column's expected value.
 fn profile(filter: FilterDesc, f: &dyn Fn(f64) -> f64, r: f64) -> (Vec<f64>, Vec<f64>) {
+    profile_of(&DirectIntegrator, AdaptiveSettings { edge_samples: 0 }, filter, f, r)
+}
+
+/// [`profile`] rendered by `integrator` with edge sampling `adaptive`.
+fn profile_of(
+    integrator: &dyn Integrator,
+    adaptive: AdaptiveSettings,
+    filter: FilterDesc,
+    f: &dyn Fn(f64) -> f64,
+    r: f64,
+) -> (Vec<f64>, Vec<f64>) {
     let world = world(&edge_scene(filter));
     let edge = world.camera.project(Vec3::ZERO).expect("the edge is in view").x as f64;
     let emitter_left = world.camera.project(Vec3::new(-0.1, 0.0, 0.0)).expect("in view").x < edge as f32;
     let sampler = Sampler::of(SamplerKind::Sobol);
-    let opts = RenderOptions {
-        spp: 1024,
-        threads: 2,
-        sampler,
-        adaptive: AdaptiveSettings { edge_samples: 0 },
-        ..Default::default()
-    };
-    let film = DirectIntegrator.render(&world, &opts).expect("render").film;
+    let opts = RenderOptions { spp: 4096, threads: 2, sampler, adaptive, ..Default::default() };
+    let film = integrator.render(&world, &opts).expect("render").film;
     let row = HEIGHT / 2;
     let got = (0..WIDTH).map(|x| film.pixels[(row * WIDTH + x) as usize].x as f64).collect();
     let expected = (0..WIDTH)
@@ -106,18 +115,92 @@ fn an_edge_through_each_filter_is_the_filters_share_on_its_side() {
     assert!(apart > 0.1, "the Gaussian's edge is as sharp as the box's: {apart}");
 }
 
-/// Samples that fall outside their pixel still belong to it alone: under a Gaussian the image
-/// is the same for one and two threads and a crop tile holds the full render's pixels.
+/// Mitchell and Netravali's cubic (1988, eq. 8) with support [−2, 2].
+fn cubic(x: f64, b: f64, c: f64) -> f64 {
+    let x = x.abs();
+    let p = if x < 1.0 {
+        (12.0 - 9.0 * b - 6.0 * c) * x.powi(3) + (-18.0 + 12.0 * b + 6.0 * c) * x * x + 6.0 - 2.0 * b
+    } else if x < 2.0 {
+        (-b - 6.0 * c) * x.powi(3) + (6.0 * b + 30.0 * c) * x * x - (12.0 * b + 48.0 * c) * x + 8.0 * b + 24.0 * c
+    } else {
+        0.0
+    };
+    p / 6.0
+}
+
+/// sinc(x)·sinc(x/τ), sinc(t) = sin(πt)/(πt).
+fn lanczos(x: f64, tau: f64) -> f64 {
+    let s = |t: f64| if t == 0.0 { 1.0 } else { (std::f64::consts::PI * t).sin() / (std::f64::consts::PI * t) };
+    s(x) * s(x / tau)
+}
+
+/// Filters with negative lobes ring at the edge: the pixels beside it overshoot 1 and
+/// undershoot 0 by the filter's signed share, which a positive filter never does.
+#[test]
+fn an_edge_through_a_filter_with_negative_lobes_rings_by_its_signed_share() {
+    let third = 1.0 / 3.0;
+    let mitchell = FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: third as f32, c: third as f32 };
+    let (got, expected) = profile(mitchell, &|x| cubic(x, third, third), 2.0);
+    assert_close("mitchell", &got, &expected);
+    let catmull_rom = FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: 0.0, c: 0.5 };
+    let (got, expected) = profile(catmull_rom, &|x| cubic(x, 0.0, 0.5), 2.0);
+    assert_close("catmull-rom", &got, &expected);
+    let overshoot = got.iter().fold(0.0f64, |m, v| m.max(*v)) - 1.0;
+    let undershoot = got.iter().fold(0.0f64, |m, v| m.min(*v));
+    assert!(overshoot > 0.01 && undershoot < -0.01, "catmull-rom does not ring: {got:?}");
+    let sinc = FilterDesc::LanczosSinc { radius: Vec2::splat(3.0), tau: 3.0 };
+    let (got, expected) = profile(sinc, &|x| lanczos(x, 3.0), 3.0);
+    assert_close("lanczos sinc", &got, &expected);
+}
+
+/// The cache's pixels under a signed filter: the emitter it sees directly, with the edge
+/// pixels supersampled and the emitter's outline re-estimated (both weigh their positions by
+/// the filter's sign), follows the same signed profile.
+#[test]
+fn the_cache_and_the_edge_sampling_follow_a_signed_filter() {
+    let cache = IrradianceCacheIntegrator::new(CacheSettings::default());
+    let catmull_rom = FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: 0.0, c: 0.5 };
+    let f = |x: f64| cubic(x, 0.0, 0.5);
+    let (got, expected) = profile_of(&cache, AdaptiveSettings::default(), catmull_rom, &f, 2.0);
+    assert_close("cache, catmull-rom", &got, &expected);
+    let (got, expected) = profile_of(&DirectIntegrator, AdaptiveSettings::default(), catmull_rom, &f, 2.0);
+    assert_close("direct with edge sampling, catmull-rom", &got, &expected);
+}
+
+/// Samples that fall outside their pixel still belong to it alone: under a Gaussian and under
+/// Mitchell's cubic (whose weights are signed) the image is the same for one and two threads
+/// and a crop tile holds the full render's pixels.
 #[test]
 fn a_filtered_image_is_the_same_for_any_thread_count_and_any_tile() {
     use irrgrad::tile::PixelBounds;
-    let world = world(&edge_scene(FilterDesc::Gaussian { radius: Vec2::splat(2.0), sigma: 0.5 }));
-    let opts =
-        |threads: usize, crop: Option<PixelBounds>| RenderOptions { spp: 8, threads, crop, ..Default::default() };
-    let one = DirectIntegrator.render(&world, &opts(1, None)).expect("render").film;
-    let two = DirectIntegrator.render(&world, &opts(2, None)).expect("render").film;
+    let filters = [
+        FilterDesc::Gaussian { radius: Vec2::splat(2.0), sigma: 0.5 },
+        FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: 1.0 / 3.0, c: 1.0 / 3.0 },
+    ];
+    for filter in filters {
+        let world = world(&edge_scene(filter));
+        let opts =
+            |threads: usize, crop: Option<PixelBounds>| RenderOptions { spp: 8, threads, crop, ..Default::default() };
+        let one = DirectIntegrator.render(&world, &opts(1, None)).expect("render").film;
+        let two = DirectIntegrator.render(&world, &opts(2, None)).expect("render").film;
+        assert_eq!(one.pixels, two.pixels, "{filter:?}");
+        let tile = PixelBounds { x0: 13, x1: 19, y0: 1, y1: 3 };
+        let part = DirectIntegrator.render(&world, &opts(2, Some(tile))).expect("render").film;
+        assert_tile_matches(&part.pixels, &one.pixels, tile, WIDTH);
+    }
+}
+
+/// The cache under Mitchell's cubic, in a lit room where it gathers and interpolates: one
+/// thread and two give the same image (tiles are the farm's: `irrgrad-cli/tests/farm.rs`).
+#[test]
+fn a_cached_image_under_a_signed_filter_is_the_same_for_any_thread_count() {
+    let mut desc = writeup_scene((48, 36));
+    desc.film.filter = FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: 1.0 / 3.0, c: 1.0 / 3.0 };
+    let world = world(&desc);
+    let cache = IrradianceCacheIntegrator::new(CacheSettings::default());
+    let opts = |threads: usize| RenderOptions { spp: 4, threads, ..Default::default() };
+    let one = cache.render(&world, &opts(1)).expect("render").film;
+    let two = cache.render(&world, &opts(2)).expect("render").film;
     assert_eq!(one.pixels, two.pixels);
-    let tile = PixelBounds { x0: 13, x1: 19, y0: 1, y1: 3 };
-    let part = DirectIntegrator.render(&world, &opts(2, Some(tile))).expect("render").film;
-    assert_tile_matches(&part.pixels, &one.pixels, tile, WIDTH);
+    assert!(one.pixels.iter().all(|p| p.is_finite()));
 }

@@ -1,5 +1,5 @@
 //! How pixels are scheduled, apart from what is integrated (tray_rust's `exec`): the thread
-//! pool, camera samples, the box-filtered pixel driver ([`render_pixels`]: rows, each pixel's
+//! pool, camera samples, the pixel driver ([`render_pixels`]: rows, each pixel's
 //! sample loop), the progress bar, and the spinning helper [`crew`] that splits one small job
 //! over every thread. How many samples a pixel takes and what each is worth is the integrating
 //! side's ([`PixelEstimator`]; the renderer's is the adaptive sampling component,
@@ -90,7 +90,7 @@ pub fn camera_sample_of(world: &World, sampler: Sampler, joint: bool, sample: Pi
     (pixel.corner() + world.pixel_filter.offset(offset), stream)
 }
 
-/// Box-filtered buffers of a pixel run: `layers[0]` is the image.
+/// Filtered buffers of a pixel run: `layers[0]` is the image.
 #[derive(Clone, Debug)]
 pub struct PixelRun {
     pub layers: Vec<Vec<Vec3>>,
@@ -144,8 +144,9 @@ pub trait PixelEstimator: Sync {
 /// Evaluates every camera sample of every pixel of `job.bounds` (a crop of the image, or all
 /// of it) with the estimator `make` returns (made on the pool: it may trace in parallel), in
 /// parallel over rows on `job.threads` threads, and averages each pixel's samples in sample
-/// order (box filter). A pixel takes the samples [`PixelEstimator::begin_pixel`] says; the
-/// buffers are the bounds' pixels, row-major. A pixel's samples do not depend on the bounds,
+/// order, each weighted by its filter weight ([`crate::pixel_filter::PixelFilter::weight_at`]).
+/// A pixel takes the samples [`PixelEstimator::begin_pixel`] says; the buffers are the bounds'
+/// pixels, row-major. A pixel's samples do not depend on the bounds,
 /// so tiles put together are the full image.
 pub fn render_pixels<E, M>(world: &World, job: PixelJob, make: M) -> Result<PixelRun, ThreadError>
 where
@@ -165,18 +166,28 @@ where
                 let mut state = estimator.thread_state();
                 let mut row = vec![Vec3::ZERO; bounds.width() as usize * layers];
                 let mut values = vec![Vec3::ZERO; layers];
+                let filter = &world.pixel_filter;
                 for (x, sum) in (bounds.x0..bounds.x1).zip(row.chunks_exact_mut(layers)) {
                     let pixel = Pixel { x, y };
                     let n = estimator.begin_pixel(&mut state, pixel, spp);
+                    let mut weight_sum = 0.0f32;
                     for s in 0..n {
                         let sample = PixelSample { pixel, index: s, spp: n };
                         let (raster, mut stream) = camera_sample_of(world, sampler, joint, sample);
                         values.fill(Vec3::ZERO);
                         estimator.sample(&mut tracer, &mut state, sample, raster, &mut stream, &mut values);
-                        sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);
+                        if filter.is_signed() {
+                            let w = filter.weight_at(raster - pixel.corner());
+                            sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += w * *v);
+                            weight_sum += w;
+                        } else {
+                            sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);
+                            weight_sum += 1.0;
+                        }
                     }
                     estimator.end_pixel(&mut state);
-                    sum.iter_mut().for_each(|v| *v /= n as f32);
+                    let divisor = filter.divisor(weight_sum, n);
+                    sum.iter_mut().for_each(|v| *v /= divisor);
                 }
                 bar.inc(1);
                 (row, tracer.rays)

@@ -357,6 +357,14 @@ pub fn outline_positions(spp: u32) -> u32 {
 /// Stream domain of the outline positions (the pixel index is xor-ed in).
 const OUTLINE_DOMAIN: u64 = 0x6f75_746c_0000_0000;
 
+/// Values of several sub-pixel positions, each times its filter weight, and their weights'
+/// sum ([`AdaptiveSampling::edge_direct_lighting`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WeightedSum {
+    pub sum: Vec3,
+    pub weight: f32,
+}
+
 /// A camera sample of a pixel an emitter's outline crosses, and how many sub-pixel positions
 /// re-estimate the emission it sees ([`outline_correction`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -374,8 +382,9 @@ pub struct OutlineSample {
 /// `sample.pixel`, a pixel an emitter's outline crosses, so that the emission it sees directly
 /// is estimated from `sample.positions` sub-pixel positions instead of its own one: the mean
 /// emission seen at those positions minus the emission seen at its own
-/// (docs/light-sampling.md §"Emitter outlines"). Both are uniform over the pixel (the box
-/// filter), so the correction has mean zero and the pixel stays unbiased; the positions are
+/// (docs/light-sampling.md §"Emitter outlines"). Both are drawn from the pixel filter (under
+/// a filter with negative lobes, each position's emission weighted by its sign, the mean times
+/// the sample's own), so the correction has mean zero and the pixel stays unbiased; the positions are
 /// [`Stream::set2`] of a stream of the pixel's own, so a pixel's samples together draw one
 /// stratified set. A pure function of its arguments.
 pub fn outline_correction(tracer: &mut Tracer, sampler: Sampler, sample: OutlineSample) -> Vec3 {
@@ -383,19 +392,33 @@ pub fn outline_correction(tracer: &mut Tracer, sampler: Sampler, sample: Outline
     let world = tracer.world;
     let domain = pixel.y as u64 * world.camera.width() as u64 + pixel.x as u64;
     let set = sampler.stream(OUTLINE_DOMAIN ^ domain, index as u64).set2(positions);
-    let base = pixel.corner();
+    let (base, filter) = (pixel.corner(), &world.pixel_filter);
     // Eight positions a packet, summed in their order.
     let mut sum = Vec3::ZERO;
     let mut rays = [world.camera.ray(base); 8];
+    let mut weights = [1.0f32; 8];
     for first in (0..set.len()).step_by(8) {
         let n = (set.len() - first).min(8);
-        for (k, ray) in rays.iter_mut().take(n as usize).enumerate() {
-            *ray = world.camera.ray(base + world.pixel_filter.offset(set.point(first + k as u32)));
+        for (k, (ray, w)) in rays.iter_mut().zip(&mut weights).take(n as usize).enumerate() {
+            let offset = filter.offset(set.point(first + k as u32));
+            *ray = world.camera.ray(base + offset);
+            *w = filter.weight_at(offset);
         }
-        tracer.seen_emission8(&rays[..n as usize]).iter().take(n as usize).for_each(|e| sum += *e);
+        let seen = tracer.seen_emission8(&rays[..n as usize]);
+        if filter.is_signed() {
+            seen.iter().zip(&weights).take(n as usize).for_each(|(e, w)| sum += *w * *e);
+        } else {
+            seen.iter().take(n as usize).for_each(|e| sum += *e);
+        }
     }
     let own = world.camera.ray(raster);
-    sum / set.len() as f32 - tracer.seen_emission(&own)
+    let mean = sum / set.len() as f32;
+    if filter.is_signed() {
+        // The sample's own weight multiplies its value in the pixel's weighted mean, so the
+        // positions' mean of w·L_e enters as w_own times it (w_own² = 1).
+        return filter.weight_at(raster - base) * mean - tracer.seen_emission(&own);
+    }
+    mean - tracer.seen_emission(&own)
 }
 
 /// Sub-pixel positions per camera sample at which a pixel on the outline of a light
@@ -550,9 +573,11 @@ impl AdaptiveSampling {
     /// `plan.samples` (a multiple of `spp`) gives sample `s` the samples spp + s·(n/spp − 1) +
     /// j, j < n/spp − 1, of the pixel's `n` ([`camera_sample_of`], drawn as for `n`; under
     /// Sobol its first `spp` are the own samples, so all `n` are one stratified set). Each is
-    /// uniform over the pixel, so the mean of the own sample's direct part and these is an
-    /// unbiased estimate of the pixel's (`docs/light-sampling.md`, "Edges"). On an outline
-    /// pixel each adds its [`outline_correction`] from `plan.outline` positions (> 1).
+    /// drawn from the pixel filter, so the (filter-weighted) mean of the own sample's direct
+    /// part and these is an unbiased estimate of the pixel's (`docs/light-sampling.md`,
+    /// "Edges"). On an outline pixel each adds its [`outline_correction`] from `plan.outline`
+    /// positions (> 1). Returns the sum of the positions' values times their filter weights,
+    /// and the sum of those weights (their count for positive filters).
     pub fn edge_direct_lighting(
         &self,
         tracer: &mut Tracer,
@@ -560,24 +585,35 @@ impl AdaptiveSampling {
         sample: PixelSample,
         plan: &PixelPlan,
         depth: ChainDepth,
-    ) -> Vec3 {
+    ) -> WeightedSum {
         let PixelSample { pixel, index: s, spp } = sample;
         let n = plan.samples;
         let ChainDepth { max_specular, bounces } = depth;
         let world = tracer.world;
         let extra = n / spp.max(1) - 1;
-        let mut sum = Vec3::ZERO;
+        let filter = &world.pixel_filter;
+        let (mut sum, mut weight) = (Vec3::ZERO, 0.0f32);
         for j in 0..extra {
             let own = PixelSample { pixel, index: spp + s * extra + j, spp: n };
             let (raster, mut stream) = camera_sample_of(world, self.sampler, false, own);
             let chain = follow_chain(tracer, state, &world.camera.ray(raster), max_specular, bounces, &mut stream);
-            sum += chain.radiance;
-            sum += self.outline_term(tracer, plan, own, raster);
+            // Positive filters add each part straight into the sum (the order the sums have
+            // always had); a signed filter weighs the position's value by its sign.
+            let w = filter.weight_at(raster - pixel.corner());
+            let mut value = Vec3::ZERO;
+            let into = if filter.is_signed() { &mut value } else { &mut sum };
+            *into += chain.radiance;
+            *into += self.outline_term(tracer, plan, own, raster);
             if let Some(hit) = &chain.hit {
-                sum += chain.weight * camera_direct_lighting_times(tracer, state, hit, &mut stream, plan.light_factor);
+                *into +=
+                    chain.weight * camera_direct_lighting_times(tracer, state, hit, &mut stream, plan.light_factor);
             }
+            if filter.is_signed() {
+                sum += w * value;
+            }
+            weight += w;
         }
-        sum
+        WeightedSum { sum, weight }
     }
 }
 

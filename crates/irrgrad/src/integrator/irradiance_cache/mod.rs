@@ -203,7 +203,14 @@ pub(super) struct CameraSampling<'a> {
 fn trace_camera(world: &World, how: CameraSampling, pixels: &[u32], spp: u32, out: &mut Vec<CameraHit>) -> (u64, f64) {
     /// Pixels a task traces.
     const PIXELS: usize = 64;
-    let placeholder = CameraHit { raster: glam::Vec2::ZERO, hit: None, base: Vec3::ZERO, weight: Vec3::ZERO };
+    let placeholder = CameraHit {
+        raster: glam::Vec2::ZERO,
+        hit: None,
+        base: Vec3::ZERO,
+        weight: Vec3::ZERO,
+        filter_weight: 1.0,
+        base_is_mean: false,
+    };
     // Every slot is written below: only memory the buffer lacks is filled first.
     out.truncate(pixels.len() * spp as usize);
     out.resize(pixels.len() * spp as usize, placeholder);
@@ -251,6 +258,8 @@ fn camera_hit(tracer: &mut crate::world::Tracer, how: CameraSampling, sample: Pi
     let mut state = PixelState::outside_pixel();
     how.adaptive.begin_pixel(&mut state, &plan);
     let (raster, mut stream) = camera_sample(world, how.sampler, sample);
+    let filter = &world.pixel_filter;
+    let filter_weight = filter.weight_at(raster - sample.pixel.corner());
     let ray = world.camera.ray(raster);
     let chain = follow_chain(tracer, &mut state, &ray, how.depth.max_specular, how.depth.bounces, &mut stream);
     let mut base = match &chain.hit {
@@ -265,10 +274,32 @@ fn camera_hit(tracer: &mut crate::world::Tracer, how: CameraSampling, sample: Pi
         base += how.adaptive.outline_term(tracer, &plan, sample, raster);
         if plan.supersampled {
             let extra = how.adaptive.edge_direct_lighting(tracer, &mut state, sample, &plan, how.depth);
-            base = (base + extra) / (plan.samples / spp) as f32;
+            let positions = plan.samples / spp;
+            base = if filter.is_signed() {
+                let divisor = filter.divisor(filter_weight + extra.weight, positions);
+                (filter_weight * base + extra.sum) / divisor
+            } else {
+                (base + extra.sum) / positions as f32
+            };
         }
     }
-    CameraHit { raster, hit: chain.hit, base, weight: chain.weight }
+    let base_is_mean = how.shade && plan.supersampled;
+    CameraHit { raster, hit: chain.hit, base, weight: chain.weight, filter_weight, base_is_mean }
+}
+
+/// Camera sample `index`'s share of its pixel (of `spp`) in the cache's pixel sums: 1/spp, or
+/// under a filter with negative lobes its filter weight over the pixel's divisor (as the pass
+/// that shaded it summed it; the weights follow from the samples' positions alone).
+pub(super) fn sample_share(world: &World, sampler: Sampler, pixel: Pixel, index: u32, spp: u32) -> f32 {
+    let filter = &world.pixel_filter;
+    if !filter.is_signed() {
+        return 1.0 / spp as f32;
+    }
+    let weight = |s: u32| {
+        let (raster, _) = camera_sample(world, sampler, PixelSample { pixel, index: s, spp });
+        filter.weight_at(raster - pixel.corner())
+    };
+    weight(index) / filter.divisor((0..spp).map(weight).sum(), spp)
 }
 
 /// `pixels` of `pass` in the order a pass runs them: a snapshot pass's block by block (raster
@@ -358,7 +389,7 @@ impl IrradianceCacheIntegrator {
             let pixels = run_order(pass, pass.pixels.clone(), w);
             let run = PassRun { pass, pixels: &pixels, params: &params, spp, threads, earlier: frame.earlier() };
             let part = run.run(&ctx, &mut cache, &bar);
-            frame.apply(&ctx, &mut cache, pass, part, spp);
+            frame.apply(&ctx, &mut cache, pass, part);
         }
         bar.finish_and_clear();
         let film = self.finish(world, opts, &mut frame, &cache, loaded)?;

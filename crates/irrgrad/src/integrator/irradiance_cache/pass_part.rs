@@ -11,6 +11,7 @@ use super::stats::PhaseSums;
 use super::{trace_camera, trace_camera_serial, CacheStats, PassStats};
 use crate::cache::order::{block_of, Pass, PassKind};
 use crate::cache::{Cache, LookupParams, Record};
+use crate::pixel_filter::PixelFilter;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -169,7 +170,7 @@ impl PassRun<'_> {
         let chunk = Chunk { pixels, samples, spp };
         let (counters, phases) = (&mut part.counters, &mut part.phases);
         let shaded = ctx.run_chunk(self.pass.kind, cache, self.params, &chunk, self.threads, counters, phases);
-        self.sum_pixels(&chunk, &shaded, &mut out);
+        self.sum_pixels(&ctx.world.pixel_filter, &chunk, &shaded, &mut out);
         out.append_to(part);
     }
 
@@ -243,7 +244,7 @@ impl PassRun<'_> {
         let chunk = Chunk { pixels, samples: &samples, spp: self.spp };
         let rounds = ctx.snapshot_block(cache, self.params, &chunk, &mut block.counters, &mut block.busy.lookups);
         let t_sums = Instant::now();
-        self.sum_pixels(&chunk, &rounds.shaded, &mut block.shaded);
+        self.sum_pixels(&ctx.world.pixel_filter, &chunk, &rounds.shaded, &mut block.shaded);
         block.records = rounds.records;
         block.busy.lookups += t_sums.elapsed().as_secs_f64();
         block
@@ -251,20 +252,26 @@ impl PassRun<'_> {
 
     /// The sums of `chunk`'s pixels from their samples' values `shaded` (shading passes), the
     /// surfaces they saw (under pixel selection) and a reshade pass's samples to look up again.
-    fn sum_pixels(&self, chunk: &Chunk, shaded: &[Shaded], out: &mut PixelsOut) {
+    fn sum_pixels(&self, filter: &PixelFilter, chunk: &Chunk, shaded: &[Shaded], out: &mut PixelsOut) {
         let (pass, spp) = (self.pass, chunk.spp as usize);
         let inv_spp = 1.0 / chunk.spp as f32;
         for (k, &pixel) in chunk.pixels.iter().enumerate() {
             let range = k * spp..(k + 1) * spp;
+            let samples = &chunk.samples[range.clone()];
+            // Each sample's share of the pixel: 1/spp, or under a filter with negative lobes its
+            // weight over the pixel's divisor (the weighted mean, `crate::pixel_filter`).
+            let divisor =
+                filter.is_signed().then(|| filter.divisor(samples.iter().map(|s| s.filter_weight).sum(), chunk.spp));
             let (mut sum, mut surface) = (PixelSum::default(), PixelSurface::Pending);
-            for (s, (sample, sh)) in chunk.samples[range.clone()].iter().zip(&shaded[range]).enumerate() {
+            for (s, (sample, sh)) in samples.iter().zip(&shaded[range]).enumerate() {
+                let share = divisor.map_or(inv_spp, |d| sample.filter_weight / d);
                 if pass.shade {
-                    sum.add_base(sample, inv_spp);
-                    sum.add(sample.albedo(), sh, inv_spp);
+                    sum.add_base(sample, if sample.base_is_mean { inv_spp } else { share });
+                    sum.add(sample.albedo(), sh, share);
                     surface = surface.with(PixelSurface::of_hit(&sample.hit));
                 }
                 if pass.kind == PassKind::Reshade && sample.hit.is_some_and(|h| h.reflectance != Vec3::ZERO) {
-                    out.revisit.push(Revisit { pixel, sample: s as u32, hit: *sample, old: *sh });
+                    out.revisit.push(Revisit { pixel, sample: s as u32, hit: *sample, old: *sh, share });
                 }
             }
             if pass.shade {
@@ -401,7 +408,7 @@ impl ImageInProgress {
 
     /// Applies `part` (all of `pass`'s pixels): its pixels, its records merged into `cache` in
     /// canonical order, then for a reshade pass the re-shading against the merged cache.
-    pub(super) fn apply(&mut self, ctx: &Context, cache: &mut Cache, pass: &Pass, part: PassPart, spp: u32) {
+    pub(super) fn apply(&mut self, ctx: &Context, cache: &mut Cache, pass: &Pass, part: PassPart) {
         let (len_before, gathers) = (cache.len() - part.inserted, part.counters.gathers);
         self.counters.add(&part.counters);
         self.rays += part.rays;
@@ -420,7 +427,7 @@ impl ImageInProgress {
             self.stats.shading_misses += misses;
             if misses > 0 {
                 let params = LookupParams::new(ctx.settings);
-                self.stats.reshaded_pixels += self.reshade(ctx, cache, &params, &part.revisit, 1.0 / spp as f32);
+                self.stats.reshaded_pixels += self.reshade(ctx, cache, &params, &part.revisit);
             }
         }
         if pass.shade {
@@ -438,24 +445,17 @@ impl ImageInProgress {
 
     /// Re-shades the samples of a reshade pass whose value changed after its merge, in sample
     /// order (so the sums are the same for any thread count); returns the pixels re-shaded.
-    fn reshade(
-        &mut self,
-        ctx: &Context,
-        cache: &Cache,
-        params: &LookupParams,
-        revisit: &[Revisit],
-        inv_spp: f32,
-    ) -> u64 {
+    fn reshade(&mut self, ctx: &Context, cache: &Cache, params: &LookupParams, revisit: &[Revisit]) -> u64 {
         let (mut last, mut count) = (None, 0);
         let start = Instant::now();
         let (changed, busy) = reshade(ctx, cache, params, revisit, &mut self.counters);
         self.phases.lookups.add(start.elapsed().as_secs_f64(), busy);
         for (k, new) in changed {
-            let Revisit { pixel, hit, old, .. } = &revisit[k];
+            let Revisit { pixel, hit, old, share, .. } = &revisit[k];
             let reflectance = hit.albedo();
             let sum = &mut self.sums[*pixel as usize];
-            sum.add(reflectance, old, -inv_spp);
-            sum.add(reflectance, &new, inv_spp);
+            sum.remove(reflectance, old, *share);
+            sum.add(reflectance, &new, *share);
             if last != Some(*pixel) {
                 count += 1;
                 last = Some(*pixel);

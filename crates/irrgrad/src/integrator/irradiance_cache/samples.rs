@@ -15,6 +15,12 @@ pub struct CameraHit {
     pub base: Vec3,
     /// The chain's throughput to `hit` (1 for a hit seen directly).
     pub weight: Vec3,
+    /// The camera sample's pixel-filter weight, ±1 (1 for positive filters;
+    /// [`crate::pixel_filter::PixelFilter::weight_at`]).
+    pub filter_weight: f32,
+    /// Whether `base` is already the filter-weighted mean over the sample's share of an edge
+    /// pixel's positions (so it enters its pixel as 1/spp of it, whatever its own weight).
+    pub base_is_mean: bool,
 }
 
 impl CameraHit {
@@ -56,6 +62,9 @@ pub struct Revisit {
     pub hit: CameraHit,
     /// Its value before the merge.
     pub old: Shaded,
+    /// Its interpolated part's share of its pixel (1/spp, or its filter weight over the
+    /// pixel's divisor), as it was added.
+    pub share: f32,
 }
 
 /// The records a lookup sees: the cache, and a block's overlay of new records over it (the
@@ -98,16 +107,27 @@ impl PixelSum {
         self.direct += s.base * w;
     }
 
-    /// Adds (`w` = 1/spp) or removes (`w` = −1/spp) a sample's interpolated part.
+    /// Adds a sample's interpolated part with its share `w` of the pixel (1/spp, or its filter
+    /// weight over the pixel's divisor).
     pub fn add(&mut self, reflectance: Vec3, sh: &Shaded, w: f32) {
+        self.change(reflectance, sh, w, 1);
+    }
+
+    /// Takes away what [`PixelSum::add`] added with the same share `w`.
+    pub fn remove(&mut self, reflectance: Vec3, sh: &Shaded, w: f32) {
+        self.change(reflectance, sh, -w, -1);
+    }
+
+    /// Adds `w` times the interpolated part and `count` (±1) to the one-sidedness tally.
+    fn change(&mut self, reflectance: Vec3, sh: &Shaded, w: f32, count: i32) {
         let reflected = reflectance * FRAC_1_PI * sh.irradiance * w;
         self.color += reflected;
         self.indirect += reflected;
         self.irradiance += sh.irradiance * w;
         self.records += sh.records as f32 * w;
         if let Some(o) = sh.one_sided {
-            self.one_sided += o * w.signum();
-            self.one_sided_samples = self.one_sided_samples.wrapping_add_signed(w.signum() as i32);
+            self.one_sided += o * count as f32;
+            self.one_sided_samples = self.one_sided_samples.wrapping_add_signed(count);
         }
     }
 }

@@ -31,7 +31,7 @@ use super::pass_part::{ImageInProgress, PassPart, PassRun};
 use super::passes::Context;
 use super::samples::PixelSum;
 use super::samples::{Revisit, Shaded};
-use super::{cache_file::read_cache_file, camera_hit, run_order, IrradianceCacheIntegrator};
+use super::{cache_file::read_cache_file, camera_hit, run_order, sample_share, IrradianceCacheIntegrator};
 use crate::cache::file::{self, code_path_label, CODE_PATH_BYTES};
 use crate::cache::order::{block_of, OrderKind, Pass, PassKind};
 use crate::cache::{Cache, LookupParams, Record};
@@ -221,7 +221,7 @@ impl IrradianceCacheIntegrator {
                     decode_pixels(&pixels.bytes, &pixels.name, &code_path, &mut tile, &ctx, opts.spp)?;
                     whole.extend(tile);
                 }
-                frame.apply(&ctx, &mut cache, pass, whole, opts.spp);
+                frame.apply(&ctx, &mut cache, pass, whole);
             }
             let film = self.finish(world, opts, &mut frame, &cache, loaded)?;
             let seconds = start.elapsed().as_secs_f64();
@@ -450,7 +450,8 @@ fn decode_pixels(
             || ctx.world.tracer(),
             |tracer, &(pixel, sample, old)| {
                 let hit = camera_hit(tracer, how, PixelSample { pixel: Pixel::of_index(pixel, w), index: sample, spp });
-                Revisit { pixel, sample, hit, old }
+                let share = sample_share(ctx.world, ctx.sampler, Pixel::of_index(pixel, w), sample, spp);
+                Revisit { pixel, sample, hit, old, share }
             },
         )
         .collect();

@@ -19,7 +19,7 @@ impl SceneBuilder {
         self.make_film(&e.params, &loc).map_err(|m| syntax(&e.location, m))
     }
 
-    /// `PixelFilter`: box, gaussian and triangle are sampled as they are
+    /// `PixelFilter`: box, gaussian, triangle, mitchell and sinc are sampled as they are
     /// ([`crate::pixel_filter`]); others warn and render with the one-pixel box.
     pub fn pixel_filter(&mut self, e: OptionEntity) -> Result<(), SceneError> {
         self.filter_named = true;
@@ -134,7 +134,8 @@ impl SceneBuilder {
         // The Gaussian's default radius is v3's here; `finish` gives it v4's in a v4 file.
         let default_radius = match kind {
             "box" => 0.5,
-            "triangle" | "gaussian" => 2.0,
+            "triangle" | "gaussian" | "mitchell" => 2.0,
+            "sinc" => 4.0,
             _ => {
                 self.scene.warnings.push(format!("{loc}: {what}: irrgrad filters with a box"));
                 self.scene.film.filter = FilterDesc::default();
@@ -143,8 +144,11 @@ impl SceneBuilder {
         };
         let mut spec =
             vec![("xradius", Want::Num), ("yradius", Want::Num), ("xwidth", Want::Num), ("ywidth", Want::Num)];
-        if kind == "gaussian" {
-            spec.extend([("sigma", Want::Num), ("alpha", Want::Num)]);
+        match kind {
+            "gaussian" => spec.extend([("sigma", Want::Num), ("alpha", Want::Num)]),
+            "mitchell" => spec.extend([("B", Want::Num), ("C", Want::Num)]),
+            "sinc" => spec.push(("tau", Want::Num)),
+            _ => {}
         }
         params::check(p, &spec, &what, loc, &mut self.scene.warnings)?;
         let positive = |key: &str, default: f64| -> Result<f32, String> {
@@ -167,9 +171,19 @@ impl SceneBuilder {
         } else {
             (false, false)
         };
+        // Mitchell's B and C: any finite values (1/3 each unless given; pbrt takes them as they are).
+        let cubic = |key: &str| -> Result<f32, String> {
+            match p.float(key) {
+                None => Ok(1.0 / 3.0),
+                Some(v) if v.is_finite() && v.abs() <= 1e4 => Ok(v as f32),
+                Some(v) => Err(format!("{what}: {key} {v} must be finite, within ±10000")),
+            }
+        };
         self.scene.film.filter = match kind {
             "box" => FilterDesc::Box { radius },
             "triangle" => FilterDesc::Tent { radius },
+            "mitchell" => FilterDesc::Mitchell { radius, b: cubic("B")?, c: cubic("C")? },
+            "sinc" => FilterDesc::LanczosSinc { radius, tau: positive("tau", 3.0)? },
             _ => {
                 let sigma = match p.float("sigma") {
                     Some(_) => positive("sigma", 0.5)?,
@@ -178,6 +192,14 @@ impl SceneBuilder {
                 FilterDesc::Gaussian { radius, sigma }
             }
         };
+        // Samples are weighted by the filter's sign over ∫f/∫|f| (`crate::pixel_filter`): lobes
+        // that (nearly) cancel the rest leave nothing to normalise by.
+        let ratio = crate::pixel_filter::PixelFilter::new(&self.scene.film.filter).mass_ratio();
+        if !(0.999..=1000.0).contains(&ratio) {
+            return Err(format!(
+                "{what}: its negative lobes nearly cancel its mass (∫|f| / ∫f = {ratio}, at most 1000)"
+            ));
+        }
         Ok(())
     }
 

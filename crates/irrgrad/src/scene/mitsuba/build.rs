@@ -457,8 +457,9 @@ impl<'a> Builder<'a> {
         self.out.pixel_filter(OptionEntity { kind: "gaussian".into(), params: ParamSet::new(params), location: l })
     }
 
-    /// `<rfilter>`: `box` (radius ½), `gaussian` (`stddev`, ½; radius 4σ as in Mitsuba) and
-    /// `tent` (`radius`, 1) become the film's filter, sampled as they are
+    /// `<rfilter>`: `box` (radius ½), `gaussian` (`stddev`, ½; radius 4σ as in Mitsuba), `tent`
+    /// (`radius`, 1), `mitchell` (`B`, `C`, ⅓ each), `catmullrom` (B 0, C ½), both of radius
+    /// 2, and `lanczos` (`lobes`, 3: radius and τ) become the film's filter
     /// ([`crate::pixel_filter`]); other filters are warned about and render with the box.
     fn rfilter(&mut self, el: &'a Element) -> Result<(), SceneError> {
         let f = self.props(el)?;
@@ -485,6 +486,25 @@ impl<'a> Builder<'a> {
             "tent" => {
                 let r = positive("radius", 1.0)?;
                 ("triangle", vec![float("xradius", r, &l), float("yradius", r, &l)])
+            }
+            // Mitsuba's cubics keep the paper's support, radius 2.
+            "mitchell" | "catmullrom" => {
+                let (b, c) = match f.plugin {
+                    "mitchell" => (f.float_or("B", 1.0 / 3.0)?, f.float_or("C", 1.0 / 3.0)?),
+                    _ => (0.0, 0.5),
+                };
+                let radii = [float("xradius", 2.0, &l), float("yradius", 2.0, &l)];
+                ("mitchell", [radii.to_vec(), vec![float("B", b, &l), float("C", c, &l)]].concat())
+            }
+            "lanczos" => {
+                let lobes = match f.integer("lobes")?.unwrap_or(3) {
+                    n @ 1..=100 => n as f64,
+                    n => {
+                        return Err(f.location_of("lobes").error(format!("{}: lobes {n} must be in 1..=100", f.what())))
+                    }
+                };
+                let radii = [float("xradius", lobes, &l), float("yradius", lobes, &l)];
+                ("sinc", [radii.to_vec(), vec![float("tau", lobes, &l)]].concat())
             }
             other => {
                 let text = format!(

@@ -112,6 +112,10 @@ impl Writer {
             FilterDesc::Gaussian { radius, sigma } => {
                 format!("\"gaussian\" {} \"float sigma\" [{sigma}]", radii(radius))
             }
+            FilterDesc::Mitchell { radius, b, c } => {
+                format!("\"mitchell\" {} \"float B\" [{b}] \"float C\" [{c}]", radii(radius))
+            }
+            FilterDesc::LanczosSinc { radius, tau } => format!("\"sinc\" {} \"float tau\" [{tau}]", radii(radius)),
         };
         let _ = writeln!(t, "PixelFilter {filter}");
         if let Some(spp) = desc.pixel_samples {
