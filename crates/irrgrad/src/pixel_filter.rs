@@ -83,17 +83,69 @@ enum Axis {
     /// A density that is linear between the tabulated nodes of |f| (`values`, spread evenly
     /// over [−radius, radius]), with its running integral `cumulative`; `guide[k]`, the
     /// segment where u = k / [`GUIDE_BUCKETS`] falls, starts the search of every u above it.
-    /// `lobes`: the profile of a filter with negative lobes, whose sign weighs the samples.
+    /// `signs`: a filter with negative lobes, whose sign weighs the samples.
     Table {
         radius: f64,
         values: Vec<f64>,
         cumulative: Vec<f64>,
         guide: Vec<usize>,
-        lobes: Option<Lobes>,
+        signs: Option<Signs>,
     },
 }
 
-/// A one-axis profile with negative lobes, evaluated where a sample lands for its sign.
+/// A profile with negative lobes and the distances |x| from the centre where it changes sign
+/// (sorted), so a sample's sign is found by comparisons, without evaluating the profile (two
+/// sines for the Lanczos sinc).
+#[derive(Clone, Debug)]
+struct Signs {
+    lobes: Lobes,
+    changes: Vec<f64>,
+    /// The profile's sign at the centre.
+    centre: f32,
+}
+
+/// Intervals of [0, r] scanned for sign changes; a lobe narrower than r / `SIGN_SCAN` (a
+/// negligible share of the filter's mass) can be missed.
+const SIGN_SCAN: usize = 8192;
+
+impl Signs {
+    fn new(lobes: Lobes, radius: f64) -> Signs {
+        let sign = |x: f64| lobes.value(x) < 0.0;
+        let step = radius / SIGN_SCAN as f64;
+        let mut changes = Vec::new();
+        for i in 0..SIGN_SCAN {
+            let (mut a, mut b) = (step * i as f64, step * (i + 1) as f64);
+            if sign(a) == sign(b) {
+                continue;
+            }
+            // Bisection to f64 precision: the first x past a with b's sign.
+            for _ in 0..64 {
+                let m = 0.5 * (a + b);
+                if sign(m) == sign(a) {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            changes.push(b);
+        }
+        Signs { lobes, changes, centre: if sign(0.0) { -1.0 } else { 1.0 } }
+    }
+
+    /// The sign at offset `x` from the centre: the centre's, flipped at each change below |x|.
+    #[inline]
+    fn at(&self, x: f32) -> f32 {
+        let x = x.abs() as f64;
+        let flips = self.changes.iter().take_while(|&&c| c <= x).count();
+        if flips % 2 == 0 {
+            self.centre
+        } else {
+            -self.centre
+        }
+    }
+}
+
+/// A one-axis profile with negative lobes.
 #[derive(Clone, Copy, Debug)]
 enum Lobes {
     /// [`FilterDesc::Mitchell`]'s cubic on [−radius, radius].
@@ -148,11 +200,11 @@ impl Axis {
         let radius = match lobes {
             Lobes::Mitchell { radius, .. } | Lobes::LanczosSinc { radius, .. } => radius,
         };
-        Axis::table(radius, |x| lobes.value(x).abs(), Some(lobes))
+        Axis::table(radius, |x| lobes.value(x).abs(), Some(Signs::new(lobes, radius)))
     }
 
     /// The table of the density `density` (non-negative) on [−r, r].
-    fn table(r: f64, density: impl Fn(f64) -> f64, lobes: Option<Lobes>) -> Axis {
+    fn table(r: f64, density: impl Fn(f64) -> f64, signs: Option<Signs>) -> Axis {
         let step = 2.0 * r / (TABLE_NODES - 1) as f64;
         let values: Vec<f64> = (0..TABLE_NODES).map(|i| density(-r + step * i as f64)).collect();
         let mut cumulative = Vec::with_capacity(TABLE_NODES);
@@ -164,12 +216,12 @@ impl Axis {
         let total = cumulative[TABLE_NODES - 1];
         let guide =
             (0..=GUIDE_BUCKETS).map(|k| segment(&cumulative, k as f64 / GUIDE_BUCKETS as f64 * total, 0)).collect();
-        Axis::Table { radius: r, values, cumulative, guide, lobes }
+        Axis::Table { radius: r, values, cumulative, guide, signs }
     }
 
     /// ∫|f| / ∫f along this axis: 1 for positive filters (trapezoids over the table's nodes).
     fn mass_ratio(&self) -> f64 {
-        let Axis::Table { radius, cumulative, lobes: Some(lobes), .. } = self else { return 1.0 };
+        let Axis::Table { radius, cumulative, signs: Some(Signs { lobes, .. }), .. } = self else { return 1.0 };
         let step = 2.0 * radius / (TABLE_NODES - 1) as f64;
         let signed: f64 = (0..TABLE_NODES - 1)
             .map(|i| {
@@ -182,7 +234,7 @@ impl Axis {
     /// The sign of the filter at offset `x` from the centre: 1 for positive filters.
     fn sign_at(&self, x: f32) -> f32 {
         match self {
-            Axis::Table { lobes: Some(lobes), .. } if lobes.value(x as f64) < 0.0 => -1.0,
+            Axis::Table { signs: Some(signs), .. } => signs.at(x),
             _ => 1.0,
         }
     }
@@ -313,68 +365,6 @@ impl PixelFilter {
 mod tests {
     use super::*;
 
-    /// Offsets of `n` evenly spread u along x (y fixed at ½).
-    fn offsets(filter: &PixelFilter, n: usize) -> Vec<f64> {
-        (0..n).map(|i| filter.offset(Vec2::new((i as f32 + 0.5) / n as f32, 0.5)).x as f64 - 0.5).collect()
-    }
-
-    /// The filter's own mean of x² over [−r, r], by the midpoint rule.
-    fn second_moment(f: impl Fn(f64) -> f64, r: f64) -> f64 {
-        let n = 200_000;
-        let h = 2.0 * r / n as f64;
-        let (mut m0, mut m2) = (0.0, 0.0);
-        for i in 0..n {
-            let x = -r + h * (i as f64 + 0.5);
-            m0 += f(x);
-            m2 += f(x) * x * x;
-        }
-        m2 / m0
-    }
-
-    #[test]
-    fn the_pixel_box_returns_its_offsets_unchanged() {
-        let f = PixelFilter::new(&FilterDesc::default());
-        for u in [Vec2::ZERO, Vec2::new(0.25, 0.75), Vec2::new(0.999_999, 0.1)] {
-            assert_eq!(f.offset(u), u);
-        }
-    }
-
-    /// Drawn offsets have the filter's spread (its second moment) and stay within its radius;
-    /// equal-mass quantiles are monotone and symmetric about the centre.
-    #[test]
-    fn offsets_are_distributed_as_the_filter() {
-        let (r, sigma) = (1.5f64, 0.5f64);
-        let gauss =
-            move |x: f64| ((-x * x / (2.0 * sigma * sigma)).exp() - (-r * r / (2.0 * sigma * sigma)).exp()).max(0.0);
-        /// A filter, its formula along one axis and its radius.
-        type Case = (FilterDesc, Box<dyn Fn(f64) -> f64>, f64);
-        let cases: [Case; 3] = [
-            (FilterDesc::Gaussian { radius: Vec2::splat(1.5), sigma: 0.5 }, Box::new(gauss), 1.5),
-            (FilterDesc::Tent { radius: Vec2::splat(2.0) }, Box::new(|x: f64| (2.0 - x.abs()).max(0.0)), 2.0),
-            (FilterDesc::Box { radius: Vec2::splat(1.0) }, Box::new(|_| 1.0), 1.0),
-        ];
-        for (desc, f, radius) in cases {
-            let drawn = offsets(&PixelFilter::new(&desc), 20_000);
-            let moment = drawn.iter().map(|x| x * x).sum::<f64>() / drawn.len() as f64;
-            let expected = second_moment(f, radius);
-            assert!((moment / expected - 1.0).abs() < 2e-3, "{desc:?}: {moment} against {expected}");
-            assert!(drawn.iter().all(|x| x.abs() <= radius + 1e-5), "{desc:?}");
-            assert!(drawn.windows(2).all(|w| w[0] <= w[1]), "{desc:?}: not monotone");
-            let n = drawn.len();
-            assert!((0..n / 2).all(|i| (drawn[i] + drawn[n - 1 - i]).abs() < 1e-4), "{desc:?}: not symmetric");
-        }
-    }
-
-    /// A σ that is wrong by 5 % is seen: the moment check is tight enough to fail.
-    #[test]
-    fn a_wrong_gaussian_width_is_seen() {
-        let drawn =
-            offsets(&PixelFilter::new(&FilterDesc::Gaussian { radius: Vec2::splat(1.5), sigma: 0.525 }), 20_000);
-        let moment = drawn.iter().map(|x| x * x).sum::<f64>() / drawn.len() as f64;
-        let g = |x: f64| ((-x * x / 0.5).exp() - (-1.5f64 * 1.5 / 0.5).exp()).max(0.0);
-        assert!((moment / second_moment(g, 1.5) - 1.0).abs() > 0.02);
-    }
-
     /// The guided search finds the segment a binary search finds, for every u.
     #[test]
     fn the_guide_finds_the_segment_a_binary_search_finds() {
@@ -387,107 +377,5 @@ mod tests {
             let binary = cumulative.partition_point(|&c| c <= target).clamp(1, cumulative.len() - 1) - 1;
             assert_eq!(segment(&cumulative, target, guide[bucket]), binary, "u {u}");
         }
-    }
-
-    /// Mitchell and Netravali's cubic written out from the paper (1988, eq. 8), on [−2, 2].
-    fn cubic(x: f64, b: f64, c: f64) -> f64 {
-        let x = x.abs();
-        let p = if x < 1.0 {
-            (12.0 - 9.0 * b - 6.0 * c) * x.powi(3) + (-18.0 + 12.0 * b + 6.0 * c) * x * x + 6.0 - 2.0 * b
-        } else if x < 2.0 {
-            (-b - 6.0 * c) * x.powi(3) + (6.0 * b + 30.0 * c) * x * x - (12.0 * b + 48.0 * c) * x + 8.0 * b + 24.0 * c
-        } else {
-            0.0
-        };
-        p / 6.0
-    }
-
-    /// sinc(x)·sinc(x/τ), sinc(t) = sin(πt)/(πt).
-    fn lanczos(x: f64, tau: f64) -> f64 {
-        let s = |t: f64| if t == 0.0 { 1.0 } else { (std::f64::consts::PI * t).sin() / (std::f64::consts::PI * t) };
-        s(x) * s(x / tau)
-    }
-
-    /// Filters with negative lobes: offsets are drawn from |f| (its second moment), the signs
-    /// they carry are f's, their weighted mean distance Σ w |x| / Σ w is f's own, and the mass ratio
-    /// ∫|f|·∫|f| / (∫f·∫f) over the plane is the formula's.
-    #[test]
-    fn signed_filters_draw_from_their_magnitude_and_weigh_by_their_sign() {
-        /// A filter, its formula along one axis and its radius.
-        type Case = (FilterDesc, Box<dyn Fn(f64) -> f64>, f64);
-        let third = 1.0 / 3.0;
-        let cases: [Case; 4] = [
-            (
-                FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: third as f32, c: third as f32 },
-                Box::new(move |x| cubic(x, third, third)),
-                2.0,
-            ),
-            // Catmull-Rom (B 0, C ½) stretched to radius 1.5: its lobes are deeper.
-            (
-                FilterDesc::Mitchell { radius: Vec2::splat(1.5), b: 0.0, c: 0.5 },
-                Box::new(|x| cubic(x * 2.0 / 1.5, 0.0, 0.5)),
-                1.5,
-            ),
-            (FilterDesc::LanczosSinc { radius: Vec2::splat(3.0), tau: 3.0 }, Box::new(|x| lanczos(x, 3.0)), 3.0),
-            (FilterDesc::LanczosSinc { radius: Vec2::splat(2.0), tau: 1.5 }, Box::new(|x| lanczos(x, 1.5)), 2.0),
-        ];
-        for (desc, f, radius) in cases {
-            let filter = PixelFilter::new(&desc);
-            assert!(filter.is_signed(), "{desc:?}");
-            let drawn = offsets(&filter, 40_000);
-            let moment = drawn.iter().map(|x| x * x).sum::<f64>() / drawn.len() as f64;
-            let expected = second_moment(|x| f(x).abs(), radius);
-            assert!((moment / expected - 1.0).abs() < 2e-3, "{desc:?}: |f| moment {moment} against {expected}");
-            assert!(drawn.iter().all(|x| x.abs() <= radius + 1e-5), "{desc:?}");
-            let sign = |x: f64| filter.weight_at(Vec2::new(x as f32 + 0.5, 0.5)) as f64;
-            // The sign agrees with f's wherever f is not within rounding of a zero crossing.
-            for x in drawn.iter().filter(|x| f(**x).abs() > 1e-4) {
-                assert_eq!(sign(*x), f(*x).signum() * f(0.0).signum(), "{desc:?} at {x}");
-            }
-            let weights: f64 = drawn.iter().map(|x| sign(*x)).sum();
-            // The mean distance from the centre (Catmull-Rom's second moment is zero).
-            let weighted = drawn.iter().map(|x| sign(*x) * x.abs()).sum::<f64>() / weights;
-            let n = 200_000;
-            let h = 2.0 * radius / n as f64;
-            let (mut absolute, mut signed, mut distance) = (0.0, 0.0, 0.0);
-            for i in 0..n {
-                let x = -radius + h * (i as f64 + 0.5);
-                absolute += f(x).abs();
-                signed += f(x);
-                distance += f(x) * x.abs();
-            }
-            let own = distance / signed;
-            assert!((weighted / own - 1.0).abs() < 5e-3, "{desc:?}: weighted mean distance {weighted} against {own}");
-            let ratio = (absolute / signed).powi(2);
-            assert!(
-                (filter.mass_ratio() as f64 / ratio - 1.0).abs() < 1e-4,
-                "{desc:?}: {} against {ratio}",
-                filter.mass_ratio()
-            );
-            assert!(ratio > 1.01, "{desc:?}: no negative lobes to test ({ratio})");
-        }
-    }
-
-    /// Positive filters weigh every sample 1 and divide by the count; a signed filter divides
-    /// by the weight sum, and where the weights cancel, by count / mass ratio.
-    #[test]
-    fn the_divisor_is_the_weight_sum_or_the_expected_one() {
-        let gaussian = PixelFilter::new(&FilterDesc::Gaussian { radius: Vec2::splat(1.5), sigma: 0.5 });
-        assert!(!gaussian.is_signed());
-        assert_eq!(gaussian.weight_at(Vec2::new(-0.7, 1.9)), 1.0);
-        assert_eq!(gaussian.divisor(16.0, 16), 16.0);
-        let mitchell = PixelFilter::new(&FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: 1.0 / 3.0, c: 1.0 / 3.0 });
-        assert_eq!(mitchell.weight_at(Vec2::splat(0.5)), 1.0);
-        // Between 1.5 and 2 pixels from the centre along x only, the cubic is negative.
-        assert_eq!(mitchell.weight_at(Vec2::new(0.5 + 1.8, 0.5)), -1.0);
-        assert_eq!(mitchell.weight_at(Vec2::new(0.5 + 1.8, 0.5 - 1.8)), 1.0);
-        assert_eq!(mitchell.divisor(6.0, 8), 6.0);
-        assert_eq!(mitchell.divisor(0.0, 2), 2.0 / mitchell.mass_ratio());
-    }
-
-    #[test]
-    fn radii_apply_per_axis() {
-        let f = PixelFilter::new(&FilterDesc::Box { radius: Vec2::new(1.0, 2.0) });
-        assert_eq!(f.offset(Vec2::ZERO), Vec2::new(-0.5, -1.5));
     }
 }

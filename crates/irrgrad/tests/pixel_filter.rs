@@ -11,6 +11,7 @@ use irrgrad::integrator::adaptive::AdaptiveSettings;
 use irrgrad::integrator::direct::DirectIntegrator;
 use irrgrad::integrator::irradiance_cache::IrradianceCacheIntegrator;
 use irrgrad::integrator::{Integrator, RenderOptions};
+use irrgrad::pixel_filter::PixelFilter;
 use irrgrad::scene::{AreaEmission, FilterDesc, SceneDescription};
 use irrgrad_math::sampler::{Sampler, SamplerKind};
 
@@ -39,19 +40,16 @@ fn edge_scene(filter: FilterDesc) -> SceneDescription {
     desc
 }
 
-/// Midpoint-rule share of the 1-D filter `f` on [−r, r] that lies below `t`.
-fn share_below(f: &dyn Fn(f64) -> f64, r: f64, t: f64) -> f64 {
-    let n = 100_000;
+/// ∫ g over [−r, r] by the midpoint rule (200,000 intervals).
+fn integral(g: impl Fn(f64) -> f64, r: f64) -> f64 {
+    let n = 200_000;
     let h = 2.0 * r / n as f64;
-    let (mut below, mut all) = (0.0, 0.0);
-    for i in 0..n {
-        let x = -r + h * (i as f64 + 0.5);
-        all += f(x);
-        if x < t {
-            below += f(x);
-        }
-    }
-    below / all
+    (0..n).map(|i| g(-r + h * (i as f64 + 0.5))).sum::<f64>() * h
+}
+
+/// The share of the 1-D filter `f` on [−r, r] that lies below `t`.
+fn share_below(f: &dyn Fn(f64) -> f64, r: f64, t: f64) -> f64 {
+    integral(|x| if x < t { f(x) } else { 0.0 }, r) / integral(f, r)
 }
 
 /// The middle row of the edge scene under `filter`, and each column's expected value.
@@ -132,6 +130,134 @@ fn cubic(x: f64, b: f64, c: f64) -> f64 {
 fn lanczos(x: f64, tau: f64) -> f64 {
     let s = |t: f64| if t == 0.0 { 1.0 } else { (std::f64::consts::PI * t).sin() / (std::f64::consts::PI * t) };
     s(x) * s(x / tau)
+}
+
+/// Offsets from the centre along x of `n` evenly spread u (y fixed at ½).
+fn offsets(filter: &PixelFilter, n: usize) -> Vec<f64> {
+    (0..n).map(|i| filter.offset(Vec2::new((i as f32 + 0.5) / n as f32, 0.5)).x as f64 - 0.5).collect()
+}
+
+/// The mean of x² over [−r, r] weighted by `f`.
+fn second_moment(f: impl Fn(f64) -> f64, r: f64) -> f64 {
+    integral(|x| f(x) * x * x, r) / integral(&f, r)
+}
+
+#[test]
+fn the_pixel_box_returns_its_offsets_unchanged() {
+    let f = PixelFilter::new(&FilterDesc::default());
+    for u in [Vec2::ZERO, Vec2::new(0.25, 0.75), Vec2::new(0.999_999, 0.1)] {
+        assert_eq!(f.offset(u), u);
+    }
+}
+
+/// Drawn offsets have the filter's spread (its second moment) and stay within its radius;
+/// equal-mass quantiles are monotone and symmetric about the centre.
+#[test]
+fn offsets_are_distributed_as_the_filter() {
+    let (r, sigma) = (1.5f64, 0.5f64);
+    let gauss =
+        move |x: f64| ((-x * x / (2.0 * sigma * sigma)).exp() - (-r * r / (2.0 * sigma * sigma)).exp()).max(0.0);
+    /// A filter, its formula along one axis and its radius.
+    type Case = (FilterDesc, Box<dyn Fn(f64) -> f64>, f64);
+    let cases: [Case; 3] = [
+        (FilterDesc::Gaussian { radius: Vec2::splat(1.5), sigma: 0.5 }, Box::new(gauss), 1.5),
+        (FilterDesc::Tent { radius: Vec2::splat(2.0) }, Box::new(|x: f64| (2.0 - x.abs()).max(0.0)), 2.0),
+        (FilterDesc::Box { radius: Vec2::splat(1.0) }, Box::new(|_| 1.0), 1.0),
+    ];
+    for (desc, f, radius) in cases {
+        let drawn = offsets(&PixelFilter::new(&desc), 20_000);
+        let moment = drawn.iter().map(|x| x * x).sum::<f64>() / drawn.len() as f64;
+        let expected = second_moment(f, radius);
+        assert!((moment / expected - 1.0).abs() < 2e-3, "{desc:?}: {moment} against {expected}");
+        assert!(drawn.iter().all(|x| x.abs() <= radius + 1e-5), "{desc:?}");
+        assert!(drawn.windows(2).all(|w| w[0] <= w[1]), "{desc:?}: not monotone");
+        let n = drawn.len();
+        assert!((0..n / 2).all(|i| (drawn[i] + drawn[n - 1 - i]).abs() < 1e-4), "{desc:?}: not symmetric");
+    }
+}
+
+/// A σ that is wrong by 5 % is seen: the moment check is tight enough to fail.
+#[test]
+fn a_wrong_gaussian_width_is_seen() {
+    let drawn = offsets(&PixelFilter::new(&FilterDesc::Gaussian { radius: Vec2::splat(1.5), sigma: 0.525 }), 20_000);
+    let moment = drawn.iter().map(|x| x * x).sum::<f64>() / drawn.len() as f64;
+    let g = |x: f64| ((-x * x / 0.5).exp() - (-1.5f64 * 1.5 / 0.5).exp()).max(0.0);
+    assert!((moment / second_moment(g, 1.5) - 1.0).abs() > 0.02);
+}
+
+/// Positive filters weigh every sample 1 and divide by the count; a signed filter divides
+/// by the weight sum, and where the weights cancel, by count / mass ratio.
+#[test]
+fn the_divisor_is_the_weight_sum_or_the_expected_one() {
+    let gaussian = PixelFilter::new(&FilterDesc::Gaussian { radius: Vec2::splat(1.5), sigma: 0.5 });
+    assert!(!gaussian.is_signed());
+    assert_eq!(gaussian.weight_at(Vec2::new(-0.7, 1.9)), 1.0);
+    assert_eq!(gaussian.divisor(16.0, 16), 16.0);
+    let mitchell = PixelFilter::new(&FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: 1.0 / 3.0, c: 1.0 / 3.0 });
+    assert_eq!(mitchell.weight_at(Vec2::splat(0.5)), 1.0);
+    // Between 1.5 and 2 pixels from the centre along x only, the cubic is negative.
+    assert_eq!(mitchell.weight_at(Vec2::new(0.5 + 1.8, 0.5)), -1.0);
+    assert_eq!(mitchell.weight_at(Vec2::new(0.5 + 1.8, 0.5 - 1.8)), 1.0);
+    assert_eq!(mitchell.divisor(6.0, 8), 6.0);
+    assert_eq!(mitchell.divisor(0.0, 2), 2.0 / mitchell.mass_ratio());
+}
+
+#[test]
+fn radii_apply_per_axis() {
+    let f = PixelFilter::new(&FilterDesc::Box { radius: Vec2::new(1.0, 2.0) });
+    assert_eq!(f.offset(Vec2::ZERO), Vec2::new(-0.5, -1.5));
+}
+
+/// Filters with negative lobes: offsets are drawn from |f| (its second moment), the signs
+/// they carry are f's, their weighted mean distance Σ w |x| / Σ w is f's own, and the mass ratio
+/// ∫|f|·∫|f| / (∫f·∫f) over the plane is the formula's.
+#[test]
+fn signed_filters_draw_from_their_magnitude_and_weigh_by_their_sign() {
+    /// A filter, its formula along one axis and its radius.
+    type Case = (FilterDesc, Box<dyn Fn(f64) -> f64>, f64);
+    let third = 1.0 / 3.0;
+    let cases: [Case; 4] = [
+        (
+            FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: third as f32, c: third as f32 },
+            Box::new(move |x| cubic(x, third, third)),
+            2.0,
+        ),
+        // Catmull-Rom (B 0, C ½) stretched to radius 1.5: its lobes are deeper.
+        (
+            FilterDesc::Mitchell { radius: Vec2::splat(1.5), b: 0.0, c: 0.5 },
+            Box::new(|x| cubic(x * 2.0 / 1.5, 0.0, 0.5)),
+            1.5,
+        ),
+        (FilterDesc::LanczosSinc { radius: Vec2::splat(3.0), tau: 3.0 }, Box::new(|x| lanczos(x, 3.0)), 3.0),
+        (FilterDesc::LanczosSinc { radius: Vec2::splat(2.0), tau: 1.5 }, Box::new(|x| lanczos(x, 1.5)), 2.0),
+    ];
+    for (desc, f, radius) in cases {
+        let filter = PixelFilter::new(&desc);
+        assert!(filter.is_signed(), "{desc:?}");
+        let drawn = offsets(&filter, 40_000);
+        let moment = drawn.iter().map(|x| x * x).sum::<f64>() / drawn.len() as f64;
+        let expected = second_moment(|x| f(x).abs(), radius);
+        assert!((moment / expected - 1.0).abs() < 2e-3, "{desc:?}: |f| moment {moment} against {expected}");
+        assert!(drawn.iter().all(|x| x.abs() <= radius + 1e-5), "{desc:?}");
+        let sign = |x: f64| filter.weight_at(Vec2::new(x as f32 + 0.5, 0.5)) as f64;
+        // The sign agrees with f's wherever f is not within rounding of a zero crossing.
+        for x in drawn.iter().filter(|x| f(**x).abs() > 1e-4) {
+            assert_eq!(sign(*x), f(*x).signum() * f(0.0).signum(), "{desc:?} at {x}");
+        }
+        let weights: f64 = drawn.iter().map(|x| sign(*x)).sum();
+        // The mean distance from the centre (Catmull-Rom's second moment is zero).
+        let weighted = drawn.iter().map(|x| sign(*x) * x.abs()).sum::<f64>() / weights;
+        let (absolute, signed) = (integral(|x| f(x).abs(), radius), integral(&f, radius));
+        let own = integral(|x| f(x) * x.abs(), radius) / signed;
+        assert!((weighted / own - 1.0).abs() < 5e-3, "{desc:?}: weighted mean distance {weighted} against {own}");
+        let ratio = (absolute / signed).powi(2);
+        assert!(
+            (filter.mass_ratio() as f64 / ratio - 1.0).abs() < 1e-4,
+            "{desc:?}: {} against {ratio}",
+            filter.mass_ratio()
+        );
+        assert!(ratio > 1.01, "{desc:?}: no negative lobes to test ({ratio})");
+    }
 }
 
 /// Filters with negative lobes ring at the edge: the pixels beside it overshoot 1 and
