@@ -13,7 +13,7 @@ fn sobol_has_lower_error_than_independent_numbers_at_equal_samples() {
     irrgrad_cli::dirs::init(irrgrad_cli::dirs::Dirs::at(&common::repo_root())).unwrap();
     let b = SamplerBench { size: 24, spp: 64, reference_spp: 1024, threads: 2 };
     let rows = sampler_bench(&b, None).unwrap();
-    let value = |name: &str| rows.iter().find(|r| r.0 == name).unwrap_or_else(|| panic!("no row {name}")).1;
+    let value = |name: &str| rows.iter().find(|r| r.metric == name).unwrap_or_else(|| panic!("no row {name}")).value;
     let rel_mse = |arm: &str| value(&format!("sampler/{arm}spp_rel_mse"));
     let (independent, sobol, four_times) = (rel_mse("independent_64"), rel_mse("sobol_64"), rel_mse("independent_256"));
     eprintln!("relMSE: independent {independent}, sobol {sobol}, independent×4 {four_times}");

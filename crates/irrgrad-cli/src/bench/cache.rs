@@ -4,7 +4,7 @@
 //! the cost of the snapshot/merge scheme against an unsynchronised shared cache). Errors use
 //! [`irrgrad_math::metrics::compare`] (per channel; the scene is grey, so it equals luminance there).
 //! Sections (§) refer to `docs/irradiance-caching.md`.
-use super::BenchError;
+use super::{BenchError, Measurement};
 use glam::Vec3;
 use irrgrad::cache::order::{OrderKind, PrepassOrder};
 use irrgrad::cache::{CacheSettings, ErrorControl};
@@ -25,9 +25,6 @@ use std::time::Instant;
 pub fn writeup_path() -> PathBuf {
     crate::dirs::scene("writeup.pbrt")
 }
-
-/// One benchmark row: (name, value, unit).
-pub type BenchRow = (String, f64, &'static str);
 
 /// What the irradiance-cache benchmarks render.
 #[derive(Clone, Debug)]
@@ -178,14 +175,14 @@ fn indirect_of(out: &RenderOutput) -> Result<&[Vec3], BenchError> {
 /// image against the same-sample reference (isolates the cache: same camera samples, same direct
 /// light) and, with `path_spp` > 0, against `IntegratorKind::Path` (`*_vs_path`: also counts
 /// the pixel-filter difference of 1 spp against many).
-pub fn irradiance_cache_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchError> {
+pub fn irradiance_cache_bench(b: &BenchSettings) -> Result<Vec<Measurement>, BenchError> {
     let device = Device::new("")?;
     let world = b.world(&device)?;
     let (total, ic) = timed(&world, &b.cache_render(b.cache.order, b.threads), b.repeats)?;
     let (same, _) = b.same_sample(&world)?;
     let err = compare(&ic.film.pixels, &same, None);
     let st = cache_stats(&ic)?;
-    let row = |n: &str, v: f64, u: &'static str| (format!("ic/{n}"), v, u);
+    let row = |n: &str, v: f64, u: &'static str| Measurement::new(format!("ic/{n}"), v, u);
     let mut rows = vec![
         row("total_seconds", total, "s"),
         row("records", st.records as f64, "records"),
@@ -221,8 +218,14 @@ pub fn irradiance_cache_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchE
     Ok(rows)
 }
 
-/// (order, seconds with snapshot passes, seconds of its shared-cache arm) at the same threads.
-pub type Overhead = (OrderKind, f64, f64);
+/// The cost of the snapshot-and-merge scheme for one order: its render time with snapshot
+/// passes and its shared-cache arm's, at the same threads.
+#[derive(Clone, Copy, Debug)]
+pub struct Overhead {
+    pub order: OrderKind,
+    pub snapshot_seconds: f64,
+    pub shared_seconds: f64,
+}
 
 /// One order's figures in [`orders_bench`].
 #[derive(Clone, Debug)]
@@ -275,17 +278,17 @@ pub fn orders_bench(b: &BenchSettings) -> Result<(Vec<OrderResult>, Vec<Overhead
             t_snap = t_snap.min(timed(&world, &b.cache_render(order, b.threads), 1)?.0);
             t_shared = t_shared.min(timed(&world, &b.cache_render(shared, b.threads), 1)?.0);
         }
-        overhead.push((order, t_snap, t_shared));
+        overhead.push(Overhead { order, snapshot_seconds: t_snap, shared_seconds: t_shared });
     }
     Ok((results, overhead))
 }
 
 /// [`orders_bench`] as rows `orders/<order>/<metric>` and `orders/<order>/snapshot_overhead`.
-pub fn orders_rows(results: &[OrderResult], overhead: &[Overhead], threads: usize) -> Vec<BenchRow> {
+pub fn orders_rows(results: &[OrderResult], overhead: &[Overhead], threads: usize) -> Vec<Measurement> {
     let name = |o: OrderKind| o.name();
     let mut rows = Vec::new();
     for r in results {
-        let row = |m: &str, v: f64, u: &'static str| (format!("orders/{}/{m}", name(r.order)), v, u);
+        let row = |m: &str, v: f64, u: &'static str| Measurement::new(format!("orders/{}/{m}", name(r.order)), v, u);
         rows.extend([
             row("seconds_1_thread", r.seconds_1, "s"),
             row(&format!("seconds_{threads}_threads"), r.seconds_n, "s"),
@@ -301,10 +304,11 @@ pub fn orders_rows(results: &[OrderResult], overhead: &[Overhead], threads: usiz
             rows.push(row("reshaded_pixels", r.reshaded_pixels as f64, "pixels"));
         }
     }
-    for &(o, snap, shared) in overhead {
-        rows.push((format!("orders/{}/snapshot_seconds", name(o)), snap, "s"));
-        rows.push((format!("orders/{}/shared_cache_seconds", name(o)), shared, "s"));
-        rows.push((format!("orders/{}/snapshot_overhead", name(o)), 100.0 * (snap / shared - 1.0), "%"));
+    for &Overhead { order, snapshot_seconds: snap, shared_seconds: shared } in overhead {
+        let o = name(order);
+        rows.push(Measurement::new(format!("orders/{o}/snapshot_seconds"), snap, "s"));
+        rows.push(Measurement::new(format!("orders/{o}/shared_cache_seconds"), shared, "s"));
+        rows.push(Measurement::new(format!("orders/{o}/snapshot_overhead"), 100.0 * (snap / shared - 1.0), "%"));
     }
     rows
 }
@@ -438,11 +442,11 @@ fn arms_bench(
 }
 
 /// [`ablation_bench`] as rows `ablation/<change>/<arm>/<metric>`.
-pub fn ablation_rows(results: &[AblationResult]) -> Vec<BenchRow> {
+pub fn ablation_rows(results: &[AblationResult]) -> Vec<Measurement> {
     let mut rows = Vec::new();
     for r in results {
         let arm = r.arm.replace([' ', ',', '(', ')'], "_");
-        let row = |m: &str, v: f64, u: &'static str| (format!("ablation/{}/{arm}/{m}", r.name), v, u);
+        let row = |m: &str, v: f64, u: &'static str| Measurement::new(format!("ablation/{}/{arm}/{m}", r.name), v, u);
         rows.extend([
             row("seconds", r.seconds, "s"),
             row("records", r.records as f64, "records"),
@@ -500,10 +504,12 @@ pub fn error_control_bench(b: &BenchSettings) -> Result<Vec<ErrorControlResult>,
 }
 
 /// [`error_control_bench`] as rows `error_control/<ward|hessian>/<metric>`.
-pub fn error_control_rows(results: &[ErrorControlResult]) -> Vec<BenchRow> {
+pub fn error_control_rows(results: &[ErrorControlResult]) -> Vec<Measurement> {
     let mut rows = Vec::new();
     for r in results {
-        let row = |m: &str, v: f64, u: &'static str| (format!("error_control/{}/{m}", r.error_control.name()), v, u);
+        let row = |m: &str, v: f64, u: &'static str| {
+            Measurement::new(format!("error_control/{}/{m}", r.error_control.name()), v, u)
+        };
         rows.extend([
             row("records", r.records as f64, "records"),
             row("seconds", r.seconds, "s"),

@@ -9,9 +9,10 @@
 //! not in its Embree scene: [`World::few_spheres`]). A third arm traces the same rays as Embree's packets
 //! of eight (a record's gather rays together, then their shadow rays): what Embree's packet
 //! API would reach on them.
-use super::cache::{BenchRow, BenchSettings};
+use super::cache::BenchSettings;
 use super::fastest_in_turns;
 use super::BenchError;
+use super::Measurement;
 use glam::{Vec2, Vec3};
 use irrgrad::cache::gather::GatherPlan;
 use irrgrad::embree::{Coherence, Device, Ray, Scene};
@@ -111,7 +112,7 @@ fn raw_gather_packets(world: &World, scene: &Scene, points: &[SurfaceHit], plans
 /// fastest of `b.repeats`), and irrgrad's ratio to the one-ray arm
 /// (`gather/irrgrad_over_raw_embree`) and to the sixteen-ray arm, whose packets are the ones
 /// irrgrad's gathers trace, for `b`'s scene and cache settings.
-pub fn gather_rays_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchError> {
+pub fn gather_rays_bench(b: &BenchSettings) -> Result<Vec<Measurement>, BenchError> {
     let device = Device::new("")?;
     let world = b.world(&device)?;
     let s = &b.cache;
@@ -148,12 +149,12 @@ pub fn gather_rays_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchError>
     let rate = |(seconds, rays): (f64, u64)| rays as f64 / seconds.max(1e-9) / 1e6;
     let (irrgrad, raw, packets8, packets16) = (rate(results[0]), rate(results[1]), rate(results[2]), rate(results[3]));
     Ok(vec![
-        ("gather/irrgrad_mrays_per_second".into(), irrgrad, "Mrays/s"),
-        ("gather/raw_embree_mrays_per_second".into(), raw, "Mrays/s"),
-        ("gather/raw_embree_packets8_mrays_per_second".into(), packets8, "Mrays/s"),
-        ("gather/raw_embree_packets16_mrays_per_second".into(), packets16, "Mrays/s"),
-        ("gather/irrgrad_over_raw_embree".into(), irrgrad / raw, "ratio"),
-        ("gather/irrgrad_over_raw_embree_packets16".into(), irrgrad / packets16, "ratio"),
+        Measurement::new("gather/irrgrad_mrays_per_second", irrgrad, "Mrays/s"),
+        Measurement::new("gather/raw_embree_mrays_per_second", raw, "Mrays/s"),
+        Measurement::new("gather/raw_embree_packets8_mrays_per_second", packets8, "Mrays/s"),
+        Measurement::new("gather/raw_embree_packets16_mrays_per_second", packets16, "Mrays/s"),
+        Measurement::new("gather/irrgrad_over_raw_embree", irrgrad / raw, "ratio"),
+        Measurement::new("gather/irrgrad_over_raw_embree_packets16", irrgrad / packets16, "ratio"),
     ])
 }
 
@@ -162,9 +163,6 @@ pub fn gather_rays_bench(b: &BenchSettings) -> Result<Vec<BenchRow>, BenchError>
 pub fn gather_table(quick: bool) -> Result<String, BenchError> {
     let b = if quick { BenchSettings::quick() } else { BenchSettings::default() };
     let scene = format!("writeup.pbrt, {} gather rays", b.cache.gather_rays);
-    let rows: Vec<super::Row> = gather_rays_bench(&b)?
-        .into_iter()
-        .map(|(metric, value, unit)| super::Row { scene: scene.clone(), metric, value, unit })
-        .collect();
+    let rows: Vec<super::Row> = gather_rays_bench(&b)?.into_iter().map(|m| m.in_scene(&scene)).collect();
     Ok(super::table(&rows))
 }

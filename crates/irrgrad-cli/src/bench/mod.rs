@@ -63,6 +63,25 @@ pub struct Row {
     pub unit: &'static str,
 }
 
+/// One figure a benchmark measured, before it is placed in a scene's rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Measurement {
+    pub metric: String,
+    pub value: f64,
+    pub unit: &'static str,
+}
+
+impl Measurement {
+    pub fn new(metric: impl Into<String>, value: f64, unit: &'static str) -> Measurement {
+        Measurement { metric: metric.into(), value, unit }
+    }
+
+    /// The table row of this figure, measured on `scene`.
+    pub fn in_scene(self, scene: &str) -> Row {
+        Row { scene: scene.to_string(), metric: self.metric, value: self.value, unit: self.unit }
+    }
+}
+
 /// The scenes benchmarked: the write-up scene (ours) and the conference room (shared/).
 pub fn bench_scenes() -> Vec<PathBuf> {
     vec![crate::dirs::scene("writeup.pbrt"), conference_room_path()]
@@ -214,9 +233,9 @@ impl SamplerBench {
 }
 
 /// Error at equal spp of the independent and Sobol samplers (and of independent at 4× spp,
-/// which Sobol is meant to match): `(metric, value, unit)` rows. The reference is kept in
+/// which Sobol is meant to match): its measurements. The reference is kept in
 /// `reference_dir` when given.
-pub fn sampler_bench(b: &SamplerBench, reference_dir: Option<&Path>) -> Result<Vec<cache::BenchRow>, BenchError> {
+pub fn sampler_bench(b: &SamplerBench, reference_dir: Option<&Path>) -> Result<Vec<Measurement>, BenchError> {
     let desc = scene::load(&cache::writeup_path())?;
     let (_device, world) = build_world(&desc, "writeup.pbrt", b.size, b.size)?;
     let path = PathIntegrator { max_bounces: 1 };
@@ -234,8 +253,8 @@ pub fn sampler_bench(b: &SamplerBench, reference_dir: Option<&Path>) -> Result<V
         let out = render(Sampler::of(kind), spp)?;
         let e = compare(&out.film.pixels, &reference.pixels, None);
         let arm = format!("sampler/{}_{spp}spp", kind.name());
-        rows.push((format!("{arm}_mare"), e.mean_abs_rel, "ratio"));
-        rows.push((format!("{arm}_rel_mse"), e.rel_mse, "ratio"));
+        rows.push(Measurement::new(format!("{arm}_mare"), e.mean_abs_rel, "ratio"));
+        rows.push(Measurement::new(format!("{arm}_rel_mse"), e.rel_mse, "ratio"));
     }
     Ok(rows)
 }
@@ -303,7 +322,10 @@ pub(crate) fn time_at_error(curve: &[(f64, f64, f64)], e: f64) -> Option<f64> {
 
 pub fn table(rows: &[Row]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "{:<28} {:<34} {:>14} unit", "scene", "metric", "value");
+    // Columns as wide as their longest entry (at least the old fixed widths).
+    let scene_width = rows.iter().map(|r| r.scene.chars().count()).max().unwrap_or(0).max(28);
+    let metric_width = rows.iter().map(|r| r.metric.chars().count()).max().unwrap_or(0).max(34);
+    let _ = writeln!(s, "{:<scene_width$} {:<metric_width$} {:>14} unit", "scene", "metric", "value");
     for r in rows {
         // Small values (relMSE) in scientific notation: three decimals would print 0.001.
         let value = match r.value.abs() {
@@ -311,7 +333,7 @@ pub fn table(rows: &[Row]) -> String {
             v if v > 0.0 && v < 0.01 => format!("{:.3e}", r.value),
             _ => format!("{:.3}", r.value),
         };
-        let _ = writeln!(s, "{:<28} {:<34} {:>14} {}", r.scene, r.metric, value, r.unit);
+        let _ = writeln!(s, "{:<scene_width$} {:<metric_width$} {:>14} {}", r.scene, r.metric, value, r.unit);
     }
     s
 }
@@ -340,12 +362,7 @@ fn conference_room_selection(
     };
     let results = cache::pixel_selection_bench(&b)?;
     let scene = format!("conference_room {}²", b.size);
-    rows.extend(cache::ablation_rows(&results).into_iter().map(|(metric, value, unit)| Row {
-        scene: scene.clone(),
-        metric,
-        value,
-        unit,
-    }));
+    rows.extend(cache::ablation_rows(&results).into_iter().map(|m| m.in_scene(&scene)));
     Ok(format!("\nPixel selection, {scene}:\n\n{}", cache::ablation_markdown(&results, b.threads)))
 }
 
@@ -381,12 +398,7 @@ pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<S
     let sb = SamplerBench::new(quick, threads);
     let sampler_rows = sampler_bench(&sb, Some(&references))?;
     let scene = format!("writeup.pbrt {}²", sb.size);
-    rows.extend(sampler_rows.into_iter().map(|(metric, value, unit)| Row {
-        scene: scene.clone(),
-        metric,
-        value,
-        unit,
-    }));
+    rows.extend(sampler_rows.into_iter().map(|m| m.in_scene(&scene)));
 
     // Irradiance cache on the write-up scene: one scanline render and the fill orders (1 vs
     // `threads` threads, indirect error, snapshot overhead).
@@ -412,12 +424,7 @@ pub fn run(quick: bool, threads: usize, reference_rays: Option<u32>) -> Result<S
     progress.section("error control: Ward and Hessian");
     let ec_rows = cache::error_control_rows(&cache::error_control_bench(&ec)?);
     let scene = format!("writeup.pbrt {}²", ic.size);
-    rows.extend(ic_rows.into_iter().chain(order_rows).chain(ec_rows).map(|(metric, value, unit)| Row {
-        scene: scene.clone(),
-        metric,
-        value,
-        unit,
-    }));
+    rows.extend(ic_rows.into_iter().chain(order_rows).chain(ec_rows).map(|m| m.in_scene(&scene)));
     notes.push('\n');
     notes.push_str(&cache::orders_markdown(&orders, threads));
     notes.push('\n');

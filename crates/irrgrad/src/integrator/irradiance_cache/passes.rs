@@ -77,6 +77,20 @@ impl Chunk<'_> {
     }
 }
 
+/// The shared-cache arm's samples' values in sample order and its threads' busy seconds.
+struct SharedRun {
+    shaded: Vec<Shaded>,
+    busy_seconds: f64,
+}
+
+/// What one thread of the shared-cache arm did: (sample index, value) pairs, its counters and
+/// its busy seconds.
+struct SharedPart {
+    shaded: Vec<(usize, Shaded)>,
+    counters: Counters,
+    busy_seconds: f64,
+}
+
 impl<'a> Context<'a> {
     /// The context of a render of `world` with `settings`, drawing with `sampler`, edge pixels
     /// as `adaptive` says.
@@ -238,11 +252,11 @@ impl<'a> Context<'a> {
             PassKind::Shared => {
                 let empty = Cache::new(self.world.bounds, self.settings.max_error, self.settings.neighbour_clamp);
                 let shared = RwLock::new(std::mem::replace(cache, empty));
-                let (shaded, _, busy) = self.shared(&shared, params, chunk, counters);
+                let run = self.shared(&shared, params, chunk, counters);
                 *cache = shared.into_inner().unwrap_or_else(|e| e.into_inner());
-                phases.lookups.add(start.elapsed().as_secs_f64(), busy);
-                counters.lookup_seconds += busy;
-                shaded
+                phases.lookups.add(start.elapsed().as_secs_f64(), run.busy_seconds);
+                counters.lookup_seconds += run.busy_seconds;
+                run.shaded
             }
         }
     }
@@ -285,21 +299,18 @@ impl<'a> Context<'a> {
         params: &LookupParams,
         chunk: &Chunk,
         counters: &mut Counters,
-    ) -> (Vec<Shaded>, u64, f64) {
+    ) -> SharedRun {
         /// Pixels a thread claims at a time.
         const BLOCK: usize = 16;
         let next = AtomicUsize::new(0);
         let spp = chunk.spp as usize;
-        // Per thread: (sample index, value) pairs, counters, records created, busy seconds.
-        type Part = (Vec<(usize, Shaded)>, Counters, u64, f64);
-        let parts: Vec<Part> = rayon::broadcast(|_| {
-            let (mut out, mut c, mut created, mut scratch) =
-                (Vec::new(), Counters::default(), 0, LookupScratch::default());
+        let parts: Vec<SharedPart> = rayon::broadcast(|_| {
+            let (mut out, mut c, mut scratch) = (Vec::new(), Counters::default(), LookupScratch::default());
             let t0 = Instant::now();
             loop {
                 let start = next.fetch_add(BLOCK, Ordering::Relaxed);
                 if start >= chunk.pixels.len() {
-                    break (out, c, created, t0.elapsed().as_secs_f64());
+                    break SharedPart { shaded: out, counters: c, busy_seconds: t0.elapsed().as_secs_f64() };
                 }
                 let end = (start + BLOCK).min(chunk.pixels.len());
                 for i in start * spp..end * spp {
@@ -314,7 +325,6 @@ impl<'a> Context<'a> {
                             let record = self.create(chunk, i, &hit, refused, GatherThreads::Serial, &mut c);
                             let shaded = Shaded::own(&record);
                             shared.write().unwrap_or_else(|e| e.into_inner()).insert(record);
-                            created += 1;
                             shaded
                         }
                     };
@@ -322,15 +332,14 @@ impl<'a> Context<'a> {
                 }
             }
         });
-        let (mut all, mut created, mut busy) = (Vec::new(), 0, 0.0);
-        for (out, c, n, b) in parts {
-            counters.add(&c);
-            all.extend(out);
-            created += n;
-            busy += b;
+        let (mut all, mut busy_seconds) = (Vec::new(), 0.0);
+        for part in parts {
+            counters.add(&part.counters);
+            all.extend(part.shaded);
+            busy_seconds += part.busy_seconds;
         }
         all.sort_unstable_by_key(|p| p.0);
-        (all.into_iter().map(|p| p.1).collect(), created, busy)
+        SharedRun { shaded: all.into_iter().map(|p| p.1).collect(), busy_seconds }
     }
 
     /// [`PassKind::Snapshot`] over one [`crate::cache::order::PASS_BLOCK`] block (`chunk`: its

@@ -24,10 +24,10 @@ use super::build::{BuildOptions, SceneBuilder};
 use super::entity::{AreaLightId, Location, MaterialId, ObjectId, ParamSet};
 use super::{SceneDescription, SceneError};
 use glam::{Mat4, Vec3};
-use params::LineError;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use tokenizer::LineError;
 use tokenizer::{parse_number, Tok, Token, Tokenizer};
 
 /// Loads a pbrt scene file (gzipped or not); [`crate::scene::load`] also applies
@@ -227,15 +227,15 @@ impl<'a> FileCtx<'a> {
         SceneError::Syntax { location: self.loc(line), message: message.into() }
     }
     fn lift(&self, e: LineError) -> SceneError {
-        self.err(e.0, e.1)
+        self.err(e.line, e.message)
     }
     fn next(&mut self) -> Result<Option<Token<'a>>, SceneError> {
         let r = self.tok.next();
-        r.map_err(|e| SceneError::Syntax { location: format!("{}:{}", self.name, e.0), message: e.1 })
+        r.map_err(|e| SceneError::Syntax { location: format!("{}:{}", self.name, e.line), message: e.message })
     }
     fn peek(&mut self) -> Result<Option<Token<'a>>, SceneError> {
         let r = self.tok.peek();
-        r.map_err(|e| SceneError::Syntax { location: format!("{}:{}", self.name, e.0), message: e.1 })
+        r.map_err(|e| SceneError::Syntax { location: format!("{}:{}", self.name, e.line), message: e.message })
     }
     /// Reads `n` numbers, bare or in one bracketed list.
     fn numbers(&mut self, n: usize, line: u32, what: &str) -> Result<Vec<f64>, SceneError> {
@@ -252,8 +252,8 @@ impl<'a> FileCtx<'a> {
                     if !w[0].is_ascii_uppercase() || parse_number(w).is_some() =>
                 {
                     out.push(params::number(w, l).map_err(|e| SceneError::Syntax {
-                        location: format!("{}:{}", self.name, e.0),
-                        message: format!("{what}: {}", e.1),
+                        location: format!("{}:{}", self.name, e.line),
+                        message: format!("{what}: {}", e.message),
                     })?)
                 }
                 _ => return Err(self.err(line, format!("{what}: {n} numbers expected, found {}", out.len()))),

@@ -1,12 +1,9 @@
 //! Parameter lists (`"type name" [ values ]`) as located parameters.
-use super::tokenizer::{parse_number, Tok, Token, Tokenizer};
+use super::tokenizer::{parse_number, LineError, Tok, Token, Tokenizer};
 use crate::scene::entity::{LocatedParam, Location, ParamSet};
 use crate::scene::{Param, ParamValue};
 use std::path::Path;
 use std::sync::Arc;
-
-/// A parse error before it gets its file name: (line, what was expected).
-pub type LineError = (u32, String);
 
 fn lossy(b: &[u8]) -> String {
     crate::scene::clip(b)
@@ -16,8 +13,8 @@ fn lossy(b: &[u8]) -> String {
 pub fn number(w: &[u8], line: u32) -> Result<f64, LineError> {
     match parse_number(w) {
         Some(v) if v.is_finite() => Ok(v),
-        Some(_) => Err((line, format!("non-finite number '{}'", lossy(w)))),
-        None => Err((line, format!("a number expected, found '{}'", lossy(w)))),
+        Some(_) => Err(LineError::new(line, format!("non-finite number '{}'", lossy(w)))),
+        None => Err(LineError::new(line, format!("a number expected, found '{}'", lossy(w)))),
     }
 }
 
@@ -65,10 +62,11 @@ pub fn parse_params(t: &mut Tokenizer, v4: &mut bool, file: &Arc<Path>) -> Resul
     while let Some(tok) = t.peek()? {
         let Tok::Str(decl) = tok.tok else { break };
         t.next()?;
-        let decl = std::str::from_utf8(decl).map_err(|_| (tok.line, "non-UTF-8 parameter declaration".to_string()))?;
+        let decl =
+            std::str::from_utf8(decl).map_err(|_| LineError::new(tok.line, "non-UTF-8 parameter declaration"))?;
         let mut parts = decl.split_whitespace();
         let (Some(ty), Some(name), None) = (parts.next(), parts.next(), parts.next()) else {
-            return Err((
+            return Err(LineError::new(
                 tok.line,
                 format!("a parameter declaration \"type name\" expected, found \"{}\"", lossy(decl.as_bytes())),
             ));
@@ -78,7 +76,7 @@ pub fn parse_params(t: &mut Tokenizer, v4: &mut bool, file: &Arc<Path>) -> Resul
         *v4 |= is_v4;
         let decl = format!("\"{} {}\"", lossy(ty.as_bytes()), lossy(name.as_bytes()));
         let Some(kind) = values_of(ty) else {
-            return Err((
+            return Err(LineError::new(
                 tok.line,
                 format!(
                     "{decl}: unknown parameter type (integer, float, point2, vector2, point3, vector3, normal3, rgb, \
@@ -93,17 +91,20 @@ pub fn parse_params(t: &mut Tokenizer, v4: &mut bool, file: &Arc<Path>) -> Resul
             ParamValue::Bools(v) => v.is_empty(),
         };
         if empty {
-            return Err((tok.line, format!("{decl}: no values given")));
+            return Err(LineError::new(tok.line, format!("{decl}: no values given")));
         }
         match (kind, &value) {
             (Values::Numbers, ParamValue::Strings(s)) => {
-                return Err((
+                return Err(LineError::new(
                     tok.line,
                     format!("{decl}: numbers expected, found the string \"{}\"", lossy(s[0].as_bytes())),
                 ))
             }
             (Values::Strings, ParamValue::Numbers(v)) => {
-                return Err((tok.line, format!("{decl}: a quoted string expected, found the number {}", v[0])))
+                return Err(LineError::new(
+                    tok.line,
+                    format!("{decl}: a quoted string expected, found the number {}", v[0]),
+                ))
             }
             _ => {}
         }
@@ -116,13 +117,16 @@ pub fn parse_params(t: &mut Tokenizer, v4: &mut bool, file: &Arc<Path>) -> Resul
 /// One value or a bracketed list of values; strings, numbers and bools must not mix.
 fn parse_value(t: &mut Tokenizer, ty: &str, decl: &str, decl_line: u32) -> Result<ParamValue, LineError> {
     let Some(first) = t.next()? else {
-        return Err((decl_line, format!("{decl}: a value expected, found the end of the file")));
+        return Err(LineError::new(decl_line, format!("{decl}: a value expected, found the end of the file")));
     };
     // A directive right after the declaration: the value is missing (said at the declaration's
     // line, not the directive's).
     if let Tok::Word(w) = first.tok {
         if w[0].is_ascii_uppercase() && parse_number(w).is_none() {
-            return Err((decl_line, format!("{decl}: a value expected, found the directive '{}'", lossy(w))));
+            return Err(LineError::new(
+                decl_line,
+                format!("{decl}: a value expected, found the directive '{}'", lossy(w)),
+            ));
         }
     }
     let is_bool = ty == "bool";
@@ -135,24 +139,29 @@ fn parse_value(t: &mut Tokenizer, ty: &str, decl: &str, decl_line: u32) -> Resul
             Tok::Str(s) | Tok::Word(s) if is_bool => match s {
                 b"true" => bools.push(true),
                 b"false" => bools.push(false),
-                _ => return Err((line, format!("{decl}: a bool (true or false) expected, found '{}'", lossy(s)))),
+                _ => {
+                    return Err(LineError::new(
+                        line,
+                        format!("{decl}: a bool (true or false) expected, found '{}'", lossy(s)),
+                    ))
+                }
             },
             Tok::Str(s) => strs.push(lossy(s)),
             Tok::Word(w) => {
-                let v = number(w, line).map_err(|(l, m)| (l, format!("{decl}: {m}")))?;
+                let v = number(w, line).map_err(|e| LineError::new(e.line, format!("{decl}: {}", e.message)))?;
                 if is_int && v.fract() != 0.0 {
-                    return Err((line, format!("{decl}: {} is not a whole number", lossy(w))));
+                    return Err(LineError::new(line, format!("{decl}: {} is not a whole number", lossy(w))));
                 }
                 if is_int && !(i32::MIN as f64..=i32::MAX as f64).contains(&v) {
-                    return Err((
+                    return Err(LineError::new(
                         line,
                         format!("{decl}: {} is out of range for an integer ({}..={})", lossy(w), i32::MIN, i32::MAX),
                     ));
                 }
                 nums.push(v)
             }
-            Tok::Open => return Err((line, "unbalanced brackets: '[' inside a parameter list".into())),
-            Tok::Close => return Err((line, "unbalanced brackets: unexpected ']'".into())),
+            Tok::Open => return Err(LineError::new(line, "unbalanced brackets: '[' inside a parameter list")),
+            Tok::Close => return Err(LineError::new(line, "unbalanced brackets: unexpected ']'")),
         }
         Ok(())
     };
@@ -160,12 +169,15 @@ fn parse_value(t: &mut Tokenizer, ty: &str, decl: &str, decl_line: u32) -> Resul
         Tok::Open => loop {
             match t.next()? {
                 None => {
-                    return Err((first.line, "unbalanced brackets: ']' expected before the end of the file".into()))
+                    return Err(LineError::new(
+                        first.line,
+                        "unbalanced brackets: ']' expected before the end of the file",
+                    ))
                 }
                 Some(tok) if tok.tok == Tok::Close => break,
                 // A directive name inside brackets means the list was never closed.
                 Some(Token { tok: Tok::Word(w), line }) if w[0].is_ascii_uppercase() && parse_number(w).is_none() => {
-                    return Err((
+                    return Err(LineError::new(
                         first.line,
                         format!("unbalanced brackets: ']' expected before '{}' on line {line}", lossy(w)),
                     ));
@@ -179,7 +191,7 @@ fn parse_value(t: &mut Tokenizer, ty: &str, decl: &str, decl_line: u32) -> Resul
         return Ok(ParamValue::Bools(bools));
     }
     match (nums.is_empty(), strs.is_empty()) {
-        (false, false) => Err((first.line, format!("{decl}: the list mixes numbers and strings"))),
+        (false, false) => Err(LineError::new(first.line, format!("{decl}: the list mixes numbers and strings"))),
         (true, false) => Ok(ParamValue::Strings(strs)),
         _ => Ok(ParamValue::Numbers(nums)),
     }

@@ -42,12 +42,25 @@ fn not_text(t: &[u8]) -> Option<&'static str> {
     }
 }
 
+/// A parse error before it gets its file name: the line and what was expected there.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LineError {
+    pub line: u32,
+    pub message: String,
+}
+
+impl LineError {
+    pub fn new(line: u32, message: impl Into<String>) -> LineError {
+        LineError { line, message: message.into() }
+    }
+}
+
 /// Splits pbrt text into tokens; `#` comments run to the end of the line.
 pub struct Tokenizer<'a> {
     bytes: &'a [u8],
     pos: usize,
     line: u32,
-    peeked: Option<Result<Option<Token<'a>>, (u32, String)>>,
+    peeked: Option<Result<Option<Token<'a>>, LineError>>,
 }
 
 impl<'a> Tokenizer<'a> {
@@ -56,7 +69,7 @@ impl<'a> Tokenizer<'a> {
     }
 
     /// Looks at the next token without consuming it.
-    pub fn peek(&mut self) -> Result<Option<Token<'a>>, (u32, String)> {
+    pub fn peek(&mut self) -> Result<Option<Token<'a>>, LineError> {
         if self.peeked.is_none() {
             self.peeked = Some(self.scan());
         }
@@ -65,14 +78,14 @@ impl<'a> Tokenizer<'a> {
 
     /// Consumes the next token; `Ok(None)` at the end of the text. Errors carry their line.
     #[allow(clippy::should_implement_trait)]
-    pub fn next(&mut self) -> Result<Option<Token<'a>>, (u32, String)> {
+    pub fn next(&mut self) -> Result<Option<Token<'a>>, LineError> {
         match self.peeked.take() {
             Some(t) => t,
             None => self.scan(),
         }
     }
 
-    fn scan(&mut self) -> Result<Option<Token<'a>>, (u32, String)> {
+    fn scan(&mut self) -> Result<Option<Token<'a>>, LineError> {
         let b = self.bytes;
         loop {
             while self.pos < b.len() {
@@ -110,15 +123,15 @@ impl<'a> Tokenizer<'a> {
                 let mut i = start;
                 while i < b.len() && b[i] != c {
                     if b[i] == b'\n' {
-                        return Err((
+                        return Err(LineError::new(
                             line,
-                            "unterminated string (a closing quote expected before the end of the line)".into(),
+                            "unterminated string (a closing quote expected before the end of the line)",
                         ));
                     }
                     i += 1;
                 }
                 if i >= b.len() {
-                    return Err((line, "unterminated string (a closing quote expected)".into()));
+                    return Err(LineError::new(line, "unterminated string (a closing quote expected)"));
                 }
                 self.pos = i + 1;
                 Tok::Str(&b[start..i])
@@ -135,7 +148,7 @@ impl<'a> Tokenizer<'a> {
         };
         if let Tok::Word(t) | Tok::Str(t) = tok {
             if let Some(why) = not_text(t) {
-                return Err((line, format!("not UTF-8 text ({why})")));
+                return Err(LineError::new(line, format!("not UTF-8 text ({why})")));
             }
         }
         Ok(Some(Token { tok, line }))
@@ -200,7 +213,7 @@ mod tests {
                     Err(e) => err = Some(e),
                 }
             }
-            let (line, message) = err.unwrap();
+            let LineError { line, message } = err.unwrap();
             assert!(message.starts_with("not UTF-8 text") && message.contains(why), "{message}");
             assert_eq!(line as usize, 1 + text.iter().filter(|&&b| b == b'\n').count(), "{text:?}");
         }
