@@ -119,6 +119,37 @@ fn a_converted_scene_renders_as_the_original() {
     assert!(original.iter().any(|&v| v > 0.0));
 }
 
+/// Filters with negative lobes are written with their parameters, and the converted scene
+/// renders as the original under each.
+#[test]
+fn signed_pixel_filters_convert_with_their_parameters() {
+    let gaussian = "PixelFilter \"gaussian\" \"float xradius\" [1.25] \"float sigma\" [0.4]";
+    let cases = [
+        (
+            "PixelFilter \"mitchell\" \"float xradius\" [1.5] \"float B\" [0.25] \"float C\" [0.375]",
+            "PixelFilter \"mitchell\" \"float xradius\" [1.5] \"float yradius\" [2] \"float B\" [0.25] \"float C\" [0.375]",
+        ),
+        (
+            "PixelFilter \"sinc\" \"float xradius\" [3] \"float yradius\" [2] \"float tau\" [2.5]",
+            "PixelFilter \"sinc\" \"float xradius\" [3] \"float yradius\" [2] \"float tau\" [2.5]",
+        ),
+    ];
+    for (line, written) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let scene = write_scene(dir.path());
+        std::fs::write(&scene, SCENE.replacen(gaussian, line, 1)).unwrap();
+        let out = dir.path().join("converted/out.pbrt");
+        std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+        ok(irrgrad(&["convert", scene.to_str().unwrap(), "-o", out.to_str().unwrap()]));
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert!(text.contains(written), "{line}: {text}");
+        let original = render(&scene, &dir.path().join("original.exr"));
+        let converted = render(&out, &dir.path().join("converted.exr"));
+        let d = max_relative_difference(&original, &converted);
+        assert!(d < 1e-5, "{line}: converted scene renders differently: max relative difference {d}");
+    }
+}
+
 #[test]
 fn a_shared_pbrt_v3_scene_converts_to_the_same_image() {
     let shared = common::repo_path("../shared/scenes/pbrt-v3-cornell-box/cornell_box.pbrt");
