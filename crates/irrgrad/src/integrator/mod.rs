@@ -2,7 +2,7 @@
 //!
 //! The shape is pbrt-v4's: [`Integrator`] renders a world into a film; a per-pixel integrator
 //! implements [`PixelIntegrator::li`] (pbrt's `RayIntegrator::Li`) and gets the shared pixel
-//! driver ([`crate::exec::render_pixels`]: threads, camera samples, box filter, progress, with
+//! driver ([`crate::exec::render_pixels`]: threads, camera samples, pixel filter, progress, with
 //! the adaptive sampling of [`adaptive`]: edge samples, outline correction, per-pixel state) for
 //! free; a multi-pass integrator (the irradiance cache) implements [`Integrator::render`]
 //! itself. [`create`] is the one factory (pbrt's `Integrator::Create`): it maps a kind plus the
@@ -101,7 +101,7 @@ pub fn location_prefix(desc: &IntegratorDesc) -> String {
 /// Settings of the pixel driver, shared by every integrator.
 #[derive(Clone, Debug)]
 pub struct RenderOptions {
-    /// Camera samples per pixel (stratified, box filter).
+    /// Camera samples per pixel (stratified, placed by the scene's pixel filter).
     pub spp: u32,
     /// Worker threads (0 = all cores).
     pub threads: usize,
