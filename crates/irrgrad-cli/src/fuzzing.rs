@@ -16,8 +16,8 @@ pub fn pbrt_parse(data: &[u8]) -> Result<(), String> {
 }
 
 /// Builds the scene's pixel filter and draws offsets across [0, 1)²: any filter a loader
-/// accepts must give finite offsets weighing ±1, and a signed one a finite positive divisor
-/// for a pixel whose weights cancel (a panic is a finding).
+/// accepts must give finite offsets weighing ±1, and shares of a pixel that sum to 1 however
+/// its samples' signs fall (a panic is a finding).
 fn draw_filter_offsets(desc: &irrgrad::scene::SceneDescription) {
     let filter = irrgrad::pixel_filter::PixelFilter::new(&desc.film.filter);
     for u in [0.0, 1e-7, 0.25, 0.5, 0.75, 0.999_999_9] {
@@ -27,8 +27,12 @@ fn draw_filter_offsets(desc: &irrgrad::scene::SceneDescription) {
         assert!(weight == 1.0 || weight == -1.0, "{:?} weighed {offset} {weight}", desc.film.filter);
     }
     if filter.is_signed() {
-        let divisor = filter.divisor(0.0, 4);
-        assert!(divisor.is_finite() && divisor > 0.0, "{:?}: divisor {divisor}", desc.film.filter);
+        // Every split of four samples into signs gives shares that sum to 1.
+        for negative in 0..=4 {
+            let mean = filter.pixel_mean(4 - negative, negative);
+            let sum = (0..4).map(|s| mean.share(if s < negative { -1.0 } else { 1.0 })).sum::<f32>();
+            assert!((sum - 1.0).abs() < 1e-5, "{:?}: {mean:?} shares sum to {sum}", desc.film.filter);
+        }
     }
 }
 

@@ -2,7 +2,8 @@
 //! filters"; pbrt-v4's `FilterSampler` does the same): a camera sample's offset from its
 //! pixel's centre is drawn with density proportional to |f|, so a sample's weight is only the
 //! sign of f there ([`PixelFilter::weight_at`]) and a pixel is the weighted mean of its own
-//! samples, Σ wᵢ Lᵢ / Σ wᵢ ([`PixelFilter::divisor`]). Its expected value is the filtered image
+//! samples, Σ wᵢ Lᵢ / Σ wᵢ ([`PixelFilter::pixel_mean`]; the positive samples alone where a
+//! few samples' signs nearly cancel). Its expected value is the filtered image
 //! (∫ f(x − p) L(x) dx / ∫ f) that splatting renderers (Mitsuba) converge to, while tiles,
 //! threads and farm steps still see each pixel alone.
 //!
@@ -13,7 +14,7 @@
 //! (pbrt's `sinc`, Mitsuba's `lanczos`). Positive filters weigh every sample 1, so their pixels
 //! are plain means. The one-pixel box draws exactly the offsets it is given, so images made
 //! with it are those of a renderer without filters.
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 
 /// A pixel filter as a scene names it: radii in pixels along x and y.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -281,6 +282,46 @@ fn segment(cumulative: &[f64], target: f64, from: usize) -> usize {
     i
 }
 
+/// How a pixel's samples make its value ([`PixelFilter::pixel_mean`]), from the sums of those
+/// of weight +1 and −1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PixelMean {
+    /// Σ L / n: every sample weighs 1 (positive filters).
+    Plain(u32),
+    /// (Σ₊ L − Σ₋ L) / (n₊ − n₋): the weighted mean.
+    Weighted(f32),
+    /// Σ₊ L / n₊: the weights nearly cancel; the positive samples alone.
+    Positive(f32),
+    /// Σ₋ L / n₋: no sample weighs +1; the others, as if they did.
+    Negative(f32),
+}
+
+impl PixelMean {
+    /// The pixel's value from the sums of its samples of weight +1 (`plus`) and −1 (`minus`).
+    #[inline]
+    pub fn of(self, plus: Vec3, minus: Vec3) -> Vec3 {
+        match self {
+            PixelMean::Plain(n) => plus / n as f32,
+            PixelMean::Weighted(sum) => (plus - minus) / sum,
+            PixelMean::Positive(n) => plus / n,
+            PixelMean::Negative(n) => minus / n,
+        }
+    }
+
+    /// The share of the pixel of one of its samples, of weight `weight` (±1): what its value
+    /// is multiplied by in [`PixelMean::of`].
+    #[inline]
+    pub fn share(self, weight: f32) -> f32 {
+        match self {
+            PixelMean::Plain(n) => 1.0 / n as f32,
+            PixelMean::Weighted(sum) => weight / sum,
+            PixelMean::Positive(n) if weight > 0.0 => 1.0 / n,
+            PixelMean::Negative(n) if weight < 0.0 => 1.0 / n,
+            PixelMean::Positive(_) | PixelMean::Negative(_) => 0.0,
+        }
+    }
+}
+
 /// A pixel filter ready to draw sample positions ([`PixelFilter::offset`]).
 #[derive(Clone, Debug)]
 pub struct PixelFilter {
@@ -337,16 +378,25 @@ impl PixelFilter {
         self.x.sign_at(offset.x - 0.5) * self.y.sign_at(offset.y - 0.5)
     }
 
-    /// What a pixel's weighted sum Σ wᵢ Lᵢ of `count` samples whose weights sum to
-    /// `weight_sum` is divided by: the weight sum (the count itself for positive filters);
-    /// where a signed filter's weights cancel (Σ w ≤ 0, a few samples), count / (∫f/∫|f|),
-    /// which keeps the estimate unbiased where the ratio is undefined.
+    /// How a pixel of `positive` samples of weight +1 and `negative` of weight −1 is averaged:
+    /// the plain mean for positive filters; for a signed filter the weighted mean, unless its
+    /// weight sum n₊ − n₋ falls below half its expected value n·∫f/∫|f| (few samples, whose
+    /// signs nearly cancel: a flat region would read far from its value, or divide by zero),
+    /// where the positive samples alone make the pixel (a positive filter there; the chance of
+    /// it falls exponentially with the sample count).
     #[inline]
-    pub fn divisor(&self, weight_sum: f32, count: u32) -> f32 {
-        if !self.signed || weight_sum > 0.0 {
-            weight_sum
+    pub fn pixel_mean(&self, positive: u32, negative: u32) -> PixelMean {
+        let n = positive + negative;
+        if !self.signed {
+            return PixelMean::Plain(n);
+        }
+        let sum = positive as f32 - negative as f32;
+        if sum > 0.0 && sum >= 0.5 * n as f32 / self.mass_ratio {
+            PixelMean::Weighted(sum)
+        } else if positive > 0 {
+            PixelMean::Positive(positive as f32)
         } else {
-            count as f32 / self.mass_ratio
+            PixelMean::Negative(negative as f32)
         }
     }
 

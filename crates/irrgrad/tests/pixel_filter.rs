@@ -185,21 +185,73 @@ fn a_wrong_gaussian_width_is_seen() {
     assert!((moment / second_moment(g, 1.5) - 1.0).abs() > 0.02);
 }
 
-/// Positive filters weigh every sample 1 and divide by the count; a signed filter divides
-/// by the weight sum, and where the weights cancel, by count / mass ratio.
+/// Positive filters weigh every sample 1 and take the plain mean; a signed filter takes the
+/// weighted mean, and where few samples' signs nearly cancel, its positive samples alone.
 #[test]
-fn the_divisor_is_the_weight_sum_or_the_expected_one() {
+fn a_pixel_is_the_weighted_mean_unless_its_signs_nearly_cancel() {
+    use irrgrad::pixel_filter::PixelMean;
     let gaussian = PixelFilter::new(&FilterDesc::Gaussian { radius: Vec2::splat(1.5), sigma: 0.5 });
     assert!(!gaussian.is_signed());
     assert_eq!(gaussian.weight_at(Vec2::new(-0.7, 1.9)), 1.0);
-    assert_eq!(gaussian.divisor(16.0, 16), 16.0);
+    assert_eq!(gaussian.pixel_mean(16, 0), PixelMean::Plain(16));
     let mitchell = PixelFilter::new(&FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: 1.0 / 3.0, c: 1.0 / 3.0 });
     assert_eq!(mitchell.weight_at(Vec2::splat(0.5)), 1.0);
     // Between 1.5 and 2 pixels from the centre along x only, the cubic is negative.
     assert_eq!(mitchell.weight_at(Vec2::new(0.5 + 1.8, 0.5)), -1.0);
     assert_eq!(mitchell.weight_at(Vec2::new(0.5 + 1.8, 0.5 - 1.8)), 1.0);
-    assert_eq!(mitchell.divisor(6.0, 8), 6.0);
-    assert_eq!(mitchell.divisor(0.0, 2), 2.0 / mitchell.mass_ratio());
+    assert_eq!(mitchell.pixel_mean(7, 1), PixelMean::Weighted(6.0));
+    let (plus, minus) = (Vec3::splat(7.0), Vec3::splat(1.0));
+    assert_eq!(mitchell.pixel_mean(7, 1).of(plus, minus), Vec3::ONE);
+    // Two and two: the weighted mean would divide by zero; the positive two make the pixel.
+    assert_eq!(mitchell.pixel_mean(2, 2), PixelMean::Positive(2.0));
+    assert_eq!(mitchell.pixel_mean(2, 2).of(Vec3::splat(2.0), Vec3::splat(2.0)), Vec3::ONE);
+    assert_eq!(mitchell.pixel_mean(0, 1), PixelMean::Negative(1.0));
+    // The bound is half the expected weight sum n·∫f/∫|f|: 3 − 2 = 1 of 5 is below 5/(2·1.14).
+    assert_eq!(mitchell.pixel_mean(3, 2), PixelMean::Positive(3.0));
+    for (p, n) in [(7, 1), (2, 2), (3, 2), (0, 3), (40, 9)] {
+        let mean = mitchell.pixel_mean(p, n);
+        let sum = p as f32 * mean.share(1.0) + n as f32 * mean.share(-1.0);
+        assert!((sum - 1.0).abs() < 1e-6, "{p}+{n}: {mean:?} shares sum to {sum}");
+    }
+}
+
+/// A flat field stays flat at any sample count: under Mitchell's cubic and the Lanczos sinc
+/// (a quarter of its samples weigh −1) every pixel of an emitter that fills the view reads its
+/// radiance at 1, 2 and 4 spp, with the cache too. (The weighted mean alone would leave the
+/// pixels whose signs cancel black or wildly bright.)
+#[test]
+fn a_flat_field_stays_flat_at_few_samples_under_a_signed_filter() {
+    let glow = Some(AreaEmission { radiance: Vec3::ONE, two_sided: true, samples: 1 });
+    let wall = quad(
+        Vec3::new(-10.0, -10.0, 0.0),
+        Vec3::new(10.0, -10.0, 0.0),
+        Vec3::new(10.0, 10.0, 0.0),
+        Vec3::new(-10.0, 10.0, 0.0),
+    );
+    let filters = [
+        FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: 1.0 / 3.0, c: 1.0 / 3.0 },
+        FilterDesc::LanczosSinc { radius: Vec2::splat(4.0), tau: 3.0 },
+    ];
+    let cache = IrradianceCacheIntegrator::new(CacheSettings::default());
+    for filter in filters {
+        let mut desc = scene(
+            camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, 40.0),
+            (24, 24),
+            &[Vec3::ZERO],
+            vec![shape(wall.clone(), 0, glow)],
+            vec![],
+        );
+        desc.film.filter = filter;
+        let world = world(&desc);
+        for spp in [1, 2, 4] {
+            let opts = RenderOptions { spp, threads: 2, ..Default::default() };
+            for (name, integrator) in [("direct", &DirectIntegrator as &dyn Integrator), ("cache", &cache)] {
+                let film = integrator.render(&world, &opts).expect("render").film;
+                let worst = film.pixels.iter().map(|p| (p.x - 1.0).abs()).fold(0.0f32, f32::max);
+                assert!(worst < 1e-5, "{filter:?}, {name}, {spp} spp: a pixel is off by {worst}");
+            }
+        }
+    }
 }
 
 #[test]

@@ -166,28 +166,31 @@ where
                 let mut state = estimator.thread_state();
                 let mut row = vec![Vec3::ZERO; bounds.width() as usize * layers];
                 let mut values = vec![Vec3::ZERO; layers];
+                // The sums of the samples of weight −1 (a filter with negative lobes).
+                let mut minus = vec![Vec3::ZERO; layers];
                 let filter = &world.pixel_filter;
                 for (x, sum) in (bounds.x0..bounds.x1).zip(row.chunks_exact_mut(layers)) {
                     let pixel = Pixel { x, y };
                     let n = estimator.begin_pixel(&mut state, pixel, spp);
-                    let mut weight_sum = 0.0f32;
+                    let (mut positive, mut negative) = (0u32, 0u32);
+                    minus.fill(Vec3::ZERO);
                     for s in 0..n {
                         let sample = PixelSample { pixel, index: s, spp: n };
                         let (raster, mut stream) = camera_sample_of(world, sampler, joint, sample);
                         values.fill(Vec3::ZERO);
                         estimator.sample(&mut tracer, &mut state, sample, raster, &mut stream, &mut values);
-                        if filter.is_signed() {
-                            let w = filter.weight_at(raster - pixel.corner());
-                            sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += w * *v);
-                            weight_sum += w;
+                        let into = if filter.weight_at(raster - pixel.corner()) < 0.0 {
+                            negative += 1;
+                            &mut minus[..]
                         } else {
-                            sum.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);
-                            weight_sum += 1.0;
-                        }
+                            positive += 1;
+                            &mut *sum
+                        };
+                        into.iter_mut().zip(&values).for_each(|(acc, v)| *acc += *v);
                     }
                     estimator.end_pixel(&mut state);
-                    let divisor = filter.divisor(weight_sum, n);
-                    sum.iter_mut().for_each(|v| *v /= divisor);
+                    let mean = filter.pixel_mean(positive, negative);
+                    sum.iter_mut().zip(&minus).for_each(|(v, m)| *v = mean.of(*v, *m));
                 }
                 bar.inc(1);
                 (row, tracer.rays)

@@ -35,6 +35,7 @@ use super::transport::{follow_chain, ChainDepth};
 use crate::embree::Coherence;
 use crate::exec::{self, camera_sample_of, Pixel, PixelEstimator, PixelJob, PixelRun, PixelSample, ThreadError};
 use crate::light::LightSamplerKind;
+use crate::pixel_filter::PixelFilter;
 use crate::tile::PixelBounds;
 use crate::world::{SurfaceHit, Tracer, World};
 use glam::{Vec2, Vec3};
@@ -357,12 +358,33 @@ pub fn outline_positions(spp: u32) -> u32 {
 /// Stream domain of the outline positions (the pixel index is xor-ed in).
 const OUTLINE_DOMAIN: u64 = 0x6f75_746c_0000_0000;
 
-/// Values of several sub-pixel positions, each times its filter weight, and their weights'
-/// sum ([`AdaptiveSampling::edge_direct_lighting`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct WeightedSum {
-    pub sum: Vec3,
-    pub weight: f32,
+/// Values of several sub-pixel positions, summed apart by the sign of the pixel filter where
+/// they lie, and how many lie on each side ([`AdaptiveSampling::edge_direct_lighting`]; all
+/// are positive under a positive filter). [`PixelFilter::pixel_mean`] makes their mean.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SignedSums {
+    pub plus: Vec3,
+    pub minus: Vec3,
+    pub positive: u32,
+    pub negative: u32,
+}
+
+impl SignedSums {
+    /// Adds `value`, of filter weight `weight` (±1).
+    pub fn add(&mut self, weight: f32, value: Vec3) {
+        if weight < 0.0 {
+            self.minus += value;
+            self.negative += 1;
+        } else {
+            self.plus += value;
+            self.positive += 1;
+        }
+    }
+
+    /// Their mean under `filter`.
+    pub fn mean(&self, filter: &PixelFilter) -> Vec3 {
+        filter.pixel_mean(self.positive, self.negative).of(self.plus, self.minus)
+    }
 }
 
 /// A camera sample of a pixel an emitter's outline crosses, and how many sub-pixel positions
@@ -383,10 +405,11 @@ pub struct OutlineSample {
 /// is estimated from `sample.positions` sub-pixel positions instead of its own one: the mean
 /// emission seen at those positions minus the emission seen at its own
 /// (docs/light-sampling.md §"Emitter outlines"). Both are drawn from the pixel filter (under
-/// a filter with negative lobes, each position's emission weighted by its sign, the mean times
-/// the sample's own), so the correction has mean zero and the pixel stays unbiased; the positions are
-/// [`Stream::set2`] of a stream of the pixel's own, so a pixel's samples together draw one
-/// stratified set. A pure function of its arguments.
+/// a filter with negative lobes the positions' mean is the pixel's own kind,
+/// [`PixelFilter::pixel_mean`], and each camera sample's share of the pixel sums to 1), so the
+/// correction has mean zero and the pixel stays unbiased; the positions are [`Stream::set2`]
+/// of a stream of the pixel's own, so a pixel's samples together draw one stratified set. A
+/// pure function of its arguments.
 pub fn outline_correction(tracer: &mut Tracer, sampler: Sampler, sample: OutlineSample) -> Vec3 {
     let OutlineSample { pixel, index, raster, positions } = sample;
     let world = tracer.world;
@@ -394,7 +417,7 @@ pub fn outline_correction(tracer: &mut Tracer, sampler: Sampler, sample: Outline
     let set = sampler.stream(OUTLINE_DOMAIN ^ domain, index as u64).set2(positions);
     let (base, filter) = (pixel.corner(), &world.pixel_filter);
     // Eight positions a packet, summed in their order.
-    let mut sum = Vec3::ZERO;
+    let mut sums = SignedSums::default();
     let mut rays = [world.camera.ray(base); 8];
     let mut weights = [1.0f32; 8];
     for first in (0..set.len()).step_by(8) {
@@ -405,20 +428,10 @@ pub fn outline_correction(tracer: &mut Tracer, sampler: Sampler, sample: Outline
             *w = filter.weight_at(offset);
         }
         let seen = tracer.seen_emission8(&rays[..n as usize]);
-        if filter.is_signed() {
-            seen.iter().zip(&weights).take(n as usize).for_each(|(e, w)| sum += *w * *e);
-        } else {
-            seen.iter().take(n as usize).for_each(|e| sum += *e);
-        }
+        seen.iter().zip(&weights).take(n as usize).for_each(|(e, w)| sums.add(*w, *e));
     }
     let own = world.camera.ray(raster);
-    let mean = sum / set.len() as f32;
-    if filter.is_signed() {
-        // The sample's own weight multiplies its value in the pixel's weighted mean, so the
-        // positions' mean of w·L_e enters as w_own times it (w_own² = 1).
-        return filter.weight_at(raster - base) * mean - tracer.seen_emission(&own);
-    }
-    mean - tracer.seen_emission(&own)
+    sums.mean(filter) - tracer.seen_emission(&own)
 }
 
 /// Sub-pixel positions per camera sample at which a pixel on the outline of a light
@@ -576,8 +589,8 @@ impl AdaptiveSampling {
     /// drawn from the pixel filter, so the (filter-weighted) mean of the own sample's direct
     /// part and these is an unbiased estimate of the pixel's (`docs/light-sampling.md`,
     /// "Edges"). On an outline pixel each adds its [`outline_correction`] from `plan.outline`
-    /// positions (> 1). Returns the sum of the positions' values times their filter weights,
-    /// and the sum of those weights (their count for positive filters).
+    /// positions (> 1). Returns the positions' values summed by the sign of the filter where
+    /// they lie (all positive under a positive filter).
     pub fn edge_direct_lighting(
         &self,
         tracer: &mut Tracer,
@@ -585,35 +598,34 @@ impl AdaptiveSampling {
         sample: PixelSample,
         plan: &PixelPlan,
         depth: ChainDepth,
-    ) -> WeightedSum {
+    ) -> SignedSums {
         let PixelSample { pixel, index: s, spp } = sample;
         let n = plan.samples;
         let ChainDepth { max_specular, bounces } = depth;
         let world = tracer.world;
         let extra = n / spp.max(1) - 1;
         let filter = &world.pixel_filter;
-        let (mut sum, mut weight) = (Vec3::ZERO, 0.0f32);
+        let mut sums = SignedSums::default();
         for j in 0..extra {
             let own = PixelSample { pixel, index: spp + s * extra + j, spp: n };
             let (raster, mut stream) = camera_sample_of(world, self.sampler, false, own);
             let chain = follow_chain(tracer, state, &world.camera.ray(raster), max_specular, bounces, &mut stream);
-            // Positive filters add each part straight into the sum (the order the sums have
-            // always had); a signed filter weighs the position's value by its sign.
-            let w = filter.weight_at(raster - pixel.corner());
-            let mut value = Vec3::ZERO;
-            let into = if filter.is_signed() { &mut value } else { &mut sum };
+            // Each part goes straight into its side's sum (the order the sums have always had).
+            let negative = filter.weight_at(raster - pixel.corner()) < 0.0;
+            let into = if negative { &mut sums.minus } else { &mut sums.plus };
             *into += chain.radiance;
             *into += self.outline_term(tracer, plan, own, raster);
             if let Some(hit) = &chain.hit {
                 *into +=
                     chain.weight * camera_direct_lighting_times(tracer, state, hit, &mut stream, plan.light_factor);
             }
-            if filter.is_signed() {
-                sum += w * value;
+            if negative {
+                sums.negative += 1;
+            } else {
+                sums.positive += 1;
             }
-            weight += w;
         }
-        WeightedSum { sum, weight }
+        sums
     }
 }
 

@@ -273,13 +273,13 @@ fn camera_hit(tracer: &mut crate::world::Tracer, how: CameraSampling, sample: Pi
     if how.shade {
         base += how.adaptive.outline_term(tracer, &plan, sample, raster);
         if plan.supersampled {
-            let extra = how.adaptive.edge_direct_lighting(tracer, &mut state, sample, &plan, how.depth);
+            let mut extra = how.adaptive.edge_direct_lighting(tracer, &mut state, sample, &plan, how.depth);
             let positions = plan.samples / spp;
             base = if filter.is_signed() {
-                let divisor = filter.divisor(filter_weight + extra.weight, positions);
-                (filter_weight * base + extra.sum) / divisor
+                extra.add(filter_weight, base);
+                extra.mean(filter)
             } else {
-                (base + extra.sum) / positions as f32
+                (base + extra.plus) / positions as f32
             };
         }
     }
@@ -288,8 +288,9 @@ fn camera_hit(tracer: &mut crate::world::Tracer, how: CameraSampling, sample: Pi
 }
 
 /// Camera sample `index`'s share of its pixel (of `spp`) in the cache's pixel sums: 1/spp, or
-/// under a filter with negative lobes its filter weight over the pixel's divisor (as the pass
-/// that shaded it summed it; the weights follow from the samples' positions alone).
+/// under a filter with negative lobes its share of the pixel's mean
+/// ([`crate::pixel_filter::PixelMean::share`]), as the pass that shaded it summed it (the
+/// weights follow from the samples' positions alone).
 pub(super) fn sample_share(world: &World, sampler: Sampler, pixel: Pixel, index: u32, spp: u32) -> f32 {
     let filter = &world.pixel_filter;
     if !filter.is_signed() {
@@ -299,7 +300,8 @@ pub(super) fn sample_share(world: &World, sampler: Sampler, pixel: Pixel, index:
         let (raster, _) = camera_sample(world, sampler, PixelSample { pixel, index: s, spp });
         filter.weight_at(raster - pixel.corner())
     };
-    weight(index) / filter.divisor((0..spp).map(weight).sum(), spp)
+    let negative = (0..spp).filter(|&s| weight(s) < 0.0).count() as u32;
+    filter.pixel_mean(spp - negative, negative).share(weight(index))
 }
 
 /// `pixels` of `pass` in the order a pass runs them: a snapshot pass's block by block (raster

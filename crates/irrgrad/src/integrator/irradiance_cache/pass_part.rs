@@ -259,12 +259,14 @@ impl PassRun<'_> {
             let range = k * spp..(k + 1) * spp;
             let samples = &chunk.samples[range.clone()];
             // Each sample's share of the pixel: 1/spp, or under a filter with negative lobes its
-            // weight over the pixel's divisor (the weighted mean, `crate::pixel_filter`).
-            let divisor =
-                filter.is_signed().then(|| filter.divisor(samples.iter().map(|s| s.filter_weight).sum(), chunk.spp));
+            // share of the pixel's mean (`crate::pixel_filter::PixelMean::share`).
+            let mean = filter.is_signed().then(|| {
+                let negative = samples.iter().filter(|s| s.filter_weight < 0.0).count() as u32;
+                filter.pixel_mean(chunk.spp - negative, negative)
+            });
             let (mut sum, mut surface) = (PixelSum::default(), PixelSurface::Pending);
             for (s, (sample, sh)) in samples.iter().zip(&shaded[range]).enumerate() {
-                let share = divisor.map_or(inv_spp, |d| sample.filter_weight / d);
+                let share = mean.map_or(inv_spp, |m| m.share(sample.filter_weight));
                 if pass.shade {
                     sum.add_base(sample, if sample.base_is_mean { inv_spp } else { share });
                     sum.add(sample.albedo(), sh, share);

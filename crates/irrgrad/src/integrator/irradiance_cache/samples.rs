@@ -63,7 +63,7 @@ pub struct Revisit {
     /// Its value before the merge.
     pub old: Shaded,
     /// Its interpolated part's share of its pixel (1/spp, or its filter weight over the
-    /// pixel's divisor), as it was added.
+    /// pixel's mean, `crate::pixel_filter::PixelMean::share`), as it was added.
     pub share: f32,
 }
 
@@ -108,7 +108,7 @@ impl PixelSum {
     }
 
     /// Adds a sample's interpolated part with its share `w` of the pixel (1/spp, or its filter
-    /// weight over the pixel's divisor).
+    /// share of the pixel's mean).
     pub fn add(&mut self, reflectance: Vec3, sh: &Shaded, w: f32) {
         self.change(reflectance, sh, w, 1);
     }
