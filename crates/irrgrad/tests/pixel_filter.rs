@@ -22,20 +22,21 @@ const HEIGHT: u32 = 4;
 /// vertical line x = 0 and nothing on the other (black, no lights): a pixel's value is the
 /// emitter's share of its filter.
 fn edge_scene(filter: FilterDesc) -> SceneDescription {
+    glowing_wall(filter, 0.0, 10.0, (WIDTH, HEIGHT))
+}
+
+/// A camera at z = 3 looking square-on at an emitter of radiance 1 in the plane z = 0 that
+/// spans x ∈ [−10, `right`], under `filter`, with a field of view of `fov` degrees.
+fn glowing_wall(filter: FilterDesc, right: f32, fov: f32, size: (u32, u32)) -> SceneDescription {
     let glow = Some(AreaEmission { radiance: Vec3::ONE, two_sided: true, samples: 1 });
-    let half = quad(
+    let wall = quad(
         Vec3::new(-10.0, -10.0, 0.0),
-        Vec3::new(0.0, -10.0, 0.0),
-        Vec3::new(0.0, 10.0, 0.0),
+        Vec3::new(right, -10.0, 0.0),
+        Vec3::new(right, 10.0, 0.0),
         Vec3::new(-10.0, 10.0, 0.0),
     );
-    let mut desc = scene(
-        camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, 10.0),
-        (WIDTH, HEIGHT),
-        &[Vec3::ZERO],
-        vec![shape(half, 0, glow)],
-        vec![],
-    );
+    let view = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, fov);
+    let mut desc = scene(view, size, &[Vec3::ZERO], vec![shape(wall, 0, glow)], vec![]);
     desc.film.filter = filter;
     desc
 }
@@ -221,28 +222,13 @@ fn a_pixel_is_the_weighted_mean_unless_its_signs_nearly_cancel() {
 /// pixels whose signs cancel black or wildly bright.)
 #[test]
 fn a_flat_field_stays_flat_at_few_samples_under_a_signed_filter() {
-    let glow = Some(AreaEmission { radiance: Vec3::ONE, two_sided: true, samples: 1 });
-    let wall = quad(
-        Vec3::new(-10.0, -10.0, 0.0),
-        Vec3::new(10.0, -10.0, 0.0),
-        Vec3::new(10.0, 10.0, 0.0),
-        Vec3::new(-10.0, 10.0, 0.0),
-    );
     let filters = [
         FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: 1.0 / 3.0, c: 1.0 / 3.0 },
         FilterDesc::LanczosSinc { radius: Vec2::splat(4.0), tau: 3.0 },
     ];
     let cache = IrradianceCacheIntegrator::new(CacheSettings::default());
     for filter in filters {
-        let mut desc = scene(
-            camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, 40.0),
-            (24, 24),
-            &[Vec3::ZERO],
-            vec![shape(wall.clone(), 0, glow)],
-            vec![],
-        );
-        desc.film.filter = filter;
-        let world = world(&desc);
+        let world = world(&glowing_wall(filter, 10.0, 40.0, (24, 24)));
         for spp in [1, 2, 4] {
             let opts = RenderOptions { spp, threads: 2, ..Default::default() };
             for (name, integrator) in [("direct", &DirectIntegrator as &dyn Integrator), ("cache", &cache)] {
