@@ -354,6 +354,9 @@ pub fn prepare(req: &RenderRequest) -> Result<Prepared, CommandError> {
     world.lights.set_kind(created.light_sampler);
     world.lights.set_camera_samples(spp);
     let bvh_build_s = t1.elapsed().as_secs_f64();
+    if let Some(note) = too_few_samples_for_the_filter(&world.pixel_filter, &desc.film.filter, spp) {
+        warn(req.quiet, &note);
+    }
 
     let crop = match req.crop.or(desc.film.crop) {
         Some(c) => Some(irrgrad_math::crop::resolve(&c, width, height)?).filter(|b| !b.is_full(width, height)),
@@ -369,6 +372,27 @@ pub fn prepare(req: &RenderRequest) -> Result<Prepared, CommandError> {
         crop,
     };
     Ok(Prepared { desc, world, device, created, opts, exr, width, height, triangles, parse_s, bvh_build_s })
+}
+
+/// A note when a filter with negative lobes gets too few samples a pixel for them: more than
+/// 1 % of the pixels would be made from its positive part alone
+/// ([`irrgrad::pixel_filter::PixelFilter::positive_part_share`]), with the sample count from
+/// which it is below 1 %.
+fn too_few_samples_for_the_filter(
+    filter: &irrgrad::pixel_filter::PixelFilter,
+    desc: &irrgrad::scene::FilterDesc,
+    spp: u32,
+) -> Option<String> {
+    let share = filter.positive_part_share(spp);
+    if share <= 0.01 {
+        return None;
+    }
+    let enough = (1..=16).map(|i| spp << i).find(|&n| filter.positive_part_share(n) <= 0.01)?;
+    Some(format!(
+        "{} at {spp} spp: up to about {:.0} % of the pixels have too few samples for its negative lobes and are made from its positive part alone; {enough} spp or more renders it as written",
+        desc.describe(),
+        share * 100.0
+    ))
 }
 
 /// `irrgrad render`: loads, builds, renders and writes the EXR (+ PNG, + stats JSON).

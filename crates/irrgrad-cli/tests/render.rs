@@ -110,6 +110,38 @@ fn the_cache_notes_when_it_carries_fewer_bounces_than_the_files_path_tracer() {
     assert!(!render(&scene_path("writeup.pbrt"), &[]).contains("carries"));
 }
 
+/// A Lanczos sinc at 16 spp warns that some pixels are made from its positive part (once, with
+/// the sample count that suffices); at that count, and under a Gaussian, no such warning.
+#[test]
+fn a_signed_filter_at_too_few_samples_is_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let (scene, exr) = (dir.path().join("s.pbrt"), dir.path().join("s.exr"));
+    let render = |filter: &str, spp: &str| {
+        let text = format!(
+            "{filter}\nWorldBegin\nLightSource \"point\" \"rgb I\" [1 1 1]\nShape \"sphere\" \"float radius\" [0.5]\n"
+        );
+        std::fs::write(&scene, text).unwrap();
+        let (ok, err) = irrgrad(&[
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            exr.to_str().unwrap(),
+            "--resolution",
+            "8x8",
+            "--spp",
+            spp,
+        ]);
+        assert!(ok, "{err}");
+        err
+    };
+    let warning = "too few samples for its negative lobes";
+    let err = render("PixelFilter \"sinc\"", "16");
+    assert_eq!(err.matches(warning).count(), 1, "{err}");
+    assert!(err.contains("at 16 spp: up to about 13 %") && err.contains("64 spp or more"), "{err}");
+    assert!(!render("PixelFilter \"sinc\"", "64").contains(warning));
+    assert!(!render("PixelFilter \"gaussian\"", "1").contains(warning));
+}
+
 /// A pbrt-v2 `SurfaceIntegrator "irradiancecache"` without `maxindirectdepth` means three
 /// bounces in pbrt-v2; the cache's default carries one and says so, once, at that line. A file
 /// that sets the depth, or `--bounces`, gives no note.

@@ -368,6 +368,34 @@ impl PixelFilter {
         self.mass_ratio
     }
 
+    /// The share of pixels of `spp` samples that [`PixelFilter::pixel_mean`] makes from their
+    /// positive samples alone, were the samples' signs independent (the binomial law; stratified
+    /// samples fall back less often): 0 for positive filters. A sample weighs −1 with chance
+    /// q = pₓ(1 − p_y) + p_y(1 − pₓ), pₐ = (ρₐ − 1)/(2ρₐ) with ρₐ = ∫|f|/∫f along axis a.
+    pub fn positive_part_share(&self, spp: u32) -> f64 {
+        if !self.signed || spp > 1 << 16 {
+            return 0.0;
+        }
+        let p = |axis: &Axis| {
+            let ratio = axis.mass_ratio();
+            (ratio - 1.0) / (2.0 * ratio)
+        };
+        let (px, py) = (p(&self.x), p(&self.y));
+        let q = (px * (1.0 - py) + py * (1.0 - px)).clamp(1e-300, 1.0 - 1e-16);
+        let n = spp as f64;
+        let mut log_choose = 0.0; // ln C(n, k), built up k by k
+        let mut share = 0.0;
+        for k in 0..=spp {
+            if k > 0 {
+                log_choose += ((n - k as f64 + 1.0) / k as f64).ln();
+            }
+            if !matches!(self.pixel_mean(spp - k, k), PixelMean::Weighted(_)) {
+                share += (log_choose + k as f64 * q.ln() + (n - k as f64) * (1.0 - q).ln()).exp();
+            }
+        }
+        share.min(1.0)
+    }
+
     /// The weight of a camera sample at raster `offset` from its pixel's top-left corner
     /// ([`PixelFilter::offset`]): the sign of the filter there, ±1 (1 for positive filters).
     #[inline]

@@ -216,6 +216,43 @@ fn a_pixel_is_the_weighted_mean_unless_its_signs_nearly_cancel() {
     }
 }
 
+/// The share of pixels made from their positive samples alone, counted over an image's camera
+/// samples, against the binomial law `positive_part_share` states (and `irrgrad render` warns
+/// with): the stratified samples fall back no more often than independent signs would, and
+/// about as often.
+#[test]
+fn pixels_fall_back_about_as_often_as_the_binomial_law_says() {
+    use irrgrad::exec::{camera_sample, Pixel, PixelSample};
+    use irrgrad::pixel_filter::PixelMean;
+    let cases = [
+        (FilterDesc::Mitchell { radius: Vec2::splat(2.0), b: 1.0 / 3.0, c: 1.0 / 3.0 }, 4),
+        (FilterDesc::LanczosSinc { radius: Vec2::splat(4.0), tau: 3.0 }, 16),
+    ];
+    for (filter, spp) in cases {
+        let world = world(&glowing_wall(filter, 10.0, 40.0, (96, 96)));
+        let sampler = Sampler::of(SamplerKind::Sobol);
+        let mut fallen = 0;
+        for y in 0..96 {
+            for x in 0..96 {
+                let pixel = Pixel { x, y };
+                let negative = (0..spp)
+                    .filter(|&index| {
+                        let (raster, _) = camera_sample(&world, sampler, PixelSample { pixel, index, spp });
+                        world.pixel_filter.weight_at(raster - pixel.corner()) < 0.0
+                    })
+                    .count() as u32;
+                if !matches!(world.pixel_filter.pixel_mean(spp - negative, negative), PixelMean::Weighted(_)) {
+                    fallen += 1;
+                }
+            }
+        }
+        let counted = fallen as f64 / (96.0 * 96.0);
+        let law = world.pixel_filter.positive_part_share(spp);
+        eprintln!("{filter:?} at {spp} spp: {counted:.4} of the pixels fall back, the binomial law says {law:.4}");
+        assert!(counted <= law * 1.1 + 0.002 && counted >= law * 0.3, "{filter:?}: {counted} against {law}");
+    }
+}
+
 /// A flat field stays flat at any sample count: under Mitchell's cubic and the Lanczos sinc
 /// (a quarter of its samples weigh −1) every pixel of an emitter that fills the view reads its
 /// radiance at 1, 2 and 4 spp, with the cache too. (The weighted mean alone would leave the
