@@ -368,6 +368,19 @@ impl PixelFilter {
         self.mass_ratio
     }
 
+    /// [`PixelFilter::pixel_mean`] of a pixel whose samples weigh `weights` (each ±1).
+    pub fn mean_of(&self, weights: impl IntoIterator<Item = f32>) -> PixelMean {
+        let (mut positive, mut negative) = (0, 0);
+        for w in weights {
+            if w < 0.0 {
+                negative += 1;
+            } else {
+                positive += 1;
+            }
+        }
+        self.pixel_mean(positive, negative)
+    }
+
     /// The share of pixels of `spp` samples that [`PixelFilter::pixel_mean`] makes from their
     /// positive samples alone, were the samples' signs independent (the binomial law; stratified
     /// samples fall back less often): 0 for positive filters. A sample weighs −1 with chance

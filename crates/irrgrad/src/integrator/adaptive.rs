@@ -372,12 +372,18 @@ pub struct SignedSums {
 impl SignedSums {
     /// Adds `value`, of filter weight `weight` (±1).
     pub fn add(&mut self, weight: f32, value: Vec3) {
+        *self.side(weight) += value;
+    }
+
+    /// Counts one more position of filter weight `weight` (±1) and returns its side's sum, for
+    /// a value added in parts.
+    pub fn side(&mut self, weight: f32) -> &mut Vec3 {
         if weight < 0.0 {
-            self.minus += value;
             self.negative += 1;
+            &mut self.minus
         } else {
-            self.plus += value;
             self.positive += 1;
+            &mut self.plus
         }
     }
 
@@ -611,18 +617,12 @@ impl AdaptiveSampling {
             let (raster, mut stream) = camera_sample_of(world, self.sampler, false, own);
             let chain = follow_chain(tracer, state, &world.camera.ray(raster), max_specular, bounces, &mut stream);
             // Each part goes straight into its side's sum (the order the sums have always had).
-            let negative = filter.weight_at(raster - pixel.corner()) < 0.0;
-            let into = if negative { &mut sums.minus } else { &mut sums.plus };
+            let into = sums.side(filter.weight_at(raster - pixel.corner()));
             *into += chain.radiance;
             *into += self.outline_term(tracer, plan, own, raster);
             if let Some(hit) = &chain.hit {
                 *into +=
                     chain.weight * camera_direct_lighting_times(tracer, state, hit, &mut stream, plan.light_factor);
-            }
-            if negative {
-                sums.negative += 1;
-            } else {
-                sums.positive += 1;
             }
         }
         sums

@@ -273,14 +273,9 @@ fn camera_hit(tracer: &mut crate::world::Tracer, how: CameraSampling, sample: Pi
     if how.shade {
         base += how.adaptive.outline_term(tracer, &plan, sample, raster);
         if plan.supersampled {
-            let mut extra = how.adaptive.edge_direct_lighting(tracer, &mut state, sample, &plan, how.depth);
-            let positions = plan.samples / spp;
-            base = if filter.is_signed() {
-                extra.add(filter_weight, base);
-                extra.mean(filter)
-            } else {
-                (base + extra.plus) / positions as f32
-            };
+            let mut positions = how.adaptive.edge_direct_lighting(tracer, &mut state, sample, &plan, how.depth);
+            positions.add(filter_weight, base);
+            base = positions.mean(filter);
         }
     }
     let base_is_mean = how.shade && plan.supersampled;
@@ -296,12 +291,13 @@ pub(super) fn sample_share(world: &World, sampler: Sampler, pixel: Pixel, index:
     if !filter.is_signed() {
         return 1.0 / spp as f32;
     }
-    let weight = |s: u32| {
-        let (raster, _) = camera_sample(world, sampler, PixelSample { pixel, index: s, spp });
-        filter.weight_at(raster - pixel.corner())
-    };
-    let negative = (0..spp).filter(|&s| weight(s) < 0.0).count() as u32;
-    filter.pixel_mean(spp - negative, negative).share(weight(index))
+    let weights: Vec<f32> = (0..spp)
+        .map(|s| {
+            let (raster, _) = camera_sample(world, sampler, PixelSample { pixel, index: s, spp });
+            filter.weight_at(raster - pixel.corner())
+        })
+        .collect();
+    filter.mean_of(weights.iter().copied()).share(weights[index as usize])
 }
 
 /// `pixels` of `pass` in the order a pass runs them: a snapshot pass's block by block (raster

@@ -260,10 +260,7 @@ impl PassRun<'_> {
             let samples = &chunk.samples[range.clone()];
             // Each sample's share of the pixel: 1/spp, or under a filter with negative lobes its
             // share of the pixel's mean (`crate::pixel_filter::PixelMean::share`).
-            let mean = filter.is_signed().then(|| {
-                let negative = samples.iter().filter(|s| s.filter_weight < 0.0).count() as u32;
-                filter.pixel_mean(chunk.spp - negative, negative)
-            });
+            let mean = filter.is_signed().then(|| filter.mean_of(samples.iter().map(|s| s.filter_weight)));
             let (mut sum, mut surface) = (PixelSum::default(), PixelSurface::Pending);
             for (s, (sample, sh)) in samples.iter().zip(&shaded[range]).enumerate() {
                 let share = mean.map_or(inv_spp, |m| m.share(sample.filter_weight));
