@@ -1438,9 +1438,21 @@ fn losses(v: &mut Vec<Case>) {
     add(case("texture with an unknown parameter")
         .scene(world_ok("Texture \"t\" \"spectrum\" \"checkerboard\" \"float uscal\" 4\n"))
         .warns(&["uscal", "scene.pbrt:6"]));
-    add(case("loopsubdiv unsubdivided")
-        .scene(world_ok("Shape \"loopsubdiv\" \"point P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 2]\n"))
-        .warns(&["loopsubdiv", "scene.pbrt:6"]));
+    add(case("loopsubdiv of a non-manifold mesh")
+        .scene(world_ok(
+            "Shape \"loopsubdiv\" \"point P\" [0 0 0 1 0 0 0 1 0 0 -1 0 0 0 1] \"integer indices\" [0 1 2 1 0 3 1 0 4]\n",
+        ))
+        .warns(&["loopsubdiv", "unsubdivided", "scene.pbrt:6"]));
+    add(case("loopsubdiv of too many levels")
+        .scene(world_ok(
+            "Shape \"loopsubdiv\" \"integer levels\" 40 \"point P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 2]\n",
+        ))
+        .fails(&["loopsubdiv", "levels", "scene.pbrt:6"]));
+    add(case("loopsubdiv of negative levels")
+        .scene(world_ok(
+            "Shape \"loopsubdiv\" \"integer nlevels\" -2 \"point P\" [0 0 0 1 0 0 0 1 0] \"integer indices\" [0 1 2]\n",
+        ))
+        .fails(&["loopsubdiv", "-2", "scene.pbrt:6"]));
     add(case("missing infinite light map")
         .scene(world_ok("LightSource \"infinite\" \"string mapname\" \"sky.exr\"\n"))
         .fails(&["sky.exr", "scene.pbrt:6"]));

@@ -418,6 +418,44 @@ fn assert_outward(m: &TriangleMesh, outward: impl Fn(Vec3) -> Vec3) {
     }
 }
 
+/// An octahedron as pbrt's `loopsubdiv` control mesh, scaled by 2 and moved to z = 5: the
+/// subdivided surface has 8·4^levels triangles (pbrt-v4's `levels`, v2/v3's `nlevels`, 3 by
+/// default), its control corners at their limit points (half way in, χ = 1/8 at valence 4),
+/// every vertex inside the control hull, and normals that face out.
+#[test]
+fn loopsubdiv_subdivides_to_the_limit_surface_in_world_space() {
+    let octahedron = r#""point P" [1 0 0 -1 0 0 0 1 0 0 -1 0 0 0 1 0 0 -1]
+        "integer indices" [0 2 4 2 1 4 1 3 4 3 0 4 2 0 5 1 2 5 3 1 5 0 3 5]"#;
+    let s = parse(&format!(
+        "WorldBegin Translate 0 0 5 Scale 2 2 2\nShape \"loopsubdiv\" {octahedron}\n\
+         Shape \"loopsubdiv\" \"integer levels\" 1 {octahedron}\nShape \"loopsubdiv\" \"integer nlevels\" 0 {octahedron}"
+    ));
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let counts: Vec<usize> = s.shapes.iter().map(|sh| mesh(sh).indices.len()).collect();
+    assert_eq!(counts, [512, 32, 8]);
+    let centre = Vec3::new(0.0, 0.0, 5.0);
+    for sh in &s.shapes {
+        let m = mesh(sh);
+        assert!((m.positions[0] - (centre + Vec3::X)).length() < 1e-5, "{}", m.positions[0]);
+        let normals = m.normals.as_ref().expect("limit normals");
+        for (p, n) in m.positions.iter().zip(normals) {
+            let out = p - centre;
+            assert!(out.length() <= 2.0 && out.abs().element_sum() <= 2.0 + 1e-5, "{p} outside the hull");
+            assert!(n.dot(out.normalize()) > 0.8, "normal {n} at {p}");
+        }
+        assert_outward(m, |p| p - centre);
+    }
+    // Meshes Loop's rules cannot read render as they are, with a warning; bad levels are errors.
+    let fin = r#""point P" [0 0 0 1 0 0 0 1 0 0 -1 0 0 0 1] "integer indices" [0 1 2 1 0 3 1 0 4]"#;
+    let s = parse(&format!("WorldBegin\nShape \"loopsubdiv\" {fin}"));
+    assert_eq!(mesh(&s.shapes[0]).indices.len(), 3);
+    assert!(s.warnings.iter().any(|w| w.contains("unsubdivided") && w.contains("test.pbrt:2")), "{:?}", s.warnings);
+    for (levels, needle) in [("-1", "whole number"), ("1.5", "whole number"), ("13", "lower \"levels\"")] {
+        let e = parse_err(&format!("WorldBegin\nShape \"loopsubdiv\" \"integer levels\" {levels} {octahedron}"));
+        assert!(e.contains(needle) && e.contains("test.pbrt:2"), "{levels}: {e}");
+    }
+}
+
 #[test]
 fn quadrics_tessellate_outward_in_world_space() {
     let s = parse(

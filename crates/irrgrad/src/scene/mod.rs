@@ -16,6 +16,7 @@ pub mod obj;
 pub mod pbrt;
 pub mod ply;
 pub mod spectrum;
+pub mod subdivision;
 pub mod tessellate;
 
 pub use fingerprint::scene_fingerprint;

@@ -3,6 +3,7 @@
 use super::params::{self, Want};
 use super::{syntax, SceneBuilder};
 use crate::scene::entity::{MaterialRef, ParamSet, ShapeEntity};
+use crate::scene::subdivision::{self, SubdivisionError};
 use crate::scene::{tessellate, to_world, Geometry, SceneError, Shape, TriangleMesh};
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use irrgrad_math::transform;
@@ -30,6 +31,7 @@ impl SceneBuilder {
                 ("st", Nums),
                 ("S", Nums),
                 ("levels", Num),
+                ("nlevels", Num),
                 ("alpha", Any),
                 ("shadowalpha", Any),
                 ("faceIndices", Nums),
@@ -77,13 +79,13 @@ impl SceneBuilder {
         }
         let geometry = match kind {
             "trianglemesh" | "loopsubdiv" | "bilinearmesh" => {
-                if kind == "loopsubdiv" {
-                    self.scene.warnings.push(format!("{loc}: loopsubdiv: rendering the control mesh unsubdivided"));
-                }
-                let Some(mesh) = inline_mesh(p, kind == "bilinearmesh").map_err(err)? else {
+                let Some(mut mesh) = inline_mesh(p, kind == "bilinearmesh").map_err(err)? else {
                     self.scene.warnings.push(format!("{loc}: {kind} without \"indices\" (and not 3 vertices) skipped"));
                     return Ok(());
                 };
+                if kind == "loopsubdiv" {
+                    mesh = self.subdivided(mesh, p, &loc).map_err(err)?;
+                }
                 Geometry::Triangles(self.with_normals(to_world(mesh, &ctm, flip), p, &what).map_err(err)?)
             }
             "plymesh" => {
@@ -187,6 +189,29 @@ impl SceneBuilder {
     /// Computed vertex normals for a loaded mesh without any (`crate::scene::normals`), as the
     /// scene's options say unless the shape overrides them: `"bool facenormals" [true]` keeps
     /// face normals, `"float creaseangle" [deg]` sets the crease angle.
+    /// A `loopsubdiv` control mesh subdivided `levels` times (pbrt-v4's name; v2/v3 say
+    /// `nlevels`; 3 by default) to its limit surface ([`subdivision::loop_subdivide`]); a mesh
+    /// Loop's rules cannot read is rendered as it is, with a warning.
+    fn subdivided(&mut self, mesh: TriangleMesh, p: &ParamSet, loc: &str) -> Result<TriangleMesh, String> {
+        let levels = p.float("levels").or_else(|| p.float("nlevels")).unwrap_or(3.0);
+        if !(0.0..=u32::MAX as f64).contains(&levels) || levels.fract() != 0.0 {
+            return Err(format!("loopsubdiv: \"integer levels\" must be a whole number >= 0, got {levels}"));
+        }
+        if mesh.normals.is_some() || mesh.uvs.is_some() {
+            self.scene
+                .warnings
+                .push(format!("{loc}: loopsubdiv: \"N\" and \"uv\" are not carried through subdivision, ignored"));
+        }
+        match subdivision::loop_subdivide(&mesh, levels as u32) {
+            Ok(refined) => Ok(refined),
+            Err(e @ SubdivisionError::TooLarge { .. }) => Err(format!("loopsubdiv: {e}; lower \"levels\"")),
+            Err(e @ SubdivisionError::NotManifold(_)) => {
+                self.scene.warnings.push(format!("{loc}: loopsubdiv: {e}; rendering the control mesh unsubdivided"));
+                Ok(mesh)
+            }
+        }
+    }
+
     fn with_normals(&mut self, mut mesh: TriangleMesh, p: &ParamSet, what: &str) -> Result<TriangleMesh, String> {
         use crate::scene::normals::{self, NormalMode};
         let mut opts = self.scene.normal_options;
