@@ -386,6 +386,66 @@ fn lights_through_the_ctm() {
     assert!(s.warnings.iter().any(|w| w.contains("goniometric")));
 }
 
+/// The camera's exposure scales every emitter, which for linear transport is the image scaled:
+/// pbrt-v4's sensor films by exposure time × ISO / 100 (`shutterclose − shutteropen`), any
+/// film by its `scale` (pbrt-v3's `image`); the defaults leave the light as the file gives it.
+#[test]
+fn the_films_exposure_scales_every_emitter() {
+    let world = r#"WorldBegin
+        LightSource "point" "rgb I" [1 2 3]
+        LightSource "infinite" "rgb L" [0.5 0.5 0.5]
+        AttributeBegin AreaLightSource "diffuse" "rgb L" [4 4 4] Shape "sphere" AttributeEnd
+        ObjectBegin "lamp" AreaLightSource "diffuse" "rgb L" [2 2 2] Shape "trianglemesh" "point P" [0 0 0 1 0 0 0 1 0] ObjectEnd
+        ObjectInstance "lamp""#;
+    let factor = |header: &str| {
+        let s = parse(&format!("{header}\n{world}"));
+        let point = match s.lights[0] {
+            LightDesc::Point { intensity, .. } => intensity,
+            ref l => panic!("{l:?}"),
+        };
+        let sky = match s.lights[1] {
+            LightDesc::Infinite { radiance } => radiance,
+            ref l => panic!("{l:?}"),
+        };
+        let area = s.shapes[0].emission.as_ref().unwrap().radiance;
+        let instanced = s.objects[0].shapes[0].emission.as_ref().unwrap().radiance;
+        let k = point.x;
+        for (got, given) in [
+            (point, Vec3::new(1.0, 2.0, 3.0)),
+            (sky, Vec3::splat(0.5)),
+            (area, Vec3::splat(4.0)),
+            (instanced, Vec3::splat(2.0)),
+        ] {
+            assert!((got - k * given).length() < 1e-5 * k.max(1.0), "{header}: {got} against {k} × {given}");
+        }
+        (k, s.warnings)
+    };
+    assert_eq!(factor("").0, 1.0);
+    assert_eq!(factor(r#"Film "rgb""#).0, 1.0);
+    assert_eq!(factor(r#"Film "rgb" "float iso" 400"#).0, 4.0);
+    assert_eq!(factor(r#"Camera "perspective" "float shutterclose" 0.5 Film "rgb" "float iso" 400"#).0, 2.0);
+    assert_eq!(
+        factor(r#"Film "gbuffer" "float iso" 50 Camera "perspective" "float shutteropen" 1 "float shutterclose" 0"#).0,
+        0.5
+    );
+    // pbrt-v3's film: its scale; the shutter does not expose it, and it has no ISO.
+    assert_eq!(factor(r#"Camera "perspective" "float shutterclose" 0.5 Film "image" "float scale" 3"#).0, 3.0);
+    let (k, warnings) = factor(r#"Film "image" "float iso" 400"#);
+    assert_eq!(k, 1.0);
+    assert!(warnings.iter().any(|w| w.contains("\"iso\"") && w.contains("ignored")), "{warnings:?}");
+    // What the film would do to colour or to single samples is said, not done.
+    let (k, warnings) = factor(
+        r#"Film "rgb" "string sensor" "canon_eos_5d_mkiv" "float whitebalance" 5500 "float maxcomponentvalue" 10"#,
+    );
+    assert_eq!(k, 1.0);
+    assert!(warnings.iter().any(|w| w.contains("white balance")), "{warnings:?}");
+    assert!(warnings.iter().any(|w| w.contains("maxcomponentvalue")), "{warnings:?}");
+    for bad in [r#"Film "rgb" "float iso" 0"#, r#"Film "rgb" "float iso" -100"#, r#"Film "image" "float scale" -1"#] {
+        let e = parse_err(&format!("{bad}\n{world}"));
+        assert!(e.contains("test.pbrt:1") && e.contains("Film"), "{bad}: {e}");
+    }
+}
+
 #[test]
 fn options_integrator_and_coordinate_systems() {
     let s = parse(

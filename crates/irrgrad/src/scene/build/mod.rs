@@ -93,6 +93,51 @@ pub struct SceneBuilder {
     placed_objects: Vec<Option<usize>>,
     /// Area lights by [`AreaLightId`].
     area_lights: Vec<AreaEmission>,
+    /// The camera's exposure as the file states it, applied in [`SceneBuilder::finish`].
+    exposure: Exposure,
+}
+
+/// How bright a pbrt camera makes the image, a factor on all the light that reaches the film:
+/// pbrt-v4's imaging ratio, exposure time × ISO / 100 (its `rgb`, `gbuffer` and `spectral`
+/// films; the exposure time is `shutterclose − shutteropen`), times the film's `scale` (pbrt-v3's
+/// `image` film). The defaults make it 1.
+#[derive(Clone, Copy, Debug)]
+struct Exposure {
+    shutter_seconds: f64,
+    iso: f64,
+    film_scale: f64,
+    /// The film is one of pbrt-v4's, whose sensor the ISO and the exposure time drive.
+    sensor: bool,
+}
+
+impl Default for Exposure {
+    fn default() -> Self {
+        Exposure { shutter_seconds: 1.0, iso: 100.0, film_scale: 1.0, sensor: false }
+    }
+}
+
+impl Exposure {
+    fn factor(&self) -> f64 {
+        let ratio = if self.sensor { self.shutter_seconds * self.iso / 100.0 } else { 1.0 };
+        ratio * self.film_scale
+    }
+}
+
+/// Multiplies every emitter's radiance, intensity or irradiance by `k`: for light transport,
+/// which is linear in the emission, the same image as multiplying the film by `k`.
+fn scale_emission(scene: &mut SceneDescription, k: f32) {
+    for light in &mut scene.lights {
+        match light {
+            LightDesc::Point { intensity, .. } | LightDesc::Spot { intensity, .. } => *intensity *= k,
+            LightDesc::Distant { irradiance, .. } => *irradiance *= k,
+            LightDesc::Infinite { radiance } => *radiance *= k,
+            LightDesc::InfiniteMap { scale, .. } => *scale *= k,
+        }
+    }
+    let object_shapes = scene.objects.iter_mut().flat_map(|o| o.shapes.iter_mut());
+    for emission in scene.shapes.iter_mut().chain(object_shapes).filter_map(|s| s.emission.as_mut()) {
+        emission.radiance *= k;
+    }
 }
 
 /// pbrt-v4's default radius of the Gaussian pixel filter (pbrt-v3's is 2).
@@ -121,6 +166,7 @@ impl SceneBuilder {
             open_objects: Vec::new(),
             placed_objects: Vec::new(),
             area_lights: Vec::new(),
+            exposure: Exposure::default(),
         }
     }
 
@@ -145,9 +191,14 @@ impl SceneBuilder {
     }
 
     /// The scene: warnings capped at [`MAX_WARNINGS`]; where v4 was seen, v4's spot falloff
-    /// and, unless the file names one, v4's pixel filter (a Gaussian of radius 1.5, σ ½).
-    /// Objects never ended are dropped (the parser warns).
+    /// and, unless the file names one, v4's pixel filter (a Gaussian of radius 1.5, σ ½); the
+    /// camera's exposure ([`Exposure`]) as a factor on every emitter. Objects never ended are
+    /// dropped (the parser warns).
     pub fn finish(mut self) -> SceneDescription {
+        let exposure = self.exposure.factor();
+        if exposure != 1.0 {
+            scale_emission(&mut self.scene, exposure as f32);
+        }
         cap_warnings(&mut self.scene.warnings);
         if self.v4 {
             for light in &mut self.scene.lights {

@@ -1,7 +1,7 @@
 //! The options block's camera, film and sampler directives: what the image is and how many
 //! samples it takes.
 use super::params::{self, Want};
-use super::{syntax, SceneBuilder};
+use super::{syntax, Exposure, SceneBuilder};
 use crate::scene::entity::{CameraEntity, IntegratorEntity, OptionEntity, ParamSet};
 use crate::scene::{CropRequest, FilterDesc, IntegratorDesc, SceneError};
 
@@ -13,10 +13,10 @@ impl SceneBuilder {
         self.make_camera(&e.kind, &e.params, e.camera_from_world, &loc).map_err(|m| syntax(&e.location, m))
     }
 
-    /// `Film`: resolution, output name and crop.
+    /// `Film`: resolution, output name, crop and exposure.
     pub fn film(&mut self, e: OptionEntity) -> Result<(), SceneError> {
         let loc = e.location.to_string();
-        self.make_film(&e.params, &loc).map_err(|m| syntax(&e.location, m))
+        self.make_film(&e.kind, &e.params, &loc).map_err(|m| syntax(&e.location, m))
     }
 
     /// `PixelFilter`: box, gaussian, triangle, mitchell and sinc are sampled as they are
@@ -79,6 +79,12 @@ impl SceneBuilder {
             }
             Some(v) => return Err(format!("Camera: screenwindow needs 4 numbers, found {}", v.len())),
         };
+        let (open, close) = (p.float("shutteropen").unwrap_or(0.0), p.float("shutterclose").unwrap_or(1.0));
+        if !(open.is_finite() && close.is_finite()) {
+            return Err(format!("Camera: shutteropen {open} and shutterclose {close} must be finite"));
+        }
+        // pbrt-v4 swaps a shutter that closes before it opens.
+        self.exposure.shutter_seconds = (close - open).abs();
         let cam = &mut self.scene.camera;
         cam.world_from_camera = world_from_camera;
         cam.fov_degrees = fov as f32;
@@ -86,16 +92,51 @@ impl SceneBuilder {
         Ok(())
     }
 
-    /// `Film`: resolution, output name and a crop (`pixelbounds` wins over `cropwindow`).
-    fn make_film(&mut self, p: &ParamSet, loc: &str) -> Result<(), String> {
+    /// `Film`: resolution, output name, a crop (`pixelbounds` wins over `cropwindow`) and the
+    /// exposure: pbrt-v4's `iso` on its sensor films, any film's `scale` (pbrt-v3's `image`).
+    /// What the film would do to colour or to single samples (a camera sensor's curves, white
+    /// balance, the clamp of bright samples) is warned about and not applied.
+    fn make_film(&mut self, kind: &str, p: &ParamSet, loc: &str) -> Result<(), String> {
         let spec = [
             ("xresolution", Want::Num),
             ("yresolution", Want::Num),
             ("filename", Want::Str),
             ("cropwindow", Want::Nums),
             ("pixelbounds", Want::Nums),
+            ("iso", Want::Num),
+            ("scale", Want::Num),
+            ("sensor", Want::Str),
+            ("whitebalance", Want::Num),
+            ("maxcomponentvalue", Want::Num),
+            ("maxsampleluminance", Want::Num),
+            ("savefp16", Want::Bool),
+            ("diagonal", Want::Num),
         ];
         params::check(p, &spec, "Film", loc, &mut self.scene.warnings)?;
+        let sensor = matches!(kind, "rgb" | "gbuffer" | "spectral");
+        let iso = p.float("iso").unwrap_or(100.0);
+        if !(iso > 0.0 && iso.is_finite()) {
+            return Err(format!("Film: iso {iso} must be a positive number"));
+        }
+        if p.float("iso").is_some() && !sensor {
+            self.warn(format!(
+                "{loc}: Film \"{kind}\": \"iso\" is read by pbrt-v4's films (rgb, gbuffer, spectral), ignored"
+            ));
+        }
+        let scale = p.float("scale").unwrap_or(1.0);
+        if !(scale >= 0.0 && scale.is_finite()) {
+            return Err(format!("Film: scale {scale} must be a finite number >= 0"));
+        }
+        self.exposure = Exposure { iso, film_scale: scale, sensor, ..self.exposure };
+        let sensor_name = p.string("sensor").unwrap_or("cie1931");
+        if sensor_name != "cie1931" || p.float("whitebalance").is_some_and(|t| t != 0.0) {
+            self.warn(format!(
+                "{loc}: Film: the sensor \"{sensor_name}\" and white balance are not applied (colours as the CIE 1931 observer sees them, not balanced)"
+            ));
+        }
+        if let Some(key) = ["maxcomponentvalue", "maxsampleluminance"].into_iter().find(|k| p.float(k).is_some()) {
+            self.warn(format!("{loc}: Film: \"{key}\" is not applied (bright samples are not clamped)"));
+        }
         let size = |key: &str, default: u32| -> Result<u32, String> {
             match p.float(key) {
                 None => Ok(default),
