@@ -192,7 +192,7 @@ impl SceneBuilder {
 
     /// The scene: warnings capped at [`MAX_WARNINGS`]; where v4 was seen, v4's spot falloff
     /// and, unless the file names one, v4's pixel filter (a Gaussian of radius 1.5, σ ½); the
-    /// camera's exposure ([`Exposure`]) as a factor on every emitter. Objects never ended are
+    /// camera's exposure (`Exposure`) as a factor on every emitter. Objects never ended are
     /// dropped (the parser warns).
     pub fn finish(mut self) -> SceneDescription {
         let exposure = self.exposure.factor();
