@@ -446,6 +446,29 @@ fn the_films_exposure_scales_every_emitter() {
     }
 }
 
+/// What irrgrad draws without (bump and normal maps, alpha cut-outs, displacement) is said once,
+/// at the first place that asks for it, not dropped quietly; an alpha of 1 is no cut-out.
+#[test]
+fn bump_maps_and_alpha_cut_outs_are_said_to_be_left_out() {
+    let s = parse(
+        r#"WorldBegin
+        Texture "bumps" "float" "checkerboard"
+        Material "diffuse" "texture displacement" "bumps"
+        Material "conductor" "texture displacement" "bumps"
+        Shape "trianglemesh" "point P" [0 0 0 1 0 0 0 1 0] "float alpha" 1
+        Shape "trianglemesh" "point P" [0 0 0 1 0 0 0 1 0] "texture alpha" "bumps"
+        Shape "trianglemesh" "point P" [0 0 0 1 0 0 0 1 0] "float alpha" 0.5"#,
+    );
+    let said = |needle: &str| s.warnings.iter().filter(|w| w.contains(needle)).cloned().collect::<Vec<_>>();
+    let bump = said("bump and normal maps are not applied");
+    assert_eq!(bump.len(), 1, "{:?}", s.warnings);
+    assert!(bump[0].contains("test.pbrt:3"), "{bump:?}");
+    let alpha = said("alpha cut-outs are not applied");
+    assert_eq!(alpha.len(), 1, "{:?}", s.warnings);
+    assert!(alpha[0].contains("test.pbrt:6"), "{alpha:?}");
+    assert_eq!(s.shapes.len(), 3);
+}
+
 #[test]
 fn options_integrator_and_coordinate_systems() {
     let s = parse(

@@ -124,7 +124,14 @@ impl SceneBuilder {
         const COMMON: [(&str, Want); 4] =
             [("type", Want::Str), ("bumpmap", Want::Any), ("displacement", Want::Any), ("normalmap", Want::Any)];
         let spec: Vec<(&str, Want)> = COMMON.iter().chain(extra).copied().collect();
-        params::check(m.p, &spec, m.what, m.loc, &mut self.scene.warnings)
+        params::check(m.p, &spec, m.what, m.loc, &mut self.scene.warnings)?;
+        if let Some(key) = ["bumpmap", "displacement", "normalmap"].into_iter().find(|k| m.p.located(k).is_some()) {
+            self.note_once(
+                "bump",
+                format!("{}: {}: \"{key}\": bump and normal maps are not applied (shading normals as the mesh gives them; warned once)", m.loc, m.what),
+            );
+        }
+        Ok(())
     }
 
     /// A Lambertian material: `Kd` / `reflectance`, else 0.5 for matte and diffuse, 0.25 for

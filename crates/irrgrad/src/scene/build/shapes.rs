@@ -55,6 +55,17 @@ impl SceneBuilder {
             }
         };
         params::check(p, spec, &what, &loc, &mut self.scene.warnings).map_err(err)?;
+        // An alpha of 1 everywhere is the opaque surface irrgrad draws; anything else is not.
+        let cut_out = |key| p.located(key).is_some() && p.peek_numbers(key) != Some(&[1.0][..]);
+        if let Some(key) = ["alpha", "shadowalpha"].into_iter().find(|&k| cut_out(k)) {
+            self.note_once(
+                "alpha",
+                format!("{loc}: {what}: \"{key}\": alpha cut-outs are not applied (shapes are opaque; warned once)"),
+            );
+        }
+        if p.located("displacement").is_some() {
+            self.note_once("displacement", format!("{loc}: {what}: \"displacement\" is not applied (warned once)"));
+        }
         let det = Mat3::from_mat4(ctm).determinant();
         if det == 0.0 || !det.is_finite() {
             self.scene.warnings.push(format!(
