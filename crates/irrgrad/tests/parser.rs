@@ -467,6 +467,18 @@ fn bump_maps_and_alpha_cut_outs_are_said_to_be_left_out() {
     assert_eq!(alpha.len(), 1, "{:?}", s.warnings);
     assert!(alpha[0].contains("test.pbrt:6"), "{alpha:?}");
     assert_eq!(s.shapes.len(), 3);
+    // A lens of radius 0 is the pinhole irrgrad renders; a wider one is said.
+    for (radius, warned) in [(0.0, false), (0.05, true)] {
+        let s = parse(&format!(
+            "Camera \"perspective\" \"float lensradius\" {radius} \"float focaldistance\" 3\nWorldBegin"
+        ));
+        assert_eq!(
+            s.warnings.iter().any(|w| w.contains("depth of field") && w.contains("test.pbrt:1")),
+            warned,
+            "{:?}",
+            s.warnings
+        );
+    }
 }
 
 #[test]

@@ -79,6 +79,9 @@ impl SceneBuilder {
             }
             Some(v) => return Err(format!("Camera: screenwindow needs 4 numbers, found {}", v.len())),
         };
+        if let Some(r) = p.float("lensradius").filter(|&r| r > 0.0) {
+            self.warn(format!("{loc}: Camera: lensradius {r}: depth of field is not rendered (a pinhole camera)"));
+        }
         let (open, close) = (p.float("shutteropen").unwrap_or(0.0), p.float("shutterclose").unwrap_or(1.0));
         if !(open.is_finite() && close.is_finite()) {
             return Err(format!("Camera: shutteropen {open} and shutterclose {close} must be finite"));
