@@ -488,6 +488,21 @@ fn sensor_film_and_integrators_keep_mitsubas_meaning() {
     let created = create(IntegratorKind::Path, &desc.integrator, &[]).unwrap();
     assert_eq!(created.integrator.bounces(), irrgrad::integrator::path::MITSUBA_UNLIMITED_BOUNCES);
     assert!(created.warnings.iter().any(|w| w.contains("max_depth -1 (unlimited)")), "{:?}", created.warnings);
+    // A `thinlens`: its aperture (required) and focus distance (the far clip by default).
+    let lens = |extra: &str| {
+        let xml = format!(
+            "<scene version=\"3.0.0\"><sensor type=\"thinlens\">{extra}<float name=\"far_clip\" value=\"50\"/></sensor><emitter type=\"constant\"/><shape type=\"rectangle\"/></scene>"
+        );
+        std::fs::write(&path, xml).unwrap();
+        scene::load(&path).map(|d| (d.camera.lens_radius, d.camera.focal_distance, d.warnings))
+    };
+    let (radius, focus, warnings) =
+        lens(r#"<float name="aperture_radius" value="0.1"/><float name="focus_distance" value="3"/>"#).unwrap();
+    assert_eq!((radius, focus), (0.1, 3.0));
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(lens(r#"<float name="aperture_radius" value="0.2"/>"#).unwrap().1, 50.0);
+    let e = lens("").unwrap_err().to_string();
+    assert!(e.contains("aperture_radius") && e.contains("s.xml:1"), "{e}");
 }
 
 /// `<rfilter>`: `gaussian` (its `stddev`, radius 4σ as in Mitsuba), `tent` (`radius`) and `box`

@@ -25,7 +25,7 @@
 //!
 //! | dimensions | what |
 //! |---|---|
-//! | camera stream 0–1 | sub-pixel position ([`Stream::stratified2`]; the path tracer's: [`Stream::pixel2`]); the camera is a pinhole, so no lens pair |
+//! | camera stream 0–1 | sub-pixel position ([`Stream::stratified2`]; the path tracer's: [`Stream::pixel2`]); a thin lens's point is a side pair ([`Stream::side2`], slot 0), outside this layout, so a pinhole's samples keep their numbers |
 //! | per path vertex, ≤ 8 lights | one pair per light: point on the light (in light order) |
 //! | per path vertex, > 8 lights | one 1-D draw (light choice), one pair (point on it; its first coordinate the choice's rescaled draw, but for power); at a camera hit under the exhaustive sampler or the BVH one more pair, a [`Stream::set2`] of two (the two choices where the importance is spread) |
 //! | per path vertex, then | one pair: environment ray; one pair: diffuse bounce direction (the path tracer's camera vertex: [`Stream::joint2`]) |
@@ -73,6 +73,8 @@ const SOBOL_SAMPLES: u64 = 1 << 16;
 
 /// Salt of the per-(domain, dimension) Sobol scrambling seeds.
 const SOBOL_SALT: u64 = 0x50b0_15c7_a3b1_e5d1;
+/// Where the pairs of [`Stream::side2`] sit: far past any dimension a path reaches.
+const SIDE_DIMENSIONS: u64 = 1 << 40;
 
 /// Salt of the index shuffle shared by the two pairs of the path tracer's 4-D point
 /// ([`Stream::pixel2`], [`Stream::joint2`]).
@@ -314,6 +316,19 @@ impl Stream {
                 self.dimension += 2;
                 u
             }
+        }
+    }
+
+    /// A pair beside the stream's dimensions, which it does not advance: for numbers only some
+    /// scenes draw (a camera lens), so that the others keep their layout. `slot` names the pair.
+    /// Under Sobol an Owen-scrambled Sobol pair of its own over the stream's samples (over a
+    /// pixel's samples a (0,2)-sequence), otherwise hash numbers.
+    pub fn side2(&self, slot: u64) -> Vec2 {
+        let dimension = SIDE_DIMENSIONS + 2 * slot;
+        if self.kind == SamplerKind::Sobol && self.sample < SOBOL_SAMPLES {
+            Vec2::from_array(owen_sobol(self.sample as u32, hash3(self.key, dimension, SOBOL_SALT)))
+        } else {
+            hashed_pair(hash3_head(self.key), self.sample, dimension)
         }
     }
 

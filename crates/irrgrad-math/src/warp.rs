@@ -17,18 +17,25 @@ pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
 /// hemisphere: concentric squares of `u` go to concentric circles, so strata stay compact.
 #[inline]
 pub fn concentric_cosine_hemisphere(u: Vec2) -> Vec3 {
+    let d = concentric_disk(u);
+    Vec3::new(d.x, d.y, (1.0 - d.x * d.x - d.y * d.y).max(0.0).sqrt())
+}
+
+/// Uniform point on the unit disk by the concentric map of the square (Shirley & Chiu 1997):
+/// concentric squares of `u` go to concentric circles.
+#[inline]
+pub fn concentric_disk(u: Vec2) -> Vec2 {
     use std::f32::consts::FRAC_PI_4;
     let a = 2.0 * u - Vec2::ONE;
     if a == Vec2::ZERO {
-        return Vec3::Z;
+        return Vec2::ZERO;
     }
     let (r, phi) = if a.x.abs() > a.y.abs() {
         (a.x, FRAC_PI_4 * (a.y / a.x))
     } else {
         (a.y, 2.0 * FRAC_PI_4 - FRAC_PI_4 * (a.x / a.y))
     };
-    let (x, y) = (r * phi.cos(), r * phi.sin());
-    Vec3::new(x, y, (1.0 - x * x - y * y).max(0.0).sqrt())
+    Vec2::new(r * phi.cos(), r * phi.sin())
 }
 
 /// Uniform point on a triangle (barycentrics b1, b2; b0 = 1 - b1 - b2).

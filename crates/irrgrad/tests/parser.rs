@@ -467,17 +467,22 @@ fn bump_maps_and_alpha_cut_outs_are_said_to_be_left_out() {
     assert_eq!(alpha.len(), 1, "{:?}", s.warnings);
     assert!(alpha[0].contains("test.pbrt:6"), "{alpha:?}");
     assert_eq!(s.shapes.len(), 3);
-    // A lens of radius 0 is the pinhole irrgrad renders; a wider one is said.
-    for (radius, warned) in [(0.0, false), (0.05, true)] {
-        let s = parse(&format!(
-            "Camera \"perspective\" \"float lensradius\" {radius} \"float focaldistance\" 3\nWorldBegin"
-        ));
-        assert_eq!(
-            s.warnings.iter().any(|w| w.contains("depth of field") && w.contains("test.pbrt:1")),
-            warned,
-            "{:?}",
-            s.warnings
-        );
+}
+
+/// pbrt's thin lens: `lensradius` and `focaldistance` (10⁶ by default) reach the camera; bad
+/// values are errors at their line.
+#[test]
+fn the_cameras_lens_is_read() {
+    let s = parse("Camera \"perspective\" \"float lensradius\" 0.05 \"float focaldistance\" 3\nWorldBegin");
+    assert_eq!((s.camera.lens_radius, s.camera.focal_distance), (0.05, 3.0));
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let s = parse("Camera \"perspective\"\nWorldBegin");
+    assert_eq!((s.camera.lens_radius, s.camera.focal_distance), (0.0, 1e6));
+    for bad in
+        ["\"float lensradius\" -1", "\"float focaldistance\" 0", "\"float lensradius\" 0.1 \"float focaldistance\" -2"]
+    {
+        let e = parse_err(&format!("Camera \"perspective\" {bad}\nWorldBegin"));
+        assert!(e.contains("test.pbrt:1") && e.contains("Camera"), "{bad}: {e}");
     }
 }
 

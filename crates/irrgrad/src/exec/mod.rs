@@ -9,7 +9,7 @@
 //! numbers, as the [`Sampler`] says — so the image is the same for any thread count.
 pub mod crew;
 
-use crate::embree::enable_flush_to_zero;
+use crate::embree::{enable_flush_to_zero, Ray};
 use crate::tile::PixelBounds;
 use crate::world::{Tracer, World};
 use glam::{Vec2, Vec3};
@@ -88,6 +88,19 @@ pub fn camera_sample_of(world: &World, sampler: Sampler, joint: bool, sample: Pi
     let mut stream = sampler.stream(index as u64, s as u64);
     let offset = if joint { stream.pixel2(spp, index) } else { stream.stratified2(spp, index) };
     (pixel.corner() + world.pixel_filter.offset(offset), stream)
+}
+
+/// The side pair ([`Stream::side2`]) a camera sample's point on the lens comes from.
+const LENS_PAIR: u64 = 0;
+
+/// The ray of the camera sample at `raster` whose numbers `stream` draws: the pinhole ray, or
+/// for a camera with a lens the ray from the lens point of the sample's own side pair, which
+/// leaves the stream's dimensions as they are (so a pinhole camera's samples keep theirs).
+pub fn camera_ray(world: &World, raster: Vec2, stream: &Stream) -> Ray {
+    match world.camera.has_lens() {
+        true => world.camera.lens_ray(raster, stream.side2(LENS_PAIR)),
+        false => world.camera.ray(raster),
+    }
 }
 
 /// Filtered buffers of a pixel run: `layers[0]` is the image.

@@ -33,7 +33,9 @@ use super::next_event::camera_direct_lighting_times;
 pub use super::pixel_state::PixelState;
 use super::transport::{follow_chain, ChainDepth};
 use crate::embree::Coherence;
-use crate::exec::{self, camera_sample_of, Pixel, PixelEstimator, PixelJob, PixelRun, PixelSample, ThreadError};
+use crate::exec::{
+    self, camera_ray, camera_sample_of, Pixel, PixelEstimator, PixelJob, PixelRun, PixelSample, ThreadError,
+};
 use crate::light::LightSamplerKind;
 use crate::pixel_filter::PixelFilter;
 use crate::tile::PixelBounds;
@@ -615,7 +617,8 @@ impl AdaptiveSampling {
         for j in 0..extra {
             let own = PixelSample { pixel, index: spp + s * extra + j, spp: n };
             let (raster, mut stream) = camera_sample_of(world, self.sampler, false, own);
-            let chain = follow_chain(tracer, state, &world.camera.ray(raster), max_specular, bounces, &mut stream);
+            let ray = camera_ray(world, raster, &stream);
+            let chain = follow_chain(tracer, state, &ray, max_specular, bounces, &mut stream);
             // Each part goes straight into its side's sum (the order the sums have always had).
             let into = sums.side(filter.weight_at(raster - pixel.corner()));
             *into += chain.radiance;

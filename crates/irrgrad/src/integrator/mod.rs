@@ -21,7 +21,7 @@ pub mod pixel_state;
 pub mod transport;
 
 use crate::embree::Ray;
-use crate::exec::{PixelJob, ThreadError};
+use crate::exec::{camera_ray, PixelJob, ThreadError};
 use crate::film::{Aov, Film, OutputError};
 use crate::scene::IntegratorDesc;
 use crate::tile::PixelBounds;
@@ -232,7 +232,7 @@ impl<T: PixelIntegrator> Integrator for T {
             bounds,
         };
         let run = adaptive::render_pixels(world, job, opts.adaptive, |t, pixel, raster, s, v| {
-            self.li(t, pixel, &CameraSample { raster, ray: world.camera.ray(raster) }, s, v)
+            self.li(t, pixel, &CameraSample { raster, ray: camera_ray(world, raster, s) }, s, v)
         })?;
         let mut layers = run.layers.into_iter();
         let image = layers.next().unwrap_or_default();

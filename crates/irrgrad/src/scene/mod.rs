@@ -179,6 +179,11 @@ pub struct CameraDesc {
     /// `far_clip`); pbrt's are 0 and infinity.
     pub near_clip: f32,
     pub far_clip: f32,
+    /// A thin lens of this radius (camera-space units) focused at `focal_distance` along the
+    /// view axis (pbrt's `lensradius`, `focaldistance`; Mitsuba's `thinlens`): depth of field.
+    /// 0: a pinhole.
+    pub lens_radius: f32,
+    pub focal_distance: f32,
 }
 
 impl Default for CameraDesc {
@@ -190,6 +195,8 @@ impl Default for CameraDesc {
             fov_axis: FovAxis::Smaller,
             near_clip: 0.0,
             far_clip: f32::INFINITY,
+            lens_radius: 0.0,
+            focal_distance: 1e6,
         }
     }
 }

@@ -88,7 +88,7 @@ use super::{Integrator, IntegratorError, IntegratorKind, RenderOptions, RenderOu
 use crate::cache::order::{sort_by_block, OrderKind, Pass, PassKind};
 use crate::cache::{file, Cache, CacheSettings, FrameFallback, Hemisphere, LookupParams, Record};
 use crate::camera::Camera;
-use crate::exec::{camera_sample, progress_bar, thread_pool, Pixel, PixelSample};
+use crate::exec::{camera_ray, camera_sample, progress_bar, thread_pool, Pixel, PixelSample};
 use crate::film::{srgb_bytes, write_bytes, write_png_rgb, Aov, Film};
 use crate::scene::IntegratorDesc;
 use crate::tile::PixelBounds;
@@ -260,7 +260,7 @@ fn camera_hit(tracer: &mut crate::world::Tracer, how: CameraSampling, sample: Pi
     let (raster, mut stream) = camera_sample(world, how.sampler, sample);
     let filter = &world.pixel_filter;
     let filter_weight = filter.weight_at(raster - sample.pixel.corner());
-    let ray = world.camera.ray(raster);
+    let ray = camera_ray(world, raster, &stream);
     let chain = follow_chain(tracer, &mut state, &ray, how.depth.max_specular, how.depth.bounces, &mut stream);
     let mut base = match &chain.hit {
         None => chain.radiance,

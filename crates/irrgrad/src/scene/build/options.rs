@@ -5,6 +5,20 @@ use super::{syntax, Exposure, SceneBuilder};
 use crate::scene::entity::{CameraEntity, IntegratorEntity, OptionEntity, ParamSet};
 use crate::scene::{CropRequest, FilterDesc, IntegratorDesc, SceneError};
 
+/// A camera's thin lens: `lensradius` (0, a pinhole) and `focaldistance` (10⁶), both in camera
+/// space, as pbrt names them (a Mitsuba `thinlens` is handed over under the same names).
+pub(super) fn lens(p: &ParamSet) -> Result<(f32, f32), String> {
+    let radius = p.float("lensradius").unwrap_or(0.0);
+    let focus = p.float("focaldistance").unwrap_or(1e6);
+    if !(radius >= 0.0 && radius.is_finite()) {
+        return Err(format!("Camera: lensradius {radius} must be a finite number >= 0"));
+    }
+    if !(focus > 0.0 && focus.is_finite()) {
+        return Err(format!("Camera: focaldistance {focus} must be a positive number"));
+    }
+    Ok((radius as f32, focus as f32))
+}
+
 impl SceneBuilder {
     /// `Camera`: a pinhole at the inverse of `camera_from_world` (pbrt's camera space), with the
     /// `fov` of the shorter image axis and an optional `screenwindow`; other kinds warn.
@@ -79,9 +93,7 @@ impl SceneBuilder {
             }
             Some(v) => return Err(format!("Camera: screenwindow needs 4 numbers, found {}", v.len())),
         };
-        if let Some(r) = p.float("lensradius").filter(|&r| r > 0.0) {
-            self.warn(format!("{loc}: Camera: lensradius {r}: depth of field is not rendered (a pinhole camera)"));
-        }
+        let (lens_radius, focal_distance) = lens(p)?;
         let (open, close) = (p.float("shutteropen").unwrap_or(0.0), p.float("shutterclose").unwrap_or(1.0));
         if !(open.is_finite() && close.is_finite()) {
             return Err(format!("Camera: shutteropen {open} and shutterclose {close} must be finite"));
@@ -92,6 +104,7 @@ impl SceneBuilder {
         cam.world_from_camera = world_from_camera;
         cam.fov_degrees = fov as f32;
         cam.screen_window = window;
+        (cam.lens_radius, cam.focal_distance) = (lens_radius, focal_distance);
         Ok(())
     }
 

@@ -42,8 +42,10 @@ impl SceneBuilder {
     /// A camera placed by the format (see [`PlacedCameraEntity`]); `fov` in (0, 180) degrees.
     pub fn placed_camera(&mut self, e: PlacedCameraEntity) -> Result<(), SceneError> {
         let loc = e.location.to_string();
-        params::check(&e.params, &[("fov", Want::Num)], "Camera", &loc, &mut self.scene.warnings)
+        let spec = [("fov", Want::Num), ("lensradius", Want::Num), ("focaldistance", Want::Num)];
+        params::check(&e.params, &spec, "Camera", &loc, &mut self.scene.warnings)
             .map_err(|m| syntax(&e.location, m))?;
+        let (lens_radius, focal_distance) = super::options::lens(&e.params).map_err(|m| syntax(&e.location, m))?;
         let fov = e.params.float("fov").unwrap_or(90.0);
         if !(fov > 0.0 && fov < 180.0) {
             return Err(syntax(&e.location, format!("Camera: fov {fov} must be between 0 and 180 degrees")));
@@ -55,6 +57,7 @@ impl SceneBuilder {
         cam.near_clip = e.near_clip;
         cam.far_clip = e.far_clip;
         cam.screen_window = None;
+        (cam.lens_radius, cam.focal_distance) = (lens_radius, focal_distance);
         Ok(())
     }
 

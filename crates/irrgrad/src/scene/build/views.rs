@@ -39,6 +39,7 @@ impl SceneBuilder {
             fov_axis: FovAxis::Y,
             near_clip: p.float("nearclip").unwrap_or(0.0) as f32,
             far_clip: p.float("farclip").unwrap_or(f64::INFINITY) as f32,
+            ..Default::default()
         };
         self.scene.cameras.push(NamedCamera { names: e.names, camera, film_size });
         Ok(())

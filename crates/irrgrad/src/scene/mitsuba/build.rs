@@ -307,10 +307,7 @@ impl<'a> Builder<'a> {
         let what = p.what();
         match p.plugin {
             "perspective" => p.ignore(&["focus_distance"]),
-            "thinlens" => {
-                p.ignore(&["focus_distance", "aperture_radius"]);
-                self.out.warn(format!("{}: {what}: no depth of field; rendered as a pinhole", p.location()));
-            }
+            "thinlens" => {}
             other => self.out.warn(format!(
                 "{}: <sensor type=\"{}\"> is not supported; rendered as a perspective camera",
                 p.location(),
@@ -363,8 +360,17 @@ impl<'a> Builder<'a> {
                 .error(format!("{what}: near_clip {near} and far_clip {far}: 0 <= near < far expected")));
         }
         let l = at(p.location());
+        let mut params = vec![float("fov", fov, &l)];
+        if p.plugin == "thinlens" {
+            // Mitsuba requires the aperture; the focus distance defaults to the far clip.
+            let radius = p
+                .float("aperture_radius")?
+                .ok_or_else(|| p.location().error(format!("{what}: a thinlens needs \"aperture_radius\"")))?;
+            params.push(float("lensradius", radius, &l));
+            params.push(float("focaldistance", p.float_or("focus_distance", far)?, &l));
+        }
         self.out.placed_camera(PlacedCameraEntity {
-            params: ParamSet::new(vec![float("fov", fov, &l)]),
+            params: ParamSet::new(params),
             world_from_camera,
             fov_axis: axis,
             near_clip: near as f32,

@@ -87,7 +87,13 @@ impl Writer {
         let _ = writeln!(t, "Transform {}", matrix(&camera_from_world));
         let window =
             desc.camera.screen_window.map_or(String::new(), |w| format!(" \"float screenwindow\" [{}]", numbers(w)));
-        let _ = writeln!(t, "Camera \"perspective\" \"float fov\" [{}]{window}", pbrt_fov(desc));
+        let c = &desc.camera;
+        let lens = if c.lens_radius > 0.0 {
+            format!(" \"float lensradius\" [{}] \"float focaldistance\" [{}]", c.lens_radius, c.focal_distance)
+        } else {
+            String::new()
+        };
+        let _ = writeln!(t, "Camera \"perspective\" \"float fov\" [{}]{window}{lens}", pbrt_fov(desc));
         let film = &desc.film;
         let mut film_line =
             format!("Film \"rgb\" \"integer xresolution\" [{}] \"integer yresolution\" [{}]", film.width, film.height);
