@@ -77,3 +77,18 @@ fn lens_images_are_the_same_for_any_thread_count_and_tile() {
     let part: Vec<Vec3> = part.iter().map(|&v| Vec3::splat(v)).collect();
     assert_tile_matches(&part, &full, tile, SIZE);
 }
+
+/// The outline correction re-estimates an emitter's outline from pinhole positions; through a
+/// lens the outline blurs, so no pixel takes it.
+#[test]
+fn a_lens_takes_no_outline_correction() {
+    use irrgrad::exec::Pixel;
+    use irrgrad::integrator::adaptive::EdgeMask;
+    let outlined = |radius: f32| {
+        let world = world(&glowing_square(4.0, radius, 1.5));
+        let mask = EdgeMask::new(&world, PixelBounds::full(SIZE, SIZE), 64);
+        (0..SIZE * SIZE).filter(|&i| mask.on_outline(Pixel { x: i % SIZE, y: i / SIZE })).count()
+    };
+    assert!(outlined(0.0) > 40, "{}", outlined(0.0));
+    assert_eq!(outlined(0.15), 0);
+}

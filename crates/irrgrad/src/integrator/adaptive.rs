@@ -296,6 +296,11 @@ impl EdgeMask {
                 }
             })
         });
+        // Through a lens an emitter's outline blurs: the pinhole positions of the outline
+        // correction would track it no longer (still unbiased, but noisier), so none is made.
+        if world.camera.has_lens() {
+            flags.iter_mut().for_each(|f| *f &= !OUTLINE);
+        }
         let cost = MaskCost {
             wall_seconds: start.elapsed().as_secs_f64(),
             busy_thread_seconds: busy.into_inner() as f64 * 1e-9,
