@@ -592,6 +592,13 @@ pub fn info_for(scene: &Path, options: &scene::LoadOptions) -> Result<String, Co
         desc.pixel_samples.unwrap_or(16),
         desc.film.filter.describe()
     );
+    let c = &desc.camera;
+    let lens = if c.lens_radius > 0.0 {
+        format!("a thin lens of radius {} focused at {}", c.lens_radius, c.focal_distance)
+    } else {
+        "a pinhole".to_string()
+    };
+    out += &format!("camera:       perspective, fov {}°, {lens}\n", c.fov_degrees);
     out += &format!("integrator:   {}, {} bounces\n", kind.name(), created.integrator.bounces());
     out += &format!(
         "shapes:       {} meshes, {} spheres, {} instances of {} objects\n",

@@ -20,8 +20,9 @@ pub(super) fn lens(p: &ParamSet) -> Result<(f32, f32), String> {
 }
 
 impl SceneBuilder {
-    /// `Camera`: a pinhole at the inverse of `camera_from_world` (pbrt's camera space), with the
-    /// `fov` of the shorter image axis and an optional `screenwindow`; other kinds warn.
+    /// `Camera`: a pinhole or a thin lens at the inverse of `camera_from_world` (pbrt's camera
+    /// space), with the `fov` of the shorter image axis and an optional `screenwindow`; other
+    /// kinds warn.
     pub fn camera(&mut self, e: CameraEntity) -> Result<(), SceneError> {
         let loc = e.location.to_string();
         self.make_camera(&e.kind, &e.params, e.camera_from_world, &loc).map_err(|m| syntax(&e.location, m))

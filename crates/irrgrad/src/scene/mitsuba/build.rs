@@ -299,7 +299,7 @@ impl<'a> Builder<'a> {
         Ok(relative.to_string_lossy().into_owned())
     }
 
-    /// `<sensor type="perspective">`: a pinhole camera through `to_world` (Mitsuba's camera
+    /// `<sensor type="perspective">` (a pinhole) or `"thinlens"` through `to_world` (Mitsuba's camera
     /// space has +x on the image's left; irrgrad's, pbrt's, on its right), with its film and
     /// sampler.
     fn sensor(&mut self, el: &'a Element) -> Result<(), SceneError> {
