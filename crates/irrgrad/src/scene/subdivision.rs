@@ -127,6 +127,22 @@ fn stars(positions: &[Vec3], edges: &[Edge]) -> Result<Vec<Star>, SubdivisionErr
     Ok(stars)
 }
 
+impl Star {
+    /// Loop's mask of a vertex at `v`: inside the mesh (1 − n·w)·v + w·Σ neighbours with
+    /// w = `interior(n)`; on a boundary (1 − 2b)·v + b·(its two boundary neighbours); a vertex
+    /// of no triangle stays where it is. The even rule and the limit rule are both this shape.
+    fn mask(&self, v: Vec3, positions: &[Vec3], boundary: f32, interior: impl Fn(u32) -> f32) -> Vec3 {
+        match (self.valence, self.boundary_count) {
+            (0, _) => v,
+            (_, 2) => {
+                let [a, b] = self.boundary.map(|i| positions[i as usize]);
+                (1.0 - 2.0 * boundary) * v + boundary * (a + b)
+            }
+            (n, _) => (1.0 - n as f32 * interior(n)) * v + interior(n) * self.neighbour_sum,
+        }
+    }
+}
+
 /// Warren's β for an interior vertex of valence `n`.
 fn beta(n: u32) -> f32 {
     if n == 3 {
@@ -136,20 +152,32 @@ fn beta(n: u32) -> f32 {
     }
 }
 
+/// χ of the limit mask of an interior vertex of valence `n`: 1 / (n + 3/(8β)).
+fn chi(n: u32) -> f32 {
+    1.0 / (n as f32 + 3.0 / (8.0 * beta(n)))
+}
+
+/// A mesh with its edges and its vertices' stars, what Loop's rules read.
+struct Level {
+    positions: Vec<Vec3>,
+    indices: Vec<[u32; 3]>,
+    edges: Edges,
+    stars: Vec<Star>,
+}
+
+impl Level {
+    fn of(positions: Vec<Vec3>, indices: Vec<[u32; 3]>) -> Result<Level, SubdivisionError> {
+        let edges = Edges::of(&indices)?;
+        let stars = stars(&positions, &edges.edges)?;
+        Ok(Level { positions, indices, edges, stars })
+    }
+}
+
 /// One level: every triangle split in four, the even vertices moved, the odd ones added after
 /// them (vertex count + edge index).
-fn refine(positions: &[Vec3], indices: &[[u32; 3]]) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), SubdivisionError> {
-    let Edges { edges, of_triangle } = Edges::of(indices)?;
-    let stars = stars(positions, &edges)?;
-    let mut next: Vec<Vec3> = positions
-        .iter()
-        .zip(&stars)
-        .map(|(&v, s)| match (s.valence, s.boundary_count) {
-            (0, _) => v,
-            (_, 2) => 0.75 * v + 0.125 * (positions[s.boundary[0] as usize] + positions[s.boundary[1] as usize]),
-            (n, _) => (1.0 - n as f32 * beta(n)) * v + beta(n) * s.neighbour_sum,
-        })
-        .collect();
+fn refine(level: &Level) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let Level { positions, indices, edges: Edges { edges, of_triangle }, stars } = level;
+    let mut next: Vec<Vec3> = positions.iter().zip(stars).map(|(&v, s)| s.mask(v, positions, 0.125, beta)).collect();
     next.extend(edges.iter().map(|e| {
         let [a, b] = e.ends.map(|i| positions[i as usize]);
         if e.is_boundary() {
@@ -161,11 +189,11 @@ fn refine(positions: &[Vec3], indices: &[[u32; 3]]) -> Result<(Vec<Vec3>, Vec<[u
     }));
     let odd = positions.len() as u32;
     let mut refined = Vec::with_capacity(4 * indices.len());
-    for (tri, e) in indices.iter().zip(&of_triangle) {
+    for (tri, e) in indices.iter().zip(of_triangle) {
         let [m01, m12, m20] = e.map(|e| odd + e);
         refined.extend([[tri[0], m01, m20], [tri[1], m12, m01], [tri[2], m20, m12], [m01, m12, m20]]);
     }
-    Ok((next, refined))
+    (next, refined)
 }
 
 /// Each vertex's neighbours in order around it (the order the triangles' winding turns; on a
@@ -269,49 +297,41 @@ fn limit_normal(v: Vec3, ring: &[Vec3], boundary: bool, facing: Vec3) -> Vec3 {
 /// the limit normals (module doc). Triangles that repeat a vertex are dropped first; the
 /// file's normals and texture coordinates are not carried through (as in pbrt).
 pub fn loop_subdivide(mesh: &TriangleMesh, levels: u32) -> Result<TriangleMesh, SubdivisionError> {
-    let mut indices: Vec<[u32; 3]> =
+    let indices: Vec<[u32; 3]> =
         mesh.indices.iter().copied().filter(|t| t[0] != t[1] && t[1] != t[2] && t[2] != t[0]).collect();
     // 4^12 = 2^24: past 20 levels any triangle is too many, and below it the product fits.
     if !indices.is_empty() && (levels > 20 || indices.len() as u128 * 4u128.pow(levels) > MAX_TRIANGLES as u128) {
         return Err(SubdivisionError::TooLarge { control: indices.len(), levels });
     }
-    let mut positions = mesh.positions.clone();
     // The control mesh's fans are checked once: refinement keeps a manifold a manifold.
-    Rings::of(positions.len(), &indices, &stars(&positions, &Edges::of(&indices)?.edges)?)?;
+    let mut level = Level::of(mesh.positions.clone(), indices)?;
+    let mut rings = Rings::of(level.positions.len(), &level.indices, &level.stars)?;
     for _ in 0..levels {
-        (positions, indices) = refine(&positions, &indices)?;
+        let (positions, indices) = refine(&level);
+        level = Level::of(positions, indices)?;
     }
-    let stars = stars(&positions, &Edges::of(&indices)?.edges)?;
-    let rings = Rings::of(positions.len(), &indices, &stars)?;
+    if levels > 0 {
+        rings = Rings::of(level.positions.len(), &level.indices, &level.stars)?;
+    }
+    let Level { positions, indices, stars, .. } = level;
     let mut facing = vec![Vec3::ZERO; positions.len()];
     for t in &indices {
         let [a, b, c] = t.map(|i| positions[i as usize]);
         let n = (b - a).cross(c - a);
         t.iter().for_each(|&i| facing[i as usize] += n);
     }
+    let mut ring = Vec::new();
     let normals = (0..positions.len())
         .map(|v| {
-            let ring: Vec<Vec3> = rings.around(v).iter().map(|&i| positions[i as usize]).collect();
+            ring.clear();
+            ring.extend(rings.around(v).iter().map(|&i| positions[i as usize]));
             match ring.len() {
                 0 => facing[v].normalize_or(Vec3::Z),
                 _ => limit_normal(positions[v], &ring, stars[v].boundary_count == 2, facing[v]),
             }
         })
         .collect();
-    let limit = positions
-        .iter()
-        .zip(&stars)
-        .map(|(&v, s)| match (s.valence, s.boundary_count) {
-            (0, _) => v,
-            (_, 2) => {
-                (2.0 / 3.0) * v + (1.0 / 6.0) * (positions[s.boundary[0] as usize] + positions[s.boundary[1] as usize])
-            }
-            (n, _) => {
-                let chi = 1.0 / (n as f32 + 3.0 / (8.0 * beta(n)));
-                (1.0 - n as f32 * chi) * v + chi * s.neighbour_sum
-            }
-        })
-        .collect();
+    let limit = positions.iter().zip(&stars).map(|(&v, s)| s.mask(v, &positions, 1.0 / 6.0, chi)).collect();
     Ok(TriangleMesh {
         positions: limit,
         indices,
