@@ -99,9 +99,6 @@ impl Camera {
     /// meet on the plane of focus, `focal_distance` along the view axis (the thin lens; pbrt-v4's
     /// `PerspectiveCamera`). A pinhole camera's is [`Camera::ray`].
     pub fn lens_ray(&self, raster: Vec2, lens: Vec2) -> Ray {
-        if !self.has_lens() {
-            return self.ray(raster);
-        }
         self.ray_from(raster, self.lens_radius * concentric_disk(lens))
     }
 
@@ -110,14 +107,14 @@ impl Camera {
         let [x0, x1, y0, y1] = self.window;
         let sx = x0 + (x1 - x0) * raster.x / self.width as f32;
         let sy = y1 - (y1 - y0) * raster.y / self.height as f32;
-        // The pinhole ray meets the plane of focus at (sx, sy, 1)·focal_distance.
-        let through = if lens == Vec2::ZERO {
-            Vec3::new(sx, sy, 1.0)
+        let pinhole = Vec3::new(sx, sy, 1.0);
+        // A lens ray aims where the pinhole ray meets the plane of focus, pinhole·focal_distance.
+        let (origin, through) = if lens == Vec2::ZERO {
+            (self.origin, pinhole)
         } else {
-            Vec3::new(sx, sy, 1.0) * self.focal_distance - lens.extend(0.0)
+            let at = lens.extend(0.0);
+            (self.world_from_camera.transform_point3(at), pinhole * self.focal_distance - at)
         };
-        let origin =
-            if lens == Vec2::ZERO { self.origin } else { self.world_from_camera.transform_point3(lens.extend(0.0)) };
         let dir = self.world_from_camera.transform_vector3(through).normalize();
         if self.near_clip == 0.0 && self.far_clip == f32::INFINITY {
             return Ray::new(origin, dir);

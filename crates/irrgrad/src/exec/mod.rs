@@ -97,9 +97,10 @@ const LENS_PAIR: u64 = 0;
 /// for a camera with a lens the ray from the lens point of the sample's own side pair, which
 /// leaves the stream's dimensions as they are (so a pinhole camera's samples keep theirs).
 pub fn camera_ray(world: &World, raster: Vec2, stream: &Stream) -> Ray {
-    match world.camera.has_lens() {
-        true => world.camera.lens_ray(raster, stream.side2(LENS_PAIR)),
-        false => world.camera.ray(raster),
+    if world.camera.has_lens() {
+        world.camera.lens_ray(raster, stream.side2(LENS_PAIR))
+    } else {
+        world.camera.ray(raster)
     }
 }
 

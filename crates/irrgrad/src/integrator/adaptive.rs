@@ -262,12 +262,16 @@ impl EdgeMask {
             })
         });
         let grown_at = |x: i64, y: i64| grown[(y - py0) as usize * pw + (x - px0) as usize];
+        // Through a lens an emitter's outline blurs: the pinhole positions of the outline
+        // correction would track it no longer (still unbiased, but noisier), so none is made.
+        let outlines = !world.camera.has_lens();
         let pixel_flag = |x: i64, y: i64| {
             let edge = grown_at(x, y).0;
             // An outline through a corner or a strip thinner than a pixel can leave a pixel
             // whose corners agree: the outline's neighbours are outline pixels too.
             let near = |d: i64| (y - d).max(py0)..(y + d + 1).min(py1);
-            let outline = near(1).any(|ny| ((x - 1).max(px0)..(x + 2).min(px1)).any(|nx| grown_at(nx, ny).1));
+            let outline =
+                outlines && near(1).any(|ny| ((x - 1).max(px0)..(x + 2).min(px1)).any(|nx| grown_at(nx, ny).1));
             let mut f = if outline { OUTLINE } else { 0 };
             if grown_at(x, y).2 {
                 f |= PENUMBRA;
@@ -296,11 +300,6 @@ impl EdgeMask {
                 }
             })
         });
-        // Through a lens an emitter's outline blurs: the pinhole positions of the outline
-        // correction would track it no longer (still unbiased, but noisier), so none is made.
-        if world.camera.has_lens() {
-            flags.iter_mut().for_each(|f| *f &= !OUTLINE);
-        }
         let cost = MaskCost {
             wall_seconds: start.elapsed().as_secs_f64(),
             busy_thread_seconds: busy.into_inner() as f64 * 1e-9,
