@@ -585,12 +585,21 @@ pub fn info_for(scene: &Path, options: &scene::LoadOptions) -> Result<String, Co
     kinds.dedup();
     let mut out = String::new();
     out += &format!("scene:        {}\n", scene.display());
+    let clamp = &desc.film.clamp;
+    let mut limits = Vec::new();
+    if clamp.max_component.is_finite() {
+        limits.push(format!(", samples clamped to components of at most {}", clamp.max_component));
+    }
+    if clamp.max_luminance.is_finite() {
+        limits.push(format!(", samples clamped to a luminance of at most {}", clamp.max_luminance));
+    }
     out += &format!(
-        "film:         {}x{}, {} spp, {}\n",
+        "film:         {}x{}, {} spp, {}{}\n",
         desc.film.width,
         desc.film.height,
         desc.pixel_samples.unwrap_or(16),
-        desc.film.filter.describe()
+        desc.film.filter.describe(),
+        limits.concat()
     );
     let c = &desc.camera;
     let lens = if c.lens_radius > 0.0 {

@@ -150,6 +150,31 @@ fn signed_pixel_filters_convert_with_their_parameters() {
     }
 }
 
+/// The film's clamp of bright samples is written as pbrt-v4's `maxcomponentvalue` and the
+/// converted scene renders as the clamped original; pbrt-v3's luminance clamp, which pbrt-v4
+/// cannot say, is reported and dropped.
+#[test]
+fn the_film_clamp_converts() {
+    let film = "Film \"rgb\" \"integer xresolution\" [48] \"integer yresolution\" [32]";
+    let dir = tempfile::tempdir().unwrap();
+    let scene = write_scene(dir.path());
+    std::fs::write(&scene, SCENE.replacen(film, &format!("{film} \"float maxcomponentvalue\" [0.25]"), 1)).unwrap();
+    let out = dir.path().join("converted/out.pbrt");
+    std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+    ok(irrgrad(&["convert", scene.to_str().unwrap(), "-o", out.to_str().unwrap()]));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains("\"float maxcomponentvalue\" [0.25]"), "{text}");
+    let original = render(&scene, &dir.path().join("original.exr"));
+    let converted = render(&out, &dir.path().join("converted.exr"));
+    assert!(max_relative_difference(&original, &converted) < 1e-5);
+    assert!(original.iter().all(|&v| v <= 0.25 * (1.0 + 1e-5)), "the original is not clamped");
+
+    let v3 = SCENE.replacen(film, &format!("{film} \"float maxsampleluminance\" [0.5]"), 1);
+    std::fs::write(&scene, v3).unwrap();
+    let report = ok(irrgrad(&["convert", scene.to_str().unwrap(), "-o", out.to_str().unwrap()]));
+    assert!(report.contains("maxsampleluminance 0.5 (pbrt-v3) has no pbrt-v4 form: dropped"), "{report}");
+}
+
 #[test]
 fn a_shared_pbrt_v3_scene_converts_to_the_same_image() {
     let shared = common::repo_path("../shared/scenes/pbrt-v3-cornell-box/cornell_box.pbrt");

@@ -32,8 +32,13 @@ fn fails_with(o: Output, needle: &str) {
 /// The render arguments both `render` and `farm plan` take: the write-up scene under the cache
 /// at 96×80 (3×3 blocks), 2 spp, with `order`, writing `exr` and the cache file `records`.
 fn render_args(order: &str, exr: &Path, records: &Path) -> Vec<String> {
+    scene_args(&writeup(), order, exr, records)
+}
+
+/// [`render_args`] for the scene file `scene`.
+fn scene_args(scene: &str, order: &str, exr: &Path, records: &Path) -> Vec<String> {
     [
-        writeup().as_str(),
+        scene,
         "--integrator",
         "irradiancecache",
         "--order",
@@ -68,15 +73,20 @@ fn read(p: &Path) -> Vec<u8> {
 /// `render` once, then the farm with each tile count: the frame and the records are the
 /// render's, byte for byte.
 fn farm_matches_render(order: &str) {
+    farm_matches_render_of(&writeup(), order);
+}
+
+/// [`farm_matches_render`] of the scene file `scene`.
+fn farm_matches_render_of(scene: &str, order: &str) {
     let tmp = tempfile::tempdir().unwrap();
     let (exr, records) = (tmp.path().join("render.exr"), tmp.path().join("render.irc"));
     let mut args = vec!["render".to_string()];
-    args.extend(render_args(order, &exr, &records));
+    args.extend(scene_args(scene, order, &exr, &records));
     ok(irrgrad(&args.iter().map(String::as_str).collect::<Vec<_>>()));
     for tiles in [1, 3, 8] {
         let job = tmp.path().join(format!("job-{tiles}"));
         let (fexr, frec) = (tmp.path().join(format!("farm-{tiles}.exr")), tmp.path().join(format!("farm-{tiles}.irc")));
-        ok(plan(&job, tiles, &render_args(order, &fexr, &frec)));
+        ok(plan(&job, tiles, &scene_args(scene, order, &fexr, &frec)));
         ok(irrgrad(&["farm", "run", job.to_str().unwrap(), "--local", "--jobs", "2"]));
         assert!(read(&fexr) == read(&exr), "{order}, {tiles} tiles: the frame differs from render's");
         assert!(read(&frec) == read(&records), "{order}, {tiles} tiles: the records differ from render's");
@@ -92,6 +102,23 @@ fn psr_split_over_1_3_and_8_tiles_is_the_render_byte_for_byte() {
 fn prepass_split_over_1_3_and_8_tiles_is_the_render_byte_for_byte() {
     // The prepass ends in a reshade pass: the re-shading after its merge is replayed too.
     farm_matches_render("prepass");
+}
+
+#[test]
+fn a_clamped_prepass_split_over_1_3_and_8_tiles_is_the_render_byte_for_byte() {
+    // The film's clamp of bright samples changes with a reshaded sample's value, so the replay
+    // of the reshade pass must clamp as the render does.
+    let tmp = tempfile::tempdir().unwrap();
+    let room = common::repo_path("scenes/writeup.pbrt");
+    let text = std::fs::read_to_string(&room).unwrap();
+    let (film, rest): (Vec<&str>, Vec<&str>) = text.lines().partition(|l| l.starts_with("Film "));
+    assert_eq!(film.len(), 1, "the room names one film");
+    let include = format!("Include \"{}\"", common::repo_path("scenes/writeup-room.pbrt").display());
+    let clamped: Vec<String> = rest.iter().map(|l| l.replace("Include \"writeup-room.pbrt\"", &include)).collect();
+    let scene = tmp.path().join("clamped.pbrt");
+    let film = r#"Film "rgb" "integer xresolution" [96] "integer yresolution" [80] "float maxcomponentvalue" [0.3]"#;
+    std::fs::write(&scene, format!("{film}\n{}\n", clamped.join("\n"))).unwrap();
+    farm_matches_render_of(scene.to_str().unwrap(), "prepass");
 }
 
 fn step(job: &Path, what: &[&str]) -> Output {

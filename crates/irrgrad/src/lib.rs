@@ -20,6 +20,7 @@ pub mod light;
 pub mod memory;
 pub mod outfile;
 pub mod pixel_filter;
+pub mod sample_clamp;
 pub mod scene;
 pub mod spheres;
 pub mod texture;

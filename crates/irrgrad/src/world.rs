@@ -6,6 +6,7 @@ use crate::embree::{self, BuildQuality, Coherence, Device, EmbreeError, Hit, Ray
 use crate::environment::{Environment, EnvironmentMap};
 use crate::light::{AreaLight, EmitterShape, Light, LightId, LightSet};
 use crate::pixel_filter::PixelFilter;
+use crate::sample_clamp::SampleClamp;
 use crate::scene::{AreaEmission, Geometry, LightDesc, SceneDescription, Shape, TriangleMesh};
 use crate::spheres::{FewSpheres, Sphere, FEW_SPHERES};
 use crate::texture::Texture;
@@ -155,6 +156,8 @@ pub struct World {
     pub camera: Camera,
     /// How camera samples spread about their pixel (the film's reconstruction filter).
     pub pixel_filter: PixelFilter,
+    /// The film's limits on a camera sample's radiance.
+    pub sample_clamp: SampleClamp,
     pub bounds: (Vec3, Vec3),
     /// [`crate::scene::scene_fingerprint`] of the description this world was built from
     /// (binds cache files and cached references to the scene).
@@ -445,6 +448,7 @@ impl World {
             environment,
             camera: Camera::new(&desc.camera, width, height),
             pixel_filter: PixelFilter::new(&desc.film.filter),
+            sample_clamp: desc.film.clamp,
             bounds,
             scene_fingerprint,
         })

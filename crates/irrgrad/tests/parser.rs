@@ -433,16 +433,39 @@ fn the_films_exposure_scales_every_emitter() {
     let (k, warnings) = factor(r#"Film "image" "float iso" 400"#);
     assert_eq!(k, 1.0);
     assert!(warnings.iter().any(|w| w.contains("\"iso\"") && w.contains("ignored")), "{warnings:?}");
-    // What the film would do to colour or to single samples is said, not done.
+    // What the film would do to colour is said, not done; its clamp is read (below).
     let (k, warnings) = factor(
         r#"Film "rgb" "string sensor" "canon_eos_5d_mkiv" "float whitebalance" 5500 "float maxcomponentvalue" 10"#,
     );
     assert_eq!(k, 1.0);
     assert!(warnings.iter().any(|w| w.contains("white balance")), "{warnings:?}");
-    assert!(warnings.iter().any(|w| w.contains("maxcomponentvalue")), "{warnings:?}");
+    assert!(!warnings.iter().any(|w| w.contains("maxcomponentvalue")), "{warnings:?}");
     for bad in [r#"Film "rgb" "float iso" 0"#, r#"Film "rgb" "float iso" -100"#, r#"Film "image" "float scale" -1"#] {
         let e = parse_err(&format!("{bad}\n{world}"));
         assert!(e.contains("test.pbrt:1") && e.contains("Film"), "{bad}: {e}");
+    }
+}
+
+/// The film's clamp of bright samples: pbrt-v4's `maxcomponentvalue` and pbrt-v3's
+/// `maxsampleluminance` are read as given, none is no clamp, and a limit that is not positive
+/// is an error at the film's line.
+#[test]
+fn the_film_clamp_of_bright_samples_is_read() {
+    let world = "WorldBegin\nShape \"sphere\"";
+    let clamp = |film: &str| parse(&format!("{film}\n{world}")).film.clamp;
+    assert!(clamp("").is_off());
+    assert!(clamp(r#"Film "rgb""#).is_off());
+    let v4 = clamp(r#"Film "rgb" "float maxcomponentvalue" [10]"#);
+    assert_eq!((v4.max_component, v4.max_luminance), (10.0, f32::INFINITY));
+    let v3 = clamp(r#"Film "image" "float maxsampleluminance" [2.5]"#);
+    assert_eq!((v3.max_component, v3.max_luminance), (f32::INFINITY, 2.5));
+    for bad in [
+        r#"Film "rgb" "float maxcomponentvalue" [0]"#,
+        r#"Film "rgb" "float maxcomponentvalue" [-1]"#,
+        r#"Film "image" "float maxsampleluminance" [0]"#,
+    ] {
+        let e = parse_err(&format!("{bad}\n{world}"));
+        assert!(e.contains("test.pbrt:1") && e.contains("must be a positive number"), "{bad}: {e}");
     }
 }
 

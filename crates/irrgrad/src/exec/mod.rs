@@ -158,7 +158,8 @@ pub trait PixelEstimator: Sync {
 /// Evaluates every camera sample of every pixel of `job.bounds` (a crop of the image, or all
 /// of it) with the estimator `make` returns (made on the pool: it may trace in parallel), in
 /// parallel over rows on `job.threads` threads, and averages each pixel's samples in sample
-/// order, each weighted by its filter weight ([`crate::pixel_filter::PixelFilter::weight_at`]).
+/// order, each weighted by its filter weight ([`crate::pixel_filter::PixelFilter::weight_at`])
+/// after the film's clamp ([`crate::sample_clamp::SampleClamp`]).
 /// A pixel takes the samples [`PixelEstimator::begin_pixel`] says; the buffers are the bounds'
 /// pixels, row-major. A pixel's samples do not depend on the bounds,
 /// so tiles put together are the full image.
@@ -182,7 +183,7 @@ where
                 let mut values = vec![Vec3::ZERO; layers];
                 // The sums of the samples of weight −1 (a filter with negative lobes).
                 let mut minus = vec![Vec3::ZERO; layers];
-                let filter = &world.pixel_filter;
+                let (filter, clamp) = (&world.pixel_filter, &world.sample_clamp);
                 for (x, sum) in (bounds.x0..bounds.x1).zip(row.chunks_exact_mut(layers)) {
                     let pixel = Pixel { x, y };
                     let n = estimator.begin_pixel(&mut state, pixel, spp);
@@ -193,6 +194,12 @@ where
                         let (raster, mut stream) = camera_sample_of(world, sampler, joint, sample);
                         values.fill(Vec3::ZERO);
                         estimator.sample(&mut tracer, &mut state, sample, raster, &mut stream, &mut values);
+                        // The film's clamp scales every layer alike, so the parts still sum to
+                        // the image.
+                        let f = clamp.factor(values[0]);
+                        if f != 1.0 {
+                            values.iter_mut().for_each(|v| *v *= f);
+                        }
                         let into = if filter.weight_at(raster - pixel.corner()) < 0.0 {
                             negative += 1;
                             &mut minus[..]

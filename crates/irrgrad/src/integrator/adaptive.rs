@@ -440,7 +440,9 @@ pub fn outline_correction(tracer: &mut Tracer, sampler: Sampler, sample: Outline
             *w = filter.weight_at(offset);
         }
         let seen = tracer.seen_emission8(&rays[..n as usize]);
-        seen.iter().zip(&weights).take(n as usize).for_each(|(e, w)| sums.add(*w, *e));
+        // Each position is a camera ray of its own: the film clamps what it sees.
+        let clamp = &world.sample_clamp;
+        seen.iter().zip(&weights).take(n as usize).for_each(|(e, w)| sums.add(*w, clamp.apply(*e)));
     }
     let own = world.camera.ray(raster);
     sums.mean(filter) - tracer.seen_emission(&own)
@@ -623,13 +625,22 @@ impl AdaptiveSampling {
             let (raster, mut stream) = camera_sample_of(world, self.sampler, false, own);
             let ray = camera_ray(world, raster, &stream);
             let chain = follow_chain(tracer, state, &ray, max_specular, bounces, &mut stream);
-            // Each part goes straight into its side's sum (the order the sums have always had).
+            let outline = self.outline_term(tracer, plan, own, raster);
+            let direct = match &chain.hit {
+                Some(hit) => {
+                    chain.weight * camera_direct_lighting_times(tracer, state, hit, &mut stream, plan.light_factor)
+                }
+                None => Vec3::ZERO,
+            };
             let into = sums.side(filter.weight_at(raster - pixel.corner()));
-            *into += chain.radiance;
-            *into += self.outline_term(tracer, plan, own, raster);
-            if let Some(hit) = &chain.hit {
-                *into +=
-                    chain.weight * camera_direct_lighting_times(tracer, state, hit, &mut stream, plan.light_factor);
+            if world.sample_clamp.is_off() {
+                // Each part goes straight into its side's sum (the order the sums have always had).
+                *into += chain.radiance;
+                *into += outline;
+                *into += direct;
+            } else {
+                // Each position is a camera ray of its own: the film clamps its direct part.
+                *into += world.sample_clamp.apply(chain.radiance + outline + direct);
             }
         }
         sums

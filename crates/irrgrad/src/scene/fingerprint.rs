@@ -44,6 +44,10 @@ pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
     if !desc.film.filter.is_pixel_box() {
         h.str(&desc.film.filter.describe());
     }
+    // So does a clamp of bright samples (likewise only hashed where a scene has one).
+    if !desc.film.clamp.is_off() {
+        h.str("sample clamp").of(&desc.film.clamp.max_component).of(&desc.film.clamp.max_luminance);
+    }
     h.finish()
 }
 

@@ -26,6 +26,7 @@ pub use irrgrad_math::message::{clip, ECHO_MAX_CHARS};
 pub use irrgrad_math::params::{Param, ParamList, ParamValue};
 
 pub use crate::pixel_filter::FilterDesc;
+pub use crate::sample_clamp::SampleClamp;
 use crate::texture::{Image, Texture};
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use std::path::{Path, PathBuf};
@@ -246,11 +247,21 @@ pub struct FilmDesc {
     /// The reconstruction filter the scene names (`PixelFilter`, `rfilter`); when it names
     /// none, its format's default (pbrt-v4 and Mitsuba: a Gaussian; otherwise the one-pixel box).
     pub filter: FilterDesc,
+    /// The limits on a camera sample's radiance (pbrt's `maxcomponentvalue`,
+    /// `maxsampleluminance`); none by default.
+    pub clamp: SampleClamp,
 }
 
 impl Default for FilmDesc {
     fn default() -> Self {
-        FilmDesc { width: 640, height: 480, filename: None, crop: None, filter: FilterDesc::default() }
+        FilmDesc {
+            width: 640,
+            height: 480,
+            filename: None,
+            crop: None,
+            filter: FilterDesc::default(),
+            clamp: SampleClamp::default(),
+        }
     }
 }
 

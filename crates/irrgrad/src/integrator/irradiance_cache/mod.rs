@@ -274,7 +274,9 @@ fn camera_hit(tracer: &mut crate::world::Tracer, how: CameraSampling, sample: Pi
         base += how.adaptive.outline_term(tracer, &plan, sample, raster);
         if plan.supersampled {
             let mut positions = how.adaptive.edge_direct_lighting(tracer, &mut state, sample, &plan, how.depth);
-            positions.add(filter_weight, base);
+            // Like each of the extra positions, the own one's direct part is clamped as a
+            // camera ray of its own (the sample's whole value is clamped again when summed).
+            positions.add(filter_weight, world.sample_clamp.apply(base));
             base = positions.mean(filter);
         }
     }

@@ -5,13 +5,13 @@
 //! both make the same records and pixels (§4.6 of `docs/irradiance-caching.md`).
 use super::gather::Counters;
 use super::passes::{reshade, Chunk, Context, RoundRecord};
-use super::samples::{PixelSum, Revisit, Shaded};
+use super::samples::{PixelSum, Revisit, SampleShares, Shaded};
 use super::selection::{interpolate_pixel, select_pixel, select_pixels, PixelSurface, SelectionInput};
 use super::stats::PhaseSums;
 use super::{trace_camera, trace_camera_serial, CacheStats, PassStats};
 use crate::cache::order::{block_of, Pass, PassKind};
 use crate::cache::{Cache, LookupParams, Record};
-use crate::pixel_filter::PixelFilter;
+use crate::world::World;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -170,7 +170,7 @@ impl PassRun<'_> {
         let chunk = Chunk { pixels, samples, spp };
         let (counters, phases) = (&mut part.counters, &mut part.phases);
         let shaded = ctx.run_chunk(self.pass.kind, cache, self.params, &chunk, self.threads, counters, phases);
-        self.sum_pixels(&ctx.world.pixel_filter, &chunk, &shaded, &mut out);
+        self.sum_pixels(ctx.world, &chunk, &shaded, &mut out);
         out.append_to(part);
     }
 
@@ -244,7 +244,7 @@ impl PassRun<'_> {
         let chunk = Chunk { pixels, samples: &samples, spp: self.spp };
         let rounds = ctx.snapshot_block(cache, self.params, &chunk, &mut block.counters, &mut block.busy.lookups);
         let t_sums = Instant::now();
-        self.sum_pixels(&ctx.world.pixel_filter, &chunk, &rounds.shaded, &mut block.shaded);
+        self.sum_pixels(ctx.world, &chunk, &rounds.shaded, &mut block.shaded);
         block.records = rounds.records;
         block.busy.lookups += t_sums.elapsed().as_secs_f64();
         block
@@ -252,8 +252,9 @@ impl PassRun<'_> {
 
     /// The sums of `chunk`'s pixels from their samples' values `shaded` (shading passes), the
     /// surfaces they saw (under pixel selection) and a reshade pass's samples to look up again.
-    fn sum_pixels(&self, filter: &PixelFilter, chunk: &Chunk, shaded: &[Shaded], out: &mut PixelsOut) {
+    fn sum_pixels(&self, world: &World, chunk: &Chunk, shaded: &[Shaded], out: &mut PixelsOut) {
         let (pass, spp) = (self.pass, chunk.spp as usize);
+        let (filter, clamp) = (&world.pixel_filter, &world.sample_clamp);
         let inv_spp = 1.0 / chunk.spp as f32;
         for (k, &pixel) in chunk.pixels.iter().enumerate() {
             let range = k * spp..(k + 1) * spp;
@@ -263,14 +264,14 @@ impl PassRun<'_> {
             let mean = filter.is_signed().then(|| filter.mean_of(samples.iter().map(|s| s.filter_weight)));
             let (mut sum, mut surface) = (PixelSum::default(), PixelSurface::Pending);
             for (s, (sample, sh)) in samples.iter().zip(&shaded[range]).enumerate() {
-                let share = mean.map_or(inv_spp, |m| m.share(sample.filter_weight));
+                let shares =
+                    SampleShares::of(sample, mean.map_or(inv_spp, |m| m.share(sample.filter_weight)), chunk.spp);
                 if pass.shade {
-                    sum.add_base(sample, if sample.base_is_mean { inv_spp } else { share });
-                    sum.add(sample.albedo(), sh, share);
+                    sum.add_sample(sample, sh, shares, clamp);
                     surface = surface.with(PixelSurface::of_hit(&sample.hit));
                 }
                 if pass.kind == PassKind::Reshade && sample.hit.is_some_and(|h| h.reflectance != Vec3::ZERO) {
-                    out.revisit.push(Revisit { pixel, sample: s as u32, hit: *sample, old: *sh, share });
+                    out.revisit.push(Revisit { pixel, sample: s as u32, hit: *sample, old: *sh, shares });
                 }
             }
             if pass.shade {
@@ -450,11 +451,8 @@ impl ImageInProgress {
         let (changed, busy) = reshade(ctx, cache, params, revisit, &mut self.counters);
         self.phases.lookups.add(start.elapsed().as_secs_f64(), busy);
         for (k, new) in changed {
-            let Revisit { pixel, hit, old, share, .. } = &revisit[k];
-            let reflectance = hit.albedo();
-            let sum = &mut self.sums[*pixel as usize];
-            sum.remove(reflectance, old, *share);
-            sum.add(reflectance, &new, *share);
+            let Revisit { pixel, hit, old, shares, .. } = &revisit[k];
+            self.sums[*pixel as usize].replace_interpolated(hit, old, &new, *shares, &ctx.world.sample_clamp);
             if last != Some(*pixel) {
                 count += 1;
                 last = Some(*pixel);

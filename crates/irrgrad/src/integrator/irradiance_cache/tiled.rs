@@ -30,7 +30,7 @@ use super::gather::Counters;
 use super::pass_part::{ImageInProgress, PassPart, PassRun};
 use super::passes::Context;
 use super::samples::PixelSum;
-use super::samples::{Revisit, Shaded};
+use super::samples::{Revisit, SampleShares, Shaded};
 use super::{cache_file::read_cache_file, camera_hit, run_order, sample_share, IrradianceCacheIntegrator};
 use crate::cache::file::{self, code_path_label, CODE_PATH_BYTES};
 use crate::cache::order::{block_of, OrderKind, Pass, PassKind};
@@ -451,7 +451,7 @@ fn decode_pixels(
             |tracer, &(pixel, sample, old)| {
                 let hit = camera_hit(tracer, how, PixelSample { pixel: Pixel::of_index(pixel, w), index: sample, spp });
                 let share = sample_share(ctx.world, ctx.sampler, Pixel::of_index(pixel, w), sample, spp);
-                Revisit { pixel, sample, hit, old, share }
+                Revisit { pixel, sample, hit, old, shares: SampleShares::of(&hit, share, spp) }
             },
         )
         .collect();

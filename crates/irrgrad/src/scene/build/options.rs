@@ -3,7 +3,7 @@
 use super::params::{self, Want};
 use super::{syntax, Exposure, SceneBuilder};
 use crate::scene::entity::{CameraEntity, IntegratorEntity, OptionEntity, ParamSet};
-use crate::scene::{CropRequest, FilterDesc, IntegratorDesc, SceneError};
+use crate::scene::{CropRequest, FilterDesc, IntegratorDesc, SampleClamp, SceneError};
 
 /// A camera's thin lens: `lensradius` (0, a pinhole) and `focaldistance` (10⁶), both in camera
 /// space, as pbrt names them (a Mitsuba `thinlens` is handed over under the same names).
@@ -110,9 +110,10 @@ impl SceneBuilder {
     }
 
     /// `Film`: resolution, output name, a crop (`pixelbounds` wins over `cropwindow`) and the
-    /// exposure: pbrt-v4's `iso` on its sensor films, any film's `scale` (pbrt-v3's `image`).
-    /// What the film would do to colour or to single samples (a camera sensor's curves, white
-    /// balance, the clamp of bright samples) is warned about and not applied.
+    /// exposure: pbrt-v4's `iso` on its sensor films, any film's `scale` (pbrt-v3's `image`);
+    /// the clamp of bright samples (v4's `maxcomponentvalue`, v3's `maxsampleluminance`).
+    /// What the film would do to colour (a camera sensor's curves, white balance) is warned
+    /// about and not applied.
     fn make_film(&mut self, kind: &str, p: &ParamSet, loc: &str) -> Result<(), String> {
         let spec = [
             ("xresolution", Want::Num),
@@ -151,9 +152,15 @@ impl SceneBuilder {
                 "{loc}: Film: the sensor \"{sensor_name}\" and white balance are not applied (colours as the CIE 1931 observer sees them, not balanced)"
             ));
         }
-        if let Some(key) = ["maxcomponentvalue", "maxsampleluminance"].into_iter().find(|k| p.float(k).is_some()) {
-            self.warn(format!("{loc}: Film: \"{key}\" is not applied (bright samples are not clamped)"));
-        }
+        let limit = |key: &str| -> Result<f32, String> {
+            match p.float(key) {
+                None => Ok(f32::INFINITY),
+                Some(v) if v > 0.0 => Ok(v as f32),
+                Some(v) => Err(format!("Film: {key} {v} must be a positive number")),
+            }
+        };
+        let clamp =
+            SampleClamp { max_component: limit("maxcomponentvalue")?, max_luminance: limit("maxsampleluminance")? };
         let size = |key: &str, default: u32| -> Result<u32, String> {
             match p.float(key) {
                 None => Ok(default),
@@ -179,6 +186,7 @@ impl SceneBuilder {
         film.height = height;
         film.filename = p.string("filename").map(str::to_string);
         film.crop = crop;
+        film.clamp = clamp;
         Ok(())
     }
 

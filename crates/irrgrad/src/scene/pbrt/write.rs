@@ -109,7 +109,17 @@ impl Writer {
             }
             None => {}
         }
+        if film.clamp.max_component.is_finite() {
+            let _ = write!(film_line, " \"float maxcomponentvalue\" [{}]", film.clamp.max_component);
+        }
         let _ = writeln!(t, "{film_line}");
+        if film.clamp.max_luminance.is_finite() {
+            // Pushed once, so `note`'s check for repeats (which borrows all of `self`) is not needed.
+            self.conversion.notes.push(format!(
+                "the film's maxsampleluminance {} (pbrt-v3) has no pbrt-v4 form: dropped",
+                film.clamp.max_luminance
+            ));
+        }
         // Always named: pbrt-v4's own default is a Gaussian.
         let radii = |r: glam::Vec2| format!("\"float xradius\" [{}] \"float yradius\" [{}]", r.x, r.y);
         let filter = match film.filter {
