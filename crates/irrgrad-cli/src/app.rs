@@ -609,8 +609,11 @@ pub fn info_for(scene: &Path, options: &scene::LoadOptions) -> Result<String, Co
     };
     out += &format!("camera:       perspective, fov {}°, {lens}\n", c.fov_degrees);
     out += &format!("integrator:   {}, {} bounces\n", kind.name(), created.integrator.bounces());
+    let all_shapes = || desc.shapes.iter().chain(desc.objects.iter().flat_map(|o| &o.shapes));
+    let masked = all_shapes().filter(|s| s.alpha.is_some()).count();
+    let masked = if masked > 0 { format!(", {masked} with alpha cut-outs") } else { String::new() };
     out += &format!(
-        "shapes:       {} meshes, {} spheres, {} instances of {} objects\n",
+        "shapes:       {} meshes, {} spheres, {} instances of {} objects{masked}\n",
         shapes[0],
         shapes[1],
         desc.instances.len(),

@@ -175,6 +175,42 @@ fn the_film_clamp_converts() {
     assert!(report.contains("maxsampleluminance 0.5 (pbrt-v3) has no pbrt-v4 form: dropped"), "{report}");
 }
 
+/// A mesh's alpha is written as a float texture, and the converted scene renders the same
+/// cut-outs (α is 0 or 1 here, where pbrt-v3's and pbrt-v4's rules agree).
+#[test]
+fn alpha_cut_outs_convert() {
+    let masked = r#"LookAt 0 0 3  0 0 0  0 1 0
+Camera "perspective" "float fov" [30]
+Film "image" "integer xresolution" [24] "integer yresolution" [24]
+Sampler "stratified" "integer pixelsamples" [4]
+WorldBegin
+Texture "cells" "float" "checkerboard" "float uscale" [4] "float vscale" [4] "float tex1" [1] "float tex2" [0]
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [1 1 1] "bool twosided" true
+  Shape "trianglemesh" "point P" [-10 -10 -1  10 -10 -1  10 10 -1  -10 10 -1] "integer indices" [0 1 2 0 2 3]
+AttributeEnd
+Material "matte" "rgb Kd" [0.5 0.5 0.5]
+Shape "trianglemesh" "point P" [-1 -1 0  1 -1 0  1 1 0  -1 1 0] "integer indices" [0 1 2 0 2 3] "float uv" [0 0 1 0 1 1 0 1] "texture alpha" "cells"
+"#;
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("masked.pbrt");
+    std::fs::write(&scene, masked).unwrap();
+    let out = dir.path().join("converted/out.pbrt");
+    std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+    let report = ok(irrgrad(&["convert", scene.to_str().unwrap(), "-o", out.to_str().unwrap()]));
+    assert!(report.contains("a pbrt-v3 alpha texture is written as pbrt-v4's"), "{report}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains("\"float\" \"checkerboard\"") && text.contains("\"texture alpha\""), "{text}");
+    let original = render(&scene, &dir.path().join("original.exr"));
+    let converted = render(&out, &dir.path().join("converted.exr"));
+    assert!(max_relative_difference(&original, &converted) < 1e-5);
+    // The cut-outs show: the quad without its alpha renders otherwise.
+    let opaque = dir.path().join("opaque.pbrt");
+    std::fs::write(&opaque, masked.replace(" \"texture alpha\" \"cells\"", "")).unwrap();
+    let unmasked = render(&opaque, &dir.path().join("opaque.exr"));
+    assert!(max_relative_difference(&original, &unmasked) > 0.5);
+}
+
 #[test]
 fn a_shared_pbrt_v3_scene_converts_to_the_same_image() {
     let shared = common::repo_path("../shared/scenes/pbrt-v3-cornell-box/cornell_box.pbrt");

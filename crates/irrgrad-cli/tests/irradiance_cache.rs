@@ -37,7 +37,7 @@ fn environment_scene(radiance: Vec3) -> SceneDescription {
     SceneDescription {
         camera: CameraDesc { world_from_camera, fov_degrees: 60.0, ..Default::default() },
         materials: vec![Material::matte(Vec3::splat(0.5))],
-        shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }],
+        shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None, alpha: None }],
         lights: vec![LightDesc::Infinite { radiance }],
         ..Default::default()
     }

@@ -7,6 +7,7 @@
 //! the side-by-side studies are the `irrgrad-cli` package.
 #![deny(unsafe_code)]
 
+pub mod alpha;
 pub mod bsdf;
 pub mod cache;
 pub mod camera;

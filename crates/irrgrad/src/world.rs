@@ -1,8 +1,9 @@
 //! The renderable world: the committed Embree scene plus, per geometry, what shading needs
 //! (reflectance, emission, the mesh for normals), the lights, the environment and the camera.
+use crate::alpha::AlphaCutout;
 use crate::bsdf::Bsdf;
 use crate::camera::Camera;
-use crate::embree::{self, BuildQuality, Coherence, Device, EmbreeError, Hit, Ray, SceneBuilder};
+use crate::embree::{self, BuildQuality, Coherence, Device, EmbreeError, Hit, HitFilter, Ray, SceneBuilder};
 use crate::environment::{Environment, EnvironmentMap};
 use crate::light::{AreaLight, EmitterShape, Light, LightId, LightSet};
 use crate::pixel_filter::PixelFilter;
@@ -183,7 +184,9 @@ fn add_shape(
     let surface_shape = match &shape.geometry {
         Geometry::Triangles(mesh) => {
             let mesh = taken.unwrap_or_else(|| mesh.clone());
-            builder.add_triangles(&mesh.positions, &mesh.indices)?;
+            let cutout = shape.alpha.as_ref().and_then(|mask| AlphaCutout::new(mask, &mesh));
+            let filter = cutout.map(|c| Arc::new(c) as Arc<dyn HitFilter>);
+            builder.add_triangles_filtered(&mesh.positions, &mesh.indices, filter)?;
             let count = mesh.indices.len();
             let outward = (count <= *table_budget).then(|| {
                 *table_budget -= count;

@@ -257,6 +257,7 @@ fn seen_emission_is_the_first_hits_emission() {
         },
         material: 0,
         emission: glow(7.0, false),
+        alpha: None,
     });
     let desc = scene(
         camera(Vec3::new(0.0, 0.0, 6.0), Vec3::ZERO, Vec3::Y, 60.0),

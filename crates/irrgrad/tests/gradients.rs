@@ -29,7 +29,7 @@ const KEY: u64 = 0x5eed;
 
 fn rect(x0: f32, x1: f32, y0: f32, y1: f32, z: f32) -> Shape {
     let mesh = parallelogram(Vec3::new(x0, y0, z), Vec3::new(x1 - x0, 0.0, 0.0), Vec3::new(0.0, y1 - y0, 0.0));
-    Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }
+    Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None, alpha: None }
 }
 
 fn scene(occluder: bool) -> SceneDescription {
@@ -310,7 +310,7 @@ fn bent_normals_keep_the_radius_and_the_translational_gradient() {
         materials: vec![Material::matte(Vec3::ZERO), Material::matte(Vec3::splat(0.8))],
         shapes: vec![
             rect(-big, big, -big, big, -0.01),
-            Shape { geometry: Geometry::Triangles(wall), material: 1, emission: None },
+            Shape { geometry: Geometry::Triangles(wall), material: 1, emission: None, alpha: None },
         ],
         lights: vec![LightDesc::Infinite { radiance: Vec3::ONE }],
         ..Default::default()

@@ -241,6 +241,7 @@ fn cache_through_mirror_and_glass_agrees_with_the_path_tracer() {
         geometry: Geometry::Sphere { center: Vec3::new(-0.6, 0.5, 0.0), radius: 0.5, flip_orientation: false },
         material: 2,
         emission: None,
+        alpha: None,
     });
     let desc = with_materials(
         desc,

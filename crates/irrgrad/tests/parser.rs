@@ -469,10 +469,10 @@ fn the_film_clamp_of_bright_samples_is_read() {
     }
 }
 
-/// What irrgrad draws without (bump and normal maps, alpha cut-outs, displacement) is said once,
-/// at the first place that asks for it, not dropped quietly; an alpha of 1 is no cut-out.
+/// What irrgrad draws without (bump and normal maps, displacement) is said once, at the first
+/// place that asks for it, not dropped quietly; alpha cut-outs are read (an alpha of 1 is none).
 #[test]
-fn bump_maps_and_alpha_cut_outs_are_said_to_be_left_out() {
+fn bump_maps_are_said_to_be_left_out_and_alpha_is_read() {
     let s = parse(
         r#"WorldBegin
         Texture "bumps" "float" "checkerboard"
@@ -486,10 +486,11 @@ fn bump_maps_and_alpha_cut_outs_are_said_to_be_left_out() {
     let bump = said("bump and normal maps are not applied");
     assert_eq!(bump.len(), 1, "{:?}", s.warnings);
     assert!(bump[0].contains("test.pbrt:3"), "{bump:?}");
-    let alpha = said("alpha cut-outs are not applied");
-    assert_eq!(alpha.len(), 1, "{:?}", s.warnings);
-    assert!(alpha[0].contains("test.pbrt:6"), "{alpha:?}");
+    assert!(said("alpha").is_empty(), "{:?}", s.warnings);
     assert_eq!(s.shapes.len(), 3);
+    assert!(s.shapes[0].alpha.is_none(), "an alpha of 1 cuts nothing");
+    assert!(s.shapes[1].alpha.as_ref().is_some_and(|a| a.texture.varies()));
+    assert!(s.shapes[2].alpha.as_ref().is_some_and(|a| a.texture.constant() == Some(glam::Vec3::splat(0.5))));
 }
 
 /// pbrt's thin lens: `lensradius` and `focaldistance` (10⁶ by default) reach the camera; bad

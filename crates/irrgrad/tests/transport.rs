@@ -149,6 +149,7 @@ fn sphere_light_irradiance_is_analytic() {
         },
         material: 1,
         emission: Some(AreaEmission { radiance: Vec3::splat(le), two_sided: false, samples: 1 }),
+        alpha: None,
     };
     let desc = scene(
         camera(Vec3::new(0.0, 0.5, 3.0), Vec3::ZERO, Vec3::Y, 40.0),

@@ -120,7 +120,7 @@ fn unit_box() -> Shape {
     let faces: [[u32; 4]; 6] = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
     let indices = faces.iter().flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]]).collect();
     let mesh = TriangleMesh { positions, indices, ..Default::default() };
-    Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }
+    Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None, alpha: None }
 }
 
 /// `count` instances of `shape` on a grid over a 1.4-wide floor, each turned by a fixed hash of
@@ -151,7 +151,7 @@ pub(super) fn instances_on_floor(shape: Shape, count: usize, scale: f32) -> Scen
     SceneDescription {
         camera: look_at(Vec3::new(0.0, 0.75, 0.95), Vec3::new(0.0, 0.0, 0.05), 50.0),
         materials: vec![Material::matte(Vec3::splat(0.6))],
-        shapes: vec![Shape { geometry: Geometry::Triangles(floor), material: 0, emission: None }],
+        shapes: vec![Shape { geometry: Geometry::Triangles(floor), material: 0, emission: None, alpha: None }],
         objects: vec![ObjectDesc { name: "instance".into(), shapes: vec![shape] }],
         instances,
         lights: sun_and_sky(),
@@ -179,7 +179,7 @@ fn terrain_scene(triangles: usize) -> SceneDescription {
     SceneDescription {
         camera: look_at(Vec3::new(0.0, 0.9, 2.4), Vec3::ZERO, 45.0),
         materials: vec![Material::matte(Vec3::new(0.45, 0.4, 0.3))],
-        shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }],
+        shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None, alpha: None }],
         lights: sun_and_sky(),
         ..Default::default()
     }

@@ -98,7 +98,7 @@ fn draw(seed: u64, scene: u64, index: u64, what: u64) -> f32 {
 fn stage(seed: u64) -> SceneDescription {
     let floor = super::family::floor_square(8.0);
     let mut materials = vec![Material::matte(Vec3::splat(0.6))];
-    let mut shapes = vec![Shape { geometry: Geometry::Triangles(floor), material: 0, emission: None }];
+    let mut shapes = vec![Shape { geometry: Geometry::Triangles(floor), material: 0, emission: None, alpha: None }];
     // 16 spheres on a jittered 4 × 4 grid, of their own colours.
     for i in 0..16u64 {
         let d = |what| draw(seed, 0, i, what);
@@ -110,6 +110,7 @@ fn stage(seed: u64) -> SceneDescription {
             geometry: Geometry::Sphere { center: Vec3::new(x, radius, z), radius, flip_orientation: false },
             material: materials.len() - 1,
             emission: None,
+            alpha: None,
         });
     }
     // Below the lights, looking down: no emitter is in view (the mask then leaves out little).
@@ -157,6 +158,7 @@ pub fn quad_scene(seed: u64, scene: u64, count: usize) -> ManyLightScene {
             geometry: Geometry::Triangles(mesh),
             material: 0,
             emission: emission(radiance * tint(d(6)), true),
+            alpha: None,
         });
     }
     ManyLightScene { name: format!("{count} quads"), desc }
@@ -235,6 +237,7 @@ pub fn mesh_scene(seed: u64, scene: u64, count: usize, triangles: usize) -> Many
             geometry: Geometry::Triangles(mesh),
             material: 0,
             emission: emission(radiance * 0.2 * tint(d(5)), false),
+            alpha: None,
         });
     }
     ManyLightScene { name: format!("{count} emissive meshes, {made} triangles"), desc }

@@ -253,6 +253,42 @@ pub struct Hit {
     pub instance: Option<GeomId>,
 }
 
+/// Which of the hits Embree finds on a geometry count (alpha cut-outs): a hit it refuses is
+/// passed through, and the ray goes on to the next surface. Embree calls it during traversal,
+/// from any thread, for rays traced alone and in packets; it must not panic.
+pub trait HitFilter: Send + Sync {
+    /// Whether the hit of the ray from `origin` along `direction` (in the geometry's space) on
+    /// triangle `prim`, at barycentric coordinates (`u`, `v`), counts.
+    fn keeps(&self, prim: u32, u: f32, v: f32, origin: Vec3, direction: Vec3) -> bool;
+}
+
+/// Embree's filter callback for a geometry with a [`HitFilter`] (its user data): clears the
+/// valid flag of each active lane whose hit the filter refuses.
+unsafe extern "C" fn filter_hits(args: *const sys::RTCFilterFunctionNArguments) {
+    // SAFETY: Embree passes arguments valid for the call: `valid` has N lanes, `ray` and `hit`
+    // are blocks of N lanes per field (RTCRayN: origin x, y, z, tnear, direction x, y, z, …;
+    // RTCHitN: Ng x, y, z, u, v, primID, …; rtcore_ray.h, the same in Embree 3 and 4), and the
+    // user pointer is the boxed filter `add_triangles_filtered` set, which the scene keeps alive.
+    let (valid, ray, hit, filter) = unsafe {
+        let args = &*args;
+        let n = args.N as usize;
+        (
+            std::slice::from_raw_parts_mut(args.valid, n),
+            std::slice::from_raw_parts(args.ray as *const f32, 7 * n),
+            std::slice::from_raw_parts(args.hit as *const f32, 6 * n),
+            &*(args.geometryUserPtr as *const Arc<dyn HitFilter>),
+        )
+    };
+    let n = valid.len();
+    for (i, lane) in valid.iter_mut().enumerate().filter(|(_, v)| **v != 0) {
+        let origin = Vec3::new(ray[i], ray[n + i], ray[2 * n + i]);
+        let direction = Vec3::new(ray[4 * n + i], ray[5 * n + i], ray[6 * n + i]);
+        if !filter.keeps(hit[5 * n + i].to_bits(), hit[3 * n + i], hit[4 * n + i], origin, direction) {
+            *lane = 0;
+        }
+    }
+}
+
 /// Whether a batch of rays is coherent (camera rays) or not (bounces): a traversal hint, and
 /// which BVH traces them ([`Device::watertight`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -284,6 +320,9 @@ pub struct SceneBuilder {
     fast: Option<sys::RTCScene>,
     triangles: usize,
     children: Vec<Arc<Scene>>,
+    /// The filters of its geometries, whose addresses Embree holds as user data.
+    #[allow(clippy::vec_box, reason = "Embree holds each box's address: the boxes must not move with the Vec")]
+    filters: Vec<Box<Arc<dyn HitFilter>>>,
 }
 
 /// Refuses an empty sphere set and spheres (centre, radius) that are not finite or whose radius
@@ -349,11 +388,22 @@ impl SceneBuilder {
                 }
             },
         };
-        Ok(SceneBuilder { device: device.clone(), raw, fast, triangles: 0, children: Vec::new() })
+        Ok(SceneBuilder { device: device.clone(), raw, fast, triangles: 0, children: Vec::new(), filters: Vec::new() })
     }
 
     /// Adds a triangle mesh. Rejects empty meshes, non-finite vertices and out-of-range indices.
     pub fn add_triangles(&mut self, positions: &[Vec3], indices: &[[u32; 3]]) -> Result<GeomId, EmbreeError> {
+        self.add_triangles_filtered(positions, indices, None)
+    }
+
+    /// [`SceneBuilder::add_triangles`] whose hits, for every ray (closest hits and occlusion),
+    /// count only where `filter` keeps them.
+    pub fn add_triangles_filtered(
+        &mut self,
+        positions: &[Vec3],
+        indices: &[[u32; 3]],
+        filter: Option<Arc<dyn HitFilter>>,
+    ) -> Result<GeomId, EmbreeError> {
         if positions.is_empty() || indices.is_empty() {
             return Err(EmbreeError::InvalidGeometry("empty triangle mesh".into()));
         }
@@ -368,7 +418,8 @@ impl SceneBuilder {
             )));
         }
         // SAFETY: the device and scene are live; each buffer is allocated by Embree with exactly
-        // the element count and stride we then write (Embree pads the allocation itself).
+        // the element count and stride we then write (Embree pads the allocation itself); a
+        // filter's box lives in `filters`, then in the committed scene, as long as the geometry.
         unsafe {
             let geom = sys::rtcNewGeometry(self.device.inner.raw, sys::RTC_GEOMETRY_TYPE_TRIANGLE);
             let vb = sys::rtcSetNewGeometryBuffer(
@@ -396,6 +447,14 @@ impl SceneBuilder {
                 *vb.add(i) = p.to_array();
             }
             std::ptr::copy_nonoverlapping(indices.as_ptr(), ib, indices.len());
+            if let Some(filter) = filter {
+                // The box's address stays put when the box moves into `filters`.
+                let boxed = Box::new(filter);
+                sys::rtcSetGeometryUserData(geom, &*boxed as *const Arc<dyn HitFilter> as *mut c_void);
+                sys::rtcSetGeometryIntersectFilterFunction(geom, Some(filter_hits));
+                sys::rtcSetGeometryOccludedFilterFunction(geom, Some(filter_hits));
+                self.filters.push(boxed);
+            }
             self.triangles += indices.len();
             self.attach(geom)
         }
@@ -520,8 +579,9 @@ impl SceneBuilder {
         self.device.inner.check()?;
         let me = std::mem::ManuallyDrop::new(self);
         // SAFETY: moving fields out of a ManuallyDrop that is never used or dropped again.
-        let (device, children) = unsafe { (std::ptr::read(&me.device), std::ptr::read(&me.children)) };
-        Ok(Scene { device, raw: me.raw, fast: me.fast, _children: children })
+        let (device, children, filters) =
+            unsafe { (std::ptr::read(&me.device), std::ptr::read(&me.children), std::ptr::read(&me.filters)) };
+        Ok(Scene { device, raw: me.raw, fast: me.fast, _children: children, _filters: filters })
     }
 }
 
@@ -545,6 +605,9 @@ pub struct Scene {
     /// The same geometries without robust mode, for incoherent rays ([`Device::watertight`]).
     fast: Option<sys::RTCScene>,
     _children: Vec<Arc<Scene>>,
+    /// Its geometries' hit filters (dropped after the scenes are released).
+    #[allow(clippy::vec_box, reason = "Embree holds each box's address: the boxes must not move with the Vec")]
+    _filters: Vec<Box<Arc<dyn HitFilter>>>,
 }
 
 // SAFETY: a committed scene is only read (rtcIntersect1/rtcOccluded1), which Embree allows from

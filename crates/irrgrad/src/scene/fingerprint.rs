@@ -26,6 +26,10 @@ pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
                 }
             }
             h.u64(s.material as u64).of(&s.emission);
+            // Only masked shapes add to it (the fingerprints of others stay as they were).
+            if let Some(alpha) = &s.alpha {
+                h.str("alpha").of(&alpha.texture).u64(alpha.rule as u64);
+            }
         }
     };
     shapes(&mut h, &desc.shapes);

@@ -344,6 +344,26 @@ pub struct Shape {
     pub geometry: Geometry,
     pub material: usize,
     pub emission: Option<AreaEmission>,
+    /// Where the surface is there at all (alpha cut-outs); `None`: everywhere.
+    pub alpha: Option<AlphaMask>,
+}
+
+/// A shape's alpha (pbrt's `"alpha"`, a float or a float texture): where it is below 1, rays
+/// may pass through the surface as if it were not there (`crate::alpha`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AlphaMask {
+    /// α at the surface coordinates (its first channel).
+    pub texture: Texture,
+    pub rule: AlphaRule,
+}
+
+/// What a ray does where α is below 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AlphaRule {
+    /// Passes where α is exactly 0 (pbrt-v2/v3).
+    ZeroCuts,
+    /// Meets the surface with probability α, decided by a hash of the ray (pbrt-v4).
+    Stochastic,
 }
 
 impl Shape {
@@ -680,7 +700,7 @@ pub fn mesh_scene(path: &Path, mesh: TriangleMesh) -> SceneDescription {
         camera: CameraDesc { world_from_camera, fov_degrees: 45.0, ..Default::default() },
         film: FilmDesc { width: 512, height: 512, ..FilmDesc::default() },
         materials: vec![Material::default()],
-        shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }],
+        shapes: vec![Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None, alpha: None }],
         lights: vec![
             LightDesc::Point { position: eye + Vec3::Y * radius, intensity: Vec3::splat(radius * radius * 4.0) },
             LightDesc::Infinite { radiance: Vec3::splat(0.2) },

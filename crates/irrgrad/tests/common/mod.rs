@@ -27,7 +27,7 @@ pub fn parallelogram(p0: Vec3, e1: Vec3, e2: Vec3) -> TriangleMesh {
 
 /// A shape from a mesh with material index `material`.
 pub fn shape(mesh: TriangleMesh, material: usize, emission: Option<AreaEmission>) -> Shape {
-    Shape { geometry: Geometry::Triangles(mesh), material, emission }
+    Shape { geometry: Geometry::Triangles(mesh), material, emission, alpha: None }
 }
 
 /// A camera at `eye` looking at `target` (pbrt's LookAt, so camera space is left-handed).
@@ -87,6 +87,7 @@ pub fn writeup_scene(size: (u32, u32)) -> SceneDescription {
         geometry: Geometry::Sphere { center: v(0.0, 0.4, 0.0), radius: 0.4, flip_orientation: false },
         material: 1,
         emission: None,
+        alpha: None,
     });
     let spot = LightDesc::Spot {
         position: v(0.0, 1.95, 0.0),

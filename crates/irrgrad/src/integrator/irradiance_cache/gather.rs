@@ -444,6 +444,7 @@ mod tests {
             }),
             material: 0,
             emission: None,
+            alpha: None,
         };
         let floor = quad([
             Vec3::new(-1.0, 0.0, -1.0),

@@ -225,7 +225,7 @@ mod tests {
                     indices: vec![[0, 2, 1], [0, 3, 2]],
                     ..Default::default()
                 };
-                Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None }
+                Shape { geometry: Geometry::Triangles(mesh), material: 0, emission: None, alpha: None }
             })
             .collect();
         let eye = Vec3::new(0.0, 2.0, 0.0);

@@ -29,7 +29,8 @@ use super::entity::{
     TextureEntity,
 };
 use super::{
-    AreaEmission, FilterDesc, InstanceDesc, LightDesc, Material, ObjectDesc, SceneDescription, SceneError, SpotFalloff,
+    AlphaRule, AreaEmission, FilterDesc, InstanceDesc, LightDesc, Material, ObjectDesc, SceneDescription, SceneError,
+    SpotFalloff,
 };
 use crate::texture::{Image, Texture};
 use std::collections::{HashMap, HashSet};
@@ -190,8 +191,8 @@ impl SceneBuilder {
         self.v4
     }
 
-    /// The scene: warnings capped at [`MAX_WARNINGS`]; where v4 was seen, v4's spot falloff
-    /// and, unless the file names one, v4's pixel filter (a Gaussian of radius 1.5, σ ½); the
+    /// The scene: warnings capped at [`MAX_WARNINGS`]; where v4 was seen, v4's spot falloff,
+    /// v4's stochastic alpha and, unless the file names one, v4's pixel filter (a Gaussian of radius 1.5, σ ½); the
     /// camera's exposure (`Exposure`) as a factor on every emitter. Objects never ended are
     /// dropped (the parser warns).
     pub fn finish(mut self) -> SceneDescription {
@@ -201,6 +202,12 @@ impl SceneBuilder {
         }
         cap_warnings(&mut self.scene.warnings);
         if self.v4 {
+            let scene = &mut self.scene;
+            for shape in scene.shapes.iter_mut().chain(scene.objects.iter_mut().flat_map(|o| o.shapes.iter_mut())) {
+                if let Some(alpha) = &mut shape.alpha {
+                    alpha.rule = AlphaRule::Stochastic;
+                }
+            }
             for light in &mut self.scene.lights {
                 if let LightDesc::Spot { falloff, .. } = light {
                     *falloff = SpotFalloff::Smoothstep;

@@ -1,10 +1,11 @@
 //! Shapes: inline meshes, PLY files, bulk meshes and quadrics (full spheres kept exact,
 //! the rest tessellated), moved by their world-from-object transform with their orientation.
 use super::params::{self, Want};
+use super::textures::texture_param;
 use super::{syntax, SceneBuilder};
 use crate::scene::entity::{MaterialRef, ParamSet, ShapeEntity};
 use crate::scene::subdivision::{self, SubdivisionError};
-use crate::scene::{tessellate, to_world, Geometry, SceneError, Shape, TriangleMesh};
+use crate::scene::{tessellate, to_world, AlphaMask, AlphaRule, Geometry, SceneError, Shape, TriangleMesh};
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use irrgrad_math::transform;
 
@@ -55,12 +56,15 @@ impl SceneBuilder {
             }
         };
         params::check(p, spec, &what, &loc, &mut self.scene.warnings).map_err(err)?;
-        // An alpha of 1 everywhere is the opaque surface irrgrad draws; anything else is not.
-        let cut_out = |key| p.located(key).is_some() && p.peek_numbers(key) != Some(&[1.0][..]);
-        if let Some(key) = ["alpha", "shadowalpha"].into_iter().find(|&k| cut_out(k)) {
+        // An alpha of 1 everywhere is the opaque surface; 0 everywhere is no surface at all.
+        let alpha = self.alpha_mask(p, e.area_light.is_some(), &loc, &what);
+        if alpha.as_ref().is_some_and(|a| a.texture.constant().is_some_and(|c| c.x <= 0.0)) {
+            return Ok(());
+        }
+        if p.located("shadowalpha").is_some() && p.peek_numbers("shadowalpha") != Some(&[1.0][..]) {
             self.note_once(
-                "alpha",
-                format!("{loc}: {what}: \"{key}\": alpha cut-outs are not applied (shapes are opaque; warned once)"),
+                "shadowalpha",
+                format!("{loc}: {what}: \"shadowalpha\": a cut-out of shadow rays alone is not applied (warned once)"),
             );
         }
         if p.located("displacement").is_some() {
@@ -154,12 +158,46 @@ impl SceneBuilder {
                 Geometry::Triangles(to_world(m, &ctm, flip))
             }
         };
-        self.place(&e, geometry, &loc, &what)
+        if alpha.is_some() && matches!(geometry, Geometry::Sphere { .. }) {
+            self.note_once(
+                "sphere alpha",
+                format!("{loc}: {what}: alpha cut-outs of full spheres are not applied (opaque; warned once)"),
+            );
+        }
+        let alpha = alpha.filter(|_| matches!(geometry, Geometry::Triangles(_)));
+        self.place(&e, geometry, alpha, &loc, &what)
+    }
+
+    /// The shape's `"alpha"` (a float or a float texture) as a mask; `None` where it is 1
+    /// everywhere, or on an area light (warned: its emitter stays opaque and visible). The
+    /// rule is pbrt-v2/v3's until `finish` knows the file is pbrt-v4.
+    fn alpha_mask(&mut self, p: &ParamSet, emits: bool, loc: &str, what: &str) -> Option<AlphaMask> {
+        p.get("alpha")?;
+        let mut cx = self.cx(loc);
+        let texture = texture_param(p, "alpha", &mut cx)?;
+        if texture.constant().is_some_and(|c| c.x >= 1.0) {
+            return None;
+        }
+        if emits {
+            self.note_once(
+                "emitter alpha",
+                format!("{loc}: {what}: alpha cut-outs of area lights are not applied (the emitter is opaque and seen; warned once)"),
+            );
+            return None;
+        }
+        Some(AlphaMask { texture, rule: AlphaRule::ZeroCuts })
     }
 
     /// A built shape with its material and emission, into its object or the world; zero area
     /// is warned about.
-    fn place(&mut self, e: &ShapeEntity, geometry: Geometry, loc: &str, what: &str) -> Result<(), SceneError> {
+    fn place(
+        &mut self,
+        e: &ShapeEntity,
+        geometry: Geometry,
+        alpha: Option<AlphaMask>,
+        loc: &str,
+        what: &str,
+    ) -> Result<(), SceneError> {
         let area = match &geometry {
             Geometry::Triangles(m) => crate::scene::mesh_area(m),
             Geometry::Sphere { radius, .. } => *radius,
@@ -184,7 +222,7 @@ impl SceneBuilder {
             },
         };
         let emission = e.area_light.and_then(|a| self.area_lights.get(a.0).copied());
-        let shape = Shape { geometry, material, emission };
+        let shape = Shape { geometry, material, emission, alpha };
         match e.object.and_then(|o| self.open_objects.get_mut(o.0)).and_then(Option::as_mut) {
             Some(o) => o.shapes.push(shape),
             None if e.object.is_some() => {

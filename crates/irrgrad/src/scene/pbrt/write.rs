@@ -8,14 +8,21 @@
 use crate::bsdf::Bsdf;
 use crate::film::{Film, OutputError};
 use crate::scene::{
-    CameraDesc, Dialect, FilterDesc, FovAxis, Geometry, LightDesc, Material, SceneDescription, Shape, SpotFalloff,
-    TriangleMesh,
+    AlphaMask, AlphaRule, CameraDesc, Dialect, FilterDesc, FovAxis, Geometry, LightDesc, Material, SceneDescription,
+    Shape, SpotFalloff, TriangleMesh,
 };
 use crate::texture::{Image, Texture, UvMapping};
 use glam::{Mat4, Vec3};
 use irrgrad_math::params::{ParamList, ParamValue};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+/// A pbrt-v4 texture's type.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum TextureType {
+    Spectrum,
+    Float,
+}
 
 /// What a conversion wrote and what it could only approximate.
 #[derive(Debug, Default)]
@@ -258,13 +265,26 @@ impl Writer {
         Ok(name)
     }
 
-    /// A texture parameter: `"rgb NAME" [..]` for a constant, else a named texture defined first.
+    /// A spectrum texture parameter: `"rgb NAME" [..]` for a constant, else a named texture
+    /// defined first.
     fn texture_parameter(&mut self, texture: &Texture, param: &str, owner: &str) -> Result<String, OutputError> {
-        Ok(match texture {
-            Texture::Constant(c) => format!("\"rgb {param}\" {}", rgb(*c)),
+        self.typed_texture_parameter(texture, param, owner, TextureType::Spectrum)
+    }
+
+    /// [`Self::texture_parameter`] of either type (a float's constant is its first channel).
+    fn typed_texture_parameter(
+        &mut self,
+        texture: &Texture,
+        param: &str,
+        owner: &str,
+        ty: TextureType,
+    ) -> Result<String, OutputError> {
+        Ok(match (texture, ty) {
+            (Texture::Constant(c), TextureType::Spectrum) => format!("\"rgb {param}\" {}", rgb(*c)),
+            (Texture::Constant(c), TextureType::Float) => format!("\"float {param}\" [{}]", c.x),
             _ => {
                 let name = format!("{owner}-{param}");
-                self.texture(texture, &name)?;
+                self.typed_texture(texture, &name, ty)?;
                 format!("\"texture {param}\" \"{name}\"")
             }
         })
@@ -277,49 +297,58 @@ impl Writer {
         )
     }
 
-    fn texture(&mut self, texture: &Texture, name: &str) -> Result<(), OutputError> {
+    /// The named texture `name` of type `ty`; its sub-textures are of the same type.
+    fn typed_texture(&mut self, texture: &Texture, name: &str, ty: TextureType) -> Result<(), OutputError> {
+        let kind = match ty {
+            TextureType::Spectrum => "spectrum",
+            TextureType::Float => "float",
+        };
+        let param = |w: &mut Self, t: &Texture, p: &str| w.typed_texture_parameter(t, p, name, ty);
         match texture {
-            Texture::Constant(c) => {
-                let _ = writeln!(self.text, "Texture \"{name}\" \"spectrum\" \"constant\" \"rgb value\" {}", rgb(*c));
+            Texture::Constant(_) => {
+                let value = param(self, texture, "value")?;
+                let _ = writeln!(self.text, "Texture \"{name}\" \"{kind}\" \"constant\" {value}");
             }
             Texture::Image { image, mapping, scale, invert, grey } => {
-                if *grey {
+                if *grey && ty == TextureType::Spectrum {
                     self.note("a float image texture is written as a spectrum texture of its channels".into());
                 }
                 let file = self.image(image)?;
                 let _ = writeln!(
                     self.text,
-                    "Texture \"{name}\" \"spectrum\" \"imagemap\" \"string filename\" \"{file}\" \"float scale\" [{scale}] \
+                    "Texture \"{name}\" \"{kind}\" \"imagemap\" \"string filename\" \"{file}\" \"float scale\" [{scale}] \
                      \"bool invert\" [{invert}] {}",
                     Self::mapping(mapping)
                 );
             }
             Texture::Checkerboard { mapping, tex1, tex2 } => {
-                let one = self.texture_parameter(tex1, "tex1", name)?;
-                let two = self.texture_parameter(tex2, "tex2", name)?;
+                let one = param(self, tex1, "tex1")?;
+                let two = param(self, tex2, "tex2")?;
                 let _ = writeln!(
                     self.text,
-                    "Texture \"{name}\" \"spectrum\" \"checkerboard\" \"integer dimension\" [2] {one} {two} {}",
+                    "Texture \"{name}\" \"{kind}\" \"checkerboard\" \"integer dimension\" [2] {one} {two} {}",
                     Self::mapping(mapping)
                 );
             }
             Texture::Scale(a, b) => {
-                let one = self.texture_parameter(a, "tex", name)?;
-                let two = self.texture_parameter(b, "scale", name)?;
-                let _ = writeln!(self.text, "Texture \"{name}\" \"spectrum\" \"scale\" {one} {two}");
+                let one = param(self, a, "tex")?;
+                let two = param(self, b, "scale")?;
+                let _ = writeln!(self.text, "Texture \"{name}\" \"{kind}\" \"scale\" {one} {two}");
             }
             Texture::Mix { tex1, tex2, amount } => {
-                let one = self.texture_parameter(tex1, "tex1", name)?;
-                let two = self.texture_parameter(tex2, "tex2", name)?;
+                let one = param(self, tex1, "tex1")?;
+                let two = param(self, tex2, "tex2")?;
                 // pbrt's mix amount is a float texture: the first channel of ours.
                 let amount = match amount.as_ref() {
                     Texture::Constant(c) => format!("\"float amount\" [{}]", c.x),
                     other => {
-                        self.note("a mix's textured amount is written as a spectrum texture".into());
-                        self.texture_parameter(other, "amount", name)?
+                        if ty == TextureType::Spectrum {
+                            self.note("a mix's textured amount is written as a spectrum texture".into());
+                        }
+                        param(self, other, "amount")?
                     }
                 };
-                let _ = writeln!(self.text, "Texture \"{name}\" \"spectrum\" \"mix\" {one} {two} {amount}");
+                let _ = writeln!(self.text, "Texture \"{name}\" \"{kind}\" \"mix\" {one} {two} {amount}");
             }
         }
         Ok(())
@@ -388,7 +417,11 @@ impl Writer {
                 if mesh.flip_orientation {
                     self.text += "  ReverseOrientation\n";
                 }
-                let _ = writeln!(self.text, "  Shape \"plymesh\" \"string filename\" \"{name}\"");
+                let alpha = match &shape.alpha {
+                    None => String::new(),
+                    Some(mask) => self.alpha_parameter(mask)?,
+                };
+                let _ = writeln!(self.text, "  Shape \"plymesh\" \"string filename\" \"{name}\"{alpha}");
             }
             Geometry::Sphere { center, radius, flip_orientation } => {
                 let _ = writeln!(self.text, "  Translate {}", numbers(center.to_array()));
@@ -400,6 +433,26 @@ impl Writer {
         }
         self.text += "AttributeEnd\n";
         Ok(())
+    }
+}
+
+impl Writer {
+    /// A mesh's alpha as pbrt-v4's `alpha` parameter (with a leading space; empty where the
+    /// mask cuts nothing). pbrt-v4 keeps a hit with probability α, pbrt-v3 only cuts where α is
+    /// 0: a pbrt-v3 constant α is opaque and dropped, a pbrt-v3 texture is noted.
+    fn alpha_parameter(&mut self, mask: &AlphaMask) -> Result<String, OutputError> {
+        let v3 = mask.rule == AlphaRule::ZeroCuts;
+        match mask.texture.constant() {
+            Some(c) if c.x >= 1.0 || (v3 && c.x != 0.0) => return Ok(String::new()),
+            Some(_) => {}
+            None if v3 => self.note(
+                "a pbrt-v3 alpha texture is written as pbrt-v4's, which also lets rays through where α is between 0 and 1"
+                    .into(),
+            ),
+            None => {}
+        }
+        let name = format!("alpha-{}", self.next_file);
+        Ok(format!(" {}", self.typed_texture_parameter(&mask.texture, "alpha", &name, TextureType::Float)?))
     }
 }
 
