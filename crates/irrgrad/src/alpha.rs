@@ -7,7 +7,8 @@
 //! pbrt-v2 and v3 pass a ray where α is exactly 0 (a bilinear lookup is 0 only inside an
 //! all-zero region). pbrt-v4 keeps a hit with probability α: a fractional α lets that share of
 //! the rays through, decided by a number hashed from the ray itself, as pbrt-v4 does, so a ray
-//! meets the same surfaces whichever thread traces it.
+//! meets the same surfaces whichever thread traces it. glTF's MASK keeps a hit where α reaches
+//! the material's cutoff ([`AlphaRule::keeps`]).
 use crate::embree::HitFilter;
 use crate::scene::{AlphaMask, AlphaRule, TriangleMesh};
 use crate::texture::Texture;
@@ -31,11 +32,8 @@ impl AlphaCutout {
     /// and, under its rule, never lets a ray through).
     pub fn new(mask: &AlphaMask, mesh: &TriangleMesh) -> Option<AlphaCutout> {
         if let Some(alpha) = mask.texture.constant().map(|c| c.x) {
-            let solid = match mask.rule {
-                AlphaRule::ZeroCuts => alpha != 0.0,
-                AlphaRule::Stochastic => alpha >= 1.0,
-            };
-            if solid {
+            // Kept whatever the ray's number (the stochastic rule's largest is below 1).
+            if mask.rule.keeps(alpha, || 1.0) {
                 return None;
             }
         }
@@ -63,11 +61,7 @@ impl AlphaCutout {
 
 impl HitFilter for AlphaCutout {
     fn keeps(&self, prim: u32, u: f32, v: f32, origin: Vec3, direction: Vec3) -> bool {
-        let alpha = self.alpha_at(prim, u, v);
-        match self.rule {
-            AlphaRule::ZeroCuts => alpha != 0.0,
-            AlphaRule::Stochastic => alpha >= 1.0 || (alpha > 0.0 && ray_number(origin, direction) < alpha),
-        }
+        self.rule.keeps(self.alpha_at(prim, u, v), || ray_number(origin, direction))
     }
 }
 

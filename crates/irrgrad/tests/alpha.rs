@@ -183,3 +183,105 @@ fn what_is_not_cut_out_is_said() {
         );
     }
 }
+
+/// A 2×2 RGBA PNG (black) whose alpha is `alpha`, row-major from the top row.
+fn rgba_png(alpha: [u8; 4]) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, 2, 2);
+    encoder.set_color(png::ColorType::Rgba);
+    encoder.set_depth(png::BitDepth::Eight);
+    let texels: Vec<u8> = alpha.iter().flat_map(|&a| [0, 0, 0, a]).collect();
+    encoder.write_header().unwrap().write_image_data(&texels).unwrap();
+    bytes
+}
+
+/// A glTF camera at the origin looking down −Z at a black quad [−1, 1]² at z = −5 textured
+/// with `png` (its top-left texel on the quad's top-left quarter) in `mode` with `cutoff`,
+/// before a green emitter at z = −6 that fills the view.
+fn gltf_masked_quad(png: &[u8], mode: &str, cutoff: f32) -> SceneDescription {
+    let mut bin: Vec<u8> = Vec::new();
+    let mut views = Vec::new();
+    let mut view = |bin: &mut Vec<u8>, bytes: &[u8]| {
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        views.push(serde_json::json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
+        bin.extend_from_slice(bytes);
+        views.len() - 1
+    };
+    let floats = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let quad = |z: f32, s: f32| [-s, -s, z, s, -s, z, s, s, z, -s, s, z];
+    let masked = view(&mut bin, &floats(&quad(-5.0, 1.0)));
+    let wall = view(&mut bin, &floats(&quad(-6.0, 10.0)));
+    // glTF's v runs down the image: the top-left vertex (−1, 1) reads (0, 0).
+    let uv = view(&mut bin, &floats(&[0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0]));
+    let indices = view(&mut bin, &[0u16, 1, 2, 0, 2, 3].iter().flat_map(|i| i.to_le_bytes()).collect::<Vec<u8>>());
+    let image = view(&mut bin, png);
+    let position = |v: usize, s: f32| {
+        serde_json::json!({"bufferView": v, "componentType": 5126, "count": 4, "type": "VEC3",
+                           "min": [-s, -s, -6.0], "max": [s, s, -5.0]})
+    };
+    let b64 = {
+        const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut out = String::new();
+        for c in bin.chunks(3) {
+            let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+            (0..4)
+                .for_each(|k| out.push(if k <= c.len() { A[(n >> (18 - 6 * k) & 63) as usize] as char } else { '=' }));
+        }
+        out
+    };
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "buffers": [{"byteLength": bin.len(), "uri": format!("data:application/octet-stream;base64,{b64}")}],
+        "bufferViews": views,
+        "accessors": [
+            position(masked, 1.0), position(wall, 10.0),
+            {"bufferView": uv, "componentType": 5126, "count": 4, "type": "VEC2"},
+            {"bufferView": indices, "componentType": 5123, "count": 6, "type": "SCALAR"},
+        ],
+        "images": [{"bufferView": image, "mimeType": "image/png"}],
+        "textures": [{"source": 0}],
+        "materials": [
+            {"alphaMode": mode, "alphaCutoff": cutoff,
+             "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1], "baseColorTexture": {"index": 0}}},
+            {"emissiveFactor": [0, 1, 0], "pbrMetallicRoughness": {"baseColorFactor": [0, 0, 0, 1]}},
+        ],
+        "meshes": [
+            {"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 2}, "indices": 3, "material": 0}]},
+            {"primitives": [{"attributes": {"POSITION": 1}, "indices": 3, "material": 1}]},
+        ],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.6, "aspectRatio": 1.0, "znear": 0.1}}],
+        "nodes": [{"camera": 0}, {"mesh": 0}, {"mesh": 1}],
+        "scenes": [{"nodes": [0, 1, 2]}],
+    });
+    let bytes = serde_json::to_vec(&doc).unwrap();
+    irrgrad::scene::gltf::parse(&bytes, Path::new("mask.gltf"), &Default::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// glTF's MASK: the quad is there where its base colour texture's alpha reaches the cutoff.
+/// Each quarter's centre shows its texel: α 1 (top left) the black quad, α 0 the green wall
+/// behind, α 100/255 the wall under a cutoff of ½ and the quad under one of 0.3; OPAQUE ignores
+/// α.
+#[test]
+fn gltf_mask_cuts_out_below_the_alpha_cutoff() {
+    let png = rgba_png([255, 0, 0, 100]);
+    // Quarter centres (±½, ±½) at z = −5 seen through a 64² image of half-height tan(0.3)·5.
+    let half = 0.3f32.tan() * 5.0;
+    let px = |x: f32| (32.0 + x / half * 32.0) as usize;
+    let quarters = [(px(-0.5), px(-0.5)), (px(0.5), px(-0.5)), (px(-0.5), px(0.5)), (px(0.5), px(0.5))];
+    let seen = |desc: &SceneDescription| {
+        let mut desc = desc.clone();
+        (desc.film.width, desc.film.height) = (64, 64);
+        let world = world(&desc);
+        let opts =
+            RenderOptions { spp: 1, threads: 2, adaptive: AdaptiveSettings { edge_samples: 0 }, ..Default::default() };
+        let film = DirectIntegrator.render(&world, &opts).expect("render").film;
+        quarters.map(|(x, y)| film.pixels[y * 64 + x].y)
+    };
+    let half_cut = gltf_masked_quad(&png, "MASK", 0.5);
+    assert_eq!(half_cut.shapes.iter().filter(|s| s.alpha.is_some()).count(), 1);
+    assert_eq!(seen(&half_cut), [0.0, 1.0, 1.0, 1.0], "top left, top right, bottom left, bottom right");
+    assert_eq!(seen(&gltf_masked_quad(&png, "MASK", 0.3)), [0.0, 1.0, 1.0, 0.0]);
+    assert_eq!(seen(&gltf_masked_quad(&png, "OPAQUE", 0.5)), [0.0; 4]);
+}

@@ -273,6 +273,8 @@ pub struct EmbeddedImage {
     pub bytes: Arc<[u8]>,
     /// The format as a file extension (`png`, `jpg`), or empty to guess from the bytes.
     pub format_hint: String,
+    /// The texture is the image's alpha channel (linear, grey), not its colour.
+    pub alpha: bool,
 }
 
 /// An area light (`diffuse`) for the shapes that name it.

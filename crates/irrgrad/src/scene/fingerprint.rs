@@ -1,6 +1,6 @@
 //! The fingerprint of a scene description, which binds cache files and cached references to
 //! the scene they were made for.
-use super::{AreaEmission, CameraDesc, Geometry, InstanceDesc, LightDesc, SceneDescription, Shape};
+use super::{AlphaRule, AreaEmission, CameraDesc, Geometry, InstanceDesc, LightDesc, SceneDescription, Shape};
 use glam::Vec3;
 use irrgrad_math::fingerprint::{Fingerprint, Fnv64};
 
@@ -28,7 +28,12 @@ pub fn scene_fingerprint(desc: &SceneDescription) -> u64 {
             h.u64(s.material as u64).of(&s.emission);
             // Only masked shapes add to it (the fingerprints of others stay as they were).
             if let Some(alpha) = &s.alpha {
-                h.str("alpha").of(&alpha.texture).u64(alpha.rule as u64);
+                let rule = match alpha.rule {
+                    AlphaRule::ZeroCuts => -1.0,
+                    AlphaRule::Stochastic => -2.0,
+                    AlphaRule::Cutoff(c) => c,
+                };
+                h.str("alpha").of(&alpha.texture).f32(rule);
             }
         }
     };

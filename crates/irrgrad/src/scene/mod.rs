@@ -357,13 +357,39 @@ pub struct AlphaMask {
     pub rule: AlphaRule,
 }
 
+impl AlphaMask {
+    /// Whether no hit is ever kept: a constant α that every rule passes (0, or below a cutoff).
+    pub fn keeps_nothing(&self) -> bool {
+        let Some(alpha) = self.texture.constant().map(|c| c.x) else { return false };
+        match self.rule {
+            AlphaRule::Cutoff(cut) => alpha < cut,
+            // pbrt's rules both pass every ray where α is 0 (and only there for sure).
+            AlphaRule::ZeroCuts | AlphaRule::Stochastic => alpha <= 0.0,
+        }
+    }
+}
+
 /// What a ray does where α is below 1.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum AlphaRule {
     /// Passes where α is exactly 0 (pbrt-v2/v3).
     ZeroCuts,
     /// Meets the surface with probability α, decided by a hash of the ray (pbrt-v4).
     Stochastic,
+    /// Meets the surface where α reaches the cutoff (glTF's `alphaMode` MASK).
+    Cutoff(f32),
+}
+
+impl AlphaRule {
+    /// Whether a hit where the mask reads `alpha` counts; `ray` is the ray's number in [0, 1)
+    /// (`crate::alpha::ray_number`), asked only by the stochastic rule.
+    pub fn keeps(&self, alpha: f32, ray: impl FnOnce() -> f32) -> bool {
+        match *self {
+            AlphaRule::ZeroCuts => alpha != 0.0,
+            AlphaRule::Stochastic => alpha >= 1.0 || (alpha > 0.0 && ray() < alpha),
+            AlphaRule::Cutoff(c) => alpha >= c,
+        }
+    }
 }
 
 impl Shape {

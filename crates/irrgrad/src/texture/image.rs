@@ -182,13 +182,21 @@ impl Image {
     }
 }
 
-/// PNG, JPEG, TGA and HDR through the `image` crate: integer images are decoded by `encoding`.
-/// The format comes from the file's magic bytes, else its extension (TGA has no magic).
-fn decode_with_image(bytes: &[u8], ext: &str, encoding: Encoding) -> Result<Image, String> {
-    decode_within(bytes, ext, encoding, MAX_TEXELS)
+impl Image {
+    /// The alpha channel of an image held in memory ([`Image::decode`]'s formats), linear, as
+    /// grey texels: what a glTF material's `alphaMode` reads. An image without alpha is 1
+    /// everywhere.
+    pub fn decode_alpha(bytes: &[u8], format_hint: &str, max_texels: u64) -> Result<Image, String> {
+        let img = open_within(bytes, format_hint, max_texels)?;
+        let (w, h) = (img.width(), img.height());
+        let alpha: Vec<Vec3> = img.to_rgba32f().pixels().map(|p| Vec3::splat(p[3])).collect();
+        Image::new(w, h, alpha).ok_or_else(|| "the image is empty".to_string())
+    }
 }
 
-fn decode_within(bytes: &[u8], ext: &str, encoding: Encoding, max_texels: u64) -> Result<Image, String> {
+/// Decodes `bytes` with the `image` crate: the format from the magic bytes, else `ext`; at most
+/// `max_texels` texels.
+fn open_within(bytes: &[u8], ext: &str, max_texels: u64) -> Result<image::DynamicImage, String> {
     use image::ImageDecoder;
     let mut reader =
         image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| e.to_string())?;
@@ -198,7 +206,18 @@ fn decode_within(bytes: &[u8], ext: &str, encoding: Encoding, max_texels: u64) -
     let decoder = reader.into_decoder().map_err(|e| e.to_string())?;
     let (w, h) = decoder.dimensions();
     checked_size_within(w as u64, h as u64, max_texels)?;
-    let img = image::DynamicImage::from_decoder(decoder).map_err(|e| e.to_string())?;
+    image::DynamicImage::from_decoder(decoder).map_err(|e| e.to_string())
+}
+
+/// PNG, JPEG, TGA and HDR through the `image` crate: integer images are decoded by `encoding`.
+/// The format comes from the file's magic bytes, else its extension (TGA has no magic).
+fn decode_with_image(bytes: &[u8], ext: &str, encoding: Encoding) -> Result<Image, String> {
+    decode_within(bytes, ext, encoding, MAX_TEXELS)
+}
+
+fn decode_within(bytes: &[u8], ext: &str, encoding: Encoding, max_texels: u64) -> Result<Image, String> {
+    let img = open_within(bytes, ext, max_texels)?;
+    let (w, h) = (img.width(), img.height());
     let texels: Vec<Vec3> = match img.color() {
         image::ColorType::Rgb32F | image::ColorType::Rgba32F => {
             img.to_rgb32f().pixels().map(|p| Vec3::new(p[0], p[1], p[2])).collect()

@@ -204,7 +204,7 @@ impl SceneBuilder {
         if self.v4 {
             let scene = &mut self.scene;
             for shape in scene.shapes.iter_mut().chain(scene.objects.iter_mut().flat_map(|o| o.shapes.iter_mut())) {
-                if let Some(alpha) = &mut shape.alpha {
+                if let Some(alpha) = shape.alpha.as_mut().filter(|a| a.rule == AlphaRule::ZeroCuts) {
                     alpha.rule = AlphaRule::Stochastic;
                 }
             }
@@ -437,6 +437,7 @@ mod tests {
             key: "images[0]".into(),
             bytes: Arc::from(png.as_slice()),
             format_hint: "png".into(),
+            alpha: false,
         };
         let mut b = builder();
         for name in ["a", "b"] {

@@ -23,7 +23,9 @@ impl SceneBuilder {
         let err = |m: String| syntax(&e.location, m);
         use Want::*;
         let spec: &[(&str, Want)] = match kind {
-            "mesh" if bulk.is_some() => &[("facenormals", Bool), ("creaseangle", Num)],
+            "mesh" if bulk.is_some() => {
+                &[("facenormals", Bool), ("creaseangle", Num), ("alpha", Any), ("alphacutoff", Num)]
+            }
             "trianglemesh" | "loopsubdiv" | "bilinearmesh" => &[
                 ("P", Nums),
                 ("indices", Nums),
@@ -56,9 +58,9 @@ impl SceneBuilder {
             }
         };
         params::check(p, spec, &what, &loc, &mut self.scene.warnings).map_err(err)?;
-        // An alpha of 1 everywhere is the opaque surface; 0 everywhere is no surface at all.
+        // An alpha that keeps every hit is the opaque surface; one that keeps none, no surface.
         let alpha = self.alpha_mask(p, e.area_light.is_some(), &loc, &what);
-        if alpha.as_ref().is_some_and(|a| a.texture.constant().is_some_and(|c| c.x <= 0.0)) {
+        if alpha.as_ref().is_some_and(AlphaMask::keeps_nothing) {
             return Ok(());
         }
         if p.located("shadowalpha").is_some() && p.peek_numbers("shadowalpha") != Some(&[1.0][..]) {
@@ -168,14 +170,24 @@ impl SceneBuilder {
         self.place(&e, geometry, alpha, &loc, &what)
     }
 
-    /// The shape's `"alpha"` (a float or a float texture) as a mask; `None` where it is 1
-    /// everywhere, or on an area light (warned: its emitter stays opaque and visible). The
-    /// rule is pbrt-v2/v3's until `finish` knows the file is pbrt-v4.
+    /// The shape's `"alpha"` (a float or a float texture) as a mask; `None` where it keeps
+    /// every hit, or on an area light (warned: its emitter stays opaque and visible). With
+    /// `"alphacutoff"` (glTF's MASK) a hit counts where α reaches it; otherwise the rule is
+    /// pbrt-v2/v3's until `finish` knows the file is pbrt-v4.
     fn alpha_mask(&mut self, p: &ParamSet, emits: bool, loc: &str, what: &str) -> Option<AlphaMask> {
         p.get("alpha")?;
         let mut cx = self.cx(loc);
         let texture = texture_param(p, "alpha", &mut cx)?;
-        if texture.constant().is_some_and(|c| c.x >= 1.0) {
+        let rule = match p.float("alphacutoff") {
+            Some(c) => AlphaRule::Cutoff(c as f32),
+            None => AlphaRule::ZeroCuts,
+        };
+        // pbrt's constant α below 1 is kept until its version is known.
+        let solid = match rule {
+            AlphaRule::Cutoff(_) => texture.constant().is_some_and(|c| rule.keeps(c.x, || 0.0)),
+            _ => texture.constant().is_some_and(|c| c.x >= 1.0),
+        };
+        if solid {
             return None;
         }
         if emits {
@@ -185,7 +197,7 @@ impl SceneBuilder {
             );
             return None;
         }
-        Some(AlphaMask { texture, rule: AlphaRule::ZeroCuts })
+        Some(AlphaMask { texture, rule })
     }
 
     /// A built shape with its material and emission, into its object or the world; zero area

@@ -127,13 +127,18 @@ impl SceneBuilder {
         UvMapping { su: f("uscale", 1.0), sv: f("vscale", 1.0), du: f("udelta", 0.0), dv: f("vdelta", 0.0) }
     }
 
-    /// Decodes an embedded image once per (key, encoding); later textures share it.
+    /// Decodes an embedded image once per (key, encoding), or its alpha channel once per key;
+    /// later textures share it.
     fn embedded_image(&mut self, e: &EmbeddedImage, encoding: crate::texture::Encoding) -> Result<Arc<Image>, String> {
-        let key = (std::path::PathBuf::from(format!("embedded:{}", e.key)), format!("{encoding:?}"));
+        let decoding = if e.alpha { "alpha".to_string() } else { format!("{encoding:?}") };
+        let key = (std::path::PathBuf::from(format!("embedded:{}", e.key)), decoding);
         if let Some(img) = self.images.get(&key) {
             return Ok(img.clone());
         }
-        let img = Arc::new(Image::decode(&e.bytes, &e.format_hint, encoding, self.max_texels)?);
+        let img = Arc::new(match e.alpha {
+            true => Image::decode_alpha(&e.bytes, &e.format_hint, self.max_texels)?,
+            false => Image::decode(&e.bytes, &e.format_hint, encoding, self.max_texels)?,
+        });
         self.images.insert(key, img.clone());
         Ok(img)
     }

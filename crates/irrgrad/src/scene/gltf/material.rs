@@ -25,10 +25,22 @@ use std::sync::Arc;
 
 /// What one glTF material became: the builder's material and, when it glows, the area light
 /// of the primitives that use it.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 pub(super) struct Converted {
     pub material: MaterialId,
     pub area_light: Option<AreaLightId>,
+    /// `alphaMode` MASK: the alpha the primitives' shapes are cut out by.
+    pub alpha: Option<AlphaCut>,
+}
+
+/// A MASK material's alpha (spec §3.9.4): the base colour's alpha, the base colour texture's
+/// alpha channel times the factor's, kept where it reaches `cutoff`.
+#[derive(Clone)]
+pub(super) struct AlphaCut {
+    /// The builder's texture of α, or `None` for the factor alone.
+    pub texture: Option<String>,
+    pub factor: f32,
+    pub cutoff: f32,
 }
 
 /// Translates materials into material, texture and area-light entities, and the images they
@@ -126,7 +138,7 @@ impl<'a> Materials<'a> {
         };
         let file = self.path.display().to_string();
         let pbr = &m.pbr_metallic_roughness;
-        let [r, g, b, _alpha] = pbr.base_color_factor.0;
+        let [r, g, b, alpha_factor] = pbr.base_color_factor.0;
         let base_factor = self.unit(Vec3::new(r, g, b), &format!("{at}.pbrMetallicRoughness.baseColorFactor"), out)?;
         let metallic = self.unit1(pbr.metallic_factor.0, &format!("{at}.pbrMetallicRoughness.metallicFactor"), out)?;
         let roughness =
@@ -189,17 +201,32 @@ impl<'a> Materials<'a> {
         if m.occlusion_texture.is_some() {
             out.once("occlusion", format!("{file}: {named}: occlusionTexture ignored (occlusion is path traced)"));
         }
-        match m.alpha_mode {
-            json::validation::Checked::Valid(json::material::AlphaMode::Mask) => out.once(
-                "alpha-mask",
-                format!("{file}: {named}: alphaMode MASK rendered opaque (no alpha cut-outs; further ones not listed)"),
-            ),
-            json::validation::Checked::Valid(json::material::AlphaMode::Blend) => out.once(
-                "alpha-blend",
-                format!("{file}: {named}: alphaMode BLEND rendered opaque (no transparency; further ones not listed)"),
-            ),
-            _ => {}
-        }
+        let alpha_cut = match m.alpha_mode {
+            json::validation::Checked::Valid(json::material::AlphaMode::Mask) => {
+                let cutoff = m.alpha_cutoff.map_or(0.5, |c| c.0);
+                if !cutoff.is_finite() || cutoff < 0.0 {
+                    return Err(self.err(format!("{at}.alphaCutoff"), format!("{cutoff} must be at least 0")));
+                }
+                let factor = self.unit1(alpha_factor, &format!("{at}.pbrMetallicRoughness.baseColorFactor"), out)?;
+                let texture = match &pbr.base_color_texture {
+                    Some(info) => {
+                        Some(self.alpha_texture(info, &format!("{at}.pbrMetallicRoughness.baseColorTexture"), out)?)
+                    }
+                    None => None,
+                };
+                Some(AlphaCut { texture, factor, cutoff })
+            }
+            json::validation::Checked::Valid(json::material::AlphaMode::Blend) => {
+                out.once(
+                    "alpha-blend",
+                    format!(
+                        "{file}: {named}: alphaMode BLEND rendered opaque (no transparency; further ones not listed)"
+                    ),
+                );
+                None
+            }
+            _ => None,
+        };
         let ext = m.extensions.as_ref();
         let ior = ext.and_then(|e| e.ior.as_ref()).map_or(1.5, |i| i.ior.0);
         if !(ior.is_finite() && ior >= 1.0) {
@@ -309,7 +336,7 @@ impl<'a> Materials<'a> {
         } else {
             None
         };
-        Ok(Converted { material, area_light })
+        Ok(Converted { material, area_light, alpha: alpha_cut })
     }
 
     /// A colour factor that must lie in [0, 1]: negative or non-finite is an error, above 1
@@ -359,15 +386,24 @@ impl<'a> Materials<'a> {
                 out.once("wrap", format!("{file}: textures[{t}]: wrap modes other than REPEAT read as REPEAT"));
             }
         }
-        self.image(texture.source.value(), encoding, out)
+        self.image(texture.source.value(), encoding, false, out)
     }
 
-    /// Image `index` as an `imagemap` texture entity, added once per encoding: its bytes (from
-    /// a file, a data URI or a buffer view) embedded, for the builder to decode once.
-    fn image(&mut self, index: usize, encoding: Encoding, out: &mut Emit) -> Result<String, GltfError> {
+    /// The alpha channel of texture `info`'s image as a texture (its name), for a MASK material.
+    fn alpha_texture(&mut self, info: &json::texture::Info, at: &str, out: &mut Emit) -> Result<String, GltfError> {
+        let t = info.index.value();
+        let texture =
+            self.root.textures.get(t).ok_or_else(|| self.err(at.into(), format!("textures[{t}] does not exist")))?;
+        self.image(texture.source.value(), Encoding::Linear, true, out)
+    }
+
+    /// Image `index` as an `imagemap` texture entity, added once per encoding (or, with
+    /// `alpha`, its alpha channel): its bytes (from a file, a data URI or a buffer view)
+    /// embedded, for the builder to decode once.
+    fn image(&mut self, index: usize, encoding: Encoding, alpha: bool, out: &mut Emit) -> Result<String, GltfError> {
         let spelled = if encoding == Encoding::Srgb { "sRGB" } else { "linear" };
         let key = format!("images[{index}]");
-        let name = format!("{key} {spelled}");
+        let name = if alpha { format!("{key} alpha") } else { format!("{key} {spelled}") };
         if self.added.contains(&name) {
             return Ok(name);
         }
@@ -402,7 +438,7 @@ impl<'a> Materials<'a> {
             class: "imagemap".into(),
             grey: false,
             params: ParamSet::new(vec![self.text("string", "encoding", spelled, &format!("{at}.mimeType"))]),
-            embedded: Some(EmbeddedImage { key: key.clone(), bytes, format_hint: hint }),
+            embedded: Some(EmbeddedImage { key: key.clone(), bytes, format_hint: hint, alpha }),
             location: self.location.clone(),
         };
         out.builder.texture(e).map_err(|e| {

@@ -449,7 +449,35 @@ impl<'a> Walker<'a> {
             location: self.location.clone(),
             spelling: format!("{at}.attributes"),
         };
-        let mut e = ShapeEntity::new("mesh", ParamSet::new(vec![facenormals]), self.location.clone());
+        let mut params = vec![facenormals];
+        if let Some(cut) = &used.alpha {
+            // The shape's `alpha` and the cutoff it keeps: the texture's α·factor ≥ cutoff is
+            // α ≥ cutoff / factor (a factor of 0 leaves α = 0, nothing kept).
+            let spelled = format!("materials of {at}");
+            let param = |ty: &str, name: &str, value: f64| LocatedParam {
+                param: Param { ty: ty.into(), name: name.into(), value: ParamValue::Numbers(vec![value]) },
+                location: self.location.clone(),
+                spelling: spelled.clone(),
+            };
+            match &cut.texture {
+                Some(t) if cut.factor > 0.0 => {
+                    params.push(LocatedParam {
+                        param: Param {
+                            ty: "texture".into(),
+                            name: "alpha".into(),
+                            value: ParamValue::Strings(vec![t.clone()]),
+                        },
+                        ..param("float", "alpha", 0.0)
+                    });
+                    params.push(param("float", "alphacutoff", (cut.cutoff / cut.factor) as f64));
+                }
+                _ => {
+                    params.push(param("float", "alpha", if cut.texture.is_some() { 0.0 } else { cut.factor as f64 }));
+                    params.push(param("float", "alphacutoff", cut.cutoff as f64));
+                }
+            }
+        }
+        let mut e = ShapeEntity::new("mesh", ParamSet::new(params), self.location.clone());
         e.world_from_object = world_from_object;
         e.material = MaterialRef::Id(used.material);
         e.area_light = used.area_light;
@@ -697,8 +725,8 @@ impl<'a> Walker<'a> {
 
     /// What glTF material `index` became (translated on first use).
     fn material(&mut self, index: Option<usize>) -> Result<material::Converted, GltfError> {
-        if let Some(&done) = self.converted.get(&index) {
-            return Ok(done);
+        if let Some(done) = self.converted.get(&index) {
+            return Ok(done.clone());
         }
         let c = match index {
             Some(i) => {
@@ -711,7 +739,7 @@ impl<'a> Walker<'a> {
             }
             None => self.materials.default_material(&mut self.out)?,
         };
-        self.converted.insert(index, c);
+        self.converted.insert(index, c.clone());
         Ok(c)
     }
 

@@ -438,18 +438,25 @@ impl Writer {
 
 impl Writer {
     /// A mesh's alpha as pbrt-v4's `alpha` parameter (with a leading space; empty where the
-    /// mask cuts nothing). pbrt-v4 keeps a hit with probability α, pbrt-v3 only cuts where α is
-    /// 0: a pbrt-v3 constant α is opaque and dropped, a pbrt-v3 texture is noted.
+    /// mask cuts nothing). pbrt-v4 keeps a hit with probability α; pbrt-v3 only cuts where α is
+    /// 0 and glTF below its cutoff: a constant α those keep is dropped, their textures noted.
     fn alpha_parameter(&mut self, mask: &AlphaMask) -> Result<String, OutputError> {
-        let v3 = mask.rule == AlphaRule::ZeroCuts;
-        match mask.texture.constant() {
-            Some(c) if c.x >= 1.0 || (v3 && c.x != 0.0) => return Ok(String::new()),
-            Some(_) => {}
-            None if v3 => self.note(
-                "a pbrt-v3 alpha texture is written as pbrt-v4's, which also lets rays through where α is between 0 and 1"
-                    .into(),
-            ),
-            None => {}
+        if let Some(c) = mask.texture.constant() {
+            if mask.rule.keeps(c.x, || 1.0) {
+                return Ok(String::new());
+            }
+        } else {
+            match mask.rule {
+                AlphaRule::Stochastic => {}
+                AlphaRule::ZeroCuts => self.note(
+                    "a pbrt-v3 alpha texture is written as pbrt-v4's, which also lets rays through where α is between 0 and 1"
+                        .into(),
+                ),
+                AlphaRule::Cutoff(_) => self.note(
+                    "a glTF alpha cutoff is written as pbrt-v4's alpha, which lets rays through in proportion to α instead"
+                        .into(),
+                ),
+            }
         }
         let name = format!("alpha-{}", self.next_file);
         Ok(format!(" {}", self.typed_texture_parameter(&mask.texture, "alpha", &name, TextureType::Float)?))
