@@ -116,6 +116,13 @@ fn check_rays(desc: &SceneDescription, z_quad: f32) {
         let shadowed = tracer.occluded(r.origin, r.direction, 2.5);
         assert_eq!(shadowed, solid(*p), "({p}): a shadow ray through the quad");
     }
+    // Shadow rays in packets of four, as next-event estimation traces several lights' rays.
+    for (p, r) in points.chunks(4).zip(rays.chunks(4)) {
+        let segments: Vec<(Vec3, Vec3, f32)> = r.iter().map(|r| (r.origin, r.direction, 2.5)).collect();
+        let shadowed = tracer.occluded4(&segments);
+        let expected: Vec<bool> = p.iter().map(|&p| solid(p)).collect();
+        assert_eq!(&shadowed[..], &expected[..], "{p:?}: a packet of shadow rays through the quad");
+    }
 }
 
 #[test]

@@ -28,8 +28,8 @@ pub const MAX_TRIANGLES: u64 = 1 << 24;
 /// Why a mesh was not subdivided.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum SubdivisionError {
-    #[error("{control} triangles at {levels} levels would make more than {MAX_TRIANGLES} triangles")]
-    TooLarge { control: usize, levels: u32 },
+    #[error("{control} triangles at {levels} levels would make more than {max} triangles")]
+    TooLarge { control: usize, levels: u32, max: u64 },
     #[error("the control mesh is not a consistently wound manifold ({0})")]
     NotManifold(&'static str),
 }
@@ -294,14 +294,16 @@ fn limit_normal(v: Vec3, ring: &[Vec3], boundary: bool, facing: Vec3) -> Vec3 {
 }
 
 /// `mesh` subdivided `levels` times by Loop's rules, its vertices at their limit positions with
-/// the limit normals (module doc). Triangles that repeat a vertex are dropped first; the
-/// file's normals and texture coordinates are not carried through (as in pbrt).
-pub fn loop_subdivide(mesh: &TriangleMesh, levels: u32) -> Result<TriangleMesh, SubdivisionError> {
+/// the limit normals (module doc), into at most `max_triangles` triangles ([`MAX_TRIANGLES`]
+/// for scenes). Triangles that repeat a vertex are dropped first; the file's normals and
+/// texture coordinates are not carried through (as in pbrt).
+pub fn loop_subdivide(mesh: &TriangleMesh, levels: u32, max_triangles: u64) -> Result<TriangleMesh, SubdivisionError> {
     let indices: Vec<[u32; 3]> =
         mesh.indices.iter().copied().filter(|t| t[0] != t[1] && t[1] != t[2] && t[2] != t[0]).collect();
-    // 4^12 = 2^24: past 20 levels any triangle is too many, and below it the product fits.
-    if !indices.is_empty() && (levels > 20 || indices.len() as u128 * 4u128.pow(levels) > MAX_TRIANGLES as u128) {
-        return Err(SubdivisionError::TooLarge { control: indices.len(), levels });
+    // 4^20 > 2^24 ≥ max: past 20 levels any triangle is too many, and below it the product fits.
+    let max = max_triangles.min(MAX_TRIANGLES);
+    if !indices.is_empty() && (levels > 20 || indices.len() as u128 * 4u128.pow(levels) > max as u128) {
+        return Err(SubdivisionError::TooLarge { control: indices.len(), levels, max });
     }
     // The control mesh's fans are checked once: refinement keeps a manifold a manifold.
     let mut level = Level::of(mesh.positions.clone(), indices)?;
@@ -355,7 +357,7 @@ mod tests {
     #[test]
     fn each_level_splits_every_triangle_in_four_and_keeps_a_closed_mesh_closed() {
         for levels in 0..4 {
-            let m = loop_subdivide(&octahedron(), levels).unwrap();
+            let m = loop_subdivide(&octahedron(), levels, MAX_TRIANGLES).unwrap();
             assert_eq!(m.indices.len(), 8 << (2 * levels));
             // Euler: V − E + F = 2 for a closed genus-0 mesh, E = 3F/2.
             assert_eq!(m.positions.len() as i64 - 3 * m.indices.len() as i64 / 2 + m.indices.len() as i64, 2);
@@ -429,7 +431,7 @@ mod tests {
         for (name, mesh) in
             [("octahedron", octahedron()), ("lumpy box", lumpy_box()), ("open box", open_box()), ("hill", hill())]
         {
-            let at = |levels| loop_subdivide(&mesh, levels).unwrap();
+            let at = |levels| loop_subdivide(&mesh, levels, MAX_TRIANGLES).unwrap();
             let boundary = stars(&mesh.positions, &Edges::of(&mesh.indices).unwrap().edges).unwrap();
             let (coarse, finest) = (at(0), at(5));
             let angle = |a: Vec3, b: Vec3| a.dot(b).clamp(-1.0, 1.0).acos().to_degrees();
@@ -458,7 +460,7 @@ mod tests {
             }
         }
         // The octahedron's corners: χ = 1/8 for valence 4, so half way to the centre, facing out.
-        let m = loop_subdivide(&octahedron(), 2).unwrap();
+        let m = loop_subdivide(&octahedron(), 2, MAX_TRIANGLES).unwrap();
         for (v, axis) in [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z].into_iter().enumerate() {
             assert!((m.positions[v] - 0.5 * axis).length() < 1e-6);
             assert!(m.normals.as_ref().unwrap()[v].dot(axis) > 1.0 - 1e-6);
@@ -470,12 +472,12 @@ mod tests {
     /// triangles around it for the lumpy box.
     #[test]
     fn limit_normals_face_the_winding_side() {
-        let m = loop_subdivide(&octahedron(), 3).unwrap();
+        let m = loop_subdivide(&octahedron(), 3, MAX_TRIANGLES).unwrap();
         for (p, n) in m.positions.iter().zip(m.normals.as_ref().unwrap()) {
             assert!((n.length() - 1.0).abs() < 1e-5);
             assert!(n.dot(p.normalize()) > 0.9, "normal {n} at {p}");
         }
-        let m = loop_subdivide(&lumpy_box(), 2).unwrap();
+        let m = loop_subdivide(&lumpy_box(), 2, MAX_TRIANGLES).unwrap();
         let normals = m.normals.as_ref().unwrap();
         for t in &m.indices {
             let [a, b, c] = t.map(|i| m.positions[i as usize]);
@@ -496,7 +498,7 @@ mod tests {
             indices.push([v, v + 1, v + 4]);
             indices.push([v, v + 4, v + 3]);
         }
-        let m = loop_subdivide(&TriangleMesh { positions, indices, ..Default::default() }, 2).unwrap();
+        let m = loop_subdivide(&TriangleMesh { positions, indices, ..Default::default() }, 2, MAX_TRIANGLES).unwrap();
         for (p, n) in m.positions.iter().zip(m.normals.as_ref().unwrap()) {
             assert!(p.z.abs() < 1e-6);
             assert!((n.z - 1.0).abs() < 1e-5, "normal {n} at {p}");
@@ -513,25 +515,31 @@ mod tests {
         let positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
         let flipped =
             TriangleMesh { positions: positions.clone(), indices: vec![[0, 1, 2], [0, 1, 3]], ..Default::default() };
-        assert!(matches!(loop_subdivide(&flipped, 1), Err(SubdivisionError::NotManifold(_))));
+        assert!(matches!(loop_subdivide(&flipped, 1, MAX_TRIANGLES), Err(SubdivisionError::NotManifold(_))));
         // Three triangles on one edge.
         let mut p3 = positions.clone();
         p3.push(Vec3::Z);
         let fin = TriangleMesh { positions: p3, indices: vec![[0, 1, 2], [1, 0, 3], [1, 0, 4]], ..Default::default() };
-        assert!(matches!(loop_subdivide(&fin, 1), Err(SubdivisionError::NotManifold(_))));
+        assert!(matches!(loop_subdivide(&fin, 1, MAX_TRIANGLES), Err(SubdivisionError::NotManifold(_))));
         // Two fans touching at one vertex (a bow tie).
         let bow = vec![Vec3::ZERO, Vec3::X, Vec3::Y, -Vec3::X, -Vec3::Y];
         let tie = TriangleMesh { positions: bow, indices: vec![[0, 1, 2], [0, 3, 4]], ..Default::default() };
-        assert!(matches!(loop_subdivide(&tie, 1), Err(SubdivisionError::NotManifold(_))));
+        assert!(matches!(loop_subdivide(&tie, 1, MAX_TRIANGLES), Err(SubdivisionError::NotManifold(_))));
         // Too many triangles.
-        assert!(matches!(loop_subdivide(&octahedron(), 11), Err(SubdivisionError::TooLarge { .. })));
-        assert!(matches!(loop_subdivide(&octahedron(), u32::MAX), Err(SubdivisionError::TooLarge { .. })));
+        assert!(matches!(loop_subdivide(&octahedron(), 11, MAX_TRIANGLES), Err(SubdivisionError::TooLarge { .. })));
+        assert!(matches!(
+            loop_subdivide(&octahedron(), u32::MAX, MAX_TRIANGLES),
+            Err(SubdivisionError::TooLarge { .. })
+        ));
+        // A smaller budget (the fuzzing entry point's) holds too: 8 · 4³ = 512 triangles.
+        assert!(matches!(loop_subdivide(&octahedron(), 3, 511), Err(SubdivisionError::TooLarge { max: 511, .. })));
+        assert_eq!(loop_subdivide(&octahedron(), 3, 512).unwrap().indices.len(), 512);
     }
 
     #[test]
     fn a_triangle_that_repeats_a_vertex_is_dropped() {
         let mut m = octahedron();
         m.indices.push([0, 0, 1]);
-        assert_eq!(loop_subdivide(&m, 1).unwrap().indices.len(), 32);
+        assert_eq!(loop_subdivide(&m, 1, MAX_TRIANGLES).unwrap().indices.len(), 32);
     }
 }

@@ -59,11 +59,19 @@ pub struct BuildOptions {
     pub normals: super::normals::NormalOptions,
     /// The most texels an embedded image may decode to.
     pub max_texels: u64,
+    /// The most triangles a `loopsubdiv` shape may subdivide into (less for fuzzing: a few
+    /// bytes may ask for millions).
+    pub max_subdivided_triangles: u64,
 }
 
 impl Default for BuildOptions {
     fn default() -> BuildOptions {
-        BuildOptions { files: true, normals: Default::default(), max_texels: crate::texture::image::MAX_TEXELS }
+        BuildOptions {
+            files: true,
+            normals: Default::default(),
+            max_texels: crate::texture::image::MAX_TEXELS,
+            max_subdivided_triangles: crate::scene::subdivision::MAX_TRIANGLES,
+        }
     }
 }
 
@@ -88,6 +96,7 @@ pub struct SceneBuilder {
     gaussian_default_radius: (bool, bool),
     files: bool,
     max_texels: u64,
+    max_subdivided_triangles: u64,
     /// Objects begun, by [`ObjectId`]: `Some` while open.
     open_objects: Vec<Option<ObjectDesc>>,
     /// Where each ended object sits in `SceneDescription::objects`.
@@ -164,6 +173,7 @@ impl SceneBuilder {
             gaussian_default_radius: (false, false),
             files: options.files,
             max_texels: options.max_texels,
+            max_subdivided_triangles: options.max_subdivided_triangles,
             open_objects: Vec::new(),
             placed_objects: Vec::new(),
             area_lights: Vec::new(),

@@ -263,7 +263,7 @@ impl SceneBuilder {
                 .warnings
                 .push(format!("{loc}: loopsubdiv: \"N\" and \"uv\" are not carried through subdivision, ignored"));
         }
-        match subdivision::loop_subdivide(&mesh, levels as u32) {
+        match subdivision::loop_subdivide(&mesh, levels as u32, self.max_subdivided_triangles) {
             Ok(refined) => Ok(refined),
             Err(e @ SubdivisionError::TooLarge { .. }) => Err(format!("loopsubdiv: {e}; lower \"levels\"")),
             Err(e @ SubdivisionError::NotManifold(_)) => {

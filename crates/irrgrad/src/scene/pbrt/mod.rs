@@ -55,10 +55,17 @@ pub fn parse_bytes(bytes: &[u8], source: &Path) -> Result<SceneDescription, Scen
 }
 
 /// Parses scene bytes without touching any file: `Include`, `Import` and `plymesh` are errors
-/// (the fuzzing entry point).
+/// (the fuzzing entry point), and a `loopsubdiv` may make at most [`FUZZ_SUBDIVIDED_TRIANGLES`].
 pub fn parse_bytes_no_files(bytes: &[u8], source: &Path) -> Result<SceneDescription, SceneError> {
-    parse_with(bytes, source, false, &Default::default())
+    let options =
+        BuildOptions { files: false, max_subdivided_triangles: FUZZ_SUBDIVIDED_TRIANGLES, ..Default::default() };
+    parse_options(bytes, source, options)
 }
+
+/// The triangles a subdivided shape may have under [`parse_bytes_no_files`]: a 400-byte input
+/// asking for 8 levels of an octahedron (half a million triangles) took 4 s in the fuzzer's
+/// instrumented build, where libFuzzer allows 1 s.
+pub const FUZZ_SUBDIVIDED_TRIANGLES: u64 = 1 << 16;
 
 /// Every directive name of pbrt v2, v3 and v4 (read or skipped), for format detection.
 const DIRECTIVES: &[&str] = &[
@@ -134,7 +141,11 @@ fn parse_with(
     files: bool,
     normals: &super::normals::NormalOptions,
 ) -> Result<SceneDescription, SceneError> {
-    let mut l = Loader::new(source, BuildOptions { files, normals: *normals, ..Default::default() });
+    parse_options(bytes, source, BuildOptions { files, normals: *normals, ..Default::default() })
+}
+
+fn parse_options(bytes: &[u8], source: &Path, options: BuildOptions) -> Result<SceneDescription, SceneError> {
+    let mut l = Loader::new(source, options);
     l.parse_file(bytes, source, 0)?;
     if let Some(open) = l.attr_stack.iter().find(|s| !s.object) {
         return Err(SceneError::Syntax {
