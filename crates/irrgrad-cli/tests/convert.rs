@@ -179,19 +179,13 @@ fn the_film_clamp_converts() {
 /// cut-outs (α is 0 or 1 here, where pbrt-v3's and pbrt-v4's rules agree).
 #[test]
 fn alpha_cut_outs_convert() {
-    let masked = r#"LookAt 0 0 3  0 0 0  0 1 0
-Camera "perspective" "float fov" [30]
-Film "image" "integer xresolution" [24] "integer yresolution" [24]
-Sampler "stratified" "integer pixelsamples" [4]
-WorldBegin
-Texture "cells" "float" "checkerboard" "float uscale" [4] "float vscale" [4] "float tex1" [1] "float tex2" [0]
-AttributeBegin
-  AreaLightSource "diffuse" "rgb L" [1 1 1] "bool twosided" true
-  Shape "trianglemesh" "point P" [-10 -10 -1  10 -10 -1  10 10 -1  -10 10 -1] "integer indices" [0 1 2 0 2 3]
-AttributeEnd
-Material "matte" "rgb Kd" [0.5 0.5 0.5]
-Shape "trianglemesh" "point P" [-1 -1 0  1 -1 0  1 1 0  -1 1 0] "integer indices" [0 1 2 0 2 3] "float uv" [0 0 1 0 1 1 0 1] "texture alpha" "cells"
-"#;
+    let film = "Film \"image\" \"integer xresolution\" [24] \"integer yresolution\" [24]\nSampler \"stratified\" \"integer pixelsamples\" [4]";
+    let masked = &common::masked_quad_scene(
+        film,
+        "Material \"matte\" \"rgb Kd\" [0.5 0.5 0.5]",
+        "\"texture alpha\" \"cells\"",
+        false,
+    );
     let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("masked.pbrt");
     std::fs::write(&scene, masked).unwrap();

@@ -1,8 +1,8 @@
 //! Alpha cut-outs (`irrgrad::alpha`): a quad masked by a 4×4 checkerboard in front of a
 //! glowing wall. The camera sees the wall exactly through the cells whose α is 0, rays traced
 //! alone, in packets of sixteen and through an instance meet the quad only where α is 1, and
-//! shadow rays pass where it is 0; under pbrt-v4's rule a constant α of ¼ lets ¾ of the
-//! camera rays through.
+//! shadow rays (alone and four at a time) pass where it is 0; under pbrt-v4's rule a constant α
+//! of ¼ lets ¾ of the camera rays through; glTF's MASK cuts out below its alpha cutoff.
 mod common;
 use common::*;
 use glam::{Vec2, Vec3};
@@ -14,37 +14,12 @@ use std::path::Path;
 
 const SIZE: u32 = 32;
 
-/// The camera 3 units in front of the masked quad [−1, 1]² at z = 0, a two-sided emitter of
-/// radiance 1 behind it at z = −1; `film` and `mask` (the quad's alpha parameter) vary.
-fn masked_quad(film: &str, mask: &str, instanced: bool) -> String {
-    let quad = format!(
-        r#"Shape "trianglemesh" "point P" [-1 -1 0  1 -1 0  1 1 0  -1 1 0] "integer indices" [0 1 2 0 2 3] "float uv" [0 0 1 0 1 1 0 1] {mask}"#
-    );
-    let quad = if instanced {
-        format!("ObjectBegin \"leaf\"\n{quad}\nObjectEnd\nAttributeBegin Translate 0 0 0.5 ObjectInstance \"leaf\" AttributeEnd")
-    } else {
-        quad
-    };
-    format!(
-        r#"LookAt 0 0 3  0 0 0  0 1 0
-Camera "perspective" "float fov" [30]
-{film}
-WorldBegin
-Texture "cells" "float" "checkerboard" "float uscale" [4] "float vscale" [4] "float tex1" [1] "float tex2" [0]
-AttributeBegin
-  AreaLightSource "diffuse" "rgb L" [1 1 1] "bool twosided" true
-  Shape "trianglemesh" "point P" [-10 -10 -1  10 -10 -1  10 10 -1  -10 10 -1] "integer indices" [0 1 2 0 2 3]
-AttributeEnd
-Material "matte" "rgb Kd" [0 0 0]
-{quad}
-"#
-    )
-}
-
 fn parse(text: &str) -> SceneDescription {
     pbrt::parse_str(text, Path::new("/virtual/alpha.pbrt")).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The masked quad's material: black, so that the wall shows only through its cut-outs.
+const BLACK: &str = r#"Material "matte" "rgb Kd" [0 0 0]"#;
 const V3_FILM: &str = r#"Film "image" "integer xresolution" [32] "integer yresolution" [32]"#;
 const CELLS: &str = r#""texture alpha" "cells""#;
 
@@ -56,7 +31,7 @@ fn solid(p: Vec2) -> bool {
 
 #[test]
 fn the_camera_sees_through_the_cells_whose_alpha_is_zero() {
-    let desc = parse(&masked_quad(V3_FILM, CELLS, false));
+    let desc = parse(&masked_quad_scene(V3_FILM, BLACK, CELLS, false));
     assert_eq!(desc.shapes[1].alpha.as_ref().map(|a| a.rule), Some(AlphaRule::ZeroCuts));
     let world = world(&desc);
     let opts =
@@ -127,12 +102,12 @@ fn check_rays(desc: &SceneDescription, z_quad: f32) {
 
 #[test]
 fn rays_alone_in_packets_and_shadow_rays_pass_the_cut_outs() {
-    check_rays(&parse(&masked_quad(V3_FILM, CELLS, false)), 0.0);
+    check_rays(&parse(&masked_quad_scene(V3_FILM, BLACK, CELLS, false)), 0.0);
 }
 
 #[test]
 fn an_instanced_mask_cuts_out_as_well() {
-    let desc = parse(&masked_quad(V3_FILM, CELLS, true));
+    let desc = parse(&masked_quad_scene(V3_FILM, BLACK, CELLS, true));
     assert!(desc.objects[0].shapes[0].alpha.is_some());
     check_rays(&desc, 0.5);
 }
@@ -140,12 +115,11 @@ fn an_instanced_mask_cuts_out_as_well() {
 #[test]
 fn pbrt_v4_lets_a_share_of_one_minus_alpha_through() {
     let film = r#"Film "rgb" "integer xresolution" [32] "integer yresolution" [32]"#;
-    let desc = parse(&masked_quad(film, r#""float alpha" [0.25]"#, false));
+    let desc = parse(&masked_quad_scene(film, BLACK, r#""float alpha" [0.25]"#, false));
     assert_eq!(desc.shapes[1].alpha.as_ref().map(|a| a.rule), Some(AlphaRule::Stochastic));
-    let world = world(&desc);
     let opts =
         RenderOptions { spp: 64, threads: 2, adaptive: AdaptiveSettings { edge_samples: 0 }, ..Default::default() };
-    let film = DirectIntegrator.render(&world, &opts).expect("render").film;
+    let film = DirectIntegrator.render(&world(&desc), &opts).expect("render").film;
     // The middle of the image is well inside the quad.
     let values: Vec<f32> =
         (12..20).flat_map(|y| (12..20).map(move |x| (x, y))).map(|(x, y)| film.pixels[y * 32 + x].x).collect();
@@ -153,20 +127,16 @@ fn pbrt_v4_lets_a_share_of_one_minus_alpha_through() {
     assert!((mean - 0.75).abs() < 0.02, "mean {mean} through α = ¼");
     assert!(values.iter().all(|v| (v - 0.75).abs() < 0.25), "{values:?}");
     // pbrt-v2/v3 keep a fractional constant α opaque: no filter at all.
-    let v3 = parse(&masked_quad(V3_FILM, r#""float alpha" [0.25]"#, false));
-    let v3_film = DirectIntegrator.render(&world_of(&v3), &opts).expect("render").film;
+    let v3 = parse(&masked_quad_scene(V3_FILM, BLACK, r#""float alpha" [0.25]"#, false));
+    let v3_film = DirectIntegrator.render(&world(&v3), &opts).expect("render").film;
     assert!((12..20).all(|y| (12..20).all(|x| v3_film.pixels[y * 32 + x].x == 0.0)));
-}
-
-fn world_of(desc: &SceneDescription) -> irrgrad::world::World {
-    world(desc)
 }
 
 #[test]
 fn an_alpha_of_zero_removes_the_shape_and_one_keeps_it_unmasked() {
-    let gone = parse(&masked_quad(V3_FILM, r#""float alpha" [0]"#, false));
+    let gone = parse(&masked_quad_scene(V3_FILM, BLACK, r#""float alpha" [0]"#, false));
     assert_eq!(gone.shapes.len(), 1, "only the wall is left");
-    let kept = parse(&masked_quad(V3_FILM, r#""float alpha" [1]"#, false));
+    let kept = parse(&masked_quad_scene(V3_FILM, BLACK, r#""float alpha" [1]"#, false));
     assert_eq!(kept.shapes.len(), 2);
     assert!(kept.shapes[1].alpha.is_none());
     assert!(kept.warnings.is_empty(), "{:?}", kept.warnings);
@@ -182,7 +152,7 @@ fn what_is_not_cut_out_is_said() {
     for (shape, needle) in
         [(light, "alpha cut-outs of area lights"), (sphere, "cut-outs of full spheres"), (shadow, "shadowalpha")]
     {
-        let desc = parse(&format!("{}\n{shape}\n", masked_quad(V3_FILM, "", false)));
+        let desc = parse(&format!("{}\n{shape}\n", masked_quad_scene(V3_FILM, BLACK, "", false)));
         assert!(
             desc.warnings.iter().any(|w| w.contains(needle) && w.contains("alpha.pbrt:")),
             "{shape}: {:?}",

@@ -166,3 +166,33 @@ pub fn assert_tile_matches(part: &[Vec3], full: &[Vec3], tile: irrgrad::tile::Pi
         }
     }
 }
+
+/// A pbrt scene: the camera 3 units in front of a quad [−1, 1]² at z = 0 (uv over it) of
+/// `material`, with the alpha parameter `mask` (a float texture "cells" is defined: a 4×4
+/// checkerboard of 1 and 0), before a two-sided emitter of radiance 1 at z = −1; `film` is the
+/// header's film line (and anything else before `WorldBegin`); `instanced` puts the quad in
+/// an object placed 0.5 nearer the camera.
+pub fn masked_quad_scene(film: &str, material: &str, mask: &str, instanced: bool) -> String {
+    let quad = format!(
+        r#"Shape "trianglemesh" "point P" [-1 -1 0  1 -1 0  1 1 0  -1 1 0] "integer indices" [0 1 2 0 2 3] "float uv" [0 0 1 0 1 1 0 1] {mask}"#
+    );
+    let quad = if instanced {
+        format!("ObjectBegin \"leaf\"\n{quad}\nObjectEnd\nAttributeBegin Translate 0 0 0.5 ObjectInstance \"leaf\" AttributeEnd")
+    } else {
+        quad
+    };
+    format!(
+        r#"LookAt 0 0 3  0 0 0  0 1 0
+Camera "perspective" "float fov" [30]
+{film}
+WorldBegin
+Texture "cells" "float" "checkerboard" "float uscale" [4] "float vscale" [4] "float tex1" [1] "float tex2" [0]
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [1 1 1] "bool twosided" true
+  Shape "trianglemesh" "point P" [-10 -10 -1  10 -10 -1  10 10 -1  -10 10 -1] "integer indices" [0 1 2 0 2 3]
+AttributeEnd
+{material}
+{quad}
+"#
+    )
+}
