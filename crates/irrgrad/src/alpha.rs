@@ -7,8 +7,9 @@
 //! pbrt-v2 and v3 pass a ray where α is exactly 0 (a bilinear lookup is 0 only inside an
 //! all-zero region). pbrt-v4 keeps a hit with probability α: a fractional α lets that share of
 //! the rays through, decided by a number hashed from the ray itself, as pbrt-v4 does, so a ray
-//! meets the same surfaces whichever thread traces it. glTF's MASK keeps a hit where α reaches
-//! the material's cutoff ([`AlphaRule::keeps`]).
+//! meets the same surfaces whichever thread traces it; Mitsuba's `mask` BSDF does the same with
+//! its opacity. glTF's MASK keeps a hit where α reaches the material's cutoff
+//! ([`AlphaRule::keeps`]).
 use crate::embree::HitFilter;
 use crate::scene::{AlphaMask, AlphaRule, TriangleMesh};
 use crate::texture::Texture;

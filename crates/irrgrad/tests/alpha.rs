@@ -262,3 +262,58 @@ fn gltf_mask_cuts_out_below_the_alpha_cutoff() {
     assert_eq!(seen(&gltf_masked_quad(&png, "MASK", 0.3)), [0.0, 1.0, 1.0, 0.0]);
     assert_eq!(seen(&gltf_masked_quad(&png, "OPAQUE", 0.5)), [0.0; 4]);
 }
+
+/// A Mitsuba scene: the camera 3 units in front of a black rectangle [−1, 1]² (filling the
+/// view) wrapped in a `mask` with `opacity` (none: no mask), before an emitter of radiance 1.
+fn mitsuba_masked(opacity: Option<&str>) -> SceneDescription {
+    let black = r#"<bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf>"#;
+    let bsdf = match opacity {
+        Some(o) => format!(r#"<bsdf type="mask">{o}{black}</bsdf>"#),
+        None => black.to_string(),
+    };
+    let xml = format!(
+        r#"<scene version="3.0.0">
+  <sensor type="perspective">
+    <float name="fov" value="30"/>
+    <transform name="to_world"><lookat origin="0, 0, 3" target="0, 0, 0" up="0, 1, 0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/><rfilter type="box"/></film>
+  </sensor>
+  <shape type="rectangle">
+    <transform name="to_world"><scale value="10"/><translate z="-1"/></transform>
+    <emitter type="area"><rgb name="radiance" value="1"/></emitter>
+  </shape>
+  <shape type="rectangle">{bsdf}</shape>
+</scene>"#
+    );
+    irrgrad::scene::mitsuba::parse_bytes_no_files(xml.as_bytes(), Path::new("/virtual/mask.xml"))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Mitsuba's `mask` BSDF meets the surface with probability `opacity`: a constant ¼ lets ¾ of
+/// the camera rays through, a checkerboard of 0 and 1 about half the pixels (each wholly), none
+/// without a mask.
+#[test]
+fn mitsubas_mask_cuts_out_by_its_opacity() {
+    let through = |desc: &SceneDescription| {
+        let opts =
+            RenderOptions { spp: 64, threads: 2, adaptive: AdaptiveSettings { edge_samples: 0 }, ..Default::default() };
+        DirectIntegrator
+            .render(&world(desc), &opts)
+            .expect("render")
+            .film
+            .pixels
+            .iter()
+            .map(|p| p.x)
+            .collect::<Vec<_>>()
+    };
+    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
+    let quarter = mitsuba_masked(Some(r#"<float name="opacity" value="0.25"/>"#));
+    assert_eq!(quarter.shapes[1].alpha.as_ref().map(|a| a.rule), Some(AlphaRule::Stochastic));
+    let m = mean(&through(&quarter));
+    assert!((m - 0.75).abs() < 0.02, "{m} through an opacity of ¼");
+    let checks = r#"<texture type="checkerboard" name="opacity"><rgb name="color0" value="0"/><rgb name="color1" value="1"/><transform name="to_uv"><scale x="2" y="2"/></transform></texture>"#;
+    let pixels = through(&mitsuba_masked(Some(checks)));
+    let (open, shut) = (pixels.iter().filter(|&&v| v == 1.0).count(), pixels.iter().filter(|&&v| v == 0.0).count());
+    assert!(open > 300 && shut > 300, "{open} pixels wholly through, {shut} wholly blocked of {}", pixels.len());
+    assert!(through(&mitsuba_masked(None)).iter().all(|&v| v == 0.0));
+}

@@ -7,7 +7,7 @@
 //! vocabulary, and the state the entity needs (a world-from-object transform, orientation, a
 //! material reference). The builder makes materials, textures, meshes and lights from them and
 //! reports the parameters nobody read. `docs/scene-entities.md` lists the vocabulary.
-use super::{Param, ParamList, TriangleMesh};
+use super::{AlphaRule, Param, ParamList, TriangleMesh};
 use glam::Mat4;
 use std::cell::Cell;
 use std::fmt;
@@ -313,6 +313,9 @@ pub struct ShapeEntity {
     /// Object-space vertices of a `mesh` shape, read in bulk by the parser (glTF buffers,
     /// Mitsuba `.serialized`/PLY files): never a list of numbers per value.
     pub mesh: Option<TriangleMesh>,
+    /// How the shape's `"alpha"` parameter cuts it out where another format than pbrt says
+    /// (glTF's cutoff, Mitsuba's stochastic `mask`); `None`: pbrt's rule of the file's version.
+    pub alpha_rule: Option<AlphaRule>,
     pub location: Location,
 }
 
@@ -328,6 +331,7 @@ impl ShapeEntity {
             area_light: None,
             object: None,
             mesh: None,
+            alpha_rule: None,
             location,
         }
     }

@@ -23,9 +23,7 @@ impl SceneBuilder {
         let err = |m: String| syntax(&e.location, m);
         use Want::*;
         let spec: &[(&str, Want)] = match kind {
-            "mesh" if bulk.is_some() => {
-                &[("facenormals", Bool), ("creaseangle", Num), ("alpha", Any), ("alphacutoff", Num)]
-            }
+            "mesh" if bulk.is_some() => &[("facenormals", Bool), ("creaseangle", Num), ("alpha", Any)],
             "trianglemesh" | "loopsubdiv" | "bilinearmesh" => &[
                 ("P", Nums),
                 ("indices", Nums),
@@ -59,7 +57,7 @@ impl SceneBuilder {
         };
         params::check(p, spec, &what, &loc, &mut self.scene.warnings).map_err(err)?;
         // An alpha that keeps every hit is the opaque surface; one that keeps none, no surface.
-        let alpha = self.alpha_mask(p, e.area_light.is_some(), &loc, &what);
+        let alpha = self.alpha_mask(p, e.alpha_rule, e.area_light.is_some(), &loc, &what);
         if alpha.as_ref().is_some_and(AlphaMask::keeps_nothing) {
             return Ok(());
         }
@@ -170,23 +168,27 @@ impl SceneBuilder {
         self.place(&e, geometry, alpha, &loc, &what)
     }
 
-    /// The shape's `"alpha"` (a float or a float texture) as a mask; `None` where it keeps
-    /// every hit, or on an area light (warned: its emitter stays opaque and visible). With
-    /// `"alphacutoff"` (glTF's MASK) a hit counts where α reaches it; otherwise the rule is
-    /// pbrt-v2/v3's until `finish` knows the file is pbrt-v4.
-    fn alpha_mask(&mut self, p: &ParamSet, emits: bool, loc: &str, what: &str) -> Option<AlphaMask> {
+    /// The shape's `"alpha"` (a float or a float texture) as a mask under `rule` (the
+    /// entity's: another format's), else pbrt-v2/v3's until `finish` knows the file is
+    /// pbrt-v4; `None` where it keeps every hit, or on an area light (warned: its emitter
+    /// stays opaque and visible).
+    fn alpha_mask(
+        &mut self,
+        p: &ParamSet,
+        rule: Option<AlphaRule>,
+        emits: bool,
+        loc: &str,
+        what: &str,
+    ) -> Option<AlphaMask> {
         p.get("alpha")?;
         let mut cx = self.cx(loc);
         let texture = texture_param(p, "alpha", &mut cx)?;
-        let rule = match p.float("alphacutoff") {
-            Some(c) => AlphaRule::Cutoff(c as f32),
-            None => AlphaRule::ZeroCuts,
-        };
-        // pbrt's constant α below 1 is kept until its version is known.
-        let solid = match rule {
-            AlphaRule::Cutoff(_) => texture.constant().is_some_and(|c| rule.keeps(c.x, || 0.0)),
-            _ => texture.constant().is_some_and(|c| c.x >= 1.0),
-        };
+        // Kept whatever the ray's number (a number below 1); pbrt's constant α below 1 is
+        // kept until its version is known.
+        let solid = texture.constant().is_some_and(|c| match rule {
+            Some(rule) => rule.keeps(c.x, || 1.0),
+            None => c.x >= 1.0,
+        });
         if solid {
             return None;
         }
@@ -197,7 +199,7 @@ impl SceneBuilder {
             );
             return None;
         }
-        Some(AlphaMask { texture, rule })
+        Some(AlphaMask { texture, rule: rule.unwrap_or(AlphaRule::ZeroCuts) })
     }
 
     /// A built shape with its material and emission, into its object or the world; zero area

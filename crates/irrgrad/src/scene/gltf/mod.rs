@@ -18,7 +18,7 @@ use super::entity::{
     InstanceEntity, LightEntity, LocatedParam, Location, MaterialRef, NamedCameraEntity, ObjectEntity, ObjectId,
     ParamSet, ShapeEntity,
 };
-use super::{Param, ParamValue, SceneDescription, SceneError, TriangleMesh};
+use super::{AlphaRule, Param, ParamValue, SceneDescription, SceneError, TriangleMesh};
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
 use gltf::json;
 use std::collections::{HashMap, HashSet};
@@ -449,33 +449,22 @@ impl<'a> Walker<'a> {
             location: self.location.clone(),
             spelling: format!("{at}.attributes"),
         };
-        let mut params = vec![facenormals];
+        let (mut params, mut cutoff) = (vec![facenormals], None);
         if let Some(cut) = &used.alpha {
             // The shape's `alpha` and the cutoff it keeps: the texture's α·factor ≥ cutoff is
             // α ≥ cutoff / factor (a factor of 0 leaves α = 0, nothing kept).
-            let spelled = format!("materials of {at}");
-            let param = |ty: &str, name: &str, value: f64| LocatedParam {
-                param: Param { ty: ty.into(), name: name.into(), value: ParamValue::Numbers(vec![value]) },
-                location: self.location.clone(),
-                spelling: spelled.clone(),
+            let value = match &cut.texture {
+                Some(t) if cut.factor > 0.0 => ("texture", ParamValue::Strings(vec![t.clone()])),
+                Some(_) => ("float", ParamValue::Numbers(vec![0.0])),
+                None => ("float", ParamValue::Numbers(vec![cut.factor as f64])),
             };
-            match &cut.texture {
-                Some(t) if cut.factor > 0.0 => {
-                    params.push(LocatedParam {
-                        param: Param {
-                            ty: "texture".into(),
-                            name: "alpha".into(),
-                            value: ParamValue::Strings(vec![t.clone()]),
-                        },
-                        ..param("float", "alpha", 0.0)
-                    });
-                    params.push(param("float", "alphacutoff", (cut.cutoff / cut.factor) as f64));
-                }
-                _ => {
-                    params.push(param("float", "alpha", if cut.texture.is_some() { 0.0 } else { cut.factor as f64 }));
-                    params.push(param("float", "alphacutoff", cut.cutoff as f64));
-                }
-            }
+            let textured = value.0 == "texture";
+            params.push(LocatedParam {
+                param: Param { ty: value.0.into(), name: "alpha".into(), value: value.1 },
+                location: self.location.clone(),
+                spelling: format!("{at}.material's alpha"),
+            });
+            cutoff = Some(if textured { cut.cutoff / cut.factor } else { cut.cutoff });
         }
         let mut e = ShapeEntity::new("mesh", ParamSet::new(params), self.location.clone());
         e.world_from_object = world_from_object;
@@ -483,6 +472,7 @@ impl<'a> Walker<'a> {
         e.area_light = used.area_light;
         e.object = object;
         e.mesh = Some(mesh);
+        e.alpha_rule = cutoff.map(AlphaRule::Cutoff);
         self.out.builder.shape(e).map_err(|e| self.built(at, e))
     }
 

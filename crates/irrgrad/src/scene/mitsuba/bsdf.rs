@@ -62,6 +62,8 @@ pub(super) struct Translated {
     diffuse: Colour,
     lobe: Lobe,
     recoloured: bool,
+    /// A `mask` wrapper's opacity: the shapes using the BSDF are cut out by it.
+    opacity: Option<Colour>,
 }
 
 /// A material entity of `kind` with `params` at `l`.
@@ -77,6 +79,7 @@ fn grey(l: &entity::Location) -> Translated {
         diffuse,
         lobe: Lobe::Diffuse,
         recoloured: false,
+        opacity: None,
     }
 }
 
@@ -86,20 +89,22 @@ fn roughness(alpha_u: f64, alpha_v: f64, l: &entity::Location) -> [LocatedParam;
 }
 
 impl<'a> Builder<'a> {
-    /// The material of a `<bsdf>` element, made once per element.
-    pub fn material(&mut self, el: &'a Element) -> Result<MaterialId, SceneError> {
-        if let Some(&i) = self.materials.get(&(el as Key)) {
-            return Ok(i);
+    /// The material of a `<bsdf>` element and the opacity of its `mask` (if it has one) as the
+    /// `alpha` parameter of the shapes that use it, made once per element.
+    pub fn material(&mut self, el: &'a Element) -> Result<(MaterialId, Option<LocatedParam>), SceneError> {
+        if let Some(done) = self.materials.get(&(el as Key)) {
+            return Ok(done.clone());
         }
         let t = self.bsdf(el)?;
+        let opacity = t.opacity.as_ref().map(|o| o.param("alpha", &t.entity.location));
         let id = if t.recoloured {
             let l = t.entity.location.clone();
             self.out.material_with_reflectance(t.entity, &ParamSet::new(vec![t.diffuse.param("reflectance", &l)]))?
         } else {
             self.out.material(t.entity)?
         };
-        self.materials.insert(el as Key, id);
-        Ok(id)
+        self.materials.insert(el as Key, (id, opacity.clone()));
+        Ok((id, opacity))
     }
 
     /// The BSDF a wrapper (`twosided`, `mask`, `bumpmap`, ...) holds.
@@ -171,8 +176,13 @@ impl<'a> Builder<'a> {
         let key = format!("bsdf-{kind}");
         let black = Colour::Rgb(Vec3::ZERO);
         let approx = |b: &mut Self, text: &str| b.warn_once(&key, format!("{loc}: {what}: {text}"));
-        let plain =
-            |e: MaterialEntity, diffuse: Colour, lobe: Lobe| Translated { entity: e, diffuse, lobe, recoloured: false };
+        let plain = |e: MaterialEntity, diffuse: Colour, lobe: Lobe| Translated {
+            entity: e,
+            diffuse,
+            lobe,
+            recoloured: false,
+            opacity: None,
+        };
         let m = match p.plugin {
             "diffuse" => {
                 let r = self.texture_param(&p, "reflectance", 0.5)?;
@@ -251,10 +261,16 @@ impl<'a> Builder<'a> {
                 }
                 m
             }
-            "mask" | "bumpmap" | "normalmap" => {
-                p.ignore(&["opacity", "filename", "scale", "normalmap", "bumpmap"]);
+            "mask" => {
+                // Mitsuba's mask meets the surface with probability `opacity` (0.5 by default):
+                // the shape's alpha under the stochastic rule (`crate::alpha`).
+                let opacity = self.texture_param(&p, "opacity", 0.5)?;
+                Translated { opacity: Some(opacity), ..self.inner(&p)? }
+            }
+            "bumpmap" | "normalmap" => {
+                p.ignore(&["filename", "scale", "normalmap", "bumpmap"]);
                 let _ = p.objects("texture");
-                approx(self, "rendered as the BSDF it wraps (no cut-outs, bumps or normal maps)");
+                approx(self, "rendered as the BSDF it wraps (no bumps or normal maps)");
                 self.inner(&p)?
             }
             "blendbsdf" => {
@@ -318,6 +334,7 @@ impl<'a> Builder<'a> {
                             diffuse: reflectance,
                             lobe: heavier.lobe,
                             recoloured: true,
+                            opacity: None,
                         }
                     }
                 }
@@ -389,6 +406,7 @@ impl<'a> Builder<'a> {
             diffuse,
             lobe: Lobe::Other,
             recoloured: false,
+            opacity: None,
         };
         Ok(if metallic > 0.5 {
             let r = average(self, &base).clamp(Vec3::ZERO, Vec3::splat(0.9999));

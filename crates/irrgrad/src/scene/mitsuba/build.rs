@@ -30,7 +30,8 @@ pub(super) struct Builder<'a> {
     pub files: bool,
     /// Folders relative file names are looked up in: the scene's, then each `<path>`'s.
     pub search: Vec<PathBuf>,
-    pub materials: HashMap<Key, MaterialId>,
+    /// Each `<bsdf>`'s material and its mask's opacity (as the shapes' `alpha` parameter).
+    pub materials: HashMap<Key, (MaterialId, Option<LocatedParam>)>,
     /// Shape groups by element: the object made of them.
     pub objects: HashMap<Key, ObjectId>,
     /// Area emitters some shape uses.

@@ -12,7 +12,7 @@ use crate::scene::entity::{
     AreaLightEntity, InstanceEntity, MaterialRef, ObjectEntity, ObjectId, ParamSet, ShapeEntity,
 };
 use crate::scene::spectrum::SpectrumUse;
-use crate::scene::{clip, tessellate, SceneError, TriangleMesh};
+use crate::scene::{clip, tessellate, AlphaRule, SceneError, TriangleMesh};
 use glam::{DMat4, DVec3, Vec2, Vec3};
 use irrgrad_math::transform;
 
@@ -71,7 +71,12 @@ impl<'a> Builder<'a> {
         }
         let Some(mut shape) = self.geometry(&p)? else { return Ok(()) };
         if let Some(&b) = p.objects("bsdf").last() {
-            shape.material = MaterialRef::Id(self.material(b)?);
+            let (material, opacity) = self.material(b)?;
+            shape.material = MaterialRef::Id(material);
+            if let Some(alpha) = opacity {
+                shape.params.push(alpha);
+                shape.alpha_rule = Some(AlphaRule::Stochastic);
+            }
         }
         for e in p.objects("emitter") {
             let ep = self.props(e)?;
