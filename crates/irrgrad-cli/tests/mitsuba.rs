@@ -140,17 +140,22 @@ fn cornell_boxes_render_as_mitsuba_renders_them() {
 
 /// Small scenes in `tests/golden/mitsuba-features/` for the conventions the Cornell boxes do not
 /// show: an environment map turned by `to_world`, a mirror, a bitmap texture (v = 0 at the top),
-/// a checkerboard, point, spot and directional lights, a cube, a cylinder and a disk. Their
-/// golden images are Mitsuba 3.9.1's (`scalar_rgb`, 1024 spp, box filter):
+/// a checkerboard, point, spot and directional lights, a cube, a cylinder and a disk; `mask`s of
+/// a checkerboard and a constant opacity before an emitter without a `<bsdf>` (black in
+/// Mitsuba). Their golden images are Mitsuba 3.9.1's (`scalar_rgb`, 1024 spp, box filter):
 /// `s = mi.load_file('env.xml', res=48, spp=1024)`, `mi.util.write_bitmap('mitsuba-env.exr', mi.render(s, spp=1024))`.
 #[test]
 fn feature_scenes_render_as_mitsuba_renders_them() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/mitsuba-features");
     let out = tempfile::tempdir().unwrap();
-    // Measured at 256 spp: MARE 0.018 (env) and 0.021 (lights).
-    for (file, reference, max_mare) in
-        [("env.xml", "mitsuba-env.exr", 0.035), ("lights.xml", "mitsuba-lights.exr", 0.04)]
-    {
+    // Measured at 256 spp: MARE 0.018 (env), 0.021 (lights) and 0.0049 (mask; a checkerboard
+    // opacity read with its colours as Mitsuba's colour evaluation has them, or an emitter
+    // that reflects the sky, reads about 25 and 340 times that).
+    for (file, reference, max_mare) in [
+        ("env.xml", "mitsuba-env.exr", 0.035),
+        ("lights.xml", "mitsuba-lights.exr", 0.04),
+        ("mask.xml", "mitsuba-mask.exr", 0.015),
+    ] {
         matches_mitsuba(&dir.join(file), &[], &dir.join(reference), out.path(), max_mare);
     }
 }

@@ -264,7 +264,7 @@ impl<'a> Builder<'a> {
             "mask" => {
                 // Mitsuba's mask meets the surface with probability `opacity` (0.5 by default):
                 // the shape's alpha under the stochastic rule (`crate::alpha`).
-                let opacity = self.texture_param(&p, "opacity", 0.5)?;
+                let opacity = self.scalar_texture_param(&p, "opacity", 0.5)?;
                 Translated { opacity: Some(opacity), ..self.inner(&p)? }
             }
             "bumpmap" | "normalmap" => {

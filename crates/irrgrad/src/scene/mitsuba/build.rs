@@ -32,6 +32,8 @@ pub(super) struct Builder<'a> {
     pub search: Vec<PathBuf>,
     /// Each `<bsdf>`'s material and its mask's opacity (as the shapes' `alpha` parameter).
     pub materials: HashMap<Key, (MaterialId, Option<LocatedParam>)>,
+    /// The black diffuse material Mitsuba gives an emitting shape without a `<bsdf>`.
+    pub black: Option<MaterialId>,
     /// Shape groups by element: the object made of them.
     pub objects: HashMap<Key, ObjectId>,
     /// Area emitters some shape uses.
@@ -115,6 +117,7 @@ pub(super) fn build(
         files,
         search: vec![scene_dir.clone()],
         materials: HashMap::new(),
+        black: None,
         objects: HashMap::new(),
         attached: HashSet::new(),
         warned: HashSet::new(),

@@ -9,7 +9,8 @@ use super::build::{at, boolean, float, rgb, to_mat4, Builder, Key};
 use super::props::Props;
 use super::xml::Element;
 use crate::scene::entity::{
-    AreaLightEntity, InstanceEntity, MaterialRef, ObjectEntity, ObjectId, ParamSet, ShapeEntity,
+    AreaLightEntity, InstanceEntity, MaterialEntity, MaterialId, MaterialRef, ObjectEntity, ObjectId, ParamSet,
+    ShapeEntity,
 };
 use crate::scene::spectrum::SpectrumUse;
 use crate::scene::{clip, tessellate, AlphaRule, SceneError, TriangleMesh};
@@ -94,10 +95,26 @@ impl<'a> Builder<'a> {
             let params = ParamSet::new(vec![rgb("L", radiance, &l)]);
             shape.area_light = self.out.area_light(AreaLightEntity { kind: "diffuse".into(), params, location: l })?;
         }
+        if shape.area_light.is_some() && p.objects("bsdf").is_empty() {
+            // Mitsuba 3 gives an emitter without a BSDF a black one: it reflects nothing.
+            shape.material = MaterialRef::Id(self.black_material(&p)?);
+        }
         shape.object = object;
         self.out.shape(shape)?;
         self.report_unused(&p);
         Ok(())
+    }
+
+    /// The black diffuse material (made once).
+    fn black_material(&mut self, p: &Props<'a>) -> Result<MaterialId, SceneError> {
+        if let Some(id) = self.black {
+            return Ok(id);
+        }
+        let l = at(p.location());
+        let params = ParamSet::new(vec![rgb("reflectance", Vec3::ZERO, &l)]);
+        let id = self.out.material(MaterialEntity { kind: "diffuse".into(), params, location: l })?;
+        self.black = Some(id);
+        Ok(id)
     }
 
     /// `<shape type="instance">`: its shape group placed by `to_world`.

@@ -28,6 +28,14 @@ impl Colour {
     }
 }
 
+/// How Mitsuba evaluates a texture property: as a colour (reflectance, radiance) or as a
+/// scalar (a mask's opacity), which differ for its checkerboard.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Evaluation {
+    Colour,
+    Scalar,
+}
+
 /// A uv scale and offset, as pbrt's `uscale`, `vscale`, `udelta`, `vdelta`.
 struct UvMapping {
     su: f32,
@@ -197,9 +205,29 @@ impl<'a> Builder<'a> {
     /// Property `name` as a texture: a `<texture>` object, else a constant colour (not
     /// negative).
     pub(super) fn texture_param(&mut self, p: &Props<'a>, name: &str, default: f32) -> Result<Colour, SceneError> {
+        self.texture_param_as(p, name, default, Evaluation::Colour)
+    }
+
+    /// [`Self::texture_param`] of a property Mitsuba evaluates as a scalar (a mask's opacity).
+    pub(super) fn scalar_texture_param(
+        &mut self,
+        p: &Props<'a>,
+        name: &str,
+        default: f32,
+    ) -> Result<Colour, SceneError> {
+        self.texture_param_as(p, name, default, Evaluation::Scalar)
+    }
+
+    fn texture_param_as(
+        &mut self,
+        p: &Props<'a>,
+        name: &str,
+        default: f32,
+        evaluation: Evaluation,
+    ) -> Result<Colour, SceneError> {
         if let Some(Value::Object(t)) = p.get(name).map(|q| q.value.clone()) {
             if t.tag == "texture" {
-                return Ok(Colour::Texture(self.texture(t)?));
+                return Ok(Colour::Texture(self.texture_as(t, evaluation)?));
             }
         }
         let c = self.colour(p, name, SpectrumUse::Reflectance, default)?;
@@ -246,13 +274,17 @@ impl<'a> Builder<'a> {
     /// (Mitsuba's uv has v = 0 at the image's top row, irrgrad's at the bottom, so t = 1 − v)
     /// as an `imagemap`, and `checkerboard` (2 × 2 checks per unit square); others 0.5 grey.
     pub fn texture(&mut self, el: &'a Element) -> Result<String, SceneError> {
+        self.texture_as(el, Evaluation::Colour)
+    }
+
+    fn texture_as(&mut self, el: &'a Element, evaluation: Evaluation) -> Result<String, SceneError> {
         self.enter(el)?;
-        let t = self.texture_inner(el);
+        let t = self.texture_inner(el, evaluation);
         self.nesting -= 1;
         t
     }
 
-    fn texture_inner(&mut self, el: &'a Element) -> Result<String, SceneError> {
+    fn texture_inner(&mut self, el: &'a Element, evaluation: Evaluation) -> Result<String, SceneError> {
         let p = self.props(el)?;
         let l = at(p.location());
         self.textures += 1;
@@ -281,8 +313,14 @@ impl<'a> Builder<'a> {
             }
             "checkerboard" => {
                 let m = self.uv_mapping(&p)?;
-                let tex1 = self.texture_param(&p, "color0", 0.4)?;
-                let tex2 = self.texture_param(&p, "color1", 0.2)?;
+                let (first, second) = match evaluation {
+                    Evaluation::Colour => (("color0", 0.4), ("color1", 0.2)),
+                    // Mitsuba 3 (3.9.1, checked against its renders) puts a checkerboard's
+                    // colours the other way round when it evaluates it as a scalar.
+                    Evaluation::Scalar => (("color1", 0.2), ("color0", 0.4)),
+                };
+                let tex1 = self.texture_param_as(&p, first.0, first.1, evaluation)?;
+                let tex2 = self.texture_param_as(&p, second.0, second.1, evaluation)?;
                 let mapping = UvMapping { su: 2.0 * m.su, sv: 2.0 * m.sv, du: 2.0 * m.du, dv: 2.0 * m.dv };
                 let mut params = vec![tex1.param("tex1", &l), tex2.param("tex2", &l)];
                 params.extend(mapping.params(&l));
