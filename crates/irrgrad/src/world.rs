@@ -8,7 +8,7 @@ use crate::environment::{Environment, EnvironmentMap};
 use crate::light::{AreaLight, EmitterShape, Light, LightId, LightSet};
 use crate::pixel_filter::PixelFilter;
 use crate::sample_clamp::SampleClamp;
-use crate::scene::{AreaEmission, Geometry, LightDesc, SceneDescription, Shape, TriangleMesh};
+use crate::scene::{AlphaMask, AreaEmission, Geometry, LightDesc, SceneDescription, Shape, TriangleMesh};
 use crate::spheres::{FewSpheres, Sphere, FEW_SPHERES};
 use crate::texture::Texture;
 use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
@@ -122,7 +122,11 @@ impl EmitterScene {
         let mut builder = SceneBuilder::for_coherent_rays(device, BuildQuality::High)?;
         let mut light_of_geometry = Vec::new();
         for (index, light) in lights.iter().enumerate() {
+            // An emitter no ray meets is not seen either.
             let Light::Area(area) = light else { continue };
+            if !area.visible {
+                continue;
+            }
             match &area.shape {
                 EmitterShape::Triangles { corners, .. } => {
                     let positions: Vec<Vec3> = corners.iter().flatten().copied().collect();
@@ -257,6 +261,7 @@ fn area_light(shape: &Shape, emission: AreaEmission, m: &Mat4) -> AreaLight {
                 .collect();
             AreaLight {
                 samples: emission.samples.max(1),
+                visible: !shape.alpha.as_ref().is_some_and(AlphaMask::keeps_nothing),
                 ..AreaLight::triangles(corners, normals, emission.radiance, emission.two_sided)
             }
         }
@@ -271,6 +276,7 @@ fn area_light(shape: &Shape, emission: AreaEmission, m: &Mat4) -> AreaLight {
                 radiance: emission.radiance,
                 two_sided: emission.two_sided,
                 samples: emission.samples.max(1),
+                visible: true,
             }
         }
     }

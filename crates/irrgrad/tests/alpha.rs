@@ -317,3 +317,69 @@ fn mitsubas_mask_cuts_out_by_its_opacity() {
     assert!(open > 300 && shut > 300, "{open} pixels wholly through, {shut} wholly blocked of {}", pixels.len());
     assert!(through(&mitsuba_masked(None)).iter().all(|&v| v == 0.0));
 }
+
+/// pbrt-v4's invisible area light: a one-sided light of α 0 facing down at y = 1 (x ∈ [1, 1.8]),
+/// over a floor of `material`, seen from above: a visible light's black back hides the floor
+/// beyond it, and a glossy floor shows the light's highlight in front of it (x near 1).
+fn invisible_light_scene(material: &str, alpha: &str) -> SceneDescription {
+    parse(&format!(
+        r#"LookAt 0 3 0.01  0 0 0  0 1 0
+Camera "perspective" "float fov" [60]
+Film "rgb" "integer xresolution" [32] "integer yresolution" [32]
+WorldBegin
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [8 8 8]
+  Material "diffuse" "rgb reflectance" [0 0 0]
+  Shape "trianglemesh" "point3 P" [1 1 -0.4  1.8 1 -0.4  1.8 1 0.4  1 1 0.4] "integer indices" [0 1 2 0 2 3] {alpha}
+AttributeEnd
+{material}
+Shape "trianglemesh" "point3 P" [-4 0 -4  4 0 -4  4 0 4  -4 0 4] "integer indices" [0 1 2 0 2 3]
+"#
+    ))
+}
+
+/// An area light of α 0 lights the scene as the same light seen would, but no ray meets it: the
+/// floor under it shows, and the floor elsewhere is as bright, diffuse or glossy (where light
+/// samples are weighed against BSDF samples, which cannot find it).
+#[test]
+fn an_area_light_of_alpha_zero_lights_unseen() {
+    use irrgrad::integrator::path::PathIntegrator;
+    let opts =
+        RenderOptions { spp: 64, threads: 2, adaptive: AdaptiveSettings { edge_samples: 0 }, ..Default::default() };
+    for material in
+        [r#"Material "diffuse" "rgb reflectance" [0.5 0.5 0.5]"#, r#"Material "conductor" "float roughness" [0.05]"#]
+    {
+        let (seen, unseen) =
+            (invisible_light_scene(material, ""), invisible_light_scene(material, r#""float alpha" [0]"#));
+        assert!(unseen.shapes[0].alpha.is_some() && unseen.shapes[0].emission.is_some(), "{:?}", unseen.warnings);
+        assert!(unseen.warnings.is_empty(), "{:?}", unseen.warnings);
+        let render = |desc: &SceneDescription| {
+            let world = world(desc);
+            let film = PathIntegrator { max_bounces: 0 }.render(&world, &opts).expect("render").film;
+            // Where each pixel's centre ray crosses the light's plane (y = 1).
+            let at_light: Vec<Vec2> = (0..32 * 32)
+                .map(|i| {
+                    let ray = world.camera.ray(Vec2::new((i % 32) as f32 + 0.5, (i / 32) as f32 + 0.5));
+                    let p = ray.origin + ray.direction * ((1.0 - ray.origin.y) / ray.direction.y);
+                    Vec2::new(p.x - 1.4, p.z).abs()
+                })
+                .collect();
+            (film.pixels.iter().map(|p| irrgrad_math::metrics::luminance(*p)).collect::<Vec<f32>>(), at_light)
+        };
+        let ((a, at_light), (b, _)) = (render(&seen), render(&unseen));
+        // Pixels well inside the square (the light spans 0.4 each way), and well outside it.
+        let under: Vec<bool> = at_light.iter().map(|p| p.max_element() < 0.3).collect();
+        let clear: Vec<bool> = at_light.iter().map(|p| p.max_element() > 0.5).collect();
+        let mean_over = |v: &[f32], mask: &[bool]| {
+            let kept: Vec<f32> = v.iter().zip(mask).filter(|(_, m)| **m).map(|(x, _)| *x).collect();
+            kept.iter().sum::<f32>() / kept.len() as f32
+        };
+        let (lit, unseen_lit) = (mean_over(&a, &clear), mean_over(&b, &clear));
+        assert!(lit > 0.01, "{material}: the floor is dark ({lit})");
+        assert!((unseen_lit / lit - 1.0).abs() < 0.03, "{material}: the floor reads {unseen_lit} unseen, {lit} seen");
+        // Under the square: the visible light's black back, the floor through the unseen one.
+        let (back, floor_under) = (mean_over(&a, &under), mean_over(&b, &under));
+        assert!(back == 0.0, "{material}: the light's black back reads {back}");
+        assert!(floor_under > lit, "{material}: the floor under the unseen light reads {floor_under}, elsewhere {lit}");
+    }
+}

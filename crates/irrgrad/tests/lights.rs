@@ -42,6 +42,7 @@ fn mixed_lights() -> Vec<Light> {
         radiance: Vec3::splat(4.0),
         two_sided: false,
         samples: 1,
+        visible: true,
     }));
     let quad_light = |c: Vec3, e1: Vec3, e2: Vec3, two_sided: bool| {
         let (a, b, d) = (c - 0.5 * (e1 + e2), c + 0.5 * (e1 - e2), c + 0.5 * (e2 - e1));

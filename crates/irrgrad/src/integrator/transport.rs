@@ -20,7 +20,7 @@ use super::next_event::{direct_lighting, joint_point, receiver_of, skip2};
 use super::pixel_state::PixelState;
 use crate::bsdf::BsdfSample;
 use crate::embree::{Coherence, Hit, Ray};
-use crate::light::{Light, LightChoice, LightId, LightSamplerKind};
+use crate::light::{AreaLight, Light, LightChoice, LightId, LightSamplerKind};
 use crate::world::{SurfaceHit, Tracer};
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::{cosine_hemisphere, Frame, Stream};
@@ -230,9 +230,11 @@ fn mis_light_sample(tracer: &mut Tracer, hit: &SurfaceHit, kd: Vec3, id: LightId
     if f == Vec3::ZERO {
         return Vec3::ZERO;
     }
+    // BSDF sampling never meets an emitter no ray meets: its samples carry all of its light.
+    let seen = !matches!(light, Light::Area(AreaLight { visible: false, .. }));
     let weight = match light_sample_pdf(light, sample.weighted_radiance) {
-        Some(pdf) => power_heuristic(probability * pdf, hit.bsdf.pdf(kd, hit.normal, hit.wo, wi)),
-        None => 1.0,
+        Some(pdf) if seen => power_heuristic(probability * pdf, hit.bsdf.pdf(kd, hit.normal, hit.wo, wi)),
+        _ => 1.0,
     };
     let origin = hit.spawn(wi);
     if tracer.occluded(origin, wi, sample.distance) {

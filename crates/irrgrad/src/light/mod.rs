@@ -112,6 +112,9 @@ pub struct AreaLight {
     pub two_sided: bool,
     /// Light samples per camera sample (pbrt-v3 `nsamples`), stratified over the surface.
     pub samples: u32,
+    /// Whether rays meet its surface. pbrt-v4's area lights of alpha 0 are met by none: they
+    /// light the scene through their samples alone (docs/rendering.md, "Alpha cut-outs").
+    pub visible: bool,
 }
 
 impl AreaLight {
@@ -127,7 +130,7 @@ impl AreaLight {
         let same_normal = normals.len() == 2 && normals[0].dot(normals[1]) > 1.0 - 1e-5;
         let parallelogram = Parallelogram::of(&corners).filter(|_| same_normal);
         let shape = EmitterShape::Triangles { corners, normals, cumulative_area, parallelogram };
-        AreaLight { shape, radiance, two_sided, samples: 1 }
+        AreaLight { shape, radiance, two_sided, samples: 1, visible: true }
     }
 
     /// Area of triangle `i` (of the whole surface for a sphere).

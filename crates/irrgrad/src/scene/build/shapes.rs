@@ -58,7 +58,8 @@ impl SceneBuilder {
         params::check(p, spec, &what, &loc, &mut self.scene.warnings).map_err(err)?;
         // An alpha that keeps every hit is the opaque surface; one that keeps none, no surface.
         let alpha = self.alpha_mask(p, e.alpha_rule, e.area_light.is_some(), &loc, &what);
-        if alpha.as_ref().is_some_and(AlphaMask::keeps_nothing) {
+        // An emitter that keeps nothing still lights the scene, unseen (pbrt-v4).
+        if alpha.as_ref().is_some_and(AlphaMask::keeps_nothing) && e.area_light.is_none() {
             return Ok(());
         }
         if p.located("shadowalpha").is_some() && p.peek_numbers("shadowalpha") != Some(&[1.0][..]) {
@@ -170,8 +171,8 @@ impl SceneBuilder {
 
     /// The shape's `"alpha"` (a float or a float texture) as a mask under `rule` (the
     /// entity's: another format's), else pbrt-v2/v3's until `finish` knows the file is
-    /// pbrt-v4; `None` where it keeps every hit, or on an area light (warned: its emitter
-    /// stays opaque and visible).
+    /// pbrt-v4; `None` where it keeps every hit, or on an area light unless it keeps nothing
+    /// (warned: the emitter stays opaque and visible).
     fn alpha_mask(
         &mut self,
         p: &ParamSet,
@@ -192,14 +193,17 @@ impl SceneBuilder {
         if solid {
             return None;
         }
-        if emits {
+        let mask = AlphaMask { texture, rule: rule.unwrap_or(AlphaRule::ZeroCuts) };
+        // An area light of α 0 is pbrt-v4's invisible one: met by no ray, it lights the scene
+        // through its samples. Other masks of area lights are not applied.
+        if emits && !mask.keeps_nothing() {
             self.note_once(
                 "emitter alpha",
                 format!("{loc}: {what}: alpha cut-outs of area lights are not applied (the emitter is opaque and seen; warned once)"),
             );
             return None;
         }
-        Some(AlphaMask { texture, rule: rule.unwrap_or(AlphaRule::ZeroCuts) })
+        Some(mask)
     }
 
     /// A built shape with its material and emission, into its object or the world; zero area
