@@ -11,7 +11,7 @@
 //! its opacity. glTF's MASK keeps a hit where α reaches the material's cutoff
 //! ([`AlphaRule::keeps`]).
 use crate::embree::HitFilter;
-use crate::scene::{AlphaMask, AlphaRule, TriangleMesh};
+use crate::scene::{triangle_uv, AlphaMask, AlphaRule, TriangleMesh};
 use crate::texture::Texture;
 use glam::{Vec2, Vec3};
 use irrgrad_math::sampler::hash3;
@@ -32,11 +32,8 @@ impl AlphaCutout {
     /// The filter of `mask` on `mesh`; `None` where it keeps every hit (an α that is constant
     /// and, under its rule, never lets a ray through).
     pub fn new(mask: &AlphaMask, mesh: &TriangleMesh) -> Option<AlphaCutout> {
-        if let Some(alpha) = mask.texture.constant().map(|c| c.x) {
-            // Kept whatever the ray's number (the stochastic rule's largest is below 1).
-            if mask.rule.keeps(alpha, || 1.0) {
-                return None;
-            }
+        if mask.keeps_everything() {
+            return None;
         }
         Some(AlphaCutout {
             indices: mesh.indices.clone(),
@@ -48,15 +45,11 @@ impl AlphaCutout {
 
     /// α at barycentric (`u`, `v`) of triangle `prim` (1 for a triangle the mesh does not have).
     pub fn alpha_at(&self, prim: u32, u: f32, v: f32) -> f32 {
-        let Some(&[i0, i1, i2]) = self.indices.get(prim as usize) else { return 1.0 };
-        let uv = match &self.uvs {
-            Some(uvs) => match (uvs.get(i0 as usize), uvs.get(i1 as usize), uvs.get(i2 as usize)) {
-                (Some(a), Some(b), Some(c)) => *a * (1.0 - u - v) + *b * u + *c * v,
-                _ => return 1.0,
-            },
-            None => Vec2::new(u + v, v),
-        };
-        self.alpha.evaluate(uv).x
+        let tri = self.indices.get(prim as usize);
+        match tri.and_then(|&tri| triangle_uv(self.uvs.as_deref(), tri, u, v)) {
+            Some(uv) => self.alpha.evaluate(uv).x,
+            None => 1.0,
+        }
     }
 }
 

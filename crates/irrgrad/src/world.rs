@@ -288,13 +288,10 @@ fn area_light(shape: &Shape, emission: AreaEmission, m: &Mat4) -> AreaLight {
 fn surface_uv(shape: &SurfaceShape, hit: &Hit, position: Vec3, world_from_object: Option<&Mat4>) -> Vec2 {
     let (b1, b2) = (hit.u, hit.v);
     match shape {
-        SurfaceShape::Mesh { mesh, .. } => match &mesh.uvs {
-            Some(uvs) => {
-                let [i0, i1, i2] = mesh.indices[hit.prim as usize].map(|i| i as usize);
-                uvs[i0] * (1.0 - b1 - b2) + uvs[i1] * b1 + uvs[i2] * b2
-            }
-            None => Vec2::new(b1 + b2, b2),
-        },
+        SurfaceShape::Mesh { mesh, .. } => {
+            crate::scene::triangle_uv(mesh.uvs.as_deref(), mesh.indices[hit.prim as usize], b1, b2)
+                .expect("a mesh's uvs cover its vertices")
+        }
         SurfaceShape::Sphere { center, .. } => {
             let local = match world_from_object {
                 Some(m) => m.inverse().transform_point3(position),

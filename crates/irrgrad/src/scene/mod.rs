@@ -357,7 +357,22 @@ pub struct AlphaMask {
     pub rule: AlphaRule,
 }
 
+/// The surface coordinates at barycentric (`b1`, `b2`) of the triangle of vertices `tri`:
+/// interpolated per-vertex `uvs`, or pbrt's default (0,0), (1,0), (1,1) without them; `None`
+/// where `uvs` has no entry for a vertex.
+pub fn triangle_uv(uvs: Option<&[Vec2]>, tri: [u32; 3], b1: f32, b2: f32) -> Option<Vec2> {
+    let Some(uvs) = uvs else { return Some(Vec2::new(b1 + b2, b2)) };
+    let [a, b, c] = tri.map(|i| uvs.get(i as usize));
+    Some(*a? * (1.0 - b1 - b2) + *b? * b1 + *c? * b2)
+}
+
 impl AlphaMask {
+    /// Whether every hit is kept: a constant α that no ray passes under the rule (the
+    /// stochastic rule's ray numbers are below 1).
+    pub fn keeps_everything(&self) -> bool {
+        self.texture.constant().is_some_and(|c| self.rule.keeps(c.x, || 1.0))
+    }
+
     /// Whether no hit is ever kept: a constant α that every rule passes (0, or below a cutoff).
     pub fn keeps_nothing(&self) -> bool {
         let Some(alpha) = self.texture.constant().map(|c| c.x) else { return false };

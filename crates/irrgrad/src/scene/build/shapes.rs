@@ -184,16 +184,15 @@ impl SceneBuilder {
         p.get("alpha")?;
         let mut cx = self.cx(loc);
         let texture = texture_param(p, "alpha", &mut cx)?;
-        // Kept whatever the ray's number (a number below 1); pbrt's constant α below 1 is
-        // kept until its version is known.
-        let solid = texture.constant().is_some_and(|c| match rule {
-            Some(rule) => rule.keeps(c.x, || 1.0),
-            None => c.x >= 1.0,
-        });
+        let mask = AlphaMask { texture, rule: rule.unwrap_or(AlphaRule::ZeroCuts) };
+        // pbrt's constant α below 1 is kept until its version (its rule) is known.
+        let solid = match rule {
+            Some(_) => mask.keeps_everything(),
+            None => mask.texture.constant().is_some_and(|c| c.x >= 1.0),
+        };
         if solid {
             return None;
         }
-        let mask = AlphaMask { texture, rule: rule.unwrap_or(AlphaRule::ZeroCuts) };
         // An area light of α 0 is pbrt-v4's invisible one: met by no ray, it lights the scene
         // through its samples. Other masks of area lights are not applied.
         if emits && !mask.keeps_nothing() {

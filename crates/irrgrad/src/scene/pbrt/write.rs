@@ -441,11 +441,10 @@ impl Writer {
     /// mask cuts nothing). pbrt-v4 keeps a hit with probability α; pbrt-v3 only cuts where α is
     /// 0 and glTF below its cutoff: a constant α those keep is dropped, their textures noted.
     fn alpha_parameter(&mut self, mask: &AlphaMask) -> Result<String, OutputError> {
-        if let Some(c) = mask.texture.constant() {
-            if mask.rule.keeps(c.x, || 1.0) {
-                return Ok(String::new());
-            }
-        } else {
+        if mask.keeps_everything() {
+            return Ok(String::new());
+        }
+        if mask.texture.constant().is_none() {
             match mask.rule {
                 AlphaRule::Stochastic => {}
                 AlphaRule::ZeroCuts => self.note(
